@@ -1,0 +1,39 @@
+"""dropkit — wheelset drop tests from field recordings to a signed insertion-loss report.
+
+Notebook API::
+
+    import dropkit
+    rec = dropkit.read("drop1.csv")            # any supported format → Recording (SI units)
+    store = dropkit.Store("dropkit-store")
+    store.ingest("drop1.csv", section="nomat", drop=1)
+"""
+
+from __future__ import annotations
+
+from importlib.metadata import PackageNotFoundError, version
+
+from dropkit.errors import DropkitError
+from dropkit.recording import POSITIONS, Channel, Recording
+
+try:
+    __version__ = version("dropkit")
+except PackageNotFoundError:  # pragma: no cover - running from a source tree
+    __version__ = "0+unknown"
+
+
+def read(path, **hints):  # noqa: ANN001, ANN201 - re-exported from dropkit.io
+    """Read any supported file into a :class:`Recording` (see :func:`dropkit.io.read`)."""
+    from dropkit.io import read as _read
+
+    return _read(path, **hints)
+
+
+def __getattr__(name: str):  # noqa: ANN202
+    if name == "Store":
+        from dropkit.store import Store
+
+        return Store
+    raise AttributeError(name)
+
+
+__all__ = ["POSITIONS", "Channel", "DropkitError", "Recording", "Store", "__version__", "read"]

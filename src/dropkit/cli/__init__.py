@@ -1,0 +1,14 @@
+"""``dropkit`` command line: a thin layer over the Python API (one module per command group)."""
+
+from __future__ import annotations
+
+from dropkit.cli import analyze, ingest, report, simulate  # noqa: F401  (register commands)
+from dropkit.cli.app import app
+
+
+def main() -> None:
+    """Console-script entry point."""
+    app()
+
+
+__all__ = ["app", "main"]

@@ -1,0 +1,44 @@
+"""Domain errors. The CLI catches :class:`DropkitError` once, prints one line, exits non-zero."""
+
+from __future__ import annotations
+
+
+class DropkitError(Exception):
+    """Base class of every error dropkit reports to a user (one line, no traceback)."""
+
+    exit_code: int = 1
+
+
+class ReaderError(DropkitError):
+    """A source file cannot be read: names the file and, where known, the line or token."""
+
+    def __init__(self, path: object, problem: str, *, line: int | None = None) -> None:
+        self.path = str(path)
+        self.problem = problem
+        self.line = line
+        where = f"{self.path}:{line}" if line is not None else self.path
+        super().__init__(f"{where}: {problem}")
+
+
+class UnsupportedFormatError(ReaderError):
+    """No registered reader recognises the file."""
+
+
+class StoreError(DropkitError):
+    """The store is missing, inconsistent, or asked for something it does not hold."""
+
+
+class ManifestError(DropkitError):
+    """A campaign manifest or criteria file is malformed."""
+
+
+class AnalysisError(DropkitError):
+    """DSP cannot proceed: no impact found, unequal windows, missing position, …"""
+
+
+class ModelError(DropkitError):
+    """Bad simulator parameters or a solver failure."""
+
+
+class ReportError(DropkitError):
+    """The report cannot be produced (missing section, broken template, …)."""

@@ -1,0 +1,72 @@
+"""Readers: one module per format, each exposing ``sniff(path) -> bool`` and
+``read(path, **hints) -> Recording``.
+
+``sniff`` never raises and leaves the file untouched; ``read`` returns SI data or raises a
+:class:`~dropkit.errors.ReaderError` naming the file and the problem. :data:`READERS` is the one
+ordered table: :func:`read` tries the readers in that order (most specific first).
+
+Common hints (every reader accepts and ignores what does not apply):
+``fs_hz`` (float, Hz), ``units`` (str, the unit of all channels when the file does not say),
+``channel_map`` (mapping name → position), ``sensor_range_g`` (mapping name → full scale in g).
+"""
+
+from __future__ import annotations
+
+import importlib
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+from dropkit.errors import UnsupportedFormatError
+from dropkit.recording import Recording
+
+#: (format name, module) in sniffing order — the most specific formats first
+READERS: tuple[tuple[str, str], ...] = (
+    ("mcap", "dropkit.io.mcap"),
+    ("lvm", "dropkit.io.lvm"),
+    ("csv", "dropkit.io.csv"),
+)
+
+
+def reader_module(fmt: str) -> ModuleType:
+    """The reader module of format ``fmt`` (a name in :data:`READERS`)."""
+    for name, module in READERS:
+        if name == fmt:
+            return importlib.import_module(module)
+    raise UnsupportedFormatError(fmt, f"unknown format; supported: {', '.join(formats())}")
+
+
+def formats() -> tuple[str, ...]:
+    return tuple(name for name, _ in READERS)
+
+
+def sniff(path: str | Path) -> str | None:
+    """Name of the first format whose reader recognises ``path``, else ``None``."""
+    for name, _ in READERS:
+        if reader_module(name).sniff(Path(path)):
+            return name
+    return None
+
+
+def read(path: str | Path, *, format: str | None = None, **hints: Any) -> Recording:  # noqa: A002
+    """Read ``path`` into a :class:`Recording` in SI units.
+
+    Parameters
+    ----------
+    path : path-like
+        Source file.
+    format : str, optional
+        Force a reader (one of :func:`formats`) instead of sniffing.
+    **hints
+        Reader options, see the module docstring.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise UnsupportedFormatError(path, "no such file")
+    fmt = format or sniff(path)
+    if fmt is None:
+        raise UnsupportedFormatError(
+            path, f"not a recognised recording (supported formats: {', '.join(formats())})"
+        )
+    rec = reader_module(fmt).read(path, **hints)
+    return rec.replace(meta={**rec.meta, "reader": fmt}, step=f"read({fmt}: {path.name})")
