@@ -1,0 +1,516 @@
+"""CSV / text exports of data-acquisition systems (DEWESoft, HBM catman, Excel, pandas, …).
+
+A file is: optional metadata lines, an optional names row, an optional units row, then numeric
+rows. Everything is detected from the first 64 KiB and can be forced by a hint:
+
+- encoding (``encoding``): a BOM (UTF-8, UTF-16, UTF-32), else UTF-8, else GB18030 (which
+  covers GBK), else cp1252; UTF-16 without BOM is recognised by its NUL bytes;
+- delimiter (``delimiter``: ``;``, tab, ``,``) and decimal separator (``decimal``: ``.``,
+  ``,``): the pair under which the longest run of rows parses as numbers with a constant field
+  count (``1,5`` is a decimal comma only when the delimiter is not ``,``); LF or CRLF;
+- metadata lines above the names row (``key;value``, ``key,value``, ``# key=value``,
+  ``key: value``) go to ``meta["header"]`` (key → value string); lines without a key to
+  ``meta["header_notes"]``;
+- the names row (cells that are not numbers), and a units row under it (every cell a unit, e.g.
+  ``s;g;g;m/s^2``); a unit may also sit in the name (``rail [g]``, ``rail (m/s^2)``);
+- the time column (``time_column`` hint: name, index, or False for none): a column named like
+  time (``time``, ``t``, ``Zeit``, ``时间``, ``X_Value``, …) or with a time unit (s, ms, us), else a
+  first column that increases in uniform steps. ``fs_hz`` = (n − 1) / (t_last − t_first); each
+  step must be positive and within 10 % of the median step, else a :class:`ReaderError` names the
+  line (time going backwards, duplicated timestamps, non-uniform sampling);
+- without a time column the sample rate comes from the header (``sample_rate``, ``Sample rate``,
+  ``fs``, ``采样频率``, ``Delta_X``/``dt`` as an interval, …) or the ``fs_hz`` hint; when two
+  sources give a rate they must agree within 1 %; with none, an error.
+
+Units: each column's unit converts to SI with :func:`dropkit.units.to_si`; ``Channel.unit_in``
+keeps the original. When the file states no unit, the ``units`` hint applies, else
+:data:`DEFAULT_UNIT` (m/s², the SI unit: the reader never guesses g). Positions: the
+``channel_map`` hint (name → position) wins, else :func:`dropkit.io.naming.infer_position`.
+``sensor_range_g`` (name → full scale in g) sets ``Channel.sensor_range``.
+
+NaN policy: empty cells and ``NaN``/``nan``/``NA``/``N/A``/``null`` are accepted and kept as NaN
+in ``data`` (a lost sample is data the engineer should see, not a reason to lose the drop); the
+channel gets the flag ``"nan"``, the recording the flag ``"nan"`` and ``meta["nan_counts"]``
+(name → count). With ``strict=True`` any NaN is an error instead. NaN in the time column is
+always an error (the sample instant is unknown).
+
+Bad input raises :class:`~dropkit.errors.ReaderError` naming the file, the line and the token:
+an empty file, a header without data rows, a non-numeric value, a ragged row, binary bytes, a line
+longer than 1 MiB (refused without reading it whole), an undecodable or unknown encoding.
+
+Performance: the numeric block is parsed by ``pyarrow.csv.open_csv`` (decimal comma included)
+from its byte offset, one record batch at a time, straight into a preallocated float64 array;
+GB18030/cp1252 files are not transcoded (numeric rows are ASCII), UTF-16/32 files are transcoded
+by pyarrow in blocks. Peak memory ≈ the decoded data plus a few MB of buffers.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+from dropkit.errors import DropkitError, ReaderError
+from dropkit.io import text
+from dropkit.io.naming import infer_position
+from dropkit.recording import POSITIONS, Channel, Recording
+from dropkit.units import STANDARD_GRAVITY_M_S2, normalise_unit, to_si
+
+#: unit of every channel when neither the file nor the ``units`` hint says one (SI, no guess)
+DEFAULT_UNIT = "m/s^2"
+#: two sample-rate sources (time column, header, hint) must agree this closely
+FS_TOLERANCE = 0.01
+
+_TIME_UNITS = {"s": 1.0, "sec": 1.0, "secs": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6, "μs": 1e-6}
+_TIME_NAMES = {"time", "t", "ts", "times", "timesec", "zeit", "zeits", "时间", "xvalue",
+               "timestamp", "relativetime", "elapsedtime", "timeelapsed", "sec", "seconds"}
+_INDEX_NAMES = {"index", "idx", "sample", "samples", "sampleno", "samplenumber", "n", "no", "nr",
+                "序号", "unnamed0"}
+_RATE_KEYS = {"samplerate", "samplingrate", "samplingfrequency", "samplefrequency", "fs",
+              "samplespersecond", "sps", "rate", "abtastrate", "abtastfrequenz", "采样频率",
+              "采样率", "sampleratehz", "fshz", "samplingratehz", "samplingfrequencyhz"}
+_INTERVAL_KEYS = {"deltax", "dt", "sampleinterval", "samplinginterval", "timestep",
+                  "timeincrement", "采样间隔", "dts"}
+_UNIT_KEYS = {"unit", "units", "einheit", "单位", "yunitlabel"}
+_START_KEYS = {"starttime", "start", "t0", "recordingstart", "startdatetime", "开始时间",
+               "measurementstart", "triggertime"}
+_QUANTITY = {"m/s^2": "acceleration", "m/s": "velocity", "m": "displacement", "N": "force"}
+_UNIT_IN_NAME = re.compile(r"^(.*?)\s*[\[(]([^\[\]()]+)[\])]\s*$")
+
+
+def _key(s: str) -> str:
+    """Normalised header key / column name: lower case, only letters, digits and CJK."""
+    return re.sub(r"[^0-9a-z\u4e00-\u9fff]", "", s.lower())
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Where things are in the head (indices into :attr:`text.Head.lines`)."""
+
+    delimiter: str
+    decimal: str
+    data_line: int
+    n_fields: int
+    n_rows: int  # numeric rows seen in the head
+    names_line: int | None
+    units_line: int | None
+
+
+def _numeric(row: list[str] | None, decimal: str) -> bool:
+    return (row is not None and any(not text.is_null(t) for t in row)
+            and all(text.is_null(t) or text.is_number(t, decimal) for t in row))
+
+
+def _scan(lines: Sequence[str], delimiter: str, decimal: str) -> tuple[int, int, int] | None:
+    """(first data line, field count, numeric rows) of the first sustained numeric run."""
+    rows = [text.split_fields(s, delimiter) if s.strip() else None for s in lines]
+    for i, row in enumerate(rows):
+        if not _numeric(row, decimal):
+            continue
+        n, run, j = len(row), 0, i
+        left = sum(1 for r in rows[i:] if r is not None)
+        while j < len(rows):
+            if rows[j] is None:
+                j += 1
+            elif len(rows[j]) == n and _numeric(rows[j], decimal):
+                run += 1
+                j += 1
+            else:
+                break
+        if run >= min(3, left):
+            return i, n, run
+    return None
+
+
+def _known_unit(cell: str) -> bool:
+    u = normalise_unit(cell)
+    if u in _TIME_UNITS:
+        return True
+    try:
+        to_si(cell)
+    except DropkitError:
+        return False
+    return True
+
+
+def _is_unit_row(cells: Sequence[str]) -> bool:
+    """At least half of the filled cells are units (the others then fail loudly as units)."""
+    filled = [c for c in cells if c and c != "-"]
+    return bool(filled) and 2 * sum(map(_known_unit, filled)) >= len(filled)
+
+
+def _column_row(lines: Sequence[str], idx: int, delimiter: str, decimal: str,
+                n_fields: int) -> list[str] | None:
+    """Cells of line ``idx`` when it can label ``n_fields`` columns (no number in it)."""
+    if idx < 0 or not lines[idx].strip():
+        return None
+    cells = text.split_fields(lines[idx], delimiter)
+    while len(cells) > n_fields and cells[-1] == "":
+        cells.pop()
+    if len(cells) < n_fields:
+        cells += [""] * (n_fields - len(cells)) if len(cells) == n_fields - 1 else []
+    if len(cells) != n_fields or not any(cells):
+        return None
+    if any(text.is_number(c, decimal) or text.is_number(c, ".") for c in cells if c):
+        return None
+    return cells
+
+
+def detect_layout(head: text.Head, path: Path, *, delimiter: str | None = None,
+                  decimal: str | None = None) -> Layout:
+    """Delimiter, decimal separator, data start, names and units rows of a head."""
+    delims = [delimiter] if delimiter else [";", "\t", ","]
+    decs = [decimal] if decimal else [".", ","]
+    best: tuple[tuple[int, int, int], Layout] | None = None
+    for order, (d, dec) in enumerate((d, dec) for d in delims for dec in decs):
+        if d == dec:
+            continue
+        found = _scan(head.lines, d, dec)
+        if found is None:
+            continue
+        i, n, run = found
+        score = (run, n, -order)
+        if best is None or score > best[0]:
+            best = (score, Layout(d, dec, i, n, run, None, None))
+    if best is None:
+        if not any(s.strip() for s in head.lines):
+            raise ReaderError(path, "empty file (no text)")
+        if head.at_eof:
+            raise ReaderError(path, "no data rows (header only)", line=len(head.lines))
+        raise ReaderError(path, f"no numeric data rows in the first {len(head.lines)} lines",
+                          line=len(head.lines))
+    lay = best[1]
+    above = lay.data_line - 1
+    while above >= 0 and not head.lines[above].strip():
+        above -= 1
+    cells = _column_row(head.lines, above, lay.delimiter, lay.decimal, lay.n_fields)
+    names_line = units_line = None
+    if cells is not None:
+        if _is_unit_row(cells):
+            units_line = above
+            up = above - 1
+            while up >= 0 and not head.lines[up].strip():
+                up -= 1
+            if _column_row(head.lines, up, lay.delimiter, lay.decimal, lay.n_fields) is not None:
+                names_line = up
+        else:
+            names_line = above
+    return Layout(lay.delimiter, lay.decimal, lay.data_line, lay.n_fields, lay.n_rows,
+                  names_line, units_line)
+
+
+def parse_header(lines: Sequence[str], delimiter: str) -> tuple[dict[str, str], list[str]]:
+    """Metadata lines → (key → value, lines without a key)."""
+    header: dict[str, str] = {}
+    notes: list[str] = []
+    for line in lines:
+        kv = text.parse_meta_line(line, delimiter)
+        if kv is None:
+            if line.strip():
+                notes.append(line.strip())
+            continue
+        key, value = kv
+        k, n = key, 2
+        while k in header:
+            k, n = f"{key} ({n})", n + 1
+        header[k] = value
+    return header, notes
+
+
+def header_fs_hz(header: Mapping[str, str]) -> tuple[float, str] | None:
+    """Sample rate (Hz) and the key it came from, from a rate or an interval key."""
+    for key, value in header.items():
+        m = _UNIT_IN_NAME.match(key)
+        base, unit = (m.group(1), m.group(2)) if m else (key, "")
+        k = _key(base)
+        first = value.split("\t")[0].split(";")[0] if value else ""
+        num = text.parse_number(f"{first} {unit}" if unit and " " not in first else first)
+        if num is None or not num > 0:
+            continue
+        if k in _RATE_KEYS:
+            return num, key
+        if k in _INTERVAL_KEYS:
+            return 1.0 / num, key
+    return None
+
+
+def header_t0(header: Mapping[str, str]) -> datetime | None:
+    """Start time from the header, only when it carries a time zone (``t0`` is UTC)."""
+    for key, value in header.items():
+        if _key(key) in _START_KEYS:
+            try:
+                t = datetime.fromisoformat(value.strip().replace("/", "-"))
+            except ValueError:
+                continue
+            if t.tzinfo is not None:
+                return t.astimezone(UTC)
+    return None
+
+
+def _split_unit(name: str) -> tuple[str, str | None]:
+    m = _UNIT_IN_NAME.match(name)
+    if m and m.group(1):
+        u = m.group(2).strip()
+        if _known_unit(u):
+            return m.group(1).strip(), u
+    return name, None
+
+
+def _is_uniform_ramp(values: Sequence[float]) -> bool:
+    if len(values) < 8:
+        return False
+    steps = [b - a for a, b in zip(values, values[1:], strict=False)]
+    med = sorted(steps)[len(steps) // 2]
+    return med > 0 and all(abs(s - med) <= text.STEP_TOLERANCE * med for s in steps)
+
+
+def _to_float(tok: str, decimal: str) -> float:
+    return float(tok.replace(decimal, ".")) if tok else float("nan")
+
+
+def _resolve_map(channel_map: Mapping[str, str] | None, names: Sequence[str],
+                 path: Path) -> dict[str, str]:
+    if not channel_map:
+        return {}
+    out: dict[str, str] = {}
+    lowered = {n.strip().lower(): n for n in names}
+    for key, pos in channel_map.items():
+        if pos not in POSITIONS:
+            raise ReaderError(path, f"channel_map: position {pos!r} for {key!r} is not one of "
+                              f"{', '.join(POSITIONS)}")
+        name = key if key in names else lowered.get(str(key).strip().lower())
+        if name is None:
+            raise ReaderError(path, f"channel_map names column {key!r}, which the file does not "
+                              f"have (columns: {', '.join(names)})")
+        out[name] = pos
+    return out
+
+
+def sniff(path: str | Path) -> bool:
+    """True when ``path`` looks like delimited numeric text. Never raises; reads ≤ 256 KiB."""
+    try:
+        path = Path(path)
+        raw = text.read_head(path)
+        if not raw or text.looks_binary(raw):
+            return False
+        enc = text.detect_encoding(raw, path)
+        head = text.decode_head(path, enc, max_bytes=1 << 18)
+        lay = detect_layout(head, path)
+    except (ReaderError, OSError, ValueError, LookupError, UnicodeError):
+        return False
+    return lay.n_rows >= 2 and (lay.n_fields >= 2 or lay.names_line is not None)
+
+
+def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = None,
+         channel_map: Mapping[str, str] | None = None, encoding: str | None = None,
+         delimiter: str | None = None, decimal: str | None = None,
+         time_column: str | int | bool | None = None, strict: bool = False,
+         sensor_range_g: Mapping[str, float] | None = None, **_ignored: Any) -> Recording:
+    """Read a CSV / text export into a :class:`Recording` (SI units).
+
+    Parameters
+    ----------
+    path : path-like
+        The file.
+    fs_hz : float, optional
+        Sample rate, Hz, when the file has no time column and no rate in its header (a check
+        otherwise: it must agree within 1 %).
+    units : str, optional
+        Unit of every channel whose unit the file does not state (default :data:`DEFAULT_UNIT`).
+    channel_map : mapping, optional
+        Column name → position; wins over names.
+    encoding, delimiter, decimal : str, optional
+        Force the detected encoding (Python codec name), field delimiter, decimal separator.
+    time_column : str, int or bool, optional
+        Name or 0-based index of the time column, ``False`` for none, ``None`` to detect.
+    strict : bool
+        Refuse NaN values instead of flagging them.
+    sensor_range_g : mapping, optional
+        Column name → sensor full scale in g (sets ``Channel.sensor_range`` in m/s²).
+
+    Returns
+    -------
+    Recording
+        ``data`` in SI (m/s² for acceleration), ``fs_hz`` in Hz; ``meta`` holds ``header``,
+        ``encoding``, ``delimiter``, ``decimal``, ``time_column``, ``fs_source``,
+        ``units_source`` and (when NaN were found) ``nan_counts``.
+    """
+    path = Path(path)
+    try:
+        size = path.stat().st_size
+    except OSError as exc:
+        raise ReaderError(path, f"cannot open: {exc.strerror}") from None
+    if size == 0:
+        raise ReaderError(path, "empty file")
+    raw = text.read_head(path)
+    if text.looks_binary(raw) and encoding is None:
+        what = "an MCAP file" if raw.startswith(b"\x89MCAP") else "binary data"
+        raise ReaderError(path, f"{what}, not a text export (first bytes {raw[:8].hex(' ')})",
+                          line=1)
+    enc = text.detect_encoding(raw, path, encoding)
+    head = text.decode_head(path, enc)
+    lay = detect_layout(head, path, delimiter=delimiter, decimal=decimal)
+    return _assemble(path, head, lay, fs_hz=fs_hz, units=units, channel_map=channel_map,
+                     time_column=time_column, strict=strict, sensor_range_g=sensor_range_g)
+
+
+def _assemble(path: Path, head: text.Head, lay: Layout, *, fs_hz: float | None,
+              units: str | None, channel_map: Mapping[str, str] | None,
+              time_column: str | int | bool | None, strict: bool,
+              sensor_range_g: Mapping[str, float] | None) -> Recording:
+    d, dec, n = lay.delimiter, lay.decimal, lay.n_fields
+    top = lay.names_line if lay.names_line is not None else (
+        lay.units_line if lay.units_line is not None else lay.data_line)
+    header, notes = parse_header(head.lines[:top], d)
+    raw_names = (text.split_fields(head.lines[lay.names_line], d)[:n]
+                 if lay.names_line is not None else [])
+    raw_names += [""] * (n - len(raw_names))
+    unit_cells = (text.split_fields(head.lines[lay.units_line], d)[:n]
+                  if lay.units_line is not None else [])
+    unit_cells += [""] * (n - len(unit_cells))
+    sample = [text.split_fields(s, d) for s in head.lines[lay.data_line:] if s.strip()]
+    sample = [r for r in sample if len(r) == n][:200]
+
+    # a trailing delimiter makes an empty, unnamed last column: padding, not a channel
+    used = list(range(n))
+    if n > 1 and not raw_names[-1] and all(text.is_null(r[-1]) for r in sample):
+        used.pop()
+    names, file_units = [], []
+    for j in range(n):
+        name, unit = _split_unit(raw_names[j]) if raw_names[j] else (f"ch{j + 1}", None)
+        names.append(name)
+        file_units.append(unit_cells[j] or unit)
+    seen: dict[str, int] = {}
+    for j, nm in enumerate(names):
+        if nm in seen:
+            seen[nm] += 1
+            names[j] = f"{nm}_{seen[nm]}"
+        else:
+            seen[nm] = 1
+
+    # time and index columns
+    tcol: int | None = None
+    col0 = [_to_float(r[0], dec) for r in sample]
+    ramp0 = len(used) >= 2 and all(v == v for v in col0) and _is_uniform_ramp(col0)
+    counter0 = ramp0 and all(v == int(v) for v in col0) and col0[1] - col0[0] == 1
+    index_guess: int | None = None
+    if counter0 and (not raw_names[0] or _key(raw_names[0]) in _INDEX_NAMES
+                     or lay.names_line is None):
+        index_guess = 0  # 0, 1, 2, … unnamed (pandas index) or named like an index
+    if time_column is None:
+        for j in used:
+            u = normalise_unit(file_units[j] or "")
+            if j != index_guess and (_key(names[j]) in _TIME_NAMES or u in _TIME_UNITS):
+                tcol = j
+                break
+        generic = lay.names_line is None or (infer_position(names[0]) == "other"
+                                             and _key(names[0]) not in _INDEX_NAMES)
+        if tcol is None and index_guess is None and ramp0 and generic:
+            tcol = 0  # a first column rising in uniform steps: time in s
+    elif time_column is not False:
+        if isinstance(time_column, bool) or not isinstance(time_column, (str, int)):
+            raise ReaderError(path, f"time_column must be a name, an index or False, "
+                              f"not {time_column!r}")
+        if isinstance(time_column, int):
+            if not 0 <= time_column < len(used):
+                raise ReaderError(path, f"time_column {time_column} is out of range "
+                                  f"(0…{len(used) - 1})")
+            tcol = used[time_column]
+        elif time_column in names:
+            tcol = names.index(time_column)
+        else:
+            raise ReaderError(path, f"no column {time_column!r} (columns: {', '.join(names)})")
+    index_cols = [j for j in used if j != tcol and (_key(names[j]) in _INDEX_NAMES
+                                                    or j == index_guess)]
+    chan_cols = [j for j in used if j != tcol and j not in index_cols]
+    if not chan_cols:
+        raise ReaderError(path, "no channel columns (only time/index)", line=lay.data_line + 1)
+    time_scale = 1.0
+    if tcol is not None:
+        time_scale = _TIME_UNITS.get(normalise_unit(file_units[tcol] or "s"), 1.0)
+
+    # units of the channels
+    header_unit = next((v for k, v in header.items() if _key(k) in _UNIT_KEYS and v
+                        and _known_unit(v.split(d)[0])), None)
+    units_source = "file"
+    resolved: list[tuple[str, float, str]] = []
+    for j in chan_cols:
+        u = file_units[j] or (header_unit.split(d)[0] if header_unit else None)
+        if u is None:
+            u, units_source = (units, "hint") if units else (DEFAULT_UNIT, "default")
+        try:
+            factor, si = to_si(u)
+        except DropkitError as exc:
+            line = lay.units_line + 1 if lay.units_line is not None else None
+            raise ReaderError(path, f"column {names[j]!r}: {exc}", line=line) from None
+        resolved.append((u, factor, si))
+
+    block = text.stream_columns(
+        path, offset=head.offsets[lay.data_line], encoding=head.encoding, delimiter=d,
+        decimal=dec, n_fields=n, keep=chan_cols, time_col=tcol, time_scale=time_scale,
+        first_line=lay.data_line + 1, names=names,
+        est_rows=text.estimate_rows(head, lay.data_line))
+    n_samples = block.data.shape[1]
+    if n_samples == 0:
+        raise ReaderError(path, "no data rows (header only)", line=lay.data_line)
+
+    # sample rate: time column, header, hint — every source present must agree
+    sources: list[tuple[str, float]] = []
+    if block.time is not None and n_samples >= 2:
+        sources.append((f"time column {names[tcol]!r}", block.time.fs_hz))
+    hdr = header_fs_hz(header)
+    if hdr is not None:
+        sources.append((f"header {hdr[1]!r}", hdr[0]))
+    if fs_hz is not None:
+        sources.append(("fs_hz hint", float(fs_hz)))
+    if not sources:
+        raise ReaderError(path, "no time column and no sample rate in the header; give fs_hz "
+                          "(--fs) or the time_column hint")
+    fs_src, fs = sources[0]
+    for name, other in sources[1:]:
+        if not abs(other - fs) <= FS_TOLERANCE * fs:
+            raise ReaderError(path, f"sample rate {fs:g} Hz from the {fs_src} disagrees with "
+                              f"{other:g} Hz from the {name}")
+
+    mapped = _resolve_map(channel_map, [names[j] for j in chan_cols], path)
+    ranges = dict(sensor_range_g or {})
+    data = block.data
+    channels = []
+    nan_counts: dict[str, int] = {}
+    for k, (j, (u, factor, si)) in enumerate(zip(chan_cols, resolved, strict=True)):
+        if factor != 1.0:
+            data[k] *= factor
+        name = names[j]
+        flags: tuple[str, ...] = ()
+        if block.nan_counts[k]:
+            if strict:
+                raise ReaderError(path, f"{block.nan_counts[k]} NaN/empty values in column "
+                                  f"{name!r} (strict)")
+            nan_counts[name] = block.nan_counts[k]
+            flags = ("nan",)
+        quantity = _QUANTITY[si]
+        rng = ranges.get(name)
+        channels.append(Channel(
+            name=name, position=mapped.get(name) or infer_position(name), quantity=quantity,
+            unit_in=u, flags=flags,
+            sensor_range=float(rng) * STANDARD_GRAVITY_M_S2
+            if rng is not None and quantity == "acceleration" else None))
+
+    meta: dict[str, Any] = {
+        "header": header, "encoding": head.encoding.name, "delimiter": d, "decimal": dec,
+        "time_column": names[tcol] if tcol is not None else None, "fs_source": fs_src,
+        "units_source": units_source, "n_header_lines": lay.data_line,
+    }
+    if notes:
+        meta["header_notes"] = notes
+    if index_cols:
+        meta["index_columns"] = [names[j] for j in index_cols]
+    if block.time is not None:
+        meta["time_offset_s"] = block.time.first_s
+    if nan_counts:
+        meta["nan_counts"] = nan_counts
+    return Recording(data=data, fs_hz=fs, channels=tuple(channels), t0=header_t0(header),
+                     meta=meta, flags=("nan",) if nan_counts else ())

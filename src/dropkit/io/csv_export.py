@@ -1,0 +1,144 @@
+"""Write a :class:`Recording` as a DEWESoft-like CSV/text export (for sample data and benchmarks).
+
+DEWESoft's "Export → Text/CSV" writes a few metadata lines, then one row of channel names and one
+row of units, then one row per sample with a time column; the delimiter and decimal separator
+follow the Windows regional settings (``;`` and ``,`` in much of Europe), lines end in CRLF.
+:func:`write_dewesoft_csv` writes that shape::
+
+    DEWESoft export (written by dropkit)
+    Start time;2026-03-01T10:00:00+00:00
+    Sample rate;10000
+    Number of samples;123
+    Number of channels;3
+
+    Time;rail;sleeper;ballast
+    s;g;g;g
+    0;0,0123;-0,5;0,001
+    0,0001;…
+
+:func:`dropkit.io.csv.read` reads it back (round trip tested). Formatting is vectorised with
+pyarrow (shortest round-trip decimal of each float64, or ``decimals`` places) in chunks of rows, so
+600 s × 8 channels × 10 kHz takes seconds, and memory stays a few chunk sizes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+from dropkit.errors import DropkitError
+from dropkit.recording import Recording
+from dropkit.units import to_si
+
+#: rows formatted per chunk
+CHUNK_ROWS = 100_000
+#: the time column is rounded to this many decimals (1 ns) so that k/fs prints short
+TIME_DECIMALS = 9
+
+
+def write_dewesoft_csv(rec: Recording, path: str | Path, *, units: str | Mapping[str, str] = "g",
+                       delimiter: str = ";", decimal: str = ",", encoding: str = "utf-8",
+                       newline: str = "\r\n", time_column: bool = True,
+                       decimals: int | None = None,
+                       extra_header: Mapping[str, object] | None = None) -> Path:
+    """Write ``rec`` as a DEWESoft-like text export.
+
+    Parameters
+    ----------
+    rec : Recording
+        Data in SI units.
+    path : path-like
+        Output file (overwritten).
+    units : str or mapping
+        Unit written for acceleration channels (``"g"``, ``"m/s^2"``, ``"mm/s^2"``, …), or a
+        mapping channel name → unit. Channels of other quantities (force, displacement) are
+        written in their SI unit unless the mapping names a unit for them.
+    delimiter, decimal : str
+        Field delimiter and decimal separator (``decimal`` must differ from ``delimiter``).
+    encoding : str
+        Python codec (``utf-8``, ``utf-8-sig``, ``utf-16``, ``gbk``, ``gb18030``, …).
+    newline : str
+        Line terminator (DEWESoft on Windows: CRLF).
+    time_column : bool
+        Write the ``Time`` column (s from the first sample); without it the reader takes the rate
+        from the ``Sample rate`` line.
+    decimals : int, optional
+        Round samples to this many decimals in the written unit (None: shortest exact repr).
+    extra_header : mapping, optional
+        More ``key;value`` metadata lines (e.g. operator, drop height).
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    import pyarrow as pa
+    import pyarrow.compute as pc
+
+    if decimal == delimiter:
+        raise DropkitError(f"decimal separator {decimal!r} equals the delimiter")
+    path = Path(path)
+    factors, unit_names = [], []
+    for ch in rec.channels:
+        u = units.get(ch.name) if isinstance(units, Mapping) else (
+            units if ch.quantity == "acceleration" else None)
+        u = u or ch.unit
+        factor, si = to_si(u)
+        if si != ch.unit:
+            raise DropkitError(f"channel {ch.name!r} is {ch.quantity} ({ch.unit}); cannot write "
+                               f"it in {u!r}")
+        factors.append(factor)
+        unit_names.append(u)
+    header: dict[str, object] = {}
+    if rec.t0 is not None:
+        header["Start time"] = rec.t0.isoformat()
+    header["Sample rate"] = f"{rec.fs_hz:.12g}".replace(".", decimal)
+    header["Number of samples"] = rec.n_samples
+    header["Number of channels"] = len(rec.channels)
+    header.update(extra_header or {})
+    lines = ["DEWESoft export (written by dropkit)"]
+    lines += [f"{k}{delimiter}{v}" for k, v in header.items()]
+    lines.append("")
+    names = (["Time"] if time_column else []) + list(rec.names)
+    lines.append(delimiter.join(names))
+    lines.append(delimiter.join((["s"] if time_column else []) + unit_names))
+    head = newline.join(lines) + newline
+
+    codec = encoding
+    bom = b""
+    if encoding.lower().replace("_", "-") in ("utf-16", "utf16"):
+        codec, bom = "utf-16-le", b"\xff\xfe"
+    if encoding.lower().replace("_", "-") in ("utf-8-sig", "utf8-sig"):
+        codec, bom = "utf-8", b"\xef\xbb\xbf"
+    ascii_ok = "0123456789".encode(codec) == b"0123456789"
+
+    def fmt(values: np.ndarray) -> pa.Array:
+        s = pc.cast(pa.array(values), pa.string())
+        return pc.replace_substring(s, ".", decimal) if decimal != "." else s
+
+    with open(path, "wb") as f:
+        f.write(bom + head.encode(codec))
+        for start in range(0, rec.n_samples, CHUNK_ROWS):
+            stop = min(start + CHUNK_ROWS, rec.n_samples)
+            cols = []
+            if time_column:
+                cols.append(fmt(np.round(np.arange(start, stop) / rec.fs_hz, TIME_DECIMALS)))
+            for k, factor in enumerate(factors):
+                v = rec.data[k, start:stop] / factor
+                cols.append(fmt(np.round(v, decimals) if decimals is not None else v))
+            rows = pc.binary_join_element_wise(*cols, delimiter)
+            rows = pc.binary_join_element_wise(rows, "", newline)  # "row" + newline + ""
+            block = _text_buffer(rows)
+            f.write(block if ascii_ok else block.decode("ascii").encode(codec))
+    return path
+
+
+def _text_buffer(rows: object) -> bytes:
+    """The characters of a pyarrow string array, concatenated (its data buffer, no copy per row)."""
+    import pyarrow as pa
+
+    arr = rows.combine_chunks() if isinstance(rows, pa.ChunkedArray) else rows
+    offsets = np.frombuffer(arr.buffers()[1], dtype=np.int32)[arr.offset:arr.offset + len(arr) + 1]
+    return arr.buffers()[2].to_pybytes()[offsets[0]:offsets[-1]]

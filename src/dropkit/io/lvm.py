@@ -1,0 +1,351 @@
+"""NI LabVIEW Measurement files (``.lvm``, writer versions 1 and 2).
+
+Layout (NI, "Specification for the LabVIEW Measurement File (.lvm)"): a file header that starts
+with ``LabVIEW Measurement`` and ends with ``***End_of_Header***`` (tags ``Separator`` Tab|Comma,
+``Decimal_Separator`` (LVM 2.0), ``X_Columns`` No|One|Multi, ``Date``, ``Time``, …), then one or
+more segments, each a segment header (``Channels``, ``Samples``, ``Y_Unit_Label``, ``X0``,
+``Delta_X`` — one value per channel) ending with ``***End_of_Header***``, a column-names row
+(``X_Value  name…  Comment``) and the numeric rows.
+
+What the reader does:
+
+- ``fs_hz`` = 1 / ``Delta_X`` (all channels must agree); when the file has an ``X_Value`` column
+  (``X_Columns`` One/Multi) its steps are checked like a CSV time column (positive, within 10 % of
+  the median step) and its rate must agree with ``Delta_X`` within 1 %. Without ``Delta_X`` the X
+  column, else the ``fs_hz`` hint, gives the rate;
+- channel names from the ``X_Value`` row; units from ``Y_Unit_Label`` (else the ``units`` hint,
+  else m/s²), converted to SI; positions from ``channel_map`` or the names;
+- several segments with the same channels and ``Delta_X`` are concatenated in file order; when
+  their ``X0`` show a jump the recording gets the flag ``"gaps"``; ``segment=N`` (0-based) reads
+  one segment only. ``meta["segments"]`` lists each segment's ``x0`` and row count;
+- header tags go to ``meta["header"]`` (file header) and ``meta["segment_header"]`` (first
+  segment); ``Date``/``Time`` are local time without a zone, so ``t0`` stays None;
+- NaN policy and error reporting as :mod:`dropkit.io.csv` (empty cells are NaN and flagged
+  ``"nan"``; ``strict=True`` refuses them). The file must be in an ASCII-compatible encoding
+  (LabVIEW writes the system code page).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from dropkit.errors import DropkitError, ReaderError
+from dropkit.io import text
+from dropkit.io.csv import DEFAULT_UNIT, FS_TOLERANCE, _resolve_map
+from dropkit.io.naming import infer_position
+from dropkit.recording import Channel, Recording
+from dropkit.units import STANDARD_GRAVITY_M_S2, to_si
+
+MAGIC = "LabVIEW Measurement"
+END_OF_HEADER = b"***End_of_Header***"
+_QUANTITY = {"m/s^2": "acceleration", "m/s": "velocity", "m": "displacement", "N": "force"}
+
+
+@dataclass(frozen=True)
+class _Segment:
+    header: dict[str, list[str]]
+    header_line: int  # line number of the segment's closing marker
+    names: list[str]
+    data_offset: int
+    data_end: int
+    data_line: int
+    n_fields: int  # fields per data row (≥ len(names): a trailing separator or comment adds one)
+
+
+def sniff(path: str | Path) -> bool:
+    """True when ``path`` starts with the ``LabVIEW Measurement`` tag. Never raises."""
+    try:
+        raw = text.read_head(Path(path), 4096)
+    except OSError:
+        return False
+    if raw.startswith(b"\xef\xbb\xbf"):
+        raw = raw[3:]
+    return raw.lstrip().startswith(MAGIC.encode())
+
+
+def _markers(path: Path) -> list[tuple[int, int]]:
+    """(byte offset, line number) of every ``***End_of_Header***``, read in 1 MiB chunks."""
+    found: list[tuple[int, int]] = []
+    keep = len(END_OF_HEADER) - 1
+    pos, lines, tail = 0, 0, b""
+    with open(path, "rb") as f:
+        while chunk := f.read(1 << 20):
+            buf = tail + chunk
+            base = pos - len(tail)
+            start = 0
+            before = lines - tail.count(b"\n")  # newlines in the file before buf[0]
+            while (i := buf.find(END_OF_HEADER, start)) >= 0:
+                if not found or base + i > found[-1][0]:
+                    found.append((base + i, before + buf[:i].count(b"\n") + 1))
+                start = i + 1
+            lines += chunk.count(b"\n")
+            pos += len(chunk)
+            tail = buf[-keep:]
+    return found
+
+
+def _read_range(path: Path, start: int, end: int) -> bytes:
+    with open(path, "rb") as f:
+        f.seek(start)
+        return f.read(end - start)
+
+
+def _line_end(path: Path, offset: int) -> int:
+    """Offset just after the newline that ends the line holding ``offset``."""
+    with open(path, "rb") as f:
+        f.seek(offset)
+        buf = f.read(text.MAX_LINE_BYTES)
+    i = buf.find(b"\n")
+    return offset + (i + 1 if i >= 0 else len(buf))
+
+
+def _tags(block: str, sep: str) -> dict[str, list[str]]:
+    tags: dict[str, list[str]] = {}
+    for line in block.splitlines():
+        fields = [f.strip() for f in line.split(sep)]
+        while fields and fields[-1] == "":
+            fields.pop()
+        if fields and fields[0] and fields[0] != MAGIC:
+            tags.setdefault(fields[0], fields[1:])
+    return tags
+
+
+def _number(token: str, decimal: str, path: Path, line: int, what: str) -> float:
+    try:
+        return float(token.replace(decimal, ".") if decimal != "." else token)
+    except ValueError:
+        raise ReaderError(path, f"{what}: not a number {token!r}", line=line) from None
+
+
+def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = None,
+         channel_map: Mapping[str, str] | None = None, encoding: str | None = None,
+         segment: int | None = None, strict: bool = False,
+         sensor_range_g: Mapping[str, float] | None = None, **_ignored: Any) -> Recording:
+    """Read an ``.lvm`` file into a :class:`Recording` (SI units).
+
+    Parameters
+    ----------
+    path : path-like
+        The file.
+    fs_hz : float, optional
+        Sample rate, Hz, when the file has neither ``Delta_X`` nor an X column (a check otherwise).
+    units : str, optional
+        Unit of channels without ``Y_Unit_Label`` (default m/s²).
+    channel_map : mapping, optional
+        Channel name → position; wins over names.
+    encoding : str, optional
+        Python codec of the text (default: detected; must be ASCII-compatible).
+    segment : int, optional
+        Read only this segment (0-based); default all segments, concatenated.
+    strict : bool
+        Refuse NaN values instead of flagging them.
+    sensor_range_g : mapping, optional
+        Channel name → sensor full scale in g.
+    """
+    path = Path(path)
+    try:
+        size = path.stat().st_size
+    except OSError as exc:
+        raise ReaderError(path, f"cannot open: {exc.strerror}") from None
+    if size == 0:
+        raise ReaderError(path, "empty file")
+    raw = text.read_head(path)
+    enc = text.detect_encoding(raw, path, encoding)
+    if not enc.ascii_compatible:
+        raise ReaderError(path, f"LVM in {enc.codec} is not supported (LabVIEW writes an "
+                          "ASCII-compatible code page)")
+    if not raw[enc.bom_len:].lstrip().startswith(MAGIC.encode()):
+        raise ReaderError(path, f"not an LVM file (no {MAGIC!r} tag)", line=1)
+    marks = _markers(path)
+    if not marks:
+        raise ReaderError(path, "no ***End_of_Header*** (truncated header?)")
+
+    def decode(b: bytes, line: int) -> str:
+        try:
+            return b.decode(enc.codec)
+        except UnicodeDecodeError as exc:
+            raise ReaderError(path, f"cannot decode byte 0x{b[exc.start]:02x} as {enc.codec}",
+                              line=line + b[:exc.start].count(b"\n")) from None
+
+    file_block = decode(_read_range(path, enc.bom_len, marks[0][0]), 1)
+    sep_tag = next((ln.split(ln[len("Separator")])[1].strip() for ln in file_block.splitlines()
+                    if ln.startswith("Separator") and len(ln) > len("Separator")), "Tab")
+    sep = {"tab": "\t", "comma": ",", "semicolon": ";"}.get(sep_tag.lower(), "\t")
+    file_tags = _tags(file_block, sep)
+    decimal = (file_tags.get("Decimal_Separator") or ["."])[0] or "."
+    if decimal not in (".", ","):
+        raise ReaderError(path, f"Decimal_Separator {decimal!r} is not '.' or ','")
+    x_columns = (file_tags.get("X_Columns") or ["One"])[0].lower()
+
+    segments = _segments(path, marks, size, sep, decode)
+    if not segments:
+        raise ReaderError(path, "no data rows (header only)", line=marks[-1][1])
+    if segment is not None:
+        if not 0 <= segment < len(segments):
+            raise ReaderError(path, f"segment {segment} does not exist (file has "
+                              f"{len(segments)})")
+        segments = [segments[segment]]
+    first = segments[0]
+    for s in segments[1:]:
+        if s.names != first.names or s.header.get("Delta_X") != first.header.get("Delta_X"):
+            raise ReaderError(path, "segments differ in channels or Delta_X; read one with the "
+                              "segment hint", line=s.header_line)
+
+    names = first.names
+    x_idx = [j for j, nm in enumerate(names) if nm == "X_Value"]
+    chan_idx = [j for j, nm in enumerate(names) if nm != "X_Value"]
+    if not chan_idx:
+        raise ReaderError(path, "no channels in the X_Value row", line=first.data_line - 1)
+    chan_names = [names[j] for j in chan_idx]
+    has_x = bool(x_idx) and x_columns != "no"
+    n_fields = first.n_fields
+
+    # units (Y_Unit_Label, one per channel)
+    labels = first.header.get("Y_Unit_Label", [])
+    resolved = []
+    units_source = "file" if labels else ("hint" if units else "default")
+    for k, nm in enumerate(chan_names):
+        u = labels[k] if k < len(labels) and labels[k] else (units or DEFAULT_UNIT)
+        try:
+            factor, si = to_si(u)
+        except DropkitError as exc:
+            raise ReaderError(path, f"channel {nm!r} (Y_Unit_Label): {exc}",
+                              line=first.header_line) from None
+        resolved.append((u, factor, si))
+
+    blocks = []
+    for s in segments:
+        blocks.append(text.stream_columns(
+            path, offset=s.data_offset, encoding=enc, delimiter=sep, decimal=decimal,
+            n_fields=s.n_fields, keep=chan_idx, time_col=x_idx[0] if has_x else None,
+            time_scale=1.0, first_line=s.data_line, names=names,
+            est_rows=(s.data_end - s.data_offset) // max(1, n_fields) + 16,
+            length=s.data_end - s.data_offset))
+    n_rows = [b.data.shape[1] for b in blocks]
+    if sum(n_rows) == 0:
+        raise ReaderError(path, "no data rows (header only)", line=first.data_line)
+    data = blocks[0].data if len(blocks) == 1 else np.concatenate([b.data for b in blocks], axis=1)
+
+    # sample rate: Delta_X, X column, hint — all present must agree
+    sources: list[tuple[str, float]] = []
+    dx = first.header.get("Delta_X", [])
+    if dx:
+        vals = {_number(v, decimal, path, first.header_line, "Delta_X") for v in dx if v}
+        if len(vals) > 1:
+            raise ReaderError(path, f"channels have different Delta_X {sorted(vals)}; dropkit "
+                              "needs one sample rate per recording", line=first.header_line)
+        if vals:
+            d0 = vals.pop()
+            if not d0 > 0:
+                raise ReaderError(path, f"Delta_X must be positive, got {d0}",
+                                  line=first.header_line)
+            sources.append(("Delta_X", 1.0 / d0))
+    tb = blocks[0].time
+    if tb is not None and tb.n >= 2:
+        sources.append(("X_Value column", tb.fs_hz))
+    if fs_hz is not None:
+        sources.append(("fs_hz hint", float(fs_hz)))
+    if not sources:
+        raise ReaderError(path, "no Delta_X, no X_Value column: give fs_hz (--fs)")
+    fs_src, fs = sources[0]
+    for nm, other in sources[1:]:
+        if not abs(other - fs) <= FS_TOLERANCE * fs:
+            raise ReaderError(path, f"sample rate {fs:g} Hz from {fs_src} disagrees with "
+                              f"{other:g} Hz from the {nm}")
+
+    # segment continuity from X0 (or the X column)
+    seg_info, flags = [], []
+    expected = None
+    for s, b, n in zip(segments, blocks, n_rows, strict=True):
+        x0s = s.header.get("X0", [])
+        x0 = (b.time.first_s if b.time is not None else
+              _number(x0s[0], decimal, path, s.header_line, "X0") if x0s and x0s[0] else None)
+        seg_info.append({"x0": x0, "n": n})
+        if expected is not None and x0 is not None and abs(x0 - expected) > 0.5 / fs:
+            flags.append("gaps")
+        expected = None if x0 is None else x0 + n / fs
+
+    mapped = _resolve_map(channel_map, chan_names, path)
+    ranges = dict(sensor_range_g or {})
+    nan_counts: dict[str, int] = {}
+    channels = []
+    for k, (nm, (u, factor, si)) in enumerate(zip(chan_names, resolved, strict=True)):
+        if factor != 1.0:
+            data[k] *= factor
+        count = sum(b.nan_counts[k] for b in blocks)
+        if count and strict:
+            raise ReaderError(path, f"{count} NaN/empty values in channel {nm!r} (strict)")
+        if count:
+            nan_counts[nm] = count
+        rng = ranges.get(nm)
+        channels.append(Channel(
+            name=nm, position=mapped.get(nm) or infer_position(nm), quantity=_QUANTITY[si],
+            unit_in=u, flags=("nan",) if count else (),
+            sensor_range=float(rng) * STANDARD_GRAVITY_M_S2
+            if rng is not None and si == "m/s^2" else None))
+    if nan_counts:
+        flags.append("nan")
+    meta: dict[str, Any] = {
+        "header": {k: "\t".join(v) for k, v in file_tags.items()},
+        "segment_header": {k: "\t".join(v) for k, v in first.header.items()},
+        "segments": seg_info, "encoding": enc.name, "delimiter": sep, "decimal": decimal,
+        "fs_source": fs_src, "units_source": units_source,
+    }
+    if nan_counts:
+        meta["nan_counts"] = nan_counts
+    return Recording(data=data, fs_hz=fs, channels=tuple(channels), meta=meta,
+                     flags=tuple(dict.fromkeys(flags)))
+
+
+def _segments(path: Path, marks: Sequence[tuple[int, int]], size: int, sep: str,
+              decode: Any) -> list[_Segment]:
+    """The segments after the file header: header tags, names row, byte range of the rows."""
+    out: list[_Segment] = []
+    # with segment headers: marks[1:] close them; without ("No headers"): data follow marks[0]
+    closing = list(marks[1:]) if len(marks) > 1 else [marks[0]]
+    hdr_start = _line_end(path, marks[0][0])
+    for i, (off, line) in enumerate(closing):
+        header: dict[str, list[str]] = {}
+        if len(marks) > 1:
+            seg_text = decode(_read_range(path, hdr_start, off), line)
+            lines = seg_text.splitlines()
+            start = next((k for k, ln in enumerate(lines) if ln.startswith("Channels")), 0)
+            header = _tags("\n".join(lines[start:]), sep)
+        names_off = _line_end(path, off)
+        names_end = _line_end(path, names_off)
+        names = [f.strip() for f in decode(_read_range(path, names_off, names_end),
+                                           line + 1).rstrip("\r\n").split(sep)]
+        if names and names[0] == "X_Value":
+            data_off, data_line = names_end, line + 2
+        else:  # no names row: generic names from the first data row
+            data_off, data_line = names_off, line + 1
+            names = ["X_Value"] + [f"ch{j}" for j in range(1, len(names))]
+        while names and names[-1] in ("", "Comment"):
+            names.pop()
+        names = [nm or f"ch{j}" for j, nm in enumerate(names)]
+        if i + 1 < len(closing):
+            nxt = closing[i + 1][0]
+            window_start = max(data_off, nxt - (1 << 16))
+            window = _read_range(path, window_start, nxt)
+            k = window.rfind(b"\nChannels")
+            end = window_start + k + 1 if k >= 0 else _line_start(window, window_start)
+        else:
+            end = size
+        hdr_start = end
+        if end > data_off:
+            first_row = _read_range(path, data_off, _line_end(path, data_off))
+            n_fields = len(decode(first_row, data_line).rstrip("\r\n").split(sep))
+            out.append(_Segment(header, line, names, data_off, end, data_line,
+                                max(n_fields, len(names))))
+    return out
+
+
+def _line_start(window: bytes, base: int) -> int:
+    """Fallback segment end: the start of the line before the next closing marker."""
+    k = window.rstrip(b"\r\n").rfind(b"\n")
+    return base + k + 1 if k >= 0 else base

@@ -1,0 +1,500 @@
+"""Shared helpers of the text readers (:mod:`dropkit.io.csv`, :mod:`dropkit.io.lvm`).
+
+- :func:`read_head` / :func:`detect_encoding` / :func:`decode_head`: the first bytes of a file,
+  its encoding (BOM, then UTF-8, then GB18030, then cp1252) and its first lines with byte offsets;
+- :func:`split_fields`, :func:`is_number`, :func:`parse_number`: tokens with a given delimiter and
+  decimal separator;
+- :func:`parse_meta_line`: one metadata line (``key;value``, ``key,value``, ``# key=value``,
+  ``key: value``);
+- :func:`stream_columns`: the numeric block parsed with ``pyarrow.csv.open_csv`` straight into a
+  preallocated (channels × samples) float64 array, with the time column checked on the fly;
+- :func:`find_problem`: when pyarrow refuses the block, a bounded-memory line scan that names the
+  line number and the offending token.
+
+Lines are numbered from 1, as an editor shows them.
+"""
+
+from __future__ import annotations
+
+import codecs
+import csv
+import io
+import re
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from dropkit.errors import ReaderError
+
+#: a line longer than this is refused: no data-acquisition export writes one, and refusing it
+#: means a binary file or a file without newlines is never read whole into memory
+MAX_LINE_BYTES = 1 << 20
+#: bytes read first to find the layout; doubled up to :data:`MAX_HEAD_BYTES` for a long header
+HEAD_BYTES = 1 << 16
+MAX_HEAD_BYTES = 1 << 22
+#: pyarrow block size: larger than :data:`MAX_LINE_BYTES` so that every acceptable line fits one
+#: block; small enough to keep the streaming reader's buffers a few MB
+BLOCK_SIZE = 2 << 20
+#: cells read as NaN (empty cells and the usual spellings of "not a number")
+NULL_VALUES = ("", "NaN", "nan", "NAN", "-nan", "-NaN", "NA", "N/A", "n/a", "null", "NULL", "#N/A")
+_NULL_SET = frozenset(NULL_VALUES)
+#: tried in this order when a file has no BOM and no ``encoding`` hint
+AUTO_ENCODINGS = ("utf-8", "gb18030", "cp1252")
+
+_BOMS: tuple[tuple[bytes, str], ...] = (
+    (codecs.BOM_UTF32_LE, "utf-32-le"),
+    (codecs.BOM_UTF32_BE, "utf-32-be"),
+    (codecs.BOM_UTF8, "utf-8"),
+    (codecs.BOM_UTF16_LE, "utf-16-le"),
+    (codecs.BOM_UTF16_BE, "utf-16-be"),
+)
+_ASCII_PROBE = "0123456789.,;\t\r\n+-eE Nna"
+
+
+@dataclass(frozen=True)
+class TextEncoding:
+    """How a text file is encoded.
+
+    ``codec`` is a Python codec name that does not expect a BOM; ``bom_len`` bytes are skipped
+    first. ``ascii_compatible`` says that ASCII characters are single bytes with their ASCII
+    values (UTF-8, GB18030, cp1252, …), so the numeric block can be parsed without transcoding.
+    """
+
+    codec: str
+    bom_len: int = 0
+
+    @property
+    def ascii_compatible(self) -> bool:
+        try:
+            return _ASCII_PROBE.encode(self.codec) == _ASCII_PROBE.encode("ascii")
+        except (UnicodeError, LookupError):
+            return False
+
+    @property
+    def name(self) -> str:
+        return f"{self.codec}-bom" if self.bom_len else self.codec
+
+
+@dataclass(frozen=True)
+class Head:
+    """The first complete lines of a file, decoded, with the byte offset where each one starts."""
+
+    encoding: TextEncoding
+    lines: tuple[str, ...]  # without line terminators
+    offsets: tuple[int, ...]  # byte offset of each line; offsets[-1] = end of the last line
+    at_eof: bool  # the head holds the whole file
+    file_size: int
+
+
+def read_head(path: Path, n_bytes: int = HEAD_BYTES) -> bytes:
+    with open(path, "rb") as f:
+        return f.read(n_bytes)
+
+
+def looks_binary(raw: bytes) -> bool:
+    """True when ``raw`` has NUL bytes that are not UTF-16/32 padding, or many control bytes."""
+    if raw[:4] == b"\x89MCA" or raw.startswith(tuple(b for b, _ in _BOMS)):
+        return raw[:4] == b"\x89MCA"
+    if b"\x00" in raw and _utf16_without_bom(raw) is None:
+        return True
+    sample = raw[:4096]
+    ctrl = sum(1 for b in sample if b < 32 and b not in (9, 10, 13, 12))
+    return ctrl > max(2, len(sample) // 100)
+
+
+def _utf16_without_bom(raw: bytes) -> str | None:
+    """``utf-16-le``/``-be`` when every other byte is NUL (ASCII text in UTF-16), else None."""
+    sample = raw[: 4096 - 4096 % 2]
+    if len(sample) < 4:
+        return None
+    even, odd = sample[0::2], sample[1::2]
+    if odd.count(0) > 0.9 * len(odd) and even.count(0) == 0:
+        return "utf-16-le"
+    if even.count(0) > 0.9 * len(even) and odd.count(0) == 0:
+        return "utf-16-be"
+    return None
+
+
+def _codec_name(name: str) -> str:
+    return codecs.lookup(name).name
+
+
+def detect_encoding(raw: bytes, path: Path, hint: str | None = None) -> TextEncoding:
+    """Encoding of a file starting with ``raw``; ``hint`` (any Python codec name) wins.
+
+    Raises
+    ------
+    ReaderError
+        An unknown ``hint``, or bytes that no candidate encoding decodes.
+    """
+    bom = next(((b, c) for b, c in _BOMS if raw.startswith(b)), None)
+    if hint is not None:
+        try:
+            codec = _codec_name(hint)
+        except LookupError:
+            raise ReaderError(path, f"unknown encoding {hint!r} (a Python codec name)") from None
+        if codec in ("utf-8-sig", "utf-16", "utf-32"):  # BOM-reading codecs: take the BOM's order
+            if bom is None and codec == "utf-8-sig":
+                return TextEncoding("utf-8")
+            if bom is None:
+                return TextEncoding(_utf16_without_bom(raw) or f"{codec}-le")
+            return TextEncoding(bom[1], len(bom[0]))
+        if bom is not None and _codec_name(bom[1]) == codec:
+            return TextEncoding(codec, len(bom[0]))
+        return TextEncoding(codec)
+    if bom is not None:
+        return TextEncoding(bom[1], len(bom[0]))
+    utf16 = _utf16_without_bom(raw)
+    if utf16 is not None:
+        return TextEncoding(utf16)
+    cut = raw.rfind(b"\n") + 1 if len(raw) >= HEAD_BYTES else len(raw)
+    for codec in AUTO_ENCODINGS:
+        try:
+            raw[: cut or len(raw)].decode(codec)
+        except UnicodeDecodeError:
+            continue
+        return TextEncoding(codec)
+    raise ReaderError(path, "unknown encoding: not UTF-8, UTF-16/32 (BOM), GB18030 or cp1252; "
+                      "pass the encoding hint (--encoding)")
+
+
+def decode_head(path: Path, encoding: TextEncoding, *, max_bytes: int = MAX_HEAD_BYTES,
+                min_lines: int = 64) -> Head:
+    """Decode the first complete lines of ``path`` (at least ``min_lines`` when the file has them).
+
+    Reads :data:`HEAD_BYTES` and doubles up to ``max_bytes``; refuses a first line longer than
+    :data:`MAX_LINE_BYTES` without reading further.
+    """
+    size = path.stat().st_size
+    n = HEAD_BYTES
+    while True:
+        with open(path, "rb") as f:
+            raw = f.read(n)
+        at_eof = len(raw) >= size
+        dec = codecs.getincrementaldecoder(encoding.codec)(errors="strict")
+        try:
+            text = dec.decode(raw[encoding.bom_len:], final=at_eof)
+        except UnicodeDecodeError as exc:
+            pos = encoding.bom_len + exc.start
+            line = raw[:pos].count(b"\n") + 1
+            raise ReaderError(
+                path, f"cannot decode byte 0x{raw[pos]:02x} at offset {pos} as {encoding.codec} "
+                "(pass the encoding hint)", line=line) from None
+        if not at_eof:
+            cut = text.rfind("\n")
+            if cut < 0:
+                if len(raw) > MAX_LINE_BYTES:
+                    raise ReaderError(path, f"line longer than {MAX_LINE_BYTES} bytes (no newline);"
+                                      " not a text export", line=1)
+            else:
+                text = text[: cut + 1]
+        if at_eof or n >= max_bytes or text.count("\n") >= min_lines:
+            break
+        n *= 2
+    parts = text.split("\n")
+    if parts and parts[-1] == "":
+        parts.pop()
+    lines, offsets, pos = [], [], encoding.bom_len
+    for part in parts:
+        offsets.append(pos)
+        pos += len((part + "\n").encode(encoding.codec))
+        lines.append(part[:-1] if part.endswith("\r") else part)
+    offsets.append(min(pos, size))
+    return Head(encoding, tuple(lines), tuple(offsets), at_eof, size)
+
+
+# -- tokens ------------------------------------------------------------------------------------
+_NUM = r"[+-]?(?:\d+(?:{d}\d*)?|{d}\d+)(?:[eE][+-]?\d+)?|[+-]?inf(?:inity)?"
+_NUMBER_RE = {
+    ".": re.compile(_NUM.format(d=r"\."), re.IGNORECASE),
+    ",": re.compile(_NUM.format(d=","), re.IGNORECASE),
+}
+
+
+def split_fields(line: str, delimiter: str) -> list[str]:
+    """Fields of ``line``, quotes removed, whitespace stripped."""
+    if '"' in line:
+        fields = next(csv.reader([line], delimiter=delimiter), [])
+    else:
+        fields = line.split(delimiter)
+    return [f.strip() for f in fields]
+
+
+def is_null(token: str) -> bool:
+    return token in _NULL_SET
+
+
+def is_number(token: str, decimal: str) -> bool:
+    """True for a float literal with decimal separator ``decimal`` (``.`` or ``,``)."""
+    return _NUMBER_RE[decimal].fullmatch(token) is not None
+
+
+def parse_number(token: str) -> float | None:
+    """A number from a header value: ``10000``, ``10000,0``, ``1.0E-4``, ``10 kHz`` → Hz, …
+
+    Returns None when ``token`` does not start with a number.
+    """
+    m = re.match(r"\s*([+-]?(?:\d+(?:[.,]\d*)?|[.,]\d+)(?:[eE][+-]?\d+)?)\s*(\S*)", token)
+    if not m:
+        return None
+    num = m.group(1)
+    if "," in num and "." not in num:
+        num = num.replace(",", ".")
+    elif "," in num:  # 10,000.5 (thousands separator)
+        num = num.replace(",", "")
+    value = float(num)
+    scale = {"khz": 1e3, "mhz": 1e6, "ms": 1e-3, "us": 1e-6, "µs": 1e-6, "μs": 1e-6}
+    return value * scale.get(m.group(2).lower(), 1.0)
+
+
+def parse_meta_line(line: str, delimiter: str) -> tuple[str, str] | None:
+    """``(key, value)`` of one metadata line, or None for a line that has no key.
+
+    Understands ``key<delimiter>value[<delimiter>…]``, ``# key=value``, ``key: value`` and
+    ``key,value`` / ``key;value`` / ``key<TAB>value`` whatever the data delimiter is. Several
+    values are kept joined by the delimiter (e.g. LVM per-channel rows).
+    """
+    s = line.strip().lstrip("#%").strip()
+    if s.startswith("//"):
+        s = s[2:].strip()
+    if not s:
+        return None
+    seps = [c for c in dict.fromkeys((delimiter, "\t", ";", ",", "=", ":")) if c in s]
+    if not seps:
+        return None
+    sep = min(seps, key=s.index)  # the earliest separator splits key from value
+    if sep in "\t;,":
+        fields = split_fields(s, sep)
+        key, values = fields[0], fields[1:]
+        while values and values[-1] == "":
+            values.pop()
+        value = sep.join(values)
+    else:
+        key, value = (p.strip().strip('"') for p in s.split(sep, 1))
+    return (key, value) if key else None
+
+
+# -- the numeric block -------------------------------------------------------------------------
+@dataclass(frozen=True)
+class TimeCheck:
+    """What :func:`stream_columns` learnt from the time column (seconds)."""
+
+    first_s: float
+    last_s: float
+    step_s: float  # median step of the first block
+    n: int
+
+    @property
+    def fs_hz(self) -> float:
+        """Sample rate from the whole span: (n − 1) / (t_last − t_first), Hz."""
+        return (self.n - 1) / (self.last_s - self.first_s)
+
+
+@dataclass(frozen=True)
+class Block:
+    """Parsed numeric block: ``data`` (len(keep) × n, float64, file units), NaN counts, time."""
+
+    data: np.ndarray
+    nan_counts: tuple[int, ...]
+    time: TimeCheck | None
+
+
+@dataclass(frozen=True)
+class Problem:
+    line: int
+    message: str
+
+
+#: a time step further than this from the median step is "non-uniform sampling" (a missing sample
+#: doubles the step; time printed with a few decimals moves it by far less than 10 %)
+STEP_TOLERANCE = 0.10
+
+
+def _data_lines(path: Path, *, offset: int, encoding: TextEncoding, first_line: int,
+                length: int | None = None) -> Iterator[tuple[int, str]]:
+    """(line number, text) of each non-blank line from byte ``offset``, bounded memory.
+
+    Raises ReaderError for a line longer than :data:`MAX_LINE_BYTES`.
+    """
+    dec = codecs.getincrementaldecoder(encoding.codec)(errors="replace")
+    line_no = first_line
+    pending = ""
+    remaining = length
+    with open(path, "rb") as f:
+        f.seek(offset)
+        while True:
+            chunk = f.read(1 << 20 if remaining is None else min(1 << 20, remaining))
+            if remaining is not None:
+                remaining -= len(chunk)
+            final = not chunk
+            pending += dec.decode(chunk, final=final)
+            parts = pending.split("\n")
+            pending = "" if final else parts.pop()
+            for part in parts:
+                text = part.rstrip("\r")
+                if text.strip():
+                    yield line_no, text
+                line_no += 1
+            if len(pending) > MAX_LINE_BYTES:
+                raise ReaderError(path, f"line longer than {MAX_LINE_BYTES} bytes (no newline)",
+                                  line=line_no)
+            if final:
+                return
+
+
+def find_problem(path: Path, *, offset: int, encoding: TextEncoding, delimiter: str,
+                 decimal: str, n_fields: int, first_line: int, names: Sequence[str],
+                 length: int | None = None) -> Problem | None:
+    """The first line of the numeric block that pyarrow cannot take, with the offending token."""
+    for line_no, text in _data_lines(path, offset=offset, encoding=encoding,
+                                     first_line=first_line, length=length):
+        fields = split_fields(text, delimiter)
+        if len(fields) != n_fields:
+            return Problem(line_no, f"ragged row: {len(fields)} fields where the header has "
+                           f"{n_fields} (delimiter {delimiter!r})")
+        for j, tok in enumerate(fields):
+            if not (is_null(tok) or is_number(tok, decimal)):
+                col = names[j] if j < len(names) else f"#{j + 1}"
+                return Problem(line_no, f"non-numeric value {tok[:40]!r} in column {col!r}")
+    return None
+
+
+def locate_row(path: Path, *, offset: int, encoding: TextEncoding, first_line: int,
+               row: int) -> int:
+    """Line number of data row ``row`` (0-based, blank lines skipped)."""
+    for k, (line_no, _) in enumerate(_data_lines(path, offset=offset, encoding=encoding,
+                                                 first_line=first_line)):
+        if k == row:
+            return line_no
+    return first_line + row
+
+
+def estimate_rows(head: Head, data_line: int, *, end: int | None = None) -> int:
+    """An upper bound of the number of data rows: bytes left / shortest sampled row, + margin."""
+    sample = [head.offsets[i + 1] - head.offsets[i] for i in range(data_line, len(head.lines))]
+    shortest = max(1, min(sample) if sample else 2)
+    n_bytes = (head.file_size if end is None else end) - head.offsets[data_line]
+    return int(n_bytes / shortest * 1.02) + 1024
+
+
+def stream_columns(path: Path, *, offset: int, encoding: TextEncoding, delimiter: str,
+                   decimal: str, n_fields: int, keep: Sequence[int], time_col: int | None,
+                   time_scale: float, first_line: int, names: Sequence[str], est_rows: int,
+                   length: int | None = None) -> Block:
+    """Parse the numeric block from byte ``offset`` with ``pyarrow.csv.open_csv``.
+
+    Columns ``keep`` go row by row into one preallocated float64 array (no full-size table is
+    ever held: each record batch is copied and dropped). ``time_col`` (times ``time_scale`` → s)
+    is checked batch by batch: no NaN, strictly increasing, steps within
+    :data:`STEP_TOLERANCE` of the median step.
+    """
+    import pyarrow as pa
+    import pyarrow.compute as pc
+    import pyarrow.csv as pcsv
+
+    cols = [f"c{j}" for j in range(n_fields)]
+    wanted = sorted(set(keep) | ({time_col} if time_col is not None else set()))
+    read_opts = pcsv.ReadOptions(column_names=cols, block_size=BLOCK_SIZE, use_threads=True,
+                                 encoding="utf8" if encoding.ascii_compatible else encoding.codec)
+    parse_opts = pcsv.ParseOptions(delimiter=delimiter, quote_char='"', ignore_empty_lines=True,
+                                   newlines_in_values=False)
+    conv_opts = pcsv.ConvertOptions(
+        column_types={cols[j]: pa.float64() for j in wanted},
+        include_columns=[cols[j] for j in wanted],
+        decimal_point=decimal,
+        null_values=list(NULL_VALUES),
+        strings_can_be_null=False,
+        quoted_strings_can_be_null=True,
+    )
+
+    def where(row: int) -> int:
+        return locate_row(path, offset=offset, encoding=encoding, first_line=first_line, row=row)
+
+    def refuse(exc: Exception) -> ReaderError:
+        prob = find_problem(path, offset=offset, encoding=encoding, delimiter=delimiter,
+                            decimal=decimal, n_fields=n_fields, first_line=first_line,
+                            names=names, length=length)
+        if prob is None:
+            return ReaderError(path, f"cannot parse the numeric block: {exc}", line=first_line)
+        return ReaderError(path, prob.message, line=prob.line)
+
+    cap = max(est_rows, 16)
+    out = np.empty((len(keep), cap))
+    nan_counts = [0] * len(keep)
+    pos = 0
+    t_first = t_prev = step = None
+    with open(path, "rb") as raw:
+        raw.seek(offset)
+        source = raw if length is None else io.BytesIO(raw.read(length))
+        try:
+            reader = pcsv.open_csv(source, read_options=read_opts, parse_options=parse_opts,
+                                   convert_options=conv_opts)
+            batches = iter(reader)
+            while True:
+                try:
+                    batch = next(batches)
+                except StopIteration:
+                    break
+                m = batch.num_rows
+                if pos + m > cap:  # the estimate was short: grow (one copy, rare)
+                    cap = int((pos + m) * 1.5)
+                    grown = np.empty((len(keep), cap))
+                    grown[:, :pos] = out[:, :pos]
+                    out = grown
+                for k, j in enumerate(keep):
+                    col = batch.column(cols[j])
+                    if col.null_count:
+                        nan_counts[k] += col.null_count
+                        col = pc.fill_null(col, np.nan)
+                    out[k, pos:pos + m] = col.to_numpy()
+                if time_col is not None and m:
+                    tcol = batch.column(cols[time_col])
+                    if tcol.null_count:
+                        bad = int(np.flatnonzero(tcol.is_null().to_numpy(zero_copy_only=False))[0])
+                        raise ReaderError(path, "empty or NaN time value", line=where(pos + bad))
+                    t = tcol.to_numpy() * time_scale
+                    if t_first is None:
+                        t_first = float(t[0])
+                        d0 = np.diff(t)
+                        step = float(np.median(d0)) if d0.size else None
+                    steps = np.diff(t, prepend=t[0] if t_prev is None else t_prev)
+                    if t_prev is None:
+                        steps = steps[1:]
+                    _check_steps(path, steps, step, pos if t_prev is not None else pos + 1, where)
+                    if step is None and steps.size:
+                        step = float(steps[0])
+                    t_prev = float(t[-1])
+                pos += m
+                del batch
+        except pa.ArrowInvalid as exc:
+            raise refuse(exc) from None
+    time = None
+    if time_col is not None and t_first is not None:
+        time = TimeCheck(first_s=t_first, last_s=float(t_prev), step_s=step or 0.0, n=pos)
+    return Block(data=out[:, :pos], nan_counts=tuple(nan_counts), time=time)
+
+
+def _check_steps(path: Path, steps: np.ndarray, step: float | None, first_row: int,
+                 where: Callable[[int], int]) -> None:
+    """Raise on a time step ≤ 0 or off the median ``step`` (row of steps[0] is ``first_row``)."""
+    if not steps.size:
+        return
+    bad = np.flatnonzero(steps <= 0)
+    if step is not None and step > 0:
+        off = np.flatnonzero(np.abs(steps - step) > STEP_TOLERANCE * step)
+    else:
+        off = np.empty(0, dtype=np.int64)
+    # a step ≤ 0 right after a long one is rows out of order: report it as going backwards
+    if bad.size and (not off.size or bad[0] <= off[0] + 1):
+        i = int(bad[0])
+        row = first_row + i
+        kind = "duplicated timestamp" if steps[i] == 0 else "time goes backwards"
+        raise ReaderError(path, f"{kind} (step {steps[i]:.6g} s)", line=where(row))
+    if off.size:
+        i = int(off[0])
+        raise ReaderError(
+            path, f"non-uniform sampling: time step {steps[i]:.6g} s where the file's step is "
+            f"{step:.6g} s (a gap or jitter beyond {STEP_TOLERANCE:.0%})",
+            line=where(first_row + i))

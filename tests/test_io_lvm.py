@@ -1,0 +1,133 @@
+"""LVM reader on hand-laid-out files per NI's LVM specification (``tests/data/lvm/make_lvm.py``
+wrote them; its docstring states the content they hold) and on variants built in tmp_path."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from dropkit.errors import ReaderError
+from dropkit.io import lvm
+from dropkit.units import STANDARD_GRAVITY_M_S2 as G
+
+
+@pytest.fixture()
+def lvm_dir(data_dir):
+    return data_dir / "lvm"
+
+
+def test_two_segments_decimal_comma(lvm_dir):
+    path = lvm_dir / "drop_two_segments.lvm"
+    assert lvm.sniff(path)
+    rec = lvm.read(path)
+    assert rec.fs_hz == pytest.approx(10_000.0)  # 1 / Delta_X 0,000100
+    assert rec.n_samples == 200  # two segments of 100 rows, concatenated
+    assert rec.names == ("Rail_Acc", "Sleeper_Acc", "Ballast_Acc")
+    assert rec.positions == ("rail", "sleeper", "ballast")
+    assert rec.meta["decimal"] == "," and rec.meta["fs_source"] == "Delta_X"
+    assert [s["n"] for s in rec.meta["segments"]] == [100, 100]
+    assert "gaps" not in rec.flags  # segment 2 starts at X0 = 100/fs
+    k = np.arange(200)
+    for name, amp in zip(rec.names, (2.0, 0.5, 0.1), strict=True):
+        assert rec.channel(name).unit_in == "g"
+        # written as A sin(2π·500·k/fs) g with 6 decimals: ±5e-7 g of rounding
+        want = amp * np.sin(2 * math.pi * 500.0 * k / 10_000.0) * G
+        np.testing.assert_allclose(rec.signal(name), want, atol=5e-7 * G + 1e-12)
+
+
+def test_segment_hint(lvm_dir):
+    rec = lvm.read(lvm_dir / "drop_two_segments.lvm", segment=1)
+    assert rec.n_samples == 100
+    # segment 1 holds samples 100…199: sample 105 is 2 sin(2π·500·105/1e4) = 2 sin(10.5π) = 2 g
+    assert rec.signal("rail")[5] == pytest.approx(2.0 * G, abs=5e-7 * G)
+    with pytest.raises(ReaderError, match="segment 2 does not exist"):
+        lvm.read(lvm_dir / "drop_two_segments.lvm", segment=2)
+
+
+def test_no_x_column_lvm1(lvm_dir):
+    rec = lvm.read(lvm_dir / "no_x_column.lvm")
+    assert rec.fs_hz == pytest.approx(5000.0)  # 1 / 0.000200
+    assert rec.names == ("accel rail", "accel sleeper") and rec.n_samples == 50
+    np.testing.assert_array_equal(rec.signal("rail"), 1.25)  # m/s² as written
+    np.testing.assert_array_equal(rec.signal("sleeper"), -3.5)
+
+
+def _lvm(body_rows, *, delta_x="0.001000", units="g", extra_seg=""):
+    head = ("LabVIEW Measurement\t\nWriter_Version\t2\nReader_Version\t2\nSeparator\tTab\n"
+            "Decimal_Separator\t.\nMulti_Headings\tNo\nX_Columns\tOne\nTime_Pref\tRelative\n"
+            "Date\t2026/03/01\nTime\t10:00:00\n***End_of_Header***\n\t\n")
+    seg = (f"Channels\t2\t\nSamples\t{len(body_rows)}\t{len(body_rows)}\t\n"
+           f"Y_Unit_Label\t{units}\t{units}\t\nX0\t0.0\t0.0\t\nDelta_X\t{delta_x}\t{delta_x}\t\n"
+           "***End_of_Header***\nX_Value\trail\tsleeper\tComment\n")
+    return head + seg + "\n".join(body_rows) + "\n" + extra_seg
+
+
+def test_x_column_is_checked(tmp_path):
+    rows = [f"{k / 1000:.6f}\t{k}\t{-k}" for k in range(30)]
+    p = tmp_path / "ok.lvm"
+    p.write_text(_lvm(rows))
+    rec = lvm.read(p)
+    assert rec.fs_hz == pytest.approx(1000.0)
+    np.testing.assert_allclose(rec.signal("rail"), np.arange(30) * G)  # k g
+    rows[20] = rows[19]
+    p.write_text(_lvm(rows))
+    with pytest.raises(ReaderError, match="duplicated timestamp") as err:
+        lvm.read(p)
+    assert err.value.line == 19 + 21  # 19 header lines (12 file + 7 segment): row 20 → line 40
+
+
+def test_delta_x_against_x_column(tmp_path):
+    rows = [f"{k / 1000:.6f}\t{k}\t{-k}" for k in range(30)]
+    p = tmp_path / "bad.lvm"
+    p.write_text(_lvm(rows, delta_x="0.000500"))
+    with pytest.raises(ReaderError, match="2000 Hz from Delta_X disagrees with 1000 Hz"):
+        lvm.read(p)
+
+
+def test_non_numeric_and_nan(tmp_path):
+    rows = [f"{k / 1000:.6f}\t{k}\t{-k}" for k in range(30)]
+    rows[7] = "0.007000\t\t-7"
+    p = tmp_path / "nan.lvm"
+    p.write_text(_lvm(rows))
+    rec = lvm.read(p)
+    assert np.isnan(rec.signal("rail")[7]) and rec.meta["nan_counts"] == {"rail": 1}
+    assert rec.channel("rail").flags == ("nan",)
+    rows[9] = "0.009000\tabc\t-9"
+    p.write_text(_lvm(rows))
+    with pytest.raises(ReaderError, match="non-numeric value 'abc'") as err:
+        lvm.read(p)
+    assert err.value.line == 19 + 10  # row 9 → line 29
+
+
+def test_gap_between_segments_is_flagged(tmp_path):
+    rows = [f"{k / 1000:.6f}\t{k}\t{-k}" for k in range(10)]
+    seg2 = ("Channels\t2\t\nSamples\t10\t10\t\nY_Unit_Label\tg\tg\t\nX0\t1.0\t1.0\t\n"
+            "Delta_X\t0.001000\t0.001000\t\n***End_of_Header***\nX_Value\trail\tsleeper\tComment\n"
+            + "\n".join(f"{1 + k / 1000:.6f}\t{k}\t{-k}" for k in range(10)) + "\n")
+    p = tmp_path / "gap.lvm"
+    p.write_text(_lvm(rows, extra_seg=seg2))
+    rec = lvm.read(p)
+    assert rec.n_samples == 20 and "gaps" in rec.flags  # segment 2 at 1.0 s, not 0.010 s
+    assert [s["x0"] for s in rec.meta["segments"]] == [0.0, 1.0]
+
+
+def test_lvm_bad_files(tmp_path):
+    p = tmp_path / "e.lvm"
+    p.write_bytes(b"")
+    with pytest.raises(ReaderError, match="empty file"):
+        lvm.read(p)
+    p.write_text("LabVIEW Measurement\t\nWriter_Version\t2\n")
+    with pytest.raises(ReaderError, match="End_of_Header"):
+        lvm.read(p)
+    p.write_text(_lvm([]))
+    with pytest.raises(ReaderError, match="no data rows"):
+        lvm.read(p)
+    p.write_text(_lvm(["0\t1\t2", "0.001\t1\t2"], units="Volts"))
+    with pytest.raises(ReaderError, match="Y_Unit_Label"):
+        lvm.read(p)
+    assert not lvm.sniff(tmp_path / "missing.lvm")
+    q = tmp_path / "x.csv"
+    q.write_text("time,rail\n0,1\n")
+    assert not lvm.sniff(q)
