@@ -1,0 +1,440 @@
+"""Track, wheel and drop parameters of the simulator: one frozen, hashable parameter set.
+
+The shipped set ``data/paper_table1.toml`` is Hou et al. Table 1 completed by dropkit issue 4
+(every value carries its source there). SI units throughout; names carry the unit.
+
+>>> p = load_params(overrides={"rail.element_length_m": 0.3, "mat.damping_n_s_m": "1.36e6"})
+>>> p.rail.element_length_m
+0.3
+
+Overrides are ``{"section.key": value}``; a string value (as typed after ``--set k=v``) is parsed
+as a TOML value when it looks like one (``1.36e6``, ``"euler"``, ``[1.0, 0.9]``), else used as a
+plain string. Unknown keys and bad values raise :class:`~dropkit.errors.ModelError`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import tomllib
+import types
+import typing
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from dropkit.errors import ModelError
+
+#: the shipped parameter set (Hou et al. Table 1 + issue 4)
+SHIPPED_PARAMS = "paper_table1.toml"
+
+
+def _positive(x: float) -> bool:
+    return x > 0.0
+
+
+def _non_negative(x: float) -> bool:
+    return x >= 0.0
+
+
+def _check(name: str, ok: bool, what: str) -> None:
+    if not ok:
+        raise ModelError(f"parameter {name}: {what}")
+
+
+@dataclass(frozen=True)
+class RailParams:
+    """Rail beam (paper Sec. 2.2.2, Table 1)."""
+
+    E_pa: float
+    I_m4: float
+    mass_kg_m: float
+    area_m2: float
+    poisson: float
+    shear_coefficient: float
+    length_m: float
+    element_length_m: float
+    theory: str = "timoshenko"
+    boundary: str = "clamped"
+
+    @property
+    def G_pa(self) -> float:
+        """Shear modulus G = E / (2 (1 + ν)) [Pa]."""
+        return self.E_pa / (2.0 * (1.0 + self.poisson))
+
+    @property
+    def density_kg_m3(self) -> float:
+        """ρ = m / A [kg/m³]."""
+        return self.mass_kg_m / self.area_m2
+
+    def validate(self) -> None:
+        for f in ("E_pa", "I_m4", "mass_kg_m", "area_m2", "shear_coefficient", "length_m",
+                  "element_length_m"):
+            _check(f"rail.{f}", _positive(getattr(self, f)), "must be > 0")
+        _check("rail.poisson", -1.0 < self.poisson < 0.5, "must be in (-1, 0.5)")
+        _check("rail.theory", self.theory in ("timoshenko", "euler"),
+               f"{self.theory!r} is not 'timoshenko' or 'euler'")
+        _check("rail.boundary", self.boundary in ("clamped", "pinned"),
+               f"{self.boundary!r} is not 'clamped' or 'pinned'")
+        _check("rail.element_length_m", self.element_length_m <= self.length_m / 2,
+               "must be at most half the rail length")
+
+
+@dataclass(frozen=True)
+class SupportParams:
+    """Support positions x = first_m + spacing_m · j (issue 4)."""
+
+    spacing_m: float
+    first_m: float
+
+    def validate(self) -> None:
+        _check("supports.spacing_m", _positive(self.spacing_m), "must be > 0")
+        _check("supports.first_m", _non_negative(self.first_m), "must be >= 0")
+
+
+@dataclass(frozen=True)
+class SpringDamper:
+    """A spring-damper: stiffness [N/m] and viscous damping [N s/m]."""
+
+    stiffness_n_m: float
+    damping_n_s_m: float
+
+    def validate(self, section: str) -> None:
+        _check(f"{section}.stiffness_n_m", _positive(self.stiffness_n_m), "must be > 0")
+        _check(f"{section}.damping_n_s_m", _non_negative(self.damping_n_s_m), "must be >= 0")
+
+
+@dataclass(frozen=True)
+class SleeperParams:
+    """Half-sleeper (one rail) rigid mass [kg]."""
+
+    mass_kg: float
+
+    def validate(self) -> None:
+        _check("sleeper.mass_kg", _positive(self.mass_kg), "must be > 0")
+
+
+@dataclass(frozen=True)
+class BallastParams:
+    """Ballast under one half-sleeper: Zhai's pyramid inputs, or mass / stiffness given directly.
+
+    ``mass_kg`` / ``stiffness_n_m`` = None means: from the pyramid (:mod:`dropkit.sim.ballast`).
+    """
+
+    density_kg_m3: float
+    modulus_pa: float
+    height_m: float
+    effective_length_m: float
+    base_width_m: float
+    angle_deg: float
+    damping_n_s_m: float
+    mass_kg: float | None = None
+    stiffness_n_m: float | None = None
+
+    def validate(self) -> None:
+        for f in ("density_kg_m3", "modulus_pa", "height_m", "effective_length_m",
+                  "base_width_m"):
+            _check(f"ballast.{f}", _positive(getattr(self, f)), "must be > 0")
+        _check("ballast.angle_deg", 0.0 < self.angle_deg < 90.0, "must be in (0, 90)")
+        _check("ballast.damping_n_s_m", _non_negative(self.damping_n_s_m), "must be >= 0")
+        for f in ("mass_kg", "stiffness_n_m"):
+            v = getattr(self, f)
+            _check(f"ballast.{f}", v is None or v > 0, "must be > 0 (or absent)")
+
+
+@dataclass(frozen=True)
+class MatParams:
+    """Ballast mat in series between ballast mass and subgrade (issue 4)."""
+
+    bedding_modulus_n_m3: float
+    damping_n_s_m: float
+    node: str = "mass"
+    interface_mass_kg: float = 1.0
+    stiffness_n_m: float | None = None
+
+    def validate(self) -> None:
+        _check("mat.bedding_modulus_n_m3", _positive(self.bedding_modulus_n_m3), "must be > 0")
+        _check("mat.damping_n_s_m", _non_negative(self.damping_n_s_m), "must be >= 0")
+        _check("mat.node", self.node in ("mass", "massless"),
+               f"{self.node!r} is not 'mass' or 'massless'")
+        _check("mat.interface_mass_kg", _positive(self.interface_mass_kg), "must be > 0")
+        _check("mat.stiffness_n_m", self.stiffness_n_m is None or self.stiffness_n_m > 0,
+               "must be > 0 (or absent)")
+
+
+@dataclass(frozen=True)
+class WheelParams:
+    """Rigid wheel per rail and its Hertz contact data (paper eq. 15–16)."""
+
+    mass_kg: float
+    radius_m: float
+    E_pa: float
+    poisson: float
+
+    def validate(self) -> None:
+        for f in ("mass_kg", "radius_m", "E_pa"):
+            _check(f"wheel.{f}", _positive(getattr(self, f)), "must be > 0")
+        _check("wheel.poisson", -1.0 < self.poisson < 0.5, "must be in (-1, 0.5)")
+
+
+@dataclass(frozen=True)
+class DropParams:
+    """The drop: height above the rail [m], position along the rail [m], gravity [m/s²]."""
+
+    height_m: float
+    position_m: float
+    gravity_m_s2: float
+
+    def validate(self) -> None:
+        _check("drop.height_m", _non_negative(self.height_m), "must be >= 0")
+        _check("drop.gravity_m_s2", _non_negative(self.gravity_m_s2), "must be >= 0")
+
+
+@dataclass(frozen=True)
+class SiteParams:
+    """Per-support perturbation for a synthetic site: log-normal scatter (CoV) and factors."""
+
+    pad_stiffness_scatter: float = 0.0
+    ballast_stiffness_scatter: float = 0.0
+    subgrade_stiffness_scatter: float = 0.0
+    mat_stiffness_scatter: float = 0.0
+    seed: int = 0
+    pad_stiffness_factor: tuple[float, ...] = ()
+    ballast_stiffness_factor: tuple[float, ...] = ()
+    subgrade_stiffness_factor: tuple[float, ...] = ()
+    mat_stiffness_factor: tuple[float, ...] = ()
+
+    def validate(self) -> None:
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if f.name.endswith("_scatter"):
+                _check(f"site.{f.name}", 0.0 <= v <= 2.0, "must be in [0, 2]")
+            elif f.name.endswith("_factor"):
+                _check(f"site.{f.name}", all(x > 0 for x in v), "factors must be > 0")
+
+
+@dataclass(frozen=True)
+class TrackParams:
+    """The whole parameter set (immutable; derive variants with :func:`with_overrides`).
+
+    Sections: ``rail``, ``supports``, ``pad``, ``sleeper``, ``ballast``, ``shear``, ``subgrade``,
+    ``mat``, ``wheel``, ``drop``, ``site``; keys are ``section.field`` (e.g. ``pad.stiffness_n_m``).
+    """
+
+    rail: RailParams
+    supports: SupportParams
+    pad: SpringDamper
+    sleeper: SleeperParams
+    ballast: BallastParams
+    shear: SpringDamper
+    subgrade: SpringDamper
+    mat: MatParams
+    wheel: WheelParams
+    drop: DropParams
+    site: SiteParams = SiteParams()
+
+    def validate(self) -> None:
+        """Raise :class:`ModelError` on the first inconsistent value."""
+        self.rail.validate()
+        self.supports.validate()
+        self.pad.validate("pad")
+        self.sleeper.validate()
+        self.ballast.validate()
+        self.shear.validate("shear")
+        self.subgrade.validate("subgrade")
+        self.mat.validate()
+        self.wheel.validate()
+        self.drop.validate()
+        self.site.validate()
+        _check("drop.position_m", 0.0 < self.drop.position_m < self.rail.length_m,
+               f"must lie on the rail (0, {self.rail.length_m})")
+        _check("supports.first_m", self.supports.first_m < self.rail.length_m,
+               "must lie on the rail")
+
+    def to_dict(self) -> dict[str, dict[str, Any]]:
+        """Nested plain dict (tuples as lists; absent optionals as None)."""
+        out: dict[str, dict[str, Any]] = {}
+        for sec in dataclasses.fields(self):
+            obj = getattr(self, sec.name)
+            out[sec.name] = {
+                f.name: list(v) if isinstance(v := getattr(obj, f.name), tuple) else v
+                for f in dataclasses.fields(obj)
+            }
+        return out
+
+    def canonical_json(self) -> bytes:
+        """Canonical JSON (sorted keys, no spaces, repr floats): the bytes that are hashed."""
+        return json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"),
+                          allow_nan=False).encode("utf-8")
+
+    def params_hash(self) -> str:
+        """SHA-256 (hex) of :meth:`canonical_json`."""
+        return hashlib.sha256(self.canonical_json()).hexdigest()
+
+
+def params_hash(params: TrackParams) -> str:
+    """SHA-256 hex digest of the canonical JSON of ``params`` (provenance of simulated data)."""
+    return params.params_hash()
+
+
+def canonical_json(params: TrackParams) -> bytes:
+    """Canonical JSON bytes of ``params`` (see :meth:`TrackParams.canonical_json`)."""
+    return params.canonical_json()
+
+
+# -- loading ------------------------------------------------------------------------------------
+
+def _section_types() -> dict[str, type]:
+    hints = typing.get_type_hints(TrackParams)
+    return {f.name: hints[f.name] for f in dataclasses.fields(TrackParams)}
+
+
+def _coerce(key: str, value: Any, hint: Any) -> Any:
+    """Check / convert ``value`` to the field type ``hint``; ModelError names ``key``."""
+    optional = False
+    origin = typing.get_origin(hint)
+    if origin in (types.UnionType, typing.Union):
+        args = [a for a in typing.get_args(hint) if a is not type(None)]
+        optional, hint = True, args[0]
+        origin = typing.get_origin(hint)
+    if optional and (value is None or (isinstance(value, str) and value.lower() in ("none", ""))):
+        return None
+    if hint is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ModelError(f"parameter {key}: expected a number, got {value!r}")
+        if not math.isfinite(value):
+            raise ModelError(f"parameter {key}: must be finite, got {value!r}")
+        return float(value)
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ModelError(f"parameter {key}: expected an integer, got {value!r}")
+        return int(value)
+    if hint is str:
+        if not isinstance(value, str):
+            raise ModelError(f"parameter {key}: expected a string, got {value!r}")
+        return value
+    if origin is tuple:
+        if not isinstance(value, list | tuple):
+            raise ModelError(f"parameter {key}: expected a list of numbers, got {value!r}")
+        return tuple(_coerce(key, v, float) for v in value)
+    raise ModelError(f"parameter {key}: unsupported type {hint!r}")  # pragma: no cover
+
+
+def _parse_text(value: str) -> Any:
+    """A ``--set`` value: a TOML value when it parses as one, else the plain string."""
+    try:
+        return tomllib.loads(f"v = {value}")["v"]
+    except tomllib.TOMLDecodeError:
+        return value
+
+
+def _build(raw: Mapping[str, Any], source: str) -> TrackParams:
+    sections = _section_types()
+    unknown = sorted(set(raw) - set(sections))
+    if unknown:
+        raise ModelError(f"{source}: unknown parameter section(s) {', '.join(unknown)} "
+                         f"(known: {', '.join(sections)})")
+    kwargs: dict[str, Any] = {}
+    for name, cls in sections.items():
+        table = raw.get(name, {})
+        if not isinstance(table, Mapping):
+            raise ModelError(f"{source}: [{name}] must be a table")
+        hints = typing.get_type_hints(cls)
+        fields = {f.name: f for f in dataclasses.fields(cls)}
+        bad = sorted(set(table) - set(fields))
+        if bad:
+            names = ", ".join(f"{name}.{b}" for b in bad)
+            raise ModelError(f"{source}: unknown parameter(s) {names}"
+                             f" (known in [{name}]: {', '.join(fields)})")
+        values: dict[str, Any] = {}
+        for fname, f in fields.items():
+            if fname in table:
+                values[fname] = _coerce(f"{name}.{fname}", table[fname], hints[fname])
+            elif (f.default is dataclasses.MISSING
+                  and f.default_factory is dataclasses.MISSING):  # type: ignore[misc]
+                if typing.get_origin(hints[fname]) in (types.UnionType, typing.Union):
+                    values[fname] = None
+                else:
+                    raise ModelError(f"{source}: missing parameter {name}.{fname}")
+        kwargs[name] = cls(**values)
+    params = TrackParams(**kwargs)
+    params.validate()
+    return params
+
+
+def _apply_overrides(raw: dict[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
+    out = {k: dict(v) if isinstance(v, Mapping) else v for k, v in raw.items()}
+    sections = _section_types()
+    for key, value in overrides.items():
+        parts = key.split(".")
+        if len(parts) != 2 or parts[0] not in sections:
+            raise ModelError(f"unknown parameter {key!r}: expected 'section.key' with section "
+                             f"one of {', '.join(sections)}")
+        sec, name = parts
+        known = [f.name for f in dataclasses.fields(sections[sec])]
+        if name not in known:
+            raise ModelError(f"unknown parameter {key!r} (known in [{sec}]: {', '.join(known)})")
+        out.setdefault(sec, {})[name] = _parse_text(value) if isinstance(value, str) else value
+    return out
+
+
+def load_params(path: str | Path | None = None, *,
+                overrides: Mapping[str, Any] | None = None) -> TrackParams:
+    """Load a parameter set (TOML) and apply overrides.
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        A TOML parameter file with the sections of :class:`TrackParams`. None: the shipped set
+        (Hou et al. Table 1 + issue 4, ``dropkit/sim/data/paper_table1.toml``). A file must give
+        every key that has no default; absent optional keys (``ballast.mass_kg``, …) mean
+        "computed".
+    overrides : mapping, optional
+        ``{"section.key": value}``; string values are parsed as TOML values when possible.
+
+    Returns
+    -------
+    TrackParams
+        Validated, immutable.
+
+    Raises
+    ------
+    ModelError
+        Unreadable file, unknown section or key, wrong type, or a physically invalid value.
+    """
+    if path is None:
+        text = resources.files("dropkit.sim").joinpath("data", SHIPPED_PARAMS).read_text("utf-8")
+        source = SHIPPED_PARAMS
+    else:
+        try:
+            text = Path(path).read_text(encoding="utf-8")
+        except OSError as exc:
+            raise ModelError(f"{path}: cannot read parameter file ({exc.strerror})") from None
+        source = str(path)
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ModelError(f"{source}: not valid TOML ({exc})") from None
+    if overrides:
+        raw = _apply_overrides(raw, overrides)
+    return _build(raw, source)
+
+
+def with_overrides(params: TrackParams, overrides: Mapping[str, Any]) -> TrackParams:
+    """A new :class:`TrackParams` with ``overrides`` applied (``params`` is not changed)."""
+    return _build(_apply_overrides(params.to_dict(), overrides), "overrides")
+
+
+def parse_overrides(items: Sequence[str]) -> dict[str, str]:
+    """``["pad.stiffness_n_m=1e8", …]`` (``--set`` options) → ``{"pad.stiffness_n_m": "1e8"}``."""
+    out: dict[str, str] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ModelError(f"--set {item!r}: expected key=value (e.g. pad.stiffness_n_m=1e8)")
+        out[key.strip()] = value.strip()
+    return out

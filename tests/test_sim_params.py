@@ -1,0 +1,148 @@
+"""Parameter set: shipped values (paper Table 1 / issue 4), overrides, errors, hashing."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+
+from dropkit.errors import ModelError
+from dropkit.sim.ballast import ballast_mass_kg, ballast_stiffness_n_m, mat_stiffness_n_m, pyramid
+from dropkit.sim.params import (
+    load_params,
+    params_hash,
+    parse_overrides,
+    with_overrides,
+)
+
+
+def test_shipped_set_is_paper_table1() -> None:
+    """Values typed from Hou et al. Table 1 (and issue 4 for those the table lacks)."""
+    p = load_params()
+    assert p.rail.E_pa == 2.059e11
+    assert p.rail.I_m4 == 3.217e-5
+    assert p.rail.mass_kg_m == 60.64
+    assert p.rail.area_m2 == 7.745e-3
+    assert p.rail.G_pa == pytest.approx(2.059e11 / 2.6, rel=1e-15)
+    assert p.rail.shear_coefficient == 0.4
+    assert (p.rail.length_m, p.rail.element_length_m) == (60.0, 0.1)
+    assert p.rail.theory == "timoshenko" and p.rail.boundary == "clamped"
+    assert (p.supports.spacing_m, p.supports.first_m) == (0.6, 0.3)
+    assert (p.pad.stiffness_n_m, p.pad.damping_n_s_m) == (6.5e7, 7.5e4)
+    assert p.sleeper.mass_kg == 125.5
+    assert (p.ballast.density_kg_m3, p.ballast.modulus_pa, p.ballast.height_m) == (
+        1.8e3, 1.1e8, 0.45)
+    assert p.ballast.damping_n_s_m == 5.88e4
+    assert (p.shear.stiffness_n_m, p.shear.damping_n_s_m) == (7.84e7, 8.0e4)
+    assert (p.subgrade.stiffness_n_m, p.subgrade.damping_n_s_m) == (7.75e7, 3.115e4)
+    # 0.02 N/mm^3 = 0.02 N / (1e-9 m^3) = 2e7 N/m^3
+    assert p.mat.bedding_modulus_n_m3 == pytest.approx(0.02 / 1e-9)
+    assert p.mat.damping_n_s_m == 1.36e4  # issue 4 default (Table 1 literal 1.36e6 is a variant)
+    assert p.wheel.mass_kg == 1.2e3 / 2  # one rail carries half the wheelset
+    assert (p.wheel.radius_m, p.drop.height_m, p.drop.position_m) == (0.43, 0.025, 30.0)
+
+
+def test_zhai_pyramid_by_hand() -> None:
+    """Zhai et al. (2004) pyramid with issue-4 inputs, evaluated step by step here.
+
+    tan 35° = 0.7002075382; 2 h tanα = 0.6301868; l_b + … = 0.9031868; l_e + … = 1.5801868.
+    M_b = 1800·0.45·(0.95·0.273 + 1.223·0.45·0.70021 + 4/3·0.45²·0.70021²)
+        = 810·(0.25935 + 0.38535 + 0.13240) = 629.44 kg.
+    K_b = 2·0.677·0.70021·1.1e8 / ln(0.95·0.90319 / (0.273·1.58019)) = 1.04287e8 / 0.68763
+        = 1.5166e8 N/m.  Mat: 2e7 N/m³ · 0.90319 · 1.58019 m² = 2.8544e7 N/m.
+    """
+    p = load_params()
+    pyr = pyramid(p.ballast)
+    assert pyr.mass_kg == pytest.approx(629.44, rel=2e-5)  # 5 significant digits by hand
+    assert pyr.stiffness_n_m == pytest.approx(1.5166e8, rel=1e-4)
+    assert pyr.base_area_m2 == pytest.approx(0.9031868 * 1.5801868, rel=1e-6)
+    assert mat_stiffness_n_m(p.mat, p.ballast) == pytest.approx(2.8544e7, rel=1e-4)
+    # given directly, the values win over the pyramid
+    q = load_params(overrides={"ballast.mass_kg": 500.0, "ballast.stiffness_n_m": "1.2e8",
+                               "mat.stiffness_n_m": 3e7})
+    assert ballast_mass_kg(q.ballast) == 500.0
+    assert ballast_stiffness_n_m(q.ballast) == 1.2e8
+    assert mat_stiffness_n_m(q.mat, q.ballast) == 3e7
+
+
+def test_zhai_pyramid_equal_lengths_limit() -> None:
+    """l_e → l_b: the log formula tends to E_b l (l + 2h tanα)/h (its L'Hôpital limit)."""
+    near = load_params(overrides={"ballast.effective_length_m": 0.273 * (1 + 1e-6)})
+    equal = load_params(overrides={"ballast.effective_length_m": 0.273})
+    assert pyramid(equal.ballast).stiffness_n_m == pytest.approx(
+        pyramid(near.ballast).stiffness_n_m, rel=1e-5)
+
+
+def test_overrides_parse_and_do_not_mutate() -> None:
+    base = load_params()
+    sets = parse_overrides(["rail.theory=euler", "mat.damping_n_s_m = 1.36e6",
+                            "site.pad_stiffness_factor=[1, 0.5]", "site.seed=7"])
+    p = load_params(overrides=sets)
+    assert p.rail.theory == "euler"
+    assert p.mat.damping_n_s_m == 1.36e6
+    assert p.site.pad_stiffness_factor == (1.0, 0.5)
+    assert p.site.seed == 7
+    q = with_overrides(base, {"pad.stiffness_n_m": 1e8})
+    assert q.pad.stiffness_n_m == 1e8 and base.pad.stiffness_n_m == 6.5e7
+    assert with_overrides(q, {"ballast.mass_kg": "none"}).ballast.mass_kg is None
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        ({"pad.stifness_n_m": 1.0}, "unknown parameter 'pad.stifness_n_m'"),
+        ({"foo.bar": 1.0}, "unknown parameter 'foo.bar'"),
+        ({"pad": 1.0}, "unknown parameter 'pad'"),
+        ({"pad.stiffness_n_m": "soft"}, "expected a number"),
+        ({"pad.stiffness_n_m": -1.0}, "pad.stiffness_n_m: must be > 0"),
+        ({"rail.theory": "bernoulli"}, "rail.theory"),
+        ({"mat.node": "spring"}, "mat.node"),
+        ({"drop.position_m": 61.0}, "drop.position_m"),
+        ({"site.seed": 1.5}, "expected an integer"),
+        ({"rail.E_pa": "nan"}, "finite"),
+        ({"site.ballast_stiffness_scatter": -0.1}, "site.ballast_stiffness_scatter"),
+    ],
+)
+def test_bad_overrides_raise_model_error(overrides: dict, message: str) -> None:
+    with pytest.raises(ModelError, match=message.replace(".", r"\.").replace("(", r"\(")):
+        load_params(overrides=overrides)
+
+
+def test_parse_overrides_rejects_missing_equals() -> None:
+    with pytest.raises(ModelError, match="key=value"):
+        parse_overrides(["pad.stiffness_n_m"])
+
+
+def test_files_unknown_and_missing_keys(tmp_path: Path) -> None:
+    good = (Path(__file__).parents[1] / "src/dropkit/sim/data/paper_table1.toml").read_text()
+    f = tmp_path / "p.toml"
+    f.write_text(good.replace("[pad]\n", "[pad]\ncolour = 1\n"))
+    with pytest.raises(ModelError, match="unknown parameter.*pad.colour"):
+        load_params(f)
+    f.write_text(good.replace("mass_kg = 125.5", ""))
+    with pytest.raises(ModelError, match="missing parameter sleeper.mass_kg"):
+        load_params(f)
+    f.write_text(good + "\n[extra]\nx = 1\n")
+    with pytest.raises(ModelError, match="unknown parameter section"):
+        load_params(f)
+    f.write_text("[rail\n")
+    with pytest.raises(ModelError, match="not valid TOML"):
+        load_params(f)
+    with pytest.raises(ModelError, match="cannot read"):
+        load_params(tmp_path / "missing.toml")
+    f.write_text(good)
+    assert load_params(f) == load_params()
+
+
+def test_hash_is_stable_and_sensitive() -> None:
+    """Same values → same SHA-256; any change → a different one; JSON is canonical."""
+    a, b = load_params(), load_params()
+    assert params_hash(a) == params_hash(b) == a.params_hash()
+    assert len(params_hash(a)) == 64
+    c = with_overrides(a, {"mat.damping_n_s_m": 1.36e6})
+    assert params_hash(c) != params_hash(a)
+    assert b" " not in a.canonical_json()
+    # a value given equal to the default hashes the same (the hash is of values, not text)
+    assert params_hash(with_overrides(a, {"pad.stiffness_n_m": "65000000"})) == params_hash(a)
+    assert math.isfinite(a.to_dict()["rail"]["E_pa"])
