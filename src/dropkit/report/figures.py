@@ -1,0 +1,208 @@
+"""Report figures: matplotlib → SVG with text as paths, byte-deterministic.
+
+Each function takes typed panels (one per position) and returns SVG bytes. Figures are drawn on a
+bare :class:`matplotlib.figure.Figure` (no pyplot state, no GUI backend) inside an ``rc_context``
+that fixes ``svg.fonttype = 'path'`` (the PDF needs no font for figure text), ``svg.hashsalt``
+(stable element ids) and drops the ``Date`` metadata, so the same inputs give the same bytes.
+Units: time in s (plotted in ms), acceleration in m/s², PSD in (m/s²)²/Hz, levels and insertion
+loss in dB (levels re 1e-6 m/s²).
+"""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+#: rc settings that make the SVG deterministic and self-contained
+SVG_RC = {
+    "svg.fonttype": "path",
+    "svg.hashsalt": "dropkit-report",
+    "font.family": "DejaVu Sans",
+    "font.size": 7.5,
+    "axes.titlesize": 8.0,
+    "axes.labelsize": 7.5,
+    "legend.fontsize": 7.0,
+    "xtick.labelsize": 7.0,
+    "ytick.labelsize": 7.0,
+    "axes.linewidth": 0.6,
+    "lines.linewidth": 0.9,
+    "axes.grid": True,
+    "grid.linewidth": 0.3,
+    "grid.color": "#c8c8c8",
+    "path.simplify": True,
+}
+
+#: colours: reference (no treatment), treated, prediction
+REF_COLOUR = "#1f3a5f"
+TREATED_COLOUR = "#c2571a"
+PRED_COLOUR = "#2e7d32"
+UNRELIABLE_COLOUR = "#d9d9d9"
+
+#: figure width, inches (A4 text width 16.8 cm)
+WIDTH_IN = 6.5
+
+
+@dataclass(frozen=True)
+class Trace:
+    """One time history: ``time_s`` (s, from the impact onset) and ``accel_m_s2`` (m/s²)."""
+
+    time_s: np.ndarray
+    accel_m_s2: np.ndarray
+
+
+@dataclass(frozen=True)
+class TimePanel:
+    """First-impact time histories at one position, both sections (either may be missing)."""
+
+    position: str
+    reference: Trace | None
+    treated: Trace | None
+
+
+@dataclass(frozen=True)
+class PsdPanel:
+    """Welch PSDs at one position: ``freq_hz`` (Hz) and PSDs in (m/s²)²/Hz per section."""
+
+    position: str
+    freq_hz: np.ndarray
+    reference_psd: np.ndarray
+    treated_psd: np.ndarray
+
+
+@dataclass(frozen=True)
+class LevelsPanel:
+    """One-third-octave levels at one position, dB re 1e-6 m/s², per section."""
+
+    position: str
+    centre_hz: np.ndarray
+    reference_db: np.ndarray
+    treated_db: np.ndarray
+
+
+@dataclass(frozen=True)
+class IlPanel:
+    """Measured insertion loss with its interval, reliability and the prediction at one position.
+
+    All arrays are per band (dB, Hz); ``predicted_db`` may be ``None``. NaN = no value.
+    """
+
+    position: str
+    centre_hz: np.ndarray
+    lower_hz: np.ndarray
+    upper_hz: np.ndarray
+    il_db: np.ndarray
+    low_db: np.ndarray
+    high_db: np.ndarray
+    reliable: np.ndarray
+    predicted_db: np.ndarray | None
+
+
+def _new_figure(n_rows: int, n_cols: int, height_in: float):  # noqa: ANN202 - matplotlib types
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(WIDTH_IN, height_in), layout="constrained")
+    axes = fig.subplots(n_rows, n_cols, squeeze=False)
+    return fig, axes
+
+
+def _svg(fig) -> bytes:  # noqa: ANN001
+    buf = io.BytesIO()
+    fig.savefig(buf, format="svg", metadata={"Date": None, "Creator": "dropkit"})
+    return buf.getvalue()
+
+
+def _rc():  # noqa: ANN202
+    import matplotlib
+
+    return matplotlib.rc_context(SVG_RC)
+
+
+def _title(position: str) -> str:
+    return position[:1].upper() + position[1:]
+
+
+def time_history_figure(
+    panels: Sequence[TimePanel], *, reference_label: str, treated_label: str
+) -> bytes:
+    """First impact per position (rows), reference and treated overlaid; time in ms."""
+    with _rc():
+        fig, axes = _new_figure(len(panels), 1, 1.45 * len(panels) + 0.4)
+        for ax, p in zip(axes[:, 0], panels, strict=True):
+            for tr, colour, label in (
+                (p.reference, REF_COLOUR, reference_label),
+                (p.treated, TREATED_COLOUR, treated_label),
+            ):
+                if tr is not None:
+                    ax.plot(1e3 * np.asarray(tr.time_s), tr.accel_m_s2, color=colour, label=label)
+            ax.set_title(_title(p.position), loc="left")
+            ax.set_ylabel("Acceleration (m/s²)")
+        axes[-1, 0].set_xlabel("Time from impact onset (ms)")
+        axes[0, 0].legend(loc="upper right", frameon=False)
+        return _svg(fig)
+
+
+def psd_figure(panels: Sequence[PsdPanel], *, reference_label: str, treated_label: str) -> bytes:
+    """Welch PSD per position (columns), log-log (Hou et al. Figures 13–15 style)."""
+    with _rc():
+        fig, axes = _new_figure(1, len(panels), 2.5)
+        for ax, p in zip(axes[0], panels, strict=True):
+            f = np.asarray(p.freq_hz)
+            keep = f > 0
+            ax.loglog(f[keep], np.asarray(p.reference_psd)[keep], color=REF_COLOUR,
+                      label=reference_label)
+            ax.loglog(f[keep], np.asarray(p.treated_psd)[keep], color=TREATED_COLOUR,
+                      label=treated_label)
+            ax.set_title(_title(p.position), loc="left")
+            ax.set_xlabel("Frequency (Hz)")
+        axes[0, 0].set_ylabel("PSD ((m/s²)²/Hz)")
+        axes[0, 0].legend(loc="lower left", frameon=False)
+        return _svg(fig)
+
+
+def levels_figure(
+    panels: Sequence[LevelsPanel], *, reference_label: str, treated_label: str
+) -> bytes:
+    """One-third-octave levels per position (columns), both sections (Figures 16–18 style)."""
+    with _rc():
+        fig, axes = _new_figure(1, len(panels), 2.4)
+        for ax, p in zip(axes[0], panels, strict=True):
+            fc = np.asarray(p.centre_hz)
+            ax.semilogx(fc, p.reference_db, "o-", ms=2.2, color=REF_COLOUR, label=reference_label)
+            ax.semilogx(fc, p.treated_db, "s-", ms=2.2, color=TREATED_COLOUR, label=treated_label)
+            ax.set_title(_title(p.position), loc="left")
+            ax.set_xlabel("Band centre (Hz)")
+        axes[0, 0].set_ylabel("Level (dB re 1 µm/s²)")
+        axes[0, 0].legend(loc="lower center", frameon=False)
+        return _svg(fig)
+
+
+def il_figure(panels: Sequence[IlPanel], *, fmax_hz: float, interval_label: str) -> bytes:
+    """Measured IL with its interval and the prediction, per position (rows); bands whose
+    measurement is unreliable are greyed over their band edges."""
+    with _rc():
+        fig, axes = _new_figure(len(panels), 1, 1.7 * len(panels) + 0.5)
+        for ax, p in zip(axes[:, 0], panels, strict=True):
+            fc = np.asarray(p.centre_hz, dtype=float)
+            for lo, hi, ok in zip(p.lower_hz, p.upper_hz, p.reliable, strict=True):
+                if not ok:
+                    ax.axvspan(lo, hi, color=UNRELIABLE_COLOUR, lw=0, zorder=0)
+            ax.fill_between(fc, p.low_db, p.high_db, color=REF_COLOUR, alpha=0.18, lw=0,
+                            label=f"measured, {interval_label}")
+            ax.semilogx(fc, p.il_db, "o-", ms=2.4, color=REF_COLOUR, label="measured")
+            if p.predicted_db is not None:
+                ax.semilogx(fc, p.predicted_db, "--", color=PRED_COLOUR, label="predicted")
+            ax.axhline(0.0, color="black", lw=0.5)
+            ax.set_xlim(float(np.min(p.lower_hz)), min(float(np.max(p.upper_hz)), fmax_hz * 1.12))
+            ax.set_title(_title(p.position), loc="left")
+            ax.set_ylabel("IL (dB)")
+        axes[-1, 0].set_xlabel("Band centre (Hz)")
+        from matplotlib.patches import Patch
+
+        handles, labels = axes[0, 0].get_legend_handles_labels()
+        handles.append(Patch(color=UNRELIABLE_COLOUR))
+        labels.append("unreliable band")
+        axes[0, 0].legend(handles, labels, loc="best", frameon=False, ncols=2)
+        return _svg(fig)

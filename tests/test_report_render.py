@@ -1,0 +1,172 @@
+"""Rendering the hand-made data set with the default template, then reading the PDF back."""
+
+from __future__ import annotations
+
+import math
+import re
+import shutil
+from datetime import UTC, datetime
+
+import pytest
+
+from dropkit.errors import ReportError
+from dropkit.report import render
+from test_report_support import (
+    NOMINAL,
+    POSITIONS,
+    figures,
+    font_report,
+    il_dict,
+    parse_il_tables,
+    pdf_pages,
+    template_data,
+)
+
+TS = datetime(2026, 3, 20, tzinfo=UTC)
+
+
+@pytest.fixture(scope="module")
+def figs() -> dict[str, bytes]:
+    return figures()
+
+
+@pytest.fixture(scope="module")
+def pdf(tmp_path_factory, figs):  # noqa: ANN001, ANN201
+    out = tmp_path_factory.mktemp("render") / "report.pdf"
+    render.render_pdf(template_data(), figures=figs, out=out, timestamp=TS)
+    return out
+
+
+def test_band_table_matches_the_il_dict(pdf) -> None:  # noqa: ANN001
+    """Every band ≤ 600 Hz of every position appears with the input's numbers rounded to the
+    printed decimals (IL, interval: 0.1 dB → tolerance 0.05 dB + float slack; centre: 0.01 Hz);
+    the 630 Hz band (centre 631 Hz > fmax) must not appear."""
+    measured, predicted = il_dict(), il_dict(2.0, seed=2)
+    tables = parse_il_tables(pdf_pages(pdf))
+    assert sorted(tables) == sorted(POSITIONS)
+    for pos in POSITIONS:
+        rows = tables[pos]
+        assert [r[0] for r in rows] == NOMINAL[:-1]
+        m, p = measured["positions"][pos], predicted["positions"][pos]
+        for i, r in enumerate(rows):
+            assert math.isclose(r[1], measured["bands"][i]["centre_hz"], abs_tol=0.0051)
+            for got, want in zip(r[2:5], (m["il_db"][i], m["low_db"][i], m["high_db"][i]),
+                                 strict=True):
+                assert abs(got - want) <= 0.0501
+            assert abs(r[5] - p["il_db"][i]) <= 0.0501
+            assert abs(r[6] - (m["il_db"][i] - p["il_db"][i])) <= 0.0501
+
+
+def test_pages_count_and_running_header_footer(pdf) -> None:  # noqa: ANN001
+    pages = pdf_pages(pdf)
+    n = len(pages)
+    assert n >= 5
+    for i, text in enumerate(pages, start=1):
+        assert f"Page {i} of {n}" in text
+        assert "Report No. DK-2026-017" in text and "Rev. B" in text and "DRAFT" in text
+        assert "Site: Test line km 12.4" in text and "Issued: 2026-03-20" in text
+        assert "2026-03-11, 2026-03-12" in text
+
+
+def test_verdicts_and_decision_rule_printed(pdf) -> None:  # noqa: ANN001
+    data = template_data()
+    text = " ".join(pdf_pages(pdf))
+    flat = re.sub(r"\s+", " ", text)
+    for c in data["summary"]["criteria"]:
+        assert re.search(rf"{re.escape(c['id'])} {c['position']} .*?{c['verdict']}", flat)
+    assert f"Overall verdict: {data['summary']['overall']}" in flat
+    assert "Decision rule." in flat and "ILAC-G8" in flat
+    assert "DIN SPEC 45673-3" in flat
+
+
+def test_provenance_hashes_printed(pdf) -> None:  # noqa: ANN001
+    text = "".join(pdf_pages(pdf)).replace("\n", "")
+    for x in template_data()["provenance"]["inputs"]:
+        assert x["sha256"] in text
+
+
+def test_all_fonts_embedded(pdf) -> None:  # noqa: ANN001
+    fonts = font_report(pdf)
+    assert fonts, "no fonts found"
+    assert all(emb for _, emb in fonts), fonts
+
+
+def test_deterministic_bytes(tmp_path, figs) -> None:  # noqa: ANN001
+    """Same data and timestamp → identical bytes; another timestamp → different bytes (so the
+    comparison can fail)."""
+    a, b, c = (tmp_path / n for n in ("a.pdf", "b.pdf", "c.pdf"))
+    render.render_pdf(template_data(), figures=figs, out=a, timestamp=TS)
+    render.render_pdf(template_data(), figures=figures(), out=b, timestamp=TS)
+    render.render_pdf(template_data(), figures=figs, out=c, timestamp=datetime(2027, 1, 1,
+                                                                                tzinfo=UTC))
+    assert a.read_bytes() == b.read_bytes()
+    assert a.read_bytes() != c.read_bytes()
+
+
+def test_no_criteria_says_so(tmp_path, figs) -> None:  # noqa: ANN001
+    out = tmp_path / "r.pdf"
+    render.render_pdf(template_data(with_criteria=False), figures=figs, out=out, timestamp=TS)
+    flat = re.sub(r"\s+", " ", " ".join(pdf_pages(out)))
+    assert "No acceptance criteria supplied" in flat
+    assert "PASS" not in flat and "FAIL" not in flat
+
+
+def test_broken_template_one_line_error_and_nothing_at_out(tmp_path, figs) -> None:  # noqa: ANN001
+    tdir = tmp_path / "tpl"
+    shutil.copytree(render.default_template_dir(), tdir)
+    src = (tdir / "sections.typ").read_text()
+    (tdir / "sections.typ").write_text(src.replace("#let summary(data) = {",
+                                                   "#let summary(data) = { let x = (", 1))
+    out = tmp_path / "out" / "r.pdf"
+    with pytest.raises(ReportError) as exc:
+        render.render_pdf(template_data(), figures=figs, out=out, timestamp=TS,
+                          template_dir=tdir)
+    msg = str(exc.value)
+    assert "\n" not in msg and "does not compile" in msg and "sections.typ:" in msg
+    assert not out.exists()
+    assert not list(out.parent.glob("*")) if out.parent.exists() else True
+
+
+def test_failed_render_keeps_previous_file(tmp_path, figs) -> None:  # noqa: ANN001
+    out = tmp_path / "r.pdf"
+    out.write_bytes(b"previous")
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "report.typ").write_text('#let d = json("/data.json")\n#d.no_such_field\n')
+    with pytest.raises(ReportError, match="does not compile"):
+        render.render_pdf(template_data(), figures=figs, out=out, timestamp=TS, template_dir=bad)
+    assert out.read_bytes() == b"previous"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad", "r.pdf"]
+
+
+def test_template_without_main_file(tmp_path, figs) -> None:  # noqa: ANN001
+    with pytest.raises(ReportError, match="has no report.typ"):
+        render.render_pdf(template_data(), figures=figs, out=tmp_path / "r.pdf", timestamp=TS,
+                          template_dir=tmp_path)
+
+
+def test_custom_template_in_temp_folder(tmp_path, figs) -> None:  # noqa: ANN001
+    """A company template needs only the documented data: number, status and the IL table."""
+    tdir = tmp_path / "company"
+    tdir.mkdir()
+    (tdir / "report.typ").write_text(
+        '#let d = json("/data.json")\n'
+        "#set text(font: \"New Computer Modern\")\n"
+        "= ACME test report #d.report.number (#d.report.status)\n"
+        "#for p in d.results.il.positions [ #p.position: #p.il_db.len() bands. ]\n"
+        '#image("/" + d.results.figures.il.file, width: 50%)\n'
+    )
+    out = tmp_path / "r.pdf"
+    render.render_pdf(template_data(), figures=figs, out=out, timestamp=TS, template_dir=tdir)
+    text = " ".join(pdf_pages(out))
+    assert "ACME test report DK-2026-017 (draft)" in text
+    assert f"rail: {len(NOMINAL) - 1} bands." in text
+
+
+def test_timestamp_sources() -> None:
+    assert render.timestamp_from("2026-03-20", env={}) == TS
+    assert render.timestamp_from(None, env={"SOURCE_DATE_EPOCH": "1773964800"}) == TS
+    with pytest.raises(ReportError):
+        render.timestamp_from("20.03.2026", env={})
+    with pytest.raises(ReportError):
+        render.timestamp_from(None, env={"SOURCE_DATE_EPOCH": "soon"})
