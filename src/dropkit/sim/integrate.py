@@ -1,0 +1,526 @@
+"""Time integration of a rigid wheel on a linear track through a Hertz contact.
+
+Scheme (exponential integration of the complex-mode state space + implicit scalar contact)
+------------------------------------------------------------------------------------------
+The track is linear, ``M ü + C u̇ + K u = b F(t)`` (u positive downwards, b the contact
+interpolation vector, Hou et al. eq. 17 with the contact force as its only load), reduced to a
+small dense system (a modal basis, or the full matrices of a small test model). Its first-order
+form is diagonalised by complex (state-space) modes, ``q̇_j = λ_j q_j + β_j F(t)``, which is
+exact for any, also non-proportional, damping. Over a step h the contact force is taken as
+linear in time, so each mode advances *exactly* for that force:
+
+    q_j(n+1) = e^{λ_j h} q_j(n) + β_j h [(φ₁ − φ₂)(λ_j h) F(n) + φ₂(λ_j h) F(n+1)]
+
+with φ₁(z) = (e^z − 1)/z, φ₂(z) = (e^z − 1 − z)/z². The rigid wheel (m z̈ = m g − F, Hou et al.
+eq. 14) is advanced exactly for the same linear force. Hence the compression at the end of the
+step is ``δ(n+1) = δ_free − s F(n+1)`` with a known free part and a positive step compliance s
+(wheel + track over one step + the residual static flexibility of the truncated modes), and
+the Hertz law F = k δ₊^1.5 (eq. 15) is solved for δ(n+1) by a monotone Newton iteration each
+step (unique root, no tension). The scheme is unconditionally stable for the linear part (the
+modal propagators are exact), second-order accurate in h through the linear-force assumption,
+and exact for the free flight.
+
+Truncated modes contribute quasi-statically: their static flexibility at the contact point
+(``residual_contact_m_per_n``, the full static flexibility minus that of the kept modes) is added
+to the contact compliance, and likewise to displacement outputs.
+
+Recorded responses are linear in the force history, so they are computed after the scalar
+contact loop by FFT convolution of the force with each output's exact discrete impulse response
+(no per-step work for outputs).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg as sla
+from scipy.signal import fftconvolve
+
+from dropkit.errors import ModelError
+from dropkit.sim.contact import HertzContact
+
+#: |z| below which φ₁, φ₂ are evaluated by their Taylor series (relative error < 1e-16 with
+#: 12 terms; the closed forms lose digits to cancellation there)
+_PHI_SERIES_RADIUS = 0.1
+
+#: relative tolerance of the per-step Newton solve on √δ (machine-precision level)
+_NEWTON_RTOL = 1e-13
+
+
+def phi_functions(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """φ₁(z) = (eᶻ − 1)/z and φ₂(z) = (eᶻ − 1 − z)/z² of exponential integrators (complex)."""
+    z = np.asarray(z, dtype=complex)
+    phi1 = np.empty_like(z)
+    phi2 = np.empty_like(z)
+    small = np.abs(z) < _PHI_SERIES_RADIUS
+    zs = z[small]
+    # series: φ₁ = Σ zᵏ/(k+1)!, φ₂ = Σ zᵏ/(k+2)!
+    p1 = np.zeros_like(zs)
+    p2 = np.zeros_like(zs)
+    term = np.ones_like(zs)
+    fact1, fact2 = 1.0, 2.0
+    for k in range(12):
+        p1 += term / fact1
+        p2 += term / fact2
+        term = term * zs
+        fact1 *= k + 2
+        fact2 *= k + 3
+    phi1[small] = p1
+    phi2[small] = p2
+    zl = z[~small]
+    em1 = np.expm1(zl)
+    phi1[~small] = em1 / zl
+    phi2[~small] = (em1 - zl) / zl**2
+    return phi1, phi2
+
+
+@dataclass(frozen=True)
+class ReducedSystem:
+    """A small dense linear track ``M q̈ + C q̇ + K q = g F`` as seen by the integrator.
+
+    Parameters
+    ----------
+    mass, damping, stiffness : ndarray, shape (n, n)
+        Reduced matrices (kg, N s/m, N/m in modal or physical coordinates).
+    contact : ndarray, shape (n,)
+        Generalised load of a unit downward contact force; the contact-point displacement is
+        ``contact @ q`` (reciprocity), m.
+    outputs : ndarray, shape (n_out, n)
+        Rows giving recorded physical displacements ``outputs @ q`` (m, positive downwards).
+    output_names : tuple of str
+        One name per output row.
+    residual_contact_m_per_n : float
+        Static flexibility at the contact point of what the reduction left out, m/N
+        (``b^T K⁻¹ b − g^T K_r⁻¹ g``; 0 for an unreduced model).
+    residual_outputs_m_per_n : ndarray, shape (n_out,)
+        Same for each output (``s_i^T K⁻¹ b − …``), m/N.
+    """
+
+    mass: np.ndarray
+    damping: np.ndarray
+    stiffness: np.ndarray
+    contact: np.ndarray
+    outputs: np.ndarray
+    output_names: tuple[str, ...]
+    residual_contact_m_per_n: float = 0.0
+    residual_outputs_m_per_n: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        n = np.asarray(self.mass).shape[0]
+        for name in ("mass", "damping", "stiffness"):
+            a = np.asarray(getattr(self, name), dtype=float)
+            if a.shape != (n, n):
+                raise ModelError(f"ReducedSystem.{name} must be {n}×{n}, got {a.shape}")
+            object.__setattr__(self, name, a)
+        g = np.asarray(self.contact, dtype=float).reshape(-1)
+        out = np.atleast_2d(np.asarray(self.outputs, dtype=float))
+        if g.shape != (n,) or out.shape[1] != n:
+            raise ModelError("ReducedSystem: contact/outputs do not match the system size")
+        if len(self.output_names) != out.shape[0]:
+            raise ModelError("ReducedSystem: one output name per output row")
+        res = (
+            np.zeros(out.shape[0])
+            if self.residual_outputs_m_per_n is None
+            else np.asarray(self.residual_outputs_m_per_n, dtype=float).reshape(-1)
+        )
+        if res.shape != (out.shape[0],):
+            raise ModelError("ReducedSystem: one residual flexibility per output")
+        if self.residual_contact_m_per_n < 0:
+            raise ModelError("ReducedSystem: residual flexibility must be >= 0")
+        object.__setattr__(self, "contact", g)
+        object.__setattr__(self, "outputs", out)
+        object.__setattr__(self, "output_names", tuple(self.output_names))
+        object.__setattr__(self, "residual_outputs_m_per_n", res)
+
+
+@dataclass(frozen=True)
+class ModalStateSpace:
+    """The track in complex modal coordinates ``q̇_j = λ_j q_j + β_j F`` (one per conjugate pair).
+
+    Physical displacements are ``Re Σ_j rows[:, j] q_j`` with the conjugate partner folded into
+    the row (factor 2; real, over-damped modes have factor 1).
+
+    Attributes
+    ----------
+    eigvals : ndarray (n,) complex
+        λ_j, 1/s (Im λ >= 0).
+    input : ndarray (n,) complex
+        β_j, modal participation of a unit contact force, 1/(N s)·(modal unit).
+    contact_row : ndarray (n,) complex
+        Displacement of the contact point per modal coordinate (factor folded in).
+    output_rows : ndarray (n_out, n) complex
+        Displacement of each output per modal coordinate.
+    residual_contact_m_per_n, residual_outputs_m_per_n
+        Static flexibility of everything not represented by the kept modes, m/N.
+    output_names : tuple of str
+    """
+
+    eigvals: np.ndarray
+    input: np.ndarray
+    contact_row: np.ndarray
+    output_rows: np.ndarray
+    residual_contact_m_per_n: float
+    residual_outputs_m_per_n: np.ndarray
+    output_names: tuple[str, ...]
+
+    @property
+    def n_modes(self) -> int:
+        """Number of kept complex modes (conjugate pairs count once)."""
+        return int(self.eigvals.size)
+
+    @property
+    def freq_hz(self) -> np.ndarray:
+        """Undamped natural frequency |λ|/2π of each kept mode, Hz."""
+        return np.abs(self.eigvals) / (2 * np.pi)
+
+    @classmethod
+    def from_reduced(
+        cls, system: ReducedSystem, *, f_max_hz: float | None = None
+    ) -> ModalStateSpace:
+        """Complex modes of ``system``; keep those with |λ|/2π <= ``f_max_hz`` (all if None).
+
+        The static flexibility of the dropped complex modes is added to the residuals, so the
+        static response is exact whatever is kept.
+        """
+        m, c, k = system.mass, system.damping, system.stiffness
+        n = m.shape[0]
+        try:
+            m_inv_k = sla.solve(m, k, assume_a="pos")
+            m_inv_c = sla.solve(m, c, assume_a="pos")
+            m_inv_g = sla.solve(m, system.contact, assume_a="pos")
+        except (np.linalg.LinAlgError, ValueError) as exc:
+            raise ModelError(f"reduced mass matrix is not positive definite: {exc}") from exc
+        # balanced first-order form: y = [S q; q̇] with S = √(diag K / diag M), which keeps
+        # the state matrix well scaled when the frequencies span decades
+        dk, dm = np.diag(k), np.diag(m)
+        scale = np.sqrt(np.where((dk > 0) & (dm > 0), dk / np.where(dm > 0, dm, 1.0), 1.0))
+        a = np.block(
+            [[np.zeros((n, n)), np.diag(scale)], [-m_inv_k / scale[None, :], -m_inv_c]]
+        )
+        lam, vec = sla.eig(a)
+        if not np.all(np.isfinite(lam)):
+            raise ModelError("complex modes: eigenvalue solution failed")
+        b_state = np.concatenate([np.zeros(n), m_inv_g])
+        beta = np.linalg.solve(vec, b_state)
+        disp = vec[:n, :] / scale[:, None]  # displacement part of each state eigenvector
+        upper = lam.imag > 0
+        real = lam.imag == 0
+        keep_any = upper | real
+        weight = np.where(upper, 2.0, 1.0)
+        # static flexibility of the full reduced system (exact): K⁻¹ g
+        try:
+            k_inv_g = sla.solve(k, system.contact, assume_a="sym")
+        except np.linalg.LinAlgError as exc:
+            raise ModelError(f"reduced stiffness matrix is singular: {exc}") from exc
+        static_contact = float(system.contact @ k_inv_g) + system.residual_contact_m_per_n
+        static_out = system.outputs @ k_inv_g + system.residual_outputs_m_per_n
+        keep = keep_any.copy()
+        if f_max_hz is not None:
+            keep &= np.abs(lam) <= 2 * np.pi * f_max_hz
+        lam_k = lam[keep]
+        beta_k = beta[keep]
+        w_k = weight[keep]
+        contact_row = w_k * (system.contact @ disp[:, keep])
+        output_rows = w_k[None, :] * (system.outputs @ disp[:, keep])
+        # static part carried by the kept modes: q = −β F / λ
+        kept_contact = float(np.real(np.sum(contact_row * (-beta_k / lam_k))))
+        kept_out = np.real(output_rows @ (-beta_k / lam_k))
+        res_c = static_contact - kept_contact
+        # round-off can give a tiny negative residual for a complete basis
+        if res_c < 0:
+            if res_c < -1e-9 * abs(static_contact):
+                raise ModelError(
+                    f"negative residual flexibility {res_c:.3e} m/N: modal basis inconsistent"
+                )
+            res_c = 0.0
+        order = np.argsort(np.abs(lam_k))
+        return cls(
+            eigvals=lam_k[order],
+            input=beta_k[order],
+            contact_row=contact_row[order],
+            output_rows=output_rows[:, order],
+            residual_contact_m_per_n=res_c,
+            residual_outputs_m_per_n=np.asarray(static_out - kept_out, dtype=float),
+            output_names=system.output_names,
+        )
+
+
+@dataclass(frozen=True)
+class WheelDrop:
+    """The rigid wheel and its fall (Hou et al. eq. 14, gravity on).
+
+    Parameters
+    ----------
+    mass_kg : float
+        Wheel mass carried by this rail, kg.
+    drop_height_m : float
+        Release height of the wheel's contact point above the undeformed rail, m.
+    gravity_m_s2 : float
+        Acceleration of gravity, m/s².
+    """
+
+    mass_kg: float
+    drop_height_m: float
+    gravity_m_s2: float
+
+    def __post_init__(self) -> None:
+        if not (self.mass_kg > 0 and self.drop_height_m >= 0 and self.gravity_m_s2 > 0):
+            raise ModelError("wheel drop: mass and gravity must be > 0, drop height >= 0")
+
+    @property
+    def impact_speed_m_s(self) -> float:
+        """Free-fall speed at first contact, √(2 g h), m/s."""
+        return math.sqrt(2.0 * self.gravity_m_s2 * self.drop_height_m)
+
+    @property
+    def fall_time_s(self) -> float:
+        """Time from release to first contact, √(2 h / g), s."""
+        return math.sqrt(2.0 * self.drop_height_m / self.gravity_m_s2)
+
+
+@dataclass(frozen=True)
+class ContactHistory:
+    """Result of the contact loop on the internal time grid (all positive downwards).
+
+    Attributes
+    ----------
+    dt_s : float
+        Internal step, s.
+    t0_s : float
+        Time of sample 0 measured from the release of the wheel, s.
+    force_n : ndarray (n+1,)
+        Contact force, N (>= 0).
+    wheel_disp_m : ndarray (n+1,)
+        Wheel displacement from the position where it first touches the undeformed rail, m,
+        positive downwards (−drop height at release).
+    wheel_vel_m_s : ndarray (n+1,)
+        Wheel velocity, m/s, positive downwards.
+    contact_disp_m : ndarray (n+1,)
+        Rail displacement at the contact point, m, positive downwards.
+    n_newton : int
+        Total Newton iterations spent.
+    """
+
+    dt_s: float
+    t0_s: float
+    force_n: np.ndarray
+    wheel_disp_m: np.ndarray
+    wheel_vel_m_s: np.ndarray
+    contact_disp_m: np.ndarray
+    n_newton: int = 0
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def n_steps(self) -> int:
+        return int(self.force_n.size - 1)
+
+    @property
+    def time_s(self) -> np.ndarray:
+        """Sample times from the release of the wheel, s."""
+        return self.t0_s + self.dt_s * np.arange(self.force_n.size)
+
+    @property
+    def compression_m(self) -> np.ndarray:
+        """Contact compression δ = wheel − rail displacement, m (negative = gap)."""
+        return self.wheel_disp_m - self.contact_disp_m
+
+
+def _solve_hertz_step(d0: float, s: float, k: float) -> tuple[float, int]:
+    """Root δ of ``δ = d0 − s k δ₊^1.5`` (s > 0): returns (δ, iterations).
+
+    Written in x = √δ: f(x) = s k x³ + x² − d0 is convex and increasing on x > 0, so Newton from
+    a start to the right of the root decreases monotonically onto it.
+    """
+    if d0 <= 0.0:
+        return d0, 0
+    sk = s * k
+    x = min(math.sqrt(d0), (d0 / sk) ** (1.0 / 3.0))  # both over-estimate the root
+    for it in range(1, 60):
+        f = sk * x * x * x + x * x - d0
+        dx = f / (3.0 * sk * x * x + 2.0 * x)
+        x -= dx
+        if abs(dx) <= _NEWTON_RTOL * x:
+            return x * x, it
+    raise ModelError("Hertz contact Newton iteration did not converge")
+
+
+def integrate_contact(
+    track: ModalStateSpace,
+    contact: HertzContact,
+    wheel: WheelDrop,
+    *,
+    dt_s: float,
+    duration_s: float,
+    start: str = "contact",
+    progress: Callable[[float], None] | None = None,
+) -> ContactHistory:
+    """March the wheel–track system through the drop (scheme in the module docstring).
+
+    Parameters
+    ----------
+    track : ModalStateSpace
+        The linear track, at rest and unloaded at the start.
+    contact : HertzContact
+        Wheel–rail contact law (Hou et al. eq. 15).
+    wheel : WheelDrop
+        Wheel mass, drop height, gravity.
+    dt_s : float
+        Internal time step, s.
+    duration_s : float
+        Simulated time after the start, s.
+    start : {"contact", "release"}
+        ``"contact"``: start at first touch with the free-fall speed √(2 g h) (the free fall
+        is exact, the track at rest); ``"release"``: start at release and integrate the fall.
+    progress : callable, optional
+        Called with the fraction done (0–1) now and then.
+
+    Returns
+    -------
+    ContactHistory
+    """
+    if not (dt_s > 0 and duration_s > 0):
+        raise ModelError("dt_s and duration_s must be > 0")
+    n = int(round(duration_s / dt_s))
+    h = dt_s
+    lam = track.eigvals
+    phi1, phi2 = phi_functions(lam * h)
+    e = np.exp(lam * h)
+    g_now = track.input * h * (phi1 - phi2)  # weight of F(n)
+    g_next = track.input * h * phi2  # weight of F(n+1)
+    c_row = track.contact_row
+    c_e = c_row * e
+    c_now = float(np.real(c_row @ g_now))
+    c_next = float(np.real(c_row @ g_next))
+    r = track.residual_contact_m_per_n
+    m_w, grav = wheel.mass_kg, wheel.gravity_m_s2
+    # wheel advances exactly for a linear force: z += v h + g h²/2 − h²(F_n/3 + F_{n+1}/6)/m
+    s = h * h / (6.0 * m_w) + c_next + r
+    if not s > 0:
+        raise ModelError(f"non-positive step compliance {s:.3e} m/N")
+    k = contact.k_n_m15
+
+    if start == "contact":
+        t0, z, v = wheel.fall_time_s, 0.0, wheel.impact_speed_m_s
+    elif start == "release":
+        t0, z, v = 0.0, -wheel.drop_height_m, 0.0
+    else:
+        raise ModelError(f"start must be 'contact' or 'release', got {start!r}")
+
+    force = np.zeros(n + 1)
+    wz = np.zeros(n + 1)
+    wv = np.zeros(n + 1)
+    uc = np.zeros(n + 1)
+    wz[0], wv[0] = z, v
+    q = np.zeros(lam.size, dtype=complex)
+    f_n = 0.0
+    n_newton = 0
+    every = max(1, n // 100)
+    hh = h * h
+    for i in range(n):
+        # free parts at n+1 (F(n+1) = 0)
+        z_free = z + v * h + 0.5 * grav * hh - hh * f_n / (3.0 * m_w)
+        u_free = float(np.real(c_e @ q)) + c_now * f_n
+        d, it = _solve_hertz_step(z_free - u_free, s, k)
+        n_newton += it
+        f_next = k * d * math.sqrt(d) if d > 0.0 else 0.0
+        q = e * q + (g_now * f_n + g_next * f_next)
+        z = z_free - hh * f_next / (6.0 * m_w)
+        v = v + grav * h - 0.5 * h * (f_n + f_next) / m_w
+        f_n = f_next
+        force[i + 1] = f_next
+        wz[i + 1] = z
+        wv[i + 1] = v
+        uc[i + 1] = u_free + (c_next + r) * f_next
+        if progress is not None and i % every == 0:
+            progress(i / n)
+    if progress is not None:
+        progress(1.0)
+    return ContactHistory(
+        dt_s=h,
+        t0_s=t0,
+        force_n=force,
+        wheel_disp_m=wz,
+        wheel_vel_m_s=wv,
+        contact_disp_m=uc,
+        n_newton=n_newton,
+        meta={"start": start, "n_modes": track.n_modes},
+    )
+
+
+def track_response(
+    track: ModalStateSpace,
+    force_n: np.ndarray,
+    *,
+    dt_s: float,
+    quantity: str,
+    names: Sequence[str] | None = None,
+    block: int = 4096,
+) -> np.ndarray:
+    """Outputs of the track driven by the piecewise-linear force history ``force_n``.
+
+    Exactly the modal recursion of :func:`integrate_contact`, evaluated as a convolution of the
+    force with each output's discrete impulse response (FFT), so it costs no per-step work.
+
+    Parameters
+    ----------
+    track : ModalStateSpace
+    force_n : ndarray (n+1,)
+        Contact force on the internal grid, N; the track is at rest before sample 0 and
+        ``force_n[0]`` must be 0 (the first touch).
+    dt_s : float
+        Internal step, s.
+    quantity : {"displacement", "velocity", "acceleration"}
+        Displacement includes the residual (static) flexibility; velocity and acceleration are
+        those of the kept modes (the residual part is quasi-static and above the modal band).
+    names : sequence of str, optional
+        Output names to return (default all, in ``track.output_names`` order).
+
+    Returns
+    -------
+    ndarray (n_sel, n+1)
+        m, m/s or m/s², positive downwards.
+    """
+    f = np.asarray(force_n, dtype=float)
+    if f.size == 0 or f[0] != 0.0:
+        raise ModelError("track_response needs a force history starting from rest (F[0] = 0)")
+    sel = (
+        list(range(len(track.output_names)))
+        if names is None
+        else [track.output_names.index(nm) for nm in names]
+    )
+    rows = track.output_rows[sel]
+    lam = track.eigvals
+    h = dt_s
+    if quantity == "displacement":
+        r_rows = rows
+        feed = track.residual_outputs_m_per_n[sel]
+    elif quantity == "velocity":
+        r_rows = rows * lam
+        feed = np.real(rows @ track.input)  # d/dt of Re Σ R q: Re Σ R (λ q + β F)
+    elif quantity == "acceleration":
+        r_rows = rows * lam**2
+        feed = np.real((rows * lam) @ track.input)
+    else:
+        raise ModelError(f"quantity must be displacement/velocity/acceleration: {quantity!r}")
+    phi1, phi2 = phi_functions(lam * h)
+    e = np.exp(lam * h)
+    g_now = track.input * h * (phi1 - phi2)
+    g_next = track.input * h * phi2
+    # impulse response: y(n) = Σ_m kern[n−m] F(m); kern[0] = Re Σ R g_next + feed,
+    # kern[k>=1] = Re Σ R e^{k−1} (g_now + e g_next)
+    n_s = f.size
+    kern = np.empty((len(sel), n_s))
+    kern[:, 0] = np.real(r_rows @ g_next) + feed
+    coef = r_rows * (g_now + e * g_next)[None, :]  # (n_out, n_modes)
+    steps = np.arange(block)
+    base = np.exp(np.outer(steps, lam * h))  # e^{k λ h}, k = 0..block−1
+    step_block = np.exp(lam * h * block)
+    cur = base
+    for k0 in range(1, n_s, block):
+        k1 = min(n_s, k0 + block)
+        kern[:, k0:k1] = np.real(cur[: k1 - k0] @ coef.T).T
+        cur = cur * step_block[None, :]
+    return fftconvolve(kern, f[None, :], axes=1)[:, :n_s]
