@@ -248,3 +248,42 @@ def test_sniff_rejects_non_tabular(tmp_path):
         assert csv.sniff(p) is False, name
         assert p.read_bytes() == before
     assert csv.sniff(tmp_path / "missing.csv") is False
+
+
+@pytest.mark.parametrize(("stamp", "key"), [
+    ("2026-03-01 10:00:{s:09.6f}", "start_time_local"),
+    ("2026-03-01T10:00:{s:09.6f}+00:00", None),
+    ("10:00:{s:09.6f}", "start_time_of_day"),
+])
+def test_clock_time_column(tmp_path, stamp, key):
+    """A time column of ISO 8601 stamps / times of day, 0.5 ms apart → 2000 Hz."""
+    path = tmp_path / "clock.csv"
+    rows = [f"{stamp.format(s=k * 0.0005)};{k}" for k in range(40)]
+    path.write_text("Time;rail\n" + "\n".join(rows) + "\n")
+    rec = csv.read(path)
+    assert rec.fs_hz == pytest.approx(2000.0, rel=1e-9)
+    np.testing.assert_array_equal(rec.signal("rail"), np.arange(40))
+    if key is None:  # a zone in the stamp makes it a UTC t0
+        assert rec.t0.isoformat() == "2026-03-01T10:00:00+00:00"
+    else:
+        assert rec.t0 is None and rec.meta[key].endswith("10:00:00")
+    rows[30] = rows[29]
+    path.write_text("Time;rail\n" + "\n".join(rows) + "\n")
+    with pytest.raises(ReaderError, match="duplicated timestamp") as err:
+        csv.read(path)
+    assert err.value.line == 32
+
+
+def test_cp1252_units_are_not_taken_for_chinese(tmp_path):
+    """Excel on a German Windows: cp1252, ';', decimal comma, 'm/s²' in brackets. The single
+    high byte of '²' (0xB2) must not be read as half of a GBK character."""
+    path = tmp_path / "excel.csv"
+    df = pd.DataFrame({"Zeit [s]": np.arange(20) / 1000.0, "Schiene [m/s²]": np.full(20, 1.5),
+                       "Schwelle [µm]": np.full(20, 2.0)})
+    df.to_csv(path, sep=";", decimal=",", encoding="cp1252", index=False)
+    rec = csv.read(path)
+    assert rec.meta["encoding"] == "cp1252"
+    assert rec.channel("Schiene").unit_in == "m/s²"
+    ch = rec.channel("Schwelle", quantity=None)
+    assert ch.quantity == "displacement" and ch.position == "sleeper"  # "schwelle" → sleeper
+    np.testing.assert_allclose(rec.signal("Schwelle", quantity=None), 2e-6)  # 2 µm

@@ -124,3 +124,17 @@ def test_unknown_unit_in_units_row(tmp_path):
     p.write_text("time;rail;sleeper\ns;g;furlong\n" + "".join(f"{k};1;2\n" for k in range(5)))
     err = _err(p, fs_hz=None)
     assert "'sleeper'" in str(err) and "furlong" in str(err) and err.line == 2
+
+
+@pytest.mark.parametrize("enc", ["utf-16", "utf-8-sig", "gbk"])
+def test_line_numbers_in_other_encodings_with_crlf_and_blank_lines(tmp_path, enc):
+    """The error line counts every physical line: metadata (2), names (1), a blank line."""
+    rows = _rows(3000)
+    rows[2200] = "2.2,坏,0"
+    rows.insert(100, "")  # a blank line inside the data: skipped, but counted
+    text = "采样频率,1000\n通道,钢轨\n" + "time,钢轨,轨枕\n" + "\n".join(rows) + "\n"
+    p = tmp_path / "x.csv"
+    p.write_bytes(text.replace("\n", "\r\n").encode(enc))
+    err = _err(p)
+    # row 2200 sits after 3 header lines and the blank line: line 3 + 1 + 2201 = 2205
+    assert err.line == 2205 and "non-numeric value '坏' in column '钢轨'" in str(err)

@@ -131,3 +131,15 @@ def test_lvm_bad_files(tmp_path):
     q = tmp_path / "x.csv"
     q.write_text("time,rail\n0,1\n")
     assert not lvm.sniff(q)
+
+
+def test_multi_x_columns(tmp_path):
+    """X_Columns Multi: one X_Value column before each channel; the first one is the time."""
+    text = _lvm([f"{k / 1000:.6f}\t{k}\t{k / 1000:.6f}\t{-k}" for k in range(25)])
+    text = text.replace("X_Columns\tOne", "X_Columns\tMulti").replace(
+        "X_Value\trail\tsleeper\tComment", "X_Value\trail\tX_Value\tsleeper\tComment")
+    p = tmp_path / "multi.lvm"
+    p.write_text(text)
+    rec = lvm.read(p)
+    assert rec.names == ("rail", "sleeper") and rec.fs_hz == pytest.approx(1000.0)
+    np.testing.assert_allclose(rec.signal("sleeper"), -np.arange(25) * G)  # −k g

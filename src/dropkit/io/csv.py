@@ -100,8 +100,11 @@ class Layout:
 
 
 def _numeric(row: list[str] | None, decimal: str) -> bool:
-    return (row is not None and any(not text.is_null(t) for t in row)
-            and all(text.is_null(t) or text.is_number(t, decimal) for t in row))
+    """A data row: numbers or NaN cells; the first cell may be a clock stamp (time column)."""
+    if row is None or not any(not text.is_null(t) for t in row):
+        return False
+    first = 1 if row and text.clock_kind(row[0]) is not None else 0
+    return all(text.is_null(t) or text.is_number(t, decimal) for t in row[first:])
 
 
 def _scan(lines: Sequence[str], delimiter: str, decimal: str) -> tuple[int, int, int] | None:
@@ -393,14 +396,21 @@ def _assemble(path: Path, head: text.Head, lay: Layout, *, fs_hz: float | None,
 
     # time and index columns
     tcol: int | None = None
-    col0 = [_to_float(r[0], dec) for r in sample]
+    kinds = {text.clock_kind(r[0]) for r in sample}
+    clock0 = kinds.pop() if len(kinds) == 1 else None  # column 0 holds clock stamps
+    col0 = [float("nan") if clock0 else _to_float(r[0], dec) for r in sample]
     ramp0 = len(used) >= 2 and all(v == v for v in col0) and _is_uniform_ramp(col0)
     counter0 = ramp0 and all(v == int(v) for v in col0) and col0[1] - col0[0] == 1
     index_guess: int | None = None
     if counter0 and (not raw_names[0] or _key(raw_names[0]) in _INDEX_NAMES
                      or lay.names_line is None):
         index_guess = 0  # 0, 1, 2, … unnamed (pandas index) or named like an index
-    if time_column is None:
+    if clock0 is not None:
+        if time_column not in (None, 0, names[0]):
+            raise ReaderError(path, f"column {names[0]!r} holds clock times ({sample[0][0]!r}): "
+                              "it can only be the time column", line=lay.data_line + 1)
+        tcol = 0
+    elif time_column is None:
         for j in used:
             u = normalise_unit(file_units[j] or "")
             if j != index_guess and (_key(names[j]) in _TIME_NAMES or u in _TIME_UNITS):
@@ -451,6 +461,7 @@ def _assemble(path: Path, head: text.Head, lay: Layout, *, fs_hz: float | None,
     block = text.stream_columns(
         path, offset=head.offsets[lay.data_line], encoding=head.encoding, delimiter=d,
         decimal=dec, n_fields=n, keep=chan_cols, time_col=tcol, time_scale=time_scale,
+        time_kind=clock0,
         first_line=lay.data_line + 1, names=names,
         est_rows=text.estimate_rows(head, lay.data_line))
     n_samples = block.data.shape[1]
@@ -508,9 +519,19 @@ def _assemble(path: Path, head: text.Head, lay: Layout, *, fs_hz: float | None,
         meta["header_notes"] = notes
     if index_cols:
         meta["index_columns"] = [names[j] for j in index_cols]
-    if block.time is not None:
+    t0 = header_t0(header)
+    if block.time is not None and block.time.first_ns is not None:
+        first = datetime.fromtimestamp(block.time.first_ns // 10**9, UTC).replace(
+            microsecond=block.time.first_ns % 10**9 // 1000)
+        if clock0 == "datetime_tz":
+            t0 = first
+        elif clock0 == "datetime":  # a wall-clock stamp without zone: kept, not taken as UTC
+            meta["start_time_local"] = first.replace(tzinfo=None).isoformat()
+        else:
+            meta["start_time_of_day"] = first.time().isoformat()
+    elif block.time is not None:
         meta["time_offset_s"] = block.time.first_s
     if nan_counts:
         meta["nan_counts"] = nan_counts
-    return Recording(data=data, fs_hz=fs, channels=tuple(channels), t0=header_t0(header),
+    return Recording(data=data, fs_hz=fs, channels=tuple(channels), t0=t0,
                      meta=meta, flags=("nan",) if nan_counts else ())

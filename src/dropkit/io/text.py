@@ -117,6 +117,15 @@ def _utf16_without_bom(raw: bytes) -> str | None:
     return None
 
 
+def _paired_high_bytes(raw: bytes) -> bool:
+    """Every run of bytes ≥ 0x80 has even length, as Chinese text in GBK/GB18030 has.
+
+    cp1252 text such as ``m/s²]`` or ``µm`` has single high bytes that GB18030 would otherwise
+    swallow into a bogus ideograph together with the next ASCII byte.
+    """
+    return all(len(run) % 2 == 0 for run in re.findall(rb"[\x80-\xff]+", raw))
+
+
 def _codec_name(name: str) -> str:
     return codecs.lookup(name).name
 
@@ -150,9 +159,12 @@ def detect_encoding(raw: bytes, path: Path, hint: str | None = None) -> TextEnco
     if utf16 is not None:
         return TextEncoding(utf16)
     cut = raw.rfind(b"\n") + 1 if len(raw) >= HEAD_BYTES else len(raw)
+    sample = raw[: cut or len(raw)]
     for codec in AUTO_ENCODINGS:
+        if codec == "gb18030" and not _paired_high_bytes(sample):
+            continue
         try:
-            raw[: cut or len(raw)].decode(codec)
+            sample.decode(codec)
         except UnicodeDecodeError:
             continue
         return TextEncoding(codec)
@@ -211,6 +223,23 @@ _NUMBER_RE = {
     ".": re.compile(_NUM.format(d=r"\."), re.IGNORECASE),
     ",": re.compile(_NUM.format(d=","), re.IGNORECASE),
 }
+
+
+#: clock-time tokens a time column may hold instead of seconds (parsed by pyarrow as such)
+_CLOCK_RE = {
+    "datetime": re.compile(r"\d{4}-\d{2}-\d{2}[T ]\d{2}:\d{2}:\d{2}(?:\.\d+)?"),
+    "datetime_tz": re.compile(r"\d{4}-\d{2}-\d{2}[T ]\d{2}:\d{2}:\d{2}(?:\.\d+)?"
+                              r"(?:Z|[+-]\d{2}:?\d{2})"),
+    "time": re.compile(r"\d{1,2}:\d{2}:\d{2}(?:\.\d+)?"),
+}
+
+
+def clock_kind(token: str) -> str | None:
+    """``"datetime"``, ``"datetime_tz"`` (ISO 8601 with a zone), ``"time"`` (of day) or None."""
+    for kind, rx in _CLOCK_RE.items():
+        if rx.fullmatch(token):
+            return kind
+    return None
 
 
 def split_fields(line: str, delimiter: str) -> list[str]:
@@ -285,6 +314,7 @@ class TimeCheck:
     last_s: float
     step_s: float  # median step of the first block
     n: int
+    first_ns: int | None = None  # clock time columns: the first stamp, ns (epoch or midnight)
 
     @property
     def fs_hz(self) -> float:
@@ -333,8 +363,8 @@ def _data_lines(path: Path, *, offset: int, encoding: TextEncoding, first_line: 
             parts = pending.split("\n")
             pending = "" if final else parts.pop()
             for part in parts:
-                text = part.rstrip("\r")
-                if text.strip():
+                text = part[:-1] if part.endswith("\r") else part
+                if text:  # pyarrow skips empty lines only (a line of spaces is a row)
                     yield line_no, text
                 line_no += 1
             if len(pending) > MAX_LINE_BYTES:
@@ -346,7 +376,7 @@ def _data_lines(path: Path, *, offset: int, encoding: TextEncoding, first_line: 
 
 def find_problem(path: Path, *, offset: int, encoding: TextEncoding, delimiter: str,
                  decimal: str, n_fields: int, first_line: int, names: Sequence[str],
-                 length: int | None = None) -> Problem | None:
+                 length: int | None = None, clock_col: int | None = None) -> Problem | None:
     """The first line of the numeric block that pyarrow cannot take, with the offending token."""
     for line_no, text in _data_lines(path, offset=offset, encoding=encoding,
                                      first_line=first_line, length=length):
@@ -355,6 +385,8 @@ def find_problem(path: Path, *, offset: int, encoding: TextEncoding, delimiter: 
             return Problem(line_no, f"ragged row: {len(fields)} fields where the header has "
                            f"{n_fields} (delimiter {delimiter!r})")
         for j, tok in enumerate(fields):
+            if j == clock_col and clock_kind(tok) is not None:
+                continue
             if not (is_null(tok) or is_number(tok, decimal)):
                 col = names[j] if j < len(names) else f"#{j + 1}"
                 return Problem(line_no, f"non-numeric value {tok[:40]!r} in column {col!r}")
@@ -382,13 +414,14 @@ def estimate_rows(head: Head, data_line: int, *, end: int | None = None) -> int:
 def stream_columns(path: Path, *, offset: int, encoding: TextEncoding, delimiter: str,
                    decimal: str, n_fields: int, keep: Sequence[int], time_col: int | None,
                    time_scale: float, first_line: int, names: Sequence[str], est_rows: int,
-                   length: int | None = None) -> Block:
+                   length: int | None = None, time_kind: str | None = None) -> Block:
     """Parse the numeric block from byte ``offset`` with ``pyarrow.csv.open_csv``.
 
     Columns ``keep`` go row by row into one preallocated float64 array (no full-size table is
     ever held: each record batch is copied and dropped). ``time_col`` (times ``time_scale`` → s)
     is checked batch by batch: no NaN, strictly increasing, steps within
-    :data:`STEP_TOLERANCE` of the median step.
+    :data:`STEP_TOLERANCE` of the median step. ``time_kind`` (see :func:`clock_kind`) says that
+    the time column holds clock stamps rather than numbers.
     """
     import pyarrow as pa
     import pyarrow.compute as pc
@@ -400,8 +433,12 @@ def stream_columns(path: Path, *, offset: int, encoding: TextEncoding, delimiter
                                  encoding="utf8" if encoding.ascii_compatible else encoding.codec)
     parse_opts = pcsv.ParseOptions(delimiter=delimiter, quote_char='"', ignore_empty_lines=True,
                                    newlines_in_values=False)
+    types = {cols[j]: pa.float64() for j in wanted}
+    if time_col is not None and time_kind is not None:
+        types[cols[time_col]] = {"datetime": pa.timestamp("ns"), "time": pa.time64("ns"),
+                                 "datetime_tz": pa.timestamp("ns", tz="UTC")}[time_kind]
     conv_opts = pcsv.ConvertOptions(
-        column_types={cols[j]: pa.float64() for j in wanted},
+        column_types=types,
         include_columns=[cols[j] for j in wanted],
         decimal_point=decimal,
         null_values=list(NULL_VALUES),
@@ -415,7 +452,8 @@ def stream_columns(path: Path, *, offset: int, encoding: TextEncoding, delimiter
     def refuse(exc: Exception) -> ReaderError:
         prob = find_problem(path, offset=offset, encoding=encoding, delimiter=delimiter,
                             decimal=decimal, n_fields=n_fields, first_line=first_line,
-                            names=names, length=length)
+                            names=names, length=length,
+                            clock_col=time_col if time_kind is not None else None)
         if prob is None:
             return ReaderError(path, f"cannot parse the numeric block: {exc}", line=first_line)
         return ReaderError(path, prob.message, line=prob.line)
@@ -424,7 +462,7 @@ def stream_columns(path: Path, *, offset: int, encoding: TextEncoding, delimiter
     out = np.empty((len(keep), cap))
     nan_counts = [0] * len(keep)
     pos = 0
-    t_first = t_prev = step = None
+    t_first = t_prev = step = first_ns = None
     with open(path, "rb") as raw:
         raw.seek(offset)
         source = raw if length is None else io.BytesIO(raw.read(length))
@@ -454,7 +492,12 @@ def stream_columns(path: Path, *, offset: int, encoding: TextEncoding, delimiter
                     if tcol.null_count:
                         bad = int(np.flatnonzero(tcol.is_null().to_numpy(zero_copy_only=False))[0])
                         raise ReaderError(path, "empty or NaN time value", line=where(pos + bad))
-                    t = tcol.to_numpy() * time_scale
+                    if time_kind is None:
+                        t = tcol.to_numpy() * time_scale
+                    else:
+                        ns = tcol.cast(pa.int64()).to_numpy()
+                        first_ns = int(ns[0]) if first_ns is None else first_ns
+                        t = (ns - first_ns) * 1e-9
                     if t_first is None:
                         t_first = float(t[0])
                         d0 = np.diff(t)
@@ -472,7 +515,8 @@ def stream_columns(path: Path, *, offset: int, encoding: TextEncoding, delimiter
             raise refuse(exc) from None
     time = None
     if time_col is not None and t_first is not None:
-        time = TimeCheck(first_s=t_first, last_s=float(t_prev), step_s=step or 0.0, n=pos)
+        time = TimeCheck(first_s=t_first, last_s=float(t_prev), step_s=step or 0.0, n=pos,
+                         first_ns=first_ns)
     return Block(data=out[:, :pos], nan_counts=tuple(nan_counts), time=time)
 
 
