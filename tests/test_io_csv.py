@@ -287,3 +287,18 @@ def test_cp1252_units_are_not_taken_for_chinese(tmp_path):
     ch = rec.channel("Schwelle", quantity=None)
     assert ch.quantity == "displacement" and ch.position == "sleeper"  # "schwelle" → sleeper
     np.testing.assert_allclose(rec.signal("Schwelle", quantity=None), 2e-6)  # 2 µm
+
+
+def test_extra_column_row_and_padded_fields(tmp_path):
+    """A logger export (layout of the Macrolab Mp3 CSV docs): a title line, names with a
+    trailing ';', a 'mode' row under the names, space-padded numbers, an index column."""
+    path = tmp_path / "mp3.csv"
+    rows = [f"{k:>9};{k * 0.5:>10.6f};{20 + k / 10:>11.6f};{-k:>11.6f};" for k in range(12)]
+    path.write_text("DataFile;temp_log000\nIndex;Time;Rail;Sleeper;\n ; ;Filtered;Filtered;\n"
+                    + "\n".join(rows) + "\n")
+    rec = csv.read(path)
+    assert rec.names == ("Rail", "Sleeper")  # Index dropped, Time is the time column
+    assert rec.fs_hz == pytest.approx(2.0)  # 0.5 s steps
+    assert rec.meta["header"] == {"DataFile": "temp_log000"}
+    assert rec.meta["column_rows"] == [["", "", "Filtered", "Filtered", ""]]
+    np.testing.assert_allclose(rec.signal("Rail"), 20 + np.arange(12) / 10)

@@ -97,6 +97,7 @@ class Layout:
     n_rows: int  # numeric rows seen in the head
     names_line: int | None
     units_line: int | None
+    extra_lines: tuple[int, ...] = ()  # other column rows (e.g. a "mode" or comment row)
 
 
 def _numeric(row: list[str] | None, decimal: str) -> bool:
@@ -186,23 +187,28 @@ def detect_layout(head: text.Head, path: Path, *, delimiter: str | None = None,
         raise ReaderError(path, f"no numeric data rows in the first {len(head.lines)} lines",
                           line=len(head.lines))
     lay = best[1]
-    above = lay.data_line - 1
-    while above >= 0 and not head.lines[above].strip():
-        above -= 1
-    cells = _column_row(head.lines, above, lay.delimiter, lay.decimal, lay.n_fields)
-    names_line = units_line = None
-    if cells is not None:
-        if _is_unit_row(cells):
-            units_line = above
-            up = above - 1
-            while up >= 0 and not head.lines[up].strip():
-                up -= 1
-            if _column_row(head.lines, up, lay.delimiter, lay.decimal, lay.n_fields) is not None:
-                names_line = up
-        else:
-            names_line = above
+    # the column rows: up to 3 adjacent non-numeric rows right above the data
+    block: list[tuple[int, list[str]]] = []
+    idx = lay.data_line - 1
+    while idx >= 0 and not head.lines[idx].strip():
+        idx -= 1
+    while idx >= 0 and len(block) < 3 and not head.lines[idx].lstrip().startswith("#"):
+        cells = _column_row(head.lines, idx, lay.delimiter, lay.decimal, lay.n_fields)
+        if cells is None:
+            break
+        block.append((idx, cells))
+        idx -= 1
+    units_line = next((i for i, cells in block if _is_unit_row(cells)), None)
+    others = [(i, cells) for i, cells in block if i != units_line]
+    if units_line is not None:
+        others = [(i, c) for i, c in others if i < units_line]  # names sit above units
+    # the names row: the fullest of the others (ties: the lowest, next to the data)
+    names_line = max(others, key=lambda ic: (sum(1 for c in ic[1] if c), ic[0]))[0] if others \
+        else None
+    top = min(i for i in (names_line, units_line, lay.data_line) if i is not None)
+    extra = tuple(i for i, _ in block if i > top and i not in (names_line, units_line))
     return Layout(lay.delimiter, lay.decimal, lay.data_line, lay.n_fields, lay.n_rows,
-                  names_line, units_line)
+                  names_line, units_line, tuple(sorted(extra)))
 
 
 def parse_header(lines: Sequence[str], delimiter: str) -> tuple[dict[str, str], list[str]]:
@@ -365,8 +371,7 @@ def _assemble(path: Path, head: text.Head, lay: Layout, *, fs_hz: float | None,
               time_column: str | int | bool | None, strict: bool,
               sensor_range_g: Mapping[str, float] | None) -> Recording:
     d, dec, n = lay.delimiter, lay.decimal, lay.n_fields
-    top = lay.names_line if lay.names_line is not None else (
-        lay.units_line if lay.units_line is not None else lay.data_line)
+    top = min(i for i in (lay.names_line, lay.units_line, lay.data_line) if i is not None)
     header, notes = parse_header(head.lines[:top], d)
     raw_names = (text.split_fields(head.lines[lay.names_line], d)[:n]
                  if lay.names_line is not None else [])
@@ -517,6 +522,8 @@ def _assemble(path: Path, head: text.Head, lay: Layout, *, fs_hz: float | None,
     }
     if notes:
         meta["header_notes"] = notes
+    if lay.extra_lines:
+        meta["column_rows"] = [text.split_fields(head.lines[i], d) for i in lay.extra_lines]
     if index_cols:
         meta["index_columns"] = [names[j] for j in index_cols]
     t0 = header_t0(header)
