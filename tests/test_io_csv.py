@@ -302,3 +302,23 @@ def test_extra_column_row_and_padded_fields(tmp_path):
     assert rec.meta["header"] == {"DataFile": "temp_log000"}
     assert rec.meta["column_rows"] == [["", "", "Filtered", "Filtered", ""]]
     np.testing.assert_allclose(rec.signal("Rail"), 20 + np.arange(12) / 10)
+
+
+@pytest.mark.parametrize(("value", "fs"), [
+    ("10.000", 10_000.0),  # '.' is the thousands mark in a decimal-comma file
+    ("10000,0", 10_000.0),
+    ("2,5 kHz", 2_500.0),
+    ("10,000", 10.0),  # … and ',' its decimal mark: ten hertz
+])
+def test_header_rate_in_a_decimal_comma_file(tmp_path, value, fs):
+    path = tmp_path / "de.csv"
+    path.write_text(f"Abtastrate;{value}\nSchiene;Schwelle\n" + "1,5;2,5\n" * 10)
+    rec = csv.read(path)
+    assert rec.meta["decimal"] == "," and rec.fs_hz == pytest.approx(fs)
+
+
+def test_missing_file_and_directory(tmp_path):
+    with pytest.raises(ReaderError, match="cannot read"):
+        csv.read(tmp_path / "nope.csv")
+    with pytest.raises(ReaderError, match="cannot read"):
+        csv.read(tmp_path)

@@ -229,14 +229,15 @@ def parse_header(lines: Sequence[str], delimiter: str) -> tuple[dict[str, str], 
     return header, notes
 
 
-def header_fs_hz(header: Mapping[str, str]) -> tuple[float, str] | None:
+def header_fs_hz(header: Mapping[str, str], decimal: str = ".") -> tuple[float, str] | None:
     """Sample rate (Hz) and the key it came from, from a rate or an interval key."""
     for key, value in header.items():
         m = _UNIT_IN_NAME.match(key)
         base, unit = (m.group(1), m.group(2)) if m else (key, "")
         k = _key(base)
         first = value.split("\t")[0].split(";")[0] if value else ""
-        num = text.parse_number(f"{first} {unit}" if unit and " " not in first else first)
+        num = text.parse_number(f"{first} {unit}" if unit and " " not in first else first,
+                                decimal)
         if num is None or not num > 0:
             continue
         if k in _RATE_KEYS:
@@ -349,10 +350,18 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
     """
     path = Path(path)
     try:
-        size = path.stat().st_size
+        return _read(path, fs_hz=fs_hz, units=units, channel_map=channel_map, encoding=encoding,
+                     delimiter=delimiter, decimal=decimal, time_column=time_column,
+                     strict=strict, sensor_range_g=sensor_range_g)
     except OSError as exc:
-        raise ReaderError(path, f"cannot open: {exc.strerror}") from None
-    if size == 0:
+        raise ReaderError(path, f"cannot read: {exc.strerror or exc}") from None
+
+
+def _read(path: Path, *, fs_hz: float | None, units: str | None,
+          channel_map: Mapping[str, str] | None, encoding: str | None, delimiter: str | None,
+          decimal: str | None, time_column: str | int | bool | None, strict: bool,
+          sensor_range_g: Mapping[str, float] | None) -> Recording:
+    if path.stat().st_size == 0:
         raise ReaderError(path, "empty file")
     raw = text.read_head(path)
     if text.looks_binary(raw) and encoding is None:
@@ -477,7 +486,7 @@ def _assemble(path: Path, head: text.Head, lay: Layout, *, fs_hz: float | None,
     sources: list[tuple[str, float]] = []
     if block.time is not None and n_samples >= 2:
         sources.append((f"time column {names[tcol]!r}", block.time.fs_hz))
-    hdr = header_fs_hz(header)
+    hdr = header_fs_hz(header, dec)
     if hdr is not None:
         sources.append((f"header {hdr[1]!r}", hdr[0]))
     if fs_hz is not None:

@@ -149,9 +149,17 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
     """
     path = Path(path)
     try:
-        size = path.stat().st_size
+        return _read(path, fs_hz=fs_hz, units=units, channel_map=channel_map,
+                     encoding=encoding, segment=segment, strict=strict,
+                     sensor_range_g=sensor_range_g)
     except OSError as exc:
-        raise ReaderError(path, f"cannot open: {exc.strerror}") from None
+        raise ReaderError(path, f"cannot read: {exc.strerror or exc}") from None
+
+
+def _read(path: Path, *, fs_hz: float | None, units: str | None,
+          channel_map: Mapping[str, str] | None, encoding: str | None, segment: int | None,
+          strict: bool, sensor_range_g: Mapping[str, float] | None) -> Recording:
+    size = path.stat().st_size
     if size == 0:
         raise ReaderError(path, "empty file")
     raw = text.read_head(path)

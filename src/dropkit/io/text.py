@@ -260,22 +260,34 @@ def is_number(token: str, decimal: str) -> bool:
     return _NUMBER_RE[decimal].fullmatch(token) is not None
 
 
-def parse_number(token: str) -> float | None:
-    """A number from a header value: ``10000``, ``10000,0``, ``1.0E-4``, ``10 kHz`` → Hz, …
+def parse_number(token: str, decimal: str = ".") -> float | None:
+    """A number from a header value: ``10000``, ``10.000`` (decimal comma file), ``10,000``,
+    ``2,5 kHz``, ``1.0E-4``, ``100 us`` → scaled to Hz or s.
 
+    ``decimal`` is the file's decimal separator: the other mark is a thousands separator. In a
+    ``.`` file a lone ``,`` is a thousands separator only in the ``1,000`` pattern, else a
+    decimal comma (DAQ headers are often localised while the data are not).
     Returns None when ``token`` does not start with a number.
     """
-    m = re.match(r"\s*([+-]?(?:\d+(?:[.,]\d*)?|[.,]\d+)(?:[eE][+-]?\d+)?)\s*(\S*)", token)
+    m = re.match(r"\s*([+-]?(?:\d[\d.,]*)?\d(?:[eE][+-]?\d+)?|[+-]?[.,]\d+)\s*(\S*)", token)
     if not m:
         return None
     num = m.group(1)
-    if "," in num and "." not in num:
-        num = num.replace(",", ".")
-    elif "," in num:  # 10,000.5 (thousands separator)
+    if decimal == ",":
+        num = num.replace(".", "").replace(",", ".")
+    elif "," in num and "." in num:
         num = num.replace(",", "")
-    value = float(num)
-    scale = {"khz": 1e3, "mhz": 1e6, "ms": 1e-3, "us": 1e-6, "µs": 1e-6, "μs": 1e-6}
-    return value * scale.get(m.group(2).lower(), 1.0)
+    elif "," in num:
+        thousands = re.fullmatch(r"[+-]?\d{1,3}(?:,\d{3})+", num) is not None
+        num = num.replace(",", "" if thousands else ".")
+    try:
+        value = float(num)
+    except ValueError:
+        return None
+    unit = m.group(2).lower()
+    if unit in ("khz", "mhz"):
+        return value * {"khz": 1e3, "mhz": 1e6}[unit]
+    return value / {"ms": 1e3, "us": 1e6, "µs": 1e6, "μs": 1e6}.get(unit, 1.0)
 
 
 def parse_meta_line(line: str, delimiter: str) -> tuple[str, str] | None:
@@ -511,13 +523,17 @@ def stream_columns(path: Path, *, offset: int, encoding: TextEncoding, delimiter
                     t_prev = float(t[-1])
                 pos += m
                 del batch
-        except pa.ArrowInvalid as exc:
+        except (pa.ArrowException, UnicodeError) as exc:
             raise refuse(exc) from None
     time = None
     if time_col is not None and t_first is not None:
         time = TimeCheck(first_s=t_first, last_s=float(t_prev), step_s=step or 0.0, n=pos,
                          first_ns=first_ns)
     return Block(data=out[:, :pos], nan_counts=tuple(nan_counts), time=time)
+
+
+_TIME_ADVICE = ("; if the time column is only rounded, read without it: time_column=False "
+                "with fs_hz")
 
 
 def _check_steps(path: Path, steps: np.ndarray, step: float | None, first_row: int,
@@ -535,10 +551,10 @@ def _check_steps(path: Path, steps: np.ndarray, step: float | None, first_row: i
         i = int(bad[0])
         row = first_row + i
         kind = "duplicated timestamp" if steps[i] == 0 else "time goes backwards"
-        raise ReaderError(path, f"{kind} (step {steps[i]:.6g} s)", line=where(row))
+        raise ReaderError(path, f"{kind} (step {steps[i]:.6g} s){_TIME_ADVICE}", line=where(row))
     if off.size:
         i = int(off[0])
         raise ReaderError(
             path, f"non-uniform sampling: time step {steps[i]:.6g} s where the file's step is "
-            f"{step:.6g} s (a gap or jitter beyond {STEP_TOLERANCE:.0%})",
+            f"{step:.6g} s (a gap or jitter beyond {STEP_TOLERANCE:.0%}){_TIME_ADVICE}",
             line=where(first_row + i))
