@@ -11,11 +11,14 @@ rows. Everything is detected from the first 64 KiB and can be forced by a hint:
 - metadata lines above the names row (``key;value``, ``key,value``, ``# key=value``,
   ``key: value``) go to ``meta["header"]`` (key → value string); lines without a key to
   ``meta["header_notes"]``;
-- the names row (cells that are not numbers), and a units row under it (every cell a unit, e.g.
-  ``s;g;g;m/s^2``); a unit may also sit in the name (``rail [g]``, ``rail (m/s^2)``);
+- up to three column rows right above the data: a units row (most cells units, e.g.
+  ``s;g;g;m/s^2``), the names row above it (the fullest other row), other rows (a "mode" or
+  comment row) in ``meta["column_rows"]``; a unit may also sit in the name (``rail [g]``);
 - the time column (``time_column`` hint: name, index, or False for none): a column named like
   time (``time``, ``t``, ``Zeit``, ``时间``, ``X_Value``, …) or with a time unit (s, ms, us), else a
-  first column that increases in uniform steps. ``fs_hz`` = (n − 1) / (t_last − t_first); each
+  first column that increases in uniform steps; a first column of ISO 8601 stamps
+  (``2026-03-01 10:00:00.0001``, with a zone → ``t0``) or times of day is a time column too.
+  ``fs_hz`` = (n − 1) / (t_last − t_first); each
   step must be positive and within 10 % of the median step, else a :class:`ReaderError` names the
   line (time going backwards, duplicated timestamps, non-uniform sampling);
 - without a time column the sample rate comes from the header (``sample_rate``, ``Sample rate``,
@@ -41,7 +44,11 @@ longer than 1 MiB (refused without reading it whole), an undecodable or unknown 
 Performance: the numeric block is parsed by ``pyarrow.csv.open_csv`` (decimal comma included)
 from its byte offset, one record batch at a time, straight into a preallocated float64 array;
 GB18030/cp1252 files are not transcoded (numeric rows are ASCII), UTF-16/32 files are transcoded
-by pyarrow in blocks. Peak memory ≈ the decoded data plus a few MB of buffers.
+by pyarrow in blocks. Peak memory is the decoded data plus pyarrow's block buffers and the
+interpreter (measured: 579 MB peak RSS for 600 s × 8 channels × 10 kHz = 384 MB of float64; an
+interpreter with numpy and pyarrow loaded is ~70 MB). ``Recording.data`` is a view of the first
+``n`` columns of an allocation sized by an upper estimate of the row count; the unused tail is
+never touched, so it costs address space, not memory.
 """
 
 from __future__ import annotations
@@ -399,7 +406,7 @@ def _assemble(path: Path, head: text.Head, lay: Layout, *, fs_hz: float | None,
     for j in range(n):
         name, unit = _split_unit(raw_names[j]) if raw_names[j] else (f"ch{j + 1}", None)
         names.append(name)
-        file_units.append(unit_cells[j] or unit)
+        file_units.append(unit_cells[j] if unit_cells[j] not in ("", "-") else unit)
     seen: dict[str, int] = {}
     for j, nm in enumerate(names):
         if nm in seen:

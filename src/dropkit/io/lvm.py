@@ -27,6 +27,7 @@ What the reader does:
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -181,8 +182,8 @@ def _read(path: Path, *, fs_hz: float | None, units: str | None,
                               line=line + b[:exc.start].count(b"\n")) from None
 
     file_block = decode(_read_range(path, enc.bom_len, marks[0][0]), 1)
-    sep_tag = next((ln.split(ln[len("Separator")])[1].strip() for ln in file_block.splitlines()
-                    if ln.startswith("Separator") and len(ln) > len("Separator")), "Tab")
+    m = re.search(r"^Separator[\t,;]\s*(\w+)", file_block, re.MULTILINE)
+    sep_tag = m.group(1) if m else "Tab"
     sep = {"tab": "\t", "comma": ",", "semicolon": ";"}.get(sep_tag.lower(), "\t")
     file_tags = _tags(file_block, sep)
     decimal = (file_tags.get("Decimal_Separator") or ["."])[0] or "."
