@@ -322,3 +322,13 @@ def test_missing_file_and_directory(tmp_path):
         csv.read(tmp_path / "nope.csv")
     with pytest.raises(ReaderError, match="cannot read"):
         csv.read(tmp_path)
+
+
+def test_sensor_range_hint(tmp_path):
+    """sensor_range_g 1000 g on rail → Channel.sensor_range 1000 × 9.80665 m/s² (keys matched
+    case-insensitively like channel_map; unknown keys are ignored: the range is only a check)."""
+    path = tmp_path / "x.csv"
+    _frame().to_csv(path, index=False)
+    rec = csv.read(path, sensor_range_g={"钢轨加速度": 1000, "ghost": 5})
+    assert rec.channel("rail").sensor_range == pytest.approx(1000 * G)
+    assert rec.channel("sleeper").sensor_range is None

@@ -306,6 +306,18 @@ def _resolve_map(channel_map: Mapping[str, str] | None, names: Sequence[str],
     return out
 
 
+def _resolve_ranges(sensor_range_g: Mapping[str, float] | None,
+                    names: Sequence[str]) -> dict[str, float]:
+    """Channel name → sensor range, m/s² (names matched like channel_map; others ignored)."""
+    lowered = {n.strip().lower(): n for n in names}
+    out = {}
+    for key, rng in (sensor_range_g or {}).items():
+        name = key if key in names else lowered.get(str(key).strip().lower())
+        if name is not None and rng is not None:
+            out[name] = float(rng) * STANDARD_GRAVITY_M_S2
+    return out
+
+
 def sniff(path: str | Path) -> bool:
     """True when ``path`` looks like delimited numeric text. Never raises; reads ≤ 256 KiB."""
     try:
@@ -508,7 +520,7 @@ def _assemble(path: Path, head: text.Head, lay: Layout, *, fs_hz: float | None,
                               f"{other:g} Hz from the {name}")
 
     mapped = _resolve_map(channel_map, [names[j] for j in chan_cols], path)
-    ranges = dict(sensor_range_g or {})
+    ranges = _resolve_ranges(sensor_range_g, [names[j] for j in chan_cols])
     data = block.data
     channels = []
     nan_counts: dict[str, int] = {}
@@ -528,8 +540,7 @@ def _assemble(path: Path, head: text.Head, lay: Layout, *, fs_hz: float | None,
         channels.append(Channel(
             name=name, position=mapped.get(name) or infer_position(name), quantity=quantity,
             unit_in=u, flags=flags,
-            sensor_range=float(rng) * STANDARD_GRAVITY_M_S2
-            if rng is not None and quantity == "acceleration" else None))
+            sensor_range=rng if quantity == "acceleration" else None))
 
     meta: dict[str, Any] = {
         "header": header, "encoding": head.encoding.name, "delimiter": d, "decimal": dec,

@@ -37,10 +37,10 @@ import numpy as np
 
 from dropkit.errors import DropkitError, ReaderError
 from dropkit.io import text
-from dropkit.io.csv import DEFAULT_UNIT, FS_TOLERANCE, _resolve_map
+from dropkit.io.csv import DEFAULT_UNIT, FS_TOLERANCE, _resolve_map, _resolve_ranges
 from dropkit.io.naming import infer_position
 from dropkit.recording import Channel, Recording
-from dropkit.units import STANDARD_GRAVITY_M_S2, to_si
+from dropkit.units import to_si
 
 MAGIC = "LabVIEW Measurement"
 END_OF_HEADER = b"***End_of_Header***"
@@ -280,7 +280,7 @@ def _read(path: Path, *, fs_hz: float | None, units: str | None,
         expected = None if x0 is None else x0 + n / fs
 
     mapped = _resolve_map(channel_map, chan_names, path)
-    ranges = dict(sensor_range_g or {})
+    ranges = _resolve_ranges(sensor_range_g, chan_names)
     nan_counts: dict[str, int] = {}
     channels = []
     for k, (nm, (u, factor, si)) in enumerate(zip(chan_names, resolved, strict=True)):
@@ -295,8 +295,7 @@ def _read(path: Path, *, fs_hz: float | None, units: str | None,
         channels.append(Channel(
             name=nm, position=mapped.get(nm) or infer_position(nm), quantity=_QUANTITY[si],
             unit_in=u, flags=("nan",) if count else (),
-            sensor_range=float(rng) * STANDARD_GRAVITY_M_S2
-            if rng is not None and si == "m/s^2" else None))
+            sensor_range=rng if si == "m/s^2" else None))
     if nan_counts:
         flags.append("nan")
     meta: dict[str, Any] = {
