@@ -1,0 +1,492 @@
+"""MCAP reader: accelerometer logs written by ROS 2, Foxglove-style or custom loggers.
+
+What it reads
+-------------
+* message encodings ``json``, ``protobuf`` (schema = FileDescriptorSet) and ``cdr`` (ROS 2,
+  schema = ros2msg), decoded with ``mcap-protobuf-support`` / ``mcap-ros2-support``;
+* **batched** messages, a block of samples with its start time and rate (``t0_ns`` +
+  ``sample_rate_hz`` + ``samples``, Foxglove ``RawAudio``-like raw bytes, …), possibly several
+  interleaved channels per message (``channel_names`` / ``number_of_channels``);
+* **per-sample** messages, e.g. ROS 2 ``sensor_msgs/msg/Imu``: one sample per message at
+  ``header.stamp``; ``linear_acceleration.z`` unless the ``axis`` hint says otherwise.
+
+Field spellings are recognised by :mod:`dropkit.io.mcap_fields`; the ``fields`` hint maps the
+rest. Time and gaps are handled by :mod:`dropkit.io.mcap_timeline`: sample time is the device's
+(``t0 + n/fs`` or ``header.stamp``), never ``log_time``; messages are sorted by it; missing
+messages leave NaN-filled gaps, flagged ``"gaps"`` and described in ``meta["gaps"]``.
+
+Gravity: a ROS 2 IMU reports the specific force, so a level sensor's ``linear_acceleration.z``
+reads about +9.81 m/s² at rest. The reader keeps what the sensor said — the store holds the raw
+signal and DC removal is the DSP's job (``dropkit.dsp.event_window`` removes the mean).
+
+Truncated files (power loss while logging) are salvaged up to the last complete chunk (or
+message, when unchunked): the recording gets the flag ``"salvaged"``, ``meta["salvage"]`` says
+where and why reading stopped, and a :class:`McapSalvageWarning` is issued. ``strict=True``
+refuses such files instead. A file with nothing complete in it is always refused.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import warnings
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from datetime import UTC, datetime, timedelta
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from dropkit.errors import DropkitError, ReaderError
+from dropkit.io import mcap_fields as mf
+from dropkit.io import mcap_timeline as tl
+from dropkit.io.mcap_scan import MAGIC, NotMcapError, ScanResult, has_magic, scan
+from dropkit.io.naming import infer_position
+from dropkit.recording import POSITIONS, QUANTITY_UNITS, Channel, Recording
+from dropkit.units import to_si
+
+#: ROS 2 IMU schema names; REP-103 / sensor_msgs define linear_acceleration in m/s²
+_IMU_SCHEMAS = ("sensor_msgs/msg/Imu", "sensor_msgs/Imu")
+_SI_TO_QUANTITY = {unit: q for q, unit in QUANTITY_UNITS.items()}
+_NS_PER_S = 1_000_000_000
+
+
+class McapSalvageWarning(UserWarning):
+    """A truncated or corrupt MCAP was read up to its last complete chunk/message."""
+
+
+def sniff(path: str | Path) -> bool:
+    """True when ``path`` starts with the MCAP magic bytes. Never raises."""
+    return has_magic(Path(path))
+
+
+@dataclass
+class _Source:
+    """Messages of one MCAP channel, as extracted (converted to a Track at the end)."""
+
+    channel_id: int
+    topic: str
+    schema_name: str
+    encoding: str
+    metadata: dict[str, str]
+    plan: mf.FieldPlan
+    decode: Callable[[bytes], Any]
+    extract: Callable[[Any], mf.Extracted]
+    t0: list[Any] = field(default_factory=list)
+    blocks: list[np.ndarray] = field(default_factory=list)
+    fs_hz: float | None = None
+    unit: str | None = None
+    names: tuple[str, ...] | None = None
+    m: int = 1
+    raw_pending: bool = False
+    t0_is_ns: bool = False
+
+    def add(self, ex: mf.Extracted) -> None:
+        if not self.blocks:
+            self.fs_hz, self.unit, self.names, self.m = ex.fs_hz, ex.unit, ex.names, ex.m
+            self.raw_pending, self.t0_is_ns = ex.raw_pending, ex.t0_is_ns
+        else:
+            if ex.fs_hz != self.fs_hz and not (
+                ex.fs_hz and self.fs_hz and abs(ex.fs_hz / self.fs_hz - 1) < 1e-9
+            ):
+                raise DropkitError(
+                    f"sample rate changes within the topic ({self.fs_hz} → {ex.fs_hz} Hz at "
+                    f"message {len(self.blocks)})"
+                )
+            if ex.unit != self.unit:
+                raise DropkitError(f"unit changes within the topic ({self.unit} → {ex.unit})")
+            if ex.m != self.m:
+                raise DropkitError(f"number of channels changes ({self.m} → {ex.m})")
+        self.t0.append(ex.t0)
+        self.blocks.append(ex.values)
+
+
+def _decoder_for(channel: Any, schema: Any) -> Callable[[bytes], Any]:
+    enc = channel.message_encoding
+    if enc == "json":
+        return json.loads
+    if enc == "protobuf":
+        from mcap_protobuf.decoder import DecoderFactory as ProtobufFactory
+
+        dec = ProtobufFactory().decoder_for(enc, schema)
+    elif enc == "cdr":
+        from mcap_ros2.decoder import DecoderFactory as Ros2Factory
+
+        dec = Ros2Factory().decoder_for(enc, schema)
+    else:
+        raise DropkitError(f"message encoding {enc!r} is not supported (json, protobuf, cdr)")
+    if dec is None:
+        raise DropkitError(
+            f"no decoder for encoding {enc!r} with schema "
+            f"{getattr(schema, 'encoding', None)!r} {getattr(schema, 'name', '')!r}"
+        )
+    return dec
+
+
+def read(
+    path: str | Path,
+    *,
+    fs_hz: float | None = None,
+    units: str | None = None,
+    channel_map: Mapping[str, str] | None = None,
+    fields: Mapping[str, str] | None = None,
+    strict: bool = False,
+    topics: Sequence[str] | None = None,
+    axis: str = "z",
+    dtype: str | None = None,
+    align: str = "intersection",
+    validate_crcs: bool = True,
+    **_other_hints: Any,
+) -> Recording:
+    """Read an MCAP log into a :class:`~dropkit.recording.Recording` (SI units).
+
+    Parameters
+    ----------
+    path : path-like
+        The ``.mcap`` file.
+    fs_hz : float, optional
+        Sample rate, Hz, used only when the messages do not carry one (per-sample messages;
+        estimated from the stamps when not given either — see ``meta["fs_source"]``).
+    units : str, optional
+        Unit of all channels when neither the messages (``unit``) nor the channel metadata
+        (``unit``) say it. ROS 2 IMU data is m/s² by definition.
+    channel_map : mapping name → position, optional
+        Wins over the channel metadata ``position`` and over the topic name. Keys may be the
+        channel name, the topic, or the topic's last segment.
+    fields : mapping role → field name, optional
+        Field names the recogniser does not know, e.g. ``{"samples": "payload"}``; roles are
+        listed in :mod:`dropkit.io.mcap_fields`.
+    strict : bool
+        Refuse truncated files, gaps and topics without recognisable samples instead of
+        salvaging / NaN-filling / skipping them.
+    topics : sequence of str, optional
+        Read only these topics.
+    axis : {"x", "y", "z"}
+        IMU ``linear_acceleration`` component (default ``z``).
+    dtype : str, optional
+        Sample format of raw-bytes samples without a ``format`` field (``float32``,
+        ``float64``, ``pcm-s16``, …); inferred from the time steps when not given.
+    align : {"intersection", "union"}
+        How channels with different start/end times share one grid (see
+        :mod:`dropkit.io.mcap_timeline`).
+    validate_crcs : bool
+        Check chunk CRCs (a mismatch is treated like a truncation).
+
+    Returns
+    -------
+    Recording
+        ``data`` in SI, ``t0`` = device time of the first sample (UTC), ``meta`` with
+        ``header``, ``topics``, ``t0_ns`` and, when they apply, ``gaps``, ``salvage``,
+        ``skipped_topics``, ``alignment``; ``flags`` among ``"salvaged"``, ``"gaps"``,
+        ``"nan"``.
+
+    Raises
+    ------
+    ReaderError
+        Not an MCAP, empty, nothing complete, unrecognised messages, inconsistent times.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ReaderError(path, "no such file")
+    size = path.stat().st_size
+    if size == 0:
+        raise ReaderError(path, "empty file (0 bytes): not an MCAP recording")
+    if axis not in ("x", "y", "z"):
+        raise ReaderError(path, f"axis must be x, y or z, not {axis!r}")
+    wanted_topics = set(topics) if topics is not None else None
+    res = ScanResult()
+    sources: dict[int, _Source] = {}
+    skipped: dict[int, dict[str, Any]] = {}
+
+    def wanted(cid: int) -> bool:
+        if cid in skipped:
+            return False
+        if wanted_topics is None:
+            return True
+        ch = res.channels.get(cid)
+        return ch is None or ch.topic in wanted_topics
+
+    try:
+        with open(path, "rb") as fh:
+            for msg in scan(fh, res, validate_crcs=validate_crcs, wanted=wanted):
+                src = sources.get(msg.channel_id)
+                if src is None:
+                    if msg.channel_id in skipped:
+                        continue
+                    src = _new_source(path, msg, res, skipped, fields=fields, axis=axis,
+                                      dtype=dtype)
+                    if src is None:
+                        continue
+                    sources[msg.channel_id] = src
+                try:
+                    src.add(src.extract(_decode(src, msg.data, res)))
+                except (DropkitError, mf.FieldError) as exc:
+                    raise ReaderError(
+                        path, f"topic {src.topic}, message {len(src.blocks) + 1}: {exc}"
+                    ) from exc
+    except NotMcapError:
+        raise ReaderError(path, _not_mcap_reason(path)) from None
+    except OSError as exc:
+        raise ReaderError(path, f"cannot read: {exc.strerror or exc}") from exc
+
+    meta: dict[str, Any] = {"header": res.header}
+    if res.metadata:
+        meta["mcap_metadata"] = res.metadata
+    flags: list[str] = []
+    if not res.complete:
+        where = f"byte {res.stop_offset} of {res.file_size}"
+        if not sources:
+            raise ReaderError(path, f"truncated or corrupt MCAP with no complete message: "
+                                    f"{res.stop_reason} at {where}")
+        if strict:
+            raise ReaderError(path, f"truncated or corrupt MCAP ({res.stop_reason} at {where}); "
+                                    "strict mode refuses salvage")
+        lost = res.file_size - res.last_good_offset
+        meta["salvage"] = {
+            "reason": res.stop_reason, "stop_offset": res.stop_offset,
+            "kept_bytes": res.last_good_offset, "lost_bytes": lost,
+            "chunks_kept": res.n_chunks, "messages_kept": res.n_messages,
+        }
+        flags.append("salvaged")
+        warnings.warn(
+            McapSalvageWarning(
+                f"{path}: truncated MCAP salvaged — {res.stop_reason} at {where}; kept "
+                f"{res.n_messages} messages in {res.n_chunks} complete chunks, "
+                f"{lost} trailing bytes unread"
+            ),
+            stacklevel=2,
+        )
+    if skipped:
+        if not sources or strict:
+            listing = "; ".join(f"{s['topic']}: {s['reason']}" for s in skipped.values())
+            raise ReaderError(path, f"no recognised samples in topic(s) — {listing}")
+        meta["skipped_topics"] = list(skipped.values())
+    if not sources:
+        what = f" on topics {sorted(wanted_topics)}" if wanted_topics is not None else ""
+        raise ReaderError(path, f"MCAP holds no messages{what}")
+    try:
+        return _assemble(path, sources, res, meta, flags, fs_hz=fs_hz, units=units,
+                         channel_map=channel_map, strict=strict, dtype=dtype, align=align)
+    except (tl.TimelineError, DropkitError) as exc:
+        if isinstance(exc, ReaderError):
+            raise
+        raise ReaderError(path, str(exc)) from exc
+
+
+def _not_mcap_reason(path: Path) -> str:
+    with open(path, "rb") as fh:
+        head = fh.read(512)
+    if len(head) < 8 and MAGIC.startswith(head):
+        return "MCAP magic cut short (file truncated inside its first 8 bytes)"
+    try:
+        text = head.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        text = None
+    if text is not None and text.isprintable() or (text and "\n" in text):
+        first = text.splitlines()[0][:60] if text else ""
+        return f"not an MCAP file: it is text (CSV or similar?), first line {first!r}"
+    return "not an MCAP file (no MCAP magic at the start; random or unknown binary data)"
+
+
+def _new_source(
+    path: Path, msg: Any, res: ScanResult, skipped: dict[int, dict[str, Any]], *,
+    fields: Mapping[str, str] | None, axis: str, dtype: str | None,
+) -> _Source | None:
+    ch = res.channels.get(msg.channel_id)
+    if ch is None:
+        raise ReaderError(path, f"message on channel id {msg.channel_id} without its Channel "
+                                "record")
+    schema = res.schemas.get(ch.schema_id) if ch.schema_id else None
+    schema_name = schema.name if schema is not None else ""
+    try:
+        decode = _decoder_for(ch, schema)
+        obj = decode(msg.data)
+        plan = mf.make_plan(obj, fields=fields, axis=axis)
+    except (DropkitError, mf.FieldError) as exc:
+        skipped[ch.id] = {"topic": ch.topic, "schema": schema_name, "reason": str(exc)}
+        return None
+    except Exception as exc:  # a decoder library's own error: say which message and why
+        skipped[ch.id] = {"topic": ch.topic, "schema": schema_name,
+                          "reason": f"first message does not decode: {type(exc).__name__}: {exc}"}
+        return None
+    return _Source(ch.id, ch.topic, schema_name, ch.message_encoding, dict(ch.metadata), plan,
+                   decode, mf.make_extractor(plan, dtype=dtype))
+
+
+def _decode(src: _Source, data: bytes, res: ScanResult) -> Any:
+    try:
+        return src.decode(data)
+    except Exception as exc:  # decoder libraries raise their own types; keep the cause visible
+        raise DropkitError(
+            f"cannot decode {src.encoding} message ({type(exc).__name__}: {exc})"
+        ) from exc
+
+
+def _unit_of(src: _Source, units: str | None) -> tuple[str, str]:
+    """(unit, where it came from) — message field, channel metadata, hint, IMU definition."""
+    if src.unit:
+        return src.unit, "message"
+    if src.metadata.get("unit"):
+        return src.metadata["unit"], "channel metadata"
+    if units:
+        return units, "units hint"
+    if src.schema_name in _IMU_SCHEMAS:
+        return "m/s^2", "sensor_msgs/Imu definition"
+    raise DropkitError(
+        f"topic {src.topic}: no unit in the messages or the channel metadata; give the units "
+        "hint (CLI --units)"
+    )
+
+
+def _track_of(src: _Source, fs_hint: float | None, dtype_hint: str | None,
+              fs_source: dict[str, str]) -> tl.Track:
+    blocks = src.blocks
+    lengths = np.fromiter((b.shape[0] for b in blocks), dtype=np.int64, count=len(blocks))
+    fs = src.fs_hz
+    if fs is not None:
+        fs_source[src.topic] = "messages"
+    elif src.plan.batched and fs_hint is None:
+        raise DropkitError(f"topic {src.topic}: messages carry no sample rate; give fs_hz")
+    elif fs_hint is not None:
+        fs = float(fs_hint)
+        fs_source[src.topic] = "fs_hz hint"
+    if src.t0_is_ns:
+        t0_ns = np.asarray(src.t0, dtype=np.int64)
+    else:
+        scale = mf.t0_scale_from_name(src.plan.t0 or "")
+        if scale is None and fs is not None and src.raw_pending is False:
+            scale = tl.choose_scale(src.t0, lengths, fs)
+        if scale is None:
+            scale = mf.t0_scale_from_magnitude(src.t0[0])
+        t0_ns = tl.to_ns(src.t0, scale)
+    if fs is None:
+        fs = tl.estimate_fs(t0_ns)
+        fs_source[src.topic] = "estimated from the stamps"
+    if src.raw_pending:
+        code = dtype_hint or mf.decide_raw_dtype(t0_ns, lengths, src.m, fs)
+        if code is None:
+            raise DropkitError(
+                f"topic {src.topic}: raw sample bytes without a format field; cannot tell "
+                "float32 from float64 from the time steps — give the dtype hint"
+            )
+        code = mf.RAW_FORMATS.get(code, code)
+        item = np.dtype(code).itemsize * src.m
+        if any(b.size % item for b in blocks):
+            raise DropkitError(f"topic {src.topic}: raw bytes are not whole {code} frames")
+        blocks = [np.frombuffer(b, dtype=code) for b in blocks]
+        if src.m > 1:
+            blocks = [b.reshape(-1, src.m) for b in blocks]
+    track = tl.build_track(src.topic, t0_ns, blocks, fs, src.m)
+    src.blocks = []
+    return track
+
+
+def _channels_of(src: _Source, unit: str, quantity: str,
+                 channel_map: Mapping[str, str] | None) -> list[Channel]:
+    m = src.m
+    names = src.names or mf.names_from_metadata(src.metadata, m)
+    if names is None or len(names) != m:
+        names = (src.topic,) if m == 1 else tuple(f"{src.topic}[{j}]" for j in range(m))
+    meta_pos = mf.positions_from_metadata(src.metadata, m)
+    cmap = dict(channel_map or {})
+    out = []
+    for j, name in enumerate(names):
+        keys = [name, f"{src.topic}/{name}", name.rsplit("/", 1)[-1]]
+        if m == 1:
+            keys += [src.topic, src.topic.rstrip("/").rsplit("/", 1)[-1]]
+        mapped = next((cmap[k] for k in keys if k in cmap), None)
+        if mapped is not None:
+            pos = str(mapped).strip().lower()
+            if pos not in POSITIONS:
+                raise DropkitError(f"channel_map: {mapped!r} is not one of {POSITIONS}")
+        elif meta_pos[j]:
+            pos = infer_position(meta_pos[j])  # type: ignore[arg-type]
+        else:
+            pos = infer_position(name if m > 1 else src.topic)
+        out.append(Channel(name=name, position=pos, quantity=quantity, unit_in=unit))
+    return out
+
+
+def _assemble(
+    path: Path, sources: dict[int, _Source], res: ScanResult, meta: dict[str, Any],
+    flags: list[str], *, fs_hz: float | None, units: str | None,
+    channel_map: Mapping[str, str] | None, strict: bool, dtype: str | None, align: str,
+) -> Recording:
+    fs_source: dict[str, str] = {}
+    tracks: list[tl.Track] = []
+    topics_meta: dict[str, Any] = {}
+    for src in sources.values():
+        topics_meta[src.topic] = {
+            "schema": src.schema_name, "encoding": src.encoding, "messages": len(src.blocks),
+            "fields": src.plan.to_dict(), "metadata": src.metadata,
+        }
+        tracks.append(_track_of(src, fs_hz, dtype, fs_source))
+    rates = {t.topic: t.fs_hz for t in tracks}
+    fs = tracks[0].fs_hz
+    if any(abs(r / fs - 1.0) > 1e-6 for r in rates.values()):
+        raise DropkitError(
+            "topics have different sample rates (" +
+            ", ".join(f"{k}: {v:g} Hz" for k, v in rates.items()) +
+            "); read them separately with the topics hint"
+        )
+    gaps = [(t, g) for t in tracks for g in t.gaps]
+    if gaps and strict:
+        t, (start, n) = gaps[0]
+        raise DropkitError(f"topic {t.topic}: {n} sample(s) missing at "
+                           f"{start / fs:.6f} s (strict mode refuses gaps)")
+    al = tl.align(tracks, fs, mode=align)
+    units_meta: dict[str, str] = {}
+    channels: list[Channel] = []
+    factors: list[float] = []
+    for k, (src, track) in enumerate(zip(sources.values(), tracks, strict=True)):
+        unit, where = _unit_of(src, units)
+        units_meta[src.topic] = where
+        try:
+            factor, si = to_si(unit)
+        except DropkitError as exc:
+            raise DropkitError(f"topic {src.topic}: {exc}") from exc
+        chs = _channels_of(src, unit, _SI_TO_QUANTITY[si], channel_map)
+        padded = al.offsets[k] > 0 or al.offsets[k] + track.n_samples < al.n_out
+        if track.gaps or padded:
+            chs = [dataclasses.replace(c, flags=(*c.flags, "nan")) for c in chs]
+        channels += chs
+        factors.append(factor)
+        topics_meta[src.topic]["n_samples"] = track.n_samples
+    data = np.empty((len(channels), al.n_out), dtype=np.float64)
+    row = 0
+    for track, factor, off in zip(tracks, factors, al.offsets, strict=True):
+        tl.fill_rows(data, row, track, off, factor)
+        row += track.m
+    meta.update({
+        "topics": topics_meta, "t0_ns": al.t0_ns, "fs_source": fs_source,
+        "unit_source": units_meta,
+        "time_source": "device time (t0 + n/fs or header.stamp); log_time not used",
+    })
+    if len(tracks) > 1:
+        meta["alignment"] = {
+            "mode": align,
+            "channels": {t.topic: {"offset_samples": o, "phase_residual_samples": round(r, 6),
+                                   "trimmed_leading": a, "trimmed_trailing": b}
+                         for t, o, r, (a, b) in zip(tracks, al.offsets, al.phase_residual,
+                                                    al.trimmed, strict=True)},
+        }
+    dup = {t.topic: t.duplicates for t in tracks if t.duplicates}
+    if dup:
+        meta["duplicates"] = dup
+    resid = max(t.max_residual for t in tracks)
+    meta["max_t0_residual_samples"] = round(resid, 6)
+    if gaps:
+        flags += ["gaps", "nan"]
+        meta["gaps"] = {
+            "count": len(gaps),
+            "total_missing_samples": int(sum(n for _, (_, n) in gaps)),
+            "policy": "NaN-filled",
+            "where": [{"topic": t.topic, "start_s": round(s / fs, 9), "missing_samples": n}
+                      for t, (s, n) in gaps[:100]],
+        }
+    elif any("nan" in c.flags for c in channels):
+        flags.append("nan")
+    t0 = datetime(1970, 1, 1, tzinfo=UTC) + timedelta(microseconds=al.t0_ns // 1000)
+    return Recording(data=data, fs_hz=fs, channels=tuple(channels), t0=t0, meta=meta,
+                     flags=tuple(flags))

@@ -1,0 +1,267 @@
+"""Record-level scan of an MCAP file that survives truncation (power loss while logging).
+
+The readers of the ``mcap`` package either need the summary section at the end of the file
+(``SeekingReader``) or stop with an exception at the first incomplete record
+(``StreamReader``), losing the messages already read. A field logger that loses power leaves
+exactly such a file: the magic, the header, complete chunks, then a chunk cut somewhere, and no
+summary or footer. :func:`scan` walks the data section record by record (MCAP spec, "Records"),
+parses the records with :mod:`mcap.records`, and stops cleanly at the first record that is
+incomplete or corrupt, telling the caller where and why in :class:`ScanResult`.
+
+Salvage granularity: a chunk is compressed as a whole, so a cut chunk is lost entirely; the
+messages of every complete chunk before it are kept. Messages written outside chunks (an
+unchunked file) are kept up to the last complete one.
+"""
+
+from __future__ import annotations
+
+import io
+import struct
+import zlib
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, BinaryIO
+
+from mcap.data_stream import ReadDataStream
+from mcap.exceptions import McapError
+from mcap.opcode import Opcode
+from mcap.records import Channel, Chunk, Header, Metadata, Schema
+
+#: the 8 bytes every MCAP file starts (and ends) with (MCAP spec, "Magic")
+MAGIC = b"\x89MCAP0\r\n"
+
+_RECORD_HEAD = struct.Struct("<BQ")  # opcode u8, record length u64
+_MESSAGE_HEAD = struct.Struct("<HIQQ")  # channel_id u16, sequence u32, log_time, publish_time u64
+_MESSAGE_HEAD_SIZE = _MESSAGE_HEAD.size  # 22 bytes
+_KNOWN_OPCODES = frozenset(int(op) for op in Opcode)
+
+
+@dataclass(frozen=True)
+class RawMessage:
+    """One Message record: ``log_time`` is kept for provenance only, never used as sample time."""
+
+    channel_id: int
+    sequence: int
+    log_time: int
+    data: bytes
+
+
+@dataclass
+class ScanResult:
+    """What the scan found besides the messages (filled while :func:`scan` runs).
+
+    ``complete`` is True when the data section ended with its DataEnd record; otherwise
+    ``stop_reason`` and ``stop_offset`` (bytes from the file start) tell where and why reading
+    stopped, and ``last_good_offset`` is the end of the last record whose messages were kept.
+    """
+
+    header: dict[str, str] = field(default_factory=dict)
+    schemas: dict[int, Schema] = field(default_factory=dict)
+    channels: dict[int, Channel] = field(default_factory=dict)
+    metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+    complete: bool = False
+    stop_reason: str | None = None
+    stop_offset: int | None = None
+    last_good_offset: int = 0
+    n_chunks: int = 0
+    n_messages: int = 0
+    file_size: int = 0
+
+
+class NotMcapError(Exception):
+    """The file does not start with the MCAP magic (the reader turns it into a ReaderError)."""
+
+
+def has_magic(path: Path) -> bool:
+    """True when ``path`` starts with the MCAP magic; never raises."""
+    try:
+        with open(path, "rb") as fh:
+            return fh.read(len(MAGIC)) == MAGIC
+    except (OSError, ValueError):
+        return False
+
+
+def _parse(cls: Any, body: bytes) -> Any:
+    return cls.read(ReadDataStream(io.BytesIO(body)))
+
+
+def _decompress(chunk: Chunk) -> bytes:
+    if chunk.compression == "":
+        return chunk.data
+    try:
+        if chunk.compression == "zstd":
+            import zstandard
+
+            return zstandard.ZstdDecompressor().decompress(
+                chunk.data, max_output_size=chunk.uncompressed_size
+            )
+        if chunk.compression == "lz4":
+            import lz4.frame
+
+            return lz4.frame.decompress(chunk.data)
+    except ImportError as exc:
+        raise McapError(f"chunk compression {chunk.compression!r} needs {exc.name}") from exc
+    except Exception as exc:  # zstandard.ZstdError / lz4 RuntimeError: say which, keep the cause
+        raise McapError(f"{chunk.compression} decompression failed: {exc}") from exc
+    raise McapError(f"unsupported chunk compression {chunk.compression!r}")
+
+
+def scan(
+    fh: BinaryIO,
+    result: ScanResult,
+    *,
+    validate_crcs: bool = True,
+    wanted: Callable[[int], bool] | None = None,
+) -> Iterator[RawMessage]:
+    """Yield the Message records of an open MCAP file in file order, filling ``result``.
+
+    Parameters
+    ----------
+    fh : binary file
+        Positioned anywhere; the scan starts at byte 0.
+    result : ScanResult
+        Receives schemas, channels, metadata and, at the end, how the scan stopped.
+    validate_crcs : bool
+        Check the CRC-32 of each chunk's uncompressed records when the writer stored one; a
+        mismatch ends the scan like a truncation (the chunk is not used).
+    wanted : callable, optional
+        ``wanted(channel_id)``; messages of other channels are skipped before copying.
+
+    Raises
+    ------
+    NotMcapError
+        The file does not start with the MCAP magic.
+    """
+    fh.seek(0, io.SEEK_END)
+    size = fh.tell()
+    result.file_size = size
+    fh.seek(0)
+    if fh.read(len(MAGIC)) != MAGIC:
+        raise NotMcapError
+    offset = len(MAGIC)
+    result.last_good_offset = offset
+
+    def stop(reason: str, at: int) -> None:
+        result.stop_reason = reason
+        result.stop_offset = at
+
+    while True:
+        head = fh.read(_RECORD_HEAD.size)
+        if len(head) == 0:
+            stop("file ends without the DataEnd record (logging interrupted?)", offset)
+            return
+        if len(head) < _RECORD_HEAD.size:
+            stop(f"record header cut after {len(head)} of 9 bytes", offset)
+            return
+        opcode, length = _RECORD_HEAD.unpack(head)
+        if opcode == 0 or (opcode not in _KNOWN_OPCODES and opcode < 0x80):
+            stop(f"invalid record opcode 0x{opcode:02x} (corrupt or zero-filled data)", offset)
+            return
+        body_start = offset + _RECORD_HEAD.size
+        if length > size - body_start:
+            stop(
+                f"{Opcode(opcode).name if opcode in _KNOWN_OPCODES else hex(opcode)} record of "
+                f"{length} bytes cut after {size - body_start} bytes",
+                offset,
+            )
+            return
+        end = body_start + length
+        if opcode == Opcode.DATA_END or opcode == Opcode.FOOTER:
+            result.complete = True
+            result.last_good_offset = end
+            return
+        if opcode in (Opcode.CHUNK, Opcode.MESSAGE, Opcode.SCHEMA, Opcode.CHANNEL,
+                      Opcode.HEADER, Opcode.METADATA):
+            body = fh.read(length)
+        else:  # indexes, attachments, statistics, user records: not needed here
+            fh.seek(length, io.SEEK_CUR)
+            offset = end
+            result.last_good_offset = end
+            continue
+        try:
+            if opcode == Opcode.CHUNK:
+                chunk = _parse(Chunk, body)
+                del body
+                records = _decompress(chunk)
+                if validate_crcs and chunk.uncompressed_crc != 0:
+                    crc = zlib.crc32(records)
+                    if crc != chunk.uncompressed_crc:
+                        stop(f"chunk CRC mismatch (stored {chunk.uncompressed_crc:#010x}, "
+                             f"computed {crc:#010x})", offset)
+                        return
+                messages = list(_chunk_messages(records, result, wanted))
+                result.n_chunks += 1
+                result.n_messages += len(messages)
+                result.last_good_offset = end
+                yield from messages
+            elif opcode == Opcode.MESSAGE:
+                msg = _message(memoryview(body), 0, length)
+                result.last_good_offset = end
+                if wanted is None or wanted(msg.channel_id):
+                    result.n_messages += 1
+                    yield msg
+            else:
+                _other_record(opcode, body, result)
+                result.last_good_offset = end
+        except (McapError, struct.error, UnicodeDecodeError, ValueError, EOFError) as exc:
+            name = Opcode(opcode).name
+            stop(f"corrupt {name} record ({type(exc).__name__}: {exc})", offset)
+            return
+        offset = end
+
+
+def _message(view: memoryview, start: int, length: int) -> RawMessage:
+    if length < _MESSAGE_HEAD_SIZE:
+        raise ValueError(f"message record of {length} bytes is shorter than its header")
+    channel_id, sequence, log_time, _publish = _MESSAGE_HEAD.unpack_from(view, start)
+    return RawMessage(
+        channel_id, sequence, log_time, bytes(view[start + _MESSAGE_HEAD_SIZE : start + length])
+    )
+
+
+def _chunk_messages(
+    records: bytes, result: ScanResult, wanted: Callable[[int], bool] | None
+) -> Iterator[RawMessage]:
+    """Messages of one decompressed chunk; schemas and channels inside it go to ``result``."""
+    view = memoryview(records)
+    pos = 0
+    n = len(records)
+    unpack_head = _RECORD_HEAD.unpack_from
+    unpack_msg = _MESSAGE_HEAD.unpack_from
+    message_op = int(Opcode.MESSAGE)
+    while pos < n:
+        if n - pos < _RECORD_HEAD.size:
+            raise ValueError("chunk records end inside a record header")
+        opcode, length = unpack_head(view, pos)
+        start = pos + _RECORD_HEAD.size
+        stop_at = start + length
+        if stop_at > n:
+            raise ValueError("chunk record runs past the end of its chunk")
+        if opcode == message_op:
+            if length < _MESSAGE_HEAD_SIZE:
+                raise ValueError("message record shorter than its header")
+            channel_id, sequence, log_time, _ = unpack_msg(view, start)
+            if wanted is None or wanted(channel_id):
+                yield RawMessage(
+                    channel_id, sequence, log_time,
+                    bytes(view[start + _MESSAGE_HEAD_SIZE : stop_at]),
+                )
+        elif opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
+            _other_record(opcode, bytes(view[start:stop_at]), result)
+        pos = stop_at
+
+
+def _other_record(opcode: int, body: bytes, result: ScanResult) -> None:
+    if opcode == Opcode.SCHEMA:
+        schema = _parse(Schema, body)
+        result.schemas[schema.id] = schema
+    elif opcode == Opcode.CHANNEL:
+        channel = _parse(Channel, body)
+        result.channels[channel.id] = channel
+    elif opcode == Opcode.HEADER:
+        header = _parse(Header, body)
+        result.header = {"profile": header.profile, "library": header.library}
+    elif opcode == Opcode.METADATA:
+        meta = _parse(Metadata, body)
+        result.metadata[meta.name] = dict(meta.metadata)

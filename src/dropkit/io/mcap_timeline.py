@@ -1,0 +1,224 @@
+"""Put MCAP message blocks on one sample grid: device time, sorting, gaps, channel alignment.
+
+Sample time comes from the device only: a block's first sample is at its ``t0`` and sample ``k``
+of the block at ``t0 + k/fs``; a per-sample message is at its own stamp. ``log_time`` (the
+logger's receive time, which jitters with buffering and scheduling) is never used.
+
+Per topic (a *track*):
+
+* blocks are sorted by ``t0``; each block starts at grid index ``round((t0 - T0)·fs)`` where
+  ``T0`` is the earliest ``t0`` of the track. The largest rounding residual is reported
+  (``max_t0_residual_samples``);
+* a block starting where the previous one starts, with the same samples, is a duplicate
+  (re-sent message) and is dropped (counted in ``duplicates``); any other overlap is an error;
+* a block starting after the previous one ends leaves a **gap**: the missing samples are filled
+  with NaN (so the time base of everything after the gap stays right) and reported (count,
+  where, total missing samples). ``strict=True`` refuses gaps instead.
+
+Across tracks (several topics, each with its own ``T0``): the grid origin is the earliest
+``T0``; each track is placed at ``round((T0_k - T0_min)·fs)`` samples — no interpolation, so a
+sub-sample offset between devices stays as it was (at most half a sample, 50 µs at 10 kHz;
+reported per channel as ``phase_residual_samples``). ``align="intersection"`` (default) keeps
+the span where every channel has data (leading/trailing samples of the earlier/later channels are
+trimmed and counted); ``align="union"`` keeps every sample and pads with NaN.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+_NS_PER_S = 1_000_000_000
+
+
+class TimelineError(Exception):
+    """Blocks that cannot be placed on one grid (the reader turns it into a ReaderError)."""
+
+
+@dataclass
+class Track:
+    """One topic's blocks on its own grid (index 0 at ``t0_ns``)."""
+
+    topic: str
+    fs_hz: float
+    t0_ns: int
+    n_samples: int  # length of the track's grid, gaps included
+    m: int  # rows (interleaved sub-channels)
+    starts: np.ndarray  # grid index of each kept block, ascending
+    blocks: list[np.ndarray] | None  # (n,) or (n, m), same order as starts
+    gaps: list[tuple[int, int]] = field(default_factory=list)  # (grid index, missing samples)
+    duplicates: int = 0
+    max_residual: float = 0.0
+    per_sample: np.ndarray | None = None  # (N, m) values for one-sample-per-message tracks
+
+    @property
+    def missing(self) -> int:
+        return sum(n for _, n in self.gaps)
+
+
+def to_ns(values: list[Any], scale_ns: int) -> np.ndarray:
+    """Times as int64 ns: integers are scaled exactly, floats rounded to the nearest ns."""
+    if all(isinstance(v, (int, np.integer)) for v in values):
+        return np.asarray(values, dtype=np.int64) * np.int64(scale_ns)
+    return np.rint(np.asarray(values, dtype=np.float64) * scale_ns).astype(np.int64)
+
+
+def choose_scale(values: list[Any], lengths: np.ndarray, fs_hz: float) -> int | None:
+    """ns per unit of unsuffixed numeric ``t0`` values: the scale (1, 1e3, 1e6, 1e9) whose
+    median step between consecutive blocks matches the block duration ``n/fs`` within 10 %."""
+    if len(values) < 2:
+        return None
+    t = np.asarray(values, dtype=np.float64)
+    order = np.argsort(t, kind="stable")
+    steps = np.diff(t[order])
+    positive = steps > 0
+    if not positive.any():
+        return None
+    step = float(np.median(steps[positive]))
+    duration_ns = float(np.median(lengths[order][:-1])) / fs_hz * _NS_PER_S
+    for scale in (1, 1_000, 1_000_000, 1_000_000_000):
+        if abs(step * scale / duration_ns - 1.0) < 0.1:
+            return scale
+    return None
+
+
+def estimate_fs(t_ns: np.ndarray) -> float:
+    """Sample rate of one-sample-per-message stamps, Hz: least-squares slope of the stamps on
+    their grid indices (indices from the median step, so gaps do not bias it)."""
+    t = np.sort(t_ns)
+    d = np.diff(t)
+    d = d[d > 0]
+    if d.size == 0:
+        raise TimelineError("cannot estimate the sample rate: fewer than two distinct stamps")
+    step = float(np.median(d))
+    rel = (t - t[0]).astype(np.float64)
+    idx = np.rint(rel / step)
+    if idx[-1] <= 0:
+        return _NS_PER_S / step
+    slope = float(np.polyfit(idx, rel, 1)[0])
+    return _NS_PER_S / slope
+
+
+def build_track(
+    topic: str, t0_ns: np.ndarray, blocks: list[np.ndarray], fs_hz: float, m: int
+) -> Track:
+    """Sort the blocks by device time, drop re-sent duplicates, find gaps; raise on overlaps."""
+    lengths = np.fromiter((b.shape[0] for b in blocks), dtype=np.int64, count=len(blocks))
+    order = np.argsort(t0_ns, kind="stable")
+    t_sorted = t0_ns[order]
+    origin = int(t_sorted[0])
+    pos = (t_sorted - origin).astype(np.float64) * (fs_hz / _NS_PER_S)
+    starts = np.rint(pos).astype(np.int64)
+    residual = float(np.max(np.abs(pos - starts))) if pos.size else 0.0
+    lens = lengths[order]
+    ends = starts + lens
+
+    keep = np.ones(len(order), dtype=bool)
+    duplicates = 0
+    same_start = np.flatnonzero(starts[1:] == starts[:-1]) + 1
+    for i in same_start:
+        a, b = blocks[order[i - 1]], blocks[order[i]]
+        if a.shape == b.shape and np.array_equal(a, b, equal_nan=True):
+            keep[i] = False
+            duplicates += 1
+    if duplicates:
+        order, starts, ends, t_sorted = order[keep], starts[keep], ends[keep], t_sorted[keep]
+    prev_end = np.maximum.accumulate(ends)[:-1]
+    overlap = np.flatnonzero(starts[1:] < prev_end)
+    if overlap.size:
+        i = int(overlap[0]) + 1
+        k = int(prev_end[i - 1] - starts[i])
+        raise TimelineError(
+            f"topic {topic}: the message at t0 = {int(t_sorted[i])} ns overlaps the previous "
+            f"one by {k} sample(s) (time going backwards, or duplicated timestamps with "
+            "different data)"
+        )
+    gap_at = np.flatnonzero(starts[1:] > ends[:-1])
+    gaps = [(int(ends[i]), int(starts[i + 1] - ends[i])) for i in gap_at]
+    per_sample = None
+    sorted_blocks: list[np.ndarray] | None = [blocks[i] for i in order]
+    if lens.size and int(lens.max()) == 1:
+        per_sample = np.concatenate(sorted_blocks).reshape(len(order), m)  # type: ignore[arg-type]
+        sorted_blocks = None
+    return Track(
+        topic=topic, fs_hz=fs_hz, t0_ns=origin, n_samples=int(ends[-1]), m=m, starts=starts,
+        blocks=sorted_blocks, gaps=gaps, duplicates=duplicates, max_residual=residual,
+        per_sample=per_sample,
+    )
+
+
+@dataclass(frozen=True)
+class Alignment:
+    """Where each track sits on the common grid and which span is kept."""
+
+    t0_ns: int  # time of output sample 0
+    n_out: int
+    offsets: tuple[int, ...]  # grid index of each track's sample 0, relative to output sample 0
+    phase_residual: tuple[float, ...]  # sub-sample offset not represented, samples
+    trimmed: tuple[tuple[int, int], ...]  # (leading, trailing) samples dropped per track
+
+
+def align(tracks: list[Track], fs_hz: float, *, mode: str) -> Alignment:
+    """Common grid of several tracks (see module docstring)."""
+    if mode not in ("intersection", "union"):
+        raise TimelineError(f"align must be 'intersection' or 'union', not {mode!r}")
+    g0 = min(t.t0_ns for t in tracks)
+    pos = [(t.t0_ns - g0) * fs_hz / _NS_PER_S for t in tracks]
+    offs = [int(round(p)) for p in pos]
+    resid = tuple(float(p - o) for p, o in zip(pos, offs, strict=True))
+    ends = [o + t.n_samples for o, t in zip(offs, tracks, strict=True)]
+    if mode == "union":
+        lo, hi = 0, max(ends)
+    else:
+        lo, hi = max(offs), min(ends)
+        if hi <= lo:
+            raise TimelineError(
+                "the topics do not overlap in time (" + ", ".join(
+                    f"{t.topic}: {o / fs_hz:.6g}–{e / fs_hz:.6g} s"
+                    for t, o, e in zip(tracks, offs, ends, strict=True)
+                ) + "); read them one at a time with the topics hint or use align='union'"
+            )
+    trimmed = tuple((max(0, lo - o), max(0, e - hi)) for o, e in zip(offs, ends, strict=True))
+    t0 = g0 + int(round(lo * _NS_PER_S / fs_hz))
+    return Alignment(t0, hi - lo, tuple(o - lo for o in offs), resid, trimmed)
+
+
+def fill_rows(
+    out: np.ndarray, row0: int, track: Track, offset: int, factor: float
+) -> None:
+    """Write ``track`` (scaled by ``factor``) into rows ``row0 … row0+m-1`` of ``out``, placing
+    its sample 0 at column ``offset``; NaN where the track has no data. Frees the blocks."""
+    n_out = out.shape[1]
+    rows = out[row0 : row0 + track.m]
+    # NaN outside the track's span and inside its gaps
+    lo, hi = max(0, offset), min(n_out, offset + track.n_samples)
+    rows[:, :lo] = np.nan
+    rows[:, hi:] = np.nan
+    for start, n in track.gaps:
+        a, b = max(0, offset + start), min(n_out, offset + start + n)
+        if b > a:
+            rows[:, a:b] = np.nan
+    if track.per_sample is not None:
+        cols = track.starts + offset
+        ok = (cols >= 0) & (cols < n_out)
+        vals = track.per_sample[ok] * factor
+        rows[:, cols[ok]] = vals.T
+        track.per_sample = None
+        return
+    assert track.blocks is not None
+    for start, block in zip(track.starts.tolist(), track.blocks, strict=True):
+        a = start + offset
+        b = a + block.shape[0]
+        if b <= 0 or a >= n_out:
+            continue
+        src = block[max(0, -a) : block.shape[0] - max(0, b - n_out)]
+        a, b = max(a, 0), min(b, n_out)
+        dest = rows[:, a:b]
+        src2 = src.T if src.ndim == 2 else src[np.newaxis, :]
+        if factor == 1.0:
+            np.copyto(dest, src2, casting="unsafe")
+        else:
+            np.multiply(src2, factor, out=dest, casting="unsafe")
+    track.blocks = None

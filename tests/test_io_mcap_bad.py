@@ -1,0 +1,146 @@
+"""Broken MCAP files: truncation at arbitrary offsets, empty, CSV in disguise, random bytes,
+zero-filled tail, corrupt chunk. Each must give a Recording flagged ``salvaged`` (with a
+warning) or a ReaderError — never another exception.
+
+The good file is written by :func:`dropkit.io.mcap_export.write_batched_mcap` with small chunks
+(≈ 4 KiB) so that truncation points fall between and inside many chunks; the expected salvaged
+samples are a prefix of the samples that went in.
+"""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dropkit.errors import ReaderError
+from dropkit.io import mcap as reader
+from dropkit.io.mcap_export import write_batched_mcap
+from dropkit.recording import Channel, Recording
+
+FS = 10_000.0
+
+
+@pytest.fixture(scope="module")
+def good(tmp_path_factory) -> tuple[Path, Recording]:
+    rng = np.random.default_rng(42)
+    rec = Recording(rng.standard_normal((2, 6000)), FS,
+                    (Channel("a", "rail"), Channel("b", "sleeper")))
+    path = tmp_path_factory.mktemp("mcap") / "good.mcap"
+    write_batched_mcap(rec, path, block_size=250, chunk_size=4096, compression="zstd")
+    return path, rec
+
+
+def _cut(src: Path, dst: Path, n: int) -> Path:
+    dst.write_bytes(src.read_bytes()[:n])
+    return dst
+
+
+def test_truncated_at_many_offsets_salvaged_or_refused(good, tmp_path):
+    """Cut at 40 offsets spread over the whole file (and a few just past the magic): every
+    outcome is either a ReaderError or a salvaged prefix of the original samples."""
+    path, rec = good
+    size = path.stat().st_size
+    offsets = sorted({*np.linspace(9, size - 1, 40).astype(int).tolist(), 8, 9, 20, 100})
+    n_salvaged = 0
+    for n in offsets:
+        cut = _cut(path, tmp_path / f"cut{n}.mcap", n)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            try:
+                got = reader.read(cut)
+            except ReaderError as exc:
+                assert "truncated" in str(exc) or "no messages" in str(exc), str(exc)
+                continue
+        if "salvaged" not in got.flags:
+            # the cut fell after the DataEnd record: summary lost, every sample kept
+            np.testing.assert_array_equal(got.data, rec.data)
+            continue
+        n_salvaged += 1
+        assert any(issubclass(w.category, reader.McapSalvageWarning) for w in caught)
+        assert got.meta["salvage"]["kept_bytes"] <= n
+        k = got.n_samples
+        assert 0 < k < rec.n_samples
+        np.testing.assert_array_equal(got.data, rec.data[:, :k])
+    assert n_salvaged > 20  # most cuts land inside the data section and keep something
+
+
+def test_truncated_strict_is_refused(good, tmp_path):
+    path, _ = good
+    cut = _cut(path, tmp_path / "half.mcap", path.stat().st_size // 2)
+    with pytest.raises(ReaderError, match="strict"):
+        reader.read(cut, strict=True)
+
+
+def test_zero_filled_tail_is_salvaged(good, tmp_path):
+    """Power loss on some file systems leaves the file size updated but zeros at the end."""
+    path, rec = good
+    b = bytearray(path.read_bytes())
+    half = len(b) // 2
+    b[half:] = bytes(len(b) - half)
+    p = tmp_path / "zeros.mcap"
+    p.write_bytes(bytes(b))
+    with pytest.warns(reader.McapSalvageWarning):
+        got = reader.read(p)
+    assert "salvaged" in got.flags
+    np.testing.assert_array_equal(got.data, rec.data[:, : got.n_samples])
+
+
+def test_corrupt_chunk_stops_at_crc(good, tmp_path):
+    """Flip bytes inside a chunk past the middle: zstd or the chunk CRC catches it."""
+    path, rec = good
+    b = bytearray(path.read_bytes())
+    pos = int(len(b) * 0.6)
+    b[pos : pos + 16] = bytes(x ^ 0xFF for x in b[pos : pos + 16])
+    p = tmp_path / "flip.mcap"
+    p.write_bytes(bytes(b))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            got = reader.read(p)
+        except ReaderError:
+            return
+    assert "salvaged" in got.flags
+    np.testing.assert_array_equal(got.data, rec.data[:, : got.n_samples])
+
+
+def test_zero_length(tmp_path):
+    p = tmp_path / "empty.mcap"
+    p.write_bytes(b"")
+    assert reader.sniff(p) is False
+    with pytest.raises(ReaderError, match="empty file"):
+        reader.read(p)
+
+
+def test_csv_named_mcap(tmp_path):
+    p = tmp_path / "fake.mcap"
+    p.write_text("time;rail;sleeper\n0.0;1.0;2.0\n0.0001;1.1;2.1\n", encoding="utf-8")
+    assert reader.sniff(p) is False
+    with pytest.raises(ReaderError, match="text.*CSV"):
+        reader.read(p)
+
+
+def test_random_bytes(tmp_path):
+    p = tmp_path / "noise.mcap"
+    p.write_bytes(np.random.default_rng(1).bytes(4096))
+    assert reader.sniff(p) is False
+    with pytest.raises(ReaderError, match="not an MCAP"):
+        reader.read(p)
+
+
+def test_magic_only_and_magic_cut(tmp_path):
+    p = tmp_path / "magic.mcap"
+    p.write_bytes(b"\x89MCAP0\r\n")
+    assert reader.sniff(p) is True
+    with pytest.raises(ReaderError, match="no complete message"):
+        reader.read(p)
+    p.write_bytes(b"\x89MCA")
+    with pytest.raises(ReaderError, match="magic cut short"):
+        reader.read(p)
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(ReaderError, match="no such file"):
+        reader.read(tmp_path / "nope.mcap")
