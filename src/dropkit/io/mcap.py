@@ -74,7 +74,7 @@ class _Source:
     decode: Callable[[bytes], Any]
     extract: Callable[[Any], mf.Extracted]
     t0: list[Any] = field(default_factory=list)
-    blocks: list[np.ndarray] = field(default_factory=list)
+    blocks: tl.BlockStore | list[np.ndarray] = field(default_factory=list)
     fs_hz: float | None = None
     unit: str | None = None
     names: tuple[str, ...] | None = None
@@ -86,6 +86,8 @@ class _Source:
         if not self.blocks:
             self.fs_hz, self.unit, self.names, self.m = ex.fs_hz, ex.unit, ex.names, ex.m
             self.raw_pending, self.t0_is_ns = ex.raw_pending, ex.t0_is_ns
+            # raw bytes of undecided dtype stay a list (re-viewed later); the rest is packed
+            self.blocks = [] if ex.raw_pending else tl.BlockStore()
         else:
             if ex.fs_hz != self.fs_hz and not (
                 ex.fs_hz and self.fs_hz and abs(ex.fs_hz / self.fs_hz - 1) < 1e-9
@@ -342,7 +344,7 @@ def _unit_of(src: _Source, units: str | None) -> tuple[str, str]:
 def _track_of(src: _Source, fs_hint: float | None, dtype_hint: str | None,
               fs_source: dict[str, str]) -> tl.Track:
     blocks = src.blocks
-    lengths = np.fromiter((b.shape[0] for b in blocks), dtype=np.int64, count=len(blocks))
+    lengths = tl.block_lengths(blocks)
     fs = src.fs_hz
     if fs is not None:
         fs_source[src.topic] = "messages"
@@ -372,6 +374,7 @@ def _track_of(src: _Source, fs_hint: float | None, dtype_hint: str | None,
             )
         code = mf.RAW_FORMATS.get(code, code)
         item = np.dtype(code).itemsize * src.m
+        assert isinstance(blocks, list)
         if any(b.size % item for b in blocks):
             raise DropkitError(f"topic {src.topic}: raw bytes are not whole {code} frames")
         blocks = [np.frombuffer(b, dtype=code) for b in blocks]

@@ -25,6 +25,7 @@ trimmed and counted); ``align="union"`` keeps every sample and pads with NaN.
 
 from __future__ import annotations
 
+import mmap
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -56,6 +57,52 @@ class Track:
     @property
     def missing(self) -> int:
         return sum(n for _, n in self.gaps)
+
+
+class BlockStore:
+    """Blocks of one topic packed into large slabs (append-only, in arrival order).
+
+    Thousands of small per-message arrays would be heap allocations, and freed heap memory is
+    rarely returned to the OS (glibc even raises its mmap threshold after each freed chunk
+    buffer), so the decoded blocks and the output array would both stay resident. Slabs are
+    anonymous memory maps of :data:`SLAB_BYTES`, unmapped as soon as their track has been
+    copied into the output; peak memory is then about the output plus one track.
+    """
+
+    SLAB_BYTES = 4 << 20  # 4 MiB
+
+    def __init__(self) -> None:
+        self._slabs: list[np.ndarray] = []
+        self._fill = 0
+        self._index: list[tuple[int, int, int]] = []  # (slab, start, n)
+
+    def append(self, values: np.ndarray) -> None:
+        n = values.shape[0]
+        slab = self._slabs[-1] if self._slabs else None
+        if (
+            slab is None or slab.dtype != values.dtype or slab.shape[1:] != values.shape[1:]
+            or self._fill + n > slab.shape[0]
+        ):
+            slab = _mapped_array((n, *values.shape[1:]), values.dtype, self.SLAB_BYTES)
+            self._slabs.append(slab)
+            self._fill = 0
+        slab[self._fill : self._fill + n] = values
+        self._index.append((len(self._slabs) - 1, self._fill, n))
+        self._fill += n
+
+    def __len__(self) -> int:
+        return len(self._index)
+
+    def __getitem__(self, i: int) -> np.ndarray:
+        k, a, n = self._index[i]
+        return self._slabs[k][a : a + n]
+
+    def __iter__(self):  # noqa: ANN204
+        return (self[i] for i in range(len(self._index)))
+
+    def lengths(self) -> np.ndarray:
+        return np.fromiter((n for _, _, n in self._index), dtype=np.int64,
+                           count=len(self._index))
 
 
 def to_ns(values: list[Any], scale_ns: int) -> np.ndarray:
@@ -101,11 +148,28 @@ def estimate_fs(t_ns: np.ndarray) -> float:
     return _NS_PER_S / slope
 
 
+def _mapped_array(shape: tuple[int, ...], dtype: np.dtype, min_bytes: int) -> np.ndarray:
+    """An uninitialised array of at least ``shape[0]`` frames in its own anonymous mmap; the
+    mapping is released when the last view of the array goes."""
+    frame = int(np.prod(shape[1:], dtype=np.int64)) * dtype.itemsize
+    frames = max(shape[0], min_bytes // max(frame, 1))
+    buf = mmap.mmap(-1, max(frames * frame, 1))
+    return np.frombuffer(buf, dtype=dtype, count=frames * int(np.prod(shape[1:]))).reshape(
+        (frames, *shape[1:])
+    )
+
+
+def block_lengths(blocks: BlockStore | list[np.ndarray]) -> np.ndarray:
+    if isinstance(blocks, BlockStore):
+        return blocks.lengths()
+    return np.fromiter((b.shape[0] for b in blocks), dtype=np.int64, count=len(blocks))
+
+
 def build_track(
-    topic: str, t0_ns: np.ndarray, blocks: list[np.ndarray], fs_hz: float, m: int
+    topic: str, t0_ns: np.ndarray, blocks: BlockStore | list[np.ndarray], fs_hz: float, m: int
 ) -> Track:
     """Sort the blocks by device time, drop re-sent duplicates, find gaps; raise on overlaps."""
-    lengths = np.fromiter((b.shape[0] for b in blocks), dtype=np.int64, count=len(blocks))
+    lengths = block_lengths(blocks)
     order = np.argsort(t0_ns, kind="stable")
     t_sorted = t0_ns[order]
     origin = int(t_sorted[0])
