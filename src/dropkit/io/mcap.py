@@ -198,6 +198,60 @@ def read(
         raise ReaderError(path, f"axis must be x, y or z, not {axis!r}")
     wanted_topics = set(topics) if topics is not None else None
     res = ScanResult()
+    sources, skipped = _collect(path, res, wanted_topics, fields=fields, axis=axis,
+                                dtype=dtype, validate_crcs=validate_crcs)
+    meta: dict[str, Any] = {"header": res.header}
+    if res.metadata:
+        meta["mcap_metadata"] = res.metadata
+    flags: list[str] = []
+    salvage_note = None
+    if not res.complete:
+        where = f"byte {res.stop_offset} of {res.file_size}"
+        if not sources:
+            raise ReaderError(path, f"truncated or corrupt MCAP with no complete message: "
+                                    f"{res.stop_reason} at {where}")
+        if strict:
+            raise ReaderError(path, f"truncated or corrupt MCAP ({res.stop_reason} at {where}); "
+                                    "strict mode refuses salvage")
+        lost = res.file_size - res.last_good_offset
+        meta["salvage"] = {
+            "reason": res.stop_reason, "stop_offset": res.stop_offset,
+            "kept_bytes": res.last_good_offset, "lost_bytes": lost,
+            "chunks_kept": res.n_chunks, "messages_kept": res.n_messages,
+        }
+        flags.append("salvaged")
+        salvage_note = (
+            f"{path}: truncated MCAP salvaged — {res.stop_reason} at {where}; kept "
+            f"{res.n_messages} messages in {res.n_chunks} complete chunks, {lost} trailing "
+            "bytes unread"
+        )
+    if skipped:
+        listing = "; ".join(f"{s['topic']}: {s['reason']}" for s in skipped.values())
+        if not sources:
+            raise ReaderError(path, f"no recognised samples in any topic — {listing}")
+        if strict:
+            raise ReaderError(path, f"strict mode refuses unrecognised topics — {listing}")
+        meta["skipped_topics"] = list(skipped.values())
+    if not sources:
+        what = f" on topics {sorted(wanted_topics)}" if wanted_topics is not None else ""
+        raise ReaderError(path, f"MCAP holds no messages{what}")
+    try:
+        rec = _assemble(sources, meta, flags, fs_hz=fs_hz, units=units,
+                        channel_map=channel_map, strict=strict, dtype=dtype, align=align)
+    except (tl.TimelineError, DropkitError) as exc:
+        if isinstance(exc, ReaderError):
+            raise
+        raise ReaderError(path, str(exc)) from exc
+    if salvage_note is not None:
+        warnings.warn(McapSalvageWarning(salvage_note), stacklevel=2)
+    return rec
+
+
+def _collect(
+    path: Path, res: ScanResult, wanted_topics: set[str] | None, *,
+    fields: Mapping[str, str] | None, axis: str, dtype: str | None, validate_crcs: bool,
+) -> tuple[dict[int, _Source], dict[int, dict[str, Any]]]:
+    """Scan the file: one :class:`_Source` per recognised channel, reasons for the others."""
     sources: dict[int, _Source] = {}
     skipped: dict[int, dict[str, Any]] = {}
 
@@ -214,15 +268,13 @@ def read(
             for msg in scan(fh, res, validate_crcs=validate_crcs, wanted=wanted):
                 src = sources.get(msg.channel_id)
                 if src is None:
-                    if msg.channel_id in skipped:
-                        continue
                     src = _new_source(path, msg, res, skipped, fields=fields, axis=axis,
                                       dtype=dtype)
                     if src is None:
                         continue
                     sources[msg.channel_id] = src
                 try:
-                    src.add(src.extract(_decode(src, msg.data, res)))
+                    src.add(src.extract(_decode(src, msg.data)))
                 except (DropkitError, mf.FieldError) as exc:
                     raise ReaderError(
                         path, f"topic {src.topic}, message {len(src.blocks) + 1}: {exc}"
@@ -231,49 +283,7 @@ def read(
         raise ReaderError(path, _not_mcap_reason(path)) from None
     except OSError as exc:
         raise ReaderError(path, f"cannot read: {exc.strerror or exc}") from exc
-
-    meta: dict[str, Any] = {"header": res.header}
-    if res.metadata:
-        meta["mcap_metadata"] = res.metadata
-    flags: list[str] = []
-    if not res.complete:
-        where = f"byte {res.stop_offset} of {res.file_size}"
-        if not sources:
-            raise ReaderError(path, f"truncated or corrupt MCAP with no complete message: "
-                                    f"{res.stop_reason} at {where}")
-        if strict:
-            raise ReaderError(path, f"truncated or corrupt MCAP ({res.stop_reason} at {where}); "
-                                    "strict mode refuses salvage")
-        lost = res.file_size - res.last_good_offset
-        meta["salvage"] = {
-            "reason": res.stop_reason, "stop_offset": res.stop_offset,
-            "kept_bytes": res.last_good_offset, "lost_bytes": lost,
-            "chunks_kept": res.n_chunks, "messages_kept": res.n_messages,
-        }
-        flags.append("salvaged")
-        warnings.warn(
-            McapSalvageWarning(
-                f"{path}: truncated MCAP salvaged — {res.stop_reason} at {where}; kept "
-                f"{res.n_messages} messages in {res.n_chunks} complete chunks, "
-                f"{lost} trailing bytes unread"
-            ),
-            stacklevel=2,
-        )
-    if skipped:
-        if not sources or strict:
-            listing = "; ".join(f"{s['topic']}: {s['reason']}" for s in skipped.values())
-            raise ReaderError(path, f"no recognised samples in topic(s) — {listing}")
-        meta["skipped_topics"] = list(skipped.values())
-    if not sources:
-        what = f" on topics {sorted(wanted_topics)}" if wanted_topics is not None else ""
-        raise ReaderError(path, f"MCAP holds no messages{what}")
-    try:
-        return _assemble(path, sources, res, meta, flags, fs_hz=fs_hz, units=units,
-                         channel_map=channel_map, strict=strict, dtype=dtype, align=align)
-    except (tl.TimelineError, DropkitError) as exc:
-        if isinstance(exc, ReaderError):
-            raise
-        raise ReaderError(path, str(exc)) from exc
+    return sources, skipped
 
 
 def _not_mcap_reason(path: Path) -> str:
@@ -316,7 +326,7 @@ def _new_source(
                    decode, mf.make_extractor(plan, dtype=dtype))
 
 
-def _decode(src: _Source, data: bytes, res: ScanResult) -> Any:
+def _decode(src: _Source, data: bytes) -> Any:
     try:
         return src.decode(data)
     except Exception as exc:  # decoder libraries raise their own types; keep the cause visible
@@ -412,59 +422,60 @@ def _channels_of(src: _Source, unit: str, quantity: str,
 
 
 def _assemble(
-    path: Path, sources: dict[int, _Source], res: ScanResult, meta: dict[str, Any],
-    flags: list[str], *, fs_hz: float | None, units: str | None,
-    channel_map: Mapping[str, str] | None, strict: bool, dtype: str | None, align: str,
+    sources: dict[int, _Source], meta: dict[str, Any], flags: list[str], *,
+    fs_hz: float | None, units: str | None, channel_map: Mapping[str, str] | None,
+    strict: bool, dtype: str | None, align: str,
 ) -> Recording:
-    fs_source: dict[str, str] = {}
-    tracks: list[tl.Track] = []
+    """Units and channels first (cheap errors first), then tracks, alignment and the data."""
+    units_meta: dict[str, str] = {}
+    per_source: list[tuple[list[Channel], float]] = []
     topics_meta: dict[str, Any] = {}
     for src in sources.values():
-        topics_meta[src.topic] = {
-            "schema": src.schema_name, "encoding": src.encoding, "messages": len(src.blocks),
-            "fields": src.plan.to_dict(), "metadata": src.metadata,
-        }
-        tracks.append(_track_of(src, fs_hz, dtype, fs_source))
-    rates = {t.topic: t.fs_hz for t in tracks}
-    fs = tracks[0].fs_hz
-    if any(abs(r / fs - 1.0) > 1e-6 for r in rates.values()):
-        raise DropkitError(
-            "topics have different sample rates (" +
-            ", ".join(f"{k}: {v:g} Hz" for k, v in rates.items()) +
-            "); read them separately with the topics hint"
-        )
-    gaps = [(t, g) for t in tracks for g in t.gaps]
-    if gaps and strict:
-        t, (start, n) = gaps[0]
-        raise DropkitError(f"topic {t.topic}: {n} sample(s) missing at "
-                           f"{start / fs:.6f} s (strict mode refuses gaps)")
-    al = tl.align(tracks, fs, mode=align)
-    units_meta: dict[str, str] = {}
-    channels: list[Channel] = []
-    factors: list[float] = []
-    for k, (src, track) in enumerate(zip(sources.values(), tracks, strict=True)):
         unit, where = _unit_of(src, units)
         units_meta[src.topic] = where
         try:
             factor, si = to_si(unit)
         except DropkitError as exc:
             raise DropkitError(f"topic {src.topic}: {exc}") from exc
-        chs = _channels_of(src, unit, _SI_TO_QUANTITY[si], channel_map)
+        per_source.append((_channels_of(src, unit, _SI_TO_QUANTITY[si], channel_map), factor))
+        topics_meta[src.topic] = {
+            "schema": src.schema_name, "encoding": src.encoding, "messages": len(src.blocks),
+            "fields": src.plan.to_dict(), "metadata": src.metadata,
+        }
+    fs_source: dict[str, str] = {}
+    tracks = [_track_of(src, fs_hz, dtype, fs_source) for src in sources.values()]
+    fs = tracks[0].fs_hz
+    if any(abs(t.fs_hz / fs - 1.0) > 1e-6 for t in tracks):
+        raise DropkitError(
+            "topics have different sample rates ("
+            + ", ".join(f"{t.topic}: {t.fs_hz:g} Hz" for t in tracks)
+            + "); read them separately with the topics hint"
+        )
+    al = tl.align(tracks, fs, mode=align)
+    # gaps on the output grid (sample 0 = the recording's t0)
+    gaps = [(t.topic, off + start, n) for t, off in zip(tracks, al.offsets, strict=True)
+            for start, n in t.gaps if off + start < al.n_out and off + start + n > 0]
+    if gaps and strict:
+        topic, start, n = gaps[0]
+        raise DropkitError(f"topic {topic}: {n} sample(s) missing at {start / fs:.6f} s "
+                           "(strict mode refuses gaps)")
+    channels: list[Channel] = []
+    for k, ((chs, _), track) in enumerate(zip(per_source, tracks, strict=True)):
         padded = al.offsets[k] > 0 or al.offsets[k] + track.n_samples < al.n_out
         if track.gaps or padded:
             chs = [dataclasses.replace(c, flags=(*c.flags, "nan")) for c in chs]
         channels += chs
-        factors.append(factor)
-        topics_meta[src.topic]["n_samples"] = track.n_samples
-    data = np.empty((len(channels), al.n_out), dtype=np.float64)
+        topics_meta[track.topic]["n_samples"] = track.n_samples
+    data = tl.empty_output(len(channels), al.n_out)
     row = 0
-    for track, factor, off in zip(tracks, factors, al.offsets, strict=True):
+    for track, (_, factor), off in zip(tracks, per_source, al.offsets, strict=True):
         tl.fill_rows(data, row, track, off, factor)
         row += track.m
     meta.update({
         "topics": topics_meta, "t0_ns": al.t0_ns, "fs_source": fs_source,
         "unit_source": units_meta,
         "time_source": "device time (t0 + n/fs or header.stamp); log_time not used",
+        "max_t0_residual_samples": round(max(t.max_residual for t in tracks), 6),
     })
     if len(tracks) > 1:
         meta["alignment"] = {
@@ -477,16 +488,14 @@ def _assemble(
     dup = {t.topic: t.duplicates for t in tracks if t.duplicates}
     if dup:
         meta["duplicates"] = dup
-    resid = max(t.max_residual for t in tracks)
-    meta["max_t0_residual_samples"] = round(resid, 6)
     if gaps:
         flags += ["gaps", "nan"]
         meta["gaps"] = {
             "count": len(gaps),
-            "total_missing_samples": int(sum(n for _, (_, n) in gaps)),
+            "total_missing_samples": int(sum(n for _, _, n in gaps)),
             "policy": "NaN-filled",
-            "where": [{"topic": t.topic, "start_s": round(s / fs, 9), "missing_samples": n}
-                      for t, (s, n) in gaps[:100]],
+            "where": [{"topic": topic, "start_s": round(start / fs, 9), "missing_samples": n}
+                      for topic, start, n in gaps[:100]],
         }
     elif any("nan" in c.flags for c in channels):
         flags.append("nan")

@@ -148,15 +148,28 @@ def estimate_fs(t_ns: np.ndarray) -> float:
     return _NS_PER_S / slope
 
 
-def _mapped_array(shape: tuple[int, ...], dtype: np.dtype, min_bytes: int) -> np.ndarray:
+def _mapped_array(shape: tuple[int, ...], dtype: np.dtype, min_bytes: int = 0) -> np.ndarray:
     """An uninitialised array of at least ``shape[0]`` frames in its own anonymous mmap; the
-    mapping is released when the last view of the array goes."""
+    mapping is released when the last view of the array goes.
+
+    Also used for the output: numpy advises transparent huge pages for large arrays, and where
+    the kernel then compacts memory on each fault (THP defrag "madvise") first touching 384 MB
+    took 1.3 s against 0.2 s for a plain mapping on the development machine.
+    """
     frame = int(np.prod(shape[1:], dtype=np.int64)) * dtype.itemsize
     frames = max(shape[0], min_bytes // max(frame, 1))
     buf = mmap.mmap(-1, max(frames * frame, 1))
-    return np.frombuffer(buf, dtype=dtype, count=frames * int(np.prod(shape[1:]))).reshape(
+    count = frames * int(np.prod(shape[1:], dtype=np.int64))
+    return np.frombuffer(buf, dtype=dtype, count=count).reshape(
         (frames, *shape[1:])
     )
+
+
+def empty_output(n_rows: int, n_cols: int) -> np.ndarray:
+    """Uninitialised float64 (n_rows, n_cols) array in its own mapping (see _mapped_array)."""
+    if n_rows * n_cols == 0:
+        return np.empty((n_rows, n_cols), dtype=np.float64)
+    return _mapped_array((n_rows, n_cols), np.dtype(np.float64))
 
 
 def block_lengths(blocks: BlockStore | list[np.ndarray]) -> np.ndarray:
