@@ -280,7 +280,7 @@ def fill_rows(
     if track.per_sample is not None:
         cols = track.starts + offset
         ok = (cols >= 0) & (cols < n_out)
-        vals = track.per_sample[ok] * factor
+        vals = track.per_sample[ok].astype(np.float64) * factor
         rows[:, cols[ok]] = vals.T
         track.per_sample = None
         return
@@ -297,5 +297,5 @@ def fill_rows(
         if factor == 1.0:
             np.copyto(dest, src2, casting="unsafe")
         else:
-            np.multiply(src2, factor, out=dest, casting="unsafe")
+            np.multiply(src2, factor, out=dest, dtype=np.float64)  # not in float32
     track.blocks = None

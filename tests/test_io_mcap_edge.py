@@ -1,0 +1,188 @@
+"""MCAP reader edge cases: time-unit recognition, raw-byte formats, units, rates, encodings,
+unchunked and lz4 files. Files are written with mcap.writer from samples drawn here."""
+
+from __future__ import annotations
+
+import json
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.writer import CompressionType, Writer
+
+from dropkit.errors import ReaderError
+from dropkit.io import mcap as reader
+from dropkit.io import mcap_fields as mf
+
+FS = 10_000.0
+T0_NS = 1_772_323_200_000_000_000  # 2026-03-01T00:00:00Z
+
+
+def _write(path: Path, messages: dict[str, list[dict]], *, chunking: bool = True,
+           compression: CompressionType = CompressionType.ZSTD, encoding: str = "json",
+           metadata: dict[str, dict[str, str]] | None = None) -> Path:
+    """JSON messages per topic; log_time is a constant 0 (the reader must not need it)."""
+    with open(path, "wb") as fh:
+        w = Writer(fh, chunk_size=2048, compression=compression, use_chunking=chunking)
+        w.start()
+        for topic, msgs in messages.items():
+            cid = w.register_channel(topic, encoding, 0, (metadata or {}).get(topic, {}))
+            for m in msgs:
+                data = m if isinstance(m, bytes) else json.dumps(m).encode()
+                w.add_message(cid, log_time=0, data=data, publish_time=0)
+        w.finish()
+    return path
+
+
+def _blocks(x: np.ndarray, *, t0, step, block: int = 250, **extra) -> list[dict]:
+    return [{"t0": t0 + k * step, "sample_rate_hz": FS, "unit": "m/s^2",
+             "samples": x[k * block : (k + 1) * block].tolist(), **extra}
+            for k in range(x.size // block)]
+
+
+def test_unsuffixed_t0_unit_from_time_steps(tmp_path):
+    """``t0`` in ns since boot (5 ms … ): by magnitude alone it would be taken as seconds,
+    making blocks 25 ms apart look 2.5e7 s apart; the step between blocks (25 ms = 250/fs)
+    identifies ns."""
+    x = np.random.default_rng(1).standard_normal(2000)
+    p = _write(tmp_path / "boot.mcap", {"/accel/rail": _blocks(x, t0=5_000_000,
+                                                                step=25_000_000)})
+    rec = reader.read(p)
+    np.testing.assert_array_equal(rec.data[0], x)
+    assert rec.meta["t0_ns"] == 5_000_000 and rec.flags == ()
+
+
+def test_t0_in_microseconds_and_iso_strings(tmp_path):
+    x = np.random.default_rng(2).standard_normal(1000)
+    us = _write(tmp_path / "us.mcap", {"/accel/rail": _blocks(x, t0=T0_NS // 1000,
+                                                              step=25_000)})
+    assert reader.read(us).meta["t0_ns"] == T0_NS
+    iso = [{"timestamp": f"2026-03-01T00:00:00.{k * 25000:06d}Z", "fs": FS, "unit": "g",
+            "data": x[k * 250 : (k + 1) * 250].tolist()} for k in range(4)]
+    rec = reader.read(_write(tmp_path / "iso.mcap", {"/accel/sleeper": iso}))
+    assert rec.meta["t0_ns"] == T0_NS
+    np.testing.assert_allclose(rec.data[0], x * 9.80665, rtol=1e-15)
+
+
+def test_magnitude_rule():
+    """Thresholds between epoch s (1.7e9), ms (1.7e12), µs (1.7e15) and ns (1.7e18)."""
+    assert mf.t0_scale_from_magnitude(1.7e9) == 10**9
+    assert mf.t0_scale_from_magnitude(1.7e12) == 10**6
+    assert mf.t0_scale_from_magnitude(1.7e15) == 10**3
+    assert mf.t0_scale_from_magnitude(1.7e18) == 1
+    assert mf.t0_scale_from_name("stamp_ms") == 10**6 and mf.t0_scale_from_name("t0") is None
+
+
+def test_per_sample_json_values_fs_estimated(tmp_path):
+    """One sample per message, ``timestamp`` in epoch ms (floats, 0.1 ms apart) and ``value``:
+    the rate is estimated from the stamps (10 kHz to 1e-6; float ms carry ~2e-4 ms spacing
+    error at 1.77e12, far below the 0.1 ms step)."""
+    x = np.random.default_rng(3).standard_normal(500)
+    t0_ms = T0_NS / 1e6
+    msgs = [{"timestamp": t0_ms + i * 0.1, "value": float(v), "unit": "m/s^2"}
+            for i, v in enumerate(x)]
+    msgs[10], msgs[11] = msgs[11], msgs[10]
+    rec = reader.read(_write(tmp_path / "ps.mcap", {"/accel/ballast": msgs}))
+    assert rec.fs_hz == pytest.approx(FS, rel=1e-6)
+    assert rec.meta["fs_source"]["/accel/ballast"] == "estimated from the stamps"
+    np.testing.assert_array_equal(rec.data[0], x)
+
+
+def test_raw_bytes_single_message_needs_dtype(tmp_path):
+    """One message of 8000 bytes could be 2000 float32 or 1000 float64: refused without the
+    dtype hint (no time step to tell), read with it."""
+    x = np.random.default_rng(4).standard_normal(2000).astype("<f4")
+    import base64
+
+    msg = {"t0_ns": T0_NS, "sample_rate": FS, "unit": "g",
+           "data": base64.b64encode(x.tobytes()).decode()}
+    p = _write(tmp_path / "raw1.mcap", {"/accel/rail": [msg]})
+    with pytest.raises(ReaderError, match="dtype"):
+        reader.read(p)
+    rec = reader.read(p, dtype="float32")
+    np.testing.assert_allclose(rec.data[0], x.astype(np.float64) * 9.80665, rtol=1e-15)
+
+
+def test_units_missing_unknown_and_changing(tmp_path):
+    x = np.zeros(500)
+    no_unit = [{"t0_ns": T0_NS + k * 25_000_000, "fs": FS, "samples": x[:250].tolist()}
+               for k in range(2)]
+    p = _write(tmp_path / "nounit.mcap", {"/accel/rail": no_unit})
+    with pytest.raises(ReaderError, match="units hint"):
+        reader.read(p)
+    assert reader.read(p, units="g").channels[0].unit_in == "g"
+    meta = _write(tmp_path / "metaunit.mcap", {"/accel/rail": no_unit},
+                  metadata={"/accel/rail": {"unit": "mm/s^2"}})
+    assert reader.read(meta, units="g").channels[0].unit_in == "mm/s^2"  # file wins over hint
+    bad = [dict(m, unit="furlong/fortnight") for m in no_unit]
+    with pytest.raises(ReaderError, match="/accel/rail.*unknown unit"):
+        reader.read(_write(tmp_path / "badunit.mcap", {"/accel/rail": bad}))
+    mixed = [dict(no_unit[0], unit="g"), dict(no_unit[1], unit="m/s^2")]
+    with pytest.raises(ReaderError, match="unit changes"):
+        reader.read(_write(tmp_path / "mixed.mcap", {"/accel/rail": mixed}))
+
+
+def test_different_rates_and_disjoint_topics(tmp_path):
+    x = np.zeros(500)
+    a = _blocks(x, t0=T0_NS, step=25_000_000)
+    b = [dict(m, sample_rate_hz=5000.0) for m in _blocks(x, t0=T0_NS, step=50_000_000)]
+    with pytest.raises(ReaderError, match="different sample rates.*topics hint"):
+        reader.read(_write(tmp_path / "rates.mcap", {"/accel/rail": a, "/accel/sleeper": b}))
+    later = _blocks(x, t0=T0_NS + 10**9, step=25_000_000)
+    p = _write(tmp_path / "disjoint.mcap", {"/accel/rail": a, "/accel/sleeper": later})
+    with pytest.raises(ReaderError, match="do not overlap"):
+        reader.read(p)
+    assert reader.read(p, topics=["/accel/sleeper"]).names == ("/accel/sleeper",)
+    assert reader.read(p, align="union").n_samples == 10_500  # 1 s + 500 samples
+
+
+def test_unchunked_truncated_keeps_complete_messages(tmp_path):
+    """Messages outside chunks: a cut inside message k keeps messages 0 … k-1 exactly."""
+    x = np.random.default_rng(5).standard_normal(2500)
+    p = _write(tmp_path / "flat.mcap", {"/accel/rail": _blocks(x, t0=T0_NS, step=25_000_000)},
+               chunking=False)
+    b = p.read_bytes()
+    cut = tmp_path / "flat_cut.mcap"
+    cut.write_bytes(b[: int(len(b) * 0.55)])
+    with pytest.warns(reader.McapSalvageWarning):
+        rec = reader.read(cut)
+    k = rec.n_samples
+    assert k % 250 == 0 and 0 < k < 2500
+    np.testing.assert_array_equal(rec.data[0], x[:k])
+    assert rec.meta["salvage"]["chunks_kept"] == 0 and "MESSAGE" in rec.meta["salvage"]["reason"]
+
+
+def test_lz4_file(tmp_path):
+    x = np.random.default_rng(6).standard_normal(1000)
+    p = _write(tmp_path / "lz4.mcap", {"/accel/rail": _blocks(x, t0=T0_NS, step=25_000_000)},
+               compression=CompressionType.LZ4)
+    np.testing.assert_array_equal(reader.read(p).data[0], x)
+
+
+def test_corrupt_message_and_unsupported_encoding(tmp_path):
+    good = _blocks(np.zeros(500), t0=T0_NS, step=25_000_000)
+    p = _write(tmp_path / "badjson.mcap", {"/accel/rail": [good[0], b"{not json"]})
+    with pytest.raises(ReaderError, match=r"/accel/rail, message 2: cannot decode json"):
+        reader.read(p)
+    q = _write(tmp_path / "cbor.mcap", {"/accel/rail": [b"\xa0"]}, encoding="cbor")
+    with pytest.raises(ReaderError, match="cbor.*not supported"):
+        reader.read(q)
+
+
+def test_hint_errors(tmp_path):
+    p = _write(tmp_path / "ok.mcap", {"/accel/rail": _blocks(np.zeros(500), t0=T0_NS,
+                                                             step=25_000_000)})
+    with pytest.raises(ReaderError, match="unknown role"):
+        reader.read(p, fields={"sampels": "samples"})
+    with pytest.raises(ReaderError, match="'payload'.*not found.*fields: t0"):
+        reader.read(p, fields={"samples": "payload"})
+    with pytest.raises(ReaderError, match="axis"):
+        reader.read(p, axis="w")
+    with pytest.raises(ReaderError, match="channel_map"):
+        reader.read(p, channel_map={"/accel/rail": "bogie"})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a complete file gives no warning
+        assert reader.read(p, topics=["/accel/rail"]).n_samples == 500
+    with pytest.raises(ReaderError, match="no messages on topics"):
+        reader.read(p, topics=["/nothing"])
