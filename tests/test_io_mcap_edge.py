@@ -186,3 +186,33 @@ def test_hint_errors(tmp_path):
         assert reader.read(p, topics=["/accel/rail"]).n_samples == 500
     with pytest.raises(ReaderError, match="no messages on topics"):
         reader.read(p, topics=["/nothing"])
+
+
+def test_nan_and_null_samples(tmp_path):
+    """NaN written by the logger is kept and flagged; JSON null (JSON has no NaN) becomes NaN
+    the same way; a string in a sample array is an error naming the topic and message."""
+    x = np.arange(500, dtype=np.float64)
+    x[123] = np.nan
+    p = _write(tmp_path / "nan.mcap", {"/accel/rail": _blocks(x, t0=T0_NS, step=25_000_000)})
+    rec = reader.read(p)
+    assert "nan" in rec.flags and "nan" in rec.channels[0].flags and "gaps" not in rec.flags
+    np.testing.assert_array_equal(rec.data[0], x)
+    nulls = _blocks(np.zeros(500), t0=T0_NS, step=25_000_000)
+    nulls[1]["samples"][3] = None
+    rec = reader.read(_write(tmp_path / "null.mcap", {"/accel/rail": nulls}))
+    assert np.flatnonzero(np.isnan(rec.data[0])).tolist() == [253] and "nan" in rec.flags
+    bad = _blocks(np.zeros(500), t0=T0_NS, step=25_000_000)
+    bad[1]["samples"][3] = "overload"
+    with pytest.raises(ReaderError, match=r"/accel/rail, message 2: unreadable"):
+        reader.read(_write(tmp_path / "str.mcap", {"/accel/rail": bad}))
+
+
+def test_constant_t0_and_jittery_stamps_explained(tmp_path):
+    same = [dict(m, t0=T0_NS) for m in _blocks(np.arange(500.0), t0=T0_NS, step=1)]
+    with pytest.raises(ReaderError, match="same time"):
+        reader.read(_write(tmp_path / "same.mcap", {"/accel/rail": same}))
+    # per-sample stamps 1 ms apart, one of them 0.7 ms late → lands on its neighbour's slot
+    msgs = [{"t0_ns": T0_NS + i * 1_000_000, "value": float(i), "unit": "g"} for i in range(50)]
+    msgs[20]["t0_ns"] += 700_000
+    with pytest.raises(ReaderError, match="jittering by more than half a period"):
+        reader.read(_write(tmp_path / "jit.mcap", {"/accel/rail": msgs}), fs_hz=1000.0)

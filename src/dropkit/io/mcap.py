@@ -471,6 +471,10 @@ def _assemble(
     for track, (_, factor), off in zip(tracks, per_source, al.offsets, strict=True):
         tl.fill_rows(data, row, track, off, factor)
         row += track.m
+    # NaN the logger itself wrote (sensor dropout): accepted, flagged like gaps
+    channels = [c if "nan" in c.flags or not np.isnan(data[i]).any()
+                else dataclasses.replace(c, flags=(*c.flags, "nan"))
+                for i, c in enumerate(channels)]
     meta.update({
         "topics": topics_meta, "t0_ns": al.t0_ns, "fs_source": fs_source,
         "unit_source": units_meta,

@@ -279,6 +279,12 @@ def make_extractor(
         return None if v is MISSING else v
 
     def extract(obj: Any) -> Extracted:
+        try:
+            return _extract(obj)
+        except (TypeError, ValueError, OverflowError) as exc:  # e.g. null in a sample array
+            raise FieldError(f"unreadable field value ({type(exc).__name__}: {exc})") from exc
+
+    def _extract(obj: Any) -> Extracted:
         t0, is_ns = time_of(obj)
         fs = opt(obj, plan.fs)
         fs_hz = float(fs) if fs not in (None, 0, "") else None

@@ -207,10 +207,16 @@ def build_track(
     if overlap.size:
         i = int(overlap[0]) + 1
         k = int(prev_end[i - 1] - starts[i])
+        if t_sorted[0] == t_sorted[-1]:
+            why = "every message has the same time; is the time field filled?"
+        elif int(lens.max()) == 1:
+            why = ("two stamps fall on one sample slot: duplicated stamps with different "
+                   f"values, or stamps jittering by more than half a period at {fs_hz:g} Hz")
+        else:
+            why = "time going backwards, or duplicated timestamps with different data"
         raise TimelineError(
-            f"topic {topic}: the message at t0 = {int(t_sorted[i])} ns overlaps the previous "
-            f"one by {k} sample(s) (time going backwards, or duplicated timestamps with "
-            "different data)"
+            f"topic {topic}: the message at t = {int(t_sorted[i])} ns overlaps the previous "
+            f"one by {k} sample(s) ({why})"
         )
     gap_at = np.flatnonzero(starts[1:] > ends[:-1])
     gaps = [(int(ends[i]), int(starts[i + 1] - ends[i])) for i in gap_at]
