@@ -1,5 +1,274 @@
-"""`dropkit` commands of this group (registered on import)."""
+"""`dropkit ingest`, `ls`, `show`, `verify`: a thin layer over :class:`dropkit.store.Store`."""
 
 from __future__ import annotations
 
-from dropkit.cli.app import app  # noqa: F401
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated, Any
+
+import typer
+
+from dropkit.cli.app import (
+    DEFAULT_STORE,
+    JsonOpt,
+    StoreOpt,
+    app,
+    console,
+    err_console,
+    print_json,
+    show_progress,
+)
+from dropkit.errors import DropkitError
+
+if TYPE_CHECKING:
+    from dropkit.store import IngestResult, RecordingInfo
+
+
+def _pairs(items: list[str] | None, *, option: str, what: str) -> dict[str, str]:
+    out: dict[str, str] = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip() or not value.strip():
+            raise DropkitError(f"{option} {item!r}: expected {what}")
+        out[key.strip()] = value.strip()
+    return out
+
+
+def _channels_text(channels: Any) -> str:
+    return ", ".join(f"{c.name}→{c.position}" for c in channels)
+
+
+def _notes(flags: tuple[str, ...], channels: Any) -> str:
+    notes = [f for f in flags if f != "clipped"]
+    notes += [f"{c.name} clipped ({c.n_clipped})" for c in channels if c.clipped]
+    return "; ".join(notes)
+
+
+def _summary(results: list[IngestResult]) -> None:
+    from rich.table import Table
+
+    table = Table(title="ingest", show_lines=False)
+    for col in ("source", "status", "id", "section", "drop", "fs [Hz]", "samples", "channels",
+                "notes"):
+        table.add_column(col, overflow="fold")
+    style = {"ingested": "green", "duplicate": "yellow", "failed": "bold red"}
+    for r in results:
+        table.add_row(
+            Path(r.source).name,
+            f"[{style[r.status]}]{r.status}[/]",
+            r.id or "",
+            r.section or "",
+            "" if r.drop is None else str(r.drop),
+            "" if r.fs_hz is None else f"{r.fs_hz:g}",
+            "" if r.n_samples is None else str(r.n_samples),
+            _channels_text(r.channels),
+            r.error if r.status == "failed" else _notes(r.flags, r.channels),
+        )
+    console.print(table)
+
+
+@app.command()
+def ingest(
+    files: Annotated[
+        list[Path] | None, typer.Argument(help="Source files (CSV, LVM, MCAP).", show_default=False)
+    ] = None,
+    manifest: Annotated[
+        Path | None, typer.Option("--manifest", help="Campaign manifest (TOML).")
+    ] = None,
+    store: StoreOpt = DEFAULT_STORE,
+    section: Annotated[
+        str | None, typer.Option("--section", help="Track section of FILE… (e.g. nomat).")
+    ] = None,
+    drop: Annotated[
+        int | None, typer.Option("--drop", min=0, help="Drop number of the first FILE.")
+    ] = None,
+    map_: Annotated[
+        list[str] | None,
+        typer.Option("--map", help="COLUMN=POSITION (rail, sleeper, ballast, wheel, other)."),
+    ] = None,
+    fs: Annotated[
+        float | None, typer.Option("--fs", help="Sample rate in Hz when the file lacks it.")
+    ] = None,
+    units: Annotated[
+        str | None, typer.Option("--units", help="Unit of all channels when the file lacks it.")
+    ] = None,
+    field: Annotated[
+        list[str] | None, typer.Option("--field", help="MCAP field ROLE=NAME (samples=payload).")
+    ] = None,
+    json_out: JsonOpt = False,
+) -> None:
+    """Ingest recordings into the store (FILE… or --manifest campaign.toml)."""
+    from dropkit.recording import POSITIONS
+    from dropkit.store import Store
+
+    if manifest is not None and files:
+        raise DropkitError("give either FILE… or --manifest, not both")
+    if manifest is None and not files:
+        raise DropkitError("nothing to ingest: give FILE… or --manifest campaign.toml")
+    channel_map = _pairs(map_, option="--map", what="COLUMN=POSITION")
+    for col, pos in channel_map.items():
+        if pos not in POSITIONS:
+            raise DropkitError(f"--map {col}={pos}: position must be one of {', '.join(POSITIONS)}")
+    fields = _pairs(field, option="--field", what="ROLE=NAME")
+    if manifest is not None and (section or drop is not None or channel_map or fs or units
+                                 or fields):
+        raise DropkitError("--section/--drop/--map/--fs/--units/--field apply to FILE…; "
+                           "a manifest gives them per recording")
+    if fs is not None and fs <= 0:
+        raise DropkitError(f"--fs {fs:g}: the sample rate must be positive (Hz)")
+    hints: dict[str, Any] = {}
+    if fs is not None:
+        hints["fs_hz"] = fs
+    if units is not None:
+        hints["units"] = units
+    if channel_map:
+        hints["channel_map"] = channel_map
+    if fields:
+        hints["fields"] = fields
+
+    st = Store(store)
+    n_total = len(files or []) if manifest is None else None
+    use_bar = show_progress() and not json_out
+    if use_bar:
+        from rich.progress import Progress
+
+        bar = Progress(console=err_console, transient=True)
+        task = bar.add_task("ingest", total=n_total)
+        bar.start()
+        on_result = lambda _r: bar.advance(task)  # noqa: E731
+    else:
+        on_result = None
+    try:
+        if manifest is not None:
+            results = st.ingest_manifest(manifest, progress=on_result)
+        else:
+            results = st.ingest_files(
+                files or [], section=section or "default", drop=drop, hints=hints,
+                progress=on_result,
+            )
+    finally:
+        if use_bar:
+            bar.stop()
+
+    failed = [r for r in results if r.status == "failed"]
+    if json_out:
+        print_json([r.to_dict() for r in results])
+    elif len(results) > 1 or not failed:
+        _summary(results)
+    for r in failed:
+        err_console.print(f"[bold red]error:[/] {r.error}", highlight=False, soft_wrap=True)
+    if failed:
+        raise typer.Exit(code=1)
+
+
+def _ls_table(infos: list[RecordingInfo]) -> None:
+    from rich.table import Table
+
+    table = Table(title=f"{len(infos)} recordings")
+    for col in ("id", "section", "drop", "source", "fs [Hz]", "duration [s]", "channels",
+                "flags"):
+        table.add_column(col, overflow="fold")
+    for i in infos:
+        table.add_row(
+            i.id, i.section, "" if i.drop is None else str(i.drop), i.source, f"{i.fs_hz:g}",
+            f"{i.duration_s:.3f}", _channels_text(i.channels), _notes(i.flags, i.channels),
+        )
+    console.print(table)
+
+
+@app.command("ls")
+def ls(
+    store: StoreOpt = DEFAULT_STORE,
+    section: Annotated[str | None, typer.Option("--section", help="Only this section.")] = None,
+    position: Annotated[
+        str | None, typer.Option("--position", help="Only recordings with this position.")
+    ] = None,
+    json_out: JsonOpt = False,
+) -> None:
+    """List the recordings in the store."""
+    from dropkit.store import Store
+
+    infos = Store.existing(store).recordings(section=section, position=position)
+    if json_out:
+        print_json([i.to_dict() for i in infos])
+    else:
+        _ls_table(infos)
+
+
+@app.command()
+def show(
+    rec_id: Annotated[str, typer.Argument(metavar="ID", help="Recording id (or a prefix).")],
+    store: StoreOpt = DEFAULT_STORE,
+    json_out: JsonOpt = False,
+) -> None:
+    """Show one recording: channels, flags, provenance."""
+    from rich.table import Table
+
+    from dropkit.store import Store
+    from dropkit.units import STANDARD_GRAVITY_M_S2
+
+    info = Store.existing(store).info(rec_id)
+    if json_out:
+        print_json({**info.to_dict(), "meta": info.meta})
+        return
+    prov = Table.grid(padding=(0, 2))
+    prov.add_column(style="bold")
+    prov.add_column()
+    for k, v in (
+        ("id", info.id), ("section", info.section), ("drop", info.drop),
+        ("source", info.source), ("sha256", info.sha256), ("reader", info.reader),
+        ("fs", f"{info.fs_hz:g} Hz"), ("samples", f"{info.n_samples} ({info.duration_s:.3f} s)"),
+        ("t0", info.t0.isoformat() if info.t0 else "—"),
+        ("flags", ", ".join(info.flags) or "—"), ("campaign", info.campaign_id or "—"),
+        ("raw", info.raw_path), ("parquet", info.parquet_path),
+        ("ingested", info.ingested_at),
+    ):
+        prov.add_row(k, "—" if v is None else str(v))
+    extras = {k: v for k, v in info.meta.items()
+              if k not in {"id", "section", "drop", "source", "sha256", "reader", "campaign",
+                           "header"}}
+    for k, v in extras.items():
+        prov.add_row(k, str(v))
+    console.print(prov)
+    chans = Table(title="channels")
+    for col in ("name", "position", "quantity", "unit in", "range", "clipped", "flags"):
+        chans.add_column(col)
+    for c in info.channels:
+        if c.sensor_range is None:
+            rng = "—"
+        elif c.quantity == "acceleration":
+            rng = f"{c.sensor_range / STANDARD_GRAVITY_M_S2:g} g"
+        else:
+            rng = f"{c.sensor_range:g} {c.unit}"
+        chans.add_row(c.name, c.position, c.quantity, c.unit_in, rng,
+                      f"[red]{c.n_clipped}[/]" if c.clipped else "no", ", ".join(c.flags))
+    console.print(chans)
+
+
+@app.command()
+def verify(
+    store: StoreOpt = DEFAULT_STORE,
+    repair: Annotated[
+        bool, typer.Option("--repair", help="Remove orphans left by interrupted ingests.")
+    ] = False,
+    json_out: JsonOpt = False,
+) -> None:
+    """Re-hash every raw and Parquet file; report mismatches and orphans."""
+    from dropkit.store import Store
+
+    report = Store.existing(store).verify(repair=repair)
+    if json_out:
+        print_json(report.to_dict())
+    else:
+        console.print(f"{report.n_recordings} recordings, {report.n_files_checked} files re-hashed")
+        for p in report.problems:
+            console.print(f"[bold red]{p.kind}[/] {p.path}: {p.detail}", highlight=False)
+        if report.removed:
+            console.print(f"removed {len(report.removed)} orphan(s): {', '.join(report.removed)}")
+        elif report.orphans:
+            console.print(f"{len(report.orphans)} orphan(s) of interrupted ingests "
+                          f"(remove with --repair): {', '.join(report.orphans)}")
+        if not report.orphan_check:
+            console.print("another ingest is running: orphans not checked")
+        console.print("[green]ok[/]" if report.ok else "[bold red]store damaged[/]")
+    if not report.ok:
+        raise typer.Exit(code=1)

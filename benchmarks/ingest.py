@@ -1,0 +1,1 @@
+"""Ingest benchmark (issue 2): placeholder until the exporters land (see git history)."""

@@ -1,0 +1,135 @@
+"""The per-recording ingest step between ``io`` and ``store``: pure, so it can be mapped.
+
+:func:`prepare_recording` takes a decoded :class:`~dropkit.recording.Recording` and what the
+campaign says about it, and returns a new Recording ready for the store: positions from the
+manifest / ``--map`` (they win over names), sensor ranges, clipping flags
+(:mod:`dropkit.io.clipping`), the sample-rate check against the manifest, and the catalog
+identity in ``meta``. It reads no file and writes nothing.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+from collections.abc import Mapping
+from typing import Any
+
+from dropkit.errors import ReaderError
+from dropkit.io.clipping import detect_clipping
+from dropkit.recording import Channel, Recording
+from dropkit.units import STANDARD_GRAVITY_M_S2
+
+#: a file's sample rate may differ from the manifest's ``sample_rate_hz`` by this fraction
+#: (1 %: rates estimated from device timestamps jitter by far less; a wrong rate is off by 2× or
+#: more, e.g. 5 kHz vs 10 kHz)
+FS_REL_TOL = 0.01
+
+#: ``meta`` keys the store sets; manifest extras never override them
+RESERVED_META = frozenset({"id", "section", "drop", "source", "sha256", "reader", "campaign"})
+
+_DROP_RE = re.compile(r"(?:drop|run|test)[\s_\-]*0*(\d+)", re.IGNORECASE)
+
+
+def recording_id(sha256: str, *, length: int = 12) -> str:
+    """Catalog id of a recording: the first ``length`` hex digits of its source's SHA-256."""
+    return sha256[:length]
+
+
+def drop_from_name(name: str) -> int | None:
+    """The drop number in a file name such as ``nomat_drop3.csv`` (None when there is none)."""
+    m = _DROP_RE.search(name)
+    return int(m.group(1)) if m else None
+
+
+def _sensor_range_si(ch: Channel, ranges_g: Mapping[str, float]) -> float | None:
+    """Sensor range of ``ch`` in its SI unit: the manifest's (by name, then position), else the
+    reader's. Ranges in g apply to acceleration channels only."""
+    for key in (ch.name, ch.position):
+        if key in ranges_g and ch.quantity == "acceleration":
+            return float(ranges_g[key]) * STANDARD_GRAVITY_M_S2
+    return ch.sensor_range
+
+
+def check_sample_rate(rec: Recording, *, source: str, expected_fs_hz: float | None) -> None:
+    """Raise :class:`ReaderError` when ``rec.fs_hz`` is far from the manifest's rate."""
+    if expected_fs_hz is None:
+        return
+    if abs(rec.fs_hz - expected_fs_hz) > FS_REL_TOL * expected_fs_hz:
+        raise ReaderError(
+            source,
+            f"sample rate {rec.fs_hz:g} Hz is far from the manifest's sample_rate_hz = "
+            f"{expected_fs_hz:g} Hz (tolerance {FS_REL_TOL:.0%})",
+        )
+
+
+def prepare_recording(
+    rec: Recording,
+    *,
+    rec_id: str,
+    section: str,
+    drop: int | None,
+    source: str,
+    sha256: str,
+    reader: str,
+    channel_map: Mapping[str, str] | None = None,
+    sensor_range_g: Mapping[str, float] | None = None,
+    expected_fs_hz: float | None = None,
+    extras: Mapping[str, Any] | None = None,
+    campaign_id: str | None = None,
+) -> Recording:
+    """A new Recording with positions, sensor ranges, clipping flags and catalog identity.
+
+    Parameters
+    ----------
+    rec : Recording
+        As decoded by a reader (SI units) or produced by the simulator. Not modified.
+    rec_id, section, drop, source, sha256, reader
+        Catalog identity, copied into ``meta``.
+    channel_map : mapping, optional
+        Channel name → position; overrides the reader's inference.
+    sensor_range_g : mapping, optional
+        Channel name or position → sensor full scale in g.
+    expected_fs_hz : float, optional
+        The manifest's ``sample_rate_hz`` (Hz); a rate off by more than :data:`FS_REL_TOL`
+        raises :class:`~dropkit.errors.ReaderError`.
+    extras : mapping, optional
+        Manifest keys the schema does not know, kept in ``meta``.
+    campaign_id : str, optional
+
+    Returns
+    -------
+    Recording
+        Same samples (no copy), updated channels, ``meta`` and ``flags``, one history line.
+    """
+    check_sample_rate(rec, source=source, expected_fs_hz=expected_fs_hz)
+    cmap = dict(channel_map or {})
+    ranges = dict(sensor_range_g or {})
+    channels: list[Channel] = []
+    for i, ch in enumerate(rec.channels):
+        position = cmap.get(ch.name, ch.position)
+        ch = dataclasses.replace(ch, position=position)
+        rng = _sensor_range_si(ch, ranges)
+        clip = detect_clipping(rec.data[i], sensor_range=rng)
+        flags = tuple(f for f in ch.flags if f != "clipped")
+        if clip.clipped:
+            flags += ("clipped",)
+        channels.append(
+            dataclasses.replace(
+                ch, sensor_range=rng, clipped=clip.clipped, n_clipped=clip.n_clipped, flags=flags
+            )
+        )
+    rec_flags = tuple(f for f in rec.flags if f != "clipped")
+    if any(c.clipped for c in channels):
+        rec_flags += ("clipped",)
+    meta = dict(rec.meta)
+    meta.update({k: v for k, v in (extras or {}).items() if k not in RESERVED_META})
+    meta.update(
+        id=rec_id, section=section, drop=drop, source=source, sha256=sha256, reader=reader,
+        campaign=campaign_id,
+    )
+    return rec.replace(
+        channels=tuple(channels),
+        meta=meta,
+        flags=rec_flags,
+        step=f"ingest(section={section}, drop={drop}, id={rec_id})",
+    )

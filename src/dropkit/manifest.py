@@ -1,0 +1,245 @@
+"""Campaign manifest (TOML): which files belong to which section and drop, and how to read them.
+
+Schema (issue 2)::
+
+    [campaign]
+    id = "site-2026-03"
+    sample_rate_hz = 10000          # optional: a check, not a hint
+    reference_section = "nomat"
+    treated_section = "mat"
+    [sections.nomat]
+    label = "ballasted track without mat"
+    has_mat = false
+    [[recordings]]
+    file = "nomat_drop1.csv"        # relative to the manifest
+    section = "nomat"
+    drop = 1
+    units = "m/s^2"                 # optional; unit of all channels when the file does not say
+    channels = { ch1 = "rail", ch2 = "sleeper", ch3 = "ballast" }   # wins over names
+    sensor_range_g = { ch1 = 1000, ch2 = 100 }                      # by name or position
+
+Optional per-recording reader options: ``fs_hz``, ``format``, ``fields`` (MCAP role → field),
+``encoding``, ``delimiter``, ``decimal``. Keys the schema does not know (a start time, the
+wheelset mass, the operator, sign-off names, …) are kept as metadata, never an error; the
+known keys are checked and a malformed value raises :class:`~dropkit.errors.ManifestError`
+naming the manifest, the entry and the key.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from dropkit.errors import DropkitError, ManifestError
+from dropkit.recording import POSITIONS
+from dropkit.units import to_si
+
+_CAMPAIGN_KNOWN = {"id", "sample_rate_hz", "reference_section", "treated_section"}
+_READER_OPTIONS = ("fs_hz", "format", "fields", "encoding", "delimiter", "decimal")
+_ENTRY_KNOWN = {"file", "section", "drop", "units", "channels", "sensor_range_g", *_READER_OPTIONS}
+
+
+@dataclass(frozen=True)
+class ManifestEntry:
+    """One ``[[recordings]]`` entry.
+
+    Parameters
+    ----------
+    file : Path
+        Absolute path of the source file (resolved against the manifest's folder).
+    section, drop : str, int or None
+    units : str or None
+        Unit of all channels when the file does not say it.
+    channel_map : mapping
+        Channel name → position; wins over names.
+    sensor_range_g : mapping
+        Channel name or position → sensor full scale, in g (9.80665 m/s²).
+    reader_hints : mapping
+        Further reader options (``fs_hz`` in Hz, ``format``, ``fields``, ``encoding``, …).
+    extra : mapping
+        Keys the schema does not know, kept as recording metadata.
+    """
+
+    file: Path
+    section: str
+    drop: int | None
+    units: str | None = None
+    channel_map: Mapping[str, str] = field(default_factory=dict)
+    sensor_range_g: Mapping[str, float] = field(default_factory=dict)
+    reader_hints: Mapping[str, Any] = field(default_factory=dict)
+    extra: Mapping[str, Any] = field(default_factory=dict)
+    index: int = 0
+
+    def hints(self) -> dict[str, Any]:
+        """Keyword hints for :func:`dropkit.io.read` (only those given)."""
+        out: dict[str, Any] = dict(self.reader_hints)
+        if self.units is not None:
+            out["units"] = self.units
+        if self.channel_map:
+            out["channel_map"] = dict(self.channel_map)
+        return out
+
+
+@dataclass(frozen=True)
+class Manifest:
+    """A parsed campaign manifest.
+
+    ``campaign`` holds the ``[campaign]`` table (all keys, known and unknown), ``sections`` the
+    ``[sections.*]`` tables, ``extra`` any other top-level table or key. ``sha256`` hashes the
+    manifest's bytes (stored in the raw zone with the campaign).
+    """
+
+    path: Path
+    campaign: Mapping[str, Any]
+    sections: Mapping[str, Mapping[str, Any]]
+    recordings: tuple[ManifestEntry, ...]
+    extra: Mapping[str, Any]
+    sha256: str
+    source_bytes: bytes = field(repr=False, default=b"")
+
+    @property
+    def id(self) -> str:
+        return str(self.campaign.get("id") or self.path.stem)
+
+    @property
+    def sample_rate_hz(self) -> float | None:
+        v = self.campaign.get("sample_rate_hz")
+        return None if v is None else float(v)
+
+    def to_dict(self) -> dict[str, Any]:
+        """What :meth:`dropkit.store.Store.campaign` returns: ``[campaign]`` keys at the top,
+        ``sections`` and the other unknown top-level keys beside them."""
+        return {
+            **dict(self.extra),
+            **dict(self.campaign),
+            "id": self.id,
+            "sections": {k: dict(v) for k, v in self.sections.items()},
+        }
+
+
+def _err(path: Path, where: str, problem: str) -> ManifestError:
+    return ManifestError(f"{path}: {where}: {problem}")
+
+
+def _number(path: Path, where: str, value: Any, *, positive: bool = True) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise _err(path, where, f"expected a number, got {value!r}")
+    if positive and value <= 0:
+        raise _err(path, where, f"must be positive, got {value!r}")
+    return float(value)
+
+
+def _string(path: Path, where: str, value: Any) -> str:
+    if not isinstance(value, str) or not value.strip():
+        raise _err(path, where, f"expected a non-empty string, got {value!r}")
+    return value
+
+
+def _table(path: Path, where: str, value: Any) -> Mapping[str, Any]:
+    if not isinstance(value, Mapping):
+        raise _err(path, where, f"expected a table, got {type(value).__name__}")
+    return value
+
+
+def _entry(path: Path, i: int, raw: Any) -> ManifestEntry:
+    where = f"recordings[{i}]"
+    tbl = _table(path, where, raw)
+    if "file" not in tbl:
+        raise _err(path, where, "missing key 'file'")
+    if "section" not in tbl:
+        raise _err(path, where, "missing key 'section'")
+    file = Path(_string(path, f"{where}.file", tbl["file"]))
+    file = file if file.is_absolute() else (path.parent / file)
+    section = _string(path, f"{where}.section", tbl["section"])
+    drop = tbl.get("drop")
+    if drop is not None and (isinstance(drop, bool) or not isinstance(drop, int) or drop < 0):
+        raise _err(path, f"{where}.drop", f"expected a non-negative integer, got {drop!r}")
+    units = tbl.get("units")
+    if units is not None:
+        try:
+            to_si(_string(path, f"{where}.units", units))
+        except DropkitError as exc:
+            raise _err(path, f"{where}.units", str(exc)) from None
+    cmap = dict(_table(path, f"{where}.channels", tbl.get("channels", {})))
+    for name, pos in cmap.items():
+        if pos not in POSITIONS:
+            raise _err(path, f"{where}.channels.{name}",
+                       f"position {pos!r} is not one of {', '.join(POSITIONS)}")
+    ranges = {
+        k: _number(path, f"{where}.sensor_range_g.{k}", v)
+        for k, v in _table(path, f"{where}.sensor_range_g", tbl.get("sensor_range_g", {})).items()
+    }
+    hints: dict[str, Any] = {k: tbl[k] for k in _READER_OPTIONS if k in tbl}
+    if "fs_hz" in hints:
+        hints["fs_hz"] = _number(path, f"{where}.fs_hz", hints["fs_hz"])
+    if "fields" in hints:
+        hints["fields"] = dict(_table(path, f"{where}.fields", hints["fields"]))
+    extra = {k: v for k, v in tbl.items() if k not in _ENTRY_KNOWN}
+    return ManifestEntry(
+        file=file, section=section, drop=drop, units=units, channel_map=cmap,
+        sensor_range_g=ranges, reader_hints=hints, extra=extra, index=i,
+    )
+
+
+def parse_manifest(text: bytes, *, path: Path) -> Manifest:
+    """Parse manifest bytes; ``path`` locates relative files and names the manifest in errors."""
+    try:
+        doc = tomllib.loads(text.decode("utf-8-sig"))
+    except UnicodeDecodeError as exc:
+        raise ManifestError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ManifestError(f"{path}: invalid TOML: {exc}") from None
+    campaign = dict(_table(path, "[campaign]", doc.get("campaign", {})))
+    if "id" in campaign:
+        _string(path, "campaign.id", campaign["id"])
+    if campaign.get("sample_rate_hz") is not None:
+        _number(path, "campaign.sample_rate_hz", campaign["sample_rate_hz"])
+    sections_raw = _table(path, "[sections]", doc.get("sections", {}))
+    sections = {k: dict(_table(path, f"[sections.{k}]", v)) for k, v in sections_raw.items()}
+    for k, sec in sections.items():
+        if "has_mat" in sec and not isinstance(sec["has_mat"], bool):
+            raise _err(
+                path, f"sections.{k}.has_mat", f"expected true/false, got {sec['has_mat']!r}"
+            )
+    recs_raw = doc.get("recordings", [])
+    if not isinstance(recs_raw, list):
+        raise _err(path, "recordings", "expected an array of tables ([[recordings]])")
+    if not recs_raw:
+        raise _err(path, "recordings", "the manifest lists no [[recordings]]")
+    entries = tuple(_entry(path, i, r) for i, r in enumerate(recs_raw))
+    known_sections = set(sections) | {e.section for e in entries}
+    for key in ("reference_section", "treated_section"):
+        if key in campaign:
+            name = _string(path, f"campaign.{key}", campaign[key])
+            if name not in known_sections:
+                raise _err(path, f"campaign.{key}",
+                           f"section {name!r} is neither in [sections] nor used by a recording")
+    seen: dict[tuple[str, int], int] = {}
+    for e in entries:
+        if e.drop is not None:
+            key2 = (e.section, e.drop)
+            if key2 in seen:
+                raise _err(path, f"recordings[{e.index}]",
+                           f"section {e.section!r} drop {e.drop} already listed as "
+                           f"recordings[{seen[key2]}]")
+            seen[key2] = e.index
+    extra = {k: v for k, v in doc.items() if k not in {"campaign", "sections", "recordings"}}
+    return Manifest(
+        path=path, campaign=campaign, sections=sections, recordings=entries, extra=extra,
+        sha256=hashlib.sha256(text).hexdigest(), source_bytes=text,
+    )
+
+
+def load_manifest(path: str | Path) -> Manifest:
+    """Read and check a campaign manifest (TOML, UTF-8)."""
+    path = Path(path)
+    try:
+        text = path.read_bytes()
+    except OSError as exc:
+        raise ManifestError(f"{path}: cannot read manifest: {exc.strerror or exc}") from None
+    return parse_manifest(text, path=path.resolve())

@@ -1,0 +1,92 @@
+"""Crash-safe file primitives: temp file → fsync → rename → fsync the directory.
+
+Every file the store publishes is first written completely under ``<store>/tmp/`` (never
+visible to readers of ``data/`` or ``raw/``), flushed to disk, made read-only, then renamed
+into place (atomic on POSIX) and its directory flushed. A process killed at any instant leaves
+either no file or the complete file at the final path, plus at most a temp file that the next
+run (or ``verify --repair``) removes.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import BinaryIO
+
+#: read/copy block size, bytes
+BLOCK_BYTES = 4 * 1024 * 1024
+
+
+def fsync_dir(path: Path) -> None:
+    """Flush a directory entry (after a rename or unlink) to disk."""
+    fd = os.open(path, os.O_RDONLY | os.O_DIRECTORY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+@contextmanager
+def temp_file(tmp_dir: Path, *, suffix: str = "") -> Iterator[Path]:
+    """A fresh temp path in ``tmp_dir``; removed on exit unless it was renamed away."""
+    fd, name = tempfile.mkstemp(dir=tmp_dir, prefix=f"{os.getpid()}-", suffix=suffix)
+    os.close(fd)
+    path = Path(name)
+    try:
+        yield path
+    finally:
+        path.unlink(missing_ok=True)
+
+
+def fsync_file(path: Path) -> None:
+    """Flush a closed file's data to disk and make it read-only (published files are immutable)."""
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+    os.chmod(path, 0o444)
+
+
+def publish(tmp: Path, final: Path) -> None:
+    """Atomically move the complete, fsynced ``tmp`` to ``final`` and flush the directory."""
+    final.parent.mkdir(parents=True, exist_ok=True)
+    os.replace(tmp, final)
+    fsync_dir(final.parent)
+
+
+def copy_and_hash(src: BinaryIO, dst: Path) -> tuple[str, int]:
+    """Copy the stream ``src`` to ``dst`` while hashing it; returns (sha256 hex, size in bytes)."""
+    h = hashlib.sha256()
+    size = 0
+    with open(dst, "wb") as out:
+        while block := src.read(BLOCK_BYTES):
+            h.update(block)
+            out.write(block)
+            size += len(block)
+        out.flush()
+        os.fsync(out.fileno())
+    os.chmod(dst, 0o444)
+    return h.hexdigest(), size
+
+
+def sha256_file(path: Path) -> str:
+    """SHA-256 (hex) of a file's bytes, read in blocks."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        while block := f.read(BLOCK_BYTES):
+            h.update(block)
+    return h.hexdigest()
+
+
+def remove(path: Path) -> None:
+    """Remove a (possibly read-only) file or an empty-or-not directory, if it exists."""
+    if path.is_dir() and not path.is_symlink():
+        shutil.rmtree(path, ignore_errors=True)
+    else:
+        path.unlink(missing_ok=True)

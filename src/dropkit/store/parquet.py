@@ -1,0 +1,167 @@
+"""The canonical zone: one Parquet file per recording, readable without dropkit.
+
+One float64 column per channel (zstd, no dictionary), the channel's metadata on its field, and
+the recording's metadata as file key-value metadata:
+
+=================  ==========================================================================
+key                value
+=================  ==========================================================================
+``fs_hz``          sample rate, Hz (decimal text)
+``t0``             ISO 8601 UTC time of the first sample, or empty
+``units``          JSON {column: SI unit of the samples}
+``units_in``       JSON {column: unit of the source file}
+``positions``      JSON {column: rail | sleeper | ballast | wheel | other}
+``flags``          JSON list of recording flags
+``source_sha256``  SHA-256 of the source bytes (the raw-zone name)
+``reader``         reader that decoded the source (``csv``, ``mcap``, ``sim``, …)
+``dropkit_version`` version that wrote the file
+``id``, ``section``, ``drop``  catalog identity
+``dropkit``        JSON of everything above plus channels, meta and history (what ``load`` uses)
+=================  ==========================================================================
+
+Columns are built zero-copy from the rows of ``Recording.data`` (contiguous float64) and written
+in row groups of :data:`ROW_GROUP_ROWS` samples, so writing holds no second copy of the data.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from dropkit.errors import StoreError
+from dropkit.recording import Channel, Recording
+from dropkit.store.jsonable import dumps, loads
+
+#: samples per Parquet row group (8 channels × 2**20 × 8 B = 64 MiB uncompressed per group)
+ROW_GROUP_ROWS = 1 << 20
+
+#: column names the hive partitioning of ``data/`` adds; a channel never takes them
+RESERVED_COLUMNS = frozenset({"section"})
+
+PARQUET_FORMAT_VERSION = 1
+
+
+def column_names(channels: tuple[Channel, ...]) -> list[str]:
+    """Unique Parquet column names for the channels (the channel name, suffixed on collision)."""
+    names: list[str] = []
+    seen: set[str] = set()
+    for i, ch in enumerate(channels):
+        base = ch.name.strip() or f"ch{i + 1}"
+        name = base
+        k = 2
+        while name in seen or name in RESERVED_COLUMNS:
+            name = f"{base}_{k}"
+            k += 1
+        seen.add(name)
+        names.append(name)
+    return names
+
+
+def _float_column(row: np.ndarray) -> pa.Array:
+    """A float64 Arrow array sharing ``row``'s memory (no copy when ``row`` is contiguous)."""
+    row = np.ascontiguousarray(row, dtype=np.float64)
+    return pa.Array.from_buffers(pa.float64(), len(row), [None, pa.py_buffer(row)])
+
+
+def write_recording(rec: Recording, path: Path, *, identity: Mapping[str, Any]) -> None:
+    """Write ``rec`` as Parquet to ``path`` (a temp path; the caller fsyncs and publishes it).
+
+    Parameters
+    ----------
+    rec : Recording
+        Samples in SI units.
+    path : Path
+        Destination file (overwritten).
+    identity : mapping
+        ``id``, ``section``, ``drop``, ``source_sha256``, ``reader``, ``dropkit_version``.
+    """
+    cols = column_names(rec.channels)
+    fields = [
+        pa.field(
+            name,
+            pa.float64(),
+            nullable=False,
+            metadata={
+                "name": ch.name,
+                "position": ch.position,
+                "quantity": ch.quantity,
+                "unit": ch.unit,
+                "unit_in": ch.unit_in,
+            },
+        )
+        for name, ch in zip(cols, rec.channels, strict=True)
+    ]
+    t0 = rec.t0.isoformat() if isinstance(rec.t0, datetime) else ""
+    full = {
+        "format_version": PARQUET_FORMAT_VERSION,
+        "fs_hz": rec.fs_hz,
+        "t0": t0 or None,
+        "n_samples": rec.n_samples,
+        "channels": [
+            {**ch.to_dict(), "column": c} for c, ch in zip(cols, rec.channels, strict=True)
+        ],
+        "flags": list(rec.flags),
+        "history": list(rec.history),
+        "meta": dict(rec.meta),
+        **dict(identity),
+    }
+    kv = {
+        "fs_hz": repr(float(rec.fs_hz)),
+        "t0": t0,
+        "units": dumps({c: ch.unit for c, ch in zip(cols, rec.channels, strict=True)}),
+        "units_in": dumps({c: ch.unit_in for c, ch in zip(cols, rec.channels, strict=True)}),
+        "positions": dumps({c: ch.position for c, ch in zip(cols, rec.channels, strict=True)}),
+        "flags": dumps(list(rec.flags)),
+        **{k: "" if v is None else str(v) for k, v in identity.items()},
+        "dropkit": dumps(full),
+    }
+    schema = pa.schema(fields, metadata=kv)
+    arrays = [_float_column(rec.data[i]) for i in range(len(cols))]
+    table = pa.Table.from_arrays(arrays, schema=schema)
+    with pq.ParquetWriter(
+        path, schema, compression="zstd", use_dictionary=False, write_statistics=True
+    ) as writer:
+        if rec.n_samples == 0:
+            writer.write_table(table)
+        for start in range(0, rec.n_samples, ROW_GROUP_ROWS):
+            writer.write_table(table.slice(start, ROW_GROUP_ROWS), row_group_size=ROW_GROUP_ROWS)
+
+
+def read_metadata(path: Path) -> dict[str, Any]:
+    """The ``dropkit`` metadata blob of a Parquet file written by :func:`write_recording`."""
+    kv = pq.read_schema(path).metadata or {}
+    if b"dropkit" not in kv:
+        raise StoreError(f"{path}: not a dropkit Parquet file (no 'dropkit' metadata)")
+    return loads(kv[b"dropkit"])
+
+
+def read_recording(path: Path) -> Recording:
+    """Load a Parquet file written by :func:`write_recording` back into a :class:`Recording`."""
+    try:
+        table = pq.read_table(path)
+    except (OSError, pa.ArrowException) as exc:
+        raise StoreError(f"{path}: cannot read Parquet file: {exc}") from exc
+    kv = table.schema.metadata or {}
+    if b"dropkit" not in kv:
+        raise StoreError(f"{path}: not a dropkit Parquet file (no 'dropkit' metadata)")
+    info = loads(kv[b"dropkit"])
+    chans = info["channels"]
+    data = np.empty((len(chans), table.num_rows), dtype=np.float64)
+    for i, ch in enumerate(chans):
+        data[i] = table.column(ch["column"]).to_numpy()
+    t0 = datetime.fromisoformat(info["t0"]) if info.get("t0") else None
+    return Recording(
+        data=data,
+        fs_hz=float(info["fs_hz"]),
+        channels=tuple(Channel.from_dict(c) for c in chans),
+        t0=t0,
+        meta=info.get("meta", {}),
+        flags=tuple(info.get("flags", ())),
+        history=tuple(info.get("history", ())),
+    )

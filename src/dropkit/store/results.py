@@ -1,0 +1,186 @@
+"""Typed results of the store: :class:`IngestResult`, :class:`RecordingInfo`, :class:`VerifyReport`.
+
+``IngestResult.to_dict()`` is one object of ``dropkit ingest --json``; ``RecordingInfo.to_dict()``
+is one object of ``dropkit ls --json`` and has the same keys (status ``"ingested"``), so a
+pipeline can treat both alike. Keep these keys stable.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from datetime import datetime
+from typing import Any, Literal
+
+from dropkit.recording import Channel
+from dropkit.store.jsonable import jsonable
+
+Status = Literal["ingested", "duplicate", "failed"]
+
+
+def channel_summary(ch: Channel) -> dict[str, Any]:
+    """The per-channel object of the JSON outputs (sensor range in the channel's SI unit)."""
+    return {
+        "name": ch.name,
+        "position": ch.position,
+        "quantity": ch.quantity,
+        "unit_in": ch.unit_in,
+        "sensor_range": ch.sensor_range,
+        "clipped": ch.clipped,
+        "n_clipped": ch.n_clipped,
+    }
+
+
+@dataclass(frozen=True)
+class IngestResult:
+    """Outcome of ingesting one source (file or generated recording).
+
+    ``fs_hz`` is in Hz; ``t0`` is UTC. On ``status == "failed"`` only ``source`` and ``error``
+    (and ``section`` / ``drop`` when known) are set.
+    """
+
+    source: str
+    status: Status
+    error: str | None = None
+    id: str | None = None
+    sha256: str | None = None
+    section: str | None = None
+    drop: int | None = None
+    fs_hz: float | None = None
+    n_samples: int | None = None
+    t0: datetime | None = None
+    salvaged: bool = False
+    reader: str | None = None
+    flags: tuple[str, ...] = ()
+    channels: tuple[Channel, ...] = ()
+
+    @property
+    def ok(self) -> bool:
+        return self.status != "failed"
+
+    def to_dict(self) -> dict[str, Any]:
+        return jsonable(
+            {
+                "source": self.source,
+                "status": self.status,
+                "error": self.error,
+                "id": self.id,
+                "sha256": self.sha256,
+                "section": self.section,
+                "drop": self.drop,
+                "fs_hz": self.fs_hz,
+                "n_samples": self.n_samples,
+                "t0": self.t0,
+                "salvaged": self.salvaged,
+                "reader": self.reader,
+                "flags": list(self.flags),
+                "channels": [channel_summary(c) for c in self.channels],
+            }
+        )
+
+
+@dataclass(frozen=True)
+class RecordingInfo:
+    """One catalog row: what ``ls`` and ``recordings()`` return (no samples loaded).
+
+    ``fs_hz`` in Hz, ``t0`` UTC, ``parquet_path`` / ``raw_path`` relative to the store root.
+    """
+
+    id: str
+    section: str
+    drop: int | None
+    source: str
+    sha256: str
+    fs_hz: float
+    n_samples: int
+    t0: datetime | None
+    channels: tuple[Channel, ...]
+    flags: tuple[str, ...]
+    salvaged: bool
+    reader: str
+    parquet_path: str
+    raw_path: str
+    parquet_sha256: str
+    campaign_id: str | None = None
+    ingested_at: str | None = None
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def duration_s(self) -> float:
+        return self.n_samples / self.fs_hz
+
+    @property
+    def positions(self) -> tuple[str, ...]:
+        return tuple(c.position for c in self.channels)
+
+    def as_result(self, *, source: str | None = None, status: Status = "ingested") -> IngestResult:
+        return IngestResult(
+            source=self.source if source is None else source,
+            status=status,
+            id=self.id,
+            sha256=self.sha256,
+            section=self.section,
+            drop=self.drop,
+            fs_hz=self.fs_hz,
+            n_samples=self.n_samples,
+            t0=self.t0,
+            salvaged=self.salvaged,
+            reader=self.reader,
+            flags=self.flags,
+            channels=self.channels,
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``ls --json`` object: the ``ingest --json`` keys plus provenance."""
+        return {
+            **self.as_result().to_dict(),
+            "parquet": self.parquet_path,
+            "raw": self.raw_path,
+            "campaign": self.campaign_id,
+            "ingested_at": self.ingested_at,
+        }
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One finding of :meth:`Store.verify`: ``kind`` is ``mismatch``, ``missing``, ``catalog``."""
+
+    kind: str
+    path: str
+    detail: str
+
+    def to_dict(self) -> dict[str, str]:
+        return {"kind": self.kind, "path": self.path, "detail": self.detail}
+
+
+@dataclass(frozen=True)
+class VerifyReport:
+    """Result of re-hashing every raw and Parquet file against the catalog.
+
+    ``ok`` is False when a file is missing or its bytes do not match its hash. ``orphans`` are
+    leftovers of an interrupted ingest (temp files, files without a catalog row): harmless,
+    removed by ``repair=True`` (listed in ``removed``) or by the next ingest.
+    ``orphan_check`` is False when another writer was active so orphans could not be told apart
+    from its in-flight files.
+    """
+
+    n_recordings: int
+    n_files_checked: int
+    problems: tuple[Problem, ...]
+    orphans: tuple[str, ...]
+    removed: tuple[str, ...]
+    orphan_check: bool = True
+
+    @property
+    def ok(self) -> bool:
+        return not self.problems
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "ok": self.ok,
+            "n_recordings": self.n_recordings,
+            "n_files_checked": self.n_files_checked,
+            "problems": [p.to_dict() for p in self.problems],
+            "orphans": list(self.orphans),
+            "removed": list(self.removed),
+            "orphan_check": self.orphan_check,
+        }

@@ -1,0 +1,497 @@
+"""The store: raw zone + canonical Parquet zone + SQLite catalog in one folder.
+
+Layout::
+
+    <store>/catalog.sqlite                       recordings, channels, flags, campaigns, sections
+    <store>/raw/ab/abcdef…                       immutable source bytes, named by SHA-256
+    <store>/data/section=<name>/<id>.parquet     one file per recording (see store/parquet.py)
+    <store>/tmp/                                 temp files of in-flight writes (never read)
+    <store>/.lock                                flock: writers shared, cleanup exclusive
+
+Crash safety. A recording is published in this order: decode the source; write the raw copy
+and the Parquet file completely under ``tmp/`` and fsync them; take the catalog's write lock
+(``BEGIN IMMEDIATE``), re-check the source hash is new, rename both files into place (atomic)
+and fsync their folders, insert the rows, ``COMMIT`` (``synchronous=FULL``). A process killed
+at any instant therefore leaves no catalog row without its files and no partial file at a
+final path; what it can leave is a temp file or a published file without a row (an *orphan*).
+Orphans are removed by the next ingest or by ``verify(repair=True)``, but only while no other
+writer is active: every writer holds a shared ``flock`` on ``.lock`` for the whole ingest,
+cleanup needs it exclusively, and the kernel drops a killed process's lock.
+
+Concurrency. Writers decode and write temp files in parallel and serialise only on the short
+publish-and-insert step. The same bytes ingested twice at once produce one recording; the
+second is reported ``duplicate``.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import hashlib
+import os
+import signal
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+from dropkit.errors import DropkitError, ReaderError, StoreError
+from dropkit.ingest import drop_from_name, prepare_recording, recording_id
+from dropkit.manifest import Manifest, ManifestEntry, load_manifest
+from dropkit.recording import Recording
+from dropkit.store.catalog import Catalog, raw_relpath
+from dropkit.store.files import (
+    copy_and_hash,
+    fsync_dir,
+    fsync_file,
+    publish,
+    remove,
+    sha256_file,
+    temp_file,
+)
+from dropkit.store.jsonable import dumps
+from dropkit.store.parquet import read_recording, write_recording
+from dropkit.store.results import IngestResult, Problem, RecordingInfo, VerifyReport
+from dropkit.store.sanitize import path_component
+
+#: environment variable naming a failpoint at which the process SIGKILLs itself (crash tests)
+FAILPOINT_ENV = "DROPKIT_FAILPOINT"
+
+Progress = Callable[[IngestResult], None]
+
+
+def _failpoint(name: str) -> None:
+    """Test hook: die here, as a power cut or ``kill -9`` would, when asked to."""
+    if os.environ.get(FAILPOINT_ENV) == name:
+        os.kill(os.getpid(), signal.SIGKILL)
+
+
+def _now() -> str:
+    return datetime.now(UTC).isoformat(timespec="seconds")
+
+
+def _version() -> str:
+    from dropkit import __version__
+
+    return __version__
+
+
+class Store:
+    """A dropkit store folder (created with its layout when missing).
+
+    Parameters
+    ----------
+    path : path-like
+        The store folder, e.g. ``dropkit-store``.
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.root = Path(path)
+        self.raw_dir = self.root / "raw"
+        self.data_dir = self.root / "data"
+        self.tmp_dir = self.root / "tmp"
+        try:
+            for d in (self.root, self.raw_dir, self.data_dir, self.tmp_dir):
+                d.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise StoreError(f"{self.root}: cannot create store: {exc.strerror or exc}") from None
+        self.catalog = Catalog(self.root / "catalog.sqlite")
+        self._cleaned = False
+
+    @classmethod
+    def existing(cls, path: str | Path) -> Store:
+        """Open a store that must already exist (for ``ls``, ``show``, ``verify``)."""
+        if not (Path(path) / "catalog.sqlite").is_file():
+            raise StoreError(f"{path}: no dropkit store here (create one with `dropkit ingest`)")
+        return cls(path)
+
+    def __repr__(self) -> str:
+        return f"<Store {self.root} ({self.catalog.count()} recordings)>"
+
+    def close(self) -> None:
+        self.catalog.close()
+
+    # -- locking and cleanup -----------------------------------------------------------------
+    @contextmanager
+    def _flock(self, mode: int, *, blocking: bool = True) -> Iterator[bool]:
+        fd = os.open(self.root / ".lock", os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            try:
+                fcntl.flock(fd, mode | (0 if blocking else fcntl.LOCK_NB))
+                got = True
+            except BlockingIOError:
+                got = False
+            yield got
+        finally:
+            os.close(fd)
+
+    def _orphans(self) -> list[str]:
+        """Store-relative paths of leftovers of interrupted writes (call under the EX lock)."""
+        refs = self.catalog.referenced_files()
+        out = [p.relative_to(self.root).as_posix() for p in sorted(self.tmp_dir.iterdir())]
+        for p in sorted(self.data_dir.glob("*/*.parquet")):
+            rel = p.relative_to(self.root).as_posix()
+            if rel not in refs:
+                out.append(rel)
+        for p in sorted(self.raw_dir.glob("*/*")):
+            rel = p.relative_to(self.root).as_posix()
+            if rel not in refs:
+                out.append(rel)
+        return out
+
+    def _remove_orphans(self, orphans: Iterable[str]) -> list[str]:
+        removed = []
+        for rel in orphans:
+            remove(self.root / rel)
+            removed.append(rel)
+        if removed:
+            for d in (self.tmp_dir, self.raw_dir, self.data_dir):
+                fsync_dir(d)
+        return removed
+
+    def _cleanup_if_idle(self) -> None:
+        """Remove orphans once per Store object, when no other writer is active."""
+        if self._cleaned:
+            return
+        with self._flock(fcntl.LOCK_EX, blocking=False) as exclusive:
+            if exclusive:
+                self._remove_orphans(self._orphans())
+                self._cleaned = True
+
+    # -- writing -----------------------------------------------------------------------------
+    def _duplicate(self, sha: str, source: str) -> IngestResult | None:
+        rid = self.catalog.id_of_sha(sha)
+        return None if rid is None else self.catalog.get(rid).as_result(
+            source=source, status="duplicate"
+        )
+
+    def _new_id(self, sha: str) -> str:
+        rid = recording_id(sha)
+        return rid if not self.catalog.has_id(rid) else recording_id(sha, length=24)
+
+    def _commit(
+        self, rec: Recording, *, raw_tmp: Path, sha: str, source: str, source_size: int
+    ) -> IngestResult:
+        """Write the Parquet file, then publish raw + Parquet and insert the rows atomically."""
+        meta = rec.meta
+        rid, section = meta["id"], meta["section"]
+        raw_rel = raw_relpath(sha)
+        pq_rel = f"data/section={path_component(section)}/{rid}.parquet"
+        identity = {
+            "id": rid, "section": section, "drop": meta["drop"], "source_sha256": sha,
+            "reader": meta["reader"], "dropkit_version": _version(),
+        }
+        with temp_file(self.tmp_dir, suffix=".parquet") as pq_tmp:
+            write_recording(rec, pq_tmp, identity=identity)
+            fsync_file(pq_tmp)
+            pq_sha = sha256_file(pq_tmp)
+            _failpoint("parquet-written")
+            row = {
+                "id": rid, "sha256": sha, "section": section, "drop_no": meta["drop"],
+                "source": meta["source"], "source_size": source_size, "reader": meta["reader"],
+                "fs_hz": float(rec.fs_hz), "n_samples": rec.n_samples,
+                "n_channels": len(rec.channels),
+                "t0": rec.t0.isoformat() if rec.t0 is not None else None,
+                "salvaged": int("salvaged" in rec.flags), "flags_json": dumps(list(rec.flags)),
+                "raw_path": raw_rel, "parquet_path": pq_rel, "parquet_sha256": pq_sha,
+                "campaign_id": meta.get("campaign"), "meta_json": dumps(dict(meta)),
+                "dropkit_version": _version(), "ingested_at": _now(),
+            }
+            published: list[str] = []
+            self.catalog.begin()
+            try:
+                dup = self._duplicate(sha, source)
+                if dup is not None:  # the same bytes, committed meanwhile by another writer
+                    self.catalog.rollback()
+                    return dup
+                publish(raw_tmp, self.root / raw_rel)
+                published.append(raw_rel)
+                _failpoint("raw-published")
+                publish(pq_tmp, self.root / pq_rel)
+                published.append(pq_rel)
+                _failpoint("parquet-published")
+                self.catalog.insert_recording(row, rec.channels, rec.flags)
+                _failpoint("before-commit")
+                self.catalog.commit()
+            except BaseException:
+                # still holding the write lock: nobody else can reference these files yet
+                for rel in published:
+                    remove(self.root / rel)
+                self.catalog.rollback()
+                raise
+        _failpoint("after-commit")
+        return self.catalog.get(rid).as_result(source=source)
+
+    def ingest(
+        self,
+        path: str | Path,
+        *,
+        section: str | None = None,
+        drop: int | None = None,
+        hints: Mapping[str, Any] | None = None,
+        manifest_entry: ManifestEntry | None = None,
+        expected_fs_hz: float | None = None,
+        campaign_id: str | None = None,
+    ) -> IngestResult:
+        """Ingest one source file: raw copy, Parquet, catalog row — or ``duplicate``.
+
+        Parameters
+        ----------
+        path : path-like
+            Source file (any format :func:`dropkit.io.read` knows).
+        section : str
+            Track section (e.g. ``"nomat"``); defaults to the manifest entry's.
+        drop : int, optional
+            Drop number; defaults to the manifest entry's, else a number in the file name.
+        hints : mapping, optional
+            Reader hints (``fs_hz`` in Hz, ``units``, ``channel_map``, ``fields``, ``format``…).
+        manifest_entry : ManifestEntry, optional
+            Channel map, sensor ranges (g), reader options and extra metadata from a manifest.
+        expected_fs_hz : float, optional
+            The campaign's ``sample_rate_hz``: a file whose rate is far from it is refused.
+        campaign_id : str, optional
+
+        Raises
+        ------
+        DropkitError
+            Bad input (naming the file); the store is left as it was.
+        """
+        path = Path(path)
+        source = str(path)
+        entry = manifest_entry
+        section = section if section is not None else (entry.section if entry else None)
+        if section is None:
+            raise StoreError(f"{source}: no section given")
+        path_component(section)
+        if drop is None:
+            drop = entry.drop if entry is not None else drop_from_name(path.name)
+        all_hints: dict[str, Any] = {**(entry.hints() if entry else {}), **(hints or {})}
+        fmt = all_hints.pop("format", None)
+        if not path.is_file():
+            raise ReaderError(path, "no such file")
+        self._cleanup_if_idle()
+        with self._flock(fcntl.LOCK_SH):
+            try:
+                sha = sha256_file(path)
+                size = path.stat().st_size
+            except OSError as exc:
+                raise ReaderError(path, f"cannot read: {exc.strerror or exc}") from None
+            dup = self._duplicate(sha, source)
+            if dup is not None:
+                return dup
+            from dropkit.io import read
+
+            with temp_file(self.tmp_dir, suffix=".raw") as raw_tmp:
+                with ThreadPoolExecutor(max_workers=1) as pool:  # copy while decoding
+                    copy = pool.submit(self._copy_raw, path, raw_tmp)
+                    try:
+                        rec = read(path, format=fmt, **all_hints)
+                    finally:
+                        copied_sha = copy.result()
+                if copied_sha != sha:
+                    raise ReaderError(path, "file changed while it was being ingested")
+                rec = prepare_recording(
+                    rec,
+                    rec_id=self._new_id(sha),
+                    section=section,
+                    drop=drop,
+                    source=path.name,
+                    sha256=sha,
+                    reader=str(rec.meta.get("reader", fmt or "unknown")),
+                    channel_map=all_hints.get("channel_map"),
+                    sensor_range_g=entry.sensor_range_g if entry else None,
+                    expected_fs_hz=expected_fs_hz,
+                    extras={**(dict(entry.extra) if entry else {}),
+                            "source_path": str(path.resolve())},
+                    campaign_id=campaign_id,
+                )
+                return self._commit(rec, raw_tmp=raw_tmp, sha=sha, source=source, source_size=size)
+
+    @staticmethod
+    def _copy_raw(src: Path, dst: Path) -> str:
+        with open(src, "rb") as f:
+            return copy_and_hash(f, dst)[0]
+
+    def add(
+        self,
+        rec: Recording,
+        *,
+        section: str,
+        drop: int | None,
+        source_name: str,
+        source_bytes: bytes,
+    ) -> IngestResult:
+        """Store a Recording that has no source file (e.g. simulator output).
+
+        ``source_bytes`` (e.g. the canonical JSON of the simulator's parameter set) goes to the
+        raw zone; its SHA-256 is the source hash, so adding the same parameters twice is a
+        ``duplicate``.
+        """
+        path_component(section)
+        sha = hashlib.sha256(source_bytes).hexdigest()
+        self._cleanup_if_idle()
+        with self._flock(fcntl.LOCK_SH):
+            dup = self._duplicate(sha, source_name)
+            if dup is not None:
+                return dup
+            with temp_file(self.tmp_dir, suffix=".raw") as raw_tmp:
+                raw_tmp.write_bytes(source_bytes)
+                fsync_file(raw_tmp)
+                rec = prepare_recording(
+                    rec, rec_id=self._new_id(sha), section=section, drop=drop,
+                    source=source_name, sha256=sha, reader=str(rec.meta.get("reader", "api")),
+                )
+                return self._commit(
+                    rec, raw_tmp=raw_tmp, sha=sha, source=source_name,
+                    source_size=len(source_bytes),
+                )
+
+    def _try(self, fn: Callable[[], IngestResult], *, source: str, section: str | None,
+             drop: int | None) -> IngestResult:
+        """Run one ingest; a failure becomes a ``failed`` result so the other files go on."""
+        try:
+            return fn()
+        except DropkitError as exc:
+            error = str(exc)
+        except Exception as exc:  # noqa: BLE001 - a reader bug must not stop the batch; named below
+            error = f"{source}: unexpected {type(exc).__name__}: {exc}"
+        return IngestResult(source=source, status="failed", error=error, section=section, drop=drop)
+
+    def ingest_files(
+        self,
+        paths: Iterable[str | Path],
+        *,
+        section: str,
+        drop: int | None = None,
+        hints: Mapping[str, Any] | None = None,
+        progress: Progress | None = None,
+    ) -> list[IngestResult]:
+        """Ingest several files into one section; ``drop`` numbers them ``drop, drop+1, …``."""
+        results = []
+        for i, p in enumerate(paths):
+            d = None if drop is None else drop + i
+            res = self._try(
+                lambda p=p, d=d: self.ingest(p, section=section, drop=d, hints=hints),
+                source=str(p), section=section, drop=d,
+            )
+            results.append(res)
+            if progress is not None:
+                progress(res)
+        return results
+
+    def ingest_manifest(
+        self, manifest_path: str | Path, *, progress: Progress | None = None
+    ) -> list[IngestResult]:
+        """Ingest every file a campaign manifest lists; one bad file does not stop the others.
+
+        The campaign (``[campaign]``, ``[sections.*]``, unknown keys) is stored when at least one
+        file is in the store afterwards. Raises :class:`~dropkit.errors.ManifestError` for a
+        malformed manifest (nothing is ingested then).
+        """
+        m = load_manifest(manifest_path)
+        results = []
+        for e in m.recordings:
+            res = self._try(
+                lambda e=e: self.ingest(
+                    e.file, manifest_entry=e, expected_fs_hz=m.sample_rate_hz, campaign_id=m.id
+                ),
+                source=str(e.file), section=e.section, drop=e.drop,
+            )
+            results.append(res)
+            if progress is not None:
+                progress(res)
+        if any(r.ok for r in results):
+            self._store_campaign(m)
+        return results
+
+    def _store_campaign(self, m: Manifest) -> None:
+        raw_rel = raw_relpath(m.sha256)
+        with self._flock(fcntl.LOCK_SH), temp_file(self.tmp_dir, suffix=".toml") as tmp:
+            tmp.write_bytes(m.source_bytes)
+            fsync_file(tmp)
+            self.catalog.begin()
+            published = False
+            try:
+                publish(tmp, self.root / raw_rel)
+                published = True
+                self.catalog.upsert_campaign(
+                    m.id, data=m.to_dict(), sections=m.sections, manifest_sha256=m.sha256,
+                    manifest_source=str(m.path), now=_now(),
+                )
+                self.catalog.commit()
+            except BaseException:
+                if published and raw_rel not in self.catalog.referenced_files():
+                    remove(self.root / raw_rel)
+                self.catalog.rollback()
+                raise
+
+    # -- reading -----------------------------------------------------------------------------
+    def recordings(
+        self, *, section: str | None = None, position: str | None = None
+    ) -> list[RecordingInfo]:
+        """Catalog entries (no samples), sorted by section, drop; optionally filtered."""
+        return self.catalog.recordings(section=section, position=position)
+
+    def info(self, rec_id: str) -> RecordingInfo:
+        """Catalog entry of one recording (``rec_id`` may be a unique prefix)."""
+        return self.catalog.get(rec_id)
+
+    def load(self, rec_id: str) -> Recording:
+        """The stored Recording (SI units); ``meta`` has id, section, drop, source, sha256,
+        reader, campaign and the manifest's extra keys."""
+        info = self.catalog.get(rec_id)
+        path = self.root / info.parquet_path
+        if not path.is_file():
+            raise StoreError(f"{path}: Parquet file of recording {info.id} is missing "
+                             "(run `dropkit verify`)")
+        rec = read_recording(path)
+        meta = {**info.meta, **rec.meta, "id": info.id, "section": info.section,
+                "drop": info.drop, "sha256": info.sha256}
+        return rec.replace(meta=meta, step=f"load({info.id})")
+
+    def sections(self) -> list[str]:
+        """Names of the sections that hold recordings, sorted."""
+        return self.catalog.sections()
+
+    def campaign(self) -> dict[str, Any] | None:
+        """The last ingested manifest's ``[campaign]`` keys (incl. ``reference_section`` /
+        ``treated_section`` when given), ``sections`` and unknown top-level keys; or None."""
+        return self.catalog.campaign()
+
+    # -- checking ----------------------------------------------------------------------------
+    def verify(self, *, repair: bool = False) -> VerifyReport:
+        """Re-hash every raw and Parquet file against the catalog; list (and with ``repair``
+        remove) orphans of interrupted writes.
+
+        Hashing needs no lock; orphans are listed only while no writer is active (``repair``
+        waits for that, otherwise ``orphan_check`` is False when a writer is busy).
+        """
+        problems: list[Problem] = []
+        integrity = self.catalog.integrity()
+        if integrity != "ok":
+            problems.append(Problem("catalog", "catalog.sqlite", integrity))
+        checked = 0
+        for owner, rel, expected in self.catalog.file_hashes():
+            p = self.root / rel
+            if not p.is_file():
+                problems.append(Problem("missing", rel, f"{owner}: file is missing"))
+                continue
+            actual = sha256_file(p)
+            checked += 1
+            if actual != expected:
+                problems.append(Problem(
+                    "mismatch", rel,
+                    f"{owner}: SHA-256 is {actual[:16]}…, catalog says {expected[:16]}…",
+                ))
+        with self._flock(fcntl.LOCK_EX, blocking=repair) as exclusive:
+            orphans = self._orphans() if exclusive else []
+            removed = self._remove_orphans(orphans) if (repair and exclusive) else []
+        return VerifyReport(
+            n_recordings=self.catalog.count(),
+            n_files_checked=checked,
+            problems=tuple(problems),
+            orphans=tuple(orphans),
+            removed=tuple(removed),
+            orphan_check=exclusive,
+        )

@@ -1,0 +1,189 @@
+"""Store round trip, duplicates, queries, the Parquet zone read without dropkit, sanitization."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.dataset as ds
+import pyarrow.parquet as pq
+import pytest
+
+from dropkit.errors import StoreError
+from dropkit.recording import Channel, Recording
+from dropkit.store import Store
+from dropkit.store.parquet import _float_column, column_names
+from dropkit.store.sanitize import path_component
+from test_store_util import files_under, make_recording
+
+
+def test_add_load_round_trip_is_bit_exact(tmp_path):
+    """Parquet float64 columns are lossless: loaded samples equal the added ones exactly."""
+    store = Store(tmp_path / "s")
+    rec = make_recording(1)
+    res = store.add(rec, section="nomat", drop=1, source_name="sim", source_bytes=b"p=1")
+    assert res.status == "ingested"
+    loaded = store.load(res.id)
+    np.testing.assert_array_equal(loaded.data, rec.data)
+    assert loaded.fs_hz == rec.fs_hz
+    assert loaded.channels == rec.channels
+    for key, value in {"id": res.id, "section": "nomat", "drop": 1, "source": "sim",
+                       "reader": "test"}.items():
+        assert loaded.meta[key] == value
+    assert loaded.meta["sha256"] == res.sha256
+    assert (tmp_path / "s" / "raw" / res.sha256[:2] / res.sha256).read_bytes() == b"p=1"
+
+
+def test_sha256_of_source_bytes(tmp_path):
+    """The source hash is SHA-256 of the bytes (hashlib, the reference implementation)."""
+    import hashlib
+
+    store = Store(tmp_path)
+    res = store.add(make_recording(1), section="a", drop=1, source_name="x", source_bytes=b"xyz")
+    assert res.sha256 == hashlib.sha256(b"xyz").hexdigest()
+    assert res.id == res.sha256[:12]
+
+
+def test_same_bytes_are_a_duplicate_and_change_nothing(tmp_path):
+    store = Store(tmp_path)
+    first = store.add(make_recording(1), section="a", drop=1, source_name="x", source_bytes=b"1")
+    before = files_under(tmp_path)
+    again = store.add(make_recording(2), section="b", drop=9, source_name="y", source_bytes=b"1")
+    assert again.status == "duplicate" and again.id == first.id and again.section == "a"
+    assert len(store.recordings()) == 1
+    assert files_under(tmp_path) == before
+
+
+def test_recordings_sorted_and_filtered(tmp_path):
+    store = Store(tmp_path)
+    for sec, drop in (("nomat", 2), ("mat", 1), ("nomat", 1), ("mat", None)):
+        rec = make_recording(drop or 0)
+        if sec == "mat" and drop is None:
+            rec = rec.select(["rail"])
+        store.add(rec, section=sec, drop=drop, source_name=f"{sec}{drop}",
+                  source_bytes=f"{sec}{drop}".encode())
+    got = [(r.section, r.drop) for r in store.recordings()]
+    assert got == [("mat", 1), ("mat", None), ("nomat", 1), ("nomat", 2)]
+    assert [r.drop for r in store.recordings(section="nomat")] == [1, 2]
+    assert [(r.section, r.drop) for r in store.recordings(position="ballast")] == [
+        ("mat", 1), ("nomat", 1), ("nomat", 2)]
+    assert store.sections() == ["mat", "nomat"]
+    assert store.campaign() is None
+
+
+def test_load_by_prefix_and_unknown_id(tmp_path):
+    store = Store(tmp_path)
+    res = store.add(make_recording(1), section="a", drop=1, source_name="x", source_bytes=b"1")
+    assert store.load(res.id[:6]).meta["id"] == res.id
+    with pytest.raises(StoreError, match="no recording"):
+        store.load("zzzz")
+
+
+def test_parquet_readable_by_pandas_pyarrow_and_duckdb(tmp_path):
+    """Other tools read the canonical zone directly, with the hive ``section`` partition."""
+    import duckdb
+    import pandas as pd
+
+    store = Store(tmp_path)
+    recs = {s: make_recording(s) for s in (1, 2)}
+    ids = {}
+    for s, rec in recs.items():
+        ids[s] = store.add(rec, section=f"sec{s}", drop=s, source_name=f"s{s}",
+                           source_bytes=str(s).encode()).id
+    info = store.recordings(section="sec1")[0]
+    path = tmp_path / info.parquet_path
+    df = pd.read_parquet(path)
+    np.testing.assert_array_equal(df["ch1"].to_numpy(), recs[1].data[0])
+
+    dset = ds.dataset(tmp_path / "data", format="parquet", partitioning="hive")
+    table = dset.to_table()
+    assert table.num_rows == 2 * recs[1].n_samples
+    assert set(table.column("section").to_pylist()) == {"sec1", "sec2"}
+
+    glob = str(tmp_path / "data" / "**" / "*.parquet")
+    n, total = duckdb.sql(
+        f"select count(*), sum(ch2) from read_parquet('{glob}', hive_partitioning=true) "
+        "where section = 'sec2'"
+    ).fetchall()[0]
+    assert n == recs[2].n_samples
+    assert total == pytest.approx(float(np.sum(recs[2].data[1])), rel=1e-12, abs=1e-9)
+
+    kv = pq.read_schema(path).metadata
+    assert float(kv[b"fs_hz"]) == 10_000.0
+    assert json.loads(kv[b"positions"]) == {"ch1": "rail", "ch2": "sleeper", "ch3": "ballast"}
+    assert json.loads(kv[b"units"])["ch1"] == "m/s^2"
+    assert kv[b"source_sha256"].decode() == info.sha256
+    assert kv[b"reader"] == b"test"
+    assert b"dropkit_version" in kv and b"t0" in kv and b"flags" in kv and b"units_in" in kv
+    assert pq.ParquetFile(path).metadata.row_group(0).column(0).compression == "ZSTD"
+
+
+def test_float_column_is_zero_copy():
+    """A row of a C-ordered float64 array becomes an Arrow array on the same memory."""
+    data = np.arange(12.0).reshape(3, 4)
+    arr = _float_column(data[1])
+    assert arr.buffers()[1].address == data[1].ctypes.data
+    assert arr.to_pylist() == [4.0, 5.0, 6.0, 7.0]
+    assert arr.type == pa.float64()
+
+
+def test_column_names_unique_and_not_section():
+    chans = (Channel("a"), Channel("a"), Channel("section"), Channel(""))
+    assert column_names(chans) == ["a", "a_2", "section_2", "ch4"]
+
+
+@pytest.mark.parametrize(
+    "name", ["../../x", "..", ".", "/etc/passwd", "a/../../b", "..\\..\\x", "x\x00y", ".hidden",
+             "钢轨 section", "%2E%2E"]
+)
+def test_hostile_section_names_stay_inside_the_store(tmp_path, name):
+    root = tmp_path / "store"
+    store = Store(root)
+    before = set(os.listdir(tmp_path))
+    res = store.add(make_recording(3), section=name, drop=1, source_name="../../evil",
+                    source_bytes=name.encode())
+    assert set(os.listdir(tmp_path)) == before == {"store"}
+    info = store.recordings()[0]
+    assert info.section == name
+    pq_path = (root / info.parquet_path).resolve()
+    assert pq_path.is_relative_to((root / "data").resolve()) and pq_path.is_file()
+    assert len(pq_path.relative_to((root / "data").resolve()).parts) == 2
+    assert store.load(res.id).meta["section"] == name
+    comp = path_component(name)
+    assert "/" not in comp and not comp.startswith(".")
+
+
+def test_section_name_checks():
+    with pytest.raises(StoreError):
+        path_component("")
+    with pytest.raises(StoreError):
+        path_component("x" * 101)
+    assert path_component("sim-nomat") == "sim-nomat"
+
+
+def test_nan_samples_are_kept(tmp_path):
+    """NaN is accepted and stored as NaN (the reader flags it; DSP decides)."""
+    rec = make_recording(4)
+    data = rec.data.copy()
+    data[0, 10] = np.nan
+    rec = Recording(data, rec.fs_hz, rec.channels, flags=("nan",), meta=rec.meta)
+    store = Store(tmp_path)
+    res = store.add(rec, section="a", drop=1, source_name="n", source_bytes=b"n")
+    back = store.load(res.id)
+    assert np.isnan(back.data[0, 10]) and back.flags == ("nan",)
+    assert store.verify().ok
+
+
+def test_t0_and_meta_survive(tmp_path):
+    from datetime import UTC, datetime
+
+    t0 = datetime(2026, 3, 1, 10, 30, 0, 123456, tzinfo=UTC)
+    rec = make_recording(5).replace(t0=t0, meta={"reader": "sim", "mass_kg": 1200.0})
+    store = Store(tmp_path)
+    res = store.add(rec, section="a", drop=1, source_name="p", source_bytes=b"p")
+    back = store.load(res.id)
+    assert back.t0 == t0
+    assert back.meta["mass_kg"] == 1200.0 and back.meta["reader"] == "sim"
+    assert store.recordings()[0].t0 == t0
