@@ -49,7 +49,7 @@ def _summary(results: list[IngestResult]) -> None:
     table = Table(title="ingest", show_lines=False)
     for col in ("source", "status", "id", "section", "drop", "fs [Hz]", "samples", "channels",
                 "notes"):
-        table.add_column(col, overflow="fold")
+        table.add_column(col, overflow="fold", no_wrap=col in {"status", "id"})
     style = {"ingested": "green", "duplicate": "yellow", "failed": "bold red"}
     for r in results:
         table.add_row(
@@ -166,7 +166,7 @@ def _ls_table(infos: list[RecordingInfo]) -> None:
     table = Table(title=f"{len(infos)} recordings")
     for col in ("id", "section", "drop", "source", "fs [Hz]", "duration [s]", "channels",
                 "flags"):
-        table.add_column(col, overflow="fold")
+        table.add_column(col, overflow="fold", no_wrap=col == "id")
     for i in infos:
         table.add_row(
             i.id, i.section, "" if i.drop is None else str(i.drop), i.source, f"{i.fs_hz:g}",
