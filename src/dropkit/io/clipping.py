@@ -72,27 +72,36 @@ def detect_clipping(x: np.ndarray, *, sensor_range: float | None) -> ClipResult:
         ``n_clipped`` counts the samples in the runs found (both polarities).
     """
     x = np.asarray(x, dtype=np.float64)
-    finite = np.isfinite(x)
-    if x.size == 0 or not finite.any():
+    if x.size == 0:
         return ClipResult(False, 0, "none")
-    mag = np.abs(np.where(finite, x, 0.0))
+    if not np.isfinite(x.sum()):  # rare: NaN/inf present — work on the finite samples' values
+        finite = np.isfinite(x)
+        if not finite.any():
+            return ClipResult(False, 0, "none")
+        fill = float(np.median(x[finite]))
+        x = np.where(finite, x, fill)  # a fill value inside the range breaks no run it is not in
+    hi, lo = float(x.max()), float(x.min())
     if sensor_range is not None and sensor_range > 0:
-        n = _run_samples(mag >= sensor_range * (1.0 - RANGE_REL_TOL), MIN_RANGE_RUN)
-        if n:
-            return ClipResult(True, n, "range")
-    hi = float(np.max(np.where(finite, x, -np.inf)))
-    lo = float(np.min(np.where(finite, x, np.inf)))
+        threshold = sensor_range * (1.0 - RANGE_REL_TOL)
+        if max(hi, -lo) >= threshold:
+            n = _run_samples(x >= threshold, MIN_RANGE_RUN)
+            n += _run_samples(x <= -threshold, MIN_RANGE_RUN)
+            if n:
+                return ClipResult(True, n, "range")
     if hi == lo:  # a constant channel (dead or disconnected sensor) is not clipped
         return ClipResult(False, 0, "none")
     tol = FLAT_REL_TOL * max(abs(hi), abs(lo))
-    median = float(np.median(x[finite]))
+    n_hi = _run_samples(x >= hi - tol, MIN_FLAT_RUN)
+    n_lo = _run_samples(x <= lo + tol, MIN_FLAT_RUN)
     n = 0
-    # an extreme that is also the resting level (a one-sided signal such as a contact force that
-    # is zero between impacts) is not a flat top: only extremes far from the median count
-    if hi - median > FAR_FROM_MEDIAN * (hi - lo):
-        n += _run_samples(x >= hi - tol, MIN_FLAT_RUN)
-    if median - lo > FAR_FROM_MEDIAN * (hi - lo):
-        n += _run_samples(x <= lo + tol, MIN_FLAT_RUN)
+    if n_hi or n_lo:
+        # an extreme that is also the resting level (a one-sided signal such as a contact force
+        # that is zero between impacts) is not a flat top: only extremes far from the median
+        median = float(np.median(x))
+        if hi - median > FAR_FROM_MEDIAN * (hi - lo):
+            n += n_hi
+        if median - lo > FAR_FROM_MEDIAN * (hi - lo):
+            n += n_lo
     if n:
         return ClipResult(True, n, "flat-top")
     return ClipResult(False, 0, "none")
