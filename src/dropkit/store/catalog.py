@@ -157,6 +157,13 @@ class Catalog:
         row = self._con.execute("SELECT id FROM recordings WHERE sha256 = ?", (sha256,)).fetchone()
         return None if row is None else row["id"]
 
+    def has_size(self, size: int) -> bool:
+        """True when a stored source has exactly ``size`` bytes."""
+        row = self._con.execute(
+            "SELECT 1 FROM recordings WHERE source_size = ? LIMIT 1", (size,)
+        ).fetchone()
+        return row is not None
+
     def has_id(self, rec_id: str) -> bool:
         row = self._con.execute("SELECT 1 FROM recordings WHERE id = ?", (rec_id,)).fetchone()
         return row is not None

@@ -10,13 +10,14 @@ run (or ``verify --repair``) removes.
 from __future__ import annotations
 
 import hashlib
+import io
 import os
 import shutil
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import BinaryIO
+from typing import Any, BinaryIO
 
 #: read/copy block size, bytes
 BLOCK_BYTES = 4 * 1024 * 1024
@@ -73,6 +74,35 @@ def copy_and_hash(src: BinaryIO, dst: Path) -> tuple[str, int]:
         os.fsync(out.fileno())
     os.chmod(dst, 0o444)
     return h.hexdigest(), size
+
+
+class HashingWriter(io.RawIOBase):
+    """A write-only file that hashes what passes through (so a written file needs no re-read).
+
+    ``sha256`` is the hex digest of everything written so far.
+    """
+
+    def __init__(self, f: BinaryIO) -> None:
+        self._f = f
+        self._h = hashlib.sha256()
+        self._n = 0
+
+    def writable(self) -> bool:
+        return True
+
+    def write(self, b: Any) -> int:
+        view = memoryview(b)
+        self._h.update(view)
+        self._f.write(view)
+        self._n += view.nbytes
+        return view.nbytes
+
+    def tell(self) -> int:
+        return self._n
+
+    @property
+    def sha256(self) -> str:
+        return self._h.hexdigest()
 
 
 def sha256_file(path: Path) -> str:

@@ -25,6 +25,7 @@ in row groups of :data:`ROW_GROUP_ROWS` samples, so writing holds no second copy
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping
 from datetime import datetime
 from pathlib import Path
@@ -36,6 +37,7 @@ import pyarrow.parquet as pq
 
 from dropkit.errors import StoreError
 from dropkit.recording import Channel, Recording
+from dropkit.store.files import HashingWriter
 from dropkit.store.jsonable import dumps, loads
 
 #: samples per Parquet row group (8 channels × 2**20 × 8 B = 64 MiB uncompressed per group)
@@ -69,8 +71,8 @@ def _float_column(row: np.ndarray) -> pa.Array:
     return pa.Array.from_buffers(pa.float64(), len(row), [None, pa.py_buffer(row)])
 
 
-def write_recording(rec: Recording, path: Path, *, identity: Mapping[str, Any]) -> None:
-    """Write ``rec`` as Parquet to ``path`` (a temp path; the caller fsyncs and publishes it).
+def write_recording(rec: Recording, path: Path, *, identity: Mapping[str, Any]) -> str:
+    """Write ``rec`` as Parquet to ``path`` (a temp path) and fsync it; returns its SHA-256.
 
     Parameters
     ----------
@@ -80,6 +82,11 @@ def write_recording(rec: Recording, path: Path, *, identity: Mapping[str, Any]) 
         Destination file (overwritten).
     identity : mapping
         ``id``, ``section``, ``drop``, ``source_sha256``, ``reader``, ``dropkit_version``.
+
+    Returns
+    -------
+    str
+        SHA-256 (hex) of the file's bytes, hashed as they were written.
     """
     cols = column_names(rec.channels)
     fields = [
@@ -124,13 +131,22 @@ def write_recording(rec: Recording, path: Path, *, identity: Mapping[str, Any]) 
     schema = pa.schema(fields, metadata=kv)
     arrays = [_float_column(rec.data[i]) for i in range(len(cols))]
     table = pa.Table.from_arrays(arrays, schema=schema)
-    with pq.ParquetWriter(
-        path, schema, compression="zstd", use_dictionary=False, write_statistics=True
-    ) as writer:
-        if rec.n_samples == 0:
-            writer.write_table(table)
-        for start in range(0, rec.n_samples, ROW_GROUP_ROWS):
-            writer.write_table(table.slice(start, ROW_GROUP_ROWS), row_group_size=ROW_GROUP_ROWS)
+    with open(path, "wb") as raw:
+        sink = HashingWriter(raw)
+        # no dictionary (float samples do not repeat) and no min/max statistics (no query
+        # filters on sample values; they cost ~1/3 of the write time)
+        with pq.ParquetWriter(
+            sink, schema, compression="zstd", use_dictionary=False, write_statistics=False
+        ) as writer:
+            if rec.n_samples == 0:
+                writer.write_table(table)
+            for start in range(0, rec.n_samples, ROW_GROUP_ROWS):
+                writer.write_table(
+                    table.slice(start, ROW_GROUP_ROWS), row_group_size=ROW_GROUP_ROWS
+                )
+        raw.flush()
+        os.fsync(raw.fileno())
+    return sink.sha256
 
 
 def read_metadata(path: Path) -> dict[str, Any]:

@@ -183,9 +183,8 @@ class Store:
             "reader": meta["reader"], "dropkit_version": _version(),
         }
         with temp_file(self.tmp_dir, suffix=".parquet") as pq_tmp:
-            write_recording(rec, pq_tmp, identity=identity)
-            fsync_file(pq_tmp)
-            pq_sha = sha256_file(pq_tmp)
+            pq_sha = write_recording(rec, pq_tmp, identity=identity)
+            os.chmod(pq_tmp, 0o444)
             _failpoint("parquet-written")
             row = {
                 "id": rid, "sha256": sha, "section": section, "drop_no": meta["drop"],
@@ -273,13 +272,17 @@ class Store:
         self._cleanup_if_idle()
         with self._flock(fcntl.LOCK_SH):
             try:
-                sha = sha256_file(path)
-                size = path.stat().st_size
+                before = path.stat()
+                size = before.st_size
+                # hash up front only when a stored source has this size (a likely duplicate:
+                # skip decoding it); otherwise the hash is taken while copying, in parallel
+                # with decoding, and the duplicate check happens at commit
+                if self.catalog.has_size(size):
+                    dup = self._duplicate(sha256_file(path), source)
+                    if dup is not None:
+                        return dup
             except OSError as exc:
                 raise ReaderError(path, f"cannot read: {exc.strerror or exc}") from None
-            dup = self._duplicate(sha, source)
-            if dup is not None:
-                return dup
             from dropkit.io import read
 
             with temp_file(self.tmp_dir, suffix=".raw") as raw_tmp:
@@ -288,8 +291,11 @@ class Store:
                     try:
                         rec = read(path, format=fmt, **all_hints)
                     finally:
-                        copied_sha = copy.result()
-                if copied_sha != sha:
+                        sha, copied_size = copy.result()
+                after = path.stat()
+                if copied_size != size or (after.st_size, after.st_mtime_ns) != (
+                    before.st_size, before.st_mtime_ns
+                ):
                     raise ReaderError(path, "file changed while it was being ingested")
                 rec = prepare_recording(
                     rec,
@@ -309,9 +315,9 @@ class Store:
                 return self._commit(rec, raw_tmp=raw_tmp, sha=sha, source=source, source_size=size)
 
     @staticmethod
-    def _copy_raw(src: Path, dst: Path) -> str:
+    def _copy_raw(src: Path, dst: Path) -> tuple[str, int]:
         with open(src, "rb") as f:
-            return copy_and_hash(f, dst)[0]
+            return copy_and_hash(f, dst)
 
     def add(
         self,
