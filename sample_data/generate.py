@@ -137,10 +137,17 @@ file = "{file}"
 section = "{section}"
 drop = {drop}
 units = "{units}"
-channels = {{ ch1 = "rail", ch2 = "sleeper", ch3 = "ballast" }}
-sensor_range_g = {{ ch1 = 1000, ch2 = 100, ch3 = 50 }}
+{channels}
 time = {time}
 """
+#: CSV columns are named ch1…ch3 (the manifest says where each sensor was); MCAP channels are
+#: named by topic (/accel/rail …) and the ranges are given by position
+CSV_CHANNELS = """\
+channels = { ch1 = "rail", ch2 = "sleeper", ch3 = "ballast" }
+sensor_range_g = { ch1 = 1000, ch2 = 100, ch3 = 50 }"""
+MCAP_CHANNELS = """\
+channels = { "/accel/rail" = "rail", "/accel/sleeper" = "sleeper", "/accel/ballast" = "ballast" }
+sensor_range_g = { rail = 1000, sleeper = 100, ballast = 50 }"""
 
 
 def generate(
@@ -158,15 +165,15 @@ def generate(
         for drop in range(1, N_DROPS + 1):
             rec = source(mat=mat, drop=drop, rng=rng)
             if drop in CSV_DROPS:
-                path, units = out_dir / f"{section}_drop{drop}.csv", "g"
+                path, units, chans = out_dir / f"{section}_drop{drop}.csv", "g", CSV_CHANNELS
                 write_dewesoft_csv(rec, path, units=units)
             else:
-                path, units = out_dir / f"{section}_drop{drop}.mcap", "m/s^2"
+                path, units, chans = out_dir / f"{section}_drop{drop}.mcap", "m/s^2", MCAP_CHANNELS
                 write_batched_mcap(rec, path, encoding="protobuf", block_size=1000)
             written.append(path)
             time = rec.t0.isoformat().replace("+00:00", "Z") if rec.t0 else '""'
             manifest.append(ENTRY.format(file=path.name, section=section, drop=drop,
-                                         units=units, time=time))
+                                         units=units, channels=chans, time=time))
     (out_dir / "campaign.toml").write_text("".join(manifest), encoding="utf-8")
     return [*written, out_dir / "campaign.toml"]
 
