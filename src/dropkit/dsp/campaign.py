@@ -1,0 +1,332 @@
+"""From recordings (or a store) to section analyses, campaign analyses and the insertion loss.
+
+Per-recording work (:func:`analyze_recording`) is pure — a function of one ``Recording`` and the
+settings — so it can be mapped over recordings by any engine; sections only aggregate.
+
+Processing of one drop (Hou et al. §3–4 and issue 3):
+impacts on the trigger channel → event window from the first onset (one :class:`WindowSpec` for
+all) → per position (first acceleration channel) band energy levels of the event and of the
+pre-trigger noise → per-band SNR. A section averages the drops per position (energy mean by
+default), flags clipped channels and unrepeatable drops, and builds the peak table (Table 2).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from typing import Any, Protocol
+
+import numpy as np
+
+from dropkit.dsp.averaging import DEFAULT_CONFIDENCE, average_levels
+from dropkit.dsp.iec61260 import DEFAULT_FMAX_HZ, DEFAULT_FMIN_HZ, Bands, third_octave_bands
+from dropkit.dsp.il import InsertionLoss, insertion_loss
+from dropkit.dsp.impacts import detect_impacts, peak_table
+from dropkit.dsp.levels import METHOD_FFT, band_levels
+from dropkit.dsp.quality import (
+    DEFAULT_REPEATABILITY_DB,
+    DEFAULT_SNR_MIN_DB,
+    band_snr,
+    repeatability,
+)
+from dropkit.dsp.results import (
+    CampaignAnalysis,
+    PositionAnalysis,
+    RecordingAnalysis,
+    SectionAnalysis,
+)
+from dropkit.dsp.window import WindowSpec, event_window, noise_window
+from dropkit.errors import AnalysisError
+from dropkit.recording import Recording
+
+
+class StoreLike(Protocol):
+    """The part of :class:`dropkit.store.Store` the analysis uses."""
+
+    def recordings(self, *, section: str | None = None, position: str | None = None) -> list[Any]:
+        ...
+
+    def load(self, id: str) -> Recording:  # noqa: A002
+        ...
+
+    def sections(self) -> list[str]:
+        ...
+
+    def campaign(self) -> dict | None:
+        ...
+
+
+def default_bands(fs_hz: float) -> Bands:
+    """Bands 1 Hz … 3150 Hz, trimmed to those whose upper edge lies below ``fs_hz/2``."""
+    b = third_octave_bands(DEFAULT_FMIN_HZ, DEFAULT_FMAX_HZ)
+    keep = b.upper_hz < fs_hz / 2.0
+    if not keep.any():
+        raise AnalysisError(f"no one-third-octave band fits below {fs_hz / 2:g} Hz")
+    return Bands.from_index(b.index[keep])
+
+
+def _recording_id(rec: Recording) -> str:
+    rid = rec.meta.get("id")
+    if rid:
+        return str(rid)
+    return f"{rec.meta.get('section', 'section')}-{rec.meta.get('drop', '?')}"
+
+
+def _position_rows(rec: Recording) -> dict[str, int]:
+    """First acceleration channel per position (the channel ``rec.signal(position)`` returns)."""
+    rows: dict[str, int] = {}
+    for i, c in enumerate(rec.channels):
+        if c.quantity == "acceleration" and c.position not in rows:
+            rows[c.position] = i
+    return rows
+
+
+def analyze_recording(
+    rec: Recording,
+    *,
+    window: WindowSpec | None = None,
+    bands: Bands | None = None,
+    method: str = METHOD_FFT,
+    trigger_channel: str = "rail",
+    snr_min_db: float = DEFAULT_SNR_MIN_DB,
+) -> RecordingAnalysis:
+    """Impacts, event-window levels and SNR of one drop record.
+
+    Parameters
+    ----------
+    rec : Recording
+        A drop record (m/s²).
+    window : WindowSpec, optional
+        Event window (default ``WindowSpec()``: 0.05 s pre-trigger, 1.0 s long).
+    bands : Bands, optional
+        Default :func:`default_bands` of the record's rate.
+    method : {"fft", "filterbank"}
+    trigger_channel : str
+        Channel or position to trigger on, or ``"best"``; falls back to ``"best"`` when the record
+        has no such channel.
+    snr_min_db : float
+        SNR threshold of reliable bands, dB.
+
+    Returns
+    -------
+    RecordingAnalysis
+    """
+    spec = window or WindowSpec()
+    bands = bands or default_bands(rec.fs_hz)
+    try:
+        rec.index(trigger_channel)
+        trig = trigger_channel
+    except Exception:
+        trig = "best"
+    imp = detect_impacts(rec, channel=trig)
+    if not imp.impacts:
+        raise AnalysisError(f"{_recording_id(rec)}: no impact found on {imp.trigger_channel!r}")
+    onset = imp.first_onset_s
+    win = event_window(rec, onset_s=onset, pre_s=spec.pre_s, length_s=spec.length_s)
+    noise = noise_window(rec, onset_s=onset, length_s=spec.length_s)
+    levels, noise_levels, snr = {}, {}, {}
+    for pos, row in _position_rows(rec).items():
+        ch = rec.channels[row]
+        lv = band_levels(win.data[row], fs_hz=rec.fs_hz, bands=bands, method=method,
+                         position=pos, channel=ch.name, clipped=ch.clipped,
+                         flags=tuple(f for f in win.flags if f == "padded") + ch.flags)
+        nl = band_levels(noise.data[row], fs_hz=rec.fs_hz, bands=bands, method=method,
+                         position=pos, channel=ch.name, clipped=ch.clipped)
+        levels[pos], noise_levels[pos] = lv, nl
+        snr[pos] = band_snr(lv, nl, threshold_db=snr_min_db)
+    drop = rec.meta.get("drop")
+    return RecordingAnalysis(
+        id=_recording_id(rec),
+        section=str(rec.meta.get("section", "")),
+        drop=int(drop) if drop is not None else None,
+        fs_hz=rec.fs_hz,
+        impacts=imp,
+        window=spec,
+        levels=levels,
+        noise_levels=noise_levels,
+        snr=snr,
+        flags=tuple(win.flags),
+    )
+
+
+def summarize_section(
+    section: str,
+    analyses: Sequence[RecordingAnalysis],
+    *,
+    bands: Bands,
+    method: str,
+    window: WindowSpec,
+    averaging: str = "energy",
+    confidence: float = DEFAULT_CONFIDENCE,
+    snr_min_db: float = DEFAULT_SNR_MIN_DB,
+    repeatability_db: float = DEFAULT_REPEATABILITY_DB,
+    excluded: Sequence[str] = (),
+) -> SectionAnalysis:
+    """Aggregate per-recording analyses of one section (averages, SNR, clipping, Table 2)."""
+    if not analyses:
+        raise AnalysisError(f"section {section!r}: no recordings to analyse")
+    rates = {a.fs_hz for a in analyses}
+    if len(rates) != 1:
+        raise AnalysisError(f"section {section!r}: recordings at different rates {sorted(rates)}")
+    positions: list[str] = []
+    for a in analyses:
+        positions.extend(p for p in a.levels if p not in positions)
+    out: dict[str, PositionAnalysis] = {}
+    for p in positions:
+        have = [a for a in analyses if p in a.levels]
+        ids = [a.id for a in have]
+        L = np.vstack([a.levels[p].level_db for a in have])
+        avg = average_levels(L, bands=bands, mode=averaging, confidence=confidence, drop_ids=ids)
+        ev = np.mean([a.levels[p].energy_m2_s3 for a in have], axis=0)
+        nz = np.mean([a.noise_levels[p].energy_m2_s3 * (a.levels[p].duration_s
+                                                         / a.noise_levels[p].duration_s)
+                      for a in have], axis=0)
+        with np.errstate(divide="ignore"):
+            snr = 10.0 * np.log10(np.maximum(ev, 1e-300) / np.maximum(nz, 1e-300))
+        rep = repeatability(L, bands=bands, drop_ids=ids, threshold_db=repeatability_db)
+        out[p] = PositionAnalysis(
+            position=p, levels=avg, snr_db=snr, snr_threshold_db=snr_min_db,
+            clipped_drops=tuple(a.id for a in have if a.levels[p].clipped),
+            repeatability=rep,
+            noise_scaled=any(a.snr[p].noise_scaled for a in have),
+        )
+    return SectionAnalysis(
+        section=section, bands=bands, method=method, window=window, fs_hz=rates.pop(),
+        averaging=averaging, recordings=tuple(analyses), positions=out,
+        peak_table=peak_table([a.impacts for a in analyses]), excluded=tuple(excluded),
+    )
+
+
+def analyze_recordings(
+    recordings: Iterable[Recording],
+    *,
+    section: str,
+    exclude: Sequence[str] = (),
+    window: WindowSpec | None = None,
+    bands: Bands | None = None,
+    method: str = METHOD_FFT,
+    averaging: str = "energy",
+    confidence: float = DEFAULT_CONFIDENCE,
+    trigger_channel: str = "rail",
+    snr_min_db: float = DEFAULT_SNR_MIN_DB,
+    repeatability_db: float = DEFAULT_REPEATABILITY_DB,
+) -> SectionAnalysis:
+    """Analyse the drops of one section given as Recordings (no store needed)."""
+    spec = window or WindowSpec()
+    recs = list(recordings)
+    if not recs:
+        raise AnalysisError(f"section {section!r}: no recordings")
+    bands = bands or default_bands(recs[0].fs_hz)
+    excl = set(exclude)
+    kept = [r for r in recs if _recording_id(r) not in excl]
+    analyses = [analyze_recording(r, window=spec, bands=bands, method=method,
+                                  trigger_channel=trigger_channel, snr_min_db=snr_min_db)
+                for r in kept]
+    return summarize_section(section, analyses, bands=bands, method=method, window=spec,
+                             averaging=averaging, confidence=confidence, snr_min_db=snr_min_db,
+                             repeatability_db=repeatability_db,
+                             excluded=tuple(i for i in exclude if i in
+                                            {_recording_id(r) for r in recs}))
+
+
+def analyze_section(
+    store: StoreLike,
+    section: str,
+    *,
+    exclude: Sequence[str] = (),
+    window: WindowSpec | None = None,
+    bands: Bands | None = None,
+    method: str = METHOD_FFT,
+    averaging: str = "energy",
+    confidence: float = DEFAULT_CONFIDENCE,
+    trigger_channel: str = "rail",
+    snr_min_db: float = DEFAULT_SNR_MIN_DB,
+    repeatability_db: float = DEFAULT_REPEATABILITY_DB,
+    on_recording: Callable[[str], None] | None = None,
+) -> SectionAnalysis:
+    """Analyse every drop of ``section`` in a store (see :func:`analyze_recordings`).
+
+    ``exclude`` lists recording ids to leave out; ``on_recording`` is called with each id after
+    it is analysed (progress bars).
+    """
+    infos = [i for i in store.recordings(section=section)]
+    if not infos:
+        known = ", ".join(store.sections()) or "none"
+        raise AnalysisError(f"store has no recordings in section {section!r} (sections: {known})")
+    spec = window or WindowSpec()
+    excl = set(exclude)
+    analyses = []
+    for info in infos:
+        if str(info.id) in excl:
+            continue
+        rec = store.load(info.id)
+        if bands is None:
+            bands = default_bands(rec.fs_hz)
+        analyses.append(analyze_recording(rec, window=spec, bands=bands, method=method,
+                                          trigger_channel=trigger_channel,
+                                          snr_min_db=snr_min_db))
+        if on_recording is not None:
+            on_recording(str(info.id))
+    if not analyses:
+        raise AnalysisError(f"section {section!r}: every recording was excluded")
+    assert bands is not None
+    return summarize_section(section, analyses, bands=bands, method=method, window=spec,
+                             averaging=averaging, confidence=confidence, snr_min_db=snr_min_db,
+                             repeatability_db=repeatability_db,
+                             excluded=tuple(i for i in exclude
+                                            if i in {str(x.id) for x in infos}))
+
+
+def analyze_campaign(
+    store: StoreLike,
+    *,
+    sections: Sequence[str] | None = None,
+    exclude: Sequence[str] = (),
+    on_recording: Callable[[str], None] | None = None,
+    **settings: Any,
+) -> CampaignAnalysis:
+    """Analyse several sections (default: every section of the store) with one set of settings.
+
+    ``settings`` are passed to :func:`analyze_section` (``window``, ``bands``, ``method``, …);
+    the bands are fixed by the first section so all sections share them.
+    """
+    names = list(sections) if sections else list(store.sections())
+    if not names:
+        raise AnalysisError("the store holds no sections to analyse")
+    out: dict[str, SectionAnalysis] = {}
+    for s in names:
+        sa = analyze_section(store, s, exclude=exclude, on_recording=on_recording, **settings)
+        settings.setdefault("bands", sa.bands)
+        out[s] = sa
+    first = next(iter(out.values()))
+    return CampaignAnalysis(bands=first.bands, sections=out)
+
+
+def campaign_sections(store: StoreLike, *, reference: str | None = None,
+                      treated: str | None = None) -> tuple[str, str]:
+    """Reference and treated section names: given, else from ``store.campaign()``."""
+    camp: Mapping[str, Any] = store.campaign() or {}
+    inner = camp.get("campaign") if isinstance(camp.get("campaign"), Mapping) else {}
+    ref = reference or camp.get("reference_section") or inner.get("reference_section")
+    tr = treated or camp.get("treated_section") or inner.get("treated_section")
+    if not ref or not tr:
+        raise AnalysisError(
+            "no reference/treated section given and the campaign manifest names none "
+            "(use --reference S --treated S)")
+    return str(ref), str(tr)
+
+
+def campaign_insertion_loss(
+    store: StoreLike,
+    *,
+    reference: str | None = None,
+    treated: str | None = None,
+    exclude: Sequence[str] = (),
+    on_recording: Callable[[str], None] | None = None,
+    **settings: Any,
+) -> InsertionLoss:
+    """Insertion loss between two sections of a store (defaults from the campaign manifest)."""
+    ref, tr = campaign_sections(store, reference=reference, treated=treated)
+    a = analyze_section(store, ref, exclude=exclude, on_recording=on_recording, **settings)
+    settings.setdefault("bands", a.bands)
+    b = analyze_section(store, tr, exclude=exclude, on_recording=on_recording, **settings)
+    return insertion_loss(a, b)

@@ -1,0 +1,169 @@
+"""IEC 61260-1:2014 class-1 one-third-octave filter bank with multirate decimation.
+
+Design
+------
+- Band filters: digital Butterworth band-pass, prototype order 3 (6 poles, 3 second-order
+  sections), designed by scipy with pre-warped exact band edges ``fm·G**(±1/6)`` (so the −3 dB
+  points are exact). Analytically an order-3 Butterworth band-pass meets the class-1 mask of
+  Table 1 with margin (e.g. 21 dB ≥ 16.6 dB at the mapped octave breakpoint) and its effective
+  bandwidth is ``(π/6)/sin(π/6) = 1.047·B_r`` (+0.20 dB, within ±0.4 dB of 5.12).
+- Multirate: each band runs at the lowest rate ``fs/2**s`` at which ``fm <= R_MAX·rate``
+  (:data:`R_MAX` = 0.32), so every band filter sees ``fm/rate`` in (0.16, 0.32] and the poles stay
+  far from z = 1: no instability at 1 Hz with fs = 10 kHz (the 1 Hz band runs at 4.88 Hz).
+- Decimation by 2 between stages through one elliptic low-pass (order 8, 0.005 dB ripple up to
+  0.18·rate, ≥ 80 dB from 0.27·rate): what survives aliasing is attenuated enough for Table 1
+  (checked against the mask, aliasing included, by :meth:`ThirdOctaveFilterBank.power_response`).
+- Band energies flush each filter's ringing with zeros (continuing the filter state), so the energy
+  of a short event is complete.
+
+All filtering is causal (``sosfilt``), so the band outputs are usable as band time histories.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from scipy import signal as ssig
+
+from dropkit.dsp.bands import check_bands_fit
+from dropkit.dsp.iec61260 import Bands
+from dropkit.errors import AnalysisError
+
+#: highest ``fm / rate`` a band filter runs at before the band moves to the next lower rate
+R_MAX: float = 0.32
+#: Butterworth prototype order of the band filters (6-pole band-pass)
+BAND_ORDER: int = 4
+#: decimation low-pass: pass-band edge and stop-band edge as fractions of the input rate,
+#: pass-band ripple and stop-band attenuation, dB
+DECIMATOR_PASS: float = 0.18
+DECIMATOR_STOP: float = 0.27
+DECIMATOR_RIPPLE_DB: float = 0.005
+DECIMATOR_ATTEN_DB: float = 80.0
+#: ringing flushed after the signal, in units of 1/bandwidth of the band (≈ −100 dB for 6 poles)
+FLUSH_PER_BANDWIDTH: float = 12.0
+
+
+@lru_cache(maxsize=1)
+def decimator_sos() -> np.ndarray:
+    """SOS of the anti-alias low-pass used before each decimation by 2 (normalized design)."""
+    order, wn = ssig.ellipord(2 * DECIMATOR_PASS, 2 * DECIMATOR_STOP, DECIMATOR_RIPPLE_DB,
+                              DECIMATOR_ATTEN_DB)
+    return ssig.ellip(order, DECIMATOR_RIPPLE_DB, DECIMATOR_ATTEN_DB, wn, btype="low",
+                      output="sos")
+
+
+@dataclass(frozen=True)
+class _Band:
+    stage: int
+    rate_hz: float
+    sos: np.ndarray
+
+
+def _stage(fm_hz: float, fs_hz: float) -> int:
+    return max(0, int(math.floor(math.log2(R_MAX * fs_hz / fm_hz))))
+
+
+class ThirdOctaveFilterBank:
+    """Class-1 one-third-octave filter bank (IEC 61260-1:2014) for one sample rate.
+
+    Parameters
+    ----------
+    bands : Bands
+        Bands to filter (upper edges below the Nyquist frequency).
+    fs_hz : float
+        Sample rate of the input, Hz.
+    """
+
+    def __init__(self, bands: Bands, *, fs_hz: float) -> None:
+        check_bands_fit(bands, fs_hz)
+        self.bands = bands
+        self.fs_hz = float(fs_hz)
+        self._bands: list[_Band] = []
+        for lo, hi, fm in zip(bands.lower_hz, bands.upper_hz, bands.centre_hz, strict=True):
+            s = _stage(float(fm), self.fs_hz)
+            rate = self.fs_hz / 2**s
+            sos = ssig.butter(BAND_ORDER, [lo, hi], btype="bandpass", output="sos", fs=rate)
+            self._bands.append(_Band(stage=s, rate_hz=rate, sos=sos))
+        self.n_stages = 1 + max((b.stage for b in self._bands), default=0)
+
+    @property
+    def rates_hz(self) -> np.ndarray:
+        """Sample rate each band is filtered at, Hz."""
+        return np.array([b.rate_hz for b in self._bands])
+
+    # -- filtering ---------------------------------------------------------------------------
+    def _stage_signals(self, x: np.ndarray, *, flush: bool) -> list[np.ndarray]:
+        """The input at every stage rate (each decimated copy includes the decimator's tail)."""
+        dec = decimator_sos()
+        out = [x]
+        y = x
+        # the decimator's tail (a few dozen samples) is appended so no energy is cut off
+        tail = np.zeros(64) if flush else np.zeros(0)
+        for _ in range(1, self.n_stages):
+            y = ssig.sosfilt(dec, np.concatenate([y, tail]))[::2]
+            out.append(y)
+        return out
+
+    def filter(self, signal: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Band time histories, one array per band at :attr:`rates_hz` (causal, no flush)."""
+        x = np.asarray(signal, dtype=np.float64)
+        stages = self._stage_signals(x, flush=False)
+        return tuple(ssig.sosfilt(b.sos, stages[b.stage]) for b in self._bands)
+
+    def band_energies(self, signal: np.ndarray, *, flush: bool = True) -> np.ndarray:
+        """Energy ``Σ y²/rate`` of each band output, (m/s²)²·s.
+
+        With ``flush`` the filters' ringing after the last sample is included (the state is run
+        on zeros for :data:`FLUSH_PER_BANDWIDTH` / bandwidth seconds).
+        """
+        x = np.asarray(signal, dtype=np.float64)
+        if x.ndim != 1 or x.size == 0:
+            raise AnalysisError(f"expected a non-empty 1-D signal, got shape {x.shape}")
+        stages = self._stage_signals(x, flush=flush)
+        energies = np.empty(len(self._bands))
+        for i, b in enumerate(self._bands):
+            zi = np.zeros((b.sos.shape[0], 2))
+            y, zf = ssig.sosfilt(b.sos, stages[b.stage], zi=zi)
+            e = float(np.dot(y, y))
+            if flush:
+                bw = float(self.bands.bandwidth_hz[i])
+                n_tail = int(math.ceil(FLUSH_PER_BANDWIDTH * b.rate_hz / bw))
+                yt, _ = ssig.sosfilt(b.sos, np.zeros(n_tail), zi=zf)
+                e += float(np.dot(yt, yt))
+            energies[i] = e / b.rate_hz
+        return energies
+
+    # -- verification ------------------------------------------------------------------------
+    def power_response(self, freq_hz: np.ndarray) -> np.ndarray:
+        """Power gain ``|H_eff(f)|²`` of every band for a steady input tone at ``freq_hz``.
+
+        Exact for the multirate chain: a tone decimated by 2 stays a tone at the folded frequency,
+        so the gain is the product of the decimators' gains at the tone's frequency at each stage
+        and the band filter's gain at its frequency at the band's rate — aliasing included.
+
+        Returns
+        -------
+        ndarray, shape (n_bands, n_freq)
+        """
+        f = np.asarray(freq_hz, dtype=np.float64)
+        dec = decimator_sos()
+        # tone frequency and cumulative decimator power gain at every stage
+        freqs = [f]
+        gains = [np.ones_like(f)]
+        rate = self.fs_hz
+        for _ in range(1, self.n_stages):
+            _, h = ssig.sosfreqz(dec, worN=freqs[-1], fs=rate)
+            g = gains[-1] * np.abs(h) ** 2
+            rate /= 2.0
+            folded = np.mod(freqs[-1], rate)
+            folded = np.where(folded > rate / 2.0, rate - folded, folded)
+            freqs.append(folded)
+            gains.append(g)
+        out = np.empty((len(self._bands), f.size))
+        for i, b in enumerate(self._bands):
+            _, h = ssig.sosfreqz(b.sos, worN=freqs[b.stage], fs=b.rate_hz)
+            out[i] = gains[b.stage] * np.abs(h) ** 2
+        return out

@@ -1,0 +1,254 @@
+"""Insertion loss per band and position, with its interval (Hou et al. §3.3, §4, Figs. 19, 21).
+
+``IL = L_reference − L_treated`` (dB; positive = the treatment reduces vibration), from the two
+sections' mean energy levels. Interval: t-based, combining both sections' standard errors,
+``se = √(se_ref² + se_tr²)`` with Welch–Satterthwaite degrees of freedom
+``ν = se⁴ / (se_ref⁴/ν_ref + se_tr⁴/ν_tr)``; ``IL ± t_{ν, 0.975}·se``
+(see :mod:`dropkit.dsp.averaging` for the per-section standard errors). Its coverage is tested on
+synthetic drops in ``tests/test_dsp_insertion_loss.py``.
+
+A band is *reliable* when both sections' SNR is at least the threshold and neither section's
+channel at that position was clipped; clipped positions are flagged.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy import stats
+
+from dropkit.dsp.averaging import INTERVAL_METHOD, nan_to_none
+from dropkit.dsp.iec61260 import Bands
+from dropkit.dsp.levels import METHOD_DESCRIPTIONS
+from dropkit.dsp.results import SectionAnalysis
+from dropkit.errors import AnalysisError
+
+
+@dataclass(frozen=True)
+class PositionIL:
+    """Insertion loss at one position.
+
+    Attributes
+    ----------
+    il_db, low_db, high_db : ndarray
+        IL and its interval per band, dB (NaN where a section has a single drop).
+    reliable : ndarray of bool
+    clipped : bool
+        A drop of either section was clipped at this position.
+    reference_level_db, treated_level_db : ndarray
+        The two mean levels the IL is the difference of, dB.
+    dof : ndarray
+        Welch–Satterthwaite degrees of freedom per band.
+    """
+
+    position: str
+    il_db: np.ndarray
+    low_db: np.ndarray
+    high_db: np.ndarray
+    reliable: np.ndarray
+    clipped: bool
+    clipped_drops: tuple[str, ...]
+    reference_level_db: np.ndarray
+    treated_level_db: np.ndarray
+    dof: np.ndarray
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "il_db": nan_to_none(self.il_db),
+            "low_db": nan_to_none(self.low_db),
+            "high_db": nan_to_none(self.high_db),
+            "reliable": [bool(v) for v in self.reliable],
+            "clipped": self.clipped,
+            "clipped_drops": list(self.clipped_drops),
+            "reference_level_db": nan_to_none(self.reference_level_db),
+            "treated_level_db": nan_to_none(self.treated_level_db),
+            "dof": nan_to_none(self.dof),
+        }
+
+
+@dataclass(frozen=True)
+class InsertionLoss:
+    """Insertion loss of a treated section against a reference section.
+
+    ``to_dict()`` is exactly what ``dropkit il --json`` prints (the report consumes it).
+    """
+
+    reference: str
+    treated: str
+    bands: Bands
+    method: str
+    averaging: str
+    window: Mapping[str, float]
+    confidence: float
+    positions: Mapping[str, PositionIL]
+    n_drops: Mapping[str, int]
+    drop_ids: Mapping[str, tuple[str, ...]]
+    excluded: Mapping[str, tuple[str, ...]]
+    missing_positions: tuple[str, ...] = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "reference": self.reference,
+            "treated": self.treated,
+            "definition": "IL = L_reference - L_treated (dB, positive = reduction)",
+            "level": "energy level L_E = 10 lg(E/(a0^2 * 1 s)) dB, a0 = 1e-6 m/s^2",
+            "method": self.method,
+            "method_description": METHOD_DESCRIPTIONS[self.method],
+            "averaging": self.averaging,
+            "window": dict(self.window),
+            "interval": {"method": INTERVAL_METHOD, "confidence": self.confidence},
+            "bands": self.bands.records(),
+            "n_drops": dict(self.n_drops),
+            "drop_ids": {k: list(v) for k, v in self.drop_ids.items()},
+            "excluded": {k: list(v) for k, v in self.excluded.items()},
+            "missing_positions": list(self.missing_positions),
+            "positions": {p: v.to_dict() for p, v in self.positions.items()},
+        }
+
+    def to_csv_rows(self) -> list[dict[str, Any]]:
+        """One row per position and band (for ``dropkit il --csv``)."""
+        rows = []
+        for p, v in self.positions.items():
+            for i in range(len(self.bands)):
+                rows.append({
+                    "position": p,
+                    "nominal_hz": float(self.bands.nominal_hz[i]),
+                    "centre_hz": float(self.bands.centre_hz[i]),
+                    "lower_hz": float(self.bands.lower_hz[i]),
+                    "upper_hz": float(self.bands.upper_hz[i]),
+                    "il_db": _num(v.il_db[i]),
+                    "low_db": _num(v.low_db[i]),
+                    "high_db": _num(v.high_db[i]),
+                    "reliable": bool(v.reliable[i]),
+                    "clipped": v.clipped,
+                    "reference_level_db": _num(v.reference_level_db[i]),
+                    "treated_level_db": _num(v.treated_level_db[i]),
+                })
+        return rows
+
+
+def _num(v: float) -> float | str:
+    return float(v) if np.isfinite(v) else ""
+
+
+def combine_interval(
+    diff_db: np.ndarray, se_a: np.ndarray, dof_a: int, se_b: np.ndarray, dof_b: int, *,
+    confidence: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Welch–Satterthwaite t interval of a difference of two independent means.
+
+    Returns ``(low, high, dof)``; NaN where either standard error is undefined.
+    """
+    se_a = np.asarray(se_a, dtype=float)
+    se_b = np.asarray(se_b, dtype=float)
+    va, vb = se_a**2, se_b**2
+    se = np.sqrt(va + vb)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        nu = (va + vb) ** 2 / (va**2 / max(dof_a, 1) + vb**2 / max(dof_b, 1))
+    bad = ~np.isfinite(se) | (dof_a < 1) | (dof_b < 1)
+    nu = np.where(bad | ~np.isfinite(nu), np.nan, nu)
+    # identical sections (zero spread) → zero-width interval
+    nu = np.where(se == 0, np.inf, nu)
+    t = np.where(np.isnan(nu), np.nan, stats.t.ppf(0.5 + confidence / 2.0, np.where(
+        np.isnan(nu), 1.0, nu)))
+    low = np.where(bad, np.nan, diff_db - t * se)
+    high = np.where(bad, np.nan, diff_db + t * se)
+    return low, high, nu
+
+
+def insertion_loss(
+    reference: SectionAnalysis,
+    treated: SectionAnalysis,
+    *,
+    positions: Sequence[str] | None = None,
+    confidence: float | None = None,
+) -> InsertionLoss:
+    """Insertion loss ``L_reference − L_treated`` per band and position.
+
+    Parameters
+    ----------
+    reference, treated : SectionAnalysis
+        Sections analysed with the same bands, method, averaging, window and sample rate
+        (anything else raises :class:`~dropkit.errors.AnalysisError`: unequal windows bias the IL).
+    positions : sequence of str, optional
+        Positions to report; default all positions present in both sections.
+    confidence : float, optional
+        Interval confidence; default the sections' own.
+
+    Returns
+    -------
+    InsertionLoss
+    """
+    if reference.bands != treated.bands:
+        raise AnalysisError("reference and treated sections use different bands")
+    if reference.method != treated.method:
+        raise AnalysisError(
+            f"band methods differ: {reference.method!r} vs {treated.method!r}")
+    if reference.averaging != treated.averaging:
+        raise AnalysisError(
+            f"averaging differs: {reference.averaging!r} vs {treated.averaging!r}")
+    if reference.window != treated.window:
+        raise AnalysisError(
+            f"event windows differ ({reference.window} vs {treated.window}): the insertion loss "
+            "would be biased by 10·lg of the length ratio")
+    common = [p for p in reference.positions if p in treated.positions]
+    missing = tuple(sorted(set(reference.positions) ^ set(treated.positions)))
+    if positions is not None:
+        unknown = [p for p in positions if p not in common]
+        if unknown:
+            raise AnalysisError(f"position(s) {', '.join(unknown)} not in both sections")
+        common = list(positions)
+    if not common:
+        raise AnalysisError(
+            f"sections {reference.section!r} and {treated.section!r} share no position")
+    out: dict[str, PositionIL] = {}
+    conf = None
+    for p in common:
+        a, b = reference.positions[p].levels, treated.positions[p].levels
+        c = a.confidence if confidence is None else confidence
+        conf = c
+        il = a.level_db - b.level_db
+        low, high, nu = combine_interval(il, a.se_db, a.dof, b.se_db, b.dof, confidence=c)
+        pa, pb = reference.positions[p], treated.positions[p]
+        reliable = pa.reliable & pb.reliable
+        clipped_drops = (*pa.clipped_drops, *pb.clipped_drops)
+        out[p] = PositionIL(position=p, il_db=il, low_db=low, high_db=high, reliable=reliable,
+                            clipped=bool(clipped_drops), clipped_drops=clipped_drops,
+                            reference_level_db=a.level_db, treated_level_db=b.level_db, dof=nu)
+    return InsertionLoss(
+        reference=reference.section,
+        treated=treated.section,
+        bands=reference.bands,
+        method=reference.method,
+        averaging=reference.averaging,
+        window=reference.window.to_dict(),
+        confidence=float(conf),
+        positions=out,
+        n_drops={reference.section: reference.n_drops, treated.section: treated.n_drops},
+        drop_ids={reference.section: reference.drop_ids, treated.section: treated.drop_ids},
+        excluded={reference.section: reference.excluded, treated.section: treated.excluded},
+        missing_positions=missing,
+    )
+
+
+def insertion_loss_from_levels(
+    reference_db: np.ndarray, treated_db: np.ndarray, *, mode: str, confidence: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """IL and interval from per-drop level arrays (n_drops × n_bands) of two sections.
+
+    The array form of :func:`insertion_loss` (same estimator), for studies and coverage tests.
+    Returns ``(il_db, low_db, high_db)``.
+    """
+    from dropkit.dsp.averaging import mean_level_db, standard_error_db
+
+    ra = np.atleast_2d(np.asarray(reference_db, dtype=float))
+    tb = np.atleast_2d(np.asarray(treated_db, dtype=float))
+    il = mean_level_db(ra, mode=mode) - mean_level_db(tb, mode=mode)
+    low, high, _ = combine_interval(il, standard_error_db(ra, mode=mode), ra.shape[0] - 1,
+                                    standard_error_db(tb, mode=mode), tb.shape[0] - 1,
+                                    confidence=confidence)
+    return il, low, high
+

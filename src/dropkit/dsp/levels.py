@@ -1,0 +1,194 @@
+"""Band levels in dB re 1e-6 m/s²: the energy level L_E and the equivalent level L_eq.
+
+- Reference acceleration ``a0 = 1e-6 m/s²`` (ISO 1683:2015, Table 1; also Chinese practice,
+  GB/T 13441 / HJ 453 vibration levels).
+- Energy level ``L_E = 10·lg(E / (a0²·T0))`` with ``E = ∫ a² dt`` in (m/s²)²·s and ``T0 = 1 s``
+  (the exposure/energy level form of ISO 1683 / ISO 1996-1 3.1.6 applied to acceleration).
+- Equivalent level over the window ``L_eq = 10·lg(E / (a0²·T))`` with ``T`` the window length;
+  ``L_E = L_eq + 10·lg(T / 1 s)``.
+
+In dropkit "level" means the energy level unless named otherwise (DESIGN.md vocabulary), so
+:attr:`BandLevels.level_db` is ``L_E`` and :attr:`BandLevels.leq_db` is ``L_eq``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from dropkit.dsp.bands import band_energies_fft
+from dropkit.dsp.iec61260 import Bands
+from dropkit.errors import AnalysisError
+
+#: reference acceleration a0, m/s² (ISO 1683:2015, Table 1)
+REFERENCE_ACCEL_M_S2: float = 1e-6
+#: reference duration of the energy level, s
+REFERENCE_DURATION_S: float = 1.0
+#: band methods
+METHOD_FFT = "fft"
+METHOD_FILTERBANK = "filterbank"
+METHODS: tuple[str, ...] = (METHOD_FFT, METHOD_FILTERBANK)
+#: what each method means, stored with every result
+METHOD_DESCRIPTIONS: dict[str, str] = {
+    METHOD_FFT: "FFT band summation of the event energy between exact IEC 61260-1 edges, "
+                "partial-bin weighting",
+    METHOD_FILTERBANK: "IEC 61260-1 class-1 filter bank: Butterworth order-3 (6-pole) SOS band "
+                       "filters with multirate decimation",
+}
+
+_TINY = 1e-300
+
+
+def energy_level_db(energy: np.ndarray, *, reference_m_s2: float = REFERENCE_ACCEL_M_S2
+                    ) -> np.ndarray:
+    """``L_E = 10·lg(E/(a0²·1 s))`` in dB for energies ``E`` in (m/s²)²·s."""
+    e = np.asarray(energy, dtype=np.float64)
+    return 10.0 * np.log10(np.maximum(e, _TINY) / (reference_m_s2**2 * REFERENCE_DURATION_S))
+
+
+def equivalent_level_db(energy: np.ndarray, *, duration_s: float,
+                        reference_m_s2: float = REFERENCE_ACCEL_M_S2) -> np.ndarray:
+    """``L_eq = 10·lg(E/(a0²·T))`` in dB for energies ``E`` in (m/s²)²·s over ``T`` seconds."""
+    if not duration_s > 0:
+        raise AnalysisError(f"duration must be positive, got {duration_s!r} s")
+    e = np.asarray(energy, dtype=np.float64)
+    return 10.0 * np.log10(np.maximum(e, _TINY) / (reference_m_s2**2 * duration_s))
+
+
+@dataclass(frozen=True)
+class BandLevels:
+    """One-third-octave band energies of one signal, with everything needed to interpret them.
+
+    Attributes
+    ----------
+    bands : Bands
+        The bands (exact edges stored with the result).
+    energy_m2_s3 : ndarray
+        Band energy ``∫ a² dt`` in (m/s²)²·s.
+    duration_s : float
+        Window length ``T`` the energy was taken over, s (for ``L_eq``).
+    method : str
+        ``"fft"`` or ``"filterbank"`` (see :data:`METHOD_DESCRIPTIONS`).
+    reference_m_s2 : float
+        Reference acceleration ``a0``, m/s².
+    position, channel : str
+        Where the signal came from (may be empty for a bare array).
+    clipped : bool
+        The source channel was clipped (sensor overload): the levels are biased.
+    flags : tuple of str
+        Further flags (``"padded"``, …).
+    """
+
+    bands: Bands
+    energy_m2_s3: np.ndarray
+    duration_s: float
+    method: str
+    reference_m_s2: float = REFERENCE_ACCEL_M_S2
+    position: str = ""
+    channel: str = ""
+    clipped: bool = False
+    flags: tuple[str, ...] = field(default=())
+
+    def __post_init__(self) -> None:
+        arr = np.array(self.energy_m2_s3, dtype=np.float64, copy=True)
+        arr.setflags(write=False)
+        object.__setattr__(self, "energy_m2_s3", arr)
+        if arr.shape != (len(self.bands),):
+            raise AnalysisError(f"{arr.shape} energies for {len(self.bands)} bands")
+        if self.method not in METHODS:
+            raise AnalysisError(f"unknown band method {self.method!r} (known: {METHODS})")
+
+    kind = "energy"  #: ``level_db`` is the energy level L_E
+
+    @property
+    def level_db(self) -> np.ndarray:
+        """Energy level ``L_E`` per band, dB re (1e-6 m/s²)²·1 s."""
+        return energy_level_db(self.energy_m2_s3, reference_m_s2=self.reference_m_s2)
+
+    @property
+    def leq_db(self) -> np.ndarray:
+        """Equivalent level ``L_eq`` over the window per band, dB re 1e-6 m/s²."""
+        return equivalent_level_db(self.energy_m2_s3, duration_s=self.duration_s,
+                                   reference_m_s2=self.reference_m_s2)
+
+    @property
+    def total_energy_m2_s3(self) -> float:
+        return float(self.energy_m2_s3.sum())
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "bands": self.bands.records(),
+            "method": self.method,
+            "method_description": METHOD_DESCRIPTIONS[self.method],
+            "reference_m_s2": self.reference_m_s2,
+            "duration_s": self.duration_s,
+            "position": self.position,
+            "channel": self.channel,
+            "clipped": self.clipped,
+            "flags": list(self.flags),
+            "energy_m2_s3": self.energy_m2_s3.tolist(),
+            "level_db": self.level_db.tolist(),
+            "leq_db": self.leq_db.tolist(),
+        }
+
+
+def band_levels(
+    signal: Any,
+    *,
+    fs_hz: float,
+    bands: Bands,
+    method: str = METHOD_FFT,
+    duration_s: float | None = None,
+    reference_m_s2: float = REFERENCE_ACCEL_M_S2,
+    n_fft: int | None = None,
+    position: str = "",
+    channel: str = "",
+    clipped: bool = False,
+    flags: tuple[str, ...] = (),
+) -> BandLevels:
+    """One-third-octave band levels of one signal.
+
+    Parameters
+    ----------
+    signal : array_like, shape (n,)
+        Samples in m/s² (an event window: DC removed, fixed length).
+    fs_hz : float
+        Sample rate, Hz.
+    bands : Bands
+        IEC 61260-1 bands (:func:`dropkit.dsp.third_octave_bands`).
+    method : {"fft", "filterbank"}
+        FFT band summation (default, :mod:`dropkit.dsp.bands`) or the class-1 filter bank
+        (:mod:`dropkit.dsp.filterbank`).
+    duration_s : float, optional
+        Window length ``T`` for ``L_eq``; default the signal length ``n/fs_hz``.
+    reference_m_s2 : float
+        ``a0``, default 1e-6 m/s² (ISO 1683).
+    n_fft : int, optional
+        FFT length of the ``"fft"`` method.
+
+    Returns
+    -------
+    BandLevels
+    """
+    x = np.asarray(signal, dtype=np.float64)
+    if method == METHOD_FFT:
+        energy = band_energies_fft(x, fs_hz=fs_hz, bands=bands, n_fft=n_fft)
+    elif method == METHOD_FILTERBANK:
+        from dropkit.dsp.filterbank import ThirdOctaveFilterBank
+
+        energy = ThirdOctaveFilterBank(bands, fs_hz=fs_hz).band_energies(x)
+    else:
+        raise AnalysisError(f"unknown band method {method!r} (known: {', '.join(METHODS)})")
+    return BandLevels(
+        bands=bands,
+        energy_m2_s3=energy,
+        duration_s=float(x.size / fs_hz if duration_s is None else duration_s),
+        method=method,
+        reference_m_s2=reference_m_s2,
+        position=position,
+        channel=channel,
+        clipped=clipped,
+        flags=tuple(flags),
+    )

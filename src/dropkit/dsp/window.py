@@ -1,0 +1,142 @@
+"""The event window used for spectra, and the equal-length noise window for SNR.
+
+Every compared recording is cut with the *same* :class:`WindowSpec` — a fixed pre-trigger before
+the first onset and a fixed length — so windows of unequal length (which bias an insertion loss by
+``10·lg`` of the length ratio) cannot occur: :func:`event_window` always returns
+``round(length_s·fs)`` samples, zero-padding (and flagging ``"padded"``) past the record's end.
+The DC offset is the mean of the pre-trigger samples, removed from the whole window.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from dropkit.errors import AnalysisError
+from dropkit.recording import Recording
+
+#: pre-trigger kept before the first onset, s (enough for the DC estimate: 500 samples at 10 kHz)
+DEFAULT_PRE_S: float = 0.05
+#: window length, s: the whole event — four bounces of a 25 mm drop take ≈ 0.3 s
+#: (Hou et al. Fig. 8) and the track rings down well within the rest
+DEFAULT_LENGTH_S: float = 1.0
+#: gap between the noise window and the event window's pre-trigger, s
+DEFAULT_NOISE_GUARD_S: float = 0.01
+
+
+@dataclass(frozen=True)
+class WindowSpec:
+    """How event windows are cut: the same for every compared recording.
+
+    Attributes
+    ----------
+    pre_s : float
+        Pre-trigger before the first onset, s (> 0: the DC estimate comes from it).
+    length_s : float
+        Window length including the pre-trigger, s.
+    """
+
+    pre_s: float = DEFAULT_PRE_S
+    length_s: float = DEFAULT_LENGTH_S
+
+    def __post_init__(self) -> None:
+        if not self.pre_s > 0:
+            raise AnalysisError(f"pre-trigger must be positive (the DC estimate), got {self.pre_s}")
+        if not self.length_s > self.pre_s:
+            raise AnalysisError(
+                f"window length {self.length_s} s must exceed the pre-trigger {self.pre_s} s"
+            )
+
+    def n_samples(self, fs_hz: float) -> int:
+        return int(round(self.length_s * fs_hz))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"pre_s": self.pre_s, "length_s": self.length_s}
+
+
+def event_window(rec: Recording, *, onset_s: float, pre_s: float, length_s: float) -> Recording:
+    """Cut the event window: ``pre_s`` before ``onset_s``, ``length_s`` long, DC removed.
+
+    Parameters
+    ----------
+    rec : Recording
+        The drop record.
+    onset_s : float
+        First impact onset, s from the first sample.
+    pre_s, length_s : float
+        Pre-trigger and total window length, s (same for every compared recording).
+
+    Returns
+    -------
+    Recording
+        ``round(length_s·fs)`` samples per channel, each channel minus the mean of its
+        pre-trigger samples; past the end of the record zeros (flag ``"padded"``).
+        ``meta["window"]`` records start, onset, lengths and the DC removed.
+    """
+    spec = WindowSpec(pre_s=pre_s, length_s=length_s)
+    fs = rec.fs_hz
+    n = spec.n_samples(fs)
+    onset = int(round(onset_s * fs))
+    n_pre = int(round(pre_s * fs))
+    start = onset - n_pre
+    if start < 0:
+        raise AnalysisError(
+            f"{rec!r}: only {onset / fs:.4f} s before the onset, the window needs a "
+            f"{pre_s} s pre-trigger"
+        )
+    if n_pre < 1:
+        raise AnalysisError(f"pre-trigger of {pre_s} s holds no sample at {fs} Hz")
+    stop = min(start + n, rec.n_samples)
+    dc = rec.data[:, start:onset].mean(axis=1)
+    data = np.zeros((rec.data.shape[0], n))
+    data[:, : stop - start] = rec.data[:, start:stop] - dc[:, None]
+    flags = rec.flags
+    if stop - start < n:
+        flags = (*flags, "padded")
+    meta = dict(rec.meta)
+    meta["window"] = {
+        "start_s": start / fs, "onset_s": onset / fs, "pre_s": pre_s, "length_s": length_s,
+        "n_samples": n, "n_padded": n - (stop - start),
+        "dc_removed_m_s2": [float(v) for v in dc],
+    }
+    return rec.replace(
+        data=data, meta=meta, flags=flags,
+        step=f"event_window(onset_s={onset / fs:.6f}, pre_s={pre_s}, length_s={length_s})",
+    )
+
+
+def noise_window(rec: Recording, *, onset_s: float, length_s: float,
+                 guard_s: float = DEFAULT_NOISE_GUARD_S) -> Recording:
+    """The pre-trigger noise: at most ``length_s`` of samples ending ``guard_s`` before the onset.
+
+    Parameters
+    ----------
+    rec : Recording
+    onset_s : float
+        First impact onset, s.
+    length_s : float
+        The event window's length, s (the noise estimate is meant to be equally long).
+    guard_s : float
+        Gap before the onset, s.
+
+    Returns
+    -------
+    Recording
+        Each channel minus its own mean. May be *shorter* than ``length_s`` when the record has
+        less pre-trigger; the SNR then compares energies per second
+        (:func:`dropkit.dsp.quality.band_snr` says so).
+    """
+    fs = rec.fs_hz
+    end = int(round((onset_s - guard_s) * fs))
+    n = int(round(length_s * fs))
+    if end < 16:
+        raise AnalysisError(f"{rec!r}: no pre-trigger noise before the onset at {onset_s:.4f} s")
+    begin = max(0, end - n)
+    seg = rec.data[:, begin:end]
+    data = seg - seg.mean(axis=1, keepdims=True)
+    meta = dict(rec.meta)
+    meta["window"] = {"start_s": begin / fs, "length_s": (end - begin) / fs, "kind": "noise"}
+    return rec.replace(data=data, meta=meta,
+                       step=f"noise_window(start_s={begin / fs:.6f}, n={end - begin})")
