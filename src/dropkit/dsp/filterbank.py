@@ -137,24 +137,33 @@ class ThirdOctaveFilterBank:
         return energies
 
     # -- verification ------------------------------------------------------------------------
-    def power_response(self, freq_hz: np.ndarray) -> np.ndarray:
+    def power_response(self, freq_hz: np.ndarray, *, only: int | None = None) -> np.ndarray:
         """Power gain ``|H_eff(f)|²`` of every band for a steady input tone at ``freq_hz``.
 
         Exact for the multirate chain: a tone decimated by 2 stays a tone at the folded frequency,
         so the gain is the product of the decimators' gains at the tone's frequency at each stage
         and the band filter's gain at its frequency at the band's rate — aliasing included.
 
+        Parameters
+        ----------
+        freq_hz : array_like
+            Input tone frequencies, Hz (0 … fs/2).
+        only : int, optional
+            Compute the response of this band index only (row 0 of the result).
+
         Returns
         -------
-        ndarray, shape (n_bands, n_freq)
+        ndarray, shape (n_bands, n_freq), or (1, n_freq) with ``only``
         """
         f = np.asarray(freq_hz, dtype=np.float64)
         dec = decimator_sos()
+        todo = list(range(len(self._bands))) if only is None else [only]
+        n_stages = 1 + max(self._bands[i].stage for i in todo)
         # tone frequency and cumulative decimator power gain at every stage
         freqs = [f]
         gains = [np.ones_like(f)]
         rate = self.fs_hz
-        for _ in range(1, self.n_stages):
+        for _ in range(1, n_stages):
             _, h = ssig.sosfreqz(dec, worN=freqs[-1], fs=rate)
             g = gains[-1] * np.abs(h) ** 2
             rate /= 2.0
@@ -162,8 +171,9 @@ class ThirdOctaveFilterBank:
             folded = np.where(folded > rate / 2.0, rate - folded, folded)
             freqs.append(folded)
             gains.append(g)
-        out = np.empty((len(self._bands), f.size))
-        for i, b in enumerate(self._bands):
+        out = np.empty((len(todo), f.size))
+        for row, i in enumerate(todo):
+            b = self._bands[i]
             _, h = ssig.sosfreqz(b.sos, worN=freqs[b.stage], fs=b.rate_hz)
-            out[i] = gains[b.stage] * np.abs(h) ** 2
+            out[row] = gains[b.stage] * np.abs(h) ** 2
         return out

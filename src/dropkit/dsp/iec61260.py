@@ -46,8 +46,11 @@ STANDARD = "IEC 61260-1:2014, base 10, 1/3 octave"
 
 
 def exact_centre_hz(x: np.ndarray | int) -> np.ndarray:
-    """Exact mid-band frequency of one-third-octave band index ``x``, Hz (Formula (2))."""
-    return F_R_HZ * G ** (np.asarray(x, dtype=np.float64) / B_THIRD_OCTAVE)
+    """Exact mid-band frequency of one-third-octave band index ``x``, Hz (Formula (2)).
+
+    ``1000·G**(x/3)`` evaluated as the identical ``10**(3 + x/10)``, so decades are exact.
+    """
+    return 10.0 ** (3.0 + np.asarray(x, dtype=np.float64) / 10.0)  # G**(x/3) = 10**(x/10)
 
 
 def nominal_hz(x: np.ndarray | int) -> np.ndarray:
@@ -87,7 +90,7 @@ class Bands:
     def from_index(cls, index: np.ndarray) -> Bands:
         x = np.asarray(index, dtype=np.int64)
         fm = exact_centre_hz(x)
-        half = G ** (1.0 / (2 * B_THIRD_OCTAVE))
+        half = 10.0 ** (0.3 / (2 * B_THIRD_OCTAVE))  # G**(1/6) = 10**(1/20)
         return cls(index=x, nominal_hz=nominal_hz(x), centre_hz=fm, lower_hz=fm / half,
                    upper_hz=fm * half)
 
