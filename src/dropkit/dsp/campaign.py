@@ -35,7 +35,7 @@ from dropkit.dsp.results import (
     SectionAnalysis,
 )
 from dropkit.dsp.window import WindowSpec, event_window, noise_window
-from dropkit.errors import AnalysisError
+from dropkit.errors import AnalysisError, DropkitError
 from dropkit.recording import Recording
 
 
@@ -115,7 +115,7 @@ def analyze_recording(
     try:
         rec.index(trigger_channel)
         trig = trigger_channel
-    except Exception:
+    except DropkitError:
         trig = "best"
     imp = detect_impacts(rec, channel=trig)
     if not imp.impacts:

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 from scipy.ndimage import maximum_filter1d
 
-from dropkit.errors import AnalysisError
+from dropkit.errors import AnalysisError, DropkitError
 from dropkit.recording import Recording
 
 #: MAD → standard deviation for Gaussian noise (1/Φ⁻¹(3/4))
@@ -202,7 +202,10 @@ def select_trigger_channel(rec: Recording, channel: str) -> int:
         if not rows:
             raise AnalysisError("recording has no acceleration channel to trigger on")
         return max(rows, key=lambda i: _channel_snr(rec.data[i]))
-    return rec.index(channel)
+    try:
+        return rec.index(channel)
+    except DropkitError as exc:
+        raise AnalysisError(f"no trigger channel: {exc}") from None
 
 
 def detect_impacts(
