@@ -1,5 +1,81 @@
-"""`dropkit` commands of this group (registered on import)."""
+"""`dropkit report`: the sign-off PDF, a thin layer over `dropkit.report.pipeline.build_report`."""
 
 from __future__ import annotations
 
-from dropkit.cli.app import app  # noqa: F401
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from dropkit.cli.app import (
+    DEFAULT_STORE,
+    JsonOpt,
+    StoreOpt,
+    app,
+    console,
+    print_json,
+    show_progress,
+)
+
+Name = Annotated[str | None, typer.Option(help="Name for the sign-off block.")]
+
+
+@app.command("report")
+def report_cmd(
+    store: StoreOpt = DEFAULT_STORE,
+    reference: Annotated[str | None, typer.Option(
+        help="Reference section (default: the manifest's reference_section).")] = None,
+    treated: Annotated[str | None, typer.Option(
+        help="Treated section (default: the manifest's treated_section).")] = None,
+    predicted_reference: Annotated[str | None, typer.Option(
+        help="Predicted reference section in the store (default: simulate).")] = None,
+    predicted_treated: Annotated[str | None, typer.Option(
+        help="Predicted treated section in the store (default: simulate).")] = None,
+    criteria: Annotated[Path | None, typer.Option(
+        help="Acceptance criteria TOML (default: the manifest's criteria tables).")] = None,
+    template: Annotated[Path | None, typer.Option(
+        help="Template folder with report.typ (default: the bundled template).")] = None,
+    out: Annotated[Path, typer.Option(help="PDF to write.")] = Path("reports/report.pdf"),
+    fmax: Annotated[float, typer.Option(help="Upper end of the IL comparison, Hz.")] = 600.0,
+    date: Annotated[str | None, typer.Option(
+        help="Issue date YYYY-MM-DD (default: SOURCE_DATE_EPOCH, else today); fixes the PDF "
+             "bytes.")] = None,
+    status: Annotated[str, typer.Option(help="draft or final.")] = "draft",
+    prepared: Name = None,
+    checked: Name = None,
+    approved: Name = None,
+    number: Annotated[str | None, typer.Option(help="Report number.")] = None,
+    revision: Annotated[str | None, typer.Option(help="Report revision.")] = None,
+    exclude: Annotated[list[str] | None, typer.Option(
+        help="Recording id to leave out of the averages (repeatable).")] = None,
+    json_out: JsonOpt = False,
+) -> None:
+    """Write the sign-off PDF: measured vs predicted insertion loss, 0–FMAX Hz."""
+    from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+    from dropkit.report.pipeline import ReportRequest, build_report
+    from dropkit.report.provenance import command_line
+
+    req = ReportRequest(
+        store=store, out=out, reference=reference, treated=treated,
+        predicted_reference=predicted_reference, predicted_treated=predicted_treated,
+        criteria=criteria, template=template, fmax_hz=fmax, date=date, status=status,
+        prepared=prepared, checked=checked, approved=approved, number=number,
+        revision=revision, command=command_line(), exclude=tuple(exclude or ()),
+    )
+    if show_progress() and not json_out:
+        with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(),
+                      console=console, transient=True) as bar:
+            task = bar.add_task("report", total=None)
+            result = build_report(req, on_step=lambda msg: bar.update(task, description=msg))
+    else:
+        result = build_report(req)
+    if json_out:
+        print_json(result.to_dict())
+        return
+    verdict = result.overall or "no criteria"
+    console.print(f"wrote [bold]{result.path}[/] ({result.n_bytes / 1024:.0f} KiB, overall "
+                  f"verdict: {verdict}) in {result.timings_s.get('total', 0):.1f} s",
+                  highlight=False)
+    for w in result.warnings:
+        console.print(f"[yellow]warning:[/] {w}", highlight=False)

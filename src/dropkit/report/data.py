@@ -225,3 +225,237 @@ def signoff(
             }
         )
     return rows
+
+
+# -- sections from the analysis (``SectionAnalysis.to_dict()``) and the store catalog ----------
+def _camp(campaign: Mapping[str, Any] | None) -> dict[str, Any]:
+    """The manifest's ``[campaign]`` keys, whether nested under ``campaign`` or flattened."""
+    c = dict(campaign or {})
+    inner = c.get("campaign")
+    return {**c, **inner} if isinstance(inner, Mapping) else c
+
+
+def _section_info(campaign: Mapping[str, Any] | None, section: str) -> Mapping[str, Any]:
+    secs = (campaign or {}).get("sections") or {}
+    info = secs.get(section) if isinstance(secs, Mapping) else None
+    return info if isinstance(info, Mapping) else {}
+
+
+#: manifest keys shown elsewhere (not repeated under "further manifest keys")
+_KNOWN_KEYS = {
+    "id", "site", "sample_rate_hz", "reference_section", "treated_section", "sections",
+    "criteria", "campaign", "recordings", "description", "test_object", "title", "client",
+    "laboratory", "report_number", "revision", "test_dates", "date", "wheelset_mass_kg",
+    "drop_height_mm", "prepared_by", "checked_by", "approved_by", "deviations",
+}
+
+
+def test_object(
+    campaign: Mapping[str, Any] | None,
+    *,
+    reference: Mapping[str, Any],
+    treated: Mapping[str, Any],
+) -> dict[str, Any]:
+    """``test_object`` from the manifest and the two section analyses (``SectionAnalysis``
+    dicts, for the drop counts)."""
+    c = _camp(campaign)
+
+    def sec(a: Mapping[str, Any]) -> dict[str, Any]:
+        info = _section_info(campaign, a["section"])
+        has = info.get("has_mat")
+        return {"section": a["section"], "label": info.get("label"),
+                "has_mat": None if has is None else bool(has), "n_drops": int(a["n_drops"])}
+
+    extras = [{"key": str(k), "value": str(v)} for k, v in sorted(c.items())
+              if k not in _KNOWN_KEYS and not isinstance(v, Mapping | list)]
+    return {
+        "site": str(c.get("site") or "not stated"),
+        "description": c.get("test_object") or c.get("description"),
+        "reference": sec(reference),
+        "treated": sec(treated),
+        "extras": extras,
+    }
+
+
+def procedure(
+    campaign: Mapping[str, Any] | None,
+    *,
+    il: Mapping[str, Any],
+    sections: Sequence[Mapping[str, Any]],
+    positions: Sequence[str],
+    deviations: Sequence[str] = (),
+) -> dict[str, Any]:
+    """``procedure``: from the manifest (mass, height, deviations) and the IL dict (window,
+    method, averaging, interval — as ``dropkit il --json`` states them)."""
+    c = _camp(campaign)
+    w = il.get("window") or {}
+    interval = il.get("interval") or {}
+    conf = interval.get("confidence")
+    snr = sections[0]["positions"][positions[0]].get("snr_threshold_db") if positions else None
+    mass = c.get("wheelset_mass_kg")
+    height = c.get("drop_height_mm")
+    devs = list(deviations) + [str(x) for x in (c.get("deviations") or [])]
+    return clean({
+        "wheelset_mass_kg": None if mass is None else float(mass),
+        "drop_height_mm": None if height is None else float(height),
+        "drops_per_section": [{"section": s["section"], "n_drops": int(s["n_drops"])}
+                              for s in sections],
+        "positions": list(positions),
+        "window": (f"{w.get('pre_s', float('nan')):g} s pre-trigger before the first impact "
+                   f"onset, {w.get('length_s', float('nan')):g} s in total, the same for every "
+                   "drop; DC removed (pre-trigger mean); rectangular window"),
+        "bands": ("IEC 61260-1:2014 one-third-octave bands, base 10 (exact mid-band "
+                  f"frequencies); {il.get('method_description', il.get('method', ''))}"),
+        "levels": str(il.get("level", "")),
+        "averaging": f"{il.get('averaging', '')} mean over drops",
+        "il_formula": str(il.get("definition", "IL = L_reference − L_treated")),
+        "interval": (f"{100 * conf:g} % interval, {interval.get('method', '')}"
+                     if conf is not None else str(interval.get("method", "not stated"))),
+        "reliability": (f"bands with SNR < {snr:g} dB or a clipped channel are unreliable "
+                        "(greyed)" if snr is not None else "not stated"),
+        "deviations": devs,
+    })
+
+
+def instrumentation(recordings: Sequence[Any]) -> dict[str, Any]:
+    """``instrumentation`` from the catalog entries (``RecordingInfo``) of the compared sections:
+    one row per section and channel name, with the number of recordings holding it."""
+    from dropkit.units import STANDARD_GRAVITY_M_S2
+
+    rows: dict[tuple[str, str], dict[str, Any]] = {}
+    for info in recordings:
+        for ch in info.channels:
+            key = (info.section, ch.name)
+            if key not in rows:
+                rng = ch.sensor_range
+                rows[key] = {
+                    "section": info.section, "name": ch.name, "position": ch.position,
+                    "quantity": ch.quantity, "unit_in": ch.unit_in,
+                    "sensor_range_g": None if rng is None else rng / STANDARD_GRAVITY_M_S2,
+                    "fs_hz": float(info.fs_hz), "n_recordings": 0,
+                }
+            rows[key]["n_recordings"] += 1
+    notes = []
+    if any(r["sensor_range_g"] is None for r in rows.values()):
+        notes.append("Channels without a stated sensor range were not checked for clipping "
+                     "against a range (only for flat tops at the file maximum).")
+    return clean({"channels": list(rows.values()), "notes": notes})
+
+
+def quality(
+    recordings: Sequence[Any],
+    sections: Sequence[Mapping[str, Any]],
+    *,
+    positions: Sequence[str],
+    fmax_hz: float,
+    exclusion_reasons: Mapping[str, str] | None = None,
+) -> dict[str, Any]:
+    """``quality``: clipping and salvage from the catalog (``RecordingInfo``), SNR,
+    repeatability and exclusions from the section analyses (``SectionAnalysis`` dicts)."""
+    by_id = {r.id: r for r in recordings}
+    clipped = [
+        {"section": r.section, "drop": r.drop, "recording": r.id, "channel": ch.name,
+         "position": ch.position, "n_clipped": int(ch.n_clipped)}
+        for r in recordings for ch in r.channels if ch.clipped
+    ]
+    salvaged = [{"section": r.section, "drop": r.drop, "recording": r.id, "source": r.source}
+                for r in recordings if r.salvaged or "salvaged" in r.flags]
+    snr, rep, excluded = [], [], []
+    snr_thr, rep_thr = 10.0, 3.0
+    for s in sections:
+        bands = s["bands"]
+        inside = [float(b["centre_hz"]) <= fmax_hz for b in bands]
+        for p in positions:
+            pa = s["positions"].get(p)
+            if pa is None:
+                continue
+            snr_thr = float(pa.get("snr_threshold_db", snr_thr))
+            vals = [v for v, keep in zip(pa["snr_db"], inside, strict=True)
+                    if keep and v is not None]
+            bad = [b["nominal_hz"] for b, ok, keep in zip(bands, pa["reliable"], inside,
+                                                          strict=True) if keep and not ok]
+            snr.append({"position": p, "section": s["section"],
+                        "min_snr_db": min(vals) if vals else None,
+                        "unreliable_nominal_hz": bad})
+        first = next((s["positions"][p] for p in positions if p in s["positions"]), None)
+        if first is not None:
+            r = first["repeatability"]
+            rep_thr = float(r.get("threshold_db", rep_thr))
+            for rid, dev in r["deviation_db"].items():
+                info = by_id.get(rid)
+                rep.append({"section": s["section"], "drop": None if info is None else info.drop,
+                            "recording": rid, "deviation_db": dev,
+                            "flagged": rid in r["flagged"]})
+        for rid in s.get("excluded", []):
+            info = by_id.get(rid)
+            reason = (exclusion_reasons or {}).get(rid, "excluded on request (--exclude)")
+            excluded.append({"section": s["section"], "drop": None if info is None else info.drop,
+                             "recording": rid, "reason": reason})
+    return clean({
+        "clipped": clipped, "salvaged": salvaged, "excluded": excluded,
+        "snr_threshold_db": snr_thr, "snr": snr,
+        "repeatability_threshold_db": rep_thr, "repeatability": rep,
+    })
+
+
+def peaks(reference: Mapping[str, Any], treated: Mapping[str, Any], *,
+          positions: Sequence[str]) -> list[dict[str, Any]]:
+    """``results.peaks``: the sections' Table 2 rows (``SectionAnalysis`` ``peak_table``)."""
+    def row(s: Mapping[str, Any], p: str) -> dict[str, Any]:
+        r = s.get("peak_table", {}).get(p) or {}
+        return {"first_m_s2": r.get("first_m_s2"), "second_m_s2": r.get("second_m_s2"),
+                "ratio": r.get("ratio")}
+
+    return clean([{"position": p, "reference": row(reference, p), "treated": row(treated, p)}
+                  for p in positions])
+
+
+def levels(il: Mapping[str, Any], *, positions: Sequence[str], fmax_hz: float,
+           reference: str, treated: str) -> dict[str, Any]:
+    """``results.levels``: the section levels the IL was formed from (``reference_level_db``
+    and ``treated_level_db`` of ``dropkit il --json``), bands 0–fmax."""
+    mask = band_mask(il, fmax_hz=fmax_hz)
+    rows = []
+    for p in positions:
+        pos = il["positions"][p]
+        rows.append({"position": p, "section": reference,
+                     "level_db": _pick(pos["reference_level_db"], mask)})
+        rows.append({"position": p, "section": treated,
+                     "level_db": _pick(pos["treated_level_db"], mask)})
+    return clean({
+        "kind": f"energy level, {il.get('averaging', '')} mean",
+        "nominal_hz": [b["nominal_hz"] for b in _pick(il["bands"], mask)],
+        "rows": rows,
+    })
+
+
+#: unit of a parameter from its name's suffix (the simulator names units in names)
+_SUFFIX_UNITS = (
+    ("_n_s_m", "N·s/m"), ("_n_m", "N/m"), ("_n_mm3", "N/mm³"), ("_n_m3", "N/m³"),
+    ("_pa", "Pa"), ("_kg_m3", "kg/m³"), ("_kg_m", "kg/m"), ("_kg", "kg"), ("_m4", "m⁴"),
+    ("_m2", "m²"), ("_mm", "mm"), ("_m", "m"), ("_s", "s"), ("_hz", "Hz"), ("_deg", "°"),
+    ("_rad", "rad"),
+)
+
+
+def unit_of(name: str) -> str:
+    for suffix, unit in _SUFFIX_UNITS:
+        if name.endswith(suffix):
+            return unit
+    return "–"
+
+
+def flatten_params(params: Mapping[str, Any], prefix: str = "") -> list[dict[str, Any]]:
+    """``model.params`` rows from a nested parameter mapping (``TrackParams.to_dict()``)."""
+    rows = []
+    for k, v in params.items():
+        name = f"{prefix}{k}"
+        if isinstance(v, Mapping):
+            rows += flatten_params(v, prefix=f"{name}.")
+        elif isinstance(v, list | tuple):
+            rows.append({"name": name, "value": ", ".join(f"{x:g}" if isinstance(x, float)
+                                                           else str(x) for x in v),
+                         "unit": unit_of(k)})
+        else:
+            rows.append({"name": name, "value": clean(v), "unit": unit_of(k)})
+    return rows
