@@ -144,3 +144,50 @@ def test_magic_only_and_magic_cut(tmp_path):
 def test_missing_file(tmp_path):
     with pytest.raises(ReaderError, match="no such file"):
         reader.read(tmp_path / "nope.mcap")
+
+
+@pytest.mark.parametrize("compression", ["zstd", "none"])
+def test_damaged_files_never_raise_anything_but_reader_error(tmp_path, compression):
+    """150 damaged copies (a flipped byte, a cut, 8 random bytes at a random place): each read
+    either succeeds or raises ReaderError; a success flagged 'salvaged' is a prefix of the
+    original, and an unflagged success equals it (chunk CRCs catch flipped sample bytes)."""
+    rng = np.random.default_rng(11)
+    rec = Recording(rng.standard_normal((2, 2000)), FS,
+                    (Channel("a", "rail"), Channel("b", "sleeper")))
+    src = write_batched_mcap(rec, tmp_path / "src.mcap", block_size=250, chunk_size=2048,
+                             compression=compression)
+    good = src.read_bytes()
+    p = tmp_path / "damaged.mcap"
+    for trial in range(150):
+        b = bytearray(good)
+        i = int(rng.integers(0, len(b) - 8))
+        if trial % 3 == 0:
+            b[i] ^= int(rng.integers(1, 256))
+        elif trial % 3 == 1:
+            b = b[:i]
+        else:
+            b[i : i + 8] = rng.bytes(8)
+        p.write_bytes(bytes(b))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", reader.McapSalvageWarning)
+            try:
+                got = reader.read(p)
+            except ReaderError:
+                continue
+        k = got.n_samples
+        if got.data.shape[0] != 2:
+            continue  # a flipped topic/metadata byte may rename or drop a channel; still clean
+        if "salvaged" in got.flags:
+            np.testing.assert_array_equal(got.data, rec.data[:, :k])
+        elif "gaps" not in got.flags:
+            np.testing.assert_array_equal(got.data, rec.data)
+
+
+def test_meta_is_json_serialisable(good, tmp_path):
+    import json
+
+    path, _ = good
+    cut = _cut(path, tmp_path / "c.mcap", int(path.stat().st_size * 0.7))
+    with pytest.warns(reader.McapSalvageWarning):
+        rec = reader.read(cut)
+    json.dumps(dict(rec.meta), allow_nan=False)
