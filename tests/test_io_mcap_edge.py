@@ -51,6 +51,7 @@ def test_unsuffixed_t0_unit_from_time_steps(tmp_path):
     rec = reader.read(p)
     np.testing.assert_array_equal(rec.data[0], x)
     assert rec.meta["t0_ns"] == 5_000_000 and rec.flags == ()
+    assert rec.t0 is None and rec.meta["clock"].startswith("relative")  # not a UTC time
 
 
 def test_t0_in_microseconds_and_iso_strings(tmp_path):

@@ -49,7 +49,8 @@ from dropkit.units import to_si
 #: ROS 2 IMU schema names; REP-103 / sensor_msgs define linear_acceleration in m/s²
 _IMU_SCHEMAS = ("sensor_msgs/msg/Imu", "sensor_msgs/Imu")
 _SI_TO_QUANTITY = {unit: q for q, unit in QUANTITY_UNITS.items()}
-_NS_PER_S = 1_000_000_000
+#: device times before 2000-01-01T00:00:00Z are taken as a relative clock (since boot), not UTC
+_EPOCH_CLOCK_FROM_NS = 946_684_800 * 1_000_000_000
 
 
 class McapSalvageWarning(UserWarning):
@@ -93,8 +94,7 @@ class _Source:
                 ex.fs_hz and self.fs_hz and abs(ex.fs_hz / self.fs_hz - 1) < 1e-9
             ):
                 raise DropkitError(
-                    f"sample rate changes within the topic ({self.fs_hz} → {ex.fs_hz} Hz at "
-                    f"message {len(self.blocks)})"
+                    f"sample rate changes within the topic ({self.fs_hz} → {ex.fs_hz} Hz)"
                 )
             if ex.unit != self.unit:
                 raise DropkitError(f"unit changes within the topic ({self.unit} → {ex.unit})")
@@ -503,6 +503,13 @@ def _assemble(
         }
     elif any("nan" in c.flags for c in channels):
         flags.append("nan")
-    t0 = datetime(1970, 1, 1, tzinfo=UTC) + timedelta(microseconds=al.t0_ns // 1000)
+    if al.t0_ns >= _EPOCH_CLOCK_FROM_NS:
+        t0: datetime | None = datetime(1970, 1, 1, tzinfo=UTC) + timedelta(
+            microseconds=al.t0_ns // 1000
+        )
+        meta["clock"] = "UTC"
+    else:
+        t0 = None
+        meta["clock"] = "relative (device time before 2000, e.g. since boot); t0 left unset"
     return Recording(data=data, fs_hz=fs, channels=tuple(channels), t0=t0, meta=meta,
                      flags=tuple(flags))

@@ -249,6 +249,21 @@ def _as_bytes(v: Any) -> bytes | None:
     return None
 
 
+def _getter(path: str | None) -> Callable[[Any], Any]:
+    """``get_path`` bound to one path, with a fast route for a top-level field."""
+    if path is None:
+        return lambda obj: MISSING
+    if "." in path:
+        return lambda obj: get_path(obj, path)
+
+    def get(obj: Any) -> Any:
+        if type(obj) is dict:
+            return obj.get(path, MISSING)
+        return getattr(obj, path, MISSING)
+
+    return get
+
+
 def make_extractor(
     plan: FieldPlan, *, dtype: str | None = None
 ) -> Callable[[Any], Extracted]:
@@ -259,8 +274,12 @@ def make_extractor(
     from the device time steps once all messages are in.
     """
 
+    get_t0, get_samples, get_value = _getter(plan.t0), _getter(plan.samples), _getter(plan.value)
+    getters = {role: _getter(getattr(plan, role))
+               for role in ("fs", "unit", "channel_names", "number_of_channels", "format")}
+
     def time_of(obj: Any) -> tuple[Any, bool]:
-        v = get_path(obj, plan.t0)  # type: ignore[arg-type]
+        v = get_t0(obj)
         if v is MISSING:
             raise FieldError(f"message without its time field {plan.t0!r}")
         if isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool):
@@ -272,10 +291,8 @@ def make_extractor(
             raise FieldError(f"time field {plan.t0!r} is not a number or a timestamp: {v!r}")
         return ns, True
 
-    def opt(obj: Any, path: str | None) -> Any:
-        if path is None:
-            return None
-        v = get_path(obj, path)
+    def opt(obj: Any, role: str) -> Any:
+        v = getters[role](obj)
         return None if v is MISSING else v
 
     def extract(obj: Any) -> Extracted:
@@ -286,19 +303,21 @@ def make_extractor(
 
     def _extract(obj: Any) -> Extracted:
         t0, is_ns = time_of(obj)
-        fs = opt(obj, plan.fs)
+        fs = opt(obj, "fs")
         fs_hz = float(fs) if fs not in (None, 0, "") else None
-        unit = opt(obj, plan.unit)
+        unit = opt(obj, "unit")
         unit = str(unit) if unit not in (None, "") else None
-        names_v = opt(obj, plan.channel_names)
+        names_v = opt(obj, "channel_names")
         names = tuple(str(n) for n in names_v) if names_v else None
-        m_v = opt(obj, plan.number_of_channels)
+        m_v = opt(obj, "number_of_channels")
         m = int(m_v) if m_v else (len(names) if names else 1)
         if plan.samples is not None:
-            raw = get_path(obj, plan.samples)
+            raw = get_samples(obj)
+            if raw is MISSING:
+                raise FieldError(f"message without its samples field {plan.samples!r}")
             buf = _as_bytes(raw)
             if buf is not None:
-                code = _dtype_code(opt(obj, plan.format), dtype)
+                code = _dtype_code(opt(obj, "format"), dtype)
                 if code is None:
                     return Extracted(
                         t0, fs_hz, np.frombuffer(buf, np.uint8), unit, names, m, True, is_ns
@@ -319,7 +338,9 @@ def make_extractor(
                     )
                 values = values.reshape(-1, m)
         else:
-            v = get_path(obj, plan.value)  # type: ignore[arg-type]
+            v = get_value(obj)
+            if v is MISSING:
+                raise FieldError(f"message without its value field {plan.value!r}")
             values = np.asarray([v], dtype=np.float64)
         return Extracted(t0, fs_hz, values, unit, names, m, False, is_ns)
 

@@ -133,7 +133,9 @@ def choose_scale(values: list[Any], lengths: np.ndarray, fs_hz: float) -> int | 
 
 def estimate_fs(t_ns: np.ndarray) -> float:
     """Sample rate of one-sample-per-message stamps, Hz: least-squares slope of the stamps on
-    their grid indices (indices from the median step, so gaps do not bias it)."""
+    their grid indices (indices from the median step, so gaps do not bias it). A result within
+    1e-9 (relative) of a whole number of Hz is that number — the fit's rounding, not the
+    device's rate, makes the difference (1e-9 of 10 kHz over 600 s is 6 µs)."""
     t = np.sort(t_ns)
     d = np.diff(t)
     d = d[d > 0]
@@ -145,7 +147,8 @@ def estimate_fs(t_ns: np.ndarray) -> float:
     if idx[-1] <= 0:
         return _NS_PER_S / step
     slope = float(np.polyfit(idx, rel, 1)[0])
-    return _NS_PER_S / slope
+    fs = _NS_PER_S / slope
+    return float(round(fs)) if abs(fs - round(fs)) <= 1e-9 * fs else fs
 
 
 def _mapped_array(shape: tuple[int, ...], dtype: np.dtype, min_bytes: int = 0) -> np.ndarray:
