@@ -166,7 +166,8 @@ def generate(
             rec = source(mat=mat, drop=drop, rng=rng)
             if drop in CSV_DROPS:
                 path, units, chans = out_dir / f"{section}_drop{drop}.csv", "g", CSV_CHANNELS
-                write_dewesoft_csv(rec, path, units=units)
+                # 6 decimals in g = 1e-5 m/s², far below the noise; keeps the files small
+                write_dewesoft_csv(rec, path, units=units, decimals=6)
             else:
                 path, units, chans = out_dir / f"{section}_drop{drop}.mcap", "m/s^2", MCAP_CHANNELS
                 write_batched_mcap(rec, path, encoding="protobuf", block_size=1000)

@@ -34,7 +34,8 @@ def _pairs(items: list[str] | None, *, option: str, what: str) -> dict[str, str]
 
 
 def _channels_text(channels: Any) -> str:
-    return ", ".join(f"{c.name}→{c.position}" for c in channels)
+    """Positions in channel order (names are in `dropkit show`)."""
+    return " ".join(c.position for c in channels)
 
 
 def _notes(flags: tuple[str, ...], channels: Any) -> str:
@@ -44,12 +45,13 @@ def _notes(flags: tuple[str, ...], channels: Any) -> str:
 
 
 def _summary(results: list[IngestResult]) -> None:
+    from rich import box
     from rich.table import Table
 
-    table = Table(title="ingest", show_lines=False)
-    for col in ("source", "status", "id", "section", "drop", "fs [Hz]", "samples", "channels",
-                "notes"):
-        table.add_column(col, overflow="fold", no_wrap=col in {"status", "id"})
+    table = Table(title="ingest", box=box.SIMPLE_HEAD)
+    for col in ("source", "status", "id", "section", "drop", "fs Hz", "positions", "notes"):
+        table.add_column(col, overflow="fold", no_wrap=col in {"status", "id", "drop", "fs Hz"},
+                         min_width=8 if col in {"positions", "notes"} else None)
     style = {"ingested": "green", "duplicate": "yellow", "failed": "bold red"}
     for r in results:
         table.add_row(
@@ -59,7 +61,6 @@ def _summary(results: list[IngestResult]) -> None:
             r.section or "",
             "" if r.drop is None else str(r.drop),
             "" if r.fs_hz is None else f"{r.fs_hz:g}",
-            "" if r.n_samples is None else str(r.n_samples),
             _channels_text(r.channels),
             r.error if r.status == "failed" else _notes(r.flags, r.channels),
         )
@@ -161,12 +162,13 @@ def ingest(
 
 
 def _ls_table(infos: list[RecordingInfo]) -> None:
+    from rich import box
     from rich.table import Table
 
-    table = Table(title=f"{len(infos)} recordings")
-    for col in ("id", "section", "drop", "source", "fs [Hz]", "duration [s]", "channels",
-                "flags"):
-        table.add_column(col, overflow="fold", no_wrap=col == "id")
+    table = Table(title=f"{len(infos)} recordings", box=box.SIMPLE_HEAD)
+    for col in ("id", "section", "drop", "source", "fs Hz", "dur. s", "positions", "flags"):
+        table.add_column(col, overflow="fold", no_wrap=col in {"id", "drop", "fs Hz", "dur. s"},
+                         min_width=8 if col in {"positions", "flags"} else None)
     for i in infos:
         table.add_row(
             i.id, i.section, "" if i.drop is None else str(i.drop), i.source, f"{i.fs_hz:g}",
