@@ -1,0 +1,210 @@
+"""Ingest of real CSV / MCAP files (the csv and mcap readers): the sample campaign, every bad
+input of issue 2 in one multi-file ingest, a kill in the middle of a real ingest, and two
+concurrent command-line ingests."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from dropkit.cli import app
+from dropkit.io.csv_export import write_dewesoft_csv
+from dropkit.io.mcap_export import write_batched_mcap
+from dropkit.recording import Channel, Recording
+from dropkit.store import Store
+from dropkit.units import STANDARD_GRAVITY_M_S2
+
+SAMPLE_DIR = Path(__file__).parents[1] / "sample_data"
+runner = CliRunner()
+
+
+def _gen():
+    spec = importlib.util.spec_from_file_location("sample_generate", SAMPLE_DIR / "generate.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_sample_campaign_ingests_and_matches_its_generator(tmp_path):
+    store = Store(tmp_path / "s")
+    results = store.ingest_manifest(SAMPLE_DIR / "campaign.toml")
+    assert [r.status for r in results] == ["ingested"] * 10, [r.error for r in results]
+    assert store.sections() == ["mat", "nomat"]
+    for r in results:
+        assert [c.position for c in r.channels] == ["rail", "sleeper", "ballast"]
+        assert r.fs_hz == 10_000.0 and r.n_samples == 10_000 and not r.salvaged
+    camp = store.campaign()
+    assert camp["reference_section"] == "nomat" and camp["treated_section"] == "mat"
+    assert camp["wheelset_mass_kg"] == 1200 and camp["signoff"]["prepared_by"]
+
+    # independent truth: the generator's own signals (same seed, same call order)
+    gen = _gen()
+    rng = np.random.default_rng(gen.SEED)
+    truth = {d: gen.synthetic_drop(mat=False, drop=d, rng=rng) for d in (1, 2, 3, 4)}
+    by_drop = {i.drop: i for i in store.recordings(section="nomat")}
+    csv_rec = store.load(by_drop[1].id)
+    assert [c.unit_in for c in csv_rec.channels] == ["g"] * 3
+    # CSV: 6 decimals in g → rounding error ≤ 0.5e-6 g = 4.9e-6 m/s²
+    np.testing.assert_allclose(csv_rec.data, truth[1].data, rtol=0,
+                               atol=0.5e-6 * STANDARD_GRAVITY_M_S2 * 1.001)
+    mcap_rec = store.load(by_drop[4].id)
+    np.testing.assert_array_equal(mcap_rec.data, truth[4].data)  # MCAP float64: exact
+    assert mcap_rec.t0 == truth[4].t0 and csv_rec.t0 == truth[1].t0
+    assert csv_rec.channels[0].sensor_range == pytest.approx(1000 * STANDARD_GRAVITY_M_S2)
+    assert mcap_rec.channels[2].sensor_range == pytest.approx(50 * STANDARD_GRAVITY_M_S2)
+    assert csv_rec.meta["time"] == "2026-03-01T09:10:00+00:00"
+
+    again = store.ingest_manifest(SAMPLE_DIR / "campaign.toml")
+    assert {r.status for r in again} == {"duplicate"}
+    assert store.verify().ok
+
+
+def _rec(seed: int, *, n: int = 2000, fs_hz: float = 10_000.0) -> Recording:
+    rng = np.random.default_rng(seed)
+    chans = (Channel("ch1", "rail"), Channel("ch2", "sleeper"), Channel("ch3", "ballast"))
+    return Recording(rng.normal(size=(3, n)), fs_hz, chans)
+
+
+@pytest.fixture
+def bad_files(tmp_path):
+    """Every bad input of issue 2 (plus two good files), written in ``tmp_path/in``."""
+    d = tmp_path / "in"
+    d.mkdir()
+    good = write_dewesoft_csv(_rec(1), d / "good.csv", units="g", decimals=6)
+    write_batched_mcap(_rec(2), d / "good.mcap")
+    lines = good.read_bytes().split(b"\r\n")
+    first = next(i for i, line in enumerate(lines) if line[:1].isdigit())
+
+    def variant(name, edit):
+        rows = list(lines)
+        edit(rows)
+        (d / name).write_bytes(b"\r\n".join(rows))
+
+    (d / "empty.csv").write_bytes(b"")
+    (d / "header_only.csv").write_bytes(b"\r\n".join(lines[:first]) + b"\r\n")
+    variant("nonnumeric.csv", lambda r: r.__setitem__(first + 5, b"0,0005;abc;0,1;0,2"))
+    variant("backwards.csv", lambda r: r.__setitem__(slice(first + 5, first + 7),
+                                                     [r[first + 6], r[first + 5]]))
+    variant("duplicated.csv", lambda r: r.__setitem__(first + 6, r[first + 5]))
+    variant("longline.csv", lambda r: r.__setitem__(first + 5, b"0,0005;" + b"7" * 3_000_000))
+    (d / "binary.csv").write_bytes(random.Random(3).randbytes(20_000))
+    (d / "zero.mcap").write_bytes(b"")
+    (d / "unknown_encoding.csv").write_bytes("Time;钢轨\r\ns;g\r\n0;1\r\n".encode("utf-32"))
+    write_dewesoft_csv(_rec(3, fs_hz=5000.0), d / "fs5k.csv", units="g", decimals=6)
+    mcap = (d / "good.mcap").read_bytes()
+    (d / "cut.mcap").write_bytes(mcap[: len(mcap) // 3])
+    return d
+
+
+BAD = ["empty.csv", "header_only.csv", "nonnumeric.csv", "backwards.csv", "duplicated.csv",
+       "longline.csv", "binary.csv", "zero.mcap", "unknown_encoding.csv", "fs5k.csv", "cut.mcap"]
+
+
+def _snapshot(root: Path):
+    return sorted((p.relative_to(root).as_posix(), p.read_bytes()) for p in root.rglob("*")
+                  if p.is_file() and not p.name.startswith("catalog.sqlite") and p.name != ".lock")
+
+
+def test_every_bad_input_fails_alone_in_a_multi_file_ingest(tmp_path, bad_files):
+    files = ["good.csv", *BAD, "good.mcap"]
+    manifest = tmp_path / "campaign.toml"
+    manifest.write_text(
+        "[campaign]\nid = 'bad'\nsample_rate_hz = 10000\n" + "".join(
+            f"[[recordings]]\nfile = 'in/{f}'\nsection = 'nomat'\ndrop = {i}\n"
+            for i, f in enumerate(files, start=1)
+        ), encoding="utf-8")
+    store = tmp_path / "s"
+    res = runner.invoke(app, ["ingest", "--manifest", str(manifest), "--store", str(store),
+                              "--json"])
+    assert res.exit_code == 1
+    out = {Path(o["source"]).name: o for o in json.loads(res.stdout)}
+    assert out["good.csv"]["status"] == "ingested" and out["good.mcap"]["status"] == "ingested"
+    for name in BAD:
+        assert out[name]["status"] == "failed", name
+        err = out[name]["error"]
+        assert name in err and "\n" not in err and "Traceback" not in err, err
+    assert "far from the manifest's sample_rate_hz" in out["fs5k.csv"]["error"]
+    assert len(res.stderr.strip().splitlines()) == len(BAD)
+    assert len(Store(store).recordings()) == 2
+
+    before = _snapshot(store)
+    # fs5k.csv is only bad against the manifest's rate; as a plain FILE it is fine
+    rerun = runner.invoke(app, ["ingest", *[str(bad_files / f) for f in BAD if f != "fs5k.csv"],
+                                "--store", str(store), "--section", "x"])
+    assert rerun.exit_code == 1
+    assert _snapshot(store) == before
+    assert Store(store).verify().ok and Store(store).verify().orphans == ()
+
+
+def test_bad_file_subprocess_exit_code(tmp_path, bad_files):
+    proc = subprocess.run(
+        [sys.executable, "-m", "dropkit", "ingest", str(bad_files / "nonnumeric.csv"),
+         "--store", str(tmp_path / "s"), "--section", "x"],
+        capture_output=True, text=True, timeout=60,
+    )
+    assert proc.returncode == 1
+    assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
+    assert "nonnumeric.csv:" in proc.stderr and "'abc'" in proc.stderr
+
+
+def _cli(*args: str) -> subprocess.Popen[str]:
+    return subprocess.Popen([sys.executable, "-m", "dropkit", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def test_kill_real_ingest_at_random_instants_then_verify(tmp_path):
+    """SIGKILL `dropkit ingest` of real files at three random instants; the store stays
+    consistent, every catalog row loads, the next ingest finishes the job."""
+    src = tmp_path / "in"
+    src.mkdir()
+    files = [write_dewesoft_csv(_rec(10 + i, n=20_000), src / f"drop{i}.csv", units="g")
+             for i in range(4)]
+    root = tmp_path / "s"
+    rnd = random.Random(7)
+    for _ in range(3):
+        proc = _cli("ingest", *map(str, files), "--store", str(root), "--section", "k")
+        time.sleep(rnd.uniform(0.6, 1.6))
+        proc.send_signal(signal.SIGKILL)
+        proc.communicate(timeout=60)
+        if root.exists() and (root / "catalog.sqlite").exists():
+            store = Store(root)
+            report = store.verify()
+            assert report.ok, report.problems
+            for info in store.recordings():
+                assert store.load(info.id).n_samples == 20_000
+    final = _cli("ingest", *map(str, files), "--store", str(root), "--section", "k", "--json")
+    out, err = final.communicate(timeout=120)
+    assert final.returncode == 0, err
+    assert {o["status"] for o in json.loads(out)} <= {"ingested", "duplicate"}
+    report = Store(root).verify()
+    assert report.ok and report.orphans == () and report.n_recordings == 4
+
+
+def test_two_concurrent_cli_ingests(tmp_path):
+    src = tmp_path / "in"
+    src.mkdir()
+    a = [write_dewesoft_csv(_rec(20 + i), src / f"a{i}.csv", units="g") for i in range(3)]
+    b = [write_batched_mcap(_rec(30 + i), src / f"b{i}.mcap") for i in range(3)]
+    shared = write_dewesoft_csv(_rec(99), src / "shared.csv", units="g")
+    root = tmp_path / "s"
+    procs = [_cli("ingest", *map(str, [*files, shared]), "--store", str(root), "--section", sec,
+                  "--json") for files, sec in ((a, "a"), (b, "b"))]
+    outs = [p.communicate(timeout=120) for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], [e for _, e in outs]
+    statuses = [o["status"] for out, _ in outs for o in json.loads(out)]
+    assert statuses.count("ingested") == 7 and statuses.count("duplicate") == 1
+    store = Store(root)
+    assert len(store.recordings()) == 7
+    assert store.verify().ok and store.verify().orphans == ()
+    assert os.listdir(root / "tmp") == []
