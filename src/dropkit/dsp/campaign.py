@@ -27,6 +27,7 @@ from dropkit.dsp.quality import (
     DEFAULT_SNR_MIN_DB,
     band_snr,
     repeatability,
+    snr_from_energies,
 )
 from dropkit.dsp.results import (
     CampaignAnalysis,
@@ -177,11 +178,13 @@ def summarize_section(
         L = np.vstack([a.levels[p].level_db for a in have])
         avg = average_levels(L, bands=bands, mode=averaging, confidence=confidence, drop_ids=ids)
         ev = np.mean([a.levels[p].energy_m2_s3 for a in have], axis=0)
-        nz = np.mean([a.noise_levels[p].energy_m2_s3 * (a.levels[p].duration_s
-                                                         / a.noise_levels[p].duration_s)
+        # noise energy per second of every drop, averaged; the shortest stretch sets resolution
+        nz = np.mean([a.noise_levels[p].energy_m2_s3 / a.noise_levels[p].duration_s
                       for a in have], axis=0)
-        with np.errstate(divide="ignore"):
-            snr = 10.0 * np.log10(np.maximum(ev, 1e-300) / np.maximum(nz, 1e-300))
+        t_noise = min(a.noise_levels[p].duration_s for a in have)
+        snr = snr_from_energies(ev, nz * t_noise, event_duration_s=window.length_s,
+                                noise_duration_s=t_noise, upper_hz=bands.upper_hz,
+                                threshold_db=snr_min_db).snr_db
         rep = repeatability(L, bands=bands, drop_ids=ids, threshold_db=repeatability_db)
         out[p] = PositionAnalysis(
             position=p, levels=avg, snr_db=snr, snr_threshold_db=snr_min_db,
