@@ -1,6 +1,8 @@
 """Impact detection in a drop record and the first-peak table (Hou et al. §3.1, Table 2).
 
-Detection (on the rail channel, or the channel with the best signal-to-noise ratio):
+Detection (on the rail channel, or the channel with the best signal-to-noise ratio), on the
+channel high-passed at 400 Hz (causal): an impact is a sharp broadband burst whose high-frequency
+part dies within milliseconds, while the slow track modes ring for tens of ms.
 
 1. Robust noise floor from the pre-trigger part: ``σ = 1.4826·MAD`` (median absolute deviation,
    consistent with the standard deviation of Gaussian noise) of the samples before the first
@@ -26,11 +28,15 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from scipy import signal as ssig
 from scipy.ndimage import maximum_filter1d
 
 from dropkit.errors import AnalysisError, DropkitError
 from dropkit.recording import Recording
 
+#: high-pass corner of the detection signal (4th-order Butterworth: −71 dB at 51.7 Hz, −34 dB at
+#: 149.3 Hz, the track resonances of Hou et al. Fig. 5), below the pinned–pinned mode (1570.8 Hz)
+DEFAULT_TRIGGER_HIGHPASS_HZ: float = 400.0
 #: MAD → standard deviation for Gaussian noise (1/Φ⁻¹(3/4))
 MAD_TO_SIGMA: float = 1.4826
 #: trigger level in noise standard deviations (8σ: ~1e-15 false alarms per Gaussian sample)
@@ -39,11 +45,14 @@ DEFAULT_K_ON: float = 8.0
 DEFAULT_K_OFF: float = 3.0
 #: a new impact must exceed the decaying envelope of the previous one by this factor (+8 dB)
 DEFAULT_RISE: float = 2.5
-#: re-arm once the envelope fell below this fraction of the current impact's peak (−12 dB)
-DEFAULT_RELEASE: float = 0.25
-#: peak-hold decay time constant, s: long against the half period of the lowest track mode
-#: (≈ 50 Hz → 10 ms, Hou et al. Fig. 5), so ringing peaks never rise 2.5× above the envelope
-DEFAULT_HOLD_TAU_S: float = 0.02
+#: re-arm once the envelope fell below this fraction of the current impact's peak (−6 dB), and
+#: not before the dead time: bounces 29 ms apart (the last bounce of a 25 mm drop without mat)
+#: are still resolved
+DEFAULT_RELEASE: float = 0.5
+#: peak-hold decay time constant, s: long against the half period of the modes the 400 Hz
+#: 4th-order high-pass leaves visible (≥ 150 Hz → ≤ 3.3 ms), short against the bounce interval
+#: (≥ 29 ms)
+DEFAULT_HOLD_TAU_S: float = 0.01
 #: shortest time between two impacts, s: a wheel bounce of h ≥ 0.5 mm lasts 2·√(2h/g) ≥ 20 ms
 DEFAULT_MIN_SEPARATION_S: float = 0.02
 #: first-peak search window after an onset, s: twice a quarter period of the lowest track
@@ -221,6 +230,7 @@ def detect_impacts(
     peak_window_s: float = DEFAULT_PEAK_WINDOW_S,
     onset_lookback_s: float = DEFAULT_ONSET_LOOKBACK_S,
     onset_k: float = DEFAULT_ONSET_K,
+    trigger_highpass_hz: float | None = DEFAULT_TRIGGER_HIGHPASS_HZ,
     noise_s: float | None = None,
 ) -> Impacts:
     """Find every wheel impact (first impact and bounces) in a drop record.
@@ -240,6 +250,10 @@ def detect_impacts(
         Envelope decay, dead time, first-peak window and onset look-back, s.
     onset_k : float
         Onset level in noise standard deviations.
+    trigger_highpass_hz : float or None
+        Corner of the causal 4th-order Butterworth high-pass applied to the trigger channel
+        before detection (``None``: detect on the raw signal). Peaks are always taken from the
+        raw signals.
     noise_s : float, optional
         Take the noise floor from the first ``noise_s`` seconds; default: from everything before
         the first coarse trigger (two passes).
@@ -254,24 +268,30 @@ def detect_impacts(
     x = rec.data[row]
     if x.size < 16:
         raise AnalysisError(f"recording too short for impact detection ({x.size} samples)")
+    # detection signal: the impact's sharp, quickly decaying high-frequency burst (causal
+    # high-pass, so nothing precedes the true onset); slow track modes cannot re-trigger
+    d = x - np.median(x)
+    if trigger_highpass_hz is not None and trigger_highpass_hz < 0.4 * fs:
+        d = ssig.sosfilt(ssig.butter(4, trigger_highpass_hz, btype="highpass", fs=fs,
+                                     output="sos"), d)
     if noise_s is not None:
-        pre = x[: max(int(round(noise_s * fs)), 8)]
+        n_pre = max(int(round(noise_s * fs)), 8)
     else:
         # pass 1: coarse floor from the whole record, first crossing of k_on·σ
-        med0, sig0 = robust_noise(x)
-        over = np.flatnonzero(np.abs(x - med0) >= k_on * max(sig0, 1e-300))
+        med0, sig0 = robust_noise(d)
+        over = np.flatnonzero(np.abs(d - med0) >= k_on * max(sig0, 1e-300))
         first = int(over[0]) if over.size else x.size
-        guard = int(round(onset_lookback_s * fs)) + 1
-        pre = x[: max(first - guard, 0)]
-        if pre.size < 8:
+        n_pre = max(first - int(round(onset_lookback_s * fs)) - 1, 0)
+        if n_pre < 8:
             raise AnalysisError(
                 f"channel {rec.channels[row].name!r}: no pre-trigger before the first impact "
                 f"(first crossing at sample {first}); record the drop with a pre-trigger"
             )
-    baseline, sigma = robust_noise(pre)
+    baseline = float(np.median(x[:n_pre]))
+    d_base, sigma = robust_noise(d[:n_pre])
     if not sigma > 0:
         sigma = float(np.finfo(float).tiny)
-    a = np.abs(x - baseline)
+    a = np.abs(d - d_base)
     on_abs, off_abs = k_on * sigma, k_off * sigma
     h = _peak_hold(a, hold_tau_s * fs)
     sep = int(math.ceil(min_separation_s * fs))
@@ -329,7 +349,7 @@ def detect_impacts(
         settings={"k_on": k_on, "k_off": k_off, "rise": rise, "release": release,
                   "hold_tau_s": hold_tau_s, "min_separation_s": min_separation_s,
                   "peak_window_s": peak_window_s, "onset_lookback_s": onset_lookback_s,
-                  "onset_k": onset_k},
+                  "onset_k": onset_k, "trigger_highpass_hz": trigger_highpass_hz},
     )
 
 
