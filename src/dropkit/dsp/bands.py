@@ -11,7 +11,7 @@ is split between the two bands in proportion to the overlap (partial-bin weighti
   edges); a tone at a band edge is split in proportion, never double counted;
 - the cost is one real FFT and a cumulative sum, independent of the number of bands.
 
-Implemented as the piecewise-linear cumulative energy ``C(f)`` evaluated at the edges:
+Implemented as the piecewise-linear cumulative energy ``C(f)`` evaluated at the edges only:
 ``E_band = C(f2) − C(f1)``.
 """
 
@@ -20,29 +20,11 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from scipy import fft as sfft
 
 from dropkit.dsp.iec61260 import Bands
-from dropkit.dsp.spectra import esd_bins
+from dropkit.dsp.spectra import _as_1d, default_n_fft
 from dropkit.errors import AnalysisError
-
-
-def cumulative_energy(
-    esd: np.ndarray, *, fs_hz: float, n_fft: int
-) -> tuple[np.ndarray, np.ndarray]:
-    """Cell boundaries (Hz) and the cumulative energy at them, (m/s²)²·s.
-
-    ``esd`` are the one-sided ESD values at the ``n_fft//2 + 1`` bins, (m/s²)²·s/Hz.
-    """
-    df = fs_hz / n_fft
-    k = np.arange(esd.size)
-    bounds = np.empty(esd.size + 1)
-    bounds[0] = 0.0
-    bounds[1:] = np.minimum((k + 0.5) * df, fs_hz / 2.0)
-    widths = np.diff(bounds)
-    cum = np.empty(esd.size + 1)
-    cum[0] = 0.0
-    np.cumsum(esd * widths, out=cum[1:])
-    return bounds, cum
 
 
 def check_bands_fit(bands: Bands, fs_hz: float) -> None:
@@ -74,10 +56,30 @@ def band_energies_fft(
     -------
     ndarray, shape (n_bands,)
         ``∫_{f1}^{f2} ESD df`` per band with partial-bin weighting at the edges.
+
+    Notes
+    -----
+    With the one-sided density ``S_k = 2|X_k|²/fs²`` on cells ``[(k − ½)·df, (k + ½)·df]``
+    (the DC and Nyquist cells halved by the axis ends) the cumulative energy at ``f`` in cell ``k``
+    is ``df·Σ_{j<k} S_j + S_k·(f − (k − ½)·df) − S_0·df/2`` — evaluated at the band edges only.
     """
     check_bands_fit(bands, fs_hz)
-    esd, m = esd_bins(signal, fs_hz=fs_hz, n_fft=n_fft)
-    bounds, cum = cumulative_energy(esd, fs_hz=fs_hz, n_fft=m)
-    c_lo = np.interp(bands.lower_hz, bounds, cum)
-    c_hi = np.interp(bands.upper_hz, bounds, cum)
-    return np.maximum(c_hi - c_lo, 0.0)
+    x = _as_1d(signal)
+    m = default_n_fft(x.size) if n_fft is None else int(n_fft)
+    if m < x.size:
+        raise AnalysisError(f"n_fft={m} is shorter than the signal ({x.size} samples)")
+    spec = sfft.rfft(x, m, workers=-1)
+    p = np.square(spec.real)
+    p += np.square(spec.imag)
+    df = fs_hz / m
+    cs = np.empty(p.size + 1)
+    cs[0] = 0.0
+    np.cumsum(p, out=cs[1:])
+
+    def cumulative(f: np.ndarray) -> np.ndarray:
+        k = np.minimum(np.floor(f / df + 0.5).astype(np.int64), p.size - 1)
+        c = df * cs[k] + p[k] * (f - (k - 0.5) * df) - p[0] * df / 2.0
+        return np.where(f < df / 2.0, p[0] * f, c)
+
+    e = (cumulative(bands.upper_hz) - cumulative(bands.lower_hz)) * (2.0 / fs_hz**2)
+    return np.maximum(e, 0.0)
