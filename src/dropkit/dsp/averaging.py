@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy import stats
+from scipy.special import stdtrit
 
 from dropkit.dsp.iec61260 import Bands
 from dropkit.errors import AnalysisError
@@ -163,7 +163,7 @@ def average_levels(
     spread = L.std(axis=0, ddof=1) if n > 1 else np.full(L.shape[1], np.nan)
     dof = n - 1
     if n > 1:
-        t = float(stats.t.ppf(0.5 + confidence / 2.0, dof))
+        t = float(stdtrit(dof, 0.5 + confidence / 2.0))  # Student t quantile
         low, high = mean - t * se, mean + t * se
     else:
         low = high = np.full(L.shape[1], np.nan)

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy import stats
+from scipy.special import stdtrit
 
 from dropkit.dsp.averaging import INTERVAL_METHOD, nan_to_none
 from dropkit.dsp.iec61260 import Bands
@@ -152,8 +152,8 @@ def combine_interval(
     nu = np.where(bad | ~np.isfinite(nu), np.nan, nu)
     # identical sections (zero spread) → zero-width interval
     nu = np.where(se == 0, np.inf, nu)
-    t = np.where(np.isnan(nu), np.nan, stats.t.ppf(0.5 + confidence / 2.0, np.where(
-        np.isnan(nu), 1.0, nu)))
+    t = np.where(np.isnan(nu), np.nan,
+                 stdtrit(np.where(np.isnan(nu), 1.0, nu), 0.5 + confidence / 2.0))
     low = np.where(bad, np.nan, diff_db - t * se)
     high = np.where(bad, np.nan, diff_db + t * se)
     return low, high, nu

@@ -15,7 +15,6 @@ from typing import Any
 
 import numpy as np
 from scipy import fft as sfft
-from scipy import signal as ssig
 
 from dropkit.errors import AnalysisError
 
@@ -178,6 +177,8 @@ def welch_psd(
     Spectrum
         ``kind="psd"``, values in ``(unit)^2/Hz``; ``Σ values·df_hz`` ≈ mean square.
     """
+    from scipy import signal as ssig
+
     x = _as_1d(signal)
     nper = int(round(segment_s * fs_hz))
     if nper < 2:
