@@ -1,0 +1,362 @@
+"""Track receptance (Hou et al. eq. 19, Figures 5–7): direct full-FE solution or modal superposition.
+
+Convention: harmonic time dependence e^{iωt}; the displacement amplitude at the response point is
+``u = H(ω) F`` for a vertical force F at the same point (driving-point receptance), both positive
+up. Hence ``H = bᵀ (K − ω² M + iω C)⁻¹ b`` and, for a passive track, ``Im H ≤ 0`` (the phase
+runs from 0° at low frequency through −90° at a resonance towards −180°). The paper quotes the
+phase magnitude (90° at resonance, 180° above a sleeper).
+
+Two methods:
+
+- **direct** (``modes=None``): the full FE system is solved at each frequency. The DOFs are
+  numbered along the rail, so the system is banded (half bandwidth ≈ 17); one complex banded
+  LU (LAPACK ``zgbsv``) per frequency, O(n b²).
+- **modal** (``modes=N`` or a :class:`~dropkit.sim.modes.ModalBasis`): N undamped modes, full
+  projected damping, complex modes of the reduced system (:mod:`dropkit.sim.modes`), evaluated
+  for all frequencies at once; optionally plus the residual static flexibility of the truncated
+  modes (``residual=True``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+from scipy.signal import find_peaks
+
+from dropkit.errors import ModelError
+from dropkit.sim.modes import ModalBasis, complex_modes, modal_basis, residual_flexibility
+from dropkit.sim.params import TrackParams
+from dropkit.sim.track import TrackModel, build_track
+
+#: minimum prominence of a receptance peak, in dB of |H| (smaller bumps are not reported)
+PEAK_PROMINENCE_DB = 0.1
+
+
+@dataclass(frozen=True)
+class Receptance:
+    """Driving-point receptance of the rail.
+
+    Attributes
+    ----------
+    freq_hz : ndarray
+        Frequencies [Hz].
+    h_m_per_n : ndarray
+        Complex receptance H [m/N] (e^{iωt}; Im H ≤ 0).
+    at : str
+        ``"midspan"``, ``"sleeper"`` or ``"x=<m>"``.
+    x_m : float
+        Position of the driving point along the rail [m].
+    mat : bool
+        Ballast mat in the model.
+    method : str
+        ``"direct"`` or ``"modal"``.
+    n_modes : int or None
+        Modes kept (modal method).
+    residual : bool
+        Residual flexibility of the truncated modes added (modal method).
+    params_hash : str
+        SHA-256 of the parameter set.
+    """
+
+    freq_hz: np.ndarray
+    h_m_per_n: np.ndarray
+    at: str
+    x_m: float
+    mat: bool
+    method: str
+    n_modes: int | None
+    residual: bool
+    params_hash: str
+
+    @property
+    def magnitude_m_per_n(self) -> np.ndarray:
+        """|H| [m/N]."""
+        return np.abs(self.h_m_per_n)
+
+    @property
+    def phase_deg(self) -> np.ndarray:
+        """arg H [deg], in (−180, 180] (≤ 0 for a passive track)."""
+        return np.degrees(np.angle(self.h_m_per_n))
+
+    @property
+    def peaks_hz(self) -> np.ndarray:
+        """Local maxima of |H| [Hz] (prominence ≥ :data:`PEAK_PROMINENCE_DB`), refined by a
+        parabola through the three grid points around each maximum (in log |H| over f)."""
+        return find_receptance_peaks(self.freq_hz, self.magnitude_m_per_n)
+
+    def to_dict(self) -> dict[str, Any]:
+        """What ``dropkit receptance --json`` prints."""
+        return {
+            "at": self.at,
+            "x_m": self.x_m,
+            "mat": self.mat,
+            "method": self.method,
+            "n_modes": self.n_modes,
+            "residual": self.residual,
+            "params_hash": self.params_hash,
+            "convention": "exp(+i omega t); u = H F; Im H <= 0",
+            "peaks_hz": [round(float(f), 3) for f in self.peaks_hz],
+            "freq_hz": self.freq_hz.tolist(),
+            "magnitude_m_per_n": self.magnitude_m_per_n.tolist(),
+            "phase_deg": self.phase_deg.tolist(),
+        }
+
+
+def find_receptance_peaks(freq_hz: np.ndarray, magnitude: np.ndarray, *,
+                          prominence_db: float = PEAK_PROMINENCE_DB) -> np.ndarray:
+    """Peak frequencies [Hz] of a magnitude curve (see :attr:`Receptance.peaks_hz`)."""
+    f = np.asarray(freq_hz, dtype=float)
+    db = 20.0 * np.log10(np.asarray(magnitude, dtype=float))
+    idx, _ = find_peaks(db, prominence=prominence_db)
+    out = []
+    for i in idx:
+        x, y = f[i - 1:i + 2], db[i - 1:i + 2]
+        c2, c1, _ = np.polyfit(x - f[i], y, 2)
+        out.append(f[i] - c1 / (2 * c2) if c2 < 0 else f[i])
+    return np.asarray(out)
+
+
+def _upper_band(a: Any, bw: int) -> np.ndarray:
+    """Upper band of a symmetric matrix: ``ub[i, d] = a[i, i + d]``, d = 0..bw."""
+    coo = sp.triu(a).tocoo()
+    ub = np.zeros((a.shape[0], bw + 1))
+    ub[coo.row, coo.col - coo.row] = coo.data
+    return ub
+
+
+@dataclass(frozen=True)
+class _Group:
+    """Identical slave clusters (e.g. the interior rail nodes of every regular bay)."""
+
+    kss: np.ndarray
+    css: np.ndarray
+    mss: np.ndarray
+    ksm: np.ndarray
+    csm: np.ndarray
+    msm: np.ndarray
+    entry: np.ndarray  # (n_targets,) index into the flattened (n_coupled²) Schur block
+    target: np.ndarray  # (n_targets,) flat index into the (n · (bw + 1)) upper band
+
+
+@dataclass(frozen=True)
+class _Condensed:
+    """The FE system with the support-free rail nodes condensed out (exactly, per frequency)."""
+
+    masters: np.ndarray
+    bw: int
+    kb: np.ndarray
+    cb: np.ndarray
+    mb: np.ndarray
+    groups: tuple[_Group, ...]
+
+
+def _condense(model: TrackModel, keep: np.ndarray) -> _Condensed:
+    """Partition the DOFs. Slaves: whole rail nodes coupled only to rail DOFs (no support, not
+    the load / output points). They fall into clusters separated by masters (one per bay);
+    identical clusters share their frequency-dependent Schur complement."""
+    n = model.n_dof
+    K, C, M = model.K.tocsr(), model.C.tocsr(), model.M.tocsr()
+    pattern = (abs(K) + abs(C) + abs(M)).tocsr()
+    rail = np.zeros(n, bool)
+    rail[model.rail_w_dof[model.rail_w_dof >= 0]] = True
+    rail[model.rail_theta_dof[model.rail_theta_dof >= 0]] = True
+    touches_support = np.asarray(pattern[:, np.flatnonzero(~rail)].sum(axis=1)).ravel() > 0
+    slave = rail & ~touches_support & ~keep
+    for i in range(len(model.node_x_m)):
+        d = [x for x in (model.rail_w_dof[i], model.rail_theta_dof[i]) if x >= 0]
+        if not all(slave[d]):
+            slave[d] = False
+    masters, slaves = np.flatnonzero(~slave), np.flatnonzero(slave)
+    pos = -np.ones(n, int)
+    pos[masters] = np.arange(len(masters))
+    clusters = []
+    bw = 0
+    if len(slaves):
+        n_comp, label = connected_components(pattern[slaves][:, slaves], directed=False)
+        for c in range(n_comp):
+            s_dofs = slaves[label == c]
+            m_dofs = np.setdiff1d(np.unique(pattern[s_dofs].indices), s_dofs)
+            clusters.append((s_dofs, m_dofs))
+            bw = max(bw, int(np.ptp(pos[m_dofs])))
+    kmm, cmm, mmm = (a[masters][:, masters] for a in (K, C, M))
+    for a in (kmm, cmm, mmm):
+        coo = a.tocoo()
+        if coo.nnz:
+            bw = max(bw, int(np.max(np.abs(coo.row - coo.col))))
+    groups: dict[bytes, list] = {}
+    for s_dofs, m_dofs in clusters:
+        blocks = [a[s_dofs][:, s_dofs].toarray() for a in (K, C, M)]
+        blocks += [a[s_dofs][:, m_dofs].toarray() for a in (K, C, M)]
+        key = b"".join(np.ascontiguousarray(x).tobytes() for x in blocks) + bytes(len(m_dofs))
+        groups.setdefault(key, [blocks, []])[1].append(pos[m_dofs])
+    out = []
+    for blocks, targets in groups.values():
+        nm = len(targets[0])
+        r, c = np.meshgrid(np.arange(nm), np.arange(nm), indexing="ij")
+        upper = (c >= r).ravel()
+        rows, cols = [], []
+        for t in targets:
+            tr, tc = t[r.ravel()[upper]], t[c.ravel()[upper]]  # t is sorted: tc >= tr
+            rows.append(np.flatnonzero(upper))
+            cols.append(tr * (bw + 1) + (tc - tr))
+        out.append(_Group(*blocks, entry=np.concatenate(rows), target=np.concatenate(cols)))
+    return _Condensed(masters=masters, bw=bw, kb=_upper_band(kmm, bw), cb=_upper_band(cmm, bw),
+                      mb=_upper_band(mmm, bw), groups=tuple(out))
+
+
+def _ldlt_quadratic_form(ub: np.ndarray, vb: np.ndarray, vc: np.ndarray) -> np.ndarray:
+    """``vcᵀ A⁻¹ vb`` for a batch of complex-symmetric banded A (upper band ``ub``), in place.
+
+    Banded LDLᵀ (unconjugated transpose, no pivoting) with the forward substitution of both
+    vectors in the same sweep: with A = L D Lᵀ, ``cᵀ A⁻¹ b = (L⁻¹c)ᵀ D⁻¹ (L⁻¹b)`` — no back
+    substitution and no storage of L. Frequency is the last axis: ub (n, bw + 1, n_f),
+    vb, vc (n, n_f).
+    """
+    n, w, _ = ub.shape
+    bw = w - 1
+    ii, jj = np.triu_indices(bw)
+    acc = np.zeros(ub.shape[2], dtype=complex)
+    for k in range(n):
+        d = ub[k, 0]
+        acc += vb[k] * vc[k] / d
+        m = min(bw, n - k - 1)
+        if m == 0:
+            continue
+        row = ub[k, 1:m + 1]
+        lk = row / d
+        vb[k + 1:k + 1 + m] -= lk * vb[k]
+        vc[k + 1:k + 1 + m] -= lk * vc[k]
+        sel = jj < m
+        i_, j_ = ii[sel], jj[sel]
+        ub[k + 1 + i_, j_ - i_] -= row[i_] * lk[j_]
+    return acc
+
+
+#: frequencies solved together by the direct solver (memory ≈ chunk × n × band × 16 B)
+_CHUNK = 500
+
+
+def direct_frf(model: TrackModel, load: np.ndarray, output: np.ndarray,
+               freq_hz: np.ndarray) -> np.ndarray:
+    """``cᵀ (K − ω² M + iω C)⁻¹ b`` of the full FE model at each frequency [m/N].
+
+    Exact Gaussian elimination, organised for speed and vectorised over frequencies:
+
+    1. the rail DOFs between supports (not at the load / output points) are eliminated bay by
+       bay (Schur complement; one batched small solve per distinct bay);
+    2. the remaining complex-symmetric banded system (supports and support nodes, numbered
+       along x, half bandwidth ≈ 8) is reduced by a banded LDLᵀ sweep that carries the load and
+       output vectors along, giving ``cᵀ A⁻¹ b`` without back substitution.
+
+    No pivoting across the band: a pivot vanishes only at an undamped resonance of a
+    sub-structure, where the rounding error grows like 1/distance; the tests compare with
+    ``scipy.sparse.linalg.spsolve`` on dense grids.
+
+    Parameters
+    ----------
+    model : TrackModel
+    load, output : ndarray
+        Load vector b and output vector c (n_dof,), e.g. ``model.rail_point(x)``.
+    freq_hz : ndarray
+        Frequencies [Hz] (> 0).
+    """
+    f = np.asarray(freq_hz, dtype=float)
+    b = np.asarray(load, dtype=float)
+    c = np.asarray(output, dtype=float)
+    cond = _condense(model, (b != 0) | (c != 0))
+    out = np.empty(len(f), dtype=complex)
+    for start in range(0, len(f), _CHUNK):
+        w = 2 * np.pi * f[start:start + _CHUNK]
+        ub = cond.cb[..., None] * (1j * w)
+        ub += cond.kb[..., None]
+        ub -= cond.mb[..., None] * (w * w)
+        flat = ub.reshape(-1, len(w))
+        iw, w2 = (1j * w)[:, None, None], (w * w)[:, None, None]
+        for g in cond.groups:
+            a_ss = g.kss[None] + iw * g.css[None] - w2 * g.mss[None]
+            a_sm = g.ksm[None] + iw * g.csm[None] - w2 * g.msm[None]
+            schur = np.swapaxes(a_sm, 1, 2) @ np.linalg.solve(a_ss, a_sm)
+            np.subtract.at(flat, g.target, schur.reshape(len(w), -1).T[g.entry])
+        vb = np.repeat(b[cond.masters].astype(complex)[:, None], len(w), axis=1)
+        vc = np.repeat(c[cond.masters].astype(complex)[:, None], len(w), axis=1)
+        out[start:start + len(w)] = _ldlt_quadratic_form(ub, vb, vc)
+    if not np.all(np.isfinite(out)):
+        raise ModelError("dynamic stiffness is singular at one of the frequencies")
+    return out
+
+
+def modal_frf(model: TrackModel, basis: ModalBasis, load: np.ndarray, output: np.ndarray,
+              freq_hz: np.ndarray, *, residual: bool = False) -> np.ndarray:
+    """Receptance of the modally reduced model (complex modes), optionally + residual [m/N]."""
+    cm = complex_modes(basis)
+    h = cm.frf(basis.project(load), basis.project(output), freq_hz)
+    if residual:
+        h = h + residual_flexibility(model, basis, load, output)
+    return h
+
+
+def _point(model: TrackModel, at: str | float) -> tuple[str, float]:
+    x_drop = model.drop_x_m
+    if at == "midspan":
+        return "midspan", model.midspan_x_m(x_drop)
+    if at == "sleeper":
+        return "sleeper", float(model.support_x_m[model.nearest_support(x_drop)])
+    if isinstance(at, int | float) and not isinstance(at, bool):
+        return f"x={float(at):g}", float(at)
+    raise ModelError(f"at = {at!r}: expected 'midspan', 'sleeper' or a position in m")
+
+
+def receptance(params: TrackParams, *, mat: bool, at: str | float = "midspan",
+               freq_hz: np.ndarray, modes: int | ModalBasis | None = None,
+               residual: bool = False, model: TrackModel | None = None) -> Receptance:
+    """Driving-point receptance of the rail (Hou et al. eq. 19).
+
+    Parameters
+    ----------
+    params : TrackParams
+        Parameter set.
+    mat : bool
+        With the ballast mat.
+    at : {"midspan", "sleeper"} or float
+        Mid-span of the bay containing the drop point (the paper's Figures 5–6), above the
+        support nearest the drop point (Figure 7), or a position x [m].
+    freq_hz : array_like
+        Frequencies [Hz], all > 0 (no default: the grid is the caller's choice).
+    modes : int or ModalBasis, optional
+        None: direct full-FE solution. An int N: modal superposition with the lowest N
+        undamped modes (complex modes of the reduced system). A ModalBasis: use it.
+    residual : bool
+        Modal method: add the residual static flexibility of the truncated modes.
+    model : TrackModel, optional
+        A model already built from ``params`` with this ``mat`` (saves the assembly).
+
+    Returns
+    -------
+    Receptance
+    """
+    f = np.atleast_1d(np.asarray(freq_hz, dtype=float))
+    if f.ndim != 1 or len(f) == 0 or not np.all(np.isfinite(f)) or np.any(f <= 0):
+        raise ModelError("freq_hz must be a non-empty 1-D array of positive frequencies")
+    if model is None:
+        model = build_track(params, mat=mat)
+    elif model.params != params or model.mat != mat:
+        raise ModelError("the given model was built from other parameters or mat setting")
+    label, x = _point(model, at)
+    b = model.rail_point(x)
+    if modes is None:
+        if residual:
+            raise ModelError("residual applies to the modal method only (give modes)")
+        h = direct_frf(model, b, b, f)
+        method, n_modes = "direct", None
+    else:
+        basis = modes if isinstance(modes, ModalBasis) else modal_basis(model, n_modes=int(modes))
+        if basis.shapes.shape[0] != model.n_dof:
+            raise ModelError("the modal basis belongs to another model")
+        h = modal_frf(model, basis, b, b, f, residual=residual)
+        method, n_modes = "modal", basis.n_modes
+    return Receptance(freq_hz=f, h_m_per_n=h, at=label, x_m=x, mat=mat, method=method,
+                      n_modes=n_modes, residual=residual, params_hash=params.params_hash())

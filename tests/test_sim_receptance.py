@@ -1,0 +1,211 @@
+"""Receptance: direct solver against sparse LU and closed forms; modal convergence; passivity;
+paper comparison; the mat damping claim of issue 4."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.sparse.linalg as spl
+
+from dropkit.errors import ModelError
+from dropkit.sim.modes import modal_basis
+from dropkit.sim.params import load_params, with_overrides
+from dropkit.sim.rail import timoshenko_dispersion_omega
+from dropkit.sim.receptance import direct_frf, find_receptance_peaks, receptance
+from dropkit.sim.track import build_track
+
+BASE = load_params()
+SHORT = with_overrides(BASE, {"rail.length_m": 12.0, "drop.position_m": 6.0})
+FREQ = np.geomspace(1.0, 3000.0, 600)
+#: 3 m rail with 5 supports: a rigid (E = 1e18) clamped rail's compliance relative to a
+#: support's is k L³/(192 EI) ≈ 3e-7
+TINY = with_overrides(BASE, {"rail.length_m": 3.0, "drop.position_m": 1.5})
+
+
+def _z(k: float, c: float, w: np.ndarray) -> np.ndarray:
+    return k + 1j * w * c
+
+
+@pytest.mark.parametrize("mat", [False, True])
+@pytest.mark.parametrize("mesh", [0.1, 0.3, 0.07])
+def test_direct_matches_sparse_lu(mat: bool, mesh: float) -> None:
+    """The condensed banded LDLᵀ solver against scipy.sparse.linalg.spsolve (SuperLU with
+    pivoting) of the uncondensed system, at 60 random frequencies in 1–3000 Hz, at mid-span,
+    above a sleeper and for a cross receptance rail → ballast. Both are exact Gaussian
+    elimination: agreement to 1e-9 relative (round-off with condition numbers ≲ 1e5)."""
+    p = with_overrides(SHORT, {"rail.element_length_m": mesh})
+    m = build_track(p, mat=mat)
+    f = np.sort(np.random.default_rng(1).uniform(1.0, 3000.0, 60))
+    cases = [(m.rail_point(6.0), m.rail_point(6.0)), (m.rail_point(5.7), m.rail_point(5.7)),
+             (m.rail_point(6.0), m.unit_vector(m.ballast_dof_near(6.0)))]
+    for b, c in cases:
+        h = direct_frf(m, b, c, f)
+        ref = [c @ spl.spsolve((m.K - (2 * np.pi * fi) ** 2 * m.M
+                                + 2j * np.pi * fi * m.C).tocsc(), b.astype(complex))
+               for fi in f]
+        np.testing.assert_allclose(h, ref, rtol=1e-9)
+
+
+def test_single_dof_limit() -> None:
+    """Rigid clamped rail (E = 1e18), ballast rigidly tied to the sleeper (K_b = 1e17, C_b = 0),
+    no shear: the sleeper is one mass m_s + M_b on the pad (to the fixed rail) in parallel with
+    the subgrade: H = 1/(k_p + k_f − ω²(m_s + M_b) + iω(c_p + c_f)). Neglected: ω²M_b/K_b and
+    the rail compliance k L³/(192 EI) ≈ 3e-7, both < 1e-6 → 1e-5."""
+    p = with_overrides(TINY, {"rail.E_pa": 1e18, "ballast.stiffness_n_m": 1e17,
+                               "ballast.damping_n_s_m": 0.0, "shear.stiffness_n_m": 1e-3,
+                               "shear.damping_n_s_m": 0.0})
+    m = build_track(p, mat=False)
+    s = m.supports
+    e = m.unit_vector(m.sleeper_dof_near(1.5))
+    w = 2 * np.pi * FREQ
+    expected = 1 / (_z(s.pad_k_n_m[0] + s.subgrade_k_n_m[0],
+                       s.pad_c_n_s_m[0] + s.subgrade_c_n_s_m[0], w)
+                    - w**2 * (s.sleeper_mass_kg[0] + s.ballast_mass_kg[0]))
+    np.testing.assert_allclose(direct_frf(m, e, e, FREQ), expected, rtol=1e-5)
+
+
+@pytest.mark.parametrize("node", ["mass", "massless"])
+@pytest.mark.parametrize("mat", [False, True])
+def test_two_dof_limit(mat: bool, node: str) -> None:
+    """Rigid clamped rail, shear off: sleeper (pad to the fixed rail) → ballast spring-damper →
+    ballast mass → ground impedance Z_g (subgrade; with mat: mat in series with the subgrade
+    through the interface node, with or without its mass). Closed form:
+    H_s = 1/(Z_p − ω² m_s + Z_b Y/(Z_b + Y)),  Y = Z_g − ω² M_b,
+    Z_g = Z_m (Z_f − ω² m_i)/(Z_m + Z_f − ω² m_i). Rail compliance ≈ 3e-7 → 1e-5."""
+    p = with_overrides(TINY, {"rail.E_pa": 1e18, "shear.stiffness_n_m": 1e-3,
+                               "shear.damping_n_s_m": 0.0, "mat.node": node})
+    m = build_track(p, mat=mat)
+    s = m.supports
+    w = 2 * np.pi * FREQ
+    zf = _z(s.subgrade_k_n_m[0], s.subgrade_c_n_s_m[0], w)
+    if mat:
+        mi = p.mat.interface_mass_kg if node == "mass" else 0.0
+        zm = _z(s.mat_k_n_m[0], s.mat_c_n_s_m[0], w)
+        zg = zm * (zf - w**2 * mi) / (zm + zf - w**2 * mi)
+    else:
+        zg = zf
+    y = zg - w**2 * s.ballast_mass_kg[0]
+    zb = _z(s.ballast_k_n_m[0], s.ballast_c_n_s_m[0], w)
+    expected = 1 / (_z(s.pad_k_n_m[0], s.pad_c_n_s_m[0], w) - w**2 * s.sleeper_mass_kg[0]
+                    + zb * y / (zb + y))
+    e = m.unit_vector(m.sleeper_dof_near(1.5))
+    np.testing.assert_allclose(direct_frf(m, e, e, FREQ), expected, rtol=1e-5)
+
+
+@pytest.mark.parametrize("mat", [False, True])
+def test_passivity(mat: bool) -> None:
+    """e^{iωt} convention: a passive driving point absorbs power P = ½ ω |F|² (−Im H) ≥ 0, so
+    Im H ≤ 0 at every frequency, for the direct and the modal (Galerkin-reduced, still
+    passive) solutions; phase in [−180°, 0°]."""
+    m = build_track(SHORT, mat=mat)
+    for at in ("midspan", "sleeper"):
+        for modes in (None, 60):
+            r = receptance(SHORT, mat=mat, at=at, freq_hz=FREQ, modes=modes, model=m)
+            assert np.all(r.h_m_per_n.imag <= 0)
+            assert np.all((r.phase_deg <= 0) & (r.phase_deg >= -180))
+
+
+@pytest.mark.parametrize("mat", [False, True])
+def test_modal_converges_to_direct(mat: bool) -> None:
+    """Complex modes with the full projected damping converge to the direct solution: the
+    error decreases with N, and with all modes the reduction is the identity (error ≤ 1e-8,
+    round-off of the eigen-decomposition). The residual flexibility makes ω → 0 exact."""
+    m = build_track(SHORT, mat=mat)
+    direct = receptance(SHORT, mat=mat, freq_hz=FREQ, model=m).h_m_per_n
+    full = modal_basis(m, n_modes=m.n_dof)
+    errs = []
+    for n in (25, 50, 100, 200, m.n_dof):
+        h = receptance(SHORT, mat=mat, freq_hz=FREQ, modes=full.truncate(n), model=m).h_m_per_n
+        errs.append(np.linalg.norm(h - direct) / np.linalg.norm(direct))
+    assert all(a > b for a, b in zip(errs, errs[1:], strict=False))
+    assert errs[-1] < 1e-8
+    low = np.array([0.01])
+    d0 = receptance(SHORT, mat=mat, freq_hz=low, model=m).h_m_per_n[0]
+    h0 = receptance(SHORT, mat=mat, freq_hz=low, modes=full.truncate(25), residual=True,
+                    model=m).h_m_per_n[0]
+    assert h0 == pytest.approx(d0, rel=1e-6)  # ω²-terms at 0.01 Hz: ~1e-9
+
+
+@pytest.mark.parametrize(("theory", "tol"), [("timoshenko", 0.01), ("euler", 0.005)])
+def test_pinned_pinned_peak(theory: str, tol: float) -> None:
+    """The mid-span receptance of the 60 m track peaks at the pinned–pinned frequency: the bay
+    mode with nodes at the supports, whose frequency is the beam's dispersion value at k = π/a
+    (1072.7 Hz Timoshenko κ = 0.4, 1442.1 Hz Euler). Tolerance: 0.5 % for the 6-element FE bay
+    (see test_sim_track) plus the small shift of a damped peak by the neighbouring response
+    (Timoshenko: 1 %, Euler, whose FE bay is converged to 1e-4: 0.5 %)."""
+    p = with_overrides(BASE, {"rail.theory": theory})
+    f_pp = timoshenko_dispersion_omega(p.rail, np.pi / 0.6) / (2 * np.pi)
+    f = np.linspace(0.8 * f_pp, 1.2 * f_pp, 401)
+    r = receptance(p, mat=False, at="midspan", freq_hz=f)
+    assert r.x_m == pytest.approx(30.0)
+    pk = r.peaks_hz
+    assert len(pk) == 1 and pk[0] == pytest.approx(f_pp, rel=tol)
+
+
+def test_paper_peaks() -> None:
+    """Hou et al. Sec. 2.2.5: first two resonances 51.7 and 149.3 Hz (mid-span, no mat). The
+    second (rail mass on the pads) depends on Table 1 values only: tolerance 3 %. The first
+    (track on ballast and subgrade) depends on the Zhai-pyramid inputs l_e, l_b, α that the
+    paper does not give (issue 4 chose them) and on the shear coupling: tolerance 10 %.
+    Measured here: about 48.5 and 147.5 Hz (see README, Model)."""
+    f = np.geomspace(20.0, 400.0, 400)
+    r = receptance(BASE, mat=False, freq_hz=f)
+    pk = r.peaks_hz
+    assert len(pk) == 2
+    assert pk[0] == pytest.approx(51.7, rel=0.10)
+    assert pk[1] == pytest.approx(149.3, rel=0.03)
+
+
+def test_mat_damping_claim_and_series_node() -> None:
+    """Issue 4: with Table 1's literal mat damping 1.36e6 N s/m, cω/k at 50 Hz is about 15, so
+    the damper locks the mat (corner k/(2πc) ≈ 3.3 Hz) and the track behaves almost as without
+    mat: the first receptance peak moves < 10 % from the no-mat one (measured ≈ 6 %); the
+    default 1.36e4 N s/m leaves a soft mat: the first peak drops by > 30 % (measured ≈ 47 %).
+    The series node: 1 kg interface mass vs an exactly massless node change |H| by < 0.5 %
+    up to 3 kHz (node resonance √(k/m)/2π ≈ 1.6 kHz is over-damped, ζ ≈ 2)."""
+    m_default = build_track(BASE, mat=True)
+    k = m_default.supports.mat_k_n_m[0]
+    assert 1.36e6 * 2 * np.pi * 50.0 / k == pytest.approx(15.0, rel=0.03)
+    assert k / (2 * np.pi * 1.36e6) == pytest.approx(3.3, rel=0.03)
+    f = np.geomspace(10.0, 300.0, 300)
+    nomat = receptance(BASE, mat=False, freq_hz=f).peaks_hz[0]
+    soft = receptance(BASE, mat=True, freq_hz=f).peaks_hz[0]
+    lit = with_overrides(BASE, {"mat.damping_n_s_m": 1.36e6})
+    locked = receptance(lit, mat=True, freq_hz=f).peaks_hz[0]
+    assert abs(locked / nomat - 1) < 0.10
+    assert soft / nomat < 0.7
+    fw = np.geomspace(1.0, 3000.0, 300)
+    for q in (BASE, lit):
+        h_mass = receptance(q, mat=True, freq_hz=fw).h_m_per_n
+        q0 = with_overrides(q, {"mat.node": "massless"})
+        h_0 = receptance(q0, mat=True, freq_hz=fw).h_m_per_n
+        assert np.max(np.abs(np.abs(h_mass) / np.abs(h_0) - 1)) < 5e-3
+
+
+def test_peak_finder_on_sdof() -> None:
+    """Receptance of an SDOF (k = 1e9 N/m, m = 100 kg, ζ = 0.02, f_n = 503 Hz) peaks at f_n √(1 − 2ζ²)
+    (den Hartog); the parabolic refinement on a 1 Hz grid is good to 0.05 Hz."""
+    k, mass, zeta = 1e9, 100.0, 0.02
+    fn = np.sqrt(k / mass) / (2 * np.pi)
+    f = np.arange(100.0, 900.0, 1.0)
+    w = 2 * np.pi * f
+    h = 1 / (k - mass * w**2 + 2j * zeta * np.sqrt(k * mass) * w)
+    pk = find_receptance_peaks(f, np.abs(h))
+    assert len(pk) == 1 and pk[0] == pytest.approx(fn * np.sqrt(1 - 2 * zeta**2), abs=0.05)
+
+
+def test_api_errors_and_dict() -> None:
+    with pytest.raises(ModelError, match="positive"):
+        receptance(SHORT, mat=False, freq_hz=[0.0, 1.0])
+    with pytest.raises(ModelError, match="at ="):
+        receptance(SHORT, mat=False, freq_hz=[1.0], at="rail")
+    with pytest.raises(ModelError, match="residual"):
+        receptance(SHORT, mat=False, freq_hz=[1.0], residual=True)
+    m = build_track(SHORT, mat=False)
+    with pytest.raises(ModelError, match="other parameters"):
+        receptance(SHORT, mat=True, freq_hz=[1.0], model=m)
+    r = receptance(SHORT, mat=False, freq_hz=[10.0, 20.0], at=5.9, model=m)
+    d = r.to_dict()
+    assert d["at"] == "x=5.9" and d["method"] == "direct"
+    assert set(d) >= {"freq_hz", "magnitude_m_per_n", "phase_deg", "peaks_hz"}
+    assert d["params_hash"] == SHORT.params_hash()
