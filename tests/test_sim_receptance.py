@@ -183,8 +183,8 @@ def test_mat_damping_claim_and_series_node() -> None:
 
 
 def test_peak_finder_on_sdof() -> None:
-    """Receptance of an SDOF (k = 1e9 N/m, m = 100 kg, ζ = 0.02, f_n = 503 Hz) peaks at f_n √(1 − 2ζ²)
-    (den Hartog); the parabolic refinement on a 1 Hz grid is good to 0.05 Hz."""
+    """Receptance of an SDOF (k = 1e9 N/m, m = 100 kg, ζ = 0.02, f_n = 503 Hz) peaks at
+    f_n √(1 − 2ζ²) (den Hartog); the parabolic refinement on a 1 Hz grid is good to 0.05 Hz."""
     k, mass, zeta = 1e9, 100.0, 0.02
     fn = np.sqrt(k / mass) / (2 * np.pi)
     f = np.arange(100.0, 900.0, 1.0)

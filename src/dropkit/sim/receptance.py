@@ -1,4 +1,4 @@
-"""Track receptance (Hou et al. eq. 19, Figures 5–7): direct full-FE solution or modal superposition.
+"""Track receptance (Hou et al. eq. 19, Figs. 5–7): direct full-FE solution or modal superposition.
 
 Convention: harmonic time dependence e^{iωt}; the displacement amplitude at the response point is
 ``u = H(ω) F`` for a vertical force F at the same point (driving-point receptance), both positive
@@ -24,8 +24,8 @@ from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
 from scipy.signal import find_peaks
+from scipy.sparse.csgraph import connected_components
 
 from dropkit.errors import ModelError
 from dropkit.sim.modes import ModalBasis, complex_modes, modal_basis, residual_flexibility
