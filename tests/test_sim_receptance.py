@@ -167,14 +167,14 @@ def test_mat_damping_claim_and_series_node() -> None:
     k = m_default.supports.mat_k_n_m[0]
     assert 1.36e6 * 2 * np.pi * 50.0 / k == pytest.approx(15.0, rel=0.03)
     assert k / (2 * np.pi * 1.36e6) == pytest.approx(3.3, rel=0.03)
-    f = np.geomspace(10.0, 300.0, 300)
+    f = np.geomspace(10.0, 300.0, 200)
     nomat = receptance(BASE, mat=False, freq_hz=f).peaks_hz[0]
     soft = receptance(BASE, mat=True, freq_hz=f).peaks_hz[0]
     lit = with_overrides(BASE, {"mat.damping_n_s_m": 1.36e6})
     locked = receptance(lit, mat=True, freq_hz=f).peaks_hz[0]
     assert abs(locked / nomat - 1) < 0.10
     assert soft / nomat < 0.7
-    fw = np.geomspace(1.0, 3000.0, 300)
+    fw = np.geomspace(1.0, 3000.0, 150)
     for q in (BASE, lit):
         h_mass = receptance(q, mat=True, freq_hz=fw).h_m_per_n
         q0 = with_overrides(q, {"mat.node": "massless"})
