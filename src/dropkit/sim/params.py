@@ -342,14 +342,14 @@ def _build(raw: Mapping[str, Any], source: str) -> TrackParams:
     for name, cls in sections.items():
         table = raw.get(name, {})
         if not isinstance(table, Mapping):
-            raise ModelError(f"{source}: [{name}] must be a table")
+            raise ModelError(f"{source}: section {name} must be a table")
         hints = typing.get_type_hints(cls)
         fields = {f.name: f for f in dataclasses.fields(cls)}
         bad = sorted(set(table) - set(fields))
         if bad:
             names = ", ".join(f"{name}.{b}" for b in bad)
             raise ModelError(f"{source}: unknown parameter(s) {names}"
-                             f" (known in [{name}]: {', '.join(fields)})")
+                             f" (known in section {name}: {', '.join(fields)})")
         values: dict[str, Any] = {}
         for fname, f in fields.items():
             if fname in table:
@@ -377,7 +377,8 @@ def _apply_overrides(raw: dict[str, Any], overrides: Mapping[str, Any]) -> dict[
         sec, name = parts
         known = [f.name for f in dataclasses.fields(sections[sec])]
         if name not in known:
-            raise ModelError(f"unknown parameter {key!r} (known in [{sec}]: {', '.join(known)})")
+            raise ModelError(f"unknown parameter {key!r} (known in section {sec}: "
+                             f"{', '.join(known)})")
         out.setdefault(sec, {})[name] = _parse_text(value) if isinstance(value, str) else value
     return out
 

@@ -116,7 +116,8 @@ def find_receptance_peaks(freq_hz: np.ndarray, magnitude: np.ndarray, *,
     for i in idx:
         x, y = f[i - 1:i + 2], db[i - 1:i + 2]
         c2, c1, _ = np.polyfit(x - f[i], y, 2)
-        out.append(f[i] - c1 / (2 * c2) if c2 < 0 else f[i])
+        fp = f[i] - c1 / (2 * c2) if c2 < 0 else f[i]
+        out.append(float(np.clip(fp, x[0], x[2])))  # never outside the bracketing points
     return np.asarray(out)
 
 

@@ -1,0 +1,68 @@
+"""`dropkit receptance` through typer's CliRunner and as a subprocess (exit codes)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from dropkit.cli import app
+from dropkit.sim.params import load_params
+from dropkit.sim.receptance import receptance
+
+SHORT = ["--set", "rail.length_m=12", "--set", "drop.position_m=6"]
+
+
+def test_json_matches_the_api() -> None:
+    """--json prints the Receptance.to_dict() of the same call (plus runtime_s)."""
+    res = CliRunner().invoke(app, ["receptance", "--json", "--n", "50", "--fmin", "20",
+                                   "--fmax", "400", *SHORT])
+    assert res.exit_code == 0, res.output
+    d = json.loads(res.stdout)
+    assert {"freq_hz", "magnitude_m_per_n", "phase_deg", "peaks_hz", "runtime_s"} <= set(d)
+    p = load_params(overrides={"rail.length_m": "12", "drop.position_m": "6"})
+    r = receptance(p, mat=False, freq_hz=np.geomspace(20, 400, 50))
+    np.testing.assert_allclose(d["magnitude_m_per_n"], r.magnitude_m_per_n, rtol=1e-12)
+    np.testing.assert_allclose(d["phase_deg"], r.phase_deg, rtol=1e-12, atol=1e-12)
+    assert d["peaks_hz"] == pytest.approx(r.peaks_hz, abs=1e-3)
+    assert d["params_hash"] == p.params_hash()
+
+
+def test_table_modal_sleeper_and_plot(tmp_path: Path) -> None:
+    png = tmp_path / "r.png"
+    res = CliRunner().invoke(app, ["receptance", "--mat", "--at", "sleeper", "--modes", "80",
+                                   "--residual", "--n", "200", "--plot", str(png), *SHORT])
+    assert res.exit_code == 0, res.output
+    assert "modal, 80 modes + residual" in res.output.replace("\n", " ")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--set", "pad.foo=1"], "unknown parameter 'pad.foo'"),
+        (["--set", "pad.stiffness_n_m"], "expected key=value"),
+        (["--at", "rail"], "--at 'rail'"),
+        (["--fmin", "10", "--fmax", "5"], "--fmin"),
+        (["--params", "/nonexistent/p.toml"], "cannot read parameter file"),
+    ],
+)
+def test_errors_are_one_line(args: list[str], message: str) -> None:
+    res = CliRunner().invoke(app, ["receptance", *args])
+    assert res.exit_code == 1
+    assert message in res.output and "Traceback" not in res.output
+
+
+def test_subprocess_exit_codes() -> None:
+    ok = subprocess.run([sys.executable, "-m", "dropkit", "receptance", "--json", "--n", "3",
+                         *SHORT], capture_output=True, text=True, check=False)
+    assert ok.returncode == 0, ok.stderr
+    assert len(json.loads(ok.stdout)["freq_hz"]) == 3
+    bad = subprocess.run([sys.executable, "-m", "dropkit", "receptance", "--set", "x.y=1"],
+                         capture_output=True, text=True, check=False)
+    assert bad.returncode == 1 and bad.stderr.strip().count("\n") == 0
