@@ -46,6 +46,9 @@ from dropkit.sim.contact import HertzContact
 #: 12 terms; the closed forms lose digits to cancellation there)
 _PHI_SERIES_RADIUS = 0.1
 
+#: steps per block of the contact loop (the modal state is advanced once per block)
+_BLOCK_STEPS = 64
+
 #: relative tolerance of the per-step Newton solve on √δ (machine-precision level)
 _NEWTON_RTOL = 1e-13
 
@@ -391,8 +394,6 @@ def integrate_contact(
     g_now = track.input * h * (phi1 - phi2)  # weight of F(n)
     g_next = track.input * h * phi2  # weight of F(n+1)
     c_row = track.contact_row
-    c_e = c_row * e
-    c_now = float(np.real(c_row @ g_now))
     c_next = float(np.real(c_row @ g_next))
     r = track.residual_contact_m_per_n
     m_w, grav = wheel.mass_kg, wheel.gravity_m_s2
@@ -415,27 +416,72 @@ def integrate_contact(
     uc = np.zeros(n + 1)
     wz[0], wv[0] = z, v
     q = np.zeros(lam.size, dtype=complex)
-    f_n = 0.0
     n_newton = 0
-    every = max(1, n // 100)
     hh = h * h
-    for i in range(n):
-        # free parts at n+1 (F(n+1) = 0)
-        z_free = z + v * h + 0.5 * grav * hh - hh * f_n / (3.0 * m_w)
-        u_free = float(np.real(c_e @ q)) + c_now * f_n
-        d, it = _solve_hertz_step(z_free - u_free, s, k)
-        n_newton += it
-        f_next = k * d * math.sqrt(d) if d > 0.0 else 0.0
-        q = e * q + (g_now * f_n + g_next * f_next)
-        z = z_free - hh * f_next / (6.0 * m_w)
-        v = v + grav * h - 0.5 * h * (f_n + f_next) / m_w
-        f_n = f_next
-        force[i + 1] = f_next
-        wz[i + 1] = z
-        wv[i + 1] = v
-        uc[i + 1] = u_free + (c_next + r) * f_next
-        if progress is not None and i % every == 0:
-            progress(i / n)
+    # Blocks of nb steps: the contact-point displacement inside a block is
+    #   u(n0+j) = Re(c e^j q(n0)) + kin[j] F(n0) + Σ_{1<=i<=j} kern[j−i] F(n0+i)
+    # (kern: the exact discrete impulse response of the contact point, kern[0] incl. the
+    # residual flexibility), so each step is scalar work plus one short axpy while in contact;
+    # q is advanced once per block by two (n_modes × nb) products.
+    nb = _BLOCK_STEPS
+    sk = s * k
+    x_prev = 0.0
+    powers = np.exp(np.outer(np.arange(nb + 1), lam * h))  # e^{jλh}, j = 0..nb
+    free_rows = (powers[1:] * c_row[None, :])  # row j−1 → Re(c e^j q)
+    kern = np.empty(nb + 1)
+    kern[0] = c_next + r
+    kern[1:] = np.real(powers[:-1] @ (c_row * (g_now + e * g_next)))
+    kin = np.zeros(nb + 1)
+    kin[1:] = np.real(powers[:-1] @ (c_row * g_now))
+    w_now = powers[nb - 1 :: -1].T * g_now[:, None]  # column j: e^{(nb−1−j)λh} g_now
+    w_next = powers[nb - 1 :: -1].T * g_next[:, None]
+    e_nb = powers[nb]
+    blocks = range(0, n, nb)
+    for b_idx, n0 in enumerate(blocks):
+        m_steps = min(nb, n - n0)
+        f0 = force[n0]
+        acc = np.real(free_rows[:m_steps] @ q) + kin[1 : m_steps + 1] * f0
+        f_n = f0
+        for j in range(1, m_steps + 1):
+            z_free = z + v * h + 0.5 * grav * hh - hh * f_n / (3.0 * m_w)
+            u_free = acc[j - 1]
+            d0 = z_free - u_free
+            if d0 > 0.0:
+                # δ = d0 − s k δ^1.5 in x = √δ: f(x) = sk x³ + x² − d0, convex increasing, so
+                # a Newton step from any x > 0 lands right of the root and then decreases
+                # monotonically onto it; warm start from the previous step's x
+                x = x_prev if x_prev > 0.0 else min(math.sqrt(d0), (d0 / sk) ** (1.0 / 3.0))
+                for _ in range(60):
+                    dx = (sk * x * x * x + x * x - d0) / (3.0 * sk * x * x + 2.0 * x)
+                    x -= dx
+                    n_newton += 1
+                    if abs(dx) <= _NEWTON_RTOL * x:
+                        break
+                else:
+                    raise ModelError("Hertz contact Newton iteration did not converge")
+                x_prev = x
+                f_next = k * x * x * x
+                if j < m_steps:
+                    acc[j:] += f_next * kern[1 : m_steps - j + 1]
+            else:
+                x_prev = 0.0
+                f_next = 0.0
+            z = z_free - hh * f_next / (6.0 * m_w)
+            v = v + grav * h - 0.5 * h * (f_n + f_next) / m_w
+            f_n = f_next
+            i = n0 + j
+            force[i] = f_next
+            wz[i] = z
+            wv[i] = v
+            uc[i] = u_free + kern[0] * f_next
+        fb = force[n0 : n0 + m_steps + 1]
+        if m_steps == nb:
+            q = e_nb * q + w_now @ fb[:-1] + w_next @ fb[1:]
+        else:  # last, partial block: advance step by step (state not needed afterwards)
+            for j in range(m_steps):
+                q = e * q + g_now * fb[j] + g_next * fb[j + 1]
+        if progress is not None and b_idx % 16 == 0:
+            progress(n0 / n)
     if progress is not None:
         progress(1.0)
     return ContactHistory(

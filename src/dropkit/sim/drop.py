@@ -1,0 +1,515 @@
+"""The wheelset drop: track model → reduced basis → contact integration → DAQ-like Recording.
+
+``simulate_drop(params, mat=...)`` builds the track (:func:`dropkit.sim.track.build_track`),
+reduces it to a small basis, integrates the rigid wheel falling onto it through the Hertz
+contact (:mod:`dropkit.sim.integrate`), and records the channels a field acquisition would
+(:mod:`dropkit.sim.daq`): wheel displacement, contact force, rail acceleration at the drop
+point, acceleration of the nearest sleeper and of the ballast under it. All motion channels
+are positive **upwards** (accelerometer convention); the contact force is positive in
+compression.
+
+Reduced basis (default ``basis="krylov"``)
+------------------------------------------
+Multi-shift block Krylov ("load-dependent Ritz vectors", Wilson, Yuan & Dickens 1982, with the
+shifted-inverse recursion of rational Krylov methods): for shifts σ_i = (2π f_i)², f_i evenly
+spread over [0, f_max], the blocks (K − σ_i M)⁻¹ B, ((K − σ_i M)⁻¹ M)ᵏ (K − σ_i M)⁻¹ B with
+B = [contact, sleeper, ballast] are M-orthonormalised into V, and M, C, K are projected onto
+it (Galerkin: symmetric, passive). The shift at 0 puts the static responses K⁻¹ B in the basis,
+so the static flexibility at the contact point and at the outputs is exact (the residual-
+flexibility correction is built in). The complex modes of the projected system (with its
+non-proportional damping) are then integrated exactly. For the shipped track this basis of
+≈ 200 vectors reproduces the direct receptances better in every one-third-octave band to
+2.5 kHz than the 402 undamped eigenmodes below 3 kHz with projected damping and static
+residual (README, Simulation), at a fraction of the cost.
+
+``basis="eigen"``: the undamped eigenmodes of the track up to ``f_max_hz`` (sparse shift-invert
+Lanczos), projected damping, static residual — the textbook modal basis, kept for comparison.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from dropkit.errors import ModelError
+from dropkit.recording import Channel, Recording
+from dropkit.sim.contact import HertzContact
+from dropkit.sim.daq import acquire, decimation_factor, design_antialias
+from dropkit.sim.integrate import (
+    ContactHistory,
+    ModalStateSpace,
+    ReducedSystem,
+    WheelDrop,
+    integrate_contact,
+    track_response,
+)
+
+#: upper frequency of the reduced basis, Hz: above the 3 kHz beam-model band (Hou et al.
+#: Sec. 2.2.2) and the DAQ passband 0.4·10 kHz
+DEFAULT_F_MAX_HZ = 4000.0
+#: number of Krylov shifts evenly spread over [0, f_max] (including 0: exact statics)
+DEFAULT_N_SHIFTS = 13
+#: shift frequencies f_i = f_max (i/(n−1))^p: p > 1 puts more of them at low frequency, where
+#: the track's main resonances (≈ 50 and 150 Hz, Hou et al. Fig. 5) and the bounce live
+SHIFT_SPACING_POWER = 1.5
+#: Krylov blocks per shift
+DEFAULT_KRYLOV_DEPTH = 2
+#: internal steps per output sample (dt = 1/(5 fs_out) = 2e-5 s at 10 kHz: converged to
+#: 0.03 % in peak force against dt = 1e-5 and 5e-6 s, tests/test_sim_drop.py)
+DEFAULT_OVERSAMPLING = 5
+#: complex modes above this fraction of the internal rate go to the static residual (they
+#: cannot be resolved on the grid; with the defaults none is dropped: the highest is ≈ 20 kHz)
+MODE_CUTOFF_FRACTION = 0.4
+#: BLAS threads for the small dense eigen-solves: one, because on a shared machine (2 cores,
+#: other processes busy) multi-threaded OpenBLAS oversubscribes and runs 3–10× slower, while
+#: the matrices here (a few hundred) gain little from threads (measured in this project)
+SIM_BLAS_THREADS = 1
+#: output channel names (positions rail, sleeper, ballast)
+OUTPUTS = ("rail", "sleeper", "ballast")
+
+
+# -- reduction --------------------------------------------------------------------------------
+def _m_orthonormalise(v: np.ndarray, x: np.ndarray, m: sp.sparray, tol: float) -> np.ndarray:
+    """Columns of x made M-orthonormal to v and among themselves (CGS twice, deflating)."""
+    out = []
+    for j in range(x.shape[1]):
+        y = x[:, j]
+        ref = math.sqrt(max(float(y @ (m @ y)), 0.0))
+        if ref == 0.0:
+            continue
+        for _ in range(2):
+            if v.shape[1]:
+                y = y - v @ (v.T @ (m @ y))
+            for z in out:
+                y = y - z * float(z @ (m @ y))
+        nrm = math.sqrt(max(float(y @ (m @ y)), 0.0))
+        if nrm > tol * ref:
+            out.append(y / nrm)
+    return np.array(out).T if out else np.zeros((x.shape[0], 0))
+
+
+def krylov_basis(
+    k: sp.sparray,
+    m: sp.sparray,
+    c: sp.sparray,
+    loads: np.ndarray,
+    *,
+    f_max_hz: float,
+    n_shifts: int = DEFAULT_N_SHIFTS,
+    depth: int = DEFAULT_KRYLOV_DEPTH,
+) -> np.ndarray:
+    """M-orthonormal multi-shift block Krylov basis (module docstring), shape (n_dof, r).
+
+    For each shift frequency f_i (evenly spaced on [0, f_max]) with the *damped* dynamic
+    stiffness D_i = K + iω_i C − ω_i² M: the blocks D_i⁻¹ B, (D_i⁻¹ M) D_i⁻¹ B, … (``depth`` of
+    them); their real and imaginary parts are M-orthonormalised into the basis (block
+    classical Gram–Schmidt, twice; directions that add nothing are dropped). The projected
+    model then interpolates the exact transfer functions from B at every shift.
+
+    Parameters
+    ----------
+    k, m, c : sparse (n_dof × n_dof)
+        Stiffness (N/m), mass (kg) and damping (N s/m) matrices.
+    loads : ndarray (n_dof, n_b)
+        Starting block: the contact load vector and the output vectors.
+    f_max_hz : float
+        Highest shift frequency, Hz.
+    n_shifts, depth : int
+        Number of shifts and of blocks per shift.
+    """
+    if n_shifts < 1 or depth < 1 or not f_max_hz > 0:
+        raise ModelError("krylov basis: need n_shifts >= 1, depth >= 1, f_max_hz > 0")
+    kc, mc, cc = sp.csc_array(k), sp.csc_array(m), sp.csc_array(c)
+    v = np.zeros((kc.shape[0], 0))
+    b0 = np.asarray(loads, dtype=float)
+    for f in f_max_hz * np.linspace(0.0, 1.0, n_shifts) ** SHIFT_SPACING_POWER:
+        w = 2 * math.pi * f
+        dyn = kc if f == 0 else sp.csc_array(kc + 1j * w * cc - w * w * mc)
+        try:
+            lu = spla.splu(dyn)
+        except RuntimeError as exc:  # exactly singular (undamped, on an eigenvalue)
+            raise ModelError(f"krylov shift {f:.1f} Hz hits an eigenvalue: {exc}") from exc
+        x = lu.solve(b0 if f == 0 else b0.astype(complex))
+        for _ in range(depth):
+            parts = x.real if f == 0 else np.hstack([x.real, x.imag])
+            new = _m_orthonormalise(v, parts, mc, 1e-10)
+            if new.shape[1] == 0:
+                break
+            v = np.hstack([v, new])
+            x = lu.solve(mc @ x)
+            x = x / np.linalg.norm(x, axis=0)
+    return v
+
+
+def eigen_basis(k: sp.sparray, m: sp.sparray, *, f_max_hz: float) -> np.ndarray:
+    """Mass-normalised undamped eigenmodes with f <= ``f_max_hz`` (shift-invert Lanczos)."""
+    n = k.shape[0]
+    n_want = min(n - 2, 64)
+    while True:
+        vals, vecs = spla.eigsh(sp.csc_array(k), k=n_want, M=sp.csc_array(m), sigma=0.0,
+                                which="LM")
+        if vals.max() > (2 * math.pi * f_max_hz) ** 2 or n_want >= n - 2:
+            break
+        n_want = min(n - 2, int(n_want * 1.6) + 16)
+    keep = vals <= (2 * math.pi * f_max_hz) ** 2
+    phi = vecs[:, keep]
+    norm = np.sqrt(np.einsum("ij,ij->j", phi, m @ phi))
+    return phi / norm
+
+
+def reduce_track(model: Any, *, basis: str, f_max_hz: float,
+                 n_shifts: int = DEFAULT_N_SHIFTS,
+                 depth: int = DEFAULT_KRYLOV_DEPTH) -> ReducedSystem:
+    """Project a :class:`dropkit.sim.track.TrackModel` onto a reduced basis.
+
+    The track's matrices are used as they are; its DOFs are positive up, the integrator's
+    positive down, which for a linear system is only a sign flip of every DOF (same matrices).
+    Outputs: rail at the drop point, nearest sleeper, ballast under it (:data:`OUTPUTS`).
+    Residual flexibility: ``b^T K⁻¹ s − (V^T b)^T K_r⁻¹ (V^T s)`` from one sparse static solve.
+    """
+    if np.any(model.M.diagonal() <= 0):
+        raise ModelError(
+            "the time integrator needs a positive mass on every DOF (use mat.node = \"mass\")"
+        )
+    b = model.contact_vector
+    x = model.drop_x_m
+    s = np.stack([b, model.unit_vector(model.sleeper_dof_near(x)),
+                  model.unit_vector(model.ballast_dof_near(x))])
+    if basis == "krylov":
+        v = krylov_basis(model.K, model.M, model.C, s.T, f_max_hz=f_max_hz,
+                         n_shifts=n_shifts, depth=depth)
+    elif basis == "eigen":
+        v = eigen_basis(model.K, model.M, f_max_hz=f_max_hz)
+    else:
+        raise ModelError(f"basis must be 'krylov' or 'eigen', got {basis!r}")
+    kr = v.T @ (model.K @ v)
+    mr = v.T @ (model.M @ v)
+    cr = v.T @ (model.C @ v)
+    sym = lambda a: 0.5 * (a + a.T)  # noqa: E731
+    kr, mr, cr = sym(kr), sym(mr), sym(cr)
+    gr, sr = v.T @ b, s @ v
+    static = s @ spla.spsolve(sp.csc_array(model.K), b)
+    kept = sr @ np.linalg.solve(kr, gr)
+    res = static - kept
+    return ReducedSystem(
+        mass=mr, damping=cr, stiffness=kr, contact=gr, outputs=sr, output_names=OUTPUTS,
+        residual_contact_m_per_n=max(float(res[0]), 0.0), residual_outputs_m_per_n=res,
+    )
+
+
+# -- impacts ----------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Impact:
+    """One contact episode: onset and end (recording time, s), peak force (N)."""
+
+    t_s: float
+    t_end_s: float
+    t_peak_s: float
+    peak_force_n: float
+
+    def to_dict(self) -> dict[str, float]:
+        return {"t_s": self.t_s, "t_end_s": self.t_end_s, "t_peak_s": self.t_peak_s,
+                "peak_force_n": self.peak_force_n}
+
+
+def contact_episodes(force_n: np.ndarray, *, t0_s: float, dt_s: float) -> list[Impact]:
+    """Every maximal run of samples with F > 0 (a loss of contact ends an impact)."""
+    on = np.asarray(force_n) > 0.0
+    edges = np.diff(np.concatenate([[0], on.astype(np.int8), [0]]))
+    starts = np.flatnonzero(edges == 1)
+    ends = np.flatnonzero(edges == -1)
+    out = []
+    for a, e in zip(starts, ends, strict=True):
+        i_pk = a + int(np.argmax(force_n[a:e]))
+        out.append(Impact(t_s=t0_s + (a - 1) * dt_s, t_end_s=t0_s + e * dt_s,
+                          t_peak_s=t0_s + i_pk * dt_s, peak_force_n=float(force_n[i_pk])))
+    return out
+
+
+# -- the drop ---------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class DropSimulation:
+    """Result of :func:`simulate_drop` (``to_dict()`` is ``dropkit simulate --json``).
+
+    Attributes
+    ----------
+    recording : Recording
+        Channels at ``fs_out_hz`` (wheel displacement m, contact force N, rail / sleeper /
+        ballast acceleration m/s²; motion positive up), starting ``pre_trigger_s`` before the
+        first contact; meta holds the parameter set and its hash.
+    impacts : tuple of Impact
+        Contact episodes, times in recording time (s from the first sample).
+    first_bounce_mm : float
+        Max rise of the wheel above the rail surface between the 1st and the 2nd impact, mm.
+    peak_rail_m_s2, peak_sleeper_m_s2, peak_ballast_m_s2 : float
+        Max |acceleration| of the recorded channels, m/s².
+    impact_peaks_m_s2 : dict
+        Per position, the max |acceleration| recorded during each impact window (from its
+        onset to the next onset), m/s² (Hou et al. Table 2).
+    runtime_s : float
+        Model build + reduction + solve + recording, s (wall, in process).
+    history : ContactHistory
+        The contact loop on the internal grid (positive down), for diagnostics.
+    """
+
+    recording: Recording
+    impacts: tuple[Impact, ...]
+    first_bounce_mm: float
+    peak_rail_m_s2: float
+    peak_sleeper_m_s2: float
+    peak_ballast_m_s2: float
+    impact_peaks_m_s2: dict[str, list[float]]
+    runtime_s: float
+    n_modes: int
+    dt_s: float
+    history: ContactHistory = field(repr=False)
+    timings_s: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def n_impacts(self) -> int:
+        return len(self.impacts)
+
+    def to_dict(self) -> dict[str, Any]:
+        meta = self.recording.meta
+        return {
+            "section": meta.get("section"),
+            "mat": meta["mat"],
+            "params_hash": meta["params_hash"],
+            "impacts": [i.to_dict() for i in self.impacts],
+            "n_impacts": self.n_impacts,
+            "first_bounce_mm": self.first_bounce_mm,
+            "peak_force_n": max((i.peak_force_n for i in self.impacts), default=0.0),
+            "peak_rail_m_s2": self.peak_rail_m_s2,
+            "peak_sleeper_m_s2": self.peak_sleeper_m_s2,
+            "peak_ballast_m_s2": self.peak_ballast_m_s2,
+            "impact_peaks_m_s2": self.impact_peaks_m_s2,
+            "n_modes": self.n_modes,
+            "basis": meta["basis"],
+            "dt_s": self.dt_s,
+            "fs_hz": self.recording.fs_hz,
+            "n_samples": self.recording.n_samples,
+            "pre_trigger_s": meta["pre_trigger_s"],
+            "runtime_s": self.runtime_s,
+            "timings_s": self.timings_s,
+        }
+
+
+def hertz_for(params: Any) -> HertzContact:
+    """Hertz contact of a parameter set: eq. (15) with eq. (16) from wheel and rail moduli."""
+    return HertzContact.from_materials(
+        radius_m=params.wheel.radius_m, e_wheel_pa=params.wheel.E_pa,
+        nu_wheel=params.wheel.poisson, e_rail_pa=params.rail.E_pa,
+        nu_rail=params.rail.poisson,
+    )
+
+
+def simulate_drop(
+    params: Any,
+    *,
+    mat: bool,
+    duration_s: float = 0.5,
+    fs_out_hz: float = 10_000.0,
+    pre_trigger_s: float = 0.05,
+    f_max_hz: float = DEFAULT_F_MAX_HZ,
+    basis: str = "krylov",
+    n_shifts: int = DEFAULT_N_SHIFTS,
+    krylov_depth: int = DEFAULT_KRYLOV_DEPTH,
+    dt_s: float | None = None,
+    start: str = "contact",
+    section: str | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> DropSimulation:
+    """Simulate one wheelset drop and record it like a DAQ (module docstring).
+
+    Parameters
+    ----------
+    params : TrackParams
+        Parameter set (:func:`dropkit.sim.params.load_params`).
+    mat : bool
+        With the ballast mat (keyword-only, no default).
+    duration_s : float
+        Length of the record, s (pre-trigger included).
+    fs_out_hz : float
+        Output sample rate, Hz.
+    pre_trigger_s : float
+        Record time before the first contact, s (the free fall, track at rest).
+    f_max_hz : float
+        Upper frequency of the reduced basis, Hz.
+    basis : {"krylov", "eigen"}
+        Reduced basis (module docstring).
+    n_shifts, krylov_depth : int
+        Krylov basis size controls.
+    dt_s : float, optional
+        Internal step, s; default 1/(5 fs_out). 1/(dt fs_out) must be an integer.
+    start : {"contact", "release"}
+        Start the integration at the first touch with √(2 g h), or at the release.
+    section : str, optional
+        Section name written to the recording's meta.
+    progress : callable, optional
+        Called with the fraction of the solve done.
+    """
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=SIM_BLAS_THREADS, user_api="blas"):
+        return _simulate_drop(
+            params, mat=mat, duration_s=duration_s, fs_out_hz=fs_out_hz,
+            pre_trigger_s=pre_trigger_s, f_max_hz=f_max_hz, basis=basis, n_shifts=n_shifts,
+            krylov_depth=krylov_depth, dt_s=dt_s, start=start, section=section,
+            progress=progress,
+        )
+
+
+def _simulate_drop(
+    params: Any,
+    *,
+    mat: bool,
+    duration_s: float,
+    fs_out_hz: float,
+    pre_trigger_s: float,
+    f_max_hz: float,
+    basis: str,
+    n_shifts: int,
+    krylov_depth: int,
+    dt_s: float | None,
+    start: str,
+    section: str | None,
+    progress: Callable[[float], None] | None,
+) -> DropSimulation:
+    from dropkit.sim.track import build_track
+
+    t_begin = time.perf_counter()
+    if not (duration_s > pre_trigger_s >= 0):
+        raise ModelError("need duration_s > pre_trigger_s >= 0")
+    dt = 1.0 / (DEFAULT_OVERSAMPLING * fs_out_hz) if dt_s is None else float(dt_s)
+    factor = decimation_factor(fs_in_hz=1.0 / dt, fs_out_hz=fs_out_hz)
+    if params.drop.gravity_m_s2 <= 0 or params.drop.height_m <= 0:
+        raise ModelError("a drop needs gravity > 0 and a drop height > 0")
+    timings: dict[str, float] = {}
+    model = build_track(params, mat=mat)
+    timings["build_s"] = time.perf_counter() - t_begin
+    t1 = time.perf_counter()
+    reduced = reduce_track(model, basis=basis, f_max_hz=f_max_hz, n_shifts=n_shifts,
+                           depth=krylov_depth)
+    track = ModalStateSpace.from_reduced(reduced, f_max_hz=MODE_CUTOFF_FRACTION / dt)
+    timings["reduce_s"] = time.perf_counter() - t1
+    contact = hertz_for(params)
+    wheel = WheelDrop(params.wheel.mass_kg, params.drop.height_m, params.drop.gravity_m_s2)
+
+    # internal grid: record sample 0 sits n_pre internal steps before the first touch
+    filt = design_antialias(fs_in_hz=1.0 / dt, fs_out_hz=fs_out_hz)
+    n_pre = int(round(pre_trigger_s * fs_out_hz)) * factor
+    n_rec = int(round(duration_s * fs_out_hz)) * factor
+    n_after = n_rec - n_pre + filt.taps.size  # beyond the record end: no end effect
+    t2 = time.perf_counter()
+    if start == "contact":
+        hist = integrate_contact(track, contact, wheel, dt_s=dt, duration_s=n_after * dt,
+                                 start="contact", progress=progress)
+        i_touch = 0
+    elif start == "release":
+        n_fall = int(math.floor(wheel.fall_time_s / dt))
+        hist = integrate_contact(track, contact, wheel, dt_s=dt,
+                                 duration_s=(n_fall + n_after) * dt, start="release",
+                                 progress=progress)
+        i_touch = n_fall  # last step before the touch
+    else:
+        raise ModelError(f"start must be 'contact' or 'release', got {start!r}")
+    timings["solve_s"] = time.perf_counter() - t2
+    t3 = time.perf_counter()
+
+    # responses (positive down) on the history grid; record sample j (internal) is history
+    # index i_touch − n_pre + j; before the history the track is at rest and the wheel falls
+    acc = track_response(track, hist.force_n, dt_s=dt, quantity="acceleration")
+    n_int = n_rec + filt.taps.size  # a filter length past the record end: no end effect
+    idx = i_touch - n_pre + np.arange(n_int)
+    lead = idx < 0
+    body = np.where(lead, 0, idx)
+    t_int = hist.t0_s + dt * idx  # from release
+    z_fall = -wheel.drop_height_m + 0.5 * wheel.gravity_m_s2 * np.maximum(t_int, 0.0) ** 2
+
+    def on_record(x: np.ndarray, before: np.ndarray | float) -> np.ndarray:
+        return np.where(lead, before, x[body])
+
+    wheel_z = on_record(hist.wheel_disp_m, z_fall)
+    gap = on_record(-hist.compression_m, -z_fall)  # wheel above the rail surface, m
+    internal = np.vstack([
+        -wheel_z,  # up positive
+        on_record(hist.force_n, 0.0),
+        -on_record(acc[0], 0.0),
+        -on_record(acc[1], 0.0),
+        -on_record(acc[2], 0.0),
+    ])
+    data = acquire(internal, filt)[:, : n_rec // factor]
+    t_rec0 = float(t_int[0])  # time from release of record sample 0
+    t_touch = wheel.fall_time_s
+    channels = (
+        Channel("wheel_displacement", position="wheel", quantity="displacement", unit_in="m"),
+        Channel("contact_force", position="wheel", quantity="force", unit_in="N"),
+        Channel("rail_acceleration", position="rail", quantity="acceleration"),
+        Channel("sleeper_acceleration", position="sleeper", quantity="acceleration"),
+        Channel("ballast_acceleration", position="ballast", quantity="acceleration"),
+    )
+    sec = section if section is not None else ("sim-mat" if mat else "sim-nomat")
+    meta = {
+        "section": sec,
+        "source": "dropkit.sim.drop.simulate_drop",
+        "mat": bool(mat),
+        "params": params.to_dict(),
+        "params_hash": params.params_hash(),
+        "basis": basis,
+        "n_modes": track.n_modes,
+        "f_max_hz": f_max_hz,
+        "dt_s": dt,
+        "fs_internal_hz": 1.0 / dt,
+        "start": start,
+        "pre_trigger_s": n_pre * dt,
+        "t_release_s": -t_rec0,
+        "t_first_contact_s": t_touch - t_rec0,
+        "sign": "motion positive up; contact force positive in compression",
+    }
+    rec = Recording(
+        data=data, fs_hz=fs_out_hz, channels=channels, meta=meta, flags=("simulated",),
+        history=(f"simulate_drop(mat={bool(mat)}, basis={basis}, n_modes={track.n_modes}, "
+                 f"dt_s={dt:g}, fs_out_hz={fs_out_hz:g})",),
+    )
+
+    # impacts and bounce from the internal grid (exact contact state, not the filtered one)
+    f_int = internal[1, :n_rec]
+    impacts = contact_episodes(f_int, t0_s=0.0, dt_s=dt)
+    if start == "release" and impacts:  # the touch falls between two steps: its exact time
+        impacts[0] = Impact(t_touch - t_rec0, impacts[0].t_end_s, impacts[0].t_peak_s,
+                            impacts[0].peak_force_n)
+    if impacts:
+        i_a = int(round(impacts[0].t_end_s / dt))
+        i_b = int(round(impacts[1].t_s / dt)) if len(impacts) > 1 else n_rec
+        first_bounce = max(float(np.max(gap[i_a:i_b], initial=0.0)), 0.0) * 1e3
+    else:
+        first_bounce = 0.0
+    onsets = [int(round(i.t_s * fs_out_hz)) for i in impacts] + [rec.n_samples]
+    peaks_per = {
+        pos: [float(np.max(np.abs(rec.signal(pos)[a:max(b, a + 1)]))) for a, b in
+              zip(onsets[:-1], onsets[1:], strict=True)]
+        for pos in OUTPUTS
+    }
+    timings["record_s"] = time.perf_counter() - t3
+    runtime = time.perf_counter() - t_begin
+    return DropSimulation(
+        recording=rec,
+        impacts=tuple(impacts),
+        first_bounce_mm=first_bounce,
+        peak_rail_m_s2=float(np.max(np.abs(rec.signal("rail")))),
+        peak_sleeper_m_s2=float(np.max(np.abs(rec.signal("sleeper")))),
+        peak_ballast_m_s2=float(np.max(np.abs(rec.signal("ballast")))),
+        impact_peaks_m_s2=peaks_per,
+        runtime_s=runtime,
+        n_modes=track.n_modes,
+        dt_s=dt,
+        history=hist,
+        timings_s=timings,
+    )
