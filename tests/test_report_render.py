@@ -37,12 +37,17 @@ def pdf(tmp_path_factory, figs):  # noqa: ANN001, ANN201
     return out
 
 
-def test_band_table_matches_the_il_dict(pdf) -> None:  # noqa: ANN001
+@pytest.fixture(scope="module")
+def pages(pdf) -> list[str]:  # noqa: ANN001
+    return pdf_pages(pdf)
+
+
+def test_band_table_matches_the_il_dict(pages) -> None:  # noqa: ANN001
     """Every band ≤ 600 Hz of every position appears with the input's numbers rounded to the
     printed decimals (IL, interval: 0.1 dB → tolerance 0.05 dB + float slack; centre: 0.01 Hz);
     the 630 Hz band (centre 631 Hz > fmax) must not appear."""
     measured, predicted = il_dict(), il_dict(2.0, seed=2)
-    tables = parse_il_tables(pdf_pages(pdf))
+    tables = parse_il_tables(pages)
     assert sorted(tables) == sorted(POSITIONS)
     for pos in POSITIONS:
         rows = tables[pos]
@@ -57,9 +62,11 @@ def test_band_table_matches_the_il_dict(pdf) -> None:  # noqa: ANN001
             assert abs(r[6] - (m["il_db"][i] - p["il_db"][i])) <= 0.0501
 
 
-def test_pages_count_and_running_header_footer(pdf) -> None:  # noqa: ANN001
-    pages = pdf_pages(pdf)
-    n = len(pages)
+def test_pages_count_and_running_header_footer(pdf, pages) -> None:  # noqa: ANN001
+    import pypdf
+
+    n = len(pypdf.PdfReader(pdf).pages)
+    assert len(pages) == n
     assert n >= 5
     for i, text in enumerate(pages, start=1):
         assert f"Page {i} of {n}" in text
@@ -68,9 +75,9 @@ def test_pages_count_and_running_header_footer(pdf) -> None:  # noqa: ANN001
         assert "2026-03-11, 2026-03-12" in text
 
 
-def test_verdicts_and_decision_rule_printed(pdf) -> None:  # noqa: ANN001
+def test_verdicts_and_decision_rule_printed(pages) -> None:  # noqa: ANN001
     data = template_data()
-    text = " ".join(pdf_pages(pdf))
+    text = " ".join(pages)
     flat = re.sub(r"\s+", " ", text)
     for c in data["summary"]["criteria"]:
         assert re.search(rf"{re.escape(c['id'])} {c['position']} .*?{c['verdict']}", flat)
@@ -79,8 +86,8 @@ def test_verdicts_and_decision_rule_printed(pdf) -> None:  # noqa: ANN001
     assert "DIN SPEC 45673-3" in flat
 
 
-def test_provenance_hashes_printed(pdf) -> None:  # noqa: ANN001
-    text = "".join(pdf_pages(pdf)).replace("\n", "")
+def test_provenance_hashes_printed(pages) -> None:  # noqa: ANN001
+    text = "".join(pages).replace("\n", "")
     for x in template_data()["provenance"]["inputs"]:
         assert x["sha256"] in text
 
@@ -93,10 +100,10 @@ def test_all_fonts_embedded(pdf) -> None:  # noqa: ANN001
 
 def test_deterministic_bytes(tmp_path, figs) -> None:  # noqa: ANN001
     """Same data and timestamp → identical bytes; another timestamp → different bytes (so the
-    comparison can fail)."""
+    comparison can fail). Figure bytes are checked in test_report_figures."""
     a, b, c = (tmp_path / n for n in ("a.pdf", "b.pdf", "c.pdf"))
     render.render_pdf(template_data(), figures=figs, out=a, timestamp=TS)
-    render.render_pdf(template_data(), figures=figures(), out=b, timestamp=TS)
+    render.render_pdf(template_data(), figures=dict(figs), out=b, timestamp=TS)
     render.render_pdf(template_data(), figures=figs, out=c, timestamp=datetime(2027, 1, 1,
                                                                                 tzinfo=UTC))
     assert a.read_bytes() == b.read_bytes()

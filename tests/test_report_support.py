@@ -259,3 +259,41 @@ def font_report(path) -> list[tuple[str, bool]]:  # noqa: ANN001
     for page in pypdf.PdfReader(path).pages:
         walk(page.get("/Resources"))
     return sorted(seen.items())
+
+
+# -- a tiny campaign in a real store (the DSP team's synthetic drops, stored with Store.add) ----
+#: treated section: the 51.7 Hz track mode weakened and shifted down, as a mat does
+TREATED_MODES = ((35.0, 0.20, 0.12), (149.3, 0.10, 0.20), (800.0, 0.05, 0.25),
+                 (1570.8, 0.02, 0.15))
+
+
+def campaign_store(root, *, n_drops: int = 3, positions=("rail", "sleeper", "ballast"),  # noqa: ANN001
+                   sections=("nomat", "mat", "sim-nomat", "sim-mat"), treated_positions=None,
+                   duration_s: float = 1.2):  # noqa: ANN201
+    """A store with synthetic drops: ``nomat`` / ``sim-nomat`` with the default modes, ``mat`` /
+    ``sim-mat`` with :data:`TREATED_MODES`; returns (store, {recording id: source bytes})."""
+    import json
+
+    from dropkit.dsp.synthetic import DEFAULT_GAINS, DEFAULT_MODES, synthetic_drop
+
+    from dropkit.store import Store
+
+    store = Store(root)
+    sources = {}
+    for s in sections:
+        treated = s.endswith("mat") and not s.endswith("nomat")
+        pos = treated_positions if (treated and treated_positions is not None) else positions
+        gains = {p: DEFAULT_GAINS[p] for p in pos}
+        for d in range(1, n_drops + 1):
+            seed = 1000 * sections.index(s) + d
+            spec = {"section": s, "drop": d, "seed": seed, "treated": treated,
+                    "amplitude_scale": 1 + 0.03 * d}
+            amps = [a * spec["amplitude_scale"] for a in (2960.0, 1644.0, 800.0, 400.0)]
+            rec = synthetic_drop(duration_s=duration_s, seed=seed, section=s, drop=d,
+                                 gains=gains, amplitudes_m_s2=amps,
+                                 modes=TREATED_MODES if treated else DEFAULT_MODES)
+            raw = json.dumps(spec, sort_keys=True).encode()
+            res = store.add(rec, section=s, drop=d, source_name=f"{s}_drop{d}.json",
+                            source_bytes=raw)
+            sources[res.id] = raw
+    return store, sources

@@ -100,22 +100,36 @@ class IlPanel:
     predicted_db: np.ndarray | None
 
 
+#: fixed margins, inches (left, right, bottom, top) and gaps between panels (fraction of the
+#: panel size). Fixed rather than constrained layout: identical look, a third of the drawing time.
+MARGINS_IN = (0.62, 0.12, 0.42, 0.22)
+GAPS = (0.55, 0.32)  # (hspace, wspace)
+
+
 def _new_figure(n_rows: int, n_cols: int, height_in: float):  # noqa: ANN202 - matplotlib types
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(WIDTH_IN, height_in), layout="constrained")
+    fig = Figure(figsize=(WIDTH_IN, height_in))
+    left, right, bottom, top = MARGINS_IN
+    fig.subplots_adjust(left=left / WIDTH_IN, right=1 - right / WIDTH_IN,
+                        bottom=bottom / height_in, top=1 - top / height_in,
+                        hspace=GAPS[0], wspace=GAPS[1])
     axes = fig.subplots(n_rows, n_cols, squeeze=False)
     return fig, axes
 
 
-def _svg(fig) -> bytes:  # noqa: ANN001
-    from matplotlib.ticker import LogLocator, NullFormatter
+def _loglog_axes(ax) -> None:  # noqa: ANN001
+    """Few, unlabelled minor ticks on log-log axes: cleaner, and much faster to draw."""
+    from matplotlib.ticker import LogLocator, NullFormatter, NullLocator
 
-    for ax in fig.axes:  # unlabelled minor ticks on log axes: cleaner, and 5x faster to draw
-        for axis in (ax.xaxis, ax.yaxis):
-            if axis.get_scale() == "log":
-                axis.set_minor_formatter(NullFormatter())
-                axis.set_major_locator(LogLocator(base=10.0, numticks=8))
+    for axis in (ax.xaxis, ax.yaxis):
+        axis.set_major_locator(LogLocator(base=10.0, numticks=6))
+        axis.set_minor_formatter(NullFormatter())
+        axis.set_minor_locator(LogLocator(base=10.0, subs=(2.0, 5.0), numticks=6)
+                               if axis is ax.xaxis else NullLocator())
+
+
+def _svg(fig) -> bytes:  # noqa: ANN001
     buf = io.BytesIO()
     fig.savefig(buf, format="svg", metadata={"Date": None, "Creator": "dropkit"})
     return buf.getvalue()
@@ -125,6 +139,22 @@ def _rc():  # noqa: ANN202
     import matplotlib
 
     return matplotlib.rc_context(SVG_RC)
+
+
+#: tick positions of band-centre axes, Hz (1-2-5 series, labelled as plain numbers)
+BAND_TICKS_HZ = (1, 2, 5, 10, 20, 50, 100, 200, 500, 1000, 2000, 5000)
+
+
+def _band_axis(ax, lo_hz: float, hi_hz: float) -> None:  # noqa: ANN001
+    """Log frequency axis with 1-2-5 ticks labelled in Hz (no powers of ten)."""
+    from matplotlib.ticker import FixedLocator, FuncFormatter, NullLocator
+
+    ax.set_xscale("log")
+    ax.set_xlim(lo_hz, hi_hz)
+    ax.xaxis.set_major_locator(FixedLocator([t for t in BAND_TICKS_HZ if lo_hz <= t <= hi_hz]))
+    ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:g}"))
+    ax.xaxis.set_minor_locator(NullLocator())
+    ax.xaxis.set_tick_params(which="minor", length=0)
 
 
 def _title(position: str) -> str:
@@ -159,9 +189,10 @@ def psd_figure(panels: Sequence[PsdPanel], *, reference_label: str, treated_labe
             f = np.asarray(p.freq_hz)
             keep = f > 0
             ax.loglog(f[keep], np.asarray(p.reference_psd)[keep], color=REF_COLOUR,
-                      label=reference_label)
+                      label=reference_label, lw=0.6)
             ax.loglog(f[keep], np.asarray(p.treated_psd)[keep], color=TREATED_COLOUR,
-                      label=treated_label)
+                      label=treated_label, lw=0.6)
+            _loglog_axes(ax)
             ax.set_title(_title(p.position), loc="left")
             ax.set_xlabel("Frequency (Hz)")
         axes[0, 0].set_ylabel("PSD ((m/s²)²/Hz)")
@@ -177,8 +208,9 @@ def levels_figure(
         fig, axes = _new_figure(1, len(panels), 2.4)
         for ax, p in zip(axes[0], panels, strict=True):
             fc = np.asarray(p.centre_hz)
-            ax.semilogx(fc, p.reference_db, "o-", ms=2.2, color=REF_COLOUR, label=reference_label)
-            ax.semilogx(fc, p.treated_db, "s-", ms=2.2, color=TREATED_COLOUR, label=treated_label)
+            ax.plot(fc, p.reference_db, "o-", ms=2.2, color=REF_COLOUR, label=reference_label)
+            ax.plot(fc, p.treated_db, "s-", ms=2.2, color=TREATED_COLOUR, label=treated_label)
+            _band_axis(ax, float(np.min(fc)) / 1.15, float(np.max(fc)) * 1.15)
             ax.set_title(_title(p.position), loc="left")
             ax.set_xlabel("Band centre (Hz)")
         axes[0, 0].set_ylabel("Level (dB re 1 µm/s²)")
@@ -198,11 +230,12 @@ def il_figure(panels: Sequence[IlPanel], *, fmax_hz: float, interval_label: str)
                     ax.axvspan(lo, hi, color=UNRELIABLE_COLOUR, lw=0, zorder=0)
             ax.fill_between(fc, p.low_db, p.high_db, color=REF_COLOUR, alpha=0.18, lw=0,
                             label=f"measured, {interval_label}")
-            ax.semilogx(fc, p.il_db, "o-", ms=2.4, color=REF_COLOUR, label="measured")
+            ax.plot(fc, p.il_db, "o-", ms=2.4, color=REF_COLOUR, label="measured")
             if p.predicted_db is not None:
-                ax.semilogx(fc, p.predicted_db, "--", color=PRED_COLOUR, label="predicted")
+                ax.plot(fc, p.predicted_db, "--", color=PRED_COLOUR, label="predicted")
             ax.axhline(0.0, color="black", lw=0.5)
-            ax.set_xlim(float(np.min(p.lower_hz)), min(float(np.max(p.upper_hz)), fmax_hz * 1.12))
+            _band_axis(ax, float(np.min(p.lower_hz)),
+                       min(float(np.max(p.upper_hz)), fmax_hz * 1.12))
             ax.set_title(_title(p.position), loc="left")
             ax.set_ylabel("IL (dB)")
         axes[-1, 0].set_xlabel("Band centre (Hz)")

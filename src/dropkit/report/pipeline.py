@@ -176,12 +176,17 @@ def simulate_prediction(*, window: Any, bands: Any, on_step: Progress) -> Predic
     """Simulate one drop without and one with the mat (shipped parameters) and run the DSP."""
     from dropkit import dsp, sim
 
+    try:
+        simulate = sim.simulate_drop
+    except (AttributeError, ImportError):  # the time-domain simulator is not installed
+        raise ReportError("no predicted sections given (--predicted-reference/--predicted-"
+                          "treated) and the simulator is not available in this build") from None
     params = sim.load_params()
     duration_s = 0.2 + float(window.pre_s) + float(window.length_s)
     analyses, n_modes, dt_s = {}, None, None
     for mat, name in ((False, "sim-nomat"), (True, "sim-mat")):
         on_step(f"simulating the drop {'with' if mat else 'without'} mat")
-        run = sim.simulate_drop(params, mat=mat, duration_s=duration_s)
+        run = simulate(params, mat=mat, duration_s=duration_s)
         n_modes, dt_s = _sim_info(run.to_dict())
         rec = run.recording
         rec = rec.replace(meta={**rec.meta, "id": f"{name}-1", "section": name, "drop": 1})
@@ -228,7 +233,7 @@ def receptance_peaks(on_step: Progress) -> tuple[list[float], str]:
     on_step("model receptance")
     try:
         fn = sim.receptance
-    except AttributeError:
+    except (AttributeError, ImportError):  # the simulator's receptance module is not installed
         return [], "Receptance not available in this dropkit build: model validation not shown."
     params = sim.load_params()
     freq = np.geomspace(10.0, 3000.0, 400)
