@@ -25,6 +25,8 @@ demo: install
 	rm -rf $(STORE)
 	$(BIN)/dropkit ingest --manifest sample_data/campaign.toml --store $(STORE)
 	$(BIN)/dropkit ls --store $(STORE)
+	$(BIN)/dropkit report --store $(STORE) --criteria templates/criteria.toml \
+		--out reports/demo-report.pdf --date 2026-03-20 --status draft
 
 lint: install-test
 	$(BIN)/ruff check src tests benchmarks

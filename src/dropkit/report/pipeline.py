@@ -377,6 +377,10 @@ def build_report(req: ReportRequest, *, on_step: Progress | None = None) -> Repo
         pairs += [("predicted reference", req.predicted_reference),
                   ("predicted treated", str(req.predicted_treated))]
     infos = check_sections(store, pairs)
+    excluded = set(req.exclude)
+    for role, name in pairs[:2]:
+        if all(i.id in excluded for i in infos[name]):
+            raise ReportError(f"{role} section {name!r}: every drop is excluded (--exclude)")
     positions = check_positions(ref_name, trt_name, infos)
     if req.criteria is not None:
         cset = crit.load_criteria(req.criteria, fmax_hz=req.fmax_hz)

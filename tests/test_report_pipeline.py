@@ -1,0 +1,189 @@
+"""`dropkit report` end to end on a small synthetic campaign in a real store: the PDF is read
+back and compared with the insertion loss the DSP gives for the same sections (what
+``dropkit il --json`` prints), plus the missing-input matrix and byte determinism."""
+
+from __future__ import annotations
+
+import hashlib
+import re
+
+import pytest
+from typer.testing import CliRunner
+
+from dropkit.cli import app
+from dropkit.report import criteria as crit
+from test_report_support import (
+    CRITERIA_TOML,
+    campaign_store,
+    font_report,
+    parse_il_tables,
+    pdf_pages,
+)
+
+RUN = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def campaign(tmp_path_factory):  # noqa: ANN001, ANN201
+    root = tmp_path_factory.mktemp("store") / "store"
+    store, sources = campaign_store(root, n_drops=2)
+    crit_file = root.parent / "criteria.toml"
+    crit_file.write_text(CRITERIA_TOML)
+    return root, sources, crit_file
+
+
+def il_json(root, ref: str, trt: str) -> dict:  # noqa: ANN001
+    """The insertion loss as `dropkit il --json` prints it (InsertionLoss.to_dict())."""
+    from dropkit import dsp
+    from dropkit.store import Store
+
+    store = Store(root)
+    return dsp.insertion_loss(dsp.analyze_section(store, ref),
+                              dsp.analyze_section(store, trt)).to_dict()
+
+
+def run_report(root, out, *extra: str, env=None):  # noqa: ANN001, ANN201
+    args = ["report", "--store", str(root), "--reference", "nomat", "--treated", "mat",
+            "--predicted-reference", "sim-nomat", "--predicted-treated", "sim-mat",
+            "--out", str(out), *extra]
+    return RUN.invoke(app, args, env=env)
+
+
+EPOCH = {"SOURCE_DATE_EPOCH": "1773964800"}  # 2026-03-20T00:00:00Z
+
+
+def report_args(campaign) -> list[str]:  # noqa: ANN001
+    return ["--criteria", str(campaign[2]), "--prepared", "A. Engineer"]
+
+
+@pytest.fixture(scope="module")
+def report(campaign, tmp_path_factory):  # noqa: ANN001, ANN201
+    out = tmp_path_factory.mktemp("out") / "r.pdf"
+    res = run_report(campaign[0], out, *report_args(campaign), env=EPOCH)
+    assert res.exit_code == 0, res.output
+    return out
+
+
+@pytest.fixture(scope="module")
+def pages(report) -> list[str]:  # noqa: ANN001
+    return pdf_pages(report)
+
+
+def test_band_table_equals_il_json(campaign, pages) -> None:  # noqa: ANN001
+    """PDF band table = il --json rounded to the printed 0.1 dB (tolerance 0.05 dB + slack);
+    predicted column = the predicted sections' il --json; bands up to 600 Hz only."""
+    root, _, _ = campaign
+    m = il_json(root, "nomat", "mat")
+    p = il_json(root, "sim-nomat", "sim-mat")
+    keep = [i for i, b in enumerate(m["bands"]) if b["centre_hz"] <= 600.0]
+    tables = parse_il_tables(pages)
+    assert sorted(tables) == sorted(m["positions"])
+    for pos, rows in tables.items():
+        assert [r[0] for r in rows] == [round(m["bands"][i]["nominal_hz"], 2) for i in keep]
+        mp, pp = m["positions"][pos], p["positions"][pos]
+        for r, i in zip(rows, keep, strict=True):
+            for got, want in zip(r[2:6], (mp["il_db"][i], mp["low_db"][i], mp["high_db"][i],
+                                          pp["il_db"][i]), strict=True):
+                assert abs(got - want) <= 0.0501, (pos, i, got, want)
+
+
+def test_verdicts_follow_the_rule_on_il_json(campaign, pages) -> None:  # noqa: ANN001
+    root, _, crit_file = campaign
+    m, p = il_json(root, "nomat", "mat"), il_json(root, "sim-nomat", "sim-mat")
+    a = crit.evaluate(crit.load_criteria(crit_file, fmax_hz=600.0), measured=m, predicted=p)
+    flat = re.sub(r"\s+", " ", " ".join(pages))
+    for v in a.verdicts:
+        assert re.search(rf"{re.escape(v.criterion.id)} {v.criterion.position} .*?{v.verdict}",
+                         flat), v.criterion.id
+    assert f"Overall verdict: {a.overall}" in flat
+
+
+def test_provenance_hashes_pages_fonts(campaign, report, pages) -> None:  # noqa: ANN001
+    _, sources, _ = campaign
+    text = "".join(pages).replace("\n", "")
+    for raw in sources.values():
+        assert hashlib.sha256(raw).hexdigest() in text
+    for i, page in enumerate(pages, start=1):
+        assert f"Page {i} of {len(pages)}" in page
+    assert "A. Engineer" in text
+    assert all(emb for _, emb in font_report(report))
+
+
+def test_deterministic_with_source_date_epoch(campaign, report) -> None:  # noqa: ANN001
+    """A second run with the same command and SOURCE_DATE_EPOCH gives the same bytes (same
+    --out too: the command line is part of the provenance)."""
+    first = report.read_bytes()
+    res = run_report(campaign[0], report, *report_args(campaign), env=EPOCH)
+    assert res.exit_code == 0, res.output
+    assert b"D:20260320000000" in first  # the epoch 1773964800 is 2026-03-20T00:00:00Z
+    assert report.read_bytes() == first
+
+
+@pytest.fixture(scope="module")
+def one_sided_store(tmp_path_factory):  # noqa: ANN001, ANN201
+    root = tmp_path_factory.mktemp("onesided") / "store"
+    campaign_store(root, n_drops=2, sections=("nomat", "mat"),
+                   treated_positions=("rail", "sleeper"), duration_s=0.6)
+    return root
+
+
+@pytest.mark.parametrize(
+    ("case", "message"),
+    [
+        ("no-store", "store .* not found"),
+        ("missing-section", "treated section 'gone' is not in the store"),
+        ("no-reference", "no reference section"),
+        ("one-predicted", "give both --predicted-reference and --predicted-treated"),
+        ("one-sided-position", "position 'ballast' is measured in section 'nomat' only"),
+        ("all-excluded", "excluded"),
+        ("broken-template", "does not compile"),
+        ("no-template-main", "has no report.typ"),
+        ("bad-criteria", "kind 'max_il'"),
+    ],
+)
+def test_missing_input_matrix(case, message, campaign, one_sided_store, tmp_path) -> None:  # noqa: ANN001
+    """Each bad input: exit code 1, a one-line error naming what is wrong, nothing at --out."""
+    root, sources, _ = campaign
+    out = tmp_path / "out" / "r.pdf"
+    base = ["report", "--store", str(root), "--out", str(out), "--reference", "nomat",
+            "--treated", "mat", "--predicted-reference", "sim-nomat", "--predicted-treated",
+            "sim-mat"]
+    args = list(base)
+    if case == "no-store":
+        args[2] = str(tmp_path / "nowhere")
+    elif case == "missing-section":
+        args[args.index("mat")] = "gone"
+    elif case == "no-reference":
+        args = [a for a in args if a not in ("--reference", "nomat")]
+    elif case == "one-predicted":
+        args = args[:-2]
+    elif case == "one-sided-position":
+        args[2] = str(one_sided_store)
+        args = args[:-4]
+    elif case == "all-excluded":
+        from dropkit.store import Store
+
+        ids = [i.id for i in Store(root).recordings(section="mat")]
+        args += [x for i in ids for x in ("--exclude", i)]
+    elif case == "broken-template":
+        import shutil
+
+        from dropkit.report.render import default_template_dir
+
+        tdir = tmp_path / "tpl"
+        shutil.copytree(default_template_dir(), tdir)
+        (tdir / "report.typ").write_text((tdir / "report.typ").read_text() + "\n#summary(\n")
+        args += ["--template", str(tdir)]
+    elif case == "no-template-main":
+        args += ["--template", str(tmp_path)]
+    elif case == "bad-criteria":
+        bad = tmp_path / "c.toml"
+        bad.write_text("[[criteria]]\nkind='max_il'\nposition='rail'\nlimit_db=1\n")
+        args += ["--criteria", str(bad)]
+    res = RUN.invoke(app, args)
+    assert res.exit_code == 1, res.output
+    lines = [x for x in res.output.strip().splitlines() if x.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error:"), res.output
+    assert re.search(message, lines[0]), lines[0]
+    assert not out.exists()
+    assert not out.parent.exists() or not list(out.parent.iterdir())
