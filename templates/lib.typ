@@ -54,6 +54,7 @@
     }
   }
   set text(size: size)
+  set par(justify: false)
   table(
     columns: if columns == auto { n } else { columns },
     align: if align == auto { (left,) + (right,) * (n - 1) } else { align },
@@ -70,6 +71,7 @@
 // Two-column key/value table (label column in bold).
 #let kvtable(pairs, size: 9.5pt, width: (38%, 62%)) = {
   set text(size: size)
+  set par(justify: false)
   table(
     columns: width,
     stroke: none,

@@ -206,12 +206,15 @@ def signoff(
     date: str | None = None,
 ) -> list[dict[str, Any]]:
     """``signoff``: prepared / checked / approved rows. Names from the options, else from the
-    manifest's ``[campaign]`` keys ``prepared_by`` / ``checked_by`` / ``approved_by`` (a name, or
-    a table ``{name, role}``); empty otherwise. Only the preparer's row gets ``date``."""
-    camp = dict((campaign or {}).get("campaign", campaign or {}))
+    manifest's ``[signoff]`` (or ``[campaign]``) keys ``prepared_by`` / ``checked_by`` /
+    ``approved_by`` (a name, or a table ``{name, role}``); empty otherwise. Only the preparer's
+    row gets ``date``."""
+    camp = _camp(campaign)
+    table = camp.get("signoff") if isinstance(camp.get("signoff"), Mapping) else {}
     rows = []
     for action, name in (("Prepared", prepared), ("Checked", checked), ("Approved", approved)):
-        entry = camp.get(f"{action.lower()}_by")
+        key = f"{action.lower()}_by"
+        entry = table.get(key) or camp.get(key)
         role = None
         if isinstance(entry, Mapping):
             role = entry.get("role")
@@ -246,7 +249,7 @@ _KNOWN_KEYS = {
     "id", "site", "sample_rate_hz", "reference_section", "treated_section", "sections",
     "criteria", "campaign", "recordings", "description", "test_object", "title", "client",
     "laboratory", "report_number", "revision", "test_dates", "date", "wheelset_mass_kg",
-    "drop_height_mm", "prepared_by", "checked_by", "approved_by", "deviations",
+    "drop_height_mm", "prepared_by", "checked_by", "approved_by", "deviations", "signoff",
 }
 
 

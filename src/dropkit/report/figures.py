@@ -145,16 +145,19 @@ def _rc():  # noqa: ANN202
 BAND_TICKS_HZ = (1, 2, 5, 10, 20, 50, 100, 200, 500, 1000, 2000, 5000)
 
 
-def _band_axis(ax, lo_hz: float, hi_hz: float) -> None:  # noqa: ANN001
-    """Log frequency axis with 1-2-5 ticks labelled in Hz (no powers of ten)."""
-    from matplotlib.ticker import FixedLocator, FuncFormatter, NullLocator
+def _band_axis(ax, lo_hz: float, hi_hz: float, *, dense: bool = True) -> None:  # noqa: ANN001
+    """Log frequency axis labelled in Hz (no powers of ten): 1-2-5 ticks on wide panels,
+    decades (with unlabelled 2 and 5) on narrow ones."""
+    from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter
 
     ax.set_xscale("log")
     ax.set_xlim(lo_hz, hi_hz)
-    ax.xaxis.set_major_locator(FixedLocator([t for t in BAND_TICKS_HZ if lo_hz <= t <= hi_hz]))
+    inside = [t for t in BAND_TICKS_HZ if lo_hz <= t <= hi_hz]
+    major = inside if dense else [t for t in inside if str(t).startswith("1")]
+    ax.xaxis.set_major_locator(FixedLocator(major))
     ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:g}"))
-    ax.xaxis.set_minor_locator(NullLocator())
-    ax.xaxis.set_tick_params(which="minor", length=0)
+    ax.xaxis.set_minor_locator(FixedLocator([t for t in inside if t not in major]))
+    ax.xaxis.set_minor_formatter(NullFormatter())
 
 
 def _title(position: str) -> str:
@@ -210,7 +213,8 @@ def levels_figure(
             fc = np.asarray(p.centre_hz)
             ax.plot(fc, p.reference_db, "o-", ms=2.2, color=REF_COLOUR, label=reference_label)
             ax.plot(fc, p.treated_db, "s-", ms=2.2, color=TREATED_COLOUR, label=treated_label)
-            _band_axis(ax, float(np.min(fc)) / 1.15, float(np.max(fc)) * 1.15)
+            _band_axis(ax, float(np.min(fc)) / 1.15, float(np.max(fc)) * 1.15,
+                       dense=len(panels) == 1)
             ax.set_title(_title(p.position), loc="left")
             ax.set_xlabel("Band centre (Hz)")
         axes[0, 0].set_ylabel("Level (dB re 1 µm/s²)")

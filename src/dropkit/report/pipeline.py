@@ -467,8 +467,9 @@ def build_report(req: ReportRequest, *, on_step: Progress | None = None) -> Repo
             "validation": validation,
         }),
         "provenance": provenance(
-            inputs=[InputFile(i.source, i.sha256, i.section, i.drop) for i in all_infos]
-            + list(pred.inputs),
+            inputs=list(dict.fromkeys(
+                [InputFile(i.source, i.sha256, i.section, i.drop) for i in all_infos]
+                + list(pred.inputs))),
             store=req.store, command=req.command, generated=issue_date),
         "signoff": rd.signoff(prepared=req.prepared, checked=req.checked,
                               approved=req.approved, campaign=campaign),
