@@ -1,27 +1,27 @@
-"""Report timings: figures, Typst rendering alone, and (when the pipeline is available) the full
-``dropkit report`` on the sample campaign including the simulation.
+"""Report timings on the sample campaign: the full ``dropkit report`` (store → DSP → simulation
+→ figures → PDF) and the rendering step alone.
 
-Targets (issue 5): rendering < 2 s, full report < 15 s on a 2-core machine. The baseline printed
-with each ratio is the time of ``json.dumps`` of the same template data, measured in this run,
-so the ratio says how much rendering costs over merely serialising the data.
+Targets (issue 5): full report including the simulation < 15 s on a 2-core machine; rendering
+alone < 2 s. Each figure is printed with a ratio to a baseline measured in the same run:
+``json.dumps`` of the same template data (what merely serialising the report costs).
 
-    python benchmarks/report.py            # render-only on the hand-made data set
+    python benchmarks/report.py      # sample_data/ (generated into a temp dir if absent)
 """
 
 from __future__ import annotations
 
 import json
+import os
+import subprocess
 import sys
 import tempfile
 import time
-from datetime import UTC, datetime
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))
 
 
-def _t(fn, repeat: int = 3) -> float:  # noqa: ANN001
+def _best(fn, repeat: int = 3) -> float:  # noqa: ANN001
     best = float("inf")
     for _ in range(repeat):
         t0 = time.perf_counter()
@@ -30,23 +30,62 @@ def _t(fn, repeat: int = 3) -> float:  # noqa: ANN001
     return best
 
 
-def main() -> None:
-    import test_report_support as sample
-    from dropkit.report import render
+def sample_manifest(work: Path) -> Path:
+    """``sample_data/campaign.toml`` when its files are there, else a freshly generated copy."""
+    manifest = ROOT / "sample_data" / "campaign.toml"
+    if manifest.is_file():
+        return manifest
+    sys.path.insert(0, str(ROOT / "sample_data"))
+    import generate  # sample_data/generate.py
 
-    data = sample.template_data()
-    t_fig = _t(sample.figures, repeat=1)
-    figs = sample.figures()
-    ts = datetime(2026, 3, 20, tzinfo=UTC)
-    with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp) / "bench.pdf"
-        t_render = _t(lambda: render.render_pdf(data, figures=figs, out=out, timestamp=ts))
-    t_json = _t(lambda: json.dumps(data), repeat=20)
-    print(f"figures (4 SVG, hand-made data)  {t_fig:7.3f} s")
-    print(f"render (Typst → PDF, best of 3)   {t_render:7.3f} s   target < 2 s   "
-          f"{'OK' if t_render < 2 else 'SLOW'}")
-    print(f"baseline json.dumps of the data   {t_json:7.4f} s   ratio render/json "
-          f"{t_render / t_json:,.0f}x")
+    out = work / "sample_data"
+    out.mkdir()
+    generate.generate(out)
+    return out / "campaign.toml"
+
+
+def main() -> None:
+    from dropkit.report import pipeline, render
+    from dropkit.store import Store
+
+    with tempfile.TemporaryDirectory(prefix="dropkit-bench-") as tmp:
+        work = Path(tmp)
+        manifest = sample_manifest(work)
+        store_dir = work / "store"
+        Store(store_dir).ingest_manifest(manifest)
+        criteria = ROOT / "templates" / "criteria.toml"
+        out = work / "report.pdf"
+        dropkit = Path(sys.executable).with_name("dropkit")
+        cmd = [str(dropkit), "report", "--store", str(store_dir), "--criteria", str(criteria),
+               "--out", str(out), "--date", "2026-03-20"]
+        t0 = time.perf_counter()
+        proc = subprocess.run(cmd, capture_output=True, text=True,
+                              env={**os.environ, "CI": "1"}, check=False)
+        t_cli = time.perf_counter() - t0
+        if proc.returncode != 0:
+            print(f"dropkit report failed: {proc.stderr.strip()}")
+            raise SystemExit(1)
+
+        req = pipeline.ReportRequest(store=store_dir, out=out, criteria=criteria,
+                                     date="2026-03-20")
+        t0 = time.perf_counter()
+        a = pipeline.assemble_report(req)
+        t_assemble = time.perf_counter() - t0
+        t_render = _best(lambda: render.render_pdf(a.data, figures=a.figures, out=out,
+                                                   timestamp=a.timestamp,
+                                                   template_dir=a.template))
+        t_json = _best(lambda: json.dumps(a.data), repeat=20)
+
+    print(f"sample campaign: {manifest}")
+    print(f"full `dropkit report` (new process, incl. simulation)  {t_cli:7.2f} s   "
+          f"target < 15 s  {'OK' if t_cli < 15 else 'SLOW'}")
+    print("  in-process steps: " + ", ".join(f"{k} {v:.2f} s" for k, v in a.timings_s.items()))
+    print(f"  assemble (warm, in-process)                            {t_assemble:7.2f} s")
+    print(f"rendering alone (Typst → PDF, best of 3)               {t_render:7.3f} s   "
+          f"target < 2 s   {'OK' if t_render < 2 else 'SLOW'}")
+    print(f"baseline json.dumps of the template data               {t_json:7.4f} s   "
+          f"render / baseline = {t_render / t_json:,.0f}x; full / baseline = "
+          f"{t_cli / t_json:,.0f}x")
 
 
 if __name__ == "__main__":

@@ -347,8 +347,22 @@ def _test_dates(infos: Sequence[Any], campaign: Mapping[str, Any] | None) -> tup
     return tuple(sorted({i.t0.date().isoformat() for i in infos if i.t0 is not None}))
 
 
-def build_report(req: ReportRequest, *, on_step: Progress | None = None) -> ReportOutcome:
-    """Produce the PDF at ``req.out``; every failure is a one-line :class:`DropkitError`."""
+@dataclass(frozen=True)
+class AssembledReport:
+    """Everything the renderer needs: template data, figures (SVG by name), the creation time
+    and the template folder; plus the overall verdict and the step timings, s."""
+
+    data: Mapping[str, Any]
+    figures: Mapping[str, bytes]
+    timestamp: Any
+    template: Path
+    overall: str | None
+    simulated: bool
+    timings_s: Mapping[str, float]
+
+
+def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> AssembledReport:
+    """Check the inputs, run the DSP (and the simulator) and build the template data."""
     import time
 
     from dropkit import dsp
@@ -474,17 +488,30 @@ def build_report(req: ReportRequest, *, on_step: Progress | None = None) -> Repo
         "signoff": rd.signoff(prepared=req.prepared, checked=req.checked,
                               approved=req.approved, campaign=campaign),
     }
+    timings["assemble"] = time.perf_counter() - t_all
+    return AssembledReport(data=data, figures=figs, timestamp=ts, template=template,
+                           overall=assessment.overall, simulated=pred.simulated_here,
+                           timings_s=timings)
+
+
+def build_report(req: ReportRequest, *, on_step: Progress | None = None) -> ReportOutcome:
+    """Produce the PDF at ``req.out``; every failure is a one-line :class:`DropkitError`."""
+    import time
+
+    from dropkit.report import render
+
+    t_all = time.perf_counter()
+    a = assemble_report(req, on_step=on_step)
+    (on_step or (lambda _msg: None))("rendering the PDF")
     t0 = time.perf_counter()
-    step("rendering the PDF")
     try:
-        res = render.render_pdf(data, figures=figs, out=req.out, timestamp=ts,
-                                template_dir=template)
+        res = render.render_pdf(a.data, figures=a.figures, out=req.out, timestamp=a.timestamp,
+                                template_dir=a.template)
     except DropkitError:
         raise
     except (OSError, ValueError) as exc:
         raise ReportError(f"cannot write {req.out}: {exc}") from None
-    timings["render"] = time.perf_counter() - t0
-    timings["total"] = time.perf_counter() - t_all
-    return ReportOutcome(path=res.path, n_bytes=res.n_bytes, overall=assessment.overall,
-                         simulated=pred.simulated_here, timings_s=timings,
-                         warnings=res.warnings)
+    timings = {**a.timings_s, "render": time.perf_counter() - t0,
+               "total": time.perf_counter() - t_all}
+    return ReportOutcome(path=res.path, n_bytes=res.n_bytes, overall=a.overall,
+                         simulated=a.simulated, timings_s=timings, warnings=res.warnings)
