@@ -176,12 +176,17 @@ def simulate_prediction(*, window: Any, bands: Any, on_step: Progress) -> Predic
     """Simulate one drop without and one with the mat (shipped parameters) and run the DSP."""
     from dropkit import dsp, sim
 
+    try:
+        simulate = sim.simulate_drop
+    except (AttributeError, ImportError):  # the time-domain simulator is not installed
+        raise ReportError("no predicted sections given (--predicted-reference/--predicted-"
+                          "treated) and the simulator is not available in this build") from None
     params = sim.load_params()
     duration_s = 0.2 + float(window.pre_s) + float(window.length_s)
     analyses, n_modes, dt_s = {}, None, None
     for mat, name in ((False, "sim-nomat"), (True, "sim-mat")):
         on_step(f"simulating the drop {'with' if mat else 'without'} mat")
-        run = sim.simulate_drop(params, mat=mat, duration_s=duration_s)
+        run = simulate(params, mat=mat, duration_s=duration_s)
         n_modes, dt_s = _sim_info(run.to_dict())
         rec = run.recording
         rec = rec.replace(meta={**rec.meta, "id": f"{name}-1", "section": name, "drop": 1})
@@ -228,7 +233,7 @@ def receptance_peaks(on_step: Progress) -> tuple[list[float], str]:
     on_step("model receptance")
     try:
         fn = sim.receptance
-    except AttributeError:
+    except (AttributeError, ImportError):  # the simulator's receptance module is not installed
         return [], "Receptance not available in this dropkit build: model validation not shown."
     params = sim.load_params()
     freq = np.geomspace(10.0, 3000.0, 400)
@@ -342,8 +347,22 @@ def _test_dates(infos: Sequence[Any], campaign: Mapping[str, Any] | None) -> tup
     return tuple(sorted({i.t0.date().isoformat() for i in infos if i.t0 is not None}))
 
 
-def build_report(req: ReportRequest, *, on_step: Progress | None = None) -> ReportOutcome:
-    """Produce the PDF at ``req.out``; every failure is a one-line :class:`DropkitError`."""
+@dataclass(frozen=True)
+class AssembledReport:
+    """Everything the renderer needs: template data, figures (SVG by name), the creation time
+    and the template folder; plus the overall verdict and the step timings, s."""
+
+    data: Mapping[str, Any]
+    figures: Mapping[str, bytes]
+    timestamp: Any
+    template: Path
+    overall: str | None
+    simulated: bool
+    timings_s: Mapping[str, float]
+
+
+def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> AssembledReport:
+    """Check the inputs, run the DSP (and the simulator) and build the template data."""
     import time
 
     from dropkit import dsp
@@ -372,6 +391,10 @@ def build_report(req: ReportRequest, *, on_step: Progress | None = None) -> Repo
         pairs += [("predicted reference", req.predicted_reference),
                   ("predicted treated", str(req.predicted_treated))]
     infos = check_sections(store, pairs)
+    excluded = set(req.exclude)
+    for role, name in pairs[:2]:
+        if all(i.id in excluded for i in infos[name]):
+            raise ReportError(f"{role} section {name!r}: every drop is excluded (--exclude)")
     positions = check_positions(ref_name, trt_name, infos)
     if req.criteria is not None:
         cset = crit.load_criteria(req.criteria, fmax_hz=req.fmax_hz)
@@ -458,23 +481,37 @@ def build_report(req: ReportRequest, *, on_step: Progress | None = None) -> Repo
             "validation": validation,
         }),
         "provenance": provenance(
-            inputs=[InputFile(i.source, i.sha256, i.section, i.drop) for i in all_infos]
-            + list(pred.inputs),
+            inputs=list(dict.fromkeys(
+                [InputFile(i.source, i.sha256, i.section, i.drop) for i in all_infos]
+                + list(pred.inputs))),
             store=req.store, command=req.command, generated=issue_date),
         "signoff": rd.signoff(prepared=req.prepared, checked=req.checked,
                               approved=req.approved, campaign=campaign),
     }
+    timings["assemble"] = time.perf_counter() - t_all
+    return AssembledReport(data=data, figures=figs, timestamp=ts, template=template,
+                           overall=assessment.overall, simulated=pred.simulated_here,
+                           timings_s=timings)
+
+
+def build_report(req: ReportRequest, *, on_step: Progress | None = None) -> ReportOutcome:
+    """Produce the PDF at ``req.out``; every failure is a one-line :class:`DropkitError`."""
+    import time
+
+    from dropkit.report import render
+
+    t_all = time.perf_counter()
+    a = assemble_report(req, on_step=on_step)
+    (on_step or (lambda _msg: None))("rendering the PDF")
     t0 = time.perf_counter()
-    step("rendering the PDF")
     try:
-        res = render.render_pdf(data, figures=figs, out=req.out, timestamp=ts,
-                                template_dir=template)
+        res = render.render_pdf(a.data, figures=a.figures, out=req.out, timestamp=a.timestamp,
+                                template_dir=a.template)
     except DropkitError:
         raise
     except (OSError, ValueError) as exc:
         raise ReportError(f"cannot write {req.out}: {exc}") from None
-    timings["render"] = time.perf_counter() - t0
-    timings["total"] = time.perf_counter() - t_all
-    return ReportOutcome(path=res.path, n_bytes=res.n_bytes, overall=assessment.overall,
-                         simulated=pred.simulated_here, timings_s=timings,
-                         warnings=res.warnings)
+    timings = {**a.timings_s, "render": time.perf_counter() - t0,
+               "total": time.perf_counter() - t_all}
+    return ReportOutcome(path=res.path, n_bytes=res.n_bytes, overall=a.overall,
+                         simulated=a.simulated, timings_s=timings, warnings=res.warnings)
