@@ -275,7 +275,6 @@ def campaign_store(root, *, n_drops: int = 3, positions=("rail", "sleeper", "bal
     import json
 
     from dropkit.dsp.synthetic import DEFAULT_GAINS, DEFAULT_MODES, synthetic_drop
-
     from dropkit.store import Store
 
     store = Store(root)

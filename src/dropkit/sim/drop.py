@@ -316,7 +316,7 @@ def simulate_drop(
     mat: bool,
     duration_s: float = 0.5,
     fs_out_hz: float = 10_000.0,
-    pre_trigger_s: float = 0.05,
+    pre_trigger_s: float = 0.1,
     f_max_hz: float = DEFAULT_F_MAX_HZ,
     basis: str = "krylov",
     n_shifts: int = DEFAULT_N_SHIFTS,
