@@ -1,32 +1,28 @@
 """The bundled wheel–track model (Hou et al. Section 2): rigid wheel, Hertz contact, Timoshenko
 rail on discrete pad / sleeper / ballast (/ mat) supports.
 
-Public API (imported lazily so that ``import dropkit.sim`` stays cheap)::
+Public API::
 
     from dropkit.sim import load_params, build_track, receptance, simulate_drop
+
+The names are imported eagerly: ``receptance`` is both a submodule and a function, and a lazy
+re-export would let a later ``import dropkit.sim.receptance`` shadow the function by the module.
 """
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from dropkit.sim.drop import DropSimulation, simulate_drop
+from dropkit.sim.params import TrackParams, load_params
+from dropkit.sim.receptance import Receptance, receptance
+from dropkit.sim.track import TrackModel, build_track
 
-_EXPORTS = {
-    "load_params": "dropkit.sim.params",
-    "TrackParams": "dropkit.sim.params",
-    "build_track": "dropkit.sim.track",
-    "TrackModel": "dropkit.sim.track",
-    "receptance": "dropkit.sim.receptance",
-    "Receptance": "dropkit.sim.receptance",
-    "simulate_drop": "dropkit.sim.drop",
-    "DropSimulation": "dropkit.sim.drop",
-}
-
-
-def __getattr__(name: str) -> Any:
-    if name in _EXPORTS:
-        return getattr(importlib.import_module(_EXPORTS[name]), name)
-    raise AttributeError(f"module 'dropkit.sim' has no attribute {name!r}")
-
-
-__all__ = sorted(_EXPORTS)
+__all__ = [
+    "DropSimulation",
+    "Receptance",
+    "TrackModel",
+    "TrackParams",
+    "build_track",
+    "load_params",
+    "receptance",
+    "simulate_drop",
+]
