@@ -514,10 +514,10 @@ def stream_columns(path: Path, *, offset: int, encoding: TextEncoding, delimiter
                         t_first = float(t[0])
                         d0 = np.diff(t)
                         step = float(np.median(d0)) if d0.size else None
-                    steps = np.diff(t, prepend=t[0] if t_prev is None else t_prev)
-                    if t_prev is None:
-                        steps = steps[1:]
-                    _check_steps(path, steps, step, pos if t_prev is not None else pos + 1, where)
+                    tt = t if t_prev is None else np.concatenate(([t_prev], t))
+                    steps = np.diff(tt)
+                    _check_steps(path, tt, steps, step, pos if t_prev is not None else pos + 1,
+                                 where)
                     if step is None and steps.size:
                         step = float(steps[0])
                     t_prev = float(t[-1])
@@ -536,9 +536,12 @@ _TIME_ADVICE = ("; if the time column is only rounded, read without it: time_col
                 "with fs_hz")
 
 
-def _check_steps(path: Path, steps: np.ndarray, step: float | None, first_row: int,
-                 where: Callable[[int], int]) -> None:
-    """Raise on a time step ≤ 0 or off the median ``step`` (row of steps[0] is ``first_row``)."""
+def _check_steps(path: Path, tt: np.ndarray, steps: np.ndarray, step: float | None,
+                 first_row: int, where: Callable[[int], int]) -> None:
+    """Raise on a time step ≤ 0 or off the median ``step``.
+
+    ``steps = diff(tt)``; ``steps[i]`` leads to the time ``tt[i + 1]`` of row ``first_row + i``.
+    """
     if not steps.size:
         return
     bad = np.flatnonzero(steps <= 0)
@@ -550,8 +553,11 @@ def _check_steps(path: Path, steps: np.ndarray, step: float | None, first_row: i
     if bad.size and (not off.size or bad[0] <= off[0] + 1):
         i = int(bad[0])
         row = first_row + i
-        kind = "duplicated timestamp" if steps[i] == 0 else "time goes backwards"
-        raise ReaderError(path, f"{kind} (step {steps[i]:.6g} s){_TIME_ADVICE}", line=where(row))
+        if steps[i] == 0:
+            msg = f"duplicated timestamp {tt[i + 1]:.9g} s{_TIME_ADVICE}"
+        else:
+            msg = f"time goes backwards: {tt[i + 1]:.9g} s after {tt[i]:.9g} s"
+        raise ReaderError(path, msg, line=where(row))
     if off.size:
         i = int(off[0])
         raise ReaderError(
