@@ -332,3 +332,11 @@ def test_sensor_range_hint(tmp_path):
     rec = csv.read(path, sensor_range_g={"钢轨加速度": 1000, "ghost": 5})
     assert rec.channel("rail").sensor_range == pytest.approx(1000 * G)
     assert rec.channel("sleeper").sensor_range is None
+
+
+def test_duplicate_and_missing_names(tmp_path):
+    path = tmp_path / "x.csv"
+    path.write_text("Sample rate;100\nrail;rail;\n" + "1;2;3\n" * 5)
+    rec = csv.read(path)
+    assert rec.names == ("rail", "rail_2", "ch3")  # the third column has data but no name
+    assert rec.positions == ("rail", "rail", "other")

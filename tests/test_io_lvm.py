@@ -143,3 +143,15 @@ def test_multi_x_columns(tmp_path):
     rec = lvm.read(p)
     assert rec.names == ("rail", "sleeper") and rec.fs_hz == pytest.approx(1000.0)
     np.testing.assert_allclose(rec.signal("sleeper"), -np.arange(25) * G)  # −k g
+
+
+def test_absolute_time_pref_gives_t0(tmp_path):
+    """Time_Pref Absolute: X = seconds since 1904-01-01 UTC. 2026-03-10 00:00 UTC is 44629 days
+    later (122 years × 365 d + 31 leap days 1904…2024 + 68 days into 2026) = 3855945600 s."""
+    x0 = 44_629 * 86_400.0
+    rows = [f"{x0 + k / 1000:.6f}\t{k}\t{-k}" for k in range(30)]
+    p = tmp_path / "abs.lvm"
+    p.write_text(_lvm(rows).replace("Time_Pref\tRelative", "Time_Pref\tAbsolute"))
+    rec = lvm.read(p)
+    assert rec.t0.isoformat() == "2026-03-10T00:00:00+00:00"
+    assert rec.fs_hz == pytest.approx(1000.0, rel=1e-6)  # X printed to 1 µs at 3.9e9 s

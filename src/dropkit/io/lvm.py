@@ -19,7 +19,9 @@ What the reader does:
   their ``X0`` show a jump the recording gets the flag ``"gaps"``; ``segment=N`` (0-based) reads
   one segment only. ``meta["segments"]`` lists each segment's ``x0`` and row count;
 - header tags go to ``meta["header"]`` (file header) and ``meta["segment_header"]`` (first
-  segment); ``Date``/``Time`` are local time without a zone, so ``t0`` stays None;
+  segment); ``Date``/``Time`` are local time without a zone and do not set ``t0``; with
+  ``Time_Pref`` Absolute the X values are seconds since 1904-01-01 00:00 UTC, and the first one
+  gives ``t0``;
 - NaN policy and error reporting as :mod:`dropkit.io.csv` (empty cells are NaN and flagged
   ``"nan"``; ``strict=True`` refuses them). The file must be in an ASCII-compatible encoding
   (LabVIEW writes the system code page).
@@ -30,6 +32,7 @@ from __future__ import annotations
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from datetime import UTC, datetime, timedelta
 from pathlib import Path
 from typing import Any
 
@@ -44,6 +47,8 @@ from dropkit.units import to_si
 
 MAGIC = "LabVIEW Measurement"
 END_OF_HEADER = b"***End_of_Header***"
+#: LabVIEW time stamps count seconds from this instant (NI, "How LabVIEW stores time stamps")
+LABVIEW_EPOCH = datetime(1904, 1, 1, tzinfo=UTC)
 _QUANTITY = {"m/s^2": "acceleration", "m/s": "velocity", "m": "displacement", "N": "force"}
 
 
@@ -298,6 +303,10 @@ def _read(path: Path, *, fs_hz: float | None, units: str | None,
             sensor_range=rng if si == "m/s^2" else None))
     if nan_counts:
         flags.append("nan")
+    t0 = None
+    if (file_tags.get("Time_Pref") or [""])[0].lower() == "absolute" and seg_info[0]["x0"]:
+        # absolute X values count seconds since 1904-01-01 00:00 UTC (the LabVIEW epoch)
+        t0 = LABVIEW_EPOCH + timedelta(seconds=seg_info[0]["x0"])
     meta: dict[str, Any] = {
         "header": {k: "\t".join(v) for k, v in file_tags.items()},
         "segment_header": {k: "\t".join(v) for k, v in first.header.items()},
@@ -306,7 +315,7 @@ def _read(path: Path, *, fs_hz: float | None, units: str | None,
     }
     if nan_counts:
         meta["nan_counts"] = nan_counts
-    return Recording(data=data, fs_hz=fs, channels=tuple(channels), meta=meta,
+    return Recording(data=data, fs_hz=fs, channels=tuple(channels), meta=meta, t0=t0,
                      flags=tuple(dict.fromkeys(flags)))
 
 

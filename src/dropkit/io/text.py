@@ -209,7 +209,10 @@ def decode_head(path: Path, encoding: TextEncoding, *, max_bytes: int = MAX_HEAD
     if parts and parts[-1] == "":
         parts.pop()
     lines, offsets, pos = [], [], encoding.bom_len
-    for part in parts:
+    for k, part in enumerate(parts):
+        if len(part) > MAX_LINE_BYTES:
+            raise ReaderError(path, f"line longer than {MAX_LINE_BYTES} bytes; not a text export",
+                              line=k + 1)
         offsets.append(pos)
         pos += len((part + "\n").encode(encoding.codec))
         lines.append(part[:-1] if part.endswith("\r") else part)
