@@ -82,7 +82,7 @@ def test_delta_x_against_x_column(tmp_path):
     rows = [f"{k / 1000:.6f}\t{k}\t{-k}" for k in range(30)]
     p = tmp_path / "bad.lvm"
     p.write_text(_lvm(rows, delta_x="0.000500"))
-    with pytest.raises(ReaderError, match="2000 Hz from Delta_X disagrees with 1000 Hz"):
+    with pytest.raises(ReaderError, match="2000 Hz from the Delta_X disagrees with 1000 Hz"):
         lvm.read(p)
 
 

@@ -60,6 +60,8 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from dropkit.errors import DropkitError, ReaderError
 from dropkit.io import text
 from dropkit.io.naming import infer_position
@@ -394,13 +396,19 @@ def _read(path: Path, *, fs_hz: float | None, units: str | None,
                      time_column=time_column, strict=strict, sensor_range_g=sensor_range_g)
 
 
-def _assemble(path: Path, head: text.Head, lay: Layout, *, fs_hz: float | None,
-              units: str | None, channel_map: Mapping[str, str] | None,
-              time_column: str | int | bool | None, strict: bool,
-              sensor_range_g: Mapping[str, float] | None) -> Recording:
-    d, dec, n = lay.delimiter, lay.decimal, lay.n_fields
-    top = min(i for i in (lay.names_line, lay.units_line, lay.data_line) if i is not None)
-    header, notes = parse_header(head.lines[:top], d)
+@dataclass(frozen=True)
+class _Columns:
+    """Names and units of the n fields, which of them are used, and the head's data rows."""
+
+    names: list[str]
+    raw_names: list[str]
+    units: list[str | None]
+    used: list[int]
+    sample: list[list[str]]
+
+
+def _columns(head: text.Head, lay: Layout) -> _Columns:
+    d, n = lay.delimiter, lay.n_fields
     raw_names = (text.split_fields(head.lines[lay.names_line], d)[:n]
                  if lay.names_line is not None else [])
     raw_names += [""] * (n - len(raw_names))
@@ -409,33 +417,44 @@ def _assemble(path: Path, head: text.Head, lay: Layout, *, fs_hz: float | None,
     unit_cells += [""] * (n - len(unit_cells))
     sample = [text.split_fields(s, d) for s in head.lines[lay.data_line:] if s.strip()]
     sample = [r for r in sample if len(r) == n][:200]
-
     # a trailing delimiter makes an empty, unnamed last column: padding, not a channel
     used = list(range(n))
     if n > 1 and not raw_names[-1] and all(text.is_null(r[-1]) for r in sample):
         used.pop()
-    names, file_units = [], []
+    names, units = [], []
     for j in range(n):
         name, unit = _split_unit(raw_names[j]) if raw_names[j] else (f"ch{j + 1}", None)
         names.append(name)
-        file_units.append(unit_cells[j] if unit_cells[j] not in ("", "-") else unit)
+        units.append(unit_cells[j] if unit_cells[j] not in ("", "-") else unit)
     seen: dict[str, int] = {}
     for j, nm in enumerate(names):
-        if nm in seen:
-            seen[nm] += 1
+        seen[nm] = seen.get(nm, 0) + 1
+        if seen[nm] > 1:
             names[j] = f"{nm}_{seen[nm]}"
-        else:
-            seen[nm] = 1
+    return _Columns(names, raw_names, units, used, sample)
 
-    # time and index columns
+
+@dataclass(frozen=True)
+class _TimeChoice:
+    column: int | None  # the time column
+    kind: str | None  # clock-stamp kind of the time column (text.clock_kind), None: seconds
+    scale: float  # file time unit → s
+    index_columns: list[int]
+    channel_columns: list[int]
+
+
+def _choose_time(path: Path, cols: _Columns, lay: Layout,
+                 time_column: str | int | bool | None) -> _TimeChoice:
+    """The time column (by hint, clock stamps, name, unit, or a uniform ramp) and index columns."""
+    names, sample, used = cols.names, cols.sample, cols.used
     tcol: int | None = None
     kinds = {text.clock_kind(r[0]) for r in sample}
     clock0 = kinds.pop() if len(kinds) == 1 else None  # column 0 holds clock stamps
-    col0 = [float("nan") if clock0 else _to_float(r[0], dec) for r in sample]
+    col0 = [float("nan") if clock0 else _to_float(r[0], lay.decimal) for r in sample]
     ramp0 = len(used) >= 2 and all(v == v for v in col0) and _is_uniform_ramp(col0)
     counter0 = ramp0 and all(v == int(v) for v in col0) and col0[1] - col0[0] == 1
     index_guess: int | None = None
-    if counter0 and (not raw_names[0] or _key(raw_names[0]) in _INDEX_NAMES
+    if counter0 and (not cols.raw_names[0] or _key(cols.raw_names[0]) in _INDEX_NAMES
                      or lay.names_line is None):
         index_guess = 0  # 0, 1, 2, … unnamed (pandas index) or named like an index
     if clock0 is not None:
@@ -445,7 +464,7 @@ def _assemble(path: Path, head: text.Head, lay: Layout, *, fs_hz: float | None,
         tcol = 0
     elif time_column is None:
         for j in used:
-            u = normalise_unit(file_units[j] or "")
+            u = normalise_unit(cols.units[j] or "")
             if j != index_guess and (_key(names[j]) in _TIME_NAMES or u in _TIME_UNITS):
                 tcol = j
                 break
@@ -471,95 +490,134 @@ def _assemble(path: Path, head: text.Head, lay: Layout, *, fs_hz: float | None,
     chan_cols = [j for j in used if j != tcol and j not in index_cols]
     if not chan_cols:
         raise ReaderError(path, "no channel columns (only time/index)", line=lay.data_line + 1)
-    time_scale = 1.0
+    scale = 1.0
     if tcol is not None:
-        time_scale = _TIME_UNITS.get(normalise_unit(file_units[tcol] or "s"), 1.0)
+        scale = _TIME_UNITS.get(normalise_unit(cols.units[tcol] or "s"), 1.0)
+    return _TimeChoice(tcol, clock0, scale, index_cols, chan_cols)
 
-    # units of the channels
-    header_unit = next((v for k, v in header.items() if _key(k) in _UNIT_KEYS and v
-                        and _known_unit(v.split(d)[0])), None)
-    units_source = "file"
-    resolved: list[tuple[str, float, str]] = []
-    for j in chan_cols:
-        u = file_units[j] or (header_unit.split(d)[0] if header_unit else None)
-        if u is None:
-            u, units_source = (units, "hint") if units else (DEFAULT_UNIT, "default")
-        try:
-            factor, si = to_si(u)
-        except DropkitError as exc:
-            line = lay.units_line + 1 if lay.units_line is not None else None
-            raise ReaderError(path, f"column {names[j]!r}: {exc}", line=line) from None
-        resolved.append((u, factor, si))
 
-    block = text.stream_columns(
-        path, offset=head.offsets[lay.data_line], encoding=head.encoding, delimiter=d,
-        decimal=dec, n_fields=n, keep=chan_cols, time_col=tcol, time_scale=time_scale,
-        time_kind=clock0,
-        first_line=lay.data_line + 1, names=names,
-        est_rows=text.estimate_rows(head, lay.data_line))
-    n_samples = block.data.shape[1]
-    if n_samples == 0:
-        raise ReaderError(path, "no data rows (header only)", line=lay.data_line)
-
-    # sample rate: time column, header, hint — every source present must agree
-    sources: list[tuple[str, float]] = []
-    if block.time is not None and n_samples >= 2:
-        sources.append((f"time column {names[tcol]!r}", block.time.fs_hz))
-    hdr = header_fs_hz(header, dec)
-    if hdr is not None:
-        sources.append((f"header {hdr[1]!r}", hdr[0]))
-    if fs_hz is not None:
-        sources.append(("fs_hz hint", float(fs_hz)))
+def agree_fs(path: Path, sources: Sequence[tuple[str, float]], missing: str) -> tuple[str, float]:
+    """The first (source, fs_hz) of ``sources``, after checking the others agree within 1 %."""
     if not sources:
-        raise ReaderError(path, "no time column and no sample rate in the header; give fs_hz "
-                          "(--fs) or the time_column hint")
+        raise ReaderError(path, missing)
     fs_src, fs = sources[0]
     for name, other in sources[1:]:
         if not abs(other - fs) <= FS_TOLERANCE * fs:
             raise ReaderError(path, f"sample rate {fs:g} Hz from the {fs_src} disagrees with "
                               f"{other:g} Hz from the {name}")
+    return fs_src, fs
 
-    mapped = _resolve_map(channel_map, [names[j] for j in chan_cols], path)
-    ranges = _resolve_ranges(sensor_range_g, [names[j] for j in chan_cols])
-    data = block.data
+
+def resolve_units(path: Path, names: Sequence[str], file_units: Sequence[str | None],
+                  fallback: str | None, *, line: int | None,
+                  what: str = "column") -> tuple[list[tuple[str, float, str]], str]:
+    """Per channel (unit_in, factor to SI, SI unit), and where the units came from.
+
+    A channel without a file unit takes ``fallback`` (the ``units`` hint), else
+    :data:`DEFAULT_UNIT`.
+    """
+    source = "file"
+    out = []
+    for name, u in zip(names, file_units, strict=True):
+        if not u:
+            u, source = (fallback, "hint") if fallback else (DEFAULT_UNIT, "default")
+        try:
+            factor, si = to_si(u)
+        except DropkitError as exc:
+            raise ReaderError(path, f"{what} {name!r}: {exc}", line=line) from None
+        out.append((u, factor, si))
+    return out, source
+
+
+def build_channels(path: Path, data: np.ndarray, names: Sequence[str],
+                   units: Sequence[tuple[str, float, str]], nan_counts: Sequence[int], *,
+                   channel_map: Mapping[str, str] | None,
+                   sensor_range_g: Mapping[str, float] | None,
+                   strict: bool) -> tuple[tuple[Channel, ...], dict[str, int]]:
+    """Scale ``data`` rows to SI in place (the reader's own array) and describe the channels.
+
+    Returns the channels and the NaN count per channel that has NaN (NaN policy: flag; with
+    ``strict`` refuse).
+    """
+    mapped = _resolve_map(channel_map, names, path)
+    ranges = _resolve_ranges(sensor_range_g, names)
     channels = []
-    nan_counts: dict[str, int] = {}
-    for k, (j, (u, factor, si)) in enumerate(zip(chan_cols, resolved, strict=True)):
+    nan_by_name: dict[str, int] = {}
+    for k, (name, (u, factor, si), n_nan) in enumerate(zip(names, units, nan_counts,
+                                                           strict=True)):
+        if n_nan and strict:
+            raise ReaderError(path, f"{n_nan} NaN/empty values in column {name!r} (strict)")
+        if n_nan:
+            nan_by_name[name] = n_nan
         if factor != 1.0:
             data[k] *= factor
-        name = names[j]
-        flags: tuple[str, ...] = ()
-        if block.nan_counts[k]:
-            if strict:
-                raise ReaderError(path, f"{block.nan_counts[k]} NaN/empty values in column "
-                                  f"{name!r} (strict)")
-            nan_counts[name] = block.nan_counts[k]
-            flags = ("nan",)
         quantity = _QUANTITY[si]
-        rng = ranges.get(name)
         channels.append(Channel(
             name=name, position=mapped.get(name) or infer_position(name), quantity=quantity,
-            unit_in=u, flags=flags,
-            sensor_range=rng if quantity == "acceleration" else None))
+            unit_in=u, flags=("nan",) if n_nan else (),
+            sensor_range=ranges.get(name) if quantity == "acceleration" else None))
+    return tuple(channels), nan_by_name
 
+
+def _assemble(path: Path, head: text.Head, lay: Layout, *, fs_hz: float | None,
+              units: str | None, channel_map: Mapping[str, str] | None,
+              time_column: str | int | bool | None, strict: bool,
+              sensor_range_g: Mapping[str, float] | None) -> Recording:
+    d, dec = lay.delimiter, lay.decimal
+    top = min(i for i in (lay.names_line, lay.units_line, lay.data_line) if i is not None)
+    header, notes = parse_header(head.lines[:top], d)
+    cols = _columns(head, lay)
+    tc = _choose_time(path, cols, lay, time_column)
+    names = cols.names
+    chan_names = [names[j] for j in tc.channel_columns]
+
+    header_unit = next((v.split(d)[0] for k, v in header.items() if _key(k) in _UNIT_KEYS and v
+                        and _known_unit(v.split(d)[0])), None)
+    resolved, units_source = resolve_units(
+        path, chan_names, [cols.units[j] or header_unit for j in tc.channel_columns], units,
+        line=lay.units_line + 1 if lay.units_line is not None else None)
+
+    block = text.stream_columns(
+        path, offset=head.offsets[lay.data_line], encoding=head.encoding, delimiter=d,
+        decimal=dec, n_fields=lay.n_fields, keep=tc.channel_columns, time_col=tc.column,
+        time_scale=tc.scale, time_kind=tc.kind, first_line=lay.data_line + 1, names=names,
+        est_rows=text.estimate_rows(head, lay.data_line))
+    if block.data.shape[1] == 0:
+        raise ReaderError(path, "no data rows (header only)", line=lay.data_line)
+
+    # sample rate: time column, header, hint — every source present must agree
+    sources: list[tuple[str, float]] = []
+    if block.time is not None and block.time.n >= 2:
+        sources.append((f"time column {names[tc.column]!r}", block.time.fs_hz))
+    hdr = header_fs_hz(header, dec)
+    if hdr is not None:
+        sources.append((f"header {hdr[1]!r}", hdr[0]))
+    if fs_hz is not None:
+        sources.append(("fs_hz hint", float(fs_hz)))
+    fs_src, fs = agree_fs(path, sources, "no time column and no sample rate in the header; "
+                          "give fs_hz (--fs) or the time_column hint")
+
+    channels, nan_counts = build_channels(
+        path, block.data, chan_names, resolved, block.nan_counts, channel_map=channel_map,
+        sensor_range_g=sensor_range_g, strict=strict)
     meta: dict[str, Any] = {
         "header": header, "encoding": head.encoding.name, "delimiter": d, "decimal": dec,
-        "time_column": names[tcol] if tcol is not None else None, "fs_source": fs_src,
-        "units_source": units_source, "n_header_lines": lay.data_line,
+        "time_column": names[tc.column] if tc.column is not None else None,
+        "fs_source": fs_src, "units_source": units_source, "n_header_lines": lay.data_line,
     }
     if notes:
         meta["header_notes"] = notes
     if lay.extra_lines:
         meta["column_rows"] = [text.split_fields(head.lines[i], d) for i in lay.extra_lines]
-    if index_cols:
-        meta["index_columns"] = [names[j] for j in index_cols]
+    if tc.index_columns:
+        meta["index_columns"] = [names[j] for j in tc.index_columns]
     t0 = header_t0(header)
     if block.time is not None and block.time.first_ns is not None:
         first = datetime.fromtimestamp(block.time.first_ns // 10**9, UTC).replace(
             microsecond=block.time.first_ns % 10**9 // 1000)
-        if clock0 == "datetime_tz":
+        if tc.kind == "datetime_tz":
             t0 = first
-        elif clock0 == "datetime":  # a wall-clock stamp without zone: kept, not taken as UTC
+        elif tc.kind == "datetime":  # a wall-clock stamp without zone: kept, not taken as UTC
             meta["start_time_local"] = first.replace(tzinfo=None).isoformat()
         else:
             meta["start_time_of_day"] = first.time().isoformat()
@@ -567,5 +625,5 @@ def _assemble(path: Path, head: text.Head, lay: Layout, *, fs_hz: float | None,
         meta["time_offset_s"] = block.time.first_s
     if nan_counts:
         meta["nan_counts"] = nan_counts
-    return Recording(data=data, fs_hz=fs, channels=tuple(channels), t0=t0,
-                     meta=meta, flags=("nan",) if nan_counts else ())
+    return Recording(data=block.data, fs_hz=fs, channels=channels, t0=t0, meta=meta,
+                     flags=("nan",) if nan_counts else ())

@@ -38,18 +38,15 @@ from typing import Any
 
 import numpy as np
 
-from dropkit.errors import DropkitError, ReaderError
+from dropkit.errors import ReaderError
 from dropkit.io import text
-from dropkit.io.csv import DEFAULT_UNIT, FS_TOLERANCE, _resolve_map, _resolve_ranges
-from dropkit.io.naming import infer_position
-from dropkit.recording import Channel, Recording
-from dropkit.units import to_si
+from dropkit.io.csv import agree_fs, build_channels, resolve_units
+from dropkit.recording import Recording
 
 MAGIC = "LabVIEW Measurement"
 END_OF_HEADER = b"***End_of_Header***"
 #: LabVIEW time stamps count seconds from this instant (NI, "How LabVIEW stores time stamps")
 LABVIEW_EPOCH = datetime(1904, 1, 1, tzinfo=UTC)
-_QUANTITY = {"m/s^2": "acceleration", "m/s": "velocity", "m": "displacement", "N": "force"}
 
 
 @dataclass(frozen=True)
@@ -221,16 +218,9 @@ def _read(path: Path, *, fs_hz: float | None, units: str | None,
 
     # units (Y_Unit_Label, one per channel)
     labels = first.header.get("Y_Unit_Label", [])
-    resolved = []
-    units_source = "file" if labels else ("hint" if units else "default")
-    for k, nm in enumerate(chan_names):
-        u = labels[k] if k < len(labels) and labels[k] else (units or DEFAULT_UNIT)
-        try:
-            factor, si = to_si(u)
-        except DropkitError as exc:
-            raise ReaderError(path, f"channel {nm!r} (Y_Unit_Label): {exc}",
-                              line=first.header_line) from None
-        resolved.append((u, factor, si))
+    resolved, units_source = resolve_units(
+        path, chan_names, [labels[k] if k < len(labels) else None for k in range(len(chan_names))],
+        units, line=first.header_line, what="Y_Unit_Label of channel")
 
     blocks = []
     for s in segments:
@@ -264,13 +254,7 @@ def _read(path: Path, *, fs_hz: float | None, units: str | None,
         sources.append(("X_Value column", tb.fs_hz))
     if fs_hz is not None:
         sources.append(("fs_hz hint", float(fs_hz)))
-    if not sources:
-        raise ReaderError(path, "no Delta_X, no X_Value column: give fs_hz (--fs)")
-    fs_src, fs = sources[0]
-    for nm, other in sources[1:]:
-        if not abs(other - fs) <= FS_TOLERANCE * fs:
-            raise ReaderError(path, f"sample rate {fs:g} Hz from {fs_src} disagrees with "
-                              f"{other:g} Hz from the {nm}")
+    fs_src, fs = agree_fs(path, sources, "no Delta_X, no X_Value column: give fs_hz (--fs)")
 
     # segment continuity from X0 (or the X column)
     seg_info, flags = [], []
@@ -284,23 +268,10 @@ def _read(path: Path, *, fs_hz: float | None, units: str | None,
             flags.append("gaps")
         expected = None if x0 is None else x0 + n / fs
 
-    mapped = _resolve_map(channel_map, chan_names, path)
-    ranges = _resolve_ranges(sensor_range_g, chan_names)
-    nan_counts: dict[str, int] = {}
-    channels = []
-    for k, (nm, (u, factor, si)) in enumerate(zip(chan_names, resolved, strict=True)):
-        if factor != 1.0:
-            data[k] *= factor
-        count = sum(b.nan_counts[k] for b in blocks)
-        if count and strict:
-            raise ReaderError(path, f"{count} NaN/empty values in channel {nm!r} (strict)")
-        if count:
-            nan_counts[nm] = count
-        rng = ranges.get(nm)
-        channels.append(Channel(
-            name=nm, position=mapped.get(nm) or infer_position(nm), quantity=_QUANTITY[si],
-            unit_in=u, flags=("nan",) if count else (),
-            sensor_range=rng if si == "m/s^2" else None))
+    channels, nan_counts = build_channels(
+        path, data, chan_names, resolved,
+        [sum(b.nan_counts[k] for b in blocks) for k in range(len(chan_names))],
+        channel_map=channel_map, sensor_range_g=sensor_range_g, strict=strict)
     if nan_counts:
         flags.append("nan")
     t0 = None
@@ -315,7 +286,7 @@ def _read(path: Path, *, fs_hz: float | None, units: str | None,
     }
     if nan_counts:
         meta["nan_counts"] = nan_counts
-    return Recording(data=data, fs_hz=fs, channels=tuple(channels), meta=meta, t0=t0,
+    return Recording(data=data, fs_hz=fs, channels=channels, meta=meta, t0=t0,
                      flags=tuple(dict.fromkeys(flags)))
 
 
