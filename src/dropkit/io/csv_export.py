@@ -18,12 +18,15 @@ follow the Windows regional settings (``;`` and ``,`` in much of Europe), lines 
 
 :func:`dropkit.io.csv.read` reads it back (round trip tested). Formatting is vectorised with
 pyarrow (shortest round-trip decimal of each float64, or ``decimals`` places) in chunks of rows, so
-600 s × 8 channels × 10 kHz takes seconds, and memory stays a few chunk sizes.
+600 s × 8 channels × 10 kHz takes ~20 s on 2 cores, and memory stays a few chunks.
 """
 
 from __future__ import annotations
 
+import os
+from collections import deque
 from collections.abc import Mapping
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -118,20 +121,30 @@ def write_dewesoft_csv(rec: Recording, path: str | Path, *, units: str | Mapping
         s = pc.cast(pa.array(values), pa.string())
         return pc.replace_substring(s, ".", decimal) if decimal != "." else s
 
-    with open(path, "wb") as f:
+    def chunk(start: int) -> bytes:
+        stop = min(start + CHUNK_ROWS, rec.n_samples)
+        cols = []
+        if time_column:
+            cols.append(fmt(np.round(np.arange(start, stop) / rec.fs_hz, TIME_DECIMALS)))
+        for k, factor in enumerate(factors):
+            v = rec.data[k, start:stop] / factor
+            cols.append(fmt(np.round(v, decimals) if decimals is not None else v))
+        rows = pc.binary_join_element_wise(*cols, delimiter)
+        rows = pc.binary_join_element_wise(rows, "", newline)  # "row" + newline + ""
+        block = _text_buffer(rows)
+        return block if ascii_ok else block.decode("ascii").encode(codec)
+
+    # pyarrow's kernels release the GIL: format a few chunks at once, write them in order
+    workers = max(1, min(4, len(os.sched_getaffinity(0))))
+    with open(path, "wb") as f, ThreadPoolExecutor(workers) as pool:
         f.write(bom + head.encode(codec))
+        pending: deque[Future[bytes]] = deque()
         for start in range(0, rec.n_samples, CHUNK_ROWS):
-            stop = min(start + CHUNK_ROWS, rec.n_samples)
-            cols = []
-            if time_column:
-                cols.append(fmt(np.round(np.arange(start, stop) / rec.fs_hz, TIME_DECIMALS)))
-            for k, factor in enumerate(factors):
-                v = rec.data[k, start:stop] / factor
-                cols.append(fmt(np.round(v, decimals) if decimals is not None else v))
-            rows = pc.binary_join_element_wise(*cols, delimiter)
-            rows = pc.binary_join_element_wise(rows, "", newline)  # "row" + newline + ""
-            block = _text_buffer(rows)
-            f.write(block if ascii_ok else block.decode("ascii").encode(codec))
+            pending.append(pool.submit(chunk, start))
+            if len(pending) > workers:
+                f.write(pending.popleft().result())
+        while pending:
+            f.write(pending.popleft().result())
     return path
 
 
