@@ -340,3 +340,16 @@ def test_duplicate_and_missing_names(tmp_path):
     rec = csv.read(path)
     assert rec.names == ("rail", "rail_2", "ch3")  # the third column has data but no name
     assert rec.positions == ("rail", "rail", "other")
+
+
+def test_delimiter_and_decimal_hints_override_detection(tmp_path):
+    """One channel with a decimal comma is ambiguous: '1,5' also reads as two integer columns
+    with ',' as delimiter (detection prefers more columns). The hints settle it: 1.5, 2.5, …"""
+    path = tmp_path / "one.csv"
+    path.write_text("Sample rate;100\n" + "".join(f"{k},5\n" for k in range(10)))
+    guessed = csv.read(path)  # as two columns: an index 0, 1, 2, … (dropped) and a 5 column
+    assert guessed.meta["delimiter"] == "," and guessed.meta["index_columns"] == ["ch1"]
+    np.testing.assert_array_equal(guessed.data, np.full((1, 10), 5.0))
+    rec = csv.read(path, delimiter=";", decimal=",")
+    np.testing.assert_array_equal(rec.data[0], np.arange(10) + 0.5)
+    assert rec.names == ("ch1",) and rec.fs_hz == 100.0
