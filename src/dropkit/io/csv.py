@@ -156,15 +156,19 @@ def _is_unit_row(cells: Sequence[str]) -> bool:
 
 
 def _column_row(lines: Sequence[str], idx: int, delimiter: str, decimal: str,
-                n_fields: int) -> list[str] | None:
-    """Cells of line ``idx`` when it can label ``n_fields`` columns (no number in it)."""
+                n_fields: int, padded: bool) -> list[str] | None:
+    """Cells of line ``idx`` when it can label ``n_fields`` columns (no number in it).
+
+    ``padded``: the data rows end in an empty field (a trailing delimiter), which a names row
+    may lack.
+    """
     if idx < 0 or not lines[idx].strip():
         return None
     cells = text.split_fields(lines[idx], delimiter)
     while len(cells) > n_fields and cells[-1] == "":
         cells.pop()
-    if len(cells) < n_fields:
-        cells += [""] * (n_fields - len(cells)) if len(cells) == n_fields - 1 else []
+    if padded and len(cells) == n_fields - 1:
+        cells.append("")
     if len(cells) != n_fields or not any(cells):
         return None
     if any(text.is_number(c, decimal) or text.is_number(c, ".") for c in cells if c):
@@ -201,8 +205,10 @@ def detect_layout(head: text.Head, path: Path, *, delimiter: str | None = None,
     idx = lay.data_line - 1
     while idx >= 0 and not head.lines[idx].strip():
         idx -= 1
+    rows = [text.split_fields(s, lay.delimiter) for s in head.lines[lay.data_line:] if s.strip()]
+    padded = all(r[-1] == "" for r in rows[:200] if len(r) == lay.n_fields)
     while idx >= 0 and len(block) < 3 and not head.lines[idx].lstrip().startswith("#"):
-        cells = _column_row(head.lines, idx, lay.delimiter, lay.decimal, lay.n_fields)
+        cells = _column_row(head.lines, idx, lay.delimiter, lay.decimal, lay.n_fields, padded)
         if cells is None:
             break
         block.append((idx, cells))
