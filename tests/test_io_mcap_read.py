@@ -380,3 +380,62 @@ def test_ros2_imu_per_sample_stamp_order_gravity_kept(tmp_path):
 def test_sniff():
     assert reader.sniff(Path(__file__)) is False
     assert reader.sniff(Path("/nonexistent/x.mcap")) is False
+
+
+RAW_AUDIO_MSGDEF = """# foxglove_msgs/msg/RawAudio (Foxglove schema docs)
+builtin_interfaces/Time timestamp
+uint8[] data
+string format
+uint32 sample_rate
+uint32 number_of_channels
+"""
+
+
+def _pcm_blocks(n_msgs: int, frames: int, m: int, seed: int) -> np.ndarray:
+    return _rng(seed).integers(-32768, 32767, size=(n_msgs * frames, m)).astype("<i2")
+
+
+def test_foxglove_raw_audio_json(tmp_path):
+    """Foxglove's JSON RawAudio exactly as its schema defines it (timestamp {sec, nsec}, data
+    base64 of interleaved little-endian pcm-s16, format, sample_rate, number_of_channels);
+    counts come back unchanged (units hint = the unit of one count here)."""
+    x = _pcm_blocks(3, 400, 2, seed=20)
+    path = tmp_path / "fox.mcap"
+    w, fh = _json_writer(path)
+    sid = w.register_schema("foxglove.RawAudio", "jsonschema", b"{}")
+    cid = w.register_channel("/accel/rail_and_sleeper", "json", sid,
+                             {"positions": "rail,sleeper"})
+    for k in range(3):
+        t = T0_NS + k * 40_000_000  # 400 frames / 10 kHz
+        msg = {"timestamp": {"sec": t // NS, "nsec": t % NS},
+               "data": base64.b64encode(x[k * 400 : (k + 1) * 400].tobytes()).decode(),
+               "format": "pcm-s16", "sample_rate": 10000, "number_of_channels": 2}
+        w.add_message(cid, log_time=t, data=json.dumps(msg).encode(), publish_time=t)
+    w.finish()
+    fh.close()
+    rec = reader.read(path, units="mm/s^2")
+    assert rec.positions == ("rail", "sleeper")  # from metadata "positions"
+    np.testing.assert_allclose(rec.data, x.T * 1e-3, rtol=1e-15)
+
+
+def test_ros2_raw_audio_cdr_batched(tmp_path):
+    """The ROS 2 flavour (foxglove_msgs/msg/RawAudio, CDR): batched ROS 2 messages with a
+    uint8[] payload, 1 channel, gap of one message detected from the stamps."""
+    x = _pcm_blocks(4, 500, 1, seed=21)[:, 0]
+    path = tmp_path / "ros_audio.mcap"
+    with open(path, "wb") as fh:
+        w = Ros2Writer(fh)
+        schema = w.register_msgdef("foxglove_msgs/msg/RawAudio", RAW_AUDIO_MSGDEF)
+        for k in (0, 1, 3):
+            t = T0_NS + k * 50_000_000
+            w.write_message("/accel/ballast", schema, {
+                "timestamp": {"sec": t // NS, "nanosec": t % NS},
+                "data": list(x[k * 500 : (k + 1) * 500].tobytes()),
+                "format": "pcm-s16", "sample_rate": 10000, "number_of_channels": 1,
+            }, log_time=t)
+        w.finish()
+    rec = reader.read(path, units="m/s^2")
+    expect = x.astype(np.float64)
+    expect[1000:1500] = np.nan
+    np.testing.assert_array_equal(rec.data[0], expect)
+    assert rec.channels[0].position == "ballast" and rec.meta["gaps"]["count"] == 1
