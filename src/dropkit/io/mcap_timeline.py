@@ -65,11 +65,12 @@ class BlockStore:
     Thousands of small per-message arrays would be heap allocations, and freed heap memory is
     rarely returned to the OS (glibc even raises its mmap threshold after each freed chunk
     buffer), so the decoded blocks and the output array would both stay resident. Slabs are
-    anonymous memory maps of :data:`SLAB_BYTES`, unmapped as soon as their track has been
-    copied into the output; peak memory is then about the output plus one track.
+    anonymous memory maps, unmapped as soon as their track has been copied into the output;
+    peak memory is then about the output plus one track. Slabs start at 64 KiB and double up
+    to 4 MiB, so a topic with few messages does not hold megabytes.
     """
 
-    SLAB_BYTES = 4 << 20  # 4 MiB
+    SLAB_BYTES_MIN, SLAB_BYTES_MAX = 64 << 10, 4 << 20
 
     def __init__(self) -> None:
         self._slabs: list[np.ndarray] = []
@@ -83,7 +84,8 @@ class BlockStore:
             slab is None or slab.dtype != values.dtype or slab.shape[1:] != values.shape[1:]
             or self._fill + n > slab.shape[0]
         ):
-            slab = _mapped_array((n, *values.shape[1:]), values.dtype, self.SLAB_BYTES)
+            size = min(self.SLAB_BYTES_MAX, self.SLAB_BYTES_MIN << len(self._slabs))
+            slab = _mapped_array((n, *values.shape[1:]), values.dtype, size, populate=True)
             self._slabs.append(slab)
             self._fill = 0
         slab[self._fill : self._fill + n] = values
@@ -151,21 +153,34 @@ def estimate_fs(t_ns: np.ndarray) -> float:
     return float(round(fs)) if abs(fs - round(fs)) <= 1e-9 * fs else fs
 
 
-def _mapped_array(shape: tuple[int, ...], dtype: np.dtype, min_bytes: int = 0) -> np.ndarray:
+_MAP_FLAGS = getattr(mmap, "MAP_PRIVATE", 0) | getattr(mmap, "MAP_ANONYMOUS", 0)
+#: pages populated at once (Linux): one fault per slab, not one per 4 KiB page
+_MAP_POPULATE = getattr(mmap, "MAP_POPULATE", 0)
+
+
+def _mapped_array(
+    shape: tuple[int, ...], dtype: np.dtype, min_bytes: int = 0, *, populate: bool = False
+) -> np.ndarray:
     """An uninitialised array of at least ``shape[0]`` frames in its own anonymous mmap; the
     mapping is released when the last view of the array goes.
 
     Also used for the output: numpy advises transparent huge pages for large arrays, and where
     the kernel then compacts memory on each fault (THP defrag "madvise") first touching 384 MB
-    took 1.3 s against 0.2 s for a plain mapping on the development machine.
+    took 1.4–1.9 s against 0.5 s for a plain mapping and 0.3 s for a populated one on the
+    development machine. ``populate`` only for slabs, which are filled at once: the output is
+    filled track by track while the slabs are released, and populating it up front would hold
+    both in memory. Where anonymous maps are not available, a plain numpy array.
     """
     frame = int(np.prod(shape[1:], dtype=np.int64)) * dtype.itemsize
     frames = max(shape[0], min_bytes // max(frame, 1))
-    buf = mmap.mmap(-1, max(frames * frame, 1))
+    nbytes = max(frames * frame, 1)
+    flags = _MAP_FLAGS | (_MAP_POPULATE if populate else 0)
+    try:
+        buf = mmap.mmap(-1, nbytes, flags=flags) if flags else mmap.mmap(-1, nbytes)
+    except (OSError, TypeError, ValueError):
+        return np.empty((frames, *shape[1:]), dtype=dtype)
     count = frames * int(np.prod(shape[1:], dtype=np.int64))
-    return np.frombuffer(buf, dtype=dtype, count=count).reshape(
-        (frames, *shape[1:])
-    )
+    return np.frombuffer(buf, dtype=dtype, count=count).reshape((frames, *shape[1:]))
 
 
 def empty_output(n_rows: int, n_cols: int) -> np.ndarray:
