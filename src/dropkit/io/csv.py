@@ -11,11 +11,14 @@ rows. Everything is detected from the first 64 KiB and can be forced by a hint:
 - metadata lines above the names row (``key;value``, ``key,value``, ``# key=value``,
   ``key: value``) go to ``meta["header"]`` (key → value string); lines without a key to
   ``meta["header_notes"]``;
-- the names row (cells that are not numbers), and a units row under it (every cell a unit, e.g.
-  ``s;g;g;m/s^2``); a unit may also sit in the name (``rail [g]``, ``rail (m/s^2)``);
+- up to three column rows right above the data: a units row (most cells units, e.g.
+  ``s;g;g;m/s^2``), the names row above it (the fullest other row), other rows (a "mode" or
+  comment row) in ``meta["column_rows"]``; a unit may also sit in the name (``rail [g]``);
 - the time column (``time_column`` hint: name, index, or False for none): a column named like
   time (``time``, ``t``, ``Zeit``, ``时间``, ``X_Value``, …) or with a time unit (s, ms, us), else a
-  first column that increases in uniform steps. ``fs_hz`` = (n − 1) / (t_last − t_first); each
+  first column that increases in uniform steps; a first column of ISO 8601 stamps
+  (``2026-03-01 10:00:00.0001``, with a zone → ``t0``) or times of day is a time column too.
+  ``fs_hz`` = (n − 1) / (t_last − t_first); each
   step must be positive and within 10 % of the median step, else a :class:`ReaderError` names the
   line (time going backwards, duplicated timestamps, non-uniform sampling);
 - without a time column the sample rate comes from the header (``sample_rate``, ``Sample rate``,
@@ -41,7 +44,11 @@ longer than 1 MiB (refused without reading it whole), an undecodable or unknown 
 Performance: the numeric block is parsed by ``pyarrow.csv.open_csv`` (decimal comma included)
 from its byte offset, one record batch at a time, straight into a preallocated float64 array;
 GB18030/cp1252 files are not transcoded (numeric rows are ASCII), UTF-16/32 files are transcoded
-by pyarrow in blocks. Peak memory ≈ the decoded data plus a few MB of buffers.
+by pyarrow in blocks. Peak memory is the decoded data plus pyarrow's block buffers and the
+interpreter (measured: 579 MB peak RSS for 600 s × 8 channels × 10 kHz = 384 MB of float64; an
+interpreter with numpy and pyarrow loaded is ~70 MB). ``Recording.data`` is a view of the first
+``n`` columns of an allocation sized by an upper estimate of the row count; the unused tail is
+never touched, so it costs address space, not memory.
 """
 
 from __future__ import annotations
@@ -97,11 +104,15 @@ class Layout:
     n_rows: int  # numeric rows seen in the head
     names_line: int | None
     units_line: int | None
+    extra_lines: tuple[int, ...] = ()  # other column rows (e.g. a "mode" or comment row)
 
 
 def _numeric(row: list[str] | None, decimal: str) -> bool:
-    return (row is not None and any(not text.is_null(t) for t in row)
-            and all(text.is_null(t) or text.is_number(t, decimal) for t in row))
+    """A data row: numbers or NaN cells; the first cell may be a clock stamp (time column)."""
+    if row is None or not any(not text.is_null(t) for t in row):
+        return False
+    first = 1 if row and text.clock_kind(row[0]) is not None else 0
+    return all(text.is_null(t) or text.is_number(t, decimal) for t in row[first:])
 
 
 def _scan(lines: Sequence[str], delimiter: str, decimal: str) -> tuple[int, int, int] | None:
@@ -183,23 +194,28 @@ def detect_layout(head: text.Head, path: Path, *, delimiter: str | None = None,
         raise ReaderError(path, f"no numeric data rows in the first {len(head.lines)} lines",
                           line=len(head.lines))
     lay = best[1]
-    above = lay.data_line - 1
-    while above >= 0 and not head.lines[above].strip():
-        above -= 1
-    cells = _column_row(head.lines, above, lay.delimiter, lay.decimal, lay.n_fields)
-    names_line = units_line = None
-    if cells is not None:
-        if _is_unit_row(cells):
-            units_line = above
-            up = above - 1
-            while up >= 0 and not head.lines[up].strip():
-                up -= 1
-            if _column_row(head.lines, up, lay.delimiter, lay.decimal, lay.n_fields) is not None:
-                names_line = up
-        else:
-            names_line = above
+    # the column rows: up to 3 adjacent non-numeric rows right above the data
+    block: list[tuple[int, list[str]]] = []
+    idx = lay.data_line - 1
+    while idx >= 0 and not head.lines[idx].strip():
+        idx -= 1
+    while idx >= 0 and len(block) < 3 and not head.lines[idx].lstrip().startswith("#"):
+        cells = _column_row(head.lines, idx, lay.delimiter, lay.decimal, lay.n_fields)
+        if cells is None:
+            break
+        block.append((idx, cells))
+        idx -= 1
+    units_line = next((i for i, cells in block if _is_unit_row(cells)), None)
+    others = [(i, cells) for i, cells in block if i != units_line]
+    if units_line is not None:
+        others = [(i, c) for i, c in others if i < units_line]  # names sit above units
+    # the names row: the fullest of the others (ties: the lowest, next to the data)
+    names_line = max(others, key=lambda ic: (sum(1 for c in ic[1] if c), ic[0]))[0] if others \
+        else None
+    top = min(i for i in (names_line, units_line, lay.data_line) if i is not None)
+    extra = tuple(i for i, _ in block if i > top and i not in (names_line, units_line))
     return Layout(lay.delimiter, lay.decimal, lay.data_line, lay.n_fields, lay.n_rows,
-                  names_line, units_line)
+                  names_line, units_line, tuple(sorted(extra)))
 
 
 def parse_header(lines: Sequence[str], delimiter: str) -> tuple[dict[str, str], list[str]]:
@@ -220,14 +236,15 @@ def parse_header(lines: Sequence[str], delimiter: str) -> tuple[dict[str, str], 
     return header, notes
 
 
-def header_fs_hz(header: Mapping[str, str]) -> tuple[float, str] | None:
+def header_fs_hz(header: Mapping[str, str], decimal: str = ".") -> tuple[float, str] | None:
     """Sample rate (Hz) and the key it came from, from a rate or an interval key."""
     for key, value in header.items():
         m = _UNIT_IN_NAME.match(key)
         base, unit = (m.group(1), m.group(2)) if m else (key, "")
         k = _key(base)
         first = value.split("\t")[0].split(";")[0] if value else ""
-        num = text.parse_number(f"{first} {unit}" if unit and " " not in first else first)
+        num = text.parse_number(f"{first} {unit}" if unit and " " not in first else first,
+                                decimal)
         if num is None or not num > 0:
             continue
         if k in _RATE_KEYS:
@@ -289,6 +306,18 @@ def _resolve_map(channel_map: Mapping[str, str] | None, names: Sequence[str],
     return out
 
 
+def _resolve_ranges(sensor_range_g: Mapping[str, float] | None,
+                    names: Sequence[str]) -> dict[str, float]:
+    """Channel name → sensor range, m/s² (names matched like channel_map; others ignored)."""
+    lowered = {n.strip().lower(): n for n in names}
+    out = {}
+    for key, rng in (sensor_range_g or {}).items():
+        name = key if key in names else lowered.get(str(key).strip().lower())
+        if name is not None and rng is not None:
+            out[name] = float(rng) * STANDARD_GRAVITY_M_S2
+    return out
+
+
 def sniff(path: str | Path) -> bool:
     """True when ``path`` looks like delimited numeric text. Never raises; reads ≤ 256 KiB."""
     try:
@@ -340,10 +369,18 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
     """
     path = Path(path)
     try:
-        size = path.stat().st_size
+        return _read(path, fs_hz=fs_hz, units=units, channel_map=channel_map, encoding=encoding,
+                     delimiter=delimiter, decimal=decimal, time_column=time_column,
+                     strict=strict, sensor_range_g=sensor_range_g)
     except OSError as exc:
-        raise ReaderError(path, f"cannot open: {exc.strerror}") from None
-    if size == 0:
+        raise ReaderError(path, f"cannot read: {exc.strerror or exc}") from None
+
+
+def _read(path: Path, *, fs_hz: float | None, units: str | None,
+          channel_map: Mapping[str, str] | None, encoding: str | None, delimiter: str | None,
+          decimal: str | None, time_column: str | int | bool | None, strict: bool,
+          sensor_range_g: Mapping[str, float] | None) -> Recording:
+    if path.stat().st_size == 0:
         raise ReaderError(path, "empty file")
     raw = text.read_head(path)
     if text.looks_binary(raw) and encoding is None:
@@ -362,8 +399,7 @@ def _assemble(path: Path, head: text.Head, lay: Layout, *, fs_hz: float | None,
               time_column: str | int | bool | None, strict: bool,
               sensor_range_g: Mapping[str, float] | None) -> Recording:
     d, dec, n = lay.delimiter, lay.decimal, lay.n_fields
-    top = lay.names_line if lay.names_line is not None else (
-        lay.units_line if lay.units_line is not None else lay.data_line)
+    top = min(i for i in (lay.names_line, lay.units_line, lay.data_line) if i is not None)
     header, notes = parse_header(head.lines[:top], d)
     raw_names = (text.split_fields(head.lines[lay.names_line], d)[:n]
                  if lay.names_line is not None else [])
@@ -382,7 +418,7 @@ def _assemble(path: Path, head: text.Head, lay: Layout, *, fs_hz: float | None,
     for j in range(n):
         name, unit = _split_unit(raw_names[j]) if raw_names[j] else (f"ch{j + 1}", None)
         names.append(name)
-        file_units.append(unit_cells[j] or unit)
+        file_units.append(unit_cells[j] if unit_cells[j] not in ("", "-") else unit)
     seen: dict[str, int] = {}
     for j, nm in enumerate(names):
         if nm in seen:
@@ -393,14 +429,21 @@ def _assemble(path: Path, head: text.Head, lay: Layout, *, fs_hz: float | None,
 
     # time and index columns
     tcol: int | None = None
-    col0 = [_to_float(r[0], dec) for r in sample]
+    kinds = {text.clock_kind(r[0]) for r in sample}
+    clock0 = kinds.pop() if len(kinds) == 1 else None  # column 0 holds clock stamps
+    col0 = [float("nan") if clock0 else _to_float(r[0], dec) for r in sample]
     ramp0 = len(used) >= 2 and all(v == v for v in col0) and _is_uniform_ramp(col0)
     counter0 = ramp0 and all(v == int(v) for v in col0) and col0[1] - col0[0] == 1
     index_guess: int | None = None
     if counter0 and (not raw_names[0] or _key(raw_names[0]) in _INDEX_NAMES
                      or lay.names_line is None):
         index_guess = 0  # 0, 1, 2, … unnamed (pandas index) or named like an index
-    if time_column is None:
+    if clock0 is not None:
+        if time_column not in (None, 0, names[0]):
+            raise ReaderError(path, f"column {names[0]!r} holds clock times ({sample[0][0]!r}): "
+                              "it can only be the time column", line=lay.data_line + 1)
+        tcol = 0
+    elif time_column is None:
         for j in used:
             u = normalise_unit(file_units[j] or "")
             if j != index_guess and (_key(names[j]) in _TIME_NAMES or u in _TIME_UNITS):
@@ -451,6 +494,7 @@ def _assemble(path: Path, head: text.Head, lay: Layout, *, fs_hz: float | None,
     block = text.stream_columns(
         path, offset=head.offsets[lay.data_line], encoding=head.encoding, delimiter=d,
         decimal=dec, n_fields=n, keep=chan_cols, time_col=tcol, time_scale=time_scale,
+        time_kind=clock0,
         first_line=lay.data_line + 1, names=names,
         est_rows=text.estimate_rows(head, lay.data_line))
     n_samples = block.data.shape[1]
@@ -461,7 +505,7 @@ def _assemble(path: Path, head: text.Head, lay: Layout, *, fs_hz: float | None,
     sources: list[tuple[str, float]] = []
     if block.time is not None and n_samples >= 2:
         sources.append((f"time column {names[tcol]!r}", block.time.fs_hz))
-    hdr = header_fs_hz(header)
+    hdr = header_fs_hz(header, dec)
     if hdr is not None:
         sources.append((f"header {hdr[1]!r}", hdr[0]))
     if fs_hz is not None:
@@ -476,7 +520,7 @@ def _assemble(path: Path, head: text.Head, lay: Layout, *, fs_hz: float | None,
                               f"{other:g} Hz from the {name}")
 
     mapped = _resolve_map(channel_map, [names[j] for j in chan_cols], path)
-    ranges = dict(sensor_range_g or {})
+    ranges = _resolve_ranges(sensor_range_g, [names[j] for j in chan_cols])
     data = block.data
     channels = []
     nan_counts: dict[str, int] = {}
@@ -496,8 +540,7 @@ def _assemble(path: Path, head: text.Head, lay: Layout, *, fs_hz: float | None,
         channels.append(Channel(
             name=name, position=mapped.get(name) or infer_position(name), quantity=quantity,
             unit_in=u, flags=flags,
-            sensor_range=float(rng) * STANDARD_GRAVITY_M_S2
-            if rng is not None and quantity == "acceleration" else None))
+            sensor_range=rng if quantity == "acceleration" else None))
 
     meta: dict[str, Any] = {
         "header": header, "encoding": head.encoding.name, "delimiter": d, "decimal": dec,
@@ -506,11 +549,23 @@ def _assemble(path: Path, head: text.Head, lay: Layout, *, fs_hz: float | None,
     }
     if notes:
         meta["header_notes"] = notes
+    if lay.extra_lines:
+        meta["column_rows"] = [text.split_fields(head.lines[i], d) for i in lay.extra_lines]
     if index_cols:
         meta["index_columns"] = [names[j] for j in index_cols]
-    if block.time is not None:
+    t0 = header_t0(header)
+    if block.time is not None and block.time.first_ns is not None:
+        first = datetime.fromtimestamp(block.time.first_ns // 10**9, UTC).replace(
+            microsecond=block.time.first_ns % 10**9 // 1000)
+        if clock0 == "datetime_tz":
+            t0 = first
+        elif clock0 == "datetime":  # a wall-clock stamp without zone: kept, not taken as UTC
+            meta["start_time_local"] = first.replace(tzinfo=None).isoformat()
+        else:
+            meta["start_time_of_day"] = first.time().isoformat()
+    elif block.time is not None:
         meta["time_offset_s"] = block.time.first_s
     if nan_counts:
         meta["nan_counts"] = nan_counts
-    return Recording(data=data, fs_hz=fs, channels=tuple(channels), t0=header_t0(header),
+    return Recording(data=data, fs_hz=fs, channels=tuple(channels), t0=t0,
                      meta=meta, flags=("nan",) if nan_counts else ())

@@ -27,6 +27,7 @@ What the reader does:
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,10 +37,10 @@ import numpy as np
 
 from dropkit.errors import DropkitError, ReaderError
 from dropkit.io import text
-from dropkit.io.csv import DEFAULT_UNIT, FS_TOLERANCE, _resolve_map
+from dropkit.io.csv import DEFAULT_UNIT, FS_TOLERANCE, _resolve_map, _resolve_ranges
 from dropkit.io.naming import infer_position
 from dropkit.recording import Channel, Recording
-from dropkit.units import STANDARD_GRAVITY_M_S2, to_si
+from dropkit.units import to_si
 
 MAGIC = "LabVIEW Measurement"
 END_OF_HEADER = b"***End_of_Header***"
@@ -149,9 +150,17 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
     """
     path = Path(path)
     try:
-        size = path.stat().st_size
+        return _read(path, fs_hz=fs_hz, units=units, channel_map=channel_map,
+                     encoding=encoding, segment=segment, strict=strict,
+                     sensor_range_g=sensor_range_g)
     except OSError as exc:
-        raise ReaderError(path, f"cannot open: {exc.strerror}") from None
+        raise ReaderError(path, f"cannot read: {exc.strerror or exc}") from None
+
+
+def _read(path: Path, *, fs_hz: float | None, units: str | None,
+          channel_map: Mapping[str, str] | None, encoding: str | None, segment: int | None,
+          strict: bool, sensor_range_g: Mapping[str, float] | None) -> Recording:
+    size = path.stat().st_size
     if size == 0:
         raise ReaderError(path, "empty file")
     raw = text.read_head(path)
@@ -173,8 +182,8 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
                               line=line + b[:exc.start].count(b"\n")) from None
 
     file_block = decode(_read_range(path, enc.bom_len, marks[0][0]), 1)
-    sep_tag = next((ln.split(ln[len("Separator")])[1].strip() for ln in file_block.splitlines()
-                    if ln.startswith("Separator") and len(ln) > len("Separator")), "Tab")
+    m = re.search(r"^Separator[\t,;]\s*(\w+)", file_block, re.MULTILINE)
+    sep_tag = m.group(1) if m else "Tab"
     sep = {"tab": "\t", "comma": ",", "semicolon": ";"}.get(sep_tag.lower(), "\t")
     file_tags = _tags(file_block, sep)
     decimal = (file_tags.get("Decimal_Separator") or ["."])[0] or "."
@@ -271,7 +280,7 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
         expected = None if x0 is None else x0 + n / fs
 
     mapped = _resolve_map(channel_map, chan_names, path)
-    ranges = dict(sensor_range_g or {})
+    ranges = _resolve_ranges(sensor_range_g, chan_names)
     nan_counts: dict[str, int] = {}
     channels = []
     for k, (nm, (u, factor, si)) in enumerate(zip(chan_names, resolved, strict=True)):
@@ -286,8 +295,7 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
         channels.append(Channel(
             name=nm, position=mapped.get(nm) or infer_position(nm), quantity=_QUANTITY[si],
             unit_in=u, flags=("nan",) if count else (),
-            sensor_range=float(rng) * STANDARD_GRAVITY_M_S2
-            if rng is not None and si == "m/s^2" else None))
+            sensor_range=rng if si == "m/s^2" else None))
     if nan_counts:
         flags.append("nan")
     meta: dict[str, Any] = {
