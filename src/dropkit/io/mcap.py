@@ -165,7 +165,9 @@ def read(
     topics : sequence of str, optional
         Read only these topics.
     axis : {"x", "y", "z"}
-        IMU ``linear_acceleration`` component (default ``z``).
+        IMU ``linear_acceleration`` component (default ``z``). Gravity is not removed: a level
+        IMU's z reads ≈ +9.81 m/s² at rest; the store keeps what the sensor said and the DSP
+        removes DC.
     dtype : str, optional
         Sample format of raw-bytes samples without a ``format`` field (``float32``,
         ``float64``, ``pcm-s16``, …); inferred from the time steps when not given.

@@ -135,7 +135,8 @@ def choose_scale(values: list[Any], lengths: np.ndarray, fs_hz: float) -> int | 
 
 def estimate_fs(t_ns: np.ndarray) -> float:
     """Sample rate of one-sample-per-message stamps, Hz: least-squares slope of the stamps on
-    their grid indices (indices from the median step, so gaps do not bias it). A result within
+    their grid indices (each step counted in whole median steps, so gaps and stamp jitter below
+    half a period do not bias it). A result within
     1e-9 (relative) of a whole number of Hz is that number — the fit's rounding, not the
     device's rate, makes the difference (1e-9 of 10 kHz over 600 s is 6 µs)."""
     t = np.sort(t_ns)
@@ -145,7 +146,9 @@ def estimate_fs(t_ns: np.ndarray) -> float:
         raise TimelineError("cannot estimate the sample rate: fewer than two distinct stamps")
     step = float(np.median(d))
     rel = (t - t[0]).astype(np.float64)
-    idx = np.rint(rel / step)
+    # indices by accumulating each step's whole number of periods: unlike rel/step, this does
+    # not drift when the median step is off by a fraction of a percent
+    idx = np.concatenate(([0.0], np.cumsum(np.rint(np.diff(t) / step))))
     if idx[-1] <= 0:
         return _NS_PER_S / step
     slope = float(np.polyfit(idx, rel, 1)[0])
