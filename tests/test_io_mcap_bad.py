@@ -179,7 +179,9 @@ def test_damaged_files_never_raise_anything_but_reader_error(tmp_path, compressi
             continue  # a flipped topic/metadata byte may rename or drop a channel; still clean
         if "salvaged" in got.flags:
             np.testing.assert_array_equal(got.data, rec.data[:, :k])
-        elif "gaps" not in got.flags:
+        elif "gaps" not in got.flags and "mcap_unknown_records" not in got.meta:
+            # (a record header damaged into an application opcode ≥ 0x80 is skipped, as the
+            # MCAP spec says, and reported in meta["mcap_unknown_records"])
             np.testing.assert_array_equal(got.data, rec.data)
 
 

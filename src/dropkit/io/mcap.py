@@ -205,6 +205,8 @@ def read(
     meta: dict[str, Any] = {"header": res.header}
     if res.metadata:
         meta["mcap_metadata"] = res.metadata
+    if res.unknown_records:  # application records, skipped (or a damaged record header)
+        meta["mcap_unknown_records"] = {f"0x{k:02x}": v for k, v in res.unknown_records.items()}
     flags: list[str] = []
     salvage_note = None
     if not res.complete:

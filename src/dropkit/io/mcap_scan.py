@@ -67,6 +67,7 @@ class ScanResult:
     n_chunks: int = 0
     n_messages: int = 0
     file_size: int = 0
+    unknown_records: dict[int, int] = field(default_factory=dict)  # opcode ≥ 0x80 → count
 
 
 class NotMcapError(Exception):
@@ -155,7 +156,8 @@ def scan(
             stop(f"record header cut after {len(head)} of 9 bytes", offset)
             return
         opcode, length = _RECORD_HEAD.unpack(head)
-        if opcode == 0 or (opcode not in _KNOWN_OPCODES and opcode < 0x80):
+        if opcode not in _KNOWN_OPCODES and opcode < 0x80:
+            # 0x00 and 0x10–0x7F are reserved, never written: corrupt or zero-filled data
             stop(f"invalid record opcode 0x{opcode:02x} (corrupt or zero-filled data)", offset)
             return
         body_start = offset + _RECORD_HEAD.size
@@ -174,7 +176,9 @@ def scan(
         if opcode in (Opcode.CHUNK, Opcode.MESSAGE, Opcode.SCHEMA, Opcode.CHANNEL,
                       Opcode.HEADER, Opcode.METADATA):
             body = fh.read(length)
-        else:  # indexes, attachments, statistics, user records: not needed here
+        else:  # indexes, attachments, statistics, application records 0x80–0xFF (skipped)
+            if opcode >= 0x80:
+                result.unknown_records[opcode] = result.unknown_records.get(opcode, 0) + 1
             fh.seek(length, io.SEEK_CUR)
             offset = end
             result.last_good_offset = end
@@ -204,7 +208,8 @@ def scan(
             else:
                 _other_record(opcode, body, result)
                 result.last_good_offset = end
-        except (McapError, struct.error, UnicodeDecodeError, ValueError, EOFError) as exc:
+        except (McapError, struct.error, UnicodeDecodeError, ValueError, EOFError,
+                OverflowError, MemoryError) as exc:
             name = Opcode(opcode).name
             stop(f"corrupt {name} record ({type(exc).__name__}: {exc})", offset)
             return
