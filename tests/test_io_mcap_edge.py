@@ -217,3 +217,19 @@ def test_constant_t0_and_jittery_stamps_explained(tmp_path):
     msgs[20]["t0_ns"] += 700_000
     with pytest.raises(ReaderError, match="jittering by more than half a period"):
         reader.read(_write(tmp_path / "jit.mcap", {"/accel/rail": msgs}), fs_hz=1000.0)
+
+
+def test_two_channels_on_one_topic_get_distinct_names(tmp_path):
+    """Two Channel records with the same topic (e.g. two logger processes)."""
+    p = tmp_path / "dup_topic.mcap"
+    with open(p, "wb") as fh:
+        w = Writer(fh)
+        w.start()
+        for k in range(2):
+            cid = w.register_channel("/accel/rail", "json", 0)
+            w.add_message(cid, log_time=0, publish_time=0, data=json.dumps(
+                {"t0_ns": T0_NS, "fs": FS, "samples": [float(k)] * 10, "unit": "g"}).encode())
+        w.finish()
+    rec = reader.read(p)
+    assert rec.names == ("/accel/rail", "/accel/rail#2")
+    assert rec.data[:, 0].tolist() == [0.0, 9.80665]

@@ -65,3 +65,16 @@ def test_bad_files(mcap_dir, name, match):
         warnings.simplefilter("error")
         with pytest.raises(ReaderError, match=match):
             reader.read(mcap_dir / name)
+
+
+def test_through_the_reader_table(mcap_dir):
+    """dropkit.io.read sniffs the MCAP magic and names the reader in meta."""
+    from dropkit.errors import UnsupportedFormatError
+    from dropkit.io import read, sniff
+
+    rec = read(mcap_dir / "imu_ros2.mcap")
+    assert rec.meta["reader"] == "mcap" and sniff(mcap_dir / "imu_ros2.mcap") == "mcap"
+    with pytest.raises(UnsupportedFormatError):
+        read(mcap_dir / "random.mcap")
+    with pytest.raises(ReaderError, match="empty file"):
+        read(mcap_dir / "empty.mcap", format="mcap")

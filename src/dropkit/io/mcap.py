@@ -287,6 +287,12 @@ def _collect(
         raise ReaderError(path, _not_mcap_reason(path)) from None
     except OSError as exc:
         raise ReaderError(path, f"cannot read: {exc.strerror or exc}") from exc
+    # several MCAP channels on one topic (two logger processes): "/t", "/t#2", … as labels
+    count: dict[str, int] = {}
+    for src in sources.values():
+        count[src.topic] = count.get(src.topic, 0) + 1
+        if count[src.topic] > 1:
+            src.topic = f"{src.topic}#{count[src.topic]}"
     return sources, skipped
 
 
@@ -409,9 +415,10 @@ def _channels_of(src: _Source, unit: str, quantity: str,
     cmap = dict(channel_map or {})
     out = []
     for j, name in enumerate(names):
-        keys = [name, f"{src.topic}/{name}", name.rsplit("/", 1)[-1]]
+        topic = src.topic.split("#", 1)[0]
+        keys = [name, f"{topic}/{name}", name.rsplit("/", 1)[-1]]
         if m == 1:
-            keys += [src.topic, src.topic.rstrip("/").rsplit("/", 1)[-1]]
+            keys += [topic, topic.rstrip("/").rsplit("/", 1)[-1]]
         mapped = next((cmap[k] for k in keys if k in cmap), None)
         if mapped is not None:
             pos = str(mapped).strip().lower()
@@ -475,6 +482,12 @@ def _assemble(
     for track, (_, factor), off in zip(tracks, per_source, al.offsets, strict=True):
         tl.fill_rows(data, row, track, off, factor)
         row += track.m
+    # equal channel_names in two interleaved topics would give equal names
+    seen: dict[str, int] = {}
+    for i, c in enumerate(channels):
+        seen[c.name] = seen.get(c.name, 0) + 1
+        if seen[c.name] > 1:
+            channels[i] = dataclasses.replace(c, name=f"{c.name}#{seen[c.name]}")
     # NaN the logger itself wrote (sensor dropout): accepted, flagged like gaps
     channels = [c if "nan" in c.flags or not np.isnan(data[i]).any()
                 else dataclasses.replace(c, flags=(*c.flags, "nan"))
