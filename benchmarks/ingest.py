@@ -159,7 +159,8 @@ def main() -> None:
         decoded = rec.data.nbytes
         csv_path = work / "bench.csv"
         mcap_path = work / "bench.mcap"
-        write_dewesoft_csv(rec, csv_path, units="m/s^2")
+        # "." decimals: pyarrow.csv (the baseline) cannot parse decimal commas
+        write_dewesoft_csv(rec, csv_path, units="m/s^2", delimiter=",", decimal=".")
         write_batched_mcap(rec, mcap_path, encoding="protobuf", block_size=1000)
         del rec
         print(f"generated {args.seconds:g} s × {args.channels} ch × {FS_HZ:g} Hz "

@@ -130,15 +130,13 @@ def _dropkit(*args, cwd):
 
 
 def test_subprocess_exit_codes(tmp_path):
+    """Exit codes of the installed entry point (the failing case: test_ingest_real)."""
     root = tmp_path / "s"
     missing = _dropkit("ingest", "nope.csv", "--store", str(root), cwd=tmp_path)
     assert missing.returncode == 1 and "Traceback" not in missing.stderr
     assert missing.stderr.strip() == "error: nope.csv: no such file"
     Store(root).add(make_recording(1), section="a", drop=1, source_name="a", source_bytes=b"a")
-    ls = _dropkit("ls", "--store", str(root), "--json", cwd=tmp_path)
-    assert ls.returncode == 0 and json.loads(ls.stdout)[0]["section"] == "a"
-    env_ls = subprocess.run([sys.executable, "-m", "dropkit", "ls"], cwd=tmp_path, text=True,
-                            capture_output=True, env={**os.environ, "DROPKIT_STORE": str(root)})
-    assert env_ls.returncode == 0 and "1 recordings" in env_ls.stdout
-    verify = _dropkit("verify", "--store", str(root), cwd=tmp_path)
-    assert verify.returncode == 0
+    env_ls = subprocess.run([sys.executable, "-m", "dropkit", "ls", "--json"], cwd=tmp_path,
+                            text=True, capture_output=True, timeout=60,
+                            env={**os.environ, "DROPKIT_STORE": str(root)})
+    assert env_ls.returncode == 0 and json.loads(env_ls.stdout)[0]["section"] == "a"

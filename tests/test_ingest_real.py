@@ -174,7 +174,7 @@ def test_kill_real_ingest_at_random_instants_then_verify(tmp_path):
     rnd = random.Random(7)
     for _ in range(3):
         proc = _cli("ingest", *map(str, files), "--store", str(root), "--section", "k")
-        time.sleep(rnd.uniform(0.6, 1.6))
+        time.sleep(rnd.uniform(0.4, 1.2))
         proc.send_signal(signal.SIGKILL)
         proc.communicate(timeout=60)
         if root.exists() and (root / "catalog.sqlite").exists():

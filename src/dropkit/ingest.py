@@ -10,8 +10,10 @@ identity in ``meta``. It reads no file and writes nothing.
 from __future__ import annotations
 
 import dataclasses
+import os
 import re
 from collections.abc import Mapping
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 from dropkit.errors import ReaderError
@@ -104,12 +106,15 @@ def prepare_recording(
     check_sample_rate(rec, source=source, expected_fs_hz=expected_fs_hz)
     cmap = dict(channel_map or {})
     ranges = dict(sensor_range_g or {})
+    mapped = [dataclasses.replace(ch, position=cmap.get(ch.name, ch.position))
+              for ch in rec.channels]
+    rngs = [_sensor_range_si(ch, ranges) for ch in mapped]
+    # one channel per task: numpy releases the GIL, so long recordings use every core
+    with ThreadPoolExecutor(max_workers=min(len(mapped), os.cpu_count() or 1) or 1) as pool:
+        clips = list(pool.map(lambda i: detect_clipping(rec.data[i], sensor_range=rngs[i]),
+                              range(len(mapped))))
     channels: list[Channel] = []
-    for i, ch in enumerate(rec.channels):
-        position = cmap.get(ch.name, ch.position)
-        ch = dataclasses.replace(ch, position=position)
-        rng = _sensor_range_si(ch, ranges)
-        clip = detect_clipping(rec.data[i], sensor_range=rng)
+    for ch, rng, clip in zip(mapped, rngs, clips, strict=True):
         flags = tuple(f for f in ch.flags if f != "clipped")
         if clip.clipped:
             flags += ("clipped",)

@@ -48,6 +48,11 @@ RESERVED_COLUMNS = frozenset({"section"})
 
 PARQUET_FORMAT_VERSION = 1
 
+#: zstd level: -1 (zstd's fast mode) compresses float32-origin sensor data as well as level 1
+#: (≈0.57 of float64 size in our tests) and stores incompressible noise at near memcpy speed,
+#: where level 1 costs ~2.5× the time for a 4 % gain. Any zstd decoder reads every level.
+ZSTD_LEVEL = -1
+
 
 def column_names(channels: tuple[Channel, ...]) -> list[str]:
     """Unique Parquet column names for the channels (the channel name, suffixed on collision)."""
@@ -136,7 +141,8 @@ def write_recording(rec: Recording, path: Path, *, identity: Mapping[str, Any]) 
         # no dictionary (float samples do not repeat) and no min/max statistics (no query
         # filters on sample values; they cost ~1/3 of the write time)
         with pq.ParquetWriter(
-            sink, schema, compression="zstd", use_dictionary=False, write_statistics=False
+            sink, schema, compression="zstd", compression_level=ZSTD_LEVEL, use_dictionary=False,
+            write_statistics=False,
         ) as writer:
             if rec.n_samples == 0:
                 writer.write_table(table)
