@@ -18,7 +18,7 @@ from dropkit.store import Store
 from test_store_util import make_recording
 
 INGEST_KEYS = {"source", "status", "error", "id", "sha256", "section", "drop", "fs_hz",
-               "n_samples", "t0", "salvaged", "reader", "flags", "channels"}
+               "n_samples", "t0", "salvaged", "reader", "flags", "channels", "warnings"}
 CHANNEL_KEYS = {"name", "position", "quantity", "unit_in", "sensor_range", "clipped", "n_clipped"}
 runner = CliRunner()
 

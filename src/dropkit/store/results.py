@@ -52,6 +52,7 @@ class IngestResult:
     reader: str | None = None
     flags: tuple[str, ...] = ()
     channels: tuple[Channel, ...] = ()
+    warnings: tuple[str, ...] = ()
 
     @property
     def ok(self) -> bool:
@@ -74,6 +75,7 @@ class IngestResult:
                 "reader": self.reader,
                 "flags": list(self.flags),
                 "channels": [channel_summary(c) for c in self.channels],
+                "warnings": list(self.warnings),
             }
         )
 
@@ -127,6 +129,7 @@ class RecordingInfo:
             reader=self.reader,
             flags=self.flags,
             channels=self.channels,
+            warnings=tuple(self.meta.get("warnings") or ()),
         )
 
     def to_dict(self) -> dict[str, Any]:

@@ -29,6 +29,7 @@ import fcntl
 import hashlib
 import os
 import signal
+import warnings
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
@@ -289,7 +290,10 @@ class Store:
                 with ThreadPoolExecutor(max_workers=1) as pool:  # copy while decoding
                     copy = pool.submit(self._copy_raw, path, raw_tmp)
                     try:
-                        rec = read(path, format=fmt, **all_hints)
+                        # reader warnings (e.g. a salvaged MCAP) become part of the result
+                        with warnings.catch_warnings(record=True) as caught:
+                            warnings.simplefilter("always")
+                            rec = read(path, format=fmt, **all_hints)
                     finally:
                         sha, copied_size = copy.result()
                 after = path.stat()
@@ -309,7 +313,8 @@ class Store:
                     sensor_range_g=entry.sensor_range_g if entry else None,
                     expected_fs_hz=expected_fs_hz,
                     extras={**(dict(entry.extra) if entry else {}),
-                            "source_path": str(path.resolve())},
+                            "source_path": str(path.resolve()),
+                            **({"warnings": [str(w.message) for w in caught]} if caught else {})},
                     campaign_id=campaign_id,
                 )
                 return self._commit(rec, raw_tmp=raw_tmp, sha=sha, source=source, source_size=size)
