@@ -77,7 +77,8 @@ def ingest(
     ] = None,
     store: StoreOpt = DEFAULT_STORE,
     section: Annotated[
-        str | None, typer.Option("--section", help="Track section of FILE… (e.g. nomat).")
+        str | None,
+        typer.Option("--section", help="Track section of FILE… (e.g. nomat; default 'default')."),
     ] = None,
     drop: Annotated[
         int | None, typer.Option("--drop", min=0, help="Drop number of the first FILE.")

@@ -56,7 +56,9 @@ def fsync_file(path: Path) -> None:
 
 def publish(tmp: Path, final: Path) -> None:
     """Atomically move the complete, fsynced ``tmp`` to ``final`` and flush the directory."""
-    final.parent.mkdir(parents=True, exist_ok=True)
+    if not final.parent.is_dir():
+        final.parent.mkdir(parents=True, exist_ok=True)
+        fsync_dir(final.parent.parent)  # the new folder's own entry (e.g. raw/ab, section=x)
     os.replace(tmp, final)
     fsync_dir(final.parent)
 
