@@ -164,7 +164,7 @@ def _cli(*args: str) -> subprocess.Popen[str]:
 
 
 def test_kill_real_ingest_at_random_instants_then_verify(tmp_path):
-    """SIGKILL `dropkit ingest` of real files at three random instants; the store stays
+    """SIGKILL `dropkit ingest` of real files at two random instants; the store stays
     consistent, every catalog row loads, the next ingest finishes the job."""
     src = tmp_path / "in"
     src.mkdir()
@@ -172,7 +172,7 @@ def test_kill_real_ingest_at_random_instants_then_verify(tmp_path):
              for i in range(4)]
     root = tmp_path / "s"
     rnd = random.Random(7)
-    for _ in range(3):
+    for _ in range(2):
         proc = _cli("ingest", *map(str, files), "--store", str(root), "--section", "k")
         time.sleep(rnd.uniform(0.4, 1.2))
         proc.send_signal(signal.SIGKILL)

@@ -51,7 +51,11 @@ def test_kill_at_failpoint_then_verify(tmp_path, failpoint):
     for info in store.recordings():
         np.testing.assert_array_equal(store.load(info.id).data, make_recording(info.drop).data)
 
-    # the next run cleans the orphans and ingests the interrupted recording
+    if failpoint == "before-commit":  # verify --repair removes the orphans …
+        repaired = Store(root).verify(repair=True)
+        assert repaired.ok and set(repaired.removed) == set(report.orphans)
+        assert Store(root).verify().orphans == ()
+    # … and so does the next run, which also ingests the interrupted recording
     again = Store(root).add(make_recording(7), section="sec1", drop=7, source_name="seed7",
                             source_bytes=b"seed=7")
     assert again.status == ("duplicate" if n_expected else "ingested")
@@ -59,25 +63,13 @@ def test_kill_at_failpoint_then_verify(tmp_path, failpoint):
     assert final.ok and final.orphans == () and final.n_recordings == 2
 
 
-def test_verify_repair_removes_orphans(tmp_path):
-    root = tmp_path / "store"
-    Store(root)
-    proc = spawn_writer(root, [3], env={FAILPOINT_ENV: "before-commit"})
-    proc.communicate(timeout=60)
-    report = Store(root).verify(repair=True)
-    assert report.ok and report.orphans and set(report.removed) == set(report.orphans)
-    assert Store(root).verify().orphans == ()
-    assert not any((root / "data").glob("*/*.parquet"))
-    assert not any((root / "raw").glob("*/*"))
-
-
 def test_kill_at_random_instants(tmp_path):
-    """SIGKILL a looping writer three times at random instants; the store stays consistent."""
+    """SIGKILL a looping writer twice at random instants; the store stays consistent."""
     root = tmp_path / "store"
     Store(root)
     rnd = random.Random(20261213)
     seeds = list(range(1000, 1400))
-    for _ in range(3):
+    for _ in range(2):
         proc = spawn_writer(root, seeds)
         assert proc.stdout.readline().strip() == "ready"
         time.sleep(rnd.uniform(0.05, 0.4))

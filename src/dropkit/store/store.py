@@ -25,7 +25,6 @@ second is reported ``duplicate``.
 
 from __future__ import annotations
 
-import fcntl
 import hashlib
 import os
 import signal
@@ -36,6 +35,14 @@ from contextlib import contextmanager
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
+
+try:  # POSIX advisory locks; elsewhere (Windows) writers do not lock and only
+    import fcntl  # `verify --repair` removes orphans (run it when no ingest is running)
+
+    LOCK_SH, LOCK_EX = fcntl.LOCK_SH, fcntl.LOCK_EX
+except ImportError:  # pragma: no cover - not on Linux/macOS
+    fcntl = None  # type: ignore[assignment]
+    LOCK_SH, LOCK_EX = 1, 2
 
 from dropkit.errors import DropkitError, ReaderError, StoreError
 from dropkit.ingest import drop_from_name, prepare_recording, recording_id
@@ -116,6 +123,10 @@ class Store:
     # -- locking and cleanup -----------------------------------------------------------------
     @contextmanager
     def _flock(self, mode: int, *, blocking: bool = True) -> Iterator[bool]:
+        """Hold ``.lock`` shared (writers) or exclusive (cleanup); yields whether it is held."""
+        if fcntl is None:  # pragma: no cover - no advisory locks: only explicit repair cleans
+            yield mode == LOCK_SH or blocking
+            return
         fd = os.open(self.root / ".lock", os.O_RDWR | os.O_CREAT, 0o644)
         try:
             try:
@@ -155,7 +166,7 @@ class Store:
         """Remove orphans once per Store object, when no other writer is active."""
         if self._cleaned:
             return
-        with self._flock(fcntl.LOCK_EX, blocking=False) as exclusive:
+        with self._flock(LOCK_EX, blocking=False) as exclusive:
             if exclusive:
                 self._remove_orphans(self._orphans())
                 self._cleaned = True
@@ -271,7 +282,7 @@ class Store:
         if not path.is_file():
             raise ReaderError(path, "no such file")
         self._cleanup_if_idle()
-        with self._flock(fcntl.LOCK_SH):
+        with self._flock(LOCK_SH):
             try:
                 before = path.stat()
                 size = before.st_size
@@ -342,7 +353,7 @@ class Store:
         path_component(section)
         sha = hashlib.sha256(source_bytes).hexdigest()
         self._cleanup_if_idle()
-        with self._flock(fcntl.LOCK_SH):
+        with self._flock(LOCK_SH):
             dup = self._duplicate(sha, source_name)
             if dup is not None:
                 return dup
@@ -418,7 +429,7 @@ class Store:
 
     def _store_campaign(self, m: Manifest) -> None:
         raw_rel = raw_relpath(m.sha256)
-        with self._flock(fcntl.LOCK_SH), temp_file(self.tmp_dir, suffix=".toml") as tmp:
+        with self._flock(LOCK_SH), temp_file(self.tmp_dir, suffix=".toml") as tmp:
             tmp.write_bytes(m.source_bytes)
             fsync_file(tmp)
             self.catalog.begin()
@@ -495,7 +506,7 @@ class Store:
                     "mismatch", rel,
                     f"{owner}: SHA-256 is {actual[:16]}…, catalog says {expected[:16]}…",
                 ))
-        with self._flock(fcntl.LOCK_EX, blocking=repair) as exclusive:
+        with self._flock(LOCK_EX, blocking=repair) as exclusive:
             orphans = self._orphans() if exclusive else []
             removed = self._remove_orphans(orphans) if (repair and exclusive) else []
         return VerifyReport(
