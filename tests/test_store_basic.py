@@ -187,3 +187,27 @@ def test_t0_and_meta_survive(tmp_path):
     assert back.t0 == t0
     assert back.meta["mass_kg"] == 1200.0 and back.meta["reader"] == "sim"
     assert store.recordings()[0].t0 == t0
+
+
+def test_simulated_recording_with_force_and_displacement(tmp_path):
+    """A simulator Recording (wheel force / displacement, one-sided signals) is stored as is:
+    no clipping flagged on a contact force that rests at zero between impacts."""
+    n = 5000
+    t = np.arange(n) / 10_000.0
+    force_n = np.where((t > 0.1) & (t < 0.102), 1e5 * np.sin(np.pi * (t - 0.1) / 0.002), 0.0)
+    disp_m = -0.025 + 0.025 * np.minimum(t / 0.07, 1.0) ** 2
+    rec = Recording(
+        np.vstack([force_n, disp_m, make_recording(9, n_samples=n).data[0]]), 10_000.0,
+        (Channel("F", "wheel", "force", "N"), Channel("z", "wheel", "displacement", "m"),
+         Channel("a", "rail")),
+        meta={"reader": "sim", "params": {"mass_kg": 1200.0}}, flags=("simulated",),
+    )
+    store = Store(tmp_path)
+    res = store.add(rec, section="sim-nomat", drop=1, source_name="params.json",
+                    source_bytes=b'{"mass_kg":1200.0}')
+    assert [c.clipped for c in res.channels] == [False, False, False]
+    back = store.load(res.id)
+    assert back.flags == ("simulated",) and back.meta["params"] == {"mass_kg": 1200.0}
+    assert back.channel("F", quantity=None).unit == "N"
+    np.testing.assert_array_equal(back.signal("wheel", quantity="force"), force_n)
+    assert [i.id for i in store.recordings(position="wheel")] == [res.id]
