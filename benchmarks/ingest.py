@@ -146,6 +146,8 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=600.0)
     ap.add_argument("--channels", type=int, default=8)
     ap.add_argument("--workdir", type=Path, default=None)
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="run each step N times (alternating) and keep the fastest")
     args = ap.parse_args()
 
     from dropkit.io.csv_export import write_dewesoft_csv
@@ -173,13 +175,15 @@ def main() -> None:
                                delim]),
             ("mcap", mcap_path, [sys.executable, "-c", MCAP_BASELINE, str(mcap_path)]),
         ):
-            b_wall, b_rss, _ = measured(base_cmd)
-            store = work / f"store-{fmt}"
-            d_wall, d_rss, _ = measured([dropkit_exe, "ingest", str(path), "--store", str(store),
-                                         "--section", "bench", "--drop", "1", "--json"])
-            size = path.stat().st_size
-            rows.append((fmt, size, b_wall, b_rss, d_wall, d_rss))
-            shutil.rmtree(store, ignore_errors=True)
+            base_runs, dk_runs = [], []
+            for _ in range(max(1, args.repeat)):
+                base_runs.append(measured(base_cmd)[:2])
+                store = work / f"store-{fmt}"  # a fresh store each time
+                dk_runs.append(measured([dropkit_exe, "ingest", str(path), "--store", str(store),
+                                         "--section", "bench", "--drop", "1", "--json"])[:2])
+                shutil.rmtree(store, ignore_errors=True)
+            (b_wall, b_rss), (d_wall, d_rss) = min(base_runs), min(dk_runs)
+            rows.append((fmt, path.stat().st_size, b_wall, b_rss, d_wall, d_rss))
 
         print(f"\n{'format':6} {'file MB':>8} {'base s':>7} {'base MB/s':>9} {'dropkit s':>9} "
               f"{'dk MB/s':>8} {'ratio':>6} {'base RSS':>9} {'dk RSS':>8} {'RSS/decoded':>11}")
