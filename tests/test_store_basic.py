@@ -211,3 +211,14 @@ def test_simulated_recording_with_force_and_displacement(tmp_path):
     assert back.channel("F", quantity=None).unit == "N"
     np.testing.assert_array_equal(back.signal("wheel", quantity="force"), force_n)
     assert [i.id for i in store.recordings(position="wheel")] == [res.id]
+
+
+def test_metadata_of_any_type_never_fails_an_ingest(tmp_path):
+    from datetime import date
+
+    rec = make_recording(6).replace(meta={"reader": "x", "gain": np.float32(2.5), "when":
+                                          date(2026, 3, 1), "nan": float("nan"), "id": b"\x01"})
+    res = Store(tmp_path).add(rec, section="a", drop=1, source_name="m", source_bytes=b"m")
+    meta = Store(tmp_path).load(res.id).meta
+    assert meta["gain"] == 2.5 and meta["when"] == "2026-03-01" and meta["nan"] is None
+    assert meta["id"] == res.id  # the store's identity wins over a reader's key

@@ -16,7 +16,7 @@ def jsonable(obj: Any) -> Any:
     """``obj`` with TOML/numpy/datetime values turned into plain JSON values (recursively).
 
     Datetimes become ISO 8601 strings, tuples lists, numpy scalars Python numbers, non-finite
-    floats ``None`` (JSON has no NaN).
+    floats ``None`` (JSON has no NaN), bytes hex, anything else its ``str()``.
     """
     if isinstance(obj, Mapping):
         return {str(k): jsonable(v) for k, v in obj.items()}
@@ -32,7 +32,11 @@ def jsonable(obj: Any) -> Any:
         return None
     if isinstance(obj, np.ndarray):
         return jsonable(obj.tolist())
-    return obj
+    if obj is None or isinstance(obj, str | int | float | bool):
+        return obj
+    if isinstance(obj, bytes):
+        return obj.hex()
+    return str(obj)  # metadata must never make an ingest fail: keep a readable form
 
 
 def dumps(obj: Any) -> str:
