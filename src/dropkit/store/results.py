@@ -18,11 +18,13 @@ Status = Literal["ingested", "duplicate", "failed"]
 
 
 def channel_summary(ch: Channel) -> dict[str, Any]:
-    """The per-channel object of the JSON outputs (sensor range in the channel's SI unit)."""
+    """The per-channel object of the JSON outputs: ``unit`` is the SI unit of the stored samples
+    and of ``sensor_range`` (m/s^2 for acceleration), ``unit_in`` the source file's unit."""
     return {
         "name": ch.name,
         "position": ch.position,
         "quantity": ch.quantity,
+        "unit": ch.unit,
         "unit_in": ch.unit_in,
         "sensor_range": ch.sensor_range,
         "clipped": ch.clipped,
