@@ -12,6 +12,7 @@ import signal
 import time
 
 import numpy as np
+import pyarrow.parquet as pq
 import pytest
 
 from dropkit.store import Store
@@ -79,6 +80,9 @@ def test_kill_at_random_instants(tmp_path):
         Store.__init__(store, root)
         report = store.verify()
         assert report.ok, report.problems
+        # no half file is visible: every Parquet file under data/ (orphans too) is complete
+        for path in (root / "data").glob("*/*.parquet"):
+            assert pq.read_metadata(path).num_rows == 2_000
         for info in store.recordings():
             np.testing.assert_array_equal(
                 store.load(info.id).data, make_recording(info.drop).data
