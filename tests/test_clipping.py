@@ -100,3 +100,12 @@ def test_prepare_applies_manifest_ranges_by_name_and_position():
     assert "clipped" in out.flags
     assert rec.channels[0].position == "other"  # input not mutated
     assert np.shares_memory(out.data, rec.data)
+
+
+def test_prepare_warns_about_unknown_channel_keys():
+    rec = Recording(np.zeros((1, 10)), FS_HZ, (Channel("ch1", "rail"),))
+    out = prepare_recording(
+        rec, rec_id="x", section="s", drop=1, source="f.csv", sha256="0" * 64, reader="t",
+        channel_map={"CH1": "rail"}, sensor_range_g={"rail": 1000, "ch9": 5},
+    )
+    assert out.meta["warnings"] == ["f.csv: no channel named 'CH1', 'ch9' (channels: ch1)"]

@@ -128,6 +128,13 @@ def prepare_recording(
         rec_flags += ("clipped",)
     meta = dict(rec.meta)
     meta.update({k: v for k, v in (extras or {}).items() if k not in RESERVED_META})
+    names = {c.name for c in rec.channels}
+    unused = [k for k in cmap if k not in names]
+    unused += [k for k in ranges if k not in names and k not in {c.position for c in channels}]
+    if unused:  # a typo in the manifest or --map: say so, the file is still stored
+        meta["warnings"] = [*meta.get("warnings", ()),
+                            f"{source}: no channel named {', '.join(map(repr, unused))} "
+                            f"(channels: {', '.join(sorted(names))})"]
     meta.update(
         id=rec_id, section=section, drop=drop, source=source, sha256=sha256, reader=reader,
         campaign=campaign_id,
