@@ -90,3 +90,22 @@ def test_welch_psd_of_white_noise() -> None:
     assert np.sum(psd.values) * psd.df_hz == pytest.approx(np.mean(x**2), rel=0.02)
     with pytest.raises(AnalysisError):
         welch_psd(x, fs_hz=FS, segment_s=0.0)
+
+
+def test_nan_samples_are_interpolated_and_flagged() -> None:
+    """A few NaN samples (kept by the store) are filled linearly, flagged, and the drop analysed;
+    the filled values are the straight line between the neighbours."""
+    from dropkit.dsp import analyze_recordings
+    from dropkit.dsp.window import fill_nan
+
+    rec = synthetic_drop(section="s", drop=1)
+    data = np.array(rec.data, copy=True)
+    data[0, 5000:5003] = np.nan
+    bad = rec.replace(data=data, step="drop samples")
+    filled = fill_nan(bad)
+    assert "nan_filled" in filled.flags and filled.meta["nan_filled"] == {"rail_acc": 3}
+    np.testing.assert_allclose(filled.data[0, 5001], (data[0, 4999] + data[0, 5003]) / 2)
+    assert fill_nan(rec) is rec
+    sa = analyze_recordings([bad], section="s")
+    assert "nan_filled" in sa.recordings[0].flags
+    assert "nan_filled" in sa.recordings[0].levels["rail"].flags

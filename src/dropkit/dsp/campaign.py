@@ -35,7 +35,7 @@ from dropkit.dsp.results import (
     RecordingAnalysis,
     SectionAnalysis,
 )
-from dropkit.dsp.window import WindowSpec, event_window, noise_window
+from dropkit.dsp.window import WindowSpec, event_window, fill_nan, noise_window
 from dropkit.errors import AnalysisError, DropkitError
 from dropkit.recording import Recording
 
@@ -113,6 +113,7 @@ def analyze_recording(
     """
     spec = window or WindowSpec()
     bands = bands or default_bands(rec.fs_hz)
+    rec = fill_nan(rec)
     try:
         rec.index(trigger_channel)
         trig = trigger_channel
@@ -129,7 +130,8 @@ def analyze_recording(
         ch = rec.channels[row]
         lv = band_levels(win.data[row], fs_hz=rec.fs_hz, bands=bands, method=method,
                          position=pos, channel=ch.name, clipped=ch.clipped,
-                         flags=tuple(f for f in win.flags if f == "padded") + ch.flags)
+                         flags=tuple(f for f in win.flags if f in ("padded", "nan_filled"))
+                         + ch.flags)
         nl = band_levels(noise.data[row], fs_hz=rec.fs_hz, bands=bands, method=method,
                          position=pos, channel=ch.name, clipped=ch.clipped)
         levels[pos], noise_levels[pos] = lv, nl

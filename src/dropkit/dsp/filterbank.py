@@ -177,3 +177,9 @@ class ThirdOctaveFilterBank:
             _, h = ssig.sosfreqz(b.sos, worN=freqs[b.stage], fs=b.rate_hz)
             out[row] = gains[b.stage] * np.abs(h) ** 2
         return out
+
+
+@lru_cache(maxsize=16)
+def filter_bank(bands: Bands, *, fs_hz: float) -> ThirdOctaveFilterBank:
+    """A (cached) :class:`ThirdOctaveFilterBank` — designs are reused across recordings."""
+    return ThirdOctaveFilterBank(bands, fs_hz=fs_hz)

@@ -176,9 +176,9 @@ def band_levels(
     if method == METHOD_FFT:
         energy = band_energies_fft(x, fs_hz=fs_hz, bands=bands, n_fft=n_fft)
     elif method == METHOD_FILTERBANK:
-        from dropkit.dsp.filterbank import ThirdOctaveFilterBank
+        from dropkit.dsp.filterbank import filter_bank
 
-        energy = ThirdOctaveFilterBank(bands, fs_hz=fs_hz).band_energies(x)
+        energy = filter_bank(bands, fs_hz=fs_hz).band_energies(x)
     else:
         raise AnalysisError(f"unknown band method {method!r} (known: {', '.join(METHODS)})")
     return BandLevels(

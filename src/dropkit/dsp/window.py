@@ -140,3 +140,29 @@ def noise_window(rec: Recording, *, onset_s: float, length_s: float,
     meta["window"] = {"start_s": begin / fs, "length_s": (end - begin) / fs, "kind": "noise"}
     return rec.replace(data=data, meta=meta,
                        step=f"noise_window(start_s={begin / fs:.6f}, n={end - begin})")
+
+
+def fill_nan(rec: Recording) -> Recording:
+    """Linearly interpolate NaN samples (per channel) so a few dropped samples don't lose a drop.
+
+    Returns ``rec`` itself when it has no NaN; otherwise a new Recording flagged
+    ``"nan_filled"`` (with the number of filled samples per channel in ``meta["nan_filled"]``).
+    A channel that is entirely NaN raises :class:`~dropkit.errors.AnalysisError`.
+    """
+    bad = ~np.isfinite(rec.data)
+    if not bad.any():
+        return rec
+    data = np.array(rec.data, copy=True)
+    counts = {}
+    idx = np.arange(rec.n_samples)
+    for i, ch in enumerate(rec.channels):
+        b = bad[i]
+        if not b.any():
+            continue
+        if b.all():
+            raise AnalysisError(f"{rec!r}: channel {ch.name!r} has no finite sample")
+        data[i, b] = np.interp(idx[b], idx[~b], data[i, ~b])
+        counts[ch.name] = int(b.sum())
+    meta = {**rec.meta, "nan_filled": counts}
+    return rec.replace(data=data, meta=meta, flags=(*rec.flags, "nan_filled"),
+                       step=f"fill_nan({sum(counts.values())} samples)")
