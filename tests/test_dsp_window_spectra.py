@@ -49,10 +49,21 @@ def test_window_past_record_end_is_zero_padded_and_flagged() -> None:
     assert np.all(w.signal("rail")[1500:] == 0.0)
 
 
+def test_window_with_short_pretrigger_is_front_padded() -> None:
+    """Only 0.01 s before the onset for a 0.05 s pre-trigger: 400 leading zeros, the onset still
+    at 0.05 s into the window, the same length; DC from the 100 available samples."""
+    x = np.full(10_000, 3.0)
+    x[100:] += 1.0
+    w = event_window(_rec(x), onset_s=0.01, pre_s=0.05, length_s=0.5)
+    assert w.n_samples == 5000 and "padded" in w.flags
+    assert w.meta["window"]["n_padded_before"] == 400
+    assert np.all(w.signal("rail")[:500] == 0.0) and w.signal("rail")[500] == pytest.approx(1.0)
+
+
 def test_window_needs_pretrigger() -> None:
     rec = _rec(np.ones(10_000))
     with pytest.raises(AnalysisError, match="pre-trigger"):
-        event_window(rec, onset_s=0.01, pre_s=0.05, length_s=0.5)
+        event_window(rec, onset_s=0.0, pre_s=0.05, length_s=0.5)
     with pytest.raises(AnalysisError):
         WindowSpec(pre_s=0.0, length_s=1.0)
     with pytest.raises(AnalysisError):

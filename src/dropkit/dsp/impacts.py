@@ -37,6 +37,9 @@ from dropkit.recording import Recording
 #: high-pass corner of the detection signal (4th-order Butterworth: −71 dB at 51.7 Hz, −34 dB at
 #: 149.3 Hz, the track resonances of Hou et al. Fig. 5), below the pinned–pinned mode (1570.8 Hz)
 DEFAULT_TRIGGER_HIGHPASS_HZ: float = 400.0
+#: lowest noise floor relative to the detection signal's peak (−120 dB): noiseless simulated
+#: records then trigger at a meaningful level instead of on rounding residue
+NOISE_FLOOR_REL: float = 1e-6
 #: MAD → standard deviation for Gaussian noise (1/Φ⁻¹(3/4))
 MAD_TO_SIGMA: float = 1.4826
 #: trigger level in noise standard deviations (8σ: ~1e-15 false alarms per Gaussian sample)
@@ -289,8 +292,9 @@ def detect_impacts(
             )
     baseline = float(np.median(x[:n_pre]))
     d_base, sigma = robust_noise(d[:n_pre])
-    if not sigma > 0:
-        sigma = float(np.finfo(float).tiny)
+    # noiseless (simulated) records: a floor at the dynamic range of a 24-bit-class DAQ
+    sigma = max(sigma, NOISE_FLOOR_REL * float(np.max(np.abs(d - d_base))),
+                float(np.finfo(float).tiny))
     a = np.abs(d - d_base)
     on_abs, off_abs = k_on * sigma, k_off * sigma
     h = _peak_hold(a, hold_tau_s * fs)

@@ -72,7 +72,8 @@ def event_window(rec: Recording, *, onset_s: float, pre_s: float, length_s: floa
     -------
     Recording
         ``round(length_s·fs)`` samples per channel, each channel minus the mean of its
-        pre-trigger samples; past the end of the record zeros (flag ``"padded"``).
+        pre-trigger samples; where the window reaches before the record's start or past its end,
+        zeros (flag ``"padded"``; the onset stays ``pre_s`` into the window).
         ``meta["window"]`` records start, onset, lengths and the DC removed.
     """
     spec = WindowSpec(pre_s=pre_s, length_s=length_s)
@@ -80,25 +81,27 @@ def event_window(rec: Recording, *, onset_s: float, pre_s: float, length_s: floa
     n = spec.n_samples(fs)
     onset = int(round(onset_s * fs))
     n_pre = int(round(pre_s * fs))
-    start = onset - n_pre
-    if start < 0:
-        raise AnalysisError(
-            f"{rec!r}: only {onset / fs:.4f} s before the onset, the window needs a "
-            f"{pre_s} s pre-trigger"
-        )
     if n_pre < 1:
         raise AnalysisError(f"pre-trigger of {pre_s} s holds no sample at {fs} Hz")
+    if onset < 1:
+        raise AnalysisError(
+            f"{rec!r}: no pre-trigger before the onset at {onset_s:.4f} s (the DC estimate "
+            "needs at least one sample)")
+    start = onset - n_pre
+    lead = max(-start, 0)  # samples missing before the record's start: zeros
+    src0 = max(start, 0)
     stop = min(start + n, rec.n_samples)
-    dc = rec.data[:, start:onset].mean(axis=1)
+    dc = rec.data[:, src0:onset].mean(axis=1)
     data = np.zeros((rec.data.shape[0], n))
-    data[:, : stop - start] = rec.data[:, start:stop] - dc[:, None]
+    data[:, lead:lead + stop - src0] = rec.data[:, src0:stop] - dc[:, None]
     flags = rec.flags
-    if stop - start < n:
+    n_padded = n - (stop - src0)
+    if n_padded:
         flags = (*flags, "padded")
     meta = dict(rec.meta)
     meta["window"] = {
         "start_s": start / fs, "onset_s": onset / fs, "pre_s": pre_s, "length_s": length_s,
-        "n_samples": n, "n_padded": n - (stop - start),
+        "n_samples": n, "n_padded": n_padded, "n_padded_before": lead,
         "dc_removed_m_s2": [float(v) for v in dc],
     }
     return rec.replace(
