@@ -122,3 +122,19 @@ def test_against_acoustic_toolbox_filterbank() -> None:
     theirs = np.sum(y**2, axis=1) / FS
     d = 10 * np.log10(ours / theirs)
     assert np.max(np.abs(d)) < 0.1
+
+
+def test_running_leq_of_a_switched_tone() -> None:
+    """Tone of RMS 1 m/s² at 100 Hz for 2 s, then silence: the 100 Hz band's running L_eq over
+    0.5 s windows is 120 dB (class-1 pass band ±0.4 dB; we expect ≤ 0.05 dB) once the window is
+    inside the tone, and drops by far more than 40 dB within 1 s after the tone stops."""
+    bands = third_octave_bands(80.0, 125.0)
+    fb = ThirdOctaveFilterBank(bands, fs_hz=FS)
+    t = np.arange(int(4 * FS)) / FS
+    x = np.where(t < 2.0, np.sqrt(2) * np.sin(2 * np.pi * 100.0 * t), 0.0)
+    rl = fb.running_leq(x, window_s=0.5, step_s=0.25)
+    i = 1  # 100 Hz
+    inside = (rl.time_s >= 1.0) & (rl.time_s <= 2.0)
+    np.testing.assert_allclose(rl.leq_db[i, inside], 120.0, atol=0.05)
+    assert np.all(rl.leq_db[i, rl.time_s >= 3.5] < 80.0)
+    assert rl.leq_db.shape == (3, rl.time_s.size)

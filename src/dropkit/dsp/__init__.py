@@ -12,6 +12,7 @@ Public API (each function returns a typed result with ``.to_dict()``)::
     welch_psd(x, *, fs_hz, segment_s, ...) -> Spectrum             # (m/s²)²/Hz
     band_levels(x, *, fs_hz, bands, method="fft"|"filterbank") -> BandLevels
     ThirdOctaveFilterBank(bands, *, fs_hz)                         # class 1, multirate
+        .filter(x) -> band time histories; .running_leq(x, *, window_s, step_s) -> RunningLevels
     average_levels(per_drop_db, *, bands, mode="energy"|"arithmetic") -> AveragedLevels
     band_snr(event, noise) -> BandSNR;  repeatability(per_drop_db, *, bands, drop_ids)
     analyze_recording(rec, ...) -> RecordingAnalysis
@@ -45,6 +46,8 @@ _API: dict[str, str] = {
     "band_energies_fft": "bands", "BandLevels": "levels", "band_levels": "levels",
     "energy_level_db": "levels", "equivalent_level_db": "levels",
     "REFERENCE_ACCEL_M_S2": "levels", "ThirdOctaveFilterBank": "filterbank",
+    "RunningLevels": "filterbank", "filter_bank": "filterbank", "fill_nan": "window",
+    "synthetic_drop": "synthetic",
     # averaging / quality / IL
     "AveragedLevels": "averaging", "average_levels": "averaging",
     "BandSNR": "quality", "band_snr": "quality", "Repeatability": "quality",

@@ -62,6 +62,32 @@ class _Band:
     sos: np.ndarray
 
 
+@dataclass(frozen=True)
+class RunningLevels:
+    """Running L_eq per band on a common time grid (band time histories → levels).
+
+    Attributes
+    ----------
+    bands : Bands
+    time_s : ndarray
+        End of each averaging window, s from the first sample.
+    leq_db : ndarray, shape (n_bands, n_times)
+        Running equivalent level, dB re ``reference_m_s2``.
+    window_s, reference_m_s2 : float
+    """
+
+    bands: Bands
+    time_s: np.ndarray
+    leq_db: np.ndarray
+    window_s: float
+    reference_m_s2: float
+
+    def to_dict(self) -> dict[str, object]:
+        return {"bands": self.bands.records(), "time_s": self.time_s.tolist(),
+                "leq_db": self.leq_db.tolist(), "window_s": self.window_s,
+                "reference_m_s2": self.reference_m_s2, "averaging": "linear"}
+
+
 def _stage(fm_hz: float, fs_hz: float) -> int:
     return max(0, int(math.floor(math.log2(R_MAX * fs_hz / fm_hz))))
 
@@ -135,6 +161,41 @@ class ThirdOctaveFilterBank:
                 e += float(np.dot(yt, yt))
             energies[i] = e / b.rate_hz
         return energies
+
+    def running_leq(self, signal: np.ndarray, *, window_s: float, step_s: float,
+                    reference_m_s2: float = 1e-6) -> RunningLevels:
+        """Running equivalent level of every band: ``10·lg(∫_{t−τ}^{t} y² dt / (τ·a0²))``.
+
+        Parameters
+        ----------
+        signal : ndarray
+            Input samples, m/s².
+        window_s : float
+            Averaging time ``τ``, s (e.g. 0.125 s "fast", 1 s "slow" in the IEC 61672 sense, but
+            linear averaging, not exponential).
+        step_s : float
+            Spacing of the common output time grid, s.
+        reference_m_s2 : float
+            ``a0``, default 1e-6 m/s² (ISO 1683).
+
+        Returns
+        -------
+        RunningLevels
+        """
+        if not window_s > 0 or not step_s > 0:
+            raise AnalysisError("window_s and step_s must be positive")
+        x = np.asarray(signal, dtype=np.float64)
+        ys = self.filter(x)
+        duration = x.size / self.fs_hz
+        t = np.arange(window_s, duration + 1e-12, step_s)
+        out = np.empty((len(ys), t.size))
+        for i, (y, b) in enumerate(zip(ys, self._bands, strict=True)):
+            cum = np.concatenate([[0.0], np.cumsum(y * y) / b.rate_hz])
+            ti = np.arange(cum.size) / b.rate_hz
+            e = np.interp(t, ti, cum) - np.interp(t - window_s, ti, cum)
+            out[i] = 10.0 * np.log10(np.maximum(e, 1e-300) / (window_s * reference_m_s2**2))
+        return RunningLevels(bands=self.bands, time_s=t, leq_db=out, window_s=window_s,
+                             reference_m_s2=reference_m_s2)
 
     # -- verification ------------------------------------------------------------------------
     def power_response(self, freq_hz: np.ndarray, *, only: int | None = None) -> np.ndarray:
