@@ -13,7 +13,9 @@ Signal: SECONDS at 10 kHz, bands 1 … 3150 Hz (36 bands, IEC 61260-1 base 10), 
 Timing: best of REPEAT on white noise (time per call, after one warm-up). Accuracy: sine of RMS
 1 m/s² at the exact centres 10, 100 and 1000 Hz (integer cycles in the record), whose exact
 L_eq is 120 dB in its band (energy a_rms²·T over T); the error is the largest |L − 120 dB| over
-the three tones. Class 1: each filter bank's band responses checked against IEC 61260-1 Table 1
+the three tones. For the FFT variants also the largest error on the white noise against its exact
+DTFT band integral (closed form from the autocorrelation). Class 1: each filter bank's band
+responses checked against IEC 61260-1 Table 1
 (dropkit's mask; PyOctaveBand also by its own ``verify_filter_class``). Prints times, ratios
 against the fastest class-1 library measured in the same run, and the targets: FFT method >= 10×
 faster with error <= 0.01 dB; filter bank no slower than the fastest library.
@@ -112,6 +114,27 @@ def main() -> None:
               "acoustic-toolbox bandpass_frequencies": at_ok,
               "PyOctaveBand OctaveFilterBank": pob_ok}
 
+    # exact band energies of the noise record: the DTFT band integral in closed form from the
+    # linear autocorrelation (independent of dropkit's binning), for the FFT variants' error
+    from scipy import fft as sfft
+
+    m_fft = sfft.next_fast_len(2 * n - 1)
+    spec = sfft.rfft(noise, m_fft)
+    r = sfft.irfft(spec.real**2 + spec.imag**2, m_fft)[:n]
+    lag = np.arange(1, n)
+    c = r[1:] / lag
+
+    def cum(f: float) -> float:
+        return 2 / FS_HZ**2 * (r[0] * f + np.dot(c, np.sin(2 * np.pi * f * lag / FS_HZ))
+                               * FS_HZ / np.pi)
+
+    exact_noise = np.array([cum(hi) - cum(lo) for lo, hi in
+                            zip(bands.lower_hz, bands.upper_hz, strict=True)])
+    noise_err = {}
+    for name in ("dropkit fft", "dropkit fft (n_fft=N)"):
+        got = 10 ** (methods[name](noise) / 10) * 1e-12 * args.seconds
+        noise_err[name] = float(np.max(np.abs(10 * np.log10(got / exact_noise))))
+
     rows = []
     for name, fn in methods.items():
         sec = _best(lambda fn=fn: fn(noise), args.repeat)
@@ -138,11 +161,12 @@ def main() -> None:
     print()
     print(f"fastest class-1 library: {fastest[0]} ({fastest[1]:.4f} s); fastest library of any "
           f"class: {fastest_any[0]} ({fastest_any[1]:.4f} s)")
-    for label, r in (("FFT method (default padding)", fft), ("FFT method (n_fft=N)", fft_np)):
-        ratio = fastest[1] / r[1]
-        ok = ratio >= 10 and r[2] <= 0.01
+    for label, row in (("FFT method (default padding)", fft), ("FFT method (n_fft=N)", fft_np)):
+        ratio = fastest[1] / row[1]
+        ok = ratio >= 10 and row[2] <= 0.01
         print(f"target {label}: >= 10× faster and error <= 0.01 dB: {ratio:.1f}×, "
-              f"{r[2]:.5f} dB → {'met' if ok else 'NOT met'}")
+              f"{row[2]:.5f} dB → {'met' if ok else 'NOT met'}; white noise vs the exact DTFT "
+              f"band integral: max {noise_err[row[0]]:.4f} dB")
     ratio = fastest_any[1] / fb[1]
     print(f"target filter bank no slower than the fastest library: {ratio:.2f}× → "
           f"{'met' if ratio >= 1 else 'NOT met'} (class 1: {'yes' if fb[3] else 'no'})")
