@@ -76,19 +76,19 @@ def test_sine_default_padding_matches_exact_dtft_integral() -> None:
 
 
 def test_event_bands_match_exact_dtft_integral() -> None:
-    """A damped-sine drop event (1 s window): FFT band sum vs the exact DTFT band integral.
-    Bands at least 8 Hz nominal (≥ 1.8 Hz wide = ≥ 3.6 padded bins): within 0.03 dB — the partial-
-    bin interpolation error at two edges, measured ≤ 0.025 dB; narrower bands (below the record's
-    1 Hz resolution) within 0.3 dB."""
+    """A damped-sine drop event (1 s window): FFT band sum vs the exact DTFT band integral
+    (closed form above). With the default transform (>= 2N−1 and >= 4 bins across the 0.23 Hz
+    wide 1 Hz band) every band 1 … 3150 Hz agrees within 0.01 dB (measured ≤ 0.003 dB: the
+    partial-bin interpolation at two edges of a spectrum smooth on the 1/T = 1 Hz scale). Without
+    the extra padding (n_fft = 2N) the sub-resolution bands are off by up to 0.3 dB."""
     rec = synthetic_drop(duration_s=1.4)
     win = event_window(rec, onset_s=0.2, pre_s=0.05, length_s=1.0)
     x = win.signal("rail")
-    e = band_energies_fft(x, fs_hz=FS, bands=BANDS)
     ex = exact_band_energy(x, FS, BANDS.lower_hz, BANDS.upper_hz)
-    d = 10 * np.log10(e / ex)
-    wide = BANDS.nominal_hz >= 8
-    assert np.max(np.abs(d[wide])) < 0.03
-    assert np.max(np.abs(d)) < 0.3
+    d = 10 * np.log10(band_energies_fft(x, fs_hz=FS, bands=BANDS) / ex)
+    assert np.max(np.abs(d)) < 0.01
+    d2 = 10 * np.log10(band_energies_fft(x, fs_hz=FS, bands=BANDS, n_fft=2 * x.size) / ex)
+    assert 0.01 < np.max(np.abs(d2)) < 0.3
 
 
 def test_against_plain_numpy_periodogram_loop() -> None:

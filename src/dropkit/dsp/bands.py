@@ -26,6 +26,10 @@ from dropkit.dsp.iec61260 import Bands
 from dropkit.dsp.spectra import _as_1d, default_n_fft
 from dropkit.errors import AnalysisError
 
+#: the default transform has at least this many bins across the narrowest band (short events:
+#: the 0.23 Hz wide 1 Hz band then spans 4 bins instead of a fraction of one)
+MIN_BINS_PER_BAND: int = 4
+
 
 def check_bands_fit(bands: Bands, fs_hz: float) -> None:
     """Raise if a band reaches above the Nyquist frequency."""
@@ -50,7 +54,8 @@ def band_energies_fft(
     bands : Bands
         Bands to sum (IEC 61260-1:2014 exact edges).
     n_fft : int, optional
-        Transform length; default :func:`dropkit.dsp.spectra.default_n_fft` (>= 2n − 1).
+        Transform length; default the next fast length >= ``2n − 1`` and >=
+        ``MIN_BINS_PER_BAND·fs/B_min`` (:data:`MIN_BINS_PER_BAND` bins across the narrowest band).
 
     Returns
     -------
@@ -65,7 +70,11 @@ def band_energies_fft(
     """
     check_bands_fit(bands, fs_hz)
     x = _as_1d(signal)
-    m = default_n_fft(x.size) if n_fft is None else int(n_fft)
+    if n_fft is None:
+        b_min = float(np.min(bands.bandwidth_hz)) if len(bands) else fs_hz
+        m = default_n_fft(x.size, min_n_fft=int(np.ceil(MIN_BINS_PER_BAND * fs_hz / b_min)))
+    else:
+        m = int(n_fft)
     if m < x.size:
         raise AnalysisError(f"n_fft={m} is shorter than the signal ({x.size} samples)")
     spec = sfft.rfft(x, m, workers=-1)

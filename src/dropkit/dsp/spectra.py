@@ -90,13 +90,14 @@ def _as_1d(signal: Any) -> np.ndarray:
     return x
 
 
-def default_n_fft(n_samples: int) -> int:
-    """Transform length used when none is given: the next fast length >= ``2·n − 1``.
+def default_n_fft(n_samples: int, *, min_n_fft: int = 1) -> int:
+    """Transform length used when none is given: the next fast length >= ``2·n − 1``
+    (and >= ``min_n_fft``).
 
     With ``M >= 2N − 1`` the periodogram samples the DTFT of the *linear* autocorrelation
     (no circular aliasing), at twice the record's resolution.
     """
-    return int(sfft.next_fast_len(max(2 * n_samples - 1, 1), real=True))
+    return int(sfft.next_fast_len(max(2 * n_samples - 1, min_n_fft, 1), real=True))
 
 
 def esd_bins(signal: Any, *, fs_hz: float, n_fft: int | None = None) -> tuple[np.ndarray, int]:
