@@ -110,3 +110,26 @@ def test_damped_modes_is_causal_and_unit_peak_scaled() -> None:
     t = np.array([-0.01, 0.0, 0.001])
     y = damped_modes(t, ((100.0, 0.0, 1.0),))
     np.testing.assert_allclose(y, [0.0, 0.0, np.sin(2 * np.pi * 0.1)], atol=1e-12)
+
+
+def test_highpass_and_running_max_against_scipy() -> None:
+    """The detector's helpers against independent implementations: the FFT-applied Butterworth
+    high-pass equals scipy's causal ``sosfilt(butter(4, 400 Hz, "highpass"))`` (rounding, 1e-12
+    relative), and the O(n) running maximum equals ``scipy.ndimage.maximum_filter1d`` with a
+    causal origin (exactly)."""
+    from scipy import signal as ssig
+    from scipy.ndimage import maximum_filter1d
+
+    from dropkit.dsp.impacts import butterworth_highpass, running_max
+
+    x = np.random.default_rng(9).standard_normal(12_345)
+    ref = ssig.sosfilt(ssig.butter(4, 400.0, "highpass", fs=10_000.0, output="sos"), x)
+    got = butterworth_highpass(x, fc_hz=400.0, fs_hz=10_000.0)
+    np.testing.assert_allclose(got, ref, atol=1e-12 * np.max(np.abs(ref)))
+    for w in (1, 2, 7, 800, 20_000):
+        r = running_max(x, w)
+        head = min(w - 1, x.size)
+        np.testing.assert_array_equal(r[:head], np.maximum.accumulate(x[:head]))
+        if w <= x.size:
+            m = maximum_filter1d(x, size=w, origin=(w - 1) // 2, mode="nearest")
+            np.testing.assert_array_equal(r[w - 1:], m[w - 1:])

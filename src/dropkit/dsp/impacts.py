@@ -28,8 +28,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy import signal as ssig
-from scipy.ndimage import maximum_filter1d
+from scipy import fft as sfft
 
 from dropkit.errors import AnalysisError, DropkitError
 from dropkit.recording import Recording
@@ -188,14 +187,58 @@ def robust_noise(x: np.ndarray) -> tuple[float, float]:
     return med, float(MAD_TO_SIGMA * np.median(np.abs(x - med)))
 
 
+def running_max(x: np.ndarray, w: int) -> np.ndarray:
+    """Causal running maximum ``max(x[n−w+1 … n])`` in O(n) (van Herk / Gil–Werman blocks);
+    before the start the window is truncated."""
+    n = x.size
+    w = max(int(w), 1)
+    nb = -(-n // w)
+    pad = np.full(nb * w, -np.inf)
+    pad[:n] = x
+    blocks = pad.reshape(nb, w)
+    fwd = np.maximum.accumulate(blocks, axis=1).ravel()  # max from block start to i
+    bwd = np.maximum.accumulate(blocks[:, ::-1], axis=1)[:, ::-1].ravel()  # i to block end
+    out = np.empty(n)
+    head = min(w - 1, n)
+    out[:head] = np.maximum.accumulate(x[:head])
+    i = np.arange(head, n)
+    out[head:] = np.maximum(bwd[i - w + 1], fwd[i])
+    return out
+
+
 def _peak_hold(a: np.ndarray, tau_samples: float) -> np.ndarray:
     """``h[n] = max_k a[n−k]·exp(−k/τ)`` over a causal window of 8τ (vectorized in log space)."""
     n = np.arange(a.size)
     la = np.log(np.maximum(a, 1e-300)) + n / tau_samples
-    w = max(int(8 * tau_samples), 1)
-    # causal running max over [n − w + 1, n]
-    m = maximum_filter1d(la, size=w, origin=(w - 1) // 2, mode="nearest")
+    m = running_max(la, max(int(8 * tau_samples), 1))
     return np.exp(m - n / tau_samples)
+
+
+def butterworth_highpass(x: np.ndarray, *, fc_hz: float, fs_hz: float, order: int = 4
+                         ) -> np.ndarray:
+    """Causal digital Butterworth high-pass (bilinear transform, pre-warped corner) of ``x``.
+
+    Applied as the exact frequency response ``H(e^{jω}) = 1/Π_k(Ω_c/(jΩ) − p_k)`` with
+    ``Ω = 2·fs·tan(ω/2)`` and the normalised Butterworth poles ``p_k`` on a zero-padded FFT grid:
+    the same output as running the IIR filter (its impulse response, ≈ 1 ms long at 400 Hz, is
+    far shorter than the :data:`_HP_PAD` samples of padding, so nothing wraps around).
+    """
+    n = x.size
+    m = int(sfft.next_fast_len(n + _HP_PAD, real=True))
+    f = sfft.rfftfreq(m, 1.0 / fs_hz)
+    om = 2.0 * fs_hz * np.tan(np.pi * np.minimum(f, fs_hz / 2.0 * (1 - 1e-12)) / fs_hz)
+    om_c = 2.0 * fs_hz * np.tan(np.pi * fc_hz / fs_hz)
+    k = np.arange(1, order + 1)
+    poles = np.exp(1j * np.pi * (2 * k + order - 1) / (2 * order))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = om_c / (1j * om)
+        den = np.prod(u[:, None] - poles[None, :], axis=1)
+        h = np.where(om > 0, 1.0 / den, 0.0)
+    return sfft.irfft(sfft.rfft(x, m) * h, m)[:n]
+
+
+#: zero padding of the FFT-applied high-pass, samples (≫ its impulse response)
+_HP_PAD = 4096
 
 
 def _accel_channels(rec: Recording) -> list[int]:
@@ -275,8 +318,7 @@ def detect_impacts(
     # high-pass, so nothing precedes the true onset); slow track modes cannot re-trigger
     d = x - np.median(x)
     if trigger_highpass_hz is not None and trigger_highpass_hz < 0.4 * fs:
-        d = ssig.sosfilt(ssig.butter(4, trigger_highpass_hz, btype="highpass", fs=fs,
-                                     output="sos"), d)
+        d = butterworth_highpass(d, fc_hz=trigger_highpass_hz, fs_hz=fs)
     if noise_s is not None:
         n_pre = max(int(round(noise_s * fs)), 8)
     else:
