@@ -10,13 +10,15 @@ through ``Store.add``, then times in subprocesses (wall clock, same run):
 - ``dropkit analyze --store S --json`` — the whole command;
 - ``dropkit il --store S --reference nomat --treated mat --json``.
 
-Prints the times, the analysis time net of the baseline, and whether analyze meets < 2 s.
+Prints wall and CPU times, the analysis time net of the baseline, and whether analyze meets
+< 2 s.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import resource
 import subprocess
 import sys
 import tempfile
@@ -24,10 +26,15 @@ import time
 from pathlib import Path
 
 
-def _wall(cmd: list[str]) -> float:
+def _run(cmd: list[str]) -> tuple[float, float]:
+    """Wall clock and CPU time (user + sys of the child) of one run, s."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
-    return time.perf_counter() - t
+    wall = time.perf_counter() - t
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu
 
 
 def main() -> None:
@@ -58,17 +65,21 @@ def main() -> None:
         "dropkit il --json": [*dk, "il", "--store", str(store_dir), "--reference", "nomat",
                               "--treated", "mat", "--json"],
     }
-    times = {}
+    times, cpus = {}, {}
     for name, cmd in runs.items():
-        _wall(cmd)  # warm the file cache
-        times[name] = min(_wall(cmd) for _ in range(3))
+        _run(cmd)  # warm the file cache
+        res = [_run(cmd) for _ in range(3)]
+        times[name] = min(r[0] for r in res)
+        cpus[name] = min(r[1] for r in res)
     base = times["baseline: import dropkit.cli"]
-    print(f"{args.drops} drops × 3 channels × {args.seconds:g} s at 10 kHz; best of 3 (wall)")
+    print(f"{args.drops} drops × 3 channels × {args.seconds:g} s at 10 kHz; best of 3 "
+          f"(wall clock; CPU = user + sys, which a loaded machine does not inflate)")
     for name, sec in times.items():
         extra = "" if name.startswith("baseline") else f"   (net of baseline {sec - base:.3f} s)"
-        print(f"{name:32s} {sec:7.3f} s{extra}")
+        print(f"{name:32s} {sec:7.3f} s wall {cpus[name]:7.3f} s CPU{extra}")
     a = times["dropkit analyze --json"]
-    print(f"target analyze < 2 s end to end: {a:.3f} s → {'met' if a < 2.0 else 'NOT met'}")
+    print(f"target analyze < 2 s end to end: {a:.3f} s wall ({cpus['dropkit analyze --json']:.3f}"
+          f" s CPU) → {'met' if a < 2.0 else 'NOT met'}")
 
 
 if __name__ == "__main__":
