@@ -121,7 +121,9 @@ def analyze_recording(
         trig = "best"
     imp = detect_impacts(rec, channel=trig)
     if not imp.impacts:
-        raise AnalysisError(f"{_recording_id(rec)}: no impact found on {imp.trigger_channel!r}")
+        rid = _recording_id(rec)
+        raise AnalysisError(f"{rid}: no impact found on {imp.trigger_channel!r} "
+                            f"(leave it out with --exclude {rid})")
     onset = imp.first_onset_s
     win = event_window(rec, onset_s=onset, pre_s=spec.pre_s, length_s=spec.length_s)
     noise = noise_window(rec, onset_s=onset, length_s=spec.length_s)
