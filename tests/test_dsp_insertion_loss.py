@@ -159,10 +159,18 @@ def test_low_snr_bands_unreliable_in_section() -> None:
 def test_noiseless_record_has_infinite_snr() -> None:
     """A noiseless (simulated) record: the noise stretch is exactly zero, so every band is
     reliable (SNR +inf, printed as null in JSON)."""
+    import json
+
     recs = [synthetic_drop(section="s", drop=1, noise_m_s2=0.0)]
     sa = analyze_recordings(recs, section="s")
     assert np.all(np.isinf(sa.positions["rail"].snr_db))
     assert np.all(sa.positions["rail"].reliable)
+    # one drop: no interval; everything JSON-safe (the CLI prints with allow_nan=False)
+    il = insertion_loss(sa, analyze_recordings(recs, section="t"))
+    d = json.loads(json.dumps(il.to_dict(), allow_nan=False))
+    assert d["positions"]["rail"]["low_db"][0] is None
+    json.dumps(sa.to_dict(), allow_nan=False)
+    json.dumps(sa.recordings[0].to_dict(), allow_nan=False)
 
 
 def test_repeatability_flags_the_odd_drop_and_exclude_removes_it() -> None:
