@@ -65,7 +65,8 @@ def test_interval_coverage_on_synthetic_drops(mode: str, n_ref: int, n_tr: int, 
     mu_r, mu_t = 100.0, 92.0
     ref = rng.normal(mu_r, s_ref, (n_ref, k))
     tr = rng.normal(mu_t, s_tr, (n_tr, k))
-    il, low, high = insertion_loss_from_levels(ref, tr, mode=mode, confidence=0.95)
+    est = insertion_loss_from_levels(ref, tr, mode=mode, confidence=0.95)
+    low, high = est.low_db, est.high_db
     if mode == "arithmetic":
         true = mu_r - mu_t
     else:

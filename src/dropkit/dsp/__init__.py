@@ -52,7 +52,7 @@ _API: dict[str, str] = {
     "AveragedLevels": "averaging", "average_levels": "averaging",
     "BandSNR": "quality", "band_snr": "quality", "Repeatability": "quality",
     "repeatability": "quality",
-    "InsertionLoss": "il", "PositionIL": "il",
+    "InsertionLoss": "il", "PositionIL": "il", "ILEstimate": "il",
     "insertion_loss": "il", "insertion_loss_from_levels": "il",
     # results / campaign
     "RecordingAnalysis": "results", "PositionAnalysis": "results",

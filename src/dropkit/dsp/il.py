@@ -234,13 +234,28 @@ def insertion_loss(
     )
 
 
+@dataclass(frozen=True)
+class ILEstimate:
+    """IL and its interval from per-drop level arrays (see :func:`insertion_loss_from_levels`)."""
+
+    il_db: np.ndarray
+    low_db: np.ndarray
+    high_db: np.ndarray
+    mode: str
+    confidence: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"il_db": nan_to_none(self.il_db), "low_db": nan_to_none(self.low_db),
+                "high_db": nan_to_none(self.high_db), "mode": self.mode,
+                "confidence": self.confidence, "interval_method": INTERVAL_METHOD}
+
+
 def insertion_loss_from_levels(
     reference_db: np.ndarray, treated_db: np.ndarray, *, mode: str, confidence: float,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+) -> ILEstimate:
     """IL and interval from per-drop level arrays (n_drops × n_bands) of two sections.
 
     The array form of :func:`insertion_loss` (same estimator), for studies and coverage tests.
-    Returns ``(il_db, low_db, high_db)``.
     """
     from dropkit.dsp.averaging import mean_level_db, standard_error_db
 
@@ -250,5 +265,4 @@ def insertion_loss_from_levels(
     low, high, _ = combine_interval(il, standard_error_db(ra, mode=mode), ra.shape[0] - 1,
                                     standard_error_db(tb, mode=mode), tb.shape[0] - 1,
                                     confidence=confidence)
-    return il, low, high
-
+    return ILEstimate(il_db=il, low_db=low, high_db=high, mode=mode, confidence=confidence)
