@@ -139,8 +139,9 @@ class _Group:
     ksm: np.ndarray
     csm: np.ndarray
     msm: np.ndarray
-    entry: np.ndarray  # (n_targets,) index into the flattened (n_coupled²) Schur block
-    target: np.ndarray  # (n_targets,) flat index into the (n · (bw + 1)) upper band
+    #: per colour (clusters with disjoint targets): index into the flattened (n_coupled²) Schur
+    #: block, and flat index into the (n · (bw + 1)) upper band
+    scatter: tuple[tuple[np.ndarray, np.ndarray], ...]
 
 
 @dataclass(frozen=True)
@@ -156,9 +157,11 @@ class _Condensed:
 
 
 def _condense(model: TrackModel, keep: np.ndarray) -> _Condensed:
-    """Partition the DOFs. Slaves: whole rail nodes coupled only to rail DOFs (no support, not
-    the load / output points). They fall into clusters separated by masters (one per bay);
-    identical clusters share their frequency-dependent Schur complement."""
+    """Partition the DOFs. Masters: the ballast masses, the rail nodes with a support attached
+    and the load / output points. Slaves: everything else — the rail nodes inside each bay, the
+    sleepers, the mat interface nodes. Slaves fall into clusters separated by masters (a bay's
+    interior, one sleeper, one interface node); identical clusters share their
+    frequency-dependent Schur complement."""
     n = model.n_dof
     K, C, M = model.K.tocsr(), model.C.tocsr(), model.M.tocsr()
     pattern = (abs(K) + abs(C) + abs(M)).tocsr()
@@ -166,12 +169,13 @@ def _condense(model: TrackModel, keep: np.ndarray) -> _Condensed:
     rail[model.rail_w_dof[model.rail_w_dof >= 0]] = True
     rail[model.rail_theta_dof[model.rail_theta_dof >= 0]] = True
     touches_support = np.asarray(pattern[:, np.flatnonzero(~rail)].sum(axis=1)).ravel() > 0
-    slave = rail & ~touches_support & ~keep
-    for i in range(len(model.node_x_m)):
+    master = (rail & touches_support) | keep
+    master[model.ballast_dof] = True
+    for i in range(len(model.node_x_m)):  # a rail node is master or slave as a whole
         d = [x for x in (model.rail_w_dof[i], model.rail_theta_dof[i]) if x >= 0]
-        if not all(slave[d]):
-            slave[d] = False
-    masters, slaves = np.flatnonzero(~slave), np.flatnonzero(slave)
+        if any(master[d]):
+            master[d] = True
+    masters, slaves = np.flatnonzero(master), np.flatnonzero(~master)
     pos = -np.ones(n, int)
     pos[masters] = np.arange(len(masters))
     clusters = []
@@ -188,10 +192,11 @@ def _condense(model: TrackModel, keep: np.ndarray) -> _Condensed:
         coo = a.tocoo()
         if coo.nnz:
             bw = max(bw, int(np.max(np.abs(coo.row - coo.col))))
+    dense = [a.toarray() for a in (K, C, M)]
     groups: dict[bytes, list] = {}
     for s_dofs, m_dofs in clusters:
-        blocks = [a[s_dofs][:, s_dofs].toarray() for a in (K, C, M)]
-        blocks += [a[s_dofs][:, m_dofs].toarray() for a in (K, C, M)]
+        blocks = [a[np.ix_(s_dofs, s_dofs)] for a in dense]
+        blocks += [a[np.ix_(s_dofs, m_dofs)] for a in dense]
         key = b"".join(np.ascontiguousarray(x).tobytes() for x in blocks) + bytes(len(m_dofs))
         groups.setdefault(key, [blocks, []])[1].append(pos[m_dofs])
     out = []
@@ -199,12 +204,20 @@ def _condense(model: TrackModel, keep: np.ndarray) -> _Condensed:
         nm = len(targets[0])
         r, c = np.meshgrid(np.arange(nm), np.arange(nm), indexing="ij")
         upper = (c >= r).ravel()
-        rows, cols = [], []
+        entry = np.flatnonzero(upper)
+        colours: list[tuple[set[int], list[np.ndarray]]] = []
         for t in targets:
             tr, tc = t[r.ravel()[upper]], t[c.ravel()[upper]]  # t is sorted: tc >= tr
-            rows.append(np.flatnonzero(upper))
-            cols.append(tr * (bw + 1) + (tc - tr))
-        out.append(_Group(*blocks, entry=np.concatenate(rows), target=np.concatenate(cols)))
+            flat = tr * (bw + 1) + (tc - tr)
+            for used, members in colours:  # fancy-index updates need distinct targets
+                if used.isdisjoint(flat.tolist()):
+                    used.update(flat.tolist())
+                    members.append(flat)
+                    break
+            else:
+                colours.append((set(flat.tolist()), [flat]))
+        scatter = tuple((np.tile(entry, len(m)), np.concatenate(m)) for _, m in colours)
+        out.append(_Group(*blocks, scatter=scatter))
     return _Condensed(masters=masters, bw=bw, kb=_upper_band(kmm, bw), cb=_upper_band(cmm, bw),
                       mb=_upper_band(mmm, bw), groups=tuple(out))
 
@@ -247,11 +260,13 @@ def direct_frf(model: TrackModel, load: np.ndarray, output: np.ndarray,
 
     Exact Gaussian elimination, organised for speed and vectorised over frequencies:
 
-    1. the rail DOFs between supports (not at the load / output points) are eliminated bay by
-       bay (Schur complement; one batched small solve per distinct bay);
-    2. the remaining complex-symmetric banded system (supports and support nodes, numbered
-       along x, half bandwidth ≈ 8) is reduced by a banded LDLᵀ sweep that carries the load and
-       output vectors along, giving ``cᵀ A⁻¹ b`` without back substitution.
+    1. the rail DOFs inside each bay, the sleepers and the mat interface nodes (unless at the
+       load / output points) are eliminated cluster by cluster (Schur complement; one batched
+       small solve per distinct cluster);
+    2. the remaining complex-symmetric banded system (rail w, θ at the supports and the ballast
+       masses, numbered along x, half bandwidth ≈ 5) is reduced by a banded LDLᵀ sweep that
+       carries the load and output vectors along, giving ``cᵀ A⁻¹ b`` without back
+       substitution.
 
     No pivoting across the band: a pivot vanishes only at an undamped resonance of a
     sub-structure, where the rounding error grows like 1/distance; the tests compare with
@@ -281,7 +296,9 @@ def direct_frf(model: TrackModel, load: np.ndarray, output: np.ndarray,
             a_ss = g.kss[None] + iw * g.css[None] - w2 * g.mss[None]
             a_sm = g.ksm[None] + iw * g.csm[None] - w2 * g.msm[None]
             schur = np.swapaxes(a_sm, 1, 2) @ np.linalg.solve(a_ss, a_sm)
-            np.subtract.at(flat, g.target, schur.reshape(len(w), -1).T[g.entry])
+            vals = schur.reshape(len(w), -1).T
+            for entry, target in g.scatter:
+                flat[target] -= vals[entry]
         vb = np.repeat(b[cond.masters].astype(complex)[:, None], len(w), axis=1)
         vc = np.repeat(c[cond.masters].astype(complex)[:, None], len(w), axis=1)
         out[start:start + len(w)] = _ldlt_quadratic_form(ub, vb, vc)

@@ -284,16 +284,16 @@ def build_track(params: TrackParams, *, mat: bool) -> TrackModel:
     fixed_w[[0, -1]] = True
     if r.boundary == "clamped":
         fixed_t[[0, -1]] = True
-    keys: list[tuple[float, int, int, int]] = []  # (x, group, sub, index)
+    keys: list[tuple[float, int, int, int]] = []  # (x rounded to 1 nm, group, sub, index)
     for i, x in enumerate(node_x):
         if not fixed_w[i]:
-            keys.append((x, 0, 0, i))
+            keys.append((round(x, 9), 0, 0, i))
         if not fixed_t[i]:
-            keys.append((x, 0, 1, i))
+            keys.append((round(x, 9), 0, 1, i))
     n_per_sup = 3 if mat else 2
     for j, x in enumerate(xs):
         for s in range(n_per_sup):
-            keys.append((x, 1, s, j))
+            keys.append((round(x, 9), 1, s, j))
     keys.sort()
     w_dof = -np.ones(n_nodes, int)
     t_dof = -np.ones(n_nodes, int)
