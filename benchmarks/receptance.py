@@ -85,15 +85,16 @@ def speed(p) -> None:
 
 def convergence(p) -> None:
     print("\n== 2. modal vs direct, mid-span (Hou et al. Fig. 5) ==")
-    print("errors over 1-3000 Hz: max |dB| of |H|, max |phase error| deg, relative L2 of H")
+    print("errors: max |dB| of |H| over 1-1000 Hz and 1-3000 Hz (the latter sits at the deep")
+    print("anti-resonance near 2.95 kHz), max |phase error| deg (1-3000 Hz), relative L2 of H")
     for mat in (False, True):
         m = build_track(p, mat=mat)
         b = m.rail_point(m.midspan_x_m(m.drop_x_m))
         h_d = direct_frf(m, b, b, FREQ)
         full = modal_basis(m, n_modes=800)
         print(f"-- mat={mat}  (direct peaks {np.round(find_receptance_peaks(FREQ, abs(h_d)), 1)})")
-        print(f"{'modes':>5} {'f_max Hz':>9} {'resid':>5} {'max dB':>8} {'max deg':>8} "
-              f"{'rel L2':>9}  peaks Hz")
+        print(f"{'modes':>5} {'f_max Hz':>9} {'resid':>5} {'dB<=1k':>7} {'dB<=3k':>7} "
+              f"{'max deg':>8} {'rel L2':>9}  peaks Hz")
         for n in (100, 200, 400, 800):
             basis = full.truncate(n)
             cm = complex_modes(basis)
@@ -101,12 +102,13 @@ def convergence(p) -> None:
             h0 = cm.frf(qb, qb, FREQ)
             r = residual_flexibility(m, basis, b)
             for resid, h in ((False, h0), (True, h0 + r)):
-                db = np.max(np.abs(20 * np.log10(np.abs(h) / np.abs(h_d))))
+                ddb = np.abs(20 * np.log10(np.abs(h) / np.abs(h_d)))
+                db1k, db = np.max(ddb[FREQ <= 1000.0]), np.max(ddb)
                 deg = np.max(np.abs(np.degrees(np.angle(h / h_d))))
                 l2 = np.linalg.norm(h - h_d) / np.linalg.norm(h_d)
                 pk = np.round(find_receptance_peaks(FREQ, np.abs(h)), 1)
-                print(f"{n:>5} {basis.freq_hz[-1]:>9.0f} {resid!s:>5} {db:>8.2f} {deg:>8.2f} "
-                      f"{l2:>9.2e}  {pk}")
+                print(f"{n:>5} {basis.freq_hz[-1]:>9.0f} {resid!s:>5} {db1k:>7.2f} {db:>7.2f} "
+                      f"{deg:>8.2f} {l2:>9.2e}  {pk}")
 
 
 def pinned_pinned(p) -> None:

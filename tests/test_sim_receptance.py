@@ -209,3 +209,13 @@ def test_api_errors_and_dict() -> None:
     assert d["at"] == "x=5.9" and d["method"] == "direct"
     assert set(d) >= {"freq_hz", "magnitude_m_per_n", "phase_deg", "peaks_hz"}
     assert d["params_hash"] == SHORT.params_hash()
+
+
+def test_package_export_survives_submodule_import() -> None:
+    """``dropkit.sim.receptance`` is the function (lazy export) or, once the submodule of the
+    same name is imported, the module — which is callable with the same signature."""
+    import dropkit.sim as sim
+    import dropkit.sim.receptance  # noqa: F401
+
+    r = sim.receptance(TINY, mat=False, freq_hz=[50.0])
+    assert isinstance(r, sim.Receptance) and r.h_m_per_n.shape == (1,)
