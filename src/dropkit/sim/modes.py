@@ -181,10 +181,21 @@ class ComplexModes:
         return (q_out @ self.shapes) * (q_in @ self.shapes) / self.norm
 
     def frf(self, q_in: np.ndarray, q_out: np.ndarray, freq_hz: np.ndarray) -> np.ndarray:
-        """Reduced-model receptance at ``freq_hz`` [Hz] (complex, e^{iωt} convention)."""
+        """Reduced-model receptance at ``freq_hz`` [Hz] (complex, e^{iωt} convention).
+
+        A conjugate pair (λ, λ̄) with residues (r, r̄) is summed as one real-coefficient term
+        (2 Re r · s − 2 Re(r λ̄)) / (s² − 2 Re λ · s + |λ|²): one division per pair.
+        """
         r = self.residues(q_in, q_out)
+        lam = self.eigenvalues
         s = 2j * np.pi * np.asarray(freq_hz, dtype=float)
-        return (1.0 / (s[:, None] - self.eigenvalues[None, :])) @ r
+        up, real = lam.imag > 0, lam.imag == 0
+        lp, rp = lam[up], r[up]
+        inv = 1.0 / (s[:, None] ** 2 - 2 * lp.real[None, :] * s[:, None] + (np.abs(lp) ** 2)[None])
+        h = s * (inv @ (2 * rp.real)) + inv @ (-2 * (rp * np.conj(lp)).real)
+        if np.any(real):
+            h = h + (1.0 / (s[:, None] - lam[real][None, :])) @ r[real]
+        return h
 
 
 def complex_modes(basis: ModalBasis) -> ComplexModes:
