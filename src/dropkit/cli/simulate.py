@@ -1,5 +1,131 @@
-"""`dropkit` commands of this group (registered on import)."""
+"""`dropkit simulate`: one simulated wheelset drop, stored as a recording of a simulated section.
+
+A thin layer over :func:`dropkit.sim.drop.simulate_drop` and :meth:`dropkit.store.Store.add`.
+"""
 
 from __future__ import annotations
 
-from dropkit.cli.app import app  # noqa: F401
+import json
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from dropkit.cli.app import (
+    DEFAULT_STORE,
+    JsonOpt,
+    StoreOpt,
+    app,
+    console,
+    err_console,
+    print_json,
+    show_progress,
+)
+from dropkit.errors import DropkitError
+
+
+def _overrides(items: list[str] | None) -> dict[str, str]:
+    out: dict[str, str] = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip() or not value.strip():
+            raise DropkitError(f"--set {item!r}: expected section.key=value")
+        out[key.strip()] = value.strip()
+    return out
+
+
+def source_bytes(params: Any, settings: dict[str, Any]) -> bytes:
+    """Canonical JSON (sorted keys, no spaces) of the parameter set and the run settings.
+
+    This is what the store keeps in its raw zone and hashes: the same parameters with the
+    same settings (mat, duration, section, drop, …) are one source; anything else is another.
+    """
+    doc = {"params": params.to_dict(), "simulation": settings}
+    return json.dumps(doc, sort_keys=True, separators=(",", ":"), allow_nan=False).encode()
+
+
+def _print_summary(d: dict[str, Any], stored: Any) -> None:
+    from rich.table import Table
+
+    head = (f"simulated drop, {'with' if d['mat'] else 'without'} mat: {d['n_impacts']} "
+            f"impacts, first bounce {d['first_bounce_mm']:.2f} mm "
+            f"({d['n_modes']} modes, {d['runtime_s']:.2f} s)")
+    table = Table(title=head)
+    for col in ("impact", "onset [s]", "peak force [kN]", "rail [m/s²]", "sleeper [m/s²]",
+                "ballast [m/s²]"):
+        table.add_column(col, justify="right")
+    peaks = d["impact_peaks_m_s2"]
+    for i, imp in enumerate(d["impacts"]):
+        table.add_row(str(i + 1), f"{imp['t_s']:.4f}", f"{imp['peak_force_n'] / 1e3:.1f}",
+                      f"{peaks['rail'][i]:.1f}", f"{peaks['sleeper'][i]:.2f}",
+                      f"{peaks['ballast'][i]:.2f}")
+    console.print(table)
+    console.print(f"peaks: rail {d['peak_rail_m_s2']:.1f}, sleeper {d['peak_sleeper_m_s2']:.2f}, "
+                  f"ballast {d['peak_ballast_m_s2']:.2f} m/s²")
+    if stored is not None:
+        console.print(f"stored: {stored.id} ({stored.status}) section {stored.section} "
+                      f"drop {stored.drop}")
+
+
+@app.command()
+def simulate(
+    params_file: Annotated[
+        Path | None, typer.Option("--params", help="TOML parameter set (default: paper Table 1).")
+    ] = None,
+    mat: Annotated[
+        bool, typer.Option("--mat/--no-mat", help="With or without ballast mat.")
+    ] = False,
+    set_: Annotated[
+        list[str] | None,
+        typer.Option("--set", help="Override a parameter: section.key=value (repeatable)."),
+    ] = None,
+    duration: Annotated[
+        float, typer.Option("--duration", help="Record length incl. pre-trigger [s].")
+    ] = 0.5,
+    store: StoreOpt = DEFAULT_STORE,
+    section: Annotated[
+        str | None, typer.Option("--section", help="Section name (default sim-mat / sim-nomat).")
+    ] = None,
+    drop: Annotated[int, typer.Option("--drop", help="Drop number in the section.")] = 1,
+    no_store: Annotated[
+        bool, typer.Option("--no-store", help="Only simulate; do not write to the store.")
+    ] = False,
+    json_out: JsonOpt = False,
+) -> None:
+    """Simulate one wheelset drop (modal wheel–track model) and store it as a recording."""
+    from dropkit.sim.drop import simulate_drop
+    from dropkit.sim.params import load_params
+
+    params = load_params(params_file, overrides=_overrides(set_))
+    sec = section or ("sim-mat" if mat else "sim-nomat")
+    use_bar = show_progress() and not json_out
+    if use_bar:
+        from rich.progress import Progress
+
+        with Progress(console=err_console, transient=True) as bar:
+            task = bar.add_task("solving the drop", total=1.0)
+            sim = simulate_drop(params, mat=mat, duration_s=duration, section=sec,
+                                progress=lambda frac: bar.update(task, completed=frac))
+    else:
+        sim = simulate_drop(params, mat=mat, duration_s=duration, section=sec)
+    d = sim.to_dict()
+    stored = None
+    if not no_store:
+        from dropkit.store import Store
+
+        meta = sim.recording.meta
+        settings = {"mat": mat, "duration_s": duration, "section": sec, "drop": drop,
+                    "basis": meta["basis"], "dt_s": meta["dt_s"], "fs_hz": sim.recording.fs_hz,
+                    "pre_trigger_s": meta["pre_trigger_s"], "f_max_hz": meta["f_max_hz"]}
+        stored = Store(store).add(
+            sim.recording, section=sec, drop=drop,
+            source_name=f"simulate:{sec}:{drop}:{meta['params_hash'][:12]}",
+            source_bytes=source_bytes(params, settings),
+        )
+        if not stored.ok:
+            raise DropkitError(f"store: {stored.error}")
+        d["stored"] = stored.to_dict()
+    if json_out:
+        print_json(d)
+    else:
+        _print_summary(d, stored)

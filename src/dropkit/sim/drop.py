@@ -10,17 +10,22 @@ compression.
 
 Reduced basis (default ``basis="krylov"``)
 ------------------------------------------
-Multi-shift block Krylov ("load-dependent Ritz vectors", Wilson, Yuan & Dickens 1982, with the
-shifted-inverse recursion of rational Krylov methods): for shifts σ_i = (2π f_i)², f_i evenly
-spread over [0, f_max], the blocks (K − σ_i M)⁻¹ B, ((K − σ_i M)⁻¹ M)ᵏ (K − σ_i M)⁻¹ B with
-B = [contact, sleeper, ballast] are M-orthonormalised into V, and M, C, K are projected onto
-it (Galerkin: symmetric, passive). The shift at 0 puts the static responses K⁻¹ B in the basis,
-so the static flexibility at the contact point and at the outputs is exact (the residual-
-flexibility correction is built in). The complex modes of the projected system (with its
-non-proportional damping) are then integrated exactly. For the shipped track this basis of
-≈ 200 vectors reproduces the direct receptances better in every one-third-octave band to
-2.5 kHz than the 402 undamped eigenmodes below 3 kHz with projected damping and static
-residual (README, Simulation), at a fraction of the cost.
+A multi-shift block rational Krylov basis (the "load-dependent Ritz vectors" idea of Wilson,
+Yuan & Dickens 1982 with damped shifts, as in interpolatory model reduction): for shift
+frequencies f_i (13 on [0, f_max] packed towards low frequency, plus 15/30/45 Hz) and the
+damped dynamic stiffness D_i = K + iω_i C − ω_i² M, the blocks D_i⁻¹ B and D_i⁻¹ M D_i⁻¹ B with
+B = [contact, sleeper, ballast] (real and imaginary parts) are M-orthonormalised into V; a
+second pass adds a shift on each lightly damped resonance the first projection finds (the
+rail's pinned–pinned modes, ζ ≈ 1e-3, which a grid shift would miss). M, C, K are projected
+onto V (Galerkin: symmetric, passive), so the projected model interpolates the exact transfer
+functions at every shift. The shift at 0 puts K⁻¹ B in the basis: the static flexibility at
+the contact and the outputs is exact (the residual-flexibility correction is built in). The
+complex modes of the projected system (non-proportional damping) are then integrated exactly.
+For the shipped track ≈ 200 vectors reproduce the direct receptance at the contact within
+0.5 % rms over 2–3000 Hz, and the drop within 0.2 % (peak force, bounce) and 0.12 dB (bands
+2–2500 Hz) of a direct Newmark run of the full FE model (benchmarks/simulate.py). The 402
+undamped eigenmodes below 3 kHz with projected damping and static residual do worse in the
+receptance bands (up to 0.9 dB, README) and cost far more to compute.
 
 ``basis="eigen"``: the undamped eigenmodes of the track up to ``f_max_hz`` (sparse shift-invert
 Lanczos), projected damping, static residual — the textbook modal basis, kept for comparison.
@@ -59,6 +64,17 @@ DEFAULT_N_SHIFTS = 13
 #: shift frequencies f_i = f_max (i/(n−1))^p: p > 1 puts more of them at low frequency, where
 #: the track's main resonances (≈ 50 and 150 Hz, Hou et al. Fig. 5) and the bounce live
 SHIFT_SPACING_POWER = 1.5
+#: extra shifts in the band of the ballast-mat and track resonances (≈ 15–50 Hz), where the
+#: bounce and the insertion loss live; they cut the band-level error with mat from 0.44 to
+#: 0.12 dB against the direct Newmark run (benchmarks/simulate.py)
+LOW_SHIFTS_HZ = (15.0, 30.0, 45.0)
+#: poles of the first projected model with a damping ratio below this are "sharp" resonances
+#: (the rail's pinned–pinned modes: the pads sit at their nodes, ζ ≈ 1e-3)
+SHARP_DAMPING_RATIO = 0.05
+#: at most this many sharp resonances get a shift of their own (second pass)
+N_REFINE_SHIFTS = 6
+#: Krylov depth at the refining shifts (contact load only)
+REFINE_DEPTH = 1
 #: Krylov blocks per shift
 DEFAULT_KRYLOV_DEPTH = 2
 #: internal steps per output sample (dt = 1/(5 fs_out) = 2e-5 s at 10 kHz: converged to
@@ -104,6 +120,8 @@ def krylov_basis(
     f_max_hz: float,
     n_shifts: int = DEFAULT_N_SHIFTS,
     depth: int = DEFAULT_KRYLOV_DEPTH,
+    extra_shifts_hz: tuple[float, ...] = (),
+    refine: bool = True,
 ) -> np.ndarray:
     """M-orthonormal multi-shift block Krylov basis (module docstring), shape (n_dof, r).
 
@@ -127,9 +145,20 @@ def krylov_basis(
     if n_shifts < 1 or depth < 1 or not f_max_hz > 0:
         raise ModelError("krylov basis: need n_shifts >= 1, depth >= 1, f_max_hz > 0")
     kc, mc, cc = sp.csc_array(k), sp.csc_array(m), sp.csc_array(c)
-    v = np.zeros((kc.shape[0], 0))
     b0 = np.asarray(loads, dtype=float)
-    for f in f_max_hz * np.linspace(0.0, 1.0, n_shifts) ** SHIFT_SPACING_POWER:
+    grid = f_max_hz * np.linspace(0.0, 1.0, n_shifts) ** SHIFT_SPACING_POWER
+    shifts = np.concatenate([grid, LOW_SHIFTS_HZ, np.asarray(extra_shifts_hz, dtype=float)])
+    v = _extend_basis(np.zeros((kc.shape[0], 0)), kc, mc, cc, b0, shifts, depth)
+    if refine:
+        sharp = _sharp_resonances_hz(v, kc, mc, cc, b0[:, 0], f_max_hz=f_max_hz)
+        v = _extend_basis(v, kc, mc, cc, b0[:, :1], sharp, REFINE_DEPTH)
+    return v
+
+
+def _extend_basis(v: np.ndarray, kc: sp.csc_array, mc: sp.csc_array, cc: sp.csc_array,
+                  b0: np.ndarray, shifts_hz: np.ndarray, depth: int) -> np.ndarray:
+    """Append the Krylov blocks of each shift frequency to the M-orthonormal basis v."""
+    for f in shifts_hz:
         w = 2 * math.pi * f
         dyn = kc if f == 0 else sp.csc_array(kc + 1j * w * cc - w * w * mc)
         try:
@@ -146,6 +175,28 @@ def krylov_basis(
             x = lu.solve(mc @ x)
             x = x / np.linalg.norm(x, axis=0)
     return v
+
+
+def _sharp_resonances_hz(v: np.ndarray, kc: sp.csc_array, mc: sp.csc_array, cc: sp.csc_array,
+                         b: np.ndarray, *, f_max_hz: float) -> np.ndarray:
+    """Damped frequencies of the lightly damped (ζ < :data:`SHARP_DAMPING_RATIO`) poles of the
+    projected model below f_max that the contact force excites, strongest first (at most
+    :data:`N_REFINE_SHIFTS`): where a sharp resonance sits between two grid shifts the first
+    basis misplaces it, and a shift on it fixes that (pole-placing rational Krylov)."""
+    kr, mr, cr = (v.T @ (a @ v) for a in (kc, mc, cc))
+    g = v.T @ b
+    n = kr.shape[0]
+    a = np.block([[np.zeros((n, n)), np.eye(n)],
+                  [-np.linalg.solve(mr, kr), -np.linalg.solve(mr, cr)]])
+    lam, vec = np.linalg.eig(a)
+    beta = np.linalg.solve(vec, np.concatenate([np.zeros(n), np.linalg.solve(mr, g)]))
+    residue = np.abs((g @ vec[:n]) * beta)  # |contact-point residue| of each pole
+    zeta = -lam.real / np.maximum(np.abs(lam), 1e-300)
+    fd = lam.imag / (2 * math.pi)
+    sel = (fd > 0) & (fd <= f_max_hz) & (zeta < SHARP_DAMPING_RATIO)
+    weight = residue[sel] / np.maximum(zeta[sel], 1e-6)  # peak height ∝ residue / damping
+    order = np.argsort(weight)[::-1][:N_REFINE_SHIFTS]
+    return np.sort(fd[sel][order])
 
 
 def eigen_basis(k: sp.sparray, m: sp.sparray, *, f_max_hz: float) -> np.ndarray:

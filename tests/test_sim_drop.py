@@ -1,0 +1,226 @@
+"""The wheelset drop on the real track (dropkit.sim.drop): recording, consistency, convergence.
+
+Runs are kept short (0.08–0.14 s records; a first impact lasts ≈ 8 ms, the second one comes
+≈ 63 ms later) so the whole file stays within a few seconds per test.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from dropkit.errors import ModelError
+from dropkit.sim.drop import contact_episodes, hertz_for, reduce_track, simulate_drop
+from dropkit.sim.integrate import _solve_hertz_step
+from dropkit.sim.params import load_params
+from dropkit.sim.track import build_track
+
+G = 9.80665
+
+
+@pytest.fixture(scope="module")
+def shipped():
+    return load_params()
+
+
+@pytest.fixture(scope="module")
+def coarse():
+    """The paper's 0.3 m rail mesh (Hou et al. Sec. 2.2.2): fast, same physics."""
+    return load_params(overrides={"rail.element_length_m": 0.3})
+
+
+@pytest.fixture(scope="module")
+def nomat_run(shipped):
+    return simulate_drop(shipped, mat=False, duration_s=0.14, pre_trigger_s=0.05)
+
+
+def test_recording_layout_and_pre_trigger(shipped, nomat_run) -> None:
+    """Channels/positions as the brief says; the record starts 50 ms before the touch.
+
+    Before the touch the track is at rest: accelerations are 0 except the zero-phase FIR's
+    pre-echo within its half length (≈ 3 ms at 50 kHz → 5 kHz stop band) — so < 1e-6 of the
+    peak earlier than 4 ms before the touch. The wheel height is the free fall
+    h − g t²/2 (t from release, 25 mm at release) to 1e-7 m.
+    """
+    sim = nomat_run
+    rec = sim.recording
+    assert rec.fs_hz == 10_000.0 and rec.n_samples == 1400
+    assert rec.flags == ("simulated",)
+    assert [(c.position, c.quantity) for c in rec.channels] == [
+        ("wheel", "displacement"), ("wheel", "force"), ("rail", "acceleration"),
+        ("sleeper", "acceleration"), ("ballast", "acceleration")]
+    assert rec.meta["params_hash"] == shipped.params_hash()
+    assert rec.meta["section"] == "sim-nomat"
+    assert rec.meta["n_modes"] == sim.n_modes > 50
+    assert sim.impacts[0].t_s == pytest.approx(0.05, abs=1e-12)
+    t = rec.time_s
+    early = t < 0.05 - 0.004
+    for pos in ("rail", "sleeper", "ballast"):
+        a = rec.signal(pos)
+        assert np.max(np.abs(a[early])) < 1e-6 * np.max(np.abs(a))
+    t_from_release = t + (math.sqrt(2 * 0.025 / G) - 0.05)  # touch at 0.05 s
+    assert rec.meta["t_release_s"] == pytest.approx(0.05 - math.sqrt(2 * 0.025 / G), abs=1e-9)
+    fall = 0.025 - 0.5 * G * t_from_release**2
+    z = rec.signal("wheel", quantity="displacement")
+    np.testing.assert_allclose(z[t < 0.049], fall[t < 0.049], rtol=0, atol=1e-7)
+    d = sim.to_dict()
+    for key in ("impacts", "n_impacts", "first_bounce_mm", "peak_rail_m_s2",
+                "peak_sleeper_m_s2", "peak_ballast_m_s2", "runtime_s"):
+        assert key in d
+    assert d["n_impacts"] == len(d["impacts"]) >= 2
+
+
+def test_release_and_contact_starts_agree(coarse) -> None:
+    """Integrating the 71 ms free fall gives the same drop as starting at the touch with
+    √(2 g h): peak force and bounce to 1e-3 (the touch falls between steps: O(dt) shift of
+    the force samples), second impact within two steps."""
+    a = simulate_drop(coarse, mat=False, duration_s=0.14, start="contact")
+    b = simulate_drop(coarse, mat=False, duration_s=0.14, start="release")
+    assert b.impacts[0].peak_force_n == pytest.approx(a.impacts[0].peak_force_n, rel=1e-3)
+    assert b.first_bounce_mm == pytest.approx(a.first_bounce_mm, rel=1e-3)
+    assert abs(b.impacts[1].t_s - a.impacts[1].t_s) <= 2 * a.dt_s + 1e-12
+
+
+def test_time_step_convergence(coarse) -> None:
+    """dt = 5e-5, 2e-5 (default), 1e-5 s against 5e-6 s: the peak force error falls as dt
+    shrinks and is < 0.1 % at the default; the bounce is converged to 1e-4 (the flight is
+    exact; the error lives in the contact force's linear-in-time representation)."""
+    runs = {dt: simulate_drop(coarse, mat=False, duration_s=0.125, dt_s=dt)
+            for dt in (5e-5, 2e-5, 1e-5, 5e-6)}
+    ref = runs[5e-6]
+    err = {dt: abs(r.impacts[0].peak_force_n / ref.impacts[0].peak_force_n - 1)
+           for dt, r in runs.items() if dt != 5e-6}
+    assert err[5e-5] > err[2e-5] > err[1e-5]
+    assert err[2e-5] < 1e-3
+    for r in runs.values():
+        assert r.first_bounce_mm == pytest.approx(ref.first_bounce_mm, rel=1e-4)
+
+
+def test_mesh_convergence() -> None:
+    """Rail elements 0.2, 0.1 (default), 0.05 m: successive differences shrink for the peak
+    force and the peak rail acceleration; the bounce agrees to 0.1 % at <= 0.1 m.
+    (The 0.3 m mesh of the paper overestimates the rail peak by ≈ 20 %: README.)"""
+    runs = [simulate_drop(load_params(overrides={"rail.element_length_m": le}), mat=False,
+                          duration_s=0.125) for le in (0.2, 0.1, 0.05)]
+    f = [r.impacts[0].peak_force_n for r in runs]
+    a = [r.peak_rail_m_s2 for r in runs]
+    assert abs(f[2] - f[1]) < abs(f[1] - f[0])
+    assert abs(a[2] - a[1]) < abs(a[1] - a[0])
+    assert abs(f[2] / f[1] - 1) < 0.01 and abs(a[2] / a[1] - 1) < 0.02
+    assert runs[1].first_bounce_mm == pytest.approx(runs[2].first_bounce_mm, rel=1e-3)
+
+
+def _newmark(model, params, *, dt: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Independent reference: average-acceleration Newmark on the full (dense) FE model, the
+    wheel by the same rule, Hertz solved per step. Returns (force, rail displacement)."""
+    m_, c_, k_ = (a.toarray() for a in (model.M, model.C, model.K))
+    lu = sla.lu_factor(k_ + 2 / dt * c_ + 4 / dt**2 * m_)
+    b = model.contact_vector
+    w = sla.lu_solve(lu, b)
+    kh = hertz_for(params).k_n_m15
+    mw = params.wheel.mass_kg
+    u = np.zeros(b.size)
+    v = np.zeros(b.size)
+    a = np.zeros(b.size)
+    z, vz, az = 0.0, math.sqrt(2 * G * params.drop.height_m), G
+    s = dt * dt / (4 * mw) + b @ w
+    force = np.zeros(n + 1)
+    rail = np.zeros(n + 1)
+    for i in range(n):
+        up = sla.lu_solve(lu, m_ @ (4 / dt**2 * u + 4 / dt * v + a) + c_ @ (2 / dt * u + v))
+        d, _ = _solve_hertz_step(z + dt * vz + 0.25 * dt * dt * (az + G) - b @ up, s, kh)
+        f = kh * d**1.5 if d > 0 else 0.0
+        un = up + w * f
+        an = 4 / dt**2 * (un - u) - 4 / dt * v - a
+        v, u, a = v + 0.5 * dt * (a + an), un, an
+        azn = G - f / mw
+        z, vz, az = z + dt * vz + 0.25 * dt * dt * (az + azn), vz + 0.5 * dt * (az + azn), azn
+        force[i + 1], rail[i + 1] = f, b @ u
+    return force, rail
+
+
+def test_first_impact_matches_direct_newmark_on_a_short_track() -> None:
+    """A 9 m track (15 supports, 0.15 m elements, 150 DOF), first 12 ms of the impact:
+    the reduced model against an independent direct Newmark run of the full matrices at
+    dt = 5e-6 s (converged to 1e-4 in this window). Peak force within 0.5 %, rail
+    displacement history within 1 % of its peak."""
+    p = load_params(overrides={"rail.length_m": 9.0, "rail.element_length_m": 0.15,
+                               "drop.position_m": 4.5})
+    model = build_track(p, mat=False)
+    sim = simulate_drop(p, mat=False, duration_s=0.012 + 0.001, pre_trigger_s=0.001,
+                        dt_s=1e-5)
+    n = 1200
+    f_ref, u_ref = _newmark(model, p, dt=5e-6, n=2 * n)
+    h = sim.history
+    assert h.force_n[: n + 1].max() == pytest.approx(f_ref.max(), rel=5e-3)
+    np.testing.assert_allclose(h.contact_disp_m[: n + 1], u_ref[::2][: n + 1], rtol=0,
+                               atol=1e-2 * np.max(np.abs(u_ref)))
+
+
+def test_krylov_basis_reproduces_the_direct_receptance(shipped) -> None:
+    """Contact-point receptance of the reduced model vs the direct sparse solution of the full
+    model (K + iωC − ω²M)⁻¹ at 150 frequencies 2–3000 Hz: rms relative error < 1 %, and
+    < 3 % of the largest |H| everywhere (the residual errors sit at sharp, narrow features)."""
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):  # small dense solves: see SIM_BLAS_THREADS
+        _check_receptance(shipped)
+
+
+def _check_receptance(shipped) -> None:
+    model = build_track(shipped, mat=False)
+    red = reduce_track(model, basis="krylov", f_max_hz=4000.0)
+    b = model.contact_vector
+    err = []
+    peak = 0.0
+    worst = 0.0
+    for f in np.linspace(2.0, 3000.0, 150):
+        w = 2 * math.pi * f
+        hd = b @ spla.spsolve(sp.csc_array(model.K + 1j * w * model.C - w * w * model.M),
+                              b.astype(complex))
+        hr = red.outputs[0] @ np.linalg.solve(
+            red.stiffness + 1j * w * red.damping - w * w * red.mass, red.contact
+        ) + red.residual_outputs_m_per_n[0]
+        err.append(abs(hr / hd - 1))
+        peak = max(peak, abs(hd))
+        worst = max(worst, abs(hr - hd))
+    assert math.sqrt(np.mean(np.square(err))) < 0.01
+    assert worst < 0.03 * peak
+
+
+def test_mat_lowers_the_bounce_and_brings_the_second_impact_forward(shipped) -> None:
+    """Hou et al. Sec. 3.1: with the mat the first peaks are nearly the same (rail 2960 vs
+    2919 m/s², −1.4 %), the bounce is lower (9.33 → 3.82 mm) and the second impact comes
+    earlier (≈ 0.03 s). Asserted as trends: first peak force within 2 %, bounce lower, second
+    onset earlier (our magnitudes differ: README)."""
+    a = simulate_drop(shipped, mat=False, duration_s=0.14)
+    b = simulate_drop(shipped, mat=True, duration_s=0.14)
+    assert b.impacts[0].peak_force_n == pytest.approx(a.impacts[0].peak_force_n, rel=0.02)
+    assert b.first_bounce_mm < a.first_bounce_mm
+    assert b.impacts[1].t_s < a.impacts[1].t_s
+
+
+def test_contact_episodes() -> None:
+    """Runs of F > 0 are impacts; onset is the last zero sample (the touch)."""
+    f = np.array([0, 0, 1, 3, 2, 0, 0, 0, 5, 4, 0.0])
+    imps = contact_episodes(f, t0_s=0.0, dt_s=0.1)
+    assert [(i.t_s, i.t_peak_s, i.peak_force_n) for i in imps] == [
+        (pytest.approx(0.1), pytest.approx(0.3), 3.0), (pytest.approx(0.7), pytest.approx(0.8),
+                                                       5.0)]
+
+
+def test_bad_requests_raise_model_error(coarse) -> None:
+    with pytest.raises(ModelError):
+        simulate_drop(coarse, mat=False, duration_s=0.1, dt_s=3e-5)  # not 1/(N·fs_out)
+    with pytest.raises(ModelError):
+        simulate_drop(coarse, mat=False, duration_s=0.04, pre_trigger_s=0.05)
+    with pytest.raises(ModelError):
+        simulate_drop(coarse, mat=False, duration_s=0.1, basis="magic")
+    massless = load_params(overrides={"rail.element_length_m": 0.3, "mat.node": "massless"})
+    with pytest.raises(ModelError):
+        simulate_drop(massless, mat=True, duration_s=0.1)
