@@ -236,10 +236,12 @@
     booktable(
       columns: (auto, auto, auto, auto, auto, auto),
       align: (left, right, right, right, right, center),
-      header: ([Position], [Bands], [Mean (dB)], [Max (dB)], [Tolerance (dB)], [Holds]),
-      rows: a.positions.map(p => (cap(p.position), str(p.n_bands), fmt(p.mean_abs_db), fmt(p.max_abs_db), fmt(p.tolerance_db),
+      header: ([Position], [Bands], [Mean (dB)], [Max (dB)], [Tolerance], [Holds]),
+      rows: a.positions.map(p => (cap(p.position), str(p.n_bands), fmt(p.mean_abs_db), fmt(p.max_abs_db),
+        if p.tolerance_db == none { "–" } else [≤ #fmt(p.tolerance_db) dB in #fmt(p.tolerance_range_hz.at(0), d: 0)–#fmt(p.tolerance_range_hz.at(1), d: 0) Hz],
         if p.holds == none [no tolerance stated] else if p.holds { verdict("PASS") } else { verdict("FAIL") })),
     ))
+  [Mean and max are over all reliable bands up to #fmt(a.fmax_hz, d: 0) Hz; whether the tolerance holds is judged on the point values in the tolerance's own band range (the verdict in the summary also accounts for the measured interval).]
   note(a.note)
 }
 

@@ -34,6 +34,9 @@ TIME_PRE_S, TIME_POST_S = 0.005, 0.060
 #: Welch segment for the PSD comparison plots (resolution 1/segment = 5 Hz)
 PSD_SEGMENT_S = 0.2
 
+#: margin added before and after the DSP window in a simulated record, s
+SIM_PRE_MARGIN_S = 0.05
+
 Progress = Callable[[str], None]
 
 
@@ -182,11 +185,14 @@ def simulate_prediction(*, window: Any, bands: Any, on_step: Progress) -> Predic
         raise ReportError("no predicted sections given (--predicted-reference/--predicted-"
                           "treated) and the simulator is not available in this build") from None
     params = sim.load_params()
-    duration_s = 0.2 + float(window.pre_s) + float(window.length_s)
+    # the record starts at rest before the first contact, like a DAQ pre-trigger: leave the
+    # DSP's pre-trigger plus a margin for its onset look-back, and a tail after the window
+    pre_trigger_s = float(window.pre_s) + SIM_PRE_MARGIN_S
+    duration_s = pre_trigger_s + float(window.length_s) + SIM_PRE_MARGIN_S
     analyses, n_modes, dt_s = {}, None, None
     for mat, name in ((False, "sim-nomat"), (True, "sim-mat")):
         on_step(f"simulating the drop {'with' if mat else 'without'} mat")
-        run = simulate(params, mat=mat, duration_s=duration_s)
+        run = simulate(params, mat=mat, duration_s=duration_s, pre_trigger_s=pre_trigger_s)
         n_modes, dt_s = _sim_info(run.to_dict())
         rec = run.recording
         rec = rec.replace(meta={**rec.meta, "id": f"{name}-1", "section": name, "drop": 1})
