@@ -238,8 +238,10 @@ def receptance_peaks(on_step: Progress) -> tuple[list[float], str]:
 
     on_step("model receptance")
     try:
-        fn = sim.receptance
-    except (AttributeError, ImportError):  # the simulator's receptance module is not installed
+        # the function from its module: ``sim.receptance`` turns into the submodule once that
+        # is imported (a lazy-export name equal to its module's name)
+        from dropkit.sim.receptance import receptance as fn
+    except ImportError:  # the simulator's receptance module is not installed
         return [], "Receptance not available in this dropkit build: model validation not shown."
     params = sim.load_params()
     freq = np.geomspace(10.0, 3000.0, 400)
