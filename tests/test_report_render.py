@@ -177,3 +177,15 @@ def test_timestamp_sources() -> None:
         render.timestamp_from("20.03.2026", env={})
     with pytest.raises(ReportError):
         render.timestamp_from(None, env={"SOURCE_DATE_EPOCH": "soon"})
+
+
+def test_written_with_ordinary_permissions(tmp_path) -> None:  # noqa: ANN001
+    """The temp-then-rename write must not leave mkstemp's 0600 mode on the report."""
+    import os
+
+    out = tmp_path / "r.pdf"
+    render.write_atomic(out, b"%PDF-1.7\n")
+    umask = os.umask(0)
+    os.umask(umask)
+    assert out.stat().st_mode & 0o777 == 0o666 & ~umask
+    assert out.read_bytes() == b"%PDF-1.7\n"

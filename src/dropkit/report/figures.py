@@ -40,6 +40,7 @@ REF_COLOUR = "#1f3a5f"
 TREATED_COLOUR = "#c2571a"
 PRED_COLOUR = "#2e7d32"
 UNRELIABLE_COLOUR = "#d9d9d9"
+INTERVAL_COLOUR = "#6baed6"
 
 #: figure width, inches (A4 text width 16.8 cm)
 WIDTH_IN = 6.5
@@ -106,11 +107,14 @@ MARGINS_IN = (0.62, 0.12, 0.42, 0.22)
 GAPS = (0.55, 0.32)  # (hspace, wspace)
 
 
-def _new_figure(n_rows: int, n_cols: int, height_in: float):  # noqa: ANN202 - matplotlib types
+def _new_figure(n_rows: int, n_cols: int, height_in: float, *, legend_in: float = 0.0):  # noqa: ANN202
+    """A figure with fixed margins; ``legend_in`` reserves a strip on top for a figure legend."""
     from matplotlib.figure import Figure
 
+    height_in += legend_in
     fig = Figure(figsize=(WIDTH_IN, height_in))
     left, right, bottom, top = MARGINS_IN
+    top += legend_in
     fig.subplots_adjust(left=left / WIDTH_IN, right=1 - right / WIDTH_IN,
                         bottom=bottom / height_in, top=1 - top / height_in,
                         hspace=GAPS[0], wspace=GAPS[1])
@@ -226,13 +230,13 @@ def il_figure(panels: Sequence[IlPanel], *, fmax_hz: float, interval_label: str)
     """Measured IL with its interval and the prediction, per position (rows); bands whose
     measurement is unreliable are greyed over their band edges."""
     with _rc():
-        fig, axes = _new_figure(len(panels), 1, 1.7 * len(panels) + 0.5)
+        fig, axes = _new_figure(len(panels), 1, 1.7 * len(panels) + 0.5, legend_in=0.25)
         for ax, p in zip(axes[:, 0], panels, strict=True):
             fc = np.asarray(p.centre_hz, dtype=float)
             for lo, hi, ok in zip(p.lower_hz, p.upper_hz, p.reliable, strict=True):
                 if not ok:
                     ax.axvspan(lo, hi, color=UNRELIABLE_COLOUR, lw=0, zorder=0)
-            ax.fill_between(fc, p.low_db, p.high_db, color=REF_COLOUR, alpha=0.18, lw=0,
+            ax.fill_between(fc, p.low_db, p.high_db, color=INTERVAL_COLOUR, alpha=0.45, lw=0,
                             label=f"measured, {interval_label}")
             ax.plot(fc, p.il_db, "o-", ms=2.4, color=REF_COLOUR, label="measured")
             if p.predicted_db is not None:
@@ -248,5 +252,6 @@ def il_figure(panels: Sequence[IlPanel], *, fmax_hz: float, interval_label: str)
         handles, labels = axes[0, 0].get_legend_handles_labels()
         handles.append(Patch(color=UNRELIABLE_COLOUR))
         labels.append("unreliable band")
-        axes[0, 0].legend(handles, labels, loc="best", frameon=False, ncols=2)
+        fig.legend(handles, labels, loc="upper center", frameon=False, ncols=len(labels),
+                   bbox_to_anchor=(0.5, 1.0))
         return _svg(fig)

@@ -247,10 +247,13 @@ def receptance_peaks(on_step: Progress) -> tuple[list[float], str]:
     freq = np.geomspace(10.0, 3000.0, 400)
     r = fn(params, mat=False, at="midspan", freq_hz=freq)
     peaks = [float(f) for f in getattr(r, "peaks_hz", ())][:3]
-    return peaks, ("Receptance of the model (no mat, mid-span) from its modal solution; the "
-                   "simulator's test suite verifies it against the direct FE solution, closed "
-                   "forms and the Hertz impact (dropkit issue 4). Differences from the paper's "
-                   "peaks are explained in the README's model section.")
+    return peaks, ("Receptance of the model (no mat, mid-span between sleepers) by direct "
+                   "solution of the full FE system, 10–3000 Hz. The simulator's test suite "
+                   "verifies the model against closed forms (single- and two-DOF limits, "
+                   "pinned–pinned frequency, Hertz impact) and the modal solution against the "
+                   "direct one. The paper's third peak (1570.8 Hz) is close to an Euler–Bernoulli "
+                   "rail; a Timoshenko rail gives a lower pinned–pinned frequency (README, model "
+                   "section).")
 
 
 # -- figures -------------------------------------------------------------------------------------
