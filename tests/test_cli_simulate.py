@@ -11,8 +11,9 @@ from typer.testing import CliRunner
 
 from dropkit.cli import app
 
-#: short, coarse runs: the paper's 0.3 m mesh and a 0.12 s record (two impacts)
-FAST = ["--set", "rail.element_length_m=0.3", "--duration", "0.12"]
+#: short, coarse runs: the paper's 0.3 m mesh and a 0.18 s record (0.1 s pre-trigger, then
+#: the first impact and, ≈ 63 ms later, the second)
+FAST = ["--set", "rail.element_length_m=0.3", "--duration", "0.18"]
 
 
 def test_json_output_and_store_roundtrip(tmp_path) -> None:

@@ -79,8 +79,8 @@ def test_release_and_contact_starts_agree(coarse) -> None:
     """Integrating the 71 ms free fall gives the same drop as starting at the touch with
     √(2 g h): peak force and bounce to 1e-3 (the touch falls between steps: O(dt) shift of
     the force samples), second impact within two steps."""
-    a = simulate_drop(coarse, mat=False, duration_s=0.14, start="contact")
-    b = simulate_drop(coarse, mat=False, duration_s=0.14, start="release")
+    a = simulate_drop(coarse, mat=False, duration_s=0.14, pre_trigger_s=0.05, start="contact")
+    b = simulate_drop(coarse, mat=False, duration_s=0.14, pre_trigger_s=0.05, start="release")
     assert b.impacts[0].peak_force_n == pytest.approx(a.impacts[0].peak_force_n, rel=1e-3)
     assert b.first_bounce_mm == pytest.approx(a.first_bounce_mm, rel=1e-3)
     assert abs(b.impacts[1].t_s - a.impacts[1].t_s) <= 2 * a.dt_s + 1e-12
@@ -90,7 +90,7 @@ def test_time_step_convergence(coarse) -> None:
     """dt = 5e-5, 2e-5 (default), 1e-5 s against 5e-6 s: the peak force error falls as dt
     shrinks and is < 0.1 % at the default; the bounce is converged to 1e-4 (the flight is
     exact; the error lives in the contact force's linear-in-time representation)."""
-    runs = {dt: simulate_drop(coarse, mat=False, duration_s=0.125, dt_s=dt)
+    runs = {dt: simulate_drop(coarse, mat=False, duration_s=0.125, pre_trigger_s=0.05, dt_s=dt)
             for dt in (5e-5, 2e-5, 1e-5, 5e-6)}
     ref = runs[5e-6]
     err = {dt: abs(r.impacts[0].peak_force_n / ref.impacts[0].peak_force_n - 1)
@@ -106,7 +106,7 @@ def test_mesh_convergence() -> None:
     force and the peak rail acceleration; the bounce agrees to 0.1 % at <= 0.1 m.
     (The 0.3 m mesh of the paper overestimates the rail peak by ≈ 20 %: README.)"""
     runs = [simulate_drop(load_params(overrides={"rail.element_length_m": le}), mat=False,
-                          duration_s=0.125) for le in (0.2, 0.1, 0.05)]
+                          duration_s=0.125, pre_trigger_s=0.05) for le in (0.2, 0.1, 0.05)]
     f = [r.impacts[0].peak_force_n for r in runs]
     a = [r.peak_rail_m_s2 for r in runs]
     assert abs(f[2] - f[1]) < abs(f[1] - f[0])
@@ -198,8 +198,8 @@ def test_mat_lowers_the_bounce_and_brings_the_second_impact_forward(shipped) -> 
     2919 m/s², −1.4 %), the bounce is lower (9.33 → 3.82 mm) and the second impact comes
     earlier (≈ 0.03 s). Asserted as trends: first peak force within 2 %, bounce lower, second
     onset earlier (our magnitudes differ: README)."""
-    a = simulate_drop(shipped, mat=False, duration_s=0.14)
-    b = simulate_drop(shipped, mat=True, duration_s=0.14)
+    a = simulate_drop(shipped, mat=False, duration_s=0.14, pre_trigger_s=0.05)
+    b = simulate_drop(shipped, mat=True, duration_s=0.14, pre_trigger_s=0.05)
     assert b.impacts[0].peak_force_n == pytest.approx(a.impacts[0].peak_force_n, rel=0.02)
     assert b.first_bounce_mm < a.first_bounce_mm
     assert b.impacts[1].t_s < a.impacts[1].t_s

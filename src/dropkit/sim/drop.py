@@ -27,8 +27,9 @@ For the shipped track ≈ 200 vectors reproduce the direct receptance at the con
 undamped eigenmodes below 3 kHz with projected damping and static residual do worse in the
 receptance bands (up to 0.9 dB, README) and cost far more to compute.
 
-``basis="eigen"``: the undamped eigenmodes of the track up to ``f_max_hz`` (sparse shift-invert
-Lanczos), projected damping, static residual — the textbook modal basis, kept for comparison.
+``basis="eigen"``: the undamped eigenmodes of the track up to ``f_max_hz``
+(:func:`dropkit.sim.modes.modal_basis`, team simfreq), full projected damping, static residual
+— the textbook modal basis of the paper, kept for comparison.
 """
 
 from __future__ import annotations
@@ -48,6 +49,7 @@ from dropkit.recording import Channel, Recording
 from dropkit.sim.contact import HertzContact
 from dropkit.sim.daq import acquire, decimation_factor, design_antialias
 from dropkit.sim.integrate import (
+    SIM_BLAS_THREADS,
     ContactHistory,
     ModalStateSpace,
     ReducedSystem,
@@ -60,7 +62,7 @@ from dropkit.sim.integrate import (
 #: Sec. 2.2.2) and the DAQ passband 0.4·10 kHz
 DEFAULT_F_MAX_HZ = 4000.0
 #: number of Krylov shifts evenly spread over [0, f_max] (including 0: exact statics)
-DEFAULT_N_SHIFTS = 13
+DEFAULT_N_SHIFTS = 11
 #: shift frequencies f_i = f_max (i/(n−1))^p: p > 1 puts more of them at low frequency, where
 #: the track's main resonances (≈ 50 and 150 Hz, Hou et al. Fig. 5) and the bounce live
 SHIFT_SPACING_POWER = 1.5
@@ -83,32 +85,41 @@ DEFAULT_OVERSAMPLING = 5
 #: complex modes above this fraction of the internal rate go to the static residual (they
 #: cannot be resolved on the grid; with the defaults none is dropped: the highest is ≈ 20 kHz)
 MODE_CUTOFF_FRACTION = 0.4
-#: BLAS threads for the small dense eigen-solves: one, because on a shared machine (2 cores,
-#: other processes busy) multi-threaded OpenBLAS oversubscribes and runs 3–10× slower, while
-#: the matrices here (a few hundred) gain little from threads (measured in this project)
-SIM_BLAS_THREADS = 1
 #: output channel names (positions rail, sleeper, ballast)
 OUTPUTS = ("rail", "sleeper", "ballast")
 
 
 # -- reduction --------------------------------------------------------------------------------
+#: relative M-norm below which a new Krylov direction counts as already in the basis
+_DEFLATION_TOL = 1e-10
+
+
 def _m_orthonormalise(v: np.ndarray, x: np.ndarray, m: sp.sparray, tol: float) -> np.ndarray:
-    """Columns of x made M-orthonormal to v and among themselves (CGS twice, deflating)."""
-    out = []
-    for j in range(x.shape[1]):
-        y = x[:, j]
-        ref = math.sqrt(max(float(y @ (m @ y)), 0.0))
-        if ref == 0.0:
-            continue
-        for _ in range(2):
-            if v.shape[1]:
-                y = y - v @ (v.T @ (m @ y))
-            for z in out:
-                y = y - z * float(z @ (m @ y))
-        nrm = math.sqrt(max(float(y @ (m @ y)), 0.0))
-        if nrm > tol * ref:
-            out.append(y / nrm)
-    return np.array(out).T if out else np.zeros((x.shape[0], 0))
+    """Columns of x made M-orthonormal to v and among themselves.
+
+    Block classical Gram–Schmidt against v, twice ("twice is enough", Giraud et al. 2005), then
+    an M-orthonormal basis of what is left from the eigen-decomposition of its Gram matrix;
+    directions whose M-norm fell below ``tol`` × their original one carry nothing new and are
+    dropped (deflation).
+    """
+    ref = np.sqrt(np.maximum(np.einsum("ij,ij->j", x, m @ x), 0.0))
+    keep = ref > 0
+    y = x[:, keep] / ref[keep]
+    for _ in range(2):
+        if v.shape[1]:
+            y = y - v @ (v.T @ (m @ y))
+    gram = y.T @ (m @ y)
+    w, u = np.linalg.eigh(0.5 * (gram + gram.T))
+    ok = w > tol * tol
+    if not np.any(ok):
+        return np.zeros((x.shape[0], 0))
+    z = y @ (u[:, ok] / np.sqrt(w[ok]))
+    # second pass (against v and within the block): removes the round-off the first one left
+    if v.shape[1]:
+        z = z - v @ (v.T @ (m @ z))
+    gram = z.T @ (m @ z)
+    w, u = np.linalg.eigh(0.5 * (gram + gram.T))
+    return z @ (u / np.sqrt(w))
 
 
 def krylov_basis(
@@ -168,7 +179,7 @@ def _extend_basis(v: np.ndarray, kc: sp.csc_array, mc: sp.csc_array, cc: sp.csc_
         x = lu.solve(b0 if f == 0 else b0.astype(complex))
         for _ in range(depth):
             parts = x.real if f == 0 else np.hstack([x.real, x.imag])
-            new = _m_orthonormalise(v, parts, mc, 1e-10)
+            new = _m_orthonormalise(v, parts, mc, _DEFLATION_TOL)
             if new.shape[1] == 0:
                 break
             v = np.hstack([v, new])
@@ -179,40 +190,40 @@ def _extend_basis(v: np.ndarray, kc: sp.csc_array, mc: sp.csc_array, cc: sp.csc_
 
 def _sharp_resonances_hz(v: np.ndarray, kc: sp.csc_array, mc: sp.csc_array, cc: sp.csc_array,
                          b: np.ndarray, *, f_max_hz: float) -> np.ndarray:
-    """Damped frequencies of the lightly damped (ζ < :data:`SHARP_DAMPING_RATIO`) poles of the
-    projected model below f_max that the contact force excites, strongest first (at most
-    :data:`N_REFINE_SHIFTS`): where a sharp resonance sits between two grid shifts the first
-    basis misplaces it, and a shift on it fixes that (pole-placing rational Krylov)."""
+    """Frequencies of the lightly damped resonances of the projected model that the contact
+    force excites, strongest first (at most :data:`N_REFINE_SHIFTS`).
+
+    Undamped Ritz modes φ of (V^T K V, V^T M V) with their modal damping ratio
+    ζ = φ^T C_r φ / (2ω) (the diagonal of the projected damping: enough to *find* them);
+    those with ζ < :data:`SHARP_DAMPING_RATIO` below f_max are ranked by their peak receptance
+    (φ^T g)² / (2 ζ ω²). Where such a sharp resonance sits between two grid shifts the first
+    basis misplaces it; a shift on it fixes that (pole-placing rational Krylov).
+    """
     kr, mr, cr = (v.T @ (a @ v) for a in (kc, mc, cc))
-    g = v.T @ b
-    n = kr.shape[0]
-    a = np.block([[np.zeros((n, n)), np.eye(n)],
-                  [-np.linalg.solve(mr, kr), -np.linalg.solve(mr, cr)]])
-    lam, vec = np.linalg.eig(a)
-    beta = np.linalg.solve(vec, np.concatenate([np.zeros(n), np.linalg.solve(mr, g)]))
-    residue = np.abs((g @ vec[:n]) * beta)  # |contact-point residue| of each pole
-    zeta = -lam.real / np.maximum(np.abs(lam), 1e-300)
-    fd = lam.imag / (2 * math.pi)
-    sel = (fd > 0) & (fd <= f_max_hz) & (zeta < SHARP_DAMPING_RATIO)
-    weight = residue[sel] / np.maximum(zeta[sel], 1e-6)  # peak height ∝ residue / damping
+    w2, phi = _ritz(kr, mr)
+    om = np.sqrt(np.maximum(w2, 0.0))
+    zeta = np.einsum("ij,ij->j", phi, cr @ phi) / np.maximum(2.0 * om, 1e-300)
+    part = (phi.T @ (v.T @ b)) ** 2
+    f = om / (2 * math.pi)
+    sel = (f > 0) & (f <= f_max_hz) & (zeta < SHARP_DAMPING_RATIO)
+    weight = part[sel] / np.maximum(2.0 * zeta[sel] * om[sel] ** 2, 1e-300)
     order = np.argsort(weight)[::-1][:N_REFINE_SHIFTS]
-    return np.sort(fd[sel][order])
+    return np.sort(f[sel][order])
 
 
-def eigen_basis(k: sp.sparray, m: sp.sparray, *, f_max_hz: float) -> np.ndarray:
-    """Mass-normalised undamped eigenmodes with f <= ``f_max_hz`` (shift-invert Lanczos)."""
-    n = k.shape[0]
-    n_want = min(n - 2, 64)
-    while True:
-        vals, vecs = spla.eigsh(sp.csc_array(k), k=n_want, M=sp.csc_array(m), sigma=0.0,
-                                which="LM")
-        if vals.max() > (2 * math.pi * f_max_hz) ** 2 or n_want >= n - 2:
-            break
-        n_want = min(n - 2, int(n_want * 1.6) + 16)
-    keep = vals <= (2 * math.pi * f_max_hz) ** 2
-    phi = vecs[:, keep]
-    norm = np.sqrt(np.einsum("ij,ij->j", phi, m @ phi))
-    return phi / norm
+def _ritz(kr: np.ndarray, mr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Generalised symmetric eigenpairs (ω², φ) of the projected (K_r, M_r), φ^T M_r φ = I."""
+    import scipy.linalg as sla
+
+    return sla.eigh(0.5 * (kr + kr.T), 0.5 * (mr + mr.T))
+
+
+def eigen_basis(model: Any, *, f_max_hz: float) -> np.ndarray:
+    """Mass-normalised undamped eigenmodes with f <= ``f_max_hz`` (team simfreq's
+    :func:`dropkit.sim.modes.modal_basis`; this adapter only takes its shapes Φ)."""
+    from dropkit.sim.modes import modal_basis
+
+    return modal_basis(model, f_max_hz=f_max_hz).shapes
 
 
 def reduce_track(model: Any, *, basis: str, f_max_hz: float,
@@ -237,7 +248,7 @@ def reduce_track(model: Any, *, basis: str, f_max_hz: float,
         v = krylov_basis(model.K, model.M, model.C, s.T, f_max_hz=f_max_hz,
                          n_shifts=n_shifts, depth=depth)
     elif basis == "eigen":
-        v = eigen_basis(model.K, model.M, f_max_hz=f_max_hz)
+        v = eigen_basis(model, f_max_hz=f_max_hz)
     else:
         raise ModelError(f"basis must be 'krylov' or 'eigen', got {basis!r}")
     kr = v.T @ (model.K @ v)

@@ -42,6 +42,26 @@ from scipy.signal import fftconvolve
 from dropkit.errors import ModelError
 from dropkit.sim.contact import HertzContact
 
+#: BLAS threads for the small dense products and eigen-solves here: one. On a shared machine
+#: (2 cores, other processes busy) multi-threaded OpenBLAS oversubscribes and a 64×200 complex
+#: matrix-vector product becomes ~30× slower (measured: contact loop 0.4 s → 8.7 s); the
+#: matrices here (a few hundred) gain nothing from threads
+SIM_BLAS_THREADS = 1
+
+
+def _one_blas_thread(fn: Callable) -> Callable:
+    """Run ``fn`` with BLAS limited to :data:`SIM_BLAS_THREADS` threads."""
+    import functools
+
+    @functools.wraps(fn)
+    def wrapper(*args: object, **kwargs: object) -> object:
+        from threadpoolctl import threadpool_limits
+
+        with threadpool_limits(limits=SIM_BLAS_THREADS, user_api="blas"):
+            return fn(*args, **kwargs)
+
+    return wrapper
+
 #: |z| below which φ₁, φ₂ are evaluated by their Taylor series (relative error < 1e-16 with
 #: 12 terms; the closed forms lose digits to cancellation there)
 _PHI_SERIES_RADIUS = 0.1
@@ -180,6 +200,7 @@ class ModalStateSpace:
         return np.abs(self.eigvals) / (2 * np.pi)
 
     @classmethod
+    @_one_blas_thread
     def from_reduced(
         cls, system: ReducedSystem, *, f_max_hz: float | None = None
     ) -> ModalStateSpace:
@@ -350,6 +371,7 @@ def _solve_hertz_step(d0: float, s: float, k: float) -> tuple[float, int]:
     raise ModelError("Hertz contact Newton iteration did not converge")
 
 
+@_one_blas_thread
 def integrate_contact(
     track: ModalStateSpace,
     contact: HertzContact,
@@ -444,7 +466,7 @@ def integrate_contact(
         f_n = f0
         for j in range(1, m_steps + 1):
             z_free = z + v * h + 0.5 * grav * hh - hh * f_n / (3.0 * m_w)
-            u_free = acc[j - 1]
+            u_free = acc.item(j - 1)
             d0 = z_free - u_free
             if d0 > 0.0:
                 # δ = d0 − s k δ^1.5 in x = √δ: f(x) = sk x³ + x² − d0, convex increasing, so
@@ -496,6 +518,7 @@ def integrate_contact(
     )
 
 
+@_one_blas_thread
 def track_response(
     track: ModalStateSpace,
     force_n: np.ndarray,
@@ -503,7 +526,7 @@ def track_response(
     dt_s: float,
     quantity: str,
     names: Sequence[str] | None = None,
-    block: int = 4096,
+    block: int = 512,
 ) -> np.ndarray:
     """Outputs of the track driven by the piecewise-linear force history ``force_n``.
 
