@@ -138,3 +138,12 @@ def test_line_numbers_in_other_encodings_with_crlf_and_blank_lines(tmp_path, enc
     err = _err(p)
     # row 2200 sits after 3 header lines and the blank line: line 3 + 1 + 2201 = 2205
     assert err.line == 2205 and "non-numeric value '坏' in column '钢轨'" in str(err)
+
+
+def test_garbage_row_inside_the_sniffed_head(tmp_path):
+    """Found by fuzzing: a garbled first-column token within the first 64 KiB once raised a
+    bare ValueError while the time column was being guessed."""
+    rows = _rows(100)
+    rows[20] = "0.02:1,3,4"
+    err = _err(_write(tmp_path / "x.csv", rows))
+    assert err.line == 22 and "'0.02:1'" in str(err)

@@ -155,3 +155,15 @@ def test_absolute_time_pref_gives_t0(tmp_path):
     rec = lvm.read(p)
     assert rec.t0.isoformat() == "2026-03-10T00:00:00+00:00"
     assert rec.fs_hz == pytest.approx(1000.0, rel=1e-6)  # X printed to 1 µs at 3.9e9 s
+
+
+def test_markers_only_count_at_line_start(tmp_path):
+    """Found by fuzzing: three markers on one line once crashed the segment split. A marker is a
+    line of its own; the rest of such a line is not a segment boundary."""
+    rows = [f"{k / 1000:.6f}\t{k}\t{-k}" for k in range(10)]
+    text = _lvm(rows).replace("***End_of_Header***\nX_Value",
+                              "***End_of_Header******End_of_Header***\nX_Value")
+    p = tmp_path / "m.lvm"
+    p.write_text(text)
+    rec = lvm.read(p)
+    assert rec.n_samples == 10

@@ -293,7 +293,10 @@ def _is_uniform_ramp(values: Sequence[float]) -> bool:
 
 
 def _to_float(tok: str, decimal: str) -> float:
-    return float(tok.replace(decimal, ".")) if tok else float("nan")
+    """The value of a data cell, NaN when it is empty or not a number (the stream reports it)."""
+    if not text.is_number(tok, decimal):
+        return float("nan")
+    return float(tok.replace(decimal, "."))
 
 
 def _resolve_map(channel_map: Mapping[str, str] | None, names: Sequence[str],

@@ -72,7 +72,8 @@ def sniff(path: str | Path) -> bool:
 
 
 def _markers(path: Path) -> list[tuple[int, int]]:
-    """(byte offset, line number) of every ``***End_of_Header***``, read in 1 MiB chunks."""
+    """(byte offset, line number) of every ``***End_of_Header***`` that starts a line, read in
+    1 MiB chunks."""
     found: list[tuple[int, int]] = []
     keep = len(END_OF_HEADER) - 1
     pos, lines, tail = 0, 0, b""
@@ -83,7 +84,8 @@ def _markers(path: Path) -> list[tuple[int, int]]:
             start = 0
             before = lines - tail.count(b"\n")  # newlines in the file before buf[0]
             while (i := buf.find(END_OF_HEADER, start)) >= 0:
-                if not found or base + i > found[-1][0]:
+                at_line_start = base + i == 0 or (i > 0 and buf[i - 1:i] == b"\n")
+                if at_line_start and (not found or base + i > found[-1][0]):
                     found.append((base + i, before + buf[:i].count(b"\n") + 1))
                 start = i + 1
             lines += chunk.count(b"\n")
@@ -93,6 +95,8 @@ def _markers(path: Path) -> list[tuple[int, int]]:
 
 
 def _read_range(path: Path, start: int, end: int) -> bytes:
+    if end <= start:
+        return b""
     with open(path, "rb") as f:
         f.seek(start)
         return f.read(end - start)
