@@ -51,6 +51,7 @@ def test_unsuffixed_t0_unit_from_time_steps(tmp_path):
     rec = reader.read(p)
     np.testing.assert_array_equal(rec.data[0], x)
     assert rec.meta["t0_ns"] == 5_000_000 and rec.flags == ()
+    assert rec.t0 is None and rec.meta["clock"].startswith("relative")  # not a UTC time
 
 
 def test_t0_in_microseconds_and_iso_strings(tmp_path):
@@ -216,3 +217,19 @@ def test_constant_t0_and_jittery_stamps_explained(tmp_path):
     msgs[20]["t0_ns"] += 700_000
     with pytest.raises(ReaderError, match="jittering by more than half a period"):
         reader.read(_write(tmp_path / "jit.mcap", {"/accel/rail": msgs}), fs_hz=1000.0)
+
+
+def test_two_channels_on_one_topic_get_distinct_names(tmp_path):
+    """Two Channel records with the same topic (e.g. two logger processes)."""
+    p = tmp_path / "dup_topic.mcap"
+    with open(p, "wb") as fh:
+        w = Writer(fh)
+        w.start()
+        for k in range(2):
+            cid = w.register_channel("/accel/rail", "json", 0)
+            w.add_message(cid, log_time=0, publish_time=0, data=json.dumps(
+                {"t0_ns": T0_NS, "fs": FS, "samples": [float(k)] * 10, "unit": "g"}).encode())
+        w.finish()
+    rec = reader.read(p)
+    assert rec.names == ("/accel/rail", "/accel/rail#2")
+    assert rec.data[:, 0].tolist() == [0.0, 9.80665]

@@ -27,6 +27,7 @@ from dropkit.dsp.quality import (
     DEFAULT_SNR_MIN_DB,
     band_snr,
     repeatability,
+    snr_from_energies,
 )
 from dropkit.dsp.results import (
     CampaignAnalysis,
@@ -34,7 +35,7 @@ from dropkit.dsp.results import (
     RecordingAnalysis,
     SectionAnalysis,
 )
-from dropkit.dsp.window import WindowSpec, event_window, noise_window
+from dropkit.dsp.window import WindowSpec, event_window, fill_nan, noise_window
 from dropkit.errors import AnalysisError, DropkitError
 from dropkit.recording import Recording
 
@@ -112,6 +113,7 @@ def analyze_recording(
     """
     spec = window or WindowSpec()
     bands = bands or default_bands(rec.fs_hz)
+    rec = fill_nan(rec)
     try:
         rec.index(trigger_channel)
         trig = trigger_channel
@@ -119,7 +121,9 @@ def analyze_recording(
         trig = "best"
     imp = detect_impacts(rec, channel=trig)
     if not imp.impacts:
-        raise AnalysisError(f"{_recording_id(rec)}: no impact found on {imp.trigger_channel!r}")
+        rid = _recording_id(rec)
+        raise AnalysisError(f"{rid}: no impact found on {imp.trigger_channel!r} "
+                            f"(leave it out with --exclude {rid})")
     onset = imp.first_onset_s
     win = event_window(rec, onset_s=onset, pre_s=spec.pre_s, length_s=spec.length_s)
     noise = noise_window(rec, onset_s=onset, length_s=spec.length_s)
@@ -128,7 +132,8 @@ def analyze_recording(
         ch = rec.channels[row]
         lv = band_levels(win.data[row], fs_hz=rec.fs_hz, bands=bands, method=method,
                          position=pos, channel=ch.name, clipped=ch.clipped,
-                         flags=tuple(f for f in win.flags if f == "padded") + ch.flags)
+                         flags=tuple(f for f in win.flags if f in ("padded", "nan_filled"))
+                         + ch.flags)
         nl = band_levels(noise.data[row], fs_hz=rec.fs_hz, bands=bands, method=method,
                          position=pos, channel=ch.name, clipped=ch.clipped)
         levels[pos], noise_levels[pos] = lv, nl
@@ -177,11 +182,13 @@ def summarize_section(
         L = np.vstack([a.levels[p].level_db for a in have])
         avg = average_levels(L, bands=bands, mode=averaging, confidence=confidence, drop_ids=ids)
         ev = np.mean([a.levels[p].energy_m2_s3 for a in have], axis=0)
-        nz = np.mean([a.noise_levels[p].energy_m2_s3 * (a.levels[p].duration_s
-                                                         / a.noise_levels[p].duration_s)
+        # noise energy per second of every drop, averaged; the shortest stretch sets resolution
+        nz = np.mean([a.noise_levels[p].energy_m2_s3 / a.noise_levels[p].duration_s
                       for a in have], axis=0)
-        with np.errstate(divide="ignore"):
-            snr = 10.0 * np.log10(np.maximum(ev, 1e-300) / np.maximum(nz, 1e-300))
+        t_noise = min(a.noise_levels[p].duration_s for a in have)
+        snr = snr_from_energies(ev, nz * t_noise, event_duration_s=window.length_s,
+                                noise_duration_s=t_noise, upper_hz=bands.upper_hz,
+                                threshold_db=snr_min_db).snr_db
         rep = repeatability(L, bands=bands, drop_ids=ids, threshold_db=repeatability_db)
         out[p] = PositionAnalysis(
             position=p, levels=avg, snr_db=snr, snr_threshold_db=snr_min_db,

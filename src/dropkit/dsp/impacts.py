@@ -1,6 +1,8 @@
 """Impact detection in a drop record and the first-peak table (Hou et al. §3.1, Table 2).
 
-Detection (on the rail channel, or the channel with the best signal-to-noise ratio):
+Detection (on the rail channel, or the channel with the best signal-to-noise ratio), on the
+channel high-passed at 400 Hz (causal): an impact is a sharp broadband burst whose high-frequency
+part dies within milliseconds, while the slow track modes ring for tens of ms.
 
 1. Robust noise floor from the pre-trigger part: ``σ = 1.4826·MAD`` (median absolute deviation,
    consistent with the standard deviation of Gaussian noise) of the samples before the first
@@ -26,11 +28,17 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy.ndimage import maximum_filter1d
+from scipy import fft as sfft
 
 from dropkit.errors import AnalysisError, DropkitError
 from dropkit.recording import Recording
 
+#: high-pass corner of the detection signal (4th-order Butterworth: −71 dB at 51.7 Hz, −34 dB at
+#: 149.3 Hz, the track resonances of Hou et al. Fig. 5), below the pinned–pinned mode (1570.8 Hz)
+DEFAULT_TRIGGER_HIGHPASS_HZ: float = 400.0
+#: lowest noise floor relative to the detection signal's peak (−120 dB): noiseless simulated
+#: records then trigger at a meaningful level instead of on rounding residue
+NOISE_FLOOR_REL: float = 1e-6
 #: MAD → standard deviation for Gaussian noise (1/Φ⁻¹(3/4))
 MAD_TO_SIGMA: float = 1.4826
 #: trigger level in noise standard deviations (8σ: ~1e-15 false alarms per Gaussian sample)
@@ -39,11 +47,14 @@ DEFAULT_K_ON: float = 8.0
 DEFAULT_K_OFF: float = 3.0
 #: a new impact must exceed the decaying envelope of the previous one by this factor (+8 dB)
 DEFAULT_RISE: float = 2.5
-#: re-arm once the envelope fell below this fraction of the current impact's peak (−12 dB)
-DEFAULT_RELEASE: float = 0.25
-#: peak-hold decay time constant, s: long against the half period of the lowest track mode
-#: (≈ 50 Hz → 10 ms, Hou et al. Fig. 5), so ringing peaks never rise 2.5× above the envelope
-DEFAULT_HOLD_TAU_S: float = 0.02
+#: re-arm once the envelope fell below this fraction of the current impact's peak (−6 dB), and
+#: not before the dead time: bounces 29 ms apart (the last bounce of a 25 mm drop without mat)
+#: are still resolved
+DEFAULT_RELEASE: float = 0.5
+#: peak-hold decay time constant, s: long against the half period of the modes the 400 Hz
+#: 4th-order high-pass leaves visible (≥ 150 Hz → ≤ 3.3 ms), short against the bounce interval
+#: (≥ 29 ms)
+DEFAULT_HOLD_TAU_S: float = 0.01
 #: shortest time between two impacts, s: a wheel bounce of h ≥ 0.5 mm lasts 2·√(2h/g) ≥ 20 ms
 DEFAULT_MIN_SEPARATION_S: float = 0.02
 #: first-peak search window after an onset, s: twice a quarter period of the lowest track
@@ -176,14 +187,58 @@ def robust_noise(x: np.ndarray) -> tuple[float, float]:
     return med, float(MAD_TO_SIGMA * np.median(np.abs(x - med)))
 
 
+def running_max(x: np.ndarray, w: int) -> np.ndarray:
+    """Causal running maximum ``max(x[n−w+1 … n])`` in O(n) (van Herk / Gil–Werman blocks);
+    before the start the window is truncated."""
+    n = x.size
+    w = max(int(w), 1)
+    nb = -(-n // w)
+    pad = np.full(nb * w, -np.inf)
+    pad[:n] = x
+    blocks = pad.reshape(nb, w)
+    fwd = np.maximum.accumulate(blocks, axis=1).ravel()  # max from block start to i
+    bwd = np.maximum.accumulate(blocks[:, ::-1], axis=1)[:, ::-1].ravel()  # i to block end
+    out = np.empty(n)
+    head = min(w - 1, n)
+    out[:head] = np.maximum.accumulate(x[:head])
+    i = np.arange(head, n)
+    out[head:] = np.maximum(bwd[i - w + 1], fwd[i])
+    return out
+
+
 def _peak_hold(a: np.ndarray, tau_samples: float) -> np.ndarray:
     """``h[n] = max_k a[n−k]·exp(−k/τ)`` over a causal window of 8τ (vectorized in log space)."""
     n = np.arange(a.size)
     la = np.log(np.maximum(a, 1e-300)) + n / tau_samples
-    w = max(int(8 * tau_samples), 1)
-    # causal running max over [n − w + 1, n]
-    m = maximum_filter1d(la, size=w, origin=(w - 1) // 2, mode="nearest")
+    m = running_max(la, max(int(8 * tau_samples), 1))
     return np.exp(m - n / tau_samples)
+
+
+def butterworth_highpass(x: np.ndarray, *, fc_hz: float, fs_hz: float, order: int = 4
+                         ) -> np.ndarray:
+    """Causal digital Butterworth high-pass (bilinear transform, pre-warped corner) of ``x``.
+
+    Applied as the exact frequency response ``H(e^{jω}) = 1/Π_k(Ω_c/(jΩ) − p_k)`` with
+    ``Ω = 2·fs·tan(ω/2)`` and the normalised Butterworth poles ``p_k`` on a zero-padded FFT grid:
+    the same output as running the IIR filter (its impulse response, ≈ 1 ms long at 400 Hz, is
+    far shorter than the :data:`_HP_PAD` samples of padding, so nothing wraps around).
+    """
+    n = x.size
+    m = int(sfft.next_fast_len(n + _HP_PAD, real=True))
+    f = sfft.rfftfreq(m, 1.0 / fs_hz)
+    om = 2.0 * fs_hz * np.tan(np.pi * np.minimum(f, fs_hz / 2.0 * (1 - 1e-12)) / fs_hz)
+    om_c = 2.0 * fs_hz * np.tan(np.pi * fc_hz / fs_hz)
+    k = np.arange(1, order + 1)
+    poles = np.exp(1j * np.pi * (2 * k + order - 1) / (2 * order))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = om_c / (1j * om)
+        den = np.prod(u[:, None] - poles[None, :], axis=1)
+        h = np.where(om > 0, 1.0 / den, 0.0)
+    return sfft.irfft(sfft.rfft(x, m) * h, m)[:n]
+
+
+#: zero padding of the FFT-applied high-pass, samples (≫ its impulse response)
+_HP_PAD = 4096
 
 
 def _accel_channels(rec: Recording) -> list[int]:
@@ -221,6 +276,7 @@ def detect_impacts(
     peak_window_s: float = DEFAULT_PEAK_WINDOW_S,
     onset_lookback_s: float = DEFAULT_ONSET_LOOKBACK_S,
     onset_k: float = DEFAULT_ONSET_K,
+    trigger_highpass_hz: float | None = DEFAULT_TRIGGER_HIGHPASS_HZ,
     noise_s: float | None = None,
 ) -> Impacts:
     """Find every wheel impact (first impact and bounces) in a drop record.
@@ -240,6 +296,10 @@ def detect_impacts(
         Envelope decay, dead time, first-peak window and onset look-back, s.
     onset_k : float
         Onset level in noise standard deviations.
+    trigger_highpass_hz : float or None
+        Corner of the causal 4th-order Butterworth high-pass applied to the trigger channel
+        before detection (``None``: detect on the raw signal). Peaks are always taken from the
+        raw signals.
     noise_s : float, optional
         Take the noise floor from the first ``noise_s`` seconds; default: from everything before
         the first coarse trigger (two passes).
@@ -254,24 +314,30 @@ def detect_impacts(
     x = rec.data[row]
     if x.size < 16:
         raise AnalysisError(f"recording too short for impact detection ({x.size} samples)")
+    # detection signal: the impact's sharp, quickly decaying high-frequency burst (causal
+    # high-pass, so nothing precedes the true onset); slow track modes cannot re-trigger
+    d = x - np.median(x)
+    if trigger_highpass_hz is not None and trigger_highpass_hz < 0.4 * fs:
+        d = butterworth_highpass(d, fc_hz=trigger_highpass_hz, fs_hz=fs)
     if noise_s is not None:
-        pre = x[: max(int(round(noise_s * fs)), 8)]
+        n_pre = max(int(round(noise_s * fs)), 8)
     else:
         # pass 1: coarse floor from the whole record, first crossing of k_on·σ
-        med0, sig0 = robust_noise(x)
-        over = np.flatnonzero(np.abs(x - med0) >= k_on * max(sig0, 1e-300))
+        med0, sig0 = robust_noise(d)
+        over = np.flatnonzero(np.abs(d - med0) >= k_on * max(sig0, 1e-300))
         first = int(over[0]) if over.size else x.size
-        guard = int(round(onset_lookback_s * fs)) + 1
-        pre = x[: max(first - guard, 0)]
-        if pre.size < 8:
+        n_pre = max(first - int(round(onset_lookback_s * fs)) - 1, 0)
+        if n_pre < 8:
             raise AnalysisError(
                 f"channel {rec.channels[row].name!r}: no pre-trigger before the first impact "
                 f"(first crossing at sample {first}); record the drop with a pre-trigger"
             )
-    baseline, sigma = robust_noise(pre)
-    if not sigma > 0:
-        sigma = float(np.finfo(float).tiny)
-    a = np.abs(x - baseline)
+    baseline = float(np.median(x[:n_pre]))
+    d_base, sigma = robust_noise(d[:n_pre])
+    # noiseless (simulated) records: a floor at the dynamic range of a 24-bit-class DAQ
+    sigma = max(sigma, NOISE_FLOOR_REL * float(np.max(np.abs(d - d_base))),
+                float(np.finfo(float).tiny))
+    a = np.abs(d - d_base)
     on_abs, off_abs = k_on * sigma, k_off * sigma
     h = _peak_hold(a, hold_tau_s * fs)
     sep = int(math.ceil(min_separation_s * fs))
@@ -329,7 +395,7 @@ def detect_impacts(
         settings={"k_on": k_on, "k_off": k_off, "rise": rise, "release": release,
                   "hold_tau_s": hold_tau_s, "min_separation_s": min_separation_s,
                   "peak_window_s": peak_window_s, "onset_lookback_s": onset_lookback_s,
-                  "onset_k": onset_k},
+                  "onset_k": onset_k, "trigger_highpass_hz": trigger_highpass_hz},
     )
 
 

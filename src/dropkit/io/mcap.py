@@ -49,7 +49,8 @@ from dropkit.units import to_si
 #: ROS 2 IMU schema names; REP-103 / sensor_msgs define linear_acceleration in m/s²
 _IMU_SCHEMAS = ("sensor_msgs/msg/Imu", "sensor_msgs/Imu")
 _SI_TO_QUANTITY = {unit: q for q, unit in QUANTITY_UNITS.items()}
-_NS_PER_S = 1_000_000_000
+#: device times before 2000-01-01T00:00:00Z are taken as a relative clock (since boot), not UTC
+_EPOCH_CLOCK_FROM_NS = 946_684_800 * 1_000_000_000
 
 
 class McapSalvageWarning(UserWarning):
@@ -93,8 +94,7 @@ class _Source:
                 ex.fs_hz and self.fs_hz and abs(ex.fs_hz / self.fs_hz - 1) < 1e-9
             ):
                 raise DropkitError(
-                    f"sample rate changes within the topic ({self.fs_hz} → {ex.fs_hz} Hz at "
-                    f"message {len(self.blocks)})"
+                    f"sample rate changes within the topic ({self.fs_hz} → {ex.fs_hz} Hz)"
                 )
             if ex.unit != self.unit:
                 raise DropkitError(f"unit changes within the topic ({self.unit} → {ex.unit})")
@@ -165,7 +165,9 @@ def read(
     topics : sequence of str, optional
         Read only these topics.
     axis : {"x", "y", "z"}
-        IMU ``linear_acceleration`` component (default ``z``).
+        IMU ``linear_acceleration`` component (default ``z``). Gravity is not removed: a level
+        IMU's z reads ≈ +9.81 m/s² at rest; the store keeps what the sensor said and the DSP
+        removes DC.
     dtype : str, optional
         Sample format of raw-bytes samples without a ``format`` field (``float32``,
         ``float64``, ``pcm-s16``, …); inferred from the time steps when not given.
@@ -203,6 +205,8 @@ def read(
     meta: dict[str, Any] = {"header": res.header}
     if res.metadata:
         meta["mcap_metadata"] = res.metadata
+    if res.unknown_records:  # application records, skipped (or a damaged record header)
+        meta["mcap_unknown_records"] = {f"0x{k:02x}": v for k, v in res.unknown_records.items()}
     flags: list[str] = []
     salvage_note = None
     if not res.complete:
@@ -283,6 +287,12 @@ def _collect(
         raise ReaderError(path, _not_mcap_reason(path)) from None
     except OSError as exc:
         raise ReaderError(path, f"cannot read: {exc.strerror or exc}") from exc
+    # several MCAP channels on one topic (two logger processes): "/t", "/t#2", … as labels
+    count: dict[str, int] = {}
+    for src in sources.values():
+        count[src.topic] = count.get(src.topic, 0) + 1
+        if count[src.topic] > 1:
+            src.topic = f"{src.topic}#{count[src.topic]}"
     return sources, skipped
 
 
@@ -405,9 +415,10 @@ def _channels_of(src: _Source, unit: str, quantity: str,
     cmap = dict(channel_map or {})
     out = []
     for j, name in enumerate(names):
-        keys = [name, f"{src.topic}/{name}", name.rsplit("/", 1)[-1]]
+        topic = src.topic.split("#", 1)[0]
+        keys = [name, f"{topic}/{name}", name.rsplit("/", 1)[-1]]
         if m == 1:
-            keys += [src.topic, src.topic.rstrip("/").rsplit("/", 1)[-1]]
+            keys += [topic, topic.rstrip("/").rsplit("/", 1)[-1]]
         mapped = next((cmap[k] for k in keys if k in cmap), None)
         if mapped is not None:
             pos = str(mapped).strip().lower()
@@ -471,6 +482,12 @@ def _assemble(
     for track, (_, factor), off in zip(tracks, per_source, al.offsets, strict=True):
         tl.fill_rows(data, row, track, off, factor)
         row += track.m
+    # equal channel_names in two interleaved topics would give equal names
+    seen: dict[str, int] = {}
+    for i, c in enumerate(channels):
+        seen[c.name] = seen.get(c.name, 0) + 1
+        if seen[c.name] > 1:
+            channels[i] = dataclasses.replace(c, name=f"{c.name}#{seen[c.name]}")
     # NaN the logger itself wrote (sensor dropout): accepted, flagged like gaps
     channels = [c if "nan" in c.flags or not np.isnan(data[i]).any()
                 else dataclasses.replace(c, flags=(*c.flags, "nan"))
@@ -503,6 +520,13 @@ def _assemble(
         }
     elif any("nan" in c.flags for c in channels):
         flags.append("nan")
-    t0 = datetime(1970, 1, 1, tzinfo=UTC) + timedelta(microseconds=al.t0_ns // 1000)
+    if al.t0_ns >= _EPOCH_CLOCK_FROM_NS:
+        t0: datetime | None = datetime(1970, 1, 1, tzinfo=UTC) + timedelta(
+            microseconds=al.t0_ns // 1000
+        )
+        meta["clock"] = "UTC"
+    else:
+        t0 = None
+        meta["clock"] = "relative (device time before 2000, e.g. since boot); t0 left unset"
     return Recording(data=data, fs_hz=fs, channels=tuple(channels), t0=t0, meta=meta,
                      flags=tuple(flags))
