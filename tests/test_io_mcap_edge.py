@@ -176,7 +176,7 @@ def test_hint_errors(tmp_path):
                                                              step=25_000_000)})
     with pytest.raises(ReaderError, match="unknown role"):
         reader.read(p, fields={"sampels": "samples"})
-    with pytest.raises(ReaderError, match="'payload'.*not found.*fields: t0"):
+    with pytest.raises(ReaderError, match="'payload' .hinted for samples. is in no topic.*t0"):
         reader.read(p, fields={"samples": "payload"})
     with pytest.raises(ReaderError, match="axis"):
         reader.read(p, axis="w")
@@ -233,3 +233,20 @@ def test_two_channels_on_one_topic_get_distinct_names(tmp_path):
     rec = reader.read(p)
     assert rec.names == ("/accel/rail", "/accel/rail#2")
     assert rec.data[:, 0].tolist() == [0.0, 9.80665]
+
+
+def test_fields_hint_applies_where_the_field_exists(tmp_path):
+    """A custom topic needs ``fields``; an IMU-like topic in the same file does not and must
+    still be recognised (the hint is for the topic that has the field)."""
+    x = np.random.default_rng(7).standard_normal(100)
+    custom = [{"stamp_ns": T0_NS + k * 5_000_000, "rate": 1000.0, "payload":
+               x[k * 5 : (k + 1) * 5].tolist(), "unit": "g"} for k in range(20)]
+    imu = [{"header": {"stamp": {"sec": (T0_NS + i * 1_000_000) // 10**9,
+                                 "nanosec": (T0_NS + i * 1_000_000) % 10**9}},
+            "linear_acceleration": {"x": 0.0, "y": 0.0, "z": float(v)}} for i, v in enumerate(x)]
+    p = _write(tmp_path / "mixed.mcap", {"/accel/rail": custom, "/imu/sleeper": imu})
+    rec = reader.read(p, fields={"samples": "payload", "t0": "stamp_ns", "fs": "rate"},
+                      units="m/s^2")
+    assert rec.positions == ("rail", "sleeper")
+    np.testing.assert_allclose(rec.signal("rail"), x * 9.80665, rtol=1e-15)
+    np.testing.assert_array_equal(rec.signal("sleeper"), x)

@@ -82,6 +82,7 @@ class _Source:
     m: int = 1
     raw_pending: bool = False
     t0_is_ns: bool = False
+    field_names: tuple[str, ...] = ()
 
     def add(self, ex: mf.Extracted) -> None:
         if not self.blocks:
@@ -239,6 +240,10 @@ def read(
     if not sources:
         what = f" on topics {sorted(wanted_topics)}" if wanted_topics is not None else ""
         raise ReaderError(path, f"MCAP holds no messages{what}")
+    for role, name in (fields or {}).items():
+        if all(role in src.plan.missing_hints(fields) for src in sources.values()):
+            found = "; ".join(f"{s.topic}: {', '.join(s.field_names)}" for s in sources.values())
+            raise ReaderError(path, f"field {name!r} (hinted for {role}) is in no topic — {found}")
     try:
         rec = _assemble(sources, meta, flags, fs_hz=fs_hz, units=units,
                         channel_map=channel_map, strict=strict, dtype=dtype, align=align)
@@ -333,7 +338,8 @@ def _new_source(
                           "reason": f"first message does not decode: {type(exc).__name__}: {exc}"}
         return None
     return _Source(ch.id, ch.topic, schema_name, ch.message_encoding, dict(ch.metadata), plan,
-                   decode, mf.make_extractor(plan, dtype=dtype))
+                   decode, mf.make_extractor(plan, dtype=dtype),
+                   field_names=tuple(mf.field_paths(obj)))
 
 
 def _decode(src: _Source, data: bytes) -> Any:

@@ -151,6 +151,7 @@ class FieldPlan:
     channel_names: str | None
     number_of_channels: str | None
     format: str | None
+    hints_used: tuple[str, ...] = ()  # roles whose ``fields`` hint matched a field here
 
     @property
     def batched(self) -> bool:
@@ -158,6 +159,9 @@ class FieldPlan:
 
     def to_dict(self) -> dict[str, str]:
         return {r: getattr(self, r) for r in ROLES if getattr(self, r) is not None}
+
+    def missing_hints(self, fields: Mapping[str, str] | None) -> list[str]:
+        return [r for r in (fields or {}) if r not in self.hints_used]
 
 
 class FieldError(Exception):
@@ -181,8 +185,9 @@ def make_plan(
     Raises
     ------
     FieldError
-        A hinted field is missing, or neither samples nor a per-sample value is found, or the
-        message has no device time.
+        Neither samples nor a per-sample value is found, or the message has no device time.
+        (A hinted field this message lacks is not an error here: the hint may be meant for
+        another topic; :func:`dropkit.io.mcap.read` refuses a hint no topic matches.)
     """
     fields = dict(fields or {})
     unknown = set(fields) - set(ROLES)
@@ -193,16 +198,15 @@ def make_plan(
     paths = field_paths(obj)
     lowered = {p.lower(): p for p in paths}
     chosen: dict[str, str | None] = {}
+    used: list[str] = []
     for role in ROLES:
-        if role in fields:
-            if get_path(obj, fields[role]) is MISSING:
-                raise FieldError(
-                    f"field {fields[role]!r} (hinted for {role}) not found; "
-                    f"fields: {', '.join(paths) or 'none'}"
-                )
-            chosen[role] = fields[role]
-            continue
         chosen[role] = None
+        if role in fields and get_path(obj, fields[role]) is not MISSING:
+            chosen[role] = fields[role]
+            used.append(role)
+            continue
+        # a hint that matches nothing here may be meant for another topic: recognise as usual
+        # (the reader refuses a hint that matches no topic at all)
         for spelling in SPELLINGS[role]:
             hit = lowered.get(spelling.format(axis=axis).lower())
             if hit is not None:
@@ -221,7 +225,7 @@ def make_plan(
             f"the logger's receive time and is not used); fields: {', '.join(paths)}; map it "
             "with fields={'t0': '<field>'} (CLI: --field t0=<field>)"
         )
-    return FieldPlan(**chosen)
+    return FieldPlan(**chosen, hints_used=tuple(used))
 
 
 @dataclass(frozen=True)
