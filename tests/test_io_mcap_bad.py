@@ -122,6 +122,13 @@ def test_csv_named_mcap(tmp_path):
         reader.read(p)
 
 
+def test_utf16_csv_named_mcap(tmp_path):
+    p = tmp_path / "fake16.mcap"
+    p.write_bytes("Time;rail\n0;1\n".encode("utf-16"))
+    with pytest.raises(ReaderError, match="UTF-16 text"):
+        reader.read(p)
+
+
 def test_random_bytes(tmp_path):
     p = tmp_path / "noise.mcap"
     p.write_bytes(np.random.default_rng(1).bytes(4096))

@@ -306,6 +306,8 @@ def _not_mcap_reason(path: Path) -> str:
         head = fh.read(512)
     if len(head) < 8 and MAGIC.startswith(head):
         return "MCAP magic cut short (file truncated inside its first 8 bytes)"
+    if head.startswith((b"\xff\xfe", b"\xfe\xff")):
+        return "not an MCAP file: it is UTF-16 text (CSV or similar?)"
     try:
         text = head.decode("utf-8-sig")
     except UnicodeDecodeError:
