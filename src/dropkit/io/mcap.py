@@ -108,7 +108,7 @@ class _Source:
 def _decoder_for(channel: Any, schema: Any) -> Callable[[bytes], Any]:
     enc = channel.message_encoding
     if enc == "json":
-        return json.loads
+        return lambda data: json.loads(bytes(data))
     if enc == "protobuf":
         from mcap_protobuf.decoder import DecoderFactory as ProtobufFactory
 
@@ -116,7 +116,8 @@ def _decoder_for(channel: Any, schema: Any) -> Callable[[bytes], Any]:
     elif enc == "cdr":
         from mcap_ros2.decoder import DecoderFactory as Ros2Factory
 
-        dec = Ros2Factory().decoder_for(enc, schema)
+        cdr = Ros2Factory().decoder_for(enc, schema)
+        dec = None if cdr is None else (lambda data: cdr(bytes(data)))
     else:
         raise DropkitError(f"message encoding {enc!r} is not supported (json, protobuf, cdr)")
     if dec is None:

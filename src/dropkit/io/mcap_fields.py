@@ -28,7 +28,7 @@ from __future__ import annotations
 import base64
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -228,8 +228,7 @@ def make_plan(
     return FieldPlan(**chosen, hints_used=tuple(used))
 
 
-@dataclass(frozen=True)
-class Extracted:
+class Extracted(NamedTuple):
     """What one message contributed: its time, rate, samples (n,) or (n, m) and labels."""
 
     t0: Any  # int ns (composite timestamps) or the raw number (scale decided later)
@@ -280,7 +279,8 @@ def make_extractor(
 
     get_t0, get_samples, get_value = _getter(plan.t0), _getter(plan.samples), _getter(plan.value)
     getters = {role: _getter(getattr(plan, role))
-               for role in ("fs", "unit", "channel_names", "number_of_channels", "format")}
+               for role in ("fs", "unit", "channel_names", "number_of_channels", "format")
+               if getattr(plan, role) is not None}
 
     def time_of(obj: Any) -> tuple[Any, bool]:
         v = get_t0(obj)
@@ -296,7 +296,10 @@ def make_extractor(
         return ns, True
 
     def opt(obj: Any, role: str) -> Any:
-        v = getters[role](obj)
+        get = getters.get(role)
+        if get is None:
+            return None
+        v = get(obj)
         return None if v is MISSING else v
 
     def extract(obj: Any) -> Extracted:

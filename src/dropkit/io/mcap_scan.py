@@ -21,7 +21,7 @@ import zlib
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import Any, BinaryIO, NamedTuple
 
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
@@ -37,14 +37,16 @@ _MESSAGE_HEAD_SIZE = _MESSAGE_HEAD.size  # 22 bytes
 _KNOWN_OPCODES = frozenset(int(op) for op in Opcode)
 
 
-@dataclass(frozen=True)
-class RawMessage:
-    """One Message record: ``log_time`` is kept for provenance only, never used as sample time."""
+class RawMessage(NamedTuple):
+    """One Message record: ``log_time`` is kept for provenance only, never used as sample time.
+
+    ``data`` is a view into the record (or its decompressed chunk); copy it to keep it.
+    """
 
     channel_id: int
     sequence: int
     log_time: int
-    data: bytes
+    data: memoryview
 
 
 @dataclass
@@ -221,7 +223,7 @@ def _message(view: memoryview, start: int, length: int) -> RawMessage:
         raise ValueError(f"message record of {length} bytes is shorter than its header")
     channel_id, sequence, log_time, _publish = _MESSAGE_HEAD.unpack_from(view, start)
     return RawMessage(
-        channel_id, sequence, log_time, bytes(view[start + _MESSAGE_HEAD_SIZE : start + length])
+        channel_id, sequence, log_time, view[start + _MESSAGE_HEAD_SIZE : start + length]
     )
 
 
@@ -249,8 +251,7 @@ def _chunk_messages(
             channel_id, sequence, log_time, _ = unpack_msg(view, start)
             if wanted is None or wanted(channel_id):
                 yield RawMessage(
-                    channel_id, sequence, log_time,
-                    bytes(view[start + _MESSAGE_HEAD_SIZE : stop_at]),
+                    channel_id, sequence, log_time, view[start + _MESSAGE_HEAD_SIZE : stop_at]
                 )
         elif opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
             _other_record(opcode, bytes(view[start:stop_at]), result)
