@@ -8,9 +8,12 @@ summary or footer. :func:`scan` walks the data section record by record (MCAP sp
 parses the records with :mod:`mcap.records`, and stops cleanly at the first record that is
 incomplete or corrupt, telling the caller where and why in :class:`ScanResult`.
 
-Salvage granularity: a chunk is compressed as a whole, so a cut chunk is lost entirely; the
+Salvage granularity: a chunk is compressed and CRC-checked as a whole, so a cut chunk is
+dropped entirely — its first messages could be decompressed, but not verified — and the
 messages of every complete chunk before it are kept. Messages written outside chunks (an
-unchunked file) are kept up to the last complete one.
+unchunked file) are kept up to the last complete one. Records with reserved opcodes (0x00,
+0x10–0x7F: zero-filled tails, damaged headers) end the scan like a cut; application records
+(0x80–0xFF) are skipped as the MCAP spec says and counted in ``unknown_records``.
 """
 
 from __future__ import annotations
