@@ -90,3 +90,19 @@ def test_bad_arguments(tmp_path):
         write_batched_mcap(_rec(10), tmp_path / "x.mcap", encoding="cbor")
     with pytest.raises(DropkitError, match="block_size"):
         write_batched_mcap(_rec(10), tmp_path / "x.mcap", block_size=0)
+
+
+def test_topics_for_repeated_and_other_positions(tmp_path):
+    """Unique positions name the topic; repeated or 'other' positions use the channel name; the
+    reader maps them back through the channel metadata ``position``."""
+    from dropkit.io.mcap_export import topics_for
+
+    rec = Recording(np.zeros((4, 10)), FS, (
+        Channel("R left", "rail"), Channel("R right", "rail"), Channel("S", "sleeper"),
+        Channel("hammer", "other", quantity="force", unit_in="N"),
+    ))
+    assert topics_for(rec) == ["/accel/R_left", "/accel/R_right", "/accel/sleeper",
+                               "/force/hammer"]
+    back = reader.read(write_batched_mcap(rec, tmp_path / "t.mcap", block_size=5))
+    assert back.positions == ("rail", "rail", "sleeper", "other")
+    assert back.channels[3].quantity == "force" and back.channels[3].unit_in == "N"
