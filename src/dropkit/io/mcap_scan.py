@@ -29,7 +29,7 @@ from typing import Any, BinaryIO, NamedTuple
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
 from mcap.opcode import Opcode
-from mcap.records import Channel, Chunk, Header, Metadata, Schema
+from mcap.records import Channel, Header, Metadata, Schema
 
 #: the 8 bytes every MCAP file starts (and ends) with (MCAP spec, "Magic")
 MAGIC = b"\x89MCAP0\r\n"
@@ -92,25 +92,40 @@ def _parse(cls: Any, body: bytes) -> Any:
     return cls.read(ReadDataStream(io.BytesIO(body)))
 
 
-def _decompress(chunk: Chunk) -> bytes:
-    if chunk.compression == "":
-        return chunk.data
+_CHUNK_HEAD = struct.Struct("<QQQII")  # start, end, uncompressed size, crc, compression length
+
+
+def _chunk_parts(view: memoryview) -> tuple[int, int, str, memoryview]:
+    """(uncompressed size, uncompressed CRC, compression, records) of a Chunk record body
+    (MCAP spec, "Chunk"), without copying the records."""
+    _start, _end, usize, crc, clen = _CHUNK_HEAD.unpack_from(view, 0)
+    pos = _CHUNK_HEAD.size
+    compression = bytes(view[pos : pos + clen]).decode("utf-8")
+    pos += clen
+    (rlen,) = struct.unpack_from("<Q", view, pos)
+    pos += 8
+    if pos + rlen > len(view):
+        raise ValueError("chunk records run past the end of the chunk record")
+    return usize, crc, compression, view[pos : pos + rlen]
+
+
+def _decompress(compression: str, data: memoryview, usize: int) -> bytes:
+    if compression == "":
+        return bytes(data)
     try:
-        if chunk.compression == "zstd":
+        if compression == "zstd":
             import zstandard
 
-            return zstandard.ZstdDecompressor().decompress(
-                chunk.data, max_output_size=chunk.uncompressed_size
-            )
-        if chunk.compression == "lz4":
+            return zstandard.ZstdDecompressor().decompress(data, max_output_size=usize)
+        if compression == "lz4":
             import lz4.frame
 
-            return lz4.frame.decompress(chunk.data)
+            return lz4.frame.decompress(data)
     except ImportError as exc:
-        raise McapError(f"chunk compression {chunk.compression!r} needs {exc.name}") from exc
+        raise McapError(f"chunk compression {compression!r} needs {exc.name}") from exc
     except Exception as exc:  # zstandard.ZstdError / lz4 RuntimeError: say which, keep the cause
-        raise McapError(f"{chunk.compression} decompression failed: {exc}") from exc
-    raise McapError(f"unsupported chunk compression {chunk.compression!r}")
+        raise McapError(f"{compression} decompression failed: {exc}") from exc
+    raise McapError(f"unsupported chunk compression {compression!r}")
 
 
 def scan(
@@ -147,6 +162,7 @@ def scan(
         raise NotMcapError
     offset = len(MAGIC)
     result.last_good_offset = offset
+    chunk_buf = bytearray()
 
     def stop(reason: str, at: int) -> None:
         result.stop_reason = reason
@@ -178,8 +194,17 @@ def scan(
             result.complete = True
             result.last_good_offset = end
             return
-        if opcode in (Opcode.CHUNK, Opcode.MESSAGE, Opcode.SCHEMA, Opcode.CHANNEL,
-                      Opcode.HEADER, Opcode.METADATA):
+        if opcode == Opcode.CHUNK:
+            # one reused buffer for the compressed chunks (no new allocation per chunk)
+            if len(chunk_buf) < length:
+                chunk_buf = bytearray(length)
+            got = fh.readinto(memoryview(chunk_buf)[:length])
+            if got != length:
+                stop(f"CHUNK record of {length} bytes cut after {got} bytes", offset)
+                return
+            body = memoryview(chunk_buf)[:length]
+        elif opcode in (Opcode.MESSAGE, Opcode.SCHEMA, Opcode.CHANNEL, Opcode.HEADER,
+                        Opcode.METADATA):
             body = fh.read(length)
         else:  # indexes, attachments, statistics, application records 0x80–0xFF (skipped)
             if opcode >= 0x80:
@@ -190,13 +215,13 @@ def scan(
             continue
         try:
             if opcode == Opcode.CHUNK:
-                chunk = _parse(Chunk, body)
-                del body
-                records = _decompress(chunk)
-                if validate_crcs and chunk.uncompressed_crc != 0:
+                usize, stored_crc, compression, data = _chunk_parts(body)
+                records = _decompress(compression, data, usize)  # a copy: chunk_buf is reused
+                del body, data
+                if validate_crcs and stored_crc != 0:
                     crc = zlib.crc32(records)
-                    if crc != chunk.uncompressed_crc:
-                        stop(f"chunk CRC mismatch (stored {chunk.uncompressed_crc:#010x}, "
+                    if crc != stored_crc:
+                        stop(f"chunk CRC mismatch (stored {stored_crc:#010x}, "
                              f"computed {crc:#010x})", offset)
                         return
                 messages = list(_chunk_messages(records, result, wanted))
