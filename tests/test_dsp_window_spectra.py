@@ -49,10 +49,21 @@ def test_window_past_record_end_is_zero_padded_and_flagged() -> None:
     assert np.all(w.signal("rail")[1500:] == 0.0)
 
 
+def test_window_with_short_pretrigger_is_front_padded() -> None:
+    """Only 0.01 s before the onset for a 0.05 s pre-trigger: 400 leading zeros, the onset still
+    at 0.05 s into the window, the same length; DC from the 100 available samples."""
+    x = np.full(10_000, 3.0)
+    x[100:] += 1.0
+    w = event_window(_rec(x), onset_s=0.01, pre_s=0.05, length_s=0.5)
+    assert w.n_samples == 5000 and "padded" in w.flags
+    assert w.meta["window"]["n_padded_before"] == 400
+    assert np.all(w.signal("rail")[:500] == 0.0) and w.signal("rail")[500] == pytest.approx(1.0)
+
+
 def test_window_needs_pretrigger() -> None:
     rec = _rec(np.ones(10_000))
     with pytest.raises(AnalysisError, match="pre-trigger"):
-        event_window(rec, onset_s=0.01, pre_s=0.05, length_s=0.5)
+        event_window(rec, onset_s=0.0, pre_s=0.05, length_s=0.5)
     with pytest.raises(AnalysisError):
         WindowSpec(pre_s=0.0, length_s=1.0)
     with pytest.raises(AnalysisError):
@@ -90,3 +101,22 @@ def test_welch_psd_of_white_noise() -> None:
     assert np.sum(psd.values) * psd.df_hz == pytest.approx(np.mean(x**2), rel=0.02)
     with pytest.raises(AnalysisError):
         welch_psd(x, fs_hz=FS, segment_s=0.0)
+
+
+def test_nan_samples_are_interpolated_and_flagged() -> None:
+    """A few NaN samples (kept by the store) are filled linearly, flagged, and the drop analysed;
+    the filled values are the straight line between the neighbours."""
+    from dropkit.dsp import analyze_recordings
+    from dropkit.dsp.window import fill_nan
+
+    rec = synthetic_drop(section="s", drop=1)
+    data = np.array(rec.data, copy=True)
+    data[0, 5000:5003] = np.nan
+    bad = rec.replace(data=data, step="drop samples")
+    filled = fill_nan(bad)
+    assert "nan_filled" in filled.flags and filled.meta["nan_filled"] == {"rail_acc": 3}
+    np.testing.assert_allclose(filled.data[0, 5001], (data[0, 4999] + data[0, 5003]) / 2)
+    assert fill_nan(rec) is rec
+    sa = analyze_recordings([bad], section="s")
+    assert "nan_filled" in sa.recordings[0].flags
+    assert "nan_filled" in sa.recordings[0].levels["rail"].flags

@@ -10,20 +10,26 @@ compression.
 
 Reduced basis (default ``basis="krylov"``)
 ------------------------------------------
-Multi-shift block Krylov ("load-dependent Ritz vectors", Wilson, Yuan & Dickens 1982, with the
-shifted-inverse recursion of rational Krylov methods): for shifts σ_i = (2π f_i)², f_i evenly
-spread over [0, f_max], the blocks (K − σ_i M)⁻¹ B, ((K − σ_i M)⁻¹ M)ᵏ (K − σ_i M)⁻¹ B with
-B = [contact, sleeper, ballast] are M-orthonormalised into V, and M, C, K are projected onto
-it (Galerkin: symmetric, passive). The shift at 0 puts the static responses K⁻¹ B in the basis,
-so the static flexibility at the contact point and at the outputs is exact (the residual-
-flexibility correction is built in). The complex modes of the projected system (with its
-non-proportional damping) are then integrated exactly. For the shipped track this basis of
-≈ 200 vectors reproduces the direct receptances better in every one-third-octave band to
-2.5 kHz than the 402 undamped eigenmodes below 3 kHz with projected damping and static
-residual (README, Simulation), at a fraction of the cost.
+A multi-shift block rational Krylov basis (the "load-dependent Ritz vectors" idea of Wilson,
+Yuan & Dickens 1982 with damped shifts, as in interpolatory model reduction): for shift
+frequencies f_i (13 on [0, f_max] packed towards low frequency, plus 15/30/45 Hz) and the
+damped dynamic stiffness D_i = K + iω_i C − ω_i² M, the blocks D_i⁻¹ B and D_i⁻¹ M D_i⁻¹ B with
+B = [contact, sleeper, ballast] (real and imaginary parts) are M-orthonormalised into V; a
+second pass adds a shift on each lightly damped resonance the first projection finds (the
+rail's pinned–pinned modes, ζ ≈ 1e-3, which a grid shift would miss). M, C, K are projected
+onto V (Galerkin: symmetric, passive), so the projected model interpolates the exact transfer
+functions at every shift. The shift at 0 puts K⁻¹ B in the basis: the static flexibility at
+the contact and the outputs is exact (the residual-flexibility correction is built in). The
+complex modes of the projected system (non-proportional damping) are then integrated exactly.
+For the shipped track ≈ 200 vectors reproduce the direct receptance at the contact within
+0.5 % rms over 2–3000 Hz, and the drop within 0.2 % (peak force, bounce) and 0.12 dB (bands
+2–2500 Hz) of a direct Newmark run of the full FE model (benchmarks/simulate.py). The 402
+undamped eigenmodes below 3 kHz with projected damping and static residual do worse in the
+receptance bands (up to 0.9 dB, README) and cost far more to compute.
 
-``basis="eigen"``: the undamped eigenmodes of the track up to ``f_max_hz`` (sparse shift-invert
-Lanczos), projected damping, static residual — the textbook modal basis, kept for comparison.
+``basis="eigen"``: the undamped eigenmodes of the track up to ``f_max_hz``
+(:func:`dropkit.sim.modes.modal_basis`, team simfreq), full projected damping, static residual
+— the textbook modal basis of the paper, kept for comparison.
 """
 
 from __future__ import annotations
@@ -43,6 +49,7 @@ from dropkit.recording import Channel, Recording
 from dropkit.sim.contact import HertzContact
 from dropkit.sim.daq import acquire, decimation_factor, design_antialias
 from dropkit.sim.integrate import (
+    SIM_BLAS_THREADS,
     ContactHistory,
     ModalStateSpace,
     ReducedSystem,
@@ -55,10 +62,21 @@ from dropkit.sim.integrate import (
 #: Sec. 2.2.2) and the DAQ passband 0.4·10 kHz
 DEFAULT_F_MAX_HZ = 4000.0
 #: number of Krylov shifts evenly spread over [0, f_max] (including 0: exact statics)
-DEFAULT_N_SHIFTS = 13
+DEFAULT_N_SHIFTS = 11
 #: shift frequencies f_i = f_max (i/(n−1))^p: p > 1 puts more of them at low frequency, where
 #: the track's main resonances (≈ 50 and 150 Hz, Hou et al. Fig. 5) and the bounce live
 SHIFT_SPACING_POWER = 1.5
+#: extra shifts in the band of the ballast-mat and track resonances (≈ 15–50 Hz), where the
+#: bounce and the insertion loss live; they cut the band-level error with mat from 0.44 to
+#: 0.12 dB against the direct Newmark run (benchmarks/simulate.py)
+LOW_SHIFTS_HZ = (15.0, 30.0, 45.0)
+#: poles of the first projected model with a damping ratio below this are "sharp" resonances
+#: (the rail's pinned–pinned modes: the pads sit at their nodes, ζ ≈ 1e-3)
+SHARP_DAMPING_RATIO = 0.05
+#: at most this many sharp resonances get a shift of their own (second pass)
+N_REFINE_SHIFTS = 6
+#: Krylov depth at the refining shifts (contact load only)
+REFINE_DEPTH = 1
 #: Krylov blocks per shift
 DEFAULT_KRYLOV_DEPTH = 2
 #: internal steps per output sample (dt = 1/(5 fs_out) = 2e-5 s at 10 kHz: converged to
@@ -67,32 +85,41 @@ DEFAULT_OVERSAMPLING = 5
 #: complex modes above this fraction of the internal rate go to the static residual (they
 #: cannot be resolved on the grid; with the defaults none is dropped: the highest is ≈ 20 kHz)
 MODE_CUTOFF_FRACTION = 0.4
-#: BLAS threads for the small dense eigen-solves: one, because on a shared machine (2 cores,
-#: other processes busy) multi-threaded OpenBLAS oversubscribes and runs 3–10× slower, while
-#: the matrices here (a few hundred) gain little from threads (measured in this project)
-SIM_BLAS_THREADS = 1
 #: output channel names (positions rail, sleeper, ballast)
 OUTPUTS = ("rail", "sleeper", "ballast")
 
 
 # -- reduction --------------------------------------------------------------------------------
+#: relative M-norm below which a new Krylov direction counts as already in the basis
+_DEFLATION_TOL = 1e-10
+
+
 def _m_orthonormalise(v: np.ndarray, x: np.ndarray, m: sp.sparray, tol: float) -> np.ndarray:
-    """Columns of x made M-orthonormal to v and among themselves (CGS twice, deflating)."""
-    out = []
-    for j in range(x.shape[1]):
-        y = x[:, j]
-        ref = math.sqrt(max(float(y @ (m @ y)), 0.0))
-        if ref == 0.0:
-            continue
-        for _ in range(2):
-            if v.shape[1]:
-                y = y - v @ (v.T @ (m @ y))
-            for z in out:
-                y = y - z * float(z @ (m @ y))
-        nrm = math.sqrt(max(float(y @ (m @ y)), 0.0))
-        if nrm > tol * ref:
-            out.append(y / nrm)
-    return np.array(out).T if out else np.zeros((x.shape[0], 0))
+    """Columns of x made M-orthonormal to v and among themselves.
+
+    Block classical Gram–Schmidt against v, twice ("twice is enough", Giraud et al. 2005), then
+    an M-orthonormal basis of what is left from the eigen-decomposition of its Gram matrix;
+    directions whose M-norm fell below ``tol`` × their original one carry nothing new and are
+    dropped (deflation).
+    """
+    ref = np.sqrt(np.maximum(np.einsum("ij,ij->j", x, m @ x), 0.0))
+    keep = ref > 0
+    y = x[:, keep] / ref[keep]
+    for _ in range(2):
+        if v.shape[1]:
+            y = y - v @ (v.T @ (m @ y))
+    gram = y.T @ (m @ y)
+    w, u = np.linalg.eigh(0.5 * (gram + gram.T))
+    ok = w > tol * tol
+    if not np.any(ok):
+        return np.zeros((x.shape[0], 0))
+    z = y @ (u[:, ok] / np.sqrt(w[ok]))
+    # second pass (against v and within the block): removes the round-off the first one left
+    if v.shape[1]:
+        z = z - v @ (v.T @ (m @ z))
+    gram = z.T @ (m @ z)
+    w, u = np.linalg.eigh(0.5 * (gram + gram.T))
+    return z @ (u / np.sqrt(w))
 
 
 def krylov_basis(
@@ -104,6 +131,8 @@ def krylov_basis(
     f_max_hz: float,
     n_shifts: int = DEFAULT_N_SHIFTS,
     depth: int = DEFAULT_KRYLOV_DEPTH,
+    extra_shifts_hz: tuple[float, ...] = (),
+    refine: bool = True,
 ) -> np.ndarray:
     """M-orthonormal multi-shift block Krylov basis (module docstring), shape (n_dof, r).
 
@@ -127,9 +156,20 @@ def krylov_basis(
     if n_shifts < 1 or depth < 1 or not f_max_hz > 0:
         raise ModelError("krylov basis: need n_shifts >= 1, depth >= 1, f_max_hz > 0")
     kc, mc, cc = sp.csc_array(k), sp.csc_array(m), sp.csc_array(c)
-    v = np.zeros((kc.shape[0], 0))
     b0 = np.asarray(loads, dtype=float)
-    for f in f_max_hz * np.linspace(0.0, 1.0, n_shifts) ** SHIFT_SPACING_POWER:
+    grid = f_max_hz * np.linspace(0.0, 1.0, n_shifts) ** SHIFT_SPACING_POWER
+    shifts = np.concatenate([grid, LOW_SHIFTS_HZ, np.asarray(extra_shifts_hz, dtype=float)])
+    v = _extend_basis(np.zeros((kc.shape[0], 0)), kc, mc, cc, b0, shifts, depth)
+    if refine:
+        sharp = _sharp_resonances_hz(v, kc, mc, cc, b0[:, 0], f_max_hz=f_max_hz)
+        v = _extend_basis(v, kc, mc, cc, b0[:, :1], sharp, REFINE_DEPTH)
+    return v
+
+
+def _extend_basis(v: np.ndarray, kc: sp.csc_array, mc: sp.csc_array, cc: sp.csc_array,
+                  b0: np.ndarray, shifts_hz: np.ndarray, depth: int) -> np.ndarray:
+    """Append the Krylov blocks of each shift frequency to the M-orthonormal basis v."""
+    for f in shifts_hz:
         w = 2 * math.pi * f
         dyn = kc if f == 0 else sp.csc_array(kc + 1j * w * cc - w * w * mc)
         try:
@@ -139,7 +179,7 @@ def krylov_basis(
         x = lu.solve(b0 if f == 0 else b0.astype(complex))
         for _ in range(depth):
             parts = x.real if f == 0 else np.hstack([x.real, x.imag])
-            new = _m_orthonormalise(v, parts, mc, 1e-10)
+            new = _m_orthonormalise(v, parts, mc, _DEFLATION_TOL)
             if new.shape[1] == 0:
                 break
             v = np.hstack([v, new])
@@ -148,20 +188,42 @@ def krylov_basis(
     return v
 
 
-def eigen_basis(k: sp.sparray, m: sp.sparray, *, f_max_hz: float) -> np.ndarray:
-    """Mass-normalised undamped eigenmodes with f <= ``f_max_hz`` (shift-invert Lanczos)."""
-    n = k.shape[0]
-    n_want = min(n - 2, 64)
-    while True:
-        vals, vecs = spla.eigsh(sp.csc_array(k), k=n_want, M=sp.csc_array(m), sigma=0.0,
-                                which="LM")
-        if vals.max() > (2 * math.pi * f_max_hz) ** 2 or n_want >= n - 2:
-            break
-        n_want = min(n - 2, int(n_want * 1.6) + 16)
-    keep = vals <= (2 * math.pi * f_max_hz) ** 2
-    phi = vecs[:, keep]
-    norm = np.sqrt(np.einsum("ij,ij->j", phi, m @ phi))
-    return phi / norm
+def _sharp_resonances_hz(v: np.ndarray, kc: sp.csc_array, mc: sp.csc_array, cc: sp.csc_array,
+                         b: np.ndarray, *, f_max_hz: float) -> np.ndarray:
+    """Frequencies of the lightly damped resonances of the projected model that the contact
+    force excites, strongest first (at most :data:`N_REFINE_SHIFTS`).
+
+    Undamped Ritz modes φ of (V^T K V, V^T M V) with their modal damping ratio
+    ζ = φ^T C_r φ / (2ω) (the diagonal of the projected damping: enough to *find* them);
+    those with ζ < :data:`SHARP_DAMPING_RATIO` below f_max are ranked by their peak receptance
+    (φ^T g)² / (2 ζ ω²). Where such a sharp resonance sits between two grid shifts the first
+    basis misplaces it; a shift on it fixes that (pole-placing rational Krylov).
+    """
+    kr, mr, cr = (v.T @ (a @ v) for a in (kc, mc, cc))
+    w2, phi = _ritz(kr, mr)
+    om = np.sqrt(np.maximum(w2, 0.0))
+    zeta = np.einsum("ij,ij->j", phi, cr @ phi) / np.maximum(2.0 * om, 1e-300)
+    part = (phi.T @ (v.T @ b)) ** 2
+    f = om / (2 * math.pi)
+    sel = (f > 0) & (f <= f_max_hz) & (zeta < SHARP_DAMPING_RATIO)
+    weight = part[sel] / np.maximum(2.0 * zeta[sel] * om[sel] ** 2, 1e-300)
+    order = np.argsort(weight)[::-1][:N_REFINE_SHIFTS]
+    return np.sort(f[sel][order])
+
+
+def _ritz(kr: np.ndarray, mr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Generalised symmetric eigenpairs (ω², φ) of the projected (K_r, M_r), φ^T M_r φ = I."""
+    import scipy.linalg as sla
+
+    return sla.eigh(0.5 * (kr + kr.T), 0.5 * (mr + mr.T))
+
+
+def eigen_basis(model: Any, *, f_max_hz: float) -> np.ndarray:
+    """Mass-normalised undamped eigenmodes with f <= ``f_max_hz`` (team simfreq's
+    :func:`dropkit.sim.modes.modal_basis`; this adapter only takes its shapes Φ)."""
+    from dropkit.sim.modes import modal_basis
+
+    return modal_basis(model, f_max_hz=f_max_hz).shapes
 
 
 def reduce_track(model: Any, *, basis: str, f_max_hz: float,
@@ -186,7 +248,7 @@ def reduce_track(model: Any, *, basis: str, f_max_hz: float,
         v = krylov_basis(model.K, model.M, model.C, s.T, f_max_hz=f_max_hz,
                          n_shifts=n_shifts, depth=depth)
     elif basis == "eigen":
-        v = eigen_basis(model.K, model.M, f_max_hz=f_max_hz)
+        v = eigen_basis(model, f_max_hz=f_max_hz)
     else:
         raise ModelError(f"basis must be 'krylov' or 'eigen', got {basis!r}")
     kr = v.T @ (model.K @ v)
