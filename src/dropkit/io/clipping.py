@@ -48,11 +48,13 @@ class ClipResult:
 
 def _run_samples(mask: np.ndarray, min_run: int) -> int:
     """Number of True samples in runs of at least ``min_run`` consecutive True values."""
-    if not mask.any():
+    idx = np.flatnonzero(mask)  # usually a handful of samples: work on their indices
+    if idx.size < min_run:
         return 0
-    padded = np.concatenate(([False], mask, [False]))
-    edges = np.flatnonzero(padded[1:] != padded[:-1])
-    lengths = edges[1::2] - edges[::2]
+    breaks = np.flatnonzero(np.diff(idx) != 1)
+    starts = np.concatenate(([0], breaks + 1))
+    stops = np.concatenate((breaks + 1, [idx.size]))
+    lengths = stops - starts
     return int(lengths[lengths >= min_run].sum())
 
 
@@ -74,13 +76,14 @@ def detect_clipping(x: np.ndarray, *, sensor_range: float | None) -> ClipResult:
     x = np.asarray(x, dtype=np.float64)
     if x.size == 0:
         return ClipResult(False, 0, "none")
-    if not np.isfinite(x.sum()):  # rare: NaN/inf present — work on the finite samples' values
+    hi, lo = float(x.max()), float(x.min())
+    if not (np.isfinite(hi) and np.isfinite(lo)):  # rare: NaN/inf present (max/min propagate)
         finite = np.isfinite(x)
         if not finite.any():
             return ClipResult(False, 0, "none")
         fill = float(np.median(x[finite]))
         x = np.where(finite, x, fill)  # a fill value inside the range breaks no run it is not in
-    hi, lo = float(x.max()), float(x.min())
+        hi, lo = float(x.max()), float(x.min())
     if sensor_range is not None and sensor_range > 0:
         threshold = sensor_range * (1.0 - RANGE_REL_TOL)
         if max(hi, -lo) >= threshold:
