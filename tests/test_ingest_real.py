@@ -65,6 +65,14 @@ def test_sample_campaign_ingests_and_matches_its_generator(tmp_path):
     assert mcap_rec.channels[2].sensor_range == pytest.approx(50 * STANDARD_GRAVITY_M_S2)
     assert csv_rec.meta["time"] == "2026-03-01T09:10:00+00:00"
 
+    # CSV and MCAP recordings share column names (by position): one query reads all of them
+    import duckdb
+
+    glob = str(tmp_path / "s" / "data" / "**" / "*.parquet")
+    rows = duckdb.sql(f"select section, count(rail), count(ballast) from read_parquet('{glob}', "
+                      "hive_partitioning=true) group by 1 order by 1").fetchall()
+    assert rows == [("mat", 50_000, 50_000), ("nomat", 50_000, 50_000)]
+
     again = store.ingest_manifest(SAMPLE_DIR / "campaign.toml")
     assert {r.status for r in again} == {"duplicate"}
     assert store.verify().ok

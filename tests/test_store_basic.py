@@ -95,7 +95,7 @@ def test_parquet_readable_by_pandas_pyarrow_and_duckdb(tmp_path):
     info = store.recordings(section="sec1")[0]
     path = tmp_path / info.parquet_path
     df = pd.read_parquet(path)
-    np.testing.assert_array_equal(df["ch1"].to_numpy(), recs[1].data[0])
+    np.testing.assert_array_equal(df["rail"].to_numpy(), recs[1].data[0])
 
     dset = ds.dataset(tmp_path / "data", format="parquet", partitioning="hive")
     table = dset.to_table()
@@ -104,7 +104,7 @@ def test_parquet_readable_by_pandas_pyarrow_and_duckdb(tmp_path):
 
     glob = str(tmp_path / "data" / "**" / "*.parquet")
     n, total = duckdb.sql(
-        f"select count(*), sum(ch2) from read_parquet('{glob}', hive_partitioning=true) "
+        f"select count(*), sum(sleeper) from read_parquet('{glob}', hive_partitioning=true) "
         "where section = 'sec2'"
     ).fetchall()[0]
     assert n == recs[2].n_samples
@@ -112,8 +112,10 @@ def test_parquet_readable_by_pandas_pyarrow_and_duckdb(tmp_path):
 
     kv = pq.read_schema(path).metadata
     assert float(kv[b"fs_hz"]) == 10_000.0
-    assert json.loads(kv[b"positions"]) == {"ch1": "rail", "ch2": "sleeper", "ch3": "ballast"}
-    assert json.loads(kv[b"units"])["ch1"] == "m/s^2"
+    assert json.loads(kv[b"positions"]) == {"rail": "rail", "sleeper": "sleeper",
+                                            "ballast": "ballast"}
+    assert json.loads(kv[b"units"])["rail"] == "m/s^2"
+    assert pq.read_schema(path).field("rail").metadata[b"name"] == b"ch1"
     assert kv[b"source_sha256"].decode() == info.sha256
     assert kv[b"reader"] == b"test"
     assert b"dropkit_version" in kv and b"t0" in kv and b"flags" in kv and b"units_in" in kv
@@ -129,9 +131,11 @@ def test_float_column_is_zero_copy():
     assert arr.type == pa.float64()
 
 
-def test_column_names_unique_and_not_section():
-    chans = (Channel("a"), Channel("a"), Channel("section"), Channel(""))
-    assert column_names(chans) == ["a", "a_2", "section_2", "ch4"]
+def test_column_names_by_position_unique_and_not_section():
+    chans = (Channel("a"), Channel("a"), Channel("section"), Channel(""), Channel("x", "rail"),
+             Channel("y", "rail"), Channel("F", "wheel", "force", "N"))
+    assert column_names(chans) == ["a", "a_2", "section_2", "ch4", "rail", "rail_2",
+                                   "wheel_force"]
 
 
 @pytest.mark.parametrize(

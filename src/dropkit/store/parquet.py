@@ -1,7 +1,8 @@
 """The canonical zone: one Parquet file per recording, readable without dropkit.
 
-One float64 column per channel (zstd, no dictionary), the channel's metadata on its field, and
-the recording's metadata as file key-value metadata:
+One float64 column per channel, named by position (:func:`column_names`: ``rail``, ``sleeper``,
+``ballast``…; zstd, no dictionary), the channel's metadata on its field, and the recording's
+metadata as file key-value metadata:
 
 =================  ==========================================================================
 key                value
@@ -55,11 +56,23 @@ ZSTD_LEVEL = -1
 
 
 def column_names(channels: tuple[Channel, ...]) -> list[str]:
-    """Unique Parquet column names for the channels (the channel name, suffixed on collision)."""
+    """Unique Parquet column names for the channels, the same across formats and files.
+
+    An acceleration channel is named by its position (``rail``, ``sleeper``, ``ballast``,
+    ``wheel``), another quantity by position and quantity (``wheel_force``), a channel at
+    position ``other`` by its own name; repeats get ``_2``, ``_3``… So ``select rail from
+    'data/**/*.parquet'`` works on every recording whatever the source called its columns (the
+    source's channel name is kept in the field metadata, key ``name``).
+    """
     names: list[str] = []
     seen: set[str] = set()
     for i, ch in enumerate(channels):
-        base = ch.name.strip() or f"ch{i + 1}"
+        if ch.position == "other":
+            base = ch.name.strip() or f"ch{i + 1}"
+        elif ch.quantity == "acceleration":
+            base = ch.position
+        else:
+            base = f"{ch.position}_{ch.quantity}"
         name = base
         k = 2
         while name in seen or name in RESERVED_COLUMNS:
