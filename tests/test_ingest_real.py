@@ -216,3 +216,38 @@ def test_two_concurrent_cli_ingests(tmp_path):
     assert len(store.recordings()) == 7
     assert store.verify().ok and store.verify().orphans == ()
     assert os.listdir(root / "tmp") == []
+
+
+def test_verify_repair_rebuilds_damaged_parquet_from_raw(tmp_path):
+    """A Parquet file deleted or corrupted after ingest is re-derived from the raw source with
+    the same reader options; a generated recording (no source file) cannot be and stays listed."""
+    from test_store_util import make_recording
+
+    store = Store(tmp_path / "s")
+    store.ingest_manifest(SAMPLE_DIR / "campaign.toml")
+    infos = {(i.section, i.drop): i for i in store.recordings()}
+    csv_info, mcap_info = infos[("nomat", 1)], infos[("mat", 4)]
+    before = {k: store.load(i.id) for k, i in (("csv", csv_info), ("mcap", mcap_info))}
+    sim = store.add(make_recording(1), section="sim", drop=1, source_name="p", source_bytes=b"p")
+    sim_info = store.info(sim.id)
+
+    (tmp_path / "s" / mcap_info.parquet_path).unlink()
+    for info in (csv_info, sim_info):
+        path = tmp_path / "s" / info.parquet_path
+        os.chmod(path, 0o644)
+        path.write_bytes(path.read_bytes()[:-100] + bytes(100))
+
+    report = store.verify()
+    assert {p.path for p in report.problems} == {
+        csv_info.parquet_path, mcap_info.parquet_path, sim_info.parquet_path}
+    repaired = store.verify(repair=True)
+    assert set(repaired.rebuilt) == {csv_info.parquet_path, mcap_info.parquet_path}
+    assert [p.path for p in repaired.problems] == [sim_info.parquet_path]
+    assert "cannot rebuild" in repaired.problems[0].detail
+    for key, info in (("csv", csv_info), ("mcap", mcap_info)):
+        again = store.load(info.id)
+        np.testing.assert_array_equal(again.data, before[key].data)
+        assert again.channels == before[key].channels and again.t0 == before[key].t0
+        assert again.meta["time"] == before[key].meta["time"]
+    final = store.verify()
+    assert [p.path for p in final.problems] == [sim_info.parquet_path]

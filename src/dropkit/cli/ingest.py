@@ -254,7 +254,9 @@ def show(
 def verify(
     store: StoreOpt = DEFAULT_STORE,
     repair: Annotated[
-        bool, typer.Option("--repair", help="Remove orphans left by interrupted ingests.")
+        bool,
+        typer.Option("--repair", help="Remove orphans of interrupted ingests; rebuild damaged "
+                     "Parquet files from the raw zone."),
     ] = False,
     json_out: JsonOpt = False,
 ) -> None:
@@ -268,6 +270,8 @@ def verify(
         console.print(f"{report.n_recordings} recordings, {report.n_files_checked} files re-hashed")
         for p in report.problems:
             console.print(f"[bold red]{p.kind}[/] {p.path}: {p.detail}", highlight=False)
+        if report.rebuilt:
+            console.print(f"rebuilt from the raw zone: {', '.join(report.rebuilt)}")
         if report.removed:
             console.print(f"removed {len(report.removed)} orphan(s): {', '.join(report.removed)}")
         elif report.orphans:

@@ -190,6 +190,10 @@ class Catalog:
         for f in flags:
             con.execute("INSERT INTO flags VALUES (?, NULL, ?)", (rid, f))
 
+    def set_parquet_sha256(self, rec_id: str, sha256: str) -> None:
+        """Record the hash of a rebuilt Parquet file (inside a transaction)."""
+        self._con.execute("UPDATE recordings SET parquet_sha256 = ? WHERE id = ?", (sha256, rec_id))
+
     def _channels(self, rec_id: str) -> tuple[Channel, ...]:
         rows = self._con.execute(
             "SELECT * FROM channels WHERE recording_id = ? ORDER BY idx", (rec_id,)

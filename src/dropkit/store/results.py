@@ -163,7 +163,8 @@ class VerifyReport:
 
     ``ok`` is False when a file is missing or its bytes do not match its hash. ``orphans`` are
     leftovers of an interrupted ingest (temp files, files without a catalog row): harmless,
-    removed by ``repair=True`` (listed in ``removed``) or by the next ingest.
+    removed by ``repair=True`` (listed in ``removed``) or by the next ingest. ``repair=True``
+    also rebuilds a missing or damaged Parquet file from its intact raw source (``rebuilt``).
     ``orphan_check`` is False when another writer was active so orphans could not be told apart
     from its in-flight files.
     """
@@ -174,6 +175,7 @@ class VerifyReport:
     orphans: tuple[str, ...]
     removed: tuple[str, ...]
     orphan_check: bool = True
+    rebuilt: tuple[str, ...] = ()
 
     @property
     def ok(self) -> bool:
@@ -188,4 +190,5 @@ class VerifyReport:
             "orphans": list(self.orphans),
             "removed": list(self.removed),
             "orphan_check": self.orphan_check,
+            "rebuilt": list(self.rebuilt),
         }

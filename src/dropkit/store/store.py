@@ -85,6 +85,14 @@ def _version() -> str:
     return __version__
 
 
+def _identity(meta: Mapping[str, Any]) -> dict[str, Any]:
+    """The catalog identity written into a Parquet file's key-value metadata."""
+    return {
+        "id": meta["id"], "section": meta["section"], "drop": meta["drop"],
+        "source_sha256": meta["sha256"], "reader": meta["reader"], "dropkit_version": _version(),
+    }
+
+
 class Store:
     """A dropkit store folder (created with its layout when missing).
 
@@ -190,12 +198,8 @@ class Store:
         rid, section = meta["id"], meta["section"]
         raw_rel = raw_relpath(sha)
         pq_rel = f"data/section={path_component(section)}/{rid}.parquet"
-        identity = {
-            "id": rid, "section": section, "drop": meta["drop"], "source_sha256": sha,
-            "reader": meta["reader"], "dropkit_version": _version(),
-        }
         with temp_file(self.tmp_dir, suffix=".parquet") as pq_tmp:
-            pq_sha = write_recording(rec, pq_tmp, identity=identity)
+            pq_sha = write_recording(rec, pq_tmp, identity=_identity(meta))
             os.chmod(pq_tmp, 0o444)
             _failpoint("parquet-written")
             row = {
@@ -325,6 +329,11 @@ class Store:
                     expected_fs_hz=expected_fs_hz,
                     extras={**(dict(entry.extra) if entry else {}),
                             "source_path": str(path.resolve()),
+                            # how it was read, so `verify --repair` can rebuild the Parquet file
+                            "ingest_options": {
+                                "hints": {**all_hints, "format": fmt},
+                                "sensor_range_g": dict(entry.sensor_range_g) if entry else {},
+                            },
                             **({"warnings": [str(w.message) for w in caught]} if caught else {})},
                     campaign_id=campaign_id,
                 )
@@ -506,9 +515,12 @@ class Store:
                     "mismatch", rel,
                     f"{owner}: SHA-256 is {actual[:16]}…, catalog says {expected[:16]}…",
                 ))
+        rebuilt: list[str] = []
         with self._flock(LOCK_EX, blocking=repair) as exclusive:
             orphans = self._orphans() if exclusive else []
             removed = self._remove_orphans(orphans) if (repair and exclusive) else []
+            if repair and exclusive:
+                problems, rebuilt = self._rebuild(problems)
         return VerifyReport(
             n_recordings=self.catalog.count(),
             n_files_checked=checked,
@@ -516,4 +528,55 @@ class Store:
             orphans=tuple(orphans),
             removed=tuple(removed),
             orphan_check=exclusive,
+            rebuilt=tuple(rebuilt),
         )
+
+    def _rebuild(self, problems: list[Problem]) -> tuple[list[Problem], list[str]]:
+        """Re-derive missing or damaged Parquet files from their intact raw sources (under the
+        exclusive lock). Returns the problems left and the rebuilt paths."""
+        bad_raw = {p.path for p in problems}
+        by_pq = {i.parquet_path: i for i in self.catalog.recordings()}
+        left, rebuilt = [], []
+        for p in problems:
+            info = by_pq.get(p.path)
+            if info is None or info.raw_path in bad_raw:
+                left.append(p)
+                continue
+            try:
+                self._rebuild_one(info)
+            except DropkitError as exc:
+                left.append(Problem(p.kind, p.path, f"{p.detail}; cannot rebuild: {exc}"))
+                continue
+            rebuilt.append(p.path)
+        return left, rebuilt
+
+    def _rebuild_one(self, info: RecordingInfo) -> None:
+        from dropkit.ingest import RESERVED_META
+        from dropkit.io import read
+
+        opts = info.meta.get("ingest_options")
+        if not isinstance(opts, Mapping):
+            raise StoreError(f"no reader options recorded for {info.id} (reader {info.reader})")
+        hints = dict(opts.get("hints") or {})
+        fmt = hints.pop("format", None) or info.reader
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # reported when the file was first ingested
+            rec = read(self.root / info.raw_path, format=fmt, **hints)
+        rec = prepare_recording(
+            rec, rec_id=info.id, section=info.section, drop=info.drop, source=info.source,
+            sha256=info.sha256, reader=info.reader, channel_map=hints.get("channel_map"),
+            sensor_range_g=opts.get("sensor_range_g"),
+            extras={k: v for k, v in info.meta.items() if k not in RESERVED_META},
+            campaign_id=info.campaign_id,
+        )
+        with temp_file(self.tmp_dir, suffix=".parquet") as tmp:
+            sha = write_recording(rec, tmp, identity=_identity(rec.meta))
+            os.chmod(tmp, 0o444)
+            self.catalog.begin()
+            try:
+                publish(tmp, self.root / info.parquet_path)
+                self.catalog.set_parquet_sha256(info.id, sha)
+                self.catalog.commit()
+            except BaseException:
+                self.catalog.rollback()
+                raise
