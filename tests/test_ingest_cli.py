@@ -141,3 +141,15 @@ def test_subprocess_exit_codes(tmp_path):
                             text=True, capture_output=True, timeout=60,
                             env={**os.environ, "DROPKIT_STORE": str(root)})
     assert env_ls.returncode == 0 and json.loads(env_ls.stdout)[0]["section"] == "a"
+
+
+def test_cli_section_cannot_escape_the_store(tmp_path, fake_reader):
+    (g1, _), _ = _files(tmp_path)
+    store = tmp_path / "deep" / "s"
+    res = runner.invoke(app, ["ingest", str(g1), "--store", str(store), "--section", "../../x",
+                              "--json"])
+    assert res.exit_code == 0 and json.loads(res.stdout)[0]["section"] == "../../x"
+    assert sorted(p.name for p in (tmp_path / "deep").iterdir()) == ["s"]
+    assert not (tmp_path / "x").exists() and not (tmp_path / "deep" / "x").exists()
+    (part,) = (store / "data").iterdir()
+    assert part.name == "section=%2E.%2F..%2Fx"
