@@ -6,15 +6,23 @@ part dies within milliseconds, while the slow track modes ring for tens of ms.
 
 1. Robust noise floor from the pre-trigger part: ``σ = 1.4826·MAD`` (median absolute deviation,
    consistent with the standard deviation of Gaussian noise) of the samples before the first
-   coarse trigger; the baseline is their median.
-2. A peak-hold envelope ``h[n] = max_k |x[n−k]|·exp(−k/(τ·fs))`` follows the decay of the ringing.
-3. Hysteresis trigger: armed, it fires at the first sample with
-   ``|x| ≥ max(k_on·σ, rise·h[n−d])``, ``d`` = the onset look-back: a new impact must rise above
-   the noise *and* well above the ringing of the previous one as it was just before the rise.
-   It re-arms only after ``min_separation_s`` and once ``h`` has fallen below
-   ``max(k_off·σ, release·peak)`` of the current impact — so one impact never triggers twice.
-4. Onset: the first sample within ``onset_lookback_s`` before the trigger that rises above
-   ``max(onset_k·σ, h[n−d])`` (the noise or the ringing background): the start of the rise.
+   coarse trigger; the baseline is their median. ``σ`` is floored at ``NOISE_FLOOR_REL`` of the
+   detection signal's peak, so noiseless (simulated) records behave like a real DAQ.
+2. Background ``b[n] = max |x[n−d−w+1 … n−d]|``: the largest excursion in a window of ``w``
+   (:data:`DEFAULT_BACKGROUND_S`) ending one onset look-back ``d`` before the sample — the
+   ringing (or noise) *just before* a rise, not the decaying memory of an earlier, larger impact.
+3. Hysteresis trigger: armed, it fires at the first sample with ``|x| ≥ max(k_on·σ, rise·b[n])``:
+   a new impact must rise above the noise *and* above the ringing of the previous one. It
+   re-arms only after ``min_separation_s`` and once the peak-hold envelope
+   ``h[n] = max_k |x[n−k]|·exp(−k/(τ·fs))`` has fallen below ``max(k_off·σ, release·peak)`` of
+   the current impact — so one impact never triggers twice.
+4. Onset: the first sample within ``onset_lookback_s`` before the trigger with
+   ``|x| > max(onset_k·σ, b + q·(peak − b))`` (``b`` the background at the trigger, ``peak`` the
+   burst's largest ``|x|``, ``q`` = :data:`DEFAULT_ONSET_FRACTION`): the start of the rise. The
+   term relative to the burst matters for realistic data: a linear-phase anti-alias filter (the
+   decimation filter of a delta-sigma DAQ, and :mod:`dropkit.sim.daq`) rings *before* the true
+   onset at a level of ~1e-5…1e-2 of the peak, so a threshold at a few noise σ alone would date
+   the onset up to 3 ms early on clean records.
 
 Per impact and channel: the first peak — the sample of largest ``|x|`` within
 ``peak_window_s`` after the onset (never past the next onset) — signed and absolute, with its time.
@@ -36,33 +44,47 @@ from dropkit.recording import Recording
 #: high-pass corner of the detection signal (4th-order Butterworth: −71 dB at 51.7 Hz, −34 dB at
 #: 149.3 Hz, the track resonances of Hou et al. Fig. 5), below the pinned–pinned mode (1570.8 Hz)
 DEFAULT_TRIGGER_HIGHPASS_HZ: float = 400.0
-#: lowest noise floor relative to the detection signal's peak (−120 dB): noiseless simulated
-#: records then trigger at a meaningful level instead of on rounding residue
-NOISE_FLOOR_REL: float = 1e-6
+#: lowest noise floor relative to the detection signal's peak (−60 dB, the usable dynamic range
+#: of an accelerometer chain sized for the impact): noiseless simulated records then trigger on
+#: the burst, not on the anti-alias filter's pre-ringing (≤ 1e-2 of the peak) or rounding residue
+NOISE_FLOOR_REL: float = 1e-3
 #: MAD → standard deviation for Gaussian noise (1/Φ⁻¹(3/4))
 MAD_TO_SIGMA: float = 1.4826
 #: trigger level in noise standard deviations (8σ: ~1e-15 false alarms per Gaussian sample)
 DEFAULT_K_ON: float = 8.0
 #: release level in noise standard deviations
 DEFAULT_K_OFF: float = 3.0
-#: a new impact must exceed the decaying envelope of the previous one by this factor (+8 dB)
-DEFAULT_RISE: float = 2.5
+#: a new impact must exceed the background (the largest ringing excursion just before it) by
+#: this factor (+4 dB). On the shipped simulator records (dropkit.sim, paper Table 1) the
+#: smallest contact (the 4th without mat) rises 2.0–2.4× above its background, while the
+#: ringing between contacts never grows by more than 1.3× over the same window: 1.6 is the
+#: geometric middle of the two
+DEFAULT_RISE: float = 1.6
+#: background window, s: one period of the lowest mode the 400 Hz high-pass leaves visible
+#: (≥ 200 Hz; 150 Hz is already −34 dB), so the window holds the ringing's envelope
+DEFAULT_BACKGROUND_S: float = 0.005
 #: re-arm once the envelope fell below this fraction of the current impact's peak (−6 dB), and
-#: not before the dead time: bounces 29 ms apart (the last bounce of a 25 mm drop without mat)
-#: are still resolved
+#: not before the dead time
 DEFAULT_RELEASE: float = 0.5
 #: peak-hold decay time constant, s: long against the half period of the modes the 400 Hz
 #: 4th-order high-pass leaves visible (≥ 150 Hz → ≤ 3.3 ms), short against the bounce interval
 #: (≥ 29 ms)
 DEFAULT_HOLD_TAU_S: float = 0.01
-#: shortest time between two impacts, s: a wheel bounce of h ≥ 0.5 mm lasts 2·√(2h/g) ≥ 20 ms
-DEFAULT_MIN_SEPARATION_S: float = 0.02
+#: shortest time between two impacts (dead time), s: longer than one Hertz contact episode
+#: (7.4–11.2 ms in the shipped simulator records, ``DropSimulation.impacts`` t_end − t_s), shorter
+#: than the shortest bounce interval (15.9 ms between the 3rd and 4th contact without mat: the
+#: last bounces of a 25 mm drop are ≪ 0.5 mm high)
+DEFAULT_MIN_SEPARATION_S: float = 0.012
 #: first-peak search window after an onset, s: twice a quarter period of the lowest track
 #: resonance (≈ 50 Hz, Hou et al. Fig. 5)
 DEFAULT_PEAK_WINDOW_S: float = 0.01
 #: the onset is the first sample above ``onset_k·σ`` and the background (5σ: a Gaussian noise
 #: sample exceeds it with probability 6e-7, so noise never fakes an early onset)
 DEFAULT_ONSET_K: float = 5.0
+#: … and above ``q`` of the burst's rise over the background (5 %: the usual "onset at a few per
+#: cent of the peak"; above the DAQ filter's pre-ringing, ≲ 1 % of the peak 1 ms before the
+#: contact in dropkit.sim records, and reached < 0.5 ms after a contact starts)
+DEFAULT_ONSET_FRACTION: float = 0.05
 #: how far back from the trigger sample the onset is searched, and how long before a sample the
 #: background envelope is taken, s (an impact's rise takes ≲ 1–2 ms; Hou et al. Fig. 9)
 DEFAULT_ONSET_LOOKBACK_S: float = 0.003
@@ -140,9 +162,10 @@ class Impacts:
     trigger_channel : str
         Channel the trigger ran on.
     noise_sigma_m_s2, baseline_m_s2 : float
-        Robust noise standard deviation and baseline of the pre-trigger, m/s².
+        Robust noise standard deviation (as measured, of the high-passed detection signal) and
+        baseline of the pre-trigger, m/s².
     threshold_on_m_s2, threshold_off_m_s2 : float
-        ``k_on·σ`` and ``k_off·σ``, m/s².
+        ``k_on·σ`` and ``k_off·σ``, m/s², with ``σ`` floored at ``NOISE_FLOOR_REL`` of the peak.
     fs_hz : float
     """
 
@@ -276,6 +299,8 @@ def detect_impacts(
     peak_window_s: float = DEFAULT_PEAK_WINDOW_S,
     onset_lookback_s: float = DEFAULT_ONSET_LOOKBACK_S,
     onset_k: float = DEFAULT_ONSET_K,
+    onset_fraction: float = DEFAULT_ONSET_FRACTION,
+    background_s: float = DEFAULT_BACKGROUND_S,
     trigger_highpass_hz: float | None = DEFAULT_TRIGGER_HIGHPASS_HZ,
     noise_s: float | None = None,
 ) -> Impacts:
@@ -296,6 +321,10 @@ def detect_impacts(
         Envelope decay, dead time, first-peak window and onset look-back, s.
     onset_k : float
         Onset level in noise standard deviations.
+    onset_fraction : float
+        Onset level as a fraction of the burst's rise above the background (module docstring).
+    background_s : float
+        Length of the background window, s.
     trigger_highpass_hz : float or None
         Corner of the causal 4th-order Butterworth high-pass applied to the trigger channel
         before detection (``None``: detect on the raw signal). Peaks are always taken from the
@@ -314,8 +343,9 @@ def detect_impacts(
     x = rec.data[row]
     if x.size < 16:
         raise AnalysisError(f"recording too short for impact detection ({x.size} samples)")
-    # detection signal: the impact's sharp, quickly decaying high-frequency burst (causal
-    # high-pass, so nothing precedes the true onset); slow track modes cannot re-trigger
+    # detection signal: the impact's sharp, quickly decaying high-frequency burst; slow track
+    # modes cannot re-trigger. The high-pass is causal, but the data need not be: a linear-phase
+    # DAQ filter rings before the true onset (handled by the onset level, module docstring)
     d = x - np.median(x)
     if trigger_highpass_hz is not None and trigger_highpass_hz < 0.4 * fs:
         d = butterworth_highpass(d, fc_hz=trigger_highpass_hz, fs_hz=fs)
@@ -333,19 +363,22 @@ def detect_impacts(
                 f"(first crossing at sample {first}); record the drop with a pre-trigger"
             )
     baseline = float(np.median(x[:n_pre]))
-    d_base, sigma = robust_noise(d[:n_pre])
-    # noiseless (simulated) records: a floor at the dynamic range of a 24-bit-class DAQ
-    sigma = max(sigma, NOISE_FLOOR_REL * float(np.max(np.abs(d - d_base))),
+    d_base, sigma_measured = robust_noise(d[:n_pre])
+    # noiseless (simulated) records: the thresholds use a floor at NOISE_FLOOR_REL of the peak
+    sigma = max(sigma_measured, NOISE_FLOOR_REL * float(np.max(np.abs(d - d_base))),
                 float(np.finfo(float).tiny))
     a = np.abs(d - d_base)
     on_abs, off_abs = k_on * sigma, k_off * sigma
     h = _peak_hold(a, hold_tau_s * fs)
     sep = int(math.ceil(min_separation_s * fs))
     look = max(int(math.ceil(onset_lookback_s * fs)), 1)
-    # background envelope one look-back before each sample (before any rise of a new impact)
-    h_bg = np.concatenate([np.zeros(look), h[:-look]])
-    candidates = np.flatnonzero((a >= on_abs) & (a >= rise * h_bg))
+    pw = int(round(peak_window_s * fs))
+    # background: largest excursion in a window ending one look-back before each sample
+    bg_win = running_max(a, max(int(round(background_s * fs)), 1))
+    bg = np.concatenate([np.zeros(min(look, a.size)), bg_win[:-look]])[:a.size]
+    candidates = np.flatnonzero((a >= on_abs) & (a >= rise * bg))
     triggers: list[int] = []
+    peaks_at: list[float] = []
     armed_from = 0
     for c in candidates:
         c = int(c)
@@ -353,19 +386,20 @@ def detect_impacts(
             continue
         triggers.append(c)
         # re-arm after the dead time, once the envelope fell below the release level
-        pk_end = min(c + int(round(peak_window_s * fs)) + 1, a.size)
-        peak = float(a[c:pk_end].max())
+        peak = float(a[c:min(c + pw + 1, a.size)].max())
+        peaks_at.append(peak)
         level = max(off_abs, release * peak)
         start = c + sep
         below = np.flatnonzero(h[start:] < level)
         armed_from = start + int(below[0]) if below.size else a.size
     onsets = []
-    for c in triggers:
+    for c, peak in zip(triggers, peaks_at, strict=True):
         lo = max(c - look, 0)
-        above = np.flatnonzero(a[lo:c + 1] > max(onset_k * sigma, float(h_bg[c])))
+        b = float(bg[c])
+        level = max(onset_k * sigma, b + onset_fraction * (peak - b))
+        above = np.flatnonzero(a[lo:c + 1] > level)
         onsets.append(lo + int(above[0]) if above.size else c)
     impacts = []
-    pw = int(round(peak_window_s * fs))
     rows = _accel_channels(rec)
     for k, (c, o) in enumerate(zip(triggers, onsets, strict=True)):
         end = min(o + pw + 1, rec.n_samples)
@@ -387,7 +421,7 @@ def detect_impacts(
     return Impacts(
         impacts=tuple(impacts),
         trigger_channel=rec.channels[row].name,
-        noise_sigma_m_s2=sigma,
+        noise_sigma_m_s2=sigma_measured,
         baseline_m_s2=baseline,
         threshold_on_m_s2=on_abs,
         threshold_off_m_s2=off_abs,
@@ -395,7 +429,8 @@ def detect_impacts(
         settings={"k_on": k_on, "k_off": k_off, "rise": rise, "release": release,
                   "hold_tau_s": hold_tau_s, "min_separation_s": min_separation_s,
                   "peak_window_s": peak_window_s, "onset_lookback_s": onset_lookback_s,
-                  "onset_k": onset_k, "trigger_highpass_hz": trigger_highpass_hz},
+                  "onset_k": onset_k, "onset_fraction": onset_fraction,
+                  "background_s": background_s, "trigger_highpass_hz": trigger_highpass_hz},
     )
 
 
