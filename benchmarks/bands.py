@@ -4,8 +4,9 @@
 
 Signal: SECONDS at 10 kHz, bands 1 … 3150 Hz (36 bands, IEC 61260-1 base 10), all in one run:
 
-- dropkit ``fft``         — FFT band summation, default zero padding (>= 2N − 1);
-- dropkit ``fft, n_fft=N`` — the same without padding (on-bin record: same answer);
+- dropkit ``fft``         — FFT band summation, default transform length (``band_n_fft``:
+  next fast length >= N and >= 4 bins across the 1 Hz band; no padding at 60 s);
+- dropkit ``fft, n_fft=2N`` — the former default (>= 2N − 1 padding), for comparison only;
 - dropkit ``filterbank``  — class-1 Butterworth SOS bank with multirate decimation;
 - acoustic-toolbox ``bandpass_frequencies`` (Butterworth ``order=8``, full rate, no decimation);
 - PyOctaveBand ``OctaveFilterBank`` (``fraction=3, order=6``, its own multirate resampling).
@@ -14,11 +15,14 @@ Timing: best of REPEAT on white noise (time per call, after one warm-up). Accura
 1 m/s² at the exact centres 10, 100 and 1000 Hz (integer cycles in the record), whose exact
 L_eq is 120 dB in its band (energy a_rms²·T over T); the error is the largest |L − 120 dB| over
 the three tones. For the FFT variants also the largest error on the white noise against its exact
-DTFT band integral (closed form from the autocorrelation). Class 1: each filter bank's band
+DTFT band integral (closed form from the autocorrelation; for stationary noise a scatter, far below
+the estimate's own 1/√(B·T)). Class 1: each filter bank's band
 responses checked against IEC 61260-1 Table 1
 (dropkit's mask; PyOctaveBand also by its own ``verify_filter_class``). Prints times, ratios
-against the fastest class-1 library measured in the same run, and the targets: FFT method >= 10×
-faster with error <= 0.01 dB; filter bank no slower than the fastest library.
+against the fastest class-1 library measured in the same run, and the targets — for dropkit's
+*default* FFT path only: >= 10× faster with error <= 0.01 dB; filter bank no slower than the
+fastest library. Without a class-1 library in the run the FFT target is reported as not evaluated
+(no silent comparison against a non-class-1 library).
 """
 
 from __future__ import annotations
@@ -69,6 +73,7 @@ def main() -> None:
 
     import pyoctaveband as pob
     from acoustic_toolbox.signal import OctaveBand, bandpass_filter, bandpass_frequencies
+    from scipy import fft as sfft
 
     from dropkit.dsp import ThirdOctaveFilterBank, band_levels, third_octave_bands
     from dropkit.dsp.iec61260 import G, relative_attenuation_limits
@@ -87,8 +92,9 @@ def main() -> None:
 
     methods: dict[str, Callable[[np.ndarray], np.ndarray]] = {
         "dropkit fft": lambda x: band_levels(x, fs_hz=FS_HZ, bands=bands).leq_db,
-        "dropkit fft (n_fft=N)": lambda x: band_levels(x, fs_hz=FS_HZ, bands=bands,
-                                                       n_fft=x.size).leq_db,
+        "dropkit fft (n_fft=2N, former default)": lambda x: band_levels(
+            x, fs_hz=FS_HZ, bands=bands,
+            n_fft=sfft.next_fast_len(2 * x.size - 1, real=True)).leq_db,
         "dropkit filterbank": lambda x: band_levels(x, fs_hz=FS_HZ, bands=bands,
                                                     method="filterbank").leq_db,
         "acoustic-toolbox bandpass_frequencies": lambda x: leq(
@@ -110,14 +116,13 @@ def main() -> None:
               for lo, hi in zip(at_bands.lower, at_bands.upper, strict=True)]
     at_ok = _class1_from_sos(at_sos, [FS_HZ] * len(bands), bands.centre_hz)
     pob_ok = pob.verify_filter_class(pob_bank)["overall_class"] == 1
-    class1 = {"dropkit fft": None, "dropkit fft (n_fft=N)": None, "dropkit filterbank": dk_ok,
+    class1 = {"dropkit fft": None, "dropkit fft (n_fft=2N, former default)": None,
+              "dropkit filterbank": dk_ok,
               "acoustic-toolbox bandpass_frequencies": at_ok,
               "PyOctaveBand OctaveFilterBank": pob_ok}
 
     # exact band energies of the noise record: the DTFT band integral in closed form from the
     # linear autocorrelation (independent of dropkit's binning), for the FFT variants' error
-    from scipy import fft as sfft
-
     m_fft = sfft.next_fast_len(2 * n - 1)
     spec = sfft.rfft(noise, m_fft)
     r = sfft.irfft(spec.real**2 + spec.imag**2, m_fft)[:n]
@@ -131,7 +136,7 @@ def main() -> None:
     exact_noise = np.array([cum(hi) - cum(lo) for lo, hi in
                             zip(bands.lower_hz, bands.upper_hz, strict=True)])
     noise_err = {}
-    for name in ("dropkit fft", "dropkit fft (n_fft=N)"):
+    for name in ("dropkit fft", "dropkit fft (n_fft=2N, former default)"):
         got = 10 ** (methods[name](noise) / 10) * 1e-12 * args.seconds
         noise_err[name] = float(np.max(np.abs(10 * np.log10(got / exact_noise))))
 
@@ -145,9 +150,11 @@ def main() -> None:
         rows.append((name, sec, err, class1[name]))
 
     libs = [r for r in rows if not r[0].startswith("dropkit")]
-    c1_libs = [r for r in libs if r[3]] or libs
-    fastest = min(c1_libs, key=lambda r: r[1])
+    c1_libs = [r for r in libs if r[3]]
     fastest_any = min(libs, key=lambda r: r[1])
+    # ratios against the fastest class-1 library; without one, against the fastest of any class
+    # for the table only (labelled), and the FFT target is not evaluated
+    fastest = min(c1_libs, key=lambda r: r[1]) if c1_libs else fastest_any
     print(f"one-third-octave levels, {args.seconds:g} s at {FS_HZ:g} Hz, {len(bands)} bands "
           f"1–3150 Hz; best of {args.repeat}")
     print(f"{'method':40s} {'time [s]':>9s} {'× faster than ' + fastest[0][:18]:>34s} "
@@ -156,17 +163,21 @@ def main() -> None:
         c1 = "—" if ok is None else ("yes" if ok else "no")
         print(f"{name:40s} {sec:9.4f} {fastest[1] / sec:34.1f} {err:14.5f} {c1:>8s}")
     fft = next(r for r in rows if r[0] == "dropkit fft")
-    fft_np = next(r for r in rows if r[0] == "dropkit fft (n_fft=N)")
     fb = next(r for r in rows if r[0] == "dropkit filterbank")
     print()
-    print(f"fastest class-1 library: {fastest[0]} ({fastest[1]:.4f} s); fastest library of any "
-          f"class: {fastest_any[0]} ({fastest_any[1]:.4f} s)")
-    for label, row in (("FFT method (default padding)", fft), ("FFT method (n_fft=N)", fft_np)):
-        ratio = fastest[1] / row[1]
-        ok = ratio >= 10 and row[2] <= 0.01
-        print(f"target {label}: >= 10× faster and error <= 0.01 dB: {ratio:.1f}×, "
-              f"{row[2]:.5f} dB → {'met' if ok else 'NOT met'}; white noise vs the exact DTFT "
-              f"band integral: max {noise_err[row[0]]:.4f} dB")
+    if c1_libs:
+        print(f"fastest class-1 library: {fastest[0]} ({fastest[1]:.4f} s); fastest library of "
+              f"any class: {fastest_any[0]} ({fastest_any[1]:.4f} s)")
+        ratio = fastest[1] / fft[1]
+        ok = ratio >= 10 and fft[2] <= 0.01
+        print(f"target FFT method (default path): >= 10× faster and error <= 0.01 dB: "
+              f"{ratio:.1f}×, {fft[2]:.5f} dB → {'met' if ok else 'NOT met'}")
+    else:
+        print(f"no class-1 library in this run (ratios above are against {fastest_any[0]}, not "
+              f"class 1): FFT target NOT evaluated")
+    for name in noise_err:
+        print(f"  {name}: white noise vs the exact DTFT band integral: max "
+              f"{noise_err[name]:.4f} dB")
     ratio = fastest_any[1] / fb[1]
     print(f"target filter bank no slower than the fastest library: {ratio:.2f}× → "
           f"{'met' if ratio >= 1 else 'NOT met'} (class 1: {'yes' if fb[3] else 'no'})")

@@ -60,10 +60,12 @@ def test_sine_at_band_centre_gives_120_db_and_nothing_elsewhere(fm: float) -> No
 
 
 def test_sine_default_padding_matches_exact_dtft_integral() -> None:
-    """With the default zero padding (>= 2N−1) the tone's rectangular-window leakage spreads over
-    the padded bins; the band energies then agree with the exact DTFT integral (independent
-    closed form above). Tolerance 0.01 dB for the tone's band and the neighbours (bands wider
-    than 40 padded bins), from the edge interpolation of one padded cell."""
+    """A 1 s tone off the padded grid: the default transform (``band_n_fft``: 17 s worth of bins,
+    so 4 bins across the 0.23 Hz wide 1 Hz band) spreads its rectangular-window leakage over the
+    padded bins; the band energies then agree with the exact DTFT integral (independent closed
+    form above) within 0.01 dB for the tone's band and all bands 250 … 3150 Hz. Bound from the
+    method: the only approximation is the linear interpolation of the cumulative energy inside
+    the one cell at each edge, whose share of a band ≥ 58 Hz wide is < df/B = 1e-3."""
     x = _sine(1000.0, 1.0)
     e = band_energies_fft(x, fs_hz=FS, bands=BANDS)
     sel = slice(24, 36)  # 250 … 3150 Hz
@@ -71,24 +73,48 @@ def test_sine_default_padding_matches_exact_dtft_integral() -> None:
     i = 30 - 24
     assert 10 * np.log10(e[sel][i] / ex[i]) == pytest.approx(0.0, abs=0.01)
     assert 10 * np.log10(e[30] / 1e-12) == pytest.approx(120.0, abs=0.01)  # leakage < 0.01 dB
-    for j in (i - 1, i + 1):
-        assert 10 * np.log10(e[sel][j] / ex[j]) == pytest.approx(0.0, abs=0.1)
+    np.testing.assert_array_less(np.abs(10 * np.log10(e[sel] / ex)), 0.01)
 
 
-def test_event_bands_match_exact_dtft_integral() -> None:
-    """A damped-sine drop event (1 s window): FFT band sum vs the exact DTFT band integral
-    (closed form above). With the default transform (>= 2N−1 and >= 4 bins across the 0.23 Hz
-    wide 1 Hz band) every band 1 … 3150 Hz agrees within 0.01 dB (measured ≤ 0.003 dB: the
-    partial-bin interpolation at two edges of a spectrum smooth on the 1/T = 1 Hz scale). Without
-    the extra padding (n_fft = 2N) the sub-resolution bands are off by up to 0.3 dB."""
-    rec = synthetic_drop(duration_s=1.4)
-    win = event_window(rec, onset_s=0.2, pre_s=0.05, length_s=1.0)
-    x = win.signal("rail")
+def _noise_burst(seed: int) -> np.ndarray:
+    """1 s window: 50 ms of silence, then white noise under an exp(−t/50 ms) envelope (a
+    noise-like drop event, broadband unlike the damped modes)."""
+    n = int(FS)
+    t = np.arange(n) / FS
+    env = np.where(t >= 0.05, np.exp(-(t - 0.05) / 0.05), 0.0)
+    return np.random.default_rng(seed).standard_normal(n) * env
+
+
+@pytest.mark.parametrize("kind", ["modes", "noise burst"])
+def test_event_bands_match_exact_dtft_integral(kind: str) -> None:
+    """Drop events in a 1 s window — damped modes (synthetic_drop) and a decaying noise burst:
+    the default FFT band sum vs the exact DTFT band integral (closed form above) agree within
+    0.01 dB (the issue's exactness target) in every band 1 … 3150 Hz. Why it holds: the event's
+    spectrum is smooth on the 1/T = 1 Hz scale and the default transform samples it every
+    fs/M ≈ 0.06 Hz, so the linear interpolation of the cumulative energy inside one edge cell
+    misses a negligible part of any band."""
+    if kind == "modes":
+        rec = synthetic_drop(duration_s=1.4)
+        x = event_window(rec, onset_s=0.2, pre_s=0.05, length_s=1.0).signal("rail")
+    else:
+        x = _noise_burst(7)
     ex = exact_band_energy(x, FS, BANDS.lower_hz, BANDS.upper_hz)
     d = 10 * np.log10(band_energies_fft(x, fs_hz=FS, bands=BANDS) / ex)
     assert np.max(np.abs(d)) < 0.01
-    d2 = 10 * np.log10(band_energies_fft(x, fs_hz=FS, bands=BANDS, n_fft=2 * x.size) / ex)
-    assert 0.01 < np.max(np.abs(d2)) < 0.3
+
+
+def test_long_record_default_is_unpadded() -> None:
+    """Records longer than MIN_BINS_PER_BAND/B_min (≈ 17 s for bands from 1 Hz) are transformed
+    at a fast length >= N without the 2N − 1 padding (the speed target of issue 3); shorter ones
+    get >= 4 bins across the narrowest band."""
+    from scipy import fft as sfft
+
+    from dropkit.dsp.bands import MIN_BINS_PER_BAND, band_n_fft
+
+    n = 600_000
+    assert band_n_fft(n, fs_hz=FS, bands=BANDS) == sfft.next_fast_len(n, real=True) < 2 * n - 1
+    m = band_n_fft(10_000, fs_hz=FS, bands=BANDS)
+    assert FS / m <= BANDS.bandwidth_hz[0] / MIN_BINS_PER_BAND
 
 
 def test_against_plain_numpy_periodogram_loop() -> None:

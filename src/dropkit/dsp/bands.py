@@ -23,7 +23,7 @@ import numpy as np
 from scipy import fft as sfft
 
 from dropkit.dsp.iec61260 import Bands
-from dropkit.dsp.spectra import _as_1d, default_n_fft
+from dropkit.dsp.spectra import _as_1d
 from dropkit.errors import AnalysisError
 
 #: the default transform has at least this many bins across the narrowest band (short events:
@@ -40,6 +40,24 @@ def check_bands_fit(bands: Bands, fs_hz: float) -> None:
         )
 
 
+def band_n_fft(n_samples: int, *, fs_hz: float, bands: Bands) -> int:
+    """Default transform length of :func:`band_energies_fft`: the next fast real-FFT length
+    ``>= max(n, MIN_BINS_PER_BAND·fs/B_min)`` (``B_min`` the narrowest band, Hz).
+
+    No ``2N − 1`` padding: a band integral needs the spectrum resolved *across the band*, not the
+    linear autocorrelation. Short drop events (``T < MIN_BINS_PER_BAND/B_min`` ≈ 17 s for bands
+    from 1 Hz) are padded far beyond ``2N`` anyway, and their spectrum is smooth on the ``1/T``
+    scale, so the band sums equal the exact DTFT band integrals within 0.01 dB (tested). Long
+    records use ``M = N`` (≥ 4 bins per band by the condition): for stationary noise the band sum
+    and the DTFT integral then differ by a fraction of the bins at the two edges — a scatter far
+    below the estimate's own ``1/√(B·T)`` (e.g. 0.16 dB vs 1.2 dB in the 1 Hz band of 60 s) and
+    no bias; tones on the record's bin grid are exact.
+    """
+    b_min = float(np.min(bands.bandwidth_hz)) if len(bands) else fs_hz
+    m_bins = int(np.ceil(MIN_BINS_PER_BAND * fs_hz / b_min))
+    return int(sfft.next_fast_len(max(int(n_samples), m_bins, 1), real=True))
+
+
 def band_energies_fft(
     signal: Any, *, fs_hz: float, bands: Bands, n_fft: int | None = None
 ) -> np.ndarray:
@@ -54,8 +72,8 @@ def band_energies_fft(
     bands : Bands
         Bands to sum (IEC 61260-1:2014 exact edges).
     n_fft : int, optional
-        Transform length; default the next fast length >= ``2n − 1`` and >=
-        ``MIN_BINS_PER_BAND·fs/B_min`` (:data:`MIN_BINS_PER_BAND` bins across the narrowest band).
+        Transform length; default :func:`band_n_fft` (the next fast length >= ``n`` and >=
+        ``MIN_BINS_PER_BAND·fs/B_min``: :data:`MIN_BINS_PER_BAND` bins across the narrowest band).
 
     Returns
     -------
@@ -70,14 +88,12 @@ def band_energies_fft(
     """
     check_bands_fit(bands, fs_hz)
     x = _as_1d(signal)
-    if n_fft is None:
-        b_min = float(np.min(bands.bandwidth_hz)) if len(bands) else fs_hz
-        m = default_n_fft(x.size, min_n_fft=int(np.ceil(MIN_BINS_PER_BAND * fs_hz / b_min)))
-    else:
-        m = int(n_fft)
+    m = band_n_fft(x.size, fs_hz=fs_hz, bands=bands) if n_fft is None else int(n_fft)
     if m < x.size:
         raise AnalysisError(f"n_fft={m} is shorter than the signal ({x.size} samples)")
-    spec = sfft.rfft(x, m, workers=-1)
+    # one worker: on shared cores a thread pool only adds contention (and it keeps the
+    # benchmark comparison with the single-threaded libraries fair)
+    spec = sfft.rfft(x, m)
     p = np.square(spec.real)
     p += np.square(spec.imag)
     df = fs_hz / m
