@@ -61,7 +61,8 @@ def test_sine_at_centre_120_db_and_neighbours_attenuated(bank: ThirdOctaveFilter
         x = np.sqrt(2) * np.sin(2 * np.pi * fm * t)
         lv = band_levels(x, fs_hz=FS, bands=BANDS, method="filterbank")
         i = int(np.argmin(np.abs(BANDS.centre_hz - fm)))
-        assert lv.leq_db[i] == pytest.approx(120.0, abs=0.4)
+        # 0.05 dB: tighter than the class-1 ±0.4 dB (so that one is implied); the design's
+        # pass-band at fm is flat (Butterworth) apart from the decimators' 0.005 dB ripples
         assert lv.leq_db[i] == pytest.approx(120.0, abs=0.05)
         for j in (i - 1, i + 1):
             omega = fm / BANDS.centre_hz[j]
@@ -138,3 +139,42 @@ def test_running_leq_of_a_switched_tone() -> None:
     np.testing.assert_allclose(rl.leq_db[i, inside], 120.0, atol=0.05)
     assert np.all(rl.leq_db[i, rl.time_s >= 3.5] < 80.0)
     assert rl.leq_db.shape == (3, rl.time_s.size)
+
+
+def test_metadata_matches_the_design(bank: ThirdOctaveFilterBank) -> None:
+    """The stored method description states the order actually designed: every band filter has
+    2·BAND_ORDER poles (scipy's band-pass doubles the prototype order), and the description
+    names that order and pole count."""
+    from scipy import signal as ssig
+
+    from dropkit.dsp.filterbank import BAND_ORDER
+    from dropkit.dsp.levels import METHOD_DESCRIPTIONS
+
+    for b in bank._bands:
+        _, p, _ = ssig.sos2zpk(b.sos)
+        assert p.size == 2 * BAND_ORDER
+    desc = METHOD_DESCRIPTIONS["filterbank"]
+    assert f"order-{BAND_ORDER} " in desc and f"({2 * BAND_ORDER}-pole)" in desc
+
+
+def test_fft_and_filter_bank_agree_on_a_drop_event() -> None:
+    """Issue 3: the two band methods give the same results where both apply. One impact of
+    heavily damped modes (ζ = 0.3 at 50, 400, 1500 Hz: a spectrum smooth across every band and
+    its filter's skirts), 1 s window, every band 1 … 3150 Hz: filter bank − FFT sum within
+    0.4 dB. Source of the tolerance: IEC 61260-1:2014 5.12 allows a class-1 filter's effective
+    bandwidth to differ from the ideal band by ±0.4 dB, which is the whole difference for a
+    spectrum flat across the filter (ours: +0.11 dB, order-4 Butterworth); and the bank reads
+    *more* than the ideal sum on average (B_e > B_r). Lightly damped resonances next to a band
+    edge are where the methods legitimately differ (the skirts pick up the neighbour's peak)."""
+    from dropkit.dsp import event_window
+    from dropkit.dsp.synthetic import synthetic_drop
+
+    modes = ((50.0, 0.3, 1.0), (400.0, 0.3, 0.5), (1500.0, 0.3, 0.3))
+    rec = synthetic_drop(duration_s=1.4, onsets_s=(0.2,), amplitudes_m_s2=(2960.0,),
+                         modes=modes, noise_m_s2=0.0)
+    x = event_window(rec, onset_s=0.2, pre_s=0.05, length_s=1.0).signal("rail")
+    fft = band_levels(x, fs_hz=FS, bands=BANDS).level_db
+    fb = band_levels(x, fs_hz=FS, bands=BANDS, method="filterbank").level_db
+    d = fb - fft
+    np.testing.assert_array_less(np.abs(d), 0.4)
+    assert 0 < np.mean(d) < 0.4

@@ -2,11 +2,13 @@
 
 Design
 ------
-- Band filters: digital Butterworth band-pass, prototype order 3 (6 poles, 3 second-order
-  sections), designed by scipy with pre-warped exact band edges ``fm·G**(±1/6)`` (so the −3 dB
-  points are exact). Analytically an order-3 Butterworth band-pass meets the class-1 mask of
-  Table 1 with margin (e.g. 21 dB ≥ 16.6 dB at the mapped octave breakpoint) and its effective
-  bandwidth is ``(π/6)/sin(π/6) = 1.047·B_r`` (+0.20 dB, within ±0.4 dB of 5.12).
+- Band filters: digital Butterworth band-pass, prototype order :data:`BAND_ORDER` = 4 (8 poles,
+  4 second-order sections), designed by scipy with pre-warped exact band edges ``fm·G**(±1/6)``
+  (so the −3 dB points are exact). Analytically (low-pass prototype at
+  ``Ω = (f/fm − fm/f)/(G^(1/6) − G^(−1/6))``) an order-4 Butterworth band-pass meets the
+  class-1 mask of Table 1 with margin (e.g. 38.8 dB ≥ 22.2 dB at ``f/fm = G^(1/2)``, 65.0 dB ≥
+  43.0 dB at one octave) and its effective bandwidth is ``(π/8)/sin(π/8) = 1.026·B_r``
+  (+0.11 dB, within ±0.4 dB of 5.12).
 - Multirate: each band runs at the lowest rate ``fs/2**s`` at which ``fm <= R_MAX·rate``
   (:data:`R_MAX` = 0.32), so every band filter sees ``fm/rate`` in (0.16, 0.32] and the poles stay
   far from z = 1: no instability at 1 Hz with fs = 10 kHz (the 1 Hz band runs at 4.88 Hz).
@@ -34,7 +36,7 @@ from dropkit.errors import AnalysisError
 
 #: highest ``fm / rate`` a band filter runs at before the band moves to the next lower rate
 R_MAX: float = 0.32
-#: Butterworth prototype order of the band filters (6-pole band-pass)
+#: Butterworth prototype order of the band filters (2·BAND_ORDER = 8-pole band-pass)
 BAND_ORDER: int = 4
 #: decimation low-pass: pass-band edge and stop-band edge as fractions of the input rate,
 #: pass-band ripple and stop-band attenuation, dB
@@ -42,7 +44,7 @@ DECIMATOR_PASS: float = 0.18
 DECIMATOR_STOP: float = 0.27
 DECIMATOR_RIPPLE_DB: float = 0.005
 DECIMATOR_ATTEN_DB: float = 80.0
-#: ringing flushed after the signal, in units of 1/bandwidth of the band (≈ −100 dB for 6 poles)
+#: ringing flushed after the signal, in units of 1/bandwidth of the band
 FLUSH_PER_BANDWIDTH: float = 12.0
 
 

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from dropkit.dsp.bands import band_energies_fft
+from dropkit.dsp.filterbank import BAND_ORDER
 from dropkit.dsp.iec61260 import Bands
 from dropkit.errors import AnalysisError
 
@@ -34,8 +35,8 @@ METHODS: tuple[str, ...] = (METHOD_FFT, METHOD_FILTERBANK)
 METHOD_DESCRIPTIONS: dict[str, str] = {
     METHOD_FFT: "FFT band summation of the event energy between exact IEC 61260-1 edges, "
                 "partial-bin weighting",
-    METHOD_FILTERBANK: "IEC 61260-1 class-1 filter bank: Butterworth order-3 (6-pole) SOS band "
-                       "filters with multirate decimation",
+    METHOD_FILTERBANK: f"IEC 61260-1 class-1 filter bank: Butterworth order-{BAND_ORDER} "
+                       f"({2 * BAND_ORDER}-pole) SOS band filters with multirate decimation",
 }
 
 _TINY = 1e-300
