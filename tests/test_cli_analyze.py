@@ -148,3 +148,39 @@ def test_errors_are_one_line_and_exit_1(tmp_path: Path, store_dir: Path) -> None
     r = runner.invoke(app, ["il", "--store", str(store_dir), "--reference", "nomat",
                             "--treated", "mat", "--method", "magic"])
     assert r.exit_code == 1
+
+
+def test_exclude_unknown_id_is_an_error_and_prefixes_work(store_dir: Path) -> None:
+    """`--exclude` names recordings by id or unique id prefix (as `dropkit show`); an id that
+    matches nothing is an error naming it, never silently ignored."""
+    st = Store.existing(store_dir)
+    drop_id = st.recordings(section="mat")[0].id
+    r = runner.invoke(app, ["il", "--store", str(store_dir), "--reference", "nomat",
+                            "--treated", "mat", "--exclude", "no-such-id", "--json"])
+    assert r.exit_code == 1 and "no-such-id" in r.output
+    r = runner.invoke(app, ["analyze", "--store", str(store_dir), "--section", "nomat",
+                            "--exclude", "no-such-id", "--json"])
+    assert r.exit_code == 1 and "no-such-id" in r.output
+    others = [str(i.id) for i in st.recordings() if str(i.id) != str(drop_id)]
+    k = next(k for k in range(1, len(str(drop_id)) + 1)
+             if not any(o.startswith(str(drop_id)[:k]) for o in others))
+    r = runner.invoke(app, ["il", "--store", str(store_dir), "--reference", "nomat",
+                            "--treated", "mat", "--exclude", str(drop_id)[:k], "--json"])
+    assert r.exit_code == 0, r.output
+    d = json.loads(r.stdout)
+    assert d["n_drops"]["mat"] == 2 and d["excluded"]["mat"] == [drop_id]
+
+
+def test_analyze_json_keeps_per_impact_clipping(store_dir: Path) -> None:
+    """Each impact of `analyze --json` is Impact.to_dict(): onset_s, peaks and the list of
+    clipped positions (empty here: the synthetic drops are not clipped)."""
+    from dropkit.dsp import detect_impacts
+
+    r = runner.invoke(app, ["analyze", "--store", str(store_dir), "--section", "nomat",
+                            "--json"])
+    d = json.loads(r.stdout)
+    st = Store.existing(store_dir)
+    first = d["recordings"][0]
+    imp = detect_impacts(st.load(first["id"]))
+    assert first["impacts"] == json.loads(json.dumps([i.to_dict() for i in imp.impacts]))
+    assert all(i["clipped"] == [] for i in first["impacts"])

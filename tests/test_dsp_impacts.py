@@ -133,3 +133,23 @@ def test_highpass_and_running_max_against_scipy() -> None:
         if w <= x.size:
             m = maximum_filter1d(x, size=w, origin=(w - 1) // 2, mode="nearest")
             np.testing.assert_array_equal(r[w - 1:], m[w - 1:])
+
+
+def test_clipped_channel_is_flagged_per_impact_in_the_analysis_json() -> None:
+    """A clipped sleeper channel (the store's ingest sets Channel.clipped): every impact of the
+    recording's analysis dict lists "sleeper" as clipped (the peak is a lower bound), and the
+    issue's fields onset_s / peaks stay."""
+    import dataclasses
+
+    from dropkit.dsp import analyze_recordings
+
+    rec = synthetic_drop(onsets_s=ONSETS, amplitudes_m_s2=AMPS, seed=7)
+    chans = tuple(dataclasses.replace(c, clipped=True, n_clipped=3) if c.position == "sleeper"
+                  else c for c in rec.channels)
+    rec = dataclasses.replace(rec, channels=chans)
+    sa = analyze_recordings([rec], section="s")
+    imps = sa.recordings[0].to_dict()["impacts"]
+    assert len(imps) == 4
+    for i in imps:
+        assert i["clipped"] == ["sleeper"]
+        assert set(i["peaks"]) == {"rail", "sleeper", "ballast"} and "onset_s" in i

@@ -203,6 +203,67 @@ def summarize_section(
     )
 
 
+def resolve_exclude(exclude: Sequence[str], ids: Sequence[str]) -> tuple[str, ...]:
+    """The recording ids ``exclude`` names, each given as an id or a unique id prefix (as
+    ``dropkit show`` accepts); :class:`AnalysisError` naming any unknown or ambiguous entry."""
+    out: list[str] = []
+    for key in exclude:
+        key = str(key)
+        if key in ids:
+            hits = [key]
+        else:
+            hits = [i for i in ids if i.startswith(key)]
+        if not hits:
+            raise AnalysisError(f"--exclude {key!r}: no recording with that id (or id prefix) "
+                                f"in this section")
+        if len(hits) > 1:
+            raise AnalysisError(f"--exclude {key!r}: ambiguous id prefix "
+                                f"({', '.join(hits[:3])}…)")
+        if hits[0] not in out:
+            out.append(hits[0])
+    return tuple(out)
+
+
+def _analyze_many(
+    section: str,
+    ids: Sequence[str],
+    load: Callable[[str], Recording],
+    *,
+    exclude: Sequence[str],
+    window: WindowSpec | None,
+    bands: Bands | None,
+    method: str,
+    averaging: str,
+    confidence: float,
+    trigger_channel: str,
+    snr_min_db: float,
+    repeatability_db: float,
+    on_recording: Callable[[str], None] | None = None,
+) -> SectionAnalysis:
+    """Shared body of :func:`analyze_recordings` and :func:`analyze_section`: resolve the
+    exclusions, analyse the kept recordings (loaded lazily), summarise."""
+    spec = window or WindowSpec()
+    excluded = resolve_exclude(exclude, ids)
+    analyses = []
+    for rid in ids:
+        if rid in excluded:
+            continue
+        rec = load(rid)
+        if bands is None:
+            bands = default_bands(rec.fs_hz)
+        analyses.append(analyze_recording(rec, window=spec, bands=bands, method=method,
+                                          trigger_channel=trigger_channel,
+                                          snr_min_db=snr_min_db))
+        if on_recording is not None:
+            on_recording(rid)
+    if not analyses:
+        raise AnalysisError(f"section {section!r}: every recording was excluded")
+    assert bands is not None
+    return summarize_section(section, analyses, bands=bands, method=method, window=spec,
+                             averaging=averaging, confidence=confidence, snr_min_db=snr_min_db,
+                             repeatability_db=repeatability_db, excluded=excluded)
+
+
 def analyze_recordings(
     recordings: Iterable[Recording],
     *,
@@ -217,22 +278,20 @@ def analyze_recordings(
     snr_min_db: float = DEFAULT_SNR_MIN_DB,
     repeatability_db: float = DEFAULT_REPEATABILITY_DB,
 ) -> SectionAnalysis:
-    """Analyse the drops of one section given as Recordings (no store needed)."""
-    spec = window or WindowSpec()
+    """Analyse the drops of one section given as Recordings (no store needed).
+
+    ``exclude`` lists recording ids (``meta["id"]``, or ``section-drop``) or unique id prefixes
+    to leave out; an entry matching no recording raises :class:`AnalysisError`.
+    """
     recs = list(recordings)
     if not recs:
         raise AnalysisError(f"section {section!r}: no recordings")
-    bands = bands or default_bands(recs[0].fs_hz)
-    excl = set(exclude)
-    kept = [r for r in recs if _recording_id(r) not in excl]
-    analyses = [analyze_recording(r, window=spec, bands=bands, method=method,
-                                  trigger_channel=trigger_channel, snr_min_db=snr_min_db)
-                for r in kept]
-    return summarize_section(section, analyses, bands=bands, method=method, window=spec,
-                             averaging=averaging, confidence=confidence, snr_min_db=snr_min_db,
-                             repeatability_db=repeatability_db,
-                             excluded=tuple(i for i in exclude if i in
-                                            {_recording_id(r) for r in recs}))
+    by_id = {_recording_id(r): r for r in recs}
+    return _analyze_many(section, list(by_id), by_id.__getitem__, exclude=exclude,
+                         window=window, bands=bands or default_bands(recs[0].fs_hz),
+                         method=method, averaging=averaging, confidence=confidence,
+                         trigger_channel=trigger_channel, snr_min_db=snr_min_db,
+                         repeatability_db=repeatability_db)
 
 
 def analyze_section(
@@ -252,35 +311,28 @@ def analyze_section(
 ) -> SectionAnalysis:
     """Analyse every drop of ``section`` in a store (see :func:`analyze_recordings`).
 
-    ``exclude`` lists recording ids to leave out; ``on_recording`` is called with each id after
-    it is analysed (progress bars).
+    ``exclude`` lists recording ids (or unique id prefixes) to leave out — an unknown one raises
+    :class:`AnalysisError`; ``on_recording`` is called with each id after it is analysed
+    (progress bars).
     """
     infos = [i for i in store.recordings(section=section)]
     if not infos:
         known = ", ".join(store.sections()) or "none"
         raise AnalysisError(f"store has no recordings in section {section!r} (sections: {known})")
-    spec = window or WindowSpec()
-    excl = set(exclude)
-    analyses = []
-    for info in infos:
-        if str(info.id) in excl:
-            continue
-        rec = store.load(info.id)
-        if bands is None:
-            bands = default_bands(rec.fs_hz)
-        analyses.append(analyze_recording(rec, window=spec, bands=bands, method=method,
-                                          trigger_channel=trigger_channel,
-                                          snr_min_db=snr_min_db))
-        if on_recording is not None:
-            on_recording(str(info.id))
-    if not analyses:
-        raise AnalysisError(f"section {section!r}: every recording was excluded")
-    assert bands is not None
-    return summarize_section(section, analyses, bands=bands, method=method, window=spec,
-                             averaging=averaging, confidence=confidence, snr_min_db=snr_min_db,
-                             repeatability_db=repeatability_db,
-                             excluded=tuple(i for i in exclude
-                                            if i in {str(x.id) for x in infos}))
+    return _analyze_many(section, [str(i.id) for i in infos], store.load, exclude=exclude,
+                         window=window, bands=bands, method=method, averaging=averaging,
+                         confidence=confidence, trigger_channel=trigger_channel,
+                         snr_min_db=snr_min_db, repeatability_db=repeatability_db,
+                         on_recording=on_recording)
+
+
+def _exclude_per_section(store: StoreLike, names: Sequence[str], exclude: Sequence[str]
+                         ) -> dict[str, tuple[str, ...]]:
+    """Resolve ``exclude`` (ids or unique prefixes) against the recordings of all ``names``
+    together — an id belongs to one section — and split it per section."""
+    ids = {s: [str(i.id) for i in store.recordings(section=s)] for s in names}
+    resolved = set(resolve_exclude(exclude, [i for v in ids.values() for i in v]))
+    return {s: tuple(i for i in v if i in resolved) for s, v in ids.items()}
 
 
 def analyze_campaign(
@@ -299,9 +351,10 @@ def analyze_campaign(
     names = list(sections) if sections else list(store.sections())
     if not names:
         raise AnalysisError("the store holds no sections to analyse")
+    excl = _exclude_per_section(store, names, exclude)
     out: dict[str, SectionAnalysis] = {}
     for s in names:
-        sa = analyze_section(store, s, exclude=exclude, on_recording=on_recording, **settings)
+        sa = analyze_section(store, s, exclude=excl[s], on_recording=on_recording, **settings)
         settings.setdefault("bands", sa.bands)
         out[s] = sa
     first = next(iter(out.values()))
@@ -333,7 +386,8 @@ def campaign_insertion_loss(
 ) -> InsertionLoss:
     """Insertion loss between two sections of a store (defaults from the campaign manifest)."""
     ref, tr = campaign_sections(store, reference=reference, treated=treated)
-    a = analyze_section(store, ref, exclude=exclude, on_recording=on_recording, **settings)
+    excl = _exclude_per_section(store, [ref, tr], exclude)
+    a = analyze_section(store, ref, exclude=excl[ref], on_recording=on_recording, **settings)
     settings.setdefault("bands", a.bands)
-    b = analyze_section(store, tr, exclude=exclude, on_recording=on_recording, **settings)
+    b = analyze_section(store, tr, exclude=excl[tr], on_recording=on_recording, **settings)
     return insertion_loss(a, b)

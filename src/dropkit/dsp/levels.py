@@ -114,10 +114,6 @@ class BandLevels:
         return equivalent_level_db(self.energy_m2_s3, duration_s=self.duration_s,
                                    reference_m_s2=self.reference_m_s2)
 
-    @property
-    def total_energy_m2_s3(self) -> float:
-        return float(self.energy_m2_s3.sum())
-
     def to_dict(self) -> dict[str, Any]:
         return {
             "bands": self.bands.records(),

@@ -64,12 +64,9 @@ class RecordingAnalysis:
             "trigger_channel": self.impacts.trigger_channel,
             "noise_sigma_m_s2": self.impacts.noise_sigma_m_s2,
             "n_impacts": len(self.impacts),
-            "impacts": [
-                {"onset_s": i.onset_s, "peaks": {p: v.peak_m_s2 for p, v in i.peaks.items()},
-                 "abs_peaks": {p: v.abs_peak_m_s2 for p, v in i.peaks.items()},
-                 "peak_times_s": {p: v.time_s for p, v in i.peaks.items()}}
-                for i in self.impacts.impacts
-            ],
+            # Impact.to_dict(): onset_s and peaks {position: peak_m_s2} (issue 3), plus the
+            # per-impact clipped positions
+            "impacts": [i.to_dict() for i in self.impacts.impacts],
             "clipped": list(self.clipped_positions),
             "positions": {
                 p: {
