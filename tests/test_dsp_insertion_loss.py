@@ -143,8 +143,9 @@ def test_snr_closed_form_and_length_scaling() -> None:
 def test_low_snr_bands_unreliable_in_section() -> None:
     """Strong noise (σ = 30 m/s² on the rail): the weak high bands of the synthetic drop (above its
     last mode at 1571 Hz) fall below 10 dB SNR and are unreliable; the resonant 50 Hz band stays
-    reliable. The 0.19 s noise stretch cannot resolve bands below 2/0.19 s = 10.5 Hz: their SNR is
-    unknown (NaN) and they are unreliable too."""
+    reliable. The 0.19 s noise stretch estimates band noise only where B·T_noise >= NOISE_MIN_BT
+    = 2, i.e. B >= 10.5 Hz (from the 50 Hz band, B = 11.6 Hz; the 40 Hz band has B·T = 1.8):
+    below, the SNR is unknown (NaN) and the band unreliable."""
     recs = [synthetic_drop(section="n", drop=d, seed=d, noise_m_s2=30.0) for d in range(1, 4)]
     sa = analyze_recordings(recs, section="n")
     pa = sa.positions["rail"]
@@ -153,7 +154,10 @@ def test_low_snr_bands_unreliable_in_section() -> None:
     assert pa.reliable[nominal.index(50.0)] and pa.snr_db[nominal.index(50.0)] > 20
     assert pa.snr_db[nominal.index(3150.0)] < 10 and not pa.reliable[nominal.index(3150.0)]
     assert np.isnan(pa.snr_db[nominal.index(8.0)]) and not pa.reliable[nominal.index(8.0)]
-    assert np.isfinite(pa.snr_db[nominal.index(12.5)])
+    assert np.isnan(pa.snr_db[nominal.index(40.0)]) and not pa.reliable[nominal.index(40.0)]
+    t_noise = sa.recordings[0].noise_levels["rail"].duration_s
+    bt = sa.bands.bandwidth_hz * t_noise
+    np.testing.assert_array_equal(np.isnan(pa.snr_db), bt < 2.0)
     assert sa.to_dict()["positions"]["rail"]["snr_db"][0] is None
 
 

@@ -187,7 +187,7 @@ def summarize_section(
                       for a in have], axis=0)
         t_noise = min(a.noise_levels[p].duration_s for a in have)
         snr = snr_from_energies(ev, nz * t_noise, event_duration_s=window.length_s,
-                                noise_duration_s=t_noise, upper_hz=bands.upper_hz,
+                                noise_duration_s=t_noise, bandwidth_hz=bands.bandwidth_hz,
                                 threshold_db=snr_min_db).snr_db
         rep = repeatability(L, bands=bands, drop_ids=ids, threshold_db=repeatability_db)
         out[p] = PositionAnalysis(

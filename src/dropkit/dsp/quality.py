@@ -3,8 +3,9 @@
 - SNR per band: event energy against the noise energy of an equally long stretch of pre-trigger.
   When the record's pre-trigger is shorter than the event window, the noise energy is scaled to
   the event length by its energy per second (``noise_scaled=True`` says so). Bands below
-  :data:`DEFAULT_SNR_MIN_DB` (10 dB) are unreliable, and so are bands too narrow for the noise
-  stretch to resolve (SNR unknown, NaN).
+  :data:`DEFAULT_SNR_MIN_DB` (10 dB) are unreliable, and so are bands whose time–bandwidth
+  product with the noise stretch is below :data:`NOISE_MIN_BT` (SNR unknown, NaN): there the
+  noise estimate's own scatter, not the signal, would decide.
 - Repeatability: a drop whose levels deviate from the section's per-band median by more than
   :data:`DEFAULT_REPEATABILITY_DB` (3 dB) — as the mean absolute deviation over the 10–200 Hz bands
   — is flagged; it stays in the average unless excluded by id.
@@ -25,9 +26,13 @@ from dropkit.errors import AnalysisError
 
 #: bands below this SNR are unreliable, dB (issue 3)
 DEFAULT_SNR_MIN_DB: float = 10.0
-#: a noise stretch of T seconds estimates band noise only above this many cycles per T (Hz·s):
-#: below, the band holds less than two resolution cells of the (mean-removed) noise
-NOISE_RESOLUTION_CYCLES: float = 2.0
+#: smallest time–bandwidth product B·T_noise (band width × noise stretch, Hz·s) at which a band's
+#: noise energy is estimated. The band energy of Gaussian noise over T is ≈ χ² with 2·B·T degrees
+#: of freedom, relative standard deviation 1/√(B·T): at B·T = 2 it is 0.71 (the 10 dB decision
+#: then moves by less than ≈ ±3 dB, one third of the margin), at B·T < 1 the estimate is
+#: dominated by scatter (and by the stretch's mean removal near DC). With the usual 0.09 s
+#: pre-trigger only bands from 100 Hz (B = 23 Hz) qualify; longer pre-triggers lower that.
+NOISE_MIN_BT: float = 2.0
 #: repeatability threshold, dB, and the band range it is judged over, Hz (issue 3)
 DEFAULT_REPEATABILITY_DB: float = 3.0
 REPEATABILITY_FMIN_HZ: float = 10.0
@@ -71,13 +76,13 @@ class BandSNR:
 
 def snr_from_energies(event_energy: np.ndarray, noise_energy: np.ndarray, *,
                       event_duration_s: float, noise_duration_s: float,
-                      upper_hz: np.ndarray | None = None,
+                      bandwidth_hz: np.ndarray | None = None,
                       threshold_db: float = DEFAULT_SNR_MIN_DB) -> BandSNR:
     """SNR from band energies of the event and of a noise stretch (any lengths).
 
-    ``upper_hz`` (band upper edges, Hz) marks the bands a noise stretch of ``T_n`` seconds cannot
-    resolve (upper edge below :data:`NOISE_RESOLUTION_CYCLES`/``T_n``; its mean removal also
-    empties them): their SNR is unknown (NaN) and they are unreliable. A noise stretch that is
+    ``bandwidth_hz`` (band widths ``f2 − f1``, Hz) marks the bands a noise stretch of ``T_n``
+    seconds cannot estimate (``B·T_n <`` :data:`NOISE_MIN_BT`): their SNR is unknown (NaN) and
+    they are unreliable. A noise stretch that is
     exactly zero (a noiseless simulation) gives an infinite SNR in every band.
     """
     if not noise_duration_s > 0 or not event_duration_s > 0:
@@ -90,8 +95,8 @@ def snr_from_energies(event_energy: np.ndarray, noise_energy: np.ndarray, *,
     else:
         with np.errstate(divide="ignore"):
             snr = 10.0 * np.log10(np.maximum(ee, 1e-300) / np.maximum(en, 1e-300))
-        if upper_hz is not None:
-            unresolved = np.asarray(upper_hz) < NOISE_RESOLUTION_CYCLES / noise_duration_s
+        if bandwidth_hz is not None:
+            unresolved = np.asarray(bandwidth_hz) * noise_duration_s < NOISE_MIN_BT
             snr = np.where(unresolved, np.nan, snr)
     return BandSNR(snr_db=snr, reliable=snr >= threshold_db, threshold_db=threshold_db,
                    noise_scaled=bool(noise_duration_s < event_duration_s * (1 - 1e-9)),
@@ -106,7 +111,8 @@ def band_snr(event: BandLevels, noise: BandLevels, *,
         raise AnalysisError("event and noise levels have different bands")
     return snr_from_energies(event.energy_m2_s3, noise.energy_m2_s3,
                              event_duration_s=event.duration_s,
-                             noise_duration_s=noise.duration_s, upper_hz=event.bands.upper_hz,
+                             noise_duration_s=noise.duration_s,
+                             bandwidth_hz=event.bands.bandwidth_hz,
                              threshold_db=threshold_db)
 
 
