@@ -160,7 +160,8 @@ def read(
         channel name, the topic, or the topic's last segment.
     fields : mapping role → field name, optional
         Field names the recogniser does not know, e.g. ``{"samples": "payload"}``; roles are
-        listed in :mod:`dropkit.io.mcap_fields`.
+        listed in :mod:`dropkit.io.mcap_fields`. A hint applies to the topics whose messages
+        have that field (others are recognised as usual); a hint no topic matches is an error.
     strict : bool
         Refuse truncated files, gaps and topics without recognisable samples instead of
         salvaging / NaN-filling / skipping them.
