@@ -9,7 +9,7 @@ import scipy.sparse.linalg as spl
 
 from dropkit.errors import ModelError
 from dropkit.sim.modes import modal_basis
-from dropkit.sim.params import load_params, with_overrides
+from dropkit.sim.params import PAPER_MAT_DAMPING_N_S_M, load_params, with_overrides
 from dropkit.sim.rail import timoshenko_dispersion_omega
 from dropkit.sim.receptance import direct_frf, find_receptance_peaks, receptance
 from dropkit.sim.track import build_track
@@ -165,12 +165,13 @@ def test_mat_damping_claim_and_series_node() -> None:
     up to 3 kHz (node resonance √(k/m)/2π ≈ 1.6 kHz is over-damped, ζ ≈ 2)."""
     m_default = build_track(BASE, mat=True)
     k = m_default.supports.mat_k_n_m[0]
+    assert PAPER_MAT_DAMPING_N_S_M == 1.36e6  # Table 1
     assert 1.36e6 * 2 * np.pi * 50.0 / k == pytest.approx(15.0, rel=0.03)
     assert k / (2 * np.pi * 1.36e6) == pytest.approx(3.3, rel=0.03)
     f = np.geomspace(10.0, 300.0, 200)
     nomat = receptance(BASE, mat=False, freq_hz=f).peaks_hz[0]
     soft = receptance(BASE, mat=True, freq_hz=f).peaks_hz[0]
-    lit = with_overrides(BASE, {"mat.damping_n_s_m": 1.36e6})
+    lit = with_overrides(BASE, {"mat.damping_n_s_m": PAPER_MAT_DAMPING_N_S_M})
     locked = receptance(lit, mat=True, freq_hz=f).peaks_hz[0]
     assert abs(locked / nomat - 1) < 0.10
     assert soft / nomat < 0.7

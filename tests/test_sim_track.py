@@ -65,9 +65,9 @@ def test_pinned_pinned_bay_frequency_matches_dispersion(theory: str) -> None:
     """The pinned–pinned mode of a periodically supported beam has nodes at the supports; each
     bay vibrates as a simply supported beam of span l = 0.6 m with wavenumber k = π/l, so its
     frequency is the beam's dispersion value at k (Timoshenko: Graff 1975 eq. 3.4.15; Euler:
-    (π/l)² √(EI/m) = 1442.1 Hz). 6 elements per bay (the 0.1 m default mesh): consistent-mass FE
-    converges from above with error O(h⁴); tolerance 0.5 % (measured FK convergence, 12 vs 6
-    elements, is far below that: checked by the second assertion)."""
+    (π/l)² √(EI/m) = 1442.1 Hz). 6 elements per bay (the 0.1 m default mesh) within 0.5 %; and
+    the FE frequency converges to the analytic one from above at second order (error ratio
+    4 ± 0.5 per halving of h: Timoshenko; the cubic Euler element converges faster, O(h⁴))."""
     rail = _rail(theory)
     l = 0.6
     f_exact = timoshenko_dispersion_omega(rail, np.pi / l) / (2 * np.pi)
@@ -77,14 +77,18 @@ def test_pinned_pinned_bay_frequency_matches_dispersion(theory: str) -> None:
         assert f_exact == pytest.approx(1442.1, abs=0.1)
     else:
         assert f_exact == pytest.approx(1072.7, abs=0.1)  # issue 4: "about 1075 Hz"
-    freqs = []
-    for n_el in (6, 12):
+    errs = []
+    for n_el in (6, 12, 24):
         K, M = _beam(rail, l, n_el)
         keep = [i for i in range(len(K)) if i not in (0, len(K) - 2)]  # w = 0 at both ends
         ev = sl.eigh(K[np.ix_(keep, keep)], M[np.ix_(keep, keep)], eigvals_only=True)
-        freqs.append(np.sqrt(ev[0]) / (2 * np.pi))
-    assert freqs[0] == pytest.approx(f_exact, rel=5e-3)
-    assert freqs[0] >= freqs[1] >= f_exact * (1 - 1e-9)
+        errs.append(np.sqrt(ev[0]) / (2 * np.pi) / f_exact - 1)
+    assert 0 < errs[0] < 5e-3
+    assert all(e > 0 for e in errs)
+    if theory == "timoshenko":
+        assert 3.5 < errs[0] / errs[1] < 4.5 and 3.5 < errs[1] / errs[2] < 4.5
+    else:
+        assert errs[0] / errs[1] > 12
 
 
 def test_static_deflection_matches_zimmermann() -> None:

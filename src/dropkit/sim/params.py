@@ -32,6 +32,11 @@ from dropkit.errors import ModelError
 #: the shipped parameter set (Hou et al. Table 1 + issue 4)
 SHIPPED_PARAMS = "paper_table1.toml"
 
+#: Hou et al. Table 1's literal mat damping [N s/m]. It locks the mat above ~3 Hz (cω/k ≈ 15 at
+#: 50 Hz), contradicting the paper's own results, so the shipped default is 1.36e4 (issue 4).
+#: The variant: ``load_params(overrides={"mat.damping_n_s_m": PAPER_MAT_DAMPING_N_S_M})``.
+PAPER_MAT_DAMPING_N_S_M = 1.36e6
+
 
 def _positive(x: float) -> bool:
     return x > 0.0
