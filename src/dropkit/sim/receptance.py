@@ -19,8 +19,6 @@ Two methods:
 
 from __future__ import annotations
 
-import sys
-import types
 from dataclasses import dataclass
 from typing import Any
 
@@ -381,17 +379,3 @@ def receptance(params: TrackParams, *, mat: bool, at: str | float = "midspan",
     return Receptance(freq_hz=f, h_m_per_n=h, at=label, x_m=x, mat=mat, method=method,
                       n_modes=n_modes, residual=residual, params_hash=params.params_hash())
 
-
-class _CallableModule(types.ModuleType):
-    """This module, callable as :func:`receptance`.
-
-    ``dropkit.sim`` exports the function ``receptance`` lazily, but once this submodule of the
-    same name is imported, Python binds ``dropkit.sim.receptance`` to the module. Making the
-    module callable keeps ``dropkit.sim.receptance(params, ...)`` working either way.
-    """
-
-    def __call__(self, *args: Any, **kwargs: Any) -> Receptance:
-        return receptance(*args, **kwargs)
-
-
-sys.modules[__name__].__class__ = _CallableModule
