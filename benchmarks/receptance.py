@@ -81,6 +81,8 @@ def speed(p) -> None:
               f"CPU {cpu_direct:.3f} s vs {cpu_naive:.3f} s")
         print(f"            modal ({basis.n_modes} modes <= 3 kHz): basis {t_basis:.2f} s, "
               f"complex modes {t_cm:.2f} s, sweep {t_eval:.3f} s")
+        verdict = "yes" if t_direct < 2.0 else "NO (wall time; see CPU time on a busy machine)"
+        print(f"            target: direct 2000-frequency sweep under 2 s: {verdict}")
 
 
 def convergence(p) -> None:

@@ -33,6 +33,13 @@ def test_json_matches_the_api() -> None:
     assert d["params_hash"] == p.params_hash()
 
 
+def test_at_position_in_metres() -> None:
+    res = CliRunner().invoke(app, ["receptance", "--json", "--n", "4", "--at", "5.85", *SHORT])
+    assert res.exit_code == 0, res.output
+    d = json.loads(res.stdout)
+    assert d["at"] == "x=5.85" and d["x_m"] == 5.85
+
+
 def test_table_modal_sleeper_and_plot(tmp_path: Path) -> None:
     png = tmp_path / "r.png"
     res = CliRunner().invoke(app, ["receptance", "--mat", "--at", "sleeper", "--modes", "80",
