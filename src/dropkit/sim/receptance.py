@@ -192,11 +192,10 @@ def _condense(model: TrackModel, keep: np.ndarray) -> _Condensed:
         coo = a.tocoo()
         if coo.nnz:
             bw = max(bw, int(np.max(np.abs(coo.row - coo.col))))
-    dense = [a.toarray() for a in (K, C, M)]
     groups: dict[bytes, list] = {}
     for s_dofs, m_dofs in clusters:
-        blocks = [a[np.ix_(s_dofs, s_dofs)] for a in dense]
-        blocks += [a[np.ix_(s_dofs, m_dofs)] for a in dense]
+        rows = [a[s_dofs].toarray() for a in (K, C, M)]  # a few dense rows per cluster
+        blocks = [r[:, s_dofs] for r in rows] + [r[:, m_dofs] for r in rows]
         key = b"".join(np.ascontiguousarray(x).tobytes() for x in blocks) + bytes(len(m_dofs))
         groups.setdefault(key, [blocks, []])[1].append(pos[m_dofs])
     out = []
