@@ -252,14 +252,15 @@ class ModalStateSpace:
         # static part carried by the kept modes: q = −β F / λ
         kept_contact = float(np.real(np.sum(contact_row * (-beta_k / lam_k))))
         kept_out = np.real(output_rows @ (-beta_k / lam_k))
+        # With non-proportional damping one complex (or over-damped real) mode's static share
+        # −Re(c β/λ) can be negative, so the residual of the dropped ones may be slightly
+        # negative; what must stay positive is the step compliance (checked by the integrator).
         res_c = static_contact - kept_contact
-        # round-off can give a tiny negative residual for a complete basis
-        if res_c < 0:
-            if res_c < -1e-9 * abs(static_contact):
-                raise ModelError(
-                    f"negative residual flexibility {res_c:.3e} m/N: modal basis inconsistent"
-                )
-            res_c = 0.0
+        if res_c < -1e-3 * abs(static_contact):
+            raise ModelError(
+                f"residual flexibility {res_c:.3e} m/N of {static_contact:.3e}: the dropped "
+                "modes carry a large negative static share (inconsistent basis)"
+            )
         order = np.argsort(np.abs(lam_k))
         return cls(
             eigvals=lam_k[order],
