@@ -18,11 +18,13 @@ Status = Literal["ingested", "duplicate", "failed"]
 
 
 def channel_summary(ch: Channel) -> dict[str, Any]:
-    """The per-channel object of the JSON outputs (sensor range in the channel's SI unit)."""
+    """The per-channel object of the JSON outputs: ``unit`` is the SI unit of the stored samples
+    and of ``sensor_range`` (m/s^2 for acceleration), ``unit_in`` the source file's unit."""
     return {
         "name": ch.name,
         "position": ch.position,
         "quantity": ch.quantity,
+        "unit": ch.unit,
         "unit_in": ch.unit_in,
         "sensor_range": ch.sensor_range,
         "clipped": ch.clipped,
@@ -52,6 +54,7 @@ class IngestResult:
     reader: str | None = None
     flags: tuple[str, ...] = ()
     channels: tuple[Channel, ...] = ()
+    warnings: tuple[str, ...] = ()
 
     @property
     def ok(self) -> bool:
@@ -74,6 +77,7 @@ class IngestResult:
                 "reader": self.reader,
                 "flags": list(self.flags),
                 "channels": [channel_summary(c) for c in self.channels],
+                "warnings": list(self.warnings),
             }
         )
 
@@ -127,6 +131,7 @@ class RecordingInfo:
             reader=self.reader,
             flags=self.flags,
             channels=self.channels,
+            warnings=tuple(self.meta.get("warnings") or ()),
         )
 
     def to_dict(self) -> dict[str, Any]:
