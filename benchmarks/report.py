@@ -71,20 +71,25 @@ def main() -> None:
         t0 = time.perf_counter()
         a = pipeline.assemble_report(req)
         t_assemble = time.perf_counter() - t0
-        t_render = _best(lambda: render.render_pdf(a.data, figures=a.figures, out=out,
-                                                   timestamp=a.timestamp,
-                                                   template_dir=a.template))
+        def once() -> None:
+            render.render_pdf(a.data, figures=a.figures, out=out, timestamp=a.timestamp,
+                              template_dir=a.template)
+
+        t_first = _best(once, repeat=1)  # the first compile in this process (no Typst cache)
+        t_render = _best(once)
         t_json = _best(lambda: json.dumps(a.data), repeat=20)
 
-    print(f"sample campaign: {manifest}")
+    print(f"sample campaign: {manifest}   (load average {os.getloadavg()[0]:.1f} on "
+          f"{os.cpu_count()} cores)")
     print(f"full `dropkit report` (new process, incl. simulation)  {t_cli:7.2f} s   "
           f"target < 15 s  {'OK' if t_cli < 15 else 'SLOW'}")
     print("  in-process steps: " + ", ".join(f"{k} {v:.2f} s" for k, v in a.timings_s.items()))
     print(f"  assemble (warm, in-process)                            {t_assemble:7.2f} s")
-    print(f"rendering alone (Typst → PDF, best of 3)               {t_render:7.3f} s   "
-          f"target < 2 s   {'OK' if t_render < 2 else 'SLOW'}")
+    print(f"rendering alone, first compile in the process           {t_first:7.3f} s   "
+          f"target < 2 s   {'OK' if t_first < 2 else 'SLOW'}")
+    print(f"rendering alone, best of 3 (Typst's in-process cache)  {t_render:7.3f} s")
     print(f"baseline json.dumps of the template data               {t_json:7.4f} s   "
-          f"render / baseline = {t_render / t_json:,.0f}x; full / baseline = "
+          f"render / baseline = {t_first / t_json:,.0f}x; full / baseline = "
           f"{t_cli / t_json:,.0f}x")
 
 

@@ -52,29 +52,9 @@ def run_report(root, out, *extra: str, env=None):  # noqa: ANN001, ANN201
 EPOCH = {"SOURCE_DATE_EPOCH": "1773964800"}  # 2026-03-20T00:00:00Z
 
 
-def report_args(campaign) -> list[str]:  # noqa: ANN001
-    return ["--criteria", str(campaign[2]), "--prepared", "A. Engineer"]
-
-
-@pytest.fixture(scope="module")
-def report(campaign, tmp_path_factory):  # noqa: ANN001, ANN201
-    out = tmp_path_factory.mktemp("out") / "r.pdf"
-    res = run_report(campaign[0], out, *report_args(campaign), env=EPOCH)
-    assert res.exit_code == 0, res.output
-    return out
-
-
-@pytest.fixture(scope="module")
-def pages(report) -> list[str]:  # noqa: ANN001
-    return pdf_pages(report)
-
-
-def test_band_table_equals_il_json(campaign, pages) -> None:  # noqa: ANN001
-    """PDF band table = il --json rounded to the printed 0.1 dB (tolerance 0.05 dB + slack);
-    predicted column = the predicted sections' il --json; bands up to 600 Hz only."""
-    root, _, _ = campaign
-    m = il_json(root, "nomat", "mat")
-    p = il_json(root, "sim-nomat", "sim-mat")
+def check_band_table(m, p, pages) -> None:  # noqa: ANN001
+    """PDF band table = il --json (``m``) rounded to the printed 0.1 dB (tolerance 0.05 dB +
+    slack); predicted column = the predicted sections' il --json (``p``); bands ≤ 600 Hz."""
     keep = [i for i, b in enumerate(m["bands"]) if b["centre_hz"] <= 600.0]
     tables = parse_il_tables(pages)
     assert sorted(tables) == sorted(m["positions"])
@@ -87,9 +67,8 @@ def test_band_table_equals_il_json(campaign, pages) -> None:  # noqa: ANN001
                 assert abs(got - want) <= 0.0501, (pos, i, got, want)
 
 
-def test_verdicts_follow_the_rule_on_il_json(campaign, pages) -> None:  # noqa: ANN001
-    root, _, crit_file = campaign
-    m, p = il_json(root, "nomat", "mat"), il_json(root, "sim-nomat", "sim-mat")
+def check_verdicts(m, p, crit_file, pages) -> None:  # noqa: ANN001
+    """The printed verdicts are the decision rule applied to the il --json numbers."""
     a = crit.evaluate(crit.load_criteria(crit_file, fmax_hz=600.0), measured=m, predicted=p)
     flat = re.sub(r"\s+", " ", " ".join(pages))
     for v in a.verdicts:
@@ -98,8 +77,8 @@ def test_verdicts_follow_the_rule_on_il_json(campaign, pages) -> None:  # noqa: 
     assert f"Overall verdict: {a.overall}" in flat
 
 
-def test_provenance_hashes_pages_fonts(campaign, report, pages) -> None:  # noqa: ANN001
-    _, sources, _ = campaign
+def check_provenance_pages_fonts(sources, report, pages) -> None:  # noqa: ANN001
+    """Every input's SHA-256 (computed here from its bytes), "Page i of N", all fonts embedded."""
     text = "".join(pages).replace("\n", "")
     for raw in sources.values():
         assert hashlib.sha256(raw).hexdigest() in text
@@ -109,14 +88,31 @@ def test_provenance_hashes_pages_fonts(campaign, report, pages) -> None:  # noqa
     assert all(emb for _, emb in font_report(report))
 
 
-def test_deterministic_with_source_date_epoch(campaign, report) -> None:  # noqa: ANN001
-    """A second run with the same command and SOURCE_DATE_EPOCH gives the same bytes (same
-    --out too: the command line is part of the provenance)."""
-    first = report.read_bytes()
-    res = run_report(campaign[0], report, *report_args(campaign), env=EPOCH)
+def test_report_against_il_json_and_deterministic(campaign, tmp_path) -> None:  # noqa: ANN001
+    """One report (a full run is the expensive part), every check on it; then a second run
+    with the same command and SOURCE_DATE_EPOCH must give the same bytes (same --out too: the
+    command line is part of the provenance)."""
+    root, sources, crit_file = campaign
+    out = tmp_path / "r.pdf"
+    args = ["--criteria", str(crit_file), "--prepared", "A. Engineer"]
+    res = run_report(root, out, *args, env=EPOCH)
     assert res.exit_code == 0, res.output
+    pages = pdf_pages(out)
+    m, p = il_json(root, "nomat", "mat"), il_json(root, "sim-nomat", "sim-mat")
+    check_band_table(m, p, pages)
+    check_verdicts(m, p, crit_file, pages)
+    check_provenance_pages_fonts(sources, out, pages)
+    first = out.read_bytes()
     assert b"D:20260320000000" in first  # the epoch 1773964800 is 2026-03-20T00:00:00Z
-    assert report.read_bytes() == first
+    assert run_report(root, out, *args, env=EPOCH).exit_code == 0
+    assert out.read_bytes() == first
+
+
+@pytest.fixture(scope="module")
+def small_store(tmp_path_factory):  # noqa: ANN001, ANN201
+    root = tmp_path_factory.mktemp("small") / "store"
+    campaign_store(root, n_drops=2, sections=("nomat", "mat"))
+    return root
 
 
 @pytest.fixture(scope="module")
@@ -141,7 +137,8 @@ def one_sided_store(tmp_path_factory):  # noqa: ANN001, ANN201
         ("bad-criteria", "kind 'max_il'"),
     ],
 )
-def test_missing_input_matrix(case, message, campaign, one_sided_store, tmp_path) -> None:  # noqa: ANN001
+def test_missing_input_matrix(case, message, campaign, one_sided_store, small_store,  # noqa: ANN001
+                              tmp_path) -> None:
     """Each bad input: exit code 1, a one-line error naming what is wrong, nothing at --out."""
     root, sources, _ = campaign
     out = tmp_path / "out" / "r.pdf"
@@ -165,7 +162,9 @@ def test_missing_input_matrix(case, message, campaign, one_sided_store, tmp_path
 
         ids = [i.id for i in Store(root).recordings(section="mat")]
         args += [x for i in ids for x in ("--exclude", i)]
-    elif case == "broken-template":
+    elif case == "broken-template":  # on the small store: the whole pipeline runs first
+        args = [*args[:-4], "--predicted-reference", "nomat", "--predicted-treated", "mat"]
+        args[2] = str(small_store)
         import shutil
 
         from dropkit.report.render import default_template_dir
