@@ -33,13 +33,13 @@ def campaign(tmp_path_factory):  # noqa: ANN001, ANN201
 
 
 def il_json(root, ref: str, trt: str) -> dict:  # noqa: ANN001
-    """The insertion loss as `dropkit il --json` prints it (InsertionLoss.to_dict())."""
-    from dropkit import dsp
-    from dropkit.store import Store
+    """`dropkit il --json` for the two sections (the DSP team's command)."""
+    import json
 
-    store = Store(root)
-    return dsp.insertion_loss(dsp.analyze_section(store, ref),
-                              dsp.analyze_section(store, trt)).to_dict()
+    res = RUN.invoke(app, ["il", "--store", str(root), "--reference", ref, "--treated", trt,
+                           "--json"])
+    assert res.exit_code == 0, res.output
+    return json.loads(res.stdout)
 
 
 def run_report(root, out, *extra: str, env=None):  # noqa: ANN001, ANN201

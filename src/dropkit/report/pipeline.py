@@ -209,13 +209,13 @@ def simulate_prediction(*, window: Any, bands: Any, on_step: Progress) -> Predic
 
 
 def stored_prediction(store: Any, ref: str, trt: str, *, infos: Mapping[str, Sequence[Any]],
-                      on_step: Progress) -> Prediction:
+                      bands: Any, on_step: Progress) -> Prediction:
     """The DSP on predicted sections already in the store (e.g. from ``dropkit simulate``)."""
     from dropkit import dsp
 
     on_step("analysing the predicted sections")
-    a = dsp.analyze_section(store, ref)
-    b = dsp.analyze_section(store, trt)
+    a = dsp.analyze_section(store, ref, bands=bands)
+    b = dsp.analyze_section(store, trt, bands=bands)
     il = dsp.insertion_loss(a, b).to_dict()
     meta = store.load(infos[ref][0].id).meta
     params = meta.get("params") or meta.get("parameters") or {}
@@ -416,7 +416,8 @@ def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> A
     step(f"analysing {ref_name}")
     ref = dsp.analyze_section(store, ref_name, exclude=req.exclude)
     step(f"analysing {trt_name}")
-    trt = dsp.analyze_section(store, trt_name, exclude=req.exclude)
+    # as dsp.campaign_insertion_loss (= `dropkit il`): the treated section on the reference bands
+    trt = dsp.analyze_section(store, trt_name, exclude=req.exclude, bands=ref.bands)
     for s in (ref, trt):
         if s.n_drops == 0:
             raise ReportError(f"section {s.section!r} has no drops left after exclusions")
@@ -430,7 +431,7 @@ def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> A
     t0 = time.perf_counter()
     if req.predicted_reference:
         pred = stored_prediction(store, req.predicted_reference, str(req.predicted_treated),
-                                 infos=infos, on_step=step)
+                                 infos=infos, bands=ref.bands, on_step=step)
     else:
         pred = simulate_prediction(window=ref.window, bands=ref.bands, on_step=step)
     peaks_hz, validation = receptance_peaks(step)
