@@ -35,6 +35,9 @@
   [#str(m)#sym.times;10#super(str(e))]
 }
 
+// Unit spellings as typed in data files (m/s^2) shown typographically (m/s²).
+#let pretty(s) = if type(s) != str { s } else { s.replace("^2", "²").replace("^3", "³").replace("^-1", "⁻¹") }
+
 #let text-or(x, empty: "not stated") = if x == none or x == "" { emph(text(fill: luma(110), empty)) } else { x }
 
 #let verdict-colour(v) = if v == "PASS" { rgb("#1b7a2f") } else if v == "FAIL" { rgb("#b3261e") } else if v == "INCONCLUSIVE" { rgb("#9a6700") } else { luma(90) }

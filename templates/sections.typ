@@ -105,9 +105,9 @@
     ([Positions], p.positions.join(", ")),
     ([Analysis window], p.window),
     ([Frequency bands], p.bands),
-    ([Levels], p.levels),
+    ([Levels], pretty(p.levels)),
     ([Averaging over drops], p.averaging),
-    ([Insertion loss], p.il_formula),
+    ([Insertion loss], pretty(p.il_formula)),
     ([Interval], p.interval),
     ([Reliability], p.reliability),
   ))
@@ -124,7 +124,7 @@
         columns: (auto, auto, auto, auto, auto, auto, auto),
         align: (left, left, left, left, right, right, right),
         header: ([Section], [Channel], [Position], [Unit in file], [Range (g)], [$f_s$ (Hz)], [Records]),
-        rows: i.channels.map(c => (c.section, c.name, c.position, c.unit_in, fmt(c.sensor_range_g, d: 0), fmt(c.fs_hz, d: 0), str(c.n_recordings))),
+        rows: i.channels.map(c => (c.section, c.name, c.position, pretty(c.unit_in), fmt(c.sensor_range_g, d: 0), fmt(c.fs_hz, d: 0), str(c.n_recordings))),
       ))
   }
   for n in i.notes { note(n) }

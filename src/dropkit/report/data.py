@@ -209,7 +209,7 @@ def signoff(
     manifest's ``[signoff]`` (or ``[campaign]``) keys ``prepared_by`` / ``checked_by`` /
     ``approved_by`` (a name, or a table ``{name, role}``); empty otherwise. Only the preparer's
     row gets ``date``."""
-    camp = _camp(campaign)
+    camp = campaign_keys(campaign)
     table = camp.get("signoff") if isinstance(camp.get("signoff"), Mapping) else {}
     rows = []
     for action, name in (("Prepared", prepared), ("Checked", checked), ("Approved", approved)):
@@ -231,7 +231,7 @@ def signoff(
 
 
 # -- sections from the analysis (``SectionAnalysis.to_dict()``) and the store catalog ----------
-def _camp(campaign: Mapping[str, Any] | None) -> dict[str, Any]:
+def campaign_keys(campaign: Mapping[str, Any] | None) -> dict[str, Any]:
     """The manifest's ``[campaign]`` keys, whether nested under ``campaign`` or flattened."""
     c = dict(campaign or {})
     inner = c.get("campaign")
@@ -261,7 +261,7 @@ def test_object(
 ) -> dict[str, Any]:
     """``test_object`` from the manifest and the two section analyses (``SectionAnalysis``
     dicts, for the drop counts)."""
-    c = _camp(campaign)
+    c = campaign_keys(campaign)
 
     def sec(a: Mapping[str, Any]) -> dict[str, Any]:
         info = _section_info(campaign, a["section"])
@@ -269,7 +269,11 @@ def test_object(
         return {"section": a["section"], "label": info.get("label"),
                 "has_mat": None if has is None else bool(has), "n_drops": int(a["n_drops"])}
 
-    extras = [{"key": str(k), "value": str(v)} for k, v in sorted(c.items())
+    def show(v: Any) -> str:
+        return ("yes" if v else "no") if isinstance(v, bool) else str(v)
+
+    extras = [{"key": str(k).replace("_", " ").capitalize(), "value": show(v)}
+              for k, v in sorted(c.items())
               if k not in _KNOWN_KEYS and not isinstance(v, Mapping | list)]
     return {
         "site": str(c.get("site") or "not stated"),
@@ -290,7 +294,7 @@ def procedure(
 ) -> dict[str, Any]:
     """``procedure``: from the manifest (mass, height, deviations) and the IL dict (window,
     method, averaging, interval — as ``dropkit il --json`` states them)."""
-    c = _camp(campaign)
+    c = campaign_keys(campaign)
     w = il.get("window") or {}
     interval = il.get("interval") or {}
     conf = interval.get("confidence")

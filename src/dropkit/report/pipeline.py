@@ -93,7 +93,7 @@ def open_store(path: Path):  # noqa: ANN201 - dropkit.store.Store
 
 
 def resolve_sections(req: ReportRequest, campaign: Mapping[str, Any] | None) -> tuple[str, str]:
-    c = rd._camp(campaign)
+    c = rd.campaign_keys(campaign)
     ref = req.reference or c.get("reference_section")
     trt = req.treated or c.get("treated_section")
     if not ref:
@@ -351,7 +351,7 @@ def measured_figures(
 
 # -- the whole report ----------------------------------------------------------------------------
 def _test_dates(infos: Sequence[Any], campaign: Mapping[str, Any] | None) -> tuple[str, ...]:
-    c = rd._camp(campaign)
+    c = rd.campaign_keys(campaign)
     given = c.get("test_dates") or c.get("date")
     if given:
         return tuple(str(x) for x in (given if isinstance(given, list) else [given]))
@@ -449,7 +449,7 @@ def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> A
                                          fmax_hz=req.fmax_hz, interval_label=interval_label)
     timings["figures"] = time.perf_counter() - t0
 
-    c = rd._camp(campaign)
+    c = rd.campaign_keys(campaign)
     all_infos = [i for s in (ref_name, trt_name) for i in infos[s]]
     meta = rd.ReportMeta(
         title=req.title or str(c.get("title") or "Insertion loss of a ballast mat by wheelset "
