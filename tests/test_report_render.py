@@ -110,12 +110,15 @@ def test_deterministic_bytes(tmp_path, figs) -> None:  # noqa: ANN001
     assert a.read_bytes() != c.read_bytes()
 
 
-def test_no_criteria_says_so(tmp_path, figs) -> None:  # noqa: ANN001
+def test_no_criteria_says_so_and_final_has_no_draft_mark(tmp_path, figs) -> None:  # noqa: ANN001
+    data = template_data(with_criteria=False)
+    data["report"]["status"] = "final"
     out = tmp_path / "r.pdf"
-    render.render_pdf(template_data(with_criteria=False), figures=figs, out=out, timestamp=TS)
+    render.render_pdf(data, figures=figs, out=out, timestamp=TS)
     flat = re.sub(r"\s+", " ", " ".join(pdf_pages(out)))
     assert "No acceptance criteria supplied" in flat
     assert "PASS" not in flat and "FAIL" not in flat
+    assert "DRAFT" not in flat and "FINAL" in flat
 
 
 def test_broken_template_one_line_error_and_nothing_at_out(tmp_path, figs) -> None:  # noqa: ANN001
