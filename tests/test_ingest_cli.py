@@ -26,7 +26,7 @@ runner = CliRunner()
 
 @pytest.fixture
 def fake_reader(monkeypatch):
-    monkeypatch.setattr(dropkit.io, "READERS", (("fake", "test_ingest_fake_reader"),))
+    monkeypatch.setattr(dropkit.io, "READERS", (("fake", "test_ingest_fake_reader", ()),))
 
 
 def _files(tmp_path):

@@ -18,7 +18,7 @@ NAMES = ["rail_acc", "sleeper_acc", "ballast_acc"]
 
 @pytest.fixture
 def fake_reader(monkeypatch):
-    monkeypatch.setattr(dropkit.io, "READERS", (("fake", "test_ingest_fake_reader"),))
+    monkeypatch.setattr(dropkit.io, "READERS", (("fake", "test_ingest_fake_reader", ()),))
 
 
 def _data(seed: int, n: int = 1000) -> np.ndarray:

@@ -20,29 +20,30 @@ from typing import Any
 from dropkit.errors import UnsupportedFormatError
 from dropkit.recording import Recording
 
-#: (format name, module) in sniffing order — the most specific formats first
-READERS: tuple[tuple[str, str], ...] = (
-    ("mcap", "dropkit.io.mcap"),
-    ("lvm", "dropkit.io.lvm"),
-    ("csv", "dropkit.io.csv"),
+#: (format name, module, file-name suffixes) in sniffing order — the most specific formats first.
+#: The suffixes only choose whose error to show when no reader recognises a file's content.
+READERS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
+    ("mcap", "dropkit.io.mcap", (".mcap",)),
+    ("lvm", "dropkit.io.lvm", (".lvm",)),
+    ("csv", "dropkit.io.csv", (".csv", ".txt", ".tsv", ".asc", ".dat")),
 )
 
 
 def reader_module(fmt: str) -> ModuleType:
     """The reader module of format ``fmt`` (a name in :data:`READERS`)."""
-    for name, module in READERS:
+    for name, module, _ in READERS:
         if name == fmt:
             return importlib.import_module(module)
     raise UnsupportedFormatError(fmt, f"unknown format; supported: {', '.join(formats())}")
 
 
 def formats() -> tuple[str, ...]:
-    return tuple(name for name, _ in READERS)
+    return tuple(name for name, _, _ in READERS)
 
 
 def sniff(path: str | Path) -> str | None:
     """Name of the first format whose reader recognises ``path``, else ``None``."""
-    for name, _ in READERS:
+    for name, _, _ in READERS:
         if reader_module(name).sniff(Path(path)):
             return name
     return None
@@ -65,8 +66,13 @@ def read(path: str | Path, *, format: str | None = None, **hints: Any) -> Record
         raise UnsupportedFormatError(path, "no such file")
     fmt = format or sniff(path)
     if fmt is None:
-        raise UnsupportedFormatError(
-            path, f"not a recognised recording (supported formats: {', '.join(formats())})"
-        )
+        # no reader recognises the content: the reader its name claims says precisely why
+        # (e.g. "empty file (0 bytes)" for a zero-length .mcap)
+        by_suffix = [name for name, _, sfx in READERS if path.suffix.lower() in sfx]
+        if not by_suffix:
+            raise UnsupportedFormatError(
+                path, f"not a recognised recording (supported formats: {', '.join(formats())})"
+            )
+        fmt = by_suffix[0]
     rec = reader_module(fmt).read(path, **hints)
     return rec.replace(meta={**rec.meta, "reader": fmt}, step=f"read({fmt}: {path.name})")

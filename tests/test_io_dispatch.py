@@ -1,0 +1,31 @@
+"""``dropkit.io.read``: sniffing order, and which error a user sees for a file nobody recognises."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import dropkit
+from dropkit.errors import ReaderError
+
+
+def test_unrecognised_content_gets_the_error_of_the_reader_its_suffix_names(tmp_path: Path) -> None:
+    """A zero-length ``.mcap`` says it is empty (the MCAP reader's message), not just 'unknown'."""
+    empty = tmp_path / "drop1.mcap"
+    empty.write_bytes(b"")
+    with pytest.raises(ReaderError, match=r"drop1\.mcap.*empty"):
+        dropkit.read(empty)
+
+
+def test_unknown_suffix_and_content_lists_every_format(tmp_path: Path) -> None:
+    junk = tmp_path / "junk.bin"
+    junk.write_bytes(np.random.default_rng(1).bytes(4096))
+    with pytest.raises(ReaderError, match="supported formats: mcap, lvm, csv"):
+        dropkit.read(junk)
+
+
+def test_missing_file(tmp_path: Path) -> None:
+    with pytest.raises(ReaderError, match="no such file"):
+        dropkit.read(tmp_path / "nope.csv")
