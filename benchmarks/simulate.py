@@ -10,8 +10,8 @@ u = u_pred + w F with w = K_eff⁻¹ b precomputed). Its outputs go through the 
 
 Printed: wall times and the speed ratio; differences in peak contact force, first bounce, the
 impact count, and the one-third-octave band levels 2–2500 Hz of rail / sleeper / ballast
-acceleration over the whole record (dB re 1e-6 m/s², energy sum of FFT bins per band — a
-plain numpy band sum until dropkit.dsp lands ``band_levels``). Targets (issue 4): >= 20×,
+acceleration over the whole record (dB re 1e-6 m/s², ``dropkit.dsp.band_levels``, IEC 61260-1
+bands, FFT band summation). Targets (issue 4): >= 20×,
 peak force and bounce within 1 %, band levels within 0.5 dB.
 """
 
@@ -106,20 +106,14 @@ def newmark_drop(params, *, mat: bool, duration_s: float, pre_trigger_s: float,
 
 def third_octave_levels(x: np.ndarray, fs_hz: float, *, fmin_hz: float = 2.0,
                         fmax_hz: float = 2500.0) -> tuple[np.ndarray, np.ndarray]:
-    """Energy level per one-third-octave band (base-10, IEC 61260-1 exact mid-band
-    frequencies f_m = 1000·10^(k/10)), dB re A_REF, from FFT bins (Parseval)."""
-    spec = np.abs(np.fft.rfft(x)) ** 2
-    freq = np.fft.rfftfreq(x.size, 1.0 / fs_hz)
-    k = np.arange(math.floor(10 * math.log10(fmin_hz / 1000)),
-                  math.ceil(10 * math.log10(fmax_hz / 1000)) + 1)
-    fm = 1000.0 * 10 ** (k / 10)
-    fm = fm[(fm >= fmin_hz / 1.01) & (fm <= fmax_hz * 1.01)]
-    levels = []
-    for f in fm:
-        sel = (freq >= f * 10 ** (-0.05)) & (freq < f * 10 ** 0.05)
-        e = spec[sel].sum() / x.size**2 * 2
-        levels.append(10 * math.log10(max(e, 1e-300) / A_REF**2))
-    return fm, np.array(levels)
+    """One-third-octave energy levels of the whole record, dB re 1e-6 m/s², 2–2500 Hz
+    (dropkit.dsp: IEC 61260-1 bands, FFT band summation)."""
+    from dropkit.dsp import band_levels, third_octave_bands
+
+    bands = third_octave_bands(fmin_hz, fmax_hz)
+    lv = band_levels(np.asarray(x, dtype=float), fs_hz=fs_hz, bands=bands,
+                     reference_m_s2=A_REF)
+    return np.asarray(bands.nominal_hz), np.asarray(lv.level_db)
 
 
 def main() -> None:
