@@ -82,6 +82,7 @@ class _Source:
     m: int = 1
     raw_pending: bool = False
     t0_is_ns: bool = False
+    field_names: tuple[str, ...] = ()
 
     def add(self, ex: mf.Extracted) -> None:
         if not self.blocks:
@@ -107,7 +108,7 @@ class _Source:
 def _decoder_for(channel: Any, schema: Any) -> Callable[[bytes], Any]:
     enc = channel.message_encoding
     if enc == "json":
-        return json.loads
+        return lambda data: json.loads(bytes(data))
     if enc == "protobuf":
         from mcap_protobuf.decoder import DecoderFactory as ProtobufFactory
 
@@ -115,7 +116,8 @@ def _decoder_for(channel: Any, schema: Any) -> Callable[[bytes], Any]:
     elif enc == "cdr":
         from mcap_ros2.decoder import DecoderFactory as Ros2Factory
 
-        dec = Ros2Factory().decoder_for(enc, schema)
+        cdr = Ros2Factory().decoder_for(enc, schema)
+        dec = None if cdr is None else (lambda data: cdr(bytes(data)))
     else:
         raise DropkitError(f"message encoding {enc!r} is not supported (json, protobuf, cdr)")
     if dec is None:
@@ -158,7 +160,8 @@ def read(
         channel name, the topic, or the topic's last segment.
     fields : mapping role → field name, optional
         Field names the recogniser does not know, e.g. ``{"samples": "payload"}``; roles are
-        listed in :mod:`dropkit.io.mcap_fields`.
+        listed in :mod:`dropkit.io.mcap_fields`. A hint applies to the topics whose messages
+        have that field (others are recognised as usual); a hint no topic matches is an error.
     strict : bool
         Refuse truncated files, gaps and topics without recognisable samples instead of
         salvaging / NaN-filling / skipping them.
@@ -239,6 +242,10 @@ def read(
     if not sources:
         what = f" on topics {sorted(wanted_topics)}" if wanted_topics is not None else ""
         raise ReaderError(path, f"MCAP holds no messages{what}")
+    for role, name in (fields or {}).items():
+        if all(role in src.plan.missing_hints(fields) for src in sources.values()):
+            found = "; ".join(f"{s.topic}: {', '.join(s.field_names)}" for s in sources.values())
+            raise ReaderError(path, f"field {name!r} (hinted for {role}) is in no topic — {found}")
     try:
         rec = _assemble(sources, meta, flags, fs_hz=fs_hz, units=units,
                         channel_map=channel_map, strict=strict, dtype=dtype, align=align)
@@ -301,6 +308,8 @@ def _not_mcap_reason(path: Path) -> str:
         head = fh.read(512)
     if len(head) < 8 and MAGIC.startswith(head):
         return "MCAP magic cut short (file truncated inside its first 8 bytes)"
+    if head.startswith((b"\xff\xfe", b"\xfe\xff")):
+        return "not an MCAP file: it is UTF-16 text (CSV or similar?)"
     try:
         text = head.decode("utf-8-sig")
     except UnicodeDecodeError:
@@ -333,7 +342,8 @@ def _new_source(
                           "reason": f"first message does not decode: {type(exc).__name__}: {exc}"}
         return None
     return _Source(ch.id, ch.topic, schema_name, ch.message_encoding, dict(ch.metadata), plan,
-                   decode, mf.make_extractor(plan, dtype=dtype))
+                   decode, mf.make_extractor(plan, dtype=dtype),
+                   field_names=tuple(mf.field_paths(obj)))
 
 
 def _decode(src: _Source, data: bytes) -> Any:
