@@ -474,7 +474,11 @@ def stream_columns(path: Path, *, offset: int, encoding: TextEncoding, delimiter
         return ReaderError(path, prob.message, line=prob.line)
 
     cap = max(est_rows, 16)
-    out = np.empty((len(keep), cap))
+    try:  # untouched pages cost nothing, but a strict overcommit policy may refuse the size
+        out = np.empty((len(keep), cap))
+    except MemoryError:
+        cap = max(cap // 4, 16)  # grown below if the rows keep coming
+        out = np.empty((len(keep), cap))
     nan_counts = [0] * len(keep)
     pos = 0
     t_first = t_prev = step = first_ns = None
