@@ -19,8 +19,6 @@ Two methods:
 
 from __future__ import annotations
 
-import sys
-import types
 from dataclasses import dataclass
 from typing import Any
 
@@ -194,11 +192,10 @@ def _condense(model: TrackModel, keep: np.ndarray) -> _Condensed:
         coo = a.tocoo()
         if coo.nnz:
             bw = max(bw, int(np.max(np.abs(coo.row - coo.col))))
-    dense = [a.toarray() for a in (K, C, M)]
     groups: dict[bytes, list] = {}
     for s_dofs, m_dofs in clusters:
-        blocks = [a[np.ix_(s_dofs, s_dofs)] for a in dense]
-        blocks += [a[np.ix_(s_dofs, m_dofs)] for a in dense]
+        rows = [a[s_dofs].toarray() for a in (K, C, M)]  # a few dense rows per cluster
+        blocks = [r[:, s_dofs] for r in rows] + [r[:, m_dofs] for r in rows]
         key = b"".join(np.ascontiguousarray(x).tobytes() for x in blocks) + bytes(len(m_dofs))
         groups.setdefault(key, [blocks, []])[1].append(pos[m_dofs])
     out = []
@@ -381,17 +378,3 @@ def receptance(params: TrackParams, *, mat: bool, at: str | float = "midspan",
     return Receptance(freq_hz=f, h_m_per_n=h, at=label, x_m=x, mat=mat, method=method,
                       n_modes=n_modes, residual=residual, params_hash=params.params_hash())
 
-
-class _CallableModule(types.ModuleType):
-    """This module, callable as :func:`receptance`.
-
-    ``dropkit.sim`` exports the function ``receptance`` lazily, but once this submodule of the
-    same name is imported, Python binds ``dropkit.sim.receptance`` to the module. Making the
-    module callable keeps ``dropkit.sim.receptance(params, ...)`` working either way.
-    """
-
-    def __call__(self, *args: Any, **kwargs: Any) -> Receptance:
-        return receptance(*args, **kwargs)
-
-
-sys.modules[__name__].__class__ = _CallableModule
