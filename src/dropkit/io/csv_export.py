@@ -135,7 +135,8 @@ def write_dewesoft_csv(rec: Recording, path: str | Path, *, units: str | Mapping
         return block if ascii_ok else block.decode("ascii").encode(codec)
 
     # pyarrow's kernels release the GIL: format a few chunks at once, write them in order
-    workers = max(1, min(4, len(os.sched_getaffinity(0))))
+    affinity = getattr(os, "sched_getaffinity", None)  # Linux; elsewhere the CPU count
+    workers = max(1, min(4, len(affinity(0)) if affinity else (os.cpu_count() or 1)))
     with open(path, "wb") as f, ThreadPoolExecutor(workers) as pool:
         f.write(bom + head.encode(codec))
         pending: deque[Future[bytes]] = deque()
