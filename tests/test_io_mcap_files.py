@@ -68,13 +68,14 @@ def test_bad_files(mcap_dir, name, match):
 
 
 def test_through_the_reader_table(mcap_dir):
-    """dropkit.io.read sniffs the MCAP magic and names the reader in meta."""
-    from dropkit.errors import UnsupportedFormatError
+    """dropkit.io.read sniffs the MCAP magic and names the reader in meta; a ``.mcap`` that no
+    reader recognises gets the MCAP reader's own, precise error."""
     from dropkit.io import read, sniff
 
     rec = read(mcap_dir / "imu_ros2.mcap")
     assert rec.meta["reader"] == "mcap" and sniff(mcap_dir / "imu_ros2.mcap") == "mcap"
-    with pytest.raises(UnsupportedFormatError):
+    assert sniff(mcap_dir / "random.mcap") is None
+    with pytest.raises(ReaderError, match="no MCAP magic"):
         read(mcap_dir / "random.mcap")
     with pytest.raises(ReaderError, match="empty file"):
-        read(mcap_dir / "empty.mcap", format="mcap")
+        read(mcap_dir / "empty.mcap")
