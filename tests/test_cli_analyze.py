@@ -115,13 +115,14 @@ def test_analyze_table_and_arithmetic(store_dir: Path) -> None:
 
 def test_defaults_from_the_campaign_manifest(tmp_path: Path) -> None:
     """The sample campaign (sample_data/generate.py, ingested through its manifest) names
-    reference_section = nomat and treated_section = mat: `il` without options uses them. The
-    generator's bounce trains have 4 impacts without and 2 with the mat (Hou et al. §3.1)."""
+    reference_section = nomat and treated_section = mat: `il` without options uses them. With its
+    fast analytic stand-in source, the bounce trains have 4 impacts without and 2 with the mat
+    (Hou et al. §3.1)."""
     spec = importlib.util.spec_from_file_location("gen", REPO / "sample_data" / "generate.py")
     assert spec and spec.loader
     gen = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(gen)
-    files = gen.generate(tmp_path / "data")
+    files = gen.generate(tmp_path / "data", source=gen.synthetic_drop)
     st = Store(tmp_path / "store")
     st.ingest_manifest(files[-1])
     r = runner.invoke(app, ["il", "--store", str(tmp_path / "store"), "--json"])

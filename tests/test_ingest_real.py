@@ -43,15 +43,16 @@ def test_sample_campaign_ingests_and_matches_its_generator(tmp_path):
     assert store.sections() == ["mat", "nomat"]
     for r in results:
         assert [c.position for c in r.channels] == ["rail", "sleeper", "ballast"]
-        assert r.fs_hz == 10_000.0 and r.n_samples == 10_000 and not r.salvaged
+        assert r.fs_hz == 10_000.0 and r.n_samples == 17_000 and not r.salvaged
     camp = store.campaign()
     assert camp["reference_section"] == "nomat" and camp["treated_section"] == "mat"
     assert camp["wheelset_mass_kg"] == 1200 and camp["signoff"]["prepared_by"]
 
-    # independent truth: the generator's own signals (same seed, same call order)
+    # independent truth: the generator's own signals (same seed, same call order; the
+    # simulator is deterministic, so re-running it reproduces the committed files)
     gen = _gen()
     rng = np.random.default_rng(gen.SEED)
-    truth = {d: gen.synthetic_drop(mat=False, drop=d, rng=rng) for d in (1, 2, 3, 4)}
+    truth = {d: gen.field_drop(mat=False, drop=d, rng=rng) for d in (1, 2, 3, 4)}
     by_drop = {i.drop: i for i in store.recordings(section="nomat")}
     csv_rec = store.load(by_drop[1].id)
     assert [c.unit_in for c in csv_rec.channels] == ["g"] * 3
@@ -71,7 +72,7 @@ def test_sample_campaign_ingests_and_matches_its_generator(tmp_path):
     glob = str(tmp_path / "s" / "data" / "**" / "*.parquet")
     rows = duckdb.sql(f"select section, count(rail), count(ballast) from read_parquet('{glob}', "
                       "hive_partitioning=true) group by 1 order by 1").fetchall()
-    assert rows == [("mat", 50_000, 50_000), ("nomat", 50_000, 50_000)]
+    assert rows == [("mat", 85_000, 85_000), ("nomat", 85_000, 85_000)]
 
     again = store.ingest_manifest(SAMPLE_DIR / "campaign.toml")
     assert {r.status for r in again} == {"duplicate"}
