@@ -177,3 +177,14 @@ def test_criteria_file_and_manifest(tmp_path) -> None:  # noqa: ANN001
     assert m.source == "the campaign manifest" and m.criteria[0].limit_db == 10
     with pytest.raises(ManifestError, match="not found"):
         c.load_criteria(tmp_path / "none.toml", fmax_hz=600.0)
+
+
+@pytest.mark.parametrize("stat", ["each", "mean"])
+def test_missing_interval_is_inconclusive(stat: str) -> None:
+    """One drop per section gives no interval (null in il --json): the rule cannot decide,
+    however far the value is from the limit."""
+    m = il([(30, None, None, True)] * 3)
+    v = verdict(m, crit(stat=stat))
+    assert v.verdict == c.INCONCLUSIVE and "no measured interval" in v.reason
+    v = verdict(m, crit(kind="max_abs_difference", limit=4.0), pred=pred([30, 30, 30]))
+    assert v.verdict == c.INCONCLUSIVE and v.value_db == 0

@@ -228,6 +228,12 @@ def _f(x: float) -> float | None:
 def _judge_min_il(c: Criterion, nom: np.ndarray, il: np.ndarray, lo: np.ndarray,
                   hi: np.ndarray, ok: np.ndarray) -> Verdict:
     unrel = ~ok | ~np.isfinite(il)
+    no_interval = ~unrel & ~(np.isfinite(lo) & np.isfinite(hi))
+    if np.any(no_interval):  # e.g. one drop per section: guarded acceptance is impossible
+        k = int(np.nanargmin(np.where(unrel, np.inf, il)))
+        return Verdict(c, INCONCLUSIVE, _f(il[k]), None, None,
+                       f"no measured interval in {_fmt_bands(nom[no_interval])} Hz "
+                       "(too few drops)")
     if c.statistic == "mean":
         m, ml, mh = (float(np.mean(a)) for a in (il, lo, hi))
         if np.any(unrel):
@@ -262,6 +268,11 @@ def _judge_difference(c: Criterion, nom: np.ndarray, il: np.ndarray, lo: np.ndar
     if pred is None or not np.any(np.isfinite(pred)):
         return Verdict(c, INCONCLUSIVE, None, None, None, "no prediction available")
     unrel = ~ok | ~np.isfinite(il) | ~np.isfinite(pred)
+    no_interval = ~unrel & ~(np.isfinite(lo) & np.isfinite(hi))
+    if np.any(no_interval):
+        return Verdict(c, INCONCLUSIVE, float(np.max(np.abs(il - pred)[~unrel])), None, None,
+                       f"no measured interval in {_fmt_bands(nom[no_interval])} Hz "
+                       "(too few drops)")
     d = np.abs(il - pred)
     inside = (lo <= pred) & (pred <= hi)
     d_lo = np.where(inside, 0.0, np.minimum(np.abs(lo - pred), np.abs(hi - pred)))
