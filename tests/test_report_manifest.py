@@ -51,7 +51,7 @@ def write_campaign(folder):  # noqa: ANN001, ANN201
     entries = []
     for s in ("nomat", "mat"):
         for d in (1, 2):
-            rec = synthetic_drop(duration_s=1.2, seed=10 * d + len(s), section=s, drop=d,
+            rec = synthetic_drop(duration_s=0.5, seed=10 * d + len(s), section=s, drop=d,
                                  gains={"rail": 1.0, "sleeper": 0.03},
                                  **({"modes": TREATED_MODES} if s == "mat" else {}))
             name = f"{s}_drop{d}.csv"
@@ -77,7 +77,7 @@ def test_manifest_drives_sections_criteria_and_signoff(store, tmp_path) -> None:
     out = tmp_path / "r.pdf"
     res = CliRunner().invoke(app, ["report", "--store", str(store), "--out", str(out),
                                    "--predicted-reference", "nomat", "--predicted-treated",
-                                   "mat", "--date", "2026-03-20"])
+                                   "mat", "--date", "2026-03-20", "--length", "0.3"])
     assert res.exit_code == 0, res.output
     flat = re.sub(r"\s+", " ", " ".join(pdf_pages(out)))
     assert "Acceptance criteria from the campaign manifest" in flat
@@ -92,7 +92,7 @@ def test_declared_section_without_drops(store, tmp_path) -> None:  # noqa: ANN00
     out = tmp_path / "r.pdf"
     res = CliRunner().invoke(app, ["report", "--store", str(store), "--out", str(out),
                                    "--treated", "empty", "--predicted-reference", "nomat",
-                                   "--predicted-treated", "mat"])
+                                   "--predicted-treated", "mat", "--length", "0.3"])
     assert res.exit_code == 1
     assert res.output.strip().splitlines() == [
         f"error: treated section 'empty' has no drops in the store {store}"]

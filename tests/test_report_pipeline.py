@@ -21,12 +21,15 @@ from test_report_support import (
 )
 
 RUN = CliRunner()
+#: short records and a short event window (the same for `il` and `report`) keep this fast
+DURATION_S = 0.5
+WINDOW = ["--pre", "0.05", "--length", "0.3"]
 
 
 @pytest.fixture(scope="module")
 def campaign(tmp_path_factory):  # noqa: ANN001, ANN201
     root = tmp_path_factory.mktemp("store") / "store"
-    store, sources = campaign_store(root, n_drops=2)
+    store, sources = campaign_store(root, n_drops=2, duration_s=DURATION_S)
     crit_file = root.parent / "criteria.toml"
     crit_file.write_text(CRITERIA_TOML)
     return root, sources, crit_file
@@ -37,7 +40,7 @@ def il_json(root, ref: str, trt: str) -> dict:  # noqa: ANN001
     import json
 
     res = RUN.invoke(app, ["il", "--store", str(root), "--reference", ref, "--treated", trt,
-                           "--json"])
+                           "--json", *WINDOW])
     assert res.exit_code == 0, res.output
     return json.loads(res.stdout)
 
@@ -45,7 +48,7 @@ def il_json(root, ref: str, trt: str) -> dict:  # noqa: ANN001
 def run_report(root, out, *extra: str, env=None):  # noqa: ANN001, ANN201
     args = ["report", "--store", str(root), "--reference", "nomat", "--treated", "mat",
             "--predicted-reference", "sim-nomat", "--predicted-treated", "sim-mat",
-            "--out", str(out), *extra]
+            "--out", str(out), *WINDOW, *extra]
     return RUN.invoke(app, args, env=env)
 
 
@@ -111,7 +114,7 @@ def test_report_against_il_json_and_deterministic(campaign, tmp_path) -> None:  
 @pytest.fixture(scope="module")
 def small_store(tmp_path_factory):  # noqa: ANN001, ANN201
     root = tmp_path_factory.mktemp("small") / "store"
-    campaign_store(root, n_drops=2, sections=("nomat", "mat"))
+    campaign_store(root, n_drops=2, sections=("nomat", "mat"), duration_s=DURATION_S)
     return root
 
 
@@ -119,7 +122,7 @@ def small_store(tmp_path_factory):  # noqa: ANN001, ANN201
 def one_sided_store(tmp_path_factory):  # noqa: ANN001, ANN201
     root = tmp_path_factory.mktemp("onesided") / "store"
     campaign_store(root, n_drops=2, sections=("nomat", "mat"),
-                   treated_positions=("rail", "sleeper"), duration_s=0.6)
+                   treated_positions=("rail", "sleeper"), duration_s=DURATION_S)
     return root
 
 
@@ -142,7 +145,7 @@ def test_missing_input_matrix(case, message, campaign, one_sided_store, small_st
     """Each bad input: exit code 1, a one-line error naming what is wrong, nothing at --out."""
     root, sources, _ = campaign
     out = tmp_path / "out" / "r.pdf"
-    base = ["report", "--store", str(root), "--out", str(out), "--reference", "nomat",
+    base = ["report", "--store", str(root), "--out", str(out), *WINDOW, "--reference", "nomat",
             "--treated", "mat", "--predicted-reference", "sim-nomat", "--predicted-treated",
             "sim-mat"]
     args = list(base)

@@ -48,6 +48,10 @@ def report_cmd(
     revision: Annotated[str | None, typer.Option(help="Report revision.")] = None,
     exclude: Annotated[list[str] | None, typer.Option(
         help="Recording id to leave out of the averages (repeatable).")] = None,
+    pre: Annotated[float | None, typer.Option(
+        help="Event window pre-trigger, s (as dropkit il; default 0.05).")] = None,
+    length: Annotated[float | None, typer.Option(
+        help="Event window length, s (as dropkit il; default 1.0).")] = None,
     json_out: JsonOpt = False,
 ) -> None:
     """Write the sign-off PDF: measured vs predicted insertion loss, 0–FMAX Hz."""
@@ -62,6 +66,7 @@ def report_cmd(
         criteria=criteria, template=template, fmax_hz=fmax, date=date, status=status,
         prepared=prepared, checked=checked, approved=approved, number=number,
         revision=revision, command=command_line(), exclude=tuple(exclude or ()),
+        pre_s=pre, length_s=length,
     )
     if show_progress() and not json_out:
         with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(),

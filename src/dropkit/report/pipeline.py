@@ -63,6 +63,8 @@ class ReportRequest:
     title: str | None = None
     command: str = "dropkit report"
     exclude: tuple[str, ...] = ()
+    pre_s: float | None = None        # event window as `dropkit il --pre/--length`, s;
+    length_s: float | None = None     # None: the DSP defaults
 
 
 @dataclass(frozen=True)
@@ -158,6 +160,7 @@ class Prediction:
     n_modes: int | None
     dt_s: float | None
     inputs: tuple[InputFile, ...] = ()
+    track_params: Any = None  # the TrackParams behind the prediction, when known
 
 
 def _sim_info(sim_dict: Mapping[str, Any]) -> tuple[int | None, float | None]:
@@ -204,18 +207,18 @@ def simulate_prediction(*, window: Any, bands: Any, on_step: Progress) -> Predic
         source=("No predicted sections were given: the prediction was simulated for this report "
                 "with the shipped parameter set (one drop per section, not added to the store)."),
         params=rd.flatten_params(params.to_dict()), params_sha256=digest,
-        n_modes=n_modes, dt_s=dt_s,
+        n_modes=n_modes, dt_s=dt_s, track_params=params,
     )
 
 
 def stored_prediction(store: Any, ref: str, trt: str, *, infos: Mapping[str, Sequence[Any]],
-                      bands: Any, on_step: Progress) -> Prediction:
+                      bands: Any, window: Any, on_step: Progress) -> Prediction:
     """The DSP on predicted sections already in the store (e.g. from ``dropkit simulate``)."""
     from dropkit import dsp
 
     on_step("analysing the predicted sections")
-    a = dsp.analyze_section(store, ref, bands=bands)
-    b = dsp.analyze_section(store, trt, bands=bands)
+    a = dsp.analyze_section(store, ref, bands=bands, window=window)
+    b = dsp.analyze_section(store, trt, bands=bands, window=window)
     il = dsp.insertion_loss(a, b).to_dict()
     meta = store.load(infos[ref][0].id).meta
     params = meta.get("params") or meta.get("parameters") or {}
@@ -223,19 +226,29 @@ def stored_prediction(store: Any, ref: str, trt: str, *, infos: Mapping[str, Seq
     n_modes, dt_s = _sim_info(meta)
     inputs = tuple(InputFile(i.source, i.sha256, i.section, i.drop)
                    for s in (ref, trt) for i in infos[s])
+    track_params = None
+    if meta.get("params_hash"):  # simulated by dropkit: validate when it is the shipped set
+        from dropkit import sim
+
+        shipped = sim.load_params()
+        if shipped.params_hash() == meta["params_hash"]:
+            track_params = shipped
     return Prediction(
         il=il, sections=(ref, trt), simulated_here=False,
         source=f"Predicted sections {ref!r} (reference) and {trt!r} (treated) from the store.",
         params=rd.flatten_params(params) if isinstance(params, Mapping) else [],
         params_sha256=str(digest) if digest else None, n_modes=n_modes, dt_s=dt_s,
-        inputs=inputs,
+        inputs=inputs, track_params=track_params,
     )
 
 
-def receptance_peaks(on_step: Progress) -> tuple[list[float], str]:
-    """Model receptance peaks (no mat, mid-span) and a one-line validation status."""
-    from dropkit import sim
-
+def receptance_peaks(params: Any, on_step: Progress) -> tuple[list[float], str]:
+    """Receptance peaks (no mat, mid-span) of the model with ``params`` and the validation
+    status; ``params`` None (a prediction from an unknown parameter set) skips the check."""
+    if params is None:
+        return [], ("Receptance check not run: the predicted sections were not simulated by "
+                    "dropkit with its shipped parameter set, so their model cannot be "
+                    "re-evaluated here.")
     on_step("model receptance")
     try:
         # the function from its module: ``sim.receptance`` turns into the submodule once that
@@ -243,7 +256,6 @@ def receptance_peaks(on_step: Progress) -> tuple[list[float], str]:
         from dropkit.sim.receptance import receptance as fn
     except ImportError:  # the simulator's receptance module is not installed
         return [], "Receptance not available in this dropkit build: model validation not shown."
-    params = sim.load_params()
     freq = np.geomspace(10.0, 3000.0, 400)
     r = fn(params, mat=False, at="midspan", freq_hz=freq)
     peaks = [float(f) for f in getattr(r, "peaks_hz", ())][:3]
@@ -413,11 +425,19 @@ def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> A
         cset = crit.criteria_from_campaign(campaign, fmax_hz=req.fmax_hz)
 
     t0 = time.perf_counter()
+    window = None
+    if req.pre_s is not None or req.length_s is not None:
+        from dropkit.dsp.window import DEFAULT_LENGTH_S, DEFAULT_PRE_S
+
+        window = dsp.WindowSpec(pre_s=DEFAULT_PRE_S if req.pre_s is None else req.pre_s,
+                                length_s=DEFAULT_LENGTH_S if req.length_s is None
+                                else req.length_s)
     step(f"analysing {ref_name}")
-    ref = dsp.analyze_section(store, ref_name, exclude=req.exclude)
+    ref = dsp.analyze_section(store, ref_name, exclude=req.exclude, window=window)
     step(f"analysing {trt_name}")
     # as dsp.campaign_insertion_loss (= `dropkit il`): the treated section on the reference bands
-    trt = dsp.analyze_section(store, trt_name, exclude=req.exclude, bands=ref.bands)
+    trt = dsp.analyze_section(store, trt_name, exclude=req.exclude, bands=ref.bands,
+                              window=ref.window)
     for s in (ref, trt):
         if s.n_drops == 0:
             raise ReportError(f"section {s.section!r} has no drops left after exclusions")
@@ -431,10 +451,11 @@ def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> A
     t0 = time.perf_counter()
     if req.predicted_reference:
         pred = stored_prediction(store, req.predicted_reference, str(req.predicted_treated),
-                                 infos=infos, bands=ref.bands, on_step=step)
+                                 infos=infos, bands=ref.bands, window=ref.window,
+                                 on_step=step)
     else:
         pred = simulate_prediction(window=ref.window, bands=ref.bands, on_step=step)
-    peaks_hz, validation = receptance_peaks(step)
+    peaks_hz, validation = receptance_peaks(pred.track_params, step)
     timings["prediction"] = time.perf_counter() - t0
 
     step("assessing the acceptance criteria")
