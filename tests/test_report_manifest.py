@@ -4,12 +4,15 @@ manifest declares but that holds no drops."""
 
 from __future__ import annotations
 
+import json
 import re
 
 import pytest
 from typer.testing import CliRunner
 
 from dropkit.cli import app
+from dropkit.report import schema
+from test_report_schema import validate
 from test_report_support import pdf_pages
 
 MANIFEST = """
@@ -77,8 +80,14 @@ def test_manifest_drives_sections_criteria_and_signoff(store, tmp_path) -> None:
     out = tmp_path / "r.pdf"
     res = CliRunner().invoke(app, ["report", "--store", str(store), "--out", str(out),
                                    "--predicted-reference", "nomat", "--predicted-treated",
-                                   "mat", "--date", "2026-03-20", "--length", "0.3"])
+                                   "mat", "--date", "2026-03-20", "--length", "0.3",
+                                   "--export-data", str(tmp_path / "build")])
     assert res.exit_code == 0, res.output
+    # the pipeline's real data fits the documented schema exactly; its figures are there
+    data = json.loads((tmp_path / "build" / "data.json").read_text(encoding="utf-8"))
+    assert validate(data, schema.SCHEMA) == []
+    for fig in data["results"]["figures"].values():
+        assert (tmp_path / "build" / fig["file"]).is_file()
     flat = re.sub(r"\s+", " ", " ".join(pdf_pages(out)))
     assert "Acceptance criteria from the campaign manifest" in flat
     assert re.search(r"MID rail .*?(PASS|FAIL|INCONCLUSIVE)", flat)

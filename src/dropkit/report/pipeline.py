@@ -65,6 +65,7 @@ class ReportRequest:
     exclude: tuple[str, ...] = ()
     pre_s: float | None = None        # event window as `dropkit il --pre/--length`, s;
     length_s: float | None = None     # None: the DSP defaults
+    export_data: Path | None = None   # also write data.json + figures/ here (template authors)
 
 
 @dataclass(frozen=True)
@@ -535,6 +536,12 @@ def build_report(req: ReportRequest, *, on_step: Progress | None = None) -> Repo
 
     t_all = time.perf_counter()
     a = assemble_report(req, on_step=on_step)
+    if req.export_data is not None:
+        try:
+            render.export_build(req.export_data, a.data, a.figures)
+        except OSError as exc:
+            raise ReportError(f"cannot write the template data to {req.export_data}: "
+                              f"{exc.strerror or exc}") from None
     (on_step or (lambda _msg: None))("rendering the PDF")
     t0 = time.perf_counter()
     try:

@@ -156,6 +156,17 @@ def compile_pdf(
     return bytes(pdf), warnings
 
 
+def export_build(folder: Path, data: Mapping[str, Any], figures: Mapping[str, bytes]) -> None:
+    """Write ``data.json`` and ``figures/*.svg`` as the template sees them, for template
+    authors (copy a template next to them and run ``typst compile --root FOLDER``)."""
+    folder = Path(folder)
+    (folder / "figures").mkdir(parents=True, exist_ok=True)
+    write_atomic(folder / "data.json", json.dumps(data, indent=1, ensure_ascii=False,
+                                                  allow_nan=False).encode("utf-8"))
+    for name, svg in figures.items():
+        write_atomic(folder / "figures" / name, svg)
+
+
 def write_atomic(path: Path, payload: bytes) -> None:
     """Write ``payload`` to ``path`` via a temporary file in the same folder and a rename."""
     path = Path(path)
