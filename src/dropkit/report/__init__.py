@@ -1,0 +1,39 @@
+"""The sign-off report: template data, figures, acceptance criteria and the Typst rendering.
+
+Public API (imported lazily so that ``import dropkit.report`` stays cheap)::
+
+    from dropkit.report import ReportRequest, build_report, assemble_report, render_pdf
+
+- :mod:`~dropkit.report.pipeline` — store → DSP (→ simulator) → template data → PDF;
+- :mod:`~dropkit.report.data` — one pure builder per report section (IL numbers copied from
+  ``InsertionLoss.to_dict()``, i.e. ``dropkit il --json``);
+- :mod:`~dropkit.report.criteria` — acceptance criteria TOML and the PASS / FAIL / INCONCLUSIVE
+  decision rule;
+- :mod:`~dropkit.report.figures` — deterministic SVG figures (text as paths);
+- :mod:`~dropkit.report.render` — Typst compilation, atomic write, timestamps;
+- :mod:`~dropkit.report.schema` — the template data as a JSON Schema (``schema.json``);
+- :mod:`~dropkit.report.provenance` — input hashes, versions, git commit, command.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_EXPORTS = {
+    "ReportRequest": "dropkit.report.pipeline",
+    "ReportOutcome": "dropkit.report.pipeline",
+    "AssembledReport": "dropkit.report.pipeline",
+    "build_report": "dropkit.report.pipeline",
+    "assemble_report": "dropkit.report.pipeline",
+    "render_pdf": "dropkit.report.render",
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(_EXPORTS[name]), name)
+    raise AttributeError(f"module 'dropkit.report' has no attribute {name!r}")
+
+
+__all__ = sorted(_EXPORTS)
