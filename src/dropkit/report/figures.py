@@ -42,6 +42,10 @@ PRED_COLOUR = "#2e7d32"
 UNRELIABLE_COLOUR = "#d9d9d9"
 INTERVAL_COLOUR = "#6baed6"
 
+#: band range outside which drop-test IL comparisons are informative only (the report's
+#: DIN SPEC 45673-3 note: IL from artificial excitation is reliable around 20–100 Hz), Hz
+INFORMATIVE_OUTSIDE_HZ = (10.0, 200.0)
+
 #: figure width, inches (A4 text width 16.8 cm)
 WIDTH_IN = 6.5
 
@@ -242,6 +246,8 @@ def il_figure(panels: Sequence[IlPanel], *, fmax_hz: float, interval_label: str)
             if p.predicted_db is not None:
                 ax.plot(fc, p.predicted_db, "--", color=PRED_COLOUR, label="predicted")
             ax.axhline(0.0, color="black", lw=0.5)
+            for f in INFORMATIVE_OUTSIDE_HZ:
+                ax.axvline(f, color="#555555", lw=0.6, ls=":")
             _band_axis(ax, float(np.min(p.lower_hz)),
                        min(float(np.max(p.upper_hz)), fmax_hz * 1.12))
             ax.set_title(_title(p.position), loc="left")

@@ -357,7 +357,8 @@ def measured_figures(
             "One-third-octave energy levels per position, dB re 1 µm/s² (section means).")},
         "il": {"file": "figures/il.svg", "caption": (
             f"Insertion loss measured ({interval_label}, shaded) and predicted, 0–{fmax_hz:g} Hz. "
-            "Grey bands: unreliable (low SNR or clipped).")},
+            "Grey bands: unreliable (low SNR or clipped). Dotted lines at 10 and 200 Hz: the "
+            "comparison is informative only outside (Section 7).")},
     }
     return figs, entries
 
