@@ -8,6 +8,8 @@ from dropkit's own output, so tests that compare the PDF with it check the templ
 
 from __future__ import annotations
 
+import tomllib
+
 import numpy as np
 
 from dropkit.report import criteria as crit
@@ -101,9 +103,10 @@ def template_data(*, with_criteria: bool = True, fmax_hz: float = 600.0) -> dict
     """The full template data for the hand-made campaign (measured, predicted, criteria)."""
     measured = il_dict()
     predicted = il_dict(2.0, seed=2)
-    cset = crit.parse_criteria(__import__("tomllib").loads(CRITERIA_TOML)["criteria"],
-                               source="criteria file test.toml", fmax_hz=fmax_hz) \
-        if with_criteria else None
+    cset = None
+    if with_criteria:
+        cset = crit.parse_criteria(tomllib.loads(CRITERIA_TOML)["criteria"],
+                                   source="criteria file test.toml", fmax_hz=fmax_hz)
     assessment = crit.evaluate(cset, measured=measured, predicted=predicted)
     il = rd.il_results(measured, predicted, fmax_hz=fmax_hz, interval_label="95 % interval")
     meta = rd.ReportMeta(
