@@ -25,7 +25,11 @@ demo: install
 	rm -rf $(STORE)
 	$(BIN)/dropkit ingest --manifest sample_data/campaign.toml --store $(STORE)
 	$(BIN)/dropkit ls --store $(STORE)
-	$(BIN)/dropkit report --store $(STORE) --criteria templates/criteria.toml \
+	$(BIN)/dropkit simulate --store $(STORE) --no-mat --duration 1.3
+	$(BIN)/dropkit simulate --store $(STORE) --mat --duration 1.3
+	$(BIN)/dropkit il --store $(STORE)
+	$(BIN)/dropkit report --store $(STORE) --predicted-reference sim-nomat \
+		--predicted-treated sim-mat --criteria templates/criteria.toml \
 		--out reports/demo-report.pdf --date 2026-03-20 --status draft
 
 lint: install-test
