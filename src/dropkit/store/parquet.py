@@ -176,10 +176,22 @@ def read_metadata(path: Path) -> dict[str, Any]:
     return loads(kv[b"dropkit"])
 
 
+def _float64_values(chunk: pa.Array) -> np.ndarray:
+    """A float64 Arrow array as a numpy view of its value buffer.
+
+    ``Array.to_numpy()`` imports pandas (0.3–0.5 s of every CLI start); the values of a
+    null-free primitive array are its data buffer. NaN samples are values, not nulls.
+    """
+    if chunk.null_count or chunk.type != pa.float64():
+        return chunk.to_numpy(zero_copy_only=False)
+    return np.frombuffer(chunk.buffers()[1], dtype=np.float64, count=len(chunk),
+                         offset=chunk.offset * 8)
+
+
 def read_recording(path: Path) -> Recording:
     """Load a Parquet file written by :func:`write_recording` back into a :class:`Recording`."""
     try:
-        table = pq.read_table(path)
+        table = pq.ParquetFile(path).read()  # not read_table: it imports pyarrow.dataset + pandas
     except (OSError, pa.ArrowException) as exc:
         raise StoreError(f"{path}: cannot read Parquet file: {exc}") from exc
     kv = table.schema.metadata or {}
@@ -189,7 +201,10 @@ def read_recording(path: Path) -> Recording:
     chans = info["channels"]
     data = np.empty((len(chans), table.num_rows), dtype=np.float64)
     for i, ch in enumerate(chans):
-        data[i] = table.column(ch["column"]).to_numpy()
+        start = 0
+        for chunk in table.column(ch["column"]).chunks:
+            data[i, start : start + len(chunk)] = _float64_values(chunk)
+            start += len(chunk)
     t0 = datetime.fromisoformat(info["t0"]) if info.get("t0") else None
     return Recording(
         data=data,
