@@ -64,3 +64,27 @@ def test_bad_parameter_is_one_line_error_exit_1(tmp_path) -> None:
     assert proc.stderr.strip().count("\n") == 0 and "wheel.mass_kg" in proc.stderr
     bad = CliRunner().invoke(app, ["simulate", "--no-store", "--set", "nonsense"])
     assert bad.exit_code == 1
+
+
+def test_default_record_holds_the_dsp_event_window(tmp_path) -> None:
+    """With the default --duration the DSP's default event window (dropkit.dsp.window:
+    DEFAULT_PRE_S before and DEFAULT_LENGTH_S from the detected first onset) fits in the
+    simulated record without padding; --pre-trigger sets the record time before the touch."""
+    from dropkit.cli.simulate import DEFAULT_DURATION_S
+    from dropkit.dsp import detect_impacts, event_window
+    from dropkit.dsp.window import DEFAULT_LENGTH_S, DEFAULT_PRE_S
+    from dropkit.store import Store
+
+    store = tmp_path / "st"
+    res = CliRunner().invoke(app, ["simulate", "--store", str(store), "--json",
+                                   "--set", "rail.element_length_m=0.3",
+                                   "--pre-trigger", "0.08"])
+    assert res.exit_code == 0, res.output
+    d = json.loads(res.stdout)
+    assert d["pre_trigger_s"] == 0.08 and d["impacts"][0]["t_s"] == 0.08
+    assert d["n_samples"] == round(DEFAULT_DURATION_S * 10_000)
+    st = Store(store)
+    rec = st.load(st.recordings(section="sim-nomat")[0].id)
+    onset = detect_impacts(rec).impacts[0].onset_s
+    win = event_window(rec, onset_s=onset, pre_s=DEFAULT_PRE_S, length_s=DEFAULT_LENGTH_S)
+    assert "padded" not in win.flags and win.meta["window"]["n_padded"] == 0

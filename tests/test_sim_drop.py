@@ -16,6 +16,7 @@ import scipy.sparse.linalg as spla
 
 from dropkit.errors import ModelError
 from dropkit.sim.drop import contact_episodes, hertz_for, reduce_track, simulate_drop
+from dropkit.sim.impacts import MIN_FLIGHT_M, major_impacts
 from dropkit.sim.integrate import _solve_hertz_step
 from dropkit.sim.params import load_params
 from dropkit.sim.track import build_track
@@ -206,7 +207,7 @@ def test_mat_lowers_the_bounce_and_brings_the_second_impact_forward(shipped) -> 
 
 
 def test_contact_episodes() -> None:
-    """Runs of F > 0 are impacts; onset is the last zero sample (the touch)."""
+    """Runs of F > 0 are contact episodes; onset is the last zero sample (the touch)."""
     f = np.array([0, 0, 1, 3, 2, 0, 0, 0, 5, 4, 0.0])
     imps = contact_episodes(f, t0_s=0.0, dt_s=0.1)
     assert [(i.t_s, i.t_peak_s, i.peak_force_n) for i in imps] == [
@@ -224,3 +225,95 @@ def test_bad_requests_raise_model_error(coarse) -> None:
     massless = load_params(overrides={"rail.element_length_m": 0.3, "mat.node": "massless"})
     with pytest.raises(ModelError):
         simulate_drop(massless, mat=True, duration_s=0.1)
+
+
+@pytest.mark.parametrize("shear_n_m", [1.0, 1e3])
+def test_weak_shear_coupling_basis_stays_m_orthonormal(shear_n_m) -> None:
+    """Nearly uncoupled ballast masses (shear 1 and 1e3 N/m, no shear damping) made the Krylov
+    basis lose M-orthogonality (round-off directions divided by √w ≈ 1e-8) and the Ritz step
+    crash with a raw LinAlgError. Now: V^T M V = I to 1e-8 (round-off of ~150 Gram–Schmidt
+    blocks is ≈ 1e-13; 1e-8 is far below what would disturb the projection), and the drop
+    agrees with the independent textbook reduction (undamped eigenmodes to 4 kHz + static
+    residual, basis="eigen"): first peak force and first bounce within 0.5 %, peak ballast
+    acceleration within 1 % (on the shipped shear the two bases agree to 0.05 % / 0.1 % /
+    0.1 %; the tolerances leave room for the eigen basis' own truncation error)."""
+    from dropkit.sim.drop import krylov_basis
+
+    p = load_params(overrides={"shear.stiffness_n_m": shear_n_m, "shear.damping_n_s_m": 0,
+                               "rail.element_length_m": 0.3})
+    model = build_track(p, mat=False)
+    x = model.drop_x_m
+    loads = np.stack([model.contact_vector, model.unit_vector(model.sleeper_dof_near(x)),
+                      model.unit_vector(model.ballast_dof_near(x))]).T
+    v = krylov_basis(model.K, model.M, model.C, loads, f_max_hz=4000.0)
+    gram = v.T @ (model.M @ v)
+    assert np.max(np.abs(gram - np.eye(gram.shape[0]))) < 1e-8
+    kry = simulate_drop(p, mat=False, duration_s=0.15, pre_trigger_s=0.02)
+    eig = simulate_drop(p, mat=False, duration_s=0.15, pre_trigger_s=0.02, basis="eigen")
+    assert kry.impacts[0].peak_force_n == pytest.approx(eig.impacts[0].peak_force_n, rel=5e-3)
+    assert kry.first_bounce_mm == pytest.approx(eig.first_bounce_mm, rel=5e-3)
+    assert kry.peak_ballast_m_s2 == pytest.approx(eig.peak_ballast_m_s2, rel=1e-2)
+
+
+def test_indefinite_projected_mass_is_a_model_error() -> None:
+    """A projected mass matrix that is not positive definite (what a broken basis gives) is a
+    ModelError with a clear message, not a raw numpy LinAlgError."""
+    from dropkit.sim.drop import _ritz
+    from dropkit.sim.integrate import ModalStateSpace, ReducedSystem
+
+    k = np.diag([1.0, 2.0])
+    m = np.diag([1.0, -1e-3])
+    with pytest.raises(ModelError, match="not positive definite"):
+        _ritz(k, m)
+    red = ReducedSystem(mass=m, damping=np.zeros((2, 2)), stiffness=k,
+                        contact=np.array([1.0, 0.0]), outputs=np.eye(2),
+                        output_names=("rail", "sleeper"), residual_contact_m_per_n=0.0,
+                        residual_outputs_m_per_n=np.zeros(2))
+    with pytest.raises(ModelError):
+        ModalStateSpace.from_reduced(red)
+
+
+def test_major_impacts_group_contacts_separated_by_short_flights() -> None:
+    """Hand-made history (dt = 1 ms): contacts at samples 1–2, 4–5, 9–10, 13; flights in
+    between rise 0.2 mm (< MIN_FLIGHT_M = 0.5 mm: same impact), 3 mm (a bounce), 0.07 mm.
+    So 4 contact episodes, 2 major impacts (2 contacts each), first bounce = the 3 mm flight
+    (not the 0.2 mm one); the major impact's peak is its largest episode peak."""
+    f = np.array([0, 5, 8, 0, 2, 1, 0, 0, 0, 4, 3, 0, 0, 1, 0.0])
+    gap = np.array([1, -1, -1, 0.2, -1, -1, 1, 3, 1, -1, -1, 0.07, 0.01, -1, 0.05]) * 1e-3
+    s = major_impacts(f, gap, t0_s=0.0, dt_s=1e-3)
+    assert MIN_FLIGHT_M == 0.5e-3
+    assert len(s.contacts) == 4 and len(s.impacts) == 2
+    np.testing.assert_allclose(s.flights_m, [0.2e-3, 3e-3, 0.07e-3, 0.05e-3], rtol=1e-12)
+    assert s.first_bounce_m == pytest.approx(3e-3)
+    a, b = s.impacts
+    assert (a.n_contacts, b.n_contacts) == (2, 2)
+    assert a.t_s == pytest.approx(0.0) and a.t_end_s == pytest.approx(6e-3)
+    assert a.peak_force_n == 8.0 and a.t_peak_s == pytest.approx(2e-3)
+    assert b.t_s == pytest.approx(8e-3) and b.peak_force_n == 4.0
+    # a lower threshold counts every separation as an impact (the raw definition)
+    raw = major_impacts(f, gap, t0_s=0.0, dt_s=1e-3, min_flight_m=0.0)
+    assert len(raw.impacts) == 4 and raw.first_bounce_m == pytest.approx(0.2e-3)
+
+
+def test_heavy_wheel_on_mat_first_bounce_is_the_real_flight() -> None:
+    """1200 kg on the matted track (paper's 0.3 m mesh): the first impact splits into two
+    contact episodes separated by a ≈ 0.15 mm separation, which the old definition reported
+    as the first bounce. Now major impact 1 holds both episodes and first_bounce_mm is the max
+    wheel rise above the rail surface (−compression on the internal grid, from the contact
+    history itself) between the end of major impact 1 and the onset of major impact 2: > 0.5 mm
+    while the short separation stays below it (exact: same samples)."""
+    p = load_params(overrides={"wheel.mass_kg": 1200.0, "rail.element_length_m": 0.3})
+    sim = simulate_drop(p, mat=True, duration_s=0.2, pre_trigger_s=0.02)
+    assert len(sim.contacts) > sim.n_impacts >= 2
+    assert sim.impacts[0].n_contacts >= 2
+    assert sim.flights_mm[0] < MIN_FLIGHT_M * 1e3 < sim.first_bounce_mm
+    h = sim.history
+    dt = sim.dt_s
+    i_a = int(round(sim.impacts[0].t_end_s / dt))
+    i_b = int(round(sim.impacts[1].t_s / dt))
+    n_pre = int(round(sim.recording.meta["pre_trigger_s"] / dt))
+    gap = -h.compression_m[i_a - n_pre:i_b - n_pre]
+    assert sim.first_bounce_mm == pytest.approx(1e3 * gap.max(), rel=1e-12)
+    d = sim.to_dict()
+    assert d["n_contacts"] == len(d["contacts"]) == len(sim.contacts) > d["n_impacts"]
+    assert set(d["impacts"][0]) >= {"t_s", "peak_force_n", "n_contacts"}

@@ -23,6 +23,13 @@ from dropkit.cli.app import (
 )
 from dropkit.errors import DropkitError
 
+#: default record length, s: the DSP's default event window (dropkit.dsp.window: 0.05 s before
+#: and 1.0 s from the first onset) must fit after the default pre-trigger without padding:
+#: 0.1 + 1.0 = 1.1 s, plus 0.2 s of margin for a later-detected onset
+DEFAULT_DURATION_S = 1.3
+#: default pre-trigger, s (record time before the first contact; > the DSP's 0.05 s)
+DEFAULT_PRE_TRIGGER_S = 0.1
+
 
 def _overrides(items: list[str] | None) -> dict[str, str]:
     out: dict[str, str] = {}
@@ -60,6 +67,8 @@ def _print_summary(d: dict[str, Any], stored: Any) -> None:
                       f"{peaks['rail'][i]:.1f}", f"{peaks['sleeper'][i]:.2f}",
                       f"{peaks['ballast'][i]:.2f}")
     console.print(table)
+    console.print(f"{d['n_contacts']} contact episodes; impacts are separated by flights above "
+                  f"{d['min_flight_mm']:g} mm")
     console.print(f"peaks: rail {d['peak_rail_m_s2']:.1f}, sleeper {d['peak_sleeper_m_s2']:.2f}, "
                   f"ballast {d['peak_ballast_m_s2']:.2f} m/s²")
     if stored is not None:
@@ -81,7 +90,11 @@ def simulate(
     ] = None,
     duration: Annotated[
         float, typer.Option("--duration", help="Record length incl. pre-trigger [s].")
-    ] = 0.5,
+    ] = DEFAULT_DURATION_S,
+    pre_trigger: Annotated[
+        float,
+        typer.Option("--pre-trigger", help="Record time before the first contact [s]."),
+    ] = DEFAULT_PRE_TRIGGER_S,
     store: StoreOpt = DEFAULT_STORE,
     section: Annotated[
         str | None, typer.Option("--section", help="Section name (default sim-mat / sim-nomat).")
@@ -104,10 +117,12 @@ def simulate(
 
         with Progress(console=err_console, transient=True) as bar:
             task = bar.add_task("solving the drop", total=1.0)
-            sim = simulate_drop(params, mat=mat, duration_s=duration, section=sec,
+            sim = simulate_drop(params, mat=mat, duration_s=duration,
+                                pre_trigger_s=pre_trigger, section=sec,
                                 progress=lambda frac: bar.update(task, completed=frac))
     else:
-        sim = simulate_drop(params, mat=mat, duration_s=duration, section=sec)
+        sim = simulate_drop(params, mat=mat, duration_s=duration, pre_trigger_s=pre_trigger,
+                            section=sec)
     d = sim.to_dict()
     stored = None
     if not no_store:

@@ -37,7 +37,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -48,6 +48,12 @@ from dropkit.errors import ModelError
 from dropkit.recording import Channel, Recording
 from dropkit.sim.contact import HertzContact
 from dropkit.sim.daq import acquire, decimation_factor, design_antialias
+from dropkit.sim.impacts import (  # noqa: F401  (contact_episodes: public here too)
+    MIN_FLIGHT_M,
+    Impact,
+    contact_episodes,
+    major_impacts,
+)
 from dropkit.sim.integrate import (
     SIM_BLAS_THREADS,
     ContactHistory,
@@ -92,6 +98,16 @@ OUTPUTS = ("rail", "sleeper", "ballast")
 # -- reduction --------------------------------------------------------------------------------
 #: relative M-norm below which a new Krylov direction counts as already in the basis
 _DEFLATION_TOL = 1e-10
+#: in the re-orthogonalisation passes (unit-M-norm columns), a direction keeping less than this
+#: fraction w of its squared M-norm after re-projection is round-off, not a new direction
+#: (√w = 1e-5: what survives is at most ≈ 1e-16/1e-5 accurate, i.e. no longer orthogonal)
+_REORTH_TOL = 1e-10
+#: a block counts as M-orthonormal (to v and within itself) when no entry of its Gram matrices
+#: is off by more than this (round-off of one pass is ≈ 1e-15; the projection is insensitive to
+#: 1e-9, while uncontrolled loss of orthogonality grows to O(1) over ~30 blocks)
+_ORTH_TOL = 1e-9
+#: at most this many re-orthogonalisation passes after the first (normally one suffices)
+_MAX_REORTH_PASSES = 4
 
 
 def _m_orthonormalise(v: np.ndarray, x: np.ndarray, m: sp.sparray, tol: float) -> np.ndarray:
@@ -114,12 +130,27 @@ def _m_orthonormalise(v: np.ndarray, x: np.ndarray, m: sp.sparray, tol: float) -
     if not np.any(ok):
         return np.zeros((x.shape[0], 0))
     z = y @ (u[:, ok] / np.sqrt(w[ok]))
-    # second pass (against v and within the block): removes the round-off the first one left
-    if v.shape[1]:
-        z = z - v @ (v.T @ (m @ z))
-    gram = z.T @ (m @ z)
-    w, u = np.linalg.eigh(0.5 * (gram + gram.T))
-    return z @ (u / np.sqrt(w))
+    # further passes (against v and within the block) remove the round-off the first one left.
+    # A first-pass direction with w near the eigh noise floor (≈ 1e-16) is mostly round-off:
+    # re-projection leaves little of it (w ≪ 1 below), and dividing by that √w unchecked would
+    # put a garbage column into V and make V^T M V indefinite (weak shear coupling: w ≈ 1e-16).
+    # So deflate again, and repeat until the block is M-orthonormal to v and within itself.
+    for _ in range(_MAX_REORTH_PASSES):
+        if v.shape[1]:
+            z = z - v @ (v.T @ (m @ z))
+        gram = z.T @ (m @ z)
+        w, u = np.linalg.eigh(0.5 * (gram + gram.T))
+        ok = w > _REORTH_TOL
+        z = z @ (u[:, ok] / np.sqrt(w[ok]))
+        if z.shape[1] == 0:
+            break
+        mz = m @ z
+        err = np.max(np.abs(z.T @ mz - np.eye(z.shape[1])))
+        if v.shape[1]:
+            err = max(err, float(np.max(np.abs(v.T @ mz))))
+        if err < _ORTH_TOL:
+            break
+    return z
 
 
 def krylov_basis(
@@ -215,7 +246,13 @@ def _ritz(kr: np.ndarray, mr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Generalised symmetric eigenpairs (ω², φ) of the projected (K_r, M_r), φ^T M_r φ = I."""
     import scipy.linalg as sla
 
-    return sla.eigh(0.5 * (kr + kr.T), 0.5 * (mr + mr.T))
+    try:
+        return sla.eigh(0.5 * (kr + kr.T), 0.5 * (mr + mr.T))
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise ModelError(
+            f"reduced basis: the projected mass matrix is not positive definite ({exc}); "
+            "the Krylov basis lost M-orthogonality (try basis=\"eigen\" or other shifts)"
+        ) from exc
 
 
 def eigen_basis(model: Any, *, f_max_hz: float) -> np.ndarray:
@@ -266,35 +303,6 @@ def reduce_track(model: Any, *, basis: str, f_max_hz: float,
     )
 
 
-# -- impacts ----------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class Impact:
-    """One contact episode: onset and end (recording time, s), peak force (N)."""
-
-    t_s: float
-    t_end_s: float
-    t_peak_s: float
-    peak_force_n: float
-
-    def to_dict(self) -> dict[str, float]:
-        return {"t_s": self.t_s, "t_end_s": self.t_end_s, "t_peak_s": self.t_peak_s,
-                "peak_force_n": self.peak_force_n}
-
-
-def contact_episodes(force_n: np.ndarray, *, t0_s: float, dt_s: float) -> list[Impact]:
-    """Every maximal run of samples with F > 0 (a loss of contact ends an impact)."""
-    on = np.asarray(force_n) > 0.0
-    edges = np.diff(np.concatenate([[0], on.astype(np.int8), [0]]))
-    starts = np.flatnonzero(edges == 1)
-    ends = np.flatnonzero(edges == -1)
-    out = []
-    for a, e in zip(starts, ends, strict=True):
-        i_pk = a + int(np.argmax(force_n[a:e]))
-        out.append(Impact(t_s=t0_s + (a - 1) * dt_s, t_end_s=t0_s + e * dt_s,
-                          t_peak_s=t0_s + i_pk * dt_s, peak_force_n=float(force_n[i_pk])))
-    return out
-
-
 # -- the drop ---------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class DropSimulation:
@@ -307,14 +315,20 @@ class DropSimulation:
         ballast acceleration m/s²; motion positive up), starting ``pre_trigger_s`` before the
         first contact; meta holds the parameter set and its hash.
     impacts : tuple of Impact
-        Contact episodes, times in recording time (s from the first sample).
+        Major impacts (:mod:`dropkit.sim.impacts`: contact episodes separated by flights
+        above :data:`MIN_FLIGHT_M`), times in recording time (s from the first sample).
+    contacts : tuple of Impact
+        Every contact episode (each loss of contact ends one, however brief).
+    flights_mm : tuple of float
+        Max wheel rise above the rail surface after each contact episode, mm.
     first_bounce_mm : float
-        Max rise of the wheel above the rail surface between the 1st and the 2nd impact, mm.
+        Max rise of the wheel above the rail surface in the first flight above
+        :data:`MIN_FLIGHT_M` (between the 1st and the 2nd major impact), mm.
     peak_rail_m_s2, peak_sleeper_m_s2, peak_ballast_m_s2 : float
         Max |acceleration| of the recorded channels, m/s².
     impact_peaks_m_s2 : dict
-        Per position, the max |acceleration| recorded during each impact window (from its
-        onset to the next onset), m/s² (Hou et al. Table 2).
+        Per position, the max |acceleration| recorded during each major impact window (from
+        its onset to the next onset), m/s² (Hou et al. Table 2).
     runtime_s : float
         Model build + reduction + solve + recording, s (wall, in process).
     history : ContactHistory
@@ -323,6 +337,8 @@ class DropSimulation:
 
     recording: Recording
     impacts: tuple[Impact, ...]
+    contacts: tuple[Impact, ...]
+    flights_mm: tuple[float, ...]
     first_bounce_mm: float
     peak_rail_m_s2: float
     peak_sleeper_m_s2: float
@@ -346,6 +362,10 @@ class DropSimulation:
             "params_hash": meta["params_hash"],
             "impacts": [i.to_dict() for i in self.impacts],
             "n_impacts": self.n_impacts,
+            "contacts": [i.to_dict() for i in self.contacts],
+            "n_contacts": len(self.contacts),
+            "flights_mm": list(self.flights_mm),
+            "min_flight_mm": MIN_FLIGHT_M * 1e3,
             "first_bounce_mm": self.first_bounce_mm,
             "peak_force_n": max((i.peak_force_n for i in self.impacts), default=0.0),
             "peak_rail_m_s2": self.peak_rail_m_s2,
@@ -543,16 +563,12 @@ def _simulate_drop(
 
     # impacts and bounce from the internal grid (exact contact state, not the filtered one)
     f_int = internal[1, :n_rec]
-    impacts = contact_episodes(f_int, t0_s=0.0, dt_s=dt)
+    summary = major_impacts(f_int, gap[:n_rec], t0_s=0.0, dt_s=dt)
+    contacts, impacts = list(summary.contacts), list(summary.impacts)
     if start == "release" and impacts:  # the touch falls between two steps: its exact time
-        impacts[0] = Impact(t_touch - t_rec0, impacts[0].t_end_s, impacts[0].t_peak_s,
-                            impacts[0].peak_force_n)
-    if impacts:
-        i_a = int(round(impacts[0].t_end_s / dt))
-        i_b = int(round(impacts[1].t_s / dt)) if len(impacts) > 1 else n_rec
-        first_bounce = max(float(np.max(gap[i_a:i_b], initial=0.0)), 0.0) * 1e3
-    else:
-        first_bounce = 0.0
+        contacts[0] = replace(contacts[0], t_s=t_touch - t_rec0)
+        impacts[0] = replace(impacts[0], t_s=t_touch - t_rec0)
+    first_bounce = summary.first_bounce_m * 1e3
     onsets = [int(round(i.t_s * fs_out_hz)) for i in impacts] + [rec.n_samples]
     peaks_per = {
         pos: [float(np.max(np.abs(rec.signal(pos)[a:max(b, a + 1)]))) for a, b in
@@ -564,6 +580,8 @@ def _simulate_drop(
     return DropSimulation(
         recording=rec,
         impacts=tuple(impacts),
+        contacts=tuple(contacts),
+        flights_mm=tuple(f * 1e3 for f in summary.flights_m),
         first_bounce_mm=first_bounce,
         peak_rail_m_s2=float(np.max(np.abs(rec.signal("rail")))),
         peak_sleeper_m_s2=float(np.max(np.abs(rec.signal("sleeper")))),

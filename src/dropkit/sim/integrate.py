@@ -224,11 +224,17 @@ class ModalStateSpace:
         a = np.block(
             [[np.zeros((n, n)), np.diag(scale)], [-m_inv_k / scale[None, :], -m_inv_c]]
         )
-        lam, vec = sla.eig(a)
-        if not np.all(np.isfinite(lam)):
-            raise ModelError("complex modes: eigenvalue solution failed")
         b_state = np.concatenate([np.zeros(n), m_inv_g])
-        beta = np.linalg.solve(vec, b_state)
+        try:
+            lam, vec = sla.eig(a)
+            if not np.all(np.isfinite(lam)):
+                raise ModelError("complex modes: eigenvalue solution failed")
+            beta = np.linalg.solve(vec, b_state)
+        except (np.linalg.LinAlgError, ValueError) as exc:
+            raise ModelError(
+                f"complex modes of the reduced system: {exc} (defective or ill-conditioned "
+                "state matrix; check the parameter set)"
+            ) from exc
         disp = vec[:n, :] / scale[:, None]  # displacement part of each state eigenvector
         upper = lam.imag > 0
         real = lam.imag == 0
