@@ -19,7 +19,8 @@ The variants are readings of the paper's Table 1 / Sec. 2 that the text leaves o
   half-sleeper 125.5 kg doubled — the opposite reading; 125.5 kg is Zhai's half-sleeper value.
 - ``pyramid overlap``: Zhai et al. (2004) pyramid with the overlap of neighbouring pyramids
   (sleeper spacing 0.6 m < pyramid base 0.903 m, overlap from h₀ = (l_s − l_b)/(2 tan α) =
-  0.234 m), which dropkit's non-overlap formula (issue 4) ignores: M_b ≈ 542 kg, K_b ≈ 1.42e8.
+  0.234 m), which dropkit's default (issue 4) formula ignores: M_b ≈ 542 kg, K_b ≈ 1.42e8
+  (``ballast.pyramid = "overlap"``, :func:`dropkit.sim.ballast.overlap_pyramid`).
 - ``M_b 530 kg``: the ballast mass that puts the first receptance peak on the paper's 51.7 Hz.
 - ``mat c 1.36e6``: Table 1's literal mat damping (dropkit default 1.36e4).
 - ``mat k on l_s·l_w``: mat stiffness = 0.02 N/mm³ × the overlap-consistent base l_s (l_e +
@@ -44,7 +45,7 @@ import numpy as np
 
 from dropkit.dsp import analyze_recordings, insertion_loss
 from dropkit.sim import load_params, receptance, simulate_drop
-from dropkit.sim.params import PAPER_MAT_DAMPING_N_S_M, BallastParams
+from dropkit.sim.params import PAPER_MAT_DAMPING_N_S_M
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from paper_comparison import PAPER, RANGES, range_il  # noqa: E402  (sibling benchmark script)
@@ -56,41 +57,18 @@ SUBGRADE_MODULUS_N_M3 = 0.9e8
 POSITIONS = ("rail", "sleeper", "ballast")
 
 
-def zhai_overlap_pyramid(b: BallastParams, spacing_m: float) -> tuple[float, float]:
-    """Ballast mass [kg] and stiffness [N/m] of Zhai's pyramid with overlapping neighbours.
-
-    Zhai, Wang & Lin (2004), J. Sound Vib. 270, 673–683, case h_b > h₀: below
-    h₀ = (l_s − l_b)/(2 tan α) the frustum grows in both directions; below h₀ its length along
-    the rail is capped at the sleeper spacing l_s while the transverse width keeps growing.
-    Mass = ρ × volume; stiffness = the two layers in series, each the integral of
-    dh / (E_b · area(h)).
-    """
-    t = math.tan(math.radians(b.angle_deg))
-    h, le, lb, ls = b.height_m, b.effective_length_m, b.base_width_m, spacing_m
-    h0 = (ls - lb) / (2.0 * t)
-    if h0 >= h:  # no overlap: the issue-4 formulas
-        h0 = h
-    v1 = h0 * (le * lb + (le + lb) * h0 * t + 4.0 / 3.0 * h0 * h0 * t * t)
-    v2 = (h - h0) * ls * (le + (h0 + h) * t)
-    ratio = le * (lb + 2.0 * h0 * t) / (lb * (le + 2.0 * h0 * t))
-    flex1 = math.log(ratio) / (2.0 * (le - lb) * t * b.modulus_pa)
-    flex2 = math.log((le + 2.0 * h * t) / (le + 2.0 * h0 * t)) / (2.0 * t * b.modulus_pa * ls)
-    return b.density_kg_m3 * (v1 + v2), 1.0 / (flex1 + flex2)
-
-
 def variants() -> dict[str, dict[str, object]]:
     """Variant name → parameter overrides (applied to both sections)."""
     p = load_params()
     b = p.ballast
     t = math.tan(math.radians(b.angle_deg))
-    m_ov, k_ov = zhai_overlap_pyramid(b, p.supports.spacing_m)
     transverse_m = b.effective_length_m + 2.0 * b.height_m * t
     longitudinal_m = b.base_width_m + 2.0 * b.height_m * t
     return {
         "default (shipped)": {},
         "wheel 1200 kg": {"wheel.mass_kg": 1200.0},
         "sleeper 251 kg": {"sleeper.mass_kg": 2.0 * p.sleeper.mass_kg},
-        "pyramid overlap": {"ballast.mass_kg": m_ov, "ballast.stiffness_n_m": k_ov},
+        "pyramid overlap": {"ballast.pyramid": "overlap"},
         "M_b 530 kg": {"ballast.mass_kg": 530.0},
         "mat c 1.36e6": {"mat.damping_n_s_m": PAPER_MAT_DAMPING_N_S_M},
         "mat k on l_s·l_w": {"mat.stiffness_n_m":
@@ -101,12 +79,10 @@ def variants() -> dict[str, dict[str, object]]:
                              SUBGRADE_MODULUS_N_M3 * transverse_m * longitudinal_m},
         "mesh 0.3 m": {"rail.element_length_m": 0.3},
         "Euler rail": {"rail.theory": "euler"},
-        "overlap + wheel 1200": {"ballast.mass_kg": m_ov, "ballast.stiffness_n_m": k_ov,
-                                 "wheel.mass_kg": 1200.0},
+        "overlap + wheel 1200": {"ballast.pyramid": "overlap", "wheel.mass_kg": 1200.0},
         # diagnostics (not readings of the paper): what it takes to move bounce / mid-band IL
         "diag: pad c 7.5e3": {"pad.damping_n_s_m": 7.5e3},
         "diag: subgrade c/10": {"subgrade.damping_n_s_m": 3.115e3},
-        # shear at 1 % (exactly 0 with zero damping trips the Krylov basis, see the review)
         "diag: shear 1 %": {"shear.stiffness_n_m": 7.84e5, "shear.damping_n_s_m": 8.0e2},
         "diag: shear 1 %, sub c/10": {"shear.stiffness_n_m": 7.84e5,
                                       "shear.damping_n_s_m": 8.0e2,

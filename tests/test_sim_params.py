@@ -146,3 +146,49 @@ def test_hash_is_stable_and_sensitive() -> None:
     # a value given equal to the default hashes the same (the hash is of values, not text)
     assert params_hash(with_overrides(a, {"pad.stiffness_n_m": "65000000"})) == params_hash(a)
     assert math.isfinite(a.to_dict()["rail"]["E_pa"])
+
+
+def test_overlap_pyramid_hand_calculation() -> None:
+    """Zhai et al. (2004) overlapping pyramids, shipped Table 1 values, by hand:
+    tan 35° = 0.700208; h₀ = (0.6 − 0.273)/(2·0.700208) = 0.233502 m (so 2 h₀ tanα = 0.327 m,
+    l_b + 2 h₀ tanα = 0.6 m = l_s, l_e + 2 h₀ tanα = 1.277 m).
+    V₁ = h₀ (0.25935 + 1.223·0.163500 + 4/3·0.163500²) = 0.233502·0.494954 = 0.115573 m³;
+    V₂ = (0.45 − 0.233502)·0.6·(0.95 + 0.683502·0.700208) = 0.129899·1.428593 = 0.185573 m³;
+    M_b = 1800·0.301146 = 542.06 kg.
+    1/K₁ = ln(0.95·0.6/(0.273·1.277)) / (2·0.677·0.700208·1.1e8) = 0.491653/1.042889e8
+         = 4.71433e-9 m/N; 1/K₂ = ln(1.580187/1.277)/(2·0.700208·1.1e8·0.6)
+         = 0.213028/9.24274e7 = 2.30481e-9 m/N; K_b = 1/7.01914e-9 = 1.42468e8 N/m
+    (Zhai's overlap case: 542 kg, 1.42e8 N/m). Tolerance 1e-4: the 6-digit hand arithmetic."""
+    from dropkit.sim.ballast import overlap_pyramid
+
+    p = load_params(overrides={"ballast.pyramid": "overlap"})
+    m_b, k_b = overlap_pyramid(p.ballast, spacing_m=0.6)
+    assert m_b == pytest.approx(542.06, rel=1e-4)
+    assert k_b == pytest.approx(1.42468e8, rel=1e-4)
+    pyr = pyramid(p.ballast, spacing_m=p.supports.spacing_m)
+    assert (pyr.mass_kg, pyr.stiffness_n_m) == (m_b, k_b)
+    assert ballast_mass_kg(p.ballast, spacing_m=0.6) == m_b
+    assert ballast_stiffness_n_m(p.ballast, spacing_m=0.6) == k_b
+    # the mat stays on the full pyramid base (issue 4), whatever the pyramid
+    assert mat_stiffness_n_m(p.mat, p.ballast) == pytest.approx(2.8544e7, rel=1e-4)
+    # the default is issue 4's isolated pyramid (shipped results unchanged)
+    assert load_params().ballast.pyramid == "isolated"
+    with pytest.raises(ModelError):
+        pyramid(p.ballast)  # overlap needs the spacing
+
+
+def test_overlap_pyramid_without_overlap_is_the_isolated_one() -> None:
+    """Spacing ≥ pyramid base l_b + 2 h_b tanα = 0.903 m: no overlap (h₀ ≥ h_b), so the
+    overlap formulas reduce to issue 4's isolated pyramid (same M_b, K_b to round-off)."""
+    from dropkit.sim.ballast import overlap_pyramid
+
+    b = load_params().ballast
+    iso = pyramid(b)
+    m_b, k_b = overlap_pyramid(b, spacing_m=1.0)
+    assert m_b == pytest.approx(iso.mass_kg, rel=1e-12)
+    assert k_b == pytest.approx(iso.stiffness_n_m, rel=1e-12)
+
+
+def test_bad_pyramid_name_is_a_model_error() -> None:
+    with pytest.raises(ModelError, match="ballast.pyramid"):
+        load_params(overrides={"ballast.pyramid": "cone"})

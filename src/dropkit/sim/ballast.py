@@ -8,6 +8,12 @@ issue 4):
     M_b = ρ h_b [ l_e l_b + (l_e + l_b) h_b tan α + 4/3 h_b² tan² α ]
     K_b = 2 (l_e − l_b) tan α E_b / ln[ l_e (l_b + 2 h_b tan α) / (l_b (l_e + 2 h_b tan α)) ]
 
+With ``ballast.pyramid = "overlap"`` the overlap of neighbouring pyramids is taken into account
+(Zhai, Wang & Lin 2004, the case h_b > h₀; :func:`overlap_pyramid`): where the sleeper spacing
+l_s is smaller than the pyramid base, the frustum grows in both directions only down to
+h₀ = (l_s − l_b)/(2 tan α); below h₀ its length along the rail is capped at l_s while its
+transverse width keeps growing. The default ``"isolated"`` keeps issue 4's formulas above.
+
 The ballast mat under the pyramid has stiffness = bedding modulus × base area
 ``(l_e + 2 h_b tan α)(l_b + 2 h_b tan α)`` (issue 4).
 
@@ -45,13 +51,16 @@ class Pyramid:
     base_area_m2: float
 
 
-def pyramid(b: BallastParams) -> Pyramid:
+def pyramid(b: BallastParams, *, spacing_m: float | None = None) -> Pyramid:
     """Zhai's pyramid mass, stiffness and base area (Zhai et al. 2004; issue 4 formulas).
 
     Parameters
     ----------
     b : BallastParams
-        ρ [kg/m³], E_b [Pa], h_b [m], l_e [m], l_b [m], α [deg].
+        ρ [kg/m³], E_b [Pa], h_b [m], l_e [m], l_b [m], α [deg]; ``b.pyramid`` chooses the
+        isolated (issue 4) or the overlapping (:func:`overlap_pyramid`) pyramid.
+    spacing_m : float, optional
+        Sleeper spacing l_s [m]; needed for ``b.pyramid == "overlap"``.
 
     Returns
     -------
@@ -68,20 +77,79 @@ def pyramid(b: BallastParams) -> Pyramid:
     else:
         ratio = le * (lb + 2.0 * h * t) / (lb * (le + 2.0 * h * t))
         stiff = 2.0 * (le - lb) * t * b.modulus_pa / math.log(ratio)
-    area = (le + 2.0 * h * t) * (lb + 2.0 * h * t)
+    area = base_area_m2(b)
+    if b.pyramid == "overlap":
+        if spacing_m is None:
+            raise ModelError('ballast.pyramid = "overlap" needs the sleeper spacing')
+        mass, stiff = overlap_pyramid(b, spacing_m=spacing_m)
     if not (mass > 0 and stiff > 0):
         raise ModelError("ballast pyramid gives a non-positive mass or stiffness")
     return Pyramid(mass_kg=mass, stiffness_n_m=stiff, base_area_m2=area)
 
 
-def ballast_mass_kg(b: BallastParams) -> float:
-    """M_b [kg]: ``b.mass_kg`` when given, else Zhai's pyramid."""
-    return b.mass_kg if b.mass_kg is not None else pyramid(b).mass_kg
+def base_area_m2(b: BallastParams) -> float:
+    """Pyramid base area (l_e + 2 h_b tan α)(l_b + 2 h_b tan α) [m²] (issue 4; also used for the
+    overlapping pyramid: the mat is specified on the full base, a documented choice)."""
+    t = math.tan(math.radians(b.angle_deg))
+    h = b.height_m
+    return (b.effective_length_m + 2.0 * h * t) * (b.base_width_m + 2.0 * h * t)
 
 
-def ballast_stiffness_n_m(b: BallastParams) -> float:
-    """K_b [N/m]: ``b.stiffness_n_m`` when given, else Zhai's pyramid."""
-    return b.stiffness_n_m if b.stiffness_n_m is not None else pyramid(b).stiffness_n_m
+def overlap_pyramid(b: BallastParams, *, spacing_m: float) -> tuple[float, float]:
+    """Ballast mass [kg] and stiffness [N/m] of Zhai's pyramid with overlapping neighbours.
+
+    Zhai, Wang & Lin (2004), J. Sound Vib. 270, 673–683, case h_b > h₀ with
+    h₀ = (l_s − l_b)/(2 tan α): down to h₀ the frustum grows in both directions (the isolated
+    formulas with h_b → h₀); from h₀ to h_b its length along the rail stays l_s while the
+    transverse width l_e + 2 h tan α keeps growing. Mass = ρ × volume,
+
+        V = h₀ [l_e l_b + (l_e + l_b) h₀ tan α + 4/3 h₀² tan² α]
+            + (h_b − h₀) l_s (l_e + (h₀ + h_b) tan α);
+
+    stiffness = the two layers in series, each ∫ dh / (E_b · area(h)):
+
+        1/K_b = ln[l_e (l_b + 2 h₀ tan α) / (l_b (l_e + 2 h₀ tan α))] / (2 (l_e − l_b) tan α E_b)
+              + ln[(l_e + 2 h_b tan α) / (l_e + 2 h₀ tan α)] / (2 tan α E_b l_s).
+
+    Without overlap (h₀ ≥ h_b) this is the isolated pyramid. For the shipped Table 1 values
+    (l_s = 0.6 m): h₀ = 0.234 m, M_b = 542 kg, K_b = 1.42e8 N/m (Zhai's overlap case). This is
+    the reviewer's reference implementation (formerly in benchmarks/sim_sensitivity.py).
+
+    Parameters
+    ----------
+    b : BallastParams
+        ρ [kg/m³], E_b [Pa], h_b [m], l_e [m], l_b [m], α [deg].
+    spacing_m : float
+        Sleeper spacing l_s [m].
+    """
+    if not spacing_m > 0:
+        raise ModelError("sleeper spacing must be > 0")
+    t = math.tan(math.radians(b.angle_deg))
+    h, le, lb, ls = b.height_m, b.effective_length_m, b.base_width_m, spacing_m
+    h0 = min((ls - lb) / (2.0 * t), h)
+    if h0 <= 0:
+        raise ModelError("sleeper spacing must exceed the sleeper base width")
+    v1 = h0 * (le * lb + (le + lb) * h0 * t + 4.0 / 3.0 * h0 * h0 * t * t)
+    v2 = (h - h0) * ls * (le + (h0 + h) * t)
+    if math.isclose(le, lb):
+        flex1 = h0 / (b.modulus_pa * le * (le + 2.0 * h0 * t))
+    else:
+        ratio = le * (lb + 2.0 * h0 * t) / (lb * (le + 2.0 * h0 * t))
+        flex1 = math.log(ratio) / (2.0 * (le - lb) * t * b.modulus_pa)
+    flex2 = math.log((le + 2.0 * h * t) / (le + 2.0 * h0 * t)) / (2.0 * t * b.modulus_pa * ls)
+    return b.density_kg_m3 * (v1 + v2), 1.0 / (flex1 + flex2)
+
+
+def ballast_mass_kg(b: BallastParams, *, spacing_m: float | None = None) -> float:
+    """M_b [kg]: ``b.mass_kg`` when given, else Zhai's pyramid (``spacing_m``: l_s [m])."""
+    return b.mass_kg if b.mass_kg is not None else pyramid(b, spacing_m=spacing_m).mass_kg
+
+
+def ballast_stiffness_n_m(b: BallastParams, *, spacing_m: float | None = None) -> float:
+    """K_b [N/m]: ``b.stiffness_n_m`` when given, else Zhai's pyramid (``spacing_m``: l_s [m])."""
+    if b.stiffness_n_m is not None:
+        return b.stiffness_n_m
+    return pyramid(b, spacing_m=spacing_m).stiffness_n_m
 
 
 def mat_stiffness_n_m(m: MatParams, b: BallastParams) -> float:
@@ -89,4 +157,4 @@ def mat_stiffness_n_m(m: MatParams, b: BallastParams) -> float:
     [N/m³] × pyramid base area [m²] (issue 4)."""
     if m.stiffness_n_m is not None:
         return m.stiffness_n_m
-    return m.bedding_modulus_n_m3 * pyramid(b).base_area_m2
+    return m.bedding_modulus_n_m3 * base_area_m2(b)

@@ -139,8 +139,13 @@ class BallastParams:
     damping_n_s_m: float
     mass_kg: float | None = None
     stiffness_n_m: float | None = None
+    #: "isolated": issue 4's pyramid formulas (neighbouring pyramids do not overlap);
+    #: "overlap": Zhai et al. (2004)'s case with overlapping neighbours (dropkit.sim.ballast)
+    pyramid: str = "isolated"
 
     def validate(self) -> None:
+        _check("ballast.pyramid", self.pyramid in ("isolated", "overlap"),
+               f"{self.pyramid!r} is not 'isolated' or 'overlap'")
         for f in ("density_kg_m3", "modulus_pa", "height_m", "effective_length_m",
                   "base_width_m"):
             _check(f"ballast.{f}", _positive(getattr(self, f)), "must be > 0")
