@@ -73,6 +73,7 @@ def main() -> None:
         table = peak_table([dsp_imp]).to_dict()
         result[name] = {
             "n_impacts": d["n_impacts"],
+            "n_contacts": d["n_contacts"],
             "n_impacts_dsp": len(dsp_imp.impacts),
             "impact_onsets_s": [round(float(i["t_s"]), 5) for i in d["impacts"]],
             "peak_forces_kn": [round(i["peak_force_n"] / 1e3, 2) for i in d["impacts"]],
@@ -99,8 +100,9 @@ def main() -> None:
           f"Euler {result['receptance_peaks_hz']['euler']}")
     for name in ("nomat", "mat"):
         r = result[name]
-        print(f"\n## {name}: {r['n_impacts']} impacts (paper {PAPER['n_impacts'][name]}; "
-              f"DSP detects {r['n_impacts_dsp']}), onsets {r['impact_onsets_s']} s, "
+        print(f"\n## {name}: {r['n_impacts']} major impacts (paper {PAPER['n_impacts'][name]}; "
+              f"{r['n_contacts']} contact episodes, DSP detects {r['n_impacts_dsp']}), "
+              f"onsets {r['impact_onsets_s']} s, "
               f"peak forces {r['peak_forces_kn']} kN")
         print(f"first bounce: {r['first_bounce_mm']:.2f} mm (paper "
               f"{PAPER['first_bounce_mm'][name]} mm)")

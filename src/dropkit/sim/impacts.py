@@ -29,8 +29,9 @@ import numpy as np
 #: flight cannot be seen there — and it is below what a field engineer counts as a bounce
 #: (a lift-off one can see or hear; sub-millimetre separations are contact chatter within one
 #: impact). In the shipped runs (600 and 1200 kg, with and without mat) the flights it
-#: separates are ≥ 1.8 mm and the ones it merges ≤ 0.43 mm, so the count does not hinge on its
-#: exact value.
+#: separates are ≥ 1.8 mm and the ones it merges ≤ 0.43 mm; with the overlap pyramid and
+#: 1200 kg (no mat) it separates a 0.97 mm flight and merges a 0.44 mm one (4 major impacts,
+#: as the paper counts; a threshold below 0.44 mm would give 5).
 MIN_FLIGHT_M = 0.5e-3
 
 
