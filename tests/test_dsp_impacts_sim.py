@@ -1,7 +1,7 @@
 """Impact detection on the project's own simulator output (dropkit.sim, shipped parameters =
 Hou et al. Table 1): every contact episode found once, onsets within 1 ms (issue 3).
 
-Truth: ``DropSimulation.impacts[*].t_s``, the contact start times of the simulator's contact loop
+Truth: ``DropSimulation.contacts[*].t_s``, the contact start times of the simulator's contact loop
 (independent of the detector). The recorded channels went through the simulator's linear-phase
 anti-alias FIR (dropkit.sim.daq), which rings *before* the true onset — the realistic case a
 "first sample above a few noise σ" onset gets wrong by up to 3 ms.
@@ -31,7 +31,7 @@ def sims() -> dict[bool, tuple[Recording, np.ndarray]]:
     out = {}
     for mat in (False, True):
         sim = simulate_drop(params, mat=mat, duration_s=DURATION_S)
-        out[mat] = (sim.recording, np.array([float(i.t_s) for i in sim.impacts]))
+        out[mat] = (sim.recording, np.array([float(i.t_s) for i in sim.contacts]))
     return out
 
 
