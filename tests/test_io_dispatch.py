@@ -29,3 +29,17 @@ def test_unknown_suffix_and_content_lists_every_format(tmp_path: Path) -> None:
 def test_missing_file(tmp_path: Path) -> None:
     with pytest.raises(ReaderError, match="no such file"):
         dropkit.read(tmp_path / "nope.csv")
+
+
+def test_csv_saved_as_mcap_is_refused(tmp_path: Path) -> None:
+    """Issue 2, bad input: 'an MCAP that is really a CSV' — the name promises a binary log."""
+    fake = tmp_path / "drop3.mcap"
+    fake.write_text("time,rail\n0.0,1.0\n0.0001,2.0\n0.0002,3.0\n")
+    with pytest.raises(ReaderError, match=r"drop3\.mcap: named \.mcap but the content is csv"):
+        dropkit.read(fake)
+    assert dropkit.read(fake, format="csv").n_samples == 3  # forced on purpose: read as CSV
+
+
+def test_plain_import_reaches_the_subpackages() -> None:
+    """Notebook use: ``import dropkit`` then ``dropkit.dsp…`` / ``dropkit.sim…``."""
+    assert callable(dropkit.dsp.insertion_loss) and callable(dropkit.sim.simulate_drop)

@@ -28,12 +28,20 @@ def read(path, **hints):  # noqa: ANN001, ANN201 - re-exported from dropkit.io
     return _read(path, **hints)
 
 
+#: subpackages reachable as ``dropkit.dsp`` … after a plain ``import dropkit`` (loaded on first use)
+_SUBPACKAGES = ("io", "store", "dsp", "sim", "report")
+
+
 def __getattr__(name: str):  # noqa: ANN202
+    import importlib
+
     if name == "Store":
         from dropkit.store import Store
 
         return Store
-    raise AttributeError(name)
+    if name in _SUBPACKAGES:
+        return importlib.import_module(f"dropkit.{name}")
+    raise AttributeError(f"module 'dropkit' has no attribute {name!r}")
 
 
 __all__ = ["POSITIONS", "Channel", "DropkitError", "Recording", "Store", "__version__", "read"]

@@ -17,7 +17,7 @@ from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 from dropkit.errors import ReaderError
-from dropkit.io.clipping import detect_clipping
+from dropkit.io.clipping import ClipResult, detect_clipping
 from dropkit.recording import Channel, Recording
 from dropkit.units import STANDARD_GRAVITY_M_S2
 
@@ -109,10 +109,14 @@ def prepare_recording(
     mapped = [dataclasses.replace(ch, position=cmap.get(ch.name, ch.position))
               for ch in rec.channels]
     rngs = [_sensor_range_si(ch, ranges) for ch in mapped]
-    # one channel per task: numpy releases the GIL, so long recordings use every core
-    with ThreadPoolExecutor(max_workers=min(len(mapped), os.cpu_count() or 1) or 1) as pool:
-        clips = list(pool.map(lambda i: detect_clipping(rec.data[i], sensor_range=rngs[i]),
-                              range(len(mapped))))
+    if "simulated" in rec.flags:
+        # a model has no sensors to overload (a wheel held before release is flat, not clipped)
+        clips = [ClipResult(clipped=False, n_clipped=0, method="none")] * len(mapped)
+    else:
+        # one channel per task: numpy releases the GIL, so long recordings use every core
+        with ThreadPoolExecutor(max_workers=min(len(mapped), os.cpu_count() or 1) or 1) as pool:
+            clips = list(pool.map(lambda i: detect_clipping(rec.data[i], sensor_range=rngs[i]),
+                                  range(len(mapped))))
     channels: list[Channel] = []
     for ch, rng, clip in zip(mapped, rngs, clips, strict=True):
         flags = tuple(f for f in ch.flags if f != "clipped")

@@ -96,6 +96,20 @@ def ingest(
     field: Annotated[
         list[str] | None, typer.Option("--field", help="MCAP field ROLE=NAME (samples=payload).")
     ] = None,
+    encoding: Annotated[
+        str | None, typer.Option("--encoding", help="Text encoding of CSV/LVM (e.g. gb18030).")
+    ] = None,
+    delimiter: Annotated[
+        str | None, typer.Option("--delimiter", help="CSV delimiter: ',' ';' or 'tab'.")
+    ] = None,
+    decimal: Annotated[
+        str | None, typer.Option("--decimal", help="CSV decimal separator: '.' or ','.")
+    ] = None,
+    no_time_column: Annotated[
+        bool,
+        typer.Option("--no-time-column",
+                     help="CSV: the first column is data, not time (give --fs or a header rate)."),
+    ] = False,
     json_out: JsonOpt = False,
 ) -> None:
     """Ingest recordings into the store (FILE… or --manifest campaign.toml)."""
@@ -111,13 +125,19 @@ def ingest(
         if pos not in POSITIONS:
             raise DropkitError(f"--map {col}={pos}: position must be one of {', '.join(POSITIONS)}")
     fields = _pairs(field, option="--field", what="ROLE=NAME")
+    text_hints = {"encoding": encoding, "decimal": decimal,
+                  "delimiter": "\t" if delimiter in ("tab", "\\t") else delimiter}
+    text_hints = {k: v for k, v in text_hints.items() if v is not None}
+    if no_time_column:
+        text_hints["time_column"] = False
     if manifest is not None and (section or drop is not None or channel_map or fs or units
-                                 or fields):
-        raise DropkitError("--section/--drop/--map/--fs/--units/--field apply to FILE…; "
-                           "a manifest gives them per recording")
+                                 or fields or text_hints):
+        raise DropkitError("--section/--drop/--map/--fs/--units/--field/--encoding/--delimiter/"
+                           "--decimal/--no-time-column apply to FILE…; a manifest gives them "
+                           "per recording")
     if fs is not None and fs <= 0:
         raise DropkitError(f"--fs {fs:g}: the sample rate must be positive (Hz)")
-    hints: dict[str, Any] = {}
+    hints: dict[str, Any] = dict(text_hints)
     if fs is not None:
         hints["fs_hz"] = fs
     if units is not None:

@@ -28,6 +28,10 @@ READERS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
     ("csv", "dropkit.io.csv", (".csv", ".txt", ".tsv", ".asc", ".dat")),
 )
 
+#: formats whose file name promises a binary container: other content under that name (a CSV
+#: saved as ``.mcap``) is refused rather than read as whatever it sniffs as
+CONTAINER_FORMATS: tuple[str, ...] = ("mcap",)
+
 
 def reader_module(fmt: str) -> ModuleType:
     """The reader module of format ``fmt`` (a name in :data:`READERS`)."""
@@ -65,14 +69,20 @@ def read(path: str | Path, *, format: str | None = None, **hints: Any) -> Record
     if not path.is_file():
         raise UnsupportedFormatError(path, "no such file")
     fmt = format or sniff(path)
+    claimed = [name for name, _, sfx in READERS if path.suffix.lower() in sfx]
+    if format is None and fmt is not None and claimed and claimed[0] in CONTAINER_FORMATS \
+            and fmt != claimed[0]:
+        raise UnsupportedFormatError(
+            path, f"named {path.suffix} but the content is {fmt}, not {claimed[0]} (pass "
+            f"format={fmt!r} if this is intended)"
+        )
     if fmt is None:
         # no reader recognises the content: the reader its name claims says precisely why
         # (e.g. "empty file (0 bytes)" for a zero-length .mcap)
-        by_suffix = [name for name, _, sfx in READERS if path.suffix.lower() in sfx]
-        if not by_suffix:
+        if not claimed:
             raise UnsupportedFormatError(
                 path, f"not a recognised recording (supported formats: {', '.join(formats())})"
             )
-        fmt = by_suffix[0]
+        fmt = claimed[0]
     rec = reader_module(fmt).read(path, **hints)
     return rec.replace(meta={**rec.meta, "reader": fmt}, step=f"read({fmt}: {path.name})")
