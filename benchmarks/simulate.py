@@ -150,8 +150,9 @@ def main() -> None:
           f"({100 * (pf / ref['peak_force_n'] - 1):+.3f} %)")
     print(f"first bounce: {sim.first_bounce_mm:.4f} mm vs {ref['first_bounce_mm']:.4f} mm  "
           f"({100 * (sim.first_bounce_mm / ref['first_bounce_mm'] - 1):+.3f} %)")
-    print(f"impacts: {sim.n_impacts} vs {len(ref['impacts'])}; onsets (s): "
-          + ", ".join(f"{a.t_s:.5f}/{b.t_s:.5f}" for a, b in zip(sim.impacts, ref["impacts"],
+    # the same definition on both sides: raw contact episodes (force > 0 runs)
+    print(f"contact episodes: {len(sim.contacts)} vs {len(ref['impacts'])}; onsets (s): "
+          + ", ".join(f"{a.t_s:.5f}/{b.t_s:.5f}" for a, b in zip(sim.contacts, ref["impacts"],
                                                                strict=False)))
     worst = 0.0
     for j, pos in enumerate(OUTPUTS):
