@@ -317,3 +317,18 @@ def test_heavy_wheel_on_mat_first_bounce_is_the_real_flight() -> None:
     d = sim.to_dict()
     assert d["n_contacts"] == len(d["contacts"]) == len(sim.contacts) > d["n_impacts"]
     assert set(d["impacts"][0]) >= {"t_s", "peak_force_n", "n_contacts"}
+
+
+def test_params_given_as_a_file_path_or_wrong_type(tmp_path) -> None:  # noqa: ANN001
+    """``simulate_drop`` takes a TrackParams or the path of a TOML parameter set (as
+    ``dropkit simulate --params``); anything else is a clear ModelError, not an AttributeError."""
+    from pathlib import Path
+
+    import dropkit.sim.params as params_module
+
+    shipped = Path(params_module.__file__).parent / "data" / "paper_table1.toml"
+    a = simulate_drop(str(shipped), mat=False, duration_s=0.11, pre_trigger_s=0.001)
+    b = simulate_drop(load_params(), mat=False, duration_s=0.11, pre_trigger_s=0.001)
+    np.testing.assert_array_equal(a.recording.data, b.recording.data)
+    with pytest.raises(ModelError, match="params must be TrackParams"):
+        simulate_drop({"rail": {}}, mat=False)

@@ -38,6 +38,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from os import PathLike
 from typing import Any
 
 import numpy as np
@@ -63,6 +64,7 @@ from dropkit.sim.integrate import (
     integrate_contact,
     track_response,
 )
+from dropkit.sim.params import TrackParams, load_params
 
 #: upper frequency of the reduced basis, Hz: above the 3 kHz beam-model band (Hou et al.
 #: Sec. 2.2.2) and the DAQ passband 0.4·10 kHz
@@ -467,6 +469,11 @@ def _simulate_drop(
     from dropkit.sim.track import build_track
 
     t_begin = time.perf_counter()
+    if isinstance(params, str | PathLike):  # a parameter file, as `dropkit simulate --params`
+        params = load_params(params)
+    elif not isinstance(params, TrackParams):
+        raise ModelError(f"params must be TrackParams or a TOML file path, not "
+                         f"{type(params).__name__}")
     if not (duration_s > pre_trigger_s >= 0):
         raise ModelError("need duration_s > pre_trigger_s >= 0")
     dt = 1.0 / (DEFAULT_OVERSAMPLING * fs_out_hz) if dt_s is None else float(dt_s)
