@@ -152,10 +152,12 @@ def write_recording(rec: Recording, path: Path, *, identity: Mapping[str, Any]) 
     with open(path, "wb") as raw:
         sink = HashingWriter(raw)
         # no dictionary (float samples do not repeat) and no min/max statistics (no query
-        # filters on sample values; they cost ~1/3 of the write time)
+        # filters on sample values; they cost ~1/3 of the write time); BYTE_STREAM_SPLIT puts
+        # the bytes of equal significance together, so zstd runs ~2x faster on float samples
+        # and compresses float32-origin data ~13 % better (benchmarks/ingest.py)
         with pq.ParquetWriter(
             sink, schema, compression="zstd", compression_level=ZSTD_LEVEL, use_dictionary=False,
-            write_statistics=False,
+            write_statistics=False, use_byte_stream_split=True,
         ) as writer:
             if rec.n_samples == 0:
                 writer.write_table(table)
