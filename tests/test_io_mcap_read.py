@@ -302,29 +302,21 @@ def test_unrecognised_topic_skipped_when_others_are_read(tmp_path):
 
 
 # -- ROS 2 ---------------------------------------------------------------------------------
-IMU_MSGDEF = """std_msgs/Header header
-geometry_msgs/Quaternion orientation
-float64[9] orientation_covariance
-geometry_msgs/Vector3 angular_velocity
-float64[9] angular_velocity_covariance
-geometry_msgs/Vector3 linear_acceleration
-float64[9] linear_acceleration_covariance
-================================================================================
-MSG: std_msgs/Header
-builtin_interfaces/Time stamp
-string frame_id
-================================================================================
-MSG: geometry_msgs/Quaternion
-float64 x
-float64 y
-float64 z
-float64 w
-================================================================================
-MSG: geometry_msgs/Vector3
-float64 x
-float64 y
-float64 z
-"""
+def _make_files_module():  # noqa: ANN202
+    """tests/data/mcap/make_files.py, the script that writes the committed MCAP files."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "mcap_make_files", Path(__file__).parent / "data" / "mcap" / "make_files.py")
+    assert spec and spec.loader
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+#: sensor_msgs/msg/Imu with its dependencies, as ROS 2 loggers register it (one definition,
+#: shared with the script that makes the committed files)
+IMU_MSGDEF = _make_files_module().IMU_MSGDEF
 
 
 def _imu(t_ns: int, ax: float, ay: float, az: float) -> dict:
