@@ -252,15 +252,8 @@ def _judge_min_il(c: Criterion, nom: np.ndarray, il: np.ndarray, lo: np.ndarray,
     if np.any(fails):
         where = _fmt_bands(nom[fails])
         return Verdict(c, FAIL, *value, f"whole interval below the limit in {where} Hz")
-    straddle = ~unrel & (lo < c.limit_db)
-    parts = []
-    if np.any(straddle):
-        parts.append(f"interval straddles the limit in {_fmt_bands(nom[straddle])} Hz")
-    if np.any(unrel):
-        parts.append(f"unreliable band(s): {_fmt_bands(nom[unrel])} Hz")
-    if parts:
-        return Verdict(c, INCONCLUSIVE, *value, "; ".join(parts))
-    return Verdict(c, PASS, *value, "")
+    return _pass_or_inconclusive(c, value, nom, straddle=~unrel & (lo < c.limit_db),
+                                 straddle_text="interval straddles the limit", unrel=unrel)
 
 
 def _judge_difference(c: Criterion, nom: np.ndarray, il: np.ndarray, lo: np.ndarray,
@@ -285,10 +278,19 @@ def _judge_difference(c: Criterion, nom: np.ndarray, il: np.ndarray, lo: np.ndar
     if np.any(fails):
         return Verdict(c, FAIL, *value, f"difference beyond the tolerance in "
                        f"{_fmt_bands(nom[fails])} Hz")
+    return _pass_or_inconclusive(c, value, nom, straddle=r & (d_hi > c.limit_db),
+                                 straddle_text="interval reaches beyond the tolerance",
+                                 unrel=unrel)
+
+
+def _pass_or_inconclusive(c: Criterion, value: tuple[float, float, float], nom: np.ndarray, *,
+                          straddle: np.ndarray, straddle_text: str,
+                          unrel: np.ndarray) -> Verdict:
+    """The decision rule's last step, once no band fails: INCONCLUSIVE where an interval
+    straddles the limit or a band is unreliable, else PASS."""
     parts = []
-    straddle = r & (d_hi > c.limit_db)
     if np.any(straddle):
-        parts.append(f"interval reaches beyond the tolerance in {_fmt_bands(nom[straddle])} Hz")
+        parts.append(f"{straddle_text} in {_fmt_bands(nom[straddle])} Hz")
     if np.any(unrel):
         parts.append(f"unreliable band(s): {_fmt_bands(nom[unrel])} Hz")
     if parts:
