@@ -9,6 +9,8 @@ samples are a prefix of the samples that went in.
 
 from __future__ import annotations
 
+import io
+import struct
 import warnings
 from pathlib import Path
 
@@ -18,6 +20,7 @@ import pytest
 from dropkit.errors import ReaderError
 from dropkit.io import mcap as reader
 from dropkit.io.mcap_export import write_batched_mcap
+from dropkit.io.mcap_scan import ScanResult, scan
 from dropkit.recording import Channel, Recording
 
 FS = 10_000.0
@@ -200,3 +203,40 @@ def test_meta_is_json_serialisable(good, tmp_path):
     with pytest.warns(reader.McapSalvageWarning):
         rec = reader.read(cut)
     json.dumps(dict(rec.meta), allow_nan=False)
+
+
+def _records(data: bytes) -> list[tuple[int, int, int]]:
+    """(opcode, offset, end) of the top-level records (MCAP spec: opcode u8, length u64)."""
+    out, pos = [], 8
+    while pos + 9 <= len(data):
+        op, n = struct.unpack_from("<BQ", data, pos)
+        out.append((op, pos, pos + 9 + n))
+        pos += 9 + n
+    return out
+
+
+def test_read_ahead_never_outruns_a_bad_chunk(tmp_path):
+    """Chunks are inflated one ahead: an application record read past a chunk whose CRC then
+    fails is not counted, and the scan stops at that chunk, as a record-by-record scan does."""
+    rng = np.random.default_rng(5)
+    rec = Recording(rng.standard_normal((1, 4000)), FS, (Channel("a", "rail"),))
+    path = write_batched_mcap(rec, tmp_path / "plain.mcap", block_size=250, chunk_size=4096,
+                              compression="none")
+    data = path.read_bytes()
+    chunks = [r for r in _records(data) if r[0] == 0x06]
+    _, c2, c2_end = chunks[1]
+    app = struct.pack("<BQ", 0x80, 3) + b"abc"
+    good = data[:c2_end] + app + data[c2_end:]
+    bad = bytearray(good)
+    bad[c2_end - 100] ^= 0xFF  # a sample byte of chunk 2: only its CRC can tell
+    for name, body in (("good", good), ("bad", bytes(bad))):
+        res = ScanResult()
+        with io.BytesIO(body) as fh:
+            n = sum(1 for _ in scan(fh, res))
+        if name == "good":
+            assert res.complete and res.unknown_records == {0x80: 1}
+            assert n == 16
+        else:
+            assert not res.complete and "CRC mismatch" in res.stop_reason
+            assert res.stop_offset == res.last_good_offset == c2
+            assert res.unknown_records == {} and res.n_chunks == 1

@@ -21,6 +21,8 @@ from mcap_ros2.writer import Writer as Ros2Writer
 
 from dropkit.errors import ReaderError
 from dropkit.io import mcap as reader
+from dropkit.io.mcap_export import write_batched_mcap
+from dropkit.recording import Channel, Recording
 from dropkit.units import STANDARD_GRAVITY_M_S2
 
 FS = 10_000.0
@@ -127,6 +129,7 @@ def test_protobuf_batched_other_spellings_out_of_order_jittered_log_time(tmp_pat
     # t0 as float seconds is exact to ~0.2 µs at epoch 1.77e9 s (float64 spacing 2.4e-7 s)
     assert abs(rec.meta["t0_ns"] - int(t0_s * NS)) < 1_000
     assert rec.meta["topics"]["/accel/rail"]["fields"]["t0"] == "t0"
+    assert rec.meta["topics"]["/accel/rail"]["decoder"] == "protobuf wire format"
     assert "gaps" not in rec.flags
 
 
@@ -158,6 +161,57 @@ def test_protobuf_timestamp_and_raw_float32_bytes_interleaved(tmp_path):
     np.testing.assert_array_equal(rec.data, x.T.astype(np.float64))  # float32 → float64 exact
     assert rec.positions == ("rail", "ballast")
     assert rec.meta["t0_ns"] == T0_NS
+    assert rec.meta["topics"]["/daq"]["decoder"] == "protobuf"  # nested Timestamp: classes
+
+
+def test_protobuf_wire_path_reads_what_the_message_classes_read(tmp_path, monkeypatch):
+    """dropkit's SampleBlock (int64 t0_ns, double rate, packed doubles): the wire path and
+    the message classes give the same recording, and the wire path is the one used."""
+    rec = Recording(_rng(8).standard_normal((3, 12_345)), FS,
+                    tuple(Channel(n, p) for n, p in (("a", "rail"), ("b", "sleeper"),
+                                                     ("c", "ballast"))))
+    path = write_batched_mcap(rec, tmp_path / "sb.mcap", block_size=1000, chunk_size=20_000)
+    fast = reader.read(path)
+    monkeypatch.setattr(reader, "wire_reader", lambda *a, **k: None)
+    slow = reader.read(path)
+    assert {t["decoder"] for t in fast.meta["topics"].values()} == {"protobuf wire format"}
+    assert {t["decoder"] for t in slow.meta["topics"].values()} == {"protobuf"}
+    np.testing.assert_array_equal(fast.data, rec.data)
+    np.testing.assert_array_equal(slow.data, rec.data)
+    assert fast.channels == slow.channels
+    for t in (*fast.meta["topics"].values(), *slow.meta["topics"].values()):
+        del t["decoder"]
+    assert fast.meta == slow.meta
+
+
+def test_protobuf_float_samples_and_unpacked_proto2(tmp_path):
+    """repeated float (packed, proto3) goes the wire path; a proto2 repeated double (unpacked
+    on the wire) is declined by it and decoded by the message classes — same samples."""
+    x = _rng(9).standard_normal(4000).astype(np.float32)
+    for syntax, ftype, decoder in (("proto3", F.TYPE_FLOAT, "protobuf wire format"),
+                                   ("proto2", F.TYPE_DOUBLE, "protobuf")):
+        fdp = descriptor_pb2.FileDescriptorProto(name=f"{syntax}.proto", package="acme",
+                                                 syntax=syntax)
+        msg = fdp.message_type.add(name="Blk")
+        for fname, number, t, label in (("t0_ns", 1, F.TYPE_INT64, F.LABEL_OPTIONAL),
+                                        ("fs", 2, F.TYPE_DOUBLE, F.LABEL_OPTIONAL),
+                                        ("samples", 3, ftype, F.LABEL_REPEATED)):
+            msg.field.add(name=fname, number=number, type=t, label=label)
+        pool = descriptor_pool.DescriptorPool()
+        pool.Add(fdp)
+        cls = message_factory.GetMessageClass(pool.FindMessageTypeByName("acme.Blk"))
+        path = tmp_path / f"{syntax}.mcap"
+        with open(path, "wb") as fh:
+            w = ProtobufWriter(fh, chunk_size=8192)
+            for k in range(8):
+                t = T0_NS + k * 50_000_000
+                w.write_message("/accel/rail", cls(t0_ns=t, fs=FS,
+                                                   samples=x[k * 500 : (k + 1) * 500].tolist()),
+                                log_time=t, publish_time=t)
+            w.finish()
+        got = reader.read(path, units="m/s^2")
+        assert got.meta["topics"]["/accel/rail"]["decoder"] == decoder, syntax
+        np.testing.assert_array_equal(got.data[0], x.astype(np.float64))
 
 
 # -- JSON --------------------------------------------------------------------------------------

@@ -43,6 +43,7 @@ from dropkit.io import mcap_fields as mf
 from dropkit.io import mcap_timeline as tl
 from dropkit.io.mcap_scan import MAGIC, NotMcapError, ScanResult, has_magic, scan
 from dropkit.io.naming import infer_position
+from dropkit.io.protobuf_wire import wire_reader
 from dropkit.recording import POSITIONS, QUANTITY_UNITS, Channel, Recording
 from dropkit.units import to_si
 
@@ -51,6 +52,10 @@ _IMU_SCHEMAS = ("sensor_msgs/msg/Imu", "sensor_msgs/Imu")
 _SI_TO_QUANTITY = {unit: q for q, unit in QUANTITY_UNITS.items()}
 #: device times before 2000-01-01T00:00:00Z are taken as a relative clock (since boot), not UTC
 _EPOCH_CLOCK_FROM_NS = 946_684_800 * 1_000_000_000
+
+
+#: the fields of an Extracted besides its sample values
+_EXTRACTED_SCALARS = tuple(f for f in mf.Extracted._fields if f != "values")
 
 
 class McapSalvageWarning(UserWarning):
@@ -74,6 +79,8 @@ class _Source:
     plan: mf.FieldPlan
     decode: Callable[[bytes], Any]
     extract: Callable[[Any], mf.Extracted]
+    #: reads the plan's fields straight from protobuf wire bytes (None: decode every message)
+    wire: Callable[[memoryview], dict[str, Any] | None] | None = None
     t0: list[Any] = field(default_factory=list)
     blocks: tl.BlockStore | list[np.ndarray] = field(default_factory=list)
     fs_hz: float | None = None
@@ -285,7 +292,8 @@ def _collect(
                         continue
                     sources[msg.channel_id] = src
                 try:
-                    src.add(src.extract(_decode(src, msg.data)))
+                    obj = src.wire(msg.data) if src.wire is not None else None
+                    src.add(src.extract(_decode(src, msg.data) if obj is None else obj))
                 except (DropkitError, mf.FieldError) as exc:
                     raise ReaderError(
                         path, f"topic {src.topic}, message {len(src.blocks) + 1}: {exc}"
@@ -341,9 +349,34 @@ def _new_source(
         skipped[ch.id] = {"topic": ch.topic, "schema": schema_name,
                           "reason": f"first message does not decode: {type(exc).__name__}: {exc}"}
         return None
+    extract = mf.make_extractor(plan, dtype=dtype)
+    wire = _wire_reader(obj, plan, msg.data, extract) if ch.message_encoding == "protobuf" else None
     return _Source(ch.id, ch.topic, schema_name, ch.message_encoding, dict(ch.metadata), plan,
-                   decode, mf.make_extractor(plan, dtype=dtype),
-                   field_names=tuple(mf.field_paths(obj)))
+                   decode, extract, wire, field_names=tuple(mf.field_paths(obj)))
+
+
+def _wire_reader(
+    obj: Any, plan: mf.FieldPlan, data: memoryview, extract: Callable[[Any], mf.Extracted]
+) -> Callable[[memoryview], dict[str, Any] | None] | None:
+    """The protobuf wire path for a topic whose plan names only flat top-level fields, kept
+    only when it reads the first message exactly as the message classes do."""
+    names = [p for p in (getattr(plan, role) for role in mf.ROLES) if p is not None]
+    if any("." in p for p in names):
+        return None
+    reader = wire_reader(getattr(obj, "DESCRIPTOR", None), names)
+    fields = reader.read(data) if reader is not None else None
+    if fields is None:
+        return None
+    try:
+        fast, slow = extract(fields), extract(obj)
+    except (DropkitError, mf.FieldError):
+        return None
+    same = all(type(getattr(fast, k)) is type(getattr(slow, k))
+               and getattr(fast, k) == getattr(slow, k) for k in _EXTRACTED_SCALARS)
+    if not (same and fast.values.shape == slow.values.shape
+            and np.array_equal(fast.values, slow.values, equal_nan=True)):
+        return None
+    return reader.read
 
 
 def _decode(src: _Source, data: bytes) -> Any:
@@ -461,6 +494,7 @@ def _assemble(
         per_source.append((_channels_of(src, unit, _SI_TO_QUANTITY[si], channel_map), factor))
         topics_meta[src.topic] = {
             "schema": src.schema_name, "encoding": src.encoding, "messages": len(src.blocks),
+            "decoder": "protobuf wire format" if src.wire is not None else src.encoding,
             "fields": src.plan.to_dict(), "metadata": src.metadata,
         }
     fs_source: dict[str, str] = {}

@@ -21,7 +21,8 @@ from __future__ import annotations
 import io
 import struct
 import zlib
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Generator, Iterator
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, BinaryIO, NamedTuple
@@ -137,6 +138,10 @@ def scan(
 ) -> Iterator[RawMessage]:
     """Yield the Message records of an open MCAP file in file order, filling ``result``.
 
+    Chunks are decompressed (and CRC-checked) one ahead on a worker thread, so that the next
+    chunk inflates while the caller works through the messages of this one; zstd and zlib
+    release the GIL.
+
     Parameters
     ----------
     fh : binary file
@@ -160,34 +165,89 @@ def scan(
     fh.seek(0)
     if fh.read(len(MAGIC)) != MAGIC:
         raise NotMcapError
+    result.last_good_offset = len(MAGIC)
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="mcap-inflate") as pool:
+        pending: tuple[int, int, Future] | None = None  # the chunk being inflated
+        unknown: dict[int, int] = {}  # application records read since the last record yielded
+        for rec in _records(fh, result, size, pool, validate_crcs, unknown):
+            if pending is not None:
+                if not (yield from _chunk_messages_of(pending, result, wanted)):
+                    return
+                pending = None
+            _count_unknown(result, unknown)
+            opcode, offset, end, body = rec
+            if opcode == Opcode.CHUNK:
+                pending = (offset, end, body)
+                continue
+            try:
+                if opcode == Opcode.MESSAGE:
+                    msg = _message(memoryview(body), 0, end - offset - _RECORD_HEAD.size)
+                    result.last_good_offset = end
+                    if wanted is None or wanted(msg.channel_id):
+                        result.n_messages += 1
+                        yield msg
+                else:
+                    _other_record(opcode, body, result)
+                    result.last_good_offset = end
+            except _RECORD_ERRORS as exc:
+                _stop(result, f"corrupt {Opcode(opcode).name} record ({type(exc).__name__}: "
+                              f"{exc})", offset)
+                return
+        if pending is not None and not (yield from _chunk_messages_of(pending, result, wanted)):
+            return
+        _count_unknown(result, unknown)
+
+
+#: what a damaged record raises while it is parsed (ends the scan like a truncation)
+_RECORD_ERRORS = (McapError, struct.error, UnicodeDecodeError, ValueError, EOFError,
+                  OverflowError, MemoryError)
+
+
+def _count_unknown(result: ScanResult, unknown: dict[int, int]) -> None:
+    for opcode, n in unknown.items():
+        result.unknown_records[opcode] = result.unknown_records.get(opcode, 0) + n
+    unknown.clear()
+
+
+def _stop(result: ScanResult, reason: str, at: int) -> None:
+    result.stop_reason = reason
+    result.stop_offset = at
+    result.complete = False
+
+
+def _records(
+    fh: BinaryIO, result: ScanResult, size: int, pool: ThreadPoolExecutor, validate_crcs: bool,
+    unknown: dict[int, int],
+) -> Iterator[tuple[int, int, int, Any]]:
+    """(opcode, offset, end, body) of the records the scan uses, in file order; a chunk's body
+    is the Future of :func:`_inflate`. Application records (0x80–0xFF) are counted in
+    ``unknown`` (the scan adds them to ``result`` once the chunk before them proved good); a
+    cut or invalid record ends the iteration with ``result.stop_reason`` set, DataEnd with
+    ``complete``."""
     offset = len(MAGIC)
-    result.last_good_offset = offset
-    chunk_buf = bytearray()
-
-    def stop(reason: str, at: int) -> None:
-        result.stop_reason = reason
-        result.stop_offset = at
-
+    # two compressed-chunk buffers, alternating: the worker inflates one while the next chunk
+    # is read into the other (the scan collects a chunk before it reads the one after next)
+    bufs = [bytearray(), bytearray()]
+    n_chunks = 0
     while True:
         head = fh.read(_RECORD_HEAD.size)
         if len(head) == 0:
-            stop("file ends without the DataEnd record (logging interrupted?)", offset)
+            _stop(result, "file ends without the DataEnd record (logging interrupted?)", offset)
             return
         if len(head) < _RECORD_HEAD.size:
-            stop(f"record header cut after {len(head)} of 9 bytes", offset)
+            _stop(result, f"record header cut after {len(head)} of 9 bytes", offset)
             return
         opcode, length = _RECORD_HEAD.unpack(head)
         if opcode not in _KNOWN_OPCODES and opcode < 0x80:
             # 0x00 and 0x10–0x7F are reserved, never written: corrupt or zero-filled data
-            stop(f"invalid record opcode 0x{opcode:02x} (corrupt or zero-filled data)", offset)
+            _stop(result, f"invalid record opcode 0x{opcode:02x} (corrupt or zero-filled data)",
+                  offset)
             return
         body_start = offset + _RECORD_HEAD.size
         if length > size - body_start:
-            stop(
-                f"{Opcode(opcode).name if opcode in _KNOWN_OPCODES else hex(opcode)} record of "
-                f"{length} bytes cut after {size - body_start} bytes",
-                offset,
-            )
+            _stop(result,
+                  f"{Opcode(opcode).name if opcode in _KNOWN_OPCODES else hex(opcode)} record "
+                  f"of {length} bytes cut after {size - body_start} bytes", offset)
             return
         end = body_start + length
         if opcode == Opcode.DATA_END or opcode == Opcode.FOOTER:
@@ -195,55 +255,64 @@ def scan(
             result.last_good_offset = end
             return
         if opcode == Opcode.CHUNK:
-            # one reused buffer for the compressed chunks (no new allocation per chunk)
-            if len(chunk_buf) < length:
-                chunk_buf = bytearray(length)
-            got = fh.readinto(memoryview(chunk_buf)[:length])
+            k = n_chunks % 2
+            n_chunks += 1
+            if len(bufs[k]) < length:
+                bufs[k] = bytearray(length)
+            got = fh.readinto(memoryview(bufs[k])[:length])
             if got != length:
-                stop(f"CHUNK record of {length} bytes cut after {got} bytes", offset)
+                _stop(result, f"CHUNK record of {length} bytes cut after {got} bytes", offset)
                 return
-            body = memoryview(chunk_buf)[:length]
+            body: Any = pool.submit(_inflate, memoryview(bufs[k])[:length], validate_crcs)
         elif opcode in (Opcode.MESSAGE, Opcode.SCHEMA, Opcode.CHANNEL, Opcode.HEADER,
                         Opcode.METADATA):
             body = fh.read(length)
         else:  # indexes, attachments, statistics, application records 0x80–0xFF (skipped)
             if opcode >= 0x80:
-                result.unknown_records[opcode] = result.unknown_records.get(opcode, 0) + 1
+                unknown[opcode] = unknown.get(opcode, 0) + 1
             fh.seek(length, io.SEEK_CUR)
             offset = end
             result.last_good_offset = end
             continue
-        try:
-            if opcode == Opcode.CHUNK:
-                usize, stored_crc, compression, data = _chunk_parts(body)
-                records = _decompress(compression, data, usize)  # a copy: chunk_buf is reused
-                del body, data
-                if validate_crcs and stored_crc != 0:
-                    crc = zlib.crc32(records)
-                    if crc != stored_crc:
-                        stop(f"chunk CRC mismatch (stored {stored_crc:#010x}, "
-                             f"computed {crc:#010x})", offset)
-                        return
-                messages = list(_chunk_messages(records, result, wanted))
-                result.n_chunks += 1
-                result.n_messages += len(messages)
-                result.last_good_offset = end
-                yield from messages
-            elif opcode == Opcode.MESSAGE:
-                msg = _message(memoryview(body), 0, length)
-                result.last_good_offset = end
-                if wanted is None or wanted(msg.channel_id):
-                    result.n_messages += 1
-                    yield msg
-            else:
-                _other_record(opcode, body, result)
-                result.last_good_offset = end
-        except (McapError, struct.error, UnicodeDecodeError, ValueError, EOFError,
-                OverflowError, MemoryError) as exc:
-            name = Opcode(opcode).name
-            stop(f"corrupt {name} record ({type(exc).__name__}: {exc})", offset)
-            return
+        yield opcode, offset, end, body
         offset = end
+
+
+def _inflate(body: memoryview, validate_crcs: bool) -> tuple[bytes, str | None]:
+    """(uncompressed records, CRC problem or None) of a Chunk record body (worker thread)."""
+    _usize, stored_crc, compression, data = _chunk_parts(body)
+    records = _decompress(compression, data, _usize)  # a copy: the buffer is reused
+    if validate_crcs and stored_crc != 0:
+        crc = zlib.crc32(records)
+        if crc != stored_crc:
+            return records, f"chunk CRC mismatch (stored {stored_crc:#010x}, computed {crc:#010x})"
+    return records, None
+
+
+def _chunk_messages_of(
+    pending: tuple[int, int, Future], result: ScanResult, wanted: Callable[[int], bool] | None
+) -> Generator[RawMessage, None, bool]:
+    """Yield the messages of an inflated chunk; False (scan stopped there) when it is bad.
+
+    A bad chunk ends the scan at its own offset, before any later record that was read ahead.
+    """
+    offset, end, future = pending
+    try:
+        records, crc_problem = future.result()
+        if crc_problem is not None:
+            _stop(result, crc_problem, offset)
+            result.last_good_offset = offset
+            return False
+        messages = list(_chunk_messages(records, result, wanted))
+    except _RECORD_ERRORS as exc:
+        _stop(result, f"corrupt CHUNK record ({type(exc).__name__}: {exc})", offset)
+        result.last_good_offset = offset
+        return False
+    result.n_chunks += 1
+    result.n_messages += len(messages)
+    result.last_good_offset = max(result.last_good_offset, end)
+    yield from messages
+    return True
 
 
 def _message(view: memoryview, start: int, length: int) -> RawMessage:
