@@ -47,7 +47,7 @@ def test_build_track_sorts_and_finds_gaps():
     assert tr.starts.tolist() == [0, 100, 300]
     assert tr.gaps == [(200, 100)] and tr.n_samples == 400 and tr.t0_ns == 0
     out = np.empty((1, 400))
-    tl.fill_rows(out, 0, tr, 0, 2.0)
+    tl.fill(out, [(0, tr, 0, 2.0)])
     expect = np.r_[np.zeros(100), np.full(100, 4.0), np.full(100, np.nan), np.full(100, 6.0)]
     np.testing.assert_array_equal(out[0], expect)
 

@@ -83,6 +83,7 @@ class _Source:
     wire: Callable[[memoryview], dict[str, Any] | None] | None = None
     t0: list[Any] = field(default_factory=list)
     blocks: tl.BlockStore | list[np.ndarray] = field(default_factory=list)
+    seq: list[int] = field(default_factory=list)  # arrival number of each block (file order)
     fs_hz: float | None = None
     unit: str | None = None
     names: tuple[str, ...] | None = None
@@ -91,7 +92,9 @@ class _Source:
     t0_is_ns: bool = False
     field_names: tuple[str, ...] = ()
 
-    def add(self, ex: mf.Extracted) -> None:
+    def add(self, ex: mf.Extracted, seq: int, *, adopt: bool = False) -> None:
+        """Append one message's samples; ``adopt`` keeps a view of an inflated chunk as it is
+        (see :class:`~dropkit.io.mcap_timeline.BlockStore`)."""
         if not self.blocks:
             self.fs_hz, self.unit, self.names, self.m = ex.fs_hz, ex.unit, ex.names, ex.m
             self.raw_pending, self.t0_is_ns = ex.raw_pending, ex.t0_is_ns
@@ -109,7 +112,11 @@ class _Source:
             if ex.m != self.m:
                 raise DropkitError(f"number of channels changes ({self.m} → {ex.m})")
         self.t0.append(ex.t0)
-        self.blocks.append(ex.values)
+        self.seq.append(seq)
+        if adopt and isinstance(self.blocks, tl.BlockStore):
+            self.blocks.adopt(ex.values)
+        else:
+            self.blocks.append(ex.values)
 
 
 def _decoder_for(channel: Any, schema: Any) -> Callable[[bytes], Any]:
@@ -283,7 +290,7 @@ def _collect(
 
     try:
         with open(path, "rb") as fh:
-            for msg in scan(fh, res, validate_crcs=validate_crcs, wanted=wanted):
+            for n, msg in enumerate(scan(fh, res, validate_crcs=validate_crcs, wanted=wanted)):
                 src = sources.get(msg.channel_id)
                 if src is None:
                     src = _new_source(path, msg, res, skipped, fields=fields, axis=axis,
@@ -293,7 +300,11 @@ def _collect(
                     sources[msg.channel_id] = src
                 try:
                     obj = src.wire(msg.data) if src.wire is not None else None
-                    src.add(src.extract(_decode(src, msg.data) if obj is None else obj))
+                    if obj is None:
+                        src.add(src.extract(_decode(src, msg.data)), n)
+                    else:
+                        ex = src.extract(obj)
+                        src.add(ex, n, adopt=msg.in_chunk and _views(ex.values, msg.data))
                 except (DropkitError, mf.FieldError) as exc:
                     raise ReaderError(
                         path, f"topic {src.topic}, message {len(src.blocks) + 1}: {exc}"
@@ -379,6 +390,14 @@ def _wire_reader(
     return reader.read
 
 
+def _views(values: np.ndarray, data: memoryview) -> bool:
+    """True when ``values`` is a view of the buffer ``data`` is a view of (not a copy)."""
+    base = values.base
+    while isinstance(base, np.ndarray):
+        base = base.base
+    return isinstance(base, memoryview) and base.obj is data.obj
+
+
 def _decode(src: _Source, data: bytes) -> Any:
     try:
         return src.decode(data)
@@ -443,7 +462,7 @@ def _track_of(src: _Source, fs_hint: float | None, dtype_hint: str | None,
         blocks = [np.frombuffer(b, dtype=code) for b in blocks]
         if src.m > 1:
             blocks = [b.reshape(-1, src.m) for b in blocks]
-    track = tl.build_track(src.topic, t0_ns, blocks, fs, src.m)
+    track = tl.build_track(src.topic, t0_ns, blocks, fs, src.m, np.asarray(src.seq))
     src.blocks = []
     return track
 
@@ -522,10 +541,9 @@ def _assemble(
         channels += chs
         topics_meta[track.topic]["n_samples"] = track.n_samples
     data = tl.empty_output(len(channels), al.n_out)
-    row = 0
-    for track, (_, factor), off in zip(tracks, per_source, al.offsets, strict=True):
-        tl.fill_rows(data, row, track, off, factor)
-        row += track.m
+    rows = np.cumsum([0] + [t.m for t in tracks])[:-1].tolist()
+    tl.fill(data, [(row, track, off, factor) for row, track, (_, factor), off
+                   in zip(rows, tracks, per_source, al.offsets, strict=True)])
     # equal channel_names in two interleaved topics would give equal names
     seen: dict[str, int] = {}
     for i, c in enumerate(channels):

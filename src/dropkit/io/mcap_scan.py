@@ -27,10 +27,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, BinaryIO, NamedTuple
 
+import numpy as np
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
 from mcap.opcode import Opcode
 from mcap.records import Channel, Header, Metadata, Schema
+
+from dropkit.io.anon_memory import mapped_array
 
 #: the 8 bytes every MCAP file starts (and ends) with (MCAP spec, "Magic")
 MAGIC = b"\x89MCAP0\r\n"
@@ -44,13 +47,16 @@ _KNOWN_OPCODES = frozenset(int(op) for op in Opcode)
 class RawMessage(NamedTuple):
     """One Message record: ``log_time`` is kept for provenance only, never used as sample time.
 
-    ``data`` is a view into the record (or its decompressed chunk); copy it to keep it.
+    ``data`` is a view into the record or into its inflated chunk. A chunk lives in a mapping
+    of its own that is never reused (``in_chunk``), so views of it may be kept; they keep the
+    chunk's memory until the last one goes.
     """
 
     channel_id: int
     sequence: int
     log_time: int
     data: memoryview
+    in_chunk: bool = False
 
 
 @dataclass
@@ -110,20 +116,40 @@ def _chunk_parts(view: memoryview) -> tuple[int, int, str, memoryview]:
     return usize, crc, compression, view[pos : pos + rlen]
 
 
-def _decompress(compression: str, data: memoryview, usize: int) -> bytes:
+def _decompress(compression: str, data: memoryview, usize: int) -> np.ndarray:
+    """A chunk's records, inflated into a buffer of their own mapping (uint8; see
+    :mod:`dropkit.io.anon_memory`): readers may keep views of the messages instead of copying
+    them, and the memory goes back to the OS once the last view is dropped."""
     if compression == "":
-        return bytes(data)
+        out = mapped_array((len(data),), np.dtype(np.uint8), populate=True)
+        out[:] = np.frombuffer(data, dtype=np.uint8)
+        return out
     try:
         if compression == "zstd":
             import zstandard
 
-            return zstandard.ZstdDecompressor().decompress(data, max_output_size=usize)
+            out = mapped_array((usize,), np.dtype(np.uint8), populate=True)
+            with zstandard.ZstdDecompressor().stream_reader(data) as src:
+                got = 0
+                view = memoryview(out)
+                while got < usize and (n := src.readinto(view[got:])):
+                    got += n
+                extra = src.read(1)
+            if got != usize or extra:
+                raise McapError(f"zstd data inflates to {'more than ' if extra else ''}"
+                                f"{got} bytes, the chunk header says {usize}")
+            return out
         if compression == "lz4":
             import lz4.frame
 
-            return lz4.frame.decompress(data)
+            raw = lz4.frame.decompress(data)
+            out = mapped_array((len(raw),), np.dtype(np.uint8), populate=True)
+            out[:] = np.frombuffer(raw, dtype=np.uint8)
+            return out
     except ImportError as exc:
         raise McapError(f"chunk compression {compression!r} needs {exc.name}") from exc
+    except McapError:
+        raise
     except Exception as exc:  # zstandard.ZstdError / lz4 RuntimeError: say which, keep the cause
         raise McapError(f"{compression} decompression failed: {exc}") from exc
     raise McapError(f"unsupported chunk compression {compression!r}")
@@ -278,7 +304,7 @@ def _records(
         offset = end
 
 
-def _inflate(body: memoryview, validate_crcs: bool) -> tuple[bytes, str | None]:
+def _inflate(body: memoryview, validate_crcs: bool) -> tuple[np.ndarray, str | None]:
     """(uncompressed records, CRC problem or None) of a Chunk record body (worker thread)."""
     _usize, stored_crc, compression, data = _chunk_parts(body)
     records = _decompress(compression, data, _usize)  # a copy: the buffer is reused
@@ -325,7 +351,7 @@ def _message(view: memoryview, start: int, length: int) -> RawMessage:
 
 
 def _chunk_messages(
-    records: bytes, result: ScanResult, wanted: Callable[[int], bool] | None
+    records: np.ndarray, result: ScanResult, wanted: Callable[[int], bool] | None
 ) -> Iterator[RawMessage]:
     """Messages of one decompressed chunk; schemas and channels inside it go to ``result``."""
     view = memoryview(records)
@@ -348,7 +374,8 @@ def _chunk_messages(
             channel_id, sequence, log_time, _ = unpack_msg(view, start)
             if wanted is None or wanted(channel_id):
                 yield RawMessage(
-                    channel_id, sequence, log_time, view[start + _MESSAGE_HEAD_SIZE : stop_at]
+                    channel_id, sequence, log_time, view[start + _MESSAGE_HEAD_SIZE : stop_at],
+                    True,
                 )
         elif opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
             _other_record(opcode, bytes(view[start:stop_at]), result)

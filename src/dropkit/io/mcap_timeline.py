@@ -25,11 +25,12 @@ trimmed and counted); ``align="union"`` keeps every sample and pads with NaN.
 
 from __future__ import annotations
 
-import mmap
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+
+from dropkit.io.anon_memory import mapped_array
 
 _NS_PER_S = 1_000_000_000
 
@@ -48,11 +49,12 @@ class Track:
     n_samples: int  # length of the track's grid, gaps included
     m: int  # rows (interleaved sub-channels)
     starts: np.ndarray  # grid index of each kept block, ascending
-    blocks: list[np.ndarray] | None  # (n,) or (n, m), same order as starts
+    blocks: list[np.ndarray | None] | None  # (n,) or (n, m), same order as starts
     gaps: list[tuple[int, int]] = field(default_factory=list)  # (grid index, missing samples)
     duplicates: int = 0
     max_residual: float = 0.0
     per_sample: np.ndarray | None = None  # (N, m) values for one-sample-per-message tracks
+    seq: np.ndarray | None = None  # arrival number of each kept block (None: in this order)
 
     @property
     def missing(self) -> int:
@@ -65,9 +67,10 @@ class BlockStore:
     Thousands of small per-message arrays would be heap allocations, and freed heap memory is
     rarely returned to the OS (glibc even raises its mmap threshold after each freed chunk
     buffer), so the decoded blocks and the output array would both stay resident. Slabs are
-    anonymous memory maps, unmapped as soon as their track has been copied into the output;
-    peak memory is then about the output plus one track. Slabs start at 64 KiB and double up
-    to 4 MiB, so a topic with few messages does not hold megabytes.
+    anonymous memory maps, unmapped as soon as their blocks have been copied into the output.
+    Slabs start at 64 KiB and double up to 4 MiB, so a topic with few messages does not hold
+    megabytes. A block that already lives in memory of its own (a view of an MCAP chunk the
+    scan inflated into its own mapping) is *adopted*, kept by reference instead of copied.
     """
 
     SLAB_BYTES_MIN, SLAB_BYTES_MAX = 64 << 10, 4 << 20
@@ -75,7 +78,8 @@ class BlockStore:
     def __init__(self) -> None:
         self._slabs: list[np.ndarray] = []
         self._fill = 0
-        self._index: list[tuple[int, int, int]] = []  # (slab, start, n)
+        self._index: list[tuple[int, int, int]] = []  # (slab, start, n); slab -1: adopted
+        self._adopted: list[np.ndarray] = []
 
     def append(self, values: np.ndarray) -> None:
         n = values.shape[0]
@@ -85,19 +89,24 @@ class BlockStore:
             or self._fill + n > slab.shape[0]
         ):
             size = min(self.SLAB_BYTES_MAX, self.SLAB_BYTES_MIN << len(self._slabs))
-            slab = _mapped_array((n, *values.shape[1:]), values.dtype, size, populate=True)
+            slab = mapped_array((n, *values.shape[1:]), values.dtype, size, populate=True)
             self._slabs.append(slab)
             self._fill = 0
         slab[self._fill : self._fill + n] = values
         self._index.append((len(self._slabs) - 1, self._fill, n))
         self._fill += n
 
+    def adopt(self, values: np.ndarray) -> None:
+        """Keep ``values`` itself (no copy): it must not be a view of reused memory."""
+        self._index.append((-1, len(self._adopted), values.shape[0]))
+        self._adopted.append(values)
+
     def __len__(self) -> int:
         return len(self._index)
 
     def __getitem__(self, i: int) -> np.ndarray:
         k, a, n = self._index[i]
-        return self._slabs[k][a : a + n]
+        return self._adopted[a] if k < 0 else self._slabs[k][a : a + n]
 
     def __iter__(self):  # noqa: ANN204
         return (self[i] for i in range(len(self._index)))
@@ -156,41 +165,12 @@ def estimate_fs(t_ns: np.ndarray) -> float:
     return float(round(fs)) if abs(fs - round(fs)) <= 1e-9 * fs else fs
 
 
-_MAP_FLAGS = getattr(mmap, "MAP_PRIVATE", 0) | getattr(mmap, "MAP_ANONYMOUS", 0)
-#: pages populated at once (Linux): one fault per slab, not one per 4 KiB page
-_MAP_POPULATE = getattr(mmap, "MAP_POPULATE", 0)
-
-
-def _mapped_array(
-    shape: tuple[int, ...], dtype: np.dtype, min_bytes: int = 0, *, populate: bool = False
-) -> np.ndarray:
-    """An uninitialised array of at least ``shape[0]`` frames in its own anonymous mmap; the
-    mapping is released when the last view of the array goes.
-
-    Also used for the output: numpy advises transparent huge pages for large arrays, and where
-    the kernel then compacts memory on each fault (THP defrag "madvise") first touching 384 MB
-    took 1.4–1.9 s against 0.5 s for a plain mapping and 0.3 s for a populated one on the
-    development machine. ``populate`` only for slabs, which are filled at once: the output is
-    filled track by track while the slabs are released, and populating it up front would hold
-    both in memory. Where anonymous maps are not available, a plain numpy array.
-    """
-    frame = int(np.prod(shape[1:], dtype=np.int64)) * dtype.itemsize
-    frames = max(shape[0], min_bytes // max(frame, 1))
-    nbytes = max(frames * frame, 1)
-    flags = _MAP_FLAGS | (_MAP_POPULATE if populate else 0)
-    try:
-        buf = mmap.mmap(-1, nbytes, flags=flags) if flags else mmap.mmap(-1, nbytes)
-    except (OSError, TypeError, ValueError):
-        return np.empty((frames, *shape[1:]), dtype=dtype)
-    count = frames * int(np.prod(shape[1:], dtype=np.int64))
-    return np.frombuffer(buf, dtype=dtype, count=count).reshape((frames, *shape[1:]))
-
-
 def empty_output(n_rows: int, n_cols: int) -> np.ndarray:
-    """Uninitialised float64 (n_rows, n_cols) array in its own mapping (see _mapped_array)."""
+    """Uninitialised float64 (n_rows, n_cols) array in its own mapping (see
+    :func:`~dropkit.io.anon_memory.mapped_array`)."""
     if n_rows * n_cols == 0:
         return np.empty((n_rows, n_cols), dtype=np.float64)
-    return _mapped_array((n_rows, n_cols), np.dtype(np.float64))
+    return mapped_array((n_rows, n_cols), np.dtype(np.float64))
 
 
 def block_lengths(blocks: BlockStore | list[np.ndarray]) -> np.ndarray:
@@ -200,10 +180,16 @@ def block_lengths(blocks: BlockStore | list[np.ndarray]) -> np.ndarray:
 
 
 def build_track(
-    topic: str, t0_ns: np.ndarray, blocks: BlockStore | list[np.ndarray], fs_hz: float, m: int
+    topic: str, t0_ns: np.ndarray, blocks: BlockStore | list[np.ndarray], fs_hz: float, m: int,
+    seq: np.ndarray | None = None,
 ) -> Track:
-    """Sort the blocks by device time, drop re-sent duplicates, find gaps; raise on overlaps."""
+    """Sort the blocks by device time, drop re-sent duplicates, find gaps; raise on overlaps.
+
+    ``seq`` numbers the blocks in arrival order across topics (default: this topic's order);
+    :func:`fill` copies them in that order."""
     lengths = block_lengths(blocks)
+    if seq is None:
+        seq = np.arange(len(lengths), dtype=np.int64)
     order = np.argsort(t0_ns, kind="stable")
     t_sorted = t0_ns[order]
     origin = int(t_sorted[0])
@@ -223,6 +209,7 @@ def build_track(
             duplicates += 1
     if duplicates:
         order, starts, ends, t_sorted = order[keep], starts[keep], ends[keep], t_sorted[keep]
+        lens = lens[keep]
     prev_end = np.maximum.accumulate(ends)[:-1]
     overlap = np.flatnonzero(starts[1:] < prev_end)
     if overlap.size:
@@ -248,8 +235,8 @@ def build_track(
         sorted_blocks = None
     return Track(
         topic=topic, fs_hz=fs_hz, t0_ns=origin, n_samples=int(ends[-1]), m=m, starts=starts,
-        blocks=sorted_blocks, gaps=gaps, duplicates=duplicates, max_residual=residual,
-        per_sample=per_sample,
+        blocks=sorted_blocks, seq=np.asarray(seq, dtype=np.int64)[order], gaps=gaps,
+        duplicates=duplicates, max_residual=residual, per_sample=per_sample,
     )
 
 
@@ -289,40 +276,61 @@ def align(tracks: list[Track], fs_hz: float, *, mode: str) -> Alignment:
     return Alignment(t0, hi - lo, tuple(o - lo for o in offs), resid, trimmed)
 
 
-def fill_rows(
-    out: np.ndarray, row0: int, track: Track, offset: int, factor: float
-) -> None:
-    """Write ``track`` (scaled by ``factor``) into rows ``row0 … row0+m-1`` of ``out``, placing
-    its sample 0 at column ``offset``; NaN where the track has no data. Frees the blocks."""
+def fill(out: np.ndarray, parts: list[tuple[int, Track, int, float]]) -> None:
+    """Write each ``(row0, track, offset, factor)``: the track scaled by ``factor`` into rows
+    ``row0 … row0+m-1`` of ``out``, its sample 0 at column ``offset``; NaN where it has no data.
+
+    Blocks are copied in arrival order across all tracks (``Track.seq``) and each is let go as
+    soon as it is copied, so an MCAP chunk shared by several topics' blocks is unmapped as the
+    copy passes it: peak memory stays near the output plus the chunks not yet copied, not the
+    output plus every chunk. Frees the blocks.
+    """
     n_out = out.shape[1]
-    rows = out[row0 : row0 + track.m]
-    # NaN outside the track's span and inside its gaps
-    lo, hi = max(0, offset), min(n_out, offset + track.n_samples)
-    rows[:, :lo] = np.nan
-    rows[:, hi:] = np.nan
-    for start, n in track.gaps:
-        a, b = max(0, offset + start), min(n_out, offset + start + n)
-        if b > a:
-            rows[:, a:b] = np.nan
-    if track.per_sample is not None:
-        cols = track.starts + offset
-        ok = (cols >= 0) & (cols < n_out)
-        vals = track.per_sample[ok].astype(np.float64) * factor
-        rows[:, cols[ok]] = vals.T
-        track.per_sample = None
+    order_parts, order_index, order_seq = [], [], []
+    for k, (row0, track, offset, factor) in enumerate(parts):
+        rows = out[row0 : row0 + track.m]
+        # NaN outside the track's span and inside its gaps
+        lo, hi = max(0, offset), min(n_out, offset + track.n_samples)
+        rows[:, :lo] = np.nan
+        rows[:, hi:] = np.nan
+        for start, n in track.gaps:
+            a, b = max(0, offset + start), min(n_out, offset + start + n)
+            if b > a:
+                rows[:, a:b] = np.nan
+        if track.per_sample is not None:
+            cols = track.starts + offset
+            ok = (cols >= 0) & (cols < n_out)
+            vals = track.per_sample[ok].astype(np.float64) * factor
+            rows[:, cols[ok]] = vals.T
+            track.per_sample = None
+        elif track.blocks:
+            order_parts.append(np.full(len(track.blocks), k, dtype=np.int64))
+            order_index.append(np.arange(len(track.blocks), dtype=np.int64))
+            order_seq.append(track.seq if track.seq is not None
+                             else np.arange(len(track.blocks), dtype=np.int64))
+    if not order_seq:
         return
-    assert track.blocks is not None
-    for start, block in zip(track.starts.tolist(), track.blocks, strict=True):
-        a = start + offset
+    order = np.argsort(np.concatenate(order_seq), kind="stable")
+    starts = [p[1].starts.tolist() for p in parts]
+    for k, i in zip(np.concatenate(order_parts)[order].tolist(),
+                    np.concatenate(order_index)[order].tolist(), strict=True):
+        row0, track, offset, factor = parts[k]
+        assert track.blocks is not None
+        block = track.blocks[i]
+        track.blocks[i] = None  # the last reference: its memory goes once copied
+        assert block is not None
+        a = starts[k][i] + offset
         b = a + block.shape[0]
         if b <= 0 or a >= n_out:
             continue
         src = block[max(0, -a) : block.shape[0] - max(0, b - n_out)]
         a, b = max(a, 0), min(b, n_out)
-        dest = rows[:, a:b]
+        dest = out[row0 : row0 + track.m, a:b]
         src2 = src.T if src.ndim == 2 else src[np.newaxis, :]
         if factor == 1.0:
             np.copyto(dest, src2, casting="unsafe")
         else:
             np.multiply(src2, factor, out=dest, dtype=np.float64)  # not in float32
-    track.blocks = None
+        del block, src, src2
+    for _, track, _, _ in parts:
+        track.blocks = None

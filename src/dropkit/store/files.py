@@ -63,19 +63,13 @@ def publish(tmp: Path, final: Path) -> None:
     fsync_dir(final.parent)
 
 
-def copy_and_hash(src: BinaryIO, dst: Path) -> tuple[str, int]:
-    """Copy the stream ``src`` to ``dst`` while hashing it; returns (sha256 hex, size in bytes)."""
-    h = hashlib.sha256()
-    size = 0
-    with open(dst, "wb") as out:
-        while block := src.read(BLOCK_BYTES):
-            h.update(block)
-            out.write(block)
-            size += len(block)
-        out.flush()
-        os.fsync(out.fileno())
-    os.chmod(dst, 0o444)
-    return h.hexdigest(), size
+def copy_durable(src: Path, dst: Path) -> int:
+    """Copy the file ``src`` to ``dst`` (in the kernel where it can: ``sendfile`` /
+    ``copy_file_range``, no pass through user space), fsync it, make it read-only; returns the
+    size in bytes. The caller hashes ``src`` on its own (:func:`sha256_file`)."""
+    shutil.copyfile(src, dst)
+    fsync_file(dst)
+    return dst.stat().st_size
 
 
 class HashingWriter(io.RawIOBase):
@@ -109,11 +103,21 @@ class HashingWriter(io.RawIOBase):
 
 def sha256_file(path: Path) -> str:
     """SHA-256 (hex) of a file's bytes, read in blocks."""
+    return sha256_and_size(path)[0]
+
+
+def sha256_and_size(path: Path) -> tuple[str, int]:
+    """(SHA-256 hex, bytes hashed) of a file, read into one reused buffer (hashlib releases the
+    GIL, so this runs alongside other work on a thread)."""
     h = hashlib.sha256()
-    with open(path, "rb") as f:
-        while block := f.read(BLOCK_BYTES):
-            h.update(block)
-    return h.hexdigest()
+    size = 0
+    buf = bytearray(BLOCK_BYTES)
+    view = memoryview(buf)
+    with open(path, "rb", buffering=0) as f:
+        while n := f.readinto(buf):
+            h.update(view[:n])
+            size += n
+    return h.hexdigest(), size
 
 
 def remove(path: Path) -> None:

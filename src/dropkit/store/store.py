@@ -50,11 +50,12 @@ from dropkit.manifest import Manifest, ManifestEntry, load_manifest
 from dropkit.recording import Recording
 from dropkit.store.catalog import Catalog, raw_relpath
 from dropkit.store.files import (
-    copy_and_hash,
+    copy_durable,
     fsync_dir,
     fsync_file,
     publish,
     remove,
+    sha256_and_size,
     sha256_file,
     temp_file,
 )
@@ -191,9 +192,13 @@ class Store:
         return rid if not self.catalog.has_id(rid) else recording_id(sha, length=24)
 
     def _commit(
-        self, rec: Recording, *, raw_tmp: Path, sha: str, source: str, source_size: int
+        self, rec: Recording, *, raw_tmp: Path, sha: str, source: str, source_size: int,
+        raw_ready: Callable[[], None] | None = None,
     ) -> IngestResult:
-        """Write the Parquet file, then publish raw + Parquet and insert the rows atomically."""
+        """Write the Parquet file, then publish raw + Parquet and insert the rows atomically.
+
+        ``raw_ready`` waits for ``raw_tmp`` to be complete and durable (a copy that runs while
+        the Parquet file is written) and raises if the source changed meanwhile."""
         meta = rec.meta
         rid, section = meta["id"], meta["section"]
         raw_rel = raw_relpath(sha)
@@ -201,6 +206,8 @@ class Store:
         with temp_file(self.tmp_dir, suffix=".parquet") as pq_tmp:
             pq_sha = write_recording(rec, pq_tmp, identity=_identity(meta))
             os.chmod(pq_tmp, 0o444)
+            if raw_ready is not None:
+                raw_ready()
             _failpoint("parquet-written")
             row = {
                 "id": rid, "sha256": sha, "section": section, "drop_no": meta["drop"],
@@ -301,21 +308,28 @@ class Store:
                 raise ReaderError(path, f"cannot read: {exc.strerror or exc}") from None
             from dropkit.io import read
 
-            with temp_file(self.tmp_dir, suffix=".raw") as raw_tmp:
-                with ThreadPoolExecutor(max_workers=1) as pool:  # copy while decoding
-                    copy = pool.submit(self._copy_raw, path, raw_tmp)
-                    try:
-                        # reader warnings (e.g. a salvaged MCAP) become part of the result
-                        with warnings.catch_warnings(record=True) as caught:
-                            warnings.simplefilter("always")
-                            rec = read(path, format=fmt, **all_hints)
-                    finally:
-                        sha, copied_size = copy.result()
-                after = path.stat()
-                if copied_size != size or (after.st_size, after.st_mtime_ns) != (
-                    before.st_size, before.st_mtime_ns
-                ):
-                    raise ReaderError(path, "file changed while it was being ingested")
+            with (temp_file(self.tmp_dir, suffix=".raw") as raw_tmp,
+                  ThreadPoolExecutor(max_workers=1) as pool):
+                # the hash while decoding (the recording id comes from it), the raw copy while
+                # the Parquet file is encoded: each beside the main thread's CPU-bound work
+                hashing = pool.submit(sha256_and_size, path)
+                try:
+                    # reader warnings (e.g. a salvaged MCAP) become part of the result
+                    with warnings.catch_warnings(record=True) as caught:
+                        warnings.simplefilter("always")
+                        rec = read(path, format=fmt, **all_hints)
+                finally:
+                    sha, hashed_size = hashing.result()
+                copy = pool.submit(copy_durable, path, raw_tmp)
+
+                def raw_ready() -> None:
+                    copied_size = copy.result()
+                    after = path.stat()
+                    if hashed_size != size or copied_size != size or (
+                        after.st_size, after.st_mtime_ns
+                    ) != (before.st_size, before.st_mtime_ns):
+                        raise ReaderError(path, "file changed while it was being ingested")
+
                 rec = prepare_recording(
                     rec,
                     rec_id=self._new_id(sha),
@@ -337,12 +351,8 @@ class Store:
                             **({"warnings": [str(w.message) for w in caught]} if caught else {})},
                     campaign_id=campaign_id,
                 )
-                return self._commit(rec, raw_tmp=raw_tmp, sha=sha, source=source, source_size=size)
-
-    @staticmethod
-    def _copy_raw(src: Path, dst: Path) -> tuple[str, int]:
-        with open(src, "rb") as f:
-            return copy_and_hash(f, dst)
+                return self._commit(rec, raw_tmp=raw_tmp, sha=sha, source=source,
+                                    source_size=size, raw_ready=raw_ready)
 
     def add(
         self,
