@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 
@@ -226,3 +227,34 @@ def test_metadata_of_any_type_never_fails_an_ingest(tmp_path):
     meta = Store(tmp_path).load(res.id).meta
     assert meta["gain"] == 2.5 and meta["when"] == "2026-03-01" and meta["nan"] is None
     assert meta["id"] == res.id  # the store's identity wins over a reader's key
+
+
+def test_growing_file_hasher_matches_hashlib(tmp_path):
+    """Hashed range by range while the file grows (ranges of any size, some across the 4 MiB
+    read buffer): the digest is hashlib's of the finished file."""
+    from dropkit.store.files import BLOCK_BYTES, GrowingFileHasher
+
+    path = tmp_path / "growing.bin"
+    rng = np.random.default_rng(2)
+    pieces = [rng.bytes(int(n)) for n in (0, 1, 4095, BLOCK_BYTES + 7, 12, 3 * BLOCK_BYTES)]
+    with open(path, "wb", buffering=0) as f, GrowingFileHasher(path) as hasher:
+        for piece in pieces:
+            f.write(piece)
+            hasher.advance(f.tell())
+        f.write(b"tail")
+        digest = hasher.finish(f.tell())
+    assert digest == hashlib.sha256(b"".join(pieces) + b"tail").hexdigest()
+
+
+def test_parquet_sha256_is_the_file_hash(tmp_path, monkeypatch):
+    """Several row groups, each hashed while the next one is encoded."""
+    import dropkit.store.parquet as parquet
+
+    monkeypatch.setattr(parquet, "ROW_GROUP_ROWS", 40_000)
+    store = Store(tmp_path / "s")
+    rec = make_recording(7, n_samples=300_000)
+    res = store.add(rec, section="a", drop=1, source_name="x", source_bytes=b"x")
+    info = store.catalog.get(res.id)
+    pq_file = tmp_path / "s" / info.parquet_path
+    assert pq.ParquetFile(pq_file).num_row_groups == 8
+    assert info.parquet_sha256 == hashlib.sha256(pq_file.read_bytes()).hexdigest()

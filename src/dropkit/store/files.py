@@ -10,14 +10,13 @@ run (or ``verify --repair``) removes.
 from __future__ import annotations
 
 import hashlib
-import io
 import os
 import shutil
 import tempfile
 from collections.abc import Iterator
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, BinaryIO
 
 #: read/copy block size, bytes
 BLOCK_BYTES = 4 * 1024 * 1024
@@ -72,33 +71,46 @@ def copy_durable(src: Path, dst: Path) -> int:
     return dst.stat().st_size
 
 
-class HashingWriter(io.RawIOBase):
-    """A write-only file that hashes what passes through (so a written file needs no re-read).
+class GrowingFileHasher:
+    """SHA-256 of a file that is being written, hashed range by range on a worker thread.
 
-    ``sha256`` is the hex digest of everything written so far.
+    The writer calls :meth:`advance` with the size it has flushed so far (after each Parquet
+    row group); the worker reads the new bytes back from the page cache with ``pread`` and
+    hashes them while the writer encodes the next range (hashlib releases the GIL).
+    :meth:`finish` hashes the tail and returns the hex digest; use it as a context manager.
     """
 
-    def __init__(self, f: BinaryIO) -> None:
-        self._f = f
+    def __init__(self, path: Path) -> None:
+        self._fd = os.open(path, os.O_RDONLY)
         self._h = hashlib.sha256()
-        self._n = 0
+        self._done = 0
+        self._buf = bytearray(BLOCK_BYTES)
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="sha256")
 
-    def writable(self) -> bool:
-        return True
+    def _hash_to(self, end: int) -> None:
+        view = memoryview(self._buf)
+        while self._done < end:
+            n = os.preadv(self._fd, [view[: min(len(view), end - self._done)]], self._done)
+            if n == 0:
+                raise OSError(f"file ends at {self._done} bytes, expected {end}")
+            self._h.update(view[:n])
+            self._done += n
 
-    def write(self, b: Any) -> int:
-        view = memoryview(b)
-        self._h.update(view)
-        self._f.write(view)
-        self._n += view.nbytes
-        return view.nbytes
+    def advance(self, end: int) -> None:
+        """Hash up to byte ``end`` (flushed to the OS) in the background."""
+        self._pool.submit(self._hash_to, end)
 
-    def tell(self) -> int:
-        return self._n
-
-    @property
-    def sha256(self) -> str:
+    def finish(self, size: int) -> str:
+        """Hash up to ``size`` bytes and wait; the hex digest of the whole file."""
+        self._pool.submit(self._hash_to, size).result()
         return self._h.hexdigest()
+
+    def __enter__(self) -> GrowingFileHasher:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._pool.shutdown(wait=True)
+        os.close(self._fd)
 
 
 def sha256_file(path: Path) -> str:

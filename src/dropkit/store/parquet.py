@@ -38,7 +38,7 @@ import pyarrow.parquet as pq
 
 from dropkit.errors import StoreError
 from dropkit.recording import Channel, Recording
-from dropkit.store.files import HashingWriter
+from dropkit.store.files import GrowingFileHasher
 from dropkit.store.jsonable import dumps, loads
 
 #: samples per Parquet row group (8 channels × 2**20 × 8 B = 64 MiB uncompressed per group)
@@ -149,8 +149,8 @@ def write_recording(rec: Recording, path: Path, *, identity: Mapping[str, Any]) 
     schema = pa.schema(fields, metadata=kv)
     arrays = [_float_column(rec.data[i]) for i in range(len(cols))]
     table = pa.Table.from_arrays(arrays, schema=schema)
-    with open(path, "wb") as raw:
-        sink = HashingWriter(raw)
+    sink = pa.OSFile(str(path), "wb")
+    with sink, GrowingFileHasher(path) as hasher:
         # no dictionary (float samples do not repeat) and no min/max statistics (no query
         # filters on sample values; they cost ~1/3 of the write time); BYTE_STREAM_SPLIT puts
         # the bytes of equal significance together, so zstd runs ~2x faster on float samples
@@ -165,9 +165,16 @@ def write_recording(rec: Recording, path: Path, *, identity: Mapping[str, Any]) 
                 writer.write_table(
                     table.slice(start, ROW_GROUP_ROWS), row_group_size=ROW_GROUP_ROWS
                 )
-        raw.flush()
-        os.fsync(raw.fileno())
-    return sink.sha256
+                sink.flush()
+                hasher.advance(sink.tell())  # hashed while the next row group is encoded
+        if not sink.closed:
+            sink.close()
+        fd = os.open(path, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        return hasher.finish(path.stat().st_size)
 
 
 def read_metadata(path: Path) -> dict[str, Any]:
