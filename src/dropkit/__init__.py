@@ -10,15 +10,11 @@ Notebook API::
 
 from __future__ import annotations
 
-from importlib.metadata import PackageNotFoundError, version
-
 from dropkit.errors import DropkitError
 from dropkit.recording import POSITIONS, Channel, Recording
 
-try:
-    __version__ = version("dropkit")
-except PackageNotFoundError:  # pragma: no cover - running from a source tree
-    __version__ = "0+unknown"
+#: the package version (pyproject.toml reads it from here)
+__version__ = "0.1.0"
 
 
 def read(path, **hints):  # noqa: ANN001, ANN201 - re-exported from dropkit.io
