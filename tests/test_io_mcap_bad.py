@@ -19,6 +19,7 @@ import pytest
 
 from dropkit.errors import ReaderError
 from dropkit.io import mcap as reader
+from dropkit.io import mcap_scan
 from dropkit.io.mcap_export import write_batched_mcap
 from dropkit.io.mcap_scan import ScanResult, scan
 from dropkit.recording import Channel, Recording
@@ -215,9 +216,11 @@ def _records(data: bytes) -> list[tuple[int, int, int]]:
     return out
 
 
-def test_read_ahead_never_outruns_a_bad_chunk(tmp_path):
-    """Chunks are inflated one ahead: an application record read past a chunk whose CRC then
+@pytest.mark.parametrize("ahead", [1, 2, 4])
+def test_read_ahead_never_outruns_a_bad_chunk(tmp_path, monkeypatch, ahead):
+    """Chunks are inflated ahead: an application record read past a chunk whose CRC then
     fails is not counted, and the scan stops at that chunk, as a record-by-record scan does."""
+    monkeypatch.setattr(mcap_scan, "INFLATE_AHEAD", ahead)
     rng = np.random.default_rng(5)
     rec = Recording(rng.standard_normal((1, 4000)), FS, (Channel("a", "rail"),))
     path = write_batched_mcap(rec, tmp_path / "plain.mcap", block_size=250, chunk_size=4096,

@@ -21,6 +21,7 @@ from __future__ import annotations
 import io
 import struct
 import zlib
+from collections import deque
 from collections.abc import Callable, Generator, Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -164,9 +165,10 @@ def scan(
 ) -> Iterator[RawMessage]:
     """Yield the Message records of an open MCAP file in file order, filling ``result``.
 
-    Chunks are decompressed (and CRC-checked) one ahead on a worker thread, so that the next
-    chunk inflates while the caller works through the messages of this one; zstd and zlib
-    release the GIL.
+    Chunks are decompressed (and CRC-checked) ahead on worker threads (:data:`INFLATE_AHEAD`),
+    so that the next chunks inflate while the caller works through the messages of this one;
+    zstd and zlib release the GIL. What the scan reports is what a record-by-record scan
+    would: a bad chunk stops it before anything read ahead of it counts.
 
     Parameters
     ----------
@@ -192,36 +194,53 @@ def scan(
     if fh.read(len(MAGIC)) != MAGIC:
         raise NotMcapError
     result.last_good_offset = len(MAGIC)
-    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="mcap-inflate") as pool:
-        pending: tuple[int, int, Future] | None = None  # the chunk being inflated
+    with ThreadPoolExecutor(max_workers=INFLATE_AHEAD, thread_name_prefix="mcap-inflate") as pool:
+        # records in file order, each with the application records counted just before it;
+        # up to INFLATE_AHEAD chunks wait here while they inflate
+        queue: deque[tuple[int, int, int, Any, dict[int, int]]] = deque()
         unknown: dict[int, int] = {}  # application records read since the last record yielded
         for rec in _records(fh, result, size, pool, validate_crcs, unknown):
-            if pending is not None:
-                if not (yield from _chunk_messages_of(pending, result, wanted)):
+            queue.append((*rec, dict(unknown)))
+            unknown.clear()
+            while queue and (rec[0] != Opcode.CHUNK or len(queue) > INFLATE_AHEAD):
+                if not (yield from _use(queue.popleft(), result, wanted)):
                     return
-                pending = None
-            _count_unknown(result, unknown)
-            opcode, offset, end, body = rec
-            if opcode == Opcode.CHUNK:
-                pending = (offset, end, body)
-                continue
-            try:
-                if opcode == Opcode.MESSAGE:
-                    msg = _message(memoryview(body), 0, end - offset - _RECORD_HEAD.size)
-                    result.last_good_offset = end
-                    if wanted is None or wanted(msg.channel_id):
-                        result.n_messages += 1
-                        yield msg
-                else:
-                    _other_record(opcode, body, result)
-                    result.last_good_offset = end
-            except _RECORD_ERRORS as exc:
-                _stop(result, f"corrupt {Opcode(opcode).name} record ({type(exc).__name__}: "
-                              f"{exc})", offset)
+        while queue:
+            if not (yield from _use(queue.popleft(), result, wanted)):
                 return
-        if pending is not None and not (yield from _chunk_messages_of(pending, result, wanted)):
-            return
         _count_unknown(result, unknown)
+
+
+#: chunks inflating on worker threads while the caller works through the one before them;
+#: with two, the workers took the caller's core on a 2-core machine (ingest 4 % slower)
+INFLATE_AHEAD = 1
+
+
+def _use(
+    item: tuple[int, int, int, Any, dict[int, int]], result: ScanResult,
+    wanted: Callable[[int], bool] | None,
+) -> Generator[RawMessage, None, bool]:
+    """Yield the messages of one record (everything before it was good); False when the scan
+    stops at it."""
+    opcode, offset, end, body, unknown_before = item
+    _count_unknown(result, unknown_before)
+    if opcode == Opcode.CHUNK:
+        return (yield from _chunk_messages_of((offset, end, body), result, wanted))
+    try:
+        if opcode == Opcode.MESSAGE:
+            msg = _message(memoryview(body), 0, end - offset - _RECORD_HEAD.size)
+            result.last_good_offset = end
+            if wanted is None or wanted(msg.channel_id):
+                result.n_messages += 1
+                yield msg
+        else:
+            _other_record(opcode, body, result)
+            result.last_good_offset = end
+    except _RECORD_ERRORS as exc:
+        _stop(result, f"corrupt {Opcode(opcode).name} record ({type(exc).__name__}: {exc})",
+              offset)
+        return False
+    return True
 
 
 #: what a damaged record raises while it is parsed (ends the scan like a truncation)
@@ -251,9 +270,9 @@ def _records(
     cut or invalid record ends the iteration with ``result.stop_reason`` set, DataEnd with
     ``complete``."""
     offset = len(MAGIC)
-    # two compressed-chunk buffers, alternating: the worker inflates one while the next chunk
-    # is read into the other (the scan collects a chunk before it reads the one after next)
-    bufs = [bytearray(), bytearray()]
+    # compressed-chunk buffers in rotation: the workers inflate INFLATE_AHEAD of them while the
+    # next chunk is read into the last (the scan uses a chunk before it reads the one after)
+    bufs = [bytearray() for _ in range(INFLATE_AHEAD + 1)]
     n_chunks = 0
     while True:
         head = fh.read(_RECORD_HEAD.size)
@@ -281,7 +300,7 @@ def _records(
             result.last_good_offset = end
             return
         if opcode == Opcode.CHUNK:
-            k = n_chunks % 2
+            k = n_chunks % len(bufs)
             n_chunks += 1
             if len(bufs[k]) < length:
                 bufs[k] = bytearray(length)
