@@ -141,3 +141,21 @@ def test_nested_enum_and_bool_fields_are_left_to_the_library() -> None:
 def test_varint_round_trip(n: int) -> None:
     data = memoryview(b"\x00" + encode_varint(n))
     assert varint(data, 1) == (n, len(data))
+
+
+def test_flat_extractor_agrees_with_the_general_one() -> None:
+    """Same Extracted for the layouts it takes; None (general path) for the rest."""
+    from dropkit.io import mcap_fields as mf
+
+    msg = {"t0_ns": 1_772_323_200_000_000_000, "sample_rate_hz": 10_000.0, "unit": "g",
+           "samples": np.arange(5, dtype="<f4")}
+    plan = mf.make_plan(msg)
+    flat, general = mf.make_flat_extractor(plan), mf.make_extractor(plan)
+    a, b = flat(msg), general(msg)
+    assert a[:2] == b[:2] and a[3:] == b[3:] and a.values.dtype == b.values.dtype == np.float64
+    assert np.array_equal(a.values, b.values)
+    empty = flat({**msg, "unit": "", "sample_rate_hz": 0.0})
+    assert empty.fs_hz is None and empty.unit is None
+    assert flat({**msg, "samples": memoryview(b"\0" * 8)}) is None  # raw bytes: general path
+    assert flat({**msg, "t0_ns": True}) is None
+    assert mf.make_flat_extractor(mf.make_plan({**msg, "channel_names": ["a"]})) is None

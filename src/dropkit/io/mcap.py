@@ -79,8 +79,9 @@ class _Source:
     plan: mf.FieldPlan
     decode: Callable[[bytes], Any]
     extract: Callable[[Any], mf.Extracted]
-    #: reads the plan's fields straight from protobuf wire bytes (None: decode every message)
-    wire: Callable[[memoryview], dict[str, Any] | None] | None = None
+    #: extracts straight from protobuf wire bytes (None: decode every message; a None result:
+    #: decode this one)
+    wire: Callable[[memoryview], mf.Extracted | None] | None = None
     t0: list[Any] = field(default_factory=list)
     blocks: tl.BlockStore | list[np.ndarray] = field(default_factory=list)
     seq: list[int] = field(default_factory=list)  # arrival number of each block (file order)
@@ -299,11 +300,10 @@ def _collect(
                         continue
                     sources[msg.channel_id] = src
                 try:
-                    obj = src.wire(msg.data) if src.wire is not None else None
-                    if obj is None:
+                    ex = src.wire(msg.data) if src.wire is not None else None
+                    if ex is None:
                         src.add(src.extract(_decode(src, msg.data)), n)
                     else:
-                        ex = src.extract(obj)
                         src.add(ex, n, adopt=msg.in_chunk and _views(ex.values, msg.data))
                 except (DropkitError, mf.FieldError) as exc:
                     raise ReaderError(
@@ -368,7 +368,7 @@ def _new_source(
 
 def _wire_reader(
     obj: Any, plan: mf.FieldPlan, data: memoryview, extract: Callable[[Any], mf.Extracted]
-) -> Callable[[memoryview], dict[str, Any] | None] | None:
+) -> Callable[[memoryview], mf.Extracted | None] | None:
     """The protobuf wire path for a topic whose plan names only flat top-level fields, kept
     only when it reads the first message exactly as the message classes do."""
     names = [p for p in (getattr(plan, role) for role in mf.ROLES) if p is not None]
@@ -378,16 +378,26 @@ def _wire_reader(
     fields = reader.read(data) if reader is not None else None
     if fields is None:
         return None
+    read, flat = reader.read, mf.make_flat_extractor(plan)
+
+    def wire(buf: memoryview) -> mf.Extracted | None:
+        got = read(buf)
+        if got is None:
+            return None
+        return (flat(got) if flat is not None else None) or extract(got)
+
     try:
-        fast, slow = extract(fields), extract(obj)
+        fast, slow = wire(data), extract(obj)
     except (DropkitError, mf.FieldError):
         return None
-    same = all(type(getattr(fast, k)) is type(getattr(slow, k))
-               and getattr(fast, k) == getattr(slow, k) for k in _EXTRACTED_SCALARS)
+    same = fast is not None and all(
+        type(getattr(fast, k)) is type(getattr(slow, k)) and getattr(fast, k) == getattr(slow, k)
+        for k in _EXTRACTED_SCALARS
+    )
     if not (same and fast.values.shape == slow.values.shape
             and np.array_equal(fast.values, slow.values, equal_nan=True)):
         return None
-    return reader.read
+    return wire
 
 
 def _views(values: np.ndarray, data: memoryview) -> bool:

@@ -110,7 +110,7 @@ class WireReader:
         bytes are not a plain encoding of the declared types."""
         try:
             return self._read(buf)
-        except (_Cut, struct.error, UnicodeDecodeError, ValueError):
+        except (_Cut, IndexError, struct.error, UnicodeDecodeError, ValueError):
             return None
 
     def _read(self, buf: memoryview) -> dict[str, Any] | None:
@@ -131,7 +131,11 @@ class WireReader:
                 value, i = varint(buf, i)
                 value &= _MASK64  # a 10-byte varint may carry bits above 64; protobuf drops them
             elif wt == WT_LEN:
-                size, i = varint(buf, i)
+                size = buf[i]
+                if size < 0x80:
+                    i += 1
+                else:
+                    size, i = varint(buf, i)
                 start, i = i, i + size
             elif wt == WT_I64:
                 start, i = i, i + 8
