@@ -42,9 +42,13 @@ def _cut(src: Path, dst: Path, n: int) -> Path:
     return dst
 
 
-def test_truncated_at_many_offsets_salvaged_or_refused(good, tmp_path):
+@pytest.mark.parametrize("large_chunk_bytes", [0, 1 << 40], ids=["mapped", "bytes"])
+def test_truncated_at_many_offsets_salvaged_or_refused(good, tmp_path, monkeypatch,
+                                                       large_chunk_bytes):
     """Cut at 40 offsets spread over the whole file (and a few just past the magic): every
-    outcome is either a ReaderError or a salvaged prefix of the original samples."""
+    outcome is either a ReaderError or a salvaged prefix of the original samples — with the
+    chunks inflated on a worker into their own mappings, and inline into bytes."""
+    monkeypatch.setattr(mcap_scan, "LARGE_CHUNK_BYTES", large_chunk_bytes)
     path, rec = good
     size = path.stat().st_size
     offsets = sorted({*np.linspace(9, size - 1, 40).astype(int).tolist(), 8, 9, 20, 100})
@@ -221,6 +225,7 @@ def test_read_ahead_never_outruns_a_bad_chunk(tmp_path, monkeypatch, ahead):
     """Chunks are inflated ahead: an application record read past a chunk whose CRC then
     fails is not counted, and the scan stops at that chunk, as a record-by-record scan does."""
     monkeypatch.setattr(mcap_scan, "INFLATE_AHEAD", ahead)
+    monkeypatch.setattr(mcap_scan, "LARGE_CHUNK_BYTES", 0)  # every chunk on a worker
     rng = np.random.default_rng(5)
     rec = Recording(rng.standard_normal((1, 4000)), FS, (Channel("a", "rail"),))
     path = write_batched_mcap(rec, tmp_path / "plain.mcap", block_size=250, chunk_size=4096,

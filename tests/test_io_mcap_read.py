@@ -164,14 +164,26 @@ def test_protobuf_timestamp_and_raw_float32_bytes_interleaved(tmp_path):
     assert rec.meta["topics"]["/daq"]["decoder"] == "protobuf"  # nested Timestamp: classes
 
 
-def test_protobuf_wire_path_reads_what_the_message_classes_read(tmp_path, monkeypatch):
+@pytest.mark.parametrize("large_chunk_bytes", [0, 1 << 40], ids=["mapped", "bytes"])
+def test_protobuf_wire_path_reads_what_the_message_classes_read(tmp_path, monkeypatch,
+                                                                large_chunk_bytes):
     """dropkit's SampleBlock (int64 t0_ns, double rate, packed doubles): the wire path and
-    the message classes give the same recording, and the wire path is the one used."""
+    the message classes give the same recording, and the wire path is the one used — with
+    the samples kept as views of mapped chunks, and copied out of bytes chunks."""
+    from dropkit.io import mcap_scan, mcap_timeline
+
+    monkeypatch.setattr(mcap_scan, "LARGE_CHUNK_BYTES", large_chunk_bytes)
+    adopted = []
+    adopt = mcap_timeline.BlockStore.adopt
+    monkeypatch.setattr(mcap_timeline.BlockStore, "adopt",
+                        lambda self, v: (adopted.append(v.shape), adopt(self, v)))
     rec = Recording(_rng(8).standard_normal((3, 12_345)), FS,
                     tuple(Channel(n, p) for n, p in (("a", "rail"), ("b", "sleeper"),
                                                      ("c", "ballast"))))
     path = write_batched_mcap(rec, tmp_path / "sb.mcap", block_size=1000, chunk_size=20_000)
     fast = reader.read(path)
+    # views of mapped chunks are kept, not copied; bytes chunks are copied out
+    assert len(adopted) == (3 * 13 if large_chunk_bytes == 0 else 0)
     monkeypatch.setattr(reader, "wire_reader", lambda *a, **k: None)
     slow = reader.read(path)
     assert {t["decoder"] for t in fast.meta["topics"].values()} == {"protobuf wire format"}

@@ -304,7 +304,7 @@ def _collect(
                     if ex is None:
                         src.add(src.extract(_decode(src, msg.data)), n)
                     else:
-                        src.add(ex, n, adopt=msg.in_chunk and _views(ex.values, msg.data))
+                        src.add(ex, n, adopt=msg.keepable and _views(ex.values, msg.data))
                 except (DropkitError, mf.FieldError) as exc:
                     raise ReaderError(
                         path, f"topic {src.topic}, message {len(src.blocks) + 1}: {exc}"

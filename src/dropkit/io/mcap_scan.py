@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import io
 import struct
+import threading
 import zlib
 from collections import deque
 from collections.abc import Callable, Generator, Iterator
@@ -48,16 +49,16 @@ _KNOWN_OPCODES = frozenset(int(op) for op in Opcode)
 class RawMessage(NamedTuple):
     """One Message record: ``log_time`` is kept for provenance only, never used as sample time.
 
-    ``data`` is a view into the record or into its inflated chunk. A chunk lives in a mapping
-    of its own that is never reused (``in_chunk``), so views of it may be kept; they keep the
-    chunk's memory until the last one goes.
+    ``data`` is a view into the record or into its inflated chunk. A large chunk lives in a
+    mapping of its own that is never reused (``keepable``), so views of it may be kept; they
+    keep the chunk's memory until the last one goes. Copy anything else to keep it.
     """
 
     channel_id: int
     sequence: int
     log_time: int
     data: memoryview
-    in_chunk: bool = False
+    keepable: bool = False
 
 
 @dataclass
@@ -117,20 +118,34 @@ def _chunk_parts(view: memoryview) -> tuple[int, int, str, memoryview]:
     return usize, crc, compression, view[pos : pos + rlen]
 
 
-def _decompress(compression: str, data: memoryview, usize: int) -> np.ndarray:
-    """A chunk's records, inflated into a buffer of their own mapping (uint8; see
-    :mod:`dropkit.io.anon_memory`): readers may keep views of the messages instead of copying
-    them, and the memory goes back to the OS once the last view is dropped."""
+_local = threading.local()
+
+
+def _zstd() -> Any:
+    """This thread's zstd decompressor (creating one allocates its context: ~20 µs a chunk)."""
+    dctx = getattr(_local, "zstd", None)
+    if dctx is None:
+        import zstandard
+
+        dctx = _local.zstd = zstandard.ZstdDecompressor()
+    return dctx
+
+
+def _decompress(compression: str, data: memoryview, usize: int, *, mapped: bool
+                ) -> bytes | np.ndarray:
+    """A chunk's records: bytes, or with ``mapped`` a uint8 buffer in a mapping of its own (see
+    :mod:`dropkit.io.anon_memory`), of which readers may keep views instead of copying the
+    messages; the memory goes back to the OS once the last view is dropped."""
+    if not mapped:
+        return _decompress_bytes(compression, data, usize)
     if compression == "":
         out = mapped_array((len(data),), np.dtype(np.uint8), populate=True)
         out[:] = np.frombuffer(data, dtype=np.uint8)
         return out
     try:
         if compression == "zstd":
-            import zstandard
-
             out = mapped_array((usize,), np.dtype(np.uint8), populate=True)
-            with zstandard.ZstdDecompressor().stream_reader(data) as src:
+            with _zstd().stream_reader(data) as src:
                 got = 0
                 view = memoryview(out)
                 while got < usize and (n := src.readinto(view[got:])):
@@ -210,6 +225,11 @@ def scan(
                 return
         _count_unknown(result, unknown)
 
+
+#: chunks of at least this many (compressed) bytes are inflated on a worker thread into a
+#: mapping of their own whose message views readers may keep; smaller ones on the caller's
+#: thread into bytes (their messages are copied)
+LARGE_CHUNK_BYTES = 64 << 10
 
 #: chunks inflating on worker threads while the caller works through the one before them;
 #: with two, the workers took the caller's core on a 2-core machine (ingest 4 % slower)
@@ -308,7 +328,17 @@ def _records(
             if got != length:
                 _stop(result, f"CHUNK record of {length} bytes cut after {got} bytes", offset)
                 return
-            body: Any = pool.submit(_inflate, memoryview(bufs[k])[:length], validate_crcs)
+            chunk = memoryview(bufs[k])[:length]
+            large = length >= LARGE_CHUNK_BYTES
+            if large:
+                future = pool.submit(_inflate, chunk, validate_crcs, True)
+            else:  # a thread hand-off and a mapping cost more than a small chunk's inflation
+                future = Future()
+                try:
+                    future.set_result(_inflate(chunk, validate_crcs, False))
+                except Exception as exc:  # noqa: BLE001 - raised again by .result(), as a worker's
+                    future.set_exception(exc)
+            body: Any = (future, large)
         elif opcode in (Opcode.MESSAGE, Opcode.SCHEMA, Opcode.CHANNEL, Opcode.HEADER,
                         Opcode.METADATA):
             body = fh.read(length)
@@ -323,10 +353,29 @@ def _records(
         offset = end
 
 
-def _inflate(body: memoryview, validate_crcs: bool) -> tuple[np.ndarray, str | None]:
-    """(uncompressed records, CRC problem or None) of a Chunk record body (worker thread)."""
-    _usize, stored_crc, compression, data = _chunk_parts(body)
-    records = _decompress(compression, data, _usize)  # a copy: the buffer is reused
+def _decompress_bytes(compression: str, data: memoryview, usize: int) -> bytes:
+    if compression == "":
+        return bytes(data)
+    try:
+        if compression == "zstd":
+            return _zstd().decompress(data, max_output_size=usize)
+        if compression == "lz4":
+            import lz4.frame
+
+            return lz4.frame.decompress(data)
+    except ImportError as exc:
+        raise McapError(f"chunk compression {compression!r} needs {exc.name}") from exc
+    except Exception as exc:  # zstandard.ZstdError / lz4 RuntimeError: say which, keep the cause
+        raise McapError(f"{compression} decompression failed: {exc}") from exc
+    raise McapError(f"unsupported chunk compression {compression!r}")
+
+
+def _inflate(
+    body: memoryview, validate_crcs: bool, mapped: bool
+) -> tuple[bytes | np.ndarray, str | None]:
+    """(uncompressed records, CRC problem or None) of a Chunk record body."""
+    usize, stored_crc, compression, data = _chunk_parts(body)
+    records = _decompress(compression, data, usize, mapped=mapped)  # a copy: body is reused
     if validate_crcs and stored_crc != 0:
         crc = zlib.crc32(records)
         if crc != stored_crc:
@@ -335,20 +384,21 @@ def _inflate(body: memoryview, validate_crcs: bool) -> tuple[np.ndarray, str | N
 
 
 def _chunk_messages_of(
-    pending: tuple[int, int, Future], result: ScanResult, wanted: Callable[[int], bool] | None
+    pending: tuple[int, int, tuple[Future, bool]], result: ScanResult,
+    wanted: Callable[[int], bool] | None,
 ) -> Generator[RawMessage, None, bool]:
     """Yield the messages of an inflated chunk; False (scan stopped there) when it is bad.
 
     A bad chunk ends the scan at its own offset, before any later record that was read ahead.
     """
-    offset, end, future = pending
+    offset, end, (future, keepable) = pending
     try:
         records, crc_problem = future.result()
         if crc_problem is not None:
             _stop(result, crc_problem, offset)
             result.last_good_offset = offset
             return False
-        messages = list(_chunk_messages(records, result, wanted))
+        messages = list(_chunk_messages(records, result, wanted, keepable=keepable))
     except _RECORD_ERRORS as exc:
         _stop(result, f"corrupt CHUNK record ({type(exc).__name__}: {exc})", offset)
         result.last_good_offset = offset
@@ -370,9 +420,11 @@ def _message(view: memoryview, start: int, length: int) -> RawMessage:
 
 
 def _chunk_messages(
-    records: np.ndarray, result: ScanResult, wanted: Callable[[int], bool] | None
+    records: bytes | np.ndarray, result: ScanResult, wanted: Callable[[int], bool] | None, *,
+    keepable: bool = False,
 ) -> Iterator[RawMessage]:
-    """Messages of one decompressed chunk; schemas and channels inside it go to ``result``."""
+    """Messages of one decompressed chunk; schemas and channels inside it go to ``result``.
+    ``keepable``: the records lie in a mapping of their own (see :class:`RawMessage`)."""
     view = memoryview(records)
     pos = 0
     n = len(records)
@@ -394,7 +446,7 @@ def _chunk_messages(
             if wanted is None or wanted(channel_id):
                 yield RawMessage(
                     channel_id, sequence, log_time, view[start + _MESSAGE_HEAD_SIZE : stop_at],
-                    True,
+                    keepable,
                 )
         elif opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
             _other_record(opcode, bytes(view[start:stop_at]), result)
