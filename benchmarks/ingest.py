@@ -1,6 +1,6 @@
 """Ingest benchmark (issue 2): dropkit ingest vs. the bare decoders, same files, same run.
 
-    python benchmarks/ingest.py [--seconds 600] [--channels 8] [--workdir DIR]
+    python benchmarks/ingest.py [--seconds 600] [--channels 8] [--repeat 3] [--workdir DIR]
 
 Generates SECONDS × CHANNELS × 10 kHz of float64 samples, writes them as a DEWESoft-like CSV
 (``dropkit.io.csv_export.write_dewesoft_csv``) and as a protobuf-batched MCAP
@@ -146,8 +146,9 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=600.0)
     ap.add_argument("--channels", type=int, default=8)
     ap.add_argument("--workdir", type=Path, default=None)
-    ap.add_argument("--repeat", type=int, default=1,
-                    help="run each step N times (alternating) and keep the fastest")
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="run each step N times (alternating) and keep the fastest "
+                         "(one run swings by ±30 %% on a shared 2-core machine)")
     args = ap.parse_args()
 
     from dropkit.io.csv_export import write_dewesoft_csv
@@ -182,6 +183,8 @@ def main() -> None:
                 dk_runs.append(measured([dropkit_exe, "ingest", str(path), "--store", str(store),
                                          "--section", "bench", "--drop", "1", "--json"])[:2])
                 shutil.rmtree(store, ignore_errors=True)
+            print(f"{fmt}: baseline runs {', '.join(f'{w:.2f}' for w, _ in base_runs)} s; "
+                  f"dropkit runs {', '.join(f'{w:.2f}' for w, _ in dk_runs)} s", flush=True)
             (b_wall, b_rss), (d_wall, d_rss) = min(base_runs), min(dk_runs)
             rows.append((fmt, path.stat().st_size, b_wall, b_rss, d_wall, d_rss))
 
