@@ -158,4 +158,7 @@ def test_flat_extractor_agrees_with_the_general_one() -> None:
     assert empty.fs_hz is None and empty.unit is None
     assert flat({**msg, "samples": memoryview(b"\0" * 8)}) is None  # raw bytes: general path
     assert flat({**msg, "t0_ns": True}) is None
+    assert flat({**msg, "sample_rate_hz": "10k"}) is None  # the general one raises FieldError
+    with pytest.raises(mf.FieldError):
+        general({**msg, "sample_rate_hz": "10k"})
     assert mf.make_flat_extractor(mf.make_plan({**msg, "channel_names": ["a"]})) is None

@@ -373,10 +373,12 @@ def make_flat_extractor(plan: FieldPlan) -> Callable[[Mapping[str, Any]], Extrac
 
     def extract(obj: Mapping[str, Any]) -> Extracted | None:
         t0, samples = obj[t0_name], obj[samples_name]
-        if type(t0) not in (int, float) or type(samples) is not np.ndarray:
-            return None
         fs = obj[fs_name] if fs_name is not None else None
         unit = obj[unit_name] if unit_name is not None else None
+        if (type(t0) not in (int, float) or type(samples) is not np.ndarray
+                or (fs is not None and type(fs) not in (int, float))
+                or (unit is not None and type(unit) is not str)):
+            return None  # e.g. a rate given as text: the general extractor says what is wrong
         return Extracted(t0, float(fs) if fs not in (None, 0, "") else None,
                          samples if samples.dtype == np.float64 else samples.astype(np.float64),
                          str(unit) if unit not in (None, "") else None, None)
