@@ -153,3 +153,33 @@ def test_manifest_ingest(tmp_path, fake_reader):
 
     again = store.ingest_manifest(tmp_path / "campaign.toml")
     assert [r.status for r in again] == ["duplicate", "duplicate", "failed", "failed"]
+
+
+@pytest.mark.parametrize("keep_mtime", [False, True], ids=["mtime-moves", "mtime-restored"])
+def test_source_rewritten_while_ingested_is_refused(tmp_path, monkeypatch, keep_mtime):
+    """A logger patching the file in place (same size) while it is read: refused, store as it
+    was — also when the mtime is put back (coarse-mtime file systems): the ctime still moves."""
+    import os
+
+    src = fake.write(tmp_path / "d1.fake", _data(1), names=NAMES)
+    store = Store(tmp_path / "s")
+    store.ingest(fake.write(tmp_path / "ok.fake", _data(2), names=NAMES), section="a", drop=1)
+    before = _snapshot(tmp_path / "s")
+    real_read = dropkit.io.read
+
+    def read_then_patch(path, **hints):
+        rec = real_read(path, **hints)
+        st = os.stat(path)
+        with open(path, "r+b") as f:
+            f.seek(st.st_size - 8)
+            f.write(b"00000000")
+        if keep_mtime:
+            os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns))
+        return rec
+
+    monkeypatch.setattr(dropkit.io, "READERS", (("fake", "test_ingest_fake_reader", ()),))
+    monkeypatch.setattr(dropkit.io, "read", read_then_patch)
+    with pytest.raises(ReaderError, match="changed while it was being ingested"):
+        store.ingest(src, section="a", drop=2)
+    assert _snapshot(tmp_path / "s") == before
+    assert store.verify().ok

@@ -248,3 +248,22 @@ def test_read_ahead_never_outruns_a_bad_chunk(tmp_path, monkeypatch, ahead):
             assert not res.complete and "CRC mismatch" in res.stop_reason
             assert res.stop_offset == res.last_good_offset == c2
             assert res.unknown_records == {} and res.n_chunks == 1
+
+
+@pytest.mark.parametrize("usize_change", [+1, -1, 1 << 33], ids=["plus1", "minus1", "8GiB"])
+def test_wrong_chunk_uncompressed_size_is_not_trusted(good, tmp_path, monkeypatch,
+                                                      usize_change):
+    """A damaged `uncompressed_size` in a chunk header: the zstd frame states its own size,
+    which wins (as a plain decompression does); no mapping of the header's size is made —
+    8 GiB here would exhaust the machine."""
+    monkeypatch.setattr(mcap_scan, "LARGE_CHUNK_BYTES", 0)  # the mapped path
+    path, rec = good
+    data = bytearray(path.read_bytes())
+    _, c1, _ = next(r for r in _records(bytes(data)) if r[0] == 0x06)
+    usize_at = c1 + 9 + 16  # record header, then start and end times (u64 each)
+    (usize,) = struct.unpack_from("<Q", data, usize_at)
+    struct.pack_into("<Q", data, usize_at, usize + usize_change)
+    p = tmp_path / "usize.mcap"
+    p.write_bytes(bytes(data))
+    got = reader.read(p)
+    np.testing.assert_array_equal(got.data, rec.data)

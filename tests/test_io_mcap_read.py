@@ -184,6 +184,10 @@ def test_protobuf_wire_path_reads_what_the_message_classes_read(tmp_path, monkey
     fast = reader.read(path)
     # views of mapped chunks are kept, not copied; bytes chunks are copied out
     assert len(adopted) == (3 * 13 if large_chunk_bytes == 0 else 0)
+    # one topic of three: a view would hold its chunk with the other topics' bytes; copied
+    adopted.clear()
+    one = reader.read(path, topics=["/accel/rail"])
+    assert adopted == [] and np.array_equal(one.data[0], rec.data[0])
     monkeypatch.setattr(reader, "wire_reader", lambda *a, **k: None)
     slow = reader.read(path)
     assert {t["decoder"] for t in fast.meta["topics"].values()} == {"protobuf wire format"}

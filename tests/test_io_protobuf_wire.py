@@ -125,6 +125,8 @@ def test_unpacked_repeated_and_damaged_bytes_decline() -> None:
         assert got is not None and got["doubles"].tolist() == list(back.doubles)
         assert got["text"] == back.text
     assert reader.read(memoryview(b"\x0b\x00")) is None  # a group (wire type 3)
+    assert reader.read(memoryview(b"\x00" * 8)) is None  # field number 0: zeroed bytes
+    assert reader.read(memoryview(encode_varint((1 << 29) << 3) + b"\x00")) is None
     assert reader.read(memoryview(b"\x08" + b"\xff" * 11)) is None  # an over-long varint
 
 
@@ -162,3 +164,21 @@ def test_flat_extractor_agrees_with_the_general_one() -> None:
     with pytest.raises(mf.FieldError):
         general({**msg, "sample_rate_hz": "10k"})
     assert mf.make_flat_extractor(mf.make_plan({**msg, "channel_names": ["a"]})) is None
+
+
+def test_32_bit_fields_keep_the_low_32_bits_of_a_wider_varint() -> None:
+    """Protobuf parses a 64-bit varint sent to a 32-bit field as its low 32 bits (the
+    int64 → int32 schema-change rule): so does the reader."""
+    cls64 = message_class((("a", 1, F.TYPE_INT64, F.LABEL_OPTIONAL),
+                           ("b", 2, F.TYPE_UINT64, F.LABEL_OPTIONAL),
+                           ("c", 3, F.TYPE_SINT64, F.LABEL_OPTIONAL)), name="Wide")
+    cls32 = message_class((("a", 1, F.TYPE_INT32, F.LABEL_OPTIONAL),
+                           ("b", 2, F.TYPE_UINT32, F.LABEL_OPTIONAL),
+                           ("c", 3, F.TYPE_SINT32, F.LABEL_OPTIONAL)), name="Narrow")
+    reader = wire_reader(cls32.DESCRIPTOR, ["a", "b", "c"])
+    for a, b, c in ((2**32 + 5, 2**40 + 7, -(2**33) - 3), (-1, 2**64 - 1, 2**40 + 1),
+                    (2**31, 2**33, -(2**31) - 1)):
+        data = cls64(a=a, b=b, c=c).SerializeToString()
+        back = cls32.FromString(data)
+        got = reader.read(memoryview(data))
+        assert (got["a"], got["b"], got["c"]) == (back.a, back.b, back.c)

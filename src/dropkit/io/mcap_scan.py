@@ -49,9 +49,10 @@ _KNOWN_OPCODES = frozenset(int(op) for op in Opcode)
 class RawMessage(NamedTuple):
     """One Message record: ``log_time`` is kept for provenance only, never used as sample time.
 
-    ``data`` is a view into the record or into its inflated chunk. A large chunk lives in a
-    mapping of its own that is never reused (``keepable``), so views of it may be kept; they
-    keep the chunk's memory until the last one goes. Copy anything else to keep it.
+    ``data`` is a view into the record or into its inflated chunk. ``keepable``: the chunk
+    lives in a mapping of its own that is never reused and holds only wanted messages, so views
+    of it may be kept (they keep the chunk's memory until the last one goes). Copy anything
+    else to keep it.
     """
 
     channel_id: int
@@ -133,9 +134,14 @@ def _zstd() -> Any:
 
 def _decompress(compression: str, data: memoryview, usize: int, *, mapped: bool
                 ) -> bytes | np.ndarray:
-    """A chunk's records: bytes, or with ``mapped`` a uint8 buffer in a mapping of its own (see
+    """A chunk's records: bytes, or with ``mapped`` a uint8 array in a mapping of its own (see
     :mod:`dropkit.io.anon_memory`), of which readers may keep views instead of copying the
-    messages; the memory goes back to the OS once the last view is dropped."""
+    messages; the memory goes back to the OS once the last view is dropped.
+
+    A zstd chunk is mapped only when its frame states the same size as the chunk header
+    (``usize``): a damaged header must not decide how much memory is claimed, and the frame's
+    own size is what a plain decompression goes by. Otherwise: bytes, as without ``mapped``.
+    """
     if not mapped:
         return _decompress_bytes(compression, data, usize)
     if compression == "":
@@ -144,6 +150,14 @@ def _decompress(compression: str, data: memoryview, usize: int, *, mapped: bool
         return out
     try:
         if compression == "zstd":
+            import zstandard
+
+            try:
+                frame_size = zstandard.frame_content_size(data)  # -1: not stated
+            except zstandard.ZstdError:
+                frame_size = -1
+            if frame_size != usize:
+                return _decompress_bytes(compression, data, usize)
             out = mapped_array((usize,), np.dtype(np.uint8), populate=True)
             with _zstd().stream_reader(data) as src:
                 got = 0
@@ -226,9 +240,9 @@ def scan(
         _count_unknown(result, unknown)
 
 
-#: chunks of at least this many (compressed) bytes are inflated on a worker thread into a
+#: chunks of at least this many (compressed) bytes are inflated on a worker thread, into a
 #: mapping of their own whose message views readers may keep; smaller ones on the caller's
-#: thread into bytes (their messages are copied)
+#: thread, into bytes (their messages are copied)
 LARGE_CHUNK_BYTES = 64 << 10
 
 #: chunks inflating on worker threads while the caller works through the one before them;
@@ -329,16 +343,14 @@ def _records(
                 _stop(result, f"CHUNK record of {length} bytes cut after {got} bytes", offset)
                 return
             chunk = memoryview(bufs[k])[:length]
-            large = length >= LARGE_CHUNK_BYTES
-            if large:
-                future = pool.submit(_inflate, chunk, validate_crcs, True)
+            if length >= LARGE_CHUNK_BYTES:
+                body: Any = pool.submit(_inflate, chunk, validate_crcs, True)
             else:  # a thread hand-off and a mapping cost more than a small chunk's inflation
-                future = Future()
+                body = Future()
                 try:
-                    future.set_result(_inflate(chunk, validate_crcs, False))
+                    body.set_result(_inflate(chunk, validate_crcs, False))
                 except Exception as exc:  # noqa: BLE001 - raised again by .result(), as a worker's
-                    future.set_exception(exc)
-            body: Any = (future, large)
+                    body.set_exception(exc)
         elif opcode in (Opcode.MESSAGE, Opcode.SCHEMA, Opcode.CHANNEL, Opcode.HEADER,
                         Opcode.METADATA):
             body = fh.read(length)
@@ -384,21 +396,20 @@ def _inflate(
 
 
 def _chunk_messages_of(
-    pending: tuple[int, int, tuple[Future, bool]], result: ScanResult,
-    wanted: Callable[[int], bool] | None,
+    pending: tuple[int, int, Future], result: ScanResult, wanted: Callable[[int], bool] | None,
 ) -> Generator[RawMessage, None, bool]:
     """Yield the messages of an inflated chunk; False (scan stopped there) when it is bad.
 
     A bad chunk ends the scan at its own offset, before any later record that was read ahead.
     """
-    offset, end, (future, keepable) = pending
+    offset, end, future = pending
     try:
         records, crc_problem = future.result()
         if crc_problem is not None:
             _stop(result, crc_problem, offset)
             result.last_good_offset = offset
             return False
-        messages = list(_chunk_messages(records, result, wanted, keepable=keepable))
+        messages = _chunk_messages(records, result, wanted)
     except _RECORD_ERRORS as exc:
         _stop(result, f"corrupt CHUNK record ({type(exc).__name__}: {exc})", offset)
         result.last_good_offset = offset
@@ -420,17 +431,22 @@ def _message(view: memoryview, start: int, length: int) -> RawMessage:
 
 
 def _chunk_messages(
-    records: bytes | np.ndarray, result: ScanResult, wanted: Callable[[int], bool] | None, *,
-    keepable: bool = False,
-) -> Iterator[RawMessage]:
+    records: bytes | np.ndarray, result: ScanResult, wanted: Callable[[int], bool] | None
+) -> list[RawMessage]:
     """Messages of one decompressed chunk; schemas and channels inside it go to ``result``.
-    ``keepable``: the records lie in a mapping of their own (see :class:`RawMessage`)."""
+
+    They are ``keepable`` when the records lie in a mapping of their own (an ndarray from
+    :func:`_decompress`) and every message of the chunk is wanted: a view kept of a few
+    messages would otherwise hold the whole chunk, the unwanted topics' bytes too.
+    """
     view = memoryview(records)
     pos = 0
     n = len(records)
     unpack_head = _RECORD_HEAD.unpack_from
     unpack_msg = _MESSAGE_HEAD.unpack_from
     message_op = int(Opcode.MESSAGE)
+    found: list[tuple[int, int, int, memoryview]] = []
+    all_wanted = True
     while pos < n:
         if n - pos < _RECORD_HEAD.size:
             raise ValueError("chunk records end inside a record header")
@@ -444,13 +460,15 @@ def _chunk_messages(
                 raise ValueError("message record shorter than its header")
             channel_id, sequence, log_time, _ = unpack_msg(view, start)
             if wanted is None or wanted(channel_id):
-                yield RawMessage(
-                    channel_id, sequence, log_time, view[start + _MESSAGE_HEAD_SIZE : stop_at],
-                    keepable,
-                )
+                found.append((channel_id, sequence, log_time,
+                              view[start + _MESSAGE_HEAD_SIZE : stop_at]))
+            else:
+                all_wanted = False
         elif opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
             _other_record(opcode, bytes(view[start:stop_at]), result)
         pos = stop_at
+    keepable = all_wanted and isinstance(records, np.ndarray)
+    return [RawMessage(c, q, t, d, keepable) for c, q, t, d in found]
 
 
 def _other_record(opcode: int, body: bytes, result: ScanResult) -> None:

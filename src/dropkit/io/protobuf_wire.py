@@ -9,8 +9,10 @@ packed numeric arrays as numpy views of the message bytes.
 
 Only flat layouts are read: a field of message, group, enum or bool type, or a packed array of
 varints, makes :func:`wire_reader` return None, and a message whose bytes do not match the
-declared types (an unpacked repeated field, an unknown wire type, a cut record) makes
-:meth:`WireReader.read` return None; the caller then decodes it with the message classes.
+declared types (an unpacked repeated field, an unknown wire type, field number 0, a cut
+record) makes :meth:`WireReader.read` return None; the caller then decodes it with the message
+classes. Fields nobody asked for are skipped by their wire type and not validated (invalid
+UTF-8 in an unused string is not an error here, as it is for the message classes).
 """
 
 from __future__ import annotations
@@ -36,8 +38,10 @@ _FIXED = {
     _SFIXED64: (WT_I64, "<q", "<i8"), _FLOAT: (WT_I32, "<f", "<f4"),
     _FIXED32: (WT_I32, "<I", "<u4"), _SFIXED32: (WT_I32, "<i", "<i4"),
 }
-_VARINT_TYPES = {_INT64: "signed", _INT32: "signed", _UINT64: "unsigned",
-                 _UINT32: "unsigned", _SINT64: "zigzag", _SINT32: "zigzag"}
+_VARINT_TYPES = {_INT64: "signed", _INT32: "signed32", _UINT64: "unsigned",
+                 _UINT32: "unsigned32", _SINT64: "zigzag", _SINT32: "zigzag32"}
+#: valid field numbers are 1 … 2**29 - 1 (Protocol Buffers, "Field numbers")
+_MAX_FIELD = (1 << 29) - 1
 
 
 class _Cut(Exception):
@@ -126,7 +130,10 @@ class WireReader:
             else:
                 key, i = varint(buf, i)
             wt = key & 7
-            f = fields.get(key >> 3)
+            number = key >> 3
+            if not 0 < number <= _MAX_FIELD:
+                return None  # corrupt bytes (an all-zero body would read as all defaults)
+            f = fields.get(number)
             if wt == WT_VARINT:
                 value, i = varint(buf, i)
                 value &= _MASK64  # a 10-byte varint may carry bits above 64; protobuf drops them
@@ -165,6 +172,14 @@ class WireReader:
             elif f.kind == "signed":
                 value = value - (1 << 64) if value >> 63 else value
             elif f.kind == "zigzag":
+                value = (value >> 1) ^ -(value & 1)
+            elif f.kind == "signed32":  # a 32-bit field keeps the low 32 bits of the varint
+                value &= 0xFFFFFFFF
+                value = value - (1 << 32) if value >> 31 else value
+            elif f.kind == "unsigned32":
+                value &= 0xFFFFFFFF
+            elif f.kind == "zigzag32":
+                value &= 0xFFFFFFFF
                 value = (value >> 1) ^ -(value & 1)
             if f.repeated:
                 parts[f.name].append(value)

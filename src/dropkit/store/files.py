@@ -62,13 +62,13 @@ def publish(tmp: Path, final: Path) -> None:
     fsync_dir(final.parent)
 
 
-def copy_durable(src: Path, dst: Path) -> int:
+def copy_and_hash(src: Path, dst: Path) -> tuple[str, int]:
     """Copy the file ``src`` to ``dst`` (in the kernel where it can: ``sendfile`` /
-    ``copy_file_range``, no pass through user space), fsync it, make it read-only; returns the
-    size in bytes. The caller hashes ``src`` on its own (:func:`sha256_file`)."""
+    ``copy_file_range``), fsync it, make it read-only, then hash the copy itself (read back
+    from the page cache); returns (SHA-256 hex, size in bytes) of ``dst``."""
     shutil.copyfile(src, dst)
     fsync_file(dst)
-    return dst.stat().st_size
+    return sha256_and_size(dst)
 
 
 class GrowingFileHasher:

@@ -50,12 +50,11 @@ from dropkit.manifest import Manifest, ManifestEntry, load_manifest
 from dropkit.recording import Recording
 from dropkit.store.catalog import Catalog, raw_relpath
 from dropkit.store.files import (
-    copy_durable,
+    copy_and_hash,
     fsync_dir,
     fsync_file,
     publish,
     remove,
-    sha256_and_size,
     sha256_file,
     temp_file,
 )
@@ -192,13 +191,9 @@ class Store:
         return rid if not self.catalog.has_id(rid) else recording_id(sha, length=24)
 
     def _commit(
-        self, rec: Recording, *, raw_tmp: Path, sha: str, source: str, source_size: int,
-        raw_ready: Callable[[], None] | None = None,
+        self, rec: Recording, *, raw_tmp: Path, sha: str, source: str, source_size: int
     ) -> IngestResult:
-        """Write the Parquet file, then publish raw + Parquet and insert the rows atomically.
-
-        ``raw_ready`` waits for ``raw_tmp`` to be complete and durable (a copy that runs while
-        the Parquet file is written) and raises if the source changed meanwhile."""
+        """Write the Parquet file, then publish raw + Parquet and insert the rows atomically."""
         meta = rec.meta
         rid, section = meta["id"], meta["section"]
         raw_rel = raw_relpath(sha)
@@ -206,8 +201,6 @@ class Store:
         with temp_file(self.tmp_dir, suffix=".parquet") as pq_tmp:
             pq_sha = write_recording(rec, pq_tmp, identity=_identity(meta))
             os.chmod(pq_tmp, 0o444)
-            if raw_ready is not None:
-                raw_ready()
             _failpoint("parquet-written")
             row = {
                 "id": rid, "sha256": sha, "section": section, "drop_no": meta["drop"],
@@ -310,26 +303,22 @@ class Store:
 
             with (temp_file(self.tmp_dir, suffix=".raw") as raw_tmp,
                   ThreadPoolExecutor(max_workers=1) as pool):
-                # the hash while decoding (the recording id comes from it), the raw copy while
-                # the Parquet file is encoded: each beside the main thread's CPU-bound work
-                hashing = pool.submit(sha256_and_size, path)
+                # the raw copy (in the kernel) and its hash, while decoding: the hash is the
+                # stored copy's own, so the raw zone always matches its names
+                copy = pool.submit(copy_and_hash, path, raw_tmp)
                 try:
                     # reader warnings (e.g. a salvaged MCAP) become part of the result
                     with warnings.catch_warnings(record=True) as caught:
                         warnings.simplefilter("always")
                         rec = read(path, format=fmt, **all_hints)
                 finally:
-                    sha, hashed_size = hashing.result()
-                copy = pool.submit(copy_durable, path, raw_tmp)
-
-                def raw_ready() -> None:
-                    copied_size = copy.result()
-                    after = path.stat()
-                    if hashed_size != size or copied_size != size or (
-                        after.st_size, after.st_mtime_ns
-                    ) != (before.st_size, before.st_mtime_ns):
-                        raise ReaderError(path, "file changed while it was being ingested")
-
+                    sha, copied_size = copy.result()
+                after = path.stat()
+                # ctime too: a rewrite in place that restores the mtime still moves it
+                if copied_size != size or (
+                    after.st_size, after.st_mtime_ns, after.st_ctime_ns
+                ) != (before.st_size, before.st_mtime_ns, before.st_ctime_ns):
+                    raise ReaderError(path, "file changed while it was being ingested")
                 rec = prepare_recording(
                     rec,
                     rec_id=self._new_id(sha),
@@ -352,7 +341,7 @@ class Store:
                     campaign_id=campaign_id,
                 )
                 return self._commit(rec, raw_tmp=raw_tmp, sha=sha, source=source,
-                                    source_size=size, raw_ready=raw_ready)
+                                    source_size=size)
 
     def add(
         self,
