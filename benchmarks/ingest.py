@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -122,7 +123,12 @@ def csv_layout(path: Path) -> tuple[int, str]:
 
 
 def measured(cmd: list[str]) -> tuple[float, int, str]:
-    """Run ``cmd`` under a small wrapper that reports the child's own peak RSS (wait4)."""
+    """Run ``cmd`` under a small wrapper that reports the child's own peak RSS (wait4).
+
+    The page cache is flushed first (``os.sync``), so that a step does not pay for the
+    writeback of the one before it (dropkit fsyncs what it writes; the baselines write
+    nothing)."""
+    os.sync()
     wrapper = (
         "import os, sys, time, json, subprocess\n"
         "t = time.perf_counter()\n"
