@@ -501,3 +501,22 @@ def test_ros2_raw_audio_cdr_batched(tmp_path):
     expect[1000:1500] = np.nan
     np.testing.assert_array_equal(rec.data[0], expect)
     assert rec.channels[0].position == "ballast" and rec.meta["gaps"]["count"] == 1
+
+
+def test_nan_flag_from_samples_huge_and_infinite_values_are_not_nan(tmp_path):
+    """A channel with ±inf or values whose square overflows is not flagged ``nan`` (and no
+    warning); a channel with one NaN sample is."""
+    import warnings
+
+    x = _rng(10).standard_normal((3, 2000))
+    x[0, 5], x[0, 6] = np.inf, -np.inf
+    x[1, 7] = 1e200
+    x[2, 1999] = np.nan
+    rec = Recording(x, FS, tuple(Channel(n, p) for n, p in (("a", "rail"), ("b", "sleeper"),
+                                                          ("c", "ballast"))))
+    path = write_batched_mcap(rec, tmp_path / "v.mcap", block_size=500)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        got = reader.read(path)
+    assert ["nan" in c.flags for c in got.channels] == [False, False, True]
+    np.testing.assert_array_equal(got.data, x)
