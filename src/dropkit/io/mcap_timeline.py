@@ -311,16 +311,22 @@ def fill(out: np.ndarray, parts: list[tuple[int, Track, int, float]]) -> None:
     if not order_seq:
         return
     order = np.argsort(np.concatenate(order_seq), kind="stable")
-    starts = [p[1].starts.tolist() for p in parts]
+    starts = [(p[1].starts + p[2]).tolist() for p in parts]  # output column of each block
+    # a single channel's row as a 1-D view: the common case, copied without 2-D slicing
+    flat = [out[row0] if track.m == 1 else None for row0, track, _, _ in parts]
     for k, i in zip(np.concatenate(order_parts)[order].tolist(),
                     np.concatenate(order_index)[order].tolist(), strict=True):
-        row0, track, offset, factor = parts[k]
+        row0, track, _, factor = parts[k]
         assert track.blocks is not None
         block = track.blocks[i]
         track.blocks[i] = None  # the last reference: its memory goes once copied
         assert block is not None
-        a = starts[k][i] + offset
+        a = starts[k][i]
         b = a + block.shape[0]
+        row = flat[k]
+        if row is not None and a >= 0 and b <= n_out and factor == 1.0:
+            row[a:b] = block
+            continue
         if b <= 0 or a >= n_out:
             continue
         src = block[max(0, -a) : block.shape[0] - max(0, b - n_out)]
@@ -331,6 +337,6 @@ def fill(out: np.ndarray, parts: list[tuple[int, Track, int, float]]) -> None:
             np.copyto(dest, src2, casting="unsafe")
         else:
             np.multiply(src2, factor, out=dest, dtype=np.float64)  # not in float32
-        del block, src, src2
+        del src, src2
     for _, track, _, _ in parts:
         track.blocks = None
