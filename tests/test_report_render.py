@@ -192,3 +192,17 @@ def test_written_with_ordinary_permissions(tmp_path) -> None:  # noqa: ANN001
     os.umask(umask)
     assert out.stat().st_mode & 0o777 == 0o666 & ~umask
     assert out.read_bytes() == b"%PDF-1.7\n"
+
+
+def test_templates_ship_inside_the_package() -> None:
+    """``dropkit/report/templates`` is the repository's ``templates/`` (a symlink that wheels
+    resolve into package data), so an installed, non-editable dropkit finds its template."""
+    from importlib.resources import files
+    from pathlib import Path
+
+    shipped = files("dropkit.report") / "templates"
+    repo = Path(__file__).resolve().parents[1] / "templates"
+    names = sorted(p.name for p in repo.iterdir())
+    assert "report.typ" in names
+    for name in names:
+        assert (shipped / name).read_bytes() == (repo / name).read_bytes(), name
