@@ -26,7 +26,6 @@ in row groups of :data:`ROW_GROUP_ROWS` samples, so writing holds no second copy
 
 from __future__ import annotations
 
-import os
 from collections.abc import Mapping
 from datetime import datetime
 from pathlib import Path
@@ -38,7 +37,7 @@ import pyarrow.parquet as pq
 
 from dropkit.errors import StoreError
 from dropkit.recording import Channel, Recording
-from dropkit.store.files import GrowingFileHasher
+from dropkit.store.files import GrowingFileHasher, fsync_file
 from dropkit.store.jsonable import dumps, loads
 
 #: samples per Parquet row group (8 channels × 2**20 × 8 B = 64 MiB uncompressed per group)
@@ -90,7 +89,8 @@ def _float_column(row: np.ndarray) -> pa.Array:
 
 
 def write_recording(rec: Recording, path: Path, *, identity: Mapping[str, Any]) -> str:
-    """Write ``rec`` as Parquet to ``path`` (a temp path) and fsync it; returns its SHA-256.
+    """Write ``rec`` as Parquet to ``path`` (a temp path), fsync it and make it read-only;
+    returns its SHA-256.
 
     Parameters
     ----------
@@ -169,11 +169,7 @@ def write_recording(rec: Recording, path: Path, *, identity: Mapping[str, Any]) 
                 hasher.advance(sink.tell())  # hashed while the next row group is encoded
         if not sink.closed:
             sink.close()
-        fd = os.open(path, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
+        fsync_file(path)
         return hasher.finish(path.stat().st_size)
 
 

@@ -200,7 +200,6 @@ class Store:
         pq_rel = f"data/section={path_component(section)}/{rid}.parquet"
         with temp_file(self.tmp_dir, suffix=".parquet") as pq_tmp:
             pq_sha = write_recording(rec, pq_tmp, identity=_identity(meta))
-            os.chmod(pq_tmp, 0o444)
             _failpoint("parquet-written")
             row = {
                 "id": rid, "sha256": sha, "section": section, "drop_no": meta["drop"],
@@ -570,7 +569,6 @@ class Store:
         )
         with temp_file(self.tmp_dir, suffix=".parquet") as tmp:
             sha = write_recording(rec, tmp, identity=_identity(rec.meta))
-            os.chmod(tmp, 0o444)
             self.catalog.begin()
             try:
                 publish(tmp, self.root / info.parquet_path)
