@@ -375,8 +375,7 @@ def _wire_reader(
     if any("." in p for p in names):
         return None
     reader = wire_reader(getattr(obj, "DESCRIPTOR", None), names)
-    fields = reader.read(data) if reader is not None else None
-    if fields is None:
+    if reader is None:
         return None
     read, flat = reader.read, mf.make_flat_extractor(plan)
 

@@ -138,51 +138,46 @@ def _decompress(compression: str, data: memoryview, usize: int, *, mapped: bool
     :mod:`dropkit.io.anon_memory`), of which readers may keep views instead of copying the
     messages; the memory goes back to the OS once the last view is dropped.
 
-    A zstd chunk is mapped only when its frame states the same size as the chunk header
-    (``usize``): a damaged header must not decide how much memory is claimed, and the frame's
-    own size is what a plain decompression goes by. Otherwise: bytes, as without ``mapped``.
+    A zstd chunk inflates straight into its mapping only when its frame states the same size
+    as the chunk header (``usize``): a damaged header must not decide how much memory is
+    claimed, and the frame's own size is what a plain decompression goes by. Any other chunk
+    is decompressed as without ``mapped`` and then copied into one.
     """
+    if mapped and compression == "zstd" and _zstd_frame_size(data) == usize:
+        return _inflate_zstd_mapped(data, usize)
     if not mapped:
         return _decompress_bytes(compression, data, usize)
-    if compression == "":
-        out = mapped_array((len(data),), np.dtype(np.uint8), populate=True)
-        out[:] = np.frombuffer(data, dtype=np.uint8)
-        return out
+    records = data if compression == "" else _decompress_bytes(compression, data, usize)
+    out = mapped_array((len(records),), np.dtype(np.uint8), populate=True)
+    out[:] = np.frombuffer(records, dtype=np.uint8)
+    return out
+
+
+def _zstd_frame_size(data: memoryview) -> int:
+    """The content size a zstd frame states, -1 when it states none or is not readable."""
     try:
-        if compression == "zstd":
-            import zstandard
+        import zstandard
 
-            try:
-                frame_size = zstandard.frame_content_size(data)  # -1: not stated
-            except zstandard.ZstdError:
-                frame_size = -1
-            if frame_size != usize:
-                return _decompress_bytes(compression, data, usize)
-            out = mapped_array((usize,), np.dtype(np.uint8), populate=True)
-            with _zstd().stream_reader(data) as src:
-                got = 0
-                view = memoryview(out)
-                while got < usize and (n := src.readinto(view[got:])):
-                    got += n
-                extra = src.read(1)
-            if got != usize or extra:
-                raise McapError(f"zstd data inflates to {'more than ' if extra else ''}"
-                                f"{got} bytes, the chunk header says {usize}")
-            return out
-        if compression == "lz4":
-            import lz4.frame
+        return zstandard.frame_content_size(data)
+    except Exception:  # noqa: BLE001 - no zstandard (the plain path says so) or a damaged header
+        return -1
 
-            raw = lz4.frame.decompress(data)
-            out = mapped_array((len(raw),), np.dtype(np.uint8), populate=True)
-            out[:] = np.frombuffer(raw, dtype=np.uint8)
-            return out
-    except ImportError as exc:
-        raise McapError(f"chunk compression {compression!r} needs {exc.name}") from exc
-    except McapError:
-        raise
-    except Exception as exc:  # zstandard.ZstdError / lz4 RuntimeError: say which, keep the cause
-        raise McapError(f"{compression} decompression failed: {exc}") from exc
-    raise McapError(f"unsupported chunk compression {compression!r}")
+
+def _inflate_zstd_mapped(data: memoryview, usize: int) -> np.ndarray:
+    out = mapped_array((usize,), np.dtype(np.uint8), populate=True)
+    try:
+        with _zstd().stream_reader(data) as src:
+            got = 0
+            view = memoryview(out)
+            while got < usize and (n := src.readinto(view[got:])):
+                got += n
+            extra = src.read(1)
+    except Exception as exc:  # zstandard.ZstdError: say which, keep the cause
+        raise McapError(f"zstd decompression failed: {exc}") from exc
+    if got != usize or extra:
+        raise McapError(f"zstd data inflates to {'more than ' if extra else ''}{got} bytes, "
+                        f"the chunk header says {usize}")
+    return out
 
 
 def scan(
