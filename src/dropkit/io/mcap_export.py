@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from dropkit.errors import DropkitError
+from dropkit.io.protobuf_wire import encode_varint
 from dropkit.recording import Recording
 from dropkit.units import to_si
 
@@ -69,22 +70,10 @@ def block_message_class() -> type:
     return message_factory.GetMessageClass(pool.FindMessageTypeByName(BLOCK_TYPE))
 
 
-def _varint(n: int) -> bytes:
-    out = bytearray()
-    while True:
-        b = n & 0x7F
-        n >>= 7
-        if n:
-            out.append(b | 0x80)
-        else:
-            out.append(b)
-            return bytes(out)
-
-
 def _packed_doubles(values: np.ndarray) -> bytes:
     """Field 4 (``samples``) as packed little-endian doubles, protobuf wire type 2."""
     payload = np.ascontiguousarray(values, dtype="<f8").tobytes()
-    return b"\x22" + _varint(len(payload)) + payload  # tag = (4 << 3) | 2
+    return b"\x22" + encode_varint(len(payload)) + payload  # tag = (4 << 3) | 2
 
 
 def topics_for(rec: Recording) -> list[str]:
