@@ -190,7 +190,7 @@ def test_nan_policy_flag_and_count(tmp_path):
     """Empty cells and 'NaN' stay NaN, the channel is flagged, meta counts them; strict refuses."""
     path = tmp_path / "x.csv"
     rows = [f"{k / 1000},{'' if k == 3 else 1},{'NaN' if k in (4, 5) else 2}" for k in range(20)]
-    path.write_text("time,rail,sleeper\n" + "\n".join(rows) + "\n")
+    path.write_text("time,rail [g],sleeper [g]\n" + "\n".join(rows) + "\n")
     rec = csv.read(path)
     assert np.isnan(rec.signal("rail")[3]) and np.isnan(rec.signal("sleeper")[4:6]).all()
     assert np.count_nonzero(np.isnan(rec.data)) == 3

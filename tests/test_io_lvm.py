@@ -124,7 +124,7 @@ def test_lvm_bad_files(tmp_path):
     p.write_text(_lvm([]))
     with pytest.raises(ReaderError, match="no data rows"):
         lvm.read(p)
-    p.write_text(_lvm(["0\t1\t2", "0.001\t1\t2"], units="Volts"))
+    p.write_text(_lvm(["0\t1\t2", "0.001\t1\t2"], units="furlongs"))
     with pytest.raises(ReaderError, match="Y_Unit_Label"):
         lvm.read(p)
     assert not lvm.sniff(tmp_path / "missing.lvm")
@@ -167,3 +167,72 @@ def test_markers_only_count_at_line_start(tmp_path):
     p.write_text(text)
     rec = lvm.read(p)
     assert rec.n_samples == 10
+
+
+def test_multi_x_columns_units_by_channel_column(lvm_dir):
+    """LabVIEW writes each segment-header value in its channel's column (every other cell empty
+    with X_Columns Multi): ay's label is the 4th cell. Read by position in the list, ay took the
+    empty cell (m/s², 9.81× too small) and az took ax's g."""
+    rec = lvm.read(lvm_dir / "multi_x_columns.lvm")
+    assert rec.names == ("ax", "ay", "az") and rec.fs_hz == pytest.approx(4000.0)
+    assert [c.unit_in for c in rec.channels] == ["g", "g", "m/s^2"]
+    assert not any("unit_assumed" in c.flags for c in rec.channels)
+    k = np.arange(40)
+    np.testing.assert_allclose(rec.signal("ax"), 0.001 * k * G, atol=5e-7 * G)
+    np.testing.assert_allclose(rec.signal("ay"), -0.002 * k * G, atol=5e-7 * G)
+    np.testing.assert_allclose(rec.signal("az"), 0.5 * k, atol=5e-7)
+
+
+def test_trigger_and_sensor_channels_keep_their_quantity(lvm_dir):
+    """A trigger in Volts, a load cell in Newtons, a temperature in Deg C and a pressure in MPa
+    no longer refuse the file: each keeps its quantity, in SI (0 °C = 273.15 K, 1 MPa = 1e6 Pa)."""
+    rec = lvm.read(lvm_dir / "trigger_channels.lvm")
+    q = {c.name: (c.quantity, c.unit, c.unit_in) for c in rec.channels}
+    assert q == {"Rail_Acc": ("acceleration", "m/s^2", "g"),
+                 "Sleeper_Acc": ("acceleration", "m/s^2", "g"),
+                 "Trigger": ("voltage", "V", "Volts"), "Load": ("force", "N", "Newtons"),
+                 "Temp": ("temperature", "K", "Deg C"), "Pressure": ("pressure", "Pa", "MPa")}
+    k = np.arange(60)
+    np.testing.assert_allclose(rec.signal("Rail_Acc"), 0.01 * k * G, atol=5e-7 * G)
+    np.testing.assert_allclose(rec.signal("Trigger"), np.where(k < 30, 0.0, 5.0))
+    np.testing.assert_allclose(rec.signal("Load"), 100.0 * k)
+    np.testing.assert_allclose(rec.signal("Temp"), 21.5 + 273.15)
+    np.testing.assert_allclose(rec.signal("Pressure"), 0.25e6)
+    # the position lookup the DSP uses finds acceleration channels only
+    assert rec.index("rail") == 0 and rec.index("sleeper") == 1
+
+
+def test_channels_hint_keeps_a_drop_with_an_unknown_unit(lvm_dir, tmp_path):
+    """A channel in a unit dropkit does not know refuses the file, naming the channel and the
+    channels hint; with the hint the other channels are read (a map of a left-out channel is no
+    error)."""
+    p = tmp_path / "counts.lvm"
+    p.write_bytes((lvm_dir / "trigger_channels.lvm").read_bytes().replace(b"\tMPa\t",
+                                                                          b"\tCounts\t"))
+    with pytest.raises(ReaderError, match="'Pressure'.*--channels"):
+        lvm.read(p)
+    rec = lvm.read(p, channels=["rail_acc", "Sleeper_Acc", "Trigger"],
+                   channel_map={"Pressure": "other", "Trigger": "other"})
+    assert rec.names == ("Rail_Acc", "Sleeper_Acc", "Trigger")
+    assert lvm.read(p, channels="Rail_Acc,Load").names == ("Rail_Acc", "Load")
+    with pytest.raises(ReaderError, match="no channel 'Nope'"):
+        lvm.read(p, channels=["Rail_Acc", "Nope"])
+
+
+def test_unlabelled_lvm_channel_is_flagged_unit_assumed(tmp_path):
+    p = tmp_path / "nolabel.lvm"
+    p.write_text(_lvm([f"{k / 1000:.6f}\t{k}\t{-k}" for k in range(10)], units=""))
+    with pytest.warns(UserWarning, match="no unit stated for 'rail', 'sleeper'"):
+        rec = lvm.read(p)
+    assert all("unit_assumed" in c.flags for c in rec.channels)
+    assert "unit_assumed" in rec.flags
+
+
+def test_lvm_cut_last_line_is_flagged(lvm_dir, tmp_path):
+    p = tmp_path / "cut.lvm"
+    whole = (lvm_dir / "trigger_channels.lvm").read_bytes()
+    p.write_bytes(whole[:-5])  # the last row loses its last digits and its CRLF
+    with pytest.warns(UserWarning, match="no line end"):
+        rec = lvm.read(p)
+    assert "truncated_last_line" in rec.flags and rec.n_samples == 60
+    assert "truncated_last_line" not in lvm.read(lvm_dir / "trigger_channels.lvm").flags

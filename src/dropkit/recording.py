@@ -28,6 +28,9 @@ QUANTITY_UNITS: Mapping[str, str] = MappingProxyType(
         "velocity": "m/s",
         "displacement": "m",
         "force": "N",
+        "voltage": "V",  # trigger and sensor supply channels, kept as recorded
+        "temperature": "K",
+        "pressure": "Pa",
     }
 )
 

@@ -25,11 +25,17 @@ rows. Everything is detected from the first 64 KiB and can be forced by a hint:
   ``fs``, ``采样频率``, ``Delta_X``/``dt`` as an interval, …) or the ``fs_hz`` hint; when two
   sources give a rate they must agree within 1 %; with none, an error.
 
-Units: each column's unit converts to SI with :func:`dropkit.units.to_si`; ``Channel.unit_in``
-keeps the original. When the file states no unit, the ``units`` hint applies, else
-:data:`DEFAULT_UNIT` (m/s², the SI unit: the reader never guesses g). Positions: the
-``channel_map`` hint (name → position) wins, else :func:`dropkit.io.naming.infer_position`.
-``sensor_range_g`` (name → full scale in g) sets ``Channel.sensor_range``.
+Units: a units row, else a unit in the name (:func:`dropkit.io.naming.split_unit`: ``Rail [g]``,
+``rail (m/s²)``, ``a_rail/g``, ``rail_acc_g``, ``CH1_ms2``), else a ``Unit`` header line; each
+converts to SI with :func:`dropkit.units.conversion` and sets the channel's quantity (a trigger in
+V stays a voltage channel); ``Channel.unit_in`` keeps the original. When the file states no unit,
+the ``units`` hint applies, else :data:`dropkit.io.channels.DEFAULT_UNIT` (m/s², the SI unit: the
+reader never guesses g), flagged ``unit_assumed`` with a warning. ``channels`` (names) reads only
+those channels. Positions: the ``channel_map`` hint (name → position) wins, else
+:func:`dropkit.io.naming.infer_position`. ``sensor_range_g`` (name → full scale in g) sets
+``Channel.sensor_range``. A first column of consecutive integers (0, 1, 2, …) is a sample index,
+not time, unless its name or unit says time. A last line without a line end is flagged
+``truncated_last_line`` (the file may have been cut) with a warning.
 
 NaN policy: empty cells and ``NaN``/``nan``/``NA``/``N/A``/``null`` are accepted and kept as NaN
 in ``data`` (a lost sample is data the engineer should see, not a reason to lose the drop); the
@@ -60,18 +66,18 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from dropkit.errors import DropkitError, ReaderError
+from dropkit.errors import ReaderError
 from dropkit.io import text
-from dropkit.io.naming import infer_position
-from dropkit.recording import POSITIONS, Channel, Recording
-from dropkit.units import STANDARD_GRAVITY_M_S2, normalise_unit, to_si
-
-#: unit of every channel when neither the file nor the ``units`` hint says one (SI, no guess)
-DEFAULT_UNIT = "m/s^2"
-#: two sample-rate sources (time column, header, hint) must agree this closely
-FS_TOLERANCE = 0.01
+from dropkit.io.channels import (
+    agree_fs,
+    build_channels,
+    recording_flags,
+    resolve_units,
+    select_columns,
+)
+from dropkit.io.naming import infer_position, split_unit
+from dropkit.recording import Recording
+from dropkit.units import is_known_unit, normalise_unit
 
 _TIME_UNITS = {"s": 1.0, "sec": 1.0, "secs": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6, "μs": 1e-6}
 _TIME_NAMES = {"time", "t", "ts", "times", "timesec", "zeit", "zeits", "时间", "xvalue",
@@ -80,13 +86,13 @@ _INDEX_NAMES = {"index", "idx", "sample", "samples", "sampleno", "samplenumber",
                 "序号", "unnamed0"}
 _RATE_KEYS = {"samplerate", "samplingrate", "samplingfrequency", "samplefrequency", "fs",
               "samplespersecond", "sps", "rate", "abtastrate", "abtastfrequenz", "采样频率",
-              "采样率", "sampleratehz", "fshz", "samplingratehz", "samplingfrequencyhz"}
+              "采样率", "sampleratehz", "fshz", "samplingratehz", "samplingfrequencyhz",
+              "datarate", "dataratehz", "scanrate", "acquisitionrate", "outputdatarate", "odr"}
 _INTERVAL_KEYS = {"deltax", "dt", "sampleinterval", "samplinginterval", "timestep",
                   "timeincrement", "采样间隔", "dts"}
 _UNIT_KEYS = {"unit", "units", "einheit", "单位", "yunitlabel"}
 _START_KEYS = {"starttime", "start", "t0", "recordingstart", "startdatetime", "开始时间",
                "measurementstart", "triggertime"}
-_QUANTITY = {"m/s^2": "acceleration", "m/s": "velocity", "m": "displacement", "N": "force"}
 _UNIT_IN_NAME = re.compile(r"^(.*?)\s*[\[(]([^\[\]()]+)[\])]\s*$")
 
 
@@ -139,14 +145,7 @@ def _scan(lines: Sequence[str], delimiter: str, decimal: str) -> tuple[int, int,
 
 
 def _known_unit(cell: str) -> bool:
-    u = normalise_unit(cell)
-    if u in _TIME_UNITS:
-        return True
-    try:
-        to_si(cell)
-    except DropkitError:
-        return False
-    return True
+    return normalise_unit(cell) in _TIME_UNITS or is_known_unit(cell)
 
 
 def _is_unit_row(cells: Sequence[str]) -> bool:
@@ -244,11 +243,24 @@ def parse_header(lines: Sequence[str], delimiter: str) -> tuple[dict[str, str], 
     return header, notes
 
 
+def _header_items(header: Mapping[str, str]) -> list[tuple[str, str]]:
+    """Header items, and ``key = value`` pairs nested in a value (``# Config: data_rate = 2000
+    Hz`` → ``("Config: data_rate", "2000 Hz")``)."""
+    items = []
+    for key, value in header.items():
+        items.append((key, value))
+        sub, eq, rest = value.partition("=")
+        if eq and sub.strip() and rest.strip():
+            items.append((f"{key}: {sub.strip()}", rest.strip()))
+    return items
+
+
 def header_fs_hz(header: Mapping[str, str], decimal: str = ".") -> tuple[float, str] | None:
     """Sample rate (Hz) and the key it came from, from a rate or an interval key."""
-    for key, value in header.items():
-        m = _UNIT_IN_NAME.match(key)
-        base, unit = (m.group(1), m.group(2)) if m else (key, "")
+    for key, value in _header_items(header):
+        name = key.rpartition(": ")[2]
+        m = _UNIT_IN_NAME.match(name)
+        base, unit = (m.group(1), m.group(2)) if m else (name, "")
         k = _key(base)
         first = value.split("\t")[0].split(";")[0] if value else ""
         num = text.parse_number(f"{first} {unit}" if unit and " " not in first else first,
@@ -275,15 +287,6 @@ def header_t0(header: Mapping[str, str]) -> datetime | None:
     return None
 
 
-def _split_unit(name: str) -> tuple[str, str | None]:
-    m = _UNIT_IN_NAME.match(name)
-    if m and m.group(1):
-        u = m.group(2).strip()
-        if _known_unit(u):
-            return m.group(1).strip(), u
-    return name, None
-
-
 def _is_uniform_ramp(values: Sequence[float]) -> bool:
     if len(values) < 8:
         return False
@@ -297,36 +300,6 @@ def _to_float(tok: str, decimal: str) -> float:
     if not text.is_number(tok, decimal):
         return float("nan")
     return float(tok.replace(decimal, "."))
-
-
-def _resolve_map(channel_map: Mapping[str, str] | None, names: Sequence[str],
-                 path: Path) -> dict[str, str]:
-    if not channel_map:
-        return {}
-    out: dict[str, str] = {}
-    lowered = {n.strip().lower(): n for n in names}
-    for key, pos in channel_map.items():
-        if pos not in POSITIONS:
-            raise ReaderError(path, f"channel_map: position {pos!r} for {key!r} is not one of "
-                              f"{', '.join(POSITIONS)}")
-        name = key if key in names else lowered.get(str(key).strip().lower())
-        if name is None:
-            raise ReaderError(path, f"channel_map names column {key!r}, which the file does not "
-                              f"have (columns: {', '.join(names)})")
-        out[name] = pos
-    return out
-
-
-def _resolve_ranges(sensor_range_g: Mapping[str, float] | None,
-                    names: Sequence[str]) -> dict[str, float]:
-    """Channel name → sensor range, m/s² (names matched like channel_map; others ignored)."""
-    lowered = {n.strip().lower(): n for n in names}
-    out = {}
-    for key, rng in (sensor_range_g or {}).items():
-        name = key if key in names else lowered.get(str(key).strip().lower())
-        if name is not None and rng is not None:
-            out[name] = float(rng) * STANDARD_GRAVITY_M_S2
-    return out
 
 
 def sniff(path: str | Path) -> bool:
@@ -348,7 +321,8 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
          channel_map: Mapping[str, str] | None = None, encoding: str | None = None,
          delimiter: str | None = None, decimal: str | None = None,
          time_column: str | int | bool | None = None, strict: bool = False,
-         sensor_range_g: Mapping[str, float] | None = None, **_ignored: Any) -> Recording:
+         sensor_range_g: Mapping[str, float] | None = None,
+         channels: str | Sequence[str] | None = None, **_ignored: Any) -> Recording:
     """Read a CSV / text export into a :class:`Recording` (SI units).
 
     Parameters
@@ -370,6 +344,8 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
         Refuse NaN values instead of flagging them.
     sensor_range_g : mapping, optional
         Column name → sensor full scale in g (sets ``Channel.sensor_range`` in m/s²).
+    channels : str or sequence of str, optional
+        Read only these channels (names, or a comma-separated string); default all.
 
     Returns
     -------
@@ -382,7 +358,7 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
     try:
         return _read(path, fs_hz=fs_hz, units=units, channel_map=channel_map, encoding=encoding,
                      delimiter=delimiter, decimal=decimal, time_column=time_column,
-                     strict=strict, sensor_range_g=sensor_range_g)
+                     strict=strict, sensor_range_g=sensor_range_g, channels=channels)
     except OSError as exc:
         raise ReaderError(path, f"cannot read: {exc.strerror or exc}") from None
 
@@ -390,7 +366,8 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
 def _read(path: Path, *, fs_hz: float | None, units: str | None,
           channel_map: Mapping[str, str] | None, encoding: str | None, delimiter: str | None,
           decimal: str | None, time_column: str | int | bool | None, strict: bool,
-          sensor_range_g: Mapping[str, float] | None) -> Recording:
+          sensor_range_g: Mapping[str, float] | None,
+          channels: str | Sequence[str] | None) -> Recording:
     if path.stat().st_size == 0:
         raise ReaderError(path, "empty file")
     raw = text.read_head(path)
@@ -402,7 +379,8 @@ def _read(path: Path, *, fs_hz: float | None, units: str | None,
     head = text.decode_head(path, enc)
     lay = detect_layout(head, path, delimiter=delimiter, decimal=decimal)
     return _assemble(path, head, lay, fs_hz=fs_hz, units=units, channel_map=channel_map,
-                     time_column=time_column, strict=strict, sensor_range_g=sensor_range_g)
+                     time_column=time_column, strict=strict, sensor_range_g=sensor_range_g,
+                     channels=channels)
 
 
 @dataclass(frozen=True)
@@ -432,7 +410,8 @@ def _columns(head: text.Head, lay: Layout) -> _Columns:
         used.pop()
     names, units = [], []
     for j in range(n):
-        name, unit = _split_unit(raw_names[j]) if raw_names[j] else (f"ch{j + 1}", None)
+        name, unit = split_unit(raw_names[j], _known_unit) if raw_names[j] else (f"ch{j + 1}",
+                                                                                    None)
         names.append(name)
         units.append(unit_cells[j] if unit_cells[j] not in ("", "-") else unit)
     seen: dict[str, int] = {}
@@ -462,10 +441,13 @@ def _choose_time(path: Path, cols: _Columns, lay: Layout,
     col0 = [float("nan") if clock0 else _to_float(r[0], lay.decimal) for r in sample]
     ramp0 = len(used) >= 2 and all(v == v for v in col0) and _is_uniform_ramp(col0)
     counter0 = ramp0 and all(v == int(v) for v in col0) and col0[1] - col0[0] == 1
+    timeish0 = (_key(names[0]) in _TIME_NAMES
+                or normalise_unit(cols.units[0] or "") in _TIME_UNITS)
     index_guess: int | None = None
-    if counter0 and (not cols.raw_names[0] or _key(cols.raw_names[0]) in _INDEX_NAMES
-                     or lay.names_line is None):
-        index_guess = 0  # 0, 1, 2, … unnamed (pandas index) or named like an index
+    if counter0 and not timeish0:
+        # 0, 1, 2, … (a pandas index, a sample counter): a sample index, not seconds, unless
+        # its name or unit says time — then the rate check against the header decides
+        index_guess = 0
     if clock0 is not None:
         if time_column not in (None, 0, names[0]):
             raise ReaderError(path, f"column {names[0]!r} holds clock times ({sample[0][0]!r}): "
@@ -505,90 +487,30 @@ def _choose_time(path: Path, cols: _Columns, lay: Layout,
     return _TimeChoice(tcol, clock0, scale, index_cols, chan_cols)
 
 
-def agree_fs(path: Path, sources: Sequence[tuple[str, float]], missing: str) -> tuple[str, float]:
-    """The first (source, fs_hz) of ``sources``, after checking the others agree within 1 %."""
-    if not sources:
-        raise ReaderError(path, missing)
-    fs_src, fs = sources[0]
-    for name, other in sources[1:]:
-        if not abs(other - fs) <= FS_TOLERANCE * fs:
-            raise ReaderError(path, f"sample rate {fs:g} Hz from the {fs_src} disagrees with "
-                              f"{other:g} Hz from the {name}")
-    return fs_src, fs
-
-
-def resolve_units(path: Path, names: Sequence[str], file_units: Sequence[str | None],
-                  fallback: str | None, *, line: int | None,
-                  what: str = "column") -> tuple[list[tuple[str, float, str]], str]:
-    """Per channel (unit_in, factor to SI, SI unit), and where the units came from.
-
-    A channel without a file unit takes ``fallback`` (the ``units`` hint), else
-    :data:`DEFAULT_UNIT`.
-    """
-    source = "file"
-    out = []
-    for name, u in zip(names, file_units, strict=True):
-        if not u:
-            u, source = (fallback, "hint") if fallback else (DEFAULT_UNIT, "default")
-        try:
-            factor, si = to_si(u)
-        except DropkitError as exc:
-            raise ReaderError(path, f"{what} {name!r}: {exc}", line=line) from None
-        out.append((u, factor, si))
-    return out, source
-
-
-def build_channels(path: Path, data: np.ndarray, names: Sequence[str],
-                   units: Sequence[tuple[str, float, str]], nan_counts: Sequence[int], *,
-                   channel_map: Mapping[str, str] | None,
-                   sensor_range_g: Mapping[str, float] | None,
-                   strict: bool) -> tuple[tuple[Channel, ...], dict[str, int]]:
-    """Scale ``data`` rows to SI in place (the reader's own array) and describe the channels.
-
-    Returns the channels and the NaN count per channel that has NaN (NaN policy: flag; with
-    ``strict`` refuse).
-    """
-    mapped = _resolve_map(channel_map, names, path)
-    ranges = _resolve_ranges(sensor_range_g, names)
-    channels = []
-    nan_by_name: dict[str, int] = {}
-    for k, (name, (u, factor, si), n_nan) in enumerate(zip(names, units, nan_counts,
-                                                           strict=True)):
-        if n_nan and strict:
-            raise ReaderError(path, f"{n_nan} NaN/empty values in column {name!r} (strict)")
-        if n_nan:
-            nan_by_name[name] = n_nan
-        if factor != 1.0:
-            data[k] *= factor
-        quantity = _QUANTITY[si]
-        channels.append(Channel(
-            name=name, position=mapped.get(name) or infer_position(name), quantity=quantity,
-            unit_in=u, flags=("nan",) if n_nan else (),
-            sensor_range=ranges.get(name) if quantity == "acceleration" else None))
-    return tuple(channels), nan_by_name
-
-
 def _assemble(path: Path, head: text.Head, lay: Layout, *, fs_hz: float | None,
               units: str | None, channel_map: Mapping[str, str] | None,
               time_column: str | int | bool | None, strict: bool,
-              sensor_range_g: Mapping[str, float] | None) -> Recording:
+              sensor_range_g: Mapping[str, float] | None,
+              channels: str | Sequence[str] | None) -> Recording:
     d, dec = lay.delimiter, lay.decimal
     top = min(i for i in (lay.names_line, lay.units_line, lay.data_line) if i is not None)
     header, notes = parse_header(head.lines[:top], d)
     cols = _columns(head, lay)
     tc = _choose_time(path, cols, lay, time_column)
     names = cols.names
-    chan_names = [names[j] for j in tc.channel_columns]
+    keep = select_columns(path, channels, tc.channel_columns, names, cols.raw_names)
+    chan_names = [names[j] for j in keep]
+    dropped = [names[j] for j in tc.channel_columns if j not in keep]
 
     header_unit = next((v.split(d)[0] for k, v in header.items() if _key(k) in _UNIT_KEYS and v
                         and _known_unit(v.split(d)[0])), None)
     resolved, units_source = resolve_units(
-        path, chan_names, [cols.units[j] or header_unit for j in tc.channel_columns], units,
+        path, chan_names, [cols.units[j] or header_unit for j in keep], units,
         line=lay.units_line + 1 if lay.units_line is not None else None)
 
     block = text.stream_columns(
         path, offset=head.offsets[lay.data_line], encoding=head.encoding, delimiter=d,
-        decimal=dec, n_fields=lay.n_fields, keep=tc.channel_columns, time_col=tc.column,
+        decimal=dec, n_fields=lay.n_fields, keep=keep, time_col=tc.column,
         time_scale=tc.scale, time_kind=tc.kind, first_line=lay.data_line + 1, names=names,
         est_rows=text.estimate_rows(head, lay.data_line))
     if block.data.shape[1] == 0:
@@ -603,12 +525,16 @@ def _assemble(path: Path, head: text.Head, lay: Layout, *, fs_hz: float | None,
         sources.append((f"header {hdr[1]!r}", hdr[0]))
     if fs_hz is not None:
         sources.append(("fs_hz hint", float(fs_hz)))
-    fs_src, fs = agree_fs(path, sources, "no time column and no sample rate in the header; "
-                          "give fs_hz (--fs) or the time_column hint")
+    counter = (f"column {names[tc.index_columns[0]]!r} counts samples (0, 1, 2, …), it is not "
+               "time; " if tc.index_columns else "")
+    fs_src, fs = agree_fs(path, sources, f"{counter}no time column and no sample rate in the "
+                          "header; give fs_hz (--fs) or the time_column hint",
+                          advice="; if the time column is not time, read without it "
+                          "(time_column=False, --no-time-column)" if block.time else "")
 
     channels, nan_counts = build_channels(
         path, block.data, chan_names, resolved, block.nan_counts, channel_map=channel_map,
-        sensor_range_g=sensor_range_g, strict=strict)
+        sensor_range_g=sensor_range_g, strict=strict, dropped=dropped)
     meta: dict[str, Any] = {
         "header": header, "encoding": head.encoding.name, "delimiter": d, "decimal": dec,
         "time_column": names[tc.column] if tc.column is not None else None,
@@ -635,4 +561,4 @@ def _assemble(path: Path, head: text.Head, lay: Layout, *, fs_hz: float | None,
     if nan_counts:
         meta["nan_counts"] = nan_counts
     return Recording(data=block.data, fs_hz=fs, channels=channels, t0=t0, meta=meta,
-                     flags=("nan",) if nan_counts else ())
+                     flags=recording_flags(channels, *text.check_last_line(path, head.encoding)))

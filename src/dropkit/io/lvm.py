@@ -14,7 +14,12 @@ What the reader does:
   the median step) and its rate must agree with ``Delta_X`` within 1 %. Without ``Delta_X`` the X
   column, else the ``fs_hz`` hint, gives the rate;
 - channel names from the ``X_Value`` row; units from ``Y_Unit_Label`` (else the ``units`` hint,
-  else m/s²), converted to SI; positions from ``channel_map`` or the names;
+  else m/s², flagged ``unit_assumed``), converted to SI. The segment-header values stand in the
+  columns of the data they describe (the tag takes the first column), so with ``X_Columns``
+  Multi (``X_Value  a  X_Value  b``) the label of channel ``b`` is the fourth cell, not the
+  second. A channel in N, V, °C, MPa, … keeps its quantity (force, voltage, temperature,
+  pressure); ``channels`` (names) reads only those channels; positions from ``channel_map`` or
+  the names;
 - several segments with the same channels and ``Delta_X`` are concatenated in file order; when
   their ``X0`` show a jump the recording gets the flag ``"gaps"``; ``segment=N`` (0-based) reads
   one segment only. ``meta["segments"]`` lists each segment's ``x0`` and row count;
@@ -40,7 +45,13 @@ import numpy as np
 
 from dropkit.errors import ReaderError
 from dropkit.io import text
-from dropkit.io.csv import agree_fs, build_channels, resolve_units
+from dropkit.io.channels import (
+    agree_fs,
+    build_channels,
+    recording_flags,
+    resolve_units,
+    select_columns,
+)
 from dropkit.recording import Recording
 
 MAGIC = "LabVIEW Measurement"
@@ -132,7 +143,8 @@ def _number(token: str, decimal: str, path: Path, line: int, what: str) -> float
 def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = None,
          channel_map: Mapping[str, str] | None = None, encoding: str | None = None,
          segment: int | None = None, strict: bool = False,
-         sensor_range_g: Mapping[str, float] | None = None, **_ignored: Any) -> Recording:
+         sensor_range_g: Mapping[str, float] | None = None,
+         channels: str | Sequence[str] | None = None, **_ignored: Any) -> Recording:
     """Read an ``.lvm`` file into a :class:`Recording` (SI units).
 
     Parameters
@@ -153,19 +165,22 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
         Refuse NaN values instead of flagging them.
     sensor_range_g : mapping, optional
         Channel name → sensor full scale in g.
+    channels : str or sequence of str, optional
+        Read only these channels (names, or a comma-separated string); default all.
     """
     path = Path(path)
     try:
         return _read(path, fs_hz=fs_hz, units=units, channel_map=channel_map,
                      encoding=encoding, segment=segment, strict=strict,
-                     sensor_range_g=sensor_range_g)
+                     sensor_range_g=sensor_range_g, channels=channels)
     except OSError as exc:
         raise ReaderError(path, f"cannot read: {exc.strerror or exc}") from None
 
 
 def _read(path: Path, *, fs_hz: float | None, units: str | None,
           channel_map: Mapping[str, str] | None, encoding: str | None, segment: int | None,
-          strict: bool, sensor_range_g: Mapping[str, float] | None) -> Recording:
+          strict: bool, sensor_range_g: Mapping[str, float] | None,
+          channels: str | Sequence[str] | None) -> Recording:
     size = path.stat().st_size
     if size == 0:
         raise ReaderError(path, "empty file")
@@ -213,18 +228,19 @@ def _read(path: Path, *, fs_hz: float | None, units: str | None,
 
     names = first.names
     x_idx = [j for j, nm in enumerate(names) if nm == "X_Value"]
-    chan_idx = [j for j, nm in enumerate(names) if nm != "X_Value"]
-    if not chan_idx:
+    all_idx = [j for j, nm in enumerate(names) if nm != "X_Value"]
+    if not all_idx:
         raise ReaderError(path, "no channels in the X_Value row", line=first.data_line - 1)
+    chan_idx = select_columns(path, channels, all_idx, names)
     chan_names = [names[j] for j in chan_idx]
+    dropped = [names[j] for j in all_idx if j not in chan_idx]
     has_x = bool(x_idx) and x_columns != "no"
     n_fields = first.n_fields
 
     # units (Y_Unit_Label, one per channel)
-    labels = first.header.get("Y_Unit_Label", [])
+    labels = _per_channel(first.header.get("Y_Unit_Label", []), all_idx, chan_idx)
     resolved, units_source = resolve_units(
-        path, chan_names, [labels[k] if k < len(labels) else None for k in range(len(chan_names))],
-        units, line=first.header_line, what="Y_Unit_Label of channel")
+        path, chan_names, labels, units, line=first.header_line, what="Y_Unit_Label of channel")
 
     blocks = []
     for s in segments:
@@ -272,12 +288,11 @@ def _read(path: Path, *, fs_hz: float | None, units: str | None,
             flags.append("gaps")
         expected = None if x0 is None else x0 + n / fs
 
-    channels, nan_counts = build_channels(
+    chans, nan_counts = build_channels(
         path, data, chan_names, resolved,
         [sum(b.nan_counts[k] for b in blocks) for k in range(len(chan_names))],
-        channel_map=channel_map, sensor_range_g=sensor_range_g, strict=strict)
-    if nan_counts:
-        flags.append("nan")
+        channel_map=channel_map, sensor_range_g=sensor_range_g, strict=strict, dropped=dropped)
+    flags += text.check_last_line(path, enc)
     t0 = None
     if (file_tags.get("Time_Pref") or [""])[0].lower() == "absolute" and seg_info[0]["x0"]:
         # absolute X values count seconds since 1904-01-01 00:00 UTC (the LabVIEW epoch)
@@ -290,8 +305,8 @@ def _read(path: Path, *, fs_hz: float | None, units: str | None,
     }
     if nan_counts:
         meta["nan_counts"] = nan_counts
-    return Recording(data=data, fs_hz=fs, channels=channels, meta=meta, t0=t0,
-                     flags=tuple(dict.fromkeys(flags)))
+    return Recording(data=data, fs_hz=fs, channels=chans, meta=meta, t0=t0,
+                     flags=recording_flags(chans, *flags))
 
 
 def _segments(path: Path, marks: Sequence[tuple[int, int]], size: int, sep: str,
@@ -334,6 +349,23 @@ def _segments(path: Path, marks: Sequence[tuple[int, int]], size: int, sep: str,
             n_fields = len(decode(first_row, data_line).rstrip("\r\n").split(sep))
             out.append(_Segment(header, line, names, data_off, end, data_line,
                                 max(n_fields, len(names))))
+    return out
+
+
+def _per_channel(values: Sequence[str], all_idx: Sequence[int],
+                 chan_idx: Sequence[int]) -> list[str | None]:
+    """The segment-header value of each channel in ``chan_idx`` (data column indices).
+
+    NI's writer puts a channel's value in the channel's own column, the tag in column 0 (the
+    first X_Value column): value ``values[j - 1]`` for the channel in column ``j`` — with
+    ``X_Columns`` Multi every other cell is empty. A header with one value per channel and no
+    such gaps (other writers) is read in channel order.
+    """
+    aligned = len(values) >= max(all_idx) or any(v == "" for v in values)
+    out: list[str | None] = []
+    for j in chan_idx:
+        k = j - 1 if aligned else all_idx.index(j)
+        out.append(values[k] if 0 <= k < len(values) and values[k] else None)
     return out
 
 

@@ -9,7 +9,9 @@
 - :func:`stream_columns`: the numeric block parsed with ``pyarrow.csv.open_csv`` straight into a
   preallocated (channels × samples) float64 array, with the time column checked on the fly;
 - :func:`find_problem`: when pyarrow refuses the block, a bounded-memory line scan that names the
-  line number and the offending token.
+  line number and the offending token;
+- :func:`check_last_line`: a last line without a line end (a file cut while it was written) is
+  warned about and flagged :data:`TRUNCATED_LAST_LINE`.
 
 Lines are numbered from 1, as an editor shows them.
 """
@@ -20,6 +22,7 @@ import codecs
 import csv
 import io
 import re
+import warnings
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from dropkit.errors import ReaderError
+from dropkit.io.channels import ReaderWarning
 
 #: a line longer than this is refused: no data-acquisition export writes one, and refusing it
 #: means a binary file or a file without newlines is never read whole into memory
@@ -51,6 +55,8 @@ _BOMS: tuple[tuple[bytes, str], ...] = (
     (codecs.BOM_UTF16_BE, "utf-16-be"),
 )
 _ASCII_PROBE = "0123456789.,;\t\r\n+-eE Nna"
+#: recording flag: the file's last line has no line end, so its last row may be cut short
+TRUNCATED_LAST_LINE = "truncated_last_line"
 
 
 @dataclass(frozen=True)
@@ -571,3 +577,30 @@ def _check_steps(path: Path, tt: np.ndarray, steps: np.ndarray, step: float | No
             path, f"non-uniform sampling: time step {steps[i]:.6g} s where the file's step is "
             f"{step:.6g} s (a gap or jitter beyond {STEP_TOLERANCE:.0%}){_TIME_ADVICE}",
             line=where(first_row + i))
+
+
+def check_last_line(path: Path, encoding: TextEncoding) -> tuple[str, ...]:
+    """``(TRUNCATED_LAST_LINE,)`` and a :class:`ReaderWarning` when the file's last line has no
+    line end, else ``()``.
+
+    Every writer dropkit knows ends each row with a line end; a file cut while it was written
+    (a full disk, a logger switched off) ends mid-row, and a row cut inside a number
+    (``0,019;0,6`` for ``0,019;0,625``) still parses. The row is kept (nothing lost) and flagged.
+    """
+    size = path.stat().st_size
+    n = min(size - encoding.bom_len, 4096)
+    if n <= 0:
+        return ()
+    with open(path, "rb") as f:
+        f.seek(size - n)
+        raw = f.read(n)
+    if raw.endswith("\n".encode(encoding.codec)):
+        return ()
+    last = raw.decode(encoding.codec, errors="replace").rsplit("\n", 1)[-1].strip()
+    if not last:
+        return ()
+    warnings.warn(ReaderWarning(
+        f"{path.name}: the last line ({last[:60]!r}) has no line end: the file may have been "
+        f"cut while it was written and that row be incomplete (flag {TRUNCATED_LAST_LINE})"),
+        stacklevel=2)
+    return (TRUNCATED_LAST_LINE,)
