@@ -131,6 +131,9 @@ def test_every_bad_input_fails_alone_in_a_multi_file_ingest(tmp_path, bad_files)
     manifest.write_text(
         "[campaign]\nid = 'bad'\nsample_rate_hz = 10000\n" + "".join(
             f"[[recordings]]\nfile = 'in/{f}'\nsection = 'nomat'\ndrop = {i}\n"
+            # the export names its columns ch1…ch3: positions from the manifest, no warning
+            + ("channels = {ch1 = 'rail', ch2 = 'sleeper', ch3 = 'ballast'}\n"
+               if f == "good.csv" else "")
             for i, f in enumerate(files, start=1)
         ), encoding="utf-8")
     store = tmp_path / "s"

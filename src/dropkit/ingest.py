@@ -3,8 +3,9 @@
 :func:`prepare_recording` takes a decoded :class:`~dropkit.recording.Recording` and what the
 campaign says about it, and returns a new Recording ready for the store: positions from the
 manifest / ``--map`` (they win over names), sensor ranges, clipping flags
-(:mod:`dropkit.io.clipping`), the sample-rate check against the manifest, and the catalog
-identity in ``meta``. It reads no file and writes nothing.
+(:mod:`dropkit.io.clipping`), the sample-rate check against the manifest, a warning when no
+channel has a known position, and the catalog identity in ``meta``. It reads no file and writes
+nothing.
 """
 
 from __future__ import annotations
@@ -12,13 +13,13 @@ from __future__ import annotations
 import dataclasses
 import os
 import re
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 from dropkit.errors import ReaderError
 from dropkit.io.clipping import ClipResult, detect_clipping
-from dropkit.recording import Channel, Recording
+from dropkit.recording import POSITIONS, Channel, Recording
 from dropkit.units import STANDARD_GRAVITY_M_S2
 
 #: a file's sample rate may differ from the manifest's ``sample_rate_hz`` by this fraction
@@ -50,6 +51,23 @@ def _sensor_range_si(ch: Channel, ranges_g: Mapping[str, float]) -> float | None
         if key in ranges_g and ch.quantity == "acceleration":
             return float(ranges_g[key]) * STANDARD_GRAVITY_M_S2
     return ch.sensor_range
+
+
+def unplaced_warning(channels: Sequence[Channel], *, source: str) -> str | None:
+    """The warning for a recording none of whose channels has a known position, else None.
+
+    The analysis looks channels up by position (rail, sleeper, ballast): with every channel
+    ``other`` it finds none, so the fix (``--map``) is given at ingest, not after the analysis
+    fails.
+    """
+    if not channels or any(c.position != "other" for c in channels):
+        return None
+    known = ", ".join(p for p in POSITIONS if p != "other")
+    names = ", ".join(repr(c.name) for c in channels)
+    return (f"{source}: no channel has a known position ({known}): {names} are all 'other', "
+            "so the analysis will find no rail, sleeper or ballast channel; give the positions "
+            f"with --map NAME=POSITION (e.g. --map {channels[0].name}=rail), or in the "
+            "manifest's channels table of the recording")
 
 
 def check_sample_rate(rec: Recording, *, source: str, expected_fs_hz: float | None) -> None:
@@ -139,6 +157,9 @@ def prepare_recording(
         meta["warnings"] = [*meta.get("warnings", ()),
                             f"{source}: no channel named {', '.join(map(repr, unused))} "
                             f"(channels: {', '.join(sorted(names))})"]
+    unplaced = unplaced_warning(channels, source=source)
+    if unplaced:
+        meta["warnings"] = [*meta.get("warnings", ()), unplaced]
     meta.update(
         id=rec_id, section=section, drop=drop, source=source, sha256=sha256, reader=reader,
         campaign=campaign_id,

@@ -105,6 +105,11 @@ def ingest(
     decimal: Annotated[
         str | None, typer.Option("--decimal", help="CSV decimal separator: '.' or ','.")
     ] = None,
+    channels: Annotated[
+        list[str] | None,
+        typer.Option("--channels", help="Keep only these channels (NAME, repeatable or "
+                     "comma-separated); the others are not read."),
+    ] = None,
     no_time_column: Annotated[
         bool,
         typer.Option("--no-time-column",
@@ -130,11 +135,16 @@ def ingest(
     text_hints = {k: v for k, v in text_hints.items() if v is not None}
     if no_time_column:
         text_hints["time_column"] = False
+    selected = [n.strip() for item in channels or [] for n in item.split(",") if n.strip()]
+    if channels is not None and not selected:
+        raise DropkitError("--channels: give at least one channel name")
+    if selected:
+        text_hints["channels"] = selected
     if manifest is not None and (section or drop is not None or channel_map or fs or units
                                  or fields or text_hints):
         raise DropkitError("--section/--drop/--map/--fs/--units/--field/--encoding/--delimiter/"
-                           "--decimal/--no-time-column apply to FILE…; a manifest gives them "
-                           "per recording")
+                           "--decimal/--channels/--no-time-column apply to FILE…; a manifest "
+                           "gives them per recording")
     if fs is not None and fs <= 0:
         raise DropkitError(f"--fs {fs:g}: the sample rate must be positive (Hz)")
     hints: dict[str, Any] = dict(text_hints)

@@ -7,7 +7,10 @@ ordered table: :func:`read` tries the readers in that order (most specific first
 
 Common hints (every reader accepts and ignores what does not apply):
 ``fs_hz`` (float, Hz), ``units`` (str, the unit of all channels when the file does not say),
-``channel_map`` (mapping name → position), ``sensor_range_g`` (mapping name → full scale in g).
+``channel_map`` (mapping name → position), ``sensor_range_g`` (mapping name → full scale in g),
+``channels`` (names of the channels to keep, a sequence or a comma-separated string: the text
+readers leave the others unread, so a channel in a unit dropkit does not know need not lose the
+file; :func:`read` applies it to every format).
 """
 
 from __future__ import annotations
@@ -53,6 +56,17 @@ def sniff(path: str | Path) -> str | None:
     return None
 
 
+def _select(rec: Recording, wanted: Any, path: Path) -> Recording:
+    """``rec`` with only the channels named in ``wanted`` (unchanged when it has no others)."""
+    from dropkit.io.channels import select_columns
+
+    rows = select_columns(path, wanted, range(len(rec.channels)), rec.names)
+    if len(rows) == len(rec.channels):
+        return rec
+    return rec.replace(data=rec.data[rows], channels=tuple(rec.channels[i] for i in rows),
+                       step=f"channels({', '.join(rec.names[i] for i in rows)})")
+
+
 def read(path: str | Path, *, format: str | None = None, **hints: Any) -> Recording:  # noqa: A002
     """Read ``path`` into a :class:`Recording` in SI units.
 
@@ -85,4 +99,6 @@ def read(path: str | Path, *, format: str | None = None, **hints: Any) -> Record
             )
         fmt = claimed[0]
     rec = reader_module(fmt).read(path, **hints)
+    if hints.get("channels") is not None:
+        rec = _select(rec, hints["channels"], path)
     return rec.replace(meta={**rec.meta, "reader": fmt}, step=f"read({fmt}: {path.name})")
