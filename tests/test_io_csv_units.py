@@ -184,3 +184,14 @@ def test_channels_hint_leaves_out_a_column_in_an_unknown_unit(tmp_path):
     np.testing.assert_allclose(rec.signal("sleeper"), 2.0 * G)
     with pytest.raises(ReaderError, match="no channel 'ballast'"):
         csv.read(path, channels=["ballast"])
+
+
+def test_time_unit_suffix(tmp_path):
+    """pandas' ``time_ms`` (milliseconds) gives 1 kHz, not 1 Hz; ``rail_ms`` is no time column."""
+    path = tmp_path / "ms.csv"
+    pd.DataFrame({"time_ms": K * 1.0, "rail_ms": 1.0 + 0 * K,
+                  "sleeper_acc_g": 1.0 + 0 * K}).to_csv(path, index=False)
+    with pytest.warns(UserWarning, match="no unit stated for 'rail_ms'"):
+        rec = csv.read(path)
+    assert rec.meta["time_column"] == "time_ms" and rec.fs_hz == pytest.approx(1000.0)
+    assert rec.names == ("rail_ms", "sleeper_acc_g")

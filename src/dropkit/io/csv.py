@@ -287,6 +287,16 @@ def header_t0(header: Mapping[str, str]) -> datetime | None:
     return None
 
 
+def _name_unit(heading: str) -> tuple[str, str | None]:
+    """Channel name and unit of a column heading (:func:`~dropkit.io.naming.split_unit`); a time
+    unit as a suffix counts only after a time name (``time_ms``, not ``rail_ms``)."""
+    name, unit = split_unit(heading, _known_unit)
+    if (unit is not None and name == heading.strip() and normalise_unit(unit) in _TIME_UNITS
+            and _key(name[: -len(unit)]) not in _TIME_NAMES):
+        return name, None
+    return name, unit
+
+
 def _is_uniform_ramp(values: Sequence[float]) -> bool:
     if len(values) < 8:
         return False
@@ -410,8 +420,7 @@ def _columns(head: text.Head, lay: Layout) -> _Columns:
         used.pop()
     names, units = [], []
     for j in range(n):
-        name, unit = split_unit(raw_names[j], _known_unit) if raw_names[j] else (f"ch{j + 1}",
-                                                                                    None)
+        name, unit = _name_unit(raw_names[j]) if raw_names[j] else (f"ch{j + 1}", None)
         names.append(name)
         units.append(unit_cells[j] if unit_cells[j] not in ("", "-") else unit)
     seen: dict[str, int] = {}
