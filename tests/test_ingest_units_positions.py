@@ -56,6 +56,7 @@ def test_assumed_unit_is_flagged_in_catalog_and_shown(tmp_path, monkeypatch):
     r = RUN.invoke(app, ["ingest", str(src), "--store", str(store), "--section", "a"])
     assert r.exit_code == 0
     assert "no unit stated for 'rail'" in r.stderr and "unit_assumed" in r.stderr
+    assert "'rail (g)'" in r.stderr
     code, out, _ = _ingest(str(src), "--store", str(tmp_path / "s2"), "--section", "a")
     assert "unit_assumed" in out[0]["flags"]
     assert any("no unit stated for 'rail'" in w for w in out[0]["warnings"])
@@ -69,6 +70,7 @@ def test_assumed_unit_is_flagged_in_catalog_and_shown(tmp_path, monkeypatch):
     ls = json.loads(RUN.invoke(app, ["ls", "--store", str(tmp_path / "s2"), "--json"]).stdout)
     assert "unit_assumed" in ls[0]["flags"]
     assert "unit_assumed" in RUN.invoke(app, ["ls", "--store", str(tmp_path / "s2")]).stdout
+    assert "'rail (g)'" in RUN.invoke(app, ["show", rid, "--store", str(tmp_path / "s2")]).stdout
     show = json.loads(RUN.invoke(app, ["show", rid, "--store", str(tmp_path / "s2"),
                                        "--json"]).stdout)
     assert "unit_assumed" in show["flags"]

@@ -64,7 +64,8 @@ def unplaced_warning(channels: Sequence[Channel], *, source: str) -> str | None:
         return None
     known = ", ".join(p for p in POSITIONS if p != "other")
     names = ", ".join(repr(c.name) for c in channels)
-    return (f"{source}: no channel has a known position ({known}): {names} are all 'other', "
+    are = "is" if len(channels) == 1 else "are all"
+    return (f"{source}: no channel has a known position ({known}): {names} {are} 'other', "
             "so the analysis will find no rail, sleeper or ballast channel; give the positions "
             f"with --map NAME=POSITION (e.g. --map {channels[0].name}=rail), or in the "
             "manifest's channels table of the recording")

@@ -186,11 +186,16 @@ def ingest(
         print_json([r.to_dict() for r in results])
     elif len(results) > 1 or not failed:
         _summary(results)
+    from rich.markup import escape
+
+    # escaped: messages quote names and units such as 'rail [g]', which are not markup
     for r in results:
         for w in r.warnings if r.status == "ingested" else ():
-            err_console.print(f"[yellow]warning:[/] {w}", highlight=False, soft_wrap=True)
+            err_console.print(f"[yellow]warning:[/] {escape(w)}", highlight=False,
+                              soft_wrap=True)
     for r in failed:
-        err_console.print(f"[bold red]error:[/] {r.error}", highlight=False, soft_wrap=True)
+        err_console.print(f"[bold red]error:[/] {escape(r.error or '')}", highlight=False,
+                          soft_wrap=True)
     if failed:
         raise typer.Exit(code=1)
 

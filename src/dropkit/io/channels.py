@@ -75,7 +75,8 @@ def resolve_units(path: Path, names: Sequence[str], file_units: Sequence[str | N
         warnings.warn(ReaderWarning(
             f"{path.name}: no unit stated for {', '.join(map(repr, guessed))}: stored as "
             f"{DEFAULT_UNIT} (flag {UNIT_ASSUMED}); if that is wrong, state the unit in the file "
-            "(a units row, 'rail [g]', 'rail_acc_g') or give --units"), stacklevel=2)
+            "(a units row, or in the name: 'rail (g)', 'rail_acc_g') or give --units"),
+            stacklevel=2)
     return out, source
 
 
