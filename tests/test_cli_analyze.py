@@ -116,8 +116,10 @@ def test_analyze_table_and_arithmetic(store_dir: Path) -> None:
 def test_defaults_from_the_campaign_manifest(tmp_path: Path) -> None:
     """The sample campaign (sample_data/generate.py, ingested through its manifest) names
     reference_section = nomat and treated_section = mat: `il` without options uses them. With its
-    fast analytic stand-in source, the bounce trains have 4 impacts without and 2 with the mat
-    (Hou et al. §3.1)."""
+    fast analytic stand-in source, the bounce trains have 4 touches without and 2 with the mat
+    (Hou et al. §3.1); the stand-in's last bounce comes 29 ms after the third on a rail still
+    ringing, a flight near the 0.5 mm impact threshold, so it may be grouped as chatter of the
+    third impact (``n_contacts``)."""
     spec = importlib.util.spec_from_file_location("gen", REPO / "sample_data" / "generate.py")
     assert spec and spec.loader
     gen = importlib.util.module_from_spec(spec)
@@ -131,8 +133,9 @@ def test_defaults_from_the_campaign_manifest(tmp_path: Path) -> None:
     assert (d["reference"], d["treated"]) == ("nomat", "mat")
     assert d["n_drops"] == {"nomat": 5, "mat": 5}
     r = runner.invoke(app, ["analyze", "--store", str(tmp_path / "store"), "--json"])
-    n_imp = {(x["section"], len(x["impacts"])) for x in json.loads(r.stdout)["recordings"]}
-    assert n_imp == {("nomat", 4), ("mat", 2)}
+    n_touch = {(x["section"], sum(i["n_contacts"] for i in x["impacts"]))
+               for x in json.loads(r.stdout)["recordings"]}
+    assert n_touch == {("nomat", 4), ("mat", 2)}
 
 
 def test_errors_are_one_line_and_exit_1(tmp_path: Path, store_dir: Path) -> None:

@@ -153,3 +153,21 @@ def test_clipped_channel_is_flagged_per_impact_in_the_analysis_json() -> None:
     for i in imps:
         assert i["clipped"] == ["sleeper"]
         assert set(i["peaks"]) == {"rail", "sleeper", "ballast"} and "onset_s" in i
+
+
+def test_flight_height_against_the_closed_form() -> None:
+    """The free-flight boundary-value problem ``gap'' = −g − a``, ``gap(0) = gap(T) = 0``:
+    a rail at rest gives ``g·T²/8``; a rail accelerating as ``a = k·t`` gives
+    ``gap = −g t²/2 − k t³/6 + (g T/2 + k T²/6) t`` (maximised here on a fine grid). A rail
+    offset or velocity changes nothing (only the acceleration enters)."""
+    from dropkit.dsp.impacts import flight_height_m
+
+    g, fs, T = 9.80665, 10_000.0, 0.02
+    t = np.arange(int(T * fs) + 1) / fs
+    assert flight_height_m(np.zeros_like(t), fs) == pytest.approx(g * T**2 / 8, rel=1e-9)
+    k = 2000.0  # m/s³
+    tt = np.linspace(0.0, T, 200_001)
+    ref = np.max(-g * tt**2 / 2 - k * tt**3 / 6 + (g * T / 2 + k * T**2 / 6) * tt)
+    assert flight_height_m(k * t, fs) == pytest.approx(ref, rel=1e-4)
+    # a rail falling faster than g during the whole interval: the wheel never rises above it
+    assert flight_height_m(np.full_like(t, -2 * g), fs) == 0.0

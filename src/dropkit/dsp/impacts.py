@@ -12,10 +12,10 @@ part dies within milliseconds, while the slow track modes ring for tens of ms.
    (:data:`DEFAULT_BACKGROUND_S`) ending one onset look-back ``d`` before the sample — the
    ringing (or noise) *just before* a rise, not the decaying memory of an earlier, larger impact.
 3. Hysteresis trigger: armed, it fires at the first sample with ``|x| ≥ max(k_on·σ, rise·b[n])``:
-   a new impact must rise above the noise *and* above the ringing of the previous one. It
-   re-arms only after ``min_separation_s`` and once the peak-hold envelope
-   ``h[n] = max_k |x[n−k]|·exp(−k/(τ·fs))`` has fallen below ``max(k_off·σ, release·peak)`` of
-   the current impact — so one impact never triggers twice.
+   a new burst must rise above the noise *and* above the ringing of the previous one. It
+   re-arms once the peak-hold envelope ``h[n] = max_k |x[n−k]|·exp(−k/(τ·fs))`` has fallen below
+   ``max(k_off·σ, release·peak)`` of the current burst: the dead time is the burst's own
+   duration (at least ``τ·ln(1/release)`` after its peak), not a fixed time.
 4. Onset: the first sample within ``onset_lookback_s`` before the trigger with
    ``|x| > max(onset_k·σ, b + q·(peak − b))`` (``b`` the background at the trigger, ``peak`` the
    burst's largest ``|x|``, ``q`` = :data:`DEFAULT_ONSET_FRACTION`): the start of the rise. The
@@ -23,6 +23,29 @@ part dies within milliseconds, while the slow track modes ring for tens of ms.
    decimation filter of a delta-sigma DAQ, and :mod:`dropkit.sim.daq`) rings *before* the true
    onset at a level of ~1e-5…1e-2 of the peak, so a threshold at a few noise σ alone would date
    the onset up to 3 ms early on clean records.
+5. Grouping into impacts (a burst is a touch, a chatter touch or no touch at all), from the
+   rail acceleration alone:
+
+   - *Release* (end of a contact): a wheel riding on the rail follows the rail's low-frequency
+     motion, so the zero-phase low-passed rail acceleration ``a_lp``
+     (:data:`DEFAULT_CONTACT_LOWPASS_HZ`) equals the wheel's ``F/m − g``; the wheel leaves the
+     rail when the rail accelerates downward faster than gravity (the classic lift-off condition
+     of a mass on a vibrating support). The release is the first sample after the contact's
+     ``a_lp`` maximum (within ``peak_window_s`` of the touch) with ``a_lp < −g``.
+   - *Flight*: between the release ``t_r`` and the next touch ``t_t`` the wheel falls freely, so
+     the wheel-to-rail gap obeys ``gap'' = −g − a_lp`` with ``gap(t_r) = gap(t_t) = 0`` (a
+     two-point boundary-value problem: double integration minus its chord, which also removes
+     any unknown rail velocity and offset); the flight height is ``max gap`` (with a rail at rest
+     ``g·T²/8``).
+   - A burst less than ``min_resolved_flight_s`` after the current contact's release (or before
+     it) is the release itself or ringing in contact: no touch. A touch after a flight below
+     ``min_flight_m`` is chatter within the current impact (counted in ``n_contacts``); a
+     flight of at least ``min_flight_m`` starts a new impact — the simulator's definition of a
+     major impact (:data:`dropkit.sim.impacts.MIN_FLIGHT_M`).
+
+   The polarity of the rail channel is taken from the first impact (the wheel's momentum
+   reversal pushes the rail up: ``∫ a_lp`` over the first contact is positive for an
+   upward-positive sensor), so a sensor mounted upside down is grouped the same way.
 
 Per impact and channel: the first peak — the sample of largest ``|x|`` within
 ``peak_window_s`` after the onset (never past the next onset) — signed and absolute, with its time.
@@ -37,9 +60,12 @@ from typing import Any
 
 import numpy as np
 from scipy import fft as sfft
+from scipy import signal as ssig
+from scipy.integrate import cumulative_trapezoid
 
 from dropkit.errors import AnalysisError, DropkitError
 from dropkit.recording import Recording
+from dropkit.units import STANDARD_GRAVITY_M_S2
 
 #: high-pass corner of the detection signal (4th-order Butterworth: −71 dB at 51.7 Hz, −34 dB at
 #: 149.3 Hz, the track resonances of Hou et al. Fig. 5), below the pinned–pinned mode (1570.8 Hz)
@@ -70,11 +96,23 @@ DEFAULT_RELEASE: float = 0.5
 #: 4th-order high-pass leaves visible (≥ 150 Hz → ≤ 3.3 ms), short against the bounce interval
 #: (≥ 29 ms)
 DEFAULT_HOLD_TAU_S: float = 0.01
-#: shortest time between two impacts (dead time), s: longer than one Hertz contact episode
-#: (7.4–11.2 ms in the shipped simulator records, ``DropSimulation.impacts`` t_end − t_s), shorter
-#: than the shortest bounce interval (15.9 ms between the 3rd and 4th contact without mat: the
-#: last bounces of a 25 mm drop are ≪ 0.5 mm high)
-DEFAULT_MIN_SEPARATION_S: float = 0.012
+#: zero-phase low-pass of the rail acceleration that the wheel follows in contact (4th-order
+#: Butterworth, forward–backward), Hz: above the track resonances that carry the wheel
+#: (≈ 50 and 150 Hz, Hou et al. Fig. 5), below the 400 Hz detection band. dropkit choice, measured
+#: on the simulator records (600 / 1200 kg, isolated / overlap pyramid, with and without mat):
+#: every contact's release is found 0.3–1.5 ms early and every flight height within 0.02 mm
+#: (150–300 Hz give the same grouping)
+DEFAULT_CONTACT_LOWPASS_HZ: float = 200.0
+#: smallest flight (max rise of the wheel above the rail between two contacts), m, that
+#: separates two impacts: the simulator's major-impact threshold
+#: (:data:`dropkit.sim.impacts.MIN_FLIGHT_M`, where the choice is argued: 2 % of the 25 mm drop,
+#: the smallest lift-off visible on Hou et al. Fig. 8); shorter flights are contact chatter
+DEFAULT_MIN_FLIGHT_M: float = 0.5e-3
+#: a burst closer than this to the current contact's estimated release is the release itself (or
+#: ringing in contact), not a new touch, s. dropkit choice: twice the largest release-time error
+#: on the simulator records (1.5 ms); the shortest real chatter flight there lasts 5.4 ms
+#: (23 µm, 1200 kg, overlap pyramid, no mat)
+DEFAULT_MIN_RESOLVED_FLIGHT_S: float = 0.003
 #: first-peak search window after an onset, s: twice a quarter period of the lowest track
 #: resonance (≈ 50 Hz, Hou et al. Fig. 5)
 DEFAULT_PEAK_WINDOW_S: float = 0.01
@@ -123,7 +161,7 @@ class ImpactPeak:
 
 @dataclass(frozen=True)
 class Impact:
-    """One wheel–rail contact episode.
+    """One impact: a wheel–rail contact, with the chatter touches that follow it within it.
 
     Attributes
     ----------
@@ -133,12 +171,27 @@ class Impact:
         Onset (start of the rise) and trigger time, s from the recording's first sample.
     peaks : mapping position → ImpactPeak
         First peak per position (first acceleration channel at each position).
+    release_s : float or None
+        Estimated end of the impact's last contact (the wheel leaves the rail), s; None if the
+        wheel is still on the rail at the record end.
+    n_contacts : int
+        Touches grouped into the impact (1 + chatter touches after flights below
+        ``min_flight_m``).
+    contact_onsets_s : tuple of float
+        Onset of each of those touches, s.
+    flight_before_m : float or None
+        Estimated height of the flight that precedes the impact (max wheel rise above the
+        rail), m; None for the first impact.
     """
 
     number: int
     onset_s: float
     trigger_s: float
     peaks: Mapping[str, ImpactPeak]
+    release_s: float | None = None
+    n_contacts: int = 1
+    contact_onsets_s: tuple[float, ...] = ()
+    flight_before_m: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -149,6 +202,10 @@ class Impact:
             "abs_peaks": {p: v.abs_peak_m_s2 for p, v in self.peaks.items()},
             "peak_times_s": {p: v.time_s for p, v in self.peaks.items()},
             "clipped": sorted(p for p, v in self.peaks.items() if v.clipped),
+            "release_s": self.release_s,
+            "n_contacts": self.n_contacts,
+            "contact_onsets_s": list(self.contact_onsets_s),
+            "flight_before_m": self.flight_before_m,
         }
 
 
@@ -176,7 +233,7 @@ class Impacts:
     threshold_on_m_s2: float
     threshold_off_m_s2: float
     fs_hz: float
-    settings: Mapping[str, float] = field(default_factory=dict)
+    settings: Mapping[str, Any] = field(default_factory=dict)
 
     def __len__(self) -> int:
         return len(self.impacts)
@@ -286,6 +343,69 @@ def select_trigger_channel(rec: Recording, channel: str) -> int:
         raise AnalysisError(f"no trigger channel: {exc}") from None
 
 
+def flight_height_m(accel_m_s2: np.ndarray, fs_hz: float, *,
+                    gravity_m_s2: float = STANDARD_GRAVITY_M_S2) -> float:
+    """Max height of a free flight of the wheel above the rail (module docstring, step 5), m.
+
+    Solves ``gap'' = −g − a`` with ``gap = 0`` at the first and the last sample (release and
+    touch) by trapezoidal double integration minus the chord; returns ``max gap`` (≥ 0).
+
+    Parameters
+    ----------
+    accel_m_s2 : ndarray
+        Rail acceleration (upward positive) from the release to the touch, m/s².
+    fs_hz : float
+        Sample rate, Hz.
+    """
+    a = np.asarray(accel_m_s2, dtype=float)
+    if a.size < 2:
+        return 0.0
+    dt = 1.0 / fs_hz
+    z = cumulative_trapezoid(cumulative_trapezoid(-gravity_m_s2 - a, dx=dt, initial=0.0),
+                             dx=dt, initial=0.0)
+    z -= z[-1] * np.arange(a.size) / (a.size - 1)
+    return max(float(z.max()), 0.0)
+
+
+@dataclass
+class _Group:
+    """Impact under construction: touches (onset samples) and the last contact's release."""
+
+    trigger: int
+    touches: list[int]
+    flight_before_m: float | None
+    release: int | None = None
+
+
+def _release(a_lp: np.ndarray, touch: int, pw: int, gravity_m_s2: float) -> int | None:
+    """First sample after the contact's ``a_lp`` maximum (within ``pw`` of the touch) with
+    ``a_lp < −g``; None if the wheel stays on the rail to the record end."""
+    top = touch + int(np.argmax(a_lp[touch:touch + pw + 1]))
+    below = np.flatnonzero(a_lp[top:] < -gravity_m_s2)
+    return top + int(below[0]) if below.size else None
+
+
+def _add_touch(groups: list[_Group], c: int, o: int, a_lp: np.ndarray | None, *, fs: float,
+               pw: int, min_flight_m: float, min_resolved: int, gravity_m_s2: float) -> bool:
+    """File the burst triggered at ``c`` with onset ``o`` (module docstring, step 5): a new
+    impact, a chatter touch of the current one, or no touch (returns False). Without the rail's
+    motion (``a_lp`` None) every burst is a new impact."""
+    h = None
+    if groups and a_lp is not None:
+        g = groups[-1]
+        r = g.release
+        if r is None or o < r + min_resolved:
+            return False  # in contact, or the release itself
+        h = flight_height_m(a_lp[r:o + 1], fs, gravity_m_s2=gravity_m_s2)
+        if h < min_flight_m:
+            g.touches.append(o)
+            g.release = _release(a_lp, o, pw, gravity_m_s2)
+            return True
+    groups.append(_Group(trigger=c, touches=[o], flight_before_m=h,
+                         release=None if a_lp is None else _release(a_lp, o, pw, gravity_m_s2)))
+    return True
+
+
 def detect_impacts(
     rec: Recording,
     *,
@@ -295,13 +415,15 @@ def detect_impacts(
     rise: float = DEFAULT_RISE,
     release: float = DEFAULT_RELEASE,
     hold_tau_s: float = DEFAULT_HOLD_TAU_S,
-    min_separation_s: float = DEFAULT_MIN_SEPARATION_S,
     peak_window_s: float = DEFAULT_PEAK_WINDOW_S,
     onset_lookback_s: float = DEFAULT_ONSET_LOOKBACK_S,
     onset_k: float = DEFAULT_ONSET_K,
     onset_fraction: float = DEFAULT_ONSET_FRACTION,
     background_s: float = DEFAULT_BACKGROUND_S,
     trigger_highpass_hz: float | None = DEFAULT_TRIGGER_HIGHPASS_HZ,
+    contact_lowpass_hz: float = DEFAULT_CONTACT_LOWPASS_HZ,
+    min_flight_m: float = DEFAULT_MIN_FLIGHT_M,
+    min_resolved_flight_s: float = DEFAULT_MIN_RESOLVED_FLIGHT_S,
     noise_s: float | None = None,
 ) -> Impacts:
     """Find every wheel impact (first impact and bounces) in a drop record.
@@ -309,16 +431,18 @@ def detect_impacts(
     Parameters
     ----------
     rec : Recording
-        A drop record (accelerations in m/s²).
+        A drop record (accelerations in m/s²; only the trigger channel is used for detection).
     channel : str
         Trigger channel name or position (default ``"rail"``), or ``"best"`` for the acceleration
-        channel with the highest peak-to-noise ratio.
+        channel with the highest peak-to-noise ratio. Grouping (module docstring, step 5) uses
+        the trigger channel if it is on the rail, else the recording's first rail acceleration
+        channel; without one every burst is an impact (``settings["grouping"]`` says which).
     k_on, k_off : float
         Trigger and release levels in noise standard deviations.
     rise, release : float
         Relative levels of the hysteresis (see module docstring).
-    hold_tau_s, min_separation_s, peak_window_s, onset_lookback_s : float
-        Envelope decay, dead time, first-peak window and onset look-back, s.
+    hold_tau_s, peak_window_s, onset_lookback_s : float
+        Envelope decay, first-peak window and onset look-back, s.
     onset_k : float
         Onset level in noise standard deviations.
     onset_fraction : float
@@ -329,6 +453,12 @@ def detect_impacts(
         Corner of the causal 4th-order Butterworth high-pass applied to the trigger channel
         before detection (``None``: detect on the raw signal). Peaks are always taken from the
         raw signals.
+    contact_lowpass_hz : float
+        Corner of the zero-phase low-pass that gives the motion the wheel follows, Hz.
+    min_flight_m : float
+        Smallest flight between two impacts, m (shorter: chatter within one impact).
+    min_resolved_flight_s : float
+        A burst closer than this to the current contact's release is no new touch, s.
     noise_s : float, optional
         Take the noise floor from the first ``noise_s`` seconds; default: from everything before
         the first coarse trigger (two passes).
@@ -370,41 +500,49 @@ def detect_impacts(
     a = np.abs(d - d_base)
     on_abs, off_abs = k_on * sigma, k_off * sigma
     h = _peak_hold(a, hold_tau_s * fs)
-    sep = int(math.ceil(min_separation_s * fs))
     look = max(int(math.ceil(onset_lookback_s * fs)), 1)
     pw = int(round(peak_window_s * fs))
     # background: largest excursion in a window ending one look-back before each sample
     bg_win = running_max(a, max(int(round(background_s * fs)), 1))
     bg = np.concatenate([np.zeros(min(look, a.size)), bg_win[:-look]])[:a.size]
     candidates = np.flatnonzero((a >= on_abs) & (a >= rise * bg))
-    triggers: list[int] = []
-    peaks_at: list[float] = []
+    groups: list[_Group] = []
+    a_lp: np.ndarray | None = None
+    rail = _rail_row(rec, row)
+    min_resolved = int(round(min_resolved_flight_s * fs))
     armed_from = 0
     for c in candidates:
         c = int(c)
         if c < armed_from:
             continue
-        triggers.append(c)
-        # re-arm after the dead time, once the envelope fell below the release level
-        peak = float(a[c:min(c + pw + 1, a.size)].max())
-        peaks_at.append(peak)
-        level = max(off_abs, release * peak)
-        start = c + sep
-        below = np.flatnonzero(h[start:] < level)
-        armed_from = start + int(below[0]) if below.size else a.size
-    onsets = []
-    for c, peak in zip(triggers, peaks_at, strict=True):
+        top = c + int(np.argmax(a[c:min(c + pw + 1, a.size)]))
+        peak = float(a[top])
+        # onset: first sample of the rise above the noise and q of the burst over its background
         lo = max(c - look, 0)
         b = float(bg[c])
-        level = max(onset_k * sigma, b + onset_fraction * (peak - b))
-        above = np.flatnonzero(a[lo:c + 1] > level)
-        onsets.append(lo + int(above[0]) if above.size else c)
+        above = np.flatnonzero(a[lo:c + 1] > max(onset_k * sigma, b + onset_fraction * (peak - b)))
+        o = lo + int(above[0]) if above.size else c
+        if a_lp is None and rail is not None:
+            xr = rec.data[rail]
+            a_lp = _contact_motion(xr - float(np.median(xr[:n_pre])), fs, contact_lowpass_hz,
+                                   o, pw)
+        if not _add_touch(groups, c, o, a_lp, fs=fs, pw=pw, min_flight_m=min_flight_m,
+                          min_resolved=min_resolved, gravity_m_s2=STANDARD_GRAVITY_M_S2):
+            # no touch (a release or ringing in contact): no dead time beyond its own rise, so
+            # a touch right after it is still seen (it must rise above it: background)
+            armed_from = c + look
+            continue
+        # dead time = the burst's own duration: re-arm once the envelope, from the burst's
+        # peak on, fell below the release level
+        below = np.flatnonzero(h[top:] < max(off_abs, release * peak))
+        armed_from = top + int(below[0]) if below.size else a.size
     impacts = []
     rows = _accel_channels(rec)
-    for k, (c, o) in enumerate(zip(triggers, onsets, strict=True)):
+    for k, g in enumerate(groups):
+        o = g.touches[0]
         end = min(o + pw + 1, rec.n_samples)
-        if k + 1 < len(onsets):
-            end = min(end, onsets[k + 1])
+        if k + 1 < len(groups):
+            end = min(end, groups[k + 1].touches[0])
         peaks: dict[str, ImpactPeak] = {}
         for r in rows:
             ch = rec.channels[r]
@@ -417,7 +555,11 @@ def detect_impacts(
             peaks[ch.position] = ImpactPeak(channel=ch.name, position=ch.position,
                                             peak_m_s2=val, abs_peak_m_s2=abs(val),
                                             time_s=(o + j) / fs, clipped=ch.clipped)
-        impacts.append(Impact(number=k + 1, onset_s=o / fs, trigger_s=c / fs, peaks=peaks))
+        impacts.append(Impact(
+            number=k + 1, onset_s=o / fs, trigger_s=g.trigger / fs, peaks=peaks,
+            release_s=None if g.release is None else g.release / fs,
+            n_contacts=len(g.touches), contact_onsets_s=tuple(t / fs for t in g.touches),
+            flight_before_m=g.flight_before_m))
     return Impacts(
         impacts=tuple(impacts),
         trigger_channel=rec.channels[row].name,
@@ -427,11 +569,36 @@ def detect_impacts(
         threshold_off_m_s2=off_abs,
         fs_hz=fs,
         settings={"k_on": k_on, "k_off": k_off, "rise": rise, "release": release,
-                  "hold_tau_s": hold_tau_s, "min_separation_s": min_separation_s,
-                  "peak_window_s": peak_window_s, "onset_lookback_s": onset_lookback_s,
-                  "onset_k": onset_k, "onset_fraction": onset_fraction,
-                  "background_s": background_s, "trigger_highpass_hz": trigger_highpass_hz},
+                  "hold_tau_s": hold_tau_s, "peak_window_s": peak_window_s,
+                  "onset_lookback_s": onset_lookback_s, "onset_k": onset_k,
+                  "onset_fraction": onset_fraction, "background_s": background_s,
+                  "trigger_highpass_hz": trigger_highpass_hz,
+                  "contact_lowpass_hz": contact_lowpass_hz, "min_flight_m": min_flight_m,
+                  "min_resolved_flight_s": min_resolved_flight_s,
+                  "grouping": "burst" if rail is None else "flight"},
     )
+
+
+def _rail_row(rec: Recording, trigger_row: int) -> int | None:
+    """Row whose motion the wheel follows: the trigger channel if it is on the rail, else the
+    first rail acceleration channel, else None (no grouping by flight)."""
+    rows = [r for r in _accel_channels(rec) if rec.channels[r].position == "rail"]
+    if trigger_row in rows:
+        return trigger_row
+    return rows[0] if rows else None
+
+
+def _contact_motion(x: np.ndarray, fs: float, fc_hz: float, first_onset: int, pw: int
+                    ) -> np.ndarray:
+    """Zero-phase low-passed rail acceleration, upward positive (module docstring, step 5).
+
+    The polarity comes from the first contact: ``∫ a_lp`` over ``pw`` samples after the first
+    onset is the wheel's upward velocity change, positive for an upward-positive sensor.
+    """
+    if fc_hz < 0.5 * fs:
+        x = ssig.sosfiltfilt(ssig.butter(4, fc_hz, fs=fs, output="sos"), x)
+    seg = x[first_onset:first_onset + pw + 1]
+    return -x if float(np.sum(seg)) < 0.0 else x
 
 
 # -- Table 2 ---------------------------------------------------------------------------------
