@@ -13,7 +13,6 @@ from dropkit.dsp import (
     repeatability,
     third_octave_bands,
 )
-from dropkit.dsp.quality import snr_from_energies
 from dropkit.dsp.synthetic import synthetic_drop
 from dropkit.dsp.window import WindowSpec
 from dropkit.errors import AnalysisError
@@ -130,35 +129,29 @@ def test_unequal_windows_are_refused() -> None:
         insertion_loss(a, b)
 
 
-def test_snr_closed_form_and_length_scaling() -> None:
-    """SNR = 10·lg(E_event / (E_noise·T_event/T_noise)): event 1e-2, noise 1e-5 over half the
-    length → noise scaled ×2 → 10·lg(1e-2/2e-5) = 26.99 dB; a band at 5 dB SNR is unreliable."""
-    s = snr_from_energies(np.array([1e-2, 1e-4]), np.array([1e-5, 1.58e-5]),
-                          event_duration_s=1.0, noise_duration_s=0.5)
-    assert s.snr_db[0] == pytest.approx(10 * np.log10(1e-2 / 2e-5))
-    assert s.noise_scaled
-    assert s.reliable.tolist() == [True, False]
-
-
 def test_low_snr_bands_unreliable_in_section() -> None:
     """Strong noise (σ = 30 m/s² on the rail): the weak high bands of the synthetic drop (above its
-    last mode at 1571 Hz) fall below 10 dB SNR and are unreliable; the resonant 50 Hz band stays
-    reliable. The 0.19 s noise stretch estimates band noise only where B·T_noise >= NOISE_MIN_BT
-    = 2, i.e. B >= 10.5 Hz (from the 50 Hz band, B = 11.6 Hz; the 40 Hz band has B·T = 1.8):
-    below, the SNR is unknown (NaN) and the band unreliable."""
+    last mode at 1571 Hz) fall below 10 dB SNR and are unreliable (the SNR itself is too low);
+    the resonant 50 Hz band stays reliable, and so do 8 and 40 Hz, whose noise the 0.19 s
+    pre-trigger plus the 0.34 s quiet tail of three drops bound (the former rule
+    B·T_noise >= 2 rejected them). The 1 Hz band, whose pooled noise estimate holds one degree
+    of freedom, is unreliable because the noise estimate is too short, with the pre-trigger
+    that would resolve it."""
+    from dropkit.dsp.quality import REASON_NOISE_SHORT, REASON_SNR_LOW
+
     recs = [synthetic_drop(section="n", drop=d, seed=d, noise_m_s2=30.0) for d in range(1, 4)]
     sa = analyze_recordings(recs, section="n")
     pa = sa.positions["rail"]
     assert pa.noise_scaled  # 0.2 s of pre-trigger for a 1 s window
     nominal = list(sa.bands.nominal_hz)
     assert pa.reliable[nominal.index(50.0)] and pa.snr_db[nominal.index(50.0)] > 20
-    assert pa.snr_db[nominal.index(3150.0)] < 10 and not pa.reliable[nominal.index(3150.0)]
-    assert np.isnan(pa.snr_db[nominal.index(8.0)]) and not pa.reliable[nominal.index(8.0)]
-    assert np.isnan(pa.snr_db[nominal.index(40.0)]) and not pa.reliable[nominal.index(40.0)]
-    t_noise = sa.recordings[0].noise_levels["rail"].duration_s
-    bt = sa.bands.bandwidth_hz * t_noise
-    np.testing.assert_array_equal(np.isnan(pa.snr_db), bt < 2.0)
-    assert sa.to_dict()["positions"]["rail"]["snr_db"][0] is None
+    i = nominal.index(3150.0)
+    assert pa.snr_db[i] < 10 and not pa.reliable[i] and pa.reasons[i] == REASON_SNR_LOW
+    assert pa.reliable[nominal.index(8.0)] and pa.reliable[nominal.index(40.0)]
+    assert not pa.reliable[0] and pa.reasons[0] == REASON_NOISE_SHORT
+    assert pa.snr.required_pre_trigger_s[0] > 0.2
+    d = sa.to_dict()["positions"]["rail"]
+    assert d["reliability_reason"][0] == REASON_NOISE_SHORT and d["reliable"][0] is False
 
 
 def test_noiseless_record_has_infinite_snr() -> None:

@@ -5,8 +5,9 @@ settings — so it can be mapped over recordings by any engine; sections only ag
 
 Processing of one drop (Hou et al. §3–4 and issue 3):
 impacts on the trigger channel → event window from the first onset (one :class:`WindowSpec` for
-all) → per position (first acceleration channel) band energy levels of the event and of the
-pre-trigger noise → per-band SNR. A section averages the drops per position (energy mean by
+all) → per position (first acceleration channel) band energy levels of the event, of the whole
+pre-trigger and of the record's tail after the event window → per-band SNR with its confidence
+bound (:mod:`dropkit.dsp.quality`). A section averages the drops per position (energy mean by
 default), flags clipped channels and unrepeatable drops, and builds the peak table (Table 2).
 """
 
@@ -25,9 +26,11 @@ from dropkit.dsp.levels import METHOD_FFT, band_levels
 from dropkit.dsp.quality import (
     DEFAULT_REPEATABILITY_DB,
     DEFAULT_SNR_MIN_DB,
+    MIN_TAIL_S,
     band_snr,
+    noise_spectrum,
     repeatability,
-    snr_from_energies,
+    snr_bound,
 )
 from dropkit.dsp.results import (
     CampaignAnalysis,
@@ -35,7 +38,13 @@ from dropkit.dsp.results import (
     RecordingAnalysis,
     SectionAnalysis,
 )
-from dropkit.dsp.window import WindowSpec, event_window, fill_nan, noise_window
+from dropkit.dsp.window import (
+    DEFAULT_NOISE_GUARD_S,
+    WindowSpec,
+    event_window,
+    fill_nan,
+    noise_window,
+)
 from dropkit.errors import AnalysisError, DropkitError
 from dropkit.recording import Recording
 
@@ -126,8 +135,10 @@ def analyze_recording(
                             f"(leave it out with --exclude {rid})")
     onset = imp.first_onset_s
     win = event_window(rec, onset_s=onset, pre_s=spec.pre_s, length_s=spec.length_s)
-    noise = noise_window(rec, onset_s=onset, length_s=spec.length_s)
-    levels, noise_levels, snr = {}, {}, {}
+    # the whole pre-trigger is noise (up to the guard before the onset)
+    noise = noise_window(rec, onset_s=onset, length_s=onset)
+    tail = _tail(rec, onset_s=onset, window=spec)
+    levels, noise_levels, tail_levels, snr = {}, {}, {}, {}
     for pos, row in _position_rows(rec).items():
         ch = rec.channels[row]
         lv = band_levels(win.data[row], fs_hz=rec.fs_hz, bands=bands, method=method,
@@ -137,7 +148,11 @@ def analyze_recording(
         nl = band_levels(noise.data[row], fs_hz=rec.fs_hz, bands=bands, method=method,
                          position=pos, channel=ch.name, clipped=ch.clipped)
         levels[pos], noise_levels[pos] = lv, nl
-        snr[pos] = band_snr(lv, nl, threshold_db=snr_min_db)
+        if tail is not None:
+            tail_levels[pos] = band_levels(tail[row], fs_hz=rec.fs_hz, bands=bands,
+                                           method=method, position=pos, channel=ch.name)
+        snr[pos] = band_snr(lv, nl, tail=[tail_levels[pos]] if pos in tail_levels else (),
+                            threshold_db=snr_min_db, guard_s=DEFAULT_NOISE_GUARD_S)
     drop = rec.meta.get("drop")
     return RecordingAnalysis(
         id=_recording_id(rec),
@@ -150,7 +165,19 @@ def analyze_recording(
         noise_levels=noise_levels,
         snr=snr,
         flags=tuple(win.flags),
+        tail_levels=tail_levels,
     )
+
+
+def _tail(rec: Recording, *, onset_s: float, window: WindowSpec) -> np.ndarray | None:
+    """The record after the event window (and a guard), each channel minus its mean; None when
+    shorter than :data:`~dropkit.dsp.quality.MIN_TAIL_S`."""
+    start = int(round((onset_s - window.pre_s + window.length_s + DEFAULT_NOISE_GUARD_S)
+                      * rec.fs_hz))
+    if rec.n_samples - start < MIN_TAIL_S * rec.fs_hz:
+        return None
+    seg = rec.data[:, start:]
+    return seg - seg.mean(axis=1, keepdims=True)
 
 
 def summarize_section(
@@ -182,19 +209,21 @@ def summarize_section(
         L = np.vstack([a.levels[p].level_db for a in have])
         avg = average_levels(L, bands=bands, mode=averaging, confidence=confidence, drop_ids=ids)
         ev = np.mean([a.levels[p].energy_m2_s3 for a in have], axis=0)
-        # noise energy per second of every drop, averaged; the shortest stretch sets resolution
-        nz = np.mean([a.noise_levels[p].energy_m2_s3 / a.noise_levels[p].duration_s
-                      for a in have], axis=0)
-        t_noise = min(a.noise_levels[p].duration_s for a in have)
-        snr = snr_from_energies(ev, nz * t_noise, event_duration_s=window.length_s,
-                                noise_duration_s=t_noise, bandwidth_hz=bands.bandwidth_hz,
-                                threshold_db=snr_min_db).snr_db
+        # one noise spectrum from every drop's pre-trigger and quiet tail
+        tails = [a.tail_levels[p] for a in have if p in a.tail_levels]
+        ns = noise_spectrum([a.noise_levels[p].energy_m2_s3 for a in have],
+                            [a.noise_levels[p].duration_s for a in have],
+                            bands=bands,
+                            tail_energy=[t.energy_m2_s3 for t in tails],
+                            tail_duration_s=[t.duration_s for t in tails])
+        snr = snr_bound(ev, ns, event_duration_s=window.length_s, threshold_db=snr_min_db,
+                        guard_s=DEFAULT_NOISE_GUARD_S, n_events=len(have))
         rep = repeatability(L, bands=bands, drop_ids=ids, threshold_db=repeatability_db)
         out[p] = PositionAnalysis(
-            position=p, levels=avg, snr_db=snr, snr_threshold_db=snr_min_db,
+            position=p, levels=avg, snr_db=snr.snr_db, snr_threshold_db=snr_min_db,
             clipped_drops=tuple(a.id for a in have if a.levels[p].clipped),
             repeatability=rep,
-            noise_scaled=any(a.snr[p].noise_scaled for a in have),
+            noise_scaled=any(a.snr[p].noise_scaled for a in have), snr=snr,
         )
     return SectionAnalysis(
         section=section, bands=bands, method=method, window=window, fs_hz=rates.pop(),

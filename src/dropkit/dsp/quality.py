@@ -1,11 +1,24 @@
-"""Quality checks: per-band signal-to-noise ratio and drop repeatability.
+"""Quality checks: per-band signal-to-noise ratio with a confidence bound, and drop repeatability.
 
-- SNR per band: event energy against the noise energy of an equally long stretch of pre-trigger.
-  When the record's pre-trigger is shorter than the event window, the noise energy is scaled to
-  the event length by its energy per second (``noise_scaled=True`` says so). Bands below
-  :data:`DEFAULT_SNR_MIN_DB` (10 dB) are unreliable, and so are bands whose time–bandwidth
-  product with the noise stretch is below :data:`NOISE_MIN_BT` (SNR unknown, NaN): there the
-  noise estimate's own scatter, not the signal, would decide.
+- Noise spectrum (:func:`noise_spectrum`): the band energies of every noise stretch — the whole
+  pre-trigger of each drop and, where the record has one, its quiet tail after the event window —
+  pooled per band with its :data:`NOISE_POOL_BANDS` neighbours on each side (the noise spectrum of
+  an accelerometer chain is smooth on a one-third-octave scale: its density is estimated as the
+  pooled energy over the pooled bandwidth–time, then times the band's width). The pooled
+  estimate has ``ν = 2·Σ B_j·T_s`` effective degrees of freedom (a band of width ``B`` over
+  ``T`` seconds holds ``B·T`` independent complex DFT bins, each a χ² with 2 degrees of freedom
+  for Gaussian noise; Bendat & Piersol, *Random Data*, 4th ed., §8.5.4). A tail enters a band
+  only where an F-test does not find it louder than the pre-trigger (a tail that still rings
+  is not noise; :data:`TAIL_TEST_ALPHA`).
+- SNR per band (:func:`snr_bound`): ``SNR = 10·lg(E_event / (P_noise·T_event))``, and its lower
+  confidence bound from the one-sided upper bound of the noise power,
+  ``P_up = P_noise·ν / χ²_{1−c}(ν)`` (``c`` = :data:`DEFAULT_NOISE_CONFIDENCE`; Bendat & Piersol
+  eq. 8.159). A band is reliable when the *bound* is at least :data:`DEFAULT_SNR_MIN_DB`
+  (10 dB): a short noise stretch widens the bound instead of deciding by itself. Each
+  unreliable band carries a reason (:data:`REASON_SNR_LOW`: the SNR itself is below the
+  threshold, no noise record helps; :data:`REASON_NOISE_SHORT`: the SNR estimate passes but the
+  noise stretch is too short to bound it) and, for the latter, the pre-trigger length that would
+  make the bound pass at the current estimate.
 - Repeatability: a drop whose levels deviate from the section's per-band median by more than
   :data:`DEFAULT_REPEATABILITY_DB` (3 dB) — as the mean absolute deviation over the 10–200 Hz bands
   — is flagged; it stays in the average unless excluded by id.
@@ -18,47 +31,246 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from scipy import optimize, special, stats
 
 from dropkit.dsp.averaging import nan_to_none
 from dropkit.dsp.iec61260 import Bands
 from dropkit.dsp.levels import BandLevels
 from dropkit.errors import AnalysisError
 
-#: bands below this SNR are unreliable, dB (issue 3)
+#: bands whose SNR lower bound is below this are unreliable, dB
 DEFAULT_SNR_MIN_DB: float = 10.0
-#: smallest time–bandwidth product B·T_noise (band width × noise stretch, Hz·s) at which a band's
-#: noise energy is estimated. The band energy of Gaussian noise over T is ≈ χ² with 2·B·T degrees
-#: of freedom, relative standard deviation 1/√(B·T): at B·T = 2 it is 0.71 (the 10 dB decision
-#: then moves by less than ≈ ±3 dB, one third of the margin), at B·T < 1 the estimate is
-#: dominated by scatter (and by the stretch's mean removal near DC). With the usual 0.09 s
-#: pre-trigger only bands from 100 Hz (B = 23 Hz) qualify; longer pre-triggers lower that.
-NOISE_MIN_BT: float = 2.0
-#: repeatability threshold, dB, and the band range it is judged over, Hz (issue 3)
+#: one-sided confidence of the noise power's upper bound (dropkit choice: the usual 95 %; a
+#: band passes when its SNR is ≥ 10 dB with 95 % confidence)
+DEFAULT_NOISE_CONFIDENCE: float = 0.95
+#: neighbouring bands pooled on each side of a band for its noise estimate (dropkit choice:
+#: ±2/3 octave; for pink noise, constant power per band, the pooled estimate is 0.1 dB low, for
+#: white noise exact, while ν grows 5×)
+NOISE_POOL_BANDS: int = 2
+#: shortest quiet tail after the event window that is used as noise, s (dropkit choice: 50 ms,
+#: shorter adds less than one degree of freedom in the bands below 10 Hz)
+MIN_TAIL_S: float = 0.05
+#: significance of the test that a tail is louder than the pre-trigger (then it is not noise),
+#: dropkit choice: 0.1 % — a quiet tail is wrongly refused in 1 band in 1000, a ringing tail
+#: 3 dB over the noise is refused from ν ≈ 60 (one-third-octave bands from 50 Hz in 0.3 s)
+TAIL_TEST_ALPHA: float = 0.001
+#: reasons of an unreliable band
+REASON_SNR_LOW = "snr_below_threshold"
+REASON_NOISE_SHORT = "noise_estimate_too_short"
+REASON_CLIPPED = "clipped"
+#: repeatability threshold, dB, and the band range it is judged over, Hz
 DEFAULT_REPEATABILITY_DB: float = 3.0
 REPEATABILITY_FMIN_HZ: float = 10.0
 REPEATABILITY_FMAX_HZ: float = 200.0
 
 
+def chi2_upper_factor(dof: np.ndarray, confidence: float = DEFAULT_NOISE_CONFIDENCE
+                      ) -> np.ndarray:
+    """``ν / χ²_{1−c}(ν)``: the one-sided upper confidence bound of a power estimated with
+    ``ν`` degrees of freedom, relative to the estimate (Bendat & Piersol eq. 8.159)."""
+    nu = np.asarray(dof, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        f = nu / stats.chi2.ppf(1.0 - confidence, nu)
+    return np.where(nu > 0, f, np.inf)
+
+
+def mean_removal_gain(lower_hz: np.ndarray, upper_hz: np.ndarray, duration_s: float
+                      ) -> np.ndarray:
+    """Expected fraction of a band's noise energy left in a stretch of ``T`` seconds after its
+    mean is removed, for noise that is white across the band.
+
+    Removing the mean projects out the DC component: the expected periodogram becomes
+    ``S(f)·T·(1 − sinc²(π f T))``; over ``[f1, f2]``, with
+    ``∫ sin²x/x² dx = Si(2x) − sin²x/x``, the gain is
+    ``1 − [Si(2x) − sin²x/x]_{x1}^{x2} / (π T (f2 − f1))``, ``x = π f T``.
+    """
+    lo = np.asarray(lower_hz, dtype=float)
+    hi = np.asarray(upper_hz, dtype=float)
+
+    def prim(f: np.ndarray) -> np.ndarray:
+        x = np.pi * f * duration_s
+        return special.sici(2.0 * x)[0] - np.sin(x) ** 2 / x
+
+    return np.clip(1.0 - (prim(hi) - prim(lo)) / (np.pi * duration_s * (hi - lo)), 0.0, 1.0)
+
+
+@dataclass(frozen=True)
+class NoiseSpectrum:
+    """Band noise power pooled over noise stretches and neighbouring bands (module docstring).
+
+    Attributes
+    ----------
+    bands : Bands
+    power_m2_s4 : ndarray
+        Noise energy per second in each band, (m/s²)².
+    dof : ndarray
+        Effective degrees of freedom of each band's estimate.
+    upper_m2_s4 : ndarray
+        One-sided upper confidence bound of ``power_m2_s4`` at ``confidence``, (m/s²)².
+    pretrigger_s : float
+        Summed length of the pre-trigger stretches, s.
+    tail_dof : ndarray
+        Degrees of freedom the quiet tails add per band (0 where a tail is not quiet).
+    tail_s : float
+        Summed length of the tails used in at least one band, s.
+    n_stretches : int
+        Number of pre-trigger stretches (drops).
+    confidence : float
+    pool_bands : int
+    """
+
+    bands: Bands
+    power_m2_s4: np.ndarray
+    dof: np.ndarray
+    upper_m2_s4: np.ndarray
+    pretrigger_s: float
+    tail_dof: np.ndarray
+    tail_s: float
+    n_stretches: int
+    confidence: float
+    pool_bands: int
+
+    def pretrigger_dof(self, duration_s: float) -> np.ndarray:
+        """Degrees of freedom ``n`` pre-trigger stretches of ``duration_s`` each would give."""
+        return self.n_stretches * 2.0 * _pooled_bt(self.bands, duration_s, self.pool_bands)
+
+
+def _pool(values: np.ndarray, m: int) -> np.ndarray:
+    """Sum of ``values`` over each band and its ``m`` neighbours on each side (truncated at the
+    ends of the band set)."""
+    c = np.concatenate([[0.0], np.cumsum(values)])
+    k = np.arange(values.size)
+    return c[np.minimum(k + m + 1, values.size)] - c[np.maximum(k - m, 0)]
+
+
+def _pooled_bt(bands: Bands, duration_s: float, m: int) -> np.ndarray:
+    """Pooled ``Σ_j B_j·T·g_j(T)`` (Hz·s): the expected pooled energy per unit noise density of
+    one mean-removed stretch, and half its degrees of freedom."""
+    g = mean_removal_gain(bands.lower_hz, bands.upper_hz, duration_s)
+    return _pool(bands.bandwidth_hz * duration_s * g, m)
+
+
+def noise_spectrum(
+    pre_energy: Sequence[np.ndarray], pre_duration_s: Sequence[float], *, bands: Bands,
+    tail_energy: Sequence[np.ndarray] = (), tail_duration_s: Sequence[float] = (),
+    confidence: float = DEFAULT_NOISE_CONFIDENCE, pool_bands: int = NOISE_POOL_BANDS,
+) -> NoiseSpectrum:
+    """Pooled band noise power with its degrees of freedom and upper bound (module docstring).
+
+    Each mean-removed stretch of ``T`` seconds contributes its band energies and
+    ``B·T·g(T)`` (:func:`mean_removal_gain`) per band to the pool: the density estimate is
+    unbiased for noise white across the pooled bands, with ``ν = 2·Σ B·T·g`` degrees of freedom.
+
+    Parameters
+    ----------
+    pre_energy : sequence of ndarray
+        Band energies of each mean-removed pre-trigger stretch (one per drop), (m/s²)²·s.
+    pre_duration_s : sequence of float
+        Their lengths, s.
+    bands : Bands
+    tail_energy, tail_duration_s : sequences, optional
+        The same for the quiet tails after the event windows.
+    confidence : float
+        One-sided confidence of the upper bound.
+    pool_bands : int
+        Neighbouring bands pooled on each side.
+    """
+    if not pre_energy or not all(t > 0 for t in pre_duration_s):
+        raise AnalysisError("the noise estimate needs pre-trigger stretches of positive length")
+
+    def pooled(energy: Sequence[np.ndarray], durations: Sequence[float]
+               ) -> tuple[np.ndarray, np.ndarray]:
+        num = _pool(np.sum(energy, axis=0), pool_bands)
+        den = np.sum([_pooled_bt(bands, t, pool_bands) for t in durations], axis=0)
+        return num, den
+
+    num, den = pooled(pre_energy, pre_duration_s)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dens = np.where(den > 0, num / den, 0.0)
+    tail_den = np.zeros_like(den)
+    if len(tail_energy):
+        num_t, den_t = pooled(tail_energy, tail_duration_s)
+        # F-test of the two density estimates (each ≈ χ²/ν): the tail is noise where its
+        # density/pre-trigger density ratio stays below the F(ν_t, ν_p) quantile
+        with np.errstate(divide="ignore", invalid="ignore"):
+            f_max = np.where(den > 0, stats.f.ppf(1.0 - TAIL_TEST_ALPHA, 2.0 * den_t,
+                                                   2.0 * den), np.inf)
+            quiet = (den_t > 0) & ~(num_t * den > f_max * num * den_t)
+        tail_den = np.where(quiet, den_t, 0.0)
+        num = num + np.where(quiet, num_t, 0.0)
+        den = den + tail_den
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dens = np.where(den > 0, num / den, 0.0)
+    dof = 2.0 * den
+    power = dens * bands.bandwidth_hz
+    return NoiseSpectrum(bands=bands, power_m2_s4=power, dof=dof,
+                         upper_m2_s4=power * chi2_upper_factor(dof, confidence),
+                         pretrigger_s=float(np.sum(pre_duration_s)), tail_dof=2.0 * tail_den,
+                         tail_s=float(np.sum(tail_duration_s)) if np.any(tail_den > 0) else 0.0,
+                         n_stretches=len(pre_energy), confidence=confidence,
+                         pool_bands=pool_bands)
+
+
+def required_pretrigger_s(noise: NoiseSpectrum, band: int, margin_db: float) -> float:
+    """Pre-trigger noise per drop (s) whose bound factor ``ν/χ²_{1−c}(ν)`` in ``band``, with the
+    tails' degrees of freedom, is at most ``margin_db``; ``inf`` when ``margin_db ≤ 0`` (no
+    finite noise record bounds the noise that tightly)."""
+    if not margin_db > 0:
+        return float("inf")
+    target = np.log(10.0 ** (margin_db / 10.0))
+
+    def f(t: float) -> float:
+        nu = noise.pretrigger_dof(t)[band] + noise.tail_dof[band]
+        return float(np.log(chi2_upper_factor(np.array(nu), noise.confidence)) - target)
+
+    lo = noise.pretrigger_s / noise.n_stretches
+    if f(lo) <= 0:
+        return lo
+    hi = 2.0 * lo
+    while f(hi) > 0:
+        lo, hi = hi, 4.0 * hi
+        if hi > 1e7:
+            return float("inf")
+    return float(optimize.brentq(f, lo, hi, rtol=1e-4))
+
+
 @dataclass(frozen=True)
 class BandSNR:
-    """Signal-to-noise ratio per band.
+    """Signal-to-noise ratio per band, its lower confidence bound and the reliability decision.
 
     Attributes
     ----------
     snr_db : ndarray
-        ``10·lg(E_event / E_noise(T_event))`` per band, dB.
+        ``10·lg(E_event / (P_noise·T_event))`` per band, dB (``inf`` for a noiseless record).
+    snr_low_db : ndarray
+        Lower confidence bound of the SNR: the signal's lower bound over the noise power's upper
+        bound (:func:`snr_bound`), dB.
     reliable : ndarray of bool
-        ``snr_db >= threshold_db``.
-    threshold_db : float
+        ``snr_low_db >= threshold_db``.
+    reasons : tuple of (str or None)
+        Why a band is unreliable, None if it is reliable: :data:`REASON_NOISE_SHORT` when a
+        longer pre-trigger would make the bound pass at the current estimate,
+        :data:`REASON_SNR_LOW` when none would (the SNR itself is too low).
+    required_pre_trigger_s : ndarray
+        For :data:`REASON_NOISE_SHORT` bands, the pre-trigger (per drop, guard included) that
+        makes the bound pass at the current SNR estimate, s; NaN elsewhere.
+    noise_dof : ndarray
+        Degrees of freedom of the noise estimate per band.
+    threshold_db, confidence : float
     noise_scaled : bool
-        The noise stretch was shorter than the event window; its energy was scaled by
-        ``T_event / T_noise`` (energy per second).
+        The noise stretches were shorter than the event window (energy per second compared).
     noise_duration_s, event_duration_s : float
+        Noise time per drop (pre-trigger + tail, where quiet) and event window length, s.
     """
 
     snr_db: np.ndarray
+    snr_low_db: np.ndarray
     reliable: np.ndarray
+    reasons: tuple[str | None, ...]
+    required_pre_trigger_s: np.ndarray
+    noise_dof: np.ndarray
     threshold_db: float
+    confidence: float
     noise_scaled: bool
     noise_duration_s: float
     event_duration_s: float
@@ -66,54 +278,95 @@ class BandSNR:
     def to_dict(self) -> dict[str, Any]:
         return {
             "snr_db": nan_to_none(self.snr_db),
+            "snr_low_db": nan_to_none(self.snr_low_db),
             "reliable": [bool(v) for v in self.reliable],
+            "reliability_reason": list(self.reasons),
+            "required_pre_trigger_s": nan_to_none(self.required_pre_trigger_s),
+            "noise_dof": nan_to_none(self.noise_dof),
             "threshold_db": self.threshold_db,
+            "noise_confidence": self.confidence,
             "noise_scaled": self.noise_scaled,
             "noise_duration_s": self.noise_duration_s,
             "event_duration_s": self.event_duration_s,
         }
 
 
-def snr_from_energies(event_energy: np.ndarray, noise_energy: np.ndarray, *,
-                      event_duration_s: float, noise_duration_s: float,
-                      bandwidth_hz: np.ndarray | None = None,
-                      threshold_db: float = DEFAULT_SNR_MIN_DB) -> BandSNR:
-    """SNR from band energies of the event and of a noise stretch (any lengths).
+def snr_bound(event_energy: np.ndarray, noise: NoiseSpectrum, *, event_duration_s: float,
+              threshold_db: float = DEFAULT_SNR_MIN_DB, guard_s: float = 0.0,
+              n_events: int = 1) -> BandSNR:
+    """SNR, its lower bound and the reliability decision of an event against a noise estimate.
 
-    ``bandwidth_hz`` (band widths ``f2 − f1``, Hz) marks the bands a noise stretch of ``T_n``
-    seconds cannot estimate (``B·T_n <`` :data:`NOISE_MIN_BT`): their SNR is unknown (NaN) and
-    they are unreliable. A noise stretch that is
-    exactly zero (a noiseless simulation) gives an infinite SNR in every band.
+    The bound compares the signal's lower bound with the noise's upper bound: the event window
+    holds noise too, ``N_ev ≤ P_up·T_event·χ²_c(ν_ev)/ν_ev`` with ``ν_ev = 2·B·T_event·n_events``
+    (it matters only where ``B·T_event`` is small: a band of 0.23 Hz in a 1 s window), so
+    ``SNR_low = 10·lg((E_event − N_ev,up) / (P_up·T_event))``.
+
+    Parameters
+    ----------
+    event_energy : ndarray
+        Band energies of the event window (mean over drops for a section), (m/s²)²·s.
+    noise : NoiseSpectrum
+    event_duration_s : float
+        Event window length, s.
+    threshold_db : float
+        Reliable when the SNR lower bound reaches it, dB.
+    guard_s : float
+        Gap between the noise stretch and the onset, s (added to the required pre-trigger).
+    n_events : int
+        Number of event windows averaged in ``event_energy``.
     """
-    if not noise_duration_s > 0 or not event_duration_s > 0:
-        raise AnalysisError("event and noise durations must be positive")
-    scale = event_duration_s / noise_duration_s
-    en = np.asarray(noise_energy, dtype=float) * scale
+    if not event_duration_s > 0:
+        raise AnalysisError("the event duration must be positive")
     ee = np.asarray(event_energy, dtype=float)
-    if not np.any(en > 0):
+    nu_ev = 2.0 * noise.bands.bandwidth_hz * event_duration_s * n_events
+    q_ev = stats.chi2.ppf(noise.confidence, nu_ev) / nu_ev
+    ratio_needed = 10.0 ** (threshold_db / 10.0) + q_ev  # E_event / (P_up·T) at the threshold
+    if not np.any(noise.power_m2_s4 > 0):  # a noiseless (simulated) record
         snr = np.full(ee.shape, np.inf)
+        low = snr.copy()
     else:
         with np.errstate(divide="ignore"):
-            snr = 10.0 * np.log10(np.maximum(ee, 1e-300) / np.maximum(en, 1e-300))
-        if bandwidth_hz is not None:
-            unresolved = np.asarray(bandwidth_hz) * noise_duration_s < NOISE_MIN_BT
-            snr = np.where(unresolved, np.nan, snr)
-    return BandSNR(snr_db=snr, reliable=snr >= threshold_db, threshold_db=threshold_db,
-                   noise_scaled=bool(noise_duration_s < event_duration_s * (1 - 1e-9)),
-                   noise_duration_s=float(noise_duration_s),
-                   event_duration_s=float(event_duration_s))
+            t_p = np.maximum(noise.power_m2_s4 * event_duration_s, 1e-300)
+            t_up = np.maximum(noise.upper_m2_s4 * event_duration_s, 1e-300)
+            snr = 10.0 * np.log10(np.maximum(ee, 1e-300) / t_p)
+            sig_low = ee - q_ev * t_up  # the signal's lower bound
+            low = np.where(sig_low > 0, 10.0 * np.log10(np.maximum(sig_low, 1e-300) / t_up),
+                           -np.inf)
+    reliable = low >= threshold_db
+    reasons: list[str | None] = []
+    req = np.full(ee.shape, np.nan)
+    margin_db = snr - 10.0 * np.log10(ratio_needed)  # what the bound factor may cost, dB
+    for k in range(ee.size):
+        if reliable[k]:
+            reasons.append(None)
+        elif not margin_db[k] > 0:
+            reasons.append(REASON_SNR_LOW)
+        else:
+            reasons.append(REASON_NOISE_SHORT)
+            req[k] = required_pretrigger_s(noise, k, float(margin_db[k])) + guard_s
+    t_noise = (noise.pretrigger_s + noise.tail_s) / noise.n_stretches
+    return BandSNR(snr_db=snr, snr_low_db=low, reliable=reliable, reasons=tuple(reasons),
+                   required_pre_trigger_s=req, noise_dof=noise.dof, threshold_db=threshold_db,
+                   confidence=noise.confidence,
+                   noise_scaled=bool(t_noise < event_duration_s * (1 - 1e-9)),
+                   noise_duration_s=float(t_noise), event_duration_s=float(event_duration_s))
 
 
-def band_snr(event: BandLevels, noise: BandLevels, *,
-             threshold_db: float = DEFAULT_SNR_MIN_DB) -> BandSNR:
-    """Per-band SNR of an event against a noise estimate (same bands and method)."""
-    if event.bands != noise.bands:
-        raise AnalysisError("event and noise levels have different bands")
-    return snr_from_energies(event.energy_m2_s3, noise.energy_m2_s3,
-                             event_duration_s=event.duration_s,
-                             noise_duration_s=noise.duration_s,
-                             bandwidth_hz=event.bands.bandwidth_hz,
-                             threshold_db=threshold_db)
+def band_snr(event: BandLevels, noise: BandLevels | Sequence[BandLevels], *,
+             tail: Sequence[BandLevels] = (), threshold_db: float = DEFAULT_SNR_MIN_DB,
+             confidence: float = DEFAULT_NOISE_CONFIDENCE, guard_s: float = 0.0) -> BandSNR:
+    """Per-band SNR and reliability of an event against pre-trigger noise (and quiet tails),
+    all with the same bands and method (module docstring)."""
+    pre = [noise] if isinstance(noise, BandLevels) else list(noise)
+    for lv in (*pre, *tail):
+        if lv.bands != event.bands:
+            raise AnalysisError("event and noise levels have different bands")
+    ns = noise_spectrum([lv.energy_m2_s3 for lv in pre], [lv.duration_s for lv in pre],
+                        bands=event.bands,
+                        tail_energy=[lv.energy_m2_s3 for lv in tail],
+                        tail_duration_s=[lv.duration_s for lv in tail], confidence=confidence)
+    return snr_bound(event.energy_m2_s3, ns, event_duration_s=event.duration_s,
+                     threshold_db=threshold_db, guard_s=guard_s)
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ from dropkit.dsp.averaging import AveragedLevels, nan_to_none
 from dropkit.dsp.iec61260 import Bands
 from dropkit.dsp.impacts import Impacts, PeakTable
 from dropkit.dsp.levels import METHOD_DESCRIPTIONS, BandLevels
-from dropkit.dsp.quality import BandSNR, Repeatability
+from dropkit.dsp.quality import REASON_CLIPPED, REASON_SNR_LOW, BandSNR, Repeatability
 from dropkit.dsp.window import WindowSpec
 
 
@@ -34,7 +34,10 @@ class RecordingAnalysis:
     levels : mapping position → BandLevels
         Event levels (first acceleration channel per position).
     noise_levels : mapping position → BandLevels
+        Levels of the whole pre-trigger (up to the guard before the onset).
     snr : mapping position → BandSNR
+    tail_levels : mapping position → BandLevels
+        Levels of the record's tail after the event window (empty when there is none).
     flags : tuple of str
         Recording and window flags (``"salvaged"``, ``"padded"``, …).
     """
@@ -49,6 +52,7 @@ class RecordingAnalysis:
     noise_levels: Mapping[str, BandLevels]
     snr: Mapping[str, BandSNR]
     flags: tuple[str, ...] = ()
+    tail_levels: Mapping[str, BandLevels] = field(default_factory=dict)
 
     @property
     def clipped_positions(self) -> tuple[str, ...]:
@@ -74,9 +78,7 @@ class RecordingAnalysis:
                     "clipped": lv.clipped,
                     "level_db": nan_to_none(lv.level_db),
                     "leq_db": nan_to_none(lv.leq_db),
-                    "snr_db": nan_to_none(self.snr[p].snr_db),
-                    "reliable": [bool(v) for v in self.snr[p].reliable],
-                    "noise_scaled": self.snr[p].noise_scaled,
+                    **self.snr[p].to_dict(),
                 }
                 for p, lv in self.levels.items()
             },
@@ -93,14 +95,19 @@ class PositionAnalysis:
     levels : AveragedLevels
         Energy levels L_E of the drops and their mean (mode as chosen).
     snr_db : ndarray
-        Section SNR per band: mean event energy against mean (length-scaled) noise energy, dB.
+        Section SNR per band: mean event energy against the noise power pooled over every drop's
+        pre-trigger and quiet tail and the neighbouring bands, dB
+        (:func:`dropkit.dsp.quality.snr_bound`).
     reliable : ndarray of bool
-        ``snr_db >= snr_threshold_db`` and the position is not clipped.
+        The SNR's lower confidence bound reaches ``snr_threshold_db`` and the position is not
+        clipped.
     clipped_drops : tuple of str
         Ids of the drops whose channel at this position was clipped.
     repeatability : Repeatability
     noise_scaled : bool
         At least one drop's noise estimate was shorter than the window (energy per second used).
+    snr : BandSNR, optional
+        The bound, reasons and required pre-trigger behind ``reliable``.
     """
 
     position: str
@@ -110,6 +117,7 @@ class PositionAnalysis:
     clipped_drops: tuple[str, ...]
     repeatability: Repeatability
     noise_scaled: bool
+    snr: BandSNR | None = None
 
     @property
     def clipped(self) -> bool:
@@ -117,8 +125,17 @@ class PositionAnalysis:
 
     @property
     def reliable(self) -> np.ndarray:
-        ok = self.snr_db >= self.snr_threshold_db
+        ok = self.snr.reliable if self.snr is not None else self.snr_db >= self.snr_threshold_db
         return ok & (not self.clipped)
+
+    @property
+    def reasons(self) -> tuple[str | None, ...]:
+        """Why each band is unreliable (``"clipped"`` first), None where it is reliable."""
+        if self.clipped:
+            return (REASON_CLIPPED,) * self.snr_db.size
+        if self.snr is not None:
+            return self.snr.reasons
+        return tuple(None if ok else REASON_SNR_LOW for ok in self.reliable)
 
     def to_dict(self) -> dict[str, Any]:
         lv = self.levels
@@ -136,6 +153,13 @@ class PositionAnalysis:
             "snr_threshold_db": self.snr_threshold_db,
             "noise_scaled": self.noise_scaled,
             "reliable": [bool(v) for v in self.reliable],
+            "reliability_reason": list(self.reasons),
+            **({} if self.snr is None else {
+                "snr_low_db": nan_to_none(self.snr.snr_low_db),
+                "required_pre_trigger_s": nan_to_none(self.snr.required_pre_trigger_s),
+                "noise_dof": nan_to_none(self.snr.noise_dof),
+                "noise_confidence": self.snr.confidence,
+                "noise_duration_s": self.snr.noise_duration_s}),
             "clipped": self.clipped,
             "clipped_drops": list(self.clipped_drops),
             "repeatability": self.repeatability.to_dict(),
