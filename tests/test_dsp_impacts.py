@@ -160,7 +160,7 @@ def test_flight_height_against_the_closed_form() -> None:
     a rail at rest gives ``g·T²/8``; a rail accelerating as ``a = k·t`` gives
     ``gap = −g t²/2 − k t³/6 + (g T/2 + k T²/6) t`` (maximised here on a fine grid). A rail
     offset or velocity changes nothing (only the acceleration enters)."""
-    from dropkit.dsp.impacts import flight_height_m
+    from dropkit.dsp.flights import flight_height_m
 
     g, fs, T = 9.80665, 10_000.0, 0.02
     t = np.arange(int(T * fs) + 1) / fs

@@ -14,7 +14,10 @@ Public API (each function returns a typed result with ``.to_dict()``)::
     ThirdOctaveFilterBank(bands, *, fs_hz)                         # class 1, multirate
         .filter(x) -> band time histories; .running_leq(x, *, window_s, step_s) -> RunningLevels
     average_levels(per_drop_db, *, bands, mode="energy"|"arithmetic") -> AveragedLevels
-    band_snr(event, noise) -> BandSNR;  repeatability(per_drop_db, *, bands, drop_ids)
+    band_snr(event, noise, *, tail=()) -> BandSNR                 # SNR, bound, reason per band
+    noise_spectrum(pre_energy, pre_duration_s, *, bands, ...) -> NoiseSpectrum
+    snr_bound(event_energy, noise, *, event_duration_s) -> BandSNR
+    repeatability(per_drop_db, *, bands, drop_ids)
     analyze_recording(rec, ...) -> RecordingAnalysis
     analyze_recordings(recs, *, section, ...) -> SectionAnalysis   # no store needed
     analyze_section(store, section, *, exclude=(), ...) -> SectionAnalysis
@@ -51,6 +54,7 @@ _API: dict[str, str] = {
     # averaging / quality / IL
     "AveragedLevels": "averaging", "average_levels": "averaging",
     "BandSNR": "quality", "band_snr": "quality", "Repeatability": "quality",
+    "NoiseSpectrum": "quality", "noise_spectrum": "quality", "snr_bound": "quality",
     "repeatability": "quality",
     "InsertionLoss": "il", "PositionIL": "il", "ILEstimate": "il",
     "insertion_loss": "il", "insertion_loss_from_levels": "il",

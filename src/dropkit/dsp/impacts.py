@@ -23,29 +23,10 @@ part dies within milliseconds, while the slow track modes ring for tens of ms.
    decimation filter of a delta-sigma DAQ, and :mod:`dropkit.sim.daq`) rings *before* the true
    onset at a level of ~1e-5…1e-2 of the peak, so a threshold at a few noise σ alone would date
    the onset up to 3 ms early on clean records.
-5. Grouping into impacts (a burst is a touch, a chatter touch or no touch at all), from the
-   rail acceleration alone:
-
-   - *Release* (end of a contact): a wheel riding on the rail follows the rail's low-frequency
-     motion, so the zero-phase low-passed rail acceleration ``a_lp``
-     (:data:`DEFAULT_CONTACT_LOWPASS_HZ`) equals the wheel's ``F/m − g``; the wheel leaves the
-     rail when the rail accelerates downward faster than gravity (the classic lift-off condition
-     of a mass on a vibrating support). The release is the first sample after the contact's
-     ``a_lp`` maximum (within ``peak_window_s`` of the touch) with ``a_lp < −g``.
-   - *Flight*: between the release ``t_r`` and the next touch ``t_t`` the wheel falls freely, so
-     the wheel-to-rail gap obeys ``gap'' = −g − a_lp`` with ``gap(t_r) = gap(t_t) = 0`` (a
-     two-point boundary-value problem: double integration minus its chord, which also removes
-     any unknown rail velocity and offset); the flight height is ``max gap`` (with a rail at rest
-     ``g·T²/8``).
-   - A burst less than ``min_resolved_flight_s`` after the current contact's release (or before
-     it) is the release itself or ringing in contact: no touch. A touch after a flight below
-     ``min_flight_m`` is chatter within the current impact (counted in ``n_contacts``); a
-     flight of at least ``min_flight_m`` starts a new impact — the simulator's definition of a
-     major impact (:data:`dropkit.sim.impacts.MIN_FLIGHT_M`).
-
-   The polarity of the rail channel is taken from the first impact (the wheel's momentum
-   reversal pushes the rail up: ``∫ a_lp`` over the first contact is positive for an
-   upward-positive sensor), so a sensor mounted upside down is grouped the same way.
+5. Grouping into impacts from the rail acceleration alone — release, free flight, chatter — as
+   described in :mod:`dropkit.dsp.flights`: a burst less than ``min_resolved_flight_s`` after
+   the current contact's release is no touch, a touch after a flight below ``min_flight_m`` is
+   chatter within the current impact (``n_contacts``), a longer flight starts a new impact.
 
 Per impact and channel: the first peak — the sample of largest ``|x|`` within
 ``peak_window_s`` after the onset (never past the next onset) — signed and absolute, with its time.
@@ -60,9 +41,15 @@ from typing import Any
 
 import numpy as np
 from scipy import fft as sfft
-from scipy import signal as ssig
-from scipy.integrate import cumulative_trapezoid
 
+from dropkit.dsp.flights import (
+    DEFAULT_CONTACT_LOWPASS_HZ,
+    DEFAULT_MIN_FLIGHT_M,
+    DEFAULT_MIN_RESOLVED_FLIGHT_S,
+    TouchGroup,
+    add_touch,
+    contact_motion,
+)
 from dropkit.errors import AnalysisError, DropkitError
 from dropkit.recording import Recording
 from dropkit.units import STANDARD_GRAVITY_M_S2
@@ -96,23 +83,6 @@ DEFAULT_RELEASE: float = 0.5
 #: 4th-order high-pass leaves visible (≥ 150 Hz → ≤ 3.3 ms), short against the bounce interval
 #: (≥ 29 ms)
 DEFAULT_HOLD_TAU_S: float = 0.01
-#: zero-phase low-pass of the rail acceleration that the wheel follows in contact (4th-order
-#: Butterworth, forward–backward), Hz: above the track resonances that carry the wheel
-#: (≈ 50 and 150 Hz, Hou et al. Fig. 5), below the 400 Hz detection band. dropkit choice, measured
-#: on the simulator records (600 / 1200 kg, isolated / overlap pyramid, with and without mat):
-#: every contact's release is found 0.3–1.5 ms early and every flight height within 0.02 mm
-#: (150–300 Hz give the same grouping)
-DEFAULT_CONTACT_LOWPASS_HZ: float = 200.0
-#: smallest flight (max rise of the wheel above the rail between two contacts), m, that
-#: separates two impacts: the simulator's major-impact threshold
-#: (:data:`dropkit.sim.impacts.MIN_FLIGHT_M`, where the choice is argued: 2 % of the 25 mm drop,
-#: the smallest lift-off visible on Hou et al. Fig. 8); shorter flights are contact chatter
-DEFAULT_MIN_FLIGHT_M: float = 0.5e-3
-#: a burst closer than this to the current contact's estimated release is the release itself (or
-#: ringing in contact), not a new touch, s. dropkit choice: twice the largest release-time error
-#: on the simulator records (1.5 ms); the shortest real chatter flight there lasts 5.4 ms
-#: (23 µm, 1200 kg, overlap pyramid, no mat)
-DEFAULT_MIN_RESOLVED_FLIGHT_S: float = 0.003
 #: first-peak search window after an onset, s: twice a quarter period of the lowest track
 #: resonance (≈ 50 Hz, Hou et al. Fig. 5)
 DEFAULT_PEAK_WINDOW_S: float = 0.01
@@ -343,69 +313,6 @@ def select_trigger_channel(rec: Recording, channel: str) -> int:
         raise AnalysisError(f"no trigger channel: {exc}") from None
 
 
-def flight_height_m(accel_m_s2: np.ndarray, fs_hz: float, *,
-                    gravity_m_s2: float = STANDARD_GRAVITY_M_S2) -> float:
-    """Max height of a free flight of the wheel above the rail (module docstring, step 5), m.
-
-    Solves ``gap'' = −g − a`` with ``gap = 0`` at the first and the last sample (release and
-    touch) by trapezoidal double integration minus the chord; returns ``max gap`` (≥ 0).
-
-    Parameters
-    ----------
-    accel_m_s2 : ndarray
-        Rail acceleration (upward positive) from the release to the touch, m/s².
-    fs_hz : float
-        Sample rate, Hz.
-    """
-    a = np.asarray(accel_m_s2, dtype=float)
-    if a.size < 2:
-        return 0.0
-    dt = 1.0 / fs_hz
-    z = cumulative_trapezoid(cumulative_trapezoid(-gravity_m_s2 - a, dx=dt, initial=0.0),
-                             dx=dt, initial=0.0)
-    z -= z[-1] * np.arange(a.size) / (a.size - 1)
-    return max(float(z.max()), 0.0)
-
-
-@dataclass
-class _Group:
-    """Impact under construction: touches (onset samples) and the last contact's release."""
-
-    trigger: int
-    touches: list[int]
-    flight_before_m: float | None
-    release: int | None = None
-
-
-def _release(a_lp: np.ndarray, touch: int, pw: int, gravity_m_s2: float) -> int | None:
-    """First sample after the contact's ``a_lp`` maximum (within ``pw`` of the touch) with
-    ``a_lp < −g``; None if the wheel stays on the rail to the record end."""
-    top = touch + int(np.argmax(a_lp[touch:touch + pw + 1]))
-    below = np.flatnonzero(a_lp[top:] < -gravity_m_s2)
-    return top + int(below[0]) if below.size else None
-
-
-def _add_touch(groups: list[_Group], c: int, o: int, a_lp: np.ndarray | None, *, fs: float,
-               pw: int, min_flight_m: float, min_resolved: int, gravity_m_s2: float) -> bool:
-    """File the burst triggered at ``c`` with onset ``o`` (module docstring, step 5): a new
-    impact, a chatter touch of the current one, or no touch (returns False). Without the rail's
-    motion (``a_lp`` None) every burst is a new impact."""
-    h = None
-    if groups and a_lp is not None:
-        g = groups[-1]
-        r = g.release
-        if r is None or o < r + min_resolved:
-            return False  # in contact, or the release itself
-        h = flight_height_m(a_lp[r:o + 1], fs, gravity_m_s2=gravity_m_s2)
-        if h < min_flight_m:
-            g.touches.append(o)
-            g.release = _release(a_lp, o, pw, gravity_m_s2)
-            return True
-    groups.append(_Group(trigger=c, touches=[o], flight_before_m=h,
-                         release=None if a_lp is None else _release(a_lp, o, pw, gravity_m_s2)))
-    return True
-
-
 def detect_impacts(
     rec: Recording,
     *,
@@ -506,7 +413,7 @@ def detect_impacts(
     bg_win = running_max(a, max(int(round(background_s * fs)), 1))
     bg = np.concatenate([np.zeros(min(look, a.size)), bg_win[:-look]])[:a.size]
     candidates = np.flatnonzero((a >= on_abs) & (a >= rise * bg))
-    groups: list[_Group] = []
+    groups: list[TouchGroup] = []
     a_lp: np.ndarray | None = None
     rail = _rail_row(rec, row)
     min_resolved = int(round(min_resolved_flight_s * fs))
@@ -524,9 +431,9 @@ def detect_impacts(
         o = lo + int(above[0]) if above.size else c
         if a_lp is None and rail is not None:
             xr = rec.data[rail]
-            a_lp = _contact_motion(xr - float(np.median(xr[:n_pre])), fs, contact_lowpass_hz,
+            a_lp = contact_motion(xr - float(np.median(xr[:n_pre])), fs, contact_lowpass_hz,
                                    o, pw)
-        if not _add_touch(groups, c, o, a_lp, fs=fs, pw=pw, min_flight_m=min_flight_m,
+        if not add_touch(groups, c, o, a_lp, fs=fs, pw=pw, min_flight_m=min_flight_m,
                           min_resolved=min_resolved, gravity_m_s2=STANDARD_GRAVITY_M_S2):
             # no touch (a release or ringing in contact): no dead time beyond its own rise, so
             # a touch right after it is still seen (it must rise above it: background)
@@ -586,19 +493,6 @@ def _rail_row(rec: Recording, trigger_row: int) -> int | None:
     if trigger_row in rows:
         return trigger_row
     return rows[0] if rows else None
-
-
-def _contact_motion(x: np.ndarray, fs: float, fc_hz: float, first_onset: int, pw: int
-                    ) -> np.ndarray:
-    """Zero-phase low-passed rail acceleration, upward positive (module docstring, step 5).
-
-    The polarity comes from the first contact: ``∫ a_lp`` over ``pw`` samples after the first
-    onset is the wheel's upward velocity change, positive for an upward-positive sensor.
-    """
-    if fc_hz < 0.5 * fs:
-        x = ssig.sosfiltfilt(ssig.butter(4, fc_hz, fs=fs, output="sos"), x)
-    seg = x[first_onset:first_onset + pw + 1]
-    return -x if float(np.sum(seg)) < 0.0 else x
 
 
 # -- Table 2 ---------------------------------------------------------------------------------

@@ -4,21 +4,25 @@
   pre-trigger of each drop and, where the record has one, its quiet tail after the event window —
   pooled per band with its :data:`NOISE_POOL_BANDS` neighbours on each side (the noise spectrum of
   an accelerometer chain is smooth on a one-third-octave scale: its density is estimated as the
-  pooled energy over the pooled bandwidth–time, then times the band's width). The pooled
-  estimate has ``ν = 2·Σ B_j·T_s`` effective degrees of freedom (a band of width ``B`` over
-  ``T`` seconds holds ``B·T`` independent complex DFT bins, each a χ² with 2 degrees of freedom
-  for Gaussian noise; Bendat & Piersol, *Random Data*, 4th ed., §8.5.4). A tail enters a band
-  only where an F-test does not find it louder than the pre-trigger (a tail that still rings
-  is not noise; :data:`TAIL_TEST_ALPHA`).
+  pooled energy over the pooled bandwidth–time, then times the band's width). A band of width
+  ``B`` over ``T`` seconds holds ``B·T`` independent complex DFT bins, each a χ² with 2 degrees
+  of freedom for Gaussian noise; removing the stretch's mean takes the fraction ``1 − g``
+  (:func:`mean_removal_gain`) out of the bands near ``1/T``. The pooled estimate is therefore
+  divided by ``Σ B_j·T_s·g_j`` (unbiased for noise white across the pool) and has
+  ``ν = 2·Σ B_j·T_s·g_j`` effective degrees of freedom (the χ² description of spectral
+  estimates, e.g. Bendat & Piersol, *Random Data*, ch. 8). A tail enters a band only where an
+  F-test does not find it louder than the pre-trigger (a tail that still rings is not noise;
+  :data:`TAIL_TEST_ALPHA`).
 - SNR per band (:func:`snr_bound`): ``SNR = 10·lg(E_event / (P_noise·T_event))``, and its lower
-  confidence bound from the one-sided upper bound of the noise power,
-  ``P_up = P_noise·ν / χ²_{1−c}(ν)`` (``c`` = :data:`DEFAULT_NOISE_CONFIDENCE`; Bendat & Piersol
-  eq. 8.159). A band is reliable when the *bound* is at least :data:`DEFAULT_SNR_MIN_DB`
-  (10 dB): a short noise stretch widens the bound instead of deciding by itself. Each
-  unreliable band carries a reason (:data:`REASON_SNR_LOW`: the SNR itself is below the
-  threshold, no noise record helps; :data:`REASON_NOISE_SHORT`: the SNR estimate passes but the
-  noise stretch is too short to bound it) and, for the latter, the pre-trigger length that would
-  make the bound pass at the current estimate.
+  confidence bound: the noise power's one-sided upper bound ``P_up = P_noise·ν / χ²_{1−c}(ν)``
+  (``c`` = :data:`DEFAULT_NOISE_CONFIDENCE`) against the signal's lower bound (the event energy
+  minus the upper bound of the noise the event window holds itself). A band is reliable when the
+  *bound* is at least :data:`DEFAULT_SNR_MIN_DB` (10 dB): a short noise stretch widens the bound
+  instead of deciding by itself. Each unreliable band carries a reason
+  (:data:`REASON_SNR_LOW`: no noise record of any length would make the bound pass;
+  :data:`REASON_NOISE_SHORT`: the SNR estimate would pass with a longer noise record) and, for
+  the latter, the pre-trigger per drop that makes the bound pass at the current estimate
+  (:func:`required_pretrigger_s`).
 - Repeatability: a drop whose levels deviate from the section's per-band median by more than
   :data:`DEFAULT_REPEATABILITY_DB` (3 dB) — as the mean absolute deviation over the 10–200 Hz bands
   — is flagged; it stays in the average unless excluded by id.
@@ -67,7 +71,7 @@ REPEATABILITY_FMAX_HZ: float = 200.0
 def chi2_upper_factor(dof: np.ndarray, confidence: float = DEFAULT_NOISE_CONFIDENCE
                       ) -> np.ndarray:
     """``ν / χ²_{1−c}(ν)``: the one-sided upper confidence bound of a power estimated with
-    ``ν`` degrees of freedom, relative to the estimate (Bendat & Piersol eq. 8.159)."""
+    ``ν`` degrees of freedom (estimate ≈ power·χ²_ν/ν), relative to the estimate."""
     nu = np.asarray(dof, dtype=float)
     with np.errstate(divide="ignore", invalid="ignore"):
         f = nu / stats.chi2.ppf(1.0 - confidence, nu)
@@ -203,8 +207,10 @@ def noise_spectrum(
             dens = np.where(den > 0, num / den, 0.0)
     dof = 2.0 * den
     power = dens * bands.bandwidth_hz
-    return NoiseSpectrum(bands=bands, power_m2_s4=power, dof=dof,
-                         upper_m2_s4=power * chi2_upper_factor(dof, confidence),
+    with np.errstate(invalid="ignore"):
+        upper = power * chi2_upper_factor(dof, confidence)
+    upper[np.isnan(upper)] = np.inf  # 0·inf: (almost) no degrees of freedom, nothing bounds it
+    return NoiseSpectrum(bands=bands, power_m2_s4=power, dof=dof, upper_m2_s4=upper,
                          pretrigger_s=float(np.sum(pre_duration_s)), tail_dof=2.0 * tail_den,
                          tail_s=float(np.sum(tail_duration_s)) if np.any(tail_den > 0) else 0.0,
                          n_stretches=len(pre_energy), confidence=confidence,
