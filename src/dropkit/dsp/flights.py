@@ -39,8 +39,9 @@ from dropkit.units import STANDARD_GRAVITY_M_S2
 #: Butterworth, forward–backward), Hz: above the track resonances that carry the wheel
 #: (≈ 50 and 150 Hz, Hou et al. Fig. 5), below the 400 Hz detection band. dropkit choice, measured
 #: on the simulator records (600 / 1200 kg, isolated / overlap pyramid, with and without mat):
-#: every contact's release is found 0.3–1.5 ms early and every flight height within 0.02 mm
-#: (150–300 Hz give the same grouping)
+#: every contact's release is found 0.3–1.6 ms early, every flight height within 0.02 mm of the
+#: simulator's from the true touch times (0.07 mm from the detected onsets); 150–300 Hz give the
+#: same grouping
 DEFAULT_CONTACT_LOWPASS_HZ: float = 200.0
 #: smallest flight (max rise of the wheel above the rail between two contacts), m, that
 #: separates two impacts: the simulator's major-impact threshold
