@@ -1,0 +1,207 @@
+"""Study results in the store: one Parquet table per study and a ``studies`` catalog table.
+
+Layout (next to the recordings, see :mod:`dropkit.store.store`)::
+
+    <store>/studies/<id>.parquet        one row per sample (factors, band levels, metrics)
+    <store>/studies/<id>.parts/*.parquet  chunks of a study still running (or interrupted)
+    <store>/catalog.sqlite: studies     id, kind, spec, params hash, seed, N, file, version
+
+A chunk of samples is written as soon as it arrives (temp file → fsync → rename), so a killed
+run loses at most the chunks in flight; the next run of the same study reads the parts and
+computes only the missing samples. When every sample is there the parts are merged into
+``<id>.parquet`` (sorted by sample, so the bytes do not depend on the order chunks arrived in),
+the catalog row is inserted and the parts are removed. Readable without dropkit:
+``duckdb -c "select * from 'dropkit-store/studies/*.parquet'"``.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import sqlite3
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+from dropkit.errors import StoreError
+from dropkit.store.files import fsync_dir, fsync_file, publish, sha256_file, temp_file
+from dropkit.store.jsonable import dumps, loads
+
+_SCHEMA = """
+CREATE TABLE IF NOT EXISTS studies (
+    id TEXT PRIMARY KEY,
+    kind TEXT NOT NULL,
+    spec_json TEXT NOT NULL,
+    params_hash TEXT NOT NULL,
+    seed INTEGER,
+    n INTEGER NOT NULL,
+    parquet_path TEXT NOT NULL,
+    parquet_sha256 TEXT NOT NULL,
+    dropkit_version TEXT,
+    runtime_s REAL,
+    workers INTEGER,
+    created_at TEXT NOT NULL
+)
+"""
+
+#: key of the study description in the Parquet file's key-value metadata
+META_KEY = b"dropkit.study"
+#: seconds a writer waits for the catalog lock (as the recordings catalog)
+BUSY_TIMEOUT_S = 120.0
+
+
+@dataclass(frozen=True)
+class StudyInfo:
+    """One row of the ``studies`` catalog table (``parquet_path`` relative to the store)."""
+
+    id: str
+    kind: str
+    spec: dict[str, Any]
+    params_hash: str
+    seed: int | None
+    n: int
+    parquet_path: str
+    parquet_sha256: str
+    dropkit_version: str | None
+    runtime_s: float | None
+    workers: int | None
+    created_at: str
+
+    def to_dict(self) -> dict[str, Any]:
+        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+
+
+class StudyStore:
+    """The studies of one store folder (created with the store layout when missing)."""
+
+    def __init__(self, root: str | Path) -> None:
+        from dropkit.store.store import Store
+
+        Store(root).close()  # the folder, its layout and catalog.sqlite (WAL)
+        self.root = Path(root)
+        self.dir = self.root / "studies"
+        self.dir.mkdir(exist_ok=True)
+        self._con = sqlite3.connect(self.root / "catalog.sqlite", timeout=BUSY_TIMEOUT_S,
+                                    isolation_level=None)
+        self._con.row_factory = sqlite3.Row
+        self._con.execute(_SCHEMA)
+
+    def close(self) -> None:
+        self._con.close()
+
+    # -- parts of a running study ----------------------------------------------------------
+    def parts_dir(self, study_id: str) -> Path:
+        return self.dir / f"{study_id}.parts"
+
+    def write_part(self, study_id: str, rows: Sequence[Mapping[str, Any]]) -> Path:
+        """Write one chunk of rows (``sample`` column required) as a part file, atomically."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        if not rows:
+            raise StoreError("a study chunk without rows")
+        samples = [int(r["sample"]) for r in rows]
+        d = self.parts_dir(study_id)
+        d.mkdir(exist_ok=True)
+        final = d / f"{min(samples):08d}-{max(samples):08d}.parquet"
+        with temp_file(d, suffix=".tmp") as tmp:
+            pq.write_table(pa.Table.from_pylist([dict(r) for r in rows]), tmp)
+            fsync_file(tmp)
+            publish(tmp, final)
+        return final
+
+    def read_parts(self, study_id: str) -> Any:
+        """Rows stored so far (a ``pyarrow.Table``, possibly empty), sorted by sample; a part
+        that cannot be read (cut by a crash before its rename) is ignored."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        tables = []
+        for p in sorted(self.parts_dir(study_id).glob("*.parquet")):
+            try:
+                tables.append(pq.read_table(p))
+            except (OSError, pa.ArrowInvalid):
+                continue
+        if not tables:
+            return None
+        t = pa.concat_tables(tables, promote_options="default")
+        return t.sort_by("sample")
+
+    def done_samples(self, study_id: str) -> set[int]:
+        """Sample indices already stored in parts."""
+        t = self.read_parts(study_id)
+        return set() if t is None else {int(x) for x in t.column("sample").to_pylist()}
+
+    # -- finished studies ------------------------------------------------------------------
+    def finalize(self, study_id: str, *, kind: str, spec: Mapping[str, Any], params_hash: str,
+                 seed: int | None, n: int, meta: Mapping[str, Any], runtime_s: float,
+                 workers: int) -> StudyInfo:
+        """Merge the parts into ``studies/<id>.parquet`` and insert the catalog row.
+
+        Raises :class:`StoreError` when a sample of ``range(n)`` is missing or duplicated —
+        samples are never dropped silently.
+        """
+        import pyarrow.parquet as pq
+
+        from dropkit import __version__
+
+        table = self.read_parts(study_id)
+        got = [] if table is None else [int(x) for x in table.column("sample").to_pylist()]
+        if got != list(range(n)):
+            missing = sorted(set(range(n)) - set(got))
+            raise StoreError(f"study {study_id}: {len(missing)} of {n} samples missing "
+                             f"({missing[:5]}…), {len(got) - len(set(got))} duplicated")
+        doc = {"id": study_id, "kind": kind, "spec": dict(spec), "params_hash": params_hash,
+               "seed": seed, "n": n, **meta}
+        table = table.replace_schema_metadata({META_KEY: dumps(doc).encode("utf-8")})
+        rel = f"studies/{study_id}.parquet"
+        with temp_file(self.dir, suffix=".tmp") as tmp:
+            pq.write_table(table, tmp)
+            fsync_file(tmp)
+            sha = sha256_file(tmp)
+            self._con.execute("BEGIN IMMEDIATE")
+            try:
+                publish(tmp, self.root / rel)
+                self._con.execute(
+                    "INSERT OR REPLACE INTO studies VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                    (study_id, kind, dumps(spec), params_hash, seed, n, rel, sha, __version__,
+                     float(runtime_s), int(workers),
+                     datetime.now(UTC).isoformat(timespec="seconds")))
+                self._con.execute("COMMIT")
+            except BaseException:
+                self._con.execute("ROLLBACK")
+                raise
+        shutil.rmtree(self.parts_dir(study_id), ignore_errors=True)
+        fsync_dir(self.dir)
+        info = self.get(study_id)
+        assert info is not None
+        return info
+
+    def get(self, study_id: str) -> StudyInfo | None:
+        """The catalog row of a finished study whose file is present, or None."""
+        r = self._con.execute("SELECT * FROM studies WHERE id = ?", (study_id,)).fetchone()
+        if r is None or not (self.root / r["parquet_path"]).is_file():
+            return None
+        return StudyInfo(
+            id=r["id"], kind=r["kind"], spec=loads(r["spec_json"]), params_hash=r["params_hash"],
+            seed=r["seed"], n=int(r["n"]), parquet_path=r["parquet_path"],
+            parquet_sha256=r["parquet_sha256"], dropkit_version=r["dropkit_version"],
+            runtime_s=r["runtime_s"], workers=r["workers"], created_at=r["created_at"])
+
+    def studies(self) -> list[StudyInfo]:
+        """Every finished study, oldest first."""
+        ids = [r[0] for r in self._con.execute("SELECT id FROM studies ORDER BY created_at, id")]
+        return [i for i in (self.get(x) for x in ids) if i is not None]
+
+    def load(self, study_id: str) -> tuple[Any, dict[str, Any]]:
+        """The study's table (``pyarrow.Table``) and its description (the Parquet metadata)."""
+        import pyarrow.parquet as pq
+
+        info = self.get(study_id)
+        if info is None:
+            raise StoreError(f"no study {study_id!r} in {self.root}")
+        table = pq.read_table(self.root / info.parquet_path)
+        meta = json.loads((table.schema.metadata or {}).get(META_KEY, b"{}"))
+        return table.replace_schema_metadata(None), meta

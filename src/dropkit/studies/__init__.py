@@ -1,0 +1,42 @@
+"""Many simulations at once: Monte Carlo of track variability and design sweeps on Dask.
+
+Public API::
+
+    from dropkit.studies import MonteCarloSpec, SweepSpec, run_montecarlo, run_sweep
+
+Per-sample work is a pure function of (spec, base parameters, sample index)
+(:func:`dropkit.studies.tasks.run_chunk`), so it maps over any Dask cluster
+(:mod:`dropkit.studies.engine`); results are stored per study in the store
+(:mod:`dropkit.store.studies`). Submodules import lazily so ``import dropkit.studies`` stays cheap
+(Dask is imported only when a study runs).
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_API: dict[str, str] = {
+    "StudyError": "spec", "MonteCarloSpec": "spec", "SweepSpec": "spec", "SimSettings": "spec",
+    "CovSpec": "spec", "ParamRange": "spec", "Metric": "spec", "Target": "spec",
+    "parse_cov": "spec", "parse_range": "spec", "parse_metric": "spec", "parse_target": "spec",
+    "lognormal_factors": "variability", "draw_sample": "variability",
+    "run_montecarlo": "montecarlo", "MonteCarloResult": "montecarlo",
+    "run_sweep": "sweep", "SweepResult": "sweep",
+    "predicted_band": "band",
+}
+
+__all__ = sorted(_API)
+
+
+def __getattr__(name: str) -> Any:
+    mod = _API.get(name)
+    if mod is None:
+        raise AttributeError(f"module 'dropkit.studies' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"dropkit.studies.{mod}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return __all__

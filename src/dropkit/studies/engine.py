@@ -1,0 +1,191 @@
+"""The study engine: a Dask distributed client, chunked task mapping, progress.
+
+- :func:`dask_client` starts a ``LocalCluster`` of worker *processes* (one thread each: the
+  simulator's BLAS calls are single-threaded, :data:`dropkit.sim.integrate.SIM_BLAS_THREADS`, and
+  processes sidestep the GIL), or connects to a running scheduler by address (``--scheduler``,
+  env ``DROPKIT_SCHEDULER``; e.g. one started by dask-jobqueue on SLURM or on Kubernetes). A
+  scheduler that does not answer within :data:`CONNECT_TIMEOUT_S` is a :class:`StudyError`.
+- :func:`map_chunks` maps a pure chunk function over chunks of sample indices with
+  ``client.map`` and collects them with ``as_completed``; every finished chunk is handed to the
+  caller at once (which stores it), so an interruption loses only the chunks in flight. A worker
+  that dies has its tasks re-run by the scheduler on another worker (Dask's
+  ``distributed.scheduler.allowed-failures``); a task that still fails ends the study with a
+  :class:`StudyError`, never with samples silently missing.
+- Chunks (:func:`chunk_indices`): at most :data:`MAX_CHUNK` samples and at least
+  :data:`TASKS_PER_WORKER` tasks per worker, so the load balances while, for large N, the
+  scheduler handles N / MAX_CHUNK tasks instead of N.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from typing import Any
+
+from dropkit.studies.spec import StudyError
+
+#: environment variable naming a running scheduler (as ``--scheduler``)
+SCHEDULER_ENV = "DROPKIT_SCHEDULER"
+#: seconds to wait for a scheduler to answer
+CONNECT_TIMEOUT_S = 10.0
+#: samples per task at most
+MAX_CHUNK = 8
+#: tasks per worker at least (load balance)
+TASKS_PER_WORKER = 4
+
+
+@dataclass(frozen=True)
+class ClientInfo:
+    """Where the work runs: the Dask client, the number of workers and the dashboard (or None)."""
+
+    client: Any
+    n_workers: int
+    dashboard: str | None
+    local: bool
+
+
+def default_workers() -> int:
+    """Worker processes of a LocalCluster when ``--workers`` is not given: the usable cores."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+@contextmanager
+def dask_client(*, workers: int | None = None, scheduler: str | None = None,
+                connect_timeout_s: float = CONNECT_TIMEOUT_S) -> Iterator[ClientInfo]:
+    """A Dask client for a study, closed (with its LocalCluster) on exit.
+
+    Parameters
+    ----------
+    workers : int, optional
+        Worker processes of a new LocalCluster (default :func:`default_workers`).
+    scheduler : str, optional
+        Address of a running scheduler (``tcp://host:8786``); default env ``DROPKIT_SCHEDULER``.
+        Exclusive with ``workers``.
+    connect_timeout_s : float
+        How long to wait for the scheduler, s.
+    """
+    from distributed import Client, LocalCluster
+
+    scheduler = scheduler or os.environ.get(SCHEDULER_ENV) or None
+    if scheduler and workers is not None:
+        raise StudyError("give either --workers N (a local cluster) or --scheduler ADDR")
+    if workers is not None and workers < 1:
+        raise StudyError(f"--workers {workers}: need at least one worker")
+    if scheduler:
+        try:
+            client = Client(scheduler, timeout=connect_timeout_s, set_as_default=False)
+        except (OSError, TimeoutError) as exc:
+            raise StudyError(f"scheduler {scheduler} did not answer within "
+                             f"{connect_timeout_s:g} s ({type(exc).__name__})") from None
+        try:
+            yield ClientInfo(client, n_workers_of(client), dashboard_of(client), local=False)
+        finally:
+            client.close()
+        return
+    cluster = LocalCluster(n_workers=workers or default_workers(), threads_per_worker=1,
+                           processes=True, dashboard_address=":0",
+                           silence_logs=logging.ERROR)
+    client = Client(cluster, set_as_default=False)
+    try:
+        yield ClientInfo(client, n_workers_of(client), dashboard_of(client), local=True)
+    finally:
+        client.close()
+        cluster.close()
+
+
+def n_workers_of(client: Any) -> int:
+    return max(1, len(client.scheduler_info().get("workers", {})))
+
+
+def dashboard_of(client: Any) -> str | None:
+    """The dashboard link when the scheduler serves one (it needs bokeh), else None."""
+    services = client.scheduler_info().get("services", {})
+    return client.dashboard_link if "dashboard" in services else None
+
+
+def chunk_indices(indices: Sequence[int], n_workers: int) -> list[list[int]]:
+    """Split sample indices into consecutive chunks (module docstring)."""
+    idx = list(indices)
+    if not idx:
+        return []
+    size = max(1, min(MAX_CHUNK, len(idx) // (TASKS_PER_WORKER * max(1, n_workers))))
+    return [idx[i:i + size] for i in range(0, len(idx), size)]
+
+
+def map_chunks(client: Any, fn: Callable[..., tuple[list[dict[str, Any]], float]],
+               chunks: Sequence[Sequence[int]], *, key_prefix: str,
+               on_chunk: Callable[[list[dict[str, Any]], float], None],
+               workers: Sequence[str] | None = None, **common: Any) -> float:
+    """Run ``fn(chunk, **common)`` for every chunk on the cluster; ``on_chunk(rows, compute_s)``
+    for each as it finishes. Returns the wall time, s.
+
+    ``common`` (spec, parameters) is scattered once to every worker. ``workers`` restricts the
+    tasks to those worker addresses. An exception in a task cancels the rest and raises
+    :class:`StudyError` (a :class:`~dropkit.errors.DropkitError` from the task keeps its message).
+    """
+    from distributed import as_completed
+
+    from dropkit.errors import DropkitError
+
+    t0 = time.perf_counter()
+    if not chunks:
+        return 0.0
+    shared = {k: client.scatter(v, broadcast=True, hash=False) for k, v in common.items()}
+    keys = [f"{key_prefix}-{c[0]}-{c[-1]}" for c in chunks]
+    futures = client.map(fn, list(chunks), key=keys, pure=False, workers=workers, **shared)
+    try:
+        for fut in as_completed(futures, loop=client.loop):
+            try:
+                rows, compute_s = fut.result()
+            except DropkitError:
+                raise
+            except Exception as exc:
+                raise StudyError(f"study task {fut.key} failed: {type(exc).__name__}: "
+                                 f"{exc}") from exc
+            on_chunk(rows, compute_s)
+    finally:
+        client.cancel(futures)
+    return time.perf_counter() - t0
+
+
+@contextmanager
+def progress_bar(total: int, *, done: int = 0, enabled: bool = True, console: Any = None,
+                 description: str = "samples") -> Iterator[Callable[[int], None]]:
+    """A rich progress bar (samples done / N, rate, ETA); yields ``advance(k)``."""
+    if not enabled:
+        yield lambda _k: None
+        return
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        ProgressColumn,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+    from rich.text import Text
+
+    class Rate(ProgressColumn):
+        """Samples per second."""
+
+        def render(self, task: Any) -> Text:
+            s = task.finished_speed or task.speed
+            return Text("" if s is None else f"{s:.2f} samples/s", style="progress.data.speed")
+
+    bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                   Rate(), TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
+                   console=console, transient=True)
+    task = bar.add_task(description, total=total, completed=done)
+    bar.start()
+    try:
+        yield lambda k: bar.advance(task, k)
+    finally:
+        bar.stop()

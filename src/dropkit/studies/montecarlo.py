@@ -1,0 +1,175 @@
+"""Monte Carlo of track variability: the predicted IL band and the level distributions.
+
+Per position and band: the 5th, 50th and 95th percentiles of the N sample ILs (``numpy.percentile``,
+linear interpolation between order statistics: Hyndman & Fan 1996, definition 7) and of the N
+sample levels per section. With measured sections in the store, the *coverage*: the share of the
+measured IL's reliable bands (:mod:`dropkit.dsp.il`) that lie inside the predicted 90 % band
+[p5, p95] — about 0.9 when the variability model explains the measured scatter.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from dropkit.studies.run import StudyRun, run_study
+from dropkit.studies.spec import SECTIONS, MonteCarloSpec
+
+#: the reported percentiles, %
+PERCENTILES = (5.0, 50.0, 95.0)
+
+
+def percentile_band(x: np.ndarray) -> dict[str, list[float]]:
+    """``{"p5_db", "p50_db", "p95_db"}`` of ``x`` (samples × bands) along the samples."""
+    q = np.percentile(np.asarray(x, dtype=float), PERCENTILES, axis=0)
+    return {f"p{p:g}_db": [float(v) for v in row] for p, row in zip(PERCENTILES, q, strict=True)}
+
+
+def _matrix(table: Any, column: str) -> np.ndarray:
+    return np.asarray(table.column(column).to_pylist(), dtype=float)
+
+
+def positions_of(table: Any) -> list[str]:
+    """Positions with an IL column (``il_<p>_db``), in table order."""
+    return [c[len("il_"):-len("_db")] for c in table.column_names
+            if c.startswith("il_") and c.endswith("_db")]
+
+
+def summarize(table: Any) -> tuple[dict[str, Any], dict[str, Any]]:
+    """IL percentiles per position and level percentiles per section and position."""
+    positions = positions_of(table)
+    il = {p: percentile_band(_matrix(table, f"il_{p}_db")) for p in positions}
+    levels = {s: {p: percentile_band(_matrix(table, f"{s}_{p}_level_db")) for p in positions}
+              for s in SECTIONS}
+    return il, levels
+
+
+def coverage(measured: Any, predicted: Mapping[str, Mapping[str, list[float]]],
+             nominal_hz: np.ndarray) -> dict[str, Any]:
+    """Share of reliable measured IL bands inside the predicted [p5, p95] band.
+
+    Parameters
+    ----------
+    measured : InsertionLoss
+        The measured IL (:func:`dropkit.dsp.campaign.campaign_insertion_loss`).
+    predicted : mapping
+        ``{position: {"p5_db": [...], "p95_db": [...]}}`` on the bands ``nominal_hz``.
+    nominal_hz : ndarray
+        Nominal band frequencies of the prediction, Hz; bands are matched by nominal frequency.
+    """
+    out: dict[str, Any] = {}
+    n_all = k_all = 0
+    mnom = np.asarray(measured.bands.nominal_hz, dtype=float)
+    for p, band in predicted.items():
+        if p not in measured.positions:
+            continue
+        m = measured.positions[p]
+        lo, hi = np.asarray(band["p5_db"]), np.asarray(band["p95_db"])
+        idx = {float(f): i for i, f in enumerate(nominal_hz)}
+        inside = []
+        bands_hz = []
+        for j, f in enumerate(mnom):
+            i = idx.get(float(f))
+            if i is None or not m.reliable[j] or not np.isfinite(m.il_db[j]):
+                continue
+            inside.append(bool(lo[i] <= m.il_db[j] <= hi[i]))
+            bands_hz.append(float(f))
+        n, k = len(inside), int(sum(inside))
+        n_all, k_all = n_all + n, k_all + k
+        out[p] = {"n_reliable": n, "n_inside": k, "share": k / n if n else None,
+                  "inside": dict(zip(bands_hz, inside, strict=True))}
+    return {"reference": measured.reference, "treated": measured.treated,
+            "positions": out, "share": k_all / n_all if n_all else None}
+
+
+@dataclass(frozen=True)
+class MonteCarloResult:
+    """Result of :func:`run_montecarlo`; ``to_dict()`` is ``dropkit montecarlo --json``."""
+
+    run: StudyRun
+    spec: MonteCarloSpec
+    bands: list[dict[str, float]]
+    il: dict[str, Any]
+    levels: dict[str, Any]
+    coverage: dict[str, Any] | None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "study_id": self.run.study_id,
+            "n": self.spec.n,
+            "seed": self.spec.seed,
+            "spec": self.spec.to_dict(),
+            "bands": [{"nominal_hz": b["nominal_hz"], "centre_hz": b["centre_hz"]}
+                      for b in self.bands],
+            "positions": self.il,
+            "levels": self.levels,
+            "coverage": self.coverage,
+            "runtime_s": self.run.runtime_s,
+            "workers": self.run.workers,
+        }
+
+
+def run_montecarlo(
+    spec: MonteCarloSpec,
+    *,
+    store: str | Path,
+    params_file: str | Path | None = None,
+    compare_with_store: bool = False,
+    reference: str | None = None,
+    treated: str | None = None,
+    on_client: Callable[[Any], None] | None = None,
+    **engine: Any,
+) -> MonteCarloResult:
+    """Run (or find) a Monte Carlo study and summarise it.
+
+    Parameters
+    ----------
+    spec : MonteCarloSpec
+    store : path
+        The store; the study is kept there (``studies/<id>.parquet`` + catalog row).
+    params_file : path, optional
+        Base parameter set (default: the shipped one), with ``spec.overrides`` applied.
+    compare_with_store : bool
+        Compute the coverage against the store's measured reference and treated sections
+        (``reference`` / ``treated``, default the campaign manifest's).
+    on_client, **engine
+        Passed to :func:`dropkit.studies.run.run_study` (``client``, ``workers``,
+        ``scheduler``, ``progress``, ``console``, ``on_chunk``, ``restrict_to``).
+    """
+    from dropkit.sim import load_params
+    from dropkit.studies.tasks import montecarlo_chunk
+    from dropkit.studies.variability import resolve
+
+    params = load_params(params_file, overrides=dict(spec.overrides))
+    resolve(spec, params)  # every bad key fails here, before a cluster starts
+    measured = None
+    if compare_with_store:
+        measured = measured_il(store, spec, reference=reference, treated=treated)
+    run = run_study(spec, params, chunk_fn=montecarlo_chunk, store=store, on_client=on_client,
+                    **engine)
+    il, levels = summarize(run.table)
+    bands = run.meta["bands"]
+    cov = None
+    if measured is not None:
+        cov = coverage(measured, il, np.array([b["nominal_hz"] for b in bands]))
+    return MonteCarloResult(run=run, spec=spec, bands=bands, il=il, levels=levels, coverage=cov)
+
+
+def measured_il(store: str | Path, spec: MonteCarloSpec, *, reference: str | None,
+                treated: str | None) -> Any:
+    """The measured IL of the store's sections, analysed with the study's window and method."""
+    from dropkit.dsp.campaign import campaign_insertion_loss
+    from dropkit.dsp.window import WindowSpec
+    from dropkit.store import Store
+
+    st = Store.existing(store)
+    try:
+        return campaign_insertion_loss(
+            st, reference=reference, treated=treated, method=spec.sim.method,
+            window=WindowSpec(pre_s=spec.sim.window_pre_s, length_s=spec.sim.window_length_s))
+    finally:
+        st.close()

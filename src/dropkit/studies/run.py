@@ -1,0 +1,136 @@
+"""Running a study end to end: find it in the store, compute the missing samples on Dask, store.
+
+A finished study (catalog row + file) is returned as stored: re-running it is a no-op. An
+unfinished one resumes: the samples already in its parts are skipped.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from dropkit.studies.engine import (
+    ClientInfo,
+    chunk_indices,
+    dashboard_of,
+    dask_client,
+    map_chunks,
+    n_workers_of,
+    progress_bar,
+)
+from dropkit.studies.spec import SECTIONS, MonteCarloSpec, SweepSpec, study_id
+from dropkit.studies.tasks import study_bands
+
+
+@dataclass(frozen=True)
+class StudyRun:
+    """A study's stored rows and how this call got them.
+
+    Attributes
+    ----------
+    study_id : str
+    info : StudyInfo
+        Catalog row (spec, params hash, seed, N, file, dropkit version, runtime of the run that
+        finished it, workers).
+    table : pyarrow.Table
+        One row per sample (columns: :mod:`dropkit.studies.tasks`).
+    meta : dict
+        The stored description (bands, positions, sections, spec).
+    computed : int
+        Samples computed by this call (0: the study was already stored).
+    resumed : int
+        Samples found from an earlier, interrupted run.
+    runtime_s : float
+        Wall time of this call's computation, s (the stored runtime for a stored study).
+    compute_s : float
+        Sum of the task compute times of this call, s.
+    workers : int
+    """
+
+    study_id: str
+    info: Any
+    table: Any
+    meta: dict[str, Any]
+    computed: int
+    resumed: int
+    runtime_s: float
+    compute_s: float
+    workers: int
+
+
+@contextmanager
+def _client(client: Any, workers: int | None, scheduler: str | None) -> Iterator[ClientInfo]:
+    if client is not None:
+        yield ClientInfo(client, n_workers_of(client), dashboard_of(client), local=False)
+        return
+    with dask_client(workers=workers, scheduler=scheduler) as info:
+        yield info
+
+
+def run_study(
+    spec: MonteCarloSpec | SweepSpec,
+    params: Any,
+    *,
+    chunk_fn: Callable[..., tuple[list[dict[str, Any]], float]],
+    store: str | Path,
+    client: Any = None,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    restrict_to: Sequence[str] | None = None,
+    progress: bool = False,
+    console: Any = None,
+    on_client: Callable[[ClientInfo], None] | None = None,
+    on_chunk: Callable[[list[dict[str, Any]]], None] | None = None,
+) -> StudyRun:
+    """Compute (or find) the study ``spec`` on ``params`` and return its stored rows.
+
+    ``client``: an existing Dask client (else one from ``workers`` / ``scheduler``,
+    :func:`~dropkit.studies.engine.dask_client`); ``restrict_to``: worker addresses the tasks
+    may run on; ``on_chunk(rows)`` is called after each chunk is stored (an exception there
+    interrupts the study, keeping what is stored).
+    """
+    from dropkit.store.studies import StudyStore
+
+    kind = spec.to_dict()["kind"]
+    params_hash = params.params_hash()
+    sid = study_id(spec, params_hash)
+    ss = StudyStore(store)
+    try:
+        info = ss.get(sid)
+        if info is not None:
+            table, meta = ss.load(sid)
+            return StudyRun(sid, info, table, meta, computed=0, resumed=0,
+                            runtime_s=float(info.runtime_s or 0.0), compute_s=0.0,
+                            workers=int(info.workers or 0))
+        done = ss.done_samples(sid)
+        todo = [i for i in range(spec.n) if i not in done]
+        compute = [0.0, 0]
+        with _client(client, workers, scheduler) as ci:
+            if on_client is not None:
+                on_client(ci)
+            with progress_bar(spec.n, done=len(done), enabled=progress, console=console,
+                              description=kind) as advance:
+                def got(rows: list[dict[str, Any]], compute_s: float) -> None:
+                    ss.write_part(sid, rows)
+                    compute[0] += compute_s
+                    compute[1] += len(rows)
+                    advance(len(rows))
+                    if on_chunk is not None:
+                        on_chunk(rows)
+
+                wall = map_chunks(ci.client, chunk_fn, chunk_indices(todo, ci.n_workers),
+                                  key_prefix=f"{kind}-{sid}", on_chunk=got, workers=restrict_to,
+                                  spec=spec, params=params)
+            n_workers = ci.n_workers
+        seed = getattr(spec, "seed", None)
+        meta = {"bands": study_bands().records(), "sections": list(SECTIONS)}
+        info = ss.finalize(sid, kind=kind, spec=spec.to_dict(), params_hash=params_hash,
+                           seed=seed, n=spec.n, meta=meta, runtime_s=wall, workers=n_workers)
+        table, meta = ss.load(sid)
+        return StudyRun(sid, info, table, meta, computed=compute[1], resumed=len(done),
+                        runtime_s=wall, compute_s=compute[0], workers=n_workers)
+    finally:
+        ss.close()

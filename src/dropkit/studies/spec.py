@@ -1,0 +1,360 @@
+"""What a study is: the frozen, hashable specification of a Monte Carlo or a sweep, and the
+parsers of its command-line pieces (``--cov``, ``--param``, ``--metric``, ``--target``).
+
+A study's id is the SHA-256 of its canonical JSON (the spec and the hash of the base parameter
+set), so running the same study twice finds the stored one. The dropkit version is kept in the
+catalog row, not in the id.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import re
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from dropkit.errors import DropkitError
+
+
+class StudyError(DropkitError):
+    """A study cannot be specified or run (bad option, unreachable scheduler, lost samples)."""
+
+
+#: record length of a study drop, s: the DSP's default event window (0.05 s pre-trigger + 1.0 s)
+#: after the 0.1 s pre-trigger, plus 0.2 s margin (as ``dropkit simulate``)
+DEFAULT_DURATION_S = 1.3
+#: record time before the first contact, s (as ``dropkit simulate``)
+DEFAULT_PRE_TRIGGER_S = 0.1
+#: event window of the band levels, s (dropkit.dsp.window defaults, as ``dropkit il``)
+DEFAULT_WINDOW_PRE_S = 0.05
+DEFAULT_WINDOW_LENGTH_S = 1.0
+#: the two simulated sections of a study: without and with the ballast mat
+SECTIONS = ("reference", "treated")
+#: default summary metrics of a sweep (the design questions of a mat: the gain in the 40–125 Hz
+#: band where the paper's mat works, the loss below 40 Hz around the mat resonance, the bounce)
+DEFAULT_METRICS = ("il_max:40:125", "il_mean:40:125", "il_min:1:40", "bounce_mm")
+
+
+@dataclass(frozen=True)
+class SimSettings:
+    """How each drop is simulated and analysed (same for every sample of a study).
+
+    Attributes
+    ----------
+    duration_s, pre_trigger_s : float
+        Record length and time before the first contact, s (:func:`dropkit.sim.simulate_drop`).
+    window_pre_s, window_length_s : float
+        Event window of the band levels, s (:class:`dropkit.dsp.window.WindowSpec`).
+    method : str
+        Band method (``"fft"`` or ``"filterbank"``, :mod:`dropkit.dsp.levels`).
+    """
+
+    duration_s: float = DEFAULT_DURATION_S
+    pre_trigger_s: float = DEFAULT_PRE_TRIGGER_S
+    window_pre_s: float = DEFAULT_WINDOW_PRE_S
+    window_length_s: float = DEFAULT_WINDOW_LENGTH_S
+    method: str = "fft"
+
+    def __post_init__(self) -> None:
+        if not self.duration_s > self.pre_trigger_s >= 0:
+            raise StudyError("need duration > pre-trigger >= 0")
+        if not self.window_length_s > self.window_pre_s > 0:
+            raise StudyError("need window length > window pre-trigger > 0")
+
+
+@dataclass(frozen=True)
+class CovSpec:
+    """Variability of one parameter: a mean-one log-normal factor with coefficient of variation
+    ``cov`` (dimensionless) on ``key`` (``section.field``, e.g. ``pad.stiffness_n_m``)."""
+
+    key: str
+    cov: float
+
+
+def parse_cov(text: str) -> CovSpec:
+    """``"pad.stiffness_n_m=0.15"`` → :class:`CovSpec`; :class:`StudyError` when malformed."""
+    key, sep, value = text.partition("=")
+    key = key.strip()
+    if not sep or "." not in key:
+        raise StudyError(f"--cov {text!r}: expected section.key=COV (e.g. pad.stiffness_n_m=0.15)")
+    cov = _number(value, f"--cov {text!r}")
+    if cov < 0:
+        raise StudyError(f"--cov {text!r}: the coefficient of variation must be >= 0")
+    return CovSpec(key, cov)
+
+
+def _number(text: str, what: str) -> float:
+    try:
+        x = float(text)
+    except ValueError:
+        raise StudyError(f"{what}: {text.strip()!r} is not a number") from None
+    if not math.isfinite(x):
+        raise StudyError(f"{what}: must be finite")
+    return x
+
+
+@dataclass(frozen=True)
+class MonteCarloSpec:
+    """A Monte Carlo study of track variability (see :mod:`dropkit.studies.variability`).
+
+    Attributes
+    ----------
+    n : int
+        Number of samples (each one drop per section).
+    seed : int
+        Root seed; sample i uses ``numpy.random.SeedSequence(seed).spawn(n)[i]``.
+    covs : tuple of CovSpec
+        Varied parameters and their coefficients of variation.
+    per_support : bool
+        One factor per support (True) or one per section (False).
+    hanging_fraction : float
+        Probability that a support is a hanging (voided) sleeper, in [0, 1).
+    hanging_factor : float
+        Ballast stiffness of a hanging sleeper as a fraction of its own, in (0, 1].
+    drop_height_sd_m : float
+        Standard deviation of the drop height, m (normal, about the parameter set's height).
+    paired : bool
+        One track for both sections (True) or an independent draw per section (False).
+    overrides : tuple of (key, value)
+        ``--set`` overrides of the base parameter set (sorted).
+    sim : SimSettings
+    """
+
+    n: int
+    seed: int = 0
+    covs: tuple[CovSpec, ...] = ()
+    per_support: bool = True
+    hanging_fraction: float = 0.0
+    hanging_factor: float = 0.1
+    drop_height_sd_m: float = 0.0
+    paired: bool = True
+    overrides: tuple[tuple[str, str], ...] = ()
+    sim: SimSettings = field(default_factory=SimSettings)
+
+    def __post_init__(self) -> None:
+        if isinstance(self.n, bool) or not isinstance(self.n, int) or self.n < 1:
+            raise StudyError(f"--n {self.n}: need at least one sample")
+        if self.seed < 0:
+            raise StudyError(f"--seed {self.seed}: must be >= 0")
+        # canonical order: the draws follow it, and the id must not depend on the option order
+        object.__setattr__(self, "covs", tuple(sorted(self.covs, key=lambda c: c.key)))
+        object.__setattr__(self, "overrides", tuple(sorted(self.overrides)))
+        keys = [c.key for c in self.covs]
+        if len(set(keys)) != len(keys):
+            raise StudyError(f"--cov: a key is given twice ({', '.join(keys)})")
+        for c in self.covs:
+            if not (c.cov >= 0 and math.isfinite(c.cov)):
+                raise StudyError(f"--cov {c.key}={c.cov}: the coefficient of variation must be "
+                                 ">= 0")
+        if not 0.0 <= self.hanging_fraction < 1.0:
+            raise StudyError(f"--hanging {self.hanging_fraction}: must be in [0, 1)")
+        if not 0.0 < self.hanging_factor <= 1.0:
+            raise StudyError(f"--hanging-factor {self.hanging_factor}: must be in (0, 1]")
+        if not self.drop_height_sd_m >= 0:
+            raise StudyError(f"--drop-height-sd {self.drop_height_sd_m}: must be >= 0")
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["covs"] = {c.key: c.cov for c in self.covs}
+        d["overrides"] = dict(self.overrides)
+        d["kind"] = "montecarlo"
+        return d
+
+
+@dataclass(frozen=True)
+class ParamRange:
+    """A swept parameter: ``n`` values from ``low`` to ``high`` (inclusive), linear or log."""
+
+    key: str
+    low: float
+    high: float
+    n: int
+    log: bool = False
+
+    def values(self) -> np.ndarray:
+        """The grid values (``numpy.linspace`` or ``numpy.geomspace``), in the key's unit."""
+        if self.n == 1:
+            return np.array([self.low])
+        f = np.geomspace if self.log else np.linspace
+        return f(self.low, self.high, self.n)
+
+    @property
+    def label(self) -> str:
+        return f"{self.key}={self.low:g}:{self.high:g}:{self.n}" + (":log" if self.log else "")
+
+
+def parse_range(text: str) -> ParamRange:
+    """``"mat.bedding_modulus_n_m3=1e7:1.5e8:8:log"`` → :class:`ParamRange`."""
+    key, sep, rest = text.partition("=")
+    key = key.strip()
+    what = f"--param {text!r}"
+    parts = [p.strip() for p in rest.split(":")]
+    if not sep or "." not in key or len(parts) not in (3, 4):
+        raise StudyError(f"{what}: expected section.key=LOW:HIGH:N[:log]")
+    low, high = _number(parts[0], what), _number(parts[1], what)
+    try:
+        n = int(parts[2])
+    except ValueError:
+        raise StudyError(f"{what}: N {parts[2]!r} is not an integer") from None
+    log = False
+    if len(parts) == 4:
+        if parts[3] not in ("log", "lin"):
+            raise StudyError(f"{what}: the spacing must be 'lin' or 'log', not {parts[3]!r}")
+        log = parts[3] == "log"
+    if n < 1:
+        raise StudyError(f"{what}: empty range (N = {n})")
+    if n == 1 and low != high:
+        raise StudyError(f"{what}: one point needs LOW == HIGH")
+    if n > 1 and not low < high:
+        raise StudyError(f"{what}: inverted or empty range (LOW must be < HIGH)")
+    if log and low <= 0:
+        raise StudyError(f"{what}: a log range needs LOW > 0")
+    return ParamRange(key, low, high, n, log)
+
+
+#: metric kinds over a band range [lo, hi] Hz (nominal band frequencies, inclusive)
+BAND_METRICS = ("il_max", "il_mean", "il_min", "f_il_min")
+#: metric kinds without a band range
+SCALAR_METRICS = ("bounce_mm",)
+
+
+@dataclass(frozen=True)
+class Metric:
+    """A named summary of one sweep point.
+
+    ``il_max`` / ``il_mean`` / ``il_min``: max / arithmetic mean / min of the IL in dB over the
+    bands whose nominal frequency lies in [lo_hz, hi_hz]; ``f_il_min``: the nominal frequency of
+    the band of minimum IL in that range, Hz (the mat resonance, where the mat amplifies);
+    ``bounce_mm``: first bounce of the wheel on the treated section, mm.
+    """
+
+    kind: str
+    lo_hz: float | None = None
+    hi_hz: float | None = None
+
+    @property
+    def name(self) -> str:
+        if self.lo_hz is None:
+            return self.kind
+        return f"{self.kind}:{self.lo_hz:g}:{self.hi_hz:g}"
+
+    @property
+    def unit(self) -> str:
+        return {"bounce_mm": "mm", "f_il_min": "Hz"}.get(self.kind, "dB")
+
+
+def parse_metric(text: str) -> Metric:
+    """``"il_max:40:125"`` or ``"bounce_mm"`` → :class:`Metric`."""
+    parts = [p.strip() for p in text.split(":")]
+    kind = parts[0]
+    if kind in SCALAR_METRICS and len(parts) == 1:
+        return Metric(kind)
+    if kind not in BAND_METRICS or len(parts) != 3:
+        raise StudyError(f"--metric {text!r}: expected one of "
+                         f"{', '.join(k + ':LO:HI' for k in BAND_METRICS)}, "
+                         f"{', '.join(SCALAR_METRICS)}")
+    lo, hi = _number(parts[1], f"--metric {text!r}"), _number(parts[2], f"--metric {text!r}")
+    if not 0 < lo <= hi:
+        raise StudyError(f"--metric {text!r}: need 0 < LO <= HI (Hz)")
+    return Metric(kind, lo, hi)
+
+
+_TARGET = re.compile(r"^(?P<metric>[^<>=]+?)\s*(?P<op>>=|<=|>|<)\s*(?P<value>[^<>=]+)$")
+_OPS = {">=": np.greater_equal, "<=": np.less_equal, ">": np.greater, "<": np.less}
+
+
+@dataclass(frozen=True)
+class Target:
+    """A design target ``metric op value`` (e.g. ``il_min:63:63>=10``: at least 10 dB at 63 Hz)."""
+
+    metric: Metric
+    op: str
+    value: float
+
+    @property
+    def text(self) -> str:
+        return f"{self.metric.name}{self.op}{self.value:g}"
+
+    def met(self, x: np.ndarray) -> np.ndarray:
+        """Boolean array: where ``x`` (metric values) meets the target (NaN never does)."""
+        x = np.asarray(x, dtype=float)
+        with np.errstate(invalid="ignore"):
+            return np.where(np.isnan(x), False, _OPS[self.op](x, self.value))
+
+
+def parse_target(text: str) -> Target:
+    """``"il_min:63:63>=10"`` → :class:`Target` (operators ``>=``, ``<=``, ``>``, ``<``)."""
+    m = _TARGET.match(text.strip())
+    if m is None:
+        raise StudyError(f"--target {text!r}: expected METRIC>=VALUE (e.g. il_min:63:63>=10)")
+    return Target(parse_metric(m["metric"]), m["op"], _number(m["value"], f"--target {text!r}"))
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A design sweep: one or two parameters on a grid, deterministic drops at every point.
+
+    Attributes
+    ----------
+    params : tuple of ParamRange
+        One or two swept parameters (the grid is their outer product, first one slowest).
+    metrics : tuple of Metric
+    target : Target or None
+    position : str
+        Position the chart and the target use (metrics are computed at every position).
+    overrides : tuple of (key, value)
+        ``--set`` overrides of the base parameter set (sorted).
+    sim : SimSettings
+    """
+
+    params: tuple[ParamRange, ...]
+    metrics: tuple[Metric, ...] = ()
+    target: Target | None = None
+    position: str = "rail"
+    overrides: tuple[tuple[str, str], ...] = ()
+    sim: SimSettings = field(default_factory=SimSettings)
+
+    def __post_init__(self) -> None:
+        if not 1 <= len(self.params) <= 2:
+            raise StudyError(f"a sweep takes one or two --param, got {len(self.params)}")
+        if len(self.params) == 2 and self.params[0].key == self.params[1].key:
+            raise StudyError(f"--param {self.params[0].key} is given twice")
+        object.__setattr__(self, "overrides", tuple(sorted(self.overrides)))
+        if not self.metrics:
+            object.__setattr__(self, "metrics", tuple(parse_metric(m) for m in DEFAULT_METRICS))
+        if self.target is not None and self.target.metric not in self.metrics:
+            object.__setattr__(self, "metrics", (*self.metrics, self.target.metric))
+
+    @property
+    def n(self) -> int:
+        """Number of grid points."""
+        return int(np.prod([p.n for p in self.params]))
+
+    def grid(self) -> list[dict[str, float]]:
+        """The grid points in row-major order (first parameter slowest)."""
+        axes = [p.values() for p in self.params]
+        mesh = np.meshgrid(*axes, indexing="ij")
+        return [{p.key: float(m.ravel()[i]) for p, m in zip(self.params, mesh, strict=True)}
+                for i in range(self.n)]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "kind": "sweep",
+            "params": [asdict(p) for p in self.params],
+            "metrics": [m.name for m in self.metrics],
+            "target": None if self.target is None else self.target.text,
+            "position": self.position,
+            "overrides": dict(self.overrides),
+            "sim": asdict(self.sim),
+        }
+
+
+def study_id(spec: MonteCarloSpec | SweepSpec, params_hash: str) -> str:
+    """The study id: the first 16 hex digits of SHA-256 of the spec and the parameter hash."""
+    doc = {"spec": spec.to_dict(), "params_hash": params_hash}
+    text = json.dumps(doc, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
