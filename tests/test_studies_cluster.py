@@ -1,0 +1,205 @@
+"""Studies on a real Dask LocalCluster (2 worker processes, 1 thread each, one per module).
+
+Short records (0.3 s, a 0.2 s event window) and 2–6 samples per study keep the module fast; the
+statistics are checked against closed forms in test_studies_variability.py.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+from typer.testing import CliRunner
+
+from dropkit.studies.spec import (
+    MonteCarloSpec,
+    SimSettings,
+    SweepSpec,
+    parse_cov,
+    parse_metric,
+    parse_range,
+)
+
+distributed = pytest.importorskip("distributed")
+
+SIM = SimSettings(duration_s=0.3, window_length_s=0.2)
+SPEC = MonteCarloSpec(
+    n=4, seed=11, covs=(parse_cov("pad.stiffness_n_m=0.3"), parse_cov("ballast.stiffness_n_m=0.2")),
+    hanging_fraction=0.1, drop_height_sd_m=5e-4, paired=False, sim=SIM)
+
+
+@pytest.fixture(scope="module")
+def client():
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                       dashboard_address=":0", silence_logs=40)
+    c = distributed.Client(cluster, set_as_default=False)
+    yield c
+    c.close()
+    cluster.close()
+
+
+@pytest.fixture(scope="module")
+def reference_run(client, tmp_path_factory):
+    """SPEC on both workers: the result every other run must reproduce byte for byte."""
+    from dropkit.studies.montecarlo import run_montecarlo
+
+    store = tmp_path_factory.mktemp("ref")
+    return run_montecarlo(SPEC, store=store, client=client), store
+
+
+def _file_bytes(store, result):
+    return (store / result.run.info.parquet_path).read_bytes()
+
+
+def test_montecarlo_stores_one_row_per_sample_and_its_percentiles(reference_run):
+    """Percentiles against numpy on the stored samples; the catalog row holds the spec."""
+    result, store = reference_run
+    t = pq.read_table(store / result.run.info.parquet_path)
+    assert t.column("sample").to_pylist() == list(range(SPEC.n))
+    d = result.to_dict()
+    assert set(d) == {"study_id", "n", "seed", "spec", "bands", "positions", "levels",
+                      "coverage", "runtime_s", "workers"}
+    assert d["n"] == 4 and d["seed"] == 11 and d["workers"] == 2 and d["coverage"] is None
+    assert len(d["bands"][0]) == 2 and {"nominal_hz", "centre_hz"} == set(d["bands"][0])
+    for p in ("rail", "sleeper", "ballast"):
+        il = np.array(t.column(f"il_{p}_db").to_pylist())
+        assert il.shape == (4, len(d["bands"]))
+        for q in (5, 50, 95):
+            np.testing.assert_array_equal(d["positions"][p][f"p{q}_db"],
+                                          np.percentile(il, q, axis=0))
+        lv = np.array(t.column(f"treated_{p}_level_db").to_pylist())
+        np.testing.assert_array_equal(d["levels"]["treated"][p]["p50_db"],
+                                      np.median(lv, axis=0))
+        # IL of each sample is the difference of its stored levels
+        ref = np.array(t.column(f"reference_{p}_level_db").to_pylist())
+        np.testing.assert_array_equal(il, ref - lv)
+    # the varied sample really varies: p5 < p95 somewhere
+    assert np.any(np.array(d["positions"]["rail"]["p95_db"])
+                  > np.array(d["positions"]["rail"]["p5_db"]) + 0.1)
+    info = result.run.info
+    assert (info.kind, info.n, info.seed) == ("montecarlo", 4, 11)
+    assert info.spec["covs"] == {"ballast.stiffness_n_m": 0.2, "pad.stiffness_n_m": 0.3}
+
+
+def test_one_worker_gives_byte_identical_results(client, reference_run, tmp_path):
+    from dropkit.studies.montecarlo import run_montecarlo
+
+    result, store = reference_run
+    one = sorted(client.scheduler_info()["workers"])[:1]
+    r1 = run_montecarlo(SPEC, store=tmp_path, client=client, restrict_to=one)
+    assert r1.run.study_id == result.run.study_id
+    assert _file_bytes(tmp_path, r1) == _file_bytes(store, result)
+
+
+def test_resume_after_an_interruption_and_rerun_is_a_noop(client, reference_run, tmp_path):
+    from dropkit.studies.montecarlo import run_montecarlo
+
+    result, store = reference_run
+
+    class Stop(Exception):
+        pass
+
+    def stop(rows):
+        raise Stop
+
+    with pytest.raises(Stop):
+        run_montecarlo(SPEC, store=tmp_path, client=client, on_chunk=stop)
+    parts = list((tmp_path / "studies").glob("*.parts/*.parquet"))
+    assert len(parts) == 1
+    done_before = pq.read_table(parts[0]).num_rows
+    r2 = run_montecarlo(SPEC, store=tmp_path, client=client)
+    assert (r2.run.resumed, r2.run.computed) == (done_before, SPEC.n - done_before)
+    assert _file_bytes(tmp_path, r2) == _file_bytes(store, result)
+    r3 = run_montecarlo(SPEC, store=tmp_path, client=client)
+    assert r3.run.computed == 0 and r3.to_dict()["positions"] == result.to_dict()["positions"]
+
+
+def test_cov_zero_reproduces_the_deterministic_il(client, tmp_path):
+    """CoV 0, no hanging, no height scatter: every sample is the deterministic pair, so
+    p5 = p50 = p95 = the IL of simulate_drop + analyze_recordings + insertion_loss (0.05 dB)."""
+    from dropkit.dsp.campaign import analyze_recordings
+    from dropkit.dsp.il import insertion_loss
+    from dropkit.dsp.window import WindowSpec
+    from dropkit.sim import load_params, simulate_drop
+    from dropkit.studies.montecarlo import run_montecarlo
+
+    spec = MonteCarloSpec(n=2, covs=(parse_cov("pad.stiffness_n_m=0"),), sim=SIM)
+    d = run_montecarlo(spec, store=tmp_path, client=client).to_dict()
+    p = load_params(None)
+    w = WindowSpec(pre_s=SIM.window_pre_s, length_s=SIM.window_length_s)
+    sec = {}
+    for name, mat in (("nomat", False), ("mat", True)):
+        rec = simulate_drop(p, mat=mat, duration_s=SIM.duration_s).recording
+        sec[name] = analyze_recordings([rec], section=name, window=w)
+    il = insertion_loss(sec["nomat"], sec["mat"])
+    for pos, v in il.positions.items():
+        for q in ("p5_db", "p50_db", "p95_db"):
+            np.testing.assert_allclose(d["positions"][pos][q], v.il_db, rtol=0, atol=0.05)
+
+
+def test_sweep_trend_flat_parameter_and_heat_map(client, tmp_path):
+    """Grid: mat bedding modulus (3, log) × site.seed (2). site.seed does nothing while every
+    scatter is 0, so the IL is identical along it; a softer mat lowers the mat resonance, the
+    band of minimum IL below 63 Hz (f ∝ √k)."""
+    from dropkit.studies.chart import write_chart
+    from dropkit.studies.sweep import run_sweep
+
+    spec = SweepSpec(params=(parse_range("mat.bedding_modulus_n_m3=5e6:8e7:3:log"),
+                             parse_range("site.seed=0:1:2")),
+                     metrics=(parse_metric("f_il_min:8:63"), parse_metric("bounce_mm")),
+                     sim=SimSettings(duration_s=0.45, window_length_s=0.3))
+    res = run_sweep(spec, store=tmp_path, client=client)
+    il = res.column("il_rail_db").reshape(3, 2, -1)
+    assert np.array_equal(il[:, 0], il[:, 1])
+    f = res.metric("f_il_min:8:63", "rail")[:, 0]
+    assert np.all(np.diff(f) >= 0) and f[-1] > f[0]
+    paths = write_chart(res, tmp_path / "chart.svg")
+    assert paths[0].read_bytes().startswith(b"<?xml") and paths[1].stat().st_size > 0
+    d = res.to_dict()
+    assert len(d["points"]) == 6 and d["params"][1]["values"] == [0.0, 1.0]
+
+
+def test_cli_montecarlo_and_sweep_on_a_scheduler(client, tmp_path):
+    from dropkit.cli import app
+
+    addr = client.scheduler.address
+    runner = CliRunner()
+    common = ["--store", str(tmp_path), "--scheduler", addr, "--duration", "0.3",
+              "--length", "0.2", "--json"]
+    r = runner.invoke(app, ["montecarlo", "--n", "2", "--cov", "pad.stiffness_n_m=0.1",
+                            "--seed", "3", *common])
+    assert r.exit_code == 0, r.output
+    d = json.loads(r.stdout)
+    assert d["n"] == 2 and d["spec"]["covs"] == {"pad.stiffness_n_m": 0.1}
+    assert set(d["positions"]["rail"]) == {"p5_db", "p50_db", "p95_db"}
+    r = runner.invoke(app, ["sweep", "--param", "mat.damping_n_s_m=1e4:2e4:2",
+                            "--metric", "il_mean:40:125", "--target", "il_mean:40:125>=0",
+                            "--out", str(tmp_path / "s.svg"), *common])
+    assert r.exit_code == 0, r.output
+    d = json.loads(r.stdout)
+    assert len(d["points"]) == 2 and len(d["target"]["met"]) == 2
+    assert (tmp_path / "s.svg").is_file() and (tmp_path / "s.png").is_file()
+
+
+def test_a_killed_worker_does_not_lose_samples(client, reference_run, tmp_path):
+    """SIGKILL one worker process after the first chunk: its tasks are re-run elsewhere and the
+    study completes with every sample, identical to the undisturbed run."""
+    from dropkit.studies.montecarlo import run_montecarlo
+
+    result, store = reference_run
+    pids = client.run(os.getpid)
+    killed = []
+
+    def kill(rows):
+        if not killed:
+            pid = sorted(pids.values())[0]
+            os.kill(pid, signal.SIGKILL)
+            killed.append(pid)
+
+    r = run_montecarlo(SPEC, store=tmp_path, client=client, on_chunk=kill)
+    assert killed and r.run.computed == SPEC.n
+    assert _file_bytes(tmp_path, r) == _file_bytes(store, result)
