@@ -85,6 +85,32 @@ def test_montecarlo_stores_one_row_per_sample_and_its_percentiles(reference_run)
     assert info.spec["covs"] == {"ballast.stiffness_n_m": 0.2, "pad.stiffness_n_m": 0.3}
 
 
+def test_predicted_band_for_the_report(reference_run):
+    """The report's band is the study's percentiles, aligned by nominal band frequency; the
+    overlay shades exactly [p5, p95]."""
+    from matplotlib.figure import Figure
+
+    from dropkit.report.figures import draw_predicted_band
+    from dropkit.studies.band import predicted_band
+
+    result, store = reference_run
+    band = predicted_band(store, result.run.study_id[:6])
+    d = result.to_dict()
+    assert band.study_id == d["study_id"] and band.n == 4
+    np.testing.assert_array_equal(band.positions["rail"]["p95_db"],
+                                  d["positions"]["rail"]["p95_db"])
+    nominal = [d["bands"][3]["nominal_hz"], 7.0, d["bands"][10]["nominal_hz"]]
+    on = band.on_bands("rail", np.array(nominal))
+    assert on["p5_db"][0] == d["positions"]["rail"]["p5_db"][3] and np.isnan(on["p5_db"][1])
+    assert on["p50_db"][2] == d["positions"]["rail"]["p50_db"][10]
+    ax = Figure().subplots()
+    all_bands = band.on_bands("sleeper", band.nominal_hz)
+    draw_predicted_band(ax, band.centre_hz, all_bands, label=band.label)
+    y = ax.collections[0].get_paths()[0].vertices[:, 1]
+    assert y.min() == pytest.approx(min(all_bands["p5_db"]), abs=1e-12)
+    assert y.max() == pytest.approx(max(all_bands["p95_db"]), abs=1e-12)
+
+
 def test_one_worker_gives_byte_identical_results(client, reference_run, tmp_path):
     from dropkit.studies.montecarlo import run_montecarlo
 

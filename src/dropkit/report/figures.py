@@ -11,7 +11,7 @@ loss in dB (levels re 1e-6 m/s²).
 from __future__ import annotations
 
 import io
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -230,9 +230,22 @@ def levels_figure(
         return _svg(fig)
 
 
-def il_figure(panels: Sequence[IlPanel], *, fmax_hz: float, interval_label: str) -> bytes:
+def draw_predicted_band(ax, centre_hz: np.ndarray, band: Mapping[str, np.ndarray], *,  # noqa: ANN001
+                        label: str) -> None:
+    """Overlay a Monte Carlo study's predicted IL band on an IL axes: p5–p95 shaded, p50 dotted
+    (``band`` as :meth:`dropkit.studies.band.PredictedBand.on_bands`, dB per band centre, Hz)."""
+    fc = np.asarray(centre_hz, dtype=float)
+    ax.fill_between(fc, band["p5_db"], band["p95_db"], color=PRED_COLOUR, alpha=0.18, lw=0,
+                    label=label, zorder=1)
+    ax.plot(fc, band["p50_db"], ":", color=PRED_COLOUR, lw=0.8, zorder=1)
+
+
+def il_figure(panels: Sequence[IlPanel], *, fmax_hz: float, interval_label: str,
+              predicted_bands: Mapping[str, Mapping[str, np.ndarray]] | None = None,
+              band_label: str = "predicted 5–95 %") -> bytes:
     """Measured IL with its interval and the prediction, per position (rows); bands whose
-    measurement is unreliable are greyed over their band edges."""
+    measurement is unreliable are greyed over their band edges. ``predicted_bands``: per
+    position a Monte Carlo band (:func:`draw_predicted_band`)."""
     with _rc():
         fig, axes = _new_figure(len(panels), 1, 1.7 * len(panels) + 0.5, legend_in=0.25)
         for ax, p in zip(axes[:, 0], panels, strict=True):
@@ -245,6 +258,8 @@ def il_figure(panels: Sequence[IlPanel], *, fmax_hz: float, interval_label: str)
             ax.plot(fc, p.il_db, "o-", ms=2.4, color=REF_COLOUR, label="measured")
             if p.predicted_db is not None:
                 ax.plot(fc, p.predicted_db, "--", color=PRED_COLOUR, label="predicted")
+            if predicted_bands and p.position in predicted_bands:
+                draw_predicted_band(ax, fc, predicted_bands[p.position], label=band_label)
             ax.axhline(0.0, color="black", lw=0.5)
             for f in INFORMATIVE_OUTSIDE_HZ:
                 ax.axvline(f, color="#555555", lw=0.6, ls=":")

@@ -1,0 +1,77 @@
+"""The predicted IL band of a stored Monte Carlo study, for the report's IL figure.
+
+``predicted_band(store, study_id)`` reads the study's rows back from the store and returns the
+p5 / p50 / p95 IL per position and band (:func:`dropkit.studies.montecarlo.summarize`);
+:meth:`PredictedBand.on_bands` aligns it to another band list (the report's) by nominal
+frequency. The figure side is :func:`dropkit.report.figures.draw_predicted_band`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from dropkit.studies.spec import StudyError
+
+
+@dataclass(frozen=True)
+class PredictedBand:
+    """Percentiles of a Monte Carlo study's IL per position (dB), on the study's bands (Hz)."""
+
+    study_id: str
+    n: int
+    nominal_hz: np.ndarray
+    centre_hz: np.ndarray
+    positions: dict[str, dict[str, np.ndarray]]
+
+    @property
+    def label(self) -> str:
+        return f"predicted 5–95 % (study {self.study_id}, n = {self.n})"
+
+    def on_bands(self, position: str, nominal_hz: np.ndarray) -> dict[str, np.ndarray]:
+        """``{"p5_db", "p50_db", "p95_db"}`` on the bands ``nominal_hz`` (NaN where the study
+        has no such band); :class:`StudyError` when the study has no ``position``."""
+        if position not in self.positions:
+            raise StudyError(f"study {self.study_id} has no position {position!r} "
+                             f"({', '.join(self.positions)})")
+        idx = {float(f): i for i, f in enumerate(self.nominal_hz)}
+        take = np.array([idx.get(float(f), -1) for f in np.asarray(nominal_hz, dtype=float)])
+        out = {}
+        for k, v in self.positions[position].items():
+            out[k] = np.where(take >= 0, v[np.maximum(take, 0)], np.nan)
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"study_id": self.study_id, "n": self.n,
+                "nominal_hz": self.nominal_hz.tolist(), "centre_hz": self.centre_hz.tolist(),
+                "positions": {p: {k: v.tolist() for k, v in d.items()}
+                              for p, d in self.positions.items()}}
+
+
+def predicted_band(store: str | Path, study_id: str) -> PredictedBand:
+    """The IL band of the stored Monte Carlo study ``study_id`` (a unique prefix is enough)."""
+    from dropkit.store.studies import StudyStore
+    from dropkit.studies.montecarlo import summarize
+
+    ss = StudyStore(store)
+    try:
+        hits = [s for s in ss.studies() if s.id.startswith(study_id)]
+        if len(hits) != 1:
+            what = "no" if not hits else "more than one"
+            raise StudyError(f"--study {study_id}: {what} stored study with that id")
+        info = hits[0]
+        if info.kind != "montecarlo":
+            raise StudyError(f"--study {info.id}: a {info.kind}, not a Monte Carlo study")
+        table, meta = ss.load(info.id)
+    finally:
+        ss.close()
+    il, _ = summarize(table)
+    bands = meta["bands"]
+    return PredictedBand(
+        study_id=info.id, n=info.n,
+        nominal_hz=np.array([b["nominal_hz"] for b in bands]),
+        centre_hz=np.array([b["centre_hz"] for b in bands]),
+        positions={p: {k: np.asarray(v) for k, v in d.items()} for p, d in il.items()})
