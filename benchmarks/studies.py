@@ -7,7 +7,9 @@ ballast stiffness (CoV 0.2) and 5 % hanging sleepers, at the default record leng
 wall time of the study (cluster start-up excluded) on 1 and on 2 workers and their ratio, samples
 per second, the per-task overhead (wall time × workers − the tasks' own compute time, per task,
 and as a share of the compute time), the overhead of an empty Dask task, whether both runs gave
-byte-identical Parquet files, and the time projected for 10 000 samples on 16 cores (the
+byte-identical Parquet files, how much slower a sample's own computation ran on 2 workers
+(1.0 on idle cores; more means the cores were shared with other processes), and the time
+projected for 10 000 samples on 16 cores (the
 measured per-worker rate × 16 × the measured 2-worker efficiency).
 """
 
@@ -72,6 +74,10 @@ def main() -> None:
     (r1, _, b1), (r2, _, b2) = runs[1], runs[2]
     ratio = r1.runtime_s / r2.runtime_s
     print(f"speed-up 2 vs 1 workers: {ratio:.2f}x; identical Parquet bytes: {b1 == b2}")
+    # a sample's own compute time should not change with the number of workers; when it grows,
+    # the cores were not free (other processes), and the speed-up measures the machine's load
+    print(f"compute time per sample, 2 vs 1 workers: "
+          f"{(r2.compute_s / args.n) / (r1.compute_s / args.n):.2f}x (1.00 on idle cores)")
     rate_per_worker = args.n / r1.runtime_s
     eff = ratio / 2
     t16 = 10_000 / (rate_per_worker * 16 * eff)

@@ -109,6 +109,19 @@ def test_predicted_band_for_the_report(reference_run):
     y = ax.collections[0].get_paths()[0].vertices[:, 1]
     assert y.min() == pytest.approx(min(all_bands["p5_db"]), abs=1e-12)
     assert y.max() == pytest.approx(max(all_bands["p95_db"]), abs=1e-12)
+    # the report's IL figure draws it when given, and only then
+    from dropkit.report.figures import IlPanel, il_figure
+
+    nb = len(band.nominal_hz)
+    panel = IlPanel("sleeper", band.centre_hz, band.centre_hz / 1.12, band.centre_hz * 1.12,
+                    all_bands["p50_db"], all_bands["p5_db"], all_bands["p95_db"],
+                    np.ones(nb, bool), None)
+    plain = il_figure([panel], fmax_hz=600.0, interval_label="95 % interval")
+    with_band = il_figure([panel], fmax_hz=600.0, interval_label="95 % interval",
+                          predicted_bands={"sleeper": all_bands}, band_label=band.label)
+    assert with_band != plain
+    assert plain == il_figure([panel], fmax_hz=600.0, interval_label="95 % interval",
+                              predicted_bands={"rail": all_bands})
 
 
 def test_one_worker_gives_byte_identical_results(client, reference_run, tmp_path):
@@ -144,9 +157,11 @@ def test_resume_after_an_interruption_and_rerun_is_a_noop(client, reference_run,
     assert r3.run.computed == 0 and r3.to_dict()["positions"] == result.to_dict()["positions"]
 
 
-def test_cov_zero_reproduces_the_deterministic_il(client, tmp_path):
+def test_cov_zero_reproduces_the_deterministic_il_and_coverage(client, reference_run, tmp_path):
     """CoV 0, no hanging, no height scatter: every sample is the deterministic pair, so
-    p5 = p50 = p95 = the IL of simulate_drop + analyze_recordings + insertion_loss (0.05 dB)."""
+    p5 = p50 = p95 = the IL of simulate_drop + analyze_recordings + insertion_loss (0.05 dB).
+    Then those deterministic drops, stored as measured sections next to the varied study, give
+    its coverage: per position, the reliable bands where p5 <= IL <= p95 (counted here)."""
     from dropkit.dsp.campaign import analyze_recordings
     from dropkit.dsp.il import insertion_loss
     from dropkit.dsp.window import WindowSpec
@@ -165,6 +180,29 @@ def test_cov_zero_reproduces_the_deterministic_il(client, tmp_path):
     for pos, v in il.positions.items():
         for q in ("p5_db", "p50_db", "p95_db"):
             np.testing.assert_allclose(d["positions"][pos][q], v.il_db, rtol=0, atol=0.05)
+
+    from dropkit.store import Store
+
+    result, store = reference_run
+    st = Store(store)
+    for name, mat in (("nomat", False), ("mat", True)):
+        rec = simulate_drop(p, mat=mat, duration_s=SIM.duration_s).recording
+        assert st.add(rec, section=name, drop=1, source_name=name,
+                      source_bytes=name.encode()).ok
+    st.close()
+    c = run_montecarlo(SPEC, store=store, client=client, compare_with_store=True,
+                       reference="nomat", treated="mat")
+    assert c.run.computed == 0  # the stored study, not a new one
+    band = c.to_dict()["positions"]
+    total = inside = 0
+    for pos, v in il.positions.items():
+        lo, hi = np.array(band[pos]["p5_db"]), np.array(band[pos]["p95_db"])
+        ok = v.reliable & np.isfinite(v.il_db)
+        k = int(np.sum((lo <= v.il_db) & (v.il_db <= hi) & ok))
+        assert c.coverage["positions"][pos]["n_reliable"] == int(ok.sum())
+        assert c.coverage["positions"][pos]["n_inside"] == k
+        total, inside = total + int(ok.sum()), inside + k
+    assert total > 0 and c.coverage["share"] == inside / total
 
 
 def test_sweep_trend_flat_parameter_and_heat_map(client, tmp_path):

@@ -54,6 +54,9 @@ def report_cmd(
         help="Event window length, s (as dropkit il; default 1.0).")] = None,
     export_data: Annotated[Path | None, typer.Option(
         help="Also write the template data (data.json, figures/) to this folder.")] = None,
+    study: Annotated[str | None, typer.Option(
+        help="Monte Carlo study id (dropkit montecarlo): its predicted 5–95 % band in the IL "
+             "figure.")] = None,
     json_out: JsonOpt = False,
 ) -> None:
     """Write the sign-off PDF: measured vs predicted insertion loss, 0–FMAX Hz."""
@@ -68,7 +71,7 @@ def report_cmd(
         criteria=criteria, template=template, fmax_hz=fmax, date=date, status=status,
         prepared=prepared, checked=checked, approved=approved, number=number,
         revision=revision, command=command_line(), exclude=tuple(exclude or ()),
-        pre_s=pre, length_s=length, export_data=export_data,
+        pre_s=pre, length_s=length, export_data=export_data, study=study,
     )
     if show_progress() and not json_out:
         with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(),

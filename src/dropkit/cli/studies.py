@@ -30,14 +30,15 @@ WorkersOpt = Annotated[
 ]
 SchedulerOpt = Annotated[
     str | None,
-    typer.Option("--scheduler", envvar="DROPKIT_SCHEDULER",
-                 help="Address of a running Dask scheduler (env DROPKIT_SCHEDULER)."),
+    typer.Option("--scheduler",
+                 help="Address of a running Dask scheduler (default: env DROPKIT_SCHEDULER, "
+                      "unless --workers is given)."),
 ]
 DurationOpt = Annotated[
-    float, typer.Option("--duration", help="Record length of each drop incl. pre-trigger [s].")
+    float, typer.Option("--duration", help="Record length of each drop incl. pre-trigger, s.")
 ]
 LengthOpt = Annotated[
-    float, typer.Option("--length", help="Event window length of the band levels [s].")
+    float, typer.Option("--length", help="Event window length of the band levels, s.")
 ]
 
 
@@ -82,7 +83,7 @@ def montecarlo(
     hanging_factor: Annotated[float, typer.Option(
         "--hanging-factor", help="Ballast stiffness of a hanging sleeper, fraction.")] = 0.1,
     drop_height_sd: Annotated[float, typer.Option(
-        "--drop-height-sd", help="Standard deviation of the drop height [m].")] = 0.0,
+        "--drop-height-sd", help="Standard deviation of the drop height, m.")] = 0.0,
     paired: Annotated[bool, typer.Option(
         "--paired/--independent",
         help="One track for both sections (default) or an independent draw per section.")

@@ -66,6 +66,7 @@ class ReportRequest:
     pre_s: float | None = None        # event window as `dropkit il --pre/--length`, s;
     length_s: float | None = None     # None: the DSP defaults
     export_data: Path | None = None   # also write data.json + figures/ here (template authors)
+    study: str | None = None          # Monte Carlo study id: its predicted band in the IL figure
 
 
 @dataclass(frozen=True)
@@ -279,9 +280,10 @@ def _first_onset(section: Any, rec_id: str) -> float | None:
 
 def measured_figures(
     store: Any, ref: Any, trt: Any, *, il: Mapping[str, Any], pred: Prediction,
-    positions: Sequence[str], fmax_hz: float, interval_label: str,
+    positions: Sequence[str], fmax_hz: float, interval_label: str, study_band: Any = None,
 ) -> tuple[dict[str, bytes], dict[str, Any]]:
-    """The four result figures (SVG) and their ``results.figures`` entries."""
+    """The four result figures (SVG) and their ``results.figures`` entries; ``study_band``
+    (:class:`dropkit.studies.band.PredictedBand`) adds a Monte Carlo band to the IL figure."""
     from dropkit import dsp
 
     time_traces: dict[str, dict[str, fg.Trace]] = {p: {} for p in positions}
@@ -345,7 +347,14 @@ def measured_figures(
             np.array([b["upper_hz"] for b in bands]),
             arr(m["il_db"]), arr(m["low_db"]), arr(m["high_db"]),
             np.array([x for x, keep in zip(m["reliable"], mask, strict=True) if keep]), pr))
-    figs["il.svg"] = fg.il_figure(panels, fmax_hz=fmax_hz, interval_label=interval_label)
+    bands_mc = None
+    if study_band is not None:
+        nominal = np.array([b["nominal_hz"] for b in bands], dtype=float)
+        bands_mc = {p: study_band.on_bands(p, nominal) for p in positions
+                    if p in study_band.positions}
+    figs["il.svg"] = fg.il_figure(panels, fmax_hz=fmax_hz, interval_label=interval_label,
+                                  predicted_bands=bands_mc,
+                                  band_label=study_band.label if study_band else "")
     entries = {
         "time": {"file": "figures/time.svg", "caption": (
             f"First impact of the first drop per position: {r} (reference) and {t} (treated); "
@@ -468,8 +477,14 @@ def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> A
 
     t0 = time.perf_counter()
     step("drawing the figures")
+    study_band = None
+    if req.study:
+        from dropkit.studies.band import predicted_band
+
+        study_band = predicted_band(req.store, req.study)
     figs, fig_entries = measured_figures(store, ref, trt, il=il, pred=pred, positions=positions,
-                                         fmax_hz=req.fmax_hz, interval_label=interval_label)
+                                         fmax_hz=req.fmax_hz, interval_label=interval_label,
+                                         study_band=study_band)
     timings["figures"] = time.perf_counter() - t0
 
     c = rd.campaign_keys(campaign)

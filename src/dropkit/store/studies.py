@@ -69,9 +69,6 @@ class StudyInfo:
     workers: int | None
     created_at: str
 
-    def to_dict(self) -> dict[str, Any]:
-        return {k: getattr(self, k) for k in self.__dataclass_fields__}
-
 
 class StudyStore:
     """The studies of one store folder (created with the store layout when missing)."""

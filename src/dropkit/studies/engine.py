@@ -66,14 +66,15 @@ def dask_client(*, workers: int | None = None, scheduler: str | None = None,
     workers : int, optional
         Worker processes of a new LocalCluster (default :func:`default_workers`).
     scheduler : str, optional
-        Address of a running scheduler (``tcp://host:8786``); default env ``DROPKIT_SCHEDULER``.
-        Exclusive with ``workers``.
+        Address of a running scheduler (``tcp://host:8786``); default env ``DROPKIT_SCHEDULER``
+        when ``workers`` is not given either. Exclusive with ``workers``.
     connect_timeout_s : float
         How long to wait for the scheduler, s.
     """
     from distributed import Client, LocalCluster
 
-    scheduler = scheduler or os.environ.get(SCHEDULER_ENV) or None
+    if scheduler is None and workers is None:
+        scheduler = os.environ.get(SCHEDULER_ENV) or None
     if scheduler and workers is not None:
         raise StudyError("give either --workers N (a local cluster) or --scheduler ADDR")
     if workers is not None and workers < 1:
