@@ -157,7 +157,28 @@ def test_resume_after_an_interruption_and_rerun_is_a_noop(client, reference_run,
     assert r3.run.computed == 0 and r3.to_dict()["positions"] == result.to_dict()["positions"]
 
 
-def test_cov_zero_reproduces_the_deterministic_il_and_coverage(client, reference_run, tmp_path):
+@pytest.fixture(scope="module")
+def measured(reference_run):
+    """The deterministic pair of drops (no variability), stored twice per section as the
+    "measured" sections nomat / mat next to the varied study; returns the two recordings."""
+    from dropkit.sim import load_params, simulate_drop
+    from dropkit.store import Store
+
+    _, store = reference_run
+    p = load_params(None)
+    recs = {name: simulate_drop(p, mat=mat, duration_s=SIM.duration_s).recording
+            for name, mat in (("nomat", False), ("mat", True))}
+    st = Store(store)
+    for name, rec in recs.items():
+        for drop in (1, 2):
+            assert st.add(rec, section=name, drop=drop, source_name=f"{name}-{drop}",
+                          source_bytes=f"{name}-{drop}".encode()).ok
+    st.close()
+    return recs
+
+
+def test_cov_zero_reproduces_the_deterministic_il_and_coverage(client, reference_run, measured,
+                                                               tmp_path):
     """CoV 0, no hanging, no height scatter: every sample is the deterministic pair, so
     p5 = p50 = p95 = the IL of simulate_drop + analyze_recordings + insertion_loss (0.05 dB).
     Then those deterministic drops, stored as measured sections next to the varied study, give
@@ -165,31 +186,19 @@ def test_cov_zero_reproduces_the_deterministic_il_and_coverage(client, reference
     from dropkit.dsp.campaign import analyze_recordings
     from dropkit.dsp.il import insertion_loss
     from dropkit.dsp.window import WindowSpec
-    from dropkit.sim import load_params, simulate_drop
     from dropkit.studies.montecarlo import run_montecarlo
 
     spec = MonteCarloSpec(n=2, covs=(parse_cov("pad.stiffness_n_m=0"),), sim=SIM)
     d = run_montecarlo(spec, store=tmp_path, client=client).to_dict()
-    p = load_params(None)
     w = WindowSpec(pre_s=SIM.window_pre_s, length_s=SIM.window_length_s)
-    sec = {}
-    for name, mat in (("nomat", False), ("mat", True)):
-        rec = simulate_drop(p, mat=mat, duration_s=SIM.duration_s).recording
-        sec[name] = analyze_recordings([rec], section=name, window=w)
+    sec = {name: analyze_recordings([rec], section=name, window=w)
+           for name, rec in measured.items()}
     il = insertion_loss(sec["nomat"], sec["mat"])
     for pos, v in il.positions.items():
         for q in ("p5_db", "p50_db", "p95_db"):
             np.testing.assert_allclose(d["positions"][pos][q], v.il_db, rtol=0, atol=0.05)
 
-    from dropkit.store import Store
-
-    result, store = reference_run
-    st = Store(store)
-    for name, mat in (("nomat", False), ("mat", True)):
-        rec = simulate_drop(p, mat=mat, duration_s=SIM.duration_s).recording
-        assert st.add(rec, section=name, drop=1, source_name=name,
-                      source_bytes=name.encode()).ok
-    st.close()
+    _, store = reference_run
     c = run_montecarlo(SPEC, store=store, client=client, compare_with_store=True,
                        reference="nomat", treated="mat")
     assert c.run.computed == 0  # the stored study, not a new one
@@ -203,6 +212,26 @@ def test_cov_zero_reproduces_the_deterministic_il_and_coverage(client, reference
         assert c.coverage["positions"][pos]["n_inside"] == k
         total, inside = total + int(ok.sum()), inside + k
     assert total > 0 and c.coverage["share"] == inside / total
+
+
+def test_report_study_adds_the_band_to_the_il_figure(reference_run, measured, tmp_path):
+    """`dropkit report --study ID`: the IL figure differs from the one without the study, and
+    nothing else in the exported figures does."""
+    from dropkit.cli import app
+
+    result, store = reference_run
+    figs = {}
+    for name, extra in (("plain", []), ("study", ["--study", result.run.study_id[:8]])):
+        out = tmp_path / name
+        r = CliRunner().invoke(app, [
+            "report", "--store", str(store), "--reference", "nomat", "--treated", "mat",
+            "--predicted-reference", "nomat", "--predicted-treated", "mat", "--pre", "0.05",
+            "--length", "0.2", "--out", str(out / "r.pdf"), "--export-data", str(out), *extra],
+            env={"SOURCE_DATE_EPOCH": "1773964800"})
+        assert r.exit_code == 0, r.output
+        figs[name] = {f.name: f.read_bytes() for f in sorted((out / "figures").glob("*.svg"))}
+    assert figs["plain"].keys() == figs["study"].keys()
+    assert [k for k in figs["plain"] if figs["plain"][k] != figs["study"][k]] == ["il.svg"]
 
 
 def test_sweep_trend_flat_parameter_and_heat_map(client, tmp_path):
