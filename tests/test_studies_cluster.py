@@ -1,7 +1,7 @@
 """Studies on a real Dask LocalCluster (2 worker processes, 1 thread each, one per module).
 
-Short records (0.3 s, a 0.2 s event window) and 2–6 samples per study keep the module fast; the
-statistics are checked against closed forms in test_studies_variability.py.
+Short records (0.3 s, a 0.2 s event window) and 2–6 samples or grid points per study keep the
+module fast; the statistics are checked against closed forms in test_studies_variability.py.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ distributed = pytest.importorskip("distributed")
 
 SIM = SimSettings(duration_s=0.3, window_length_s=0.2)
 SPEC = MonteCarloSpec(
-    n=4, seed=11, covs=(parse_cov("pad.stiffness_n_m=0.3"), parse_cov("ballast.stiffness_n_m=0.2")),
+    n=3, seed=11, covs=(parse_cov("pad.stiffness_n_m=0.3"), parse_cov("ballast.stiffness_n_m=0.2")),
     hanging_fraction=0.1, drop_height_sd_m=5e-4, paired=False, sim=SIM)
 
 
@@ -63,11 +63,11 @@ def test_montecarlo_stores_one_row_per_sample_and_its_percentiles(reference_run)
     d = result.to_dict()
     assert set(d) == {"study_id", "n", "seed", "spec", "bands", "positions", "levels",
                       "coverage", "runtime_s", "workers"}
-    assert d["n"] == 4 and d["seed"] == 11 and d["workers"] == 2 and d["coverage"] is None
+    assert d["n"] == 3 and d["seed"] == 11 and d["workers"] == 2 and d["coverage"] is None
     assert len(d["bands"][0]) == 2 and {"nominal_hz", "centre_hz"} == set(d["bands"][0])
     for p in ("rail", "sleeper", "ballast"):
         il = np.array(t.column(f"il_{p}_db").to_pylist())
-        assert il.shape == (4, len(d["bands"]))
+        assert il.shape == (3, len(d["bands"]))
         for q in (5, 50, 95):
             np.testing.assert_array_equal(d["positions"][p][f"p{q}_db"],
                                           np.percentile(il, q, axis=0))
@@ -81,7 +81,7 @@ def test_montecarlo_stores_one_row_per_sample_and_its_percentiles(reference_run)
     assert np.any(np.array(d["positions"]["rail"]["p95_db"])
                   > np.array(d["positions"]["rail"]["p5_db"]) + 0.1)
     info = result.run.info
-    assert (info.kind, info.n, info.seed) == ("montecarlo", 4, 11)
+    assert (info.kind, info.n, info.seed) == ("montecarlo", 3, 11)
     assert info.spec["covs"] == {"ballast.stiffness_n_m": 0.2, "pad.stiffness_n_m": 0.3}
 
 
@@ -96,7 +96,7 @@ def test_predicted_band_for_the_report(reference_run):
     result, store = reference_run
     band = predicted_band(store, result.run.study_id[:6])
     d = result.to_dict()
-    assert band.study_id == d["study_id"] and band.n == 4
+    assert band.study_id == d["study_id"] and band.n == 3
     np.testing.assert_array_equal(band.positions["rail"]["p95_db"],
                                   d["positions"]["rail"]["p95_db"])
     nominal = [d["bands"][3]["nominal_hz"], 7.0, d["bands"][10]["nominal_hz"]]
