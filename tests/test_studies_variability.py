@@ -40,9 +40,9 @@ def params():
 
 @pytest.mark.parametrize("cov", [0.05, 0.3, 1.0])
 def test_lognormal_factors_have_mean_one_and_the_given_cov(cov):
-    """E f = 1 and sd f = cov exactly (log-normal moments, JKB 1994 eq. 14.8). Tolerances:
-    5 standard errors of the sample mean (cov/√n) and of the sample sd (σ·√((κ−1)/4n), κ the
-    log-normal kurtosis), n = 400 000."""
+    """E f = 1 and sd f = cov exactly (log-normal moments: Johnson, Kotz & Balakrishnan 1994,
+    ch. 14). Tolerances: 5 standard errors of the sample mean (cov/√n) and of the sample sd
+    (σ·√((κ−1)/4n), κ the log-normal kurtosis), n = 400 000."""
     n = 400_000
     f = lognormal_factors(np.random.default_rng(1), cov, n)
     s2 = math.log1p(cov * cov)

@@ -11,7 +11,7 @@ Models
 - Varied parameter: ``value · f`` with ``f`` mean-one log-normal, coefficient of variation
   ``cov``: ``σ² = ln(1 + cov²)``, ``f = exp(σ z − σ²/2)``, ``z ~ N(0, 1)``; then ``E f = 1`` and
   ``sd f = cov`` exactly (log-normal moments: Johnson, Kotz & Balakrishnan, *Continuous
-  Univariate Distributions* vol. 1, 2nd ed. 1994, eq. 14.8a–b). Log-normal because stiffnesses
+  Univariate Distributions* vol. 1, 2nd ed. 1994, ch. 14). Log-normal because stiffnesses
   are positive and their scatter multiplicative.
 - Per support: one factor per support, written into the parameter set's explicit per-support
   factor array ``site.<section>_<quantity>_factor`` (e.g. ``pad.stiffness_n_m`` →
