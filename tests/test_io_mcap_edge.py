@@ -164,8 +164,12 @@ def test_lz4_file(tmp_path):
 def test_corrupt_message_and_unsupported_encoding(tmp_path):
     good = _blocks(np.zeros(500), t0=T0_NS, step=25_000_000)
     p = _write(tmp_path / "badjson.mcap", {"/accel/rail": [good[0], b"{not json"]})
-    with pytest.raises(ReaderError, match=r"/accel/rail, message 2: cannot decode json"):
-        reader.read(p)
+    with pytest.warns(reader.McapSalvageWarning, match=r"/accel/rail: 1 message.*first 2"):
+        rec = reader.read(p)  # the bad message is skipped and said, the good one kept
+    assert rec.n_samples == 250 and "undecodable_messages" in rec.flags
+    assert "cannot decode json" in rec.meta["undecodable_messages"]["/accel/rail"]["first_reason"]
+    with pytest.raises(ReaderError, match=r"strict.*/accel/rail: 1 message.*cannot decode json"):
+        reader.read(p, strict=True)
     q = _write(tmp_path / "cbor.mcap", {"/accel/rail": [b"\xa0"]}, encoding="cbor")
     with pytest.raises(ReaderError, match="cbor.*not supported"):
         reader.read(q)
@@ -191,7 +195,8 @@ def test_hint_errors(tmp_path):
 
 def test_nan_and_null_samples(tmp_path):
     """NaN written by the logger is kept and flagged; JSON null (JSON has no NaN) becomes NaN
-    the same way; a string in a sample array is an error naming the topic and message."""
+    the same way; a message with a string in its sample array is skipped and flagged, naming
+    the topic and message."""
     x = np.arange(500, dtype=np.float64)
     x[123] = np.nan
     p = _write(tmp_path / "nan.mcap", {"/accel/rail": _blocks(x, t0=T0_NS, step=25_000_000)})
@@ -204,8 +209,9 @@ def test_nan_and_null_samples(tmp_path):
     assert np.flatnonzero(np.isnan(rec.data[0])).tolist() == [253] and "nan" in rec.flags
     bad = _blocks(np.zeros(500), t0=T0_NS, step=25_000_000)
     bad[1]["samples"][3] = "overload"
-    with pytest.raises(ReaderError, match=r"/accel/rail, message 2: unreadable"):
-        reader.read(_write(tmp_path / "str.mcap", {"/accel/rail": bad}))
+    with pytest.warns(reader.McapSalvageWarning, match=r"/accel/rail: 1 message.*first 2 .unread"):
+        rec = reader.read(_write(tmp_path / "str.mcap", {"/accel/rail": bad}))
+    assert rec.n_samples == 250 and rec.flags == ("undecodable_messages",)
 
 
 def test_constant_t0_and_jittery_stamps_explained(tmp_path):

@@ -182,8 +182,9 @@ def test_protobuf_wire_path_reads_what_the_message_classes_read(tmp_path, monkey
                                                      ("c", "ballast"))))
     path = write_batched_mcap(rec, tmp_path / "sb.mcap", block_size=1000, chunk_size=20_000)
     fast = reader.read(path)
-    # views of mapped chunks are kept, not copied; bytes chunks are copied out
-    assert len(adopted) == (3 * 13 if large_chunk_bytes == 0 else 0)
+    # views of mapped chunks are kept, not copied; bytes chunks are copied out (a topic's
+    # first message is read through the message classes, which decide the wire path)
+    assert len(adopted) == (3 * 12 if large_chunk_bytes == 0 else 0)
     # one topic of three: a view would hold its chunk with the other topics' bytes; copied
     adopted.clear()
     one = reader.read(path, topics=["/accel/rail"])

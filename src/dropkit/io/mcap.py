@@ -19,6 +19,12 @@ Gravity: a ROS 2 IMU reports the specific force, so a level sensor's ``linear_ac
 reads about +9.81 m/s² at rest. The reader keeps what the sensor said — the store holds the raw
 signal and DC removal is the DSP's job (``dropkit.dsp.event_window`` removes the mean).
 
+A message that does not decode (a logger's cut-off first message, a garbled one) is skipped,
+not its topic: it is counted per topic in ``meta["undecodable_messages"]``, the recording gets
+the flag ``"undecodable_messages"`` and a warning, and its samples are missing (a NaN gap when
+later messages follow). A topic none of whose first :data:`FIRST_MESSAGE_ATTEMPTS` messages
+decode is skipped whole (``meta["skipped_topics"]``). ``strict=True`` refuses both.
+
 Truncated files (power loss while logging) are salvaged up to the last complete chunk (or
 message, when unchunked): the recording gets the flag ``"salvaged"``, ``meta["salvage"]`` says
 where and why reading stopped, and a :class:`McapSalvageWarning` is issued. ``strict=True``
@@ -59,7 +65,37 @@ _EXTRACTED_SCALARS = tuple(f for f in mf.Extracted._fields if f != "values")
 
 
 class McapSalvageWarning(UserWarning):
-    """A truncated or corrupt MCAP was read up to its last complete chunk/message."""
+    """An MCAP was read with parts of it left out: a truncated or corrupt tail, a damaged
+    chunk, or messages that do not decode (the recording is flagged and ``meta`` says what)."""
+
+
+#: messages of a topic tried before it is skipped as not holding recognisable samples —
+#: dropkit choice: a logger cut off while writing leaves one bad first message (two when it
+#: restarts), while a topic of other data (logs, images) fails on every message; three tries
+#: tell the two apart and bound the decoding spent on topics that are not read
+FIRST_MESSAGE_ATTEMPTS = 3
+
+
+class _UndecodableError(DropkitError):
+    """One message that its decoder library refuses (cut short or garbled)."""
+
+
+@dataclass
+class _Undecodable:
+    """Messages of one MCAP channel that did not decode or did not fit its field plan."""
+
+    seen: int = 0  # messages of the channel so far (1-based number of the current one)
+    numbers: list[int] = field(default_factory=list)  # message numbers within the channel
+    first_reason: str = ""
+
+    def note(self, exc: BaseException) -> None:
+        if not self.numbers:
+            self.first_reason = str(exc)
+        self.numbers.append(self.seen)
+
+    def to_meta(self) -> dict[str, Any]:
+        return {"count": len(self.numbers), "messages": self.numbers[:100],
+                "first_reason": self.first_reason}
 
 
 def sniff(path: str | Path) -> bool:
@@ -92,6 +128,7 @@ class _Source:
     raw_pending: bool = False
     t0_is_ns: bool = False
     field_names: tuple[str, ...] = ()
+    undecodable: _Undecodable = field(default_factory=_Undecodable)
 
     def add(self, ex: mf.Extracted, seq: int, *, adopt: bool = False) -> None:
         """Append one message's samples; ``adopt`` keeps a view of an inflated chunk as it is
@@ -200,8 +237,8 @@ def read(
     Recording
         ``data`` in SI, ``t0`` = device time of the first sample (UTC), ``meta`` with
         ``header``, ``topics``, ``t0_ns`` and, when they apply, ``gaps``, ``salvage``,
-        ``skipped_topics``, ``alignment``; ``flags`` among ``"salvaged"``, ``"gaps"``,
-        ``"nan"``.
+        ``skipped_topics``, ``undecodable_messages``, ``alignment``; ``flags`` among
+        ``"salvaged"``, ``"gaps"``, ``"nan"``, ``"undecodable_messages"``.
 
     Raises
     ------
@@ -226,7 +263,7 @@ def read(
     if res.unknown_records:  # application records, skipped (or a damaged record header)
         meta["mcap_unknown_records"] = {f"0x{k:02x}": v for k, v in res.unknown_records.items()}
     flags: list[str] = []
-    salvage_note = None
+    notes: list[str] = []  # warnings, issued once the recording is assembled
     if not res.complete:
         where = f"byte {res.stop_offset} of {res.file_size}"
         if not sources:
@@ -242,7 +279,7 @@ def read(
             "chunks_kept": res.n_chunks, "messages_kept": res.n_messages,
         }
         flags.append("salvaged")
-        salvage_note = (
+        notes.append(
             f"{path}: truncated MCAP salvaged — {res.stop_reason} at {where}; kept "
             f"{res.n_messages} messages in {res.n_chunks} complete chunks, {lost} trailing "
             "bytes unread"
@@ -257,6 +294,17 @@ def read(
     if not sources:
         what = f" on topics {sorted(wanted_topics)}" if wanted_topics is not None else ""
         raise ReaderError(path, f"MCAP holds no messages{what}")
+    bad = {s.topic: s.undecodable.to_meta() for s in sources.values() if s.undecodable.numbers}
+    if bad:
+        listing = "; ".join(f"{t}: {b['count']} message(s), first {b['messages'][0]} "
+                            f"({b['first_reason']})" for t, b in bad.items())
+        if strict:
+            raise ReaderError(path, f"strict mode refuses messages that do not decode — "
+                                    f"{listing}")
+        meta["undecodable_messages"] = bad
+        flags.append("undecodable_messages")
+        notes.append(f"{path}: messages skipped because they do not decode, their samples "
+                     f"are missing — {listing}")
     for role, name in (fields or {}).items():
         if all(role in src.plan.missing_hints(fields) for src in sources.values()):
             found = "; ".join(f"{s.topic}: {', '.join(s.field_names)}" for s in sources.values())
@@ -268,8 +316,8 @@ def read(
         if isinstance(exc, ReaderError):
             raise
         raise ReaderError(path, str(exc)) from exc
-    if salvage_note is not None:
-        warnings.warn(McapSalvageWarning(salvage_note), stacklevel=2)
+    for note in notes:
+        warnings.warn(McapSalvageWarning(note), stacklevel=2)
     return rec
 
 
@@ -280,6 +328,7 @@ def _collect(
     """Scan the file: one :class:`_Source` per recognised channel, reasons for the others."""
     sources: dict[int, _Source] = {}
     skipped: dict[int, dict[str, Any]] = {}
+    undecodable: dict[int, _Undecodable] = {}
 
     def wanted(cid: int) -> bool:
         if cid in skipped:
@@ -292,33 +341,46 @@ def _collect(
     try:
         with open(path, "rb") as fh:
             for n, msg in enumerate(scan(fh, res, validate_crcs=validate_crcs, wanted=wanted)):
-                src = sources.get(msg.channel_id)
+                cid = msg.channel_id
+                if cid in skipped:  # messages of a chunk filtered before the topic was skipped
+                    continue
+                bad = undecodable.setdefault(cid, _Undecodable())
+                bad.seen += 1
+                src = sources.get(cid)
                 if src is None:
-                    src = _new_source(path, msg, res, skipped, fields=fields, axis=axis,
-                                      dtype=dtype)
-                    if src is None:
-                        continue
-                    sources[msg.channel_id] = src
+                    src = _new_source(path, msg, n, res, skipped, bad, fields=fields,
+                                      axis=axis, dtype=dtype)
+                    if src is not None:
+                        sources[cid] = src
+                    continue
                 try:
                     ex = src.wire(msg.data) if src.wire is not None else None
+                    adopt = ex is not None and msg.keepable and _views(ex.values, msg.data)
                     if ex is None:
-                        src.add(src.extract(_decode(src, msg.data)), n)
-                    else:
-                        src.add(ex, n, adopt=msg.keepable and _views(ex.values, msg.data))
-                except (DropkitError, mf.FieldError) as exc:
+                        ex = src.extract(_decode(src, msg.data))
+                except (_UndecodableError, mf.FieldError) as exc:
+                    bad.note(exc)  # a cut or garbled message: skipped and counted, not fatal
+                    continue
+                try:
+                    src.add(ex, n, adopt=adopt)
+                except DropkitError as exc:
                     raise ReaderError(
-                        path, f"topic {src.topic}, message {len(src.blocks) + 1}: {exc}"
+                        path, f"topic {src.topic}, message {bad.seen}: {exc}"
                     ) from exc
     except NotMcapError:
         raise ReaderError(path, _not_mcap_reason(path)) from None
     except OSError as exc:
         raise ReaderError(path, f"cannot read: {exc.strerror or exc}") from exc
+    for cid, bad in undecodable.items():
+        if cid not in sources and cid not in skipped:  # fewer messages than the attempts
+            skipped[cid] = _skip_entry(res.channels[cid], res, bad)
     # several MCAP channels on one topic (two logger processes): "/t", "/t#2", … as labels
     count: dict[str, int] = {}
     for src in sources.values():
         count[src.topic] = count.get(src.topic, 0) + 1
         if count[src.topic] > 1:
             src.topic = f"{src.topic}#{count[src.topic]}"
+        src.undecodable = undecodable[src.channel_id]
     return sources, skipped
 
 
@@ -339,10 +401,22 @@ def _not_mcap_reason(path: Path) -> str:
     return "not an MCAP file (no MCAP magic at the start; random or unknown binary data)"
 
 
+def _skip_entry(ch: Any, res: ScanResult, bad: _Undecodable) -> dict[str, Any]:
+    schema = res.schemas.get(ch.schema_id) if ch.schema_id else None
+    tried = len(bad.numbers)
+    reason = bad.first_reason if tried <= 1 else (
+        f"{bad.first_reason} (and the next {tried - 1} message(s) alike)")
+    return {"topic": ch.topic, "schema": schema.name if schema is not None else "",
+            "reason": reason}
+
+
 def _new_source(
-    path: Path, msg: Any, res: ScanResult, skipped: dict[int, dict[str, Any]], *,
-    fields: Mapping[str, str] | None, axis: str, dtype: str | None,
+    path: Path, msg: Any, n: int, res: ScanResult, skipped: dict[int, dict[str, Any]],
+    bad: _Undecodable, *, fields: Mapping[str, str] | None, axis: str, dtype: str | None,
 ) -> _Source | None:
+    """The source of a channel from its first message that decodes and fits a field plan;
+    None while its first messages do not (each counted in ``bad``; after
+    :data:`FIRST_MESSAGE_ATTEMPTS` the channel is skipped)."""
     ch = res.channels.get(msg.channel_id)
     if ch is None:
         raise ReaderError(path, f"message on channel id {msg.channel_id} without its Channel "
@@ -351,19 +425,32 @@ def _new_source(
     schema_name = schema.name if schema is not None else ""
     try:
         decode = _decoder_for(ch, schema)
-        obj = decode(msg.data)
-        plan = mf.make_plan(obj, fields=fields, axis=axis)
-    except (DropkitError, mf.FieldError) as exc:
+    except DropkitError as exc:  # no decoder for the encoding: no message of it will decode
         skipped[ch.id] = {"topic": ch.topic, "schema": schema_name, "reason": str(exc)}
         return None
-    except Exception as exc:  # a decoder library's own error: say which message and why
-        skipped[ch.id] = {"topic": ch.topic, "schema": schema_name,
-                          "reason": f"first message does not decode: {type(exc).__name__}: {exc}"}
+    try:
+        try:
+            obj = decode(msg.data)
+        except Exception as exc:  # noqa: BLE001 - a decoder library's own error, kept as text
+            raise _UndecodableError(
+                f"message does not decode: {type(exc).__name__}: {exc}") from exc
+        plan = mf.make_plan(obj, fields=fields, axis=axis)
+    except (_UndecodableError, mf.FieldError) as exc:
+        bad.note(exc)
+        if len(bad.numbers) >= FIRST_MESSAGE_ATTEMPTS:
+            skipped[ch.id] = _skip_entry(ch, res, bad)
         return None
     extract = mf.make_extractor(plan, dtype=dtype)
-    wire = _wire_reader(obj, plan, msg.data, extract) if ch.message_encoding == "protobuf" else None
-    return _Source(ch.id, ch.topic, schema_name, ch.message_encoding, dict(ch.metadata), plan,
-                   decode, extract, wire, field_names=tuple(mf.field_paths(obj)))
+    src = _Source(ch.id, ch.topic, schema_name, ch.message_encoding, dict(ch.metadata), plan,
+                  decode, extract, field_names=tuple(mf.field_paths(obj)))
+    try:
+        src.add(extract(obj), n)
+    except mf.FieldError as exc:  # fits the plan made from it, yet not readable: a bad message
+        bad.note(exc)
+        return None
+    if ch.message_encoding == "protobuf":
+        src.wire = _wire_reader(obj, plan, msg.data, extract)
+    return src
 
 
 def _wire_reader(
@@ -411,7 +498,7 @@ def _decode(src: _Source, data: bytes) -> Any:
     try:
         return src.decode(data)
     except Exception as exc:  # decoder libraries raise their own types; keep the cause visible
-        raise DropkitError(
+        raise _UndecodableError(
             f"cannot decode {src.encoding} message ({type(exc).__name__}: {exc})"
         ) from exc
 
