@@ -123,3 +123,98 @@ def test_topic_whose_messages_never_decode_is_dropped_whole(tmp_path):
                                                       x["/accel/ballast"]]))
     (skip,) = rec.meta["skipped_topics"]
     assert skip["topic"] == "/accel/rail" and "does not decode" in skip["reason"]
+
+
+# -- device clocks far off -------------------------------------------------------------------
+DAY_NS = 86_400 * NS
+
+
+@pytest.mark.parametrize(("block_t0", "jump"), [
+    (0, "from 0 ns to 1772323200000000000 ns"),  # a block stamped at the epoch
+    (T0_NS + 5 * 50_000_000 + DAY_NS, "from 1772323200350000000 ns to 1772409600250000000"),
+], ids=["epoch", "day"])
+def test_block_far_off_is_refused_naming_topic_and_jump(tmp_path, block_t0, jump):
+    """One sleeper block stamped far off: filling the jump would take 124 TiB (t0 = 0) or
+    864 M mostly-NaN samples (6.8 GB, a day); it is refused with a ReaderError naming the
+    topic and the jump, before any large allocation. An explicit ``max_gap_s`` admits a
+    known pause instead (here 2 s of NaN for a block stamped 2 s late)."""
+    x = _signals(4000)
+    path = _write(tmp_path / "clock.mcap", x, t0_ns={("/accel/sleeper", 5): block_t0})
+    with pytest.raises(ReaderError, match=rf"/accel/sleeper: device time jumps {jump}.*"
+                                          "clock fault"):
+        reader.read(path)
+    late = _write(tmp_path / "late.mcap", x,
+                  t0_ns={("/accel/sleeper", 7): T0_NS + 7 * 50_000_000 + 2 * NS})
+    with pytest.raises(ReaderError, match=r"/accel/sleeper: .*, 2 s of missing.*than the 1 s"):
+        reader.read(late, max_gap_s=1.0)
+    rec = reader.read(late, max_gap_s=3.0, align="union")
+    sleeper = rec.data[rec.names.index("/accel/sleeper")]
+    np.testing.assert_array_equal(sleeper[:3500], np.r_[x["/accel/sleeper"][:3500]])
+    assert np.isnan(sleeper[3500 + BLOCK : 3500 + BLOCK + 20_000 - BLOCK]).all()
+    assert "gaps" in rec.flags
+
+
+def test_default_gap_limit_relative_and_absolute():
+    """The default limit: 100 × the topic's duration, at least 60 s, at most 1 h."""
+    from dropkit.io import mcap_timeline as tl
+
+    assert tl.gap_limit_s(20_000, FS) == 200.0      # 2 s of data: 200 s
+    assert tl.gap_limit_s(1000, FS) == 60.0         # 0.1 s of data: the 60 s floor
+    assert tl.gap_limit_s(36_000_000, FS) == 3600.0  # 1 h of data: the 1 h ceiling
+    assert tl.gap_limit_s(10, FS, max_gap_s=5.0) == 5.0
+
+
+def test_topics_a_day_apart_refused_in_union(tmp_path):
+    """The ballast logger's clock is a day ahead: in union mode its padding would be a day of
+    NaN; refused naming the topic. (Intersection already refuses topics that never overlap.)"""
+    x = _signals(2000)
+    shifted = {("/accel/ballast", k): T0_NS + DAY_NS + k * 50_000_000 for k in range(4)}
+    path = _write(tmp_path / "apart.mcap", x, t0_ns=shifted)
+    with pytest.raises(ReaderError, match=r"topic /accel/\w+: it starts .*clock fault"):
+        reader.read(path, align="union")
+    with pytest.raises(ReaderError, match="do not overlap"):
+        reader.read(path)
+
+
+@pytest.mark.parametrize("t0", [2**63, 2**64 + 5, -(2**63) - 1, 1e300, "nan"])
+def test_t0_beyond_int64_ns_is_a_reader_error(tmp_path, t0):
+    """A ``t0_ns`` beyond int64 (a garbled clock field) raised OverflowError; a float beyond
+    range or NaN became a wrapped time. Each is a ReaderError naming the topic."""
+    x = _signals(2000)
+    path = tmp_path / "big.mcap"
+    _write(path, x, t0_ns={("/accel/rail", 1): 0})
+    # rewrite block 1 of the rail with the raw value (json.dumps writes NaN for float nan)
+    data = path.read_bytes()
+    path.unlink()
+    assert data
+    with open(path, "wb") as fh:
+        w = Writer(fh, chunk_size=1 << 16, compression=CompressionType.NONE)
+        w.start()
+        cid = w.register_channel("/accel/rail", "json", 0)
+        for k in range(4):
+            msg = json.loads(_message(x["/accel/rail"], k, T0_NS))
+            if k == 1:
+                msg["t0_ns"] = float("nan") if t0 == "nan" else t0
+            w.add_message(cid, log_time=k, data=json.dumps(msg).encode(), publish_time=k)
+        w.finish()
+    with pytest.raises(ReaderError, match=r"/accel/rail.*(int64 ns range|not a number)"):
+        reader.read(path)
+
+
+def test_timestamp_composite_beyond_int64_is_a_reader_error(tmp_path):
+    """A ``{sec, nanosec}`` stamp with ``sec`` near 2**63 (ROS 2 IMU with a garbled clock):
+    the integer ns do not fit int64."""
+    x = _signals(500)["/accel/rail"]
+    path = tmp_path / "stamp.mcap"
+    with open(path, "wb") as fh:
+        w = Writer(fh, compression=CompressionType.NONE)
+        w.start()
+        cid = w.register_channel("/accel/rail", "json", 0)
+        for k in range(3):
+            sec = 2**62 if k == 1 else T0_NS // NS + k
+            msg = {"timestamp": {"sec": sec, "nanosec": 0}, "sample_rate_hz": 1.0,
+                   "unit": "m/s^2", "samples": [float(x[k])]}
+            w.add_message(cid, log_time=k, data=json.dumps(msg).encode(), publish_time=k)
+        w.finish()
+    with pytest.raises(ReaderError, match=r"/accel/rail.*int64 ns range"):
+        reader.read(path)

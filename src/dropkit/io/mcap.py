@@ -193,6 +193,7 @@ def read(
     dtype: str | None = None,
     align: str = "intersection",
     validate_crcs: bool = True,
+    max_gap_s: float | None = None,
     **_other_hints: Any,
 ) -> Recording:
     """Read an MCAP log into a :class:`~dropkit.recording.Recording` (SI units).
@@ -231,6 +232,10 @@ def read(
         :mod:`dropkit.io.mcap_timeline`).
     validate_crcs : bool
         Check chunk CRCs (a mismatch is treated like a truncation).
+    max_gap_s : float, optional
+        Most NaN, s, a topic may need for its gaps (and, with ``align="union"``, its padding);
+        default :func:`~dropkit.io.mcap_timeline.gap_limit_s`: 100 × the topic's duration,
+        at least 60 s, at most 3600 s. More is refused as a device clock fault.
 
     Returns
     -------
@@ -311,11 +316,15 @@ def read(
             raise ReaderError(path, f"field {name!r} (hinted for {role}) is in no topic — {found}")
     try:
         rec = _assemble(sources, meta, flags, fs_hz=fs_hz, units=units,
-                        channel_map=channel_map, strict=strict, dtype=dtype, align=align)
+                        channel_map=channel_map, strict=strict, dtype=dtype, align=align,
+                        max_gap_s=max_gap_s)
     except (tl.TimelineError, DropkitError) as exc:
         if isinstance(exc, ReaderError):
             raise
         raise ReaderError(path, str(exc)) from exc
+    except MemoryError as exc:  # gaps are bounded, yet a long recording may not fit
+        raise ReaderError(path, "not enough memory for the recording's samples (read fewer "
+                                "topics with the topics hint)") from exc
     for note in notes:
         warnings.warn(McapSalvageWarning(note), stacklevel=2)
     return rec
@@ -520,7 +529,7 @@ def _unit_of(src: _Source, units: str | None) -> tuple[str, str]:
 
 
 def _track_of(src: _Source, fs_hint: float | None, dtype_hint: str | None,
-              fs_source: dict[str, str]) -> tl.Track:
+              fs_source: dict[str, str], max_gap_s: float | None) -> tl.Track:
     blocks = src.blocks
     lengths = tl.block_lengths(blocks)
     fs = src.fs_hz
@@ -532,14 +541,17 @@ def _track_of(src: _Source, fs_hint: float | None, dtype_hint: str | None,
         fs = float(fs_hint)
         fs_source[src.topic] = "fs_hz hint"
     if src.t0_is_ns:
-        t0_ns = np.asarray(src.t0, dtype=np.int64)
+        scale = 1
     else:
         scale = mf.t0_scale_from_name(src.plan.t0 or "")
         if scale is None and fs is not None and src.raw_pending is False:
             scale = tl.choose_scale(src.t0, lengths, fs)
         if scale is None:
             scale = mf.t0_scale_from_magnitude(src.t0[0])
+    try:
         t0_ns = tl.to_ns(src.t0, scale)
+    except tl.TimelineError as exc:
+        raise DropkitError(f"topic {src.topic}: {exc}") from exc
     if fs is None:
         fs = tl.estimate_fs(t0_ns)
         fs_source[src.topic] = "estimated from the stamps"
@@ -558,7 +570,8 @@ def _track_of(src: _Source, fs_hint: float | None, dtype_hint: str | None,
         blocks = [np.frombuffer(b, dtype=code) for b in blocks]
         if src.m > 1:
             blocks = [b.reshape(-1, src.m) for b in blocks]
-    track = tl.build_track(src.topic, t0_ns, blocks, fs, src.m, np.asarray(src.seq))
+    track = tl.build_track(src.topic, t0_ns, blocks, fs, src.m, np.asarray(src.seq),
+                           max_gap_s=max_gap_s)
     src.blocks = []
     return track
 
@@ -593,7 +606,7 @@ def _channels_of(src: _Source, unit: str, quantity: str,
 def _assemble(
     sources: dict[int, _Source], meta: dict[str, Any], flags: list[str], *,
     fs_hz: float | None, units: str | None, channel_map: Mapping[str, str] | None,
-    strict: bool, dtype: str | None, align: str,
+    strict: bool, dtype: str | None, align: str, max_gap_s: float | None,
 ) -> Recording:
     """Units and channels first (cheap errors first), then tracks, alignment and the data."""
     units_meta: dict[str, str] = {}
@@ -613,7 +626,7 @@ def _assemble(
             "fields": src.plan.to_dict(), "metadata": src.metadata,
         }
     fs_source: dict[str, str] = {}
-    tracks = [_track_of(src, fs_hz, dtype, fs_source) for src in sources.values()]
+    tracks = [_track_of(src, fs_hz, dtype, fs_source, max_gap_s) for src in sources.values()]
     fs = tracks[0].fs_hz
     if any(abs(t.fs_hz / fs - 1.0) > 1e-6 for t in tracks):
         raise DropkitError(
@@ -621,7 +634,7 @@ def _assemble(
             + ", ".join(f"{t.topic}: {t.fs_hz:g} Hz" for t in tracks)
             + "); read them separately with the topics hint"
         )
-    al = tl.align(tracks, fs, mode=align)
+    al = tl.align(tracks, fs, mode=align, max_gap_s=max_gap_s)
     # gaps on the output grid (sample 0 = the recording's t0)
     gaps = [(t.topic, off + start, n) for t, off in zip(tracks, al.offsets, strict=True)
             for start, n in t.gaps if off + start < al.n_out and off + start + n > 0]

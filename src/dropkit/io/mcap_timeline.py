@@ -13,7 +13,11 @@ Per topic (a *track*):
   (re-sent message) and is dropped (counted in ``duplicates``); any other overlap is an error;
 * a block starting after the previous one ends leaves a **gap**: the missing samples are filled
   with NaN (so the time base of everything after the gap stays right) and reported (count,
-  where, total missing samples). ``strict=True`` refuses gaps instead.
+  where, total missing samples). ``strict=True`` refuses gaps instead;
+* the NaN a track needs is bounded (:func:`gap_limit_s`: relative to the samples it holds and
+  absolutely): beyond that a device clock is off (a block stamped 0 or a day late), and the
+  track is refused with an error naming the topic and the jump instead of filling terabytes
+  with NaN. Times beyond the int64 ns range are refused the same way (:func:`to_ns`).
 
 Across tracks (several topics, each with its own ``T0``): the grid origin is the earliest
 ``T0``; each track is placed at ``round((T0_k - T0_min)·fs)`` samples — no interpolation, so a
@@ -33,6 +37,18 @@ import numpy as np
 from dropkit.io.anon_memory import mapped_array
 
 _NS_PER_S = 1_000_000_000
+_INT64_MAX = np.iinfo(np.int64).max
+
+#: longest NaN span a topic may need, s, whatever its length — dropkit choice: an hour of NaN at
+#: 10 kHz is 36 M samples (288 MB) per channel; a longer silence is a device clock fault (or two
+#: recordings in one file), not a dropout
+MAX_GAP_S = 3600.0
+#: the NaN a topic needs may be at most this many times the duration of the samples it holds —
+#: dropkit choice: a recording more than 99 % NaN is a clock fault (one block stamped a day
+#: off turns 2 s of data into 864 M samples at 10 kHz), not a logger that missed messages
+MAX_GAP_RATIO = 100.0
+#: ... but this much NaN is always accepted, s (a short recording with a pause in it)
+MIN_GAP_LIMIT_S = 60.0
 
 
 class TimelineError(Exception):
@@ -117,10 +133,46 @@ class BlockStore:
 
 
 def to_ns(values: list[Any], scale_ns: int) -> np.ndarray:
-    """Times as int64 ns: integers are scaled exactly, floats rounded to the nearest ns."""
+    """Times as int64 ns: integers are scaled exactly, floats rounded to the nearest ns.
+
+    Raises
+    ------
+    TimelineError
+        A time that is not finite or lies beyond the int64 ns range (± 292 years around
+        1970): a device clock fault or a misread field, never a sample time.
+    """
     if all(isinstance(v, (int, np.integer)) for v in values):
-        return np.asarray(values, dtype=np.int64) * np.int64(scale_ns)
-    return np.rint(np.asarray(values, dtype=np.float64) * scale_ns).astype(np.int64)
+        lim = _INT64_MAX // scale_ns
+        bad = next((v for v in values if not -lim <= int(v) <= lim), None)
+        if bad is None:
+            return np.asarray(values, dtype=np.int64) * np.int64(scale_ns)
+    else:
+        t = np.asarray(values, dtype=np.float64) * scale_ns
+        bad_at = np.flatnonzero(~(np.abs(t) < 2.0**63))  # NaN and ±inf too
+        if not bad_at.size:
+            return np.rint(t).astype(np.int64)
+        bad = values[int(bad_at[0])]
+    raise TimelineError(
+        f"device time {bad!r} (× {scale_ns} ns) is outside the int64 ns range (years "
+        "1678–2262): a device clock fault or a misread time field"
+    )
+
+
+def gap_limit_s(held_samples: int, fs_hz: float, max_gap_s: float | None = None) -> float:
+    """The most NaN, s, a topic holding ``held_samples`` may need on its grid: ``max_gap_s``
+    when given, else :data:`MAX_GAP_RATIO` times its duration, at least
+    :data:`MIN_GAP_LIMIT_S` and at most :data:`MAX_GAP_S`."""
+    if max_gap_s is not None:
+        return float(max_gap_s)
+    return min(MAX_GAP_S, max(MIN_GAP_LIMIT_S, MAX_GAP_RATIO * held_samples / fs_hz))
+
+
+def _clock_jump(topic: str, what: str, jump_s: float, limit_s: float) -> TimelineError:
+    return TimelineError(
+        f"topic {topic}: {what}, {jump_s:.9g} s of missing samples — more than the "
+        f"{limit_s:g} s a recording may lack (a device clock fault, not a dropout); check the "
+        "device clock, read the topics one at a time with the topics hint, or raise max_gap_s"
+    )
 
 
 def choose_scale(values: list[Any], lengths: np.ndarray, fs_hz: float) -> int | None:
@@ -181,9 +233,10 @@ def block_lengths(blocks: BlockStore | list[np.ndarray]) -> np.ndarray:
 
 def build_track(
     topic: str, t0_ns: np.ndarray, blocks: BlockStore | list[np.ndarray], fs_hz: float, m: int,
-    seq: np.ndarray | None = None,
+    seq: np.ndarray | None = None, *, max_gap_s: float | None = None,
 ) -> Track:
-    """Sort the blocks by device time, drop re-sent duplicates, find gaps; raise on overlaps.
+    """Sort the blocks by device time, drop re-sent duplicates, find gaps; raise on overlaps
+    and on gaps longer than :func:`gap_limit_s` allows (their sum: the NaN the track needs).
 
     ``seq`` numbers the blocks in arrival order across topics (default: this topic's order);
     :func:`fill` copies them in that order."""
@@ -193,6 +246,12 @@ def build_track(
     order = np.argsort(t0_ns, kind="stable")
     t_sorted = t0_ns[order]
     origin = int(t_sorted[0])
+    limit_s = gap_limit_s(int(lengths.sum()), fs_hz, max_gap_s)
+    if int(t_sorted[-1]) - origin > _INT64_MAX:  # would overflow below; far beyond any limit
+        i = int(np.argmax(np.diff(t_sorted.astype(np.float64))))
+        raise _clock_jump(topic, f"device time jumps from {int(t_sorted[i])} ns to "
+                                 f"{int(t_sorted[i + 1])} ns",
+                          (float(t_sorted[i + 1]) - float(t_sorted[i])) / _NS_PER_S, limit_s)
     pos = (t_sorted - origin).astype(np.float64) * (fs_hz / _NS_PER_S)
     starts = np.rint(pos).astype(np.int64)
     residual = float(np.max(np.abs(pos - starts))) if pos.size else 0.0
@@ -228,6 +287,12 @@ def build_track(
         )
     gap_at = np.flatnonzero(starts[1:] > ends[:-1])
     gaps = [(int(ends[i]), int(starts[i + 1] - ends[i])) for i in gap_at]
+    missing = sum(n for _, n in gaps)
+    if missing > limit_s * fs_hz:
+        i = int(gap_at[np.argmax(starts[gap_at + 1] - ends[gap_at])])
+        what = (f"device time jumps from {int(t_sorted[i])} ns to {int(t_sorted[i + 1])} ns "
+                f"(between messages {i + 1} and {i + 2} of {len(t_sorted)} in time order)")
+        raise _clock_jump(topic, what, missing / fs_hz, limit_s)
     per_sample = None
     sorted_blocks: list[np.ndarray] | None = [blocks[i] for i in order]
     if lens.size and int(lens.max()) == 1:
@@ -251,8 +316,10 @@ class Alignment:
     trimmed: tuple[tuple[int, int], ...]  # (leading, trailing) samples dropped per track
 
 
-def align(tracks: list[Track], fs_hz: float, *, mode: str) -> Alignment:
-    """Common grid of several tracks (see module docstring)."""
+def align(tracks: list[Track], fs_hz: float, *, mode: str,
+          max_gap_s: float | None = None) -> Alignment:
+    """Common grid of several tracks (see module docstring). In ``union`` mode the NaN a
+    track needs (its gaps and padding) is bounded like a track's gaps (:func:`gap_limit_s`)."""
     if mode not in ("intersection", "union"):
         raise TimelineError(f"align must be 'intersection' or 'union', not {mode!r}")
     g0 = min(t.t0_ns for t in tracks)
@@ -262,6 +329,13 @@ def align(tracks: list[Track], fs_hz: float, *, mode: str) -> Alignment:
     ends = [o + t.n_samples for o, t in zip(offs, tracks, strict=True)]
     if mode == "union":
         lo, hi = 0, max(ends)
+        for t, o in zip(tracks, offs, strict=True):
+            limit_s = gap_limit_s(t.n_samples - t.missing, fs_hz, max_gap_s)
+            pad = hi - t.n_samples + t.missing
+            if pad > limit_s * fs_hz:
+                raise _clock_jump(t.topic, f"it starts {o / fs_hz:.9g} s after the earliest "
+                                           f"topic and ends {(hi - o - t.n_samples) / fs_hz:.9g}"
+                                           " s before the latest", pad / fs_hz, limit_s)
     else:
         lo, hi = max(offs), min(ends)
         if hi <= lo:
