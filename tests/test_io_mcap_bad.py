@@ -96,22 +96,32 @@ def test_zero_filled_tail_is_salvaged(good, tmp_path):
     np.testing.assert_array_equal(got.data, rec.data[:, : got.n_samples])
 
 
-def test_corrupt_chunk_stops_at_crc(good, tmp_path):
-    """Flip bytes inside a chunk past the middle: zstd or the chunk CRC catches it."""
+def _assert_placed(got: Recording, rec: Recording) -> None:
+    """Every sample read is the one written at its device time (``write_batched_mcap`` puts
+    sample 0 at t = 0), rows matched by position (a topic whose first chunk is lost comes
+    later in the read); NaN only where the read says samples are missing."""
+    off = round(got.meta["t0_ns"] * FS / 1e9)
+    rows = [rec.positions.index(p) for p in got.positions]
+    want = rec.data[rows, off : off + got.n_samples]
+    ok = ~np.isnan(got.data)
+    np.testing.assert_array_equal(got.data[ok], want[ok])
+    assert ok.all() or {"gaps", "nan"} <= set(got.flags)
+
+
+def test_corrupt_chunk_is_skipped_as_damaged(good, tmp_path):
+    """Flip bytes inside a chunk past the middle: zstd or the chunk CRC catches it; the
+    chunk is skipped and reported, every other sample is in place."""
     path, rec = good
     b = bytearray(path.read_bytes())
     pos = int(len(b) * 0.6)
     b[pos : pos + 16] = bytes(x ^ 0xFF for x in b[pos : pos + 16])
     p = tmp_path / "flip.mcap"
     p.write_bytes(bytes(b))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        try:
-            got = reader.read(p)
-        except ReaderError:
-            return
-    assert "salvaged" in got.flags
-    np.testing.assert_array_equal(got.data, rec.data[:, : got.n_samples])
+    with pytest.warns(reader.McapSalvageWarning, match="damaged MCAP chunk"):
+        got = reader.read(p)
+    assert {"damaged_chunks", "gaps"} <= set(got.flags) and "salvaged" not in got.flags
+    assert got.n_samples == rec.n_samples
+    _assert_placed(got, rec)
 
 
 def test_zero_length(tmp_path):
@@ -165,7 +175,8 @@ def test_missing_file(tmp_path):
 def test_damaged_files_never_raise_anything_but_reader_error(tmp_path, compression):
     """150 damaged copies (a flipped byte, a cut, 8 random bytes at a random place): each read
     either succeeds or raises ReaderError; a success flagged 'salvaged' is a prefix of the
-    original, and an unflagged success equals it (chunk CRCs catch flipped sample bytes)."""
+    original, one flagged 'damaged_chunks' has every sample it kept in place, and an
+    unflagged success equals it (chunk CRCs catch flipped sample bytes)."""
     rng = np.random.default_rng(11)
     rec = Recording(rng.standard_normal((2, 2000)), FS,
                     (Channel("a", "rail"), Channel("b", "sleeper")))
@@ -192,7 +203,9 @@ def test_damaged_files_never_raise_anything_but_reader_error(tmp_path, compressi
         k = got.n_samples
         if got.data.shape[0] != 2:
             continue  # a flipped topic/metadata byte may rename or drop a channel; still clean
-        if "salvaged" in got.flags:
+        if "damaged_chunks" in got.flags or "undecodable_messages" in got.flags:
+            _assert_placed(got, rec)  # a damaged chunk or message: skipped, said, rest kept
+        elif "salvaged" in got.flags:
             np.testing.assert_array_equal(got.data, rec.data[:, :k])
         elif "gaps" not in got.flags and "mcap_unknown_records" not in got.meta:
             # (a record header damaged into an application opcode ≥ 0x80 is skipped, as the
@@ -222,8 +235,9 @@ def _records(data: bytes) -> list[tuple[int, int, int]]:
 
 @pytest.mark.parametrize("ahead", [1, 2, 4])
 def test_read_ahead_never_outruns_a_bad_chunk(tmp_path, monkeypatch, ahead):
-    """Chunks are inflated ahead: an application record read past a chunk whose CRC then
-    fails is not counted, and the scan stops at that chunk, as a record-by-record scan does."""
+    """Chunks are inflated ahead: a chunk whose CRC then fails is reported once and skipped,
+    the application record after it is counted, and the scan goes on to the end as a
+    record-by-record scan does, losing only that chunk's messages."""
     monkeypatch.setattr(mcap_scan, "INFLATE_AHEAD", ahead)
     monkeypatch.setattr(mcap_scan, "LARGE_CHUNK_BYTES", 0)  # every chunk on a worker
     rng = np.random.default_rng(5)
@@ -245,9 +259,11 @@ def test_read_ahead_never_outruns_a_bad_chunk(tmp_path, monkeypatch, ahead):
             assert res.complete and res.unknown_records == {0x80: 1}
             assert n == 16
         else:
-            assert not res.complete and "CRC mismatch" in res.stop_reason
-            assert res.stop_offset == res.last_good_offset == c2
-            assert res.unknown_records == {} and res.n_chunks == 1
+            assert res.complete and res.unknown_records == {0x80: 1}
+            (entry,) = res.damaged
+            assert entry["chunk"] == 2 and entry["offset"] == c2
+            assert "CRC mismatch" in entry["reason"]
+            assert res.n_chunks == len(chunks) - 1 and n == 16 - 16 // len(chunks)
 
 
 @pytest.mark.parametrize("usize_change", [+1, -1, 1 << 33], ids=["plus1", "minus1", "8GiB"])

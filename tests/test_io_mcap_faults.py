@@ -5,12 +5,13 @@ from samples drawn here; the expectations are those samples, placed by their dev
 from __future__ import annotations
 
 import json
+import struct
 import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
-from mcap.writer import CompressionType, Writer
+from mcap.writer import CompressionType, IndexType, Writer
 
 from dropkit.errors import ReaderError
 from dropkit.io import mcap as reader
@@ -35,14 +36,15 @@ def _message(x: np.ndarray, k: int, t0_ns: int) -> bytes:
 
 def _write(path: Path, signals: dict[str, np.ndarray], *, cut: dict[str, set[int]] | None = None,
            t0_ns: dict[tuple[str, int], int] | None = None, chunk_size: int = 64 << 10,
-           compression: CompressionType = CompressionType.ZSTD) -> Path:
+           compression: CompressionType = CompressionType.ZSTD,
+           index_types: IndexType = IndexType.ALL) -> Path:
     """Blocks of every topic interleaved in time order, as a logger writes them. ``cut``:
     message numbers (0-based, per topic) written cut to half their bytes, like a logger that
     lost the start of its buffer (the chunk CRCs are those of the bytes written, so valid);
     ``t0_ns``: device time of a block, overriding the regular one."""
     cut, t0_ns = cut or {}, t0_ns or {}
     with open(path, "wb") as fh:
-        w = Writer(fh, chunk_size=chunk_size, compression=compression)
+        w = Writer(fh, chunk_size=chunk_size, compression=compression, index_types=index_types)
         w.start()
         sid = w.register_schema("acme.Block", "jsonschema", b"{}")
         cids = {t: w.register_channel(t, "json", sid) for t in signals}
@@ -218,3 +220,140 @@ def test_timestamp_composite_beyond_int64_is_a_reader_error(tmp_path):
         w.finish()
     with pytest.raises(ReaderError, match=r"/accel/rail.*int64 ns range"):
         reader.read(path)
+
+
+# -- damaged chunks --------------------------------------------------------------------------
+def _top_records(data: bytes) -> list[tuple[int, int, int]]:
+    """(opcode, offset, end) of the top-level records up to DataEnd (MCAP spec: opcode u8,
+    length u64)."""
+    out, pos = [], 8
+    while pos + 9 <= len(data):
+        op, n = struct.unpack_from("<BQ", data, pos)
+        out.append((op, pos, pos + 9 + n))
+        if op == 0x0F:  # DataEnd
+            break
+        pos += 9 + n
+    return out
+
+
+def _chunk_blocks(data: bytes, offset: int) -> list[tuple[int, int]]:
+    """(channel id, first sample index) of each message in the chunk at ``offset``, from the
+    JSON ``t0_ns`` of the message itself (records inflated with ``zstandard`` if need be)."""
+    pos = offset + 9 + 8 + 8 + 8 + 4
+    (clen,) = struct.unpack_from("<I", data, pos)
+    compression = data[pos + 4 : pos + 4 + clen]
+    pos += 4 + clen
+    (rlen,) = struct.unpack_from("<Q", data, pos)
+    records = data[pos + 8 : pos + 8 + rlen]
+    if compression == b"zstd":
+        import zstandard
+
+        records = zstandard.ZstdDecompressor().decompress(records)
+    out, pos = [], 0
+    while pos < len(records):
+        op, n = struct.unpack_from("<BQ", records, pos)
+        if op == 0x05:  # Message: channel u16, sequence u32, log_time u64, publish_time u64
+            (cid,) = struct.unpack_from("<H", records, pos + 9)
+            t0 = json.loads(records[pos + 9 + 22 : pos + 9 + n])["t0_ns"]
+            out.append((cid, round((t0 - T0_NS) * FS / NS)))
+        pos += 9 + n
+    return out
+
+
+def _three_chunks(path: Path, compression: CompressionType = CompressionType.NONE,
+                  index_types: IndexType = IndexType.ALL
+                  ) -> tuple[dict[str, np.ndarray], list[tuple[int, int, int]]]:
+    """Three topics of 4 000 samples in exactly three chunks (uncompressed by default, so a
+    flipped sample byte is caught by the chunk CRC alone)."""
+    x = _signals(4000)
+    _write(path, x, chunk_size=90_000, compression=compression, index_types=index_types)
+    chunks = [r for r in _top_records(path.read_bytes()) if r[0] == 0x06]
+    assert len(chunks) == 3
+    return x, chunks
+
+
+def _expect_without(x: dict[str, np.ndarray], lost: list[tuple[int, int]]) -> np.ndarray:
+    """The written samples with the blocks of a lost chunk NaN (channel ids 1, 2, 3 are the
+    topics in TOPICS order, as registered)."""
+    out = np.stack([x[t] for t in TOPICS])
+    for cid, start in lost:
+        out[cid - 1, start : start + BLOCK] = np.nan
+    return out
+
+
+@pytest.mark.parametrize("damage", ["crc", "compression"])
+def test_damaged_middle_chunk_is_a_flagged_gap_and_the_last_chunk_is_kept(tmp_path, damage):
+    """Chunk 2 of 3 with a flipped sample byte (valid framing, CRC mismatch) or an unknown
+    compression name (``zstd`` → ``brot``): it is skipped and reported as damaged (flag, meta
+    naming chunk 2 and the reason, a warning), its samples are a NaN gap, and chunk 3 is read
+    exactly. Before, the file was 'truncated' at chunk 2 and chunk 3 was dropped."""
+    path = tmp_path / "three.mcap"
+    x, chunks = _three_chunks(path, CompressionType.NONE if damage == "crc"
+                              else CompressionType.ZSTD)
+    data = bytearray(path.read_bytes())
+    _, c2, c2_end = chunks[1]
+    lost = _chunk_blocks(bytes(data), c2)
+    assert len({cid for cid, _ in lost}) == 3  # chunk 2 holds blocks of every topic
+    if damage == "crc":
+        data[c2_end - 50] ^= 0x01  # a digit of the last sample of chunk 2
+        reason = "CRC mismatch"
+    else:
+        at = bytes(data).index(b"zstd", c2)
+        data[at : at + 4] = b"brot"
+        reason = "unsupported chunk compression 'brot'"
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(data))
+    rec, notes = _read(bad)
+    assert rec.names == TOPICS and rec.n_samples == 4000
+    np.testing.assert_array_equal(rec.data, _expect_without(x, lost))
+    assert {"damaged_chunks", "gaps"} <= set(rec.flags) and "salvaged" not in rec.flags
+    (entry,) = rec.meta["damaged_chunks"]
+    assert entry["chunk"] == 2 and entry["offset"] == c2 and reason in entry["reason"]
+    assert entry["topics"] == sorted(TOPICS)
+    assert any("chunk 2 at byte" in n and reason in n for n in notes)
+    with pytest.raises(ReaderError, match="strict.*chunk 2"):
+        reader.read(bad, strict=True)
+
+
+@pytest.mark.parametrize("where", ["chunk_opcode", "chunk_length", "message_index"])
+def test_damaged_record_header_resynchronised_from_the_chunk_index(tmp_path, where):
+    """A damaged record header in the data section (chunk 2's opcode or length, or the
+    opcode of the message index after it): the summary's chunk index, CRC-checked, still
+    knows where chunk 2 and chunk 3 start and how long they are. Chunk 2's own header is
+    replaced by its index entry (its records then pass their CRC: every sample kept); a
+    damaged record between chunks is skipped to chunk 3 and reported. Without a chunk
+    index, reading stops at the damage as for a truncated file (chunk 1 kept)."""
+    path = tmp_path / "three.mcap"
+    x, chunks = _three_chunks(path)
+    data = bytearray(path.read_bytes())
+    _, c2, c2_end = chunks[1]
+    if where == "chunk_opcode":
+        at = c2
+        data[at] = 0x00
+    elif where == "chunk_length":
+        at = c2
+        data[c2 + 1 : c2 + 9] = b"\xff" * 8
+    else:
+        at = c2_end
+        assert data[at] == 0x07  # MessageIndex
+        data[at] = 0x00
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(data))
+    rec, notes = _read(bad)
+    np.testing.assert_array_equal(rec.data, np.stack([x[t] for t in TOPICS]))
+    assert "salvaged" not in rec.flags and "gaps" not in rec.flags
+    if where == "message_index":
+        (entry,) = rec.meta["damaged_chunks"]
+        assert entry["offset"] == at and entry["resumed_at"] == chunks[2][1]
+        assert entry["chunk"] is None and "invalid record opcode 0x00" in entry["reason"]
+        assert any(f"resumed at byte {chunks[2][1]}" in n for n in notes)
+    else:
+        assert "damaged_chunks" not in rec.flags
+    # the same damage without a chunk index: stops there, like a cut (chunk 1 kept)
+    path = tmp_path / "noindex.mcap"
+    x, chunks = _three_chunks(path, index_types=IndexType.NONE)
+    data = bytearray(path.read_bytes())
+    data[chunks[1][1]] = 0x00
+    path.write_bytes(bytes(data))
+    rec, notes = _read(path)
+    assert "salvaged" in rec.flags and rec.meta["salvage"]["stop_offset"] == chunks[1][1]

@@ -19,6 +19,13 @@ Gravity: a ROS 2 IMU reports the specific force, so a level sensor's ``linear_ac
 reads about +9.81 m/s² at rest. The reader keeps what the sensor said — the store holds the raw
 signal and DC removal is the DSP's job (``dropkit.dsp.event_window`` removes the mean).
 
+A damaged chunk (a CRC mismatch, an unknown compression, data that does not inflate) is
+skipped and reading goes on after it — at the next chunk the summary's chunk index lists when
+the damage reaches the record header: the recording gets the flag ``"damaged_chunks"``,
+``meta["damaged_chunks"]`` names each chunk (number, byte offset, reason, topics) and a
+warning says so; its samples are missing, a NaN gap (flag ``"gaps"``) where later samples of
+the topic follow. ``strict=True`` refuses such files.
+
 A message that does not decode (a logger's cut-off first message, a garbled one) is skipped,
 not its topic: it is counted per topic in ``meta["undecodable_messages"]``, the recording gets
 the flag ``"undecodable_messages"`` and a warning, and its samples are missing (a NaN gap when
@@ -231,7 +238,7 @@ def read(
         How channels with different start/end times share one grid (see
         :mod:`dropkit.io.mcap_timeline`).
     validate_crcs : bool
-        Check chunk CRCs (a mismatch is treated like a truncation).
+        Check chunk CRCs (a chunk whose CRC does not match is skipped as damaged).
     max_gap_s : float, optional
         Most NaN, s, a topic may need for its gaps (and, with ``align="union"``, its padding);
         default :func:`~dropkit.io.mcap_timeline.gap_limit_s`: 100 × the topic's duration,
@@ -242,8 +249,9 @@ def read(
     Recording
         ``data`` in SI, ``t0`` = device time of the first sample (UTC), ``meta`` with
         ``header``, ``topics``, ``t0_ns`` and, when they apply, ``gaps``, ``salvage``,
-        ``skipped_topics``, ``undecodable_messages``, ``alignment``; ``flags`` among
-        ``"salvaged"``, ``"gaps"``, ``"nan"``, ``"undecodable_messages"``.
+        ``skipped_topics``, ``undecodable_messages``, ``damaged_chunks``, ``alignment``;
+        ``flags`` among ``"salvaged"``, ``"gaps"``, ``"nan"``, ``"undecodable_messages"``,
+        ``"damaged_chunks"``.
 
     Raises
     ------
@@ -289,6 +297,21 @@ def read(
             f"{res.n_messages} messages in {res.n_chunks} complete chunks, {lost} trailing "
             "bytes unread"
         )
+    if res.damaged:
+        damaged = [_damage_entry(d, res) for d in res.damaged]
+        listing = "; ".join(
+            f"{'chunk ' + str(d['chunk']) if d['chunk'] else 'record'} at byte {d['offset']}"
+            f"{' (' + ', '.join(d['topics']) + ')' if d.get('topics') else ''}: {d['reason']}"
+            + (f", resumed at byte {d['resumed_at']}" if "resumed_at" in d else "")
+            for d in damaged)
+        if not sources:
+            raise ReaderError(path, f"no readable message: damaged MCAP — {listing}")
+        if strict:
+            raise ReaderError(path, f"damaged MCAP (strict mode refuses it) — {listing}")
+        meta["damaged_chunks"] = damaged
+        flags.append("damaged_chunks")
+        notes.append(f"{path}: damaged MCAP chunk(s) skipped, their samples are missing (a NaN "
+                     f"gap where later samples follow) — {listing}")
     if skipped:
         listing = "; ".join(f"{s['topic']}: {s['reason']}" for s in skipped.values())
         if not sources:
@@ -391,6 +414,15 @@ def _collect(
             src.topic = f"{src.topic}#{count[src.topic]}"
         src.undecodable = undecodable[src.channel_id]
     return sources, skipped
+
+
+def _damage_entry(d: dict[str, Any], res: ScanResult) -> dict[str, Any]:
+    """A damaged span of the scan for ``meta``: channel ids as topic names."""
+    out = {k: v for k, v in d.items() if k != "channels"}
+    if "channels" in d:
+        out["topics"] = sorted({res.channels[c].topic for c in d["channels"]
+                                if c in res.channels})
+    return out
 
 
 def _not_mcap_reason(path: Path) -> str:

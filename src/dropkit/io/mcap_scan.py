@@ -1,19 +1,32 @@
-"""Record-level scan of an MCAP file that survives truncation (power loss while logging).
+"""Record-level scan of an MCAP file that survives truncation and damage.
 
-The readers of the ``mcap`` package either need the summary section at the end of the file
-(``SeekingReader``) or stop with an exception at the first incomplete record
-(``StreamReader``), losing the messages already read. A field logger that loses power leaves
-exactly such a file: the magic, the header, complete chunks, then a chunk cut somewhere, and no
-summary or footer. :func:`scan` walks the data section record by record (MCAP spec, "Records"),
-parses the records with :mod:`mcap.records`, and stops cleanly at the first record that is
-incomplete or corrupt, telling the caller where and why in :class:`ScanResult`.
+Why dropkit keeps its own scanner instead of the readers of the ``mcap`` package: they need
+the summary section at the end of the file (``SeekingReader``, which also misses messages
+written outside chunks and fails on valid files the official conformance suite holds), or they
+stop with an exception at the first incomplete or damaged record (``StreamReader``), losing
+the messages already read. A field logger that loses power leaves exactly such a file: the
+magic, the header, complete chunks, then a chunk cut somewhere, and no summary or footer.
+:func:`scan` walks the data section record by record (MCAP spec, "Records"), parses the
+records with :mod:`mcap.records`, reads every message in and outside chunks, and tells the
+caller in :class:`ScanResult` what it skipped, where and why. ``tests/test_io_mcap_conformance``
+holds it to the official conformance variants.
 
-Salvage granularity: a chunk is compressed and CRC-checked as a whole, so a cut chunk is
-dropped entirely — its first messages could be decompressed, but not verified — and the
-messages of every complete chunk before it are kept. Messages written outside chunks (an
-unchunked file) are kept up to the last complete one. Records with reserved opcodes (0x00,
-0x10–0x7F: zero-filled tails, damaged headers) end the scan like a cut; application records
-(0x80–0xFF) are skipped as the MCAP spec says and counted in ``unknown_records``.
+Truncation: the scan stops cleanly at the first record that is incomplete; the messages of
+every complete record before it are kept. A chunk is compressed and CRC-checked as a whole,
+so a cut chunk is dropped entirely — its first messages could be decompressed, but not
+verified. Messages written outside chunks (an unchunked file) are kept up to the last
+complete one.
+
+Damage: a chunk whose records do not match its CRC, whose compression is unknown or whose
+data does not inflate or parse is skipped and listed in ``ScanResult.damaged``; its record
+length still frames it, so the scan goes on after it. A damaged record header (an invalid
+opcode, a length running past the file) ends the scan like a cut — unless the summary section
+(checked against its CRC) has a chunk index: then the scan resynchronises at the next indexed
+chunk and lists the skipped span, and a chunk header that disagrees with its index entry is
+read with the index's offset and length (its records still pass their CRC). Records with
+reserved opcodes (0x00, 0x10–0x7F: zero-filled tails, damaged headers) count as damaged
+headers; application records (0x80–0xFF) are skipped as the MCAP spec says and counted in
+``unknown_records``.
 """
 
 from __future__ import annotations
@@ -33,7 +46,7 @@ import numpy as np
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
 from mcap.opcode import Opcode
-from mcap.records import Channel, Header, Metadata, Schema
+from mcap.records import Channel, ChunkIndex, Header, Metadata, Schema
 
 from dropkit.io.anon_memory import mapped_array
 
@@ -83,6 +96,11 @@ class ScanResult:
     n_messages: int = 0
     file_size: int = 0
     unknown_records: dict[int, int] = field(default_factory=dict)  # opcode ≥ 0x80 → count
+    #: chunks skipped as damaged, in file order: ``chunk`` (1-based number in the file),
+    #: ``offset`` and ``bytes`` of the skipped span, ``reason``, the chunk's ``log_time_ns``
+    #: range when its header was readable, ``channels`` when the chunk index lists them and
+    #: ``resumed_at`` when reading went on at the next chunk the summary's index lists
+    damaged: list[dict[str, Any]] = field(default_factory=list)
 
 
 class NotMcapError(Exception):
@@ -103,6 +121,55 @@ def _parse(cls: Any, body: bytes) -> Any:
 
 
 _CHUNK_HEAD = struct.Struct("<QQQII")  # start, end, uncompressed size, crc, compression length
+
+
+_FOOTER = struct.Struct("<BQQQI")  # opcode, length (20), summary start, offsets start, crc
+
+
+def _summary_chunks(fh: BinaryIO, size: int, result: ScanResult) -> dict[int, ChunkIndex]:
+    """Chunk indexes of the summary section by chunk offset (MCAP spec, "Footer", "Summary
+    Section"); its schemas and channels go to ``result`` (records in the data section, read
+    later, take their place). Empty when the file has no footer or summary, or when either
+    is damaged (a summary CRC mismatch, a record that does not parse): the scan then relies
+    on the data section alone."""
+    tail = _FOOTER.size + len(MAGIC)
+    if size < len(MAGIC) + tail:
+        return {}
+    fh.seek(size - tail)
+    raw = fh.read(tail)
+    if raw[_FOOTER.size :] != MAGIC:
+        return {}
+    opcode, length, start, _offsets, crc = _FOOTER.unpack_from(raw)
+    if opcode != Opcode.FOOTER or length != 20 or not len(MAGIC) <= start < size - tail:
+        return {}
+    fh.seek(start)
+    body = fh.read(size - tail - start)
+    if crc != 0 and zlib.crc32(raw[: _FOOTER.size - 4], zlib.crc32(body)) != crc:
+        return {}
+    chunks: dict[int, ChunkIndex] = {}
+    schemas, channels = {}, {}
+    pos = 0
+    try:
+        while pos < len(body):
+            op, n = _RECORD_HEAD.unpack_from(body, pos)
+            rec = body[pos + _RECORD_HEAD.size : pos + _RECORD_HEAD.size + n]
+            if len(rec) != n:
+                return {}
+            if op == Opcode.CHUNK_INDEX:
+                index = _parse(ChunkIndex, rec)
+                chunks[index.chunk_start_offset] = index
+            elif op == Opcode.SCHEMA:
+                schema = _parse(Schema, rec)
+                schemas[schema.id] = schema
+            elif op == Opcode.CHANNEL:
+                channel = _parse(Channel, rec)
+                channels[channel.id] = channel
+            pos += _RECORD_HEAD.size + n
+    except _RECORD_ERRORS:
+        return {}
+    result.schemas.update(schemas)
+    result.channels.update(channels)
+    return {k: chunks[k] for k in sorted(chunks)}
 
 
 def _chunk_parts(view: memoryview) -> tuple[int, int, str, memoryview]:
@@ -192,7 +259,7 @@ def scan(
     Chunks are decompressed (and CRC-checked) ahead on worker threads (:data:`INFLATE_AHEAD`),
     so that the next chunks inflate while the caller works through the messages of this one;
     zstd and zlib release the GIL. What the scan reports is what a record-by-record scan
-    would: a bad chunk stops it before anything read ahead of it counts.
+    would, in file order.
 
     Parameters
     ----------
@@ -202,7 +269,7 @@ def scan(
         Receives schemas, channels, metadata and, at the end, how the scan stopped.
     validate_crcs : bool
         Check the CRC-32 of each chunk's uncompressed records when the writer stored one; a
-        mismatch ends the scan like a truncation (the chunk is not used).
+        chunk that does not match is skipped and listed in ``result.damaged``.
     wanted : callable, optional
         ``wanted(channel_id)``; messages of other channels are skipped before copying.
 
@@ -218,12 +285,14 @@ def scan(
     if fh.read(len(MAGIC)) != MAGIC:
         raise NotMcapError
     result.last_good_offset = len(MAGIC)
+    index = _summary_chunks(fh, size, result)
+    fh.seek(len(MAGIC))
     with ThreadPoolExecutor(max_workers=INFLATE_AHEAD, thread_name_prefix="mcap-inflate") as pool:
         # records in file order, each with the application records counted just before it;
         # up to INFLATE_AHEAD chunks wait here while they inflate
         queue: deque[tuple[int, int, int, Any, dict[int, int]]] = deque()
         unknown: dict[int, int] = {}  # application records read since the last record yielded
-        for rec in _records(fh, result, size, pool, validate_crcs, unknown):
+        for rec in _records(fh, result, size, pool, validate_crcs, unknown, index):
             queue.append((*rec, dict(unknown)))
             unknown.clear()
             while queue and (rec[0] != Opcode.CHUNK or len(queue) > INFLATE_AHEAD):
@@ -254,7 +323,11 @@ def _use(
     opcode, offset, end, body, unknown_before = item
     _count_unknown(result, unknown_before)
     if opcode == Opcode.CHUNK:
-        return (yield from _chunk_messages_of((offset, end, body), result, wanted))
+        return (yield from _chunk_messages_of(offset, end, body, result, wanted))
+    if opcode == _DAMAGED:
+        result.damaged.append(body)
+        result.last_good_offset = end
+        return True
     try:
         if opcode == Opcode.MESSAGE:
             msg = _message(memoryview(body), 0, end - offset - _RECORD_HEAD.size)
@@ -289,40 +362,74 @@ def _stop(result: ScanResult, reason: str, at: int) -> None:
     result.complete = False
 
 
+#: pseudo-opcode of a span the scan skipped to the next indexed chunk (body: its damage entry)
+_DAMAGED = -1
+
+
+@dataclass(frozen=True)
+class _PendingChunk:
+    """A chunk being inflated, with what a damage report says about it."""
+
+    number: int  # 1-based, in file order
+    inflated: Future
+    log_time_ns: tuple[int, int] | None  # message_start_time, message_end_time of its header
+    channels: tuple[int, ...] | None  # channel ids with messages in it, per the chunk index
+
+
 def _records(
     fh: BinaryIO, result: ScanResult, size: int, pool: ThreadPoolExecutor, validate_crcs: bool,
-    unknown: dict[int, int],
+    unknown: dict[int, int], index: dict[int, ChunkIndex],
 ) -> Iterator[tuple[int, int, int, Any]]:
     """(opcode, offset, end, body) of the records the scan uses, in file order; a chunk's body
-    is the Future of :func:`_inflate`. Application records (0x80–0xFF) are counted in
-    ``unknown`` (the scan adds them to ``result`` once the chunk before them proved good); a
-    cut or invalid record ends the iteration with ``result.stop_reason`` set, DataEnd with
-    ``complete``."""
+    is a :class:`_PendingChunk`. Application records (0x80–0xFF) are counted in ``unknown``
+    (the scan adds them to ``result`` once the chunk before them proved good); DataEnd ends the
+    iteration with ``complete``.
+
+    A cut or invalid record (a damaged opcode or length) ends the iteration with
+    ``result.stop_reason`` set — unless the summary's chunk ``index`` lists a chunk after it:
+    then a :data:`_DAMAGED` item reports the skipped span and reading goes on at that chunk.
+    Where the index lists a chunk, its offset and length win over a damaged record header."""
     offset = len(MAGIC)
     # compressed-chunk buffers in rotation: the workers inflate INFLATE_AHEAD of them while the
     # next chunk is read into the last (the scan uses a chunk before it reads the one after)
     bufs = [bytearray() for _ in range(INFLATE_AHEAD + 1)]
+    starts = list(index)  # ascending
     n_chunks = 0
     while True:
         head = fh.read(_RECORD_HEAD.size)
         if len(head) == 0:
             _stop(result, "file ends without the DataEnd record (logging interrupted?)", offset)
             return
-        if len(head) < _RECORD_HEAD.size:
-            _stop(result, f"record header cut after {len(head)} of 9 bytes", offset)
-            return
-        opcode, length = _RECORD_HEAD.unpack(head)
-        if opcode not in _KNOWN_OPCODES and opcode < 0x80:
-            # 0x00 and 0x10–0x7F are reserved, never written: corrupt or zero-filled data
-            _stop(result, f"invalid record opcode 0x{opcode:02x} (corrupt or zero-filled data)",
-                  offset)
-            return
+        problem = None
         body_start = offset + _RECORD_HEAD.size
-        if length > size - body_start:
-            _stop(result,
-                  f"{Opcode(opcode).name if opcode in _KNOWN_OPCODES else hex(opcode)} record "
-                  f"of {length} bytes cut after {size - body_start} bytes", offset)
-            return
+        if len(head) < _RECORD_HEAD.size:
+            problem = f"record header cut after {len(head)} of 9 bytes"
+        else:
+            opcode, length = _RECORD_HEAD.unpack(head)
+            known = index.get(offset)
+            if known is not None and (opcode != Opcode.CHUNK
+                                      or length != known.chunk_length - _RECORD_HEAD.size):
+                opcode, length = Opcode.CHUNK, known.chunk_length - _RECORD_HEAD.size
+            if opcode not in _KNOWN_OPCODES and opcode < 0x80:
+                # 0x00 and 0x10–0x7F are reserved, never written: corrupt or zero-filled data
+                problem = f"invalid record opcode 0x{opcode:02x} (corrupt or zero-filled data)"
+            elif length > size - body_start:
+                name = Opcode(opcode).name if opcode in _KNOWN_OPCODES else hex(opcode)
+                problem = f"{name} record of {length} bytes cut after {size - body_start} bytes"
+        if problem is not None:
+            later = next((k for k in starts if k > offset), None)
+            if later is None:
+                _stop(result, problem, offset)
+                return
+            inside = [i for i, k in enumerate(starts) if k <= offset < k + index[k].chunk_length]
+            yield _DAMAGED, offset, later, {
+                "chunk": inside[0] + 1 if inside else None, "offset": offset,
+                "bytes": later - offset, "reason": problem, "resumed_at": later,
+            }
+            n_chunks = starts.index(later)
+            offset = later
+            fh.seek(later)
+            continue
         end = body_start + length
         if opcode == Opcode.DATA_END or opcode == Opcode.FOOTER:
             result.complete = True
@@ -339,13 +446,19 @@ def _records(
                 return
             chunk = memoryview(bufs[k])[:length]
             if length >= LARGE_CHUNK_BYTES:
-                body: Any = pool.submit(_inflate, chunk, validate_crcs, True)
+                inflated: Future = pool.submit(_inflate, chunk, validate_crcs, True)
             else:  # a thread hand-off and a mapping cost more than a small chunk's inflation
-                body = Future()
+                inflated = Future()
                 try:
-                    body.set_result(_inflate(chunk, validate_crcs, False))
+                    inflated.set_result(_inflate(chunk, validate_crcs, False))
                 except Exception as exc:  # noqa: BLE001 - raised again by .result(), as a worker's
-                    body.set_exception(exc)
+                    inflated.set_exception(exc)
+            known = index.get(offset)
+            body: Any = _PendingChunk(
+                n_chunks, inflated,
+                struct.unpack_from("<QQ", chunk) if length >= 16 else None,
+                tuple(known.message_index_offsets) if known is not None else None,
+            )
         elif opcode in (Opcode.MESSAGE, Opcode.SCHEMA, Opcode.CHANNEL, Opcode.HEADER,
                         Opcode.METADATA):
             body = fh.read(length)
@@ -391,24 +504,28 @@ def _inflate(
 
 
 def _chunk_messages_of(
-    pending: tuple[int, int, Future], result: ScanResult, wanted: Callable[[int], bool] | None,
+    offset: int, end: int, chunk: _PendingChunk, result: ScanResult,
+    wanted: Callable[[int], bool] | None,
 ) -> Generator[RawMessage, None, bool]:
-    """Yield the messages of an inflated chunk; False (scan stopped there) when it is bad.
-
-    A bad chunk ends the scan at its own offset, before any later record that was read ahead.
-    """
-    offset, end, future = pending
+    """Yield the messages of an inflated chunk. A damaged one (CRC mismatch, unknown
+    compression, data that does not inflate or parse) is skipped and reported in
+    ``result.damaged``: its record length framed it, so the scan goes on after it."""
     try:
-        records, crc_problem = future.result()
+        records, crc_problem = chunk.inflated.result()
         if crc_problem is not None:
-            _stop(result, crc_problem, offset)
-            result.last_good_offset = offset
-            return False
+            raise McapError(crc_problem)
         messages = _chunk_messages(records, result, wanted)
     except _RECORD_ERRORS as exc:
-        _stop(result, f"corrupt CHUNK record ({type(exc).__name__}: {exc})", offset)
-        result.last_good_offset = offset
-        return False
+        reason = str(exc) if isinstance(exc, McapError) else f"{type(exc).__name__}: {exc}"
+        entry: dict[str, Any] = {"chunk": chunk.number, "offset": offset, "bytes": end - offset,
+                                 "reason": reason}
+        if chunk.log_time_ns is not None:
+            entry["log_time_ns"] = list(chunk.log_time_ns)
+        if chunk.channels is not None:
+            entry["channels"] = list(chunk.channels)
+        result.damaged.append(entry)
+        result.last_good_offset = max(result.last_good_offset, end)
+        return True
     result.n_chunks += 1
     result.n_messages += len(messages)
     result.last_good_offset = max(result.last_good_offset, end)
