@@ -1,15 +1,15 @@
 """Record-level scan of an MCAP file that survives truncation and damage.
 
-Why dropkit keeps its own scanner instead of the readers of the ``mcap`` package: they need
-the summary section at the end of the file (``SeekingReader``, which also misses messages
-written outside chunks and fails on valid files the official conformance suite holds), or they
-stop with an exception at the first incomplete or damaged record (``StreamReader``), losing
-the messages already read. A field logger that loses power leaves exactly such a file: the
-magic, the header, complete chunks, then a chunk cut somewhere, and no summary or footer.
-:func:`scan` walks the data section record by record (MCAP spec, "Records"), parses the
-records with :mod:`mcap.records`, reads every message in and outside chunks, and tells the
-caller in :class:`ScanResult` what it skipped, where and why. ``tests/test_io_mcap_conformance``
-holds it to the official conformance variants.
+Why dropkit keeps its own scanner instead of the readers of the ``mcap`` package, for
+correctness: the indexed ``SeekingReader`` needs the summary section at the end of the file
+and raises ``KeyError`` on 112 of the 416 valid files of the official conformance suite, and
+the streaming readers stop with an exception at the first incomplete or damaged record,
+losing the messages already read and everything after a damaged chunk. A field logger that
+loses power leaves exactly such a file: the magic, the header, complete chunks, then a chunk
+cut somewhere, and no summary or footer. :func:`scan` walks the data section record by record
+(MCAP spec, "Records"), parses the records with :mod:`mcap.records`, reads every message in
+and outside chunks, and tells the caller in :class:`ScanResult` what it skipped, where and
+why. ``tests/test_io_mcap_conformance.py`` holds it to the official conformance files.
 
 Truncation: the scan stops cleanly at the first record that is incomplete; the messages of
 every complete record before it are kept. A chunk is compressed and CRC-checked as a whole,
