@@ -124,7 +124,7 @@ def test_topic_whose_messages_never_decode_is_dropped_whole(tmp_path):
     np.testing.assert_array_equal(rec.data, np.stack([x["/accel/sleeper"],
                                                       x["/accel/ballast"]]))
     (skip,) = rec.meta["skipped_topics"]
-    assert skip["topic"] == "/accel/rail" and "does not decode" in skip["reason"]
+    assert skip["topic"] == "/accel/rail" and "cannot decode json" in skip["reason"]
 
 
 # -- device clocks far off -------------------------------------------------------------------

@@ -29,8 +29,10 @@ the topic follow. ``strict=True`` refuses such files.
 A message that does not decode (a logger's cut-off first message, a garbled one) is skipped,
 not its topic: it is counted per topic in ``meta["undecodable_messages"]``, the recording gets
 the flag ``"undecodable_messages"`` and a warning, and its samples are missing (a NaN gap when
-later messages follow). A topic none of whose first :data:`FIRST_MESSAGE_ATTEMPTS` messages
-decode is skipped whole (``meta["skipped_topics"]``). ``strict=True`` refuses both.
+later messages follow). A topic none of whose first messages decode
+(:data:`~dropkit.io.mcap_faults.FIRST_MESSAGE_ATTEMPTS`) is skipped whole
+(``meta["skipped_topics"]``). ``strict=True`` refuses both; :mod:`dropkit.io.mcap_faults`
+lists the flags.
 
 Truncated files (power loss while logging) are salvaged up to the last complete chunk (or
 message, when unchunked): the recording gets the flag ``"salvaged"``, ``meta["salvage"]`` says
@@ -52,9 +54,11 @@ from typing import Any
 import numpy as np
 
 from dropkit.errors import DropkitError, ReaderError
+from dropkit.io import mcap_faults as faults
 from dropkit.io import mcap_fields as mf
 from dropkit.io import mcap_timeline as tl
-from dropkit.io.mcap_scan import MAGIC, NotMcapError, ScanResult, has_magic, scan
+from dropkit.io.mcap_faults import McapSalvageWarning
+from dropkit.io.mcap_scan import NotMcapError, ScanResult, has_magic, scan
 from dropkit.io.naming import infer_position
 from dropkit.io.protobuf_wire import wire_reader
 from dropkit.recording import POSITIONS, QUANTITY_UNITS, Channel, Recording
@@ -69,40 +73,6 @@ _EPOCH_CLOCK_FROM_NS = 946_684_800 * 1_000_000_000
 
 #: the fields of an Extracted besides its sample values
 _EXTRACTED_SCALARS = tuple(f for f in mf.Extracted._fields if f != "values")
-
-
-class McapSalvageWarning(UserWarning):
-    """An MCAP was read with parts of it left out: a truncated or corrupt tail, a damaged
-    chunk, or messages that do not decode (the recording is flagged and ``meta`` says what)."""
-
-
-#: messages of a topic tried before it is skipped as not holding recognisable samples —
-#: dropkit choice: a logger cut off while writing leaves one bad first message (two when it
-#: restarts), while a topic of other data (logs, images) fails on every message; three tries
-#: tell the two apart and bound the decoding spent on topics that are not read
-FIRST_MESSAGE_ATTEMPTS = 3
-
-
-class _UndecodableError(DropkitError):
-    """One message that its decoder library refuses (cut short or garbled)."""
-
-
-@dataclass
-class _Undecodable:
-    """Messages of one MCAP channel that did not decode or did not fit its field plan."""
-
-    seen: int = 0  # messages of the channel so far (1-based number of the current one)
-    numbers: list[int] = field(default_factory=list)  # message numbers within the channel
-    first_reason: str = ""
-
-    def note(self, exc: BaseException) -> None:
-        if not self.numbers:
-            self.first_reason = str(exc)
-        self.numbers.append(self.seen)
-
-    def to_meta(self) -> dict[str, Any]:
-        return {"count": len(self.numbers), "messages": self.numbers[:100],
-                "first_reason": self.first_reason}
 
 
 def sniff(path: str | Path) -> bool:
@@ -135,7 +105,7 @@ class _Source:
     raw_pending: bool = False
     t0_is_ns: bool = False
     field_names: tuple[str, ...] = ()
-    undecodable: _Undecodable = field(default_factory=_Undecodable)
+    undecodable: faults.Undecodable = field(default_factory=faults.Undecodable)
 
     def add(self, ex: mf.Extracted, seq: int, *, adopt: bool = False) -> None:
         """Append one message's samples; ``adopt`` keeps a view of an inflated chunk as it is
@@ -275,64 +245,8 @@ def read(
         meta["mcap_metadata"] = res.metadata
     if res.unknown_records:  # application records, skipped (or a damaged record header)
         meta["mcap_unknown_records"] = {f"0x{k:02x}": v for k, v in res.unknown_records.items()}
-    flags: list[str] = []
-    notes: list[str] = []  # warnings, issued once the recording is assembled
-    if not res.complete:
-        where = f"byte {res.stop_offset} of {res.file_size}"
-        if not sources:
-            raise ReaderError(path, f"truncated or corrupt MCAP with no complete message: "
-                                    f"{res.stop_reason} at {where}")
-        if strict:
-            raise ReaderError(path, f"truncated or corrupt MCAP ({res.stop_reason} at {where}); "
-                                    "strict mode refuses salvage")
-        lost = res.file_size - res.last_good_offset
-        meta["salvage"] = {
-            "reason": res.stop_reason, "stop_offset": res.stop_offset,
-            "kept_bytes": res.last_good_offset, "lost_bytes": lost,
-            "chunks_kept": res.n_chunks, "messages_kept": res.n_messages,
-        }
-        flags.append("salvaged")
-        notes.append(
-            f"{path}: truncated MCAP salvaged — {res.stop_reason} at {where}; kept "
-            f"{res.n_messages} messages in {res.n_chunks} complete chunks, {lost} trailing "
-            "bytes unread"
-        )
-    if res.damaged:
-        damaged = [_damage_entry(d, res) for d in res.damaged]
-        listing = "; ".join(
-            f"{'chunk ' + str(d['chunk']) if d['chunk'] else 'record'} at byte {d['offset']}"
-            f"{' (' + ', '.join(d['topics']) + ')' if d.get('topics') else ''}: {d['reason']}"
-            + (f", resumed at byte {d['resumed_at']}" if "resumed_at" in d else "")
-            for d in damaged)
-        if not sources:
-            raise ReaderError(path, f"no readable message: damaged MCAP — {listing}")
-        if strict:
-            raise ReaderError(path, f"damaged MCAP (strict mode refuses it) — {listing}")
-        meta["damaged_chunks"] = damaged
-        flags.append("damaged_chunks")
-        notes.append(f"{path}: damaged MCAP chunk(s) skipped, their samples are missing (a NaN "
-                     f"gap where later samples follow) — {listing}")
-    if skipped:
-        listing = "; ".join(f"{s['topic']}: {s['reason']}" for s in skipped.values())
-        if not sources:
-            raise ReaderError(path, f"no recognised samples in any topic — {listing}")
-        if strict:
-            raise ReaderError(path, f"strict mode refuses unrecognised topics — {listing}")
-        meta["skipped_topics"] = list(skipped.values())
-    if not sources:
-        what = f" on topics {sorted(wanted_topics)}" if wanted_topics is not None else ""
-        raise ReaderError(path, f"MCAP holds no messages{what}")
-    bad = {s.topic: s.undecodable.to_meta() for s in sources.values() if s.undecodable.numbers}
-    if bad:
-        listing = "; ".join(f"{t}: {b['count']} message(s), first {b['messages'][0]} "
-                            f"({b['first_reason']})" for t, b in bad.items())
-        if strict:
-            raise ReaderError(path, f"strict mode refuses messages that do not decode — "
-                                    f"{listing}")
-        meta["undecodable_messages"] = bad
-        flags.append("undecodable_messages")
-        notes.append(f"{path}: messages skipped because they do not decode, their samples "
-                     f"are missing — {listing}")
+    flags, notes = faults.check(path, res, sources, skipped, meta, strict=strict,
+                                wanted_topics=wanted_topics)
     for role, name in (fields or {}).items():
         if all(role in src.plan.missing_hints(fields) for src in sources.values()):
             found = "; ".join(f"{s.topic}: {', '.join(s.field_names)}" for s in sources.values())
@@ -360,7 +274,7 @@ def _collect(
     """Scan the file: one :class:`_Source` per recognised channel, reasons for the others."""
     sources: dict[int, _Source] = {}
     skipped: dict[int, dict[str, Any]] = {}
-    undecodable: dict[int, _Undecodable] = {}
+    undecodable: dict[int, faults.Undecodable] = {}
 
     def wanted(cid: int) -> bool:
         if cid in skipped:
@@ -376,7 +290,7 @@ def _collect(
                 cid = msg.channel_id
                 if cid in skipped:  # messages of a chunk filtered before the topic was skipped
                     continue
-                bad = undecodable.setdefault(cid, _Undecodable())
+                bad = undecodable.setdefault(cid, faults.Undecodable())
                 bad.seen += 1
                 src = sources.get(cid)
                 if src is None:
@@ -389,8 +303,8 @@ def _collect(
                     ex = src.wire(msg.data) if src.wire is not None else None
                     adopt = ex is not None and msg.keepable and _views(ex.values, msg.data)
                     if ex is None:
-                        ex = src.extract(_decode(src, msg.data))
-                except (_UndecodableError, mf.FieldError) as exc:
+                        ex = src.extract(_decode(src.decode, src.encoding, msg.data))
+                except (faults.UndecodableError, mf.FieldError) as exc:
                     bad.note(exc)  # a cut or garbled message: skipped and counted, not fatal
                     continue
                 try:
@@ -400,12 +314,12 @@ def _collect(
                         path, f"topic {src.topic}, message {bad.seen}: {exc}"
                     ) from exc
     except NotMcapError:
-        raise ReaderError(path, _not_mcap_reason(path)) from None
+        raise ReaderError(path, faults.not_mcap_reason(path)) from None
     except OSError as exc:
         raise ReaderError(path, f"cannot read: {exc.strerror or exc}") from exc
     for cid, bad in undecodable.items():
         if cid not in sources and cid not in skipped:  # fewer messages than the attempts
-            skipped[cid] = _skip_entry(res.channels[cid], res, bad)
+            skipped[cid] = faults.skip_entry(res.channels[cid], res, bad)
     # several MCAP channels on one topic (two logger processes): "/t", "/t#2", … as labels
     count: dict[str, int] = {}
     for src in sources.values():
@@ -416,48 +330,13 @@ def _collect(
     return sources, skipped
 
 
-def _damage_entry(d: dict[str, Any], res: ScanResult) -> dict[str, Any]:
-    """A damaged span of the scan for ``meta``: channel ids as topic names."""
-    out = {k: v for k, v in d.items() if k != "channels"}
-    if "channels" in d:
-        out["topics"] = sorted({res.channels[c].topic for c in d["channels"]
-                                if c in res.channels})
-    return out
-
-
-def _not_mcap_reason(path: Path) -> str:
-    with open(path, "rb") as fh:
-        head = fh.read(512)
-    if len(head) < 8 and MAGIC.startswith(head):
-        return "MCAP magic cut short (file truncated inside its first 8 bytes)"
-    if head.startswith((b"\xff\xfe", b"\xfe\xff")):
-        return "not an MCAP file: it is UTF-16 text (CSV or similar?)"
-    try:
-        text = head.decode("utf-8-sig")
-    except UnicodeDecodeError:
-        text = None
-    if text is not None and text.isprintable() or (text and "\n" in text):
-        first = text.splitlines()[0][:60] if text else ""
-        return f"not an MCAP file: it is text (CSV or similar?), first line {first!r}"
-    return "not an MCAP file (no MCAP magic at the start; random or unknown binary data)"
-
-
-def _skip_entry(ch: Any, res: ScanResult, bad: _Undecodable) -> dict[str, Any]:
-    schema = res.schemas.get(ch.schema_id) if ch.schema_id else None
-    tried = len(bad.numbers)
-    reason = bad.first_reason if tried <= 1 else (
-        f"{bad.first_reason} (and the next {tried - 1} message(s) alike)")
-    return {"topic": ch.topic, "schema": schema.name if schema is not None else "",
-            "reason": reason}
-
-
 def _new_source(
     path: Path, msg: Any, n: int, res: ScanResult, skipped: dict[int, dict[str, Any]],
-    bad: _Undecodable, *, fields: Mapping[str, str] | None, axis: str, dtype: str | None,
+    bad: faults.Undecodable, *, fields: Mapping[str, str] | None, axis: str, dtype: str | None,
 ) -> _Source | None:
     """The source of a channel from its first message that decodes and fits a field plan;
     None while its first messages do not (each counted in ``bad``; after
-    :data:`FIRST_MESSAGE_ATTEMPTS` the channel is skipped)."""
+    :data:`~dropkit.io.mcap_faults.FIRST_MESSAGE_ATTEMPTS` the channel is skipped)."""
     ch = res.channels.get(msg.channel_id)
     if ch is None:
         raise ReaderError(path, f"message on channel id {msg.channel_id} without its Channel "
@@ -470,16 +349,12 @@ def _new_source(
         skipped[ch.id] = {"topic": ch.topic, "schema": schema_name, "reason": str(exc)}
         return None
     try:
-        try:
-            obj = decode(msg.data)
-        except Exception as exc:  # noqa: BLE001 - a decoder library's own error, kept as text
-            raise _UndecodableError(
-                f"message does not decode: {type(exc).__name__}: {exc}") from exc
+        obj = _decode(decode, ch.message_encoding, msg.data)
         plan = mf.make_plan(obj, fields=fields, axis=axis)
-    except (_UndecodableError, mf.FieldError) as exc:
+    except (faults.UndecodableError, mf.FieldError) as exc:
         bad.note(exc)
-        if len(bad.numbers) >= FIRST_MESSAGE_ATTEMPTS:
-            skipped[ch.id] = _skip_entry(ch, res, bad)
+        if len(bad.numbers) >= faults.FIRST_MESSAGE_ATTEMPTS:
+            skipped[ch.id] = faults.skip_entry(ch, res, bad)
         return None
     extract = mf.make_extractor(plan, dtype=dtype)
     src = _Source(ch.id, ch.topic, schema_name, ch.message_encoding, dict(ch.metadata), plan,
@@ -535,12 +410,12 @@ def _views(values: np.ndarray, data: memoryview) -> bool:
     return isinstance(base, memoryview) and base.obj is data.obj
 
 
-def _decode(src: _Source, data: bytes) -> Any:
+def _decode(decode: Callable[[bytes], Any], encoding: str, data: bytes) -> Any:
     try:
-        return src.decode(data)
+        return decode(data)
     except Exception as exc:  # decoder libraries raise their own types; keep the cause visible
-        raise _UndecodableError(
-            f"cannot decode {src.encoding} message ({type(exc).__name__}: {exc})"
+        raise faults.UndecodableError(
+            f"cannot decode {encoding} message ({type(exc).__name__}: {exc})"
         ) from exc
 
 
