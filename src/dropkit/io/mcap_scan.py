@@ -382,8 +382,8 @@ def _records(
 ) -> Iterator[tuple[int, int, int, Any]]:
     """(opcode, offset, end, body) of the records the scan uses, in file order; a chunk's body
     is a :class:`_PendingChunk`. Application records (0x80–0xFF) are counted in ``unknown``
-    (the scan adds them to ``result`` once the chunk before them proved good); DataEnd ends the
-    iteration with ``complete``.
+    (the scan adds them to ``result`` in file order, once it has used the records before
+    them); DataEnd ends the iteration with ``complete``.
 
     A cut or invalid record (a damaged opcode or length) ends the iteration with
     ``result.stop_reason`` set — unless the summary's chunk ``index`` lists a chunk after it:
