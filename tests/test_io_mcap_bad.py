@@ -42,12 +42,12 @@ def _cut(src: Path, dst: Path, n: int) -> Path:
     return dst
 
 
-@pytest.mark.parametrize("large_chunk_bytes", [0, 1 << 40], ids=["mapped", "bytes"])
+@pytest.mark.parametrize("large_chunk_bytes", [0, 1 << 40], ids=["worker", "inline"])
 def test_truncated_at_many_offsets_salvaged_or_refused(good, tmp_path, monkeypatch,
                                                        large_chunk_bytes):
     """Cut at 40 offsets spread over the whole file (and a few just past the magic): every
     outcome is either a ReaderError or a salvaged prefix of the original samples — with the
-    chunks inflated on a worker into their own mappings, and inline into bytes."""
+    chunks inflated on the worker thread, and inline."""
     monkeypatch.setattr(mcap_scan, "LARGE_CHUNK_BYTES", large_chunk_bytes)
     path, rec = good
     size = path.stat().st_size
@@ -270,9 +270,9 @@ def test_read_ahead_never_outruns_a_bad_chunk(tmp_path, monkeypatch, ahead):
 def test_wrong_chunk_uncompressed_size_is_not_trusted(good, tmp_path, monkeypatch,
                                                       usize_change):
     """A damaged `uncompressed_size` in a chunk header: the zstd frame states its own size,
-    which wins (as a plain decompression does); no mapping of the header's size is made —
-    8 GiB here would exhaust the machine."""
-    monkeypatch.setattr(mcap_scan, "LARGE_CHUNK_BYTES", 0)  # the mapped path
+    which wins; no buffer of the header's size is claimed — 8 GiB here would exhaust the
+    machine."""
+    monkeypatch.setattr(mcap_scan, "LARGE_CHUNK_BYTES", 0)  # inflated on the worker
     path, rec = good
     data = bytearray(path.read_bytes())
     _, c1, _ = next(r for r in _records(bytes(data)) if r[0] == 0x06)

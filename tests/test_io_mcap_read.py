@@ -129,7 +129,6 @@ def test_protobuf_batched_other_spellings_out_of_order_jittered_log_time(tmp_pat
     # t0 as float seconds is exact to ~0.2 µs at epoch 1.77e9 s (float64 spacing 2.4e-7 s)
     assert abs(rec.meta["t0_ns"] - int(t0_s * NS)) < 1_000
     assert rec.meta["topics"]["/accel/rail"]["fields"]["t0"] == "t0"
-    assert rec.meta["topics"]["/accel/rail"]["decoder"] == "protobuf wire format"
     assert "gaps" not in rec.flags
 
 
@@ -161,52 +160,29 @@ def test_protobuf_timestamp_and_raw_float32_bytes_interleaved(tmp_path):
     np.testing.assert_array_equal(rec.data, x.T.astype(np.float64))  # float32 → float64 exact
     assert rec.positions == ("rail", "ballast")
     assert rec.meta["t0_ns"] == T0_NS
-    assert rec.meta["topics"]["/daq"]["decoder"] == "protobuf"  # nested Timestamp: classes
 
 
-@pytest.mark.parametrize("large_chunk_bytes", [0, 1 << 40], ids=["mapped", "bytes"])
-def test_protobuf_wire_path_reads_what_the_message_classes_read(tmp_path, monkeypatch,
-                                                                large_chunk_bytes):
-    """dropkit's SampleBlock (int64 t0_ns, double rate, packed doubles): the wire path and
-    the message classes give the same recording, and the wire path is the one used — with
-    the samples kept as views of mapped chunks, and copied out of bytes chunks."""
-    from dropkit.io import mcap_scan, mcap_timeline
+@pytest.mark.parametrize("large_chunk_bytes", [0, 1 << 40], ids=["worker", "inline"])
+def test_protobuf_sample_blocks_of_the_export(tmp_path, monkeypatch, large_chunk_bytes):
+    """dropkit's SampleBlock (int64 t0_ns, double rate, packed doubles) read back exactly,
+    with chunks inflated on the worker thread and inline; one topic of three alone too."""
+    from dropkit.io import mcap_scan
 
     monkeypatch.setattr(mcap_scan, "LARGE_CHUNK_BYTES", large_chunk_bytes)
-    adopted = []
-    adopt = mcap_timeline.BlockStore.adopt
-    monkeypatch.setattr(mcap_timeline.BlockStore, "adopt",
-                        lambda self, v: (adopted.append(v.shape), adopt(self, v)))
     rec = Recording(_rng(8).standard_normal((3, 12_345)), FS,
                     tuple(Channel(n, p) for n, p in (("a", "rail"), ("b", "sleeper"),
                                                      ("c", "ballast"))))
     path = write_batched_mcap(rec, tmp_path / "sb.mcap", block_size=1000, chunk_size=20_000)
-    fast = reader.read(path)
-    # views of mapped chunks are kept, not copied; bytes chunks are copied out (a topic's
-    # first message is read through the message classes, which decide the wire path)
-    assert len(adopted) == (3 * 12 if large_chunk_bytes == 0 else 0)
-    # one topic of three: a view would hold its chunk with the other topics' bytes; copied
-    adopted.clear()
+    np.testing.assert_array_equal(reader.read(path).data, rec.data)
     one = reader.read(path, topics=["/accel/rail"])
-    assert adopted == [] and np.array_equal(one.data[0], rec.data[0])
-    monkeypatch.setattr(reader, "wire_reader", lambda *a, **k: None)
-    slow = reader.read(path)
-    assert {t["decoder"] for t in fast.meta["topics"].values()} == {"protobuf wire format"}
-    assert {t["decoder"] for t in slow.meta["topics"].values()} == {"protobuf"}
-    np.testing.assert_array_equal(fast.data, rec.data)
-    np.testing.assert_array_equal(slow.data, rec.data)
-    assert fast.channels == slow.channels
-    for t in (*fast.meta["topics"].values(), *slow.meta["topics"].values()):
-        del t["decoder"]
-    assert fast.meta == slow.meta
+    np.testing.assert_array_equal(one.data, rec.data[:1])
 
 
 def test_protobuf_float_samples_and_unpacked_proto2(tmp_path):
-    """repeated float (packed, proto3) goes the wire path; a proto2 repeated double (unpacked
-    on the wire) is declined by it and decoded by the message classes — same samples."""
+    """repeated float (packed on the wire, proto3) and a proto2 repeated double (unpacked on
+    the wire): the same samples."""
     x = _rng(9).standard_normal(4000).astype(np.float32)
-    for syntax, ftype, decoder in (("proto3", F.TYPE_FLOAT, "protobuf wire format"),
-                                   ("proto2", F.TYPE_DOUBLE, "protobuf")):
+    for syntax, ftype in (("proto3", F.TYPE_FLOAT), ("proto2", F.TYPE_DOUBLE)):
         fdp = descriptor_pb2.FileDescriptorProto(name=f"{syntax}.proto", package="acme",
                                                  syntax=syntax)
         msg = fdp.message_type.add(name="Blk")
@@ -227,7 +203,6 @@ def test_protobuf_float_samples_and_unpacked_proto2(tmp_path):
                                 log_time=t, publish_time=t)
             w.finish()
         got = reader.read(path, units="m/s^2")
-        assert got.meta["topics"]["/accel/rail"]["decoder"] == decoder, syntax
         np.testing.assert_array_equal(got.data[0], x.astype(np.float64))
 
 

@@ -60,7 +60,6 @@ from dropkit.io import mcap_timeline as tl
 from dropkit.io.mcap_faults import McapSalvageWarning
 from dropkit.io.mcap_scan import NotMcapError, ScanResult, has_magic, scan
 from dropkit.io.naming import infer_position
-from dropkit.io.protobuf_wire import wire_reader
 from dropkit.recording import POSITIONS, QUANTITY_UNITS, Channel, Recording
 from dropkit.units import to_si
 
@@ -69,10 +68,6 @@ _IMU_SCHEMAS = ("sensor_msgs/msg/Imu", "sensor_msgs/Imu")
 _SI_TO_QUANTITY = {unit: q for q, unit in QUANTITY_UNITS.items()}
 #: device times before 2000-01-01T00:00:00Z are taken as a relative clock (since boot), not UTC
 _EPOCH_CLOCK_FROM_NS = 946_684_800 * 1_000_000_000
-
-
-#: the fields of an Extracted besides its sample values
-_EXTRACTED_SCALARS = tuple(f for f in mf.Extracted._fields if f != "values")
 
 
 def sniff(path: str | Path) -> bool:
@@ -92,9 +87,6 @@ class _Source:
     plan: mf.FieldPlan
     decode: Callable[[bytes], Any]
     extract: Callable[[Any], mf.Extracted]
-    #: extracts straight from protobuf wire bytes (None: decode every message; a None result:
-    #: decode this one)
-    wire: Callable[[memoryview], mf.Extracted | None] | None = None
     t0: list[Any] = field(default_factory=list)
     blocks: tl.BlockStore | list[np.ndarray] = field(default_factory=list)
     seq: list[int] = field(default_factory=list)  # arrival number of each block (file order)
@@ -107,9 +99,8 @@ class _Source:
     field_names: tuple[str, ...] = ()
     undecodable: faults.Undecodable = field(default_factory=faults.Undecodable)
 
-    def add(self, ex: mf.Extracted, seq: int, *, adopt: bool = False) -> None:
-        """Append one message's samples; ``adopt`` keeps a view of an inflated chunk as it is
-        (see :class:`~dropkit.io.mcap_timeline.BlockStore`)."""
+    def add(self, ex: mf.Extracted, seq: int) -> None:
+        """Append one message's samples."""
         if not self.blocks:
             self.fs_hz, self.unit, self.names, self.m = ex.fs_hz, ex.unit, ex.names, ex.m
             self.raw_pending, self.t0_is_ns = ex.raw_pending, ex.t0_is_ns
@@ -128,10 +119,7 @@ class _Source:
                 raise DropkitError(f"number of channels changes ({self.m} → {ex.m})")
         self.t0.append(ex.t0)
         self.seq.append(seq)
-        if adopt and isinstance(self.blocks, tl.BlockStore):
-            self.blocks.adopt(ex.values)
-        else:
-            self.blocks.append(ex.values)
+        self.blocks.append(ex.values)
 
 
 def _decoder_for(channel: Any, schema: Any) -> Callable[[bytes], Any]:
@@ -300,15 +288,12 @@ def _collect(
                         sources[cid] = src
                     continue
                 try:
-                    ex = src.wire(msg.data) if src.wire is not None else None
-                    adopt = ex is not None and msg.keepable and _views(ex.values, msg.data)
-                    if ex is None:
-                        ex = src.extract(_decode(src.decode, src.encoding, msg.data))
+                    ex = src.extract(_decode(src.decode, src.encoding, msg.data))
                 except (faults.UndecodableError, mf.FieldError) as exc:
                     bad.note(exc)  # a cut or garbled message: skipped and counted, not fatal
                     continue
                 try:
-                    src.add(ex, n, adopt=adopt)
+                    src.add(ex, n)
                 except DropkitError as exc:
                     raise ReaderError(
                         path, f"topic {src.topic}, message {bad.seen}: {exc}"
@@ -364,50 +349,7 @@ def _new_source(
     except mf.FieldError as exc:  # fits the plan made from it, yet not readable: a bad message
         bad.note(exc)
         return None
-    if ch.message_encoding == "protobuf":
-        src.wire = _wire_reader(obj, plan, msg.data, extract)
     return src
-
-
-def _wire_reader(
-    obj: Any, plan: mf.FieldPlan, data: memoryview, extract: Callable[[Any], mf.Extracted]
-) -> Callable[[memoryview], mf.Extracted | None] | None:
-    """The protobuf wire path for a topic whose plan names only flat top-level fields, kept
-    only when it reads the first message exactly as the message classes do."""
-    names = [p for p in (getattr(plan, role) for role in mf.ROLES) if p is not None]
-    if any("." in p for p in names):
-        return None
-    reader = wire_reader(getattr(obj, "DESCRIPTOR", None), names)
-    if reader is None:
-        return None
-    read, flat = reader.read, mf.make_flat_extractor(plan)
-
-    def wire(buf: memoryview) -> mf.Extracted | None:
-        got = read(buf)
-        if got is None:
-            return None
-        return (flat(got) if flat is not None else None) or extract(got)
-
-    try:
-        fast, slow = wire(data), extract(obj)
-    except (DropkitError, mf.FieldError):
-        return None
-    same = fast is not None and all(
-        type(getattr(fast, k)) is type(getattr(slow, k)) and getattr(fast, k) == getattr(slow, k)
-        for k in _EXTRACTED_SCALARS
-    )
-    if not (same and fast.values.shape == slow.values.shape
-            and np.array_equal(fast.values, slow.values, equal_nan=True)):
-        return None
-    return wire
-
-
-def _views(values: np.ndarray, data: memoryview) -> bool:
-    """True when ``values`` is a view of the buffer ``data`` is a view of (not a copy)."""
-    base = values.base
-    while isinstance(base, np.ndarray):
-        base = base.base
-    return isinstance(base, memoryview) and base.obj is data.obj
 
 
 def _decode(decode: Callable[[bytes], Any], encoding: str, data: bytes) -> Any:
@@ -529,7 +471,6 @@ def _assemble(
         per_source.append((_channels_of(src, unit, _SI_TO_QUANTITY[si], channel_map), factor))
         topics_meta[src.topic] = {
             "schema": src.schema_name, "encoding": src.encoding, "messages": len(src.blocks),
-            "decoder": "protobuf wire format" if src.wire is not None else src.encoding,
             "fields": src.plan.to_dict(), "metadata": src.metadata,
         }
     fs_source: dict[str, str] = {}
@@ -556,7 +497,7 @@ def _assemble(
             chs = [dataclasses.replace(c, flags=(*c.flags, "nan")) for c in chs]
         channels += chs
         topics_meta[track.topic]["n_samples"] = track.n_samples
-    data = tl.empty_output(len(channels), al.n_out)
+    data = np.empty((len(channels), al.n_out), dtype=np.float64)
     rows = np.cumsum([0] + [t.m for t in tracks])[:-1].tolist()
     tl.fill(data, [(row, track, off, factor) for row, track, (_, factor), off
                    in zip(rows, tracks, per_source, al.offsets, strict=True)])

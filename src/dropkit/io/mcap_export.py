@@ -20,7 +20,6 @@ from typing import Any
 import numpy as np
 
 from dropkit.errors import DropkitError
-from dropkit.io.protobuf_wire import encode_varint
 from dropkit.recording import Recording
 from dropkit.units import to_si
 
@@ -70,10 +69,21 @@ def block_message_class() -> type:
     return message_factory.GetMessageClass(pool.FindMessageTypeByName(BLOCK_TYPE))
 
 
+def _varint(n: int) -> bytes:
+    """The base-128 varint of a non-negative integer (Protocol Buffers, "Encoding")."""
+    out = bytearray()
+    while n > 0x7F:
+        out.append((n & 0x7F) | 0x80)
+        n >>= 7
+    out.append(n)
+    return bytes(out)
+
+
 def _packed_doubles(values: np.ndarray) -> bytes:
-    """Field 4 (``samples``) as packed little-endian doubles, protobuf wire type 2."""
+    """Field 4 (``samples``) as packed little-endian doubles, protobuf wire type 2 (the
+    layout the message classes write, without a Python float per sample)."""
     payload = np.ascontiguousarray(values, dtype="<f8").tobytes()
-    return b"\x22" + encode_varint(len(payload)) + payload  # tag = (4 << 3) | 2
+    return b"\x22" + _varint(len(payload)) + payload  # tag = (4 << 3) | 2
 
 
 def topics_for(rec: Recording) -> list[str]:

@@ -354,38 +354,6 @@ def make_extractor(
     return extract
 
 
-#: the roles :func:`make_flat_extractor` handles (a batched block with its time, rate, unit)
-FLAT_ROLES = frozenset({"t0", "fs", "samples", "unit"})
-
-
-def make_flat_extractor(plan: FieldPlan) -> Callable[[Mapping[str, Any]], Extracted | None] | None:
-    """A lean :func:`make_extractor` for one common layout, or None when ``plan`` needs more.
-
-    The layout: numeric ``t0`` and ``fs``, an optional ``unit``, ``samples`` a numeric array,
-    read from a ``{field: value}`` mapping (:class:`~dropkit.io.protobuf_wire.WireReader`).
-    The result is what :func:`make_extractor` gives; a message whose values do not fit (a
-    non-numeric time, bytes samples) returns None, for the general extractor to read.
-    """
-    used = {r for r in ROLES if getattr(plan, r) is not None}
-    if not used <= FLAT_ROLES or plan.samples is None:
-        return None
-    t0_name, fs_name, samples_name, unit_name = plan.t0, plan.fs, plan.samples, plan.unit
-
-    def extract(obj: Mapping[str, Any]) -> Extracted | None:
-        t0, samples = obj[t0_name], obj[samples_name]
-        fs = obj[fs_name] if fs_name is not None else None
-        unit = obj[unit_name] if unit_name is not None else None
-        if (type(t0) not in (int, float) or type(samples) is not np.ndarray
-                or (fs is not None and type(fs) not in (int, float))
-                or (unit is not None and type(unit) is not str)):
-            return None  # e.g. a rate given as text: the general extractor says what is wrong
-        return Extracted(t0, float(fs) if fs not in (None, 0, "") else None,
-                         samples if samples.dtype == np.float64 else samples.astype(np.float64),
-                         str(unit) if unit not in (None, "") else None, None)
-
-    return extract
-
-
 def _dtype_code(fmt: Any, hint: str | None) -> str | None:
     for source in (fmt, hint):
         if source not in (None, ""):

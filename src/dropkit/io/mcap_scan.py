@@ -42,13 +42,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, BinaryIO, NamedTuple
 
-import numpy as np
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
 from mcap.opcode import Opcode
 from mcap.records import Channel, ChunkIndex, Header, Metadata, Schema
-
-from dropkit.io.anon_memory import mapped_array
 
 #: the 8 bytes every MCAP file starts (and ends) with (MCAP spec, "Magic")
 MAGIC = b"\x89MCAP0\r\n"
@@ -62,17 +59,13 @@ _KNOWN_OPCODES = frozenset(int(op) for op in Opcode)
 class RawMessage(NamedTuple):
     """One Message record: ``log_time`` is kept for provenance only, never used as sample time.
 
-    ``data`` is a view into the record or into its inflated chunk. ``keepable``: the chunk
-    lives in a mapping of its own that is never reused and holds only wanted messages, so views
-    of it may be kept (they keep the chunk's memory until the last one goes). Copy anything
-    else to keep it.
+    ``data`` is a view into the record or into its inflated chunk.
     """
 
     channel_id: int
     sequence: int
     log_time: int
     data: memoryview
-    keepable: bool = False
 
 
 @dataclass
@@ -199,54 +192,6 @@ def _zstd() -> Any:
     return dctx
 
 
-def _decompress(compression: str, data: memoryview, usize: int, *, mapped: bool
-                ) -> bytes | np.ndarray:
-    """A chunk's records: bytes, or with ``mapped`` a uint8 array in a mapping of its own (see
-    :mod:`dropkit.io.anon_memory`), of which readers may keep views instead of copying the
-    messages; the memory goes back to the OS once the last view is dropped.
-
-    A zstd chunk inflates straight into its mapping only when its frame states the same size
-    as the chunk header (``usize``): a damaged header must not decide how much memory is
-    claimed, and the frame's own size is what a plain decompression goes by. Any other chunk
-    is decompressed as without ``mapped`` and then copied into one.
-    """
-    if mapped and compression == "zstd" and _zstd_frame_size(data) == usize:
-        return _inflate_zstd_mapped(data, usize)
-    if not mapped:
-        return _decompress_bytes(compression, data, usize)
-    records = data if compression == "" else _decompress_bytes(compression, data, usize)
-    out = mapped_array((len(records),), np.dtype(np.uint8), populate=True)
-    out[:] = np.frombuffer(records, dtype=np.uint8)
-    return out
-
-
-def _zstd_frame_size(data: memoryview) -> int:
-    """The content size a zstd frame states, -1 when it states none or is not readable."""
-    try:
-        import zstandard
-
-        return zstandard.frame_content_size(data)
-    except Exception:  # noqa: BLE001 - no zstandard (the plain path says so) or a damaged header
-        return -1
-
-
-def _inflate_zstd_mapped(data: memoryview, usize: int) -> np.ndarray:
-    out = mapped_array((usize,), np.dtype(np.uint8), populate=True)
-    try:
-        with _zstd().stream_reader(data) as src:
-            got = 0
-            view = memoryview(out)
-            while got < usize and (n := src.readinto(view[got:])):
-                got += n
-            extra = src.read(1)
-    except Exception as exc:  # zstandard.ZstdError: say which, keep the cause
-        raise McapError(f"zstd decompression failed: {exc}") from exc
-    if got != usize or extra:
-        raise McapError(f"zstd data inflates to {'more than ' if extra else ''}{got} bytes, "
-                        f"the chunk header says {usize}")
-    return out
-
-
 def scan(
     fh: BinaryIO,
     result: ScanResult,
@@ -304,9 +249,8 @@ def scan(
         _count_unknown(result, unknown)
 
 
-#: chunks of at least this many (compressed) bytes are inflated on a worker thread, into a
-#: mapping of their own whose message views readers may keep; smaller ones on the caller's
-#: thread, into bytes (their messages are copied)
+#: chunks of at least this many (compressed) bytes are inflated on a worker thread, smaller
+#: ones on the caller's thread
 LARGE_CHUNK_BYTES = 64 << 10
 
 #: chunks inflating on worker threads while the caller works through the one before them;
@@ -446,11 +390,11 @@ def _records(
                 return
             chunk = memoryview(bufs[k])[:length]
             if length >= LARGE_CHUNK_BYTES:
-                inflated: Future = pool.submit(_inflate, chunk, validate_crcs, True)
+                inflated: Future = pool.submit(_inflate, chunk, validate_crcs)
             else:  # a thread hand-off and a mapping cost more than a small chunk's inflation
                 inflated = Future()
                 try:
-                    inflated.set_result(_inflate(chunk, validate_crcs, False))
+                    inflated.set_result(_inflate(chunk, validate_crcs))
                 except Exception as exc:  # noqa: BLE001 - raised again by .result(), as a worker's
                     inflated.set_exception(exc)
             known = index.get(offset)
@@ -473,7 +417,10 @@ def _records(
         offset = end
 
 
-def _decompress_bytes(compression: str, data: memoryview, usize: int) -> bytes:
+def _decompress(compression: str, data: memoryview, usize: int) -> bytes:
+    """A chunk's records (a copy: the compressed buffer is reused). A zstd frame that states
+    its size inflates to that size, whatever the chunk header says (``usize`` only bounds a
+    frame that states none): a damaged header must not decide how much memory is claimed."""
     if compression == "":
         return bytes(data)
     try:
@@ -490,12 +437,10 @@ def _decompress_bytes(compression: str, data: memoryview, usize: int) -> bytes:
     raise McapError(f"unsupported chunk compression {compression!r}")
 
 
-def _inflate(
-    body: memoryview, validate_crcs: bool, mapped: bool
-) -> tuple[bytes | np.ndarray, str | None]:
+def _inflate(body: memoryview, validate_crcs: bool) -> tuple[bytes, str | None]:
     """(uncompressed records, CRC problem or None) of a Chunk record body."""
     usize, stored_crc, compression, data = _chunk_parts(body)
-    records = _decompress(compression, data, usize, mapped=mapped)  # a copy: body is reused
+    records = _decompress(compression, data, usize)
     if validate_crcs and stored_crc != 0:
         crc = zlib.crc32(records)
         if crc != stored_crc:
@@ -543,22 +488,16 @@ def _message(view: memoryview, start: int, length: int) -> RawMessage:
 
 
 def _chunk_messages(
-    records: bytes | np.ndarray, result: ScanResult, wanted: Callable[[int], bool] | None
+    records: bytes, result: ScanResult, wanted: Callable[[int], bool] | None
 ) -> list[RawMessage]:
-    """Messages of one decompressed chunk; schemas and channels inside it go to ``result``.
-
-    They are ``keepable`` when the records lie in a mapping of their own (an ndarray from
-    :func:`_decompress`) and every message of the chunk is wanted: a view kept of a few
-    messages would otherwise hold the whole chunk, the unwanted topics' bytes too.
-    """
+    """Messages of one decompressed chunk; schemas and channels inside it go to ``result``."""
     view = memoryview(records)
     pos = 0
     n = len(records)
     unpack_head = _RECORD_HEAD.unpack_from
     unpack_msg = _MESSAGE_HEAD.unpack_from
     message_op = int(Opcode.MESSAGE)
-    found: list[tuple[int, int, int, memoryview]] = []
-    all_wanted = True
+    found: list[RawMessage] = []
     while pos < n:
         if n - pos < _RECORD_HEAD.size:
             raise ValueError("chunk records end inside a record header")
@@ -572,15 +511,12 @@ def _chunk_messages(
                 raise ValueError("message record shorter than its header")
             channel_id, sequence, log_time, _ = unpack_msg(view, start)
             if wanted is None or wanted(channel_id):
-                found.append((channel_id, sequence, log_time,
-                              view[start + _MESSAGE_HEAD_SIZE : stop_at]))
-            else:
-                all_wanted = False
+                found.append(RawMessage(channel_id, sequence, log_time,
+                                        view[start + _MESSAGE_HEAD_SIZE : stop_at]))
         elif opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
             _other_record(opcode, bytes(view[start:stop_at]), result)
         pos = stop_at
-    keepable = all_wanted and isinstance(records, np.ndarray)
-    return [RawMessage(c, q, t, d, keepable) for c, q, t, d in found]
+    return found
 
 
 def _other_record(opcode: int, body: bytes, result: ScanResult) -> None:

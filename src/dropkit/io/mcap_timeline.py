@@ -34,8 +34,6 @@ from typing import Any
 
 import numpy as np
 
-from dropkit.io.anon_memory import mapped_array
-
 _NS_PER_S = 1_000_000_000
 _INT64_MAX = np.iinfo(np.int64).max
 
@@ -80,13 +78,10 @@ class Track:
 class BlockStore:
     """Blocks of one topic packed into large slabs (append-only, in arrival order).
 
-    Thousands of small per-message arrays would be heap allocations, and freed heap memory is
-    rarely returned to the OS (glibc even raises its mmap threshold after each freed chunk
-    buffer), so the decoded blocks and the output array would both stay resident. Slabs are
-    anonymous memory maps, unmapped as soon as their blocks have been copied into the output.
-    Slabs start at 64 KiB and double up to 4 MiB, so a topic with few messages does not hold
-    megabytes. A block that already lives in memory of its own (a view of an MCAP chunk the
-    scan inflated into its own mapping) is *adopted*, kept by reference instead of copied.
+    Thousands of small per-message arrays would be as many heap allocations, each freed on its
+    own; slabs hold many blocks and go as soon as their blocks have been copied into the
+    output (:func:`fill`). Slabs start at 64 KiB and double up to 4 MiB, so a topic with few
+    messages does not hold megabytes.
     """
 
     SLAB_BYTES_MIN, SLAB_BYTES_MAX = 64 << 10, 4 << 20
@@ -94,8 +89,7 @@ class BlockStore:
     def __init__(self) -> None:
         self._slabs: list[np.ndarray] = []
         self._fill = 0
-        self._index: list[tuple[int, int, int]] = []  # (slab, start, n); slab -1: adopted
-        self._adopted: list[np.ndarray] = []
+        self._index: list[tuple[int, int, int]] = []  # (slab, start, n)
 
     def append(self, values: np.ndarray) -> None:
         n = values.shape[0]
@@ -105,24 +99,21 @@ class BlockStore:
             or self._fill + n > slab.shape[0]
         ):
             size = min(self.SLAB_BYTES_MAX, self.SLAB_BYTES_MIN << len(self._slabs))
-            slab = mapped_array((n, *values.shape[1:]), values.dtype, size, populate=True)
+            frame = values.dtype.itemsize * int(np.prod(values.shape[1:], dtype=np.int64))
+            frames = max(n, size // max(frame, 1))
+            slab = np.empty((frames, *values.shape[1:]), dtype=values.dtype)
             self._slabs.append(slab)
             self._fill = 0
         slab[self._fill : self._fill + n] = values
         self._index.append((len(self._slabs) - 1, self._fill, n))
         self._fill += n
 
-    def adopt(self, values: np.ndarray) -> None:
-        """Keep ``values`` itself (no copy): it must not be a view of reused memory."""
-        self._index.append((-1, len(self._adopted), values.shape[0]))
-        self._adopted.append(values)
-
     def __len__(self) -> int:
         return len(self._index)
 
     def __getitem__(self, i: int) -> np.ndarray:
         k, a, n = self._index[i]
-        return self._adopted[a] if k < 0 else self._slabs[k][a : a + n]
+        return self._slabs[k][a : a + n]
 
     def __iter__(self):  # noqa: ANN204
         return (self[i] for i in range(len(self._index)))
@@ -215,14 +206,6 @@ def estimate_fs(t_ns: np.ndarray) -> float:
     slope = float(np.polyfit(idx, rel, 1)[0])
     fs = _NS_PER_S / slope
     return float(round(fs)) if abs(fs - round(fs)) <= 1e-9 * fs else fs
-
-
-def empty_output(n_rows: int, n_cols: int) -> np.ndarray:
-    """Uninitialised float64 (n_rows, n_cols) array in its own mapping (see
-    :func:`~dropkit.io.anon_memory.mapped_array`)."""
-    if n_rows * n_cols == 0:
-        return np.empty((n_rows, n_cols), dtype=np.float64)
-    return mapped_array((n_rows, n_cols), np.dtype(np.float64))
 
 
 def block_lengths(blocks: BlockStore | list[np.ndarray]) -> np.ndarray:
@@ -355,9 +338,9 @@ def fill(out: np.ndarray, parts: list[tuple[int, Track, int, float]]) -> None:
     ``row0 … row0+m-1`` of ``out``, its sample 0 at column ``offset``; NaN where it has no data.
 
     Blocks are copied in arrival order across all tracks (``Track.seq``) and each is let go as
-    soon as it is copied, so an MCAP chunk shared by several topics' blocks is unmapped as the
-    copy passes it: peak memory stays near the output plus the chunks not yet copied, not the
-    output plus every chunk. Frees the blocks.
+    soon as it is copied, so a slab shared by several blocks is freed as the copy passes it:
+    peak memory stays near the output plus the blocks not yet copied, not the output plus every
+    block. Frees the blocks.
     """
     n_out = out.shape[1]
     order_parts, order_index, order_seq = [], [], []
