@@ -1,7 +1,7 @@
 """MCAP reader speed and memory across source trees (e.g. before and after a change).
 
     python benchmarks/mcap_read.py [--tree NAME=SRC_DIR]... [--sizes-mb 1 5 20 384]
-                                   [--repeat 7] [--repeat-large 3] [--workdir DIR]
+                                   [--repeat 7] [--repeat-large 3] [--ingest] [--workdir DIR]
 
 Writes protobuf-batched MCAP files (``dropkit.io.mcap_export.write_batched_mcap``, 3 channels
 at 10 kHz, 1000 samples per message, zstd chunks) of about the given sizes, then reads each
@@ -9,7 +9,9 @@ with :func:`dropkit.io.mcap.read` in a fresh subprocess per run, once per ``--tr
 ``src`` directory put first on ``PYTHONPATH``; default: this checkout's ``src``). Each run
 reports the wall time and the CPU time (user + system, all threads) of ``read`` and the
 subprocess's peak RSS; the runs alternate between trees and the fastest of the repeats is
-kept (a shared machine swings; CPU time swings less than wall time).
+kept (a shared machine swings; CPU time swings less than wall time). With ``--ingest`` the
+whole ``dropkit ingest FILE`` into a fresh store is timed instead (wall and CPU time of the
+process, from ``os.wait4``).
 
 Made to decide on the hand-written protobuf wire decoder and anonymous memory mappings the
 reader once had: a tree with them against one without.
@@ -31,6 +33,18 @@ import numpy as np
 FS_HZ = 10_000.0
 N_CHANNELS = 3
 SRC = Path(__file__).resolve().parents[1] / "src"
+
+INGEST = r"""
+import json, os, subprocess, sys, time
+t = time.perf_counter()
+p = subprocess.Popen([sys.executable, "-m", "dropkit", "ingest", sys.argv[1], "--store",
+                      sys.argv[2], "--section", "bench", "--drop", "1"],
+                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+_, status, ru = os.wait4(p.pid, 0)
+assert os.waitstatus_to_exitcode(status) == 0
+print(json.dumps({"wall": time.perf_counter() - t, "cpu": ru.ru_utime + ru.ru_stime,
+                  "rss": ru.ru_maxrss * 1024}))
+"""
 
 RUN = r"""
 import json, resource, sys, time
@@ -65,6 +79,8 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=7)
     ap.add_argument("--repeat-large", type=int, default=3,
                     help="repeats for files of 100 MB and more")
+    ap.add_argument("--ingest", action="store_true",
+                    help="time `dropkit ingest` end to end instead of the reader")
     ap.add_argument("--workdir", type=Path, default=None)
     args = ap.parse_args()
     trees = dict(t.split("=", 1) for t in args.tree) or {"this": str(SRC)}
@@ -79,8 +95,12 @@ def main() -> None:
             for _ in range(args.repeat if size < 100 else args.repeat_large):
                 for name, src in trees.items():
                     env = dict(os.environ, PYTHONPATH=src)
-                    out = subprocess.run([sys.executable, "-c", RUN, str(path)], env=env,
-                                         capture_output=True, text=True, check=True)
+                    store = work / "store"
+                    cmd = ([sys.executable, "-c", INGEST, str(path), str(store)] if args.ingest
+                           else [sys.executable, "-c", RUN, str(path)])
+                    out = subprocess.run(cmd, env=env, capture_output=True, text=True,
+                                         check=True)
+                    shutil.rmtree(store, ignore_errors=True)
                     runs[name].append(json.loads(out.stdout))
             mb = path.stat().st_size / 1e6
             for name, r in runs.items():

@@ -184,12 +184,7 @@ def test_t0_beyond_int64_ns_is_a_reader_error(tmp_path, t0):
     range or NaN became a wrapped time. Each is a ReaderError naming the topic."""
     x = _signals(2000)
     path = tmp_path / "big.mcap"
-    _write(path, x, t0_ns={("/accel/rail", 1): 0})
-    # rewrite block 1 of the rail with the raw value (json.dumps writes NaN for float nan)
-    data = path.read_bytes()
-    path.unlink()
-    assert data
-    with open(path, "wb") as fh:
+    with open(path, "wb") as fh:  # block 1 with the raw value (json.dumps writes NaN as NaN)
         w = Writer(fh, chunk_size=1 << 16, compression=CompressionType.NONE)
         w.start()
         cid = w.register_channel("/accel/rail", "json", 0)
