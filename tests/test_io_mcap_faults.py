@@ -352,3 +352,29 @@ def test_damaged_record_header_resynchronised_from_the_chunk_index(tmp_path, whe
     path.write_bytes(bytes(data))
     rec, notes = _read(path)
     assert "salvaged" in rec.flags and rec.meta["salvage"]["stop_offset"] == chunks[1][1]
+
+
+@pytest.mark.parametrize("summary_crc", ["zeroed", "kept"])
+def test_unverified_chunk_index_never_overrides_a_good_header(tmp_path, summary_crc):
+    """Chunk 2's entry in the chunk index says a wrong length. With the summary CRC zeroed
+    (a writer that stores none) the index is unverified and the good chunk header wins: every
+    sample read, no flag. With the CRC kept, the mismatch is caught and the index ignored."""
+    path = tmp_path / "three.mcap"
+    x, chunks = _three_chunks(path)
+    data = bytearray(path.read_bytes())
+    (summary_start,) = struct.unpack_from("<Q", data, len(data) - 8 - 20)
+    pos = summary_start
+    while data[pos] != 0x02:  # Footer
+        op, n = struct.unpack_from("<BQ", data, pos)
+        if op == 0x08 and struct.unpack_from("<Q", data, pos + 9 + 16)[0] == chunks[1][1]:
+            length_at = pos + 9 + 24  # start, end, chunk_start_offset, then chunk_length
+            (length,) = struct.unpack_from("<Q", data, length_at)
+            struct.pack_into("<Q", data, length_at, length + 7)
+        pos += 9 + n
+    if summary_crc == "zeroed":
+        struct.pack_into("<I", data, len(data) - 8 - 4, 0)
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(data))
+    rec, notes = _read(bad)
+    np.testing.assert_array_equal(rec.data, np.stack([x[t] for t in TOPICS]))
+    assert rec.flags == () and notes == []

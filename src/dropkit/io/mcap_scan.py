@@ -119,26 +119,33 @@ _CHUNK_HEAD = struct.Struct("<QQQII")  # start, end, uncompressed size, crc, com
 _FOOTER = struct.Struct("<BQQQI")  # opcode, length (20), summary start, offsets start, crc
 
 
-def _summary_chunks(fh: BinaryIO, size: int, result: ScanResult) -> dict[int, ChunkIndex]:
+class _ChunkIndexes(dict[int, ChunkIndex]):
+    """Chunk indexes by chunk offset; ``verified``: the summary passed its CRC."""
+
+    verified = False
+
+
+def _summary_chunks(fh: BinaryIO, size: int, result: ScanResult) -> _ChunkIndexes:
     """Chunk indexes of the summary section by chunk offset (MCAP spec, "Footer", "Summary
     Section"); its schemas and channels go to ``result`` (records in the data section, read
     later, take their place). Empty when the file has no footer or summary, or when either
     is damaged (a summary CRC mismatch, a record that does not parse): the scan then relies
     on the data section alone."""
+    none = _ChunkIndexes()
     tail = _FOOTER.size + len(MAGIC)
     if size < len(MAGIC) + tail:
-        return {}
+        return none
     fh.seek(size - tail)
     raw = fh.read(tail)
     if raw[_FOOTER.size :] != MAGIC:
-        return {}
+        return none
     opcode, length, start, _offsets, crc = _FOOTER.unpack_from(raw)
     if opcode != Opcode.FOOTER or length != 20 or not len(MAGIC) <= start < size - tail:
-        return {}
+        return none
     fh.seek(start)
     body = fh.read(size - tail - start)
     if crc != 0 and zlib.crc32(raw[: _FOOTER.size - 4], zlib.crc32(body)) != crc:
-        return {}
+        return none
     chunks: dict[int, ChunkIndex] = {}
     schemas, channels = {}, {}
     pos = 0
@@ -147,7 +154,7 @@ def _summary_chunks(fh: BinaryIO, size: int, result: ScanResult) -> dict[int, Ch
             op, n = _RECORD_HEAD.unpack_from(body, pos)
             rec = body[pos + _RECORD_HEAD.size : pos + _RECORD_HEAD.size + n]
             if len(rec) != n:
-                return {}
+                return none
             if op == Opcode.CHUNK_INDEX:
                 index = _parse(ChunkIndex, rec)
                 chunks[index.chunk_start_offset] = index
@@ -159,10 +166,12 @@ def _summary_chunks(fh: BinaryIO, size: int, result: ScanResult) -> dict[int, Ch
                 channels[channel.id] = channel
             pos += _RECORD_HEAD.size + n
     except _RECORD_ERRORS:
-        return {}
+        return none
     result.schemas.update(schemas)
     result.channels.update(channels)
-    return {k: chunks[k] for k in sorted(chunks)}
+    out = _ChunkIndexes((k, chunks[k]) for k in sorted(chunks))
+    out.verified = crc != 0
+    return out
 
 
 def _chunk_parts(view: memoryview) -> tuple[int, int, str, memoryview]:
@@ -322,7 +331,7 @@ class _PendingChunk:
 
 def _records(
     fh: BinaryIO, result: ScanResult, size: int, pool: ThreadPoolExecutor, validate_crcs: bool,
-    unknown: dict[int, int], index: dict[int, ChunkIndex],
+    unknown: dict[int, int], index: _ChunkIndexes,
 ) -> Iterator[tuple[int, int, int, Any]]:
     """(opcode, offset, end, body) of the records the scan uses, in file order; a chunk's body
     is a :class:`_PendingChunk`. Application records (0x80–0xFF) are counted in ``unknown``
@@ -332,7 +341,9 @@ def _records(
     A cut or invalid record (a damaged opcode or length) ends the iteration with
     ``result.stop_reason`` set — unless the summary's chunk ``index`` lists a chunk after it:
     then a :data:`_DAMAGED` item reports the skipped span and reading goes on at that chunk.
-    Where the index lists a chunk, its offset and length win over a damaged record header."""
+    Where the index lists a chunk, its length wins over a record header that is not a chunk's
+    or runs past the file — and over any other chunk length when the summary passed its CRC
+    (an unverified index must not override a good header)."""
     offset = len(MAGIC)
     # compressed-chunk buffers in rotation: the workers inflate INFLATE_AHEAD of them while the
     # next chunk is read into the last (the scan uses a chunk before it reads the one after)
@@ -351,9 +362,12 @@ def _records(
         else:
             opcode, length = _RECORD_HEAD.unpack(head)
             known = index.get(offset)
-            if known is not None and (opcode != Opcode.CHUNK
-                                      or length != known.chunk_length - _RECORD_HEAD.size):
-                opcode, length = Opcode.CHUNK, known.chunk_length - _RECORD_HEAD.size
+            if known is not None:
+                want = known.chunk_length - _RECORD_HEAD.size
+                header_ok = opcode == Opcode.CHUNK and length <= size - body_start
+                if (header_ok and index.verified or not header_ok) and (
+                        want <= size - body_start and (opcode, length) != (Opcode.CHUNK, want)):
+                    opcode, length = Opcode.CHUNK, want
             if opcode not in _KNOWN_OPCODES and opcode < 0x80:
                 # 0x00 and 0x10–0x7F are reserved, never written: corrupt or zero-filled data
                 problem = f"invalid record opcode 0x{opcode:02x} (corrupt or zero-filled data)"
