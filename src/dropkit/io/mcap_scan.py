@@ -21,9 +21,10 @@ Damage: a chunk whose records do not match its CRC, whose compression is unknown
 data does not inflate or parse is skipped and listed in ``ScanResult.damaged``; its record
 length still frames it, so the scan goes on after it. A damaged record header (an invalid
 opcode, a length running past the file) ends the scan like a cut — unless the summary section
-(checked against its CRC) has a chunk index: then the scan resynchronises at the next indexed
-chunk and lists the skipped span, and a chunk header that disagrees with its index entry is
-read with the index's offset and length (its records still pass their CRC). Records with
+(checked against its CRC where it has one) has a chunk index: then the scan resynchronises at
+the next indexed chunk and lists the skipped span, and an invalid header at an indexed chunk
+(or, when the summary passed its CRC, one that disagrees with its entry) is read with the
+index's length (its records still pass their CRC). Records with
 reserved opcodes (0x00, 0x10–0x7F: zero-filled tails, damaged headers) count as damaged
 headers; application records (0x80–0xFF) are skipped as the MCAP spec says and counted in
 ``unknown_records``.
