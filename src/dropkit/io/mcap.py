@@ -19,6 +19,21 @@ Gravity: a ROS 2 IMU reports the specific force, so a level sensor's ``linear_ac
 reads about +9.81 m/s² at rest. The reader keeps what the sensor said — the store holds the raw
 signal and DC removal is the DSP's job (``dropkit.dsp.event_window`` removes the mean).
 
+A damaged chunk (a CRC mismatch, an unknown compression, data that does not inflate) is
+skipped and reading goes on after it — at the next chunk the summary's chunk index lists when
+the damage reaches the record header: the recording gets the flag ``"damaged_chunks"``,
+``meta["damaged_chunks"]`` names each chunk (number, byte offset, reason, topics) and a
+warning says so; its samples are missing, a NaN gap (flag ``"gaps"``) where later samples of
+the topic follow. ``strict=True`` refuses such files.
+
+A message that does not decode (a logger's cut-off first message, a garbled one) is skipped,
+not its topic: it is counted per topic in ``meta["undecodable_messages"]``, the recording gets
+the flag ``"undecodable_messages"`` and a warning, and its samples are missing (a NaN gap when
+later messages follow). A topic none of whose first messages decode
+(:data:`~dropkit.io.mcap_faults.FIRST_MESSAGE_ATTEMPTS`) is skipped whole
+(``meta["skipped_topics"]``). ``strict=True`` refuses both; :mod:`dropkit.io.mcap_faults`
+lists the flags.
+
 Truncated files (power loss while logging) are salvaged up to the last complete chunk (or
 message, when unchunked): the recording gets the flag ``"salvaged"``, ``meta["salvage"]`` says
 where and why reading stopped, and a :class:`McapSalvageWarning` is issued. ``strict=True``
@@ -39,11 +54,12 @@ from typing import Any
 import numpy as np
 
 from dropkit.errors import DropkitError, ReaderError
+from dropkit.io import mcap_faults as faults
 from dropkit.io import mcap_fields as mf
 from dropkit.io import mcap_timeline as tl
-from dropkit.io.mcap_scan import MAGIC, NotMcapError, ScanResult, has_magic, scan
+from dropkit.io.mcap_faults import McapSalvageWarning
+from dropkit.io.mcap_scan import NotMcapError, ScanResult, has_magic, scan
 from dropkit.io.naming import infer_position
-from dropkit.io.protobuf_wire import wire_reader
 from dropkit.recording import POSITIONS, QUANTITY_UNITS, Channel, Recording
 from dropkit.units import to_si
 
@@ -52,14 +68,6 @@ _IMU_SCHEMAS = ("sensor_msgs/msg/Imu", "sensor_msgs/Imu")
 _SI_TO_QUANTITY = {unit: q for q, unit in QUANTITY_UNITS.items()}
 #: device times before 2000-01-01T00:00:00Z are taken as a relative clock (since boot), not UTC
 _EPOCH_CLOCK_FROM_NS = 946_684_800 * 1_000_000_000
-
-
-#: the fields of an Extracted besides its sample values
-_EXTRACTED_SCALARS = tuple(f for f in mf.Extracted._fields if f != "values")
-
-
-class McapSalvageWarning(UserWarning):
-    """A truncated or corrupt MCAP was read up to its last complete chunk/message."""
 
 
 def sniff(path: str | Path) -> bool:
@@ -79,9 +87,6 @@ class _Source:
     plan: mf.FieldPlan
     decode: Callable[[bytes], Any]
     extract: Callable[[Any], mf.Extracted]
-    #: extracts straight from protobuf wire bytes (None: decode every message; a None result:
-    #: decode this one)
-    wire: Callable[[memoryview], mf.Extracted | None] | None = None
     t0: list[Any] = field(default_factory=list)
     blocks: tl.BlockStore | list[np.ndarray] = field(default_factory=list)
     seq: list[int] = field(default_factory=list)  # arrival number of each block (file order)
@@ -92,10 +97,10 @@ class _Source:
     raw_pending: bool = False
     t0_is_ns: bool = False
     field_names: tuple[str, ...] = ()
+    undecodable: faults.Undecodable = field(default_factory=faults.Undecodable)
 
-    def add(self, ex: mf.Extracted, seq: int, *, adopt: bool = False) -> None:
-        """Append one message's samples; ``adopt`` keeps a view of an inflated chunk as it is
-        (see :class:`~dropkit.io.mcap_timeline.BlockStore`)."""
+    def add(self, ex: mf.Extracted, seq: int) -> None:
+        """Append one message's samples."""
         if not self.blocks:
             self.fs_hz, self.unit, self.names, self.m = ex.fs_hz, ex.unit, ex.names, ex.m
             self.raw_pending, self.t0_is_ns = ex.raw_pending, ex.t0_is_ns
@@ -114,10 +119,7 @@ class _Source:
                 raise DropkitError(f"number of channels changes ({self.m} → {ex.m})")
         self.t0.append(ex.t0)
         self.seq.append(seq)
-        if adopt and isinstance(self.blocks, tl.BlockStore):
-            self.blocks.adopt(ex.values)
-        else:
-            self.blocks.append(ex.values)
+        self.blocks.append(ex.values)
 
 
 def _decoder_for(channel: Any, schema: Any) -> Callable[[bytes], Any]:
@@ -156,6 +158,7 @@ def read(
     dtype: str | None = None,
     align: str = "intersection",
     validate_crcs: bool = True,
+    max_gap_s: float | None = None,
     **_other_hints: Any,
 ) -> Recording:
     """Read an MCAP log into a :class:`~dropkit.recording.Recording` (SI units).
@@ -193,15 +196,20 @@ def read(
         How channels with different start/end times share one grid (see
         :mod:`dropkit.io.mcap_timeline`).
     validate_crcs : bool
-        Check chunk CRCs (a mismatch is treated like a truncation).
+        Check chunk CRCs (a chunk whose CRC does not match is skipped as damaged).
+    max_gap_s : float, optional
+        Most NaN, s, a topic may need for its gaps (and, with ``align="union"``, its padding);
+        default :func:`~dropkit.io.mcap_timeline.gap_limit_s`: 100 × the topic's duration,
+        at least 60 s, at most 3600 s. More is refused as a device clock fault.
 
     Returns
     -------
     Recording
         ``data`` in SI, ``t0`` = device time of the first sample (UTC), ``meta`` with
         ``header``, ``topics``, ``t0_ns`` and, when they apply, ``gaps``, ``salvage``,
-        ``skipped_topics``, ``alignment``; ``flags`` among ``"salvaged"``, ``"gaps"``,
-        ``"nan"``.
+        ``skipped_topics``, ``undecodable_messages``, ``damaged_chunks``, ``alignment``;
+        ``flags`` among ``"salvaged"``, ``"gaps"``, ``"nan"``, ``"undecodable_messages"``,
+        ``"damaged_chunks"``.
 
     Raises
     ------
@@ -225,51 +233,25 @@ def read(
         meta["mcap_metadata"] = res.metadata
     if res.unknown_records:  # application records, skipped (or a damaged record header)
         meta["mcap_unknown_records"] = {f"0x{k:02x}": v for k, v in res.unknown_records.items()}
-    flags: list[str] = []
-    salvage_note = None
-    if not res.complete:
-        where = f"byte {res.stop_offset} of {res.file_size}"
-        if not sources:
-            raise ReaderError(path, f"truncated or corrupt MCAP with no complete message: "
-                                    f"{res.stop_reason} at {where}")
-        if strict:
-            raise ReaderError(path, f"truncated or corrupt MCAP ({res.stop_reason} at {where}); "
-                                    "strict mode refuses salvage")
-        lost = res.file_size - res.last_good_offset
-        meta["salvage"] = {
-            "reason": res.stop_reason, "stop_offset": res.stop_offset,
-            "kept_bytes": res.last_good_offset, "lost_bytes": lost,
-            "chunks_kept": res.n_chunks, "messages_kept": res.n_messages,
-        }
-        flags.append("salvaged")
-        salvage_note = (
-            f"{path}: truncated MCAP salvaged — {res.stop_reason} at {where}; kept "
-            f"{res.n_messages} messages in {res.n_chunks} complete chunks, {lost} trailing "
-            "bytes unread"
-        )
-    if skipped:
-        listing = "; ".join(f"{s['topic']}: {s['reason']}" for s in skipped.values())
-        if not sources:
-            raise ReaderError(path, f"no recognised samples in any topic — {listing}")
-        if strict:
-            raise ReaderError(path, f"strict mode refuses unrecognised topics — {listing}")
-        meta["skipped_topics"] = list(skipped.values())
-    if not sources:
-        what = f" on topics {sorted(wanted_topics)}" if wanted_topics is not None else ""
-        raise ReaderError(path, f"MCAP holds no messages{what}")
+    flags, notes = faults.check(path, res, sources, skipped, meta, strict=strict,
+                                wanted_topics=wanted_topics)
     for role, name in (fields or {}).items():
         if all(role in src.plan.missing_hints(fields) for src in sources.values()):
             found = "; ".join(f"{s.topic}: {', '.join(s.field_names)}" for s in sources.values())
             raise ReaderError(path, f"field {name!r} (hinted for {role}) is in no topic — {found}")
     try:
         rec = _assemble(sources, meta, flags, fs_hz=fs_hz, units=units,
-                        channel_map=channel_map, strict=strict, dtype=dtype, align=align)
+                        channel_map=channel_map, strict=strict, dtype=dtype, align=align,
+                        max_gap_s=max_gap_s)
     except (tl.TimelineError, DropkitError) as exc:
         if isinstance(exc, ReaderError):
             raise
         raise ReaderError(path, str(exc)) from exc
-    if salvage_note is not None:
-        warnings.warn(McapSalvageWarning(salvage_note), stacklevel=2)
+    except MemoryError as exc:  # gaps are bounded, yet a long recording may not fit
+        raise ReaderError(path, "not enough memory for the recording's samples (read fewer "
+                                "topics with the topics hint)") from exc
+    for note in notes:
+        warnings.warn(McapSalvageWarning(note), stacklevel=2)
     return rec
 
 
@@ -280,6 +262,7 @@ def _collect(
     """Scan the file: one :class:`_Source` per recognised channel, reasons for the others."""
     sources: dict[int, _Source] = {}
     skipped: dict[int, dict[str, Any]] = {}
+    undecodable: dict[int, faults.Undecodable] = {}
 
     def wanted(cid: int) -> bool:
         if cid in skipped:
@@ -292,57 +275,53 @@ def _collect(
     try:
         with open(path, "rb") as fh:
             for n, msg in enumerate(scan(fh, res, validate_crcs=validate_crcs, wanted=wanted)):
-                src = sources.get(msg.channel_id)
+                cid = msg.channel_id
+                if cid in skipped:  # messages of a chunk filtered before the topic was skipped
+                    continue
+                bad = undecodable.setdefault(cid, faults.Undecodable())
+                bad.seen += 1
+                src = sources.get(cid)
                 if src is None:
-                    src = _new_source(path, msg, res, skipped, fields=fields, axis=axis,
-                                      dtype=dtype)
-                    if src is None:
-                        continue
-                    sources[msg.channel_id] = src
+                    src = _new_source(path, msg, n, res, skipped, bad, fields=fields,
+                                      axis=axis, dtype=dtype)
+                    if src is not None:
+                        sources[cid] = src
+                    continue
                 try:
-                    ex = src.wire(msg.data) if src.wire is not None else None
-                    if ex is None:
-                        src.add(src.extract(_decode(src, msg.data)), n)
-                    else:
-                        src.add(ex, n, adopt=msg.keepable and _views(ex.values, msg.data))
-                except (DropkitError, mf.FieldError) as exc:
+                    ex = src.extract(_decode(src.decode, src.encoding, msg.data))
+                except (faults.UndecodableError, mf.FieldError) as exc:
+                    bad.note(exc)  # a cut or garbled message: skipped and counted, not fatal
+                    continue
+                try:
+                    src.add(ex, n)
+                except DropkitError as exc:
                     raise ReaderError(
-                        path, f"topic {src.topic}, message {len(src.blocks) + 1}: {exc}"
+                        path, f"topic {src.topic}, message {bad.seen}: {exc}"
                     ) from exc
     except NotMcapError:
-        raise ReaderError(path, _not_mcap_reason(path)) from None
+        raise ReaderError(path, faults.not_mcap_reason(path)) from None
     except OSError as exc:
         raise ReaderError(path, f"cannot read: {exc.strerror or exc}") from exc
+    for cid, bad in undecodable.items():
+        if cid not in sources and cid not in skipped:  # fewer messages than the attempts
+            skipped[cid] = faults.skip_entry(res.channels[cid], res, bad)
     # several MCAP channels on one topic (two logger processes): "/t", "/t#2", … as labels
     count: dict[str, int] = {}
     for src in sources.values():
         count[src.topic] = count.get(src.topic, 0) + 1
         if count[src.topic] > 1:
             src.topic = f"{src.topic}#{count[src.topic]}"
+        src.undecodable = undecodable[src.channel_id]
     return sources, skipped
 
 
-def _not_mcap_reason(path: Path) -> str:
-    with open(path, "rb") as fh:
-        head = fh.read(512)
-    if len(head) < 8 and MAGIC.startswith(head):
-        return "MCAP magic cut short (file truncated inside its first 8 bytes)"
-    if head.startswith((b"\xff\xfe", b"\xfe\xff")):
-        return "not an MCAP file: it is UTF-16 text (CSV or similar?)"
-    try:
-        text = head.decode("utf-8-sig")
-    except UnicodeDecodeError:
-        text = None
-    if text is not None and text.isprintable() or (text and "\n" in text):
-        first = text.splitlines()[0][:60] if text else ""
-        return f"not an MCAP file: it is text (CSV or similar?), first line {first!r}"
-    return "not an MCAP file (no MCAP magic at the start; random or unknown binary data)"
-
-
 def _new_source(
-    path: Path, msg: Any, res: ScanResult, skipped: dict[int, dict[str, Any]], *,
-    fields: Mapping[str, str] | None, axis: str, dtype: str | None,
+    path: Path, msg: Any, n: int, res: ScanResult, skipped: dict[int, dict[str, Any]],
+    bad: faults.Undecodable, *, fields: Mapping[str, str] | None, axis: str, dtype: str | None,
 ) -> _Source | None:
+    """The source of a channel from its first message that decodes and fits a field plan;
+    None while its first messages do not (each counted in ``bad``; after
+    :data:`~dropkit.io.mcap_faults.FIRST_MESSAGE_ATTEMPTS` the channel is skipped)."""
     ch = res.channels.get(msg.channel_id)
     if ch is None:
         raise ReaderError(path, f"message on channel id {msg.channel_id} without its Channel "
@@ -351,68 +330,34 @@ def _new_source(
     schema_name = schema.name if schema is not None else ""
     try:
         decode = _decoder_for(ch, schema)
-        obj = decode(msg.data)
-        plan = mf.make_plan(obj, fields=fields, axis=axis)
-    except (DropkitError, mf.FieldError) as exc:
+    except DropkitError as exc:  # no decoder for the encoding: no message of it will decode
         skipped[ch.id] = {"topic": ch.topic, "schema": schema_name, "reason": str(exc)}
         return None
-    except Exception as exc:  # a decoder library's own error: say which message and why
-        skipped[ch.id] = {"topic": ch.topic, "schema": schema_name,
-                          "reason": f"first message does not decode: {type(exc).__name__}: {exc}"}
+    try:
+        obj = _decode(decode, ch.message_encoding, msg.data)
+        plan = mf.make_plan(obj, fields=fields, axis=axis)
+    except (faults.UndecodableError, mf.FieldError) as exc:
+        bad.note(exc)
+        if len(bad.numbers) >= faults.FIRST_MESSAGE_ATTEMPTS:
+            skipped[ch.id] = faults.skip_entry(ch, res, bad)
         return None
     extract = mf.make_extractor(plan, dtype=dtype)
-    wire = _wire_reader(obj, plan, msg.data, extract) if ch.message_encoding == "protobuf" else None
-    return _Source(ch.id, ch.topic, schema_name, ch.message_encoding, dict(ch.metadata), plan,
-                   decode, extract, wire, field_names=tuple(mf.field_paths(obj)))
-
-
-def _wire_reader(
-    obj: Any, plan: mf.FieldPlan, data: memoryview, extract: Callable[[Any], mf.Extracted]
-) -> Callable[[memoryview], mf.Extracted | None] | None:
-    """The protobuf wire path for a topic whose plan names only flat top-level fields, kept
-    only when it reads the first message exactly as the message classes do."""
-    names = [p for p in (getattr(plan, role) for role in mf.ROLES) if p is not None]
-    if any("." in p for p in names):
-        return None
-    reader = wire_reader(getattr(obj, "DESCRIPTOR", None), names)
-    if reader is None:
-        return None
-    read, flat = reader.read, mf.make_flat_extractor(plan)
-
-    def wire(buf: memoryview) -> mf.Extracted | None:
-        got = read(buf)
-        if got is None:
-            return None
-        return (flat(got) if flat is not None else None) or extract(got)
-
+    src = _Source(ch.id, ch.topic, schema_name, ch.message_encoding, dict(ch.metadata), plan,
+                  decode, extract, field_names=tuple(mf.field_paths(obj)))
     try:
-        fast, slow = wire(data), extract(obj)
-    except (DropkitError, mf.FieldError):
+        src.add(extract(obj), n)
+    except mf.FieldError as exc:  # fits the plan made from it, yet not readable: a bad message
+        bad.note(exc)
         return None
-    same = fast is not None and all(
-        type(getattr(fast, k)) is type(getattr(slow, k)) and getattr(fast, k) == getattr(slow, k)
-        for k in _EXTRACTED_SCALARS
-    )
-    if not (same and fast.values.shape == slow.values.shape
-            and np.array_equal(fast.values, slow.values, equal_nan=True)):
-        return None
-    return wire
+    return src
 
 
-def _views(values: np.ndarray, data: memoryview) -> bool:
-    """True when ``values`` is a view of the buffer ``data`` is a view of (not a copy)."""
-    base = values.base
-    while isinstance(base, np.ndarray):
-        base = base.base
-    return isinstance(base, memoryview) and base.obj is data.obj
-
-
-def _decode(src: _Source, data: bytes) -> Any:
+def _decode(decode: Callable[[bytes], Any], encoding: str, data: bytes) -> Any:
     try:
-        return src.decode(data)
+        return decode(data)
     except Exception as exc:  # decoder libraries raise their own types; keep the cause visible
-        raise DropkitError(
-            f"cannot decode {src.encoding} message ({type(exc).__name__}: {exc})"
+        raise faults.UndecodableError(
+            f"cannot decode {encoding} message ({type(exc).__name__}: {exc})"
         ) from exc
 
 
@@ -433,7 +378,7 @@ def _unit_of(src: _Source, units: str | None) -> tuple[str, str]:
 
 
 def _track_of(src: _Source, fs_hint: float | None, dtype_hint: str | None,
-              fs_source: dict[str, str]) -> tl.Track:
+              fs_source: dict[str, str], max_gap_s: float | None) -> tl.Track:
     blocks = src.blocks
     lengths = tl.block_lengths(blocks)
     fs = src.fs_hz
@@ -445,14 +390,17 @@ def _track_of(src: _Source, fs_hint: float | None, dtype_hint: str | None,
         fs = float(fs_hint)
         fs_source[src.topic] = "fs_hz hint"
     if src.t0_is_ns:
-        t0_ns = np.asarray(src.t0, dtype=np.int64)
+        scale = 1
     else:
         scale = mf.t0_scale_from_name(src.plan.t0 or "")
         if scale is None and fs is not None and src.raw_pending is False:
             scale = tl.choose_scale(src.t0, lengths, fs)
         if scale is None:
             scale = mf.t0_scale_from_magnitude(src.t0[0])
+    try:
         t0_ns = tl.to_ns(src.t0, scale)
+    except tl.TimelineError as exc:
+        raise DropkitError(f"topic {src.topic}: {exc}") from exc
     if fs is None:
         fs = tl.estimate_fs(t0_ns)
         fs_source[src.topic] = "estimated from the stamps"
@@ -471,7 +419,8 @@ def _track_of(src: _Source, fs_hint: float | None, dtype_hint: str | None,
         blocks = [np.frombuffer(b, dtype=code) for b in blocks]
         if src.m > 1:
             blocks = [b.reshape(-1, src.m) for b in blocks]
-    track = tl.build_track(src.topic, t0_ns, blocks, fs, src.m, np.asarray(src.seq))
+    track = tl.build_track(src.topic, t0_ns, blocks, fs, src.m, np.asarray(src.seq),
+                           max_gap_s=max_gap_s)
     src.blocks = []
     return track
 
@@ -506,7 +455,7 @@ def _channels_of(src: _Source, unit: str, quantity: str,
 def _assemble(
     sources: dict[int, _Source], meta: dict[str, Any], flags: list[str], *,
     fs_hz: float | None, units: str | None, channel_map: Mapping[str, str] | None,
-    strict: bool, dtype: str | None, align: str,
+    strict: bool, dtype: str | None, align: str, max_gap_s: float | None,
 ) -> Recording:
     """Units and channels first (cheap errors first), then tracks, alignment and the data."""
     units_meta: dict[str, str] = {}
@@ -522,11 +471,10 @@ def _assemble(
         per_source.append((_channels_of(src, unit, _SI_TO_QUANTITY[si], channel_map), factor))
         topics_meta[src.topic] = {
             "schema": src.schema_name, "encoding": src.encoding, "messages": len(src.blocks),
-            "decoder": "protobuf wire format" if src.wire is not None else src.encoding,
             "fields": src.plan.to_dict(), "metadata": src.metadata,
         }
     fs_source: dict[str, str] = {}
-    tracks = [_track_of(src, fs_hz, dtype, fs_source) for src in sources.values()]
+    tracks = [_track_of(src, fs_hz, dtype, fs_source, max_gap_s) for src in sources.values()]
     fs = tracks[0].fs_hz
     if any(abs(t.fs_hz / fs - 1.0) > 1e-6 for t in tracks):
         raise DropkitError(
@@ -534,7 +482,7 @@ def _assemble(
             + ", ".join(f"{t.topic}: {t.fs_hz:g} Hz" for t in tracks)
             + "); read them separately with the topics hint"
         )
-    al = tl.align(tracks, fs, mode=align)
+    al = tl.align(tracks, fs, mode=align, max_gap_s=max_gap_s)
     # gaps on the output grid (sample 0 = the recording's t0)
     gaps = [(t.topic, off + start, n) for t, off in zip(tracks, al.offsets, strict=True)
             for start, n in t.gaps if off + start < al.n_out and off + start + n > 0]
@@ -549,7 +497,7 @@ def _assemble(
             chs = [dataclasses.replace(c, flags=(*c.flags, "nan")) for c in chs]
         channels += chs
         topics_meta[track.topic]["n_samples"] = track.n_samples
-    data = tl.empty_output(len(channels), al.n_out)
+    data = np.empty((len(channels), al.n_out), dtype=np.float64)
     rows = np.cumsum([0] + [t.m for t in tracks])[:-1].tolist()
     tl.fill(data, [(row, track, off, factor) for row, track, (_, factor), off
                    in zip(rows, tracks, per_source, al.offsets, strict=True)])

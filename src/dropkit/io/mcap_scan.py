@@ -1,19 +1,33 @@
-"""Record-level scan of an MCAP file that survives truncation (power loss while logging).
+"""Record-level scan of an MCAP file that survives truncation and damage.
 
-The readers of the ``mcap`` package either need the summary section at the end of the file
-(``SeekingReader``) or stop with an exception at the first incomplete record
-(``StreamReader``), losing the messages already read. A field logger that loses power leaves
-exactly such a file: the magic, the header, complete chunks, then a chunk cut somewhere, and no
-summary or footer. :func:`scan` walks the data section record by record (MCAP spec, "Records"),
-parses the records with :mod:`mcap.records`, and stops cleanly at the first record that is
-incomplete or corrupt, telling the caller where and why in :class:`ScanResult`.
+Why dropkit keeps its own scanner instead of the readers of the ``mcap`` package, for
+correctness: the indexed ``SeekingReader`` needs the summary section at the end of the file
+and raises ``KeyError`` on 112 of the 416 valid files of the official conformance suite, and
+the streaming readers stop with an exception at the first incomplete or damaged record,
+losing the messages already read and everything after a damaged chunk. A field logger that
+loses power leaves exactly such a file: the magic, the header, complete chunks, then a chunk
+cut somewhere, and no summary or footer. :func:`scan` walks the data section record by record
+(MCAP spec, "Records"), parses the records with :mod:`mcap.records`, reads every message in
+and outside chunks, and tells the caller in :class:`ScanResult` what it skipped, where and
+why. ``tests/test_io_mcap_conformance.py`` holds it to the official conformance files.
 
-Salvage granularity: a chunk is compressed and CRC-checked as a whole, so a cut chunk is
-dropped entirely — its first messages could be decompressed, but not verified — and the
-messages of every complete chunk before it are kept. Messages written outside chunks (an
-unchunked file) are kept up to the last complete one. Records with reserved opcodes (0x00,
-0x10–0x7F: zero-filled tails, damaged headers) end the scan like a cut; application records
-(0x80–0xFF) are skipped as the MCAP spec says and counted in ``unknown_records``.
+Truncation: the scan stops cleanly at the first record that is incomplete; the messages of
+every complete record before it are kept. A chunk is compressed and CRC-checked as a whole,
+so a cut chunk is dropped entirely — its first messages could be decompressed, but not
+verified. Messages written outside chunks (an unchunked file) are kept up to the last
+complete one.
+
+Damage: a chunk whose records do not match its CRC, whose compression is unknown or whose
+data does not inflate or parse is skipped and listed in ``ScanResult.damaged``; its record
+length still frames it, so the scan goes on after it. A damaged record header (an invalid
+opcode, a length running past the file) ends the scan like a cut — unless the summary section
+(checked against its CRC where it has one) has a chunk index: then the scan resynchronises at
+the next indexed chunk and lists the skipped span, and an invalid header at an indexed chunk
+(or, when the summary passed its CRC, one that disagrees with its entry) is read with the
+index's length (its records still pass their CRC). Records with
+reserved opcodes (0x00, 0x10–0x7F: zero-filled tails, damaged headers) count as damaged
+headers; application records (0x80–0xFF) are skipped as the MCAP spec says and counted in
+``unknown_records``.
 """
 
 from __future__ import annotations
@@ -29,13 +43,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, BinaryIO, NamedTuple
 
-import numpy as np
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
 from mcap.opcode import Opcode
-from mcap.records import Channel, Header, Metadata, Schema
-
-from dropkit.io.anon_memory import mapped_array
+from mcap.records import Channel, ChunkIndex, Header, Metadata, Schema
 
 #: the 8 bytes every MCAP file starts (and ends) with (MCAP spec, "Magic")
 MAGIC = b"\x89MCAP0\r\n"
@@ -49,17 +60,13 @@ _KNOWN_OPCODES = frozenset(int(op) for op in Opcode)
 class RawMessage(NamedTuple):
     """One Message record: ``log_time`` is kept for provenance only, never used as sample time.
 
-    ``data`` is a view into the record or into its inflated chunk. ``keepable``: the chunk
-    lives in a mapping of its own that is never reused and holds only wanted messages, so views
-    of it may be kept (they keep the chunk's memory until the last one goes). Copy anything
-    else to keep it.
+    ``data`` is a view into the record or into its inflated chunk.
     """
 
     channel_id: int
     sequence: int
     log_time: int
     data: memoryview
-    keepable: bool = False
 
 
 @dataclass
@@ -83,6 +90,11 @@ class ScanResult:
     n_messages: int = 0
     file_size: int = 0
     unknown_records: dict[int, int] = field(default_factory=dict)  # opcode ≥ 0x80 → count
+    #: chunks skipped as damaged, in file order: ``chunk`` (1-based number in the file),
+    #: ``offset`` and ``bytes`` of the skipped span, ``reason``, the chunk's ``log_time_ns``
+    #: range when its header was readable, ``channels`` when the chunk index lists them and
+    #: ``resumed_at`` when reading went on at the next chunk the summary's index lists
+    damaged: list[dict[str, Any]] = field(default_factory=list)
 
 
 class NotMcapError(Exception):
@@ -103,6 +115,64 @@ def _parse(cls: Any, body: bytes) -> Any:
 
 
 _CHUNK_HEAD = struct.Struct("<QQQII")  # start, end, uncompressed size, crc, compression length
+
+
+_FOOTER = struct.Struct("<BQQQI")  # opcode, length (20), summary start, offsets start, crc
+
+
+class _ChunkIndexes(dict[int, ChunkIndex]):
+    """Chunk indexes by chunk offset; ``verified``: the summary passed its CRC."""
+
+    verified = False
+
+
+def _summary_chunks(fh: BinaryIO, size: int, result: ScanResult) -> _ChunkIndexes:
+    """Chunk indexes of the summary section by chunk offset (MCAP spec, "Footer", "Summary
+    Section"); its schemas and channels go to ``result`` (records in the data section, read
+    later, take their place). Empty when the file has no footer or summary, or when either
+    is damaged (a summary CRC mismatch, a record that does not parse): the scan then relies
+    on the data section alone."""
+    none = _ChunkIndexes()
+    tail = _FOOTER.size + len(MAGIC)
+    if size < len(MAGIC) + tail:
+        return none
+    fh.seek(size - tail)
+    raw = fh.read(tail)
+    if raw[_FOOTER.size :] != MAGIC:
+        return none
+    opcode, length, start, _offsets, crc = _FOOTER.unpack_from(raw)
+    if opcode != Opcode.FOOTER or length != 20 or not len(MAGIC) <= start < size - tail:
+        return none
+    fh.seek(start)
+    body = fh.read(size - tail - start)
+    if crc != 0 and zlib.crc32(raw[: _FOOTER.size - 4], zlib.crc32(body)) != crc:
+        return none
+    chunks: dict[int, ChunkIndex] = {}
+    schemas, channels = {}, {}
+    pos = 0
+    try:
+        while pos < len(body):
+            op, n = _RECORD_HEAD.unpack_from(body, pos)
+            rec = body[pos + _RECORD_HEAD.size : pos + _RECORD_HEAD.size + n]
+            if len(rec) != n:
+                return none
+            if op == Opcode.CHUNK_INDEX:
+                index = _parse(ChunkIndex, rec)
+                chunks[index.chunk_start_offset] = index
+            elif op == Opcode.SCHEMA:
+                schema = _parse(Schema, rec)
+                schemas[schema.id] = schema
+            elif op == Opcode.CHANNEL:
+                channel = _parse(Channel, rec)
+                channels[channel.id] = channel
+            pos += _RECORD_HEAD.size + n
+    except _RECORD_ERRORS:
+        return none
+    result.schemas.update(schemas)
+    result.channels.update(channels)
+    out = _ChunkIndexes((k, chunks[k]) for k in sorted(chunks))
+    out.verified = crc != 0
+    return out
 
 
 def _chunk_parts(view: memoryview) -> tuple[int, int, str, memoryview]:
@@ -132,54 +202,6 @@ def _zstd() -> Any:
     return dctx
 
 
-def _decompress(compression: str, data: memoryview, usize: int, *, mapped: bool
-                ) -> bytes | np.ndarray:
-    """A chunk's records: bytes, or with ``mapped`` a uint8 array in a mapping of its own (see
-    :mod:`dropkit.io.anon_memory`), of which readers may keep views instead of copying the
-    messages; the memory goes back to the OS once the last view is dropped.
-
-    A zstd chunk inflates straight into its mapping only when its frame states the same size
-    as the chunk header (``usize``): a damaged header must not decide how much memory is
-    claimed, and the frame's own size is what a plain decompression goes by. Any other chunk
-    is decompressed as without ``mapped`` and then copied into one.
-    """
-    if mapped and compression == "zstd" and _zstd_frame_size(data) == usize:
-        return _inflate_zstd_mapped(data, usize)
-    if not mapped:
-        return _decompress_bytes(compression, data, usize)
-    records = data if compression == "" else _decompress_bytes(compression, data, usize)
-    out = mapped_array((len(records),), np.dtype(np.uint8), populate=True)
-    out[:] = np.frombuffer(records, dtype=np.uint8)
-    return out
-
-
-def _zstd_frame_size(data: memoryview) -> int:
-    """The content size a zstd frame states, -1 when it states none or is not readable."""
-    try:
-        import zstandard
-
-        return zstandard.frame_content_size(data)
-    except Exception:  # noqa: BLE001 - no zstandard (the plain path says so) or a damaged header
-        return -1
-
-
-def _inflate_zstd_mapped(data: memoryview, usize: int) -> np.ndarray:
-    out = mapped_array((usize,), np.dtype(np.uint8), populate=True)
-    try:
-        with _zstd().stream_reader(data) as src:
-            got = 0
-            view = memoryview(out)
-            while got < usize and (n := src.readinto(view[got:])):
-                got += n
-            extra = src.read(1)
-    except Exception as exc:  # zstandard.ZstdError: say which, keep the cause
-        raise McapError(f"zstd decompression failed: {exc}") from exc
-    if got != usize or extra:
-        raise McapError(f"zstd data inflates to {'more than ' if extra else ''}{got} bytes, "
-                        f"the chunk header says {usize}")
-    return out
-
-
 def scan(
     fh: BinaryIO,
     result: ScanResult,
@@ -192,7 +214,7 @@ def scan(
     Chunks are decompressed (and CRC-checked) ahead on worker threads (:data:`INFLATE_AHEAD`),
     so that the next chunks inflate while the caller works through the messages of this one;
     zstd and zlib release the GIL. What the scan reports is what a record-by-record scan
-    would: a bad chunk stops it before anything read ahead of it counts.
+    would, in file order.
 
     Parameters
     ----------
@@ -202,7 +224,7 @@ def scan(
         Receives schemas, channels, metadata and, at the end, how the scan stopped.
     validate_crcs : bool
         Check the CRC-32 of each chunk's uncompressed records when the writer stored one; a
-        mismatch ends the scan like a truncation (the chunk is not used).
+        chunk that does not match is skipped and listed in ``result.damaged``.
     wanted : callable, optional
         ``wanted(channel_id)``; messages of other channels are skipped before copying.
 
@@ -218,12 +240,14 @@ def scan(
     if fh.read(len(MAGIC)) != MAGIC:
         raise NotMcapError
     result.last_good_offset = len(MAGIC)
+    index = _summary_chunks(fh, size, result)
+    fh.seek(len(MAGIC))
     with ThreadPoolExecutor(max_workers=INFLATE_AHEAD, thread_name_prefix="mcap-inflate") as pool:
         # records in file order, each with the application records counted just before it;
         # up to INFLATE_AHEAD chunks wait here while they inflate
         queue: deque[tuple[int, int, int, Any, dict[int, int]]] = deque()
         unknown: dict[int, int] = {}  # application records read since the last record yielded
-        for rec in _records(fh, result, size, pool, validate_crcs, unknown):
+        for rec in _records(fh, result, size, pool, validate_crcs, unknown, index):
             queue.append((*rec, dict(unknown)))
             unknown.clear()
             while queue and (rec[0] != Opcode.CHUNK or len(queue) > INFLATE_AHEAD):
@@ -235,9 +259,8 @@ def scan(
         _count_unknown(result, unknown)
 
 
-#: chunks of at least this many (compressed) bytes are inflated on a worker thread, into a
-#: mapping of their own whose message views readers may keep; smaller ones on the caller's
-#: thread, into bytes (their messages are copied)
+#: chunks of at least this many (compressed) bytes are inflated on a worker thread, smaller
+#: ones on the caller's thread
 LARGE_CHUNK_BYTES = 64 << 10
 
 #: chunks inflating on worker threads while the caller works through the one before them;
@@ -254,7 +277,11 @@ def _use(
     opcode, offset, end, body, unknown_before = item
     _count_unknown(result, unknown_before)
     if opcode == Opcode.CHUNK:
-        return (yield from _chunk_messages_of((offset, end, body), result, wanted))
+        return (yield from _chunk_messages_of(offset, end, body, result, wanted))
+    if opcode == _DAMAGED:
+        result.damaged.append(body)
+        result.last_good_offset = end
+        return True
     try:
         if opcode == Opcode.MESSAGE:
             msg = _message(memoryview(body), 0, end - offset - _RECORD_HEAD.size)
@@ -289,40 +316,79 @@ def _stop(result: ScanResult, reason: str, at: int) -> None:
     result.complete = False
 
 
+#: pseudo-opcode of a span the scan skipped to the next indexed chunk (body: its damage entry)
+_DAMAGED = -1
+
+
+@dataclass(frozen=True)
+class _PendingChunk:
+    """A chunk being inflated, with what a damage report says about it."""
+
+    number: int  # 1-based, in file order
+    inflated: Future
+    log_time_ns: tuple[int, int] | None  # message_start_time, message_end_time of its header
+    channels: tuple[int, ...] | None  # channel ids with messages in it, per the chunk index
+
+
 def _records(
     fh: BinaryIO, result: ScanResult, size: int, pool: ThreadPoolExecutor, validate_crcs: bool,
-    unknown: dict[int, int],
+    unknown: dict[int, int], index: _ChunkIndexes,
 ) -> Iterator[tuple[int, int, int, Any]]:
     """(opcode, offset, end, body) of the records the scan uses, in file order; a chunk's body
-    is the Future of :func:`_inflate`. Application records (0x80–0xFF) are counted in
-    ``unknown`` (the scan adds them to ``result`` once the chunk before them proved good); a
-    cut or invalid record ends the iteration with ``result.stop_reason`` set, DataEnd with
-    ``complete``."""
+    is a :class:`_PendingChunk`. Application records (0x80–0xFF) are counted in ``unknown``
+    (the scan adds them to ``result`` in file order, once it has used the records before
+    them); DataEnd ends the iteration with ``complete``.
+
+    A cut or invalid record (a damaged opcode or length) ends the iteration with
+    ``result.stop_reason`` set — unless the summary's chunk ``index`` lists a chunk after it:
+    then a :data:`_DAMAGED` item reports the skipped span and reading goes on at that chunk.
+    Where the index lists a chunk, its length wins over a record header that is not a chunk's
+    or runs past the file — and over any other chunk length when the summary passed its CRC
+    (an unverified index must not override a good header)."""
     offset = len(MAGIC)
     # compressed-chunk buffers in rotation: the workers inflate INFLATE_AHEAD of them while the
     # next chunk is read into the last (the scan uses a chunk before it reads the one after)
     bufs = [bytearray() for _ in range(INFLATE_AHEAD + 1)]
+    starts = list(index)  # ascending
     n_chunks = 0
     while True:
         head = fh.read(_RECORD_HEAD.size)
         if len(head) == 0:
             _stop(result, "file ends without the DataEnd record (logging interrupted?)", offset)
             return
-        if len(head) < _RECORD_HEAD.size:
-            _stop(result, f"record header cut after {len(head)} of 9 bytes", offset)
-            return
-        opcode, length = _RECORD_HEAD.unpack(head)
-        if opcode not in _KNOWN_OPCODES and opcode < 0x80:
-            # 0x00 and 0x10–0x7F are reserved, never written: corrupt or zero-filled data
-            _stop(result, f"invalid record opcode 0x{opcode:02x} (corrupt or zero-filled data)",
-                  offset)
-            return
+        problem = None
         body_start = offset + _RECORD_HEAD.size
-        if length > size - body_start:
-            _stop(result,
-                  f"{Opcode(opcode).name if opcode in _KNOWN_OPCODES else hex(opcode)} record "
-                  f"of {length} bytes cut after {size - body_start} bytes", offset)
-            return
+        if len(head) < _RECORD_HEAD.size:
+            problem = f"record header cut after {len(head)} of 9 bytes"
+        else:
+            opcode, length = _RECORD_HEAD.unpack(head)
+            known = index.get(offset)
+            if known is not None:
+                want = known.chunk_length - _RECORD_HEAD.size
+                header_ok = opcode == Opcode.CHUNK and length <= size - body_start
+                if (header_ok and index.verified or not header_ok) and (
+                        want <= size - body_start and (opcode, length) != (Opcode.CHUNK, want)):
+                    opcode, length = Opcode.CHUNK, want
+            if opcode not in _KNOWN_OPCODES and opcode < 0x80:
+                # 0x00 and 0x10–0x7F are reserved, never written: corrupt or zero-filled data
+                problem = f"invalid record opcode 0x{opcode:02x} (corrupt or zero-filled data)"
+            elif length > size - body_start:
+                name = Opcode(opcode).name if opcode in _KNOWN_OPCODES else hex(opcode)
+                problem = f"{name} record of {length} bytes cut after {size - body_start} bytes"
+        if problem is not None:
+            later = next((k for k in starts if k > offset), None)
+            if later is None:
+                _stop(result, problem, offset)
+                return
+            inside = [i for i, k in enumerate(starts) if k <= offset < k + index[k].chunk_length]
+            yield _DAMAGED, offset, later, {
+                "chunk": inside[0] + 1 if inside else None, "offset": offset,
+                "bytes": later - offset, "reason": problem, "resumed_at": later,
+            }
+            n_chunks = starts.index(later)
+            offset = later
+            fh.seek(later)
+            continue
         end = body_start + length
         if opcode == Opcode.DATA_END or opcode == Opcode.FOOTER:
             result.complete = True
@@ -339,13 +405,19 @@ def _records(
                 return
             chunk = memoryview(bufs[k])[:length]
             if length >= LARGE_CHUNK_BYTES:
-                body: Any = pool.submit(_inflate, chunk, validate_crcs, True)
+                inflated: Future = pool.submit(_inflate, chunk, validate_crcs)
             else:  # a thread hand-off and a mapping cost more than a small chunk's inflation
-                body = Future()
+                inflated = Future()
                 try:
-                    body.set_result(_inflate(chunk, validate_crcs, False))
+                    inflated.set_result(_inflate(chunk, validate_crcs))
                 except Exception as exc:  # noqa: BLE001 - raised again by .result(), as a worker's
-                    body.set_exception(exc)
+                    inflated.set_exception(exc)
+            known = index.get(offset)
+            body: Any = _PendingChunk(
+                n_chunks, inflated,
+                struct.unpack_from("<QQ", chunk) if length >= 16 else None,
+                tuple(known.message_index_offsets) if known is not None else None,
+            )
         elif opcode in (Opcode.MESSAGE, Opcode.SCHEMA, Opcode.CHANNEL, Opcode.HEADER,
                         Opcode.METADATA):
             body = fh.read(length)
@@ -360,7 +432,10 @@ def _records(
         offset = end
 
 
-def _decompress_bytes(compression: str, data: memoryview, usize: int) -> bytes:
+def _decompress(compression: str, data: memoryview, usize: int) -> bytes:
+    """A chunk's records (a copy: the compressed buffer is reused). A zstd frame that states
+    its size inflates to that size, whatever the chunk header says (``usize`` only bounds a
+    frame that states none): a damaged header must not decide how much memory is claimed."""
     if compression == "":
         return bytes(data)
     try:
@@ -377,12 +452,10 @@ def _decompress_bytes(compression: str, data: memoryview, usize: int) -> bytes:
     raise McapError(f"unsupported chunk compression {compression!r}")
 
 
-def _inflate(
-    body: memoryview, validate_crcs: bool, mapped: bool
-) -> tuple[bytes | np.ndarray, str | None]:
+def _inflate(body: memoryview, validate_crcs: bool) -> tuple[bytes, str | None]:
     """(uncompressed records, CRC problem or None) of a Chunk record body."""
     usize, stored_crc, compression, data = _chunk_parts(body)
-    records = _decompress(compression, data, usize, mapped=mapped)  # a copy: body is reused
+    records = _decompress(compression, data, usize)
     if validate_crcs and stored_crc != 0:
         crc = zlib.crc32(records)
         if crc != stored_crc:
@@ -391,24 +464,28 @@ def _inflate(
 
 
 def _chunk_messages_of(
-    pending: tuple[int, int, Future], result: ScanResult, wanted: Callable[[int], bool] | None,
+    offset: int, end: int, chunk: _PendingChunk, result: ScanResult,
+    wanted: Callable[[int], bool] | None,
 ) -> Generator[RawMessage, None, bool]:
-    """Yield the messages of an inflated chunk; False (scan stopped there) when it is bad.
-
-    A bad chunk ends the scan at its own offset, before any later record that was read ahead.
-    """
-    offset, end, future = pending
+    """Yield the messages of an inflated chunk. A damaged one (CRC mismatch, unknown
+    compression, data that does not inflate or parse) is skipped and reported in
+    ``result.damaged``: its record length framed it, so the scan goes on after it."""
     try:
-        records, crc_problem = future.result()
+        records, crc_problem = chunk.inflated.result()
         if crc_problem is not None:
-            _stop(result, crc_problem, offset)
-            result.last_good_offset = offset
-            return False
+            raise McapError(crc_problem)
         messages = _chunk_messages(records, result, wanted)
     except _RECORD_ERRORS as exc:
-        _stop(result, f"corrupt CHUNK record ({type(exc).__name__}: {exc})", offset)
-        result.last_good_offset = offset
-        return False
+        reason = str(exc) if isinstance(exc, McapError) else f"{type(exc).__name__}: {exc}"
+        entry: dict[str, Any] = {"chunk": chunk.number, "offset": offset, "bytes": end - offset,
+                                 "reason": reason}
+        if chunk.log_time_ns is not None:
+            entry["log_time_ns"] = list(chunk.log_time_ns)
+        if chunk.channels is not None:
+            entry["channels"] = list(chunk.channels)
+        result.damaged.append(entry)
+        result.last_good_offset = max(result.last_good_offset, end)
+        return True
     result.n_chunks += 1
     result.n_messages += len(messages)
     result.last_good_offset = max(result.last_good_offset, end)
@@ -426,22 +503,16 @@ def _message(view: memoryview, start: int, length: int) -> RawMessage:
 
 
 def _chunk_messages(
-    records: bytes | np.ndarray, result: ScanResult, wanted: Callable[[int], bool] | None
+    records: bytes, result: ScanResult, wanted: Callable[[int], bool] | None
 ) -> list[RawMessage]:
-    """Messages of one decompressed chunk; schemas and channels inside it go to ``result``.
-
-    They are ``keepable`` when the records lie in a mapping of their own (an ndarray from
-    :func:`_decompress`) and every message of the chunk is wanted: a view kept of a few
-    messages would otherwise hold the whole chunk, the unwanted topics' bytes too.
-    """
+    """Messages of one decompressed chunk; schemas and channels inside it go to ``result``."""
     view = memoryview(records)
     pos = 0
     n = len(records)
     unpack_head = _RECORD_HEAD.unpack_from
     unpack_msg = _MESSAGE_HEAD.unpack_from
     message_op = int(Opcode.MESSAGE)
-    found: list[tuple[int, int, int, memoryview]] = []
-    all_wanted = True
+    found: list[RawMessage] = []
     while pos < n:
         if n - pos < _RECORD_HEAD.size:
             raise ValueError("chunk records end inside a record header")
@@ -455,15 +526,12 @@ def _chunk_messages(
                 raise ValueError("message record shorter than its header")
             channel_id, sequence, log_time, _ = unpack_msg(view, start)
             if wanted is None or wanted(channel_id):
-                found.append((channel_id, sequence, log_time,
-                              view[start + _MESSAGE_HEAD_SIZE : stop_at]))
-            else:
-                all_wanted = False
+                found.append(RawMessage(channel_id, sequence, log_time,
+                                        view[start + _MESSAGE_HEAD_SIZE : stop_at]))
         elif opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
             _other_record(opcode, bytes(view[start:stop_at]), result)
         pos = stop_at
-    keepable = all_wanted and isinstance(records, np.ndarray)
-    return [RawMessage(c, q, t, d, keepable) for c, q, t, d in found]
+    return found
 
 
 def _other_record(opcode: int, body: bytes, result: ScanResult) -> None:
