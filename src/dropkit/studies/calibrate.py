@@ -1,0 +1,485 @@
+"""Calibrate the track model to a measured campaign (``dropkit calibrate``).
+
+:func:`calibrate_sections` fits the two stages of :mod:`dropkit.studies.fit` to two analysed
+sections; :func:`calibrate_store` does the same from a store (sections and rig values from the
+campaign manifest) and :func:`write_calibrated_params` writes the result as parameter files that
+``simulate --params`` and ``report --params`` load.
+
+Fixed from the rig (dropkit choice, after the test set-up of Hou et al. §4): wheel mass per rail
+``wheelset_mass_kg / 2`` and drop height from the manifest; rail, sleeper spacing and mass and the
+Hertz constant from the parameter set. Shear stiffness and damping stay tied to the parameter
+set (not fitted: a drop excites them too weakly to separate them from the ballast stiffness).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import time
+import tomllib
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from dropkit.dsp.campaign import analyze_recording, analyze_section, campaign_sections
+from dropkit.dsp.iec61260 import Bands
+from dropkit.dsp.results import SectionAnalysis
+from dropkit.dsp.window import WindowSpec
+from dropkit.errors import DropkitError
+from dropkit.studies.fit import (
+    DEFAULT_MODEL_ERROR_DB,
+    SITE_BALLAST,
+    SITE_FACTOR_SIGMA,
+    SITE_SUBGRADE,
+    STAGE1_DEFAULTS,
+    STAGE2_DEFAULTS,
+    BatchEvaluator,
+    CalibrationError,
+    CalibrationResult,
+    FitParameter,
+    Stage,
+    StageResult,
+    fit_stage,
+    rms_db,
+)
+from dropkit.studies.targets import (
+    SectionTargets,
+    SimulatedTargets,
+    mean_of_drops,
+    measured_targets,
+    position_masks,
+    simulated_targets,
+)
+
+#: default fitted band range, Hz (nominal centres): below 16 Hz the pre-trigger rarely resolves
+#: the noise, above 630 Hz the ballast's granular behaviour leaves the lumped model (Hou et al.
+#: §5 and the 0–600 Hz comparison of its Fig. 21)
+DEFAULT_BANDS_HZ = (16.0, 630.0)
+#: default number of starts (shipped point + Latin-hypercube points)
+DEFAULT_STARTS = 6
+#: simulated record: the analysis window after the default pre-trigger, with margin, s
+SIM_PRE_TRIGGER_S = 0.1
+SIM_MARGIN_S = 0.15
+#: default range of a fitted key that has no default bounds: shipped value ÷/× 3 (dropkit choice)
+DEFAULT_RANGE_FACTOR = 3.0
+#: drop-height offsets of the simulated ensemble, m: the measured mean averages drops whose
+#: release heights scatter by about ±1 mm on a manual rig, and so averages the interference of
+#: the bounces that ripples a single drop's band levels as the track changes; one simulated
+#: drop instead gives a rugged objective with false minima (dropkit choice, measured on
+#: synthetic campaigns: three heights make the χ² monotone where one is not)
+DROP_HEIGHT_OFFSETS_M = (-1e-3, 0.0, 1e-3)
+#: seconds to wait for a scheduler given by address
+SCHEDULER_TIMEOUT_S = 10.0
+
+_PRIOR = re.compile(r"^\s*([^=]+?)\s*=\s*([^±+]+?)\s*(?:±|\+-|\+/-)\s*(.+?)\s*$")
+
+
+@dataclass(frozen=True)
+class SimTask:
+    """Everything one simulated section needs except the fitted values (picklable, pure).
+
+    ``height_offsets_m``: the section is simulated as drops from these offsets about the drop
+    height, energy-averaged like the measured drops (see :data:`DROP_HEIGHT_OFFSETS_M`).
+    """
+
+    params_path: str | None
+    mat: bool
+    section: str
+    duration_s: float
+    pre_trigger_s: float
+    window: WindowSpec
+    band_index: np.ndarray
+    method: str
+    masks: Mapping[str, np.ndarray]
+    height_offsets_m: tuple[float, ...] = DROP_HEIGHT_OFFSETS_M
+
+
+def simulate_targets(task: SimTask, overrides: Mapping[str, float]) -> SimulatedTargets:
+    """Simulate a section at ``overrides`` and take its targets (the task of a fit).
+
+    Each drop of the ensemble goes through :func:`dropkit.dsp.campaign.analyze_recording` with
+    the measured section's window, bands and method; levels are energy-averaged over the
+    ensemble, flight times and ln peak ratios arithmetically (as :func:`measured_targets` does
+    over measured drops).
+    """
+    from dropkit.sim import load_params, simulate_drop
+    from dropkit.sim.params import with_overrides
+
+    params = load_params(task.params_path, overrides=dict(overrides))
+    bands = Bands.from_index(task.band_index)
+    drops = []
+    for dh in task.height_offsets_m:
+        p = params if dh == 0 else with_overrides(
+            params, {"drop.height_m": params.drop.height_m + dh})
+        sim = simulate_drop(p, mat=task.mat, duration_s=task.duration_s,
+                            pre_trigger_s=task.pre_trigger_s, section=task.section)
+        a = analyze_recording(sim.recording, window=task.window, bands=bands,
+                              method=task.method)
+        drops.append(simulated_targets(a, task.masks,
+                                       info={"first_bounce_mm": sim.first_bounce_mm}))
+    return mean_of_drops(drops)
+
+
+def serial_evaluator(task: SimTask) -> BatchEvaluator:
+    """Evaluate a batch in this process, one simulation after the other."""
+    return lambda batch: [simulate_targets(task, o) for o in batch]
+
+
+def dask_evaluator(task: SimTask, client: Any) -> BatchEvaluator:
+    """Evaluate a batch as one Dask task per simulation (the task is scattered once)."""
+    [task_f] = client.scatter([task], broadcast=True)
+
+    def run(batch: Sequence[Mapping[str, float]]) -> list[SimulatedTargets]:
+        futures = client.map(simulate_targets, [task_f] * len(batch), [dict(o) for o in batch],
+                             pure=False)
+        return client.gather(futures)
+
+    return run
+
+
+@dataclass(frozen=True)
+class CalibrationSpec:
+    """What to fit and how (CLI options as values; keys are dotted parameter keys).
+
+    ``fit`` empty means the default stages (:data:`STAGE1_DEFAULTS`, :data:`STAGE2_DEFAULTS`);
+    ``priors`` are ``key → (value, sd)`` in the key's unit; ``bounds`` ``key → (low, high)``;
+    ``initial`` start values of fitted keys (default: the parameter set's values).
+    """
+
+    fit: tuple[str, ...] = ()
+    fixed: Mapping[str, float] = field(default_factory=dict)
+    initial: Mapping[str, float] = field(default_factory=dict)
+    priors: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+    bounds: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+    bands_hz: tuple[float, float] = DEFAULT_BANDS_HZ
+    starts: int = DEFAULT_STARTS
+    seed: int = 0
+    model_error_db: float = DEFAULT_MODEL_ERROR_DB
+    params_path: str | None = None
+    max_nfev: int = 30
+
+
+def parse_prior(item: str) -> tuple[str, tuple[float, float]]:
+    """``KEY=VALUE±SD`` (also ``+-``) → ``(key, (value, sd))``."""
+    m = _PRIOR.match(item)
+    if not m:
+        raise CalibrationError(f"--prior {item!r}: expected KEY=VALUE±SD (or KEY=VALUE+-SD)")
+    try:
+        value, sd = float(m.group(2)), float(m.group(3))
+    except ValueError:
+        raise CalibrationError(f"--prior {item!r}: VALUE and SD must be numbers") from None
+    return m.group(1), (value, sd)
+
+
+def parse_bounds(item: str) -> tuple[str, tuple[float, float]]:
+    """``KEY=LOW:HIGH`` → ``(key, (low, high))``."""
+    key, sep, rng = item.partition("=")
+    lo, sep2, hi = rng.partition(":")
+    try:
+        if not (sep and sep2):
+            raise ValueError
+        return key.strip(), (float(lo), float(hi))
+    except ValueError:
+        raise CalibrationError(f"--bounds {item!r}: expected KEY=LOW:HIGH") from None
+
+
+def parse_band_range(text: str) -> tuple[float, float]:
+    """``16:630`` → ``(16.0, 630.0)`` Hz."""
+    lo, sep, hi = text.partition(":")
+    try:
+        if not sep:
+            raise ValueError
+        out = float(lo), float(hi)
+    except ValueError:
+        raise CalibrationError(f"--bands {text!r}: expected LOW:HIGH in Hz") from None
+    if not 0 < out[0] <= out[1]:
+        raise CalibrationError(f"--bands {text!r}: need 0 < LOW <= HIGH")
+    return out
+
+
+def _stage_of(key: str) -> int:
+    return 2 if key.startswith(("mat.", "site_factor.")) else 1
+
+
+def _shipped_values(params_path: str | None) -> dict[str, Any]:
+    from dropkit.sim import load_params
+
+    return {f"{s}.{k}": v for s, d in load_params(params_path).to_dict().items()
+            for k, v in d.items()}
+
+
+def _check_keys(keys: Sequence[str], shipped: Mapping[str, Any], what: str) -> None:
+    for k in keys:
+        if k in (SITE_BALLAST, SITE_SUBGRADE):
+            continue
+        if k not in shipped:
+            raise CalibrationError(f"{what} {k}: unknown parameter key (see `dropkit simulate "
+                                   "--help` and the parameter file for the dotted keys)")
+
+
+def build_parameters(spec: CalibrationSpec, shipped: Mapping[str, Any]
+                     ) -> tuple[tuple[FitParameter, ...], tuple[FitParameter, ...]]:
+    """The fitted parameters of stage 1 and stage 2 (validated)."""
+    keys = list(spec.fit) if spec.fit else [*STAGE1_DEFAULTS, *STAGE2_DEFAULTS]
+    if len(set(keys)) != len(keys):
+        raise CalibrationError("a key is given twice in --fit")
+    _check_keys(keys, shipped, "--fit")
+    _check_keys(list(spec.fixed), shipped, "--fix")
+    _check_keys(list(spec.priors), shipped, "--prior")
+    _check_keys(list(spec.bounds), shipped, "--bounds")
+    both = sorted(set(keys) & set(spec.fixed))
+    if both:
+        raise CalibrationError(f"{', '.join(both)}: both fixed (--fix) and fitted (--fit)")
+    for k in [*spec.priors, *spec.bounds, *spec.initial]:
+        if k not in keys:
+            raise CalibrationError(f"{k}: has a --prior/--bounds/start but is not fitted "
+                                   f"(add --fit {k})")
+    defaults = STAGE1_DEFAULTS | STAGE2_DEFAULTS
+    stages: dict[int, list[FitParameter]] = {1: [], 2: []}
+    for k in keys:
+        if k in spec.initial:
+            initial = float(spec.initial[k])
+        elif k in (SITE_BALLAST, SITE_SUBGRADE):
+            initial = 1.0
+        else:
+            v = shipped[k]
+            if isinstance(v, bool) or not isinstance(v, int | float):
+                raise CalibrationError(f"--fit {k}: not a numeric parameter ({v!r})")
+            initial = float(v)
+        lo, hi = spec.bounds.get(k) or defaults.get(k) or (
+            initial / DEFAULT_RANGE_FACTOR, initial * DEFAULT_RANGE_FACTOR)
+        if not initial > 0:
+            raise CalibrationError(f"--fit {k}: the parameter set gives {initial:g}; a log-space "
+                                   "fit needs a positive start")
+        prior = None
+        if k in spec.priors:
+            value, sd = spec.priors[k]
+            if not (value > 0 and sd > 0):
+                raise CalibrationError(f"--prior {k}: value and SD must be positive")
+            prior = (value, math.sqrt(math.log1p((sd / value) ** 2)))  # log-normal with that CoV
+        elif k in (SITE_BALLAST, SITE_SUBGRADE):
+            prior = (1.0, SITE_FACTOR_SIGMA)
+        if not lo < hi:
+            raise CalibrationError(f"--bounds {k}={lo:g}:{hi:g}: LOW must be below HIGH")
+        stages[_stage_of(k)].append(FitParameter(key=k, initial=initial, low=lo, high=hi,
+                                                 prior=prior))
+    return tuple(stages[1]), tuple(stages[2])
+
+
+def _ballast_key(values: Mapping[str, Any]) -> str:
+    """The ballast stiffness key a site factor scales: the explicit stiffness if it is set."""
+    return "ballast.stiffness_n_m" if values.get("ballast.stiffness_n_m") else "ballast.modulus_pa"
+
+
+def treated_overrides(base: Mapping[str, float], stage2: Mapping[str, float],
+                      shipped: Mapping[str, Any]) -> dict[str, float]:
+    """Overrides of the treated section: stage 1 and fixed values, the mat values, and the
+    site factors applied to the ballast and subgrade stiffness."""
+    out = dict(base)
+    values = {**shipped, **base}
+    for k, v in stage2.items():
+        if k == SITE_BALLAST:
+            bk = _ballast_key(values)
+            out[bk] = float(values[bk]) * v
+        elif k == SITE_SUBGRADE:
+            out["subgrade.stiffness_n_m"] = float(values["subgrade.stiffness_n_m"]) * v
+        else:
+            out[k] = v
+    return out
+
+
+def rig_values(campaign: Mapping[str, Any] | None) -> dict[str, float]:
+    """Wheel mass per rail and drop height from the manifest's ``[campaign]`` (when given)."""
+    camp: Mapping[str, Any] = campaign or {}
+    inner = camp.get("campaign") if isinstance(camp.get("campaign"), Mapping) else camp
+    out: dict[str, float] = {}
+    if inner.get("wheelset_mass_kg"):
+        out["wheel.mass_kg"] = float(inner["wheelset_mass_kg"]) / 2.0
+    if inner.get("drop_height_mm"):
+        out["drop.height_m"] = float(inner["drop_height_mm"]) / 1000.0
+    return out
+
+
+def section_has_mat(campaign: Mapping[str, Any] | None, section: str, default: bool) -> bool:
+    """``sections.<name>.has_mat`` of the manifest, else ``default``."""
+    secs = (campaign or {}).get("sections") or {}
+    s = secs.get(section) if isinstance(secs, Mapping) else None
+    if isinstance(s, Mapping) and isinstance(s.get("has_mat"), bool):
+        return bool(s["has_mat"])
+    return default
+
+
+def sim_task(sa: SectionAnalysis, targets: SectionTargets, *, mat: bool, params_path: str | None,
+             bands_hz: tuple[float, float]) -> SimTask:
+    """The simulation that mirrors a measured section's analysis."""
+    w = sa.window
+    return SimTask(
+        params_path=params_path, mat=mat, section=f"calibrate-{sa.section}",
+        duration_s=SIM_PRE_TRIGGER_S - w.pre_s + w.length_s + SIM_MARGIN_S,
+        pre_trigger_s=SIM_PRE_TRIGGER_S, window=w, band_index=np.asarray(sa.bands.index),
+        method=sa.method,
+        masks=position_masks(sa, targets, fmin_hz=bands_hz[0], fmax_hz=bands_hz[1]),
+    )
+
+
+EvaluatorFactory = Callable[[SimTask], BatchEvaluator]
+
+
+def calibrate_sections(
+    reference: SectionAnalysis,
+    treated: SectionAnalysis,
+    spec: CalibrationSpec,
+    *,
+    rig: Mapping[str, float] | None = None,
+    reference_mat: bool = False,
+    treated_mat: bool = True,
+    evaluator: EvaluatorFactory = serial_evaluator,
+    on_evaluations: Callable[[int, float], None] | None = None,
+) -> CalibrationResult:
+    """Fit stage 1 to ``reference`` and stage 2 to ``treated`` (module docstring).
+
+    Parameters
+    ----------
+    reference, treated : SectionAnalysis
+        Measured sections, analysed (their window, bands and method are used for the model).
+    spec : CalibrationSpec
+    rig : mapping, optional
+        Values fixed from the rig (:func:`rig_values`); ``spec.fixed`` wins over them.
+    reference_mat, treated_mat : bool
+        Whether each section has the mat.
+    evaluator : callable
+        ``SimTask → batch evaluator``: :func:`serial_evaluator` or a Dask one.
+    on_evaluations : callable, optional
+        Called with (new evaluations, best χ² so far) after each batch.
+    """
+    t_start = time.perf_counter()
+    shipped = _shipped_values(spec.params_path)
+    fixed = {**(rig or {}), **spec.fixed}
+    p1, p2 = build_parameters(spec, shipped)
+    lo_hz, hi_hz = spec.bands_hz
+    t_ref = measured_targets(reference, fmin_hz=lo_hz, fmax_hz=hi_hz)
+    t_tr = measured_targets(treated, fmin_hz=lo_hz, fmax_hz=hi_hz)
+    task_ref = sim_task(reference, t_ref, mat=reference_mat, params_path=spec.params_path,
+                        bands_hz=spec.bands_hz)
+    task_tr = sim_task(treated, t_tr, mat=treated_mat, params_path=spec.params_path,
+                       bands_hz=spec.bands_hz)
+    ev_ref, ev_tr = evaluator(task_ref), evaluator(task_tr)
+    # shipped values of the stage-1 keys where stage 1 is empty; the fit replaces them
+    stage1_values = {p.key: p.initial for p in p1}
+    stage2_initial = {p.key: p.initial for p in p2}
+    before_ref, before_tr = ev_ref([fixed])[0], ev_tr(
+        [treated_overrides(fixed, stage2_initial, shipped)])[0]
+
+    results: list[StageResult] = []
+    if p1:
+        s1 = Stage(name="reference", targets=t_ref, parameters=p1,
+                   to_overrides=lambda v: {**fixed, **v})
+        r1 = fit_stage(s1, ev_ref, starts=spec.starts, seed=spec.seed,
+                       model_error_db=spec.model_error_db, max_nfev=spec.max_nfev,
+                       on_evaluations=on_evaluations)
+        results.append(r1)
+        stage1_values = r1.values
+    base = {**fixed, **stage1_values}
+    stage2_values = stage2_initial
+    if p2:
+        s2 = Stage(name="treated", targets=t_tr, parameters=p2,
+                   to_overrides=lambda v: treated_overrides(base, v, shipped))
+        r2 = fit_stage(s2, ev_tr, starts=spec.starts, seed=spec.seed + 1,
+                       model_error_db=spec.model_error_db, max_nfev=spec.max_nfev,
+                       on_evaluations=on_evaluations)
+        results.append(r2)
+        stage2_values = r2.values
+    after_ref = ev_ref([base])[0]
+    after_tr = ev_tr([treated_overrides(base, stage2_values, shipped)])[0]
+    rms = {
+        "before": {reference.section: rms_db(before_ref, t_ref),
+                   treated.section: rms_db(before_tr, t_tr)},
+        "after": {reference.section: rms_db(after_ref, t_ref),
+                  treated.section: rms_db(after_tr, t_tr)},
+    }
+    return CalibrationResult(stages=tuple(results), fixed=fixed, rms_db=rms,
+                             runtime_s=time.perf_counter() - t_start)
+
+
+def calibrate_store(store: Any, spec: CalibrationSpec, *, reference: str | None = None,
+                    treated: str | None = None, evaluator: EvaluatorFactory = serial_evaluator,
+                    on_evaluations: Callable[[int, float], None] | None = None,
+                    ) -> tuple[CalibrationResult, SectionAnalysis, SectionAnalysis]:
+    """Analyse the campaign's two sections in ``store`` and calibrate (see
+    :func:`calibrate_sections`); returns the result and the two analyses."""
+    ref, tr = campaign_sections(store, reference=reference, treated=treated)
+    camp = store.campaign()
+    a_ref = analyze_section(store, ref)
+    a_tr = analyze_section(store, tr, bands=a_ref.bands)
+    result = calibrate_sections(
+        a_ref, a_tr, spec, rig=rig_values(camp),
+        reference_mat=section_has_mat(camp, ref, False),
+        treated_mat=section_has_mat(camp, tr, True), evaluator=evaluator,
+        on_evaluations=on_evaluations)
+    return result, a_ref, a_tr
+
+
+def _source_raw(params_path: str | None) -> dict[str, Any]:
+    from dropkit.sim.params import SHIPPED_PARAMS
+
+    if params_path is None:
+        text = resources.files("dropkit.sim").joinpath("data", SHIPPED_PARAMS).read_text("utf-8")
+    else:
+        text = Path(params_path).read_text(encoding="utf-8")
+    return tomllib.loads(text)
+
+
+def write_calibrated_params(result: CalibrationResult, out: str | Path, *,
+                            params_path: str | None, header: Mapping[str, Any]) -> list[Path]:
+    """Write ``out`` (reference section: fixed + stage 1 + mat values) and ``<out>.treated.toml``
+    (the treated section, site factors applied) as parameter files; both are re-loaded with
+    :func:`dropkit.sim.load_params` before they replace anything (nothing half-written).
+
+    Returns the paths written.
+    """
+    import tomli_w
+
+    from dropkit import __version__
+    from dropkit.sim import load_params
+    from dropkit.sim.params import _apply_overrides
+
+    shipped = _shipped_values(params_path)
+    values = result.values
+    site = {k: v for k, v in values.items() if k in (SITE_BALLAST, SITE_SUBGRADE)}
+    plain = {k: v for k, v in values.items() if k not in site}
+    ref_over = {**result.fixed, **plain}
+    tr_over = treated_overrides(ref_over, site, shipped)
+    out = Path(out)
+    treated_path = out.with_name(out.stem + ".treated" + (out.suffix or ".toml"))
+    lines = [f"# {k}: {v}" for k, v in header.items()]
+    written = []
+    for path, over, what in ((out, ref_over, "reference section (and mat values)"),
+                             (treated_path, tr_over, "treated section (site factors applied)")):
+        raw = _apply_overrides(_source_raw(params_path), over)
+        text = "\n".join([
+            "# dropkit calibrated parameter set: " + what,
+            f"# written {datetime.now(UTC).isoformat(timespec='seconds')} by dropkit "
+            f"{__version__}",
+            *lines,
+            "", tomli_w.dumps(raw)])
+        tmp = path.with_name(path.name + ".tmp")
+        tmp.parent.mkdir(parents=True, exist_ok=True)
+        tmp.write_text(text, encoding="utf-8")
+        try:
+            check = load_params(tmp)
+            expect = load_params(params_path, overrides=over)
+            if check.params_hash() != expect.params_hash():
+                raise DropkitError(f"{path}: the written parameter file does not reload as "
+                                   "the calibrated set")
+        except DropkitError:
+            tmp.unlink(missing_ok=True)
+            raise
+        written.append((tmp, path))
+    for tmp, path in written:
+        tmp.replace(path)
+    return [p for _, p in written]

@@ -1,0 +1,490 @@
+"""The calibration fit: staged weighted least squares in log space, intervals, identifiability.
+
+Method (dropkit choice, after the weighted least-squares model updating of Friswell &
+Mottershead, "Finite Element Model Updating in Structural Dynamics", 1995, ch. 7, and the
+identifiability reporting of Lam, Hu & Wong 2014):
+
+- Parameters are fitted in log space, ``x = ln θ``, inside bounds, in two stages: stage 1 the
+  reference section (pad, ballast, subgrade), stage 2 the treated section (mat, and site factors
+  on ballast and subgrade stiffness: the two sections are different tracks) with stage 1 fixed.
+- Residuals (each divided by its standard deviation, so the objective is a χ²):
+  band levels ``(L_sim − L_meas) / √(se² + σ_m²)`` over the measured positions and the reliable
+  bands in range (se the drop-to-drop standard error, σ_m a model-error floor); the flight time
+  between the first two impacts (σ 1 ms); ``ln`` of the sleeper/rail first-peak ratio (σ 0.15);
+  and log-normal priors ``(x − ln θ₀)/σ``. Simulated drops go through the same DSP, window and
+  bands as the measured ones (:mod:`dropkit.studies.targets`).
+- Solver: ``scipy.optimize.least_squares`` (trust-region reflective, bounds) with a forward
+  finite-difference Jacobian in log space (step 0.05; the n + 1 simulations of one Jacobian are
+  evaluated together, in parallel on Dask when a client is given), from seeded Latin-hypercube
+  starts (impact-timing interference ripples band levels by about ±1 dB, so single starts can
+  stop in a ripple).
+- Uncertainty: Gauss–Newton covariance ``s² (JᵀJ)⁺`` with ``s² = max(1, Σr²/(m − n))`` (Bates &
+  Watts, "Nonlinear Regression Analysis", 1988, §2.3), intervals ``exp(x̂ ± z·se)``; a parameter is
+  ``not identifiable`` when its log standard error exceeds 0.3 or its profile is flat
+  (χ² rises by less than 1 over ±0.3 in ln θ), ``weak`` above 0.1, else ``well determined``
+  (dropkit choice: ±10 % is what a track engineer can act on, ±35 % is not a value).
+- Stability: a linearised leave-one-drop-out check — the Gauss–Newton step that the targets
+  without each drop would take from the optimum.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy import optimize, stats
+
+from dropkit.errors import DropkitError
+from dropkit.studies.targets import SectionTargets, SimulatedTargets
+
+#: model-error floor σ_m added to the drop-to-drop standard error of a band level, dB
+DEFAULT_MODEL_ERROR_DB = 1.0
+#: standard deviation of the flight-time residual, s
+FLIGHT_SIGMA_S = 1e-3
+#: standard deviation of the ln(sleeper/rail first-peak ratio) residual
+PEAK_RATIO_SIGMA = 0.15
+#: prior σ of the treated section's site factors (ln), the two sections being different tracks
+SITE_FACTOR_SIGMA = 0.15
+#: forward-difference step of the Jacobian in ln θ
+FD_STEP_LOG = 0.05
+#: ln-standard-error above which a parameter is not identifiable / weak (module docstring)
+NOT_IDENTIFIABLE_SE_LOG = 0.3
+WEAK_SE_LOG = 0.1
+#: half-width of the profile probe in ln θ and the χ² rise below which the profile is flat
+PROFILE_STEP_LOG = 0.3
+PROFILE_FLAT_CHI2 = 1.0
+#: |correlation| above which two parameters are named as trading off
+TRADE_OFF_CORRELATION = 0.9
+
+#: the treated section's site factors (calibration keys, not parameter-file keys)
+SITE_BALLAST = "site_factor.ballast_stiffness"
+SITE_SUBGRADE = "site_factor.subgrade_stiffness"
+
+#: default fit of stage 1 (reference section): key → (low, high)
+STAGE1_DEFAULTS: dict[str, tuple[float, float]] = {
+    "pad.stiffness_n_m": (4e7, 2e8),
+    "pad.damping_n_s_m": (1e4, 1e5),
+    "ballast.modulus_pa": (3e7, 4e8),
+    "subgrade.stiffness_n_m": (3e7, 3e8),
+    "subgrade.damping_n_s_m": (3e3, 1e5),
+}
+#: default fit of stage 2 (treated section): key → (low, high); bedding modulus 0.01–0.15 N/mm³
+STAGE2_DEFAULTS: dict[str, tuple[float, float]] = {
+    "mat.bedding_modulus_n_m3": (1e7, 1.5e8),
+    "mat.damping_n_s_m": (3e3, 1e5),
+    SITE_BALLAST: (0.5, 2.0),
+    SITE_SUBGRADE: (0.5, 2.0),
+}
+#: units of the keys the defaults fit (others are shown with the unit in their name)
+UNITS = {"_n_m": "N/m", "_n_s_m": "N s/m", "_pa": "Pa", "_n_m3": "N/m³", "_kg": "kg",
+         "_m": "m"}
+
+
+def unit_of(key: str) -> str:
+    """Unit of a dotted key from its suffix (``pad.stiffness_n_m`` → ``N/m``); ``1`` if none."""
+    for suffix in sorted(UNITS, key=len, reverse=True):
+        if key.endswith(suffix):
+            return UNITS[suffix]
+    return "1"
+
+
+class CalibrationError(DropkitError):
+    """A calibration that cannot run as asked (bad keys, bounds, priors, data)."""
+
+
+@dataclass(frozen=True)
+class FitParameter:
+    """One fitted parameter.
+
+    Attributes
+    ----------
+    key : str
+        Dotted parameter key (or a site-factor key).
+    initial : float
+        Shipped (or given) value, in the key's unit.
+    low, high : float
+        Bounds, same unit (0 < low < high).
+    prior : (value, sigma_ln) or None
+        Log-normal prior: residual ``(ln θ − ln value)/sigma_ln``.
+    """
+
+    key: str
+    initial: float
+    low: float
+    high: float
+    prior: tuple[float, float] | None = None
+
+    def __post_init__(self) -> None:
+        if not (0 < self.low < self.high):
+            raise CalibrationError(f"--bounds {self.key}={self.low:g}:{self.high:g}: need "
+                                   "0 < low < high")
+        if not (self.low <= self.initial <= self.high):
+            raise CalibrationError(
+                f"{self.key}: start {self.initial:g} lies outside its bounds "
+                f"{self.low:g}:{self.high:g} (widen --bounds or --fix it)")
+        if self.prior is not None and not (self.prior[0] > 0 and self.prior[1] > 0):
+            raise CalibrationError(f"--prior {self.key}: value and SD must be positive")
+
+    @property
+    def log_bounds(self) -> tuple[float, float]:
+        return math.log(self.low), math.log(self.high)
+
+
+#: simulate one section at parameter overrides → its simulated targets
+Simulator = Callable[[Mapping[str, float]], SimulatedTargets]
+#: evaluate many override sets at once (serially, or mapped over a Dask cluster)
+BatchEvaluator = Callable[[Sequence[Mapping[str, float]]], list[SimulatedTargets]]
+
+
+def residuals(sim: SimulatedTargets, meas: SectionTargets, *,
+              model_error_db: float = DEFAULT_MODEL_ERROR_DB) -> np.ndarray:
+    """Weighted residuals of one section (module docstring); a fixed length for a section."""
+    parts = []
+    for p, t in meas.positions.items():
+        sigma = np.sqrt(np.nan_to_num(t.se_db) ** 2 + model_error_db ** 2)
+        parts.append((sim.level_db[p] - t.level_db) / sigma)
+    if meas.flight_s is not None:  # a track that does not bounce has flight 0
+        parts.append(np.array([((sim.flight_s or 0.0) - meas.flight_s) / FLIGHT_SIGMA_S]))
+    if meas.log_peak_ratio is not None:
+        sim_ratio = meas.log_peak_ratio if sim.log_peak_ratio is None else sim.log_peak_ratio
+        parts.append(np.array([(sim_ratio - meas.log_peak_ratio) / PEAK_RATIO_SIGMA]))
+    return np.concatenate(parts)
+
+
+def rms_db(sim: SimulatedTargets, meas: SectionTargets) -> dict[str, float]:
+    """RMS level difference per position over the fitted bands, dB."""
+    return {p: float(np.sqrt(np.mean((sim.level_db[p] - t.level_db) ** 2)))
+            for p, t in meas.positions.items()}
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One stage: which section, which parameters, and how x maps to section overrides."""
+
+    name: str
+    targets: SectionTargets
+    parameters: tuple[FitParameter, ...]
+    to_overrides: Callable[[Mapping[str, float]], dict[str, float]]
+
+    @property
+    def keys(self) -> tuple[str, ...]:
+        return tuple(p.key for p in self.parameters)
+
+    def values(self, x: np.ndarray) -> dict[str, float]:
+        return {k: float(math.exp(v)) for k, v in zip(self.keys, x, strict=True)}
+
+
+@dataclass
+class _Objective:
+    """Residual function of one stage with a memo of evaluated points (one Jacobian = one batch)."""
+
+    stage: Stage
+    evaluate: BatchEvaluator
+    model_error_db: float
+    on_evaluations: Callable[[int, float], None] | None = None
+    n_evaluations: int = 0
+    best_chi2: float = math.inf
+    memo: dict[bytes, tuple[SimulatedTargets, np.ndarray]] = field(default_factory=dict)
+
+    def _prior_residuals(self, x: np.ndarray) -> np.ndarray:
+        r = [(xi - math.log(p.prior[0])) / p.prior[1]
+             for xi, p in zip(x, self.stage.parameters, strict=True) if p.prior is not None]
+        return np.asarray(r, dtype=float)
+
+    def batch(self, xs: Sequence[np.ndarray]) -> list[np.ndarray]:
+        todo = [x for x in xs if x.tobytes() not in self.memo]
+        if todo:
+            sims = self.evaluate([self.stage.to_overrides(self.stage.values(x)) for x in todo])
+            for x, s in zip(todo, sims, strict=True):
+                r = np.concatenate([residuals(s, self.stage.targets,
+                                              model_error_db=self.model_error_db),
+                                    self._prior_residuals(x)])
+                self.memo[x.tobytes()] = (s, r)
+                self.best_chi2 = min(self.best_chi2, float(r @ r))
+            self.n_evaluations += len(todo)
+            if self.on_evaluations is not None:
+                self.on_evaluations(len(todo), self.best_chi2)
+        return [self.memo[x.tobytes()][1] for x in xs]
+
+    def simulated(self, x: np.ndarray) -> SimulatedTargets:
+        """The simulated targets at ``x`` (evaluating it if needed)."""
+        self.batch([x])
+        return self.memo[x.tobytes()][0]
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        return self.batch([np.asarray(x, dtype=float)])[0]
+
+    def jacobian(self, x: np.ndarray) -> np.ndarray:
+        """Forward differences in ln θ (backward where the step would leave the bounds)."""
+        x = np.asarray(x, dtype=float)
+        points, steps = [x], []
+        for i, p in enumerate(self.stage.parameters):
+            lo, hi = p.log_bounds
+            h = FD_STEP_LOG if x[i] + FD_STEP_LOG <= hi or x[i] - FD_STEP_LOG < lo else -FD_STEP_LOG
+            xp = x.copy()
+            xp[i] += h
+            points.append(xp)
+            steps.append(h)
+        r = self.batch(points)
+        return np.column_stack([(r[i + 1] - r[0]) / steps[i] for i in range(len(steps))])
+
+
+@dataclass(frozen=True)
+class ParameterEstimate:
+    """A fitted parameter with its intervals and verdict (units of the key)."""
+
+    key: str
+    unit: str
+    initial: float
+    value: float
+    low_68: float
+    high_68: float
+    low_95: float
+    high_95: float
+    se_log: float
+    spread_factor: float
+    at_bound: bool
+    profile_flat: bool
+    verdict: str
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"value": self.value, "low_95": self.low_95, "high_95": self.high_95,
+                "low_68": self.low_68, "high_68": self.high_68, "unit": self.unit,
+                "initial": self.initial, "verdict": self.verdict, "se_log": _num(self.se_log),
+                "spread_factor": _num(self.spread_factor), "at_bound": self.at_bound,
+                "profile_flat": self.profile_flat}
+
+
+def _num(v: float) -> float | None:
+    return float(v) if math.isfinite(v) else None
+
+
+@dataclass(frozen=True)
+class StageResult:
+    """Outcome of one stage."""
+
+    name: str
+    section: str
+    estimates: tuple[ParameterEstimate, ...]
+    correlation: np.ndarray
+    condition_number: float
+    trade_offs: tuple[tuple[str, str, float], ...]
+    chi2_before: float
+    chi2_after: float
+    n_residuals: int
+    starts: tuple[dict[str, Any], ...]
+    leave_one_out: dict[str, Any]
+    n_evaluations: int
+
+    @property
+    def values(self) -> dict[str, float]:
+        return {e.key: e.value for e in self.estimates}
+
+
+def verdict(se_log: float, *, profile_flat: bool) -> str:
+    """``not identifiable`` / ``weak`` / ``well determined`` (module docstring)."""
+    if profile_flat or not math.isfinite(se_log) or se_log > NOT_IDENTIFIABLE_SE_LOG:
+        return "not identifiable"
+    if se_log > WEAK_SE_LOG:
+        return "weak"
+    return "well determined"
+
+
+def gauss_newton_covariance(jac: np.ndarray, res: np.ndarray) -> np.ndarray:
+    """``s² (JᵀJ)⁺`` in ln θ, ``s² = max(1, Σr²/(m − n))`` (Bates & Watts 1988, §2.3).
+
+    The residuals are already divided by their standard deviations, so s² = 1 is the stated
+    error; the residual variance scales the covariance up when the fit is worse than stated
+    (Birge ratio) but never down (dropkit choice: a fit of exact synthetic data would otherwise
+    claim intervals far narrower than the model-error floor it was weighted with).
+    """
+    m, n = jac.shape
+    s2 = max(1.0, float(res @ res) / (m - n)) if m > n else math.inf
+    return s2 * np.linalg.pinv(jac.T @ jac, rcond=1e-12, hermitian=True)
+
+
+def correlation_from_covariance(cov: np.ndarray) -> np.ndarray:
+    """ρ_ij = C_ij / √(C_ii C_jj) (NaN where a variance is zero or infinite)."""
+    d = np.sqrt(np.diag(cov))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return cov / np.outer(d, d)
+
+
+def latin_hypercube_starts(params: Sequence[FitParameter], n_starts: int, seed: int
+                           ) -> list[np.ndarray]:
+    """The shipped point (first) and ``n_starts − 1`` Latin-hypercube points in ln θ."""
+    x0 = np.log([p.initial for p in params])
+    lo = np.array([p.log_bounds[0] for p in params])
+    hi = np.array([p.log_bounds[1] for p in params])
+    # strictly inside the bounds, as the trust-region reflective solver needs
+    span = hi - lo
+    x0 = np.clip(x0, lo + 1e-6 * span, hi - 1e-6 * span)
+    starts = [x0]
+    if n_starts > 1:
+        u = stats.qmc.LatinHypercube(d=len(params), seed=seed).random(n_starts - 1)
+        starts.extend(lo + span * (0.05 + 0.9 * row) for row in u)
+    return starts
+
+
+def fit_stage(stage: Stage, evaluate: BatchEvaluator, *, starts: int = 6, seed: int = 0,
+              model_error_db: float = DEFAULT_MODEL_ERROR_DB, max_nfev: int = 30,
+              on_evaluations: Callable[[int, float], None] | None = None) -> StageResult:
+    """Fit one stage (module docstring) and report intervals and identifiability."""
+    if starts < 1:
+        raise CalibrationError("--starts must be at least 1")
+    obj = _Objective(stage, evaluate, model_error_db, on_evaluations)
+    params = stage.parameters
+    lo = np.array([p.log_bounds[0] for p in params])
+    hi = np.array([p.log_bounds[1] for p in params])
+    x_init = latin_hypercube_starts(params, starts, seed)
+    r_before = obj(x_init[0])
+    # the solver's tolerances are relative to |x|: solve for x − c, c the centre of the bounds,
+    # so that xtol means a step in ln θ and not a fraction of ln θ ≈ 18
+    c = 0.5 * (lo + hi)
+    runs = []
+    for x0 in x_init:
+        sol = optimize.least_squares(lambda z: obj(z + c), x0 - c,
+                                     jac=lambda z: obj.jacobian(z + c), bounds=(lo - c, hi - c),
+                                     method="trf", max_nfev=max_nfev, xtol=1e-3, ftol=1e-4)
+        runs.append(sol)
+    best = min(runs, key=lambda s: float(s.fun @ s.fun))
+    x_hat = best.x + c
+    res = obj(x_hat)
+    jac = obj.jacobian(x_hat)
+    cov = gauss_newton_covariance(jac, res)
+    se = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    flat = _flat_profiles(obj, x_hat, lo, hi, chi2=float(res @ res))
+    z68, z95 = stats.norm.ppf(0.84134474606854293), stats.norm.ppf(0.975)
+    estimates = []
+    for i, p in enumerate(params):
+        v = math.exp(x_hat[i])
+        s = float(se[i])
+        estimates.append(ParameterEstimate(
+            key=p.key, unit=unit_of(p.key), initial=p.initial, value=v,
+            low_68=math.exp(x_hat[i] - z68 * s), high_68=math.exp(x_hat[i] + z68 * s),
+            low_95=math.exp(x_hat[i] - z95 * s), high_95=math.exp(x_hat[i] + z95 * s),
+            se_log=s, spread_factor=math.exp(s),
+            at_bound=bool(min(x_hat[i] - lo[i], hi[i] - x_hat[i]) < 1e-3),
+            profile_flat=bool(flat[i]), verdict=verdict(s, profile_flat=bool(flat[i])),
+        ))
+    corr = correlation_from_covariance(cov)
+    jtj = jac.T @ jac
+    cond = float(np.linalg.cond(jtj)) if np.all(np.isfinite(jtj)) else math.inf
+    keys = stage.keys
+    pairs = tuple((keys[i], keys[j], float(corr[i, j])) for i in range(len(keys))
+                  for j in range(i + 1, len(keys))
+                  if abs(corr[i, j]) > TRADE_OFF_CORRELATION)
+    loo = _leave_one_out(stage, obj, x_hat, jac, se, model_error_db)
+    return StageResult(
+        name=stage.name, section=stage.targets.section, estimates=tuple(estimates),
+        correlation=corr, condition_number=cond, trade_offs=pairs,
+        chi2_before=float(r_before @ r_before), chi2_after=float(res @ res),
+        n_residuals=int(res.size),
+        starts=tuple({"start": stage.values(x0), "chi2": float(s.fun @ s.fun),
+                      "nfev": int(s.nfev), "status": int(s.status)}
+                     for x0, s in zip(x_init, runs, strict=True)),
+        leave_one_out=loo, n_evaluations=obj.n_evaluations,
+    )
+
+
+def _flat_profiles(obj: _Objective, x: np.ndarray, lo: np.ndarray, hi: np.ndarray, *,
+                   chi2: float) -> np.ndarray:
+    """Per parameter: does χ² rise by less than PROFILE_FLAT_CHI2 over ±PROFILE_STEP_LOG?"""
+    points = []
+    for i in range(x.size):
+        for sgn in (-1.0, 1.0):
+            xp = x.copy()
+            xp[i] = float(np.clip(x[i] + sgn * PROFILE_STEP_LOG, lo[i], hi[i]))
+            points.append(xp)
+    r = obj.batch(points)
+    rise = np.array([min(float(r[2 * i] @ r[2 * i]), float(r[2 * i + 1] @ r[2 * i + 1])) - chi2
+                     for i in range(x.size)])
+    return rise < PROFILE_FLAT_CHI2
+
+
+def _leave_one_out(stage: Stage, obj: _Objective, x: np.ndarray, jac: np.ndarray,
+                   se: np.ndarray, model_error_db: float) -> dict[str, Any]:
+    """Linearised leave-one-drop-out: the Gauss–Newton step the reduced targets would take."""
+    t = stage.targets
+    if t.n_drops < 3:
+        return {"drops": [], "max_shift_in_se": None, "stable": None,
+                "note": "needs at least 3 drops"}
+    sim = obj.simulated(x)
+    priors = obj._prior_residuals(x)
+    pinv = np.linalg.pinv(jac, rcond=1e-12)
+    drops, worst = [], 0.0
+    for i, rid in enumerate(t.drop_ids):
+        r_i = np.concatenate([residuals(sim, t.without_drop(i), model_error_db=model_error_db),
+                              priors])
+        step = -pinv @ r_i
+        with np.errstate(divide="ignore", invalid="ignore"):
+            in_se = np.abs(step) / se
+        worst = max(worst, float(np.nanmax(in_se)) if in_se.size else 0.0)
+        drops.append({"left_out": rid,
+                      "values": {k: float(math.exp(x[j] + step[j]))
+                                 for j, k in enumerate(stage.keys)}})
+    return {"drops": drops, "max_shift_in_se": worst, "stable": bool(worst <= 1.0),
+            "note": "linearised at the optimum (one Gauss-Newton step per left-out drop)"}
+
+
+@dataclass(frozen=True)
+class CalibrationResult:
+    """Both stages, the fixed values, and before/after agreement (``to_dict`` = ``--json``)."""
+
+    stages: tuple[StageResult, ...]
+    fixed: Mapping[str, float]
+    rms_db: Mapping[str, Mapping[str, Mapping[str, float]]]
+    runtime_s: float
+    out: str | None = None
+
+    @property
+    def values(self) -> dict[str, float]:
+        out: dict[str, float] = {}
+        for s in self.stages:
+            out.update(s.values)
+        return out
+
+    @property
+    def n_evaluations(self) -> int:
+        return sum(s.n_evaluations for s in self.stages)
+
+    def to_dict(self) -> dict[str, Any]:
+        keys: list[str] = []
+        params: dict[str, Any] = {}
+        blocks, conds, loo = [], {}, {}
+        for s in self.stages:
+            for e in s.estimates:
+                params[e.key] = e.to_dict() | {"stage": s.name}
+            keys.extend(e.key for e in s.estimates)
+            blocks.append(s.correlation)
+            conds[s.name] = _num(s.condition_number)
+            loo[s.name] = s.leave_one_out
+        n = len(keys)
+        corr = np.full((n, n), np.nan)
+        k = 0
+        for b in blocks:  # stages are fitted separately: cross-stage correlation is not estimated
+            m = b.shape[0]
+            corr[k:k + m, k:k + m] = b
+            k += m
+        return {
+            "params": params,
+            "fixed": dict(self.fixed),
+            "correlation": {"keys": keys,
+                            "matrix": [[_num(v) for v in row] for row in corr]},
+            "condition_number": max((c for c in conds.values() if c is not None),
+                                    default=None),
+            "condition_number_per_stage": conds,
+            "trade_offs": [{"keys": [a, b], "correlation": c} for s in self.stages
+                           for a, b, c in s.trade_offs],
+            "rms_db": {k: {s: dict(p) for s, p in v.items()} for k, v in self.rms_db.items()},
+            "chi2": {s.name: {"before": s.chi2_before, "after": s.chi2_after,
+                              "n_residuals": s.n_residuals} for s in self.stages},
+            "starts": {s.name: list(s.starts) for s in self.stages},
+            "leave_one_out": loo,
+            "n_evaluations": self.n_evaluations,
+            "runtime_s": self.runtime_s,
+            "out": self.out,
+        }

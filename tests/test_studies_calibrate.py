@@ -1,0 +1,261 @@
+"""Calibration: recovery on synthetic campaigns made by the simulator, the statistics of the fit
+against closed forms and scipy, and bad input.
+
+Truths: a campaign simulated at known parameters (with drop-height scatter and white sensor
+noise) must give those parameters back; the Gauss–Newton standard error of a linear model is the
+textbook one (scipy.stats.linregress); 95 % intervals of a linear-Gaussian problem cover the
+truth at 95 % (binomial check).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from dropkit.dsp.campaign import analyze_recordings
+from dropkit.dsp.window import WindowSpec
+from dropkit.errors import DropkitError
+from dropkit.sim import load_params, simulate_drop
+from dropkit.studies.calibrate import (
+    CalibrationSpec,
+    build_parameters,
+    calibrate_sections,
+    parse_band_range,
+    parse_bounds,
+    parse_prior,
+    treated_overrides,
+    write_calibrated_params,
+)
+from dropkit.studies.fit import (
+    NOT_IDENTIFIABLE_SE_LOG,
+    CalibrationError,
+    FitParameter,
+    Stage,
+    fit_stage,
+    gauss_newton_covariance,
+    latin_hypercube_starts,
+    verdict,
+)
+from dropkit.studies.targets import PositionTarget, SectionTargets, SimulatedTargets
+
+#: a short analysis window keeps each simulated drop cheap (0.7 s records)
+WINDOW = WindowSpec(pre_s=0.05, length_s=0.5)
+BANDS_HZ = (16.0, 630.0)
+#: sensor noise, m/s² rms (white), far below the drop in the fitted bands
+NOISE_M_S2 = {"rail": 0.5, "sleeper": 0.02, "ballast": 0.01}
+#: the non-default truth of the synthetic campaign
+TRUTH = {"pad.stiffness_n_m": 9.0e7, "subgrade.stiffness_n_m": 1.1e8,
+         "mat.bedding_modulus_n_m3": 3.2e7}
+
+
+def _campaign_section(overrides: dict, *, mat: bool, section: str, seed: int, n: int = 3):
+    """``n`` drops at ``overrides``: drop height 25 ± 1 mm, white noise; analysed with WINDOW."""
+    rng = np.random.default_rng(seed)
+    recs = []
+    for d in range(n):
+        over = dict(overrides) | {"drop.height_m": 0.025 + 0.001 * rng.uniform(-1, 1)}
+        sim = simulate_drop(load_params(overrides=over), mat=mat, duration_s=0.7,
+                            pre_trigger_s=0.1, section=section)
+        rec = sim.recording
+        data = rec.data.copy()
+        for i, ch in enumerate(rec.channels):
+            if ch.quantity == "acceleration":
+                data[i] += NOISE_M_S2[ch.position] * rng.standard_normal(data.shape[1])
+        recs.append(rec.replace(data=data, meta=rec.meta | {"id": f"{section}-{d + 1}",
+                                                             "drop": d + 1}))
+    return analyze_recordings(recs, section=section, window=WINDOW)
+
+
+@pytest.fixture(scope="module")
+def synthetic():
+    """Reference and treated sections simulated at :data:`TRUTH`."""
+    ref = _campaign_section({k: v for k, v in TRUTH.items() if not k.startswith("mat.")},
+                            mat=False, section="ref", seed=1)
+    tr = _campaign_section(TRUTH, mat=True, section="tr", seed=2)
+    return ref, tr
+
+
+def test_recovers_known_parameters(synthetic, tmp_path):
+    """Stiffnesses within 5 % of the truth, inside their 95 % intervals; track stiffnesses well
+    determined, the mat (its resonance at the bottom of the fitted range, 1 dB model-error
+    floor) at least weak; the written parameter file reloads as the calibrated set."""
+    ref, tr = synthetic
+    spec = CalibrationSpec(fit=tuple(TRUTH), starts=1, bands_hz=BANDS_HZ)
+    res = calibrate_sections(ref, tr, spec)
+    got = res.values
+    for k, v in TRUTH.items():
+        assert got[k] == pytest.approx(v, rel=0.05), k
+    for s in res.stages:
+        for e in s.estimates:
+            assert e.low_95 <= TRUTH[e.key] <= e.high_95, e
+            ok = ("well determined",) if s.name == "reference" else ("well determined", "weak")
+            assert e.verdict in ok, e
+        assert s.chi2_after <= s.chi2_before
+    after = res.rms_db["after"]
+    before = res.rms_db["before"]
+    assert sum(after["ref"].values()) < sum(before["ref"].values())
+    d = res.to_dict()
+    assert set(d["params"]) == set(TRUTH)
+    assert d["n_evaluations"] == res.n_evaluations > 0
+    paths = write_calibrated_params(res, tmp_path / "cal.toml", params_path=None,
+                                    header={"campaign": "synthetic"})
+    p_ref, p_tr = (load_params(p) for p in paths)
+    assert p_ref.pad.stiffness_n_m == pytest.approx(got["pad.stiffness_n_m"])
+    assert p_tr.mat.bedding_modulus_n_m3 == pytest.approx(got["mat.bedding_modulus_n_m3"])
+    assert (tmp_path / "cal.toml").read_text().startswith("# dropkit calibrated")
+
+
+def test_shipped_campaign_returns_shipped(synthetic):
+    """A campaign made at the shipped parameters returns them (within 2 %), from a start 30 %
+    off."""
+    shipped = load_params()
+    ref = _campaign_section({}, mat=False, section="ref0", seed=5)
+    k0 = shipped.subgrade.stiffness_n_m
+    spec = CalibrationSpec(fit=("subgrade.stiffness_n_m",), starts=1, bands_hz=BANDS_HZ,
+                           initial={"subgrade.stiffness_n_m": 1.3 * k0})
+    res = calibrate_sections(ref, synthetic[1], spec)
+    assert res.values["subgrade.stiffness_n_m"] == pytest.approx(k0, rel=0.02)
+
+
+def test_unidentifiable_parameter_is_flagged(synthetic):
+    """Shear damping barely changes a drop's band levels: fitted, it is not identifiable."""
+    ref, tr = synthetic
+    spec = CalibrationSpec(fit=("shear.damping_n_s_m",), fixed={
+        k: v for k, v in TRUTH.items() if not k.startswith("mat.")}, starts=1,
+        bands_hz=BANDS_HZ)
+    res = calibrate_sections(ref, tr, spec)
+    [e] = res.stages[0].estimates
+    assert e.verdict == "not identifiable", e
+
+
+# -- the statistics against closed forms ------------------------------------------------------
+def test_gauss_newton_standard_error_is_the_regression_one():
+    """For a straight line the covariance gives scipy.stats.linregress' standard errors (noise
+    sd 5 in units of the stated σ = 1, so the residual variance scales the covariance)."""
+    rng = np.random.default_rng(0)
+    x = np.linspace(0, 1, 40)
+    y = 2.0 + 3.0 * x + 5.0 * rng.standard_normal(x.size)
+    fit = stats.linregress(x, y)
+    jac = np.column_stack([np.ones_like(x), x])
+    res = y - (fit.intercept + fit.slope * x)
+    cov = gauss_newton_covariance(jac, res)
+    assert math.sqrt(cov[1, 1]) == pytest.approx(fit.stderr, rel=1e-10)
+    assert math.sqrt(cov[0, 0]) == pytest.approx(fit.intercept_stderr, rel=1e-10)
+
+
+def _linear_stage(theta_true: np.ndarray, noise: np.ndarray) -> Stage:
+    """A stage whose 'simulation' is linear in ln θ: levels = A ln θ (dB), se 0, σ_m = 1 dB."""
+    a = np.array([[4.0, 0.0], [1.0, 3.0], [0.5, -2.0], [2.0, 2.0], [-1.0, 1.0], [3.0, 0.5]])
+    meas = a @ np.log(theta_true) + noise
+    t = SectionTargets(
+        section="lin", bands=None,  # type: ignore[arg-type]
+        positions={"rail": PositionTarget(level_db=meas, se_db=np.zeros(meas.size),
+                                          per_drop_db=np.vstack([meas, meas]))},
+        flight_s=None, per_drop_flight_s=(None, None), log_peak_ratio=None,
+        per_drop_log_peak_ratio=(None, None), drop_ids=("a", "b"))
+    params = tuple(FitParameter(key=k, initial=1.0, low=0.1, high=10.0) for k in ("p.a", "p.b"))
+    return Stage(name="lin", targets=t, parameters=params, to_overrides=dict), a
+
+
+def _linear_evaluator(a: np.ndarray):
+    def run(batch):
+        return [SimulatedTargets(level_db={"rail": a @ np.log([o["p.a"], o["p.b"]])},
+                                 flight_s=None, log_peak_ratio=None) for o in batch]
+    return run
+
+
+def test_intervals_cover_at_the_nominal_rate():
+    """Linear-Gaussian problem: the 95 % intervals hold the truth in 95 % of 300 repetitions
+    (binomial sd √(0.95·0.05/300) = 1.3 %; accepted 0.91–0.99, 3 sd)."""
+    truth = np.array([2.0, 0.5])
+    rng = np.random.default_rng(11)
+    hits = []
+    for _ in range(300):
+        stage, a = _linear_stage(truth, rng.standard_normal(6))
+        r = fit_stage(stage, _linear_evaluator(a), starts=1)
+        hits.extend(e.low_95 <= t <= e.high_95 for e, t in zip(r.estimates, truth, strict=True))
+    rate = float(np.mean(hits))
+    assert 0.91 <= rate <= 0.99, rate
+
+
+def test_linear_stage_recovers_exactly_without_noise():
+    truth = np.array([3.0, 0.4])
+    stage, a = _linear_stage(truth, np.zeros(6))
+    r = fit_stage(stage, _linear_evaluator(a), starts=3, seed=2)
+    assert [e.value for e in r.estimates] == pytest.approx(truth, rel=1e-4)
+
+
+def test_verdicts_and_starts():
+    assert verdict(0.05, profile_flat=False) == "well determined"
+    assert verdict(0.2, profile_flat=False) == "weak"
+    assert verdict(NOT_IDENTIFIABLE_SE_LOG * 1.01, profile_flat=False) == "not identifiable"
+    assert verdict(0.01, profile_flat=True) == "not identifiable"
+    params = [FitParameter(key="a.b_n_m", initial=5.0, low=1.0, high=100.0),
+              FitParameter(key="c.d_n_m", initial=2.0, low=1.0, high=3.0)]
+    starts = latin_hypercube_starts(params, 6, seed=0)
+    assert np.allclose(starts[0], np.log([5.0, 2.0]))
+    lhs = np.array(starts[1:])
+    lo, hi = np.log([1.0, 1.0]), np.log([100.0, 3.0])
+    assert np.all(lhs > lo) and np.all(lhs < hi)
+    # Latin hypercube: one point in each of the 5 strata of every coordinate
+    for j in range(2):
+        strata = np.floor((lhs[:, j] - lo[j]) / (hi[j] - lo[j]) * 5).astype(int)
+        assert sorted(strata) == list(range(5))
+
+
+def test_site_factors_scale_the_treated_section():
+    shipped = {"ballast.modulus_pa": 1.1e8, "ballast.stiffness_n_m": None,
+               "subgrade.stiffness_n_m": 7.75e7}
+    out = treated_overrides({"pad.stiffness_n_m": 7e7},
+                            {"site_factor.ballast_stiffness": 1.2,
+                             "site_factor.subgrade_stiffness": 0.5,
+                             "mat.bedding_modulus_n_m3": 3e7}, shipped)
+    assert out == {"pad.stiffness_n_m": 7e7, "ballast.modulus_pa": pytest.approx(1.32e8),
+                   "subgrade.stiffness_n_m": pytest.approx(3.875e7),
+                   "mat.bedding_modulus_n_m3": 3e7}
+
+
+# -- bad input ----------------------------------------------------------------------------------
+SHIPPED = {f"{s}.{k}": v for s, d in load_params().to_dict().items() for k, v in d.items()}
+
+
+@pytest.mark.parametrize(("spec", "match"), [
+    (CalibrationSpec(fit=("pad.nonsense",)), "unknown parameter key"),
+    (CalibrationSpec(fit=("pad.stiffness_n_m",), fixed={"pad.stiffness_n_m": 1e8}),
+     "both fixed"),
+    (CalibrationSpec(fit=("pad.stiffness_n_m",), bounds={"pad.stiffness_n_m": (2e8, 4e7)}),
+     "LOW must be below HIGH"),
+    (CalibrationSpec(fit=("pad.stiffness_n_m",), bounds={"pad.stiffness_n_m": (1e8, 2e8)}),
+     "outside its bounds"),
+    (CalibrationSpec(fit=("pad.stiffness_n_m",), initial={"pad.stiffness_n_m": 1e9}),
+     "outside its bounds"),
+    (CalibrationSpec(fit=("pad.stiffness_n_m",), priors={"pad.damping_n_s_m": (1.0, 1.0)}),
+     "not fitted"),
+])
+def test_bad_specs(spec, match):
+    with pytest.raises(CalibrationError, match=match):
+        build_parameters(spec, SHIPPED)
+
+
+def test_parsers():
+    assert parse_prior("pad.stiffness_n_m=6.5e7±1e7") == ("pad.stiffness_n_m", (6.5e7, 1e7))
+    assert parse_prior("a.b = 2 +- 0.5") == ("a.b", (2.0, 0.5))
+    assert parse_bounds("a.b=1:2") == ("a.b", (1.0, 2.0))
+    assert parse_band_range("16:630") == (16.0, 630.0)
+    for bad, fn in (("a.b=2", parse_prior), ("a.b=1-2", parse_bounds), ("630", parse_band_range),
+                    ("630:16", parse_band_range)):
+        with pytest.raises(CalibrationError):
+            fn(bad)
+
+
+def test_fewer_than_two_drops_and_no_band(synthetic):
+    ref, tr = synthetic
+    one = _campaign_section({}, mat=False, section="one", seed=9, n=1)
+    with pytest.raises(DropkitError, match="at least 2"):
+        calibrate_sections(one, tr, CalibrationSpec(fit=("pad.stiffness_n_m",)))
+    with pytest.raises(DropkitError, match="no reliable band"):
+        calibrate_sections(ref, tr, CalibrationSpec(fit=("pad.stiffness_n_m",),
+                                                    bands_hz=(4000.0, 5000.0)))
