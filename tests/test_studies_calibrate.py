@@ -10,6 +10,7 @@ truth at 95 % (binomial check).
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -167,18 +168,54 @@ def _linear_evaluator(a: np.ndarray):
     return run
 
 
+def _expected_coverage(m_minus_n: int, z: float) -> float:
+    """Coverage of ``θ̂ ± z·se`` with ``se² = max(1, χ²_ν/ν)·σ²`` (independent of θ̂ in the
+    linear-Gaussian model): ∫ (2Φ(z·√max(1, q/ν)) − 1) f_χ²ν(q) dq."""
+    from scipy import integrate
+
+    nu = m_minus_n
+    f = lambda q: (2 * stats.norm.cdf(z * math.sqrt(max(1.0, q / nu))) - 1  # noqa: E731
+                   ) * stats.chi2.pdf(q, nu)
+    return integrate.quad(f, 0, nu, limit=200)[0] + integrate.quad(f, nu, np.inf, limit=200)[0]
+
+
 def test_intervals_cover_at_the_nominal_rate():
-    """Linear-Gaussian problem: the 95 % intervals hold the truth in 95 % of 300 repetitions
-    (binomial sd √(0.95·0.05/300) = 1.3 %; accepted 0.91–0.99, 3 sd)."""
+    """Linear-Gaussian problem (6 residuals, 2 parameters): every fit is the least-squares one
+    (numpy.linalg.lstsq), and each parameter's 95 % interval holds the truth at the rate the
+    Birge floor implies (0.962 for ν = 4, integrated), within 3 binomial sd over 300 fits."""
     truth = np.array([2.0, 0.5])
     rng = np.random.default_rng(11)
-    hits = []
-    for _ in range(300):
-        stage, a = _linear_stage(truth, rng.standard_normal(6))
+    hits = np.zeros((300, 2), dtype=bool)
+    for k in range(300):
+        noise = rng.standard_normal(6)
+        stage, a = _linear_stage(truth, noise)
         r = fit_stage(stage, _linear_evaluator(a), starts=1)
-        hits.extend(e.low_95 <= t <= e.high_95 for e, t in zip(r.estimates, truth, strict=True))
-    rate = float(np.mean(hits))
-    assert 0.91 <= rate <= 0.99, rate
+        lsq = np.linalg.lstsq(a, a @ np.log(truth) + noise, rcond=None)[0]
+        assert np.log([e.value for e in r.estimates]) == pytest.approx(lsq, abs=1e-3)
+        hits[k] = [e.low_95 <= t <= e.high_95 for e, t in zip(r.estimates, truth, strict=True)]
+    p = _expected_coverage(4, stats.norm.ppf(0.975))
+    assert p == pytest.approx(0.962, abs=0.001)
+    sd = math.sqrt(p * (1 - p) / 300)
+    for j in range(2):
+        assert abs(hits[:, j].mean() - p) <= 3 * sd, (j, hits[:, j].mean())
+
+
+def test_one_parameter_from_a_centred_start_moves():
+    """A start in the middle of its log bounds must not stop the solver where it began."""
+    stage, a = _linear_stage(np.array([2.0, 0.5]), np.zeros(6))
+    one = Stage(name="one", targets=stage.targets, parameters=stage.parameters[:1],
+                to_overrides=lambda v: {**v, "p.b": 0.5})
+    r = fit_stage(one, _linear_evaluator(a), starts=1)
+    assert r.estimates[0].value == pytest.approx(2.0, rel=1e-3)
+    # se = 1/‖A[:, 0]‖ = 1/√31.25 = 0.179 in ln θ (exact data: the floor s² = 1)
+    assert r.estimates[0].se_log == pytest.approx(1 / math.sqrt(31.25), rel=1e-3)
+
+
+def test_rank_deficient_jacobian_is_not_identifiable():
+    """Two parameters that enter only as a product cannot be told apart: infinite se."""
+    jac = np.column_stack([np.arange(8.0), np.arange(8.0)])
+    cov = gauss_newton_covariance(jac, np.ones(8))
+    assert np.all(np.isinf(np.diag(cov)))
 
 
 def test_linear_stage_recovers_exactly_without_noise():
@@ -234,6 +271,8 @@ SHIPPED = {f"{s}.{k}": v for s, d in load_params().to_dict().items() for k, v in
      "outside its bounds"),
     (CalibrationSpec(fit=("pad.stiffness_n_m",), priors={"pad.damping_n_s_m": (1.0, 1.0)}),
      "not fitted"),
+    (CalibrationSpec(fixed={"site_factor.ballast_stiffness": 1.0}), "not fixed"),
+    (CalibrationSpec(fit=("ballast.stiffness_n_m",)), "give --bounds"),
 ])
 def test_bad_specs(spec, match):
     with pytest.raises(CalibrationError, match=match):
@@ -243,6 +282,7 @@ def test_bad_specs(spec, match):
 def test_parsers():
     assert parse_prior("pad.stiffness_n_m=6.5e7±1e7") == ("pad.stiffness_n_m", (6.5e7, 1e7))
     assert parse_prior("a.b = 2 +- 0.5") == ("a.b", (2.0, 0.5))
+    assert parse_prior("a.b=6.5e+7+/-1e+7") == ("a.b", (6.5e7, 1e7))
     assert parse_bounds("a.b=1:2") == ("a.b", (1.0, 2.0))
     assert parse_band_range("16:630") == (16.0, 630.0)
     for bad, fn in (("a.b=2", parse_prior), ("a.b=1-2", parse_bounds), ("630", parse_band_range),
@@ -259,3 +299,45 @@ def test_fewer_than_two_drops_and_no_band(synthetic):
     with pytest.raises(DropkitError, match="no reliable band"):
         calibrate_sections(ref, tr, CalibrationSpec(fit=("pad.stiffness_n_m",),
                                                     bands_hz=(4000.0, 5000.0)))
+
+
+def test_fixing_a_default_key_drops_it_from_the_default_fit():
+    p1, p2 = build_parameters(CalibrationSpec(fixed={"pad.damping_n_s_m": 5e4}), SHIPPED)
+    keys = [p.key for p in (*p1, *p2)]
+    assert "pad.damping_n_s_m" not in keys and "pad.stiffness_n_m" in keys
+
+
+# -- the command line ---------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def sample_store(tmp_path_factory):
+    from dropkit.store import Store
+
+    root = tmp_path_factory.mktemp("cal") / "store"
+    Store(root).ingest_manifest(Path(__file__).resolve().parents[1] / "sample_data"
+                                / "campaign.toml")
+    return root
+
+
+@pytest.mark.parametrize(("args", "match"), [
+    (["--fit", "pad.nonsense"], "unknown parameter key"),
+    (["--fit", "pad.stiffness_n_m", "--fix", "pad.stiffness_n_m=1e8"], "both fixed"),
+    (["--fit", "pad.stiffness_n_m", "--bounds", "pad.stiffness_n_m=2e8:4e7"], "LOW must be"),
+    (["--fit", "pad.stiffness_n_m", "--bounds", "pad.stiffness_n_m=1e8:2e8"], "outside its"),
+    (["--fit", "pad.stiffness_n_m", "--reference", "nowhere"], "no recordings in section"),
+    (["--fit", "pad.stiffness_n_m", "--bands", "4000:5000"], "no reliable band"),
+    (["--fit", "pad.stiffness_n_m", "--starts", "0"], "at least 1"),
+    (["--fit", "pad.stiffness_n_m", "--scheduler", "tcp://127.0.0.1:9"], "no Dask scheduler"),
+])
+def test_cli_bad_input_is_one_line_and_writes_nothing(sample_store, tmp_path, args, match):
+    from typer.testing import CliRunner
+
+    from dropkit.cli import app
+
+    out = tmp_path / "p.toml"
+    res = CliRunner().invoke(app, ["calibrate", "--store", str(sample_store), "--workers", "0",
+                                   "--out", str(out), *args])
+    assert res.exit_code != 0
+    text = " ".join(res.output.split())
+    assert match in text, res.output
+    assert "Traceback" not in res.output
+    assert list(tmp_path.iterdir()) == []

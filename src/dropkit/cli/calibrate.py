@@ -59,9 +59,10 @@ def _client(scheduler: str | None, workers: int) -> Any:
     if scheduler is not None:
         try:
             client = Client(scheduler, timeout=SCHEDULER_TIMEOUT_S)
-        except (OSError, TimeoutError) as exc:
-            raise CalibrationError(f"--scheduler {scheduler}: no answer within "
-                                   f"{SCHEDULER_TIMEOUT_S:g} s ({exc})") from None
+        except Exception as exc:  # noqa: BLE001 — any failure to connect is one line
+            raise CalibrationError(f"--scheduler {scheduler}: no Dask scheduler answered within "
+                                   f"{SCHEDULER_TIMEOUT_S:g} s ({type(exc).__name__}: "
+                                   f"{exc})") from None
         with client:
             yield client
         return
@@ -114,7 +115,8 @@ def calibrate(
     ] = None,
     prior: Annotated[
         list[str] | None,
-        typer.Option("--prior", help="KEY=VALUE±SD log-normal prior (repeatable)."),
+        typer.Option("--prior", help="KEY=VALUE±SD: log-normal prior, median VALUE, "
+                                     "coefficient of variation SD/VALUE (repeatable)."),
     ] = None,
     bounds: Annotated[
         list[str] | None, typer.Option("--bounds", help="KEY=LOW:HIGH (repeatable).")
@@ -146,10 +148,12 @@ def calibrate(
         CalibrationSpec,
         calibrate_store,
         dask_evaluator,
+        output_paths,
         parse_band_range,
         parse_bounds,
         parse_prior,
         serial_evaluator,
+        validate_spec,
         write_calibrated_params,
     )
 
@@ -160,7 +164,9 @@ def calibrate(
         bounds=dict(parse_bounds(b) for b in bounds or ()), bands_hz=parse_band_range(bands),
         starts=starts, seed=seed, params_path=str(params_file) if params_file else None,
     )
+    validate_spec(spec)
     st = Store.existing(store)
+    output_paths(out, spec.params_path)  # refuses to overwrite --params before any work
     with _client(scheduler, workers) as client:
         factory = serial_evaluator if client is None else (
             lambda task: dask_evaluator(task, client))

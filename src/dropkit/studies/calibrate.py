@@ -14,6 +14,7 @@ set (not fitted: a drop excites them too weakly to separate them from the ballas
 from __future__ import annotations
 
 import math
+import os
 import re
 import time
 import tomllib
@@ -30,7 +31,6 @@ from dropkit.dsp.campaign import analyze_recording, analyze_section, campaign_se
 from dropkit.dsp.iec61260 import Bands
 from dropkit.dsp.results import SectionAnalysis
 from dropkit.dsp.window import WindowSpec
-from dropkit.errors import DropkitError
 from dropkit.studies.fit import (
     DEFAULT_MODEL_ERROR_DB,
     SITE_BALLAST,
@@ -76,7 +76,7 @@ DROP_HEIGHT_OFFSETS_M = (-1e-3, 0.0, 1e-3)
 #: seconds to wait for a scheduler given by address
 SCHEDULER_TIMEOUT_S = 10.0
 
-_PRIOR = re.compile(r"^\s*([^=]+?)\s*=\s*([^±+]+?)\s*(?:±|\+-|\+/-)\s*(.+?)\s*$")
+_PRIOR = re.compile(r"^\s*([^=]+?)\s*=\s*([^=±]+?)\s*(?:±|\+-|\+/-)\s*(.+?)\s*$")
 
 
 @dataclass(frozen=True)
@@ -216,6 +216,9 @@ def _shipped_values(params_path: str | None) -> dict[str, Any]:
 def _check_keys(keys: Sequence[str], shipped: Mapping[str, Any], what: str) -> None:
     for k in keys:
         if k in (SITE_BALLAST, SITE_SUBGRADE):
+            if what == "--fix":
+                raise CalibrationError(f"--fix {k}: a site factor is fitted or left out, not "
+                                       "fixed (leave it out of --fit for 1)")
             continue
         if k not in shipped:
             raise CalibrationError(f"{what} {k}: unknown parameter key (see `dropkit simulate "
@@ -225,7 +228,8 @@ def _check_keys(keys: Sequence[str], shipped: Mapping[str, Any], what: str) -> N
 def build_parameters(spec: CalibrationSpec, shipped: Mapping[str, Any]
                      ) -> tuple[tuple[FitParameter, ...], tuple[FitParameter, ...]]:
     """The fitted parameters of stage 1 and stage 2 (validated)."""
-    keys = list(spec.fit) if spec.fit else [*STAGE1_DEFAULTS, *STAGE2_DEFAULTS]
+    keys = list(spec.fit) if spec.fit else [
+        k for k in (*STAGE1_DEFAULTS, *STAGE2_DEFAULTS) if k not in spec.fixed]
     if len(set(keys)) != len(keys):
         raise CalibrationError("a key is given twice in --fit")
     _check_keys(keys, shipped, "--fit")
@@ -242,17 +246,22 @@ def build_parameters(spec: CalibrationSpec, shipped: Mapping[str, Any]
     defaults = STAGE1_DEFAULTS | STAGE2_DEFAULTS
     stages: dict[int, list[FitParameter]] = {1: [], 2: []}
     for k in keys:
+        given = spec.bounds.get(k) or defaults.get(k)
         if k in spec.initial:
             initial = float(spec.initial[k])
         elif k in (SITE_BALLAST, SITE_SUBGRADE):
             initial = 1.0
+        elif shipped[k] is None:  # computed by the model (e.g. ballast.stiffness_n_m)
+            if given is None:
+                raise CalibrationError(f"--fit {k}: the parameter set computes it; give "
+                                       f"--bounds {k}=LOW:HIGH (the fit starts mid-range)")
+            initial = math.sqrt(given[0] * given[1])
         else:
             v = shipped[k]
             if isinstance(v, bool) or not isinstance(v, int | float):
                 raise CalibrationError(f"--fit {k}: not a numeric parameter ({v!r})")
             initial = float(v)
-        lo, hi = spec.bounds.get(k) or defaults.get(k) or (
-            initial / DEFAULT_RANGE_FACTOR, initial * DEFAULT_RANGE_FACTOR)
+        lo, hi = given or (initial / DEFAULT_RANGE_FACTOR, initial * DEFAULT_RANGE_FACTOR)
         if not initial > 0:
             raise CalibrationError(f"--fit {k}: the parameter set gives {initial:g}; a log-space "
                                    "fit needs a positive start")
@@ -271,9 +280,33 @@ def build_parameters(spec: CalibrationSpec, shipped: Mapping[str, Any]
     return tuple(stages[1]), tuple(stages[2])
 
 
+def validate_spec(spec: CalibrationSpec) -> None:
+    """Check a spec before any simulation or cluster starts (raises :class:`CalibrationError`)."""
+    if spec.starts < 1:
+        raise CalibrationError("--starts must be at least 1")
+    if not spec.model_error_db >= 0:
+        raise CalibrationError("the model-error floor must be >= 0 dB")
+    build_parameters(spec, _shipped_values(spec.params_path))
+
+
 def _ballast_key(values: Mapping[str, Any]) -> str:
     """The ballast stiffness key a site factor scales: the explicit stiffness if it is set."""
     return "ballast.stiffness_n_m" if values.get("ballast.stiffness_n_m") else "ballast.modulus_pa"
+
+
+def tie_shear(overrides: Mapping[str, float], shipped: Mapping[str, Any]) -> dict[str, float]:
+    """Shear stiffness tied to the ballast: scaled by the ballast stiffness (or modulus) against
+    the parameter set's, keeping Table 1's shear/normal ratio (Hou et al. §2.2.3), unless the
+    shear stiffness is given itself."""
+    out = dict(overrides)
+    if "shear.stiffness_n_m" in out or shipped.get("shear.stiffness_n_m") is None:
+        return out
+    for bk in ("ballast.stiffness_n_m", "ballast.modulus_pa"):
+        if bk in out and shipped.get(bk):
+            out["shear.stiffness_n_m"] = float(shipped["shear.stiffness_n_m"]) * (
+                out[bk] / float(shipped[bk]))
+            break
+    return out
 
 
 def treated_overrides(base: Mapping[str, float], stage2: Mapping[str, float],
@@ -319,7 +352,8 @@ def sim_task(sa: SectionAnalysis, targets: SectionTargets, *, mat: bool, params_
     """The simulation that mirrors a measured section's analysis."""
     w = sa.window
     return SimTask(
-        params_path=params_path, mat=mat, section=f"calibrate-{sa.section}",
+        params_path=str(Path(params_path).resolve()) if params_path else None, mat=mat,
+        section=f"calibrate-{sa.section}",
         duration_s=SIM_PRE_TRIGGER_S - w.pre_s + w.length_s + SIM_MARGIN_S,
         pre_trigger_s=SIM_PRE_TRIGGER_S, window=w, band_index=np.asarray(sa.bands.index),
         method=sa.method,
@@ -358,6 +392,7 @@ def calibrate_sections(
         Called with (new evaluations, best χ² so far) after each batch.
     """
     t_start = time.perf_counter()
+    validate_spec(spec)
     shipped = _shipped_values(spec.params_path)
     fixed = {**(rig or {}), **spec.fixed}
     p1, p2 = build_parameters(spec, shipped)
@@ -378,7 +413,7 @@ def calibrate_sections(
     results: list[StageResult] = []
     if p1:
         s1 = Stage(name="reference", targets=t_ref, parameters=p1,
-                   to_overrides=lambda v: {**fixed, **v})
+                   to_overrides=lambda v: tie_shear({**fixed, **v}, shipped))
         r1 = fit_stage(s1, ev_ref, starts=spec.starts, seed=spec.seed,
                        model_error_db=spec.model_error_db, max_nfev=spec.max_nfev,
                        on_evaluations=on_evaluations)
@@ -388,14 +423,15 @@ def calibrate_sections(
     stage2_values = stage2_initial
     if p2:
         s2 = Stage(name="treated", targets=t_tr, parameters=p2,
-                   to_overrides=lambda v: treated_overrides(base, v, shipped))
+                   to_overrides=lambda v: tie_shear(treated_overrides(base, v, shipped),
+                                                    shipped))
         r2 = fit_stage(s2, ev_tr, starts=spec.starts, seed=spec.seed + 1,
                        model_error_db=spec.model_error_db, max_nfev=spec.max_nfev,
                        on_evaluations=on_evaluations)
         results.append(r2)
         stage2_values = r2.values
-    after_ref = ev_ref([base])[0]
-    after_tr = ev_tr([treated_overrides(base, stage2_values, shipped)])[0]
+    after_ref = ev_ref([tie_shear(base, shipped)])[0]
+    after_tr = ev_tr([tie_shear(treated_overrides(base, stage2_values, shipped), shipped)])[0]
     rms = {
         "before": {reference.section: rms_db(before_ref, t_ref),
                    treated.section: rms_db(before_tr, t_tr)},
@@ -434,12 +470,34 @@ def _source_raw(params_path: str | None) -> dict[str, Any]:
     return tomllib.loads(text)
 
 
+def _comment(key: str, value: Any) -> list[str]:
+    """TOML comment lines for one header entry (a list gives one line per item)."""
+    items = value if isinstance(value, list | tuple) else [value]
+    flat = [" ".join(str(v).split()) for v in items]  # no line breaks inside a comment
+    if len(flat) == 1:
+        return [f"# {key}: {flat[0]}"]
+    return [f"# {key}:", *(f"#   {v}" for v in flat)]
+
+
+def output_paths(out: str | Path, params_path: str | None) -> tuple[Path, Path]:
+    """``out`` and the treated file beside it (``<stem>.treated<suffix>``); refuses paths that
+    would overwrite the parameter file the calibration starts from."""
+    out = Path(out)
+    treated = out.with_name(out.stem + ".treated" + (out.suffix or ".toml"))
+    if params_path is not None and Path(params_path).resolve() in (out.resolve(),
+                                                                     treated.resolve()):
+        raise CalibrationError(f"--out {out}: would overwrite the --params file it started from")
+    return out, treated
+
+
 def write_calibrated_params(result: CalibrationResult, out: str | Path, *,
                             params_path: str | None, header: Mapping[str, Any]) -> list[Path]:
     """Write ``out`` (reference section: fixed + stage 1 + mat values) and ``<out>.treated.toml``
-    (the treated section, site factors applied) as parameter files; both are re-loaded with
-    :func:`dropkit.sim.load_params` before they replace anything (nothing half-written).
+    (the treated section, site factors applied) as parameter files.
 
+    Both are written to temporary files, fsynced and re-loaded with
+    :func:`dropkit.sim.load_params` (they must give the calibrated sets' hashes) before either
+    replaces anything: a failure leaves nothing behind. ``header`` entries become comments.
     Returns the paths written.
     """
     import tomli_w
@@ -448,38 +506,40 @@ def write_calibrated_params(result: CalibrationResult, out: str | Path, *,
     from dropkit.sim import load_params
     from dropkit.sim.params import _apply_overrides
 
+    out, treated_path = output_paths(out, params_path)
     shipped = _shipped_values(params_path)
     values = result.values
     site = {k: v for k, v in values.items() if k in (SITE_BALLAST, SITE_SUBGRADE)}
     plain = {k: v for k, v in values.items() if k not in site}
-    ref_over = {**result.fixed, **plain}
-    tr_over = treated_overrides(ref_over, site, shipped)
-    out = Path(out)
-    treated_path = out.with_name(out.stem + ".treated" + (out.suffix or ".toml"))
-    lines = [f"# {k}: {v}" for k, v in header.items()]
-    written = []
-    for path, over, what in ((out, ref_over, "reference section (and mat values)"),
-                             (treated_path, tr_over, "treated section (site factors applied)")):
-        raw = _apply_overrides(_source_raw(params_path), over)
-        text = "\n".join([
-            "# dropkit calibrated parameter set: " + what,
-            f"# written {datetime.now(UTC).isoformat(timespec='seconds')} by dropkit "
-            f"{__version__}",
-            *lines,
-            "", tomli_w.dumps(raw)])
-        tmp = path.with_name(path.name + ".tmp")
-        tmp.parent.mkdir(parents=True, exist_ok=True)
-        tmp.write_text(text, encoding="utf-8")
-        try:
-            check = load_params(tmp)
-            expect = load_params(params_path, overrides=over)
-            if check.params_hash() != expect.params_hash():
-                raise DropkitError(f"{path}: the written parameter file does not reload as "
-                                   "the calibrated set")
-        except DropkitError:
+    ref_over = tie_shear({**result.fixed, **plain}, shipped)
+    tr_over = tie_shear(treated_overrides(ref_over, site, shipped), shipped)
+    lines = [line for k, v in header.items() for line in _comment(k, v)]
+    written: list[tuple[Path, Path]] = []
+    try:
+        for path, over, what in ((out, ref_over, "reference section (and mat values)"),
+                                 (treated_path, tr_over,
+                                  "treated section (site factors applied)")):
+            raw = _apply_overrides(_source_raw(params_path), over)
+            text = "\n".join([
+                "# dropkit calibrated parameter set: " + what,
+                f"# written {datetime.now(UTC).isoformat(timespec='seconds')} by dropkit "
+                f"{__version__}",
+                *lines, "", tomli_w.dumps(raw)])
+            tmp = path.with_name(path.name + ".tmp")
+            tmp.parent.mkdir(parents=True, exist_ok=True)
+            written.append((tmp, path))
+            with open(tmp, "w", encoding="utf-8") as fh:
+                fh.write(text)
+                fh.flush()
+                os.fsync(fh.fileno())
+            if load_params(tmp).params_hash() != load_params(
+                    params_path, overrides=over).params_hash():
+                raise CalibrationError(f"{path}: the written parameter file does not reload "
+                                       "as the calibrated set")
+    except BaseException:
+        for tmp, _ in written:
             tmp.unlink(missing_ok=True)
-            raise
-        written.append((tmp, path))
+        raise
     for tmp, path in written:
         tmp.replace(path)
     return [p for _, p in written]

@@ -15,16 +15,20 @@ identifiability reporting of Lam, Hu & Wong 2014):
   bands as the measured ones (:mod:`dropkit.studies.targets`).
 - Solver: ``scipy.optimize.least_squares`` (trust-region reflective, bounds) with a forward
   finite-difference Jacobian in log space (step 0.05; the n + 1 simulations of one Jacobian are
-  evaluated together, in parallel on Dask when a client is given), from seeded Latin-hypercube
-  starts (impact-timing interference ripples band levels by about ±1 dB, so single starts can
-  stop in a ripple).
+  evaluated together, in parallel on Dask when a client is given). Seeded Latin-hypercube starts
+  are screened in one batch and local fits run from the shipped start and the best screened
+  ones (impact-timing interference ripples band levels by about ±1 dB, so one start can stop in
+  a ripple).
 - Uncertainty: Gauss–Newton covariance ``s² (JᵀJ)⁺`` with ``s² = max(1, Σr²/(m − n))`` (Bates &
   Watts, "Nonlinear Regression Analysis", 1988, §2.3), intervals ``exp(x̂ ± z·se)``; a parameter is
   ``not identifiable`` when its log standard error exceeds 0.3 or its profile is flat
-  (χ² rises by less than 1 over ±0.3 in ln θ), ``weak`` above 0.1, else ``well determined``
+  (χ²/s² rises by less than 1 over ±0.3 in ln θ on either side, the others held), ``weak``
+  above 0.1 or on a bound, else ``well determined``
   (dropkit choice: ±10 % is what a track engineer can act on, ±35 % is not a value).
 - Stability: a linearised leave-one-drop-out check — the Gauss–Newton step that the targets
   without each drop would take from the optimum.
+- Stage 2 is fitted with stage 1 fixed at its optimum: its intervals are conditional on stage 1
+  (narrower than a joint fit would give).
 """
 
 from __future__ import annotations
@@ -56,6 +60,8 @@ WEAK_SE_LOG = 0.1
 #: half-width of the profile probe in ln θ and the χ² rise below which the profile is flat
 PROFILE_STEP_LOG = 0.3
 PROFILE_FLAT_CHI2 = 1.0
+#: local least-squares fits per stage: the shipped start and the best screened starts
+LOCAL_FITS = 2
 #: |correlation| above which two parameters are named as trading off
 TRADE_OFF_CORRELATION = 0.9
 
@@ -223,7 +229,9 @@ class _Objective:
         points, steps = [x], []
         for i, p in enumerate(self.stage.parameters):
             lo, hi = p.log_bounds
-            h = FD_STEP_LOG if x[i] + FD_STEP_LOG <= hi or x[i] - FD_STEP_LOG < lo else -FD_STEP_LOG
+            h = min(FD_STEP_LOG, 0.25 * (hi - lo))  # stays inside bounds narrower than the step
+            if x[i] + h > hi:
+                h = -h
             xp = x.copy()
             xp[i] += h
             points.append(xp)
@@ -251,8 +259,9 @@ class ParameterEstimate:
     verdict: str
 
     def to_dict(self) -> dict[str, Any]:
-        return {"value": self.value, "low_95": self.low_95, "high_95": self.high_95,
-                "low_68": self.low_68, "high_68": self.high_68, "unit": self.unit,
+        return {"value": _num(self.value), "low_95": _num(self.low_95),
+                "high_95": _num(self.high_95), "low_68": _num(self.low_68),
+                "high_68": _num(self.high_68), "unit": self.unit,
                 "initial": self.initial, "verdict": self.verdict, "se_log": _num(self.se_log),
                 "spread_factor": _num(self.spread_factor), "at_bound": self.at_bound,
                 "profile_flat": self.profile_flat}
@@ -284,26 +293,56 @@ class StageResult:
         return {e.key: e.value for e in self.estimates}
 
 
-def verdict(se_log: float, *, profile_flat: bool) -> str:
-    """``not identifiable`` / ``weak`` / ``well determined`` (module docstring)."""
+def verdict(se_log: float, *, profile_flat: bool, at_bound: bool = False) -> str:
+    """``not identifiable`` / ``weak`` / ``well determined`` (module docstring); a value on its
+    bound is at best ``weak`` (the data pushed it there; the bound, not the data, holds it)."""
     if profile_flat or not math.isfinite(se_log) or se_log > NOT_IDENTIFIABLE_SE_LOG:
         return "not identifiable"
-    if se_log > WEAK_SE_LOG:
+    if se_log > WEAK_SE_LOG or at_bound:
         return "weak"
     return "well determined"
 
 
-def gauss_newton_covariance(jac: np.ndarray, res: np.ndarray) -> np.ndarray:
-    """``s² (JᵀJ)⁺`` in ln θ, ``s² = max(1, Σr²/(m − n))`` (Bates & Watts 1988, §2.3).
+#: singular values of the weighted Jacobian below this fraction of the largest are rank defects
+RANK_TOLERANCE = 1e-8
+#: a parameter whose loading on a rank-defect direction exceeds this has no finite error
+RANK_LOADING = 1e-3
+
+
+def residual_variance(res: np.ndarray, n_params: int) -> float:
+    """``s² = max(1, Σr²/(m − n))`` (Bates & Watts 1988, §2.3).
 
     The residuals are already divided by their standard deviations, so s² = 1 is the stated
     error; the residual variance scales the covariance up when the fit is worse than stated
     (Birge ratio) but never down (dropkit choice: a fit of exact synthetic data would otherwise
     claim intervals far narrower than the model-error floor it was weighted with).
     """
-    m, n = jac.shape
-    s2 = max(1.0, float(res @ res) / (m - n)) if m > n else math.inf
-    return s2 * np.linalg.pinv(jac.T @ jac, rcond=1e-12, hermitian=True)
+    m = res.size
+    if m <= n_params:
+        raise CalibrationError(f"{m} residuals for {n_params} parameters: widen --bands or fit "
+                               "fewer parameters")
+    return max(1.0, float(res @ res) / (m - n_params))
+
+
+def gauss_newton_covariance(jac: np.ndarray, res: np.ndarray) -> np.ndarray:
+    """``s² (JᵀJ)⁻¹`` in ln θ from the SVD of J (:func:`residual_variance` for s²).
+
+    Directions with a singular value below :data:`RANK_TOLERANCE` of the largest carry no
+    information: the parameters that load on them get an infinite variance (a pseudo-inverse
+    would instead report them as well determined).
+    """
+    s2 = residual_variance(res, jac.shape[1])
+    _, sv, vt = np.linalg.svd(jac, full_matrices=False)
+    keep = sv > RANK_TOLERANCE * (sv[0] if sv.size else 0.0)
+    v = vt[keep].T
+    cov = s2 * (v / sv[keep] ** 2) @ v.T
+    defect = vt[~keep]
+    if defect.size:
+        bad = np.any(np.abs(defect) > RANK_LOADING, axis=0)
+        cov[bad, :] = np.nan
+        cov[:, bad] = np.nan
+        cov[bad, bad] = np.inf
+    return cov
 
 
 def correlation_from_covariance(cov: np.ndarray) -> np.ndarray:
@@ -330,9 +369,15 @@ def latin_hypercube_starts(params: Sequence[FitParameter], n_starts: int, seed: 
 
 
 def fit_stage(stage: Stage, evaluate: BatchEvaluator, *, starts: int = 6, seed: int = 0,
-              model_error_db: float = DEFAULT_MODEL_ERROR_DB, max_nfev: int = 30,
+              model_error_db: float = DEFAULT_MODEL_ERROR_DB, max_nfev: int = 15,
+              local_fits: int = LOCAL_FITS,
               on_evaluations: Callable[[int, float], None] | None = None) -> StageResult:
-    """Fit one stage (module docstring) and report intervals and identifiability."""
+    """Fit one stage (module docstring) and report intervals and identifiability.
+
+    The ``starts`` points (the shipped one and Latin-hypercube ones) are evaluated in one batch;
+    a local least-squares fit runs from the shipped point and from the best others, ``local_fits``
+    in all; the best fit is kept.
+    """
     if starts < 1:
         raise CalibrationError("--starts must be at least 1")
     obj = _Objective(stage, evaluate, model_error_db, on_evaluations)
@@ -340,94 +385,128 @@ def fit_stage(stage: Stage, evaluate: BatchEvaluator, *, starts: int = 6, seed: 
     lo = np.array([p.log_bounds[0] for p in params])
     hi = np.array([p.log_bounds[1] for p in params])
     x_init = latin_hypercube_starts(params, starts, seed)
-    r_before = obj(x_init[0])
-    # the solver's tolerances are relative to |x|: solve for x − c, c the centre of the bounds,
-    # so that xtol means a step in ln θ and not a fraction of ln θ ≈ 18
-    c = 0.5 * (lo + hi)
-    runs = []
-    for x0 in x_init:
-        sol = optimize.least_squares(lambda z: obj(z + c), x0 - c,
-                                     jac=lambda z: obj.jacobian(z + c), bounds=(lo - c, hi - c),
-                                     method="trf", max_nfev=max_nfev, xtol=1e-3, ftol=1e-4)
-        runs.append(sol)
-    best = min(runs, key=lambda s: float(s.fun @ s.fun))
-    x_hat = best.x + c
+    r_init = obj.batch(x_init)
+    r_before = r_init[0]
+    order = [0] + sorted(range(1, len(x_init)), key=lambda i: float(r_init[i] @ r_init[i]))
+    chosen = order[:max(1, local_fits)]
+    # the solver's tolerances and first trust radius scale with |z|: solve for z = x − c with
+    # c = lo − 1, so z ≥ 1 everywhere and xtol is a step in ln θ (c at the centre of the bounds
+    # would make a centred start z ≈ 0 and stop the solver where it began)
+    c = lo - 1.0
+    runs = {}
+    for i in chosen:
+        runs[i] = optimize.least_squares(
+            lambda z: obj(z + c), x_init[i] - c, jac=lambda z: obj.jacobian(z + c),
+            bounds=(lo - c, hi - c), method="trf", max_nfev=max_nfev, xtol=1e-3, ftol=1e-4)
+    best = min(runs.values(), key=lambda sol: float(sol.fun @ sol.fun))
+    x_hat = np.clip(best.x + c, lo, hi)
     res = obj(x_hat)
     jac = obj.jacobian(x_hat)
+    s2 = residual_variance(res, len(params))
     cov = gauss_newton_covariance(jac, res)
     se = np.sqrt(np.clip(np.diag(cov), 0.0, None))
-    flat = _flat_profiles(obj, x_hat, lo, hi, chi2=float(res @ res))
-    z68, z95 = stats.norm.ppf(0.84134474606854293), stats.norm.ppf(0.975)
+    flat = _flat_profiles(obj, x_hat, lo, hi, chi2=float(res @ res), s2=s2)
+    z68, z95 = stats.norm.ppf(0.5 + 0.6826894921370859 / 2), stats.norm.ppf(0.975)
     estimates = []
     for i, p in enumerate(params):
-        v = math.exp(x_hat[i])
-        s = float(se[i])
+        si = float(se[i])
+        at_bound = bool(min(x_hat[i] - lo[i], hi[i] - x_hat[i]) < 1e-3)
+
+        def bound(z: float, i: int = i, si: float = si) -> float:
+            """exp(x̂ ± z·se), clipped to the bounds (the fit cannot leave them)."""
+            with np.errstate(invalid="ignore", over="ignore"):
+                return math.exp(float(np.clip(x_hat[i] + z * si, lo[i], hi[i])))
+
         estimates.append(ParameterEstimate(
-            key=p.key, unit=unit_of(p.key), initial=p.initial, value=v,
-            low_68=math.exp(x_hat[i] - z68 * s), high_68=math.exp(x_hat[i] + z68 * s),
-            low_95=math.exp(x_hat[i] - z95 * s), high_95=math.exp(x_hat[i] + z95 * s),
-            se_log=s, spread_factor=math.exp(s),
-            at_bound=bool(min(x_hat[i] - lo[i], hi[i] - x_hat[i]) < 1e-3),
-            profile_flat=bool(flat[i]), verdict=verdict(s, profile_flat=bool(flat[i])),
+            key=p.key, unit=unit_of(p.key), initial=p.initial, value=math.exp(x_hat[i]),
+            low_68=bound(-z68), high_68=bound(z68), low_95=bound(-z95), high_95=bound(z95),
+            se_log=si, spread_factor=math.exp(si) if si < 700 else math.inf,
+            at_bound=at_bound, profile_flat=bool(flat[i]),
+            verdict=verdict(si, profile_flat=bool(flat[i]), at_bound=at_bound),
         ))
     corr = correlation_from_covariance(cov)
-    jtj = jac.T @ jac
-    cond = float(np.linalg.cond(jtj)) if np.all(np.isfinite(jtj)) else math.inf
+    sv = np.linalg.svd(jac, compute_uv=False)
+    cond = float((sv[0] / sv[-1]) ** 2) if sv[-1] > 0 else math.inf  # cond(JᵀJ)
     keys = stage.keys
     pairs = tuple((keys[i], keys[j], float(corr[i, j])) for i in range(len(keys))
                   for j in range(i + 1, len(keys))
-                  if abs(corr[i, j]) > TRADE_OFF_CORRELATION)
-    loo = _leave_one_out(stage, obj, x_hat, jac, se, model_error_db)
+                  if np.isfinite(corr[i, j]) and abs(corr[i, j]) > TRADE_OFF_CORRELATION)
+    loo = _leave_one_out(stage, obj, x_hat, jac, se, lo, hi, model_error_db)
     return StageResult(
         name=stage.name, section=stage.targets.section, estimates=tuple(estimates),
         correlation=corr, condition_number=cond, trade_offs=pairs,
         chi2_before=float(r_before @ r_before), chi2_after=float(res @ res),
         n_residuals=int(res.size),
-        starts=tuple({"start": stage.values(x0), "chi2": float(s.fun @ s.fun),
-                      "nfev": int(s.nfev), "status": int(s.status)}
-                     for x0, s in zip(x_init, runs, strict=True)),
+        starts=tuple({"start": stage.values(x_init[i]),
+                      "chi2_start": float(r_init[i] @ r_init[i]),
+                      "chi2": float(runs[i].fun @ runs[i].fun) if i in runs else None,
+                      "nfev": int(runs[i].nfev) if i in runs else 0,
+                      "status": int(runs[i].status) if i in runs else None}
+                     for i in range(len(x_init))),
         leave_one_out=loo, n_evaluations=obj.n_evaluations,
     )
 
 
 def _flat_profiles(obj: _Objective, x: np.ndarray, lo: np.ndarray, hi: np.ndarray, *,
-                   chi2: float) -> np.ndarray:
-    """Per parameter: does χ² rise by less than PROFILE_FLAT_CHI2 over ±PROFILE_STEP_LOG?"""
-    points = []
+                   chi2: float, s2: float) -> np.ndarray:
+    """Per parameter: does χ²/s² rise by less than PROFILE_FLAT_CHI2 over ±PROFILE_STEP_LOG on
+    either side (a side the bounds cut short is not probed)?"""
+    probes: list[tuple[int, np.ndarray]] = []
     for i in range(x.size):
         for sgn in (-1.0, 1.0):
-            xp = x.copy()
-            xp[i] = float(np.clip(x[i] + sgn * PROFILE_STEP_LOG, lo[i], hi[i]))
-            points.append(xp)
-    r = obj.batch(points)
-    rise = np.array([min(float(r[2 * i] @ r[2 * i]), float(r[2 * i + 1] @ r[2 * i + 1])) - chi2
-                     for i in range(x.size)])
-    return rise < PROFILE_FLAT_CHI2
+            target = x[i] + sgn * PROFILE_STEP_LOG
+            if lo[i] <= target <= hi[i]:
+                xp = x.copy()
+                xp[i] = target
+                probes.append((i, xp))
+    r = obj.batch([xp for _, xp in probes])
+    flat = np.zeros(x.size, dtype=bool)
+    for (i, _), ri in zip(probes, r, strict=True):
+        flat[i] |= (float(ri @ ri) - chi2) / s2 < PROFILE_FLAT_CHI2
+    return flat
 
 
 def _leave_one_out(stage: Stage, obj: _Objective, x: np.ndarray, jac: np.ndarray,
-                   se: np.ndarray, model_error_db: float) -> dict[str, Any]:
-    """Linearised leave-one-drop-out: the Gauss–Newton step the reduced targets would take."""
+                   se: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                   model_error_db: float) -> dict[str, Any]:
+    """Linearised leave-one-drop-out: the Gauss–Newton step from the full-data optimum that the
+    targets without each drop call for, ``J_i⁺ r_i − J⁺ r`` with ``J_i`` the Jacobian
+    re-weighted by the reduced targets' standard errors (the full-data step is subtracted, so an
+    optimum that is not exactly converged adds no common offset)."""
     t = stage.targets
     if t.n_drops < 3:
         return {"drops": [], "max_shift_in_se": None, "stable": None,
                 "note": "needs at least 3 drops"}
     sim = obj.simulated(x)
     priors = obj._prior_residuals(x)
-    pinv = np.linalg.pinv(jac, rcond=1e-12)
+    r_full = obj(x)
+    sigma_full = _sigmas(t, model_error_db)
+    base_step = np.linalg.pinv(jac, rcond=1e-12) @ r_full
     drops, worst = [], 0.0
     for i, rid in enumerate(t.drop_ids):
-        r_i = np.concatenate([residuals(sim, t.without_drop(i), model_error_db=model_error_db),
-                              priors])
-        step = -pinv @ r_i
+        sub = t.without_drop(i)
+        r_i = np.concatenate([residuals(sim, sub, model_error_db=model_error_db), priors])
+        w = np.ones(r_i.size)
+        sig_i = _sigmas(sub, model_error_db)
+        w[:sig_i.size] = sigma_full / sig_i
+        step = base_step - np.linalg.pinv(w[:, None] * jac, rcond=1e-12) @ r_i
         with np.errstate(divide="ignore", invalid="ignore"):
             in_se = np.abs(step) / se
-        worst = max(worst, float(np.nanmax(in_se)) if in_se.size else 0.0)
+        finite = in_se[np.isfinite(in_se)]
+        worst = max(worst, float(finite.max()) if finite.size else 0.0)
         drops.append({"left_out": rid,
-                      "values": {k: float(math.exp(x[j] + step[j]))
-                                 for j, k in enumerate(stage.keys)}})
+                      "values": {k: float(math.exp(np.clip(x[j] + step[j], lo[j], hi[j])))
+                                 for j, k in enumerate(stage.keys)},
+                      "shift_in_se": {k: _num(float(in_se[j]))
+                                      for j, k in enumerate(stage.keys)}})
     return {"drops": drops, "max_shift_in_se": worst, "stable": bool(worst <= 1.0),
             "note": "linearised at the optimum (one Gauss-Newton step per left-out drop)"}
+
+
+def _sigmas(t: SectionTargets, model_error_db: float) -> np.ndarray:
+    """Standard deviations of the level residuals of ``t``, in residual order, dB."""
+    return np.concatenate([np.sqrt(np.nan_to_num(p.se_db) ** 2 + model_error_db ** 2)
+                           for p in t.positions.values()])
 
 
 @dataclass(frozen=True)
