@@ -2,7 +2,15 @@
 
 from __future__ import annotations
 
-from dropkit.cli import analyze, ingest, receptance, report, simulate, studies  # noqa: F401
+from dropkit.cli import (  # noqa: F401
+    analyze,
+    calibrate,
+    ingest,
+    receptance,
+    report,
+    simulate,
+    studies,
+)
 from dropkit.cli.app import app
 
 
