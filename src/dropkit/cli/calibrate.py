@@ -6,7 +6,7 @@ A thin layer over :func:`dropkit.studies.calibrate.calibrate_store` and
 
 from __future__ import annotations
 
-import os
+from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated, Any
@@ -24,9 +24,8 @@ from dropkit.cli.app import (
     show_progress,
 )
 from dropkit.errors import DropkitError
+from dropkit.studies.engine import default_workers
 
-#: local workers when no scheduler is given (one simulation per core)
-DEFAULT_WORKERS = max(1, min(os.cpu_count() or 1, 4))
 
 
 def _fixed(items: list[str] | None) -> dict[str, float]:
@@ -45,30 +44,16 @@ def _fixed(items: list[str] | None) -> dict[str, float]:
 
 
 @contextmanager
-def _client(scheduler: str | None, workers: int) -> Any:
-    """A Dask client on ``scheduler`` (answering within 10 s), a LocalCluster of ``workers``
-    processes, or None for ``--workers 0`` (in this process)."""
-    from dropkit.studies.calibrate import SCHEDULER_TIMEOUT_S
-    from dropkit.studies.fit import CalibrationError
-
+def _client(scheduler: str | None, workers: int) -> Iterator[Any]:
+    """A Dask client on ``scheduler`` or on a LocalCluster of ``workers`` processes
+    (:func:`dropkit.studies.engine.dask_client`), or None for ``--workers 0`` (this process)."""
     if scheduler is None and workers == 0:
         yield None
         return
-    from distributed import Client, LocalCluster
+    from dropkit.studies.engine import dask_client
 
-    if scheduler is not None:
-        try:
-            client = Client(scheduler, timeout=SCHEDULER_TIMEOUT_S)
-        except Exception as exc:  # noqa: BLE001 — any failure to connect is one line
-            raise CalibrationError(f"--scheduler {scheduler}: no Dask scheduler answered within "
-                                   f"{SCHEDULER_TIMEOUT_S:g} s ({type(exc).__name__}: "
-                                   f"{exc})") from None
-        with client:
-            yield client
-        return
-    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as cluster, Client(cluster) as client:
-        yield client
+    with dask_client(workers=None if scheduler else workers, scheduler=scheduler) as info:
+        yield info.client
 
 
 def _summary(result: Any) -> None:
@@ -136,7 +121,7 @@ def calibrate(
     ] = None,
     workers: Annotated[
         int, typer.Option("--workers", help="Local worker processes (0: in this process).")
-    ] = DEFAULT_WORKERS,
+    ] = default_workers(),
     out: Annotated[
         Path, typer.Option("--out", help="Calibrated parameter file (TOML).")
     ] = Path("params.toml"),

@@ -73,8 +73,6 @@ DEFAULT_RANGE_FACTOR = 3.0
 #: drop instead gives a rugged objective with false minima (dropkit choice, measured on
 #: synthetic campaigns: three heights make the χ² monotone where one is not)
 DROP_HEIGHT_OFFSETS_M = (-1e-3, 0.0, 1e-3)
-#: seconds to wait for a scheduler given by address
-SCHEDULER_TIMEOUT_S = 10.0
 
 _PRIOR = re.compile(r"^\s*([^=]+?)\s*=\s*([^=±]+?)\s*(?:±|\+-|\+/-)\s*(.+?)\s*$")
 

@@ -82,7 +82,7 @@ def dask_client(*, workers: int | None = None, scheduler: str | None = None,
     if scheduler:
         try:
             client = Client(scheduler, timeout=connect_timeout_s, set_as_default=False)
-        except (OSError, TimeoutError) as exc:
+        except Exception as exc:  # noqa: BLE001 - a bad address or a non-Dask peer: one line
             raise StudyError(f"scheduler {scheduler} did not answer within "
                              f"{connect_timeout_s:g} s ({type(exc).__name__})") from None
         try:
