@@ -2,7 +2,7 @@
 PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
-STORE  ?= demo-store
+STORE  ?= dropkit-store
 
 .PHONY: demo test lint install install-test clean
 
@@ -21,8 +21,9 @@ $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
 install: $(VENV)/.installed
 install-test: $(VENV)/.installed-test
 
+# the store is the CLI's default (./dropkit-store), so `dropkit ls` works after `make demo`;
+# ingest and simulate are idempotent (a second run reports duplicates), so nothing is deleted
 demo: install
-	rm -rf $(STORE)
 	$(BIN)/dropkit ingest --manifest sample_data/campaign.toml --store $(STORE)
 	$(BIN)/dropkit ls --store $(STORE)
 	$(BIN)/dropkit simulate --store $(STORE) --no-mat --duration 1.3
@@ -39,4 +40,4 @@ test: install-test lint
 	$(BIN)/python -m pytest -n 2 -q
 
 clean:
-	rm -rf $(VENV) $(STORE) reports/*.pdf
+	rm -rf $(VENV) reports/*.pdf

@@ -148,7 +148,7 @@ def test_errors_are_one_line_and_exit_1(tmp_path: Path, store_dir: Path) -> None
     assert r.exit_code == 1
     r = runner.invoke(app, ["il", "--store", str(store_dir), "--reference", "nomat",
                             "--treated", "mat", "--method", "magic"])
-    assert r.exit_code == 1
+    assert r.exit_code == 2 and "filterbank" in r.output  # a usage error: choices are listed
 
 
 def test_exclude_unknown_id_is_an_error_and_prefixes_work(store_dir: Path) -> None:

@@ -53,7 +53,7 @@ def test_table_modal_sleeper_and_plot(tmp_path: Path) -> None:
     ("args", "message"),
     [
         (["--set", "pad.foo=1"], "unknown parameter 'pad.foo'"),
-        (["--set", "pad.stiffness_n_m"], "expected key=value"),
+        (["--set", "pad.stiffness_n_m"], "expected section.key=value"),
         (["--at", "rail"], "--at 'rail'"),
         (["--fmin", "10", "--fmax", "5"], "--fmin"),
         (["--params", "/nonexistent/p.toml"], "cannot read parameter file"),

@@ -8,58 +8,42 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from pathlib import Path
 from typing import Annotated, Any
 
 import typer
 
 from dropkit.cli.app import (
     DEFAULT_STORE,
+    AveragingOpt,
+    ExcludeOpt,
     JsonOpt,
+    LengthOpt,
+    MethodOpt,
+    PreOpt,
     StoreOpt,
     app,
-    console,
     err_console,
     print_json,
     show_progress,
 )
+from dropkit.cli.output import UNRELIABLE_NOTE, Col, mark, print_table, say, warn
 from dropkit.errors import DropkitError
+from dropkit.options import Averaging, Method, check_option
 
 SectionOpt = Annotated[
     list[str] | None,
     typer.Option("--section", help="Section to analyse (repeatable; default: all)."),
 ]
-ExcludeOpt = Annotated[
-    list[str] | None,
-    typer.Option("--exclude", help="Recording id to leave out (repeatable)."),
-]
-MethodOpt = Annotated[
-    str, typer.Option("--method", help="Band method: fft (default) or filterbank."),
-]
-AveragingOpt = Annotated[
-    str, typer.Option("--averaging", help="energy (default) or arithmetic (mean of dB)."),
-]
-PreOpt = Annotated[
-    float | None, typer.Option("--pre", help="Pre-trigger before the first onset, s (0.05).")
-]
-LengthOpt = Annotated[
-    float | None, typer.Option("--length", help="Event window length, s (1.0).")
-]
 
 
 def _settings(method: str, averaging: str, pre: float | None, length: float | None
               ) -> dict[str, Any]:
-    from dropkit.dsp.averaging import AVERAGING_MODES
-    from dropkit.dsp.levels import METHODS
     from dropkit.dsp.window import DEFAULT_LENGTH_S, DEFAULT_PRE_S, WindowSpec
 
-    if method not in METHODS:
-        raise DropkitError(f"--method {method}: must be one of {', '.join(METHODS)}")
-    if averaging not in AVERAGING_MODES:
-        raise DropkitError(f"--averaging {averaging}: must be one of {', '.join(AVERAGING_MODES)}")
     window = WindowSpec(pre_s=DEFAULT_PRE_S if pre is None else pre,
                         length_s=DEFAULT_LENGTH_S if length is None else length)
-    return {"method": method, "averaging": averaging, "window": window}
+    return {"method": check_option("--method", method, Method),
+            "averaging": check_option("--averaging", averaging, Averaging), "window": window}
 
 
 @contextmanager
@@ -83,50 +67,38 @@ def _fmt(v: float | None, spec: str = ".1f") -> str:
 
 
 def _print_analysis(d: dict[str, Any]) -> None:
-    from rich.table import Table
-
-    t = Table(title="impacts (first peak per position, m/s²)")
-    for col in ("id", "section", "drop", "impacts", "onsets [s]", "1st peak", "flags"):
-        t.add_column(col, overflow="fold")
+    rows = []
     for r in d["recordings"]:
         first = r["impacts"][0]["peaks"] if r["impacts"] else {}
-        t.add_row(r["id"], r["section"], "" if r["drop"] is None else str(r["drop"]),
-                  str(r["n_impacts"]), " ".join(f"{i['onset_s']:.4f}" for i in r["impacts"]),
-                  ", ".join(f"{p} {v:.1f}" for p, v in first.items()),
-                  ", ".join([*r["flags"], *(f"{p} clipped" for p in r["clipped"])]))
-    console.print(t)
+        rows.append([r["id"], r["section"], "" if r["drop"] is None else str(r["drop"]),
+                     str(r["n_impacts"]), " ".join(f"{i['onset_s']:.4f}" for i in r["impacts"]),
+                     ", ".join(f"{p} {v:.1f}" for p, v in first.items()),
+                     ", ".join([*r["flags"], *(f"{p} clipped" for p in r["clipped"])])])
+    print_table("impacts (first peak per position, m/s²)",
+                ["id", "section", "drop", Col("impacts", True), "onsets [s]",
+                 "1st peak [m/s²]", "flags"], rows)
     for name, s in d["sections"].items():
-        pt = Table(title=f"section {name}: Table 2 (|first peak| of impacts 1 and 2, m/s²)")
-        for col in ("position", "1st impact", "2nd impact", "ratio", "drops"):
-            pt.add_column(col)
-        for p, row in s["peak_table"].items():
-            pt.add_row(p, _fmt(row["first_m_s2"], ".2f"), _fmt(row["second_m_s2"], ".2f"),
-                       _fmt(row["ratio"], ".2f"), str(row["n_drops"]))
-        console.print(pt)
-        lt = Table(title=f"section {name}: {s['averaging']}-mean energy level L_E, dB re 1e-6 m/s²"
-                         f" ({s['method']}, {s['n_drops']} drops)")
-        lt.add_column("band [Hz]")
+        print_table(f"section {name}: Table 2 (|first peak| of impacts 1 and 2, m/s²)",
+                    ["position", Col("1st impact [m/s²]", True), Col("2nd impact [m/s²]", True),
+                     Col("ratio", True), Col("drops", True)],
+                    [[p, _fmt(row["first_m_s2"], ".2f"), _fmt(row["second_m_s2"], ".2f"),
+                      _fmt(row["ratio"], ".2f"), str(row["n_drops"])]
+                     for p, row in s["peak_table"].items()])
         positions = list(s["positions"])
-        for p in positions:
-            lt.add_column(p, justify="right")
-        for i, b in enumerate(s["bands"]):
-            cells = []
-            for p in positions:
-                pa = s["positions"][p]
-                v = pa["level_db"][i]
-                txt = _fmt(v)
-                if not pa["reliable"][i]:
-                    txt = f"[dim]{txt}[/]"
-                cells.append(txt)
-            lt.add_row(f"{b['nominal_hz']:g}", *cells)
-        console.print(lt)
+        print_table(f"section {name}: {s['averaging']}-mean energy level L_E, dB re 1e-6 m/s²"
+                    f" ({s['method']}, {s['n_drops']} drops)",
+                    ["band [Hz]", *(Col(f"{p} [dB]", True) for p in positions)],
+                    [[f"{b['nominal_hz']:g}",
+                      *(mark(_fmt(s["positions"][p]["level_db"][i]),
+                             s["positions"][p]["reliable"][i]) for p in positions)]
+                     for i, b in enumerate(s["bands"])],
+                    notes=[UNRELIABLE_NOTE])
         for p, pa in s["positions"].items():
             if pa["repeatability"]["flagged"]:
-                console.print(f"[yellow]{name}/{p}: drops deviating > "
-                              f"{pa['repeatability']['threshold_db']:g} dB from the median: "
-                              f"{', '.join(pa['repeatability']['flagged'])}[/]")
+                warn(f"{name}/{p}: drops deviating > {pa['repeatability']['threshold_db']:g} dB "
+                     f"from the median: {', '.join(pa['repeatability']['flagged'])}")
             if pa["clipped"]:
-                console.print(f"[red]{name}/{p}: clipped in {', '.join(pa['clipped_drops'])}[/]")
+                warn(f"{name}/{p}: clipped in {', '.join(pa['clipped_drops'])}")
 
 
 @app.command()
@@ -173,7 +145,8 @@ def il_command(
     pre: PreOpt = None,
     length: LengthOpt = None,
     csv_out: Annotated[
-        Path | None, typer.Option("--csv", help="Write the IL table as CSV to FILE.")
+        str | None, typer.Option("--csv", metavar="FILE",
+                                 help="Write the IL table as CSV to FILE ('-': stdout).")
     ] = None,
     json_out: JsonOpt = False,
 ) -> None:
@@ -193,40 +166,48 @@ def il_command(
                                          **settings)
     if json_out:
         print_json(result.to_dict())
-        return
-    if csv_out is not None:
-        import csv
+    elif csv_out is not None:
+        _write_csv(result.to_csv_rows(), csv_out)
+    else:
+        _print_il(result.to_dict())
 
-        rows = result.to_csv_rows()
-        try:
-            with open(csv_out, "w", newline="", encoding="utf-8") as fh:
-                w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-                w.writeheader()
-                w.writerows(rows)
-        except OSError as exc:
-            raise DropkitError(f"{csv_out}: cannot write CSV: {exc.strerror or exc}") from None
-        console.print(f"wrote {len(rows)} rows to {csv_out}")
+
+def _write_csv(rows: list[dict[str, Any]], target: str) -> None:
+    """The IL rows as CSV to the file ``target``, or to stdout for ``-``."""
+    import csv
+    import sys
+
+    def write(fh: Any) -> None:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]), lineterminator="\n")
+        w.writeheader()
+        w.writerows(rows)
+
+    if target == "-":
+        write(sys.stdout)
+        sys.stdout.flush()
         return
-    _print_il(result.to_dict())
+    try:
+        with open(target, "w", newline="", encoding="utf-8") as fh:
+            write(fh)
+    except OSError as exc:
+        raise DropkitError(f"{target}: cannot write CSV: {exc.strerror or exc}") from None
+    say(f"wrote {len(rows)} rows to {target}")
 
 
 def _print_il(d: dict[str, Any]) -> None:
-    from rich.table import Table
-
-    t = Table(title=f"insertion loss {d['reference']} → {d['treated']} (dB, positive = "
-                    f"reduction; {d['n_drops'][d['reference']]} / {d['n_drops'][d['treated']]} "
-                    f"drops; 95 % interval)")
-    t.add_column("band [Hz]")
     positions = list(d["positions"])
-    for p in positions:
-        t.add_column(p + (" (clipped)" if d["positions"][p]["clipped"] else ""), justify="right")
+    rows = []
     for i, b in enumerate(d["bands"]):
-        cells = []
+        cells: list[Any] = [f"{b['nominal_hz']:g}"]
         for p in positions:
             v = d["positions"][p]
             il, lo, hi = v["il_db"][i], v["low_db"][i], v["high_db"][i]
             txt = _fmt(il) + ("" if lo is None else f" [{lo:.1f}, {hi:.1f}]")
-            cells.append(txt if v["reliable"][i] else f"[dim]{txt}[/]")
-        t.add_row(f"{b['nominal_hz']:g}", *cells)
-    console.print(t)
-    console.print("[dim]greyed: unreliable (SNR < 10 dB, unresolved noise, or clipped)[/]")
+            cells.append(mark(txt, v["reliable"][i]))
+        rows.append(cells)
+    print_table(f"insertion loss {d['reference']} → {d['treated']} (dB, positive = reduction; "
+                f"{d['n_drops'][d['reference']]} / {d['n_drops'][d['treated']]} drops; "
+                "95 % interval)",
+                ["band [Hz]", *(Col(p + (" (clipped)" if d["positions"][p]["clipped"] else "")
+                                    + " [dB]", True) for p in positions)],
+                rows, notes=[UNRELIABLE_NOTE])

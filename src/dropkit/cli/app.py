@@ -8,17 +8,21 @@ import sys
 from pathlib import Path
 from typing import Annotated, Any
 
+import click
 import typer
-from rich.console import Console
 from typer.core import TyperGroup
 
+from dropkit.cli.output import console, err_console, error, set_plain
 from dropkit.errors import DropkitError
+from dropkit.options import Averaging, Method
 
-#: where the store lives when neither --store nor DROPKIT_STORE says otherwise
+#: where the store lives when neither --store nor DROPKIT_STORE says otherwise (``make demo``
+#: writes the same folder, so ``dropkit ls`` works after it)
 DEFAULT_STORE = Path("dropkit-store")
 
-console = Console()
-err_console = Console(stderr=True)
+#: ``dropkit --help`` lists the commands in the order of a campaign; others follow, sorted
+WORKFLOW_ORDER = ("ingest", "ls", "show", "verify", "analyze", "il", "simulate", "receptance",
+                  "report", "export", "version")
 
 
 class DropkitGroup(TyperGroup):
@@ -28,8 +32,13 @@ class DropkitGroup(TyperGroup):
         try:
             return super().invoke(ctx)
         except DropkitError as exc:
-            err_console.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
+            error(str(exc))
             raise typer.Exit(code=exc.exit_code) from None
+
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        names = super().list_commands(ctx)
+        rank = {n: i for i, n in enumerate(WORKFLOW_ORDER)}
+        return sorted(names, key=lambda n: (rank.get(n, len(rank)), n))
 
 
 app = typer.Typer(
@@ -39,6 +48,9 @@ app = typer.Typer(
     no_args_is_help=True,
     pretty_exceptions_enable=False,
     add_completion=False,
+    # help text is printed as written: no rich markup, so "[s]" and "[m/N]" survive
+    rich_markup_mode=None,
+    context_settings={"help_option_names": ["-h", "--help"]},
 )
 
 # -- shared options (defined once) ------------------------------------------------------------
@@ -52,6 +64,30 @@ StoreOpt = Annotated[
     ),
 ]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print machine-readable JSON on stdout.")]
+MethodOpt = Annotated[
+    Method, typer.Option("--method",
+                         help="Band method: FFT band summation or the IEC 61260-1 filter bank."),
+]
+AveragingOpt = Annotated[
+    Averaging, typer.Option("--averaging",
+                            help="Mean over drops: of the energies, or of the dB values."),
+]
+PreOpt = Annotated[
+    float | None, typer.Option("--pre", help="Event window pre-trigger before the first "
+                                             "onset [s] (default 0.05).")
+]
+LengthOpt = Annotated[
+    float | None, typer.Option("--length", help="Event window length [s] (default 1.0).")
+]
+ExcludeOpt = Annotated[
+    list[str] | None,
+    typer.Option("--exclude", help="Recording id to leave out (repeatable)."),
+]
+SetOpt = Annotated[
+    list[str] | None,
+    typer.Option("--set", help="Override a parameter: section.key=value, e.g. "
+                               "pad.stiffness_n_m=1e8 (repeatable)."),
+]
 
 
 def print_json(obj: Any) -> None:
@@ -65,14 +101,31 @@ def show_progress() -> bool:
     return console.is_terminal and not os.environ.get("CI")
 
 
+def _version(value: bool) -> None:
+    if value:
+        from dropkit import __version__
+
+        sys.stdout.write(f"dropkit {__version__}\n")
+        raise typer.Exit()
+
+
 @app.command()
 def version() -> None:
     """Print the dropkit version."""
-    from dropkit import __version__
-
-    console.print(f"dropkit {__version__}")
+    _version(True)
 
 
 @app.callback()
-def _root() -> None:
+def _root(
+    plain: Annotated[bool, typer.Option(
+        "--plain", help="Tab-separated tables and plain lines (the default when stdout is not "
+                        "a terminal).")] = False,
+    _v: Annotated[bool, typer.Option(
+        "--version", "-V", is_eager=True, expose_value=True, callback=_version,
+        help="Print the dropkit version and exit.")] = False,
+) -> None:
     """Wheelset drop tests: ingest, analyse, simulate, report."""
+    set_plain(plain)
+
+
+__all__ = ["DEFAULT_STORE", "app", "console", "err_console", "print_json", "show_progress"]

@@ -12,25 +12,16 @@ from dropkit.cli.app import (
     JsonOpt,
     StoreOpt,
     app,
-    console,
     err_console,
     print_json,
     show_progress,
 )
+from dropkit.cli.output import Col, error, print_table, say, styled, warn
 from dropkit.errors import DropkitError
+from dropkit.options import parse_pairs
 
 if TYPE_CHECKING:
     from dropkit.store import IngestResult, RecordingInfo
-
-
-def _pairs(items: list[str] | None, *, option: str, what: str) -> dict[str, str]:
-    out: dict[str, str] = {}
-    for item in items or []:
-        key, sep, value = item.partition("=")
-        if not sep or not key.strip() or not value.strip():
-            raise DropkitError(f"{option} {item!r}: expected {what}")
-        out[key.strip()] = value.strip()
-    return out
 
 
 def _channels_text(channels: Any) -> str:
@@ -45,26 +36,14 @@ def _notes(flags: tuple[str, ...], channels: Any) -> str:
 
 
 def _summary(results: list[IngestResult]) -> None:
-    from rich import box
-    from rich.table import Table
-
-    table = Table(title="ingest", box=box.SIMPLE_HEAD)
-    for col in ("source", "status", "id", "section", "drop", "fs Hz", "positions", "notes"):
-        table.add_column(col, overflow="fold", no_wrap=col in {"status", "id", "drop", "fs Hz"},
-                         min_width=8 if col in {"positions", "notes"} else None)
     style = {"ingested": "green", "duplicate": "yellow", "failed": "bold red"}
-    for r in results:
-        table.add_row(
-            Path(r.source).name,
-            f"[{style[r.status]}]{r.status}[/]",
-            r.id or "",
-            r.section or "",
-            "" if r.drop is None else str(r.drop),
-            "" if r.fs_hz is None else f"{r.fs_hz:g}",
-            _channels_text(r.channels),
-            r.error if r.status == "failed" else _notes(r.flags, r.channels),
-        )
-    console.print(table)
+    print_table("ingest", ["source", "status", "id", "section", Col("drop", True),
+                           Col("fs [Hz]", True), "positions", "notes"],
+                [[Path(r.source).name, styled(r.status, style[r.status]), r.id or "",
+                  r.section or "", "" if r.drop is None else str(r.drop),
+                  "" if r.fs_hz is None else f"{r.fs_hz:g}", _channels_text(r.channels),
+                  r.error if r.status == "failed" else _notes(r.flags, r.channels)]
+                 for r in results])
 
 
 @app.command()
@@ -120,11 +99,11 @@ def ingest(
         raise DropkitError("give either FILE… or --manifest, not both")
     if manifest is None and not files:
         raise DropkitError("nothing to ingest: give FILE… or --manifest campaign.toml")
-    channel_map = _pairs(map_, option="--map", what="COLUMN=POSITION")
+    channel_map = parse_pairs(map_, option="--map", what="COLUMN=POSITION")
     for col, pos in channel_map.items():
         if pos not in POSITIONS:
             raise DropkitError(f"--map {col}={pos}: position must be one of {', '.join(POSITIONS)}")
-    fields = _pairs(field, option="--field", what="ROLE=NAME")
+    fields = parse_pairs(field, option="--field", what="ROLE=NAME")
     text_hints = {"encoding": encoding, "decimal": decimal,
                   "delimiter": "\t" if delimiter in ("tab", "\\t") else delimiter}
     text_hints = {k: v for k, v in text_hints.items() if v is not None}
@@ -178,27 +157,20 @@ def ingest(
         _summary(results)
     for r in results:
         for w in r.warnings if r.status == "ingested" else ():
-            err_console.print(f"[yellow]warning:[/] {w}", highlight=False, soft_wrap=True)
+            warn(w)
     for r in failed:
-        err_console.print(f"[bold red]error:[/] {r.error}", highlight=False, soft_wrap=True)
+        error(r.error or "")
     if failed:
         raise typer.Exit(code=1)
 
 
 def _ls_table(infos: list[RecordingInfo]) -> None:
-    from rich import box
-    from rich.table import Table
-
-    table = Table(title=f"{len(infos)} recordings", box=box.SIMPLE_HEAD)
-    for col in ("id", "section", "drop", "source", "fs Hz", "dur. s", "positions", "flags"):
-        table.add_column(col, overflow="fold", no_wrap=col in {"id", "drop", "fs Hz", "dur. s"},
-                         min_width=8 if col in {"positions", "flags"} else None)
-    for i in infos:
-        table.add_row(
-            i.id, i.section, "" if i.drop is None else str(i.drop), i.source, f"{i.fs_hz:g}",
-            f"{i.duration_s:.3f}", _channels_text(i.channels), _notes(i.flags, i.channels),
-        )
-    console.print(table)
+    print_table(f"{len(infos)} recordings",
+                ["id", "section", Col("drop", True), "source", Col("fs [Hz]", True),
+                 Col("duration [s]", True), "positions", "flags"],
+                [[i.id, i.section, "" if i.drop is None else str(i.drop), i.source,
+                  f"{i.fs_hz:g}", f"{i.duration_s:.3f}", _channels_text(i.channels),
+                  _notes(i.flags, i.channels)] for i in infos])
 
 
 @app.command("ls")
@@ -227,8 +199,6 @@ def show(
     json_out: JsonOpt = False,
 ) -> None:
     """Show one recording: channels, flags, provenance."""
-    from rich.table import Table
-
     from dropkit.store import Store
     from dropkit.units import STANDARD_GRAVITY_M_S2
 
@@ -236,10 +206,7 @@ def show(
     if json_out:
         print_json({**info.to_dict(), "meta": info.meta})
         return
-    prov = Table.grid(padding=(0, 2))
-    prov.add_column(style="bold")
-    prov.add_column()
-    for k, v in (
+    prov = [
         ("id", info.id), ("section", info.section), ("drop", info.drop),
         ("source", info.source), ("sha256", info.sha256), ("reader", info.reader),
         ("fs", f"{info.fs_hz:g} Hz"), ("samples", f"{info.n_samples} ({info.duration_s:.3f} s)"),
@@ -247,17 +214,13 @@ def show(
         ("flags", ", ".join(info.flags) or "—"), ("campaign", info.campaign_id or "—"),
         ("raw", info.raw_path), ("parquet", info.parquet_path),
         ("ingested", info.ingested_at),
-    ):
-        prov.add_row(k, "—" if v is None else str(v))
-    extras = {k: v for k, v in info.meta.items()
-              if k not in {"id", "section", "drop", "source", "sha256", "reader", "campaign",
-                           "header"}}
-    for k, v in extras.items():
-        prov.add_row(k, str(v))
-    console.print(prov)
-    chans = Table(title="channels")
-    for col in ("name", "position", "quantity", "unit in", "range", "clipped", "flags"):
-        chans.add_column(col)
+    ]
+    prov += [(k, v) for k, v in info.meta.items()
+             if k not in {"id", "section", "drop", "source", "sha256", "reader", "campaign",
+                          "header"}]
+    print_table(f"recording {info.id}", ["key", "value"],
+                [[k, "—" if v is None else str(v)] for k, v in prov])
+    rows = []
     for c in info.channels:
         if c.sensor_range is None:
             rng = "—"
@@ -265,9 +228,10 @@ def show(
             rng = f"{c.sensor_range / STANDARD_GRAVITY_M_S2:g} g"
         else:
             rng = f"{c.sensor_range:g} {c.unit}"
-        chans.add_row(c.name, c.position, c.quantity, c.unit_in, rng,
-                      f"[red]{c.n_clipped}[/]" if c.clipped else "no", ", ".join(c.flags))
-    console.print(chans)
+        rows.append([c.name, c.position, c.quantity, c.unit_in, rng,
+                     styled(str(c.n_clipped), "red") if c.clipped else "no", ", ".join(c.flags)])
+    print_table("channels", ["name", "position", "quantity", "unit in", "range", "clipped",
+                             "flags"], rows)
 
 
 @app.command()
@@ -287,18 +251,18 @@ def verify(
     if json_out:
         print_json(report.to_dict())
     else:
-        console.print(f"{report.n_recordings} recordings, {report.n_files_checked} files re-hashed")
+        say(f"{report.n_recordings} recordings, {report.n_files_checked} files re-hashed")
         for p in report.problems:
-            console.print(f"[bold red]{p.kind}[/] {p.path}: {p.detail}", highlight=False)
+            say(f"{p.kind} {p.path}: {p.detail}")
         if report.rebuilt:
-            console.print(f"rebuilt from the raw zone: {', '.join(report.rebuilt)}")
+            say(f"rebuilt from the raw zone: {', '.join(report.rebuilt)}")
         if report.removed:
-            console.print(f"removed {len(report.removed)} orphan(s): {', '.join(report.removed)}")
+            say(f"removed {len(report.removed)} orphan(s): {', '.join(report.removed)}")
         elif report.orphans:
-            console.print(f"{len(report.orphans)} orphan(s) of interrupted ingests "
+            say(f"{len(report.orphans)} orphan(s) of interrupted ingests "
                           f"(remove with --repair): {', '.join(report.orphans)}")
         if not report.orphan_check:
-            console.print("another ingest is running: orphans not checked")
-        console.print("[green]ok[/]" if report.ok else "[bold red]store damaged[/]")
+            say("another ingest is running: orphans not checked")
+        say(styled("ok", "green") if report.ok else styled("store damaged", "bold red"))
     if not report.ok:
         raise typer.Exit(code=1)

@@ -9,7 +9,8 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from dropkit.cli.app import JsonOpt, app, console, print_json, show_progress
+from dropkit.cli.app import JsonOpt, SetOpt, app, console, print_json, show_progress
+from dropkit.cli.output import Col, print_table, say
 from dropkit.errors import ModelError
 
 if TYPE_CHECKING:
@@ -37,10 +38,7 @@ def receptance(
     residual: Annotated[
         bool, typer.Option("--residual", help="Add the truncated modes' static flexibility.")
     ] = False,
-    sets: Annotated[
-        list[str] | None,
-        typer.Option("--set", help="Override a parameter, e.g. --set pad.stiffness_n_m=1e8."),
-    ] = None,
+    sets: SetOpt = None,
     fmin: Annotated[float, typer.Option("--fmin", help="Lowest frequency, Hz.")] = DEFAULT_FMIN_HZ,
     fmax: Annotated[float, typer.Option("--fmax", help="Highest frequency, Hz.")] = DEFAULT_FMAX_HZ,
     n: Annotated[int, typer.Option("--n", help="Number of log-spaced frequencies.")] = (
@@ -53,7 +51,8 @@ def receptance(
     """Driving-point receptance of the rail, magnitude and phase (e^{iωt}: Im H ≤ 0)."""
     import numpy as np
 
-    from dropkit.sim.params import load_params, parse_overrides
+    from dropkit.options import parse_pairs
+    from dropkit.sim.params import load_params
     from dropkit.sim.receptance import receptance as compute
 
     if not (0 < fmin < fmax) or n < 2:
@@ -64,7 +63,8 @@ def receptance(
             where = float(at)
         except ValueError:
             raise ModelError(f"--at {at!r}: expected midspan, sleeper or a position in m") from None
-    p = load_params(params, overrides=parse_overrides(sets or []))
+    p = load_params(params, overrides=parse_pairs(sets, option="--set",
+                                                      what="section.key=value"))
     freq = np.geomspace(fmin, fmax, n)
     t0 = time.perf_counter()
     if show_progress() and not json_out:
@@ -83,22 +83,20 @@ def receptance(
 
 def _table(r: Receptance, runtime_s: float) -> None:
     import numpy as np
-    from rich.table import Table
 
     how = "direct FE" if r.method == "direct" else f"modal, {r.n_modes} modes"
     if r.residual:
         how += " + residual"
     title = (f"receptance at {r.at} (x = {r.x_m:g} m), {'mat' if r.mat else 'no mat'}, {how}, "
              f"{len(r.freq_hz)} frequencies in {runtime_s:.2f} s")
-    table = Table(title=title)
-    for col in ("peak", "f [Hz]", "|H| [m/N]", "phase [deg]"):
-        table.add_column(col, justify="right")
+    rows = []
     for i, fp in enumerate(r.peaks_hz, start=1):
         k = int(np.argmin(np.abs(r.freq_hz - fp)))
-        table.add_row(str(i), f"{fp:.1f}", f"{r.magnitude_m_per_n[k]:.3e}",
-                      f"{r.phase_deg[k]:.1f}")
-    console.print(table)
-    console.print(f"static-end |H({r.freq_hz[0]:g} Hz)| = {r.magnitude_m_per_n[0]:.3e} m/N")
+        rows.append([str(i), f"{fp:.1f}", f"{r.magnitude_m_per_n[k]:.3e}",
+                     f"{r.phase_deg[k]:.1f}"])
+    print_table(title, [Col(c, True) for c in ("peak", "f [Hz]", "|H| [m/N]", "phase [deg]")],
+                rows)
+    say(f"static-end |H({r.freq_hz[0]:g} Hz)| = {r.magnitude_m_per_n[0]:.3e} m/N")
 
 
 def _plot(r: Receptance, path: Path) -> None:

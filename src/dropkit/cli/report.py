@@ -16,6 +16,12 @@ from dropkit.cli.app import (
     print_json,
     show_progress,
 )
+from dropkit.cli.output import say, warn
+from dropkit.options import FailOn, ReportStatus
+
+#: exit code of ``report --fail-on`` when the overall verdict reaches the threshold (1 stays the
+#: code of an error, so a pipeline can tell "no report" from "a report that does not pass")
+VERDICT_EXIT_CODE = 3
 
 Name = Annotated[str | None, typer.Option(help="Name for the sign-off block.")]
 
@@ -40,7 +46,11 @@ def report_cmd(
     date: Annotated[str | None, typer.Option(
         help="Issue date YYYY-MM-DD (default: SOURCE_DATE_EPOCH, else today); fixes the PDF "
              "bytes.")] = None,
-    status: Annotated[str, typer.Option(help="draft or final.")] = "draft",
+    status: Annotated[ReportStatus, typer.Option(help="Report status.")] = "draft",
+    fail_on: Annotated[FailOn | None, typer.Option(
+        "--fail-on", help=f"Exit with code {VERDICT_EXIT_CODE} when the overall verdict is FAIL "
+                          "(fail), or FAIL or INCONCLUSIVE (inconclusive); the PDF is written "
+                          "either way.")] = None,
     prepared: Name = None,
     checked: Name = None,
     approved: Name = None,
@@ -79,10 +89,19 @@ def report_cmd(
         result = build_report(req)
     if json_out:
         print_json(result.to_dict())
-        return
-    verdict = result.overall or "no criteria"
-    console.print(f"wrote [bold]{result.path}[/] ({result.n_bytes / 1024:.0f} KiB, overall "
-                  f"verdict: {verdict}) in {result.timings_s.get('total', 0):.1f} s",
-                  highlight=False)
+    else:
+        verdict = result.overall or "no criteria"
+        say(f"wrote {result.path} ({result.n_bytes / 1024:.0f} KiB, overall verdict: {verdict}) "
+            f"in {result.timings_s.get('total', 0):.1f} s")
     for w in result.warnings:
-        console.print(f"[yellow]warning:[/] {w}", highlight=False)
+        warn(w)
+    if fail_on is not None and _reaches(result.overall, fail_on):
+        raise typer.Exit(code=VERDICT_EXIT_CODE)
+
+
+def _reaches(overall: str | None, fail_on: str) -> bool:
+    """Whether the overall verdict is at least as bad as ``fail_on`` (FAIL > INCONCLUSIVE)."""
+    from dropkit.report.criteria import FAIL, INCONCLUSIVE
+
+    worst = {FAIL} if fail_on == "fail" else {FAIL, INCONCLUSIVE}
+    return overall in worst

@@ -14,14 +14,16 @@ import typer
 from dropkit.cli.app import (
     DEFAULT_STORE,
     JsonOpt,
+    SetOpt,
     StoreOpt,
     app,
-    console,
     err_console,
     print_json,
     show_progress,
 )
+from dropkit.cli.output import Col, print_table, say
 from dropkit.errors import DropkitError
+from dropkit.options import parse_pairs
 
 #: default record length, s: the DSP's default event window (dropkit.dsp.window: 0.05 s before
 #: and 1.0 s from the first onset) must fit after the default pre-trigger without padding:
@@ -29,16 +31,6 @@ from dropkit.errors import DropkitError
 DEFAULT_DURATION_S = 1.3
 #: default pre-trigger, s (record time before the first contact; > the DSP's 0.05 s)
 DEFAULT_PRE_TRIGGER_S = 0.1
-
-
-def _overrides(items: list[str] | None) -> dict[str, str]:
-    out: dict[str, str] = {}
-    for item in items or []:
-        key, sep, value = item.partition("=")
-        if not sep or not key.strip() or not value.strip():
-            raise DropkitError(f"--set {item!r}: expected section.key=value")
-        out[key.strip()] = value.strip()
-    return out
 
 
 def source_bytes(params: Any, settings: dict[str, Any]) -> bytes:
@@ -51,29 +43,26 @@ def source_bytes(params: Any, settings: dict[str, Any]) -> bytes:
     return json.dumps(doc, sort_keys=True, separators=(",", ":"), allow_nan=False).encode()
 
 
-def _print_summary(d: dict[str, Any], stored: Any) -> None:
-    from rich.table import Table
-
+def _print_summary(d: dict[str, Any], stored: Any, store: Path) -> None:
     head = (f"simulated drop, {'with' if d['mat'] else 'without'} mat: {d['n_impacts']} "
             f"impacts, first bounce {d['first_bounce_mm']:.2f} mm "
             f"({d['n_modes']} modes, {d['runtime_s']:.2f} s)")
-    table = Table(title=head)
-    for col in ("impact", "onset [s]", "peak force [kN]", "rail [m/s²]", "sleeper [m/s²]",
-                "ballast [m/s²]"):
-        table.add_column(col, justify="right")
     peaks = d["impact_peaks_m_s2"]
-    for i, imp in enumerate(d["impacts"]):
-        table.add_row(str(i + 1), f"{imp['t_s']:.4f}", f"{imp['peak_force_n'] / 1e3:.1f}",
-                      f"{peaks['rail'][i]:.1f}", f"{peaks['sleeper'][i]:.2f}",
-                      f"{peaks['ballast'][i]:.2f}")
-    console.print(table)
-    console.print(f"{d['n_contacts']} contact episodes; impacts are separated by flights above "
-                  f"{d['min_flight_mm']:g} mm")
-    console.print(f"peaks: rail {d['peak_rail_m_s2']:.1f}, sleeper {d['peak_sleeper_m_s2']:.2f}, "
-                  f"ballast {d['peak_ballast_m_s2']:.2f} m/s²")
+    print_table(head, [Col(c, True) for c in ("impact", "onset [s]", "peak force [kN]",
+                                               "rail [m/s²]", "sleeper [m/s²]",
+                                               "ballast [m/s²]")],
+                [[str(i + 1), f"{imp['t_s']:.4f}", f"{imp['peak_force_n'] / 1e3:.1f}",
+                  f"{peaks['rail'][i]:.1f}", f"{peaks['sleeper'][i]:.2f}",
+                  f"{peaks['ballast'][i]:.2f}"] for i, imp in enumerate(d["impacts"])])
+    say(f"{d['n_contacts']} contact episodes; impacts are separated by flights above "
+        f"{d['min_flight_mm']:g} mm")
+    say(f"peaks: rail {d['peak_rail_m_s2']:.1f}, sleeper {d['peak_sleeper_m_s2']:.2f}, "
+        f"ballast {d['peak_ballast_m_s2']:.2f} m/s²")
     if stored is not None:
-        console.print(f"stored: {stored.id} ({stored.status}) section {stored.section} "
-                      f"drop {stored.drop}")
+        say(f"stored in {store}: {stored.id} ({stored.status}) section {stored.section} "
+            f"drop {stored.drop}")
+    else:
+        say("not stored (--no-store)")
 
 
 @app.command()
@@ -84,10 +73,7 @@ def simulate(
     mat: Annotated[
         bool, typer.Option("--mat/--no-mat", help="With or without ballast mat.")
     ] = False,
-    set_: Annotated[
-        list[str] | None,
-        typer.Option("--set", help="Override a parameter: section.key=value (repeatable)."),
-    ] = None,
+    set_: SetOpt = None,
     duration: Annotated[
         float, typer.Option("--duration", help="Record length incl. pre-trigger [s].")
     ] = DEFAULT_DURATION_S,
@@ -109,7 +95,8 @@ def simulate(
     from dropkit.sim.drop import simulate_drop
     from dropkit.sim.params import load_params
 
-    params = load_params(params_file, overrides=_overrides(set_))
+    params = load_params(params_file, overrides=parse_pairs(set_, option="--set",
+                                                            what="section.key=value"))
     sec = section or ("sim-mat" if mat else "sim-nomat")
     use_bar = show_progress() and not json_out
     if use_bar:
@@ -143,4 +130,4 @@ def simulate(
     if json_out:
         print_json(d)
     else:
-        _print_summary(d, stored)
+        _print_summary(d, stored, store)
