@@ -46,14 +46,16 @@
 
 // A "booktabs" table: rules above/below the header and at the bottom, light header fill.
 // `rows` is an array of arrays of content; `grey` an optional array of booleans (one per row)
-// that greys a row (unreliable bands).
-#let booktable(columns: auto, align: auto, header: (), rows: (), grey: none, size: 9pt) = {
+// that greys a row (unreliable bands); `grey-cells` an optional array (per row) of arrays of
+// booleans (per cell) that greys single cells.
+#let booktable(columns: auto, align: auto, header: (), rows: (), grey: none, grey-cells: none, size: 9pt) = {
   let n = header.len()
   let body = ()
   for (i, r) in rows.enumerate() {
     let g = grey != none and grey.at(i, default: false)
-    for c in r {
-      body.push(if g { table.cell(fill: grey-fill, text(fill: luma(70), c)) } else { c })
+    for (j, c) in r.enumerate() {
+      let gc = g or (grey-cells != none and grey-cells.at(i, default: ()).at(j, default: false))
+      body.push(if gc { table.cell(fill: grey-fill, text(fill: luma(70), c)) } else { c })
     }
   }
   set text(size: size)
@@ -103,3 +105,10 @@
 }
 
 #let join-or(xs, empty: "none") = if xs == none or xs.len() == 0 { empty } else { xs.join(", ") }
+
+// A long table figure that continues on the next page (header repeated) instead of leaving
+// half a page empty; short tables stay whole, so a caption never ends a page alone.
+#let long(body) = {
+  show figure: set block(breakable: true)
+  body
+}

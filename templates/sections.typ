@@ -126,7 +126,25 @@
         header: ([Section], [Channel], [Position], [Unit in file], [Range (g)], [$f_s$ (Hz)], [Records]),
         rows: i.channels.map(c => (c.section, c.name, c.position, pretty(c.unit_in), fmt(c.sensor_range_g, d: 0), fmt(c.fs_hz, d: 0), str(c.n_recordings))),
       ))
+    let stated = i.channels.filter(c => c.model != none or c.serial != none or c.sensitivity != none or c.calibration_date != none)
+    if stated.len() == 0 {
+      par[*Sensors.* Model, serial number, sensitivity and calibration date: #text-or(none) for any channel.]
+    } else {
+      figure(kind: table, caption: [Sensors (ISO/IEC 17025, 7.8): identification, sensitivity and calibration, from the campaign manifest.],
+        booktable(
+          columns: (auto, auto, auto, 1fr, auto, auto, auto),
+          align: (left, left, left, left, left, left, left),
+          header: ([Section], [Channel], [Position], [Sensor model], [Serial], [Sensitivity], [Calibrated]),
+          rows: i.channels.map(c => (c.section, c.name, c.position, text-or(c.model), text-or(c.serial), text-or(c.sensitivity), text-or(c.calibration_date))),
+          size: 8.5pt,
+        ))
+    }
   }
+  par[*Data acquisition.*]
+  kvtable((
+    ([DAQ model], text-or(i.daq.model)),
+    ([DAQ serial], text-or(i.daq.serial)),
+  ) + if i.daq.settings.len() == 0 { (([DAQ settings], text-or(none)),) } else { i.daq.settings.map(x => (cap(x.key), x.value)) })
   for n in i.notes { note(n) }
 }
 
@@ -146,14 +164,23 @@
         rows: q.salvaged.map(c => (c.section, str(c.drop), c.recording, c.source))))
   }
   [== Signal-to-noise ratio]
-  [Per band, the event energy is compared with an equal-length noise estimate from the pre-trigger.
-   Bands below #fmt(q.snr_threshold_db, d: 0) dB SNR are marked unreliable and greyed in every table and figure.]
+  [Per band, the event energy is compared with the noise energy of the pre-trigger, scaled to the event length.
+   A band is unreliable when its SNR is below #fmt(q.snr_threshold_db, d: 0) dB, when its channel clipped, or when the pre-trigger is too short to estimate the band's noise energy at all#if q.noise_min_bt != none [ (time–bandwidth product $B dot T$ below #fmt(q.noise_min_bt, d: 0), so narrow low bands need the longest pre-trigger)]: its SNR is then unknown and not part of the minimum below.
+   Unreliable bands are greyed in the level and insertion-loss tables and figures, and a criterion whose range contains one is at best INCONCLUSIVE.]
   if q.snr.len() == 0 { missing[No per-band SNR available.] } else {
-    figure(kind: table, caption: [Lowest per-band SNR over 0–#fmt(data.results.il.fmax_hz, d: 0) Hz and the unreliable bands.],
+    figure(kind: table, caption: [Lowest known per-band SNR over 0–#fmt(data.results.il.fmax_hz, d: 0) Hz and why bands are unreliable.],
       booktable(columns: (auto, auto, auto, 1fr), align: (left, left, right, left),
-        header: ([Position], [Section], [Min. SNR (dB)], [Unreliable bands (nominal Hz)]),
-        rows: q.snr.map(x => (x.position, x.section, fmt(x.min_snr_db), join-or(x.unreliable_nominal_hz.map(f => str(calc.round(float(f), digits: 2)))))))
+        header: ([Position], [Section], [Min. SNR (dB)], [Unreliable bands and why]),
+        rows: q.snr.map(x => (x.position, x.section, fmt(x.min_snr_db), if x.reason == "" [none] else { x.reason })),
+        size: 8.5pt)
     )
+  }
+  [== Units assumed at ingest]
+  if q.unit_assumed.len() == 0 [Every channel's unit was stated in its source file or the manifest.] else {
+    figure(kind: table, caption: [Channels whose source stated no unit: the unit shown was assumed at ingest; check it before using the levels.],
+      booktable(columns: (auto, auto, 1fr, auto, auto), align: (left, right, left, left, left),
+        header: ([Section], [Drop], [Recording], [Channel], [Assumed unit]),
+        rows: q.unit_assumed.map(c => (c.section, if c.drop == none { "–" } else { str(c.drop) }, c.recording, c.channel, pretty(c.unit_in)))))
   }
   [== Drop repeatability]
   [A drop whose levels deviate from its section's median by more than #fmt(q.repeatability_threshold_db, d: 1) dB (mean over the 10–200 Hz bands) is flagged.]
@@ -201,20 +228,21 @@
   let lv = res.levels
   if lv.rows.len() > 0 {
     let cols = lv.rows.map(x => [#cap(x.position) #linebreak() #text(weight: "regular", x.section)])
-    figure(kind: table, caption: [One-third-octave energy levels, dB re 1 µm/s² (#lv.kind), energy mean over drops.],
+    long(figure(kind: table, caption: [One-third-octave energy levels, dB re 1 µm/s² (#lv.kind over drops). Grey cells: unreliable bands of that section.],
       booktable(
         columns: (auto,) + (1fr,) * lv.rows.len(),
         header: ([Band (Hz)],) + cols,
         rows: lv.nominal_hz.enumerate().map(((i, f)) => (band-label(f),) + lv.rows.map(x => fmt(x.level_db.at(i)))),
+        grey-cells: lv.nominal_hz.enumerate().map(((i, f)) => (false,) + lv.rows.map(x => not x.reliable.at(i, default: true))),
         size: 8pt,
-      ))
+      )))
   }
   [== Insertion loss, measured and predicted]
   [Insertion loss $"IL" = L_"reference" - L_"treated"$ per one-third-octave band (positive = reduction by the treatment),
-   for 0–#fmt(il.fmax_hz, d: 0) Hz. Predicted values: #res.predicted_source.]
+   for 0–#fmt(il.fmax_hz, d: 0) Hz. Predicted values: #res.predicted_source]
   datafigure(res.figures.il)
   for p in il.positions {
-    figure(kind: table, caption: [Insertion loss, #p.position: measured (#il.interval_label), predicted and difference (measured − predicted). Grey rows: unreliable bands.],
+    long(figure(kind: table, caption: [Insertion loss, #p.position: measured (#il.interval_label), predicted and difference (measured − predicted). Grey rows: unreliable bands.],
       booktable(
         columns: (auto, auto, 1fr, 1fr, 1fr, 1fr),
         header: ([Band (Hz)], [Centre (Hz)], [Measured IL (dB)], [Interval (dB)], [Predicted IL (dB)], [Difference (dB)]),
@@ -224,7 +252,7 @@
         )),
         grey: p.reliable.map(x => not x),
         size: 8.5pt,
-      ))
+      )))
   }
 }
 
@@ -236,12 +264,12 @@
     booktable(
       columns: (auto, auto, auto, auto, auto, auto),
       align: (left, right, right, right, right, center),
-      header: ([Position], [Bands], [Mean (dB)], [Max (dB)], [Tolerance], [Holds]),
+      header: ([Position], [Bands], [Mean (dB)], [Max (dB)], [Tolerance], [Verdict]),
       rows: a.positions.map(p => (cap(p.position), str(p.n_bands), fmt(p.mean_abs_db), fmt(p.max_abs_db),
         if p.tolerance_db == none { "–" } else [≤ #fmt(p.tolerance_db) dB in #fmt(p.tolerance_range_hz.at(0), d: 0)–#fmt(p.tolerance_range_hz.at(1), d: 0) Hz],
-        if p.holds == none [no tolerance stated] else if p.holds { verdict("PASS") } else { verdict("FAIL") })),
+        if p.verdict == none [no tolerance stated] else [#verdict(p.verdict) (#p.criterion)])),
     ))
-  [Mean and max are over all reliable bands up to #fmt(a.fmax_hz, d: 0) Hz; whether the tolerance holds is judged on the point values in the tolerance's own band range (the verdict in the summary also accounts for the measured interval).]
+  [Mean and max are over all reliable bands up to #fmt(a.fmax_hz, d: 0) Hz. The verdict is the criterion's verdict from the summary (Table 1, same decision rule): it is judged in the tolerance's own band range and accounts for the measured interval and unreliable bands.]
   note(a.note)
 }
 
@@ -257,10 +285,10 @@
     ([Predicted sections], [#m.sections.reference (reference), #m.sections.treated (treated)]),
   ))
   if m.params.len() == 0 { missing[The parameter set is not available.] } else {
-    figure(kind: table, caption: [Model parameter set.],
+    long(figure(kind: table, caption: [Model parameter set.],
       booktable(columns: (1fr, auto, auto), align: (left, right, left),
         header: ([Parameter], [Value], [Unit]),
-        rows: m.params.map(p => (raw(p.name), fmt-sig(p.value), p.unit)), size: 8.5pt))
+        rows: m.params.map(p => (raw(p.name), fmt-sig(p.value), p.unit)), size: 8.5pt)))
   }
   [== Validation status]
   if m.receptance_peaks_hz.len() > 0 {

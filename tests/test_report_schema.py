@@ -64,7 +64,9 @@ def test_shipped_schema_json_is_current() -> None:
     assert shipped == schema.schema_json()
 
 
-def test_readme_documents_every_field() -> None:
-    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+def test_docs_document_every_field() -> None:
+    """Every row of the generated field table is in the documentation (README.md or docs/)."""
+    docs = "\n".join(p.read_text(encoding="utf-8")
+                     for p in [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))])
     for line in schema.markdown_table().splitlines():
-        assert line in readme, line
+        assert line in docs, line

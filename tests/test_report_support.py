@@ -147,17 +147,27 @@ def template_data(*, with_criteria: bool = True, fmax_hz: float = 600.0) -> dict
             "channels": [
                 {"section": s, "name": f"ch{k + 1}", "position": p, "quantity": "acceleration",
                  "unit_in": "g", "sensor_range_g": [1000.0, 100.0, None][k], "fs_hz": 10000.0,
-                 "n_recordings": 5}
+                 "n_recordings": 5, "model": ["PCB 350D02", "PCB 393B04", None][k],
+                 "serial": [f"LW{k + 101}", None, None][k], "sensitivity": ["0.05 mV/g", None,
+                                                                          None][k],
+                 "calibration_date": ["2026-01-10", None, None][k]}
                 for s in ("nomat", "mat") for k, p in enumerate(POSITIONS)
             ],
+            "daq": {"model": "Example DAQ 8", "serial": None,
+                    "settings": [{"key": "anti alias filter", "value": "4 kHz"}]},
             "notes": [],
         },
         "quality": {
             "clipped": [], "salvaged": [], "excluded": [
                 {"section": "mat", "drop": 6, "recording": "mat-0006", "reason": "double drop"}],
-            "snr_threshold_db": 10.0,
+            "unit_assumed": [{"section": "mat", "drop": 2, "recording": "mat-0002",
+                              "channel": "ch3", "position": "ballast", "unit_in": "m/s^2"}],
+            "snr_threshold_db": 10.0, "noise_min_bt": 2.0,
             "snr": [{"position": p, "section": s, "min_snr_db": 3.5,
-                     "unreliable_nominal_hz": [4, 5]} for p in POSITIONS for s in sec],
+                     "unreliable_nominal_hz": [4, 5], "unresolved_nominal_hz": [4],
+                     "pre_trigger_needed_s": 2.3,
+                     "reason": "4 Hz: SNR unknown (≥ 2.3 s would resolve it); 5 Hz: SNR below "
+                               "10 dB"} for p in POSITIONS for s in sec],
             "repeatability_threshold_db": 3.0,
             "repeatability": [{"section": s, "drop": d, "recording": f"{s}-{d:04d}",
                                "deviation_db": 0.1 * d, "flagged": False}
@@ -175,13 +185,14 @@ def template_data(*, with_criteria: bool = True, fmax_hz: float = 600.0) -> dict
             "levels": {
                 "kind": "energy level", "nominal_hz": NOMINAL[:-1],
                 "rows": [{"position": p, "section": s,
-                          "level_db": [100.0 + i for i in range(len(NOMINAL) - 1)]}
+                          "level_db": [100.0 + i for i in range(len(NOMINAL) - 1)],
+                          "reliable": [i > 2 for i in range(len(NOMINAL) - 1)]}
                          for p in POSITIONS for s in sec],
             },
             "predicted_source": "simulated by dropkit with the shipped parameter set",
             "il": il,
         },
-        "agreement": rd.agreement(il, cset, predicted_available=True),
+        "agreement": rd.agreement(il, cset, predicted_available=True, assessment=assessment),
         "model": {
             "simulated_here": True,
             "source": "The prediction was simulated for this report (no predicted sections given).",

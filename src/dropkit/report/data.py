@@ -140,11 +140,12 @@ def agreement(
     criteria: CriteriaSet | None,
     *,
     predicted_available: bool,
+    assessment: Assessment | None = None,
 ) -> dict[str, Any]:
     """``agreement``: per position mean and max |measured − predicted| over the reliable bands of
     ``il`` (the output of :func:`il_results`), with the tolerance of a ``max_abs_difference``
-    criterion when one is stated (judged over that criterion's band range)."""
-    nominal = np.array([b["nominal_hz"] for b in il["bands"]], dtype=float)
+    criterion when one is stated and that criterion's verdict from ``assessment`` — the same
+    verdict the summary prints (one vocabulary: PASS / FAIL / INCONCLUSIVE)."""
     rows = []
     for p in il["positions"]:
         d = np.array([np.nan if v is None else v for v in p["difference_db"]], dtype=float)
@@ -156,10 +157,11 @@ def agreement(
                  if c.kind == "max_abs_difference" and c.position in (p["position"], "all")),
                 None,
             )
-        holds = None
-        if tol is not None:
-            sel = ok & (nominal >= tol.band_min_hz) & (nominal <= tol.band_max_hz)
-            holds = bool(np.all(np.abs(d[sel]) <= tol.limit_db)) if np.any(sel) else None
+        judged = None
+        if assessment is not None:
+            judged = next((v for v in assessment.verdicts
+                           if v.criterion.kind == "max_abs_difference"
+                           and v.criterion.position == p["position"]), None)
         rows.append(
             {
                 "position": p["position"],
@@ -168,7 +170,9 @@ def agreement(
                 "max_abs_db": float(np.max(np.abs(d[ok]))) if np.any(ok) else None,
                 "tolerance_db": None if tol is None else tol.limit_db,
                 "tolerance_range_hz": None if tol is None else [tol.band_min_hz, tol.band_max_hz],
-                "holds": holds,
+                "criterion": None if judged is None else judged.criterion.id,
+                "verdict": None if judged is None else judged.verdict,
+                "reason": None if judged is None or not judged.reason else judged.reason,
             }
         )
     return clean(
@@ -242,6 +246,12 @@ def _section_info(campaign: Mapping[str, Any] | None, section: str) -> Mapping[s
     secs = (campaign or {}).get("sections") or {}
     info = secs.get(section) if isinstance(secs, Mapping) else None
     return info if isinstance(info, Mapping) else {}
+
+
+def section_label(campaign: Mapping[str, Any] | None, section: str) -> str | None:
+    """The manifest's ``label`` of ``section`` (``[sections.<name>]``), or None."""
+    label = _section_info(campaign, section).get("label")
+    return str(label) if label else None
 
 
 #: manifest keys shown elsewhere (not repeated under "further manifest keys")
@@ -318,35 +328,148 @@ def procedure(
         "il_formula": str(il.get("definition", "IL = L_reference − L_treated")),
         "interval": (f"{100 * conf:g} % interval, {interval.get('method', '')}"
                      if conf is not None else str(interval.get("method", "not stated"))),
-        "reliability": (f"bands with SNR < {snr:g} dB or a clipped channel are unreliable "
-                        "(greyed)" if snr is not None else "not stated"),
+        "reliability": (f"bands with SNR < {snr:g} dB, a noise estimate the pre-trigger cannot "
+                        "resolve, or a clipped channel are unreliable (greyed in the level and "
+                        "insertion-loss tables and figures)" if snr is not None
+                        else "not stated"),
         "deviations": devs,
     })
 
 
-def instrumentation(recordings: Sequence[Any]) -> dict[str, Any]:
-    """``instrumentation`` from the catalog entries (``RecordingInfo``) of the compared sections:
-    one row per section and channel name, with the number of recordings holding it."""
+#: sensor keys of the manifest's ``[instrumentation.sensors.<channel or position>]`` tables
+SENSOR_KEYS = ("model", "serial", "sensitivity", "calibration_date")
+#: DAQ keys of ``[instrumentation.daq]`` shown by name; any other key is listed as a setting
+DAQ_KEYS = ("model", "serial")
+
+
+def _text(v: Any) -> str | None:
+    """A manifest value as report text; ``None`` for absent or empty (→ "not stated")."""
+    if v is None or (isinstance(v, str) and not v.strip()):
+        return None
+    if isinstance(v, Mapping):
+        return ", ".join(f"{k.replace('_', ' ')} {_text(x)}" for k, x in v.items())
+    return str(v)
+
+
+def instrumentation(recordings: Sequence[Any],
+                    campaign: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """``instrumentation`` (ISO/IEC 17025:2017, 7.8.2.1 and 7.8.3: equipment identification,
+    calibration status and settings) from the catalog entries (``RecordingInfo``) of the compared
+    sections and the manifest's ``[instrumentation]`` table::
+
+        [instrumentation.daq]
+        model = "…"; serial = "…"; anti_alias_filter = "…"   # other keys: settings
+        [instrumentation.sensors.rail]                       # channel name or position
+        model = "…"; serial = "…"; sensitivity = "10.2 mV/g"; calibration_date = 2026-01-10
+
+    One channel row per section and channel name (with the number of recordings holding it);
+    a sensor field the manifest does not give is ``None`` (printed "not stated")."""
     from dropkit.units import STANDARD_GRAVITY_M_S2
 
+    inst = (campaign or {}).get("instrumentation")
+    inst = inst if isinstance(inst, Mapping) else {}
+    sensors = inst.get("sensors") if isinstance(inst.get("sensors"), Mapping) else {}
     rows: dict[tuple[str, str], dict[str, Any]] = {}
     for info in recordings:
         for ch in info.channels:
             key = (info.section, ch.name)
             if key not in rows:
                 rng = ch.sensor_range
+                sensor = sensors.get(ch.name, sensors.get(ch.position))
+                sensor = sensor if isinstance(sensor, Mapping) else {}
                 rows[key] = {
                     "section": info.section, "name": ch.name, "position": ch.position,
                     "quantity": ch.quantity, "unit_in": ch.unit_in,
                     "sensor_range_g": None if rng is None else rng / STANDARD_GRAVITY_M_S2,
                     "fs_hz": float(info.fs_hz), "n_recordings": 0,
+                    **{k: _text(sensor.get(k)) for k in SENSOR_KEYS},
                 }
             rows[key]["n_recordings"] += 1
+    daq = inst.get("daq") if isinstance(inst.get("daq"), Mapping) else {}
     notes = []
     if any(r["sensor_range_g"] is None for r in rows.values()):
         notes.append("Channels without a stated sensor range were not checked for clipping "
                      "against a range (only for flat tops at the file maximum).")
-    return clean({"channels": list(rows.values()), "notes": notes})
+    if not sensors or not daq:
+        notes.append("Equipment not stated in the campaign manifest is shown as \"not stated\" "
+                     "(manifest tables [instrumentation.daq] and [instrumentation.sensors.*]).")
+    return clean({
+        "channels": list(rows.values()),
+        "daq": {"model": _text(daq.get("model")), "serial": _text(daq.get("serial")),
+                "settings": [{"key": str(k).replace("_", " "), "value": _text(v) or ""}
+                             for k, v in daq.items() if k not in DAQ_KEYS]},
+        "notes": notes,
+    })
+
+
+def _runs(nominal: Sequence[float], bands: Sequence[float]) -> str:
+    """Bands ``nominal`` among all ``bands`` written as runs: ``"1–2 Hz, 50 Hz"``."""
+    runs: list[list[float]] = []
+    chosen = set(nominal)
+    prev = False
+    for f in bands:
+        on = f in chosen
+        if on and prev:
+            runs[-1][1] = f
+        elif on:
+            runs.append([f, f])
+        prev = on
+    return ", ".join(f"{a:g}–{b:g} Hz" if a != b else f"{a:g} Hz" for a, b in runs)
+
+
+#: the reason of an unreliable band whose SNR the noise stretch cannot estimate
+UNRESOLVED = "noise not resolved"
+
+
+def snr_reasons(bands: Sequence[Mapping[str, Any]], pa: Mapping[str, Any], *,
+                noise_duration_s: float | None, min_bt: float | None) -> dict[str, Any]:
+    """Why the bands of one position and section are unreliable, from its analysis dict.
+
+    A band is unreliable because its channel clipped, because its SNR is below the threshold,
+    or because its SNR is unknown (``None``): the noise stretch of ``noise_duration_s`` seconds
+    is too short to estimate the noise energy of a band ``B`` Hz wide (time–bandwidth product
+    ``B·T`` below ``min_bt``, :data:`dropkit.dsp.quality.NOISE_MIN_BT`). The pre-trigger that
+    would resolve them is ``min_bt / B`` of the narrowest such band. Per-band reasons and a
+    resolving length the analysis states itself (keys ``reasons``, ``pre_trigger_to_resolve_s``)
+    take precedence.
+    """
+    thr = float(pa.get("snr_threshold_db", 10.0))
+    nominal = [float(b["nominal_hz"]) for b in bands]
+    snr = list(pa.get("snr_db") or [None] * len(bands))
+    reliable = list(pa.get("reliable") or [True] * len(bands))
+    given = pa.get("reasons")
+    if not (isinstance(given, list) and len(given) == len(bands)):
+        given = None
+    why: list[str | None] = []
+    for i, ok in enumerate(reliable):
+        if ok:
+            why.append(None)
+        elif given is not None and given[i]:
+            why.append(str(given[i]))
+        elif pa.get("clipped"):
+            why.append("clipped channel")
+        elif snr[i] is None:
+            why.append(UNRESOLVED)
+        else:
+            why.append(f"SNR below {thr:g} dB")
+    unresolved = [i for i, w in enumerate(why) if w == UNRESOLVED]
+    need = pa.get("pre_trigger_to_resolve_s")
+    if need is None and min_bt and unresolved:
+        need = min_bt / min(float(bands[i]["upper_hz"]) - float(bands[i]["lower_hz"])
+                            for i in unresolved)
+    parts = []
+    for reason in dict.fromkeys(w for w in why if w is not None):
+        where = _runs([f for f, w in zip(nominal, why, strict=True) if w == reason], nominal)
+        if reason == UNRESOLVED:
+            held = "" if noise_duration_s is None else f" ({noise_duration_s:.2f} s)"
+            text = f"SNR unknown, the pre-trigger{held} is too short for the noise of these bands"
+            if need is not None:
+                text += f" (≥ {need:.1f} s would resolve them)"
+        else:
+            text = reason
+        parts.append(f"{where}: {text}")
+    return {"unresolved_nominal_hz": [nominal[i] for i in unresolved],
+            "pre_trigger_needed_s": need, "reason": "; ".join(parts)}
 
 
 def quality(
@@ -356,34 +479,49 @@ def quality(
     positions: Sequence[str],
     fmax_hz: float,
     exclusion_reasons: Mapping[str, str] | None = None,
+    noise_duration_s: Mapping[str, float] | None = None,
 ) -> dict[str, Any]:
-    """``quality``: clipping and salvage from the catalog (``RecordingInfo``), SNR,
-    repeatability and exclusions from the section analyses (``SectionAnalysis`` dicts)."""
+    """``quality``: clipping, salvage and assumed units from the catalog (``RecordingInfo``),
+    SNR (with the reasons bands are unreliable), repeatability and exclusions from the section
+    analyses (``SectionAnalysis`` dicts). ``noise_duration_s``: per section, the shortest
+    pre-trigger noise stretch of its drops, s."""
+    from dropkit.dsp import quality as dq
+
+    min_bt = getattr(dq, "NOISE_MIN_BT", None)
     by_id = {r.id: r for r in recordings}
     clipped = [
         {"section": r.section, "drop": r.drop, "recording": r.id, "channel": ch.name,
          "position": ch.position, "n_clipped": int(ch.n_clipped)}
         for r in recordings for ch in r.channels if ch.clipped
     ]
+    unit_assumed = [
+        {"section": r.section, "drop": r.drop, "recording": r.id, "channel": ch.name,
+         "position": ch.position, "unit_in": ch.unit_in}
+        for r in recordings for ch in r.channels if "unit_assumed" in ch.flags
+    ]
     salvaged = [{"section": r.section, "drop": r.drop, "recording": r.id, "source": r.source}
                 for r in recordings if r.salvaged or "salvaged" in r.flags]
     snr, rep, excluded = [], [], []
     snr_thr, rep_thr = 10.0, 3.0
     for s in sections:
-        bands = s["bands"]
-        inside = [float(b["centre_hz"]) <= fmax_hz for b in bands]
+        inside = [float(b["centre_hz"]) <= fmax_hz for b in s["bands"]]
+        bands = [b for b, keep in zip(s["bands"], inside, strict=True) if keep]
         for p in positions:
             pa = s["positions"].get(p)
             if pa is None:
                 continue
             snr_thr = float(pa.get("snr_threshold_db", snr_thr))
-            vals = [v for v, keep in zip(pa["snr_db"], inside, strict=True)
-                    if keep and v is not None]
-            bad = [b["nominal_hz"] for b, ok, keep in zip(bands, pa["reliable"], inside,
-                                                          strict=True) if keep and not ok]
+            cut = {k: [v for v, keep in zip(pa[k], inside, strict=True) if keep]
+                   for k in ("snr_db", "reliable", "reasons")
+                   if isinstance(pa.get(k), list) and len(pa[k]) == len(inside)}
+            vals = [v for v in cut.get("snr_db", []) if v is not None]
+            bad = [b["nominal_hz"] for b, ok in zip(bands, cut["reliable"], strict=True)
+                   if not ok]
+            why = snr_reasons(bands, {**pa, **cut}, min_bt=min_bt,
+                              noise_duration_s=(noise_duration_s or {}).get(s["section"]))
             snr.append({"position": p, "section": s["section"],
                         "min_snr_db": min(vals) if vals else None,
-                        "unreliable_nominal_hz": bad})
+                        "unreliable_nominal_hz": bad, **why})
         first = next((s["positions"][p] for p in positions if p in s["positions"]), None)
         if first is not None:
             r = first["repeatability"]
@@ -400,7 +538,8 @@ def quality(
                              "recording": rid, "reason": reason})
     return clean({
         "clipped": clipped, "salvaged": salvaged, "excluded": excluded,
-        "snr_threshold_db": snr_thr, "snr": snr,
+        "unit_assumed": unit_assumed,
+        "snr_threshold_db": snr_thr, "snr": snr, "noise_min_bt": min_bt,
         "repeatability_threshold_db": rep_thr, "repeatability": rep,
     })
 
@@ -418,17 +557,21 @@ def peaks(reference: Mapping[str, Any], treated: Mapping[str, Any], *,
 
 
 def levels(il: Mapping[str, Any], *, positions: Sequence[str], fmax_hz: float,
-           reference: str, treated: str) -> dict[str, Any]:
+           reference: str, treated: str,
+           sections: Mapping[str, Mapping[str, Any]] | None = None) -> dict[str, Any]:
     """``results.levels``: the section levels the IL was formed from (``reference_level_db``
-    and ``treated_level_db`` of ``dropkit il --json``), bands 0–fmax."""
+    and ``treated_level_db`` of ``dropkit il --json``), bands 0–fmax, each with the section's
+    own band reliability (``SectionAnalysis`` dicts by name in ``sections``; all reliable when
+    not given)."""
     mask = band_mask(il, fmax_hz=fmax_hz)
     rows = []
     for p in positions:
         pos = il["positions"][p]
-        rows.append({"position": p, "section": reference,
-                     "level_db": _pick(pos["reference_level_db"], mask)})
-        rows.append({"position": p, "section": treated,
-                     "level_db": _pick(pos["treated_level_db"], mask)})
+        for name, key in ((reference, "reference_level_db"), (treated, "treated_level_db")):
+            sec = (sections or {}).get(name, {}).get("positions", {}).get(p, {})
+            ok = sec.get("reliable") or [True] * len(mask)
+            rows.append({"position": p, "section": name, "level_db": _pick(pos[key], mask),
+                         "reliable": [bool(x) for x in _pick(ok, mask)]})
     return clean({
         "kind": f"energy level, {il.get('averaging', '')} mean",
         "nominal_hz": [b["nominal_hz"] for b in _pick(il["bands"], mask)],

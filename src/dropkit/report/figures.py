@@ -79,12 +79,17 @@ class PsdPanel:
 
 @dataclass(frozen=True)
 class LevelsPanel:
-    """One-third-octave levels at one position, dB re 1e-6 m/s², per section."""
+    """One-third-octave levels at one position, dB re 1e-6 m/s², per section; bands whose
+    ``reliable`` is False (either section) are greyed over their edges ``lower_hz``–``upper_hz``
+    (Hz)."""
 
     position: str
     centre_hz: np.ndarray
     reference_db: np.ndarray
     treated_db: np.ndarray
+    lower_hz: np.ndarray | None = None
+    upper_hz: np.ndarray | None = None
+    reliable: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -172,12 +177,52 @@ def _title(position: str) -> str:
     return position[:1].upper() + position[1:]
 
 
+#: height of the legend strip above the panels, inches (legends never cover data)
+LEGEND_IN = 0.25
+#: PSD axes show this many decades below the largest PSD value (80 dB): the noise floor of a
+#: float32 recording or a noiseless simulation would otherwise stretch the axis over 15 decades
+PSD_RANGE_DECADES = 8.0
+
+
+def psd_ylim(*psds: np.ndarray) -> tuple[float, float] | None:
+    """PSD axis limits, (m/s²)²/Hz: from :data:`PSD_RANGE_DECADES` below the largest positive
+    value to 3× above it (None when there is no positive value)."""
+    vals = np.concatenate([np.ravel(np.asarray(x, dtype=float)) for x in psds])
+    vals = vals[np.isfinite(vals) & (vals > 0)]
+    if not vals.size:
+        return None
+    top = float(np.max(vals))
+    return top * 10.0 ** -PSD_RANGE_DECADES, top * 3.0
+
+
+def _legend(fig, ax, *, extra=()) -> None:  # noqa: ANN001
+    """One legend for the whole figure, in the strip above the panels."""
+    handles, labels = ax.get_legend_handles_labels()
+    for h, lab in extra:
+        handles.append(h)
+        labels.append(lab)
+    fig.legend(handles, labels, loc="upper center", frameon=False, ncols=len(labels),
+               bbox_to_anchor=(0.5, 1.0))
+
+
+def _grey_bands(ax, lower_hz, upper_hz, reliable) -> bool:  # noqa: ANN001
+    """Grey the unreliable bands over their edges; True when any was greyed."""
+    if reliable is None or lower_hz is None or upper_hz is None:
+        return False
+    any_grey = False
+    for lo, hi, ok in zip(lower_hz, upper_hz, reliable, strict=True):
+        if not ok:
+            ax.axvspan(lo, hi, color=UNRELIABLE_COLOUR, lw=0, zorder=0)
+            any_grey = True
+    return any_grey
+
+
 def time_history_figure(
     panels: Sequence[TimePanel], *, reference_label: str, treated_label: str
 ) -> bytes:
     """First impact per position (rows), reference and treated overlaid; time in ms."""
     with _rc():
-        fig, axes = _new_figure(len(panels), 1, 1.45 * len(panels) + 0.4)
+        fig, axes = _new_figure(len(panels), 1, 1.25 * len(panels) + 0.4, legend_in=LEGEND_IN)
         for ax, p in zip(axes[:, 0], panels, strict=True):
             for tr, colour, label in (
                 (p.reference, REF_COLOUR, reference_label),
@@ -188,26 +233,30 @@ def time_history_figure(
             ax.set_title(_title(p.position), loc="left")
             ax.set_ylabel("Acceleration (m/s²)")
         axes[-1, 0].set_xlabel("Time from impact onset (ms)")
-        axes[0, 0].legend(loc="upper right", frameon=False)
+        _legend(fig, axes[0, 0])
         return _svg(fig)
 
 
 def psd_figure(panels: Sequence[PsdPanel], *, reference_label: str, treated_label: str) -> bytes:
     """Welch PSD per position (columns), log-log (Hou et al. Figures 13–15 style)."""
     with _rc():
-        fig, axes = _new_figure(1, len(panels), 2.5)
+        fig, axes = _new_figure(1, len(panels), 2.5, legend_in=LEGEND_IN)
         for ax, p in zip(axes[0], panels, strict=True):
             f = np.asarray(p.freq_hz)
             keep = f > 0
+
             ax.loglog(f[keep], np.asarray(p.reference_psd)[keep], color=REF_COLOUR,
                       label=reference_label, lw=0.6)
             ax.loglog(f[keep], np.asarray(p.treated_psd)[keep], color=TREATED_COLOUR,
                       label=treated_label, lw=0.6)
+            lim = psd_ylim(np.asarray(p.reference_psd)[keep], np.asarray(p.treated_psd)[keep])
+            if lim is not None:
+                ax.set_ylim(*lim)
             _loglog_axes(ax)
             ax.set_title(_title(p.position), loc="left")
             ax.set_xlabel("Frequency (Hz)")
         axes[0, 0].set_ylabel("PSD ((m/s²)²/Hz)")
-        axes[0, 0].legend(loc="lower left", frameon=False)
+        _legend(fig, axes[0, 0])
         return _svg(fig)
 
 
@@ -216,9 +265,11 @@ def levels_figure(
 ) -> bytes:
     """One-third-octave levels per position (columns), both sections (Figures 16–18 style)."""
     with _rc():
-        fig, axes = _new_figure(1, len(panels), 2.4)
+        fig, axes = _new_figure(1, len(panels), 2.4, legend_in=LEGEND_IN)
+        greyed = False
         for ax, p in zip(axes[0], panels, strict=True):
             fc = np.asarray(p.centre_hz)
+            greyed |= _grey_bands(ax, p.lower_hz, p.upper_hz, p.reliable)
             ax.plot(fc, p.reference_db, "o-", ms=2.2, color=REF_COLOUR, label=reference_label)
             ax.plot(fc, p.treated_db, "s-", ms=2.2, color=TREATED_COLOUR, label=treated_label)
             _band_axis(ax, float(np.min(fc)) / 1.15, float(np.max(fc)) * 1.15,
@@ -226,7 +277,10 @@ def levels_figure(
             ax.set_title(_title(p.position), loc="left")
             ax.set_xlabel("Band centre (Hz)")
         axes[0, 0].set_ylabel("Level (dB re 1 µm/s²)")
-        axes[0, 0].legend(loc="lower center", frameon=False)
+        from matplotlib.patches import Patch
+
+        _legend(fig, axes[0, 0], extra=[(Patch(color=UNRELIABLE_COLOUR), "unreliable band")]
+                if greyed else ())
         return _svg(fig)
 
 
@@ -234,12 +288,10 @@ def il_figure(panels: Sequence[IlPanel], *, fmax_hz: float, interval_label: str)
     """Measured IL with its interval and the prediction, per position (rows); bands whose
     measurement is unreliable are greyed over their band edges."""
     with _rc():
-        fig, axes = _new_figure(len(panels), 1, 1.7 * len(panels) + 0.5, legend_in=0.25)
+        fig, axes = _new_figure(len(panels), 1, 1.7 * len(panels) + 0.5, legend_in=LEGEND_IN)
         for ax, p in zip(axes[:, 0], panels, strict=True):
             fc = np.asarray(p.centre_hz, dtype=float)
-            for lo, hi, ok in zip(p.lower_hz, p.upper_hz, p.reliable, strict=True):
-                if not ok:
-                    ax.axvspan(lo, hi, color=UNRELIABLE_COLOUR, lw=0, zorder=0)
+            _grey_bands(ax, p.lower_hz, p.upper_hz, p.reliable)
             ax.fill_between(fc, p.low_db, p.high_db, color=INTERVAL_COLOUR, alpha=0.45, lw=0,
                             label=f"measured, {interval_label}")
             ax.plot(fc, p.il_db, "o-", ms=2.4, color=REF_COLOUR, label="measured")
@@ -255,9 +307,5 @@ def il_figure(panels: Sequence[IlPanel], *, fmax_hz: float, interval_label: str)
         axes[-1, 0].set_xlabel("Band centre (Hz)")
         from matplotlib.patches import Patch
 
-        handles, labels = axes[0, 0].get_legend_handles_labels()
-        handles.append(Patch(color=UNRELIABLE_COLOUR))
-        labels.append("unreliable band")
-        fig.legend(handles, labels, loc="upper center", frameon=False, ncols=len(labels),
-                   bbox_to_anchor=(0.5, 1.0))
+        _legend(fig, axes[0, 0], extra=[(Patch(color=UNRELIABLE_COLOUR), "unreliable band")])
         return _svg(fig)

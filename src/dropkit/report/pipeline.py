@@ -265,8 +265,7 @@ def receptance_peaks(params: Any, on_step: Progress) -> tuple[list[float], str]:
                    "verifies the model against closed forms (single- and two-DOF limits, "
                    "pinned–pinned frequency, Hertz impact) and the modal solution against the "
                    "direct one. The paper's third peak (1570.8 Hz) is close to an Euler–Bernoulli "
-                   "rail; a Timoshenko rail gives a lower pinned–pinned frequency (README, model "
-                   "section).")
+                   "rail; a Timoshenko rail gives a lower pinned–pinned frequency.")
 
 
 # -- figures -------------------------------------------------------------------------------------
@@ -280,8 +279,11 @@ def _first_onset(section: Any, rec_id: str) -> float | None:
 def measured_figures(
     store: Any, ref: Any, trt: Any, *, il: Mapping[str, Any], pred: Prediction,
     positions: Sequence[str], fmax_hz: float, interval_label: str,
+    labels: Mapping[str, str] | None = None,
 ) -> tuple[dict[str, bytes], dict[str, Any]]:
-    """The four result figures (SVG) and their ``results.figures`` entries."""
+    """The four result figures (SVG) and their ``results.figures`` entries; ``labels`` names the
+    sections in legends (the manifest's labels; the section name otherwise)."""
+    labels = dict(labels or {})
     from dropkit import dsp
 
     time_traces: dict[str, dict[str, fg.Trace]] = {p: {} for p in positions}
@@ -313,7 +315,7 @@ def measured_figures(
             if p in sums:
                 psd[p][sec.section] = (freq, sums[p] / n)
     r, t = ref.section, trt.section
-    lab = {"reference_label": r, "treated_label": t}
+    lab = {"reference_label": labels.get(r, r), "treated_label": labels.get(t, t)}
     figs = {
         "time.svg": fg.time_history_figure(
             [fg.TimePanel(p, time_traces[p].get(r), time_traces[p].get(t)) for p in positions],
@@ -331,9 +333,16 @@ def measured_figures(
         return np.array([np.nan if x is None else x for x, keep in zip(v, mask, strict=True)
                          if keep], dtype=float)
 
+    def ok(sec: Any, p: str) -> np.ndarray:
+        return np.array([bool(x) for x, keep in zip(sec.positions[p].reliable, mask,
+                                                     strict=True) if keep])
+
     figs["levels.svg"] = fg.levels_figure(
         [fg.LevelsPanel(p, fc, arr(il["positions"][p]["reference_level_db"]),
-                        arr(il["positions"][p]["treated_level_db"])) for p in positions], **lab)
+                        arr(il["positions"][p]["treated_level_db"]),
+                        lower_hz=np.array([b["lower_hz"] for b in bands]),
+                        upper_hz=np.array([b["upper_hz"] for b in bands]),
+                        reliable=ok(ref, p) & ok(trt, p)) for p in positions], **lab)
     panels = []
     for p in positions:
         m = il["positions"][p]
@@ -348,19 +357,32 @@ def measured_figures(
     figs["il.svg"] = fg.il_figure(panels, fmax_hz=fmax_hz, interval_label=interval_label)
     entries = {
         "time": {"file": "figures/time.svg", "caption": (
-            f"First impact of the first drop per position: {r} (reference) and {t} (treated); "
+            f"First impact of the first drop per position: {lab['reference_label']} "
+            f"(reference, {r}) and {lab['treated_label']} (treated, {t}); "
             "acceleration in m/s², DC removed.")},
         "psd": {"file": "figures/psd.svg", "caption": (
             f"Power spectral density of the event window (Welch, {PSD_SEGMENT_S:g} s Hann "
             "segments, mean over drops), cf. Hou et al. Figures 13–15.")} if psd_panels else None,
         "levels": {"file": "figures/levels.svg", "caption": (
-            "One-third-octave energy levels per position, dB re 1 µm/s² (section means).")},
+            "One-third-octave energy levels per position, dB re 1 µm/s² (section means). Grey "
+            "bands: unreliable in either section (Section 5.2).")},
         "il": {"file": "figures/il.svg", "caption": (
             f"Insertion loss measured ({interval_label}, shaded) and predicted, 0–{fmax_hz:g} Hz. "
-            "Grey bands: unreliable (low SNR or clipped). Dotted lines at 10 and 200 Hz: the "
-            "comparison is informative only outside (Section 7).")},
+            "Grey bands: unreliable (Section 5.2). Dotted lines at 10 and 200 Hz bound the range "
+            "the comparison with the model is judged over; outside it the comparison is "
+            "informative only (Section 7).")},
     }
     return figs, entries
+
+
+def noise_durations(*sections: Any) -> dict[str, float]:
+    """Per section, the shortest pre-trigger noise stretch of its drops and positions, s."""
+    out = {}
+    for sec in sections:
+        ts = [b.noise_duration_s for r in sec.recordings for b in r.snr.values()]
+        if ts:
+            out[sec.section] = float(min(ts))
+    return out
 
 
 # -- the whole report ----------------------------------------------------------------------------
@@ -468,8 +490,10 @@ def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> A
 
     t0 = time.perf_counter()
     step("drawing the figures")
+    labels = {n: str(rd.section_label(campaign, n) or n) for n in (ref_name, trt_name)}
     figs, fig_entries = measured_figures(store, ref, trt, il=il, pred=pred, positions=positions,
-                                         fmax_hz=req.fmax_hz, interval_label=interval_label)
+                                         fmax_hz=req.fmax_hz, interval_label=interval_label,
+                                         labels=labels)
     timings["figures"] = time.perf_counter() - t0
 
     c = rd.campaign_keys(campaign)
@@ -495,18 +519,20 @@ def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> A
         "summary": rd.summary(assessment, notes=notes),
         "test_object": rd.test_object(campaign, reference=ref_d, treated=trt_d),
         "procedure": rd.procedure(campaign, il=il, sections=[ref_d, trt_d], positions=positions),
-        "instrumentation": rd.instrumentation(all_infos),
+        "instrumentation": rd.instrumentation(all_infos, campaign),
         "quality": rd.quality(all_infos, [ref_d, trt_d], positions=positions,
-                              fmax_hz=req.fmax_hz),
+                              fmax_hz=req.fmax_hz, noise_duration_s=noise_durations(ref, trt)),
         "results": {
             "figures": fig_entries,
             "peaks": rd.peaks(ref_d, trt_d, positions=positions),
             "levels": rd.levels(il, positions=positions, fmax_hz=req.fmax_hz,
-                                reference=ref_name, treated=trt_name),
+                                reference=ref_name, treated=trt_name,
+                                sections={ref_name: ref_d, trt_name: trt_d}),
             "predicted_source": pred.source,
             "il": ilr,
         },
-        "agreement": rd.agreement(ilr, cset, predicted_available=True),
+        "agreement": rd.agreement(ilr, cset, predicted_available=True,
+                                  assessment=assessment),
         "model": rd.clean({
             "simulated_here": pred.simulated_here, "source": pred.source,
             "sections": {"reference": pred.sections[0], "treated": pred.sections[1]},
