@@ -3,9 +3,14 @@
 Notebook API::
 
     import dropkit
-    rec = dropkit.read("drop1.csv")            # any supported format → Recording (SI units)
     store = dropkit.Store("dropkit-store")
-    store.ingest("drop1.csv", section="nomat", drop=1)
+    store.ingest_manifest("sample_data/campaign.toml")   # positions, units, ranges per file
+    rec = store.load(store.recordings(section="nomat")[0].id)   # Recording (SI units)
+    rec.plot()
+    il = dropkit.dsp.campaign_insertion_loss(store)      # il.plot(), il.to_pandas()
+
+``dropkit.read(path)`` reads one file of any supported format (give ``channel_map`` and
+``units`` hints when the file does not name its positions).
 """
 
 from __future__ import annotations
@@ -40,4 +45,9 @@ def __getattr__(name: str):  # noqa: ANN202
     raise AttributeError(f"module 'dropkit' has no attribute {name!r}")
 
 
-__all__ = ["POSITIONS", "Channel", "DropkitError", "Recording", "Store", "__version__", "read"]
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__} - {"annotations"})
+
+
+__all__ = ["POSITIONS", "Channel", "DropkitError", "Recording", "Store", "__version__", "read",
+           *_SUBPACKAGES]

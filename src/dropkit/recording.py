@@ -216,6 +216,14 @@ class Recording:
             step=f"select({', '.join(keys)})",
         )
 
+    def plot(self, ax: Any = None, *, channels: Sequence[str] | None = None) -> Any:
+        """Time history of the channels (names or positions; default all), in their SI units,
+        on ``ax`` or a new matplotlib figure; returns the Axes (see
+        :func:`dropkit.report.plots.recording`)."""
+        from dropkit.report.plots import recording
+
+        return recording(self, ax, channels=channels)
+
     def __repr__(self) -> str:
         sec = self.meta.get("section", "?")
         drop = self.meta.get("drop", "?")

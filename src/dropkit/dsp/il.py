@@ -23,7 +23,13 @@ from scipy.special import stdtrit
 from dropkit.dsp.averaging import INTERVAL_METHOD, nan_to_none
 from dropkit.dsp.iec61260 import Bands
 from dropkit.dsp.levels import METHOD_DESCRIPTIONS
-from dropkit.dsp.results import SectionAnalysis
+from dropkit.dsp.results import (
+    SectionAnalysis,
+    band_frame,
+    bands_text,
+    concat_frames,
+    reliable_text,
+)
 from dropkit.errors import AnalysisError
 
 
@@ -54,6 +60,10 @@ class PositionIL:
     reference_level_db: np.ndarray
     treated_level_db: np.ndarray
     dof: np.ndarray
+
+    def __repr__(self) -> str:
+        return (f"<PositionIL {self.position}: {reliable_text(self.reliable)}"
+                f"{', clipped' if self.clipped else ''}>")
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -107,6 +117,39 @@ class InsertionLoss:
             "missing_positions": list(self.missing_positions),
             "positions": {p: v.to_dict() for p, v in self.positions.items()},
         }
+
+    def __repr__(self) -> str:
+        parts = []
+        for p, v in self.positions.items():
+            ok = np.asarray(v.reliable, dtype=bool) & np.isfinite(v.il_db)
+            rng = (f" {np.min(v.il_db[ok]):.1f}…{np.max(v.il_db[ok]):.1f} dB" if ok.any()
+                   else "")
+            parts.append(f"{p} ({reliable_text(v.reliable)}{rng})")
+        n = self.n_drops
+        return (f"<InsertionLoss {self.reference} → {self.treated}: {n.get(self.reference)} / "
+                f"{n.get(self.treated)} drops, {bands_text(self.bands)}, "
+                f"{100 * self.confidence:g} % interval; IL of reliable bands: "
+                f"{', '.join(parts)}>")
+
+    def to_pandas(self) -> Any:
+        """One row per position and band: IL, its interval and the two levels (dB; NaN where
+        undefined), reliability, with ``reference`` and ``treated`` section names."""
+        return concat_frames([
+            band_frame(self.bands, {"il_db": v.il_db, "low_db": v.low_db, "high_db": v.high_db,
+                                    "dof": v.dof, "reliable": v.reliable,
+                                    "reference_level_db": v.reference_level_db,
+                                    "treated_level_db": v.treated_level_db},
+                       reference=self.reference, treated=self.treated, position=p,
+                       clipped=v.clipped)
+            for p, v in self.positions.items()])
+
+    def plot(self, ax: Any = None, *, position: str | None = None,
+             predicted: InsertionLoss | None = None) -> Any:
+        """IL with its interval per position (matplotlib; unreliable bands greyed, ``predicted``
+        dashed); returns the Axes."""
+        from dropkit.report.plots import insertion_loss
+
+        return insertion_loss(self, ax, position=position, predicted=predicted)
 
     def to_csv_rows(self) -> list[dict[str, Any]]:
         """One row per position and band (for ``dropkit il --csv``)."""

@@ -20,6 +20,39 @@ from dropkit.dsp.quality import BandSNR, Repeatability
 from dropkit.dsp.window import WindowSpec
 
 
+# -- shared by the reprs and tables of the results (and of InsertionLoss in dsp.il) --------------
+def bands_text(bands: Bands) -> str:
+    """``"36 bands 1–3150 Hz"`` (nominal frequencies)."""
+    if len(bands) == 0:
+        return "no bands"
+    return f"{len(bands)} bands {bands.nominal_hz[0]:g}–{bands.nominal_hz[-1]:g} Hz"
+
+
+def reliable_text(reliable: np.ndarray) -> str:
+    """``"23/36 reliable"``."""
+    r = np.asarray(reliable, dtype=bool)
+    return f"{int(r.sum())}/{r.size} reliable"
+
+
+def band_frame(bands: Bands, columns: Mapping[str, Any], **constant: Any) -> Any:
+    """A pandas DataFrame, one row per band: the band's nominal, centre and edge frequencies
+    (Hz), the per-band ``columns`` and the ``constant`` ones (e.g. ``section``, ``position``)."""
+    import pandas as pd
+
+    n = len(bands)
+    data = {**{k: [v] * n for k, v in constant.items()},
+            "nominal_hz": bands.nominal_hz, "centre_hz": bands.centre_hz,
+            "lower_hz": bands.lower_hz, "upper_hz": bands.upper_hz,
+            **{k: np.asarray(v) for k, v in columns.items()}}
+    return pd.DataFrame(data)
+
+
+def concat_frames(frames: list[Any]) -> Any:
+    import pandas as pd
+
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+
+
 @dataclass(frozen=True)
 class RecordingAnalysis:
     """Impacts, event-window band levels and SNR of one recording (one drop).
@@ -53,6 +86,23 @@ class RecordingAnalysis:
     @property
     def clipped_positions(self) -> tuple[str, ...]:
         return tuple(p for p, lv in self.levels.items() if lv.clipped)
+
+    def __repr__(self) -> str:
+        clipped = f"; clipped: {', '.join(self.clipped_positions)}" if self.clipped_positions \
+            else ""
+        return (f"<RecordingAnalysis {self.id} {self.section} drop {self.drop}: "
+                f"{len(self.impacts)} impacts, {', '.join(self.levels)}{clipped}>")
+
+    def to_pandas(self) -> Any:
+        """Per position and band: event level L_E, L_eq (dB re 1e-6 m/s²), SNR (dB) and
+        reliability, with ``recording_id``, ``section`` and ``drop``."""
+        frames = [band_frame(lv.bands, {"level_db": lv.level_db, "leq_db": lv.leq_db,
+                                        "snr_db": self.snr[p].snr_db,
+                                        "reliable": self.snr[p].reliable},
+                             recording_id=self.id, section=self.section, drop=self.drop,
+                             position=p)
+                  for p, lv in self.levels.items()]
+        return concat_frames(frames)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -120,6 +170,20 @@ class PositionAnalysis:
         ok = self.snr_db >= self.snr_threshold_db
         return ok & (not self.clipped)
 
+    def __repr__(self) -> str:
+        lv = self.levels
+        return (f"<PositionAnalysis {self.position}: {lv.mode} mean of {lv.n_drops} drops, "
+                f"{bands_text(lv.bands)}, {reliable_text(self.reliable)}"
+                f"{', clipped' if self.clipped else ''}>")
+
+    def to_pandas(self) -> Any:
+        """Per band: mean level, spread, interval (dB), SNR (dB) and reliability."""
+        lv = self.levels
+        return band_frame(lv.bands, {"level_db": lv.level_db, "spread_db": lv.spread_db,
+                                     "low_db": lv.low_db, "high_db": lv.high_db,
+                                     "snr_db": self.snr_db, "reliable": self.reliable},
+                          position=self.position, n_drops=lv.n_drops)
+
     def to_dict(self) -> dict[str, Any]:
         lv = self.levels
         return {
@@ -183,6 +247,28 @@ class SectionAnalysis:
     def drop_ids(self) -> tuple[str, ...]:
         return tuple(r.id for r in self.recordings)
 
+    def __repr__(self) -> str:
+        pos = ", ".join(f"{p} ({reliable_text(pa.reliable)})" for p, pa in self.positions.items())
+        return (f"<SectionAnalysis {self.section}: {self.n_drops} drops, {self.method}, "
+                f"{self.averaging} mean, {bands_text(self.bands)}, window "
+                f"{self.window.pre_s:g} + {self.window.length_s:g} s; {pos}>")
+
+    def to_pandas(self) -> Any:
+        """The section means: one row per position and band (``section`` column included)."""
+        return concat_frames([pa.to_pandas().assign(section=self.section)
+                              for pa in self.positions.values()])
+
+    def drops_to_pandas(self) -> Any:
+        """Every drop's event levels: one row per drop, position and band, with
+        ``recording_id``, ``section`` and ``drop`` (what ``dropkit analyze --save`` stores)."""
+        return concat_frames([r.to_pandas() for r in self.recordings])
+
+    def plot(self, ax: Any = None, *, position: str | None = None) -> Any:
+        """Mean levels per position (matplotlib; unreliable bands greyed); returns the Axes."""
+        from dropkit.report.plots import section_levels
+
+        return section_levels(self, ax, position=position)
+
     def to_dict(self) -> dict[str, Any]:
         return {
             "section": self.section,
@@ -207,6 +293,18 @@ class CampaignAnalysis:
 
     bands: Bands
     sections: Mapping[str, SectionAnalysis]
+
+    def __repr__(self) -> str:
+        secs = ", ".join(f"{n} ({s.n_drops} drops)" for n, s in self.sections.items())
+        return f"<CampaignAnalysis {secs}; {bands_text(self.bands)}>"
+
+    def to_pandas(self) -> Any:
+        """The section means of every section (see :meth:`SectionAnalysis.to_pandas`)."""
+        return concat_frames([s.to_pandas() for s in self.sections.values()])
+
+    def drops_to_pandas(self) -> Any:
+        """Every drop of every section (see :meth:`SectionAnalysis.drops_to_pandas`)."""
+        return concat_frames([s.drops_to_pandas() for s in self.sections.values()])
 
     def to_dict(self) -> dict[str, Any]:
         recs = [r.to_dict() for s in self.sections.values() for r in s.recordings]

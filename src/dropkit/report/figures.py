@@ -217,6 +217,76 @@ def _grey_bands(ax, lower_hz, upper_hz, reliable) -> bool:  # noqa: ANN001
     return any_grey
 
 
+# -- one panel each (the report's figures and the notebook ``.plot()`` methods draw with these) --
+def draw_time(ax, panel: TimePanel, *, reference_label: str, treated_label: str) -> None:  # noqa: ANN001
+    """First-impact time histories of one position on ``ax``; time in ms."""
+    for tr, colour, label in (
+        (panel.reference, REF_COLOUR, reference_label),
+        (panel.treated, TREATED_COLOUR, treated_label),
+    ):
+        if tr is not None:
+            ax.plot(1e3 * np.asarray(tr.time_s), tr.accel_m_s2, color=colour, label=label)
+    ax.set_title(_title(panel.position), loc="left")
+    ax.set_ylabel("Acceleration (m/s²)")
+
+
+def draw_psd(ax, panel: PsdPanel, *, reference_label: str, treated_label: str) -> None:  # noqa: ANN001
+    """Welch PSDs of one position on ``ax``, log-log, the axis bounded by :func:`psd_ylim`."""
+    f = np.asarray(panel.freq_hz)
+    keep = f > 0
+    ax.loglog(f[keep], np.asarray(panel.reference_psd)[keep], color=REF_COLOUR,
+              label=reference_label, lw=0.6)
+    ax.loglog(f[keep], np.asarray(panel.treated_psd)[keep], color=TREATED_COLOUR,
+              label=treated_label, lw=0.6)
+    lim = psd_ylim(np.asarray(panel.reference_psd)[keep], np.asarray(panel.treated_psd)[keep])
+    if lim is not None:
+        ax.set_ylim(*lim)
+    _loglog_axes(ax)
+    ax.set_title(_title(panel.position), loc="left")
+    ax.set_xlabel("Frequency (Hz)")
+
+
+def draw_levels(ax, panel: LevelsPanel, *, reference_label: str | None,  # noqa: ANN001
+                treated_label: str | None, dense: bool = True) -> bool:
+    """One-third-octave levels of one position on ``ax`` (either section may be all-NaN),
+    unreliable bands greyed; True when any band was greyed."""
+    fc = np.asarray(panel.centre_hz)
+    greyed = _grey_bands(ax, panel.lower_hz, panel.upper_hz, panel.reliable)
+    ax.plot(fc, panel.reference_db, "o-", ms=2.2, color=REF_COLOUR, label=reference_label)
+    if treated_label is not None:
+        ax.plot(fc, panel.treated_db, "s-", ms=2.2, color=TREATED_COLOUR, label=treated_label)
+    _band_axis(ax, float(np.min(fc)) / 1.15, float(np.max(fc)) * 1.15, dense=dense)
+    ax.set_title(_title(panel.position), loc="left")
+    ax.set_xlabel("Band centre (Hz)")
+    ax.set_ylabel("Level (dB re 1 µm/s²)")
+    return greyed
+
+
+def draw_il(ax, panel: IlPanel, *, fmax_hz: float, interval_label: str) -> None:  # noqa: ANN001
+    """Measured IL with its interval and the prediction of one position on ``ax``."""
+    fc = np.asarray(panel.centre_hz, dtype=float)
+    _grey_bands(ax, panel.lower_hz, panel.upper_hz, panel.reliable)
+    ax.fill_between(fc, panel.low_db, panel.high_db, color=INTERVAL_COLOUR, alpha=0.45, lw=0,
+                    label=f"measured, {interval_label}")
+    ax.plot(fc, panel.il_db, "o-", ms=2.4, color=REF_COLOUR, label="measured")
+    if panel.predicted_db is not None:
+        ax.plot(fc, panel.predicted_db, "--", color=PRED_COLOUR, label="predicted")
+    ax.axhline(0.0, color="black", lw=0.5)
+    for f in INFORMATIVE_OUTSIDE_HZ:
+        ax.axvline(f, color="#555555", lw=0.6, ls=":")
+    _band_axis(ax, float(np.min(panel.lower_hz)),
+               min(float(np.max(panel.upper_hz)), fmax_hz * 1.12))
+    ax.set_title(_title(panel.position), loc="left")
+    ax.set_ylabel("IL (dB)")
+
+
+def _unreliable_patch():  # noqa: ANN202
+    from matplotlib.patches import Patch
+
+    return Patch(color=UNRELIABLE_COLOUR)
+
+
+# -- the report's figures -------------------------------------------------------------------------
 def time_history_figure(
     panels: Sequence[TimePanel], *, reference_label: str, treated_label: str
 ) -> bytes:
@@ -224,14 +294,7 @@ def time_history_figure(
     with _rc():
         fig, axes = _new_figure(len(panels), 1, 1.25 * len(panels) + 0.4, legend_in=LEGEND_IN)
         for ax, p in zip(axes[:, 0], panels, strict=True):
-            for tr, colour, label in (
-                (p.reference, REF_COLOUR, reference_label),
-                (p.treated, TREATED_COLOUR, treated_label),
-            ):
-                if tr is not None:
-                    ax.plot(1e3 * np.asarray(tr.time_s), tr.accel_m_s2, color=colour, label=label)
-            ax.set_title(_title(p.position), loc="left")
-            ax.set_ylabel("Acceleration (m/s²)")
+            draw_time(ax, p, reference_label=reference_label, treated_label=treated_label)
         axes[-1, 0].set_xlabel("Time from impact onset (ms)")
         _legend(fig, axes[0, 0])
         return _svg(fig)
@@ -242,19 +305,7 @@ def psd_figure(panels: Sequence[PsdPanel], *, reference_label: str, treated_labe
     with _rc():
         fig, axes = _new_figure(1, len(panels), 2.5, legend_in=LEGEND_IN)
         for ax, p in zip(axes[0], panels, strict=True):
-            f = np.asarray(p.freq_hz)
-            keep = f > 0
-
-            ax.loglog(f[keep], np.asarray(p.reference_psd)[keep], color=REF_COLOUR,
-                      label=reference_label, lw=0.6)
-            ax.loglog(f[keep], np.asarray(p.treated_psd)[keep], color=TREATED_COLOUR,
-                      label=treated_label, lw=0.6)
-            lim = psd_ylim(np.asarray(p.reference_psd)[keep], np.asarray(p.treated_psd)[keep])
-            if lim is not None:
-                ax.set_ylim(*lim)
-            _loglog_axes(ax)
-            ax.set_title(_title(p.position), loc="left")
-            ax.set_xlabel("Frequency (Hz)")
+            draw_psd(ax, p, reference_label=reference_label, treated_label=treated_label)
         axes[0, 0].set_ylabel("PSD ((m/s²)²/Hz)")
         _legend(fig, axes[0, 0])
         return _svg(fig)
@@ -268,18 +319,11 @@ def levels_figure(
         fig, axes = _new_figure(1, len(panels), 2.4, legend_in=LEGEND_IN)
         greyed = False
         for ax, p in zip(axes[0], panels, strict=True):
-            fc = np.asarray(p.centre_hz)
-            greyed |= _grey_bands(ax, p.lower_hz, p.upper_hz, p.reliable)
-            ax.plot(fc, p.reference_db, "o-", ms=2.2, color=REF_COLOUR, label=reference_label)
-            ax.plot(fc, p.treated_db, "s-", ms=2.2, color=TREATED_COLOUR, label=treated_label)
-            _band_axis(ax, float(np.min(fc)) / 1.15, float(np.max(fc)) * 1.15,
-                       dense=len(panels) == 1)
-            ax.set_title(_title(p.position), loc="left")
-            ax.set_xlabel("Band centre (Hz)")
-        axes[0, 0].set_ylabel("Level (dB re 1 µm/s²)")
-        from matplotlib.patches import Patch
-
-        _legend(fig, axes[0, 0], extra=[(Patch(color=UNRELIABLE_COLOUR), "unreliable band")]
+            greyed |= draw_levels(ax, p, reference_label=reference_label,
+                                  treated_label=treated_label, dense=len(panels) == 1)
+            if ax is not axes[0, 0]:
+                ax.set_ylabel("")
+        _legend(fig, axes[0, 0], extra=[(_unreliable_patch(), "unreliable band")]
                 if greyed else ())
         return _svg(fig)
 
@@ -290,22 +334,7 @@ def il_figure(panels: Sequence[IlPanel], *, fmax_hz: float, interval_label: str)
     with _rc():
         fig, axes = _new_figure(len(panels), 1, 1.7 * len(panels) + 0.5, legend_in=LEGEND_IN)
         for ax, p in zip(axes[:, 0], panels, strict=True):
-            fc = np.asarray(p.centre_hz, dtype=float)
-            _grey_bands(ax, p.lower_hz, p.upper_hz, p.reliable)
-            ax.fill_between(fc, p.low_db, p.high_db, color=INTERVAL_COLOUR, alpha=0.45, lw=0,
-                            label=f"measured, {interval_label}")
-            ax.plot(fc, p.il_db, "o-", ms=2.4, color=REF_COLOUR, label="measured")
-            if p.predicted_db is not None:
-                ax.plot(fc, p.predicted_db, "--", color=PRED_COLOUR, label="predicted")
-            ax.axhline(0.0, color="black", lw=0.5)
-            for f in INFORMATIVE_OUTSIDE_HZ:
-                ax.axvline(f, color="#555555", lw=0.6, ls=":")
-            _band_axis(ax, float(np.min(p.lower_hz)),
-                       min(float(np.max(p.upper_hz)), fmax_hz * 1.12))
-            ax.set_title(_title(p.position), loc="left")
-            ax.set_ylabel("IL (dB)")
+            draw_il(ax, p, fmax_hz=fmax_hz, interval_label=interval_label)
         axes[-1, 0].set_xlabel("Band centre (Hz)")
-        from matplotlib.patches import Patch
-
-        _legend(fig, axes[0, 0], extra=[(Patch(color=UNRELIABLE_COLOUR), "unreliable band")])
+        _legend(fig, axes[0, 0], extra=[(_unreliable_patch(), "unreliable band")])
         return _svg(fig)

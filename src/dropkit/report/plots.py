@@ -1,0 +1,131 @@
+"""Notebook plots: the ``.plot(ax=None)`` methods of recordings and results, drawn with the report's
+panel code (:mod:`dropkit.report.figures`), as ObsPy's ``Stream.plot()`` and pyfar's plot
+functions do.
+
+Each function draws on ``ax`` (a matplotlib Axes, or one per position) or, when ``ax`` is None,
+on a new pyplot figure, and returns the Axes it drew on (a list when there are several).
+Units: time in s, acceleration in m/s² (each channel's SI unit), levels and insertion loss in dB,
+receptance in m/N.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from dropkit.report import figures as fg
+
+#: figure size of a new notebook figure per panel row, inches (width, height)
+PANEL_IN = (7.0, 2.4)
+
+
+def _axes(ax: Any, n: int) -> list[Any]:
+    """``n`` Axes: the given ones (one Axes, or a sequence of ``n``) or a new pyplot figure."""
+    if ax is None:
+        import matplotlib.pyplot as plt
+
+        _fig, axs = plt.subplots(n, 1, squeeze=False,
+                                 figsize=(PANEL_IN[0], PANEL_IN[1] * n + 0.4),
+                                 layout="constrained")
+        return list(axs[:, 0])
+    axs = list(np.ravel(np.asarray(ax, dtype=object)))
+    if len(axs) != n:
+        raise ValueError(f"need {n} Axes (one per position), got {len(axs)}")
+    return axs
+
+
+def _one_or_list(axs: list[Any]) -> Any:
+    return axs[0] if len(axs) == 1 else axs
+
+
+def _positions(available: Sequence[str], position: str | Sequence[str] | None) -> list[str]:
+    from dropkit.errors import DropkitError
+
+    if position is None:
+        return list(available)
+    wanted = [position] if isinstance(position, str) else list(position)
+    missing = [p for p in wanted if p not in available]
+    if missing:
+        raise DropkitError(f"no position {', '.join(missing)} (have: {', '.join(available)})")
+    return wanted
+
+
+def recording(rec: Any, ax: Any = None, *, channels: Sequence[str] | None = None) -> Any:
+    """Time history of a :class:`~dropkit.recording.Recording`'s channels (names or positions),
+    time in s from the first sample, in each channel's SI unit."""
+    (axis,) = _axes(ax, 1)
+    rows = range(len(rec.channels)) if channels is None else [
+        rec.index(k, quantity=None) for k in channels]
+    t = rec.time_s
+    units = set()
+    for i in rows:
+        ch = rec.channels[i]
+        units.add(ch.unit)
+        axis.plot(t, rec.data[i], lw=0.6, label=f"{ch.name} ({ch.position}, {ch.unit})")
+    axis.set_xlabel("Time (s)")
+    axis.set_ylabel(units.pop() if len(units) == 1 else "value (SI unit of each channel)")
+    sec, drop = rec.meta.get("section"), rec.meta.get("drop")
+    if sec is not None:
+        axis.set_title(f"{sec}" + ("" if drop is None else f", drop {drop}"), loc="left")
+    axis.legend(loc="best", frameon=False, fontsize="small")
+    return axis
+
+
+def section_levels(section: Any, ax: Any = None, *,
+                   position: str | Sequence[str] | None = None) -> Any:
+    """Mean one-third-octave levels of a :class:`~dropkit.dsp.results.SectionAnalysis`, one Axes
+    per position, with the drops' interval shaded and unreliable bands greyed."""
+    pos = _positions(list(section.positions), position)
+    axs = _axes(ax, len(pos))
+    b = section.bands
+    for axis, p in zip(axs, pos, strict=True):
+        pa = section.positions[p]
+        lv = pa.levels
+        axis.fill_between(b.centre_hz, lv.low_db, lv.high_db, color=fg.INTERVAL_COLOUR,
+                          alpha=0.4, lw=0, label=f"{100 * lv.confidence:g} % interval")
+        fg.draw_levels(axis, fg.LevelsPanel(p, b.centre_hz, lv.level_db,
+                                            np.full(len(b), np.nan), lower_hz=b.lower_hz,
+                                            upper_hz=b.upper_hz, reliable=pa.reliable),
+                       reference_label=f"{section.section} ({lv.mode} mean, {lv.n_drops} drops)",
+                       treated_label=None)
+    axs[0].legend(loc="lower right", frameon=False, fontsize="small")
+    return _one_or_list(axs)
+
+
+def insertion_loss(il: Any, ax: Any = None, *, position: str | Sequence[str] | None = None,
+                   predicted: Any = None) -> Any:
+    """Insertion loss of a :class:`~dropkit.dsp.il.InsertionLoss` with its interval, one Axes
+    per position, unreliable bands greyed; ``predicted`` (another InsertionLoss on the same
+    bands) is drawn dashed."""
+    pos = _positions(list(il.positions), position)
+    axs = _axes(ax, len(pos))
+    b = il.bands
+    label = f"{100 * il.confidence:g} % interval"
+    for axis, p in zip(axs, pos, strict=True):
+        v = il.positions[p]
+        pred = None
+        if predicted is not None and p in predicted.positions:
+            pred = np.asarray(predicted.positions[p].il_db, dtype=float)
+        fg.draw_il(axis, fg.IlPanel(p, b.centre_hz, b.lower_hz, b.upper_hz, v.il_db, v.low_db,
+                                    v.high_db, v.reliable, pred),
+                   fmax_hz=float(np.max(b.upper_hz)), interval_label=label)
+        axis.set_xlabel("Band centre (Hz)")
+    axs[0].legend(loc="upper right", frameon=False, fontsize="small")
+    axs[0].figure.suptitle(f"insertion loss {il.reference} → {il.treated}", fontsize="medium")
+    return _one_or_list(axs)
+
+
+def receptance(r: Any, ax: Any = None) -> Any:
+    """Magnitude of a receptance result (``dropkit.sim.receptance.Receptance``), m/N, log-log,
+    its peaks marked."""
+    (axis,) = _axes(ax, 1)
+    axis.loglog(r.freq_hz, r.magnitude_m_per_n, color=fg.REF_COLOUR)
+    for f in getattr(r, "peaks_hz", ()):
+        axis.axvline(f, color="0.7", lw=0.8, ls="--")
+    axis.set_xlabel("Frequency (Hz)")
+    axis.set_ylabel("|H| (m/N)")
+    axis.set_title(f"receptance at {r.at}, {'mat' if r.mat else 'no mat'}, {r.method}",
+                   loc="left")
+    return axis
