@@ -19,8 +19,8 @@ from test_store_util import make_recording
 
 INGEST_KEYS = {"source", "status", "error", "id", "sha256", "section", "drop", "fs_hz",
                "n_samples", "t0", "salvaged", "reader", "flags", "channels", "warnings"}
-CHANNEL_KEYS = {"name", "position", "quantity", "unit", "unit_in", "sensor_range", "clipped",
-                "n_clipped"}
+CHANNEL_KEYS = {"name", "column", "position", "quantity", "unit", "unit_in", "sensor_range",
+                "clipped", "n_clipped"}
 runner = CliRunner()
 
 

@@ -8,9 +8,11 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Annotated, Any
 
 import typer
+from rich.text import Text
 
 from dropkit.cli.app import (
     DEFAULT_STORE,
@@ -34,6 +36,15 @@ SectionOpt = Annotated[
     list[str] | None,
     typer.Option("--section", help="Section to analyse (repeatable; default: all)."),
 ]
+SaveOpt = Annotated[
+    bool, typer.Option("--save", help="Also write the results as Parquet tables under "
+                                      "STORE/results/ (for DuckDB, pandas).")
+]
+
+
+def _saved(path: Path) -> None:
+    """Where a result table went (stderr: stdout stays the table or the JSON)."""
+    err_console.print(Text(f"saved {path}"), soft_wrap=True)
 
 
 def _settings(method: str, averaging: str, pre: float | None, length: float | None
@@ -110,6 +121,7 @@ def analyze(
     averaging: AveragingOpt = "energy",
     pre: PreOpt = None,
     length: LengthOpt = None,
+    save: SaveOpt = False,
     json_out: JsonOpt = False,
 ) -> None:
     """Impacts, peak table (Table 2) and one-third-octave levels per recording and section."""
@@ -123,6 +135,11 @@ def analyze(
     with _progress(show_progress() and not json_out, total) as tick:
         result = analyze_campaign(st, sections=names, exclude=tuple(exclude or ()),
                                   on_recording=tick, **settings)
+    if save:
+        from dropkit.store.tables import save_band_levels
+
+        for sec in result.sections.values():
+            _saved(save_band_levels(st.root, sec))
     d = result.to_dict()
     if json_out:
         print_json(d)
@@ -148,6 +165,7 @@ def il_command(
         str | None, typer.Option("--csv", metavar="FILE",
                                  help="Write the IL table as CSV to FILE ('-': stdout).")
     ] = None,
+    save: SaveOpt = False,
     json_out: JsonOpt = False,
 ) -> None:
     """Insertion loss L_reference − L_treated per band and position, with its 95 % interval."""
@@ -164,6 +182,10 @@ def il_command(
         result = campaign_insertion_loss(st, reference=ref, treated=trt,
                                          exclude=tuple(exclude or ()), on_recording=tick,
                                          **settings)
+    if save:
+        from dropkit.store.tables import save_insertion_loss
+
+        _saved(save_insertion_loss(st.root, result))
     if json_out:
         print_json(result.to_dict())
     elif csv_out is not None:

@@ -76,6 +76,7 @@ CREATE TABLE IF NOT EXISTS channels (
     clipped INTEGER NOT NULL,
     n_clipped INTEGER NOT NULL,
     flags_json TEXT NOT NULL,
+    parquet_column TEXT,
     PRIMARY KEY (recording_id, idx)
 );
 CREATE INDEX IF NOT EXISTS channels_position ON channels (position);
@@ -122,6 +123,22 @@ class Catalog:
             con.execute(
                 "INSERT OR IGNORE INTO schema_info VALUES ('version', ?)", (str(SCHEMA_VERSION),)
             )
+            self._add_parquet_column()
+
+    def _add_parquet_column(self) -> None:
+        """Catalogs written before ``channels.parquet_column`` existed get it, filled in by the
+        same naming rule the Parquet writer uses (inside the setup transaction)."""
+        from dropkit.store.parquet import column_names
+
+        con = self._con
+        if any(r["name"] == "parquet_column"
+               for r in con.execute("PRAGMA table_info(channels)").fetchall()):
+            return
+        con.execute("ALTER TABLE channels ADD COLUMN parquet_column TEXT")
+        for (rid,) in con.execute("SELECT id FROM recordings").fetchall():
+            for i, col in enumerate(column_names(self._channels(rid))):
+                con.execute("UPDATE channels SET parquet_column = ? WHERE recording_id = ? "
+                            "AND idx = ?", (col, rid, i))
 
     def close(self) -> None:
         self._con.close()
@@ -176,12 +193,16 @@ class Catalog:
         cols = ", ".join(row)
         marks = ", ".join("?" for _ in row)
         con.execute(f"INSERT INTO recordings ({cols}) VALUES ({marks})", tuple(row.values()))
+        from dropkit.store.parquet import column_names
+
         rid = row["id"]
-        for i, ch in enumerate(channels):
+        for i, (ch, col) in enumerate(zip(channels, column_names(channels), strict=True)):
             con.execute(
-                "INSERT INTO channels VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                "INSERT INTO channels (recording_id, idx, name, position, quantity, unit_in, "
+                "sensor_range, clipped, n_clipped, flags_json, parquet_column) "
+                "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
                 (rid, i, ch.name, ch.position, ch.quantity, ch.unit_in, ch.sensor_range,
-                 int(ch.clipped), int(ch.n_clipped), dumps(list(ch.flags))),
+                 int(ch.clipped), int(ch.n_clipped), dumps(list(ch.flags)), col),
             )
             for f in ch.flags:
                 con.execute("INSERT INTO flags VALUES (?, ?, ?)", (rid, i, f))

@@ -1,8 +1,15 @@
 """The canonical zone: one Parquet file per recording, readable without dropkit.
 
-One float64 column per channel, named by position (:func:`column_names`: ``rail``, ``sleeper``,
-``ballast``…; zstd, no dictionary), the channel's metadata on its field, and the recording's
-metadata as file key-value metadata:
+Each file is one table a folder of files can be read as (``pd.read_parquet("data")``, DuckDB's
+``read_parquet('data/**/*.parquet')``): first the identity and time columns
+:data:`ID_COLUMNS` — ``recording_id`` (dictionary-encoded string), ``drop`` (int32, null when
+unnumbered) and ``time_s`` (float64, s from the first sample) — so the rows of different drops
+can be told apart; ``section`` is the hive partition key of the folder ``data/section=<name>/``,
+which both readers add as a column (a ``section`` column inside the file as well would clash
+with the partition's type in pandas), and is in the file's metadata; then one float64 column
+per channel, named by position
+(:func:`column_names`: ``rail``, ``sleeper``, ``ballast``…; zstd, no dictionary), the
+channel's metadata on its field, and the recording's metadata as file key-value metadata:
 
 =================  ==========================================================================
 key                value
@@ -17,11 +24,15 @@ key                value
 ``reader``         reader that decoded the source (``csv``, ``mcap``, ``sim``, …)
 ``dropkit_version`` version that wrote the file
 ``id``, ``section``, ``drop``  catalog identity
+``PANDAS_ATTRS``   JSON pandas restores as ``DataFrame.attrs`` (pandas ≥ 2.1): ``fs_hz``,
+                   ``t0``, ``units``, ``positions``, ``time_column``, ``recording_id``,
+                   ``section``, ``drop`` of the file
 ``dropkit``        JSON of everything above plus channels, meta and history (what ``load`` uses)
 =================  ==========================================================================
 
-Columns are built zero-copy from the rows of ``Recording.data`` (contiguous float64) and written
-in row groups of :data:`ROW_GROUP_ROWS` samples, so writing holds no second copy of the data.
+Channel columns are built zero-copy from the rows of ``Recording.data`` (contiguous float64) and
+written in row groups of :data:`ROW_GROUP_ROWS` samples; the identity and time columns are made
+per row group, so writing holds no second copy of the data.
 """
 
 from __future__ import annotations
@@ -43,10 +54,13 @@ from dropkit.store.jsonable import dumps, loads
 #: samples per Parquet row group (8 channels × 2**20 × 8 B = 64 MiB uncompressed per group)
 ROW_GROUP_ROWS = 1 << 20
 
-#: column names the hive partitioning of ``data/`` adds; a channel never takes them
-RESERVED_COLUMNS = frozenset({"section"})
+#: the identity and time columns before the channels
+ID_COLUMNS = ("recording_id", "drop", "time_s")
+#: column names a channel never takes (``section``: the hive partition key of ``data/``)
+RESERVED_COLUMNS = frozenset({*ID_COLUMNS, "section"})
 
-PARQUET_FORMAT_VERSION = 1
+#: 2: identity and time columns, PANDAS_ATTRS (files of version 1 still load)
+PARQUET_FORMAT_VERSION = 2
 
 #: zstd level: -1 (zstd's fast mode) compresses float32-origin sensor data as well as level 1
 #: (≈0.57 of float64 size in our tests) and stores incompressible noise at near memcpy speed,
@@ -82,10 +96,30 @@ def column_names(channels: tuple[Channel, ...]) -> list[str]:
     return names
 
 
+def _column(values: np.ndarray, typ: pa.DataType) -> pa.Array:
+    """An Arrow array sharing a contiguous numpy array's memory (``pa.array`` would import
+    pandas to check the input type, 0.3–0.5 s of every CLI start)."""
+    values = np.ascontiguousarray(values)
+    return pa.Array.from_buffers(typ, len(values), [None, pa.py_buffer(values)])
+
+
 def _float_column(row: np.ndarray) -> pa.Array:
     """A float64 Arrow array sharing ``row``'s memory (no copy when ``row`` is contiguous)."""
-    row = np.ascontiguousarray(row, dtype=np.float64)
-    return pa.Array.from_buffers(pa.float64(), len(row), [None, pa.py_buffer(row)])
+    return _column(np.asarray(row, dtype=np.float64), pa.float64())
+
+
+def _id_columns(identity: Mapping[str, Any], start: int, n: int, fs_hz: float) -> list[pa.Array]:
+    """``recording_id``, ``drop``, ``time_s`` for samples ``start … start + n``."""
+    text = str(identity.get("id", "")).encode()
+    value = pa.Array.from_buffers(pa.string(), 1, [None, pa.py_buffer(np.array(
+        [0, len(text)], dtype=np.int32)), pa.py_buffer(text)])
+    rec_id = pa.DictionaryArray.from_arrays(_column(np.zeros(n, dtype=np.int32), pa.int32()),
+                                            value)
+    drop = identity.get("drop")
+    drops = (pa.nulls(n, pa.int32()) if drop is None
+             else _column(np.full(n, int(drop), dtype=np.int32), pa.int32()))
+    time_s = np.arange(start, start + n, dtype=np.float64) / fs_hz
+    return [rec_id, drops, _float_column(time_s)]
 
 
 def write_recording(rec: Recording, path: Path, *, identity: Mapping[str, Any]) -> str:
@@ -107,7 +141,11 @@ def write_recording(rec: Recording, path: Path, *, identity: Mapping[str, Any]) 
         SHA-256 (hex) of the file's bytes, hashed as they were written.
     """
     cols = column_names(rec.channels)
-    fields = [
+    id_fields = [pa.field("recording_id", pa.dictionary(pa.int32(), pa.string()), nullable=False),
+                 pa.field("drop", pa.int32()),
+                 pa.field("time_s", pa.float64(), nullable=False,
+                          metadata={"unit": "s", "description": "time from the first sample"})]
+    fields = id_fields + [
         pa.field(
             name,
             pa.float64(),
@@ -136,35 +174,43 @@ def write_recording(rec: Recording, path: Path, *, identity: Mapping[str, Any]) 
         "meta": dict(rec.meta),
         **dict(identity),
     }
+    units = {c: ch.unit for c, ch in zip(cols, rec.channels, strict=True)}
+    positions = {c: ch.position for c, ch in zip(cols, rec.channels, strict=True)}
+    attrs = {"fs_hz": float(rec.fs_hz), "t0": t0 or None, "units": {"time_s": "s", **units},
+             "positions": positions, "time_column": "time_s",
+             "recording_id": identity.get("id"), "section": identity.get("section"),
+             "drop": identity.get("drop")}
     kv = {
         "fs_hz": repr(float(rec.fs_hz)),
         "t0": t0,
-        "units": dumps({c: ch.unit for c, ch in zip(cols, rec.channels, strict=True)}),
+        "units": dumps(units),
         "units_in": dumps({c: ch.unit_in for c, ch in zip(cols, rec.channels, strict=True)}),
-        "positions": dumps({c: ch.position for c, ch in zip(cols, rec.channels, strict=True)}),
+        "positions": dumps(positions),
         "flags": dumps(list(rec.flags)),
         **{k: "" if v is None else str(v) for k, v in identity.items()},
+        "PANDAS_ATTRS": dumps(attrs),
         "dropkit": dumps(full),
     }
     schema = pa.schema(fields, metadata=kv)
-    arrays = [_float_column(rec.data[i]) for i in range(len(cols))]
-    table = pa.Table.from_arrays(arrays, schema=schema)
+    channels = [_float_column(rec.data[i]) for i in range(len(cols))]
     sink = pa.OSFile(str(path), "wb")
     with sink, GrowingFileHasher(path) as hasher:
-        # no dictionary (float samples do not repeat) and no min/max statistics (no query
-        # filters on sample values; they cost ~1/3 of the write time); BYTE_STREAM_SPLIT puts
-        # the bytes of equal significance together, so zstd runs ~2x faster on float samples
-        # and compresses float32-origin data ~13 % better (benchmarks/ingest.py)
+        # dictionary only for the identity strings (float samples do not repeat) and no min/max
+        # statistics (no query filters on sample values; they cost ~1/3 of the write time);
+        # BYTE_STREAM_SPLIT puts the bytes of equal significance together, so zstd runs ~2x
+        # faster on float samples and compresses float32-origin data ~13 % better
+        # (benchmarks/ingest.py)
         with pq.ParquetWriter(
-            sink, schema, compression="zstd", compression_level=ZSTD_LEVEL, use_dictionary=False,
-            write_statistics=False, use_byte_stream_split=True,
+            sink, schema, compression="zstd", compression_level=ZSTD_LEVEL,
+            use_dictionary=["recording_id"], write_statistics=False,
+            use_byte_stream_split=["time_s", *cols],
         ) as writer:
-            if rec.n_samples == 0:
-                writer.write_table(table)
-            for start in range(0, rec.n_samples, ROW_GROUP_ROWS):
-                writer.write_table(
-                    table.slice(start, ROW_GROUP_ROWS), row_group_size=ROW_GROUP_ROWS
-                )
+            for start in range(0, max(rec.n_samples, 1), ROW_GROUP_ROWS):
+                n = min(ROW_GROUP_ROWS, rec.n_samples - start)
+                arrays = [*_id_columns(identity, start, n, rec.fs_hz),
+                          *(c.slice(start, n) for c in channels)]
+                writer.write_table(pa.Table.from_arrays(arrays, schema=schema),
+                                   row_group_size=ROW_GROUP_ROWS)
                 sink.flush()
                 hasher.advance(sink.tell())  # hashed while the next row group is encoded
         if not sink.closed:

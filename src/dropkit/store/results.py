@@ -13,15 +13,18 @@ from typing import Any, Literal
 
 from dropkit.recording import Channel
 from dropkit.store.jsonable import jsonable
+from dropkit.store.parquet import column_names
 
 Status = Literal["ingested", "duplicate", "failed"]
 
 
-def channel_summary(ch: Channel) -> dict[str, Any]:
+def channel_summary(ch: Channel, column: str | None = None) -> dict[str, Any]:
     """The per-channel object of the JSON outputs: ``unit`` is the SI unit of the stored samples
-    and of ``sensor_range`` (m/s^2 for acceleration), ``unit_in`` the source file's unit."""
+    and of ``sensor_range`` (m/s^2 for acceleration), ``unit_in`` the source file's unit,
+    ``column`` the channel's column in the recording's Parquet file."""
     return {
         "name": ch.name,
+        "column": column,
         "position": ch.position,
         "quantity": ch.quantity,
         "unit": ch.unit,
@@ -76,7 +79,8 @@ class IngestResult:
                 "salvaged": self.salvaged,
                 "reader": self.reader,
                 "flags": list(self.flags),
-                "channels": [channel_summary(c) for c in self.channels],
+                "channels": [channel_summary(c, col) for c, col in
+                             zip(self.channels, column_names(self.channels), strict=True)],
                 "warnings": list(self.warnings),
             }
         )

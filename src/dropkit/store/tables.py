@@ -1,0 +1,85 @@
+"""Result tables in the store: per-drop band levels and insertion loss as Parquet, for SQL and
+pandas users.
+
+Layout (next to the recordings' ``data/``)::
+
+    <store>/results/band_levels/<analysis id>.parquet     one row per drop, position and band
+    <store>/results/insertion_loss/<analysis id>.parquet  one row per position and band
+
+The analysis id is the first 16 hex digits of the SHA-256 of what determines the numbers
+(sections, drop ids, method, averaging, window, bands, dropkit version), so saving the same
+analysis again replaces its file and a different one adds a file. Every row carries that id
+and its settings, so ``select * from 'results/insertion_loss/*.parquet'`` in DuckDB or
+``pd.read_parquet("results/band_levels")`` gives one table. Files are written under ``tmp/``,
+fsynced and renamed into place (the store's publish step), so a reader never sees half a file.
+Levels are dB re 1e-6 m/s² (energy level L_E), frequencies Hz, the window s.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+from dropkit.store.files import fsync_file, publish
+
+RESULTS_DIR = "results"
+BAND_LEVELS = "band_levels"
+INSERTION_LOSS = "insertion_loss"
+
+
+def analysis_id(settings: dict[str, Any]) -> str:
+    """16 hex digits of the SHA-256 of the canonical JSON of ``settings``."""
+    text = json.dumps(settings, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _settings(section: Any) -> dict[str, Any]:
+    from dropkit import __version__
+
+    return {"method": section.method, "averaging": section.averaging,
+            "pre_s": float(section.window.pre_s), "length_s": float(section.window.length_s),
+            "dropkit_version": __version__}
+
+
+def _write(root: Path, kind: str, key: str, frame: Any) -> Path:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    final = Path(root) / RESULTS_DIR / kind / f"{key}.parquet"
+    tmp = Path(root) / "tmp" / f"{kind}-{key}-{os.getpid()}.parquet"
+    tmp.parent.mkdir(parents=True, exist_ok=True)
+    pq.write_table(pa.Table.from_pandas(frame, preserve_index=False), tmp, compression="zstd")
+    fsync_file(tmp)
+    publish(tmp, final)
+    return final
+
+
+def save_band_levels(root: Path, section: Any) -> Path:
+    """Write every drop's band levels of a ``SectionAnalysis`` (its ``drops_to_pandas()``) with
+    the analysis id and settings; returns the file."""
+    settings = _settings(section)
+    key = analysis_id({"kind": BAND_LEVELS, "section": section.section,
+                       "drops": list(section.drop_ids), "bands": section.bands.nominal_hz.tolist(),
+                       **settings})
+    frame = section.drops_to_pandas().assign(analysis_id=key, **settings)
+    return _write(root, BAND_LEVELS, key, frame)
+
+
+def save_insertion_loss(root: Path, il: Any) -> Path:
+    """Write an ``InsertionLoss`` (its ``to_pandas()``) with the analysis id, the drop counts
+    and settings; returns the file."""
+    from dropkit import __version__
+
+    settings = {"method": il.method, "averaging": il.averaging,
+                "pre_s": float(il.window["pre_s"]), "length_s": float(il.window["length_s"]),
+                "confidence": float(il.confidence), "dropkit_version": __version__}
+    key = analysis_id({"kind": INSERTION_LOSS, "reference": il.reference, "treated": il.treated,
+                       "drops": {k: list(v) for k, v in il.drop_ids.items()},
+                       "bands": il.bands.nominal_hz.tolist(), **settings})
+    frame = il.to_pandas().assign(
+        analysis_id=key, n_reference=int(il.n_drops[il.reference]),
+        n_treated=int(il.n_drops[il.treated]), **settings)
+    return _write(root, INSERTION_LOSS, key, frame)
