@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dropkit.cli import analyze, ingest, receptance, report, simulate  # noqa: F401
+from dropkit.cli import analyze, export, ingest, receptance, report, simulate  # noqa: F401
 from dropkit.cli.app import app
 
 

@@ -1,0 +1,159 @@
+"""Export a :class:`~dropkit.recording.Recording` to the formats other analysis tools import.
+
+- ``mat``: MATLAB 5 ``.mat`` (:func:`scipy.io.savemat`, compressed): one column vector per
+  channel named as its Parquet column (``rail``, ``sleeper``, …), ``time_s``, the matrix
+  ``data`` (samples × channels), ``channels`` / ``positions`` / ``units`` / ``units_in`` (cell
+  arrays of char), ``fs_hz``, ``t0`` (ISO 8601 UTC or empty), ``recording_id``, ``section``,
+  ``drop``. MATLAB: ``s = load("x.mat"); plot(s.time_s, s.rail)``.
+- ``uff``: Universal File Format dataset 58 (function at nodal DOF), one record per channel,
+  written by the maintained ``pyuff`` library: function type 1 (time response), even abscissa
+  from 0 s in steps of 1/fs, ordinate data type 4 (real, double precision), ordinate
+  specific data type by quantity (acceleration 12, velocity 11, displacement 8, force 13,
+  abscissa time 17), response node = channel number, direction +Z (3, the drop is vertical);
+  ``id1`` = channel name, ``id2`` = recording and position, ``id4`` = t0.
+- ``csv``: a text export with ``;`` delimiter and ``,`` decimal separator (the regional format
+  of much of Europe, as spreadsheet software there reads it), samples in SI units, a metadata
+  block and a units row (:func:`dropkit.io.csv_export.write_dewesoft_csv`; dropkit reads it
+  back).
+
+Samples stay in SI units (acceleration m/s²) in every format; the units are named in the file.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+
+from dropkit.errors import DropkitError
+from dropkit.recording import Recording
+
+#: export formats (``dropkit export --to``)
+ExportFormat = Literal["mat", "uff", "csv"]
+#: file extension per format
+EXTENSIONS = {"mat": ".mat", "uff": ".uff", "csv": ".csv"}
+
+#: UFF 58 specific data type per quantity (UFF dataset 58, record 8/9 field 1)
+UFF_DATA_TYPE = {"acceleration": 12, "velocity": 11, "displacement": 8, "force": 13}
+UFF_TIME = 17
+#: UFF 58 length / force unit exponents of the ordinate, SI: m/s² → length 1, force 0
+UFF_EXPONENTS = {"acceleration": (1, 0), "velocity": (1, 0), "displacement": (1, 0),
+                 "force": (0, 1)}
+
+
+def _identity(rec: Recording) -> tuple[str, str, int | None]:
+    m = rec.meta
+    drop = m.get("drop")
+    return str(m.get("id") or m.get("recording_id") or ""), str(m.get("section") or ""), (
+        None if drop is None else int(drop))
+
+
+def _matlab_name(name: str, taken: set[str]) -> str:
+    """A valid MATLAB identifier (letter first, letters/digits/underscores, ≤ 63 chars)."""
+    base = re.sub(r"\W", "_", name, flags=re.ASCII).strip("_") or "ch"
+    if not base[0].isalpha():
+        base = f"ch_{base}"
+    base = base[:63]
+    out, k = base, 2
+    while out in taken:
+        out = f"{base[:59]}_{k}"
+        k += 1
+    taken.add(out)
+    return out
+
+
+def to_mat(rec: Recording, path: str | Path) -> Path:
+    """Write ``rec`` as a MATLAB 5 ``.mat`` file (see the module docstring); returns ``path``."""
+    from scipy.io import savemat
+
+    from dropkit.store.parquet import column_names
+
+    path = Path(path)
+    rec_id, section, drop = _identity(rec)
+    taken = {"data", "time_s", "fs_hz", "t0", "channels", "positions", "units", "units_in",
+             "recording_id", "section", "drop", "columns"}
+    cols = [_matlab_name(c, taken) for c in column_names(rec.channels)]
+    doc = {
+        "fs_hz": float(rec.fs_hz),
+        "t0": rec.t0.isoformat() if rec.t0 else "",
+        "recording_id": rec_id, "section": section,
+        "drop": np.nan if drop is None else float(drop),
+        "time_s": (np.arange(rec.n_samples) / rec.fs_hz)[:, None],
+        "data": np.ascontiguousarray(rec.data.T),
+        "columns": np.array(cols, dtype=object),
+        "channels": np.array(list(rec.names), dtype=object),
+        "positions": np.array(list(rec.positions), dtype=object),
+        "units": np.array([c.unit for c in rec.channels], dtype=object),
+        "units_in": np.array([c.unit_in for c in rec.channels], dtype=object),
+        **{c: rec.data[i][:, None] for i, c in enumerate(cols)},
+    }
+    try:
+        savemat(path, doc, do_compression=True, oned_as="column")
+    except OSError as exc:
+        raise DropkitError(f"{path}: cannot write: {exc.strerror or exc}") from None
+    return path
+
+
+def to_uff58(rec: Recording, path: str | Path) -> Path:
+    """Write ``rec`` as UFF dataset 58 records, one per channel (see the module docstring)."""
+    import pyuff
+
+    path = Path(path)
+    rec_id, section, drop = _identity(rec)
+    where = f"{section} drop {drop}" if drop is not None else section
+    sets = []
+    for i, ch in enumerate(rec.channels):
+        length_exp, force_exp = UFF_EXPONENTS[ch.quantity]
+        sets.append(pyuff.prepare_58(
+            func_type=1, ver_num=0, load_case_id=0,
+            id1=ch.name[:80], id2=f"{rec_id} {ch.position} {where}"[:80],
+            id3=f"dropkit export, {ch.quantity} in {ch.unit}"[:80],
+            id4=(rec.t0.isoformat() if rec.t0 else "NONE")[:80], id5="NONE",
+            rsp_ent_name=(section or "dropkit")[:10], rsp_node=i + 1, rsp_dir=3,
+            ref_ent_name="NONE", ref_node=0, ref_dir=0,
+            ord_data_type=4, num_pts=rec.n_samples, abscissa_spacing=1, abscissa_min=0.0,
+            abscissa_inc=1.0 / rec.fs_hz, z_axis_value=0.0,
+            abscissa_spec_data_type=UFF_TIME, abscissa_len_unit_exp=0,
+            abscissa_force_unit_exp=0, abscissa_temp_unit_exp=0, abscissa_axis_units_lab="s",
+            ordinate_spec_data_type=UFF_DATA_TYPE[ch.quantity],
+            ordinate_len_unit_exp=length_exp, ordinate_force_unit_exp=force_exp,
+            ordinate_temp_unit_exp=0, ordinate_axis_units_lab=ch.unit,
+            orddenom_spec_data_type=0, orddenom_len_unit_exp=0, orddenom_force_unit_exp=0,
+            orddenom_temp_unit_exp=0, orddenom_axis_units_lab="NONE",
+            z_axis_spec_data_type=0, z_axis_len_unit_exp=0, z_axis_force_unit_exp=0,
+            z_axis_temp_unit_exp=0, z_axis_axis_units_lab="NONE",
+            data=np.asarray(rec.data[i], dtype=np.float64),
+            x=np.arange(rec.n_samples) / rec.fs_hz,
+        ))
+    try:
+        if path.exists():
+            path.unlink()
+        pyuff.UFF(str(path)).write_sets(sets, mode="add")
+    except OSError as exc:
+        raise DropkitError(f"{path}: cannot write: {exc.strerror or exc}") from None
+    return path
+
+
+def to_csv_decimal_comma(rec: Recording, path: str | Path) -> Path:
+    """Write ``rec`` as ``;``-delimited text with ``,`` as the decimal separator, SI units."""
+    from dropkit.io.csv_export import write_dewesoft_csv
+
+    rec_id, section, drop = _identity(rec)
+    extra = {"Recording": rec_id, "Section": section, "Drop": "" if drop is None else drop}
+    try:
+        return write_dewesoft_csv(rec, path, units={c.name: c.unit for c in rec.channels},
+                                  delimiter=";", decimal=",", extra_header=extra)
+    except OSError as exc:
+        raise DropkitError(f"{path}: cannot write: {exc.strerror or exc}") from None
+
+
+WRITERS = {"mat": to_mat, "uff": to_uff58, "csv": to_csv_decimal_comma}
+
+
+def export(rec: Recording, path: str | Path, *, fmt: ExportFormat) -> Path:
+    """Write ``rec`` to ``path`` in ``fmt`` (``"mat"``, ``"uff"`` or ``"csv"``)."""
+    from dropkit.options import check_option
+
+    return WRITERS[check_option("format", fmt, ExportFormat)](rec, path)
