@@ -16,7 +16,7 @@ from dropkit.cli.app import (
     print_json,
     show_progress,
 )
-from dropkit.cli.output import Col, error, print_table, say, styled, warn
+from dropkit.cli.output import Col, print_table, say, styled
 from dropkit.errors import DropkitError
 from dropkit.options import parse_pairs
 
@@ -155,11 +155,16 @@ def ingest(
         print_json([r.to_dict() for r in results])
     elif len(results) > 1 or not failed:
         _summary(results)
+    from rich.markup import escape
+
+    # escaped: messages quote names and units such as 'rail [g]', which are not markup
     for r in results:
         for w in r.warnings if r.status == "ingested" else ():
-            warn(w)
+            err_console.print(f"[yellow]warning:[/] {escape(w)}", highlight=False,
+                              soft_wrap=True)
     for r in failed:
-        error(r.error or "")
+        err_console.print(f"[bold red]error:[/] {escape(r.error or '')}", highlight=False,
+                          soft_wrap=True)
     if failed:
         raise typer.Exit(code=1)
 

@@ -9,7 +9,10 @@ import typer
 
 from dropkit.cli.app import (
     DEFAULT_STORE,
+    ExcludeOpt,
     JsonOpt,
+    LengthOpt,
+    PreOpt,
     StoreOpt,
     app,
     console,
@@ -56,12 +59,9 @@ def report_cmd(
     approved: Name = None,
     number: Annotated[str | None, typer.Option(help="Report number.")] = None,
     revision: Annotated[str | None, typer.Option(help="Report revision.")] = None,
-    exclude: Annotated[list[str] | None, typer.Option(
-        help="Recording id to leave out of the averages (repeatable).")] = None,
-    pre: Annotated[float | None, typer.Option(
-        help="Event window pre-trigger, s (as dropkit il; default 0.05).")] = None,
-    length: Annotated[float | None, typer.Option(
-        help="Event window length, s (as dropkit il; default 1.0).")] = None,
+    exclude: ExcludeOpt = None,
+    pre: PreOpt = None,
+    length: LengthOpt = None,
     export_data: Annotated[Path | None, typer.Option(
         help="Also write the template data (data.json, figures/) to this folder.")] = None,
     json_out: JsonOpt = False,

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from dropkit.errors import DropkitError, ReportError
+from dropkit.options import ReportStatus, check_option
 from dropkit.report import criteria as crit
 from dropkit.report import data as rd
 from dropkit.report import figures as fg
@@ -420,8 +421,7 @@ def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> A
     t_all = time.perf_counter()
     ts = render.timestamp_from(req.date)
     issue_date = ts.date().isoformat()
-    if req.status not in ("draft", "final"):
-        raise ReportError(f"--status must be draft or final, not {req.status!r}")
+    check_option("status", req.status, ReportStatus)
     template = render.default_template_dir() if req.template is None else Path(req.template)
     if not (template / render.TEMPLATE_MAIN).is_file():
         raise ReportError(f"template folder {template} has no {render.TEMPLATE_MAIN}")
