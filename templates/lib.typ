@@ -98,10 +98,12 @@
 )
 
 // A figure from the data's `figures` entry (`{file, caption}`) or a note when there is none.
-#let datafigure(f, width: 100%) = if f == none {
+// `placement: auto` lets a tall figure float to the top or bottom of a page, so the text and
+// tables after it fill the page instead of leaving it half empty.
+#let datafigure(f, width: 100%, placement: none) = if f == none {
   missing[Figure not available: the input lacks the data.]
 } else {
-  figure(image("/" + f.file, width: width), caption: f.caption)
+  figure(image("/" + f.file, width: width), caption: f.caption, placement: placement)
 }
 
 #let join-or(xs, empty: "none") = if xs == none or xs.len() == 0 { empty } else { xs.join(", ") }
@@ -110,5 +112,7 @@
 // half a page empty; short tables stay whole, so a caption never ends a page alone.
 #let long(body) = {
   show figure: set block(breakable: true)
+  // the caption (on top) sticks to the table's first rows: it never ends a page alone
+  show figure.caption: it => block(sticky: true, it)
   body
 }

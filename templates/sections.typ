@@ -240,7 +240,7 @@
   [== Insertion loss, measured and predicted]
   [Insertion loss $"IL" = L_"reference" - L_"treated"$ per one-third-octave band (positive = reduction by the treatment),
    for 0–#fmt(il.fmax_hz, d: 0) Hz. Predicted values: #res.predicted_source]
-  datafigure(res.figures.il)
+  datafigure(res.figures.il, placement: auto)
   for p in il.positions {
     long(figure(kind: table, caption: [Insertion loss, #p.position: measured (#il.interval_label), predicted and difference (measured − predicted). Grey rows: unreliable bands.],
       booktable(

@@ -332,7 +332,7 @@ def il_figure(panels: Sequence[IlPanel], *, fmax_hz: float, interval_label: str)
     """Measured IL with its interval and the prediction, per position (rows); bands whose
     measurement is unreliable are greyed over their band edges."""
     with _rc():
-        fig, axes = _new_figure(len(panels), 1, 1.7 * len(panels) + 0.5, legend_in=LEGEND_IN)
+        fig, axes = _new_figure(len(panels), 1, 1.45 * len(panels) + 0.5, legend_in=LEGEND_IN)
         for ax, p in zip(axes[:, 0], panels, strict=True):
             draw_il(ax, p, fmax_hz=fmax_hz, interval_label=interval_label)
         axes[-1, 0].set_xlabel("Band centre (Hz)")
