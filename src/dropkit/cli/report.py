@@ -15,7 +15,7 @@ from dropkit.cli.app import (
     PreOpt,
     StoreOpt,
     app,
-    console,
+    err_console,
     print_json,
     show_progress,
 )
@@ -82,7 +82,7 @@ def report_cmd(
     )
     if show_progress() and not json_out:
         with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(),
-                      console=console, transient=True) as bar:
+                      console=err_console, transient=True) as bar:
             task = bar.add_task("report", total=None)
             result = build_report(req, on_step=lambda msg: bar.update(task, description=msg))
     else:

@@ -55,7 +55,7 @@ class ReportRequest:
     template: Path | None = None
     fmax_hz: float = 600.0
     date: str | None = None
-    status: str = "draft"
+    status: ReportStatus = "draft"
     prepared: str | None = None
     checked: str | None = None
     approved: str | None = None
