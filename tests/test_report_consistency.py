@@ -16,6 +16,7 @@ from dropkit.recording import Channel
 from dropkit.report import data as rd
 from dropkit.report import figures as fg
 from dropkit.report import pipeline, render
+from dropkit.report import quality as rq
 from test_report_support import CRITERIA_TOML, campaign_store, figures, pdf_pages, template_data
 
 MANIFEST = {
@@ -96,12 +97,12 @@ def test_snr_reasons_low_snr_and_clipped() -> None:
     n = len(bands)
     pa = {"snr_db": [5.0] + [30.0] * (n - 1), "reliable": [False] + [True] * (n - 1),
           "snr_threshold_db": 10.0, "clipped": False}
-    r = rd.snr_reasons(bands, pa, noise_duration_s=0.4, min_bt=2.0)
+    r = rq.snr_reasons(bands, pa, noise_duration_s=0.4, min_bt=2.0)
     assert r["reason"] == "10 Hz: SNR below 10 dB" and r["pre_trigger_needed_s"] is None
-    clipped = rd.snr_reasons(bands, {**pa, "clipped": True, "reliable": [False] * n},
+    clipped = rq.snr_reasons(bands, {**pa, "clipped": True, "reliable": [False] * n},
                              noise_duration_s=0.4, min_bt=2.0)
     assert clipped["reason"] == f"10–{bands[-1]['nominal_hz']:g} Hz: clipped channel"
-    stated = rd.snr_reasons(bands, {**pa, "reasons": ["too short pre-trigger"] + [None] * (n - 1),
+    stated = rq.snr_reasons(bands, {**pa, "reasons": ["too short pre-trigger"] + [None] * (n - 1),
                                     "pre_trigger_to_resolve_s": 1.5},
                             noise_duration_s=0.4, min_bt=2.0)
     assert stated["reason"] == "10 Hz: too short pre-trigger"
@@ -177,7 +178,7 @@ def test_unit_assumed_flag_is_listed() -> None:
         raw_path="r", parquet_sha256="0" * 64,
         channels=(Channel("ch1", "rail", unit_in="m/s^2", flags=("unit_assumed",)),
                   Channel("ch2", "sleeper", unit_in="g")))
-    q = rd.quality([info], [], positions=["rail"], fmax_hz=600.0)
+    q = rq.quality([info], [], positions=["rail"], fmax_hz=600.0)
     assert q["unit_assumed"] == [{"section": "nomat", "drop": 3, "recording": "abc",
                                   "channel": "ch1", "position": "rail", "unit_in": "m/s^2"}]
 

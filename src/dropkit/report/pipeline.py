@@ -22,6 +22,7 @@ from dropkit.options import ReportStatus, check_option
 from dropkit.report import criteria as crit
 from dropkit.report import data as rd
 from dropkit.report import figures as fg
+from dropkit.report import quality as rq
 from dropkit.report.provenance import InputFile, provenance
 
 #: acceleration positions compared between sections
@@ -520,7 +521,7 @@ def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> A
         "test_object": rd.test_object(campaign, reference=ref_d, treated=trt_d),
         "procedure": rd.procedure(campaign, il=il, sections=[ref_d, trt_d], positions=positions),
         "instrumentation": rd.instrumentation(all_infos, campaign),
-        "quality": rd.quality(all_infos, [ref_d, trt_d], positions=positions,
+        "quality": rq.quality(all_infos, [ref_d, trt_d], positions=positions,
                               fmax_hz=req.fmax_hz, noise_duration_s=noise_durations(ref, trt)),
         "results": {
             "figures": fig_entries,

@@ -1,0 +1,155 @@
+"""``quality`` of the template data: clipping, salvage, assumed units, the SNR of every position
+and section with the reasons bands are unreliable, repeatability and exclusions.
+
+Pure builders from the catalog entries (``RecordingInfo``) and the section analyses
+(``SectionAnalysis.to_dict()``), like :mod:`dropkit.report.data`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+from dropkit.report.data import clean
+
+
+def _runs(nominal: Sequence[float], bands: Sequence[float]) -> str:
+    """Bands ``nominal`` among all ``bands`` written as runs: ``"1–2 Hz, 50 Hz"``."""
+    runs: list[list[float]] = []
+    chosen = set(nominal)
+    prev = False
+    for f in bands:
+        on = f in chosen
+        if on and prev:
+            runs[-1][1] = f
+        elif on:
+            runs.append([f, f])
+        prev = on
+    return ", ".join(f"{a:g}–{b:g} Hz" if a != b else f"{a:g} Hz" for a, b in runs)
+
+
+#: the reason of an unreliable band whose SNR the noise stretch cannot estimate
+UNRESOLVED = "noise not resolved"
+
+
+def snr_reasons(bands: Sequence[Mapping[str, Any]], pa: Mapping[str, Any], *,
+                noise_duration_s: float | None, min_bt: float | None) -> dict[str, Any]:
+    """Why the bands of one position and section are unreliable, from its analysis dict.
+
+    A band is unreliable because its channel clipped, because its SNR is below the threshold,
+    or because its SNR is unknown (``None``): the noise stretch of ``noise_duration_s`` seconds
+    is too short to estimate the noise energy of a band ``B`` Hz wide (time–bandwidth product
+    ``B·T`` below ``min_bt``, :data:`dropkit.dsp.quality.NOISE_MIN_BT`). The pre-trigger that
+    would resolve them is ``min_bt / B`` of the narrowest such band. Per-band reasons and a
+    resolving length the analysis states itself (keys ``reasons``, ``pre_trigger_to_resolve_s``)
+    take precedence.
+    """
+    thr = float(pa.get("snr_threshold_db", 10.0))
+    nominal = [float(b["nominal_hz"]) for b in bands]
+    snr = list(pa.get("snr_db") or [None] * len(bands))
+    reliable = list(pa.get("reliable") or [True] * len(bands))
+    given = pa.get("reasons")
+    if not (isinstance(given, list) and len(given) == len(bands)):
+        given = None
+    why: list[str | None] = []
+    for i, ok in enumerate(reliable):
+        if ok:
+            why.append(None)
+        elif given is not None and given[i]:
+            why.append(str(given[i]))
+        elif pa.get("clipped"):
+            why.append("clipped channel")
+        elif snr[i] is None:
+            why.append(UNRESOLVED)
+        else:
+            why.append(f"SNR below {thr:g} dB")
+    unresolved = [i for i, w in enumerate(why) if w == UNRESOLVED]
+    need = pa.get("pre_trigger_to_resolve_s")
+    if need is None and min_bt and unresolved:
+        need = min_bt / min(float(bands[i]["upper_hz"]) - float(bands[i]["lower_hz"])
+                            for i in unresolved)
+    parts = []
+    for reason in dict.fromkeys(w for w in why if w is not None):
+        where = _runs([f for f, w in zip(nominal, why, strict=True) if w == reason], nominal)
+        if reason == UNRESOLVED:
+            held = "" if noise_duration_s is None else f" ({noise_duration_s:.2f} s)"
+            text = f"SNR unknown, the pre-trigger{held} is too short for the noise of these bands"
+            if need is not None:
+                text += f" (≥ {need:.1f} s would resolve them)"
+        else:
+            text = reason
+        parts.append(f"{where}: {text}")
+    return {"unresolved_nominal_hz": [nominal[i] for i in unresolved],
+            "pre_trigger_needed_s": need, "reason": "; ".join(parts)}
+
+
+def quality(
+    recordings: Sequence[Any],
+    sections: Sequence[Mapping[str, Any]],
+    *,
+    positions: Sequence[str],
+    fmax_hz: float,
+    exclusion_reasons: Mapping[str, str] | None = None,
+    noise_duration_s: Mapping[str, float] | None = None,
+) -> dict[str, Any]:
+    """``quality``: clipping, salvage and assumed units from the catalog (``RecordingInfo``),
+    SNR (with the reasons bands are unreliable), repeatability and exclusions from the section
+    analyses (``SectionAnalysis`` dicts). ``noise_duration_s``: per section, the shortest
+    pre-trigger noise stretch of its drops, s."""
+    from dropkit.dsp import quality as dq
+
+    min_bt = getattr(dq, "NOISE_MIN_BT", None)
+    by_id = {r.id: r for r in recordings}
+    clipped = [
+        {"section": r.section, "drop": r.drop, "recording": r.id, "channel": ch.name,
+         "position": ch.position, "n_clipped": int(ch.n_clipped)}
+        for r in recordings for ch in r.channels if ch.clipped
+    ]
+    unit_assumed = [
+        {"section": r.section, "drop": r.drop, "recording": r.id, "channel": ch.name,
+         "position": ch.position, "unit_in": ch.unit_in}
+        for r in recordings for ch in r.channels if "unit_assumed" in ch.flags
+    ]
+    salvaged = [{"section": r.section, "drop": r.drop, "recording": r.id, "source": r.source}
+                for r in recordings if r.salvaged or "salvaged" in r.flags]
+    snr, rep, excluded = [], [], []
+    snr_thr, rep_thr = 10.0, 3.0
+    for s in sections:
+        inside = [float(b["centre_hz"]) <= fmax_hz for b in s["bands"]]
+        bands = [b for b, keep in zip(s["bands"], inside, strict=True) if keep]
+        for p in positions:
+            pa = s["positions"].get(p)
+            if pa is None:
+                continue
+            snr_thr = float(pa.get("snr_threshold_db", snr_thr))
+            cut = {k: [v for v, keep in zip(pa[k], inside, strict=True) if keep]
+                   for k in ("snr_db", "reliable", "reasons")
+                   if isinstance(pa.get(k), list) and len(pa[k]) == len(inside)}
+            vals = [v for v in cut.get("snr_db", []) if v is not None]
+            bad = [b["nominal_hz"] for b, ok in zip(bands, cut["reliable"], strict=True)
+                   if not ok]
+            why = snr_reasons(bands, {**pa, **cut}, min_bt=min_bt,
+                              noise_duration_s=(noise_duration_s or {}).get(s["section"]))
+            snr.append({"position": p, "section": s["section"],
+                        "min_snr_db": min(vals) if vals else None,
+                        "unreliable_nominal_hz": bad, **why})
+        first = next((s["positions"][p] for p in positions if p in s["positions"]), None)
+        if first is not None:
+            r = first["repeatability"]
+            rep_thr = float(r.get("threshold_db", rep_thr))
+            for rid, dev in r["deviation_db"].items():
+                info = by_id.get(rid)
+                rep.append({"section": s["section"], "drop": None if info is None else info.drop,
+                            "recording": rid, "deviation_db": dev,
+                            "flagged": rid in r["flagged"]})
+        for rid in s.get("excluded", []):
+            info = by_id.get(rid)
+            reason = (exclusion_reasons or {}).get(rid, "excluded on request (--exclude)")
+            excluded.append({"section": s["section"], "drop": None if info is None else info.drop,
+                             "recording": rid, "reason": reason})
+    return clean({
+        "clipped": clipped, "salvaged": salvaged, "excluded": excluded,
+        "unit_assumed": unit_assumed,
+        "snr_threshold_db": snr_thr, "snr": snr, "noise_min_bt": min_bt,
+        "repeatability_threshold_db": rep_thr, "repeatability": rep,
+    })
