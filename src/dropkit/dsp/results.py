@@ -48,6 +48,7 @@ def band_frame(bands: Bands, columns: Mapping[str, Any], **constant: Any) -> Any
 
 
 def concat_frames(frames: list[Any]) -> Any:
+    """The DataFrames one below the other (an empty DataFrame for none)."""
     import pandas as pd
 
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
