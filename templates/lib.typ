@@ -46,14 +46,16 @@
 
 // A "booktabs" table: rules above/below the header and at the bottom, light header fill.
 // `rows` is an array of arrays of content; `grey` an optional array of booleans (one per row)
-// that greys a row (unreliable bands).
-#let booktable(columns: auto, align: auto, header: (), rows: (), grey: none, size: 9pt) = {
+// that greys a row (unreliable bands); `grey-cells` an optional array (per row) of arrays of
+// booleans (per cell) that greys single cells.
+#let booktable(columns: auto, align: auto, header: (), rows: (), grey: none, grey-cells: none, size: 9pt) = {
   let n = header.len()
   let body = ()
   for (i, r) in rows.enumerate() {
     let g = grey != none and grey.at(i, default: false)
-    for c in r {
-      body.push(if g { table.cell(fill: grey-fill, text(fill: luma(70), c)) } else { c })
+    for (j, c) in r.enumerate() {
+      let gc = g or (grey-cells != none and grey-cells.at(i, default: ()).at(j, default: false))
+      body.push(if gc { table.cell(fill: grey-fill, text(fill: luma(70), c)) } else { c })
     }
   }
   set text(size: size)
@@ -96,10 +98,21 @@
 )
 
 // A figure from the data's `figures` entry (`{file, caption}`) or a note when there is none.
-#let datafigure(f, width: 100%) = if f == none {
+// `placement: auto` lets a tall figure float to the top or bottom of a page, so the text and
+// tables after it fill the page instead of leaving it half empty.
+#let datafigure(f, width: 100%, placement: none) = if f == none {
   missing[Figure not available: the input lacks the data.]
 } else {
-  figure(image("/" + f.file, width: width), caption: f.caption)
+  figure(image("/" + f.file, width: width), caption: f.caption, placement: placement)
 }
 
 #let join-or(xs, empty: "none") = if xs == none or xs.len() == 0 { empty } else { xs.join(", ") }
+
+// A long table figure that continues on the next page (header repeated) instead of leaving
+// half a page empty; short tables stay whole, so a caption never ends a page alone.
+#let long(body) = {
+  show figure: set block(breakable: true)
+  // the caption (on top) sticks to the table's first rows: it never ends a page alone
+  show figure.caption: it => block(sticky: true, it)
+  body
+}

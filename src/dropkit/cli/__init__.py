@@ -5,6 +5,7 @@ from __future__ import annotations
 from dropkit.cli import (  # noqa: F401
     analyze,
     calibrate,
+    export,
     ingest,
     receptance,
     report,

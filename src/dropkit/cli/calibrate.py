@@ -27,7 +27,6 @@ from dropkit.errors import DropkitError
 from dropkit.studies.engine import default_workers
 
 
-
 def _fixed(items: list[str] | None) -> dict[str, float]:
     from dropkit.studies.fit import CalibrationError
 

@@ -9,13 +9,22 @@ import typer
 
 from dropkit.cli.app import (
     DEFAULT_STORE,
+    ExcludeOpt,
     JsonOpt,
+    LengthOpt,
+    PreOpt,
     StoreOpt,
     app,
-    console,
+    err_console,
     print_json,
     show_progress,
 )
+from dropkit.cli.output import say, warn
+from dropkit.options import FailOn, ReportStatus
+
+#: exit code of ``report --fail-on`` when the overall verdict reaches the threshold (1 stays the
+#: code of an error, so a pipeline can tell "no report" from "a report that does not pass")
+VERDICT_EXIT_CODE = 3
 
 Name = Annotated[str | None, typer.Option(help="Name for the sign-off block.")]
 
@@ -40,18 +49,19 @@ def report_cmd(
     date: Annotated[str | None, typer.Option(
         help="Issue date YYYY-MM-DD (default: SOURCE_DATE_EPOCH, else today); fixes the PDF "
              "bytes.")] = None,
-    status: Annotated[str, typer.Option(help="draft or final.")] = "draft",
+    status: Annotated[ReportStatus, typer.Option(help="Report status.")] = "draft",
+    fail_on: Annotated[FailOn | None, typer.Option(
+        "--fail-on", help=f"Exit with code {VERDICT_EXIT_CODE} when the overall verdict is FAIL "
+                          "(fail), or FAIL or INCONCLUSIVE (inconclusive); the PDF is written "
+                          "either way.")] = None,
     prepared: Name = None,
     checked: Name = None,
     approved: Name = None,
     number: Annotated[str | None, typer.Option(help="Report number.")] = None,
     revision: Annotated[str | None, typer.Option(help="Report revision.")] = None,
-    exclude: Annotated[list[str] | None, typer.Option(
-        help="Recording id to leave out of the averages (repeatable).")] = None,
-    pre: Annotated[float | None, typer.Option(
-        help="Event window pre-trigger, s (as dropkit il; default 0.05).")] = None,
-    length: Annotated[float | None, typer.Option(
-        help="Event window length, s (as dropkit il; default 1.0).")] = None,
+    exclude: ExcludeOpt = None,
+    pre: PreOpt = None,
+    length: LengthOpt = None,
     export_data: Annotated[Path | None, typer.Option(
         help="Also write the template data (data.json, figures/) to this folder.")] = None,
     study: Annotated[str | None, typer.Option(
@@ -75,17 +85,26 @@ def report_cmd(
     )
     if show_progress() and not json_out:
         with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(),
-                      console=console, transient=True) as bar:
+                      console=err_console, transient=True) as bar:
             task = bar.add_task("report", total=None)
             result = build_report(req, on_step=lambda msg: bar.update(task, description=msg))
     else:
         result = build_report(req)
     if json_out:
         print_json(result.to_dict())
-        return
-    verdict = result.overall or "no criteria"
-    console.print(f"wrote [bold]{result.path}[/] ({result.n_bytes / 1024:.0f} KiB, overall "
-                  f"verdict: {verdict}) in {result.timings_s.get('total', 0):.1f} s",
-                  highlight=False)
+    else:
+        verdict = result.overall or "no criteria"
+        say(f"wrote {result.path} ({result.n_bytes / 1024:.0f} KiB, overall verdict: {verdict}) "
+            f"in {result.timings_s.get('total', 0):.1f} s")
     for w in result.warnings:
-        console.print(f"[yellow]warning:[/] {w}", highlight=False)
+        warn(w)
+    if fail_on is not None and _reaches(result.overall, fail_on):
+        raise typer.Exit(code=VERDICT_EXIT_CODE)
+
+
+def _reaches(overall: str | None, fail_on: str) -> bool:
+    """Whether the overall verdict is at least as bad as ``fail_on`` (FAIL > INCONCLUSIVE)."""
+    from dropkit.report.criteria import FAIL, INCONCLUSIVE
+
+    worst = {FAIL} if fail_on == "fail" else {FAIL, INCONCLUSIVE}
+    return overall in worst

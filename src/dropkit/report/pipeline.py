@@ -18,9 +18,11 @@ from typing import Any
 import numpy as np
 
 from dropkit.errors import DropkitError, ReportError
+from dropkit.options import ReportStatus, check_option
 from dropkit.report import criteria as crit
 from dropkit.report import data as rd
 from dropkit.report import figures as fg
+from dropkit.report import quality as rq
 from dropkit.report.provenance import InputFile, provenance
 
 #: acceleration positions compared between sections
@@ -54,7 +56,7 @@ class ReportRequest:
     template: Path | None = None
     fmax_hz: float = 600.0
     date: str | None = None
-    status: str = "draft"
+    status: ReportStatus = "draft"
     prepared: str | None = None
     checked: str | None = None
     approved: str | None = None
@@ -266,8 +268,7 @@ def receptance_peaks(params: Any, on_step: Progress) -> tuple[list[float], str]:
                    "verifies the model against closed forms (single- and two-DOF limits, "
                    "pinned–pinned frequency, Hertz impact) and the modal solution against the "
                    "direct one. The paper's third peak (1570.8 Hz) is close to an Euler–Bernoulli "
-                   "rail; a Timoshenko rail gives a lower pinned–pinned frequency (README, model "
-                   "section).")
+                   "rail; a Timoshenko rail gives a lower pinned–pinned frequency.")
 
 
 # -- figures -------------------------------------------------------------------------------------
@@ -280,10 +281,13 @@ def _first_onset(section: Any, rec_id: str) -> float | None:
 
 def measured_figures(
     store: Any, ref: Any, trt: Any, *, il: Mapping[str, Any], pred: Prediction,
-    positions: Sequence[str], fmax_hz: float, interval_label: str, study_band: Any = None,
+    positions: Sequence[str], fmax_hz: float, interval_label: str,
+    labels: Mapping[str, str] | None = None, study_band: Any = None,
 ) -> tuple[dict[str, bytes], dict[str, Any]]:
-    """The four result figures (SVG) and their ``results.figures`` entries; ``study_band``
+    """The four result figures (SVG) and their ``results.figures`` entries; ``labels`` names the
+    sections in legends (the manifest's labels; the section name otherwise); ``study_band``
     (:class:`dropkit.studies.band.PredictedBand`) adds a Monte Carlo band to the IL figure."""
+    labels = dict(labels or {})
     from dropkit import dsp
 
     time_traces: dict[str, dict[str, fg.Trace]] = {p: {} for p in positions}
@@ -315,7 +319,7 @@ def measured_figures(
             if p in sums:
                 psd[p][sec.section] = (freq, sums[p] / n)
     r, t = ref.section, trt.section
-    lab = {"reference_label": r, "treated_label": t}
+    lab = {"reference_label": labels.get(r, r), "treated_label": labels.get(t, t)}
     figs = {
         "time.svg": fg.time_history_figure(
             [fg.TimePanel(p, time_traces[p].get(r), time_traces[p].get(t)) for p in positions],
@@ -333,9 +337,16 @@ def measured_figures(
         return np.array([np.nan if x is None else x for x, keep in zip(v, mask, strict=True)
                          if keep], dtype=float)
 
+    def ok(sec: Any, p: str) -> np.ndarray:
+        return np.array([bool(x) for x, keep in zip(sec.positions[p].reliable, mask,
+                                                     strict=True) if keep])
+
     figs["levels.svg"] = fg.levels_figure(
         [fg.LevelsPanel(p, fc, arr(il["positions"][p]["reference_level_db"]),
-                        arr(il["positions"][p]["treated_level_db"])) for p in positions], **lab)
+                        arr(il["positions"][p]["treated_level_db"]),
+                        lower_hz=np.array([b["lower_hz"] for b in bands]),
+                        upper_hz=np.array([b["upper_hz"] for b in bands]),
+                        reliable=ok(ref, p) & ok(trt, p)) for p in positions], **lab)
     panels = []
     for p in positions:
         m = il["positions"][p]
@@ -357,19 +368,32 @@ def measured_figures(
                                   band_label=study_band.label if study_band else "")
     entries = {
         "time": {"file": "figures/time.svg", "caption": (
-            f"First impact of the first drop per position: {r} (reference) and {t} (treated); "
+            f"First impact of the first drop per position: {lab['reference_label']} "
+            f"(reference, {r}) and {lab['treated_label']} (treated, {t}); "
             "acceleration in m/s², DC removed.")},
         "psd": {"file": "figures/psd.svg", "caption": (
             f"Power spectral density of the event window (Welch, {PSD_SEGMENT_S:g} s Hann "
             "segments, mean over drops), cf. Hou et al. Figures 13–15.")} if psd_panels else None,
         "levels": {"file": "figures/levels.svg", "caption": (
-            "One-third-octave energy levels per position, dB re 1 µm/s² (section means).")},
+            "One-third-octave energy levels per position, dB re 1 µm/s² (section means). Grey "
+            "bands: unreliable in either section (Section 5.2).")},
         "il": {"file": "figures/il.svg", "caption": (
             f"Insertion loss measured ({interval_label}, shaded) and predicted, 0–{fmax_hz:g} Hz. "
-            "Grey bands: unreliable (low SNR or clipped). Dotted lines at 10 and 200 Hz: the "
-            "comparison is informative only outside (Section 7).")},
+            "Grey bands: unreliable (Section 5.2). Dotted lines at 10 and 200 Hz bound the range "
+            "the comparison with the model is judged over; outside it the comparison is "
+            "informative only (Section 7).")},
     }
     return figs, entries
+
+
+def noise_durations(*sections: Any) -> dict[str, float]:
+    """Per section, the shortest pre-trigger noise stretch of its drops and positions, s."""
+    out = {}
+    for sec in sections:
+        ts = [b.noise_duration_s for r in sec.recordings for b in r.snr.values()]
+        if ts:
+            out[sec.section] = float(min(ts))
+    return out
 
 
 # -- the whole report ----------------------------------------------------------------------------
@@ -407,8 +431,7 @@ def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> A
     t_all = time.perf_counter()
     ts = render.timestamp_from(req.date)
     issue_date = ts.date().isoformat()
-    if req.status not in ("draft", "final"):
-        raise ReportError(f"--status must be draft or final, not {req.status!r}")
+    check_option("status", req.status, ReportStatus)
     template = render.default_template_dir() if req.template is None else Path(req.template)
     if not (template / render.TEMPLATE_MAIN).is_file():
         raise ReportError(f"template folder {template} has no {render.TEMPLATE_MAIN}")
@@ -482,9 +505,10 @@ def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> A
         from dropkit.studies.band import predicted_band
 
         study_band = predicted_band(req.store, req.study)
+    labels = {n: str(rd.section_label(campaign, n) or n) for n in (ref_name, trt_name)}
     figs, fig_entries = measured_figures(store, ref, trt, il=il, pred=pred, positions=positions,
                                          fmax_hz=req.fmax_hz, interval_label=interval_label,
-                                         study_band=study_band)
+                                         labels=labels, study_band=study_band)
     timings["figures"] = time.perf_counter() - t0
 
     c = rd.campaign_keys(campaign)
@@ -510,18 +534,20 @@ def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> A
         "summary": rd.summary(assessment, notes=notes),
         "test_object": rd.test_object(campaign, reference=ref_d, treated=trt_d),
         "procedure": rd.procedure(campaign, il=il, sections=[ref_d, trt_d], positions=positions),
-        "instrumentation": rd.instrumentation(all_infos),
-        "quality": rd.quality(all_infos, [ref_d, trt_d], positions=positions,
-                              fmax_hz=req.fmax_hz),
+        "instrumentation": rd.instrumentation(all_infos, campaign),
+        "quality": rq.quality(all_infos, [ref_d, trt_d], positions=positions,
+                              fmax_hz=req.fmax_hz, noise_duration_s=noise_durations(ref, trt)),
         "results": {
             "figures": fig_entries,
             "peaks": rd.peaks(ref_d, trt_d, positions=positions),
             "levels": rd.levels(il, positions=positions, fmax_hz=req.fmax_hz,
-                                reference=ref_name, treated=trt_name),
+                                reference=ref_name, treated=trt_name,
+                                sections={ref_name: ref_d, trt_name: trt_d}),
             "predicted_source": pred.source,
             "il": ilr,
         },
-        "agreement": rd.agreement(ilr, cset, predicted_available=True),
+        "agreement": rd.agreement(ilr, cset, predicted_available=True,
+                                  assessment=assessment),
         "model": rd.clean({
             "simulated_here": pred.simulated_here, "source": pred.source,
             "sections": {"reference": pred.sections[0], "treated": pred.sections[1]},
