@@ -164,8 +164,8 @@
         rows: q.salvaged.map(c => (c.section, str(c.drop), c.recording, c.source))))
   }
   [== Signal-to-noise ratio]
-  [Per band, the event energy is compared with the noise energy of the pre-trigger, scaled to the event length.
-   A band is unreliable when its SNR is below #fmt(q.snr_threshold_db, d: 0) dB, when its channel clipped, or when the pre-trigger is too short to estimate the band's noise energy at all#if q.noise_min_bt != none [ (time–bandwidth product $B dot T$ below #fmt(q.noise_min_bt, d: 0), so narrow low bands need the longest pre-trigger)]: its SNR is then unknown and not part of the minimum below.
+  [Per band, the event energy is compared with an upper 95 % confidence bound of the noise energy, estimated from the whole pre-trigger (and the record's quiet tail), pooled over neighbouring bands and scaled to the event length.
+   A band is unreliable when the SNR this bound leaves is below #fmt(q.snr_threshold_db, d: 0) dB, when its channel clipped, or when the pre-trigger is too short to bound the band's noise at all: narrow low bands need the longest pre-trigger, and the table says which length would resolve them.
    Unreliable bands are greyed in the level and insertion-loss tables and figures, and a criterion whose range contains one is at best INCONCLUSIVE.]
   if q.snr.len() == 0 { missing[No per-band SNR available.] } else {
     figure(kind: table, caption: [Lowest known per-band SNR over 0–#fmt(data.results.il.fmax_hz, d: 0) Hz and why bands are unreliable.],

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from dropkit.dsp.iec61260 import G, third_octave_bands
-from dropkit.dsp.quality import NOISE_MIN_BT
+from dropkit.dsp.quality import REASON_NOISE_SHORT
 from dropkit.recording import Channel
 from dropkit.report import data as rd
 from dropkit.report import figures as fg
@@ -68,22 +68,31 @@ def test_agreement_speaks_the_summary_verdict(assembled) -> None:  # noqa: ANN00
 
 
 def test_snr_section_says_why_and_what_would_resolve(assembled) -> None:  # noqa: ANN001
-    """Bands whose SNR the pre-trigger cannot estimate are named with the reason, and the
-    pre-trigger that would resolve them is NOISE_MIN_BT / B of the narrowest such band, B from
-    the IEC 61260-1 base-10 band edges f_m·G^(±1/6) (independent of the DSP's band table)."""
+    """Bands whose noise the pre-trigger cannot bound are named with the reason, and the
+    pre-trigger that would resolve them is the longest the analysis states for those bands
+    (``required_pre_trigger_s`` of :mod:`dropkit.dsp.quality`)."""
     a, _ = assembled
     q = a.data["quality"]
-    assert q["noise_min_bt"] == NOISE_MIN_BT
     rows = [r for r in q["snr"] if r["unresolved_nominal_hz"]]
-    assert rows, "the 0.05 s pre-trigger cannot resolve the low bands"
+    assert rows, "the 0.05 s pre-trigger cannot bound the noise of the low bands"
     for r in rows:
         assert set(r["unresolved_nominal_hz"]) <= set(r["unreliable_nominal_hz"])
         f_low = min(r["unresolved_nominal_hz"])
-        fm = _exact_centre(f_low)
-        width = fm * (G ** (1 / 6) - G ** (-1 / 6))
-        assert r["pre_trigger_needed_s"] == pytest.approx(NOISE_MIN_BT / width, rel=1e-9)
-        assert "SNR unknown" in r["reason"] and "would resolve" in r["reason"]
+        assert r["pre_trigger_needed_s"] > 0.05
+        assert "too short to bound the noise" in r["reason"] and "would resolve" in r["reason"]
         assert f"{f_low:g}" in r["reason"]
+
+
+def test_snr_reasons_take_the_longest_required_pre_trigger() -> None:
+    bands = third_octave_bands(10.0, 40.0).records()
+    n = len(bands)
+    pa = {"reliable": [False, False] + [True] * (n - 2), "snr_threshold_db": 10.0,
+          "reliability_reason": [REASON_NOISE_SHORT] * 2 + [None] * (n - 2),
+          "required_pre_trigger_s": [2.5, 1.5] + [None] * (n - 2), "clipped": False}
+    r = rq.snr_reasons(bands, pa, noise_duration_s=0.4)
+    assert r["pre_trigger_needed_s"] == 2.5
+    assert r["unresolved_nominal_hz"] == [10.0, 12.5]
+    assert "(0.40 s)" in r["reason"] and "≥ 2.5 s would resolve them" in r["reason"]
 
 
 def _exact_centre(nominal_hz: float) -> float:
@@ -96,16 +105,13 @@ def test_snr_reasons_low_snr_and_clipped() -> None:
     bands = third_octave_bands(10.0, 40.0).records()
     n = len(bands)
     pa = {"snr_db": [5.0] + [30.0] * (n - 1), "reliable": [False] + [True] * (n - 1),
+          "reliability_reason": ["snr_below_threshold"] + [None] * (n - 1),
           "snr_threshold_db": 10.0, "clipped": False}
-    r = rq.snr_reasons(bands, pa, noise_duration_s=0.4, min_bt=2.0)
+    r = rq.snr_reasons(bands, pa, noise_duration_s=0.4)
     assert r["reason"] == "10 Hz: SNR below 10 dB" and r["pre_trigger_needed_s"] is None
     clipped = rq.snr_reasons(bands, {**pa, "clipped": True, "reliable": [False] * n},
-                             noise_duration_s=0.4, min_bt=2.0)
+                             noise_duration_s=0.4)
     assert clipped["reason"] == f"10–{bands[-1]['nominal_hz']:g} Hz: clipped channel"
-    stated = rq.snr_reasons(bands, {**pa, "reasons": ["too short pre-trigger"] + [None] * (n - 1),
-                                    "pre_trigger_to_resolve_s": 1.5},
-                            noise_duration_s=0.4, min_bt=2.0)
-    assert stated["reason"] == "10 Hz: too short pre-trigger"
 
 
 def test_levels_table_and_figure_grey_the_unreliable_bands(assembled) -> None:  # noqa: ANN001

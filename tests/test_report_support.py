@@ -162,7 +162,7 @@ def template_data(*, with_criteria: bool = True, fmax_hz: float = 600.0) -> dict
                 {"section": "mat", "drop": 6, "recording": "mat-0006", "reason": "double drop"}],
             "unit_assumed": [{"section": "mat", "drop": 2, "recording": "mat-0002",
                               "channel": "ch3", "position": "ballast", "unit_in": "m/s^2"}],
-            "snr_threshold_db": 10.0, "noise_min_bt": 2.0,
+            "snr_threshold_db": 10.0,
             "snr": [{"position": p, "section": s, "min_snr_db": 3.5,
                      "unreliable_nominal_hz": [4, 5], "unresolved_nominal_hz": [4],
                      "pre_trigger_needed_s": 2.3,

@@ -31,62 +31,42 @@ def _runs(nominal: Sequence[float], bands: Sequence[float]) -> str:
 
 #: the reason of an unreliable band whose SNR the noise stretch cannot estimate
 UNRESOLVED = "noise not resolved"
-#: the analysis' reason codes in words (SNR below threshold is worded with the threshold)
-REASON_TEXT = {REASON_NOISE_SHORT: UNRESOLVED, REASON_CLIPPED: "clipped channel",
-               REASON_SNR_LOW: "SNR below threshold"}
 
 
 def snr_reasons(bands: Sequence[Mapping[str, Any]], pa: Mapping[str, Any], *,
-                noise_duration_s: float | None, min_bt: float | None) -> dict[str, Any]:
+                noise_duration_s: float | None) -> dict[str, Any]:
     """Why the bands of one position and section are unreliable, from its analysis dict.
 
-    A band is unreliable because its channel clipped, because its SNR is below the threshold,
-    or because its SNR is unknown (``None``): the noise stretch of ``noise_duration_s`` seconds
-    is too short to estimate the noise energy of a band ``B`` Hz wide (time–bandwidth product
-    ``B·T`` below ``min_bt``, :data:`dropkit.dsp.quality.NOISE_MIN_BT`). The pre-trigger that
-    would resolve them is ``min_bt / B`` of the narrowest such band. Per-band reasons and a
-    resolving length the analysis states itself (keys ``reasons``, ``pre_trigger_to_resolve_s``)
-    take precedence.
+    The analysis gives a reason code per band (:mod:`dropkit.dsp.quality`): the channel clipped,
+    the SNR lower bound is below the threshold, or the noise stretch (``noise_duration_s``
+    seconds) is too short to bound the band's noise — then ``required_pre_trigger_s`` is the
+    pre-trigger that would; the longest over those bands is the one to record.
     """
+    n = len(bands)
     thr = float(pa.get("snr_threshold_db", 10.0))
     nominal = [float(b["nominal_hz"]) for b in bands]
-    snr = list(pa.get("snr_db") or [None] * len(bands))
-    reliable = list(pa.get("reliable") or [True] * len(bands))
-    given = pa.get("reasons") or pa.get("reliability_reason")
-    if not (isinstance(given, list) and len(given) == len(bands)):
-        given = None
-    else:  # the analysis' reason codes (dropkit.dsp.quality) in words
-        given = [REASON_TEXT.get(g, g) if g else None for g in given]
-        given = [f"SNR below {thr:g} dB" if g == REASON_TEXT[REASON_SNR_LOW] else g
-                 for g in given]
+    reliable = list(pa.get("reliable") or [True] * n)
+    codes = pa.get("reliability_reason") or [None] * n
+    per_band = pa.get("required_pre_trigger_s") or [None] * n
+    words = {REASON_NOISE_SHORT: UNRESOLVED, REASON_CLIPPED: "clipped channel",
+             REASON_SNR_LOW: f"SNR below {thr:g} dB"}
     why: list[str | None] = []
-    for i, ok in enumerate(reliable):
+    for ok, code in zip(reliable, codes, strict=True):
         if ok:
             why.append(None)
-        elif given is not None and given[i]:
-            why.append(str(given[i]))
         elif pa.get("clipped"):
-            why.append("clipped channel")
-        elif snr[i] is None:
-            why.append(UNRESOLVED)
+            why.append(words[REASON_CLIPPED])
         else:
-            why.append(f"SNR below {thr:g} dB")
+            why.append(words.get(code, words[REASON_SNR_LOW]))
     unresolved = [i for i, w in enumerate(why) if w == UNRESOLVED]
-    need = pa.get("pre_trigger_to_resolve_s")
-    per_band = pa.get("required_pre_trigger_s")
-    if need is None and unresolved and isinstance(per_band, list) and len(per_band) == len(bands):
-        known = [float(per_band[i]) for i in unresolved if per_band[i] is not None]
-        need = max(known) if known else None
-    if need is None and min_bt and unresolved:
-        need = min_bt / min(float(bands[i]["upper_hz"]) - float(bands[i]["lower_hz"])
-                            for i in unresolved)
+    known = [float(per_band[i]) for i in unresolved if per_band[i] is not None]
+    need = max(known) if known else None
     parts = []
     for reason in dict.fromkeys(w for w in why if w is not None):
         where = _runs([f for f, w in zip(nominal, why, strict=True) if w == reason], nominal)
         if reason == UNRESOLVED:
             held = "" if noise_duration_s is None else f" ({noise_duration_s:.2f} s)"
-            text = (f"the pre-trigger{held} is too short to bound the noise of these bands "
-                    "(SNR lower bound below the threshold)")
+            text = f"the pre-trigger{held} is too short to bound the noise of these bands"
             if need is not None:
                 text += f" (≥ {need:.1f} s would resolve them)"
         else:
@@ -109,9 +89,6 @@ def quality(
     SNR (with the reasons bands are unreliable), repeatability and exclusions from the section
     analyses (``SectionAnalysis`` dicts). ``noise_duration_s``: per section, the shortest
     pre-trigger noise stretch of its drops, s."""
-    from dropkit.dsp import quality as dq
-
-    min_bt = getattr(dq, "NOISE_MIN_BT", None)
     by_id = {r.id: r for r in recordings}
     clipped = [
         {"section": r.section, "drop": r.drop, "recording": r.id, "channel": ch.name,
@@ -136,12 +113,12 @@ def quality(
                 continue
             snr_thr = float(pa.get("snr_threshold_db", snr_thr))
             cut = {k: [v for v, keep in zip(pa[k], inside, strict=True) if keep]
-                   for k in ("snr_db", "reliable", "reasons")
+                   for k in ("snr_db", "reliable", "reliability_reason", "required_pre_trigger_s")
                    if isinstance(pa.get(k), list) and len(pa[k]) == len(inside)}
             vals = [v for v in cut.get("snr_db", []) if v is not None]
             bad = [b["nominal_hz"] for b, ok in zip(bands, cut["reliable"], strict=True)
                    if not ok]
-            why = snr_reasons(bands, {**pa, **cut}, min_bt=min_bt,
+            why = snr_reasons(bands, {**pa, **cut},
                               noise_duration_s=(noise_duration_s or {}).get(s["section"]))
             snr.append({"position": p, "section": s["section"],
                         "min_snr_db": min(vals) if vals else None,
@@ -163,6 +140,6 @@ def quality(
     return clean({
         "clipped": clipped, "salvaged": salvaged, "excluded": excluded,
         "unit_assumed": unit_assumed,
-        "snr_threshold_db": snr_thr, "snr": snr, "noise_min_bt": min_bt,
+        "snr_threshold_db": snr_thr, "snr": snr,
         "repeatability_threshold_db": rep_thr, "repeatability": rep,
     })

@@ -130,7 +130,6 @@ SCHEMA: dict[str, Any] = {
                                  drop=nul(I), recording=S, channel=S, position=S, unit_in=S),
                              ""),
             snr_threshold_db=N,
-            noise_min_bt=d(nul(N), "smallest time–bandwidth product of a resolved noise band"),
             snr=arr(obj("SNR summary of one position and section.", position=S, section=S,
                         min_snr_db=d(nul(N), "lowest known band SNR"),
                         unreliable_nominal_hz=arr(N, ""),
