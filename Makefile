@@ -1,10 +1,11 @@
-# dropkit — two commands do everything on a fresh machine: `make demo` and `make test`.
+# dropkit — two commands do everything on a fresh machine: `make demo` and `make test`
+# (`make docs` builds the documentation site).
 PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 STORE  ?= demo-store
 
-.PHONY: demo test lint install install-test clean
+.PHONY: demo test lint docs install install-test install-docs clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -18,8 +19,13 @@ $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $@ $(VENV)/.installed
 
+$(VENV)/.installed-docs: pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install --quiet -e '.[docs]'
+	touch $@ $(VENV)/.installed
+
 install: $(VENV)/.installed
 install-test: $(VENV)/.installed-test
+install-docs: $(VENV)/.installed-docs
 
 demo: install
 	rm -rf $(STORE)
@@ -33,10 +39,14 @@ demo: install
 		--out reports/demo-report.pdf --date 2026-03-20 --status draft
 
 lint: install-test
-	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/ruff check src tests benchmarks docs
 
 test: install-test lint
 	$(BIN)/python -m pytest -n 2 -q
 
+# the documentation site into build/site (warnings are errors; tests/test_docs.py builds it too)
+docs: install-docs
+	$(BIN)/mkdocs build --strict
+
 clean:
-	rm -rf $(VENV) $(STORE) reports/*.pdf
+	rm -rf $(VENV) $(STORE) reports/*.pdf build/site

@@ -87,7 +87,7 @@ NOISE_OVERSAMPLING = 2
 def site_params(*, mat: bool, height_m: float = DROP_HEIGHT_M) -> Any:
     """The perturbed site's parameter set for one section (a :class:`~dropkit.sim.TrackParams`).
 
-    Shipped set (Hou et al. Table 1 + issue 4) with: ballast stiffness scattered per sleeper
+    Shipped set (Hou et al. Table 1 + dropkit choices) with: ballast stiffness scattered per sleeper
     (CoV :data:`BALLAST_STIFFNESS_SCATTER`, seed :data:`SITE_SEEDS`), pad damping ×
     :data:`PAD_DAMPING_FACTOR`, and the drop height ``height_m`` [m].
     """

@@ -1,4 +1,4 @@
-// dropkit default report template — helpers shared by the sections.
+// dropkit default report template — functions shared by the sections.
 // A company template may import this file or replace it; nothing here reaches the network.
 
 #let accent = rgb("#1f3a5f")

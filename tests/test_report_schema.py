@@ -1,4 +1,4 @@
-"""The template data schema: the shipped schema.json and the README table are generated from
+"""The template data schema: the shipped schema.json and the docs' field table are generated from
 ``dropkit.report.schema``, and the data the builders produce fits it exactly (no field missing,
 none undocumented, every type and enum respected)."""
 
@@ -64,7 +64,7 @@ def test_shipped_schema_json_is_current() -> None:
     assert shipped == schema.schema_json()
 
 
-def test_readme_documents_every_field() -> None:
-    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+def test_docs_document_every_field() -> None:
+    page = (ROOT / "docs/guide/report-data.md").read_text(encoding="utf-8")
     for line in schema.markdown_table().splitlines():
-        assert line in readme, line
+        assert line in page, line

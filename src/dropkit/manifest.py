@@ -1,6 +1,6 @@
 """Campaign manifest (TOML): which files belong to which section and drop, and how to read them.
 
-Schema (issue 2)::
+Schema::
 
     [campaign]
     id = "site-2026-03"

@@ -24,7 +24,8 @@ from dropkit.dsp.iec61260 import Bands
 from dropkit.dsp.levels import BandLevels
 from dropkit.errors import AnalysisError
 
-#: bands below this SNR are unreliable, dB (issue 3)
+#: bands below this SNR are unreliable, dB (dropkit choice: noise 10 dB down changes a band
+#: level by at most 0.4 dB)
 DEFAULT_SNR_MIN_DB: float = 10.0
 #: smallest time–bandwidth product B·T_noise (band width × noise stretch, Hz·s) at which a band's
 #: noise energy is estimated. The band energy of Gaussian noise over T is ≈ χ² with 2·B·T degrees
@@ -33,7 +34,7 @@ DEFAULT_SNR_MIN_DB: float = 10.0
 #: dominated by scatter (and by the stretch's mean removal near DC). With the usual 0.09 s
 #: pre-trigger only bands from 100 Hz (B = 23 Hz) qualify; longer pre-triggers lower that.
 NOISE_MIN_BT: float = 2.0
-#: repeatability threshold, dB, and the band range it is judged over, Hz (issue 3)
+#: repeatability threshold, dB, and the band range it is judged over, Hz (dropkit choice)
 DEFAULT_REPEATABILITY_DB: float = 3.0
 REPEATABILITY_FMIN_HZ: float = 10.0
 REPEATABILITY_FMAX_HZ: float = 200.0
@@ -156,7 +157,7 @@ def repeatability(
     fmin_hz: float = REPEATABILITY_FMIN_HZ,
     fmax_hz: float = REPEATABILITY_FMAX_HZ,
 ) -> Repeatability:
-    """Flag drops whose levels deviate from the section median (issue 3, default 3 dB, 10–200 Hz).
+    """Flag drops whose levels deviate from the section median (default 3 dB, 10–200 Hz).
 
     Parameters
     ----------

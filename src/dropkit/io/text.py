@@ -1,4 +1,4 @@
-"""Shared helpers of the text readers (:mod:`dropkit.io.csv`, :mod:`dropkit.io.lvm`).
+"""Shared functions of the text readers (:mod:`dropkit.io.csv`, :mod:`dropkit.io.lvm`).
 
 - :func:`read_head` / :func:`detect_encoding` / :func:`decode_head`: the first bytes of a file,
   its encoding (BOM, then UTF-8, then GB18030, then cp1252) and its first lines with byte offsets;

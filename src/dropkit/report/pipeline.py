@@ -165,8 +165,8 @@ class Prediction:
 
 
 def _sim_info(sim_dict: Mapping[str, Any]) -> tuple[int | None, float | None]:
-    """Mode count and time step from ``DropSimulation.to_dict()`` (names as the simulator
-    team spells them)."""
+    """Mode count and time step from ``DropSimulation.to_dict()`` (the names
+    ``DropSimulation.to_dict()`` uses)."""
     def first(*keys: str) -> Any:
         for k in keys:
             for d in (sim_dict, sim_dict.get("model") or {}, sim_dict.get("solver") or {}):

@@ -2,7 +2,8 @@
 
 ``schema.json`` next to this module is generated from :data:`SCHEMA`
 (``python -m dropkit.report.schema > src/dropkit/report/schema.json``; a test keeps them equal),
-and the README's table from :func:`markdown_table` (``python -m dropkit.report.schema --markdown``).
+and the table of ``docs/guide/report-data.md`` from :func:`markdown_table`
+(``python -m dropkit.report.schema --markdown``).
 Units are in the field names (``_hz``, ``_db``, ``_m_s2``, ``_kg``, ``_mm``, ``_s``).
 """
 

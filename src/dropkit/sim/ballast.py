@@ -2,8 +2,7 @@
 
 The load under a half-sleeper of effective length ``l_e`` and base width ``l_b`` spreads through a
 ballast layer of height ``h_b`` within a frustum of stress-distribution angle ``α`` (Zhai, Wang &
-Lin 2004, eqs. (1)–(3), without the overlap of neighbouring pyramids; formulas as in dropkit
-issue 4):
+Lin 2004, eqs. (1)–(3), without the overlap of neighbouring pyramids):
 
     M_b = ρ h_b [ l_e l_b + (l_e + l_b) h_b tan α + 4/3 h_b² tan² α ]
     K_b = 2 (l_e − l_b) tan α E_b / ln[ l_e (l_b + 2 h_b tan α) / (l_b (l_e + 2 h_b tan α)) ]
@@ -12,10 +11,11 @@ With ``ballast.pyramid = "overlap"`` the overlap of neighbouring pyramids is tak
 (Zhai, Wang & Lin 2004, the case h_b > h₀; :func:`overlap_pyramid`): where the sleeper spacing
 l_s is smaller than the pyramid base, the frustum grows in both directions only down to
 h₀ = (l_s − l_b)/(2 tan α); below h₀ its length along the rail is capped at l_s while its
-transverse width keeps growing. The default ``"isolated"`` keeps issue 4's formulas above.
+transverse width keeps growing. The default ``"isolated"`` keeps the formulas above.
 
 The ballast mat under the pyramid has stiffness = bedding modulus × base area
-``(l_e + 2 h_b tan α)(l_b + 2 h_b tan α)`` (issue 4).
+``(l_e + 2 h_b tan α)(l_b + 2 h_b tan α)`` (dropkit choice: the bedding modulus of Hou et al.
+Table 1 acts on the whole pyramid base).
 
 References
 ----------
@@ -52,13 +52,13 @@ class Pyramid:
 
 
 def pyramid(b: BallastParams, *, spacing_m: float | None = None) -> Pyramid:
-    """Zhai's pyramid mass, stiffness and base area (Zhai et al. 2004; issue 4 formulas).
+    """Zhai's pyramid mass, stiffness and base area (Zhai et al. 2004).
 
     Parameters
     ----------
     b : BallastParams
         ρ [kg/m³], E_b [Pa], h_b [m], l_e [m], l_b [m], α [deg]; ``b.pyramid`` chooses the
-        isolated (issue 4) or the overlapping (:func:`overlap_pyramid`) pyramid.
+        isolated or the overlapping (:func:`overlap_pyramid`) pyramid.
     spacing_m : float, optional
         Sleeper spacing l_s [m]; needed for ``b.pyramid == "overlap"``.
 
@@ -88,8 +88,8 @@ def pyramid(b: BallastParams, *, spacing_m: float | None = None) -> Pyramid:
 
 
 def base_area_m2(b: BallastParams) -> float:
-    """Pyramid base area (l_e + 2 h_b tan α)(l_b + 2 h_b tan α) [m²] (issue 4; also used for the
-    overlapping pyramid: the mat is specified on the full base, a documented choice)."""
+    """Pyramid base area (l_e + 2 h_b tan α)(l_b + 2 h_b tan α) [m²] (also used for the
+    overlapping pyramid: dropkit choice, the mat is specified on the full base)."""
     t = math.tan(math.radians(b.angle_deg))
     h = b.height_m
     return (b.effective_length_m + 2.0 * h * t) * (b.base_width_m + 2.0 * h * t)
@@ -112,8 +112,7 @@ def overlap_pyramid(b: BallastParams, *, spacing_m: float) -> tuple[float, float
               + ln[(l_e + 2 h_b tan α) / (l_e + 2 h₀ tan α)] / (2 tan α E_b l_s).
 
     Without overlap (h₀ ≥ h_b) this is the isolated pyramid. For the shipped Table 1 values
-    (l_s = 0.6 m): h₀ = 0.234 m, M_b = 542 kg, K_b = 1.42e8 N/m (Zhai's overlap case). This is
-    the reviewer's reference implementation (formerly in benchmarks/sim_sensitivity.py).
+    (l_s = 0.6 m): h₀ = 0.234 m, M_b = 542 kg, K_b = 1.42e8 N/m (Zhai's overlap case).
 
     Parameters
     ----------
@@ -154,7 +153,7 @@ def ballast_stiffness_n_m(b: BallastParams, *, spacing_m: float | None = None) -
 
 def mat_stiffness_n_m(m: MatParams, b: BallastParams) -> float:
     """Mat stiffness [N/m] per half-sleeper: ``m.stiffness_n_m`` when given, else bedding modulus
-    [N/m³] × pyramid base area [m²] (issue 4)."""
+    [N/m³] × pyramid base area [m²] (see the module docstring)."""
     if m.stiffness_n_m is not None:
         return m.stiffness_n_m
     return m.bedding_modulus_n_m3 * base_area_m2(b)

@@ -1,7 +1,8 @@
 """Track, wheel and drop parameters of the simulator: one frozen, hashable parameter set.
 
-The shipped set ``data/paper_table1.toml`` is Hou et al. Table 1 completed by dropkit issue 4
-(every value carries its source there). SI units throughout; names carry the unit.
+The shipped set ``data/paper_table1.toml`` is Hou et al. Table 1, completed where the paper gives
+no value (every value carries its source there; ``docs/model.md`` tabulates them). SI units
+throughout; names carry the unit.
 
 >>> p = load_params(overrides={"rail.element_length_m": 0.3, "mat.damping_n_s_m": "1.36e6"})
 >>> p.rail.element_length_m
@@ -29,11 +30,11 @@ from typing import Any
 
 from dropkit.errors import ModelError
 
-#: the shipped parameter set (Hou et al. Table 1 + issue 4)
+#: the shipped parameter set (Hou et al. Table 1, completed by dropkit choices)
 SHIPPED_PARAMS = "paper_table1.toml"
 
 #: Hou et al. Table 1's literal mat damping [N s/m]. It locks the mat above ~3 Hz (cω/k ≈ 15 at
-#: 50 Hz), contradicting the paper's own results, so the shipped default is 1.36e4 (issue 4).
+#: 50 Hz), contradicting the paper's own results, so the shipped default is 1.36e4 (dropkit choice).
 #: The variant: ``load_params(overrides={"mat.damping_n_s_m": PAPER_MAT_DAMPING_N_S_M})``.
 PAPER_MAT_DAMPING_N_S_M = 1.36e6
 
@@ -91,7 +92,7 @@ class RailParams:
 
 @dataclass(frozen=True)
 class SupportParams:
-    """Support positions x = first_m + spacing_m · j (issue 4)."""
+    """Support positions x = first_m + spacing_m · j (dropkit choice: the drop point mid-span)."""
 
     spacing_m: float
     first_m: float
@@ -139,7 +140,7 @@ class BallastParams:
     damping_n_s_m: float
     mass_kg: float | None = None
     stiffness_n_m: float | None = None
-    #: "isolated": issue 4's pyramid formulas (neighbouring pyramids do not overlap);
+    #: "isolated": Zhai's pyramid formulas with neighbouring pyramids not overlapping;
     #: "overlap": Zhai et al. (2004)'s case with overlapping neighbours (dropkit.sim.ballast)
     pyramid: str = "isolated"
 
@@ -158,7 +159,7 @@ class BallastParams:
 
 @dataclass(frozen=True)
 class MatParams:
-    """Ballast mat in series between ballast mass and subgrade (issue 4)."""
+    """Ballast mat in series between ballast mass and subgrade (Hou et al. Sec. 2.2.3)."""
 
     bedding_modulus_n_m3: float
     damping_n_s_m: float
@@ -401,9 +402,9 @@ def load_params(path: str | Path | None = None, *,
     ----------
     path : str or Path, optional
         A TOML parameter file with the sections of :class:`TrackParams`. None: the shipped set
-        (Hou et al. Table 1 + issue 4, ``dropkit/sim/data/paper_table1.toml``). A file must give
-        every key that has no default; absent optional keys (``ballast.mass_kg``, …) mean
-        "computed".
+        (Hou et al. Table 1 + dropkit choices, ``dropkit/sim/data/paper_table1.toml``). A file
+        must give every key that has no default; absent optional keys (``ballast.mass_kg``, …)
+        mean "computed".
     overrides : mapping, optional
         ``{"section.key": value}``; string values are parsed as TOML values when possible.
 

@@ -19,7 +19,7 @@ TrackModel API (what the time integrator and the receptance use)
 - ``nearest_support(x_m) -> int``; ``sleeper_dof_near(x_m)``, ``ballast_dof_near(x_m)``.
 - ``unit_vector(dof) -> ndarray`` (n_dof,).
 
-Physics per support j at x_j (issue 4; Hou et al. Sec. 2.2.3, Table 1): pad spring-damper between
+Physics per support j at x_j (Hou et al. Sec. 2.2.3, Table 1): pad spring-damper between
 the rail point at x_j and the half-sleeper mass; ballast spring-damper sleeper → ballast mass
 (Zhai pyramid, :mod:`dropkit.sim.ballast`); shear spring-dampers between neighbouring ballast
 masses; subgrade spring-damper ballast → ground, or with ``mat=True``: ballast → mat

@@ -1,0 +1,99 @@
+"""MkDocs hooks of dropkit's documentation site (``mkdocs.yml``: ``hooks:``).
+
+Two jobs, both dropkit choices that keep ``mkdocs build --strict`` independent of which pages and
+modules exist at build time:
+
+- *optional pages*: nav entries whose file is listed under ``extra.optional_pages`` are dropped
+  when the file is absent (pages written on other branches); any other missing page stays an
+  error;
+- *home page*: ``index.md`` is the repository's ``README.md`` (links into ``docs/`` rewritten), so
+  the two never drift apart;
+- *API reference*: one generated page per package of ``src/dropkit`` (the package's top-level
+  modules for ``dropkit`` itself), each a list of mkdocstrings ``:::`` blocks for every public
+  module found on disk, so a module added or removed never leaves the reference stale.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from mkdocs.structure.files import File, Files
+
+#: packages documented in the reference, in nav order; "" = the top-level modules of dropkit
+PACKAGES = ("", "io", "store", "dsp", "sim", "report")
+#: packages left out: the CLI is documented by the user guide (its modules are typer commands)
+SKIPPED_PACKAGES = ("cli",)
+REFERENCE_DIR = "reference"
+
+
+def _src(config: Any) -> Path:
+    return Path(config["config_file_path"]).parent / "src" / "dropkit"
+
+
+def _modules(src: Path, package: str) -> list[str]:
+    """Dotted names of the public modules of ``package`` (``""``: dropkit's own modules)."""
+    folder = src / package if package else src
+    names = []
+    if package:
+        names.append(f"dropkit.{package}")
+    for path in sorted(folder.glob("*.py")):
+        if path.name.startswith("_"):
+            continue
+        names.append(".".join(p for p in ("dropkit", package, path.stem) if p))
+    return names
+
+
+def _page_uri(package: str) -> str:
+    return f"{REFERENCE_DIR}/{package or 'dropkit'}.md"
+
+
+def _filter_nav(items: list[Any], docs_dir: Path, optional: set[str]) -> list[Any]:
+    """``items`` without the optional pages whose file is absent (recursively)."""
+    kept: list[Any] = []
+    for item in items:
+        if isinstance(item, dict):
+            ((title, value),) = item.items()
+            if isinstance(value, list):
+                sub = _filter_nav(value, docs_dir, optional)
+                if sub:
+                    kept.append({title: sub})
+                continue
+            item_path = value
+        else:
+            item_path = item
+        absent = isinstance(item_path, str) and not (docs_dir / item_path).is_file()
+        if absent and item_path in optional:
+            continue
+        kept.append(item)
+    return kept
+
+
+def on_config(config: Any) -> Any:
+    docs_dir = Path(config["docs_dir"])
+    optional = set(config["extra"].get("optional_pages", []))
+    nav = _filter_nav(list(config["nav"] or []), docs_dir, optional)
+    reference = [{f"dropkit.{p}" if p else "dropkit": _page_uri(p)} for p in PACKAGES]
+    nav.append({"API reference": reference})
+    config["nav"] = nav
+    return config
+
+
+def _home_page(config: Any) -> str:
+    """README.md with its links into ``docs/`` made relative to the site root."""
+    readme = (Path(config["config_file_path"]).parent / "README.md").read_text(encoding="utf-8")
+    return readme.replace("](docs/", "](")
+
+
+def on_files(files: Files, config: Any) -> Files:
+    files.append(File.generated(config, "index.md", content=_home_page(config)))
+    src = _src(config)
+    for package in PACKAGES:
+        title = f"dropkit.{package}" if package else "dropkit"
+        blocks = "\n\n".join(f"::: {name}" for name in _modules(src, package))
+        intro = (
+            f"# {title}\n\nGenerated from the docstrings (numpydoc) of every public module"
+            f"{' of the package' if package else ' at the top of the package'}.\n\n"
+        )
+        files.append(File.generated(config, _page_uri(package), content=intro + blocks + "\n"))
+    return files

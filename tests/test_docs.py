@@ -1,0 +1,78 @@
+"""The documentation site builds with warnings as errors, and the README stays short.
+
+Truth: ``mkdocs build --strict`` exits 0 (a broken link, a missing page, an unparsable
+docstring section or a module that griffe cannot load are all warnings, hence errors), and the
+built pages hold what the nav promises (the API reference has every module's objects). The
+optional-page rule of ``docs/hooks.py`` is checked on a hand-made nav.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+#: the README's length limit (a short README; everything else lives in docs/)
+README_MAX_LINES = 150
+
+
+def _hooks():
+    spec = importlib.util.spec_from_file_location("dropkit_docs_hooks", ROOT / "docs/hooks.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_readme_is_short() -> None:
+    n = len((ROOT / "README.md").read_text(encoding="utf-8").splitlines())
+    assert n <= README_MAX_LINES, f"README.md has {n} lines (limit {README_MAX_LINES})"
+
+
+def test_docs_build_strict(tmp_path: Path) -> None:
+    site = tmp_path / "site"
+    proc = subprocess.run(
+        [sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir", str(site)],
+        cwd=ROOT, capture_output=True, text=True, timeout=300,
+        env={**_env(), "NO_MKDOCS_2_WARNING": "1"},
+    )
+    assert proc.returncode == 0, proc.stderr[-4000:]
+    assert "WARNING" not in proc.stderr, proc.stderr[-4000:]
+    home = (site / "index.html").read_text(encoding="utf-8")
+    assert "five-minute tour" in home  # the home page is the README
+    for page in ("guide/formats", "guide/analysis", "guide/simulation", "guide/report",
+                 "guide/report-data", "model", "verification", "benchmarks", "decisions"):
+        assert (site / page / "index.html").is_file(), page
+    # the API reference is generated from the docstrings of every module on disk
+    dsp = (site / "reference/dsp/index.html").read_text(encoding="utf-8")
+    assert 'id="dropkit.dsp.il.insertion_loss"' in dsp
+    assert 'id="dropkit.dsp.il.combine_interval"' in dsp
+    store = (site / "reference/store/index.html").read_text(encoding="utf-8")
+    assert 'id="dropkit.store.store.Store"' in store
+    for module in _hooks()._modules(ROOT / "src/dropkit", "sim"):
+        assert f'id="{module}"' in (site / "reference/sim/index.html").read_text(encoding="utf-8")
+
+
+def _env() -> dict[str, str]:
+    import os
+
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT / "src"), env.get("PYTHONPATH")]))
+    return env
+
+
+def test_optional_pages_are_dropped_only_when_absent(tmp_path: Path) -> None:
+    (tmp_path / "present.md").write_text("# p\n", encoding="utf-8")
+    nav = [
+        {"Home": "index.md"},
+        {"Guide": [{"Present": "present.md"}, {"Later": "later.md"}]},
+        {"Only later": [{"Later": "later.md"}]},
+        {"Typo": "typo.md"},
+        "later.md",
+    ]
+    kept = _hooks()._filter_nav(nav, tmp_path, {"later.md", "present.md"})
+    # absent optional pages vanish (and a section left empty with them); a missing page that is
+    # not optional stays, so the strict build reports it
+    assert kept == [{"Home": "index.md"}, {"Guide": [{"Present": "present.md"}]},
+                    {"Typo": "typo.md"}]
