@@ -65,21 +65,31 @@ def test_kill_at_failpoint_then_verify(tmp_path, failpoint):
 
 
 def test_kill_at_random_instants(tmp_path):
-    """SIGKILL a looping writer twice at random instants; the store stays consistent."""
+    """SIGKILL a looping writer twice at random instants *after* it has committed a random
+    number of recordings (read from its output), so the kill always lands mid-work: every
+    recording reported committed survives, and the store stays consistent."""
     root = tmp_path / "store"
     Store(root)
     rnd = random.Random(20261213)
     seeds = list(range(1000, 1400))
+    committed: set[str] = set()
     for _ in range(2):
         proc = spawn_writer(root, seeds)
         assert proc.stdout.readline().strip() == "ready"
-        time.sleep(rnd.uniform(0.05, 0.4))
+        # the second writer first meets the first one's recordings as duplicates
+        for _ in range(len(committed) + rnd.randint(3, 8)):
+            status, rid = proc.stdout.readline().split()
+            assert status in ("ingested", "duplicate")
+            committed.add(rid)
+        time.sleep(rnd.uniform(0.0, 0.05))  # then anywhere inside the next publish sequence
         proc.send_signal(signal.SIGKILL)
         proc.communicate(timeout=60)
+        assert proc.returncode == -signal.SIGKILL  # killed, not finished
         store = Store.__new__(Store)  # open without the cleanup an ingest would do
         Store.__init__(store, root)
         report = store.verify()
         assert report.ok, report.problems
+        assert committed <= {info.id for info in store.recordings()}
         # no half file is visible: every Parquet file under data/ (orphans too) is complete
         for path in (root / "data").glob("*/*.parquet"):
             assert pq.read_metadata(path).num_rows == 2_000
@@ -88,6 +98,6 @@ def test_kill_at_random_instants(tmp_path):
                 store.load(info.id).data, make_recording(info.drop).data
             )
     n = Store(root).verify(repair=True).n_recordings
-    assert n > 0
+    assert n >= len(committed) >= 6
     final = Store(root).verify()
     assert final.ok and final.orphans == () and final.n_recordings == n

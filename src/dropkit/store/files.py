@@ -5,6 +5,19 @@ visible to readers of ``data/`` or ``raw/``), flushed to disk, made read-only, t
 into place (atomic on POSIX) and its directory flushed. A process killed at any instant leaves
 either no file or the complete file at the final path, plus at most a temp file that the next
 run (or ``verify --repair``) removes.
+
+Portability (dropkit choice: the same store works on Linux, macOS and Windows, where most
+acquisition software runs). Each POSIX-only call has a fallback, chosen by feature, not by
+platform name, so the fallbacks are testable anywhere:
+
+- directories are flushed only where they can be opened (``os.O_DIRECTORY``); without it
+  (Windows) the rename's metadata is left to the file system's journal (NTFS journals it);
+- a file is opened for ``fsync`` read-write where read-only descriptors cannot be flushed
+  (Windows' ``_commit`` needs write access);
+- published files are read-only; deleting or replacing one first clears its read-only bit,
+  which Windows requires (POSIX needs only the folder's write permission);
+- the growing-file hasher reads with ``os.preadv`` where it exists, else with seek + readinto
+  on a descriptor of its own.
 """
 
 from __future__ import annotations
@@ -12,6 +25,8 @@ from __future__ import annotations
 import hashlib
 import os
 import shutil
+import stat
+import sys
 import tempfile
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
@@ -24,7 +39,12 @@ BLOCK_BYTES = 1024 * 1024
 
 
 def fsync_dir(path: Path) -> None:
-    """Flush a directory entry (after a rename or unlink) to disk."""
+    """Flush a directory entry (after a rename or unlink) to disk.
+
+    A no-op where directories cannot be opened (no ``os.O_DIRECTORY``, i.e. Windows).
+    """
+    if not hasattr(os, "O_DIRECTORY"):
+        return
     fd = os.open(path, os.O_RDONLY | os.O_DIRECTORY)
     try:
         os.fsync(fd)
@@ -41,12 +61,18 @@ def temp_file(tmp_dir: Path, *, suffix: str = "") -> Iterator[Path]:
     try:
         yield path
     finally:
-        path.unlink(missing_ok=True)
+        remove(path)  # it may have been made read-only already
+
+
+def _fsync_flags() -> int:
+    """Open flags of a descriptor that ``os.fsync`` accepts: read-only on POSIX, read-write on
+    Windows (``_commit`` refuses read-only descriptors)."""
+    return os.O_RDWR if os.name == "nt" else os.O_RDONLY
 
 
 def fsync_file(path: Path) -> None:
     """Flush a closed file's data to disk and make it read-only (published files are immutable)."""
-    fd = os.open(path, os.O_RDONLY)
+    fd = os.open(path, _fsync_flags())
     try:
         os.fsync(fd)
     finally:
@@ -54,11 +80,26 @@ def fsync_file(path: Path) -> None:
     os.chmod(path, 0o444)
 
 
+def make_writable(path: Path) -> None:
+    """Clear the read-only bit of an existing file, so that it can be deleted or replaced on
+    Windows (``os.chmod`` only toggles that attribute there); nothing when ``path`` is absent."""
+    try:
+        mode = os.lstat(path).st_mode
+    except FileNotFoundError:
+        return
+    if not stat.S_ISDIR(mode) and not mode & stat.S_IWRITE:
+        os.chmod(path, stat.S_IMODE(mode) | stat.S_IWRITE)
+
+
 def publish(tmp: Path, final: Path) -> None:
-    """Atomically move the complete, fsynced ``tmp`` to ``final`` and flush the directory."""
+    """Atomically move the complete, fsynced ``tmp`` to ``final`` and flush the directory.
+
+    An existing ``final`` (a damaged file being rebuilt) is replaced, read-only or not.
+    """
     if not final.parent.is_dir():
         final.parent.mkdir(parents=True, exist_ok=True)
         fsync_dir(final.parent.parent)  # the new folder's own entry (e.g. raw/ab, section=x)
+    make_writable(final)
     os.replace(tmp, final)
     fsync_dir(final.parent)
 
@@ -82,16 +123,26 @@ class GrowingFileHasher:
     """
 
     def __init__(self, path: Path) -> None:
-        self._fd = os.open(path, os.O_RDONLY)
+        self._fd = os.open(path, os.O_RDONLY | getattr(os, "O_BINARY", 0))
         self._h = hashlib.sha256()
         self._done = 0
         self._buf = bytearray(BLOCK_BYTES)
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="sha256")
 
+    def _read_at(self, view: memoryview, offset: int) -> int:
+        """Read into ``view`` from ``offset``: ``os.preadv`` where it exists, else seek + read
+        (the descriptor is this object's own and read on one thread only)."""
+        if hasattr(os, "preadv"):
+            return os.preadv(self._fd, [view], offset)
+        os.lseek(self._fd, offset, os.SEEK_SET)
+        data = os.read(self._fd, len(view))
+        view[: len(data)] = data
+        return len(data)
+
     def _hash_to(self, end: int) -> None:
         view = memoryview(self._buf)
         while self._done < end:
-            n = os.preadv(self._fd, [view[: min(len(view), end - self._done)]], self._done)
+            n = self._read_at(view[: min(len(view), end - self._done)], self._done)
             if n == 0:
                 raise OSError(f"file ends at {self._done} bytes, expected {end}")
             self._h.update(view[:n])
@@ -133,9 +184,29 @@ def sha256_and_size(path: Path) -> tuple[str, int]:
     return h.hexdigest(), size
 
 
+def _clear_readonly_and_retry(func, path, _exc) -> None:  # noqa: ANN001 - shutil.rmtree hook
+    """``shutil.rmtree`` error hook: clear the read-only bit and retry once (best effort, as
+    ``ignore_errors``: whatever is left is an orphan for ``verify --repair``)."""
+    try:
+        make_writable(Path(path))
+        func(path)
+    except OSError:
+        pass
+
+
 def remove(path: Path) -> None:
-    """Remove a (possibly read-only) file or an empty-or-not directory, if it exists."""
+    """Remove a (possibly read-only) file or an empty-or-not directory, if it exists.
+
+    Read-only files (every published file) get their read-only bit cleared first where the
+    deletion needs it (Windows)."""
     if path.is_dir() and not path.is_symlink():
-        shutil.rmtree(path, ignore_errors=True)
-    else:
+        if sys.version_info >= (3, 12):
+            shutil.rmtree(path, onexc=_clear_readonly_and_retry)
+        else:  # Python 3.11
+            shutil.rmtree(path, onerror=_clear_readonly_and_retry)
+        return
+    try:
+        path.unlink(missing_ok=True)
+    except PermissionError:
+        make_writable(path)
         path.unlink(missing_ok=True)

@@ -6,7 +6,7 @@ Layout::
     <store>/raw/ab/abcdef…                       immutable source bytes, named by SHA-256
     <store>/data/section=<name>/<id>.parquet     one file per recording (see store/parquet.py)
     <store>/tmp/                                 temp files of in-flight writes (never read)
-    <store>/.lock                                flock: writers shared, cleanup exclusive
+    <store>/.lock                                file lock: writers shared, cleanup exclusive
 
 Crash safety. A recording is published in this order: decode the source; write the raw copy
 and the Parquet file completely under ``tmp/`` and fsync them; take the catalog's write lock
@@ -15,8 +15,10 @@ and fsync their folders, insert the rows, ``COMMIT`` (``synchronous=FULL``). A p
 at any instant therefore leaves no catalog row without its files and no partial file at a
 final path; what it can leave is a temp file or a published file without a row (an *orphan*).
 Orphans are removed by the next ingest or by ``verify(repair=True)``, but only while no other
-writer is active: every writer holds a shared ``flock`` on ``.lock`` for the whole ingest,
-cleanup needs it exclusively, and the kernel drops a killed process's lock.
+writer is active: every writer holds ``.lock`` shared for the whole ingest, cleanup needs it
+exclusively, and the operating system drops a killed process's lock. The lock is filelock's
+``ReadWriteLock`` (SQLite's file locking: ``fcntl`` locks on POSIX, ``LockFileEx`` on Windows),
+so the same store works on every platform dropkit runs on.
 
 Concurrency. Writers decode and write temp files in parallel and serialise only on the short
 publish-and-insert step. The same bytes ingested twice at once produce one recording; the
@@ -36,13 +38,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-try:  # POSIX advisory locks; elsewhere (Windows) writers do not lock and only
-    import fcntl  # `verify --repair` removes orphans (run it when no ingest is running)
-
-    LOCK_SH, LOCK_EX = fcntl.LOCK_SH, fcntl.LOCK_EX
-except ImportError:  # pragma: no cover - not on Linux/macOS
-    fcntl = None  # type: ignore[assignment]
-    LOCK_SH, LOCK_EX = 1, 2
+from filelock import ReadWriteLock, Timeout
 
 from dropkit.errors import DropkitError, ReaderError, StoreError
 from dropkit.ingest import drop_from_name, prepare_recording, recording_id
@@ -63,6 +59,10 @@ from dropkit.store.parquet import read_recording, write_recording
 from dropkit.store.results import IngestResult, Problem, RecordingInfo, VerifyReport
 from dropkit.store.sanitize import path_component
 
+#: the two modes of the store lock ``.lock``: shared (writers) and exclusive (cleanup)
+LOCK_SH, LOCK_EX = "shared", "exclusive"
+LOCK_FILE = ".lock"
+
 #: environment variable naming a failpoint at which the process SIGKILLs itself (crash tests)
 FAILPOINT_ENV = "DROPKIT_FAILPOINT"
 
@@ -72,7 +72,9 @@ Progress = Callable[[IngestResult], None]
 def _failpoint(name: str) -> None:
     """Test hook: die here, as a power cut or ``kill -9`` would, when asked to."""
     if os.environ.get(FAILPOINT_ENV) == name:
-        os.kill(os.getpid(), signal.SIGKILL)
+        if hasattr(signal, "SIGKILL"):
+            os.kill(os.getpid(), signal.SIGKILL)
+        os._exit(137)  # no SIGKILL (Windows): exit at once, nothing flushed or cleaned up
 
 
 def _now() -> str:
@@ -130,21 +132,27 @@ class Store:
 
     # -- locking and cleanup -----------------------------------------------------------------
     @contextmanager
-    def _flock(self, mode: int, *, blocking: bool = True) -> Iterator[bool]:
-        """Hold ``.lock`` shared (writers) or exclusive (cleanup); yields whether it is held."""
-        if fcntl is None:  # pragma: no cover - no advisory locks: only explicit repair cleans
-            yield mode == LOCK_SH or blocking
-            return
-        fd = os.open(self.root / ".lock", os.O_RDWR | os.O_CREAT, 0o644)
+    def _flock(self, mode: str, *, blocking: bool = True) -> Iterator[bool]:
+        """Hold ``.lock`` shared (writers) or exclusive (cleanup); yields whether it is held.
+
+        One lock object per hold (``is_singleton=False``), so that holds of two threads or two
+        Store objects in one process conflict exactly as two processes' do.
+        """
+        lock = ReadWriteLock(self.root / LOCK_FILE, is_singleton=False)
+        acquire = lock.acquire_read if mode == LOCK_SH else lock.acquire_write
         try:
             try:
-                fcntl.flock(fd, mode | (0 if blocking else fcntl.LOCK_NB))
+                acquire(blocking=blocking)
                 got = True
-            except BlockingIOError:
+            except Timeout:
                 got = False
-            yield got
+            try:
+                yield got
+            finally:
+                if got:
+                    lock.release()
         finally:
-            os.close(fd)
+            lock.close()
 
     def _orphans(self) -> list[str]:
         """Store-relative paths of leftovers of interrupted writes (call under the EX lock)."""
