@@ -172,16 +172,32 @@ def test_exclude_unknown_id_is_an_error_and_prefixes_work(store_dir: Path) -> No
     assert d["n_drops"]["mat"] == 2 and d["excluded"]["mat"] == [drop_id]
 
 
-def test_analyze_json_keeps_per_impact_clipping(store_dir: Path) -> None:
+def test_analyze_json_keeps_per_impact_clipping(tmp_path: Path) -> None:
     """Each impact of `analyze --json` is Impact.to_dict(): onset_s, peaks and the list of
-    clipped positions (empty here: the synthetic drops are not clipped)."""
+    clipped positions. Truth by construction: drop 2's sleeper channel is cut flat at 60 % of
+    its peak (what a saturated DAQ input records), drop 1 is left as it is — so the first impact
+    of drop 2 lists the sleeper as clipped and drop 1 lists nothing."""
     from dropkit.dsp import detect_impacts
 
-    r = runner.invoke(app, ["analyze", "--store", str(store_dir), "--section", "nomat",
+    st = Store(tmp_path / "store")
+    for d in (1, 2):
+        rec = synthetic_drop(section="c", drop=d, seed=d)
+        if d == 2:
+            data = rec.data.copy()
+            i = rec.index("sleeper")
+            cut = 0.6 * np.max(np.abs(data[i]))
+            data[i] = np.clip(data[i], -cut, cut)
+            rec = rec.replace(data=data, step="saturated sleeper input")
+        st.add(rec, section="c", drop=d, source_name=f"c-{d}.json", source_bytes=bytes([d]))
+    r = runner.invoke(app, ["analyze", "--store", str(tmp_path / "store"), "--section", "c",
                             "--json"])
+    assert r.exit_code == 0, r.output
     d = json.loads(r.stdout)
-    st = Store.existing(store_dir)
-    first = d["recordings"][0]
-    imp = detect_impacts(st.load(first["id"]))
-    assert first["impacts"] == json.loads(json.dumps([i.to_dict() for i in imp.impacts]))
-    assert all(i["clipped"] == [] for i in first["impacts"])
+    by_drop = {rec["drop"]: rec for rec in d["recordings"]}
+    for rec in by_drop.values():
+        imp = detect_impacts(st.load(rec["id"]))
+        assert rec["impacts"] == json.loads(json.dumps([i.to_dict() for i in imp.impacts]))
+    assert by_drop[1]["impacts"][0]["clipped"] == []
+    assert by_drop[2]["impacts"][0]["clipped"] == ["sleeper"]
+
+

@@ -49,19 +49,48 @@ def test_single_drop_has_no_interval_and_json_has_no_nan() -> None:
     json.dumps(d, allow_nan=False)
 
 
-@pytest.mark.parametrize("mode", ["arithmetic", "energy"])
-@pytest.mark.parametrize(("n_ref", "n_tr", "s_ref", "s_tr"), [(5, 5, 1.5, 1.5), (3, 6, 1.0, 2.5)])
+def _welch_coverage_exact(n_ref: int, n_tr: int, s_ref: float, s_tr: float, *,
+                          confidence: float = 0.95, m: int = 400) -> float:
+    """Exact coverage of the Welch–Satterthwaite t interval for normal data (Welch 1947):
+    the mean difference is N(δ, τ²), τ² = σ_r²/n_r + σ_t²/n_t, independent of the sample
+    variances V_r, V_t ((n − 1) V/σ² ~ χ²_{n−1}), so coverage = E[2Φ(t_ν·se/τ) − 1] over V_r, V_t
+    with se² = V_r/n_r + V_t/n_t and ν = se⁴ / ((V_r/n_r)²/(n_r − 1) + (V_t/n_t)²/(n_t − 1)).
+    The expectation is a midpoint rule on an m × m grid of χ² quantiles (m = 400: 2e-6 from
+    m = 1500)."""
+    from scipy import stats
+
+    p = (np.arange(m) + 0.5) / m
+    a = s_ref**2 * stats.chi2.ppf(p, n_ref - 1)[:, None] / (n_ref - 1) / n_ref
+    b = s_tr**2 * stats.chi2.ppf(p, n_tr - 1)[None, :] / (n_tr - 1) / n_tr
+    se = np.sqrt(a + b)
+    nu = (a + b) ** 2 / (a**2 / (n_ref - 1) + b**2 / (n_tr - 1))
+    half = stats.t.ppf(0.5 + confidence / 2, nu) * se
+    tau = np.sqrt(s_ref**2 / n_ref + s_tr**2 / n_tr)
+    return float(np.mean(2 * stats.norm.cdf(half / tau) - 1))
+
+
+@pytest.mark.parametrize(("mode", "n_ref", "n_tr", "s_ref", "s_tr"), [
+    ("arithmetic", 3, 6, 1.0, 2.5),
+    ("arithmetic", 2, 4, 1.0, 3.0),
+    ("energy", 3, 6, 0.3, 0.75),
+    ("energy", 2, 4, 0.3, 0.9),
+])
 def test_interval_coverage_on_synthetic_drops(mode: str, n_ref: int, n_tr: int, s_ref: float,
                                               s_tr: float) -> None:
-    """Coverage of the 95 % IL interval (Welch–Satterthwaite t; energy mean via the delta method)
-    over 4000 synthetic experiments with normally scattered drop levels (σ in dB, as measured drop
-    scatter is). True IL: μ_ref − μ_tr for the arithmetic mean; for the energy mean the level of the
-    expected energy, μ + σ²·ln10/20 per section (log-normal mean). Accept 0.95 ± 0.02: the binomial
-    standard error of the estimate is 0.0034 (so ±6 SE) and leaves room for the Welch and delta
-    approximations, which a broken interval (e.g. se of one section only, or z instead of t with
-    n = 3) misses by ≥ 0.04."""
+    """Coverage of the 95 % IL interval over 40 000 synthetic experiments (one vectorised call:
+    the experiments are the columns) with normally scattered drop levels (σ in dB, as measured
+    drop scatter is), unequal drop counts and scatter.
+
+    Truth: the exact coverage of the Welch–Satterthwaite interval for this design
+    (:func:`_welch_coverage_exact`; 0.956 and 0.962 here — Welch is slightly conservative for
+    2–6 drops), within ± 0.006: the binomial standard error of the estimate is 0.0011 (±5.5 SE).
+    A degrees-of-freedom error resolves: ν from n instead of n − 1 moves the coverage by
+    0.009–0.023, the standard error of one section only by ≥ 0.05. True IL: μ_ref − μ_tr for the
+    arithmetic mean; for the energy mean the level of the expected energy, μ + σ²·ln10/20 per
+    section (log-normal mean); its σ is kept ≤ 0.9 dB, where the delta method's bias (≤ 0.002)
+    stays inside the tolerance, so both means are held to the same exact coverage."""
     rng = np.random.default_rng(12)
-    k = 4000
+    k = 40_000
     mu_r, mu_t = 100.0, 92.0
     ref = rng.normal(mu_r, s_ref, (n_ref, k))
     tr = rng.normal(mu_t, s_tr, (n_tr, k))
@@ -72,7 +101,9 @@ def test_interval_coverage_on_synthetic_drops(mode: str, n_ref: int, n_tr: int, 
     else:
         true = (mu_r + s_ref**2 * np.log(10) / 20) - (mu_t + s_tr**2 * np.log(10) / 20)
     coverage = np.mean((low <= true) & (true <= high))
-    assert coverage == pytest.approx(0.95, abs=0.02)
+    exact = _welch_coverage_exact(n_ref, n_tr, s_ref, s_tr)
+    assert exact == pytest.approx(0.95, abs=0.015)  # the procedure itself is near nominal
+    assert coverage == pytest.approx(exact, abs=0.006)
 
 
 def _section(name: str, *, scale: float = 1.0, seeds: range = range(4),
@@ -86,14 +117,80 @@ def _section(name: str, *, scale: float = 1.0, seeds: range = range(4),
 
 
 def test_il_of_a_section_against_itself_is_zero() -> None:
-    """Same recordings in both sections: IL = 0 in every band (rounding 1e-9 dB); interval
-    contains 0 (symmetric around it)."""
+    """Same recordings in both sections: IL = 0 in every band (rounding 1e-9 dB), and the
+    interval is ±t_{ν, 0.975}·√2·se exactly: equal standard errors give Welch's
+    ν = (2 se²)² / (2 se⁴/(n − 1)) = 2 (n − 1) = 6 for 4 drops (t from scipy.stats)."""
+    from scipy import stats
+
     a = analyze_recordings(_section("a"), section="a")
     b = analyze_recordings(_section("a"), section="b")
     il = insertion_loss(a, b)
+    t6 = stats.t.ppf(0.975, 6)
     for p in ("rail", "sleeper", "ballast"):
-        np.testing.assert_allclose(il.positions[p].il_db, 0.0, atol=1e-9)
-        assert np.all(il.positions[p].low_db <= 0) and np.all(il.positions[p].high_db >= 0)
+        v = il.positions[p]
+        np.testing.assert_allclose(v.il_db, 0.0, atol=1e-9)
+        se = a.positions[p].levels.se_db
+        assert np.all(se > 0)
+        np.testing.assert_allclose(v.dof, 6.0, rtol=1e-12)
+        np.testing.assert_allclose(v.high_db, t6 * np.sqrt(2) * se, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(v.low_db, -t6 * np.sqrt(2) * se, rtol=1e-9, atol=1e-12)
+
+
+def _scattered_section(name: str, n_drops: int, scatter_db: float, gain_db: float,
+                       seed: int) -> list[Recording]:
+    """Synthetic drops, each scaled by a random gain (normal in dB): drop-to-drop scatter."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for i, g in enumerate(rng.normal(gain_db, scatter_db, n_drops)):
+        rec = synthetic_drop(section=name, drop=i + 1, seed=seed + i,
+                             amplitudes_m_s2=(2960.0, 1644.0, 800.0, 400.0))
+        out.append(rec.replace(data=rec.data * 10 ** (g / 20), step=f"gain {g:.3f} dB"))
+    return out
+
+
+@pytest.mark.parametrize("averaging", ["arithmetic", "energy"])
+def test_il_interval_against_a_hand_welch_computation(averaging: str) -> None:
+    """3 reference drops (1 dB scatter) against 6 treated drops (3 dB scatter, 6 dB quieter):
+    the IL, its interval and its degrees of freedom equal a computation by hand from the
+    per-drop levels — scipy.stats' Welch test for the arithmetic mean
+    (``ttest_ind(equal_var=False).confidence_interval``), and numpy + ``scipy.stats.t`` for the
+    energy mean (delta method: se = (10/ln 10)·s_E/(√n·Ē), ν_i = n_i − 1, Welch–Satterthwaite).
+    Unequal counts and scatter make the two sections' standard errors and degrees of freedom
+    differ, so mixing them up cannot go unseen."""
+    from scipy import stats
+
+    a = analyze_recordings(_scattered_section("ref", 3, 1.0, 0.0, 40), section="ref",
+                           averaging=averaging)
+    b = analyze_recordings(_scattered_section("trt", 6, 3.0, -6.0, 50), section="trt",
+                           averaging=averaging)
+    il = insertion_loss(a, b)
+    assert il.n_drops == {"ref": 3, "trt": 6}
+    for p in ("rail", "sleeper", "ballast"):
+        lr = a.positions[p].levels.per_drop_db
+        lt = b.positions[p].levels.per_drop_db
+        v = il.positions[p]
+        if averaging == "arithmetic":
+            res = stats.ttest_ind(lr, lt, equal_var=False)
+            ci = res.confidence_interval(0.95)
+            diff, low, high, dof = lr.mean(0) - lt.mean(0), ci.low, ci.high, res.df
+        else:
+            er, et = 10 ** (lr / 10), 10 ** (lt / 10)
+            diff = 10 * np.log10(er.mean(0)) - 10 * np.log10(et.mean(0))
+            se_r = 10 / np.log(10) * er.std(0, ddof=1) / (np.sqrt(3) * er.mean(0))
+            se_t = 10 / np.log(10) * et.std(0, ddof=1) / (np.sqrt(6) * et.mean(0))
+            se = np.sqrt(se_r**2 + se_t**2)
+            dof = se**4 / (se_r**4 / 2 + se_t**4 / 5)
+            half = stats.t.ppf(0.975, dof) * se
+            low, high = diff - half, diff + half
+        np.testing.assert_allclose(v.il_db, diff, rtol=1e-10, atol=1e-10)
+        np.testing.assert_allclose(v.dof, dof, rtol=1e-9)
+        np.testing.assert_allclose(v.low_db, low, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(v.high_db, high, rtol=1e-9, atol=1e-9)
+        # the same numbers through the array form of the estimator
+        est = insertion_loss_from_levels(lr, lt, mode=averaging, confidence=0.95)
+        np.testing.assert_allclose(est.low_db, low, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(est.high_db, high, rtol=1e-9, atol=1e-9)
+    assert il.to_dict()["positions"]["rail"]["dof"] == pytest.approx(list(il.positions["rail"].dof))
 
 
 def test_scaling_treated_section_by_k() -> None:

@@ -76,6 +76,53 @@ def test_min_il_band_mean(bands, expected, mean) -> None:  # noqa: ANN001
     assert (v.value_db, v.low_db, v.high_db) == pytest.approx(mean)
 
 
+@pytest.mark.parametrize(
+    ("bands", "expected"),
+    [
+        # lower bounds (9 + 10 + 11)/3 = 10 exactly: the band mean meets the limit (≥) → PASS
+        ([(12, 9, 15, True), (13, 10, 16, True), (14, 11, 17, True)], c.PASS),
+        # a hair below: 9.999…/… → the interval of the mean straddles the limit
+        ([(12, 9, 15, True), (13, 10, 16, True), (14, 10.999, 17, True)], c.INCONCLUSIVE),
+        # upper bounds (9 + 10 + 11)/3 = 10 exactly: not below the limit → INCONCLUSIVE
+        ([(6, 3, 9, True), (7, 4, 10, True), (8, 5, 11, True)], c.INCONCLUSIVE),
+        # a hair below → the whole interval of the mean is below the limit → FAIL
+        ([(6, 3, 9, True), (7, 4, 10, True), (8, 5, 10.999, True)], c.FAIL),
+    ],
+)
+def test_min_il_band_mean_at_the_boundary(bands, expected) -> None:  # noqa: ANN001
+    """Guarded acceptance (ILAC-G8:09/2019, 4.2) at the limit itself: a lower bound *equal* to
+    the minimum meets it, an upper bound equal to it is not a violation. The means are exact in
+    binary floating point (30/3), so the comparison is decided by the rule, not by rounding."""
+    assert verdict(il(bands), crit(limit=10.0, stat="mean")).verdict == expected
+
+
+@pytest.mark.parametrize(
+    ("band", "expected"),
+    [
+        ((12, 10, 14, True), c.PASS),          # lower bound = limit: meets it
+        ((8, 6, 10, True), c.INCONCLUSIVE),    # upper bound = limit: not below it
+        ((8, 6, 9.999, True), c.FAIL),
+    ],
+)
+def test_min_il_each_band_at_the_boundary(band, expected) -> None:  # noqa: ANN001
+    assert verdict(il([band] * 3), crit(limit=10.0)).verdict == expected
+
+
+@pytest.mark.parametrize(
+    ("pred_il", "expected"),
+    [
+        ([16, 16, 16], c.INCONCLUSIVE),  # measured [8, 12]: nearest end 4 = tolerance, farthest 8
+        ([16.001, 16, 16], c.FAIL),      # nearest end beyond the tolerance
+        ([14, 14, 14], c.PASS),          # farthest end 6 = tolerance 6: within
+    ],
+)
+def test_max_abs_difference_at_the_boundary(pred_il, expected) -> None:  # noqa: ANN001
+    m = il([(10, 8, 12, True)] * 3)
+    limit = 4.0 if expected != c.PASS else 6.0
+    v = verdict(m, crit(kind="max_abs_difference", limit=limit), pred=pred(pred_il))
+    assert v.verdict == expected
+
+
 def test_band_range_selects_nominal_bands() -> None:
     """Only the 50 Hz band is in 45–55 Hz: the failing 40 Hz band must not count."""
     bands = [(1, 0, 2, True), (15, 12, 18, True), (15, 12, 18, True)]

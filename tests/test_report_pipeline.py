@@ -11,7 +11,6 @@ import pytest
 from typer.testing import CliRunner
 
 from dropkit.cli import app
-from dropkit.report import criteria as crit
 from test_report_support import (
     CRITERIA_TOML,
     campaign_store,
@@ -36,7 +35,7 @@ def campaign(tmp_path_factory):  # noqa: ANN001, ANN201
 
 
 def il_json(root, ref: str, trt: str) -> dict:  # noqa: ANN001
-    """`dropkit il --json` for the two sections (the DSP team's command)."""
+    """`dropkit il --json` for the two sections."""
     import json
 
     res = RUN.invoke(app, ["il", "--store", str(root), "--reference", ref, "--treated", trt,
@@ -70,14 +69,72 @@ def check_band_table(m, p, pages) -> None:  # noqa: ANN001
                 assert abs(got - want) <= 0.0501, (pos, i, got, want)
 
 
-def check_verdicts(m, p, crit_file, pages) -> None:  # noqa: ANN001
-    """The printed verdicts are the decision rule applied to the il --json numbers."""
-    a = crit.evaluate(crit.load_criteria(crit_file, fmax_hz=600.0), measured=m, predicted=p)
+#: order of severity of the decision rule (ILAC-G8:09/2019, 4.2): the worst verdict wins
+SEVERITY = {"PASS": 0, "INCONCLUSIVE": 1, "FAIL": 2}
+
+
+def _band_rows(m, pos, lo_hz, hi_hz, p=None):  # noqa: ANN001, ANN202
+    """(il, low, high, reliable, predicted) per band of ``pos`` with nominal in [lo, hi]."""
+    pm = m["positions"][pos]
+    pred = {}
+    if p is not None:
+        pp = p["positions"][pos]
+        pred = {b["nominal_hz"]: v for b, v in zip(p["bands"], pp["il_db"], strict=True)}
+    return [(pm["il_db"][i], pm["low_db"][i], pm["high_db"][i], pm["reliable"][i],
+             pred.get(b["nominal_hz"]))
+            for i, b in enumerate(m["bands"]) if lo_hz <= b["nominal_hz"] <= hi_hz]
+
+
+def expected_verdicts(m, p) -> dict[str, str]:  # noqa: ANN001
+    """The decision rule applied by hand to the criteria of ``CRITERIA_TOML`` and the
+    ``il --json`` numbers (written here, independent of ``dropkit.report.criteria``):
+
+    - IL-mid (band-mean IL ≥ 10 dB in 50–100 Hz): PASS when the mean of the lower bounds is
+      ≥ 10, FAIL when the mean of the upper bounds is < 10, else INCONCLUSIVE; an unreliable
+      band or a missing interval makes it INCONCLUSIVE;
+    - AGR (|measured − predicted| ≤ 6 dB in 10–200 Hz): per reliable band the distance of the
+      prediction to the measured interval, nearest (0 inside) and farthest end; FAIL when a
+      nearest distance exceeds 6, INCONCLUSIVE when a farthest one does or a band is
+      unreliable, else PASS.
+    """
+    out = {}
+    for pos in m["positions"]:
+        rows = _band_rows(m, pos, 50, 100)
+        if any(not ok or il is None or lo is None or hi is None for il, lo, hi, ok, _ in rows):
+            v = "INCONCLUSIVE"
+        else:
+            low_mean = sum(r[1] for r in rows) / len(rows)
+            high_mean = sum(r[2] for r in rows) / len(rows)
+            v = "PASS" if low_mean >= 10 else "FAIL" if high_mean < 10 else "INCONCLUSIVE"
+        out[f"IL-mid-{pos}"] = v
+        rows = _band_rows(m, pos, 10, 200, p)
+        good = [r for r in rows if r[3] and r[0] is not None and r[4] is not None]
+        if not good or any(r[1] is None or r[2] is None for r in good):
+            v = "INCONCLUSIVE"
+        else:
+            near = [0.0 if lo <= pr <= hi else min(abs(lo - pr), abs(hi - pr))
+                    for _, lo, hi, _, pr in good]
+            far = [max(abs(lo - pr), abs(hi - pr)) for _, lo, hi, _, pr in good]
+            if max(near) > 6:
+                v = "FAIL"
+            elif max(far) > 6 or len(good) < len(rows):
+                v = "INCONCLUSIVE"
+            else:
+                v = "PASS"
+        out[f"AGR-{pos}"] = v
+    return out
+
+
+def check_verdicts(m, p, pages) -> None:  # noqa: ANN001
+    """The printed verdicts are the decision rule applied by hand to the il --json numbers."""
+    want = expected_verdicts(m, p)
+    assert len(set(want.values())) >= 2  # the campaign exercises more than one outcome
     flat = re.sub(r"\s+", " ", " ".join(pages))
-    for v in a.verdicts:
-        assert re.search(rf"{re.escape(v.criterion.id)} {v.criterion.position} .*?{v.verdict}",
-                         flat), v.criterion.id
-    assert f"Overall verdict: {a.overall}" in flat
+    for cid, verdict in want.items():
+        position = cid.rsplit("-", 1)[1]
+        assert re.search(rf"{re.escape(cid)} {position} .*?{verdict}", flat), (cid, verdict)
+    overall = max(want.values(), key=SEVERITY.__getitem__)
+    assert f"Overall verdict: {overall}" in flat
 
 
 def check_provenance_pages_fonts(sources, report, pages) -> None:  # noqa: ANN001
@@ -103,7 +160,7 @@ def test_report_against_il_json_and_deterministic(campaign, tmp_path) -> None:  
     pages = pdf_pages(out)
     m, p = il_json(root, "nomat", "mat"), il_json(root, "sim-nomat", "sim-mat")
     check_band_table(m, p, pages)
-    check_verdicts(m, p, crit_file, pages)
+    check_verdicts(m, p, pages)
     check_provenance_pages_fonts(sources, out, pages)
     first = out.read_bytes()
     assert b"D:20260320000000" in first  # the epoch 1773964800 is 2026-03-20T00:00:00Z
