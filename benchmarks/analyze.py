@@ -1,4 +1,4 @@
-"""`dropkit analyze` end to end on a 10-drop, 3-channel campaign (issue 3: target < 2 s).
+"""`dropkit analyze` end to end on a 10-drop, 3-channel campaign (target < 2 s).
 
     python benchmarks/analyze.py [--drops 10] [--seconds 1.5] [--workdir DIR]
 

@@ -1,4 +1,4 @@
-"""One-third-octave band levels benchmark (issue 3): dropkit's two methods vs Python libraries.
+"""One-third-octave band levels benchmark: dropkit's two methods vs Python libraries.
 
     python benchmarks/bands.py [--seconds 60] [--repeat 3]
 

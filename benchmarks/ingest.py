@@ -1,4 +1,4 @@
-"""Ingest benchmark (issue 2): dropkit ingest vs. the bare decoders, same files, same run.
+"""Ingest benchmark: dropkit ingest vs. the bare decoders, same files, same run.
 
     python benchmarks/ingest.py [--seconds 600] [--channels 8] [--repeat 3] [--workdir DIR]
 

@@ -2,7 +2,7 @@
 
     python benchmarks/paper_comparison.py [--json]
 
-Every number of ours comes from the shipped parameter set (paper Table 1 + issue 4) and the
+Every number of ours comes from the shipped parameter set (paper Table 1 + dropkit choices) and the
 default simulator; the DSP (impacts, Table 2 peaks, one-third-octave levels, insertion loss)
 is dropkit.dsp run unchanged on the simulated recordings. The README section "Simulation (time
 domain)" explains each difference.

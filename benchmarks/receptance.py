@@ -9,7 +9,7 @@ Run: ``.venv/bin/python benchmarks/receptance.py`` (about a minute). Prints
 2. convergence of the modal receptance with 100/200/400/800 modes against the direct solution
    (Hou et al. Fig. 5), without and with the residual flexibility;
 3. the pinned–pinned frequency: analytic Timoshenko / Euler vs the FE receptance peaks;
-4. the mat damping check of issue 4 and the series-node choice;
+4. the mat damping check (Table 1 literal vs default) and the series-node choice;
 5. the receptance peaks side by side with the paper's 51.7 / 149.3 / 1570.8 Hz.
 """
 
@@ -127,7 +127,7 @@ def pinned_pinned(p) -> None:
 
 
 def mat_damping(p) -> None:
-    print("\n== 4. mat damping (issue 4) and series node ==")
+    print("\n== 4. mat damping (Table 1 literal vs default) and series node ==")
     m = build_track(p, mat=True)
     k = m.supports.mat_k_n_m[0]
     f = np.geomspace(5.0, 400.0, 800)

@@ -1,7 +1,7 @@
 """Report timings on the sample campaign: the full ``dropkit report`` (store → DSP → simulation
 → figures → PDF) and the rendering step alone.
 
-Targets (issue 5): full report including the simulation < 15 s on a 2-core machine; rendering
+Targets: full report including the simulation < 15 s on a 2-core machine; rendering
 alone < 2 s. Each figure is printed with a ratio to a baseline measured in the same run:
 ``json.dumps`` of the same template data (what merely serialising the report costs).
 

@@ -8,7 +8,7 @@ of impacts, the first sleeper / ballast acceleration peak (first impact, m/s²) 
 insertion loss
 IL = L_nomat − L_mat (dB, mean of the one-third-octave bands whose nominal centre lies in
 < 40, 40–125 and > 125 Hz) for rail / sleeper / ballast. The DSP is ``dropkit.dsp`` unchanged
-(same helpers as ``benchmarks/paper_comparison.py``). Each variant is two 0.5 s drops with the
+(same functions as ``benchmarks/paper_comparison.py``). Each variant is two 0.5 s drops with the
 default simulator (~1 s each) plus one receptance sweep.
 
 The variants are readings of the paper's Table 1 / Sec. 2 that the text leaves open:
@@ -19,7 +19,7 @@ The variants are readings of the paper's Table 1 / Sec. 2 that the text leaves o
   half-sleeper 125.5 kg doubled — the opposite reading; 125.5 kg is Zhai's half-sleeper value.
 - ``pyramid overlap``: Zhai et al. (2004) pyramid with the overlap of neighbouring pyramids
   (sleeper spacing 0.6 m < pyramid base 0.903 m, overlap from h₀ = (l_s − l_b)/(2 tan α) =
-  0.234 m), which dropkit's default (issue 4) formula ignores: M_b ≈ 542 kg, K_b ≈ 1.42e8
+  0.234 m), which dropkit's default (isolated) formula ignores: M_b ≈ 542 kg, K_b ≈ 1.42e8
   (``ballast.pyramid = "overlap"``, :func:`dropkit.sim.ballast.overlap_pyramid`).
 - ``M_b 530 kg``: the ballast mass that puts the first receptance peak on the paper's 51.7 Hz.
 - ``mat c 1.36e6``: Table 1's literal mat damping (dropkit default 1.36e4).

@@ -11,7 +11,7 @@ u = u_pred + w F with w = K_eff⁻¹ b precomputed). Its outputs go through the 
 Printed: wall times and the speed ratio; differences in peak contact force, first bounce, the
 impact count, and the one-third-octave band levels 2–2500 Hz of rail / sleeper / ballast
 acceleration over the whole record (dB re 1e-6 m/s², ``dropkit.dsp.band_levels``, IEC 61260-1
-bands, FFT band summation). Targets (issue 4): >= 20×,
+bands, FFT band summation). Targets: >= 20×,
 peak force and bounce within 1 %, band levels within 0.5 dB.
 """
 

@@ -89,7 +89,7 @@ def _noise_burst(seed: int) -> np.ndarray:
 def test_event_bands_match_exact_dtft_integral(kind: str) -> None:
     """Drop events in a 1 s window — damped modes (synthetic_drop) and a decaying noise burst:
     the default FFT band sum vs the exact DTFT band integral (closed form above) agree within
-    0.01 dB (the issue's exactness target) in every band 1 … 3150 Hz. Why it holds: the event's
+    0.01 dB (dropkit's exactness target) in every band 1 … 3150 Hz. Why it holds: the event's
     spectrum is smooth on the 1/T = 1 Hz scale and the default transform samples it every
     fs/M ≈ 0.06 Hz, so the linear interpolation of the cumulative energy inside one edge cell
     misses a negligible part of any band."""
@@ -105,7 +105,7 @@ def test_event_bands_match_exact_dtft_integral(kind: str) -> None:
 
 def test_long_record_default_is_unpadded() -> None:
     """Records longer than MIN_BINS_PER_BAND/B_min (≈ 17 s for bands from 1 Hz) are transformed
-    at a fast length >= N without the 2N − 1 padding (the speed target of issue 3); shorter ones
+    at a fast length >= N without the 2N − 1 padding (dropkit's speed target); shorter ones
     get >= 4 bins across the narrowest band."""
     from scipy import fft as sfft
 

@@ -158,7 +158,7 @@ def test_metadata_matches_the_design(bank: ThirdOctaveFilterBank) -> None:
 
 
 def test_fft_and_filter_bank_agree_on_a_drop_event() -> None:
-    """Issue 3: the two band methods give the same results where both apply. One impact of
+    """The two band methods give the same results where both apply. One impact of
     heavily damped modes (ζ = 0.3 at 50, 400, 1500 Hz: a spectrum smooth across every band and
     its filter's skirts), 1 s window, every band 1 … 3150 Hz: filter bank − FFT sum within
     0.4 dB. Source of the tolerance: IEC 61260-1:2014 5.12 allows a class-1 filter's effective

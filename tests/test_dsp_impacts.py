@@ -16,8 +16,8 @@ AMPS = (2960.0, 1644.0, 800.0, 400.0)
 
 def test_four_impacts_onsets_within_1_ms() -> None:
     """The synthetic drop has impacts at the known ONSETS (the generator's input); every one is
-    found once, with onset error <= 1 ms (issue 3), also for the 4th, small impact riding on the
-    third's ringing."""
+    found once, with onset error <= 1 ms (dropkit choice), also for the 4th, small impact riding
+    on the third's ringing."""
     rec = synthetic_drop(onsets_s=ONSETS, amplitudes_m_s2=AMPS, noise_m_s2=0.5, seed=1)
     imp = detect_impacts(rec)
     assert len(imp) == 4
@@ -113,7 +113,7 @@ def test_damped_modes_is_causal_and_unit_peak_scaled() -> None:
 
 
 def test_highpass_and_running_max_against_scipy() -> None:
-    """The detector's helpers against independent implementations: the FFT-applied Butterworth
+    """The detector's parts against independent implementations: the FFT-applied Butterworth
     high-pass equals scipy's causal ``sosfilt(butter(4, 400 Hz, "highpass"))`` (rounding, 1e-12
     relative), and the O(n) running maximum equals ``scipy.ndimage.maximum_filter1d`` with a
     causal origin (exactly)."""

@@ -1,5 +1,5 @@
 """Impact detection on the project's own simulator output (dropkit.sim, shipped parameters =
-Hou et al. Table 1): every contact episode found once, onsets within 1 ms (issue 3).
+Hou et al. Table 1): every contact episode found once, onsets within 1 ms (dropkit choice).
 
 Truth: ``DropSimulation.contacts[*].t_s``, the contact start times of the simulator's contact loop
 (independent of the detector). The recorded channels went through the simulator's linear-phase
@@ -20,7 +20,7 @@ from dropkit.sim import load_params, simulate_drop
 
 #: record length, s: 0.1 s pre-trigger plus all contact episodes (the last starts at 0.209 s)
 DURATION_S = 0.35
-#: onset tolerance, s (issue 3: "onset times to <= 1 ms")
+#: onset tolerance, s (dropkit choice: onset times to <= 1 ms)
 ONSET_TOL_S = 1e-3
 
 

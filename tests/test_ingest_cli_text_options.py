@@ -1,4 +1,4 @@
-"""``dropkit ingest`` exposes the CSV reader's overrides (issue 2: "detected automatically,
+"""``dropkit ingest`` exposes the CSV reader's overrides ("detected automatically,
 overridable by flags"), and simulated recordings are never flagged as clipped."""
 
 from __future__ import annotations

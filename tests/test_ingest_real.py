@@ -1,6 +1,6 @@
 """Ingest of real CSV / MCAP files (the csv and mcap readers): the sample campaign, every bad
-input of issue 2 in one multi-file ingest, a kill in the middle of a real ingest, and two
-concurrent command-line ingests."""
+input the ingest must refuse in one multi-file ingest, a kill in the middle of a real ingest, and
+two concurrent command-line ingests."""
 
 from __future__ import annotations
 
@@ -87,7 +87,7 @@ def _rec(seed: int, *, n: int = 2000, fs_hz: float = 10_000.0) -> Recording:
 
 @pytest.fixture
 def bad_files(tmp_path):
-    """Every bad input of issue 2 (plus two good files), written in ``tmp_path/in``."""
+    """Every bad input the ingest must refuse (plus two good files), written in ``tmp_path/in``."""
     d = tmp_path / "in"
     d.mkdir()
     good = write_dewesoft_csv(_rec(1), d / "good.csv", units="g", decimals=6)

@@ -1,4 +1,4 @@
-"""The synthetic sample campaign: its signals have the properties the issue asks for."""
+"""The synthetic sample campaign: its signals have the properties sample_data/README.md states."""
 
 from __future__ import annotations
 
@@ -30,7 +30,7 @@ def _band_db(x: np.ndarray, fs_hz: float, lo_hz: float, hi_hz: float) -> float:
 
 @pytest.mark.parametrize("position", ["rail", "sleeper", "ballast"])
 def test_mat_moves_energy_below_40_hz(position):
-    """Issue 2 / Hou et al. §3.3: with the mat, less energy in 40–125 Hz, more below 40 Hz.
+    """Hou et al. §3.3: with the mat, less energy in 40–125 Hz, more below 40 Hz.
     Required margin 3 dB (the paper's effects are 5–17 dB), averaged over the five drops."""
     rng = np.random.default_rng(5)
     diffs = {"low": [], "mid": []}

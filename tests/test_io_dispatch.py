@@ -32,7 +32,7 @@ def test_missing_file(tmp_path: Path) -> None:
 
 
 def test_csv_saved_as_mcap_is_refused(tmp_path: Path) -> None:
-    """Issue 2, bad input: 'an MCAP that is really a CSV' — the name promises a binary log."""
+    """Bad input: 'an MCAP that is really a CSV' — the name promises a binary log."""
     fake = tmp_path / "drop3.mcap"
     fake.write_text("time,rail\n0.0,1.0\n0.0001,2.0\n0.0002,3.0\n")
     with pytest.raises(ReaderError, match=r"drop3\.mcap: named \.mcap but the content is csv"):

@@ -1,4 +1,4 @@
-"""Campaign manifest: the issue's schema, unknown keys kept, malformed values refused."""
+"""Campaign manifest: the documented schema, unknown keys kept, malformed values refused."""
 
 from __future__ import annotations
 

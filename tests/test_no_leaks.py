@@ -1,8 +1,9 @@
 """The shipped tree speaks of the project alone: no tracker numbers, team or reviewer names.
 
-A source is a paper, a standard, a textbook or "dropkit choice" with the reason — never "issue 4"
-or "the reviewer". The grep covers the code, the templates, the documentation, the README and the
-sample data (every text file under them).
+A source is a paper, a standard, a textbook or "dropkit choice" with the reason — never a tracker
+number or a reviewer. The grep covers the whole tree: code, tests, benchmarks, templates,
+documentation, README, sample data and build files (every text file under them; this file is
+the one exception, its examples are the leaks it looks for).
 """
 
 from __future__ import annotations
@@ -12,7 +13,10 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 #: what is searched: folders (recursively) and single files, relative to the repository root
-SCANNED = ("src", "templates", "docs", "sample_data", "README.md", "mkdocs.yml")
+SCANNED = ("src", "tests", "benchmarks", "templates", "docs", "sample_data", "README.md",
+           "mkdocs.yml", "pyproject.toml", "Makefile", ".ci")
+#: the file whose examples are leaks on purpose
+SELF = Path(__file__).resolve()
 #: suffixes of the text files searched (binary MCAP / Parquet files are skipped)
 TEXT_SUFFIXES = {".py", ".md", ".toml", ".typ", ".json", ".csv", ".txt", ".yml", ".yaml",
                  ".proto", ".cfg", ".ini"}
@@ -41,8 +45,9 @@ def _files() -> list[Path]:
             out.append(path)
         elif path.is_dir():
             out.extend(p for p in sorted(path.rglob("*")) if p.is_file()
-                       and p.suffix in TEXT_SUFFIXES and "__pycache__" not in p.parts)
-    return out
+                       and (p.suffix in TEXT_SUFFIXES or p.name == "run")
+                       and "__pycache__" not in p.parts)
+    return [p for p in out if p.resolve() != SELF]
 
 
 def _hits(path: Path) -> list[str]:
@@ -70,6 +75,7 @@ def test_patterns_catch_the_leaks_they_name() -> None:
 def test_tree_has_no_leaks() -> None:
     files = _files()
     assert any(p.suffix == ".py" for p in files) and any(p.suffix == ".md" for p in files)
+    assert ROOT / "tests" / "test_docs.py" in files and ROOT / "Makefile" in files
     hits = [h for p in files if p.relative_to(ROOT).as_posix() not in PENDING for h in _hits(p)]
     assert not hits, "\n".join(hits)
 

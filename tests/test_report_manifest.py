@@ -1,4 +1,4 @@
-"""A campaign ingested from a manifest (CSV files written by the csv team's exporter): the report
+"""A campaign ingested from a manifest (CSV files written by dropkit.io.csv_export): the report
 takes sections, criteria and sign-off names from the manifest, and names a section that the
 manifest declares but that holds no drops."""
 

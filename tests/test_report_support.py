@@ -264,7 +264,7 @@ def font_report(path) -> list[tuple[str, bool]]:  # noqa: ANN001
     return sorted(seen.items())
 
 
-# -- a tiny campaign in a real store (the DSP team's synthetic drops, stored with Store.add) ----
+# -- a tiny campaign in a real store (dropkit.dsp.synthetic drops, stored with Store.add) ----
 #: treated section: the 51.7 Hz track mode weakened and shifted down, as a mat does
 TREATED_MODES = ((35.0, 0.20, 0.12), (149.3, 0.10, 0.20), (800.0, 0.05, 0.25),
                  (1570.8, 0.02, 0.15))

@@ -1,4 +1,4 @@
-"""Parameter set: shipped values (paper Table 1 / issue 4), overrides, errors, hashing."""
+"""Parameter set: shipped values (paper Table 1 / dropkit choices), overrides, errors, hashing."""
 
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from dropkit.sim.params import (
 
 
 def test_shipped_set_is_paper_table1() -> None:
-    """Values typed from Hou et al. Table 1 (and issue 4 for those the table lacks)."""
+    """Values typed from Hou et al. Table 1 (and dropkit choices for those the table lacks)."""
     p = load_params()
     assert p.rail.E_pa == 2.059e11
     assert p.rail.I_m4 == 3.217e-5
@@ -38,13 +38,13 @@ def test_shipped_set_is_paper_table1() -> None:
     assert (p.subgrade.stiffness_n_m, p.subgrade.damping_n_s_m) == (7.75e7, 3.115e4)
     # 0.02 N/mm^3 = 0.02 N / (1e-9 m^3) = 2e7 N/m^3
     assert p.mat.bedding_modulus_n_m3 == pytest.approx(0.02 / 1e-9)
-    assert p.mat.damping_n_s_m == 1.36e4  # issue 4 default (Table 1 literal 1.36e6 is a variant)
+    assert p.mat.damping_n_s_m == 1.36e4  # dropkit default (Table 1 literal 1.36e6 is a variant)
     assert p.wheel.mass_kg == 1.2e3 / 2  # one rail carries half the wheelset
     assert (p.wheel.radius_m, p.drop.height_m, p.drop.position_m) == (0.43, 0.025, 30.0)
 
 
 def test_zhai_pyramid_by_hand() -> None:
-    """Zhai et al. (2004) pyramid with issue-4 inputs, evaluated step by step here.
+    """Zhai et al. (2004) pyramid with dropkit's inputs, evaluated step by step here.
 
     tan 35° = 0.7002075382; 2 h tanα = 0.6301868; l_b + … = 0.9031868; l_e + … = 1.5801868.
     M_b = 1800·0.45·(0.95·0.273 + 1.223·0.45·0.70021 + 4/3·0.45²·0.70021²)
@@ -169,9 +169,9 @@ def test_overlap_pyramid_hand_calculation() -> None:
     assert (pyr.mass_kg, pyr.stiffness_n_m) == (m_b, k_b)
     assert ballast_mass_kg(p.ballast, spacing_m=0.6) == m_b
     assert ballast_stiffness_n_m(p.ballast, spacing_m=0.6) == k_b
-    # the mat stays on the full pyramid base (issue 4), whatever the pyramid
+    # the mat stays on the full pyramid base (dropkit choice), whatever the pyramid
     assert mat_stiffness_n_m(p.mat, p.ballast) == pytest.approx(2.8544e7, rel=1e-4)
-    # the default is issue 4's isolated pyramid (shipped results unchanged)
+    # the default is the isolated pyramid (shipped results unchanged)
     assert load_params().ballast.pyramid == "isolated"
     with pytest.raises(ModelError):
         pyramid(p.ballast)  # overlap needs the spacing
@@ -179,7 +179,7 @@ def test_overlap_pyramid_hand_calculation() -> None:
 
 def test_overlap_pyramid_without_overlap_is_the_isolated_one() -> None:
     """Spacing ≥ pyramid base l_b + 2 h_b tanα = 0.903 m: no overlap (h₀ ≥ h_b), so the
-    overlap formulas reduce to issue 4's isolated pyramid (same M_b, K_b to round-off)."""
+    overlap formulas reduce to the isolated pyramid (same M_b, K_b to round-off)."""
     from dropkit.sim.ballast import overlap_pyramid
 
     b = load_params().ballast

@@ -1,5 +1,5 @@
 """Receptance: direct solver against sparse LU and closed forms; modal convergence; passivity;
-paper comparison; the mat damping claim of issue 4."""
+paper comparison; the mat damping claim of docs/decisions.md."""
 
 from __future__ import annotations
 
@@ -146,7 +146,7 @@ def test_paper_peaks() -> None:
     """Hou et al. Sec. 2.2.5: first two resonances 51.7 and 149.3 Hz (mid-span, no mat). The
     second (rail mass on the pads) depends on Table 1 values only: tolerance 3 %. The first
     (track on ballast and subgrade) depends on the Zhai-pyramid inputs l_e, l_b, α that the
-    paper does not give (issue 4 chose them) and on the shear coupling: tolerance 10 %.
+    paper does not give (dropkit choices, docs/model.md) and on the shear coupling: tolerance 10 %.
     Measured here: about 48.5 and 147.5 Hz (see README, Model)."""
     f = np.geomspace(20.0, 400.0, 400)
     r = receptance(BASE, mat=False, freq_hz=f)
@@ -157,7 +157,7 @@ def test_paper_peaks() -> None:
 
 
 def test_mat_damping_claim_and_series_node() -> None:
-    """Issue 4: with Table 1's literal mat damping 1.36e6 N s/m, cω/k at 50 Hz is about 15, so
+    """With Table 1's literal mat damping 1.36e6 N s/m, cω/k at 50 Hz is about 15, so
     the damper locks the mat (corner k/(2πc) ≈ 3.3 Hz) and the track behaves almost as without
     mat: the first receptance peak moves < 10 % from the no-mat one (measured ≈ 6 %); the
     default 1.36e4 N s/m leaves a soft mat: the first peak drops by > 30 % (measured ≈ 47 %).

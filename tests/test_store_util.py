@@ -1,4 +1,4 @@
-"""Helpers for the store tests (no tests here): synthetic Recordings and a subprocess writer."""
+"""Shared by the store tests (no tests here): synthetic Recordings and a subprocess writer."""
 
 from __future__ import annotations
 
