@@ -8,9 +8,9 @@ modules exist at build time:
   error;
 - *home page*: ``index.md`` is the repository's ``README.md`` (links into ``docs/`` rewritten), so
   the two never drift apart;
-- *API reference*: one generated page per package of ``src/dropkit`` (the package's top-level
-  modules for ``dropkit`` itself), each a list of mkdocstrings ``:::`` blocks for every public
-  module found on disk, so a module added or removed never leaves the reference stale.
+- *API reference*: one generated page per package of ``src/dropkit`` found on disk (and one for
+  the top-level modules of ``dropkit`` itself), each a list of mkdocstrings ``:::`` blocks for
+  every public module, so a package or module added or removed never leaves it stale.
 """
 
 from __future__ import annotations
@@ -20,15 +20,22 @@ from typing import Any
 
 from mkdocs.structure.files import File, Files
 
-#: packages documented in the reference, in nav order; "" = the top-level modules of dropkit
-PACKAGES = ("", "io", "store", "dsp", "sim", "report")
+#: nav order of the reference ("" = the top-level modules of dropkit); packages found on disk
+#: and not listed here follow, sorted
+PACKAGE_ORDER = ("", "io", "store", "dsp", "sim", "report")
 #: packages left out: the CLI is documented by the user guide (its modules are typer commands)
-SKIPPED_PACKAGES = ("cli",)
+SKIPPED_PACKAGES = frozenset({"cli"})
 REFERENCE_DIR = "reference"
 
 
 def _src(config: Any) -> Path:
     return Path(config["config_file_path"]).parent / "src" / "dropkit"
+
+
+def _packages(src: Path) -> list[str]:
+    """The documented packages in nav order (``""``: dropkit's own top-level modules)."""
+    found = {p.parent.name for p in src.glob("*/__init__.py")} - SKIPPED_PACKAGES
+    return [p for p in PACKAGE_ORDER if not p or p in found] + sorted(found - set(PACKAGE_ORDER))
 
 
 def _modules(src: Path, package: str) -> list[str]:
@@ -73,7 +80,8 @@ def on_config(config: Any) -> Any:
     docs_dir = Path(config["docs_dir"])
     optional = set(config["extra"].get("optional_pages", []))
     nav = _filter_nav(list(config["nav"] or []), docs_dir, optional)
-    reference = [{f"dropkit.{p}" if p else "dropkit": _page_uri(p)} for p in PACKAGES]
+    reference = [{f"dropkit.{p}" if p else "dropkit": _page_uri(p)}
+                 for p in _packages(_src(config))]
     nav.append({"API reference": reference})
     config["nav"] = nav
     return config
@@ -88,7 +96,7 @@ def _home_page(config: Any) -> str:
 def on_files(files: Files, config: Any) -> Files:
     files.append(File.generated(config, "index.md", content=_home_page(config)))
     src = _src(config)
-    for package in PACKAGES:
+    for package in _packages(src):
         title = f"dropkit.{package}" if package else "dropkit"
         blocks = "\n\n".join(f"::: {name}" for name in _modules(src, package))
         intro = (

@@ -76,3 +76,17 @@ def test_optional_pages_are_dropped_only_when_absent(tmp_path: Path) -> None:
     # not optional stays, so the strict build reports it
     assert kept == [{"Home": "index.md"}, {"Guide": [{"Present": "present.md"}]},
                     {"Typo": "typo.md"}]
+
+
+def test_reference_covers_every_package_on_disk(tmp_path: Path) -> None:
+    """A package added on another branch gets its reference page without editing the config."""
+    hooks = _hooks()
+    assert hooks._packages(ROOT / "src/dropkit")[:6] == ["", "io", "store", "dsp", "sim", "report"]
+    src = tmp_path / "dropkit"
+    for pkg in ("io", "cli", "studies", "dsp"):
+        (src / pkg).mkdir(parents=True)
+        (src / pkg / "__init__.py").write_text("", encoding="utf-8")
+    (src / "studies" / "sweep.py").write_text("", encoding="utf-8")
+    (src / "studies" / "_private.py").write_text("", encoding="utf-8")
+    assert hooks._packages(src) == ["", "io", "dsp", "studies"]  # the CLI is left out
+    assert hooks._modules(src, "studies") == ["dropkit.studies", "dropkit.studies.sweep"]
