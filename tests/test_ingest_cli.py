@@ -91,8 +91,8 @@ def test_ingest_json_and_exit_code(tmp_path, fake_reader):
         (["show", "abc"], "no dropkit store here"),
     ],
 )
-def test_cli_errors_are_one_line(tmp_path, args, message):
-    os.chdir(tmp_path)
+def test_cli_errors_are_one_line(tmp_path, args, message, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # restored afterwards: later tests run from the repository
     res = runner.invoke(app, [*args, "--store", str(tmp_path / "s")])
     assert res.exit_code == 1
     assert message in res.stderr and res.stderr.strip().count("\n") == 0

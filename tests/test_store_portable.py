@@ -26,7 +26,7 @@ from dropkit.io.csv_export import write_dewesoft_csv
 from dropkit.store import Store
 from dropkit.store import files as store_files
 from dropkit.store.store import LOCK_EX, LOCK_SH
-from test_store_util import make_recording
+from test_store_util import child_env, make_recording
 
 
 def _read_only(path, dir_fd=None) -> bool:  # noqa: ANN001
@@ -197,13 +197,17 @@ NO_FCNTL = textwrap.dedent(
         assert not ex  # a writer is active: no cleanup
     with Store(sys.argv[1])._flock(LOCK_EX, blocking=False) as ex:
         assert ex  # nobody writes: cleanup may run (a real lock, not a stand-in)
-    print(r.status, s.verify().ok, "fcntl" in sys.modules and sys.modules["fcntl"] is None)
+    import dropkit
+    print(r.status, s.verify().ok, sys.modules["fcntl"] is None, dropkit.__file__)
     """
 ).format(tests=str(Path(__file__).parent))
 
 
 def test_store_needs_no_fcntl(tmp_path):
     proc = subprocess.run([sys.executable, "-c", NO_FCNTL, str(tmp_path / "s")],
-                          capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 0, proc.stderr
-    assert proc.stdout.split() == ["ingested", "True", "True"]
+                          capture_output=True, text=True, timeout=120, env=child_env())
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    status, ok, no_fcntl, source = proc.stdout.split()
+    assert (status, ok, no_fcntl) == ("ingested", "True", "True"), proc.stdout + proc.stderr
+    # this tree's dropkit, not an installed one
+    assert Path(source).resolve() == Path(store_files.__file__).resolve().parents[1] / "__init__.py"

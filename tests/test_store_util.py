@@ -13,6 +13,14 @@ import numpy as np
 from dropkit.recording import Channel, Recording
 
 FS_HZ = 10_000.0
+#: this tree's sources, first on a child's path whatever the parent's working folder
+SRC = str(Path(__file__).resolve().parents[1] / "src")
+
+
+def child_env(extra: dict[str, str] | None = None) -> dict[str, str]:
+    """The environment of a child Python process that must import this tree's dropkit."""
+    path = os.pathsep.join(filter(None, [SRC, os.environ.get("PYTHONPATH")]))
+    return {**os.environ, "PYTHONPATH": path, **(extra or {})}
 
 
 def make_recording(seed: int, *, n_samples: int = 2_000, fs_hz: float = FS_HZ) -> Recording:
@@ -53,7 +61,7 @@ def spawn_writer(
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
-        env={**os.environ, **(env or {})},
+        env=child_env(env),
     )
 
 
