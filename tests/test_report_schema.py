@@ -1,4 +1,4 @@
-"""The template data schema: the shipped schema.json and the README table are generated from
+"""The template data schema: the shipped schema.json and the docs' field table are generated from
 ``dropkit.report.schema``, and the data the builders produce fits it exactly (no field missing,
 none undocumented, every type and enum respected)."""
 

@@ -62,7 +62,7 @@ TAIL_TEST_ALPHA: float = 0.001
 REASON_SNR_LOW = "snr_below_threshold"
 REASON_NOISE_SHORT = "noise_estimate_too_short"
 REASON_CLIPPED = "clipped"
-#: repeatability threshold, dB, and the band range it is judged over, Hz
+#: repeatability threshold, dB, and the band range it is judged over, Hz (dropkit choice)
 DEFAULT_REPEATABILITY_DB: float = 3.0
 REPEATABILITY_FMIN_HZ: float = 10.0
 REPEATABILITY_FMAX_HZ: float = 200.0
@@ -415,7 +415,7 @@ def repeatability(
     fmin_hz: float = REPEATABILITY_FMIN_HZ,
     fmax_hz: float = REPEATABILITY_FMAX_HZ,
 ) -> Repeatability:
-    """Flag drops whose levels deviate from the section median (issue 3, default 3 dB, 10–200 Hz).
+    """Flag drops whose levels deviate from the section median (default 3 dB, 10–200 Hz).
 
     Parameters
     ----------
