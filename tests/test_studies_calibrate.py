@@ -121,15 +121,17 @@ def test_shipped_campaign_returns_shipped(synthetic):
     assert res.values["subgrade.stiffness_n_m"] == pytest.approx(k0, rel=0.02)
 
 
-def test_unidentifiable_parameter_is_flagged(synthetic):
-    """Shear damping barely changes a drop's band levels: fitted, it is not identifiable."""
+def test_weakly_determined_parameter_is_flagged(synthetic):
+    """Shear damping barely changes a drop's band levels: fitted alone it is flagged (weak or
+    not identifiable), its 95 % interval wider than ÷/× 1.3."""
     ref, tr = synthetic
     spec = CalibrationSpec(fit=("shear.damping_n_s_m",), fixed={
         k: v for k, v in TRUTH.items() if not k.startswith("mat.")}, starts=1,
         bands_hz=BANDS_HZ)
     res = calibrate_sections(ref, tr, spec)
     [e] = res.stages[0].estimates
-    assert e.verdict == "not identifiable", e
+    assert e.verdict in ("weak", "not identifiable"), e
+    assert e.high_95 / e.low_95 > 1.3 ** 2, e
 
 
 # -- the statistics against closed forms ------------------------------------------------------

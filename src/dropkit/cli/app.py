@@ -22,7 +22,7 @@ DEFAULT_STORE = Path("dropkit-store")
 
 #: ``dropkit --help`` lists the commands in the order of a campaign; others follow, sorted
 WORKFLOW_ORDER = ("ingest", "ls", "show", "verify", "analyze", "il", "simulate", "receptance",
-                  "report", "export", "version")
+                  "calibrate", "montecarlo", "sweep", "report", "export", "version")
 
 
 class DropkitGroup(TyperGroup):
