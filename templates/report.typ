@@ -63,5 +63,6 @@
 #results(data)
 #agreement(data)
 #model(data)
+#calibration(data)
 #provenance(data)
 #signoff(data)

@@ -193,6 +193,7 @@ def template_data(*, with_criteria: bool = True, fmax_hz: float = 600.0) -> dict
             "il": il,
         },
         "agreement": rd.agreement(il, cset, predicted_available=True, assessment=assessment),
+        "calibration": None,
         "model": {
             "simulated_here": True,
             "source": "The prediction was simulated for this report (no predicted sections given).",

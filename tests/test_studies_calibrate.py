@@ -107,6 +107,11 @@ def test_recovers_known_parameters(synthetic, tmp_path):
     assert p_ref.pad.stiffness_n_m == pytest.approx(got["pad.stiffness_n_m"])
     assert p_tr.mat.bedding_modulus_n_m3 == pytest.approx(got["mat.bedding_modulus_n_m3"])
     assert (tmp_path / "cal.toml").read_text().startswith("# dropkit calibrated")
+    from dropkit.report.calibration import calibration_section
+
+    sec = calibration_section(paths[0])  # what `dropkit report --params` shows
+    assert {p["key"] for p in sec["params"]} == set(TRUTH)
+    assert sec["treated_file"] == str(paths[1]) and sec["rms_db"]
 
 
 def test_shipped_campaign_returns_shipped(synthetic):

@@ -67,6 +67,9 @@ def report_cmd(
     study: Annotated[str | None, typer.Option(
         help="Monte Carlo study id (dropkit montecarlo): its predicted 5–95 % band in the IL "
              "figure.")] = None,
+    params: Annotated[Path | None, typer.Option(
+        "--params", help="Calibrated parameter file (dropkit calibrate --out): simulate the "
+                         "prediction with it and add the model calibration section.")] = None,
     json_out: JsonOpt = False,
 ) -> None:
     """Write the sign-off PDF: measured vs predicted insertion loss, 0–FMAX Hz."""
@@ -81,7 +84,7 @@ def report_cmd(
         criteria=criteria, template=template, fmax_hz=fmax, date=date, status=status,
         prepared=prepared, checked=checked, approved=approved, number=number,
         revision=revision, command=command_line(), exclude=tuple(exclude or ()),
-        pre_s=pre, length_s=length, export_data=export_data, study=study,
+        pre_s=pre, length_s=length, export_data=export_data, study=study, params=params,
     )
     if show_progress() and not json_out:
         with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(),

@@ -23,6 +23,7 @@ from dropkit.report import criteria as crit
 from dropkit.report import data as rd
 from dropkit.report import figures as fg
 from dropkit.report import quality as rq
+from dropkit.report.calibration import calibration_section
 from dropkit.report.provenance import InputFile, provenance
 
 #: acceleration positions compared between sections
@@ -69,6 +70,7 @@ class ReportRequest:
     length_s: float | None = None     # None: the DSP defaults
     export_data: Path | None = None   # also write data.json + figures/ here (template authors)
     study: str | None = None          # Monte Carlo study id: its predicted band in the IL figure
+    params: Path | None = None        # calibrated parameter file (dropkit calibrate --out)
 
 
 @dataclass(frozen=True)
@@ -182,8 +184,10 @@ def _sim_info(sim_dict: Mapping[str, Any]) -> tuple[int | None, float | None]:
     return (None if n is None else int(n)), (None if dt is None else float(dt))
 
 
-def simulate_prediction(*, window: Any, bands: Any, on_step: Progress) -> Prediction:
-    """Simulate one drop without and one with the mat (shipped parameters) and run the DSP."""
+def simulate_prediction(*, window: Any, bands: Any, on_step: Progress,
+                        params_path: Path | None = None) -> Prediction:
+    """Simulate one drop without and one with the mat and run the DSP: with the shipped
+    parameters, or with a calibrated file (its ``.treated`` twin for the treated section)."""
     from dropkit import dsp, sim
 
     try:
@@ -191,7 +195,13 @@ def simulate_prediction(*, window: Any, bands: Any, on_step: Progress) -> Predic
     except (AttributeError, ImportError):  # the time-domain simulator is not installed
         raise ReportError("no predicted sections given (--predicted-reference/--predicted-"
                           "treated) and the simulator is not available in this build") from None
-    params = sim.load_params()
+    params = sim.load_params(params_path)
+    treated_params = params
+    if params_path is not None:
+        from dropkit.studies.calibrate import treated_path_of
+
+        twin = treated_path_of(params_path)
+        treated_params = sim.load_params(twin) if twin.is_file() else params
     # the record starts at rest before the first contact, like a DAQ pre-trigger: leave the
     # DSP's pre-trigger plus a margin for its onset look-back, and a tail after the window
     pre_trigger_s = float(window.pre_s) + SIM_PRE_MARGIN_S
@@ -199,7 +209,8 @@ def simulate_prediction(*, window: Any, bands: Any, on_step: Progress) -> Predic
     analyses, n_modes, dt_s = {}, None, None
     for mat, name in ((False, "sim-nomat"), (True, "sim-mat")):
         on_step(f"simulating the drop {'with' if mat else 'without'} mat")
-        run = simulate(params, mat=mat, duration_s=duration_s, pre_trigger_s=pre_trigger_s)
+        run = simulate(treated_params if mat else params, mat=mat, duration_s=duration_s,
+                       pre_trigger_s=pre_trigger_s)
         n_modes, dt_s = _sim_info(run.to_dict())
         rec = run.recording
         rec = rec.replace(meta={**rec.meta, "id": f"{name}-1", "section": name, "drop": 1})
@@ -209,7 +220,9 @@ def simulate_prediction(*, window: Any, bands: Any, on_step: Progress) -> Predic
     return Prediction(
         il=il, sections=("sim-nomat", "sim-mat"), simulated_here=True,
         source=("No predicted sections were given: the prediction was simulated for this report "
-                "with the shipped parameter set (one drop per section, not added to the store)."),
+                + ("with the shipped parameter set" if params_path is None else
+                   f"with the calibrated parameter set {params_path}")
+                + " (one drop per section, not added to the store)."),
         params=rd.flatten_params(params.to_dict()), params_sha256=digest,
         n_modes=n_modes, dt_s=dt_s, track_params=params,
     )
@@ -444,6 +457,11 @@ def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> A
     if bool(req.predicted_reference) != bool(req.predicted_treated):
         raise ReportError("give both --predicted-reference and --predicted-treated, or neither "
                           "(then the prediction is simulated)")
+    if req.params is not None and req.predicted_reference:
+        raise ReportError("give --params (simulate the prediction with it) or predicted "
+                          "sections, not both")
+    if req.params is not None and not Path(req.params).is_file():
+        raise ReportError(f"--params {req.params}: no such parameter file")
     if req.predicted_reference:
         pairs += [("predicted reference", req.predicted_reference),
                   ("predicted treated", str(req.predicted_treated))]
@@ -488,7 +506,8 @@ def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> A
                                  infos=infos, bands=ref.bands, window=ref.window,
                                  on_step=step)
     else:
-        pred = simulate_prediction(window=ref.window, bands=ref.bands, on_step=step)
+        pred = simulate_prediction(window=ref.window, bands=ref.bands, on_step=step,
+                                   params_path=req.params)
     peaks_hz, validation = receptance_peaks(pred.track_params, step)
     timings["prediction"] = time.perf_counter() - t0
 
@@ -556,6 +575,7 @@ def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> A
             "receptance_peaks_hz": peaks_hz, "paper_peaks_hz": list(PAPER_RECEPTANCE_PEAKS_HZ),
             "validation": validation,
         }),
+        "calibration": calibration_section(req.params),
         "provenance": provenance(
             inputs=list(dict.fromkeys(
                 [InputFile(i.source, i.sha256, i.section, i.drop) for i in all_infos]

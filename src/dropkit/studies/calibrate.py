@@ -477,11 +477,23 @@ def _comment(key: str, value: Any) -> list[str]:
     return [f"# {key}:", *(f"#   {v}" for v in flat)]
 
 
-def output_paths(out: str | Path, params_path: str | None) -> tuple[Path, Path]:
-    """``out`` and the treated file beside it (``<stem>.treated<suffix>``); refuses paths that
-    would overwrite the parameter file the calibration starts from."""
+def treated_path_of(out: str | Path) -> Path:
+    """The treated section's parameter file beside ``out`` (``<stem>.treated<suffix>``)."""
     out = Path(out)
-    treated = out.with_name(out.stem + ".treated" + (out.suffix or ".toml"))
+    return out.with_name(out.stem + ".treated" + (out.suffix or ".toml"))
+
+
+def summary_path_of(out: str | Path) -> Path:
+    """The calibration summary beside ``out`` (``<stem>.calibration.json``): the intervals,
+    verdicts and agreement ``dropkit report --params`` shows."""
+    out = Path(out)
+    return out.with_name(out.stem + ".calibration.json")
+
+
+def output_paths(out: str | Path, params_path: str | None) -> tuple[Path, Path]:
+    """``out`` and the treated file beside it; refuses paths that would overwrite the
+    parameter file the calibration starts from."""
+    out, treated = Path(out), treated_path_of(out)
     if params_path is not None and Path(params_path).resolve() in (out.resolve(),
                                                                      treated.resolve()):
         raise CalibrationError(f"--out {out}: would overwrite the --params file it started from")
@@ -490,14 +502,17 @@ def output_paths(out: str | Path, params_path: str | None) -> tuple[Path, Path]:
 
 def write_calibrated_params(result: CalibrationResult, out: str | Path, *,
                             params_path: str | None, header: Mapping[str, Any]) -> list[Path]:
-    """Write ``out`` (reference section: fixed + stage 1 + mat values) and ``<out>.treated.toml``
-    (the treated section, site factors applied) as parameter files.
+    """Write ``out`` (reference section: fixed + stage 1 + mat values), ``<out>.treated.toml``
+    (the treated section, site factors applied) and the summary ``<out>.calibration.json``
+    (``result.to_dict()`` and ``header``).
 
-    Both are written to temporary files, fsynced and re-loaded with
-    :func:`dropkit.sim.load_params` (they must give the calibrated sets' hashes) before either
+    All are written to temporary files and fsynced, and the parameter files re-loaded with
+    :func:`dropkit.sim.load_params` (they must give the calibrated sets' hashes), before any
     replaces anything: a failure leaves nothing behind. ``header`` entries become comments.
-    Returns the paths written.
+    Returns the two parameter files' paths.
     """
+    import json
+
     import tomli_w
 
     from dropkit import __version__
@@ -534,10 +549,19 @@ def write_calibrated_params(result: CalibrationResult, out: str | Path, *,
                     params_path, overrides=over).params_hash():
                 raise CalibrationError(f"{path}: the written parameter file does not reload "
                                        "as the calibrated set")
+        summary = summary_path_of(out)
+        tmp = summary.with_name(summary.name + ".tmp")
+        written.append((tmp, summary))
+        doc = {"header": {k: v for k, v in header.items()}, **result.to_dict(),
+               "out": str(out), "out_treated": str(treated_path)}
+        with open(tmp, "w", encoding="utf-8") as fh:
+            json.dump(doc, fh, indent=1, allow_nan=False)
+            fh.flush()
+            os.fsync(fh.fileno())
     except BaseException:
         for tmp, _ in written:
             tmp.unlink(missing_ok=True)
         raise
     for tmp, path in written:
         tmp.replace(path)
-    return [p for _, p in written]
+    return [p for _, p in written[:2]]
