@@ -8,28 +8,10 @@ point, acceleration of the nearest sleeper and of the ballast under it. All moti
 are positive **upwards** (accelerometer convention); the contact force is positive in
 compression.
 
-Reduced basis (default ``basis="krylov"``)
-------------------------------------------
-A multi-shift block rational Krylov basis (the "load-dependent Ritz vectors" idea of Wilson,
-Yuan & Dickens 1982 with damped shifts, as in interpolatory model reduction): for shift
-frequencies f_i (13 on [0, f_max] packed towards low frequency, plus 15/30/45 Hz) and the
-damped dynamic stiffness D_i = K + iω_i C − ω_i² M, the blocks D_i⁻¹ B and D_i⁻¹ M D_i⁻¹ B with
-B = [contact, sleeper, ballast] (real and imaginary parts) are M-orthonormalised into V; a
-second pass adds a shift on each lightly damped resonance the first projection finds (the
-rail's pinned–pinned modes, ζ ≈ 1e-3, which a grid shift would miss). M, C, K are projected
-onto V (Galerkin: symmetric, passive), so the projected model interpolates the exact transfer
-functions at every shift. The shift at 0 puts K⁻¹ B in the basis: the static flexibility at
-the contact and the outputs is exact (the residual-flexibility correction is built in). The
-complex modes of the projected system (non-proportional damping) are then integrated exactly.
-For the shipped track ≈ 200 vectors reproduce the direct receptance at the contact within
-0.5 % rms over 2–3000 Hz, and the drop within 0.2 % (peak force, bounce) and 0.12 dB (bands
-2–2500 Hz) of a direct Newmark run of the full FE model (benchmarks/simulate.py). The 402
-undamped eigenmodes below 3 kHz with projected damping and static residual do worse in the
-receptance bands (up to 0.9 dB, README) and cost far more to compute.
-
-``basis="eigen"``: the undamped eigenmodes of the track up to ``f_max_hz``
-(:func:`dropkit.sim.modes.modal_basis`, team simfreq), full projected damping, static residual
-— the textbook modal basis of the paper, kept for comparison.
+The reduction (Krylov or eigen basis, the outputs) is :mod:`dropkit.sim.reduction`; the
+complex modes of the projected system (non-proportional damping) are then integrated exactly
+(:mod:`dropkit.sim.integrate`). Accuracy against a direct Newmark run of the full FE model and
+timings: ``benchmarks/simulate.py``, docs/benchmarks-simulate.md.
 """
 
 from __future__ import annotations
@@ -42,8 +24,6 @@ from os import PathLike
 from typing import Any
 
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from dropkit.errors import ModelError
 from dropkit.recording import Channel, Recording
@@ -59,250 +39,29 @@ from dropkit.sim.integrate import (
     SIM_BLAS_THREADS,
     ContactHistory,
     ModalStateSpace,
-    ReducedSystem,
     WheelDrop,
     integrate_contact,
     track_response,
 )
 from dropkit.sim.params import TrackParams, load_params
+from dropkit.sim.reduction import (  # noqa: F401  (re-exported: public here too)
+    DEFAULT_F_MAX_HZ,
+    DEFAULT_KRYLOV_DEPTH,
+    DEFAULT_N_SHIFTS,
+    OUTPUTS,
+    Observation,
+    _ritz,
+    eigen_basis,
+    krylov_basis,
+    reduce_track,
+)
 
-#: upper frequency of the reduced basis, Hz: above the 3 kHz beam-model band (Hou et al.
-#: Sec. 2.2.2) and the DAQ passband 0.4·10 kHz
-DEFAULT_F_MAX_HZ = 4000.0
-#: number of Krylov shifts evenly spread over [0, f_max] (including 0: exact statics)
-DEFAULT_N_SHIFTS = 11
-#: shift frequencies f_i = f_max (i/(n−1))^p: p > 1 puts more of them at low frequency, where
-#: the track's main resonances (≈ 50 and 150 Hz, Hou et al. Fig. 5) and the bounce live
-SHIFT_SPACING_POWER = 1.5
-#: extra shifts in the band of the ballast-mat and track resonances (≈ 15–50 Hz), where the
-#: bounce and the insertion loss live; they cut the band-level error with mat from 0.44 to
-#: 0.12 dB against the direct Newmark run (benchmarks/simulate.py)
-LOW_SHIFTS_HZ = (15.0, 30.0, 45.0)
-#: poles of the first projected model with a damping ratio below this are "sharp" resonances
-#: (the rail's pinned–pinned modes: the pads sit at their nodes, ζ ≈ 1e-3)
-SHARP_DAMPING_RATIO = 0.05
-#: at most this many sharp resonances get a shift of their own (second pass)
-N_REFINE_SHIFTS = 6
-#: Krylov depth at the refining shifts (contact load only)
-REFINE_DEPTH = 1
-#: Krylov blocks per shift
-DEFAULT_KRYLOV_DEPTH = 2
 #: internal steps per output sample (dt = 1/(5 fs_out) = 2e-5 s at 10 kHz: converged to
 #: 0.03 % in peak force against dt = 1e-5 and 5e-6 s, tests/test_sim_drop.py)
 DEFAULT_OVERSAMPLING = 5
 #: complex modes above this fraction of the internal rate go to the static residual (they
 #: cannot be resolved on the grid; with the defaults none is dropped: the highest is ≈ 20 kHz)
 MODE_CUTOFF_FRACTION = 0.4
-#: output channel names (positions rail, sleeper, ballast)
-OUTPUTS = ("rail", "sleeper", "ballast")
-
-
-# -- reduction --------------------------------------------------------------------------------
-#: relative M-norm below which a new Krylov direction counts as already in the basis
-_DEFLATION_TOL = 1e-10
-#: in the re-orthogonalisation passes (unit-M-norm columns), a direction keeping less than this
-#: fraction w of its squared M-norm after re-projection is round-off, not a new direction
-#: (√w = 1e-5: what survives is at most ≈ 1e-16/1e-5 accurate, i.e. no longer orthogonal)
-_REORTH_TOL = 1e-10
-#: a block counts as M-orthonormal (to v and within itself) when no entry of its Gram matrices
-#: is off by more than this (round-off of one pass is ≈ 1e-15; the projection is insensitive to
-#: 1e-9, while uncontrolled loss of orthogonality grows to O(1) over ~30 blocks)
-_ORTH_TOL = 1e-9
-#: at most this many re-orthogonalisation passes after the first (normally one suffices)
-_MAX_REORTH_PASSES = 4
-
-
-def _m_orthonormalise(v: np.ndarray, x: np.ndarray, m: sp.sparray, tol: float) -> np.ndarray:
-    """Columns of x made M-orthonormal to v and among themselves.
-
-    Block classical Gram–Schmidt against v, twice ("twice is enough", Giraud et al. 2005), then
-    an M-orthonormal basis of what is left from the eigen-decomposition of its Gram matrix;
-    directions whose M-norm fell below ``tol`` × their original one carry nothing new and are
-    dropped (deflation).
-    """
-    ref = np.sqrt(np.maximum(np.einsum("ij,ij->j", x, m @ x), 0.0))
-    keep = ref > 0
-    y = x[:, keep] / ref[keep]
-    for _ in range(2):
-        if v.shape[1]:
-            y = y - v @ (v.T @ (m @ y))
-    gram = y.T @ (m @ y)
-    w, u = np.linalg.eigh(0.5 * (gram + gram.T))
-    ok = w > tol * tol
-    if not np.any(ok):
-        return np.zeros((x.shape[0], 0))
-    z = y @ (u[:, ok] / np.sqrt(w[ok]))
-    # further passes (against v and within the block) remove the round-off the first one left.
-    # A first-pass direction with w near the eigh noise floor (≈ 1e-16) is mostly round-off:
-    # re-projection leaves little of it (w ≪ 1 below), and dividing by that √w unchecked would
-    # put a garbage column into V and make V^T M V indefinite (weak shear coupling: w ≈ 1e-16).
-    # So deflate again, and repeat until the block is M-orthonormal to v and within itself.
-    for _ in range(_MAX_REORTH_PASSES):
-        if v.shape[1]:
-            z = z - v @ (v.T @ (m @ z))
-        gram = z.T @ (m @ z)
-        w, u = np.linalg.eigh(0.5 * (gram + gram.T))
-        ok = w > _REORTH_TOL
-        z = z @ (u[:, ok] / np.sqrt(w[ok]))
-        if z.shape[1] == 0:
-            break
-        mz = m @ z
-        err = np.max(np.abs(z.T @ mz - np.eye(z.shape[1])))
-        if v.shape[1]:
-            err = max(err, float(np.max(np.abs(v.T @ mz))))
-        if err < _ORTH_TOL:
-            break
-    return z
-
-
-def krylov_basis(
-    k: sp.sparray,
-    m: sp.sparray,
-    c: sp.sparray,
-    loads: np.ndarray,
-    *,
-    f_max_hz: float,
-    n_shifts: int = DEFAULT_N_SHIFTS,
-    depth: int = DEFAULT_KRYLOV_DEPTH,
-    extra_shifts_hz: tuple[float, ...] = (),
-    refine: bool = True,
-) -> np.ndarray:
-    """M-orthonormal multi-shift block Krylov basis (module docstring), shape (n_dof, r).
-
-    For each shift frequency f_i (evenly spaced on [0, f_max]) with the *damped* dynamic
-    stiffness D_i = K + iω_i C − ω_i² M: the blocks D_i⁻¹ B, (D_i⁻¹ M) D_i⁻¹ B, … (``depth`` of
-    them); their real and imaginary parts are M-orthonormalised into the basis (block
-    classical Gram–Schmidt, twice; directions that add nothing are dropped). The projected
-    model then interpolates the exact transfer functions from B at every shift.
-
-    Parameters
-    ----------
-    k, m, c : sparse (n_dof × n_dof)
-        Stiffness (N/m), mass (kg) and damping (N s/m) matrices.
-    loads : ndarray (n_dof, n_b)
-        Starting block: the contact load vector and the output vectors.
-    f_max_hz : float
-        Highest shift frequency, Hz.
-    n_shifts, depth : int
-        Number of shifts and of blocks per shift.
-    """
-    if n_shifts < 1 or depth < 1 or not f_max_hz > 0:
-        raise ModelError("krylov basis: need n_shifts >= 1, depth >= 1, f_max_hz > 0")
-    kc, mc, cc = sp.csc_array(k), sp.csc_array(m), sp.csc_array(c)
-    b0 = np.asarray(loads, dtype=float)
-    grid = f_max_hz * np.linspace(0.0, 1.0, n_shifts) ** SHIFT_SPACING_POWER
-    shifts = np.concatenate([grid, LOW_SHIFTS_HZ, np.asarray(extra_shifts_hz, dtype=float)])
-    v = _extend_basis(np.zeros((kc.shape[0], 0)), kc, mc, cc, b0, shifts, depth)
-    if refine:
-        sharp = _sharp_resonances_hz(v, kc, mc, cc, b0[:, 0], f_max_hz=f_max_hz)
-        v = _extend_basis(v, kc, mc, cc, b0[:, :1], sharp, REFINE_DEPTH)
-    return v
-
-
-def _extend_basis(v: np.ndarray, kc: sp.csc_array, mc: sp.csc_array, cc: sp.csc_array,
-                  b0: np.ndarray, shifts_hz: np.ndarray, depth: int) -> np.ndarray:
-    """Append the Krylov blocks of each shift frequency to the M-orthonormal basis v."""
-    for f in shifts_hz:
-        w = 2 * math.pi * f
-        dyn = kc if f == 0 else sp.csc_array(kc + 1j * w * cc - w * w * mc)
-        try:
-            lu = spla.splu(dyn)
-        except RuntimeError as exc:  # exactly singular (undamped, on an eigenvalue)
-            raise ModelError(f"krylov shift {f:.1f} Hz hits an eigenvalue: {exc}") from exc
-        x = lu.solve(b0 if f == 0 else b0.astype(complex))
-        for _ in range(depth):
-            parts = x.real if f == 0 else np.hstack([x.real, x.imag])
-            new = _m_orthonormalise(v, parts, mc, _DEFLATION_TOL)
-            if new.shape[1] == 0:
-                break
-            v = np.hstack([v, new])
-            x = lu.solve(mc @ x)
-            x = x / np.linalg.norm(x, axis=0)
-    return v
-
-
-def _sharp_resonances_hz(v: np.ndarray, kc: sp.csc_array, mc: sp.csc_array, cc: sp.csc_array,
-                         b: np.ndarray, *, f_max_hz: float) -> np.ndarray:
-    """Frequencies of the lightly damped resonances of the projected model that the contact
-    force excites, strongest first (at most :data:`N_REFINE_SHIFTS`).
-
-    Undamped Ritz modes φ of (V^T K V, V^T M V) with their modal damping ratio
-    ζ = φ^T C_r φ / (2ω) (the diagonal of the projected damping: enough to *find* them);
-    those with ζ < :data:`SHARP_DAMPING_RATIO` below f_max are ranked by their peak receptance
-    (φ^T g)² / (2 ζ ω²). Where such a sharp resonance sits between two grid shifts the first
-    basis misplaces it; a shift on it fixes that (pole-placing rational Krylov).
-    """
-    kr, mr, cr = (v.T @ (a @ v) for a in (kc, mc, cc))
-    w2, phi = _ritz(kr, mr)
-    om = np.sqrt(np.maximum(w2, 0.0))
-    zeta = np.einsum("ij,ij->j", phi, cr @ phi) / np.maximum(2.0 * om, 1e-300)
-    part = (phi.T @ (v.T @ b)) ** 2
-    f = om / (2 * math.pi)
-    sel = (f > 0) & (f <= f_max_hz) & (zeta < SHARP_DAMPING_RATIO)
-    weight = part[sel] / np.maximum(2.0 * zeta[sel] * om[sel] ** 2, 1e-300)
-    order = np.argsort(weight)[::-1][:N_REFINE_SHIFTS]
-    return np.sort(f[sel][order])
-
-
-def _ritz(kr: np.ndarray, mr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Generalised symmetric eigenpairs (ω², φ) of the projected (K_r, M_r), φ^T M_r φ = I."""
-    import scipy.linalg as sla
-
-    try:
-        return sla.eigh(0.5 * (kr + kr.T), 0.5 * (mr + mr.T))
-    except (np.linalg.LinAlgError, ValueError) as exc:
-        raise ModelError(
-            f"reduced basis: the projected mass matrix is not positive definite ({exc}); "
-            "the Krylov basis lost M-orthogonality (try basis=\"eigen\" or other shifts)"
-        ) from exc
-
-
-def eigen_basis(model: Any, *, f_max_hz: float) -> np.ndarray:
-    """Mass-normalised undamped eigenmodes with f <= ``f_max_hz`` (team simfreq's
-    :func:`dropkit.sim.modes.modal_basis`; this adapter only takes its shapes Φ)."""
-    from dropkit.sim.modes import modal_basis
-
-    return modal_basis(model, f_max_hz=f_max_hz).shapes
-
-
-def reduce_track(model: Any, *, basis: str, f_max_hz: float,
-                 n_shifts: int = DEFAULT_N_SHIFTS,
-                 depth: int = DEFAULT_KRYLOV_DEPTH) -> ReducedSystem:
-    """Project a :class:`dropkit.sim.track.TrackModel` onto a reduced basis.
-
-    The track's matrices are used as they are; its DOFs are positive up, the integrator's
-    positive down, which for a linear system is only a sign flip of every DOF (same matrices).
-    Outputs: rail at the drop point, nearest sleeper, ballast under it (:data:`OUTPUTS`).
-    Residual flexibility: ``b^T K⁻¹ s − (V^T b)^T K_r⁻¹ (V^T s)`` from one sparse static solve.
-    """
-    if np.any(model.M.diagonal() <= 0):
-        raise ModelError(
-            "the time integrator needs a positive mass on every DOF (use mat.node = \"mass\")"
-        )
-    b = model.contact_vector
-    x = model.drop_x_m
-    s = np.stack([b, model.unit_vector(model.sleeper_dof_near(x)),
-                  model.unit_vector(model.ballast_dof_near(x))])
-    if basis == "krylov":
-        v = krylov_basis(model.K, model.M, model.C, s.T, f_max_hz=f_max_hz,
-                         n_shifts=n_shifts, depth=depth)
-    elif basis == "eigen":
-        v = eigen_basis(model, f_max_hz=f_max_hz)
-    else:
-        raise ModelError(f"basis must be 'krylov' or 'eigen', got {basis!r}")
-    kr = v.T @ (model.K @ v)
-    mr = v.T @ (model.M @ v)
-    cr = v.T @ (model.C @ v)
-    sym = lambda a: 0.5 * (a + a.T)  # noqa: E731
-    kr, mr, cr = sym(kr), sym(mr), sym(cr)
-    gr, sr = v.T @ b, s @ v
-    static = s @ spla.spsolve(sp.csc_array(model.K), b)
-    kept = sr @ np.linalg.solve(kr, gr)
-    res = static - kept
-    return ReducedSystem(
-        mass=mr, damping=cr, stiffness=kr, contact=gr, outputs=sr, output_names=OUTPUTS,
-        residual_contact_m_per_n=max(float(res[0]), 0.0), residual_outputs_m_per_n=res,
-    )
 
 
 # -- the drop ---------------------------------------------------------------------------------
@@ -385,7 +144,7 @@ class DropSimulation:
         }
 
 
-def hertz_for(params: Any) -> HertzContact:
+def hertz_for(params: TrackParams) -> HertzContact:
     """Hertz contact of a parameter set: eq. (15) with eq. (16) from wheel and rail moduli."""
     return HertzContact.from_materials(
         radius_m=params.wheel.radius_m, e_wheel_pa=params.wheel.E_pa,
@@ -395,7 +154,7 @@ def hertz_for(params: Any) -> HertzContact:
 
 
 def simulate_drop(
-    params: Any,
+    params: TrackParams | str | PathLike[str],
     *,
     mat: bool,
     duration_s: float = 0.5,
@@ -414,8 +173,9 @@ def simulate_drop(
 
     Parameters
     ----------
-    params : TrackParams
-        Parameter set (:func:`dropkit.sim.params.load_params`).
+    params : TrackParams or path
+        Parameter set (:func:`dropkit.sim.params.load_params`), or the path of a TOML
+        parameter file.
     mat : bool
         With the ballast mat (keyword-only, no default).
     duration_s : float
@@ -451,7 +211,7 @@ def simulate_drop(
 
 
 def _simulate_drop(
-    params: Any,
+    params: TrackParams | str | PathLike[str],
     *,
     mat: bool,
     duration_s: float,
