@@ -261,3 +261,23 @@ def test_bad_inputs_raise() -> None:
         track_response(ss, np.ones(5), dt_s=1e-5, quantity="displacement")
     with pytest.raises(ModelError):
         WheelDrop(-1.0, 0.025, G)
+
+
+def test_compiled_contact_kernel_equals_the_interpreted_one(monkeypatch) -> None:  # noqa: ANN001
+    """The contact loop's scalar kernel runs compiled (numba) and, as plain Python, gives the
+    same history: force and wheel displacement to 1e-12 of their peaks over a drop with
+    several contacts (the only difference allowed is the order of rounding)."""
+    import dropkit.sim.integrate as integ
+
+    compiled = integ._contact_kernel()
+    assert compiled is not integ._contact_steps_py  # numba is installed (a dependency)
+    ss = ModalStateSpace.from_reduced(chain(3, m=40.0, k=2e8, c=1e3))
+    args = (ss, HertzContact(K_H), WheelDrop(600.0, 0.025, G))
+    a = integrate_contact(*args, dt_s=1e-5, duration_s=0.03)
+    monkeypatch.setattr(integ, "_contact_kernel", lambda: integ._contact_steps_py)
+    b = integrate_contact(*args, dt_s=1e-5, duration_s=0.03)
+    assert np.count_nonzero(np.diff((a.force_n > 0).astype(int)) == 1) >= 2
+    np.testing.assert_allclose(a.force_n, b.force_n, rtol=0, atol=1e-12 * a.force_n.max())
+    np.testing.assert_allclose(a.wheel_disp_m, b.wheel_disp_m, rtol=0,
+                               atol=1e-12 * np.max(np.abs(a.wheel_disp_m)))
+    assert a.n_newton == b.n_newton > 0

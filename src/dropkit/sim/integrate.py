@@ -31,6 +31,7 @@ contact loop by FFT convolution of the force with each output's exact discrete i
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -51,8 +52,6 @@ SIM_BLAS_THREADS = 1
 
 def _one_blas_thread(fn: Callable) -> Callable:
     """Run ``fn`` with BLAS limited to :data:`SIM_BLAS_THREADS` threads."""
-    import functools
-
     @functools.wraps(fn)
     def wrapper(*args: object, **kwargs: object) -> object:
         from threadpoolctl import threadpool_limits
@@ -378,6 +377,81 @@ def _solve_hertz_step(d0: float, s: float, k: float) -> tuple[float, int]:
     raise ModelError("Hertz contact Newton iteration did not converge")
 
 
+def _contact_steps_py(acc: np.ndarray, kern: np.ndarray, m_steps: int, n0: int,
+                      state: np.ndarray, h: float, grav: float, m_w: float, k: float,
+                      sk: float, force: np.ndarray, wz: np.ndarray, wv: np.ndarray,
+                      uc: np.ndarray) -> int:
+    """Steps n0+1 … n0+m_steps of the contact loop (scheme in the module docstring).
+
+    ``acc[j−1]`` enters as the free contact-point displacement of step j (the state at the
+    block start and F(n0)); each contact force found is convolved into the later ``acc``
+    entries through ``kern``. ``state`` = [wheel displacement, wheel velocity, previous √δ] is
+    updated in place, as are ``force``, ``wz``, ``wv``, ``uc`` at n0+1 … n0+m_steps.
+    Returns the Newton iterations spent, −1 if one step did not converge.
+
+    Plain Python over scalars and 1-D arrays so that numba can compile it unchanged
+    (:func:`_contact_kernel`).
+    """
+    z, v, x_prev = state[0], state[1], state[2]
+    hh = h * h
+    f_n = force[n0]
+    n_newton = 0
+    for j in range(1, m_steps + 1):
+        z_free = z + v * h + 0.5 * grav * hh - hh * f_n / (3.0 * m_w)
+        u_free = acc[j - 1]
+        d0 = z_free - u_free
+        if d0 > 0.0:
+            # δ = d0 − s k δ^1.5 in x = √δ: f(x) = sk x³ + x² − d0, convex increasing, so
+            # a Newton step from any x > 0 lands right of the root and then decreases
+            # monotonically onto it; warm start from the previous step's x
+            if x_prev > 0.0:
+                x = x_prev
+            else:
+                x = min(math.sqrt(d0), (d0 / sk) ** (1.0 / 3.0))
+            converged = False
+            for _ in range(60):
+                dx = (sk * x * x * x + x * x - d0) / (3.0 * sk * x * x + 2.0 * x)
+                x -= dx
+                n_newton += 1
+                if abs(dx) <= _NEWTON_RTOL * x:
+                    converged = True
+                    break
+            if not converged:
+                return -1
+            x_prev = x
+            f_next = k * x * x * x
+            for i in range(j, m_steps):
+                acc[i] += f_next * kern[i - j + 1]
+        else:
+            x_prev = 0.0
+            f_next = 0.0
+        z = z_free - hh * f_next / (6.0 * m_w)
+        v = v + grav * h - 0.5 * h * (f_n + f_next) / m_w
+        f_n = f_next
+        i = n0 + j
+        force[i] = f_next
+        wz[i] = z
+        wv[i] = v
+        uc[i] = u_free + kern[0] * f_next
+    state[0], state[1], state[2] = z, v, x_prev
+    return n_newton
+
+
+@functools.cache
+def _contact_kernel() -> Callable[..., int]:
+    """:func:`_contact_steps_py` compiled by numba (cached on disk), or as is without numba.
+
+    dropkit choice: the contact loop is a scalar recursion (one Newton solve per step) that
+    numpy cannot vectorise; compiled it is no longer a cost that matters
+    (docs/benchmarks-simulate.md).
+    """
+    try:
+        import numba
+    except ImportError:  # pragma: no cover - numba is a dependency; the same code runs as is
+        return _contact_steps_py
+    return numba.njit(cache=True, nogil=True)(_contact_steps_py)
+
+
 @_one_blas_thread
 def integrate_contact(
     track: ModalStateSpace,
@@ -444,71 +518,45 @@ def integrate_contact(
     wv = np.zeros(n + 1)
     uc = np.zeros(n + 1)
     wz[0], wv[0] = z, v
-    q = np.zeros(lam.size, dtype=complex)
+    n_modes = lam.size
+    q = np.zeros(n_modes, dtype=complex)
     n_newton = 0
-    hh = h * h
     # Blocks of nb steps: the contact-point displacement inside a block is
     #   u(n0+j) = Re(c e^j q(n0)) + kin[j] F(n0) + Σ_{1<=i<=j} kern[j−i] F(n0+i)
     # (kern: the exact discrete impulse response of the contact point, kern[0] incl. the
-    # residual flexibility), so each step is scalar work plus one short axpy while in contact;
-    # q is advanced once per block by two (n_modes × nb) products.
+    # residual flexibility), so each step is scalar work (compiled: :func:`_contact_steps_py`)
+    # plus one short axpy while in contact; q is advanced once per block by two real
+    # matrix-vector products (real and imaginary parts stacked: half the flops of complex).
     nb = _BLOCK_STEPS
-    sk = s * k
-    x_prev = 0.0
     powers = np.exp(np.outer(np.arange(nb + 1), lam * h))  # e^{jλh}, j = 0..nb
-    free_rows = (powers[1:] * c_row[None, :])  # row j−1 → Re(c e^j q)
+    free_rows = powers[1:] * c_row[None, :]  # row j−1 → Re(c e^j q)
+    free_ri = np.hstack([free_rows.real, -free_rows.imag])  # Re(R q) = [Re R, −Im R]·[Re q; Im q]
     kern = np.empty(nb + 1)
     kern[0] = c_next + r
     kern[1:] = np.real(powers[:-1] @ (c_row * (g_now + e * g_next)))
     kin = np.zeros(nb + 1)
     kin[1:] = np.real(powers[:-1] @ (c_row * g_now))
-    w_now = powers[nb - 1 :: -1].T * g_now[:, None]  # column j: e^{(nb−1−j)λh} g_now
-    w_next = powers[nb - 1 :: -1].T * g_next[:, None]
+    # q(n0+nb) = e^{nb λh} q(n0) + Σ_j w[:, j] F(n0+j): column j collects the weights of F(n0+j)
+    w_blk = np.zeros((n_modes, nb + 1), dtype=complex)
+    w_blk[:, :nb] = powers[nb - 1 :: -1].T * g_now[:, None]
+    w_blk[:, 1:] += powers[nb - 1 :: -1].T * g_next[:, None]
+    w_ri = np.vstack([w_blk.real, w_blk.imag])
     e_nb = powers[nb]
+    steps = _contact_kernel()
+    state = np.array([z, v, 0.0])  # wheel displacement, velocity, previous √δ (warm start)
+    qri = np.zeros(2 * n_modes)
     blocks = range(0, n, nb)
     for b_idx, n0 in enumerate(blocks):
         m_steps = min(nb, n - n0)
-        f0 = force[n0]
-        acc = np.real(free_rows[:m_steps] @ q) + kin[1 : m_steps + 1] * f0
-        f_n = f0
-        for j in range(1, m_steps + 1):
-            z_free = z + v * h + 0.5 * grav * hh - hh * f_n / (3.0 * m_w)
-            u_free = acc.item(j - 1)
-            d0 = z_free - u_free
-            if d0 > 0.0:
-                # δ = d0 − s k δ^1.5 in x = √δ: f(x) = sk x³ + x² − d0, convex increasing, so
-                # a Newton step from any x > 0 lands right of the root and then decreases
-                # monotonically onto it; warm start from the previous step's x
-                x = x_prev if x_prev > 0.0 else min(math.sqrt(d0), (d0 / sk) ** (1.0 / 3.0))
-                for _ in range(60):
-                    dx = (sk * x * x * x + x * x - d0) / (3.0 * sk * x * x + 2.0 * x)
-                    x -= dx
-                    n_newton += 1
-                    if abs(dx) <= _NEWTON_RTOL * x:
-                        break
-                else:
-                    raise ModelError("Hertz contact Newton iteration did not converge")
-                x_prev = x
-                f_next = k * x * x * x
-                if j < m_steps:
-                    acc[j:] += f_next * kern[1 : m_steps - j + 1]
-            else:
-                x_prev = 0.0
-                f_next = 0.0
-            z = z_free - hh * f_next / (6.0 * m_w)
-            v = v + grav * h - 0.5 * h * (f_n + f_next) / m_w
-            f_n = f_next
-            i = n0 + j
-            force[i] = f_next
-            wz[i] = z
-            wv[i] = v
-            uc[i] = u_free + kern[0] * f_next
-        fb = force[n0 : n0 + m_steps + 1]
-        if m_steps == nb:
-            q = e_nb * q + w_now @ fb[:-1] + w_next @ fb[1:]
-        else:  # last, partial block: advance step by step (state not needed afterwards)
-            for j in range(m_steps):
-                q = e * q + g_now * fb[j] + g_next * fb[j + 1]
+        qri[:n_modes], qri[n_modes:] = q.real, q.imag
+        acc = free_ri[:m_steps] @ qri + kin[1 : m_steps + 1] * force[n0]
+        it = steps(acc, kern, m_steps, n0, state, h, grav, m_w, k, s * k, force, wz, wv, uc)
+        if it < 0:
+            raise ModelError("Hertz contact Newton iteration did not converge")
+        n_newton += it
+        if m_steps == nb:  # (after a last, partial block the state is not needed)
+            wq = w_ri @ force[n0 : n0 + nb + 1]
+            q = e_nb * q + (wq[:n_modes] + 1j * wq[n_modes:])
         if progress is not None and b_idx % 16 == 0:
             progress(n0 / n)
     if progress is not None:
