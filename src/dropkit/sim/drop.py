@@ -36,11 +36,12 @@ from dropkit.sim.impacts import (  # noqa: F401  (contact_episodes: public here 
     major_impacts,
 )
 from dropkit.sim.integrate import (
-    SIM_BLAS_THREADS,
+    SIM_BLAS_THREADS,  # noqa: F401  (re-exported)
     ContactHistory,
     ModalStateSpace,
     WheelDrop,
     integrate_contact,
+    one_blas_thread,
     track_response,
 )
 from dropkit.sim.params import TrackParams, load_params
@@ -49,11 +50,13 @@ from dropkit.sim.reduction import (  # noqa: F401  (re-exported: public here too
     DEFAULT_KRYLOV_DEPTH,
     DEFAULT_N_SHIFTS,
     OUTPUTS,
+    REDUCTION_CACHE,
     Observation,
     _ritz,
     eigen_basis,
     krylov_basis,
     reduce_track,
+    reduction_key,
 )
 
 #: internal steps per output sample (dt = 1/(5 fs_out) = 2e-5 s at 10 kHz: converged to
@@ -92,6 +95,11 @@ class DropSimulation:
         its onset to the next onset), m/s² (Hou et al. Table 2).
     runtime_s : float
         Model build + reduction + solve + recording, s (wall, in process).
+    timings_s : dict
+        The parts of ``runtime_s``: ``build_s`` (assembly), ``reduce_s`` (basis and
+        projection), ``modes_s`` (complex modes), all 0 when the reduced track came from
+        :data:`dropkit.sim.reduction.REDUCTION_CACHE`; ``solve_s`` (contact loop),
+        ``record_s`` (outputs, DAQ, impacts), s.
     history : ContactHistory
         The contact loop on the internal grid (positive down), for diagnostics.
     """
@@ -199,9 +207,7 @@ def simulate_drop(
     progress : callable, optional
         Called with the fraction of the solve done.
     """
-    from threadpoolctl import threadpool_limits
-
-    with threadpool_limits(limits=SIM_BLAS_THREADS, user_api="blas"):
+    with one_blas_thread():
         return _simulate_drop(
             params, mat=mat, duration_s=duration_s, fs_out_hz=fs_out_hz,
             pre_trigger_s=pre_trigger_s, f_max_hz=f_max_hz, basis=basis, n_shifts=n_shifts,
@@ -240,14 +246,23 @@ def _simulate_drop(
     factor = decimation_factor(fs_in_hz=1.0 / dt, fs_out_hz=fs_out_hz)
     if params.drop.gravity_m_s2 <= 0 or params.drop.height_m <= 0:
         raise ModelError("a drop needs gravity > 0 and a drop height > 0")
-    timings: dict[str, float] = {}
-    model = build_track(params, mat=mat)
-    timings["build_s"] = time.perf_counter() - t_begin
-    t1 = time.perf_counter()
-    reduced = reduce_track(model, basis=basis, f_max_hz=f_max_hz, n_shifts=n_shifts,
-                           depth=krylov_depth)
-    track = ModalStateSpace.from_reduced(reduced, f_max_hz=MODE_CUTOFF_FRACTION / dt)
-    timings["reduce_s"] = time.perf_counter() - t1
+    timings = {"build_s": 0.0, "reduce_s": 0.0, "modes_s": 0.0}  # stay 0 on a cache hit
+    cutoff_hz = MODE_CUTOFF_FRACTION / dt
+
+    def reduced_track() -> ModalStateSpace:
+        t0 = time.perf_counter()
+        model = build_track(params, mat=mat)
+        t1 = time.perf_counter()
+        reduced = reduce_track(model, basis=basis, f_max_hz=f_max_hz, n_shifts=n_shifts,
+                               depth=krylov_depth)
+        t2 = time.perf_counter()
+        track = ModalStateSpace.from_reduced(reduced, f_max_hz=cutoff_hz)
+        timings.update(build_s=t1 - t0, reduce_s=t2 - t1, modes_s=time.perf_counter() - t2)
+        return track
+
+    key = reduction_key(params, mat=mat, basis=basis, f_max_hz=f_max_hz, n_shifts=n_shifts,
+                        depth=krylov_depth, mode_cutoff_hz=cutoff_hz)
+    track = REDUCTION_CACHE.get_or_make(key, reduced_track)
     contact = hertz_for(params)
     wheel = WheelDrop(params.wheel.mass_kg, params.drop.height_m, params.drop.gravity_m_s2)
 

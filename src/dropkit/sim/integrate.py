@@ -31,6 +31,7 @@ contact loop by FFT convolution of the force with each output's exact discrete i
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
 from collections.abc import Callable, Sequence
@@ -44,22 +45,35 @@ from dropkit.errors import ModelError
 from dropkit.sim.contact import HertzContact
 
 #: BLAS threads for the small dense products and eigen-solves here: one. On a shared machine
-#: (2 cores, other processes busy) multi-threaded OpenBLAS oversubscribes and a 64×200 complex
-#: matrix-vector product becomes ~30× slower (measured: contact loop 0.4 s → 8.7 s); the
-#: matrices here (a few hundred) gain nothing from threads
+#: (2 cores, other processes busy) multi-threaded OpenBLAS oversubscribes and the small complex
+#: matrix-vector products of the contact loop become many times slower; the matrices here (a
+#: few hundred) gain nothing from threads
 SIM_BLAS_THREADS = 1
 
 
+@functools.cache
+def _blas_controller() -> object:
+    """One ``threadpoolctl.ThreadpoolController`` per process (its library scan is the costly
+    part of ``threadpool_limits``; numpy's and scipy's BLAS are loaded by now)."""
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
+
+
+def one_blas_thread() -> contextlib.AbstractContextManager:
+    """Context in which BLAS runs :data:`SIM_BLAS_THREADS` threads."""
+    return _blas_controller().limit(limits=SIM_BLAS_THREADS, user_api="blas")
+
+
 def _one_blas_thread(fn: Callable) -> Callable:
-    """Run ``fn`` with BLAS limited to :data:`SIM_BLAS_THREADS` threads."""
+    """Run ``fn`` inside :func:`one_blas_thread`."""
     @functools.wraps(fn)
     def wrapper(*args: object, **kwargs: object) -> object:
-        from threadpoolctl import threadpool_limits
-
-        with threadpool_limits(limits=SIM_BLAS_THREADS, user_api="blas"):
+        with one_blas_thread():
             return fn(*args, **kwargs)
 
     return wrapper
+
 
 #: |z| below which φ₁, φ₂ are evaluated by their Taylor series (relative error < 1e-16 with
 #: 12 terms; the closed forms lose digits to cancellation there)
@@ -67,6 +81,10 @@ _PHI_SERIES_RADIUS = 0.1
 
 #: steps per block of the contact loop (the modal state is advanced once per block)
 _BLOCK_STEPS = 64
+
+#: a mode's share of an output's discrete impulse response counts as gone once it is below
+#: this fraction of the largest modal coefficient of that output (round-off level)
+_KERNEL_RTOL = 1e-16
 
 #: relative tolerance of the per-step Newton solve on √δ (machine-precision level)
 _NEWTON_RTOL = 1e-13
@@ -636,15 +654,28 @@ def track_response(
     # impulse response: y(n) = Σ_m kern[n−m] F(m); kern[0] = Re Σ R g_next + feed,
     # kern[k>=1] = Re Σ R e^{k−1} (g_now + e g_next)
     n_s = f.size
-    kern = np.empty((len(sel), n_s))
+    kern = np.zeros((len(sel), n_s))
     kern[:, 0] = np.real(r_rows @ g_next) + feed
     coef = r_rows * (g_now + e * g_next)[None, :]  # (n_out, n_modes)
-    steps = np.arange(block)
-    base = np.exp(np.outer(steps, lam * h))  # e^{k λ h}, k = 0..block−1
-    step_block = np.exp(lam * h * block)
-    cur = base
-    for k0 in range(1, n_s, block):
+    # mode j's term |coef_ij| |e_j|^k drops below _KERNEL_RTOL × the output's largest
+    # coefficient after k_end_j steps; it is evaluated only up to there (dropkit choice: the
+    # well damped modes die within a few ms, the kernel runs for the whole record)
+    mag = np.abs(coef)
+    ln_e = np.log(np.abs(e))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k_need = np.log(_KERNEL_RTOL * mag.max(axis=1, keepdims=True) / mag) / ln_e[None, :]
+    k_end = np.where(ln_e < 0, np.max(np.nan_to_num(k_need, nan=-1.0, posinf=-1.0), axis=0),
+                     np.inf)
+    order = np.argsort(-k_end)  # longest-lived first: the live modes are a prefix
+    k_end, coef, lam_o = k_end[order], coef[:, order], lam[order]
+    cur = np.exp(np.outer(np.arange(block), lam_o * h))  # e^{k λh}, k = 0..block−1
+    step_block = np.exp(lam_o * h * block)
+    for k0 in range(1, n_s, block):  # kern[k] = Re Σ coef e^{k−1}
+        n_live = int(np.count_nonzero(k_end >= k0 - 1))
+        if n_live == 0:
+            break
         k1 = min(n_s, k0 + block)
-        kern[:, k0:k1] = np.real(cur[: k1 - k0] @ coef.T).T
-        cur = cur * step_block[None, :]
+        cur = cur[:, :n_live]
+        kern[:, k0:k1] = np.real(cur[: k1 - k0] @ coef[:, :n_live].T).T
+        cur = cur * step_block[None, :n_live]
     return fftconvolve(kern, f[None, :], axes=1)[:, :n_s]

@@ -35,40 +35,52 @@ comparison.
 from __future__ import annotations
 
 import math
+import threading
+from collections import OrderedDict
+from collections.abc import Callable, Hashable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from dropkit.errors import ModelError
 from dropkit.sim.integrate import ReducedSystem
 
 if TYPE_CHECKING:
+    from dropkit.sim.params import TrackParams
     from dropkit.sim.track import TrackModel
+
+T = TypeVar("T")
 
 #: upper frequency of the reduced basis, Hz: above the 3 kHz beam-model band (Hou et al.
 #: Sec. 2.2.2) and the DAQ passband 0.4·10 kHz
-DEFAULT_F_MAX_HZ = 4000.0
+DEFAULT_F_MAX_HZ = 5000.0
 #: number of grid shifts on [0, f_max] (including 0: exact statics)
-DEFAULT_N_SHIFTS = 11
+DEFAULT_N_SHIFTS = 12
 #: grid shift frequencies f_i = f_max (i/(n−1))^p: p > 1 puts more of them at low frequency,
 #: where the track's main resonances (≈ 50 and 150 Hz, Hou et al. Fig. 5) and the bounce live
-SHIFT_SPACING_POWER = 1.5
+SHIFT_SPACING_POWER = 1.2
 #: extra shifts in the band of the ballast-mat and track resonances (≈ 15–50 Hz), where the
 #: bounce and the insertion loss live (they cut the band-level error with mat against the
 #: direct Newmark run: docs/benchmarks-simulate.md)
-LOW_SHIFTS_HZ = (15.0, 30.0, 45.0)
+LOW_SHIFTS_HZ = (5.0, 15.0, 30.0, 45.0)
 #: poles of the first projected model with a damping ratio below this are "sharp" resonances
 #: (the rail's pinned–pinned modes: the pads sit at their nodes, ζ ≈ 1e-3)
 SHARP_DAMPING_RATIO = 0.05
 #: at most this many sharp resonances get a shift of their own (second pass)
 N_REFINE_SHIFTS = 6
+#: refining passes: each projects, finds the sharp resonances no shift pins yet and adds shifts
+#: on them (a resonance the first projection misplaces is found where it is in the next)
+REFINE_PASSES = 2
 #: Krylov depth at the refining shifts (contact load only)
 REFINE_DEPTH = 1
 #: Krylov blocks per shift
-DEFAULT_KRYLOV_DEPTH = 2
+DEFAULT_KRYLOV_DEPTH = 3
+#: of which this many for the output vectors (the deeper ones for the contact load only: the
+#: contact force and the bounce depend only on the contact receptance, and the system being
+#: symmetric, its blocks interpolate it to twice the order of an output's)
+OUTPUT_DEPTH = 1
 #: names of the default outputs (rail at the drop point, nearest sleeper, ballast under it)
 OUTPUTS = ("rail", "sleeper", "ballast")
 
@@ -179,6 +191,7 @@ def krylov_basis(
     depth: int = DEFAULT_KRYLOV_DEPTH,
     extra_shifts_hz: tuple[float, ...] = (),
     refine: bool = True,
+    pencil: BandedPencil | None = None,
 ) -> np.ndarray:
     """M-orthonormal multi-shift block Krylov basis (module docstring), shape (n_dof, r).
 
@@ -204,52 +217,116 @@ def krylov_basis(
         Further shift frequencies, Hz.
     refine : bool
         Run the second (sharp-resonance) pass.
+    pencil : BandedPencil, optional
+        The banded K, M, C if already built.
     """
     if n_shifts < 1 or depth < 1 or not f_max_hz > 0:
         raise ModelError("krylov basis: need n_shifts >= 1, depth >= 1, f_max_hz > 0")
-    kc, mc, cc = sp.csc_array(k), sp.csc_array(m), sp.csc_array(c)
+    pencil = BandedPencil(k, m, c) if pencil is None else pencil
+    mc = sp.csc_array(m)
     b0 = np.asarray(loads, dtype=float)
     grid = f_max_hz * np.linspace(0.0, 1.0, n_shifts) ** SHIFT_SPACING_POWER
     shifts = np.concatenate([grid, LOW_SHIFTS_HZ, np.asarray(extra_shifts_hz, dtype=float)])
-    v = _extend_basis(np.zeros((kc.shape[0], 0)), kc, mc, cc, b0, shifts, depth)
-    if refine:
-        sharp = _sharp_resonances_hz(v, kc, mc, cc, b0[:, 0], f_max_hz=f_max_hz)
-        v = _extend_basis(v, kc, mc, cc, b0[:, :1], sharp, REFINE_DEPTH)
+    v = _append_orthonormal(np.zeros((b0.shape[0], 0)),
+                            _krylov_blocks(pencil, mc, b0, shifts, depth, OUTPUT_DEPTH), mc)
+    kc, cc = sp.csc_array(k), sp.csc_array(c)
+    for _ in range(REFINE_PASSES if refine else 0):
+        sharp = _sharp_resonances_hz(v, kc, mc, cc, b0[:, 0], f_max_hz=f_max_hz,
+                                     shifts_hz=shifts)
+        if not sharp.size:
+            break
+        v = _append_orthonormal(v, _krylov_blocks(pencil, mc, b0[:, :1], sharp, REFINE_DEPTH,
+                                                  0), mc)
+        shifts = np.concatenate([shifts, sharp])
     return v
 
 
-def _extend_basis(v: np.ndarray, kc: sp.csc_array, mc: sp.csc_array, cc: sp.csc_array,
-                  b0: np.ndarray, shifts_hz: np.ndarray, depth: int) -> np.ndarray:
-    """Append the Krylov blocks of each shift frequency to the M-orthonormal basis v."""
+class BandedPencil:
+    """The damped dynamic stiffness D(ω) = K + iωC − ω²M of a banded model, factorised by
+    LAPACK's banded LU (``?gbtrf`` / ``?gbtrs``, partial pivoting).
+
+    dropkit choice: the track's DOFs are numbered along x, so M, C, K share a narrow band
+    (half bandwidth ≈ 15 for ≈ 1500 DOFs); the three matrices are stored once in LAPACK band
+    layout and each shift only forms a linear combination of them, instead of a sparse sum,
+    a column ordering and a general sparse LU per shift.
+    """
+
+    def __init__(self, k: sp.sparray, m: sp.sparray, c: sp.sparray) -> None:
+        n = k.shape[0]
+        coos = [sp.coo_array(a) for a in (k, m, c)]
+        bw = max((int(np.max(np.abs(a.row - a.col))) for a in coos if a.nnz), default=0)
+        self.n, self.bw = n, bw
+        self.bands = []
+        for a in coos:
+            ab = np.zeros((3 * bw + 1, n))  # rows 0..bw−1: room for the LU fill-in
+            np.add.at(ab, (2 * bw + a.row - a.col, a.col), a.data)
+            self.bands.append(ab)
+
+    def factor(self, freq_hz: float) -> Callable[[np.ndarray], np.ndarray]:
+        """Banded LU of D(2π f); returns the solve x = D⁻¹ b (b: (n,) or (n, n_rhs))."""
+        import scipy.linalg.lapack as lapack
+
+        kab, mab, cab = self.bands
+        w = 2 * math.pi * freq_hz
+        if freq_hz == 0:
+            trf, trs, ab = lapack.dgbtrf, lapack.dgbtrs, kab
+        else:
+            trf, trs, ab = lapack.zgbtrf, lapack.zgbtrs, kab + (1j * w) * cab - (w * w) * mab
+        lu, piv, info = trf(ab, self.bw, self.bw)
+        if info != 0:  # exactly singular (undamped, on an eigenvalue)
+            raise ModelError(f"krylov shift {freq_hz:.1f} Hz hits an eigenvalue "
+                             f"(banded LU info {info})")
+
+        def solve(b: np.ndarray) -> np.ndarray:
+            rhs = np.asarray(b, dtype=lu.dtype)
+            x, info = trs(lu, self.bw, self.bw, rhs.reshape(self.n, -1), piv)
+            if info != 0:
+                raise ModelError(f"banded solve failed (info {info})")
+            return x.reshape(rhs.shape)
+
+        return solve
+
+
+def _krylov_blocks(pencil: BandedPencil, mc: sp.csc_array, b0: np.ndarray,
+                   shifts_hz: np.ndarray, depth: int, output_depth: int) -> list[np.ndarray]:
+    """Real and imaginary parts of the Krylov blocks D_i⁻¹ b0, (D_i⁻¹ M) D_i⁻¹ b0, … of each
+    shift (n_dof, ·): ``depth`` blocks of the first column of b0 (the contact load),
+    ``output_depth`` of the others, each column scaled to unit Euclidean norm."""
+    blocks = []
     for f in shifts_hz:
-        w = 2 * math.pi * f
-        dyn = kc if f == 0 else sp.csc_array(kc + 1j * w * cc - w * w * mc)
-        try:
-            lu = spla.splu(dyn)
-        except RuntimeError as exc:  # exactly singular (undamped, on an eigenvalue)
-            raise ModelError(f"krylov shift {f:.1f} Hz hits an eigenvalue: {exc}") from exc
-        x = lu.solve(b0 if f == 0 else b0.astype(complex))
-        for _ in range(depth):
-            parts = x.real if f == 0 else np.hstack([x.real, x.imag])
-            new = _m_orthonormalise(v, parts, mc, _DEFLATION_TOL)
-            if new.shape[1] == 0:
-                break
-            v = np.hstack([v, new])
-            x = lu.solve(mc @ x)
-            x = x / np.linalg.norm(x, axis=0)
-    return v
+        solve = pencil.factor(float(f))
+        x = solve(b0)
+        for level in range(depth):
+            if level == output_depth:
+                x = x[:, :1]
+            blocks.append(x.real if f == 0 else np.hstack([x.real, x.imag]))
+            if level + 1 < depth:
+                x = solve(mc @ x)
+                x = x / np.linalg.norm(x, axis=0)
+    return blocks
+
+
+def _append_orthonormal(v: np.ndarray, blocks: list[np.ndarray], mc: sp.csc_array) -> np.ndarray:
+    """v extended by the blocks, M-orthonormalised against v and among themselves in one call
+    of :func:`_m_orthonormalise` (its Gram matrix drops directions below the deflation
+    tolerance; the projection is as accurate as with a block at a time)."""
+    new = _m_orthonormalise(v, np.hstack(blocks), mc, _DEFLATION_TOL)
+    return np.hstack([v, new]) if v.shape[1] else new
 
 
 def _sharp_resonances_hz(v: np.ndarray, kc: sp.csc_array, mc: sp.csc_array, cc: sp.csc_array,
-                         b: np.ndarray, *, f_max_hz: float) -> np.ndarray:
+                         b: np.ndarray, *, f_max_hz: float,
+                         shifts_hz: np.ndarray) -> np.ndarray:
     """Frequencies of the lightly damped resonances of the projected model that the contact
-    force excites, strongest first (at most :data:`N_REFINE_SHIFTS`).
+    force excites and no shift pins yet (at most :data:`N_REFINE_SHIFTS`), ascending.
 
     Undamped Ritz modes φ of (V^T K V, V^T M V) with their modal damping ratio
     ζ = φ^T C_r φ / (2ω) (the diagonal of the projected damping: enough to *find* them);
     those with ζ < :data:`SHARP_DAMPING_RATIO` below f_max are ranked by their peak receptance
     (φ^T g)² / (2 ζ ω²). Where such a sharp resonance sits between two grid shifts the first
-    basis misplaces it; a shift on it fixes that (pole-placing rational Krylov).
+    basis misplaces it; a shift on it fixes that (pole-placing rational Krylov). A resonance
+    with a shift (of ``shifts_hz`` or one chosen before it) within its half-power half-width
+    ζ f is pinned already and skipped (dropkit choice: one shift per resonance peak).
     """
     kr, mr, cr = (v.T @ (a @ v) for a in (kc, mc, cc))
     w2, phi = _ritz(kr, mr)
@@ -259,8 +336,16 @@ def _sharp_resonances_hz(v: np.ndarray, kc: sp.csc_array, mc: sp.csc_array, cc: 
     f = om / (2 * math.pi)
     sel = (f > 0) & (f <= f_max_hz) & (zeta < SHARP_DAMPING_RATIO)
     weight = part[sel] / np.maximum(2.0 * zeta[sel] * om[sel] ** 2, 1e-300)
-    order = np.argsort(weight)[::-1][:N_REFINE_SHIFTS]
-    return np.sort(f[sel][order])
+    chosen: list[float] = []
+    pinned = list(np.asarray(shifts_hz, dtype=float))
+    for i in np.argsort(weight)[::-1]:
+        fi, half_width = f[sel][i], zeta[sel][i] * f[sel][i]
+        if all(abs(fi - s) > half_width for s in pinned):
+            chosen.append(float(fi))
+            pinned.append(float(fi))
+            if len(chosen) == N_REFINE_SHIFTS:
+                break
+    return np.sort(np.asarray(chosen))
 
 
 def _ritz(kr: np.ndarray, mr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -332,9 +417,10 @@ def reduce_track(model: TrackModel, *, basis: str = "krylov",
                          f"{model.n_dof} DOFs")
     b = model.contact_vector
     s = obs.matrix
+    pencil = BandedPencil(model.K, model.M, model.C)
     if basis == "krylov":
         v = krylov_basis(model.K, model.M, model.C, _krylov_loads(b, obs), f_max_hz=f_max_hz,
-                         n_shifts=n_shifts, depth=depth)
+                         n_shifts=n_shifts, depth=depth, pencil=pencil)
     elif basis == "eigen":
         v = eigen_basis(model, f_max_hz=f_max_hz)
     else:
@@ -345,7 +431,7 @@ def reduce_track(model: TrackModel, *, basis: str = "krylov",
     sym = lambda a: 0.5 * (a + a.T)  # noqa: E731
     kr, mr, cr = sym(kr), sym(mr), sym(cr)
     gr, sr = v.T @ b, s @ v
-    static_shape = spla.spsolve(sp.csc_array(model.K), b)
+    static_shape = pencil.factor(0.0)(b)
     kr_inv_g = np.linalg.solve(kr, gr)
     res = s @ static_shape - sr @ kr_inv_g
     res_contact = float(b @ static_shape - gr @ kr_inv_g)
@@ -353,3 +439,71 @@ def reduce_track(model: TrackModel, *, basis: str = "krylov",
         mass=mr, damping=cr, stiffness=kr, contact=gr, outputs=sr, output_names=obs.names,
         residual_contact_m_per_n=max(res_contact, 0.0), residual_outputs_m_per_n=res,
     )
+
+
+# -- cache ------------------------------------------------------------------------------------
+#: at most this many reduced tracks are kept in process (least recently used dropped first);
+#: one is a few tens of kB (≈ 150 complex modes × (4 + n_outputs) vectors)
+CACHE_SIZE = 128
+
+
+class ReductionCache:
+    """In-process LRU cache of reduced tracks, keyed by :func:`reduction_key`.
+
+    Thread-safe; a value is built outside the lock (two threads asking for the same new key
+    may both build it, and one result is kept). Cached numpy arrays are made read-only.
+    """
+
+    def __init__(self, maxsize: int = CACHE_SIZE) -> None:
+        if maxsize < 0:
+            raise ModelError("cache size must be >= 0")
+        self.maxsize = maxsize
+        self.hits = 0
+        self.misses = 0
+        self._data: OrderedDict[Hashable, object] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def __len__(self) -> int:
+        return len(self._data)
+
+    def clear(self) -> None:
+        """Drop every entry and reset the hit / miss counters."""
+        with self._lock:
+            self._data.clear()
+            self.hits = self.misses = 0
+
+    def get_or_make(self, key: Hashable, make: Callable[[], T]) -> T:
+        """The value cached for ``key``, or ``make()`` (then cached)."""
+        with self._lock:
+            if key in self._data:
+                self._data.move_to_end(key)
+                self.hits += 1
+                return self._data[key]  # type: ignore[return-value]
+            self.misses += 1
+        value = make()
+        _freeze(value)
+        with self._lock:
+            self._data[key] = value
+            self._data.move_to_end(key)
+            while len(self._data) > self.maxsize:
+                self._data.popitem(last=False)
+        return value
+
+
+def _freeze(value: object) -> None:
+    """Make the numpy arrays held by a (dataclass) value read-only."""
+    for attr in getattr(value, "__dataclass_fields__", {}):
+        a = getattr(value, attr)
+        if isinstance(a, np.ndarray):
+            a.setflags(write=False)
+
+
+def reduction_key(params: TrackParams, *, mat: bool, **settings: Hashable) -> tuple:
+    """Cache key of a reduced track: the parameter hash (:meth:`TrackParams.params_hash`,
+    SHA-256 of the canonical parameter JSON), the mat flag and every reduction setting
+    (basis, f_max, shifts, depth, mode cut-off, outputs …) by name."""
+    return (params.params_hash(), bool(mat), tuple(sorted(settings.items())))
+
+
+#: the process-wide cache :func:`dropkit.sim.drop.simulate_drop` uses
+REDUCTION_CACHE = ReductionCache()
