@@ -1,41 +1,60 @@
 """Benchmark: the default reduced drop simulation vs a direct Newmark run of the full FE model.
 
-    python benchmarks/simulate.py [--duration 0.5] [--mat] [--quick]
+    python benchmarks/simulate.py [--mat] [--duration 0.5] [--repeat 5] [--newmark-repeat 2]
+                                  [--set section.key=value ...] [--quick]
 
 Baseline (written here, measured in the same run): average-acceleration Newmark (β = 1/4,
 γ = 1/2; unconditionally stable, no numerical damping) on the full sparse M, C, K at
 dt = 1e-5 s, the effective matrix factorised once (sparse LU), the Hertz contact solved by
 the same scalar Newton each step (the rail displacement is affine in the contact force:
 u = u_pred + w F with w = K_eff⁻¹ b precomputed). Its outputs go through the same DAQ filter.
+Both run with one BLAS thread.
 
-Printed: wall times and the speed ratio; differences in peak contact force, first bounce, the
-impact count, and the one-third-octave band levels 2–2500 Hz of rail / sleeper / ballast
-acceleration over the whole record (dB re 1e-6 m/s², ``dropkit.dsp.band_levels``, IEC 61260-1
-bands, FFT band summation). Targets (issue 4): >= 20×,
-peak force and bounce within 1 %, band levels within 0.5 dB.
+Timing: the reduced model is timed cold (reduction cache cleared before each run: build,
+reduction, complex modes, contact loop, outputs) best of ``--repeat``, and from the cache
+(repeated drops of one section); Newmark best of ``--newmark-repeat``. The ratio is best
+Newmark / best cold reduced run, both measured in this run (on a busy machine both slow
+down; the ratio is what is comparable). Where the time goes: the parts of the best cold run,
+and inside the reduction the totals of its steps from one instrumented run.
+
+Accuracy: differences in peak contact force, first bounce (major impacts and first bounce by
+:func:`dropkit.sim.impacts.major_impacts` on both sides), contact episodes, and the
+one-third-octave band levels 2–2500 Hz of rail / sleeper / ballast acceleration over the
+whole record (dB re 1e-6 m/s², ``dropkit.dsp.band_levels``, IEC 61260-1 bands, FFT band
+summation). Targets: >= 50×, peak force and bounce within 1 %, band levels within 0.2 dB.
+Results: docs/benchmarks-simulate.md.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import time
+from collections import defaultdict
+from collections.abc import Callable, Iterator
 
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from threadpoolctl import threadpool_limits
 
+import dropkit.sim.reduction as reduction
 from dropkit.sim.daq import acquire, design_antialias
-from dropkit.sim.drop import OUTPUTS, SIM_BLAS_THREADS, contact_episodes, hertz_for, simulate_drop
-from dropkit.sim.integrate import _solve_hertz_step  # the same scalar contact solve
-from dropkit.sim.params import load_params
+from dropkit.sim.drop import DropSimulation, hertz_for, simulate_drop
+from dropkit.sim.impacts import major_impacts
+from dropkit.sim.integrate import (
+    _solve_hertz_step,  # the same scalar contact solve
+    one_blas_thread,
+)
+from dropkit.sim.params import TrackParams, load_params, parse_overrides
+from dropkit.sim.reduction import OUTPUTS, REDUCTION_CACHE
 from dropkit.sim.track import build_track
 
 A_REF = 1e-6  # m/s², level reference (ISO 1683 / the brief)
+KEY = "runtime_s"
 
 
-def newmark_drop(params, *, mat: bool, duration_s: float, pre_trigger_s: float,
+def newmark_drop(params: TrackParams, *, mat: bool, duration_s: float, pre_trigger_s: float,
                  dt_s: float = 1e-5, fs_out_hz: float = 10_000.0) -> dict:
     """Direct Newmark (average acceleration) wheel drop on the full track model."""
     t_begin = time.perf_counter()
@@ -95,13 +114,13 @@ def newmark_drop(params, *, mat: bool, duration_s: float, pre_trigger_s: float,
     full[2:] *= -1.0
     rec = acquire(full, filt)[:, : n_rec // factor]
     gap_full = np.concatenate([-zl, gap[:-1]])
-    impacts = contact_episodes(full[1, :n_rec], t0_s=0.0, dt_s=h)
-    i_a = int(round(impacts[0].t_end_s / h))
-    i_b2 = int(round(impacts[1].t_s / h)) if len(impacts) > 1 else n_rec
-    bounce = max(float(np.max(gap_full[i_a:i_b2])), 0.0) * 1e3
-    return {"runtime_s": time.perf_counter() - t_begin, "data": rec, "impacts": impacts,
-            "first_bounce_mm": bounce, "peak_force_n": float(full[1].max()),
-            "n_dof": n_dof}
+    summary = major_impacts(full[1, :n_rec], gap_full[:n_rec], t0_s=0.0, dt_s=h)
+    return {"runtime_s": time.perf_counter() - t_begin, "data": rec,
+            "contacts": summary.contacts, "impacts": summary.impacts,
+            "first_bounce_mm": summary.first_bounce_m * 1e3,
+            "peak_force_n": float(full[1].max()), "n_dof": n_dof}
+
+
 
 
 def third_octave_levels(x: np.ndarray, fs_hz: float, *, fmin_hz: float = 2.0,
@@ -116,11 +135,60 @@ def third_octave_levels(x: np.ndarray, fs_hz: float, *, fmin_hz: float = 2.0,
     return np.asarray(bands.nominal_hz), np.asarray(lv.level_db)
 
 
+@contextlib.contextmanager
+def reduction_steps() -> Iterator[dict[str, float]]:
+    """Totals (s) of the reduction's steps while inside: banded LU per shift, banded solves,
+    M-orthonormalisation, the refining passes' projection + Ritz step."""
+    acc: dict[str, float] = defaultdict(float)
+
+    def timed(name: str, fn: Callable) -> Callable:
+        def wrapper(*args: object, **kwargs: object) -> object:
+            t = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                acc[name] += time.perf_counter() - t
+        return wrapper
+
+    factor = reduction.BandedPencil.factor
+
+    def timed_factor(self: reduction.BandedPencil, freq_hz: float) -> Callable:
+        t = time.perf_counter()
+        solve = factor(self, freq_hz)
+        acc["banded LU (per shift)"] += time.perf_counter() - t
+        acc["n_shifts"] += 1
+        return timed("banded solves", solve)
+
+    saved = {n: getattr(reduction, n) for n in ("_m_orthonormalise", "_sharp_resonances_hz")}
+    reduction.BandedPencil.factor = timed_factor  # type: ignore[method-assign]
+    reduction._m_orthonormalise = timed("M-orthonormalisation", saved["_m_orthonormalise"])
+    reduction._sharp_resonances_hz = timed("refine: projection + Ritz",
+                                           saved["_sharp_resonances_hz"])
+    try:
+        yield acc
+    finally:
+        reduction.BandedPencil.factor = factor  # type: ignore[method-assign]
+        for n, fn in saved.items():
+            setattr(reduction, n, fn)
+
+
+def _best(runs: list[tuple[float, DropSimulation]]) -> tuple[float, DropSimulation]:
+    return min(runs, key=lambda r: r[0])
+
+
+def _pct(a: float, b: float) -> str:
+    return f"{100 * (a / b - 1):+.3f} %" if b else "n/a"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--duration", type=float, default=0.5)
     ap.add_argument("--mat", action="store_true")
-    ap.add_argument("--quick", action="store_true", help="0.15 s record (smoke run)")
+    ap.add_argument("--quick", action="store_true", help="0.15 s record, 2 repeats (smoke)")
+    ap.add_argument("--repeat", type=int, default=5, help="cold reduced runs (best of)")
+    ap.add_argument("--newmark-repeat", type=int, default=2, help="Newmark runs (best of)")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="parameter override, as `dropkit simulate --set`")
     ap.add_argument("--f-max", type=float, default=None, help="basis f_max_hz")
     ap.add_argument("--n-shifts", type=int, default=None)
     ap.add_argument("--depth", type=int, default=None)
@@ -128,31 +196,59 @@ def main() -> None:
     ap.add_argument("--dt", type=float, default=None, help="reduced model dt_s")
     args = ap.parse_args()
     duration = 0.15 if args.quick else args.duration
-    params = load_params()
+    repeat = 2 if args.quick else max(args.repeat, 1)
+    params = load_params(overrides=parse_overrides(args.set))
     pre = 0.05
     kw = {k: v for k, v in (("f_max_hz", args.f_max), ("n_shifts", args.n_shifts),
                             ("krylov_depth", args.depth), ("dt_s", args.dt)) if v is not None}
     kw["basis"] = args.basis
-    simulate_drop(params, mat=args.mat, duration_s=0.06, pre_trigger_s=0.01)  # warm-up
-    t0 = time.perf_counter()
-    sim = simulate_drop(params, mat=args.mat, duration_s=duration, pre_trigger_s=pre, **kw)
-    t_sim = time.perf_counter() - t0
-    with threadpool_limits(limits=SIM_BLAS_THREADS, user_api="blas"):  # same as simulate_drop
-        ref = newmark_drop(params, mat=args.mat, duration_s=duration, pre_trigger_s=pre)
-    print(f"# wheel drop, {'mat' if args.mat else 'no mat'}, {duration:g} s record")
-    print(f"reduced ({sim.recording.meta['basis']}, {sim.n_modes} complex modes, "
-          f"dt {sim.dt_s:g} s): {t_sim:.3f} s  (runtime_s {sim.runtime_s:.3f}: "
-          + ", ".join(f"{k} {v:.3f}" for k, v in sim.timings_s.items()) + ")")
-    print(f"direct Newmark ({ref['n_dof']} DOF, dt 1e-5 s): {ref['runtime_s']:.3f} s")
-    print(f"speed ratio: {ref['runtime_s'] / t_sim:.1f}x   (target >= 20x)")
+
+    def run() -> tuple[float, DropSimulation]:
+        t0 = time.perf_counter()
+        sim = simulate_drop(params, mat=args.mat, duration_s=duration, pre_trigger_s=pre, **kw)
+        return time.perf_counter() - t0, sim
+
+    simulate_drop(params, mat=args.mat, duration_s=0.06, pre_trigger_s=0.01)  # warm-up, JIT
+    cold = []
+    for _ in range(repeat):
+        REDUCTION_CACHE.clear()
+        cold.append(run())
+    cached = [run() for _ in range(repeat)]
+    REDUCTION_CACHE.clear()
+    with reduction_steps() as steps:
+        run()
+    with one_blas_thread():  # as simulate_drop
+        refs = [newmark_drop(params, mat=args.mat, duration_s=duration, pre_trigger_s=pre)
+                for _ in range(max(args.newmark_repeat, 1))]
+    ref = min(refs, key=lambda r: r[KEY])
+    t_sim, sim = _best(cold)
+    t_cached, _ = _best(cached)
+    t_ref = ref["runtime_s"]
+
+    print(f"# wheel drop, {'mat' if args.mat else 'no mat'}, {duration:g} s record"
+          + (f", --set {' '.join(args.set)}" if args.set else ""))
+    print(f"reduced ({sim.recording.meta['basis']}, {sim.n_modes} complex modes, dt "
+          f"{sim.dt_s:g} s): best of {repeat} cold {t_sim:.3f} s, cached {t_cached:.3f} s "
+          f"(all cold: {', '.join(f'{t:.3f}' for t, _ in cold)})")
+    print(f"direct Newmark ({ref['n_dof']} DOF, dt 1e-5 s): best of {len(refs)} "
+          f"{t_ref:.3f} s (all: {', '.join(f'{r[KEY]:.3f}' for r in refs)})")
+    print(f"speed ratio: {t_ref / t_sim:.1f}x cold, {t_ref / t_cached:.1f}x cached "
+          "(target >= 50x)")
+    parts = sim.timings_s
+    print("where the time goes (best cold run): " + ", ".join(
+        f"{k} {v:.4f} ({100 * v / t_sim:.0f} %)" for k, v in parts.items())
+        + f", other {t_sim - sum(parts.values()):.4f}")
+    n_sh = int(steps.pop("n_shifts", 0))
+    print(f"  reduction steps (instrumented run, {n_sh} shifts): " + ", ".join(
+        f"{k} {v:.4f}" for k, v in steps.items()))
     pf = max(i.peak_force_n for i in sim.impacts)
     print(f"peak contact force: {pf:.1f} N vs {ref['peak_force_n']:.1f} N  "
-          f"({100 * (pf / ref['peak_force_n'] - 1):+.3f} %)")
+          f"({_pct(pf, ref['peak_force_n'])})")
     print(f"first bounce: {sim.first_bounce_mm:.4f} mm vs {ref['first_bounce_mm']:.4f} mm  "
-          f"({100 * (sim.first_bounce_mm / ref['first_bounce_mm'] - 1):+.3f} %)")
-    # the same definition on both sides: raw contact episodes (force > 0 runs)
-    print(f"contact episodes: {len(sim.contacts)} vs {len(ref['impacts'])}; onsets (s): "
-          + ", ".join(f"{a.t_s:.5f}/{b.t_s:.5f}" for a, b in zip(sim.contacts, ref["impacts"],
+          f"({_pct(sim.first_bounce_mm, ref['first_bounce_mm'])})")
+    print(f"major impacts: {sim.n_impacts} vs {len(ref['impacts'])}; contact episodes "
+          f"{len(sim.contacts)} vs {len(ref['contacts'])}; onsets (s): "
+          + ", ".join(f"{a.t_s:.5f}/{b.t_s:.5f}" for a, b in zip(sim.contacts, ref["contacts"],
                                                                strict=False)))
     worst = 0.0
     for j, pos in enumerate(OUTPUTS):
@@ -162,8 +258,8 @@ def main() -> None:
         worst = max(worst, float(np.max(np.abs(d))))
         i = int(np.argmax(np.abs(d)))
         print(f"band levels {pos:8s}: max |diff| {np.max(np.abs(d)):.3f} dB at "
-              f"{fm[i]:.0f} Hz; rms {np.sqrt(np.mean(d * d)):.3f} dB")
-    print(f"worst band-level difference: {worst:.3f} dB (target <= 0.5 dB)")
+              f"{fm[i]:g} Hz; rms {np.sqrt(np.mean(d * d)):.3f} dB")
+    print(f"worst band-level difference: {worst:.3f} dB (target <= 0.2 dB)")
 
 
 if __name__ == "__main__":

@@ -11,8 +11,17 @@ import scipy.sparse.linalg as spla
 from threadpoolctl import threadpool_limits
 
 from dropkit.errors import ModelError
+from dropkit.sim.integrate import ModalStateSpace
 from dropkit.sim.params import load_params
-from dropkit.sim.reduction import OUTPUTS, Observation, default_observation, reduce_track
+from dropkit.sim.reduction import (
+    OUTPUTS,
+    REDUCTION_CACHE,
+    BandedPencil,
+    Observation,
+    ReductionCache,
+    default_observation,
+    reduce_track,
+)
 from dropkit.sim.track import build_track
 
 
@@ -84,3 +93,70 @@ def test_bad_observations_raise_model_error(coarse_mat) -> None:
         Observation(("a",), np.full((1, n), np.nan))
     with pytest.raises(ModelError, match="columns"):
         reduce_track(coarse_mat, outputs=Observation(("a",), np.zeros((1, n + 1))))
+
+
+def test_reduction_cache_hits_on_the_same_section_and_misses_on_a_change() -> None:
+    """simulate_drop keeps the reduced track in the LRU cache keyed by the parameter hash,
+    the mat flag and the reduction settings: a repeated drop of one section is a hit (and
+    bit-identical), a changed parameter, mat flag or setting is a miss."""
+    from dropkit.sim.drop import simulate_drop
+
+    p = load_params(overrides={"rail.element_length_m": 0.3})
+    q = load_params(overrides={"rail.element_length_m": 0.3, "pad.stiffness_n_m": 7e7})
+    REDUCTION_CACHE.clear()
+    kw = {"duration_s": 0.02, "pre_trigger_s": 0.001}
+    a = simulate_drop(p, mat=False, **kw)
+    assert (REDUCTION_CACHE.hits, REDUCTION_CACHE.misses) == (0, 1)
+    b = simulate_drop(p, mat=False, **kw)
+    assert (REDUCTION_CACHE.hits, REDUCTION_CACHE.misses) == (1, 1)
+    np.testing.assert_array_equal(a.recording.data, b.recording.data)
+    assert b.timings_s["reduce_s"] == 0.0 < a.timings_s["reduce_s"]
+    simulate_drop(q, mat=False, **kw)
+    simulate_drop(p, mat=True, **kw)
+    simulate_drop(p, mat=False, n_shifts=10, **kw)
+    assert (REDUCTION_CACHE.hits, REDUCTION_CACHE.misses) == (1, 4)
+    assert len(REDUCTION_CACHE) == 4
+    REDUCTION_CACHE.clear()
+
+
+def test_reduction_cache_is_a_bounded_lru() -> None:
+    """At most maxsize entries; the least recently used one goes first; values read-only."""
+    cache = ReductionCache(maxsize=2)
+    made = []
+
+    def make(k: str):  # noqa: ANN202
+        def f() -> ModalStateSpace:
+            made.append(k)
+            z = np.zeros(1, complex)
+            return ModalStateSpace(z, z, z, np.zeros((1, 1), complex), 0.0, np.zeros(1), ("a",))
+        return f
+
+    a = cache.get_or_make("a", make("a"))
+    cache.get_or_make("b", make("b"))
+    assert cache.get_or_make("a", make("a")) is a  # hit: "a" is now the most recent
+    cache.get_or_make("c", make("c"))  # evicts "b"
+    cache.get_or_make("a", make("a"))
+    cache.get_or_make("b", make("b"))  # rebuilt
+    assert made == ["a", "b", "c", "b"] and len(cache) == 2
+    with pytest.raises(ValueError):
+        a.eigvals[0] = 1.0
+    with pytest.raises(ModelError):
+        ReductionCache(maxsize=-1)
+
+
+def test_banded_pencil_solves_like_the_sparse_lu(coarse_mat) -> None:
+    """The banded LU of D(ω) = K + iωC − ω²M gives the sparse direct solution (SuperLU) to
+    1e-10, at 0 Hz (real) and at shifts across the band, for one and several right sides."""
+    m = coarse_mat
+    pencil = BandedPencil(m.K, m.M, m.C)
+    assert pencil.bw == m.bandwidth
+    rhs = np.random.default_rng(1).standard_normal((m.n_dof, 3))
+    for f in (0.0, 27.5, 1077.0, 4000.0):
+        w = 2 * math.pi * f
+        d = sp.csc_array(m.K + 1j * w * m.C - w * w * m.M)
+        ref = spla.splu(d).solve(rhs.astype(complex))
+        x = pencil.factor(f)(rhs)
+        assert np.isrealobj(x) == (f == 0)
+        np.testing.assert_allclose(x, ref, rtol=0, atol=1e-10 * np.max(np.abs(ref)))
+        np.testing.assert_allclose(pencil.factor(f)(rhs[:, 0]), ref[:, 0], rtol=0,
+                                   atol=1e-10 * np.max(np.abs(ref)))
