@@ -137,7 +137,7 @@ def third_octave_levels(x: np.ndarray, fs_hz: float, *, fmin_hz: float = 2.0,
 
 @contextlib.contextmanager
 def reduction_steps() -> Iterator[dict[str, float]]:
-    """Totals (s) of the reduction's steps while inside: banded LU per shift, banded solves,
+    """Totals (s) of the reduction's steps while inside: LU per shift, solves,
     M-orthonormalisation, the refining passes' projection + Ritz step."""
     acc: dict[str, float] = defaultdict(float)
 
@@ -150,24 +150,24 @@ def reduction_steps() -> Iterator[dict[str, float]]:
                 acc[name] += time.perf_counter() - t
         return wrapper
 
-    factor = reduction.BandedPencil.factor
+    factor = reduction.ShiftPencil.factor
 
-    def timed_factor(self: reduction.BandedPencil, freq_hz: float) -> Callable:
+    def timed_factor(self: reduction.ShiftPencil, freq_hz: float) -> Callable:
         t = time.perf_counter()
         solve = factor(self, freq_hz)
-        acc["banded LU (per shift)"] += time.perf_counter() - t
+        acc["LU (per shift)"] += time.perf_counter() - t
         acc["n_shifts"] += 1
-        return timed("banded solves", solve)
+        return timed("solves", solve)
 
     saved = {n: getattr(reduction, n) for n in ("_m_orthonormalise", "_sharp_resonances_hz")}
-    reduction.BandedPencil.factor = timed_factor  # type: ignore[method-assign]
+    reduction.ShiftPencil.factor = timed_factor  # type: ignore[method-assign]
     reduction._m_orthonormalise = timed("M-orthonormalisation", saved["_m_orthonormalise"])
     reduction._sharp_resonances_hz = timed("refine: projection + Ritz",
                                            saved["_sharp_resonances_hz"])
     try:
         yield acc
     finally:
-        reduction.BandedPencil.factor = factor  # type: ignore[method-assign]
+        reduction.ShiftPencil.factor = factor  # type: ignore[method-assign]
         for n, fn in saved.items():
             setattr(reduction, n, fn)
 

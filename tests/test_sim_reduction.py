@@ -16,9 +16,9 @@ from dropkit.sim.params import load_params
 from dropkit.sim.reduction import (
     OUTPUTS,
     REDUCTION_CACHE,
-    BandedPencil,
     Observation,
     ReductionCache,
+    ShiftPencil,
     default_observation,
     reduce_track,
 )
@@ -144,17 +144,16 @@ def test_reduction_cache_is_a_bounded_lru() -> None:
         ReductionCache(maxsize=-1)
 
 
-def test_banded_pencil_solves_like_the_sparse_lu(coarse_mat) -> None:
-    """The banded LU of D(ω) = K + iωC − ω²M gives the sparse direct solution (SuperLU) to
-    1e-10, at 0 Hz (real) and at shifts across the band, for one and several right sides."""
+def test_shift_pencil_solves_like_a_dense_solve(coarse_mat) -> None:
+    """The pencil's LU of D(ω) = K + iωC − ω²M (shared sparsity pattern, natural order) gives
+    the dense LAPACK solution of the assembled matrix to 1e-10, at 0 Hz (real) and at shifts
+    across the band, for one and several right-hand sides."""
     m = coarse_mat
-    pencil = BandedPencil(m.K, m.M, m.C)
-    assert pencil.bw == m.bandwidth
+    pencil = ShiftPencil(m.K, m.M, m.C)
     rhs = np.random.default_rng(1).standard_normal((m.n_dof, 3))
     for f in (0.0, 27.5, 1077.0, 4000.0):
         w = 2 * math.pi * f
-        d = sp.csc_array(m.K + 1j * w * m.C - w * w * m.M)
-        ref = spla.splu(d).solve(rhs.astype(complex))
+        ref = np.linalg.solve((m.K + 1j * w * m.C - w * w * m.M).toarray(), rhs)
         x = pencil.factor(f)(rhs)
         assert np.isrealobj(x) == (f == 0)
         np.testing.assert_allclose(x, ref, rtol=0, atol=1e-10 * np.max(np.abs(ref)))

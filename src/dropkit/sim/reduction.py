@@ -9,21 +9,28 @@ Krylov basis (``basis="krylov"``, the default)
 ----------------------------------------------
 A multi-shift block rational Krylov basis (the "load-dependent Ritz vectors" idea of Wilson,
 Yuan & Dickens 1982 with damped shifts, as in interpolatory model reduction, e.g. Antoulas,
-Beattie & Gugercin 2020, Ch. 3): for the shift frequencies
+Beattie & Gugercin 2020, Ch. 3). Shift frequencies:
 
-- ``n_shifts`` (:data:`DEFAULT_N_SHIFTS` = 11) grid shifts f_i = f_max (i/(n−1))^p,
-  i = 0 … n−1, p = :data:`SHIFT_SPACING_POWER` (packed towards low frequency; f_0 = 0),
-- plus :data:`LOW_SHIFTS_HZ` (15, 30, 45 Hz: the mat and track resonances),
+- ``n_shifts`` (:data:`DEFAULT_N_SHIFTS` = 12) grid shifts f_i = f_max (i/(n−1))^p,
+  i = 0 … n−1, with f_max = :data:`DEFAULT_F_MAX_HZ` (5 kHz) and p =
+  :data:`SHIFT_SPACING_POWER` (1.2: somewhat denser at low frequency; f_0 = 0),
+- plus :data:`LOW_SHIFTS_HZ` (5, 15, 30, 45 Hz: the bounce and the mat / track resonances).
 
-and the damped dynamic stiffness D_i = K + iω_i C − ω_i² M, the blocks D_i⁻¹ B and
-(D_i⁻¹ M) D_i⁻¹ B (``depth`` = :data:`DEFAULT_KRYLOV_DEPTH` blocks) with B = [contact, outputs]
-(real and imaginary parts) are M-orthonormalised into V. A second pass adds a shift on each of
-the (at most :data:`N_REFINE_SHIFTS`) lightly damped resonances the first projection finds
-(the rail's pinned–pinned modes, ζ ≈ 1e-3, which a grid shift would miss), with the contact
-load only and depth :data:`REFINE_DEPTH`. M, C, K are projected onto V (Galerkin: symmetric,
-passive), so the projected model interpolates the exact transfer functions at every shift. The
-shift at 0 puts K⁻¹ B in the basis: the static flexibility at the contact and the outputs is
-exact (the residual-flexibility correction is built in).
+At each shift, with the damped dynamic stiffness D_i = K + iω_i C − ω_i² M (factorised once,
+:class:`ShiftPencil`), the blocks D_i⁻¹ B, (D_i⁻¹ M) D_i⁻¹ B, … are taken: ``depth``
+(:data:`DEFAULT_KRYLOV_DEPTH` = 3) of them for the contact load b, :data:`OUTPUT_DEPTH` = 1 for
+the output vectors (B = [b, outputs]); their real and imaginary parts are M-orthonormalised
+into V in one call (Gram matrix, re-orthogonalised until M-orthonormal; directions that add
+nothing are dropped). Then :data:`REFINE_PASSES` = 2 refining passes each project, find the
+lightly damped resonances (ζ < :data:`SHARP_DAMPING_RATIO`) that the contact force excites and
+that no shift pins yet (the rail's pinned–pinned modes, which a grid shift would miss; a
+resonance the first projection misplaces is found where it is in the next pass) and add a shift
+on each (at most :data:`N_REFINE_SHIFTS` per pass, contact load only, depth
+:data:`REFINE_DEPTH`). M, C, K are projected onto V (Galerkin: symmetric, passive), so the
+projected model interpolates the exact transfer functions at every shift. The shift at 0 puts
+K⁻¹ B in the basis: the static flexibility at the contact and the outputs is exact (the
+residual-flexibility correction is built in). Accuracy against a direct Newmark run of the
+full model and timings: docs/benchmarks-simulate.md.
 
 Eigen basis (``basis="eigen"``)
 -------------------------------
@@ -43,6 +50,7 @@ from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
 import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 
 from dropkit.errors import ModelError
 from dropkit.sim.integrate import ReducedSystem
@@ -53,22 +61,26 @@ if TYPE_CHECKING:
 
 T = TypeVar("T")
 
-#: upper frequency of the reduced basis, Hz: above the 3 kHz beam-model band (Hou et al.
-#: Sec. 2.2.2) and the DAQ passband 0.4·10 kHz
+#: upper frequency of the reduced basis (highest grid shift), Hz: above the 3 kHz beam-model
+#: band (Hou et al. Sec. 2.2.2) and the DAQ passband 0.4·10 kHz, with a margin: the contact
+#: receptance of a coarse rail mesh (0.2 m elements) peaks at 4–5 kHz, and a basis ending at
+#: 4 kHz misses it by enough to move the peak contact force by ≈ 0.7 %
 DEFAULT_F_MAX_HZ = 5000.0
 #: number of grid shifts on [0, f_max] (including 0: exact statics)
 DEFAULT_N_SHIFTS = 12
 #: grid shift frequencies f_i = f_max (i/(n−1))^p: p > 1 puts more of them at low frequency,
-#: where the track's main resonances (≈ 50 and 150 Hz, Hou et al. Fig. 5) and the bounce live
+#: where the track's main resonances (≈ 50 and 150 Hz, Hou et al. Fig. 5) and the bounce live;
+#: 1.2 keeps the kHz range (pinned–pinned resonance, contact receptance antiresonances near
+#: 3 kHz) covered too
 SHIFT_SPACING_POWER = 1.2
-#: extra shifts in the band of the ballast-mat and track resonances (≈ 15–50 Hz), where the
-#: bounce and the insertion loss live (they cut the band-level error with mat against the
-#: direct Newmark run: docs/benchmarks-simulate.md)
+#: extra shifts in the band of the wheel bounce and the ballast-mat and track resonances
+#: (≈ 5–50 Hz), where the bounce and the insertion loss live (they keep the low band levels
+#: with mat within 0.2 dB of the direct Newmark run: docs/benchmarks-simulate.md)
 LOW_SHIFTS_HZ = (5.0, 15.0, 30.0, 45.0)
 #: poles of the first projected model with a damping ratio below this are "sharp" resonances
 #: (the rail's pinned–pinned modes: the pads sit at their nodes, ζ ≈ 1e-3)
 SHARP_DAMPING_RATIO = 0.05
-#: at most this many sharp resonances get a shift of their own (second pass)
+#: at most this many sharp resonances get a shift of their own per refining pass
 N_REFINE_SHIFTS = 6
 #: refining passes: each projects, finds the sharp resonances no shift pins yet and adds shifts
 #: on them (a resonance the first projection misplaces is found where it is in the next)
@@ -191,17 +203,18 @@ def krylov_basis(
     depth: int = DEFAULT_KRYLOV_DEPTH,
     extra_shifts_hz: tuple[float, ...] = (),
     refine: bool = True,
-    pencil: BandedPencil | None = None,
+    pencil: ShiftPencil | None = None,
 ) -> np.ndarray:
     """M-orthonormal multi-shift block Krylov basis (module docstring), shape (n_dof, r).
 
     For each shift frequency f_i (the grid, :data:`LOW_SHIFTS_HZ` and ``extra_shifts_hz``)
     with the *damped* dynamic stiffness D_i = K + iω_i C − ω_i² M: the blocks D_i⁻¹ B,
-    (D_i⁻¹ M) D_i⁻¹ B, … (``depth`` of them); their real and imaginary parts are
-    M-orthonormalised into the basis (block classical Gram–Schmidt, twice; directions that add
-    nothing are dropped). With ``refine``, a second pass adds the sharp resonances of the first
-    projection as shifts (contact load only). The projected model then interpolates the exact
-    transfer functions from B at every shift.
+    (D_i⁻¹ M) D_i⁻¹ B, … (``depth`` of them for the first column of B, :data:`OUTPUT_DEPTH`
+    for the others); their real and imaginary parts are M-orthonormalised into the basis
+    (:func:`_m_orthonormalise`; directions that add nothing are dropped). With ``refine``,
+    :data:`REFINE_PASSES` passes add the sharp resonances of the projection so far as shifts
+    (contact load only). The projected model then interpolates the exact transfer functions
+    from B at every shift.
 
     Parameters
     ----------
@@ -216,13 +229,13 @@ def krylov_basis(
     extra_shifts_hz : tuple of float
         Further shift frequencies, Hz.
     refine : bool
-        Run the second (sharp-resonance) pass.
-    pencil : BandedPencil, optional
-        The banded K, M, C if already built.
+        Run the refining (sharp-resonance) passes.
+    pencil : ShiftPencil, optional
+        The pencil of K, M, C if already built.
     """
     if n_shifts < 1 or depth < 1 or not f_max_hz > 0:
         raise ModelError("krylov basis: need n_shifts >= 1, depth >= 1, f_max_hz > 0")
-    pencil = BandedPencil(k, m, c) if pencil is None else pencil
+    pencil = ShiftPencil(k, m, c) if pencil is None else pencil
     mc = sp.csc_array(m)
     b0 = np.asarray(loads, dtype=float)
     grid = f_max_hz * np.linspace(0.0, 1.0, n_shifts) ** SHIFT_SPACING_POWER
@@ -241,53 +254,49 @@ def krylov_basis(
     return v
 
 
-class BandedPencil:
-    """The damped dynamic stiffness D(ω) = K + iωC − ω²M of a banded model, factorised by
-    LAPACK's banded LU (``?gbtrf`` / ``?gbtrs``, partial pivoting).
+class ShiftPencil:
+    """The damped dynamic stiffness D(ω) = K + iωC − ω²M of the track, factorised per shift by
+    SuperLU (:func:`scipy.sparse.linalg.splu`) in the natural DOF order.
 
-    dropkit choice: the track's DOFs are numbered along x, so M, C, K share a narrow band
-    (half bandwidth ≈ 15 for ≈ 1500 DOFs); the three matrices are stored once in LAPACK band
-    layout and each shift only forms a linear combination of them, instead of a sparse sum,
-    a column ordering and a general sparse LU per shift.
+    dropkit choice: the track's DOFs are numbered along x, so M, C, K are banded (half
+    bandwidth ≈ 15 for ≈ 1500 DOFs) and sparse inside the band; the natural order has no fill
+    outside the band, and a fill-reducing ordering (COLAMD, MMD) or a dense-band LU (LAPACK
+    ``?gbtrf``) costs more than it saves. The three matrices are stored once on their common
+    sparsity pattern, so a shift only forms a linear combination of three data vectors.
     """
 
     def __init__(self, k: sp.sparray, m: sp.sparray, c: sp.sparray) -> None:
         n = k.shape[0]
         coos = [sp.coo_array(a) for a in (k, m, c)]
-        bw = max((int(np.max(np.abs(a.row - a.col))) for a in coos if a.nnz), default=0)
-        self.n, self.bw = n, bw
-        self.bands = []
+        key = np.concatenate([a.col.astype(np.int64) * n + a.row for a in coos])
+        cells, where = np.unique(key, return_inverse=True)  # column-major: CSC order
+        self.n = n
+        self.indices = (cells % n).astype(np.int32)
+        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(cells // n, minlength=n))]
+                                     ).astype(np.int32)
+        self.data = []
+        start = 0
         for a in coos:
-            ab = np.zeros((3 * bw + 1, n))  # rows 0..bw−1: room for the LU fill-in
-            np.add.at(ab, (2 * bw + a.row - a.col, a.col), a.data)
-            self.bands.append(ab)
+            d = np.zeros(cells.size)
+            np.add.at(d, where[start:start + a.nnz], a.data)
+            start += a.nnz
+            self.data.append(d)
 
     def factor(self, freq_hz: float) -> Callable[[np.ndarray], np.ndarray]:
-        """Banded LU of D(2π f); returns the solve x = D⁻¹ b (b: (n,) or (n, n_rhs))."""
-        import scipy.linalg.lapack as lapack
-
-        kab, mab, cab = self.bands
+        """LU of D(2π f); returns the solve x = D⁻¹ b (b: (n,) or (n, n_rhs))."""
+        kd, md, cd = self.data
         w = 2 * math.pi * freq_hz
-        if freq_hz == 0:
-            trf, trs, ab = lapack.dgbtrf, lapack.dgbtrs, kab
-        else:
-            trf, trs, ab = lapack.zgbtrf, lapack.zgbtrs, kab + (1j * w) * cab - (w * w) * mab
-        lu, piv, info = trf(ab, self.bw, self.bw)
-        if info != 0:  # exactly singular (undamped, on an eigenvalue)
-            raise ModelError(f"krylov shift {freq_hz:.1f} Hz hits an eigenvalue "
-                             f"(banded LU info {info})")
-
-        def solve(b: np.ndarray) -> np.ndarray:
-            rhs = np.asarray(b, dtype=lu.dtype)
-            x, info = trs(lu, self.bw, self.bw, rhs.reshape(self.n, -1), piv)
-            if info != 0:
-                raise ModelError(f"banded solve failed (info {info})")
-            return x.reshape(rhs.shape)
-
-        return solve
+        values = kd if freq_hz == 0 else kd + (1j * w) * cd - (w * w) * md
+        d = sp.csc_array((values, self.indices, self.indptr), shape=(self.n, self.n))
+        try:
+            lu = spla.splu(d, permc_spec="NATURAL")
+        except RuntimeError as exc:  # exactly singular (undamped, on an eigenvalue)
+            raise ModelError(f"krylov shift {freq_hz:.1f} Hz hits an eigenvalue: {exc}") from exc
+        dtype = float if freq_hz == 0 else complex
+        return lambda b: lu.solve(np.asarray(b, dtype=dtype))
 
 
-def _krylov_blocks(pencil: BandedPencil, mc: sp.csc_array, b0: np.ndarray,
+def _krylov_blocks(pencil: ShiftPencil, mc: sp.csc_array, b0: np.ndarray,
                    shifts_hz: np.ndarray, depth: int, output_depth: int) -> list[np.ndarray]:
     """Real and imaginary parts of the Krylov blocks D_i⁻¹ b0, (D_i⁻¹ M) D_i⁻¹ b0, … of each
     shift (n_dof, ·): ``depth`` blocks of the first column of b0 (the contact load),
@@ -328,8 +337,8 @@ def _sharp_resonances_hz(v: np.ndarray, kc: sp.csc_array, mc: sp.csc_array, cc: 
     with a shift (of ``shifts_hz`` or one chosen before it) within its half-power half-width
     ζ f is pinned already and skipped (dropkit choice: one shift per resonance peak).
     """
-    kr, mr, cr = (v.T @ (a @ v) for a in (kc, mc, cc))
-    w2, phi = _ritz(kr, mr)
+    kr, cr = (v.T @ (a @ v) for a in (kc, cc))
+    w2, phi = _ritz(kr, None)  # V^T M V = I to _ORTH_TOL: enough to place shifts
     om = np.sqrt(np.maximum(w2, 0.0))
     zeta = np.einsum("ij,ij->j", phi, cr @ phi) / np.maximum(2.0 * om, 1e-300)
     part = (phi.T @ (v.T @ b)) ** 2
@@ -348,12 +357,13 @@ def _sharp_resonances_hz(v: np.ndarray, kc: sp.csc_array, mc: sp.csc_array, cc: 
     return np.sort(np.asarray(chosen))
 
 
-def _ritz(kr: np.ndarray, mr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Generalised symmetric eigenpairs (ω², φ) of the projected (K_r, M_r), φ^T M_r φ = I."""
+def _ritz(kr: np.ndarray, mr: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """Generalised symmetric eigenpairs (ω², φ) of the projected (K_r, M_r), φ^T M_r φ = I
+    (``mr=None``: M_r = I)."""
     import scipy.linalg as sla
 
     try:
-        return sla.eigh(0.5 * (kr + kr.T), 0.5 * (mr + mr.T))
+        return sla.eigh(0.5 * (kr + kr.T), None if mr is None else 0.5 * (mr + mr.T))
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise ModelError(
             f"reduced basis: the projected mass matrix is not positive definite ({exc}); "
@@ -417,7 +427,7 @@ def reduce_track(model: TrackModel, *, basis: str = "krylov",
                          f"{model.n_dof} DOFs")
     b = model.contact_vector
     s = obs.matrix
-    pencil = BandedPencil(model.K, model.M, model.C)
+    pencil = ShiftPencil(model.K, model.M, model.C)
     if basis == "krylov":
         v = krylov_basis(model.K, model.M, model.C, _krylov_loads(b, obs), f_max_hz=f_max_hz,
                          n_shifts=n_shifts, depth=depth, pencil=pencil)
