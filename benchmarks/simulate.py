@@ -138,7 +138,7 @@ def third_octave_levels(x: np.ndarray, fs_hz: float, *, fmin_hz: float = 2.0,
 @contextlib.contextmanager
 def reduction_steps() -> Iterator[dict[str, float]]:
     """Totals (s) of the reduction's steps while inside: LU per shift, solves,
-    M-orthonormalisation, the refining passes' projection + Ritz step."""
+    M-orthonormalisation, the refining passes' Ritz step."""
     acc: dict[str, float] = defaultdict(float)
 
     def timed(name: str, fn: Callable) -> Callable:
@@ -162,7 +162,7 @@ def reduction_steps() -> Iterator[dict[str, float]]:
     saved = {n: getattr(reduction, n) for n in ("_m_orthonormalise", "_sharp_resonances_hz")}
     reduction.ShiftPencil.factor = timed_factor  # type: ignore[method-assign]
     reduction._m_orthonormalise = timed("M-orthonormalisation", saved["_m_orthonormalise"])
-    reduction._sharp_resonances_hz = timed("refine: projection + Ritz",
+    reduction._sharp_resonances_hz = timed("refine: Ritz step",
                                            saved["_sharp_resonances_hz"])
     try:
         yield acc

@@ -233,6 +233,17 @@ def krylov_basis(
     pencil : ShiftPencil, optional
         The pencil of K, M, C if already built.
     """
+    return _krylov_projected(k, m, c, loads, f_max_hz=f_max_hz, n_shifts=n_shifts, depth=depth,
+                             extra_shifts_hz=extra_shifts_hz, refine=refine, pencil=pencil)[0]
+
+
+def _krylov_projected(
+    k: sp.sparray, m: sp.sparray, c: sp.sparray, loads: np.ndarray, *, f_max_hz: float,
+    n_shifts: int, depth: int, extra_shifts_hz: tuple[float, ...], refine: bool,
+    pencil: ShiftPencil | None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`krylov_basis` V with the projections V^T K V and V^T C V, which the refining
+    passes need and extend block by block."""
     if n_shifts < 1 or depth < 1 or not f_max_hz > 0:
         raise ModelError("krylov basis: need n_shifts >= 1, depth >= 1, f_max_hz > 0")
     pencil = ShiftPencil(k, m, c) if pencil is None else pencil
@@ -240,18 +251,33 @@ def krylov_basis(
     b0 = np.asarray(loads, dtype=float)
     grid = f_max_hz * np.linspace(0.0, 1.0, n_shifts) ** SHIFT_SPACING_POWER
     shifts = np.concatenate([grid, LOW_SHIFTS_HZ, np.asarray(extra_shifts_hz, dtype=float)])
-    v = _append_orthonormal(np.zeros((b0.shape[0], 0)),
-                            _krylov_blocks(pencil, mc, b0, shifts, depth, OUTPUT_DEPTH), mc)
+    # one M-orthonormalisation of all blocks (its Gram matrix drops the directions below the
+    # deflation tolerance; as accurate for the projection as a block at a time, and cheaper)
+    v = _m_orthonormalise(np.zeros((b0.shape[0], 0)),
+                          np.hstack(_krylov_blocks(pencil, mc, b0, shifts, depth, OUTPUT_DEPTH)),
+                          mc, _DEFLATION_TOL)
     kc, cc = sp.csc_array(k), sp.csc_array(c)
+    kr, cr = (v.T @ (a @ v) for a in (kc, cc))
     for _ in range(REFINE_PASSES if refine else 0):
-        sharp = _sharp_resonances_hz(v, kc, mc, cc, b0[:, 0], f_max_hz=f_max_hz,
+        sharp = _sharp_resonances_hz(kr, cr, v.T @ b0[:, 0], f_max_hz=f_max_hz,
                                      shifts_hz=shifts)
         if not sharp.size:
             break
-        v = _append_orthonormal(v, _krylov_blocks(pencil, mc, b0[:, :1], sharp, REFINE_DEPTH,
-                                                  0), mc)
+        new = _m_orthonormalise(v, np.hstack(_krylov_blocks(pencil, mc, b0[:, :1], sharp,
+                                                            REFINE_DEPTH, 0)), mc,
+                                _DEFLATION_TOL)
+        kr, cr = (_extend_projection(ar, a, v, new) for ar, a in ((kr, kc), (cr, cc)))
+        v = np.hstack([v, new])
         shifts = np.concatenate([shifts, sharp])
-    return v
+    return v, kr, cr
+
+
+def _extend_projection(ar: np.ndarray, a: sp.sparray, v: np.ndarray,
+                       u: np.ndarray) -> np.ndarray:
+    """[v u]^T A [v u] from ar = v^T A v (A symmetric): only the new rows and columns."""
+    au = a @ u
+    top = v.T @ au
+    return np.block([[ar, top], [top.T, u.T @ au]])
 
 
 class ShiftPencil:
@@ -315,33 +341,24 @@ def _krylov_blocks(pencil: ShiftPencil, mc: sp.csc_array, b0: np.ndarray,
     return blocks
 
 
-def _append_orthonormal(v: np.ndarray, blocks: list[np.ndarray], mc: sp.csc_array) -> np.ndarray:
-    """v extended by the blocks, M-orthonormalised against v and among themselves in one call
-    of :func:`_m_orthonormalise` (its Gram matrix drops directions below the deflation
-    tolerance; the projection is as accurate as with a block at a time)."""
-    new = _m_orthonormalise(v, np.hstack(blocks), mc, _DEFLATION_TOL)
-    return np.hstack([v, new]) if v.shape[1] else new
-
-
-def _sharp_resonances_hz(v: np.ndarray, kc: sp.csc_array, mc: sp.csc_array, cc: sp.csc_array,
-                         b: np.ndarray, *, f_max_hz: float,
+def _sharp_resonances_hz(kr: np.ndarray, cr: np.ndarray, g: np.ndarray, *, f_max_hz: float,
                          shifts_hz: np.ndarray) -> np.ndarray:
     """Frequencies of the lightly damped resonances of the projected model that the contact
     force excites and no shift pins yet (at most :data:`N_REFINE_SHIFTS`), ascending.
 
-    Undamped Ritz modes φ of (V^T K V, V^T M V) with their modal damping ratio
-    ζ = φ^T C_r φ / (2ω) (the diagonal of the projected damping: enough to *find* them);
-    those with ζ < :data:`SHARP_DAMPING_RATIO` below f_max are ranked by their peak receptance
-    (φ^T g)² / (2 ζ ω²). Where such a sharp resonance sits between two grid shifts the first
-    basis misplaces it; a shift on it fixes that (pole-placing rational Krylov). A resonance
-    with a shift (of ``shifts_hz`` or one chosen before it) within its half-power half-width
-    ζ f is pinned already and skipped (dropkit choice: one shift per resonance peak).
+    Undamped Ritz modes φ of (K_r = V^T K V, V^T M V = I) with their modal damping ratio
+    ζ = φ^T C_r φ / (2ω) (the diagonal of the projected damping: enough to *find* them; g =
+    V^T b the projected contact load); those with ζ < :data:`SHARP_DAMPING_RATIO` below f_max
+    are ranked by their peak receptance (φ^T g)² / (2 ζ ω²). Where such a sharp resonance sits
+    between two grid shifts the first basis misplaces it; a shift on it fixes that
+    (pole-placing rational Krylov). A resonance with a shift (of ``shifts_hz`` or one chosen
+    before it) within its half-power half-width ζ f is pinned already and skipped (dropkit
+    choice: one shift per resonance peak).
     """
-    kr, cr = (v.T @ (a @ v) for a in (kc, cc))
     w2, phi = _ritz(kr, None)  # V^T M V = I to _ORTH_TOL: enough to place shifts
     om = np.sqrt(np.maximum(w2, 0.0))
     zeta = np.einsum("ij,ij->j", phi, cr @ phi) / np.maximum(2.0 * om, 1e-300)
-    part = (phi.T @ (v.T @ b)) ** 2
+    part = (phi.T @ g) ** 2
     f = om / (2 * math.pi)
     sel = (f > 0) & (f <= f_max_hz) & (zeta < SHARP_DAMPING_RATIO)
     weight = part[sel] / np.maximum(2.0 * zeta[sel] * om[sel] ** 2, 1e-300)
@@ -429,15 +446,15 @@ def reduce_track(model: TrackModel, *, basis: str = "krylov",
     s = obs.matrix
     pencil = ShiftPencil(model.K, model.M, model.C)
     if basis == "krylov":
-        v = krylov_basis(model.K, model.M, model.C, _krylov_loads(b, obs), f_max_hz=f_max_hz,
-                         n_shifts=n_shifts, depth=depth, pencil=pencil)
+        v, kr, cr = _krylov_projected(model.K, model.M, model.C, _krylov_loads(b, obs),
+                                      f_max_hz=f_max_hz, n_shifts=n_shifts, depth=depth,
+                                      extra_shifts_hz=(), refine=True, pencil=pencil)
     elif basis == "eigen":
         v = eigen_basis(model, f_max_hz=f_max_hz)
+        kr, cr = v.T @ (model.K @ v), v.T @ (model.C @ v)
     else:
         raise ModelError(f"basis must be 'krylov' or 'eigen', got {basis!r}")
-    kr = v.T @ (model.K @ v)
     mr = v.T @ (model.M @ v)
-    cr = v.T @ (model.C @ v)
     sym = lambda a: 0.5 * (a + a.T)  # noqa: E731
     kr, mr, cr = sym(kr), sym(mr), sym(cr)
     gr, sr = v.T @ b, s @ v
