@@ -175,7 +175,7 @@ def test_krylov_basis_reproduces_the_direct_receptance(shipped) -> None:
 
 def _check_receptance(shipped) -> None:
     model = build_track(shipped, mat=False)
-    red = reduce_track(model, basis="krylov", f_max_hz=4000.0)
+    red = reduce_track(model)  # the basis simulate_drop uses (defaults)
     b = model.contact_vector
     err = []
     peak = 0.0

@@ -19,7 +19,8 @@ Beattie & Gugercin 2020, Ch. 3). Shift frequencies:
 At each shift, with the damped dynamic stiffness D_i = K + iω_i C − ω_i² M (factorised once,
 :class:`ShiftPencil`), the blocks D_i⁻¹ B, (D_i⁻¹ M) D_i⁻¹ B, … are taken: ``depth``
 (:data:`DEFAULT_KRYLOV_DEPTH` = 3) of them for the contact load b, :data:`OUTPUT_DEPTH` = 1 for
-the output vectors (B = [b, outputs]); their real and imaginary parts are M-orthonormalised
+the output vectors (B = [b, outputs]; outputs only at shifts up to :data:`OUTPUT_MAX_HZ`
+= 2.5 kHz); their real and imaginary parts are M-orthonormalised
 into V in one call (Gram matrix, re-orthogonalised until M-orthonormal; directions that add
 nothing are dropped). Then :data:`REFINE_PASSES` = 2 refining passes each project, find the
 lightly damped resonances (ζ < :data:`SHARP_DAMPING_RATIO`) that the contact force excites and
@@ -93,6 +94,11 @@ DEFAULT_KRYLOV_DEPTH = 3
 #: contact force and the bounce depend only on the contact receptance, and the system being
 #: symmetric, its blocks interpolate it to twice the order of an output's)
 OUTPUT_DEPTH = 1
+#: the output vectors join the starting block at shifts up to this frequency only, Hz: the
+#: band levels go to the 2.5 kHz third-octave band; above it the outputs' transfer functions
+#: are interpolated (in value, not slope) by the contact-load blocks alone, which holds the
+#: sleeper and ballast band levels within 0.2 dB (docs/benchmarks-simulate.md)
+OUTPUT_MAX_HZ = 2500.0
 #: names of the default outputs (rail at the drop point, nearest sleeper, ballast under it)
 OUTPUTS = ("rail", "sleeper", "ballast")
 
@@ -210,8 +216,9 @@ def krylov_basis(
     For each shift frequency f_i (the grid, :data:`LOW_SHIFTS_HZ` and ``extra_shifts_hz``)
     with the *damped* dynamic stiffness D_i = K + iω_i C − ω_i² M: the blocks D_i⁻¹ B,
     (D_i⁻¹ M) D_i⁻¹ B, … (``depth`` of them for the first column of B, :data:`OUTPUT_DEPTH`
-    for the others); their real and imaginary parts are M-orthonormalised into the basis
-    (:func:`_m_orthonormalise`; directions that add nothing are dropped). With ``refine``,
+    for the others, which join at shifts up to :data:`OUTPUT_MAX_HZ` only); their real and
+    imaginary parts are M-orthonormalised into the basis (:func:`_m_orthonormalise`;
+    directions that add nothing are dropped). With ``refine``,
     :data:`REFINE_PASSES` passes add the sharp resonances of the projection so far as shifts
     (contact load only). The projected model then interpolates the exact transfer functions
     from B at every shift.
@@ -326,11 +333,12 @@ def _krylov_blocks(pencil: ShiftPencil, mc: sp.csc_array, b0: np.ndarray,
                    shifts_hz: np.ndarray, depth: int, output_depth: int) -> list[np.ndarray]:
     """Real and imaginary parts of the Krylov blocks D_i⁻¹ b0, (D_i⁻¹ M) D_i⁻¹ b0, … of each
     shift (n_dof, ·): ``depth`` blocks of the first column of b0 (the contact load),
-    ``output_depth`` of the others, each column scaled to unit Euclidean norm."""
+    ``output_depth`` of the others (at shifts up to :data:`OUTPUT_MAX_HZ`), each column
+    scaled to unit Euclidean norm."""
     blocks = []
     for f in shifts_hz:
         solve = pencil.factor(float(f))
-        x = solve(b0)
+        x = solve(b0 if f <= OUTPUT_MAX_HZ else b0[:, :1])
         for level in range(depth):
             if level == output_depth:
                 x = x[:, :1]
