@@ -229,9 +229,10 @@ class ModalStateSpace:
         m, c, k = system.mass, system.damping, system.stiffness
         n = m.shape[0]
         try:
-            m_inv_k = sla.solve(m, k, assume_a="pos")
-            m_inv_c = sla.solve(m, c, assume_a="pos")
-            m_inv_g = sla.solve(m, system.contact, assume_a="pos")
+            chol = sla.cho_factor(m, check_finite=False)
+            m_inv = sla.cho_solve(chol, np.column_stack([k, c, system.contact]),
+                                  check_finite=False)
+            m_inv_k, m_inv_c, m_inv_g = m_inv[:, :n], m_inv[:, n : 2 * n], m_inv[:, 2 * n]
         except (np.linalg.LinAlgError, ValueError) as exc:
             raise ModelError(f"reduced mass matrix is not positive definite: {exc}") from exc
         # balanced first-order form: y = [S q; q̇] with S = √(diag K / diag M), which keeps
@@ -243,7 +244,7 @@ class ModalStateSpace:
         )
         b_state = np.concatenate([np.zeros(n), m_inv_g])
         try:
-            lam, vec = sla.eig(a)
+            lam, vec = sla.eig(a, overwrite_a=True, check_finite=False)
             if not np.all(np.isfinite(lam)):
                 raise ModelError("complex modes: eigenvalue solution failed")
             beta = np.linalg.solve(vec, b_state)
