@@ -50,6 +50,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
+import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
@@ -180,13 +181,20 @@ def _m_orthonormalise(v: np.ndarray, x: np.ndarray, m: sp.sparray, tol: float) -
     # re-projection leaves little of it (w ≪ 1 below), and dividing by that √w unchecked would
     # put a garbage column into V and make V^T M V indefinite (weak shear coupling: w ≈ 1e-16).
     # So deflate again, and repeat until the block is M-orthonormal to v and within itself.
+    # When the Gram matrix is already near I (the usual case) a Cholesky step z R⁻¹ does the
+    # same as the eigen-decomposition, cheaper (CholeskyQR2, Yamamoto et al. 2015).
     for _ in range(_MAX_REORTH_PASSES):
         if v.shape[1]:
             z = z - v @ (v.T @ (m @ z))
         gram = z.T @ (m @ z)
-        w, u = np.linalg.eigh(0.5 * (gram + gram.T))
-        ok = w > _REORTH_TOL
-        z = z @ (u[:, ok] / np.sqrt(w[ok]))
+        gram = 0.5 * (gram + gram.T)
+        r = _near_identity_cholesky(gram)
+        if r is not None:
+            z = sla.solve_triangular(r, z.T, trans="T", check_finite=False).T  # z R⁻¹
+        else:
+            w, u = np.linalg.eigh(gram)
+            ok = w > _REORTH_TOL
+            z = z @ (u[:, ok] / np.sqrt(w[ok]))
         if z.shape[1] == 0:
             break
         mz = m @ z
@@ -196,6 +204,17 @@ def _m_orthonormalise(v: np.ndarray, x: np.ndarray, m: sp.sparray, tol: float) -
         if err < _ORTH_TOL:
             break
     return z
+
+
+def _near_identity_cholesky(gram: np.ndarray) -> np.ndarray | None:
+    """Upper Cholesky factor R (R^T R = gram) if gram is within 0.5 of I entrywise (so every
+    direction keeps most of its norm: nothing to deflate), else None."""
+    if np.max(np.abs(gram - np.eye(gram.shape[0]))) >= 0.5:
+        return None
+    try:
+        return sla.cholesky(gram, lower=False, check_finite=False)
+    except np.linalg.LinAlgError:
+        return None
 
 
 def krylov_basis(
@@ -304,6 +323,7 @@ class ShiftPencil:
         key = np.concatenate([a.col.astype(np.int64) * n + a.row for a in coos])
         cells, where = np.unique(key, return_inverse=True)  # column-major: CSC order
         self.n = n
+        self._static: Callable[[np.ndarray], np.ndarray] | None = None
         self.indices = (cells % n).astype(np.int32)
         self.indptr = np.concatenate([[0], np.cumsum(np.bincount(cells // n, minlength=n))]
                                      ).astype(np.int32)
@@ -316,7 +336,10 @@ class ShiftPencil:
             self.data.append(d)
 
     def factor(self, freq_hz: float) -> Callable[[np.ndarray], np.ndarray]:
-        """LU of D(2π f); returns the solve x = D⁻¹ b (b: (n,) or (n, n_rhs))."""
+        """LU of D(2π f); returns the solve x = D⁻¹ b (b: (n,) or (n, n_rhs)). The static one
+        (f = 0: K) is kept, as the Krylov basis and the residual flexibility both use it."""
+        if freq_hz == 0 and self._static is not None:
+            return self._static
         kd, md, cd = self.data
         w = 2 * math.pi * freq_hz
         values = kd if freq_hz == 0 else kd + (1j * w) * cd - (w * w) * md
@@ -326,7 +349,13 @@ class ShiftPencil:
         except RuntimeError as exc:  # exactly singular (undamped, on an eigenvalue)
             raise ModelError(f"krylov shift {freq_hz:.1f} Hz hits an eigenvalue: {exc}") from exc
         dtype = float if freq_hz == 0 else complex
-        return lambda b: lu.solve(np.asarray(b, dtype=dtype))
+
+        def solve(b: np.ndarray) -> np.ndarray:
+            return lu.solve(np.asarray(b, dtype=dtype))
+
+        if freq_hz == 0:
+            self._static = solve
+        return solve
 
 
 def _krylov_blocks(pencil: ShiftPencil, mc: sp.csc_array, b0: np.ndarray,
@@ -385,8 +414,6 @@ def _sharp_resonances_hz(kr: np.ndarray, cr: np.ndarray, g: np.ndarray, *, f_max
 def _ritz(kr: np.ndarray, mr: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
     """Generalised symmetric eigenpairs (ω², φ) of the projected (K_r, M_r), φ^T M_r φ = I
     (``mr=None``: M_r = I)."""
-    import scipy.linalg as sla
-
     try:
         return sla.eigh(0.5 * (kr + kr.T), None if mr is None else 0.5 * (mr + mr.T))
     except (np.linalg.LinAlgError, ValueError) as exc:
