@@ -24,9 +24,16 @@ Truncated modes contribute quasi-statically: their static flexibility at the con
 (``residual_contact_m_per_n``, the full static flexibility minus that of the kept modes) is added
 to the contact compliance, and likewise to displacement outputs.
 
+Implementation: the steps are grouped in blocks; inside a block the contact-point response is
+the free response of the modal state at the block start plus a short convolution with the
+contact point's exact discrete impulse response, so a step is scalar work only (compiled with
+numba, :func:`_contact_kernel`), and the modal state advances once per block by one real
+matrix-vector product.
+
 Recorded responses are linear in the force history, so they are computed after the scalar
 contact loop by FFT convolution of the force with each output's exact discrete impulse response
-(no per-step work for outputs).
+(no per-step work for outputs; each mode's share of the response is evaluated only while it is
+above round-off).
 """
 
 from __future__ import annotations
@@ -80,7 +87,7 @@ def _one_blas_thread(fn: Callable) -> Callable:
 _PHI_SERIES_RADIUS = 0.1
 
 #: steps per block of the contact loop (the modal state is advanced once per block)
-_BLOCK_STEPS = 64
+_BLOCK_STEPS = 128
 
 #: a mode's share of an output's discrete impulse response counts as gone once it is below
 #: this fraction of the largest modal coefficient of that output (round-off level)
