@@ -207,14 +207,16 @@ def _m_orthonormalise(v: np.ndarray, x: np.ndarray, m: sp.sparray, tol: float) -
 
 
 def _near_identity_cholesky(gram: np.ndarray) -> np.ndarray | None:
-    """Upper Cholesky factor R (R^T R = gram) if gram is within 0.5 of I entrywise (so every
-    direction keeps most of its norm: nothing to deflate), else None."""
+    """Upper Cholesky factor R (R^T R = gram) if gram is near I: entries within 0.5 of it and
+    every pivot R_ii² ≥ 0.5 (each direction keeps most of its norm against the others, so
+    there is nothing to deflate and R is well conditioned); else None."""
     if np.max(np.abs(gram - np.eye(gram.shape[0]))) >= 0.5:
         return None
     try:
-        return sla.cholesky(gram, lower=False, check_finite=False)
+        r = sla.cholesky(gram, lower=False, check_finite=False)
     except np.linalg.LinAlgError:
         return None
+    return r if np.min(np.diag(r)) ** 2 >= 0.5 else None
 
 
 def krylov_basis(
