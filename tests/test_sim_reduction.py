@@ -1,0 +1,161 @@
+"""Model reduction (dropkit.sim.reduction): general outputs against the direct FE solution."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from threadpoolctl import threadpool_limits
+
+from dropkit.errors import ModelError
+from dropkit.sim.integrate import ModalStateSpace
+from dropkit.sim.params import load_params
+from dropkit.sim.reduction import (
+    OUTPUTS,
+    REDUCTION_CACHE,
+    Observation,
+    ReductionCache,
+    ShiftPencil,
+    default_observation,
+    reduce_track,
+)
+from dropkit.sim.track import build_track
+
+
+@pytest.fixture(scope="module")
+def coarse_mat():
+    """The paper's 0.3 m rail mesh with the mat (three DOFs per support)."""
+    return build_track(load_params(overrides={"rail.element_length_m": 0.3}), mat=True)
+
+
+def _direct(model, out: np.ndarray, f_hz: float) -> complex:
+    """out · (K + iωC − ω²M)⁻¹ b: the full model's receptance, m/N."""
+    w = 2 * math.pi * f_hz
+    d = sp.csc_array(model.K + 1j * w * model.C - w * w * model.M)
+    return complex(out @ spla.spsolve(d, model.contact_vector.astype(complex)))
+
+
+def _reduced(red, i: int, f_hz: float) -> complex:
+    w = 2 * math.pi * f_hz
+    x = np.linalg.solve(red.stiffness + 1j * w * red.damping - w * w * red.mass, red.contact)
+    return complex(red.outputs[i] @ x + red.residual_outputs_m_per_n[i])
+
+
+def test_general_observation_matches_the_direct_receptance(coarse_mat) -> None:
+    """Outputs beyond the default three: the mat compression (ballast − mat node, a
+    difference row) and the displacement of a sleeper two bays away. Their transfer
+    functions from the contact force agree with the direct sparse solution of the full model
+    within 1 % rms over 2–2000 Hz (the same accuracy class as the contact receptance), the
+    static value (0 Hz, the residual flexibility built in) to 1e-8."""
+    m = coarse_mat
+    j = m.nearest_support(m.drop_x_m)
+    comp = m.unit_vector(int(m.ballast_dof[j])) - m.unit_vector(int(m.mat_dof[j]))
+    far = m.unit_vector(int(m.sleeper_dof[j + 2]))
+    obs = Observation(("mat_compression", "far_sleeper"), np.stack([comp, far]))
+    with threadpool_limits(limits=1, user_api="blas"):
+        red = reduce_track(m, outputs=obs)
+        assert red.output_names == ("mat_compression", "far_sleeper")
+        for i, row in enumerate(obs.matrix):
+            assert _reduced(red, i, 0.0).real == pytest.approx(_direct(m, row, 0.0).real,
+                                                               rel=1e-8)
+            err = [abs(_reduced(red, i, f) / _direct(m, row, f) - 1)
+                   for f in np.geomspace(2.0, 2000.0, 40)]
+            assert math.sqrt(np.mean(np.square(err))) < 0.01
+
+
+def test_default_observation_is_the_three_positions(coarse_mat) -> None:
+    """Default outputs: rail at the drop point (= the contact vector), the nearest sleeper
+    and the ballast under it; passing them explicitly gives the same reduced system."""
+    m = coarse_mat
+    obs = default_observation(m)
+    assert obs.names == OUTPUTS == ("rail", "sleeper", "ballast")
+    np.testing.assert_array_equal(obs.matrix[0], m.contact_vector)
+    assert obs.matrix[1, m.sleeper_dof_near(m.drop_x_m)] == 1.0
+    assert obs.matrix[2, m.ballast_dof_near(m.drop_x_m)] == 1.0
+    with threadpool_limits(limits=1, user_api="blas"):
+        a = reduce_track(m)
+        b = reduce_track(m, outputs=obs)
+    np.testing.assert_array_equal(a.outputs, b.outputs)
+    np.testing.assert_array_equal(a.stiffness, b.stiffness)
+    assert a.residual_contact_m_per_n == b.residual_contact_m_per_n
+
+
+def test_bad_observations_raise_model_error(coarse_mat) -> None:
+    n = coarse_mat.n_dof
+    with pytest.raises(ModelError, match="one name per output"):
+        Observation(("a",), np.zeros((2, n)))
+    with pytest.raises(ModelError, match="duplicate"):
+        Observation(("a", "a"), np.zeros((2, n)))
+    with pytest.raises(ModelError, match="finite"):
+        Observation(("a",), np.full((1, n), np.nan))
+    with pytest.raises(ModelError, match="columns"):
+        reduce_track(coarse_mat, outputs=Observation(("a",), np.zeros((1, n + 1))))
+
+
+def test_reduction_cache_hits_on_the_same_section_and_misses_on_a_change() -> None:
+    """simulate_drop keeps the reduced track in the LRU cache keyed by the parameter hash,
+    the mat flag and the reduction settings: a repeated drop of one section is a hit (and
+    bit-identical), a changed parameter, mat flag or setting is a miss."""
+    from dropkit.sim.drop import simulate_drop
+
+    p = load_params(overrides={"rail.element_length_m": 0.3})
+    q = load_params(overrides={"rail.element_length_m": 0.3, "pad.stiffness_n_m": 7e7})
+    REDUCTION_CACHE.clear()
+    kw = {"duration_s": 0.02, "pre_trigger_s": 0.001}
+    a = simulate_drop(p, mat=False, **kw)
+    assert (REDUCTION_CACHE.hits, REDUCTION_CACHE.misses) == (0, 1)
+    b = simulate_drop(p, mat=False, **kw)
+    assert (REDUCTION_CACHE.hits, REDUCTION_CACHE.misses) == (1, 1)
+    np.testing.assert_array_equal(a.recording.data, b.recording.data)
+    assert b.timings_s["reduce_s"] == 0.0 < a.timings_s["reduce_s"]
+    simulate_drop(q, mat=False, **kw)
+    simulate_drop(p, mat=True, **kw)
+    simulate_drop(p, mat=False, n_shifts=10, **kw)
+    assert (REDUCTION_CACHE.hits, REDUCTION_CACHE.misses) == (1, 4)
+    assert len(REDUCTION_CACHE) == 4
+    REDUCTION_CACHE.clear()
+
+
+def test_reduction_cache_is_a_bounded_lru() -> None:
+    """At most maxsize entries; the least recently used one goes first; values read-only."""
+    cache = ReductionCache(maxsize=2)
+    made = []
+
+    def make(k: str):  # noqa: ANN202
+        def f() -> ModalStateSpace:
+            made.append(k)
+            z = np.zeros(1, complex)
+            return ModalStateSpace(z, z, z, np.zeros((1, 1), complex), 0.0, np.zeros(1), ("a",))
+        return f
+
+    a = cache.get_or_make("a", make("a"))
+    cache.get_or_make("b", make("b"))
+    assert cache.get_or_make("a", make("a")) is a  # hit: "a" is now the most recent
+    cache.get_or_make("c", make("c"))  # evicts "b"
+    cache.get_or_make("a", make("a"))
+    cache.get_or_make("b", make("b"))  # rebuilt
+    assert made == ["a", "b", "c", "b"] and len(cache) == 2
+    with pytest.raises(ValueError):
+        a.eigvals[0] = 1.0
+    with pytest.raises(ModelError):
+        ReductionCache(maxsize=-1)
+
+
+def test_shift_pencil_solves_like_a_dense_solve(coarse_mat) -> None:
+    """The pencil's LU of D(ω) = K + iωC − ω²M (shared sparsity pattern, natural order) gives
+    the dense LAPACK solution of the assembled matrix to 1e-10, at 0 Hz (real) and at shifts
+    across the band, for one and several right-hand sides."""
+    m = coarse_mat
+    pencil = ShiftPencil(m.K, m.M, m.C)
+    rhs = np.random.default_rng(1).standard_normal((m.n_dof, 3))
+    for f in (0.0, 27.5, 1077.0, 4000.0):
+        w = 2 * math.pi * f
+        ref = np.linalg.solve((m.K + 1j * w * m.C - w * w * m.M).toarray(), rhs)
+        x = pencil.factor(f)(rhs)
+        assert np.isrealobj(x) == (f == 0)
+        np.testing.assert_allclose(x, ref, rtol=0, atol=1e-10 * np.max(np.abs(ref)))
+        np.testing.assert_allclose(pencil.factor(f)(rhs[:, 0]), ref[:, 0], rtol=0,
+                                   atol=1e-10 * np.max(np.abs(ref)))
