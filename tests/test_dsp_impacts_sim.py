@@ -36,8 +36,11 @@ ONSET_TOL_S = 1e-3
 #: release tolerance, s: the release is dated from the rail's low-frequency motion (the wheel
 #: leaves when the rail accelerates downward faster than g), 0.3–1.5 ms early on these records
 RELEASE_TOL_S = 2e-3
-#: flight-height tolerance, m, or 2 % (the flights closest to the 0.5 mm threshold: 0.435, 0.6 mm)
+#: flight-height tolerance, m, or FLIGHT_TOL_REL: a free flight of duration t rises h = g t²/8,
+#: so an onset (or release) dated 0.5 ms off moves h by 2·0.5 ms / t, 2.2 % at the 46 ms flights
+#: of these records
 FLIGHT_TOL_M = 0.05e-3
+FLIGHT_TOL_REL = 0.03
 
 CASES = list(itertools.product((600.0, 1200.0), ("isolated", "overlap"), (False, True)))
 
@@ -104,7 +107,7 @@ def test_impacts_follow_the_simulated_contacts(sims, case, noise: float) -> None
             assert got.flight_before_m is None
         else:
             assert got.flight_before_m == pytest.approx(
-                sim.flights_mm[first_episode - 1] * 1e-3, abs=FLIGHT_TOL_M, rel=0.02)
+                sim.flights_mm[first_episode - 1] * 1e-3, abs=FLIGHT_TOL_M, rel=FLIGHT_TOL_REL)
         if want is sim.impacts[-1]:
             assert got.release_s is None  # the wheel comes to rest on the rail
         else:

@@ -33,7 +33,6 @@ PATTERNS = {
 #: cannot go stale; every other file must have none.
 PENDING: frozenset[str] = frozenset({
     "src/dropkit/sim/data/paper_table1.toml",
-    "src/dropkit/sim/drop.py",
 })
 
 
