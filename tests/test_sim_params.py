@@ -1,4 +1,4 @@
-"""Parameter set: shipped values (paper Table 1 / issue 4), overrides, errors, hashing."""
+"""Parameter set: shipped values (paper Table 1 + dropkit), overrides, errors, hashing."""
 
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from dropkit.sim.params import (
 
 
 def test_shipped_set_is_paper_table1() -> None:
-    """Values typed from Hou et al. Table 1 (and issue 4 for those the table lacks)."""
+    """Values typed from Hou et al. Table 1 (and dropkit for those the table lacks)."""
     p = load_params()
     assert p.rail.E_pa == 2.059e11
     assert p.rail.I_m4 == 3.217e-5
@@ -38,13 +38,14 @@ def test_shipped_set_is_paper_table1() -> None:
     assert (p.subgrade.stiffness_n_m, p.subgrade.damping_n_s_m) == (7.75e7, 3.115e4)
     # 0.02 N/mm^3 = 0.02 N / (1e-9 m^3) = 2e7 N/m^3
     assert p.mat.bedding_modulus_n_m3 == pytest.approx(0.02 / 1e-9)
-    assert p.mat.damping_n_s_m == 1.36e4  # issue 4 default (Table 1 literal 1.36e6 is a variant)
+    assert p.mat.damping_n_s_m == 1.36e4  # dropkit default (Table 1 literal 1.36e6 is a variant)
     assert p.wheel.mass_kg == 1.2e3 / 2  # one rail carries half the wheelset
     assert (p.wheel.radius_m, p.drop.height_m, p.drop.position_m) == (0.43, 0.025, 30.0)
 
 
 def test_zhai_pyramid_by_hand() -> None:
-    """Zhai et al. (2004) pyramid with issue-4 inputs, evaluated step by step here.
+    """Zhai et al. (2004) isolated pyramid (``ballast.pyramid = "isolated"``, the earlier
+    default), evaluated step by step here.
 
     tan 35° = 0.7002075382; 2 h tanα = 0.6301868; l_b + … = 0.9031868; l_e + … = 1.5801868.
     M_b = 1800·0.45·(0.95·0.273 + 1.223·0.45·0.70021 + 4/3·0.45²·0.70021²)
@@ -52,24 +53,28 @@ def test_zhai_pyramid_by_hand() -> None:
     K_b = 2·0.677·0.70021·1.1e8 / ln(0.95·0.90319 / (0.273·1.58019)) = 1.04287e8 / 0.68763
         = 1.5166e8 N/m.  Mat: 2e7 N/m³ · 0.90319 · 1.58019 m² = 2.8544e7 N/m.
     """
-    p = load_params()
+    p = load_params(overrides={"ballast.pyramid": "isolated"})
     pyr = pyramid(p.ballast)
     assert pyr.mass_kg == pytest.approx(629.44, rel=2e-5)  # 5 significant digits by hand
     assert pyr.stiffness_n_m == pytest.approx(1.5166e8, rel=1e-4)
     assert pyr.base_area_m2 == pytest.approx(0.9031868 * 1.5801868, rel=1e-6)
-    assert mat_stiffness_n_m(p.mat, p.ballast) == pytest.approx(2.8544e7, rel=1e-4)
+    # the earlier mat stiffness (bedding modulus x the full isolated base) by its explicit key
+    old = with_overrides(p, {"mat.stiffness_n_m": 2.8544e7})
+    assert mat_stiffness_n_m(old.mat, old.ballast, spacing_m=0.6) == 2.8544e7
+    assert 2e7 * pyr.base_area_m2 == pytest.approx(2.8544e7, rel=1e-4)
     # given directly, the values win over the pyramid
     q = load_params(overrides={"ballast.mass_kg": 500.0, "ballast.stiffness_n_m": "1.2e8",
                                "mat.stiffness_n_m": 3e7})
     assert ballast_mass_kg(q.ballast) == 500.0
     assert ballast_stiffness_n_m(q.ballast) == 1.2e8
-    assert mat_stiffness_n_m(q.mat, q.ballast) == 3e7
+    assert mat_stiffness_n_m(q.mat, q.ballast, spacing_m=0.6) == 3e7
 
 
 def test_zhai_pyramid_equal_lengths_limit() -> None:
     """l_e → l_b: the log formula tends to E_b l (l + 2h tanα)/h (its L'Hôpital limit)."""
-    near = load_params(overrides={"ballast.effective_length_m": 0.273 * (1 + 1e-6)})
-    equal = load_params(overrides={"ballast.effective_length_m": 0.273})
+    iso = {"ballast.pyramid": "isolated"}
+    near = load_params(overrides={"ballast.effective_length_m": 0.273 * (1 + 1e-6), **iso})
+    equal = load_params(overrides={"ballast.effective_length_m": 0.273, **iso})
     assert pyramid(equal.ballast).stiffness_n_m == pytest.approx(
         pyramid(near.ballast).stiffness_n_m, rel=1e-5)
 
@@ -169,21 +174,24 @@ def test_overlap_pyramid_hand_calculation() -> None:
     assert (pyr.mass_kg, pyr.stiffness_n_m) == (m_b, k_b)
     assert ballast_mass_kg(p.ballast, spacing_m=0.6) == m_b
     assert ballast_stiffness_n_m(p.ballast, spacing_m=0.6) == k_b
-    # the mat stays on the full pyramid base (issue 4), whatever the pyramid
-    assert mat_stiffness_n_m(p.mat, p.ballast) == pytest.approx(2.8544e7, rel=1e-4)
-    # the default is issue 4's isolated pyramid (shipped results unchanged)
-    assert load_params().ballast.pyramid == "isolated"
+    # the default "auto" chooses the overlap from the geometry (h_b = 0.45 > h₀ = 0.2335 m)
+    auto = load_params()
+    assert auto.ballast.pyramid == "auto"
+    assert pyramid(auto.ballast, spacing_m=0.6) == pyr
     with pytest.raises(ModelError):
         pyramid(p.ballast)  # overlap needs the spacing
 
 
 def test_overlap_pyramid_without_overlap_is_the_isolated_one() -> None:
     """Spacing ≥ pyramid base l_b + 2 h_b tanα = 0.903 m: no overlap (h₀ ≥ h_b), so the
-    overlap formulas reduce to issue 4's isolated pyramid (same M_b, K_b to round-off)."""
-    from dropkit.sim.ballast import overlap_pyramid
+    overlap formulas reduce to the isolated pyramid (same M_b, K_b to round-off), and "auto"
+    chooses the isolated one."""
+    from dropkit.sim.ballast import overlap_pyramid, pyramid_kind
 
-    b = load_params().ballast
+    b = load_params(overrides={"ballast.pyramid": "isolated"}).ballast
     iso = pyramid(b)
+    assert pyramid_kind(load_params().ballast, spacing_m=1.0) == "isolated"
+    assert pyramid_kind(load_params().ballast, spacing_m=0.6) == "overlap"
     m_b, k_b = overlap_pyramid(b, spacing_m=1.0)
     assert m_b == pytest.approx(iso.mass_kg, rel=1e-12)
     assert k_b == pytest.approx(iso.stiffness_n_m, rel=1e-12)

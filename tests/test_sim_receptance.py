@@ -1,5 +1,6 @@
 """Receptance: direct solver against sparse LU and closed forms; modal convergence; passivity;
-paper comparison; the mat damping claim of issue 4."""
+paper comparison; the mat damping claim; the geometry defaults' receptance peaks; other
+stacks."""
 
 from __future__ import annotations
 
@@ -146,8 +147,8 @@ def test_paper_peaks() -> None:
     """Hou et al. Sec. 2.2.5: first two resonances 51.7 and 149.3 Hz (mid-span, no mat). The
     second (rail mass on the pads) depends on Table 1 values only: tolerance 3 %. The first
     (track on ballast and subgrade) depends on the Zhai-pyramid inputs l_e, l_b, α that the
-    paper does not give (issue 4 chose them) and on the shear coupling: tolerance 10 %.
-    Measured here: about 48.5 and 147.5 Hz (see README, Model)."""
+    paper does not give (dropkit chose them) and on the shear coupling: tolerance 10 %.
+    Measured here: about 51.2 and 145.8 Hz (docs/model.md)."""
     f = np.geomspace(20.0, 400.0, 400)
     r = receptance(BASE, mat=False, freq_hz=f)
     pk = r.peaks_hz
@@ -156,9 +157,50 @@ def test_paper_peaks() -> None:
     assert pk[1] == pytest.approx(149.3, rel=0.03)
 
 
+def test_geometry_defaults_receptance_oracle() -> None:
+    """The geometry defaults (overlapping pyramid, bounded mat area) against the oracle peaks of
+    an independent implementation: 51.2 / 145.8 / 1077.6 Hz without mat and 23.2 Hz with it
+    (c_mat = 1.36e4 N s/m), mid-span, within 2 %. The earlier defaults (isolated pyramid,
+    k_mat = 2.8544e7 N/m) stay reachable by their keys and give the earlier ≈ 48.5 Hz."""
+    f = np.geomspace(5.0, 3000.0, 2500)
+    nomat = receptance(BASE, mat=False, freq_hz=f).peaks_hz
+    assert len(nomat) == 3
+    for got, want in zip(nomat, (51.2, 145.8, 1077.6), strict=True):
+        assert got == pytest.approx(want, rel=0.02)
+    assert BASE.mat.damping_n_s_m == 1.36e4
+    withmat = receptance(BASE, mat=True, freq_hz=f)
+    assert withmat.mat and withmat.layers == ("pad", "sleeper", "ballast", "mat", "subgrade")
+    assert withmat.peaks_hz[0] == pytest.approx(23.2, rel=0.02)
+    old = with_overrides(BASE, {"ballast.pyramid": "isolated", "mat.stiffness_n_m": 2.8544e7})
+    old_pk = receptance(old, mat=False, freq_hz=f).peaks_hz[0]
+    assert old_pk == pytest.approx(48.5, rel=0.01) and old_pk < nomat[0]
+
+
+def test_receptance_of_other_stacks() -> None:
+    """A deck base and an under-sleeper pad: the direct solver against sparse LU of the full
+    system (exact elimination both, 1e-9), and the rigid base: with the mat on fixed ground the
+    track is stiffer than on mat + subgrade (in series), so the first peak moves up."""
+    f = np.sort(np.random.default_rng(3).uniform(2.0, 2000.0, 25))
+    for stack in ("pad,sleeper,ballast,deck", "pad,sleeper,usp,ballast,mat,deck",
+                  "pad,sleeper,ballast,mat,rigid"):
+        p = with_overrides(SHORT, {"stack.layers": stack})
+        m = build_track(p)
+        b = m.rail_point(6.0)
+        h = direct_frf(m, b, b, f)
+        ref = np.array([b @ spl.spsolve((m.K + 2j * np.pi * fi * m.C
+                                         - (2 * np.pi * fi) ** 2 * m.M).tocsc(), b.astype(complex))
+                        for fi in f])
+        assert np.max(np.abs(h / ref - 1)) < 1e-9
+    fr = np.geomspace(5.0, 300.0, 600)
+    rigid = with_overrides(BASE, {"stack.layers": "pad,sleeper,ballast,mat,rigid"})
+    assert (receptance(rigid, freq_hz=fr).peaks_hz[0]
+            > receptance(BASE, mat=True, freq_hz=fr).peaks_hz[0])
+
+
 def test_mat_damping_claim_and_series_node() -> None:
-    """Issue 4: with Table 1's literal mat damping 1.36e6 N s/m, cω/k at 50 Hz is about 15, so
-    the damper locks the mat (corner k/(2πc) ≈ 3.3 Hz) and the track behaves almost as without
+    """With Table 1's literal mat damping 1.36e6 N s/m and the bounded mat stiffness k = 2e7 ·
+    0.6 · (0.95 + 0.9 tan 35°) = 1.896e7 N/m, cω/k at 50 Hz is about 22.5, so the damper
+    locks the mat (corner k/(2πc) ≈ 2.2 Hz) and the track behaves almost as without
     mat: the first receptance peak moves < 10 % from the no-mat one (measured ≈ 6 %); the
     default 1.36e4 N s/m leaves a soft mat: the first peak drops by > 30 % (measured ≈ 47 %).
     The series node: 1 kg interface mass vs an exactly massless node change |H| by < 0.5 %
@@ -166,8 +208,9 @@ def test_mat_damping_claim_and_series_node() -> None:
     m_default = build_track(BASE, mat=True)
     k = m_default.supports.mat_k_n_m[0]
     assert PAPER_MAT_DAMPING_N_S_M == 1.36e6  # Table 1
-    assert 1.36e6 * 2 * np.pi * 50.0 / k == pytest.approx(15.0, rel=0.03)
-    assert k / (2 * np.pi * 1.36e6) == pytest.approx(3.3, rel=0.03)
+    assert k == pytest.approx(2e7 * 0.6 * (0.95 + 0.9 * np.tan(np.radians(35.0))), rel=1e-12)
+    assert 1.36e6 * 2 * np.pi * 50.0 / k == pytest.approx(22.5, rel=0.01)
+    assert k / (2 * np.pi * 1.36e6) == pytest.approx(2.22, rel=0.01)
     f = np.geomspace(10.0, 300.0, 200)
     nomat = receptance(BASE, mat=False, freq_hz=f).peaks_hz[0]
     soft = receptance(BASE, mat=True, freq_hz=f).peaks_hz[0]

@@ -2,8 +2,7 @@
 
 The load under a half-sleeper of effective length ``l_e`` and base width ``l_b`` spreads through a
 ballast layer of height ``h_b`` within a frustum of stress-distribution angle ``α`` (Zhai, Wang &
-Lin 2004, eqs. (1)–(3), without the overlap of neighbouring pyramids; formulas as in dropkit
-issue 4):
+Lin 2004, eqs. (1)–(3), without the overlap of neighbouring pyramids):
 
     M_b = ρ h_b [ l_e l_b + (l_e + l_b) h_b tan α + 4/3 h_b² tan² α ]
     K_b = 2 (l_e − l_b) tan α E_b / ln[ l_e (l_b + 2 h_b tan α) / (l_b (l_e + 2 h_b tan α)) ]
@@ -12,10 +11,15 @@ With ``ballast.pyramid = "overlap"`` the overlap of neighbouring pyramids is tak
 (Zhai, Wang & Lin 2004, the case h_b > h₀; :func:`overlap_pyramid`): where the sleeper spacing
 l_s is smaller than the pyramid base, the frustum grows in both directions only down to
 h₀ = (l_s − l_b)/(2 tan α); below h₀ its length along the rail is capped at l_s while its
-transverse width keeps growing. The default ``"isolated"`` keeps issue 4's formulas above.
+transverse width keeps growing. ``"isolated"`` forces the formulas above; ``"auto"`` (the
+default) chooses from the geometry: overlap when h_b > h₀ (:func:`pyramid_kind`). For Table 1
+(l_s = 0.6 m, l_b = 0.273 m, α = 35°) h₀ = 0.2335 m < h_b = 0.45 m: overlap.
 
-The ballast mat under the pyramid has stiffness = bedding modulus × base area
-``(l_e + 2 h_b tan α)(l_b + 2 h_b tan α)`` (issue 4).
+The ballast mat under the pyramid has stiffness = bedding modulus × area. The area defaults to
+the bounded one, min(l_s, l_b + 2 h_b tan α) × (l_e + 2 h_b tan α) (:func:`bounded_mat_area_m2`):
+along the track the mat under one support cannot be longer than the sleeper spacing, or the
+mats of neighbouring supports would overlap. For Table 1: 0.6 × 1.580 = 0.948 m², k_mat =
+1.896e7 N/m (the full isolated base, 0.903 × 1.580 = 1.427 m², gave 2.854e7 N/m).
 
 References
 ----------
@@ -32,6 +36,22 @@ from dropkit.errors import ModelError
 from dropkit.sim.params import BallastParams, MatParams
 
 
+def overlap_height_m(b: BallastParams, *, spacing_m: float) -> float:
+    """h₀ = (l_s − l_b) / (2 tan α) [m]: depth at which neighbouring pyramids start to overlap
+    (Zhai, Wang & Lin 2004)."""
+    return (spacing_m - b.base_width_m) / (2.0 * math.tan(math.radians(b.angle_deg)))
+
+
+def pyramid_kind(b: BallastParams, *, spacing_m: float | None) -> str:
+    """``"isolated"`` or ``"overlap"``: ``b.pyramid`` resolved (``"auto"``: overlap when
+    h_b > h₀, :func:`overlap_height_m`)."""
+    if b.pyramid != "auto":
+        return b.pyramid
+    if spacing_m is None:
+        raise ModelError('ballast.pyramid = "auto" needs the sleeper spacing')
+    return "overlap" if b.height_m > overlap_height_m(b, spacing_m=spacing_m) else "isolated"
+
+
 @dataclass(frozen=True)
 class Pyramid:
     """Zhai pyramid quantities for one half-sleeper.
@@ -43,7 +63,8 @@ class Pyramid:
     stiffness_n_m : float
         Ballast stiffness K_b [N/m].
     base_area_m2 : float
-        Area of the pyramid base on the subgrade (or mat) [m²].
+        Area of the pyramid base on the subgrade (or mat) [m²] (overlap: its length along the
+        track is the sleeper spacing).
     """
 
     mass_kg: float
@@ -52,15 +73,15 @@ class Pyramid:
 
 
 def pyramid(b: BallastParams, *, spacing_m: float | None = None) -> Pyramid:
-    """Zhai's pyramid mass, stiffness and base area (Zhai et al. 2004; issue 4 formulas).
+    """Zhai's pyramid mass, stiffness and base area (Zhai et al. 2004).
 
     Parameters
     ----------
     b : BallastParams
         ρ [kg/m³], E_b [Pa], h_b [m], l_e [m], l_b [m], α [deg]; ``b.pyramid`` chooses the
-        isolated (issue 4) or the overlapping (:func:`overlap_pyramid`) pyramid.
+        isolated or the overlapping (:func:`overlap_pyramid`) pyramid.
     spacing_m : float, optional
-        Sleeper spacing l_s [m]; needed for ``b.pyramid == "overlap"``.
+        Sleeper spacing l_s [m]; needed for ``b.pyramid`` "overlap" and "auto".
 
     Returns
     -------
@@ -78,21 +99,41 @@ def pyramid(b: BallastParams, *, spacing_m: float | None = None) -> Pyramid:
         ratio = le * (lb + 2.0 * h * t) / (lb * (le + 2.0 * h * t))
         stiff = 2.0 * (le - lb) * t * b.modulus_pa / math.log(ratio)
     area = base_area_m2(b)
-    if b.pyramid == "overlap":
-        if spacing_m is None:
-            raise ModelError('ballast.pyramid = "overlap" needs the sleeper spacing')
+    if b.pyramid == "overlap" and spacing_m is None:
+        raise ModelError('ballast.pyramid = "overlap" needs the sleeper spacing')
+    if pyramid_kind(b, spacing_m=spacing_m) == "overlap":
+        assert spacing_m is not None
         mass, stiff = overlap_pyramid(b, spacing_m=spacing_m)
+        area = bounded_mat_area_m2(b, spacing_m=spacing_m)
     if not (mass > 0 and stiff > 0):
         raise ModelError("ballast pyramid gives a non-positive mass or stiffness")
     return Pyramid(mass_kg=mass, stiffness_n_m=stiff, base_area_m2=area)
 
 
 def base_area_m2(b: BallastParams) -> float:
-    """Pyramid base area (l_e + 2 h_b tan α)(l_b + 2 h_b tan α) [m²] (issue 4; also used for the
-    overlapping pyramid: the mat is specified on the full base, a documented choice)."""
+    """Isolated pyramid base area (l_e + 2 h_b tan α)(l_b + 2 h_b tan α) [m²]."""
     t = math.tan(math.radians(b.angle_deg))
     h = b.height_m
     return (b.effective_length_m + 2.0 * h * t) * (b.base_width_m + 2.0 * h * t)
+
+
+def base_width_m(b: BallastParams) -> float:
+    """Pyramid base width across the track, l_e + 2 h_b tan α [m]."""
+    return b.effective_length_m + 2.0 * b.height_m * math.tan(math.radians(b.angle_deg))
+
+
+def bounded_mat_area_m2(b: BallastParams, *, spacing_m: float) -> float:
+    """Mat area per support: min(l_s, l_b + 2 h_b tan α) × (l_e + 2 h_b tan α) [m²] (dropkit
+    choice: the pyramid base, bounded along the track by the sleeper spacing so that the mats of
+    neighbouring supports do not overlap; it is the overlapping pyramid's base)."""
+    t = math.tan(math.radians(b.angle_deg))
+    along = min(spacing_m, b.base_width_m + 2.0 * b.height_m * t)
+    return along * base_width_m(b)
+
+
+def max_mat_area_m2(b: BallastParams, *, spacing_m: float) -> float:
+    """Largest admissible mat area per support: spacing × pyramid base width [m²]."""
+    return spacing_m * base_width_m(b)
 
 
 def overlap_pyramid(b: BallastParams, *, spacing_m: float) -> tuple[float, float]:
@@ -112,8 +153,7 @@ def overlap_pyramid(b: BallastParams, *, spacing_m: float) -> tuple[float, float
               + ln[(l_e + 2 h_b tan α) / (l_e + 2 h₀ tan α)] / (2 tan α E_b l_s).
 
     Without overlap (h₀ ≥ h_b) this is the isolated pyramid. For the shipped Table 1 values
-    (l_s = 0.6 m): h₀ = 0.234 m, M_b = 542 kg, K_b = 1.42e8 N/m (Zhai's overlap case). This is
-    the reviewer's reference implementation (formerly in benchmarks/sim_sensitivity.py).
+    (l_s = 0.6 m): h₀ = 0.234 m, M_b = 542.1 kg, K_b = 1.425e8 N/m (Zhai's overlap case).
 
     Parameters
     ----------
@@ -152,9 +192,32 @@ def ballast_stiffness_n_m(b: BallastParams, *, spacing_m: float | None = None) -
     return pyramid(b, spacing_m=spacing_m).stiffness_n_m
 
 
-def mat_stiffness_n_m(m: MatParams, b: BallastParams) -> float:
+def mat_area_m2(m: MatParams, b: BallastParams, *, spacing_m: float) -> float:
+    """Mat area per support [m²]: ``m.area_m2`` when given (at most spacing × base width, else
+    :class:`ModelError` naming ``mat.area_m2``), else :func:`bounded_mat_area_m2`."""
+    if m.area_m2 is None:
+        return bounded_mat_area_m2(b, spacing_m=spacing_m)
+    top = max_mat_area_m2(b, spacing_m=spacing_m)
+    if m.area_m2 > top * (1.0 + 1e-12):
+        raise ModelError(f"parameter mat.area_m2: {m.area_m2:g} m² exceeds sleeper spacing × "
+                         f"pyramid base width = {top:.4g} m² (mats of neighbouring supports "
+                         "would overlap; give mat.stiffness_n_m to force a stiffness)")
+    return m.area_m2
+
+
+def mat_stiffness_n_m(m: MatParams, b: BallastParams, *, spacing_m: float) -> float:
     """Mat stiffness [N/m] per half-sleeper: ``m.stiffness_n_m`` when given, else bedding modulus
-    [N/m³] × pyramid base area [m²] (issue 4)."""
+    [N/m³] × :func:`mat_area_m2` [m²]."""
     if m.stiffness_n_m is not None:
         return m.stiffness_n_m
-    return m.bedding_modulus_n_m3 * base_area_m2(b)
+    return m.bedding_modulus_n_m3 * mat_area_m2(m, b, spacing_m=spacing_m)
+
+
+def mat_damping_n_s_m(m: MatParams, stiffness_n_m: float) -> float:
+    """Mat damping [N s/m]: c = η k / (2π f) when ``m.loss_factor`` η is given (the viscous
+    damper whose loss factor c ω / k equals η at f = ``m.loss_factor_freq_hz``), else
+    ``m.damping_n_s_m``."""
+    if m.loss_factor is None:
+        return m.damping_n_s_m
+    assert m.loss_factor_freq_hz is not None  # MatParams.validate
+    return m.loss_factor * stiffness_n_m / (2.0 * math.pi * m.loss_factor_freq_hz)

@@ -38,6 +38,10 @@ SHIPPED_PARAMS = "paper_table1.toml"
 PAPER_MAT_DAMPING_N_S_M = 1.36e6
 
 
+#: ``ballast.pyramid`` values (dropkit.sim.ballast)
+PYRAMIDS = ("auto", "isolated", "overlap")
+
+
 def _positive(x: float) -> bool:
     return x > 0.0
 
@@ -139,13 +143,14 @@ class BallastParams:
     damping_n_s_m: float
     mass_kg: float | None = None
     stiffness_n_m: float | None = None
-    #: "isolated": issue 4's pyramid formulas (neighbouring pyramids do not overlap);
-    #: "overlap": Zhai et al. (2004)'s case with overlapping neighbours (dropkit.sim.ballast)
-    pyramid: str = "isolated"
+    #: "auto": chosen from the geometry (overlap when h_b > h₀, dropkit.sim.ballast);
+    #: "isolated": the pyramid formulas without overlap of neighbouring pyramids;
+    #: "overlap": Zhai et al. (2004)'s case with overlapping neighbours
+    pyramid: str = "auto"
 
     def validate(self) -> None:
-        _check("ballast.pyramid", self.pyramid in ("isolated", "overlap"),
-               f"{self.pyramid!r} is not 'isolated' or 'overlap'")
+        _check("ballast.pyramid", self.pyramid in PYRAMIDS,
+               f"{self.pyramid!r} is not one of {', '.join(PYRAMIDS)}")
         for f in ("density_kg_m3", "modulus_pa", "height_m", "effective_length_m",
                   "base_width_m"):
             _check(f"ballast.{f}", _positive(getattr(self, f)), "must be > 0")
@@ -158,13 +163,23 @@ class BallastParams:
 
 @dataclass(frozen=True)
 class MatParams:
-    """Ballast mat in series between ballast mass and subgrade (issue 4)."""
+    """Under-ballast mat between the ballast mass and the base (layer ``mat``).
+
+    Stiffness: ``stiffness_n_m`` when given, else bedding modulus × ``area_m2``; ``area_m2``
+    absent means the bounded area, sleeper spacing × pyramid base width (the mat under one
+    support cannot be longer than the spacing; :func:`dropkit.sim.ballast.bounded_mat_area_m2`).
+    Damping: ``loss_factor`` η at ``loss_factor_freq_hz`` f when given (c = η k / (2π f), the
+    viscous damper with that loss factor at f), else ``damping_n_s_m``.
+    """
 
     bedding_modulus_n_m3: float
     damping_n_s_m: float
     node: str = "mass"
     interface_mass_kg: float = 1.0
     stiffness_n_m: float | None = None
+    area_m2: float | None = None
+    loss_factor: float | None = None
+    loss_factor_freq_hz: float | None = None
 
     def validate(self) -> None:
         _check("mat.bedding_modulus_n_m3", _positive(self.bedding_modulus_n_m3), "must be > 0")
@@ -172,8 +187,80 @@ class MatParams:
         _check("mat.node", self.node in ("mass", "massless"),
                f"{self.node!r} is not 'mass' or 'massless'")
         _check("mat.interface_mass_kg", _positive(self.interface_mass_kg), "must be > 0")
-        _check("mat.stiffness_n_m", self.stiffness_n_m is None or self.stiffness_n_m > 0,
-               "must be > 0 (or absent)")
+        for f in ("stiffness_n_m", "area_m2", "loss_factor_freq_hz"):
+            v = getattr(self, f)
+            _check(f"mat.{f}", v is None or v > 0, "must be > 0 (or absent)")
+        _check("mat.loss_factor", self.loss_factor is None or self.loss_factor >= 0,
+               "must be >= 0 (or absent)")
+        _check("mat.loss_factor_freq_hz",
+               self.loss_factor is None or self.loss_factor_freq_hz is not None,
+               "must be given with mat.loss_factor (the frequency the loss factor holds at)")
+
+
+@dataclass(frozen=True)
+class UspParams:
+    """Under-sleeper pad between the sleeper and the ballast (layer ``usp``).
+
+    It acts in series with the ballast stiffness; the node between them carries
+    ``interface_mass_kg`` (dropkit choice, as for the mat: a small mass keeps M positive
+    definite for the modal solvers). Defaults: a medium-stiff pad, illustrative only (not from
+    Hou et al.): 0.10 N/mm³ bedding modulus on a 0.95 m × 0.273 m half-sleeper base ≈ 2.6e7
+    N/m, loss factor ≈ 0.2 at 20 Hz.
+    """
+
+    stiffness_n_m: float = 2.6e7
+    damping_n_s_m: float = 4.1e4
+    interface_mass_kg: float = 1.0
+
+    def validate(self) -> None:
+        _check("usp.stiffness_n_m", _positive(self.stiffness_n_m), "must be > 0")
+        _check("usp.damping_n_s_m", _non_negative(self.damping_n_s_m), "must be >= 0")
+        _check("usp.interface_mass_kg", _positive(self.interface_mass_kg), "must be > 0")
+
+
+@dataclass(frozen=True)
+class DeckParams:
+    """A bridge deck as the base (layer ``deck``): one deck mass per support on bearings.
+
+    The layer above rests on the deck mass through the bed spring-damper (ballast on concrete;
+    not used when a resilient layer, e.g. the mat, sits directly on the deck); the deck mass
+    rests on the bearing spring-damper to ground. Defaults are illustrative (not from Hou et
+    al.): 0.6 m of a 0.25 m thick, 2.5 m wide concrete slab half (0.6·0.25·2.5·2400 = 900 kg),
+    the bed as the Table 1 subgrade spring with a tenth of its damping, bearings 1e8 N/m per
+    support with ζ ≈ 1.7 %.
+    """
+
+    mass_kg: float = 900.0
+    bed_stiffness_n_m: float = 7.75e7
+    bed_damping_n_s_m: float = 3.115e3
+    bearing_stiffness_n_m: float = 1.0e8
+    bearing_damping_n_s_m: float = 1.0e4
+
+    def validate(self) -> None:
+        _check("deck.mass_kg", _positive(self.mass_kg), "must be > 0")
+        for f in ("bed", "bearing"):
+            _check(f"deck.{f}_stiffness_n_m", _positive(getattr(self, f"{f}_stiffness_n_m")),
+                   "must be > 0")
+            _check(f"deck.{f}_damping_n_s_m",
+                   _non_negative(getattr(self, f"{f}_damping_n_s_m")), "must be >= 0")
+
+
+@dataclass(frozen=True)
+class StackParams:
+    """The support layers under the rail, top down, the base last (:mod:`dropkit.sim.layers`).
+
+    Layer types: ``pad``, ``sleeper``, ``usp``, ``ballast``, ``mat`` and one base ``subgrade``
+    | ``deck`` | ``rigid``. Each layer's values are in the section of its name. The ``mat``
+    argument of :func:`dropkit.sim.track.build_track` is a shorthand that inserts the mat above
+    the base (True) or removes it (False).
+    """
+
+    layers: tuple[str, ...] = ("pad", "sleeper", "ballast", "subgrade")
+
+    def validate(self) -> None:
+        from dropkit.sim.layers import validate_stack
+
+        validate_stack(self.layers, key="stack.layers")
 
 
 @dataclass(frozen=True)
@@ -232,7 +319,9 @@ class TrackParams:
     """The whole parameter set (immutable; derive variants with :func:`with_overrides`).
 
     Sections: ``rail``, ``supports``, ``pad``, ``sleeper``, ``ballast``, ``shear``, ``subgrade``,
-    ``mat``, ``wheel``, ``drop``, ``site``; keys are ``section.field`` (e.g. ``pad.stiffness_n_m``).
+    ``mat``, ``wheel``, ``drop``, ``site``, ``stack``, ``usp``, ``deck``; keys are
+    ``section.field`` (e.g. ``pad.stiffness_n_m``). ``stack``, ``usp`` and ``deck`` have
+    defaults, so files written before the layer stack load unchanged.
     """
 
     rail: RailParams
@@ -246,6 +335,9 @@ class TrackParams:
     wheel: WheelParams
     drop: DropParams
     site: SiteParams = SiteParams()
+    stack: StackParams = StackParams()
+    usp: UspParams = UspParams()
+    deck: DeckParams = DeckParams()
 
     def validate(self) -> None:
         """Raise :class:`ModelError` on the first inconsistent value."""
@@ -260,6 +352,12 @@ class TrackParams:
         self.wheel.validate()
         self.drop.validate()
         self.site.validate()
+        self.stack.validate()
+        self.usp.validate()
+        self.deck.validate()
+        from dropkit.sim.ballast import mat_area_m2
+
+        mat_area_m2(self.mat, self.ballast, spacing_m=self.supports.spacing_m)  # at most bounded
         _check("drop.position_m", 0.0 < self.drop.position_m < self.rail.length_m,
                f"must lie on the rail (0, {self.rail.length_m})")
         _check("supports.first_m", self.supports.first_m < self.rail.length_m,
@@ -328,9 +426,13 @@ def _coerce(key: str, value: Any, hint: Any) -> Any:
             raise ModelError(f"parameter {key}: expected a string, got {value!r}")
         return value
     if origin is tuple:
+        item = typing.get_args(hint)[0]
+        what = "names" if item is str else "numbers"
+        if isinstance(value, str) and item is str:  # `--set stack.layers=pad,sleeper,…`
+            value = [v.strip() for v in value.split(",") if v.strip()]
         if not isinstance(value, list | tuple):
-            raise ModelError(f"parameter {key}: expected a list of numbers, got {value!r}")
-        return tuple(_coerce(key, v, float) for v in value)
+            raise ModelError(f"parameter {key}: expected a list of {what}, got {value!r}")
+        return tuple(_coerce(key, v, item) for v in value)
     raise ModelError(f"parameter {key}: unsupported type {hint!r}")  # pragma: no cover
 
 

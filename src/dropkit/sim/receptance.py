@@ -52,6 +52,8 @@ class Receptance:
         Position of the driving point along the rail [m].
     mat : bool
         Ballast mat in the model.
+    layers : tuple of str
+        The support stack of the model, top down (:mod:`dropkit.sim.layers`).
     method : str
         ``"direct"`` or ``"modal"``.
     n_modes : int or None
@@ -71,6 +73,7 @@ class Receptance:
     n_modes: int | None
     residual: bool
     params_hash: str
+    layers: tuple[str, ...] = ()
 
     @property
     def magnitude_m_per_n(self) -> np.ndarray:
@@ -94,6 +97,7 @@ class Receptance:
             "at": self.at,
             "x_m": self.x_m,
             "mat": self.mat,
+            "layers": list(self.layers),
             "method": self.method,
             "n_modes": self.n_modes,
             "residual": self.residual,
@@ -170,7 +174,7 @@ def _condense(model: TrackModel, keep: np.ndarray) -> _Condensed:
     rail[model.rail_theta_dof[model.rail_theta_dof >= 0]] = True
     touches_support = np.asarray(pattern[:, np.flatnonzero(~rail)].sum(axis=1)).ravel() > 0
     master = (rail & touches_support) | keep
-    master[model.ballast_dof] = True
+    master[model.ballast_dof[model.ballast_dof >= 0]] = True
     for i in range(len(model.node_x_m)):  # a rail node is master or slave as a whole
         d = [x for x in (model.rail_w_dof[i], model.rail_theta_dof[i]) if x >= 0]
         if any(master[d]):
@@ -327,7 +331,7 @@ def _point(model: TrackModel, at: str | float) -> tuple[str, float]:
     raise ModelError(f"at = {at!r}: expected 'midspan', 'sleeper' or a position in m")
 
 
-def receptance(params: TrackParams, *, mat: bool, at: str | float = "midspan",
+def receptance(params: TrackParams, *, mat: bool | None = None, at: str | float = "midspan",
                freq_hz: np.ndarray, modes: int | ModalBasis | None = None,
                residual: bool = False, model: TrackModel | None = None) -> Receptance:
     """Driving-point receptance of the rail (Hou et al. eq. 19).
@@ -336,8 +340,9 @@ def receptance(params: TrackParams, *, mat: bool, at: str | float = "midspan",
     ----------
     params : TrackParams
         Parameter set.
-    mat : bool
-        With the ballast mat.
+    mat : bool, optional
+        Stack shorthand (:func:`dropkit.sim.track.build_track`): True with the ballast mat,
+        False without, None (default) the stack of ``params`` as listed.
     at : {"midspan", "sleeper"} or float
         Mid-span of the bay containing the drop point (the paper's Figures 5–6), above the
         support nearest the drop point (Figure 7), or a position x [m].
@@ -360,7 +365,7 @@ def receptance(params: TrackParams, *, mat: bool, at: str | float = "midspan",
         raise ModelError("freq_hz must be a non-empty 1-D array of positive frequencies")
     if model is None:
         model = build_track(params, mat=mat)
-    elif model.params != params or model.mat != mat:
+    elif model.params != params or (mat is not None and model.mat != mat):
         raise ModelError("the given model was built from other parameters or mat setting")
     label, x = _point(model, at)
     b = model.rail_point(x)
@@ -375,6 +380,7 @@ def receptance(params: TrackParams, *, mat: bool, at: str | float = "midspan",
             raise ModelError("the modal basis belongs to another model")
         h = modal_frf(model, basis, b, b, f, residual=residual)
         method, n_modes = "modal", basis.n_modes
-    return Receptance(freq_hz=f, h_m_per_n=h, at=label, x_m=x, mat=mat, method=method,
-                      n_modes=n_modes, residual=residual, params_hash=params.params_hash())
+    return Receptance(freq_hz=f, h_m_per_n=h, at=label, x_m=x, mat=model.mat, method=method,
+                      n_modes=n_modes, residual=residual, params_hash=params.params_hash(),
+                      layers=model.layers)
 

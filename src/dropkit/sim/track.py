@@ -1,8 +1,10 @@
-"""Assembly of the linear track: rail FE on discrete pad / sleeper / ballast (/ mat) supports.
+"""Assembly of the linear track: rail FE on discrete supports, each a stack of layers.
 
 TrackModel API (what the time integrator and the receptance use)
 ----------------------------------------------------------------
-``model = build_track(params, mat=False)`` returns a frozen :class:`TrackModel` with
+``model = build_track(params)`` (the stack as ``params.stack.layers`` lists it) or
+``build_track(params, mat=True|False)`` (the shorthand: the mat inserted above the base or
+removed) returns a frozen :class:`TrackModel` with
 
 - ``M, C, K`` : ``scipy.sparse.csr_array`` (n_dof × n_dof) in SI units; equation of motion
   ``M ü + C u̇ + K u = f`` (u positive up, f positive up; gravity is not included — the track is
@@ -11,25 +13,34 @@ TrackModel API (what the time integrator and the receptance use)
   matrices are banded (``bandwidth``).
 - rail: ``node_x_m`` (n_nodes,), ``rail_w_dof`` / ``rail_theta_dof`` (n_nodes,) DOF index or −1
   where the boundary condition removes it.
-- supports: ``support_x_m`` (n_sup,), ``sleeper_dof``, ``ballast_dof`` (n_sup,), ``mat_dof``
-  (n_sup,; −1 without mat), and ``supports`` (:class:`SupportProperties`, the per-support values).
+- supports: ``support_x_m`` (n_sup,), ``layers`` (the resolved stack), ``node_dof`` (node name →
+  DOF per support: ``sleeper``, ``ballast``, ``deck``, and the interface nodes ``mat``, ``usp``),
+  ``node_position`` (node name → recording position or None), ``sleeper_dof``, ``ballast_dof``,
+  ``mat_dof`` (n_sup,; −1 where the stack has no such node), ``supports``
+  (:class:`SupportProperties`, the per-support values), ``mat`` (the stack has a mat).
+- base force: ``base_force_rows(x_m)`` / ``base_force_total_rows()`` → (k-row, c-row) with
+  F = k-row · u + c-row · u̇ the compression force [N] of the link landing on the base, at the
+  support nearest to x or summed over all supports (:mod:`dropkit.sim.layers`).
 - ``rail_point(x_m) -> ndarray (n_dof,)``: interpolation vector b with ``w(x) = b · u``; the same
   vector is the consistent load vector of a unit vertical point force at x (contact force).
 - ``drop_x_m``; ``contact_vector`` = ``rail_point(drop_x_m)``.
-- ``nearest_support(x_m) -> int``; ``sleeper_dof_near(x_m)``, ``ballast_dof_near(x_m)``.
+- ``nearest_support(x_m) -> int``; ``sleeper_dof_near(x_m)``, ``ballast_dof_near(x_m)``,
+  ``node_dof_near(name, x_m)``.
 - ``unit_vector(dof) -> ndarray`` (n_dof,).
 
-Physics per support j at x_j (issue 4; Hou et al. Sec. 2.2.3, Table 1): pad spring-damper between
-the rail point at x_j and the half-sleeper mass; ballast spring-damper sleeper → ballast mass
-(Zhai pyramid, :mod:`dropkit.sim.ballast`); shear spring-dampers between neighbouring ballast
-masses; subgrade spring-damper ballast → ground, or with ``mat=True``: ballast → mat
-spring-damper → series node → subgrade spring-damper → ground. The series node carries
+Physics per support j at x_j (Hou et al. Sec. 2.2.3, Table 1), default stack: pad spring-damper
+between the rail point at x_j and the half-sleeper mass; ballast spring-damper sleeper → ballast
+mass (Zhai pyramid, :mod:`dropkit.sim.ballast`); shear spring-dampers between neighbouring ballast
+masses; subgrade spring-damper ballast → ground, or with the mat: ballast → mat spring-damper →
+series node → subgrade spring-damper → ground. The series node carries
 ``mat.interface_mass_kg`` (``mat.node="mass"``) or no mass (``"massless"``: exact series
 connection; M is then singular, which the direct receptance accepts and the modal basis does not).
+Other stacks (under-sleeper pad, deck or rigid base): :mod:`dropkit.sim.layers`.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -37,7 +48,13 @@ import numpy as np
 import scipy.sparse as sp
 
 from dropkit.errors import ModelError
-from dropkit.sim.ballast import ballast_mass_kg, ballast_stiffness_n_m, mat_stiffness_n_m
+from dropkit.sim.ballast import (
+    ballast_mass_kg,
+    ballast_stiffness_n_m,
+    mat_damping_n_s_m,
+    mat_stiffness_n_m,
+)
+from dropkit.sim.layers import GROUND, RAIL, resolve_layers, support_chain
 from dropkit.sim.params import TrackParams
 from dropkit.sim.rail import beam_element, displacement_shape
 
@@ -99,6 +116,8 @@ def support_properties(params: TrackParams) -> SupportProperties:
     f_mat = _site_factors(site.mat_stiffness_factor, site.mat_stiffness_scatter, rngs[3], n,
                           "mat_stiffness_factor")
     b = params.ballast
+    ls = params.supports.spacing_m
+    mat_k = mat_stiffness_n_m(params.mat, b, spacing_m=ls) * f_mat
     return SupportProperties(
         x_m=x,
         pad_k_n_m=params.pad.stiffness_n_m * f_pad,
@@ -111,8 +130,8 @@ def support_properties(params: TrackParams) -> SupportProperties:
         shear_c_n_s_m=params.shear.damping_n_s_m * np.ones(max(n - 1, 0)),
         subgrade_k_n_m=params.subgrade.stiffness_n_m * f_sub,
         subgrade_c_n_s_m=params.subgrade.damping_n_s_m * ones,
-        mat_k_n_m=mat_stiffness_n_m(params.mat, b) * f_mat,
-        mat_c_n_s_m=params.mat.damping_n_s_m * ones,
+        mat_k_n_m=mat_k,
+        mat_c_n_s_m=np.array([mat_damping_n_s_m(params.mat, float(k)) for k in mat_k]),
     )
 
 
@@ -136,6 +155,15 @@ class TrackModel:
     mat_dof: np.ndarray
     supports: SupportProperties
     drop_x_m: float
+    layers: tuple[str, ...] = ()
+    node_dof: dict[str, np.ndarray] = dataclasses.field(default_factory=dict)
+    node_position: dict[str, str | None] = dataclasses.field(default_factory=dict)
+    #: (n_sup, n_dof) weights w_j of the base link: its compression is w_j · u (u up-positive)
+    base_w: sp.csr_array | None = None
+    base_k_n_m: np.ndarray | None = None
+    base_c_n_s_m: np.ndarray | None = None
+    #: name of the link landing on the base (``"subgrade"``, ``"mat"``, ``"deck_bed"``, …)
+    base_link: str = ""
 
     @property
     def n_dof(self) -> int:
@@ -199,7 +227,32 @@ class TrackModel:
 
     def ballast_dof_near(self, x_m: float) -> int:
         """DOF of the ballast mass under the sleeper nearest to x."""
-        return int(self.ballast_dof[self.nearest_support(x_m)])
+        return self.node_dof_near("ballast", x_m)
+
+    def node_dof_near(self, name: str, x_m: float) -> int:
+        """DOF of node ``name`` (``sleeper``, ``ballast``, ``deck``, …) at the support nearest
+        to x."""
+        if name not in self.node_dof:
+            raise ModelError(f"the track has no {name!r} node (stack: {', '.join(self.layers)})")
+        return int(self.node_dof[name][self.nearest_support(x_m)])
+
+    def base_force_rows(self, x_m: float) -> tuple[np.ndarray, np.ndarray]:
+        """(k w_j, c w_j) of the support j nearest to x: the compression force of the link
+        landing on the base is F = (k w_j) · u + (c w_j) · u̇ [N] (u positive up; F > 0 pushes
+        the base down)."""
+        assert self.base_w is not None and self.base_k_n_m is not None
+        assert self.base_c_n_s_m is not None
+        j = self.nearest_support(x_m)
+        w = self.base_w[[j]].toarray().ravel()
+        return self.base_k_n_m[j] * w, self.base_c_n_s_m[j] * w
+
+    def base_force_total_rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """(Σ k_j w_j, Σ c_j w_j): the base force summed over all supports (rows as in
+        :meth:`base_force_rows`)."""
+        assert self.base_w is not None and self.base_k_n_m is not None
+        assert self.base_c_n_s_m is not None
+        wt = self.base_w.T
+        return np.asarray(wt @ self.base_k_n_m).ravel(), np.asarray(wt @ self.base_c_n_s_m).ravel()
 
     def midspan_x_m(self, x_m: float) -> float:
         """Mid-point of the support bay that contains x [m] (receptance "midspan")."""
@@ -245,16 +298,17 @@ class _Assembler:
         return a
 
 
-def build_track(params: TrackParams, *, mat: bool) -> TrackModel:
-    """Assemble M, C, K of the track (rail FE + discrete supports).
+def build_track(params: TrackParams, *, mat: bool | None = None) -> TrackModel:
+    """Assemble M, C, K of the track (rail FE + discrete supports of layers).
 
     Parameters
     ----------
     params : TrackParams
         The parameter set (:func:`dropkit.sim.params.load_params`).
-    mat : bool
-        Insert the ballast mat between ballast and subgrade (keyword-only, no default: the two
-        sections of a campaign differ exactly in this).
+    mat : bool, optional
+        Shorthand for the stack (:func:`dropkit.sim.layers.resolve_layers`): True inserts the
+        ballast mat above the base, False removes it; None (default) uses
+        ``params.stack.layers`` as listed.
 
     Returns
     -------
@@ -264,8 +318,8 @@ def build_track(params: TrackParams, *, mat: bool) -> TrackModel:
     Notes
     -----
     The number of elements is ``ceil(L / element_length_m)``, so the element length used is at
-    most the requested one (``model.element_length_m``). Supports need not sit on nodes: the pad
-    acts on the interpolated rail deflection ``rail_point(x_j)``.
+    most the requested one (``model.element_length_m``). Supports need not sit on nodes: the top
+    layer acts on the interpolated rail deflection ``rail_point(x_j)``.
     """
     r = params.rail
     n_el = math.ceil(r.length_m / r.element_length_m - 1e-9)
@@ -276,6 +330,9 @@ def build_track(params: TrackParams, *, mat: bool) -> TrackModel:
     n_sup = len(xs)
     if n_sup < 2:
         raise ModelError("the rail needs at least two supports")
+    layers = resolve_layers(params, mat)
+    chain = support_chain(params, sup, layers)
+    names = [nd.name for nd in chain.nodes]
 
     # DOF numbering along x: rail node DOFs, then support DOFs just after the node before x_j
     n_nodes = n_el + 1
@@ -290,20 +347,22 @@ def build_track(params: TrackParams, *, mat: bool) -> TrackModel:
             keys.append((round(x, 9), 0, 0, i))
         if not fixed_t[i]:
             keys.append((round(x, 9), 0, 1, i))
-    n_per_sup = 3 if mat else 2
+    n_per_sup = len(chain.nodes)
     for j, x in enumerate(xs):
-        for s in range(n_per_sup):
-            keys.append((round(x, 9), 1, s, j))
+        for s_ in range(n_per_sup):
+            keys.append((round(x, 9), 1, s_, j))
     keys.sort()
     w_dof = -np.ones(n_nodes, int)
     t_dof = -np.ones(n_nodes, int)
-    sup_dof = -np.ones((n_sup, 3), int)
+    sup_dof = -np.ones((n_sup, n_per_sup), int)
     for dof, (_, group, sub, idx) in enumerate(keys):
         if group == 0:
             (w_dof if sub == 0 else t_dof)[idx] = dof
         else:
             sup_dof[idx, sub] = dof
     n = len(keys)
+    node_dof = {nm: sup_dof[:, i].copy() for i, nm in enumerate(names)}
+    none = -np.ones(n_sup, int)
 
     asm = _Assembler()
     el = beam_element(r, le)
@@ -312,43 +371,52 @@ def build_track(params: TrackParams, *, mat: bool) -> TrackModel:
         asm.add("K", dofs, el.stiffness)
         asm.add("M", dofs, el.mass)
 
-    proto = TrackModel(
-        params=params, mat=mat, M=sp.csr_array((n, n)), C=sp.csr_array((n, n)),
-        K=sp.csr_array((n, n)), node_x_m=node_x, rail_w_dof=w_dof, rail_theta_dof=t_dof,
-        element_length_m=le, element_phi=el.phi, support_x_m=xs, sleeper_dof=sup_dof[:, 0],
-        ballast_dof=sup_dof[:, 1], mat_dof=sup_dof[:, 2], supports=sup,
-        drop_x_m=params.drop.position_m,
+    fields = dict(
+        params=params, mat="mat" in layers, node_x_m=node_x, rail_w_dof=w_dof,
+        rail_theta_dof=t_dof, element_length_m=le, element_phi=el.phi, support_x_m=xs,
+        sleeper_dof=node_dof.get("sleeper", none), ballast_dof=node_dof.get("ballast", none),
+        mat_dof=node_dof.get("mat", none), supports=sup, drop_x_m=params.drop.position_m,
+        layers=layers, node_dof=node_dof,
+        node_position={nd.name: nd.position for nd in chain.nodes},
     )
-    interface_mass = params.mat.interface_mass_kg if params.mat.node == "mass" else 0.0
+    empty = sp.csr_array((n, n))
+    proto = TrackModel(M=empty, C=empty, K=empty, **fields)  # for rail_point only
+    base_rows, base_cols, base_vals = [], [], []
     for j in range(n_sup):
-        s_dof, b_dof, m_dof = sup_dof[j]
-        # pad: rail point at x_j minus sleeper
         rp = proto.rail_point(float(xs[j]))
         nz = np.flatnonzero(rp)
-        asm.link(np.append(nz, s_dof), np.append(rp[nz], -1.0), sup.pad_k_n_m[j],
-                 sup.pad_c_n_s_m[j])
-        asm.link(np.array([s_dof, b_dof]), np.array([1.0, -1.0]), sup.ballast_k_n_m[j],
-                 sup.ballast_c_n_s_m[j])
-        asm.add("M", np.array([s_dof]), np.array([[sup.sleeper_mass_kg[j]]]))
-        asm.add("M", np.array([b_dof]), np.array([[sup.ballast_mass_kg[j]]]))
-        if j + 1 < n_sup:
-            asm.link(np.array([b_dof, sup_dof[j + 1, 1]]), np.array([1.0, -1.0]),
-                     sup.shear_k_n_m[j], sup.shear_c_n_s_m[j])
-        if mat:
-            asm.link(np.array([b_dof, m_dof]), np.array([1.0, -1.0]), sup.mat_k_n_m[j],
-                     sup.mat_c_n_s_m[j])
-            asm.link(np.array([m_dof]), np.array([1.0]), sup.subgrade_k_n_m[j],
-                     sup.subgrade_c_n_s_m[j])
-            if interface_mass:
-                asm.add("M", np.array([m_dof]), np.array([[interface_mass]]))
-        else:
-            asm.link(np.array([b_dof]), np.array([1.0]), sup.subgrade_k_n_m[j],
-                     sup.subgrade_c_n_s_m[j])
 
+        def end(idx: int, sign: float, j: int = j, nz: np.ndarray = nz, rp: np.ndarray = rp
+                ) -> tuple[np.ndarray, np.ndarray]:
+            if idx == RAIL:
+                return nz, sign * rp[nz]
+            if idx == GROUND:
+                return np.zeros(0, int), np.zeros(0)
+            return np.array([sup_dof[j, idx]]), np.array([sign])
+
+        for i, nd in enumerate(chain.nodes):
+            if nd.mass_kg[j]:
+                asm.add("M", np.array([sup_dof[j, i]]), np.array([[nd.mass_kg[j]]]))
+            if nd.shear_k_n_m is not None and j + 1 < n_sup:
+                c_sh = 0.0 if nd.shear_c_n_s_m is None else nd.shear_c_n_s_m[j]
+                asm.link(np.array([sup_dof[j, i], sup_dof[j + 1, i]]), np.array([1.0, -1.0]),
+                         nd.shear_k_n_m[j], c_sh)
+        for li, (link, upper, lower) in enumerate(chain.links):
+            du, wu = end(upper, 1.0)
+            dl, wl = end(lower, -1.0)
+            dofs, wts = np.append(du, dl), np.append(wu, wl)
+            asm.link(dofs, wts, link.k_n_m[j], link.c_n_s_m[j])
+            if li == chain.base_link:  # compression = u_lower − u_upper = −(weights · u)
+                base_rows.append(np.full(dofs.size, j))
+                base_cols.append(dofs)
+                base_vals.append(-wts)
+    base_link = chain.links[chain.base_link][0]
+    base_w = sp.csr_array((np.concatenate(base_vals),
+                           (np.concatenate(base_rows), np.concatenate(base_cols))),
+                          shape=(n_sup, n))
     return TrackModel(
-        params=params, mat=mat, M=asm.matrix("M", n), C=asm.matrix("C", n),
-        K=asm.matrix("K", n), node_x_m=node_x, rail_w_dof=w_dof, rail_theta_dof=t_dof,
-        element_length_m=le, element_phi=el.phi, support_x_m=xs, sleeper_dof=sup_dof[:, 0],
-        ballast_dof=sup_dof[:, 1], mat_dof=sup_dof[:, 2], supports=sup,
-        drop_x_m=params.drop.position_m,
+        M=asm.matrix("M", n), C=asm.matrix("C", n), K=asm.matrix("K", n), base_w=base_w,
+        base_k_n_m=np.asarray(base_link.k_n_m, float).copy(),
+        base_c_n_s_m=np.asarray(base_link.c_n_s_m, float).copy(), base_link=base_link.layer,
+        **fields,
     )

@@ -1,0 +1,249 @@
+"""The support layers under the rail: one module per layer type, and the registry.
+
+A track is the rail on a stack of layers, top down (``[stack] layers`` in the parameter TOML):
+``pad`` → ``sleeper`` → [``usp``] → ``ballast`` → [``mat``] → one base (``subgrade`` | ``deck`` |
+``rigid``). Each layer type contributes, per support, a short chain of two kinds of items:
+
+- :class:`Link`: a spring-damper (stiffness N/m, viscous damping N s/m) between the node above
+  and the node below it;
+- :class:`Node`: a lumped mass (kg, one vertical DOF), optionally coupled to the same node of the
+  neighbouring support (the ballast's shear spring-dampers, Zhai et al. 2004).
+
+The top of the chain is the rail point above the support, the bottom the fixed ground. Two links
+in a row are joined by an interface node whose mass the upper layer names (``mat``, ``usp``:
+``interface_mass_kg``); two nodes in a row are an error, and so is a node resting directly on the
+``rigid`` base. The *base force* is the force in the link that lands on the base (the ground for
+``subgrade`` and ``rigid``, the deck mass for ``deck``): the force the substructure receives below
+the lowest resilient layer (DIN 45673-4 / ISO 14837 compute insertion loss from it).
+
+Adding a layer type: a module here defining ``LAYER`` (a :class:`LayerType`), listed in
+:data:`REGISTRY`, plus its parameter section (:mod:`dropkit.sim.params`) and its test.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from dropkit.errors import ModelError
+
+if TYPE_CHECKING:
+    from dropkit.sim.params import TrackParams
+    from dropkit.sim.track import SupportProperties
+
+
+@dataclass(frozen=True)
+class Link:
+    """A spring-damper of one layer at every support.
+
+    Attributes
+    ----------
+    layer : str
+        Layer (or part) name, e.g. ``"pad"``, ``"mat"``, ``"deck_bed"``.
+    k_n_m, c_n_s_m : ndarray (n_sup,)
+        Stiffness [N/m] and viscous damping [N s/m] per support.
+    interface_mass_kg : float or None
+        Mass of the node inserted when another link follows directly below (0: massless);
+        None: this layer cannot sit on another resilient layer.
+    """
+
+    layer: str
+    k_n_m: np.ndarray
+    c_n_s_m: np.ndarray
+    interface_mass_kg: float | None = None
+
+
+@dataclass(frozen=True)
+class Node:
+    """A lumped mass (one vertical DOF per support).
+
+    Attributes
+    ----------
+    name : str
+        Node name, e.g. ``"sleeper"``, ``"ballast"``, ``"deck"``, ``"mat"`` (interface under the
+        mat).
+    mass_kg : ndarray (n_sup,)
+        Mass per support [kg] (0: massless interface node).
+    position : str or None
+        Recording position of the node's acceleration channel; None: not recorded.
+    shear_k_n_m, shear_c_n_s_m : ndarray (n_sup − 1,) or None
+        Spring-damper between this node at support j and at support j + 1.
+    """
+
+    name: str
+    mass_kg: np.ndarray
+    position: str | None = None
+    shear_k_n_m: np.ndarray | None = None
+    shear_c_n_s_m: np.ndarray | None = None
+
+
+Item = Link | Node
+
+
+@dataclass(frozen=True)
+class LayerType:
+    """What a layer module registers.
+
+    Attributes
+    ----------
+    kind : str
+        The name in ``stack.layers``.
+    top : {"link", "node", "adapt", "none"}
+        What the layer starts with: a link, a node, a link only below a node (``"adapt"``:
+        the deck's bed spring), or nothing (``"none"``: the rigid base grounds the link above).
+    bottom : {"link", "node"}
+        What it ends with (a base's bottom is always grounded).
+    interface : bool
+        A link at its bottom may be followed by another link (an interface node goes between).
+    base : bool
+        This is a base (exactly one, the last layer).
+    build : callable
+        ``build(params, sup, above) -> tuple[Item, ...]`` with ``above`` the kind of the item
+        directly above ("link" or "node"; the rail point counts as a node).
+    """
+
+    kind: str
+    top: str
+    bottom: str
+    interface: bool
+    base: bool
+    build: object
+
+    def items(self, params: TrackParams, sup: SupportProperties, *, above: str
+              ) -> tuple[Item, ...]:
+        return self.build(params, sup, above)  # type: ignore[operator]
+
+
+def _registry() -> dict[str, LayerType]:
+    from dropkit.sim.layers import ballast, deck, mat, pad, rigid, sleeper, subgrade, usp
+
+    return {m.LAYER.kind: m.LAYER for m in (pad, sleeper, usp, ballast, mat, subgrade, deck,
+                                            rigid)}
+
+
+#: layer kind → its :class:`LayerType` (one module per layer type)
+REGISTRY: dict[str, LayerType] = {}
+
+
+def registry() -> dict[str, LayerType]:
+    """The layer types by name (loaded on first use)."""
+    if not REGISTRY:
+        REGISTRY.update(_registry())
+    return REGISTRY
+
+
+def validate_stack(layers: Sequence[str], *, key: str = "stack.layers") -> None:
+    """Check a stack statically; :class:`ModelError` naming ``key`` on the first problem.
+
+    Rules: known layer names, each at most once, exactly one base and it last, the rail on a
+    resilient layer (a link first), no two masses in a row, two links in a row only below a
+    layer with an interface node, no mass directly on the rigid base.
+    """
+    reg = registry()
+    layers = list(layers)
+    unknown = [n for n in layers if n not in reg]
+    if unknown:
+        raise ModelError(f"parameter {key}: unknown layer(s) {', '.join(map(repr, unknown))} "
+                         f"(known: {', '.join(reg)})")
+    dup = sorted({n for n in layers if layers.count(n) > 1})
+    if dup:
+        raise ModelError(f"parameter {key}: layer(s) {', '.join(dup)} listed more than once")
+    bases = [n for n in layers if reg[n].base]
+    if len(bases) != 1:
+        raise ModelError(f"parameter {key}: needs exactly one base (subgrade, deck or rigid), "
+                         f"got {len(bases)}: {', '.join(bases) or 'none'}")
+    if not reg[layers[-1]].base:
+        raise ModelError(f"parameter {key}: the base {bases[0]!r} must be the last layer")
+    prev, prev_kind, prev_interface = "node", "the rail", False
+    for name in layers:
+        t = reg[name]
+        top = {"adapt": "link" if prev == "node" else "node"}.get(t.top, t.top)
+        if top == "none" and prev == "node":
+            raise ModelError(f"parameter {key}: {prev_kind!r} (a mass) cannot rest directly on "
+                             f"the {name!r} base; put a resilient layer (e.g. mat) between")
+        if top == "node" and prev == "node":
+            what = "the rail" if prev_kind == "the rail" else repr(prev_kind)
+            raise ModelError(f"parameter {key}: {what} and {name!r} would be two masses in a "
+                             "row; a resilient layer must separate them")
+        if top == "link" and prev == "link" and not prev_interface:
+            raise ModelError(f"parameter {key}: {name!r} directly below {prev_kind!r}: two "
+                             "resilient layers in a row need an interface node")
+        if top != "none":
+            prev, prev_kind, prev_interface = t.bottom, name, t.interface
+
+
+def resolve_layers(params: TrackParams, mat: bool | None) -> tuple[str, ...]:
+    """The stack of ``params`` with the ``mat`` shorthand applied.
+
+    ``mat=None``: as listed; ``True``: the mat inserted above the base when absent; ``False``:
+    the mat removed.
+    """
+    layers = list(params.stack.layers)
+    if mat is True and "mat" not in layers:
+        layers.insert(len(layers) - 1, "mat")
+    elif mat is False and "mat" in layers:
+        layers.remove("mat")
+    validate_stack(layers)
+    return tuple(layers)
+
+
+@dataclass(frozen=True)
+class Chain:
+    """The support chain, top down, as nodes and links.
+
+    Attributes
+    ----------
+    nodes : tuple of Node
+        DOF-carrying masses, top down.
+    links : tuple of (Link, int, int)
+        Each link with the index of its upper and lower node in ``nodes``; −1 is the rail point,
+        −2 the ground.
+    base_link : int
+        Index in ``links`` of the link that lands on the base (the base force).
+    """
+
+    nodes: tuple[Node, ...]
+    links: tuple[tuple[Link, int, int], ...]
+    base_link: int
+
+
+RAIL, GROUND = -1, -2
+
+
+def support_chain(params: TrackParams, sup: SupportProperties, layers: Sequence[str]) -> Chain:
+    """Expand ``layers`` into the chain of nodes and links of one support (module docstring)."""
+    reg = registry()
+    validate_stack(layers)
+    nodes: list[Node] = []
+    links: list[tuple[Link, int, int]] = []
+    pending: Link | None = None  # a link whose lower end is not yet known
+    above = RAIL
+    base_top: int | None = None
+    n = len(sup.x_m)
+    for name in layers:
+        t = reg[name]
+        kind_above = "link" if pending is not None else "node"
+        items = t.items(params, sup, above=kind_above)
+        for item in items:
+            if isinstance(item, Link):
+                if pending is not None:  # two links: the interface node of the upper one
+                    assert pending.interface_mass_kg is not None  # validate_stack
+                    nodes.append(Node(pending.layer, np.full(n, pending.interface_mass_kg)))
+                    links.append((pending, above, len(nodes) - 1))
+                    above = len(nodes) - 1
+                pending = item
+            else:
+                nodes.append(item)
+                if t.base and base_top is None:
+                    base_top = len(nodes) - 1
+                assert pending is not None  # validate_stack
+                links.append((pending, above, len(nodes) - 1))
+                above, pending = len(nodes) - 1, None
+    assert pending is not None  # every base grounds a link
+    links.append((pending, above, GROUND))
+    target = GROUND if base_top is None else base_top
+    base_link = next(i for i, (_, _, lo) in enumerate(links) if lo == target)
+    return Chain(nodes=tuple(nodes), links=tuple(links), base_link=base_link)
