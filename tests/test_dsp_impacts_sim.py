@@ -26,8 +26,10 @@ ONSET_TOL_S = 1e-3
 
 @pytest.fixture(scope="module")
 def sims() -> dict[bool, tuple[Recording, np.ndarray]]:
-    """One simulation per track type (≈ 1 s each), shared by the tests of this module."""
-    params = load_params()
+    """One simulation per track type (≈ 1 s each), shared by the tests of this module. The
+    earlier shipped defaults (isolated pyramid, k_mat = 2.8544e7 N/m) are pinned: the episode
+    counts below are theirs."""
+    params = load_params(overrides={"ballast.pyramid": "isolated", "mat.stiffness_n_m": 2.8544e7})
     out = {}
     for mat in (False, True):
         sim = simulate_drop(params, mat=mat, duration_s=DURATION_S)

@@ -54,7 +54,9 @@ def test_recording_layout_and_pre_trigger(shipped, nomat_run) -> None:
     assert rec.flags == ("simulated",)
     assert [(c.position, c.quantity) for c in rec.channels] == [
         ("wheel", "displacement"), ("wheel", "force"), ("rail", "acceleration"),
-        ("sleeper", "acceleration"), ("ballast", "acceleration")]
+        ("sleeper", "acceleration"), ("ballast", "acceleration"), ("base", "force")]
+    assert rec.names[-1] == "base_force" and rec.meta["base_link"] == "subgrade"
+    assert rec.meta["layers"] == ["pad", "sleeper", "ballast", "subgrade"]
     assert rec.meta["params_hash"] == shipped.params_hash()
     assert rec.meta["section"] == "sim-nomat"
     assert rec.meta["n_modes"] == sim.n_modes > 50
@@ -116,9 +118,10 @@ def test_mesh_convergence() -> None:
     assert runs[1].first_bounce_mm == pytest.approx(runs[2].first_bounce_mm, rel=1e-3)
 
 
-def _newmark(model, params, *, dt: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+def _newmark(model, params, *, dt: float, n: int, base: bool = False) -> tuple[np.ndarray, ...]:
     """Independent reference: average-acceleration Newmark on the full (dense) FE model, the
-    wheel by the same rule, Hertz solved per step. Returns (force, rail displacement)."""
+    wheel by the same rule, Hertz solved per step. Returns (force, rail displacement) and with
+    ``base`` the base force k w·u + c w·u̇ of the support nearest to the drop (compression)."""
     m_, c_, k_ = (a.toarray() for a in (model.M, model.C, model.K))
     lu = sla.lu_factor(k_ + 2 / dt * c_ + 4 / dt**2 * m_)
     b = model.contact_vector
@@ -132,6 +135,8 @@ def _newmark(model, params, *, dt: float, n: int) -> tuple[np.ndarray, np.ndarra
     s = dt * dt / (4 * mw) + b @ w
     force = np.zeros(n + 1)
     rail = np.zeros(n + 1)
+    base_f = np.zeros(n + 1)
+    k_row, c_row = model.base_force_rows(model.drop_x_m)
     for i in range(n):
         up = sla.lu_solve(lu, m_ @ (4 / dt**2 * u + 4 / dt * v + a) + c_ @ (2 / dt * u + v))
         d, _ = _solve_hertz_step(z + dt * vz + 0.25 * dt * dt * (az + G) - b @ up, s, kh)
@@ -142,7 +147,8 @@ def _newmark(model, params, *, dt: float, n: int) -> tuple[np.ndarray, np.ndarra
         azn = G - f / mw
         z, vz, az = z + dt * vz + 0.25 * dt * dt * (az + azn), vz + 0.5 * dt * (az + azn), azn
         force[i + 1], rail[i + 1] = f, b @ u
-    return force, rail
+        base_f[i + 1] = -(k_row @ u + c_row @ v)  # u, v positive down here
+    return (force, rail, base_f) if base else (force, rail)
 
 
 def test_first_impact_matches_direct_newmark_on_a_short_track() -> None:
@@ -161,6 +167,48 @@ def test_first_impact_matches_direct_newmark_on_a_short_track() -> None:
     assert h.force_n[: n + 1].max() == pytest.approx(f_ref.max(), rel=5e-3)
     np.testing.assert_allclose(h.contact_disp_m[: n + 1], u_ref[::2][: n + 1], rtol=0,
                                atol=1e-2 * np.max(np.abs(u_ref)))
+
+
+@pytest.mark.parametrize("stack", ["pad,sleeper,ballast,subgrade",
+                                   "pad,sleeper,ballast,mat,subgrade",
+                                   "pad,sleeper,usp,ballast,mat,deck"])
+def test_base_force_matches_direct_newmark(stack: str) -> None:
+    """The base_force channel (nearest support, the link landing on the base) against the
+    same force k w·u + c w·u̇ from the independent direct Newmark run of the full matrices
+    (9 m track, first 12 ms, dt = 5e-6 s): within 2 % of its peak at every record sample
+    (the record is the 10 kHz DAQ output; the base force lies far below its passband edge).
+    The deck stack also records the deck's acceleration."""
+    p = load_params(overrides={"rail.length_m": 9.0, "rail.element_length_m": 0.15,
+                               "drop.position_m": 4.5, "stack.layers": stack})
+    model = build_track(p)
+    sim = simulate_drop(p, duration_s=0.013, pre_trigger_s=0.001, dt_s=1e-5)
+    rec = sim.recording
+    _, _, f_ref = _newmark(model, p, dt=5e-6, n=2400, base=True)
+    got = rec.signal("base", quantity="force")[10:130]  # record sample 10 = the touch
+    want = f_ref[::20][:120]  # every 1e-4 s
+    assert np.max(np.abs(got - want)) < 0.02 * np.max(np.abs(want))
+    assert np.max(want) > 100.0  # the force reached the base within the window
+    if "deck" in stack:
+        assert rec.channel("deck").name == "deck_acceleration"
+        assert rec.meta["base_link"] == "mat" and rec.meta["section"] == "sim-mat-usp-deck"
+
+
+def test_base_force_balances_the_wheel_load_at_rest() -> None:
+    """Statics (an independent truth from the full FE model): a wheel set down gently (0.1 mm
+    drop) settles on the track; the mean base force under the nearest support over the last
+    0.1 s equals the wheel load's static share there, m g · (k w)·K⁻¹ b (one sparse solve), to
+    1 %, without and with mat."""
+    for mat in (False, True):
+        p = load_params(overrides={"rail.element_length_m": 0.3, "drop.height_m": 1e-4})
+        model = build_track(p, mat=mat)
+        sim = simulate_drop(p, mat=mat, duration_s=0.6, pre_trigger_s=0.01)
+        k_row, _ = model.base_force_rows(model.drop_x_m)
+        share = k_row @ spla.spsolve(sp.csc_array(model.K), model.contact_vector)
+        want = -p.wheel.mass_kg * G * share  # the wheel pushes down: u = −K⁻¹ b m g
+        assert 0.1 < want / (p.wheel.mass_kg * G) < 0.5
+        f = sim.recording.signal("base_force", quantity=None)
+        assert np.mean(f[-1000:]) == pytest.approx(want, rel=0.01)
+        assert sim.n_impacts == 1
 
 
 def test_krylov_basis_reproduces_the_direct_receptance(shipped) -> None:

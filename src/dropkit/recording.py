@@ -18,8 +18,9 @@ import numpy as np
 
 from dropkit.errors import DropkitError
 
-#: the positions a channel can have (DESIGN.md vocabulary)
-POSITIONS: tuple[str, ...] = ("rail", "sleeper", "ballast", "wheel", "other")
+#: the positions a channel can have (DESIGN.md vocabulary; ``deck``: a bridge deck under the
+#: ballast, ``base``: the substructure below the lowest resilient layer, e.g. a base force)
+POSITIONS: tuple[str, ...] = ("rail", "sleeper", "ballast", "deck", "base", "wheel", "other")
 
 #: physical quantity → SI unit of the stored samples
 QUANTITY_UNITS: Mapping[str, str] = MappingProxyType(

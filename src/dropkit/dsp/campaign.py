@@ -72,12 +72,21 @@ def _recording_id(rec: Recording) -> str:
     return f"{rec.meta.get('section', 'section')}-{rec.meta.get('drop', '?')}"
 
 
+def level_key(position: str, quantity: str) -> str:
+    """Key of a channel's levels and IL: the position for acceleration (``"rail"``), else
+    position and quantity (``"base_force"``, ``"wheel_displacement"``)."""
+    return position if quantity == "acceleration" else f"{position}_{quantity}"
+
+
 def _position_rows(rec: Recording) -> dict[str, int]:
-    """First acceleration channel per position (the channel ``rec.signal(position)`` returns)."""
+    """First channel per position and quantity (:func:`level_key`; for acceleration the
+    channel ``rec.signal(position)`` returns). Levels of other quantities are in dB re 1e-6 of
+    their SI unit (1e-6 N for a force); an insertion loss does not depend on the reference."""
     rows: dict[str, int] = {}
     for i, c in enumerate(rec.channels):
-        if c.quantity == "acceleration" and c.position not in rows:
-            rows[c.position] = i
+        key = level_key(c.position, c.quantity)
+        if key not in rows:
+            rows[key] = i
     return rows
 
 

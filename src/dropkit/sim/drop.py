@@ -4,9 +4,11 @@
 reduces it to a small basis, integrates the rigid wheel falling onto it through the Hertz
 contact (:mod:`dropkit.sim.integrate`), and records the channels a field acquisition would
 (:mod:`dropkit.sim.daq`): wheel displacement, contact force, rail acceleration at the drop
-point, acceleration of the nearest sleeper and of the ballast under it. All motion channels
-are positive **upwards** (accelerometer convention); the contact force is positive in
-compression.
+point, acceleration of every recorded level of the support nearest to it (sleeper, ballast,
+deck: :func:`drop_outputs`), and the force transmitted into the base below the lowest resilient
+layer at that support. All motion channels are positive
+**upwards** (accelerometer convention); forces are positive in compression (the contact force
+pushing the rail down, the base force pushing the base down).
 
 The reduction (Krylov or eigen basis, the outputs) is :mod:`dropkit.sim.reduction`; the
 complex modes of the projected system (non-proportional damping) are then integrated exactly
@@ -55,6 +57,7 @@ from dropkit.sim.reduction import (  # noqa: F401  (re-exported: public here too
     krylov_basis,
     reduce_track,
 )
+from dropkit.sim.track import TrackModel
 
 #: internal steps per output sample (dt = 1/(5 fs_out) = 2e-5 s at 10 kHz: converged to
 #: 0.03 % in peak force against dt = 1e-5 and 5e-6 s, tests/test_sim_drop.py)
@@ -62,6 +65,56 @@ DEFAULT_OVERSAMPLING = 5
 #: complex modes above this fraction of the internal rate go to the static residual (they
 #: cannot be resolved on the grid; with the defaults none is dropped: the highest is ≈ 20 kHz)
 MODE_CUTOFF_FRACTION = 0.4
+#: output rows of the base force (its stiffness and damping part)
+_BASE_ROWS = ("base_k", "base_c")
+
+
+@dataclass(frozen=True)
+class DropOutputs:
+    """What a simulated drop records besides wheel displacement and contact force.
+
+    Attributes
+    ----------
+    observation : Observation
+        Displacement rows for the reduction: ``rail`` (the contact point), one per recorded
+        node at the support nearest to the drop (``sleeper``, ``ballast``, ``deck``, …), and
+        the base-force rows :data:`_BASE_ROWS` (k·w and c·w of the link landing on the base;
+        F = k w·u + c w·u̇, :meth:`dropkit.sim.track.TrackModel.base_force_rows`).
+    levels : tuple of (str, str)
+        (output row, recording position) of the acceleration channels, top down.
+    """
+
+    observation: Observation
+    levels: tuple[tuple[str, str], ...]
+
+
+def drop_outputs(model: TrackModel) -> DropOutputs:
+    """The outputs of a drop on ``model`` (:class:`DropOutputs`).
+
+    Base force (dropkit choice): the force of the link that lands on the base (the subgrade
+    spring, the link onto the deck mass, or the layer on the rigid base) at the support nearest
+    to the drop point — what a load cell under that sleeper would read. Not the sum over all
+    supports: its row is a new direction for the Krylov reduction (≈ +30 % basis size), while
+    the nearest support's row is the ballast (or interface-node) DOF that is there anyway.
+    """
+    x = model.drop_x_m
+    names, rows, levels = ["rail"], [model.contact_vector], [("rail", "rail")]
+    for name, pos in model.node_position.items():
+        if pos is not None:
+            names.append(name)
+            rows.append(model.unit_vector(model.node_dof_near(name, x)))
+            levels.append((name, pos))
+    rows += list(model.base_force_rows(x))
+    names += list(_BASE_ROWS)
+    return DropOutputs(Observation(tuple(names), np.stack(rows)), tuple(levels))
+
+
+def default_section(model: TrackModel) -> str:
+    """``sim-mat`` / ``sim-nomat`` for the default stack with or without mat; other stacks add
+    their other layers: ``sim-nomat-deck``, ``sim-mat-usp-rigid``, …"""
+    usual = {"pad", "sleeper", "ballast", "mat", "subgrade"}
+    extra = [n for n in model.layers if n not in usual]
+    return "-".join(["sim", "mat" if model.mat else "nomat", *extra])
 
 
 # -- the drop ---------------------------------------------------------------------------------
@@ -72,9 +125,13 @@ class DropSimulation:
     Attributes
     ----------
     recording : Recording
-        Channels at ``fs_out_hz`` (wheel displacement m, contact force N, rail / sleeper /
-        ballast acceleration m/s²; motion positive up), starting ``pre_trigger_s`` before the
-        first contact; meta holds the parameter set and its hash.
+        Channels at ``fs_out_hz``: ``wheel_displacement`` (m, position wheel),
+        ``contact_force`` (N, wheel), ``rail_acceleration``, ``sleeper_acceleration``,
+        ``ballast_acceleration`` (``deck_acceleration`` on a deck; m/s², at their positions),
+        ``base_force`` (N, position base, at the support nearest to the drop:
+        :func:`drop_outputs`);
+        motion positive up, forces positive in compression; starting ``pre_trigger_s`` before
+        the first contact; meta holds the parameter set, its hash and the stack.
     impacts : tuple of Impact
         Major impacts (:mod:`dropkit.sim.impacts`: contact episodes separated by flights
         above :data:`MIN_FLIGHT_M`), times in recording time (s from the first sample).
@@ -88,8 +145,10 @@ class DropSimulation:
     peak_rail_m_s2, peak_sleeper_m_s2, peak_ballast_m_s2 : float
         Max |acceleration| of the recorded channels, m/s².
     impact_peaks_m_s2 : dict
-        Per position, the max |acceleration| recorded during each major impact window (from
-        its onset to the next onset), m/s² (Hou et al. Table 2).
+        Per acceleration position, the max |acceleration| recorded during each major impact
+        window (from its onset to the next onset), m/s² (Hou et al. Table 2).
+    peak_base_force_n : float
+        Max base force at the support nearest to the drop, N.
     runtime_s : float
         Model build + reduction + solve + recording, s (wall, in process).
     history : ContactHistory
@@ -110,6 +169,7 @@ class DropSimulation:
     dt_s: float
     history: ContactHistory = field(repr=False)
     timings_s: dict[str, float] = field(default_factory=dict)
+    peak_base_force_n: float = 0.0
 
     @property
     def n_impacts(self) -> int:
@@ -120,6 +180,7 @@ class DropSimulation:
         return {
             "section": meta.get("section"),
             "mat": meta["mat"],
+            "layers": list(meta["layers"]),
             "params_hash": meta["params_hash"],
             "impacts": [i.to_dict() for i in self.impacts],
             "n_impacts": self.n_impacts,
@@ -133,6 +194,7 @@ class DropSimulation:
             "peak_sleeper_m_s2": self.peak_sleeper_m_s2,
             "peak_ballast_m_s2": self.peak_ballast_m_s2,
             "impact_peaks_m_s2": self.impact_peaks_m_s2,
+            "peak_base_force_n": self.peak_base_force_n,
             "n_modes": self.n_modes,
             "basis": meta["basis"],
             "dt_s": self.dt_s,
@@ -156,7 +218,7 @@ def hertz_for(params: TrackParams) -> HertzContact:
 def simulate_drop(
     params: TrackParams | str | PathLike[str],
     *,
-    mat: bool,
+    mat: bool | None = None,
     duration_s: float = 0.5,
     fs_out_hz: float = 10_000.0,
     pre_trigger_s: float = 0.1,
@@ -176,8 +238,9 @@ def simulate_drop(
     params : TrackParams or path
         Parameter set (:func:`dropkit.sim.params.load_params`), or the path of a TOML
         parameter file.
-    mat : bool
-        With the ballast mat (keyword-only, no default).
+    mat : bool, optional
+        Stack shorthand (:func:`dropkit.sim.track.build_track`): True with the ballast mat,
+        False without, None (default) the stack of ``params`` as listed.
     duration_s : float
         Length of the record, s (pre-trigger included).
     fs_out_hz : float
@@ -195,7 +258,7 @@ def simulate_drop(
     start : {"contact", "release"}
         Start the integration at the first touch with √(2 g h), or at the release.
     section : str, optional
-        Section name written to the recording's meta.
+        Section name written to the recording's meta (default :func:`default_section`).
     progress : callable, optional
         Called with the fraction of the solve done.
     """
@@ -213,7 +276,7 @@ def simulate_drop(
 def _simulate_drop(
     params: TrackParams | str | PathLike[str],
     *,
-    mat: bool,
+    mat: bool | None,
     duration_s: float,
     fs_out_hz: float,
     pre_trigger_s: float,
@@ -244,8 +307,9 @@ def _simulate_drop(
     model = build_track(params, mat=mat)
     timings["build_s"] = time.perf_counter() - t_begin
     t1 = time.perf_counter()
+    outputs = drop_outputs(model)
     reduced = reduce_track(model, basis=basis, f_max_hz=f_max_hz, n_shifts=n_shifts,
-                           depth=krylov_depth)
+                           depth=krylov_depth, outputs=outputs.observation)
     track = ModalStateSpace.from_reduced(reduced, f_max_hz=MODE_CUTOFF_FRACTION / dt)
     timings["reduce_s"] = time.perf_counter() - t1
     contact = hertz_for(params)
@@ -274,7 +338,13 @@ def _simulate_drop(
 
     # responses (positive down) on the history grid; record sample j (internal) is history
     # index i_touch − n_pre + j; before the history the track is at rest and the wheel falls
-    acc = track_response(track, hist.force_n, dt_s=dt, quantity="acceleration")
+    level_rows = [row for row, _ in outputs.levels]
+    acc = track_response(track, hist.force_n, dt_s=dt, quantity="acceleration",
+                         names=level_rows)
+    disp_k = track_response(track, hist.force_n, dt_s=dt, quantity="displacement",
+                            names=["base_k"])
+    vel_c = track_response(track, hist.force_n, dt_s=dt, quantity="velocity", names=["base_c"])
+    base_force = -(disp_k + vel_c)  # rows on down-positive DOFs: −(compression force)
     n_int = n_rec + filt.taps.size  # a filter length past the record end: no end effect
     idx = i_touch - n_pre + np.arange(n_int)
     lead = idx < 0
@@ -290,9 +360,8 @@ def _simulate_drop(
     internal = np.vstack([
         -wheel_z,  # up positive
         on_record(hist.force_n, 0.0),
-        -on_record(acc[0], 0.0),
-        -on_record(acc[1], 0.0),
-        -on_record(acc[2], 0.0),
+        *(-on_record(a, 0.0) for a in acc),
+        *(on_record(f, 0.0) for f in base_force),
     ])
     data = acquire(internal, filt)[:, : n_rec // factor]
     t_rec0 = float(t_int[0])  # time from release of record sample 0
@@ -300,15 +369,17 @@ def _simulate_drop(
     channels = (
         Channel("wheel_displacement", position="wheel", quantity="displacement", unit_in="m"),
         Channel("contact_force", position="wheel", quantity="force", unit_in="N"),
-        Channel("rail_acceleration", position="rail", quantity="acceleration"),
-        Channel("sleeper_acceleration", position="sleeper", quantity="acceleration"),
-        Channel("ballast_acceleration", position="ballast", quantity="acceleration"),
+        *(Channel(f"{row}_acceleration", position=pos, quantity="acceleration")
+          for row, pos in outputs.levels),
+        Channel("base_force", position="base", quantity="force", unit_in="N"),
     )
-    sec = section if section is not None else ("sim-mat" if mat else "sim-nomat")
+    sec = section if section is not None else default_section(model)
     meta = {
         "section": sec,
         "source": "dropkit.sim.drop.simulate_drop",
-        "mat": bool(mat),
+        "mat": model.mat,
+        "layers": list(model.layers),
+        "base_link": model.base_link,
         "params": params.to_dict(),
         "params_hash": params.params_hash(),
         "basis": basis,
@@ -320,12 +391,12 @@ def _simulate_drop(
         "pre_trigger_s": n_pre * dt,
         "t_release_s": -t_rec0,
         "t_first_contact_s": t_touch - t_rec0,
-        "sign": "motion positive up; contact force positive in compression",
+        "sign": "motion positive up; contact and base force positive in compression",
     }
     rec = Recording(
         data=data, fs_hz=fs_out_hz, channels=channels, meta=meta, flags=("simulated",),
-        history=(f"simulate_drop(mat={bool(mat)}, basis={basis}, n_modes={track.n_modes}, "
-                 f"dt_s={dt:g}, fs_out_hz={fs_out_hz:g})",),
+        history=(f"simulate_drop(layers={','.join(model.layers)}, basis={basis}, "
+                 f"n_modes={track.n_modes}, dt_s={dt:g}, fs_out_hz={fs_out_hz:g})",),
     )
 
     # impacts and bounce from the internal grid (exact contact state, not the filtered one)
@@ -340,7 +411,7 @@ def _simulate_drop(
     peaks_per = {
         pos: [float(np.max(np.abs(rec.signal(pos)[a:max(b, a + 1)]))) for a, b in
               zip(onsets[:-1], onsets[1:], strict=True)]
-        for pos in OUTPUTS
+        for _, pos in outputs.levels
     }
     timings["record_s"] = time.perf_counter() - t3
     runtime = time.perf_counter() - t_begin
@@ -359,4 +430,5 @@ def _simulate_drop(
         dt_s=dt,
         history=hist,
         timings_s=timings,
+        peak_base_force_n=float(np.max(rec.signal("base_force", quantity=None))),
     )
