@@ -88,3 +88,34 @@ def test_default_record_holds_the_dsp_event_window(tmp_path) -> None:
     onset = detect_impacts(rec).impacts[0].onset_s
     win = event_window(rec, onset_s=onset, pre_s=DEFAULT_PRE_S, length_s=DEFAULT_LENGTH_S)
     assert "padded" not in win.flags and win.meta["window"]["n_padded"] == 0
+
+
+def test_deck_stack_and_il_of_the_base_force(tmp_path) -> None:
+    """`dropkit simulate` on a stack with a deck base (section named after it, the deck's
+    acceleration and the base force recorded), then `dropkit il` between the default-stack
+    sections without and with mat: the IL has the acceleration positions and the force
+    channels (base_force, wheel_force) as keys of their own, and the base force's IL is its
+    own (not the rail's repeated)."""
+    from dropkit.store import Store
+
+    store = tmp_path / "st"
+    coarse = ["--set", "rail.element_length_m=0.3", "--store", str(store), "--json"]
+    deck = CliRunner().invoke(app, ["simulate", *coarse, "--duration", "0.18", "--set",
+                                    "stack.layers=pad,sleeper,ballast,deck"])
+    assert deck.exit_code == 0, deck.output
+    d = json.loads(deck.stdout)
+    assert d["layers"] == ["pad", "sleeper", "ballast", "deck"]
+    assert d["stored"]["section"] == "sim-nomat-deck" and d["peak_base_force_n"] > 0
+    rec = Store(store).load(Store(store).recordings(section="sim-nomat-deck")[0].id)
+    assert rec.channel("deck").quantity == "acceleration"
+    assert rec.channel("base", quantity="force").name == "base_force"
+    for flag in ("--no-mat", "--mat"):
+        res = CliRunner().invoke(app, ["simulate", *coarse, flag])
+        assert res.exit_code == 0, res.output
+    il = CliRunner().invoke(app, ["il", "--store", str(store), "--reference", "sim-nomat",
+                                  "--treated", "sim-mat", "--json"])
+    assert il.exit_code == 0, il.output
+    pos = json.loads(il.stdout)["positions"]
+    assert {"rail", "sleeper", "ballast", "base_force", "wheel_force"} <= set(pos)
+    base, rail = (np.array(pos[k]["il_db"], dtype=float) for k in ("base_force", "rail"))
+    assert np.all(np.isfinite(base)) and np.max(np.abs(base - rail)) > 1.0

@@ -73,3 +73,23 @@ def test_subprocess_exit_codes() -> None:
     bad = subprocess.run([sys.executable, "-m", "dropkit", "receptance", "--set", "x.y=1"],
                          capture_output=True, text=True, check=False)
     assert bad.returncode == 1 and bad.stderr.strip().count("\n") == 0
+
+
+def test_deck_stack_and_mat_shorthand() -> None:
+    """A deck base through --set stack.layers: the same receptance as the API on that stack;
+    --mat on it inserts the mat above the deck."""
+    deck = ["--set", "stack.layers=pad,sleeper,ballast,deck"]
+    res = CliRunner().invoke(app, ["receptance", "--json", "--n", "40", "--fmin", "10",
+                                   "--fmax", "400", *SHORT, *deck])
+    assert res.exit_code == 0, res.output
+    d = json.loads(res.stdout)
+    assert d["layers"] == ["pad", "sleeper", "ballast", "deck"] and d["mat"] is False
+    p = load_params(overrides={"rail.length_m": 12, "drop.position_m": 6,
+                               "stack.layers": "pad,sleeper,ballast,deck"})
+    r = receptance(p, freq_hz=np.geomspace(10, 400, 40))
+    np.testing.assert_allclose(d["magnitude_m_per_n"], r.magnitude_m_per_n, rtol=1e-12)
+    withmat = CliRunner().invoke(app, ["receptance", "--json", "--n", "4", "--mat", *SHORT,
+                                       *deck])
+    assert json.loads(withmat.stdout)["layers"] == ["pad", "sleeper", "ballast", "mat", "deck"]
+    table = CliRunner().invoke(app, ["receptance", "--n", "40", *SHORT, *deck])
+    assert table.exit_code == 0 and "deck" in table.output

@@ -26,7 +26,12 @@ def receptance(
     params: Annotated[
         Path | None, typer.Option("--params", help="Parameter file (TOML); default: Table 1.")
     ] = None,
-    mat: Annotated[bool, typer.Option("--mat/--no-mat", help="With the ballast mat.")] = False,
+    mat: Annotated[
+        bool | None,
+        typer.Option("--mat/--no-mat",
+                     help="Insert the ballast mat above the base / remove it (default: the "
+                          "stack as the parameters list it, stack.layers)."),
+    ] = None,
     at: Annotated[
         str, typer.Option("--at", help="Driving point: midspan | sleeper | a position in m.")
     ] = "midspan",
@@ -50,7 +55,11 @@ def receptance(
     ] = None,
     json_out: JsonOpt = False,
 ) -> None:
-    """Driving-point receptance of the rail, magnitude and phase (e^{iωt}: Im H ≤ 0)."""
+    """Driving-point receptance of the rail, magnitude and phase (e^{iωt}: Im H ≤ 0).
+
+    The track is the stack of ``stack.layers`` (e.g. ``--set stack.layers=pad,sleeper,ballast,
+    deck``); ``--mat/--no-mat`` insert or remove the mat.
+    """
     import numpy as np
 
     from dropkit.sim.params import load_params, parse_overrides
@@ -88,7 +97,7 @@ def _table(r: Receptance, runtime_s: float) -> None:
     how = "direct FE" if r.method == "direct" else f"modal, {r.n_modes} modes"
     if r.residual:
         how += " + residual"
-    title = (f"receptance at {r.at} (x = {r.x_m:g} m), {'mat' if r.mat else 'no mat'}, {how}, "
+    title = (f"receptance at {r.at} (x = {r.x_m:g} m), {' / '.join(r.layers)}, {how}, "
              f"{len(r.freq_hz)} frequencies in {runtime_s:.2f} s")
     table = Table(title=title)
     for col in ("peak", "f [Hz]", "|H| [m/N]", "phase [deg]"):
@@ -112,7 +121,7 @@ def _plot(r: Receptance, path: Path) -> None:
     for fp in r.peaks_hz:
         ax1.axvline(fp, color="0.7", lw=0.8, ls="--")
     ax1.set_ylabel("|H| [m/N]")
-    ax1.set_title(f"receptance at {r.at}, {'mat' if r.mat else 'no mat'}, {r.method}")
+    ax1.set_title(f"receptance at {r.at}, {' / '.join(r.layers)}, {r.method}")
     ax2.semilogx(r.freq_hz, -r.phase_deg)
     ax2.set_ylabel("phase lag [deg]")
     ax2.set_xlabel("frequency [Hz]")

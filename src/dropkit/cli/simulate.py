@@ -54,7 +54,7 @@ def source_bytes(params: Any, settings: dict[str, Any]) -> bytes:
 def _print_summary(d: dict[str, Any], stored: Any) -> None:
     from rich.table import Table
 
-    head = (f"simulated drop, {'with' if d['mat'] else 'without'} mat: {d['n_impacts']} "
+    head = (f"simulated drop on {' / '.join(d['layers'])}: {d['n_impacts']} "
             f"impacts, first bounce {d['first_bounce_mm']:.2f} mm "
             f"({d['n_modes']} modes, {d['runtime_s']:.2f} s)")
     table = Table(title=head)
@@ -70,7 +70,8 @@ def _print_summary(d: dict[str, Any], stored: Any) -> None:
     console.print(f"{d['n_contacts']} contact episodes; impacts are separated by flights above "
                   f"{d['min_flight_mm']:g} mm")
     console.print(f"peaks: rail {d['peak_rail_m_s2']:.1f}, sleeper {d['peak_sleeper_m_s2']:.2f}, "
-                  f"ballast {d['peak_ballast_m_s2']:.2f} m/s²")
+                  f"ballast {d['peak_ballast_m_s2']:.2f} m/s²; base force "
+                  f"{d['peak_base_force_n'] / 1e3:.2f} kN")
     if stored is not None:
         console.print(f"stored: {stored.id} ({stored.status}) section {stored.section} "
                       f"drop {stored.drop}")
@@ -82,8 +83,11 @@ def simulate(
         Path | None, typer.Option("--params", help="TOML parameter set (default: paper Table 1).")
     ] = None,
     mat: Annotated[
-        bool, typer.Option("--mat/--no-mat", help="With or without ballast mat.")
-    ] = False,
+        bool | None,
+        typer.Option("--mat/--no-mat",
+                     help="Insert the ballast mat above the base / remove it (default: the "
+                          "stack as the parameters list it, stack.layers)."),
+    ] = None,
     set_: Annotated[
         list[str] | None,
         typer.Option("--set", help="Override a parameter: section.key=value (repeatable)."),
@@ -97,7 +101,9 @@ def simulate(
     ] = DEFAULT_PRE_TRIGGER_S,
     store: StoreOpt = DEFAULT_STORE,
     section: Annotated[
-        str | None, typer.Option("--section", help="Section name (default sim-mat / sim-nomat).")
+        str | None,
+        typer.Option("--section", help="Section name (default sim-mat / sim-nomat; other "
+                                       "stacks add their other layers, e.g. sim-nomat-deck)."),
     ] = None,
     drop: Annotated[int, typer.Option("--drop", help="Drop number in the section.")] = 1,
     no_store: Annotated[
@@ -105,12 +111,17 @@ def simulate(
     ] = False,
     json_out: JsonOpt = False,
 ) -> None:
-    """Simulate one wheelset drop (modal wheel–track model) and store it as a recording."""
+    """Simulate one wheelset drop (modal wheel–track model) and store it as a recording.
+
+    The track is the stack of ``stack.layers`` (e.g. ``--set stack.layers=pad,sleeper,ballast,
+    mat,deck``); ``--mat/--no-mat`` insert or remove the mat.
+    """
     from dropkit.sim.drop import simulate_drop
+    from dropkit.sim.layers import resolve_layers, section_name
     from dropkit.sim.params import load_params
 
     params = load_params(params_file, overrides=_overrides(set_))
-    sec = section or ("sim-mat" if mat else "sim-nomat")
+    sec = section or section_name(resolve_layers(params, mat))
     use_bar = show_progress() and not json_out
     if use_bar:
         from rich.progress import Progress
@@ -129,9 +140,10 @@ def simulate(
         from dropkit.store import Store
 
         meta = sim.recording.meta
-        settings = {"mat": mat, "duration_s": duration, "section": sec, "drop": drop,
-                    "basis": meta["basis"], "dt_s": meta["dt_s"], "fs_hz": sim.recording.fs_hz,
-                    "pre_trigger_s": meta["pre_trigger_s"], "f_max_hz": meta["f_max_hz"]}
+        settings = {"mat": meta["mat"], "layers": meta["layers"], "duration_s": duration,
+                    "section": sec, "drop": drop, "basis": meta["basis"], "dt_s": meta["dt_s"],
+                    "fs_hz": sim.recording.fs_hz, "pre_trigger_s": meta["pre_trigger_s"],
+                    "f_max_hz": meta["f_max_hz"]}
         stored = Store(store).add(
             sim.recording, section=sec, drop=drop,
             source_name=f"simulate:{sec}:{drop}:{meta['params_hash'][:12]}",

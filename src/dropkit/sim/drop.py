@@ -45,6 +45,7 @@ from dropkit.sim.integrate import (
     integrate_contact,
     track_response,
 )
+from dropkit.sim.layers import section_name
 from dropkit.sim.params import TrackParams, load_params
 from dropkit.sim.reduction import (  # noqa: F401  (re-exported: public here too)
     DEFAULT_F_MAX_HZ,
@@ -107,14 +108,6 @@ def drop_outputs(model: TrackModel) -> DropOutputs:
     rows += list(model.base_force_rows(x))
     names += list(_BASE_ROWS)
     return DropOutputs(Observation(tuple(names), np.stack(rows)), tuple(levels))
-
-
-def default_section(model: TrackModel) -> str:
-    """``sim-mat`` / ``sim-nomat`` for the default stack with or without mat; other stacks add
-    their other layers: ``sim-nomat-deck``, ``sim-mat-usp-rigid``, …"""
-    usual = {"pad", "sleeper", "ballast", "mat", "subgrade"}
-    extra = [n for n in model.layers if n not in usual]
-    return "-".join(["sim", "mat" if model.mat else "nomat", *extra])
 
 
 # -- the drop ---------------------------------------------------------------------------------
@@ -258,7 +251,8 @@ def simulate_drop(
     start : {"contact", "release"}
         Start the integration at the first touch with √(2 g h), or at the release.
     section : str, optional
-        Section name written to the recording's meta (default :func:`default_section`).
+        Section name written to the recording's meta (default
+        :func:`dropkit.sim.layers.section_name`).
     progress : callable, optional
         Called with the fraction of the solve done.
     """
@@ -373,7 +367,7 @@ def _simulate_drop(
           for row, pos in outputs.levels),
         Channel("base_force", position="base", quantity="force", unit_in="N"),
     )
-    sec = section if section is not None else default_section(model)
+    sec = section if section is not None else section_name(model.layers)
     meta = {
         "section": sec,
         "source": "dropkit.sim.drop.simulate_drop",

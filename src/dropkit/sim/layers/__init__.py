@@ -190,6 +190,15 @@ def resolve_layers(params: TrackParams, mat: bool | None) -> tuple[str, ...]:
     return tuple(layers)
 
 
+def section_name(layers: Sequence[str]) -> str:
+    """Default section of a simulated drop: ``sim-mat`` / ``sim-nomat`` for the default stack
+    with or without mat; other stacks add their other layers (``sim-nomat-deck``,
+    ``sim-mat-usp-rigid``, …)."""
+    usual = {"pad", "sleeper", "ballast", "mat", "subgrade"}
+    extra = [n for n in layers if n not in usual]
+    return "-".join(["sim", "mat" if "mat" in layers else "nomat", *extra])
+
+
 @dataclass(frozen=True)
 class Chain:
     """The support chain, top down, as nodes and links.
