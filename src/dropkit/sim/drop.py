@@ -142,6 +142,11 @@ class DropSimulation:
         window (from its onset to the next onset), m/s² (Hou et al. Table 2).
     peak_base_force_n : float
         Max base force at the support nearest to the drop, N.
+    first_rise_mm : float
+        The first bounce as a plot of the wheel displacement shows it (Hou et al. Fig. 8): the
+        wheel's highest point between the 1st and the 2nd major impact minus its lowest point
+        in the 1st, mm (the gap bounce ``first_bounce_mm`` plus the track's and the contact's
+        compression at the lowest point); NaN with fewer than two major impacts.
     runtime_s : float
         Model build + reduction + solve + recording, s (wall, in process).
     history : ContactHistory
@@ -163,6 +168,7 @@ class DropSimulation:
     history: ContactHistory = field(repr=False)
     timings_s: dict[str, float] = field(default_factory=dict)
     peak_base_force_n: float = 0.0
+    first_rise_mm: float = math.nan
 
     @property
     def n_impacts(self) -> int:
@@ -182,6 +188,7 @@ class DropSimulation:
             "flights_mm": list(self.flights_mm),
             "min_flight_mm": MIN_FLIGHT_M * 1e3,
             "first_bounce_mm": self.first_bounce_mm,
+            "first_rise_mm": self.first_rise_mm,
             "peak_force_n": max((i.peak_force_n for i in self.impacts), default=0.0),
             "peak_rail_m_s2": self.peak_rail_m_s2,
             "peak_sleeper_m_s2": self.peak_sleeper_m_s2,
@@ -401,6 +408,10 @@ def _simulate_drop(
         contacts[0] = replace(contacts[0], t_s=t_touch - t_rec0)
         impacts[0] = replace(impacts[0], t_s=t_touch - t_rec0)
     first_bounce = summary.first_bounce_m * 1e3
+    rise = math.nan
+    if len(impacts) >= 2:
+        a, b = (int(round(i.t_s / dt)) for i in impacts[:2])
+        rise = float(np.max(wheel_z[a:b]) - np.min(wheel_z[a:b])) * 1e3
     onsets = [int(round(i.t_s * fs_out_hz)) for i in impacts] + [rec.n_samples]
     peaks_per = {
         pos: [float(np.max(np.abs(rec.signal(pos)[a:max(b, a + 1)]))) for a, b in
@@ -425,4 +436,5 @@ def _simulate_drop(
         history=hist,
         timings_s=timings,
         peak_base_force_n=float(np.max(rec.signal("base_force", quantity=None))),
+        first_rise_mm=rise,
     )

@@ -1,6 +1,6 @@
 """Track, wheel and drop parameters of the simulator: one frozen, hashable parameter set.
 
-The shipped set ``data/paper_table1.toml`` is Hou et al. Table 1 completed by dropkit issue 4
+The shipped set ``data/paper_table1.toml`` is Hou et al. Table 1 completed by dropkit
 (every value carries its source there). SI units throughout; names carry the unit.
 
 >>> p = load_params(overrides={"rail.element_length_m": 0.3, "mat.damping_n_s_m": "1.36e6"})
@@ -29,11 +29,22 @@ from typing import Any
 
 from dropkit.errors import ModelError
 
-#: the shipped parameter set (Hou et al. Table 1 + issue 4)
+#: the shipped parameter set (Hou et al. Table 1 + dropkit)
 SHIPPED_PARAMS = "paper_table1.toml"
+#: the shipped reading of Hou et al. (the shipped set with the departures that reproduce the
+#: paper most closely, each argued in the file): ``load_params(shipped_path(HOU_READING))``
+HOU_READING = "hou_reading.toml"
+
+
+def shipped_path(name: str = SHIPPED_PARAMS) -> Path:
+    """Path of a parameter file shipped in ``dropkit/sim/data`` (e.g. :data:`HOU_READING`)."""
+    path = Path(str(resources.files("dropkit.sim").joinpath("data", name)))
+    if not path.is_file():
+        raise ModelError(f"no shipped parameter file {name!r}")
+    return path
 
 #: Hou et al. Table 1's literal mat damping [N s/m]. It locks the mat above ~3 Hz (cω/k ≈ 15 at
-#: 50 Hz), contradicting the paper's own results, so the shipped default is 1.36e4 (issue 4).
+#: 50 Hz), contradicting the paper's own results, so the shipped default is 1.36e4 (dropkit choice).
 #: The variant: ``load_params(overrides={"mat.damping_n_s_m": PAPER_MAT_DAMPING_N_S_M})``.
 PAPER_MAT_DAMPING_N_S_M = 1.36e6
 
@@ -95,7 +106,7 @@ class RailParams:
 
 @dataclass(frozen=True)
 class SupportParams:
-    """Support positions x = first_m + spacing_m · j (issue 4)."""
+    """Support positions x = first_m + spacing_m · j (dropkit: drop at mid-span)."""
 
     spacing_m: float
     first_m: float
@@ -503,7 +514,7 @@ def load_params(path: str | Path | None = None, *,
     ----------
     path : str or Path, optional
         A TOML parameter file with the sections of :class:`TrackParams`. None: the shipped set
-        (Hou et al. Table 1 + issue 4, ``dropkit/sim/data/paper_table1.toml``). A file must give
+        (Hou et al. Table 1 + dropkit, ``dropkit/sim/data/paper_table1.toml``). A file must give
         every key that has no default; absent optional keys (``ballast.mass_kg``, …) mean
         "computed".
     overrides : mapping, optional
