@@ -165,21 +165,18 @@ def main() -> None:
           f"{result['euler_receptance_peaks_hz']} Hz)")
     for name, params in sets.items():
         _fmt_set(name, params, result[name])
-    print("\n# IL [dB] = L_nomat − L_mat, the statistic the paper states per range "
-          "(<40 Hz: min, 40–125 Hz: max, >125 Hz: mean); 40–125 Hz mean in brackets")
-    print(f"  {'':8s} {'paper':>22s}   {'shipped':>26s}   {'reading':>26s}")
+    print("\n# IL [dB] = L_nomat − L_mat per range, the statistic the paper states "
+          "(<40 Hz: most negative band, 40–125 Hz: largest band, >125 Hz: band mean)")
+    print(f"  {'position':10s} {'range':10s} {'stat':5s} {'paper':>6s} {'shipped':>8s} "
+          f"{'reading':>8s}")
     for p in (*POSITIONS, *EXTRA_POSITIONS):
-        cells = []
         for rng in RANGES:
             paper = PAPER["il_db"][rng].get(p)
-            ours = [result[s]["il_db"][p][rng] for s in sets]
-            txt = "/".join(f"{o[RANGE_STAT[rng]]:+5.1f}" for o in ours)
-            mean = "/".join(f"{o['mean']:+5.1f}" for o in ours) if rng == "40-125 Hz" else ""
-            cells.append(f"{rng} {'—' if paper is None else f'{paper:+5.1f}'}: {txt}"
-                         + (f" [{mean}]" if mean else ""))
-        print(f"  {p:10s} " + "   ".join(cells))
-    print("  (ours: shipped/reading)")
-
+            rows = [(RANGE_STAT[rng], paper)] + ([("mean", None)] if rng == "40-125 Hz" else [])
+            for stat, ref in rows:
+                ours = "".join(f" {result[s]['il_db'][p][rng][stat]:+8.1f}" for s in sets)
+                ref_s = "     —" if ref is None else f"{ref:+6.1f}"
+                print(f"  {p:10s} {rng:10s} {stat:5s} {ref_s}{ours}")
 
 if __name__ == "__main__":
     main()
