@@ -84,6 +84,12 @@ HUM_AMPLITUDE_M_S2: Mapping[str, float] = {"rail": 0.3, "sleeper": 0.03, "ballas
 NOISE_OVERSAMPLING = 2
 
 
+#: the shipped defaults the committed campaign was made with (before the geometry defaults:
+#: isolated Zhai pyramid, mat stiffness on the full pyramid base), pinned so the generator keeps
+#: reproducing the committed files (docs/model.md, "Reproducing earlier results")
+EARLIER_DEFAULTS = {"ballast.pyramid": "isolated", "mat.stiffness_n_m": 2.8544e7}
+
+
 def site_params(*, mat: bool, height_m: float = DROP_HEIGHT_M) -> Any:
     """The perturbed site's parameter set for one section (a :class:`~dropkit.sim.TrackParams`).
 
@@ -96,6 +102,7 @@ def site_params(*, mat: bool, height_m: float = DROP_HEIGHT_M) -> Any:
     nominal = load_params()
     section = "mat" if mat else "nomat"
     return load_params(overrides={
+        **EARLIER_DEFAULTS,
         "site.ballast_stiffness_scatter": BALLAST_STIFFNESS_SCATTER,
         "site.seed": SITE_SEEDS[section],
         "pad.damping_n_s_m": PAD_DAMPING_FACTOR * nominal.pad.damping_n_s_m,

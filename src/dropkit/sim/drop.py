@@ -66,8 +66,6 @@ DEFAULT_OVERSAMPLING = 5
 #: complex modes above this fraction of the internal rate go to the static residual (they
 #: cannot be resolved on the grid; with the defaults none is dropped: the highest is ≈ 20 kHz)
 MODE_CUTOFF_FRACTION = 0.4
-#: output rows of the base force (its stiffness and damping part)
-_BASE_ROWS = ("base_k", "base_c")
 
 
 @dataclass(frozen=True)
@@ -79,14 +77,36 @@ class DropOutputs:
     observation : Observation
         Displacement rows for the reduction: ``rail`` (the contact point), one per recorded
         node at the support nearest to the drop (``sleeper``, ``ballast``, ``deck``, …), and
-        the base-force rows :data:`_BASE_ROWS` (k·w and c·w of the link landing on the base;
-        F = k w·u + c w·u̇, :meth:`dropkit.sim.track.TrackModel.base_force_rows`).
+        ``base`` (the compression vector w of the link landing on the base) unless w is a
+        multiple of one of those rows.
     levels : tuple of (str, str)
         (output row, recording position) of the acceleration channels, top down.
+    base_row : str
+        The row r with w = ``base_scale`` · r.
+    base_scale : float
+        α in w = α r.
+    base_k_n_m, base_c_n_s_m : float
+        Stiffness and damping of the link landing on the base: the base force is
+        F = k w·u + c w·u̇ (compression positive, u positive up).
     """
 
     observation: Observation
     levels: tuple[tuple[str, str], ...]
+    base_row: str
+    base_scale: float
+    base_k_n_m: float
+    base_c_n_s_m: float
+
+
+def _multiple_of(w: np.ndarray, rows: list[np.ndarray]) -> tuple[int, float] | None:
+    """(i, α) with w = α rows[i] to round-off, or None."""
+    for i, r in enumerate(rows):
+        rr = float(r @ r)
+        if rr > 0:
+            alpha = float(w @ r) / rr
+            if np.allclose(w, alpha * r, rtol=0.0, atol=1e-12 * float(np.max(np.abs(w)))):
+                return i, alpha
+    return None
 
 
 def drop_outputs(model: TrackModel) -> DropOutputs:
@@ -95,8 +115,10 @@ def drop_outputs(model: TrackModel) -> DropOutputs:
     Base force (dropkit choice): the force of the link that lands on the base (the subgrade
     spring, the link onto the deck mass, or the layer on the rigid base) at the support nearest
     to the drop point — what a load cell under that sleeper would read. Not the sum over all
-    supports: its row is a new direction for the Krylov reduction (≈ +30 % basis size), while
-    the nearest support's row is the ballast (or interface-node) DOF that is there anyway.
+    supports: every output row joins the Krylov block of the reduction, and the sum's row is a
+    new direction (≈ +30 % basis size), while the nearest support's is the ballast DOF that is
+    there anyway (or one interface node more). Rows that are multiples of others are not
+    repeated (they would only add round-off directions to the basis).
     """
     x = model.drop_x_m
     names, rows, levels = ["rail"], [model.contact_vector], [("rail", "rail")]
@@ -105,9 +127,19 @@ def drop_outputs(model: TrackModel) -> DropOutputs:
             names.append(name)
             rows.append(model.unit_vector(model.node_dof_near(name, x)))
             levels.append((name, pos))
-    rows += list(model.base_force_rows(x))
-    names += list(_BASE_ROWS)
-    return DropOutputs(Observation(tuple(names), np.stack(rows)), tuple(levels))
+    assert model.base_w is not None and model.base_k_n_m is not None
+    assert model.base_c_n_s_m is not None
+    j = model.nearest_support(x)
+    w = model.base_w[[j]].toarray().ravel()
+    found = _multiple_of(w, rows)
+    if found is None:
+        names.append("base")
+        rows.append(w)
+        found = (len(rows) - 1, 1.0)
+    return DropOutputs(Observation(tuple(names), np.stack(rows)), tuple(levels),
+                       base_row=names[found[0]], base_scale=found[1],
+                       base_k_n_m=float(model.base_k_n_m[j]),
+                       base_c_n_s_m=float(model.base_c_n_s_m[j]))
 
 
 # -- the drop ---------------------------------------------------------------------------------
@@ -342,10 +374,12 @@ def _simulate_drop(
     level_rows = [row for row, _ in outputs.levels]
     acc = track_response(track, hist.force_n, dt_s=dt, quantity="acceleration",
                          names=level_rows)
-    disp_k = track_response(track, hist.force_n, dt_s=dt, quantity="displacement",
-                            names=["base_k"])
-    vel_c = track_response(track, hist.force_n, dt_s=dt, quantity="velocity", names=["base_c"])
-    base_force = -(disp_k + vel_c)  # rows on down-positive DOFs: −(compression force)
+    base = [outputs.base_row]
+    base_force = -outputs.base_scale * (  # on down-positive DOFs: w·d = −(compression)
+        outputs.base_k_n_m * track_response(track, hist.force_n, dt_s=dt,
+                                            quantity="displacement", names=base)
+        + outputs.base_c_n_s_m * track_response(track, hist.force_n, dt_s=dt,
+                                                quantity="velocity", names=base))
     n_int = n_rec + filt.taps.size  # a filter length past the record end: no end effect
     idx = i_touch - n_pre + np.arange(n_int)
     lead = idx < 0
