@@ -127,8 +127,6 @@ def drop_outputs(model: TrackModel) -> DropOutputs:
             names.append(name)
             rows.append(model.unit_vector(model.node_dof_near(name, x)))
             levels.append((name, pos))
-    assert model.base_w is not None and model.base_k_n_m is not None
-    assert model.base_c_n_s_m is not None
     j = model.nearest_support(x)
     w = model.base_w[[j]].toarray().ravel()
     found = _multiple_of(w, rows)

@@ -40,7 +40,6 @@ Other stacks (under-sleeper pad, deck or rigid base): :mod:`dropkit.sim.layers`.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -155,15 +154,16 @@ class TrackModel:
     mat_dof: np.ndarray
     supports: SupportProperties
     drop_x_m: float
-    layers: tuple[str, ...] = ()
-    node_dof: dict[str, np.ndarray] = dataclasses.field(default_factory=dict)
-    node_position: dict[str, str | None] = dataclasses.field(default_factory=dict)
+    layers: tuple[str, ...]
+    node_dof: dict[str, np.ndarray]
+    node_position: dict[str, str | None]
     #: (n_sup, n_dof) weights w_j of the base link: its compression is w_j · u (u up-positive)
-    base_w: sp.csr_array | None = None
-    base_k_n_m: np.ndarray | None = None
-    base_c_n_s_m: np.ndarray | None = None
+    base_w: sp.csr_array
+    #: stiffness [N/m] and damping [N s/m] of the base link per support
+    base_k_n_m: np.ndarray
+    base_c_n_s_m: np.ndarray
     #: name of the link landing on the base (``"subgrade"``, ``"mat"``, ``"deck_bed"``, …)
-    base_link: str = ""
+    base_link: str
 
     @property
     def n_dof(self) -> int:
@@ -240,8 +240,6 @@ class TrackModel:
         """(k w_j, c w_j) of the support j nearest to x: the compression force of the link
         landing on the base is F = (k w_j) · u + (c w_j) · u̇ [N] (u positive up; F > 0 pushes
         the base down)."""
-        assert self.base_w is not None and self.base_k_n_m is not None
-        assert self.base_c_n_s_m is not None
         j = self.nearest_support(x_m)
         w = self.base_w[[j]].toarray().ravel()
         return self.base_k_n_m[j] * w, self.base_c_n_s_m[j] * w
@@ -249,8 +247,6 @@ class TrackModel:
     def base_force_total_rows(self) -> tuple[np.ndarray, np.ndarray]:
         """(Σ k_j w_j, Σ c_j w_j): the base force summed over all supports (rows as in
         :meth:`base_force_rows`)."""
-        assert self.base_w is not None and self.base_k_n_m is not None
-        assert self.base_c_n_s_m is not None
         wt = self.base_w.T
         return np.asarray(wt @ self.base_k_n_m).ravel(), np.asarray(wt @ self.base_c_n_s_m).ravel()
 
@@ -380,7 +376,9 @@ def build_track(params: TrackParams, *, mat: bool | None = None) -> TrackModel:
         node_position={nd.name: nd.position for nd in chain.nodes},
     )
     empty = sp.csr_array((n, n))
-    proto = TrackModel(M=empty, C=empty, K=empty, **fields)  # for rail_point only
+    proto = TrackModel(M=empty, C=empty, K=empty, base_w=sp.csr_array((n_sup, n)),  # rail_point
+                       base_k_n_m=np.zeros(n_sup), base_c_n_s_m=np.zeros(n_sup), base_link="",
+                       **fields)
     base_rows, base_cols, base_vals = [], [], []
     for j in range(n_sup):
         rp = proto.rail_point(float(xs[j]))
