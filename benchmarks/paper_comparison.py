@@ -16,7 +16,8 @@ simulated recordings. Like for like with the paper's text (Sec. 3.1, 3.3):
   "reduced by 15, 17 and nearly 13 dB": the band maximum; above 125 Hz "on average by 3 to
   4 dB": the band mean (bands by nominal centre);
 - records of 1.3 s (the DSP's 1.05 s event window fits; a 0.5 s record moves the 1–6 Hz bands
-  by 5–13 dB, 2.5 s gives the same as 1.3 s).
+  by 5–13 dB, 2.5 s gives the same as 1.3 s), with a 1e-6 m/s² noise floor
+  (:data:`NOISE_FLOOR_M_S2`).
 
 docs/decisions.md discusses the differences.
 """
@@ -31,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from dropkit.dsp import analyze_recordings, detect_impacts, insertion_loss, peak_table
+from dropkit.recording import Recording
 from dropkit.sim.drop import simulate_drop
 from dropkit.sim.params import HOU_READING, TrackParams, load_params, shipped_path
 from dropkit.sim.receptance import receptance
@@ -58,6 +60,21 @@ POSITIONS = ("rail", "sleeper", "ballast")
 #: our extra: the force into the base below the lowest resilient layer (nearest support)
 EXTRA_POSITIONS = ("base_force",)
 DEFAULT_DURATION_S = 1.3
+#: white noise added to the simulated accelerations before the DSP, m/s² rms: a floor far below
+#: any band level of interest (0 dB re 1e-6 m/s²) that keeps the impact detector's noise
+#: estimate well defined (a noise-free record can hold a slow creep of ~1e-11 m/s² whose
+#: robust σ is ~1e-14, which makes sample 0 look like an onset)
+NOISE_FLOOR_M_S2 = 1e-6
+
+
+def with_noise_floor(rec: Recording, *, seed: int = 0) -> Recording:
+    """``rec`` with :data:`NOISE_FLOOR_M_S2` white noise on its acceleration channels."""
+    rng = np.random.default_rng(seed)
+    data = rec.data.copy()
+    for i, ch in enumerate(rec.channels):
+        if ch.quantity == "acceleration":
+            data[i] += rng.normal(0.0, NOISE_FLOOR_M_S2, data.shape[1])
+    return rec.replace(data=data, step=f"noise floor {NOISE_FLOOR_M_S2:g} m/s² rms")
 
 
 def parameter_sets() -> dict[str, TrackParams]:
@@ -94,9 +111,10 @@ def compare(params: TrackParams, *, duration_s: float) -> dict[str, Any]:
     out: dict[str, Any] = {"receptance_peaks_hz": receptance_peaks(params)}
     sims = {name: simulate_drop(params, mat=(name == "mat"), duration_s=duration_s)
             for name in ("nomat", "mat")}
+    recs = {name: with_noise_floor(sim.recording) for name, sim in sims.items()}
     for name, sim in sims.items():
         d = sim.to_dict()
-        dsp_imp = detect_impacts(sim.recording)
+        dsp_imp = detect_impacts(recs[name])
         table = peak_table([dsp_imp]).to_dict()
         out[name] = {
             "n_impacts": d["n_impacts"],
@@ -112,8 +130,8 @@ def compare(params: TrackParams, *, duration_s: float) -> dict[str, Any]:
         }
     out["second_impact_earlier_with_mat_s"] = (
         sims["nomat"].impacts[1].t_s - sims["mat"].impacts[1].t_s)
-    ref = analyze_recordings([sims["nomat"].recording], section="sim-nomat")
-    trt = analyze_recordings([sims["mat"].recording], section="sim-mat")
+    ref = analyze_recordings([recs["nomat"]], section="sim-nomat")
+    trt = analyze_recordings([recs["mat"]], section="sim-mat")
     il = insertion_loss(ref, trt)
     out["il_db"] = {p: range_stats(il, p) for p in (*POSITIONS, *EXTRA_POSITIONS)}
     out["il_bands"] = {"nominal_hz": list(map(float, il.bands.nominal_hz)),

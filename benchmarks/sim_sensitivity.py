@@ -56,6 +56,7 @@ from paper_comparison import (  # noqa: E402  (sibling benchmark script)
     RANGES,
     range_il,
     range_stats,
+    with_noise_floor,
 )
 
 #: Table 1's ballast-mat "stiffness" 0.02 N/mm³ as a bedding modulus, N/m³
@@ -104,8 +105,8 @@ def run_variant(overrides: dict[str, object], *, duration_s: float) -> dict[str,
     p = load_params(overrides=overrides)
     rec = receptance(p, mat=False, at="midspan", freq_hz=np.geomspace(5.0, 3000.0, 2000))
     sims = {mat: simulate_drop(p, mat=mat, duration_s=duration_s) for mat in (False, True)}
-    ref = analyze_recordings([sims[False].recording], section="sim-nomat")
-    trt = analyze_recordings([sims[True].recording], section="sim-mat")
+    ref = analyze_recordings([with_noise_floor(sims[False].recording)], section="sim-nomat")
+    trt = analyze_recordings([with_noise_floor(sims[True].recording)], section="sim-mat")
     il = insertion_loss(ref, trt)
     out: dict[str, object] = {"receptance_peaks_hz": [round(float(f), 1) for f in rec.peaks_hz]}
     for mat, key in ((False, "nomat"), (True, "mat")):
@@ -127,7 +128,7 @@ def _row(name: str, r: dict) -> str:
     ils = "  ".join(
         "/".join(f"{r['il_db'][pos][rng]:+5.1f}" for pos in POSITIONS) for rng in RANGES)
     mx = "/".join(f"{r['il_mean_40_125_db'][pos]:+5.1f}" for pos in POSITIONS)
-    return (f"{name:24s} {pk:20s} {nm['first_bounce_mm']:5.2f}/{mt['first_bounce_mm']:5.2f}  "
+    return (f"{name:28s} {pk:20s} {nm['first_bounce_mm']:5.2f}/{mt['first_bounce_mm']:5.2f}  "
             f"{nm['n_impacts']}/{mt['n_impacts']}  "
             f"{nm['first_peak_m_s2']['sleeper']:5.0f}/{nm['first_peak_m_s2']['ballast']:4.0f}  "
             f"{ils}  {mx}")
@@ -145,11 +146,11 @@ def main() -> None:
         if not args.json:
             if len(results) == 1:
                 print("# sensitivity of the simulator to readings of Hou et al. Table 1")
-                print(f"{'variant':24s} {'receptance pk [Hz]':20s} bounce mm   imp  "
+                print(f"{'variant':28s} {'receptance pk [Hz]':20s} bounce mm   imp  "
                       "sl/ba[m/s²]  IL <40 Hz r/s/b    IL 40-125 r/s/b    IL >125 r/s/b"
                       "      mean 40-125")
                 il_p = PAPER["il_db"]
-                print(f"{'paper':24s} {'51.7/149.3/1570.8':20s} "
+                print(f"{'paper':28s} {'51.7/149.3/1570.8':20s} "
                       f"{PAPER['first_bounce_mm']['nomat']:5.2f}/"
                       f"{PAPER['first_bounce_mm']['mat']:5.2f}  "
                       f"{PAPER['n_impacts']['nomat']}/{PAPER['n_impacts']['mat']}  "
