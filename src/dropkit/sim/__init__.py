@@ -1,5 +1,6 @@
 """The bundled wheel–track model (Hou et al. Section 2): rigid wheel, Hertz contact, Timoshenko
-rail on discrete pad / sleeper / ballast (/ mat) supports.
+rail on discrete supports, each a stack of layers (pad, sleeper, [under-sleeper pad], ballast,
+[mat], base: :mod:`dropkit.sim.layers`).
 
 Public API::
 

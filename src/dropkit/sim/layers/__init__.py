@@ -22,7 +22,7 @@ Adding a layer type: a module here defining ``LAYER`` (a :class:`LayerType`), li
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -110,11 +110,12 @@ class LayerType:
     bottom: str
     interface: bool
     base: bool
-    build: object
+    build: Callable[[TrackParams, SupportProperties, str], tuple[Item, ...]]
 
     def items(self, params: TrackParams, sup: SupportProperties, *, above: str
               ) -> tuple[Item, ...]:
-        return self.build(params, sup, above)  # type: ignore[operator]
+        """The layer's chain items at every support (``above``: "link" or "node")."""
+        return self.build(params, sup, above)
 
 
 def _registry() -> dict[str, LayerType]:
