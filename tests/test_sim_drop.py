@@ -6,6 +6,7 @@ Runs are kept short (0.08–0.14 s records; a first impact lasts ≈ 8 ms, the s
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -209,6 +210,9 @@ def test_base_force_balances_the_wheel_load_at_rest() -> None:
         f = sim.recording.signal("base_force", quantity=None)
         assert np.mean(f[-1000:]) == pytest.approx(want, rel=0.01)
         assert sim.n_impacts == 1
+        d = sim.to_dict()  # one impact: no first rise; still valid JSON
+        assert d["first_rise_mm"] is None
+        json.dumps(d, allow_nan=False)
 
 
 def test_krylov_basis_reproduces_the_direct_receptance(shipped) -> None:

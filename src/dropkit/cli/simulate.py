@@ -58,14 +58,13 @@ def _print_summary(d: dict[str, Any], stored: Any) -> None:
             f"impacts, first bounce {d['first_bounce_mm']:.2f} mm "
             f"({d['n_modes']} modes, {d['runtime_s']:.2f} s)")
     table = Table(title=head)
-    for col in ("impact", "onset [s]", "peak force [kN]", "rail [m/s²]", "sleeper [m/s²]",
-                "ballast [m/s²]"):
-        table.add_column(col, justify="right")
     peaks = d["impact_peaks_m_s2"]
+    for col in ("impact", "onset [s]", "peak force [kN]", *(f"{p} [m/s²]" for p in peaks)):
+        table.add_column(col, justify="right")
     for i, imp in enumerate(d["impacts"]):
         table.add_row(str(i + 1), f"{imp['t_s']:.4f}", f"{imp['peak_force_n'] / 1e3:.1f}",
-                      f"{peaks['rail'][i]:.1f}", f"{peaks['sleeper'][i]:.2f}",
-                      f"{peaks['ballast'][i]:.2f}")
+                      *(f"{v[i]:.1f}" if p == "rail" else f"{v[i]:.2f}"
+                        for p, v in peaks.items()))
     console.print(table)
     console.print(f"{d['n_contacts']} contact episodes; impacts are separated by flights above "
                   f"{d['min_flight_mm']:g} mm")

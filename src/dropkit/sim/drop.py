@@ -6,9 +6,9 @@ contact (:mod:`dropkit.sim.integrate`), and records the channels a field acquisi
 (:mod:`dropkit.sim.daq`): wheel displacement, contact force, rail acceleration at the drop
 point, acceleration of every recorded level of the support nearest to it (sleeper, ballast,
 deck: :func:`drop_outputs`), and the force transmitted into the base below the lowest resilient
-layer at that support. All motion channels are positive
-**upwards** (accelerometer convention); forces are positive in compression (the contact force
-pushing the rail down, the base force pushing the base down).
+layer at that support. All motion channels are positive **upwards** (accelerometer convention);
+forces are positive in compression (the contact force pushing the rail down, the base force
+pushing the base down).
 
 The reduction (Krylov or eigen basis, the outputs) is :mod:`dropkit.sim.reduction`; the
 complex modes of the projected system (non-proportional damping) are then integrated exactly
@@ -166,7 +166,7 @@ class DropSimulation:
         Max rise of the wheel above the rail surface in the first flight above
         :data:`MIN_FLIGHT_M` (between the 1st and the 2nd major impact), mm.
     peak_rail_m_s2, peak_sleeper_m_s2, peak_ballast_m_s2 : float
-        Max |acceleration| of the recorded channels, m/s².
+        Max |acceleration| of the recorded channels, m/s² (NaN for a level the stack lacks).
     impact_peaks_m_s2 : dict
         Per acceleration position, the max |acceleration| recorded during each major impact
         window (from its onset to the next onset), m/s² (Hou et al. Table 2).
@@ -218,11 +218,11 @@ class DropSimulation:
             "flights_mm": list(self.flights_mm),
             "min_flight_mm": MIN_FLIGHT_M * 1e3,
             "first_bounce_mm": self.first_bounce_mm,
-            "first_rise_mm": self.first_rise_mm,
+            "first_rise_mm": _finite_or_none(self.first_rise_mm),
             "peak_force_n": max((i.peak_force_n for i in self.impacts), default=0.0),
-            "peak_rail_m_s2": self.peak_rail_m_s2,
-            "peak_sleeper_m_s2": self.peak_sleeper_m_s2,
-            "peak_ballast_m_s2": self.peak_ballast_m_s2,
+            "peak_rail_m_s2": _finite_or_none(self.peak_rail_m_s2),
+            "peak_sleeper_m_s2": _finite_or_none(self.peak_sleeper_m_s2),
+            "peak_ballast_m_s2": _finite_or_none(self.peak_ballast_m_s2),
             "impact_peaks_m_s2": self.impact_peaks_m_s2,
             "peak_base_force_n": self.peak_base_force_n,
             "n_modes": self.n_modes,
@@ -234,6 +234,18 @@ class DropSimulation:
             "runtime_s": self.runtime_s,
             "timings_s": self.timings_s,
         }
+
+
+def _finite_or_none(x: float) -> float | None:
+    """``x``, or None when it is NaN (JSON has no NaN)."""
+    return None if math.isnan(x) else x
+
+
+def _peak(rec: Recording, position: str) -> float:
+    """Max |acceleration| at ``position``, m/s² (NaN when the stack has no such level)."""
+    if position not in rec.positions:
+        return math.nan
+    return float(np.max(np.abs(rec.signal(position))))
 
 
 def hertz_for(params: TrackParams) -> HertzContact:
@@ -458,9 +470,9 @@ def _simulate_drop(
         contacts=tuple(contacts),
         flights_mm=tuple(f * 1e3 for f in summary.flights_m),
         first_bounce_mm=first_bounce,
-        peak_rail_m_s2=float(np.max(np.abs(rec.signal("rail")))),
-        peak_sleeper_m_s2=float(np.max(np.abs(rec.signal("sleeper")))),
-        peak_ballast_m_s2=float(np.max(np.abs(rec.signal("ballast")))),
+        peak_rail_m_s2=_peak(rec, "rail"),
+        peak_sleeper_m_s2=_peak(rec, "sleeper"),
+        peak_ballast_m_s2=_peak(rec, "ballast"),
         impact_peaks_m_s2=peaks_per,
         runtime_s=runtime,
         n_modes=track.n_modes,
