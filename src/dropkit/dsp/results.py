@@ -32,7 +32,8 @@ class RecordingAnalysis:
     impacts : Impacts
     window : WindowSpec
     levels : mapping position → BandLevels
-        Event levels (first acceleration channel per position).
+        Event levels (first channel per position and quantity, keyed by
+        :func:`dropkit.dsp.campaign.level_key`: ``rail``, …, ``base_force``).
     noise_levels : mapping position → BandLevels
     snr : mapping position → BandSNR
     flags : tuple of str
