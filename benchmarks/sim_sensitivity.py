@@ -8,7 +8,7 @@ of impacts, the first sleeper / ballast acceleration peak (first impact, m/s²) 
 insertion loss IL = L_nomat − L_mat (dB) of the one-third-octave bands whose nominal centre lies
 in < 40, 40–125 and > 125 Hz, as the paper states it (most negative band, band maximum, band
 mean: ``paper_comparison.RANGE_STAT``), plus the 40–125 Hz band mean, for rail / sleeper /
-ballast. The DSP is ``dropkit.dsp`` unchanged (same helpers as
+ballast. The DSP is ``dropkit.dsp`` unchanged (same functions as
 ``benchmarks/paper_comparison.py``). Each variant is two 1.3 s drops with the default simulator
 plus one receptance sweep.
 

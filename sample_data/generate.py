@@ -93,7 +93,8 @@ EARLIER_DEFAULTS = {"ballast.pyramid": "isolated", "mat.stiffness_n_m": 2.8544e7
 def site_params(*, mat: bool, height_m: float = DROP_HEIGHT_M) -> Any:
     """The perturbed site's parameter set for one section (a :class:`~dropkit.sim.TrackParams`).
 
-    Shipped set (Hou et al. Table 1 + issue 4) with: ballast stiffness scattered per sleeper
+    Shipped set (Hou et al. Table 1 + dropkit choices) with the earlier defaults
+    (:data:`EARLIER_DEFAULTS`), ballast stiffness scattered per sleeper
     (CoV :data:`BALLAST_STIFFNESS_SCATTER`, seed :data:`SITE_SEEDS`), pad damping ×
     :data:`PAD_DAMPING_FACTOR`, and the drop height ``height_m`` [m].
     """

@@ -17,7 +17,7 @@ from dropkit.sim.contact import (
     rigid_impact,
 )
 
-E_STEEL = 2.059e11  # Table 1 / issue 4
+E_STEEL = 2.059e11  # Table 1 (rail; the wheel steel alike, dropkit choice)
 NU = 0.3
 
 

@@ -76,7 +76,7 @@ def test_pinned_pinned_bay_frequency_matches_dispersion(theory: str) -> None:
         assert f_exact == pytest.approx((np.pi / l) ** 2 * np.sqrt(ei_m) / (2 * np.pi), rel=1e-12)
         assert f_exact == pytest.approx(1442.1, abs=0.1)
     else:
-        assert f_exact == pytest.approx(1072.7, abs=0.1)  # issue 4: "about 1075 Hz"
+        assert f_exact == pytest.approx(1072.7, abs=0.1)  # analytic Timoshenko, κ = 0.4
     errs = []
     for n_el in (6, 12, 24):
         K, M = _beam(rail, l, n_el)

@@ -3,10 +3,10 @@
 Per-recording work (:func:`analyze_recording`) is pure — a function of one ``Recording`` and the
 settings — so it can be mapped over recordings by any engine; sections only aggregate.
 
-Processing of one drop (Hou et al. §3–4 and issue 3):
+Processing of one drop (Hou et al. §3–4):
 impacts on the trigger channel → event window from the first onset (one :class:`WindowSpec` for
-all) → per position (first acceleration channel) band energy levels of the event and of the
-pre-trigger noise → per-band SNR. A section averages the drops per position (energy mean by
+all) → per position and quantity (first channel of each) band energy levels of the event and of
+the pre-trigger noise → per-band SNR. A section averages the drops per position (energy mean by
 default), flags clipped channels and unrepeatable drops, and builds the peak table (Table 2).
 """
 

@@ -65,7 +65,7 @@ class RecordingAnalysis:
             "trigger_channel": self.impacts.trigger_channel,
             "noise_sigma_m_s2": self.impacts.noise_sigma_m_s2,
             "n_impacts": len(self.impacts),
-            # Impact.to_dict(): onset_s and peaks {position: peak_m_s2} (issue 3), plus the
+            # Impact.to_dict(): onset_s and peaks {position: peak_m_s2}, plus the
             # per-impact clipped positions
             "impacts": [i.to_dict() for i in self.impacts.impacts],
             "clipped": list(self.clipped_positions),
