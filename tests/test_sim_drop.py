@@ -16,7 +16,13 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from dropkit.errors import ModelError
-from dropkit.sim.drop import contact_episodes, hertz_for, reduce_track, simulate_drop
+from dropkit.sim.drop import (
+    DEFAULT_F_MAX_HZ,
+    contact_episodes,
+    hertz_for,
+    reduce_track,
+    simulate_drop,
+)
 from dropkit.sim.impacts import MIN_FLIGHT_M, major_impacts
 from dropkit.sim.integrate import _solve_hertz_step
 from dropkit.sim.params import load_params
@@ -227,7 +233,7 @@ def test_krylov_basis_reproduces_the_direct_receptance(shipped) -> None:
 
 def _check_receptance(shipped) -> None:
     model = build_track(shipped, mat=False)
-    red = reduce_track(model, basis="krylov", f_max_hz=4000.0)
+    red = reduce_track(model, basis="krylov", f_max_hz=DEFAULT_F_MAX_HZ)  # as simulate_drop
     b = model.contact_vector
     err = []
     peak = 0.0
@@ -384,3 +390,22 @@ def test_params_given_as_a_file_path_or_wrong_type(tmp_path) -> None:  # noqa: A
     np.testing.assert_array_equal(a.recording.data, b.recording.data)
     with pytest.raises(ModelError, match="params must be TrackParams"):
         simulate_drop({"rail": {}}, mat=False)
+
+
+def test_reduction_cache_keys_on_the_resolved_stack() -> None:
+    """A stack that lists the mat, simulated with mat=None (as listed) and with mat=False (mat
+    removed): two different tracks, never one cached reduction for both; mat=None and
+    mat=True on it are the same track (a cache hit, the same record)."""
+    from dropkit.sim.reduction import REDUCTION_CACHE
+
+    p = load_params(overrides={"rail.element_length_m": 0.3,
+                               "stack.layers": "pad,sleeper,ballast,mat,subgrade"})
+    run = {m: simulate_drop(p, mat=m, duration_s=0.06, pre_trigger_s=0.01)
+           for m in (None, False)}
+    assert run[None].recording.meta["layers"] == list(p.stack.layers)
+    assert "mat" not in run[False].recording.meta["layers"]
+    assert run[None].n_modes != run[False].n_modes
+    hits = REDUCTION_CACHE.hits
+    again = simulate_drop(p, mat=True, duration_s=0.06, pre_trigger_s=0.01)
+    assert REDUCTION_CACHE.hits == hits + 1
+    np.testing.assert_array_equal(again.recording.data, run[None].recording.data)

@@ -38,25 +38,28 @@ from dropkit.sim.impacts import (  # noqa: F401  (contact_episodes: public here 
     major_impacts,
 )
 from dropkit.sim.integrate import (
-    SIM_BLAS_THREADS,
+    SIM_BLAS_THREADS,  # noqa: F401  (re-exported)
     ContactHistory,
     ModalStateSpace,
     WheelDrop,
     integrate_contact,
+    one_blas_thread,
     track_response,
 )
-from dropkit.sim.layers import section_name
+from dropkit.sim.layers import resolve_layers, section_name
 from dropkit.sim.params import TrackParams, load_params
 from dropkit.sim.reduction import (  # noqa: F401  (re-exported: public here too)
     DEFAULT_F_MAX_HZ,
     DEFAULT_KRYLOV_DEPTH,
     DEFAULT_N_SHIFTS,
     OUTPUTS,
+    REDUCTION_CACHE,
     Observation,
     _ritz,
     eigen_basis,
     krylov_basis,
     reduce_track,
+    reduction_key,
 )
 from dropkit.sim.track import TrackModel
 
@@ -96,6 +99,16 @@ class DropOutputs:
     base_scale: float
     base_k_n_m: float
     base_c_n_s_m: float
+
+
+@dataclass(frozen=True)
+class _ReducedDrop:
+    """What :data:`dropkit.sim.reduction.REDUCTION_CACHE` keeps per track: the reduced track,
+    its outputs, and the name of the link landing on the base."""
+
+    track: ModalStateSpace
+    outputs: DropOutputs
+    base_link: str
 
 
 def _multiple_of(w: np.ndarray, rows: list[np.ndarray]) -> tuple[int, float] | None:
@@ -179,6 +192,11 @@ class DropSimulation:
         compression at the lowest point); NaN with fewer than two major impacts.
     runtime_s : float
         Model build + reduction + solve + recording, s (wall, in process).
+    timings_s : dict
+        The parts of ``runtime_s``: ``build_s`` (assembly), ``reduce_s`` (basis and
+        projection), ``modes_s`` (complex modes), all 0 when the reduced track came from
+        :data:`dropkit.sim.reduction.REDUCTION_CACHE`; ``solve_s`` (contact loop),
+        ``record_s`` (outputs, DAQ, impacts), s.
     history : ContactHistory
         The contact loop on the internal grid (positive down), for diagnostics.
     """
@@ -305,9 +323,7 @@ def simulate_drop(
     progress : callable, optional
         Called with the fraction of the solve done.
     """
-    from threadpoolctl import threadpool_limits
-
-    with threadpool_limits(limits=SIM_BLAS_THREADS, user_api="blas"):
+    with one_blas_thread():
         return _simulate_drop(
             params, mat=mat, duration_s=duration_s, fs_out_hz=fs_out_hz,
             pre_trigger_s=pre_trigger_s, f_max_hz=f_max_hz, basis=basis, n_shifts=n_shifts,
@@ -346,15 +362,28 @@ def _simulate_drop(
     factor = decimation_factor(fs_in_hz=1.0 / dt, fs_out_hz=fs_out_hz)
     if params.drop.gravity_m_s2 <= 0 or params.drop.height_m <= 0:
         raise ModelError("a drop needs gravity > 0 and a drop height > 0")
-    timings: dict[str, float] = {}
-    model = build_track(params, mat=mat)
-    timings["build_s"] = time.perf_counter() - t_begin
-    t1 = time.perf_counter()
-    outputs = drop_outputs(model)
-    reduced = reduce_track(model, basis=basis, f_max_hz=f_max_hz, n_shifts=n_shifts,
-                           depth=krylov_depth, outputs=outputs.observation)
-    track = ModalStateSpace.from_reduced(reduced, f_max_hz=MODE_CUTOFF_FRACTION / dt)
-    timings["reduce_s"] = time.perf_counter() - t1
+    timings = {"build_s": 0.0, "reduce_s": 0.0, "modes_s": 0.0}  # stay 0 on a cache hit
+    cutoff_hz = MODE_CUTOFF_FRACTION / dt
+    layers = resolve_layers(params, mat)
+
+    def reduced_track() -> _ReducedDrop:
+        t0 = time.perf_counter()
+        model = build_track(params, mat=mat)
+        t1 = time.perf_counter()
+        outputs = drop_outputs(model)
+        reduced = reduce_track(model, basis=basis, f_max_hz=f_max_hz, n_shifts=n_shifts,
+                               depth=krylov_depth, outputs=outputs.observation)
+        t2 = time.perf_counter()
+        track = ModalStateSpace.from_reduced(reduced, f_max_hz=cutoff_hz)
+        timings.update(build_s=t1 - t0, reduce_s=t2 - t1, modes_s=time.perf_counter() - t2)
+        return _ReducedDrop(track=track, outputs=outputs, base_link=model.base_link)
+
+    # the key holds the resolved stack: mat=None with a mat in the stack is mat=True
+    key = reduction_key(params, mat="mat" in layers, layers=layers, basis=basis,
+                        f_max_hz=f_max_hz, n_shifts=n_shifts, depth=krylov_depth,
+                        mode_cutoff_hz=cutoff_hz)
+    cached = REDUCTION_CACHE.get_or_make(key, reduced_track)
+    track, outputs = cached.track, cached.outputs
     contact = hertz_for(params)
     wheel = WheelDrop(params.wheel.mass_kg, params.drop.height_m, params.drop.gravity_m_s2)
 
@@ -418,13 +447,13 @@ def _simulate_drop(
           for row, pos in outputs.levels),
         Channel("base_force", position="base", quantity="force", unit_in="N"),
     )
-    sec = section if section is not None else section_name(model.layers)
+    sec = section if section is not None else section_name(layers)
     meta = {
         "section": sec,
         "source": "dropkit.sim.drop.simulate_drop",
-        "mat": model.mat,
-        "layers": list(model.layers),
-        "base_link": model.base_link,
+        "mat": "mat" in layers,
+        "layers": list(layers),
+        "base_link": cached.base_link,
         "params": params.to_dict(),
         "params_hash": params.params_hash(),
         "basis": basis,
@@ -440,7 +469,7 @@ def _simulate_drop(
     }
     rec = Recording(
         data=data, fs_hz=fs_out_hz, channels=channels, meta=meta, flags=("simulated",),
-        history=(f"simulate_drop(layers={','.join(model.layers)}, basis={basis}, "
+        history=(f"simulate_drop(layers={','.join(layers)}, basis={basis}, "
                  f"n_modes={track.n_modes}, dt_s={dt:g}, fs_out_hz={fs_out_hz:g})",),
     )
 
