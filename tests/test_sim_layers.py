@@ -105,7 +105,8 @@ def test_mat_loss_factor() -> None:
     ("pad,sleeper,ballast", "exactly one base"),
     ("pad,sleeper,subgrade,ballast", "must be the last"),
     ("pad,sleeper,ballast,rigid", "cannot rest directly"),
-    ("sleeper,ballast,subgrade", "two masses"),
+    ("sleeper,ballast,subgrade", "directly under the rail"),
+    ("pad,sleeper,sleeper,subgrade", "more than once"),
     ("pad,ballast,mat,mat,subgrade", "more than once"),
     ("pad,usp,sleeper,ballast,subgrade", "interface"),
 ])
@@ -131,6 +132,7 @@ def test_mat_shorthand_and_registry() -> None:
     assert set(registry()) == {"pad", "sleeper", "usp", "ballast", "mat", "subgrade", "deck",
                                "rigid"}
     validate_stack(["pad", "sleeper", "usp", "ballast", "mat", "rigid"])
+    validate_stack(["pad", "sleeper", "deck"])  # the deck's bed spring under the sleeper
     # a TOML file without [stack] (written before the layer stack) loads with the default
     assert BASE.stack.layers == ("pad", "sleeper", "ballast", "subgrade")
 

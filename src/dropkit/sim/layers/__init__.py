@@ -166,9 +166,11 @@ def validate_stack(layers: Sequence[str], *, key: str = "stack.layers") -> None:
             raise ModelError(f"parameter {key}: {prev_kind!r} (a mass) cannot rest directly on "
                              f"the {name!r} base; put a resilient layer (e.g. mat) between")
         if top == "node" and prev == "node":
-            what = "the rail" if prev_kind == "the rail" else repr(prev_kind)
-            raise ModelError(f"parameter {key}: {what} and {name!r} would be two masses in a "
-                             "row; a resilient layer must separate them")
+            if prev_kind == "the rail":
+                raise ModelError(f"parameter {key}: {name!r} directly under the rail; the rail "
+                                 "rests on a resilient layer first (pad)")
+            raise ModelError(f"parameter {key}: {prev_kind!r} and {name!r} would be two masses "
+                             "in a row; a resilient layer must separate them")
         if top == "link" and prev == "link" and not prev_interface:
             raise ModelError(f"parameter {key}: {name!r} directly below {prev_kind!r}: two "
                              "resilient layers in a row need an interface node")
