@@ -1,7 +1,8 @@
 """Track, wheel and drop parameters of the simulator: one frozen, hashable parameter set.
 
-The shipped set ``data/paper_table1.toml`` is Hou et al. Table 1 completed by dropkit
-(every value carries its source there). SI units throughout; names carry the unit.
+The shipped set ``data/paper_table1.toml`` is Hou et al. Table 1, completed where the paper gives
+no value (every value carries its source there; ``docs/model.md`` tabulates them). SI units
+throughout; names carry the unit.
 
 >>> p = load_params(overrides={"rail.element_length_m": 0.3, "mat.damping_n_s_m": "1.36e6"})
 >>> p.rail.element_length_m
@@ -29,7 +30,7 @@ from typing import Any
 
 from dropkit.errors import ModelError
 
-#: the shipped parameter set (Hou et al. Table 1 + dropkit)
+#: the shipped parameter set (Hou et al. Table 1, completed by dropkit choices)
 SHIPPED_PARAMS = "paper_table1.toml"
 #: the shipped reading of Hou et al. (the shipped set with the departures that reproduce the
 #: paper most closely, each argued in the file): ``load_params(shipped_path(HOU_READING))``
@@ -106,7 +107,7 @@ class RailParams:
 
 @dataclass(frozen=True)
 class SupportParams:
-    """Support positions x = first_m + spacing_m · j (dropkit: drop at mid-span)."""
+    """Support positions x = first_m + spacing_m · j (dropkit choice: the drop point mid-span)."""
 
     spacing_m: float
     first_m: float
@@ -514,9 +515,9 @@ def load_params(path: str | Path | None = None, *,
     ----------
     path : str or Path, optional
         A TOML parameter file with the sections of :class:`TrackParams`. None: the shipped set
-        (Hou et al. Table 1 + dropkit, ``dropkit/sim/data/paper_table1.toml``). A file must give
-        every key that has no default; absent optional keys (``ballast.mass_kg``, …) mean
-        "computed".
+        (Hou et al. Table 1 + dropkit choices, ``dropkit/sim/data/paper_table1.toml``). A file
+        must give every key that has no default; absent optional keys (``ballast.mass_kg``, …)
+        mean "computed".
     overrides : mapping, optional
         ``{"section.key": value}``; string values are parsed as TOML values when possible.
 
