@@ -31,9 +31,7 @@ PATTERNS = {
 #: PENDING, to be emptied when their owners' branches land: files still carrying leaks, fixed on
 #: another branch. Each must still have a hit (``test_pending_list_is_current``), so the list
 #: cannot go stale; every other file must have none.
-PENDING: frozenset[str] = frozenset({
-    "src/dropkit/sim/data/paper_table1.toml",
-})
+PENDING: frozenset[str] = frozenset()
 
 
 def _files() -> list[Path]:

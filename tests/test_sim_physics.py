@@ -15,8 +15,9 @@ Each check has a truth outside the recording code that produced the channels:
 - the headline simulator numbers of the documentation (``docs/decisions.md``,
   ``docs/verification.md``) with tolerances stated per number.
 
-The parameter set is the shipped one with ``ballast.pyramid = "isolated"`` given explicitly,
-so a change of that default elsewhere does not move these numbers.
+The parameter set is the shipped one with the earlier defaults given explicitly
+(``ballast.pyramid = "isolated"``, ``mat.stiffness_n_m = 2.8544e7``: the mat on the full
+pyramid base), so the geometry defaults do not move these numbers.
 """
 
 from __future__ import annotations
@@ -29,8 +30,8 @@ from dropkit.sim import load_params, simulate_drop
 
 G = 9.80665
 PRE_S = 0.05
-#: the shipped set as the headline numbers were computed with it
-OVERRIDES = {"ballast.pyramid": "isolated"}
+#: the shipped set as the headline numbers were computed with it (the earlier defaults)
+OVERRIDES = {"ballast.pyramid": "isolated", "mat.stiffness_n_m": 2.8544e7}
 
 #: Headline numbers (0.1 m mesh, dt 2e-5 s) and tolerances. Peak force: mesh 0.1 → 0.05 m moves
 #: it 0.2 %, dt 2e-5 → 5e-6 s 0.04 % (docs/verification.md), so 1 %; the acceleration peaks are

@@ -5,10 +5,11 @@ settings — so it can be mapped over recordings by any engine; sections only ag
 
 Processing of one drop (Hou et al. §3–4):
 impacts on the trigger channel → event window from the first onset (one :class:`WindowSpec` for
-all) → per position (first acceleration channel) band energy levels of the event, of the whole
-pre-trigger and of the record's tail after the event window → per-band SNR with its confidence
-bound (:mod:`dropkit.dsp.quality`). A section averages the drops per position (energy mean by
-default), flags clipped channels and unrepeatable drops, and builds the peak table (Table 2).
+all) → per position and quantity (first channel of each) band energy levels of the event, of the
+whole pre-trigger and of the record's tail after the event window → per-band SNR with its
+confidence bound (:mod:`dropkit.dsp.quality`). A section averages the drops per position (energy
+mean by default), flags clipped channels and unrepeatable drops, and builds the peak table
+(Table 2).
 """
 
 from __future__ import annotations
@@ -81,12 +82,21 @@ def _recording_id(rec: Recording) -> str:
     return f"{rec.meta.get('section', 'section')}-{rec.meta.get('drop', '?')}"
 
 
+def level_key(position: str, quantity: str) -> str:
+    """Key of a channel's levels and IL: the position for acceleration (``"rail"``), else
+    position and quantity (``"base_force"``, ``"wheel_displacement"``)."""
+    return position if quantity == "acceleration" else f"{position}_{quantity}"
+
+
 def _position_rows(rec: Recording) -> dict[str, int]:
-    """First acceleration channel per position (the channel ``rec.signal(position)`` returns)."""
+    """First channel per position and quantity (:func:`level_key`; for acceleration the
+    channel ``rec.signal(position)`` returns). Levels of other quantities are in dB re 1e-6 of
+    their SI unit (1e-6 N for a force); an insertion loss does not depend on the reference."""
     rows: dict[str, int] = {}
     for i, c in enumerate(rec.channels):
-        if c.quantity == "acceleration" and c.position not in rows:
-            rows[c.position] = i
+        key = level_key(c.position, c.quantity)
+        if key not in rows:
+            rows[key] = i
     return rows
 
 

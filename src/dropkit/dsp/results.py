@@ -66,7 +66,8 @@ class RecordingAnalysis:
     impacts : Impacts
     window : WindowSpec
     levels : mapping position → BandLevels
-        Event levels (first acceleration channel per position).
+        Event levels (first channel per position and quantity, keyed by
+        :func:`dropkit.dsp.campaign.level_key`: ``rail``, …, ``base_force``).
     noise_levels : mapping position → BandLevels
         Levels of the whole pre-trigger (up to the guard before the onset).
     snr : mapping position → BandSNR

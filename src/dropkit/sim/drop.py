@@ -4,9 +4,11 @@
 reduces it to a small basis, integrates the rigid wheel falling onto it through the Hertz
 contact (:mod:`dropkit.sim.integrate`), and records the channels a field acquisition would
 (:mod:`dropkit.sim.daq`): wheel displacement, contact force, rail acceleration at the drop
-point, acceleration of the nearest sleeper and of the ballast under it. All motion channels
-are positive **upwards** (accelerometer convention); the contact force is positive in
-compression.
+point, acceleration of every recorded level of the support nearest to it (sleeper, ballast,
+deck: :func:`drop_outputs`), and the force transmitted into the base below the lowest resilient
+layer at that support. All motion channels are positive **upwards** (accelerometer convention);
+forces are positive in compression (the contact force pushing the rail down, the base force
+pushing the base down).
 
 The reduction (Krylov or eigen basis, the outputs) is :mod:`dropkit.sim.reduction`; the
 complex modes of the projected system (non-proportional damping) are then integrated exactly
@@ -44,6 +46,7 @@ from dropkit.sim.integrate import (
     one_blas_thread,
     track_response,
 )
+from dropkit.sim.layers import resolve_layers, section_name
 from dropkit.sim.params import TrackParams, load_params
 from dropkit.sim.reduction import (  # noqa: F401  (re-exported: public here too)
     DEFAULT_F_MAX_HZ,
@@ -58,6 +61,7 @@ from dropkit.sim.reduction import (  # noqa: F401  (re-exported: public here too
     reduce_track,
     reduction_key,
 )
+from dropkit.sim.track import TrackModel
 
 #: internal steps per output sample (dt = 1/(5 fs_out) = 2e-5 s at 10 kHz: converged to
 #: 0.03 % in peak force against dt = 1e-5 and 5e-6 s, tests/test_sim_drop.py)
@@ -65,6 +69,88 @@ DEFAULT_OVERSAMPLING = 5
 #: complex modes above this fraction of the internal rate go to the static residual (they
 #: cannot be resolved on the grid; with the defaults none is dropped: the highest is ≈ 20 kHz)
 MODE_CUTOFF_FRACTION = 0.4
+
+
+@dataclass(frozen=True)
+class DropOutputs:
+    """What a simulated drop records besides wheel displacement and contact force.
+
+    Attributes
+    ----------
+    observation : Observation
+        Displacement rows for the reduction: ``rail`` (the contact point), one per recorded
+        node at the support nearest to the drop (``sleeper``, ``ballast``, ``deck``, …), and
+        ``base`` (the compression vector w of the link landing on the base) unless w is a
+        multiple of one of those rows.
+    levels : tuple of (str, str)
+        (output row, recording position) of the acceleration channels, top down.
+    base_row : str
+        The row r with w = ``base_scale`` · r.
+    base_scale : float
+        α in w = α r.
+    base_k_n_m, base_c_n_s_m : float
+        Stiffness and damping of the link landing on the base: the base force is
+        F = k w·u + c w·u̇ (compression positive, u positive up).
+    """
+
+    observation: Observation
+    levels: tuple[tuple[str, str], ...]
+    base_row: str
+    base_scale: float
+    base_k_n_m: float
+    base_c_n_s_m: float
+
+
+@dataclass(frozen=True)
+class _ReducedDrop:
+    """What :data:`dropkit.sim.reduction.REDUCTION_CACHE` keeps per track: the reduced track,
+    its outputs, and the name of the link landing on the base."""
+
+    track: ModalStateSpace
+    outputs: DropOutputs
+    base_link: str
+
+
+def _multiple_of(w: np.ndarray, rows: list[np.ndarray]) -> tuple[int, float] | None:
+    """(i, α) with w = α rows[i] to round-off, or None."""
+    for i, r in enumerate(rows):
+        rr = float(r @ r)
+        if rr > 0:
+            alpha = float(w @ r) / rr
+            if np.allclose(w, alpha * r, rtol=0.0, atol=1e-12 * float(np.max(np.abs(w)))):
+                return i, alpha
+    return None
+
+
+def drop_outputs(model: TrackModel) -> DropOutputs:
+    """The outputs of a drop on ``model`` (:class:`DropOutputs`).
+
+    Base force (dropkit choice): the force of the link that lands on the base (the subgrade
+    spring, the link onto the deck mass, or the layer on the rigid base) at the support nearest
+    to the drop point — what a load cell under that sleeper would read. Not the sum over all
+    supports: every output row joins the Krylov block of the reduction, and the sum's row is a
+    new direction (≈ +30 % basis size), while the nearest support's is the ballast DOF that is
+    there anyway (or one interface node more). Rows that are multiples of others are not
+    repeated (they would only add round-off directions to the basis).
+    """
+    x = model.drop_x_m
+    names, rows, levels = ["rail"], [model.contact_vector], [("rail", "rail")]
+    for name, pos in model.node_position.items():
+        if pos is not None:
+            names.append(name)
+            rows.append(model.unit_vector(model.node_dof_near(name, x)))
+            levels.append((name, pos))
+    j = model.nearest_support(x)
+    w = model.base_w[[j]].toarray().ravel()
+    found = _multiple_of(w, rows)
+    if found is None:
+        names.append("base")
+        rows.append(w)
+        found = (len(rows) - 1, 1.0)
+    return DropOutputs(Observation(tuple(names), np.stack(rows)), tuple(levels),
+                       base_row=names[found[0]], base_scale=found[1],
+                       base_k_n_m=float(model.base_k_n_m[j]),
+                       base_c_n_s_m=float(model.base_c_n_s_m[j]))
 
 
 # -- the drop ---------------------------------------------------------------------------------
@@ -75,9 +161,13 @@ class DropSimulation:
     Attributes
     ----------
     recording : Recording
-        Channels at ``fs_out_hz`` (wheel displacement m, contact force N, rail / sleeper /
-        ballast acceleration m/s²; motion positive up), starting ``pre_trigger_s`` before the
-        first contact; meta holds the parameter set and its hash.
+        Channels at ``fs_out_hz``: ``wheel_displacement`` (m, position wheel),
+        ``contact_force`` (N, wheel), ``rail_acceleration``, ``sleeper_acceleration``,
+        ``ballast_acceleration`` (``deck_acceleration`` on a deck; m/s², at their positions),
+        ``base_force`` (N, position base, at the support nearest to the drop:
+        :func:`drop_outputs`);
+        motion positive up, forces positive in compression; starting ``pre_trigger_s`` before
+        the first contact; meta holds the parameter set, its hash and the stack.
     impacts : tuple of Impact
         Major impacts (:mod:`dropkit.sim.impacts`: contact episodes separated by flights
         above :data:`MIN_FLIGHT_M`), times in recording time (s from the first sample).
@@ -89,10 +179,17 @@ class DropSimulation:
         Max rise of the wheel above the rail surface in the first flight above
         :data:`MIN_FLIGHT_M` (between the 1st and the 2nd major impact), mm.
     peak_rail_m_s2, peak_sleeper_m_s2, peak_ballast_m_s2 : float
-        Max |acceleration| of the recorded channels, m/s².
+        Max |acceleration| of the recorded channels, m/s² (NaN for a level the stack lacks).
     impact_peaks_m_s2 : dict
-        Per position, the max |acceleration| recorded during each major impact window (from
-        its onset to the next onset), m/s² (Hou et al. Table 2).
+        Per acceleration position, the max |acceleration| recorded during each major impact
+        window (from its onset to the next onset), m/s² (Hou et al. Table 2).
+    peak_base_force_n : float
+        Max base force at the support nearest to the drop, N.
+    first_rise_mm : float
+        The first bounce as a plot of the wheel displacement shows it (Hou et al. Fig. 8): the
+        wheel's highest point between the 1st and the 2nd major impact minus its lowest point
+        in the 1st, mm (the gap bounce ``first_bounce_mm`` plus the track's and the contact's
+        compression at the lowest point); NaN with fewer than two major impacts.
     runtime_s : float
         Model build + reduction + solve + recording, s (wall, in process).
     timings_s : dict
@@ -118,6 +215,8 @@ class DropSimulation:
     dt_s: float
     history: ContactHistory = field(repr=False)
     timings_s: dict[str, float] = field(default_factory=dict)
+    peak_base_force_n: float = 0.0
+    first_rise_mm: float = math.nan
 
     @property
     def n_impacts(self) -> int:
@@ -128,6 +227,7 @@ class DropSimulation:
         return {
             "section": meta.get("section"),
             "mat": meta["mat"],
+            "layers": list(meta["layers"]),
             "params_hash": meta["params_hash"],
             "impacts": [i.to_dict() for i in self.impacts],
             "n_impacts": self.n_impacts,
@@ -136,11 +236,13 @@ class DropSimulation:
             "flights_mm": list(self.flights_mm),
             "min_flight_mm": MIN_FLIGHT_M * 1e3,
             "first_bounce_mm": self.first_bounce_mm,
+            "first_rise_mm": _finite_or_none(self.first_rise_mm),
             "peak_force_n": max((i.peak_force_n for i in self.impacts), default=0.0),
-            "peak_rail_m_s2": self.peak_rail_m_s2,
-            "peak_sleeper_m_s2": self.peak_sleeper_m_s2,
-            "peak_ballast_m_s2": self.peak_ballast_m_s2,
+            "peak_rail_m_s2": _finite_or_none(self.peak_rail_m_s2),
+            "peak_sleeper_m_s2": _finite_or_none(self.peak_sleeper_m_s2),
+            "peak_ballast_m_s2": _finite_or_none(self.peak_ballast_m_s2),
             "impact_peaks_m_s2": self.impact_peaks_m_s2,
+            "peak_base_force_n": self.peak_base_force_n,
             "n_modes": self.n_modes,
             "basis": meta["basis"],
             "dt_s": self.dt_s,
@@ -150,6 +252,18 @@ class DropSimulation:
             "runtime_s": self.runtime_s,
             "timings_s": self.timings_s,
         }
+
+
+def _finite_or_none(x: float) -> float | None:
+    """``x``, or None when it is NaN (JSON has no NaN)."""
+    return None if math.isnan(x) else x
+
+
+def _peak(rec: Recording, position: str) -> float:
+    """Max |acceleration| at ``position``, m/s² (NaN when the stack has no such level)."""
+    if position not in rec.positions:
+        return math.nan
+    return float(np.max(np.abs(rec.signal(position))))
 
 
 def hertz_for(params: TrackParams) -> HertzContact:
@@ -164,7 +278,7 @@ def hertz_for(params: TrackParams) -> HertzContact:
 def simulate_drop(
     params: TrackParams | str | PathLike[str],
     *,
-    mat: bool,
+    mat: bool | None = None,
     duration_s: float = 0.5,
     fs_out_hz: float = 10_000.0,
     pre_trigger_s: float = 0.1,
@@ -184,8 +298,9 @@ def simulate_drop(
     params : TrackParams or path
         Parameter set (:func:`dropkit.sim.params.load_params`), or the path of a TOML
         parameter file.
-    mat : bool
-        With the ballast mat (keyword-only, no default).
+    mat : bool, optional
+        Stack shorthand (:func:`dropkit.sim.track.build_track`): True with the ballast mat,
+        False without, None (default) the stack of ``params`` as listed.
     duration_s : float
         Length of the record, s (pre-trigger included).
     fs_out_hz : float
@@ -203,7 +318,8 @@ def simulate_drop(
     start : {"contact", "release"}
         Start the integration at the first touch with √(2 g h), or at the release.
     section : str, optional
-        Section name written to the recording's meta.
+        Section name written to the recording's meta (default
+        :func:`dropkit.sim.layers.section_name`).
     progress : callable, optional
         Called with the fraction of the solve done.
     """
@@ -219,7 +335,7 @@ def simulate_drop(
 def _simulate_drop(
     params: TrackParams | str | PathLike[str],
     *,
-    mat: bool,
+    mat: bool | None,
     duration_s: float,
     fs_out_hz: float,
     pre_trigger_s: float,
@@ -248,21 +364,26 @@ def _simulate_drop(
         raise ModelError("a drop needs gravity > 0 and a drop height > 0")
     timings = {"build_s": 0.0, "reduce_s": 0.0, "modes_s": 0.0}  # stay 0 on a cache hit
     cutoff_hz = MODE_CUTOFF_FRACTION / dt
+    layers = resolve_layers(params, mat)
 
-    def reduced_track() -> ModalStateSpace:
+    def reduced_track() -> _ReducedDrop:
         t0 = time.perf_counter()
         model = build_track(params, mat=mat)
         t1 = time.perf_counter()
+        outputs = drop_outputs(model)
         reduced = reduce_track(model, basis=basis, f_max_hz=f_max_hz, n_shifts=n_shifts,
-                               depth=krylov_depth)
+                               depth=krylov_depth, outputs=outputs.observation)
         t2 = time.perf_counter()
         track = ModalStateSpace.from_reduced(reduced, f_max_hz=cutoff_hz)
         timings.update(build_s=t1 - t0, reduce_s=t2 - t1, modes_s=time.perf_counter() - t2)
-        return track
+        return _ReducedDrop(track=track, outputs=outputs, base_link=model.base_link)
 
-    key = reduction_key(params, mat=mat, basis=basis, f_max_hz=f_max_hz, n_shifts=n_shifts,
-                        depth=krylov_depth, mode_cutoff_hz=cutoff_hz)
-    track = REDUCTION_CACHE.get_or_make(key, reduced_track)
+    # the key holds the resolved stack: mat=None with a mat in the stack is mat=True
+    key = reduction_key(params, mat="mat" in layers, layers=layers, basis=basis,
+                        f_max_hz=f_max_hz, n_shifts=n_shifts, depth=krylov_depth,
+                        mode_cutoff_hz=cutoff_hz)
+    cached = REDUCTION_CACHE.get_or_make(key, reduced_track)
+    track, outputs = cached.track, cached.outputs
     contact = hertz_for(params)
     wheel = WheelDrop(params.wheel.mass_kg, params.drop.height_m, params.drop.gravity_m_s2)
 
@@ -289,7 +410,15 @@ def _simulate_drop(
 
     # responses (positive down) on the history grid; record sample j (internal) is history
     # index i_touch − n_pre + j; before the history the track is at rest and the wheel falls
-    acc = track_response(track, hist.force_n, dt_s=dt, quantity="acceleration")
+    level_rows = [row for row, _ in outputs.levels]
+    acc = track_response(track, hist.force_n, dt_s=dt, quantity="acceleration",
+                         names=level_rows)
+    base = [outputs.base_row]
+    base_force = -outputs.base_scale * (  # on down-positive DOFs: w·d = −(compression)
+        outputs.base_k_n_m * track_response(track, hist.force_n, dt_s=dt,
+                                            quantity="displacement", names=base)
+        + outputs.base_c_n_s_m * track_response(track, hist.force_n, dt_s=dt,
+                                                quantity="velocity", names=base))
     n_int = n_rec + filt.taps.size  # a filter length past the record end: no end effect
     idx = i_touch - n_pre + np.arange(n_int)
     lead = idx < 0
@@ -305,9 +434,8 @@ def _simulate_drop(
     internal = np.vstack([
         -wheel_z,  # up positive
         on_record(hist.force_n, 0.0),
-        -on_record(acc[0], 0.0),
-        -on_record(acc[1], 0.0),
-        -on_record(acc[2], 0.0),
+        *(-on_record(a, 0.0) for a in acc),
+        *(on_record(f, 0.0) for f in base_force),
     ])
     data = acquire(internal, filt)[:, : n_rec // factor]
     t_rec0 = float(t_int[0])  # time from release of record sample 0
@@ -315,15 +443,17 @@ def _simulate_drop(
     channels = (
         Channel("wheel_displacement", position="wheel", quantity="displacement", unit_in="m"),
         Channel("contact_force", position="wheel", quantity="force", unit_in="N"),
-        Channel("rail_acceleration", position="rail", quantity="acceleration"),
-        Channel("sleeper_acceleration", position="sleeper", quantity="acceleration"),
-        Channel("ballast_acceleration", position="ballast", quantity="acceleration"),
+        *(Channel(f"{row}_acceleration", position=pos, quantity="acceleration")
+          for row, pos in outputs.levels),
+        Channel("base_force", position="base", quantity="force", unit_in="N"),
     )
-    sec = section if section is not None else ("sim-mat" if mat else "sim-nomat")
+    sec = section if section is not None else section_name(layers)
     meta = {
         "section": sec,
         "source": "dropkit.sim.drop.simulate_drop",
-        "mat": bool(mat),
+        "mat": "mat" in layers,
+        "layers": list(layers),
+        "base_link": cached.base_link,
         "params": params.to_dict(),
         "params_hash": params.params_hash(),
         "basis": basis,
@@ -335,12 +465,12 @@ def _simulate_drop(
         "pre_trigger_s": n_pre * dt,
         "t_release_s": -t_rec0,
         "t_first_contact_s": t_touch - t_rec0,
-        "sign": "motion positive up; contact force positive in compression",
+        "sign": "motion positive up; contact and base force positive in compression",
     }
     rec = Recording(
         data=data, fs_hz=fs_out_hz, channels=channels, meta=meta, flags=("simulated",),
-        history=(f"simulate_drop(mat={bool(mat)}, basis={basis}, n_modes={track.n_modes}, "
-                 f"dt_s={dt:g}, fs_out_hz={fs_out_hz:g})",),
+        history=(f"simulate_drop(layers={','.join(layers)}, basis={basis}, "
+                 f"n_modes={track.n_modes}, dt_s={dt:g}, fs_out_hz={fs_out_hz:g})",),
     )
 
     # impacts and bounce from the internal grid (exact contact state, not the filtered one)
@@ -351,11 +481,15 @@ def _simulate_drop(
         contacts[0] = replace(contacts[0], t_s=t_touch - t_rec0)
         impacts[0] = replace(impacts[0], t_s=t_touch - t_rec0)
     first_bounce = summary.first_bounce_m * 1e3
+    rise = math.nan
+    if len(impacts) >= 2:
+        a, b = (int(round(i.t_s / dt)) for i in impacts[:2])
+        rise = float(np.max(wheel_z[a:b]) - np.min(wheel_z[a:b])) * 1e3
     onsets = [int(round(i.t_s * fs_out_hz)) for i in impacts] + [rec.n_samples]
     peaks_per = {
         pos: [float(np.max(np.abs(rec.signal(pos)[a:max(b, a + 1)]))) for a, b in
               zip(onsets[:-1], onsets[1:], strict=True)]
-        for pos in OUTPUTS
+        for _, pos in outputs.levels
     }
     timings["record_s"] = time.perf_counter() - t3
     runtime = time.perf_counter() - t_begin
@@ -365,13 +499,15 @@ def _simulate_drop(
         contacts=tuple(contacts),
         flights_mm=tuple(f * 1e3 for f in summary.flights_m),
         first_bounce_mm=first_bounce,
-        peak_rail_m_s2=float(np.max(np.abs(rec.signal("rail")))),
-        peak_sleeper_m_s2=float(np.max(np.abs(rec.signal("sleeper")))),
-        peak_ballast_m_s2=float(np.max(np.abs(rec.signal("ballast")))),
+        peak_rail_m_s2=_peak(rec, "rail"),
+        peak_sleeper_m_s2=_peak(rec, "sleeper"),
+        peak_ballast_m_s2=_peak(rec, "ballast"),
         impact_peaks_m_s2=peaks_per,
         runtime_s=runtime,
         n_modes=track.n_modes,
         dt_s=dt,
         history=hist,
         timings_s=timings,
+        peak_base_force_n=float(np.max(rec.signal("base_force", quantity=None))),
+        first_rise_mm=rise,
     )
