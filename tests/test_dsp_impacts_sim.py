@@ -50,7 +50,10 @@ def sims() -> dict[tuple[float, str, bool], DropSimulation]:
     """One 0.5 s simulation per case (≈ 0.5 s each), shared by the tests of this module."""
     out = {}
     for mass, pyramid, mat in CASES:
-        params = load_params(overrides={"wheel.mass_kg": mass, "ballast.pyramid": pyramid})
+        # the mat stiffness is pinned at the value the cases were chosen with (the isolated
+        # pyramid's base area; the shipped default is the bounded area since)
+        params = load_params(overrides={"wheel.mass_kg": mass, "ballast.pyramid": pyramid,
+                                        "mat.stiffness_n_m": 2.8544e7})
         out[mass, pyramid, mat] = simulate_drop(params, mat=mat, duration_s=DURATION_S)
     return out
 

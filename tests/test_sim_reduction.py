@@ -61,8 +61,14 @@ def test_general_observation_matches_the_direct_receptance(coarse_mat) -> None:
         for i, row in enumerate(obs.matrix):
             assert _reduced(red, i, 0.0).real == pytest.approx(_direct(m, row, 0.0).real,
                                                                rel=1e-8)
-            err = [abs(_reduced(red, i, f) / _direct(m, row, f) - 1)
-                   for f in np.geomspace(2.0, 2000.0, 40)]
+            fs = np.geomspace(2.0, 2000.0, 40)
+            direct = np.array([_direct(m, row, f) for f in fs])
+            reduced = np.array([_reduced(red, i, f) for f in fs])
+            # relative error, judged against at least a tenth of the largest response: a far
+            # output passes near a node (the far sleeper at 69 Hz: 5 % of its peak), where a
+            # relative error says nothing of the basis
+            scale = np.maximum(np.abs(direct), 0.1 * np.abs(direct).max())
+            err = np.abs(reduced - direct) / scale
             assert math.sqrt(np.mean(np.square(err))) < 0.01
 
 

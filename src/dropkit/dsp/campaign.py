@@ -88,12 +88,21 @@ def level_key(position: str, quantity: str) -> str:
     return position if quantity == "acceleration" else f"{position}_{quantity}"
 
 
+#: quantities whose band levels are taken besides acceleration, at a known position: the ones a
+#: computed insertion loss is stated in (force or velocity below a resilient layer, DIN 45673-4,
+#: ISO 14837-1) and the wheel's displacement
+LEVEL_QUANTITIES = ("acceleration", "velocity", "displacement", "force")
+
+
 def _position_rows(rec: Recording) -> dict[str, int]:
     """First channel per position and quantity (:func:`level_key`; for acceleration the
     channel ``rec.signal(position)`` returns). Levels of other quantities are in dB re 1e-6 of
     their SI unit (1e-6 N for a force); an insertion loss does not depend on the reference."""
     rows: dict[str, int] = {}
     for i, c in enumerate(rec.channels):
+        if c.quantity != "acceleration" and (c.quantity not in LEVEL_QUANTITIES
+                                             or c.position == "other"):
+            continue  # a trigger, voltage or temperature channel has no vibration level
         key = level_key(c.position, c.quantity)
         if key not in rows:
             rows[key] = i
