@@ -268,13 +268,17 @@ class _Assembler:
         self.vals: dict[str, list[np.ndarray]] = {"M": [], "C": [], "K": []}
 
     def add(self, which: str, dofs: np.ndarray, mat: np.ndarray) -> None:
+        """``mat`` on ``dofs`` (rows and columns; DOFs < 0 are fixed and dropped)."""
         keep = dofs >= 0
-        d = dofs[keep]
-        m = mat[np.ix_(keep, keep)]
-        r, c = np.meshgrid(d, d, indexing="ij")
-        self.rows[which].append(r.ravel())
-        self.cols[which].append(c.ravel())
-        self.vals[which].append(m.ravel())
+        d, m = (dofs, mat) if keep.all() else (dofs[keep], mat[keep][:, keep])
+        self.add_entries(which, np.repeat(d, d.size), np.tile(d, d.size), m.ravel())
+
+    def add_entries(self, which: str, rows: np.ndarray, cols: np.ndarray,
+                    vals: np.ndarray) -> None:
+        """COO entries, in order (duplicates are summed in the order they were added)."""
+        self.rows[which].append(rows)
+        self.cols[which].append(cols)
+        self.vals[which].append(vals)
 
     def link(self, dofs: np.ndarray, weights: np.ndarray, k: float, c: float) -> None:
         """Spring-damper acting on the relative displacement weights · u[dofs]."""
@@ -362,10 +366,13 @@ def build_track(params: TrackParams, *, mat: bool | None = None) -> TrackModel:
 
     asm = _Assembler()
     el = beam_element(r, le)
-    for e in range(n_el):
-        dofs = np.array([w_dof[e], t_dof[e], w_dof[e + 1], t_dof[e + 1]])
-        asm.add("K", dofs, el.stiffness)
-        asm.add("M", dofs, el.mass)
+    # every element at once, element by element in x (the order the entries are summed in)
+    edofs = np.column_stack([w_dof[:-1], t_dof[:-1], w_dof[1:], t_dof[1:]])  # (n_el, 4)
+    er, ec = np.repeat(edofs, 4, axis=1), np.tile(edofs, (1, 4))  # entry (a, b) at 4a + b
+    ok = (er >= 0) & (ec >= 0)
+    for which, emat in (("K", el.stiffness), ("M", el.mass)):
+        ev = np.broadcast_to(emat.ravel(), er.shape)
+        asm.add_entries(which, er[ok], ec[ok], ev[ok])
 
     fields = dict(
         params=params, mat="mat" in layers, node_x_m=node_x, rail_w_dof=w_dof,
