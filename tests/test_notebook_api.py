@@ -101,15 +101,28 @@ def test_section_and_recording_plots(results) -> None:  # noqa: ANN001
     assert ax.get_ylabel() == "m/s^2"
 
 
+def test_band_levels_plot_draws_the_levels() -> None:
+    from dropkit.dsp.iec61260 import third_octave_bands
+    from dropkit.dsp.levels import band_levels
+
+    fs = 10_000.0
+    t = np.arange(int(fs)) / fs
+    lv = band_levels(np.sin(2 * np.pi * 100 * t), fs_hz=fs, bands=third_octave_bands(20, 400),
+                     position="rail")
+    ax = lv.plot()
+    ys = [y for line in ax.lines for y in np.asarray(line.get_ydata(), dtype=float)]
+    assert np.nanmax(ys) == pytest.approx(np.max(lv.level_db))
+
+
 def test_receptance_plot() -> None:
     from dropkit.report.plots import receptance
     from dropkit.sim.params import load_params
     from dropkit.sim.receptance import receptance as compute
 
     r = compute(load_params(), mat=False, at="midspan", freq_hz=np.geomspace(20, 400, 30))
-    ax = receptance(r)
-    np.testing.assert_array_equal(ax.lines[0].get_ydata(), r.magnitude_m_per_n)
-    assert ax.get_yscale() == "log" and ax.get_ylabel() == "|H| (m/N)"
+    for ax in (receptance(r), r.plot()):
+        np.testing.assert_array_equal(ax.lines[0].get_ydata(), r.magnitude_m_per_n)
+        assert ax.get_yscale() == "log" and ax.get_ylabel() == "|H| (m/N)"
 
 
 def test_dir_lists_the_entry_points() -> None:

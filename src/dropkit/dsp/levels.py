@@ -92,6 +92,12 @@ class BandLevels:
     clipped: bool = False
     flags: tuple[str, ...] = field(default=())
 
+    def plot(self, ax: Any = None) -> Any:
+        """The band levels (matplotlib, :func:`dropkit.report.plots.band_levels`); the Axes."""
+        from dropkit.report.plots import band_levels
+
+        return band_levels(self, ax)
+
     def __post_init__(self) -> None:
         arr = np.array(self.energy_m2_s3, dtype=np.float64, copy=True)
         arr.setflags(write=False)

@@ -73,6 +73,18 @@ def recording(rec: Any, ax: Any = None, *, channels: Sequence[str] | None = None
     return axis
 
 
+def band_levels(lv: Any, ax: Any = None) -> Any:
+    """Energy levels of one :class:`~dropkit.dsp.levels.BandLevels` per band (dB re a0)."""
+    (axis,) = _axes(ax, 1)
+    b = lv.bands
+    fg.draw_levels(axis, fg.LevelsPanel(lv.position or lv.channel or "signal", b.centre_hz,
+                                        lv.level_db, np.full(len(b), np.nan),
+                                        lower_hz=b.lower_hz, upper_hz=b.upper_hz,
+                                        reliable=np.ones(len(b), dtype=bool)),
+                   reference_label=lv.channel or lv.position or "levels", treated_label=None)
+    return axis
+
+
 def section_levels(section: Any, ax: Any = None, *,
                    position: str | Sequence[str] | None = None) -> Any:
     """Mean one-third-octave levels of a :class:`~dropkit.dsp.results.SectionAnalysis`, one Axes

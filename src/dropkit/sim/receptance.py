@@ -75,6 +75,12 @@ class Receptance:
     params_hash: str
     layers: tuple[str, ...] = ()
 
+    def plot(self, ax: Any = None) -> Any:
+        """|H| against frequency, log-log, peaks marked (matplotlib); returns the Axes."""
+        from dropkit.report.plots import receptance
+
+        return receptance(self, ax)
+
     @property
     def magnitude_m_per_n(self) -> np.ndarray:
         """|H| [m/N]."""
