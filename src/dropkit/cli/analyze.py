@@ -22,7 +22,9 @@ from dropkit.cli.app import (
     LengthOpt,
     MethodOpt,
     PreOpt,
+    ReferenceOpt,
     StoreOpt,
+    TreatedOpt,
     app,
     err_console,
     print_json,
@@ -150,12 +152,8 @@ def analyze(
 @app.command(name="il")
 def il_command(
     store: StoreOpt = DEFAULT_STORE,
-    reference: Annotated[
-        str | None, typer.Option("--reference", help="Reference section (default: manifest).")
-    ] = None,
-    treated: Annotated[
-        str | None, typer.Option("--treated", help="Treated section (default: manifest).")
-    ] = None,
+    reference: ReferenceOpt = None,
+    treated: TreatedOpt = None,
     exclude: ExcludeOpt = None,
     method: MethodOpt = "fft",
     averaging: AveragingOpt = "energy",

@@ -83,6 +83,15 @@ ExcludeOpt = Annotated[
     list[str] | None,
     typer.Option("--exclude", help="Recording id to leave out (repeatable)."),
 ]
+ParamsOpt = Annotated[
+    Path | None, typer.Option("--params", help="TOML parameter set (default: paper Table 1).")
+]
+ReferenceOpt = Annotated[
+    str | None, typer.Option("--reference", help="Reference section (default: manifest).")
+]
+TreatedOpt = Annotated[
+    str | None, typer.Option("--treated", help="Treated section (default: manifest).")
+]
 SetOpt = Annotated[
     list[str] | None,
     typer.Option("--set", help="Override a parameter: section.key=value, e.g. "

@@ -16,7 +16,10 @@ import typer
 from dropkit.cli.app import (
     DEFAULT_STORE,
     JsonOpt,
+    ParamsOpt,
+    ReferenceOpt,
     StoreOpt,
+    TreatedOpt,
     app,
     console,
     err_console,
@@ -84,12 +87,8 @@ def _summary(result: Any) -> None:
 @app.command()
 def calibrate(
     store: StoreOpt = DEFAULT_STORE,
-    reference: Annotated[
-        str | None, typer.Option("--reference", help="Reference section (default: manifest).")
-    ] = None,
-    treated: Annotated[
-        str | None, typer.Option("--treated", help="Treated section (default: manifest).")
-    ] = None,
+    reference: ReferenceOpt = None,
+    treated: TreatedOpt = None,
     fit: Annotated[
         list[str] | None,
         typer.Option("--fit", help="Parameter key to fit (repeatable; default: both stages)."),
@@ -110,9 +109,7 @@ def calibrate(
     ] = "16:630",
     starts: Annotated[int, typer.Option("--starts", help="Number of starts.")] = 6,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the Latin-hypercube starts.")] = 0,
-    params_file: Annotated[
-        Path | None, typer.Option("--params", help="Parameter set to start from (TOML).")
-    ] = None,
+    params_file: ParamsOpt = None,
     scheduler: Annotated[
         str | None,
         typer.Option("--scheduler", envvar="DROPKIT_SCHEDULER",

@@ -14,6 +14,7 @@ import typer
 from dropkit.cli.app import (
     DEFAULT_STORE,
     JsonOpt,
+    ParamsOpt,
     SetOpt,
     StoreOpt,
     app,
@@ -67,9 +68,7 @@ def _print_summary(d: dict[str, Any], stored: Any, store: Path) -> None:
 
 @app.command()
 def simulate(
-    params_file: Annotated[
-        Path | None, typer.Option("--params", help="TOML parameter set (default: paper Table 1).")
-    ] = None,
+    params_file: ParamsOpt = None,
     mat: Annotated[
         bool | None,
         typer.Option("--mat/--no-mat",

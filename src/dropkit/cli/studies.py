@@ -10,6 +10,8 @@ import typer
 from dropkit.cli.app import (
     DEFAULT_STORE,
     JsonOpt,
+    ParamsOpt,
+    SetOpt,
     StoreOpt,
     app,
     console,
@@ -18,13 +20,6 @@ from dropkit.cli.app import (
     show_progress,
 )
 
-ParamsOpt = Annotated[
-    Path | None, typer.Option("--params", help="TOML parameter set (default: paper Table 1).")
-]
-SetOpt = Annotated[
-    list[str] | None,
-    typer.Option("--set", help="Override a parameter: section.key=value (repeatable)."),
-]
 WorkersOpt = Annotated[
     int | None, typer.Option("--workers", help="Worker processes of a local Dask cluster.")
 ]
