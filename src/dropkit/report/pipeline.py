@@ -169,19 +169,26 @@ class Prediction:
     track_params: Any = None  # the TrackParams behind the prediction, when known
 
 
-def _sim_info(sim_dict: Mapping[str, Any]) -> tuple[int | None, float | None]:
-    """Mode count and time step from ``DropSimulation.to_dict()`` (the names
-    ``DropSimulation.to_dict()`` uses)."""
-    def first(*keys: str) -> Any:
-        for k in keys:
-            for d in (sim_dict, sim_dict.get("model") or {}, sim_dict.get("solver") or {}):
-                if isinstance(d, Mapping) and d.get(k) is not None:
-                    return d[k]
-        return None
+@dataclass(frozen=True)
+class SimulatorMeta:
+    """What the simulator states about a prediction: the keys :func:`dropkit.sim.simulate_drop`
+    writes into a simulated recording's ``meta`` (and ``DropSimulation.to_dict()``)."""
 
-    n = first("n_modes", "modes")
-    dt = first("dt_s", "time_step_s", "dt")
-    return (None if n is None else int(n)), (None if dt is None else float(dt))
+    params: Mapping[str, Any]
+    params_hash: str | None
+    n_modes: int | None
+    dt_s: float | None
+
+    @classmethod
+    def from_meta(cls, meta: Mapping[str, Any]) -> SimulatorMeta:
+        """From a simulated recording's ``meta``; a recording not made by dropkit's simulator
+        (no such keys) gives empty values."""
+        params = meta.get("params")
+        n, dt = meta.get("n_modes"), meta.get("dt_s")
+        return cls(params=params if isinstance(params, Mapping) else {},
+                   params_hash=None if meta.get("params_hash") is None
+                   else str(meta["params_hash"]),
+                   n_modes=None if n is None else int(n), dt_s=None if dt is None else float(dt))
 
 
 def simulate_prediction(*, window: Any, bands: Any, on_step: Progress,
@@ -211,7 +218,8 @@ def simulate_prediction(*, window: Any, bands: Any, on_step: Progress,
         on_step(f"simulating the drop {'with' if mat else 'without'} mat")
         run = simulate(treated_params if mat else params, mat=mat, duration_s=duration_s,
                        pre_trigger_s=pre_trigger_s)
-        n_modes, dt_s = _sim_info(run.to_dict())
+        info = SimulatorMeta.from_meta(run.recording.meta)
+        n_modes, dt_s = info.n_modes, info.dt_s
         rec = run.recording
         rec = rec.replace(meta={**rec.meta, "id": f"{name}-1", "section": name, "drop": 1})
         analyses[name] = dsp.analyze_recordings([rec], section=name, window=window, bands=bands)
@@ -237,24 +245,22 @@ def stored_prediction(store: Any, ref: str, trt: str, *, infos: Mapping[str, Seq
     a = dsp.analyze_section(store, ref, bands=bands, window=window)
     b = dsp.analyze_section(store, trt, bands=bands, window=window)
     il = dsp.insertion_loss(a, b).to_dict()
-    meta = store.load(infos[ref][0].id).meta
-    params = meta.get("params") or meta.get("parameters") or {}
-    digest = meta.get("params_sha256") or meta.get("params_hash") or infos[ref][0].sha256
-    n_modes, dt_s = _sim_info(meta)
+    info = SimulatorMeta.from_meta(store.load(infos[ref][0].id).meta)
+    digest = info.params_hash or infos[ref][0].sha256
     inputs = tuple(InputFile(i.source, i.sha256, i.section, i.drop)
                    for s in (ref, trt) for i in infos[s])
     track_params = None
-    if meta.get("params_hash"):  # simulated by dropkit: validate when it is the shipped set
+    if info.params_hash:  # simulated by dropkit: validate when it is the shipped set
         from dropkit import sim
 
         shipped = sim.load_params()
-        if shipped.params_hash() == meta["params_hash"]:
+        if shipped.params_hash() == info.params_hash:
             track_params = shipped
     return Prediction(
         il=il, sections=(ref, trt), simulated_here=False,
         source=f"Predicted sections {ref!r} (reference) and {trt!r} (treated) from the store.",
-        params=rd.flatten_params(params) if isinstance(params, Mapping) else [],
-        params_sha256=str(digest) if digest else None, n_modes=n_modes, dt_s=dt_s,
+        params=rd.flatten_params(info.params),
+        params_sha256=str(digest) if digest else None, n_modes=info.n_modes, dt_s=info.dt_s,
         inputs=inputs, track_params=track_params,
     )
 
