@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import sqlite3
 import time
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from datetime import datetime
 from pathlib import Path
@@ -89,6 +89,10 @@ CREATE INDEX IF NOT EXISTS flags_recording ON flags (recording_id);
 """
 
 
+class CatalogBusy(StoreError):
+    """The catalog's write lock was not granted within :data:`BUSY_TIMEOUT_S`."""
+
+
 class Catalog:
     """Thin wrapper over one SQLite connection to ``catalog.sqlite``."""
 
@@ -105,7 +109,7 @@ class Catalog:
         while True:
             try:
                 return fn()
-            except sqlite3.OperationalError as exc:
+            except (sqlite3.OperationalError, CatalogBusy) as exc:
                 if "locked" not in str(exc) or time.monotonic() > deadline:
                     raise StoreError(f"{self.path}: cannot open catalog: {exc}") from exc
                 time.sleep(0.05)
@@ -145,22 +149,29 @@ class Catalog:
 
     # -- transactions ------------------------------------------------------------------------
     @contextmanager
-    def transaction(self) -> Iterator[sqlite3.Connection]:
-        """``BEGIN IMMEDIATE`` … ``COMMIT`` (rolled back on any exception)."""
-        self._con.execute("BEGIN IMMEDIATE")
+    def transaction(self, *, on_abort: Callable[[], None] | None = None
+                    ) -> Iterator[sqlite3.Connection]:
+        """``BEGIN IMMEDIATE`` … ``COMMIT``; on any exception, the commit's included,
+        ``on_abort`` runs while the write lock is still held (e.g. to remove files published
+        for the transaction: nobody else can reference them yet), then ``ROLLBACK``."""
+        self.begin()
         try:
             yield self._con
+            self.commit()
         except BaseException:
-            self._con.execute("ROLLBACK")
+            try:
+                if on_abort is not None:
+                    on_abort()
+            finally:
+                self.rollback()
             raise
-        self._con.execute("COMMIT")
 
     def begin(self) -> None:
         """``BEGIN IMMEDIATE``: take the write lock (waits up to :data:`BUSY_TIMEOUT_S`)."""
         try:
             self._con.execute("BEGIN IMMEDIATE")
         except sqlite3.OperationalError as exc:
-            raise StoreError(f"{self.path}: catalog busy: {exc}") from exc
+            raise CatalogBusy(f"{self.path}: catalog busy: {exc}") from exc
 
     def commit(self) -> None:
         self._con.execute("COMMIT")

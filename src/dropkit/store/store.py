@@ -221,11 +221,14 @@ class Store:
                 "dropkit_version": _version(), "ingested_at": _now(),
             }
             published: list[str] = []
-            self.catalog.begin()
-            try:
+
+            def unpublish() -> None:
+                for rel in published:
+                    remove(self.root / rel)
+
+            with self.catalog.transaction(on_abort=unpublish):
                 dup = self._duplicate(sha, source)
                 if dup is not None:  # the same bytes, committed meanwhile by another writer
-                    self.catalog.rollback()
                     return dup
                 publish(raw_tmp, self.root / raw_rel)
                 published.append(raw_rel)
@@ -235,13 +238,6 @@ class Store:
                 _failpoint("parquet-published")
                 self.catalog.insert_recording(row, rec.channels, rec.flags)
                 _failpoint("before-commit")
-                self.catalog.commit()
-            except BaseException:
-                # still holding the write lock: nobody else can reference these files yet
-                for rel in published:
-                    remove(self.root / rel)
-                self.catalog.rollback()
-                raise
         _failpoint("after-commit")
         return self.catalog.get(rid).as_result(source=source)
 
@@ -447,21 +443,19 @@ class Store:
         with self._flock(LOCK_SH), temp_file(self.tmp_dir, suffix=".toml") as tmp:
             tmp.write_bytes(m.source_bytes)
             fsync_file(tmp)
-            self.catalog.begin()
             published = False
-            try:
+
+            def unpublish() -> None:
+                if published and raw_rel not in self.catalog.referenced_files():
+                    remove(self.root / raw_rel)
+
+            with self.catalog.transaction(on_abort=unpublish):
                 publish(tmp, self.root / raw_rel)
                 published = True
                 self.catalog.upsert_campaign(
                     m.id, data=m.to_dict(), sections=m.sections, manifest_sha256=m.sha256,
                     manifest_source=str(m.path), now=_now(),
                 )
-                self.catalog.commit()
-            except BaseException:
-                if published and raw_rel not in self.catalog.referenced_files():
-                    remove(self.root / raw_rel)
-                self.catalog.rollback()
-                raise
 
     # -- reading -----------------------------------------------------------------------------
     def recordings(
@@ -577,11 +571,6 @@ class Store:
         )
         with temp_file(self.tmp_dir, suffix=".parquet") as tmp:
             sha = write_recording(rec, tmp, identity=_identity(rec.meta))
-            self.catalog.begin()
-            try:
+            with self.catalog.transaction():
                 publish(tmp, self.root / info.parquet_path)
                 self.catalog.set_parquet_sha256(info.id, sha)
-                self.catalog.commit()
-            except BaseException:
-                self.catalog.rollback()
-                raise
