@@ -348,3 +348,38 @@ def test_cli_bad_input_is_one_line_and_writes_nothing(sample_store, tmp_path, ar
     assert match in text, res.output
     assert "Traceback" not in res.output
     assert list(tmp_path.iterdir()) == []
+
+
+def test_evaluation_budget_bounds_what_a_fit_takes(synthetic):
+    """The progress bar's total is an upper bound of the evaluations a fit makes."""
+    from dropkit.studies.calibrate import evaluation_budget
+
+    ref, tr = synthetic
+    spec = CalibrationSpec(fit=("pad.stiffness_n_m",), starts=2, bands_hz=BANDS_HZ, max_nfev=3)
+    res = calibrate_sections(ref, tr, spec)
+    # + 4 before/after evaluations, counted outside the stages
+    assert res.n_evaluations + 4 <= evaluation_budget(spec)
+
+
+def test_ctrl_c_stops_cleanly_and_writes_nothing(sample_store, tmp_path):
+    """SIGINT during the fit: the process ends with a non-zero code, no traceback, and nothing
+    is written at --out."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    root = Path(__file__).resolve().parents[1]
+    env = os.environ | {"PYTHONPATH": str(root / "src")}
+    out = tmp_path / "p.toml"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "dropkit", "calibrate", "--store", str(sample_store),
+         "--workers", "0", "--fit", "pad.stiffness_n_m", "--starts", "1", "--out", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    time.sleep(6.0)  # imports, the analysis of both sections, the first simulations
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode != 0
+    assert "Traceback" not in err, err
+    assert list(tmp_path.iterdir()) == []

@@ -129,6 +129,7 @@ def calibrate(
         CalibrationSpec,
         calibrate_store,
         dask_evaluator,
+        evaluation_budget,
         output_paths,
         parse_band_range,
         parse_bounds,
@@ -153,17 +154,26 @@ def calibrate(
             lambda task: dask_evaluator(task, client))
         use_bar = show_progress() and not json_out
         if use_bar:
-            from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+            from rich.progress import (
+                BarColumn,
+                Progress,
+                TextColumn,
+                TimeElapsedColumn,
+                TimeRemainingColumn,
+            )
 
-            with Progress(SpinnerColumn(), TextColumn("{task.description}"),
-                          TimeElapsedColumn(), console=err_console, transient=True) as bar:
-                task = bar.add_task("calibrating", total=None)
+            budget = evaluation_budget(spec)
+            with Progress(TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn(),
+                          TextColumn("at most"), TimeRemainingColumn(), console=err_console,
+                          transient=True) as bar:
+                task = bar.add_task("calibrating", total=budget)
                 count = [0]
 
                 def tick(n: int, best: float) -> None:
                     count[0] += n
-                    bar.update(task, description=f"calibrating: {count[0]} simulations, "
-                                                 f"best chi2 {best:.1f}")
+                    bar.update(task, advance=n,
+                               description=f"calibrating: {count[0]} of at most {budget} section "
+                                           f"evaluations, best chi2 {best:.1f}")
 
                 result, a_ref, a_tr = calibrate_store(st, spec, reference=reference,
                                                       treated=treated, evaluator=factory,

@@ -33,6 +33,7 @@ from dropkit.dsp.results import SectionAnalysis
 from dropkit.dsp.window import WindowSpec
 from dropkit.studies.fit import (
     DEFAULT_MODEL_ERROR_DB,
+    LOCAL_FITS,
     SITE_BALLAST,
     SITE_FACTOR_SIGMA,
     SITE_SUBGRADE,
@@ -285,6 +286,19 @@ def validate_spec(spec: CalibrationSpec) -> None:
     if not spec.model_error_db >= 0:
         raise CalibrationError("the model-error floor must be >= 0 dB")
     build_parameters(spec, _shipped_values(spec.params_path))
+
+
+def evaluation_budget(spec: CalibrationSpec) -> int:
+    """Most section evaluations the calibration can take (progress and ETA; fits that converge
+    early take fewer): per stage with n parameters the screened starts, ``LOCAL_FITS`` fits of
+    at most ``max_nfev`` steps of n + 1 evaluations, the final Jacobian and profile probes;
+    plus the four before/after evaluations."""
+    p1, p2 = build_parameters(spec, _shipped_values(spec.params_path))
+    total = 4
+    for n in (len(p1), len(p2)):
+        if n:
+            total += spec.starts + LOCAL_FITS * spec.max_nfev * (n + 1) + (n + 1) + 2 * n + 1
+    return total
 
 
 def _ballast_key(values: Mapping[str, Any]) -> str:
