@@ -1,6 +1,6 @@
 """Benchmark: the default two-stage calibration of the sample campaign, and interval coverage.
 
-    python benchmarks/calibrate.py [--workers 2] [--starts 6] [--coverage 0]
+    python benchmarks/calibrate.py [--workers 2] [--starts 6] [--coverage 0] [--no-fit]
 
 Ingests ``sample_data/`` into a temporary store, runs the default fit (``dropkit calibrate``'s
 defaults) on a LocalCluster of ``--workers`` processes and prints the evaluations, evaluations
@@ -45,7 +45,11 @@ def main() -> None:
     ap.add_argument("--starts", type=int, default=6)
     ap.add_argument("--baseline", action="store_true", help="also time the fit on 1 worker")
     ap.add_argument("--coverage", type=int, default=0, help="synthetic repetitions")
+    ap.add_argument("--no-fit", action="store_true", help="skip the sample-campaign fit")
     args = ap.parse_args()
+    if args.no_fit:
+        _coverage(args.coverage)
+        return
 
     from dropkit.store import Store
 
