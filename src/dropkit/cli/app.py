@@ -86,6 +86,12 @@ ExcludeOpt = Annotated[
 ParamsOpt = Annotated[
     Path | None, typer.Option("--params", help="TOML parameter set (default: paper Table 1).")
 ]
+MatOpt = Annotated[
+    bool | None,
+    typer.Option("--mat/--no-mat",
+                 help="Insert the ballast mat above the base / remove it (default: the stack as "
+                      "the parameters list it, stack.layers)."),
+]
 ReferenceOpt = Annotated[
     str | None, typer.Option("--reference", help="Reference section (default: manifest).")
 ]

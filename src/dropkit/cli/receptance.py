@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from dropkit.cli.app import JsonOpt, SetOpt, app, console, print_json, show_progress
+from dropkit.cli.app import JsonOpt, MatOpt, SetOpt, app, console, print_json, show_progress
 from dropkit.cli.output import Col, print_table, say
 from dropkit.errors import ModelError
 
@@ -27,12 +27,7 @@ def receptance(
     params: Annotated[
         Path | None, typer.Option("--params", help="Parameter file (TOML); default: Table 1.")
     ] = None,
-    mat: Annotated[
-        bool | None,
-        typer.Option("--mat/--no-mat",
-                     help="Insert the ballast mat above the base / remove it (default: the "
-                          "stack as the parameters list it, stack.layers)."),
-    ] = None,
+    mat: MatOpt = None,
     at: Annotated[
         str, typer.Option("--at", help="Driving point: midspan | sleeper | a position in m.")
     ] = "midspan",

@@ -14,6 +14,7 @@ import typer
 from dropkit.cli.app import (
     DEFAULT_STORE,
     JsonOpt,
+    MatOpt,
     ParamsOpt,
     SetOpt,
     StoreOpt,
@@ -69,12 +70,7 @@ def _print_summary(d: dict[str, Any], stored: Any, store: Path) -> None:
 @app.command()
 def simulate(
     params_file: ParamsOpt = None,
-    mat: Annotated[
-        bool | None,
-        typer.Option("--mat/--no-mat",
-                     help="Insert the ballast mat above the base / remove it (default: the "
-                          "stack as the parameters list it, stack.layers)."),
-    ] = None,
+    mat: MatOpt = None,
     set_: SetOpt = None,
     duration: Annotated[
         float, typer.Option("--duration", help="Record length incl. pre-trigger [s].")

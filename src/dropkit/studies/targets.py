@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from dropkit.dsp.averaging import mean_level_db, standard_error_db
 from dropkit.dsp.iec61260 import Bands
 from dropkit.dsp.impacts import Impacts
 from dropkit.dsp.results import RecordingAnalysis, SectionAnalysis
@@ -103,15 +104,12 @@ class SimulatedTargets:
 
 def _mean_db(per_drop: np.ndarray) -> np.ndarray:
     """Energy mean of per-drop levels, dB (the analysis' default averaging)."""
-    return 10.0 * np.log10(np.mean(10.0 ** (per_drop / 10.0), axis=0))
+    return mean_level_db(per_drop, mode="energy")
 
 
 def _se_db(per_drop: np.ndarray) -> np.ndarray:
     """Standard error of the mean level in dB: s / √n of the per-drop levels (n ≥ 2)."""
-    n = per_drop.shape[0]
-    if n < 2:
-        return np.full(per_drop.shape[1], np.nan)
-    return np.std(per_drop, axis=0, ddof=1) / math.sqrt(n)
+    return standard_error_db(per_drop, mode="arithmetic")
 
 
 def _mean_opt(values: Sequence[float | None]) -> float | None:
