@@ -31,17 +31,16 @@ from dropkit.studies.engine import default_workers
 
 
 def _fixed(items: list[str] | None) -> dict[str, float]:
+    """``--fix KEY=NUMBER`` (the one ``KEY=VALUE`` parser, values as numbers)."""
+    from dropkit.options import parse_pairs
     from dropkit.studies.fit import CalibrationError
 
     out: dict[str, float] = {}
-    for item in items or []:
-        key, sep, value = item.partition("=")
+    for key, value in parse_pairs(items, option="--fix", what="KEY=NUMBER").items():
         try:
-            if not sep or not key.strip():
-                raise ValueError
-            out[key.strip()] = float(value)
+            out[key] = float(value)
         except ValueError:
-            raise CalibrationError(f"--fix {item!r}: expected KEY=NUMBER") from None
+            raise CalibrationError(f"--fix {key}={value!r}: expected KEY=NUMBER") from None
     return out
 
 
