@@ -6,8 +6,8 @@
   :class:`ReaderWarning` names the channels and the fix;
 - :func:`select_columns`: the ``channels`` hint (names of the channels to keep; the others are
   not read, so a channel in a unit dropkit does not know need not lose the drop);
-- :func:`build_channels`: samples scaled to SI in place, the quantity from the unit (a trigger in
-  volts stays a voltage channel, which the acceleration DSP ignores), positions, flags;
+- :func:`build_recording`: samples scaled to SI in place, the quantity from the unit (a trigger
+  in volts stays a voltage channel, which the acceleration DSP ignores), positions, flags;
 - :func:`agree_fs`: the sample-rate sources of a file must agree within :data:`FS_TOLERANCE`.
 """
 
@@ -16,13 +16,15 @@ from __future__ import annotations
 import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from datetime import datetime
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from dropkit.errors import DropkitError, ReaderError
 from dropkit.io.naming import infer_position, match_names
-from dropkit.recording import POSITIONS, Channel
+from dropkit.recording import POSITIONS, Channel, Recording
 from dropkit.units import STANDARD_GRAVITY_M_S2, Conversion, conversion
 
 #: unit of every channel when neither the file nor the ``units`` hint says one (SI, no guess)
@@ -100,54 +102,48 @@ def select_columns(path: Path, wanted: str | Sequence[str] | None, columns: Sequ
     return [columns[i] for i in sorted(rows)]
 
 
+def _name_of(key: str, names: Sequence[str]) -> str | None:
+    """The channel of ``names`` that ``key`` names (:func:`match_names`), else None."""
+    rows, _ = match_names([str(key)], names)
+    return names[rows[0]] if rows else None
+
+
 def _resolve_map(channel_map: Mapping[str, str] | None, names: Sequence[str], path: Path,
                  dropped: Sequence[str] = ()) -> dict[str, str]:
     """Channel name → position from ``channel_map`` (names matched case-insensitively too);
     keys naming a channel left out by the ``channels`` hint (``dropped``) are ignored."""
-    if not channel_map:
-        return {}
     out: dict[str, str] = {}
-    lowered = {n.strip().lower(): n for n in names}
-    left_out = {n.strip().lower() for n in dropped}
-    for key, pos in channel_map.items():
+    for key, pos in (channel_map or {}).items():
         if pos not in POSITIONS:
             raise ReaderError(path, f"channel_map: position {pos!r} for {key!r} is not one of "
                               f"{', '.join(POSITIONS)}")
-        name = key if key in names else lowered.get(str(key).strip().lower())
-        if name is None and str(key).strip().lower() in left_out:
-            continue
-        if name is None:
+        name = _name_of(key, names)
+        if name is None and _name_of(key, dropped) is None:
             raise ReaderError(path, f"channel_map names column {key!r}, which the file does not "
                               f"have (columns: {', '.join(names)})")
-        out[name] = pos
+        if name is not None:
+            out[name] = pos
     return out
 
 
-def _resolve_ranges(sensor_range_g: Mapping[str, float] | None,
-                    names: Sequence[str]) -> dict[str, float]:
-    """Channel name → sensor range, m/s² (names matched like channel_map; others ignored)."""
-    lowered = {n.strip().lower(): n for n in names}
-    out = {}
-    for key, rng in (sensor_range_g or {}).items():
-        name = key if key in names else lowered.get(str(key).strip().lower())
-        if name is not None and rng is not None:
-            out[name] = float(rng) * STANDARD_GRAVITY_M_S2
-    return out
+def build_recording(path: Path, data: np.ndarray, names: Sequence[str],
+                    units: Sequence[ChannelUnit], nan_counts: Sequence[int], *, fs_hz: float,
+                    t0: datetime | None, meta: dict[str, Any], flags: Sequence[str],
+                    channel_map: Mapping[str, str] | None,
+                    sensor_range_g: Mapping[str, float] | None, strict: bool,
+                    dropped: Sequence[str] = ()) -> Recording:
+    """The recording of ``data`` (its rows scaled to SI in place: the reader's own array).
 
-
-def build_channels(path: Path, data: np.ndarray, names: Sequence[str],
-                   units: Sequence[ChannelUnit], nan_counts: Sequence[int], *,
-                   channel_map: Mapping[str, str] | None,
-                   sensor_range_g: Mapping[str, float] | None, strict: bool,
-                   dropped: Sequence[str] = ()) -> tuple[tuple[Channel, ...], dict[str, int]]:
-    """Scale ``data`` rows to SI in place (the reader's own array) and describe the channels.
-
-    Returns the channels and the NaN count per channel that has NaN (NaN policy: flag; with
-    ``strict`` refuse). ``dropped``: channels the ``channels`` hint left out (a ``channel_map``
-    entry for one of them is not an error).
+    NaN policy: flag the channels and the recording ``nan`` and count them per channel in
+    ``meta["nan_counts"]``; with ``strict`` refuse. The recording also gets the flags ``flags``
+    and :data:`UNIT_ASSUMED` when a channel has it. ``dropped``: channels the ``channels`` hint
+    left out (a ``channel_map`` entry for one of them is not an error).
     """
     mapped = _resolve_map(channel_map, names, path, dropped)
-    ranges = _resolve_ranges(sensor_range_g, names)
+    # sensor range, m/s², of the channels named like channel_map's (other names are ignored)
+    ranges = {name: float(rng) * STANDARD_GRAVITY_M_S2 for key, rng in
+              (sensor_range_g or {}).items()
+              if rng is not None and (name := _name_of(key, names)) is not None}
     channels = []
     nan_by_name: dict[str, int] = {}
     for k, (name, cu, n_nan) in enumerate(zip(names, units, nan_counts, strict=True)):
@@ -160,31 +156,28 @@ def build_channels(path: Path, data: np.ndarray, names: Sequence[str],
         if cu.conv.offset:
             data[k] += cu.conv.offset
         quantity = cu.conv.quantity
-        flags = (("nan",) if n_nan else ()) + ((UNIT_ASSUMED,) if cu.assumed else ())
         channels.append(Channel(
             name=name, position=mapped.get(name) or infer_position(name), quantity=quantity,
-            unit_in=cu.unit_in, flags=flags,
+            unit_in=cu.unit_in,
+            flags=(("nan",) if n_nan else ()) + ((UNIT_ASSUMED,) if cu.assumed else ()),
             sensor_range=ranges.get(name) if quantity == "acceleration" else None))
-    return tuple(channels), nan_by_name
-
-
-def recording_flags(channels: Sequence[Channel], *extra: str) -> tuple[str, ...]:
-    """Recording flags raised by its channels (``nan``, :data:`UNIT_ASSUMED`) plus ``extra``."""
-    flags = list(extra)
-    for f in ("nan", UNIT_ASSUMED):
-        if any(f in c.flags for c in channels):
-            flags.append(f)
-    return tuple(dict.fromkeys(flags))
+    if nan_by_name:
+        meta = {**meta, "nan_counts": nan_by_name}
+    raised = [f for f in ("nan", UNIT_ASSUMED) if any(f in c.flags for c in channels)]
+    return Recording(data=data, fs_hz=fs_hz, channels=tuple(channels), t0=t0, meta=meta,
+                     flags=tuple(dict.fromkeys([*flags, *raised])))
 
 
 def agree_fs(path: Path, sources: Sequence[tuple[str, float]], missing: str, *,
-             advice: str = "") -> tuple[str, float]:
-    """The first (source, fs_hz) of ``sources``, after checking the others agree within 1 %
-    (``advice`` is appended to the error).
+             hint: float | None = None, advice: str = "") -> tuple[str, float]:
+    """The first (source, fs_hz) of ``sources`` and the ``fs_hz`` ``hint`` (Hz), after checking
+    the others agree within 1 % (``missing``: the error when there is none; ``advice`` is
+    appended to a disagreement's).
 
     A disagreement is a :class:`ReaderError`, not a warning (dropkit choice): one of the two
     rates is wrong and the file cannot say which, and every frequency downstream scales with it.
     """
+    sources = [*sources, *([("fs_hz hint", float(hint))] if hint is not None else [])]
     if not sources:
         raise ReaderError(path, missing)
     fs_src, fs = sources[0]

@@ -68,13 +68,7 @@ from typing import Any
 
 from dropkit.errors import ReaderError
 from dropkit.io import text
-from dropkit.io.channels import (
-    agree_fs,
-    build_channels,
-    recording_flags,
-    resolve_units,
-    select_columns,
-)
+from dropkit.io.channels import agree_fs, build_recording, resolve_units, select_columns
 from dropkit.io.naming import infer_position, split_unit
 from dropkit.recording import Recording
 from dropkit.units import is_known_unit, normalise_unit
@@ -365,32 +359,19 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
         ``units_source`` and (when NaN were found) ``nan_counts``.
     """
     path = Path(path)
-    try:
-        return _read(path, fs_hz=fs_hz, units=units, channel_map=channel_map, encoding=encoding,
-                     delimiter=delimiter, decimal=decimal, time_column=time_column,
-                     strict=strict, sensor_range_g=sensor_range_g, channels=channels)
-    except OSError as exc:
-        raise ReaderError(path, f"cannot read: {exc.strerror or exc}") from None
-
-
-def _read(path: Path, *, fs_hz: float | None, units: str | None,
-          channel_map: Mapping[str, str] | None, encoding: str | None, delimiter: str | None,
-          decimal: str | None, time_column: str | int | bool | None, strict: bool,
-          sensor_range_g: Mapping[str, float] | None,
-          channels: str | Sequence[str] | None) -> Recording:
-    if path.stat().st_size == 0:
-        raise ReaderError(path, "empty file")
-    raw = text.read_head(path)
-    if text.looks_binary(raw) and encoding is None:
-        what = "an MCAP file" if raw.startswith(b"\x89MCAP") else "binary data"
-        raise ReaderError(path, f"{what}, not a text export (first bytes {raw[:8].hex(' ')})",
-                          line=1)
-    enc = text.detect_encoding(raw, path, encoding)
-    head = text.decode_head(path, enc)
-    lay = detect_layout(head, path, delimiter=delimiter, decimal=decimal)
-    return _assemble(path, head, lay, fs_hz=fs_hz, units=units, channel_map=channel_map,
-                     time_column=time_column, strict=strict, sensor_range_g=sensor_range_g,
-                     channels=channels)
+    with text.os_errors(path):
+        if path.stat().st_size == 0:
+            raise ReaderError(path, "empty file")
+        raw = text.read_head(path)
+        if text.looks_binary(raw) and encoding is None:
+            what = "an MCAP file" if raw.startswith(b"\x89MCAP") else "binary data"
+            raise ReaderError(path, f"{what}, not a text export (first bytes {raw[:8].hex(' ')})",
+                              line=1)
+        head = text.decode_head(path, text.detect_encoding(raw, path, encoding))
+        lay = detect_layout(head, path, delimiter=delimiter, decimal=decimal)
+        return _assemble(path, head, lay, fs_hz=fs_hz, units=units, channel_map=channel_map,
+                         time_column=time_column, strict=strict, sensor_range_g=sensor_range_g,
+                         channels=channels)
 
 
 @dataclass(frozen=True)
@@ -532,18 +513,13 @@ def _assemble(path: Path, head: text.Head, lay: Layout, *, fs_hz: float | None,
     hdr = header_fs_hz(header, dec)
     if hdr is not None:
         sources.append((f"header {hdr[1]!r}", hdr[0]))
-    if fs_hz is not None:
-        sources.append(("fs_hz hint", float(fs_hz)))
     counter = (f"column {names[tc.index_columns[0]]!r} counts samples (0, 1, 2, …), it is not "
                "time; " if tc.index_columns else "")
     fs_src, fs = agree_fs(path, sources, f"{counter}no time column and no sample rate in the "
-                          "header; give fs_hz (--fs) or the time_column hint",
+                          "header; give fs_hz (--fs) or the time_column hint", hint=fs_hz,
                           advice="; if the time column is not time, read without it "
                           "(time_column=False, --no-time-column)" if block.time else "")
 
-    channels, nan_counts = build_channels(
-        path, block.data, chan_names, resolved, block.nan_counts, channel_map=channel_map,
-        sensor_range_g=sensor_range_g, strict=strict, dropped=dropped)
     meta: dict[str, Any] = {
         "header": header, "encoding": head.encoding.name, "delimiter": d, "decimal": dec,
         "time_column": names[tc.column] if tc.column is not None else None,
@@ -567,7 +543,7 @@ def _assemble(path: Path, head: text.Head, lay: Layout, *, fs_hz: float | None,
             meta["start_time_of_day"] = first.time().isoformat()
     elif block.time is not None:
         meta["time_offset_s"] = block.time.first_s
-    if nan_counts:
-        meta["nan_counts"] = nan_counts
-    return Recording(data=block.data, fs_hz=fs, channels=channels, t0=t0, meta=meta,
-                     flags=recording_flags(channels, *text.check_last_line(path, head.encoding)))
+    return build_recording(
+        path, block.data, chan_names, resolved, block.nan_counts, fs_hz=fs, t0=t0, meta=meta,
+        flags=text.check_last_line(path, head.encoding), channel_map=channel_map,
+        sensor_range_g=sensor_range_g, strict=strict, dropped=dropped)

@@ -34,6 +34,7 @@ What the reader does:
 
 from __future__ import annotations
 
+import mmap
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -45,13 +46,7 @@ import numpy as np
 
 from dropkit.errors import ReaderError
 from dropkit.io import text
-from dropkit.io.channels import (
-    agree_fs,
-    build_channels,
-    recording_flags,
-    resolve_units,
-    select_columns,
-)
+from dropkit.io.channels import agree_fs, build_recording, resolve_units, select_columns
 from dropkit.recording import Recording
 
 MAGIC = "LabVIEW Measurement"
@@ -82,44 +77,22 @@ def sniff(path: str | Path) -> bool:
     return raw.lstrip().startswith(MAGIC.encode())
 
 
-def _markers(path: Path) -> list[tuple[int, int]]:
-    """(byte offset, line number) of every ``***End_of_Header***`` that starts a line, read in
-    1 MiB chunks."""
+def _markers(mm: mmap.mmap) -> list[tuple[int, int]]:
+    """(byte offset, line number) of every ``***End_of_Header***`` that starts a line (each
+    follows a newline: the file starts with :data:`MAGIC`); newlines counted 1 MiB at a time."""
     found: list[tuple[int, int]] = []
-    keep = len(END_OF_HEADER) - 1
-    pos, lines, tail = 0, 0, b""
-    with open(path, "rb") as f:
-        while chunk := f.read(1 << 20):
-            buf = tail + chunk
-            base = pos - len(tail)
-            start = 0
-            before = lines - tail.count(b"\n")  # newlines in the file before buf[0]
-            while (i := buf.find(END_OF_HEADER, start)) >= 0:
-                at_line_start = base + i == 0 or (i > 0 and buf[i - 1:i] == b"\n")
-                if at_line_start and (not found or base + i > found[-1][0]):
-                    found.append((base + i, before + buf[:i].count(b"\n") + 1))
-                start = i + 1
-            lines += chunk.count(b"\n")
-            pos += len(chunk)
-            tail = buf[-keep:]
+    line, pos, mib = 1, 0, 1 << 20
+    while (i := mm.find(b"\n" + END_OF_HEADER, pos)) >= 0:
+        line += sum(mm[a:min(a + mib, i + 1)].count(b"\n") for a in range(pos, i + 1, mib))
+        pos = i + 1
+        found.append((pos, line))
     return found
 
 
-def _read_range(path: Path, start: int, end: int) -> bytes:
-    if end <= start:
-        return b""
-    with open(path, "rb") as f:
-        f.seek(start)
-        return f.read(end - start)
-
-
-def _line_end(path: Path, offset: int) -> int:
+def _line_end(mm: mmap.mmap, offset: int) -> int:
     """Offset just after the newline that ends the line holding ``offset``."""
-    with open(path, "rb") as f:
-        f.seek(offset)
-        buf = f.read(text.MAX_LINE_BYTES)
-    i = buf.find(b"\n")
-    return offset + (i + 1 if i >= 0 else len(buf))
+    i = mm.find(b"\n", offset, offset + text.MAX_LINE_BYTES)
+    return i + 1 if i >= 0 else min(len(mm), offset + text.MAX_LINE_BYTES)
 
 
 def _tags(block: str, sep: str) -> dict[str, list[str]]:
@@ -169,12 +142,10 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
         Read only these channels (names, or a comma-separated string); default all.
     """
     path = Path(path)
-    try:
+    with text.os_errors(path):
         return _read(path, fs_hz=fs_hz, units=units, channel_map=channel_map,
                      encoding=encoding, segment=segment, strict=strict,
                      sensor_range_g=sensor_range_g, channels=channels)
-    except OSError as exc:
-        raise ReaderError(path, f"cannot read: {exc.strerror or exc}") from None
 
 
 def _read(path: Path, *, fs_hz: float | None, units: str | None,
@@ -191,9 +162,6 @@ def _read(path: Path, *, fs_hz: float | None, units: str | None,
                           "ASCII-compatible code page)")
     if not raw[enc.bom_len:].lstrip().startswith(MAGIC.encode()):
         raise ReaderError(path, f"not an LVM file (no {MAGIC!r} tag)", line=1)
-    marks = _markers(path)
-    if not marks:
-        raise ReaderError(path, "no ***End_of_Header*** (truncated header?)")
 
     def decode(b: bytes, line: int) -> str:
         try:
@@ -202,17 +170,21 @@ def _read(path: Path, *, fs_hz: float | None, units: str | None,
             raise ReaderError(path, f"cannot decode byte 0x{b[exc.start]:02x} as {enc.codec}",
                               line=line + b[:exc.start].count(b"\n")) from None
 
-    file_block = decode(_read_range(path, enc.bom_len, marks[0][0]), 1)
-    m = re.search(r"^Separator[\t,;]\s*(\w+)", file_block, re.MULTILINE)
-    sep_tag = m.group(1) if m else "Tab"
-    sep = {"tab": "\t", "comma": ",", "semicolon": ";"}.get(sep_tag.lower(), "\t")
-    file_tags = _tags(file_block, sep)
-    decimal = (file_tags.get("Decimal_Separator") or ["."])[0] or "."
-    if decimal not in (".", ","):
-        raise ReaderError(path, f"Decimal_Separator {decimal!r} is not '.' or ','")
-    x_columns = (file_tags.get("X_Columns") or ["One"])[0].lower()
+    with open(path, "rb") as f, mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as mm:
+        marks = _markers(mm)
+        if not marks:
+            raise ReaderError(path, "no ***End_of_Header*** (truncated header?)")
+        file_block = decode(mm[enc.bom_len:marks[0][0]], 1)
+        m = re.search(r"^Separator[\t,;]\s*(\w+)", file_block, re.MULTILINE)
+        sep_tag = m.group(1) if m else "Tab"
+        sep = {"tab": "\t", "comma": ",", "semicolon": ";"}.get(sep_tag.lower(), "\t")
+        file_tags = _tags(file_block, sep)
+        decimal = (file_tags.get("Decimal_Separator") or ["."])[0] or "."
+        if decimal not in (".", ","):
+            raise ReaderError(path, f"Decimal_Separator {decimal!r} is not '.' or ','")
+        x_columns = (file_tags.get("X_Columns") or ["One"])[0].lower()
 
-    segments = _segments(path, marks, size, sep, decode)
+        segments = _segments(mm, marks, sep, decode)
     if not segments:
         raise ReaderError(path, "no data rows (header only)", line=marks[-1][1])
     if segment is not None:
@@ -272,9 +244,8 @@ def _read(path: Path, *, fs_hz: float | None, units: str | None,
     tb = blocks[0].time
     if tb is not None and tb.n >= 2:
         sources.append(("X_Value column", tb.fs_hz))
-    if fs_hz is not None:
-        sources.append(("fs_hz hint", float(fs_hz)))
-    fs_src, fs = agree_fs(path, sources, "no Delta_X, no X_Value column: give fs_hz (--fs)")
+    fs_src, fs = agree_fs(path, sources, "no Delta_X, no X_Value column: give fs_hz (--fs)",
+                          hint=fs_hz)
 
     # segment continuity from X0 (or the X column)
     seg_info, flags = [], []
@@ -288,10 +259,6 @@ def _read(path: Path, *, fs_hz: float | None, units: str | None,
             flags.append("gaps")
         expected = None if x0 is None else x0 + n / fs
 
-    chans, nan_counts = build_channels(
-        path, data, chan_names, resolved,
-        [sum(b.nan_counts[k] for b in blocks) for k in range(len(chan_names))],
-        channel_map=channel_map, sensor_range_g=sensor_range_g, strict=strict, dropped=dropped)
     flags += text.check_last_line(path, enc)
     t0 = None
     if (file_tags.get("Time_Pref") or [""])[0].lower() == "absolute" and seg_info[0]["x0"]:
@@ -303,30 +270,31 @@ def _read(path: Path, *, fs_hz: float | None, units: str | None,
         "segments": seg_info, "encoding": enc.name, "delimiter": sep, "decimal": decimal,
         "fs_source": fs_src, "units_source": units_source,
     }
-    if nan_counts:
-        meta["nan_counts"] = nan_counts
-    return Recording(data=data, fs_hz=fs, channels=chans, meta=meta, t0=t0,
-                     flags=recording_flags(chans, *flags))
+    return build_recording(
+        path, data, chan_names, resolved,
+        [sum(b.nan_counts[k] for b in blocks) for k in range(len(chan_names))], fs_hz=fs,
+        t0=t0, meta=meta, flags=flags, channel_map=channel_map, sensor_range_g=sensor_range_g,
+        strict=strict, dropped=dropped)
 
 
-def _segments(path: Path, marks: Sequence[tuple[int, int]], size: int, sep: str,
+def _segments(mm: mmap.mmap, marks: Sequence[tuple[int, int]], sep: str,
               decode: Any) -> list[_Segment]:
     """The segments after the file header: header tags, names row, byte range of the rows."""
     out: list[_Segment] = []
     # with segment headers: marks[1:] close them; without ("No headers"): data follow marks[0]
     closing = list(marks[1:]) if len(marks) > 1 else [marks[0]]
-    hdr_start = _line_end(path, marks[0][0])
+    hdr_start = _line_end(mm, marks[0][0])
     for i, (off, line) in enumerate(closing):
         header: dict[str, list[str]] = {}
         if len(marks) > 1:
-            seg_text = decode(_read_range(path, hdr_start, off), line)
+            seg_text = decode(mm[hdr_start:off], line)
             lines = seg_text.splitlines()
             start = next((k for k, ln in enumerate(lines) if ln.startswith("Channels")), 0)
             header = _tags("\n".join(lines[start:]), sep)
-        names_off = _line_end(path, off)
-        names_end = _line_end(path, names_off)
-        names = [f.strip() for f in decode(_read_range(path, names_off, names_end),
-                                           line + 1).rstrip("\r\n").split(sep)]
+        names_off = _line_end(mm, off)
+        names_end = _line_end(mm, names_off)
+        names = [f.strip() for f in decode(mm[names_off:names_end], line + 1).rstrip("\r\n")
+                 .split(sep)]
         if names and names[0] == "X_Value":
             data_off, data_line = names_end, line + 2
         else:  # no names row: generic names from the first data row
@@ -338,14 +306,14 @@ def _segments(path: Path, marks: Sequence[tuple[int, int]], size: int, sep: str,
         if i + 1 < len(closing):
             nxt = closing[i + 1][0]
             window_start = max(data_off, nxt - (1 << 16))
-            window = _read_range(path, window_start, nxt)
+            window = mm[window_start:nxt]
             k = window.rfind(b"\nChannels")
             end = window_start + k + 1 if k >= 0 else _line_start(window, window_start)
         else:
-            end = size
+            end = len(mm)
         hdr_start = end
         if end > data_off:
-            first_row = _read_range(path, data_off, _line_end(path, data_off))
+            first_row = mm[data_off:_line_end(mm, data_off)]
             n_fields = len(decode(first_row, data_line).rstrip("\r\n").split(sep))
             out.append(_Segment(header, line, names, data_off, end, data_line,
                                 max(n_fields, len(names))))

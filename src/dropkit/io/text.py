@@ -24,6 +24,7 @@ import io
 import re
 import warnings
 from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -94,6 +95,15 @@ class Head:
     file_size: int
 
 
+@contextmanager
+def os_errors(path: Path) -> Iterator[None]:
+    """Turn an :class:`OSError` raised inside the block into a ReaderError naming ``path``."""
+    try:
+        yield
+    except OSError as exc:
+        raise ReaderError(path, f"cannot read: {exc.strerror or exc}") from None
+
+
 def read_head(path: Path, n_bytes: int = HEAD_BYTES) -> bytes:
     with open(path, "rb") as f:
         return f.read(n_bytes)
@@ -132,10 +142,6 @@ def _paired_high_bytes(raw: bytes) -> bool:
     return all(len(run) % 2 == 0 for run in re.findall(rb"[\x80-\xff]+", raw))
 
 
-def _codec_name(name: str) -> str:
-    return codecs.lookup(name).name
-
-
 def detect_encoding(raw: bytes, path: Path, hint: str | None = None) -> TextEncoding:
     """Encoding of a file starting with ``raw``; ``hint`` (any Python codec name) wins.
 
@@ -147,7 +153,7 @@ def detect_encoding(raw: bytes, path: Path, hint: str | None = None) -> TextEnco
     bom = next(((b, c) for b, c in _BOMS if raw.startswith(b)), None)
     if hint is not None:
         try:
-            codec = _codec_name(hint)
+            codec = codecs.lookup(hint).name
         except LookupError:
             raise ReaderError(path, f"unknown encoding {hint!r} (a Python codec name)") from None
         if codec in ("utf-8-sig", "utf-16", "utf-32"):  # BOM-reading codecs: take the BOM's order
@@ -156,7 +162,7 @@ def detect_encoding(raw: bytes, path: Path, hint: str | None = None) -> TextEnco
             if bom is None:
                 return TextEncoding(_utf16_without_bom(raw) or f"{codec}-le")
             return TextEncoding(bom[1], len(bom[0]))
-        if bom is not None and _codec_name(bom[1]) == codec:
+        if bom is not None and codecs.lookup(bom[1]).name == codec:
             return TextEncoding(codec, len(bom[0]))
         return TextEncoding(codec)
     if bom is not None:
@@ -333,7 +339,6 @@ class TimeCheck:
 
     first_s: float
     last_s: float
-    step_s: float  # median step of the first block
     n: int
     first_ns: int | None = None  # clock time columns: the first stamp, ns (epoch or midnight)
 
@@ -352,12 +357,6 @@ class Block:
     time: TimeCheck | None
 
 
-@dataclass(frozen=True)
-class Problem:
-    line: int
-    message: str
-
-
 #: a time step further than this from the median step is "non-uniform sampling" (a missing sample
 #: doubles the step; time printed with a few decimals moves it by far less than 10 %)
 STEP_TOLERANCE = 0.10
@@ -365,53 +364,42 @@ STEP_TOLERANCE = 0.10
 
 def _data_lines(path: Path, *, offset: int, encoding: TextEncoding, first_line: int,
                 length: int | None = None) -> Iterator[tuple[int, str]]:
-    """(line number, text) of each non-blank line from byte ``offset``, bounded memory.
-
-    Raises ReaderError for a line longer than :data:`MAX_LINE_BYTES`.
-    """
-    dec = codecs.getincrementaldecoder(encoding.codec)(errors="replace")
-    line_no = first_line
-    pending = ""
-    remaining = length
-    with open(path, "rb") as f:
-        f.seek(offset)
-        while True:
-            chunk = f.read(1 << 20 if remaining is None else min(1 << 20, remaining))
-            if remaining is not None:
-                remaining -= len(chunk)
-            final = not chunk
-            pending += dec.decode(chunk, final=final)
-            parts = pending.split("\n")
-            pending = "" if final else parts.pop()
-            for part in parts:
-                text = part[:-1] if part.endswith("\r") else part
-                if text:  # pyarrow skips empty lines only (a line of spaces is a row)
-                    yield line_no, text
-                line_no += 1
-            if len(pending) > MAX_LINE_BYTES:
+    """(line number, text) of each non-blank line from byte ``offset`` (``length`` bytes, else
+    to the end), read line by line. Raises ReaderError for a line longer than
+    :data:`MAX_LINE_BYTES`."""
+    with open(path, "rb") as raw:
+        raw.seek(offset)
+        lines = io.TextIOWrapper(raw if length is None else io.BytesIO(raw.read(length)),
+                                 encoding=encoding.codec, errors="replace", newline="\n")
+        for line_no, line in enumerate(iter(lambda: lines.readline(MAX_LINE_BYTES + 2), ""),
+                                       first_line):
+            text = line.removesuffix("\n").removesuffix("\r")
+            if len(text) > MAX_LINE_BYTES:
                 raise ReaderError(path, f"line longer than {MAX_LINE_BYTES} bytes (no newline)",
                                   line=line_no)
-            if final:
-                return
+            if text:  # pyarrow skips empty lines only (a line of spaces is a row)
+                yield line_no, text
 
 
-def find_problem(path: Path, *, offset: int, encoding: TextEncoding, delimiter: str,
-                 decimal: str, n_fields: int, first_line: int, names: Sequence[str],
-                 length: int | None = None, clock_col: int | None = None) -> Problem | None:
-    """The first line of the numeric block that pyarrow cannot take, with the offending token."""
+def find_problem(path: Path, exc: Exception, *, offset: int, encoding: TextEncoding,
+                 delimiter: str, decimal: str, n_fields: int, first_line: int,
+                 names: Sequence[str], length: int | None = None,
+                 clock_col: int | None = None) -> ReaderError:
+    """The error for a numeric block pyarrow refused (``exc``): the first line it cannot take,
+    with the offending token."""
     for line_no, text in _data_lines(path, offset=offset, encoding=encoding,
                                      first_line=first_line, length=length):
         fields = split_fields(text, delimiter)
         if len(fields) != n_fields:
-            return Problem(line_no, f"ragged row: {len(fields)} fields where the header has "
-                           f"{n_fields} (delimiter {delimiter!r})")
+            return ReaderError(path, f"ragged row: {len(fields)} fields where the header has "
+                               f"{n_fields} (delimiter {delimiter!r})", line=line_no)
         for j, tok in enumerate(fields):
-            if j == clock_col and clock_kind(tok) is not None:
-                continue
-            if not (is_null(tok) or is_number(tok, decimal)):
+            if not (is_null(tok) or is_number(tok, decimal)
+                    or j == clock_col and clock_kind(tok) is not None):
                 col = names[j] if j < len(names) else f"#{j + 1}"
-                return Problem(line_no, f"non-numeric value {tok[:40]!r} in column {col!r}")
-    return None
+                return ReaderError(path, f"non-numeric value {tok[:40]!r} in column {col!r}",
+                                   line=line_no)
+    return ReaderError(path, f"cannot parse the numeric block: {exc}", line=first_line)
 
 
 def locate_row(path: Path, *, offset: int, encoding: TextEncoding, first_line: int,
@@ -424,12 +412,11 @@ def locate_row(path: Path, *, offset: int, encoding: TextEncoding, first_line: i
     return first_line + row
 
 
-def estimate_rows(head: Head, data_line: int, *, end: int | None = None) -> int:
+def estimate_rows(head: Head, data_line: int) -> int:
     """An upper bound of the number of data rows: bytes left / shortest sampled row, + margin."""
     sample = [head.offsets[i + 1] - head.offsets[i] for i in range(data_line, len(head.lines))]
     shortest = max(1, min(sample) if sample else 2)
-    n_bytes = (head.file_size if end is None else end) - head.offsets[data_line]
-    return int(n_bytes / shortest * 1.02) + 1024
+    return int((head.file_size - head.offsets[data_line]) / shortest * 1.02) + 1024
 
 
 def stream_columns(path: Path, *, offset: int, encoding: TextEncoding, delimiter: str,
@@ -469,15 +456,6 @@ def stream_columns(path: Path, *, offset: int, encoding: TextEncoding, delimiter
 
     def where(row: int) -> int:
         return locate_row(path, offset=offset, encoding=encoding, first_line=first_line, row=row)
-
-    def refuse(exc: Exception) -> ReaderError:
-        prob = find_problem(path, offset=offset, encoding=encoding, delimiter=delimiter,
-                            decimal=decimal, n_fields=n_fields, first_line=first_line,
-                            names=names, length=length,
-                            clock_col=time_col if time_kind is not None else None)
-        if prob is None:
-            return ReaderError(path, f"cannot parse the numeric block: {exc}", line=first_line)
-        return ReaderError(path, prob.message, line=prob.line)
 
     cap = max(est_rows, 16)
     try:  # untouched pages cost nothing, but a strict overcommit policy may refuse the size
@@ -537,11 +515,13 @@ def stream_columns(path: Path, *, offset: int, encoding: TextEncoding, delimiter
                 pos += m
                 del batch
         except (pa.ArrowException, UnicodeError) as exc:
-            raise refuse(exc) from None
+            raise find_problem(path, exc, offset=offset, encoding=encoding, delimiter=delimiter,
+                               decimal=decimal, n_fields=n_fields, first_line=first_line,
+                               names=names, length=length,
+                               clock_col=time_col if time_kind is not None else None) from None
     time = None
     if time_col is not None and t_first is not None:
-        time = TimeCheck(first_s=t_first, last_s=float(t_prev), step_s=step or 0.0, n=pos,
-                         first_ns=first_ns)
+        time = TimeCheck(first_s=t_first, last_s=float(t_prev), n=pos, first_ns=first_ns)
     return Block(data=out[:, :pos], nan_counts=tuple(nan_counts), time=time)
 
 
