@@ -69,7 +69,7 @@ from typing import Any
 from dropkit.errors import ReaderError
 from dropkit.io import text
 from dropkit.io.channels import agree_fs, build_recording, resolve_units, select_columns
-from dropkit.io.naming import infer_position, split_unit
+from dropkit.io.naming import infer_position, split_unit, uniquify
 from dropkit.recording import Recording
 from dropkit.units import is_known_unit, normalise_unit
 
@@ -404,12 +404,7 @@ def _columns(head: text.Head, lay: Layout) -> _Columns:
         name, unit = _name_unit(raw_names[j]) if raw_names[j] else (f"ch{j + 1}", None)
         names.append(name)
         units.append(unit_cells[j] if unit_cells[j] not in ("", "-") else unit)
-    seen: dict[str, int] = {}
-    for j, nm in enumerate(names):
-        seen[nm] = seen.get(nm, 0) + 1
-        if seen[nm] > 1:
-            names[j] = f"{nm}_{seen[nm]}"
-    return _Columns(names, raw_names, units, used, sample)
+    return _Columns(list(uniquify(names, "_")), raw_names, units, used, sample)
 
 
 @dataclass(frozen=True)

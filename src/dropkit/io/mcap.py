@@ -59,7 +59,7 @@ from dropkit.io import mcap_fields as mf
 from dropkit.io import mcap_timeline as tl
 from dropkit.io.mcap_faults import McapSalvageWarning
 from dropkit.io.mcap_scan import NotMcapError, ScanResult, has_magic, scan
-from dropkit.io.naming import infer_position
+from dropkit.io.naming import infer_position, uniquify
 from dropkit.recording import POSITIONS, QUANTITY_UNITS, Channel, Recording
 from dropkit.units import to_si
 
@@ -306,12 +306,9 @@ def _collect(
         if cid not in sources and cid not in skipped:  # fewer messages than the attempts
             skipped[cid] = faults.skip_entry(res.channels[cid], res, bad)
     # several MCAP channels on one topic (two logger processes): "/t", "/t#2", … as labels
-    count: dict[str, int] = {}
-    for src in sources.values():
-        count[src.topic] = count.get(src.topic, 0) + 1
-        if count[src.topic] > 1:
-            src.topic = f"{src.topic}#{count[src.topic]}"
-        src.undecodable = undecodable[src.channel_id]
+    labels = uniquify([src.topic for src in sources.values()], "#")
+    for src, label in zip(sources.values(), labels, strict=True):
+        src.topic, src.undecodable = label, undecodable[src.channel_id]
     return sources, skipped
 
 
@@ -405,7 +402,7 @@ def _track_of(src: _Source, fs_hint: float | None, dtype_hint: str | None,
         fs = tl.estimate_fs(t0_ns)
         fs_source[src.topic] = "estimated from the stamps"
     if src.raw_pending:
-        code = dtype_hint or mf.decide_raw_dtype(t0_ns, lengths, src.m, fs)
+        code = dtype_hint or tl.decide_raw_dtype(t0_ns, lengths, src.m, fs)
         if code is None:
             raise DropkitError(
                 f"topic {src.topic}: raw sample bytes without a format field; cannot tell "
@@ -501,18 +498,14 @@ def _assemble(
     rows = np.cumsum([0] + [t.m for t in tracks])[:-1].tolist()
     tl.fill(data, [(row, track, off, factor) for row, track, (_, factor), off
                    in zip(rows, tracks, per_source, al.offsets, strict=True)])
-    # equal channel_names in two interleaved topics would give equal names
-    seen: dict[str, int] = {}
-    for i, c in enumerate(channels):
-        seen[c.name] = seen.get(c.name, 0) + 1
-        if seen[c.name] > 1:
-            channels[i] = dataclasses.replace(c, name=f"{c.name}#{seen[c.name]}")
+    # equal channel_names in two interleaved topics would give equal names: "a", "a#2"
+    names = uniquify([c.name for c in channels], "#")
     # NaN the logger itself wrote (sensor dropout): accepted, flagged like gaps. x·x is NaN
     # exactly when a sample is (±inf squares to +inf), and 5x faster than isnan(x).any()
     with np.errstate(over="ignore", invalid="ignore"):  # huge samples overflow to inf: fine
-        channels = [c if "nan" in c.flags or not np.isnan(np.dot(data[i], data[i]))
-                    else dataclasses.replace(c, flags=(*c.flags, "nan"))
-                    for i, c in enumerate(channels)]
+        channels = [dataclasses.replace(c, name=name, flags=c.flags if "nan" in c.flags
+                                        or not np.isnan(np.dot(row, row)) else (*c.flags, "nan"))
+                    for c, name, row in zip(channels, names, data, strict=True)]
     meta.update({
         "topics": topics_meta, "t0_ns": al.t0_ns, "fs_source": fs_source,
         "unit_source": units_meta,

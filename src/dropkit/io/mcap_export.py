@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import json
 import re
-from datetime import UTC, datetime
+from collections import Counter
 from functools import cache
 from pathlib import Path
 from typing import Any
@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from dropkit.errors import DropkitError
+from dropkit.io.mcap_fields import datetime_ns
 from dropkit.recording import Recording
 from dropkit.units import to_si
 
@@ -88,11 +89,8 @@ def _packed_doubles(values: np.ndarray) -> bytes:
 
 def topics_for(rec: Recording) -> list[str]:
     """Topic of each channel: ``/accel/rail``, or ``/accel/<name>`` when that is ambiguous."""
-    pos_count: dict[tuple[str, str], int] = {}
-    for c in rec.channels:
-        key = (c.quantity, c.position)
-        pos_count[key] = pos_count.get(key, 0) + 1
-    topics = []
+    pos_count = Counter((c.quantity, c.position) for c in rec.channels)
+    topics: list[str] = []
     for c in rec.channels:
         prefix = _QUANTITY_PREFIX[c.quantity]
         if c.position != "other" and pos_count[(c.quantity, c.position)] == 1:
@@ -150,18 +148,14 @@ def write_batched_mcap(
     if comp is None:
         raise DropkitError(f"compression must be zstd, lz4 or none, not {compression!r}")
     if t0_ns is None:
-        t0_ns = 0 if rec.t0 is None else _datetime_ns(rec.t0)
+        t0_ns = 0 if rec.t0 is None else datetime_ns(rec.t0)
     path = Path(path)
     fs = float(rec.fs_hz)
     topics = topics_for(rec)
-    scales, unit_names = [], []
-    for c in rec.channels:
-        if units is not None and to_si(units)[1] == c.unit:
-            scales.append(1.0 / to_si(units)[0])
-            unit_names.append(units)
-        else:
-            scales.append(1.0)
-            unit_names.append(c.unit)
+    # channels whose SI unit is that of ``units`` are written in it, the others in SI
+    factor, si = to_si(units) if units is not None else (1.0, None)
+    scales = [1.0 / factor if c.unit == si else 1.0 for c in rec.channels]
+    unit_names = [units if c.unit == si else c.unit for c in rec.channels]
 
     with open(path, "wb") as fh:
         writer = Writer(fh, chunk_size=chunk_size, compression=comp)
@@ -214,9 +208,3 @@ def write_batched_mcap(
         writer.finish()
     return path
 
-
-def _datetime_ns(t: datetime) -> int:
-    if t.tzinfo is None:
-        t = t.replace(tzinfo=UTC)
-    delta = t - datetime(1970, 1, 1, tzinfo=UTC)
-    return (delta.days * 86_400 + delta.seconds) * _NS_PER_S + delta.microseconds * 1_000

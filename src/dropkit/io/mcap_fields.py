@@ -28,6 +28,7 @@ from __future__ import annotations
 import base64
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from datetime import UTC, datetime, timedelta
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -130,13 +131,8 @@ def t0_scale_from_magnitude(value: float) -> int:
     """ns per unit of an unsuffixed numeric time: epoch ns ≈ 1.7e18, µs ≈ 1.7e15, ms ≈ 1.7e12,
     s ≈ 1.7e9 — the thresholds sit three decades apart between those."""
     v = abs(float(value))
-    if v >= 1e17:
-        return 1
-    if v >= 1e14:
-        return 1_000
-    if v >= 1e11:
-        return 1_000_000
-    return 1_000_000_000
+    return next((scale for floor, scale in ((1e17, 1), (1e14, 1_000), (1e11, 1_000_000))
+                 if v >= floor), 1_000_000_000)
 
 
 @dataclass(frozen=True)
@@ -273,14 +269,11 @@ def make_extractor(
     """A function reading one decoded message with ``plan``.
 
     Raw bytes are decoded with the message's ``format`` field, else ``dtype`` (the reader hint);
-    without either they are kept as bytes and :func:`decide_raw_dtype` picks float32 or float64
-    from the device time steps once all messages are in.
+    without either they are kept as bytes and :func:`~dropkit.io.mcap_timeline.decide_raw_dtype`
+    picks float32 or float64 from the device time steps once all messages are in.
     """
-
     get_t0, get_samples, get_value = _getter(plan.t0), _getter(plan.samples), _getter(plan.value)
-    getters = {role: _getter(getattr(plan, role))
-               for role in ("fs", "unit", "channel_names", "number_of_channels", "format")
-               if getattr(plan, role) is not None}
+    getters = {role: _getter(getattr(plan, role)) for role in ROLES}
 
     def time_of(obj: Any) -> tuple[Any, bool]:
         v = get_t0(obj)
@@ -296,10 +289,7 @@ def make_extractor(
         return ns, True
 
     def opt(obj: Any, role: str) -> Any:
-        get = getters.get(role)
-        if get is None:
-            return None
-        v = get(obj)
+        v = getters[role](obj)
         return None if v is MISSING else v
 
     def extract(obj: Any) -> Extracted:
@@ -366,43 +356,17 @@ def _dtype_code(fmt: Any, hint: str | None) -> str | None:
     return None
 
 
-def decide_raw_dtype(
-    t0_ns: np.ndarray, nbytes: np.ndarray, m: int, fs_hz: float
-) -> str | None:
-    """float32 or float64 for raw bytes without a format, from the device time steps.
-
-    A message of ``b`` bytes holds ``b / (itemsize · m)`` frames, which last that many
-    ``1/fs_hz``; the itemsize (4 or 8) whose duration matches the median step between
-    consecutive ``t0`` within 5 % is the answer. None when it cannot be told (one message, or
-    neither matches).
-    """
-    if t0_ns.size < 2:
-        return None
-    order = np.argsort(t0_ns, kind="stable")
-    steps_s = np.diff(t0_ns[order]).astype(np.float64) / 1e9
-    step_s = float(np.median(steps_s[steps_s > 0])) if (steps_s > 0).any() else 0.0
-    if step_s <= 0:
-        return None
-    per_msg = float(np.median(nbytes[order][:-1]))
-    for code, size in (("<f8", 8), ("<f4", 4)):
-        duration_s = per_msg / (size * m) / fs_hz
-        if abs(duration_s / step_s - 1.0) < 0.05:
-            return code
-    return None
+def datetime_ns(t: datetime) -> int:
+    """Integer ns since the Unix epoch of ``t`` (UTC when it has no zone), exact to the µs."""
+    t = t if t.tzinfo is not None else t.replace(tzinfo=UTC)
+    return (t - datetime(1970, 1, 1, tzinfo=UTC)) // timedelta(microseconds=1) * 1_000
 
 
 def _iso_ns(text: str, path: str) -> int:
-    from datetime import UTC, datetime
-
     try:
-        dt = datetime.fromisoformat(text.replace("Z", "+00:00"))
+        return datetime_ns(datetime.fromisoformat(text.replace("Z", "+00:00")))
     except ValueError as exc:
         raise FieldError(f"time field {path!r}: {text!r} is not an ISO 8601 time") from exc
-    if dt.tzinfo is None:
-        dt = dt.replace(tzinfo=UTC)
-    epoch = datetime(1970, 1, 1, tzinfo=UTC)
-    delta = dt - epoch
-    return (delta.days * 86_400 + delta.seconds) * 1_000_000_000 + delta.microseconds * 1_000
 
 
 def names_from_metadata(meta: Mapping[str, str], m: int) -> tuple[str, ...] | None:

@@ -166,23 +166,40 @@ def _clock_jump(topic: str, what: str, jump_s: float, limit_s: float) -> Timelin
     )
 
 
+def _median_step(t: np.ndarray, lengths: np.ndarray) -> tuple[float, float] | None:
+    """(median positive step between consecutive block times ``t`` in time order, median
+    length of the blocks but the last in that order); None without two distinct times."""
+    order = np.argsort(t, kind="stable")
+    steps = np.diff(t[order])
+    if not (steps > 0).any():
+        return None
+    return float(np.median(steps[steps > 0])), float(np.median(lengths[order][:-1]))
+
+
 def choose_scale(values: list[Any], lengths: np.ndarray, fs_hz: float) -> int | None:
     """ns per unit of unsuffixed numeric ``t0`` values: the scale (1, 1e3, 1e6, 1e9) whose
     median step between consecutive blocks matches the block duration ``n/fs`` within 10 %."""
-    if len(values) < 2:
+    found = _median_step(np.asarray(values, dtype=np.float64), lengths)
+    if found is None:
         return None
-    t = np.asarray(values, dtype=np.float64)
-    order = np.argsort(t, kind="stable")
-    steps = np.diff(t[order])
-    positive = steps > 0
-    if not positive.any():
+    duration_ns = found[1] / fs_hz * _NS_PER_S
+    return next((scale for scale in (1, 1_000, 1_000_000, 1_000_000_000)
+                 if abs(found[0] * scale / duration_ns - 1.0) < 0.1), None)
+
+
+def decide_raw_dtype(t0_ns: np.ndarray, nbytes: np.ndarray, m: int, fs_hz: float) -> str | None:
+    """float32 or float64 for raw bytes without a format, from the device time steps.
+
+    A message of ``b`` bytes holds ``b / (itemsize · m)`` frames, which last that many
+    ``1/fs_hz``; the itemsize (4 or 8) whose duration matches the median step between
+    consecutive ``t0`` within 5 % is the answer. None when it cannot be told (one message, or
+    neither matches).
+    """
+    found = _median_step(t0_ns, nbytes)
+    if found is None:
         return None
-    step = float(np.median(steps[positive]))
-    duration_ns = float(np.median(lengths[order][:-1])) / fs_hz * _NS_PER_S
-    for scale in (1, 1_000, 1_000_000, 1_000_000_000):
-        if abs(step * scale / duration_ns - 1.0) < 0.1:
-            return scale
-    return None
+    return next((code for code, size in (("<f8", 8), ("<f4", 4))
+                 if abs(found[1] / (size * m) / fs_hz * _NS_PER_S / found[0] - 1.0) < 0.05), None)
 
 
 def estimate_fs(t_ns: np.ndarray) -> float:

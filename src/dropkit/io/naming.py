@@ -7,7 +7,7 @@ The campaign manifest and ``--map`` always win over this guess: cables get swapp
 from __future__ import annotations
 
 import re
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 
 from dropkit.recording import POSITIONS
 
@@ -80,6 +80,14 @@ def split_unit(name: str, known: Callable[[str], bool]) -> tuple[str, str | None
         if (len(unit) > 1 or unit.lower() == "g") and known(unit):
             return s, unit
     return s, None
+
+
+def uniquify(names: Iterable[str], sep: str) -> Iterator[str]:
+    """``names`` with each repeat of a name numbered: ``a, a, a`` → ``a, a{sep}2, a{sep}3``."""
+    seen: dict[str, int] = {}
+    for name in names:
+        seen[name] = seen.get(name, 0) + 1
+        yield name if seen[name] == 1 else f"{name}{sep}{seen[name]}"
 
 
 def match_names(wanted: Sequence[str], names: Sequence[str],
