@@ -19,25 +19,16 @@ Gravity: a ROS 2 IMU reports the specific force, so a level sensor's ``linear_ac
 reads about +9.81 m/s² at rest. The reader keeps what the sensor said — the store holds the raw
 signal and DC removal is the DSP's job (``dropkit.dsp.event_window`` removes the mean).
 
-A damaged chunk (a CRC mismatch, an unknown compression, data that does not inflate) is
-skipped and reading goes on after it — at the next chunk the summary's chunk index lists when
-the damage reaches the record header: the recording gets the flag ``"damaged_chunks"``,
-``meta["damaged_chunks"]`` names each chunk (number, byte offset, reason, topics) and a
-warning says so; its samples are missing, a NaN gap (flag ``"gaps"``) where later samples of
-the topic follow. ``strict=True`` refuses such files.
-
-A message that does not decode (a logger's cut-off first message, a garbled one) is skipped,
-not its topic: it is counted per topic in ``meta["undecodable_messages"]``, the recording gets
-the flag ``"undecodable_messages"`` and a warning, and its samples are missing (a NaN gap when
-later messages follow). A topic none of whose first messages decode
+Faulty input is read as far as it is sound, flagged, described in ``meta`` and warned about
+(:class:`McapSalvageWarning`); ``strict=True`` refuses it (:mod:`dropkit.io.mcap_faults` lists
+the flags): a truncated file (power loss while logging) is salvaged up to the last complete
+chunk or message (``"salvaged"``); a damaged chunk (CRC mismatch, unknown compression, data that
+does not inflate) is skipped and reading goes on after it (``"damaged_chunks"``); a message that
+does not decode (a cut-off first message, a garbled one) is skipped and counted per topic
+(``"undecodable_messages"``), and a topic none of whose first messages decode
 (:data:`~dropkit.io.mcap_faults.FIRST_MESSAGE_ATTEMPTS`) is skipped whole
-(``meta["skipped_topics"]``). ``strict=True`` refuses both; :mod:`dropkit.io.mcap_faults`
-lists the flags.
-
-Truncated files (power loss while logging) are salvaged up to the last complete chunk (or
-message, when unchunked): the recording gets the flag ``"salvaged"``, ``meta["salvage"]`` says
-where and why reading stopped, and a :class:`McapSalvageWarning` is issued. ``strict=True``
-refuses such files instead. A file with nothing complete in it is always refused.
+(``meta["skipped_topics"]``). Their samples are missing: a NaN gap (``"gaps"``) where later
+samples of the topic follow. A file with nothing complete in it is always refused.
 """
 
 from __future__ import annotations
@@ -145,22 +136,11 @@ def _decoder_for(channel: Any, schema: Any) -> Callable[[bytes], Any]:
     return dec
 
 
-def read(
-    path: str | Path,
-    *,
-    fs_hz: float | None = None,
-    units: str | None = None,
-    channel_map: Mapping[str, str] | None = None,
-    fields: Mapping[str, str] | None = None,
-    strict: bool = False,
-    topics: Sequence[str] | None = None,
-    axis: str = "z",
-    dtype: str | None = None,
-    align: str = "intersection",
-    validate_crcs: bool = True,
-    max_gap_s: float | None = None,
-    **_other_hints: Any,
-) -> Recording:
+def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = None,
+         channel_map: Mapping[str, str] | None = None, fields: Mapping[str, str] | None = None,
+         strict: bool = False, topics: Sequence[str] | None = None, axis: str = "z",
+         dtype: str | None = None, align: str = "intersection", validate_crcs: bool = True,
+         max_gap_s: float | None = None, **_other_hints: Any) -> Recording:
     """Read an MCAP log into a :class:`~dropkit.recording.Recording` (SI units).
 
     Parameters
@@ -186,9 +166,8 @@ def read(
     topics : sequence of str, optional
         Read only these topics.
     axis : {"x", "y", "z"}
-        IMU ``linear_acceleration`` component (default ``z``). Gravity is not removed: a level
-        IMU's z reads ≈ +9.81 m/s² at rest; the store keeps what the sensor said and the DSP
-        removes DC.
+        IMU ``linear_acceleration`` component (default ``z``); gravity is not removed (a level
+        IMU's z reads ≈ +9.81 m/s² at rest, see the module docstring).
     dtype : str, optional
         Sample format of raw-bytes samples without a ``format`` field (``float32``,
         ``float64``, ``pcm-s16``, …); inferred from the time steps when not given.
@@ -255,10 +234,9 @@ def read(
     return rec
 
 
-def _collect(
-    path: Path, res: ScanResult, wanted_topics: set[str] | None, *,
-    fields: Mapping[str, str] | None, axis: str, dtype: str | None, validate_crcs: bool,
-) -> tuple[dict[int, _Source], dict[int, dict[str, Any]]]:
+def _collect(path: Path, res: ScanResult, wanted_topics: set[str] | None, *,
+             fields: Mapping[str, str] | None, axis: str, dtype: str | None,
+             validate_crcs: bool) -> tuple[dict[int, _Source], dict[int, dict[str, Any]]]:
     """Scan the file: one :class:`_Source` per recognised channel, reasons for the others."""
     sources: dict[int, _Source] = {}
     skipped: dict[int, dict[str, Any]] = {}
@@ -312,10 +290,9 @@ def _collect(
     return sources, skipped
 
 
-def _new_source(
-    path: Path, msg: Any, n: int, res: ScanResult, skipped: dict[int, dict[str, Any]],
-    bad: faults.Undecodable, *, fields: Mapping[str, str] | None, axis: str, dtype: str | None,
-) -> _Source | None:
+def _new_source(path: Path, msg: Any, n: int, res: ScanResult, skipped: dict[int, dict[str, Any]],
+                bad: faults.Undecodable, *, fields: Mapping[str, str] | None, axis: str,
+                dtype: str | None) -> _Source | None:
     """The source of a channel from its first message that decodes and fits a field plan;
     None while its first messages do not (each counted in ``bad``; after
     :data:`~dropkit.io.mcap_faults.FIRST_MESSAGE_ATTEMPTS` the channel is skipped)."""
@@ -449,11 +426,9 @@ def _channels_of(src: _Source, unit: str, quantity: str,
     return out
 
 
-def _assemble(
-    sources: dict[int, _Source], meta: dict[str, Any], flags: list[str], *,
-    fs_hz: float | None, units: str | None, channel_map: Mapping[str, str] | None,
-    strict: bool, dtype: str | None, align: str, max_gap_s: float | None,
-) -> Recording:
+def _assemble(sources: dict[int, _Source], meta: dict[str, Any], flags: list[str], *,
+              fs_hz: float | None, units: str | None, channel_map: Mapping[str, str] | None,
+              strict: bool, dtype: str | None, align: str, max_gap_s: float | None) -> Recording:
     """Units and channels first (cheap errors first), then tracks, alignment and the data."""
     units_meta: dict[str, str] = {}
     per_source: list[tuple[list[Channel], float]] = []

@@ -104,17 +104,10 @@ def topics_for(rec: Recording) -> list[str]:
     return topics
 
 
-def write_batched_mcap(
-    rec: Recording,
-    path: str | Path,
-    *,
-    encoding: str = "protobuf",
-    block_size: int = 1000,
-    units: str | None = None,
-    t0_ns: int | None = None,
-    compression: str = "zstd",
-    chunk_size: int = 1024 * 1024,
-) -> Path:
+def write_batched_mcap(rec: Recording, path: str | Path, *, encoding: str = "protobuf",
+                       block_size: int = 1000, units: str | None = None,
+                       t0_ns: int | None = None, compression: str = "zstd",
+                       chunk_size: int = 1024 * 1024) -> Path:
     """Write ``rec`` to ``path`` as an MCAP of batched sample blocks; returns ``path``.
 
     Parameters

@@ -164,9 +164,7 @@ class FieldError(Exception):
     """The message layout is not recognised; ``str()`` lists the fields found (for ReaderError)."""
 
 
-def make_plan(
-    obj: Any, *, fields: Mapping[str, str] | None = None, axis: str = "z"
-) -> FieldPlan:
+def make_plan(obj: Any, *, fields: Mapping[str, str] | None = None, axis: str = "z") -> FieldPlan:
     """Recognise the roles in a decoded message ``obj``.
 
     Parameters
@@ -263,9 +261,7 @@ def _getter(path: str | None) -> Callable[[Any], Any]:
     return get
 
 
-def make_extractor(
-    plan: FieldPlan, *, dtype: str | None = None
-) -> Callable[[Any], Extracted]:
+def make_extractor(plan: FieldPlan, *, dtype: str | None = None) -> Callable[[Any], Extracted]:
     """A function reading one decoded message with ``plan``.
 
     Raw bytes are decoded with the message's ``format`` field, else ``dtype`` (the reader hint);

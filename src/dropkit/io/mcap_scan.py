@@ -55,6 +55,19 @@ _RECORD_HEAD = struct.Struct("<BQ")  # opcode u8, record length u64
 _MESSAGE_HEAD = struct.Struct("<HIQQ")  # channel_id u16, sequence u32, log_time, publish_time u64
 _MESSAGE_HEAD_SIZE = _MESSAGE_HEAD.size  # 22 bytes
 _KNOWN_OPCODES = frozenset(int(op) for op in Opcode)
+_CHUNK_HEAD = struct.Struct("<QQQII")  # start, end, uncompressed size, crc, compression length
+_FOOTER = struct.Struct("<BQQQI")  # opcode, length (20), summary start, offsets start, crc
+#: what a damaged record raises while it is parsed (ends the scan like a truncation)
+_RECORD_ERRORS = (McapError, struct.error, UnicodeDecodeError, ValueError, EOFError,
+                  OverflowError, MemoryError)
+#: pseudo-opcode of a span the scan skipped to the next indexed chunk (body: its damage entry)
+_DAMAGED = -1
+#: chunks of at least this many (compressed) bytes are inflated on a worker thread, smaller
+#: ones on the caller's thread
+LARGE_CHUNK_BYTES = 64 << 10
+#: chunks inflating on worker threads while the caller works through the one before them;
+#: with two, the workers took the caller's core on a 2-core machine (ingest 4 % slower)
+INFLATE_AHEAD = 1
 
 
 class RawMessage(NamedTuple):
@@ -114,12 +127,6 @@ def _parse(cls: Any, body: bytes) -> Any:
     return cls.read(ReadDataStream(io.BytesIO(body)))
 
 
-_CHUNK_HEAD = struct.Struct("<QQQII")  # start, end, uncompressed size, crc, compression length
-
-
-_FOOTER = struct.Struct("<BQQQI")  # opcode, length (20), summary start, offsets start, crc
-
-
 class _ChunkIndexes(dict[int, ChunkIndex]):
     """Chunk indexes by chunk offset; ``verified``: the summary passed its CRC."""
 
@@ -148,7 +155,7 @@ def _summary_chunks(fh: BinaryIO, size: int, result: ScanResult) -> _ChunkIndexe
     if crc != 0 and zlib.crc32(raw[: _FOOTER.size - 4], zlib.crc32(body)) != crc:
         return none
     chunks: dict[int, ChunkIndex] = {}
-    schemas, channels = {}, {}
+    found = ScanResult()  # schemas and channels, kept only when the whole summary parses
     pos = 0
     try:
         while pos < len(body):
@@ -159,17 +166,13 @@ def _summary_chunks(fh: BinaryIO, size: int, result: ScanResult) -> _ChunkIndexe
             if op == Opcode.CHUNK_INDEX:
                 index = _parse(ChunkIndex, rec)
                 chunks[index.chunk_start_offset] = index
-            elif op == Opcode.SCHEMA:
-                schema = _parse(Schema, rec)
-                schemas[schema.id] = schema
-            elif op == Opcode.CHANNEL:
-                channel = _parse(Channel, rec)
-                channels[channel.id] = channel
+            elif op in (Opcode.SCHEMA, Opcode.CHANNEL):
+                _other_record(op, rec, found)
             pos += _RECORD_HEAD.size + n
     except _RECORD_ERRORS:
         return none
-    result.schemas.update(schemas)
-    result.channels.update(channels)
+    result.schemas.update(found.schemas)
+    result.channels.update(found.channels)
     out = _ChunkIndexes((k, chunks[k]) for k in sorted(chunks))
     out.verified = crc != 0
     return out
@@ -202,13 +205,8 @@ def _zstd() -> Any:
     return dctx
 
 
-def scan(
-    fh: BinaryIO,
-    result: ScanResult,
-    *,
-    validate_crcs: bool = True,
-    wanted: Callable[[int], bool] | None = None,
-) -> Iterator[RawMessage]:
+def scan(fh: BinaryIO, result: ScanResult, *, validate_crcs: bool = True,
+         wanted: Callable[[int], bool] | None = None) -> Iterator[RawMessage]:
     """Yield the Message records of an open MCAP file in file order, filling ``result``.
 
     Chunks are decompressed (and CRC-checked) ahead on worker threads (:data:`INFLATE_AHEAD`),
@@ -259,19 +257,8 @@ def scan(
         _count_unknown(result, unknown)
 
 
-#: chunks of at least this many (compressed) bytes are inflated on a worker thread, smaller
-#: ones on the caller's thread
-LARGE_CHUNK_BYTES = 64 << 10
-
-#: chunks inflating on worker threads while the caller works through the one before them;
-#: with two, the workers took the caller's core on a 2-core machine (ingest 4 % slower)
-INFLATE_AHEAD = 1
-
-
-def _use(
-    item: tuple[int, int, int, Any, dict[int, int]], result: ScanResult,
-    wanted: Callable[[int], bool] | None,
-) -> Generator[RawMessage, None, bool]:
+def _use(item: tuple[int, int, int, Any, dict[int, int]], result: ScanResult,
+         wanted: Callable[[int], bool] | None) -> Generator[RawMessage, None, bool]:
     """Yield the messages of one record (everything before it was good); False when the scan
     stops at it."""
     opcode, offset, end, body, unknown_before = item
@@ -299,11 +286,6 @@ def _use(
     return True
 
 
-#: what a damaged record raises while it is parsed (ends the scan like a truncation)
-_RECORD_ERRORS = (McapError, struct.error, UnicodeDecodeError, ValueError, EOFError,
-                  OverflowError, MemoryError)
-
-
 def _count_unknown(result: ScanResult, unknown: dict[int, int]) -> None:
     for opcode, n in unknown.items():
         result.unknown_records[opcode] = result.unknown_records.get(opcode, 0) + n
@@ -316,10 +298,6 @@ def _stop(result: ScanResult, reason: str, at: int) -> None:
     result.complete = False
 
 
-#: pseudo-opcode of a span the scan skipped to the next indexed chunk (body: its damage entry)
-_DAMAGED = -1
-
-
 @dataclass(frozen=True)
 class _PendingChunk:
     """A chunk being inflated, with what a damage report says about it."""
@@ -330,10 +308,9 @@ class _PendingChunk:
     channels: tuple[int, ...] | None  # channel ids with messages in it, per the chunk index
 
 
-def _records(
-    fh: BinaryIO, result: ScanResult, size: int, pool: ThreadPoolExecutor, validate_crcs: bool,
-    unknown: dict[int, int], index: _ChunkIndexes,
-) -> Iterator[tuple[int, int, int, Any]]:
+def _records(fh: BinaryIO, result: ScanResult, size: int, pool: ThreadPoolExecutor,
+             validate_crcs: bool, unknown: dict[int, int],
+             index: _ChunkIndexes) -> Iterator[tuple[int, int, int, Any]]:
     """(opcode, offset, end, body) of the records the scan uses, in file order; a chunk's body
     is a :class:`_PendingChunk`. Application records (0x80–0xFF) are counted in ``unknown``
     (the scan adds them to ``result`` in file order, once it has used the records before
@@ -463,10 +440,8 @@ def _inflate(body: memoryview, validate_crcs: bool) -> tuple[bytes, str | None]:
     return records, None
 
 
-def _chunk_messages_of(
-    offset: int, end: int, chunk: _PendingChunk, result: ScanResult,
-    wanted: Callable[[int], bool] | None,
-) -> Generator[RawMessage, None, bool]:
+def _chunk_messages_of(offset: int, end: int, chunk: _PendingChunk, result: ScanResult,
+                       wanted: Callable[[int], bool] | None) -> Generator[RawMessage, None, bool]:
     """Yield the messages of an inflated chunk. A damaged one (CRC mismatch, unknown
     compression, data that does not inflate or parse) is skipped and reported in
     ``result.damaged``: its record length framed it, so the scan goes on after it."""
@@ -502,9 +477,8 @@ def _message(view: memoryview, start: int, length: int) -> RawMessage:
     )
 
 
-def _chunk_messages(
-    records: bytes, result: ScanResult, wanted: Callable[[int], bool] | None
-) -> list[RawMessage]:
+def _chunk_messages(records: bytes, result: ScanResult,
+                    wanted: Callable[[int], bool] | None) -> list[RawMessage]:
     """Messages of one decompressed chunk; schemas and channels inside it go to ``result``."""
     view = memoryview(records)
     pos = 0

@@ -156,19 +156,16 @@ def detect_encoding(raw: bytes, path: Path, hint: str | None = None) -> TextEnco
             codec = codecs.lookup(hint).name
         except LookupError:
             raise ReaderError(path, f"unknown encoding {hint!r} (a Python codec name)") from None
-        if codec in ("utf-8-sig", "utf-16", "utf-32"):  # BOM-reading codecs: take the BOM's order
-            if bom is None and codec == "utf-8-sig":
-                return TextEncoding("utf-8")
-            if bom is None:
-                return TextEncoding(_utf16_without_bom(raw) or f"{codec}-le")
+        reads_bom = codec in ("utf-8-sig", "utf-16", "utf-32")  # these take the BOM's order
+        if reads_bom and bom is None:
+            return TextEncoding("utf-8" if codec == "utf-8-sig"
+                                else _utf16_without_bom(raw) or f"{codec}-le")
+        if bom is not None and (reads_bom or bom[1] == codec):
             return TextEncoding(bom[1], len(bom[0]))
-        if bom is not None and codecs.lookup(bom[1]).name == codec:
-            return TextEncoding(codec, len(bom[0]))
         return TextEncoding(codec)
     if bom is not None:
         return TextEncoding(bom[1], len(bom[0]))
-    utf16 = _utf16_without_bom(raw)
-    if utf16 is not None:
+    if utf16 := _utf16_without_bom(raw):
         return TextEncoding(utf16)
     cut = raw.rfind(b"\n") + 1 if len(raw) >= HEAD_BYTES else len(raw)
     sample = raw[: cut or len(raw)]
@@ -446,13 +443,8 @@ def stream_columns(path: Path, *, offset: int, encoding: TextEncoding, delimiter
         types[cols[time_col]] = {"datetime": pa.timestamp("ns"), "time": pa.time64("ns"),
                                  "datetime_tz": pa.timestamp("ns", tz="UTC")}[time_kind]
     conv_opts = pcsv.ConvertOptions(
-        column_types=types,
-        include_columns=[cols[j] for j in wanted],
-        decimal_point=decimal,
-        null_values=list(NULL_VALUES),
-        strings_can_be_null=False,
-        quoted_strings_can_be_null=True,
-    )
+        column_types=types, include_columns=[cols[j] for j in wanted], decimal_point=decimal,
+        null_values=list(NULL_VALUES), strings_can_be_null=False, quoted_strings_can_be_null=True)
 
     def where(row: int) -> int:
         return locate_row(path, offset=offset, encoding=encoding, first_line=first_line, row=row)
@@ -470,14 +462,8 @@ def stream_columns(path: Path, *, offset: int, encoding: TextEncoding, delimiter
         raw.seek(offset)
         source = raw if length is None else io.BytesIO(raw.read(length))
         try:
-            reader = pcsv.open_csv(source, read_options=read_opts, parse_options=parse_opts,
-                                   convert_options=conv_opts)
-            batches = iter(reader)
-            while True:
-                try:
-                    batch = next(batches)
-                except StopIteration:
-                    break
+            for batch in pcsv.open_csv(source, read_options=read_opts, parse_options=parse_opts,
+                                       convert_options=conv_opts):
                 m = batch.num_rows
                 if pos + m > cap:  # the estimate was short: grow (one copy, rare)
                     cap = int((pos + m) * 1.5)
