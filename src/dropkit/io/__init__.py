@@ -86,17 +86,14 @@ def read(path: str | Path, *, format: str | None = None, **hints: Any) -> Record
     claimed = [name for name, _, sfx in READERS if path.suffix.lower() in sfx]
     if format is None and fmt is not None and claimed and claimed[0] in CONTAINER_FORMATS \
             and fmt != claimed[0]:
-        raise UnsupportedFormatError(
-            path, f"named {path.suffix} but the content is {fmt}, not {claimed[0]} (pass "
-            f"format={fmt!r} if this is intended)"
-        )
+        raise UnsupportedFormatError(path, f"named {path.suffix} but the content is {fmt}, not "
+                                     f"{claimed[0]} (pass format={fmt!r} if this is intended)")
     if fmt is None:
         # no reader recognises the content: the reader its name claims says precisely why
         # (e.g. "empty file (0 bytes)" for a zero-length .mcap)
         if not claimed:
-            raise UnsupportedFormatError(
-                path, f"not a recognised recording (supported formats: {', '.join(formats())})"
-            )
+            raise UnsupportedFormatError(path, "not a recognised recording (supported formats: "
+                                         f"{', '.join(formats())})")
         fmt = claimed[0]
     rec = reader_module(fmt).read(path, **hints)
     if hints.get("channels") is not None:

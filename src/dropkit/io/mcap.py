@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -98,12 +99,9 @@ class _Source:
             # raw bytes of undecided dtype stay a list (re-viewed later); the rest is packed
             self.blocks = [] if ex.raw_pending else tl.BlockStore()
         else:
-            if ex.fs_hz != self.fs_hz and not (
-                ex.fs_hz and self.fs_hz and abs(ex.fs_hz / self.fs_hz - 1) < 1e-9
-            ):
-                raise DropkitError(
-                    f"sample rate changes within the topic ({self.fs_hz} → {ex.fs_hz} Hz)"
-                )
+            if not math.isclose(ex.fs_hz or 0.0, self.fs_hz or 0.0, rel_tol=1e-9):
+                raise DropkitError(f"sample rate changes within the topic ({self.fs_hz} → "
+                                   f"{ex.fs_hz} Hz)")
             if ex.unit != self.unit:
                 raise DropkitError(f"unit changes within the topic ({self.unit} → {ex.unit})")
             if ex.m != self.m:
@@ -129,10 +127,8 @@ def _decoder_for(channel: Any, schema: Any) -> Callable[[bytes], Any]:
     else:
         raise DropkitError(f"message encoding {enc!r} is not supported (json, protobuf, cdr)")
     if dec is None:
-        raise DropkitError(
-            f"no decoder for encoding {enc!r} with schema "
-            f"{getattr(schema, 'encoding', None)!r} {getattr(schema, 'name', '')!r}"
-        )
+        raise DropkitError(f"no decoder for encoding {enc!r} with schema "
+                           f"{getattr(schema, 'encoding', None)!r} {getattr(schema, 'name', '')!r}")
     return dec
 
 
@@ -330,9 +326,8 @@ def _decode(decode: Callable[[bytes], Any], encoding: str, data: bytes) -> Any:
     try:
         return decode(data)
     except Exception as exc:  # decoder libraries raise their own types; keep the cause visible
-        raise faults.UndecodableError(
-            f"cannot decode {encoding} message ({type(exc).__name__}: {exc})"
-        ) from exc
+        raise faults.UndecodableError(f"cannot decode {encoding} message "
+                                      f"({type(exc).__name__}: {exc})") from exc
 
 
 def _unit_of(src: _Source, units: str | None) -> tuple[str, str]:
@@ -345,10 +340,8 @@ def _unit_of(src: _Source, units: str | None) -> tuple[str, str]:
         return units, "units hint"
     if src.schema_name in _IMU_SCHEMAS:
         return "m/s^2", "sensor_msgs/Imu definition"
-    raise DropkitError(
-        f"topic {src.topic}: no unit in the messages or the channel metadata; give the units "
-        "hint (CLI --units)"
-    )
+    raise DropkitError(f"topic {src.topic}: no unit in the messages or the channel metadata; "
+                       "give the units hint (CLI --units)")
 
 
 def _track_of(src: _Source, fs_hint: float | None, dtype_hint: str | None,
@@ -381,10 +374,9 @@ def _track_of(src: _Source, fs_hint: float | None, dtype_hint: str | None,
     if src.raw_pending:
         code = dtype_hint or tl.decide_raw_dtype(t0_ns, lengths, src.m, fs)
         if code is None:
-            raise DropkitError(
-                f"topic {src.topic}: raw sample bytes without a format field; cannot tell "
-                "float32 from float64 from the time steps — give the dtype hint"
-            )
+            raise DropkitError(f"topic {src.topic}: raw sample bytes without a format field; "
+                               "cannot tell float32 from float64 from the time steps — give the "
+                               "dtype hint")
         code = mf.RAW_FORMATS.get(code, code)
         item = np.dtype(code).itemsize * src.m
         assert isinstance(blocks, list)
@@ -449,11 +441,9 @@ def _assemble(sources: dict[int, _Source], meta: dict[str, Any], flags: list[str
     tracks = [_track_of(src, fs_hz, dtype, fs_source, max_gap_s) for src in sources.values()]
     fs = tracks[0].fs_hz
     if any(abs(t.fs_hz / fs - 1.0) > 1e-6 for t in tracks):
-        raise DropkitError(
-            "topics have different sample rates ("
-            + ", ".join(f"{t.topic}: {t.fs_hz:g} Hz" for t in tracks)
-            + "); read them separately with the topics hint"
-        )
+        rates = ", ".join(f"{t.topic}: {t.fs_hz:g} Hz" for t in tracks)
+        raise DropkitError(f"topics have different sample rates ({rates}); read them separately "
+                           "with the topics hint")
     al = tl.align(tracks, fs, mode=align, max_gap_s=max_gap_s)
     # gaps on the output grid (sample 0 = the recording's t0)
     gaps = [(t.topic, off + start, n) for t, off in zip(tracks, al.offsets, strict=True)
@@ -511,8 +501,7 @@ def _assemble(sources: dict[int, _Source], meta: dict[str, Any], flags: list[str
         flags.append("nan")
     if al.t0_ns >= _EPOCH_CLOCK_FROM_NS:
         t0: datetime | None = datetime(1970, 1, 1, tzinfo=UTC) + timedelta(
-            microseconds=al.t0_ns // 1000
-        )
+            microseconds=al.t0_ns // 1000)
         meta["clock"] = "UTC"
     else:
         t0 = None

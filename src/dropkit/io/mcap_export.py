@@ -51,9 +51,8 @@ def block_message_class() -> type:
     """The protobuf class of ``dropkit.io.SampleBlock``, built from a descriptor in code."""
     from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 
-    fdp = descriptor_pb2.FileDescriptorProto(
-        name="dropkit/io/dropkit_sample_block.proto", package="dropkit.io", syntax="proto3"
-    )
+    fdp = descriptor_pb2.FileDescriptorProto(name="dropkit/io/dropkit_sample_block.proto",
+                                             package="dropkit.io", syntax="proto3")
     msg = fdp.message_type.add(name="SampleBlock")
     f = descriptor_pb2.FieldDescriptorProto
     for name, number, ftype, label in (
@@ -157,21 +156,15 @@ def write_batched_mcap(rec: Recording, path: str | Path, *, encoding: str = "pro
             from mcap_protobuf.schema import build_file_descriptor_set
 
             cls = block_message_class()
-            schema_id = writer.register_schema(
-                BLOCK_TYPE, "protobuf", build_file_descriptor_set(cls).SerializeToString()
-            )
+            schema_id = writer.register_schema(BLOCK_TYPE, "protobuf",
+                                               build_file_descriptor_set(cls).SerializeToString())
         else:
-            schema_id = writer.register_schema(
-                BLOCK_TYPE, "jsonschema", json.dumps(JSON_SCHEMA).encode()
-            )
-        ids = [
-            writer.register_channel(
-                topic=topic, message_encoding=encoding, schema_id=schema_id,
-                metadata={"position": c.position, "name": c.name, "quantity": c.quantity,
-                          "unit": unit},
-            )
-            for topic, c, unit in zip(topics, rec.channels, unit_names, strict=True)
-        ]
+            schema_id = writer.register_schema(BLOCK_TYPE, "jsonschema",
+                                               json.dumps(JSON_SCHEMA).encode())
+        ids = [writer.register_channel(topic=topic, message_encoding=encoding, schema_id=schema_id,
+                                       metadata={"position": c.position, "name": c.name,
+                                                 "quantity": c.quantity, "unit": unit})
+               for topic, c, unit in zip(topics, rec.channels, unit_names, strict=True)]
         writer.add_metadata("dropkit", {
             "fs_hz": repr(fs), "n_channels": str(len(rec.channels)),
             "n_samples": str(rec.n_samples), "writer": "dropkit.io.mcap_export",

@@ -186,9 +186,8 @@ def make_plan(obj: Any, *, fields: Mapping[str, str] | None = None, axis: str = 
     fields = dict(fields or {})
     unknown = set(fields) - set(ROLES)
     if unknown:
-        raise FieldError(
-            f"unknown role(s) {sorted(unknown)} in the fields hint (roles: {', '.join(ROLES)})"
-        )
+        raise FieldError(f"unknown role(s) {sorted(unknown)} in the fields hint (roles: "
+                         f"{', '.join(ROLES)})")
     paths = field_paths(obj)
     lowered = {p.lower(): p for p in paths}
     chosen: dict[str, str | None] = {}
@@ -207,18 +206,15 @@ def make_plan(obj: Any, *, fields: Mapping[str, str] | None = None, axis: str = 
                 chosen[role] = hit
                 break
     if chosen["samples"] is None and chosen["value"] is None:
-        raise FieldError(
-            "no samples found (looked for samples/data/values or a per-sample value/"
-            f"linear_acceleration.{axis}); fields: {', '.join(paths) or 'none'}; map them with "
-            "the fields hint, e.g. fields={'samples': '<field>', 't0': '<field>'} "
-            "(CLI: --field samples=<field>)"
-        )
+        raise FieldError("no samples found (looked for samples/data/values or a per-sample value/"
+                         f"linear_acceleration.{axis}); fields: {', '.join(paths) or 'none'}; "
+                         "map them with the fields hint, e.g. fields={'samples': '<field>', "
+                         "'t0': '<field>'} (CLI: --field samples=<field>)")
     if chosen["t0"] is None:
-        raise FieldError(
-            "no device time found (looked for t0_ns/t0/timestamp/header.stamp; log_time is "
-            f"the logger's receive time and is not used); fields: {', '.join(paths)}; map it "
-            "with fields={'t0': '<field>'} (CLI: --field t0=<field>)"
-        )
+        raise FieldError("no device time found (looked for t0_ns/t0/timestamp/header.stamp; "
+                         "log_time is the logger's receive time and is not used); fields: "
+                         f"{', '.join(paths)}; map it with fields={{'t0': '<field>'}} (CLI: "
+                         "--field t0=<field>)")
     return FieldPlan(**chosen, hints_used=tuple(used))
 
 
@@ -312,13 +308,11 @@ def make_extractor(plan: FieldPlan, *, dtype: str | None = None) -> Callable[[An
             if buf is not None:
                 code = _dtype_code(opt(obj, "format"), dtype)
                 if code is None:
-                    return Extracted(
-                        t0, fs_hz, np.frombuffer(buf, np.uint8), unit, names, m, True, is_ns
-                    )
+                    return Extracted(t0, fs_hz, np.frombuffer(buf, np.uint8), unit, names, m,
+                                     True, is_ns)
                 if len(buf) % (np.dtype(code).itemsize * m):
-                    raise FieldError(
-                        f"{len(buf)} raw bytes are not whole {code} samples of {m} channel(s)"
-                    )
+                    raise FieldError(f"{len(buf)} raw bytes are not whole {code} samples of "
+                                     f"{m} channel(s)")
                 values = np.frombuffer(buf, dtype=code)
             else:
                 values = np.asarray(raw, dtype=np.float64)
@@ -326,9 +320,8 @@ def make_extractor(plan: FieldPlan, *, dtype: str | None = None) -> Callable[[An
                     values = values.reshape(-1)
             if m > 1:
                 if values.size % m:
-                    raise FieldError(
-                        f"{values.size} samples do not split into {m} interleaved channels"
-                    )
+                    raise FieldError(f"{values.size} samples do not split into {m} interleaved "
+                                     "channels")
                 values = values.reshape(-1, m)
         else:
             v = get_value(obj)
@@ -345,9 +338,8 @@ def _dtype_code(fmt: Any, hint: str | None) -> str | None:
         if source not in (None, ""):
             code = RAW_FORMATS.get(str(source).strip().lower())
             if code is None:
-                raise FieldError(
-                    f"unknown raw sample format {source!r} (known: {', '.join(RAW_FORMATS)})"
-                )
+                raise FieldError(f"unknown raw sample format {source!r} (known: "
+                                 f"{', '.join(RAW_FORMATS)})")
             return code
     return None
 

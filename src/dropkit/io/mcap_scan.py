@@ -391,10 +391,8 @@ def _records(fh: BinaryIO, result: ScanResult, size: int, pool: ThreadPoolExecut
                     inflated.set_exception(exc)
             known = index.get(offset)
             body: Any = _PendingChunk(
-                n_chunks, inflated,
-                struct.unpack_from("<QQ", chunk) if length >= 16 else None,
-                tuple(known.message_index_offsets) if known is not None else None,
-            )
+                n_chunks, inflated, struct.unpack_from("<QQ", chunk) if length >= 16 else None,
+                tuple(known.message_index_offsets) if known is not None else None)
         elif opcode in (Opcode.MESSAGE, Opcode.SCHEMA, Opcode.CHANNEL, Opcode.HEADER,
                         Opcode.METADATA):
             body = fh.read(length)
@@ -472,9 +470,8 @@ def _message(view: memoryview, start: int, length: int) -> RawMessage:
     if length < _MESSAGE_HEAD_SIZE:
         raise ValueError(f"message record of {length} bytes is shorter than its header")
     channel_id, sequence, log_time, _publish = _MESSAGE_HEAD.unpack_from(view, start)
-    return RawMessage(
-        channel_id, sequence, log_time, view[start + _MESSAGE_HEAD_SIZE : start + length]
-    )
+    return RawMessage(channel_id, sequence, log_time,
+                      view[start + _MESSAGE_HEAD_SIZE : start + length])
 
 
 def _chunk_messages(records: bytes, result: ScanResult,

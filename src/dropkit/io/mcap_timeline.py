@@ -143,10 +143,8 @@ def to_ns(values: list[Any], scale_ns: int) -> np.ndarray:
         if not bad_at.size:
             return np.rint(t).astype(np.int64)
         bad = values[int(bad_at[0])]
-    raise TimelineError(
-        f"device time {bad!r} (× {scale_ns} ns) is outside the int64 ns range (years "
-        "1678–2262): a device clock fault or a misread time field"
-    )
+    raise TimelineError(f"device time {bad!r} (× {scale_ns} ns) is outside the int64 ns range "
+                        "(years 1678–2262): a device clock fault or a misread time field")
 
 
 def gap_limit_s(held_samples: int, fs_hz: float, max_gap_s: float | None = None) -> float:
@@ -159,11 +157,10 @@ def gap_limit_s(held_samples: int, fs_hz: float, max_gap_s: float | None = None)
 
 
 def _clock_jump(topic: str, what: str, jump_s: float, limit_s: float) -> TimelineError:
-    return TimelineError(
-        f"topic {topic}: {what}, {jump_s:.9g} s of missing samples — more than the "
-        f"{limit_s:g} s a recording may lack (a device clock fault, not a dropout); check the "
-        "device clock, read the topics one at a time with the topics hint, or raise max_gap_s"
-    )
+    return TimelineError(f"topic {topic}: {what}, {jump_s:.9g} s of missing samples — more than "
+                         f"the {limit_s:g} s a recording may lack (a device clock fault, not a "
+                         "dropout); check the device clock, read the topics one at a time with "
+                         "the topics hint, or raise max_gap_s")
 
 
 def _median_step(t: np.ndarray, lengths: np.ndarray) -> tuple[float, float] | None:
@@ -281,10 +278,8 @@ def build_track(
                    f"values, or stamps jittering by more than half a period at {fs_hz:g} Hz")
         else:
             why = "time going backwards, or duplicated timestamps with different data"
-        raise TimelineError(
-            f"topic {topic}: the message at t = {int(t_sorted[i])} ns overlaps the previous "
-            f"one by {k} sample(s) ({why})"
-        )
+        raise TimelineError(f"topic {topic}: the message at t = {int(t_sorted[i])} ns overlaps "
+                            f"the previous one by {k} sample(s) ({why})")
     gap_at = np.flatnonzero(starts[1:] > ends[:-1])
     gaps = [(int(ends[i]), int(starts[i + 1] - ends[i])) for i in gap_at]
     missing = sum(n for _, n in gaps)
@@ -298,11 +293,9 @@ def build_track(
     if lens.size and int(lens.max()) == 1:
         per_sample = np.concatenate(sorted_blocks).reshape(len(order), m)  # type: ignore[arg-type]
         sorted_blocks = None
-    return Track(
-        topic=topic, fs_hz=fs_hz, t0_ns=origin, n_samples=int(ends[-1]), m=m, starts=starts,
-        blocks=sorted_blocks, seq=np.asarray(seq, dtype=np.int64)[order], gaps=gaps,
-        duplicates=duplicates, max_residual=residual, per_sample=per_sample,
-    )
+    return Track(topic=topic, fs_hz=fs_hz, t0_ns=origin, n_samples=int(ends[-1]), m=m,
+                 starts=starts, blocks=sorted_blocks, seq=np.asarray(seq, dtype=np.int64)[order],
+                 gaps=gaps, duplicates=duplicates, max_residual=residual, per_sample=per_sample)
 
 
 @dataclass(frozen=True)
@@ -339,12 +332,10 @@ def align(tracks: list[Track], fs_hz: float, *, mode: str,
     else:
         lo, hi = max(offs), min(ends)
         if hi <= lo:
-            raise TimelineError(
-                "the topics do not overlap in time (" + ", ".join(
-                    f"{t.topic}: {o / fs_hz:.6g}–{e / fs_hz:.6g} s"
-                    for t, o, e in zip(tracks, offs, ends, strict=True)
-                ) + "); read them one at a time with the topics hint or use align='union'"
-            )
+            spans = ", ".join(f"{t.topic}: {o / fs_hz:.6g}–{e / fs_hz:.6g} s"
+                              for t, o, e in zip(tracks, offs, ends, strict=True))
+            raise TimelineError(f"the topics do not overlap in time ({spans}); read them one at a "
+                                "time with the topics hint or use align='union'")
     trimmed = tuple((max(0, lo - o), max(0, e - hi)) for o, e in zip(offs, ends, strict=True))
     t0 = g0 + int(round(lo * _NS_PER_S / fs_hz))
     return Alignment(t0, hi - lo, tuple(o - lo for o in offs), resid, trimmed)
