@@ -16,45 +16,36 @@ rows. Everything is detected from the first 64 KiB and can be forced by a hint:
   comment row) in ``meta["column_rows"]``; a unit may also sit in the name (``rail [g]``);
 - the time column (``time_column`` hint: name, index, or False for none): a column named like
   time (``time``, ``t``, ``Zeit``, ``时间``, ``X_Value``, …) or with a time unit (s, ms, us), else a
-  first column that increases in uniform steps; a first column of ISO 8601 stamps
+  first column that increases in uniform steps (a first column of consecutive integers 0, 1, 2,
+  … is a sample index unless its name or unit says time); a first column of ISO 8601 stamps
   (``2026-03-01 10:00:00.0001``, with a zone → ``t0``) or times of day is a time column too.
-  ``fs_hz`` = (n − 1) / (t_last − t_first); each
-  step must be positive and within 10 % of the median step, else a :class:`ReaderError` names the
-  line (time going backwards, duplicated timestamps, non-uniform sampling);
+  ``fs_hz`` = (n − 1) / (t_last − t_first); each step must be positive and within 10 % of the
+  median step, else a :class:`ReaderError` names the line;
 - without a time column the sample rate comes from the header (``sample_rate``, ``Sample rate``,
   ``fs``, ``采样频率``, ``Delta_X``/``dt`` as an interval, …) or the ``fs_hz`` hint; when two
   sources give a rate they must agree within 1 %; with none, an error.
 
 Units: a units row, else a unit in the name (:func:`dropkit.io.naming.split_unit`: ``Rail [g]``,
-``rail (m/s²)``, ``a_rail/g``, ``rail_acc_g``, ``CH1_ms2``), else a ``Unit`` header line; each
-converts to SI with :func:`dropkit.units.conversion` and sets the channel's quantity (a trigger in
-V stays a voltage channel); ``Channel.unit_in`` keeps the original. When the file states no unit,
-the ``units`` hint applies, else :data:`dropkit.io.channels.DEFAULT_UNIT` (m/s², the SI unit: the
-reader never guesses g), flagged ``unit_assumed`` with a warning. ``channels`` (names) reads only
-those channels. Positions: the ``channel_map`` hint (name → position) wins, else
-:func:`dropkit.io.naming.infer_position`. ``sensor_range_g`` (name → full scale in g) sets
-``Channel.sensor_range``. A first column of consecutive integers (0, 1, 2, …) is a sample index,
-not time, unless its name or unit says time. A last line without a line end is flagged
+``rail (m/s²)``, ``a_rail/g``, ``rail_acc_g``, ``CH1_ms2``), else a ``Unit`` header line, else
+the ``units`` hint, else m/s² flagged ``unit_assumed`` (never a guessed g); conversion to SI,
+quantities, positions (``channel_map``, else the name), ``sensor_range_g`` and the ``channels``
+hint as in :mod:`dropkit.io.channels`. A last line without a line end is flagged
 ``truncated_last_line`` (the file may have been cut) with a warning.
 
-NaN policy: empty cells and ``NaN``/``nan``/``NA``/``N/A``/``null`` are accepted and kept as NaN
-in ``data`` (a lost sample is data the engineer should see, not a reason to lose the drop); the
-channel gets the flag ``"nan"``, the recording the flag ``"nan"`` and ``meta["nan_counts"]``
-(name → count). With ``strict=True`` any NaN is an error instead. NaN in the time column is
-always an error (the sample instant is unknown).
+NaN policy: empty cells and ``NaN``/``nan``/``NA``/``N/A``/``null`` are kept as NaN in ``data``
+(a lost sample is data the engineer should see, not a reason to lose the drop) and flagged
+``"nan"`` (:func:`dropkit.io.channels.build_recording`); ``strict=True`` refuses them. NaN in
+the time column is always an error (the sample instant is unknown).
 
 Bad input raises :class:`~dropkit.errors.ReaderError` naming the file, the line and the token:
 an empty file, a header without data rows, a non-numeric value, a ragged row, binary bytes, a line
 longer than 1 MiB (refused without reading it whole), an undecodable or unknown encoding.
 
 Performance: the numeric block is parsed by ``pyarrow.csv.open_csv`` (decimal comma included)
-from its byte offset, one record batch at a time, straight into a preallocated float64 array;
-GB18030/cp1252 files are not transcoded (numeric rows are ASCII), UTF-16/32 files are transcoded
-by pyarrow in blocks. Peak memory is the decoded data plus pyarrow's block buffers and the
-interpreter (measured: 579 MB peak RSS for 600 s × 8 channels × 10 kHz = 384 MB of float64; an
-interpreter with numpy and pyarrow loaded is ~70 MB). ``Recording.data`` is a view of the first
-``n`` columns of an allocation sized by an upper estimate of the row count; the unused tail is
-never touched, so it costs address space, not memory.
+from its byte offset, one record batch at a time, straight into a preallocated float64 array
+(:func:`dropkit.io.text.stream_columns`); GB18030/cp1252 files are not transcoded (numeric rows
+are ASCII), UTF-16/32 files are transcoded by pyarrow in blocks. Peak memory is the decoded data
+plus pyarrow's block buffers (``benchmarks/ingest.py`` measures it).
 """
 
 from __future__ import annotations

@@ -17,12 +17,13 @@ follow the Windows regional settings (``;`` and ``,`` in much of Europe), lines 
     0,0001;…
 
 :func:`dropkit.io.csv.read` reads it back (round trip tested). Formatting is vectorised with
-pyarrow (shortest round-trip decimal of each float64, or ``decimals`` places) in chunks of rows, so
-600 s × 8 channels × 10 kHz takes ~20 s on 2 cores, and memory stays a few chunks.
+pyarrow (shortest round-trip decimal of each float64, or ``decimals`` places) in chunks of rows
+on a few threads, so memory stays a few chunks.
 """
 
 from __future__ import annotations
 
+import codecs
 import os
 from collections import deque
 from collections.abc import Mapping
@@ -109,12 +110,10 @@ def write_dewesoft_csv(rec: Recording, path: str | Path, *, units: str | Mapping
     lines.append(delimiter.join((["s"] if time_column else []) + unit_names))
     head = newline.join(lines) + newline
 
-    codec = encoding
-    bom = b""
-    if encoding.lower().replace("_", "-") in ("utf-16", "utf16"):
-        codec, bom = "utf-16-le", b"\xff\xfe"
-    if encoding.lower().replace("_", "-") in ("utf-8-sig", "utf8-sig"):
-        codec, bom = "utf-8", b"\xef\xbb\xbf"
+    # BOM-writing codecs: the BOM once, then the codec without one
+    codec, bom = {"utf-16": ("utf-16-le", codecs.BOM_UTF16_LE),
+                  "utf-8-sig": ("utf-8", codecs.BOM_UTF8)}.get(codecs.lookup(encoding).name,
+                                                               (encoding, b""))
     ascii_ok = "0123456789".encode(codec) == b"0123456789"
 
     def fmt(values: np.ndarray) -> pa.Array:

@@ -112,24 +112,32 @@ class _Source:
 
 
 def _decoder_for(channel: Any, schema: Any) -> Callable[[bytes], Any]:
+    """The channel's message decoder; a message it cannot decode raises
+    :class:`~dropkit.io.mcap_faults.UndecodableError`."""
     enc = channel.message_encoding
-    if enc == "json":
-        return lambda data: json.loads(bytes(data))
+    lib: Callable[[Any], Any] | None = json.loads
     if enc == "protobuf":
         from mcap_protobuf.decoder import DecoderFactory as ProtobufFactory
 
-        dec = ProtobufFactory().decoder_for(enc, schema)
+        lib = ProtobufFactory().decoder_for(enc, schema)
     elif enc == "cdr":
         from mcap_ros2.decoder import DecoderFactory as Ros2Factory
 
-        cdr = Ros2Factory().decoder_for(enc, schema)
-        dec = None if cdr is None else (lambda data: cdr(bytes(data)))
-    else:
+        lib = Ros2Factory().decoder_for(enc, schema)
+    elif enc != "json":
         raise DropkitError(f"message encoding {enc!r} is not supported (json, protobuf, cdr)")
-    if dec is None:
+    if lib is None:
         raise DropkitError(f"no decoder for encoding {enc!r} with schema "
                            f"{getattr(schema, 'encoding', None)!r} {getattr(schema, 'name', '')!r}")
-    return dec
+
+    def decode(data: Any) -> Any:
+        try:  # protobuf parses the memoryview itself; json and cdr want bytes
+            return lib(data if enc == "protobuf" else bytes(data))
+        except Exception as exc:  # decoder libraries raise their own types; keep the cause
+            raise faults.UndecodableError(f"cannot decode {enc} message "
+                                          f"({type(exc).__name__}: {exc})") from exc
+
+    return decode
 
 
 def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = None,
@@ -262,7 +270,7 @@ def _collect(path: Path, res: ScanResult, wanted_topics: set[str] | None, *,
                         sources[cid] = src
                     continue
                 try:
-                    ex = src.extract(_decode(src.decode, src.encoding, msg.data))
+                    ex = src.extract(src.decode(msg.data))
                 except (faults.UndecodableError, mf.FieldError) as exc:
                     bad.note(exc)  # a cut or garbled message: skipped and counted, not fatal
                     continue
@@ -304,7 +312,7 @@ def _new_source(path: Path, msg: Any, n: int, res: ScanResult, skipped: dict[int
         skipped[ch.id] = {"topic": ch.topic, "schema": schema_name, "reason": str(exc)}
         return None
     try:
-        obj = _decode(decode, ch.message_encoding, msg.data)
+        obj = decode(msg.data)
         plan = mf.make_plan(obj, fields=fields, axis=axis)
     except (faults.UndecodableError, mf.FieldError) as exc:
         bad.note(exc)
@@ -321,13 +329,6 @@ def _new_source(path: Path, msg: Any, n: int, res: ScanResult, skipped: dict[int
         return None
     return src
 
-
-def _decode(decode: Callable[[bytes], Any], encoding: str, data: bytes) -> Any:
-    try:
-        return decode(data)
-    except Exception as exc:  # decoder libraries raise their own types; keep the cause visible
-        raise faults.UndecodableError(f"cannot decode {encoding} message "
-                                      f"({type(exc).__name__}: {exc})") from exc
 
 
 def _unit_of(src: _Source, units: str | None) -> tuple[str, str]:

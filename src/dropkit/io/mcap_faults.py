@@ -85,6 +85,12 @@ def check(
     """
     flags: list[str] = []
     notes: list[str] = []
+
+    def refuse(empty: str, strict_refuses: str, listing: str) -> None:
+        """Raise when nothing is left (``empty``) or in strict mode (``strict_refuses``)."""
+        if not sources or strict:
+            raise ReaderError(path, f"{strict_refuses if sources else empty} — {listing}")
+
     if not res.complete:
         where = f"byte {res.stop_offset} of {res.file_size}"
         if not sources:
@@ -110,20 +116,16 @@ def check(
             f"{' (' + ', '.join(d['topics']) + ')' if d.get('topics') else ''}: {d['reason']}"
             + (f", resumed at byte {d['resumed_at']}" if "resumed_at" in d else "")
             for d in damaged)
-        if not sources:
-            raise ReaderError(path, f"no readable message: damaged MCAP — {listing}")
-        if strict:
-            raise ReaderError(path, f"damaged MCAP (strict mode refuses it) — {listing}")
+        refuse("no readable message: damaged MCAP", "damaged MCAP (strict mode refuses it)",
+               listing)
         meta["damaged_chunks"] = damaged
         flags.append("damaged_chunks")
         notes.append(f"{path}: damaged MCAP chunk(s) skipped, their samples are missing (a NaN "
                      f"gap where later samples follow) — {listing}")
     if skipped:
         listing = "; ".join(f"{s['topic']}: {s['reason']}" for s in skipped.values())
-        if not sources:
-            raise ReaderError(path, f"no recognised samples in any topic — {listing}")
-        if strict:
-            raise ReaderError(path, f"strict mode refuses unrecognised topics — {listing}")
+        refuse("no recognised samples in any topic", "strict mode refuses unrecognised topics",
+               listing)
         meta["skipped_topics"] = list(skipped.values())
     if not sources:
         what = f" on topics {sorted(wanted_topics)}" if wanted_topics is not None else ""
@@ -132,9 +134,7 @@ def check(
     if bad:
         listing = "; ".join(f"{t}: {b['count']} message(s), first {b['messages'][0]} "
                             f"({b['first_reason']})" for t, b in bad.items())
-        if strict:
-            raise ReaderError(path, f"strict mode refuses messages that do not decode — "
-                                    f"{listing}")
+        refuse("", "strict mode refuses messages that do not decode", listing)
         meta["undecodable_messages"] = bad
         flags.append("undecodable_messages")
         notes.append(f"{path}: messages skipped because they do not decode, their samples "

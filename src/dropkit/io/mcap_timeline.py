@@ -94,10 +94,8 @@ class BlockStore:
     def append(self, values: np.ndarray) -> None:
         n = values.shape[0]
         slab = self._slabs[-1] if self._slabs else None
-        if (
-            slab is None or slab.dtype != values.dtype or slab.shape[1:] != values.shape[1:]
-            or self._fill + n > slab.shape[0]
-        ):
+        if (slab is None or slab.dtype != values.dtype or slab.shape[1:] != values.shape[1:]
+                or self._fill + n > slab.shape[0]):
             size = min(self.SLAB_BYTES_MAX, self.SLAB_BYTES_MIN << len(self._slabs))
             frame = values.dtype.itemsize * int(np.prod(values.shape[1:], dtype=np.int64))
             frames = max(n, size // max(frame, 1))
@@ -115,8 +113,6 @@ class BlockStore:
         k, a, n = self._index[i]
         return self._slabs[k][a : a + n]
 
-    def __iter__(self):  # noqa: ANN204
-        return (self[i] for i in range(len(self._index)))
 
     def lengths(self) -> np.ndarray:
         return np.fromiter((n for _, _, n in self._index), dtype=np.int64,
