@@ -53,7 +53,7 @@ from __future__ import annotations
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from datetime import UTC, datetime
+from datetime import UTC, datetime, timedelta
 from pathlib import Path
 from typing import Any
 
@@ -292,9 +292,7 @@ def _is_uniform_ramp(values: Sequence[float]) -> bool:
 
 def _to_float(tok: str, decimal: str) -> float:
     """The value of a data cell, NaN when it is empty or not a number (the stream reports it)."""
-    if not text.is_number(tok, decimal):
-        return float("nan")
-    return float(tok.replace(decimal, "."))
+    return float(tok.replace(decimal, ".")) if text.is_number(tok, decimal) else float("nan")
 
 
 def sniff(path: str | Path) -> bool:
@@ -312,6 +310,7 @@ def sniff(path: str | Path) -> bool:
     return lay.n_rows >= 2 and (lay.n_fields >= 2 or lay.names_line is not None)
 
 
+@text.reads_file
 def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = None,
          channel_map: Mapping[str, str] | None = None, encoding: str | None = None,
          delimiter: str | None = None, decimal: str | None = None,
@@ -350,19 +349,80 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
         ``units_source`` and (when NaN were found) ``nan_counts``.
     """
     path = Path(path)
-    with text.os_errors(path):
-        if path.stat().st_size == 0:
-            raise ReaderError(path, "empty file")
-        raw = text.read_head(path)
-        if text.looks_binary(raw) and encoding is None:
-            what = "an MCAP file" if raw.startswith(b"\x89MCAP") else "binary data"
-            raise ReaderError(path, f"{what}, not a text export (first bytes {raw[:8].hex(' ')})",
-                              line=1)
-        head = text.decode_head(path, text.detect_encoding(raw, path, encoding))
-        lay = detect_layout(head, path, delimiter=delimiter, decimal=decimal)
-        return _assemble(path, head, lay, fs_hz=fs_hz, units=units, channel_map=channel_map,
-                         time_column=time_column, strict=strict, sensor_range_g=sensor_range_g,
-                         channels=channels)
+    if path.stat().st_size == 0:
+        raise ReaderError(path, "empty file")
+    raw = text.read_head(path)
+    if text.looks_binary(raw) and encoding is None:
+        what = "an MCAP file" if raw.startswith(b"\x89MCAP") else "binary data"
+        raise ReaderError(path, f"{what}, not a text export (first bytes {raw[:8].hex(' ')})",
+                          line=1)
+    head = text.decode_head(path, text.detect_encoding(raw, path, encoding))
+    lay = detect_layout(head, path, delimiter=delimiter, decimal=decimal)
+    d, dec = lay.delimiter, lay.decimal
+    top = min(i for i in (lay.names_line, lay.units_line, lay.data_line) if i is not None)
+    header, notes = parse_header(head.lines[:top], d)
+    cols = _columns(head, lay)
+    tc = _choose_time(path, cols, lay, time_column)
+    names = cols.names
+    keep = select_columns(path, channels, tc.channel_columns, names, cols.raw_names)
+    chan_names = [names[j] for j in keep]
+    dropped = [names[j] for j in tc.channel_columns if j not in keep]
+
+    header_unit = next((v.split(d)[0] for k, v in header.items() if _key(k) in _UNIT_KEYS and v
+                        and _known_unit(v.split(d)[0])), None)
+    resolved, units_source = resolve_units(
+        path, chan_names, [cols.units[j] or header_unit for j in keep], units,
+        line=lay.units_line + 1 if lay.units_line is not None else None)
+
+    block = text.stream_columns(
+        path, offset=head.offsets[lay.data_line], encoding=head.encoding, delimiter=d,
+        decimal=dec, n_fields=lay.n_fields, keep=keep, time_col=tc.column,
+        time_scale=tc.scale, time_kind=tc.kind, first_line=lay.data_line + 1, names=names,
+        est_rows=text.estimate_rows(head, lay.data_line))
+    if block.data.shape[1] == 0:
+        raise ReaderError(path, "no data rows (header only)", line=lay.data_line)
+
+    # sample rate: time column, header, hint — every source present must agree
+    sources: list[tuple[str, float]] = []
+    if block.time is not None and block.time.n >= 2:
+        sources.append((f"time column {names[tc.column]!r}", block.time.fs_hz))
+    hdr = header_fs_hz(header, dec)
+    if hdr is not None:
+        sources.append((f"header {hdr[1]!r}", hdr[0]))
+    counter = (f"column {names[tc.index_columns[0]]!r} counts samples (0, 1, 2, …), it is not "
+               "time; " if tc.index_columns else "")
+    fs_src, fs = agree_fs(path, sources, f"{counter}no time column and no sample rate in the "
+                          "header; give fs_hz (--fs) or the time_column hint", hint=fs_hz,
+                          advice="; if the time column is not time, read without it "
+                          "(time_column=False, --no-time-column)" if block.time else "")
+
+    meta: dict[str, Any] = {
+        "header": header, "encoding": head.encoding.name, "delimiter": d, "decimal": dec,
+        "time_column": names[tc.column] if tc.column is not None else None,
+        "fs_source": fs_src, "units_source": units_source, "n_header_lines": lay.data_line,
+    }
+    if notes:
+        meta["header_notes"] = notes
+    if lay.extra_lines:
+        meta["column_rows"] = [text.split_fields(head.lines[i], d) for i in lay.extra_lines]
+    if tc.index_columns:
+        meta["index_columns"] = [names[j] for j in tc.index_columns]
+    t0 = header_t0(header)
+    if block.time is not None and block.time.first_ns is not None:
+        first = datetime(1970, 1, 1, tzinfo=UTC) + timedelta(microseconds=block.time.first_ns
+                                                             // 1000)
+        if tc.kind == "datetime_tz":
+            t0 = first
+        elif tc.kind == "datetime":  # a wall-clock stamp without zone: kept, not taken as UTC
+            meta["start_time_local"] = first.replace(tzinfo=None).isoformat()
+        else:
+            meta["start_time_of_day"] = first.time().isoformat()
+    elif block.time is not None:
+        meta["time_offset_s"] = block.time.first_s
+    return build_recording(
+        path, block.data, chan_names, resolved, block.nan_counts, fs_hz=fs, t0=t0, meta=meta,
+        flags=text.check_last_line(path, head.encoding), channel_map=channel_map,
+        sensor_range_g=sensor_range_g, strict=strict, dropped=dropped)
 
 
 @dataclass(frozen=True)
@@ -461,75 +521,3 @@ def _choose_time(path: Path, cols: _Columns, lay: Layout,
     if tcol is not None:
         scale = _TIME_UNITS.get(normalise_unit(cols.units[tcol] or "s"), 1.0)
     return _TimeChoice(tcol, clock0, scale, index_cols, chan_cols)
-
-
-def _assemble(path: Path, head: text.Head, lay: Layout, *, fs_hz: float | None,
-              units: str | None, channel_map: Mapping[str, str] | None,
-              time_column: str | int | bool | None, strict: bool,
-              sensor_range_g: Mapping[str, float] | None,
-              channels: str | Sequence[str] | None) -> Recording:
-    d, dec = lay.delimiter, lay.decimal
-    top = min(i for i in (lay.names_line, lay.units_line, lay.data_line) if i is not None)
-    header, notes = parse_header(head.lines[:top], d)
-    cols = _columns(head, lay)
-    tc = _choose_time(path, cols, lay, time_column)
-    names = cols.names
-    keep = select_columns(path, channels, tc.channel_columns, names, cols.raw_names)
-    chan_names = [names[j] for j in keep]
-    dropped = [names[j] for j in tc.channel_columns if j not in keep]
-
-    header_unit = next((v.split(d)[0] for k, v in header.items() if _key(k) in _UNIT_KEYS and v
-                        and _known_unit(v.split(d)[0])), None)
-    resolved, units_source = resolve_units(
-        path, chan_names, [cols.units[j] or header_unit for j in keep], units,
-        line=lay.units_line + 1 if lay.units_line is not None else None)
-
-    block = text.stream_columns(
-        path, offset=head.offsets[lay.data_line], encoding=head.encoding, delimiter=d,
-        decimal=dec, n_fields=lay.n_fields, keep=keep, time_col=tc.column,
-        time_scale=tc.scale, time_kind=tc.kind, first_line=lay.data_line + 1, names=names,
-        est_rows=text.estimate_rows(head, lay.data_line))
-    if block.data.shape[1] == 0:
-        raise ReaderError(path, "no data rows (header only)", line=lay.data_line)
-
-    # sample rate: time column, header, hint — every source present must agree
-    sources: list[tuple[str, float]] = []
-    if block.time is not None and block.time.n >= 2:
-        sources.append((f"time column {names[tc.column]!r}", block.time.fs_hz))
-    hdr = header_fs_hz(header, dec)
-    if hdr is not None:
-        sources.append((f"header {hdr[1]!r}", hdr[0]))
-    counter = (f"column {names[tc.index_columns[0]]!r} counts samples (0, 1, 2, …), it is not "
-               "time; " if tc.index_columns else "")
-    fs_src, fs = agree_fs(path, sources, f"{counter}no time column and no sample rate in the "
-                          "header; give fs_hz (--fs) or the time_column hint", hint=fs_hz,
-                          advice="; if the time column is not time, read without it "
-                          "(time_column=False, --no-time-column)" if block.time else "")
-
-    meta: dict[str, Any] = {
-        "header": header, "encoding": head.encoding.name, "delimiter": d, "decimal": dec,
-        "time_column": names[tc.column] if tc.column is not None else None,
-        "fs_source": fs_src, "units_source": units_source, "n_header_lines": lay.data_line,
-    }
-    if notes:
-        meta["header_notes"] = notes
-    if lay.extra_lines:
-        meta["column_rows"] = [text.split_fields(head.lines[i], d) for i in lay.extra_lines]
-    if tc.index_columns:
-        meta["index_columns"] = [names[j] for j in tc.index_columns]
-    t0 = header_t0(header)
-    if block.time is not None and block.time.first_ns is not None:
-        first = datetime.fromtimestamp(block.time.first_ns // 10**9, UTC).replace(
-            microsecond=block.time.first_ns % 10**9 // 1000)
-        if tc.kind == "datetime_tz":
-            t0 = first
-        elif tc.kind == "datetime":  # a wall-clock stamp without zone: kept, not taken as UTC
-            meta["start_time_local"] = first.replace(tzinfo=None).isoformat()
-        else:
-            meta["start_time_of_day"] = first.time().isoformat()
-    elif block.time is not None:
-        meta["time_offset_s"] = block.time.first_s
-    return build_recording(
-        path, block.data, chan_names, resolved, block.nan_counts, fs_hz=fs, t0=t0, meta=meta,
-        flags=text.check_last_line(path, head.encoding), channel_map=channel_map,
-        sensor_range_g=sensor_range_g, strict=strict, dropped=dropped)

@@ -113,6 +113,7 @@ def _number(token: str, decimal: str, path: Path, line: int, what: str) -> float
         raise ReaderError(path, f"{what}: not a number {token!r}", line=line) from None
 
 
+@text.reads_file
 def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = None,
          channel_map: Mapping[str, str] | None = None, encoding: str | None = None,
          segment: int | None = None, strict: bool = False,
@@ -142,16 +143,6 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
         Read only these channels (names, or a comma-separated string); default all.
     """
     path = Path(path)
-    with text.os_errors(path):
-        return _read(path, fs_hz=fs_hz, units=units, channel_map=channel_map,
-                     encoding=encoding, segment=segment, strict=strict,
-                     sensor_range_g=sensor_range_g, channels=channels)
-
-
-def _read(path: Path, *, fs_hz: float | None, units: str | None,
-          channel_map: Mapping[str, str] | None, encoding: str | None, segment: int | None,
-          strict: bool, sensor_range_g: Mapping[str, float] | None,
-          channels: str | Sequence[str] | None) -> Recording:
     size = path.stat().st_size
     if size == 0:
         raise ReaderError(path, "empty file")

@@ -20,13 +20,14 @@ from __future__ import annotations
 
 import codecs
 import csv
+import functools
 import io
 import re
 import warnings
 from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -56,6 +57,7 @@ _BOMS: tuple[tuple[bytes, str], ...] = (
     (codecs.BOM_UTF16_BE, "utf-16-be"),
 )
 _ASCII_PROBE = "0123456789.,;\t\r\n+-eE Nna"
+R = TypeVar("R")
 #: recording flag: the file's last line has no line end, so its last row may be cut short
 TRUNCATED_LAST_LINE = "truncated_last_line"
 
@@ -95,13 +97,17 @@ class Head:
     file_size: int
 
 
-@contextmanager
-def os_errors(path: Path) -> Iterator[None]:
-    """Turn an :class:`OSError` raised inside the block into a ReaderError naming ``path``."""
-    try:
-        yield
-    except OSError as exc:
-        raise ReaderError(path, f"cannot read: {exc.strerror or exc}") from None
+def reads_file(read: Callable[..., R]) -> Callable[..., R]:
+    """A reader ``read(path, **hints)`` whose :class:`OSError` is a ReaderError naming ``path``."""
+
+    @functools.wraps(read)
+    def wrapped(path: str | Path, **hints: Any) -> R:
+        try:
+            return read(path, **hints)
+        except OSError as exc:
+            raise ReaderError(Path(path), f"cannot read: {exc.strerror or exc}") from None
+
+    return wrapped
 
 
 def read_head(path: Path, n_bytes: int = HEAD_BYTES) -> bytes:
