@@ -1,26 +1,12 @@
 """Recognise which message field holds what: loggers spell the same things differently.
 
-A *role* is what the reader needs from a message; each role has the spellings found in the wild,
-tried in order (``fields`` hint first). A decoded message may be a JSON ``dict``, a protobuf
-message or a ROS 2 message (``SimpleNamespace`` with ``__slots__``); :func:`get_path` reads a
-dotted path from any of them.
-
-=====================  ===========================================================================
-role                   spellings (first match wins)
-=====================  ===========================================================================
-``t0``                 ``t0_ns``, ``t0``, ``timestamp``, ``header.stamp``, ``stamp``, ``time``
-``fs``                 ``sample_rate_hz``, ``sample_rate``, ``fs``, ``fs_hz``
-``samples``            ``samples``, ``data``, ``values`` (numeric array, or raw little-endian bytes)
-``value``              ``value``, ``linear_acceleration.<axis>`` (one sample per message)
-``unit``               ``unit``, ``units``
-``channel_names``      ``channel_names``
-``number_of_channels`` ``number_of_channels``, ``n_channels``, ``num_channels``
-``format``             ``format``, ``dtype``, ``sample_format`` (of raw bytes, e.g. ``pcm-s16``)
-=====================  ===========================================================================
-
-Foxglove's ``RawAudio`` (``timestamp``, ``data`` bytes interleaved little-endian, ``format``,
-``sample_rate``, ``number_of_channels``) and ROS 2 ``sensor_msgs/msg/Imu`` (``header.stamp``,
-``linear_acceleration``) are recognised without hints.
+A *role* is what the reader needs from a message; each role has the spellings found in the wild
+(:data:`SPELLINGS`), tried in order (``fields`` hint first). A decoded message may be a JSON
+``dict``, a protobuf message or a ROS 2 message (``SimpleNamespace`` with ``__slots__``);
+:func:`get_path` reads a dotted path from any of them. Foxglove's ``RawAudio`` (``timestamp``,
+``data`` bytes interleaved little-endian, ``format``, ``sample_rate``, ``number_of_channels``)
+and ROS 2 ``sensor_msgs/msg/Imu`` (``header.stamp``, ``linear_acceleration``) are recognised
+without hints.
 """
 
 from __future__ import annotations
@@ -35,21 +21,18 @@ import numpy as np
 
 MISSING: Any = object()
 
-ROLES: tuple[str, ...] = (
-    "t0", "fs", "samples", "value", "unit", "channel_names", "number_of_channels", "format",
-)
-
 #: role → spellings, tried in this order (``{axis}`` is the ``axis`` hint, default ``z``)
 SPELLINGS: Mapping[str, tuple[str, ...]] = {
-    "t0": ("t0_ns", "t0", "timestamp", "header.stamp", "stamp", "time"),
-    "fs": ("sample_rate_hz", "sample_rate", "fs", "fs_hz"),
-    "samples": ("samples", "data", "values"),
-    "value": ("value", "linear_acceleration.{axis}"),
+    "t0": ("t0_ns", "t0", "timestamp", "header.stamp", "stamp", "time"),  # device time
+    "fs": ("sample_rate_hz", "sample_rate", "fs", "fs_hz"),  # Hz
+    "samples": ("samples", "data", "values"),  # numeric array, or raw little-endian bytes
+    "value": ("value", "linear_acceleration.{axis}"),  # one sample per message
     "unit": ("unit", "units"),
     "channel_names": ("channel_names",),
     "number_of_channels": ("number_of_channels", "n_channels", "num_channels"),
-    "format": ("format", "dtype", "sample_format"),
+    "format": ("format", "dtype", "sample_format"),  # of raw bytes, e.g. ``pcm-s16``
 }
+ROLES: tuple[str, ...] = tuple(SPELLINGS)
 
 #: raw-bytes sample formats → little-endian numpy dtype (Foxglove RawAudio uses ``pcm-s16``)
 RAW_FORMATS: Mapping[str, str] = {
@@ -110,21 +93,16 @@ def timestamp_ns(value: Any) -> int | None:
     for s_name in _SEC_NAMES:
         sec = get_path(value, s_name)
         if sec is not MISSING and not isinstance(sec, (dict, str)):
-            for n_name in _NSEC_NAMES:
-                nsec = get_path(value, n_name)
-                if nsec is not MISSING:
-                    return int(sec) * 1_000_000_000 + int(nsec)
-            return int(sec) * 1_000_000_000
+            nsec = next((v for n in _NSEC_NAMES if (v := get_path(value, n)) is not MISSING), 0)
+            return int(sec) * 1_000_000_000 + int(nsec)
     return None
 
 
 def t0_scale_from_name(path: str) -> int | None:
     """ns per unit of a numeric time field from its name suffix (``t0_ns`` → 1), else None."""
     leaf = path.rsplit(".", 1)[-1].lower()
-    for suffix, scale in (("_ns", 1), ("_us", 1_000), ("_ms", 1_000_000), ("_s", 1_000_000_000)):
-        if leaf.endswith(suffix):
-            return scale
-    return None
+    return next((scale for suffix, scale in (("_ns", 1), ("_us", 1_000), ("_ms", 1_000_000),
+                                             ("_s", 1_000_000_000)) if leaf.endswith(suffix)), None)
 
 
 def t0_scale_from_magnitude(value: float) -> int:
