@@ -294,12 +294,13 @@ def _segments(mm: mmap.mmap, marks: Sequence[tuple[int, int]], sep: str,
         while names and names[-1] in ("", "Comment"):
             names.pop()
         names = [nm or f"ch{j}" for j, nm in enumerate(names)]
-        if i + 1 < len(closing):
-            nxt = closing[i + 1][0]
-            window_start = max(data_off, nxt - (1 << 16))
-            window = mm[window_start:nxt]
+        if i + 1 < len(closing):  # the rows end where the next segment header starts
+            window_start = max(data_off, closing[i + 1][0] - (1 << 16))
+            window = mm[window_start:closing[i + 1][0]]
             k = window.rfind(b"\nChannels")
-            end = window_start + k + 1 if k >= 0 else _line_start(window, window_start)
+            if k < 0:  # no Channels tag: the line before the next closing marker
+                k = window.rstrip(b"\r\n").rfind(b"\n")
+            end = window_start + k + 1 if k >= 0 else window_start
         else:
             end = len(mm)
         hdr_start = end
@@ -327,8 +328,3 @@ def _per_channel(values: Sequence[str], all_idx: Sequence[int],
         out.append(values[k] if 0 <= k < len(values) and values[k] else None)
     return out
 
-
-def _line_start(window: bytes, base: int) -> int:
-    """Fallback segment end: the start of the line before the next closing marker."""
-    k = window.rstrip(b"\r\n").rfind(b"\n")
-    return base + k + 1 if k >= 0 else base

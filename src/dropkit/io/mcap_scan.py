@@ -178,20 +178,6 @@ def _summary_chunks(fh: BinaryIO, size: int, result: ScanResult) -> _ChunkIndexe
     return out
 
 
-def _chunk_parts(view: memoryview) -> tuple[int, int, str, memoryview]:
-    """(uncompressed size, uncompressed CRC, compression, records) of a Chunk record body
-    (MCAP spec, "Chunk"), without copying the records."""
-    _start, _end, usize, crc, clen = _CHUNK_HEAD.unpack_from(view, 0)
-    pos = _CHUNK_HEAD.size
-    compression = bytes(view[pos : pos + clen]).decode("utf-8")
-    pos += clen
-    (rlen,) = struct.unpack_from("<Q", view, pos)
-    pos += 8
-    if pos + rlen > len(view):
-        raise ValueError("chunk records run past the end of the chunk record")
-    return usize, crc, compression, view[pos : pos + rlen]
-
-
 _local = threading.local()
 
 
@@ -428,13 +414,17 @@ def _decompress(compression: str, data: memoryview, usize: int) -> bytes:
 
 
 def _inflate(body: memoryview, validate_crcs: bool) -> tuple[bytes, str | None]:
-    """(uncompressed records, CRC problem or None) of a Chunk record body."""
-    usize, stored_crc, compression, data = _chunk_parts(body)
-    records = _decompress(compression, data, usize)
-    if validate_crcs and stored_crc != 0:
-        crc = zlib.crc32(records)
-        if crc != stored_crc:
-            return records, f"chunk CRC mismatch (stored {stored_crc:#010x}, computed {crc:#010x})"
+    """(uncompressed records, CRC problem or None) of a Chunk record body (MCAP spec, "Chunk");
+    the compressed records are a view of ``body``, not a copy."""
+    _start, _end, usize, stored_crc, clen = _CHUNK_HEAD.unpack_from(body, 0)
+    pos = _CHUNK_HEAD.size + clen
+    compression = bytes(body[_CHUNK_HEAD.size : pos]).decode("utf-8")
+    (rlen,) = struct.unpack_from("<Q", body, pos)
+    if pos + 8 + rlen > len(body):
+        raise ValueError("chunk records run past the end of the chunk record")
+    records = _decompress(compression, body[pos + 8 : pos + 8 + rlen], usize)
+    if validate_crcs and stored_crc != 0 and (crc := zlib.crc32(records)) != stored_crc:
+        return records, f"chunk CRC mismatch (stored {stored_crc:#010x}, computed {crc:#010x})"
     return records, None
 
 

@@ -405,15 +405,6 @@ def find_problem(path: Path, exc: Exception, *, offset: int, encoding: TextEncod
     return ReaderError(path, f"cannot parse the numeric block: {exc}", line=first_line)
 
 
-def locate_row(path: Path, *, offset: int, encoding: TextEncoding, first_line: int,
-               row: int) -> int:
-    """Line number of data row ``row`` (0-based, blank lines skipped)."""
-    for k, (line_no, _) in enumerate(_data_lines(path, offset=offset, encoding=encoding,
-                                                 first_line=first_line)):
-        if k == row:
-            return line_no
-    return first_line + row
-
 
 def estimate_rows(head: Head, data_line: int) -> int:
     """An upper bound of the number of data rows: bytes left / shortest sampled row, + margin."""
@@ -453,7 +444,9 @@ def stream_columns(path: Path, *, offset: int, encoding: TextEncoding, delimiter
         null_values=list(NULL_VALUES), strings_can_be_null=False, quoted_strings_can_be_null=True)
 
     def where(row: int) -> int:
-        return locate_row(path, offset=offset, encoding=encoding, first_line=first_line, row=row)
+        """Line number of data row ``row`` (0-based, blank lines skipped)."""
+        lines = _data_lines(path, offset=offset, encoding=encoding, first_line=first_line)
+        return next((n for k, (n, _) in enumerate(lines) if k == row), first_line + row)
 
     cap = max(est_rows, 16)
     try:  # untouched pages cost nothing, but a strict overcommit policy may refuse the size
