@@ -323,23 +323,15 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
     ----------
     path : path-like
         The file.
-    fs_hz : float, optional
-        Sample rate, Hz, when the file has no time column and no rate in its header (a check
-        otherwise: it must agree within 1 %).
-    units : str, optional
-        Unit of every channel whose unit the file does not state (default :data:`DEFAULT_UNIT`).
-    channel_map : mapping, optional
-        Column name → position; wins over names.
+    fs_hz, units, channel_map, sensor_range_g, channels
+        The common hints of :mod:`dropkit.io`; ``fs_hz`` (Hz) is needed when the file has no
+        time column and no rate in its header, else it must agree within 1 %.
     encoding, delimiter, decimal : str, optional
         Force the detected encoding (Python codec name), field delimiter, decimal separator.
     time_column : str, int or bool, optional
         Name or 0-based index of the time column, ``False`` for none, ``None`` to detect.
     strict : bool
         Refuse NaN values instead of flagging them.
-    sensor_range_g : mapping, optional
-        Column name → sensor full scale in g (sets ``Channel.sensor_range`` in m/s²).
-    channels : str or sequence of str, optional
-        Read only these channels (names, or a comma-separated string); default all.
 
     Returns
     -------

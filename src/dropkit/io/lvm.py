@@ -125,22 +125,16 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
     ----------
     path : path-like
         The file.
-    fs_hz : float, optional
-        Sample rate, Hz, when the file has neither ``Delta_X`` nor an X column (a check otherwise).
-    units : str, optional
-        Unit of channels without ``Y_Unit_Label`` (default m/s²).
-    channel_map : mapping, optional
-        Channel name → position; wins over names.
+    fs_hz, units, channel_map, sensor_range_g, channels
+        The common hints of :mod:`dropkit.io`; ``fs_hz`` (Hz) is needed when the file has
+        neither ``Delta_X`` nor an X column, else it must agree; ``units`` applies to channels
+        without ``Y_Unit_Label`` (default m/s²).
     encoding : str, optional
         Python codec of the text (default: detected; must be ASCII-compatible).
     segment : int, optional
         Read only this segment (0-based); default all segments, concatenated.
     strict : bool
         Refuse NaN values instead of flagging them.
-    sensor_range_g : mapping, optional
-        Channel name → sensor full scale in g.
-    channels : str or sequence of str, optional
-        Read only these channels (names, or a comma-separated string); default all.
     """
     path = Path(path)
     size = path.stat().st_size

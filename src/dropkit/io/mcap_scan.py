@@ -36,7 +36,7 @@ import io
 import struct
 import threading
 import zlib
-from collections import deque
+from collections import Counter, deque
 from collections.abc import Callable, Generator, Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -102,7 +102,7 @@ class ScanResult:
     n_chunks: int = 0
     n_messages: int = 0
     file_size: int = 0
-    unknown_records: dict[int, int] = field(default_factory=dict)  # opcode ≥ 0x80 → count
+    unknown_records: Counter[int] = field(default_factory=Counter)  # opcode ≥ 0x80 → count
     #: chunks skipped as damaged, in file order: ``chunk`` (1-based number in the file),
     #: ``offset`` and ``bytes`` of the skipped span, ``reason``, the chunk's ``log_time_ns``
     #: range when its header was readable, ``channels`` when the chunk index lists them and
@@ -230,7 +230,7 @@ def scan(fh: BinaryIO, result: ScanResult, *, validate_crcs: bool = True,
         # records in file order, each with the application records counted just before it;
         # up to INFLATE_AHEAD chunks wait here while they inflate
         queue: deque[tuple[int, int, int, Any, dict[int, int]]] = deque()
-        unknown: dict[int, int] = {}  # application records read since the last record yielded
+        unknown: Counter[int] = Counter()  # application records since the last record yielded
         for rec in _records(fh, result, size, pool, validate_crcs, unknown, index):
             queue.append((*rec, dict(unknown)))
             unknown.clear()
@@ -240,7 +240,7 @@ def scan(fh: BinaryIO, result: ScanResult, *, validate_crcs: bool = True,
         while queue:
             if not (yield from _use(queue.popleft(), result, wanted)):
                 return
-        _count_unknown(result, unknown)
+        result.unknown_records.update(unknown)
 
 
 def _use(item: tuple[int, int, int, Any, dict[int, int]], result: ScanResult,
@@ -248,7 +248,7 @@ def _use(item: tuple[int, int, int, Any, dict[int, int]], result: ScanResult,
     """Yield the messages of one record (everything before it was good); False when the scan
     stops at it."""
     opcode, offset, end, body, unknown_before = item
-    _count_unknown(result, unknown_before)
+    result.unknown_records.update(unknown_before)
     if opcode == Opcode.CHUNK:
         return (yield from _chunk_messages_of(offset, end, body, result, wanted))
     if opcode == _DAMAGED:
@@ -257,7 +257,10 @@ def _use(item: tuple[int, int, int, Any, dict[int, int]], result: ScanResult,
         return True
     try:
         if opcode == Opcode.MESSAGE:
-            msg = _message(memoryview(body), 0, end - offset - _RECORD_HEAD.size)
+            if len(body) < _MESSAGE_HEAD_SIZE:
+                raise ValueError(f"message record of {len(body)} bytes is shorter than its header")
+            channel_id, sequence, log_time, _publish = _MESSAGE_HEAD.unpack_from(body, 0)
+            msg = RawMessage(channel_id, sequence, log_time, memoryview(body)[_MESSAGE_HEAD_SIZE:])
             result.last_good_offset = end
             if wanted is None or wanted(msg.channel_id):
                 result.n_messages += 1
@@ -271,11 +274,6 @@ def _use(item: tuple[int, int, int, Any, dict[int, int]], result: ScanResult,
         return False
     return True
 
-
-def _count_unknown(result: ScanResult, unknown: dict[int, int]) -> None:
-    for opcode, n in unknown.items():
-        result.unknown_records[opcode] = result.unknown_records.get(opcode, 0) + n
-    unknown.clear()
 
 
 def _stop(result: ScanResult, reason: str, at: int) -> None:
@@ -295,7 +293,7 @@ class _PendingChunk:
 
 
 def _records(fh: BinaryIO, result: ScanResult, size: int, pool: ThreadPoolExecutor,
-             validate_crcs: bool, unknown: dict[int, int],
+             validate_crcs: bool, unknown: Counter[int],
              index: _ChunkIndexes) -> Iterator[tuple[int, int, int, Any]]:
     """(opcode, offset, end, body) of the records the scan uses, in file order; a chunk's body
     is a :class:`_PendingChunk`. Application records (0x80–0xFF) are counted in ``unknown``
@@ -384,7 +382,7 @@ def _records(fh: BinaryIO, result: ScanResult, size: int, pool: ThreadPoolExecut
             body = fh.read(length)
         else:  # indexes, attachments, statistics, application records 0x80–0xFF (skipped)
             if opcode >= 0x80:
-                unknown[opcode] = unknown.get(opcode, 0) + 1
+                unknown[opcode] += 1
             fh.seek(length, io.SEEK_CUR)
             offset = end
             result.last_good_offset = end
@@ -455,13 +453,6 @@ def _chunk_messages_of(offset: int, end: int, chunk: _PendingChunk, result: Scan
     yield from messages
     return True
 
-
-def _message(view: memoryview, start: int, length: int) -> RawMessage:
-    if length < _MESSAGE_HEAD_SIZE:
-        raise ValueError(f"message record of {length} bytes is shorter than its header")
-    channel_id, sequence, log_time, _publish = _MESSAGE_HEAD.unpack_from(view, start)
-    return RawMessage(channel_id, sequence, log_time,
-                      view[start + _MESSAGE_HEAD_SIZE : start + length])
 
 
 def _chunk_messages(records: bytes, result: ScanResult,
