@@ -1,11 +1,10 @@
 """Channels of the text readers (:mod:`dropkit.io.csv`, :mod:`dropkit.io.lvm`).
 
 - :func:`resolve_units`: each channel's unit — the file's, else the ``units`` hint, else
-  :data:`DEFAULT_UNIT` (m/s², the SI unit: never a guessed g). A unit taken from that default is
-  an assumption: the channel and the recording get the flag :data:`UNIT_ASSUMED` and a
-  :class:`ReaderWarning` names the channels and the fix;
-- :func:`select_columns`: the ``channels`` hint (names of the channels to keep; the others are
-  not read, so a channel in a unit dropkit does not know need not lose the drop);
+  :data:`DEFAULT_UNIT` (m/s², the SI unit: never a guessed g), then flagged
+  :data:`UNIT_ASSUMED` with a :class:`ReaderWarning` naming the channels and the fix;
+- :func:`select_columns`: the ``channels`` hint (the others are not read, so a channel in a
+  unit dropkit does not know need not lose the drop);
 - :func:`build_recording`: samples scaled to SI in place, the quantity from the unit (a trigger
   in volts stays a voltage channel, which the acceleration DSP ignores), positions, flags;
 - :func:`agree_fs`: the sample-rate sources of a file must agree within :data:`FS_TOLERANCE`.

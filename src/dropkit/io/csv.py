@@ -114,17 +114,11 @@ def _scan(lines: Sequence[str], delimiter: str, decimal: str) -> tuple[int, int,
     for i, row in enumerate(rows):
         if not _numeric(row, decimal):
             continue
-        n, run, j = len(row), 0, i
-        left = sum(1 for r in rows[i:] if r is not None)
-        while j < len(rows):
-            if rows[j] is None:
-                j += 1
-            elif len(rows[j]) == n and _numeric(rows[j], decimal):
-                run += 1
-                j += 1
-            else:
-                break
-        if run >= min(3, left):
+        n, filled = len(row), [r for r in rows[i:] if r is not None]
+        # consecutive rows (blank lines skipped) with n fields, all numeric
+        run = next((k for k, r in enumerate(filled) if len(r) != n or not _numeric(r, decimal)),
+                   len(filled))
+        if run >= min(3, len(filled)):
             return i, n, run
     return None
 
@@ -430,12 +424,12 @@ class _Columns:
 
 def _columns(head: text.Head, lay: Layout) -> _Columns:
     d, n = lay.delimiter, lay.n_fields
-    raw_names = (text.split_fields(head.lines[lay.names_line], d)[:n]
-                 if lay.names_line is not None else [])
-    raw_names += [""] * (n - len(raw_names))
-    unit_cells = (text.split_fields(head.lines[lay.units_line], d)[:n]
-                  if lay.units_line is not None else [])
-    unit_cells += [""] * (n - len(unit_cells))
+
+    def cells(line: int | None) -> list[str]:
+        got = text.split_fields(head.lines[line], d)[:n] if line is not None else []
+        return got + [""] * (n - len(got))
+
+    raw_names, unit_cells = cells(lay.names_line), cells(lay.units_line)
     sample = [text.split_fields(s, d) for s in head.lines[lay.data_line:] if s.strip()]
     sample = [r for r in sample if len(r) == n][:200]
     # a trailing delimiter makes an empty, unnamed last column: padding, not a channel
@@ -469,8 +463,11 @@ def _choose_time(path: Path, cols: _Columns, lay: Layout,
     col0 = [float("nan") if clock0 else _to_float(r[0], lay.decimal) for r in sample]
     ramp0 = len(used) >= 2 and all(v == v for v in col0) and _is_uniform_ramp(col0)
     counter0 = ramp0 and all(v == int(v) for v in col0) and col0[1] - col0[0] == 1
-    timeish0 = (_key(names[0]) in _TIME_NAMES
-                or normalise_unit(cols.units[0] or "") in _TIME_UNITS)
+
+    def timeish(j: int) -> bool:  # named like time, or in a time unit
+        return _key(names[j]) in _TIME_NAMES or normalise_unit(cols.units[j] or "") in _TIME_UNITS
+
+    timeish0 = timeish(0)
     index_guess: int | None = None
     if counter0 and not timeish0:
         # 0, 1, 2, … (a pandas index, a sample counter): a sample index, not seconds, unless
@@ -482,11 +479,7 @@ def _choose_time(path: Path, cols: _Columns, lay: Layout,
                               "it can only be the time column", line=lay.data_line + 1)
         tcol = 0
     elif time_column is None:
-        for j in used:
-            u = normalise_unit(cols.units[j] or "")
-            if j != index_guess and (_key(names[j]) in _TIME_NAMES or u in _TIME_UNITS):
-                tcol = j
-                break
+        tcol = next((j for j in used if j != index_guess and timeish(j)), None)
         generic = lay.names_line is None or (infer_position(names[0]) == "other"
                                              and _key(names[0]) not in _INDEX_NAMES)
         if tcol is None and index_guess is None and ramp0 and generic:

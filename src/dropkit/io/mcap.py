@@ -165,8 +165,8 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
         listed in :mod:`dropkit.io.mcap_fields`. A hint applies to the topics whose messages
         have that field (others are recognised as usual); a hint no topic matches is an error.
     strict : bool
-        Refuse truncated files, gaps and topics without recognisable samples instead of
-        salvaging / NaN-filling / skipping them.
+        Refuse faulty files (:mod:`dropkit.io.mcap_faults`) and gaps instead of salvaging,
+        skipping or NaN-filling.
     topics : sequence of str, optional
         Read only these topics.
     axis : {"x", "y", "z"}
@@ -189,10 +189,9 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
     -------
     Recording
         ``data`` in SI, ``t0`` = device time of the first sample (UTC), ``meta`` with
-        ``header``, ``topics``, ``t0_ns`` and, when they apply, ``gaps``, ``salvage``,
-        ``skipped_topics``, ``undecodable_messages``, ``damaged_chunks``, ``alignment``;
-        ``flags`` among ``"salvaged"``, ``"gaps"``, ``"nan"``, ``"undecodable_messages"``,
-        ``"damaged_chunks"``.
+        ``header``, ``topics``, ``t0_ns`` and, when they apply, ``gaps``, ``alignment`` and
+        the fault entries of :mod:`dropkit.io.mcap_faults`; flags ``"gaps"``, ``"nan"`` and
+        those of the faults.
 
     Raises
     ------

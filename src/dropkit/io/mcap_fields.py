@@ -293,9 +293,7 @@ def make_extractor(plan: FieldPlan, *, dtype: str | None = None) -> Callable[[An
                                      f"{m} channel(s)")
                 values = np.frombuffer(buf, dtype=code)
             else:
-                values = np.asarray(raw, dtype=np.float64)
-                if values.ndim != 1:
-                    values = values.reshape(-1)
+                values = np.asarray(raw, dtype=np.float64).reshape(-1)
             if m > 1:
                 if values.size % m:
                     raise FieldError(f"{values.size} samples do not split into {m} interleaved "

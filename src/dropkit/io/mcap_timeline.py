@@ -224,10 +224,9 @@ def block_lengths(blocks: BlockStore | list[np.ndarray]) -> np.ndarray:
     return np.fromiter((b.shape[0] for b in blocks), dtype=np.int64, count=len(blocks))
 
 
-def build_track(
-    topic: str, t0_ns: np.ndarray, blocks: BlockStore | list[np.ndarray], fs_hz: float, m: int,
-    seq: np.ndarray | None = None, *, max_gap_s: float | None = None,
-) -> Track:
+def build_track(topic: str, t0_ns: np.ndarray, blocks: BlockStore | list[np.ndarray],
+                fs_hz: float, m: int, seq: np.ndarray | None = None, *,
+                max_gap_s: float | None = None) -> Track:
     """Sort the blocks by device time, drop re-sent duplicates, find gaps; raise on overlaps
     and on gaps longer than :func:`gap_limit_s` allows (their sum: the NaN the track needs).
 
@@ -260,8 +259,8 @@ def build_track(
             keep[i] = False
             duplicates += 1
     if duplicates:
-        order, starts, ends, t_sorted = order[keep], starts[keep], ends[keep], t_sorted[keep]
-        lens = lens[keep]
+        order, starts, ends, t_sorted, lens = (a[keep] for a in (order, starts, ends, t_sorted,
+                                                                  lens))
     prev_end = np.maximum.accumulate(ends)[:-1]
     overlap = np.flatnonzero(starts[1:] < prev_end)
     if overlap.size:

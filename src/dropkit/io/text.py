@@ -1,17 +1,9 @@
-"""Shared functions of the text readers (:mod:`dropkit.io.csv`, :mod:`dropkit.io.lvm`).
-
-- :func:`read_head` / :func:`detect_encoding` / :func:`decode_head`: the first bytes of a file,
-  its encoding (BOM, then UTF-8, then GB18030, then cp1252) and its first lines with byte offsets;
-- :func:`split_fields`, :func:`is_number`, :func:`parse_number`: tokens with a given delimiter and
-  decimal separator;
-- :func:`parse_meta_line`: one metadata line (``key;value``, ``key,value``, ``# key=value``,
-  ``key: value``);
-- :func:`stream_columns`: the numeric block parsed with ``pyarrow.csv.open_csv`` straight into a
-  preallocated (channels × samples) float64 array, with the time column checked on the fly;
-- :func:`find_problem`: when pyarrow refuses the block, a bounded-memory line scan that names the
-  line number and the offending token;
-- :func:`check_last_line`: a last line without a line end (a file cut while it was written) is
-  warned about and flagged :data:`TRUNCATED_LAST_LINE`.
+"""Shared functions of the text readers (:mod:`dropkit.io.csv`, :mod:`dropkit.io.lvm`): the
+encoding (BOM, then UTF-8, then GB18030, then cp1252) and the first lines of a file with their
+byte offsets, tokens (fields, numbers with either decimal separator, metadata lines), the numeric
+block parsed by ``pyarrow.csv.open_csv`` straight into a preallocated (channels × samples)
+float64 array with the time column checked on the fly (:func:`stream_columns`; a line scan names
+the line and token pyarrow refused), and a cut last line (:func:`check_last_line`).
 
 Lines are numbered from 1, as an editor shows them.
 """
