@@ -95,19 +95,14 @@ def write_dewesoft_csv(rec: Recording, path: str | Path, *, units: str | Mapping
                                f"it in {u!r}")
         factors.append(factor)
         unit_names.append(u)
-    header: dict[str, object] = {}
-    if rec.t0 is not None:
-        header["Start time"] = rec.t0.isoformat()
-    header["Sample rate"] = f"{rec.fs_hz:.12g}".replace(".", decimal)
-    header["Number of samples"] = rec.n_samples
-    header["Number of channels"] = len(rec.channels)
-    header.update(extra_header or {})
-    lines = ["DEWESoft export (written by dropkit)"]
-    lines += [f"{k}{delimiter}{v}" for k, v in header.items()]
-    lines.append("")
-    names = (["Time"] if time_column else []) + list(rec.names)
-    lines.append(delimiter.join(names))
-    lines.append(delimiter.join((["s"] if time_column else []) + unit_names))
+    header: dict[str, object] = {"Start time": rec.t0.isoformat()} if rec.t0 is not None else {}
+    header |= {"Sample rate": f"{rec.fs_hz:.12g}".replace(".", decimal),
+               "Number of samples": rec.n_samples, "Number of channels": len(rec.channels),
+               **(extra_header or {})}
+    lines = ["DEWESoft export (written by dropkit)",
+             *(f"{k}{delimiter}{v}" for k, v in header.items()), "",
+             delimiter.join((["Time"] if time_column else []) + list(rec.names)),
+             delimiter.join((["s"] if time_column else []) + unit_names)]
     head = newline.join(lines) + newline
 
     # BOM-writing codecs: the BOM once, then the codec without one

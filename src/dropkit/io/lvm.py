@@ -214,18 +214,16 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
 
     # sample rate: Delta_X, X column, hint — all present must agree
     sources: list[tuple[str, float]] = []
-    dx = first.header.get("Delta_X", [])
-    if dx:
-        vals = {_number(v, decimal, path, first.header_line, "Delta_X") for v in dx if v}
-        if len(vals) > 1:
-            raise ReaderError(path, f"channels have different Delta_X {sorted(vals)}; dropkit "
-                              "needs one sample rate per recording", line=first.header_line)
-        if vals:
-            d0 = vals.pop()
-            if not d0 > 0:
-                raise ReaderError(path, f"Delta_X must be positive, got {d0}",
-                                  line=first.header_line)
-            sources.append(("Delta_X", 1.0 / d0))
+    vals = {_number(v, decimal, path, first.header_line, "Delta_X")
+            for v in first.header.get("Delta_X", []) if v}
+    if len(vals) > 1:
+        raise ReaderError(path, f"channels have different Delta_X {sorted(vals)}; dropkit "
+                          "needs one sample rate per recording", line=first.header_line)
+    if vals:
+        d0 = vals.pop()
+        if not d0 > 0:
+            raise ReaderError(path, f"Delta_X must be positive, got {d0}", line=first.header_line)
+        sources.append(("Delta_X", 1.0 / d0))
     tb = blocks[0].time
     if tb is not None and tb.n >= 2:
         sources.append(("X_Value column", tb.fs_hz))

@@ -201,8 +201,7 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
     path = Path(path)
     if not path.is_file():
         raise ReaderError(path, "no such file")
-    size = path.stat().st_size
-    if size == 0:
+    if path.stat().st_size == 0:
         raise ReaderError(path, "empty file (0 bytes): not an MCAP recording")
     if axis not in ("x", "y", "z"):
         raise ReaderError(path, f"axis must be x, y or z, not {axis!r}")

@@ -242,8 +242,8 @@ def make_extractor(plan: FieldPlan, *, dtype: str | None = None) -> Callable[[An
     without either they are kept as bytes and :func:`~dropkit.io.mcap_timeline.decide_raw_dtype`
     picks float32 or float64 from the device time steps once all messages are in.
     """
-    get_t0, get_samples, get_value = _getter(plan.t0), _getter(plan.samples), _getter(plan.value)
     getters = {role: _getter(getattr(plan, role)) for role in ROLES}
+    get_t0, get_samples, get_value = getters["t0"], getters["samples"], getters["value"]
 
     def time_of(obj: Any) -> tuple[Any, bool]:
         v = get_t0(obj)
