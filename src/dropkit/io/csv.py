@@ -467,12 +467,9 @@ def _choose_time(path: Path, cols: _Columns, lay: Layout,
     def timeish(j: int) -> bool:  # named like time, or in a time unit
         return _key(names[j]) in _TIME_NAMES or normalise_unit(cols.units[j] or "") in _TIME_UNITS
 
-    timeish0 = timeish(0)
-    index_guess: int | None = None
-    if counter0 and not timeish0:
-        # 0, 1, 2, … (a pandas index, a sample counter): a sample index, not seconds, unless
-        # its name or unit says time — then the rate check against the header decides
-        index_guess = 0
+    # 0, 1, 2, … (a pandas index, a sample counter): a sample index, not seconds, unless its
+    # name or unit says time — then the rate check against the header decides
+    index_guess = 0 if counter0 and not timeish(0) else None
     if clock0 is not None:
         if time_column not in (None, 0, names[0]):
             raise ReaderError(path, f"column {names[0]!r} holds clock times ({sample[0][0]!r}): "

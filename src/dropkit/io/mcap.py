@@ -69,7 +69,8 @@ def sniff(path: str | Path) -> bool:
 
 @dataclass
 class _Source:
-    """Messages of one MCAP channel, as extracted (converted to a Track at the end)."""
+    """Messages of one MCAP channel, as extracted (converted to a Track at the end). The
+    ``first`` message's rate, unit, labels and layout hold for every message of the channel."""
 
     channel_id: int
     topic: str
@@ -79,33 +80,24 @@ class _Source:
     plan: mf.FieldPlan
     decode: Callable[[bytes], Any]
     extract: Callable[[Any], mf.Extracted]
-    t0: list[Any] = field(default_factory=list)
-    blocks: tl.BlockStore | list[np.ndarray] = field(default_factory=list)
-    seq: list[int] = field(default_factory=list)  # arrival number of each block (file order)
-    fs_hz: float | None = None
-    unit: str | None = None
-    names: tuple[str, ...] | None = None
-    m: int = 1
-    raw_pending: bool = False
-    t0_is_ns: bool = False
+    first: mf.Extracted
+    # raw bytes of undecided dtype stay a list (re-viewed later); the rest is packed
+    blocks: tl.BlockStore | list[np.ndarray]
     field_names: tuple[str, ...] = ()
+    t0: list[Any] = field(default_factory=list)
+    seq: list[int] = field(default_factory=list)  # arrival number of each block (file order)
     undecodable: faults.Undecodable = field(default_factory=faults.Undecodable)
 
     def add(self, ex: mf.Extracted, seq: int) -> None:
         """Append one message's samples."""
-        if not self.blocks:
-            self.fs_hz, self.unit, self.names, self.m = ex.fs_hz, ex.unit, ex.names, ex.m
-            self.raw_pending, self.t0_is_ns = ex.raw_pending, ex.t0_is_ns
-            # raw bytes of undecided dtype stay a list (re-viewed later); the rest is packed
-            self.blocks = [] if ex.raw_pending else tl.BlockStore()
-        else:
-            if not math.isclose(ex.fs_hz or 0.0, self.fs_hz or 0.0, rel_tol=1e-9):
-                raise DropkitError(f"sample rate changes within the topic ({self.fs_hz} → "
-                                   f"{ex.fs_hz} Hz)")
-            if ex.unit != self.unit:
-                raise DropkitError(f"unit changes within the topic ({self.unit} → {ex.unit})")
-            if ex.m != self.m:
-                raise DropkitError(f"number of channels changes ({self.m} → {ex.m})")
+        f = self.first
+        if ex is not f and not math.isclose(ex.fs_hz or 0.0, f.fs_hz or 0.0, rel_tol=1e-9):
+            raise DropkitError(f"sample rate changes within the topic ({f.fs_hz} → "
+                               f"{ex.fs_hz} Hz)")
+        if ex.unit != f.unit:
+            raise DropkitError(f"unit changes within the topic ({f.unit} → {ex.unit})")
+        if ex.m != f.m:
+            raise DropkitError(f"number of channels changes ({f.m} → {ex.m})")
         self.t0.append(ex.t0)
         self.seq.append(seq)
         self.blocks.append(ex.values)
@@ -318,21 +310,22 @@ def _new_source(path: Path, msg: Any, n: int, res: ScanResult, skipped: dict[int
             skipped[ch.id] = faults.skip_entry(ch, res, bad)
         return None
     extract = mf.make_extractor(plan, dtype=dtype)
-    src = _Source(ch.id, ch.topic, schema_name, ch.message_encoding, dict(ch.metadata), plan,
-                  decode, extract, field_names=tuple(mf.field_paths(obj)))
     try:
-        src.add(extract(obj), n)
+        first = extract(obj)
     except mf.FieldError as exc:  # fits the plan made from it, yet not readable: a bad message
         bad.note(exc)
         return None
+    src = _Source(ch.id, ch.topic, schema_name, ch.message_encoding, dict(ch.metadata), plan,
+                  decode, extract, first, [] if first.raw_pending else tl.BlockStore(),
+                  field_names=tuple(mf.field_paths(obj)))
+    src.add(first, n)
     return src
-
 
 
 def _unit_of(src: _Source, units: str | None) -> tuple[str, str]:
     """(unit, where it came from) — message field, channel metadata, hint, IMU definition."""
-    if src.unit:
-        return src.unit, "message"
+    if src.first.unit:
+        return src.first.unit, "message"
     if src.metadata.get("unit"):
         return src.metadata["unit"], "channel metadata"
     if units:
@@ -347,7 +340,7 @@ def _track_of(src: _Source, fs_hint: float | None, dtype_hint: str | None,
               fs_source: dict[str, str], max_gap_s: float | None) -> tl.Track:
     blocks = src.blocks
     lengths = tl.block_lengths(blocks)
-    fs = src.fs_hz
+    fs = src.first.fs_hz
     if fs is not None:
         fs_source[src.topic] = "messages"
     elif src.plan.batched and fs_hint is None:
@@ -355,11 +348,11 @@ def _track_of(src: _Source, fs_hint: float | None, dtype_hint: str | None,
     elif fs_hint is not None:
         fs = float(fs_hint)
         fs_source[src.topic] = "fs_hz hint"
-    if src.t0_is_ns:
+    if src.first.t0_is_ns:
         scale = 1
     else:
         scale = mf.t0_scale_from_name(src.plan.t0 or "")
-        if scale is None and fs is not None and src.raw_pending is False:
+        if scale is None and fs is not None and src.first.raw_pending is False:
             scale = tl.choose_scale(src.t0, lengths, fs)
         if scale is None:
             scale = mf.t0_scale_from_magnitude(src.t0[0])
@@ -370,21 +363,21 @@ def _track_of(src: _Source, fs_hint: float | None, dtype_hint: str | None,
     if fs is None:
         fs = tl.estimate_fs(t0_ns)
         fs_source[src.topic] = "estimated from the stamps"
-    if src.raw_pending:
-        code = dtype_hint or tl.decide_raw_dtype(t0_ns, lengths, src.m, fs)
+    if src.first.raw_pending:
+        code = dtype_hint or tl.decide_raw_dtype(t0_ns, lengths, src.first.m, fs)
         if code is None:
             raise DropkitError(f"topic {src.topic}: raw sample bytes without a format field; "
                                "cannot tell float32 from float64 from the time steps — give the "
                                "dtype hint")
         code = mf.RAW_FORMATS.get(code, code)
-        item = np.dtype(code).itemsize * src.m
+        item = np.dtype(code).itemsize * src.first.m
         assert isinstance(blocks, list)
         if any(b.size % item for b in blocks):
             raise DropkitError(f"topic {src.topic}: raw bytes are not whole {code} frames")
         blocks = [np.frombuffer(b, dtype=code) for b in blocks]
-        if src.m > 1:
-            blocks = [b.reshape(-1, src.m) for b in blocks]
-    track = tl.build_track(src.topic, t0_ns, blocks, fs, src.m, np.asarray(src.seq),
+        if src.first.m > 1:
+            blocks = [b.reshape(-1, src.first.m) for b in blocks]
+    track = tl.build_track(src.topic, t0_ns, blocks, fs, src.first.m, np.asarray(src.seq),
                            max_gap_s=max_gap_s)
     src.blocks = []
     return track
@@ -392,8 +385,8 @@ def _track_of(src: _Source, fs_hint: float | None, dtype_hint: str | None,
 
 def _channels_of(src: _Source, unit: str, quantity: str,
                  channel_map: Mapping[str, str] | None) -> list[Channel]:
-    m = src.m
-    names = src.names or mf.names_from_metadata(src.metadata, m)
+    m = src.first.m
+    names = src.first.names or mf.names_from_metadata(src.metadata, m)
     if names is None or len(names) != m:
         names = (src.topic,) if m == 1 else tuple(f"{src.topic}[{j}]" for j in range(m))
     meta_pos = mf.positions_from_metadata(src.metadata, m)

@@ -496,9 +496,8 @@ def stream_columns(path: Path, *, offset: int, encoding: TextEncoding, delimiter
                                decimal=decimal, n_fields=n_fields, first_line=first_line,
                                names=names, length=length,
                                clock_col=time_col if time_kind is not None else None) from None
-    time = None
-    if time_col is not None and t_first is not None:
-        time = TimeCheck(first_s=t_first, last_s=float(t_prev), n=pos, first_ns=first_ns)
+    time = (TimeCheck(first_s=t_first, last_s=float(t_prev), n=pos, first_ns=first_ns)
+            if time_col is not None and t_first is not None else None)
     return Block(data=out[:, :pos], nan_counts=tuple(nan_counts), time=time)
 
 
