@@ -178,16 +178,12 @@ def write_batched_mcap(rec: Recording, path: str | Path, *, encoding: str = "pro
                 block = rec.data[k, start:stop]
                 if scales[k] != 1.0:
                     block = block * scales[k]
+                head = {"t0_ns": b_t0, "sample_rate_hz": fs, "unit": unit_names[k],
+                        "channel_name": c.name, "first_sample": start}
                 if encoding == "protobuf":
-                    head = cls(t0_ns=b_t0, sample_rate_hz=fs, unit=unit_names[k],
-                               channel_name=c.name, first_sample=start).SerializeToString()
-                    data = head + _packed_doubles(block)
+                    data = cls(**head).SerializeToString() + _packed_doubles(block)
                 else:
-                    data = json.dumps({
-                        "t0_ns": b_t0, "sample_rate_hz": fs, "unit": unit_names[k],
-                        "channel_name": c.name, "first_sample": start,
-                        "samples": block.tolist(),
-                    }, allow_nan=True).encode()
+                    data = json.dumps({**head, "samples": block.tolist()}, allow_nan=True).encode()
                 writer.add_message(ids[k], log_time=log_time, data=data,
                                    publish_time=b_t0, sequence=seq)
                 seq += 1
