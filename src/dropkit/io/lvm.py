@@ -72,9 +72,7 @@ def sniff(path: str | Path) -> bool:
         raw = text.read_head(Path(path), 4096)
     except OSError:
         return False
-    if raw.startswith(b"\xef\xbb\xbf"):
-        raw = raw[3:]
-    return raw.lstrip().startswith(MAGIC.encode())
+    return raw.removeprefix(b"\xef\xbb\xbf").lstrip().startswith(MAGIC.encode())
 
 
 def _markers(mm: mmap.mmap) -> list[tuple[int, int]]:
@@ -161,8 +159,7 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
             raise ReaderError(path, "no ***End_of_Header*** (truncated header?)")
         file_block = decode(mm[enc.bom_len:marks[0][0]], 1)
         m = re.search(r"^Separator[\t,;]\s*(\w+)", file_block, re.MULTILINE)
-        sep_tag = m.group(1) if m else "Tab"
-        sep = {"tab": "\t", "comma": ",", "semicolon": ";"}.get(sep_tag.lower(), "\t")
+        sep = {"comma": ",", "semicolon": ";"}.get(m.group(1).lower() if m else "tab", "\t")
         file_tags = _tags(file_block, sep)
         decimal = (file_tags.get("Decimal_Separator") or ["."])[0] or "."
         if decimal not in (".", ","):
@@ -192,21 +189,17 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
     chan_names = [names[j] for j in chan_idx]
     dropped = [names[j] for j in all_idx if j not in chan_idx]
     has_x = bool(x_idx) and x_columns != "no"
-    n_fields = first.n_fields
 
     # units (Y_Unit_Label, one per channel)
     labels = _per_channel(first.header.get("Y_Unit_Label", []), all_idx, chan_idx)
     resolved, units_source = resolve_units(
         path, chan_names, labels, units, line=first.header_line, what="Y_Unit_Label of channel")
 
-    blocks = []
-    for s in segments:
-        blocks.append(text.stream_columns(
-            path, offset=s.data_offset, encoding=enc, delimiter=sep, decimal=decimal,
-            n_fields=s.n_fields, keep=chan_idx, time_col=x_idx[0] if has_x else None,
-            time_scale=1.0, first_line=s.data_line, names=names,
-            est_rows=(s.data_end - s.data_offset) // max(1, n_fields) + 16,
-            length=s.data_end - s.data_offset))
+    blocks = [text.stream_columns(
+        path, offset=s.data_offset, encoding=enc, delimiter=sep, decimal=decimal,
+        n_fields=s.n_fields, keep=chan_idx, time_col=x_idx[0] if has_x else None, time_scale=1.0,
+        first_line=s.data_line, names=names, length=s.data_end - s.data_offset,
+        est_rows=(s.data_end - s.data_offset) // max(1, first.n_fields) + 16) for s in segments]
     n_rows = [b.data.shape[1] for b in blocks]
     if sum(n_rows) == 0:
         raise ReaderError(path, "no data rows (header only)", line=first.data_line)
