@@ -237,12 +237,9 @@ def _collect(path: Path, res: ScanResult, wanted_topics: set[str] | None, *,
     undecodable: dict[int, faults.Undecodable] = {}
 
     def wanted(cid: int) -> bool:
-        if cid in skipped:
-            return False
-        if wanted_topics is None:
-            return True
         ch = res.channels.get(cid)
-        return ch is None or ch.topic in wanted_topics
+        return cid not in skipped and (wanted_topics is None or ch is None
+                                       or ch.topic in wanted_topics)
 
     try:
         with open(path, "rb") as fh:
@@ -267,9 +264,8 @@ def _collect(path: Path, res: ScanResult, wanted_topics: set[str] | None, *,
                 try:
                     src.add(ex, n)
                 except DropkitError as exc:
-                    raise ReaderError(
-                        path, f"topic {src.topic}, message {bad.seen}: {exc}"
-                    ) from exc
+                    raise ReaderError(path, f"topic {src.topic}, message {bad.seen}: "
+                                            f"{exc}") from exc
     except NotMcapError:
         raise ReaderError(path, faults.not_mcap_reason(path)) from None
     except OSError as exc:

@@ -229,35 +229,25 @@ def decode_head(path: Path, encoding: TextEncoding, *, max_bytes: int = MAX_HEAD
 
 # -- tokens ------------------------------------------------------------------------------------
 _NUM = r"[+-]?(?:\d+(?:{d}\d*)?|{d}\d+)(?:[eE][+-]?\d+)?|[+-]?inf(?:inity)?"
-_NUMBER_RE = {
-    ".": re.compile(_NUM.format(d=r"\."), re.IGNORECASE),
-    ",": re.compile(_NUM.format(d=","), re.IGNORECASE),
-}
-
-
+_NUMBER_RE = {d: re.compile(_NUM.format(d=re.escape(d)), re.IGNORECASE) for d in ".,"}
+_ISO_STAMP = r"\d{4}-\d{2}-\d{2}[T ]\d{2}:\d{2}:\d{2}(?:\.\d+)?"
 #: clock-time tokens a time column may hold instead of seconds (parsed by pyarrow as such)
 _CLOCK_RE = {
-    "datetime": re.compile(r"\d{4}-\d{2}-\d{2}[T ]\d{2}:\d{2}:\d{2}(?:\.\d+)?"),
-    "datetime_tz": re.compile(r"\d{4}-\d{2}-\d{2}[T ]\d{2}:\d{2}:\d{2}(?:\.\d+)?"
-                              r"(?:Z|[+-]\d{2}:?\d{2})"),
+    "datetime": re.compile(_ISO_STAMP),
+    "datetime_tz": re.compile(_ISO_STAMP + r"(?:Z|[+-]\d{2}:?\d{2})"),
     "time": re.compile(r"\d{1,2}:\d{2}:\d{2}(?:\.\d+)?"),
 }
 
 
 def clock_kind(token: str) -> str | None:
     """``"datetime"``, ``"datetime_tz"`` (ISO 8601 with a zone), ``"time"`` (of day) or None."""
-    for kind, rx in _CLOCK_RE.items():
-        if rx.fullmatch(token):
-            return kind
-    return None
+    return next((kind for kind, rx in _CLOCK_RE.items() if rx.fullmatch(token)), None)
 
 
 def split_fields(line: str, delimiter: str) -> list[str]:
     """Fields of ``line``, quotes removed, whitespace stripped."""
-    if '"' in line:
-        fields = next(csv.reader([line], delimiter=delimiter), [])
-    else:
-        fields = line.split(delimiter)
+    fields = (next(csv.reader([line], delimiter=delimiter), []) if '"' in line
+              else line.split(delimiter))
     return [f.strip() for f in fields]
 
 
