@@ -96,15 +96,11 @@ def detect_clipping(x: np.ndarray, *, sensor_range: float | None) -> ClipResult:
     tol = FLAT_REL_TOL * max(abs(hi), abs(lo))
     n_hi = _run_samples(x >= hi - tol, MIN_FLAT_RUN)
     n_lo = _run_samples(x <= lo + tol, MIN_FLAT_RUN)
-    n = 0
     if n_hi or n_lo:
         # an extreme that is also the resting level (a one-sided signal such as a contact force
         # that is zero between impacts) is not a flat top: only extremes far from the median
-        median = float(np.median(x))
-        if hi - median > FAR_FROM_MEDIAN * (hi - lo):
-            n += n_hi
-        if median - lo > FAR_FROM_MEDIAN * (hi - lo):
-            n += n_lo
-    if n:
-        return ClipResult(True, n, "flat-top")
+        median, far = float(np.median(x)), FAR_FROM_MEDIAN * (hi - lo)
+        n = (n_hi if hi - median > far else 0) + (n_lo if median - lo > far else 0)
+        if n:
+            return ClipResult(True, n, "flat-top")
     return ClipResult(False, 0, "none")

@@ -344,14 +344,12 @@ def _track_of(src: _Source, fs_hint: float | None, dtype_hint: str | None,
     elif fs_hint is not None:
         fs = float(fs_hint)
         fs_source[src.topic] = "fs_hz hint"
-    if src.first.t0_is_ns:
-        scale = 1
-    else:
-        scale = mf.t0_scale_from_name(src.plan.t0 or "")
-        if scale is None and fs is not None and src.first.raw_pending is False:
-            scale = tl.choose_scale(src.t0, lengths, fs)
-        if scale is None:
-            scale = mf.t0_scale_from_magnitude(src.t0[0])
+    # ns per time unit: composite stamps are ns, else from the name, block durations, magnitude
+    scale = 1 if src.first.t0_is_ns else mf.t0_scale_from_name(src.plan.t0 or "")
+    if scale is None and fs is not None and not src.first.raw_pending:
+        scale = tl.choose_scale(src.t0, lengths, fs)
+    if scale is None:
+        scale = mf.t0_scale_from_magnitude(src.t0[0])
     try:
         t0_ns = tl.to_ns(src.t0, scale)
     except tl.TimelineError as exc:

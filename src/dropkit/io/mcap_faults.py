@@ -70,11 +70,9 @@ def skip_entry(channel: Any, res: ScanResult, bad: Undecodable) -> dict[str, Any
             "reason": reason}
 
 
-def check(
-    path: Path, res: ScanResult, sources: Mapping[int, Any],
-    skipped: Mapping[int, dict[str, Any]], meta: dict[str, Any], *, strict: bool,
-    wanted_topics: set[str] | None,
-) -> tuple[list[str], list[str]]:
+def check(path: Path, res: ScanResult, sources: Mapping[int, Any],
+          skipped: Mapping[int, dict[str, Any]], meta: dict[str, Any], *, strict: bool,
+          wanted_topics: set[str] | None) -> tuple[list[str], list[str]]:
     """(flags, warning texts) of what was left out; ``meta`` gets the details (see the module
     docstring). ``sources`` are the reader's topics (``.topic``, ``.undecodable``).
 

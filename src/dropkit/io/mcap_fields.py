@@ -49,10 +49,7 @@ _NSEC_NAMES = ("nanosec", "nsec", "nanos", "nanoseconds")
 def get_path(obj: Any, path: str) -> Any:
     """Value at dotted ``path`` in a dict / protobuf / ROS 2 message, else :data:`MISSING`."""
     for part in path.split("."):
-        if isinstance(obj, Mapping):
-            obj = obj.get(part, MISSING)
-        else:
-            obj = getattr(obj, part, MISSING)
+        obj = obj.get(part, MISSING) if isinstance(obj, Mapping) else getattr(obj, part, MISSING)
         if obj is MISSING:
             return MISSING
     return obj
@@ -228,9 +225,7 @@ def _getter(path: str | None) -> Callable[[Any], Any]:
         return lambda obj: get_path(obj, path)
 
     def get(obj: Any) -> Any:
-        if type(obj) is dict:
-            return obj.get(path, MISSING)
-        return getattr(obj, path, MISSING)
+        return obj.get(path, MISSING) if type(obj) is dict else getattr(obj, path, MISSING)
 
     return get
 

@@ -212,9 +212,7 @@ def decode_head(path: Path, encoding: TextEncoding, *, max_bytes: int = MAX_HEAD
         if at_eof or n >= max_bytes or text.count("\n") >= min_lines:
             break
         n *= 2
-    parts = text.split("\n")
-    if parts and parts[-1] == "":
-        parts.pop()
+    parts = text.removesuffix("\n").split("\n") if text else []
     lines, offsets, pos = [], [], encoding.bom_len
     for k, part in enumerate(parts):
         if len(part) > MAX_LINE_BYTES:
@@ -297,9 +295,7 @@ def parse_meta_line(line: str, delimiter: str) -> tuple[str, str] | None:
     ``key,value`` / ``key;value`` / ``key<TAB>value`` whatever the data delimiter is. Several
     values are kept joined by the delimiter (e.g. LVM per-channel rows).
     """
-    s = line.strip().lstrip("#%").strip()
-    if s.startswith("//"):
-        s = s[2:].strip()
+    s = line.strip().lstrip("#%").strip().removeprefix("//").strip()
     if not s:
         return None
     seps = [c for c in dict.fromkeys((delimiter, "\t", ";", ",", "=", ":")) if c in s]
