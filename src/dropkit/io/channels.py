@@ -61,10 +61,9 @@ def resolve_units(path: Path, names: Sequence[str], file_units: Sequence[str | N
     source = "file"
     out: list[ChannelUnit] = []
     for name, u in zip(names, file_units, strict=True):
-        assumed = False
+        assumed = not u and not fallback
         if not u:
             u, source = (fallback, "hint") if fallback else (DEFAULT_UNIT, "default")
-            assumed = not fallback
         try:
             conv = conversion(u)
         except DropkitError as exc:

@@ -147,9 +147,8 @@ def _column_row(lines: Sequence[str], idx: int, delimiter: str, decimal: str,
         cells.pop()
     if padded and len(cells) == n_fields - 1:
         cells.append("")
-    if len(cells) != n_fields or not any(cells):
-        return None
-    if any(text.is_number(c, decimal) or text.is_number(c, ".") for c in cells if c):
+    if len(cells) != n_fields or not any(cells) or any(
+            text.is_number(c, decimal) or text.is_number(c, ".") for c in cells if c):
         return None
     return cells
 

@@ -224,8 +224,7 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
                           hint=fs_hz)
 
     # segment continuity from X0 (or the X column)
-    seg_info, flags = [], []
-    expected = None
+    seg_info, flags, expected = [], [], None
     for s, b, n in zip(segments, blocks, n_rows, strict=True):
         x0s = s.header.get("X0", [])
         x0 = (b.time.first_s if b.time is not None else

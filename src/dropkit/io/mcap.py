@@ -52,12 +52,12 @@ from dropkit.io import mcap_timeline as tl
 from dropkit.io.mcap_faults import McapSalvageWarning
 from dropkit.io.mcap_scan import NotMcapError, ScanResult, has_magic, scan
 from dropkit.io.naming import infer_position, uniquify
-from dropkit.recording import POSITIONS, QUANTITY_UNITS, Channel, Recording
-from dropkit.units import to_si
+from dropkit.recording import POSITIONS, Channel, Recording
+from dropkit.units import SI_QUANTITY, to_si
 
 #: ROS 2 IMU schema names; REP-103 / sensor_msgs define linear_acceleration in m/s²
 _IMU_SCHEMAS = ("sensor_msgs/msg/Imu", "sensor_msgs/Imu")
-_SI_TO_QUANTITY = {unit: q for q, unit in QUANTITY_UNITS.items()}
+
 #: device times before 2000-01-01T00:00:00Z are taken as a relative clock (since boot), not UTC
 _EPOCH_CLOCK_FROM_NS = 946_684_800 * 1_000_000_000
 
@@ -418,7 +418,7 @@ def _assemble(sources: dict[int, _Source], meta: dict[str, Any], flags: list[str
             factor, si = to_si(unit)
         except DropkitError as exc:
             raise DropkitError(f"topic {src.topic}: {exc}") from exc
-        per_source.append((_channels_of(src, unit, _SI_TO_QUANTITY[si], channel_map), factor))
+        per_source.append((_channels_of(src, unit, SI_QUANTITY[si], channel_map), factor))
         topics_meta[src.topic] = {
             "schema": src.schema_name, "encoding": src.encoding, "messages": len(src.blocks),
             "fields": src.plan.to_dict(), "metadata": src.metadata,
