@@ -295,8 +295,7 @@ def sniff(path: str | Path) -> bool:
         raw = text.read_head(path)
         if not raw or text.looks_binary(raw):
             return False
-        enc = text.detect_encoding(raw, path)
-        head = text.decode_head(path, enc, max_bytes=1 << 18)
+        head = text.decode_head(path, text.detect_encoding(raw, path), max_bytes=1 << 18)
         lay = detect_layout(head, path)
     except (ReaderError, OSError, ValueError, LookupError, UnicodeError):
         return False

@@ -106,7 +106,7 @@ def _tags(block: str, sep: str) -> dict[str, list[str]]:
 
 def _number(token: str, decimal: str, path: Path, line: int, what: str) -> float:
     try:
-        return float(token.replace(decimal, ".") if decimal != "." else token)
+        return float(token.replace(decimal, "."))
     except ValueError:
         raise ReaderError(path, f"{what}: not a number {token!r}", line=line) from None
 

@@ -91,12 +91,9 @@ def topics_for(rec: Recording) -> list[str]:
     pos_count = Counter((c.quantity, c.position) for c in rec.channels)
     topics: list[str] = []
     for c in rec.channels:
-        prefix = _QUANTITY_PREFIX[c.quantity]
-        if c.position != "other" and pos_count[(c.quantity, c.position)] == 1:
-            leaf = c.position
-        else:
-            leaf = re.sub(r"[^0-9A-Za-z_\-]+", "_", c.name).strip("_") or "ch"
-        topic = f"/{prefix}/{leaf}"
+        unique = c.position != "other" and pos_count[(c.quantity, c.position)] == 1
+        leaf = c.position if unique else re.sub(r"[^0-9A-Za-z_\-]+", "_", c.name).strip("_")
+        topic = f"/{_QUANTITY_PREFIX[c.quantity]}/{leaf or 'ch'}"
         while topic in topics:
             topic += "_"
         topics.append(topic)

@@ -168,18 +168,14 @@ def make_plan(obj: Any, *, fields: Mapping[str, str] | None = None, axis: str = 
     chosen: dict[str, str | None] = {}
     used: list[str] = []
     for role in ROLES:
-        chosen[role] = None
         if role in fields and get_path(obj, fields[role]) is not MISSING:
             chosen[role] = fields[role]
             used.append(role)
             continue
         # a hint that matches nothing here may be meant for another topic: recognise as usual
         # (the reader refuses a hint that matches no topic at all)
-        for spelling in SPELLINGS[role]:
-            hit = lowered.get(spelling.format(axis=axis).lower())
-            if hit is not None:
-                chosen[role] = hit
-                break
+        spelt = (lowered.get(s.format(axis=axis).lower()) for s in SPELLINGS[role])
+        chosen[role] = next((hit for hit in spelt if hit is not None), None)
     if chosen["samples"] is None and chosen["value"] is None:
         raise FieldError("no samples found (looked for samples/data/values or a per-sample value/"
                          f"linear_acceleration.{axis}); fields: {', '.join(paths) or 'none'}; "

@@ -182,7 +182,7 @@ _local = threading.local()
 
 
 def _zstd() -> Any:
-    """This thread's zstd decompressor (creating one allocates its context: ~20 µs a chunk)."""
+    """This thread's zstd decompressor (one per thread: creating one allocates its context)."""
     dctx = getattr(_local, "zstd", None)
     if dctx is None:
         import zstandard
