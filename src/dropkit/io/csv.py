@@ -393,8 +393,8 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
         meta["index_columns"] = [names[j] for j in tc.index_columns]
     t0 = header_t0(header)
     if block.time is not None and block.time.first_ns is not None:
-        first = datetime(1970, 1, 1, tzinfo=UTC) + timedelta(microseconds=block.time.first_ns
-                                                             // 1000)
+        first = datetime(1970, 1, 1, tzinfo=UTC) + timedelta(
+            microseconds=block.time.first_ns // 1000)
         if tc.kind == "datetime_tz":
             t0 = first
         elif tc.kind == "datetime":  # a wall-clock stamp without zone: kept, not taken as UTC

@@ -57,7 +57,6 @@ from dropkit.units import SI_QUANTITY, to_si
 
 #: ROS 2 IMU schema names; REP-103 / sensor_msgs define linear_acceleration in m/s²
 _IMU_SCHEMAS = ("sensor_msgs/msg/Imu", "sensor_msgs/Imu")
-
 #: device times before 2000-01-01T00:00:00Z are taken as a relative clock (since boot), not UTC
 _EPOCH_CLOCK_FROM_NS = 946_684_800 * 1_000_000_000
 

@@ -275,7 +275,6 @@ def _use(item: tuple[int, int, int, Any, dict[int, int]], result: ScanResult,
     return True
 
 
-
 def _stop(result: ScanResult, reason: str, at: int) -> None:
     result.stop_reason = reason
     result.stop_offset = at
@@ -452,7 +451,6 @@ def _chunk_messages_of(offset: int, end: int, chunk: _PendingChunk, result: Scan
     result.last_good_offset = max(result.last_good_offset, end)
     yield from messages
     return True
-
 
 
 def _chunk_messages(records: bytes, result: ScanResult,

@@ -113,7 +113,6 @@ class BlockStore:
         k, a, n = self._index[i]
         return self._slabs[k][a : a + n]
 
-
     def lengths(self) -> np.ndarray:
         return np.fromiter((n for _, _, n in self._index), dtype=np.int64,
                            count=len(self._index))

@@ -383,7 +383,6 @@ def find_problem(path: Path, exc: Exception, *, offset: int, encoding: TextEncod
     return ReaderError(path, f"cannot parse the numeric block: {exc}", line=first_line)
 
 
-
 def estimate_rows(head: Head, data_line: int) -> int:
     """An upper bound of the number of data rows: bytes left / shortest sampled row, + margin."""
     sample = [head.offsets[i + 1] - head.offsets[i] for i in range(data_line, len(head.lines))]
