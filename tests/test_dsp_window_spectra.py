@@ -70,6 +70,17 @@ def test_window_needs_pretrigger() -> None:
         WindowSpec(pre_s=0.5, length_s=0.4)
 
 
+def test_window_spec_of_fills_the_defaults_and_checks() -> None:
+    """``WindowSpec.of`` (``--pre`` / ``--length`` given or not): None takes the default."""
+    from dropkit.dsp.window import DEFAULT_LENGTH_S, DEFAULT_PRE_S
+
+    assert WindowSpec.of() == WindowSpec(pre_s=DEFAULT_PRE_S, length_s=DEFAULT_LENGTH_S)
+    assert WindowSpec.of(0.1, None) == WindowSpec(pre_s=0.1, length_s=DEFAULT_LENGTH_S)
+    assert WindowSpec.of(None, 0.3) == WindowSpec(pre_s=DEFAULT_PRE_S, length_s=0.3)
+    with pytest.raises(AnalysisError, match="must exceed"):
+        WindowSpec.of(None, 0.01)
+
+
 def test_noise_window_is_before_the_onset_and_possibly_shorter() -> None:
     rec = synthetic_drop(onsets_s=(0.2,), amplitudes_m_s2=(1000.0,))
     nw = noise_window(rec, onset_s=0.2, length_s=1.0)

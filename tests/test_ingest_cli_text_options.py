@@ -69,3 +69,23 @@ def test_simulated_recordings_are_not_flagged_clipped(tmp_path: Path) -> None:
     res2 = Store(tmp_path / "s").add(measured, section="x", drop=1, source_name="t",
                                      source_bytes=b"measured flat top")
     assert res2.channels[0].clipped  # the same samples from a sensor are flagged
+
+
+def test_file_hints_are_checked_and_unset_values_left_out() -> None:
+    """The reader hints of ``ingest FILE…`` from the library: empty when nothing is given, a
+    'tab' delimiter is a tab, comma-separated channel names are split, bad values refused."""
+    import pytest
+
+    from dropkit.errors import DropkitError
+    from dropkit.ingest import file_hints
+
+    assert file_hints() == {}
+    assert file_hints(delimiter="tab", channels=["a, b", "c"], time_column=False, fs_hz=1e3,
+                      channel_map={"CH1": "rail"}) == {
+        "delimiter": "\t", "channels": ["a", "b", "c"], "time_column": False, "fs_hz": 1e3,
+        "channel_map": {"CH1": "rail"}}
+    for kwargs, match in (({"channel_map": {"CH1": "head"}}, "position must be one of"),
+                          ({"fs_hz": 0.0}, "must be positive"),
+                          ({"channels": [" , "]}, "at least one channel")):
+        with pytest.raises(DropkitError, match=match):
+            file_hints(**kwargs)

@@ -17,7 +17,7 @@ from collections.abc import Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
-from dropkit.errors import ReaderError
+from dropkit.errors import DropkitError, ReaderError
 from dropkit.io.clipping import ClipResult, detect_clipping
 from dropkit.recording import POSITIONS, Channel, Recording
 from dropkit.units import STANDARD_GRAVITY_M_S2
@@ -81,6 +81,34 @@ def check_sample_rate(rec: Recording, *, source: str, expected_fs_hz: float | No
             f"sample rate {rec.fs_hz:g} Hz is far from the manifest's sample_rate_hz = "
             f"{expected_fs_hz:g} Hz (tolerance {FS_REL_TOL:.0%})",
         )
+
+
+def file_hints(*, channel_map: Mapping[str, str] | None = None,
+               fields: Mapping[str, str] | None = None, fs_hz: float | None = None,
+               units: str | None = None, encoding: str | None = None,
+               delimiter: str | None = None, decimal: str | None = None,
+               channels: Sequence[str] | None = None, time_column: bool = True
+               ) -> dict[str, Any]:
+    """Checked reader hints for files ingested without a manifest (``dropkit ingest FILE…``).
+
+    ``channel_map`` positions must be in :data:`~dropkit.recording.POSITIONS` and ``fs_hz`` (Hz)
+    positive; ``delimiter="tab"`` is a tab; ``channels`` items may be comma-separated names (an
+    empty selection is refused). Unset values are left out, so the result is empty when nothing
+    is given. Keys: those of :func:`dropkit.io.read` (``fs_hz``, ``channel_map``, ``fields``…).
+    """
+    for col, pos in (channel_map or {}).items():
+        if pos not in POSITIONS:
+            raise DropkitError(f"--map {col}={pos}: position must be one of {', '.join(POSITIONS)}")
+    if fs_hz is not None and fs_hz <= 0:
+        raise DropkitError(f"--fs {fs_hz:g}: the sample rate must be positive (Hz)")
+    selected = [n.strip() for item in channels or [] for n in item.split(",") if n.strip()]
+    if channels is not None and not selected:
+        raise DropkitError("--channels: give at least one channel name")
+    hints = {"encoding": encoding, "decimal": decimal, "units": units, "fs_hz": fs_hz,
+             "delimiter": "\t" if delimiter in ("tab", "\\t") else delimiter,
+             "time_column": None if time_column else False, "channels": selected or None,
+             "channel_map": dict(channel_map or {}) or None, "fields": dict(fields or {}) or None}
+    return {k: v for k, v in hints.items() if v is not None}
 
 
 def prepare_recording(

@@ -6,8 +6,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -26,53 +24,23 @@ from dropkit.cli.app import (
     StoreOpt,
     TreatedOpt,
     app,
+    emit,
     err_console,
-    print_json,
-    show_progress,
+    progress,
 )
 from dropkit.cli.output import UNRELIABLE_NOTE, Col, mark, print_table, say, warn
 from dropkit.errors import DropkitError
-from dropkit.options import Averaging, Method, check_option
 
-SectionOpt = Annotated[
-    list[str] | None,
-    typer.Option("--section", help="Section to analyse (repeatable; default: all)."),
-]
-SaveOpt = Annotated[
-    bool, typer.Option("--save", help="Also write the results as Parquet tables under "
-                                      "STORE/results/ (for DuckDB, pandas).")
-]
+SectionOpt = Annotated[list[str] | None, typer.Option(
+    "--section", help="Section to analyse (repeatable; default: all).")]
+SaveOpt = Annotated[bool, typer.Option(
+    "--save", help="Also write the results as Parquet tables under STORE/results/ (for DuckDB, "
+                   "pandas).")]
 
 
 def _saved(path: Path) -> None:
     """Where a result table went (stderr: stdout stays the table or the JSON)."""
     err_console.print(Text(f"saved {path}"), soft_wrap=True)
-
-
-def _settings(method: str, averaging: str, pre: float | None, length: float | None
-              ) -> dict[str, Any]:
-    from dropkit.dsp.window import DEFAULT_LENGTH_S, DEFAULT_PRE_S, WindowSpec
-
-    window = WindowSpec(pre_s=DEFAULT_PRE_S if pre is None else pre,
-                        length_s=DEFAULT_LENGTH_S if length is None else length)
-    return {"method": check_option("--method", method, Method),
-            "averaging": check_option("--averaging", averaging, Averaging), "window": window}
-
-
-@contextmanager
-def _progress(enabled: bool, total: int) -> Iterator[Callable[[str], None] | None]:
-    if not enabled:
-        yield None
-        return
-    from rich.progress import Progress
-
-    bar = Progress(console=err_console, transient=True)
-    task = bar.add_task("analyse", total=total)
-    bar.start()
-    try:
-        yield lambda _id: bar.advance(task)
-    finally:
-        bar.stop()
 
 
 def _fmt(v: float | None, spec: str = ".1f") -> str:
@@ -127,26 +95,22 @@ def analyze(
     json_out: JsonOpt = False,
 ) -> None:
     """Impacts, peak table (Table 2) and one-third-octave levels per recording and section."""
-    from dropkit.dsp import analyze_campaign
+    from dropkit.dsp import WindowSpec, analyze_campaign
     from dropkit.store import Store
 
-    settings = _settings(method, averaging, pre, length)
     st = Store.existing(store)
     names = list(section) if section else st.sections()
     total = sum(len(st.recordings(section=s)) for s in names)
-    with _progress(show_progress() and not json_out, total) as tick:
+    with progress(json_out, "analyse", total) as tick:
         result = analyze_campaign(st, sections=names, exclude=tuple(exclude or ()),
-                                  on_recording=tick, **settings)
+                                  on_recording=tick, method=method, averaging=averaging,
+                                  window=WindowSpec.of(pre, length))
     if save:
         from dropkit.store.tables import save_band_levels
 
         for sec in result.sections.values():
             _saved(save_band_levels(st.root, sec))
-    d = result.to_dict()
-    if json_out:
-        print_json(d)
-    else:
-        _print_analysis(d)
+    emit(result.to_dict(), json_out, _print_analysis)
 
 
 @app.command(name="il")
@@ -159,37 +123,33 @@ def il_command(
     averaging: AveragingOpt = "energy",
     pre: PreOpt = None,
     length: LengthOpt = None,
-    csv_out: Annotated[
-        str | None, typer.Option("--csv", metavar="FILE",
-                                 help="Write the IL table as CSV to FILE ('-': stdout).")
-    ] = None,
+    csv_out: Annotated[str | None, typer.Option(
+        "--csv", metavar="FILE", help="Write the IL table as CSV to FILE ('-': stdout).")] = None,
     save: SaveOpt = False,
     json_out: JsonOpt = False,
 ) -> None:
     """Insertion loss L_reference − L_treated per band and position, with its 95 % interval."""
-    from dropkit.dsp import campaign_insertion_loss, campaign_sections
+    from dropkit.dsp import WindowSpec, campaign_insertion_loss, campaign_sections
     from dropkit.store import Store
 
     if csv_out is not None and json_out:
         raise DropkitError("give either --json or --csv FILE, not both")
-    settings = _settings(method, averaging, pre, length)
     st = Store.existing(store)
     ref, trt = campaign_sections(st, reference=reference, treated=treated)
     total = sum(len(st.recordings(section=s)) for s in (ref, trt))
-    with _progress(show_progress() and not json_out, total) as tick:
+    with progress(json_out, "analyse", total) as tick:
         result = campaign_insertion_loss(st, reference=ref, treated=trt,
                                          exclude=tuple(exclude or ()), on_recording=tick,
-                                         **settings)
+                                         method=method, averaging=averaging,
+                                         window=WindowSpec.of(pre, length))
     if save:
         from dropkit.store.tables import save_insertion_loss
 
         _saved(save_insertion_loss(st.root, result))
-    if json_out:
-        print_json(result.to_dict())
-    elif csv_out is not None:
+    if csv_out is not None:
         _write_csv(result.to_csv_rows(), csv_out)
     else:
-        _print_il(result.to_dict())
+        emit(result.to_dict(), json_out, _print_il)
 
 
 def _write_csv(rows: list[dict[str, Any]], target: str) -> None:

@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 import os
 import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -111,9 +113,37 @@ def print_json(obj: Any) -> None:
     sys.stdout.flush()
 
 
+def emit(data: Any, json_out: bool, show: Callable[[Any], None]) -> None:
+    """``data`` as JSON on stdout with ``--json``, else ``show(data)`` (the tables)."""
+    if json_out:
+        print_json(data)
+    else:
+        show(data)
+
+
 def show_progress() -> bool:
     """Progress bars only on an interactive terminal and outside CI."""
     return console.is_terminal and not os.environ.get("CI")
+
+
+@contextmanager
+def progress(quiet: bool, description: str, total: float | None = None, *columns: Any
+             ) -> Iterator[Callable[..., None]]:
+    """A transient rich progress bar on stderr while the block runs, when :func:`show_progress`
+    and not ``quiet`` (``--json``); ``columns`` replace rich's default columns.
+
+    Yields ``tick``: ``tick(*_)`` advances the bar by one (a per-item callback),
+    ``tick(**fields)`` updates its task (``completed=``, ``advance=``, ``description=``); a no-op
+    without a bar.
+    """
+    if quiet or not show_progress():
+        yield lambda *_a, **_k: None
+        return
+    from rich.progress import Progress
+
+    with Progress(*columns, console=err_console, transient=True) as bar:
+        task = bar.add_task(description, total=total)
+        yield lambda *_a, **fields: bar.update(task, **(fields or {"advance": 1}))
 
 
 def _version(value: bool) -> None:
@@ -143,4 +173,5 @@ def _root(
     set_plain(plain)
 
 
-__all__ = ["DEFAULT_STORE", "app", "console", "err_console", "print_json", "show_progress"]
+__all__ = ["DEFAULT_STORE", "app", "console", "emit", "err_console", "print_json", "progress",
+           "show_progress"]

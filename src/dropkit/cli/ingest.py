@@ -7,16 +7,8 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from dropkit.cli.app import (
-    DEFAULT_STORE,
-    JsonOpt,
-    StoreOpt,
-    app,
-    err_console,
-    print_json,
-    show_progress,
-)
-from dropkit.cli.output import Col, print_table, say, styled
+from dropkit.cli.app import DEFAULT_STORE, JsonOpt, StoreOpt, app, emit, progress
+from dropkit.cli.output import Col, error, print_table, say, styled, warn
 from dropkit.errors import DropkitError
 from dropkit.options import parse_pairs
 
@@ -48,133 +40,68 @@ def _summary(results: list[IngestResult]) -> None:
 
 @app.command()
 def ingest(
-    files: Annotated[
-        list[Path] | None, typer.Argument(help="Source files (CSV, LVM, MCAP).", show_default=False)
-    ] = None,
-    manifest: Annotated[
-        Path | None, typer.Option("--manifest", help="Campaign manifest (TOML).")
-    ] = None,
+    files: Annotated[list[Path] | None, typer.Argument(
+        help="Source files (CSV, LVM, MCAP).", show_default=False)] = None,
+    manifest: Annotated[Path | None, typer.Option(help="Campaign manifest (TOML).")] = None,
     store: StoreOpt = DEFAULT_STORE,
-    section: Annotated[
-        str | None,
-        typer.Option("--section", help="Track section of FILE… (e.g. nomat; default 'default')."),
-    ] = None,
-    drop: Annotated[
-        int | None, typer.Option("--drop", min=0, help="Drop number of the first FILE.")
-    ] = None,
-    map_: Annotated[
-        list[str] | None,
-        typer.Option("--map", help="COLUMN=POSITION (rail, sleeper, ballast, wheel, other)."),
-    ] = None,
-    fs: Annotated[
-        float | None, typer.Option("--fs", help="Sample rate in Hz when the file lacks it.")
-    ] = None,
-    units: Annotated[
-        str | None, typer.Option("--units", help="Unit of all channels when the file lacks it.")
-    ] = None,
-    field: Annotated[
-        list[str] | None, typer.Option("--field", help="MCAP field ROLE=NAME (samples=payload).")
-    ] = None,
-    encoding: Annotated[
-        str | None, typer.Option("--encoding", help="Text encoding of CSV/LVM (e.g. gb18030).")
-    ] = None,
-    delimiter: Annotated[
-        str | None, typer.Option("--delimiter", help="CSV delimiter: ',' ';' or 'tab'.")
-    ] = None,
-    decimal: Annotated[
-        str | None, typer.Option("--decimal", help="CSV decimal separator: '.' or ','.")
-    ] = None,
-    channels: Annotated[
-        list[str] | None,
-        typer.Option("--channels", help="Keep only these channels (NAME, repeatable or "
-                     "comma-separated); the others are not read."),
-    ] = None,
-    no_time_column: Annotated[
-        bool,
-        typer.Option("--no-time-column",
-                     help="CSV: the first column is data, not time (give --fs or a header rate)."),
-    ] = False,
+    section: Annotated[str | None, typer.Option(
+        help="Track section of FILE… (e.g. nomat; default 'default').")] = None,
+    drop: Annotated[int | None, typer.Option(
+        min=0, help="Drop number of the first FILE.")] = None,
+    map_: Annotated[list[str] | None, typer.Option(
+        "--map", help="COLUMN=POSITION (rail, sleeper, ballast, wheel, other).")] = None,
+    fs: Annotated[float | None, typer.Option(
+        help="Sample rate in Hz when the file lacks it.")] = None,
+    units: Annotated[str | None, typer.Option(
+        help="Unit of all channels when the file lacks it.")] = None,
+    field: Annotated[list[str] | None, typer.Option(
+        help="MCAP field ROLE=NAME (samples=payload).")] = None,
+    encoding: Annotated[str | None, typer.Option(
+        help="Text encoding of CSV/LVM (e.g. gb18030).")] = None,
+    delimiter: Annotated[str | None, typer.Option(
+        help="CSV delimiter: ',' ';' or 'tab'.")] = None,
+    decimal: Annotated[str | None, typer.Option(
+        help="CSV decimal separator: '.' or ','.")] = None,
+    channels: Annotated[list[str] | None, typer.Option(
+        help="Keep only these channels (NAME, repeatable or comma-separated); the others are "
+             "not read.")] = None,
+    no_time_column: Annotated[bool, typer.Option(
+        "--no-time-column",
+        help="CSV: the first column is data, not time (give --fs or a header rate).")] = False,
     json_out: JsonOpt = False,
 ) -> None:
     """Ingest recordings into the store (FILE… or --manifest campaign.toml)."""
-    from dropkit.recording import POSITIONS
+    from dropkit.ingest import file_hints
     from dropkit.store import Store
 
     if manifest is not None and files:
         raise DropkitError("give either FILE… or --manifest, not both")
     if manifest is None and not files:
         raise DropkitError("nothing to ingest: give FILE… or --manifest campaign.toml")
-    channel_map = parse_pairs(map_, option="--map", what="COLUMN=POSITION")
-    for col, pos in channel_map.items():
-        if pos not in POSITIONS:
-            raise DropkitError(f"--map {col}={pos}: position must be one of {', '.join(POSITIONS)}")
-    fields = parse_pairs(field, option="--field", what="ROLE=NAME")
-    text_hints = {"encoding": encoding, "decimal": decimal,
-                  "delimiter": "\t" if delimiter in ("tab", "\\t") else delimiter}
-    text_hints = {k: v for k, v in text_hints.items() if v is not None}
-    if no_time_column:
-        text_hints["time_column"] = False
-    selected = [n.strip() for item in channels or [] for n in item.split(",") if n.strip()]
-    if channels is not None and not selected:
-        raise DropkitError("--channels: give at least one channel name")
-    if selected:
-        text_hints["channels"] = selected
-    if manifest is not None and (section or drop is not None or channel_map or fs or units
-                                 or fields or text_hints):
+    hints = file_hints(
+        channel_map=parse_pairs(map_, option="--map", what="COLUMN=POSITION"),
+        fields=parse_pairs(field, option="--field", what="ROLE=NAME"), fs_hz=fs, units=units,
+        encoding=encoding, delimiter=delimiter, decimal=decimal, channels=channels,
+        time_column=not no_time_column)
+    if manifest is not None and (section or drop is not None or hints):
         raise DropkitError("--section/--drop/--map/--fs/--units/--field/--encoding/--delimiter/"
                            "--decimal/--channels/--no-time-column apply to FILE…; a manifest "
                            "gives them per recording")
-    if fs is not None and fs <= 0:
-        raise DropkitError(f"--fs {fs:g}: the sample rate must be positive (Hz)")
-    hints: dict[str, Any] = dict(text_hints)
-    if fs is not None:
-        hints["fs_hz"] = fs
-    if units is not None:
-        hints["units"] = units
-    if channel_map:
-        hints["channel_map"] = channel_map
-    if fields:
-        hints["fields"] = fields
-
     st = Store(store)
-    n_total = len(files or []) if manifest is None else None
-    use_bar = show_progress() and not json_out
-    if use_bar:
-        from rich.progress import Progress
-
-        bar = Progress(console=err_console, transient=True)
-        task = bar.add_task("ingest", total=n_total)
-        bar.start()
-        on_result = lambda _r: bar.advance(task)  # noqa: E731
-    else:
-        on_result = None
-    try:
+    with progress(json_out, "ingest", None if manifest else len(files or [])) as tick:
         if manifest is not None:
-            results = st.ingest_manifest(manifest, progress=on_result)
+            results = st.ingest_manifest(manifest, progress=tick)
         else:
-            results = st.ingest_files(
-                files or [], section=section or "default", drop=drop, hints=hints,
-                progress=on_result,
-            )
-    finally:
-        if use_bar:
-            bar.stop()
-
+            results = st.ingest_files(files or [], section=section or "default", drop=drop,
+                                      hints=hints, progress=tick)
     failed = [r for r in results if r.status == "failed"]
-    if json_out:
-        print_json([r.to_dict() for r in results])
-    elif len(results) > 1 or not failed:
-        _summary(results)
-    from rich.markup import escape
-
-    # escaped: messages quote names and units such as 'rail [g]', which are not markup
+    if json_out or len(results) > 1 or not failed:
+        emit([r.to_dict() for r in results], json_out, lambda _d: _summary(results))
     for r in results:
         for w in r.warnings if r.status == "ingested" else ():
-            err_console.print(f"[yellow]warning:[/] {escape(w)}", highlight=False,
-                              soft_wrap=True)
+            warn(w)
     for r in failed:
-        err_console.print(f"[bold red]error:[/] {escape(r.error or '')}", highlight=False,
-                          soft_wrap=True)
+        error(r.error or "")
     if failed:
         raise typer.Exit(code=1)
 
@@ -191,20 +118,16 @@ def _ls_table(infos: list[RecordingInfo]) -> None:
 @app.command("ls")
 def ls(
     store: StoreOpt = DEFAULT_STORE,
-    section: Annotated[str | None, typer.Option("--section", help="Only this section.")] = None,
-    position: Annotated[
-        str | None, typer.Option("--position", help="Only recordings with this position.")
-    ] = None,
+    section: Annotated[str | None, typer.Option(help="Only this section.")] = None,
+    position: Annotated[str | None, typer.Option(
+        help="Only recordings with this position.")] = None,
     json_out: JsonOpt = False,
 ) -> None:
     """List the recordings in the store."""
     from dropkit.store import Store
 
     infos = Store.existing(store).recordings(section=section, position=position)
-    if json_out:
-        print_json([i.to_dict() for i in infos])
-    else:
-        _ls_table(infos)
+    emit([i.to_dict() for i in infos], json_out, lambda _d: _ls_table(infos))
 
 
 @app.command()
@@ -215,12 +138,14 @@ def show(
 ) -> None:
     """Show one recording: channels, flags, provenance."""
     from dropkit.store import Store
-    from dropkit.units import STANDARD_GRAVITY_M_S2
 
     info = Store.existing(store).info(rec_id)
-    if json_out:
-        print_json({**info.to_dict(), "meta": info.meta})
-        return
+    emit({**info.to_dict(), "meta": info.meta}, json_out, lambda _d: _show(info))
+
+
+def _show(info: RecordingInfo) -> None:
+    from dropkit.units import STANDARD_GRAVITY_M_S2
+
     prov = [
         ("id", info.id), ("section", info.section), ("drop", info.drop),
         ("source", info.source), ("sha256", info.sha256), ("reader", info.reader),
@@ -252,32 +177,31 @@ def show(
 @app.command()
 def verify(
     store: StoreOpt = DEFAULT_STORE,
-    repair: Annotated[
-        bool,
-        typer.Option("--repair", help="Remove orphans of interrupted ingests; rebuild damaged "
-                     "Parquet files from the raw zone."),
-    ] = False,
+    repair: Annotated[bool, typer.Option(
+        "--repair", help="Remove orphans of interrupted ingests; rebuild damaged Parquet files "
+                         "from the raw zone.")] = False,
     json_out: JsonOpt = False,
 ) -> None:
     """Re-hash every raw and Parquet file; report mismatches and orphans."""
     from dropkit.store import Store
 
     report = Store.existing(store).verify(repair=repair)
-    if json_out:
-        print_json(report.to_dict())
-    else:
-        say(f"{report.n_recordings} recordings, {report.n_files_checked} files re-hashed")
-        for p in report.problems:
-            say(f"{p.kind} {p.path}: {p.detail}")
-        if report.rebuilt:
-            say(f"rebuilt from the raw zone: {', '.join(report.rebuilt)}")
-        if report.removed:
-            say(f"removed {len(report.removed)} orphan(s): {', '.join(report.removed)}")
-        elif report.orphans:
-            say(f"{len(report.orphans)} orphan(s) of interrupted ingests "
-                          f"(remove with --repair): {', '.join(report.orphans)}")
-        if not report.orphan_check:
-            say("another ingest is running: orphans not checked")
-        say(styled("ok", "green") if report.ok else styled("store damaged", "bold red"))
+    emit(report.to_dict(), json_out, lambda _d: _verify_lines(report))
     if not report.ok:
         raise typer.Exit(code=1)
+
+
+def _verify_lines(report: Any) -> None:
+    say(f"{report.n_recordings} recordings, {report.n_files_checked} files re-hashed")
+    for p in report.problems:
+        say(f"{p.kind} {p.path}: {p.detail}")
+    if report.rebuilt:
+        say(f"rebuilt from the raw zone: {', '.join(report.rebuilt)}")
+    if report.removed:
+        say(f"removed {len(report.removed)} orphan(s): {', '.join(report.removed)}")
+    elif report.orphans:
+        say(f"{len(report.orphans)} orphan(s) of interrupted ingests (remove with --repair): "
+            f"{', '.join(report.orphans)}")
+    if not report.orphan_check:
+        say("another ingest is running: orphans not checked")
+    say(styled("ok", "green") if report.ok else styled("store damaged", "bold red"))
