@@ -221,3 +221,14 @@ def test_error_is_one_line_on_stderr(tmp_path: Path) -> None:
                           timeout=60)
     assert proc.returncode == 1 and proc.stdout == ""
     assert proc.stderr.startswith("error: ") and "[x]" in proc.stderr
+
+
+def test_numbers_parser_refuses_non_numbers() -> None:
+    """``--fix KEY=NUMBER``: the one KEY=VALUE parser, values as floats."""
+    from dropkit.options import parse_numbers
+
+    assert parse_numbers(["a.b = 1e8", "c=2"], option="--fix") == {"a.b": 1e8, "c": 2.0}
+    with pytest.raises(DropkitError, match=r"--fix a='x': expected KEY=NUMBER"):
+        parse_numbers(["a=x"], option="--fix")
+    with pytest.raises(DropkitError, match="expected KEY=NUMBER"):
+        parse_numbers(["a"], option="--fix")

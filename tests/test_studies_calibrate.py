@@ -383,3 +383,33 @@ def test_ctrl_c_stops_cleanly_and_writes_nothing(sample_store, tmp_path):
     assert proc.returncode != 0
     assert "Traceback" not in err, err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_calibrate_campaign_writes_files_naming_the_recordings(sample_store, tmp_path):
+    """The one-call notebook API behind `dropkit calibrate`: a Store object in this process
+    (``workers=0``), files whose header names every recording of both sections by SHA-256,
+    and an ``out`` that would overwrite ``--params`` refused before any work."""
+    from dropkit.store import Store
+    from dropkit.studies.calibrate import calibrate_campaign
+
+    st = Store.existing(sample_store)
+    spec = CalibrationSpec(fit=("pad.stiffness_n_m",), starts=1, max_nfev=2, bands_hz=BANDS_HZ)
+    res, paths = calibrate_campaign(st, spec, tmp_path / "p.toml", workers=0)
+    assert [p.name for p in paths] == ["p.toml", "p.treated.toml"]
+    header = paths[0].read_text(encoding="utf-8").split("\n\n")[0]
+    for info in st.recordings():
+        assert f"{info.id} sha256 {info.sha256}" in header
+    assert "sections: reference nomat, treated mat" in header
+    assert set(res.values) >= {"pad.stiffness_n_m"}
+    params = tmp_path / "start.toml"
+    from importlib import resources
+
+    from dropkit.sim.params import SHIPPED_PARAMS
+
+    params.write_text(resources.files("dropkit.sim").joinpath("data", SHIPPED_PARAMS)
+                      .read_text("utf-8"), encoding="utf-8")
+    own = CalibrationSpec(fit=("pad.stiffness_n_m",), params_path=str(params))
+    with pytest.raises(CalibrationError, match="would overwrite"):
+        calibrate_campaign(sample_store, own, params, workers=0)
+    with pytest.raises(DropkitError, match="0 or more"):
+        calibrate_campaign(sample_store, spec, tmp_path / "q.toml", workers=-1)

@@ -64,3 +64,14 @@ def parse_pairs(items: Iterable[str] | None, *, option: str, what: str = "KEY=VA
             raise DropkitError(f"{option} {item!r}: expected {what}")
         out[key.strip()] = value.strip()
     return out
+
+
+def parse_numbers(items: Iterable[str] | None, *, option: str) -> dict[str, float]:
+    """:func:`parse_pairs` with numbers as values (``--fix KEY=NUMBER``)."""
+    out: dict[str, float] = {}
+    for key, value in parse_pairs(items, option=option, what="KEY=NUMBER").items():
+        try:
+            out[key] = float(value)
+        except ValueError:
+            raise DropkitError(f"{option} {key}={value!r}: expected KEY=NUMBER") from None
+    return out

@@ -579,3 +579,45 @@ def write_calibrated_params(result: CalibrationResult, out: str | Path, *,
     for tmp, path in written:
         tmp.replace(path)
     return [p for _, p in written[:2]]
+
+
+def calibrate_campaign(store: Any, spec: CalibrationSpec, out: str | Path, *,
+                       reference: str | None = None, treated: str | None = None,
+                       scheduler: str | None = None, workers: int = 0,
+                       on_evaluations: Callable[[int, float], None] | None = None,
+                       ) -> tuple[CalibrationResult, list[Path]]:
+    """Calibrate the campaign of a store (a :class:`~dropkit.store.Store` or its folder) and
+    write the parameter files: what ``dropkit calibrate`` runs.
+
+    ``spec`` and ``out`` are checked before any work. The model runs on the Dask client of
+    :func:`dropkit.studies.engine.optional_client` (``scheduler``, or a LocalCluster of
+    ``workers`` processes), or in this process for ``workers=0``. The files' header names the
+    campaign, the store, the recordings (with their SHA-256) and the objective. Returns the
+    result and the paths of :func:`write_calibrated_params`.
+    """
+    from functools import partial
+
+    from dropkit.store import Store
+    from dropkit.studies.engine import optional_client
+
+    validate_spec(spec)
+    st = store if isinstance(store, Store) else Store.existing(store)
+    output_paths(out, spec.params_path)  # refuses to overwrite params_path before any work
+    with optional_client(scheduler, workers) as client:
+        evaluator = serial_evaluator if client is None else partial(dask_evaluator, client=client)
+        result, a_ref, a_tr = calibrate_store(st, spec, reference=reference, treated=treated,
+                                              evaluator=evaluator, on_evaluations=on_evaluations)
+    camp = st.campaign() or {}
+    sections = (a_ref.section, a_tr.section)
+    header = {
+        "campaign": (camp.get("campaign") or camp).get("id", "not stated"),
+        "store": str(Path(st.root).resolve()),
+        "sections": f"reference {sections[0]}, treated {sections[1]}",
+        "recordings": "; ".join(f"{r.id} sha256 {r.sha256}" for s in sections
+                                for r in st.recordings(section=s)),
+        "objective": (f"band levels {spec.bands_hz[0]:g}-{spec.bands_hz[1]:g} Hz / "
+                      f"sqrt(se^2 + {spec.model_error_db:g} dB^2), flight time (1 ms), "
+                      "ln sleeper/rail first-peak ratio (0.15), priors"),
+    }
+    return result, write_calibrated_params(result, out, params_path=spec.params_path,
+                                           header=header)

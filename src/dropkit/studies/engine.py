@@ -101,6 +101,19 @@ def dask_client(*, workers: int | None = None, scheduler: str | None = None,
         cluster.close()
 
 
+@contextmanager
+def optional_client(scheduler: str | None = None, workers: int = 0) -> Iterator[Any]:
+    """The client of :func:`dask_client` on ``scheduler`` or on a LocalCluster of ``workers``
+    processes; None (work in this process) for ``workers=0`` without a scheduler."""
+    if workers < 0:
+        raise StudyError("--workers must be 0 or more")
+    if scheduler is None and workers == 0:
+        yield None
+        return
+    with dask_client(workers=None if scheduler else workers, scheduler=scheduler) as info:
+        yield info.client
+
+
 def n_workers_of(client: Any) -> int:
     return max(1, len(client.scheduler_info().get("workers", {})))
 
