@@ -16,7 +16,7 @@ from typer.core import TyperGroup
 
 from dropkit.cli.output import console, err_console, error, set_plain
 from dropkit.errors import DropkitError
-from dropkit.options import Averaging, Method
+from dropkit.options import Averaging, Method, parse_pairs
 
 #: where the store lives when neither --store nor DROPKIT_STORE says otherwise (``make demo``
 #: writes the same folder, so ``dropkit ls`` works after it)
@@ -113,6 +113,11 @@ def print_json(obj: Any) -> None:
     sys.stdout.flush()
 
 
+def overrides(items: list[str] | None) -> dict[str, str]:
+    """``--set section.key=value`` options (:func:`dropkit.options.parse_pairs`)."""
+    return parse_pairs(items, option="--set", what="section.key=value")
+
+
 def emit(data: Any, json_out: bool, show: Callable[[Any], None]) -> None:
     """``data`` as JSON on stdout with ``--json``, else ``show(data)`` (the tables)."""
     if json_out:
@@ -173,5 +178,5 @@ def _root(
     set_plain(plain)
 
 
-__all__ = ["DEFAULT_STORE", "app", "console", "emit", "err_console", "print_json", "progress",
-           "show_progress"]
+__all__ = ["DEFAULT_STORE", "app", "console", "emit", "err_console", "overrides", "print_json",
+           "progress", "show_progress"]

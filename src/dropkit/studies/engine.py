@@ -47,6 +47,11 @@ class ClientInfo:
     dashboard: str | None
     local: bool
 
+    def __str__(self) -> str:
+        dash = self.dashboard or "none (the Dask dashboard needs bokeh)"
+        where = "local cluster" if self.local else "scheduler"
+        return f"dask {where}: {self.n_workers} workers, dashboard {dash}"
+
 
 def default_workers() -> int:
     """Worker processes of a LocalCluster when ``--workers`` is not given: the usable cores."""
