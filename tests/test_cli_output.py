@@ -18,6 +18,7 @@ from typer.testing import CliRunner
 from dropkit.cli import app, output
 from dropkit.errors import DropkitError
 from dropkit.options import Averaging, Method, check_option, choices, parse_pairs
+from dropkit.tables import UNRELIABLE_MARK, UNRELIABLE_NOTE
 from test_report_support import campaign_store
 
 REPO = Path(__file__).resolve().parents[1]
@@ -79,10 +80,10 @@ def test_piped_tables_are_tab_separated_and_unreliable_marked(store_dir: Path) -
     for i, row in enumerate(body):
         assert len(row) == len(header)
         for j, pos in enumerate(d["positions"], start=1):
-            assert row[j].endswith(output.UNRELIABLE_MARK) == (
+            assert row[j].endswith(UNRELIABLE_MARK) == (
                 not d["positions"][pos]["reliable"][i]), (i, pos)
     assert any(not r for p in d["positions"].values() for r in p["reliable"])
-    assert lines[-1] == f"# {output.UNRELIABLE_NOTE}"
+    assert lines[-1] == f"# {UNRELIABLE_NOTE}"
     plain = RUN.invoke(app, ["--plain", "analyze", "--store", str(store_dir), *WINDOW])
     assert plain.exit_code == 0 and "\tsleeper [dB]\t" in plain.stdout
 

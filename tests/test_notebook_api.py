@@ -132,3 +132,40 @@ def test_dir_lists_the_entry_points() -> None:
     for n in ("Store", "dsp", "sim", "report", "read", "Recording"):
         assert n in names
     assert dropkit.Store is Store and dropkit.dsp is dsp
+
+
+def test_results_give_the_tables_the_cli_prints(results) -> None:  # noqa: ANN001
+    """``tables()`` / ``lines()``: the numbers of the result, a mark on each unreliable band,
+    tab-separated for pandas and renderable by rich (``rich.print`` in a notebook)."""
+    import io
+
+    import pandas as pd
+    from rich.console import Console
+
+    from dropkit.store.results import ingest_table, recordings_table
+    from dropkit.tables import UNRELIABLE_MARK
+
+    st, ref, trt, il = results
+    (table,) = il.tables()
+    frame = pd.read_csv(io.StringIO(table.to_tsv()), sep="\t", comment="#", dtype=str)
+    assert list(frame.columns) == ["band [Hz]", *(f"{p} [dB]" for p in il.positions)]
+    rail = il.positions["rail"]
+    for i, cell in enumerate(frame["rail [dB]"]):
+        assert cell.endswith(UNRELIABLE_MARK) == (not rail.reliable[i])
+        if np.isfinite(rail.il_db[i]):
+            assert float(cell.split()[0].rstrip(UNRELIABLE_MARK)) == pytest.approx(
+                rail.il_db[i], abs=0.05)
+    camp = dsp.analyze_campaign(st, sections=["nomat", "mat"], window=WINDOW)
+    titles = [t.title for t in camp.tables()]
+    assert titles[0].startswith("impacts") and len(titles) == 1 + 2 * 2
+    infos = st.recordings()
+    assert len(recordings_table(infos).rows) == len(infos)
+    assert [r[1].plain for r in ingest_table([i.as_result() for i in infos]).rows] == [
+        "ingested"] * len(infos)
+    prov, channels = infos[0].tables()
+    assert ["sha256", infos[0].sha256] in [list(r) for r in prov.rows]
+    assert [r[0] for r in channels.rows] == [c.name for c in infos[0].channels]
+    assert str(st.verify().lines()[-1]) == "ok"
+    buf = io.StringIO()
+    Console(file=buf, width=200).print(table)
+    assert "rail [dB]" in buf.getvalue() and table.notes[0] in buf.getvalue()

@@ -85,6 +85,17 @@ def test_montecarlo_stores_one_row_per_sample_and_its_percentiles(reference_run)
     assert info.spec["covs"] == {"ballast.stiffness_n_m": 0.2, "pad.stiffness_n_m": 0.3}
 
 
+def test_montecarlo_summary_prints_the_percentiles(reference_run):
+    """What `dropkit montecarlo` prints: the study line, then p5 / p50 / p95 per band."""
+    res, _ = reference_run
+    line, table = res.summary()
+    assert line.startswith(f"study {res.run.study_id}: n = {SPEC.n}")
+    assert len(table.rows) == len(res.bands)
+    p = next(iter(res.il))
+    assert table.rows[3][1] == " / ".join(f"{res.il[p][k][3]:.1f}"
+                                          for k in ("p5_db", "p50_db", "p95_db"))
+
+
 def test_predicted_band_for_the_report(reference_run):
     """The report's band is the study's percentiles, aligned by nominal band frequency; the
     overlay shades exactly [p5, p95]."""
@@ -254,6 +265,10 @@ def test_sweep_trend_flat_parameter_and_heat_map(client, tmp_path):
     assert paths[0].read_bytes().startswith(b"<?xml") and paths[1].stat().st_size > 0
     d = res.to_dict()
     assert len(d["points"]) == 6 and d["params"][1]["values"] == [0.0, 1.0]
+    (table,) = res.summary()  # what `dropkit sweep` prints: one row per grid point
+    assert [c.header for c in table.cols[:2]] == ["mat.bedding_modulus_n_m3", "site.seed"]
+    assert [float(r[2]) for r in table.rows] == pytest.approx(
+        np.ravel(res.metric("f_il_min:8:63", "rail")), rel=1e-2)
 
 
 def test_cli_montecarlo_and_sweep_on_a_scheduler(client, tmp_path):

@@ -28,7 +28,7 @@ from dropkit.cli.app import (
     err_console,
     progress,
 )
-from dropkit.cli.output import UNRELIABLE_NOTE, Col, mark, print_table, say, warn
+from dropkit.cli.output import say, warn
 from dropkit.errors import DropkitError
 
 SectionOpt = Annotated[list[str] | None, typer.Option(
@@ -43,37 +43,9 @@ def _saved(path: Path) -> None:
     err_console.print(Text(f"saved {path}"), soft_wrap=True)
 
 
-def _fmt(v: float | None, spec: str = ".1f") -> str:
-    return "–" if v is None else format(v, spec)
-
-
-def _print_analysis(d: dict[str, Any]) -> None:
-    rows = []
-    for r in d["recordings"]:
-        first = r["impacts"][0]["peaks"] if r["impacts"] else {}
-        rows.append([r["id"], r["section"], "" if r["drop"] is None else str(r["drop"]),
-                     str(r["n_impacts"]), " ".join(f"{i['onset_s']:.4f}" for i in r["impacts"]),
-                     ", ".join(f"{p} {v:.1f}" for p, v in first.items()),
-                     ", ".join([*r["flags"], *(f"{p} clipped" for p in r["clipped"])])])
-    print_table("impacts (first peak per position, m/s²)",
-                ["id", "section", "drop", Col("impacts", True), "onsets [s]",
-                 "1st peak [m/s²]", "flags"], rows)
-    for name, s in d["sections"].items():
-        print_table(f"section {name}: Table 2 (|first peak| of impacts 1 and 2, m/s²)",
-                    ["position", Col("1st impact [m/s²]", True), Col("2nd impact [m/s²]", True),
-                     Col("ratio", True), Col("drops", True)],
-                    [[p, _fmt(row["first_m_s2"], ".2f"), _fmt(row["second_m_s2"], ".2f"),
-                      _fmt(row["ratio"], ".2f"), str(row["n_drops"])]
-                     for p, row in s["peak_table"].items()])
-        positions = list(s["positions"])
-        print_table(f"section {name}: {s['averaging']}-mean energy level L_E, dB re 1e-6 m/s²"
-                    f" ({s['method']}, {s['n_drops']} drops)",
-                    ["band [Hz]", *(Col(f"{p} [dB]", True) for p in positions)],
-                    [[f"{b['nominal_hz']:g}",
-                      *(mark(_fmt(s["positions"][p]["level_db"][i]),
-                             s["positions"][p]["reliable"][i]) for p in positions)]
-                     for i, b in enumerate(s["bands"])],
-                    notes=[UNRELIABLE_NOTE])
+def _print_analysis(result: Any) -> None:
+    say(*result.tables())
+    for name, s in result.to_dict()["sections"].items():
         for p, pa in s["positions"].items():
             if pa["repeatability"]["flagged"]:
                 warn(f"{name}/{p}: drops deviating > {pa['repeatability']['threshold_db']:g} dB "
@@ -110,7 +82,7 @@ def analyze(
 
         for sec in result.sections.values():
             _saved(save_band_levels(st.root, sec))
-    emit(result.to_dict(), json_out, _print_analysis)
+    emit(result.to_dict(), json_out, lambda _d: _print_analysis(result))
 
 
 @app.command(name="il")
@@ -149,7 +121,7 @@ def il_command(
     if csv_out is not None:
         _write_csv(result.to_csv_rows(), csv_out)
     else:
-        emit(result.to_dict(), json_out, _print_il)
+        emit(result.to_dict(), json_out, lambda _d: say(*result.tables()))
 
 
 def _write_csv(rows: list[dict[str, Any]], target: str) -> None:
@@ -172,22 +144,3 @@ def _write_csv(rows: list[dict[str, Any]], target: str) -> None:
     except OSError as exc:
         raise DropkitError(f"{target}: cannot write CSV: {exc.strerror or exc}") from None
     say(f"wrote {len(rows)} rows to {target}")
-
-
-def _print_il(d: dict[str, Any]) -> None:
-    positions = list(d["positions"])
-    rows = []
-    for i, b in enumerate(d["bands"]):
-        cells: list[Any] = [f"{b['nominal_hz']:g}"]
-        for p in positions:
-            v = d["positions"][p]
-            il, lo, hi = v["il_db"][i], v["low_db"][i], v["high_db"][i]
-            txt = _fmt(il) + ("" if lo is None else f" [{lo:.1f}, {hi:.1f}]")
-            cells.append(mark(txt, v["reliable"][i]))
-        rows.append(cells)
-    print_table(f"insertion loss {d['reference']} → {d['treated']} (dB, positive = reduction; "
-                f"{d['n_drops'][d['reference']]} / {d['n_drops'][d['treated']]} drops; "
-                "95 % interval)",
-                ["band [Hz]", *(Col(p + (" (clipped)" if d["positions"][p]["clipped"] else "")
-                                    + " [dB]", True) for p in positions)],
-                rows, notes=[UNRELIABLE_NOTE])

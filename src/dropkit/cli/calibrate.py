@@ -21,16 +21,17 @@ from dropkit.cli.app import (
     emit,
     progress,
 )
-from dropkit.cli.output import print_table, say
+from dropkit.cli.output import say
 from dropkit.studies.engine import default_workers
+from dropkit.tables import Table
 
 
 def _summary(d: dict[str, Any], result: Any) -> None:
-    print_table("calibrated parameters", ["stage", "parameter", "unit", "shipped", "calibrated",
+    say(Table("calibrated parameters", ["stage", "parameter", "unit", "shipped", "calibrated",
                                           "95 % interval", "verdict"],
                 [[s.name, e.key, e.unit, f"{e.initial:.4g}", f"{e.value:.4g}",
                   f"{e.low_95:.3g} – {e.high_95:.3g}", e.verdict]
-                 for s in result.stages for e in s.estimates])
+                 for s in result.stages for e in s.estimates]))
     for s in result.stages:
         for a, b, c in s.trade_offs:
             say(f"{s.name}: {a} and {b} trade off (correlation {c:+.2f})")

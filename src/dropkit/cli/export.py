@@ -9,9 +9,10 @@ from typing import Annotated
 import typer
 
 from dropkit.cli.app import DEFAULT_STORE, StoreOpt, app
-from dropkit.cli.output import Col, print_table
+from dropkit.cli.output import say
 from dropkit.errors import DropkitError
 from dropkit.export import EXTENSIONS, ExportFormat
+from dropkit.tables import Col, Table
 
 
 @app.command("export")
@@ -47,5 +48,5 @@ def export_cmd(
         export(st.load(info.id), path, fmt=to)
         rows.append([info.id, info.section, "" if info.drop is None else str(info.drop),
                      str(path)])
-    print_table(f"exported {len(rows)} recordings ({to})",
-                ["id", "section", Col("drop", True), "file"], rows)
+    say(Table(f"exported {len(rows)} recordings ({to})",
+              ["id", "section", Col("drop", True), "file"], rows))

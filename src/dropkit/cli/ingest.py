@@ -3,39 +3,14 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any
+from typing import Annotated
 
 import typer
 
 from dropkit.cli.app import DEFAULT_STORE, JsonOpt, StoreOpt, app, emit, progress
-from dropkit.cli.output import Col, error, print_table, say, styled, warn
+from dropkit.cli.output import error, say, warn
 from dropkit.errors import DropkitError
 from dropkit.options import parse_pairs
-
-if TYPE_CHECKING:
-    from dropkit.store import IngestResult, RecordingInfo
-
-
-def _channels_text(channels: Any) -> str:
-    """Positions in channel order (names are in `dropkit show`)."""
-    return " ".join(c.position for c in channels)
-
-
-def _notes(flags: tuple[str, ...], channels: Any) -> str:
-    notes = [f for f in flags if f != "clipped"]
-    notes += [f"{c.name} clipped ({c.n_clipped})" for c in channels if c.clipped]
-    return "; ".join(notes)
-
-
-def _summary(results: list[IngestResult]) -> None:
-    style = {"ingested": "green", "duplicate": "yellow", "failed": "bold red"}
-    print_table("ingest", ["source", "status", "id", "section", Col("drop", True),
-                           Col("fs [Hz]", True), "positions", "notes"],
-                [[Path(r.source).name, styled(r.status, style[r.status]), r.id or "",
-                  r.section or "", "" if r.drop is None else str(r.drop),
-                  "" if r.fs_hz is None else f"{r.fs_hz:g}", _channels_text(r.channels),
-                  r.error if r.status == "failed" else _notes(r.flags, r.channels)]
-                 for r in results])
 
 
 @app.command()
@@ -73,6 +48,7 @@ def ingest(
     """Ingest recordings into the store (FILE… or --manifest campaign.toml)."""
     from dropkit.ingest import file_hints
     from dropkit.store import Store
+    from dropkit.store.results import ingest_table
 
     if manifest is not None and files:
         raise DropkitError("give either FILE… or --manifest, not both")
@@ -96,7 +72,7 @@ def ingest(
                                       hints=hints, progress=tick)
     failed = [r for r in results if r.status == "failed"]
     if json_out or len(results) > 1 or not failed:
-        emit([r.to_dict() for r in results], json_out, lambda _d: _summary(results))
+        emit([r.to_dict() for r in results], json_out, lambda _d: say(ingest_table(results)))
     for r in results:
         for w in r.warnings if r.status == "ingested" else ():
             warn(w)
@@ -104,15 +80,6 @@ def ingest(
         error(r.error or "")
     if failed:
         raise typer.Exit(code=1)
-
-
-def _ls_table(infos: list[RecordingInfo]) -> None:
-    print_table(f"{len(infos)} recordings",
-                ["id", "section", Col("drop", True), "source", Col("fs [Hz]", True),
-                 Col("duration [s]", True), "positions", "flags"],
-                [[i.id, i.section, "" if i.drop is None else str(i.drop), i.source,
-                  f"{i.fs_hz:g}", f"{i.duration_s:.3f}", _channels_text(i.channels),
-                  _notes(i.flags, i.channels)] for i in infos])
 
 
 @app.command("ls")
@@ -125,9 +92,10 @@ def ls(
 ) -> None:
     """List the recordings in the store."""
     from dropkit.store import Store
+    from dropkit.store.results import recordings_table
 
     infos = Store.existing(store).recordings(section=section, position=position)
-    emit([i.to_dict() for i in infos], json_out, lambda _d: _ls_table(infos))
+    emit([i.to_dict() for i in infos], json_out, lambda _d: say(recordings_table(infos)))
 
 
 @app.command()
@@ -140,38 +108,7 @@ def show(
     from dropkit.store import Store
 
     info = Store.existing(store).info(rec_id)
-    emit({**info.to_dict(), "meta": info.meta}, json_out, lambda _d: _show(info))
-
-
-def _show(info: RecordingInfo) -> None:
-    from dropkit.units import STANDARD_GRAVITY_M_S2
-
-    prov = [
-        ("id", info.id), ("section", info.section), ("drop", info.drop),
-        ("source", info.source), ("sha256", info.sha256), ("reader", info.reader),
-        ("fs", f"{info.fs_hz:g} Hz"), ("samples", f"{info.n_samples} ({info.duration_s:.3f} s)"),
-        ("t0", info.t0.isoformat() if info.t0 else "—"),
-        ("flags", ", ".join(info.flags) or "—"), ("campaign", info.campaign_id or "—"),
-        ("raw", info.raw_path), ("parquet", info.parquet_path),
-        ("ingested", info.ingested_at),
-    ]
-    prov += [(k, v) for k, v in info.meta.items()
-             if k not in {"id", "section", "drop", "source", "sha256", "reader", "campaign",
-                          "header"}]
-    print_table(f"recording {info.id}", ["key", "value"],
-                [[k, "—" if v is None else str(v)] for k, v in prov])
-    rows = []
-    for c in info.channels:
-        if c.sensor_range is None:
-            rng = "—"
-        elif c.quantity == "acceleration":
-            rng = f"{c.sensor_range / STANDARD_GRAVITY_M_S2:g} g"
-        else:
-            rng = f"{c.sensor_range:g} {c.unit}"
-        rows.append([c.name, c.position, c.quantity, c.unit_in, rng,
-                     styled(str(c.n_clipped), "red") if c.clipped else "no", ", ".join(c.flags)])
-    print_table("channels", ["name", "position", "quantity", "unit in", "range", "clipped",
-                             "flags"], rows)
+    emit({**info.to_dict(), "meta": info.meta}, json_out, lambda _d: say(*info.tables()))
 
 
 @app.command()
@@ -186,22 +123,6 @@ def verify(
     from dropkit.store import Store
 
     report = Store.existing(store).verify(repair=repair)
-    emit(report.to_dict(), json_out, lambda _d: _verify_lines(report))
+    emit(report.to_dict(), json_out, lambda _d: say(*report.lines()))
     if not report.ok:
         raise typer.Exit(code=1)
-
-
-def _verify_lines(report: Any) -> None:
-    say(f"{report.n_recordings} recordings, {report.n_files_checked} files re-hashed")
-    for p in report.problems:
-        say(f"{p.kind} {p.path}: {p.detail}")
-    if report.rebuilt:
-        say(f"rebuilt from the raw zone: {', '.join(report.rebuilt)}")
-    if report.removed:
-        say(f"removed {len(report.removed)} orphan(s): {', '.join(report.removed)}")
-    elif report.orphans:
-        say(f"{len(report.orphans)} orphan(s) of interrupted ingests (remove with --repair): "
-            f"{', '.join(report.orphans)}")
-    if not report.orphan_check:
-        say("another ingest is running: orphans not checked")
-    say(styled("ok", "green") if report.ok else styled("store damaged", "bold red"))

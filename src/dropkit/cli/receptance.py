@@ -10,8 +10,9 @@ from typing import TYPE_CHECKING, Annotated
 import typer
 
 from dropkit.cli.app import JsonOpt, MatOpt, SetOpt, app, console, print_json, show_progress
-from dropkit.cli.output import Col, print_table, say
+from dropkit.cli.output import say
 from dropkit.errors import ModelError
+from dropkit.tables import Col, Table
 
 if TYPE_CHECKING:
     from dropkit.sim.receptance import Receptance
@@ -98,8 +99,8 @@ def _table(r: Receptance, runtime_s: float) -> None:
         k = int(np.argmin(np.abs(r.freq_hz - fp)))
         rows.append([str(i), f"{fp:.1f}", f"{r.magnitude_m_per_n[k]:.3e}",
                      f"{r.phase_deg[k]:.1f}"])
-    print_table(title, [Col(c, True) for c in ("peak", "f [Hz]", "|H| [m/N]", "phase [deg]")],
-                rows)
+    say(Table(title, [Col(c, True) for c in ("peak", "f [Hz]", "|H| [m/N]", "phase [deg]")],
+              rows))
     say(f"static-end |H({r.freq_hz[0]:g} Hz)| = {r.magnitude_m_per_n[0]:.3e} m/N")
 
 

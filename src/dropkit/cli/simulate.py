@@ -23,9 +23,10 @@ from dropkit.cli.app import (
     print_json,
     show_progress,
 )
-from dropkit.cli.output import Col, print_table, say
+from dropkit.cli.output import say
 from dropkit.errors import DropkitError
 from dropkit.options import parse_pairs
+from dropkit.tables import Col, Table
 
 #: default record length, s: the DSP's default event window (dropkit.dsp.window: 0.05 s before
 #: and 1.0 s from the first onset) must fit after the default pre-trigger without padding:
@@ -50,11 +51,11 @@ def _print_summary(d: dict[str, Any], stored: Any, store: Path) -> None:
             f"impacts, first bounce {d['first_bounce_mm']:.2f} mm "
             f"({d['n_modes']} modes, {d['runtime_s']:.2f} s)")
     peaks = d["impact_peaks_m_s2"]
-    print_table(head, [Col(c, True) for c in ("impact", "onset [s]", "peak force [kN]",
+    say(Table(head, [Col(c, True) for c in ("impact", "onset [s]", "peak force [kN]",
                                                *(f"{p} [m/s²]" for p in peaks))],
                 [[str(i + 1), f"{imp['t_s']:.4f}", f"{imp['peak_force_n'] / 1e3:.1f}",
                   *(f"{v[i]:.1f}" if p == "rail" else f"{v[i]:.2f}" for p, v in peaks.items())]
-                 for i, imp in enumerate(d["impacts"])])
+                 for i, imp in enumerate(d["impacts"])]))
     say(f"{d['n_contacts']} contact episodes; impacts are separated by flights above "
         f"{d['min_flight_mm']:g} mm")
     say(f"peaks: rail {d['peak_rail_m_s2']:.1f}, sleeper {d['peak_sleeper_m_s2']:.2f}, "

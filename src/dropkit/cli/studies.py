@@ -20,7 +20,7 @@ from dropkit.cli.app import (
     overrides,
     show_progress,
 )
-from dropkit.cli.output import Col, print_table, say
+from dropkit.cli.output import say
 from dropkit.studies.spec import SimSettings
 
 WorkersOpt = Annotated[int | None, typer.Option(
@@ -89,22 +89,7 @@ def montecarlo(
         spec, store=store, params_file=params_file, compare_with_store=compare_with_store,
         reference=reference, treated=treated, workers=workers, scheduler=scheduler,
         **_run_options(json_out))
-    emit(result.to_dict(), json_out, lambda d: _print_montecarlo(d, result.run))
-
-
-def _print_montecarlo(d: dict[str, Any], run: Any) -> None:
-    how = "already stored" if run.computed == 0 else f"{run.computed} samples computed"
-    say(f"study {d['study_id']}: n = {d['n']}, seed {d['seed']} ({how}; {run.runtime_s:.1f} s "
-        f"on {run.workers} workers)")
-    print_table("predicted insertion loss, dB (p5 / p50 / p95)",
-                ["band [Hz]", *(Col(p, True) for p in d["positions"])],
-                [[f"{b['nominal_hz']:g}", *(
-                    f"{v['p5_db'][i]:.1f} / {v['p50_db'][i]:.1f} / {v['p95_db'][i]:.1f}"
-                    for v in d["positions"].values())] for i, b in enumerate(d["bands"])])
-    for p, v in (d["coverage"] or {"positions": {}})["positions"].items():
-        share = "–" if v["share"] is None else f"{100 * v['share']:.0f} %"
-        say(f"coverage {p}: {v['n_inside']} of {v['n_reliable']} reliable measured bands inside "
-            f"the 90 % band ({share})")
+    emit(result.to_dict(), json_out, lambda _d: say(*result.summary()))
 
 
 @app.command()
@@ -142,20 +127,4 @@ def sweep(
                        scheduler=scheduler, **_run_options(json_out))
     paths = write_chart(result, out)
     emit(result.to_dict() | {"chart": [str(p) for p in paths]}, json_out,
-         lambda d: _print_sweep(result.spec, d))
-
-
-def _print_sweep(spec: Any, d: dict[str, Any]) -> None:
-    pos, met = spec.position, d["target"]["met"] if d["target"] else None
-    rows = []
-    for i, pt in enumerate(d["points"]):
-        cells = [f"{pt['params'][p.key]:.4g}" for p in spec.params]
-        cells += ["–" if (v := pt["metrics"][pos][m.name]) is None else f"{v:.2f}"
-                  for m in spec.metrics]
-        rows.append(cells if met is None else [*cells, "yes" if met[i] else "no"])
-    print_table(f"sweep {d['study_id']} at {pos}"
-                + ("" if spec.target is None else f" (target {spec.target.text})"),
-                [*(Col(p.key, True) for p in spec.params),
-                 *(Col(f"{m.name} [{m.unit}]", True) for m in spec.metrics),
-                 *(["meets"] if spec.target is not None else [])], rows)
-    say(f"chart: {', '.join(d['chart'])}")
+         lambda d: say(*result.summary(), f"chart: {', '.join(d['chart'])}"))

@@ -31,6 +31,7 @@ from dropkit.dsp.results import (
     reliable_text,
 )
 from dropkit.errors import AnalysisError
+from dropkit.tables import UNRELIABLE_NOTE, Col, Table, fmt, mark
 
 
 @dataclass(frozen=True)
@@ -117,6 +118,27 @@ class InsertionLoss:
             "missing_positions": list(self.missing_positions),
             "positions": {p: v.to_dict() for p, v in self.positions.items()},
         }
+
+    def tables(self) -> list[Table]:
+        """What ``dropkit il`` prints: IL per band and position with its interval (unreliable
+        bands marked)."""
+        d = self.to_dict()
+        pos = d["positions"]
+        rows = []
+        for i, b in enumerate(d["bands"]):
+            cells: list[Any] = [f"{b['nominal_hz']:g}"]
+            for v in pos.values():
+                lo, hi = v["low_db"][i], v["high_db"][i]
+                txt = fmt(v["il_db"][i]) + ("" if lo is None else f" [{lo:.1f}, {hi:.1f}]")
+                cells.append(mark(txt, v["reliable"][i]))
+            rows.append(cells)
+        n = d["n_drops"]
+        cols = [Col(p + (" (clipped)" if v["clipped"] else "") + " [dB]", True)
+                for p, v in pos.items()]
+        return [Table(f"insertion loss {self.reference} → {self.treated} (dB, positive = "
+                      f"reduction; {n[self.reference]} / {n[self.treated]} drops; "
+                      f"{100 * self.confidence:g} % interval)", ["band [Hz]", *cols], rows,
+                      notes=[UNRELIABLE_NOTE])]
 
     def __repr__(self) -> str:
         parts = []

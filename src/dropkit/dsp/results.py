@@ -18,6 +18,7 @@ from dropkit.dsp.impacts import Impacts, PeakTable
 from dropkit.dsp.levels import METHOD_DESCRIPTIONS, BandLevels
 from dropkit.dsp.quality import REASON_CLIPPED, REASON_SNR_LOW, BandSNR, Repeatability
 from dropkit.dsp.window import WindowSpec
+from dropkit.tables import UNRELIABLE_NOTE, Col, Table, fmt, mark
 
 
 # -- shared by the reprs and tables of the results (and of InsertionLoss in dsp.il) --------------
@@ -331,6 +332,38 @@ class CampaignAnalysis:
     def drops_to_pandas(self) -> Any:
         """Every drop of every section (see :meth:`SectionAnalysis.drops_to_pandas`)."""
         return concat_frames([s.drops_to_pandas() for s in self.sections.values()])
+
+    def tables(self) -> list[Table]:
+        """What ``dropkit analyze`` prints: the impacts of every recording, then per section
+        the peak table (Hou et al. Table 2) and the mean levels (unreliable bands marked)."""
+        d = self.to_dict()
+        rows = []
+        for r in d["recordings"]:
+            first = r["impacts"][0]["peaks"] if r["impacts"] else {}
+            rows.append([r["id"], r["section"], "" if r["drop"] is None else str(r["drop"]),
+                         str(r["n_impacts"]), " ".join(f"{i['onset_s']:.4f}" for i in r["impacts"]),
+                         ", ".join(f"{p} {v:.1f}" for p, v in first.items()),
+                         ", ".join([*r["flags"], *(f"{p} clipped" for p in r["clipped"])])])
+        out = [Table("impacts (first peak per position, m/s²)",
+                     ["id", "section", "drop", Col("impacts", True), "onsets [s]",
+                      "1st peak [m/s²]", "flags"], rows)]
+        for name, s in d["sections"].items():
+            out.append(Table(
+                f"section {name}: Table 2 (|first peak| of impacts 1 and 2, m/s²)",
+                ["position", Col("1st impact [m/s²]", True), Col("2nd impact [m/s²]", True),
+                 Col("ratio", True), Col("drops", True)],
+                [[p, fmt(row["first_m_s2"], ".2f"), fmt(row["second_m_s2"], ".2f"),
+                  fmt(row["ratio"], ".2f"), str(row["n_drops"])]
+                 for p, row in s["peak_table"].items()]))
+            pos = s["positions"]
+            out.append(Table(
+                f"section {name}: {s['averaging']}-mean energy level L_E, dB re 1e-6 m/s² "
+                f"({s['method']}, {s['n_drops']} drops)",
+                ["band [Hz]", *(Col(f"{p} [dB]", True) for p in pos)],
+                [[f"{b['nominal_hz']:g}", *(mark(fmt(pos[p]["level_db"][i]), pos[p]["reliable"][i])
+                                            for p in pos)] for i, b in enumerate(s["bands"])],
+                notes=[UNRELIABLE_NOTE]))
+        return out
 
     def to_dict(self) -> dict[str, Any]:
         recs = [r.to_dict() for s in self.sections.values() for r in s.recordings]

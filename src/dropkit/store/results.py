@@ -7,13 +7,19 @@ pipeline can treat both alike. Keep these keys stable.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from datetime import datetime
+from pathlib import PurePath
 from typing import Any, Literal
+
+from rich.text import Text
 
 from dropkit.recording import Channel
 from dropkit.store.jsonable import jsonable
 from dropkit.store.parquet import column_names
+from dropkit.tables import Col, Table
+from dropkit.units import STANDARD_GRAVITY_M_S2
 
 Status = Literal["ingested", "duplicate", "failed"]
 
@@ -33,6 +39,38 @@ def channel_summary(ch: Channel, column: str | None = None) -> dict[str, Any]:
         "clipped": ch.clipped,
         "n_clipped": ch.n_clipped,
     }
+
+
+def _notes(flags: tuple[str, ...], channels: Sequence[Channel]) -> str:
+    notes = [f for f in flags if f != "clipped"]
+    notes += [f"{c.name} clipped ({c.n_clipped})" for c in channels if c.clipped]
+    return "; ".join(notes)
+
+
+def _text(v: Any) -> str:
+    return "" if v is None else format(v, "g") if isinstance(v, float) else str(v)
+
+
+def ingest_table(results: Sequence[IngestResult]) -> Table:
+    """What ``dropkit ingest`` prints: one row per source (positions in channel order)."""
+    style = {"ingested": "green", "duplicate": "yellow", "failed": "bold red"}
+    return Table("ingest", ["source", "status", "id", "section", Col("drop", True),
+                            Col("fs [Hz]", True), "positions", "notes"],
+                 [[PurePath(r.source).name, Text(r.status, style=style[r.status]), _text(r.id),
+                   _text(r.section), _text(r.drop), _text(r.fs_hz),
+                   " ".join(c.position for c in r.channels),
+                   r.error if r.status == "failed" else _notes(r.flags, r.channels)]
+                  for r in results])
+
+
+def recordings_table(infos: Sequence[RecordingInfo]) -> Table:
+    """What ``dropkit ls`` prints: one row per recording (positions in channel order)."""
+    return Table(f"{len(infos)} recordings",
+                 ["id", "section", Col("drop", True), "source", Col("fs [Hz]", True),
+                  Col("duration [s]", True), "positions", "flags"],
+                 [[i.id, i.section, _text(i.drop), i.source, f"{i.fs_hz:g}",
+                   f"{i.duration_s:.3f}", " ".join(i.positions), _notes(i.flags, i.channels)]
+                  for i in infos])
 
 
 @dataclass(frozen=True)
@@ -138,6 +176,38 @@ class RecordingInfo:
             warnings=tuple(self.meta.get("warnings") or ()),
         )
 
+    def tables(self) -> list[Table]:
+        """What ``dropkit show`` prints: provenance and ``meta``, then the channels (sensor
+        range in g for acceleration, else in the SI unit)."""
+        prov = [
+            ("id", self.id), ("section", self.section), ("drop", self.drop),
+            ("source", self.source), ("sha256", self.sha256), ("reader", self.reader),
+            ("fs", f"{self.fs_hz:g} Hz"),
+            ("samples", f"{self.n_samples} ({self.duration_s:.3f} s)"),
+            ("t0", self.t0.isoformat() if self.t0 else "—"),
+            ("flags", ", ".join(self.flags) or "—"), ("campaign", self.campaign_id or "—"),
+            ("raw", self.raw_path), ("parquet", self.parquet_path),
+            ("ingested", self.ingested_at),
+        ]
+        prov += [(k, v) for k, v in self.meta.items()
+                 if k not in {"id", "section", "drop", "source", "sha256", "reader", "campaign",
+                              "header"}]
+        rows = []
+        for c in self.channels:
+            if c.sensor_range is None:
+                rng = "—"
+            elif c.quantity == "acceleration":
+                rng = f"{c.sensor_range / STANDARD_GRAVITY_M_S2:g} g"
+            else:
+                rng = f"{c.sensor_range:g} {c.unit}"
+            rows.append([c.name, c.position, c.quantity, c.unit_in, rng,
+                         Text(str(c.n_clipped), style="red") if c.clipped else "no",
+                         ", ".join(c.flags)])
+        return [Table(f"recording {self.id}", ["key", "value"],
+                      [[k, "—" if v is None else str(v)] for k, v in prov]),
+                Table("channels", ["name", "position", "quantity", "unit in", "range", "clipped",
+                                   "flags"], rows)]
+
     def to_dict(self) -> dict[str, Any]:
         """The ``ls --json`` object: the ``ingest --json`` keys plus provenance."""
         return {
@@ -184,6 +254,24 @@ class VerifyReport:
     @property
     def ok(self) -> bool:
         return not self.problems
+
+    def lines(self) -> list[str | Text]:
+        """What ``dropkit verify`` prints, ending with "ok" or "store damaged"."""
+        out: list[str | Text] = [f"{self.n_recordings} recordings, {self.n_files_checked} files "
+                                 "re-hashed", *(f"{p.kind} {p.path}: {p.detail}"
+                                                for p in self.problems)]
+        if self.rebuilt:
+            out.append(f"rebuilt from the raw zone: {', '.join(self.rebuilt)}")
+        if self.removed:
+            out.append(f"removed {len(self.removed)} orphan(s): {', '.join(self.removed)}")
+        elif self.orphans:
+            out.append(f"{len(self.orphans)} orphan(s) of interrupted ingests (remove with "
+                       f"--repair): {', '.join(self.orphans)}")
+        if not self.orphan_check:
+            out.append("another ingest is running: orphans not checked")
+        out.append(Text("ok", style="green") if self.ok else Text("store damaged",
+                                                                   style="bold red"))
+        return out
 
     def to_dict(self) -> dict[str, Any]:
         return {

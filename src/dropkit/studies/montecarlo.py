@@ -18,6 +18,7 @@ import numpy as np
 
 from dropkit.studies.run import StudyRun, run_study
 from dropkit.studies.spec import SECTIONS, MonteCarloSpec
+from dropkit.tables import Col, Table
 
 #: the reported percentiles, %
 PERCENTILES = (5.0, 50.0, 95.0)
@@ -96,6 +97,25 @@ class MonteCarloResult:
     il: dict[str, Any]
     levels: dict[str, Any]
     coverage: dict[str, Any] | None
+
+    def summary(self) -> list[Table | str]:
+        """What ``dropkit montecarlo`` prints: the study, the predicted IL p5 / p50 / p95 per
+        band and position, and the coverage of the measured IL (when compared)."""
+        run = self.run
+        how = "already stored" if run.computed == 0 else f"{run.computed} samples computed"
+        out: list[Table | str] = [
+            f"study {run.study_id}: n = {self.spec.n}, seed {self.spec.seed} ({how}; "
+            f"{run.runtime_s:.1f} s on {run.workers} workers)",
+            Table("predicted insertion loss, dB (p5 / p50 / p95)",
+                  ["band [Hz]", *(Col(p, True) for p in self.il)],
+                  [[f"{b['nominal_hz']:g}", *(
+                      f"{v['p5_db'][i]:.1f} / {v['p50_db'][i]:.1f} / {v['p95_db'][i]:.1f}"
+                      for v in self.il.values())] for i, b in enumerate(self.bands)])]
+        for p, v in (self.coverage or {"positions": {}})["positions"].items():
+            share = "–" if v["share"] is None else f"{100 * v['share']:.0f} %"
+            out.append(f"coverage {p}: {v['n_inside']} of {v['n_reliable']} reliable measured "
+                       f"bands inside the 90 % band ({share})")
+        return out
 
     def to_dict(self) -> dict[str, Any]:
         return {

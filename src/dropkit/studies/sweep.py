@@ -17,6 +17,7 @@ import numpy as np
 from dropkit.studies.montecarlo import positions_of
 from dropkit.studies.run import StudyRun, run_study
 from dropkit.studies.spec import SECTIONS, StudyError, SweepSpec
+from dropkit.tables import Col, Table
 
 
 @dataclass(frozen=True)
@@ -40,6 +41,23 @@ class SweepResult:
         """Per point whether the target is met at ``position`` (grid shape), or None."""
         t = self.spec.target
         return None if t is None else t.met(self.metric(t.metric.name, position))
+
+    def summary(self) -> list[Table]:
+        """What ``dropkit sweep`` prints: the metrics of every grid point at ``spec.position``
+        and whether each meets the target."""
+        spec, d = self.spec, self.to_dict()
+        pos, met = spec.position, d["target"]["met"] if d["target"] else None
+        rows = []
+        for i, pt in enumerate(d["points"]):
+            cells = [f"{pt['params'][p.key]:.4g}" for p in spec.params]
+            cells += ["–" if (v := pt["metrics"][pos][m.name]) is None else f"{v:.2f}"
+                      for m in spec.metrics]
+            rows.append(cells if met is None else [*cells, "yes" if met[i] else "no"])
+        return [Table(f"sweep {d['study_id']} at {pos}"
+                      + ("" if spec.target is None else f" (target {spec.target.text})"),
+                      [*(Col(p.key, True) for p in spec.params),
+                       *(Col(f"{m.name} [{m.unit}]", True) for m in spec.metrics),
+                       *(["meets"] if spec.target is not None else [])], rows)]
 
     def to_dict(self) -> dict[str, Any]:
         spec = self.spec
