@@ -198,12 +198,14 @@ def _report(store_dir: Path, tmp_path: Path, limit_db: float, fail_on: str) -> i
 def test_report_fail_on_sets_exit_code(store_dir: Path, tmp_path: Path) -> None:
     """An impossible limit (IL ≥ 200 dB) FAILs → exit 3 with --fail-on fail; a limit every
     interval clears (IL ≥ −200 dB) PASSes → exit 0 even with --fail-on inconclusive."""
-    from dropkit.cli.report import VERDICT_EXIT_CODE, _reaches
+    from dropkit.cli.report import VERDICT_EXIT_CODE
+    from dropkit.report.criteria import reaches
 
     assert _report(store_dir, tmp_path, 200, "fail") == VERDICT_EXIT_CODE == 3
     assert _report(store_dir, tmp_path, -200, "inconclusive") == 0
-    assert _reaches("INCONCLUSIVE", "inconclusive") and not _reaches("INCONCLUSIVE", "fail")
-    assert not _reaches(None, "inconclusive") and not _reaches("PASS", "inconclusive")
+    assert reaches("INCONCLUSIVE", "inconclusive") and not reaches("INCONCLUSIVE", "fail")
+    assert not reaches(None, "inconclusive") and not reaches("PASS", "inconclusive")
+    assert reaches("FAIL", "fail") and reaches("FAIL", "inconclusive")
 
 
 def test_make_demo_store_is_the_cli_default() -> None:

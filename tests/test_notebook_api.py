@@ -123,6 +123,9 @@ def test_receptance_plot() -> None:
     for ax in (receptance(r), r.plot()):
         np.testing.assert_array_equal(ax.lines[0].get_ydata(), r.magnitude_m_per_n)
         assert ax.get_yscale() == "log" and ax.get_ylabel() == "|H| (m/N)"
+    mag, phase = receptance(r, phase=True)  # what `dropkit receptance --plot` writes
+    np.testing.assert_array_equal(mag.lines[0].get_ydata(), r.magnitude_m_per_n)
+    np.testing.assert_array_equal(phase.lines[0].get_ydata(), -r.phase_deg)
 
 
 def test_dir_lists_the_entry_points() -> None:

@@ -2,16 +2,7 @@
 
 from __future__ import annotations
 
-from dropkit.cli import (  # noqa: F401
-    analyze,
-    calibrate,
-    export,
-    ingest,
-    receptance,
-    report,
-    simulate,
-    studies,
-)
+from dropkit.cli import analyze, calibrate, export, ingest, receptance, report, simulate, studies
 from dropkit.cli.app import app
 
 
@@ -20,4 +11,6 @@ def main() -> None:
     app()
 
 
-__all__ = ["app", "main"]
+#: the command modules are imported for their ``@app.command`` registrations
+__all__ = ["analyze", "app", "calibrate", "export", "ingest", "main", "receptance", "report",
+           "simulate", "studies"]

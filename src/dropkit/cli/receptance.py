@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from dropkit.cli.app import JsonOpt, MatOpt, SetOpt, app, console, print_json, show_progress
+from dropkit.cli.app import JsonOpt, MatOpt, ParamsOpt, SetOpt, app, emit, overrides, progress
 from dropkit.cli.output import say
 from dropkit.errors import ModelError
 from dropkit.tables import Col, Table
@@ -25,28 +25,20 @@ DEFAULT_N_FREQ = 2000
 
 @app.command()
 def receptance(
-    params: Annotated[
-        Path | None, typer.Option("--params", help="Parameter file (TOML); default: Table 1.")
-    ] = None,
+    params: ParamsOpt = None,
     mat: MatOpt = None,
-    at: Annotated[
-        str, typer.Option("--at", help="Driving point: midspan | sleeper | a position in m.")
-    ] = "midspan",
-    modes: Annotated[
-        int | None,
-        typer.Option("--modes", help="Modal superposition with N modes (default: direct FE)."),
-    ] = None,
-    residual: Annotated[
-        bool, typer.Option("--residual", help="Add the truncated modes' static flexibility.")
-    ] = False,
+    at: Annotated[str, typer.Option(
+        help="Driving point: midspan | sleeper | a position in m.")] = "midspan",
+    modes: Annotated[int | None, typer.Option(
+        help="Modal superposition with N modes (default: direct FE).")] = None,
+    residual: Annotated[bool, typer.Option(
+        "--residual", help="Add the truncated modes' static flexibility.")] = False,
     sets: SetOpt = None,
-    fmin: Annotated[float, typer.Option("--fmin", help="Lowest frequency, Hz.")] = DEFAULT_FMIN_HZ,
-    fmax: Annotated[float, typer.Option("--fmax", help="Highest frequency, Hz.")] = DEFAULT_FMAX_HZ,
-    n: Annotated[int, typer.Option("--n", help="Number of log-spaced frequencies.")] = (
-        DEFAULT_N_FREQ),
-    plot: Annotated[
-        Path | None, typer.Option("--plot", help="Write magnitude and phase to FILE.png.")
-    ] = None,
+    fmin: Annotated[float, typer.Option(help="Lowest frequency, Hz.")] = DEFAULT_FMIN_HZ,
+    fmax: Annotated[float, typer.Option(help="Highest frequency, Hz.")] = DEFAULT_FMAX_HZ,
+    n: Annotated[int, typer.Option(help="Number of log-spaced frequencies.")] = DEFAULT_N_FREQ,
+    plot: Annotated[Path | None, typer.Option(
+        help="Write magnitude and phase to FILE.png.")] = None,
     json_out: JsonOpt = False,
 ) -> None:
     """Driving-point receptance of the rail, magnitude and phase (e^{iωt}: Im H ≤ 0).
@@ -56,7 +48,6 @@ def receptance(
     """
     import numpy as np
 
-    from dropkit.options import parse_pairs
     from dropkit.sim.params import load_params
     from dropkit.sim.receptance import receptance as compute
 
@@ -68,22 +59,15 @@ def receptance(
             where = float(at)
         except ValueError:
             raise ModelError(f"--at {at!r}: expected midspan, sleeper or a position in m") from None
-    p = load_params(params, overrides=parse_pairs(sets, option="--set",
-                                                      what="section.key=value"))
     freq = np.geomspace(fmin, fmax, n)
     t0 = time.perf_counter()
-    if show_progress() and not json_out:
-        with console.status("solving the track model…"):
-            r = compute(p, mat=mat, at=where, freq_hz=freq, modes=modes, residual=residual)
-    else:
-        r = compute(p, mat=mat, at=where, freq_hz=freq, modes=modes, residual=residual)
+    with progress(json_out, "solving the track model…"):
+        r = compute(load_params(params, overrides=overrides(sets)), mat=mat, at=where,
+                    freq_hz=freq, modes=modes, residual=residual)
     runtime = time.perf_counter() - t0
     if plot is not None:
         _plot(r, plot)
-    if json_out:
-        print_json({**r.to_dict(), "runtime_s": round(runtime, 4)})
-        return
-    _table(r, runtime)
+    emit({**r.to_dict(), "runtime_s": round(runtime, 4)}, json_out, lambda _d: _table(r, runtime))
 
 
 def _table(r: Receptance, runtime_s: float) -> None:
@@ -105,23 +89,12 @@ def _table(r: Receptance, runtime_s: float) -> None:
 
 
 def _plot(r: Receptance, path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
+    """Magnitude and phase (:func:`dropkit.report.plots.receptance`) to the image ``path``."""
     import matplotlib.pyplot as plt
 
-    fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=(7, 6))
-    ax1.loglog(r.freq_hz, r.magnitude_m_per_n)
-    for fp in r.peaks_hz:
-        ax1.axvline(fp, color="0.7", lw=0.8, ls="--")
-    ax1.set_ylabel("|H| [m/N]")
-    ax1.set_title(f"receptance at {r.at}, {' / '.join(r.layers)}, {r.method}")
-    ax2.semilogx(r.freq_hz, -r.phase_deg)
-    ax2.set_ylabel("phase lag [deg]")
-    ax2.set_xlabel("frequency [Hz]")
-    for ax in (ax1, ax2):
-        ax.grid(True, which="both", lw=0.3)
-    fig.tight_layout()
+    from dropkit.report.plots import receptance as draw
+
+    fig = draw(r, phase=True)[0].figure
     try:
         fig.savefig(path, dpi=120)
     except OSError as exc:

@@ -15,9 +15,8 @@ from dropkit.cli.app import (
     PreOpt,
     StoreOpt,
     app,
-    err_console,
-    print_json,
-    show_progress,
+    emit,
+    progress,
 )
 from dropkit.cli.output import say, warn
 from dropkit.options import FailOn, ReportStatus
@@ -73,8 +72,9 @@ def report_cmd(
     json_out: JsonOpt = False,
 ) -> None:
     """Write the sign-off PDF: measured vs predicted insertion loss, 0–FMAX Hz."""
-    from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+    from rich.progress import SpinnerColumn, TextColumn, TimeElapsedColumn
 
+    from dropkit.report.criteria import reaches
     from dropkit.report.pipeline import ReportRequest, build_report
     from dropkit.report.provenance import command_line
 
@@ -86,28 +86,13 @@ def report_cmd(
         revision=revision, command=command_line(), exclude=tuple(exclude or ()),
         pre_s=pre, length_s=length, export_data=export_data, study=study, params=params,
     )
-    if show_progress() and not json_out:
-        with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(),
-                      console=err_console, transient=True) as bar:
-            task = bar.add_task("report", total=None)
-            result = build_report(req, on_step=lambda msg: bar.update(task, description=msg))
-    else:
-        result = build_report(req)
-    if json_out:
-        print_json(result.to_dict())
-    else:
-        verdict = result.overall or "no criteria"
-        say(f"wrote {result.path} ({result.n_bytes / 1024:.0f} KiB, overall verdict: {verdict}) "
-            f"in {result.timings_s.get('total', 0):.1f} s")
+    with progress(json_out, "report", None, SpinnerColumn(), TextColumn("{task.description}"),
+                  TimeElapsedColumn()) as tick:
+        result = build_report(req, on_step=lambda msg: tick(description=msg))
+    emit(result.to_dict(), json_out, lambda _d: say(
+        f"wrote {result.path} ({result.n_bytes / 1024:.0f} KiB, overall verdict: "
+        f"{result.overall or 'no criteria'}) in {result.timings_s.get('total', 0):.1f} s"))
     for w in result.warnings:
         warn(w)
-    if fail_on is not None and _reaches(result.overall, fail_on):
+    if fail_on is not None and reaches(result.overall, fail_on):
         raise typer.Exit(code=VERDICT_EXIT_CODE)
-
-
-def _reaches(overall: str | None, fail_on: str) -> bool:
-    """Whether the overall verdict is at least as bad as ``fail_on`` (FAIL > INCONCLUSIVE)."""
-    from dropkit.report.criteria import FAIL, INCONCLUSIVE
-
-    worst = {FAIL} if fail_on == "fail" else {FAIL, INCONCLUSIVE}
-    return overall in worst

@@ -147,6 +147,12 @@ def worst(verdicts: Sequence[str]) -> str | None:
     return max(verdicts, key=lambda v: _SEVERITY[v])
 
 
+def reaches(overall: str | None, fail_on: str) -> bool:
+    """Whether the verdict ``overall`` is at least as bad as ``fail_on`` (``"fail"`` or
+    ``"inconclusive"``, :data:`dropkit.options.FailOn`); no verdict never is."""
+    return _SEVERITY.get(overall or "", -1) >= _SEVERITY[fail_on.upper()]
+
+
 # -- parsing -----------------------------------------------------------------------------------
 def parse_criteria(entries: Any, *, source: str, fmax_hz: float) -> CriteriaSet:
     """Validate a list of criterion tables (from TOML) into a :class:`CriteriaSet`."""

@@ -129,10 +129,11 @@ def insertion_loss(il: Any, ax: Any = None, *, position: str | Sequence[str] | N
     return _one_or_list(axs)
 
 
-def receptance(r: Any, ax: Any = None) -> Any:
+def receptance(r: Any, ax: Any = None, *, phase: bool = False) -> Any:
     """Magnitude of a receptance result (``dropkit.sim.receptance.Receptance``), m/N, log-log,
-    its peaks marked."""
-    (axis,) = _axes(ax, 1)
+    its peaks marked; with ``phase``, the phase lag in deg on a second Axes below."""
+    axs = _axes(ax, 2 if phase else 1)
+    axis = axs[0]
     axis.loglog(r.freq_hz, r.magnitude_m_per_n, color=fg.REF_COLOUR)
     for f in getattr(r, "peaks_hz", ()):
         axis.axvline(f, color="0.7", lw=0.8, ls="--")
@@ -140,4 +141,8 @@ def receptance(r: Any, ax: Any = None) -> Any:
     axis.set_ylabel("|H| (m/N)")
     axis.set_title(f"receptance at {r.at}, {'mat' if r.mat else 'no mat'}, {r.method}",
                    loc="left")
-    return axis
+    if phase:
+        axs[1].semilogx(r.freq_hz, -r.phase_deg, color=fg.REF_COLOUR)
+        axs[1].set_xlabel("Frequency (Hz)")
+        axs[1].set_ylabel("Phase lag (deg)")
+    return _one_or_list(axs)
