@@ -19,13 +19,12 @@ from dropkit.cli.app import (
     SetOpt,
     StoreOpt,
     app,
-    err_console,
-    print_json,
-    show_progress,
+    emit,
+    overrides,
+    progress,
 )
 from dropkit.cli.output import say
 from dropkit.errors import DropkitError
-from dropkit.options import parse_pairs
 from dropkit.tables import Col, Table
 
 #: default record length, s: the DSP's default event window (dropkit.dsp.window: 0.05 s before
@@ -73,23 +72,17 @@ def simulate(
     params_file: ParamsOpt = None,
     mat: MatOpt = None,
     set_: SetOpt = None,
-    duration: Annotated[
-        float, typer.Option("--duration", help="Record length incl. pre-trigger [s].")
-    ] = DEFAULT_DURATION_S,
-    pre_trigger: Annotated[
-        float,
-        typer.Option("--pre-trigger", help="Record time before the first contact [s]."),
-    ] = DEFAULT_PRE_TRIGGER_S,
+    duration: Annotated[float, typer.Option(
+        help="Record length incl. pre-trigger [s].")] = DEFAULT_DURATION_S,
+    pre_trigger: Annotated[float, typer.Option(
+        help="Record time before the first contact [s].")] = DEFAULT_PRE_TRIGGER_S,
     store: StoreOpt = DEFAULT_STORE,
-    section: Annotated[
-        str | None,
-        typer.Option("--section", help="Section name (default sim-mat / sim-nomat; other "
-                                       "stacks add their other layers, e.g. sim-nomat-deck)."),
-    ] = None,
-    drop: Annotated[int, typer.Option("--drop", help="Drop number in the section.")] = 1,
-    no_store: Annotated[
-        bool, typer.Option("--no-store", help="Only simulate; do not write to the store.")
-    ] = False,
+    section: Annotated[str | None, typer.Option(
+        help="Section name (default sim-mat / sim-nomat; other stacks add their other layers, "
+             "e.g. sim-nomat-deck).")] = None,
+    drop: Annotated[int, typer.Option(help="Drop number in the section.")] = 1,
+    no_store: Annotated[bool, typer.Option(
+        "--no-store", help="Only simulate; do not write to the store.")] = False,
     json_out: JsonOpt = False,
 ) -> None:
     """Simulate one wheelset drop (modal wheel–track model) and store it as a recording.
@@ -101,31 +94,20 @@ def simulate(
     from dropkit.sim.layers import resolve_layers, section_name
     from dropkit.sim.params import load_params
 
-    params = load_params(params_file, overrides=parse_pairs(set_, option="--set",
-                                                            what="section.key=value"))
+    params = load_params(params_file, overrides=overrides(set_))
     sec = section or section_name(resolve_layers(params, mat))
-    use_bar = show_progress() and not json_out
-    if use_bar:
-        from rich.progress import Progress
-
-        with Progress(console=err_console, transient=True) as bar:
-            task = bar.add_task("solving the drop", total=1.0)
-            sim = simulate_drop(params, mat=mat, duration_s=duration,
-                                pre_trigger_s=pre_trigger, section=sec,
-                                progress=lambda frac: bar.update(task, completed=frac))
-    else:
+    with progress(json_out, "solving the drop", 1.0) as tick:
         sim = simulate_drop(params, mat=mat, duration_s=duration, pre_trigger_s=pre_trigger,
-                            section=sec)
-    d = sim.to_dict()
-    stored = None
+                            section=sec, progress=lambda frac: tick(completed=frac))
+    d, stored = sim.to_dict(), None
     if not no_store:
         from dropkit.store import Store
 
         meta = sim.recording.meta
-        settings = {"mat": meta["mat"], "layers": meta["layers"], "duration_s": duration,
-                    "section": sec, "drop": drop, "basis": meta["basis"], "dt_s": meta["dt_s"],
-                    "fs_hz": sim.recording.fs_hz, "pre_trigger_s": meta["pre_trigger_s"],
-                    "f_max_hz": meta["f_max_hz"]}
+        settings = {k: meta[k] for k in ("mat", "layers", "basis", "dt_s", "pre_trigger_s",
+                                         "f_max_hz")}
+        settings |= {"duration_s": duration, "section": sec, "drop": drop,
+                     "fs_hz": sim.recording.fs_hz}
         stored = Store(store).add(
             sim.recording, section=sec, drop=drop,
             source_name=f"simulate:{sec}:{drop}:{meta['params_hash'][:12]}",
@@ -134,7 +116,4 @@ def simulate(
         if not stored.ok:
             raise DropkitError(f"store: {stored.error}")
         d["stored"] = stored.to_dict()
-    if json_out:
-        print_json(d)
-    else:
-        _print_summary(d, stored, store)
+    emit(d, json_out, lambda d: _print_summary(d, stored, store))
