@@ -13,6 +13,7 @@ from typer.testing import CliRunner
 
 from dropkit import export as ex
 from dropkit.cli import app
+from dropkit.errors import DropkitError
 from dropkit.recording import Channel, Recording
 from dropkit.store import Store
 
@@ -95,3 +96,16 @@ def test_export_cli_writes_one_file_per_recording(stored, tmp_path: Path) -> Non
     assert bad.exit_code == 2 and "mat" in bad.output
     none = RUN.invoke(app, ["export", "--store", str(root), "--section", "nope"])
     assert none.exit_code == 1 and "nothing to export" in none.output
+
+
+def test_export_store_by_id_prefix_and_section(stored, tmp_path: Path) -> None:  # noqa: ANN001
+    """The library call behind `dropkit export`: an id prefix selects, a section filters, and
+    the returned table names the file written."""
+    root, rec, rid = stored
+    st = Store.existing(root)
+    table = ex.export_store(st, tmp_path / "a", fmt="mat", ids=[rid[:6]])
+    (row,) = table.rows
+    assert row[:3] == [rid, "nomat", "4"] and Path(row[3]).is_file()
+    with pytest.raises(DropkitError, match="nothing to export"):
+        ex.export_store(st, tmp_path / "b", fmt="mat", ids=[rid], section="mat")
+    assert not (tmp_path / "b").exists()

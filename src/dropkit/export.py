@@ -17,18 +17,23 @@
   back).
 
 Samples stay in SI units (acceleration m/s²) in every format; the units are named in the file.
+:func:`export_store` writes recordings of a store, one file each (``dropkit export``).
 """
 
 from __future__ import annotations
 
 import re
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
 from dropkit.errors import DropkitError
 from dropkit.recording import Recording
+
+if TYPE_CHECKING:
+    from dropkit.tables import Table
 
 #: export formats (``dropkit export --to``)
 ExportFormat = Literal["mat", "uff", "csv"]
@@ -157,3 +162,30 @@ def export(rec: Recording, path: str | Path, *, fmt: ExportFormat) -> Path:
     from dropkit.options import check_option
 
     return WRITERS[check_option("format", fmt, ExportFormat)](rec, path)
+
+
+def export_store(store: Any, out: str | Path, *, fmt: ExportFormat, ids: Sequence[str] = (),
+                 section: str | None = None) -> Table:
+    """Export recordings of a :class:`~dropkit.store.Store` into the folder ``out``, one file
+    ``<section>[_drop<n>]_<id><ext>`` each: those of ``ids`` (ids or prefixes; default every
+    recording), of ``section`` only when given. Returns the table of what was written (what
+    ``dropkit export`` prints)."""
+    from dropkit.tables import Col, Table
+
+    infos = [store.info(i) for i in ids] if ids else store.recordings(section=section)
+    infos = [i for i in infos if section is None or i.section == section]
+    if not infos:
+        raise DropkitError("nothing to export: no recording matches")
+    try:
+        Path(out).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise DropkitError(f"{out}: cannot create the folder: {exc.strerror or exc}") from None
+    rows = []
+    for info in infos:
+        drop = "" if info.drop is None else str(info.drop)
+        name = f"{info.section}{'_drop' if drop else ''}{drop}_{info.id}{EXTENSIONS[fmt]}"
+        path = Path(out) / name
+        export(store.load(info.id), path, fmt=fmt)
+        rows.append([info.id, info.section, drop, str(path)])
+    return Table(f"exported {len(rows)} recordings ({fmt})",
+                 ["id", "section", Col("drop", True), "file"], rows)

@@ -10,9 +10,7 @@ import typer
 
 from dropkit.cli.app import DEFAULT_STORE, StoreOpt, app
 from dropkit.cli.output import say
-from dropkit.errors import DropkitError
-from dropkit.export import EXTENSIONS, ExportFormat
-from dropkit.tables import Col, Table
+from dropkit.export import ExportFormat
 
 
 @app.command("export")
@@ -28,25 +26,7 @@ def export_cmd(
     store: StoreOpt = DEFAULT_STORE,
 ) -> None:
     """Export recordings (SI units) for MATLAB, modal-analysis tools or spreadsheets."""
-    from dropkit.export import export
+    from dropkit.export import export_store
     from dropkit.store import Store
 
-    st = Store.existing(store)
-    infos = ([st.info(i) for i in ids] if ids else st.recordings(section=section))
-    if section is not None:
-        infos = [i for i in infos if i.section == section]
-    if not infos:
-        raise DropkitError("nothing to export: no recording matches")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise DropkitError(f"{out}: cannot create the folder: {exc.strerror or exc}") from None
-    rows = []
-    for info in infos:
-        drop = "" if info.drop is None else f"_drop{info.drop}"
-        path = out / f"{info.section}{drop}_{info.id}{EXTENSIONS[to]}"
-        export(st.load(info.id), path, fmt=to)
-        rows.append([info.id, info.section, "" if info.drop is None else str(info.drop),
-                     str(path)])
-    say(Table(f"exported {len(rows)} recordings ({to})",
-              ["id", "section", Col("drop", True), "file"], rows))
+    say(export_store(Store.existing(store), out, fmt=to, ids=ids or (), section=section))
