@@ -169,6 +169,18 @@ def test_results_give_the_tables_the_cli_prints(results) -> None:  # noqa: ANN00
     assert ["sha256", infos[0].sha256] in [list(r) for r in prov.rows]
     assert [r[0] for r in channels.rows] == [c.name for c in infos[0].channels]
     assert str(st.verify().lines()[-1]) == "ok"
+    import dataclasses
+
+    pa = ref.positions["rail"]
+    odd = dataclasses.replace(pa, clipped_drops=("d2",), repeatability=dataclasses.replace(
+        pa.repeatability, flagged=("d1",), threshold_db=3.0))
+    one = dsp.CampaignAnalysis(bands=ref.bands, sections={"nomat": dataclasses.replace(
+        ref, positions={"rail": odd})})
+    assert one.warnings() == ["nomat/rail: drops deviating > 3 dB from the median: d1",
+                              "nomat/rail: clipped in d2"]
+    text = io.StringIO()
+    n = il.to_csv(text)  # `dropkit il --csv`
+    assert n == len(il.bands) * len(il.positions) == len(pd.read_csv(io.StringIO(text.getvalue())))
     buf = io.StringIO()
     Console(file=buf, width=200).print(table)
     assert "rail [dB]" in buf.getvalue() and table.notes[0] in buf.getvalue()

@@ -390,7 +390,7 @@ def test_calibrate_campaign_writes_files_naming_the_recordings(sample_store, tmp
     (``workers=0``), files whose header names every recording of both sections by SHA-256,
     and an ``out`` that would overwrite ``--params`` refused before any work."""
     from dropkit.store import Store
-    from dropkit.studies.calibrate import calibrate_campaign
+    from dropkit.studies.calibrate import calibrate_campaign, calibration_summary
 
     st = Store.existing(sample_store)
     spec = CalibrationSpec(fit=("pad.stiffness_n_m",), starts=1, max_nfev=2, bands_hz=BANDS_HZ)
@@ -401,6 +401,12 @@ def test_calibrate_campaign_writes_files_naming_the_recordings(sample_store, tmp
         assert f"{info.id} sha256 {info.sha256}" in header
     assert "sections: reference nomat, treated mat" in header
     assert set(res.values) >= {"pad.stiffness_n_m"}
+    table, *lines = calibration_summary(res)  # what `dropkit calibrate` prints
+    (est,) = res.stages[0].estimates
+    assert table.rows == [["reference", est.key, est.unit, f"{est.initial:.4g}",
+                           f"{est.value:.4g}", f"{est.low_95:.3g} – {est.high_95:.3g}",
+                           est.verdict]]
+    assert lines[-3].startswith("rms dB before: nomat ") and "not validation" in lines[-1]
     params = tmp_path / "start.toml"
     from importlib import resources
 

@@ -6,8 +6,9 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated
 
 import typer
 from rich.text import Text
@@ -43,17 +44,6 @@ def _saved(path: Path) -> None:
     err_console.print(Text(f"saved {path}"), soft_wrap=True)
 
 
-def _print_analysis(result: Any) -> None:
-    say(*result.tables())
-    for name, s in result.to_dict()["sections"].items():
-        for p, pa in s["positions"].items():
-            if pa["repeatability"]["flagged"]:
-                warn(f"{name}/{p}: drops deviating > {pa['repeatability']['threshold_db']:g} dB "
-                     f"from the median: {', '.join(pa['repeatability']['flagged'])}")
-            if pa["clipped"]:
-                warn(f"{name}/{p}: clipped in {', '.join(pa['clipped_drops'])}")
-
-
 @app.command()
 def analyze(
     store: StoreOpt = DEFAULT_STORE,
@@ -82,7 +72,9 @@ def analyze(
 
         for sec in result.sections.values():
             _saved(save_band_levels(st.root, sec))
-    emit(result.to_dict(), json_out, lambda _d: _print_analysis(result))
+    emit(result.to_dict(), json_out, lambda _d: say(*result.tables()))
+    for w in [] if json_out else result.warnings():
+        warn(w)
 
 
 @app.command(name="il")
@@ -118,29 +110,10 @@ def il_command(
         from dropkit.store.tables import save_insertion_loss
 
         _saved(save_insertion_loss(st.root, result))
-    if csv_out is not None:
-        _write_csv(result.to_csv_rows(), csv_out)
+    if csv_out == "-":
+        result.to_csv(sys.stdout)
+        sys.stdout.flush()
+    elif csv_out is not None:
+        say(f"wrote {result.to_csv(csv_out)} rows to {csv_out}")
     else:
         emit(result.to_dict(), json_out, lambda _d: say(*result.tables()))
-
-
-def _write_csv(rows: list[dict[str, Any]], target: str) -> None:
-    """The IL rows as CSV to the file ``target``, or to stdout for ``-``."""
-    import csv
-    import sys
-
-    def write(fh: Any) -> None:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]), lineterminator="\n")
-        w.writeheader()
-        w.writerows(rows)
-
-    if target == "-":
-        write(sys.stdout)
-        sys.stdout.flush()
-        return
-    try:
-        with open(target, "w", newline="", encoding="utf-8") as fh:
-            write(fh)
-    except OSError as exc:
-        raise DropkitError(f"{target}: cannot write CSV: {exc.strerror or exc}") from None
-    say(f"wrote {len(rows)} rows to {target}")

@@ -6,7 +6,7 @@ A thin layer over :func:`dropkit.studies.calibrate.calibrate_campaign`.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated
 
 import typer
 
@@ -23,28 +23,6 @@ from dropkit.cli.app import (
 )
 from dropkit.cli.output import say
 from dropkit.studies.engine import default_workers
-from dropkit.tables import Table
-
-
-def _summary(d: dict[str, Any], result: Any) -> None:
-    say(Table("calibrated parameters", ["stage", "parameter", "unit", "shipped", "calibrated",
-                                          "95 % interval", "verdict"],
-                [[s.name, e.key, e.unit, f"{e.initial:.4g}", f"{e.value:.4g}",
-                  f"{e.low_95:.3g} – {e.high_95:.3g}", e.verdict]
-                 for s in result.stages for e in s.estimates]))
-    for s in result.stages:
-        for a, b, c in s.trade_offs:
-            say(f"{s.name}: {a} and {b} trade off (correlation {c:+.2f})")
-        say(f"{s.name}: chi2 {s.chi2_before:.1f} -> {s.chi2_after:.1f} over {s.n_residuals} "
-            f"residuals; condition number {s.condition_number:.3g}")
-    for when in ("before", "after"):
-        parts = [f"{sec} " + ", ".join(f"{p} {v:.2f}" for p, v in pos.items())
-                 for sec, pos in result.rms_db[when].items()]
-        say(f"rms dB {when}: " + "; ".join(parts))
-    say("Agreement on the drops used for the fit is not validation: check the leave-one-drop-out "
-        "shifts (--json) or a second campaign.")
-    say(f"written: {d['out']} (reference section and mat) and {d['out_treated']} (treated "
-        "section)")
 
 
 @app.command()
@@ -81,6 +59,7 @@ def calibrate(
     from dropkit.studies.calibrate import (
         CalibrationSpec,
         calibrate_campaign,
+        calibration_summary,
         evaluation_budget,
         parse_band_range,
         parse_bounds,
@@ -102,4 +81,6 @@ def calibrate(
             workers=workers,
             on_evaluations=lambda n, best: tick(advance=n, description=f", best chi2 {best:.1f}"))
     d = result.to_dict() | {"out": str(paths[0]), "out_treated": str(paths[1])}
-    emit(d, json_out, lambda d: _summary(d, result))
+    emit(d, json_out, lambda d: say(
+        *calibration_summary(result), f"written: {d['out']} (reference section and mat) and "
+        f"{d['out_treated']} (treated section)"))

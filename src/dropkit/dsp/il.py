@@ -15,7 +15,8 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from pathlib import Path
+from typing import Any, TextIO
 
 import numpy as np
 from scipy.special import stdtrit
@@ -193,6 +194,24 @@ class InsertionLoss:
                     "treated_level_db": _num(v.treated_level_db[i]),
                 })
         return rows
+
+
+    def to_csv(self, target: str | Path | TextIO) -> int:
+        """Write :meth:`to_csv_rows` as CSV (UTF-8, a header row) to a path or an open text
+        file; returns the number of rows."""
+        import csv
+
+        rows = self.to_csv_rows()
+        if not isinstance(target, str | Path):
+            w = csv.DictWriter(target, fieldnames=list(rows[0]), lineterminator="\n")
+            w.writeheader()
+            w.writerows(rows)
+            return len(rows)
+        try:
+            with open(target, "w", newline="", encoding="utf-8") as fh:
+                return self.to_csv(fh)
+        except OSError as exc:
+            raise AnalysisError(f"{target}: cannot write CSV: {exc.strerror or exc}") from None
 
 
 def _num(v: float) -> float | str:

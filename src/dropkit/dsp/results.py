@@ -365,6 +365,19 @@ class CampaignAnalysis:
                 notes=[UNRELIABLE_NOTE]))
         return out
 
+    def warnings(self) -> list[str]:
+        """Per section and position: drops off the median (repeatability) and clipped drops."""
+        out = []
+        for name, s in self.sections.items():
+            for p, pa in s.positions.items():
+                rep = pa.repeatability
+                if rep.flagged:
+                    out.append(f"{name}/{p}: drops deviating > {rep.threshold_db:g} dB from the "
+                               f"median: {', '.join(rep.flagged)}")
+                if pa.clipped:
+                    out.append(f"{name}/{p}: clipped in {', '.join(pa.clipped_drops)}")
+        return out
+
     def to_dict(self) -> dict[str, Any]:
         recs = [r.to_dict() for s in self.sections.values() for r in s.recordings]
         return {

@@ -621,3 +621,29 @@ def calibrate_campaign(store: Any, spec: CalibrationSpec, out: str | Path, *,
     }
     return result, write_calibrated_params(result, out, params_path=spec.params_path,
                                            header=header)
+
+
+def calibration_summary(result: CalibrationResult) -> list[Any]:
+    """What ``dropkit calibrate`` prints (:class:`dropkit.tables.Table` and lines): the estimates
+    with their 95 % intervals and verdicts, trade-offs, χ² and conditioning per stage, and the
+    rms level error before and after."""
+    from dropkit.tables import Table
+
+    out: list[Any] = [Table(
+        "calibrated parameters",
+        ["stage", "parameter", "unit", "shipped", "calibrated", "95 % interval", "verdict"],
+        [[s.name, e.key, e.unit, f"{e.initial:.4g}", f"{e.value:.4g}",
+          f"{e.low_95:.3g} – {e.high_95:.3g}", e.verdict]
+         for s in result.stages for e in s.estimates])]
+    for s in result.stages:
+        out += [f"{s.name}: {a} and {b} trade off (correlation {c:+.2f})"
+                for a, b, c in s.trade_offs]
+        out.append(f"{s.name}: chi2 {s.chi2_before:.1f} -> {s.chi2_after:.1f} over "
+                   f"{s.n_residuals} residuals; condition number {s.condition_number:.3g}")
+    for when in ("before", "after"):
+        parts = [f"{sec} " + ", ".join(f"{p} {v:.2f}" for p, v in pos.items())
+                 for sec, pos in result.rms_db[when].items()]
+        out.append(f"rms dB {when}: " + "; ".join(parts))
+    out.append("Agreement on the drops used for the fit is not validation: check the "
+               "leave-one-drop-out shifts (--json) or a second campaign.")
+    return out
