@@ -210,7 +210,7 @@ def test_report_fail_on_sets_exit_code(store_dir: Path, tmp_path: Path) -> None:
 
 def test_make_demo_store_is_the_cli_default() -> None:
     """After `make demo`, `dropkit ls` (no --store) reads the demo's store."""
-    from dropkit.cli.app import DEFAULT_STORE
+    from dropkit.cli.opts import DEFAULT_STORE
 
     make = (REPO / "Makefile").read_text()
     store = re.search(r"^STORE\s*\?=\s*(\S+)", make, flags=re.M).group(1)

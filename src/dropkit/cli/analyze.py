@@ -13,22 +13,8 @@ from typing import Annotated
 import typer
 from rich.text import Text
 
-from dropkit.cli.app import (
-    DEFAULT_STORE,
-    AveragingOpt,
-    ExcludeOpt,
-    JsonOpt,
-    LengthOpt,
-    MethodOpt,
-    PreOpt,
-    ReferenceOpt,
-    StoreOpt,
-    TreatedOpt,
-    app,
-    emit,
-    err_console,
-    progress,
-)
+from dropkit.cli import opts
+from dropkit.cli.app import app, emit, err_console, progress
 from dropkit.cli.output import say, warn
 from dropkit.errors import DropkitError
 
@@ -46,15 +32,15 @@ def _saved(path: Path) -> None:
 
 @app.command()
 def analyze(
-    store: StoreOpt = DEFAULT_STORE,
+    store: opts.StoreOpt = opts.DEFAULT_STORE,
     section: SectionOpt = None,
-    exclude: ExcludeOpt = None,
-    method: MethodOpt = "fft",
-    averaging: AveragingOpt = "energy",
-    pre: PreOpt = None,
-    length: LengthOpt = None,
+    exclude: opts.ExcludeOpt = None,
+    method: opts.MethodOpt = "fft",
+    averaging: opts.AveragingOpt = "energy",
+    pre: opts.PreOpt = None,
+    length: opts.LengthOpt = None,
     save: SaveOpt = False,
-    json_out: JsonOpt = False,
+    json_out: opts.JsonOpt = False,
 ) -> None:
     """Impacts, peak table (Table 2) and one-third-octave levels per recording and section."""
     from dropkit.dsp import WindowSpec, analyze_campaign
@@ -79,18 +65,18 @@ def analyze(
 
 @app.command(name="il")
 def il_command(
-    store: StoreOpt = DEFAULT_STORE,
-    reference: ReferenceOpt = None,
-    treated: TreatedOpt = None,
-    exclude: ExcludeOpt = None,
-    method: MethodOpt = "fft",
-    averaging: AveragingOpt = "energy",
-    pre: PreOpt = None,
-    length: LengthOpt = None,
+    store: opts.StoreOpt = opts.DEFAULT_STORE,
+    reference: opts.ReferenceOpt = None,
+    treated: opts.TreatedOpt = None,
+    exclude: opts.ExcludeOpt = None,
+    method: opts.MethodOpt = "fft",
+    averaging: opts.AveragingOpt = "energy",
+    pre: opts.PreOpt = None,
+    length: opts.LengthOpt = None,
     csv_out: Annotated[str | None, typer.Option(
         "--csv", metavar="FILE", help="Write the IL table as CSV to FILE ('-': stdout).")] = None,
     save: SaveOpt = False,
-    json_out: JsonOpt = False,
+    json_out: opts.JsonOpt = False,
 ) -> None:
     """Insertion loss L_reference − L_treated per band and position, with its 95 % interval."""
     from dropkit.dsp import WindowSpec, campaign_insertion_loss, campaign_sections

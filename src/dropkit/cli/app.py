@@ -7,7 +7,6 @@ import os
 import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from pathlib import Path
 from typing import Annotated, Any
 
 import click
@@ -16,11 +15,7 @@ from typer.core import TyperGroup
 
 from dropkit.cli.output import console, err_console, error, set_plain
 from dropkit.errors import DropkitError
-from dropkit.options import Averaging, Method, parse_pairs
-
-#: where the store lives when neither --store nor DROPKIT_STORE says otherwise (``make demo``
-#: writes the same folder, so ``dropkit ls`` works after it)
-DEFAULT_STORE = Path("dropkit-store")
+from dropkit.options import parse_pairs
 
 #: ``dropkit --help`` lists the commands in the order of a campaign; others follow, sorted
 WORKFLOW_ORDER = ("ingest", "ls", "show", "verify", "analyze", "il", "simulate", "receptance",
@@ -54,34 +49,6 @@ app = typer.Typer(
     rich_markup_mode=None,
     context_settings={"help_option_names": ["-h", "--help"]},
 )
-
-# -- shared options (defined once) ------------------------------------------------------------
-StoreOpt = Annotated[Path, typer.Option(
-    "--store", envvar="DROPKIT_STORE", help="Store folder (env DROPKIT_STORE).", show_default=True)]
-JsonOpt = Annotated[bool, typer.Option("--json", help="Print machine-readable JSON on stdout.")]
-MethodOpt = Annotated[Method, typer.Option(
-    "--method", help="Band method: FFT band summation or the IEC 61260-1 filter bank.")]
-AveragingOpt = Annotated[Averaging, typer.Option(
-    "--averaging", help="Mean over drops: of the energies, or of the dB values.")]
-PreOpt = Annotated[float | None, typer.Option(
-    "--pre", help="Event window pre-trigger before the first onset [s] (default 0.05).")]
-LengthOpt = Annotated[float | None, typer.Option(
-    "--length", help="Event window length [s] (default 1.0).")]
-ExcludeOpt = Annotated[list[str] | None, typer.Option(
-    "--exclude", help="Recording id to leave out (repeatable).")]
-ParamsOpt = Annotated[Path | None, typer.Option(
-    "--params", help="TOML parameter set (default: paper Table 1).")]
-MatOpt = Annotated[bool | None, typer.Option(
-    "--mat/--no-mat", help="Insert the ballast mat above the base / remove it (default: the "
-                           "stack as the parameters list it, stack.layers).")]
-ReferenceOpt = Annotated[str | None, typer.Option(
-    "--reference", help="Reference section (default: manifest).")]
-TreatedOpt = Annotated[str | None, typer.Option(
-    "--treated", help="Treated section (default: manifest).")]
-SetOpt = Annotated[list[str] | None, typer.Option(
-    "--set", help="Override a parameter: section.key=value, e.g. pad.stiffness_n_m=1e8 "
-                  "(repeatable).")]
-
 
 def print_json(obj: Any) -> None:
     """Write ``obj`` as JSON to stdout (no rich markup, stable key order)."""
@@ -154,5 +121,5 @@ def _root(
     set_plain(plain)
 
 
-__all__ = ["DEFAULT_STORE", "app", "console", "emit", "err_console", "overrides", "print_json",
-           "progress", "show_progress"]
+__all__ = ["app", "console", "emit", "err_console", "overrides", "print_json", "progress",
+           "show_progress"]

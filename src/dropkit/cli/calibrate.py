@@ -10,26 +10,17 @@ from typing import Annotated
 
 import typer
 
-from dropkit.cli.app import (
-    DEFAULT_STORE,
-    JsonOpt,
-    ParamsOpt,
-    ReferenceOpt,
-    StoreOpt,
-    TreatedOpt,
-    app,
-    emit,
-    progress,
-)
+from dropkit.cli import opts
+from dropkit.cli.app import app, emit, progress
 from dropkit.cli.output import say
 from dropkit.studies.engine import default_workers
 
 
 @app.command()
 def calibrate(
-    store: StoreOpt = DEFAULT_STORE,
-    reference: ReferenceOpt = None,
-    treated: TreatedOpt = None,
+    store: opts.StoreOpt = opts.DEFAULT_STORE,
+    reference: opts.ReferenceOpt = None,
+    treated: opts.TreatedOpt = None,
     fit: Annotated[list[str] | None, typer.Option(
         help="Parameter key to fit (repeatable; default: both stages).")] = None,
     fix: Annotated[list[str] | None, typer.Option(
@@ -42,7 +33,7 @@ def calibrate(
         help="Fitted band range LOW:HIGH, Hz (nominal centres).")] = "16:630",
     starts: Annotated[int, typer.Option(help="Number of starts.")] = 6,
     seed: Annotated[int, typer.Option(help="Seed of the Latin-hypercube starts.")] = 0,
-    params_file: ParamsOpt = None,
+    params_file: opts.ParamsOpt = None,
     scheduler: Annotated[str | None, typer.Option(
         envvar="DROPKIT_SCHEDULER", help="Dask scheduler address (default: a local cluster).")
     ] = None,
@@ -50,7 +41,7 @@ def calibrate(
         help="Local worker processes (0: in this process).")] = default_workers(),
     out: Annotated[Path, typer.Option(help="Calibrated parameter file (TOML).")] = Path(
         "params.toml"),
-    json_out: JsonOpt = False,
+    json_out: opts.JsonOpt = False,
 ) -> None:
     """Fit the track model to the campaign: reference section first, then the mat."""
     from rich.progress import BarColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn

@@ -8,7 +8,8 @@ from typing import Annotated
 
 import typer
 
-from dropkit.cli.app import DEFAULT_STORE, StoreOpt, app
+from dropkit.cli import opts
+from dropkit.cli.app import app
 from dropkit.cli.output import say
 from dropkit.export import ExportFormat
 
@@ -23,7 +24,7 @@ def export_cmd(
                      "',' decimals.")] = "mat",
     out: Annotated[Path, typer.Option("--out", help="Folder to write into.")] = Path("export"),
     section: Annotated[str | None, typer.Option("--section", help="Only this section.")] = None,
-    store: StoreOpt = DEFAULT_STORE,
+    store: opts.StoreOpt = opts.DEFAULT_STORE,
 ) -> None:
     """Export recordings (SI units) for MATLAB, modal-analysis tools or spreadsheets."""
     from dropkit.export import export_store

@@ -7,7 +7,8 @@ from typing import Annotated
 
 import typer
 
-from dropkit.cli.app import DEFAULT_STORE, JsonOpt, StoreOpt, app, emit, progress
+from dropkit.cli import opts
+from dropkit.cli.app import app, emit, progress
 from dropkit.cli.output import error, say, warn
 from dropkit.errors import DropkitError
 from dropkit.options import parse_pairs
@@ -18,7 +19,7 @@ def ingest(
     files: Annotated[list[Path] | None, typer.Argument(
         help="Source files (CSV, LVM, MCAP).", show_default=False)] = None,
     manifest: Annotated[Path | None, typer.Option(help="Campaign manifest (TOML).")] = None,
-    store: StoreOpt = DEFAULT_STORE,
+    store: opts.StoreOpt = opts.DEFAULT_STORE,
     section: Annotated[str | None, typer.Option(
         help="Track section of FILE… (e.g. nomat; default 'default').")] = None,
     drop: Annotated[int | None, typer.Option(
@@ -43,7 +44,7 @@ def ingest(
     no_time_column: Annotated[bool, typer.Option(
         "--no-time-column",
         help="CSV: the first column is data, not time (give --fs or a header rate).")] = False,
-    json_out: JsonOpt = False,
+    json_out: opts.JsonOpt = False,
 ) -> None:
     """Ingest recordings into the store (FILE… or --manifest campaign.toml)."""
     from dropkit.ingest import file_hints
@@ -84,11 +85,11 @@ def ingest(
 
 @app.command("ls")
 def ls(
-    store: StoreOpt = DEFAULT_STORE,
+    store: opts.StoreOpt = opts.DEFAULT_STORE,
     section: Annotated[str | None, typer.Option(help="Only this section.")] = None,
     position: Annotated[str | None, typer.Option(
         help="Only recordings with this position.")] = None,
-    json_out: JsonOpt = False,
+    json_out: opts.JsonOpt = False,
 ) -> None:
     """List the recordings in the store."""
     from dropkit.store import Store
@@ -101,8 +102,8 @@ def ls(
 @app.command()
 def show(
     rec_id: Annotated[str, typer.Argument(metavar="ID", help="Recording id (or a prefix).")],
-    store: StoreOpt = DEFAULT_STORE,
-    json_out: JsonOpt = False,
+    store: opts.StoreOpt = opts.DEFAULT_STORE,
+    json_out: opts.JsonOpt = False,
 ) -> None:
     """Show one recording: channels, flags, provenance."""
     from dropkit.store import Store
@@ -113,11 +114,11 @@ def show(
 
 @app.command()
 def verify(
-    store: StoreOpt = DEFAULT_STORE,
+    store: opts.StoreOpt = opts.DEFAULT_STORE,
     repair: Annotated[bool, typer.Option(
         "--repair", help="Remove orphans of interrupted ingests; rebuild damaged Parquet files "
                          "from the raw zone.")] = False,
-    json_out: JsonOpt = False,
+    json_out: opts.JsonOpt = False,
 ) -> None:
     """Re-hash every raw and Parquet file; report mismatches and orphans."""
     from dropkit.store import Store

@@ -9,7 +9,8 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from dropkit.cli.app import JsonOpt, MatOpt, ParamsOpt, SetOpt, app, emit, overrides, progress
+from dropkit.cli import opts
+from dropkit.cli.app import app, emit, overrides, progress
 from dropkit.cli.output import say
 from dropkit.errors import ModelError
 from dropkit.tables import Col, Table
@@ -25,21 +26,21 @@ DEFAULT_N_FREQ = 2000
 
 @app.command()
 def receptance(
-    params: ParamsOpt = None,
-    mat: MatOpt = None,
+    params: opts.ParamsOpt = None,
+    mat: opts.MatOpt = None,
     at: Annotated[str, typer.Option(
         help="Driving point: midspan | sleeper | a position in m.")] = "midspan",
     modes: Annotated[int | None, typer.Option(
         help="Modal superposition with N modes (default: direct FE).")] = None,
     residual: Annotated[bool, typer.Option(
         "--residual", help="Add the truncated modes' static flexibility.")] = False,
-    sets: SetOpt = None,
+    sets: opts.SetOpt = None,
     fmin: Annotated[float, typer.Option(help="Lowest frequency, Hz.")] = DEFAULT_FMIN_HZ,
     fmax: Annotated[float, typer.Option(help="Highest frequency, Hz.")] = DEFAULT_FMAX_HZ,
     n: Annotated[int, typer.Option(help="Number of log-spaced frequencies.")] = DEFAULT_N_FREQ,
     plot: Annotated[Path | None, typer.Option(
         help="Write magnitude and phase to FILE.png.")] = None,
-    json_out: JsonOpt = False,
+    json_out: opts.JsonOpt = False,
 ) -> None:
     """Driving-point receptance of the rail, magnitude and phase (e^{iωt}: Im H ≤ 0).
 

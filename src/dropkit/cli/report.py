@@ -7,17 +7,8 @@ from typing import Annotated
 
 import typer
 
-from dropkit.cli.app import (
-    DEFAULT_STORE,
-    ExcludeOpt,
-    JsonOpt,
-    LengthOpt,
-    PreOpt,
-    StoreOpt,
-    app,
-    emit,
-    progress,
-)
+from dropkit.cli import opts
+from dropkit.cli.app import app, emit, progress
 from dropkit.cli.output import say, warn
 from dropkit.options import FailOn, ReportStatus
 
@@ -30,7 +21,7 @@ Name = Annotated[str | None, typer.Option(help="Name for the sign-off block.")]
 
 @app.command("report")
 def report_cmd(
-    store: StoreOpt = DEFAULT_STORE,
+    store: opts.StoreOpt = opts.DEFAULT_STORE,
     reference: Annotated[str | None, typer.Option(
         help="Reference section (default: the manifest's reference_section).")] = None,
     treated: Annotated[str | None, typer.Option(
@@ -58,9 +49,9 @@ def report_cmd(
     approved: Name = None,
     number: Annotated[str | None, typer.Option(help="Report number.")] = None,
     revision: Annotated[str | None, typer.Option(help="Report revision.")] = None,
-    exclude: ExcludeOpt = None,
-    pre: PreOpt = None,
-    length: LengthOpt = None,
+    exclude: opts.ExcludeOpt = None,
+    pre: opts.PreOpt = None,
+    length: opts.LengthOpt = None,
     export_data: Annotated[Path | None, typer.Option(
         help="Also write the template data (data.json, figures/) to this folder.")] = None,
     study: Annotated[str | None, typer.Option(
@@ -69,7 +60,7 @@ def report_cmd(
     params: Annotated[Path | None, typer.Option(
         "--params", help="Calibrated parameter file (dropkit calibrate --out): simulate the "
                          "prediction with it and add the model calibration section.")] = None,
-    json_out: JsonOpt = False,
+    json_out: opts.JsonOpt = False,
 ) -> None:
     """Write the sign-off PDF: measured vs predicted insertion loss, 0–FMAX Hz."""
     from rich.progress import SpinnerColumn, TextColumn, TimeElapsedColumn

@@ -11,18 +11,8 @@ from typing import Annotated, Any
 
 import typer
 
-from dropkit.cli.app import (
-    DEFAULT_STORE,
-    JsonOpt,
-    MatOpt,
-    ParamsOpt,
-    SetOpt,
-    StoreOpt,
-    app,
-    emit,
-    overrides,
-    progress,
-)
+from dropkit.cli import opts
+from dropkit.cli.app import app, emit, overrides, progress
 from dropkit.cli.output import say
 from dropkit.errors import DropkitError
 from dropkit.tables import Col, Table
@@ -69,21 +59,21 @@ def _print_summary(d: dict[str, Any], stored: Any, store: Path) -> None:
 
 @app.command()
 def simulate(
-    params_file: ParamsOpt = None,
-    mat: MatOpt = None,
-    set_: SetOpt = None,
+    params_file: opts.ParamsOpt = None,
+    mat: opts.MatOpt = None,
+    set_: opts.SetOpt = None,
     duration: Annotated[float, typer.Option(
         help="Record length incl. pre-trigger [s].")] = DEFAULT_DURATION_S,
     pre_trigger: Annotated[float, typer.Option(
         help="Record time before the first contact [s].")] = DEFAULT_PRE_TRIGGER_S,
-    store: StoreOpt = DEFAULT_STORE,
+    store: opts.StoreOpt = opts.DEFAULT_STORE,
     section: Annotated[str | None, typer.Option(
         help="Section name (default sim-mat / sim-nomat; other stacks add their other layers, "
              "e.g. sim-nomat-deck).")] = None,
     drop: Annotated[int, typer.Option(help="Drop number in the section.")] = 1,
     no_store: Annotated[bool, typer.Option(
         "--no-store", help="Only simulate; do not write to the store.")] = False,
-    json_out: JsonOpt = False,
+    json_out: opts.JsonOpt = False,
 ) -> None:
     """Simulate one wheelset drop (modal wheel–track model) and store it as a recording.
 

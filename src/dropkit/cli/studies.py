@@ -8,18 +8,8 @@ from typing import Annotated, Any
 import typer
 from rich.text import Text
 
-from dropkit.cli.app import (
-    DEFAULT_STORE,
-    JsonOpt,
-    ParamsOpt,
-    SetOpt,
-    StoreOpt,
-    app,
-    emit,
-    err_console,
-    overrides,
-    show_progress,
-)
+from dropkit.cli import opts
+from dropkit.cli.app import app, emit, err_console, overrides, show_progress
 from dropkit.cli.output import say
 from dropkit.studies.spec import SimSettings
 
@@ -43,9 +33,9 @@ def _run_options(json_out: bool) -> dict[str, Any]:
 @app.command()
 def montecarlo(
     n: Annotated[int, typer.Option("--n", help="Number of samples (one drop per section each).")],
-    store: StoreOpt = DEFAULT_STORE,
-    params_file: ParamsOpt = None,
-    set_: SetOpt = None,
+    store: opts.StoreOpt = opts.DEFAULT_STORE,
+    params_file: opts.ParamsOpt = None,
+    set_: opts.SetOpt = None,
     cov: Annotated[list[str] | None, typer.Option(
         help="Vary a parameter: section.key=CoV (mean-one log-normal; repeatable).")] = None,
     per_support: Annotated[bool, typer.Option(
@@ -73,7 +63,7 @@ def montecarlo(
         help="Measured treated section (default: manifest).")] = None,
     duration: DurationOpt = 1.3,
     length: LengthOpt = 1.0,
-    json_out: JsonOpt = False,
+    json_out: opts.JsonOpt = False,
 ) -> None:
     """Monte Carlo of track variability: predicted IL p5/p50/p95 per position and band."""
     from dropkit.studies.montecarlo import run_montecarlo
@@ -103,14 +93,14 @@ def sweep(
     position: Annotated[str, typer.Option(help="Position of the chart and the target.")] = "rail",
     out: Annotated[Path, typer.Option(
         help="Design chart (SVG; a PNG is written next to it).")] = Path("sweep.svg"),
-    store: StoreOpt = DEFAULT_STORE,
-    params_file: ParamsOpt = None,
-    set_: SetOpt = None,
+    store: opts.StoreOpt = opts.DEFAULT_STORE,
+    params_file: opts.ParamsOpt = None,
+    set_: opts.SetOpt = None,
     workers: WorkersOpt = None,
     scheduler: SchedulerOpt = None,
     duration: DurationOpt = 1.3,
     length: LengthOpt = 1.0,
-    json_out: JsonOpt = False,
+    json_out: opts.JsonOpt = False,
 ) -> None:
     """Design sweep: IL and metrics on a grid of one or two parameters, with a design chart."""
     from dropkit.studies.chart import write_chart
