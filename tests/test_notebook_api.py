@@ -126,6 +126,12 @@ def test_receptance_plot() -> None:
     mag, phase = receptance(r, phase=True)  # what `dropkit receptance --plot` writes
     np.testing.assert_array_equal(mag.lines[0].get_ydata(), r.magnitude_m_per_n)
     np.testing.assert_array_equal(phase.lines[0].get_ydata(), -r.phase_deg)
+    from dropkit.tables import receptance_summary
+
+    table, static = receptance_summary(r, 0.5)  # what `dropkit receptance` prints
+    assert [float(row[1]) for row in table.rows] == pytest.approx(r.peaks_hz, abs=0.05)
+    assert "direct FE, 30 frequencies in 0.50 s" in table.title
+    assert static == f"static-end |H(20 Hz)| = {r.magnitude_m_per_n[0]:.3e} m/N"
 
 
 def test_dir_lists_the_entry_points() -> None:

@@ -11,7 +11,7 @@ it). Cells are plain text or :class:`rich.text.Text`, never parsed as markup, so
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -75,3 +75,41 @@ class Table:
         for r in self.rows:
             table.add_row(*(c if isinstance(c, Text) else Text(str(c)) for c in r))
         return Group(table, *(Text(n, style="dim") for n in self.notes))
+
+
+# -- results of dropkit.sim (its types stay free of presentation) ------------------------------
+def simulation_summary(d: Mapping[str, Any]) -> list[Table | str]:
+    """What ``dropkit simulate`` prints of a simulated drop's ``to_dict()``
+    (:func:`dropkit.sim.drop.simulate_drop`): the impacts (onset, peak force, peak accelerations)
+    and the peaks of the whole record."""
+    peaks = d["impact_peaks_m_s2"]
+    return [
+        Table(f"simulated drop on {' / '.join(d['layers'])}: {d['n_impacts']} impacts, first "
+              f"bounce {d['first_bounce_mm']:.2f} mm ({d['n_modes']} modes, "
+              f"{d['runtime_s']:.2f} s)",
+              [Col(c, True) for c in ("impact", "onset [s]", "peak force [kN]",
+                                      *(f"{p} [m/s²]" for p in peaks))],
+              [[str(i + 1), f"{imp['t_s']:.4f}", f"{imp['peak_force_n'] / 1e3:.1f}",
+                *(f"{v[i]:.1f}" if p == "rail" else f"{v[i]:.2f}" for p, v in peaks.items())]
+               for i, imp in enumerate(d["impacts"])]),
+        f"{d['n_contacts']} contact episodes; impacts are separated by flights above "
+        f"{d['min_flight_mm']:g} mm",
+        f"peaks: rail {d['peak_rail_m_s2']:.1f}, sleeper {d['peak_sleeper_m_s2']:.2f}, ballast "
+        f"{d['peak_ballast_m_s2']:.2f} m/s²; base force {d['peak_base_force_n'] / 1e3:.2f} kN"]
+
+
+def receptance_summary(r: Any, runtime_s: float) -> list[Table | str]:
+    """What ``dropkit receptance`` prints of a :func:`dropkit.sim.receptance.receptance` result:
+    |H| and phase at each peak (nearest grid point), and the static end."""
+    import numpy as np
+
+    how = "direct FE" if r.method == "direct" else f"modal, {r.n_modes} modes"
+    how += " + residual" if r.residual else ""
+    rows = []
+    for i, fp in enumerate(r.peaks_hz, start=1):
+        k = int(np.argmin(np.abs(r.freq_hz - fp)))
+        rows.append([str(i), f"{fp:.1f}", f"{r.magnitude_m_per_n[k]:.3e}", f"{r.phase_deg[k]:.1f}"])
+    return [Table(f"receptance at {r.at} (x = {r.x_m:g} m), {' / '.join(r.layers)}, {how}, "
+                  f"{len(r.freq_hz)} frequencies in {runtime_s:.2f} s",
+                  [Col(c, True) for c in ("peak", "f [Hz]", "|H| [m/N]", "phase [deg]")], rows),
+            f"static-end |H({r.freq_hz[0]:g} Hz)| = {r.magnitude_m_per_n[0]:.3e} m/N"]

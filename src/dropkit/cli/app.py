@@ -1,4 +1,5 @@
-"""The typer application, the shared options, and the one place domain errors are caught."""
+"""The typer application, the output helpers of every command, and the one place domain errors
+are caught."""
 
 from __future__ import annotations
 
@@ -49,6 +50,7 @@ app = typer.Typer(
     rich_markup_mode=None,
     context_settings={"help_option_names": ["-h", "--help"]},
 )
+
 
 def print_json(obj: Any) -> None:
     """Write ``obj`` as JSON to stdout (no rich markup, stable key order)."""

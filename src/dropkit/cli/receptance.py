@@ -13,7 +13,7 @@ from dropkit.cli import opts
 from dropkit.cli.app import app, emit, overrides, progress
 from dropkit.cli.output import say
 from dropkit.errors import ModelError
-from dropkit.tables import Col, Table
+from dropkit.tables import receptance_summary
 
 if TYPE_CHECKING:
     from dropkit.sim.receptance import Receptance
@@ -68,25 +68,8 @@ def receptance(
     runtime = time.perf_counter() - t0
     if plot is not None:
         _plot(r, plot)
-    emit({**r.to_dict(), "runtime_s": round(runtime, 4)}, json_out, lambda _d: _table(r, runtime))
-
-
-def _table(r: Receptance, runtime_s: float) -> None:
-    import numpy as np
-
-    how = "direct FE" if r.method == "direct" else f"modal, {r.n_modes} modes"
-    if r.residual:
-        how += " + residual"
-    title = (f"receptance at {r.at} (x = {r.x_m:g} m), {' / '.join(r.layers)}, {how}, "
-             f"{len(r.freq_hz)} frequencies in {runtime_s:.2f} s")
-    rows = []
-    for i, fp in enumerate(r.peaks_hz, start=1):
-        k = int(np.argmin(np.abs(r.freq_hz - fp)))
-        rows.append([str(i), f"{fp:.1f}", f"{r.magnitude_m_per_n[k]:.3e}",
-                     f"{r.phase_deg[k]:.1f}"])
-    say(Table(title, [Col(c, True) for c in ("peak", "f [Hz]", "|H| [m/N]", "phase [deg]")],
-              rows))
-    say(f"static-end |H({r.freq_hz[0]:g} Hz)| = {r.magnitude_m_per_n[0]:.3e} m/N")
+    emit({**r.to_dict(), "runtime_s": round(runtime, 4)}, json_out,
+         lambda _d: say(*receptance_summary(r, runtime)))
 
 
 def _plot(r: Receptance, path: Path) -> None:

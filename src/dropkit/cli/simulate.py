@@ -5,9 +5,7 @@ A thin layer over :func:`dropkit.sim.drop.simulate_drop` and :meth:`dropkit.stor
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated
 
 import typer
 
@@ -15,7 +13,7 @@ from dropkit.cli import opts
 from dropkit.cli.app import app, emit, overrides, progress
 from dropkit.cli.output import say
 from dropkit.errors import DropkitError
-from dropkit.tables import Col, Table
+from dropkit.tables import simulation_summary
 
 #: default record length, s: the DSP's default event window (dropkit.dsp.window: 0.05 s before
 #: and 1.0 s from the first onset) must fit after the default pre-trigger without padding:
@@ -23,38 +21,6 @@ from dropkit.tables import Col, Table
 DEFAULT_DURATION_S = 1.3
 #: default pre-trigger, s (record time before the first contact; > the DSP's 0.05 s)
 DEFAULT_PRE_TRIGGER_S = 0.1
-
-
-def source_bytes(params: Any, settings: dict[str, Any]) -> bytes:
-    """Canonical JSON (sorted keys, no spaces) of the parameter set and the run settings.
-
-    This is what the store keeps in its raw zone and hashes: the same parameters with the
-    same settings (mat, duration, section, drop, …) are one source; anything else is another.
-    """
-    doc = {"params": params.to_dict(), "simulation": settings}
-    return json.dumps(doc, sort_keys=True, separators=(",", ":"), allow_nan=False).encode()
-
-
-def _print_summary(d: dict[str, Any], stored: Any, store: Path) -> None:
-    head = (f"simulated drop on {' / '.join(d['layers'])}: {d['n_impacts']} "
-            f"impacts, first bounce {d['first_bounce_mm']:.2f} mm "
-            f"({d['n_modes']} modes, {d['runtime_s']:.2f} s)")
-    peaks = d["impact_peaks_m_s2"]
-    say(Table(head, [Col(c, True) for c in ("impact", "onset [s]", "peak force [kN]",
-                                               *(f"{p} [m/s²]" for p in peaks))],
-                [[str(i + 1), f"{imp['t_s']:.4f}", f"{imp['peak_force_n'] / 1e3:.1f}",
-                  *(f"{v[i]:.1f}" if p == "rail" else f"{v[i]:.2f}" for p, v in peaks.items())]
-                 for i, imp in enumerate(d["impacts"])]))
-    say(f"{d['n_contacts']} contact episodes; impacts are separated by flights above "
-        f"{d['min_flight_mm']:g} mm")
-    say(f"peaks: rail {d['peak_rail_m_s2']:.1f}, sleeper {d['peak_sleeper_m_s2']:.2f}, "
-        f"ballast {d['peak_ballast_m_s2']:.2f} m/s²; base force "
-        f"{d['peak_base_force_n'] / 1e3:.2f} kN")
-    if stored is not None:
-        say(f"stored in {store}: {stored.id} ({stored.status}) section {stored.section} "
-            f"drop {stored.drop}")
-    else:
-        say("not stored (--no-store)")
 
 
 @app.command()
@@ -92,6 +58,7 @@ def simulate(
     d, stored = sim.to_dict(), None
     if not no_store:
         from dropkit.store import Store
+        from dropkit.store.jsonable import dumps
 
         meta = sim.recording.meta
         settings = {k: meta[k] for k in ("mat", "layers", "basis", "dt_s", "pre_trigger_s",
@@ -101,9 +68,13 @@ def simulate(
         stored = Store(store).add(
             sim.recording, section=sec, drop=drop,
             source_name=f"simulate:{sec}:{drop}:{meta['params_hash'][:12]}",
-            source_bytes=source_bytes(params, settings),
+            # canonical JSON: the same parameters with the same settings are one source
+            source_bytes=dumps({"params": params.to_dict(), "simulation": settings}).encode(),
         )
         if not stored.ok:
             raise DropkitError(f"store: {stored.error}")
         d["stored"] = stored.to_dict()
-    emit(d, json_out, lambda d: _print_summary(d, stored, store))
+    where = "not stored (--no-store)" if stored is None else (
+        f"stored in {store}: {stored.id} ({stored.status}) section {stored.section} drop "
+        f"{stored.drop}")
+    emit(d, json_out, lambda d: say(*simulation_summary(d), where))
