@@ -1,7 +1,4 @@
-"""`dropkit calibrate`: fit the track model to the campaign in the store.
-
-A thin layer over :func:`dropkit.studies.calibrate.calibrate_campaign`.
-"""
+"""`dropkit calibrate`: a thin layer over :func:`dropkit.studies.calibrate.calibrate_campaign`."""
 
 from __future__ import annotations
 
@@ -47,31 +44,24 @@ def calibrate(
     from rich.progress import BarColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
     from dropkit.options import parse_numbers
-    from dropkit.studies.calibrate import (
-        CalibrationSpec,
-        calibrate_campaign,
-        calibration_summary,
-        evaluation_budget,
-        parse_band_range,
-        parse_bounds,
-        parse_prior,
-    )
+    from dropkit.studies import calibrate as cal
 
-    spec = CalibrationSpec(
+    spec = cal.CalibrationSpec(
         fit=tuple(fit or ()), fixed=parse_numbers(fix, option="--fix"),
-        priors=dict(parse_prior(p) for p in prior or ()),
-        bounds=dict(parse_bounds(b) for b in bounds or ()), bands_hz=parse_band_range(bands),
-        starts=starts, seed=seed, params_path=str(params_file) if params_file else None,
+        priors=dict(cal.parse_prior(p) for p in prior or ()),
+        bounds=dict(cal.parse_bounds(b) for b in bounds or ()),
+        bands_hz=cal.parse_band_range(bands), starts=starts, seed=seed,
+        params_path=str(params_file) if params_file else None,
     )
-    with progress(json_out, "", evaluation_budget(spec),
+    with progress(json_out, "", cal.evaluation_budget(spec),
                   TextColumn("calibrating: {task.completed:.0f} of at most {task.total:.0f} "
                              "section evaluations{task.description}"), BarColumn(),
                   TimeElapsedColumn(), TextColumn("at most"), TimeRemainingColumn()) as tick:
-        result, paths = calibrate_campaign(
+        result, paths = cal.calibrate_campaign(
             store, spec, out, reference=reference, treated=treated, scheduler=scheduler,
             workers=workers,
             on_evaluations=lambda n, best: tick(advance=n, description=f", best chi2 {best:.1f}"))
     d = result.to_dict() | {"out": str(paths[0]), "out_treated": str(paths[1])}
     emit(d, json_out, lambda d: say(
-        *calibration_summary(result), f"written: {d['out']} (reference section and mat) and "
+        *cal.calibration_summary(result), f"written: {d['out']} (reference section and mat) and "
         f"{d['out_treated']} (treated section)"))

@@ -74,9 +74,8 @@ def ingest(
     failed = [r for r in results if r.status == "failed"]
     if json_out or len(results) > 1 or not failed:
         emit([r.to_dict() for r in results], json_out, lambda _d: say(ingest_table(results)))
-    for r in results:
-        for w in r.warnings if r.status == "ingested" else ():
-            warn(w)
+    for w in [w for r in results if r.status == "ingested" for w in r.warnings]:
+        warn(w)
     for r in failed:
         error(r.error or "")
     if failed:

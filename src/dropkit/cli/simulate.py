@@ -1,7 +1,5 @@
-"""`dropkit simulate`: one simulated wheelset drop, stored as a recording of a simulated section.
-
-A thin layer over :func:`dropkit.sim.drop.simulate_drop` and :meth:`dropkit.store.Store.add`.
-"""
+"""`dropkit simulate`: a thin layer over :func:`dropkit.sim.drop.simulate_drop` and
+:meth:`dropkit.store.Store.add` (the drop stored as a recording of a simulated section)."""
 
 from __future__ import annotations
 

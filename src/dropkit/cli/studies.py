@@ -24,10 +24,14 @@ LengthOpt = Annotated[float, typer.Option(
     "--length", help="Event window length of the band levels, s.")]
 
 
-def _run_options(json_out: bool) -> dict[str, Any]:
-    """The progress bar and the line naming the Dask client, on stderr (neither with --json)."""
-    return {"progress": show_progress() and not json_out, "console": err_console,
-            "on_client": None if json_out else lambda ci: err_console.print(Text(str(ci)))}
+def _common(json_out: bool, set_: list[str] | None, duration: float, length: float
+            ) -> tuple[Any, SimSettings, dict[str, Any]]:
+    """What both studies take from the options: the ``--set`` overrides, the simulation, and the
+    progress bar and the line naming the Dask client on stderr (neither with --json)."""
+    return (tuple(sorted(overrides(set_).items())),
+            SimSettings(duration_s=duration, window_length_s=length),
+            {"progress": show_progress() and not json_out, "console": err_console,
+             "on_client": None if json_out else lambda ci: err_console.print(Text(str(ci)))})
 
 
 @app.command()
@@ -69,16 +73,14 @@ def montecarlo(
     from dropkit.studies.montecarlo import run_montecarlo
     from dropkit.studies.spec import MonteCarloSpec, parse_cov
 
+    over, sim, run = _common(json_out, set_, duration, length)
     spec = MonteCarloSpec(
         n=n, seed=seed, covs=tuple(parse_cov(c) for c in cov or []), per_support=per_support,
         hanging_fraction=hanging, hanging_factor=hanging_factor,
-        drop_height_sd_m=drop_height_sd, paired=paired,
-        overrides=tuple(sorted(overrides(set_).items())),
-        sim=SimSettings(duration_s=duration, window_length_s=length))
+        drop_height_sd_m=drop_height_sd, paired=paired, overrides=over, sim=sim)
     result = run_montecarlo(
         spec, store=store, params_file=params_file, compare_with_store=compare_with_store,
-        reference=reference, treated=treated, workers=workers, scheduler=scheduler,
-        **_run_options(json_out))
+        reference=reference, treated=treated, workers=workers, scheduler=scheduler, **run)
     emit(result.to_dict(), json_out, lambda _d: say(*result.summary()))
 
 
@@ -107,14 +109,14 @@ def sweep(
     from dropkit.studies.spec import SweepSpec, parse_metric, parse_range, parse_target
     from dropkit.studies.sweep import run_sweep
 
+    over, sim, run = _common(json_out, set_, duration, length)
     spec = SweepSpec(
         params=tuple(parse_range(p) for p in param),
         metrics=tuple(parse_metric(m) for m in metric or []),
         target=None if target is None else parse_target(target), position=position,
-        overrides=tuple(sorted(overrides(set_).items())),
-        sim=SimSettings(duration_s=duration, window_length_s=length))
+        overrides=over, sim=sim)
     result = run_sweep(spec, store=store, params_file=params_file, workers=workers,
-                       scheduler=scheduler, **_run_options(json_out))
+                       scheduler=scheduler, **run)
     paths = write_chart(result, out)
     emit(result.to_dict() | {"chart": [str(p) for p in paths]}, json_out,
          lambda d: say(*result.summary(), f"chart: {', '.join(d['chart'])}"))
