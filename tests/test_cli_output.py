@@ -235,3 +235,22 @@ def test_numbers_parser_refuses_non_numbers() -> None:
         parse_numbers(["a=x"], option="--fix")
     with pytest.raises(DropkitError, match="expected KEY=NUMBER"):
         parse_numbers(["a"], option="--fix")
+
+
+def test_progress_bar_ticks_on_a_terminal_and_is_silent_otherwise(monkeypatch) -> None:  # noqa: ANN001
+    """The one progress helper of the commands: per-item ticks and field updates reach the bar
+    on a terminal; with --json (quiet) nothing is drawn and the tick is a no-op."""
+    app_module = sys.modules["dropkit.cli.app"]
+    buf = io.StringIO()
+    monkeypatch.setattr(app_module, "show_progress", lambda: True)
+    monkeypatch.setattr(app_module, "err_console", Console(file=buf, force_terminal=True,
+                                                           width=120))
+    with app_module.progress(False, "ingest", 2) as tick:
+        tick("first item")
+        tick(advance=1, description="ingest 2 of 2")
+    assert "ingest 2 of 2" in buf.getvalue()
+    buf.seek(0)
+    buf.truncate(0)
+    with app_module.progress(True, "ingest", 2) as tick:
+        tick("ignored")
+    assert buf.getvalue() == ""
