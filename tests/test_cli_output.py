@@ -238,7 +238,7 @@ def test_numbers_parser_refuses_non_numbers() -> None:
 
 
 def test_progress_bar_ticks_on_a_terminal_and_is_silent_otherwise(monkeypatch) -> None:  # noqa: ANN001
-    """The one progress helper of the commands: per-item ticks and field updates reach the bar
+    """The one progress bar of the commands: per-item ticks and field updates reach the bar
     on a terminal; with --json (quiet) nothing is drawn and the tick is a no-op."""
     app_module = sys.modules["dropkit.cli.app"]
     buf = io.StringIO()

@@ -1,4 +1,4 @@
-"""The typer application, the output helpers of every command, and the one place domain errors
+"""The typer application, the output functions every command uses, and the one place domain errors
 are caught."""
 
 from __future__ import annotations
