@@ -18,6 +18,7 @@ from typer.testing import CliRunner
 from dropkit.cli import app, output
 from dropkit.errors import DropkitError
 from dropkit.options import Averaging, Method, check_option, choices, parse_pairs
+from dropkit.tables import UNRELIABLE_MARK, UNRELIABLE_NOTE
 from test_report_support import campaign_store
 
 REPO = Path(__file__).resolve().parents[1]
@@ -79,10 +80,10 @@ def test_piped_tables_are_tab_separated_and_unreliable_marked(store_dir: Path) -
     for i, row in enumerate(body):
         assert len(row) == len(header)
         for j, pos in enumerate(d["positions"], start=1):
-            assert row[j].endswith(output.UNRELIABLE_MARK) == (
+            assert row[j].endswith(UNRELIABLE_MARK) == (
                 not d["positions"][pos]["reliable"][i]), (i, pos)
     assert any(not r for p in d["positions"].values() for r in p["reliable"])
-    assert lines[-1] == f"# {output.UNRELIABLE_NOTE}"
+    assert lines[-1] == f"# {UNRELIABLE_NOTE}"
     plain = RUN.invoke(app, ["--plain", "analyze", "--store", str(store_dir), *WINDOW])
     assert plain.exit_code == 0 and "\tsleeper [dB]\t" in plain.stdout
 
@@ -197,17 +198,19 @@ def _report(store_dir: Path, tmp_path: Path, limit_db: float, fail_on: str) -> i
 def test_report_fail_on_sets_exit_code(store_dir: Path, tmp_path: Path) -> None:
     """An impossible limit (IL ≥ 200 dB) FAILs → exit 3 with --fail-on fail; a limit every
     interval clears (IL ≥ −200 dB) PASSes → exit 0 even with --fail-on inconclusive."""
-    from dropkit.cli.report import VERDICT_EXIT_CODE, _reaches
+    from dropkit.cli.report import VERDICT_EXIT_CODE
+    from dropkit.report.criteria import reaches
 
     assert _report(store_dir, tmp_path, 200, "fail") == VERDICT_EXIT_CODE == 3
     assert _report(store_dir, tmp_path, -200, "inconclusive") == 0
-    assert _reaches("INCONCLUSIVE", "inconclusive") and not _reaches("INCONCLUSIVE", "fail")
-    assert not _reaches(None, "inconclusive") and not _reaches("PASS", "inconclusive")
+    assert reaches("INCONCLUSIVE", "inconclusive") and not reaches("INCONCLUSIVE", "fail")
+    assert not reaches(None, "inconclusive") and not reaches("PASS", "inconclusive")
+    assert reaches("FAIL", "fail") and reaches("FAIL", "inconclusive")
 
 
 def test_make_demo_store_is_the_cli_default() -> None:
     """After `make demo`, `dropkit ls` (no --store) reads the demo's store."""
-    from dropkit.cli.app import DEFAULT_STORE
+    from dropkit.cli.opts import DEFAULT_STORE
 
     make = (REPO / "Makefile").read_text()
     store = re.search(r"^STORE\s*\?=\s*(\S+)", make, flags=re.M).group(1)
@@ -221,3 +224,33 @@ def test_error_is_one_line_on_stderr(tmp_path: Path) -> None:
                           timeout=60)
     assert proc.returncode == 1 and proc.stdout == ""
     assert proc.stderr.startswith("error: ") and "[x]" in proc.stderr
+
+
+def test_numbers_parser_refuses_non_numbers() -> None:
+    """``--fix KEY=NUMBER``: the one KEY=VALUE parser, values as floats."""
+    from dropkit.options import parse_numbers
+
+    assert parse_numbers(["a.b = 1e8", "c=2"], option="--fix") == {"a.b": 1e8, "c": 2.0}
+    with pytest.raises(DropkitError, match=r"--fix a='x': expected KEY=NUMBER"):
+        parse_numbers(["a=x"], option="--fix")
+    with pytest.raises(DropkitError, match="expected KEY=NUMBER"):
+        parse_numbers(["a"], option="--fix")
+
+
+def test_progress_bar_ticks_on_a_terminal_and_is_silent_otherwise(monkeypatch) -> None:  # noqa: ANN001
+    """The one progress bar of the commands: per-item ticks and field updates reach the bar
+    on a terminal; with --json (quiet) nothing is drawn and the tick is a no-op."""
+    app_module = sys.modules["dropkit.cli.app"]
+    buf = io.StringIO()
+    monkeypatch.setattr(app_module, "show_progress", lambda: True)
+    monkeypatch.setattr(app_module, "err_console", Console(file=buf, force_terminal=True,
+                                                           width=120))
+    with app_module.progress(False, "ingest", 2) as tick:
+        tick("first item")
+        tick(advance=1, description="ingest 2 of 2")
+    assert "ingest 2 of 2" in buf.getvalue()
+    buf.seek(0)
+    buf.truncate(0)
+    with app_module.progress(True, "ingest", 2) as tick:
+        tick("ignored")
+    assert buf.getvalue() == ""

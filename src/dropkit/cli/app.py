@@ -1,11 +1,13 @@
-"""The typer application, the shared options, and the one place domain errors are caught."""
+"""The typer application, the output functions every command uses, and the one place domain errors
+are caught."""
 
 from __future__ import annotations
 
 import json
 import os
 import sys
-from pathlib import Path
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import Annotated, Any
 
 import click
@@ -14,11 +16,7 @@ from typer.core import TyperGroup
 
 from dropkit.cli.output import console, err_console, error, set_plain
 from dropkit.errors import DropkitError
-from dropkit.options import Averaging, Method
-
-#: where the store lives when neither --store nor DROPKIT_STORE says otherwise (``make demo``
-#: writes the same folder, so ``dropkit ls`` works after it)
-DEFAULT_STORE = Path("dropkit-store")
+from dropkit.options import parse_pairs
 
 #: ``dropkit --help`` lists the commands in the order of a campaign; others follow, sorted
 WORKFLOW_ORDER = ("ingest", "ls", "show", "verify", "analyze", "il", "simulate", "receptance",
@@ -53,57 +51,6 @@ app = typer.Typer(
     context_settings={"help_option_names": ["-h", "--help"]},
 )
 
-# -- shared options (defined once) ------------------------------------------------------------
-StoreOpt = Annotated[
-    Path,
-    typer.Option(
-        "--store",
-        envvar="DROPKIT_STORE",
-        help="Store folder (env DROPKIT_STORE).",
-        show_default=True,
-    ),
-]
-JsonOpt = Annotated[bool, typer.Option("--json", help="Print machine-readable JSON on stdout.")]
-MethodOpt = Annotated[
-    Method, typer.Option("--method",
-                         help="Band method: FFT band summation or the IEC 61260-1 filter bank."),
-]
-AveragingOpt = Annotated[
-    Averaging, typer.Option("--averaging",
-                            help="Mean over drops: of the energies, or of the dB values."),
-]
-PreOpt = Annotated[
-    float | None, typer.Option("--pre", help="Event window pre-trigger before the first "
-                                             "onset [s] (default 0.05).")
-]
-LengthOpt = Annotated[
-    float | None, typer.Option("--length", help="Event window length [s] (default 1.0).")
-]
-ExcludeOpt = Annotated[
-    list[str] | None,
-    typer.Option("--exclude", help="Recording id to leave out (repeatable)."),
-]
-ParamsOpt = Annotated[
-    Path | None, typer.Option("--params", help="TOML parameter set (default: paper Table 1).")
-]
-MatOpt = Annotated[
-    bool | None,
-    typer.Option("--mat/--no-mat",
-                 help="Insert the ballast mat above the base / remove it (default: the stack as "
-                      "the parameters list it, stack.layers)."),
-]
-ReferenceOpt = Annotated[
-    str | None, typer.Option("--reference", help="Reference section (default: manifest).")
-]
-TreatedOpt = Annotated[
-    str | None, typer.Option("--treated", help="Treated section (default: manifest).")
-]
-SetOpt = Annotated[
-    list[str] | None,
-    typer.Option("--set", help="Override a parameter: section.key=value, e.g. "
-                               "pad.stiffness_n_m=1e8 (repeatable)."),
-]
-
 
 def print_json(obj: Any) -> None:
     """Write ``obj`` as JSON to stdout (no rich markup, stable key order)."""
@@ -111,9 +58,42 @@ def print_json(obj: Any) -> None:
     sys.stdout.flush()
 
 
+def overrides(items: list[str] | None) -> dict[str, str]:
+    """``--set section.key=value`` options (:func:`dropkit.options.parse_pairs`)."""
+    return parse_pairs(items, option="--set", what="section.key=value")
+
+
+def emit(data: Any, json_out: bool, show: Callable[[Any], None]) -> None:
+    """``data`` as JSON on stdout with ``--json``, else ``show(data)`` (the tables)."""
+    if json_out:
+        print_json(data)
+    else:
+        show(data)
+
+
 def show_progress() -> bool:
     """Progress bars only on an interactive terminal and outside CI."""
     return console.is_terminal and not os.environ.get("CI")
+
+
+@contextmanager
+def progress(quiet: bool, description: str, total: float | None = None, *columns: Any
+             ) -> Iterator[Callable[..., None]]:
+    """A transient rich progress bar on stderr while the block runs, when :func:`show_progress`
+    and not ``quiet`` (``--json``); ``columns`` replace rich's default columns.
+
+    Yields ``tick``: ``tick(*_)`` advances the bar by one (a per-item callback),
+    ``tick(**fields)`` updates its task (``completed=``, ``advance=``, ``description=``); a no-op
+    without a bar.
+    """
+    if quiet or not show_progress():
+        yield lambda *_a, **_k: None
+        return
+    from rich.progress import Progress
+
+    with Progress(*columns, console=err_console, transient=True) as bar:
+        task = bar.add_task(description, total=total)
+        yield lambda *_a, **fields: bar.update(task, **(fields or {"advance": 1}))
 
 
 def _version(value: bool) -> None:
@@ -143,4 +123,5 @@ def _root(
     set_plain(plain)
 
 
-__all__ = ["DEFAULT_STORE", "app", "console", "err_console", "print_json", "show_progress"]
+__all__ = ["app", "console", "emit", "err_console", "overrides", "print_json", "progress",
+           "show_progress"]

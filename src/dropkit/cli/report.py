@@ -7,18 +7,8 @@ from typing import Annotated
 
 import typer
 
-from dropkit.cli.app import (
-    DEFAULT_STORE,
-    ExcludeOpt,
-    JsonOpt,
-    LengthOpt,
-    PreOpt,
-    StoreOpt,
-    app,
-    err_console,
-    print_json,
-    show_progress,
-)
+from dropkit.cli import opts
+from dropkit.cli.app import app, emit, progress
 from dropkit.cli.output import say, warn
 from dropkit.options import FailOn, ReportStatus
 
@@ -31,7 +21,7 @@ Name = Annotated[str | None, typer.Option(help="Name for the sign-off block.")]
 
 @app.command("report")
 def report_cmd(
-    store: StoreOpt = DEFAULT_STORE,
+    store: opts.StoreOpt = opts.DEFAULT_STORE,
     reference: Annotated[str | None, typer.Option(
         help="Reference section (default: the manifest's reference_section).")] = None,
     treated: Annotated[str | None, typer.Option(
@@ -59,9 +49,9 @@ def report_cmd(
     approved: Name = None,
     number: Annotated[str | None, typer.Option(help="Report number.")] = None,
     revision: Annotated[str | None, typer.Option(help="Report revision.")] = None,
-    exclude: ExcludeOpt = None,
-    pre: PreOpt = None,
-    length: LengthOpt = None,
+    exclude: opts.ExcludeOpt = None,
+    pre: opts.PreOpt = None,
+    length: opts.LengthOpt = None,
     export_data: Annotated[Path | None, typer.Option(
         help="Also write the template data (data.json, figures/) to this folder.")] = None,
     study: Annotated[str | None, typer.Option(
@@ -70,11 +60,12 @@ def report_cmd(
     params: Annotated[Path | None, typer.Option(
         "--params", help="Calibrated parameter file (dropkit calibrate --out): simulate the "
                          "prediction with it and add the model calibration section.")] = None,
-    json_out: JsonOpt = False,
+    json_out: opts.JsonOpt = False,
 ) -> None:
     """Write the sign-off PDF: measured vs predicted insertion loss, 0–FMAX Hz."""
-    from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+    from rich.progress import SpinnerColumn, TextColumn, TimeElapsedColumn
 
+    from dropkit.report.criteria import reaches
     from dropkit.report.pipeline import ReportRequest, build_report
     from dropkit.report.provenance import command_line
 
@@ -86,28 +77,13 @@ def report_cmd(
         revision=revision, command=command_line(), exclude=tuple(exclude or ()),
         pre_s=pre, length_s=length, export_data=export_data, study=study, params=params,
     )
-    if show_progress() and not json_out:
-        with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(),
-                      console=err_console, transient=True) as bar:
-            task = bar.add_task("report", total=None)
-            result = build_report(req, on_step=lambda msg: bar.update(task, description=msg))
-    else:
-        result = build_report(req)
-    if json_out:
-        print_json(result.to_dict())
-    else:
-        verdict = result.overall or "no criteria"
-        say(f"wrote {result.path} ({result.n_bytes / 1024:.0f} KiB, overall verdict: {verdict}) "
-            f"in {result.timings_s.get('total', 0):.1f} s")
+    with progress(json_out, "report", None, SpinnerColumn(), TextColumn("{task.description}"),
+                  TimeElapsedColumn()) as tick:
+        result = build_report(req, on_step=lambda msg: tick(description=msg))
+    emit(result.to_dict(), json_out, lambda _d: say(
+        f"wrote {result.path} ({result.n_bytes / 1024:.0f} KiB, overall verdict: "
+        f"{result.overall or 'no criteria'}) in {result.timings_s.get('total', 0):.1f} s"))
     for w in result.warnings:
         warn(w)
-    if fail_on is not None and _reaches(result.overall, fail_on):
+    if fail_on is not None and reaches(result.overall, fail_on):
         raise typer.Exit(code=VERDICT_EXIT_CODE)
-
-
-def _reaches(overall: str | None, fail_on: str) -> bool:
-    """Whether the overall verdict is at least as bad as ``fail_on`` (FAIL > INCONCLUSIVE)."""
-    from dropkit.report.criteria import FAIL, INCONCLUSIVE
-
-    worst = {FAIL} if fail_on == "fail" else {FAIL, INCONCLUSIVE}
-    return overall in worst

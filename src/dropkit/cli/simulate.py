@@ -1,31 +1,17 @@
-"""`dropkit simulate`: one simulated wheelset drop, stored as a recording of a simulated section.
-
-A thin layer over :func:`dropkit.sim.drop.simulate_drop` and :meth:`dropkit.store.Store.add`.
-"""
+"""`dropkit simulate`: a thin layer over :func:`dropkit.sim.drop.simulate_drop` and
+:meth:`dropkit.store.Store.add` (the drop stored as a recording of a simulated section)."""
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated
 
 import typer
 
-from dropkit.cli.app import (
-    DEFAULT_STORE,
-    JsonOpt,
-    MatOpt,
-    ParamsOpt,
-    SetOpt,
-    StoreOpt,
-    app,
-    err_console,
-    print_json,
-    show_progress,
-)
-from dropkit.cli.output import Col, print_table, say
+from dropkit.cli import opts
+from dropkit.cli.app import app, emit, overrides, progress
+from dropkit.cli.output import say
 from dropkit.errors import DropkitError
-from dropkit.options import parse_pairs
+from dropkit.tables import simulation_summary
 
 #: default record length, s: the DSP's default event window (dropkit.dsp.window: 0.05 s before
 #: and 1.0 s from the first onset) must fit after the default pre-trigger without padding:
@@ -35,61 +21,23 @@ DEFAULT_DURATION_S = 1.3
 DEFAULT_PRE_TRIGGER_S = 0.1
 
 
-def source_bytes(params: Any, settings: dict[str, Any]) -> bytes:
-    """Canonical JSON (sorted keys, no spaces) of the parameter set and the run settings.
-
-    This is what the store keeps in its raw zone and hashes: the same parameters with the
-    same settings (mat, duration, section, drop, …) are one source; anything else is another.
-    """
-    doc = {"params": params.to_dict(), "simulation": settings}
-    return json.dumps(doc, sort_keys=True, separators=(",", ":"), allow_nan=False).encode()
-
-
-def _print_summary(d: dict[str, Any], stored: Any, store: Path) -> None:
-    head = (f"simulated drop on {' / '.join(d['layers'])}: {d['n_impacts']} "
-            f"impacts, first bounce {d['first_bounce_mm']:.2f} mm "
-            f"({d['n_modes']} modes, {d['runtime_s']:.2f} s)")
-    peaks = d["impact_peaks_m_s2"]
-    print_table(head, [Col(c, True) for c in ("impact", "onset [s]", "peak force [kN]",
-                                               *(f"{p} [m/s²]" for p in peaks))],
-                [[str(i + 1), f"{imp['t_s']:.4f}", f"{imp['peak_force_n'] / 1e3:.1f}",
-                  *(f"{v[i]:.1f}" if p == "rail" else f"{v[i]:.2f}" for p, v in peaks.items())]
-                 for i, imp in enumerate(d["impacts"])])
-    say(f"{d['n_contacts']} contact episodes; impacts are separated by flights above "
-        f"{d['min_flight_mm']:g} mm")
-    say(f"peaks: rail {d['peak_rail_m_s2']:.1f}, sleeper {d['peak_sleeper_m_s2']:.2f}, "
-        f"ballast {d['peak_ballast_m_s2']:.2f} m/s²; base force "
-        f"{d['peak_base_force_n'] / 1e3:.2f} kN")
-    if stored is not None:
-        say(f"stored in {store}: {stored.id} ({stored.status}) section {stored.section} "
-            f"drop {stored.drop}")
-    else:
-        say("not stored (--no-store)")
-
-
 @app.command()
 def simulate(
-    params_file: ParamsOpt = None,
-    mat: MatOpt = None,
-    set_: SetOpt = None,
-    duration: Annotated[
-        float, typer.Option("--duration", help="Record length incl. pre-trigger [s].")
-    ] = DEFAULT_DURATION_S,
-    pre_trigger: Annotated[
-        float,
-        typer.Option("--pre-trigger", help="Record time before the first contact [s]."),
-    ] = DEFAULT_PRE_TRIGGER_S,
-    store: StoreOpt = DEFAULT_STORE,
-    section: Annotated[
-        str | None,
-        typer.Option("--section", help="Section name (default sim-mat / sim-nomat; other "
-                                       "stacks add their other layers, e.g. sim-nomat-deck)."),
-    ] = None,
-    drop: Annotated[int, typer.Option("--drop", help="Drop number in the section.")] = 1,
-    no_store: Annotated[
-        bool, typer.Option("--no-store", help="Only simulate; do not write to the store.")
-    ] = False,
-    json_out: JsonOpt = False,
+    params_file: opts.ParamsOpt = None,
+    mat: opts.MatOpt = None,
+    set_: opts.SetOpt = None,
+    duration: Annotated[float, typer.Option(
+        help="Record length incl. pre-trigger [s].")] = DEFAULT_DURATION_S,
+    pre_trigger: Annotated[float, typer.Option(
+        help="Record time before the first contact [s].")] = DEFAULT_PRE_TRIGGER_S,
+    store: opts.StoreOpt = opts.DEFAULT_STORE,
+    section: Annotated[str | None, typer.Option(
+        help="Section name (default sim-mat / sim-nomat; other stacks add their other layers, "
+             "e.g. sim-nomat-deck).")] = None,
+    drop: Annotated[int, typer.Option(help="Drop number in the section.")] = 1,
+    no_store: Annotated[bool, typer.Option(
+        "--no-store", help="Only simulate; do not write to the store.")] = False,
+    json_out: opts.JsonOpt = False,
 ) -> None:
     """Simulate one wheelset drop (modal wheel–track model) and store it as a recording.
 
@@ -100,40 +48,31 @@ def simulate(
     from dropkit.sim.layers import resolve_layers, section_name
     from dropkit.sim.params import load_params
 
-    params = load_params(params_file, overrides=parse_pairs(set_, option="--set",
-                                                            what="section.key=value"))
+    params = load_params(params_file, overrides=overrides(set_))
     sec = section or section_name(resolve_layers(params, mat))
-    use_bar = show_progress() and not json_out
-    if use_bar:
-        from rich.progress import Progress
-
-        with Progress(console=err_console, transient=True) as bar:
-            task = bar.add_task("solving the drop", total=1.0)
-            sim = simulate_drop(params, mat=mat, duration_s=duration,
-                                pre_trigger_s=pre_trigger, section=sec,
-                                progress=lambda frac: bar.update(task, completed=frac))
-    else:
+    with progress(json_out, "solving the drop", 1.0) as tick:
         sim = simulate_drop(params, mat=mat, duration_s=duration, pre_trigger_s=pre_trigger,
-                            section=sec)
-    d = sim.to_dict()
-    stored = None
+                            section=sec, progress=lambda frac: tick(completed=frac))
+    d, stored = sim.to_dict(), None
     if not no_store:
         from dropkit.store import Store
+        from dropkit.store.jsonable import dumps
 
         meta = sim.recording.meta
-        settings = {"mat": meta["mat"], "layers": meta["layers"], "duration_s": duration,
-                    "section": sec, "drop": drop, "basis": meta["basis"], "dt_s": meta["dt_s"],
-                    "fs_hz": sim.recording.fs_hz, "pre_trigger_s": meta["pre_trigger_s"],
-                    "f_max_hz": meta["f_max_hz"]}
+        settings = {k: meta[k] for k in ("mat", "layers", "basis", "dt_s", "pre_trigger_s",
+                                         "f_max_hz")}
+        settings |= {"duration_s": duration, "section": sec, "drop": drop,
+                     "fs_hz": sim.recording.fs_hz}
         stored = Store(store).add(
             sim.recording, section=sec, drop=drop,
             source_name=f"simulate:{sec}:{drop}:{meta['params_hash'][:12]}",
-            source_bytes=source_bytes(params, settings),
+            # canonical JSON: the same parameters with the same settings are one source
+            source_bytes=dumps({"params": params.to_dict(), "simulation": settings}).encode(),
         )
         if not stored.ok:
             raise DropkitError(f"store: {stored.error}")
         d["stored"] = stored.to_dict()
-    if json_out:
-        print_json(d)
-    else:
-        _print_summary(d, stored, store)
+    where = "not stored (--no-store)" if stored is None else (
+        f"stored in {store}: {stored.id} ({stored.status}) section {stored.section} drop "
+        f"{stored.drop}")
+    emit(d, json_out, lambda d: say(*simulation_summary(d), where))

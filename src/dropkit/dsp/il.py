@@ -15,7 +15,8 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from pathlib import Path
+from typing import Any, TextIO
 
 import numpy as np
 from scipy.special import stdtrit
@@ -31,6 +32,7 @@ from dropkit.dsp.results import (
     reliable_text,
 )
 from dropkit.errors import AnalysisError
+from dropkit.tables import UNRELIABLE_NOTE, Col, Table, fmt, mark
 
 
 @dataclass(frozen=True)
@@ -118,6 +120,27 @@ class InsertionLoss:
             "positions": {p: v.to_dict() for p, v in self.positions.items()},
         }
 
+    def tables(self) -> list[Table]:
+        """What ``dropkit il`` prints: IL per band and position with its interval (unreliable
+        bands marked)."""
+        d = self.to_dict()
+        pos = d["positions"]
+        rows = []
+        for i, b in enumerate(d["bands"]):
+            cells: list[Any] = [f"{b['nominal_hz']:g}"]
+            for v in pos.values():
+                lo, hi = v["low_db"][i], v["high_db"][i]
+                txt = fmt(v["il_db"][i]) + ("" if lo is None else f" [{lo:.1f}, {hi:.1f}]")
+                cells.append(mark(txt, v["reliable"][i]))
+            rows.append(cells)
+        n = d["n_drops"]
+        cols = [Col(p + (" (clipped)" if v["clipped"] else "") + " [dB]", True)
+                for p, v in pos.items()]
+        return [Table(f"insertion loss {self.reference} → {self.treated} (dB, positive = "
+                      f"reduction; {n[self.reference]} / {n[self.treated]} drops; "
+                      f"{100 * self.confidence:g} % interval)", ["band [Hz]", *cols], rows,
+                      notes=[UNRELIABLE_NOTE])]
+
     def __repr__(self) -> str:
         parts = []
         for p, v in self.positions.items():
@@ -171,6 +194,24 @@ class InsertionLoss:
                     "treated_level_db": _num(v.treated_level_db[i]),
                 })
         return rows
+
+
+    def to_csv(self, target: str | Path | TextIO) -> int:
+        """Write :meth:`to_csv_rows` as CSV (UTF-8, a header row) to a path or an open text
+        file; returns the number of rows."""
+        import csv
+
+        rows = self.to_csv_rows()
+        if not isinstance(target, str | Path):
+            w = csv.DictWriter(target, fieldnames=list(rows[0]), lineterminator="\n")
+            w.writeheader()
+            w.writerows(rows)
+            return len(rows)
+        try:
+            with open(target, "w", newline="", encoding="utf-8") as fh:
+                return self.to_csv(fh)
+        except OSError as exc:
+            raise AnalysisError(f"{target}: cannot write CSV: {exc.strerror or exc}") from None
 
 
 def _num(v: float) -> float | str:

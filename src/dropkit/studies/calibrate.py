@@ -579,3 +579,71 @@ def write_calibrated_params(result: CalibrationResult, out: str | Path, *,
     for tmp, path in written:
         tmp.replace(path)
     return [p for _, p in written[:2]]
+
+
+def calibrate_campaign(store: Any, spec: CalibrationSpec, out: str | Path, *,
+                       reference: str | None = None, treated: str | None = None,
+                       scheduler: str | None = None, workers: int = 0,
+                       on_evaluations: Callable[[int, float], None] | None = None,
+                       ) -> tuple[CalibrationResult, list[Path]]:
+    """Calibrate the campaign of a store (a :class:`~dropkit.store.Store` or its folder) and
+    write the parameter files: what ``dropkit calibrate`` runs.
+
+    ``spec`` and ``out`` are checked before any work. The model runs on the Dask client of
+    :func:`dropkit.studies.engine.optional_client` (``scheduler``, or a LocalCluster of
+    ``workers`` processes), or in this process for ``workers=0``. The files' header names the
+    campaign, the store, the recordings (with their SHA-256) and the objective. Returns the
+    result and the paths of :func:`write_calibrated_params`.
+    """
+    from functools import partial
+
+    from dropkit.store import Store
+    from dropkit.studies.engine import optional_client
+
+    validate_spec(spec)
+    st = store if isinstance(store, Store) else Store.existing(store)
+    output_paths(out, spec.params_path)  # refuses to overwrite params_path before any work
+    with optional_client(scheduler, workers) as client:
+        evaluator = serial_evaluator if client is None else partial(dask_evaluator, client=client)
+        result, a_ref, a_tr = calibrate_store(st, spec, reference=reference, treated=treated,
+                                              evaluator=evaluator, on_evaluations=on_evaluations)
+    camp = st.campaign() or {}
+    sections = (a_ref.section, a_tr.section)
+    header = {
+        "campaign": (camp.get("campaign") or camp).get("id", "not stated"),
+        "store": str(Path(st.root).resolve()),
+        "sections": f"reference {sections[0]}, treated {sections[1]}",
+        "recordings": "; ".join(f"{r.id} sha256 {r.sha256}" for s in sections
+                                for r in st.recordings(section=s)),
+        "objective": (f"band levels {spec.bands_hz[0]:g}-{spec.bands_hz[1]:g} Hz / "
+                      f"sqrt(se^2 + {spec.model_error_db:g} dB^2), flight time (1 ms), "
+                      "ln sleeper/rail first-peak ratio (0.15), priors"),
+    }
+    return result, write_calibrated_params(result, out, params_path=spec.params_path,
+                                           header=header)
+
+
+def calibration_summary(result: CalibrationResult) -> list[Any]:
+    """What ``dropkit calibrate`` prints (:class:`dropkit.tables.Table` and lines): the estimates
+    with their 95 % intervals and verdicts, trade-offs, χ² and conditioning per stage, and the
+    rms level error before and after."""
+    from dropkit.tables import Table
+
+    out: list[Any] = [Table(
+        "calibrated parameters",
+        ["stage", "parameter", "unit", "shipped", "calibrated", "95 % interval", "verdict"],
+        [[s.name, e.key, e.unit, f"{e.initial:.4g}", f"{e.value:.4g}",
+          f"{e.low_95:.3g} – {e.high_95:.3g}", e.verdict]
+         for s in result.stages for e in s.estimates])]
+    for s in result.stages:
+        out += [f"{s.name}: {a} and {b} trade off (correlation {c:+.2f})"
+                for a, b, c in s.trade_offs]
+        out.append(f"{s.name}: chi2 {s.chi2_before:.1f} -> {s.chi2_after:.1f} over "
+                   f"{s.n_residuals} residuals; condition number {s.condition_number:.3g}")
+    for when in ("before", "after"):
+        parts = [f"{sec} " + ", ".join(f"{p} {v:.2f}" for p, v in pos.items())
+                 for sec, pos in result.rms_db[when].items()]
+        out.append(f"rms dB {when}: " + "; ".join(parts))
+    out.append("Agreement on the drops used for the fit is not validation: check the "
+               "leave-one-drop-out shifts (--json) or a second campaign.")
+    return out

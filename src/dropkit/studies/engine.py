@@ -47,6 +47,11 @@ class ClientInfo:
     dashboard: str | None
     local: bool
 
+    def __str__(self) -> str:
+        dash = self.dashboard or "none (the Dask dashboard needs bokeh)"
+        where = "local cluster" if self.local else "scheduler"
+        return f"dask {where}: {self.n_workers} workers, dashboard {dash}"
+
 
 def default_workers() -> int:
     """Worker processes of a LocalCluster when ``--workers`` is not given: the usable cores."""
@@ -99,6 +104,19 @@ def dask_client(*, workers: int | None = None, scheduler: str | None = None,
     finally:
         client.close()
         cluster.close()
+
+
+@contextmanager
+def optional_client(scheduler: str | None = None, workers: int = 0) -> Iterator[Any]:
+    """The client of :func:`dask_client` on ``scheduler`` or on a LocalCluster of ``workers``
+    processes; None (work in this process) for ``workers=0`` without a scheduler."""
+    if workers < 0:
+        raise StudyError("--workers must be 0 or more")
+    if scheduler is None and workers == 0:
+        yield None
+        return
+    with dask_client(workers=None if scheduler else workers, scheduler=scheduler) as info:
+        yield info.client
 
 
 def n_workers_of(client: Any) -> int:
