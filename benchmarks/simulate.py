@@ -19,9 +19,10 @@ and inside the reduction the totals of its steps from one instrumented run.
 
 Accuracy: differences in peak contact force, first bounce (major impacts and first bounce by
 :func:`dropkit.sim.impacts.major_impacts` on both sides), contact episodes, and the
-one-third-octave band levels 2–2500 Hz of rail / sleeper / ballast acceleration over the
-whole record (dB re 1e-6 m/s², ``dropkit.dsp.band_levels``, IEC 61260-1 bands, FFT band
-summation). Targets: >= 50×, peak force and bounce within 1 %, band levels within 0.2 dB.
+one-third-octave band levels 2–2500 Hz of rail / sleeper / ballast acceleration (dB re
+1e-6 m/s²) and of the base force at the support nearest to the drop (dB re 1 N) over the
+whole record (``dropkit.dsp.band_levels``, IEC 61260-1 bands, FFT band summation). Targets:
+>= 50×, peak force and bounce within 1 %, band levels within 0.2 dB (base force too).
 Results: docs/benchmarks-simulate.md.
 """
 
@@ -68,6 +69,7 @@ def newmark_drop(params: TrackParams, *, mat: bool, duration_s: float, pre_trigg
     bw = float(b @ w)
     i_s = model.sleeper_dof_near(model.drop_x_m)
     i_b = model.ballast_dof_near(model.drop_x_m)
+    kw, cw = model.base_force_rows(model.drop_x_m)  # compression = kw·u + cw·u̇ (u up)
     contact = hertz_for(params)
     k_h = contact.k_n_m15
     m_w, g = params.wheel.mass_kg, params.drop.gravity_m_s2
@@ -83,7 +85,7 @@ def newmark_drop(params: TrackParams, *, mat: bool, duration_s: float, pre_trigg
     a = np.zeros(n_dof)
     z, vz, az = 0.0, v0, g  # wheel, positive down, at the first touch
     s = h * h / (4.0 * m_w) + bw
-    out = np.zeros((5, n + 1))
+    out = np.zeros((6, n + 1))
     out[0, 0] = z
     f = 0.0
     gap = np.zeros(n + 1)
@@ -101,17 +103,17 @@ def newmark_drop(params: TrackParams, *, mat: bool, duration_s: float, pre_trigg
         z = z + h * vz + 0.25 * h * h * (az + az_new)
         vz = vz + 0.5 * h * (az + az_new)
         az = az_new
-        out[:, i + 1] = (z, f, float(b @ a), a[i_s], a[i_b])
+        out[:, i + 1] = (z, f, float(b @ a), a[i_s], a[i_b], -float(kw @ u + cw @ v))
         gap[i + 1] = float(b @ u) - z
     # prepend the pre-trigger (free fall, track at rest) and record like simulate_drop
     t_fall = math.sqrt(2 * params.drop.height_m / g)
     tl = t_fall - h * np.arange(n_pre, 0, -1)
     zl = -params.drop.height_m + 0.5 * g * np.maximum(tl, 0) ** 2
-    lead = np.zeros((5, n_pre))
+    lead = np.zeros((6, n_pre))
     lead[0] = zl
     full = np.hstack([lead, out[:, :-1]])
     full[0] *= -1.0
-    full[2:] *= -1.0
+    full[2:5] *= -1.0  # accelerations up positive; the base force is compression positive
     rec = acquire(full, filt)[:, : n_rec // factor]
     gap_full = np.concatenate([-zl, gap[:-1]])
     summary = major_impacts(full[1, :n_rec], gap_full[:n_rec], t0_s=0.0, dt_s=h)
@@ -124,14 +126,15 @@ def newmark_drop(params: TrackParams, *, mat: bool, duration_s: float, pre_trigg
 
 
 def third_octave_levels(x: np.ndarray, fs_hz: float, *, fmin_hz: float = 2.0,
-                        fmax_hz: float = 2500.0) -> tuple[np.ndarray, np.ndarray]:
-    """One-third-octave energy levels of the whole record, dB re 1e-6 m/s², 2–2500 Hz
-    (dropkit.dsp: IEC 61260-1 bands, FFT band summation)."""
+                        fmax_hz: float = 2500.0, reference: float = A_REF
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """One-third-octave energy levels of the whole record, dB re ``reference`` (default
+    1e-6 m/s²), 2–2500 Hz (dropkit.dsp: IEC 61260-1 bands, FFT band summation)."""
     from dropkit.dsp import band_levels, third_octave_bands
 
     bands = third_octave_bands(fmin_hz, fmax_hz)
     lv = band_levels(np.asarray(x, dtype=float), fs_hz=fs_hz, bands=bands,
-                     reference_m_s2=A_REF)
+                     reference_m_s2=reference)
     return np.asarray(bands.nominal_hz), np.asarray(lv.level_db)
 
 
@@ -170,6 +173,29 @@ def reduction_steps() -> Iterator[dict[str, float]]:
         reduction.ShiftPencil.factor = factor  # type: ignore[method-assign]
         for n, fn in saved.items():
             setattr(reduction, n, fn)
+
+
+#: tolerance of the base-force band levels against Newmark, dB (dropkit choice: the same as
+#: the acceleration levels)
+BASE_FORCE_TOL_DB = 0.2
+
+
+def band_differences(sim: DropSimulation, ref_data: np.ndarray
+                     ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Per output (rail, sleeper, ballast acceleration; base force) the band-level difference
+    reduced − Newmark (dB, per band) and the band centres (Hz); ``ref_data`` the rows of
+    :func:`newmark_drop` (wheel, contact force, rail, sleeper, ballast, base force)."""
+    rec = sim.recording
+    out = {}
+    for j, pos in enumerate(OUTPUTS):
+        fm, la = third_octave_levels(rec.signal(pos), rec.fs_hz)
+        _, lb = third_octave_levels(ref_data[2 + j], rec.fs_hz)
+        out[pos] = (la - lb, fm)
+    fm, la = third_octave_levels(rec.signal("base_force", quantity=None), rec.fs_hz,
+                                 reference=1.0)
+    _, lb = third_octave_levels(ref_data[5], rec.fs_hz, reference=1.0)
+    out["base"] = (la - lb, fm)
+    return out
 
 
 def _best(runs: list[tuple[float, DropSimulation]]) -> tuple[float, DropSimulation]:
@@ -250,17 +276,15 @@ def main() -> None:
           f"{len(sim.contacts)} vs {len(ref['contacts'])}; onsets (s): "
           + ", ".join(f"{a.t_s:.5f}/{b.t_s:.5f}" for a, b in zip(sim.contacts, ref["contacts"],
                                                                strict=False)))
-    worst = 0.0
-    for j, pos in enumerate(OUTPUTS):
-        fm, la = third_octave_levels(sim.recording.signal(pos), sim.recording.fs_hz)
-        _, lb = third_octave_levels(ref["data"][2 + j], sim.recording.fs_hz)
-        d = la - lb
-        worst = max(worst, float(np.max(np.abs(d))))
+    diffs = band_differences(sim, ref["data"])
+    for name, (d, fm) in diffs.items():
         i = int(np.argmax(np.abs(d)))
-        print(f"band levels {pos:8s}: max |diff| {np.max(np.abs(d)):.3f} dB at "
+        print(f"band levels {name:8s}: max |diff| {np.max(np.abs(d)):.3f} dB at "
               f"{fm[i]:g} Hz; rms {np.sqrt(np.mean(d * d)):.3f} dB")
-    print(f"worst band-level difference: {worst:.3f} dB (target <= 0.2 dB)")
-
+    worst = max(float(np.max(np.abs(d))) for n, (d, _) in diffs.items() if n in OUTPUTS)
+    d_base = float(np.max(np.abs(diffs["base"][0])))
+    print(f"worst band-level difference: {worst:.3f} dB rail/sleeper/ballast (target <= 0.2 "
+          f"dB), {d_base:.3f} dB base force (tolerance <= {BASE_FORCE_TOL_DB:g} dB)")
 
 if __name__ == "__main__":
     main()

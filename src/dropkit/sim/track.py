@@ -195,21 +195,12 @@ class TrackModel:
         L = self.params.rail.length_m
         if not (0.0 <= x_m <= L):
             raise ModelError(f"rail point x = {x_m} m is not on the rail [0, {L}] m")
-        le = self.element_length_m
-        n_el = len(self.node_x_m) - 1
-        e = min(int(math.floor(x_m / le + 1e-9)), n_el - 1)
-        xi = (x_m - self.node_x_m[e]) / le
-        if abs(xi) < 1e-9:
-            xi = 0.0
-        elif abs(xi - 1.0) < 1e-9:
-            xi = 1.0
-        w = displacement_shape(xi, le, self.element_phi)
-        dofs = (self.rail_w_dof[e], self.rail_theta_dof[e], self.rail_w_dof[e + 1],
-                self.rail_theta_dof[e + 1])
+        dofs, w = _rail_interpolation(np.array([float(x_m)]), self.node_x_m,
+                                      self.element_length_m, self.element_phi,
+                                      self.rail_w_dof, self.rail_theta_dof)
         b = np.zeros(self.n_dof)
-        for d, wi in zip(dofs, w, strict=True):
-            if d >= 0:
-                b[d] += wi
+        keep = dofs[0] >= 0
+        np.add.at(b, dofs[0][keep], w[0][keep])
         return b
 
     @property
@@ -259,41 +250,47 @@ class TrackModel:
         return float(0.5 * (xs[j] + xs[j + 1]))
 
 
-class _Assembler:
-    """COO triplets for M, C, K."""
+def _rail_interpolation(x_m: np.ndarray, node_x: np.ndarray, le: float, phi: float,
+                        w_dof: np.ndarray, t_dof: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """DOFs (n, 4; −1 where fixed) and Friedman–Kosmatka weights (n, 4) of the rail deflection
+    w(x) at each x of ``x_m`` (:func:`dropkit.sim.rail.displacement_shape` of the element
+    containing x; ξ within 1e-9 of a node snaps to it)."""
+    n_el = len(node_x) - 1
+    e = np.minimum(np.floor(x_m / le + 1e-9).astype(int), n_el - 1)
+    xi = (x_m - node_x[e]) / le
+    xi = np.where(np.abs(xi) < 1e-9, 0.0, np.where(np.abs(xi - 1.0) < 1e-9, 1.0, xi))
+    dofs = np.column_stack([w_dof[e], t_dof[e], w_dof[e + 1], t_dof[e + 1]])
+    return dofs, displacement_shape(xi, le, phi)
+
+
+class _Triplets:
+    """COO triplets of M, C, K, added block by block (all supports at once)."""
 
     def __init__(self) -> None:
-        self.rows: dict[str, list[np.ndarray]] = {"M": [], "C": [], "K": []}
-        self.cols: dict[str, list[np.ndarray]] = {"M": [], "C": [], "K": []}
-        self.vals: dict[str, list[np.ndarray]] = {"M": [], "C": [], "K": []}
+        self.parts: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {
+            "M": [], "C": [], "K": []}
 
-    def add(self, which: str, dofs: np.ndarray, mat: np.ndarray) -> None:
-        """``mat`` on ``dofs`` (rows and columns; DOFs < 0 are fixed and dropped)."""
-        keep = dofs >= 0
-        d, m = (dofs, mat) if keep.all() else (dofs[keep], mat[keep][:, keep])
-        self.add_entries(which, np.repeat(d, d.size), np.tile(d, d.size), m.ravel())
+    def add(self, which: str, rows: np.ndarray, cols: np.ndarray, vals: np.ndarray) -> None:
+        """Entries (any equal shapes); those on a fixed DOF (< 0) or equal to 0 are dropped."""
+        rows, cols, vals = (np.ravel(a) for a in np.broadcast_arrays(rows, cols, vals))
+        ok = (rows >= 0) & (cols >= 0) & (vals != 0)
+        self.parts[which].append((rows[ok], cols[ok], vals[ok]))
 
-    def add_entries(self, which: str, rows: np.ndarray, cols: np.ndarray,
-                    vals: np.ndarray) -> None:
-        """COO entries, in order (duplicates are summed in the order they were added)."""
-        self.rows[which].append(rows)
-        self.cols[which].append(cols)
-        self.vals[which].append(vals)
-
-    def link(self, dofs: np.ndarray, weights: np.ndarray, k: float, c: float) -> None:
-        """Spring-damper acting on the relative displacement weights · u[dofs]."""
-        ww = np.outer(weights, weights)
-        self.add("K", dofs, k * ww)
-        if c:
-            self.add("C", dofs, c * ww)
+    def links(self, dofs: np.ndarray, weights: np.ndarray, k: np.ndarray,
+              c: np.ndarray) -> None:
+        """Spring-dampers (one per row) on the relative displacements weights_j · u[dofs_j]:
+        K += k_j w_j w_jᵀ, C += c_j w_j w_jᵀ on dofs_j (dofs, weights: (n, m); k, c: (n,))."""
+        ww = weights[:, :, None] * weights[:, None, :]
+        r, cl = dofs[:, :, None], dofs[:, None, :]
+        self.add("K", r, cl, k[:, None, None] * ww)
+        self.add("C", r, cl, c[:, None, None] * ww)
 
     def matrix(self, which: str, n: int) -> sp.csr_array:
-        if not self.rows[which]:
+        parts = self.parts[which]
+        if not parts:
             return sp.csr_array((n, n))
-        a = sp.coo_array((np.concatenate(self.vals[which]),
-                          (np.concatenate(self.rows[which]), np.concatenate(self.cols[which]))),
-                         shape=(n, n))
-        a = a.tocsr()
+        rows, cols, vals = (np.concatenate(x) for x in zip(*parts, strict=True))
+        a = sp.coo_array((vals, (rows, cols)), shape=(n, n)).tocsr()
         a.sum_duplicates()
         return a
 
@@ -341,39 +338,59 @@ def build_track(params: TrackParams, *, mat: bool | None = None) -> TrackModel:
     fixed_w[[0, -1]] = True
     if r.boundary == "clamped":
         fixed_t[[0, -1]] = True
-    keys: list[tuple[float, int, int, int]] = []  # (x rounded to 1 nm, group, sub, index)
-    for i, x in enumerate(node_x):
-        if not fixed_w[i]:
-            keys.append((round(x, 9), 0, 0, i))
-        if not fixed_t[i]:
-            keys.append((round(x, 9), 0, 1, i))
+    # sort keys: x rounded to 1 nm, group (rail 0, support 1), sub (w/θ, or node), index
     n_per_sup = len(chain.nodes)
-    for j, x in enumerate(xs):
-        for s_ in range(n_per_sup):
-            keys.append((round(x, 9), 1, s_, j))
-    keys.sort()
+    iw, it = np.flatnonzero(~fixed_w), np.flatnonzero(~fixed_t)
+    sj, ss = np.repeat(np.arange(n_sup), n_per_sup), np.tile(np.arange(n_per_sup), n_sup)
+    key_x = np.round(np.concatenate([node_x[iw], node_x[it], xs[sj]]), 9)
+    key_group = np.concatenate([np.zeros(iw.size + it.size, int), np.ones(sj.size, int)])
+    key_sub = np.concatenate([np.zeros(iw.size, int), np.ones(it.size, int), ss])
+    key_idx = np.concatenate([iw, it, sj])
+    order = np.lexsort((key_idx, key_sub, key_group, key_x))
+    dof_of = np.empty(order.size, int)
+    dof_of[order] = np.arange(order.size)
     w_dof = -np.ones(n_nodes, int)
     t_dof = -np.ones(n_nodes, int)
-    sup_dof = -np.ones((n_sup, n_per_sup), int)
-    for dof, (_, group, sub, idx) in enumerate(keys):
-        if group == 0:
-            (w_dof if sub == 0 else t_dof)[idx] = dof
-        else:
-            sup_dof[idx, sub] = dof
-    n = len(keys)
+    w_dof[iw] = dof_of[:iw.size]
+    t_dof[it] = dof_of[iw.size:iw.size + it.size]
+    sup_dof = dof_of[iw.size + it.size:].reshape(n_sup, n_per_sup)
+    n = order.size
     node_dof = {nm: sup_dof[:, i].copy() for i, nm in enumerate(names)}
     none = -np.ones(n_sup, int)
 
-    asm = _Assembler()
+    asm = _Triplets()
     el = beam_element(r, le)
-    # every element at once, element by element in x (the order the entries are summed in)
+    # every element at once, element by element in x
     edofs = np.column_stack([w_dof[:-1], t_dof[:-1], w_dof[1:], t_dof[1:]])  # (n_el, 4)
-    er, ec = np.repeat(edofs, 4, axis=1), np.tile(edofs, (1, 4))  # entry (a, b) at 4a + b
-    ok = (er >= 0) & (ec >= 0)
     for which, emat in (("K", el.stiffness), ("M", el.mass)):
-        ev = np.broadcast_to(emat.ravel(), er.shape)
-        asm.add_entries(which, er[ok], ec[ok], ev[ok])
+        asm.add(which, edofs[:, :, None], edofs[:, None, :], emat[None, :, :])
 
+    # supports, all at once: each end of a link is up to 4 DOFs with weights (−1: none)
+    rail_dofs, rail_w = _rail_interpolation(xs, node_x, le, el.phi, w_dof, t_dof)
+    no_dofs = -np.ones((n_sup, 1), int)
+
+    def end(idx: int, sign: float) -> tuple[np.ndarray, np.ndarray]:
+        if idx == RAIL:
+            return rail_dofs, sign * rail_w
+        if idx == GROUND:
+            return no_dofs, np.zeros((n_sup, 1))
+        return sup_dof[:, [idx]], np.full((n_sup, 1), sign)
+
+    for i, nd in enumerate(chain.nodes):
+        d = sup_dof[:, i]
+        asm.add("M", d, d, np.asarray(nd.mass_kg, float))
+        if nd.shear_k_n_m is not None:
+            c_sh = np.zeros(n_sup - 1) if nd.shear_c_n_s_m is None else nd.shear_c_n_s_m
+            asm.links(np.column_stack([d[:-1], d[1:]]), np.tile([1.0, -1.0], (n_sup - 1, 1)),
+                      np.asarray(nd.shear_k_n_m, float), np.asarray(c_sh, float))
+    for li, (link, upper, lower) in enumerate(chain.links):
+        (du, wu), (dl, wl) = end(upper, 1.0), end(lower, -1.0)
+        dofs, wts = np.hstack([du, dl]), np.hstack([wu, wl])
+        asm.links(dofs, wts, np.asarray(link.k_n_m, float), np.asarray(link.c_n_s_m, float))
+        if li == chain.base_link:  # compression = u_lower − u_upper = −(weights · u)
+            ok = (dofs >= 0) & (wts != 0)
+            base_w = sp.csr_array((-wts[ok], (np.nonzero(ok)[0], dofs[ok])), shape=(n_sup, n))
+    base_link = chain.links[chain.base_link][0]
     fields = dict(
         params=params, mat="mat" in layers, node_x_m=node_x, rail_w_dof=w_dof,
         rail_theta_dof=t_dof, element_length_m=le, element_phi=el.phi, support_x_m=xs,
@@ -382,43 +399,6 @@ def build_track(params: TrackParams, *, mat: bool | None = None) -> TrackModel:
         layers=layers, node_dof=node_dof,
         node_position={nd.name: nd.position for nd in chain.nodes},
     )
-    empty = sp.csr_array((n, n))
-    proto = TrackModel(M=empty, C=empty, K=empty, base_w=sp.csr_array((n_sup, n)),  # rail_point
-                       base_k_n_m=np.zeros(n_sup), base_c_n_s_m=np.zeros(n_sup), base_link="",
-                       **fields)
-    base_rows, base_cols, base_vals = [], [], []
-    for j in range(n_sup):
-        rp = proto.rail_point(float(xs[j]))
-        nz = np.flatnonzero(rp)
-
-        def end(idx: int, sign: float, j: int = j, nz: np.ndarray = nz, rp: np.ndarray = rp
-                ) -> tuple[np.ndarray, np.ndarray]:
-            if idx == RAIL:
-                return nz, sign * rp[nz]
-            if idx == GROUND:
-                return np.zeros(0, int), np.zeros(0)
-            return np.array([sup_dof[j, idx]]), np.array([sign])
-
-        for i, nd in enumerate(chain.nodes):
-            if nd.mass_kg[j]:
-                asm.add("M", np.array([sup_dof[j, i]]), np.array([[nd.mass_kg[j]]]))
-            if nd.shear_k_n_m is not None and j + 1 < n_sup:
-                c_sh = 0.0 if nd.shear_c_n_s_m is None else nd.shear_c_n_s_m[j]
-                asm.link(np.array([sup_dof[j, i], sup_dof[j + 1, i]]), np.array([1.0, -1.0]),
-                         nd.shear_k_n_m[j], c_sh)
-        for li, (link, upper, lower) in enumerate(chain.links):
-            du, wu = end(upper, 1.0)
-            dl, wl = end(lower, -1.0)
-            dofs, wts = np.append(du, dl), np.append(wu, wl)
-            asm.link(dofs, wts, link.k_n_m[j], link.c_n_s_m[j])
-            if li == chain.base_link:  # compression = u_lower − u_upper = −(weights · u)
-                base_rows.append(np.full(dofs.size, j))
-                base_cols.append(dofs)
-                base_vals.append(-wts)
-    base_link = chain.links[chain.base_link][0]
-    base_w = sp.csr_array((np.concatenate(base_vals),
-                           (np.concatenate(base_rows), np.concatenate(base_cols))),
-                          shape=(n_sup, n))
     return TrackModel(
         M=asm.matrix("M", n), C=asm.matrix("C", n), K=asm.matrix("K", n), base_w=base_w,
         base_k_n_m=np.asarray(base_link.k_n_m, float).copy(),
