@@ -88,6 +88,24 @@ def test_sdof_ramp_response_is_exact() -> None:
     np.testing.assert_allclose(m * acc + c * v + k * x, a * t, rtol=0, atol=1e-8 * a * t[-1])
 
 
+def test_weighted_output_is_the_equation_of_motion_in_one_pass() -> None:
+    """A per-output weight triple (a, b, c) gives a·x + b·ẋ + c·ẍ in one pass: with (k, c, m)
+    on an SDOF driven by a ramp it is the applied force itself (the equation of motion; full
+    basis, exact); a mix of a plain and a weighted row keeps each row's meaning."""
+    m, k, c, a = 20.0, 4e6, 300.0, 1e3
+    sys = ReducedSystem(np.array([[m]]), np.array([[c]]), np.array([[k]]), np.array([1.0]),
+                        np.array([[1.0], [2.0]]), ("x", "two_x"))
+    ss = ModalStateSpace.from_reduced(sys)
+    dt, n = 2e-5, 4000
+    f = a * dt * np.arange(n + 1)
+    both = track_response(ss, f, dt_s=dt, quantity=[(k, c, m), (0.0, 1.0, 0.0)])
+    np.testing.assert_allclose(both[0], f, rtol=0, atol=1e-8 * f[-1])
+    v2 = track_response(ss, f, dt_s=dt, quantity="velocity", names=["two_x"])[0]
+    np.testing.assert_allclose(both[1], v2, rtol=1e-12, atol=1e-12 * np.max(np.abs(v2)))
+    with pytest.raises(ModelError, match="weight triples"):
+        track_response(ss, f, dt_s=dt, quantity=[(1.0, 0.0, 0.0)])
+
+
 def test_two_dof_non_proportional_damping_against_solve_ivp() -> None:
     """2-DOF rail/sleeper-like system, damping only in the lower spring (non-proportional).
 

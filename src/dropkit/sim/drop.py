@@ -410,15 +410,13 @@ def _simulate_drop(
 
     # responses (positive down) on the history grid; record sample j (internal) is history
     # index i_touch − n_pre + j; before the history the track is at rest and the wheel falls
+    # one pass: the acceleration of every level and the base force k w·u + c w·u̇ (w = α r:
+    # on down-positive DOFs w·d = −(compression), hence the weights −α k, −α c)
     level_rows = [row for row, _ in outputs.levels]
-    acc = track_response(track, hist.force_n, dt_s=dt, quantity="acceleration",
-                         names=level_rows)
-    base = [outputs.base_row]
-    base_force = -outputs.base_scale * (  # on down-positive DOFs: w·d = −(compression)
-        outputs.base_k_n_m * track_response(track, hist.force_n, dt_s=dt,
-                                            quantity="displacement", names=base)
-        + outputs.base_c_n_s_m * track_response(track, hist.force_n, dt_s=dt,
-                                                quantity="velocity", names=base))
+    a_k, a_c = outputs.base_scale * outputs.base_k_n_m, outputs.base_scale * outputs.base_c_n_s_m
+    resp = track_response(track, hist.force_n, dt_s=dt, names=[*level_rows, outputs.base_row],
+                          quantity=[(0.0, 0.0, 1.0)] * len(level_rows) + [(-a_k, -a_c, 0.0)])
+    acc, base_force = resp[:-1], resp[-1:]
     n_int = n_rec + filt.taps.size  # a filter length past the record end: no end effect
     idx = i_touch - n_pre + np.arange(n_int)
     lead = idx < 0

@@ -605,7 +605,7 @@ def track_response(
     force_n: np.ndarray,
     *,
     dt_s: float,
-    quantity: str,
+    quantity: str | Sequence[tuple[float, float, float]],
     names: Sequence[str] | None = None,
     block: int = 512,
 ) -> np.ndarray:
@@ -622,16 +622,19 @@ def track_response(
         ``force_n[0]`` must be 0 (the first touch).
     dt_s : float
         Internal step, s.
-    quantity : {"displacement", "velocity", "acceleration"}
-        Displacement includes the residual (static) flexibility; velocity and acceleration are
-        those of the kept modes (the residual part is quasi-static and above the modal band).
+    quantity : {"displacement", "velocity", "acceleration"} or sequence of (a, b, c)
+        The quantity of every selected output, or per selected output the weights of a linear
+        combination a·displacement + b·velocity + c·acceleration (e.g. a spring-damper force
+        k·u + c·u̇ in one pass). Displacement includes the residual (static) flexibility;
+        velocity and acceleration are those of the kept modes (the residual part is
+        quasi-static and above the modal band).
     names : sequence of str, optional
         Output names to return (default all, in ``track.output_names`` order).
 
     Returns
     -------
     ndarray (n_sel, n+1)
-        m, m/s or m/s², positive downwards.
+        m, m/s or m/s² (or the combination's unit), positive downwards.
     """
     f = np.asarray(force_n, dtype=float)
     if f.size == 0 or f[0] != 0.0:
@@ -641,20 +644,27 @@ def track_response(
         if names is None
         else [track.output_names.index(nm) for nm in names]
     )
+    unit = {"displacement": (1.0, 0.0, 0.0), "velocity": (0.0, 1.0, 0.0),
+            "acceleration": (0.0, 0.0, 1.0)}
+    if isinstance(quantity, str):
+        if quantity not in unit:
+            raise ModelError("quantity must be displacement/velocity/acceleration: "
+                             f"{quantity!r}")
+        weights = np.array([unit[quantity]] * len(sel))
+    else:
+        weights = np.asarray(quantity, dtype=float).reshape(-1, 3)
+        if weights.shape[0] != len(sel):
+            raise ModelError(f"track_response: {weights.shape[0]} weight triples for "
+                             f"{len(sel)} outputs")
     rows = track.output_rows[sel]
     lam = track.eigvals
     h = dt_s
-    if quantity == "displacement":
-        r_rows = rows
-        feed = track.residual_outputs_m_per_n[sel]
-    elif quantity == "velocity":
-        r_rows = rows * lam
-        feed = np.real(rows @ track.input)  # d/dt of Re Σ R q: Re Σ R (λ q + β F)
-    elif quantity == "acceleration":
-        r_rows = rows * lam**2
-        feed = np.real((rows * lam) @ track.input)
-    else:
-        raise ModelError(f"quantity must be displacement/velocity/acceleration: {quantity!r}")
+    wd, wv, wa = (weights[:, i : i + 1] for i in range(3))
+    # d/dt of Re Σ R q is Re Σ R (λ q + β F): velocity rows R λ with a feed-through
+    # Re(R β) F, acceleration rows R λ² with Re(R λ β) F
+    r_rows = rows * (wd + wv * lam + wa * lam**2)
+    feed = (wd[:, 0] * track.residual_outputs_m_per_n[sel]
+            + np.real((rows * (wv + wa * lam)) @ track.input))
     phi1, phi2 = phi_functions(lam * h)
     e = np.exp(lam * h)
     g_now = track.input * h * (phi1 - phi2)

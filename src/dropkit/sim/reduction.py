@@ -13,14 +13,18 @@ Beattie & Gugercin 2020, Ch. 3). Shift frequencies:
 
 - ``n_shifts`` (:data:`DEFAULT_N_SHIFTS` = 12) grid shifts f_i = f_max (i/(n−1))^p,
   i = 0 … n−1, with f_max = :data:`DEFAULT_F_MAX_HZ` (5 kHz) and p =
-  :data:`SHIFT_SPACING_POWER` (1.2: somewhat denser at low frequency; f_0 = 0),
-- plus :data:`LOW_SHIFTS_HZ` (5, 15, 30, 45 Hz: the bounce and the mat / track resonances).
+  :data:`SHIFT_SPACING_POWER` (1.2: somewhat denser at low frequency; f_0 = 0; with the
+  defaults 0, 282, 647, 1051, 1483, … 5000 Hz),
+- plus :data:`LOW_SHIFTS_HZ` (5, 10, 15, 20, 30, 45 Hz: the bounce and the mat / track
+  resonances).
 
 At each shift, with the damped dynamic stiffness D_i = K + iω_i C − ω_i² M (factorised once,
-:class:`ShiftPencil`), the blocks D_i⁻¹ B, (D_i⁻¹ M) D_i⁻¹ B, … are taken: ``depth``
-(:data:`DEFAULT_KRYLOV_DEPTH` = 3) of them for the contact load b, :data:`OUTPUT_DEPTH` = 1 for
-the output vectors (B = [b, outputs]; outputs only at shifts up to :data:`OUTPUT_MAX_HZ`
-= 2.5 kHz); their real and imaginary parts are M-orthonormalised
+:class:`ShiftPencil`), the blocks D_i⁻¹ B, (D_i⁻¹ M) D_i⁻¹ B, … are taken: for the contact
+load b, ``depth`` (:data:`DEFAULT_KRYLOV_DEPTH` = 2) of them at the grid shifts, one more
+at those in :data:`DEEP_BAND_HZ` (1–3 kHz: 1051, 1483, 1937, 2410, 2906 Hz with the defaults)
+and :data:`LOW_DEPTH` = 3 at the low shifts; for the output vectors (B = [b, outputs])
+:data:`OUTPUT_DEPTH` = 1, at the grid shifts up to :data:`OUTPUT_MAX_HZ` = 1.1 kHz only (0,
+282, 647, 1051 Hz with the defaults). Their real and imaginary parts are M-orthonormalised
 into V in one call (Gram matrix, re-orthogonalised until M-orthonormal; directions that add
 nothing are dropped). Then :data:`REFINE_PASSES` = 2 refining passes each project, find the
 lightly damped resonances (ζ < :data:`SHARP_DAMPING_RATIO`) that the contact force excites and
@@ -28,10 +32,11 @@ that no shift pins yet (the rail's pinned–pinned modes, which a grid shift wou
 resonance the first projection misplaces is found where it is in the next pass) and add a shift
 on each (at most :data:`N_REFINE_SHIFTS` per pass, contact load only, depth
 :data:`REFINE_DEPTH`). M, C, K are projected onto V (Galerkin: symmetric, passive), so the
-projected model interpolates the exact transfer functions at every shift. The shift at 0 puts
-K⁻¹ B in the basis: the static flexibility at the contact and the outputs is exact (the
-residual-flexibility correction is built in). Accuracy against a direct Newmark run of the
-full model and timings: docs/benchmarks-simulate.md.
+projected model interpolates the exact transfer functions from the contact load at every
+shift (and, being symmetric, the contact receptance to twice the order of its blocks). The
+shift at 0 puts K⁻¹ B in the basis: the static flexibility at the contact and the outputs is
+exact (the residual-flexibility correction is built in). Accuracy against a direct Newmark run
+of the full model and timings: docs/benchmarks-simulate.md.
 
 Eigen basis (``basis="eigen"``)
 -------------------------------
@@ -76,9 +81,12 @@ DEFAULT_N_SHIFTS = 12
 #: 3 kHz) covered too
 SHIFT_SPACING_POWER = 1.2
 #: extra shifts in the band of the wheel bounce and the ballast-mat and track resonances
-#: (≈ 5–50 Hz), where the bounce and the insertion loss live (they keep the low band levels
-#: with mat within 0.2 dB of the direct Newmark run: docs/benchmarks-simulate.md)
-LOW_SHIFTS_HZ = (5.0, 15.0, 30.0, 45.0)
+#: (≈ 5–50 Hz), where the bounce and the insertion loss live (with the mat the first bounce
+#: and the 2–3 Hz band levels need them 5 Hz apart: docs/benchmarks-simulate.md)
+LOW_SHIFTS_HZ = (5.0, 10.0, 15.0, 20.0, 30.0, 45.0)
+#: Krylov depth at the low shifts (contact load only): the bounce depends on the low-frequency
+#: receptance to higher order than one block per shift gives
+LOW_DEPTH = 3
 #: poles of the first projected model with a damping ratio below this are "sharp" resonances
 #: (the rail's pinned–pinned modes: the pads sit at their nodes, ζ ≈ 1e-3)
 SHARP_DAMPING_RATIO = 0.05
@@ -89,17 +97,22 @@ N_REFINE_SHIFTS = 6
 REFINE_PASSES = 2
 #: Krylov depth at the refining shifts (contact load only)
 REFINE_DEPTH = 1
-#: Krylov blocks per shift
-DEFAULT_KRYLOV_DEPTH = 3
-#: of which this many for the output vectors (the deeper ones for the contact load only: the
-#: contact force and the bounce depend only on the contact receptance, and the system being
-#: symmetric, its blocks interpolate it to twice the order of an output's)
+#: Krylov blocks of the contact load per grid shift
+DEFAULT_KRYLOV_DEPTH = 2
+#: grid shifts in this band, Hz, get one contact-load block more (depth + 1): the contact
+#: receptance's sharpest features sit there (the pinned–pinned resonance ≈ 1 kHz, the
+#: antiresonance near 3 kHz); with depth 2 everywhere it is off by up to 8 % near 1.1 kHz
+DEEP_BAND_HZ = (1000.0, 3000.0)
+#: Krylov blocks of the output vectors per shift (the contact force and the bounce depend only
+#: on the contact receptance, and the system being symmetric, the contact-load blocks
+#: interpolate it to twice the order of an output's)
 OUTPUT_DEPTH = 1
-#: the output vectors join the starting block at shifts up to this frequency only, Hz: the
-#: band levels go to the 2.5 kHz third-octave band; above it the outputs' transfer functions
-#: are interpolated (in value, not slope) by the contact-load blocks alone, which holds the
-#: sleeper and ballast band levels within 0.2 dB (docs/benchmarks-simulate.md)
-OUTPUT_MAX_HZ = 2500.0
+#: the output vectors join the starting block at grid shifts up to this frequency only, Hz
+#: (with the defaults 0, 282, 647 and 1051 Hz; none at the low shifts): the sleeper and
+#: ballast levels near the pinned–pinned resonance (≈ 1 kHz) need them there; elsewhere the
+#: outputs' transfer functions are interpolated (in value, not slope) by the contact-load
+#: blocks alone, which holds every band level within 0.2 dB (docs/benchmarks-simulate.md)
+OUTPUT_MAX_HZ = 1100.0
 #: names of the default outputs (rail at the drop point, nearest sleeper, ballast under it)
 OUTPUTS = ("rail", "sleeper", "ballast")
 
@@ -236,8 +249,10 @@ def krylov_basis(
 
     For each shift frequency f_i (the grid, :data:`LOW_SHIFTS_HZ` and ``extra_shifts_hz``)
     with the *damped* dynamic stiffness D_i = K + iω_i C − ω_i² M: the blocks D_i⁻¹ B,
-    (D_i⁻¹ M) D_i⁻¹ B, … (``depth`` of them for the first column of B, :data:`OUTPUT_DEPTH`
-    for the others, which join at shifts up to :data:`OUTPUT_MAX_HZ` only); their real and
+    (D_i⁻¹ M) D_i⁻¹ B, … (for the first column of B ``depth`` of them at the grid and the
+    extra shifts, ``depth`` + 1 at the grid shifts in :data:`DEEP_BAND_HZ`, :data:`LOW_DEPTH`
+    at the low shifts; :data:`OUTPUT_DEPTH` for the others,
+    which join at the grid and extra shifts up to :data:`OUTPUT_MAX_HZ` only); their real and
     imaginary parts are M-orthonormalised into the basis (:func:`_m_orthonormalise`;
     directions that add nothing are dropped). With ``refine``,
     :data:`REFINE_PASSES` passes add the sharp resonances of the projection so far as shifts
@@ -253,7 +268,7 @@ def krylov_basis(
     f_max_hz : float
         Highest grid shift frequency, Hz.
     n_shifts, depth : int
-        Number of grid shifts and of blocks per shift.
+        Number of grid shifts and of contact-load blocks per grid (and extra) shift.
     extra_shifts_hz : tuple of float
         Further shift frequencies, Hz.
     refine : bool
@@ -278,12 +293,16 @@ def _krylov_projected(
     mc = sp.csc_array(m)
     b0 = np.asarray(loads, dtype=float)
     grid = f_max_hz * np.linspace(0.0, 1.0, n_shifts) ** SHIFT_SPACING_POWER
-    shifts = np.concatenate([grid, LOW_SHIFTS_HZ, np.asarray(extra_shifts_hz, dtype=float)])
+    extra = np.asarray(extra_shifts_hz, dtype=float)
+    shifts = np.concatenate([grid, LOW_SHIFTS_HZ, extra])
     # one M-orthonormalisation of all blocks (its Gram matrix drops the directions below the
     # deflation tolerance; as accurate for the projection as a block at a time, and cheaper)
-    v = _m_orthonormalise(np.zeros((b0.shape[0], 0)),
-                          np.hstack(_krylov_blocks(pencil, mc, b0, shifts, depth, OUTPUT_DEPTH)),
-                          mc, _DEFLATION_TOL)
+    deep = (grid >= DEEP_BAND_HZ[0]) & (grid <= DEEP_BAND_HZ[1])
+    blocks = (_krylov_blocks(pencil, mc, b0, grid[~deep], depth, OUTPUT_DEPTH)
+              + _krylov_blocks(pencil, mc, b0, grid[deep], depth + 1, OUTPUT_DEPTH)
+              + _krylov_blocks(pencil, mc, b0, np.asarray(LOW_SHIFTS_HZ), LOW_DEPTH, 0)
+              + _krylov_blocks(pencil, mc, b0, extra, depth, OUTPUT_DEPTH))
+    v = _m_orthonormalise(np.zeros((b0.shape[0], 0)), np.hstack(blocks), mc, _DEFLATION_TOL)
     kc, cc = sp.csc_array(k), sp.csc_array(c)
     kr, cr = (v.T @ (a @ v) for a in (kc, cc))
     for _ in range(REFINE_PASSES if refine else 0):
@@ -369,7 +388,7 @@ def _krylov_blocks(pencil: ShiftPencil, mc: sp.csc_array, b0: np.ndarray,
     blocks = []
     for f in shifts_hz:
         solve = pencil.factor(float(f))
-        x = solve(b0 if f <= OUTPUT_MAX_HZ else b0[:, :1])
+        x = solve(b0 if f <= OUTPUT_MAX_HZ and output_depth > 0 else b0[:, :1])
         for level in range(depth):
             if level == output_depth:
                 x = x[:, :1]
@@ -460,7 +479,7 @@ def reduce_track(model: TrackModel, *, basis: str = "krylov",
     f_max_hz : float
         Upper frequency of the basis, Hz.
     n_shifts, depth : int
-        Krylov grid shifts and blocks per shift.
+        Krylov grid shifts and contact-load blocks per grid shift.
     outputs : Observation, optional
         Displacement outputs (default :func:`default_observation`: :data:`OUTPUTS`). With the
         Krylov basis each output vector also joins the starting block, so more outputs give
