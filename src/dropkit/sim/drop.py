@@ -129,8 +129,9 @@ def drop_outputs(model: TrackModel) -> DropOutputs:
     spring, the link onto the deck mass, or the layer on the rigid base) at the support nearest
     to the drop point — what a load cell under that sleeper would read. Not the sum over all
     supports: every output row joins the Krylov block of the reduction, and the sum's row is a
-    new direction (≈ +30 % basis size), while the nearest support's is the ballast DOF that is
-    there anyway (or one interface node more). Rows that are multiples of others are not
+    new direction at every output shift (:data:`dropkit.sim.reduction.OUTPUT_MAX_HZ`), while
+    the nearest support's is the ballast DOF that is there anyway (or one interface node
+    more). Rows that are multiples of others are not
     repeated (they would only add round-off directions to the basis).
     """
     x = model.drop_x_m

@@ -482,8 +482,9 @@ def reduce_track(model: TrackModel, *, basis: str = "krylov",
         Krylov grid shifts and contact-load blocks per grid shift.
     outputs : Observation, optional
         Displacement outputs (default :func:`default_observation`: :data:`OUTPUTS`). With the
-        Krylov basis each output vector also joins the starting block, so more outputs give
-        a larger basis (each is interpolated with its derivative at every shift).
+        Krylov basis each output vector also joins the starting block at the grid shifts up
+        to :data:`OUTPUT_MAX_HZ`, so more outputs give a larger basis (each is interpolated
+        with its derivative at those shifts).
 
     Returns
     -------
@@ -526,7 +527,7 @@ def reduce_track(model: TrackModel, *, basis: str = "krylov",
 
 # -- cache ------------------------------------------------------------------------------------
 #: at most this many reduced tracks are kept in process (least recently used dropped first);
-#: one is a few tens of kB (≈ 150 complex modes × (4 + n_outputs) vectors)
+#: one is a few tens of kB (≈ 100–130 complex modes × (4 + n_outputs) vectors)
 CACHE_SIZE = 128
 
 
