@@ -81,22 +81,3 @@ def test_multichannel_and_factor_checks() -> None:
     assert decimation_factor(fs_in_hz=FS_IN, fs_out_hz=FS_OUT) == 10
     with pytest.raises(ModelError):
         decimation_factor(fs_in_hz=75_000.0, fs_out_hz=10_000.0)
-
-
-def test_acquire_equals_polyphase_filtering_of_the_padded_record() -> None:
-    """Reference: scipy's polyphase ``resample_poly`` (down by the factor, the same taps) on
-    the same odd-reflection-padded record gives the same samples to round-off."""
-    from scipy.signal import resample_poly
-
-    filt = design_antialias(fs_in_hz=50_000.0, fs_out_hz=10_000.0)
-    x = np.random.default_rng(3).standard_normal((3, 5003)).cumsum(axis=1)
-    f, n = filt.factor, x.shape[-1]
-    pad = (min(n - 1, -(-filt.taps.size // f) * f) // f) * f
-    xp = np.concatenate([2 * x[:, :1] - x[:, pad:0:-1], x,
-                         2 * x[:, -1:] - x[:, -2:-pad - 2:-1]], axis=-1)
-    ref = resample_poly(xp, 1, f, axis=-1, window=filt.taps, padtype="constant")
-    ref = ref[:, pad // f: pad // f + -(-n // f)]
-    got = acquire(x, filt)
-    tol = 1e-12 * np.max(np.abs(ref))
-    np.testing.assert_allclose(got, ref, rtol=0, atol=tol)
-    np.testing.assert_allclose(acquire(x[0], filt), got[0], rtol=0, atol=tol)

@@ -6,9 +6,8 @@ frequency into the recorded band; for an impact whose rail response is rich up t
 that corrupts the low-band one-third-octave levels by tens of dB. A real DAQ lowpasses before
 sampling (a delta-sigma converter's digital decimation filter), and so does this module: a
 linear-phase Kaiser-window FIR (zero delay after compensation, so impact times are kept),
-applied by overlap-add FFT convolution (``scipy.signal.oaconvolve``) and then sampled at the
-output rate (dropkit choice: for a filter of a few hundred taps this is half the cost of
-polyphase filtering, ``scipy.signal.resample_poly``, and equal to it to round-off).
+applied by polyphase filtering (``scipy.signal.resample_poly``) that only computes the kept
+samples.
 
 Default design (named constants below): flat passband up to 0.4 fs_out (4 kHz at 10 kHz, above
 the 2.5 kHz band of interest), stopband from 0.5 fs_out (nothing above the output Nyquist
@@ -23,7 +22,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import firwin, kaiserord, oaconvolve
+from scipy.signal import firwin, kaiserord, resample_poly
 
 from dropkit.errors import ModelError
 
@@ -143,9 +142,6 @@ def acquire(data: np.ndarray, filt: AntiAliasFilter) -> np.ndarray:
         left = 2.0 * x[..., :1] - x[..., pad:0:-1]
         right = 2.0 * x[..., -1:] - x[..., -2 : -pad - 2 : -1]
         x = np.concatenate([left, x, right], axis=-1)
-    # the filter centred on each kept input sample k·factor (odd length: integer delay)
-    delay = (filt.taps.size - 1) // 2
-    taps = filt.taps.reshape((1,) * (x.ndim - 1) + (-1,))
-    y = oaconvolve(x, taps, axes=-1)[..., delay : delay + x.shape[-1] : factor]
+    y = resample_poly(x, 1, factor, axis=-1, window=filt.taps, padtype="constant")
     k0 = pad // factor
     return y[..., k0 : k0 + math.ceil(n / factor)]
