@@ -131,8 +131,8 @@ def drop_outputs(model: TrackModel) -> DropOutputs:
     supports: every output row joins the Krylov block of the reduction, and the sum's row is a
     new direction at every output shift (:data:`dropkit.sim.reduction.OUTPUT_MAX_HZ`), while
     the nearest support's is the ballast DOF that is there anyway (or one interface node
-    more). Rows that are multiples of others are not
-    repeated (they would only add round-off directions to the basis).
+    more). Rows that are multiples of others are not repeated (they would only add round-off
+    directions to the basis).
     """
     x = model.drop_x_m
     names, rows, levels = ["rail"], [model.contact_vector], [("rail", "rail")]

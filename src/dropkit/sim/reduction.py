@@ -251,13 +251,13 @@ def krylov_basis(
     with the *damped* dynamic stiffness D_i = K + iω_i C − ω_i² M: the blocks D_i⁻¹ B,
     (D_i⁻¹ M) D_i⁻¹ B, … (for the first column of B ``depth`` of them at the grid and the
     extra shifts, ``depth`` + 1 at the grid shifts in :data:`DEEP_BAND_HZ`, :data:`LOW_DEPTH`
-    at the low shifts; :data:`OUTPUT_DEPTH` for the others,
-    which join at the grid and extra shifts up to :data:`OUTPUT_MAX_HZ` only); their real and
-    imaginary parts are M-orthonormalised into the basis (:func:`_m_orthonormalise`;
-    directions that add nothing are dropped). With ``refine``,
-    :data:`REFINE_PASSES` passes add the sharp resonances of the projection so far as shifts
-    (contact load only). The projected model then interpolates the exact transfer functions
-    from B at every shift.
+    at the low shifts; :data:`OUTPUT_DEPTH` for the others, which join at the grid and extra
+    shifts up to :data:`OUTPUT_MAX_HZ` only); their real and imaginary parts are
+    M-orthonormalised into the basis (:func:`_m_orthonormalise`; directions that add nothing
+    are dropped). With ``refine``, :data:`REFINE_PASSES` passes add the sharp resonances of
+    the projection so far as shifts (contact load only). The projected model then interpolates
+    the exact transfer functions from the contact load at every shift (from the outputs at the
+    shifts where they join).
 
     Parameters
     ----------
