@@ -4,6 +4,8 @@ wrote them; its docstring states the content they hold) and on variants built in
 from __future__ import annotations
 
 import math
+import mmap
+import os
 
 import numpy as np
 import pytest
@@ -236,3 +238,45 @@ def test_lvm_cut_last_line_is_flagged(lvm_dir, tmp_path):
         rec = lvm.read(p)
     assert "truncated_last_line" in rec.flags and rec.n_samples == 60
     assert "truncated_last_line" not in lvm.read(lvm_dir / "trigger_channels.lvm").flags
+
+
+def test_header_scan_maps_no_memory(tmp_path, monkeypatch):
+    """The marker scan reads the file: a memory map of a file a logger shortens meanwhile kills
+    Python with SIGBUS instead of raising."""
+    def no_map(*args, **kwargs):
+        raise AssertionError("the LVM reader mapped the file")
+
+    monkeypatch.setattr(mmap, "mmap", no_map)
+    p = tmp_path / "ok.lvm"
+    p.write_text(_lvm([f"{k / 1000:.6f}\t{k}\t{-k}" for k in range(30)]))
+    assert lvm.read(p).n_samples == 30
+
+
+class _CutAfterFirstRead:
+    """The reader's file, cut to 100 bytes (a logger rewriting it) right after its first read."""
+
+    def __init__(self, path, mode):
+        self._path, self._f = path, open(path, mode)
+
+    def read(self, *args):
+        got = self._f.read(*args)
+        os.truncate(self._path, 100)
+        return got
+
+    def __getattr__(self, name):
+        return getattr(self._f, name)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self._f.close()
+
+
+def test_file_cut_while_it_is_read_is_a_reader_error(tmp_path, monkeypatch):
+    p = tmp_path / "live.lvm"
+    p.write_text(_lvm([f"{k / 1000:.6f}\t{k}\t{-k}" for k in range(300)]))
+    monkeypatch.setattr(lvm, "open", _CutAfterFirstRead, raising=False)
+    with pytest.raises(ReaderError):
+        lvm.read(p)
+    assert p.stat().st_size == 100  # the cut happened while the file was read

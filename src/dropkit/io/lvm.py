@@ -34,13 +34,12 @@ What the reader does:
 
 from __future__ import annotations
 
-import mmap
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 
@@ -75,22 +74,39 @@ def sniff(path: str | Path) -> bool:
     return raw.removeprefix(b"\xef\xbb\xbf").lstrip().startswith(MAGIC.encode())
 
 
-def _markers(mm: mmap.mmap) -> list[tuple[int, int]]:
+def _markers(f: BinaryIO) -> list[tuple[int, int]]:
     """(byte offset, line number) of every ``***End_of_Header***`` that starts a line (each
-    follows a newline: the file starts with :data:`MAGIC`); newlines counted 1 MiB at a time."""
+    follows a newline: the file starts with :data:`MAGIC`), read 1 MiB at a time.
+
+    Plain reads, no memory map: a logger may rewrite the file while it is read, and a map of a
+    file that shrinks kills the process (SIGBUS) where a read just returns less.
+    """
+    needle = b"\n" + END_OF_HEADER
     found: list[tuple[int, int]] = []
-    line, pos, mib = 1, 0, 1 << 20
-    while (i := mm.find(b"\n" + END_OF_HEADER, pos)) >= 0:
-        line += sum(mm[a:min(a + mib, i + 1)].count(b"\n") for a in range(pos, i + 1, mib))
-        pos = i + 1
-        found.append((pos, line))
+    base, line, tail = 0, 1, b""  # file offset of tail + chunk, line number there
+    f.seek(0)
+    while chunk := f.read(1 << 20):
+        buf, start = tail + chunk, 0
+        while (i := buf.find(needle, start)) >= 0:
+            line += buf.count(b"\n", start, i + 1)
+            start = i + 1
+            found.append((base + start, line))
+        keep = max(start, len(buf) - len(needle) + 1)  # a marker may straddle the next chunk
+        line += buf.count(b"\n", start, keep)
+        base, tail = base + keep, buf[keep:]
     return found
 
 
-def _line_end(mm: mmap.mmap, offset: int) -> int:
-    """Offset just after the newline that ends the line holding ``offset``."""
-    i = mm.find(b"\n", offset, offset + text.MAX_LINE_BYTES)
-    return i + 1 if i >= 0 else min(len(mm), offset + text.MAX_LINE_BYTES)
+def _line(f: BinaryIO, offset: int) -> bytes:
+    """The line that starts at ``offset`` with its newline (at most
+    :data:`~dropkit.io.text.MAX_LINE_BYTES`)."""
+    f.seek(offset)
+    return f.readline(text.MAX_LINE_BYTES)
+
+
+def _read_range(f: BinaryIO, start: int, end: int) -> bytes:
+    f.seek(start)
+    return f.read(max(0, end - start))
 
 
 def _tags(block: str, sep: str) -> dict[str, list[str]]:
@@ -153,11 +169,11 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
             raise ReaderError(path, f"cannot decode byte 0x{b[exc.start]:02x} as {enc.codec}",
                               line=line + b[:exc.start].count(b"\n")) from None
 
-    with open(path, "rb") as f, mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as mm:
-        marks = _markers(mm)
+    with open(path, "rb") as f:
+        marks = _markers(f)
         if not marks:
             raise ReaderError(path, "no ***End_of_Header*** (truncated header?)")
-        file_block = decode(mm[enc.bom_len:marks[0][0]], 1)
+        file_block = decode(_read_range(f, enc.bom_len, marks[0][0]), 1)
         m = re.search(r"^Separator[\t,;]\s*(\w+)", file_block, re.MULTILINE)
         sep = {"comma": ",", "semicolon": ";"}.get(m.group(1).lower() if m else "tab", "\t")
         file_tags = _tags(file_block, sep)
@@ -166,7 +182,7 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
             raise ReaderError(path, f"Decimal_Separator {decimal!r} is not '.' or ','")
         x_columns = (file_tags.get("X_Columns") or ["One"])[0].lower()
 
-        segments = _segments(mm, marks, sep, decode)
+        segments = _segments(f, size, marks, sep, decode)
     if not segments:
         raise ReaderError(path, "no data rows (header only)", line=marks[-1][1])
     if segment is not None:
@@ -252,24 +268,24 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
         strict=strict, dropped=dropped)
 
 
-def _segments(mm: mmap.mmap, marks: Sequence[tuple[int, int]], sep: str,
+def _segments(f: BinaryIO, size: int, marks: Sequence[tuple[int, int]], sep: str,
               decode: Any) -> list[_Segment]:
     """The segments after the file header: header tags, names row, byte range of the rows."""
     out: list[_Segment] = []
     # with segment headers: marks[1:] close them; without ("No headers"): data follow marks[0]
     closing = list(marks[1:]) if len(marks) > 1 else [marks[0]]
-    hdr_start = _line_end(mm, marks[0][0])
+    hdr_start = marks[0][0] + len(_line(f, marks[0][0]))
     for i, (off, line) in enumerate(closing):
         header: dict[str, list[str]] = {}
         if len(marks) > 1:
-            seg_text = decode(mm[hdr_start:off], line)
+            seg_text = decode(_read_range(f, hdr_start, off), line)
             lines = seg_text.splitlines()
             start = next((k for k, ln in enumerate(lines) if ln.startswith("Channels")), 0)
             header = _tags("\n".join(lines[start:]), sep)
-        names_off = _line_end(mm, off)
-        names_end = _line_end(mm, names_off)
-        names = [f.strip() for f in decode(mm[names_off:names_end], line + 1).rstrip("\r\n")
-                 .split(sep)]
+        names_off = off + len(_line(f, off))
+        names_row = _line(f, names_off)
+        names_end = names_off + len(names_row)
+        names = [c.strip() for c in decode(names_row, line + 1).rstrip("\r\n").split(sep)]
         if names and names[0] == "X_Value":
             data_off, data_line = names_end, line + 2
         else:  # no names row: generic names from the first data row
@@ -280,16 +296,16 @@ def _segments(mm: mmap.mmap, marks: Sequence[tuple[int, int]], sep: str,
         names = [nm or f"ch{j}" for j, nm in enumerate(names)]
         if i + 1 < len(closing):  # the rows end where the next segment header starts
             window_start = max(data_off, closing[i + 1][0] - (1 << 16))
-            window = mm[window_start:closing[i + 1][0]]
+            window = _read_range(f, window_start, closing[i + 1][0])
             k = window.rfind(b"\nChannels")
             if k < 0:  # no Channels tag: the line before the next closing marker
                 k = window.rstrip(b"\r\n").rfind(b"\n")
             end = window_start + k + 1 if k >= 0 else window_start
         else:
-            end = len(mm)
+            end = size
         hdr_start = end
         if end > data_off:
-            first_row = mm[data_off:_line_end(mm, data_off)]
+            first_row = _line(f, data_off)
             n_fields = len(decode(first_row, data_line).rstrip("\r\n").split(sep))
             out.append(_Segment(header, line, names, data_off, end, data_line,
                                 max(n_fields, len(names))))
