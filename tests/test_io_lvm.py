@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from dropkit.errors import ReaderError
-from dropkit.io import lvm
+from dropkit.io import lvm, text
 from dropkit.units import STANDARD_GRAVITY_M_S2 as G
 
 
@@ -280,3 +280,50 @@ def test_file_cut_while_it_is_read_is_a_reader_error(tmp_path, monkeypatch):
     with pytest.raises(ReaderError):
         lvm.read(p)
     assert p.stat().st_size == 100  # the cut happened while the file was read
+
+
+class _ReadSizes:
+    """A binary file that records the size of each read (``sizes``, shared by all instances)."""
+
+    sizes: list[int] = []
+
+    def __init__(self, path, mode):
+        self._f = open(path, mode)
+
+    def read(self, n=-1):
+        got = self._f.read(n)
+        self.sizes.append(len(got))
+        return got
+
+    def readinto(self, buf):
+        n = self._f.readinto(buf)
+        self.sizes.append(n)
+        return n
+
+    def __getattr__(self, name):
+        return getattr(self._f, name)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self._f.close()
+
+
+def test_refused_segment_is_parsed_and_scanned_in_bounded_reads(tmp_path, monkeypatch):
+    """The rows of a segment go to pyarrow, and to the line scan that names a refused line, a
+    block at a time: never the whole segment in one read (a segment can be most of the file)."""
+    rows = [f"{k / 1000:.6f}\t{k}\t{-k}" for k in range(20_000)]  # ≈ 400 kB
+    rows[19_000] = "19.000000\tQ\t1"
+    seg2 = ("Channels\t2\t\nSamples\t1\t1\t\nY_Unit_Label\tg\tg\t\nX0\t20.0\t20.0\t\n"
+            "Delta_X\t0.001000\t0.001000\t\n***End_of_Header***\nX_Value\trail\tsleeper\tComment\n"
+            "20.000000\t0\t0\n")
+    p = tmp_path / "big.lvm"
+    p.write_text(_lvm(rows, extra_seg=seg2))
+    monkeypatch.setattr(text, "BLOCK_SIZE", 1 << 16)  # pyarrow blocks of 64 KiB
+    monkeypatch.setattr(text, "open", _ReadSizes, raising=False)
+    _ReadSizes.sizes.clear()
+    with pytest.raises(ReaderError, match="non-numeric value 'Q'") as err:
+        lvm.read(p)
+    assert err.value.line == 19 + 19_001  # 19 header lines, row 19000
+    assert max(_ReadSizes.sizes) <= 1 << 16

@@ -19,7 +19,7 @@ import warnings
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, BinaryIO, TypeVar
 
 import numpy as np
 
@@ -343,15 +343,35 @@ class Block:
 STEP_TOLERANCE = 0.10
 
 
+class _Span(io.RawIOBase):
+    """The next ``length`` bytes of the open file ``f``, read on demand (never copied whole)."""
+
+    def __init__(self, f: BinaryIO, length: int) -> None:
+        self._f, self._left = f, length
+
+    def readable(self) -> bool:
+        return True
+
+    def readinto(self, buf: Any) -> int:
+        n = self._f.readinto(memoryview(buf)[:max(self._left, 0)]) or 0
+        self._left -= n
+        return n
+
+
+def _span(f: BinaryIO, offset: int, length: int | None) -> BinaryIO:
+    """``f`` from byte ``offset`` on: ``length`` bytes, else to the end."""
+    f.seek(offset)
+    return f if length is None else io.BufferedReader(_Span(f, length))
+
+
 def _data_lines(path: Path, *, offset: int, encoding: TextEncoding, first_line: int,
                 length: int | None = None) -> Iterator[tuple[int, str]]:
     """(line number, text) of each non-blank line from byte ``offset`` (``length`` bytes, else
-    to the end), read line by line. Raises ReaderError for a line longer than
+    to the end), read a buffer at a time. Raises ReaderError for a line longer than
     :data:`MAX_LINE_BYTES`."""
     with open(path, "rb") as raw:
-        raw.seek(offset)
-        lines = io.TextIOWrapper(raw if length is None else io.BytesIO(raw.read(length)),
-                                 encoding=encoding.codec, errors="replace", newline="\n")
+        lines = io.TextIOWrapper(_span(raw, offset, length), encoding=encoding.codec,
+                                 errors="replace", newline="\n")
         for line_no, line in enumerate(iter(lambda: lines.readline(MAX_LINE_BYTES + 2), ""),
                                        first_line):
             text = line.removesuffix("\n").removesuffix("\r")
@@ -435,11 +455,9 @@ def stream_columns(path: Path, *, offset: int, encoding: TextEncoding, delimiter
     pos = 0
     t_first = t_prev = step = first_ns = None
     with open(path, "rb") as raw:
-        raw.seek(offset)
-        source = raw if length is None else io.BytesIO(raw.read(length))
         try:
-            for batch in pcsv.open_csv(source, read_options=read_opts, parse_options=parse_opts,
-                                       convert_options=conv_opts):
+            for batch in pcsv.open_csv(_span(raw, offset, length), read_options=read_opts,
+                                       parse_options=parse_opts, convert_options=conv_opts):
                 m = batch.num_rows
                 if pos + m > cap:  # the estimate was short: grow (one copy, rare)
                     cap = int((pos + m) * 1.5)
