@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from dropkit.errors import DropkitError, ReaderError
-from dropkit.io import csv
+from dropkit.io import csv, text
 
 
 def _rows(n: int, fs: float = 1000.0, start: int = 0) -> list[str]:
@@ -114,9 +114,30 @@ def test_extremely_long_line_is_refused_without_reading_it(tmp_path):
 
 def test_long_line_inside_the_data(tmp_path):
     rows = _rows(2000)
-    rows[1000] = "1," * (3 << 19)  # 3 MiB line, longer than a pyarrow block
+    rows[1000] = "1," * (5 << 19)  # 5 MiB line: longer than two pyarrow blocks, always refused
     err = _err(_write(tmp_path / "x.csv", rows))
     assert "longer than" in str(err) and err.line == 1002
+
+
+def test_row_of_two_blocks_is_named_though_its_fields_are_fine(tmp_path, monkeypatch):
+    """pyarrow refuses a row as long as two of its blocks (it would span three); the error names
+    that row, not the block's first line."""
+    monkeypatch.setattr(text, "BLOCK_SIZE", 1 << 12)
+    rows = _rows(2000)
+    rows[1500] = "1.5," + "1" * ((2 << 12) - 6) + ",1"  # three numbers, 8192 characters
+    err = _err(_write(tmp_path / "x.csv", rows))
+    assert "longer than 4096 bytes" in str(err) and err.line == 1502
+
+def test_long_row_pyarrow_read_is_not_blamed_for_a_later_bad_row(tmp_path):
+    """A 1.2 MB row (a number of 1.2 million digits: longer than MAX_LINE_BYTES, within a
+    pyarrow block) is read; when a later row is refused, the error names that row."""
+    rows = _rows(30_000)
+    rows[20_000] = "20.0," + "0" * 1_200_000 + "5,1"
+    p = _write(tmp_path / "x.csv", rows)
+    assert csv.read(p, units="m/s^2").signal("rail")[20_000] == 5.0
+    rows[25_000] = "25.0,oops,1"
+    err = _err(_write(p, rows))
+    assert "non-numeric value 'oops' in column 'rail'" in str(err) and err.line == 25_002
 
 
 def test_unknown_unit_in_units_row(tmp_path):

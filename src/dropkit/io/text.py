@@ -26,8 +26,8 @@ import numpy as np
 from dropkit.errors import ReaderError
 from dropkit.io.channels import ReaderWarning
 
-#: a line longer than this is refused: no data-acquisition export writes one, and refusing it
-#: means a binary file or a file without newlines is never read whole into memory
+#: a line of the head longer than this is refused: no data-acquisition export writes one, and a
+#: binary file or a file without newlines is never read whole (rows: see :func:`find_problem`)
 MAX_LINE_BYTES = 1 << 20
 #: bytes read first to find the layout; doubled up to :data:`MAX_HEAD_BYTES` for a long header
 HEAD_BYTES = 1 << 16
@@ -368,16 +368,18 @@ def _data_lines(path: Path, *, offset: int, encoding: TextEncoding, first_line: 
                 length: int | None = None) -> Iterator[tuple[int, str]]:
     """(line number, text) of each non-blank line from byte ``offset`` (``length`` bytes, else
     to the end), read a buffer at a time. Raises ReaderError for a line longer than
-    :data:`MAX_LINE_BYTES`."""
+    2 · :data:`BLOCK_SIZE` (pyarrow reads no such line: a row spans at most two blocks)."""
+    limit = 2 * BLOCK_SIZE
     with open(path, "rb") as raw:
         lines = io.TextIOWrapper(_span(raw, offset, length), encoding=encoding.codec,
                                  errors="replace", newline="\n")
-        for line_no, line in enumerate(iter(lambda: lines.readline(MAX_LINE_BYTES + 2), ""),
-                                       first_line):
+        # readline's limit counts characters with the line end: "+ 2" reads a line of `limit`
+        # characters with its "\r\n" (with less, the "\n" would come back as a line of its own
+        # and shift the numbers); text still longer than `limit` is a longer line
+        for line_no, line in enumerate(iter(lambda: lines.readline(limit + 2), ""), first_line):
             text = line.removesuffix("\n").removesuffix("\r")
-            if len(text) > MAX_LINE_BYTES:
-                raise ReaderError(path, f"line longer than {MAX_LINE_BYTES} bytes (no newline)",
-                                  line=line_no)
+            if len(text) > limit:
+                raise ReaderError(path, f"line longer than {BLOCK_SIZE} bytes", line=line_no)
             if text:  # pyarrow skips empty lines only (a line of spaces is a row)
                 yield line_no, text
 
@@ -387,9 +389,16 @@ def find_problem(path: Path, exc: Exception, *, offset: int, encoding: TextEncod
                  names: Sequence[str], length: int | None = None,
                  clock_col: int | None = None) -> ReaderError:
     """The error for a numeric block pyarrow refused (``exc``): the first line it cannot take,
-    with the offending token."""
+    with the offending token.
+
+    pyarrow refuses a row that spans more than two of its blocks ("straddling object"), which
+    only a line longer than :data:`BLOCK_SIZE` can; other long lines it read are no problem.
+    """
+    straddles = "straddl" in str(exc)
     for line_no, text in _data_lines(path, offset=offset, encoding=encoding,
                                      first_line=first_line, length=length):
+        if straddles and len(text) > BLOCK_SIZE:
+            return ReaderError(path, f"line longer than {BLOCK_SIZE} bytes", line=line_no)
         fields = split_fields(text, delimiter)
         if len(fields) != n_fields:
             return ReaderError(path, f"ragged row: {len(fields)} fields where the header has "
