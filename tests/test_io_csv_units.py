@@ -162,6 +162,18 @@ def test_cut_last_line_is_warned_and_flagged(tmp_path):
     assert rec.n_samples == 20 and rec.signal("rail")[-1] == pytest.approx(0.6 * G)  # kept
 
 
+def test_strict_refusal_comes_without_the_cut_last_line_warning(tmp_path):
+    """A file strict mode refuses (a NaN) is not read: no warning about its last row first."""
+    path = tmp_path / "n.csv"
+    path.write_text("time;a\n0;1\n0.001;\n0.002;3\n0.003;4")  # a NaN, no final line end
+    with warnings.catch_warnings(record=True) as got:
+        warnings.simplefilter("always")
+        with pytest.raises(ReaderError, match="NaN/empty values in column 'a' \\(strict\\)"):
+            csv.read(path, strict=True, units="g")
+    assert [str(w.message) for w in got] == []
+    with pytest.warns(UserWarning, match="no line end"):
+        assert "truncated_last_line" in csv.read(path, units="g").flags
+
 def test_cut_last_line_in_utf16(tmp_path):
     path = tmp_path / "u16.csv"
     body = "time,rail [g]\n" + "".join(f"{k / 100},{k}\n" for k in range(20))

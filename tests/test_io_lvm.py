@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 import mmap
 import os
+import warnings
 
 import numpy as np
 import pytest
@@ -238,6 +239,18 @@ def test_lvm_cut_last_line_is_flagged(lvm_dir, tmp_path):
         rec = lvm.read(p)
     assert "truncated_last_line" in rec.flags and rec.n_samples == 60
     assert "truncated_last_line" not in lvm.read(lvm_dir / "trigger_channels.lvm").flags
+
+
+def test_strict_refusal_comes_without_the_cut_last_line_warning(tmp_path):
+    rows = [f"{k / 1000:.6f}\t{k}\t{-k}" for k in range(10)]
+    rows[3] = "0.003000\t\t-3"
+    p = tmp_path / "nan_cut.lvm"
+    p.write_text(_lvm(rows).removesuffix("\n"))
+    with warnings.catch_warnings(record=True) as got:
+        warnings.simplefilter("always")
+        with pytest.raises(ReaderError, match="NaN/empty values in column 'rail'"):
+            lvm.read(p, strict=True)
+    assert [str(w.message) for w in got] == []
 
 
 def test_header_scan_maps_no_memory(tmp_path, monkeypatch):

@@ -403,10 +403,11 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
             meta["start_time_of_day"] = first.time().isoformat()
     elif block.time is not None:
         meta["time_offset_s"] = block.time.first_s
-    return build_recording(
+    rec = build_recording(
         path, block.data, chan_names, resolved, block.nan_counts, fs_hz=fs, t0=t0, meta=meta,
-        flags=text.check_last_line(path, head.encoding), channel_map=channel_map,
-        sensor_range_g=sensor_range_g, strict=strict, dropped=dropped)
+        flags=(), channel_map=channel_map, sensor_range_g=sensor_range_g, strict=strict,
+        dropped=dropped)
+    return text.flag_cut_last_line(rec, path, head.encoding)
 
 
 @dataclass(frozen=True)

@@ -250,7 +250,6 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
             flags.append("gaps")
         expected = None if x0 is None else x0 + n / fs
 
-    flags += text.check_last_line(path, enc)
     t0 = None
     if (file_tags.get("Time_Pref") or [""])[0].lower() == "absolute" and seg_info[0]["x0"]:
         # absolute X values count seconds since 1904-01-01 00:00 UTC (the LabVIEW epoch)
@@ -261,11 +260,12 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
         "segments": seg_info, "encoding": enc.name, "delimiter": sep, "decimal": decimal,
         "fs_source": fs_src, "units_source": units_source,
     }
-    return build_recording(
+    rec = build_recording(
         path, data, chan_names, resolved,
         [sum(b.nan_counts[k] for b in blocks) for k in range(len(chan_names))], fs_hz=fs,
         t0=t0, meta=meta, flags=flags, channel_map=channel_map, sensor_range_g=sensor_range_g,
         strict=strict, dropped=dropped)
+    return text.flag_cut_last_line(rec, path, enc)
 
 
 def _segments(f: BinaryIO, size: int, marks: Sequence[tuple[int, int]], sep: str,

@@ -3,7 +3,7 @@ encoding (BOM, then UTF-8, then GB18030, then cp1252) and the first lines of a f
 byte offsets, tokens (fields, numbers with either decimal separator, metadata lines), the numeric
 block parsed by ``pyarrow.csv.open_csv`` straight into a preallocated (channels × samples)
 float64 array with the time column checked on the fly (:func:`stream_columns`; a line scan names
-the line and token pyarrow refused), and a cut last line (:func:`check_last_line`).
+the line and token pyarrow refused), and a cut last line (:func:`flag_cut_last_line`).
 
 Lines are numbered from 1, as an editor shows them.
 """
@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import codecs
 import csv
+import dataclasses
 import functools
 import io
 import re
@@ -25,6 +26,7 @@ import numpy as np
 
 from dropkit.errors import ReaderError
 from dropkit.io.channels import ReaderWarning
+from dropkit.recording import Recording
 
 #: a line of the head longer than this is refused: no data-acquisition export writes one, and a
 #: binary file or a file without newlines is never read whole (rows: see :func:`find_problem`)
@@ -547,28 +549,29 @@ def _check_steps(path: Path, tt: np.ndarray, steps: np.ndarray, step: float | No
             line=where(first_row + i))
 
 
-def check_last_line(path: Path, encoding: TextEncoding) -> tuple[str, ...]:
-    """``(TRUNCATED_LAST_LINE,)`` and a :class:`ReaderWarning` when the file's last line has no
-    line end, else ``()``.
+def flag_cut_last_line(rec: Recording, path: Path, encoding: TextEncoding) -> Recording:
+    """``rec`` with the flag :data:`TRUNCATED_LAST_LINE`, and a :class:`ReaderWarning`, when the
+    file's last line has no line end; else ``rec``.
 
     Every writer dropkit knows ends each row with a line end; a file cut while it was written
     (a full disk, a logger switched off) ends mid-row, and a row cut inside a number
     (``0,019;0,6`` for ``0,019;0,625``) still parses. The row is kept (nothing lost) and flagged.
+    Called on the finished recording, so a file the reader refuses gets no such warning.
     """
     size = path.stat().st_size
     n = min(size - encoding.bom_len, 4096)
     if n <= 0:
-        return ()
+        return rec
     with open(path, "rb") as f:
         f.seek(size - n)
         raw = f.read(n)
     if raw.endswith("\n".encode(encoding.codec)):
-        return ()
+        return rec
     last = raw.decode(encoding.codec, errors="replace").rsplit("\n", 1)[-1].strip()
     if not last:
-        return ()
+        return rec
     warnings.warn(ReaderWarning(
         f"{path.name}: the last line ({last[:60]!r}) has no line end: the file may have been "
         f"cut while it was written and that row be incomplete (flag {TRUNCATED_LAST_LINE})"),
         stacklevel=2)
-    return (TRUNCATED_LAST_LINE,)
+    return dataclasses.replace(rec, flags=(*rec.flags, TRUNCATED_LAST_LINE))
