@@ -342,6 +342,17 @@ def test_duplicate_and_missing_names(tmp_path):
     assert rec.positions == ("rail", "rail", "other")
 
 
+def test_numbered_repeat_skips_a_name_the_file_has(tmp_path):
+    """Columns ``a, a, a_2``: the second ``a`` becomes ``a_3``, ``a_2`` keeps its data."""
+    path = tmp_path / "x.csv"
+    path.write_text("time,a,a,a_2\n" + "".join(f"{k / 1000},{k},{k + 10},{k + 20}\n"
+                                                 for k in range(5)))
+    rec = csv.read(path, units="g")
+    assert rec.names == ("a", "a_3", "a_2")
+    np.testing.assert_allclose(rec.data[:, 4] / G, [4, 14, 24])
+    assert rec.signal("a_2")[0] == pytest.approx(20 * G)
+
+
 def test_delimiter_and_decimal_hints_override_detection(tmp_path):
     """One channel with a decimal comma is ambiguous: '1,5' also reads as two integer columns
     with ',' as delimiter (detection prefers more columns). The hints settle it: 1.5, 2.5, …"""

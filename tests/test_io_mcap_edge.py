@@ -241,6 +241,22 @@ def test_two_channels_on_one_topic_get_distinct_names(tmp_path):
     assert rec.data[:, 0].tolist() == [0.0, 9.80665]
 
 
+def test_repeated_topic_skips_a_label_another_topic_has(tmp_path):
+    """Topics ``/d``, ``/d#2``, ``/d``: the second ``/d`` becomes ``/d#3``; all three kept."""
+    p = tmp_path / "dup3.mcap"
+    with open(p, "wb") as fh:
+        w = Writer(fh)
+        w.start()
+        for k, topic in enumerate(("/d", "/d#2", "/d")):
+            cid = w.register_channel(topic, "json", 0)
+            w.add_message(cid, log_time=0, publish_time=0, data=json.dumps(
+                {"t0_ns": T0_NS, "fs": FS, "samples": [float(k)] * 10, "unit": "g"}).encode())
+        w.finish()
+    rec = reader.read(p)
+    assert rec.names == ("/d", "/d#2", "/d#3") and list(rec.meta["topics"]) == list(rec.names)
+    assert rec.data[:, 0].tolist() == [0.0, 9.80665, 2 * 9.80665]
+
+
 def test_fields_hint_applies_where_the_field_exists(tmp_path):
     """A custom topic needs ``fields``; an IMU-like topic in the same file does not and must
     still be recognised (the hint is for the topic that has the field)."""

@@ -7,7 +7,7 @@ The campaign manifest and ``--map`` always win over this guess: cables get swapp
 from __future__ import annotations
 
 import re
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Sequence
 
 from dropkit.recording import POSITIONS
 
@@ -82,12 +82,23 @@ def split_unit(name: str, known: Callable[[str], bool]) -> tuple[str, str | None
     return s, None
 
 
-def uniquify(names: Iterable[str], sep: str) -> Iterator[str]:
-    """``names`` with each repeat of a name numbered: ``a, a, a`` → ``a, a{sep}2, a{sep}3``."""
-    seen: dict[str, int] = {}
+def uniquify(names: Iterable[str], sep: str) -> list[str]:
+    """``names`` made unique: each repeat of a name gets the first ``{sep}2``, ``{sep}3``, … that
+    no name has, so a name as written keeps it (with ``_``: ``a, a, a`` → ``a, a_2, a_3``;
+    ``a, a, a_2`` → ``a, a_3, a_2``).
+    """
+    names = list(names)
+    taken, seen, out = set(names), set(), []
     for name in names:
-        seen[name] = seen.get(name, 0) + 1
-        yield name if seen[name] == 1 else f"{name}{sep}{seen[name]}"
+        if name in seen:
+            k = 2
+            while f"{name}{sep}{k}" in taken:
+                k += 1
+            name = f"{name}{sep}{k}"
+            taken.add(name)
+        seen.add(name)
+        out.append(name)
+    return out
 
 
 def match_names(wanted: Sequence[str], names: Sequence[str],
