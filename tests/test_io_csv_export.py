@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import codecs
 from datetime import UTC, datetime
 
 import numpy as np
@@ -27,6 +28,8 @@ def _rec(n=3000, fs=10_000.0) -> Recording:
     ({}, "utf-8"),
     ({"delimiter": ",", "decimal": ".", "newline": "\n"}, "utf-8"),
     ({"encoding": "utf-16", "delimiter": "\t"}, "utf-16-le-bom"),
+    ({"encoding": "utf-32"}, "utf-32-le-bom"),  # its BOM once, not again at each chunk
+    ({"encoding": "UTF-8-SIG"}, "utf-8-bom"),
     ({"encoding": "gbk"}, "utf-8"),  # ASCII-only content: GBK bytes are valid UTF-8
 ])
 def test_round_trip(tmp_path, kw, enc_seen):
@@ -63,3 +66,25 @@ def test_bad_arguments(tmp_path):
         write_dewesoft_csv(_rec(10), tmp_path / "x.csv", delimiter=",", decimal=",")
     with pytest.raises(DropkitError, match="cannot write it in"):
         write_dewesoft_csv(_rec(10), tmp_path / "x.csv", units={"wheel_force": "g"})
+    with pytest.raises(DropkitError, match="unknown encoding 'utf8-sig'"):
+        write_dewesoft_csv(_rec(10), tmp_path / "x.csv", encoding="utf8-sig")
+
+
+def test_codec_with_a_bom_of_its_own_is_refused(tmp_path):
+    """A codec that starts its output with a mark that is no Unicode BOM cannot be written once
+    and dropped per chunk: refused, not written with marks inside the text."""
+    def encode(s, errors="strict"):
+        return b"\x00M" + s.encode("ascii", errors), len(s)
+
+    def decode(b, errors="strict"):
+        return bytes(b).removeprefix(b"\x00M").decode("ascii", errors), len(b)
+
+    def search(name):
+        return codecs.CodecInfo(encode, decode, name="marked") if name == "marked" else None
+
+    codecs.register(search)
+    try:
+        with pytest.raises(DropkitError, match="cannot write 'marked'"):
+            write_dewesoft_csv(_rec(10), tmp_path / "x.csv", encoding="marked")
+    finally:
+        codecs.unregister(search)

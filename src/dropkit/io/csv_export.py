@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from dropkit.errors import DropkitError
+from dropkit.io import text
 from dropkit.recording import Recording
 from dropkit.units import to_si
 
@@ -62,7 +63,8 @@ def write_dewesoft_csv(rec: Recording, path: str | Path, *, units: str | Mapping
     delimiter, decimal : str
         Field delimiter and decimal separator (``decimal`` must differ from ``delimiter``).
     encoding : str
-        Python codec (``utf-8``, ``utf-8-sig``, ``utf-16``, ``gbk``, ``gb18030``, …).
+        Python codec (``utf-8``, ``utf-8-sig``, ``utf-16``, ``utf-32``, ``gbk``, ``gb18030``, …);
+        the BOM of a BOM-writing codec is written once, at the start.
     newline : str
         Line terminator (DEWESoft on Windows: CRLF).
     time_column : bool
@@ -105,10 +107,17 @@ def write_dewesoft_csv(rec: Recording, path: str | Path, *, units: str | Mapping
              delimiter.join((["s"] if time_column else []) + unit_names)]
     head = newline.join(lines) + newline
 
-    # BOM-writing codecs: the BOM once, then the codec without one
-    codec, bom = {"utf-16": ("utf-16-le", codecs.BOM_UTF16_LE),
-                  "utf-8-sig": ("utf-8", codecs.BOM_UTF8)}.get(codecs.lookup(encoding).name,
-                                                               (encoding, b""))
+    try:
+        codec = codecs.lookup(encoding).name
+    except LookupError:
+        raise DropkitError(f"unknown encoding {encoding!r} (a Python codec name)") from None
+    # a BOM-writing codec (utf-8-sig, utf-16, utf-32) encodes "" as its BOM: the BOM once, then
+    # the codec of that byte order without one (chunks are encoded apart)
+    if bom := "".encode(codec):
+        codec = dict(text.BOMS).get(bom)
+        if codec is None:
+            raise DropkitError(f"cannot write {encoding!r}: its BOM {bom!r} is not one of UTF-8, "
+                               "-16 or -32")
     ascii_ok = "0123456789".encode(codec) == b"0123456789"
 
     def fmt(values: np.ndarray) -> pa.Array:

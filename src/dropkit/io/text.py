@@ -43,7 +43,8 @@ _NULL_SET = frozenset(NULL_VALUES)
 #: tried in this order when a file has no BOM and no ``encoding`` hint
 AUTO_ENCODINGS = ("utf-8", "gb18030", "cp1252")
 
-_BOMS: tuple[tuple[bytes, str], ...] = (
+#: byte-order marks and the codec of the text after each (tried in this order)
+BOMS: tuple[tuple[bytes, str], ...] = (
     (codecs.BOM_UTF32_LE, "utf-32-le"),
     (codecs.BOM_UTF32_BE, "utf-32-be"),
     (codecs.BOM_UTF8, "utf-8"),
@@ -111,7 +112,7 @@ def read_head(path: Path, n_bytes: int = HEAD_BYTES) -> bytes:
 
 def looks_binary(raw: bytes) -> bool:
     """True when ``raw`` has NUL bytes that are not UTF-16/32 padding, or many control bytes."""
-    if raw[:4] == b"\x89MCA" or raw.startswith(tuple(b for b, _ in _BOMS)):
+    if raw[:4] == b"\x89MCA" or raw.startswith(tuple(b for b, _ in BOMS)):
         return raw[:4] == b"\x89MCA"
     if b"\x00" in raw and _utf16_without_bom(raw) is None:
         return True
@@ -150,7 +151,7 @@ def detect_encoding(raw: bytes, path: Path, hint: str | None = None) -> TextEnco
     ReaderError
         An unknown ``hint``, or bytes that no candidate encoding decodes.
     """
-    bom = next(((b, c) for b, c in _BOMS if raw.startswith(b)), None)
+    bom = next(((b, c) for b, c in BOMS if raw.startswith(b)), None)
     if hint is not None:
         try:
             codec = codecs.lookup(hint).name
