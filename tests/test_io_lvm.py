@@ -340,3 +340,18 @@ def test_refused_segment_is_parsed_and_scanned_in_bounded_reads(tmp_path, monkey
         lvm.read(p)
     assert err.value.line == 19 + 19_001  # 19 header lines, row 19000
     assert max(_ReadSizes.sizes) <= 1 << 16
+
+
+@pytest.mark.parametrize(("segment", "line"), [
+    (0, 15),  # 12 file-header lines, then Channels, Samples, Y_Unit_Label
+    (1, 24),  # 19 header lines, 2 rows, then segment 2's Channels, Samples, Y_Unit_Label
+])
+def test_undecodable_segment_header_byte_is_reported_at_its_line(tmp_path, segment, line):
+    body = _lvm(["0\t1\t2", "0.001\t1\t2"]).encode()
+    body += body[body.index(b"Channels"):]  # a second segment, same header and rows
+    at = [i for i in range(len(body)) if body.startswith(b"Y_Unit_Label\tg", i)][segment]
+    p = tmp_path / "bad_byte.lvm"
+    p.write_bytes(body[:at] + b"Y_Unit_Label\t\xff" + body[at + 14:])
+    with pytest.raises(ReaderError, match="cannot decode byte 0xff as ascii") as err:
+        lvm.read(p, encoding="ascii")
+    assert err.value.line == line

@@ -278,7 +278,8 @@ def _segments(f: BinaryIO, size: int, marks: Sequence[tuple[int, int]], sep: str
     for i, (off, line) in enumerate(closing):
         header: dict[str, list[str]] = {}
         if len(marks) > 1:
-            seg_text = decode(_read_range(f, hdr_start, off), line)
+            seg_bytes = _read_range(f, hdr_start, off)  # the lines before the marker's
+            seg_text = decode(seg_bytes, line - seg_bytes.count(b"\n"))
             lines = seg_text.splitlines()
             start = next((k for k, ln in enumerate(lines) if ln.startswith("Channels")), 0)
             header = _tags("\n".join(lines[start:]), sep)
