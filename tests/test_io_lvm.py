@@ -355,3 +355,19 @@ def test_undecodable_segment_header_byte_is_reported_at_its_line(tmp_path, segme
     with pytest.raises(ReaderError, match="cannot decode byte 0xff as ascii") as err:
         lvm.read(p, encoding="ascii")
     assert err.value.line == line
+
+
+def test_segment_without_channels_tag_is_refused_naming_the_tag(tmp_path):
+    """NI's LVM specification: a segment header starts with Channels (the per-channel tags depend
+    on it); without it in segment 2 the end of segment 1's rows cannot be told from a header."""
+    rows = [f"{k / 1000:.6f}\t{k}\t{-k}" for k in range(10)]
+    text = _lvm(rows)
+    text += text[text.index("Channels"):].replace("X0\t0.0\t0.0", "X0\t0.01\t0.01")
+    p = tmp_path / "no_channels.lvm"
+    p.write_text(text.replace("Channels\t2\t\n", ""))
+    with pytest.raises(ReaderError, match="segment 2 has no Channels tag") as err:
+        lvm.read(p)
+    # 12 file-header lines; segment 1: 4 tags, marker, names, 10 rows; segment 2: 4 tags, marker
+    assert err.value.line == 12 + 5 + 1 + 10 + 5
+    p.write_text(text)  # with the tag: both segments read
+    assert lvm.read(p).n_samples == 20

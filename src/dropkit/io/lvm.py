@@ -182,7 +182,7 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
             raise ReaderError(path, f"Decimal_Separator {decimal!r} is not '.' or ','")
         x_columns = (file_tags.get("X_Columns") or ["One"])[0].lower()
 
-        segments = _segments(f, size, marks, sep, decode)
+        segments = _segments(path, f, size, marks, sep, decode)
     if not segments:
         raise ReaderError(path, "no data rows (header only)", line=marks[-1][1])
     if segment is not None:
@@ -268,7 +268,7 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
     return text.flag_cut_last_line(rec, path, enc)
 
 
-def _segments(f: BinaryIO, size: int, marks: Sequence[tuple[int, int]], sep: str,
+def _segments(path: Path, f: BinaryIO, size: int, marks: Sequence[tuple[int, int]], sep: str,
               decode: Any) -> list[_Segment]:
     """The segments after the file header: header tags, names row, byte range of the rows."""
     out: list[_Segment] = []
@@ -299,9 +299,11 @@ def _segments(f: BinaryIO, size: int, marks: Sequence[tuple[int, int]], sep: str
             window_start = max(data_off, closing[i + 1][0] - (1 << 16))
             window = _read_range(f, window_start, closing[i + 1][0])
             k = window.rfind(b"\nChannels")
-            if k < 0:  # no Channels tag: the line before the next closing marker
-                k = window.rstrip(b"\r\n").rfind(b"\n")
-            end = window_start + k + 1 if k >= 0 else window_start
+            if k < 0:  # the specification puts it before the tags with a value per channel
+                raise ReaderError(path, f"segment {i + 2} has no Channels tag (NI's LVM "
+                                  f"specification requires one): where the rows of segment "
+                                  f"{i + 1} end is unknown", line=closing[i + 1][1])
+            end = window_start + k + 1
         else:
             end = size
         hdr_start = end
