@@ -132,7 +132,8 @@ def check(path: Path, res: ScanResult, sources: Mapping[int, Any],
     if bad:
         listing = "; ".join(f"{t}: {b['count']} message(s), first {b['messages'][0]} "
                             f"({b['first_reason']})" for t, b in bad.items())
-        refuse("", "strict mode refuses messages that do not decode", listing)
+        if strict:
+            raise ReaderError(path, f"strict mode refuses messages that do not decode — {listing}")
         meta["undecodable_messages"] = bad
         flags.append("undecodable_messages")
         notes.append(f"{path}: messages skipped because they do not decode, their samples "

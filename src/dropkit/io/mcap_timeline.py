@@ -174,9 +174,10 @@ def choose_scale(values: list[Any], lengths: np.ndarray, fs_hz: float) -> int | 
     found = _median_step(np.asarray(values, dtype=np.float64), lengths)
     if found is None:
         return None
-    duration_ns = found[1] / fs_hz * _NS_PER_S
+    step, per_block = found  # in the values' unit; samples
+    duration_ns = per_block / fs_hz * _NS_PER_S
     return next((scale for scale in (1, 1_000, 1_000_000, 1_000_000_000)
-                 if abs(found[0] * scale / duration_ns - 1.0) < 0.1), None)
+                 if abs(step * scale / duration_ns - 1.0) < 0.1), None)
 
 
 def decide_raw_dtype(t0_ns: np.ndarray, nbytes: np.ndarray, m: int, fs_hz: float) -> str | None:
@@ -190,8 +191,12 @@ def decide_raw_dtype(t0_ns: np.ndarray, nbytes: np.ndarray, m: int, fs_hz: float
     found = _median_step(t0_ns, nbytes)
     if found is None:
         return None
-    return next((code for code, size in (("<f8", 8), ("<f4", 4))
-                 if abs(found[1] / (size * m) / fs_hz * _NS_PER_S / found[0] - 1.0) < 0.05), None)
+    step_s, per_msg = found[0] / _NS_PER_S, found[1]  # median step; median message, bytes
+    for code, size in (("<f8", 8), ("<f4", 4)):
+        duration_s = per_msg / (size * m) / fs_hz
+        if abs(duration_s / step_s - 1.0) < 0.05:
+            return code
+    return None
 
 
 def estimate_fs(t_ns: np.ndarray) -> float:

@@ -1,9 +1,15 @@
-"""Shared functions of the text readers (:mod:`dropkit.io.csv`, :mod:`dropkit.io.lvm`): the
-encoding (BOM, then UTF-8, then GB18030, then cp1252) and the first lines of a file with their
-byte offsets, tokens (fields, numbers with either decimal separator, metadata lines), the numeric
-block parsed by ``pyarrow.csv.open_csv`` straight into a preallocated (channels × samples)
-float64 array with the time column checked on the fly (:func:`stream_columns`; a line scan names
-the line and token pyarrow refused), and a cut last line (:func:`flag_cut_last_line`).
+"""Shared functions of the text readers (:mod:`dropkit.io.csv`, :mod:`dropkit.io.lvm`).
+
+- :func:`read_head`, :func:`looks_binary`, :func:`detect_encoding` (BOM, then UTF-8, GB18030,
+  cp1252), :func:`decode_head`: the first bytes, the encoding, the first lines with offsets;
+- :func:`split_fields`, :func:`is_null`, :func:`is_number`, :func:`parse_number`,
+  :func:`clock_kind`, :func:`parse_meta_line`: tokens and metadata lines;
+- :func:`stream_columns`: the numeric block parsed by ``pyarrow.csv.open_csv`` straight into a
+  preallocated (channels × samples) float64 array (:func:`estimate_rows` sizes it), the time
+  column checked on the fly; when pyarrow refuses the block, :func:`find_problem` names the line
+  and token (a bounded line scan);
+- :func:`flag_cut_last_line`: a last line without a line end is warned about and flagged;
+- :func:`reads_file`: a reader's :class:`OSError` becomes a ReaderError naming the file.
 
 Lines are numbered from 1, as an editor shows them.
 """
@@ -52,7 +58,6 @@ BOMS: tuple[tuple[bytes, str], ...] = (
     (codecs.BOM_UTF16_BE, "utf-16-be"),
 )
 _ASCII_PROBE = "0123456789.,;\t\r\n+-eE Nna"
-R = TypeVar("R")
 #: recording flag: the file's last line has no line end, so its last row may be cut short
 TRUNCATED_LAST_LINE = "truncated_last_line"
 
@@ -90,6 +95,9 @@ class Head:
     offsets: tuple[int, ...]  # byte offset of each line; offsets[-1] = end of the last line
     at_eof: bool  # the head holds the whole file
     file_size: int
+
+
+R = TypeVar("R")
 
 
 def reads_file(read: Callable[..., R]) -> Callable[..., R]:
@@ -160,7 +168,7 @@ def detect_encoding(raw: bytes, path: Path, hint: str | None = None) -> TextEnco
         reads_bom = codec in ("utf-8-sig", "utf-16", "utf-32")  # these take the BOM's order
         if reads_bom and bom is None:
             return TextEncoding("utf-8" if codec == "utf-8-sig"
-                                else _utf16_without_bom(raw) or f"{codec}-le")
+                                else (_utf16_without_bom(raw) or f"{codec}-le"))
         if bom is not None and (reads_bom or bom[1] == codec):
             return TextEncoding(bom[1], len(bom[0]))
         return TextEncoding(codec)
@@ -408,7 +416,7 @@ def find_problem(path: Path, exc: Exception, *, offset: int, encoding: TextEncod
                                f"{n_fields} (delimiter {delimiter!r})", line=line_no)
         for j, tok in enumerate(fields):
             if not (is_null(tok) or is_number(tok, decimal)
-                    or j == clock_col and clock_kind(tok) is not None):
+                    or (j == clock_col and clock_kind(tok) is not None)):
                 col = names[j] if j < len(names) else f"#{j + 1}"
                 return ReaderError(path, f"non-numeric value {tok[:40]!r} in column {col!r}",
                                    line=line_no)
