@@ -39,7 +39,8 @@ the time column is always an error (the sample instant is unknown).
 
 Bad input raises :class:`~dropkit.errors.ReaderError` naming the file, the line and the token:
 an empty file, a header without data rows, a non-numeric value, a ragged row, binary bytes, a line
-longer than 1 MiB (refused without reading it whole), an undecodable or unknown encoding.
+longer than 1 MiB in the head or than a pyarrow block (2 MiB) among the rows (never read whole),
+an undecodable or unknown encoding.
 
 Performance: the numeric block is parsed by ``pyarrow.csv.open_csv`` (decimal comma included)
 from its byte offset, one record batch at a time, straight into a preallocated float64 array

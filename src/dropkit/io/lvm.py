@@ -22,7 +22,9 @@ What the reader does:
   the names;
 - several segments with the same channels and ``Delta_X`` are concatenated in file order; when
   their ``X0`` show a jump the recording gets the flag ``"gaps"``; ``segment=N`` (0-based) reads
-  one segment only. ``meta["segments"]`` lists each segment's ``x0`` and row count;
+  one segment only. ``meta["segments"]`` lists each segment's ``x0`` and row count. A segment
+  header after the first needs the ``Channels`` tag (required by the specification): its line
+  is where the rows before it end;
 - header tags go to ``meta["header"]`` (file header) and ``meta["segment_header"]`` (first
   segment); ``Date``/``Time`` are local time without a zone and do not set ``t0``; with
   ``Time_Pref`` Absolute the X values are seconds since 1904-01-01 00:00 UTC, and the first one

@@ -18,13 +18,12 @@ from __future__ import annotations
 
 import codecs
 import csv
-import dataclasses
 import functools
 import io
 import re
 import warnings
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, BinaryIO, TypeVar
 
@@ -364,7 +363,7 @@ class _Span(io.RawIOBase):
         return True
 
     def readinto(self, buf: Any) -> int:
-        n = self._f.readinto(memoryview(buf)[:max(self._left, 0)]) or 0
+        n = self._f.readinto(memoryview(buf)[:max(self._left, 0)])
         self._left -= n
         return n
 
@@ -379,7 +378,7 @@ def _data_lines(path: Path, *, offset: int, encoding: TextEncoding, first_line: 
                 length: int | None = None) -> Iterator[tuple[int, str]]:
     """(line number, text) of each non-blank line from byte ``offset`` (``length`` bytes, else
     to the end), read a buffer at a time. Raises ReaderError for a line longer than
-    2 · :data:`BLOCK_SIZE` (pyarrow reads no such line: a row spans at most two blocks)."""
+    2 · :data:`BLOCK_SIZE` (pyarrow reads no such line: a row it reads spans two blocks at most)."""
     limit = 2 * BLOCK_SIZE
     with open(path, "rb") as raw:
         lines = io.TextIOWrapper(_span(raw, offset, length), encoding=encoding.codec,
@@ -583,4 +582,4 @@ def flag_cut_last_line(rec: Recording, path: Path, encoding: TextEncoding) -> Re
         f"{path.name}: the last line ({last[:60]!r}) has no line end: the file may have been "
         f"cut while it was written and that row be incomplete (flag {TRUNCATED_LAST_LINE})"),
         stacklevel=2)
-    return dataclasses.replace(rec, flags=(*rec.flags, TRUNCATED_LAST_LINE))
+    return replace(rec, flags=(*rec.flags, TRUNCATED_LAST_LINE))
