@@ -3,6 +3,7 @@ wrote them; its docstring states the content they hold) and on variants built in
 
 from __future__ import annotations
 
+import functools
 import math
 import mmap
 import os
@@ -265,16 +266,21 @@ def test_header_scan_maps_no_memory(tmp_path, monkeypatch):
     assert lvm.read(p).n_samples == 30
 
 
-class _CutAfterFirstRead:
-    """The reader's file, cut to 100 bytes (a logger rewriting it) right after its first read."""
+class _WatchedFile:
+    """A binary file that calls ``seen(n)`` after each read of ``n`` bytes."""
 
-    def __init__(self, path, mode):
-        self._path, self._f = path, open(path, mode)
+    def __init__(self, seen, path, mode):
+        self._seen, self._f = seen, open(path, mode)
 
-    def read(self, *args):
-        got = self._f.read(*args)
-        os.truncate(self._path, 100)
+    def read(self, n=-1):
+        got = self._f.read(n)
+        self._seen(len(got))
         return got
+
+    def readinto(self, buf):
+        n = self._f.readinto(buf)
+        self._seen(n)
+        return n
 
     def __getattr__(self, name):
         return getattr(self._f, name)
@@ -289,38 +295,12 @@ class _CutAfterFirstRead:
 def test_file_cut_while_it_is_read_is_a_reader_error(tmp_path, monkeypatch):
     p = tmp_path / "live.lvm"
     p.write_text(_lvm([f"{k / 1000:.6f}\t{k}\t{-k}" for k in range(300)]))
-    monkeypatch.setattr(lvm, "open", _CutAfterFirstRead, raising=False)
+    # a logger rewriting the file cuts it to 100 bytes after the reader's first read
+    cut = functools.partial(_WatchedFile, lambda n: os.truncate(p, 100))
+    monkeypatch.setattr(lvm, "open", cut, raising=False)
     with pytest.raises(ReaderError):
         lvm.read(p)
     assert p.stat().st_size == 100  # the cut happened while the file was read
-
-
-class _ReadSizes:
-    """A binary file that records the size of each read (``sizes``, shared by all instances)."""
-
-    sizes: list[int] = []
-
-    def __init__(self, path, mode):
-        self._f = open(path, mode)
-
-    def read(self, n=-1):
-        got = self._f.read(n)
-        self.sizes.append(len(got))
-        return got
-
-    def readinto(self, buf):
-        n = self._f.readinto(buf)
-        self.sizes.append(n)
-        return n
-
-    def __getattr__(self, name):
-        return getattr(self._f, name)
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self._f.close()
 
 
 def test_refused_segment_is_parsed_and_scanned_in_bounded_reads(tmp_path, monkeypatch):
@@ -334,12 +314,13 @@ def test_refused_segment_is_parsed_and_scanned_in_bounded_reads(tmp_path, monkey
     p = tmp_path / "big.lvm"
     p.write_text(_lvm(rows, extra_seg=seg2))
     monkeypatch.setattr(text, "BLOCK_SIZE", 1 << 16)  # pyarrow blocks of 64 KiB
-    monkeypatch.setattr(text, "open", _ReadSizes, raising=False)
-    _ReadSizes.sizes.clear()
+    sizes: list[int] = []
+    monkeypatch.setattr(text, "open", functools.partial(_WatchedFile, sizes.append),
+                        raising=False)
     with pytest.raises(ReaderError, match="non-numeric value 'Q'") as err:
         lvm.read(p)
     assert err.value.line == 19 + 19_001  # 19 header lines, row 19000
-    assert max(_ReadSizes.sizes) <= 1 << 16
+    assert max(sizes) <= 1 << 16
 
 
 @pytest.mark.parametrize(("segment", "line"), [
@@ -358,16 +339,16 @@ def test_undecodable_segment_header_byte_is_reported_at_its_line(tmp_path, segme
 
 
 def test_segment_without_channels_tag_is_refused_naming_the_tag(tmp_path):
-    """NI's LVM specification: a segment header starts with Channels (the per-channel tags depend
-    on it); without it in segment 2 the end of segment 1's rows cannot be told from a header."""
+    """NI's LVM specification requires Channels in a segment header, before the per-channel
+    tags; without it in segment 2 where the rows of segment 1 end cannot be told."""
     rows = [f"{k / 1000:.6f}\t{k}\t{-k}" for k in range(10)]
-    text = _lvm(rows)
-    text += text[text.index("Channels"):].replace("X0\t0.0\t0.0", "X0\t0.01\t0.01")
+    body = _lvm(rows)
+    body += body[body.index("Channels"):].replace("X0\t0.0\t0.0", "X0\t0.01\t0.01")
     p = tmp_path / "no_channels.lvm"
-    p.write_text(text.replace("Channels\t2\t\n", ""))
+    p.write_text(body.replace("Channels\t2\t\n", ""))
     with pytest.raises(ReaderError, match="segment 2 has no Channels tag") as err:
         lvm.read(p)
     # 12 file-header lines; segment 1: 4 tags, marker, names, 10 rows; segment 2: 4 tags, marker
     assert err.value.line == 12 + 5 + 1 + 10 + 5
-    p.write_text(text)  # with the tag: both segments read
+    p.write_text(body)  # with the tag: both segments read
     assert lvm.read(p).n_samples == 20
