@@ -3,13 +3,17 @@ wrote them; its docstring states the content they hold) and on variants built in
 
 from __future__ import annotations
 
+import functools
 import math
+import mmap
+import os
+import warnings
 
 import numpy as np
 import pytest
 
 from dropkit.errors import ReaderError
-from dropkit.io import lvm
+from dropkit.io import lvm, text
 from dropkit.units import STANDARD_GRAVITY_M_S2 as G
 
 
@@ -236,3 +240,115 @@ def test_lvm_cut_last_line_is_flagged(lvm_dir, tmp_path):
         rec = lvm.read(p)
     assert "truncated_last_line" in rec.flags and rec.n_samples == 60
     assert "truncated_last_line" not in lvm.read(lvm_dir / "trigger_channels.lvm").flags
+
+
+def test_strict_refusal_comes_without_the_cut_last_line_warning(tmp_path):
+    rows = [f"{k / 1000:.6f}\t{k}\t{-k}" for k in range(10)]
+    rows[3] = "0.003000\t\t-3"
+    p = tmp_path / "nan_cut.lvm"
+    p.write_text(_lvm(rows).removesuffix("\n"))
+    with warnings.catch_warnings(record=True) as got:
+        warnings.simplefilter("always")
+        with pytest.raises(ReaderError, match="NaN/empty values in column 'rail'"):
+            lvm.read(p, strict=True)
+    assert [str(w.message) for w in got] == []
+
+
+def test_header_scan_maps_no_memory(tmp_path, monkeypatch):
+    """The marker scan reads the file: a memory map of a file a logger shortens meanwhile kills
+    Python with SIGBUS instead of raising."""
+    def no_map(*args, **kwargs):
+        raise AssertionError("the LVM reader mapped the file")
+
+    monkeypatch.setattr(mmap, "mmap", no_map)
+    p = tmp_path / "ok.lvm"
+    p.write_text(_lvm([f"{k / 1000:.6f}\t{k}\t{-k}" for k in range(30)]))
+    assert lvm.read(p).n_samples == 30
+
+
+class _WatchedFile:
+    """A binary file that calls ``seen(n)`` after each read of ``n`` bytes."""
+
+    def __init__(self, seen, path, mode):
+        self._seen, self._f = seen, open(path, mode)
+
+    def read(self, n=-1):
+        got = self._f.read(n)
+        self._seen(len(got))
+        return got
+
+    def readinto(self, buf):
+        n = self._f.readinto(buf)
+        self._seen(n)
+        return n
+
+    def __getattr__(self, name):
+        return getattr(self._f, name)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self._f.close()
+
+
+def test_file_cut_while_it_is_read_is_a_reader_error(tmp_path, monkeypatch):
+    p = tmp_path / "live.lvm"
+    p.write_text(_lvm([f"{k / 1000:.6f}\t{k}\t{-k}" for k in range(300)]))
+    # a logger rewriting the file cuts it to 100 bytes after the reader's first read
+    cut = functools.partial(_WatchedFile, lambda n: os.truncate(p, 100))
+    monkeypatch.setattr(lvm, "open", cut, raising=False)
+    with pytest.raises(ReaderError):
+        lvm.read(p)
+    assert p.stat().st_size == 100  # the cut happened while the file was read
+
+
+def test_refused_segment_is_parsed_and_scanned_in_bounded_reads(tmp_path, monkeypatch):
+    """The rows of a segment go to pyarrow, and to the line scan that names a refused line, a
+    block at a time: never the whole segment in one read (a segment can be most of the file)."""
+    rows = [f"{k / 1000:.6f}\t{k}\t{-k}" for k in range(20_000)]  # ≈ 400 kB
+    rows[19_000] = "19.000000\tQ\t1"
+    seg2 = ("Channels\t2\t\nSamples\t1\t1\t\nY_Unit_Label\tg\tg\t\nX0\t20.0\t20.0\t\n"
+            "Delta_X\t0.001000\t0.001000\t\n***End_of_Header***\nX_Value\trail\tsleeper\tComment\n"
+            "20.000000\t0\t0\n")
+    p = tmp_path / "big.lvm"
+    p.write_text(_lvm(rows, extra_seg=seg2))
+    monkeypatch.setattr(text, "BLOCK_SIZE", 1 << 16)  # pyarrow blocks of 64 KiB
+    sizes: list[int] = []
+    monkeypatch.setattr(text, "open", functools.partial(_WatchedFile, sizes.append),
+                        raising=False)
+    with pytest.raises(ReaderError, match="non-numeric value 'Q'") as err:
+        lvm.read(p)
+    assert err.value.line == 19 + 19_001  # 19 header lines, row 19000
+    assert max(sizes) <= 1 << 16
+
+
+@pytest.mark.parametrize(("segment", "line"), [
+    (0, 15),  # 12 file-header lines, then Channels, Samples, Y_Unit_Label
+    (1, 24),  # 19 header lines, 2 rows, then segment 2's Channels, Samples, Y_Unit_Label
+])
+def test_undecodable_segment_header_byte_is_reported_at_its_line(tmp_path, segment, line):
+    body = _lvm(["0\t1\t2", "0.001\t1\t2"]).encode()
+    body += body[body.index(b"Channels"):]  # a second segment, same header and rows
+    at = [i for i in range(len(body)) if body.startswith(b"Y_Unit_Label\tg", i)][segment]
+    p = tmp_path / "bad_byte.lvm"
+    p.write_bytes(body[:at] + b"Y_Unit_Label\t\xff" + body[at + 14:])
+    with pytest.raises(ReaderError, match="cannot decode byte 0xff as ascii") as err:
+        lvm.read(p, encoding="ascii")
+    assert err.value.line == line
+
+
+def test_segment_without_channels_tag_is_refused_naming_the_tag(tmp_path):
+    """NI's LVM specification requires Channels in a segment header, before the per-channel
+    tags; without it in segment 2 where the rows of segment 1 end cannot be told."""
+    rows = [f"{k / 1000:.6f}\t{k}\t{-k}" for k in range(10)]
+    body = _lvm(rows)
+    body += body[body.index("Channels"):].replace("X0\t0.0\t0.0", "X0\t0.01\t0.01")
+    p = tmp_path / "no_channels.lvm"
+    p.write_text(body.replace("Channels\t2\t\n", ""))
+    with pytest.raises(ReaderError, match="segment 2 has no Channels tag") as err:
+        lvm.read(p)
+    # 12 file-header lines; segment 1: 4 tags, marker, names, 10 rows; segment 2: 4 tags, marker
+    assert err.value.line == 12 + 5 + 1 + 10 + 5
+    p.write_text(body)  # with the tag: both segments read
+    assert lvm.read(p).n_samples == 20

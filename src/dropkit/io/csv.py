@@ -39,7 +39,8 @@ the time column is always an error (the sample instant is unknown).
 
 Bad input raises :class:`~dropkit.errors.ReaderError` naming the file, the line and the token:
 an empty file, a header without data rows, a non-numeric value, a ragged row, binary bytes, a line
-longer than 1 MiB (refused without reading it whole), an undecodable or unknown encoding.
+longer than 1 MiB in the head or than a pyarrow block (2 MiB) among the rows (never read whole),
+an undecodable or unknown encoding.
 
 Performance: the numeric block is parsed by ``pyarrow.csv.open_csv`` (decimal comma included)
 from its byte offset, one record batch at a time, straight into a preallocated float64 array
@@ -403,10 +404,11 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
             meta["start_time_of_day"] = first.time().isoformat()
     elif block.time is not None:
         meta["time_offset_s"] = block.time.first_s
-    return build_recording(
+    rec = build_recording(
         path, block.data, chan_names, resolved, block.nan_counts, fs_hz=fs, t0=t0, meta=meta,
-        flags=text.check_last_line(path, head.encoding), channel_map=channel_map,
-        sensor_range_g=sensor_range_g, strict=strict, dropped=dropped)
+        flags=(), channel_map=channel_map, sensor_range_g=sensor_range_g, strict=strict,
+        dropped=dropped)
+    return text.flag_cut_last_line(rec, path, head.encoding)
 
 
 @dataclass(frozen=True)

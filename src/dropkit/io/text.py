@@ -1,9 +1,15 @@
-"""Shared functions of the text readers (:mod:`dropkit.io.csv`, :mod:`dropkit.io.lvm`): the
-encoding (BOM, then UTF-8, then GB18030, then cp1252) and the first lines of a file with their
-byte offsets, tokens (fields, numbers with either decimal separator, metadata lines), the numeric
-block parsed by ``pyarrow.csv.open_csv`` straight into a preallocated (channels × samples)
-float64 array with the time column checked on the fly (:func:`stream_columns`; a line scan names
-the line and token pyarrow refused), and a cut last line (:func:`check_last_line`).
+"""Shared functions of the text readers (:mod:`dropkit.io.csv`, :mod:`dropkit.io.lvm`).
+
+- :func:`read_head`, :func:`looks_binary`, :func:`detect_encoding` (BOM, then UTF-8, GB18030,
+  cp1252), :func:`decode_head`: the first bytes, the encoding, the first lines with offsets;
+- :func:`split_fields`, :func:`is_null`, :func:`is_number`, :func:`parse_number`,
+  :func:`clock_kind`, :func:`parse_meta_line`: tokens and metadata lines;
+- :func:`stream_columns`: the numeric block parsed by ``pyarrow.csv.open_csv`` straight into a
+  preallocated (channels × samples) float64 array (:func:`estimate_rows` sizes it), the time
+  column checked on the fly; when pyarrow refuses the block, :func:`find_problem` names the line
+  and token (a bounded line scan);
+- :func:`flag_cut_last_line`: a last line without a line end is warned about and flagged;
+- :func:`reads_file`: a reader's :class:`OSError` becomes a ReaderError naming the file.
 
 Lines are numbered from 1, as an editor shows them.
 """
@@ -17,17 +23,18 @@ import io
 import re
 import warnings
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, BinaryIO, TypeVar
 
 import numpy as np
 
 from dropkit.errors import ReaderError
 from dropkit.io.channels import ReaderWarning
+from dropkit.recording import Recording
 
-#: a line longer than this is refused: no data-acquisition export writes one, and refusing it
-#: means a binary file or a file without newlines is never read whole into memory
+#: a line of the head longer than this is refused: no data-acquisition export writes one, and a
+#: binary file or a file without newlines is never read whole (rows: see :func:`find_problem`)
 MAX_LINE_BYTES = 1 << 20
 #: bytes read first to find the layout; doubled up to :data:`MAX_HEAD_BYTES` for a long header
 HEAD_BYTES = 1 << 16
@@ -41,7 +48,8 @@ _NULL_SET = frozenset(NULL_VALUES)
 #: tried in this order when a file has no BOM and no ``encoding`` hint
 AUTO_ENCODINGS = ("utf-8", "gb18030", "cp1252")
 
-_BOMS: tuple[tuple[bytes, str], ...] = (
+#: byte-order marks and the codec of the text after each (tried in this order)
+BOMS: tuple[tuple[bytes, str], ...] = (
     (codecs.BOM_UTF32_LE, "utf-32-le"),
     (codecs.BOM_UTF32_BE, "utf-32-be"),
     (codecs.BOM_UTF8, "utf-8"),
@@ -49,7 +57,6 @@ _BOMS: tuple[tuple[bytes, str], ...] = (
     (codecs.BOM_UTF16_BE, "utf-16-be"),
 )
 _ASCII_PROBE = "0123456789.,;\t\r\n+-eE Nna"
-R = TypeVar("R")
 #: recording flag: the file's last line has no line end, so its last row may be cut short
 TRUNCATED_LAST_LINE = "truncated_last_line"
 
@@ -89,6 +96,9 @@ class Head:
     file_size: int
 
 
+R = TypeVar("R")
+
+
 def reads_file(read: Callable[..., R]) -> Callable[..., R]:
     """A reader ``read(path, **hints)`` whose :class:`OSError` is a ReaderError naming ``path``."""
 
@@ -109,7 +119,7 @@ def read_head(path: Path, n_bytes: int = HEAD_BYTES) -> bytes:
 
 def looks_binary(raw: bytes) -> bool:
     """True when ``raw`` has NUL bytes that are not UTF-16/32 padding, or many control bytes."""
-    if raw[:4] == b"\x89MCA" or raw.startswith(tuple(b for b, _ in _BOMS)):
+    if raw[:4] == b"\x89MCA" or raw.startswith(tuple(b for b, _ in BOMS)):
         return raw[:4] == b"\x89MCA"
     if b"\x00" in raw and _utf16_without_bom(raw) is None:
         return True
@@ -148,7 +158,7 @@ def detect_encoding(raw: bytes, path: Path, hint: str | None = None) -> TextEnco
     ReaderError
         An unknown ``hint``, or bytes that no candidate encoding decodes.
     """
-    bom = next(((b, c) for b, c in _BOMS if raw.startswith(b)), None)
+    bom = next(((b, c) for b, c in BOMS if raw.startswith(b)), None)
     if hint is not None:
         try:
             codec = codecs.lookup(hint).name
@@ -157,7 +167,7 @@ def detect_encoding(raw: bytes, path: Path, hint: str | None = None) -> TextEnco
         reads_bom = codec in ("utf-8-sig", "utf-16", "utf-32")  # these take the BOM's order
         if reads_bom and bom is None:
             return TextEncoding("utf-8" if codec == "utf-8-sig"
-                                else _utf16_without_bom(raw) or f"{codec}-le")
+                                else (_utf16_without_bom(raw) or f"{codec}-le"))
         if bom is not None and (reads_bom or bom[1] == codec):
             return TextEncoding(bom[1], len(bom[0]))
         return TextEncoding(codec)
@@ -343,21 +353,43 @@ class Block:
 STEP_TOLERANCE = 0.10
 
 
+class _Span(io.RawIOBase):
+    """The next ``length`` bytes of the open file ``f``, read on demand (never copied whole)."""
+
+    def __init__(self, f: BinaryIO, length: int) -> None:
+        self._f, self._left = f, length
+
+    def readable(self) -> bool:
+        return True
+
+    def readinto(self, buf: Any) -> int:
+        n = self._f.readinto(memoryview(buf)[:max(self._left, 0)])
+        self._left -= n
+        return n
+
+
+def _span(f: BinaryIO, offset: int, length: int | None) -> BinaryIO:
+    """``f`` from byte ``offset`` on: ``length`` bytes, else to the end."""
+    f.seek(offset)
+    return f if length is None else io.BufferedReader(_Span(f, length))
+
+
 def _data_lines(path: Path, *, offset: int, encoding: TextEncoding, first_line: int,
                 length: int | None = None) -> Iterator[tuple[int, str]]:
     """(line number, text) of each non-blank line from byte ``offset`` (``length`` bytes, else
-    to the end), read line by line. Raises ReaderError for a line longer than
-    :data:`MAX_LINE_BYTES`."""
+    to the end), read a buffer at a time. Raises ReaderError for a line longer than
+    2 · :data:`BLOCK_SIZE` (pyarrow reads no such line: a row it reads spans two blocks at most)."""
+    limit = 2 * BLOCK_SIZE
     with open(path, "rb") as raw:
-        raw.seek(offset)
-        lines = io.TextIOWrapper(raw if length is None else io.BytesIO(raw.read(length)),
-                                 encoding=encoding.codec, errors="replace", newline="\n")
-        for line_no, line in enumerate(iter(lambda: lines.readline(MAX_LINE_BYTES + 2), ""),
-                                       first_line):
+        lines = io.TextIOWrapper(_span(raw, offset, length), encoding=encoding.codec,
+                                 errors="replace", newline="\n")
+        # readline's limit counts characters with the line end: "+ 2" reads a line of `limit`
+        # characters with its "\r\n" (with less, the "\n" would come back as a line of its own
+        # and shift the numbers); text still longer than `limit` is a longer line
+        for line_no, line in enumerate(iter(lambda: lines.readline(limit + 2), ""), first_line):
             text = line.removesuffix("\n").removesuffix("\r")
-            if len(text) > MAX_LINE_BYTES:
-                raise ReaderError(path, f"line longer than {MAX_LINE_BYTES} bytes (no newline)",
-                                  line=line_no)
+            if len(text) > limit:
+                raise ReaderError(path, f"line longer than {BLOCK_SIZE} bytes", line=line_no)
             if text:  # pyarrow skips empty lines only (a line of spaces is a row)
                 yield line_no, text
 
@@ -367,16 +399,23 @@ def find_problem(path: Path, exc: Exception, *, offset: int, encoding: TextEncod
                  names: Sequence[str], length: int | None = None,
                  clock_col: int | None = None) -> ReaderError:
     """The error for a numeric block pyarrow refused (``exc``): the first line it cannot take,
-    with the offending token."""
+    with the offending token.
+
+    pyarrow refuses a row that spans more than two of its blocks ("straddling object"), which
+    only a line longer than :data:`BLOCK_SIZE` can; other long lines it read are no problem.
+    """
+    straddles = "straddl" in str(exc)
     for line_no, text in _data_lines(path, offset=offset, encoding=encoding,
                                      first_line=first_line, length=length):
+        if straddles and len(text) > BLOCK_SIZE:
+            return ReaderError(path, f"line longer than {BLOCK_SIZE} bytes", line=line_no)
         fields = split_fields(text, delimiter)
         if len(fields) != n_fields:
             return ReaderError(path, f"ragged row: {len(fields)} fields where the header has "
                                f"{n_fields} (delimiter {delimiter!r})", line=line_no)
         for j, tok in enumerate(fields):
             if not (is_null(tok) or is_number(tok, decimal)
-                    or j == clock_col and clock_kind(tok) is not None):
+                    or (j == clock_col and clock_kind(tok) is not None)):
                 col = names[j] if j < len(names) else f"#{j + 1}"
                 return ReaderError(path, f"non-numeric value {tok[:40]!r} in column {col!r}",
                                    line=line_no)
@@ -435,11 +474,9 @@ def stream_columns(path: Path, *, offset: int, encoding: TextEncoding, delimiter
     pos = 0
     t_first = t_prev = step = first_ns = None
     with open(path, "rb") as raw:
-        raw.seek(offset)
-        source = raw if length is None else io.BytesIO(raw.read(length))
         try:
-            for batch in pcsv.open_csv(source, read_options=read_opts, parse_options=parse_opts,
-                                       convert_options=conv_opts):
+            for batch in pcsv.open_csv(_span(raw, offset, length), read_options=read_opts,
+                                       parse_options=parse_opts, convert_options=conv_opts):
                 m = batch.num_rows
                 if pos + m > cap:  # the estimate was short: grow (one copy, rare)
                     cap = int((pos + m) * 1.5)
@@ -520,28 +557,29 @@ def _check_steps(path: Path, tt: np.ndarray, steps: np.ndarray, step: float | No
             line=where(first_row + i))
 
 
-def check_last_line(path: Path, encoding: TextEncoding) -> tuple[str, ...]:
-    """``(TRUNCATED_LAST_LINE,)`` and a :class:`ReaderWarning` when the file's last line has no
-    line end, else ``()``.
+def flag_cut_last_line(rec: Recording, path: Path, encoding: TextEncoding) -> Recording:
+    """``rec`` with the flag :data:`TRUNCATED_LAST_LINE`, and a :class:`ReaderWarning`, when the
+    file's last line has no line end; else ``rec``.
 
     Every writer dropkit knows ends each row with a line end; a file cut while it was written
     (a full disk, a logger switched off) ends mid-row, and a row cut inside a number
     (``0,019;0,6`` for ``0,019;0,625``) still parses. The row is kept (nothing lost) and flagged.
+    Called on the finished recording, so a file the reader refuses gets no such warning.
     """
     size = path.stat().st_size
     n = min(size - encoding.bom_len, 4096)
     if n <= 0:
-        return ()
+        return rec
     with open(path, "rb") as f:
         f.seek(size - n)
         raw = f.read(n)
     if raw.endswith("\n".encode(encoding.codec)):
-        return ()
+        return rec
     last = raw.decode(encoding.codec, errors="replace").rsplit("\n", 1)[-1].strip()
     if not last:
-        return ()
+        return rec
     warnings.warn(ReaderWarning(
         f"{path.name}: the last line ({last[:60]!r}) has no line end: the file may have been "
         f"cut while it was written and that row be incomplete (flag {TRUNCATED_LAST_LINE})"),
         stacklevel=2)
-    return (TRUNCATED_LAST_LINE,)
+    return replace(rec, flags=(*rec.flags, TRUNCATED_LAST_LINE))
