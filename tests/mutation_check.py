@@ -27,8 +27,7 @@ CRIT_TESTS = ["tests/test_report_criteria.py"]
 SIM_TESTS = ["tests/test_sim_physics.py"]
 FIG_TESTS = ["tests/test_report_figures.py"]
 IL_CALL = "combine_interval(il, a.se_db, a.dof, b.se_db, b.dof, confidence=c)"
-ACC_ROWS = ("        -on_record(acc[0], 0.0),\n        -on_record(acc[1], 0.0),\n"
-            "        -on_record(acc[2], 0.0),")
+ACC_ROWS = "        *(-on_record(a, 0.0) for a in acc),"
 
 M: list[tuple[str, str, str, str, list[str]]] = [
     ("il: treated se := reference se", IL_FILE, IL_CALL,
@@ -54,10 +53,9 @@ M: list[tuple[str, str, str, str, list[str]]] = [
     ("sim: accelerations positive down", SIM_FILE, ACC_ROWS, ACC_ROWS.replace("-on_", "on_"),
      SIM_TESTS),
     ("sim: rail and sleeper channels swapped", SIM_FILE, ACC_ROWS,
-     ACC_ROWS.replace("acc[0]", "acc[9]").replace("acc[1]", "acc[0]").replace("acc[9]", "acc[1]"),
-     SIM_TESTS),
-    ("sim: accelerations in g, not m/s2", SIM_FILE, ACC_ROWS + "\n    ])",
-     ACC_ROWS + "\n    ]) / np.array([1.0, 1.0, 9.80665, 9.80665, 9.80665])[:, None]", SIM_TESTS),
+     ACC_ROWS.replace("in acc", "in acc[[1, 0, *range(2, len(acc))]]"), SIM_TESTS),
+    ("sim: accelerations in g, not m/s2", SIM_FILE, ACC_ROWS,
+     ACC_ROWS.replace("-on_record(a, 0.0)", "-on_record(a, 0.0) / 9.80665"), SIM_TESTS),
     ("sim: wheel displacement positive down", SIM_FILE,
      "        -wheel_z,  # up positive", "        wheel_z,  # up positive", SIM_TESTS),
     ("figures: treated PSD drawn from the reference", "src/dropkit/report/figures.py",
