@@ -46,19 +46,21 @@ from dropkit.studies.targets import PositionTarget, SectionTargets, SimulatedTar
 WINDOW = WindowSpec(pre_s=0.05, length_s=0.5)
 BANDS_HZ = (16.0, 630.0)
 #: sensor noise, m/s² rms (white), far below the drop in the fitted bands
-NOISE_M_S2 = {"rail": 0.5, "sleeper": 0.02, "ballast": 0.01}
+NOISE_M_S2 = {"rail": 0.5, "sleeper": 0.02, "ballast": 0.01, "deck": 0.01}
 #: the non-default truth of the synthetic campaign
 TRUTH = {"pad.stiffness_n_m": 9.0e7, "subgrade.stiffness_n_m": 1.1e8,
          "mat.bedding_modulus_n_m3": 3.2e7}
 
 
-def _campaign_section(overrides: dict, *, mat: bool, section: str, seed: int, n: int = 3):
-    """``n`` drops at ``overrides``: drop height 25 ± 1 mm, white noise; analysed with WINDOW."""
+def _campaign_section(overrides: dict, *, mat: bool, section: str, seed: int, n: int = 3,
+                      params_path: str | None = None):
+    """``n`` drops at ``overrides`` (of ``params_path``, default the shipped set): drop height
+    25 ± 1 mm, white noise; analysed with WINDOW."""
     rng = np.random.default_rng(seed)
     recs = []
     for d in range(n):
         over = dict(overrides) | {"drop.height_m": 0.025 + 0.001 * rng.uniform(-1, 1)}
-        sim = simulate_drop(load_params(overrides=over), mat=mat, duration_s=0.7,
+        sim = simulate_drop(load_params(params_path, overrides=over), mat=mat, duration_s=0.7,
                             pre_trigger_s=0.1, section=section)
         rec = sim.recording
         data = rec.data.copy()
@@ -262,8 +264,133 @@ def test_site_factors_scale_the_treated_section():
                    "mat.bedding_modulus_n_m3": 3e7}
 
 
+# -- the default fit follows the layer stack ----------------------------------------------------
+def _params_file(tmp_path, name: str, *, layers=None, **sections) -> str:
+    """The shipped parameter file with ``stack.layers`` and section values replaced."""
+    import tomllib
+
+    import tomli_w
+
+    from dropkit.sim.params import shipped_path
+
+    raw = tomllib.loads(shipped_path().read_text(encoding="utf-8"))
+    if layers is not None:
+        raw["stack"]["layers"] = list(layers)
+    for sec, values in sections.items():
+        raw[sec].update(values)
+    path = tmp_path / name
+    path.write_text(tomli_w.dumps(raw), encoding="utf-8")
+    return str(path)
+
+
+def _default_spec(params_path=None) -> tuple[dict, dict]:
+    p1, p2 = build_parameters(CalibrationSpec(params_path=params_path))
+    return ({p.key: (p.low, p.high) for p in p1}, {p.key: (p.low, p.high) for p in p2})
+
+
+SITE = (0.5, 2.0)
+
+
+def test_default_fit_of_the_shipped_stack():
+    """pad, sleeper, ballast, subgrade (+ mat): the method's keys and ranges."""
+    s1, s2 = _default_spec()
+    assert s1 == {"pad.stiffness_n_m": (4e7, 2e8), "pad.damping_n_s_m": (1e4, 1e5),
+                  "ballast.modulus_pa": (3e7, 4e8), "subgrade.stiffness_n_m": (3e7, 3e8),
+                  "subgrade.damping_n_s_m": (3e3, 1e5)}
+    assert s2 == {"mat.bedding_modulus_n_m3": (1e7, 1.5e8), "mat.damping_n_s_m": (3e3, 1e5),
+                  "site_factor.ballast_stiffness": SITE,
+                  "site_factor.subgrade_stiffness": SITE}
+
+
+def test_default_fit_on_a_deck_base(tmp_path):
+    """On a deck the reference section's ballast rests on the deck bed, the deck on bearings:
+    both stiffnesses up to 1e9 N/m, no subgrade key; the treated mat rests on the deck mass
+    directly (no bed), so its site factor scales the bearings."""
+    path = _params_file(tmp_path, "deck.toml", layers=["pad", "sleeper", "ballast", "deck"])
+    s1, s2 = _default_spec(path)
+    assert s1 == {"pad.stiffness_n_m": (4e7, 2e8), "pad.damping_n_s_m": (1e4, 1e5),
+                  "ballast.modulus_pa": (3e7, 4e8),
+                  "deck.bed_stiffness_n_m": (3e7, 1e9), "deck.bed_damping_n_s_m": (3e3, 1e5),
+                  "deck.bearing_stiffness_n_m": (3e7, 1e9),
+                  "deck.bearing_damping_n_s_m": (3e3, 1e5)}
+    assert s2 == {"mat.bedding_modulus_n_m3": (1e7, 1.5e8), "mat.damping_n_s_m": (3e3, 1e5),
+                  "site_factor.ballast_stiffness": SITE,
+                  "site_factor.deck_bearing_stiffness": SITE}
+    for key, match in (("subgrade.stiffness_n_m", "no 'subgrade' layer"),
+                       ("site_factor.subgrade_stiffness", "has no such layer"),
+                       ("site_factor.deck_bed_stiffness", "has no such layer")):
+        with pytest.raises(CalibrationError, match=match):
+            build_parameters(CalibrationSpec(fit=(key,), params_path=path))
+
+
+def test_default_fit_of_a_mat_with_a_loss_factor(tmp_path):
+    """A mat whose damping is a loss factor: the loss factor is fitted (0.05–0.35), not the
+    N s/m damping the simulation then ignores; and the converse is refused too."""
+    path = _params_file(tmp_path, "lf.toml", mat={"loss_factor": 0.15,
+                                                  "loss_factor_freq_hz": 20.0})
+    s1, s2 = _default_spec(path)
+    assert set(s1) == {"pad.stiffness_n_m", "pad.damping_n_s_m", "ballast.modulus_pa",
+                       "subgrade.stiffness_n_m", "subgrade.damping_n_s_m"}
+    assert s2 == {"mat.bedding_modulus_n_m3": (1e7, 1.5e8), "mat.loss_factor": (0.05, 0.35),
+                  "site_factor.ballast_stiffness": SITE,
+                  "site_factor.subgrade_stiffness": SITE}
+    with pytest.raises(CalibrationError, match="fit mat.loss_factor instead"):
+        build_parameters(CalibrationSpec(fit=("mat.damping_n_s_m",), params_path=path))
+    with pytest.raises(CalibrationError, match="damping in N s/m"):
+        build_parameters(CalibrationSpec(fit=("mat.loss_factor",)))
+
+
+def test_default_fit_of_stated_stiffnesses(tmp_path):
+    """A stated ballast (mat) stiffness is fitted instead of the modulus (bedding modulus), over
+    the modulus range mapped through the pyramid: K_b = 1.425e8 N/m at E_b = 1.1e8 Pa for
+    Table 1 (the value the shipped file states); the bedding range times the bounded mat area
+    0.6 m × 1.580 m = 0.948 m² (ditto)."""
+    path = _params_file(tmp_path, "stated.toml", ballast={"stiffness_n_m": 1.5e8},
+                        mat={"stiffness_n_m": 2.5e7})
+    s1, s2 = _default_spec(path)
+    assert set(s1) == {"pad.stiffness_n_m", "pad.damping_n_s_m", "ballast.stiffness_n_m",
+                       "subgrade.stiffness_n_m", "subgrade.damping_n_s_m"}
+    k_per_pa = 1.425e8 / 1.1e8
+    assert s1["ballast.stiffness_n_m"] == pytest.approx((3e7 * k_per_pa, 4e8 * k_per_pa),
+                                                        rel=1e-3)
+    assert set(s2) == {"mat.stiffness_n_m", "mat.damping_n_s_m",
+                       "site_factor.ballast_stiffness", "site_factor.subgrade_stiffness"}
+    assert s2["mat.stiffness_n_m"] == pytest.approx((1e7 * 0.948, 1.5e8 * 0.948), rel=1e-3)
+    for key in ("ballast.modulus_pa", "mat.bedding_modulus_n_m3"):
+        with pytest.raises(CalibrationError, match="instead"):
+            build_parameters(CalibrationSpec(fit=(key,), params_path=path))
+
+
+def test_deck_site_factor_scales_the_bearings():
+    shipped = {"deck.bearing_stiffness_n_m": 1e8, "ballast.modulus_pa": 1.1e8,
+               "ballast.stiffness_n_m": None}
+    out = treated_overrides({"deck.bearing_stiffness_n_m": 2e8},
+                            {"site_factor.deck_bearing_stiffness": 0.5}, shipped)
+    assert out == {"deck.bearing_stiffness_n_m": pytest.approx(1e8)}
+
+
+def test_recovers_a_deck_bearing_and_a_mat_loss_factor(tmp_path):
+    """A campaign on a deck (ballast on the deck bed, the mat on the deck) with a loss-factor
+    mat, at bearings 2e8 N/m and η = 0.25 (the file: 1e8, 0.15): the bearing stiffness within
+    5 %, the loss factor within 30 % (or flagged), both inside their 95 % intervals, with the
+    stack's default ranges (bearing 3e7–1e9 N/m, loss factor 0.05–0.35)."""
+    path = _params_file(tmp_path, "deck_lf.toml", layers=["pad", "sleeper", "ballast", "deck"],
+                        mat={"loss_factor": 0.15, "loss_factor_freq_hz": 20.0})
+    truth = {"deck.bearing_stiffness_n_m": 2.0e8, "mat.loss_factor": 0.25}
+    ref = _campaign_section({"deck.bearing_stiffness_n_m": 2.0e8}, mat=False, section="ref",
+                            seed=3, params_path=path)
+    tr = _campaign_section(truth, mat=True, section="tr", seed=4, params_path=path)
+    res = calibrate_sections(ref, tr, CalibrationSpec(fit=tuple(truth), starts=1,
+                                                      bands_hz=BANDS_HZ, params_path=path))
+    [bearing], [eta] = (s.estimates for s in res.stages)
+    assert (bearing.key, eta.key) == tuple(truth)
+    assert bearing.value == pytest.approx(2.0e8, rel=0.05)
+    assert eta.value == pytest.approx(0.25, rel=0.30) or eta.verdict != "well determined"
+    for e in (bearing, eta):
+        assert e.low_95 <= truth[e.key] <= e.high_95, e
+
+
 # -- bad input ----------------------------------------------------------------------------------
-SHIPPED = {f"{s}.{k}": v for s, d in load_params().to_dict().items() for k, v in d.items()}
 
 
 @pytest.mark.parametrize(("spec", "match"), [
@@ -279,11 +406,11 @@ SHIPPED = {f"{s}.{k}": v for s, d in load_params().to_dict().items() for k, v in
     (CalibrationSpec(fit=("pad.stiffness_n_m",), priors={"pad.damping_n_s_m": (1.0, 1.0)}),
      "not fitted"),
     (CalibrationSpec(fixed={"site_factor.ballast_stiffness": 1.0}), "not fixed"),
-    (CalibrationSpec(fit=("ballast.stiffness_n_m",)), "give --bounds"),
+    (CalibrationSpec(fit=("ballast.mass_kg",)), "give --bounds"),
 ])
 def test_bad_specs(spec, match):
     with pytest.raises(CalibrationError, match=match):
-        build_parameters(spec, SHIPPED)
+        build_parameters(spec)
 
 
 def test_parsers():
@@ -309,7 +436,7 @@ def test_fewer_than_two_drops_and_no_band(synthetic):
 
 
 def test_fixing_a_default_key_drops_it_from_the_default_fit():
-    p1, p2 = build_parameters(CalibrationSpec(fixed={"pad.damping_n_s_m": 5e4}), SHIPPED)
+    p1, p2 = build_parameters(CalibrationSpec(fixed={"pad.damping_n_s_m": 5e4}))
     keys = [p.key for p in (*p1, *p2)]
     assert "pad.damping_n_s_m" not in keys and "pad.stiffness_n_m" in keys
 

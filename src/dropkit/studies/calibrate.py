@@ -31,14 +31,21 @@ from dropkit.dsp.campaign import analyze_recording, analyze_section, campaign_se
 from dropkit.dsp.iec61260 import Bands
 from dropkit.dsp.results import SectionAnalysis
 from dropkit.dsp.window import WindowSpec
+from dropkit.studies.calibration_stack import (
+    SITE_BALLAST,
+    SITE_KEYS,
+    SITE_TARGETS,
+    ballast_key,
+    check_fit_key,
+    default_bounds,
+    default_fit,
+    resolve_stacks,
+    stage_of,
+)
 from dropkit.studies.fit import (
     DEFAULT_MODEL_ERROR_DB,
     LOCAL_FITS,
-    SITE_BALLAST,
     SITE_FACTOR_SIGMA,
-    SITE_SUBGRADE,
-    STAGE1_DEFAULTS,
-    STAGE2_DEFAULTS,
     BatchEvaluator,
     CalibrationError,
     CalibrationResult,
@@ -145,7 +152,8 @@ def dask_evaluator(task: SimTask, client: Any) -> BatchEvaluator:
 class CalibrationSpec:
     """What to fit and how (CLI options as values; keys are dotted parameter keys).
 
-    ``fit`` empty means the default stages (:data:`STAGE1_DEFAULTS`, :data:`STAGE2_DEFAULTS`);
+    ``fit`` empty means the default stages of the parameter set's layer stack
+    (:mod:`dropkit.studies.calibration_stack`);
     ``priors`` are ``key → (value, sd)`` in the key's unit; ``bounds`` ``key → (low, high)``;
     ``initial`` start values of fitted keys (default: the parameter set's values).
     """
@@ -201,20 +209,20 @@ def parse_band_range(text: str) -> tuple[float, float]:
     return out
 
 
-def _stage_of(key: str) -> int:
-    return 2 if key.startswith(("mat.", "site_factor.")) else 1
-
-
 def _shipped_values(params_path: str | None) -> dict[str, Any]:
     from dropkit.sim import load_params
 
-    return {f"{s}.{k}": v for s, d in load_params(params_path).to_dict().items()
-            for k, v in d.items()}
+    return _flat(load_params(params_path))
+
+
+def _flat(params: Any) -> dict[str, Any]:
+    """``section.key → value`` of a parameter set."""
+    return {f"{s}.{k}": v for s, d in params.to_dict().items() for k, v in d.items()}
 
 
 def _check_keys(keys: Sequence[str], shipped: Mapping[str, Any], what: str) -> None:
     for k in keys:
-        if k in (SITE_BALLAST, SITE_SUBGRADE):
+        if k in SITE_KEYS:
             if what == "--fix":
                 raise CalibrationError(f"--fix {k}: a site factor is fitted or left out, not "
                                        "fixed (leave it out of --fit for 1)")
@@ -224,14 +232,26 @@ def _check_keys(keys: Sequence[str], shipped: Mapping[str, Any], what: str) -> N
                                    "--help` and the parameter file for the dotted keys)")
 
 
-def build_parameters(spec: CalibrationSpec, shipped: Mapping[str, Any]
+def build_parameters(spec: CalibrationSpec, *, reference_mat: bool = False,
+                     treated_mat: bool = True
                      ) -> tuple[tuple[FitParameter, ...], tuple[FitParameter, ...]]:
-    """The fitted parameters of stage 1 and stage 2 (validated)."""
+    """The fitted parameters of stage 1 and stage 2 (validated) of ``spec.params_path``'s set,
+    the reference section with the mat or not (``reference_mat``), the treated one
+    (``treated_mat``): the default keys and ranges follow the sections' layer stacks
+    (:mod:`dropkit.studies.calibration_stack`)."""
+    from dropkit.sim import load_params
+
+    params = load_params(spec.params_path)
+    shipped = _flat(params)
+    stacks = resolve_stacks(params, reference_mat=reference_mat, treated_mat=treated_mat)
     keys = list(spec.fit) if spec.fit else [
-        k for k in (*STAGE1_DEFAULTS, *STAGE2_DEFAULTS) if k not in spec.fixed]
+        k for k in (k for stage in default_fit(shipped, stacks) for k in stage)
+        if k not in spec.fixed]
     if len(set(keys)) != len(keys):
         raise CalibrationError("a key is given twice in --fit")
     _check_keys(keys, shipped, "--fit")
+    for k in keys:
+        check_fit_key(k, shipped, stacks)
     _check_keys(list(spec.fixed), shipped, "--fix")
     _check_keys(list(spec.priors), shipped, "--prior")
     _check_keys(list(spec.bounds), shipped, "--bounds")
@@ -242,13 +262,12 @@ def build_parameters(spec: CalibrationSpec, shipped: Mapping[str, Any]
         if k not in keys:
             raise CalibrationError(f"{k}: has a --prior/--bounds/start but is not fitted "
                                    f"(add --fit {k})")
-    defaults = STAGE1_DEFAULTS | STAGE2_DEFAULTS
     stages: dict[int, list[FitParameter]] = {1: [], 2: []}
     for k in keys:
-        given = spec.bounds.get(k) or defaults.get(k)
+        given = spec.bounds.get(k) or default_bounds(k, params)
         if k in spec.initial:
             initial = float(spec.initial[k])
-        elif k in (SITE_BALLAST, SITE_SUBGRADE):
+        elif k in SITE_KEYS:
             initial = 1.0
         elif shipped[k] is None:  # computed by the model (e.g. ballast.stiffness_n_m)
             if given is None:
@@ -270,40 +289,37 @@ def build_parameters(spec: CalibrationSpec, shipped: Mapping[str, Any]
             if not (value > 0 and sd > 0):
                 raise CalibrationError(f"--prior {k}: value and SD must be positive")
             prior = (value, math.sqrt(math.log1p((sd / value) ** 2)))  # log-normal with that CoV
-        elif k in (SITE_BALLAST, SITE_SUBGRADE):
+        elif k in SITE_KEYS:
             prior = (1.0, SITE_FACTOR_SIGMA)
         if not lo < hi:
             raise CalibrationError(f"--bounds {k}={lo:g}:{hi:g}: LOW must be below HIGH")
-        stages[_stage_of(k)].append(FitParameter(key=k, initial=initial, low=lo, high=hi,
+        stages[stage_of(k, stacks)].append(FitParameter(key=k, initial=initial, low=lo, high=hi,
                                                  prior=prior))
     return tuple(stages[1]), tuple(stages[2])
 
 
-def validate_spec(spec: CalibrationSpec) -> None:
+def validate_spec(spec: CalibrationSpec, *, reference_mat: bool = False,
+                  treated_mat: bool = True) -> None:
     """Check a spec before any simulation or cluster starts (raises :class:`CalibrationError`)."""
     if spec.starts < 1:
         raise CalibrationError("--starts must be at least 1")
     if not spec.model_error_db >= 0:
         raise CalibrationError("the model-error floor must be >= 0 dB")
-    build_parameters(spec, _shipped_values(spec.params_path))
+    build_parameters(spec, reference_mat=reference_mat, treated_mat=treated_mat)
 
 
-def evaluation_budget(spec: CalibrationSpec) -> int:
+def evaluation_budget(spec: CalibrationSpec, *, reference_mat: bool = False,
+                      treated_mat: bool = True) -> int:
     """Most section evaluations the calibration can take (progress and ETA; fits that converge
     early take fewer): per stage with n parameters the screened starts, ``LOCAL_FITS`` fits of
     at most ``max_nfev`` steps of n + 1 evaluations, the final Jacobian and profile probes;
     plus the four before/after evaluations."""
-    p1, p2 = build_parameters(spec, _shipped_values(spec.params_path))
+    p1, p2 = build_parameters(spec, reference_mat=reference_mat, treated_mat=treated_mat)
     total = 4
     for n in (len(p1), len(p2)):
         if n:
             total += spec.starts + LOCAL_FITS * spec.max_nfev * (n + 1) + (n + 1) + 2 * n + 1
     return total
-
-
-def _ballast_key(values: Mapping[str, Any]) -> str:
-    """The ballast stiffness key a site factor scales: the explicit stiffness if it is set."""
-    return "ballast.stiffness_n_m" if values.get("ballast.stiffness_n_m") else "ballast.modulus_pa"
 
 
 def tie_shear(overrides: Mapping[str, float], shipped: Mapping[str, Any]) -> dict[str, float]:
@@ -324,15 +340,14 @@ def tie_shear(overrides: Mapping[str, float], shipped: Mapping[str, Any]) -> dic
 def treated_overrides(base: Mapping[str, float], stage2: Mapping[str, float],
                       shipped: Mapping[str, Any]) -> dict[str, float]:
     """Overrides of the treated section: stage 1 and fixed values, the mat values, and the
-    site factors applied to the ballast and subgrade stiffness."""
+    site factors applied to the stiffness each scales (ballast, subgrade, deck bearing, deck
+    bed: :data:`~dropkit.studies.calibration_stack.SITE_TARGETS`)."""
     out = dict(base)
     values = {**shipped, **base}
     for k, v in stage2.items():
-        if k == SITE_BALLAST:
-            bk = _ballast_key(values)
-            out[bk] = float(values[bk]) * v
-        elif k == SITE_SUBGRADE:
-            out["subgrade.stiffness_n_m"] = float(values["subgrade.stiffness_n_m"]) * v
+        if k in SITE_KEYS:
+            target = ballast_key(values) if k == SITE_BALLAST else SITE_TARGETS[k]
+            out[target] = float(values[target]) * v
         else:
             out[k] = v
     return out
@@ -386,6 +401,7 @@ def calibrate_sections(
     treated_mat: bool = True,
     evaluator: EvaluatorFactory = serial_evaluator,
     on_evaluations: Callable[[int, float], None] | None = None,
+    perturb_targets: Callable[[SectionTargets], SectionTargets] | None = None,
 ) -> CalibrationResult:
     """Fit stage 1 to ``reference`` and stage 2 to ``treated`` (module docstring).
 
@@ -402,15 +418,20 @@ def calibrate_sections(
         ``SimTask → batch evaluator``: :func:`serial_evaluator` or a Dask one.
     on_evaluations : callable, optional
         Called with (new evaluations, best χ² so far) after each batch.
+    perturb_targets : callable, optional
+        Applied to each section's measured targets before the fit (synthetic studies: a model
+        error the simulator cannot represent, see ``benchmarks/calibrate.py --coverage``).
     """
     t_start = time.perf_counter()
-    validate_spec(spec)
+    validate_spec(spec, reference_mat=reference_mat, treated_mat=treated_mat)
     shipped = _shipped_values(spec.params_path)
     fixed = {**(rig or {}), **spec.fixed}
-    p1, p2 = build_parameters(spec, shipped)
+    p1, p2 = build_parameters(spec, reference_mat=reference_mat, treated_mat=treated_mat)
     lo_hz, hi_hz = spec.bands_hz
     t_ref = measured_targets(reference, fmin_hz=lo_hz, fmax_hz=hi_hz)
     t_tr = measured_targets(treated, fmin_hz=lo_hz, fmax_hz=hi_hz)
+    if perturb_targets is not None:
+        t_ref, t_tr = perturb_targets(t_ref), perturb_targets(t_tr)
     task_ref = sim_task(reference, t_ref, mat=reference_mat, params_path=spec.params_path,
                         bands_hz=spec.bands_hz)
     task_tr = sim_task(treated, t_tr, mat=treated_mat, params_path=spec.params_path,
@@ -536,7 +557,7 @@ def write_calibrated_params(result: CalibrationResult, out: str | Path, *,
     out, treated_path = output_paths(out, params_path)
     shipped = _shipped_values(params_path)
     values = result.values
-    site = {k: v for k, v in values.items() if k in (SITE_BALLAST, SITE_SUBGRADE)}
+    site = {k: v for k, v in values.items() if k in SITE_KEYS}
     plain = {k: v for k, v in values.items() if k not in site}
     ref_over = tie_shear({**result.fixed, **plain}, shipped)
     tr_over = tie_shear(treated_overrides(ref_over, site, shipped), shipped)

@@ -65,28 +65,9 @@ LOCAL_FITS = 2
 #: |correlation| above which two parameters are named as trading off
 TRADE_OFF_CORRELATION = 0.9
 
-#: the treated section's site factors (calibration keys, not parameter-file keys)
-SITE_BALLAST = "site_factor.ballast_stiffness"
-SITE_SUBGRADE = "site_factor.subgrade_stiffness"
-
-#: default fit of stage 1 (reference section): key → (low, high)
-STAGE1_DEFAULTS: dict[str, tuple[float, float]] = {
-    "pad.stiffness_n_m": (4e7, 2e8),
-    "pad.damping_n_s_m": (1e4, 1e5),
-    "ballast.modulus_pa": (3e7, 4e8),
-    "subgrade.stiffness_n_m": (3e7, 3e8),
-    "subgrade.damping_n_s_m": (3e3, 1e5),
-}
-#: default fit of stage 2 (treated section): key → (low, high); bedding modulus 0.01–0.15 N/mm³
-STAGE2_DEFAULTS: dict[str, tuple[float, float]] = {
-    "mat.bedding_modulus_n_m3": (1e7, 1.5e8),
-    "mat.damping_n_s_m": (3e3, 1e5),
-    SITE_BALLAST: (0.5, 2.0),
-    SITE_SUBGRADE: (0.5, 2.0),
-}
 #: units of the keys the defaults fit (others are shown with the unit in their name)
 UNITS = {"_n_m": "N/m", "_n_s_m": "N s/m", "_pa": "Pa", "_n_m3": "N/m³", "_kg": "kg",
-         "_m": "m"}
+         "_m": "m", "_hz": "Hz"}
 
 
 def unit_of(key: str) -> str:
