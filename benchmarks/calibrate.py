@@ -149,8 +149,11 @@ def coverage_repetition(i: int, model_error_db: float) -> dict:
 
 
 def coverage_summary(rows: list[dict]) -> list[str]:
-    """Per parameter and pooled: k/n inside the 95 % and 68 % intervals, the rate and its
-    binomial standard error √(p(1 − p)/n) at the nominal p."""
+    """Per parameter and pooled: k/n inside the 95 % and 68 % intervals, the rate with its
+    binomial standard error √(p(1 − p)/n) at the observed p, and its distance from the nominal p
+    in the binomial standard errors at the nominal p; per parameter the mean and rms of
+    z = ln(θ̂/θ)/se. The pooled rate counts each interval once (the parameters of a campaign are
+    not independent)."""
     keys = sorted({k for r in rows for k in r["params"]})
     lines = []
     for level, nominal in (("95", 0.95), ("68", 0.6827)):
@@ -166,9 +169,17 @@ def coverage_summary(rows: list[dict]) -> list[str]:
             if not n:
                 continue
             rate = sum(hits) / n
+            se_rate = math.sqrt(rate * (1 - rate) / n)
             se = math.sqrt(nominal * (1 - nominal) / n)
-            lines.append(f"{level} % {k:28s} {sum(hits):4d}/{n:<4d} {rate:.3f} ± {se:.3f} "
-                         f"(nominal {nominal:.3f}; {(rate - nominal) / se:+.1f} se)")
+            lines.append(f"{level} % {k:28s} {sum(hits):4d}/{n:<4d} = {rate:.3f} ± {se_rate:.3f}; "
+                         f"nominal {nominal:.3f} ± {se:.3f}: {(rate - nominal) / se:+.1f} se")
+    # z = ln(θ̂/θ)/se: standard normal if the covariance is right; its rms is the factor by
+    # which the intervals are too narrow (> 1) or too wide (< 1)
+    for k in keys:
+        z = np.array([math.log(e["value"] / e["truth"]) / e["se_log"]
+                      for r in rows if (e := r["params"].get(k))])
+        lines.append(f"z {k:28s} mean {z.mean():+.2f} rms {math.sqrt(np.mean(z ** 2)):.2f} "
+                     f"(n {z.size}; rms of N(0, 1): 1 ± {1 / math.sqrt(2 * z.size):.2f})")
     return lines
 
 

@@ -244,9 +244,8 @@ def build_parameters(spec: CalibrationSpec, *, reference_mat: bool = False,
     params = load_params(spec.params_path)
     shipped = _flat(params)
     stacks = resolve_stacks(params, reference_mat=reference_mat, treated_mat=treated_mat)
-    keys = list(spec.fit) if spec.fit else [
-        k for k in (k for stage in default_fit(shipped, stacks) for k in stage)
-        if k not in spec.fixed]
+    s1, s2 = default_fit(shipped, stacks)
+    keys = list(spec.fit) if spec.fit else [k for k in (*s1, *s2) if k not in spec.fixed]
     if len(set(keys)) != len(keys):
         raise CalibrationError("a key is given twice in --fit")
     _check_keys(keys, shipped, "--fit")
@@ -293,8 +292,8 @@ def build_parameters(spec: CalibrationSpec, *, reference_mat: bool = False,
             prior = (1.0, SITE_FACTOR_SIGMA)
         if not lo < hi:
             raise CalibrationError(f"--bounds {k}={lo:g}:{hi:g}: LOW must be below HIGH")
-        stages[stage_of(k, stacks)].append(FitParameter(key=k, initial=initial, low=lo, high=hi,
-                                                 prior=prior))
+        stages[stage_of(k, stacks)].append(FitParameter(key=k, initial=initial, low=lo,
+                                                        high=hi, prior=prior))
     return tuple(stages[1]), tuple(stages[2])
 
 

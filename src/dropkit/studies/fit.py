@@ -5,8 +5,9 @@ Mottershead, "Finite Element Model Updating in Structural Dynamics", 1995, ch. 7
 identifiability reporting of Lam, Hu & Wong 2014):
 
 - Parameters are fitted in log space, ``x = ln θ``, inside bounds, in two stages: stage 1 the
-  reference section (pad, ballast, subgrade), stage 2 the treated section (mat, and site factors
-  on ballast and subgrade stiffness: the two sections are different tracks) with stage 1 fixed.
+  reference section (pad, ballast, base), stage 2 the treated section (mat, and site factors
+  on the ballast and base stiffness: the two sections are different tracks) with stage 1 fixed;
+  which keys by default follows the layer stack (:mod:`dropkit.studies.calibration_stack`).
 - Residuals (each divided by its standard deviation, so the objective is a χ²):
   band levels ``(L_sim − L_meas) / √(se² + σ_m²)`` over the measured positions and the reliable
   bands in range (se the drop-to-drop standard error, σ_m a model-error floor); the flight time
