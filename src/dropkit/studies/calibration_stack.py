@@ -172,13 +172,13 @@ def stage_of(key: str, stacks: Stacks) -> int:
 
 
 #: key → (the key that replaces it, why, whether it does for these values)
-_REPLACED: dict[str, tuple[tuple[str, str, Any], ...]] = {
-    "ballast.modulus_pa": (("ballast.stiffness_n_m", "the ballast stiffness is given",
-                            lambda v: bool(v.get("ballast.stiffness_n_m"))),),
-    "mat.bedding_modulus_n_m3": (("mat.stiffness_n_m", "the mat stiffness is given",
-                                  lambda v: bool(v.get("mat.stiffness_n_m"))),),
-    "mat.damping_n_s_m": (("mat.loss_factor", "the mat damping is given as a loss factor",
-                           lambda v: v.get("mat.loss_factor") is not None),),
+_REPLACED: dict[str, tuple[str, str, Any]] = {
+    "ballast.modulus_pa": ("ballast.stiffness_n_m", "the ballast stiffness is given",
+                           lambda v: bool(v.get("ballast.stiffness_n_m"))),
+    "mat.bedding_modulus_n_m3": ("mat.stiffness_n_m", "the mat stiffness is given",
+                                 lambda v: bool(v.get("mat.stiffness_n_m"))),
+    "mat.damping_n_s_m": ("mat.loss_factor", "the mat damping is given as a loss factor",
+                          lambda v: v.get("mat.loss_factor") is not None),
 }
 
 
@@ -200,7 +200,8 @@ def check_fit_key(key: str, values: Mapping[str, Any], stacks: Stacks) -> None:
     if key.startswith("deck.bed_") and not deck_bed_used(layers):
         raise CalibrationError(f"--fit {key}: the deck's bed is not used under "
                                f"{', '.join(layers)} (a resilient layer rests on the deck)")
-    for other, why, active in _REPLACED.get(key, ()):
+    if key in _REPLACED:
+        other, why, active = _REPLACED[key]
         if active(values):
             raise CalibrationError(f"--fit {key}: {why} ({other}); fit {other} instead")
     if key == "mat.loss_factor" and values.get("mat.loss_factor") is None:
