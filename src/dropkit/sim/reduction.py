@@ -26,12 +26,15 @@ and :data:`LOW_DEPTH` = 3 at the low shifts; for the output vectors (B = [b, out
 :data:`OUTPUT_DEPTH` = 1, at the grid shifts up to :data:`OUTPUT_MAX_HZ` = 1.1 kHz only (0,
 282, 647, 1051 Hz with the defaults). Their real and imaginary parts are M-orthonormalised
 into V in one call (Gram matrix, re-orthogonalised until M-orthonormal; directions that add
-nothing are dropped). Then :data:`REFINE_PASSES` = 2 refining passes each project, find the
-lightly damped resonances (ζ < :data:`SHARP_DAMPING_RATIO`) that the contact force excites and
-that no shift pins yet (the rail's pinned–pinned modes, which a grid shift would miss; a
-resonance the first projection misplaces is found where it is in the next pass) and add a shift
-on each (at most :data:`N_REFINE_SHIFTS` per pass, contact load only, depth
-:data:`REFINE_DEPTH`). M, C, K are projected onto V (Galerkin: symmetric, passive), so the
+nothing are dropped). Then refining passes each project, find the lightly damped resonances
+(ζ < :data:`SHARP_DAMPING_RATIO`) that the contact force excites and that no shift pins yet
+(the rail's pinned–pinned modes, which a grid shift would miss; a resonance the first
+projection misplaces is found where it is in the next pass) and add a shift on each (at most
+:data:`N_REFINE_SHIFTS` per pass, contact load only, depth :data:`REFINE_DEPTH`), until a pass
+finds none (at most :data:`MAX_REFINE_PASSES` passes). With the shipped pad damping that is
+one pass of five shifts and a second that finds nothing; a lightly damped pad (c ≈ 1e4 N s/m)
+leaves dozens of rail modes of the finite track sharp in 0.5–5 kHz, and the passes pin them
+all (≈ 300 basis vectors instead of ≈ 110). M, C, K are projected onto V (Galerkin: symmetric, passive), so the
 projected model interpolates the exact transfer functions from the contact load at every
 shift (and, being symmetric, the contact receptance to twice the order of its blocks). The
 shift at 0 puts K⁻¹ B in the basis: the static flexibility at the contact and the outputs is
@@ -90,11 +93,15 @@ LOW_DEPTH = 3
 #: poles of the first projected model with a damping ratio below this are "sharp" resonances
 #: (the rail's pinned–pinned modes: the pads sit at their nodes, ζ ≈ 1e-3)
 SHARP_DAMPING_RATIO = 0.05
-#: at most this many sharp resonances get a shift of their own per refining pass
-N_REFINE_SHIFTS = 6
-#: refining passes: each projects, finds the sharp resonances no shift pins yet and adds shifts
-#: on them (a resonance the first projection misplaces is found where it is in the next)
-REFINE_PASSES = 2
+#: at most this many sharp resonances get a shift of their own per refining pass (the shipped
+#: track has about five; with a lightly damped pad, c ≈ 1e4 N s/m, the finite rail's standing
+#: bending waves are sharp and 30–50 of them go in per pass)
+N_REFINE_SHIFTS = 64
+#: at most this many refining passes: each projects, finds the sharp resonances no shift pins
+#: yet and adds shifts on them (a resonance the first projection misplaces is found where it is
+#: in the next); they stop when a pass finds none (shipped track: after the second; pad
+#: c = 1e4 N s/m: after the fourth to sixth)
+MAX_REFINE_PASSES = 8
 #: Krylov depth at the refining shifts (contact load only)
 REFINE_DEPTH = 1
 #: Krylov blocks of the contact load per grid shift
@@ -254,8 +261,9 @@ def krylov_basis(
     at the low shifts; :data:`OUTPUT_DEPTH` for the others, which join at the grid and extra
     shifts up to :data:`OUTPUT_MAX_HZ` only); their real and imaginary parts are
     M-orthonormalised into the basis (:func:`_m_orthonormalise`; directions that add nothing
-    are dropped). With ``refine``, :data:`REFINE_PASSES` passes add the sharp resonances of
-    the projection so far as shifts (contact load only). The projected model then interpolates
+    are dropped). With ``refine``, refining passes add the sharp resonances of the projection
+    so far as shifts (contact load only) until one finds none (at most
+    :data:`MAX_REFINE_PASSES`). The projected model then interpolates
     the exact transfer functions from the contact load at every shift (from the outputs at the
     shifts where they join).
 
@@ -305,7 +313,7 @@ def _krylov_projected(
     v = _m_orthonormalise(np.zeros((b0.shape[0], 0)), np.hstack(blocks), mc, _DEFLATION_TOL)
     kc, cc = sp.csc_array(k), sp.csc_array(c)
     kr, cr = (v.T @ (a @ v) for a in (kc, cc))
-    for _ in range(REFINE_PASSES if refine else 0):
+    for _ in range(MAX_REFINE_PASSES if refine else 0):
         sharp = _sharp_resonances_hz(kr, cr, v.T @ b0[:, 0], f_max_hz=f_max_hz,
                                      shifts_hz=shifts)
         if not sharp.size:
