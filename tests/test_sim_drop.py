@@ -227,28 +227,48 @@ def test_krylov_basis_reproduces_the_direct_receptance(shipped) -> None:
     from threadpoolctl import threadpool_limits
 
     with threadpool_limits(limits=1, user_api="blas"):  # small dense solves: see SIM_BLAS_THREADS
-        _check_receptance(shipped)
+        _check_receptance(shipped, mat=False)
 
 
-def _check_receptance(shipped) -> None:
-    model = build_track(shipped, mat=False)
+@pytest.mark.parametrize("mat", [False, True])
+def test_krylov_basis_holds_for_a_lightly_damped_pad(mat: bool) -> None:
+    """The same check with the pad damping at the low end of the calibration range (1e4 N s/m
+    instead of 7.5e4): the finite rail's bending modes in 0.5–5 kHz are then sharp (ζ ≈ 0.005–
+    0.05), and the refining passes must pin every one the contact force excites (with two
+    passes of six shifts the receptance was ≈ 50 % rms off). Also the sleeper and ballast
+    outputs: rms error < 1 % of max(|H|, a tenth of its peak)."""
+    from threadpoolctl import threadpool_limits
+
+    p = load_params(overrides={"pad.damping_n_s_m": 1e4})
+    with threadpool_limits(limits=1, user_api="blas"):
+        _check_receptance(p, mat=mat, outputs=True)
+
+
+def _check_receptance(params, *, mat: bool, outputs: bool = False) -> None:
+    model = build_track(params, mat=mat)
     red = reduce_track(model)  # the basis simulate_drop uses (defaults)
     b = model.contact_vector
-    err = []
-    peak = 0.0
-    worst = 0.0
-    for f in np.linspace(2.0, 3000.0, 150):
+    rows = np.stack([b, model.unit_vector(model.sleeper_dof_near(model.drop_x_m)),
+                     model.unit_vector(model.ballast_dof_near(model.drop_x_m))])
+    assert red.output_names[:3] == ("rail", "sleeper", "ballast")
+    fs = np.linspace(2.0, 3000.0, 150)
+    hd = np.empty((3, fs.size), complex)
+    hr = np.empty((3, fs.size), complex)
+    for i, f in enumerate(fs):
         w = 2 * math.pi * f
-        hd = b @ spla.spsolve(sp.csc_array(model.K + 1j * w * model.C - w * w * model.M),
-                              b.astype(complex))
-        hr = red.outputs[0] @ np.linalg.solve(
+        hd[:, i] = rows @ spla.spsolve(sp.csc_array(model.K + 1j * w * model.C - w * w * model.M),
+                                       b.astype(complex))
+        hr[:, i] = red.outputs[:3] @ np.linalg.solve(
             red.stiffness + 1j * w * red.damping - w * w * red.mass, red.contact
-        ) + red.residual_outputs_m_per_n[0]
-        err.append(abs(hr / hd - 1))
-        peak = max(peak, abs(hd))
-        worst = max(worst, abs(hr - hd))
+        ) + red.residual_outputs_m_per_n[:3]
+    err = np.abs(hr[0] / hd[0] - 1)
     assert math.sqrt(np.mean(np.square(err))) < 0.01
-    assert worst < 0.03 * peak
+    assert np.max(np.abs(hr[0] - hd[0])) < 0.03 * np.max(np.abs(hd[0]))
+    for j in range(1, 3 if outputs else 1):
+        # as tests/test_sim_reduction.py: relative to at least a tenth of the peak (an output
+        # passing near a node says nothing of the basis)
+        scale = np.maximum(np.abs(hd[j]), 0.1 * np.abs(hd[j]).max())
+        assert math.sqrt(np.mean(np.square(np.abs(hr[j] - hd[j]) / scale))) < 0.01
 
 
 def test_mat_lowers_the_bounce_and_brings_the_second_impact_forward(shipped) -> None:

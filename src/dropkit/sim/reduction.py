@@ -34,12 +34,12 @@ projection misplaces is found where it is in the next pass) and add a shift on e
 finds none (at most :data:`MAX_REFINE_PASSES` passes). With the shipped pad damping that is
 one pass of five shifts and a second that finds nothing; a lightly damped pad (c ≈ 1e4 N s/m)
 leaves dozens of rail modes of the finite track sharp in 0.5–5 kHz, and the passes pin them
-all (≈ 300 basis vectors instead of ≈ 110). M, C, K are projected onto V (Galerkin: symmetric, passive), so the
-projected model interpolates the exact transfer functions from the contact load at every
-shift (and, being symmetric, the contact receptance to twice the order of its blocks). The
-shift at 0 puts K⁻¹ B in the basis: the static flexibility at the contact and the outputs is
-exact (the residual-flexibility correction is built in). Accuracy against a direct Newmark run
-of the full model and timings: docs/benchmarks-simulate.md.
+all (≈ 300 basis vectors instead of ≈ 110). M, C, K are projected onto V (Galerkin:
+symmetric, passive), so the projected model interpolates the exact transfer functions from the
+contact load at every shift (and, being symmetric, the contact receptance to twice the order of
+its blocks). The shift at 0 puts K⁻¹ B in the basis: the static flexibility at the contact and
+the outputs is exact (the residual-flexibility correction is built in). Accuracy against a
+direct Newmark run of the full model and timings: docs/benchmarks-simulate.md.
 
 Eigen basis (``basis="eigen"``)
 -------------------------------
