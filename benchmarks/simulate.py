@@ -1,7 +1,7 @@
 """Benchmark: the default reduced drop simulation vs a direct Newmark run of the full FE model.
 
     python benchmarks/simulate.py [--mat] [--duration 0.5] [--repeat 5] [--newmark-repeat 2]
-                                  [--set section.key=value ...] [--quick]
+                                  [--params FILE.toml] [--set section.key=value ...] [--quick]
 
 Baseline (written here, measured in the same run): average-acceleration Newmark (β = 1/4,
 γ = 1/2; unconditionally stable, no numerical damping) on the full sparse M, C, K at
@@ -213,6 +213,8 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="0.15 s record, 2 repeats (smoke)")
     ap.add_argument("--repeat", type=int, default=5, help="cold reduced runs (best of)")
     ap.add_argument("--newmark-repeat", type=int, default=2, help="Newmark runs (best of)")
+    ap.add_argument("--params", default=None, metavar="FILE.toml",
+                    help="parameter file (default: the shipped set)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="parameter override, as `dropkit simulate --set`")
     ap.add_argument("--f-max", type=float, default=None, help="basis f_max_hz")
@@ -223,7 +225,7 @@ def main() -> None:
     args = ap.parse_args()
     duration = 0.15 if args.quick else args.duration
     repeat = 2 if args.quick else max(args.repeat, 1)
-    params = load_params(overrides=parse_overrides(args.set))
+    params = load_params(args.params, overrides=parse_overrides(args.set))
     pre = 0.05
     kw = {k: v for k, v in (("f_max_hz", args.f_max), ("n_shifts", args.n_shifts),
                             ("krylov_depth", args.depth), ("dt_s", args.dt)) if v is not None}
@@ -252,6 +254,7 @@ def main() -> None:
     t_ref = ref["runtime_s"]
 
     print(f"# wheel drop, {'mat' if args.mat else 'no mat'}, {duration:g} s record"
+          + (f", --params {args.params}" if args.params else "")
           + (f", --set {' '.join(args.set)}" if args.set else ""))
     print(f"reduced ({sim.recording.meta['basis']}, {sim.n_modes} complex modes, dt "
           f"{sim.dt_s:g} s): best of {repeat} cold {t_sim:.3f} s, cached {t_cached:.3f} s "

@@ -32,14 +32,15 @@ nothing are dropped). Then refining passes each project, find the lightly damped
 projection misplaces is found where it is in the next pass) and add a shift on each (at most
 :data:`N_REFINE_SHIFTS` per pass, contact load only, depth :data:`REFINE_DEPTH`), until a pass
 finds none (at most :data:`MAX_REFINE_PASSES` passes). With the shipped pad damping that is
-one pass of five shifts and a second that finds nothing; a lightly damped pad (c ≈ 1e4 N s/m)
-leaves dozens of rail modes of the finite track sharp in 0.5–5 kHz, and the passes pin them
-all (≈ 300 basis vectors instead of ≈ 110). M, C, K are projected onto V (Galerkin:
-symmetric, passive), so the projected model interpolates the exact transfer functions from the
-contact load at every shift (and, being symmetric, the contact receptance to twice the order of
-its blocks). The shift at 0 puts K⁻¹ B in the basis: the static flexibility at the contact and
-the outputs is exact (the residual-flexibility correction is built in). Accuracy against a
-direct Newmark run of the full model and timings: docs/benchmarks-simulate.md.
+eight or nine shifts in the first pass, one to three in the next two, and a last pass that
+finds nothing; a lightly damped pad (c ≈ 1e4 N s/m) leaves dozens of rail modes of the finite
+track sharp in 0.4–5 kHz, and the passes pin them all (≈ 310 basis vectors instead of ≈ 120).
+M, C, K are projected onto V (Galerkin: symmetric, passive), so the projected model
+interpolates the exact transfer functions from the contact load at every shift (and, being
+symmetric, the contact receptance to twice the order of its blocks). The shift at 0 puts K⁻¹ B
+in the basis: the static flexibility at the contact and the outputs is exact (the residual-
+flexibility correction is built in). Accuracy against a direct Newmark run of the full model
+and timings: docs/benchmarks-simulate.md.
 
 Eigen basis (``basis="eigen"``)
 -------------------------------
@@ -90,17 +91,20 @@ LOW_SHIFTS_HZ = (5.0, 10.0, 15.0, 20.0, 30.0, 45.0)
 #: Krylov depth at the low shifts (contact load only): the bounce depends on the low-frequency
 #: receptance to higher order than one block per shift gives
 LOW_DEPTH = 3
-#: poles of the first projected model with a damping ratio below this are "sharp" resonances
-#: (the rail's pinned–pinned modes: the pads sit at their nodes, ζ ≈ 1e-3)
-SHARP_DAMPING_RATIO = 0.05
+#: poles of the projected model with a damping ratio below this are "sharp" resonances (the
+#: rail's pinned–pinned modes: the pads sit at their nodes, ζ ≈ 1e-3; with a lightly damped pad,
+#: c = 1e4–3e4 N s/m, the finite rail's bending modes at 0.4–5 kHz, ζ ≈ 0.005–0.1). With 0.05
+#: the rail modes of a 2e4–3e4 N s/m pad at 0.4–1.3 kHz (ζ ≈ 0.05–0.1) sat between the grid
+#: shifts, 0.4 dB off in the 1 kHz band (mat); 0.1 pins them (docs/benchmarks-simulate.md)
+SHARP_DAMPING_RATIO = 0.1
 #: at most this many sharp resonances get a shift of their own per refining pass (the shipped
-#: track has about five; with a lightly damped pad, c ≈ 1e4 N s/m, the finite rail's standing
-#: bending waves are sharp and 30–50 of them go in per pass)
+#: track has eight or nine in the first; with a lightly damped pad, c ≈ 1e4 N s/m, the finite
+#: rail's standing bending waves are sharp and 30–50 of them go in per pass)
 N_REFINE_SHIFTS = 64
 #: at most this many refining passes: each projects, finds the sharp resonances no shift pins
 #: yet and adds shifts on them (a resonance the first projection misplaces is found where it is
-#: in the next); they stop when a pass finds none (shipped track: after the second; pad
-#: c = 1e4 N s/m: after the fourth to sixth)
+#: in the next); they stop when a pass finds none (shipped track: the third or fourth; pad
+#: c = 1e4 N s/m: the fifth or sixth)
 MAX_REFINE_PASSES = 8
 #: Krylov depth at the refining shifts (contact load only)
 REFINE_DEPTH = 1
