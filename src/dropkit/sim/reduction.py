@@ -28,14 +28,14 @@ and :data:`LOW_DEPTH` = 3 at the low shifts; for the output vectors (B = [b, out
 into V in one call (Gram matrix, re-orthogonalised until M-orthonormal; directions that add
 nothing are dropped). Then refining passes each project, find the lightly damped resonances
 (ζ < :data:`SHARP_DAMPING_RATIO`) that the contact force excites and that no shift pins yet
-(the rail's pinned–pinned modes, which a grid shift would miss; a resonance the first
-projection misplaces is found where it is in the next pass) and add a shift on each (at most
+(the rail's pinned–pinned modes, which a grid shift would miss; a resonance the first projection
+misplaces is found where it is in the next pass) and add a shift on each (at most
 :data:`N_REFINE_SHIFTS` per pass, contact load only, depth :data:`REFINE_DEPTH`), until a pass
 finds none (at most :data:`MAX_REFINE_PASSES` passes). With the shipped pad damping that is
-eight or nine shifts in the first pass, one to three in the next two, and a last pass that
-finds nothing; a lightly damped pad (c ≈ 1e4 N s/m) leaves dozens of rail modes of the finite
-track sharp in 0.4–5 kHz, and the passes pin them all (≈ 310 basis vectors instead of ≈ 120).
-M, C, K are projected onto V (Galerkin: symmetric, passive), so the projected model
+eight or nine shifts in the first pass, one or two in each of the next one or two, and a last
+pass that finds nothing; a lightly damped pad (c ≈ 1e4 N s/m) leaves dozens of rail modes of
+the finite track sharp in 0.4–5 kHz, and the passes pin them all (≈ 310 basis vectors instead
+of ≈ 120). M, C, K are projected onto V (Galerkin: symmetric, passive), so the projected model
 interpolates the exact transfer functions from the contact load at every shift (and, being
 symmetric, the contact receptance to twice the order of its blocks). The shift at 0 puts K⁻¹ B
 in the basis: the static flexibility at the contact and the outputs is exact (the residual-
