@@ -233,9 +233,9 @@ def test_krylov_basis_reproduces_the_direct_receptance(shipped) -> None:
 @pytest.mark.parametrize("mat", [False, True])
 def test_krylov_basis_holds_for_a_lightly_damped_pad(mat: bool) -> None:
     """The same check with the pad damping at the low end of the calibration range (1e4 N s/m
-    instead of 7.5e4): the finite rail's bending modes in 0.5–5 kHz are then sharp (ζ ≈ 0.005–
+    instead of 7.5e4): the finite rail's bending modes in 0.4–5 kHz are then sharp (ζ ≈ 0.005–
     0.05), and the refining passes must pin every one the contact force excites (with two
-    passes of six shifts the receptance was ≈ 50 % rms off). Also the sleeper and ballast
+    passes of at most six shifts the receptance was ≈ 50 % rms off). Also the sleeper and ballast
     outputs: rms error < 1 % of max(|H|, a tenth of its peak)."""
     from threadpoolctl import threadpool_limits
 

@@ -267,9 +267,9 @@ def krylov_basis(
     M-orthonormalised into the basis (:func:`_m_orthonormalise`; directions that add nothing
     are dropped). With ``refine``, refining passes add the sharp resonances of the projection
     so far as shifts (contact load only) until one finds none (at most
-    :data:`MAX_REFINE_PASSES`). The projected model then interpolates
-    the exact transfer functions from the contact load at every shift (from the outputs at the
-    shifts where they join).
+    :data:`MAX_REFINE_PASSES`). The projected model then interpolates the exact transfer
+    functions from the contact load at every shift (from the outputs at the shifts where they
+    join).
 
     Parameters
     ----------
