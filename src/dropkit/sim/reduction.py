@@ -99,7 +99,7 @@ LOW_DEPTH = 3
 SHARP_DAMPING_RATIO = 0.1
 #: at most this many sharp resonances get a shift of their own per refining pass (the shipped
 #: track has eight or nine in the first; with a lightly damped pad, c ≈ 1e4 N s/m, the finite
-#: rail's standing bending waves are sharp and 30–50 of them go in per pass)
+#: rail's standing bending waves are sharp and 25–50 of them go in per pass at first)
 N_REFINE_SHIFTS = 64
 #: at most this many refining passes: each projects, finds the sharp resonances no shift pins
 #: yet and adds shifts on them (a resonance the first projection misplaces is found where it is
