@@ -12,7 +12,9 @@ Both run with one BLAS thread.
 
 Timing: the reduced model is timed cold (reduction cache cleared before each run: build,
 reduction, complex modes, contact loop, outputs) best of ``--repeat``, and from the cache
-(repeated drops of one section); Newmark best of ``--newmark-repeat``. The ratio is best
+(repeated drops of one section); Newmark best of ``--newmark-repeat``. Cold runs and Newmark
+runs alternate in ``--newmark-repeat`` rounds (a shared machine's speed drifts over minutes);
+the ratio of each round is printed too. The ratio is best
 Newmark / best cold reduced run, both measured in this run (on a busy machine both slow
 down; the ratio is what is comparable). Where the time goes: the parts of the best cold run,
 and inside the reduction the totals of its steps from one instrumented run.
@@ -237,17 +239,26 @@ def main() -> None:
         return time.perf_counter() - t0, sim
 
     simulate_drop(params, mat=args.mat, duration_s=0.06, pre_trigger_s=0.01)  # warm-up, JIT
-    cold = []
-    for _ in range(repeat):
-        REDUCTION_CACHE.clear()
-        cold.append(run())
+    # rounds of cold runs, each followed by one Newmark run: the machine's speed drifts over
+    # minutes (shared host), and interleaving exposes both sides to the same drift
+    n_rounds = max(args.newmark_repeat, 1)
+    per_round = math.ceil(repeat / n_rounds)
+    cold, refs, round_ratios = [], [], []
+    for _ in range(n_rounds):
+        this_round = []
+        for _ in range(per_round):
+            REDUCTION_CACHE.clear()
+            this_round.append(run())
+        with one_blas_thread():  # as simulate_drop
+            refs.append(newmark_drop(params, mat=args.mat, duration_s=duration,
+                                     pre_trigger_s=pre))
+        round_ratios.append(refs[-1][KEY] / _best(this_round)[0])
+        cold += this_round
+    repeat = len(cold)
     cached = [run() for _ in range(repeat)]
     REDUCTION_CACHE.clear()
     with reduction_steps() as steps:
         run()
-    with one_blas_thread():  # as simulate_drop
-        refs = [newmark_drop(params, mat=args.mat, duration_s=duration, pre_trigger_s=pre)
-                for _ in range(max(args.newmark_repeat, 1))]
     ref = min(refs, key=lambda r: r[KEY])
     t_sim, sim = _best(cold)
     t_cached, _ = _best(cached)
@@ -263,6 +274,8 @@ def main() -> None:
           f"{t_ref:.3f} s (all: {', '.join(f'{r[KEY]:.3f}' for r in refs)})")
     print(f"speed ratio: {t_ref / t_sim:.1f}x cold, {t_ref / t_cached:.1f}x cached "
           "(target >= 50x)")
+    print("cold ratio per round (its best cold run against the Newmark run after it): "
+          + ", ".join(f"{r:.1f}x" for r in round_ratios))
     parts = sim.timings_s
     print("where the time goes (best cold run): " + ", ".join(
         f"{k} {v:.4f} ({100 * v / t_sim:.0f} %)" for k, v in parts.items())
