@@ -30,8 +30,7 @@ Submodules are imported lazily so ``import dropkit.dsp`` stays cheap.
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from dropkit._lazy import lazy_exports
 
 _API: dict[str, str] = {
     # iec61260
@@ -68,16 +67,4 @@ _API: dict[str, str] = {
 }
 
 __all__ = sorted(_API)
-
-
-def __getattr__(name: str) -> Any:
-    mod = _API.get(name)
-    if mod is None:
-        raise AttributeError(f"module 'dropkit.dsp' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"dropkit.dsp.{mod}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return __all__
+__getattr__, __dir__ = lazy_exports(__name__, _API)

@@ -21,23 +21,17 @@ Public API (imported lazily so that ``import dropkit.report`` stays cheap)::
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from dropkit._lazy import lazy_exports
 
 _EXPORTS = {
-    "ReportRequest": "dropkit.report.pipeline",
-    "ReportOutcome": "dropkit.report.pipeline",
-    "AssembledReport": "dropkit.report.pipeline",
-    "build_report": "dropkit.report.pipeline",
-    "assemble_report": "dropkit.report.pipeline",
-    "render_pdf": "dropkit.report.render",
+    "ReportRequest": "pipeline",
+    "ReportOutcome": "pipeline",
+    "AssembledReport": "pipeline",
+    "build_report": "pipeline",
+    "assemble_report": "pipeline",
+    "render_pdf": "render",
 }
 
 
-def __getattr__(name: str) -> Any:
-    if name in _EXPORTS:
-        return getattr(importlib.import_module(_EXPORTS[name]), name)
-    raise AttributeError(f"module 'dropkit.report' has no attribute {name!r}")
-
-
 __all__ = sorted(_EXPORTS)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

@@ -13,8 +13,7 @@ Per-sample work is a pure function of (spec, base parameters, sample index)
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from dropkit._lazy import lazy_exports
 
 _API: dict[str, str] = {
     "StudyError": "spec", "MonteCarloSpec": "spec", "SweepSpec": "spec", "SimSettings": "spec",
@@ -27,16 +26,4 @@ _API: dict[str, str] = {
 }
 
 __all__ = sorted(_API)
-
-
-def __getattr__(name: str) -> Any:
-    mod = _API.get(name)
-    if mod is None:
-        raise AttributeError(f"module 'dropkit.studies' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"dropkit.studies.{mod}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return __all__
+__getattr__, __dir__ = lazy_exports(__name__, _API)
