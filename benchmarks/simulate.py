@@ -136,7 +136,7 @@ def third_octave_levels(x: np.ndarray, fs_hz: float, *, fmin_hz: float = 2.0,
 
     bands = third_octave_bands(fmin_hz, fmax_hz)
     lv = band_levels(np.asarray(x, dtype=float), fs_hz=fs_hz, bands=bands,
-                     reference_m_s2=reference)
+                     reference=reference)
     return np.asarray(bands.nominal_hz), np.asarray(lv.level_db)
 
 

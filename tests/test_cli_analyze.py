@@ -204,3 +204,122 @@ def test_analyze_json_keeps_per_impact_clipping(tmp_path: Path) -> None:
     assert by_drop[2]["impacts"][0]["clipped"] == ["sleeper"]
 
 
+
+
+def _ingest_csv_drops(tmp_path: Path, section: str, rail_names: list[str], *,
+                      scale: float = 1.0) -> None:
+    """One ingested CSV per drop (a synthetic drop in m/s², times ``scale``); ``rail_names[i]``
+    is the column name of drop i's rail accelerometer — ``rial_acc`` (a typo) ingests as
+    position ``other``."""
+    import pandas as pd
+
+    store = tmp_path / "store"
+    for d, rail in enumerate(rail_names, start=1):
+        rec = synthetic_drop(section=section, drop=d, seed=d, duration_s=1.2)
+        cols = {"time": np.arange(rec.n_samples) / rec.fs_hz,
+                f"{rail} [m/s^2]": scale * rec.signal("rail"),
+                "sleeper_acc [m/s^2]": scale * rec.signal("sleeper")}
+        path = tmp_path / f"{section}_drop{d}.csv"
+        pd.DataFrame(cols).to_csv(path, index=False)
+        r = runner.invoke(app, ["ingest", str(path), "--store", str(store), "--section", section,
+                                "--drop", str(d)])
+        assert r.exit_code == 0, r.output
+
+
+@pytest.fixture(scope="module")
+def typo_store(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """nomat: 5 drops, only 2 with a rail channel (the other 3 named ``rial_acc``: ``other``);
+    mat: 5 drops with a rail channel; every drop has a sleeper channel."""
+    tmp = tmp_path_factory.mktemp("typo")
+    _ingest_csv_drops(tmp, "nomat", ["rail_acc", "rail_acc", "rial_acc", "rial_acc",
+                                     "rial_acc"])
+    _ingest_csv_drops(tmp, "mat", ["rail_acc"] * 5, scale=0.5)
+    return tmp / "store"
+
+
+def test_il_counts_drops_per_position_and_has_no_other_column(typo_store: Path,
+                                                              tmp_path: Path) -> None:
+    """Per position the drops that have its channel: rail 2 / 5, sleeper 5 / 5 — in the JSON, the
+    CSV and the printed title; ``other`` (the typo's channels) never gets an IL column."""
+    args = ["il", "--store", str(typo_store), "--reference", "nomat", "--treated", "mat"]
+    r = runner.invoke(app, [*args, "--json"])
+    assert r.exit_code == 0, r.output
+    d = json.loads(r.stdout)
+    assert set(d["positions"]) == {"rail", "sleeper"}
+    assert d["positions"]["rail"]["n_drops"] == {"nomat": 2, "mat": 5}
+    assert d["positions"]["sleeper"]["n_drops"] == {"nomat": 5, "mat": 5}
+    assert d["n_drops"] == {"nomat": 5, "mat": 5}  # recordings analysed per section
+    # mat is nomat's drops scaled by 0.5: the sleeper (in all 5 drops of both) has IL 20·lg 2
+    # (to the 6 significant digits of the CSV print)
+    np.testing.assert_allclose(d["positions"]["sleeper"]["il_db"], 20 * np.log10(2.0),
+                               atol=1e-4)
+    assert any("rail" in w and "2 of 5" in w and "nomat" in w for w in d["warnings"])
+    r = runner.invoke(app, args, terminal_width=200)
+    assert r.exit_code == 0, r.output
+    assert "5 / 5 drops" not in r.stdout
+    assert "rail 2 / 5" in r.stdout and "sleeper 5 / 5" in r.stdout
+    assert "other" not in r.stdout
+    assert "rail" in r.stderr and "2 of 5" in r.stderr and "rial_acc" in r.stderr
+    out = tmp_path / "il.csv"
+    r = runner.invoke(app, [*args, "--csv", str(out)])
+    rows = list(csv.DictReader(out.open(encoding="utf-8")))
+    assert {row["position"] for row in rows} == {"rail", "sleeper"}
+    assert {(row["position"], row["n_reference_drops"], row["n_treated_drops"])
+            for row in rows} == {("rail", "2", "5"), ("sleeper", "5", "5")}
+
+
+def test_il_warns_when_a_position_has_a_single_drop(tmp_path: Path) -> None:
+    """One rail drop in the reference section: no interval (NaN → null), and a warning says so
+    instead of averaging silently."""
+    _ingest_csv_drops(tmp_path, "nomat", ["rail_acc", "rial_acc", "rial_acc"])
+    _ingest_csv_drops(tmp_path, "mat", ["rail_acc"] * 3, scale=0.5)
+    args = ["il", "--store", str(tmp_path / "store"), "--reference", "nomat", "--treated", "mat"]
+    d = json.loads(runner.invoke(app, [*args, "--json"]).stdout)
+    rail = d["positions"]["rail"]
+    assert rail["n_drops"] == {"nomat": 1, "mat": 3}
+    assert all(v is None for v in rail["low_db"])
+    assert all(v is not None for v in d["positions"]["sleeper"]["low_db"])
+    r = runner.invoke(app, args, terminal_width=200)
+    assert r.exit_code == 0, r.output
+    assert "nomat/rail: in 1 of 3 drops only; no interval" in r.stderr
+    assert "sleeper" not in r.stderr
+
+
+def test_analyze_counts_drops_per_position(typo_store: Path) -> None:
+    """`analyze` says how many drops each position's mean is of (rail 2 of the 5 nomat drops)
+    and never makes a level column of ``other``."""
+    r = runner.invoke(app, ["analyze", "--store", str(typo_store), "--section", "nomat",
+                            "--json"])
+    assert r.exit_code == 0, r.output
+    pos = json.loads(r.stdout)["sections"]["nomat"]["positions"]
+    assert set(pos) == {"rail", "sleeper"}
+    assert (pos["rail"]["n_drops"], pos["sleeper"]["n_drops"]) == (2, 5)
+    r = runner.invoke(app, ["analyze", "--store", str(typo_store), "--section", "nomat"],
+                      terminal_width=200)
+    assert "drops: rail 2, sleeper 5" in r.stdout
+    assert "other" not in r.stdout.split("Table 2")[-1]
+    assert "2 of 5" in r.stderr and "rial_acc" in r.stderr
+
+
+def test_analyze_prints_each_level_re_its_own_reference(tmp_path: Path) -> None:
+    """A simulated drop (rail, sleeper, ballast accelerations; wheel and base forces; the wheel's
+    displacement): `analyze` prints one level table per reference (ISO 1683: 1e-6 m/s², 1e-12 m,
+    1e-6 N), each position under its own, and the JSON names each position's reference."""
+    store = str(tmp_path / "st")
+    r = runner.invoke(app, ["simulate", "--store", store, "--set", "rail.element_length_m=0.3",
+                            "--duration", "0.18"])
+    assert r.exit_code == 0, r.output
+    args = ["analyze", "--store", store, "--length", "0.06"]
+    r = runner.invoke(app, ["--plain", *args])
+    assert r.exit_code == 0, r.output
+    heads = {line.split("dB re ")[1].split(" (")[0]: next_line.split("\t")[1:]
+             for line, next_line in zip(r.stdout.splitlines(), r.stdout.splitlines()[1:],
+                                        strict=False) if "energy level L_E, dB re" in line}
+    assert heads == {"1e-6 m/s²": ["rail [dB]", "sleeper [dB]", "ballast [dB]"],
+                     "1e-12 m": ["wheel_displacement [dB]"],
+                     "1e-6 N": ["wheel_force [dB]", "base_force [dB]"]}
+    pos = json.loads(runner.invoke(app, [*args, "--json"]).stdout)["sections"]["sim-nomat"][
+        "positions"]
+    assert {p: v["level_reference"]["text"] for p, v in pos.items()} == {
+        "rail": "1e-6 m/s²", "sleeper": "1e-6 m/s²", "ballast": "1e-6 m/s²",
+        "wheel_displacement": "1e-12 m", "wheel_force": "1e-6 N", "base_force": "1e-6 N"}

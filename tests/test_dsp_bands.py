@@ -204,7 +204,8 @@ def test_scaling_by_k_shifts_levels_by_20_lg_k() -> None:
 def test_result_carries_edges_method_and_reference() -> None:
     lv = band_levels(_sine(100.0, 1.0), fs_hz=FS, bands=BANDS)
     d = lv.to_dict()
-    assert d["method"] == "fft" and d["reference_m_s2"] == 1e-6
+    assert d["method"] == "fft" and d["level_reference"] == {
+        "quantity": "acceleration", "value": 1e-6, "unit": "m/s²", "text": "1e-6 m/s²"}
     assert d["bands"][0] == {"nominal_hz": 1.0, "centre_hz": 1.0,
                              "lower_hz": pytest.approx(BANDS.lower_hz[0]),
                              "upper_hz": pytest.approx(BANDS.upper_hz[0])}
@@ -222,3 +223,32 @@ def test_bands_above_nyquist_rejected_and_input_not_mutated() -> None:
         band_levels(x, fs_hz=5000.0, bands=BANDS)
     with pytest.raises(AnalysisError, match="method"):
         band_levels(x, fs_hz=FS, bands=BANDS, method="magic")
+
+
+@pytest.mark.parametrize(("quantity", "rms", "reference", "text"), [
+    ("acceleration", 2.0, 1e-6, "1e-6 m/s²"),
+    ("velocity", 3e-3, 1e-9, "1e-9 m/s"),
+    ("displacement", 4e-6, 1e-12, "1e-12 m"),
+    ("force", 5e3, 1e-6, "1e-6 N"),
+])
+def test_each_quantity_has_its_iso_1683_reference(quantity, rms, reference, text) -> None:
+    """A 1 s sine of RMS ``x`` at 100 Hz: its energy ``x²·1 s`` lies within the bands
+    1–3150 Hz (Parseval), so the level of the band energies' sum is ``L_E = 20·lg(x/x0)`` with
+    ``x0`` the quantity's ISO 1683:2015 reference (1e-6 m/s², 1e-9 m/s, 1e-12 m, 1e-6 N), within
+    0.001 dB (the share outside the bands)."""
+    lv = band_levels(_sine(100.0, 1.0, rms), fs_hz=FS, bands=BANDS, quantity=quantity)
+    assert (lv.quantity, lv.reference, lv.reference_text) == (quantity, reference, text)
+    total_db = 10 * np.log10(np.sum(10 ** (lv.level_db / 10)))
+    assert total_db == pytest.approx(20 * np.log10(rms / reference), abs=1e-3)
+    assert lv.to_dict()["level_reference"]["text"] == text
+    # an explicit reference overrides the standard's: re 1 N the force level is 120 dB lower
+    if quantity == "force":
+        re_1n = band_levels(_sine(100.0, 1.0, rms), fs_hz=FS, bands=BANDS, quantity="force",
+                            reference=1.0)
+        assert re_1n.reference_text == "1 N"
+        np.testing.assert_allclose(lv.level_db - re_1n.level_db, 120.0, atol=1e-9)
+
+
+def test_unknown_quantity_has_no_level() -> None:
+    with pytest.raises(AnalysisError, match="no level reference for quantity 'voltage'"):
+        band_levels(_sine(100.0, 1.0), fs_hz=FS, bands=BANDS, quantity="voltage")

@@ -103,3 +103,5 @@ def il_command(
         say(f"wrote {result.to_csv(csv_out)} rows to {csv_out}")
     else:
         emit(result.to_dict(), json_out, lambda _d: say(*result.tables()))
+    for w in [] if json_out else result.warnings:
+        warn(w)

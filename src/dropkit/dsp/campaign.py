@@ -22,7 +22,7 @@ import numpy as np
 from dropkit.dsp.averaging import DEFAULT_CONFIDENCE, average_levels
 from dropkit.dsp.iec61260 import DEFAULT_FMAX_HZ, DEFAULT_FMIN_HZ, Bands, third_octave_bands
 from dropkit.dsp.il import InsertionLoss, insertion_loss
-from dropkit.dsp.impacts import detect_impacts, peak_table
+from dropkit.dsp.impacts import PeakTable, detect_impacts, peak_table
 from dropkit.dsp.levels import METHOD_FFT, band_levels
 from dropkit.dsp.quality import (
     DEFAULT_REPEATABILITY_DB,
@@ -96,17 +96,22 @@ LEVEL_QUANTITIES = ("acceleration", "velocity", "displacement", "force")
 
 def _position_rows(rec: Recording) -> dict[str, int]:
     """First channel per position and quantity (:func:`level_key`; for acceleration the
-    channel ``rec.signal(position)`` returns). Levels of other quantities are in dB re 1e-6 of
-    their SI unit (1e-6 N for a force); an insertion loss does not depend on the reference."""
+    channel ``rec.signal(position)`` returns). A channel of position ``other`` has none: its
+    position is unknown (an unmapped or misspelt name), so it has no level and no IL."""
     rows: dict[str, int] = {}
     for i, c in enumerate(rec.channels):
-        if c.quantity != "acceleration" and (c.quantity not in LEVEL_QUANTITIES
-                                             or c.position == "other"):
+        if c.quantity not in LEVEL_QUANTITIES or c.position == "other":
             continue  # a trigger, voltage or temperature channel has no vibration level
         key = level_key(c.position, c.quantity)
         if key not in rows:
             rows[key] = i
     return rows
+
+
+def _unpositioned(rec: Recording) -> tuple[str, ...]:
+    """Names of the vibration channels left without a level: position ``other``."""
+    return tuple(c.name for c in rec.channels
+                 if c.quantity in LEVEL_QUANTITIES and c.position == "other")
 
 
 def analyze_recording(
@@ -160,16 +165,15 @@ def analyze_recording(
     levels, noise_levels, tail_levels, snr = {}, {}, {}, {}
     for pos, row in _position_rows(rec).items():
         ch = rec.channels[row]
-        lv = band_levels(win.data[row], fs_hz=rec.fs_hz, bands=bands, method=method,
-                         position=pos, channel=ch.name, clipped=ch.clipped,
+        common = {"fs_hz": rec.fs_hz, "bands": bands, "method": method,
+                  "quantity": ch.quantity, "position": pos, "channel": ch.name}
+        lv = band_levels(win.data[row], clipped=ch.clipped,
                          flags=tuple(f for f in win.flags if f in ("padded", "nan_filled"))
-                         + ch.flags)
-        nl = band_levels(noise.data[row], fs_hz=rec.fs_hz, bands=bands, method=method,
-                         position=pos, channel=ch.name, clipped=ch.clipped)
+                         + ch.flags, **common)
+        nl = band_levels(noise.data[row], clipped=ch.clipped, **common)
         levels[pos], noise_levels[pos] = lv, nl
         if tail is not None:
-            tail_levels[pos] = band_levels(tail[row], fs_hz=rec.fs_hz, bands=bands,
-                                           method=method, position=pos, channel=ch.name)
+            tail_levels[pos] = band_levels(tail[row], **common)
         snr[pos] = band_snr(lv, nl, tail=[tail_levels[pos]] if pos in tail_levels else (),
                             threshold_db=snr_min_db, guard_s=DEFAULT_NOISE_GUARD_S)
     drop = rec.meta.get("drop")
@@ -185,6 +189,7 @@ def analyze_recording(
         snr=snr,
         flags=tuple(win.flags),
         tail_levels=tail_levels,
+        unpositioned=_unpositioned(rec),
     )
 
 
@@ -238,8 +243,10 @@ def summarize_section(
         snr = snr_bound(ev, ns, event_duration_s=window.length_s, threshold_db=snr_min_db,
                         guard_s=DEFAULT_NOISE_GUARD_S, n_events=len(have))
         rep = repeatability(L, bands=bands, drop_ids=ids, threshold_db=repeatability_db)
+        first = have[0].levels[p]
         out[p] = PositionAnalysis(
             position=p, levels=avg, snr_db=snr.snr_db, snr_threshold_db=snr_min_db,
+            quantity=first.quantity, reference=first.reference,
             clipped_drops=tuple(a.id for a in have if a.levels[p].clipped),
             repeatability=rep,
             noise_scaled=any(a.snr[p].noise_scaled for a in have), snr=snr,
@@ -247,8 +254,14 @@ def summarize_section(
     return SectionAnalysis(
         section=section, bands=bands, method=method, window=window, fs_hz=rates.pop(),
         averaging=averaging, recordings=tuple(analyses), positions=out,
-        peak_table=peak_table([a.impacts for a in analyses]), excluded=tuple(excluded),
+        peak_table=_positioned(peak_table([a.impacts for a in analyses])),
+        excluded=tuple(excluded),
     )
+
+
+def _positioned(table: PeakTable) -> PeakTable:
+    """Table 2 without a row for ``other``: peaks of channels of unknown position, mixed."""
+    return PeakTable(rows={p: r for p, r in table.rows.items() if p != "other"})
 
 
 def resolve_exclude(exclude: Sequence[str], ids: Sequence[str]) -> tuple[str, ...]:

@@ -9,6 +9,11 @@ synthetic drops in ``tests/test_dsp_insertion_loss.py``.
 
 A band is *reliable* when both sections' SNR is at least the threshold and neither section's
 channel at that position was clipped; clipped positions are flagged.
+
+Each position's IL averages the drops that have its channel (``n_drops`` per position and
+section, which may be fewer than the section's recordings); a position in fewer than two drops
+of a section has no interval, and :attr:`InsertionLoss.warnings` says so. Channels of position
+``other`` have no level, hence no IL.
 """
 
 from __future__ import annotations
@@ -23,12 +28,19 @@ from scipy.special import stdtrit
 
 from dropkit.dsp.averaging import INTERVAL_METHOD, nan_to_none
 from dropkit.dsp.iec61260 import Bands
-from dropkit.dsp.levels import METHOD_DESCRIPTIONS
+from dropkit.dsp.levels import (
+    METHOD_DESCRIPTIONS,
+    REFERENCE_ACCEL_M_S2,
+    reference_dict,
+    reference_text,
+)
 from dropkit.dsp.results import (
+    LEVEL_TEXT,
     SectionAnalysis,
     band_frame,
     bands_text,
     concat_frames,
+    drop_count_warnings,
     reliable_text,
 )
 from dropkit.errors import AnalysisError
@@ -47,9 +59,13 @@ class PositionIL:
     clipped : bool
         A drop of either section was clipped at this position.
     reference_level_db, treated_level_db : ndarray
-        The two mean levels the IL is the difference of, dB.
+        The two mean levels the IL is the difference of, dB re ``level_reference``.
     dof : ndarray
         Welch–Satterthwaite degrees of freedom per band.
+    n_drops : mapping section → int
+        Drops averaged per section: those with this position's channel.
+    quantity, level_reference : str, float
+        What the levels are of and their reference in its SI unit (ISO 1683).
     """
 
     position: str
@@ -62,6 +78,14 @@ class PositionIL:
     reference_level_db: np.ndarray
     treated_level_db: np.ndarray
     dof: np.ndarray
+    n_drops: Mapping[str, int]
+    quantity: str = "acceleration"
+    level_reference: float = REFERENCE_ACCEL_M_S2
+
+    @property
+    def reference_text(self) -> str:
+        """``"1e-6 m/s²"``: what the two levels are re."""
+        return reference_text(self.quantity, self.level_reference)
 
     def __repr__(self) -> str:
         return (f"<PositionIL {self.position}: {reliable_text(self.reliable)}"
@@ -69,6 +93,8 @@ class PositionIL:
 
     def to_dict(self) -> dict[str, Any]:
         return {
+            "n_drops": dict(self.n_drops),
+            "level_reference": reference_dict(self.quantity, self.level_reference),
             "il_db": nan_to_none(self.il_db),
             "low_db": nan_to_none(self.low_db),
             "high_db": nan_to_none(self.high_db),
@@ -86,6 +112,8 @@ class InsertionLoss:
     """Insertion loss of a treated section against a reference section.
 
     ``to_dict()`` is exactly what ``dropkit il --json`` prints (the report consumes it).
+    ``n_drops`` counts the recordings analysed per section, ``positions[p].n_drops`` the drops
+    each position's IL averages; ``warnings`` says where these differ.
     """
 
     reference: str
@@ -100,13 +128,14 @@ class InsertionLoss:
     drop_ids: Mapping[str, tuple[str, ...]]
     excluded: Mapping[str, tuple[str, ...]]
     missing_positions: tuple[str, ...] = ()
+    warnings: tuple[str, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         return {
             "reference": self.reference,
             "treated": self.treated,
             "definition": "IL = L_reference - L_treated (dB, positive = reduction)",
-            "level": "energy level L_E = 10 lg(E/(a0^2 * 1 s)) dB, a0 = 1e-6 m/s^2",
+            "level": LEVEL_TEXT,
             "method": self.method,
             "method_description": METHOD_DESCRIPTIONS[self.method],
             "averaging": self.averaging,
@@ -117,6 +146,7 @@ class InsertionLoss:
             "drop_ids": {k: list(v) for k, v in self.drop_ids.items()},
             "excluded": {k: list(v) for k, v in self.excluded.items()},
             "missing_positions": list(self.missing_positions),
+            "warnings": list(self.warnings),
             "positions": {p: v.to_dict() for p, v in self.positions.items()},
         }
 
@@ -133,13 +163,23 @@ class InsertionLoss:
                 txt = fmt(v["il_db"][i]) + ("" if lo is None else f" [{lo:.1f}, {hi:.1f}]")
                 cells.append(mark(txt, v["reliable"][i]))
             rows.append(cells)
-        n = d["n_drops"]
         cols = [Col(p + (" (clipped)" if v["clipped"] else "") + " [dB]", True)
                 for p, v in pos.items()]
         return [Table(f"insertion loss {self.reference} → {self.treated} (dB, positive = "
-                      f"reduction; {n[self.reference]} / {n[self.treated]} drops; "
+                      f"reduction; {self._drops_text()}; "
                       f"{100 * self.confidence:g} % interval)", ["band [Hz]", *cols], rows,
                       notes=[UNRELIABLE_NOTE])]
+
+    def _drops_text(self) -> str:
+        """``"5 / 5 drops"`` when every position has every drop of both sections, else the
+        counts per position, ``"drops nomat / mat: rail 2 / 5, sleeper 5 / 5"``."""
+        counts = {p: (v.n_drops[self.reference], v.n_drops[self.treated])
+                  for p, v in self.positions.items()}
+        n = (self.n_drops[self.reference], self.n_drops[self.treated])
+        if set(counts.values()) == {n}:
+            return f"{n[0]} / {n[1]} drops"
+        return (f"drops {self.reference} / {self.treated}: "
+                + ", ".join(f"{p} {a} / {b}" for p, (a, b) in counts.items()))
 
     def __repr__(self) -> str:
         parts = []
@@ -163,7 +203,9 @@ class InsertionLoss:
                                     "reference_level_db": v.reference_level_db,
                                     "treated_level_db": v.treated_level_db},
                        reference=self.reference, treated=self.treated, position=p,
-                       clipped=v.clipped)
+                       clipped=v.clipped, n_reference_drops=v.n_drops[self.reference],
+                       n_treated_drops=v.n_drops[self.treated],
+                       level_re=v.reference_text)
             for p, v in self.positions.items()])
 
     def plot(self, ax: Any = None, *, position: str | None = None,
@@ -190,8 +232,11 @@ class InsertionLoss:
                     "high_db": _num(v.high_db[i]),
                     "reliable": bool(v.reliable[i]),
                     "clipped": v.clipped,
+                    "n_reference_drops": v.n_drops[self.reference],
+                    "n_treated_drops": v.n_drops[self.treated],
                     "reference_level_db": _num(v.reference_level_db[i]),
                     "treated_level_db": _num(v.treated_level_db[i]),
+                    "level_re": v.reference_text,
                 })
         return rows
 
@@ -299,9 +344,14 @@ def insertion_loss(
         pa, pb = reference.positions[p], treated.positions[p]
         reliable = pa.reliable & pb.reliable
         clipped_drops = (*pa.clipped_drops, *pb.clipped_drops)
+        if (pa.quantity, pa.reference) != (pb.quantity, pb.reference):
+            raise AnalysisError(f"position {p!r}: levels re {pa.reference_text} vs "
+                                f"{pb.reference_text}")
         out[p] = PositionIL(position=p, il_db=il, low_db=low, high_db=high, reliable=reliable,
                             clipped=bool(clipped_drops), clipped_drops=clipped_drops,
-                            reference_level_db=a.level_db, treated_level_db=b.level_db, dof=nu)
+                            reference_level_db=a.level_db, treated_level_db=b.level_db, dof=nu,
+                            n_drops={reference.section: a.n_drops, treated.section: b.n_drops},
+                            quantity=pa.quantity, level_reference=pa.reference)
     return InsertionLoss(
         reference=reference.section,
         treated=treated.section,
@@ -315,6 +365,8 @@ def insertion_loss(
         drop_ids={reference.section: reference.drop_ids, treated.section: treated.drop_ids},
         excluded={reference.section: reference.excluded, treated.section: treated.excluded},
         missing_positions=missing,
+        warnings=(*drop_count_warnings(reference, common),
+                  *drop_count_warnings(treated, common)),
     )
 
 

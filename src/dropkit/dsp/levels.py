@@ -1,10 +1,15 @@
-"""Band levels in dB re 1e-6 m/s²: the energy level L_E and the equivalent level L_eq.
+"""Band levels, each in dB re its quantity's reference: the energy level L_E and the equivalent
+level L_eq.
 
-- Reference acceleration ``a0 = 1e-6 m/s²`` (ISO 1683:2015, Table 1; also Chinese practice,
-  GB/T 13441 / HJ 453 vibration levels).
-- Energy level ``L_E = 10·lg(E / (a0²·T0))`` with ``E = ∫ a² dt`` in (m/s²)²·s and ``T0 = 1 s``
-  (the exposure/energy level form of ISO 1683 / ISO 1996-1 3.1.6 applied to acceleration).
-- Equivalent level over the window ``L_eq = 10·lg(E / (a0²·T))`` with ``T`` the window length;
+- References ``x0`` (ISO 1683:2015, Table 1, preferred values for vibratory levels, used as
+  given): acceleration 1e-6 m/s² (also Chinese practice, GB/T 13441 / HJ 453), velocity
+  1e-9 m/s, displacement 1e-12 m, force 1e-6 N (:data:`LEVEL_REFERENCES`). Every
+  :class:`BandLevels` carries its ``quantity`` and ``reference``; an insertion loss (a level
+  difference of one quantity) does not depend on it.
+- Energy level ``L_E = 10·lg(E / (x0²·T0))`` with ``E = ∫ x² dt`` in (SI unit)²·s and
+  ``T0 = 1 s`` (the exposure/energy level form of ISO 1683 / ISO 1996-1 3.1.6 applied to a
+  vibration quantity).
+- Equivalent level over the window ``L_eq = 10·lg(E / (x0²·T))`` with ``T`` the window length;
   ``L_E = L_eq + 10·lg(T / 1 s)``.
 
 In dropkit "level" means the energy level unless named otherwise (DESIGN.md vocabulary), so
@@ -13,7 +18,9 @@ In dropkit "level" means the energy level unless named otherwise (DESIGN.md voca
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -23,8 +30,15 @@ from dropkit.dsp.filterbank import BAND_ORDER
 from dropkit.dsp.iec61260 import Bands
 from dropkit.errors import AnalysisError
 
+#: quantity → (reference value in its SI unit, the unit): ISO 1683:2015, Table 1
+LEVEL_REFERENCES: Mapping[str, tuple[float, str]] = MappingProxyType({
+    "acceleration": (1e-6, "m/s²"),
+    "velocity": (1e-9, "m/s"),
+    "displacement": (1e-12, "m"),
+    "force": (1e-6, "N"),
+})
 #: reference acceleration a0, m/s² (ISO 1683:2015, Table 1)
-REFERENCE_ACCEL_M_S2: float = 1e-6
+REFERENCE_ACCEL_M_S2: float = LEVEL_REFERENCES["acceleration"][0]
 #: reference duration of the energy level, s
 REFERENCE_DURATION_S: float = 1.0
 #: band methods
@@ -42,20 +56,45 @@ METHOD_DESCRIPTIONS: dict[str, str] = {
 _TINY = 1e-300
 
 
-def energy_level_db(energy: np.ndarray, *, reference_m_s2: float = REFERENCE_ACCEL_M_S2
+def level_reference(quantity: str) -> float:
+    """The ISO 1683 reference of ``quantity`` in its SI unit (:data:`LEVEL_REFERENCES`)."""
+    try:
+        return LEVEL_REFERENCES[quantity][0]
+    except KeyError:
+        raise AnalysisError(f"no level reference for quantity {quantity!r} (known: "
+                            f"{', '.join(LEVEL_REFERENCES)})") from None
+
+
+def reference_text(quantity: str, reference: float | None = None) -> str:
+    """``"1e-6 m/s²"``: the reference (default the quantity's ISO 1683 value) with its unit."""
+    ref = level_reference(quantity) if reference is None else float(reference)
+    mantissa, exponent = f"{ref:e}".split("e")
+    num = f"1e{int(exponent)}" if float(mantissa) == 1 and int(exponent) else f"{ref:g}"
+    return f"{num} {LEVEL_REFERENCES[quantity][1]}"
+
+
+def reference_dict(quantity: str, reference: float) -> dict[str, Any]:
+    """What a result's ``level_reference`` holds: quantity, value, SI unit and the text."""
+    return {"quantity": quantity, "value": float(reference),
+            "unit": LEVEL_REFERENCES[quantity][1], "text": reference_text(quantity, reference)}
+
+
+def energy_level_db(energy: np.ndarray, *, reference: float = REFERENCE_ACCEL_M_S2
                     ) -> np.ndarray:
-    """``L_E = 10·lg(E/(a0²·1 s))`` in dB for energies ``E`` in (m/s²)²·s."""
+    """``L_E = 10·lg(E/(x0²·1 s))`` in dB for energies ``E`` in (SI unit)²·s, ``x0`` in the SI
+    unit."""
     e = np.asarray(energy, dtype=np.float64)
-    return 10.0 * np.log10(np.maximum(e, _TINY) / (reference_m_s2**2 * REFERENCE_DURATION_S))
+    return 10.0 * np.log10(np.maximum(e, _TINY) / (reference**2 * REFERENCE_DURATION_S))
 
 
 def equivalent_level_db(energy: np.ndarray, *, duration_s: float,
-                        reference_m_s2: float = REFERENCE_ACCEL_M_S2) -> np.ndarray:
-    """``L_eq = 10·lg(E/(a0²·T))`` in dB for energies ``E`` in (m/s²)²·s over ``T`` seconds."""
+                        reference: float = REFERENCE_ACCEL_M_S2) -> np.ndarray:
+    """``L_eq = 10·lg(E/(x0²·T))`` in dB for energies ``E`` in (SI unit)²·s over ``T``
+    seconds."""
     if not duration_s > 0:
         raise AnalysisError(f"duration must be positive, got {duration_s!r} s")
     e = np.asarray(energy, dtype=np.float64)
-    return 10.0 * np.log10(np.maximum(e, _TINY) / (reference_m_s2**2 * duration_s))
+    return 10.0 * np.log10(np.maximum(e, _TINY) / (reference**2 * duration_s))
 
 
 @dataclass(frozen=True)
@@ -67,13 +106,16 @@ class BandLevels:
     bands : Bands
         The bands (exact edges stored with the result).
     energy_m2_s3 : ndarray
-        Band energy ``∫ a² dt`` in (m/s²)²·s.
+        Band energy ``∫ x² dt`` in (SI unit)²·s: (m/s²)²·s for an acceleration (the name's
+        unit), N²·s for a force.
     duration_s : float
         Window length ``T`` the energy was taken over, s (for ``L_eq``).
     method : str
         ``"fft"`` or ``"filterbank"`` (see :data:`METHOD_DESCRIPTIONS`).
-    reference_m_s2 : float
-        Reference acceleration ``a0``, m/s².
+    reference : float
+        Reference ``x0`` of the levels in the quantity's SI unit (ISO 1683: 1e-6 m/s²).
+    quantity : str
+        ``"acceleration"``, ``"velocity"``, ``"displacement"`` or ``"force"``.
     position, channel : str
         Where the signal came from (may be empty for a bare array).
     clipped : bool
@@ -86,7 +128,8 @@ class BandLevels:
     energy_m2_s3: np.ndarray
     duration_s: float
     method: str
-    reference_m_s2: float = REFERENCE_ACCEL_M_S2
+    reference: float = REFERENCE_ACCEL_M_S2
+    quantity: str = "acceleration"
     position: str = ""
     channel: str = ""
     clipped: bool = False
@@ -106,26 +149,32 @@ class BandLevels:
             raise AnalysisError(f"{arr.shape} energies for {len(self.bands)} bands")
         if self.method not in METHODS:
             raise AnalysisError(f"unknown band method {self.method!r} (known: {METHODS})")
+        level_reference(self.quantity)  # a quantity with a level reference
 
     kind = "energy"  #: ``level_db`` is the energy level L_E
 
     @property
     def level_db(self) -> np.ndarray:
-        """Energy level ``L_E`` per band, dB re (1e-6 m/s²)²·1 s."""
-        return energy_level_db(self.energy_m2_s3, reference_m_s2=self.reference_m_s2)
+        """Energy level ``L_E`` per band, dB re ``reference``² · 1 s."""
+        return energy_level_db(self.energy_m2_s3, reference=self.reference)
 
     @property
     def leq_db(self) -> np.ndarray:
-        """Equivalent level ``L_eq`` over the window per band, dB re 1e-6 m/s²."""
+        """Equivalent level ``L_eq`` over the window per band, dB re ``reference``."""
         return equivalent_level_db(self.energy_m2_s3, duration_s=self.duration_s,
-                                   reference_m_s2=self.reference_m_s2)
+                                   reference=self.reference)
+
+    @property
+    def reference_text(self) -> str:
+        """``"1e-6 m/s²"``, ``"1e-6 N"``: what the levels are re."""
+        return reference_text(self.quantity, self.reference)
 
     def to_dict(self) -> dict[str, Any]:
         return {
             "bands": self.bands.records(),
             "method": self.method,
             "method_description": METHOD_DESCRIPTIONS[self.method],
-            "reference_m_s2": self.reference_m_s2,
+            "level_reference": reference_dict(self.quantity, self.reference),
             "duration_s": self.duration_s,
             "position": self.position,
             "channel": self.channel,
@@ -144,7 +193,8 @@ def band_levels(
     bands: Bands,
     method: str = METHOD_FFT,
     duration_s: float | None = None,
-    reference_m_s2: float = REFERENCE_ACCEL_M_S2,
+    quantity: str = "acceleration",
+    reference: float | None = None,
     n_fft: int | None = None,
     position: str = "",
     channel: str = "",
@@ -156,7 +206,7 @@ def band_levels(
     Parameters
     ----------
     signal : array_like, shape (n,)
-        Samples in m/s² (an event window: DC removed, fixed length).
+        Samples in the SI unit of ``quantity`` (an event window: DC removed, fixed length).
     fs_hz : float
         Sample rate, Hz.
     bands : Bands
@@ -166,8 +216,10 @@ def band_levels(
         (:mod:`dropkit.dsp.filterbank`).
     duration_s : float, optional
         Window length ``T`` for ``L_eq``; default the signal length ``n/fs_hz``.
-    reference_m_s2 : float
-        ``a0``, default 1e-6 m/s² (ISO 1683).
+    quantity : str
+        What the samples are (:data:`LEVEL_REFERENCES`), default acceleration in m/s².
+    reference : float, optional
+        ``x0`` in the quantity's SI unit; default its ISO 1683 value (1e-6 m/s², 1e-6 N, …).
     n_fft : int, optional
         FFT length of the ``"fft"`` method.
 
@@ -189,7 +241,8 @@ def band_levels(
         energy_m2_s3=energy,
         duration_s=float(x.size / fs_hz if duration_s is None else duration_s),
         method=method,
-        reference_m_s2=reference_m_s2,
+        reference=level_reference(quantity) if reference is None else float(reference),
+        quantity=quantity,
         position=position,
         channel=channel,
         clipped=clipped,

@@ -6,7 +6,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -15,7 +15,14 @@ import numpy as np
 from dropkit.dsp.averaging import AveragedLevels, nan_to_none
 from dropkit.dsp.iec61260 import Bands
 from dropkit.dsp.impacts import Impacts, PeakTable
-from dropkit.dsp.levels import METHOD_DESCRIPTIONS, BandLevels
+from dropkit.dsp.levels import (
+    LEVEL_REFERENCES,
+    METHOD_DESCRIPTIONS,
+    REFERENCE_ACCEL_M_S2,
+    BandLevels,
+    reference_dict,
+    reference_text,
+)
 from dropkit.dsp.quality import REASON_CLIPPED, REASON_SNR_LOW, BandSNR, Repeatability
 from dropkit.dsp.window import WindowSpec
 from dropkit.tables import UNRELIABLE_NOTE, Col, Table, fmt, mark
@@ -48,6 +55,13 @@ def band_frame(bands: Bands, columns: Mapping[str, Any], **constant: Any) -> Any
     return pd.DataFrame(data)
 
 
+#: the order level tables are printed in: acceleration first
+QUANTITY_ORDER = tuple(LEVEL_REFERENCES)
+#: the ``level`` entry of a result: what its levels are (each position's reference is its own)
+LEVEL_TEXT = ("energy level L_E = 10 lg(E/(x0^2 * 1 s)) dB, x0 = the position's "
+              "level_reference (ISO 1683: 1e-6 m/s^2, 1e-9 m/s, 1e-12 m, 1e-6 N)")
+
+
 def concat_frames(frames: list[Any]) -> Any:
     """The DataFrames one below the other (an empty DataFrame for none)."""
     import pandas as pd
@@ -76,6 +90,8 @@ class RecordingAnalysis:
         Levels of the record's tail after the event window (empty when there is none).
     flags : tuple of str
         Recording and window flags (``"salvaged"``, ``"padded"``, …).
+    unpositioned : tuple of str
+        Vibration channels of position ``other`` (no level: the position is unknown).
     """
 
     id: str
@@ -89,6 +105,7 @@ class RecordingAnalysis:
     snr: Mapping[str, BandSNR]
     flags: tuple[str, ...] = ()
     tail_levels: Mapping[str, BandLevels] = field(default_factory=dict)
+    unpositioned: tuple[str, ...] = ()
 
     @property
     def clipped_positions(self) -> tuple[str, ...]:
@@ -101,13 +118,13 @@ class RecordingAnalysis:
                 f"{len(self.impacts)} impacts, {', '.join(self.levels)}{clipped}>")
 
     def to_pandas(self) -> Any:
-        """Per position and band: event level L_E, L_eq (dB re 1e-6 m/s²), SNR (dB) and
-        reliability, with ``recording_id``, ``section`` and ``drop``."""
+        """Per position and band: event level L_E, L_eq (dB re ``level_re``, the position's
+        reference), SNR (dB) and reliability, with ``recording_id``, ``section`` and ``drop``."""
         frames = [band_frame(lv.bands, {"level_db": lv.level_db, "leq_db": lv.leq_db,
                                         "snr_db": self.snr[p].snr_db,
                                         "reliable": self.snr[p].reliable},
                              recording_id=self.id, section=self.section, drop=self.drop,
-                             position=p)
+                             position=p, level_re=lv.reference_text)
                   for p, lv in self.levels.items()]
         return concat_frames(frames)
 
@@ -125,9 +142,11 @@ class RecordingAnalysis:
             # per-impact clipped positions
             "impacts": [i.to_dict() for i in self.impacts.impacts],
             "clipped": list(self.clipped_positions),
+            "unpositioned": list(self.unpositioned),
             "positions": {
                 p: {
                     "channel": lv.channel,
+                    "level_reference": reference_dict(lv.quantity, lv.reference),
                     "clipped": lv.clipped,
                     "level_db": nan_to_none(lv.level_db),
                     "leq_db": nan_to_none(lv.leq_db),
@@ -161,6 +180,10 @@ class PositionAnalysis:
         At least one drop's noise estimate was shorter than the window (energy per second used).
     snr : BandSNR, optional
         The bound, reasons and required pre-trigger behind ``reliable``.
+    quantity : str
+        What the levels are of (``"acceleration"``, ``"force"``, …).
+    reference : float
+        Their reference in the quantity's SI unit (ISO 1683, :mod:`dropkit.dsp.levels`).
     """
 
     position: str
@@ -171,6 +194,13 @@ class PositionAnalysis:
     repeatability: Repeatability
     noise_scaled: bool
     snr: BandSNR | None = None
+    quantity: str = "acceleration"
+    reference: float = REFERENCE_ACCEL_M_S2
+
+    @property
+    def reference_text(self) -> str:
+        """``"1e-6 m/s²"``: what the levels are re."""
+        return reference_text(self.quantity, self.reference)
 
     @property
     def clipped(self) -> bool:
@@ -197,18 +227,21 @@ class PositionAnalysis:
                 f"{', clipped' if self.clipped else ''}>")
 
     def to_pandas(self) -> Any:
-        """Per band: mean level, spread, interval (dB), SNR (dB) and reliability."""
+        """Per band: mean level, spread, interval (dB re ``level_re``), SNR (dB) and
+        reliability."""
         lv = self.levels
         return band_frame(lv.bands, {"level_db": lv.level_db, "spread_db": lv.spread_db,
                                      "low_db": lv.low_db, "high_db": lv.high_db,
                                      "snr_db": self.snr_db, "reliable": self.reliable},
-                          position=self.position, n_drops=lv.n_drops)
+                          position=self.position, n_drops=lv.n_drops,
+                          level_re=self.reference_text)
 
     def to_dict(self) -> dict[str, Any]:
         lv = self.levels
         return {
             "n_drops": lv.n_drops,
             "drop_ids": list(lv.drop_ids),
+            "level_reference": reference_dict(self.quantity, self.reference),
             "averaging": lv.mode,
             "level_db": nan_to_none(lv.level_db),
             "spread_db": nan_to_none(lv.spread_db),
@@ -304,7 +337,7 @@ class SectionAnalysis:
             "excluded": list(self.excluded),
             "method": self.method,
             "method_description": METHOD_DESCRIPTIONS[self.method],
-            "level": "energy level L_E = 10 lg(E/(a0^2 * 1 s)) dB, a0 = 1e-6 m/s^2",
+            "level": LEVEL_TEXT,
             "averaging": self.averaging,
             "window": self.window.to_dict(),
             "fs_hz": self.fs_hz,
@@ -312,6 +345,37 @@ class SectionAnalysis:
             "positions": {p: pa.to_dict() for p, pa in self.positions.items()},
             "peak_table": self.peak_table.to_dict(),
         }
+
+
+def _drops_text(counts: Mapping[str, int]) -> str:
+    """``"5 drops"`` when every position has as many, else ``"drops: rail 2, sleeper 5"``."""
+    if len(set(counts.values())) == 1:
+        k = next(iter(counts.values()))
+        return f"{k} drop{'' if k == 1 else 's'}"
+    return "drops: " + ", ".join(f"{p} {k}" for p, k in counts.items())
+
+
+def drop_count_warnings(section: SectionAnalysis,
+                        positions: Sequence[str] | None = None) -> list[str]:
+    """What a mean over fewer drops than the section has must say: per position measured in
+    only some drops, how many (the mean is of those); in fewer than two, that it has no
+    interval; and the recordings whose vibration channels have position ``other`` (no level)."""
+    n, name = section.n_drops, section.section
+    out = [f"{name}: 1 drop only: no interval (2 or more drops needed)"] if n < 2 else []
+    for p in section.positions if positions is None else positions:
+        k = section.positions[p].levels.n_drops
+        if k < n:
+            out.append(f"{name}/{p}: in {k} of {n} drops only; "
+                       + ("no interval (2 or more drops needed)" if k < 2
+                          else f"its mean is of those {k}"))
+    unpos = [f"{r.id} ({', '.join(r.unpositioned)})" for r in section.recordings
+             if r.unpositioned]
+    if unpos:
+        more = f" and {len(unpos) - 5} more" if len(unpos) > 5 else ""
+        out.append(f"{name}: channels of position 'other' have no level: "
+                   f"{'; '.join(unpos[:5])}{more} (give them a position: "
+                   "ingest --map NAME=POSITION, or the manifest)")
+    return out
 
 
 @dataclass(frozen=True)
@@ -356,19 +420,28 @@ class CampaignAnalysis:
                   fmt(row["ratio"], ".2f"), str(row["n_drops"])]
                  for p, row in s["peak_table"].items()]))
             pos = s["positions"]
-            out.append(Table(
-                f"section {name}: {s['averaging']}-mean energy level L_E, dB re 1e-6 m/s² "
-                f"({s['method']}, {s['n_drops']} drops)",
-                ["band [Hz]", *(Col(f"{p} [dB]", True) for p in pos)],
-                [[f"{b['nominal_hz']:g}", *(mark(fmt(pos[p]["level_db"][i]), pos[p]["reliable"][i])
-                                            for p in pos)] for i, b in enumerate(s["bands"])],
-                notes=[UNRELIABLE_NOTE]))
+            by_ref: dict[str, list[str]] = {}  # one table per reference: one unit per table
+            for p, v in sorted(pos.items(), key=lambda kv: QUANTITY_ORDER.index(
+                    kv[1]["level_reference"]["quantity"])):
+                by_ref.setdefault(v["level_reference"]["text"], []).append(p)
+            for ref, ps in by_ref.items():
+                out.append(Table(
+                    f"section {name}: {s['averaging']}-mean energy level L_E, dB re {ref} "
+                    f"({s['method']}, {_drops_text({p: pos[p]['n_drops'] for p in ps})})",
+                    ["band [Hz]", *(Col(f"{p} [dB]", True) for p in ps)],
+                    [[f"{b['nominal_hz']:g}",
+                      *(mark(fmt(pos[p]["level_db"][i]), pos[p]["reliable"][i]) for p in ps)]
+                     for i, b in enumerate(s["bands"])],
+                    notes=[UNRELIABLE_NOTE]))
         return out
 
     def warnings(self) -> list[str]:
-        """Per section and position: drops off the median (repeatability) and clipped drops."""
+        """Per section and position: drops without the position's channel
+        (:func:`drop_count_warnings`), drops off the median (repeatability) and clipped
+        drops."""
         out = []
         for name, s in self.sections.items():
+            out.extend(drop_count_warnings(s))
             for p, pa in s.positions.items():
                 rep = pa.repeatability
                 if rep.flagged:
