@@ -344,9 +344,6 @@ def insertion_loss(
         pa, pb = reference.positions[p], treated.positions[p]
         reliable = pa.reliable & pb.reliable
         clipped_drops = (*pa.clipped_drops, *pb.clipped_drops)
-        if (pa.quantity, pa.reference) != (pb.quantity, pb.reference):
-            raise AnalysisError(f"position {p!r}: levels re {pa.reference_text} vs "
-                                f"{pb.reference_text}")
         out[p] = PositionIL(position=p, il_db=il, low_db=low, high_db=high, reliable=reliable,
                             clipped=bool(clipped_drops), clipped_drops=clipped_drops,
                             reference_level_db=a.level_db, treated_level_db=b.level_db, dof=nu,
