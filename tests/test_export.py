@@ -81,7 +81,8 @@ def test_decimal_comma_csv_round_trip(stored, tmp_path: Path) -> None:  # noqa: 
     assert "," in first[1] and "." not in first[1]
     back = csv.read(path)
     assert back.fs_hz == pytest.approx(2048.0) and back.names == rec.names
-    np.testing.assert_array_equal(back.data, rec.data)  # shortest round-trip decimals: exact
+    # 15 significant digits (ex.CSV_SIGNIFICANT): within half a unit in the 15th digit
+    np.testing.assert_allclose(back.data, rec.data, rtol=0.5e-14, atol=0)
 
 
 def test_export_cli_writes_one_file_per_recording(stored, tmp_path: Path) -> None:  # noqa: ANN001
@@ -109,3 +110,25 @@ def test_export_store_by_id_prefix_and_section(stored, tmp_path: Path) -> None: 
     with pytest.raises(DropkitError, match="nothing to export"):
         ex.export_store(st, tmp_path / "b", fmt="mat", ids=[rid], section="mat")
     assert not (tmp_path / "b").exists()
+
+
+def test_decimal_comma_csv_writes_stated_significant_digits(tmp_path: Path) -> None:
+    """A value read in g and stored in m/s² (−0.046574 g · 9.80665 = −0.45673491709999997, the
+    float64 product's shortest repr has 17 digits) is written with :data:`ex.CSV_SIGNIFICANT`
+    = 15 significant digits: ``-0,4567349171``. Every written sample has ≤ 15 significant digits
+    and reads back within 0.5·10⁻¹⁴ relative (half a unit in the 15th digit), over magnitudes
+    from 1e-12 to 1e40 (the path through Python formatting included)."""
+    from dropkit.io import csv
+
+    rng = np.random.default_rng(3)
+    mags = 10.0 ** rng.uniform(-12, 40, 400)
+    values = np.concatenate([[-0.046574 * 9.80665, 0.0, 1.0], rng.normal(size=400) * mags])
+    rec = Recording(data=values[None, :], fs_hz=1000.0, channels=(Channel("a", "rail"),))
+    path = ex.to_csv_decimal_comma(rec, tmp_path / "r.csv")
+    rows = path.read_text(encoding="utf-8").splitlines()[-len(values):]
+    cells = [r.split(";")[1] for r in rows]
+    assert cells[0] == "-0,4567349171"
+    digits = [len(c.lstrip("-").split("e")[0].replace(",", "").lstrip("0")) for c in cells]
+    assert max(digits) <= ex.CSV_SIGNIFICANT
+    back = csv.read(path).data[0]
+    np.testing.assert_allclose(back, values, rtol=0.5e-14, atol=0)

@@ -12,9 +12,9 @@
   abscissa time 17), response node = channel number, direction +Z (3, the drop is vertical);
   ``id1`` = channel name, ``id2`` = recording and position, ``id4`` = t0.
 - ``csv``: a text export with ``;`` delimiter and ``,`` decimal separator (the regional format
-  of much of Europe, as spreadsheet software there reads it), samples in SI units, a metadata
-  block and a units row (:func:`dropkit.io.csv_export.write_dewesoft_csv`; dropkit reads it
-  back).
+  of much of Europe, as spreadsheet software there reads it), samples in SI units with
+  :data:`CSV_SIGNIFICANT` significant digits, a metadata block and a units row
+  (:func:`dropkit.io.csv_export.write_dewesoft_csv`; dropkit reads it back).
 
 Samples stay in SI units (acceleration m/s²) in every format; the units are named in the file.
 :func:`export_store` writes recordings of a store, one file each (``dropkit export``).
@@ -46,6 +46,10 @@ UFF_TIME = 17
 #: UFF 58 length / force unit exponents of the ordinate, SI: m/s² → length 1, force 0
 UFF_EXPONENTS = {"acceleration": (1, 0), "velocity": (1, 0), "displacement": (1, 0),
                  "force": (0, 1)}
+#: significant digits of the csv export (dropkit choice: DBL_DIG, the most a decimal keeps through
+#: float64; a g value converted to m/s² then prints ``-0,4567349171``, not the product's 17 digits
+#: ``-0,45673491709999997``; relative change ≤ 5e-15, far below a 24-bit converter's 6e-8 step)
+CSV_SIGNIFICANT = 15
 
 
 def _identity(rec: Recording) -> tuple[str, str, int | None]:
@@ -149,7 +153,8 @@ def to_csv_decimal_comma(rec: Recording, path: str | Path) -> Path:
     extra = {"Recording": rec_id, "Section": section, "Drop": "" if drop is None else drop}
     try:
         return write_dewesoft_csv(rec, path, units={c.name: c.unit for c in rec.channels},
-                                  delimiter=";", decimal=",", extra_header=extra)
+                                  delimiter=";", decimal=",", significant=CSV_SIGNIFICANT,
+                                  extra_header=extra)
     except OSError as exc:
         raise DropkitError(f"{path}: cannot write: {exc.strerror or exc}") from None
 

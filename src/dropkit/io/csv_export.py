@@ -17,8 +17,8 @@ follow the Windows regional settings (``;`` and ``,`` in much of Europe), lines 
     0,0001;…
 
 :func:`dropkit.io.csv.read` reads it back (round trip tested). Formatting is vectorised with
-pyarrow (shortest round-trip decimal of each float64, or ``decimals`` places) in chunks of rows
-on a few threads, so memory stays a few chunks.
+pyarrow (shortest round-trip decimal of each float64, ``significant`` digits, or ``decimals``
+places) in chunks of rows on a few threads, so memory stays a few chunks.
 """
 
 from __future__ import annotations
@@ -41,12 +41,17 @@ from dropkit.units import to_si
 CHUNK_ROWS = 100_000
 #: the time column is rounded to this many decimals (1 ns) so that k/fs prints short
 TIME_DECIMALS = 9
+#: the most significant digits :func:`round_significant` keeps: DBL_DIG (C ``<float.h>``), the
+#: digits a decimal keeps through float64 and back, so the shortest repr prints no more of them
+MAX_SIGNIFICANT = 15
+#: powers of ten up to this exponent are exact float64 values (5**22 < 2**53)
+_EXACT_POW10 = 22
 
 
 def write_dewesoft_csv(rec: Recording, path: str | Path, *, units: str | Mapping[str, str] = "g",
                        delimiter: str = ";", decimal: str = ",", encoding: str = "utf-8",
                        newline: str = "\r\n", time_column: bool = True,
-                       decimals: int | None = None,
+                       decimals: int | None = None, significant: int | None = None,
                        extra_header: Mapping[str, object] | None = None) -> Path:
     """Write ``rec`` as a DEWESoft-like text export.
 
@@ -72,6 +77,9 @@ def write_dewesoft_csv(rec: Recording, path: str | Path, *, units: str | Mapping
         from the ``Sample rate`` line.
     decimals : int, optional
         Round samples to this many decimals in the written unit (None: shortest exact repr).
+    significant : int, optional
+        Round samples to this many significant digits (1…15, see :func:`round_significant`);
+        None: the shortest decimal that reads back to the same float64 (up to 17 digits).
     extra_header : mapping, optional
         More ``key;value`` metadata lines (e.g. operator, drop height).
 
@@ -85,6 +93,8 @@ def write_dewesoft_csv(rec: Recording, path: str | Path, *, units: str | Mapping
 
     if decimal == delimiter:
         raise DropkitError(f"decimal separator {decimal!r} equals the delimiter")
+    if significant is not None and not 1 <= significant <= MAX_SIGNIFICANT:
+        raise DropkitError(f"significant must be 1…{MAX_SIGNIFICANT} digits, got {significant}")
     path = Path(path)
     factors, unit_names = [], []
     for ch in rec.channels:
@@ -131,6 +141,8 @@ def write_dewesoft_csv(rec: Recording, path: str | Path, *, units: str | Mapping
             cols.append(fmt(np.round(np.arange(start, stop) / rec.fs_hz, TIME_DECIMALS)))
         for k, factor in enumerate(factors):
             v = rec.data[k, start:stop] / factor
+            if significant is not None:
+                v = round_significant(v, significant)
             cols.append(fmt(np.round(v, decimals) if decimals is not None else v))
         rows = pc.binary_join_element_wise(*cols, delimiter)
         rows = pc.binary_join_element_wise(rows, "", newline)  # "row" + newline + ""
@@ -150,6 +162,32 @@ def write_dewesoft_csv(rec: Recording, path: str | Path, *, units: str | Mapping
         while pending:
             f.write(pending.popleft().result())
     return path
+
+
+def round_significant(values: np.ndarray, digits: int) -> np.ndarray:
+    """``values`` rounded to ``digits`` (≤ :data:`MAX_SIGNIFICANT`) significant decimal digits:
+    each is the float64 nearest to its rounded decimal, so its shortest repr has ≤ ``digits``
+    digits (``-0.45673491709999997`` → ``-0.4567349171`` at 15). Relative change ≤ 0.5·10^(1 −
+    ``digits``). Zero, NaN and ±inf are kept.
+
+    Vectorised: ``rint(v·10^k) / 10^k`` with ``k = digits − 1 − floor(log10 |v|)``; the integer
+    is exact (< 10^15 < 2^53) and, for |k| ≤ 22, so is the power of ten, so the one division
+    is the correctly rounded decimal (IEEE 754); the rare others (|v| < 1e-8 or > 1e37) are
+    formatted by Python.
+    """
+    v = np.asarray(values, dtype=np.float64)
+    out = v.copy()
+    ok = np.isfinite(v) & (v != 0)
+    with np.errstate(divide="ignore"):
+        k = (digits - 1 - np.floor(np.log10(np.abs(np.where(ok, v, 1.0))))).astype(np.int64)
+    up = ok & (k >= 0) & (k <= _EXACT_POW10)
+    down = ok & (k < 0) & (k >= -_EXACT_POW10)
+    p_up, p_down = 10.0 ** k[up], 10.0 ** -k[down]
+    out[up] = np.rint(v[up] * p_up) / p_up
+    out[down] = np.rint(v[down] / p_down) * p_down
+    for i in np.flatnonzero(ok & ~up & ~down):
+        out[i] = float(f"{v[i]:.{digits}g}")
+    return out
 
 
 def _text_buffer(rows: object) -> bytes:
