@@ -132,3 +132,25 @@ def test_decimal_comma_csv_writes_stated_significant_digits(tmp_path: Path) -> N
     assert max(digits) <= ex.CSV_SIGNIFICANT
     back = csv.read(path).data[0]
     np.testing.assert_allclose(back, values, rtol=0.5e-14, atol=0)
+
+
+@pytest.mark.parametrize("section", ["../../escape/pwned", "/abs/pwned", "..\\\\x"])
+def test_export_never_writes_outside_its_folder(tmp_path: Path, section: str) -> None:
+    """A section name that looks like a path (stored through the API, which encodes it in the
+    store) is a plain, percent-encoded file name in ``--out`` in every format."""
+    from dropkit.store.sanitize import path_component
+
+    st = Store(tmp_path / "store")
+    rec = Recording(data=np.zeros((1, 64)), fs_hz=1000.0, channels=(Channel("a", "rail"),))
+    rid = st.add(rec, section=section, drop=1, source_name="x", source_bytes=b"y").id
+    out = tmp_path / "exp" / "sub"
+    before = set(tmp_path.iterdir())
+    for fmt in ("mat", "uff", "csv"):
+        res = RUN.invoke(app, ["export", "--store", str(tmp_path / "store"), "--to", fmt,
+                               "--out", str(out)])
+        assert res.exit_code == 0, res.output
+    assert set(tmp_path.iterdir()) == before | {tmp_path / "exp"}
+    assert list((tmp_path / "exp").iterdir()) == [out]
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        f"{path_component(section)}_drop1_{rid}{ext}" for ext in ex.EXTENSIONS.values())
+    assert not Path("/abs").exists()

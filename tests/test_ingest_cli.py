@@ -146,10 +146,49 @@ def test_subprocess_exit_codes(tmp_path):
 def test_cli_section_cannot_escape_the_store(tmp_path, fake_reader):
     (g1, _), _ = _files(tmp_path)
     store = tmp_path / "deep" / "s"
-    res = runner.invoke(app, ["ingest", str(g1), "--store", str(store), "--section", "../../x",
-                              "--json"])
-    assert res.exit_code == 0 and json.loads(res.stdout)[0]["section"] == "../../x"
+    for name in ("../../x", "/abs/x", "a/b"):
+        res = runner.invoke(app, ["ingest", str(g1), "--store", str(store), "--section", name])
+        assert res.exit_code == 1, res.output
+        assert f"section name {name!r} has '/'" in res.stderr and "never a path" in res.stderr
+        assert len(res.stderr.strip().splitlines()) == 1
     assert sorted(p.name for p in (tmp_path / "deep").iterdir()) == ["s"]
     assert not (tmp_path / "x").exists() and not (tmp_path / "deep" / "x").exists()
-    (part,) = (store / "data").iterdir()
-    assert part.name == "section=%2E.%2F..%2Fx"
+    assert not any((store / "data").iterdir()) and Store(store).recordings() == []
+
+
+def test_manifest_listing_one_file_twice_fails_at_ingest(tmp_path, fake_reader):
+    """One file for two sections: an error naming both entries, exit 1, nothing stored (before,
+    the second entry was a `duplicate` of the first and the section stayed empty)."""
+    (g1, _), _ = _files(tmp_path)
+    man = tmp_path / "c.toml"
+    man.write_text(f'[[recordings]]\nfile = "{g1.name}"\nsection = "nomat"\ndrop = 1\n'
+                   f'[[recordings]]\nfile = "{g1.name}"\nsection = "mat"\ndrop = 1\n')
+    store = tmp_path / "s"
+    res = runner.invoke(app, ["ingest", "--manifest", str(man), "--store", str(store)])
+    assert res.exit_code == 1
+    assert "recordings[1]" in res.stderr and "recordings[0]" in res.stderr
+    assert Store(store).recordings() == []
+
+
+def test_manifest_files_outside_its_folder_warn_once_and_keep_resolved_paths(tmp_path,
+                                                                             fake_reader):
+    (tmp_path / "shared").mkdir()
+    (tmp_path / "camp").mkdir()
+    rng = np.random.default_rng(0)
+    for i in (1, 2):
+        fake.write(tmp_path / "shared" / f"drop{i}.fake", rng.normal(size=(2, 200)),
+                   names=["rail", "CH2"])
+    man = tmp_path / "camp" / "c.toml"
+    man.write_text('[[recordings]]\nfile = "../shared/drop1.fake"\nsection = "a"\n'
+                   f'[[recordings]]\nfile = "{tmp_path / "shared" / "drop2.fake"}"\n'
+                   'section = "a"\n')
+    store = tmp_path / "s"
+    res = runner.invoke(app, ["ingest", "--manifest", str(man), "--store", str(store)])
+    assert res.exit_code == 0, res.output
+    warned = [ln for ln in res.stderr.splitlines() if ln.startswith("warning:")]
+    assert len(warned) == 1 and "2 file(s) outside" in warned[0]
+    st = Store(store)
+    metas = sorted((st.load(i.id).meta for i in st.recordings()), key=lambda m: m["source"])
+    assert [m["source_path"] for m in metas] == [
+        str((tmp_path / "shared" / f"drop{i}.fake").resolve()) for i in (1, 2)]
+    assert metas[0]["manifest_file"] == "../shared/drop1.fake"

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import json
+import warnings
 from datetime import datetime
 
 import pytest
 
 from dropkit.errors import ManifestError
-from dropkit.manifest import load_manifest, parse_manifest
+from dropkit.manifest import ManifestWarning, load_manifest, parse_manifest
 
 EXAMPLE = """
 [campaign]
@@ -119,3 +121,59 @@ def test_missing_and_binary_manifest(tmp_path):
     bad.write_bytes(b"\xff\xfe\x00garbage")
     with pytest.raises(ManifestError, match="UTF-8"):
         load_manifest(bad)
+
+
+@pytest.mark.parametrize("name", ["../../escape/pwned", "/abs/x", "a/b", "a\\b", "..", ".hidden",
+                                  "x..y", "nul\x00", " pad", "x" * 101, "semi;colon"])
+def test_section_names_that_could_be_paths_are_refused(tmp_path, name):
+    """A section name names a store folder and a part of exported file names: separators,
+    '..', a leading dot, control characters and characters outside letters, digits and
+    ' -_.+@' are refused, naming the entry and the rule."""
+    text = f'[[recordings]]\nfile = "a.csv"\nsection = {json.dumps(name)}\n'
+    with pytest.raises(ManifestError, match=r"recordings\[0\]\.section: section name") as info:
+        parse_manifest(text.encode(), path=tmp_path / "c.toml")
+    assert "\n" not in str(info.value)
+    with pytest.raises(ManifestError, match=r"\[sections\.") :
+        parse_manifest(f'[sections.{json.dumps(name)}]\n[[recordings]]\nfile = "a.csv"\n'
+                       'section = "ok"\n'.encode(), path=tmp_path / "c.toml")
+
+
+@pytest.mark.parametrize("name", ["nomat", "mat-A", "site 2.1", "钢轨", "a+b@c_d"])
+def test_ordinary_section_names_are_accepted(tmp_path, name):
+    text = f'[[recordings]]\nfile = "a.csv"\nsection = {json.dumps(name)}\n'
+    assert parse_manifest(text.encode(), path=tmp_path / "c.toml").recordings[0].section == name
+
+
+def test_one_file_listed_twice_is_an_error_naming_both_entries(tmp_path):
+    """The same file for two sections (also spelled differently: ``./`` and ``sub/..``)."""
+    text = ('[[recordings]]\nfile = "d1.csv"\nsection = "nomat"\ndrop = 1\n'
+            '[[recordings]]\nfile = "e.csv"\nsection = "nomat"\ndrop = 2\n'
+            '[[recordings]]\nfile = "sub/../d1.csv"\nsection = "mat"\ndrop = 1\n')
+    with pytest.raises(ManifestError) as info:
+        parse_manifest(text.encode(), path=tmp_path / "c.toml")
+    msg = str(info.value)
+    assert "recordings[2]" in msg and "recordings[0]" in msg and "'sub/../d1.csv'" in msg
+    assert "'mat'" in msg and "'nomat'" in msg
+
+
+def test_files_outside_the_manifest_folder_are_resolved_and_warned_about_once(tmp_path):
+    (tmp_path / "camp").mkdir()
+    text = ('[[recordings]]\nfile = "../shared/d1.csv"\nsection = "a"\n'
+            '[[recordings]]\nfile = "../shared/d2.csv"\nsection = "a"\n'
+            f'[[recordings]]\nfile = {json.dumps(str(tmp_path / "abs.csv"))}\nsection = "a"\n'
+            '[[recordings]]\nfile = "here.csv"\nsection = "a"\n')
+    path = tmp_path / "camp" / "c.toml"
+    path.write_text(text, encoding="utf-8")
+    with pytest.warns(ManifestWarning) as caught:
+        m = load_manifest(path)
+    assert len(caught) == 1
+    msg = str(caught[0].message)
+    assert "3 file(s) outside" in msg and "../shared/d1.csv" in msg
+    assert [e.file for e in m.recordings] == [
+        tmp_path.resolve() / "shared" / "d1.csv", tmp_path.resolve() / "shared" / "d2.csv",
+        tmp_path.resolve() / "abs.csv", tmp_path.resolve() / "camp" / "here.csv"]
+    assert m.recordings[0].file_as_written == "../shared/d1.csv"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ManifestWarning)  # files inside: no warning
+        path.write_text('[[recordings]]\nfile = "sub/x.csv"\nsection = "a"\n', encoding="utf-8")
+        load_manifest(path)

@@ -169,12 +169,23 @@ def export(rec: Recording, path: str | Path, *, fmt: ExportFormat) -> Path:
     return WRITERS[check_option("format", fmt, ExportFormat)](rec, path)
 
 
+def export_name(section: str, drop: str, rec_id: str, ext: str) -> str:
+    """``<section>[_drop<n>]_<id><ext>``, each user string a single file-name component
+    (:func:`dropkit.store.sanitize.path_component`: percent-encoded, no separator, no leading
+    dot), so a section named ``../x`` or ``/x`` stays a plain name in the export folder."""
+    from dropkit.store.sanitize import path_component
+
+    return (f"{path_component(section)}{'_drop' if drop else ''}{drop}_"
+            f"{path_component(rec_id, what='recording id')}{ext}")
+
+
 def export_store(store: Any, out: str | Path, *, fmt: ExportFormat, ids: Sequence[str] = (),
                  section: str | None = None) -> Table:
     """Export recordings of a :class:`~dropkit.store.Store` into the folder ``out``, one file
     ``<section>[_drop<n>]_<id><ext>`` each: those of ``ids`` (ids or prefixes; default every
-    recording), of ``section`` only when given. Returns the table of what was written (what
-    ``dropkit export`` prints)."""
+    recording), of ``section`` only when given (names through :func:`export_name`, so a file
+    never leaves ``out``). Returns the table of what was written (what ``dropkit export``
+    prints)."""
     from dropkit.tables import Col, Table
 
     infos = [store.info(i) for i in ids] if ids else store.recordings(section=section)
@@ -186,10 +197,12 @@ def export_store(store: Any, out: str | Path, *, fmt: ExportFormat, ids: Sequenc
     except OSError as exc:
         raise DropkitError(f"{out}: cannot create the folder: {exc.strerror or exc}") from None
     rows = []
+    folder = Path(out).resolve()
     for info in infos:
         drop = "" if info.drop is None else str(info.drop)
-        name = f"{info.section}{'_drop' if drop else ''}{drop}_{info.id}{EXTENSIONS[fmt]}"
-        path = Path(out) / name
+        path = folder / export_name(info.section, drop, info.id, EXTENSIONS[fmt])
+        if path.parent != folder:  # export_name never yields a separator; kept as the guarantee
+            raise DropkitError(f"{path}: would leave the export folder {folder}")
         export(store.load(info.id), path, fmt=fmt)
         rows.append([info.id, info.section, drop, str(path)])
     return Table(f"exported {len(rows)} recordings ({fmt})",

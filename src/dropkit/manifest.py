@@ -23,6 +23,12 @@ Optional per-recording reader options: ``fs_hz``, ``format``, ``fields`` (MCAP r
 wheelset mass, the operator, sign-off names, …) are kept as metadata, never an error; the
 known keys are checked and a malformed value raises :class:`~dropkit.errors.ManifestError`
 naming the manifest, the entry and the key.
+
+Section names follow :func:`section_name_problem` (letters, digits and `` -_.+@``; never a path).
+A file listed by two entries is an error naming both (one file is one drop). A ``file`` outside
+the manifest's folder (``../shared/x.csv``, an absolute path) is allowed — campaigns share
+folders — with one :class:`ManifestWarning` per manifest; every entry's ``file`` is the resolved
+path (the store records it as ``source_path``, and the text as written as ``manifest_file``).
 """
 
 from __future__ import annotations
@@ -30,6 +36,7 @@ from __future__ import annotations
 import hashlib
 import math
 import tomllib
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -42,6 +49,39 @@ from dropkit.units import to_si
 _CAMPAIGN_KNOWN = {"id", "sample_rate_hz", "reference_section", "treated_section"}
 _READER_OPTIONS = ("fs_hz", "format", "fields", "encoding", "delimiter", "decimal")
 _ENTRY_KNOWN = {"file", "section", "drop", "units", "channels", "sensor_range_g", *_READER_OPTIONS}
+#: characters a section name may hold besides Unicode letters and digits (dropkit choice: what
+#: campaign sheets use — ``nomat``, ``mat-A``, ``site 2.1``, ``钢轨`` — and no path separator)
+SECTION_CHARS = " -_.+@"
+#: longest section name (a directory and file-name part; file systems allow 255 bytes)
+MAX_SECTION_CHARS = 100
+#: outside-folder files named in the one warning of a manifest
+_NAMED_IN_WARNING = 3
+
+
+class ManifestWarning(UserWarning):
+    """The manifest was read, but something in it deserves a look (e.g. files outside its
+    folder)."""
+
+
+def section_name_problem(name: object) -> str | None:
+    """What is wrong with ``name`` as a section name, or None when it is fine.
+
+    A section name is 1…:data:`MAX_SECTION_CHARS` characters, each a Unicode letter or digit
+    or one of :data:`SECTION_CHARS`, without a leading ``.``, a ``..`` or surrounding spaces:
+    it names a folder of the store and a part of exported file names, so it can never be read
+    as a path (dropkit choice).
+    """
+    if not isinstance(name, str) or not name.strip():
+        return f"must be a non-empty string, got {name!r}"
+    if len(name) > MAX_SECTION_CHARS:
+        return f"is {len(name)} characters long, more than {MAX_SECTION_CHARS}"
+    bad = sorted({c for c in name if not (c.isalnum() or c in SECTION_CHARS)})
+    if bad:
+        return (f"has {''.join(bad)!r}: only letters, digits and {SECTION_CHARS.strip()!r} or "
+                "spaces are allowed (a section name is never a path)")
+    if name.startswith(".") or ".." in name or name != name.strip():
+        return "must not start with '.', hold '..' or start or end with a space"
+    return None
 
 
 @dataclass(frozen=True)
@@ -51,7 +91,10 @@ class ManifestEntry:
     Parameters
     ----------
     file : Path
-        Absolute path of the source file (resolved against the manifest's folder).
+        Absolute, resolved path of the source file (relative ones against the manifest's
+        folder).
+    file_as_written : str
+        ``file`` as the manifest spells it.
     section, drop : str, int or None
     units : str or None
         Unit of all channels when the file does not say it.
@@ -68,6 +111,7 @@ class ManifestEntry:
     file: Path
     section: str
     drop: int | None
+    file_as_written: str = ""
     units: str | None = None
     channel_map: Mapping[str, str] = field(default_factory=dict)
     sensor_range_g: Mapping[str, float] = field(default_factory=dict)
@@ -153,9 +197,11 @@ def _entry(path: Path, i: int, raw: Any) -> ManifestEntry:
         raise _err(path, where, "missing key 'file'")
     if "section" not in tbl:
         raise _err(path, where, "missing key 'section'")
-    file = Path(_string(path, f"{where}.file", tbl["file"]))
-    file = file if file.is_absolute() else (path.parent / file)
-    section = _string(path, f"{where}.section", tbl["section"])
+    written = _string(path, f"{where}.file", tbl["file"])
+    file = (path.parent / written).resolve()  # an absolute `written` replaces the folder
+    section = tbl["section"]
+    if problem := section_name_problem(section):
+        raise _err(path, f"{where}.section", f"section name {section!r} {problem}")
     drop = tbl.get("drop")
     if drop is not None and (isinstance(drop, bool) or not isinstance(drop, int) or drop < 0):
         raise _err(path, f"{where}.drop", f"expected a non-negative integer, got {drop!r}")
@@ -181,7 +227,8 @@ def _entry(path: Path, i: int, raw: Any) -> ManifestEntry:
         hints["fields"] = dict(_table(path, f"{where}.fields", hints["fields"]))
     extra = {k: v for k, v in tbl.items() if k not in _ENTRY_KNOWN}
     return ManifestEntry(
-        file=file, section=section, drop=drop, units=units, channel_map=cmap,
+        file=file, file_as_written=written, section=section, drop=drop, units=units,
+        channel_map=cmap,
         sensor_range_g=ranges, reader_hints=hints, extra=extra, index=i,
     )
 
@@ -202,6 +249,8 @@ def parse_manifest(text: bytes, *, path: Path) -> Manifest:
     sections_raw = _table(path, "[sections]", doc.get("sections", {}))
     sections = {k: dict(_table(path, f"[sections.{k}]", v)) for k, v in sections_raw.items()}
     for k, sec in sections.items():
+        if problem := section_name_problem(k):
+            raise _err(path, f"[sections.{k}]", f"section name {k!r} {problem}")
         if "has_mat" in sec and not isinstance(sec["has_mat"], bool):
             raise _err(
                 path, f"sections.{k}.has_mat", f"expected true/false, got {sec['has_mat']!r}"
@@ -228,6 +277,21 @@ def parse_manifest(text: bytes, *, path: Path) -> Manifest:
                            f"section {e.section!r} drop {e.drop} already listed as "
                            f"recordings[{seen[key2]}]")
             seen[key2] = e.index
+    files: dict[Path, ManifestEntry] = {}
+    for e in entries:
+        if (first := files.setdefault(e.file, e)) is not e:
+            raise _err(path, f"recordings[{e.index}]",
+                       f"file {e.file_as_written!r} (section {e.section!r}) is also "
+                       f"recordings[{first.index}] (section {first.section!r}); one file is one "
+                       "drop: list it once")
+    outside = [e for e in entries if not e.file.is_relative_to(path.parent.resolve())]
+    if outside:
+        named = ", ".join(e.file_as_written for e in outside[:_NAMED_IN_WARNING])
+        more = f" and {len(outside) - _NAMED_IN_WARNING} more" if len(outside) > \
+            _NAMED_IN_WARNING else ""
+        warnings.warn(ManifestWarning(
+            f"{path.name}: {len(outside)} file(s) outside the manifest's folder ({named}{more}); "
+            "read from there, their resolved paths recorded as source_path"), stacklevel=2)
     extra = {k: v for k, v in doc.items() if k not in {"campaign", "sections", "recordings"}}
     return Manifest(
         path=path, campaign=campaign, sections=sections, recordings=entries, extra=extra,

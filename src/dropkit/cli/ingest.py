@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 from typing import Annotated
 
@@ -48,6 +49,7 @@ def ingest(
 ) -> None:
     """Ingest recordings into the store (FILE… or --manifest campaign.toml)."""
     from dropkit.ingest import file_hints
+    from dropkit.manifest import ManifestWarning
     from dropkit.store import Store
     from dropkit.store.results import ingest_table
 
@@ -67,7 +69,14 @@ def ingest(
     st = Store(store)
     with progress(json_out, "ingest", None if manifest else len(files or [])) as tick:
         if manifest is not None:
-            results = st.ingest_manifest(manifest, progress=tick)
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always", ManifestWarning)
+                results = st.ingest_manifest(manifest, progress=tick)
+            for w in caught:
+                if issubclass(w.category, ManifestWarning):
+                    warn(str(w.message))
+                else:
+                    warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
         else:
             results = st.ingest_files(files or [], section=section or "default", drop=drop,
                                       hints=hints, progress=tick)

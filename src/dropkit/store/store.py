@@ -42,7 +42,7 @@ from filelock import ReadWriteLock, Timeout
 
 from dropkit.errors import DropkitError, ReaderError, StoreError
 from dropkit.ingest import drop_from_name, prepare_recording, recording_id
-from dropkit.manifest import Manifest, ManifestEntry, load_manifest
+from dropkit.manifest import Manifest, ManifestEntry, load_manifest, section_name_problem
 from dropkit.recording import Recording
 from dropkit.store.catalog import Catalog, raw_relpath
 from dropkit.store.files import (
@@ -281,7 +281,8 @@ class Store:
         section = section if section is not None else (entry.section if entry else None)
         if section is None:
             raise StoreError(f"{source}: no section given")
-        path_component(section)
+        if problem := section_name_problem(section):
+            raise StoreError(f"{source}: section name {section!r} {problem}")
         if drop is None:
             drop = entry.drop if entry is not None else drop_from_name(path.name)
         all_hints: dict[str, Any] = {**(entry.hints() if entry else {}), **(hints or {})}
@@ -335,6 +336,7 @@ class Store:
                     expected_fs_hz=expected_fs_hz,
                     extras={**(dict(entry.extra) if entry else {}),
                             "source_path": str(path.resolve()),
+                            **({"manifest_file": entry.file_as_written} if entry else {}),
                             # how it was read, so `verify --repair` can rebuild the Parquet file
                             "ingest_options": {
                                 "hints": {**all_hints, "format": fmt},
