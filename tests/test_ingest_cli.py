@@ -192,3 +192,13 @@ def test_manifest_files_outside_its_folder_warn_once_and_keep_resolved_paths(tmp
     assert [m["source_path"] for m in metas] == [
         str((tmp_path / "shared" / f"drop{i}.fake").resolve()) for i in (1, 2)]
     assert metas[0]["manifest_file"] == "../shared/drop1.fake"
+
+
+def test_ingest_of_a_fifo_says_it_is_not_a_regular_file(tmp_path):
+    """A FIFO is refused before it is opened (opening one would block the ingest)."""
+    fifo = tmp_path / "drop1.csv"
+    os.mkfifo(fifo)
+    res = runner.invoke(app, ["ingest", str(fifo), "--store", str(tmp_path / "s")])
+    assert res.exit_code == 1
+    assert res.stderr.strip() == (f"error: {fifo}: not a regular file (a FIFO (named pipe)); "
+                                  "give a recording file")

@@ -126,7 +126,8 @@ def test_row_of_two_blocks_is_named_though_its_fields_are_fine(tmp_path, monkeyp
     rows = _rows(2000)
     rows[1500] = "1.5," + "1" * ((2 << 12) - 6) + ",1"  # three numbers, 8192 characters
     err = _err(_write(tmp_path / "x.csv", rows))
-    assert "longer than 4096 bytes" in str(err) and err.line == 1502
+    assert "line of 8192 bytes, longer than the limit of 4096 bytes" in str(err)
+    assert err.line == 1502
 
 def test_long_row_pyarrow_read_is_not_blamed_for_a_later_bad_row(tmp_path):
     """A 1.2 MB row (a number of 1.2 million digits: longer than MAX_LINE_BYTES, within a
@@ -168,3 +169,32 @@ def test_garbage_row_inside_the_sniffed_head(tmp_path):
     rows[20] = "0.02:1,3,4"
     err = _err(_write(tmp_path / "x.csv", rows))
     assert err.line == 22 and "'0.02:1'" in str(err)
+
+
+@pytest.mark.parametrize("row_bytes", [(1 << 20) + 5, 40 << 20])
+def test_long_first_data_row_names_its_length_and_the_limit(tmp_path, row_bytes):
+    """A header, then a first data row longer than MAX_LINE_BYTES (1 MiB; 40 MiB: beyond the
+    4 MiB head too): the error names the line, its length in bytes and the limit — not "no
+    numeric data rows" — and Python memory stays a few head buffers (tracemalloc peak < 24 MiB,
+    the row itself is never held)."""
+    import tracemalloc
+
+    p = tmp_path / "x.csv"
+    row = b"0," + b"1" * (row_bytes - 2)
+    p.write_bytes(b"# Sample rate: 1000\ntime,rail\n" + row + b"\n0.001,2\n")
+    tracemalloc.start()
+    try:
+        err = _err(p)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert f"line of {row_bytes} bytes, longer than the limit of {text.MAX_LINE_BYTES}" in str(err)
+    assert err.line == 3
+    assert peak < 24 << 20
+
+
+def test_long_data_row_names_its_length(tmp_path):
+    rows = _rows(2000)
+    rows[1000] = "1," * (5 << 19)  # 5 MiB: beyond two pyarrow blocks
+    err = _err(_write(tmp_path / "x.csv", rows))
+    assert f"line of {5 << 20} bytes, longer than the limit of {text.BLOCK_SIZE}" in str(err)

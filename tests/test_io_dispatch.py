@@ -43,3 +43,25 @@ def test_csv_saved_as_mcap_is_refused(tmp_path: Path) -> None:
 def test_plain_import_reaches_the_subpackages() -> None:
     """Notebook use: ``import dropkit`` then ``dropkit.dsp…`` / ``dropkit.sim…``."""
     assert callable(dropkit.dsp.insertion_loss) and callable(dropkit.sim.simulate_drop)
+
+
+@pytest.mark.parametrize("kind", ["fifo", "directory", "device"])
+def test_not_a_regular_file_is_named_as_such(tmp_path: Path, kind: str) -> None:
+    """A FIFO (which a reader would block on), a folder and a character device are refused
+    before anything opens them, saying what they are (not "no such file")."""
+    import os
+
+    if kind == "fifo":
+        path = tmp_path / "drop1.csv"
+        os.mkfifo(path)
+        what = "FIFO"
+    elif kind == "directory":
+        path = tmp_path / "drop1.csv"
+        path.mkdir()
+        what = "directory"
+    else:
+        path = Path("/dev/null")
+        what = "character device"
+    with pytest.raises(ReaderError, match=f"not a regular file \\(a {what}") as info:
+        dropkit.read(path)
+    assert str(path) in str(info.value)

@@ -16,6 +16,7 @@ file; :func:`read` applies it to every format).
 from __future__ import annotations
 
 import importlib
+import stat
 from pathlib import Path
 from types import ModuleType
 from typing import Any
@@ -67,6 +68,28 @@ def _select(rec: Recording, wanted: Any, path: Path) -> Recording:
                        step=f"channels({', '.join(rec.names[i] for i in rows)})")
 
 
+def check_regular_file(path: Path) -> None:
+    """Raise unless ``path`` is a regular file (or a link to one): "no such file", or "not a
+    regular file" naming what it is — a FIFO or a device would block or never end, a folder
+    holds no samples. Nothing is opened."""
+    try:
+        mode = path.stat().st_mode
+    except FileNotFoundError:
+        raise UnsupportedFormatError(path, "no such file") from None
+    except OSError as exc:
+        raise UnsupportedFormatError(path, f"cannot read: {exc.strerror or exc}") from None
+    if not stat.S_ISREG(mode):
+        kind = next((name for test, name in _FILE_KINDS if test(mode)), "special file")
+        raise UnsupportedFormatError(path, f"not a regular file (a {kind}); give a recording "
+                                     "file")
+
+
+#: what a path that is not a regular file is, for the error
+_FILE_KINDS = ((stat.S_ISDIR, "directory"), (stat.S_ISFIFO, "FIFO (named pipe)"),
+               (stat.S_ISCHR, "character device"), (stat.S_ISBLK, "block device"),
+               (stat.S_ISSOCK, "socket"))
+
+
 def read(path: str | Path, *, format: str | None = None, **hints: Any) -> Recording:  # noqa: A002
     """Read ``path`` into a :class:`Recording` in SI units.
 
@@ -80,8 +103,7 @@ def read(path: str | Path, *, format: str | None = None, **hints: Any) -> Record
         Reader options, see the module docstring.
     """
     path = Path(path)
-    if not path.is_file():
-        raise UnsupportedFormatError(path, "no such file")
+    check_regular_file(path)
     fmt = format or sniff(path)
     claimed = [name for name, _, sfx in READERS if path.suffix.lower() in sfx]
     if format is None and fmt is not None and claimed and claimed[0] in CONTAINER_FORMATS \

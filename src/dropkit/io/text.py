@@ -212,12 +212,12 @@ def decode_head(path: Path, encoding: TextEncoding, *, max_bytes: int = MAX_HEAD
                 path, f"cannot decode byte 0x{raw[pos]:02x} at offset {pos} as {encoding.codec} "
                 "(pass the encoding hint)", line=line) from None
         if not at_eof:
+            # a line still open after MAX_LINE_BYTES is refused, measured but never held
+            start = raw.rfind(b"\n") + 1
+            if len(raw) - start > MAX_LINE_BYTES:
+                raise _long_line(path, start, raw.count(b"\n") + 1, MAX_LINE_BYTES)
             cut = text.rfind("\n")
-            if cut < 0:
-                if len(raw) > MAX_LINE_BYTES:
-                    raise ReaderError(path, f"line longer than {MAX_LINE_BYTES} bytes (no newline);"
-                                      " not a text export", line=1)
-            else:
+            if cut >= 0:
                 text = text[: cut + 1]
         if at_eof or n >= max_bytes or text.count("\n") >= min_lines:
             break
@@ -226,13 +226,31 @@ def decode_head(path: Path, encoding: TextEncoding, *, max_bytes: int = MAX_HEAD
     lines, offsets, pos = [], [], encoding.bom_len
     for k, part in enumerate(parts):
         if len(part) > MAX_LINE_BYTES:
-            raise ReaderError(path, f"line longer than {MAX_LINE_BYTES} bytes; not a text export",
-                              line=k + 1)
+            raise _long_line(path, pos, k + 1, MAX_LINE_BYTES)
         offsets.append(pos)
         pos += len((part + "\n").encode(encoding.codec))
         lines.append(part[:-1] if part.endswith("\r") else part)
     offsets.append(min(pos, size))
     return Head(encoding, tuple(lines), tuple(offsets), at_eof, size)
+
+
+def line_bytes(path: Path, start: int, *, chunk: int = 1 << 20) -> int:
+    """Bytes of the line that starts at byte ``start`` (without its line end), read ``chunk``
+    bytes at a time: memory stays one chunk however long the line is."""
+    n = 0
+    with open(path, "rb") as f:
+        f.seek(start)
+        while buf := f.read(chunk):
+            end = buf.find(b"\n")
+            if end >= 0:
+                return n + end - (1 if end and buf[end - 1] == 13 else 0)
+            n += len(buf)
+    return n
+
+
+def _long_line(path: Path, start: int, line: int, limit: int) -> ReaderError:
+    return ReaderError(path, f"line of {line_bytes(path, start)} bytes, longer than the limit of "
+                       f"{limit} bytes; not a data-acquisition text export", line=line)
 
 
 # -- tokens ------------------------------------------------------------------------------------
@@ -388,10 +406,19 @@ def _data_lines(path: Path, *, offset: int, encoding: TextEncoding, first_line: 
         # and shift the numbers); text still longer than `limit` is a longer line
         for line_no, line in enumerate(iter(lambda: lines.readline(limit + 2), ""), first_line):
             text = line.removesuffix("\n").removesuffix("\r")
-            if len(text) > limit:
-                raise ReaderError(path, f"line longer than {BLOCK_SIZE} bytes", line=line_no)
+            if len(text) > limit:  # measured to its end a readline at a time, never held
+                n = len(text.encode(encoding.codec))
+                while line and not line.endswith("\n"):
+                    line = lines.readline(limit)
+                    n += len(line.removesuffix("\n").removesuffix("\r").encode(encoding.codec))
+                raise _row_too_long(path, n, line_no)
             if text:  # pyarrow skips empty lines only (a line of spaces is a row)
                 yield line_no, text
+
+
+def _row_too_long(path: Path, n_bytes: int, line: int) -> ReaderError:
+    return ReaderError(path, f"line of {n_bytes} bytes, longer than the limit of {BLOCK_SIZE} "
+                       "bytes for a data row (one pyarrow block)", line=line)
 
 
 def find_problem(path: Path, exc: Exception, *, offset: int, encoding: TextEncoding,
@@ -408,7 +435,7 @@ def find_problem(path: Path, exc: Exception, *, offset: int, encoding: TextEncod
     for line_no, text in _data_lines(path, offset=offset, encoding=encoding,
                                      first_line=first_line, length=length):
         if straddles and len(text) > BLOCK_SIZE:
-            return ReaderError(path, f"line longer than {BLOCK_SIZE} bytes", line=line_no)
+            return _row_too_long(path, len(text.encode(encoding.codec)), line_no)
         fields = split_fields(text, delimiter)
         if len(fields) != n_fields:
             return ReaderError(path, f"ragged row: {len(fields)} fields where the header has "

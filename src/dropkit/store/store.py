@@ -42,6 +42,7 @@ from filelock import ReadWriteLock, Timeout
 
 from dropkit.errors import DropkitError, ReaderError, StoreError
 from dropkit.ingest import drop_from_name, prepare_recording, recording_id
+from dropkit.io import check_regular_file
 from dropkit.manifest import Manifest, ManifestEntry, load_manifest, section_name_problem
 from dropkit.recording import Recording
 from dropkit.store.catalog import Catalog, raw_relpath
@@ -287,8 +288,7 @@ class Store:
             drop = entry.drop if entry is not None else drop_from_name(path.name)
         all_hints: dict[str, Any] = {**(entry.hints() if entry else {}), **(hints or {})}
         fmt = all_hints.pop("format", None)
-        if not path.is_file():
-            raise ReaderError(path, "no such file")
+        check_regular_file(path)
         self._cleanup_if_idle()
         with self._flock(LOCK_SH):
             try:
