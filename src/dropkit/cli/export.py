@@ -30,4 +30,5 @@ def export_cmd(
     from dropkit.export import export_store
     from dropkit.store import Store
 
-    say(export_store(Store.existing(store), out, fmt=to, ids=ids or (), section=section))
+    say(export_store(Store.existing(store, read_only=True), out, fmt=to, ids=ids or (),
+                     section=section))

@@ -103,7 +103,7 @@ def ls(
     from dropkit.store import Store
     from dropkit.store.results import recordings_table
 
-    infos = Store.existing(store).recordings(section=section, position=position)
+    infos = Store.existing(store, read_only=True).recordings(section=section, position=position)
     emit([i.to_dict() for i in infos], json_out, lambda _d: say(recordings_table(infos)))
 
 
@@ -116,7 +116,7 @@ def show(
     """Show one recording: channels, flags, provenance."""
     from dropkit.store import Store
 
-    info = Store.existing(store).info(rec_id)
+    info = Store.existing(store, read_only=True).info(rec_id)
     emit({**info.to_dict(), "meta": info.meta}, json_out, lambda _d: say(*info.tables()))
 
 

@@ -89,6 +89,33 @@ CREATE INDEX IF NOT EXISTS flags_recording ON flags (recording_id);
 """
 
 
+def _connect_read_only(path: Path) -> sqlite3.Connection:
+    """A connection that never writes: SQLite's ``mode=ro`` URI, else ``immutable=1``.
+
+    ``mode=ro`` still needs the WAL's shared-memory file (``-shm``), which it cannot create in
+    a folder without write access; there ``immutable=1`` reads the database file alone, without
+    locks (https://www.sqlite.org/uri.html). A writer always checkpoints and removes its WAL on
+    a clean close, so only rows of a writer that crashed mid-way are not seen then.
+    """
+    uri = path.resolve().as_uri()
+    problem: sqlite3.Error | None = None
+    for query in ("mode=ro", "immutable=1"):
+        try:
+            con = sqlite3.connect(f"{uri}?{query}", uri=True, timeout=BUSY_TIMEOUT_S,
+                                  isolation_level=None)
+        except sqlite3.Error as exc:
+            problem = exc
+            continue
+        try:
+            con.execute("SELECT value FROM schema_info LIMIT 1").fetchall()  # opens the file
+        except sqlite3.Error as exc:
+            con.close()
+            problem = exc
+            continue
+        return con
+    raise StoreError(f"{path}: cannot open catalog read-only: {problem}")
+
+
 class CatalogBusy(StoreError):
     """The catalog's write lock was not granted within :data:`BUSY_TIMEOUT_S`."""
 
@@ -96,12 +123,17 @@ class CatalogBusy(StoreError):
 class Catalog:
     """Thin wrapper over one SQLite connection to ``catalog.sqlite``."""
 
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, *, read_only: bool = False) -> None:
         self.path = path
-        self._con = sqlite3.connect(path, timeout=BUSY_TIMEOUT_S, isolation_level=None)
+        self.read_only = read_only
+        if read_only:
+            self._con = _connect_read_only(path)
+        else:
+            self._con = sqlite3.connect(path, timeout=BUSY_TIMEOUT_S, isolation_level=None)
         self._con.row_factory = sqlite3.Row
         self._con.execute(f"PRAGMA busy_timeout = {int(BUSY_TIMEOUT_S * 1000)}")
-        self._retry(self._setup)
+        if not read_only:
+            self._retry(self._setup)
 
     def _retry(self, fn: Any) -> Any:
         """Run ``fn``; retry while another process holds the database lock during its setup."""

@@ -88,6 +88,11 @@ def _version() -> str:
     return __version__
 
 
+def _must_exist(root: Path) -> None:
+    if not (root / "catalog.sqlite").is_file():
+        raise StoreError(f"{root}: no dropkit store here (create one with `dropkit ingest`)")
+
+
 def _identity(meta: Mapping[str, Any]) -> dict[str, Any]:
     """The catalog identity written into a Parquet file's key-value metadata."""
     return {
@@ -105,25 +110,31 @@ class Store:
         The store folder, e.g. ``dropkit-store``.
     """
 
-    def __init__(self, path: str | Path) -> None:
+    def __init__(self, path: str | Path, *, read_only: bool = False) -> None:
         self.root = Path(path)
         self.raw_dir = self.root / "raw"
         self.data_dir = self.root / "data"
         self.tmp_dir = self.root / "tmp"
+        self.read_only = read_only
+        self._cleaned = False
+        if read_only:  # nothing is created, locked or cleaned: the folder may be read-only
+            _must_exist(self.root)
+            self.catalog = Catalog(self.root / "catalog.sqlite", read_only=True)
+            return
         try:
             for d in (self.root, self.raw_dir, self.data_dir, self.tmp_dir):
                 d.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise StoreError(f"{self.root}: cannot create store: {exc.strerror or exc}") from None
         self.catalog = Catalog(self.root / "catalog.sqlite")
-        self._cleaned = False
 
     @classmethod
-    def existing(cls, path: str | Path) -> Store:
-        """Open a store that must already exist (for ``ls``, ``show``, ``verify``)."""
-        if not (Path(path) / "catalog.sqlite").is_file():
-            raise StoreError(f"{path}: no dropkit store here (create one with `dropkit ingest`)")
-        return cls(path)
+    def existing(cls, path: str | Path, *, read_only: bool = False) -> Store:
+        """Open a store that must already exist (for ``ls``, ``show``, ``verify``);
+        ``read_only``: without writing anything, so a store on a read-only folder or medium
+        opens (ingesting into it is then an error)."""
+        _must_exist(Path(path))
+        return cls(path, read_only=read_only)
 
     def __repr__(self) -> str:
         return f"<Store {self.root} ({self.catalog.count()} recordings)>"
@@ -139,6 +150,8 @@ class Store:
         One lock object per hold (``is_singleton=False``), so that holds of two threads or two
         Store objects in one process conflict exactly as two processes' do.
         """
+        if self.read_only:  # every write and cleanup holds this lock
+            raise StoreError(f"{self.root}: store opened read-only; open it writable to change it")
         lock = ReadWriteLock(self.root / LOCK_FILE, is_singleton=False)
         acquire = lock.acquire_read if mode == LOCK_SH else lock.acquire_write
         try:
