@@ -49,6 +49,11 @@ from dropkit.dsp.window import (
 from dropkit.errors import AnalysisError, DropkitError
 from dropkit.recording import Recording
 
+#: recordings of a section share a rate when within this relative difference (dropkit choice:
+#: 1 ppm, far above the float noise of rates read from time columns or headers, ~1e-16, yet
+#: far below another logger setting; it moves a 10 kHz band edge by 0.01 Hz)
+RATE_RTOL = 1e-6
+
 
 class StoreLike(Protocol):
     """The part of :class:`dropkit.store.Store` the analysis uses."""
@@ -215,9 +220,16 @@ def summarize_section(
     """Aggregate per-recording analyses of one section (averages, SNR, clipping, Table 2)."""
     if not analyses:
         raise AnalysisError(f"section {section!r}: no recordings to analyse")
-    rates = {a.fs_hz for a in analyses}
-    if len(rates) != 1:
-        raise AnalysisError(f"section {section!r}: recordings at different rates {sorted(rates)}")
+    fs_hz = analyses[0].fs_hz
+    if any(abs(a.fs_hz - fs_hz) > RATE_RTOL * fs_hz for a in analyses):
+        by_rate: dict[str, list[str]] = {}
+        for a in analyses:
+            by_rate.setdefault(f"{a.fs_hz:.9g} Hz", []).append(a.id)
+        listed = "; ".join(f"{r}: {', '.join(ids)}" for r, ids in by_rate.items())
+        raise AnalysisError(
+            f"section {section!r}: recordings at different rates ({listed}; more than "
+            f"{RATE_RTOL:.0e} apart): ingest recordings of another rate into a section of their "
+            "own, or re-ingest a file whose rate was misread with --fs (manifest: fs_hz)")
     positions: list[str] = []
     for a in analyses:
         positions.extend(p for p in a.levels if p not in positions)
@@ -245,7 +257,7 @@ def summarize_section(
             noise_scaled=any(a.snr[p].noise_scaled for a in have), snr=snr,
         )
     return SectionAnalysis(
-        section=section, bands=bands, method=method, window=window, fs_hz=rates.pop(),
+        section=section, bands=bands, method=method, window=window, fs_hz=fs_hz,
         averaging=averaging, recordings=tuple(analyses), positions=out,
         peak_table=peak_table([a.impacts for a in analyses]), excluded=tuple(excluded),
     )

@@ -19,8 +19,10 @@ rows. Everything is detected from the first 64 KiB and can be forced by a hint:
   first column that increases in uniform steps (a first column of consecutive integers 0, 1, 2,
   … is a sample index unless its name or unit says time); a first column of ISO 8601 stamps
   (``2026-03-01 10:00:00.0001``, with a zone → ``t0``) or times of day is a time column too.
-  ``fs_hz`` = (n − 1) / (t_last − t_first); each step must be positive and within 10 % of the
-  median step, else a :class:`ReaderError` names the line;
+  ``fs_hz`` = 1 / the least-squares step over the whole column, snapped to the simplest
+  rational multiple of the column's printed resolution within the fit's error (0.1 ms →
+  exactly 10 kHz, :attr:`dropkit.io.text.TimeCheck.fs_hz`); each step must be positive and
+  within 10 % of the median step, else a :class:`ReaderError` names the line;
 - without a time column the sample rate comes from the header (``sample_rate``, ``Sample rate``,
   ``fs``, ``采样频率``, ``Delta_X``/``dt`` as an interval, …) or the ``fs_hz`` hint; when two
   sources give a rate they must agree within 1 %; with none, an error.

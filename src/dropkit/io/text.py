@@ -6,8 +6,8 @@
   :func:`clock_kind`, :func:`parse_meta_line`: tokens and metadata lines;
 - :func:`stream_columns`: the numeric block parsed by ``pyarrow.csv.open_csv`` straight into a
   preallocated (channels × samples) float64 array (:func:`estimate_rows` sizes it), the time
-  column checked on the fly; when pyarrow refuses the block, :func:`find_problem` names the line
-  and token (a bounded line scan);
+  column checked on the fly and its step fitted (:class:`TimeCheck`); when pyarrow refuses
+  the block, :func:`find_problem` names the line and token (a bounded line scan);
 - :func:`flag_cut_last_line`: a last line without a line end is warned about and flagged;
 - :func:`reads_file`: a reader's :class:`OSError` becomes a ReaderError naming the file.
 
@@ -20,10 +20,13 @@ import codecs
 import csv
 import functools
 import io
+import itertools
+import math
 import re
 import warnings
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, replace
+from fractions import Fraction
 from pathlib import Path
 from typing import Any, BinaryIO, TypeVar
 
@@ -342,19 +345,86 @@ def parse_meta_line(line: str, delimiter: str) -> tuple[str, str] | None:
 
 
 # -- the numeric block -------------------------------------------------------------------------
+#: largest denominator d of a time step (p/d) · resolution that a fitted step snaps to
+#: (dropkit choice: 1000 covers the steps of the usual rates — 1/3 ms at 3 kHz, 10⁷/441 ns
+#: at 44.1 kHz — and the smallest denominator within the error is taken)
+MAX_SNAP_DENOMINATOR = 1000
+
+
 @dataclass(frozen=True)
 class TimeCheck:
-    """What :func:`stream_columns` learnt from the time column (seconds)."""
+    """What :func:`stream_columns` learnt from the time column (seconds).
+
+    ``step_s`` is the least-squares slope of the times over the sample index (the whole
+    column), ``step_err_s`` a bound of its error: the rounding of printed times (± half the
+    ``resolution_s``, the column's last printed digit) carried through the fit, plus three
+    standard errors of the slope (jitter).
+    """
 
     first_s: float
     last_s: float
     n: int
+    step_s: float
+    step_err_s: float = 0.0
+    resolution_s: Fraction | None = None
     first_ns: int | None = None  # clock time columns: the first stamp, ns (epoch or midnight)
 
     @property
     def fs_hz(self) -> float:
-        """Sample rate from the whole span: (n − 1) / (t_last − t_first), Hz."""
-        return (self.n - 1) / (self.last_s - self.first_s)
+        """Sample rate, Hz: 1 / step, the step snapped to the simplest rational multiple
+        (p/d) · ``resolution_s`` (d ≤ :data:`MAX_SNAP_DENOMINATOR`) within ``step_err_s``, so
+        files of one campaign printed with the same resolution get the same rate whatever
+        their length (0.1 ms → exactly 10000 Hz); else 1 / ``step_s``."""
+        return snapped_rate_hz(self.step_s, self.step_err_s, self.resolution_s)
+
+
+def snapped_rate_hz(step_s: float, err_s: float, resolution_s: Fraction | None) -> float:
+    """1 / step (Hz), the step snapped as :attr:`TimeCheck.fs_hz` says."""
+    if resolution_s is None or not step_s > 0:
+        return 1.0 / step_s
+    v, tol = step_s / float(resolution_s), err_s / float(resolution_s)
+    for d in range(1, MAX_SNAP_DENOMINATOR + 1):
+        p = round(v * d)
+        if p > 0 and abs(p / d - v) <= tol:
+            return float(1 / (Fraction(p, d) * resolution_s))
+    return 1.0 / step_s
+
+
+class _StepFit:
+    """Least-squares fit t_k = t_0 + step · k over a column streamed in batches.
+
+    Sums are of the residuals r = t − t_first − step0 · k about a provisional step (the first
+    batch's median step), which stay small, so no precision is lost to cancellation; the sums
+    of k are closed forms."""
+
+    def __init__(self, t_first: float, step0: float) -> None:
+        self.t_first, self.step0 = t_first, step0
+        self.n = 0
+        self.sr = self.skr = self.srr = 0.0
+        self.t_max = abs(t_first)
+
+    def add(self, t: np.ndarray) -> None:
+        k = np.arange(self.n, self.n + t.size, dtype=np.float64)
+        r = (t - self.t_first) - self.step0 * k
+        self.sr += float(r.sum())
+        self.skr += float(k @ r)
+        self.srr += float(r @ r)
+        self.t_max = max(self.t_max, float(np.abs(t).max()))
+        self.n += t.size
+
+    def step(self, resolution_s: Fraction | None) -> tuple[float, float]:
+        """(step, error bound), s."""
+        n = self.n
+        if n < 2:
+            return self.step0, 0.0
+        skk = n * (n * n - 1) / 12.0  # Σ (k − k̄)²
+        skr = self.skr - (n - 1) / 2.0 * self.sr
+        slope = skr / skk
+        ssr = max(self.srr - self.sr ** 2 / n - slope * skr, 0.0)
+        stderr = math.sqrt(ssr / (n - 2) / skk) if n > 2 else 0.0
+        # a time off by ≤ e moves the slope by ≤ e · Σ|k − k̄| / Σ(k − k̄)², Σ|k − k̄| = ⌊n²/4⌋
+        e = float(resolution_s or 0) / 2 + 4 * np.finfo(float).eps * self.t_max
+        return self.step0 + slope, e * (n * n // 4) / skk + 3.0 * stderr
 
 
 @dataclass(frozen=True)
@@ -500,6 +570,7 @@ def stream_columns(path: Path, *, offset: int, encoding: TextEncoding, delimiter
     nan_counts = [0] * len(keep)
     pos = 0
     t_first = t_prev = step = first_ns = None
+    fit: _StepFit | None = None
     with open(path, "rb") as raw:
         try:
             for batch in pcsv.open_csv(_span(raw, offset, length), read_options=read_opts,
@@ -531,6 +602,8 @@ def stream_columns(path: Path, *, offset: int, encoding: TextEncoding, delimiter
                         t_first = float(t[0])
                         d0 = np.diff(t)
                         step = float(np.median(d0)) if d0.size else None
+                        fit = _StepFit(t_first, step or 0.0)
+                    fit.add(t)
                     tt = t if t_prev is None else np.concatenate(([t_prev], t))
                     steps = np.diff(tt)
                     _check_steps(path, tt, steps, step, pos if t_prev is not None else pos + 1,
@@ -545,9 +618,47 @@ def stream_columns(path: Path, *, offset: int, encoding: TextEncoding, delimiter
                                decimal=decimal, n_fields=n_fields, first_line=first_line,
                                names=names, length=length,
                                clock_col=time_col if time_kind is not None else None) from None
-    time = (TimeCheck(first_s=t_first, last_s=float(t_prev), n=pos, first_ns=first_ns)
-            if time_col is not None and t_first is not None else None)
+    time = None
+    if time_col is not None and t_first is not None:
+        resolution = time_resolution(path, offset=offset, encoding=encoding, delimiter=delimiter,
+                                     time_col=time_col, time_scale=time_scale,
+                                     time_kind=time_kind, length=length)
+        step_s, err_s = fit.step(resolution)
+        time = TimeCheck(first_s=t_first, last_s=float(t_prev), n=pos, step_s=step_s,
+                         step_err_s=err_s, resolution_s=resolution, first_ns=first_ns)
     return Block(data=out[:, :pos], nan_counts=tuple(nan_counts), time=time)
+
+
+_NUMBER_PARTS = re.compile(r"[+-]?\d*(?:[.,](\d*))?(?:[eE]([+-]?\d+))?")
+_CLOCK_FRACTION = re.compile(r":\d{2}[.,](\d+)")
+#: data rows whose time tokens give the column's resolution (its finest printed digit)
+RESOLUTION_ROWS = 200
+
+
+def time_resolution(path: Path, *, offset: int, encoding: TextEncoding, delimiter: str,
+                    time_col: int, time_scale: float, time_kind: str | None,
+                    length: int | None = None) -> Fraction | None:
+    """The time column's resolution, s: its last printed digit over the first
+    :data:`RESOLUTION_ROWS` rows (``0.1`` ms → 1e-4 s, ``1.25E-4`` → 1e-6 s); None when the
+    tokens show none (the rate is then not snapped)."""
+    places: list[int] = []
+    try:
+        for _, line in itertools.islice(_data_lines(path, offset=offset, encoding=encoding,
+                                                    first_line=1, length=length),
+                                        RESOLUTION_ROWS):
+            fields = split_fields(line, delimiter)
+            tok = fields[time_col] if time_col < len(fields) else ""
+            if time_kind is not None:
+                m = _CLOCK_FRACTION.search(tok)
+                places.append(len(m.group(1)) if m else 0)
+            elif (m := _NUMBER_PARTS.fullmatch(tok)) and any(c.isdigit() for c in tok):
+                places.append(len(m.group(1) or "") - int(m.group(2) or 0))
+    except ReaderError:
+        return None
+    if not places:
+        return None
+    scale = Fraction(1) if time_kind is not None else Fraction(repr(time_scale))
+    return scale / Fraction(10) ** max(places)
 
 
 _TIME_ADVICE = ("; if the time column is only rounded, read without it: time_column=False "
