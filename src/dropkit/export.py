@@ -12,9 +12,9 @@
   abscissa time 17), response node = channel number, direction +Z (3, the drop is vertical);
   ``id1`` = channel name, ``id2`` = recording and position, ``id4`` = t0.
 - ``csv``: a text export with ``;`` delimiter and ``,`` decimal separator (the regional format
-  of much of Europe, as spreadsheet software there reads it), samples in SI units, a metadata
-  block and a units row (:func:`dropkit.io.csv_export.write_dewesoft_csv`; dropkit reads it
-  back).
+  of much of Europe, as spreadsheet software there reads it), samples in SI units with
+  :data:`CSV_SIGNIFICANT` significant digits, a metadata block and a units row
+  (:func:`dropkit.io.csv_export.write_dewesoft_csv`; dropkit reads it back).
 
 Samples stay in SI units (acceleration m/s²) in every format; the units are named in the file.
 :func:`export_store` writes recordings of a store, one file each (``dropkit export``).
@@ -46,6 +46,10 @@ UFF_TIME = 17
 #: UFF 58 length / force unit exponents of the ordinate, SI: m/s² → length 1, force 0
 UFF_EXPONENTS = {"acceleration": (1, 0), "velocity": (1, 0), "displacement": (1, 0),
                  "force": (0, 1)}
+#: significant digits of the csv export (dropkit choice: DBL_DIG, the most a decimal keeps through
+#: float64; a g value converted to m/s² then prints ``-0,4567349171``, not the product's 17 digits
+#: ``-0,45673491709999997``; relative change ≤ 5e-15, far below a 24-bit converter's 6e-8 step)
+CSV_SIGNIFICANT = 15
 
 
 def _identity(rec: Recording) -> tuple[str, str, int | None]:
@@ -149,7 +153,8 @@ def to_csv_decimal_comma(rec: Recording, path: str | Path) -> Path:
     extra = {"Recording": rec_id, "Section": section, "Drop": "" if drop is None else drop}
     try:
         return write_dewesoft_csv(rec, path, units={c.name: c.unit for c in rec.channels},
-                                  delimiter=";", decimal=",", extra_header=extra)
+                                  delimiter=";", decimal=",", significant=CSV_SIGNIFICANT,
+                                  extra_header=extra)
     except OSError as exc:
         raise DropkitError(f"{path}: cannot write: {exc.strerror or exc}") from None
 
@@ -164,12 +169,23 @@ def export(rec: Recording, path: str | Path, *, fmt: ExportFormat) -> Path:
     return WRITERS[check_option("format", fmt, ExportFormat)](rec, path)
 
 
+def export_name(section: str, drop: str, rec_id: str, ext: str) -> str:
+    """``<section>[_drop<n>]_<id><ext>``, each user string a single file-name component
+    (:func:`dropkit.store.sanitize.path_component`: percent-encoded, no separator, no leading
+    dot), so a section named ``../x`` or ``/x`` stays a plain name in the export folder."""
+    from dropkit.store.sanitize import path_component
+
+    return (f"{path_component(section)}{'_drop' if drop else ''}{drop}_"
+            f"{path_component(rec_id, what='recording id')}{ext}")
+
+
 def export_store(store: Any, out: str | Path, *, fmt: ExportFormat, ids: Sequence[str] = (),
                  section: str | None = None) -> Table:
     """Export recordings of a :class:`~dropkit.store.Store` into the folder ``out``, one file
     ``<section>[_drop<n>]_<id><ext>`` each: those of ``ids`` (ids or prefixes; default every
-    recording), of ``section`` only when given. Returns the table of what was written (what
-    ``dropkit export`` prints)."""
+    recording), of ``section`` only when given (names through :func:`export_name`, so a file
+    never leaves ``out``). Returns the table of what was written (what ``dropkit export``
+    prints)."""
     from dropkit.tables import Col, Table
 
     infos = [store.info(i) for i in ids] if ids else store.recordings(section=section)
@@ -181,10 +197,12 @@ def export_store(store: Any, out: str | Path, *, fmt: ExportFormat, ids: Sequenc
     except OSError as exc:
         raise DropkitError(f"{out}: cannot create the folder: {exc.strerror or exc}") from None
     rows = []
+    folder = Path(out).resolve()
     for info in infos:
         drop = "" if info.drop is None else str(info.drop)
-        name = f"{info.section}{'_drop' if drop else ''}{drop}_{info.id}{EXTENSIONS[fmt]}"
-        path = Path(out) / name
+        path = folder / export_name(info.section, drop, info.id, EXTENSIONS[fmt])
+        if path.parent != folder:  # export_name never yields a separator; kept as the guarantee
+            raise DropkitError(f"{path}: would leave the export folder {folder}")
         export(store.load(info.id), path, fmt=fmt)
         rows.append([info.id, info.section, drop, str(path)])
     return Table(f"exported {len(rows)} recordings ({fmt})",
