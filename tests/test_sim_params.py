@@ -100,7 +100,7 @@ def test_overrides_parse_and_do_not_mutate() -> None:
         ({"foo.bar": 1.0}, "unknown parameter 'foo.bar'"),
         ({"pad": 1.0}, "unknown parameter 'pad'"),
         ({"pad.stiffness_n_m": "soft"}, "expected a number"),
-        ({"pad.stiffness_n_m": -1.0}, "pad.stiffness_n_m: must be > 0"),
+        ({"pad.stiffness_n_m": -1.0}, "pad.stiffness_n_m: must be in"),
         ({"rail.theory": "bernoulli"}, "rail.theory"),
         ({"mat.node": "spring"}, "mat.node"),
         ({"drop.position_m": 61.0}, "drop.position_m"),
@@ -200,3 +200,122 @@ def test_overlap_pyramid_without_overlap_is_the_isolated_one() -> None:
 def test_bad_pyramid_name_is_a_model_error() -> None:
     with pytest.raises(ModelError, match="ballast.pyramid"):
         load_params(overrides={"ballast.pyramid": "cone"})
+
+
+# -- accepted ranges (dropkit.sim.ranges) ------------------------------------------------------
+def test_every_numeric_parameter_has_a_range() -> None:
+    """The range table covers every float and integer field (tuples item by item), and the
+    shipped sets lie inside it (they load)."""
+    import dataclasses
+    import typing
+
+    from dropkit.sim.params import HOU_READING, TrackParams, shipped_path
+    from dropkit.sim.ranges import RANGES
+
+    numeric = set()
+    for sec in dataclasses.fields(TrackParams):
+        cls = typing.get_type_hints(TrackParams)[sec.name]
+        for f, hint in typing.get_type_hints(cls).items():
+            if any(t in (float, int) for t in (hint, *typing.get_args(hint))):
+                numeric.add(f"{sec.name}.{f}")
+            elif typing.get_origin(hint) is tuple and typing.get_args(hint)[0] is float:
+                numeric.add(f"{sec.name}.{f}")
+    assert numeric and numeric == set(RANGES)
+    load_params(shipped_path(HOU_READING))
+
+
+@pytest.mark.parametrize(
+    ("key", "value"),
+    [
+        ("pad.stiffness_n_m", 1e300),  # RuntimeWarnings, then a nan step compliance
+        ("ballast.stiffness_n_m", 1e300),
+        ("rail.E_pa", 1e300),
+        ("wheel.mass_kg", -5.0),
+        ("wheel.mass_kg", 0.0),
+        ("sleeper.mass_kg", -1.0),
+        ("deck.mass_kg", 0.0),
+        ("drop.height_m", 0.0),
+        ("drop.height_m", -0.025),
+        ("drop.gravity_m_s2", 0.0),
+        ("mat.damping_n_s_m", -1.0),
+        ("usp.interface_mass_kg", 0.0),
+        ("site.seed", -1),  # numpy's SeedSequence refuses it with a ValueError
+        ("site.pad_stiffness_factor", [1.0, -0.5]),
+    ],
+)
+def test_absurd_values_are_refused_with_key_value_and_range(key: str, value: object) -> None:
+    """Each message names the key, the accepted range and the value given."""
+    from dropkit.sim.ranges import RANGES
+
+    with pytest.raises(ModelError) as err:
+        load_params(overrides={key: value})
+    msg = str(err.value)
+    bad = value[-1] if isinstance(value, list) else value
+    assert key in msg and str(RANGES[key]) in msg and repr(bad) in msg, msg
+    assert "\n" not in msg
+
+
+# -- extends: a file that states only its changes -----------------------------------------------
+def test_file_extending_the_shipped_set_states_only_its_changes(tmp_path: Path) -> None:
+    """`extends = "default"` + one changed key is the shipped set with that key changed; a
+    chain of files (relative paths) overlays in order; "none" makes an optional absent."""
+    f = tmp_path / "soft.toml"
+    f.write_text('extends = "default"\n[pad]\nstiffness_n_m = 3.0e7\n')
+    assert load_params(f) == load_params(overrides={"pad.stiffness_n_m": 3.0e7})
+    sub = tmp_path / "sub"
+    sub.mkdir()
+    g = sub / "heavy.toml"
+    g.write_text('extends = "../soft.toml"\n[wheel]\nmass_kg = 1200.0\n'
+                 '[ballast]\nmass_kg = 500.0\n')
+    assert load_params(g) == load_params(overrides={
+        "pad.stiffness_n_m": 3.0e7, "wheel.mass_kg": 1200.0, "ballast.mass_kg": 500.0})
+    h = tmp_path / "computed.toml"
+    h.write_text('extends = "sub/heavy.toml"\n[ballast]\nmass_kg = "none"\n')
+    assert load_params(h).ballast.mass_kg is None
+    empty = tmp_path / "same.toml"
+    empty.write_text('extends = "default"\n')
+    assert load_params(empty).params_hash() == load_params().params_hash()
+    from dropkit.sim.params import HOU_READING, shipped_path
+
+    hou = tmp_path / "hou.toml"
+    hou.write_text('extends = "hou_reading"\n')
+    assert load_params(hou) == load_params(shipped_path(HOU_READING))
+
+
+def test_extends_errors_name_the_file(tmp_path: Path) -> None:
+    a, b = tmp_path / "a.toml", tmp_path / "b.toml"
+    a.write_text('extends = "b.toml"\n')
+    b.write_text('extends = "a.toml"\n')
+    with pytest.raises(ModelError, match="extends cycle"):
+        load_params(a)
+    a.write_text('extends = "a.toml"\n')
+    with pytest.raises(ModelError, match="extends cycle"):
+        load_params(a)
+    a.write_text('extends = "missing.toml"\n')
+    with pytest.raises(ModelError, match="missing.toml: cannot read"):
+        load_params(a)
+    a.write_text("extends = 3\n")
+    with pytest.raises(ModelError, match="extends must name"):
+        load_params(a)
+    a.write_text('extends = "default"\n[pad]\nstifness_n_m = 1.0\n')
+    with pytest.raises(ModelError, match="unknown parameter.*pad.stifness_n_m"):
+        load_params(a)
+
+
+def test_a_partial_file_extending_default_round_trips_through_tomli_w(tmp_path: Path) -> None:
+    """What calibrate writes (tomli_w of the resolved table plus its overrides) loads back as
+    the same set, also when the source file extended another one by a relative path."""
+    import tomli_w
+
+    from dropkit.sim.params import _apply_overrides, read_params_table
+
+    src = tmp_path / "in" / "p.toml"
+    src.parent.mkdir()
+    (tmp_path / "in" / "base.toml").write_text('extends = "default"\n[pad]\nstiffness_n_m = 8e7\n')
+    src.write_text('extends = "base.toml"\n[sleeper]\nmass_kg = 130.0\n')
+    over = {"mat.damping_n_s_m": 2.0e4}
+    out = tmp_path / "out" / "cal.toml"
+    out.parent.mkdir()
+    out.write_text(tomli_w.dumps(_apply_overrides(read_params_table(src), over)))
+    assert load_params(out) == load_params(src, overrides=over)
+    assert load_params(out).pad.stiffness_n_m == 8e7

@@ -54,14 +54,6 @@ PAPER_MAT_DAMPING_N_S_M = 1.36e6
 PYRAMIDS = ("auto", "isolated", "overlap")
 
 
-def _positive(x: float) -> bool:
-    return x > 0.0
-
-
-def _non_negative(x: float) -> bool:
-    return x >= 0.0
-
-
 def _check(name: str, ok: bool, what: str) -> None:
     if not ok:
         raise ModelError(f"parameter {name}: {what}")
@@ -93,16 +85,14 @@ class RailParams:
         return self.mass_kg_m / self.area_m2
 
     def validate(self) -> None:
-        for f in ("E_pa", "I_m4", "mass_kg_m", "area_m2", "shear_coefficient", "length_m",
-                  "element_length_m"):
-            _check(f"rail.{f}", _positive(getattr(self, f)), "must be > 0")
-        _check("rail.poisson", -1.0 < self.poisson < 0.5, "must be in (-1, 0.5)")
+        """The checks beyond :data:`dropkit.sim.ranges.RANGES`; likewise every ``validate``."""
         _check("rail.theory", self.theory in ("timoshenko", "euler"),
                f"{self.theory!r} is not 'timoshenko' or 'euler'")
         _check("rail.boundary", self.boundary in ("clamped", "pinned"),
                f"{self.boundary!r} is not 'clamped' or 'pinned'")
         _check("rail.element_length_m", self.element_length_m <= self.length_m / 2,
-               "must be at most half the rail length")
+               f"must be at most half the rail length ({self.length_m / 2:g} m), got "
+               f"{self.element_length_m:g}")
 
 
 @dataclass(frozen=True)
@@ -112,10 +102,6 @@ class SupportParams:
     spacing_m: float
     first_m: float
 
-    def validate(self) -> None:
-        _check("supports.spacing_m", _positive(self.spacing_m), "must be > 0")
-        _check("supports.first_m", _non_negative(self.first_m), "must be >= 0")
-
 
 @dataclass(frozen=True)
 class SpringDamper:
@@ -124,19 +110,12 @@ class SpringDamper:
     stiffness_n_m: float
     damping_n_s_m: float
 
-    def validate(self, section: str) -> None:
-        _check(f"{section}.stiffness_n_m", _positive(self.stiffness_n_m), "must be > 0")
-        _check(f"{section}.damping_n_s_m", _non_negative(self.damping_n_s_m), "must be >= 0")
-
 
 @dataclass(frozen=True)
 class SleeperParams:
     """Half-sleeper (one rail) rigid mass [kg]."""
 
     mass_kg: float
-
-    def validate(self) -> None:
-        _check("sleeper.mass_kg", _positive(self.mass_kg), "must be > 0")
 
 
 @dataclass(frozen=True)
@@ -163,14 +142,6 @@ class BallastParams:
     def validate(self) -> None:
         _check("ballast.pyramid", self.pyramid in PYRAMIDS,
                f"{self.pyramid!r} is not one of {', '.join(PYRAMIDS)}")
-        for f in ("density_kg_m3", "modulus_pa", "height_m", "effective_length_m",
-                  "base_width_m"):
-            _check(f"ballast.{f}", _positive(getattr(self, f)), "must be > 0")
-        _check("ballast.angle_deg", 0.0 < self.angle_deg < 90.0, "must be in (0, 90)")
-        _check("ballast.damping_n_s_m", _non_negative(self.damping_n_s_m), "must be >= 0")
-        for f in ("mass_kg", "stiffness_n_m"):
-            v = getattr(self, f)
-            _check(f"ballast.{f}", v is None or v > 0, "must be > 0 (or absent)")
 
 
 @dataclass(frozen=True)
@@ -194,16 +165,8 @@ class MatParams:
     loss_factor_freq_hz: float | None = None
 
     def validate(self) -> None:
-        _check("mat.bedding_modulus_n_m3", _positive(self.bedding_modulus_n_m3), "must be > 0")
-        _check("mat.damping_n_s_m", _non_negative(self.damping_n_s_m), "must be >= 0")
         _check("mat.node", self.node in ("mass", "massless"),
                f"{self.node!r} is not 'mass' or 'massless'")
-        _check("mat.interface_mass_kg", _positive(self.interface_mass_kg), "must be > 0")
-        for f in ("stiffness_n_m", "area_m2", "loss_factor_freq_hz"):
-            v = getattr(self, f)
-            _check(f"mat.{f}", v is None or v > 0, "must be > 0 (or absent)")
-        _check("mat.loss_factor", self.loss_factor is None or self.loss_factor >= 0,
-               "must be >= 0 (or absent)")
         _check("mat.loss_factor_freq_hz",
                self.loss_factor is None or self.loss_factor_freq_hz is not None,
                "must be given with mat.loss_factor (the frequency the loss factor holds at)")
@@ -224,11 +187,6 @@ class UspParams:
     damping_n_s_m: float = 4.1e4
     interface_mass_kg: float = 1.0
 
-    def validate(self) -> None:
-        _check("usp.stiffness_n_m", _positive(self.stiffness_n_m), "must be > 0")
-        _check("usp.damping_n_s_m", _non_negative(self.damping_n_s_m), "must be >= 0")
-        _check("usp.interface_mass_kg", _positive(self.interface_mass_kg), "must be > 0")
-
 
 @dataclass(frozen=True)
 class DeckParams:
@@ -247,14 +205,6 @@ class DeckParams:
     bed_damping_n_s_m: float = 3.115e3
     bearing_stiffness_n_m: float = 1.0e8
     bearing_damping_n_s_m: float = 1.0e4
-
-    def validate(self) -> None:
-        _check("deck.mass_kg", _positive(self.mass_kg), "must be > 0")
-        for f in ("bed", "bearing"):
-            _check(f"deck.{f}_stiffness_n_m", _positive(getattr(self, f"{f}_stiffness_n_m")),
-                   "must be > 0")
-            _check(f"deck.{f}_damping_n_s_m",
-                   _non_negative(getattr(self, f"{f}_damping_n_s_m")), "must be >= 0")
 
 
 @dataclass(frozen=True)
@@ -284,11 +234,6 @@ class WheelParams:
     E_pa: float
     poisson: float
 
-    def validate(self) -> None:
-        for f in ("mass_kg", "radius_m", "E_pa"):
-            _check(f"wheel.{f}", _positive(getattr(self, f)), "must be > 0")
-        _check("wheel.poisson", -1.0 < self.poisson < 0.5, "must be in (-1, 0.5)")
-
 
 @dataclass(frozen=True)
 class DropParams:
@@ -297,10 +242,6 @@ class DropParams:
     height_m: float
     position_m: float
     gravity_m_s2: float
-
-    def validate(self) -> None:
-        _check("drop.height_m", _non_negative(self.height_m), "must be >= 0")
-        _check("drop.gravity_m_s2", _non_negative(self.gravity_m_s2), "must be >= 0")
 
 
 @dataclass(frozen=True)
@@ -316,14 +257,6 @@ class SiteParams:
     ballast_stiffness_factor: tuple[float, ...] = ()
     subgrade_stiffness_factor: tuple[float, ...] = ()
     mat_stiffness_factor: tuple[float, ...] = ()
-
-    def validate(self) -> None:
-        for f in dataclasses.fields(self):
-            v = getattr(self, f.name)
-            if f.name.endswith("_scatter"):
-                _check(f"site.{f.name}", 0.0 <= v <= 2.0, "must be in [0, 2]")
-            elif f.name.endswith("_factor"):
-                _check(f"site.{f.name}", all(x > 0 for x in v), "factors must be > 0")
 
 
 @dataclass(frozen=True)
@@ -352,28 +285,24 @@ class TrackParams:
     deck: DeckParams = DeckParams()
 
     def validate(self) -> None:
-        """Raise :class:`ModelError` on the first inconsistent value."""
-        self.rail.validate()
-        self.supports.validate()
-        self.pad.validate("pad")
-        self.sleeper.validate()
-        self.ballast.validate()
-        self.shear.validate("shear")
-        self.subgrade.validate("subgrade")
-        self.mat.validate()
-        self.wheel.validate()
-        self.drop.validate()
-        self.site.validate()
-        self.stack.validate()
-        self.usp.validate()
-        self.deck.validate()
+        """Raise :class:`ModelError` on the first inconsistent value: every number against its
+        accepted range (:data:`dropkit.sim.ranges.RANGES`), then the names and relations."""
         from dropkit.sim.ballast import mat_area_m2
+        from dropkit.sim.ranges import check_ranges
+
+        check_ranges(self.to_dict())
+        self.rail.validate()
+        self.ballast.validate()
+        self.mat.validate()
+        self.stack.validate()
 
         mat_area_m2(self.mat, self.ballast, spacing_m=self.supports.spacing_m)  # at most bounded
         _check("drop.position_m", 0.0 < self.drop.position_m < self.rail.length_m,
-               f"must lie on the rail (0, {self.rail.length_m})")
+               f"must lie on the rail (0, {self.rail.length_m:g}) m, got "
+               f"{self.drop.position_m:g}")
         _check("supports.first_m", self.supports.first_m < self.rail.length_m,
-               "must lie on the rail")
+               f"must lie on the rail [0, {self.rail.length_m:g}) m, got "
+               f"{self.supports.first_m:g}")
 
     def to_dict(self) -> dict[str, dict[str, Any]]:
         """Nested plain dict (tuples as lists; absent optionals as None)."""
@@ -507,6 +436,54 @@ def _apply_overrides(raw: dict[str, Any], overrides: Mapping[str, Any]) -> dict[
     return out
 
 
+#: ``extends = NAME`` names that mean a shipped set; any other value is a path relative to the
+#: file that states it
+SHIPPED_BASES = {"default": SHIPPED_PARAMS, "paper_table1": SHIPPED_PARAMS,
+                 "hou_reading": HOU_READING}
+
+
+def read_params_table(path: str | Path | None = None) -> dict[str, Any]:
+    """The raw table (TOML sections) of a parameter file, its ``extends`` chain resolved.
+
+    A top-level ``extends = "default"`` (a name in :data:`SHIPPED_BASES`, or the path of
+    another parameter file relative to this one) makes the file a list of changes: the result
+    is the base's table with the file's sections overlaid key by key (a key set to ``"none"``
+    makes an optional value of the base absent again). A base may extend another; a cycle is a
+    :class:`ModelError`. ``path`` None: the shipped set.
+    """
+    return _read_table(shipped_path() if path is None else Path(path), ())
+
+
+def _read_table(path: Path, chain: tuple[Path, ...]) -> dict[str, Any]:
+    """:func:`read_params_table` of ``path`` reached through the files in ``chain``."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ModelError(f"{path}: cannot read parameter file ({exc.strerror})") from None
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ModelError(f"{path}: not valid TOML ({exc})") from None
+    if "extends" not in raw:
+        return raw
+    name = raw.pop("extends")
+    if not isinstance(name, str) or not name.strip():
+        raise ModelError(f"{path}: extends must name a shipped set ({', '.join(SHIPPED_BASES)})"
+                         f" or a parameter file, got {name!r}")
+    base = (shipped_path(SHIPPED_BASES[name]) if name in SHIPPED_BASES
+            else path.parent / name)
+    seen = (*chain, path.resolve())
+    if base.resolve() in seen:
+        loop = " -> ".join(str(p) for p in (*seen, base.resolve()))
+        raise ModelError(f"{path}: extends cycle {loop}")
+    merged = _read_table(base, seen)
+    for section, table in raw.items():
+        below = merged.get(section)
+        merged[section] = ({**below, **table} if isinstance(below, Mapping)
+                           and isinstance(table, Mapping) else table)
+    return merged
+
+
 def load_params(path: str | Path | None = None, *,
                 overrides: Mapping[str, Any] | None = None) -> TrackParams:
     """Load a parameter set (TOML) and apply overrides.
@@ -516,8 +493,10 @@ def load_params(path: str | Path | None = None, *,
     path : str or Path, optional
         A TOML parameter file with the sections of :class:`TrackParams`. None: the shipped set
         (Hou et al. Table 1 + dropkit choices, ``dropkit/sim/data/paper_table1.toml``). A file
-        must give every key that has no default; absent optional keys (``ballast.mass_kg``, …)
-        mean "computed".
+        gives every key that has no default, or states ``extends = "default"`` (or a shipped
+        set's name, or the path of another file relative to it) and only the keys it changes
+        (:func:`read_params_table`); absent optional keys (``ballast.mass_kg``, …) mean
+        "computed".
     overrides : mapping, optional
         ``{"section.key": value}``; string values are parsed as TOML values when possible.
 
@@ -531,19 +510,8 @@ def load_params(path: str | Path | None = None, *,
     ModelError
         Unreadable file, unknown section or key, wrong type, or a physically invalid value.
     """
-    if path is None:
-        text = resources.files("dropkit.sim").joinpath("data", SHIPPED_PARAMS).read_text("utf-8")
-        source = SHIPPED_PARAMS
-    else:
-        try:
-            text = Path(path).read_text(encoding="utf-8")
-        except OSError as exc:
-            raise ModelError(f"{path}: cannot read parameter file ({exc.strerror})") from None
-        source = str(path)
-    try:
-        raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ModelError(f"{source}: not valid TOML ({exc})") from None
+    source = SHIPPED_PARAMS if path is None else str(path)
+    raw = read_params_table(path)
     if overrides:
         raw = _apply_overrides(raw, overrides)
     return _build(raw, source)
