@@ -154,3 +154,18 @@ def rigid_impact(contact: HertzContact, *, mass_kg: float, speed_m_s: float) -> 
         peak_force_n=k * d_max**1.5,
         contact_time_s=float(2.0 * HERTZ_TIME_INTEGRAL * d_max / speed_m_s),
     )
+
+
+def linearised_frequency_rad_s(contact: HertzContact, *, mass_kg: float,
+                               speed_m_s: float) -> float:
+    """The Hertz contact's own linearised angular frequency ω_c = √(k_lin / m), rad/s.
+
+    k_lin = dF/dδ = 1.5 k_H √δ_max is the tangent stiffness at the compression δ_max of the
+    rigid impact of ``mass_kg`` at ``speed_m_s`` (:func:`rigid_impact`: the stiffest the contact
+    gets when the rail does not yield, so an upper bound for a drop onto a track). The rigid
+    impact lasts t_c = 2 I δ_max / v (:class:`RigidImpact`) with δ_max^(5/2) = 5 m v²/(4 k_H), so
+    t_c ω_c = I √7.5 ≈ 4.03 for any m, v and k_H: a step h with h ω_c <= 0.1 puts >= 40 steps
+    into the contact.
+    """
+    d_max = rigid_impact(contact, mass_kg=mass_kg, speed_m_s=speed_m_s).max_compression_m
+    return math.sqrt(1.5 * contact.k_n_m15 * math.sqrt(d_max) / mass_kg)

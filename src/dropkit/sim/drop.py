@@ -29,8 +29,9 @@ import numpy as np
 
 from dropkit.errors import ModelError
 from dropkit.recording import Channel, Recording
-from dropkit.sim.contact import HertzContact
+from dropkit.sim.contact import HertzContact, linearised_frequency_rad_s
 from dropkit.sim.daq import acquire, decimation_factor, design_antialias
+from dropkit.sim.energy import EnergyBalance, energy_balance
 from dropkit.sim.impacts import (  # noqa: F401  (contact_episodes: public here too)
     MIN_FLIGHT_M,
     Impact,
@@ -64,8 +65,19 @@ from dropkit.sim.reduction import (  # noqa: F401  (re-exported: public here too
 from dropkit.sim.track import TrackModel
 
 #: internal steps per output sample (dt = 1/(5 fs_out) = 2e-5 s at 10 kHz: converged to
-#: 0.03 % in peak force against dt = 1e-5 and 5e-6 s, tests/test_sim_drop.py)
+#: 0.03 % in peak force against dt = 1e-5 and 5e-6 s, tests/test_sim_drop.py), at least
 DEFAULT_OVERSAMPLING = 5
+#: the internal step h keeps h ω_c at most this, ω_c the Hertz contact's own linearised
+#: frequency (:func:`dropkit.sim.contact.linearised_frequency_rad_s`; >= 40 steps per contact).
+#: dropkit choice from the energy residual of the scheme, measured ≈ 0.09 (h ω_c)² of m g h
+#: for 10–1200 kg wheels (docs/model.md): 1e-3 here, a tenth of the 1 % check
+#: (:data:`dropkit.sim.energy.ENERGY_TOLERANCE`). The default 600 and 1200 kg wheels have
+#: h ω_c = 0.045 and 0.034 at 2e-5 s: the default step stands
+CONTACT_STEP_OMEGA = 0.1
+#: most internal steps one drop may take: its histories and responses hold ≈ 300 B per step
+#: (measured: 1.8 GB peak at 5.2e6 steps, 0.3 GB at 6.5e4), so ≈ 1.2 GB (dropkit choice for a
+#: machine that runs several drops at once); 80 s of record at the default 2e-5 s step
+MAX_INTERNAL_STEPS = 4_000_000
 #: complex modes above this fraction of the internal rate go to the static residual (they
 #: cannot be resolved on the grid; with the defaults none is dropped: the highest is ≈ 20 kHz)
 MODE_CUTOFF_FRACTION = 0.4
@@ -200,6 +212,8 @@ class DropSimulation:
         ``record_s`` (outputs, DAQ, impacts), s.
     history : ContactHistory
         The contact loop on the internal grid (positive down), for diagnostics.
+    energy : EnergyBalance
+        The drop's energy balance (:mod:`dropkit.sim.energy`), checked within 1 %.
     """
 
     recording: Recording
@@ -215,6 +229,7 @@ class DropSimulation:
     n_modes: int
     dt_s: float
     history: ContactHistory = field(repr=False)
+    energy: EnergyBalance
     timings_s: dict[str, float] = field(default_factory=dict)
     peak_base_force_n: float = 0.0
     first_rise_mm: float = math.nan
@@ -252,6 +267,7 @@ class DropSimulation:
             "pre_trigger_s": meta["pre_trigger_s"],
             "runtime_s": self.runtime_s,
             "timings_s": self.timings_s,
+            "energy": self.energy.to_dict(),
         }
 
 
@@ -315,7 +331,9 @@ def simulate_drop(
     n_shifts, krylov_depth : int
         Krylov basis size controls.
     dt_s : float, optional
-        Internal step, s; default 1/(5 fs_out). 1/(dt fs_out) must be an integer.
+        Internal step, s; default 1/(N fs_out) with N the least integer >= 5 that keeps
+        h ω_c <= :data:`CONTACT_STEP_OMEGA` (ω_c the Hertz contact's own linearised
+        frequency). 1/(dt fs_out) must be an integer.
     start : {"contact", "release"}
         Start the integration at the first touch with √(2 g h), or at the release.
     section : str, optional
@@ -357,12 +375,30 @@ def _simulate_drop(
     elif not isinstance(params, TrackParams):
         raise ModelError(f"params must be TrackParams or a TOML file path, not "
                          f"{type(params).__name__}")
-    if not (duration_s > pre_trigger_s >= 0):
-        raise ModelError("need duration_s > pre_trigger_s >= 0")
-    dt = 1.0 / (DEFAULT_OVERSAMPLING * fs_out_hz) if dt_s is None else float(dt_s)
-    factor = decimation_factor(fs_in_hz=1.0 / dt, fs_out_hz=fs_out_hz)
+    if not (math.isfinite(duration_s) and duration_s > pre_trigger_s >= 0):
+        raise ModelError(f"need 0 <= pre_trigger_s < duration_s < inf, got pre_trigger_s = "
+                         f"{pre_trigger_s!r} s, duration_s = {duration_s!r} s")
+    if not (math.isfinite(fs_out_hz) and fs_out_hz > 0):
+        raise ModelError(f"fs_out_hz must be finite and > 0, got {fs_out_hz!r}")
     if params.drop.gravity_m_s2 <= 0 or params.drop.height_m <= 0:
         raise ModelError("a drop needs gravity > 0 and a drop height > 0")
+    contact = hertz_for(params)
+    wheel = WheelDrop(params.wheel.mass_kg, params.drop.height_m, params.drop.gravity_m_s2)
+    omega_c = linearised_frequency_rad_s(contact, mass_kg=wheel.mass_kg,
+                                         speed_m_s=wheel.impact_speed_m_s)
+    over = (max(DEFAULT_OVERSAMPLING, math.ceil(omega_c / (CONTACT_STEP_OMEGA * fs_out_hz)))
+            if dt_s is None else 0)
+    dt = 1.0 / (over * fs_out_hz) if over else float(dt_s)
+    factor = decimation_factor(fs_in_hz=1.0 / dt, fs_out_hz=fs_out_hz)
+    n_steps = (duration_s + (wheel.fall_time_s if start == "release" else 0.0)) / dt
+    if n_steps > MAX_INTERNAL_STEPS:
+        why = (f"; the step resolves the Hertz contact of the {wheel.mass_kg:g} kg wheel "
+               f"(h ω_c <= {CONTACT_STEP_OMEGA:g}, ω_c = {omega_c:.3g} rad/s)"
+               if over > DEFAULT_OVERSAMPLING else "")
+        raise ModelError(
+            f"duration_s = {duration_s:g} s needs {n_steps:.3g} internal steps of {dt:.3g} s, "
+            f"more than the {MAX_INTERNAL_STEPS:.3g} a drop may take (memory of the outputs, "
+            f"≈ 300 B per step): at most {MAX_INTERNAL_STEPS * dt:.3g} s at this step{why}")
     timings = {"build_s": 0.0, "reduce_s": 0.0, "modes_s": 0.0}  # stay 0 on a cache hit
     cutoff_hz = MODE_CUTOFF_FRACTION / dt
     layers = resolve_layers(params, mat)
@@ -385,8 +421,6 @@ def _simulate_drop(
                         mode_cutoff_hz=cutoff_hz)
     cached = REDUCTION_CACHE.get_or_make(key, reduced_track)
     track, outputs = cached.track, cached.outputs
-    contact = hertz_for(params)
-    wheel = WheelDrop(params.wheel.mass_kg, params.drop.height_m, params.drop.gravity_m_s2)
 
     # internal grid: record sample 0 sits n_pre internal steps before the first touch
     filt = design_antialias(fs_in_hz=1.0 / dt, fs_out_hz=fs_out_hz)
@@ -406,6 +440,8 @@ def _simulate_drop(
         i_touch = n_fall  # last step before the touch
     else:
         raise ModelError(f"start must be 'contact' or 'release', got {start!r}")
+    energy = energy_balance(hist, contact, wheel)
+    energy.check(dt_s=dt)
     timings["solve_s"] = time.perf_counter() - t2
     t3 = time.perf_counter()
 
@@ -509,4 +545,5 @@ def _simulate_drop(
         timings_s=timings,
         peak_base_force_n=float(np.max(rec.signal("base_force", quantity=None))),
         first_rise_mm=rise,
+        energy=energy,
     )
