@@ -119,3 +119,73 @@ def test_deck_stack_and_il_of_the_base_force(tmp_path) -> None:
     assert {"rail", "sleeper", "ballast", "base_force", "wheel_force"} <= set(pos)
     base, rail = (np.array(pos[k]["il_db"], dtype=float) for k in ("base_force", "rail"))
     assert np.all(np.isfinite(base)) and np.max(np.abs(base - rail)) > 1.0
+
+
+def _one_line_error(args: list[str], cwd=None) -> str:
+    """`dropkit simulate --no-store ARGS` in a subprocess (``cwd`` given) or through CliRunner:
+    exit 1, one line, no traceback; returns that line."""
+    if cwd is not None:
+        proc = subprocess.run([sys.executable, "-m", "dropkit", "simulate", "--no-store",
+                               *args], capture_output=True, text=True, cwd=cwd, timeout=300)
+        code, out = proc.returncode, proc.stderr
+    else:
+        res = CliRunner().invoke(app, ["simulate", "--no-store", *args])
+        code, out = res.exit_code, res.output
+        assert res.exception is None or isinstance(res.exception, SystemExit), res.exception
+    assert code == 1, out
+    assert "Traceback" not in out
+    assert out.strip().count("\n") == 0, out
+    return out
+
+
+def test_absurd_durations_are_one_line_errors(tmp_path) -> None:
+    """--duration 1e6 (a 373 GiB allocation) and inf (OverflowError) printed tracebacks; now
+    each is refused in one line naming the value and the limit (4e6 internal steps, 80 s at
+    the default 2e-5 s step); nan, 0 and a duration below the pre-trigger likewise."""
+    err = _one_line_error(["--duration", "1e6"], tmp_path)
+    assert "duration_s = 1e+06 s" in err and "4e+06" in err and "at most 80 s" in err
+    err = _one_line_error(["--duration", "inf"])
+    assert "duration_s = inf" in err and "< inf" in err
+    for bad in ("nan", "0", "-1", "0.05"):
+        assert "duration_s" in _one_line_error(["--duration", bad])
+
+
+def test_absurd_parameters_are_one_line_errors(tmp_path) -> None:
+    """A 1e300 stiffness (RuntimeWarnings, then "non-positive step compliance nan"), a
+    non-positive drop height and negative masses: one line with key, value and range."""
+    for i, (kv, rng) in enumerate((
+            ("pad.stiffness_n_m=1e300", "[0.001, 1e+18] N/m"),
+            ("drop.height_m=0", "(0, 10] m"), ("drop.height_m=-0.025", "(0, 10] m"),
+            ("sleeper.mass_kg=-125", "[1e-06, 1e+08] kg"),
+            ("wheel.mass_kg=-600", "[1e-06, 1e+06] kg"))):
+        err = _one_line_error(["--set", kv], tmp_path if i == 0 else None)
+        key, value = kv.split("=")
+        assert key in err and rng in err and f"got {float(value)!r}" in err, err
+
+
+def test_light_wheel_is_simulated_on_its_own_step_and_conserves_energy() -> None:
+    """--set wheel.mass_kg=0.1 bounced to 25.6, 27.3, 28.1 mm after a 25 mm drop (energy
+    gained, exit 0): now the step resolves its contact, the --json balance closes within
+    0.2 % and no flight reaches the drop height; a 1 g wheel over the default record is
+    refused (exit 1, one line)."""
+    res = CliRunner().invoke(app, ["simulate", "--no-store", "--no-mat", "--json", "--set",
+                                   "wheel.mass_kg=0.1", "--duration", "0.5"])
+    assert res.exit_code == 0, res.output
+    d = json.loads(res.stdout)
+    assert d["energy"]["relative_error"] < 2e-3 and d["energy"]["tolerance"] == 0.01
+    assert d["dt_s"] < 2e-6 and max(d["flights_mm"]) <= 25.0
+    light = CliRunner().invoke(app, ["simulate", "--no-store", "--no-mat", "--set",
+                                     "wheel.mass_kg=0.001"])
+    assert light.exit_code == 1 and "internal steps" in light.output
+
+
+def test_params_file_extending_the_shipped_set(tmp_path) -> None:
+    """A file with `extends = "default"` and one changed key runs (it was refused: "missing
+    parameter rail.E_pa") and gives the parameter hash of the same --set."""
+    f = tmp_path / "soft_pad.toml"
+    f.write_text('extends = "default"\n\n[pad]\nstiffness_n_m = 3.0e7\n')
+    a = CliRunner().invoke(app, ["simulate", "--no-store", "--json", "--params", str(f), *FAST])
+    assert a.exit_code == 0, a.output
+    b = CliRunner().invoke(app, ["simulate", "--no-store", "--json", "--set",
+                                 "pad.stiffness_n_m=3.0e7", *FAST])
+    assert json.loads(a.stdout)["params_hash"] == json.loads(b.stdout)["params_hash"]
