@@ -302,20 +302,21 @@ def test_extends_errors_name_the_file(tmp_path: Path) -> None:
         load_params(a)
 
 
-def test_a_partial_file_extending_default_round_trips_through_tomli_w(tmp_path: Path) -> None:
-    """What calibrate writes (tomli_w of the resolved table plus its overrides) loads back as
-    the same set, also when the source file extended another one by a relative path."""
-    import tomli_w
+def test_calibrate_writes_a_standalone_file_from_an_extending_one(tmp_path: Path) -> None:
+    """calibrate's written files (tomli_w of the source's table plus the fitted values) load
+    elsewhere as the calibrated set, also when the source extends another file by a relative
+    path (the written table has the chain resolved)."""
+    from types import SimpleNamespace
 
-    from dropkit.sim.params import _apply_overrides, read_params_table
+    from dropkit.studies.calibrate import write_calibrated_params
 
-    src = tmp_path / "in" / "p.toml"
-    src.parent.mkdir()
+    (tmp_path / "in").mkdir()
     (tmp_path / "in" / "base.toml").write_text('extends = "default"\n[pad]\nstiffness_n_m = 8e7\n')
+    src = tmp_path / "in" / "p.toml"
     src.write_text('extends = "base.toml"\n[sleeper]\nmass_kg = 130.0\n')
-    over = {"mat.damping_n_s_m": 2.0e4}
-    out = tmp_path / "out" / "cal.toml"
-    out.parent.mkdir()
-    out.write_text(tomli_w.dumps(_apply_overrides(read_params_table(src), over)))
-    assert load_params(out) == load_params(src, overrides=over)
-    assert load_params(out).pad.stiffness_n_m == 8e7
+    fitted = {"subgrade.stiffness_n_m": 9.0e7}
+    result = SimpleNamespace(values=fitted, fixed={}, to_dict=lambda: {})
+    paths = write_calibrated_params(result, tmp_path / "out" / "cal.toml", params_path=str(src),
+                                    header={})
+    for path in paths:
+        assert load_params(path) == load_params(src, overrides=fitted)

@@ -17,11 +17,9 @@ import math
 import os
 import re
 import time
-import tomllib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -493,13 +491,9 @@ def calibrate_store(store: Any, spec: CalibrationSpec, *, reference: str | None 
 
 
 def _source_raw(params_path: str | None) -> dict[str, Any]:
-    from dropkit.sim.params import SHIPPED_PARAMS
+    from dropkit.sim.params import read_params_table
 
-    if params_path is None:
-        text = resources.files("dropkit.sim").joinpath("data", SHIPPED_PARAMS).read_text("utf-8")
-    else:
-        text = Path(params_path).read_text(encoding="utf-8")
-    return tomllib.loads(text)
+    return read_params_table(params_path)  # its `extends` resolved: the output stands alone
 
 
 def _comment(key: str, value: Any) -> list[str]:
