@@ -279,6 +279,10 @@ def test_bad_inputs_raise() -> None:
         track_response(ss, np.ones(5), dt_s=1e-5, quantity="displacement")
     with pytest.raises(ModelError):
         WheelDrop(-1.0, 0.025, G)
+    for dt, dur in ((1e-5, math.inf), (math.nan, 1e-3), (1e-5, -1.0)):  # no OverflowError
+        with pytest.raises(ModelError, match="must be finite and > 0"):
+            integrate_contact(ss, HertzContact(K_H), WheelDrop(600.0, 0.025, G), dt_s=dt,
+                              duration_s=dur)
 
 
 def test_compiled_contact_kernel_equals_the_interpreted_one(monkeypatch) -> None:  # noqa: ANN001

@@ -513,8 +513,9 @@ def integrate_contact(
     -------
     ContactHistory
     """
-    if not (dt_s > 0 and duration_s > 0):
-        raise ModelError("dt_s and duration_s must be > 0")
+    if not (0 < dt_s < math.inf and 0 < duration_s < math.inf):
+        raise ModelError(f"dt_s and duration_s must be finite and > 0, got dt_s = {dt_s!r} s, "
+                         f"duration_s = {duration_s!r} s")
     n = int(round(duration_s / dt_s))
     h = dt_s
     lam = track.eigvals
