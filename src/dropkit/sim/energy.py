@@ -84,7 +84,10 @@ class EnergyBalance:
 
 def energy_balance(hist: ContactHistory, contact: HertzContact, wheel: WheelDrop
                    ) -> EnergyBalance:
-    """The energy balance of the contact loop's history ``hist`` (module docstring)."""
+    """The energy balance of the contact loop's history ``hist`` (module docstring); the drop
+    height must be > 0 (the balance is relative to m g h)."""
+    if not wheel.drop_height_m > 0:
+        raise ModelError(f"energy balance: needs a drop height > 0 m, got {wheel.drop_height_m}")
     m, g = wheel.mass_kg, wheel.gravity_m_s2
     f, z, v, u = hist.force_n, hist.wheel_disp_m, hist.wheel_vel_m_s, hist.contact_disp_m
     delta = np.maximum(z - u, 0.0)

@@ -7,9 +7,10 @@ tuples are checked item by item, and absent optionals (None) are not checked.
 The ranges are dropkit choices, wide on purpose: they admit every real track and the limits the
 analytical checks use (a rail of E = 1e18 Pa as rigid, a shear spring of 1e-3 N/m as absent),
 and refuse what is negative, zero where the model divides by it, or so large that the reduced
-matrices lose all their digits in double precision (a stiffness of 1e300 N/m gives inf/nan in
-the first Cholesky factor). A stiffness up to 1e18 N/m against the rail's local ≈ 1e8 N/m is
-ten decades of rigidity and still leaves six digits of the 16.
+matrices lose all their digits in double precision (a stiffness of 1e300 N/m overflows them:
+RuntimeWarnings, then a nan step compliance or a singular Krylov shift). A stiffness up to
+1e18 N/m against the rail's local ≈ 1e8 N/m is ten decades of rigidity and still leaves six
+digits of the 16.
 """
 
 from __future__ import annotations
@@ -71,10 +72,10 @@ RANGES: dict[str, Range] = {
     "rail.area_m2": _pos(1.0, "m^2"),
     "rail.poisson": POISSON,
     "rail.shear_coefficient": _pos(1.0, ""),
-    "rail.length_m": Range(0.1, 1e4, "m"),
+    "rail.length_m": Range(0.1, 1e3, "m"),
     "rail.element_length_m": LENGTH,
     "supports.spacing_m": LENGTH,
-    "supports.first_m": Range(0.0, 1e4, "m"),
+    "supports.first_m": Range(0.0, 1e3, "m"),
     **{f"{s}.stiffness_n_m": STIFFNESS for s in ("pad", "shear", "subgrade", "usp")},
     **{f"{s}.damping_n_s_m": DAMPING for s in ("pad", "shear", "subgrade", "usp")},
     "sleeper.mass_kg": MASS,
@@ -106,7 +107,7 @@ RANGES: dict[str, Range] = {
     "wheel.E_pa": MODULUS,
     "wheel.poisson": POISSON,
     "drop.height_m": _pos(10.0, "m"),
-    "drop.position_m": Range(0.0, 1e4, "m", lo_open=True),
+    "drop.position_m": Range(0.0, 1e3, "m", lo_open=True),
     "drop.gravity_m_s2": _pos(100.0, "m/s^2"),
     **{f"site.{s}_stiffness_scatter": SCATTER for s in ("pad", "ballast", "subgrade", "mat")},
     **{f"site.{s}_stiffness_factor": FACTOR for s in ("pad", "ballast", "subgrade", "mat")},
