@@ -90,7 +90,8 @@ class _Layout:
 def _distances(freq_hz: Sequence[float] | np.ndarray) -> np.ndarray:
     f = np.asarray(freq_hz, dtype=np.float64)
     if f.ndim != 1 or f.size < 2 or not np.all(np.isfinite(f)) or np.any(f <= 0):
-        raise CalibrationError(f"band centres must be ≥ 2 finite frequencies > 0 Hz, got {f!r}")
+        raise CalibrationError(f"band centres must be ≥ 2 finite frequencies > 0 Hz, got "
+                               f"{f.size} with min {np.min(f, initial=np.inf):g} Hz")
     x = np.log2(f)
     return np.abs(x[:, None] - x[None, :])
 
@@ -324,8 +325,7 @@ class Discrepancy:
         mean, cov = solve_a.T @ lay.y, k_aa - k_oa.T @ solve_a
         if offsets:
             h = lay.basis
-            rows_seen = np.flatnonzero(np.bincount(np.repeat(np.arange(lay.n_rows), nb)
-                                                   [lay.observed], minlength=lay.n_rows))
+            rows_seen = np.unique(np.repeat(np.arange(lay.n_rows), nb)[lay.observed])
             h_at = (np.repeat(np.arange(lay.n_rows), na)[:, None] == rows_seen).astype(float)
             kh = linalg.cho_solve(factor, h)
             a = linalg.cho_factor(h.T @ kh)
