@@ -142,8 +142,13 @@ def _correlation(dist_oct: np.ndarray, n_rows: int, ell_oct: float, rho: float,
     """``C ⊗ R``, ``C ⊗ ∂R/∂ln ℓ`` and ``∂C/∂ρ ⊗ R`` over all rows × bands."""
     band = np.exp(-dist_oct / ell_oct)
     rows = (1.0 - rho) * np.eye(n_rows) + rho
-    return (np.kron(rows, band), np.kron(rows, band * dist_oct / ell_oct),
-            np.kron(np.ones((n_rows, n_rows)) - np.eye(n_rows), band))
+    n = n_rows * band.shape[0]
+
+    def kron(a: np.ndarray, b: np.ndarray) -> np.ndarray:  # np.kron without its overhead
+        return (a[:, None, :, None] * b[None, :, None, :]).reshape(n, n)
+
+    return (kron(rows, band), kron(rows, band * dist_oct / ell_oct),
+            kron(np.ones((n_rows, n_rows)) - np.eye(n_rows), band))
 
 
 def _restricted(cov: np.ndarray, lay: _Layout) -> tuple[float, np.ndarray, np.ndarray]:
@@ -170,13 +175,17 @@ def _loglik(theta: np.ndarray, lay: _Layout) -> tuple[float, np.ndarray]:
     """Log marginal likelihood at ``(ln σ_d, ln ℓ, logit ρ)`` and its gradient (R&W eq. (5.9))."""
     sigma2 = math.exp(2.0 * theta[0])
     rho, drho = _rho(theta[2], lay.n_rows)
-    obs = lay.observed
-    corr, d_ell, d_rho = (m[np.ix_(obs, obs)]
+    corr, d_ell, d_rho = (_observed(m, lay)
                           for m in _correlation(lay.dist_oct, lay.n_rows, math.exp(theta[1]), rho))
     ll, alpha, p = _restricted(sigma2 * corr + np.diag(lay.noise_var), lay)
     grad = np.array([0.5 * (alpha @ dk @ alpha - np.sum(p * dk))
                      for dk in (2.0 * sigma2 * corr, sigma2 * d_ell, sigma2 * drho * d_rho)])
     return ll, grad
+
+
+def _observed(matrix: np.ndarray, lay: _Layout) -> np.ndarray:
+    """The rows and columns of the observed values."""
+    return matrix if lay.observed.all() else matrix[np.ix_(lay.observed, lay.observed)]
 
 
 def _bounds(n_rows: int) -> list[tuple[float, float]]:
@@ -473,7 +482,7 @@ def _total(lay: _Layout, sigma_db: float, ell_oct: float | None, rho: float | No
     cov = np.diag(lay.noise_var)
     if sigma_db > 0 and ell_oct is not None:
         corr = _correlation(lay.dist_oct, lay.n_rows, ell_oct, rho or 0.0)[0]
-        cov = cov + sigma_db ** 2 * corr[np.ix_(lay.observed, lay.observed)]
+        cov = cov + sigma_db ** 2 * _observed(corr, lay)
     return cov
 
 
