@@ -82,9 +82,10 @@ def test_recovers_a_discrepancy_of_its_own_class() -> None:
 
 @pytest.mark.parametrize("offsets", [False, True])
 def test_pure_noise_shrinks_to_the_noise_floor(offsets: bool) -> None:
-    """σ_d = 0, se 0.05–0.07 dB: the reported σ_d ≤ 0.3 dB in ≥ 95 % of 100 draws (the issue's
-    "≤ 0.3 dB on model-exact campaigns"), and most draws report exactly 0 (the test against
-    σ_d = 0 is at 2.5 % with ℓ, ρ known; larger here, since they are not: at least 80 %)."""
+    """σ_d = 0, se 0.05–0.07 dB: the reported σ_d ≤ 0.3 dB in ≥ 95 % of 100 draws (the
+    calibration's goal "≤ 0.3 dB on model-exact campaigns"), and most draws report exactly 0
+    (the test against σ_d = 0 is at 2.5 % with ℓ, ρ known; larger here, since they are not:
+    at least 80 %)."""
     reported = []
     for seed in range(100):
         rng = np.random.default_rng(1000 + seed)
