@@ -55,6 +55,7 @@ nav:
       - The store from SQL and pandas: open-store.md
       - Calibration: calibrate.md
       - Studies: studies.md
+  - Extending dropkit: extending.md
   - Model: model.md
   - Verification: verification.md
   - Benchmarks:
