@@ -266,20 +266,43 @@ def test_read_ahead_never_outruns_a_bad_chunk(tmp_path, monkeypatch, ahead):
             assert res.n_chunks == len(chunks) - 1 and n == 16 - 16 // len(chunks)
 
 
-@pytest.mark.parametrize("usize_change", [+1, -1, 1 << 33], ids=["plus1", "minus1", "8GiB"])
-def test_wrong_chunk_uncompressed_size_is_not_trusted(good, tmp_path, monkeypatch,
-                                                      usize_change):
-    """A damaged `uncompressed_size` in a chunk header: the zstd frame states its own size,
-    which wins; no buffer of the header's size is claimed — 8 GiB here would exhaust the
-    machine."""
-    monkeypatch.setattr(mcap_scan, "LARGE_CHUNK_BYTES", 0)  # inflated on the worker
-    path, rec = good
-    data = bytearray(path.read_bytes())
+def _with_chunk_usize(src: Path, dst: Path, change: int) -> tuple[Path, int]:
+    """``src`` with the first chunk header's `uncompressed_size` changed by ``change``;
+    (the new file, the stated size it had)."""
+    data = bytearray(src.read_bytes())
     _, c1, _ = next(r for r in _records(bytes(data)) if r[0] == 0x06)
     usize_at = c1 + 9 + 16  # record header, then start and end times (u64 each)
     (usize,) = struct.unpack_from("<Q", data, usize_at)
-    struct.pack_into("<Q", data, usize_at, usize + usize_change)
-    p = tmp_path / "usize.mcap"
-    p.write_bytes(bytes(data))
+    struct.pack_into("<Q", data, usize_at, usize + change)
+    dst.write_bytes(bytes(data))
+    return dst, usize
+
+
+@pytest.mark.parametrize("usize_change", [+1, 1 << 33], ids=["plus1", "8GiB"])
+def test_wrong_chunk_uncompressed_size_is_not_trusted(good, tmp_path, monkeypatch,
+                                                      usize_change):
+    """A damaged `uncompressed_size` in a chunk header that states more than the records: the
+    zstd frame states its own size, which wins; no buffer of the header's size is claimed —
+    8 GiB here would exhaust the machine."""
+    monkeypatch.setattr(mcap_scan, "LARGE_CHUNK_BYTES", 0)  # inflated on the worker
+    path, rec = good
+    p, _ = _with_chunk_usize(path, tmp_path / "usize.mcap", usize_change)
     got = reader.read(p)
     np.testing.assert_array_equal(got.data, rec.data)
+
+
+def test_chunk_inflating_past_its_stated_size_is_damaged(good, tmp_path):
+    """A chunk header that states one byte less than its zstd frame: the chunk is skipped as
+    damaged before it is inflated (the frame's stated size is more than may come), the
+    reason names both sizes, and the chunks after it are read."""
+    path, rec = good
+    p, usize = _with_chunk_usize(path, tmp_path / "usize.mcap", -1)
+    with pytest.warns(reader.McapSalvageWarning):
+        got = reader.read(p)
+    assert "damaged_chunks" in got.flags
+    (entry,) = got.meta["damaged_chunks"]
+    assert entry["chunk"] == 1
+    assert f"zstd frame states {usize} B, more than the {usize - 1} B" in entry["reason"]
+    k = rec.n_samples - got.n_samples
+    assert 0 < k < rec.n_samples // 2
+    np.testing.assert_array_equal(got.data, rec.data[:, k:])

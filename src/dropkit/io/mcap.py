@@ -23,8 +23,9 @@ Faulty input is read as far as it is sound, flagged, described in ``meta`` and w
 (:class:`McapSalvageWarning`); ``strict=True`` refuses it (:mod:`dropkit.io.mcap_faults` lists
 the flags): a truncated file (power loss while logging) is salvaged up to the last complete
 chunk or message (``"salvaged"``); a damaged chunk (CRC mismatch, unknown compression, data that
-does not inflate) is skipped and reading goes on after it (``"damaged_chunks"``); a message that
-does not decode (a cut-off first message, a garbled one) is skipped and counted per topic
+does not inflate or inflates to more than its header states or ``max_chunk_bytes`` allows) is
+skipped and reading goes on after it (``"damaged_chunks"``); a message that does not decode (a
+cut-off first message, a garbled one) is skipped and counted per topic
 (``"undecodable_messages"``), and a topic none of whose first messages decode
 (:data:`~dropkit.io.mcap_faults.FIRST_MESSAGE_ATTEMPTS`) is skipped whole
 (``meta["skipped_topics"]``). Their samples are missing: a NaN gap (``"gaps"``) where later
@@ -50,7 +51,7 @@ from dropkit.io import mcap_faults as faults
 from dropkit.io import mcap_fields as mf
 from dropkit.io import mcap_timeline as tl
 from dropkit.io.mcap_faults import McapSalvageWarning
-from dropkit.io.mcap_scan import NotMcapError, ScanResult, has_magic, scan
+from dropkit.io.mcap_scan import NotMcapError, ScanResult, has_magic, max_chunk_bytes_from_env, scan
 from dropkit.io.naming import infer_position, uniquify
 from dropkit.recording import POSITIONS, Channel, Recording
 from dropkit.units import SI_QUANTITY, to_si
@@ -135,7 +136,8 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
          channel_map: Mapping[str, str] | None = None, fields: Mapping[str, str] | None = None,
          strict: bool = False, topics: Sequence[str] | None = None, axis: str = "z",
          dtype: str | None = None, align: str = "intersection", validate_crcs: bool = True,
-         max_gap_s: float | None = None, **_other_hints: Any) -> Recording:
+         max_gap_s: float | None = None, max_chunk_bytes: int | None = None,
+         **_other_hints: Any) -> Recording:
     """Read an MCAP log into a :class:`~dropkit.recording.Recording` (SI units).
 
     Parameters
@@ -175,6 +177,12 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
         Most NaN, s, a topic may need for its gaps (and, with ``align="union"``, its padding);
         default :func:`~dropkit.io.mcap_timeline.gap_limit_s`: 100 × the topic's duration,
         at least 60 s, at most 3600 s. More is refused as a device clock fault.
+    max_chunk_bytes : int, optional
+        Most bytes one chunk may inflate to (its memory while it is read); a chunk whose
+        data inflates to more — or to more than its header states — is skipped as damaged,
+        inflation stopping there. Default: the environment variable
+        ``DROPKIT_MCAP_MAX_CHUNK_BYTES`` when set, else the larger of 256 MiB and 64 × the
+        chunk's compressed size (:func:`dropkit.io.mcap_scan.chunk_limit`).
 
     Returns
     -------
@@ -196,10 +204,20 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
         raise ReaderError(path, "empty file (0 bytes): not an MCAP recording")
     if axis not in ("x", "y", "z"):
         raise ReaderError(path, f"axis must be x, y or z, not {axis!r}")
+    if max_chunk_bytes is None:
+        try:
+            max_chunk_bytes = max_chunk_bytes_from_env()
+        except ValueError as exc:
+            raise ReaderError(path, str(exc)) from None
+    elif isinstance(max_chunk_bytes, bool) or not isinstance(max_chunk_bytes, int) or (
+            max_chunk_bytes <= 0):
+        raise ReaderError(path, f"max_chunk_bytes must be a positive whole number of bytes, "
+                                f"not {max_chunk_bytes!r}")
     wanted_topics = set(topics) if topics is not None else None
     res = ScanResult()
     sources, skipped = _collect(path, res, wanted_topics, fields=fields, axis=axis,
-                                dtype=dtype, validate_crcs=validate_crcs)
+                                dtype=dtype, validate_crcs=validate_crcs,
+                                max_chunk_bytes=max_chunk_bytes)
     meta: dict[str, Any] = {"header": res.header}
     if res.metadata:
         meta["mcap_metadata"] = res.metadata
@@ -229,7 +247,8 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
 
 def _collect(path: Path, res: ScanResult, wanted_topics: set[str] | None, *,
              fields: Mapping[str, str] | None, axis: str, dtype: str | None,
-             validate_crcs: bool) -> tuple[dict[int, _Source], dict[int, dict[str, Any]]]:
+             validate_crcs: bool, max_chunk_bytes: int | None,
+             ) -> tuple[dict[int, _Source], dict[int, dict[str, Any]]]:
     """Scan the file: one :class:`_Source` per recognised channel, reasons for the others."""
     sources: dict[int, _Source] = {}
     skipped: dict[int, dict[str, Any]] = {}
@@ -242,7 +261,8 @@ def _collect(path: Path, res: ScanResult, wanted_topics: set[str] | None, *,
 
     try:
         with open(path, "rb") as fh:
-            for n, msg in enumerate(scan(fh, res, validate_crcs=validate_crcs, wanted=wanted)):
+            for n, msg in enumerate(scan(fh, res, validate_crcs=validate_crcs, wanted=wanted,
+                                              max_chunk_bytes=max_chunk_bytes)):
                 cid = msg.channel_id
                 if cid in skipped:  # messages of a chunk filtered before the topic was skipped
                     continue
