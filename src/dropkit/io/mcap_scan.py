@@ -19,12 +19,14 @@ complete one.
 
 Damage: a chunk whose records do not match its CRC, whose compression is unknown or whose
 data does not inflate or parse is skipped and listed in ``ScanResult.damaged``; its record
-length still frames it, so the scan goes on after it. A damaged record header (an invalid
-opcode, a length running past the file) ends the scan like a cut — unless the summary section
-(checked against its CRC where it has one) has a chunk index: then the scan resynchronises at
-the next indexed chunk and lists the skipped span, and an invalid header at an indexed chunk
-(or, when the summary passed its CRC, one that disagrees with its entry) is read with the
-index's length (its records still pass their CRC). Records with
+length still frames it, so the scan goes on after it. So is a chunk whose data inflates to
+more than its header states or than the chunk limit (:func:`chunk_limit`): inflation stops
+there, so a decompression bomb costs no more memory than a genuine chunk may. A damaged
+record header (an invalid opcode, a length running past the file) ends the scan like a cut —
+unless the summary section (checked against its CRC where it has one) has a chunk index: then
+the scan resynchronises at the next indexed chunk and lists the skipped span, and an invalid
+header at an indexed chunk (or, when the summary passed its CRC, one that disagrees with its
+entry) is read with the index's length (its records still pass their CRC). Records with
 reserved opcodes (0x00, 0x10–0x7F: zero-filled tails, damaged headers) count as damaged
 headers; application records (0x80–0xFF) are skipped as the MCAP spec says and counted in
 ``unknown_records``.
@@ -69,12 +71,13 @@ LARGE_CHUNK_BYTES = 64 << 10
 #: chunks inflating on worker threads while the caller works through the one before them;
 #: with two, the workers took the caller's core on a 2-core machine (ingest 4 % slower)
 INFLATE_AHEAD = 1
-#: the least a chunk's records may inflate to before the chunk is refused as damaged, bytes —
-#: dropkit choice: memory per chunk stays bounded against a decompression bomb (zstd inflates
-#: zeros 32 000-fold), while the chunks loggers write (1–64 MiB) stay far below it
+#: default chunk limit (:func:`chunk_limit`): a chunk's records may always inflate to this many
+#: bytes — dropkit choice: memory per chunk stays bounded against a decompression bomb (zstd
+#: inflates zeros 32 000-fold, lz4 250-fold), while chunks as loggers write them (the mcap
+#: writers' default is 1 MiB) stay far below it
 MAX_CHUNK_FLOOR_BYTES = 256 << 20
-#: ... or this many times the chunk's compressed size when that is more (dropkit choice: well
-#: above the 3–20-fold of sensor data and text, far below a bomb's)
+#: ... or to this many times the chunk's compressed size when that is more (dropkit choice:
+#: well above the 2–20-fold of sensor data and text, far below a bomb's)
 MAX_CHUNK_RATIO = 64
 #: environment variable that sets the chunk limit in bytes (the ``max_chunk_bytes`` keyword wins)
 MAX_CHUNK_ENV = "DROPKIT_MCAP_MAX_CHUNK_BYTES"
@@ -488,8 +491,9 @@ def _unzstd(data: memoryview, cap: int, usize: int, limit: int) -> bytes:
         out = dctx.decompress(data, max_output_size=cap + 1)
     except zstandard.ZstdError:
         # a cut or damaged frame, or one that inflates past the buffer: tell which
-        if len(dctx.stream_reader(data).read(cap + 1)) > cap:
-            raise _too_large("zstd data inflates to", usize, limit) from None
+        with dctx.stream_reader(data) as reader:
+            if len(reader.read(cap + 1)) > cap:
+                raise _too_large("zstd data inflates to", usize, limit) from None
         raise
     if len(out) > cap:
         raise _too_large("zstd data inflates to", usize, limit)
