@@ -30,7 +30,7 @@ TIB = 1 << 40
 ENV = "DROPKIT_MCAP_MAX_CHUNK_BYTES"
 #: peak resident memory of the reading process beyond what the bomb chunk may inflate to (the
 #: smaller of its stated size and the limit): Python with numpy and dropkit reading the good
-#: 0.1 MB file peaks at about 56 MB
+#: 0.1 MB file peaks at about 45 MB
 RSS_SLACK_BYTES = 150_000_000
 #: address space of the reading process (1.5 GiB): a reader that inflates a bomb whole fails
 #: here at once instead of exhausting the machine
@@ -42,9 +42,11 @@ resource.setrlimit(resource.RLIMIT_AS, (int(sys.argv[2]), int(sys.argv[2])))
 from dropkit.io import mcap
 warnings.simplefilter("ignore")
 rec = mcap.read(sys.argv[1])
+# peak resident memory of this process image (ru_maxrss would keep the forking parent's)
+with open("/proc/self/status") as fh:
+    hwm = next(int(line.split()[1]) for line in fh if line.startswith("VmHWM:"))
 print(json.dumps({"flags": list(rec.flags), "damaged": rec.meta.get("damaged_chunks", []),
-                  "sha": hashlib.sha256(rec.data.tobytes()).hexdigest(),
-                  "rss": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024}))
+                  "sha": hashlib.sha256(rec.data.tobytes()).hexdigest(), "rss": hwm * 1024}))
 """
 
 
