@@ -83,16 +83,33 @@ def test_snr_section_says_why_and_what_would_resolve(assembled) -> None:  # noqa
         assert f"{f_low:g}" in r["reason"]
 
 
+def test_snr_reason_compares_the_pre_trigger_had_with_the_one_needed(assembled) -> None:  # noqa: ANN001
+    """"The pre-trigger (X s) is too short … (≥ Y s would resolve them)" must state two values
+    of one quantity, the record time per drop before the onset (the DSP's noise stretch plus
+    its guard, :func:`dropkit.dsp.window.noise_window`), so X < Y: the need is searched upwards
+    from what the drops had (:func:`dropkit.dsp.quality.required_pretrigger_s`)."""
+    a, _ = assembled
+    rows = [r for r in a.data["quality"]["snr"] if r["unresolved_nominal_hz"]]
+    assert rows
+    for r in rows:
+        m = re.search(r"pre-trigger \(([\d.]+) s[^)]*\) is too short.*≥ ([\d.]+) s", r["reason"])
+        assert m, r["reason"]
+        had, need = float(m.group(1)), float(m.group(2))
+        assert had < need, r["reason"]
+        assert need >= r["pre_trigger_needed_s"] - 1e-9  # rounded up, never below the need
+
+
 def test_snr_reasons_take_the_longest_required_pre_trigger() -> None:
     bands = third_octave_bands(10.0, 40.0).records()
     n = len(bands)
     pa = {"reliable": [False, False] + [True] * (n - 2), "snr_threshold_db": 10.0,
           "reliability_reason": [REASON_NOISE_SHORT] * 2 + [None] * (n - 2),
           "required_pre_trigger_s": [2.5, 1.5] + [None] * (n - 2), "clipped": False}
-    r = rq.snr_reasons(bands, pa, noise_duration_s=0.4)
+    r = rq.snr_reasons(bands, pa, pre_trigger_s=0.4, noise_duration_s=0.9)
     assert r["pre_trigger_needed_s"] == 2.5
     assert r["unresolved_nominal_hz"] == [10.0, 12.5]
-    assert "(0.40 s)" in r["reason"] and "≥ 2.5 s would resolve them" in r["reason"]
+    assert "(0.40 s per drop; 0.90 s of noise with the quiet tail)" in r["reason"]
+    assert "pre-trigger ≥ 2.50 s per drop would resolve them" in r["reason"]
 
 
 def _exact_centre(nominal_hz: float) -> float:
@@ -107,10 +124,10 @@ def test_snr_reasons_low_snr_and_clipped() -> None:
     pa = {"snr_db": [5.0] + [30.0] * (n - 1), "reliable": [False] + [True] * (n - 1),
           "reliability_reason": ["snr_below_threshold"] + [None] * (n - 1),
           "snr_threshold_db": 10.0, "clipped": False}
-    r = rq.snr_reasons(bands, pa, noise_duration_s=0.4)
+    r = rq.snr_reasons(bands, pa, pre_trigger_s=0.4)
     assert r["reason"] == "10 Hz: SNR below 10 dB" and r["pre_trigger_needed_s"] is None
     clipped = rq.snr_reasons(bands, {**pa, "clipped": True, "reliable": [False] * n},
-                             noise_duration_s=0.4)
+                             pre_trigger_s=0.4)
     assert clipped["reason"] == f"10–{bands[-1]['nominal_hz']:g} Hz: clipped channel"
 
 

@@ -405,13 +405,25 @@ def measured_figures(
     return figs, entries
 
 
-def noise_durations(*sections: Any) -> dict[str, float]:
-    """Per section, the shortest pre-trigger noise stretch of its drops and positions, s."""
+def noise_durations(*sections: Any) -> dict[str, dict[str, float]]:
+    """Per section, the noise record its drops had, s: ``pre_trigger_s``, the mean over drops of
+    the record time before the onset (noise stretch plus the guard), the quantity
+    ``required_pre_trigger_s`` of :func:`dropkit.dsp.quality.snr_bound` is stated in; and
+    ``noise_s``, the shortest pre-trigger plus quiet tail of its drops and positions."""
+    from dropkit.dsp.window import DEFAULT_NOISE_GUARD_S
+
     out = {}
     for sec in sections:
+        pre = [min(lv.duration_s for lv in r.noise_levels.values()) for r in sec.recordings
+               if r.noise_levels]
         ts = [b.noise_duration_s for r in sec.recordings for b in r.snr.values()]
+        held = {}
+        if pre:
+            held["pre_trigger_s"] = float(np.mean(pre)) + DEFAULT_NOISE_GUARD_S
         if ts:
-            out[sec.section] = float(min(ts))
+            held["noise_s"] = float(min(ts))
+        if held:
+            out[sec.section] = held
     return out
 
 

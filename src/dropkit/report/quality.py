@@ -7,6 +7,7 @@ Pure builders from the catalog entries (``RecordingInfo``) and the section analy
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -29,18 +30,33 @@ def _runs(nominal: Sequence[float], bands: Sequence[float]) -> str:
     return ", ".join(f"{a:g}–{b:g} Hz" if a != b else f"{a:g} Hz" for a, b in runs)
 
 
+def _held(pre_trigger_s: float | None, noise_duration_s: float | None) -> str:
+    """`` (0.20 s per drop; 0.73 s of noise with the quiet tail)`` or less, as known."""
+    parts = []
+    if pre_trigger_s is not None:
+        parts.append(f"{math.floor(pre_trigger_s * 100 + 1e-9) / 100:.2f} s per drop")
+    if noise_duration_s is not None and (pre_trigger_s is None
+                                         or noise_duration_s > pre_trigger_s + 0.005):
+        parts.append(f"{noise_duration_s:.2f} s of noise with the quiet tail")
+    return f" ({'; '.join(parts)})" if parts else ""
+
+
 #: the reason of an unreliable band whose SNR the noise stretch cannot estimate
 UNRESOLVED = "noise not resolved"
 
 
 def snr_reasons(bands: Sequence[Mapping[str, Any]], pa: Mapping[str, Any], *,
-                noise_duration_s: float | None) -> dict[str, Any]:
+                pre_trigger_s: float | None,
+                noise_duration_s: float | None = None) -> dict[str, Any]:
     """Why the bands of one position and section are unreliable, from its analysis dict.
 
     The analysis gives a reason code per band (:mod:`dropkit.dsp.quality`): the channel clipped,
-    the SNR lower bound is below the threshold, or the noise stretch (``noise_duration_s``
-    seconds) is too short to bound the band's noise — then ``required_pre_trigger_s`` is the
-    pre-trigger that would; the longest over those bands is the one to record.
+    the SNR lower bound is below the threshold, or the noise record is too short to bound the
+    band's noise — then ``required_pre_trigger_s`` is the pre-trigger per drop (record time
+    before the onset, guard included) that would; the longest over those bands is the one to
+    record. It is compared with the same quantity the drops had, ``pre_trigger_s``;
+    ``noise_duration_s`` (pre-trigger plus quiet tail per drop, s) is named beside it, as the
+    tail's noise counts too.
     """
     n = len(bands)
     thr = float(pa.get("snr_threshold_db", 10.0))
@@ -65,10 +81,12 @@ def snr_reasons(bands: Sequence[Mapping[str, Any]], pa: Mapping[str, Any], *,
     for reason in dict.fromkeys(w for w in why if w is not None):
         where = _runs([f for f, w in zip(nominal, why, strict=True) if w == reason], nominal)
         if reason == UNRESOLVED:
-            held = "" if noise_duration_s is None else f" ({noise_duration_s:.2f} s)"
-            text = f"the pre-trigger{held} is too short to bound the noise of these bands"
-            if need is not None:
-                text += f" (≥ {need:.1f} s would resolve them)"
+            text = (f"the pre-trigger{_held(pre_trigger_s, noise_duration_s)} is too short to "
+                    "bound the noise of these bands")
+            if need is not None and (pre_trigger_s is None or need > pre_trigger_s):
+                # rounded up: the stated need never reads as less than what resolves them
+                text += f" (a pre-trigger ≥ {math.ceil(need * 100 - 1e-9) / 100:.2f} s per drop " \
+                        "would resolve them)"
         else:
             text = reason
         parts.append(f"{where}: {text}")
@@ -83,12 +101,13 @@ def quality(
     positions: Sequence[str],
     fmax_hz: float,
     exclusion_reasons: Mapping[str, str] | None = None,
-    noise_duration_s: Mapping[str, float] | None = None,
+    noise_duration_s: Mapping[str, Mapping[str, float]] | None = None,
 ) -> dict[str, Any]:
     """``quality``: clipping, salvage and assumed units from the catalog (``RecordingInfo``),
     SNR (with the reasons bands are unreliable), repeatability and exclusions from the section
-    analyses (``SectionAnalysis`` dicts). ``noise_duration_s``: per section, the shortest
-    pre-trigger noise stretch of its drops, s."""
+    analyses (``SectionAnalysis`` dicts). ``noise_duration_s``: per section, ``pre_trigger_s``
+    (mean pre-trigger per drop, guard included) and ``noise_s`` (the shortest pre-trigger plus
+    quiet tail of its drops), s (:func:`dropkit.report.pipeline.noise_durations`)."""
     by_id = {r.id: r for r in recordings}
     clipped = [
         {"section": r.section, "drop": r.drop, "recording": r.id, "channel": ch.name,
@@ -118,8 +137,9 @@ def quality(
             vals = [v for v in cut.get("snr_db", []) if v is not None]
             bad = [b["nominal_hz"] for b, ok in zip(bands, cut["reliable"], strict=True)
                    if not ok]
-            why = snr_reasons(bands, {**pa, **cut},
-                              noise_duration_s=(noise_duration_s or {}).get(s["section"]))
+            held = (noise_duration_s or {}).get(s["section"]) or {}
+            why = snr_reasons(bands, {**pa, **cut}, pre_trigger_s=held.get("pre_trigger_s"),
+                              noise_duration_s=held.get("noise_s"))
             snr.append({"position": p, "section": s["section"],
                         "min_snr_db": min(vals) if vals else None,
                         "unreliable_nominal_hz": bad, **why})
