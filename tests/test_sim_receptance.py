@@ -263,3 +263,26 @@ def test_package_export_survives_submodule_import() -> None:
 
     r = sim.receptance(TINY, mat=False, freq_hz=[50.0])
     assert isinstance(r, sim.Receptance) and r.h_m_per_n.shape == (1,)
+
+
+def test_peaks_do_not_depend_on_the_grid() -> None:
+    """One peak, one number: the receptance peaks on the grid of ``dropkit receptance``
+    (1–3000 Hz, 2000 points), of the report's model check (10–3000 Hz, 400 points) and of a
+    coarse 300-point grid agree to 0.01 Hz, and the sharp third (pinned–pinned) peak is the
+    maximum of |H| on a dense direct scan (0.005 Hz steps over ±5 Hz: truth to 0.005 Hz). A
+    three-point parabola on the 400-point grid (spacing 1.4 %, 16 Hz at 1 kHz) was 1.4 Hz off."""
+    from dropkit.cli.receptance import DEFAULT_FMAX_HZ, DEFAULT_FMIN_HZ, DEFAULT_N_FREQ
+    from dropkit.report.pipeline import receptance_peaks
+
+    cli = receptance(BASE, mat=False, freq_hz=np.geomspace(DEFAULT_FMIN_HZ, DEFAULT_FMAX_HZ,
+                                                           DEFAULT_N_FREQ)).peaks_hz
+    report, _ = receptance_peaks(BASE, lambda _msg: None)
+    coarse = receptance(BASE, mat=False, freq_hz=np.geomspace(1.0, 3000.0, 300)).peaks_hz
+    assert len(cli) == 3
+    np.testing.assert_allclose(report, cli[:3], atol=0.01)
+    np.testing.assert_allclose(coarse, cli, atol=0.01)
+    m = build_track(BASE, mat=False)
+    b = m.rail_point(m.midspan_x_m(m.drop_x_m))
+    scan = np.arange(cli[2] - 5.0, cli[2] + 5.0, 0.005)
+    f_max = scan[np.argmax(np.abs(direct_frf(m, b, b, scan)))]
+    assert cli[2] == pytest.approx(f_max, abs=0.005)

@@ -34,6 +34,12 @@ from dropkit.sim.track import TrackModel, build_track
 
 #: minimum prominence of a receptance peak, in dB of |H| (smaller bumps are not reported)
 PEAK_PROMINENCE_DB = 0.1
+#: peak refinement (dropkit choice): rounds of 9 evaluations of the model between the grid
+#: neighbours of a maximum, each keeping the 2 of 8 intervals around the largest; 4⁻⁸ of the
+#: grid spacing (< 1e-3 Hz at 1 kHz on any grid of ≥ 100 points per decade), so a peak no longer
+#: depends on the caller's grid
+PEAK_REFINE_ROUNDS = 8
+PEAK_REFINE_POINTS = 9
 
 
 @dataclass(frozen=True)
@@ -62,6 +68,9 @@ class Receptance:
         Residual flexibility of the truncated modes added (modal method).
     params_hash : str
         SHA-256 of the parameter set.
+    refined_peaks_hz : tuple of float, optional
+        The peaks located on the model itself (:func:`refine_peaks`) [Hz]; None for a curve
+        built without its model.
     """
 
     freq_hz: np.ndarray
@@ -74,6 +83,7 @@ class Receptance:
     residual: bool
     params_hash: str
     layers: tuple[str, ...] = ()
+    refined_peaks_hz: tuple[float, ...] | None = None
 
     def plot(self, ax: Any = None) -> Any:
         """|H| against frequency, log-log, peaks marked (matplotlib); returns the Axes."""
@@ -93,8 +103,15 @@ class Receptance:
 
     @property
     def peaks_hz(self) -> np.ndarray:
-        """Local maxima of |H| [Hz] (prominence ≥ :data:`PEAK_PROMINENCE_DB`), refined by a
-        parabola through the three grid points around each maximum (in log |H| over f)."""
+        """Local maxima of |H| [Hz] (prominence ≥ :data:`PEAK_PROMINENCE_DB` on the grid).
+
+        From :func:`receptance`: each maximum of the model's |H| located between the grid
+        neighbours to < 1e-3 Hz (``refined_peaks_hz``), the same on any grid that resolves the
+        peak. Otherwise (a curve without its model) the parabola through the three grid points
+        around each maximum, which moves with the grid (:func:`find_receptance_peaks`).
+        """
+        if self.refined_peaks_hz is not None:
+            return np.asarray(self.refined_peaks_hz, dtype=float)
         return find_receptance_peaks(self.freq_hz, self.magnitude_m_per_n)
 
     def to_dict(self) -> dict[str, Any]:
@@ -116,12 +133,44 @@ class Receptance:
         }
 
 
-def find_receptance_peaks(freq_hz: np.ndarray, magnitude: np.ndarray, *,
-                          prominence_db: float = PEAK_PROMINENCE_DB) -> np.ndarray:
-    """Peak frequencies [Hz] of a magnitude curve (see :attr:`Receptance.peaks_hz`)."""
-    f = np.asarray(freq_hz, dtype=float)
+def _grid_peaks(freq_hz: np.ndarray, magnitude: np.ndarray, prominence_db: float) -> np.ndarray:
+    """Indices of the local maxima of 20·lg|H| with at least ``prominence_db`` (scipy)."""
     db = 20.0 * np.log10(np.asarray(magnitude, dtype=float))
     idx, _ = find_peaks(db, prominence=prominence_db)
+    return idx
+
+
+def refine_peaks(frf: Any, freq_hz: np.ndarray, idx: np.ndarray, *,
+                 rounds: int = PEAK_REFINE_ROUNDS,
+                 points: int = PEAK_REFINE_POINTS) -> np.ndarray:
+    """Maxima of ``|frf(f)|`` [Hz] between the grid neighbours of the grid maxima ``idx``.
+
+    ``frf`` maps an array of frequencies [Hz] to H; all peaks are refined together, ``rounds``
+    calls of ``points`` frequencies each (a zoom search on a unimodal bracket, dropkit choice:
+    one vectorised model evaluation per round instead of one per Brent step).
+    """
+    f = np.asarray(freq_hz, dtype=float)
+    if len(idx) == 0:
+        return np.empty(0)
+    lo, hi = f[idx - 1], f[idx + 1]
+    t = np.linspace(0.0, 1.0, points)
+    rows = np.arange(len(idx))
+    for _ in range(rounds):
+        grid = lo[:, None] + (hi - lo)[:, None] * t[None, :]
+        mag = np.abs(np.asarray(frf(grid.ravel()))).reshape(grid.shape)
+        k = np.clip(np.argmax(mag, axis=1), 1, points - 2)
+        lo, hi = grid[rows, k - 1], grid[rows, k + 1]
+    return 0.5 * (lo + hi)
+
+
+def find_receptance_peaks(freq_hz: np.ndarray, magnitude: np.ndarray, *,
+                          prominence_db: float = PEAK_PROMINENCE_DB) -> np.ndarray:
+    """Peak frequencies [Hz] of a sampled magnitude curve: a parabola in 20·lg|H| over f
+    through the three grid points around each maximum; grid-dependent (a sharp peak moves by a
+    fraction of the spacing), hence :func:`receptance` refines on the model instead."""
+    f = np.asarray(freq_hz, dtype=float)
+    db = 20.0 * np.log10(np.asarray(magnitude, dtype=float))
+    idx = _grid_peaks(f, magnitude, prominence_db)
     out = []
     for i in idx:
         x, y = f[i - 1:i + 2], db[i - 1:i + 2]
@@ -380,13 +429,22 @@ def receptance(params: TrackParams, *, mat: bool | None = None, at: str | float 
             raise ModelError("residual applies to the modal method only (give modes)")
         h = direct_frf(model, b, b, f)
         method, n_modes = "direct", None
+
+        def frf(fq: np.ndarray) -> np.ndarray:
+            return direct_frf(model, b, b, fq)
     else:
         basis = modes if isinstance(modes, ModalBasis) else modal_basis(model, n_modes=int(modes))
         if basis.shapes.shape[0] != model.n_dof:
             raise ModelError("the modal basis belongs to another model")
         h = modal_frf(model, basis, b, b, f, residual=residual)
         method, n_modes = "modal", basis.n_modes
+
+        def frf(fq: np.ndarray) -> np.ndarray:
+            return modal_frf(model, basis, b, b, fq, residual=residual)
+
+    idx = _grid_peaks(f, np.abs(h), PEAK_PROMINENCE_DB)
+    peaks = tuple(float(v) for v in refine_peaks(frf, f, idx))
     return Receptance(freq_hz=f, h_m_per_n=h, at=label, x_m=x, mat=model.mat, method=method,
                       n_modes=n_modes, residual=residual, params_hash=params.params_hash(),
-                      layers=model.layers)
+                      layers=model.layers, refined_peaks_hz=peaks)
 
