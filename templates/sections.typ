@@ -282,7 +282,11 @@
     ([Parameter set SHA-256], text(font: "DejaVu Sans Mono", size: 7.5pt, text-or(m.params_sha256))),
     ([Modes], if m.n_modes == none { text-or(none) } else { str(m.n_modes) }),
     ([Time step], if m.dt_s == none { text-or(none) } else [#fmt-sig(m.dt_s) s]),
-    ([Predicted sections], [#m.sections.reference (reference), #m.sections.treated (treated)]),
+    if m.simulated_here {
+      ([Simulated drops], [reference: #m.sections.reference; treated: #m.sections.treated])
+    } else {
+      ([Predicted sections], [#m.sections.reference (reference), #m.sections.treated (treated)])
+    },
   ))
   if m.params.len() == 0 { missing[The parameter set is not available.] } else {
     long(figure(kind: table, caption: [Model parameter set.],

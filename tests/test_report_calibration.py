@@ -99,6 +99,14 @@ def test_report_with_params_simulates_with_them_and_shows_the_section(store, tmp
     text = " ".join(" ".join(pdf_pages(out)).split())
     assert "Model calibration" in text and "well determined" in text
     assert "is not validation" in text
+    # the summary (page 3) and §8 say which files simulated which section, not store sections
+    twin = str(tmp_path / "a" / "cal.treated.toml")
+    assert any(twin in n for n in soft.data["summary"]["notes"])
+    assert twin in soft.data["model"]["source"]
+    assert twin in soft.data["model"]["sections"]["treated"]
+    assert "Predicted sections sim-nomat" not in text and "not added to the store" not in text
+    model = text[text.index("Simulated drops"):][:600]
+    assert "cal.treated.toml" in model.replace(" ", ""), model
 
 
 def test_params_and_predicted_sections_are_exclusive(store, tmp_path):

@@ -225,12 +225,20 @@ def simulate_prediction(*, window: Any, bands: Any, on_step: Progress,
         analyses[name] = dsp.analyze_recordings([rec], section=name, window=window, bands=bands)
     il = dsp.insertion_loss(analyses["sim-nomat"], analyses["sim-mat"]).to_dict()
     digest = params.params_hash() if hasattr(params, "params_hash") else None
+    if params_path is None:
+        ref_with = trt_with = "the shipped parameter set"
+        used = "both with the shipped parameter set"
+    else:
+        ref_with = f"the calibrated parameter set {params_path}"
+        trt_with = (f"its treated-section twin {twin}" if twin.is_file()
+                    else f"{params_path} too (no treated twin {twin.name} beside it)")
+        used = f"the reference with {ref_with}, the treated section with {trt_with}"
     return Prediction(
-        il=il, sections=("sim-nomat", "sim-mat"), simulated_here=True,
-        source=("No predicted sections were given: the prediction was simulated for this report "
-                + ("with the shipped parameter set" if params_path is None else
-                   f"with the calibrated parameter set {params_path}")
-                + " (one drop per section, not added to the store)."),
+        il=il, sections=(f"simulated with {ref_with}", f"simulated with {trt_with}"),
+        simulated_here=True,
+        source=("No predicted sections were given: the prediction was simulated for this "
+                f"report, one drop per section, {used}. The simulated drops are used for this "
+                "report only (they are not stored)."),
         params=rd.flatten_params(params.to_dict()), params_sha256=digest,
         n_modes=n_modes, dt_s=dt_s, track_params=params,
     )
