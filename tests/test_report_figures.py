@@ -120,3 +120,24 @@ def test_il_figure_plots_measured_interval_and_prediction(monkeypatch) -> None: 
     vertices = band.get_paths()[0].vertices
     assert np.isclose(vertices[:, 1].min(), p.low_db.min())
     assert np.isclose(vertices[:, 1].max(), p.high_db.max())
+
+
+def test_il_legend_with_a_study_band_fits_the_figure(monkeypatch) -> None:  # noqa: ANN001
+    """With a Monte Carlo band (``--study``) the IL legend has five entries, one long: every
+    entry lies inside the figure's width (it was one row wider than the 6.5 in page figure,
+    cut at both ends: "ured, 95 % interval … unre") and above the panels."""
+    figs = _captured(monkeypatch)
+    p = panel([True, False, True, True, True, True])
+    band = {"p5_db": p.il_db - 3, "p50_db": p.il_db, "p95_db": p.il_db + 3}
+    fg.il_figure([p, p], fmax_hz=600.0, interval_label="95 % interval",
+                 predicted_bands={"rail": band},
+                 band_label="predicted 5–95 % (study mc-0123abcd, n = 200)")
+    fig = figs[-1]
+    fig.canvas.draw()
+    leg = fig.legends[0]
+    assert len(leg.get_texts()) == 5
+    top_axes = max(ax.get_position().y1 for ax in fig.axes) * fig.bbox.height
+    for t in leg.get_texts():
+        box = t.get_window_extent()
+        assert box.x0 >= 0 and box.x1 <= fig.bbox.width, t.get_text()
+        assert box.y0 >= top_axes - 1.0 and box.y1 <= fig.bbox.height, t.get_text()

@@ -179,6 +179,8 @@ def _title(position: str) -> str:
 
 #: height of the legend strip above the panels, inches (legends never cover data)
 LEGEND_IN = 0.25
+#: margin kept free on each side of a figure legend, inches
+LEGEND_SIDE_IN = 0.05
 #: PSD axes show this many decades below the largest PSD value (80 dB): the noise floor of a
 #: float32 recording or a noiseless simulation would otherwise stretch the axis over 15 decades
 PSD_RANGE_DECADES = 8.0
@@ -196,13 +198,33 @@ def psd_ylim(*psds: np.ndarray) -> tuple[float, float] | None:
 
 
 def _legend(fig, ax, *, extra=()) -> None:  # noqa: ANN001
-    """One legend for the whole figure, in the strip above the panels."""
+    """One legend for the whole figure, in the strip above the panels: as many columns as fit
+    the figure's width; when it needs more rows than the strip holds, the figure grows on top
+    by those rows (the panels keep their size), so no entry is cut at the page edge."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
     handles, labels = ax.get_legend_handles_labels()
     for h, lab in extra:
         handles.append(h)
         labels.append(lab)
-    fig.legend(handles, labels, loc="upper center", frameon=False, ncols=len(labels),
-               bbox_to_anchor=(0.5, 1.0))
+    renderer = FigureCanvasAgg(fig).get_renderer()
+    width_px = fig.bbox.width - 2 * LEGEND_SIDE_IN * fig.dpi
+    for ncols in range(len(labels), 0, -1):
+        leg = fig.legend(handles, labels, loc="upper center", frameon=False, ncols=ncols,
+                         bbox_to_anchor=(0.5, 1.0))
+        box = leg.get_window_extent(renderer)
+        if box.width <= width_px or ncols == 1:
+            break
+        leg.remove()
+    rows = -(-len(labels) // ncols)
+    if rows > 1:
+        w_in, h_in = fig.get_size_inches()
+        top_in = (1 - fig.subplotpars.top) * h_in
+        bottom_in = fig.subplotpars.bottom * h_in
+        grow_in = box.height / fig.dpi * (rows - 1) / rows
+        fig.set_size_inches(w_in, h_in + grow_in)
+        fig.subplots_adjust(top=1 - (top_in + grow_in) / (h_in + grow_in),
+                            bottom=bottom_in / (h_in + grow_in))
 
 
 def _grey_bands(ax, lower_hz, upper_hz, reliable) -> bool:  # noqa: ANN001
