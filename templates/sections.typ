@@ -37,6 +37,7 @@
     reference section, determined by wheelset drop tests, and its comparison with the dropkit
     wheel–track model for 0–#fmt(data.results.il.fmax_hz, d: 0) Hz. The results relate only to
     the items tested. The report shall not be reproduced except in full.
+    #data.results.il.valid_range.statement
   ]
 }
 
@@ -240,6 +241,7 @@
   [== Insertion loss, measured and predicted]
   [Insertion loss $"IL" = L_"reference" - L_"treated"$ per one-third-octave band (positive = reduction by the treatment),
    for 0–#fmt(il.fmax_hz, d: 0) Hz. Predicted values: #res.predicted_source]
+  note(il.valid_range.statement)
   datafigure(res.figures.il, placement: auto)
   for p in il.positions {
     long(figure(kind: table, caption: [Insertion loss, #p.position: measured (#il.interval_label), predicted and difference (measured − predicted). Grey rows: unreliable bands.],

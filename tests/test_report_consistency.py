@@ -223,3 +223,30 @@ def test_rendered_text_is_consistent(tmp_path) -> None:  # noqa: ANN001
     assert "Example DAQ 8" in text and "4 kHz" in text
     assert "Units assumed at ingest" in text and "mat-0002" in text
     assert "SNR unknown" in text
+
+
+def test_first_page_summary_and_il_section_state_the_relative_nature_and_range(
+        assembled, tmp_path) -> None:  # noqa: ANN001
+    """DIN SPEC 45673-3: an IL from artificial excitation is a relative comparison, reliable
+    about 20–100 Hz and at most 10–200 Hz. The first page, the summary and the IL section say
+    so; Figure 4 shades 20–100 Hz on every panel while its axis still spans every band of the
+    0–fmax comparison."""
+    a, drawn = assembled
+    vr = a.data["results"]["il"]["valid_range"]
+    assert vr["reliable_hz"] == [20.0, 100.0] and vr["at_most_hz"] == [10.0, 200.0]
+    assert vr["statement"] in a.data["summary"]["notes"]
+    il_fig = drawn[3]
+    for ax in il_fig.axes:
+        spans = [p.get_path().get_extents().transformed(p.get_transform()
+                                                        - ax.transData).intervalx
+                 for p in ax.patches]
+        assert any(np.allclose(x, (20.0, 100.0)) for x in spans), spans
+        assert ax.get_xlim()[1] >= max(b["upper_hz"] for b in a.data["results"]["il"]["bands"])
+    out = tmp_path / "r.pdf"
+    render.render_pdf(a.data, figures=a.figures, out=out, timestamp=a.timestamp)
+    pages = [" ".join(p.split()) for p in pdf_pages(out)]
+    for page in (pages[0], " ".join(pages[1:])):
+        assert "relative comparison" in page and "20–100 Hz" in page and "10–200 Hz" in page
+    body = " ".join(pages[1:])
+    il_section = body[body.rindex("Insertion loss, measured and predicted"):]
+    assert "relative comparison" in il_section[:2500]

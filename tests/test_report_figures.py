@@ -123,7 +123,7 @@ def test_il_figure_plots_measured_interval_and_prediction(monkeypatch) -> None: 
 
 
 def test_il_legend_with_a_study_band_fits_the_figure(monkeypatch) -> None:  # noqa: ANN001
-    """With a Monte Carlo band (``--study``) the IL legend has five entries, one long: every
+    """With a Monte Carlo band (``--study``) the IL legend has six entries, one long: every
     entry lies inside the figure's width (it was one row wider than the 6.5 in page figure,
     cut at both ends: "ured, 95 % interval … unre") and above the panels."""
     figs = _captured(monkeypatch)
@@ -135,7 +135,7 @@ def test_il_legend_with_a_study_band_fits_the_figure(monkeypatch) -> None:  # no
     fig = figs[-1]
     fig.canvas.draw()
     leg = fig.legends[0]
-    assert len(leg.get_texts()) == 5
+    assert len(leg.get_texts()) == 6
     top_axes = max(ax.get_position().y1 for ax in fig.axes) * fig.bbox.height
     for t in leg.get_texts():
         box = t.get_window_extent()

@@ -21,7 +21,9 @@ def test_report_simulates_and_says_so(tmp_path) -> None:  # noqa: ANN001
                                    "2026-03-20", "--length", "0.3"])
     assert res.exit_code == 0, res.output
     flat = re.sub(r"\s+", " ", " ".join(pdf_pages(out)))
-    assert "the prediction was simulated for this report with the shipped parameter set" in flat
-    assert "sim-nomat (reference), sim-mat (treated)" in flat
+    assert ("the prediction was simulated for this report, one drop per section, both with the "
+            "shipped parameter set") in flat
+    assert "Simulated drops" in flat and "sim-nomat (reference)" not in flat
+    assert "treated: simulated with the shipped parameter set" in flat
     digest = sim.load_params().params_hash()
     assert digest in flat.replace(" ", "")

@@ -20,9 +20,23 @@ from dropkit.report.criteria import (
     CriteriaSet,
     align_bands,
 )
+from dropkit.report.figures import INFORMATIVE_OUTSIDE_HZ, RELIABLE_RANGE_HZ
 
 #: version of the template data layout (``schema.json``); bump on incompatible changes
 SCHEMA_VERSION = 1
+
+def il_nature(fmax_hz: float) -> str:
+    """What a drop-test insertion loss is and where it holds (DIN SPEC 45673-3), for the first
+    page, the summary and the IL section; the ranges are :data:`figures.RELIABLE_RANGE_HZ` and
+    :data:`figures.INFORMATIVE_OUTSIDE_HZ`."""
+    (lo, hi), (olo, ohi) = RELIABLE_RANGE_HZ, INFORMATIVE_OUTSIDE_HZ
+    return (f"An insertion loss from wheelset drops (artificial excitation) is a relative "
+            f"comparison of the two sections tested, not a property of the treatment alone: "
+            f"DIN SPEC 45673-3 treats it as relative and reliable in about {lo:g}–{hi:g} Hz "
+            f"(shaded in the insertion-loss figure), at most in {olo:g}–{ohi:g} Hz. The "
+            f"comparison is shown over 0–{fmax_hz:g} Hz; outside {olo:g}–{ohi:g} Hz it is "
+            f"informative only.")
+
 
 #: DIN SPEC 45673-3 treats insertion loss from artificial excitation as reliable around 20–100 Hz
 AGREEMENT_NOTE = (
@@ -126,6 +140,9 @@ def il_results(
         {
             "fmax_hz": fmax_hz,
             "interval_label": interval_label,
+            "valid_range": {"reliable_hz": list(RELIABLE_RANGE_HZ),
+                            "at_most_hz": list(INFORMATIVE_OUTSIDE_HZ),
+                            "statement": il_nature(fmax_hz)},
             "bands": [
                 {k: b[k] for k in ("nominal_hz", "centre_hz", "lower_hz", "upper_hz")}
                 for b in _pick(measured["bands"], mask)

@@ -42,9 +42,12 @@ PRED_COLOUR = "#2e7d32"
 UNRELIABLE_COLOUR = "#d9d9d9"
 INTERVAL_COLOUR = "#6baed6"
 
-#: band range outside which drop-test IL comparisons are informative only (the report's
-#: DIN SPEC 45673-3 note: IL from artificial excitation is reliable around 20–100 Hz), Hz
+#: DIN SPEC 45673-3: an insertion loss from artificial excitation (a wheelset drop) is a
+#: relative comparison, reliable in about 20–100 Hz (shaded in the IL figure) and at most in
+#: 10–200 Hz (dotted lines; outside, comparisons are informative only), Hz
+RELIABLE_RANGE_HZ = (20.0, 100.0)
 INFORMATIVE_OUTSIDE_HZ = (10.0, 200.0)
+RANGE_COLOUR = "#f2e8c9"
 
 #: figure width, inches (A4 text width 16.8 cm)
 WIDTH_IN = 6.5
@@ -287,6 +290,9 @@ def draw_levels(ax, panel: LevelsPanel, *, reference_label: str | None,  # noqa:
 def draw_il(ax, panel: IlPanel, *, fmax_hz: float, interval_label: str) -> None:  # noqa: ANN001
     """Measured IL with its interval and the prediction of one position on ``ax``."""
     fc = np.asarray(panel.centre_hz, dtype=float)
+    ax.axvspan(*RELIABLE_RANGE_HZ, color=RANGE_COLOUR, lw=0, zorder=0,
+               label=f"DIN SPEC 45673-3 range {RELIABLE_RANGE_HZ[0]:g}–"
+                     f"{RELIABLE_RANGE_HZ[1]:g} Hz")
     _grey_bands(ax, panel.lower_hz, panel.upper_hz, panel.reliable)
     ax.fill_between(fc, panel.low_db, panel.high_db, color=INTERVAL_COLOUR, alpha=0.45, lw=0,
                     label=f"measured, {interval_label}")

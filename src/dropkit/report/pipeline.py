@@ -406,9 +406,11 @@ def measured_figures(
             "bands: unreliable in either section (Section 5.2).")},
         "il": {"file": "figures/il.svg", "caption": (
             f"Insertion loss measured ({interval_label}, shaded) and predicted, 0–{fmax_hz:g} Hz. "
-            "Grey bands: unreliable (Section 5.2). Dotted lines at 10 and 200 Hz bound the range "
-            "the comparison with the model is judged over; outside it the comparison is "
-            "informative only (Section 7).")},
+            "Grey bands: unreliable (Section 5.2). Pale background: 20–100 Hz, where DIN SPEC "
+            "45673-3 treats a drop-test insertion loss (a relative comparison of the two "
+            "sections) as reliable; dotted lines at 10 and 200 Hz bound the range it allows at "
+            "most, over which the comparison with the model is judged; outside it the "
+            "comparison is informative only (Section 7).")},
     }
     return figs, entries
 
@@ -570,7 +572,7 @@ def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> A
     )
     ilr = rd.il_results(il, pred.il, fmax_hz=req.fmax_hz, interval_label=interval_label)
     ref_d, trt_d = ref.to_dict(), trt.to_dict()
-    notes = []
+    notes = [ilr["valid_range"]["statement"]]
     if pred.simulated_here:
         notes.append(pred.source)
     data = {

@@ -162,6 +162,12 @@ SCHEMA: dict[str, Any] = {
             il=obj(
                 "Insertion loss 0–fmax: measured values exactly as `dropkit il --json`.",
                 fmax_hz=N, interval_label=S,
+                valid_range=obj(
+                    "Where a drop-test IL holds (DIN SPEC 45673-3): a relative comparison.",
+                    reliable_hz=arr(N, "[low, high], reliable (shaded in the IL figure), Hz"),
+                    at_most_hz=arr(N, "[low, high], the widest range, Hz"),
+                    statement=d(S, "the sentence the first page, summary and IL section print"),
+                ),
                 bands=arr(obj("One band.", nominal_hz=N, centre_hz=N, lower_hz=N, upper_hz=N),
                           "bands with centre ≤ fmax"),
                 positions=arr(obj(
