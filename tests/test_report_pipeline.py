@@ -246,3 +246,26 @@ def test_missing_input_matrix(case, message, campaign, one_sided_store, small_st
     assert re.search(message, lines[0]), lines[0]
     assert not out.exists()
     assert not out.parent.exists() or not list(out.parent.iterdir())
+
+
+def test_full_disk_at_out_names_the_free_bytes(small_store, tmp_path, monkeypatch) -> None:  # noqa: ANN001
+    """No room where the PDF goes: the one-line error says so with the device's free bytes
+    (not a bare "cannot write"), and no temporary file is left beside ``out``."""
+    import errno
+    import os
+
+    from dropkit.report import render
+
+    def full(path, payload):  # noqa: ANN001, ANN202
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
+
+    monkeypatch.setattr(render, "write_atomic", full)
+    out = tmp_path / "out" / "r.pdf"
+    out.parent.mkdir()
+    res = RUN.invoke(app, ["report", "--store", str(small_store), "--out", str(out), *WINDOW,
+                           "--reference", "nomat", "--treated", "mat"])
+    assert res.exit_code == 1
+    line = res.output.strip()
+    assert "\n" not in line and f"cannot write {out}: no space left on the device of" in line
+    assert "bytes free" in line
+    assert list(out.parent.iterdir()) == []

@@ -639,7 +639,10 @@ def build_report(req: ReportRequest, *, on_step: Progress | None = None) -> Repo
                                 template_dir=a.template)
     except DropkitError:
         raise
-    except (OSError, ValueError) as exc:
+    except OSError as exc:
+        full = render.no_space_message(exc, Path(req.out).parent, f"on the device of {req.out}")
+        raise ReportError(f"cannot write {req.out}: {full or exc.strerror or exc}") from None
+    except ValueError as exc:
         raise ReportError(f"cannot write {req.out}: {exc}") from None
     timings = {**a.timings_s, "render": time.perf_counter() - t0,
                "total": time.perf_counter() - t_all}

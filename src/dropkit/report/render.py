@@ -1,11 +1,14 @@
 """Render the template data to a PDF with Typst (the ``typst`` PyPI package, compiler embedded).
 
-The template folder (default: the repository's ``templates/``) is copied into a private build
-folder next to ``/data.json`` (the template data, see ``schema.json``) and ``/figures/*.svg``; its
-``report.typ`` is compiled with that folder as the Typst root, so a template can reach nothing
-else: no network packages, no system fonts (only the fonts embedded in the compiler plus any in
-the template's own ``fonts/`` folder). The PDF is written to a temporary file beside ``out`` and
-renamed, so a failed run never leaves a half-written file at ``out``.
+The template folder (default: the repository's ``templates/``) is copied, plain files only (a
+symbolic link is refused), into a private build folder next to ``/data.json`` (the template data,
+see ``schema.json``) and ``/figures/*.svg``; its ``report.typ`` is compiled by a separate process
+with that folder as the Typst root and within :class:`CompileLimits` (wall time, CPU time,
+memory), so a template can reach nothing else: no network packages (an empty package path, a
+dead proxy), no system fonts (only the fonts embedded in the compiler plus any in the
+template's own ``fonts/`` folder), and a runaway template ends that process, not the caller.
+The PDF is written to a temporary file beside ``out`` and renamed, so a failed run never leaves
+a half-written file at ``out``.
 
 Determinism: the PDF's creation date comes from ``timestamp`` (the CLI takes it from ``--date`` or
 ``SOURCE_DATE_EPOCH``); with the same data, figures and timestamp the bytes are identical.
@@ -13,10 +16,15 @@ Determinism: the PDF's creation date comes from ``timestamp`` (the CLI takes it 
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import re
 import shutil
+import signal
+import stat
+import subprocess
+import sys
 import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -103,57 +111,177 @@ def _where(diagnostic: str, build: Path, template: Path) -> str:
     return f" ({name}:{m.group(2)}:{m.group(3)})"
 
 
+@dataclass(frozen=True)
+class CompileLimits:
+    """Limits of one Typst compile, enforced on a separate process (dropkit choice: the shipped
+    template compiles in about 1 s of CPU and 0.3 GiB of address space).
+
+    Attributes
+    ----------
+    wall_s : float
+        Wall-clock time, s (the process is killed after it).
+    cpu_s : int
+        CPU time, s (``RLIMIT_CPU``).
+    memory_mib : int
+        Address space, MiB (``RLIMIT_AS``).
+    """
+
+    wall_s: float = 300.0
+    cpu_s: int = 120
+    memory_mib: int = 2048
+
+
+DEFAULT_LIMITS = CompileLimits()
+
+#: the child compiler's proxy for every URL: the discard port on the loopback interface, where
+#: a connection is refused at once, so a ``@preview`` import cannot download anything
+DEAD_PROXY = "http://127.0.0.1:9"
+_CHILD = Path(__file__).with_name("_typst_child.py")
+
+
+def copy_template(src: Path, dst: Path) -> None:
+    """Copy the template folder ``src`` into ``dst``: plain files and folders only.
+
+    A symbolic link (to a file or a folder, anywhere in the tree) or a special file is refused
+    with a :class:`ReportError`: followed, it would put files from outside the folder (e.g.
+    ``/etc/passwd``) into the PDF. Files are opened with ``O_NOFOLLOW``, so a link swapped in
+    after the check is refused too.
+    """
+    src = Path(src).resolve()  # the folder itself may be reached through a link
+    for dirpath, dirnames, filenames in os.walk(src):  # never follows links
+        here = Path(dirpath)
+        rel = here.relative_to(src)
+        (dst / rel).mkdir(parents=True, exist_ok=True)
+        for name in [*dirnames, *filenames]:
+            mode = os.lstat(here / name).st_mode
+            if stat.S_ISLNK(mode):
+                raise ReportError(f"template {src}: {rel / name} is a symbolic link; a template "
+                                  "folder may hold only plain files and folders")
+            if not (stat.S_ISDIR(mode) or stat.S_ISREG(mode)):
+                raise ReportError(f"template {src}: {rel / name} is not a plain file")
+        for name in filenames:
+            try:
+                fd = os.open(here / name, os.O_RDONLY | os.O_NOFOLLOW)
+            except OSError as exc:
+                if exc.errno == errno.ELOOP:
+                    raise ReportError(f"template {src}: {rel / name} is a symbolic link; a "
+                                      "template folder may hold only plain files and "
+                                      "folders") from None
+                raise
+            with os.fdopen(fd, "rb") as fin, (dst / rel / name).open("wb") as fout:
+                shutil.copyfileobj(fin, fout)
+
+
+def _child_env(build: Path) -> dict[str, str]:
+    """The compiler's environment: no proxy but a dead one, caches inside the build folder."""
+    env = {k: v for k, v in os.environ.items()
+           if k in ("PATH", "LANG", "LC_ALL", "TMPDIR", "SYSTEMROOT")}
+    for k in ("HTTPS_PROXY", "HTTP_PROXY", "ALL_PROXY"):
+        env[k] = env[k.lower()] = DEAD_PROXY
+    env.update(NO_PROXY="", no_proxy="", HOME=str(build), XDG_CACHE_HOME=str(build / ".cache"),
+               XDG_DATA_HOME=str(build / ".data"))
+    return env
+
+
+def no_space_message(exc: OSError, folder: Path, what: str) -> str | None:
+    """``no space left …`` with the free bytes of ``folder``'s file system, for ENOSPC/EDQUOT;
+    None for other errors."""
+    if exc.errno not in (errno.ENOSPC, errno.EDQUOT):
+        return None
+    try:
+        free = f"{shutil.disk_usage(folder).free} bytes free"
+    except OSError:
+        free = "free space unknown"
+    return f"no space left {what} ({free})"
+
+
+def _tmp_root() -> Path:
+    return Path(tempfile.gettempdir())
+
+
 def compile_pdf(
     data: Mapping[str, Any],
     *,
     figures: Mapping[str, bytes],
     template_dir: Path,
     timestamp: datetime,
+    limits: CompileLimits = DEFAULT_LIMITS,
 ) -> tuple[bytes, tuple[str, ...]]:
     """Compile the template with ``data`` and ``figures``; return the PDF bytes and warnings.
 
-    Raises :class:`ReportError` (one line: message and template location) when the template is
-    missing or does not compile.
-    """
-    import typst
+    The template folder is copied (plain files only, :func:`copy_template`) into a private
+    build folder under ``TMPDIR`` and compiled there by a separate process
+    (``_typst_child.py``) within ``limits``, with that folder as the Typst root, no system
+    fonts, an empty package path and no network; the build folder is removed in every case.
 
+    Raises :class:`ReportError` (one line: message and template location) when the template is
+    missing, holds a link, does not compile or exceeds a limit, or ``TMPDIR`` has no room.
+    """
     template_dir = Path(template_dir)
     if not (template_dir / TEMPLATE_MAIN).is_file():
         raise ReportError(f"template folder {template_dir} has no {TEMPLATE_MAIN}")
-    with tempfile.TemporaryDirectory(prefix="dropkit-report-") as tmp:
-        build = Path(tmp)
-        shutil.copytree(template_dir, build, dirs_exist_ok=True)
-        (build / "data.json").write_text(
-            json.dumps(data, indent=1, ensure_ascii=False, allow_nan=False, sort_keys=False),
-            encoding="utf-8",
-        )
-        fig_dir = build / "figures"
-        fig_dir.mkdir(exist_ok=True)
-        for name, svg in figures.items():
-            (fig_dir / name).write_bytes(svg)
-        fonts = [str(build / "fonts")] if (build / "fonts").is_dir() else []
-        try:
-            pdf, warns = typst.compile_with_warnings(
-                str(build / TEMPLATE_MAIN),
-                root=str(build),
-                font_paths=fonts,
-                ignore_system_fonts=True,
-                format="pdf",
-                timestamp=timestamp,
-            )
-        except typst.TypstError as exc:
-            where = _where(getattr(exc, "diagnostic", ""), build, template_dir)
-            msg = getattr(exc, "message", str(exc)).splitlines()[0]
-            raise ReportError(f"template {template_dir} does not compile: {msg}{where}") from None
-        except RuntimeError as exc:  # older bindings raise a bare RuntimeError
-            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-            raise ReportError(f"template {template_dir} does not compile: {first}") from None
-        warnings = tuple(
-            getattr(w, "message", str(w)).splitlines()[0]
-            + _where(getattr(w, "diagnostic", ""), build, template_dir)
-            for w in (warns or ())
-        )
-    return bytes(pdf), warnings
+    tmp_root = _tmp_root()
+    try:
+        with tempfile.TemporaryDirectory(prefix="dropkit-report-") as tmp:
+            return _compile_in(Path(tmp), data, figures=figures, template_dir=template_dir,
+                               timestamp=timestamp, limits=limits)
+    except OSError as exc:
+        full = no_space_message(exc, tmp_root, f"in the temporary folder {tmp_root} (TMPDIR="
+                                f"{os.environ.get('TMPDIR', 'not set')})")
+        raise ReportError(full or f"cannot prepare the report build folder in {tmp_root}: "
+                          f"{exc.strerror or exc}") from None
+
+
+def _compile_in(build: Path, data: Mapping[str, Any], *, figures: Mapping[str, bytes],
+                template_dir: Path, timestamp: datetime,
+                limits: CompileLimits) -> tuple[bytes, tuple[str, ...]]:
+    copy_template(template_dir, build)
+    (build / "data.json").write_text(
+        json.dumps(data, indent=1, ensure_ascii=False, allow_nan=False, sort_keys=False),
+        encoding="utf-8",
+    )
+    fig_dir = build / "figures"
+    fig_dir.mkdir(exist_ok=True)
+    for name, svg in figures.items():
+        (fig_dir / name).write_bytes(svg)
+    out = build / ".dropkit-out.pdf"
+    request = build / ".dropkit-request.json"
+    request.write_text(json.dumps({
+        "main": str(build / TEMPLATE_MAIN), "root": str(build), "out": str(out),
+        "font_paths": [str(build / "fonts")] if (build / "fonts").is_dir() else [],
+        "package_path": str(build / ".packages"),
+        "package_cache_path": str(build / ".packages"),
+        "timestamp": int(timestamp.timestamp()),
+        "memory_bytes": limits.memory_mib * 2**20, "cpu_s": limits.cpu_s,
+    }), encoding="utf-8")
+    where_t = f"template {template_dir}"
+    try:
+        proc = subprocess.run([sys.executable, "-I", str(_CHILD), str(request)], cwd=build,
+                              env=_child_env(build), capture_output=True, timeout=limits.wall_s,
+                              check=False)
+    except subprocess.TimeoutExpired:
+        raise ReportError(f"{where_t} did not compile within the limit of {limits.wall_s:g} s "
+                          "wall time (an endless loop?)") from None
+    if proc.returncode != 0:
+        code = proc.returncode
+        how = (f"signal {signal.Signals(-code).name}" if code < 0 and -code in
+               signal.valid_signals() else f"exit code {code}")
+        raise ReportError(f"{where_t}: the Typst compiler was stopped ({how}); a template must "
+                          f"compile within {limits.memory_mib} MiB of memory and "
+                          f"{limits.cpu_s} s of CPU time")
+    result = json.loads(proc.stdout.decode("utf-8").strip().splitlines()[-1])
+    if not result["ok"] and "errno" in result:
+        raise OSError(result["errno"], result["message"], result.get("path"))
+    if not result["ok"]:
+        msg = (result["message"].strip().splitlines() or ["error"])[0]
+        if "package" in msg:
+            msg += " (templates get no network packages: copy a package into the template folder)"
+        where = _where(result.get("diagnostic", ""), build, template_dir)
+        raise ReportError(f"{where_t} does not compile: {msg}{where}")
+    warnings = tuple((w["message"].splitlines() or [""])[0]
+                     + _where(w.get("diagnostic", ""), build, template_dir)
+                     for w in result["warnings"])
+    return out.read_bytes(), warnings
 
 
 def export_build(folder: Path, data: Mapping[str, Any], figures: Mapping[str, bytes]) -> None:
@@ -193,6 +321,7 @@ def render_pdf(
     out: Path,
     timestamp: datetime,
     template_dir: Path | None = None,
+    limits: CompileLimits = DEFAULT_LIMITS,
 ) -> RenderResult:
     """Compile the report and write it atomically to ``out``.
 
@@ -208,12 +337,15 @@ def render_pdf(
         Creation time written into the PDF (fixed → byte-identical output).
     template_dir : Path, optional
         A folder with ``report.typ`` (default: :func:`default_template_dir`).
+    limits : CompileLimits
+        Wall time, CPU time and memory of the compile.
     """
     import time
 
     t0 = time.perf_counter()
     tdir = default_template_dir() if template_dir is None else Path(template_dir)
-    pdf, warnings = compile_pdf(data, figures=figures, template_dir=tdir, timestamp=timestamp)
+    pdf, warnings = compile_pdf(data, figures=figures, template_dir=tdir, timestamp=timestamp,
+                                limits=limits)
     write_atomic(Path(out), pdf)
     return RenderResult(
         path=Path(out),
