@@ -269,3 +269,34 @@ def test_full_disk_at_out_names_the_free_bytes(small_store, tmp_path, monkeypatc
     assert "\n" not in line and f"cannot write {out}: no space left on the device of" in line
     assert "bytes free" in line
     assert list(out.parent.iterdir()) == []
+
+
+def test_two_reports_of_one_process_agree_when_git_is_slow(monkeypatch) -> None:  # noqa: ANN001
+    """The one input of the report that depends on the machine's load: the git commit, asked
+    from ``git`` with a timeout. Here ``git`` answers for the first report and times out for
+    the second (as on a loaded machine); the provenance (printed in the PDF, so its bytes) must
+    not change between them."""
+    import subprocess
+    from pathlib import Path
+
+    from dropkit.report import provenance as pv
+
+    cached = getattr(pv, "_git_commit", None)  # the per-process answer, asked afresh here
+    clear = cached.cache_clear if cached is not None else (lambda: None)
+    clear()
+    real, calls = subprocess.run, []
+
+    def slow_later(cmd, **kw):  # noqa: ANN001, ANN003, ANN202
+        calls.append(cmd)
+        if len(calls) > 2:
+            raise subprocess.TimeoutExpired(cmd, kw.get("timeout"))
+        return real(cmd, **kw)
+
+    monkeypatch.setattr(pv.subprocess, "run", slow_later)
+    try:
+        first, second = (pv.provenance(inputs=[], store=Path("s"), command="dropkit report",
+                                       generated="2026-03-20") for _ in range(2))
+    finally:
+        clear()
+    assert first == second
+    assert len(calls) == 2  # asked once

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import platform
 import shlex
@@ -42,16 +43,31 @@ def sha256_file(path: Path, *, chunk: int = 1 << 20) -> str:
     return h.hexdigest()
 
 
+#: time one ``git`` call may take, s (a loaded machine is slow to start a process)
+GIT_TIMEOUT_S = 30.0
+
+
 def git_commit(where: Path | None = None) -> str | None:
     """HEAD commit of the git checkout holding ``where`` (default: the dropkit source), with
-    ``-dirty`` when tracked files differ; ``None`` outside a checkout or without git."""
+    ``-dirty`` when tracked files differ; ``None`` outside a checkout or without git.
+
+    Asked once per process and folder (dropkit choice): the code that runs was imported when
+    the process started, so later edits of the tree do not change it, and two reports of one
+    process must not differ because ``git`` was slow (a timeout) or a file was saved between
+    them.
+    """
     where = Path(__file__).resolve().parent if where is None else Path(where)
+    return _git_commit(str(where))
+
+
+@functools.lru_cache(maxsize=8)
+def _git_commit(where: str) -> str | None:
     try:
-        head = subprocess.run(["git", "-C", str(where), "rev-parse", "HEAD"],
-                              capture_output=True, text=True, timeout=5, check=True)
-        dirty = subprocess.run(["git", "-C", str(where), "status", "--porcelain",
+        head = subprocess.run(["git", "-C", where, "rev-parse", "HEAD"],
+                              capture_output=True, text=True, timeout=GIT_TIMEOUT_S, check=True)
+        dirty = subprocess.run(["git", "-C", where, "status", "--porcelain",
                                 "--untracked-files=no"],
-                               capture_output=True, text=True, timeout=5, check=True)
+                               capture_output=True, text=True, timeout=GIT_TIMEOUT_S, check=True)
     except (OSError, subprocess.SubprocessError):
         return None
     return head.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
