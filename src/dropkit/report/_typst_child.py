@@ -13,12 +13,16 @@ Stand-alone on purpose (standard library and ``typst`` only): the caller runs it
 from __future__ import annotations
 
 import json
-import resource
 import sys
+
+try:
+    import resource
+except ImportError:  # not POSIX: the caller's wall-time limit is the only one
+    resource = None
 
 
 def _limit(kind: int, value: int) -> None:
-    soft, hard = resource.getrlimit(kind)
+    _soft, hard = resource.getrlimit(kind)
     if hard != resource.RLIM_INFINITY:
         value = min(value, hard)
     resource.setrlimit(kind, (value, hard))
@@ -27,8 +31,9 @@ def _limit(kind: int, value: int) -> None:
 def main(request_path: str) -> int:
     with open(request_path, encoding="utf-8") as fh:
         req = json.load(fh)
-    _limit(resource.RLIMIT_AS, int(req["memory_bytes"]))
-    _limit(resource.RLIMIT_CPU, int(req["cpu_s"]))
+    if resource is not None:
+        _limit(resource.RLIMIT_AS, int(req["memory_bytes"]))
+        _limit(resource.RLIMIT_CPU, int(req["cpu_s"]))
     import typst
 
     try:

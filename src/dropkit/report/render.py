@@ -266,9 +266,12 @@ def _compile_in(build: Path, data: Mapping[str, Any], *, figures: Mapping[str, b
         code = proc.returncode
         how = (f"signal {signal.Signals(-code).name}" if code < 0 and -code in
                signal.valid_signals() else f"exit code {code}")
+        said = next((ln.strip() for ln in proc.stderr.decode("utf-8", "replace").splitlines()
+                     if ln.strip()), "")
+        said = f" (compiler: {said[:120]})" if said else ""
         raise ReportError(f"{where_t}: the Typst compiler was stopped ({how}); a template must "
                           f"compile within {limits.memory_mib} MiB of memory and "
-                          f"{limits.cpu_s} s of CPU time")
+                          f"{limits.cpu_s} s of CPU time{said}")
     result = json.loads(proc.stdout.decode("utf-8").strip().splitlines()[-1])
     if not result["ok"] and "errno" in result:
         raise OSError(result["errno"], result["message"], result.get("path"))
