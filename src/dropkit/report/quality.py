@@ -85,8 +85,8 @@ def snr_reasons(bands: Sequence[Mapping[str, Any]], pa: Mapping[str, Any], *,
                     "bound the noise of these bands")
             if need is not None and (pre_trigger_s is None or need > pre_trigger_s):
                 # rounded up: the stated need never reads as less than what resolves them
-                text += f" (a pre-trigger ≥ {math.ceil(need * 100 - 1e-9) / 100:.2f} s per drop " \
-                        "would resolve them)"
+                need_up = math.ceil(need * 100 - 1e-9) / 100
+                text += f" (a pre-trigger ≥ {need_up:.2f} s per drop would resolve them)"
         else:
             text = reason
         parts.append(f"{where}: {text}")
