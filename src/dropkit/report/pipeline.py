@@ -225,12 +225,20 @@ def simulate_prediction(*, window: Any, bands: Any, on_step: Progress,
         analyses[name] = dsp.analyze_recordings([rec], section=name, window=window, bands=bands)
     il = dsp.insertion_loss(analyses["sim-nomat"], analyses["sim-mat"]).to_dict()
     digest = params.params_hash() if hasattr(params, "params_hash") else None
+    if params_path is None:
+        ref_with = trt_with = "the shipped parameter set"
+        used = "both with the shipped parameter set"
+    else:
+        ref_with = f"the calibrated parameter set {params_path}"
+        trt_with = (f"its treated-section twin {twin}" if twin.is_file()
+                    else f"{params_path} too (no treated twin {twin.name} beside it)")
+        used = f"the reference with {ref_with}, the treated section with {trt_with}"
     return Prediction(
-        il=il, sections=("sim-nomat", "sim-mat"), simulated_here=True,
-        source=("No predicted sections were given: the prediction was simulated for this report "
-                + ("with the shipped parameter set" if params_path is None else
-                   f"with the calibrated parameter set {params_path}")
-                + " (one drop per section, not added to the store)."),
+        il=il, sections=(f"simulated with {ref_with}", f"simulated with {trt_with}"),
+        simulated_here=True,
+        source=("No predicted sections were given: the prediction was simulated for this "
+                f"report, one drop per section, {used}. The simulated drops are used for this "
+                "report only (they are not stored)."),
         params=rd.flatten_params(params.to_dict()), params_sha256=digest,
         n_modes=n_modes, dt_s=dt_s, track_params=params,
     )
@@ -398,20 +406,34 @@ def measured_figures(
             "bands: unreliable in either section (Section 5.2).")},
         "il": {"file": "figures/il.svg", "caption": (
             f"Insertion loss measured ({interval_label}, shaded) and predicted, 0–{fmax_hz:g} Hz. "
-            "Grey bands: unreliable (Section 5.2). Dotted lines at 10 and 200 Hz bound the range "
-            "the comparison with the model is judged over; outside it the comparison is "
-            "informative only (Section 7).")},
+            "Grey bands: unreliable (Section 5.2). Pale background: 20–100 Hz, where DIN SPEC "
+            "45673-3 treats a drop-test insertion loss (a relative comparison of the two "
+            "sections) as reliable; dotted lines at 10 and 200 Hz bound the range it allows at "
+            "most, over which the comparison with the model is judged; outside it the "
+            "comparison is informative only (Section 7).")},
     }
     return figs, entries
 
 
-def noise_durations(*sections: Any) -> dict[str, float]:
-    """Per section, the shortest pre-trigger noise stretch of its drops and positions, s."""
+def noise_durations(*sections: Any) -> dict[str, dict[str, float]]:
+    """Per section, the noise record its drops had, s: ``pre_trigger_s``, the mean over drops of
+    the record time before the onset (noise stretch plus the guard), the quantity
+    ``required_pre_trigger_s`` of :func:`dropkit.dsp.quality.snr_bound` is stated in; and
+    ``noise_s``, the shortest pre-trigger plus quiet tail of its drops and positions."""
+    from dropkit.dsp.window import DEFAULT_NOISE_GUARD_S
+
     out = {}
     for sec in sections:
+        pre = [min(lv.duration_s for lv in r.noise_levels.values()) for r in sec.recordings
+               if r.noise_levels]
         ts = [b.noise_duration_s for r in sec.recordings for b in r.snr.values()]
+        held = {}
+        if pre:
+            held["pre_trigger_s"] = float(np.mean(pre)) + DEFAULT_NOISE_GUARD_S
         if ts:
-            out[sec.section] = float(min(ts))
+            held["noise_s"] = float(min(ts))
+        if held:
+            out[sec.section] = held
     return out
 
 
@@ -550,7 +572,7 @@ def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> A
     )
     ilr = rd.il_results(il, pred.il, fmax_hz=req.fmax_hz, interval_label=interval_label)
     ref_d, trt_d = ref.to_dict(), trt.to_dict()
-    notes = []
+    notes = [ilr["valid_range"]["statement"]]
     if pred.simulated_here:
         notes.append(pred.source)
     data = {
@@ -617,7 +639,10 @@ def build_report(req: ReportRequest, *, on_step: Progress | None = None) -> Repo
                                 template_dir=a.template)
     except DropkitError:
         raise
-    except (OSError, ValueError) as exc:
+    except OSError as exc:
+        full = render.no_space_message(exc, Path(req.out).parent, f"on the device of {req.out}")
+        raise ReportError(f"cannot write {req.out}: {full or exc.strerror or exc}") from None
+    except ValueError as exc:
         raise ReportError(f"cannot write {req.out}: {exc}") from None
     timings = {**a.timings_s, "render": time.perf_counter() - t0,
                "total": time.perf_counter() - t_all}
