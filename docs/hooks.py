@@ -22,7 +22,7 @@ from mkdocs.structure.files import File, Files
 
 #: nav order of the reference ("" = the top-level modules of dropkit); packages found on disk
 #: and not listed here follow, sorted
-PACKAGE_ORDER = ("", "io", "store", "dsp", "sim", "report")
+PACKAGE_ORDER = ("", "io", "store", "dsp", "sim", "plot", "report")
 #: packages left out: the CLI is documented by the user guide (its modules are typer commands)
 SKIPPED_PACKAGES = frozenset({"cli"})
 REFERENCE_DIR = "reference"

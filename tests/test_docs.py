@@ -81,7 +81,8 @@ def test_optional_pages_are_dropped_only_when_absent(tmp_path: Path) -> None:
 def test_reference_covers_every_package_on_disk(tmp_path: Path) -> None:
     """A package added on another branch gets its reference page without editing the config."""
     hooks = _hooks()
-    assert hooks._packages(ROOT / "src/dropkit")[:6] == ["", "io", "store", "dsp", "sim", "report"]
+    assert hooks._packages(ROOT / "src/dropkit")[:7] == ["", "io", "store", "dsp", "sim", "plot",
+                                                       "report"]
     src = tmp_path / "dropkit"
     for pkg in ("io", "cli", "studies", "dsp"):
         (src / pkg).mkdir(parents=True)

@@ -115,7 +115,7 @@ def test_band_levels_plot_draws_the_levels() -> None:
 
 
 def test_receptance_plot() -> None:
-    from dropkit.report.plots import receptance
+    from dropkit.plot import receptance
     from dropkit.sim.params import load_params
     from dropkit.sim.receptance import receptance as compute
 

@@ -20,7 +20,7 @@ def toy_tree(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     (pkg / "b_entry.py").write_text("THING = 'b'\n")
     (pkg / "a_entry.py").write_text("THING = 'a'\n")
     (pkg / "_private.py").write_text("THING = 'private'\n")
-    (pkg / "helper.py").write_text("OTHER = 1\n")
+    (pkg / "plain.py").write_text("OTHER = 1\n")
     (tmp_path / "toy_plugin.py").write_text("THING = 'plugin'\nOTHER = 2\n")
     monkeypatch.syspath_prepend(str(tmp_path))
     _discover.cache_clear()
@@ -40,7 +40,7 @@ def test_environment_plugins_come_last_and_may_serve_several_registries(
         toy_tree: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv(PLUGINS_ENV, " toy_plugin , ")
     assert discover("toys", "toyreg", "THING")[-1] == ("toy_plugin", "plugin")
-    assert discover("others", "toyreg", "OTHER") == [("helper", 1), ("toy_plugin", 2)]
+    assert discover("others", "toyreg", "OTHER") == [("plain", 1), ("toy_plugin", 2)]
 
 
 def test_a_broken_plugin_is_an_error_naming_it(toy_tree: Path,

@@ -12,9 +12,9 @@ import pytest
 
 from dropkit.dsp.iec61260 import G, third_octave_bands
 from dropkit.dsp.quality import REASON_NOISE_SHORT
+from dropkit.plot import figures as fg
 from dropkit.recording import Channel
 from dropkit.report import data as rd
-from dropkit.report import figures as fg
 from dropkit.report import pipeline, render
 from dropkit.report import quality as rq
 from test_report_support import CRITERIA_TOML, campaign_store, figures, pdf_pages, template_data

@@ -101,7 +101,7 @@ def test_predicted_band_for_the_report(reference_run):
     overlay shades exactly [p5, p95]."""
     from matplotlib.figure import Figure
 
-    from dropkit.report.figures import draw_predicted_band
+    from dropkit.plot.figures import draw_predicted_band
     from dropkit.studies.band import predicted_band
 
     result, store = reference_run
@@ -121,7 +121,7 @@ def test_predicted_band_for_the_report(reference_run):
     assert y.min() == pytest.approx(min(all_bands["p5_db"]), abs=1e-12)
     assert y.max() == pytest.approx(max(all_bands["p95_db"]), abs=1e-12)
     # the report's IL figure draws it when given, and only then
-    from dropkit.report.figures import IlPanel, il_figure
+    from dropkit.plot.figures import IlPanel, il_figure
 
     nb = len(band.nominal_hz)
     panel = IlPanel("sleeper", band.centre_hz, band.centre_hz / 1.12, band.centre_hz * 1.12,

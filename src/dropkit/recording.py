@@ -223,8 +223,8 @@ class Recording:
     def plot(self, ax: Any = None, *, channels: Sequence[str] | None = None) -> Any:
         """Time history of the channels (names or positions; default all), in their SI units,
         on ``ax`` or a new matplotlib figure; returns the Axes (see
-        :func:`dropkit.report.plots.recording`)."""
-        from dropkit.report.plots import recording
+        :func:`dropkit.plot.recording`)."""
+        from dropkit.plot import recording
 
         return recording(self, ax, channels=channels)
 

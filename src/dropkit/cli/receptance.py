@@ -73,10 +73,10 @@ def receptance(
 
 
 def _plot(r: Receptance, path: Path) -> None:
-    """Magnitude and phase (:func:`dropkit.report.plots.receptance`) to the image ``path``."""
+    """Magnitude and phase (:func:`dropkit.plot.receptance`) to the image ``path``."""
     import matplotlib.pyplot as plt
 
-    from dropkit.report.plots import receptance as draw
+    from dropkit.plot import receptance as draw
 
     fig = draw(r, phase=True)[0].figure
     try:

@@ -212,7 +212,7 @@ class InsertionLoss:
              predicted: InsertionLoss | None = None) -> Any:
         """IL with its interval per position (matplotlib; unreliable bands greyed, ``predicted``
         dashed); returns the Axes."""
-        from dropkit.report.plots import insertion_loss
+        from dropkit.plot import insertion_loss
 
         return insertion_loss(self, ax, position=position, predicted=predicted)
 

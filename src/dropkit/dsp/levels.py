@@ -136,8 +136,8 @@ class BandLevels:
     flags: tuple[str, ...] = field(default=())
 
     def plot(self, ax: Any = None) -> Any:
-        """The band levels (matplotlib, :func:`dropkit.report.plots.band_levels`); the Axes."""
-        from dropkit.report.plots import band_levels
+        """The band levels (matplotlib, :func:`dropkit.plot.band_levels`); the Axes."""
+        from dropkit.plot import band_levels
 
         return band_levels(self, ax)
 

@@ -325,7 +325,7 @@ class SectionAnalysis:
 
     def plot(self, ax: Any = None, *, position: str | None = None) -> Any:
         """Mean levels per position (matplotlib; unreliable bands greyed); returns the Axes."""
-        from dropkit.report.plots import section_levels
+        from dropkit.plot import section_levels
 
         return section_levels(self, ax, position=position)
 

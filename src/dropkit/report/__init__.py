@@ -11,8 +11,8 @@ Public API (imported lazily so that ``import dropkit.report`` stays cheap)::
   decision rule;
 - :mod:`~dropkit.report.quality` — the data-quality section (SNR and why bands are
   unreliable, clipping, assumed units, repeatability);
-- :mod:`~dropkit.report.figures` — deterministic SVG figures (text as paths), drawn panel by
-  panel; :mod:`~dropkit.report.plots` draws the same panels for the notebook ``.plot()``
+- :mod:`~dropkit.plot.figures` — deterministic SVG figures (text as paths), drawn panel by
+  panel; :mod:`~dropkit.plot` draws the same panels for the notebook ``.plot()``
   methods;
 - :mod:`~dropkit.report.render` — Typst compilation, atomic write, timestamps;
 - :mod:`~dropkit.report.schema` — the template data as a JSON Schema (``schema.json``);

@@ -14,13 +14,13 @@ from typing import Any
 
 import numpy as np
 
+from dropkit.plot.figures import INFORMATIVE_OUTSIDE_HZ, RELIABLE_RANGE_HZ
 from dropkit.report.criteria import (
     DECISION_RULE,
     Assessment,
     CriteriaSet,
     align_bands,
 )
-from dropkit.report.figures import INFORMATIVE_OUTSIDE_HZ, RELIABLE_RANGE_HZ
 
 #: version of the template data layout (``schema.json``); bump on incompatible changes
 SCHEMA_VERSION = 1

@@ -19,9 +19,9 @@ import numpy as np
 
 from dropkit.errors import DropkitError, ReportError
 from dropkit.options import ReportStatus, check_option
+from dropkit.plot import figures as fg
 from dropkit.report import criteria as crit
 from dropkit.report import data as rd
-from dropkit.report import figures as fg
 from dropkit.report import quality as rq
 from dropkit.report.calibration import calibration_section
 from dropkit.report.provenance import InputFile, provenance

@@ -87,7 +87,7 @@ class Receptance:
 
     def plot(self, ax: Any = None) -> Any:
         """|H| against frequency, log-log, peaks marked (matplotlib); returns the Axes."""
-        from dropkit.report.plots import receptance
+        from dropkit.plot import receptance
 
         return receptance(self, ax)
 

@@ -3,7 +3,7 @@
 ``predicted_band(store, study_id)`` reads the study's rows back from the store and returns the
 p5 / p50 / p95 IL per position and band (:func:`dropkit.studies.montecarlo.summarize`);
 :meth:`PredictedBand.on_bands` aligns it to another band list (the report's) by nominal
-frequency. The figure side is :func:`dropkit.report.figures.draw_predicted_band`.
+frequency. The figure side is :func:`dropkit.plot.figures.draw_predicted_band`.
 """
 
 from __future__ import annotations

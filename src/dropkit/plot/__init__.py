@@ -1,6 +1,8 @@
-"""Notebook plots: the ``.plot(ax=None)`` methods of recordings and results, drawn with the report's
-panel code (:mod:`dropkit.report.figures`), as ObsPy's ``Stream.plot()`` and pyfar's plot
-functions do.
+"""Plotting, a leaf package every layer may import (it imports no other part of dropkit).
+
+:mod:`dropkit.plot.figures` draws the report's panels as deterministic SVG; the functions here
+are the notebook plots behind the ``.plot(ax=None)`` methods of recordings and results, drawn with
+the same panel code, as ObsPy's ``Stream.plot()`` and pyfar's plot functions do.
 
 Each function draws on ``ax`` (a matplotlib Axes, or one per position) or, when ``ax`` is None,
 on a new pyplot figure, and returns the Axes it drew on (a list when there are several).
@@ -15,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from dropkit.report import figures as fg
+from dropkit.plot import figures as fg
 
 #: figure size of a new notebook figure per panel row, inches (width, height)
 PANEL_IN = (7.0, 2.4)
