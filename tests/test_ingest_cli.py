@@ -26,7 +26,7 @@ runner = CliRunner()
 
 @pytest.fixture
 def fake_reader(monkeypatch):
-    monkeypatch.setattr(dropkit.io, "READERS", (("fake", "test_ingest_fake_reader", ()),))
+    monkeypatch.setattr(dropkit.io, "readers", lambda: (fake.READER,))
 
 
 def _files(tmp_path):
@@ -82,7 +82,7 @@ def test_ingest_json_and_exit_code(tmp_path, fake_reader):
     [
         (["ingest"], "nothing to ingest"),
         (["ingest", "a.fake", "--map", "CH1"], "expected COLUMN=POSITION"),
-        (["ingest", "a.fake", "--map", "CH1=head"], "position must be one of"),
+        (["ingest", "a.fake", "--map", "CH1=head"], "position 'head' is not one of"),
         (["ingest", "a.fake", "--manifest", "c.toml"], "not both"),
         (["ingest", "--manifest", "c.toml", "--section", "x"], "apply to FILE"),
         (["ingest", "--manifest", "nope.toml"], "cannot read manifest"),

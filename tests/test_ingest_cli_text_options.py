@@ -84,7 +84,7 @@ def test_file_hints_are_checked_and_unset_values_left_out() -> None:
                       channel_map={"CH1": "rail"}) == {
         "delimiter": "\t", "channels": ["a", "b", "c"], "time_column": False, "fs_hz": 1e3,
         "channel_map": {"CH1": "rail"}}
-    for kwargs, match in (({"channel_map": {"CH1": "head"}}, "position must be one of"),
+    for kwargs, match in (({"channel_map": {"CH1": "head"}}, "position 'head' is not one of"),
                           ({"fs_hz": 0.0}, "must be positive"),
                           ({"channels": [" , "]}, "at least one channel")):
         with pytest.raises(DropkitError, match=match):

@@ -1,5 +1,6 @@
 """A tiny reader plugin used by the ingest tests (no tests here) while exercising the real
-``dropkit.io.read`` dispatch: the tests put it in ``dropkit.io.READERS`` with monkeypatch.
+``dropkit.io.read`` dispatch: the tests make its ``READER`` the only one of
+``dropkit.io.readers()`` with monkeypatch.
 
 Format (made up for the tests)::
 
@@ -19,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from dropkit.errors import ReaderError
+from dropkit.io import ReaderSpec
 from dropkit.io.naming import infer_position
 from dropkit.recording import Channel, Recording
 from dropkit.units import to_si
@@ -55,6 +57,9 @@ def read(path: Path, *, fs_hz: float | None = None, units: str | None = None,
     )
     data = np.asarray(rows, dtype=np.float64).T * factor
     return Recording(np.ascontiguousarray(data), float(head.get("fs_hz") or fs_hz), chans)
+
+
+READER = ReaderSpec("fake", sniff, read)
 
 
 def write(path: Path, data: np.ndarray, *, names: list[str], fs_hz: float = 10_000.0,

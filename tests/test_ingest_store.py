@@ -18,7 +18,7 @@ NAMES = ["rail_acc", "sleeper_acc", "ballast_acc"]
 
 @pytest.fixture
 def fake_reader(monkeypatch):
-    monkeypatch.setattr(dropkit.io, "READERS", (("fake", "test_ingest_fake_reader", ()),))
+    monkeypatch.setattr(dropkit.io, "readers", lambda: (fake.READER,))
 
 
 def _data(seed: int, n: int = 1000) -> np.ndarray:
@@ -177,7 +177,7 @@ def test_source_rewritten_while_ingested_is_refused(tmp_path, monkeypatch, keep_
             os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns))
         return rec
 
-    monkeypatch.setattr(dropkit.io, "READERS", (("fake", "test_ingest_fake_reader", ()),))
+    monkeypatch.setattr(dropkit.io, "readers", lambda: (fake.READER,))
     monkeypatch.setattr(dropkit.io, "read", read_then_patch)
     with pytest.raises(ReaderError, match="changed while it was being ingested"):
         store.ingest(src, section="a", drop=2)

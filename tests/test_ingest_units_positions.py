@@ -147,7 +147,7 @@ def test_channels_hint_applies_to_every_reader(tmp_path, monkeypatch):
     import dropkit.io
     import test_ingest_fake_reader as fake
 
-    monkeypatch.setattr(dropkit.io, "READERS", (("fake", "test_ingest_fake_reader", ()),))
+    monkeypatch.setattr(dropkit.io, "readers", lambda: (fake.READER,))
     path = fake.write(tmp_path / "d.fake", np.arange(6.0).reshape(3, 2),
                       names=["rail", "CH2", "sleeper"])
     rec = dropkit.io.read(path, channels=["sleeper", "rail"])

@@ -18,6 +18,7 @@ from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 from dropkit.errors import DropkitError, ReaderError
+from dropkit.io import options
 from dropkit.io.clipping import ClipResult, detect_clipping
 from dropkit.recording import POSITIONS, Channel, Recording
 from dropkit.units import STANDARD_GRAVITY_M_S2
@@ -83,32 +84,25 @@ def check_sample_rate(rec: Recording, *, source: str, expected_fs_hz: float | No
         )
 
 
-def file_hints(*, channel_map: Mapping[str, str] | None = None,
-               fields: Mapping[str, str] | None = None, fs_hz: float | None = None,
-               units: str | None = None, encoding: str | None = None,
-               delimiter: str | None = None, decimal: str | None = None,
-               channels: Sequence[str] | None = None, time_column: bool = True
-               ) -> dict[str, Any]:
+def file_hints(**given: Any) -> dict[str, Any]:
     """Checked reader hints for files ingested without a manifest (``dropkit ingest FILE…``).
 
-    ``channel_map`` positions must be in :data:`~dropkit.recording.POSITIONS` and ``fs_hz`` (Hz)
-    positive; ``delimiter="tab"`` is a tab; ``channels`` items may be comma-separated names (an
-    empty selection is refused). Unset values are left out, so the result is empty when nothing
-    is given. Keys: those of :func:`dropkit.io.read` (``fs_hz``, ``channel_map``, ``fields``…).
+    Keywords are the names of the reader options that have a CLI flag (:func:`dropkit.io.options`:
+    ``channel_map``, ``fs_hz``, ``units``, ``channels``, ``fields``, ``encoding``, …), each
+    checked by its declaration (``channel_map`` positions in
+    :data:`~dropkit.recording.POSITIONS`, ``fs_hz`` positive in Hz, ``delimiter="tab"`` a tab,
+    ``channels`` items comma-separated names, not none, ``time_column=True`` "detect"). Unset
+    (``None``) values are left out, so the result is empty when nothing is given. A refused
+    value is a :class:`DropkitError` naming the option's flag.
     """
-    for col, pos in (channel_map or {}).items():
-        if pos not in POSITIONS:
-            raise DropkitError(f"--map {col}={pos}: position must be one of {', '.join(POSITIONS)}")
-    if fs_hz is not None and fs_hz <= 0:
-        raise DropkitError(f"--fs {fs_hz:g}: the sample rate must be positive (Hz)")
-    selected = [n.strip() for item in channels or [] for n in item.split(",") if n.strip()]
-    if channels is not None and not selected:
-        raise DropkitError("--channels: give at least one channel name")
-    hints = {"encoding": encoding, "decimal": decimal, "units": units, "fs_hz": fs_hz,
-             "delimiter": "\t" if delimiter in ("tab", "\\t") else delimiter,
-             "time_column": None if time_column else False, "channels": selected or None,
-             "channel_map": dict(channel_map or {}) or None, "fields": dict(fields or {}) or None}
-    return {k: v for k, v in hints.items() if v is not None}
+    known = {opt.name: opt for opt in options() if opt.flag}
+    hints: dict[str, Any] = {}
+    for name, value in given.items():
+        if name not in known:
+            raise DropkitError(f"unknown reader option {name!r}; known: {', '.join(known)}")
+        if value is not None and (hint := known[name].from_cli(value)) is not None:
+            hints[name] = hint
+    return hints
 
 
 def prepare_recording(

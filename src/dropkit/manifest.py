@@ -18,11 +18,14 @@ Schema::
     channels = { ch1 = "rail", ch2 = "sleeper", ch3 = "ballast" }   # wins over names
     sensor_range_g = { ch1 = 1000, ch2 = 100 }                      # by name or position
 
-Optional per-recording reader options: ``fs_hz``, ``format``, ``fields`` (MCAP role → field),
-``encoding``, ``delimiter``, ``decimal``. Keys the schema does not know (a start time, the
-wheelset mass, the operator, sign-off names, …) are kept as metadata, never an error; the
-known keys are checked and a malformed value raises :class:`~dropkit.errors.ManifestError`
-naming the manifest, the entry and the key.
+Optional per-recording reader options: the keys of :func:`dropkit.io.options` — the common
+ones (``fs_hz``, ``format``, ``units``, ``channels``, ``sensor_range_g``) and those the readers
+declare (``fields`` for MCAP role → field, ``encoding``, ``delimiter``, ``decimal``,
+``time_column``, and any a plugin reader adds). Keys the schema does not know (a start time, the
+wheelset mass, the operator, sign-off names, …) are kept as metadata, never an error; one that is
+a near miss of a known key (``fs_hx``) gets a :class:`ManifestWarning` saying which key was
+probably meant. The known keys are checked and a malformed value raises
+:class:`~dropkit.errors.ManifestError` naming the manifest, the entry and the key.
 
 Section names follow :func:`section_name_problem` (letters, digits and `` -_.+@``; never a path).
 A file listed by two entries is an error naming both (one file is one drop). A ``file`` outside
@@ -33,6 +36,7 @@ path (the store records it as ``source_path``, and the text as written as ``mani
 
 from __future__ import annotations
 
+import difflib
 import hashlib
 import math
 import tomllib
@@ -42,13 +46,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from dropkit.errors import DropkitError, ManifestError
-from dropkit.recording import POSITIONS
-from dropkit.units import to_si
+from dropkit.errors import ManifestError
+from dropkit.io import ReaderOption, options
 
 _CAMPAIGN_KNOWN = {"id", "sample_rate_hz", "reference_section", "treated_section"}
-_READER_OPTIONS = ("fs_hz", "format", "fields", "encoding", "delimiter", "decimal")
-_ENTRY_KNOWN = {"file", "section", "drop", "units", "channels", "sensor_range_g", *_READER_OPTIONS}
+#: keys of a ``[[recordings]]`` entry besides the reader options (:func:`_reader_keys`)
+_ENTRY_KEYS = ("file", "section", "drop")
+#: how close an unknown key must be to a known one to get a "did you mean" warning
+#: (:func:`difflib.get_close_matches` ratio; dropkit choice: ``fs_hx``/``encodng``/``unit`` are
+#: caught, ``time``/``operator``/``weather`` are not)
+_NEAR_MISS = 0.8
 #: characters a section name may hold besides Unicode letters and digits (dropkit choice: what
 #: campaign sheets use — ``nomat``, ``mat-A``, ``site 2.1``, ``钢轨`` — and no path separator)
 SECTION_CHARS = " -_.+@"
@@ -190,6 +197,20 @@ def _table(path: Path, where: str, value: Any) -> Mapping[str, Any]:
     return value
 
 
+def _reader_keys() -> dict[str, ReaderOption]:
+    """Manifest key → reader option, for every option with a key (:func:`dropkit.io.options`)."""
+    return {opt.key: opt for opt in options() if opt.key}
+
+
+def _warn_near_misses(path: Path, where: str, extra: Mapping[str, Any]) -> None:
+    known = [*_ENTRY_KEYS, *_reader_keys()]
+    for key in extra:
+        if close := difflib.get_close_matches(key, known, n=1, cutoff=_NEAR_MISS):
+            warnings.warn(ManifestWarning(
+                f"{path.name}: {where}: unknown key {key!r} is kept as metadata; did you mean "
+                f"{close[0]!r}?"), stacklevel=4)
+
+
 def _entry(path: Path, i: int, raw: Any) -> ManifestEntry:
     where = f"recordings[{i}]"
     tbl = _table(path, where, raw)
@@ -205,31 +226,24 @@ def _entry(path: Path, i: int, raw: Any) -> ManifestEntry:
     drop = tbl.get("drop")
     if drop is not None and (isinstance(drop, bool) or not isinstance(drop, int) or drop < 0):
         raise _err(path, f"{where}.drop", f"expected a non-negative integer, got {drop!r}")
-    units = tbl.get("units")
-    if units is not None:
-        try:
-            to_si(_string(path, f"{where}.units", units))
-        except DropkitError as exc:
-            raise _err(path, f"{where}.units", str(exc)) from None
-    cmap = dict(_table(path, f"{where}.channels", tbl.get("channels", {})))
-    for name, pos in cmap.items():
-        if pos not in POSITIONS:
-            raise _err(path, f"{where}.channels.{name}",
-                       f"position {pos!r} is not one of {', '.join(POSITIONS)}")
-    ranges = {
-        k: _number(path, f"{where}.sensor_range_g.{k}", v)
-        for k, v in _table(path, f"{where}.sensor_range_g", tbl.get("sensor_range_g", {})).items()
-    }
-    hints: dict[str, Any] = {k: tbl[k] for k in _READER_OPTIONS if k in tbl}
-    if "fs_hz" in hints:
-        hints["fs_hz"] = _number(path, f"{where}.fs_hz", hints["fs_hz"])
-    if "fields" in hints:
-        hints["fields"] = dict(_table(path, f"{where}.fields", hints["fields"]))
-    extra = {k: v for k, v in tbl.items() if k not in _ENTRY_KNOWN}
+    given: dict[str, Any] = {}
+    for key, opt in _reader_keys().items():
+        if key in tbl:
+            try:
+                value = opt.from_manifest(tbl[key])
+            except ValueError as exc:
+                raise _err(path, f"{where}.{key}", str(exc)) from None
+            if value is not None:
+                given[opt.name] = value
+    units = given.pop("units", None)
+    cmap = given.pop("channel_map", {})
+    ranges = given.pop("sensor_range_g", {})
+    extra = {k: v for k, v in tbl.items() if k not in _ENTRY_KEYS and k not in _reader_keys()}
+    _warn_near_misses(path, where, extra)
     return ManifestEntry(
         file=file, file_as_written=written, section=section, drop=drop, units=units,
         channel_map=cmap,
-        sensor_range_g=ranges, reader_hints=hints, extra=extra, index=i,
+        sensor_range_g=ranges, reader_hints=given, extra=extra, index=i,
     )
 
 

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import inspect
 import warnings
+from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -12,10 +14,9 @@ from dropkit.cli import opts
 from dropkit.cli.app import app, emit, progress
 from dropkit.cli.output import error, say, warn
 from dropkit.errors import DropkitError
-from dropkit.options import parse_pairs
+from dropkit.io import ReaderOption, options
 
 
-@app.command()
 def ingest(
     files: Annotated[list[Path] | None, typer.Argument(
         help="Source files (CSV, LVM, MCAP).", show_default=False)] = None,
@@ -25,27 +26,8 @@ def ingest(
         help="Track section of FILE… (e.g. nomat; default 'default').")] = None,
     drop: Annotated[int | None, typer.Option(
         min=0, help="Drop number of the first FILE.")] = None,
-    map_: Annotated[list[str] | None, typer.Option(
-        "--map", help="COLUMN=POSITION (rail, sleeper, ballast, wheel, other).")] = None,
-    fs: Annotated[float | None, typer.Option(
-        help="Sample rate in Hz when the file lacks it.")] = None,
-    units: Annotated[str | None, typer.Option(
-        help="Unit of all channels when the file lacks it.")] = None,
-    field: Annotated[list[str] | None, typer.Option(
-        help="MCAP field ROLE=NAME (samples=payload).")] = None,
-    encoding: Annotated[str | None, typer.Option(
-        help="Text encoding of CSV/LVM (e.g. gb18030).")] = None,
-    delimiter: Annotated[str | None, typer.Option(
-        help="CSV delimiter: ',' ';' or 'tab'.")] = None,
-    decimal: Annotated[str | None, typer.Option(
-        help="CSV decimal separator: '.' or ','.")] = None,
-    channels: Annotated[list[str] | None, typer.Option(
-        help="Keep only these channels (NAME, repeatable or comma-separated); the others are "
-             "not read.")] = None,
-    no_time_column: Annotated[bool, typer.Option(
-        "--no-time-column",
-        help="CSV: the first column is data, not time (give --fs or a header rate).")] = False,
     json_out: opts.JsonOpt = False,
+    **reader_options: Any,
 ) -> None:
     """Ingest recordings into the store (FILE… or --manifest campaign.toml)."""
     from dropkit.ingest import file_hints
@@ -53,19 +35,18 @@ def ingest(
     from dropkit.store import Store
     from dropkit.store.results import ingest_table
 
+    if _DISCOVERY_ERROR is not None:
+        raise _DISCOVERY_ERROR
     if manifest is not None and files:
         raise DropkitError("give either FILE… or --manifest, not both")
     if manifest is None and not files:
         raise DropkitError("nothing to ingest: give FILE… or --manifest campaign.toml")
-    hints = file_hints(
-        channel_map=parse_pairs(map_, option="--map", what="COLUMN=POSITION"),
-        fields=parse_pairs(field, option="--field", what="ROLE=NAME"), fs_hz=fs, units=units,
-        encoding=encoding, delimiter=delimiter, decimal=decimal, channels=channels,
-        time_column=not no_time_column)
+    hints = file_hints(**{opt.name: (opt.switch if opt.form == "switch" else value)
+                          for opt, value in zip(_FLAGGED, reader_options.values(), strict=True)
+                          if value})
     if manifest is not None and (section or drop is not None or hints):
-        raise DropkitError("--section/--drop/--map/--fs/--units/--field/--encoding/--delimiter/"
-                           "--decimal/--channels/--no-time-column apply to FILE…; a manifest "
-                           "gives them per recording")
+        flags = "/".join(["--section", "--drop", *(str(opt.flag) for opt in _FLAGGED)])
+        raise DropkitError(f"{flags} apply to FILE…; a manifest gives them per recording")
     st = Store(store)
     with progress(json_out, "ingest", None if manifest else len(files or [])) as tick:
         if manifest is not None:
@@ -89,6 +70,42 @@ def ingest(
         error(r.error or "")
     if failed:
         raise typer.Exit(code=1)
+
+
+def _reader_flags() -> tuple[tuple[ReaderOption, ...], DropkitError | None]:
+    """The reader options with a CLI flag, and the error when a reader plugin is broken (shown
+    when ``ingest`` runs, so that the other commands still work)."""
+    try:
+        return tuple(opt for opt in options() if opt.flag), None
+    except DropkitError as exc:
+        return (), exc
+
+
+def _option_parameter(opt: ReaderOption) -> inspect.Parameter:
+    """``ingest``'s parameter for one reader option (:func:`dropkit.io.options`)."""
+    if opt.form == "switch":
+        kind: Any = bool
+        default: Any = False
+    else:
+        kind = list[str] | None if opt.form in ("pairs", "names") else opt.type | None
+        default = None
+    return inspect.Parameter(opt.name, inspect.Parameter.POSITIONAL_OR_KEYWORD, default=default,
+                             annotation=Annotated[kind, typer.Option(opt.flag, help=opt.help)])
+
+
+def _with_reader_options(command: Callable[..., None]) -> Callable[..., None]:
+    """``command`` with one typer option per flagged reader option, before ``--json``: the
+    flags are declared once, with their readers."""
+    params = list(inspect.signature(command).parameters.values())[:-1]  # without **options
+    extra = [_option_parameter(opt) for opt in _FLAGGED]
+    command.__signature__ = inspect.Signature([*params[:-1], *extra, params[-1]])  # type: ignore[attr-defined]
+    command.__annotations__ = {**command.__annotations__,
+                               **{p.name: p.annotation for p in extra}}
+    return command
+
+
+_FLAGGED, _DISCOVERY_ERROR = _reader_flags()
+app.command()(_with_reader_options(ingest))
 
 
 @app.command("ls")

@@ -1,60 +1,147 @@
-"""Readers: one module per format, each exposing ``sniff(path) -> bool`` and
-``read(path, **hints) -> Recording``.
+"""Readers: one module per format, each declaring ``READER = ReaderSpec(...)``
+(:class:`~dropkit.io._spec.ReaderSpec`: format name, suffixes, sniffing priority, container
+flag, ``sniff(path) -> bool``, ``read(path, **hints) -> Recording`` and its own options).
 
 ``sniff`` never raises and leaves the file untouched; ``read`` returns SI data or raises a
-:class:`~dropkit.errors.ReaderError` naming the file and the problem. :data:`READERS` is the one
-ordered table: :func:`read` tries the readers in that order (most specific first).
+:class:`~dropkit.errors.ReaderError` naming the file and the problem. :func:`readers` is the one
+ordered table, found by :func:`dropkit.plugins.discover` (the modules of this package, entry
+points ``dropkit.readers``, ``$DROPKIT_PLUGINS``) and sorted by priority: :func:`read` tries the
+readers in that order (most specific first).
 
-Common hints (every reader accepts and ignores what does not apply):
+Common hints (:data:`COMMON_OPTIONS`; every reader accepts and ignores what does not apply):
 ``fs_hz`` (float, Hz), ``units`` (str, the unit of all channels when the file does not say),
 ``channel_map`` (mapping name → position), ``sensor_range_g`` (mapping name → full scale in g),
 ``channels`` (names of the channels to keep, a sequence or a comma-separated string: the text
 readers leave the others unread, so a channel in a unit dropkit does not know need not lose the
-file; :func:`read` applies it to every format).
+file; :func:`read` applies it to every format). Each option is declared once, here or in its
+reader's spec; ``dropkit ingest``'s flags and the manifest's keys are derived from them
+(:func:`options`).
 """
 
 from __future__ import annotations
 
-import importlib
 import stat
+from functools import cache
 from pathlib import Path
-from types import ModuleType
 from typing import Any
 
 from dropkit.errors import UnsupportedFormatError
-from dropkit.recording import Recording
+from dropkit.io._spec import ReaderOption, ReaderSpec, non_empty_text, positive_number
+from dropkit.plugins import PluginError, discover, plugin_module_names
+from dropkit.recording import POSITIONS, Recording
+from dropkit.units import to_si
 
-#: (format name, module, file-name suffixes) in sniffing order — the most specific formats first.
-#: The suffixes only choose whose error to show when no reader recognises a file's content.
-READERS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
-    ("mcap", "dropkit.io.mcap", (".mcap",)),
-    ("lvm", "dropkit.io.lvm", (".lvm",)),
-    ("csv", "dropkit.io.csv", (".csv", ".txt", ".tsv", ".asc", ".dat")),
+__all__ = ["COMMON_OPTIONS", "ReaderOption", "ReaderSpec", "check_regular_file", "formats",
+           "options", "read", "reader", "readers", "sniff"]
+
+
+def _positions(cmap: dict[str, str]) -> dict[str, str] | None:
+    for name, pos in cmap.items():
+        if pos not in POSITIONS:
+            raise ValueError(f"{name}: position {pos!r} is not one of {', '.join(POSITIONS)}")
+    return cmap or None
+
+
+def _ranges_g(ranges: dict[str, Any]) -> dict[str, float] | None:
+    check = positive_number("g")
+    out = {}
+    for name, value in ranges.items():
+        try:
+            out[name] = check(value)
+        except ValueError as exc:
+            raise ValueError(f"{name}: {exc}") from None
+    return out or None
+
+
+def _unit(value: Any) -> str:
+    to_si(non_empty_text(value))  # raises for a unit dropkit does not know
+    return value
+
+
+def _selection(names: list[str]) -> list[str]:
+    if not names:
+        raise ValueError("give at least one channel name")
+    return names
+
+
+#: the hints every reader takes (in the order ``dropkit ingest --help`` shows them)
+COMMON_OPTIONS: tuple[ReaderOption, ...] = (
+    ReaderOption("channel_map", "COLUMN=POSITION (rail, sleeper, ballast, wheel, other).",
+                 form="pairs", check=_positions, flag="--map", key="channels",
+                 metavar="COLUMN=POSITION"),
+    ReaderOption("fs_hz", "Sample rate in Hz when the file lacks it.", type=float, unit="Hz",
+                 check=positive_number("Hz"), flag="--fs"),
+    ReaderOption("units", "Unit of all channels when the file lacks it.", check=_unit),
+    ReaderOption("channels", "Keep only these channels (NAME, repeatable or comma-separated); "
+                 "the others are not read.", form="names", check=_selection, key=None),
+    ReaderOption("sensor_range_g", "Sensor full scale in g by channel name or position.",
+                 form="pairs", unit="g", check=_ranges_g, flag=None),
+    ReaderOption("format", "Read with this reader instead of sniffing.",
+                 check=non_empty_text, flag=None),
 )
 
-#: formats whose file name promises a binary container: other content under that name (a CSV
-#: saved as ``.mcap``) is refused rather than read as whatever it sniffs as
-CONTAINER_FORMATS: tuple[str, ...] = ("mcap",)
+
+@cache
+def _readers(_plugins: tuple[str, ...]) -> tuple[ReaderSpec, ...]:
+    specs: dict[str, tuple[str, ReaderSpec]] = {}
+    for module, spec in discover("readers", "dropkit.io", "READER"):
+        if not isinstance(spec, ReaderSpec):
+            raise PluginError(f"{module}.READER must be a dropkit.io.ReaderSpec, got "
+                              f"{type(spec).__name__}")
+        if spec.format in specs:
+            raise PluginError(f"reader format {spec.format!r} is declared by both "
+                              f"{specs[spec.format][0]} and {module}")
+        specs[spec.format] = (module, spec)
+    table = tuple(sorted((s for _, s in specs.values()), key=lambda s: s.priority))
+    _merge_options(table)
+    return table
 
 
-def reader_module(fmt: str) -> ModuleType:
-    """The reader module of format ``fmt`` (a name in :data:`READERS`)."""
-    for name, module, _ in READERS:
-        if name == fmt:
-            return importlib.import_module(module)
+def readers() -> tuple[ReaderSpec, ...]:
+    """Every registered reader in sniffing order (lowest :attr:`ReaderSpec.priority` first)."""
+    return _readers(plugin_module_names())
+
+
+def __getattr__(name: str) -> Any:
+    if name == "READERS":  # the table's name before readers were discovered
+        return readers()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def _merge_options(table: tuple[ReaderSpec, ...]) -> tuple[ReaderOption, ...]:
+    merged = {o.name: o for o in COMMON_OPTIONS}
+    owner = dict.fromkeys(merged, "dropkit.io")
+    for spec in table:
+        for opt in spec.options:
+            if merged.setdefault(opt.name, opt) != opt:
+                raise PluginError(f"reader {spec.format!r} declares option {opt.name!r}, "
+                                  f"which {owner[opt.name]} declares differently")
+            owner.setdefault(opt.name, f"reader {spec.format!r}")
+    return tuple(merged.values())
+
+
+def options() -> tuple[ReaderOption, ...]:
+    """Every reader option, each once: :data:`COMMON_OPTIONS`, then the readers' own (in
+    sniffing order). An option two readers share (``encoding``) is one declaration."""
+    return _merge_options(readers())
+
+
+def reader(fmt: str) -> ReaderSpec:
+    """The reader of format ``fmt`` (a name in :func:`formats`)."""
+    for spec in readers():
+        if spec.format == fmt:
+            return spec
     raise UnsupportedFormatError(fmt, f"unknown format; supported: {', '.join(formats())}")
 
 
 def formats() -> tuple[str, ...]:
-    return tuple(name for name, _, _ in READERS)
+    """The format names, in sniffing order."""
+    return tuple(spec.format for spec in readers())
 
 
 def sniff(path: str | Path) -> str | None:
     """Name of the first format whose reader recognises ``path``, else ``None``."""
-    for name, _, _ in READERS:
-        if reader_module(name).sniff(Path(path)):
-            return name
-    return None
+    return next((spec.format for spec in readers() if spec.sniff(Path(path))), None)
 
 
 def _select(rec: Recording, wanted: Any, path: Path) -> Recording:
@@ -105,19 +192,20 @@ def read(path: str | Path, *, format: str | None = None, **hints: Any) -> Record
     path = Path(path)
     check_regular_file(path)
     fmt = format or sniff(path)
-    claimed = [name for name, _, sfx in READERS if path.suffix.lower() in sfx]
-    if format is None and fmt is not None and claimed and claimed[0] in CONTAINER_FORMATS \
-            and fmt != claimed[0]:
+    claimed = [spec for spec in readers() if path.suffix.lower() in spec.suffixes]
+    if format is None and fmt is not None and claimed and claimed[0].container \
+            and fmt != claimed[0].format:
         raise UnsupportedFormatError(path, f"named {path.suffix} but the content is {fmt}, not "
-                                     f"{claimed[0]} (pass format={fmt!r} if this is intended)")
+                                     f"{claimed[0].format} (pass format={fmt!r} if this is "
+                                     "intended)")
     if fmt is None:
         # no reader recognises the content: the reader its name claims says precisely why
         # (e.g. "empty file (0 bytes)" for a zero-length .mcap)
         if not claimed:
             raise UnsupportedFormatError(path, "not a recognised recording (supported formats: "
                                          f"{', '.join(formats())})")
-        fmt = claimed[0]
-    rec = reader_module(fmt).read(path, **hints)
+        fmt = claimed[0].format
+    rec = reader(fmt).read(path, **hints)
     if hints.get("channels") is not None:
         rec = _select(rec, hints["channels"], path)
     return rec.replace(meta={**rec.meta, "reader": fmt}, step=f"read({fmt}: {path.name})")

@@ -62,6 +62,7 @@ from typing import Any
 
 from dropkit.errors import ReaderError
 from dropkit.io import text
+from dropkit.io._spec import ReaderOption, ReaderSpec, non_empty_text
 from dropkit.io.channels import agree_fs, build_recording, resolve_units, select_columns
 from dropkit.io.naming import infer_position, split_unit, uniquify
 from dropkit.recording import Recording
@@ -505,3 +506,33 @@ def _choose_time(path: Path, cols: _Columns, lay: Layout,
     if tcol is not None:
         scale = _TIME_UNITS.get(normalise_unit(cols.units[tcol] or "s"), 1.0)
     return _TimeChoice(tcol, clock0, scale, index_cols, chan_cols)
+
+
+def _delimiter(value: Any) -> str:
+    """``tab`` (or ``\\t``) is a tab; any other non-empty string as given."""
+    if value in ("tab", "\\t"):
+        return "\t"
+    if not isinstance(value, str) or not value:
+        raise ValueError(f"expected a delimiter such as ',' ';' or 'tab', got {value!r}")
+    return value
+
+
+def _time_column(value: Any) -> str | int | bool | None:
+    """``True`` is "detect" (left out), ``False`` none, else a column name or 0-based index."""
+    if value is True:
+        return None
+    if value is False or (isinstance(value, int) and value >= 0) or (
+            isinstance(value, str) and value.strip()):
+        return value
+    raise ValueError(f"expected false, a column name or a 0-based index, got {value!r}")
+
+
+READER = ReaderSpec(
+    "csv", sniff, read, suffixes=(".csv", ".txt", ".tsv", ".asc", ".dat"), priority=90,
+    options=(text.ENCODING,
+             ReaderOption("delimiter", "CSV delimiter: ',' ';' or 'tab'.", check=_delimiter),
+             ReaderOption("decimal", "CSV decimal separator: '.' or ','.",
+                          check=non_empty_text),
+             ReaderOption("time_column", "CSV: the first column is data, not time (give --fs "
+                          "or a header rate).", form="switch", check=_time_column,
+                          flag="--no-time-column", switch=False)))

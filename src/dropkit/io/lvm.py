@@ -47,6 +47,7 @@ import numpy as np
 
 from dropkit.errors import ReaderError
 from dropkit.io import text
+from dropkit.io._spec import ReaderSpec
 from dropkit.io.channels import agree_fs, build_recording, resolve_units, select_columns
 from dropkit.recording import Recording
 
@@ -333,3 +334,7 @@ def _per_channel(values: Sequence[str], all_idx: Sequence[int],
         out.append(values[k] if 0 <= k < len(values) and values[k] else None)
     return out
 
+
+
+READER = ReaderSpec("lvm", sniff, read, suffixes=(".lvm",), priority=20,
+                    options=(text.ENCODING,))

@@ -493,3 +493,13 @@ def _assemble(sources: dict[int, _Source], meta: dict[str, Any], flags: list[str
         meta["clock"] = "relative (device time before 2000, e.g. since boot); t0 left unset"
     return Recording(data=data, fs_hz=fs, channels=tuple(channels), t0=t0, meta=meta,
                      flags=tuple(flags))
+
+
+# the reader's declaration for dropkit.io.readers() (kept last: one hunk)
+from dropkit.io._spec import ReaderOption, ReaderSpec  # noqa: E402
+
+READER = ReaderSpec(
+    "mcap", sniff, read, suffixes=(".mcap",), priority=10, container=True,
+    options=(ReaderOption("fields", "MCAP field ROLE=NAME (samples=payload).", form="pairs",
+                          check=lambda fields: fields or None, flag="--field",
+                          metavar="ROLE=NAME"),))

@@ -34,6 +34,7 @@ import numpy as np
 
 from dropkit.errors import ReaderError
 from dropkit.io.channels import ReaderWarning
+from dropkit.io._spec import ReaderOption, non_empty_text
 from dropkit.recording import Recording
 
 #: a line of the head longer than this is refused: no data-acquisition export writes one, and a
@@ -721,3 +722,8 @@ def flag_cut_last_line(rec: Recording, path: Path, encoding: TextEncoding) -> Re
         f"cut while it was written and that row be incomplete (flag {TRUNCATED_LAST_LINE})"),
         stacklevel=2)
     return replace(rec, flags=(*rec.flags, TRUNCATED_LAST_LINE))
+
+
+#: the ``encoding`` option both text readers take (one declaration, shared)
+ENCODING = ReaderOption("encoding", "Text encoding of CSV/LVM (e.g. gb18030).",
+                        check=non_empty_text)
