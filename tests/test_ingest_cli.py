@@ -202,3 +202,19 @@ def test_ingest_of_a_fifo_says_it_is_not_a_regular_file(tmp_path):
     assert res.exit_code == 1
     assert res.stderr.strip() == (f"error: {fifo}: not a regular file (a FIFO (named pipe)); "
                                   "give a recording file")
+
+
+def test_ingest_flags_are_the_declared_reader_options():
+    """Every reader option with a flag (declared once, in dropkit.io or its reader) is an
+    ``ingest`` option with its help, and no other reader flag is."""
+    from dropkit.io import options
+
+    res = runner.invoke(app, ["ingest", "--help"])
+    assert res.exit_code == 0
+    shown = "".join(res.stdout.split())  # help lines are wrapped (also at hyphens)
+    declared = [o for o in options() if o.flag]
+    assert {o.flag for o in declared} == {"--map", "--fs", "--units", "--channels", "--field",
+                                          "--encoding", "--delimiter", "--decimal",
+                                          "--no-time-column"}
+    for opt in declared:
+        assert opt.flag in shown and "".join(opt.help.split()) in shown

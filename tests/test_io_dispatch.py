@@ -65,3 +65,47 @@ def test_not_a_regular_file_is_named_as_such(tmp_path: Path, kind: str) -> None:
     with pytest.raises(ReaderError, match=f"not a regular file \\(a {what}") as info:
         dropkit.read(path)
     assert str(path) in str(info.value)
+
+
+def test_readers_are_discovered_and_sniffed_most_specific_first() -> None:
+    """The table is what the reader modules declare, in priority order: MCAP (magic bytes),
+    LVM (a header tag), then delimited text, which would claim the others' text."""
+    from dropkit import io
+
+    specs = io.readers()
+    assert [s.format for s in specs] == ["mcap", "lvm", "csv"] == list(io.formats())
+    assert [s.priority for s in specs] == sorted(s.priority for s in specs)
+    assert io.READERS == specs and [s.format for s in specs if s.container] == ["mcap"]
+    assert io.reader("lvm").read.__module__ == "dropkit.io.lvm"
+    # encoding is declared once (dropkit.io.text) and shared by both text readers
+    assert [o.name for o in io.options()].count("encoding") == 1
+    assert io.reader("csv").options[0] is io.reader("lvm").options[0]
+
+
+@pytest.mark.parametrize(("declaration", "message"), [
+    ("READER = 3", r"toy_bad\.READER must be a dropkit\.io\.ReaderSpec, got int"),
+    ("READER = ReaderSpec('csv', lambda p: False, lambda p, **h: None)",
+     r"reader format 'csv' is declared by both csv and toy_bad"),
+    ("READER = ReaderSpec('toy', lambda p: False, lambda p, **h: None, "
+     "options=(ReaderOption('fs_hz', 'other'),))",
+     r"reader 'toy' declares option 'fs_hz', which dropkit\.io declares differently"),
+])
+def test_a_wrong_reader_declaration_is_an_error_naming_it(tmp_path: Path, monkeypatch,
+                                                          declaration: str, message: str) -> None:
+    import sys
+
+    from dropkit import io
+    from dropkit.plugins import PLUGINS_ENV, PluginError, _discover
+
+    (tmp_path / "toy_bad.py").write_text(
+        f"from dropkit.io import ReaderOption, ReaderSpec\n{declaration}\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv(PLUGINS_ENV, "toy_bad")
+    _discover.cache_clear()
+    try:
+        with pytest.raises(PluginError, match=message):
+            io.readers()
+    finally:
+        sys.modules.pop("toy_bad", None)
+        _discover.cache_clear()
+        io._readers.cache_clear()

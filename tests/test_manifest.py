@@ -177,3 +177,36 @@ def test_files_outside_the_manifest_folder_are_resolved_and_warned_about_once(tm
         warnings.simplefilter("error", ManifestWarning)  # files inside: no warning
         path.write_text('[[recordings]]\nfile = "sub/x.csv"\nsection = "a"\n', encoding="utf-8")
         load_manifest(path)
+
+
+def test_near_miss_of_a_reader_option_is_hinted_free_keys_are_not(tmp_path):
+    """``fs_hx`` is kept as metadata (free keys stay allowed) but warned about, naming the key
+    it is close to; ``time`` and ``operator`` are metadata without a word."""
+    text = (b'[[recordings]]\nfile = "a.csv"\nsection = "x"\nfs_hx = 10000\nencodng = "gbk"\n'
+            b'time = 2026-03-01T09:05:00Z\noperator = "B. Hou"\n')
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        m = parse_manifest(text, path=tmp_path / "c.toml")
+    assert set(m.recordings[0].extra) == {"fs_hx", "encodng", "time", "operator"}
+    assert m.recordings[0].hints() == {}
+    messages = sorted(str(w.message) for w in caught if issubclass(w.category, ManifestWarning))
+    assert messages == [
+        "c.toml: recordings[0]: unknown key 'encodng' is kept as metadata; did you mean "
+        "'encoding'?",
+        "c.toml: recordings[0]: unknown key 'fs_hx' is kept as metadata; did you mean 'fs_hz'?"]
+
+
+def test_reader_declared_options_are_manifest_keys_checked_by_their_declaration(tmp_path):
+    """Every reader option with a key is a manifest key: the CSV reader's ``time_column`` and
+    ``delimiter`` reach the hints (``tab`` is a tab), a bad value names the entry and the key."""
+    from dropkit.io import options
+
+    keys = {o.key for o in options() if o.key}
+    assert {"fs_hz", "format", "fields", "encoding", "delimiter", "decimal", "time_column",
+            "units", "channels", "sensor_range_g"} <= keys
+    m = parse_manifest(b'[[recordings]]\nfile = "a.csv"\nsection = "x"\ntime_column = false\n'
+                       b'delimiter = "tab"\n', path=tmp_path / "c.toml")
+    assert m.recordings[0].hints() == {"time_column": False, "delimiter": "\t"}
+    with pytest.raises(ManifestError, match=r"recordings\[0\]\.fields: expected a table"):
+        parse_manifest(b'[[recordings]]\nfile = "a.csv"\nsection = "x"\nfields = 3\n',
+                       path=tmp_path / "c.toml")

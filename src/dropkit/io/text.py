@@ -33,8 +33,8 @@ from typing import Any, BinaryIO, TypeVar
 import numpy as np
 
 from dropkit.errors import ReaderError
-from dropkit.io.channels import ReaderWarning
 from dropkit.io._spec import ReaderOption, non_empty_text
+from dropkit.io.channels import ReaderWarning
 from dropkit.recording import Recording
 
 #: a line of the head longer than this is refused: no data-acquisition export writes one, and a
