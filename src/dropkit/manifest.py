@@ -53,9 +53,9 @@ _CAMPAIGN_KNOWN = {"id", "sample_rate_hz", "reference_section", "treated_section
 #: keys of a ``[[recordings]]`` entry besides the reader options (:func:`_reader_keys`)
 _ENTRY_KEYS = ("file", "section", "drop")
 #: how close an unknown key must be to a known one to get a "did you mean" warning
-#: (:func:`difflib.get_close_matches` ratio; dropkit choice: ``fs_hx``/``encodng``/``unit`` are
-#: caught, ``time``/``operator``/``weather`` are not)
-_NEAR_MISS = 0.8
+#: (:func:`difflib.get_close_matches` ratio; dropkit choice: ``fs_hx``, ``encodng``, ``unit``,
+#: ``gian`` are caught, ``time``, ``operator``, ``weather``, ``remarks`` are not)
+_NEAR_MISS = 0.75
 #: characters a section name may hold besides Unicode letters and digits (dropkit choice: what
 #: campaign sheets use — ``nomat``, ``mat-A``, ``site 2.1``, ``钢轨`` — and no path separator)
 SECTION_CHARS = " -_.+@"
