@@ -89,3 +89,16 @@ def test_file_hints_are_checked_and_unset_values_left_out() -> None:
                           ({"channels": [" , "]}, "at least one channel")):
         with pytest.raises(DropkitError, match=match):
             file_hints(**kwargs)
+
+
+def test_common_hints_are_checked_on_the_command_line_as_in_a_manifest(tmp_path: Path) -> None:
+    """``--fs 0`` and ``--units furlong`` are refused before any file is read, each in one
+    line naming the flag — the checks the manifest's ``fs_hz`` and ``units`` keys get."""
+    src = tmp_path / "a.csv"
+    src.write_text("time,rail\n0,1\n0.0001,2\n0.0002,3\n", encoding="utf-8")
+    for args, message in ((["--units", "furlong"], "--units: unknown unit 'furlong'"),
+                          (["--fs", "0"], "--fs: must be positive (Hz), got 0.0")):
+        r = RUN.invoke(app, ["ingest", str(src), "--store", str(tmp_path / "s"), *args])
+        assert r.exit_code == 1 and message in r.stderr, r.output
+        assert r.stderr.strip().count("\n") == 0
+    assert not (tmp_path / "s").exists()

@@ -41,9 +41,7 @@ def ingest(
         raise DropkitError("give either FILE… or --manifest, not both")
     if manifest is None and not files:
         raise DropkitError("nothing to ingest: give FILE… or --manifest campaign.toml")
-    hints = file_hints(**{opt.name: (opt.switch if opt.form == "switch" else value)
-                          for opt, value in zip(_FLAGGED, reader_options.values(), strict=True)
-                          if value})
+    hints = file_hints(**_given(reader_options))
     if manifest is not None and (section or drop is not None or hints):
         flags = "/".join(["--section", "--drop", *(str(opt.flag) for opt in _FLAGGED)])
         raise DropkitError(f"{flags} apply to FILE…; a manifest gives them per recording")
@@ -79,6 +77,18 @@ def _reader_flags() -> tuple[tuple[ReaderOption, ...], DropkitError | None]:
         return tuple(opt for opt in options() if opt.flag), None
     except DropkitError as exc:
         return (), exc
+
+
+def _given(values: dict[str, Any]) -> dict[str, Any]:
+    """Reader option name → its value on the command line (a switch given: its hint)."""
+    out: dict[str, Any] = {}
+    for opt in _FLAGGED:
+        value = values.get(opt.name)
+        if opt.form == "switch" and value:
+            out[opt.name] = opt.switch
+        elif opt.form != "switch" and value is not None:
+            out[opt.name] = value
+    return out
 
 
 def _option_parameter(opt: ReaderOption) -> inspect.Parameter:
