@@ -80,3 +80,13 @@ def test_a_toy_reader_from_one_module_runs_through_the_cli(tmp_path: Path) -> No
     bad = run(tmp_path, "ingest", "drop1.toy", "--store", "S2", "--gain", "-1")
     assert bad.returncode == 1 and "Traceback" not in bad.stderr
     assert bad.stderr.strip().endswith("--gain: expected a positive number, got -1.0")
+
+
+def test_a_broken_reader_plugin_fails_ingest_in_one_line(tmp_path: Path) -> None:
+    """A plugin module that cannot be imported: ``ingest`` names it (no traceback)."""
+    (tmp_path / "toydaq.py").write_text("raise RuntimeError('half written')\n", encoding="utf-8")
+    (tmp_path / "a.csv").write_text("time,rail\n0,1\n0.0001,2\n0.0002,3\n", encoding="utf-8")
+    res = run(tmp_path, "ingest", "a.csv", "--store", "S")
+    assert res.returncode == 1 and "Traceback" not in res.stderr
+    assert res.stderr.strip() == ("error: cannot import plugin module 'toydaq' ($DROPKIT_PLUGINS): "
+                                  "RuntimeError: half written")
