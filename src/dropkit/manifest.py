@@ -202,8 +202,10 @@ def _reader_keys() -> dict[str, ReaderOption]:
     return {opt.key: opt for opt in options() if opt.key}
 
 
-def _warn_near_misses(path: Path, where: str, extra: Mapping[str, Any]) -> None:
-    known = [*_ENTRY_KEYS, *_reader_keys()]
+def _warn_near_misses(path: Path, where: str, extra: Mapping[str, Any], *,
+                      known: list[str]) -> None:
+    """One :class:`ManifestWarning` per unknown key close to a ``known`` one (kept as metadata:
+    free keys are allowed, but ``fs_hx`` is more likely a typo than a note)."""
     for key in extra:
         if close := difflib.get_close_matches(key, known, n=1, cutoff=_NEAR_MISS):
             warnings.warn(ManifestWarning(
@@ -227,7 +229,8 @@ def _entry(path: Path, i: int, raw: Any) -> ManifestEntry:
     if drop is not None and (isinstance(drop, bool) or not isinstance(drop, int) or drop < 0):
         raise _err(path, f"{where}.drop", f"expected a non-negative integer, got {drop!r}")
     given: dict[str, Any] = {}
-    for key, opt in _reader_keys().items():
+    keys = _reader_keys()
+    for key, opt in keys.items():
         if key in tbl:
             try:
                 value = opt.from_manifest(tbl[key])
@@ -238,8 +241,8 @@ def _entry(path: Path, i: int, raw: Any) -> ManifestEntry:
     units = given.pop("units", None)
     cmap = given.pop("channel_map", {})
     ranges = given.pop("sensor_range_g", {})
-    extra = {k: v for k, v in tbl.items() if k not in _ENTRY_KEYS and k not in _reader_keys()}
-    _warn_near_misses(path, where, extra)
+    extra = {k: v for k, v in tbl.items() if k not in _ENTRY_KEYS and k not in keys}
+    _warn_near_misses(path, where, extra, known=[*_ENTRY_KEYS, *keys])
     return ManifestEntry(
         file=file, file_as_written=written, section=section, drop=drop, units=units,
         channel_map=cmap,

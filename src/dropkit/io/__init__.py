@@ -31,10 +31,6 @@ from dropkit.plugins import PluginError, discover, plugin_module_names
 from dropkit.recording import POSITIONS, Recording
 from dropkit.units import to_si
 
-__all__ = ["COMMON_OPTIONS", "ReaderOption", "ReaderSpec", "check_regular_file", "formats",
-           "options", "read", "reader", "readers", "sniff"]
-
-
 def _positions(cmap: dict[str, str]) -> dict[str, str] | None:
     for name, pos in cmap.items():
         if pos not in POSITIONS:

@@ -14,7 +14,7 @@ or the key in front.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -161,11 +161,3 @@ def positive_number(unit: str) -> Callable[[Any], float]:
         return float(value)
     return check
 
-
-def one_of(values: Sequence[str]) -> Callable[[Any], str]:
-    """A check: one of ``values``."""
-    def check(value: Any) -> str:
-        if value not in values:
-            raise ValueError(f"{value!r} is not one of {', '.join(map(repr, values))}")
-        return value
-    return check

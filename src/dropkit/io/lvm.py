@@ -335,6 +335,5 @@ def _per_channel(values: Sequence[str], all_idx: Sequence[int],
     return out
 
 
-
 READER = ReaderSpec("lvm", sniff, read, suffixes=(".lvm",), priority=20,
                     options=(text.ENCODING,))
