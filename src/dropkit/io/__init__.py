@@ -31,6 +31,7 @@ from dropkit.plugins import PluginError, discover, plugin_module_names
 from dropkit.recording import POSITIONS, Recording
 from dropkit.units import to_si
 
+
 def _positions(cmap: dict[str, str]) -> dict[str, str] | None:
     for name, pos in cmap.items():
         if pos not in POSITIONS:
