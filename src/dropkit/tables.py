@@ -25,10 +25,12 @@ UNRELIABLE_NOTE = (f"{UNRELIABLE_MARK} unreliable band (SNR below the threshold,
 
 @dataclass(frozen=True)
 class Col:
-    """A table column: its header (plain text) and whether numbers align right."""
+    """A table column: its header (plain text), whether numbers align right, and whether its
+    cells stay on one line (``no_wrap``: a narrow terminal wraps the other columns instead)."""
 
     header: str
     right: bool = False
+    no_wrap: bool = False
 
 
 def mark(text: str, reliable: bool) -> Text:
@@ -71,7 +73,7 @@ class Table:
         table = RichTable(title=Text(self.title))
         for c in self.cols:
             table.add_column(Text(c.header), justify="right" if c.right else "left",
-                             overflow="fold")
+                             overflow="fold", no_wrap=c.no_wrap)
         for r in self.rows:
             table.add_row(*(c if isinstance(c, Text) else Text(str(c)) for c in r))
         return Group(table, *(Text(n, style="dim") for n in self.notes))

@@ -91,7 +91,8 @@ def sweep(
     metric: Annotated[list[str] | None, typer.Option(
         help="il_max|il_mean|il_min|f_il_min:LO:HI or bounce_mm (repeatable).")] = None,
     target: Annotated[str | None, typer.Option(
-        help="Design target, e.g. il_min:63:63>=10.")] = None,
+        help="Design target, quoted (> and < are shell redirections), e.g. "
+             "'il_min:63:63>=10'.")] = None,
     position: Annotated[str, typer.Option(help="Position of the chart and the target.")] = "rail",
     out: Annotated[Path, typer.Option(
         help="Design chart (SVG; a PNG is written next to it).")] = Path("sweep.svg"),

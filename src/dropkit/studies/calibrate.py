@@ -647,11 +647,12 @@ def calibration_summary(result: CalibrationResult) -> list[Any]:
     """What ``dropkit calibrate`` prints (:class:`dropkit.tables.Table` and lines): the estimates
     with their 95 % intervals and verdicts, trade-offs, χ² and conditioning per stage, and the
     rms level error before and after."""
-    from dropkit.tables import Table
+    from dropkit.tables import Col, Table
 
     out: list[Any] = [Table(
         "calibrated parameters",
-        ["stage", "parameter", "unit", "shipped", "calibrated", "95 % interval", "verdict"],
+        ["stage", Col("parameter", no_wrap=True), "unit", "shipped", "calibrated",
+         "95 % interval", "verdict"],
         [[s.name, e.key, e.unit, f"{e.initial:.4g}", f"{e.value:.4g}",
           f"{e.low_95:.3g} – {e.high_95:.3g}", e.verdict]
          for s in result.stages for e in s.estimates])]

@@ -32,6 +32,9 @@ from dropkit.studies.spec import StudyError
 SCHEDULER_ENV = "DROPKIT_SCHEDULER"
 #: seconds to wait for a scheduler to answer
 CONNECT_TIMEOUT_S = 10.0
+#: where a LocalCluster's dashboard listens: loopback only, any free port (the link dropkit
+#: prints is on 127.0.0.1; ``:0`` would listen on every interface)
+LOCAL_DASHBOARD = "127.0.0.1:0"
 #: samples per task at most
 MAX_CHUNK = 8
 #: tasks per worker at least (load balance)
@@ -96,7 +99,7 @@ def dask_client(*, workers: int | None = None, scheduler: str | None = None,
             client.close()
         return
     cluster = LocalCluster(n_workers=workers or default_workers(), threads_per_worker=1,
-                           processes=True, dashboard_address=":0",
+                           processes=True, dashboard_address=LOCAL_DASHBOARD,
                            silence_logs=logging.ERROR)
     client = Client(cluster, set_as_default=False)
     try:

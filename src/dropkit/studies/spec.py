@@ -32,6 +32,10 @@ DEFAULT_PRE_TRIGGER_S = 0.1
 #: event window of the band levels, s (dropkit.dsp.window defaults, as ``dropkit il``)
 DEFAULT_WINDOW_PRE_S = 0.05
 DEFAULT_WINDOW_LENGTH_S = 1.0
+#: largest coefficient of variation of a ``--cov`` factor (dropkit choice: at CoV 10 the mean-one
+#: log-normal's median is already 1/√101 ≈ 0.1, so most supports are ten times softer and the
+#: mean rests on rare stiff ones; far beyond, σ² = ln(1 + CoV²) overflows and the factors are NaN)
+MAX_COV = 10.0
 #: the two simulated sections of a study: without and with the ballast mat
 SECTIONS = ("reference", "treated")
 #: default summary metrics of a sweep (the design questions of a mat: the gain in the 40–125 Hz
@@ -82,9 +86,16 @@ def parse_cov(text: str) -> CovSpec:
     if not sep or "." not in key:
         raise StudyError(f"--cov {text!r}: expected section.key=COV (e.g. pad.stiffness_n_m=0.15)")
     cov = _number(value, f"--cov {text!r}")
-    if cov < 0:
-        raise StudyError(f"--cov {text!r}: the coefficient of variation must be >= 0")
+    _check_cov(key, cov)
     return CovSpec(key, cov)
+
+
+def _check_cov(key: str, cov: float) -> None:
+    if not (cov >= 0 and math.isfinite(cov)):
+        raise StudyError(f"--cov {key}={cov:g}: the coefficient of variation must be >= 0")
+    if cov > MAX_COV:
+        raise StudyError(f"--cov {key}={cov:g}: the coefficient of variation must be at most "
+                         f"{MAX_COV:g}")
 
 
 def _number(text: str, what: str) -> float:
@@ -147,9 +158,7 @@ class MonteCarloSpec:
         if len(set(keys)) != len(keys):
             raise StudyError(f"--cov: a key is given twice ({', '.join(keys)})")
         for c in self.covs:
-            if not (c.cov >= 0 and math.isfinite(c.cov)):
-                raise StudyError(f"--cov {c.key}={c.cov}: the coefficient of variation must be "
-                                 ">= 0")
+            _check_cov(c.key, c.cov)
         if not 0.0 <= self.hanging_fraction < 1.0:
             raise StudyError(f"--hanging {self.hanging_fraction}: must be in [0, 1)")
         if not 0.0 < self.hanging_factor <= 1.0:
@@ -290,7 +299,11 @@ def parse_target(text: str) -> Target:
     """``"il_min:63:63>=10"`` → :class:`Target` (operators ``>=``, ``<=``, ``>``, ``<``)."""
     m = _TARGET.match(text.strip())
     if m is None:
-        raise StudyError(f"--target {text!r}: expected METRIC>=VALUE (e.g. il_min:63:63>=10)")
+        hint = ""
+        if not any(op in text for op in _OPS):  # a shell took `>=10` as a redirection
+            hint = "; quote the target: --target 'il_min:63:63>=10'"
+        raise StudyError(f"--target {text!r}: expected METRIC>=VALUE (e.g. "
+                         f"'il_min:63:63>=10'){hint}")
     return Target(parse_metric(m["metric"]), m["op"], _number(m["value"], f"--target {text!r}"))
 
 

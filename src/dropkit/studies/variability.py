@@ -16,8 +16,9 @@ Models
 - Per support: one factor per support, written into the parameter set's explicit per-support
   factor array ``site.<section>_<quantity>_factor`` (e.g. ``pad.stiffness_n_m`` →
   ``site.pad_stiffness_factor``; any ``site.*_factor`` key the parameter set has works, also given
-  directly). Per section: one factor for the whole section, on the array when there is one, else
-  on the scalar key itself (any numeric parameter).
+  directly); ``ballast.modulus_pa`` maps to ``site.ballast_stiffness_factor`` (the pyramid
+  stiffness is proportional to it). Per section: one factor for the whole section, on the
+  array when there is one, else on the scalar key itself (any numeric parameter).
 - Hanging sleeper: each support independently with probability ``hanging_fraction`` gets its
   ballast stiffness (``site.ballast_stiffness_factor``) multiplied by ``hanging_factor``
   (default 0.1). dropkit choice: a *reduced stiffness*, not a gap that closes under load — the
@@ -42,6 +43,10 @@ from dropkit.studies.spec import SECTIONS, MonteCarloSpec, StudyError
 
 #: the per-support array a hanging sleeper scales
 HANGING_KEY = "site.ballast_stiffness_factor"
+#: keys that scale a per-support array's quantity one to one: Zhai's pyramid stiffness is
+#: proportional to the ballast modulus E_b (isolated and overlapping pyramid alike,
+#: :func:`dropkit.sim.ballast.pyramid`), when the parameter set computes it
+PROPORTIONAL_KEYS = {"ballast.modulus_pa": "ballast.stiffness_n_m"}
 #: a drop-height SD above this fraction of the height is refused (the height could go negative)
 MAX_HEIGHT_SD_FRACTION = 0.2
 
@@ -113,7 +118,13 @@ def resolve(spec: MonteCarloSpec, params: Any) -> list[Varied]:
         sec, _, name = c.key.partition(".")
         if sec not in d or name not in d[sec]:
             raise StudyError(f"--cov {c.key}: unknown parameter (sections: {', '.join(d)})")
-        arr = site_factor_key(c.key, site_keys)
+        scaled = PROPORTIONAL_KEYS.get(c.key)
+        if scaled is not None:
+            ssec, _, sname = scaled.partition(".")
+            if d[ssec].get(sname) is not None:
+                raise StudyError(f"--cov {c.key}: {scaled} is given ({d[ssec][sname]:g}), so "
+                                 f"{c.key} does not set it; vary {scaled} instead")
+        arr = site_factor_key(scaled or c.key, site_keys)
         if arr is not None:
             base = np.asarray(d["site"][arr.split(".", 1)[1]] or np.ones(n_sup), dtype=float)
             if base.size != n_sup:
