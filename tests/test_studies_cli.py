@@ -40,3 +40,91 @@ def test_a_scheduler_that_does_not_answer_is_a_study_error():
     with pytest.raises(StudyError, match="tcp://127.0.0.1:1 did not answer within 0.5 s"):
         with dask_client(scheduler="tcp://127.0.0.1:1", connect_timeout_s=0.5):
             pass
+
+
+def _serve_http():
+    """An HTTP server on a free loopback port (not a Dask scheduler)."""
+    import http.server
+    import threading
+
+    srv = http.server.ThreadingHTTPServer(("127.0.0.1", 0), http.server.SimpleHTTPRequestHandler)
+    threading.Thread(target=srv.serve_forever, daemon=True).start()
+    return srv, srv.server_address[1]
+
+
+def _serve_silent():
+    """A listener that accepts connections and never answers."""
+    import socket
+    import threading
+
+    srv = socket.create_server(("127.0.0.1", 0))
+    held = []
+
+    def accept():
+        while True:
+            try:
+                held.append(srv.accept()[0])
+            except OSError:
+                return
+
+    threading.Thread(target=accept, daemon=True).start()
+    return srv, srv.getsockname()[1], held
+
+
+def _run_cli(args, tmp_path):
+    """`python -m dropkit ARGS` in a subprocess; the 60 s bound only marks a hang."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    return subprocess.run([sys.executable, "-m", "dropkit", *args, "--store",
+                           str(tmp_path / "s")], capture_output=True, text=True, timeout=60,
+                          env=env)
+
+
+def _assert_one_line(r, match):
+    out = (r.stdout + r.stderr).strip()
+    assert r.returncode != 0, out
+    assert match in out, out
+    assert out.count("\n") == 0, out
+    assert "Traceback" not in out
+
+
+def test_scheduler_at_an_http_server_is_one_line(tmp_path):
+    srv, port = _serve_http()
+    try:
+        r = _run_cli(["montecarlo", "--n", "2", "--scheduler", f"tcp://127.0.0.1:{port}"],
+                     tmp_path)
+    finally:
+        srv.shutdown()
+        srv.server_close()
+    _assert_one_line(r, f"scheduler tcp://127.0.0.1:{port}")
+
+
+def test_scheduler_at_a_silent_listener_is_one_line_within_the_stated_deadline(tmp_path):
+    from dropkit.studies.engine import dask_client
+    from dropkit.studies.spec import StudyError
+
+    srv, port, held = _serve_silent()
+    try:
+        with pytest.raises(StudyError, match=f"tcp://127.0.0.1:{port} did not answer within "
+                                             "0.5 s"):
+            with dask_client(scheduler=f"tcp://127.0.0.1:{port}", connect_timeout_s=0.5):
+                pass
+        r = _run_cli(["montecarlo", "--n", "2", "--scheduler", f"tcp://127.0.0.1:{port}"],
+                     tmp_path)
+    finally:
+        srv.close()
+        for c in held:
+            c.close()
+    _assert_one_line(r, "did not answer within 10 s")
+
+
+@pytest.mark.parametrize("address", ["notaurl", "http://127.0.0.1:80", "tcp://host:port"])
+def test_a_malformed_scheduler_address_is_refused_at_once(address, tmp_path):
+    r = CliRunner().invoke(app, ["montecarlo", "--n", "2", "--scheduler", address, "--store",
+                                 str(tmp_path / "s")])
+    assert r.exit_code != 0
+    assert "not a scheduler address" in r.output, r.output
+    assert r.output.strip().count("\n") == 0 and "Traceback" not in r.output

@@ -30,9 +30,10 @@ def calibration_section(params_path: Path | None) -> dict[str, Any] | None:
     """
     if params_path is None:
         return None
-    from dropkit.studies.calibrate import summary_path_of, treated_path_of
+    from dropkit.studies.calibrate import check_calibration_set, summary_path_of, treated_path_of
 
     path = Path(params_path)
+    check_calibration_set(path)  # a mixed set (an interrupted calibration) is refused
     summary = summary_path_of(path)
     treated = treated_path_of(path)
     out: dict[str, Any] = {

@@ -205,8 +205,9 @@ def simulate_prediction(*, window: Any, bands: Any, on_step: Progress,
     params = sim.load_params(params_path)
     treated_params = params
     if params_path is not None:
-        from dropkit.studies.calibrate import treated_path_of
+        from dropkit.studies.calibrate import check_calibration_set, treated_path_of
 
+        check_calibration_set(params_path)
         twin = treated_path_of(params_path)
         treated_params = sim.load_params(twin) if twin.is_file() else params
     # the record starts at rest before the first contact, like a DAQ pre-trigger: leave the

@@ -13,6 +13,7 @@ set (not fitted: a drop excites them too weakly to separate them from the ballas
 
 from __future__ import annotations
 
+import hashlib
 import math
 import os
 import re
@@ -534,18 +535,55 @@ def output_paths(out: str | Path, params_path: str | None) -> tuple[Path, Path]:
     return out, treated
 
 
+#: the comment line of each calibrated parameter file naming its set (see
+#: :func:`check_calibration_set`)
+SET_LINE = "# calibration set: "
+#: the summary's names of the two parameter files' SHA-256 (roles, not file names: a set
+#: renamed as a whole stays whole)
+SET_ROLES = ("params", "treated")
+
+
+def _set_body(text: str) -> str:
+    """A parameter file's text without its set line (what the set id hashes)."""
+    return "".join(line for line in text.splitlines(keepends=True)
+                   if not line.startswith(SET_LINE))
+
+
+def _set_id(ref_text: str, treated_text: str) -> str:
+    """The set id: SHA-256 of the two parameter files' SHA-256 (of their text without the set
+    line), so each file names its twin's content and an edit of either breaks the set."""
+    digests = [hashlib.sha256(_set_body(t).encode("utf-8")).digest()
+               for t in (ref_text, treated_text)]
+    return hashlib.sha256(b"".join(digests)).hexdigest()
+
+
+def _sha256_text(text: str) -> str:
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def _temp_paths(out: Path) -> list[Path]:
+    return [p.with_name(p.name + ".tmp")
+            for p in (out, treated_path_of(out), summary_path_of(out))]
+
+
 def write_calibrated_params(result: CalibrationResult, out: str | Path, *,
                             params_path: str | None, header: Mapping[str, Any]) -> list[Path]:
-    """Write ``out`` (reference section: fixed + stage 1 + mat values), ``<out>.treated.toml``
-    (the treated section, site factors applied) and the summary ``<out>.calibration.json``
-    (``result.to_dict()`` and ``header``).
+    """Write the calibration set: ``out`` (reference section: fixed + stage 1 + mat values),
+    ``<out>.treated.toml`` (the treated section, site factors applied) and the summary
+    ``<out>.calibration.json`` (``result.to_dict()`` and ``header``).
 
-    All are written to temporary files and fsynced, and the parameter files re-loaded with
-    :func:`dropkit.sim.load_params` (they must give the calibrated sets' hashes), before any
-    replaces anything: a failure leaves nothing behind. ``header`` entries become comments.
+    The three files are one set: each parameter file carries the set id (a line
+    ``# calibration set: <id>``, the SHA-256 of both files' contents) and the summary the id and
+    both files' SHA-256; :func:`check_calibration_set` refuses a mixed set, as a kill between
+    the three renames leaves. All are written to temporary files and fsynced, and the parameter
+    files re-loaded with :func:`dropkit.sim.load_params` (they must give the calibrated sets'
+    hashes), before any replaces anything; the temporary files are removed on every exit (also
+    SIGTERM; after a SIGKILL the next write removes them). ``header`` entries become comments.
     Returns the two parameter files' paths.
     """
     import json
+    import signal
+    import threading
 
     import tomli_w
 
@@ -554,6 +592,7 @@ def write_calibrated_params(result: CalibrationResult, out: str | Path, *,
     from dropkit.sim.params import _apply_overrides
 
     out, treated_path = output_paths(out, params_path)
+    summary = summary_path_of(out)
     shipped = _shipped_values(params_path)
     values = result.values
     site = {k: v for k, v in values.items() if k in SITE_KEYS}
@@ -561,44 +600,116 @@ def write_calibrated_params(result: CalibrationResult, out: str | Path, *,
     ref_over = tie_shear({**result.fixed, **plain}, shipped)
     tr_over = tie_shear(treated_overrides(ref_over, site, shipped), shipped)
     lines = [line for k, v in header.items() for line in _comment(k, v)]
-    written: list[tuple[Path, Path]] = []
+    texts: dict[Path, str] = {}
+    for path, over, what in ((out, ref_over, "reference section (and mat values)"),
+                             (treated_path, tr_over, "treated section (site factors applied)")):
+        raw = _apply_overrides(_source_raw(params_path), over)
+        texts[path] = "\n".join([
+            "# dropkit calibrated parameter set: " + what,
+            f"# written {datetime.now(UTC).isoformat(timespec='seconds')} by dropkit "
+            f"{__version__}",
+            *lines, "", tomli_w.dumps(raw)])
+    set_id = _set_id(texts[out], texts[treated_path])
+    for path, text in texts.items():
+        first, rest = text.split("\n", 1)
+        texts[path] = f"{first}\n{SET_LINE}{set_id}\n{rest}"
+    doc = {"header": {k: v for k, v in header.items()}, **result.to_dict(),
+           "out": str(out), "out_treated": str(treated_path),
+           "calibration_set": {"id": set_id, "sha256": {
+               role: _sha256_text(texts[p]) for role, p in zip(SET_ROLES, texts, strict=True)}}}
+    texts[summary] = json.dumps(doc, indent=1, allow_nan=False)
+    overs = {out: ref_over, treated_path: tr_over}
+
+    def on_term(signum: int, _frame: Any) -> None:
+        raise SystemExit(128 + signum)
+
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, on_term) if main else None
+    tmps = _temp_paths(out)
     try:
-        for path, over, what in ((out, ref_over, "reference section (and mat values)"),
-                                 (treated_path, tr_over,
-                                  "treated section (site factors applied)")):
-            raw = _apply_overrides(_source_raw(params_path), over)
-            text = "\n".join([
-                "# dropkit calibrated parameter set: " + what,
-                f"# written {datetime.now(UTC).isoformat(timespec='seconds')} by dropkit "
-                f"{__version__}",
-                *lines, "", tomli_w.dumps(raw)])
-            tmp = path.with_name(path.name + ".tmp")
-            tmp.parent.mkdir(parents=True, exist_ok=True)
-            written.append((tmp, path))
+        for tmp in tmps:
+            tmp.unlink(missing_ok=True)  # left by a run killed outright
+        out.parent.mkdir(parents=True, exist_ok=True)
+        for tmp, (path, text) in zip(tmps, texts.items(), strict=True):
             with open(tmp, "w", encoding="utf-8") as fh:
                 fh.write(text)
                 fh.flush()
                 os.fsync(fh.fileno())
-            if load_params(tmp).params_hash() != load_params(
-                    params_path, overrides=over).params_hash():
+            if path in overs and load_params(tmp).params_hash() != load_params(
+                    params_path, overrides=overs[path]).params_hash():
                 raise CalibrationError(f"{path}: the written parameter file does not reload "
                                        "as the calibrated set")
-        summary = summary_path_of(out)
-        tmp = summary.with_name(summary.name + ".tmp")
-        written.append((tmp, summary))
-        doc = {"header": {k: v for k, v in header.items()}, **result.to_dict(),
-               "out": str(out), "out_treated": str(treated_path)}
-        with open(tmp, "w", encoding="utf-8") as fh:
-            json.dump(doc, fh, indent=1, allow_nan=False)
-            fh.flush()
-            os.fsync(fh.fileno())
-    except BaseException:
-        for tmp, _ in written:
+        for tmp, path in zip(tmps, texts, strict=True):
+            os.replace(tmp, path)
+    finally:
+        for tmp in tmps:
             tmp.unlink(missing_ok=True)
-        raise
-    for tmp, path in written:
-        tmp.replace(path)
-    return [p for _, p in written[:2]]
+        if main:
+            signal.signal(signal.SIGTERM, previous)
+    return [out, treated_path]
+
+
+def _set_id_of(text: str) -> str | None:
+    for line in text.splitlines():
+        if line.startswith(SET_LINE):
+            return line[len(SET_LINE):].strip()
+    return None
+
+
+def check_calibration_set(params_path: str | Path) -> None:
+    """Refuse a parameter file that belongs to a calibration set which is not whole.
+
+    A file written by :func:`write_calibrated_params` names its set; its twin
+    (``<stem>.treated.toml``) and summary (``<stem>.calibration.json``) must be there, name the
+    same set, and the set id and the summary's SHA-256 must match the files' contents (a kill
+    between the writer's renames, a file edited or copied in from another calibration all
+    fail). Files of no set (a hand-written parameter set, or sidecars without a set id beside
+    such a file) pass.
+
+    Raises
+    ------
+    CalibrationError
+        One line naming the files and what does not match.
+    """
+    import json
+
+    path = Path(params_path)
+    twin, summary = treated_path_of(path), summary_path_of(path)
+    names = f"{path}, {twin.name}, {summary.name}"
+    texts = {p: p.read_bytes().decode("utf-8", "replace") if p.is_file() else None
+             for p in (path, twin, summary)}
+    ids: dict[Path, str | None] = {p: None if texts[p] is None else _set_id_of(texts[p])
+                                   for p in (path, twin)}
+    doc: Any = None
+    if texts[summary] is not None:
+        try:
+            doc = json.loads(texts[summary])
+        except ValueError:
+            doc = None
+    cal_set = (doc or {}).get("calibration_set") if isinstance(doc, dict) else None
+    ids[summary] = cal_set.get("id") if isinstance(cal_set, dict) else None
+    if all(v is None for v in ids.values()):
+        return
+
+    def refuse(why: str) -> None:
+        raise CalibrationError(f"{names}: not one calibration set ({why}); a calibration was "
+                               "interrupted or a file replaced or edited: re-run dropkit "
+                               "calibrate")
+
+    for p in (path, twin, summary):
+        if texts[p] is None:
+            refuse(f"{p.name} is missing")
+        if ids[p] is None:
+            refuse(f"{p.name} names no set")
+    if len(set(ids.values())) > 1:
+        refuse("set ids " + ", ".join(f"{p.name} {str(v)[:12]}" for p, v in ids.items()))
+    assert texts[path] is not None and texts[twin] is not None and isinstance(cal_set, dict)
+    if _set_id(texts[path], texts[twin]) != ids[path]:
+        refuse("the parameter files' contents do not give the set id")
+    digests = cal_set.get("sha256") or {}
+    for role, p in zip(SET_ROLES, (path, twin), strict=True):
+        if digests.get(role) != _sha256_text(texts[p]):
+            refuse(f"{p.name} is not the file the summary names (SHA-256)")
 
 
 def calibrate_campaign(store: Any, spec: CalibrationSpec, out: str | Path, *,

@@ -88,8 +88,11 @@ def dask_client(*, workers: int | None = None, scheduler: str | None = None,
     if workers is not None and workers < 1:
         raise StudyError(f"--workers {workers}: need at least one worker")
     if scheduler:
+        deadline = time.monotonic() + connect_timeout_s
+        probe_scheduler(scheduler, connect_timeout_s)
         try:
-            client = Client(scheduler, timeout=connect_timeout_s, set_as_default=False)
+            client = Client(scheduler, timeout=max(1.0, deadline - time.monotonic()),
+                            set_as_default=False)
         except Exception as exc:  # noqa: BLE001 - a bad address or a non-Dask peer: one line
             raise StudyError(f"scheduler {scheduler} did not answer within "
                              f"{connect_timeout_s:g} s ({type(exc).__name__})") from None
@@ -107,6 +110,64 @@ def dask_client(*, workers: int | None = None, scheduler: str | None = None,
     finally:
         client.close()
         cluster.close()
+
+
+#: address schemes of a Dask scheduler dropkit connects to
+SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss")
+
+
+def probe_scheduler(address: str, timeout_s: float) -> None:
+    """Check that ``address`` is a Dask scheduler: connect, handshake and ask its identity, all
+    within one deadline of ``timeout_s`` seconds (dropkit choice: ``distributed``'s own connect
+    bounds the TCP connect but not the handshake, so a listener that accepts and never answers,
+    or an HTTP server, would hold the client for good).
+
+    Raises :class:`StudyError` (one line) for a malformed address, a peer that refuses, does not
+    answer in time, or answers as something else than a scheduler.
+    """
+    import asyncio
+    import concurrent.futures
+
+    from distributed.comm import connect
+    from distributed.comm.addressing import parse_address, parse_host_port
+    from distributed.security import Security
+
+    try:
+        scheme, loc = parse_address(address, strict=False)
+        if scheme not in SCHEDULER_SCHEMES:
+            raise ValueError(f"scheme {scheme!r}")
+        parse_host_port(loc)
+    except ValueError as exc:
+        raise StudyError(f"--scheduler {address!r}: not a scheduler address ({exc}); expected "
+                         "tcp://HOST:PORT") from None
+    url = f"{scheme}://{loc}"
+
+    async def identity() -> Any:
+        comm = await connect(url, timeout=timeout_s,
+                             **Security().get_connection_args("client"))
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    def run() -> Any:  # its own event loop and thread: callable whether a loop runs or not
+        return asyncio.run(asyncio.wait_for(identity(), timeout_s))
+
+    pool = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="dropkit-probe")
+    try:
+        reply = pool.submit(run).result(timeout=timeout_s + 5.0)
+    except (TimeoutError, concurrent.futures.TimeoutError):
+        raise StudyError(f"scheduler {address} did not answer within {timeout_s:g} s (no "
+                         "Dask handshake)") from None
+    except Exception as exc:  # noqa: BLE001 - refused, reset, unresolvable, garbled: one line
+        why = " ".join(str(exc).split())[:120]
+        raise StudyError(f"scheduler {address} did not answer within {timeout_s:g} s "
+                         f"({type(exc).__name__}{': ' + why if why else ''})") from None
+    finally:
+        pool.shutdown(wait=False, cancel_futures=True)
+    if not (isinstance(reply, dict) and reply.get("type") == "Scheduler"):
+        raise StudyError(f"scheduler {address}: the peer answered, but not as a Dask scheduler")
 
 
 @contextmanager

@@ -164,6 +164,10 @@ def run_montecarlo(
     from dropkit.studies.tasks import montecarlo_chunk
     from dropkit.studies.variability import resolve
 
+    from dropkit.studies.calibrate import check_calibration_set
+
+    if params_file is not None:
+        check_calibration_set(params_file)
     params = load_params(params_file, overrides=dict(spec.overrides))
     resolve(spec, params)  # every bad key fails here, before a cluster starts
     measured = None
