@@ -161,10 +161,9 @@ def run_montecarlo(
         ``scheduler``, ``progress``, ``console``, ``on_chunk``, ``restrict_to``).
     """
     from dropkit.sim import load_params
+    from dropkit.studies.calibrate import check_calibration_set
     from dropkit.studies.tasks import montecarlo_chunk
     from dropkit.studies.variability import resolve
-
-    from dropkit.studies.calibrate import check_calibration_set
 
     if params_file is not None:
         check_calibration_set(params_file)
