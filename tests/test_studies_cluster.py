@@ -311,3 +311,20 @@ def test_a_killed_worker_does_not_lose_samples(client, reference_run, tmp_path):
     r = run_montecarlo(SPEC, store=tmp_path, client=client, on_chunk=kill)
     assert killed and r.run.computed == SPEC.n
     assert _file_bytes(tmp_path, r) == _file_bytes(store, result)
+
+
+def test_map_chunks_keeps_a_bounded_number_of_tasks_in_flight(client):
+    """200 chunks with at most 4 in flight: the cluster never holds more than 4 of them, and
+    every chunk arrives once."""
+    from dropkit.studies.engine import map_chunks
+
+    seen, held = [], []
+
+    def got(rows, _s):
+        seen.extend(r["sample"] for r in rows)
+        held.append(sum(1 for k in client.futures if str(k).startswith("bounded-")))
+
+    map_chunks(client, lambda c, **_kw: ([{"sample": i} for i in c], 0.0),
+               [[i] for i in range(200)], key_prefix="bounded", on_chunk=got, in_flight=4)
+    assert sorted(seen) == list(range(200))
+    assert max(held) <= 4, max(held)

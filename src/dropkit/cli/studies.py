@@ -11,6 +11,7 @@ from rich.text import Text
 from dropkit.cli import opts
 from dropkit.cli.app import app, emit, err_console, overrides, show_progress
 from dropkit.cli.output import say
+from dropkit.studies.plan import DEFAULT_MAX_HOURS
 from dropkit.studies.spec import SimSettings
 
 WorkersOpt = Annotated[int | None, typer.Option(
@@ -22,15 +23,20 @@ DurationOpt = Annotated[float, typer.Option(
     "--duration", help="Record length of each drop incl. pre-trigger, s.")]
 LengthOpt = Annotated[float, typer.Option(
     "--length", help="Event window length of the band levels, s.")]
+MaxHoursOpt = Annotated[float, typer.Option(
+    "--max-hours", help="Longest planned run, h: a study that would run longer at the rate of "
+                        "a pilot sample is refused before it starts.")]
 
 
-def _common(json_out: bool, set_: list[str] | None, duration: float, length: float
-            ) -> tuple[Any, SimSettings, dict[str, Any]]:
-    """What both studies take from the options: the ``--set`` overrides, the simulation, and the
-    progress bar and the line naming the Dask client on stderr (neither with --json)."""
+def _common(json_out: bool, set_: list[str] | None, duration: float, length: float,
+            max_hours: float) -> tuple[Any, SimSettings, dict[str, Any]]:
+    """What both studies take from the options: the ``--set`` overrides, the simulation, the
+    run-time limit, and the progress bar and the line naming the Dask client on stderr (neither
+    with --json)."""
     return (tuple(sorted(overrides(set_).items())),
             SimSettings(duration_s=duration, window_length_s=length),
             {"progress": show_progress() and not json_out, "console": err_console,
+             "max_hours": max_hours,
              "on_client": None if json_out else lambda ci: err_console.print(Text(str(ci)))})
 
 
@@ -67,13 +73,14 @@ def montecarlo(
         help="Measured treated section (default: manifest).")] = None,
     duration: DurationOpt = 1.3,
     length: LengthOpt = 1.0,
+    max_hours: MaxHoursOpt = DEFAULT_MAX_HOURS,
     json_out: opts.JsonOpt = False,
 ) -> None:
     """Monte Carlo of track variability: predicted IL p5/p50/p95 per position and band."""
     from dropkit.studies.montecarlo import run_montecarlo
     from dropkit.studies.spec import MonteCarloSpec, parse_cov
 
-    over, sim, run = _common(json_out, set_, duration, length)
+    over, sim, run = _common(json_out, set_, duration, length, max_hours)
     spec = MonteCarloSpec(
         n=n, seed=seed, covs=tuple(parse_cov(c) for c in cov or []), per_support=per_support,
         hanging_fraction=hanging, hanging_factor=hanging_factor,
@@ -103,6 +110,7 @@ def sweep(
     scheduler: SchedulerOpt = None,
     duration: DurationOpt = 1.3,
     length: LengthOpt = 1.0,
+    max_hours: MaxHoursOpt = DEFAULT_MAX_HOURS,
     json_out: opts.JsonOpt = False,
 ) -> None:
     """Design sweep: IL and metrics on a grid of one or two parameters, with a design chart."""
@@ -110,7 +118,7 @@ def sweep(
     from dropkit.studies.spec import SweepSpec, parse_metric, parse_range, parse_target
     from dropkit.studies.sweep import run_sweep
 
-    over, sim, run = _common(json_out, set_, duration, length)
+    over, sim, run = _common(json_out, set_, duration, length, max_hours)
     spec = SweepSpec(
         params=tuple(parse_range(p) for p in param),
         metrics=tuple(parse_metric(m) for m in metric or []),

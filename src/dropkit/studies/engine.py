@@ -6,7 +6,8 @@
   env ``DROPKIT_SCHEDULER``; e.g. one started by dask-jobqueue on SLURM or on Kubernetes). A
   scheduler that does not answer within :data:`CONNECT_TIMEOUT_S` is a :class:`StudyError`.
 - :func:`map_chunks` maps a pure chunk function over chunks of sample indices with
-  ``client.map`` and collects them with ``as_completed``; every finished chunk is handed to the
+  ``client.submit``, at most :data:`IN_FLIGHT_PER_WORKER` tasks per worker at a time, and
+  collects them with ``as_completed``; every finished chunk is handed to the
   caller at once (which stores it), so an interruption loses only the chunks in flight. A worker
   that dies has its tasks re-run by the scheduler on another worker (Dask's
   ``distributed.scheduler.allowed-failures``); a task that still fails ends the study with a
@@ -39,6 +40,9 @@ LOCAL_DASHBOARD = "127.0.0.1:0"
 MAX_CHUNK = 8
 #: tasks per worker at least (load balance)
 TASKS_PER_WORKER = 4
+#: tasks submitted per worker at a time (:func:`map_chunks`: the rest wait in this process as
+#: chunk indices, never as scheduler tasks)
+IN_FLIGHT_PER_WORKER = 2
 
 
 @dataclass(frozen=True)
@@ -205,26 +209,43 @@ def chunk_indices(indices: Sequence[int], n_workers: int) -> list[list[int]]:
 def map_chunks(client: Any, fn: Callable[..., tuple[list[dict[str, Any]], float]],
                chunks: Sequence[Sequence[int]], *, key_prefix: str,
                on_chunk: Callable[[list[dict[str, Any]], float], None],
-               workers: Sequence[str] | None = None, **common: Any) -> float:
+               workers: Sequence[str] | None = None, in_flight: int = 16,
+               first: tuple[list[dict[str, Any]], float] | None = None,
+               **common: Any) -> float:
     """Run ``fn(chunk, **common)`` for every chunk on the cluster; ``on_chunk(rows, compute_s)``
     for each as it finishes. Returns the wall time, s.
 
-    ``common`` (spec, parameters) is scattered once to every worker. ``workers`` restricts the
-    tasks to those worker addresses. An exception in a task cancels the rest and raises
-    :class:`StudyError` (a :class:`~dropkit.errors.DropkitError` from the task keeps its message).
+    ``common`` (spec, parameters) is scattered once to every worker. At most ``in_flight``
+    tasks are submitted at a time, the next one as each finishes, so the scheduler and this
+    process hold a bounded number of tasks and results however many chunks there are.
+    ``workers`` restricts the tasks to those worker addresses. ``first``: rows computed
+    elsewhere (a pilot), handed to ``on_chunk`` once the tasks are submitted. An exception in
+    a task cancels the rest and raises :class:`StudyError` (a
+    :class:`~dropkit.errors.DropkitError` from the task keeps its message).
     """
+    from itertools import islice
+
     from distributed import as_completed
 
     from dropkit.errors import DropkitError
 
     t0 = time.perf_counter()
     if not chunks:
-        return 0.0
+        if first is not None:
+            on_chunk(*first)
+        return time.perf_counter() - t0
     shared = {k: client.scatter(v, broadcast=True, hash=False) for k, v in common.items()}
-    keys = [f"{key_prefix}-{c[0]}-{c[-1]}" for c in chunks]
-    futures = client.map(fn, list(chunks), key=keys, pure=False, workers=workers, **shared)
+    pending = iter(chunks)
+
+    def submit(k: int) -> list[Any]:
+        return [client.submit(fn, list(c), key=f"{key_prefix}-{c[0]}-{c[-1]}", pure=False,
+                              workers=workers, **shared) for c in islice(pending, k)]
+
+    running = as_completed(submit(max(1, in_flight)), loop=client.loop)
     try:
-        for fut in as_completed(futures, loop=client.loop):
+        if first is not None:
+            on_chunk(*first)
+        for fut in running:
             try:
                 rows, compute_s = fut.result()
             except DropkitError:
@@ -232,9 +253,13 @@ def map_chunks(client: Any, fn: Callable[..., tuple[list[dict[str, Any]], float]
             except Exception as exc:
                 raise StudyError(f"study task {fut.key} failed: {type(exc).__name__}: "
                                  f"{exc}") from exc
+            del fut  # release the result on the cluster
             on_chunk(rows, compute_s)
+            for f in submit(1):
+                running.add(f)
     finally:
-        client.cancel(futures)
+        client.cancel(list(running.futures))
+        running.clear()
     return time.perf_counter() - t0
 
 

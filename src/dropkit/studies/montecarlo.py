@@ -31,7 +31,10 @@ def percentile_band(x: np.ndarray) -> dict[str, list[float]]:
 
 
 def _matrix(table: Any, column: str) -> np.ndarray:
-    return np.asarray(table.column(column).to_pylist(), dtype=float)
+    """A list column (one equal-length list per sample) as a samples × bands float matrix,
+    without a Python object per value."""
+    col = table.column(column).combine_chunks()
+    return np.asarray(col.flatten(), dtype=float).reshape(len(col), -1)
 
 
 def positions_of(table: Any) -> list[str]:

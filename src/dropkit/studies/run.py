@@ -1,7 +1,9 @@
 """Running a study end to end: find it in the store, compute the missing samples on Dask, store.
 
 A finished study (catalog row + file) is returned as stored: re-running it is a no-op. An
-unfinished one resumes: the samples already in its parts are skipped.
+unfinished one resumes: the samples already in its parts are skipped. Before any cluster
+starts, the study is planned from a pilot sample (:mod:`dropkit.studies.plan`) and refused when
+it cannot fit in memory or would run longer than ``max_hours``.
 """
 
 from __future__ import annotations
@@ -13,15 +15,24 @@ from pathlib import Path
 from typing import Any
 
 from dropkit.studies.engine import (
+    IN_FLIGHT_PER_WORKER,
+    SCHEDULER_ENV,
     ClientInfo,
     chunk_indices,
     dashboard_of,
     dask_client,
+    default_workers,
     map_chunks,
     n_workers_of,
     progress_bar,
 )
-from dropkit.studies.spec import SECTIONS, MonteCarloSpec, SweepSpec, study_id
+from dropkit.studies.plan import (
+    DEFAULT_MAX_HOURS,
+    StudyPlan,
+    available_memory_bytes,
+    row_bytes,
+)
+from dropkit.studies.spec import SECTIONS, MonteCarloSpec, StudyError, SweepSpec, study_id
 from dropkit.studies.tasks import study_bands
 
 
@@ -84,14 +95,18 @@ def run_study(
     console: Any = None,
     on_client: Callable[[ClientInfo], None] | None = None,
     on_chunk: Callable[[list[dict[str, Any]]], None] | None = None,
+    max_hours: float = DEFAULT_MAX_HOURS,
 ) -> StudyRun:
     """Compute (or find) the study ``spec`` on ``params`` and return its stored rows.
 
     ``client``: an existing Dask client (else one from ``workers`` / ``scheduler``,
     :func:`~dropkit.studies.engine.dask_client`); ``restrict_to``: worker addresses the tasks
     may run on; ``on_chunk(rows)`` is called after each chunk is stored (an exception there
-    interrupts the study, keeping what is stored).
+    interrupts the study, keeping what is stored); ``max_hours``: the longest planned run, h
+    (:mod:`dropkit.studies.plan`).
     """
+    import os
+
     from dropkit.store.studies import StudyStore
 
     kind = spec.to_dict()["kind"]
@@ -105,10 +120,24 @@ def run_study(
             return StudyRun(sid, info, table, meta, computed=0, resumed=0,
                             runtime_s=float(info.runtime_s or 0.0), compute_s=0.0,
                             workers=int(info.workers or 0))
+        if not max_hours > 0:
+            raise StudyError(f"--max-hours {max_hours:g}: must be > 0")
         done = ss.done_samples(sid)
         todo = [i for i in range(spec.n) if i not in done]
         compute = [0.0, 0]
+        pilot: tuple[list[dict[str, Any]], float] | None = None
+        if todo:  # the plan, before any cluster starts; the pilot is stored once it passes
+            pilot = chunk_fn(todo[:1], spec=spec, params=params)
+            plan = StudyPlan(n=spec.n, todo=len(todo), bytes_per_sample=row_bytes(pilot[0]),
+                             sample_s=pilot[1], available_bytes=available_memory_bytes())
+            plan.check_memory()
+            local = client is None and not scheduler and not (
+                workers is None and os.environ.get(SCHEDULER_ENV))
+            if local:
+                plan.check_time(workers or default_workers(), max_hours)
         with _client(client, workers, scheduler) as ci:
+            if pilot is not None:
+                plan.check_time(ci.n_workers, max_hours)
             if on_client is not None:
                 on_client(ci)
             with progress_bar(spec.n, done=len(done), enabled=progress, console=console,
@@ -121,9 +150,11 @@ def run_study(
                     if on_chunk is not None:
                         on_chunk(rows)
 
-                wall = map_chunks(ci.client, chunk_fn, chunk_indices(todo, ci.n_workers),
+                wall = map_chunks(ci.client, chunk_fn, chunk_indices(todo[1:], ci.n_workers),
                                   key_prefix=f"{kind}-{sid}", on_chunk=got, workers=restrict_to,
+                                  in_flight=IN_FLIGHT_PER_WORKER * ci.n_workers, first=pilot,
                                   spec=spec, params=params)
+                wall += 0.0 if pilot is None else pilot[1]
             n_workers = ci.n_workers
         seed = getattr(spec, "seed", None)
         meta = {"bands": study_bands().records(), "sections": list(SECTIONS)}
