@@ -80,3 +80,40 @@ def test_the_planned_bytes_per_sample_are_the_stored_ones(tmp_path):
     import pyarrow as pa
 
     assert row_bytes(one) == pytest.approx(pa.Table.from_pylist(rows).nbytes / 3, rel=0.05)
+
+
+def _rows(samples):
+    return [{"sample": i, "x_db": [float(i), 2.0 * i], "bounce_mm": 0.1 * i} for i in samples]
+
+
+def test_finalize_streams_the_parts_in_sample_order_whatever_the_chunks(monkeypatch, tmp_path):
+    """Parts whose ranges interleave (a resumed run's chunk spans an earlier part) are merged in
+    sample order, in fixed row groups: the same file bytes for two chunkings; a missing sample
+    is refused and nothing is published."""
+    import pyarrow.parquet as pq
+
+    import dropkit.store.studies as st
+
+    monkeypatch.setattr(st, "ROW_GROUP_ROWS", 3)
+    files = []
+    for name, chunks in (("a", [[0, 1, 2], [3, 4, 7, 8], [5, 6], [9]]),
+                         ("b", [[9], [8, 7], [0], [1, 2, 3, 4, 5, 6]])):
+        ss = st.StudyStore(tmp_path / name)
+        for c in chunks:
+            ss.write_part("s1", _rows(c))
+        info = ss.finalize("s1", kind="montecarlo", spec={}, params_hash="h", seed=0, n=10,
+                           meta={}, runtime_s=0.0, workers=1)
+        path = tmp_path / name / info.parquet_path
+        f = pq.ParquetFile(path)
+        assert f.metadata.num_row_groups == 4
+        assert f.read().column("sample").to_pylist() == list(range(10))
+        files.append(path.read_bytes())
+        ss.close()
+    assert files[0] == files[1]
+    ss = st.StudyStore(tmp_path / "c")
+    ss.write_part("s2", _rows([0, 1, 2, 4]))
+    with pytest.raises(Exception, match=r"1 of 5 samples missing \(\[3\]"):
+        ss.finalize("s2", kind="montecarlo", spec={}, params_hash="h", seed=0, n=5, meta={},
+                    runtime_s=0.0, workers=1)
+    assert not list((tmp_path / "c" / "studies").glob("*.parquet"))
+    ss.close()

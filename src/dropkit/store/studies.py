@@ -8,8 +8,9 @@ Layout (next to the recordings, see :mod:`dropkit.store.store`)::
 
 A chunk of samples is written as soon as it arrives (temp file → fsync → rename), so a killed
 run loses at most the chunks in flight; the next run of the same study reads the parts and
-computes only the missing samples. When every sample is there the parts are merged into
-``<id>.parquet`` (sorted by sample, so the bytes do not depend on the order chunks arrived in),
+computes only the missing samples. When every sample is there the parts are streamed into
+``<id>.parquet`` (sorted by sample, in row groups of a fixed number of samples, so the bytes do
+not depend on the chunks or on the order they arrived in),
 the catalog row is inserted and the parts are removed. Readable without dropkit:
 ``duckdb -c "select * from 'dropkit-store/studies/*.parquet'"``.
 """
@@ -48,6 +49,9 @@ CREATE TABLE IF NOT EXISTS studies (
 
 #: key of the study description in the Parquet file's key-value metadata
 META_KEY = b"dropkit.study"
+#: samples per row group of a finished study's file (:meth:`StudyStore.finalize` streams the
+#: parts into it one row group at a time)
+ROW_GROUP_ROWS = 4096
 #: seconds a writer waits for the catalog lock (as the recordings catalog)
 BUSY_TIMEOUT_S = 120.0
 
@@ -132,30 +136,81 @@ class StudyStore:
         return set() if t is None else {int(x) for x in t.column("sample").to_pylist()}
 
     # -- finished studies ------------------------------------------------------------------
+    def _part_ranges(self, study_id: str) -> list[tuple[int, int, Path]]:
+        """``(first sample, last sample, path)`` of every part, by first sample (from the
+        names :meth:`write_part` gives)."""
+        out = []
+        for p in self.parts_dir(study_id).glob("*.parquet"):
+            lo, _, hi = p.stem.partition("-")
+            try:
+                out.append((int(lo), int(hi), p))
+            except ValueError:
+                continue
+        return sorted(out)
+
     def finalize(self, study_id: str, *, kind: str, spec: Mapping[str, Any], params_hash: str,
                  seed: int | None, n: int, meta: Mapping[str, Any], runtime_s: float,
                  workers: int) -> StudyInfo:
         """Merge the parts into ``studies/<id>.parquet`` and insert the catalog row.
 
+        The parts are streamed into the file in sample order, :data:`ROW_GROUP_ROWS` samples at
+        a time (one row group each, so the bytes depend neither on the chunks nor on the order
+        they arrived in), holding one row group and the parts that overlap it in memory.
         Raises :class:`StoreError` when a sample of ``range(n)`` is missing or duplicated —
         samples are never dropped silently.
         """
+        import numpy as np
+        import pyarrow as pa
+        import pyarrow.compute as pc
         import pyarrow.parquet as pq
 
         from dropkit import __version__
 
-        table = self.read_parts(study_id)
-        got = [] if table is None else [int(x) for x in table.column("sample").to_pylist()]
-        if got != list(range(n)):
-            missing = sorted(set(range(n)) - set(got))
-            raise StoreError(f"study {study_id}: {len(missing)} of {n} samples missing "
-                             f"({missing[:5]}…), {len(got) - len(set(got))} duplicated")
+        ranges = []
+        schemas = []
+        for lo, hi, p in self._part_ranges(study_id):
+            try:
+                schemas.append(pq.read_schema(p))
+            except (OSError, pa.ArrowInvalid):  # cut by a crash before its rename
+                continue
+            ranges.append((lo, hi, p))
         doc = {"id": study_id, "kind": kind, "spec": dict(spec), "params_hash": params_hash,
                "seed": seed, "n": n, **meta}
-        table = table.replace_schema_metadata({META_KEY: dumps(doc).encode("utf-8")})
+        missing: list[int] = []
+        n_dup = 0
         rel = f"studies/{study_id}.parquet"
         with temp_file(self.dir, suffix=".tmp") as tmp:
-            pq.write_table(table, tmp)
+            writer = None
+            if schemas:
+                schema = pa.unify_schemas(schemas, promote_options="default").with_metadata(
+                    {META_KEY: dumps(doc).encode("utf-8")})
+                writer = pq.ParquetWriter(tmp, schema)
+            try:
+                for a in range(0, n, ROW_GROUP_ROWS):
+                    b = min(n, a + ROW_GROUP_ROWS)
+                    pieces = [pq.read_table(p) for lo, hi, p in ranges if lo < b and hi >= a]
+                    got = np.empty(0, dtype=np.int64)
+                    if pieces:
+                        t = pa.concat_tables(pieces, promote_options="default")
+                        s_col = t.column("sample")
+                        t = t.filter(pc.and_(pc.greater_equal(s_col, a), pc.less(s_col, b)))
+                        t = t.sort_by("sample")
+                        got = np.asarray(t.column("sample"), dtype=np.int64)
+                    want = np.arange(a, b)
+                    if got.size != want.size or not np.array_equal(got, want):
+                        missing.extend(int(x) for x in np.setdiff1d(want, got))
+                        n_dup += int(got.size - np.unique(got).size)
+                    elif writer is not None and not missing:
+                        writer.write_table(t.select(schema.names).cast(schema),
+                                           row_group_size=ROW_GROUP_ROWS)
+            finally:
+                if writer is not None:
+                    writer.close()
+            if not schemas:
+                missing = list(range(n))
+            if missing or n_dup:
+                raise StoreError(f"study {study_id}: {len(missing)} of {n} samples missing "
+                                 f"({missing[:5]}…), {n_dup} duplicated")
             fsync_file(tmp)
             sha = sha256_file(tmp)
             self._con.execute("BEGIN IMMEDIATE")

@@ -5,8 +5,8 @@ starts (a sample is a pure function of the spec and its index, so it is stored l
 once the plan passes). Its row gives the bytes per sample (Arrow, as stored) and its compute
 time the time per sample. The plan refuses, with the numbers:
 
-- a study whose table would not fit in the available memory: the finished study is merged,
-  loaded and summarised in memory, planned as ``n × bytes per sample ×`` :data:`MEMORY_FACTOR`;
+- a study whose table would not fit in the available memory: the finished study is loaded
+  and summarised in memory, planned as ``n × bytes per sample ×`` :data:`MEMORY_FACTOR`;
 - a study that would run longer than ``max_hours`` (default :data:`DEFAULT_MAX_HOURS`) at the
   pilot's rate on the cluster's workers (``--max-hours`` raises it).
 """
@@ -18,10 +18,10 @@ from typing import Any
 
 from dropkit.studies.spec import StudyError
 
-#: memory of a finished study per byte of the pilot's row (dropkit choice, measured: merging
-#: the parts holds them and their sample-sorted copy, summarising the loaded table and one
-#: float64 matrix per column; 40 000 samples of the default simulation peaked at 3.9 × the
-#: pilot's bytes × n, 3.0 × the merged table's own bytes)
+#: memory of a finished study per byte of the pilot's row (dropkit choice: the parts are
+#: streamed into the study's file, then the file is loaded and summarised, one float64 matrix
+#: per column on top of the table; 40 000 samples of the default simulation peaked at 3.0 × n ×
+#: the pilot's bytes, planned with a margin)
 MEMORY_FACTOR = 4.0
 #: longest planned run without ``--max-hours``, h
 DEFAULT_MAX_HOURS = 24.0
