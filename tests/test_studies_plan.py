@@ -61,7 +61,10 @@ def test_the_plan_arithmetic():
         p.check_time(2, 0.06)
     small = StudyPlan(n=1000, todo=1000, bytes_per_sample=2000.0, sample_s=0.9,
                       available_bytes=3_000_000)
-    with pytest.raises(StudyError, match=r"0\.006 GB of memory.*0\.003 GB.*about 500 samples"):
+    need_gb = 1000 * 2000.0 * MEMORY_FACTOR / 1e9
+    n_max = int(3_000_000 / (2000.0 * MEMORY_FACTOR))
+    with pytest.raises(StudyError, match=rf"about {need_gb:.3g} GB of memory.*0\.003 GB is "
+                                         rf"available: at most about {n_max} samples"):
         small.check_memory()
 
 

@@ -631,7 +631,7 @@ def write_calibrated_params(result: CalibrationResult, out: str | Path, *,
             tmp.unlink(missing_ok=True)  # left by a run killed outright
         out.parent.mkdir(parents=True, exist_ok=True)
         for tmp, (path, text) in zip(tmps, texts.items(), strict=True):
-            with open(tmp, "w", encoding="utf-8") as fh:
+            with open(tmp, "w", encoding="utf-8", newline="") as fh:
                 fh.write(text)
                 fh.flush()
                 os.fsync(fh.fileno())

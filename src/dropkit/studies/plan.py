@@ -72,7 +72,7 @@ class StudyPlan:
         raise StudyError(
             f"--n {self.n}: the study needs about {self.memory_bytes / 1e9:.3g} GB of memory "
             f"({self.bytes_per_sample / 1e3:.3g} kB per sample x {self.n} samples x "
-            f"{MEMORY_FACTOR:g} to merge and summarise) and {self.available_bytes / 1e9:.3g} GB "
+            f"{MEMORY_FACTOR:g} to load and summarise) and {self.available_bytes / 1e9:.3g} GB "
             f"is available: at most about {n_max} samples fit")
 
     def check_time(self, workers: int, max_hours: float) -> None:

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from dropkit.errors import DropkitError
 from dropkit.studies.engine import (
     IN_FLIGHT_PER_WORKER,
     SCHEDULER_ENV,
@@ -127,7 +128,13 @@ def run_study(
         compute = [0.0, 0]
         pilot: tuple[list[dict[str, Any]], float] | None = None
         if todo:  # the plan, before any cluster starts; the pilot is stored once it passes
-            pilot = chunk_fn(todo[:1], spec=spec, params=params)
+            try:
+                pilot = chunk_fn(todo[:1], spec=spec, params=params)
+            except DropkitError:
+                raise
+            except Exception as exc:  # as a failed task (map_chunks): one line
+                raise StudyError(f"study pilot sample {todo[0]} failed: "
+                                 f"{type(exc).__name__}: {exc}") from exc
             plan = StudyPlan(n=spec.n, todo=len(todo), bytes_per_sample=row_bytes(pilot[0]),
                              sample_s=pilot[1], available_bytes=available_memory_bytes())
             plan.check_memory()
