@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 from dropkit.dsp import detect_impacts, peak_table
-from dropkit.dsp.flights import DEFAULT_MIN_FLIGHT_M
+from dropkit.dsp.settings import DEFAULT_MIN_FLIGHT_M
 from dropkit.recording import Recording
 from dropkit.sim import load_params, simulate_drop
 from dropkit.sim.drop import DropSimulation

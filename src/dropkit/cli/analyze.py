@@ -1,7 +1,9 @@
 """`dropkit analyze` and `dropkit il`: a thin layer over :mod:`dropkit.dsp`.
 
 ``analyze --json`` prints ``CampaignAnalysis.to_dict()``; ``il --json`` prints
-``InsertionLoss.to_dict()`` — the object the report consumes, so the two never disagree.
+``InsertionLoss.to_dict()`` — the object the report consumes, so the two never disagree. The
+options map onto one :class:`~dropkit.dsp.settings.AnalysisSettings` (:func:`settings`); an
+option not given keeps the settings' default.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from rich.text import Text
 from dropkit.cli import opts
 from dropkit.cli.app import app, emit, err_console, progress
 from dropkit.cli.output import say, warn
+from dropkit.dsp.settings import AnalysisSettings
 from dropkit.errors import DropkitError
 
 SectionOpt = Annotated[list[str] | None, typer.Option(
@@ -30,20 +33,28 @@ def _saved(path: Path) -> None:
     err_console.print(Text(f"saved {path}"), soft_wrap=True)
 
 
+def settings(*, method: str, averaging: str, pre: float | None, length: float | None
+             ) -> AnalysisSettings:
+    """The analysis settings the options ask for: ``--method``, ``--averaging``, ``--pre``
+    and ``--length`` onto their fields (None: the default)."""
+    return opts.ANALYSIS.replace(method=method, averaging=averaging, pre_s=pre,
+                                 length_s=length)
+
+
 @app.command()
 def analyze(
     store: opts.StoreOpt = opts.DEFAULT_STORE,
     section: SectionOpt = None,
     exclude: opts.ExcludeOpt = None,
-    method: opts.MethodOpt = "fft",
-    averaging: opts.AveragingOpt = "energy",
+    method: opts.MethodOpt = opts.ANALYSIS.method,
+    averaging: opts.AveragingOpt = opts.ANALYSIS.averaging,
     pre: opts.PreOpt = None,
     length: opts.LengthOpt = None,
     save: SaveOpt = False,
     json_out: opts.JsonOpt = False,
 ) -> None:
     """Impacts, peak table (Table 2) and one-third-octave levels per recording and section."""
-    from dropkit.dsp import WindowSpec, analyze_campaign
+    from dropkit.dsp import analyze_campaign
     from dropkit.store import Store
 
     st = Store.existing(store)
@@ -51,8 +62,9 @@ def analyze(
     total = sum(len(st.recordings(section=s)) for s in names)
     with progress(json_out, "analyse", total) as tick:
         result = analyze_campaign(st, sections=names, exclude=tuple(exclude or ()),
-                                  on_recording=tick, method=method, averaging=averaging,
-                                  window=WindowSpec.of(pre, length))
+                                  on_recording=tick,
+                                  settings=settings(method=method, averaging=averaging,
+                                                    pre=pre, length=length))
     if save:
         from dropkit.store.tables import save_band_levels
 
@@ -69,8 +81,8 @@ def il_command(
     reference: opts.ReferenceOpt = None,
     treated: opts.TreatedOpt = None,
     exclude: opts.ExcludeOpt = None,
-    method: opts.MethodOpt = "fft",
-    averaging: opts.AveragingOpt = "energy",
+    method: opts.MethodOpt = opts.ANALYSIS.method,
+    averaging: opts.AveragingOpt = opts.ANALYSIS.averaging,
     pre: opts.PreOpt = None,
     length: opts.LengthOpt = None,
     csv_out: Annotated[str | None, typer.Option(
@@ -79,7 +91,7 @@ def il_command(
     json_out: opts.JsonOpt = False,
 ) -> None:
     """Insertion loss L_reference − L_treated per band and position, with its 95 % interval."""
-    from dropkit.dsp import WindowSpec, campaign_insertion_loss, campaign_sections
+    from dropkit.dsp import campaign_insertion_loss, campaign_sections
     from dropkit.store import Store
 
     if csv_out is not None and json_out:
@@ -90,8 +102,8 @@ def il_command(
     with progress(json_out, "analyse", total) as tick:
         result = campaign_insertion_loss(st, reference=ref, treated=trt,
                                          exclude=tuple(exclude or ()), on_recording=tick,
-                                         method=method, averaging=averaging,
-                                         window=WindowSpec.of(pre, length))
+                                         settings=settings(method=method, averaging=averaging,
+                                                           pre=pre, length=length))
     if save:
         from dropkit.store.tables import save_insertion_loss
 

@@ -1,6 +1,7 @@
 """The options several commands share, each declared once.
 
-A command uses them as ``store: opts.StoreOpt = opts.DEFAULT_STORE``.
+A command uses them as ``store: opts.StoreOpt = opts.DEFAULT_STORE``. Defaults of the analysis
+come from :class:`dropkit.dsp.settings.AnalysisSettings` (:data:`ANALYSIS`), never copied here.
 """
 
 from __future__ import annotations
@@ -10,11 +11,14 @@ from typing import Annotated
 
 import typer
 
+from dropkit.dsp.settings import AnalysisSettings
 from dropkit.options import Averaging, Method
 
 #: where the store lives when neither --store nor DROPKIT_STORE says otherwise (``make demo``
 #: writes the same folder, so ``dropkit ls`` works after it)
 DEFAULT_STORE = Path("dropkit-store")
+#: the analysis defaults: what an option not given leaves in place
+ANALYSIS = AnalysisSettings()
 
 StoreOpt = Annotated[Path, typer.Option(
     "--store", envvar="DROPKIT_STORE", help="Store folder (env DROPKIT_STORE).", show_default=True)]
@@ -24,9 +28,10 @@ MethodOpt = Annotated[Method, typer.Option(
 AveragingOpt = Annotated[Averaging, typer.Option(
     "--averaging", help="Mean over drops: of the energies, or of the dB values.")]
 PreOpt = Annotated[float | None, typer.Option(
-    "--pre", help="Event window pre-trigger before the first onset [s] (default 0.05).")]
+    "--pre", help="Event window pre-trigger before the first onset [s] "
+                  f"(default {ANALYSIS.window.pre_s}).")]
 LengthOpt = Annotated[float | None, typer.Option(
-    "--length", help="Event window length [s] (default 1.0).")]
+    "--length", help=f"Event window length [s] (default {ANALYSIS.window.length_s}).")]
 ExcludeOpt = Annotated[list[str] | None, typer.Option(
     "--exclude", help="Recording id to leave out (repeatable).")]
 ParamsOpt = Annotated[Path | None, typer.Option(

@@ -28,11 +28,12 @@ import numpy as np
 from scipy.special import stdtrit
 
 from dropkit.dsp.iec61260 import Bands
+from dropkit.dsp.settings import DEFAULT_CONFIDENCE
 from dropkit.errors import AnalysisError
+from dropkit.options import Averaging, choices
 
-AVERAGING_MODES: tuple[str, ...] = ("energy", "arithmetic")
-#: default confidence of intervals
-DEFAULT_CONFIDENCE: float = 0.95
+#: the means over drops (:data:`dropkit.options.Averaging`)
+AVERAGING_MODES: tuple[str, ...] = choices(Averaging)
 INTERVAL_METHOD = (
     "t-based: Student t on the per-drop dB levels (arithmetic mean) or on the log of the mean "
     "energy by the delta method (energy mean); sections combined by Welch-Satterthwaite"
@@ -71,7 +72,7 @@ class AveragedLevels:
     """
 
     bands: Bands
-    mode: str
+    mode: Averaging
     level_db: np.ndarray
     spread_db: np.ndarray
     se_db: np.ndarray
@@ -101,7 +102,7 @@ class AveragedLevels:
         }
 
 
-def mean_level_db(per_drop_db: np.ndarray, *, mode: str) -> np.ndarray:
+def mean_level_db(per_drop_db: np.ndarray, *, mode: Averaging) -> np.ndarray:
     """Energy or arithmetic mean over axis 0 of levels in dB."""
     L = np.asarray(per_drop_db, dtype=np.float64)
     if mode == "energy":
@@ -112,7 +113,7 @@ def mean_level_db(per_drop_db: np.ndarray, *, mode: str) -> np.ndarray:
     raise AnalysisError(f"unknown averaging mode {mode!r} (known: {', '.join(AVERAGING_MODES)})")
 
 
-def standard_error_db(per_drop_db: np.ndarray, *, mode: str) -> np.ndarray:
+def standard_error_db(per_drop_db: np.ndarray, *, mode: Averaging) -> np.ndarray:
     """Standard error of :func:`mean_level_db`, dB (NaN for fewer than two drops)."""
     L = np.asarray(per_drop_db, dtype=np.float64)
     n = L.shape[0]
@@ -129,7 +130,7 @@ def average_levels(
     per_drop_db: np.ndarray | Sequence[Sequence[float]],
     *,
     bands: Bands,
-    mode: str = "energy",
+    mode: Averaging = "energy",
     confidence: float = DEFAULT_CONFIDENCE,
     drop_ids: Sequence[str] = (),
 ) -> AveragedLevels:

@@ -19,26 +19,20 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from dropkit.dsp.averaging import DEFAULT_CONFIDENCE, average_levels
+from dropkit.dsp.averaging import average_levels
 from dropkit.dsp.iec61260 import DEFAULT_FMAX_HZ, DEFAULT_FMIN_HZ, Bands, third_octave_bands
 from dropkit.dsp.il import InsertionLoss, insertion_loss
-from dropkit.dsp.impacts import PeakTable, detect_impacts, peak_table
-from dropkit.dsp.levels import METHOD_FFT, band_levels
-from dropkit.dsp.quality import (
-    DEFAULT_REPEATABILITY_DB,
-    DEFAULT_SNR_MIN_DB,
-    MIN_TAIL_S,
-    band_snr,
-    noise_spectrum,
-    repeatability,
-    snr_bound,
-)
+from dropkit.dsp.impacts import detect_impacts
+from dropkit.dsp.levels import band_levels
+from dropkit.dsp.metrics import MetricInput, metrics
+from dropkit.dsp.quality import MIN_TAIL_S, band_snr, noise_spectrum, repeatability, snr_bound
 from dropkit.dsp.results import (
     CampaignAnalysis,
     PositionAnalysis,
     RecordingAnalysis,
     SectionAnalysis,
 )
+from dropkit.dsp.settings import AnalysisSettings
 from dropkit.dsp.window import (
     DEFAULT_NOISE_GUARD_S,
     WindowSpec,
@@ -71,9 +65,11 @@ class StoreLike(Protocol):
         ...
 
 
-def default_bands(fs_hz: float) -> Bands:
-    """Bands 1 Hz … 3150 Hz, trimmed to those whose upper edge lies below ``fs_hz/2``."""
-    b = third_octave_bands(DEFAULT_FMIN_HZ, DEFAULT_FMAX_HZ)
+def default_bands(fs_hz: float, fmin_hz: float = DEFAULT_FMIN_HZ,
+                  fmax_hz: float = DEFAULT_FMAX_HZ) -> Bands:
+    """Bands ``fmin_hz`` … ``fmax_hz`` (nominal; default 1 Hz … 3150 Hz), trimmed to those
+    whose upper edge lies below ``fs_hz/2``."""
+    b = third_octave_bands(fmin_hz, fmax_hz)
     keep = b.upper_hz < fs_hz / 2.0
     if not keep.any():
         raise AnalysisError(f"no one-third-octave band fits below {fs_hz / 2:g} Hz")
@@ -122,55 +118,52 @@ def _unpositioned(rec: Recording) -> tuple[str, ...]:
 def analyze_recording(
     rec: Recording,
     *,
-    window: WindowSpec | None = None,
+    settings: AnalysisSettings | None = None,
     bands: Bands | None = None,
-    method: str = METHOD_FFT,
-    trigger_channel: str = "rail",
-    snr_min_db: float = DEFAULT_SNR_MIN_DB,
+    **changes: Any,
 ) -> RecordingAnalysis:
-    """Impacts, event-window levels and SNR of one drop record.
+    """Impacts, event-window levels, SNR and the registered metrics of one drop record.
 
     Parameters
     ----------
     rec : Recording
         A drop record (m/s²).
-    window : WindowSpec, optional
-        Event window (default ``WindowSpec()``: 0.05 s pre-trigger, 1.0 s long).
+    settings : AnalysisSettings, optional
+        Window, impact detector, band method, trigger channel (falls back to ``"best"`` when
+        the record has no such channel), SNR threshold … (default ``AnalysisSettings()``).
     bands : Bands, optional
-        Default :func:`default_bands` of the record's rate.
-    method : {"fft", "filterbank"}
-    trigger_channel : str
-        Channel or position to trigger on, or ``"best"``; falls back to ``"best"`` when the record
-        has no such channel.
-    snr_min_db : float
-        SNR threshold of reliable bands, dB.
+        Default :func:`default_bands` of the record's rate and the settings' band range.
+    **changes
+        Settings to change (:meth:`AnalysisSettings.replace`: ``window=``, ``method=``, …).
 
     Returns
     -------
     RecordingAnalysis
     """
-    spec = window or WindowSpec()
-    bands = bands or default_bands(rec.fs_hz)
+    cfg = (settings or AnalysisSettings()).replace(**changes)
+    spec = cfg.window
+    bands = bands or default_bands(rec.fs_hz, cfg.fmin_hz, cfg.fmax_hz)
     rec = fill_nan(rec)
     try:
-        rec.index(trigger_channel)
-        trig = trigger_channel
+        rec.index(cfg.trigger_channel)
+        trig = cfg.trigger_channel
     except DropkitError:
         trig = "best"
-    imp = detect_impacts(rec, channel=trig)
+    imp = detect_impacts(rec, channel=trig, settings=cfg.impacts)
     if not imp.impacts:
         rid = _recording_id(rec)
         raise AnalysisError(f"{rid}: no impact found on {imp.trigger_channel!r} "
-                            f"(leave it out with --exclude {rid})")
+                            f"(leave it out: exclude {rid})")
     onset = imp.first_onset_s
     win = event_window(rec, onset_s=onset, pre_s=spec.pre_s, length_s=spec.length_s)
     # the whole pre-trigger is noise (up to the guard before the onset)
     noise = noise_window(rec, onset_s=onset, length_s=onset)
     tail = _tail(rec, onset_s=onset, window=spec)
     levels, noise_levels, tail_levels, snr = {}, {}, {}, {}
-    for pos, row in _position_rows(rec).items():
+    rows = _position_rows(rec)
+    for pos, row in rows.items():
         ch = rec.channels[row]
-        common = {"fs_hz": rec.fs_hz, "bands": bands, "method": method,
+        common = {"fs_hz": rec.fs_hz, "bands": bands, "method": cfg.method,
                   "quantity": ch.quantity, "position": pos, "channel": ch.name}
         lv = band_levels(win.data[row], clipped=ch.clipped,
                          flags=tuple(f for f in win.flags if f in ("padded", "nan_filled"))
@@ -180,7 +173,9 @@ def analyze_recording(
         if tail is not None:
             tail_levels[pos] = band_levels(tail[row], **common)
         snr[pos] = band_snr(lv, nl, tail=[tail_levels[pos]] if pos in tail_levels else (),
-                            threshold_db=snr_min_db, guard_s=DEFAULT_NOISE_GUARD_S)
+                            threshold_db=cfg.snr_min_db, guard_s=DEFAULT_NOISE_GUARD_S)
+    data = MetricInput(recording=rec, window=win, impacts=imp, levels=levels, rows=rows,
+                       settings=cfg)
     drop = rec.meta.get("drop")
     return RecordingAnalysis(
         id=_recording_id(rec),
@@ -195,6 +190,7 @@ def analyze_recording(
         flags=tuple(win.flags),
         tail_levels=tail_levels,
         unpositioned=_unpositioned(rec),
+        metrics={m.name: m.compute(data) for m in metrics()},
     )
 
 
@@ -214,15 +210,15 @@ def summarize_section(
     analyses: Sequence[RecordingAnalysis],
     *,
     bands: Bands,
-    method: str,
-    window: WindowSpec,
-    averaging: str = "energy",
-    confidence: float = DEFAULT_CONFIDENCE,
-    snr_min_db: float = DEFAULT_SNR_MIN_DB,
-    repeatability_db: float = DEFAULT_REPEATABILITY_DB,
+    settings: AnalysisSettings | None = None,
     excluded: Sequence[str] = (),
+    **changes: Any,
 ) -> SectionAnalysis:
-    """Aggregate per-recording analyses of one section (averages, SNR, clipping, Table 2)."""
+    """Aggregate per-recording analyses of one section (averages, SNR, clipping, the
+    registered metrics' summaries: Table 2, …); ``settings`` as the drops were analysed with,
+    ``changes`` as in :meth:`AnalysisSettings.replace`."""
+    cfg = (settings or AnalysisSettings()).replace(**changes)
+    window = cfg.window
     if not analyses:
         raise AnalysisError(f"section {section!r}: no recordings to analyse")
     fs_hz = analyses[0].fs_hz
@@ -234,7 +230,7 @@ def summarize_section(
         raise AnalysisError(
             f"section {section!r}: recordings at different rates ({listed}; more than "
             f"{RATE_RTOL:.0e} apart): ingest recordings of another rate into a section of their "
-            "own, or re-ingest a file whose rate was misread with --fs (manifest: fs_hz)")
+            "own, or re-ingest a file whose rate was misread, giving its rate (fs_hz)")
     positions: list[str] = []
     for a in analyses:
         positions.extend(p for p in a.levels if p not in positions)
@@ -243,7 +239,8 @@ def summarize_section(
         have = [a for a in analyses if p in a.levels]
         ids = [a.id for a in have]
         L = np.vstack([a.levels[p].level_db for a in have])
-        avg = average_levels(L, bands=bands, mode=averaging, confidence=confidence, drop_ids=ids)
+        avg = average_levels(L, bands=bands, mode=cfg.averaging, confidence=cfg.confidence,
+                             drop_ids=ids)
         ev = np.mean([a.levels[p].energy_m2_s3 for a in have], axis=0)
         # one noise spectrum from every drop's pre-trigger and quiet tail
         tails = [a.tail_levels[p] for a in have if p in a.tail_levels]
@@ -252,28 +249,25 @@ def summarize_section(
                             bands=bands,
                             tail_energy=[t.energy_m2_s3 for t in tails],
                             tail_duration_s=[t.duration_s for t in tails])
-        snr = snr_bound(ev, ns, event_duration_s=window.length_s, threshold_db=snr_min_db,
+        snr = snr_bound(ev, ns, event_duration_s=window.length_s, threshold_db=cfg.snr_min_db,
                         guard_s=DEFAULT_NOISE_GUARD_S, n_events=len(have))
-        rep = repeatability(L, bands=bands, drop_ids=ids, threshold_db=repeatability_db)
+        rep = repeatability(L, bands=bands, drop_ids=ids, threshold_db=cfg.repeatability_db)
         first = have[0].levels[p]
         out[p] = PositionAnalysis(
-            position=p, levels=avg, snr_db=snr.snr_db, snr_threshold_db=snr_min_db,
+            position=p, levels=avg, snr_db=snr.snr_db, snr_threshold_db=cfg.snr_min_db,
             quantity=first.quantity, reference=first.reference,
             clipped_drops=tuple(a.id for a in have if a.levels[p].clipped),
             repeatability=rep,
             noise_scaled=any(a.snr[p].noise_scaled for a in have), snr=snr,
         )
+    ids = [a.id for a in analyses]
     return SectionAnalysis(
-        section=section, bands=bands, method=method, window=window, fs_hz=fs_hz,
-        averaging=averaging, recordings=tuple(analyses), positions=out,
-        peak_table=_positioned(peak_table([a.impacts for a in analyses])),
+        section=section, bands=bands, method=cfg.method, window=window, fs_hz=fs_hz,
+        averaging=cfg.averaging, recordings=tuple(analyses), positions=out,
         excluded=tuple(excluded),
+        metrics={m.name: m.summarize([a.metrics[m.name] for a in analyses], ids)
+                 for m in metrics()},
     )
-
-
-def _positioned(table: PeakTable) -> PeakTable:
-    """Table 2 without a row for ``other``: peaks of channels of unknown position, mixed."""
-    return PeakTable(rows={p: r for p, r in table.rows.items() if p != "other"})
 
 
 def resolve_exclude(exclude: Sequence[str], ids: Sequence[str]) -> tuple[str, ...]:
@@ -287,10 +281,10 @@ def resolve_exclude(exclude: Sequence[str], ids: Sequence[str]) -> tuple[str, ..
         else:
             hits = [i for i in ids if i.startswith(key)]
         if not hits:
-            raise AnalysisError(f"--exclude {key!r}: no recording with that id (or id prefix) "
+            raise AnalysisError(f"exclude {key!r}: no recording with that id (or id prefix) "
                                 f"in this section")
         if len(hits) > 1:
-            raise AnalysisError(f"--exclude {key!r}: ambiguous id prefix "
+            raise AnalysisError(f"exclude {key!r}: ambiguous id prefix "
                                 f"({', '.join(hits[:3])}…)")
         if hits[0] not in out:
             out.append(hits[0])
@@ -302,20 +296,13 @@ def _analyze_many(
     ids: Sequence[str],
     load: Callable[[str], Recording],
     *,
+    settings: AnalysisSettings,
     exclude: Sequence[str],
-    window: WindowSpec | None,
     bands: Bands | None,
-    method: str,
-    averaging: str,
-    confidence: float,
-    trigger_channel: str,
-    snr_min_db: float,
-    repeatability_db: float,
     on_recording: Callable[[str], None] | None = None,
 ) -> SectionAnalysis:
     """Shared body of :func:`analyze_recordings` and :func:`analyze_section`: resolve the
     exclusions, analyse the kept recordings (loaded lazily), summarise."""
-    spec = window or WindowSpec()
     excluded = resolve_exclude(exclude, ids)
     analyses = []
     for rid in ids:
@@ -323,64 +310,50 @@ def _analyze_many(
             continue
         rec = load(rid)
         if bands is None:
-            bands = default_bands(rec.fs_hz)
-        analyses.append(analyze_recording(rec, window=spec, bands=bands, method=method,
-                                          trigger_channel=trigger_channel,
-                                          snr_min_db=snr_min_db))
+            bands = default_bands(rec.fs_hz, settings.fmin_hz, settings.fmax_hz)
+        analyses.append(analyze_recording(rec, settings=settings, bands=bands))
         if on_recording is not None:
             on_recording(rid)
     if not analyses:
         raise AnalysisError(f"section {section!r}: every recording was excluded")
     assert bands is not None
-    return summarize_section(section, analyses, bands=bands, method=method, window=spec,
-                             averaging=averaging, confidence=confidence, snr_min_db=snr_min_db,
-                             repeatability_db=repeatability_db, excluded=excluded)
+    return summarize_section(section, analyses, bands=bands, settings=settings,
+                             excluded=excluded)
 
 
 def analyze_recordings(
     recordings: Iterable[Recording],
     *,
     section: str,
+    settings: AnalysisSettings | None = None,
     exclude: Sequence[str] = (),
-    window: WindowSpec | None = None,
     bands: Bands | None = None,
-    method: str = METHOD_FFT,
-    averaging: str = "energy",
-    confidence: float = DEFAULT_CONFIDENCE,
-    trigger_channel: str = "rail",
-    snr_min_db: float = DEFAULT_SNR_MIN_DB,
-    repeatability_db: float = DEFAULT_REPEATABILITY_DB,
+    **changes: Any,
 ) -> SectionAnalysis:
     """Analyse the drops of one section given as Recordings (no store needed).
 
     ``exclude`` lists recording ids (``meta["id"]``, or ``section-drop``) or unique id prefixes
-    to leave out; an entry matching no recording raises :class:`AnalysisError`.
+    to leave out; an entry matching no recording raises :class:`AnalysisError`. ``settings``
+    and ``changes`` as in :func:`analyze_recording`.
     """
+    cfg = (settings or AnalysisSettings()).replace(**changes)
     recs = list(recordings)
     if not recs:
         raise AnalysisError(f"section {section!r}: no recordings")
     by_id = {_recording_id(r): r for r in recs}
-    return _analyze_many(section, list(by_id), by_id.__getitem__, exclude=exclude,
-                         window=window, bands=bands or default_bands(recs[0].fs_hz),
-                         method=method, averaging=averaging, confidence=confidence,
-                         trigger_channel=trigger_channel, snr_min_db=snr_min_db,
-                         repeatability_db=repeatability_db)
+    return _analyze_many(section, list(by_id), by_id.__getitem__, settings=cfg, exclude=exclude,
+                         bands=bands or default_bands(recs[0].fs_hz, cfg.fmin_hz, cfg.fmax_hz))
 
 
 def analyze_section(
     store: StoreLike,
     section: str,
     *,
+    settings: AnalysisSettings | None = None,
     exclude: Sequence[str] = (),
-    window: WindowSpec | None = None,
     bands: Bands | None = None,
-    method: str = METHOD_FFT,
-    averaging: str = "energy",
-    confidence: float = DEFAULT_CONFIDENCE,
-    trigger_channel: str = "rail",
-    snr_min_db: float = DEFAULT_SNR_MIN_DB,
-    repeatability_db: float = DEFAULT_REPEATABILITY_DB,
     on_recording: Callable[[str], None] | None = None,
+    **changes: Any,
 ) -> SectionAnalysis:
     """Analyse every drop of ``section`` in a store (see :func:`analyze_recordings`).
 
@@ -392,11 +365,9 @@ def analyze_section(
     if not infos:
         known = ", ".join(store.sections()) or "none"
         raise AnalysisError(f"store has no recordings in section {section!r} (sections: {known})")
-    return _analyze_many(section, [str(i.id) for i in infos], store.load, exclude=exclude,
-                         window=window, bands=bands, method=method, averaging=averaging,
-                         confidence=confidence, trigger_channel=trigger_channel,
-                         snr_min_db=snr_min_db, repeatability_db=repeatability_db,
-                         on_recording=on_recording)
+    return _analyze_many(section, [str(i.id) for i in infos], store.load,
+                         settings=(settings or AnalysisSettings()).replace(**changes),
+                         exclude=exclude, bands=bands, on_recording=on_recording)
 
 
 def _exclude_per_section(store: StoreLike, names: Sequence[str], exclude: Sequence[str]
@@ -414,21 +385,25 @@ def analyze_campaign(
     sections: Sequence[str] | None = None,
     exclude: Sequence[str] = (),
     on_recording: Callable[[str], None] | None = None,
-    **settings: Any,
+    settings: AnalysisSettings | None = None,
+    bands: Bands | None = None,
+    **changes: Any,
 ) -> CampaignAnalysis:
     """Analyse several sections (default: every section of the store) with one set of settings.
 
-    ``settings`` are passed to :func:`analyze_section` (``window``, ``bands``, ``method``, …);
-    the bands are fixed by the first section so all sections share them.
+    ``settings`` and ``changes`` as in :func:`analyze_recording`; the bands (unless given) are
+    fixed by the first section so all sections share them.
     """
+    cfg = (settings or AnalysisSettings()).replace(**changes)
     names = list(sections) if sections else list(store.sections())
     if not names:
         raise AnalysisError("the store holds no sections to analyse")
     excl = _exclude_per_section(store, names, exclude)
     out: dict[str, SectionAnalysis] = {}
     for s in names:
-        sa = analyze_section(store, s, exclude=excl[s], on_recording=on_recording, **settings)
-        settings.setdefault("bands", sa.bands)
+        sa = analyze_section(store, s, settings=cfg, exclude=excl[s], bands=bands,
+                             on_recording=on_recording)
+        bands = bands or sa.bands
         out[s] = sa
     first = next(iter(out.values()))
     return CampaignAnalysis(bands=first.bands, sections=out)
@@ -444,7 +419,7 @@ def campaign_sections(store: StoreLike, *, reference: str | None = None,
     if not ref or not tr:
         raise AnalysisError(
             "no reference/treated section given and the campaign manifest names none "
-            "(use --reference S --treated S)")
+            "(give the reference and treated sections)")
     return str(ref), str(tr)
 
 
@@ -455,12 +430,18 @@ def campaign_insertion_loss(
     treated: str | None = None,
     exclude: Sequence[str] = (),
     on_recording: Callable[[str], None] | None = None,
-    **settings: Any,
+    settings: AnalysisSettings | None = None,
+    bands: Bands | None = None,
+    **changes: Any,
 ) -> InsertionLoss:
-    """Insertion loss between two sections of a store (defaults from the campaign manifest)."""
+    """Insertion loss between two sections of a store (defaults from the campaign manifest);
+    the treated section on the reference section's bands. ``settings`` and ``changes`` as in
+    :func:`analyze_recording`."""
+    cfg = (settings or AnalysisSettings()).replace(**changes)
     ref, tr = campaign_sections(store, reference=reference, treated=treated)
     excl = _exclude_per_section(store, [ref, tr], exclude)
-    a = analyze_section(store, ref, exclude=excl[ref], on_recording=on_recording, **settings)
-    settings.setdefault("bands", a.bands)
-    b = analyze_section(store, tr, exclude=excl[tr], on_recording=on_recording, **settings)
+    a = analyze_section(store, ref, settings=cfg, exclude=excl[ref], bands=bands,
+                        on_recording=on_recording)
+    b = analyze_section(store, tr, settings=cfg, exclude=excl[tr], bands=a.bands,
+                        on_recording=on_recording)
     return insertion_loss(a, b)

@@ -5,7 +5,8 @@ touch, a chatter touch or no touch at all):
 
 - *Release* (end of a contact): a wheel riding on the rail follows the rail's low-frequency
   motion, so the zero-phase low-passed rail acceleration ``a_lp``
-  (:data:`DEFAULT_CONTACT_LOWPASS_HZ`) equals the wheel's ``F/m − g``; the wheel leaves the
+  (:data:`dropkit.dsp.settings.DEFAULT_CONTACT_LOWPASS_HZ`) equals the wheel's ``F/m − g``;
+  the wheel leaves the
   rail when the rail accelerates downward faster than gravity (the classic lift-off condition
   of a mass on a vibrating support). The release is the first sample after the contact's
   ``a_lp`` maximum (within ``peak_window_s`` of the touch) with ``a_lp < −g``.
@@ -34,25 +35,6 @@ from scipy import signal as ssig
 from scipy.integrate import cumulative_trapezoid
 
 from dropkit.units import STANDARD_GRAVITY_M_S2
-
-#: zero-phase low-pass of the rail acceleration that the wheel follows in contact (4th-order
-#: Butterworth, forward–backward), Hz: above the track resonances that carry the wheel
-#: (≈ 50 and 150 Hz, Hou et al. Fig. 5), below the 400 Hz detection band. dropkit choice, measured
-#: on the simulator records (600 / 1200 kg, isolated / overlap pyramid, with and without mat):
-#: every contact's release is found 0.3–1.6 ms early, every flight height within 0.02 mm of the
-#: simulator's from the true touch times (0.07 mm from the detected onsets); 150–300 Hz give the
-#: same grouping
-DEFAULT_CONTACT_LOWPASS_HZ: float = 200.0
-#: smallest flight (max rise of the wheel above the rail between two contacts), m, that
-#: separates two impacts: the simulator's major-impact threshold
-#: (:data:`dropkit.sim.impacts.MIN_FLIGHT_M`, where the choice is argued: 2 % of the 25 mm drop,
-#: the smallest lift-off visible on Hou et al. Fig. 8); shorter flights are contact chatter
-DEFAULT_MIN_FLIGHT_M: float = 0.5e-3
-#: a burst closer than this to the current contact's estimated release is the release itself (or
-#: ringing in contact), not a new touch, s. dropkit choice: twice the largest release-time error
-#: on the simulator records (1.5 ms); the shortest real chatter flight there lasts 5.4 ms
-#: (23 µm, 1200 kg, overlap pyramid, no mat)
-DEFAULT_MIN_RESOLVED_FLIGHT_S: float = 0.003
 
 
 def flight_height_m(accel_m_s2: np.ndarray, fs_hz: float, *,

@@ -44,6 +44,7 @@ from dropkit.dsp.results import (
     reliable_text,
 )
 from dropkit.errors import AnalysisError
+from dropkit.options import Averaging, Method
 from dropkit.tables import UNRELIABLE_NOTE, Col, Table, fmt, mark
 
 
@@ -119,7 +120,7 @@ class InsertionLoss:
     reference: str
     treated: str
     bands: Bands
-    method: str
+    method: Method
     averaging: str
     window: Mapping[str, float]
     confidence: float
@@ -374,7 +375,7 @@ class ILEstimate:
     il_db: np.ndarray
     low_db: np.ndarray
     high_db: np.ndarray
-    mode: str
+    mode: Averaging
     confidence: float
 
     def to_dict(self) -> dict[str, Any]:
@@ -384,7 +385,7 @@ class ILEstimate:
 
 
 def insertion_loss_from_levels(
-    reference_db: np.ndarray, treated_db: np.ndarray, *, mode: str, confidence: float,
+    reference_db: np.ndarray, treated_db: np.ndarray, *, mode: Averaging, confidence: float,
 ) -> ILEstimate:
     """IL and interval from per-drop level arrays (n_drops × n_bands) of two sections.
 

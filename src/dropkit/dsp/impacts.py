@@ -42,61 +42,18 @@ from typing import Any
 import numpy as np
 from scipy import fft as sfft
 
-from dropkit.dsp.flights import (
-    DEFAULT_CONTACT_LOWPASS_HZ,
-    DEFAULT_MIN_FLIGHT_M,
-    DEFAULT_MIN_RESOLVED_FLIGHT_S,
-    TouchGroup,
-    add_touch,
-    contact_motion,
-)
+from dropkit.dsp.flights import TouchGroup, add_touch, contact_motion
+from dropkit.dsp.settings import DEFAULT_TRIGGER_CHANNEL, ImpactSettings
 from dropkit.errors import AnalysisError, DropkitError
 from dropkit.recording import Recording
 from dropkit.units import STANDARD_GRAVITY_M_S2
 
-#: high-pass corner of the detection signal (4th-order Butterworth: −71 dB at 51.7 Hz, −34 dB at
-#: 149.3 Hz, the track resonances of Hou et al. Fig. 5), below the pinned–pinned mode (1570.8 Hz)
-DEFAULT_TRIGGER_HIGHPASS_HZ: float = 400.0
 #: lowest noise floor relative to the detection signal's peak (−60 dB, the usable dynamic range
 #: of an accelerometer chain sized for the impact): noiseless simulated records then trigger on
 #: the burst, not on the anti-alias filter's pre-ringing (≤ 1e-2 of the peak) or rounding residue
 NOISE_FLOOR_REL: float = 1e-3
 #: MAD → standard deviation for Gaussian noise (1/Φ⁻¹(3/4))
 MAD_TO_SIGMA: float = 1.4826
-#: trigger level in noise standard deviations (8σ: ~1e-15 false alarms per Gaussian sample)
-DEFAULT_K_ON: float = 8.0
-#: release level in noise standard deviations
-DEFAULT_K_OFF: float = 3.0
-#: a new impact must exceed the background (the largest ringing excursion just before it) by
-#: this factor (+4 dB). On the shipped simulator records (dropkit.sim, paper Table 1) the
-#: smallest contact (the 4th without mat) rises 2.0–2.4× above its background, while the
-#: ringing between contacts never grows by more than 1.3× over the same window: 1.6 is the
-#: geometric middle of the two
-DEFAULT_RISE: float = 1.6
-#: background window, s: one period of the lowest mode the 400 Hz high-pass leaves visible
-#: (≥ 200 Hz; 150 Hz is already −34 dB), so the window holds the ringing's envelope
-DEFAULT_BACKGROUND_S: float = 0.005
-#: re-arm once the envelope fell below this fraction of the current impact's peak (−6 dB), and
-#: not before the dead time
-DEFAULT_RELEASE: float = 0.5
-#: peak-hold decay time constant, s: long against the half period of the modes the 400 Hz
-#: 4th-order high-pass leaves visible (≥ 150 Hz → ≤ 3.3 ms), short against the bounce interval
-#: (≥ 29 ms)
-DEFAULT_HOLD_TAU_S: float = 0.01
-#: first-peak search window after an onset, s: twice a quarter period of the lowest track
-#: resonance (≈ 50 Hz, Hou et al. Fig. 5)
-DEFAULT_PEAK_WINDOW_S: float = 0.01
-#: the onset is the first sample above ``onset_k·σ`` and the background (5σ: a Gaussian noise
-#: sample exceeds it with probability 6e-7, so noise never fakes an early onset)
-DEFAULT_ONSET_K: float = 5.0
-#: … and above ``q`` of the burst's rise over the background (5 %: the usual "onset at a few per
-#: cent of the peak"; above the DAQ filter's pre-ringing, ≲ 1 % of the peak 1 ms before the
-#: contact in dropkit.sim records, and reached < 0.5 ms after a contact starts)
-DEFAULT_ONSET_FRACTION: float = 0.05
-#: how far back from the trigger sample the onset is searched, and how long before a sample the
-#: background envelope is taken, s (an impact's rise takes ≲ 1–2 ms; Hou et al. Fig. 9)
-DEFAULT_ONSET_LOOKBACK_S: float = 0.003
-
 
 @dataclass(frozen=True)
 class ImpactPeak:
@@ -316,22 +273,9 @@ def select_trigger_channel(rec: Recording, channel: str) -> int:
 def detect_impacts(
     rec: Recording,
     *,
-    channel: str = "rail",
-    k_on: float = DEFAULT_K_ON,
-    k_off: float = DEFAULT_K_OFF,
-    rise: float = DEFAULT_RISE,
-    release: float = DEFAULT_RELEASE,
-    hold_tau_s: float = DEFAULT_HOLD_TAU_S,
-    peak_window_s: float = DEFAULT_PEAK_WINDOW_S,
-    onset_lookback_s: float = DEFAULT_ONSET_LOOKBACK_S,
-    onset_k: float = DEFAULT_ONSET_K,
-    onset_fraction: float = DEFAULT_ONSET_FRACTION,
-    background_s: float = DEFAULT_BACKGROUND_S,
-    trigger_highpass_hz: float | None = DEFAULT_TRIGGER_HIGHPASS_HZ,
-    contact_lowpass_hz: float = DEFAULT_CONTACT_LOWPASS_HZ,
-    min_flight_m: float = DEFAULT_MIN_FLIGHT_M,
-    min_resolved_flight_s: float = DEFAULT_MIN_RESOLVED_FLIGHT_S,
-    noise_s: float | None = None,
+    channel: str = DEFAULT_TRIGGER_CHANNEL,
+    settings: ImpactSettings | None = None,
+    **changes: Any,
 ) -> Impacts:
     """Find every wheel impact (first impact and bounces) in a drop record.
 
@@ -344,110 +288,96 @@ def detect_impacts(
         channel with the highest peak-to-noise ratio. Grouping (module docstring, step 5) uses
         the trigger channel if it is on the rail, else the recording's first rail acceleration
         channel; without one every burst is an impact (``settings["grouping"]`` says which).
-    k_on, k_off : float
-        Trigger and release levels in noise standard deviations.
-    rise, release : float
-        Relative levels of the hysteresis (see module docstring).
-    hold_tau_s, peak_window_s, onset_lookback_s : float
-        Envelope decay, first-peak window and onset look-back, s.
-    onset_k : float
-        Onset level in noise standard deviations.
-    onset_fraction : float
-        Onset level as a fraction of the burst's rise above the background (module docstring).
-    background_s : float
-        Length of the background window, s.
-    trigger_highpass_hz : float or None
-        Corner of the causal 4th-order Butterworth high-pass applied to the trigger channel
-        before detection (``None``: detect on the raw signal). Peaks are always taken from the
-        raw signals.
-    contact_lowpass_hz : float
-        Corner of the zero-phase low-pass that gives the motion the wheel follows, Hz.
-    min_flight_m : float
-        Smallest flight between two impacts, m (shorter: chatter within one impact).
-    min_resolved_flight_s : float
-        A burst closer than this to the current contact's release is no new touch, s.
-    noise_s : float, optional
-        Take the noise floor from the first ``noise_s`` seconds; default: from everything before
-        the first coarse trigger (two passes).
+    settings : ImpactSettings, optional
+        The detector's parameters (default ``ImpactSettings()``).
+    **changes
+        Fields of :class:`~dropkit.dsp.settings.ImpactSettings` to change (``k_on=6.0``, …).
 
     Returns
     -------
     Impacts
         Raises :class:`~dropkit.errors.AnalysisError` if there is no usable pre-trigger.
     """
+    cfg = (settings or ImpactSettings()).replace(**changes)
     fs = rec.fs_hz
     row = select_trigger_channel(rec, channel)
-    x = rec.data[row]
-    if x.size < 16:
-        raise AnalysisError(f"recording too short for impact detection ({x.size} samples)")
+    raw = rec.data[row]
+    if raw.size < 16:
+        raise AnalysisError(f"recording too short for impact detection ({raw.size} samples)")
     # detection signal: the impact's sharp, quickly decaying high-frequency burst; slow track
     # modes cannot re-trigger. The high-pass is causal, but the data need not be: a linear-phase
     # DAQ filter rings before the true onset (handled by the onset level, module docstring)
-    d = x - np.median(x)
-    if trigger_highpass_hz is not None and trigger_highpass_hz < 0.4 * fs:
-        d = butterworth_highpass(d, fc_hz=trigger_highpass_hz, fs_hz=fs)
-    if noise_s is not None:
-        n_pre = max(int(round(noise_s * fs)), 8)
+    detect = raw - np.median(raw)
+    if cfg.trigger_highpass_hz is not None and cfg.trigger_highpass_hz < 0.4 * fs:
+        detect = butterworth_highpass(detect, fc_hz=cfg.trigger_highpass_hz, fs_hz=fs)
+    if cfg.noise_s is not None:
+        n_pre = max(int(round(cfg.noise_s * fs)), 8)
     else:
         # pass 1: coarse floor from the whole record, first crossing of k_on·σ
-        med0, sig0 = robust_noise(d)
-        over = np.flatnonzero(np.abs(d - med0) >= k_on * max(sig0, 1e-300))
-        first = int(over[0]) if over.size else x.size
-        n_pre = max(first - int(round(onset_lookback_s * fs)) - 1, 0)
+        coarse_median, coarse_sigma = robust_noise(detect)
+        over = np.flatnonzero(np.abs(detect - coarse_median)
+                              >= cfg.k_on * max(coarse_sigma, 1e-300))
+        first = int(over[0]) if over.size else raw.size
+        n_pre = max(first - int(round(cfg.onset_lookback_s * fs)) - 1, 0)
         if n_pre < 8:
             raise AnalysisError(
                 f"channel {rec.channels[row].name!r}: no pre-trigger before the first impact "
                 f"(first crossing at sample {first}); record the drop with a pre-trigger"
             )
-    baseline = float(np.median(x[:n_pre]))
-    d_base, sigma_measured = robust_noise(d[:n_pre])
+    baseline = float(np.median(raw[:n_pre]))
+    detect_baseline, sigma_measured = robust_noise(detect[:n_pre])
     # noiseless (simulated) records: the thresholds use a floor at NOISE_FLOOR_REL of the peak
-    sigma = max(sigma_measured, NOISE_FLOOR_REL * float(np.max(np.abs(d - d_base))),
+    sigma = max(sigma_measured,
+                NOISE_FLOOR_REL * float(np.max(np.abs(detect - detect_baseline))),
                 float(np.finfo(float).tiny))
-    a = np.abs(d - d_base)
-    on_abs, off_abs = k_on * sigma, k_off * sigma
-    h = _peak_hold(a, hold_tau_s * fs)
-    look = max(int(math.ceil(onset_lookback_s * fs)), 1)
-    pw = int(round(peak_window_s * fs))
+    excursion = np.abs(detect - detect_baseline)
+    on_abs, off_abs = cfg.k_on * sigma, cfg.k_off * sigma
+    envelope = _peak_hold(excursion, cfg.hold_tau_s * fs)
+    lookback = max(int(math.ceil(cfg.onset_lookback_s * fs)), 1)
+    peak_window = int(round(cfg.peak_window_s * fs))
     # background: largest excursion in a window ending one look-back before each sample
-    bg_win = running_max(a, max(int(round(background_s * fs)), 1))
-    bg = np.concatenate([np.zeros(min(look, a.size)), bg_win[:-look]])[:a.size]
-    candidates = np.flatnonzero((a >= on_abs) & (a >= rise * bg))
+    bg_win = running_max(excursion, max(int(round(cfg.background_s * fs)), 1))
+    background = np.concatenate([np.zeros(min(lookback, excursion.size)),
+                                 bg_win[:-lookback]])[:excursion.size]
+    candidates = np.flatnonzero((excursion >= on_abs) & (excursion >= cfg.rise * background))
     groups: list[TouchGroup] = []
-    a_lp: np.ndarray | None = None
+    rail_motion: np.ndarray | None = None
     rail = _rail_row(rec, row)
-    min_resolved = int(round(min_resolved_flight_s * fs))
+    min_resolved = int(round(cfg.min_resolved_flight_s * fs))
     armed_from = 0
-    for c in candidates:
-        c = int(c)
-        if c < armed_from:
+    for trigger in candidates:
+        trigger = int(trigger)
+        if trigger < armed_from:
             continue
-        top = c + int(np.argmax(a[c:min(c + pw + 1, a.size)]))
-        peak = float(a[top])
+        stop = min(trigger + peak_window + 1, excursion.size)
+        top = trigger + int(np.argmax(excursion[trigger:stop]))
+        peak = float(excursion[top])
         # onset: first sample of the rise above the noise and q of the burst over its background
-        lo = max(c - look, 0)
-        b = float(bg[c])
-        above = np.flatnonzero(a[lo:c + 1] > max(onset_k * sigma, b + onset_fraction * (peak - b)))
-        o = lo + int(above[0]) if above.size else c
-        if a_lp is None and rail is not None:
-            xr = rec.data[rail]
-            a_lp = contact_motion(xr - float(np.median(xr[:n_pre])), fs, contact_lowpass_hz,
-                                   o, pw)
-        if not add_touch(groups, c, o, a_lp, fs=fs, pw=pw, min_flight_m=min_flight_m,
-                          min_resolved=min_resolved, gravity_m_s2=STANDARD_GRAVITY_M_S2):
+        lo = max(trigger - lookback, 0)
+        bg_here = float(background[trigger])
+        level = max(cfg.onset_k * sigma, bg_here + cfg.onset_fraction * (peak - bg_here))
+        above = np.flatnonzero(excursion[lo:trigger + 1] > level)
+        onset = lo + int(above[0]) if above.size else trigger
+        if rail_motion is None and rail is not None:
+            rail_raw = rec.data[rail]
+            rail_motion = contact_motion(rail_raw - float(np.median(rail_raw[:n_pre])), fs,
+                                         cfg.contact_lowpass_hz, onset, peak_window)
+        if not add_touch(groups, trigger, onset, rail_motion, fs=fs, pw=peak_window,
+                         min_flight_m=cfg.min_flight_m, min_resolved=min_resolved,
+                         gravity_m_s2=STANDARD_GRAVITY_M_S2):
             # no touch (a release or ringing in contact): no dead time beyond its own rise, so
             # a touch right after it is still seen (it must rise above it: background)
-            armed_from = c + look
+            armed_from = trigger + lookback
             continue
         # dead time = the burst's own duration: re-arm once the envelope, from the burst's
         # peak on, fell below the release level
-        below = np.flatnonzero(h[top:] < max(off_abs, release * peak))
-        armed_from = top + int(below[0]) if below.size else a.size
+        below = np.flatnonzero(envelope[top:] < max(off_abs, cfg.release * peak))
+        armed_from = top + int(below[0]) if below.size else excursion.size
     impacts = []
     rows = _accel_channels(rec)
-    for k, g in enumerate(groups):
-        o = g.touches[0]
-        end = min(o + pw + 1, rec.n_samples)
+    for k, group in enumerate(groups):
+        onset = group.touches[0]
+        end = min(onset + peak_window + 1, rec.n_samples)
         if k + 1 < len(groups):
             end = min(end, groups[k + 1].touches[0])
         peaks: dict[str, ImpactPeak] = {}
@@ -455,18 +385,20 @@ def detect_impacts(
             ch = rec.channels[r]
             if ch.position in peaks:
                 continue
-            seg = rec.data[r, o:end] - (baseline if r == row else float(np.median(
-                rec.data[r, : max(o - look, 1)])))
+            seg = rec.data[r, onset:end] - (baseline if r == row else float(np.median(
+                rec.data[r, : max(onset - lookback, 1)])))
             j = int(np.argmax(np.abs(seg)))
             val = float(seg[j])
             peaks[ch.position] = ImpactPeak(channel=ch.name, position=ch.position,
                                             peak_m_s2=val, abs_peak_m_s2=abs(val),
-                                            time_s=(o + j) / fs, clipped=ch.clipped)
+                                            time_s=(onset + j) / fs, clipped=ch.clipped)
         impacts.append(Impact(
-            number=k + 1, onset_s=o / fs, trigger_s=g.trigger / fs, peaks=peaks,
-            release_s=None if g.release is None else g.release / fs,
-            n_contacts=len(g.touches), contact_onsets_s=tuple(t / fs for t in g.touches),
-            flight_before_m=g.flight_before_m))
+            number=k + 1, onset_s=onset / fs, trigger_s=group.trigger / fs, peaks=peaks,
+            release_s=None if group.release is None else group.release / fs,
+            n_contacts=len(group.touches), contact_onsets_s=tuple(t / fs for t in group.touches),
+            flight_before_m=group.flight_before_m))
+    settings_used = cfg.to_dict()
+    settings_used.pop("noise_s", None)
     return Impacts(
         impacts=tuple(impacts),
         trigger_channel=rec.channels[row].name,
@@ -475,14 +407,7 @@ def detect_impacts(
         threshold_on_m_s2=on_abs,
         threshold_off_m_s2=off_abs,
         fs_hz=fs,
-        settings={"k_on": k_on, "k_off": k_off, "rise": rise, "release": release,
-                  "hold_tau_s": hold_tau_s, "peak_window_s": peak_window_s,
-                  "onset_lookback_s": onset_lookback_s, "onset_k": onset_k,
-                  "onset_fraction": onset_fraction, "background_s": background_s,
-                  "trigger_highpass_hz": trigger_highpass_hz,
-                  "contact_lowpass_hz": contact_lowpass_hz, "min_flight_m": min_flight_m,
-                  "min_resolved_flight_s": min_resolved_flight_s,
-                  "grouping": "burst" if rail is None else "flight"},
+        settings={**settings_used, "grouping": "burst" if rail is None else "flight"},
     )
 
 

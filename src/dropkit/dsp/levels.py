@@ -29,6 +29,7 @@ from dropkit.dsp.bands import band_energies_fft
 from dropkit.dsp.filterbank import BAND_ORDER
 from dropkit.dsp.iec61260 import Bands
 from dropkit.errors import AnalysisError
+from dropkit.options import Method, choices
 
 #: quantity → (reference value in its SI unit, the unit): ISO 1683:2015, Table 1
 LEVEL_REFERENCES: Mapping[str, tuple[float, str]] = MappingProxyType({
@@ -41,10 +42,9 @@ LEVEL_REFERENCES: Mapping[str, tuple[float, str]] = MappingProxyType({
 REFERENCE_ACCEL_M_S2: float = LEVEL_REFERENCES["acceleration"][0]
 #: reference duration of the energy level, s
 REFERENCE_DURATION_S: float = 1.0
-#: band methods
-METHOD_FFT = "fft"
-METHOD_FILTERBANK = "filterbank"
-METHODS: tuple[str, ...] = (METHOD_FFT, METHOD_FILTERBANK)
+#: band methods (:data:`dropkit.options.Method`)
+METHODS: tuple[str, ...] = choices(Method)
+METHOD_FFT, METHOD_FILTERBANK = METHODS
 #: what each method means, stored with every result
 METHOD_DESCRIPTIONS: dict[str, str] = {
     METHOD_FFT: "FFT band summation of the event energy between exact IEC 61260-1 edges, "
@@ -127,7 +127,7 @@ class BandLevels:
     bands: Bands
     energy_m2_s3: np.ndarray
     duration_s: float
-    method: str
+    method: Method
     reference: float = REFERENCE_ACCEL_M_S2
     quantity: str = "acceleration"
     position: str = ""
@@ -191,7 +191,7 @@ def band_levels(
     *,
     fs_hz: float,
     bands: Bands,
-    method: str = METHOD_FFT,
+    method: Method = METHOD_FFT,
     duration_s: float | None = None,
     quantity: str = "acceleration",
     reference: float | None = None,

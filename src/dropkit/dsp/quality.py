@@ -17,14 +17,16 @@
   confidence bound: the noise power's one-sided upper bound ``P_up = P_noise·ν / χ²_{1−c}(ν)``
   (``c`` = :data:`DEFAULT_NOISE_CONFIDENCE`) against the signal's lower bound (the event energy
   minus the upper bound of the noise the event window holds itself). A band is reliable when the
-  *bound* is at least :data:`DEFAULT_SNR_MIN_DB` (10 dB): a short noise stretch widens the bound
+  *bound* is at least :data:`~dropkit.dsp.settings.DEFAULT_SNR_MIN_DB` (10 dB): a short noise
+  stretch widens the bound
   instead of deciding by itself. Each unreliable band carries a reason
   (:data:`REASON_SNR_LOW`: no noise record of any length would make the bound pass;
   :data:`REASON_NOISE_SHORT`: the SNR estimate would pass with a longer noise record) and, for
   the latter, the pre-trigger per drop that makes the bound pass at the current estimate
   (:func:`required_pretrigger_s`).
 - Repeatability: a drop whose levels deviate from the section's per-band median by more than
-  :data:`DEFAULT_REPEATABILITY_DB` (3 dB) — as the mean absolute deviation over the 10–200 Hz bands
+  :data:`~dropkit.dsp.settings.DEFAULT_REPEATABILITY_DB` (3 dB) — as the mean absolute deviation
+  over the 10–200 Hz bands
   — is flagged; it stays in the average unless excluded by id.
 """
 
@@ -40,10 +42,9 @@ from scipy import optimize, special, stats
 from dropkit.dsp.averaging import nan_to_none
 from dropkit.dsp.iec61260 import Bands
 from dropkit.dsp.levels import BandLevels
+from dropkit.dsp.settings import DEFAULT_REPEATABILITY_DB, DEFAULT_SNR_MIN_DB
 from dropkit.errors import AnalysisError
 
-#: bands whose SNR lower bound is below this are unreliable, dB
-DEFAULT_SNR_MIN_DB: float = 10.0
 #: one-sided confidence of the noise power's upper bound (dropkit choice: the usual 95 %; a
 #: band passes when its SNR is ≥ 10 dB with 95 % confidence)
 DEFAULT_NOISE_CONFIDENCE: float = 0.95
@@ -62,8 +63,8 @@ TAIL_TEST_ALPHA: float = 0.001
 REASON_SNR_LOW = "snr_below_threshold"
 REASON_NOISE_SHORT = "noise_estimate_too_short"
 REASON_CLIPPED = "clipped"
-#: repeatability threshold, dB, and the band range it is judged over, Hz (dropkit choice)
-DEFAULT_REPEATABILITY_DB: float = 3.0
+#: the band range repeatability is judged over, Hz (dropkit choice; the threshold is
+#: :data:`dropkit.dsp.settings.DEFAULT_REPEATABILITY_DB`)
 REPEATABILITY_FMIN_HZ: float = 10.0
 REPEATABILITY_FMAX_HZ: float = 200.0
 

@@ -23,8 +23,10 @@ from dropkit.dsp.levels import (
     reference_dict,
     reference_text,
 )
+from dropkit.dsp.metrics import metrics
 from dropkit.dsp.quality import REASON_CLIPPED, REASON_SNR_LOW, BandSNR, Repeatability
 from dropkit.dsp.window import WindowSpec
+from dropkit.options import Averaging, Method
 from dropkit.tables import UNRELIABLE_NOTE, Col, Table, fmt, mark
 
 
@@ -92,6 +94,8 @@ class RecordingAnalysis:
         Recording and window flags (``"salvaged"``, ``"padded"``, …).
     unpositioned : tuple of str
         Vibration channels of position ``other`` (no level: the position is unknown).
+    metrics : mapping name → value
+        Per-drop value of each registered metric (:mod:`dropkit.dsp.metrics`).
     """
 
     id: str
@@ -106,6 +110,7 @@ class RecordingAnalysis:
     flags: tuple[str, ...] = ()
     tail_levels: Mapping[str, BandLevels] = field(default_factory=dict)
     unpositioned: tuple[str, ...] = ()
+    metrics: Mapping[str, Any] = field(default_factory=dict)
 
     @property
     def clipped_positions(self) -> tuple[str, ...]:
@@ -154,6 +159,7 @@ class RecordingAnalysis:
                 }
                 for p, lv in self.levels.items()
             },
+            **_metrics_json(self.metrics, drop=True),
         }
 
 
@@ -282,22 +288,28 @@ class SectionAnalysis:
     averaging : str
     recordings : tuple of RecordingAnalysis
     positions : mapping position → PositionAnalysis
-    peak_table : PeakTable
-        Hou et al. Table 2 for this section.
     excluded : tuple of str
         Ids left out on request.
+    metrics : mapping name → value
+        Section summary of each registered metric (:mod:`dropkit.dsp.metrics`), among them
+        ``peak_table`` (Hou et al. Table 2).
     """
 
     section: str
     bands: Bands
-    method: str
+    method: Method
     window: WindowSpec
     fs_hz: float
-    averaging: str
+    averaging: Averaging
     recordings: tuple[RecordingAnalysis, ...]
     positions: Mapping[str, PositionAnalysis]
-    peak_table: PeakTable
     excluded: tuple[str, ...] = field(default=())
+    metrics: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def peak_table(self) -> PeakTable:
+        """Hou et al. Table 2 of the section (the ``peak_table`` metric)."""
+        return self.metrics["peak_table"]
 
     @property
     def n_drops(self) -> int:
@@ -323,6 +335,13 @@ class SectionAnalysis:
         ``recording_id``, ``section`` and ``drop`` (what ``dropkit analyze --save`` stores)."""
         return concat_frames([r.to_pandas() for r in self.recordings])
 
+    def metric_rows(self) -> list[dict[str, Any]]:
+        """Every metric's table rows (:attr:`Metric.rows <dropkit.dsp.metrics.Metric.rows>`),
+        each with ``section``, ``metric`` and ``unit`` first (CSV, Parquet, pandas)."""
+        return [{"section": self.section, "metric": m.name, "unit": m.unit, **row}
+                for m in metrics() if m.name in self.metrics
+                for row in m.rows(self.metrics[m.name])]
+
     def plot(self, ax: Any = None, *, position: str | None = None) -> Any:
         """Mean levels per position (matplotlib; unreliable bands greyed); returns the Axes."""
         from dropkit.report.plots import section_levels
@@ -343,8 +362,18 @@ class SectionAnalysis:
             "fs_hz": self.fs_hz,
             "bands": self.bands.records(),
             "positions": {p: pa.to_dict() for p, pa in self.positions.items()},
-            "peak_table": self.peak_table.to_dict(),
+            **_metrics_json(self.metrics, drop=False),
         }
+
+
+def _metrics_json(values: Mapping[str, Any], *, drop: bool) -> dict[str, Any]:
+    """The registered metrics' JSON entries of a recording (``drop``) or a section."""
+    out = {}
+    for m in metrics():
+        to_json = m.drop_json if drop else m.section_json
+        if m.name in values and to_json is not None:
+            out[m.name] = to_json(values[m.name])
+    return out
 
 
 def _drops_text(counts: Mapping[str, int]) -> str:
@@ -393,6 +422,12 @@ class CampaignAnalysis:
         """The section means of every section (see :meth:`SectionAnalysis.to_pandas`)."""
         return concat_frames([s.to_pandas() for s in self.sections.values()])
 
+    def metrics_to_pandas(self) -> Any:
+        """Every section's metric rows (see :meth:`SectionAnalysis.metric_rows`)."""
+        import pandas as pd
+
+        return pd.DataFrame([r for s in self.sections.values() for r in s.metric_rows()])
+
     def drops_to_pandas(self) -> Any:
         """Every drop of every section (see :meth:`SectionAnalysis.drops_to_pandas`)."""
         return concat_frames([s.drops_to_pandas() for s in self.sections.values()])
@@ -412,13 +447,9 @@ class CampaignAnalysis:
                      ["id", "section", "drop", Col("impacts", True), "onsets [s]",
                       "1st peak [m/s²]", "flags"], rows)]
         for name, s in d["sections"].items():
-            out.append(Table(
-                f"section {name}: Table 2 (|first peak| of impacts 1 and 2, m/s²)",
-                ["position", Col("1st impact [m/s²]", True), Col("2nd impact [m/s²]", True),
-                 Col("ratio", True), Col("drops", True)],
-                [[p, fmt(row["first_m_s2"], ".2f"), fmt(row["second_m_s2"], ".2f"),
-                  fmt(row["ratio"], ".2f"), str(row["n_drops"])]
-                 for p, row in s["peak_table"].items()]))
+            sa = self.sections[name]
+            out.extend(m.text_table(name, sa.metrics[m.name]) for m in metrics()
+                       if m.name in sa.metrics)
             pos = s["positions"]
             by_ref: dict[str, list[str]] = {}  # one table per reference: one unit per table
             for p, v in sorted(pos.items(), key=lambda kv: QUANTITY_ORDER.index(
