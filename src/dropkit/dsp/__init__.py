@@ -4,7 +4,8 @@ loss and quality checks — on any :class:`~dropkit.recording.Recording`, measur
 Public API (each function returns a typed result with ``.to_dict()``)::
 
     third_octave_bands(fmin_hz, fmax_hz) -> Bands
-    detect_impacts(rec, *, channel="rail", ...) -> Impacts
+    AnalysisSettings(window=WindowSpec(), impacts=ImpactSettings(), method="fft", ...)
+    detect_impacts(rec, *, channel="rail", settings=ImpactSettings()) -> Impacts
     peak_table(impacts_per_drop) -> PeakTable                      # Hou et al. Table 2
     event_window(rec, *, onset_s, pre_s, length_s) -> Recording    # DC removed, equal lengths
     noise_window(rec, *, onset_s, length_s) -> Recording
@@ -18,7 +19,8 @@ Public API (each function returns a typed result with ``.to_dict()``)::
     noise_spectrum(pre_energy, pre_duration_s, *, bands, ...) -> NoiseSpectrum
     snr_bound(event_energy, noise, *, event_duration_s) -> BandSNR
     repeatability(per_drop_db, *, bands, drop_ids)
-    analyze_recording(rec, ...) -> RecordingAnalysis
+    Metric(name, description, unit, compute, ...)                 # METRIC of dsp.metrics modules
+    analyze_recording(rec, *, settings=AnalysisSettings()) -> RecordingAnalysis
     analyze_recordings(recs, *, section, ...) -> SectionAnalysis   # no store needed
     analyze_section(store, section, *, exclude=(), ...) -> SectionAnalysis
     analyze_campaign(store, *, sections=None, exclude=()) -> CampaignAnalysis  # analyze --json
@@ -64,6 +66,9 @@ _API: dict[str, str] = {
     "analyze_section": "campaign", "analyze_campaign": "campaign",
     "campaign_insertion_loss": "campaign", "campaign_sections": "campaign",
     "default_bands": "campaign",
+    # settings / metrics
+    "AnalysisSettings": "settings", "ImpactSettings": "settings",
+    "Metric": "metrics", "MetricInput": "metrics",
 }
 
 __all__ = sorted(_API)
