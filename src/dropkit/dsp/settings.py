@@ -207,6 +207,7 @@ class AnalysisSettings:
     def replace(self, **changes: Any) -> AnalysisSettings:
         """A copy with ``changes``: field names, or ``pre_s`` / ``length_s`` for the window; a
         change of None keeps the field (an option not given)."""
+        _check_names(self, set(changes) - {"pre_s", "length_s"})
         changes = {k: v for k, v in changes.items() if v is not None}
         pre, length = changes.pop("pre_s", None), changes.pop("length_s", None)
         if pre is not None or length is not None:
@@ -220,11 +221,15 @@ class AnalysisSettings:
                 "impacts": self.impacts.to_dict()}
 
 
-def _replace(obj: Any, changes: dict[str, Any], nullable: tuple[str, ...] = ()) -> Any:
+def _check_names(obj: Any, given: set[str]) -> None:
     names = {f.name for f in dataclasses.fields(obj)}
-    unknown = sorted(set(changes) - names)
+    unknown = sorted(given - names)
     if unknown:
         raise TypeError(f"{type(obj).__name__} has no setting {', '.join(unknown)} "
                         f"(settings: {', '.join(sorted(names))})")
+
+
+def _replace(obj: Any, changes: dict[str, Any], nullable: tuple[str, ...] = ()) -> Any:
+    _check_names(obj, set(changes))
     kept = {k: v for k, v in changes.items() if v is not None or k in nullable}
     return dataclasses.replace(obj, **kept) if kept else obj

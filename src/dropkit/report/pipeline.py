@@ -483,19 +483,13 @@ def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> A
         cset = crit.criteria_from_campaign(campaign, fmax_hz=req.fmax_hz)
 
     t0 = time.perf_counter()
-    window = None
-    if req.pre_s is not None or req.length_s is not None:
-        from dropkit.dsp.window import DEFAULT_LENGTH_S, DEFAULT_PRE_S
-
-        window = dsp.WindowSpec(pre_s=DEFAULT_PRE_S if req.pre_s is None else req.pre_s,
-                                length_s=DEFAULT_LENGTH_S if req.length_s is None
-                                else req.length_s)
+    settings = dsp.AnalysisSettings().replace(pre_s=req.pre_s, length_s=req.length_s)
     step(f"analysing {ref_name}")
-    ref = dsp.analyze_section(store, ref_name, exclude=req.exclude, window=window)
+    ref = dsp.analyze_section(store, ref_name, settings=settings, exclude=req.exclude)
     step(f"analysing {trt_name}")
     # as dsp.campaign_insertion_loss (= `dropkit il`): the treated section on the reference bands
-    trt = dsp.analyze_section(store, trt_name, exclude=req.exclude, bands=ref.bands,
-                              window=ref.window)
+    trt = dsp.analyze_section(store, trt_name, settings=settings, exclude=req.exclude,
+                              bands=ref.bands)
     for s in (ref, trt):
         if s.n_drops == 0:
             raise ReportError(f"section {s.section!r} has no drops left after exclusions")
