@@ -59,4 +59,4 @@ def test_a_real_rate_mismatch_says_how_to_fix_it() -> None:
         analyze_recordings(recs, section="mit")
     msg = str(info.value)
     assert "10000 Hz: a, b; 20000 Hz: c" in msg and "more than 1e-06 apart" in msg
-    assert "--fs" in msg and "section of their own" in msg
+    assert "fs_hz" in msg and "section of their own" in msg

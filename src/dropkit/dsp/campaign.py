@@ -230,7 +230,8 @@ def summarize_section(
         raise AnalysisError(
             f"section {section!r}: recordings at different rates ({listed}; more than "
             f"{RATE_RTOL:.0e} apart): ingest recordings of another rate into a section of their "
-            "own, or re-ingest a file whose rate was misread, giving its rate (fs_hz)")
+            "own, or re-ingest a file whose rate was misread with its rate given (reader option "
+            "fs_hz)")
     positions: list[str] = []
     for a in analyses:
         positions.extend(p for p in a.levels if p not in positions)

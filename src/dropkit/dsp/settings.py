@@ -209,11 +209,9 @@ class AnalysisSettings:
         change of None keeps the field (an option not given)."""
         _check_names(self, set(changes) - {"pre_s", "length_s"})
         changes = {k: v for k, v in changes.items() if v is not None}
-        pre, length = changes.pop("pre_s", None), changes.pop("length_s", None)
-        if pre is not None or length is not None:
-            base = changes.get("window", self.window)
-            changes["window"] = WindowSpec(pre_s=base.pre_s if pre is None else pre,
-                                           length_s=base.length_s if length is None else length)
+        window = {k: changes.pop(k) for k in ("pre_s", "length_s") if k in changes}
+        if window:
+            changes["window"] = dataclasses.replace(changes.get("window", self.window), **window)
         return _replace(self, changes)
 
     def to_dict(self) -> dict[str, Any]:

@@ -51,7 +51,7 @@ class WindowSpec:
 
     @classmethod
     def of(cls, pre_s: float | None = None, length_s: float | None = None) -> WindowSpec:
-        """A spec with the defaults where a value is None (``--pre`` / ``--length`` not given)."""
+        """A spec with the defaults where a value is None (not given)."""
         return cls(pre_s=DEFAULT_PRE_S if pre_s is None else pre_s,
                    length_s=DEFAULT_LENGTH_S if length_s is None else length_s)
 
