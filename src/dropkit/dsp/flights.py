@@ -79,25 +79,27 @@ def release_index(a_lp: np.ndarray, touch: int, pw: int, gravity_m_s2: float) ->
     return top + int(below[0]) if below.size else None
 
 
-def add_touch(groups: list[TouchGroup], c: int, o: int, a_lp: np.ndarray | None, *, fs: float,
-              pw: int, min_flight_m: float, min_resolved: int, gravity_m_s2: float) -> bool:
-    """File the burst triggered at sample ``c`` with onset ``o`` (module docstring): a new
-    impact, a chatter touch of the current one, or no touch (returns False). ``pw`` is the
-    first-peak window and ``min_resolved`` the shortest resolved flight, in samples. Without the
-    rail's motion (``a_lp`` None) every burst is a new impact."""
-    h = None
+def add_touch(groups: list[TouchGroup], trigger: int, onset: int, a_lp: np.ndarray | None, *,
+              fs: float, peak_window: int, min_flight_m: float, min_resolved: int,
+              gravity_m_s2: float) -> bool:
+    """File the burst triggered at sample ``trigger`` with onset ``onset`` (module docstring): a
+    new impact, a chatter touch of the current one, or no touch (returns False).
+    ``peak_window`` is the first-peak window and ``min_resolved`` the shortest resolved flight,
+    in samples. Without the rail's motion (``a_lp`` None) every burst is a new impact."""
+    height = None
     if groups and a_lp is not None:
-        g = groups[-1]
-        r = g.release
-        if r is None or o < r + min_resolved:
+        current = groups[-1]
+        released = current.release
+        if released is None or onset < released + min_resolved:
             return False  # in contact, or the release itself
-        h = flight_height_m(a_lp[r:o + 1], fs, gravity_m_s2=gravity_m_s2)
-        if h < min_flight_m:
-            g.touches.append(o)
-            g.release = release_index(a_lp, o, pw, gravity_m_s2)
+        height = flight_height_m(a_lp[released:onset + 1], fs, gravity_m_s2=gravity_m_s2)
+        if height < min_flight_m:
+            current.touches.append(onset)
+            current.release = release_index(a_lp, onset, peak_window, gravity_m_s2)
             return True
-    release = None if a_lp is None else release_index(a_lp, o, pw, gravity_m_s2)
-    groups.append(TouchGroup(trigger=c, touches=[o], flight_before_m=h, release=release))
+    release = None if a_lp is None else release_index(a_lp, onset, peak_window, gravity_m_s2)
+    groups.append(TouchGroup(trigger=trigger, touches=[onset], flight_before_m=height,
+                             release=release))
     return True
 
 

@@ -362,7 +362,7 @@ def detect_impacts(
             rail_raw = rec.data[rail]
             rail_motion = contact_motion(rail_raw - float(np.median(rail_raw[:n_pre])), fs,
                                          cfg.contact_lowpass_hz, onset, peak_window)
-        if not add_touch(groups, trigger, onset, rail_motion, fs=fs, pw=peak_window,
+        if not add_touch(groups, trigger, onset, rail_motion, fs=fs, peak_window=peak_window,
                          min_flight_m=cfg.min_flight_m, min_resolved=min_resolved,
                          gravity_m_s2=STANDARD_GRAVITY_M_S2):
             # no touch (a release or ringing in contact): no dead time beyond its own rise, so
