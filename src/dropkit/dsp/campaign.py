@@ -7,9 +7,10 @@ Processing of one drop (Hou et al. §3–4):
 impacts on the trigger channel → event window from the first onset (one :class:`WindowSpec` for
 all) → per position and quantity (first channel of each) band energy levels of the event, of the
 whole pre-trigger and of the record's tail after the event window → per-band SNR with its
-confidence bound (:mod:`dropkit.dsp.quality`). A section averages the drops per position (energy
-mean by default), flags clipped channels and unrepeatable drops, and builds the peak table
-(Table 2).
+confidence bound (:mod:`dropkit.dsp.quality`) → every registered metric
+(:mod:`dropkit.dsp.metrics`). A section averages the drops per position (energy mean by
+default), flags clipped channels and unrepeatable drops, and summarises each metric (the peak
+table, Table 2, among them). One :class:`~dropkit.dsp.settings.AnalysisSettings` fixes it all.
 """
 
 from __future__ import annotations

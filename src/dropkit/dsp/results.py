@@ -434,7 +434,8 @@ class CampaignAnalysis:
 
     def tables(self) -> list[Table]:
         """What ``dropkit analyze`` prints: the impacts of every recording, then per section
-        the peak table (Hou et al. Table 2) and the mean levels (unreliable bands marked)."""
+        the registered metrics' tables (Hou et al. Table 2 among them) and the mean levels
+        (unreliable bands marked)."""
         d = self.to_dict()
         rows = []
         for r in d["recordings"]:
