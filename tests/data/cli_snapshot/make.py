@@ -1,0 +1,28 @@
+"""Write the CLI snapshots that ``tests/test_cli_snapshot.py`` compares against.
+
+Run only when a change of the commands' help or of the demo report's wording is intended, then
+read the diff of this folder before committing it:
+
+    .venv/bin/python tests/data/cli_snapshot/make.py
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parents[1]))
+
+from test_cli_snapshot import COMMANDS, demo_report_text, help_text  # noqa: E402
+
+
+def main() -> None:
+    for command in COMMANDS:
+        (HERE / f"help_{command or 'dropkit'}.txt").write_text(help_text(command),
+                                                                encoding="utf-8")
+    (HERE / "demo_report.txt").write_text(demo_report_text(HERE / "_build"), encoding="utf-8")
+
+
+if __name__ == "__main__":
+    main()
