@@ -38,6 +38,9 @@
 // Unit spellings as typed in data files (m/s^2) shown typographically (m/s²).
 #let pretty(s) = if type(s) != str { s } else { s.replace("^2", "²").replace("^3", "³").replace("^-1", "⁻¹") }
 
+// The first letter in upper case ("rail" → "Rail").
+#let cap(s) = if s == none or s.len() == 0 { s } else { upper(s.first()) + s.slice(1) }
+
 #let text-or(x, empty: "not stated") = if x == none or x == "" { emph(text(fill: luma(110), empty)) } else { x }
 
 #let verdict-colour(v) = if v == "PASS" { rgb("#1b7a2f") } else if v == "FAIL" { rgb("#b3261e") } else if v == "INCONCLUSIVE" { rgb("#9a6700") } else { luma(90) }

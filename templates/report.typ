@@ -3,7 +3,6 @@
 // figures under `/figures/`. Only the fonts embedded in the Typst compiler are used.
 
 #import "lib.typ": *
-#import "sections.typ": *
 
 #let data = json(sys.inputs.at("data", default: "/data.json"))
 #let r = data.report
@@ -51,18 +50,10 @@
   },
 )
 
-#cover(data)
-#pagebreak()
-#outline(title: [Contents], depth: 2, indent: auto)
-#v(1em)
-#summary(data)
-#test-object(data)
-#procedure(data)
-#instrumentation(data)
-#quality(data)
-#results(data)
-#agreement(data)
-#model(data)
-#calibration(data)
-#provenance(data)
-#signoff(data)
+// The sections, in the order `report.toml` lists them: each `sections/<name>.typ` defines
+// `section(data)`. `dropkit report` builds the data of the same list and, for a section this
+// folder has no file for, copies in the file its module ships (docs/extending.md).
+#for name in toml("report.toml").sections {
+  import "sections/" + name + ".typ": section
+  section(data)
+}

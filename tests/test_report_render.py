@@ -124,15 +124,15 @@ def test_no_criteria_says_so_and_final_has_no_draft_mark(tmp_path, figs) -> None
 def test_broken_template_one_line_error_and_nothing_at_out(tmp_path, figs) -> None:  # noqa: ANN001
     tdir = tmp_path / "tpl"
     shutil.copytree(render.default_template_dir(), tdir)
-    src = (tdir / "sections.typ").read_text()
-    (tdir / "sections.typ").write_text(src.replace("#let summary(data) = {",
-                                                   "#let summary(data) = { let x = (", 1))
+    summary = tdir / "sections" / "summary.typ"
+    summary.write_text(summary.read_text().replace("#let section(data) = {",
+                                                   "#let section(data) = { let x = (", 1))
     out = tmp_path / "out" / "r.pdf"
     with pytest.raises(ReportError) as exc:
         render.render_pdf(template_data(), figures=figs, out=out, timestamp=TS,
                           template_dir=tdir)
     msg = str(exc.value)
-    assert "\n" not in msg and "does not compile" in msg and "sections.typ:" in msg
+    assert "\n" not in msg and "does not compile" in msg and "summary.typ:" in msg
     assert not out.exists()
     assert not list(out.parent.glob("*")) if out.parent.exists() else True
 
@@ -202,7 +202,7 @@ def test_templates_ship_inside_the_package() -> None:
 
     shipped = files("dropkit.report") / "templates"
     repo = Path(__file__).resolve().parents[1] / "templates"
-    names = sorted(p.name for p in repo.iterdir())
-    assert "report.typ" in names
+    names = sorted(str(p.relative_to(repo)) for p in repo.rglob("*") if p.is_file())
+    assert "report.typ" in names and "sections/summary.typ" in names
     for name in names:
         assert (shipped / name).read_bytes() == (repo / name).read_bytes(), name

@@ -2,7 +2,8 @@
 
 ``dropkit calibrate --out params.toml`` writes ``params.toml`` (the reference section),
 ``params.treated.toml`` and the summary ``params.calibration.json``
-(:func:`dropkit.studies.calibrate.write_calibrated_params`); ``dropkit report --params
+(:func:`dropkit.studies.calibrate.write_calibrated_params`, file names
+:mod:`dropkit.store.paramfiles`); ``dropkit report --params
 params.toml`` simulates its prediction with the two parameter files and shows the summary.
 """
 
@@ -14,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from dropkit.errors import ReportError
+from dropkit.store.paramfiles import summary_path_of, treated_path_of
 
 #: the plain statement the section always carries
 NOT_VALIDATION = ("Agreement on the drops used for the fit is not validation: the "
@@ -30,8 +32,6 @@ def calibration_section(params_path: Path | None) -> dict[str, Any] | None:
     """
     if params_path is None:
         return None
-    from dropkit.studies.calibrate import summary_path_of, treated_path_of
-
     path = Path(params_path)
     summary = summary_path_of(path)
     treated = treated_path_of(path)

@@ -11,7 +11,10 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+import numpy as np
+
 from dropkit.dsp.quality import REASON_CLIPPED, REASON_NOISE_SHORT, REASON_SNR_LOW
+from dropkit.dsp.window import DEFAULT_NOISE_GUARD_S
 from dropkit.report.data import clean
 
 
@@ -107,7 +110,7 @@ def quality(
     SNR (with the reasons bands are unreliable), repeatability and exclusions from the section
     analyses (``SectionAnalysis`` dicts). ``noise_duration_s``: per section, ``pre_trigger_s``
     (mean pre-trigger per drop, guard included) and ``noise_s`` (the shortest pre-trigger plus
-    quiet tail of its drops), s (:func:`dropkit.report.pipeline.noise_durations`)."""
+    quiet tail of its drops), s (:func:`noise_durations`)."""
     by_id = {r.id: r for r in recordings}
     clipped = [
         {"section": r.section, "drop": r.drop, "recording": r.id, "channel": ch.name,
@@ -163,3 +166,23 @@ def quality(
         "snr_threshold_db": snr_thr, "snr": snr,
         "repeatability_threshold_db": rep_thr, "repeatability": rep,
     })
+
+
+def noise_durations(*sections: Any) -> dict[str, dict[str, float]]:
+    """Per section, the noise record its drops had, s: ``pre_trigger_s``, the mean over drops of
+    the record time before the onset (noise stretch plus the guard), the quantity
+    ``required_pre_trigger_s`` of :func:`dropkit.dsp.quality.snr_bound` is stated in; and
+    ``noise_s``, the shortest pre-trigger plus quiet tail of its drops and positions."""
+    out = {}
+    for sec in sections:
+        pre = [min(lv.duration_s for lv in r.noise_levels.values()) for r in sec.recordings
+               if r.noise_levels]
+        ts = [b.noise_duration_s for r in sec.recordings for b in r.snr.values()]
+        held = {}
+        if pre:
+            held["pre_trigger_s"] = float(np.mean(pre)) + DEFAULT_NOISE_GUARD_S
+        if ts:
+            held["noise_s"] = float(min(ts))
+        if held:
+            out[sec.section] = held
+    return out

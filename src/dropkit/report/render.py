@@ -137,6 +137,8 @@ DEFAULT_LIMITS = CompileLimits()
 #: a connection is refused at once, so a ``@preview`` import cannot download anything
 DEAD_PROXY = "http://127.0.0.1:9"
 _CHILD = Path(__file__).with_name("_typst_child.py")
+#: a report section's name (:class:`dropkit.report.Section`): no path can hide in it
+_SECTION_NAME = re.compile(r"[a-z][a-z0-9_]*")
 
 
 def copy_template(src: Path, dst: Path) -> None:
@@ -160,16 +162,39 @@ def copy_template(src: Path, dst: Path) -> None:
             if not (stat.S_ISDIR(mode) or stat.S_ISREG(mode)):
                 raise ReportError(f"template {src}: {rel / name} is not a plain file")
         for name in filenames:
-            try:
-                fd = os.open(here / name, os.O_RDONLY | os.O_NOFOLLOW)
-            except OSError as exc:
-                if exc.errno == errno.ELOOP:
-                    raise ReportError(f"template {src}: {rel / name} is a symbolic link; a "
-                                      "template folder may hold only plain files and "
-                                      "folders") from None
-                raise
-            with os.fdopen(fd, "rb") as fin, (dst / rel / name).open("wb") as fout:
-                shutil.copyfileobj(fin, fout)
+            _copy_plain(here / name, dst / rel / name, f"template {src}: {rel / name}")
+
+
+def _copy_plain(src: Path, dst: Path, shown: str) -> None:
+    """Copy one plain file, opened with ``O_NOFOLLOW`` (a link is refused, ``shown`` names it)."""
+    try:
+        fd = os.open(src, os.O_RDONLY | os.O_NOFOLLOW)
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise ReportError(f"{shown} is a symbolic link; a template folder may hold only "
+                              "plain files and folders") from None
+        raise
+    with os.fdopen(fd, "rb") as fin:
+        if not stat.S_ISREG(os.fstat(fin.fileno()).st_mode):
+            raise ReportError(f"{shown} is not a plain file")
+        with dst.open("wb") as fout:
+            shutil.copyfileobj(fin, fout)
+
+
+def copy_section_files(files: Mapping[str, Path], build: Path) -> None:
+    """Put the Typst file of each section (``name → file``) at ``build/sections/<name>.typ``
+    where the template folder brought none: a plugin section's file from beside its module.
+    The same rules as :func:`copy_template`: a plain file, never a link."""
+    for name, path in files.items():
+        if not _SECTION_NAME.fullmatch(name):
+            raise ReportError(f"report section name {name!r} is not a lower-case identifier")
+        dst = build / "sections" / f"{name}.typ"
+        if dst.exists():
+            continue
+        if not Path(path).is_file():
+            raise ReportError(f"report section {name!r}: its template {path} does not exist")
+        dst.parent.mkdir(exist_ok=True)
+        _copy_plain(Path(path), dst, f"report section {name!r}: {path}")
 
 
 def _child_env(build: Path) -> dict[str, str]:
@@ -206,13 +231,15 @@ def compile_pdf(
     template_dir: Path,
     timestamp: datetime,
     limits: CompileLimits = DEFAULT_LIMITS,
+    section_files: Mapping[str, Path] | None = None,
 ) -> tuple[bytes, tuple[str, ...]]:
     """Compile the template with ``data`` and ``figures``; return the PDF bytes and warnings.
 
-    The template folder is copied (plain files only, :func:`copy_template`) into a private
-    build folder under ``TMPDIR`` and compiled there by a separate process
-    (``_typst_child.py``) within ``limits``, with that folder as the Typst root, no system
-    fonts, an empty package path and no network; the build folder is removed in every case.
+    The template folder is copied (plain files only, :func:`copy_template`), with the
+    ``section_files`` it lacks (:func:`copy_section_files`), into a private build folder under
+    ``TMPDIR`` and compiled there by a separate process (``_typst_child.py``) within
+    ``limits``, with that folder as the Typst root, no system fonts, an empty package path and
+    no network; the build folder is removed in every case.
 
     Raises :class:`ReportError` (one line: message and template location) when the template is
     missing, holds a link, does not compile or exceeds a limit, or ``TMPDIR`` has no room.
@@ -224,7 +251,8 @@ def compile_pdf(
     try:
         with tempfile.TemporaryDirectory(prefix="dropkit-report-") as tmp:
             return _compile_in(Path(tmp), data, figures=figures, template_dir=template_dir,
-                               timestamp=timestamp, limits=limits)
+                               timestamp=timestamp, limits=limits,
+                               section_files=section_files or {})
     except OSError as exc:
         full = no_space_message(exc, tmp_root, f"in the temporary folder {tmp_root} (TMPDIR="
                                 f"{os.environ.get('TMPDIR', 'not set')})")
@@ -233,9 +261,10 @@ def compile_pdf(
 
 
 def _compile_in(build: Path, data: Mapping[str, Any], *, figures: Mapping[str, bytes],
-                template_dir: Path, timestamp: datetime,
-                limits: CompileLimits) -> tuple[bytes, tuple[str, ...]]:
+                template_dir: Path, timestamp: datetime, limits: CompileLimits,
+                section_files: Mapping[str, Path]) -> tuple[bytes, tuple[str, ...]]:
     copy_template(template_dir, build)
+    copy_section_files(section_files, build)
     (build / "data.json").write_text(
         json.dumps(data, indent=1, ensure_ascii=False, allow_nan=False, sort_keys=False),
         encoding="utf-8",
@@ -325,6 +354,7 @@ def render_pdf(
     timestamp: datetime,
     template_dir: Path | None = None,
     limits: CompileLimits = DEFAULT_LIMITS,
+    section_files: Mapping[str, Path] | None = None,
 ) -> RenderResult:
     """Compile the report and write it atomically to ``out``.
 
@@ -342,13 +372,15 @@ def render_pdf(
         A folder with ``report.typ`` (default: :func:`default_template_dir`).
     limits : CompileLimits
         Wall time, CPU time and memory of the compile.
+    section_files : mapping of str to Path, optional
+        The Typst file of each report section by name, for those the template folder lacks.
     """
     import time
 
     t0 = time.perf_counter()
     tdir = default_template_dir() if template_dir is None else Path(template_dir)
     pdf, warnings = compile_pdf(data, figures=figures, template_dir=tdir, timestamp=timestamp,
-                                limits=limits)
+                                limits=limits, section_files=section_files)
     write_atomic(Path(out), pdf)
     return RenderResult(
         path=Path(out),

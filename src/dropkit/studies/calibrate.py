@@ -29,6 +29,7 @@ from dropkit.dsp.campaign import analyze_recording, analyze_section, campaign_se
 from dropkit.dsp.iec61260 import Bands
 from dropkit.dsp.results import SectionAnalysis
 from dropkit.dsp.window import WindowSpec
+from dropkit.store.paramfiles import summary_path_of, treated_path_of
 from dropkit.studies.calibration_stack import (
     SITE_BALLAST,
     SITE_KEYS,
@@ -503,19 +504,6 @@ def _comment(key: str, value: Any) -> list[str]:
     if len(flat) == 1:
         return [f"# {key}: {flat[0]}"]
     return [f"# {key}:", *(f"#   {v}" for v in flat)]
-
-
-def treated_path_of(out: str | Path) -> Path:
-    """The treated section's parameter file beside ``out`` (``<stem>.treated<suffix>``)."""
-    out = Path(out)
-    return out.with_name(out.stem + ".treated" + (out.suffix or ".toml"))
-
-
-def summary_path_of(out: str | Path) -> Path:
-    """The calibration summary beside ``out`` (``<stem>.calibration.json``): the intervals,
-    verdicts and agreement ``dropkit report --params`` shows."""
-    out = Path(out)
-    return out.with_name(out.stem + ".calibration.json")
 
 
 def output_paths(out: str | Path, params_path: str | None) -> tuple[Path, Path]:

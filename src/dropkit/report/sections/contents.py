@@ -1,0 +1,7 @@
+"""The table of contents (draws only)."""
+
+from __future__ import annotations
+
+from dropkit.report._section import Section
+
+SECTION = Section("contents")
