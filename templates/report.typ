@@ -7,7 +7,8 @@
 #let data = json(sys.inputs.at("data", default: "/data.json"))
 #let r = data.report
 
-#set document(title: r.title + " — " + r.number, author: "dropkit " + data.provenance.dropkit_version, date: auto)
+#let version = if "provenance" in data { " " + data.provenance.dropkit_version } else { "" }
+#set document(title: r.title + " — " + r.number, author: "dropkit" + version, date: auto)
 #set text(font: "Libertinus Serif", size: 10.5pt, lang: "en", number-width: "tabular")
 #set par(justify: true, leading: 0.62em)
 #set heading(numbering: "1.1")

@@ -3,8 +3,15 @@
 Public API (imported lazily so that ``import dropkit.report`` stays cheap)::
 
     from dropkit.report import ReportRequest, build_report, assemble_report, render_pdf
+    from dropkit.report import Section, ReportContext   # a report section of one's own
 
-- :mod:`~dropkit.report.pipeline` — store → DSP (→ simulator) → template data → PDF;
+- :mod:`~dropkit.report.pipeline` — store → DSP (→ simulator) → template data → PDF: it builds
+  the data of each section the template lists (``report.toml``), in order;
+- :mod:`~dropkit.report.sections` — one module per report section (``SECTION = Section(...)``,
+  found by :func:`dropkit.plugins.discover`), each with its schema fragment and its
+  ``templates/sections/<name>.typ``; :mod:`~dropkit.report.context` — what they receive;
+- :mod:`~dropkit.report.prediction` — the predicted insertion loss (stored or simulated) and
+  the model's receptance check;
 - :mod:`~dropkit.report.data` — one pure builder per report section (IL numbers copied from
   ``InsertionLoss.to_dict()``, i.e. ``dropkit il --json``);
 - :mod:`~dropkit.report.criteria` — acceptance criteria TOML and the PASS / FAIL / INCONCLUSIVE
@@ -30,6 +37,8 @@ _EXPORTS = {
     "build_report": "pipeline",
     "assemble_report": "pipeline",
     "render_pdf": "render",
+    "Section": "_section",
+    "ReportContext": "context",
 }
 
 

@@ -44,6 +44,8 @@ class Section:
     template : Path, optional
         The ``.typ`` file, used when the template folder has no ``sections/<name>.typ`` (a
         plugin ships its file beside its module); None: the shipped template's file.
+    needs : tuple of str
+        Other sections whose data its Typst file reads (built even when not listed).
 
     Examples
     --------
@@ -57,6 +59,7 @@ class Section:
     build: Callable[[Any], Any] | None = None
     schema: Mapping[str, Any] | None = None
     template: Path | None = None
+    needs: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if not _NAME.fullmatch(self.name):
@@ -124,3 +127,18 @@ def sections_of(template_dir: Path | None = None) -> list[Section]:
                           f"section {unknown[0]!r}, which no module declares (known: "
                           f"{', '.join(sorted(known))})")
     return [known[n] for n in names]
+
+
+def with_needs(sections: list[Section]) -> list[Section]:
+    """``sections`` followed by the sections they need and are not among them: the ones whose
+    data the report builds."""
+    known = registry()
+    out = list(sections)
+    for s in out:  # grows while it is walked: a need's needs are added too
+        for n in s.needs:
+            if n not in known:
+                raise ReportError(f"report section {s.name!r} needs section {n!r}, which no "
+                                  "module declares")
+            if known[n] not in out:
+                out.append(known[n])
+    return out

@@ -19,7 +19,7 @@ from dropkit.errors import DropkitError, ReportError
 from dropkit.options import ReportStatus, check_option
 from dropkit.report import criteria as crit
 from dropkit.report import data as rd
-from dropkit.report._section import sections_of
+from dropkit.report._section import sections_of, with_needs
 from dropkit.report.context import ReportContext
 from dropkit.report.prediction import receptance_peaks, simulate_prediction, stored_prediction
 
@@ -268,7 +268,7 @@ def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> A
         assessment=assessment, issue_date=issue_date, on_step=step, timings_s=timings)
     data: dict[str, Any] = {"schema_version": rd.SCHEMA_VERSION,
                             "report": _report_meta(req, campaign, ctx).to_dict()}
-    for section in sections:
+    for section in with_needs(sections):
         if section.build is not None:
             data[section.name] = section.build(ctx)
     timings["assemble"] = time.perf_counter() - t_all

@@ -5,4 +5,4 @@ from __future__ import annotations
 
 from dropkit.report._section import Section
 
-SECTION = Section("cover")
+SECTION = Section("cover", needs=("summary", "test_object", "results"))

@@ -43,4 +43,4 @@ def build(ctx: ReportContext) -> dict[str, Any]:
                       noise_duration_s=rq.noise_durations(ctx.reference, ctx.treated))
 
 
-SECTION = Section("quality", build=build, schema=SCHEMA)
+SECTION = Section("quality", build=build, schema=SCHEMA, needs=("results",))
