@@ -10,7 +10,7 @@ to the store; the report says so).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -21,12 +21,15 @@ from dropkit.report import criteria as crit
 from dropkit.report import data as rd
 from dropkit.report._section import sections_of, with_needs
 from dropkit.report.context import ReportContext
-from dropkit.report.prediction import receptance_peaks, simulate_prediction, stored_prediction
+from dropkit.report.prediction import (
+    Progress,
+    receptance_peaks,
+    simulate_prediction,
+    stored_prediction,
+)
 
 #: acceleration positions compared between sections
 TRACK_POSITIONS: tuple[str, ...] = ("rail", "sleeper", "ballast")
-
-Progress = Callable[[str], None]
 
 
 @dataclass(frozen=True)
@@ -147,9 +150,9 @@ def _test_dates(infos: Sequence[Any], campaign: Mapping[str, Any] | None) -> tup
     return tuple(sorted({i.t0.date().isoformat() for i in infos if i.t0 is not None}))
 
 
-def _report_meta(req: ReportRequest, campaign: Mapping[str, Any] | None,
-                 ctx: ReportContext) -> rd.ReportMeta:
+def _report_meta(ctx: ReportContext) -> rd.ReportMeta:
     """``report`` of the template data: title, number, status and dates."""
+    req, campaign = ctx.request, ctx.campaign
     c = rd.campaign_keys(campaign)
     return rd.ReportMeta(
         title=req.title or str(c.get("title") or "Insertion loss of a ballast mat by wheelset "
@@ -179,28 +182,10 @@ class AssembledReport:
     section_files: Mapping[str, Path] = field(default_factory=dict)  # name -> its .typ
 
 
-def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> AssembledReport:
-    """Check the inputs, run the DSP (and the simulator), then build the data of each section
-    the template lists (``report.toml``), in its order."""
-    import time
-
-    from dropkit import dsp
-    from dropkit.report import render
-
-    step = on_step or (lambda _msg: None)
-    timings: dict[str, float] = {}
-    t_all = time.perf_counter()
-    ts = render.timestamp_from(req.date)
-    issue_date = ts.date().isoformat()
-    check_option("status", req.status, ReportStatus)
-    template = render.default_template_dir() if req.template is None else Path(req.template)
-    if not (template / render.TEMPLATE_MAIN).is_file():
-        raise ReportError(f"template folder {template} has no {render.TEMPLATE_MAIN}")
-    sections = sections_of(template)
-
-    step("checking the store")
-    store = open_store(req.store)
-    campaign = store.campaign()
+def _checked_inputs(req: ReportRequest, store: Any, campaign: Mapping[str, Any] | None
+                    ) -> tuple[str, str, dict[str, list[Any]], list[str], crit.CriteriaSet]:
+    """The measured sections, their catalog entries (predicted sections too), the positions
+    compared and the criteria; every inconsistency of the request is a one-line error."""
     ref_name, trt_name = resolve_sections(req, campaign)
     pairs = [("reference", ref_name), ("treated", trt_name)]
     if bool(req.predicted_reference) != bool(req.predicted_treated):
@@ -224,8 +209,14 @@ def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> A
         cset = crit.load_criteria(req.criteria, fmax_hz=req.fmax_hz)
     else:
         cset = crit.criteria_from_campaign(campaign, fmax_hz=req.fmax_hz)
+    return ref_name, trt_name, infos, positions, cset
 
-    t0 = time.perf_counter()
+
+def _analyse(req: ReportRequest, store: Any, ref_name: str, trt_name: str, step: Progress
+             ) -> tuple[Any, Any, dict[str, Any]]:
+    """The DSP of both measured sections and their insertion loss (``dropkit il --json``)."""
+    from dropkit import dsp
+
     window = None
     if req.pre_s is not None or req.length_s is not None:
         from dropkit.dsp.window import DEFAULT_LENGTH_S, DEFAULT_PRE_S
@@ -246,6 +237,32 @@ def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> A
     if il.get("missing_positions"):
         raise ReportError(f"position(s) {', '.join(il['missing_positions'])} measured in one "
                           "section only")
+    return ref, trt, il
+
+
+def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> AssembledReport:
+    """Check the inputs, run the DSP (and the simulator), then build the data of each section
+    the template lists (``report.toml``), in its order."""
+    import time
+
+    from dropkit.report import render
+
+    step = on_step or (lambda _msg: None)
+    timings: dict[str, float] = {}
+    t_all = time.perf_counter()
+    ts = render.timestamp_from(req.date)
+    check_option("status", req.status, ReportStatus)
+    template = render.default_template_dir() if req.template is None else Path(req.template)
+    if not (template / render.TEMPLATE_MAIN).is_file():
+        raise ReportError(f"template folder {template} has no {render.TEMPLATE_MAIN}")
+    sections = sections_of(template)
+
+    step("checking the store")
+    store = open_store(req.store)
+    campaign = store.campaign()
+    ref_name, trt_name, infos, positions, cset = _checked_inputs(req, store, campaign)
+    t0 = time.perf_counter()
+    ref, trt, il = _analyse(req, store, ref_name, trt_name, step)
     timings["analysis"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
@@ -265,9 +282,10 @@ def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> A
         request=req, store=store, campaign=campaign, reference=ref, treated=trt,
         positions=positions, infos=infos, il=il, prediction=pred,
         receptance_peaks_hz=peaks_hz, validation=validation, criteria=cset,
-        assessment=assessment, issue_date=issue_date, on_step=step, timings_s=timings)
+        assessment=assessment, issue_date=ts.date().isoformat(), on_step=step,
+        timings_s=timings)
     data: dict[str, Any] = {"schema_version": rd.SCHEMA_VERSION,
-                            "report": _report_meta(req, campaign, ctx).to_dict()}
+                            "report": _report_meta(ctx).to_dict()}
     for section in with_needs(sections):
         if section.build is not None:
             data[section.name] = section.build(ctx)
