@@ -11,9 +11,10 @@ the JSON-schema fragment of that data and the Typst file that draws it. The regi
 from __future__ import annotations
 
 import re
+import sys
 import tomllib
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -42,8 +43,9 @@ class Section:
     schema : mapping, optional
         The JSON-schema fragment of that value (given exactly when ``build`` is).
     template : Path, optional
-        The ``.typ`` file, used when the template folder has no ``sections/<name>.typ`` (a
-        plugin ships its file beside its module); None: the shipped template's file.
+        The ``.typ`` file, used when the template folder has no ``sections/<name>.typ``; None:
+        ``<name>.typ`` beside the module when there is one (a plugin ships its file so), else
+        the shipped template's ``sections/<name>.typ``.
     needs : tuple of str
         Other sections whose data its Typst file reads (built even when not listed).
 
@@ -71,7 +73,8 @@ class Section:
 
     def template_file(self, template_dir: Path) -> Path:
         """The Typst file that draws the section: the template folder's
-        ``sections/<name>.typ``, else :attr:`template`, else the shipped one."""
+        ``sections/<name>.typ``, else :attr:`template` (from :func:`registry`: the file beside
+        the module), else the shipped one."""
         own = Path(template_dir) / "sections" / f"{self.name}.typ"
         if own.is_file():
             return own
@@ -87,7 +90,8 @@ def _shipped_dir() -> Path:
 
 
 def registry() -> dict[str, Section]:
-    """Every report section known: dropkit's own, entry points, then ``DROPKIT_PLUGINS``."""
+    """Every report section known: dropkit's own, entry points, then ``DROPKIT_PLUGINS``; a
+    section without :attr:`Section.template` gets ``<name>.typ`` beside its module, if any."""
     out: dict[str, Section] = {}
     for module, entry in discover("sections", "dropkit.report.sections", "SECTION"):
         if not isinstance(entry, Section):
@@ -96,8 +100,17 @@ def registry() -> dict[str, Section]:
         if entry.name in out:
             raise ReportError(f"report section {entry.name!r} is declared twice "
                               f"(module {module!r} too)")
-        out[entry.name] = entry
+        beside = _beside_module(module, entry.name)
+        out[entry.name] = entry if entry.template or beside is None else replace(
+            entry, template=beside)
     return out
+
+
+def _beside_module(module: str, name: str) -> Path | None:
+    """``<name>.typ`` in the folder of the (imported) module, when there is one."""
+    file = getattr(sys.modules.get(module), "__file__", None)
+    typ = None if file is None else Path(file).with_name(f"{name}.typ")
+    return typ if typ is not None and typ.is_file() else None
 
 
 def section_names(template_dir: Path | None = None) -> tuple[str, ...]:
