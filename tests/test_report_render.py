@@ -194,6 +194,24 @@ def test_written_with_ordinary_permissions(tmp_path) -> None:  # noqa: ANN001
     assert out.read_bytes() == b"%PDF-1.7\n"
 
 
+def test_written_where_there_is_no_fchmod(tmp_path, monkeypatch) -> None:  # noqa: ANN001
+    """The report's atomic write is the store's portable one: it needs no POSIX-only call
+    (``os.fchmod`` is missing on Windows), still gives ordinary permissions and replaces a
+    read-only file (which Windows refuses to overwrite)."""
+    import os
+
+    monkeypatch.delattr(os, "fchmod", raising=False)
+    out = tmp_path / "r.pdf"
+    out.write_bytes(b"old")
+    out.chmod(0o444)
+    render.write_atomic(out, b"%PDF-1.7\n")
+    umask = os.umask(0)
+    os.umask(umask)
+    assert out.stat().st_mode & 0o777 == 0o666 & ~umask
+    assert out.read_bytes() == b"%PDF-1.7\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["r.pdf"]
+
+
 def test_templates_ship_inside_the_package() -> None:
     """``dropkit/report/templates`` is the repository's ``templates/`` (a symlink that wheels
     resolve into package data), so an installed, non-editable dropkit finds its template."""

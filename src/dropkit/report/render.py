@@ -7,8 +7,9 @@ with that folder as the Typst root and within :class:`CompileLimits` (wall time,
 memory), so a template can reach nothing else: no network packages (an empty package path, a
 dead proxy), no system fonts (only the fonts embedded in the compiler plus any in the
 template's own ``fonts/`` folder), and a runaway template ends that process, not the caller.
-The PDF is written to a temporary file beside ``out`` and renamed, so a failed run never leaves
-a half-written file at ``out``.
+The PDF is written to a temporary file beside ``out`` and renamed
+(:func:`dropkit.store.files.write_atomic`), so a failed run never leaves a half-written file at
+``out``.
 
 Determinism: the PDF's creation date comes from ``timestamp`` (the CLI takes it from ``--date`` or
 ``SOURCE_DATE_EPOCH``); with the same data, figures and timestamp the bytes are identical.
@@ -33,6 +34,7 @@ from pathlib import Path
 from typing import Any
 
 from dropkit.errors import ReportError
+from dropkit.store.files import write_atomic
 
 #: file the Typst compiler is pointed at inside a template folder
 TEMPLATE_MAIN = "report.typ"
@@ -325,25 +327,6 @@ def export_build(folder: Path, data: Mapping[str, Any], figures: Mapping[str, by
                                                   allow_nan=False).encode("utf-8"))
     for name, svg in figures.items():
         write_atomic(folder / "figures" / name, svg)
-
-
-def write_atomic(path: Path, payload: bytes) -> None:
-    """Write ``payload`` to ``path`` via a temporary file in the same folder and a rename."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.fchmod(fd, 0o666 & ~umask)  # mkstemp makes 0600; a report is an ordinary file
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(payload)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def render_pdf(

@@ -104,6 +104,30 @@ def publish(tmp: Path, final: Path) -> None:
     fsync_dir(final.parent)
 
 
+def write_atomic(path: Path, payload: bytes) -> None:
+    """Write ``payload`` to ``path`` whole or not at all: a temp file in the same folder,
+    fsynced, then moved over ``path`` by :func:`publish` (an existing file is replaced, read-only or
+    not). The file gets ordinary permissions, ``0o666`` less the umask (``mkstemp`` makes
+    ``0o600``), set through its path with ``os.chmod``, which every platform has (dropkit
+    choice: not ``os.fchmod``, POSIX only). For files outside a store, e.g. a report."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    tmp = Path(name)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(payload)
+            fh.flush()
+            os.fsync(fh.fileno())
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        publish(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
 def copy_and_hash(src: Path, dst: Path) -> tuple[str, int]:
     """Copy the file ``src`` to ``dst`` (in the kernel where it can: ``sendfile`` /
     ``copy_file_range``), fsync it, make it read-only, then hash the copy itself (read back
