@@ -33,6 +33,7 @@ from typing import Any, BinaryIO, TypeVar
 import numpy as np
 
 from dropkit.errors import ReaderError
+from dropkit.io._spec import ReaderOption, non_empty_text
 from dropkit.io.channels import ReaderWarning
 from dropkit.recording import Recording
 
@@ -721,3 +722,8 @@ def flag_cut_last_line(rec: Recording, path: Path, encoding: TextEncoding) -> Re
         f"cut while it was written and that row be incomplete (flag {TRUNCATED_LAST_LINE})"),
         stacklevel=2)
     return replace(rec, flags=(*rec.flags, TRUNCATED_LAST_LINE))
+
+
+#: the ``encoding`` option both text readers take (one declaration, shared)
+ENCODING = ReaderOption("encoding", "Text encoding of CSV/LVM (e.g. gb18030).",
+                        check=non_empty_text)
