@@ -86,7 +86,7 @@ def shipped_schema() -> dict[str, Any]:
 
 
 def __getattr__(name: str) -> Any:
-    # SCHEMA is assembled on first use: the section modules import the helpers above
+    # SCHEMA is assembled on first use: the section modules import the functions above
     if name == "SCHEMA":
         return shipped_schema()
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
