@@ -23,8 +23,9 @@ from dropkit.plugins import discover
 
 #: the file of a template folder that lists its sections, in order
 SECTION_LIST = "report.toml"
-#: a section name: the template data key and the file ``sections/<name>.typ``
-_NAME = re.compile(r"[a-z][a-z0-9_]*")
+#: a section name: the template data key and the file ``sections/<name>.typ`` (no path can
+#: hide in it)
+NAME = re.compile(r"[a-z][a-z0-9_]*")
 
 
 @dataclass(frozen=True)
@@ -64,7 +65,7 @@ class Section:
     needs: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
-        if not _NAME.fullmatch(self.name):
+        if not NAME.fullmatch(self.name):
             raise ReportError(f"report section name {self.name!r} is not a lower-case "
                               "identifier (letters, digits, _)")
         if (self.build is None) != (self.schema is None):

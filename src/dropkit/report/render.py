@@ -34,6 +34,7 @@ from pathlib import Path
 from typing import Any
 
 from dropkit.errors import ReportError
+from dropkit.report._section import NAME
 from dropkit.store.files import write_atomic
 
 #: file the Typst compiler is pointed at inside a template folder
@@ -139,8 +140,6 @@ DEFAULT_LIMITS = CompileLimits()
 #: a connection is refused at once, so a ``@preview`` import cannot download anything
 DEAD_PROXY = "http://127.0.0.1:9"
 _CHILD = Path(__file__).with_name("_typst_child.py")
-#: a report section's name (:class:`dropkit.report.Section`): no path can hide in it
-_SECTION_NAME = re.compile(r"[a-z][a-z0-9_]*")
 
 
 def copy_template(src: Path, dst: Path) -> None:
@@ -188,7 +187,7 @@ def copy_section_files(files: Mapping[str, Path], build: Path) -> None:
     where the template folder brought none: a plugin section's file from beside its module.
     The same rules as :func:`copy_template`: a plain file, never a link."""
     for name, path in files.items():
-        if not _SECTION_NAME.fullmatch(name):
+        if not NAME.fullmatch(name):
             raise ReportError(f"report section name {name!r} is not a lower-case identifier")
         dst = build / "sections" / f"{name}.typ"
         if dst.exists():
