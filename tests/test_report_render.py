@@ -124,15 +124,15 @@ def test_no_criteria_says_so_and_final_has_no_draft_mark(tmp_path, figs) -> None
 def test_broken_template_one_line_error_and_nothing_at_out(tmp_path, figs) -> None:  # noqa: ANN001
     tdir = tmp_path / "tpl"
     shutil.copytree(render.default_template_dir(), tdir)
-    src = (tdir / "sections.typ").read_text()
-    (tdir / "sections.typ").write_text(src.replace("#let summary(data) = {",
-                                                   "#let summary(data) = { let x = (", 1))
+    summary = tdir / "sections" / "summary.typ"
+    summary.write_text(summary.read_text().replace("#let section(data) = {",
+                                                   "#let section(data) = { let x = (", 1))
     out = tmp_path / "out" / "r.pdf"
     with pytest.raises(ReportError) as exc:
         render.render_pdf(template_data(), figures=figs, out=out, timestamp=TS,
                           template_dir=tdir)
     msg = str(exc.value)
-    assert "\n" not in msg and "does not compile" in msg and "sections.typ:" in msg
+    assert "\n" not in msg and "does not compile" in msg and "summary.typ:" in msg
     assert not out.exists()
     assert not list(out.parent.glob("*")) if out.parent.exists() else True
 
@@ -194,6 +194,24 @@ def test_written_with_ordinary_permissions(tmp_path) -> None:  # noqa: ANN001
     assert out.read_bytes() == b"%PDF-1.7\n"
 
 
+def test_written_where_there_is_no_fchmod(tmp_path, monkeypatch) -> None:  # noqa: ANN001
+    """The report's atomic write is the store's portable one: it needs no POSIX-only call
+    (``os.fchmod`` is missing on Windows), still gives ordinary permissions and replaces a
+    read-only file (which Windows refuses to overwrite)."""
+    import os
+
+    monkeypatch.delattr(os, "fchmod", raising=False)
+    out = tmp_path / "r.pdf"
+    out.write_bytes(b"old")
+    out.chmod(0o444)
+    render.write_atomic(out, b"%PDF-1.7\n")
+    umask = os.umask(0)
+    os.umask(umask)
+    assert out.stat().st_mode & 0o777 == 0o666 & ~umask
+    assert out.read_bytes() == b"%PDF-1.7\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["r.pdf"]
+
+
 def test_templates_ship_inside_the_package() -> None:
     """``dropkit/report/templates`` is the repository's ``templates/`` (a symlink that wheels
     resolve into package data), so an installed, non-editable dropkit finds its template."""
@@ -202,7 +220,7 @@ def test_templates_ship_inside_the_package() -> None:
 
     shipped = files("dropkit.report") / "templates"
     repo = Path(__file__).resolve().parents[1] / "templates"
-    names = sorted(p.name for p in repo.iterdir())
-    assert "report.typ" in names
+    names = sorted(str(p.relative_to(repo)) for p in repo.rglob("*") if p.is_file())
+    assert "report.typ" in names and "sections/summary.typ" in names
     for name in names:
         assert (shipped / name).read_bytes() == (repo / name).read_bytes(), name
