@@ -11,7 +11,8 @@ from typer.testing import CliRunner
 
 from dropkit.cli import app
 from dropkit.sim import load_params
-from dropkit.studies.calibrate import check_calibration_set, write_calibrated_params
+from dropkit.store.paramfiles import check_calibration_set
+from dropkit.studies.calibrate import write_calibrated_params
 from dropkit.studies.fit import CalibrationError, CalibrationResult
 
 

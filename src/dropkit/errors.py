@@ -42,3 +42,8 @@ class ModelError(DropkitError):
 
 class ReportError(DropkitError):
     """The report cannot be produced (missing section, broken template, …)."""
+
+
+class CalibrationError(DropkitError):
+    """A calibration that cannot run as asked (bad keys, bounds, priors, data), or a calibrated
+    parameter set whose files do not belong together."""

@@ -15,8 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from dropkit.errors import ReportError
-from dropkit.store.paramfiles import summary_path_of, treated_path_of
-from dropkit.studies.calibrate import check_calibration_set
+from dropkit.store.paramfiles import check_calibration_set, summary_path_of, treated_path_of
 
 #: the plain statement the section always carries
 NOT_VALIDATION = ("Agreement on the drops used for the fit is not validation: the "

@@ -16,8 +16,7 @@ from dropkit import dsp, sim
 from dropkit.report import data as rd
 from dropkit.report.provenance import InputFile
 from dropkit.sim.receptance import receptance
-from dropkit.store.paramfiles import treated_path_of
-from dropkit.studies.calibrate import check_calibration_set
+from dropkit.store.paramfiles import check_calibration_set, treated_path_of
 
 #: receptance peaks reported by Hou et al. (Section 2.2.5, Figures 5–7), Hz
 PAPER_RECEPTANCE_PEAKS_HZ: tuple[float, ...] = (51.7, 149.3, 1570.8)

@@ -1,7 +1,8 @@
 """The file names of a calibrated parameter set: ``dropkit calibrate --out p.toml`` writes
 ``p.toml`` (the reference section), ``p.treated.toml`` (the treated section) and
 ``p.calibration.json`` (the summary), and ``dropkit report --params p.toml`` reads them back.
-Pure path functions, below both the studies that write the set and the report that reads it.
+Pure functions of file names and contents, below both the studies that write the set and the
+report that reads it; the three files name their set (:func:`check_calibration_set`).
 
 Examples
 --------
@@ -12,7 +13,12 @@ Examples
 
 from __future__ import annotations
 
+import hashlib
+import json
 from pathlib import Path
+from typing import Any
+
+from dropkit.errors import CalibrationError
 
 
 def treated_path_of(out: str | Path) -> Path:
@@ -26,3 +32,91 @@ def summary_path_of(out: str | Path) -> Path:
     verdicts and agreement ``dropkit report --params`` shows."""
     out = Path(out)
     return out.with_name(out.stem + ".calibration.json")
+
+
+#: the comment line of each calibrated parameter file naming its set (see
+#: :func:`check_calibration_set`)
+SET_LINE = "# calibration set: "
+#: the summary's names of the two parameter files' SHA-256 (roles, not file names: a set
+#: renamed as a whole stays whole)
+SET_ROLES = ("params", "treated")
+
+
+def _set_body(text: str) -> str:
+    """A parameter file's text without its set line (what the set id hashes)."""
+    return "".join(line for line in text.splitlines(keepends=True)
+                   if not line.startswith(SET_LINE))
+
+
+def calibration_set_id(ref_text: str, treated_text: str) -> str:
+    """The set id: SHA-256 of the two parameter files' SHA-256 (of their text without the set
+    line), so each file names its twin's content and an edit of either breaks the set."""
+    digests = [hashlib.sha256(_set_body(t).encode("utf-8")).digest()
+               for t in (ref_text, treated_text)]
+    return hashlib.sha256(b"".join(digests)).hexdigest()
+
+
+def text_sha256(text: str) -> str:
+    """SHA-256 (hex) of ``text`` as UTF-8."""
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def _set_id_of(text: str) -> str | None:
+    for line in text.splitlines():
+        if line.startswith(SET_LINE):
+            return line[len(SET_LINE):].strip()
+    return None
+
+
+def check_calibration_set(params_path: str | Path) -> None:
+    """Refuse a parameter file that belongs to a calibration set which is not whole.
+
+    A file written by :func:`dropkit.studies.calibrate.write_calibrated_params` names its set;
+    its twin (``<stem>.treated.toml``) and summary (``<stem>.calibration.json``) must be there,
+    name the same set, and the set id and the summary's SHA-256 must match the files' contents
+    (a kill between the writer's renames, a file edited or copied in from another calibration
+    all fail). Files of no set (a hand-written parameter set, or sidecars without a set id
+    beside such a file) pass.
+
+    Raises
+    ------
+    CalibrationError
+        One line naming the files and what does not match.
+    """
+    path = Path(params_path)
+    twin, summary = treated_path_of(path), summary_path_of(path)
+    names = f"{path}, {twin.name}, {summary.name}"
+    texts = {p: p.read_bytes().decode("utf-8", "replace") if p.is_file() else None
+             for p in (path, twin, summary)}
+    ids: dict[Path, str | None] = {p: None if texts[p] is None else _set_id_of(texts[p])
+                                   for p in (path, twin)}
+    doc: Any = None
+    if texts[summary] is not None:
+        try:
+            doc = json.loads(texts[summary])
+        except ValueError:
+            doc = None
+    cal_set = (doc or {}).get("calibration_set") if isinstance(doc, dict) else None
+    ids[summary] = cal_set.get("id") if isinstance(cal_set, dict) else None
+    if all(v is None for v in ids.values()):
+        return
+
+    def refuse(why: str) -> None:
+        raise CalibrationError(f"{names}: not one calibration set ({why}); a calibration was "
+                               "interrupted or a file replaced or edited: re-run dropkit "
+                               "calibrate")
+
+    for p in (path, twin, summary):
+        if texts[p] is None:
+            refuse(f"{p.name} is missing")
+        if ids[p] is None:
+            refuse(f"{p.name} names no set")
+    if len(set(ids.values())) > 1:
+        refuse("set ids " + ", ".join(f"{p.name} {str(v)[:12]}" for p, v in ids.items()))
+    assert texts[path] is not None and texts[twin] is not None and isinstance(cal_set, dict)
+    if calibration_set_id(texts[path], texts[twin]) != ids[path]:
+        refuse("the parameter files' contents do not give the set id")
+    digests = cal_set.get("sha256") or {}
+    for role, p in zip(SET_ROLES, (path, twin), strict=True):
+        if digests.get(role) != text_sha256(texts[p]):
+            refuse(f"{p.name} is not the file the summary names (SHA-256)")

@@ -13,7 +13,6 @@ set (not fitted: a drop excites them too weakly to separate them from the ballas
 
 from __future__ import annotations
 
-import hashlib
 import math
 import os
 import re
@@ -30,7 +29,14 @@ from dropkit.dsp.campaign import analyze_recording, analyze_section, campaign_se
 from dropkit.dsp.iec61260 import Bands
 from dropkit.dsp.results import SectionAnalysis
 from dropkit.dsp.window import WindowSpec
-from dropkit.store.paramfiles import summary_path_of, treated_path_of
+from dropkit.store.paramfiles import (
+    SET_LINE,
+    SET_ROLES,
+    calibration_set_id,
+    summary_path_of,
+    text_sha256,
+    treated_path_of,
+)
 from dropkit.studies.calibration_stack import (
     SITE_BALLAST,
     SITE_KEYS,
@@ -517,32 +523,6 @@ def output_paths(out: str | Path, params_path: str | None) -> tuple[Path, Path]:
     return out, treated
 
 
-#: the comment line of each calibrated parameter file naming its set (see
-#: :func:`check_calibration_set`)
-SET_LINE = "# calibration set: "
-#: the summary's names of the two parameter files' SHA-256 (roles, not file names: a set
-#: renamed as a whole stays whole)
-SET_ROLES = ("params", "treated")
-
-
-def _set_body(text: str) -> str:
-    """A parameter file's text without its set line (what the set id hashes)."""
-    return "".join(line for line in text.splitlines(keepends=True)
-                   if not line.startswith(SET_LINE))
-
-
-def _set_id(ref_text: str, treated_text: str) -> str:
-    """The set id: SHA-256 of the two parameter files' SHA-256 (of their text without the set
-    line), so each file names its twin's content and an edit of either breaks the set."""
-    digests = [hashlib.sha256(_set_body(t).encode("utf-8")).digest()
-               for t in (ref_text, treated_text)]
-    return hashlib.sha256(b"".join(digests)).hexdigest()
-
-
-def _sha256_text(text: str) -> str:
-    return hashlib.sha256(text.encode("utf-8")).hexdigest()
-
-
 def _temp_paths(out: Path) -> list[Path]:
     return [p.with_name(p.name + ".tmp")
             for p in (out, treated_path_of(out), summary_path_of(out))]
@@ -591,14 +571,14 @@ def write_calibrated_params(result: CalibrationResult, out: str | Path, *,
             f"# written {datetime.now(UTC).isoformat(timespec='seconds')} by dropkit "
             f"{__version__}",
             *lines, "", tomli_w.dumps(raw)])
-    set_id = _set_id(texts[out], texts[treated_path])
+    set_id = calibration_set_id(texts[out], texts[treated_path])
     for path, text in texts.items():
         first, rest = text.split("\n", 1)
         texts[path] = f"{first}\n{SET_LINE}{set_id}\n{rest}"
     doc = {"header": {k: v for k, v in header.items()}, **result.to_dict(),
            "out": str(out), "out_treated": str(treated_path),
            "calibration_set": {"id": set_id, "sha256": {
-               role: _sha256_text(texts[p]) for role, p in zip(SET_ROLES, texts, strict=True)}}}
+               role: text_sha256(texts[p]) for role, p in zip(SET_ROLES, texts, strict=True)}}}
     texts[summary] = json.dumps(doc, indent=1, allow_nan=False)
     overs = {out: ref_over, treated_path: tr_over}
 
@@ -629,69 +609,6 @@ def write_calibrated_params(result: CalibrationResult, out: str | Path, *,
         if main:
             signal.signal(signal.SIGTERM, previous)
     return [out, treated_path]
-
-
-def _set_id_of(text: str) -> str | None:
-    for line in text.splitlines():
-        if line.startswith(SET_LINE):
-            return line[len(SET_LINE):].strip()
-    return None
-
-
-def check_calibration_set(params_path: str | Path) -> None:
-    """Refuse a parameter file that belongs to a calibration set which is not whole.
-
-    A file written by :func:`write_calibrated_params` names its set; its twin
-    (``<stem>.treated.toml``) and summary (``<stem>.calibration.json``) must be there, name the
-    same set, and the set id and the summary's SHA-256 must match the files' contents (a kill
-    between the writer's renames, a file edited or copied in from another calibration all
-    fail). Files of no set (a hand-written parameter set, or sidecars without a set id beside
-    such a file) pass.
-
-    Raises
-    ------
-    CalibrationError
-        One line naming the files and what does not match.
-    """
-    import json
-
-    path = Path(params_path)
-    twin, summary = treated_path_of(path), summary_path_of(path)
-    names = f"{path}, {twin.name}, {summary.name}"
-    texts = {p: p.read_bytes().decode("utf-8", "replace") if p.is_file() else None
-             for p in (path, twin, summary)}
-    ids: dict[Path, str | None] = {p: None if texts[p] is None else _set_id_of(texts[p])
-                                   for p in (path, twin)}
-    doc: Any = None
-    if texts[summary] is not None:
-        try:
-            doc = json.loads(texts[summary])
-        except ValueError:
-            doc = None
-    cal_set = (doc or {}).get("calibration_set") if isinstance(doc, dict) else None
-    ids[summary] = cal_set.get("id") if isinstance(cal_set, dict) else None
-    if all(v is None for v in ids.values()):
-        return
-
-    def refuse(why: str) -> None:
-        raise CalibrationError(f"{names}: not one calibration set ({why}); a calibration was "
-                               "interrupted or a file replaced or edited: re-run dropkit "
-                               "calibrate")
-
-    for p in (path, twin, summary):
-        if texts[p] is None:
-            refuse(f"{p.name} is missing")
-        if ids[p] is None:
-            refuse(f"{p.name} names no set")
-    if len(set(ids.values())) > 1:
-        refuse("set ids " + ", ".join(f"{p.name} {str(v)[:12]}" for p, v in ids.items()))
-    assert texts[path] is not None and texts[twin] is not None and isinstance(cal_set, dict)
-    if _set_id(texts[path], texts[twin]) != ids[path]:
-        refuse("the parameter files' contents do not give the set id")
-    digests = cal_set.get("sha256") or {}
-    for role, p in zip(SET_ROLES, (path, twin), strict=True):
-        if digests.get(role) != _sha256_text(texts[p]):
-            refuse(f"{p.name} is not the file the summary names (SHA-256)")
 
 
 def calibrate_campaign(store: Any, spec: CalibrationSpec, out: str | Path, *,

@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 from scipy import optimize, stats
 
-from dropkit.errors import DropkitError
+from dropkit.errors import CalibrationError
 from dropkit.studies.targets import SectionTargets, SimulatedTargets
 
 #: model-error floor σ_m added to the drop-to-drop standard error of a band level, dB
@@ -77,10 +77,6 @@ def unit_of(key: str) -> str:
         if key.endswith(suffix):
             return UNITS[suffix]
     return "1"
-
-
-class CalibrationError(DropkitError):
-    """A calibration that cannot run as asked (bad keys, bounds, priors, data)."""
 
 
 @dataclass(frozen=True)

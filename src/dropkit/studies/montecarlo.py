@@ -164,7 +164,7 @@ def run_montecarlo(
         ``scheduler``, ``progress``, ``console``, ``on_chunk``, ``restrict_to``).
     """
     from dropkit.sim import load_params
-    from dropkit.studies.calibrate import check_calibration_set
+    from dropkit.store.paramfiles import check_calibration_set
     from dropkit.studies.tasks import montecarlo_chunk
     from dropkit.studies.variability import resolve
 

@@ -96,7 +96,7 @@ def _num(x: float) -> float | None:
 def check_params(spec: SweepSpec, params_file: str | Path | None) -> Any:
     """The base parameter set; every swept key and both ends of its range are checked."""
     from dropkit.sim import load_params
-    from dropkit.studies.calibrate import check_calibration_set
+    from dropkit.store.paramfiles import check_calibration_set
     from dropkit.studies.tasks import point_overrides
 
     if params_file is not None:
