@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -165,3 +166,35 @@ def test_shift_pencil_solves_like_a_dense_solve(coarse_mat) -> None:
         np.testing.assert_allclose(x, ref, rtol=0, atol=1e-10 * np.max(np.abs(ref)))
         np.testing.assert_allclose(pencil.factor(f)(rhs[:, 0]), ref[:, 0], rtol=0,
                                    atol=1e-10 * np.max(np.abs(ref)))
+
+
+@pytest.mark.parametrize("mat", [False, True])
+def test_krylov_reduction_is_insensitive_to_round_off(mat: bool) -> None:
+    """The reduced track of the sample campaign's site (sample_data/generate.py) is the same
+    after a perturbation of the matrices at round-off level (1e-15 relative, as another BLAS
+    kernel would give): the same basis size and the same contact receptance within 1e-6
+    relative at 5 Hz – 4 kHz (measured ≈ 1e-8). A deflation decided on Gram eigenvalues at the
+    round-off floor kept one more or one fewer O(1) random direction and moved the receptance
+    by 2.7e-3 near 1.2 kHz."""
+    base = load_params()
+    params = load_params(overrides={
+        "ballast.pyramid": "isolated", "mat.stiffness_n_m": 2.8544e7,
+        "site.ballast_stiffness_scatter": 0.15, "site.seed": 4202 if mat else 4101,
+        "pad.damping_n_s_m": 1.3 * base.pad.damping_n_s_m})
+    model = build_track(params, mat=mat)
+    rng = np.random.default_rng(1)
+
+    def jitter(a):
+        a = sp.csr_array(a, copy=True)
+        a.data *= 1.0 + 1e-15 * rng.uniform(-1.0, 1.0, a.data.size)
+        b = sp.triu(a, 1)
+        return sp.csr_array(b + b.T + sp.diags_array(a.diagonal()))  # still symmetric
+
+    other = dataclasses.replace(model, K=jitter(model.K), M=jitter(model.M), C=jitter(model.C))
+    with threadpool_limits(limits=1, user_api="blas"):
+        a, b = reduce_track(model), reduce_track(other)
+    assert a.stiffness.shape == b.stiffness.shape
+    f = np.geomspace(5.0, 4000.0, 40)
+    ha = np.array([_reduced(a, 0, x) for x in f])
+    hb = np.array([_reduced(b, 0, x) for x in f])
+    assert np.max(np.abs(hb / ha - 1.0)) < 1e-6

@@ -184,9 +184,15 @@ def _m_orthonormalise(v: np.ndarray, x: np.ndarray, m: sp.sparray, tol: float) -
     """Columns of x made M-orthonormal to v and among themselves.
 
     Block classical Gram–Schmidt against v, twice ("twice is enough", Giraud et al. 2005), then
-    an M-orthonormal basis of what is left from the eigen-decomposition of its Gram matrix;
+    an M-orthonormal basis of what is left from the SVD of R y (R^T R = M, :func:`_mass_root`);
     directions whose M-norm fell below ``tol`` × their original one carry nothing new and are
-    dropped (deflation).
+    dropped (deflation). The SVD and not the eigen-decomposition of the Gram matrix y^T M y:
+    forming the Gram matrix squares the singular values, so below √eps ≈ 1e-8 (M-norm) its
+    eigenvalues are round-off of random sign (≈ 1e-15, against the deflation threshold
+    tol² = 1e-20), and which of those directions survived, as O(1) random vectors, depended on
+    the BLAS kernels: 4.5e-4 of the peak rail acceleration between OpenBLAS core types
+    (Golub & Van Loan 2013, Sec. 5.3.7: the SVD resolves singular values to ≈ eps · σ_max).
+    Without a Cholesky factor of M (not positive definite) the Gram matrix is used.
     """
     ref = np.sqrt(np.maximum(np.einsum("ij,ij->j", x, m @ x), 0.0))
     keep = ref > 0
@@ -194,8 +200,13 @@ def _m_orthonormalise(v: np.ndarray, x: np.ndarray, m: sp.sparray, tol: float) -
     for _ in range(2):
         if v.shape[1]:
             y = y - v @ (v.T @ (m @ y))
-    gram = y.T @ (m @ y)
-    w, u = np.linalg.eigh(0.5 * (gram + gram.T))
+    root = _mass_root(m)
+    if root is not None:  # singular values of R y (R^T R = M): resolved to ≈ eps · σ_max
+        _, sig, ut = np.linalg.svd(root @ y, full_matrices=False)
+        w, u = sig * sig, ut.T
+    else:
+        gram = y.T @ (m @ y)
+        w, u = np.linalg.eigh(0.5 * (gram + gram.T))
     ok = w > tol * tol
     if not np.any(ok):
         return np.zeros((x.shape[0], 0))
@@ -228,6 +239,22 @@ def _m_orthonormalise(v: np.ndarray, x: np.ndarray, m: sp.sparray, tol: float) -
         if err < _ORTH_TOL:
             break
     return z
+
+
+def _mass_root(m: sp.sparray) -> sp.csr_array | None:
+    """Upper triangular R with R^T R = M (LAPACK banded Cholesky, ``?pbtrf``: the track's mass
+    matrix is banded, half bandwidth ≈ 5), or None if M is not positive definite."""
+    coo = sp.coo_array(m)
+    up = coo.col >= coo.row
+    row, col = coo.row[up], coo.col[up]
+    bw = int(np.max(col - row, initial=0))
+    ab = np.zeros((bw + 1, m.shape[0]))
+    np.add.at(ab, (bw + row - col, col), coo.data[up])
+    try:
+        cb = sla.cholesky_banded(ab, lower=False, check_finite=False)
+    except np.linalg.LinAlgError:
+        return None
+    return sp.dia_array((cb[::-1], np.arange(bw + 1)), shape=m.shape).tocsr()
 
 
 def _near_identity_cholesky(gram: np.ndarray) -> np.ndarray | None:
