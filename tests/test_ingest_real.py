@@ -4,7 +4,6 @@ two concurrent command-line ingests."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import os
 import random
@@ -12,6 +11,7 @@ import signal
 import subprocess
 import sys
 import time
+from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
@@ -29,14 +29,38 @@ SAMPLE_DIR = Path(__file__).parents[1] / "sample_data"
 runner = CliRunner()
 
 
-def _gen():
-    spec = importlib.util.spec_from_file_location("sample_generate", SAMPLE_DIR / "generate.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+def _csv_by_hand(path: Path) -> tuple[str, np.ndarray]:
+    """(start time, samples × channels in g) of a DEWESoft-like export, read without dropkit:
+    the ``Start time`` header line, the rows after the unit row, decimal comma."""
+    lines = path.read_bytes().decode("utf-8").split("\r\n")
+    start = next(li.split(";")[1] for li in lines if li.startswith("Start time;"))
+    first = lines.index("s;g;g;g") + 1
+    rows = [li.replace(",", ".").split(";") for li in lines[first:] if li]
+    return start, np.array(rows, dtype=float)[:, 1:]
 
 
-def test_sample_campaign_ingests_and_matches_its_generator(tmp_path):
+def _mcap_by_hand(path: Path) -> tuple[int, dict[str, np.ndarray]]:
+    """(t0 in ns, topic → samples) of a batched protobuf MCAP log, read with the mcap library
+    and the schema stored in the file (mcap_protobuf), not with dropkit's reader."""
+    from mcap.reader import make_reader
+    from mcap_protobuf.decoder import DecoderFactory
+
+    blocks: dict[str, list[tuple[int, list[float]]]] = {}
+    t0 = set()  # block start time minus its offset: the recording's t0, one value
+    with path.open("rb") as f:
+        for _, channel, _, msg in make_reader(
+                f, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
+            blocks.setdefault(channel.topic, []).append((msg.first_sample, list(msg.samples)))
+            t0.add(msg.t0_ns - round(msg.first_sample * 1e9 / msg.sample_rate_hz))
+    assert len(t0) == 1
+    return t0.pop(), {t: np.concatenate([b for _, b in sorted(v)]) for t, v in blocks.items()}
+
+
+def test_sample_campaign_ingests_and_reads_back_its_files(tmp_path):
+    """The committed campaign ingests, and the stored recordings are the committed files' samples
+    as an independent reading of them gives (the CSV parsed by hand, the MCAP decoded by the mcap
+    library). The generator is checked against these files in tests/test_sample_data.py, within
+    physical tolerances: a re-run of the simulator is not bytewise the same on every CPU."""
     store = Store(tmp_path / "s")
     results = store.ingest_manifest(SAMPLE_DIR / "campaign.toml")
     assert [r.status for r in results] == ["ingested"] * 10, [r.error for r in results]
@@ -48,20 +72,18 @@ def test_sample_campaign_ingests_and_matches_its_generator(tmp_path):
     assert camp["reference_section"] == "nomat" and camp["treated_section"] == "mat"
     assert camp["wheelset_mass_kg"] == 1200 and camp["signoff"]["prepared_by"]
 
-    # independent truth: the generator's own signals (same seed, same call order; the
-    # simulator is deterministic, so re-running it reproduces the committed files)
-    gen = _gen()
-    rng = np.random.default_rng(gen.SEED)
-    truth = {d: gen.field_drop(mat=False, drop=d, rng=rng) for d in (1, 2, 3, 4)}
     by_drop = {i.drop: i for i in store.recordings(section="nomat")}
     csv_rec = store.load(by_drop[1].id)
     assert [c.unit_in for c in csv_rec.channels] == ["g"] * 3
-    # CSV: 6 decimals in g → rounding error ≤ 0.5e-6 g = 4.9e-6 m/s²
-    np.testing.assert_allclose(csv_rec.data, truth[1].data, rtol=0,
-                               atol=0.5e-6 * STANDARD_GRAVITY_M_S2 * 1.001)
+    start, g = _csv_by_hand(SAMPLE_DIR / "nomat_drop1.csv")
+    # the same decimal numbers times g: equal to the last bit or two
+    np.testing.assert_allclose(csv_rec.data, g.T * STANDARD_GRAVITY_M_S2, rtol=1e-15, atol=0)
+    assert csv_rec.t0 == datetime.fromisoformat(start)
     mcap_rec = store.load(by_drop[4].id)
-    np.testing.assert_array_equal(mcap_rec.data, truth[4].data)  # MCAP float64: exact
-    assert mcap_rec.t0 == truth[4].t0 and csv_rec.t0 == truth[1].t0
+    t0_ns, topics = _mcap_by_hand(SAMPLE_DIR / "nomat_drop4.mcap")
+    np.testing.assert_array_equal(  # float64 in the file: exact
+        mcap_rec.data, np.stack([topics[f"/accel/{p}"] for p in ("rail", "sleeper", "ballast")]))
+    assert mcap_rec.t0 == datetime.fromtimestamp(t0_ns / 1e9, UTC)
     assert csv_rec.channels[0].sensor_range == pytest.approx(1000 * STANDARD_GRAVITY_M_S2)
     assert mcap_rec.channels[2].sensor_range == pytest.approx(50 * STANDARD_GRAVITY_M_S2)
     assert csv_rec.meta["time"] == "2026-03-01T09:10:00+00:00"

@@ -132,3 +132,59 @@ def test_noise_and_mains_hum_where_the_readme_says(store, position):
         lines.append((p[line].sum() - floor * line.sum()) * df)
     assert np.mean(floors) == pytest.approx(density**2, rel=0.10)
     assert np.mean(lines) == pytest.approx(a_hum**2 / 2, rel=0.25)
+
+
+#: tolerances of a re-run of the generator against the committed files (the same seeds, so the
+#: same noise, drop heights, DC and hum; only the simulator's arithmetic differs between CPUs,
+#: BLAS kernels and versions). Each is a fraction of the reduced model's own accuracy class
+#: against the full model (docs/benchmarks-simulate.md: band levels within 0.2 dB, the peak
+#: contact force within ≈ 0.7 %), so a re-run agrees with the files better than the model
+#: agrees with itself; measured: ≤ 0.013 dB, ≤ 0.09 %, 0 samples, 0 mm (the files were written
+#: before the Krylov deflation became round-off safe, sim/reduction.py; between OpenBLAS core
+#: types a re-run now differs by ≈ 3e-9 of the peak). A ±10 % mat stiffness moves the mat
+#: section by 0.85–1.8 dB, 7–14 % and 0.1 mm.
+LEVEL_TOL_DB = 0.1  # per 1/3-octave band with a reliable SNR, per position
+PEAK_TOL = 0.01  # relative, the first peak of each impact per position
+ONSET_TOL_S = 0.15e-3  # impact onsets: one sample at 10 kHz and a margin
+#: flight height before each bounce: the DSP's estimate moves ≈ 0.012 mm per sample (0.1 ms)
+#: of flight time at the 2.7 mm first bounce (dh/dt = g t/4, t = 47 ms), so ≈ 2 samples
+FLIGHT_TOL_M = 0.02e-3
+
+
+@pytest.fixture(scope="module")
+def regenerated() -> dict[tuple[str, int], object]:
+    """The generator's recordings, in its order (one random stream over all drops)."""
+    rng = np.random.default_rng(gen.SEED)
+    return {("mat" if mat else "nomat", d): gen.field_drop(mat=mat, drop=d, rng=rng)
+            for mat in (False, True) for d in range(1, gen.N_DROPS + 1)}
+
+
+@pytest.mark.parametrize("section", ["nomat", "mat"])
+def test_generator_reproduces_the_files_within_physical_tolerances(store, regenerated, section):
+    """A re-run of sample_data/generate.py gives, drop by drop, what the committed files give
+    through dropkit's DSP (dropkit.dsp.analyze_recording: the impacts, their peaks, the flight
+    heights of the bounces, the event-window band levels), within the tolerances above; never a
+    comparison of simulated samples, which depend on the CPU's BLAS kernels at round-off."""
+    from dropkit.dsp.campaign import analyze_recording
+
+    st, _ = store
+    for info in st.recordings(section=section):
+        key = f"{section} drop {info.drop}"
+        got = analyze_recording(st.load(info.id))
+        want = analyze_recording(regenerated[(section, info.drop)])
+        gi, wi = got.impacts.impacts, want.impacts.impacts
+        assert len(gi) == len(wi) >= 2, key
+        np.testing.assert_allclose([i.onset_s for i in gi], [i.onset_s for i in wi], rtol=0,
+                                   atol=ONSET_TOL_S, err_msg=key)
+        np.testing.assert_allclose([i.flight_before_m or 0.0 for i in gi],
+                                   [i.flight_before_m or 0.0 for i in wi], rtol=0,
+                                   atol=FLIGHT_TOL_M, err_msg=key)
+        for pos in ("rail", "sleeper", "ballast"):
+            np.testing.assert_allclose([i.peaks[pos].abs_peak_m_s2 for i in gi],
+                                       [i.peaks[pos].abs_peak_m_s2 for i in wi], rtol=PEAK_TOL,
+                                       err_msg=f"{key} {pos}")
+            ok = got.snr[pos].reliable & want.snr[pos].reliable
+            assert ok.sum() >= 10, (key, pos)  # most of the 2 Hz – 4 kHz bands
+            np.testing.assert_allclose(got.levels[pos].level_db[ok],
+                                       want.levels[pos].level_db[ok], rtol=0, atol=LEVEL_TOL_DB,
+                                       err_msg=f"{key} {pos}")
