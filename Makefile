@@ -42,8 +42,14 @@ demo: install
 lint: install-test
 	$(BIN)/ruff check src tests benchmarks docs
 
+# then the numerical tests once more on another OpenBLAS kernel set (numpy's and scipy's
+# OpenBLAS pick theirs by CPU: SkylakeX or Haswell on most machines; Prescott is the plain SSE3
+# set, the most different), so a result that holds only on one CPU fails here, not elsewhere
+NUMERIC_CORETYPE ?= Prescott
+
 test: install-test lint
 	$(BIN)/python -m pytest -n 2 -q
+	OPENBLAS_CORETYPE=$(NUMERIC_CORETYPE) $(BIN)/python -m pytest -m numeric -n 2 -q
 
 # the documentation site into build/site (warnings are errors; tests/test_docs.py builds it too)
 docs: install-docs

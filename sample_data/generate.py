@@ -1,4 +1,6 @@
-"""Generate the SYNTHETIC sample campaign in ``sample_data/`` (fixed seeds, reproducible).
+"""Generate the SYNTHETIC sample campaign in ``sample_data/`` (fixed seeds; reproducible to the
+tolerances in ``README.md``: the random draws exactly, the simulated signals within physical
+tolerances, as BLAS round-off differs between CPUs).
 
     python sample_data/generate.py            # writes the files next to this script
     python sample_data/generate.py OUT_DIR    # or somewhere else
@@ -86,7 +88,8 @@ NOISE_OVERSAMPLING = 2
 
 #: the shipped defaults the committed campaign was made with (before the geometry defaults:
 #: isolated Zhai pyramid, mat stiffness on the full pyramid base), pinned so the generator keeps
-#: reproducing the committed files (docs/model.md, "Reproducing earlier results")
+#: reproducing the committed files within the README's tolerances (docs/model.md, "Reproducing
+#: earlier results")
 EARLIER_DEFAULTS = {"ballast.pyramid": "isolated", "mat.stiffness_n_m": 2.8544e7}
 
 

@@ -13,3 +13,15 @@ DATA_DIR = Path(__file__).parent / "data"
 def data_dir() -> Path:
     """Folder of the per-format test files (good and broken)."""
     return DATA_DIR
+
+
+def pytest_report_header() -> str:
+    """The BLAS kernel sets in use (``make test`` runs the numerical tests under a second
+    OpenBLAS core type, ``OPENBLAS_CORETYPE``), so a log says which CPU path a result is from."""
+    import numpy  # noqa: F401  (loads numpy's and scipy's OpenBLAS for threadpoolctl to see)
+    import scipy.linalg  # noqa: F401
+    from threadpoolctl import threadpool_info
+
+    libs = sorted({f"{i['internal_api']} {i.get('architecture') or '?'}"
+                   for i in threadpool_info() if i.get("user_api") == "blas"})
+    return "BLAS: " + (", ".join(libs) or "none found")

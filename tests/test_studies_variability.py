@@ -32,6 +32,8 @@ from dropkit.studies.variability import (
     site_factor_key,
 )
 
+pytestmark = pytest.mark.numeric
+
 
 @pytest.fixture(scope="module")
 def params():
