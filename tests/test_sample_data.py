@@ -138,13 +138,13 @@ def test_noise_and_mains_hum_where_the_readme_says(store, position):
 
 #: tolerances of a re-run of the generator against the committed files (the same seeds, so the
 #: same noise, drop heights, DC and hum; only the simulator's arithmetic differs between CPUs,
-#: BLAS kernels and versions). Each is a fraction of the reduced model's own accuracy class
-#: against the full model (docs/benchmarks-simulate.md: band levels within 0.2 dB, the peak
-#: contact force within ≈ 0.7 %), so a re-run agrees with the files better than the model
-#: agrees with itself; measured: ≤ 0.013 dB, ≤ 0.09 %, 0 samples, 0 mm (the files were written
-#: before the Krylov deflation became round-off safe, sim/reduction.py; between OpenBLAS core
-#: types a re-run now differs by ≈ 3e-9 of the peak). A ±10 % mat stiffness moves the mat
-#: section by 0.85–1.8 dB, 7–14 % and 0.1 mm.
+#: BLAS kernels and versions). None is looser than the reduced model's own accuracy target
+#: against the full model (docs/benchmarks-simulate.md: band levels within 0.2 dB, peak force
+#: and bounce within 1 %): a re-run must agree with the files at least as well as the reduced
+#: model agrees with the full one. Measured: ≤ 0.013 dB, ≤ 0.09 %, 0 samples, 0 mm (the files
+#: were written before the Krylov deflation became round-off safe, sim/reduction.py; between
+#: OpenBLAS core types a re-run now differs by ≈ 3e-9 of the peak). A ±10 % mat stiffness
+#: moves the mat section by 0.85–1.8 dB, 7–14 % and 0.1 mm.
 LEVEL_TOL_DB = 0.1  # per 1/3-octave band with a reliable SNR, per position
 PEAK_TOL = 0.01  # relative, the first peak of each impact per position
 ONSET_TOL_S = 0.15e-3  # impact onsets: one sample at 10 kHz and a margin
