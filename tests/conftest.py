@@ -8,6 +8,14 @@ import pytest
 
 DATA_DIR = Path(__file__).parent / "data"
 
+#: test modules (name prefixes) whose results are numerical: the simulator, the DSP, the
+#: studies, the sample data and the reports that simulate. They carry the marker ``numeric``,
+#: which ``make test`` runs a second time under another OpenBLAS core type (Makefile), so a
+#: result that holds on one CPU's BLAS kernels only fails there
+NUMERIC_MODULES = ("test_sim_", "test_dsp_", "test_studies_", "test_sample_data",
+                   "test_ingest_sample_data", "test_cli_simulate", "test_report_simulated",
+                   "test_report_calibration")
+
 
 @pytest.fixture(scope="session")
 def data_dir() -> Path:
@@ -25,3 +33,11 @@ def pytest_report_header() -> str:
     libs = sorted({f"{i['internal_api']} {i.get('architecture') or '?'}"
                    for i in threadpool_info() if i.get("user_api") == "blas"})
     return "BLAS: " + (", ".join(libs) or "none found")
+
+
+@pytest.hookimpl(tryfirst=True)  # before ``-m`` deselects by marker
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Mark the tests of :data:`NUMERIC_MODULES` ``numeric``."""
+    for item in items:
+        if item.path.name.startswith(NUMERIC_MODULES):
+            item.add_marker(pytest.mark.numeric)

@@ -7,12 +7,9 @@ import subprocess
 import sys
 
 import numpy as np
-import pytest
 from typer.testing import CliRunner
 
 from dropkit.cli import app
-
-pytestmark = pytest.mark.numeric
 
 #: short, coarse runs: the paper's 0.3 m mesh and a 0.18 s record (0.1 s pre-trigger, then
 #: the first impact and, ≈ 63 ms later, the second)

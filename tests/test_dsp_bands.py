@@ -15,8 +15,6 @@ from dropkit.dsp import (
 from dropkit.dsp.synthetic import synthetic_drop
 from dropkit.errors import AnalysisError
 
-pytestmark = pytest.mark.numeric
-
 FS = 10_000.0
 BANDS = third_octave_bands(1.0, 3150.0)
 

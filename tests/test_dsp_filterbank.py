@@ -9,8 +9,6 @@ import pytest
 from dropkit.dsp import ThirdOctaveFilterBank, band_levels, third_octave_bands
 from dropkit.dsp.iec61260 import EFFECTIVE_BANDWIDTH_LIMIT_DB, G, relative_attenuation_limits
 
-pytestmark = pytest.mark.numeric
-
 FS = 10_000.0
 BANDS = third_octave_bands(1.0, 3150.0)
 

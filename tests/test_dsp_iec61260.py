@@ -13,8 +13,6 @@ from dropkit.dsp.iec61260 import (
 )
 from dropkit.errors import AnalysisError
 
-pytestmark = pytest.mark.numeric
-
 #: nominal one-third-octave mid-band frequencies 1 Hz … 3150 Hz, written out from
 #: IEC 61260-1:2014 Annex E (R10 preferred numbers, ISO 266)
 NOMINAL_1_TO_3150 = [

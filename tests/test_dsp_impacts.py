@@ -10,8 +10,6 @@ from dropkit.dsp.synthetic import damped_modes, synthetic_drop
 from dropkit.errors import AnalysisError
 from dropkit.recording import Channel, Recording
 
-pytestmark = pytest.mark.numeric
-
 ONSETS = (0.2, 0.287, 0.345, 0.385)
 AMPS = (2960.0, 1644.0, 800.0, 400.0)
 

@@ -29,8 +29,6 @@ from dropkit.sim import load_params, simulate_drop
 from dropkit.sim.drop import DropSimulation
 from dropkit.sim.impacts import MIN_FLIGHT_M
 
-pytestmark = pytest.mark.numeric
-
 #: record length, s: 0.1 s pre-trigger plus every contact (the last starts at 0.359 s)
 DURATION_S = 0.5
 #: onset tolerance, s ("onset times to <= 1 ms")

@@ -18,8 +18,6 @@ from dropkit.dsp.window import WindowSpec
 from dropkit.errors import AnalysisError
 from dropkit.recording import Recording
 
-pytestmark = pytest.mark.numeric
-
 BANDS = third_octave_bands(10.0, 1000.0)  # 21 bands
 
 

@@ -10,8 +10,6 @@ from dropkit.dsp import analyze_recordings, insertion_loss
 from dropkit.dsp.campaign import level_key
 from dropkit.recording import Channel, Recording
 
-pytestmark = pytest.mark.numeric
-
 FS_HZ = 10_000.0
 
 

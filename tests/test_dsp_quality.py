@@ -29,8 +29,6 @@ from dropkit.dsp.quality import (
 )
 from dropkit.recording import Channel, Recording
 
-pytestmark = pytest.mark.numeric
-
 FS = 10_000.0
 BANDS = default_bands(FS)
 #: event window after the onset (WindowSpec default: 0.05 s before + 0.95 s after), s

@@ -16,8 +16,6 @@ from dropkit.dsp.synthetic import synthetic_drop
 from dropkit.errors import AnalysisError
 from dropkit.recording import Channel, Recording
 
-pytestmark = pytest.mark.numeric
-
 FS = 10_000.0
 
 

@@ -9,8 +9,6 @@ import numpy as np
 import pytest
 from scipy.signal import welch
 
-pytestmark = pytest.mark.numeric
-
 SAMPLE_DIR = Path(__file__).parents[1] / "sample_data"
 
 

@@ -22,8 +22,6 @@ from dropkit.report.calibration import NOT_VALIDATION, calibration_section
 from test_report_schema import validate
 from test_report_support import CRITERIA_TOML, campaign_store, pdf_pages
 
-pytestmark = pytest.mark.numeric
-
 
 def _params_files(folder, *, mat_modulus: float):  # noqa: ANN001, ANN202
     """A calibrated set (shipped values, pad stiffened), its treated twin and the summary."""

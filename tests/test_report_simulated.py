@@ -4,13 +4,10 @@ from __future__ import annotations
 
 import re
 
-import pytest
 from typer.testing import CliRunner
 
 from dropkit.cli import app
 from test_report_support import campaign_store, pdf_pages
-
-pytestmark = pytest.mark.numeric
 
 
 def test_report_simulates_and_says_so(tmp_path) -> None:  # noqa: ANN001

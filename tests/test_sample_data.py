@@ -14,8 +14,6 @@ from scipy.signal import welch
 
 from dropkit.store import Store
 
-pytestmark = pytest.mark.numeric
-
 SAMPLE_DIR = Path(__file__).parents[1] / "sample_data"
 MANIFEST = SAMPLE_DIR / "campaign.toml"
 

@@ -17,8 +17,6 @@ from dropkit.sim.contact import (
     rigid_impact,
 )
 
-pytestmark = pytest.mark.numeric
-
 E_STEEL = 2.059e11  # Table 1 (rail; the wheel steel alike, dropkit choice)
 NU = 0.3
 

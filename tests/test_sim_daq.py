@@ -8,8 +8,6 @@ import pytest
 from dropkit.errors import ModelError
 from dropkit.sim.daq import acquire, decimation_factor, design_antialias
 
-pytestmark = pytest.mark.numeric
-
 FS_IN, FS_OUT = 100_000.0, 10_000.0
 
 

@@ -27,8 +27,6 @@ from dropkit.sim.integrate import _solve_hertz_step
 from dropkit.sim.params import load_params
 from dropkit.sim.track import build_track
 
-pytestmark = pytest.mark.numeric
-
 G = 9.80665
 
 

@@ -10,8 +10,6 @@ import pytest
 from dropkit.sim import load_params, simulate_drop
 from dropkit.sim.params import HOU_READING, shipped_path
 
-pytestmark = pytest.mark.numeric
-
 
 def test_reading_departs_only_where_it_argues() -> None:
     """Against the shipped set, the reading changes exactly the keys it marks "READING:" (the

@@ -19,8 +19,6 @@ from dropkit.sim.integrate import (
     track_response,
 )
 
-pytestmark = pytest.mark.numeric
-
 K_H = 9.8914e10  # N/m^1.5, Hou et al. eq. 15–16 with E = 2.059e11, ν = 0.3, R = 0.43 m
 G = 9.80665
 

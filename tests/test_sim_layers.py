@@ -21,8 +21,6 @@ from dropkit.sim.layers import registry, resolve_layers, validate_stack
 from dropkit.sim.params import load_params, with_overrides
 from dropkit.sim.track import build_track
 
-pytestmark = pytest.mark.numeric
-
 BASE = load_params()
 
 

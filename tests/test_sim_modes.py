@@ -16,8 +16,6 @@ from dropkit.sim.modes import (
 from dropkit.sim.params import load_params, with_overrides
 from dropkit.sim.track import build_track
 
-pytestmark = pytest.mark.numeric
-
 SHORT = with_overrides(load_params(), {"rail.length_m": 9.0, "drop.position_m": 4.5})
 
 

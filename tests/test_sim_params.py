@@ -16,8 +16,6 @@ from dropkit.sim.params import (
     with_overrides,
 )
 
-pytestmark = pytest.mark.numeric
-
 
 def test_shipped_set_is_paper_table1() -> None:
     """Values typed from Hou et al. Table 1 (and dropkit for those the table lacks)."""

@@ -28,8 +28,6 @@ import pytest
 from dropkit import dsp
 from dropkit.sim import load_params, simulate_drop
 
-pytestmark = pytest.mark.numeric
-
 G = 9.80665
 PRE_S = 0.05
 #: the shipped set as the headline numbers were computed with it (the earlier defaults)

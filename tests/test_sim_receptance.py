@@ -15,8 +15,6 @@ from dropkit.sim.rail import timoshenko_dispersion_omega
 from dropkit.sim.receptance import direct_frf, find_receptance_peaks, receptance
 from dropkit.sim.track import build_track
 
-pytestmark = pytest.mark.numeric
-
 BASE = load_params()
 SHORT = with_overrides(BASE, {"rail.length_m": 12.0, "drop.position_m": 6.0})
 FREQ = np.geomspace(1.0, 3000.0, 600)

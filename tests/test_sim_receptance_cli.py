@@ -15,8 +15,6 @@ from dropkit.cli import app
 from dropkit.sim.params import load_params
 from dropkit.sim.receptance import receptance
 
-pytestmark = pytest.mark.numeric
-
 SHORT = ["--set", "rail.length_m=12", "--set", "drop.position_m=6"]
 
 

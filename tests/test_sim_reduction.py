@@ -25,8 +25,6 @@ from dropkit.sim.reduction import (
 )
 from dropkit.sim.track import build_track
 
-pytestmark = pytest.mark.numeric
-
 
 @pytest.fixture(scope="module")
 def coarse_mat():

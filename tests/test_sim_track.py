@@ -12,8 +12,6 @@ from dropkit.sim.params import RailParams, load_params, with_overrides
 from dropkit.sim.rail import beam_element, displacement_shape, timoshenko_dispersion_omega
 from dropkit.sim.track import build_track, support_positions, support_properties
 
-pytestmark = pytest.mark.numeric
-
 BASE = load_params()
 
 

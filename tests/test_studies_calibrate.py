@@ -42,8 +42,6 @@ from dropkit.studies.fit import (
 )
 from dropkit.studies.targets import PositionTarget, SectionTargets, SimulatedTargets
 
-pytestmark = pytest.mark.numeric
-
 #: a short analysis window keeps each simulated drop cheap (0.7 s records)
 WINDOW = WindowSpec(pre_s=0.05, length_s=0.5)
 BANDS_HZ = (16.0, 630.0)

@@ -24,8 +24,6 @@ from dropkit.studies.spec import (
     parse_range,
 )
 
-pytestmark = pytest.mark.numeric
-
 distributed = pytest.importorskip("distributed")
 
 SIM = SimSettings(duration_s=0.3, window_length_s=0.2)

@@ -32,8 +32,6 @@ from dropkit.studies.variability import (
     site_factor_key,
 )
 
-pytestmark = pytest.mark.numeric
-
 
 @pytest.fixture(scope="module")
 def params():
