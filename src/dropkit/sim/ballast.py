@@ -31,9 +31,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from dropkit.errors import ModelError
-from dropkit.sim.params import BallastParams, MatParams
+
+if TYPE_CHECKING:  # the layer modules own these parameter types (and import this module)
+    from dropkit.sim.layers.ballast import BallastParams
+    from dropkit.sim.layers.mat import MatParams
 
 
 def overlap_height_m(b: BallastParams, *, spacing_m: float) -> float:

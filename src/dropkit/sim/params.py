@@ -29,6 +29,15 @@ from pathlib import Path
 from typing import Any
 
 from dropkit.errors import ModelError
+from dropkit.sim.layers import registry, validate_stack
+from dropkit.sim.layers._spec import SpringDamper, check
+from dropkit.sim.ranges import check_ranges
+
+__all__ = ["HOU_READING", "PAPER_MAT_DAMPING_N_S_M", "SHIPPED_BASES", "SHIPPED_PARAMS",
+           "DropParams", "RailParams", "SiteParams", "SpringDamper", "StackParams",
+           "SupportParams", "TrackParams", "WheelParams", "canonical_json", "load_params",
+           "params_hash", "parse_overrides", "read_params_table", "shipped_path",
+           "with_overrides"]
 
 #: the shipped parameter set (Hou et al. Table 1, completed by dropkit choices)
 SHIPPED_PARAMS = "paper_table1.toml"
@@ -48,15 +57,6 @@ def shipped_path(name: str = SHIPPED_PARAMS) -> Path:
 #: 50 Hz), contradicting the paper's own results, so the shipped default is 1.36e4 (dropkit choice).
 #: The variant: ``load_params(overrides={"mat.damping_n_s_m": PAPER_MAT_DAMPING_N_S_M})``.
 PAPER_MAT_DAMPING_N_S_M = 1.36e6
-
-
-#: ``ballast.pyramid`` values (dropkit.sim.ballast)
-PYRAMIDS = ("auto", "isolated", "overlap")
-
-
-def _check(name: str, ok: bool, what: str) -> None:
-    if not ok:
-        raise ModelError(f"parameter {name}: {what}")
 
 
 @dataclass(frozen=True)
@@ -86,11 +86,11 @@ class RailParams:
 
     def validate(self) -> None:
         """The checks beyond :data:`dropkit.sim.ranges.RANGES`; likewise every ``validate``."""
-        _check("rail.theory", self.theory in ("timoshenko", "euler"),
+        check("rail.theory", self.theory in ("timoshenko", "euler"),
                f"{self.theory!r} is not 'timoshenko' or 'euler'")
-        _check("rail.boundary", self.boundary in ("clamped", "pinned"),
+        check("rail.boundary", self.boundary in ("clamped", "pinned"),
                f"{self.boundary!r} is not 'clamped' or 'pinned'")
-        _check("rail.element_length_m", self.element_length_m <= self.length_m / 2,
+        check("rail.element_length_m", self.element_length_m <= self.length_m / 2,
                f"must be at most half the rail length ({self.length_m / 2:g} m), got "
                f"{self.element_length_m:g}")
 
@@ -101,110 +101,6 @@ class SupportParams:
 
     spacing_m: float
     first_m: float
-
-
-@dataclass(frozen=True)
-class SpringDamper:
-    """A spring-damper: stiffness [N/m] and viscous damping [N s/m]."""
-
-    stiffness_n_m: float
-    damping_n_s_m: float
-
-
-@dataclass(frozen=True)
-class SleeperParams:
-    """Half-sleeper (one rail) rigid mass [kg]."""
-
-    mass_kg: float
-
-
-@dataclass(frozen=True)
-class BallastParams:
-    """Ballast under one half-sleeper: Zhai's pyramid inputs, or mass / stiffness given directly.
-
-    ``mass_kg`` / ``stiffness_n_m`` = None means: from the pyramid (:mod:`dropkit.sim.ballast`).
-    """
-
-    density_kg_m3: float
-    modulus_pa: float
-    height_m: float
-    effective_length_m: float
-    base_width_m: float
-    angle_deg: float
-    damping_n_s_m: float
-    mass_kg: float | None = None
-    stiffness_n_m: float | None = None
-    #: "auto": chosen from the geometry (overlap when h_b > h₀, dropkit.sim.ballast);
-    #: "isolated": the pyramid formulas without overlap of neighbouring pyramids;
-    #: "overlap": Zhai et al. (2004)'s case with overlapping neighbours
-    pyramid: str = "auto"
-
-    def validate(self) -> None:
-        _check("ballast.pyramid", self.pyramid in PYRAMIDS,
-               f"{self.pyramid!r} is not one of {', '.join(PYRAMIDS)}")
-
-
-@dataclass(frozen=True)
-class MatParams:
-    """Under-ballast mat between the ballast mass and the base (layer ``mat``).
-
-    Stiffness: ``stiffness_n_m`` when given, else bedding modulus × ``area_m2``; ``area_m2``
-    absent means the bounded area, sleeper spacing × pyramid base width (the mat under one
-    support cannot be longer than the spacing; :func:`dropkit.sim.ballast.bounded_mat_area_m2`).
-    Damping: ``loss_factor`` η at ``loss_factor_freq_hz`` f when given (c = η k / (2π f), the
-    viscous damper with that loss factor at f), else ``damping_n_s_m``.
-    """
-
-    bedding_modulus_n_m3: float
-    damping_n_s_m: float
-    node: str = "mass"
-    interface_mass_kg: float = 1.0
-    stiffness_n_m: float | None = None
-    area_m2: float | None = None
-    loss_factor: float | None = None
-    loss_factor_freq_hz: float | None = None
-
-    def validate(self) -> None:
-        _check("mat.node", self.node in ("mass", "massless"),
-               f"{self.node!r} is not 'mass' or 'massless'")
-        _check("mat.loss_factor_freq_hz",
-               self.loss_factor is None or self.loss_factor_freq_hz is not None,
-               "must be given with mat.loss_factor (the frequency the loss factor holds at)")
-
-
-@dataclass(frozen=True)
-class UspParams:
-    """Under-sleeper pad between the sleeper and the ballast (layer ``usp``).
-
-    It acts in series with the ballast stiffness; the node between them carries
-    ``interface_mass_kg`` (dropkit choice, as for the mat: a small mass keeps M positive
-    definite for the modal solvers). Defaults: a medium-stiff pad, illustrative only (not from
-    Hou et al.): 0.10 N/mm³ bedding modulus on a 0.95 m × 0.273 m half-sleeper base ≈ 2.6e7
-    N/m, loss factor ≈ 0.2 at 20 Hz.
-    """
-
-    stiffness_n_m: float = 2.6e7
-    damping_n_s_m: float = 4.1e4
-    interface_mass_kg: float = 1.0
-
-
-@dataclass(frozen=True)
-class DeckParams:
-    """A bridge deck as the base (layer ``deck``): one deck mass per support on bearings.
-
-    The layer above rests on the deck mass through the bed spring-damper (ballast on concrete;
-    not used when a resilient layer, e.g. the mat, sits directly on the deck); the deck mass
-    rests on the bearing spring-damper to ground. Defaults are illustrative (not from Hou et
-    al.): 0.6 m of a 0.25 m thick, 2.5 m wide concrete slab half (0.6·0.25·2.5·2400 = 900 kg),
-    the bed as the Table 1 subgrade spring with a tenth of its damping, bearings 1e8 N/m per
-    support with ζ ≈ 1.7 %.
-    """
-
-    mass_kg: float = 900.0
-    bed_stiffness_n_m: float = 7.75e7
-    bed_damping_n_s_m: float = 3.115e3
-    bearing_stiffness_n_m: float = 1.0e8
-    bearing_damping_n_s_m: float = 1.0e4
 
 
 @dataclass(frozen=True)
@@ -220,8 +116,6 @@ class StackParams:
     layers: tuple[str, ...] = ("pad", "sleeper", "ballast", "subgrade")
 
     def validate(self) -> None:
-        from dropkit.sim.layers import validate_stack
-
         validate_stack(self.layers, key="stack.layers")
 
 
@@ -259,50 +153,30 @@ class SiteParams:
     mat_stiffness_factor: tuple[float, ...] = ()
 
 
-@dataclass(frozen=True)
-class TrackParams:
-    """The whole parameter set (immutable; derive variants with :func:`with_overrides`).
-
-    Sections: ``rail``, ``supports``, ``pad``, ``sleeper``, ``ballast``, ``shear``, ``subgrade``,
-    ``mat``, ``wheel``, ``drop``, ``site``, ``stack``, ``usp``, ``deck``; keys are
-    ``section.field`` (e.g. ``pad.stiffness_n_m``). ``stack``, ``usp`` and ``deck`` have
-    defaults, so files written before the layer stack load unchanged.
-    """
-
-    rail: RailParams
-    supports: SupportParams
-    pad: SpringDamper
-    sleeper: SleeperParams
-    ballast: BallastParams
-    shear: SpringDamper
-    subgrade: SpringDamper
-    mat: MatParams
-    wheel: WheelParams
-    drop: DropParams
-    site: SiteParams = SiteParams()
-    stack: StackParams = StackParams()
-    usp: UspParams = UspParams()
-    deck: DeckParams = DeckParams()
+class _TrackParamsMethods:
+    """The methods of :class:`TrackParams` (its fields are derived from the layer registry)."""
 
     def validate(self) -> None:
         """Raise :class:`ModelError` on the first inconsistent value: every number against its
-        accepted range (:data:`dropkit.sim.ranges.RANGES`), then the names and relations."""
-        from dropkit.sim.ballast import mat_area_m2
-        from dropkit.sim.ranges import check_ranges
-
+        accepted range (:data:`dropkit.sim.ranges.RANGES`), then each section's ``validate()``
+        (the core ones, then the layers'), the stack, the layers' relations
+        (:attr:`~dropkit.sim.layers.LayerSpec.validate`) and the drop point."""
+        p: Any = self
         check_ranges(self.to_dict())
-        self.rail.validate()
-        self.ballast.validate()
-        self.mat.validate()
-        self.stack.validate()
-
-        mat_area_m2(self.mat, self.ballast, spacing_m=self.supports.spacing_m)  # at most bounded
-        _check("drop.position_m", 0.0 < self.drop.position_m < self.rail.length_m,
-               f"must lie on the rail (0, {self.rail.length_m:g}) m, got "
-               f"{self.drop.position_m:g}")
-        _check("supports.first_m", self.supports.first_m < self.rail.length_m,
-               f"must lie on the rail [0, {self.rail.length_m:g}) m, got "
-               f"{self.supports.first_m:g}")
+        p.rail.validate()
+        specs = registry().values()
+        for spec in specs:
+            for name in spec.sections:
+                if callable(getattr(section := getattr(p, name), "validate", None)):
+                    section.validate()
+        p.stack.validate()
+        for spec in specs:
+            if spec.validate is not None:
+                spec.validate(p)
+        check("drop.position_m", 0.0 < p.drop.position_m < p.rail.length_m,
+              f"must lie on the rail (0, {p.rail.length_m:g}) m, got {p.drop.position_m:g}")
+        check("supports.first_m", p.supports.first_m < p.rail.length_m,
+              f"must lie on the rail [0, {p.rail.length_m:g}) m, got {p.supports.first_m:g}")
 
     def to_dict(self) -> dict[str, dict[str, Any]]:
         """Nested plain dict (tuples as lists; absent optionals as None)."""
@@ -323,6 +197,50 @@ class TrackParams:
     def params_hash(self) -> str:
         """SHA-256 (hex) of :meth:`canonical_json`."""
         return hashlib.sha256(self.canonical_json()).hexdigest()
+
+
+def _has_defaults(cls: type) -> bool:
+    return all(f.default is not dataclasses.MISSING
+               or f.default_factory is not dataclasses.MISSING  # type: ignore[misc]
+               for f in dataclasses.fields(cls))
+
+
+def _track_params_class() -> type:
+    """:class:`TrackParams` from the core sections and every registered layer's sections:
+    rail, supports, the layers' sections that files must give, wheel, drop, site, stack, then
+    the layers' sections with defaults everywhere (files without them load unchanged), each
+    group in :func:`dropkit.sim.layers.registry` order (dropkit choice: the order of the
+    parameter listings)."""
+    core_head = {"rail": RailParams, "supports": SupportParams}
+    core_tail = {"wheel": WheelParams, "drop": DropParams}
+    core_defaulted = {"site": SiteParams, "stack": StackParams}
+    layered: dict[str, type] = {}
+    for spec in registry().values():
+        for name, cls in spec.sections.items():
+            if name in layered or name in {**core_head, **core_tail, **core_defaulted}:
+                raise ModelError(f"layer {spec.kind}: parameter section {name!r} is taken")
+            layered[name] = cls
+    required = {n: c for n, c in layered.items() if not _has_defaults(c)}
+    defaulted = {n: c for n, c in layered.items() if _has_defaults(c)}
+    fields: list[Any] = [(n, c) for n, c in {**core_head, **required, **core_tail}.items()]
+    fields += [(n, c, dataclasses.field(default=c()))
+               for n, c in {**core_defaulted, **defaulted}.items()]
+    cls = dataclasses.make_dataclass("TrackParams", fields, bases=(_TrackParamsMethods,),
+                                     frozen=True)
+    cls.__module__ = __name__
+    cls.__doc__ = _TRACK_PARAMS_DOC + ", ".join(f"``{n}``" for n, *_ in fields) + "."
+    return cls
+
+
+_TRACK_PARAMS_DOC = """The whole parameter set (immutable; variants: :func:`with_overrides`).
+
+Keys are ``section.field`` (e.g. ``pad.stiffness_n_m``). The sections are the core ones
+(``rail``, ``supports``, ``wheel``, ``drop``, ``site``, ``stack``) and those of every registered
+layer (:attr:`dropkit.sim.layers.LayerSpec.sections`); a section whose fields all have defaults
+may be absent from a file. Sections: """
+
+#: the parameter set type (its sections: :func:`_track_params_class`)
+TrackParams = _track_params_class()
 
 
 def params_hash(params: TrackParams) -> str:

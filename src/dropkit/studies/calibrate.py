@@ -30,20 +30,18 @@ from dropkit.dsp.iec61260 import Bands
 from dropkit.dsp.results import SectionAnalysis
 from dropkit.dsp.window import WindowSpec
 from dropkit.studies.calibration_stack import (
-    SITE_BALLAST,
     SITE_KEYS,
-    SITE_TARGETS,
-    ballast_key,
     check_fit_key,
     default_bounds,
     default_fit,
+    default_prior,
     resolve_stacks,
+    site_target,
     stage_of,
 )
 from dropkit.studies.fit import (
     DEFAULT_MODEL_ERROR_DB,
     LOCAL_FITS,
-    SITE_FACTOR_SIGMA,
     BatchEvaluator,
     CalibrationError,
     CalibrationResult,
@@ -286,8 +284,8 @@ def build_parameters(spec: CalibrationSpec, *, reference_mat: bool = False,
             if not (value > 0 and sd > 0):
                 raise CalibrationError(f"--prior {k}: value and SD must be positive")
             prior = (value, math.sqrt(math.log1p((sd / value) ** 2)))  # log-normal with that CoV
-        elif k in SITE_KEYS:
-            prior = (1.0, SITE_FACTOR_SIGMA)
+        else:
+            prior = default_prior(k)
         if not lo < hi:
             raise CalibrationError(f"--bounds {k}={lo:g}:{hi:g}: LOW must be below HIGH")
         stages[stage_of(k, stacks)].append(FitParameter(key=k, initial=initial, low=lo,
@@ -338,12 +336,12 @@ def treated_overrides(base: Mapping[str, float], stage2: Mapping[str, float],
                       shipped: Mapping[str, Any]) -> dict[str, float]:
     """Overrides of the treated section: stage 1 and fixed values, the mat values, and the
     site factors applied to the stiffness each scales (ballast, subgrade, deck bearing, deck
-    bed: :data:`~dropkit.studies.calibration_stack.SITE_TARGETS`)."""
+    bed: :func:`~dropkit.studies.calibration_stack.site_target`)."""
     out = dict(base)
     values = {**shipped, **base}
     for k, v in stage2.items():
         if k in SITE_KEYS:
-            target = ballast_key(values) if k == SITE_BALLAST else SITE_TARGETS[k]
+            target = site_target(k, values)
             out[target] = float(values[target]) * v
         else:
             out[k] = v

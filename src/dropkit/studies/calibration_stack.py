@@ -1,21 +1,26 @@
 """Which keys a calibration fits by default, from the layer stack of the parameter set.
 
-The default fit follows the resolved stack of each section (:func:`dropkit.sim.layers.
-resolve_layers`; the reference section without the mat, the treated one with it):
+Every layer declares its calibration keys (:class:`dropkit.sim.layers.CalibrationKey`: default
+range, prior, stage, when it is fitted by default and when fitting it would not act) and its site
+factors (:class:`dropkit.sim.layers.SiteFactor`); this module derives the default fit from them
+along the resolved stack of each section (:func:`dropkit.sim.layers.resolve_layers`; the
+reference section without the mat, the treated one with it):
 
-- **stage 1, reference section**: ``pad`` stiffness (4e7–2e8 N/m) and damping (1e4–1e5 N s/m);
-  the ``ballast`` modulus (3e7–4e8 Pa), or its stiffness when the parameter set states one (the
-  same range mapped through the parameter set's pyramid, K_b ∝ E_b); the base: a ``subgrade``'s
-  stiffness (3e7–3e8 N/m) and damping (3e3–1e5 N s/m); on a ``deck`` the bearing stiffness and
-  damping and, where the layer above rests on the deck through its bed (a mass above the deck),
-  the bed stiffness and damping, stiffnesses 3e7–1e9 N/m (a ballast bed on concrete and the
-  bearings are stiffer than soil), dampings 3e3–1e5 N s/m; a ``rigid`` base has none.
-- **stage 2, treated section**: the ``mat`` bedding modulus (0.01–0.15 N/mm³), or its stiffness
-  when stated (that range times the mat area); its damping as the parameter set states it: the
-  loss factor (0.05–0.35) when ``mat.loss_factor`` is given, else N s/m (3e3–1e5); site factors
-  (0.5–2, log-normal prior σ = 0.15; the two sections are different tracks) on the ballast
-  stiffness and on the stiffness of each base link the treated section has (subgrade; deck
-  bearing, and deck bed when used).
+- **stage 1, reference section**: the stage-1 keys of its layers, top down. For the built-in
+  layers: ``pad`` stiffness (4e7–2e8 N/m) and damping (1e4–1e5 N s/m); the ``ballast`` modulus
+  (3e7–4e8 Pa), or its stiffness when the parameter set states one (the same range mapped
+  through the parameter set's pyramid, K_b ∝ E_b); the base: a ``subgrade``'s stiffness
+  (3e7–3e8 N/m) and damping (3e3–1e5 N s/m); on a ``deck`` the bearing stiffness and damping
+  and, where the layer above rests on the deck through its bed (a mass above the deck), the bed
+  stiffness and damping, stiffnesses 3e7–1e9 N/m, dampings 3e3–1e5 N s/m; a ``rigid`` base has
+  none.
+- **stage 2, treated section**: the stage-2 keys of its layers, top down (the ``mat`` bedding
+  modulus, 0.01–0.15 N/mm³, or its stiffness when stated, that range times the mat area; its
+  damping as the parameter set states it: the loss factor, 0.05–0.35, when ``mat.loss_factor``
+  is given, else N s/m, 3e3–1e5), then the site factors of its layers (0.5–2, log-normal prior
+  σ = :data:`dropkit.studies.fit.SITE_FACTOR_SIGMA`; the two sections are different tracks):
+  on the ballast stiffness and on the stiffness of each base link (subgrade; deck bearing, and
+  deck bed when used). A stage-1 key of a layer only the treated section has is fitted there.
 
 Keys of a layer the section does not have, and keys that the parameter set overrides (the
 modulus of a ballast whose stiffness is given, a mat damping in N s/m when a loss factor is
@@ -26,44 +31,36 @@ typical track values); ``usp`` (under-sleeper pad) keys are not fitted by defaul
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from dropkit.studies.fit import CalibrationError
+from dropkit.sim.layers import (
+    CalibrationKey,
+    SiteFactor,
+    layer_of_section,
+    registry,
+    resolve_layers,
+)
+from dropkit.studies.fit import SITE_FACTOR_SIGMA, CalibrationError
 
-#: the treated section's site factors (calibration keys, not parameter-file keys)
-SITE_BALLAST = "site_factor.ballast_stiffness"
-SITE_SUBGRADE = "site_factor.subgrade_stiffness"
-SITE_DECK_BEARING = "site_factor.deck_bearing_stiffness"
-SITE_DECK_BED = "site_factor.deck_bed_stiffness"
-SITE_KEYS = (SITE_BALLAST, SITE_SUBGRADE, SITE_DECK_BEARING, SITE_DECK_BED)
-#: site factor → the parameter key it scales (the ballast one: see :func:`ballast_key`)
-SITE_TARGETS = {SITE_SUBGRADE: "subgrade.stiffness_n_m",
-                SITE_DECK_BEARING: "deck.bearing_stiffness_n_m",
-                SITE_DECK_BED: "deck.bed_stiffness_n_m"}
+#: range of every site factor (module docstring)
 SITE_BOUNDS = (0.5, 2.0)
 
-#: default ranges, key → (low, high) in the key's unit (module docstring)
-BOUNDS: dict[str, tuple[float, float]] = {
-    "pad.stiffness_n_m": (4e7, 2e8),
-    "pad.damping_n_s_m": (1e4, 1e5),
-    "ballast.modulus_pa": (3e7, 4e8),
-    "subgrade.stiffness_n_m": (3e7, 3e8),
-    "subgrade.damping_n_s_m": (3e3, 1e5),
-    "deck.bed_stiffness_n_m": (3e7, 1e9),
-    "deck.bed_damping_n_s_m": (3e3, 1e5),
-    "deck.bearing_stiffness_n_m": (3e7, 1e9),
-    "deck.bearing_damping_n_s_m": (3e3, 1e5),
-    "mat.bedding_modulus_n_m3": (1e7, 1.5e8),
-    "mat.damping_n_s_m": (3e3, 1e5),
-    "mat.loss_factor": (0.05, 0.35),
-    **{k: SITE_BOUNDS for k in SITE_KEYS},
-}
 
-#: parameter section → the layer it belongs to (sections not listed are not layers: rail, wheel…)
-_LAYER_OF_SECTION = {"pad": "pad", "sleeper": "sleeper", "usp": "usp", "ballast": "ballast",
-                     "shear": "ballast", "mat": "mat", "subgrade": "subgrade", "deck": "deck"}
+def _calibration_keys() -> dict[str, tuple[str, CalibrationKey]]:
+    """key → (layer, its declaration), over the registry."""
+    return {ck.key: (kind, ck) for kind, spec in registry().items() for ck in spec.calibration}
+
+
+def _site_factors() -> dict[str, tuple[str, SiteFactor]]:
+    """site-factor key → (layer, its declaration), over the registry."""
+    return {sf.key: (kind, sf) for kind, spec in registry().items() for sf in spec.site_factors}
+
+
+#: the treated section's site factors (calibration keys, not parameter-file keys)
+SITE_KEYS = tuple(_site_factors())
 
 
 @dataclass(frozen=True)
@@ -77,109 +74,75 @@ class Stacks:
 def resolve_stacks(params: Any, *, reference_mat: bool = False,
                    treated_mat: bool = True) -> Stacks:
     """Both sections' stacks of ``params`` (a :class:`~dropkit.sim.params.TrackParams`)."""
-    from dropkit.sim.layers import resolve_layers
-
     return Stacks(reference=resolve_layers(params, reference_mat),
                   treated=resolve_layers(params, treated_mat))
 
 
-def deck_bed_used(layers: Sequence[str]) -> bool:
-    """Does the layer above the deck rest on it through the bed (a mass above it: the deck
-    layer's ``adapt`` top, :mod:`dropkit.sim.layers.deck`)?"""
-    from dropkit.sim.layers import registry
-
-    if "deck" not in layers[1:]:
-        return False
-    return registry()[layers[layers.index("deck") - 1]].bottom == "node"
+def site_target(key: str, values: Mapping[str, Any]) -> str:
+    """The parameter key the site factor ``key`` scales for the parameter set ``values``."""
+    return _site_factors()[key][1].target_key(values)
 
 
-def ballast_key(values: Mapping[str, Any]) -> str:
-    """The ballast stiffness key that acts: the explicit stiffness if it is set."""
-    return "ballast.stiffness_n_m" if values.get("ballast.stiffness_n_m") else "ballast.modulus_pa"
-
-
-def _mat_keys(values: Mapping[str, Any]) -> tuple[str, str]:
-    stiff = "mat.stiffness_n_m" if values.get("mat.stiffness_n_m") else \
-        "mat.bedding_modulus_n_m3"
-    damp = "mat.loss_factor" if values.get("mat.loss_factor") is not None else \
-        "mat.damping_n_s_m"
-    return stiff, damp
-
-
-def _base_keys(layers: Sequence[str]) -> list[str]:
-    if "subgrade" in layers:
-        return ["subgrade.stiffness_n_m", "subgrade.damping_n_s_m"]
-    if "deck" in layers:
-        bed = ["deck.bed_stiffness_n_m", "deck.bed_damping_n_s_m"] if deck_bed_used(
-            layers) else []
-        return [*bed, "deck.bearing_stiffness_n_m", "deck.bearing_damping_n_s_m"]
-    return []
-
-
-def site_factor_keys(layers: Sequence[str]) -> list[str]:
+def site_factor_keys(layers: Sequence[str], values: Mapping[str, Any] | None = None
+                     ) -> list[str]:
     """The site factors of a treated section with ``layers`` (module docstring)."""
-    out = [SITE_BALLAST] if "ballast" in layers else []
-    if "subgrade" in layers:
-        out.append(SITE_SUBGRADE)
-    if "deck" in layers:
-        out.extend([SITE_DECK_BED] if deck_bed_used(layers) else [])
-        out.append(SITE_DECK_BEARING)
-    return out
+    reg, values = registry(), values or {}
+    return [sf.key for name in layers for sf in reg[name].site_factors
+            if sf.applies(values, layers)]
+
+
+def stage_of(key: str, stacks: Stacks) -> int:
+    """The stage a key is fitted in: 2 for a site factor and for a key of a layer only the
+    treated section has; else the stage its layer declares for it (a key the layer does not
+    declare, e.g. ``mat.interface_mass_kg``: 2 when all the layer's declared keys are stage 2);
+    1 for a key of no layer."""
+    if key in _site_factors():
+        return 2
+    layer = layer_of_section(key.partition(".")[0])
+    if layer is None:
+        return 1
+    if layer not in stacks.reference and layer in stacks.treated:
+        return 2
+    declared = _calibration_keys().get(key)
+    stages = {declared[1].stage} if declared is not None else \
+        {ck.stage for ck in registry()[layer].calibration}
+    return 2 if stages == {2} else 1
 
 
 def default_fit(values: Mapping[str, Any], stacks: Stacks) -> tuple[list[str], list[str]]:
     """The default keys of stage 1 and stage 2 (module docstring); ``values`` the parameter
     set's flattened ``section.key → value``."""
-    ref, tr = stacks.reference, stacks.treated
-    s1: list[str] = []
-    if "pad" in ref:
-        s1 += ["pad.stiffness_n_m", "pad.damping_n_s_m"]
-    if "ballast" in ref:
-        s1.append(ballast_key(values))
-    s1 += _base_keys(ref)
-    s2: list[str] = list(_mat_keys(values)) if "mat" in tr else []
-    s2 += site_factor_keys(tr)
-    return s1, s2
+    reg = registry()
+    out: dict[int, list[str]] = {1: [], 2: []}
+    for stage, layers in ((1, stacks.reference), (2, stacks.treated)):
+        out[stage] += [ck.key for name in layers for ck in reg[name].calibration
+                       if stage_of(ck.key, stacks) == stage
+                       and ck.fitted_by_default(values, layers)]
+    out[2] += site_factor_keys(stacks.treated, values)
+    return out[1], out[2]
 
 
 def default_bounds(key: str, params: Any) -> tuple[float, float] | None:
-    """Default range of ``key``; for an explicit ballast or mat stiffness the modulus range
-    mapped through the parameter set's pyramid or mat area; None if the method has none."""
-    from dataclasses import replace
-
-    from dropkit.sim.ballast import mat_area_m2, pyramid
-
-    if key == "ballast.stiffness_n_m":
-        b = params.ballast
-        k_per_pa = pyramid(replace(b, modulus_pa=1.0),
-                           spacing_m=params.supports.spacing_m).stiffness_n_m
-        lo, hi = BOUNDS["ballast.modulus_pa"]
-        return lo * k_per_pa, hi * k_per_pa
-    if key == "mat.stiffness_n_m":
-        area = mat_area_m2(params.mat, params.ballast, spacing_m=params.supports.spacing_m)
-        lo, hi = BOUNDS["mat.bedding_modulus_n_m3"]
-        return lo * area, hi * area
-    return BOUNDS.get(key)
+    """Default range of ``key`` (declared by its layer, or computed from ``params`` as for an
+    explicit ballast or mat stiffness); None if the method has none."""
+    if key in _site_factors():
+        return SITE_BOUNDS
+    declared = _calibration_keys().get(key)
+    bounds = None if declared is None else declared[1].bounds
+    return bounds(params) if callable(bounds) else bounds
 
 
-def stage_of(key: str, stacks: Stacks) -> int:
-    """2 for mat keys, site factors and keys of a layer only the treated section has; else 1."""
-    if key.startswith(("mat.", "site_factor.")):
-        return 2
-    layer = _LAYER_OF_SECTION.get(key.partition(".")[0])
-    return 2 if layer is not None and layer not in stacks.reference and \
-        layer in stacks.treated else 1
-
-
-#: key → (the key that replaces it, why, whether it does for these values)
-_REPLACED: dict[str, tuple[str, str, Any]] = {
-    "ballast.modulus_pa": ("ballast.stiffness_n_m", "the ballast stiffness is given",
-                           lambda v: bool(v.get("ballast.stiffness_n_m"))),
-    "mat.bedding_modulus_n_m3": ("mat.stiffness_n_m", "the mat stiffness is given",
-                                 lambda v: bool(v.get("mat.stiffness_n_m"))),
-    "mat.damping_n_s_m": ("mat.loss_factor", "the mat damping is given as a loss factor",
-                          lambda v: v.get("mat.loss_factor") is not None),
-}
+def default_prior(key: str) -> tuple[float, float] | None:
+    """Default log-normal prior ``(median, σ of ln)`` of ``key``: the site factors' (1, σ), a
+    layer's declared ``(value, sd)`` as a log-normal with that coefficient of variation, or
+    None (no prior)."""
+    if key in _site_factors():
+        return 1.0, SITE_FACTOR_SIGMA
+    declared = _calibration_keys().get(key)
+    if declared is None or declared[1].prior is None:
+        return None
+    value, sd = declared[1].prior
+    return value, math.sqrt(math.log1p((sd / value) ** 2))
 
 
 def check_fit_key(key: str, values: Mapping[str, Any], stacks: Stacks) -> None:
@@ -187,24 +150,17 @@ def check_fit_key(key: str, values: Mapping[str, Any], stacks: Stacks) -> None:
     :class:`CalibrationError` saying what to fit instead."""
     stage = stage_of(key, stacks)
     layers = stacks.treated if stage == 2 else stacks.reference
-    if key in SITE_KEYS:
-        if key not in site_factor_keys(stacks.treated):
+    if key in _site_factors():
+        if key not in site_factor_keys(stacks.treated, values):
             raise CalibrationError(f"--fit {key}: the treated section's stack "
                                    f"({', '.join(stacks.treated)}) has no such layer")
         return
-    section = key.partition(".")[0]
-    layer = _LAYER_OF_SECTION.get(section)
+    layer = layer_of_section(key.partition(".")[0])
     if layer is not None and layer not in layers:
         raise CalibrationError(f"--fit {key}: the {'treated' if stage == 2 else 'reference'} "
                                f"section's stack ({', '.join(layers)}) has no {layer!r} layer")
-    if key.startswith("deck.bed_") and not deck_bed_used(layers):
-        raise CalibrationError(f"--fit {key}: the deck's bed is not used under "
-                               f"{', '.join(layers)} (a resilient layer rests on the deck)")
-    if key in _REPLACED:
-        other, why, active = _REPLACED[key]
-        if active(values):
-            raise CalibrationError(f"--fit {key}: {why} ({other}); fit {other} instead")
-    if key == "mat.loss_factor" and values.get("mat.loss_factor") is None:
-        raise CalibrationError("--fit mat.loss_factor: the parameter set gives the mat damping "
-                               "in N s/m (fit mat.damping_n_s_m, or set mat.loss_factor and "
-                               "mat.loss_factor_freq_hz in the parameter file)")
+    declared = _calibration_keys().get(key)
+    why = None if declared is None or declared[1].unused is None else \
+        declared[1].unused(values, layers)
+    if why is not None:
+        raise CalibrationError(f"--fit {key}: {why}")

@@ -16,124 +16,59 @@ in a row are joined by an interface node whose mass the upper layer names (``mat
 ``subgrade`` and ``rigid``, the deck mass for ``deck``): the force the substructure receives below
 the lowest resilient layer (DIN 45673-4 / ISO 14837 compute insertion loss from it).
 
-Adding a layer type: a module here defining ``LAYER`` (a :class:`LayerType`), listed in
-:data:`REGISTRY`, plus its parameter section (:mod:`dropkit.sim.params`) and its test.
+Adding a layer type is one module (here, or a plugin: :mod:`dropkit.plugins`) that defines
+``LAYER = LayerSpec(...)`` (:mod:`dropkit.sim.layers._spec`): its stack name and joints, its
+parameter section(s) (a frozen dataclass per section, fields with units in their names and
+defaults), the range of every numeric field, the relations it checks, its ``build`` (the chain
+items above) and its calibration keys (bounds, prior, stage) and site factors. Parameter files
+(``[section]``), ``--set section.key=value``, validation, track assembly and the calibration's
+default stages follow from it (:mod:`dropkit.sim.params`, :mod:`dropkit.sim.ranges`,
+:mod:`dropkit.studies.calibration_stack`); ``docs/extending.md`` ("A layer") has a worked example.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Any
 
 import numpy as np
 
 from dropkit.errors import ModelError
+from dropkit.plugins import discover
+from dropkit.sim.layers._spec import (
+    CalibrationKey,
+    Item,
+    LayerSpec,
+    Link,
+    Node,
+    SiteFactor,
+)
 
-if TYPE_CHECKING:
-    from dropkit.sim.params import TrackParams
-    from dropkit.sim.track import SupportProperties
-
-
-@dataclass(frozen=True)
-class Link:
-    """A spring-damper of one layer at every support.
-
-    Attributes
-    ----------
-    layer : str
-        Layer (or part) name, e.g. ``"pad"``, ``"mat"``, ``"deck_bed"``.
-    k_n_m, c_n_s_m : ndarray (n_sup,)
-        Stiffness [N/m] and viscous damping [N s/m] per support.
-    interface_mass_kg : float or None
-        Mass of the node inserted when another link follows directly below (0: massless);
-        None: this layer cannot sit on another resilient layer.
-    """
-
-    layer: str
-    k_n_m: np.ndarray
-    c_n_s_m: np.ndarray
-    interface_mass_kg: float | None = None
+__all__ = ["GROUND", "RAIL", "CalibrationKey", "Chain", "Item", "LayerSpec", "Link", "Node",
+           "SiteFactor", "layer_of_section", "registry", "resolve_layers", "section_name",
+           "support_chain", "validate_stack"]
 
 
-@dataclass(frozen=True)
-class Node:
-    """A lumped mass (one vertical DOF per support).
-
-    Attributes
-    ----------
-    name : str
-        Node name, e.g. ``"sleeper"``, ``"ballast"``, ``"deck"``, ``"mat"`` (interface under the
-        mat).
-    mass_kg : ndarray (n_sup,)
-        Mass per support [kg] (0: massless interface node).
-    position : str or None
-        Recording position of the node's acceleration channel; None: not recorded.
-    shear_k_n_m, shear_c_n_s_m : ndarray (n_sup − 1,) or None
-        Spring-damper between this node at support j and at support j + 1.
-    """
-
-    name: str
-    mass_kg: np.ndarray
-    position: str | None = None
-    shear_k_n_m: np.ndarray | None = None
-    shear_c_n_s_m: np.ndarray | None = None
+def registry() -> dict[str, LayerSpec]:
+    """The layer types by name, ordered by :attr:`LayerSpec.order` (then by discovery):
+    every ``LAYER`` of this package's modules, of entry points ``dropkit.layers`` and of the
+    modules in ``$DROPKIT_PLUGINS`` (:func:`dropkit.plugins.discover`)."""
+    found = discover("layers", "dropkit.sim.layers", "LAYER")
+    out: dict[str, LayerSpec] = {}
+    for module, spec in sorted(found, key=lambda e: getattr(e[1], "order", 0)):
+        if not isinstance(spec, LayerSpec):
+            raise ModelError(f"layer module {module}: LAYER must be a "
+                             f"dropkit.sim.layers.LayerSpec, got {type(spec).__name__}")
+        if spec.kind in out:
+            raise ModelError(f"layer module {module}: layer {spec.kind!r} is registered twice")
+        out[spec.kind] = spec
+    return out
 
 
-Item = Link | Node
-
-
-@dataclass(frozen=True)
-class LayerType:
-    """What a layer module registers.
-
-    Attributes
-    ----------
-    kind : str
-        The name in ``stack.layers``.
-    top : {"link", "node", "adapt", "none"}
-        What the layer starts with: a link, a node, a link only below a node (``"adapt"``:
-        the deck's bed spring), or nothing (``"none"``: the rigid base grounds the link above).
-    bottom : {"link", "node"}
-        What it ends with (a base's bottom is always grounded).
-    interface : bool
-        A link at its bottom may be followed by another link (an interface node goes between).
-    base : bool
-        This is a base (exactly one, the last layer).
-    build : callable
-        ``build(params, sup, above) -> tuple[Item, ...]`` with ``above`` the kind of the item
-        directly above ("link" or "node"; the rail point counts as a node).
-    """
-
-    kind: str
-    top: str
-    bottom: str
-    interface: bool
-    base: bool
-    build: Callable[[TrackParams, SupportProperties, str], tuple[Item, ...]]
-
-    def items(self, params: TrackParams, sup: SupportProperties, *, above: str
-              ) -> tuple[Item, ...]:
-        """The layer's chain items at every support (``above``: "link" or "node")."""
-        return self.build(params, sup, above)
-
-
-def _registry() -> dict[str, LayerType]:
-    from dropkit.sim.layers import ballast, deck, mat, pad, rigid, sleeper, subgrade, usp
-
-    return {m.LAYER.kind: m.LAYER for m in (pad, sleeper, usp, ballast, mat, subgrade, deck,
-                                            rigid)}
-
-
-#: layer kind → its :class:`LayerType` (one module per layer type)
-REGISTRY: dict[str, LayerType] = {}
-
-
-def registry() -> dict[str, LayerType]:
-    """The layer types by name (loaded on first use)."""
-    if not REGISTRY:
-        REGISTRY.update(_registry())
-    return REGISTRY
+def layer_of_section(section: str) -> str | None:
+    """The layer whose parameters ``section`` holds (None: not a layer's, e.g. ``rail``)."""
+    return next((kind for kind, spec in registry().items() if section in spec.sections), None)
 
 
 def validate_stack(layers: Sequence[str], *, key: str = "stack.layers") -> None:
@@ -154,7 +89,9 @@ def validate_stack(layers: Sequence[str], *, key: str = "stack.layers") -> None:
         raise ModelError(f"parameter {key}: layer(s) {', '.join(dup)} listed more than once")
     bases = [n for n in layers if reg[n].base]
     if len(bases) != 1:
-        raise ModelError(f"parameter {key}: needs exactly one base (subgrade, deck or rigid), "
+        known = [n for n, t in reg.items() if t.base]
+        raise ModelError(f"parameter {key}: needs exactly one base "
+                         f"({', '.join(known[:-1])} or {known[-1]}), "
                          f"got {len(bases)}: {', '.join(bases) or 'none'}")
     if not reg[layers[-1]].base:
         raise ModelError(f"parameter {key}: the base {bases[0]!r} must be the last layer")
@@ -178,7 +115,7 @@ def validate_stack(layers: Sequence[str], *, key: str = "stack.layers") -> None:
             prev, prev_kind, prev_interface = t.bottom, name, t.interface
 
 
-def resolve_layers(params: TrackParams, mat: bool | None) -> tuple[str, ...]:
+def resolve_layers(params: Any, mat: bool | None) -> tuple[str, ...]:
     """The stack of ``params`` with the ``mat`` shorthand applied.
 
     ``mat=None``: as listed; ``True``: the mat inserted above the base when absent; ``False``:
@@ -225,7 +162,7 @@ class Chain:
 RAIL, GROUND = -1, -2
 
 
-def support_chain(params: TrackParams, sup: SupportProperties, layers: Sequence[str]) -> Chain:
+def support_chain(params: Any, sup: Any, layers: Sequence[str]) -> Chain:
     """Expand ``layers`` into the chain of nodes and links of one support (module docstring)."""
     reg = registry()
     validate_stack(layers)

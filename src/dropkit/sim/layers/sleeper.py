@@ -1,20 +1,25 @@
 """Layer ``sleeper``: the half-sleeper (one rail) as a rigid mass (Hou et al. Table 1:
-``[sleeper]``); recorded at position ``sleeper``."""
+``[sleeper]``); recorded at position ``sleeper``. Its mass is fixed from the rig, not fitted."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
+from typing import Any
 
-from dropkit.sim.layers import Item, LayerType, Node
-
-if TYPE_CHECKING:
-    from dropkit.sim.params import TrackParams
-    from dropkit.sim.track import SupportProperties
+from dropkit.sim.layers._spec import MASS, Item, LayerSpec, Node
 
 
-def _build(params: TrackParams, sup: SupportProperties, above: str) -> tuple[Item, ...]:
+@dataclass(frozen=True)
+class SleeperParams:
+    """Half-sleeper (one rail) rigid mass [kg]."""
+
+    mass_kg: float
+
+
+def _build(params: Any, sup: Any, above: str) -> tuple[Item, ...]:
     return (Node("sleeper", sup.sleeper_mass_kg, position="sleeper"),)
 
 
-LAYER = LayerType(kind="sleeper", top="node", bottom="node", interface=False, base=False,
-                  build=_build)
+LAYER = LayerSpec(kind="sleeper", top="node", bottom="node", interface=False, base=False,
+                  build=_build, sections={"sleeper": SleeperParams},
+                  ranges={"sleeper.mass_kg": MASS}, order=20)
