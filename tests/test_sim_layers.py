@@ -3,12 +3,16 @@ validation errors, the mat shorthand, and the chains of the layer types."""
 
 from __future__ import annotations
 
+import ast
+import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.integrate import quad
 
+import dropkit
 from dropkit.errors import ModelError
 from dropkit.sim.ballast import (
     mat_area_m2,
@@ -17,9 +21,17 @@ from dropkit.sim.ballast import (
     overlap_height_m,
     pyramid,
 )
-from dropkit.sim.layers import registry, resolve_layers, validate_stack
-from dropkit.sim.params import load_params, with_overrides
+from dropkit.sim.layers import (
+    CalibrationKey,
+    LayerSpec,
+    registry,
+    resolve_layers,
+    validate_stack,
+)
+from dropkit.sim.params import TrackParams, load_params, with_overrides
+from dropkit.sim.ranges import RANGES
 from dropkit.sim.track import build_track
+from dropkit.studies.calibration_stack import SITE_KEYS, default_bounds
 
 BASE = load_params()
 
@@ -168,3 +180,52 @@ def test_chains_and_base_force_statics() -> None:
         if "usp" in stack:
             assert np.all(m.M.diagonal()[m.node_dof["usp"]] == p.usp.interface_mass_kg)
             assert m.node_position["usp"] is None
+
+
+# -- a layer owns its slice (dropkit.sim.layers._spec) --------------------------------------------
+
+def test_parameter_sections_ranges_and_calibration_keys_come_from_the_layers() -> None:
+    """Every layer's sections are TrackParams sections, its ranges are in RANGES, and the
+    calibration keys come from the specs (no table outside the layer modules)."""
+    sections = {f.name for f in dataclasses.fields(TrackParams)}
+    for kind, spec in registry().items():
+        assert set(spec.sections) <= sections, kind
+        assert all(RANGES[k] is r for k, r in spec.ranges.items()), kind
+        for ck in spec.calibration:
+            assert default_bounds(ck.key, BASE) is not None, ck.key
+    assert set(SITE_KEYS) == {sf.key for s in registry().values() for sf in s.site_factors}
+    assert registry()["mat"].calibration[0].stage == 2
+
+
+def test_a_calibration_key_needs_a_stage_and_a_numeric_field_a_range() -> None:
+    with pytest.raises(TypeError, match="stage"):
+        CalibrationKey("toy.stiffness_n_m")  # type: ignore[call-arg]
+    with pytest.raises(ModelError, match="stage must be 1 .* or 2 .*got 3"):
+        CalibrationKey("toy.stiffness_n_m", stage=3)  # type: ignore[arg-type]
+
+    @dataclasses.dataclass(frozen=True)
+    class Toy:
+        stiffness_n_m: float = 1e8
+
+    with pytest.raises(ModelError, match="toy.stiffness_n_m has no range"):
+        LayerSpec(kind="toy", top="link", bottom="link", interface=True, base=False,
+                  build=lambda p, s, a: (), sections={"toy": Toy})
+    with pytest.raises(ModelError, match="calibration key mat.x is not in its sections"):
+        LayerSpec(kind="toy", top="link", bottom="link", interface=True, base=False,
+                  build=lambda p, s, a: (), calibration=(CalibrationKey("mat.x", stage=1),))
+
+
+def test_no_deferred_imports_between_parameters_layers_and_calibration_stages() -> None:
+    """The parameter types, the ranges, the layers and the calibration stages import each
+    other at module level only (the spec types live in a module all of them import)."""
+    src = Path(dropkit.__file__).parent
+    files = [src / "sim" / "params.py", src / "sim" / "ranges.py", src / "sim" / "track.py",
+             src / "sim" / "ballast.py", src / "studies" / "calibration_stack.py",
+             *sorted((src / "sim" / "layers").glob("*.py"))]
+    deferred = []
+    for path in files:
+        for fn in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(fn, ast.FunctionDef | ast.AsyncFunctionDef):
+                deferred += [f"{path.name}:{n.lineno}" for n in ast.walk(fn)
+                             if isinstance(n, ast.Import | ast.ImportFrom)]
+    assert not deferred, deferred

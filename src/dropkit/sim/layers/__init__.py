@@ -37,16 +37,26 @@ import numpy as np
 from dropkit.errors import ModelError
 from dropkit.plugins import discover
 from dropkit.sim.layers._spec import (
+    DAMPING,
+    LENGTH,
+    MASS,
+    MODULUS,
+    STIFFNESS,
     CalibrationKey,
     Item,
     LayerSpec,
     Link,
     Node,
+    Range,
     SiteFactor,
+    SpringDamper,
 )
 
-__all__ = ["GROUND", "RAIL", "CalibrationKey", "Chain", "Item", "LayerSpec", "Link", "Node",
-           "SiteFactor", "layer_of_section", "registry", "resolve_layers", "section_name",
+# what a layer module needs (it imports from here only: it is imported while dropkit.sim.params
+# and dropkit.sim.ranges build their tables from the registry)
+__all__ = ["DAMPING", "GROUND", "LENGTH", "MASS", "MODULUS", "RAIL", "STIFFNESS",
+           "CalibrationKey", "Chain", "Item", "LayerSpec", "Link", "Node", "Range", "SiteFactor",
+           "SpringDamper", "layer_of_section", "registry", "resolve_layers", "section_name",
            "support_chain", "validate_stack"]
 
 
