@@ -16,14 +16,17 @@ in a row are joined by an interface node whose mass the upper layer names (``mat
 ``subgrade`` and ``rigid``, the deck mass for ``deck``): the force the substructure receives below
 the lowest resilient layer (DIN 45673-4 / ISO 14837 compute insertion loss from it).
 
-Adding a layer type is one module (here, or a plugin: :mod:`dropkit.plugins`) that defines
-``LAYER = LayerSpec(...)`` (:mod:`dropkit.sim.layers._spec`): its stack name and joints, its
-parameter section(s) (a frozen dataclass per section, fields with units in their names and
-defaults), the range of every numeric field, the relations it checks, its ``build`` (the chain
-items above) and its calibration keys (bounds, prior, stage) and site factors. Parameter files
-(``[section]``), ``--set section.key=value``, validation, track assembly and the calibration's
-default stages follow from it (:mod:`dropkit.sim.params`, :mod:`dropkit.sim.ranges`,
-:mod:`dropkit.studies.calibration_stack`); ``docs/extending.md`` ("A layer") has a worked example.
+Adding a layer type is one module plus its test. The module (here, or a plugin found through
+:mod:`dropkit.plugins`) imports from this package only and defines ``LAYER = LayerSpec(...)``
+(:class:`LayerSpec`): its stack name and joints (``top``, ``bottom``, ``interface``, ``base``),
+its parameter section(s) (a frozen dataclass per section, units in the field names, a default
+for every field), the range of every numeric field, the relations it checks (``validate``), its
+``build`` (the chain items above) and its calibration keys (:class:`CalibrationKey`: bounds,
+prior and a stage, which is required) and site factors. Parameter files (``[section]``),
+``--set section.key=value``, validation, track assembly and the calibration's default stages
+follow from it (:mod:`dropkit.sim.params`, :mod:`dropkit.sim.ranges`,
+:mod:`dropkit.studies.calibration_stack`); nothing else is edited. ``docs/extending.md`` ("A
+layer") has the worked example, ``tests/test_extending_layer.py`` its test.
 """
 
 from __future__ import annotations
