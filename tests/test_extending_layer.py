@@ -24,10 +24,10 @@ UNDAMPED = ["--set", "subgrade.damping_n_s_m=0", "--set", f"subgrade.stiffness_n
 
 
 def toy_source() -> str:
-    """The first Python block of the docs' "A layer" section (docs and test cannot drift)."""
+    """The module block (```py) of the docs' "A layer" section (docs and test cannot drift)."""
     text = (ROOT / "docs" / "extending.md").read_text(encoding="utf-8")
     section = text.split("\n## A layer\n", 1)[1].split("\n## ", 1)[0]
-    return re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    return re.search(r"```py\n(.*?)```", section, re.S).group(1)
 
 
 @pytest.fixture
