@@ -87,12 +87,12 @@ class RailParams:
     def validate(self) -> None:
         """The checks beyond :data:`dropkit.sim.ranges.RANGES`; likewise every ``validate``."""
         check("rail.theory", self.theory in ("timoshenko", "euler"),
-               f"{self.theory!r} is not 'timoshenko' or 'euler'")
+              f"{self.theory!r} is not 'timoshenko' or 'euler'")
         check("rail.boundary", self.boundary in ("clamped", "pinned"),
-               f"{self.boundary!r} is not 'clamped' or 'pinned'")
+              f"{self.boundary!r} is not 'clamped' or 'pinned'")
         check("rail.element_length_m", self.element_length_m <= self.length_m / 2,
-               f"must be at most half the rail length ({self.length_m / 2:g} m), got "
-               f"{self.element_length_m:g}")
+              f"must be at most half the rail length ({self.length_m / 2:g} m), got "
+              f"{self.element_length_m:g}")
 
 
 @dataclass(frozen=True)
@@ -107,8 +107,9 @@ class SupportParams:
 class StackParams:
     """The support layers under the rail, top down, the base last (:mod:`dropkit.sim.layers`).
 
-    Layer types: ``pad``, ``sleeper``, ``usp``, ``ballast``, ``mat`` and one base ``subgrade``
-    | ``deck`` | ``rigid``. Each layer's values are in the section of its name. The ``mat``
+    Layer types: those of :func:`dropkit.sim.layers.registry` (built in: ``pad``, ``sleeper``,
+    ``usp``, ``ballast``, ``mat`` and one base ``subgrade`` | ``deck`` | ``rigid``). Each
+    layer's values are in the section(s) it declares, usually named like the layer. The ``mat``
     argument of :func:`dropkit.sim.track.build_track` is a shorthand that inserts the mat above
     the base (True) or removes it (False).
     """
