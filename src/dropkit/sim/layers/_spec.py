@@ -1,6 +1,6 @@
-"""The types a layer module declares itself with (imported by the layers and by
-:mod:`dropkit.sim.params`, :mod:`dropkit.sim.ranges` and :mod:`dropkit.sim.track` alike, so none
-of them imports another to know what a layer is).
+"""The types a layer module declares itself with (imported by the layers, by
+:mod:`dropkit.sim.params` and by :mod:`dropkit.sim.ranges` alike, so that none of them imports
+another to know what a layer is; re-exported by :mod:`dropkit.sim.layers`).
 
 A layer module defines ``LAYER = LayerSpec(...)``: its name in ``stack.layers``, how its chain
 items join the layers around it, its parameter sections (frozen dataclasses, fields with units in
