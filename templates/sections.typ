@@ -37,6 +37,7 @@
     reference section, determined by wheelset drop tests, and its comparison with the dropkit
     wheel–track model for 0–#fmt(data.results.il.fmax_hz, d: 0) Hz. The results relate only to
     the items tested. The report shall not be reproduced except in full.
+    #data.results.il.valid_range.statement
   ]
 }
 
@@ -240,6 +241,7 @@
   [== Insertion loss, measured and predicted]
   [Insertion loss $"IL" = L_"reference" - L_"treated"$ per one-third-octave band (positive = reduction by the treatment),
    for 0–#fmt(il.fmax_hz, d: 0) Hz. Predicted values: #res.predicted_source]
+  note(il.valid_range.statement)
   datafigure(res.figures.il, placement: auto)
   for p in il.positions {
     long(figure(kind: table, caption: [Insertion loss, #p.position: measured (#il.interval_label), predicted and difference (measured − predicted). Grey rows: unreliable bands.],
@@ -282,7 +284,11 @@
     ([Parameter set SHA-256], text(font: "DejaVu Sans Mono", size: 7.5pt, text-or(m.params_sha256))),
     ([Modes], if m.n_modes == none { text-or(none) } else { str(m.n_modes) }),
     ([Time step], if m.dt_s == none { text-or(none) } else [#fmt-sig(m.dt_s) s]),
-    ([Predicted sections], [#m.sections.reference (reference), #m.sections.treated (treated)]),
+    if m.simulated_here {
+      ([Simulated drops], [reference: #m.sections.reference; treated: #m.sections.treated])
+    } else {
+      ([Predicted sections], [#m.sections.reference (reference), #m.sections.treated (treated)])
+    },
   ))
   if m.params.len() == 0 { missing[The parameter set is not available.] } else {
     long(figure(kind: table, caption: [Model parameter set.],

@@ -246,3 +246,57 @@ def test_missing_input_matrix(case, message, campaign, one_sided_store, small_st
     assert re.search(message, lines[0]), lines[0]
     assert not out.exists()
     assert not out.parent.exists() or not list(out.parent.iterdir())
+
+
+def test_full_disk_at_out_names_the_free_bytes(small_store, tmp_path, monkeypatch) -> None:  # noqa: ANN001
+    """No room where the PDF goes: the one-line error says so with the device's free bytes
+    (not a bare "cannot write"), and no temporary file is left beside ``out``."""
+    import errno
+    import os
+
+    from dropkit.report import render
+
+    def full(path, payload):  # noqa: ANN001, ANN202
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
+
+    monkeypatch.setattr(render, "write_atomic", full)
+    out = tmp_path / "out" / "r.pdf"
+    out.parent.mkdir()
+    res = RUN.invoke(app, ["report", "--store", str(small_store), "--out", str(out), *WINDOW,
+                           "--reference", "nomat", "--treated", "mat"])
+    assert res.exit_code == 1
+    line = res.output.strip()
+    assert "\n" not in line and f"cannot write {out}: no space left on the device of" in line
+    assert "bytes free" in line
+    assert list(out.parent.iterdir()) == []
+
+
+def test_two_reports_of_one_process_agree_when_git_is_slow(monkeypatch) -> None:  # noqa: ANN001
+    """The one input of the report that depends on the machine's load: the git commit, asked
+    from ``git`` with a timeout. Here ``git`` answers for the first report and times out for
+    the second (as on a loaded machine); the provenance (printed in the PDF, so its bytes) must
+    not change between them."""
+    import subprocess
+    from pathlib import Path
+
+    from dropkit.report import provenance as pv
+
+    cached = getattr(pv, "_git_commit", None)  # the per-process answer, asked afresh here
+    clear = cached.cache_clear if cached is not None else (lambda: None)
+    clear()
+    real, calls = subprocess.run, []
+
+    def slow_later(cmd, **kw):  # noqa: ANN001, ANN003, ANN202
+        calls.append(cmd)
+        if len(calls) > 2:
+            raise subprocess.TimeoutExpired(cmd, kw.get("timeout"))
+        return real(cmd, **kw)
+
+    monkeypatch.setattr(pv.subprocess, "run", slow_later)
+    try:
+        first, second = (pv.provenance(inputs=[], store=Path("s"), command="dropkit report",
+                                       generated="2026-03-20") for _ in range(2))
+    finally:
+        clear()
+    assert first == second
+    assert len(calls) == 2  # asked once

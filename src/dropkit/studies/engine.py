@@ -6,7 +6,8 @@
   env ``DROPKIT_SCHEDULER``; e.g. one started by dask-jobqueue on SLURM or on Kubernetes). A
   scheduler that does not answer within :data:`CONNECT_TIMEOUT_S` is a :class:`StudyError`.
 - :func:`map_chunks` maps a pure chunk function over chunks of sample indices with
-  ``client.map`` and collects them with ``as_completed``; every finished chunk is handed to the
+  ``client.submit``, at most :data:`IN_FLIGHT_PER_WORKER` tasks per worker at a time, and
+  collects them with ``as_completed``; every finished chunk is handed to the
   caller at once (which stores it), so an interruption loses only the chunks in flight. A worker
   that dies has its tasks re-run by the scheduler on another worker (Dask's
   ``distributed.scheduler.allowed-failures``); a task that still fails ends the study with a
@@ -32,10 +33,16 @@ from dropkit.studies.spec import StudyError
 SCHEDULER_ENV = "DROPKIT_SCHEDULER"
 #: seconds to wait for a scheduler to answer
 CONNECT_TIMEOUT_S = 10.0
+#: where a LocalCluster's dashboard listens: loopback only, any free port (the link dropkit
+#: prints is on 127.0.0.1; ``:0`` would listen on every interface)
+LOCAL_DASHBOARD = "127.0.0.1:0"
 #: samples per task at most
 MAX_CHUNK = 8
 #: tasks per worker at least (load balance)
 TASKS_PER_WORKER = 4
+#: tasks submitted per worker at a time (:func:`map_chunks`: the rest wait in this process as
+#: chunk indices, never as scheduler tasks)
+IN_FLIGHT_PER_WORKER = 2
 
 
 @dataclass(frozen=True)
@@ -85,8 +92,11 @@ def dask_client(*, workers: int | None = None, scheduler: str | None = None,
     if workers is not None and workers < 1:
         raise StudyError(f"--workers {workers}: need at least one worker")
     if scheduler:
+        deadline = time.monotonic() + connect_timeout_s
+        probe_scheduler(scheduler, connect_timeout_s)
         try:
-            client = Client(scheduler, timeout=connect_timeout_s, set_as_default=False)
+            client = Client(scheduler, timeout=max(1.0, deadline - time.monotonic()),
+                            set_as_default=False)
         except Exception as exc:  # noqa: BLE001 - a bad address or a non-Dask peer: one line
             raise StudyError(f"scheduler {scheduler} did not answer within "
                              f"{connect_timeout_s:g} s ({type(exc).__name__})") from None
@@ -96,7 +106,7 @@ def dask_client(*, workers: int | None = None, scheduler: str | None = None,
             client.close()
         return
     cluster = LocalCluster(n_workers=workers or default_workers(), threads_per_worker=1,
-                           processes=True, dashboard_address=":0",
+                           processes=True, dashboard_address=LOCAL_DASHBOARD,
                            silence_logs=logging.ERROR)
     client = Client(cluster, set_as_default=False)
     try:
@@ -104,6 +114,64 @@ def dask_client(*, workers: int | None = None, scheduler: str | None = None,
     finally:
         client.close()
         cluster.close()
+
+
+#: address schemes of a Dask scheduler dropkit connects to
+SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss")
+
+
+def probe_scheduler(address: str, timeout_s: float) -> None:
+    """Check that ``address`` is a Dask scheduler: connect, handshake and ask its identity, all
+    within one deadline of ``timeout_s`` seconds (dropkit choice: ``distributed``'s own connect
+    bounds the TCP connect but not the handshake, so a listener that accepts and never answers,
+    or an HTTP server, would hold the client for good).
+
+    Raises :class:`StudyError` (one line) for a malformed address, a peer that refuses, does not
+    answer in time, or answers as something else than a scheduler.
+    """
+    import asyncio
+    import concurrent.futures
+
+    from distributed.comm import connect
+    from distributed.comm.addressing import parse_address, parse_host_port
+    from distributed.security import Security
+
+    try:
+        scheme, loc = parse_address(address, strict=False)
+        if scheme not in SCHEDULER_SCHEMES:
+            raise ValueError(f"scheme {scheme!r}")
+        parse_host_port(loc)
+    except ValueError as exc:
+        raise StudyError(f"--scheduler {address!r}: not a scheduler address ({exc}); expected "
+                         "tcp://HOST:PORT") from None
+    url = f"{scheme}://{loc}"
+
+    async def identity() -> Any:
+        comm = await connect(url, timeout=timeout_s,
+                             **Security().get_connection_args("client"))
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    def run() -> Any:  # its own event loop and thread: callable whether a loop runs or not
+        return asyncio.run(asyncio.wait_for(identity(), timeout_s))
+
+    pool = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="dropkit-probe")
+    try:
+        reply = pool.submit(run).result(timeout=timeout_s + 5.0)
+    except (TimeoutError, concurrent.futures.TimeoutError):
+        raise StudyError(f"scheduler {address} did not answer within {timeout_s:g} s (no "
+                         "Dask handshake)") from None
+    except Exception as exc:  # noqa: BLE001 - refused, reset, unresolvable, garbled: one line
+        why = " ".join(str(exc).split())[:120]
+        raise StudyError(f"scheduler {address} did not answer within {timeout_s:g} s "
+                         f"({type(exc).__name__}{': ' + why if why else ''})") from None
+    finally:
+        pool.shutdown(wait=False, cancel_futures=True)
+    if not (isinstance(reply, dict) and reply.get("type") == "Scheduler"):
+        raise StudyError(f"scheduler {address}: the peer answered, but not as a Dask scheduler")
 
 
 @contextmanager
@@ -141,26 +209,43 @@ def chunk_indices(indices: Sequence[int], n_workers: int) -> list[list[int]]:
 def map_chunks(client: Any, fn: Callable[..., tuple[list[dict[str, Any]], float]],
                chunks: Sequence[Sequence[int]], *, key_prefix: str,
                on_chunk: Callable[[list[dict[str, Any]], float], None],
-               workers: Sequence[str] | None = None, **common: Any) -> float:
+               workers: Sequence[str] | None = None, in_flight: int = 16,
+               first: tuple[list[dict[str, Any]], float] | None = None,
+               **common: Any) -> float:
     """Run ``fn(chunk, **common)`` for every chunk on the cluster; ``on_chunk(rows, compute_s)``
     for each as it finishes. Returns the wall time, s.
 
-    ``common`` (spec, parameters) is scattered once to every worker. ``workers`` restricts the
-    tasks to those worker addresses. An exception in a task cancels the rest and raises
-    :class:`StudyError` (a :class:`~dropkit.errors.DropkitError` from the task keeps its message).
+    ``common`` (spec, parameters) is scattered once to every worker. At most ``in_flight``
+    tasks are submitted at a time, the next one as each finishes, so the scheduler and this
+    process hold a bounded number of tasks and results however many chunks there are.
+    ``workers`` restricts the tasks to those worker addresses. ``first``: rows computed
+    elsewhere (a pilot), handed to ``on_chunk`` once the tasks are submitted. An exception in
+    a task cancels the rest and raises :class:`StudyError` (a
+    :class:`~dropkit.errors.DropkitError` from the task keeps its message).
     """
+    from itertools import islice
+
     from distributed import as_completed
 
     from dropkit.errors import DropkitError
 
     t0 = time.perf_counter()
     if not chunks:
-        return 0.0
+        if first is not None:
+            on_chunk(*first)
+        return time.perf_counter() - t0
     shared = {k: client.scatter(v, broadcast=True, hash=False) for k, v in common.items()}
-    keys = [f"{key_prefix}-{c[0]}-{c[-1]}" for c in chunks]
-    futures = client.map(fn, list(chunks), key=keys, pure=False, workers=workers, **shared)
+    pending = iter(chunks)
+
+    def submit(k: int) -> list[Any]:
+        return [client.submit(fn, list(c), key=f"{key_prefix}-{c[0]}-{c[-1]}", pure=False,
+                              workers=workers, **shared) for c in islice(pending, k)]
+
+    running = as_completed(submit(max(1, in_flight)), loop=client.loop)
     try:
-        for fut in as_completed(futures, loop=client.loop):
+        if first is not None:
+            on_chunk(*first)
+        for fut in running:
             try:
                 rows, compute_s = fut.result()
             except DropkitError:
@@ -168,9 +253,13 @@ def map_chunks(client: Any, fn: Callable[..., tuple[list[dict[str, Any]], float]
             except Exception as exc:
                 raise StudyError(f"study task {fut.key} failed: {type(exc).__name__}: "
                                  f"{exc}") from exc
+            del fut  # release the result on the cluster
             on_chunk(rows, compute_s)
+            for f in submit(1):
+                running.add(f)
     finally:
-        client.cancel(futures)
+        client.cancel(list(running.futures))
+        running.clear()
     return time.perf_counter() - t0
 
 

@@ -31,7 +31,10 @@ def percentile_band(x: np.ndarray) -> dict[str, list[float]]:
 
 
 def _matrix(table: Any, column: str) -> np.ndarray:
-    return np.asarray(table.column(column).to_pylist(), dtype=float)
+    """A list column (one equal-length list per sample) as a samples × bands float matrix,
+    without a Python object per value."""
+    col = table.column(column).combine_chunks()
+    return np.asarray(col.flatten(), dtype=float).reshape(len(col), -1)
 
 
 def positions_of(table: Any) -> list[str]:
@@ -161,9 +164,12 @@ def run_montecarlo(
         ``scheduler``, ``progress``, ``console``, ``on_chunk``, ``restrict_to``).
     """
     from dropkit.sim import load_params
+    from dropkit.studies.calibrate import check_calibration_set
     from dropkit.studies.tasks import montecarlo_chunk
     from dropkit.studies.variability import resolve
 
+    if params_file is not None:
+        check_calibration_set(params_file)
     params = load_params(params_file, overrides=dict(spec.overrides))
     resolve(spec, params)  # every bad key fails here, before a cluster starts
     measured = None
