@@ -182,7 +182,7 @@ def test_chains_and_base_force_statics() -> None:
             assert m.node_position["usp"] is None
 
 
-# -- a layer owns its slice (dropkit.sim.layers._spec) --------------------------------------------
+# -- a layer owns its slice (dropkit.layer_spec) -------------------------------------------------
 
 def test_parameter_sections_ranges_and_calibration_keys_come_from_the_layers() -> None:
     """Every layer's sections are TrackParams sections, its ranges are in RANGES, and the
@@ -219,8 +219,9 @@ def test_no_deferred_imports_between_parameters_layers_and_calibration_stages() 
     """The parameter types, the ranges, the layers and the calibration stages import each
     other at module level only (the spec types live in a module all of them import)."""
     src = Path(dropkit.__file__).parent
-    files = [src / "sim" / "params.py", src / "sim" / "ranges.py", src / "sim" / "track.py",
-             src / "sim" / "ballast.py", src / "studies" / "calibration_stack.py",
+    files = [src / "layer_spec.py", src / "sim" / "params.py", src / "sim" / "ranges.py",
+             src / "sim" / "track.py", src / "sim" / "ballast.py",
+             src / "studies" / "calibration_stack.py",
              *sorted((src / "sim" / "layers").glob("*.py"))]
     deferred = []
     for path in files:

@@ -29,8 +29,8 @@ from pathlib import Path
 from typing import Any
 
 from dropkit.errors import ModelError
+from dropkit.layer_spec import SpringDamper, check
 from dropkit.sim.layers import registry, validate_stack
-from dropkit.sim.layers._spec import SpringDamper, check
 from dropkit.sim.ranges import check_ranges
 
 __all__ = ["HOU_READING", "PAPER_MAT_DAMPING_N_S_M", "SHIPPED_BASES", "SHIPPED_PARAMS",

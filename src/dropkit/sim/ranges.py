@@ -22,8 +22,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from dropkit.errors import ModelError
-from dropkit.sim.layers import registry
-from dropkit.sim.layers._spec import (
+from dropkit.layer_spec import (
     DAMPING,
     FACTOR,
     LENGTH,
@@ -35,6 +34,7 @@ from dropkit.sim.layers._spec import (
     Range,
     positive,
 )
+from dropkit.sim.layers import registry
 
 __all__ = ["DAMPING", "FACTOR", "LENGTH", "MASS", "MODULUS", "POISSON", "RANGES", "SCATTER",
            "STIFFNESS", "Range", "check_ranges"]

@@ -17,16 +17,17 @@ in a row are joined by an interface node whose mass the upper layer names (``mat
 the lowest resilient layer (DIN 45673-4 / ISO 14837 compute insertion loss from it).
 
 Adding a layer type is one module plus its test. The module (here, or a plugin found through
-:mod:`dropkit.plugins`) imports from this package only and defines ``LAYER = LayerSpec(...)``
-(:class:`LayerSpec`): its stack name and joints (``top``, ``bottom``, ``interface``, ``base``),
-its parameter section(s) (a frozen dataclass per section, units in the field names, a default
-for every field), the range of every numeric field, the relations it checks (``validate``), its
-``build`` (the chain items above) and its calibration keys (:class:`CalibrationKey`: bounds,
-prior and a stage, which is required) and site factors. Parameter files (``[section]``),
-``--set section.key=value``, validation, track assembly and the calibration's default stages
-follow from it (:mod:`dropkit.sim.params`, :mod:`dropkit.sim.ranges`,
-:mod:`dropkit.studies.calibration_stack`); nothing else is edited. ``docs/extending.md`` ("A
-layer") has the worked example, ``tests/test_extending_layer.py`` its test.
+:mod:`dropkit.plugins`) imports the spec types from :mod:`dropkit.layer_spec` (not from
+``dropkit.sim``) and defines ``LAYER = LayerSpec(...)``: its stack name and joints (``top``,
+``bottom``, ``interface``, ``base``), its parameter section(s) (a frozen dataclass per section,
+units in the field names, a default for every field), the range of every numeric field, the
+relations it checks (``validate``), its ``build`` (the chain items above), its calibration keys
+(:class:`CalibrationKey`: bounds, prior and a stage, which is required) and its site factors.
+Parameter files (``[section]``), ``--set section.key=value``, validation, track assembly and the
+calibration's default stages follow from it (:mod:`dropkit.sim.params`,
+:mod:`dropkit.sim.ranges`, :mod:`dropkit.studies.calibration_stack`); nothing else is edited.
+``docs/extending.md`` ("A layer") has the worked example, ``tests/test_extending_layer.py`` its
+test.
 """
 
 from __future__ import annotations
@@ -38,8 +39,7 @@ from typing import Any
 import numpy as np
 
 from dropkit.errors import ModelError
-from dropkit.plugins import discover
-from dropkit.sim.layers._spec import (
+from dropkit.layer_spec import (
     DAMPING,
     LENGTH,
     MASS,
@@ -54,9 +54,9 @@ from dropkit.sim.layers._spec import (
     SiteFactor,
     SpringDamper,
 )
+from dropkit.plugins import discover
 
-# what a layer module needs (it imports from here only: it is imported while dropkit.sim.params
-# and dropkit.sim.ranges build their tables from the registry)
+# the spec types, also here for the built-in layers' readers (a plugin imports dropkit.layer_spec)
 __all__ = ["DAMPING", "GROUND", "LENGTH", "MASS", "MODULUS", "RAIL", "STIFFNESS",
            "CalibrationKey", "Chain", "Item", "LayerSpec", "Link", "Node", "Range", "SiteFactor",
            "SpringDamper", "layer_of_section", "registry", "resolve_layers", "section_name",

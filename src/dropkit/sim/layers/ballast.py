@@ -15,8 +15,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
-from dropkit.sim.ballast import pyramid
-from dropkit.sim.layers._spec import (
+from dropkit.layer_spec import (
     DAMPING,
     LENGTH,
     MASS,
@@ -32,6 +31,7 @@ from dropkit.sim.layers._spec import (
     SpringDamper,
     check,
 )
+from dropkit.sim.ballast import pyramid
 
 #: ``ballast.pyramid`` values (dropkit.sim.ballast)
 PYRAMIDS = ("auto", "isolated", "overlap")

@@ -20,8 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from dropkit.sim.layers import registry
-from dropkit.sim.layers._spec import (
+from dropkit.layer_spec import (
     DAMPING,
     MASS,
     STIFFNESS,
@@ -32,6 +31,7 @@ from dropkit.sim.layers._spec import (
     Node,
     SiteFactor,
 )
+from dropkit.sim.layers import registry
 
 
 @dataclass(frozen=True)

@@ -15,8 +15,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from dropkit.sim.ballast import mat_area_m2
-from dropkit.sim.layers._spec import (
+from dropkit.layer_spec import (
     DAMPING,
     MASS,
     STIFFNESS,
@@ -27,6 +26,7 @@ from dropkit.sim.layers._spec import (
     Range,
     check,
 )
+from dropkit.sim.ballast import mat_area_m2
 
 #: the method's bedding-modulus range, N/m³ (module docstring)
 BEDDING_BOUNDS_N_M3 = (1e7, 1.5e8)

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from dropkit.sim.layers._spec import Item, LayerSpec
+from dropkit.layer_spec import Item, LayerSpec
 
 
 def _build(params: Any, sup: Any, above: str) -> tuple[Item, ...]:

@@ -6,7 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from dropkit.sim.layers._spec import MASS, Item, LayerSpec, Node
+from dropkit.layer_spec import MASS, Item, LayerSpec, Node
 
 
 @dataclass(frozen=True)

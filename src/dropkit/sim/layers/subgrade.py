@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from dropkit.sim.layers._spec import (
+from dropkit.layer_spec import (
     DAMPING,
     STIFFNESS,
     CalibrationKey,

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from dropkit.sim.layers._spec import DAMPING, MASS, STIFFNESS, Item, LayerSpec, Link
+from dropkit.layer_spec import DAMPING, MASS, STIFFNESS, Item, LayerSpec, Link
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,11 @@
-"""The types a layer module declares itself with (imported by the layers, by
-:mod:`dropkit.sim.params` and by :mod:`dropkit.sim.ranges` alike, so that none of them imports
-another to know what a layer is; re-exported by :mod:`dropkit.sim.layers`).
+"""The types a track-layer module declares itself with (:mod:`dropkit.sim.layers`).
+
+Imported by the layers, by :mod:`dropkit.sim.params` and by :mod:`dropkit.sim.ranges` alike, so
+that none of them imports another to know what a layer is. It sits outside :mod:`dropkit.sim`
+on purpose (dropkit choice): a plugin module may be imported first by another registry (the
+readers' discovery at CLI start-up), and importing anything under ``dropkit.sim`` builds the
+parameter types from the layer registry, which would then meet the plugin half-imported. A layer
+module imports from here (and numpy), not from ``dropkit.sim``.
 
 A layer module defines ``LAYER = LayerSpec(...)``: its name in ``stack.layers``, how its chain
 items join the layers around it, its parameter sections (frozen dataclasses, fields with units in
