@@ -254,3 +254,26 @@ def test_progress_bar_ticks_on_a_terminal_and_is_silent_otherwise(monkeypatch) -
     with app_module.progress(True, "ingest", 2) as tick:
         tick("ignored")
     assert buf.getvalue() == ""
+
+
+def test_ctrl_c_while_the_command_line_imports_is_one_line(tmp_path):
+    """SIGINT that lands while ``python -m dropkit`` is still importing (a loaded machine can
+    take seconds) ends with click's ``Aborted!`` and exit code 1, not a traceback: the import of
+    the command line is made to raise KeyboardInterrupt by a module on the path first."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    (tmp_path / "sitecustomize.py").write_text(
+        "import builtins\n_real = builtins.__import__\n"
+        "def _imp(name, *a, **k):\n"
+        "    if name == 'dropkit.cli':\n        raise KeyboardInterrupt\n"
+        "    return _real(name, *a, **k)\n"
+        "builtins.__import__ = _imp\n")
+    src = Path(__file__).resolve().parents[1] / "src"
+    env = os.environ | {"PYTHONPATH": os.pathsep.join([str(tmp_path), str(src)])}
+    proc = subprocess.run([sys.executable, "-m", "dropkit", "--help"], capture_output=True,
+                          text=True, env=env, timeout=120)
+    assert proc.returncode == 1
+    assert "Traceback" not in proc.stderr and proc.stderr.strip() == "Aborted!"
