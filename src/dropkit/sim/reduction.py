@@ -53,7 +53,6 @@ from __future__ import annotations
 
 import math
 import threading
-from collections import OrderedDict
 from collections.abc import Callable, Hashable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, TypeVar
@@ -62,6 +61,7 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from cachetools import LRUCache
 
 from dropkit.errors import ModelError
 from dropkit.sim.integrate import ReducedSystem
@@ -571,7 +571,8 @@ CACHE_SIZE = 128
 
 
 class ReductionCache:
-    """In-process LRU cache of reduced tracks, keyed by :func:`reduction_key`.
+    """In-process LRU cache of reduced tracks, keyed by :func:`reduction_key`
+    (:class:`cachetools.LRUCache` holds the entries; this adds the lock and the counters).
 
     Thread-safe; a value is built outside the lock (two threads asking for the same new key
     may both build it, and one result is kept). Cached numpy arrays are made read-only.
@@ -583,7 +584,7 @@ class ReductionCache:
         self.maxsize = maxsize
         self.hits = 0
         self.misses = 0
-        self._data: OrderedDict[Hashable, object] = OrderedDict()
+        self._data: LRUCache[Hashable, object] = LRUCache(maxsize=max(maxsize, 1))
         self._lock = threading.Lock()
 
     def __len__(self) -> int:
@@ -599,17 +600,14 @@ class ReductionCache:
         """The value cached for ``key``, or ``make()`` (then cached)."""
         with self._lock:
             if key in self._data:
-                self._data.move_to_end(key)
                 self.hits += 1
-                return self._data[key]  # type: ignore[return-value]
+                return self._data[key]  # type: ignore[return-value]  # a hit refreshes it
             self.misses += 1
         value = make()
         _freeze(value)
-        with self._lock:
-            self._data[key] = value
-            self._data.move_to_end(key)
-            while len(self._data) > self.maxsize:
-                self._data.popitem(last=False)
+        if self.maxsize:
+            with self._lock:
+                self._data[key] = value
         return value
 
 
