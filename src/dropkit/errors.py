@@ -4,7 +4,25 @@ from __future__ import annotations
 
 
 class DropkitError(Exception):
-    """Base class of every error dropkit reports to a user (one line, no traceback)."""
+    """Base class of every error dropkit reports to a user (one line, no traceback).
+
+    Raised with one message: what is wrong, with the value and the limit.
+
+    Attributes
+    ----------
+    exit_code : int
+        The CLI's exit status for this error (1).
+
+    Examples
+    --------
+    >>> from dropkit import DropkitError
+    >>> from dropkit.errors import StoreError
+    >>> try:
+    ...     raise StoreError("store S not found")
+    ... except DropkitError as exc:
+    ...     print(f"{exc} (exit {exc.exit_code})")
+    store S not found (exit 1)
+    """
 
     exit_code: int = 1
 

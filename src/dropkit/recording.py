@@ -56,6 +56,22 @@ class Channel:
         Sensor overload: samples found at the range (or flat-topped at the file maximum).
     flags : tuple of str
         Further per-channel flags (``"nan"``, …).
+
+    Raises
+    ------
+    DropkitError
+        ``position`` or ``quantity`` outside its vocabulary.
+
+    Examples
+    --------
+    >>> from dropkit import Channel
+    >>> ch = Channel("rail_acc", position="rail", unit_in="g", sensor_range=9806.65)
+    >>> ch.unit, ch.sensor_range
+    ('m/s^2', 9806.65)
+    >>> Channel("x", position="roof")
+    Traceback (most recent call last):
+    ...
+    dropkit.errors.DropkitError: channel 'x': position 'roof' is not one of (...)
     """
 
     name: str
@@ -131,6 +147,22 @@ class Recording:
         Recording-level flags (``"salvaged"``, ``"gaps"``, ``"simulated"``, …).
     history : tuple of str
         Processing steps applied so far, oldest first.
+
+    Raises
+    ------
+    DropkitError
+        ``data`` not 2-D, its rows not one per channel, or ``fs_hz`` not a positive number.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from dropkit import Channel, Recording
+    >>> rec = Recording(np.zeros((2, 500)), fs_hz=1000.0,
+    ...                 channels=(Channel("a1", "rail"), Channel("a2", "sleeper")))
+    >>> rec.duration_s, rec.positions
+    (0.5, ('rail', 'sleeper'))
+    >>> rec.select(["sleeper"]).history
+    ('select(sleeper)',)
     """
 
     data: np.ndarray

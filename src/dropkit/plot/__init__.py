@@ -55,8 +55,37 @@ def _positions(available: Sequence[str], position: str | Sequence[str] | None) -
 
 
 def recording(rec: Any, ax: Any = None, *, channels: Sequence[str] | None = None) -> Any:
-    """Time history of a :class:`~dropkit.recording.Recording`'s channels (names or positions),
-    time in s from the first sample, in each channel's SI unit."""
+    """Time history of a :class:`~dropkit.recording.Recording`'s channels.
+
+    Parameters
+    ----------
+    rec : Recording
+        The signal; time in s from the first sample, values in each channel's SI unit
+        (acceleration in m/s²).
+    ax : matplotlib Axes, optional
+        Where to draw; None: a new pyplot figure.
+    channels : sequence of str, optional
+        Channel names or positions to draw (default: all).
+
+    Returns
+    -------
+    matplotlib Axes
+        The Axes drawn on.
+
+    Raises
+    ------
+    DropkitError
+        A name in ``channels`` is neither a channel nor a position of ``rec``.
+
+    Examples
+    --------
+    >>> from matplotlib.figure import Figure
+    >>> from dropkit.dsp import synthetic_drop
+    >>> from dropkit.plot import recording
+    >>> ax = recording(synthetic_drop(), Figure().add_subplot(), channels=["rail"])
+    >>> ax.get_xlabel(), ax.get_ylabel()
+    ('Time (s)', 'm/s^2')
+    """
     (axis,) = _axes(ax, 1)
     rows = range(len(rec.channels)) if channels is None else [
         rec.index(k, quantity=None) for k in channels]
@@ -76,7 +105,31 @@ def recording(rec: Any, ax: Any = None, *, channels: Sequence[str] | None = None
 
 
 def band_levels(lv: Any, ax: Any = None) -> Any:
-    """Energy levels of one :class:`~dropkit.dsp.levels.BandLevels` per band (dB re a0)."""
+    """Energy levels of one :class:`~dropkit.dsp.levels.BandLevels` per band.
+
+    Parameters
+    ----------
+    lv : BandLevels
+        Band levels, dB re the reference of its quantity (acceleration: 1 µm/s²), on bands in Hz.
+    ax : matplotlib Axes, optional
+        Where to draw; None: a new pyplot figure.
+
+    Returns
+    -------
+    matplotlib Axes
+        The Axes drawn on (band centre frequency in Hz on a log axis).
+
+    Examples
+    --------
+    >>> from matplotlib.figure import Figure
+    >>> from dropkit.dsp import band_levels as levels, synthetic_drop, third_octave_bands
+    >>> from dropkit.plot import band_levels
+    >>> rec = synthetic_drop()
+    >>> lv = levels(rec.signal("rail"), fs_hz=rec.fs_hz, position="rail",
+    ...             bands=third_octave_bands(20.0, 1000.0))
+    >>> band_levels(lv, Figure().add_subplot()).get_xscale()
+    'log'
+    """
     (axis,) = _axes(ax, 1)
     b = lv.bands
     fg.draw_levels(axis, fg.LevelsPanel(lv.position or lv.channel or "signal", b.centre_hz,
@@ -89,8 +142,43 @@ def band_levels(lv: Any, ax: Any = None) -> Any:
 
 def section_levels(section: Any, ax: Any = None, *,
                    position: str | Sequence[str] | None = None) -> Any:
-    """Mean one-third-octave levels of a :class:`~dropkit.dsp.results.SectionAnalysis`, one Axes
-    per position, with the drops' interval shaded and unreliable bands greyed."""
+    """Mean one-third-octave levels of a :class:`~dropkit.dsp.results.SectionAnalysis`.
+
+    One Axes per position: the mean level (dB re 1 µm/s² for acceleration) per band (Hz), the
+    drops' interval shaded and unreliable bands greyed.
+
+    Parameters
+    ----------
+    section : SectionAnalysis
+        The analysed drops of one section.
+    ax : matplotlib Axes or sequence of Axes, optional
+        One Axes per drawn position; None: a new pyplot figure.
+    position : str or sequence of str, optional
+        The positions to draw (default: all of ``section``).
+
+    Returns
+    -------
+    matplotlib Axes or list of Axes
+        One Axes per position (a single Axes for one position).
+
+    Raises
+    ------
+    DropkitError
+        A position that ``section`` does not have.
+    ValueError
+        ``ax`` is not one Axes per position.
+
+    Examples
+    --------
+    >>> from matplotlib.figure import Figure
+    >>> from dropkit.dsp import analyze_recordings, synthetic_drop
+    >>> from dropkit.plot import section_levels
+    >>> drops = [synthetic_drop(seed=s, drop=s + 1, section="ref") for s in range(2)]
+    >>> ref = analyze_recordings(drops, section="ref")
+    >>> ax = section_levels(ref, Figure().add_subplot(), position="rail")
+    >>> ax.get_title(loc="left"), ax.get_xscale()
+    ('Rail', 'log')
+    """
     pos = _positions(list(section.positions), position)
     axs = _axes(ax, len(pos))
     b = section.bands
@@ -110,9 +198,47 @@ def section_levels(section: Any, ax: Any = None, *,
 
 def insertion_loss(il: Any, ax: Any = None, *, position: str | Sequence[str] | None = None,
                    predicted: Any = None) -> Any:
-    """Insertion loss of a :class:`~dropkit.dsp.il.InsertionLoss` with its interval, one Axes
-    per position, unreliable bands greyed; ``predicted`` (another InsertionLoss on the same
-    bands) is drawn dashed."""
+    """Insertion loss of a :class:`~dropkit.dsp.il.InsertionLoss` with its interval.
+
+    One Axes per position: the insertion loss in dB per band (centre frequency in Hz), its
+    interval, unreliable bands greyed.
+
+    Parameters
+    ----------
+    il : InsertionLoss
+        The measured (or simulated) insertion loss.
+    ax : matplotlib Axes or sequence of Axes, optional
+        One Axes per drawn position; None: a new pyplot figure.
+    position : str or sequence of str, optional
+        The positions to draw (default: all of ``il``).
+    predicted : InsertionLoss, optional
+        Another insertion loss on the same bands, drawn dashed.
+
+    Returns
+    -------
+    matplotlib Axes or list of Axes
+        One Axes per position (a single Axes for one position).
+
+    Raises
+    ------
+    DropkitError
+        A position that ``il`` does not have.
+    ValueError
+        ``ax`` is not one Axes per position.
+
+    Examples
+    --------
+    >>> from matplotlib.figure import Figure
+    >>> from dropkit.dsp import analyze_recordings, insertion_loss, synthetic_drop
+    >>> from dropkit.plot import insertion_loss as draw_il
+    >>> drops = [synthetic_drop(seed=s, drop=s + 1, section="ref") for s in range(2)]
+    >>> ref = analyze_recordings(drops, section="ref")
+    >>> mat = [synthetic_drop(seed=s + 5, drop=s + 1, section="mat", gains={"ballast": 0.5})
+    ...        for s in range(2)]
+    >>> il = insertion_loss(ref, analyze_recordings(mat, section="mat"))
+    >>> draw_il(il, Figure().add_subplot(), position="ballast").get_xlabel()
+    'Band centre (Hz)'
+    """
     pos = _positions(list(il.positions), position)
     axs = _axes(ax, len(pos))
     b = il.bands
@@ -132,8 +258,38 @@ def insertion_loss(il: Any, ax: Any = None, *, position: str | Sequence[str] | N
 
 
 def receptance(r: Any, ax: Any = None, *, phase: bool = False) -> Any:
-    """Magnitude of a receptance result (``dropkit.sim.receptance.Receptance``), m/N, log-log,
-    its peaks marked; with ``phase``, the phase lag in deg on a second Axes below."""
+    """Magnitude of a receptance (:class:`dropkit.sim.receptance.Receptance`), log-log.
+
+    Parameters
+    ----------
+    r : Receptance
+        Receptance magnitude in m/N over frequency in Hz; its peaks (Hz) are marked.
+    ax : matplotlib Axes or sequence of Axes, optional
+        One Axes (two with ``phase``); None: a new pyplot figure.
+    phase : bool
+        Also draw the phase lag, deg, on a second Axes below.
+
+    Returns
+    -------
+    matplotlib Axes or list of Axes
+        The magnitude Axes, or [magnitude, phase] with ``phase``.
+
+    Raises
+    ------
+    ValueError
+        ``ax`` is not one Axes (two with ``phase``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from matplotlib.figure import Figure
+    >>> from dropkit.plot import receptance as draw
+    >>> from dropkit.sim import load_params, receptance
+    >>> r = receptance(load_params(), freq_hz=np.geomspace(20.0, 1000.0, 40))
+    >>> mag, ph = draw(r, Figure().subplots(2, 1), phase=True)
+    >>> mag.get_ylabel(), ph.get_ylabel()
+    ('|H| (m/N)', 'Phase lag (deg)')
+    """
     axs = _axes(ax, 2 if phase else 1)
     axis = axs[0]
     axis.loglog(r.freq_hz, r.magnitude_m_per_n, color=fg.REF_COLOUR)

@@ -61,6 +61,15 @@ class ReportContext:
         SVG files by name, filled by the sections that draw them.
     timings_s : dict of str to float
         Step timings, s; a section may add its own.
+
+    Examples
+    --------
+    The pipeline builds the context once; a section's ``build(ctx)`` reads its fields:
+
+    >>> import dataclasses
+    >>> from dropkit.report import ReportContext
+    >>> [f.name for f in dataclasses.fields(ReportContext)][:4]
+    ['request', 'store', 'campaign', 'reference']
     """
 
     request: ReportRequest

@@ -34,7 +34,52 @@ TRACK_POSITIONS: tuple[str, ...] = ("rail", "sleeper", "ballast")
 
 @dataclass(frozen=True)
 class ReportRequest:
-    """What to report on (the CLI options; see ``dropkit report --help``)."""
+    """What to report on: the options of ``dropkit report`` (see its ``--help``).
+
+    Attributes
+    ----------
+    store : Path
+        The store folder.
+    out : Path
+        The PDF to write.
+    reference, treated : str, optional
+        Measured sections (default: the manifest's ``reference_section`` / ``treated_section``).
+    predicted_reference, predicted_treated : str, optional
+        Stored predicted sections (both or neither; neither: the prediction is simulated).
+    criteria : Path, optional
+        Acceptance criteria TOML (default: the manifest's criteria tables).
+    template : Path, optional
+        Template folder with ``report.typ`` (default: the bundled template).
+    fmax_hz : float
+        Upper end of the insertion-loss comparison, Hz.
+    date : str, optional
+        Issue date YYYY-MM-DD (default: ``SOURCE_DATE_EPOCH``, else today); fixes the PDF bytes.
+    status : {"draft", "final"}
+        Report status.
+    prepared, checked, approved, number, revision, title : str, optional
+        Sign-off names and the report's number, revision and title.
+    command : str
+        The command line recorded in the provenance.
+    exclude : tuple of str
+        Recording ids (or unique prefixes) left out of the analysis.
+    pre_s, length_s : float, optional
+        Event window before the impact and its length, s (None: the DSP defaults).
+    export_data : Path, optional
+        Also write ``data.json`` and ``figures/`` here (for template authors).
+    study : str, optional
+        Monte Carlo study id: its predicted 5–95 % band in the IL figure.
+    params : Path, optional
+        Calibrated parameter file (``dropkit calibrate --out``) to simulate the prediction with.
+
+    Examples
+    --------
+    >>> from pathlib import Path
+    >>> from dropkit.report import ReportRequest
+    >>> req = ReportRequest(store=Path("dropkit-store"), out=Path("reports/report.pdf"),
+    ...                     reference="nomat", treated="mat", fmax_hz=400.0)
+    >>> req.fmax_hz, req.status, req.criteria is None
+    (400.0, 'draft', True)
+    """
 
     store: Path
     out: Path
@@ -64,7 +109,32 @@ class ReportRequest:
 
 @dataclass(frozen=True)
 class ReportOutcome:
-    """What :func:`build_report` produced; ``timings_s`` per step, s."""
+    """What :func:`build_report` produced (``dropkit report --json``).
+
+    Attributes
+    ----------
+    path : Path
+        The PDF written.
+    n_bytes : int
+        Its size, bytes.
+    overall : str or None
+        The overall verdict (PASS / FAIL / INCONCLUSIVE), None without criteria.
+    simulated : bool
+        True when the prediction was simulated for this report.
+    timings_s : mapping of str to float
+        Wall time per step, s.
+    warnings : tuple of str
+        Typst warnings (one line each).
+
+    Examples
+    --------
+    >>> from pathlib import Path
+    >>> from dropkit.report import ReportOutcome
+    >>> out = ReportOutcome(path=Path("report.pdf"), n_bytes=51200, overall="PASS",
+    ...                     simulated=True, timings_s={"render": 0.8})
+    >>> out.to_dict()["overall"], out.to_dict()["path"]
+    ('PASS', 'report.pdf')
+    """
 
     path: Path
     n_bytes: int
@@ -168,9 +238,38 @@ def _report_meta(ctx: ReportContext) -> rd.ReportMeta:
 
 @dataclass(frozen=True)
 class AssembledReport:
-    """Everything the renderer needs: template data, figures (SVG by name), the creation time,
-    the template folder and the Typst file of each section; plus the overall verdict and the
-    step timings, s."""
+    """Everything the renderer needs, as :func:`assemble_report` returns it.
+
+    Attributes
+    ----------
+    data : mapping
+        The template data (``dropkit/report/schema.json``).
+    figures : mapping of str to bytes
+        SVG files by name.
+    timestamp : datetime
+        The creation time written into the PDF (UTC).
+    template : Path
+        The template folder.
+    overall : str or None
+        The overall verdict (PASS / FAIL / INCONCLUSIVE), None without criteria.
+    simulated : bool
+        True when the prediction was simulated for this report.
+    timings_s : mapping of str to float
+        Wall time per step, s.
+    section_files : mapping of str to Path
+        The Typst file of each report section by name.
+
+    Examples
+    --------
+    >>> from datetime import UTC, datetime
+    >>> from pathlib import Path
+    >>> from dropkit.report import AssembledReport
+    >>> a = AssembledReport(data={"schema_version": 1}, figures={}, simulated=False,
+    ...                     timestamp=datetime(2026, 1, 5, tzinfo=UTC), template=Path("t"),
+    ...                     overall=None, timings_s={"analysis": 0.4})
+    >>> a.timestamp.date().isoformat(), a.section_files
+    ('2026-01-05', {})
+    """
 
     data: Mapping[str, Any]
     figures: Mapping[str, bytes]
@@ -236,7 +335,37 @@ def _analyse(req: ReportRequest, store: Any, ref_name: str, trt_name: str, step:
 
 def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> AssembledReport:
     """Check the inputs, run the DSP (and the simulator), then build the data of each section
-    the template lists (``report.toml``), in its order."""
+    the template lists (``report.toml``), in its order.
+
+    Parameters
+    ----------
+    req : ReportRequest
+        What to report on.
+    on_step : callable, optional
+        Called with a one-line progress message before each step.
+
+    Returns
+    -------
+    AssembledReport
+        The template data, figures and timings (s), ready for :func:`render_pdf`.
+
+    Raises
+    ------
+    DropkitError
+        A :class:`~dropkit.errors.ReportError` (missing store, section, position or template,
+        inconsistent options) or the DSP's and simulator's errors, one line each.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from dropkit.report import ReportRequest, assemble_report
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     assemble_report(ReportRequest(store=Path(d) / "no-store", out=Path(d) / "report.pdf"))
+    Traceback (most recent call last):
+    ...
+    dropkit.errors.ReportError: store .../no-store not found (give --store DIR or set DROPKIT_STORE)
+    """
     import time
 
     from dropkit.report import render
@@ -291,7 +420,37 @@ def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> A
 
 
 def build_report(req: ReportRequest, *, on_step: Progress | None = None) -> ReportOutcome:
-    """Produce the PDF at ``req.out``; every failure is a one-line :class:`DropkitError`."""
+    """Produce the PDF at ``req.out``: :func:`assemble_report`, then :func:`render_pdf`.
+
+    Parameters
+    ----------
+    req : ReportRequest
+        What to report on (``req.export_data``: also write the template data there).
+    on_step : callable, optional
+        Called with a one-line progress message before each step.
+
+    Returns
+    -------
+    ReportOutcome
+        The PDF's path and size, the overall verdict and the step timings, s.
+
+    Raises
+    ------
+    DropkitError
+        Every failure, one line: those of :func:`assemble_report`, and a
+        :class:`~dropkit.errors.ReportError` when the PDF or the data cannot be written.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from dropkit.report import ReportRequest, build_report
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     build_report(ReportRequest(store=Path(d) / "no-store", out=Path(d) / "report.pdf"))
+    Traceback (most recent call last):
+    ...
+    dropkit.errors.ReportError: store .../no-store not found (give --store DIR or set DROPKIT_STORE)
+    """
     import time
 
     from dropkit.report import render

@@ -356,6 +356,33 @@ def render_pdf(
         Wall time, CPU time and memory of the compile.
     section_files : mapping of str to Path, optional
         The Typst file of each report section by name, for those the template folder lacks.
+
+    Returns
+    -------
+    RenderResult
+        The PDF's path, size (bytes), compile time (s) and Typst warnings.
+
+    Raises
+    ------
+    ReportError
+        The template is missing or does not compile, the compile exceeds ``limits``, or the
+        PDF cannot be written (see :func:`compile_pdf`).
+
+    Examples
+    --------
+    A one-line template (``report.typ`` reads the data as JSON) in a temporary folder:
+
+    >>> import tempfile
+    >>> from datetime import UTC, datetime
+    >>> from pathlib import Path
+    >>> from dropkit.report import render_pdf
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     _ = (Path(d) / "report.typ").write_text("= Drop test report", encoding="utf-8")
+    ...     res = render_pdf({"schema_version": 1}, figures={}, out=Path(d) / "r.pdf",
+    ...                      timestamp=datetime(2026, 1, 5, tzinfo=UTC), template_dir=Path(d))
+    ...     head = res.path.read_bytes()[:5]
+    >>> head, res.n_bytes > 1000, res.warnings
+    (b'%PDF-', True, ())
     """
     import time
 

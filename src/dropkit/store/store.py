@@ -108,6 +108,28 @@ class Store:
     ----------
     path : path-like
         The store folder, e.g. ``dropkit-store``.
+    read_only : bool
+        Open an existing store without writing, creating or locking anything (ingesting is
+        then an error).
+
+    Raises
+    ------
+    StoreError
+        The folder cannot be created, or (``read_only``) holds no store.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from dropkit import Store
+    >>> from dropkit.dsp import synthetic_drop
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     store = Store(d)
+    ...     res = store.add(synthetic_drop(), section="nomat", drop=1,
+    ...                     source_name="synthetic", source_bytes=b"seed 0")
+    ...     rec = store.load(res.id)
+    ...     store.close()
+    >>> res.status, rec.meta["section"], rec.fs_hz
+    ('ingested', 'nomat', 10000.0)
     """
 
     def __init__(self, path: str | Path, *, read_only: bool = False) -> None:
