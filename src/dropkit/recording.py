@@ -100,6 +100,7 @@ class Channel:
         return QUANTITY_UNITS[self.quantity]
 
     def to_dict(self) -> dict[str, Any]:
+        """The channel as JSON-serialisable values (with its SI ``unit``)."""
         return {
             "name": self.name,
             "position": self.position,
@@ -114,6 +115,7 @@ class Channel:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> Channel:
+        """The channel :meth:`to_dict` wrote (missing keys take the defaults)."""
         return cls(
             name=d["name"],
             position=d.get("position", "other"),
@@ -193,10 +195,12 @@ class Recording:
     # -- shape -------------------------------------------------------------------------------
     @property
     def n_samples(self) -> int:
+        """Samples per channel."""
         return int(self.data.shape[1])
 
     @property
     def duration_s(self) -> float:
+        """``n_samples / fs_hz``, s."""
         return self.n_samples / self.fs_hz
 
     @property
@@ -206,6 +210,7 @@ class Recording:
 
     @property
     def names(self) -> tuple[str, ...]:
+        """Channel names, in channel order."""
         return tuple(c.name for c in self.channels)
 
     @property
@@ -230,6 +235,7 @@ class Recording:
         )
 
     def channel(self, key: str, *, quantity: str | None = "acceleration") -> Channel:
+        """The :class:`Channel` found as by :meth:`index`."""
         return self.channels[self.index(key, quantity=quantity)]
 
     def signal(self, key: str, *, quantity: str | None = "acceleration") -> np.ndarray:

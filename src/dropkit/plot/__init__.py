@@ -110,7 +110,8 @@ def band_levels(lv: Any, ax: Any = None) -> Any:
     Parameters
     ----------
     lv : BandLevels
-        Band levels, dB re the reference of its quantity (acceleration: 1 µm/s²), on bands in Hz.
+        Band levels, dB re the reference of its quantity (acceleration: 1 µm/s², ISO 1683),
+        on bands in Hz.
     ax : matplotlib Axes, optional
         Where to draw; None: a new pyplot figure.
 
@@ -144,8 +145,9 @@ def section_levels(section: Any, ax: Any = None, *,
                    position: str | Sequence[str] | None = None) -> Any:
     """Mean one-third-octave levels of a :class:`~dropkit.dsp.results.SectionAnalysis`.
 
-    One Axes per position: the mean level (dB re 1 µm/s² for acceleration) per band (Hz), the
-    drops' interval shaded and unreliable bands greyed.
+    One Axes per position: the mean level (dB re 1 µm/s² for acceleration, ISO 1683) per
+    one-third-octave band (IEC 61260-1, Hz), the drops' interval shaded and unreliable bands
+    greyed.
 
     Parameters
     ----------
@@ -200,8 +202,8 @@ def insertion_loss(il: Any, ax: Any = None, *, position: str | Sequence[str] | N
                    predicted: Any = None) -> Any:
     """Insertion loss of a :class:`~dropkit.dsp.il.InsertionLoss` with its interval.
 
-    One Axes per position: the insertion loss in dB per band (centre frequency in Hz), its
-    interval, unreliable bands greyed.
+    One Axes per position: the insertion loss IL = L_reference − L_treated, dB, per band
+    (centre frequency in Hz), its interval, unreliable bands greyed.
 
     Parameters
     ----------
