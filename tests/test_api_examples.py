@@ -116,10 +116,13 @@ def doctests(package: str, name: str, obj: Any) -> list[doctest.DocTest]:
     return [t for t in found if t.examples]
 
 
-@pytest.mark.parametrize(("package", "name", "obj"), CASES, ids=IDS)
+REQUIRED = [(p, n, o) for p, n, o in CASES
+            if p in REQUIRED_PACKAGES and f"{p}.{n}" not in NOT_YET_REQUIRED]
+REQUIRED_IDS = [f"{p}.{n}" for p, n, _ in REQUIRED]
+
+
+@pytest.mark.parametrize(("package", "name", "obj"), REQUIRED, ids=REQUIRED_IDS)
 def test_required_names_have_numpydoc_and_an_example(package: str, name: str, obj: Any) -> None:
-    if package not in REQUIRED_PACKAGES or f"{package}.{name}" in NOT_YET_REQUIRED:
-        return  # not required yet: see REQUIRED_PACKAGES
     assert not _missing(obj), f"{package}.{name}: docstring lacks {', '.join(_missing(obj))}"
     assert any(t.name == f"{package}.{name}" for t in doctests(package, name, obj)), (
         f"{package}.{name}: its Examples section has no doctest (>>>)")
@@ -139,6 +142,7 @@ def test_examples_run(package: str, name: str, obj: Any) -> None:
 def test_the_lists_name_what_exists() -> None:
     exported_names = {f"{p}.{n}" for p in PACKAGES for n in exported(p)}
     assert set(REQUIRED_PACKAGES) <= set(PACKAGES)
+    assert len(REQUIRED) >= 18  # the required names are found (not filtered away)
     assert sorted(NOT_YET_REQUIRED - exported_names) == []
     # the reference finds the lazy and the plain exports alike
     assert {"dropkit.report.ReportRequest", "dropkit.dsp.insertion_loss", "dropkit.Recording",
