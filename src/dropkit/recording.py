@@ -56,6 +56,22 @@ class Channel:
         Sensor overload: samples found at the range (or flat-topped at the file maximum).
     flags : tuple of str
         Further per-channel flags (``"nan"``, …).
+
+    Raises
+    ------
+    DropkitError
+        ``position`` or ``quantity`` outside its vocabulary.
+
+    Examples
+    --------
+    >>> from dropkit import Channel
+    >>> ch = Channel("rail_acc", position="rail", unit_in="g", sensor_range=9806.65)
+    >>> ch.unit, ch.sensor_range
+    ('m/s^2', 9806.65)
+    >>> Channel("x", position="roof")
+    Traceback (most recent call last):
+    ...
+    dropkit.errors.DropkitError: channel 'x': position 'roof' is not one of (...)
     """
 
     name: str
@@ -84,6 +100,7 @@ class Channel:
         return QUANTITY_UNITS[self.quantity]
 
     def to_dict(self) -> dict[str, Any]:
+        """The channel as JSON-serialisable values (with its SI ``unit``)."""
         return {
             "name": self.name,
             "position": self.position,
@@ -98,6 +115,7 @@ class Channel:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> Channel:
+        """The channel :meth:`to_dict` wrote (missing keys take the defaults)."""
         return cls(
             name=d["name"],
             position=d.get("position", "other"),
@@ -131,6 +149,22 @@ class Recording:
         Recording-level flags (``"salvaged"``, ``"gaps"``, ``"simulated"``, …).
     history : tuple of str
         Processing steps applied so far, oldest first.
+
+    Raises
+    ------
+    DropkitError
+        ``data`` not 2-D, its rows not one per channel, or ``fs_hz`` not a positive number.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from dropkit import Channel, Recording
+    >>> rec = Recording(np.zeros((2, 500)), fs_hz=1000.0,
+    ...                 channels=(Channel("a1", "rail"), Channel("a2", "sleeper")))
+    >>> rec.duration_s, rec.positions
+    (0.5, ('rail', 'sleeper'))
+    >>> rec.select(["sleeper"]).history
+    ('select(sleeper)',)
     """
 
     data: np.ndarray
@@ -161,10 +195,12 @@ class Recording:
     # -- shape -------------------------------------------------------------------------------
     @property
     def n_samples(self) -> int:
+        """Samples per channel."""
         return int(self.data.shape[1])
 
     @property
     def duration_s(self) -> float:
+        """``n_samples / fs_hz``, s."""
         return self.n_samples / self.fs_hz
 
     @property
@@ -174,6 +210,7 @@ class Recording:
 
     @property
     def names(self) -> tuple[str, ...]:
+        """Channel names, in channel order."""
         return tuple(c.name for c in self.channels)
 
     @property
@@ -198,6 +235,7 @@ class Recording:
         )
 
     def channel(self, key: str, *, quantity: str | None = "acceleration") -> Channel:
+        """The :class:`Channel` found as by :meth:`index`."""
         return self.channels[self.index(key, quantity=quantity)]
 
     def signal(self, key: str, *, quantity: str | None = "acceleration") -> np.ndarray:
