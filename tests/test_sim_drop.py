@@ -226,7 +226,7 @@ def test_krylov_basis_reproduces_the_direct_receptance(shipped) -> None:
     < 3 % of the largest |H| everywhere (the residual errors sit at sharp, narrow features)."""
     from threadpoolctl import threadpool_limits
 
-    with threadpool_limits(limits=1, user_api="blas"):  # small dense solves: see SIM_BLAS_THREADS
+    with threadpool_limits(limits=1, user_api="blas"):  # small dense solves: see dropkit.sim.blas
         _check_receptance(shipped, mat=False)
 
 

@@ -29,6 +29,7 @@ import numpy as np
 
 from dropkit.errors import ModelError
 from dropkit.recording import Channel, Recording
+from dropkit.sim.blas import one_blas_thread
 from dropkit.sim.contact import HertzContact, linearised_frequency_rad_s
 from dropkit.sim.daq import acquire, decimation_factor, design_antialias
 from dropkit.sim.energy import EnergyBalance, energy_balance
@@ -39,12 +40,10 @@ from dropkit.sim.impacts import (  # noqa: F401  (contact_episodes: public here 
     major_impacts,
 )
 from dropkit.sim.integrate import (
-    SIM_BLAS_THREADS,  # noqa: F401  (re-exported)
     ContactHistory,
     ModalStateSpace,
     WheelDrop,
     integrate_contact,
-    one_blas_thread,
     track_response,
 )
 from dropkit.sim.layers import resolve_layers, section_name

@@ -38,7 +38,6 @@ above round-off).
 
 from __future__ import annotations
 
-import contextlib
 import functools
 import math
 from collections.abc import Callable, Sequence
@@ -49,38 +48,8 @@ import scipy.linalg as sla
 from scipy.signal import fftconvolve
 
 from dropkit.errors import ModelError
+from dropkit.sim.blas import on_one_blas_thread
 from dropkit.sim.contact import HertzContact
-
-#: BLAS threads for the small dense products and eigen-solves here: one. On a shared machine
-#: (2 cores, other processes busy) multi-threaded OpenBLAS oversubscribes and the small complex
-#: matrix-vector products of the contact loop become many times slower; the matrices here (a
-#: few hundred) gain nothing from threads
-SIM_BLAS_THREADS = 1
-
-
-@functools.cache
-def _blas_controller() -> object:
-    """One ``threadpoolctl.ThreadpoolController`` per process (its library scan is the costly
-    part of ``threadpool_limits``; numpy's and scipy's BLAS are loaded by now)."""
-    from threadpoolctl import ThreadpoolController
-
-    return ThreadpoolController()
-
-
-def one_blas_thread() -> contextlib.AbstractContextManager:
-    """Context in which BLAS runs :data:`SIM_BLAS_THREADS` threads."""
-    return _blas_controller().limit(limits=SIM_BLAS_THREADS, user_api="blas")
-
-
-def _one_blas_thread(fn: Callable) -> Callable:
-    """Run ``fn`` inside :func:`one_blas_thread`."""
-    @functools.wraps(fn)
-    def wrapper(*args: object, **kwargs: object) -> object:
-        with one_blas_thread():
-            return fn(*args, **kwargs)
-
-    return wrapper
-
 
 #: |z| below which φ₁, φ₂ are evaluated by their Taylor series (relative error < 1e-16 with
 #: 12 terms; the closed forms lose digits to cancellation there)
@@ -224,7 +193,7 @@ class ModalStateSpace:
         return np.abs(self.eigvals) / (2 * np.pi)
 
     @classmethod
-    @_one_blas_thread
+    @on_one_blas_thread
     def from_reduced(
         cls, system: ReducedSystem, *, f_max_hz: float | None = None
     ) -> ModalStateSpace:
@@ -478,7 +447,7 @@ def _contact_kernel() -> Callable[..., int]:
     return numba.njit(cache=True, nogil=True)(_contact_steps_py)
 
 
-@_one_blas_thread
+@on_one_blas_thread
 def integrate_contact(
     track: ModalStateSpace,
     contact: HertzContact,
@@ -600,7 +569,7 @@ def integrate_contact(
     )
 
 
-@_one_blas_thread
+@on_one_blas_thread
 def track_response(
     track: ModalStateSpace,
     force_n: np.ndarray,

@@ -34,15 +34,10 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sl
 import scipy.sparse.linalg as spl
-from threadpoolctl import threadpool_limits
 
 from dropkit.errors import ModelError
+from dropkit.sim.blas import one_blas_thread
 from dropkit.sim.track import TrackModel
-
-#: BLAS threads for the dense eigen-solutions. For matrices of ~1e3 one thread is close to the
-#: best, and it avoids oversubscription when models run in parallel (pytest-xdist, a process
-#: pool over sites): measured 10× slower with 2 threads per process on a busy 2-core machine.
-BLAS_THREADS = 1
 
 
 @dataclass(frozen=True)
@@ -120,7 +115,7 @@ def modal_basis(model: TrackModel, *, f_max_hz: float | None = None,
     """
     if (f_max_hz is None) == (n_modes is None):
         raise ModelError("give exactly one of f_max_hz and n_modes")
-    with threadpool_limits(limits=BLAS_THREADS, user_api="blas"):
+    with one_blas_thread():
         return _modal_basis(model, f_max_hz, n_modes)
 
 
@@ -211,7 +206,7 @@ def complex_modes(basis: ModalBasis) -> ComplexModes:
         When the eigenproblem is (numerically) defective, e.g. an exactly critically damped
         mode, so that the partial-fraction expansion does not exist.
     """
-    with threadpool_limits(limits=BLAS_THREADS, user_api="blas"):
+    with one_blas_thread():
         return _complex_modes(basis)
 
 

@@ -48,7 +48,7 @@ import numpy as np
 from scipy import linalg, optimize, stats
 from scipy.special import expit
 
-from dropkit.sim.integrate import one_blas_thread
+from dropkit.sim.blas import one_blas_thread
 from dropkit.studies.fit import CalibrationError
 
 #: lower bound of σ_d in the optimiser, dB: 50× under the smallest drop-to-drop se (0.05 dB)
