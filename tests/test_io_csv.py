@@ -368,13 +368,13 @@ def test_delimiter_and_decimal_hints_override_detection(tmp_path):
 
 def test_stream_grows_when_the_row_estimate_is_short(tmp_path):
     """The preallocation is an estimate; a short one (16 rows for 30 000) must only cost a copy."""
-    from dropkit.io import text
+    from dropkit.io import text, text_block
 
     path = tmp_path / "x.csv"
     n = 30_000
     path.write_text("".join(f"{k},{2 * k}\n" for k in range(n)))
     enc = text.TextEncoding("utf-8")
-    block = text.stream_columns(path, offset=0, encoding=enc, delimiter=",", decimal=".",
+    block = text_block.stream_columns(path, offset=0, encoding=enc, delimiter=",", decimal=".",
                                 n_fields=2, keep=[1], time_col=0, time_scale=1.0, first_line=1,
                                 names=["t", "x"], est_rows=16)
     np.testing.assert_array_equal(block.data[0], 2.0 * np.arange(n))

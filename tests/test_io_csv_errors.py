@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from dropkit.errors import DropkitError, ReaderError
-from dropkit.io import csv, text
+from dropkit.io import csv, text, text_block
 
 
 def _rows(n: int, fs: float = 1000.0, start: int = 0) -> list[str]:
@@ -122,7 +122,7 @@ def test_long_line_inside_the_data(tmp_path):
 def test_row_of_two_blocks_is_named_though_its_fields_are_fine(tmp_path, monkeypatch):
     """pyarrow refuses a row as long as two of its blocks (it would span three); the error names
     that row, not the block's first line."""
-    monkeypatch.setattr(text, "BLOCK_SIZE", 1 << 12)
+    monkeypatch.setattr(text_block, "BLOCK_SIZE", 1 << 12)
     rows = _rows(2000)
     rows[1500] = "1.5," + "1" * ((2 << 12) - 6) + ",1"  # three numbers, 8192 characters
     err = _err(_write(tmp_path / "x.csv", rows))
@@ -197,4 +197,4 @@ def test_long_data_row_names_its_length(tmp_path):
     rows = _rows(2000)
     rows[1000] = "1," * (5 << 19)  # 5 MiB: beyond two pyarrow blocks
     err = _err(_write(tmp_path / "x.csv", rows))
-    assert f"line of {5 << 20} bytes, longer than the limit of {text.BLOCK_SIZE}" in str(err)
+    assert f"line of {5 << 20} bytes, longer than the limit of {text_block.BLOCK_SIZE}" in str(err)

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import dropkit
-from dropkit.io import text
+from dropkit.io import text_block
 
 
 def _write(path: Path, times: list[str], unit: str = "ms") -> Path:
@@ -62,11 +62,11 @@ def test_jittered_times_fit_the_whole_column(tmp_path: Path) -> None:
 
 
 def test_snap_needs_the_rational_within_the_error() -> None:
-    """:func:`text.snapped_rate_hz` directly: 0.1 ms ± 1e-15 s snaps; a step 1e-12 s off
+    """:func:`text_block.snapped_rate_hz` directly: 0.1 ms ± 1e-15 s snaps; a step 1e-12 s off
     0.1 ms with an error of 1e-15 s does not (p/d = 1000/1 in units of 1e-7 s is 1e-5 away)."""
     from fractions import Fraction
 
     res = Fraction(1, 10**7)
-    assert text.snapped_rate_hz(1e-4 * (1 + 2e-16), 1e-15, res) == 10000.0
-    assert text.snapped_rate_hz(1e-4 + 1e-12, 1e-15, res) == 1 / (1e-4 + 1e-12)
-    assert text.snapped_rate_hz(1e-4 + 1e-12, 1e-15, None) == 1 / (1e-4 + 1e-12)
+    assert text_block.snapped_rate_hz(1e-4 * (1 + 2e-16), 1e-15, res) == 10000.0
+    assert text_block.snapped_rate_hz(1e-4 + 1e-12, 1e-15, res) == 1 / (1e-4 + 1e-12)
+    assert text_block.snapped_rate_hz(1e-4 + 1e-12, 1e-15, None) == 1 / (1e-4 + 1e-12)

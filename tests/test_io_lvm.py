@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from dropkit.errors import ReaderError
-from dropkit.io import lvm, text
+from dropkit.io import lvm, text, text_block
 from dropkit.units import STANDARD_GRAVITY_M_S2 as G
 
 
@@ -313,10 +313,11 @@ def test_refused_segment_is_parsed_and_scanned_in_bounded_reads(tmp_path, monkey
             "20.000000\t0\t0\n")
     p = tmp_path / "big.lvm"
     p.write_text(_lvm(rows, extra_seg=seg2))
-    monkeypatch.setattr(text, "BLOCK_SIZE", 1 << 16)  # pyarrow blocks of 64 KiB
+    monkeypatch.setattr(text_block, "BLOCK_SIZE", 1 << 16)  # pyarrow blocks of 64 KiB
     sizes: list[int] = []
-    monkeypatch.setattr(text, "open", functools.partial(_WatchedFile, sizes.append),
-                        raising=False)
+    for module in (text, text_block):
+        monkeypatch.setattr(module, "open", functools.partial(_WatchedFile, sizes.append),
+                            raising=False)
     with pytest.raises(ReaderError, match="non-numeric value 'Q'") as err:
         lvm.read(p)
     assert err.value.line == 19 + 19_001  # 19 header lines, row 19000

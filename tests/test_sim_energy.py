@@ -19,8 +19,9 @@ from dropkit.sim.contact import (
 )
 from dropkit.sim.drop import CONTACT_STEP_OMEGA, hertz_for, simulate_drop
 from dropkit.sim.energy import ENERGY_TOLERANCE, energy_balance
-from dropkit.sim.integrate import ModalStateSpace, WheelDrop, integrate_contact, track_response
+from dropkit.sim.integrate import ModalStateSpace, WheelDrop, integrate_contact
 from dropkit.sim.params import HOU_READING, load_params, shipped_path
+from dropkit.sim.response import track_response
 
 K_H = 9.8914e10  # N/m^1.5, Hou et al. eq. 15–16 with E = 2.059e11, ν = 0.3, R = 0.43 m
 G = 9.80665

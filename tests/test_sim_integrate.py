@@ -16,8 +16,8 @@ from dropkit.sim.integrate import (
     WheelDrop,
     integrate_contact,
     phi_functions,
-    track_response,
 )
+from dropkit.sim.response import track_response
 
 K_H = 9.8914e10  # N/m^1.5, Hou et al. eq. 15–16 with E = 2.059e11, ν = 0.3, R = 0.43 m
 G = 9.80665

@@ -21,7 +21,7 @@ rows. Everything is detected from the first 64 KiB and can be forced by a hint:
   (``2026-03-01 10:00:00.0001``, with a zone → ``t0``) or times of day is a time column too.
   ``fs_hz`` = 1 / the least-squares step over the whole column, snapped to the simplest
   rational multiple of the column's printed resolution within the fit's error (0.1 ms →
-  exactly 10 kHz, :attr:`dropkit.io.text.TimeCheck.fs_hz`); each step must be positive and
+  exactly 10 kHz, :attr:`dropkit.io.text_block.TimeCheck.fs_hz`); each step must be positive and
   within 10 % of the median step, else a :class:`ReaderError` names the line;
 - without a time column the sample rate comes from the header (``sample_rate``, ``Sample rate``,
   ``fs``, ``采样频率``, ``Delta_X``/``dt`` as an interval, …) or the ``fs_hz`` hint; when two
@@ -46,9 +46,9 @@ an undecodable or unknown encoding.
 
 Performance: the numeric block is parsed by ``pyarrow.csv.open_csv`` (decimal comma included)
 from its byte offset, one record batch at a time, straight into a preallocated float64 array
-(:func:`dropkit.io.text.stream_columns`); GB18030/cp1252 files are not transcoded (numeric rows
-are ASCII), UTF-16/32 files are transcoded by pyarrow in blocks. Peak memory is the decoded data
-plus pyarrow's block buffers (``benchmarks/ingest.py`` measures it).
+(:func:`dropkit.io.text_block.stream_columns`); GB18030/cp1252 files are not transcoded
+(numeric rows are ASCII), UTF-16/32 files are transcoded by pyarrow in blocks. Peak memory is
+the decoded data plus pyarrow's block buffers (``benchmarks/ingest.py`` measures it).
 """
 
 from __future__ import annotations
@@ -61,7 +61,7 @@ from pathlib import Path
 from typing import Any
 
 from dropkit.errors import ReaderError
-from dropkit.io import text
+from dropkit.io import text, text_block
 from dropkit.io._spec import ReaderOption, ReaderSpec, non_empty_text
 from dropkit.io.channels import agree_fs, build_recording, resolve_units, select_columns
 from dropkit.io.naming import infer_position, split_unit, uniquify
@@ -284,7 +284,7 @@ def _is_uniform_ramp(values: Sequence[float]) -> bool:
         return False
     steps = [b - a for a, b in zip(values, values[1:], strict=False)]
     med = sorted(steps)[len(steps) // 2]
-    return med > 0 and all(abs(s - med) <= text.STEP_TOLERANCE * med for s in steps)
+    return med > 0 and all(abs(s - med) <= text_block.STEP_TOLERANCE * med for s in steps)
 
 
 def _to_float(tok: str, decimal: str) -> float:
@@ -362,11 +362,11 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
         path, chan_names, [cols.units[j] or header_unit for j in keep], units,
         line=lay.units_line + 1 if lay.units_line is not None else None)
 
-    block = text.stream_columns(
+    block = text_block.stream_columns(
         path, offset=head.offsets[lay.data_line], encoding=head.encoding, delimiter=d,
         decimal=dec, n_fields=lay.n_fields, keep=keep, time_col=tc.column,
         time_scale=tc.scale, time_kind=tc.kind, first_line=lay.data_line + 1, names=names,
-        est_rows=text.estimate_rows(head, lay.data_line))
+        est_rows=text_block.estimate_rows(head, lay.data_line))
     if block.data.shape[1] == 0:
         raise ReaderError(path, "no data rows (header only)", line=lay.data_line)
 

@@ -46,7 +46,7 @@ from typing import Any, BinaryIO
 import numpy as np
 
 from dropkit.errors import ReaderError
-from dropkit.io import text
+from dropkit.io import text, text_block
 from dropkit.io._spec import ReaderSpec
 from dropkit.io.channels import agree_fs, build_recording, resolve_units, select_columns
 from dropkit.recording import Recording
@@ -214,7 +214,7 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
     resolved, units_source = resolve_units(
         path, chan_names, labels, units, line=first.header_line, what="Y_Unit_Label of channel")
 
-    blocks = [text.stream_columns(
+    blocks = [text_block.stream_columns(
         path, offset=s.data_offset, encoding=enc, delimiter=sep, decimal=decimal,
         n_fields=s.n_fields, keep=chan_idx, time_col=x_idx[0] if has_x else None, time_scale=1.0,
         first_line=s.data_line, names=names, length=s.data_end - s.data_offset,

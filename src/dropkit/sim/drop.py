@@ -44,7 +44,6 @@ from dropkit.sim.integrate import (
     ModalStateSpace,
     WheelDrop,
     integrate_contact,
-    track_response,
 )
 from dropkit.sim.layers import resolve_layers, section_name
 from dropkit.sim.params import TrackParams, load_params
@@ -61,6 +60,7 @@ from dropkit.sim.reduction import (  # noqa: F401  (re-exported: public here too
     reduce_track,
     reduction_key,
 )
+from dropkit.sim.response import track_response
 from dropkit.sim.track import TrackModel
 
 #: internal steps per output sample (dt = 1/(5 fs_out) = 2e-5 s at 10 kHz: converged to
