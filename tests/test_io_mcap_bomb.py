@@ -1,5 +1,5 @@
 """Decompression bombs in MCAP chunks: a chunk inflates to at most the size its header states and
-at most the per-chunk limit (:func:`dropkit.io.mcap_scan.chunk_limit`); more is a damaged chunk,
+at most the per-chunk limit (:func:`dropkit.io.mcap_inflate.chunk_limit`); more is a damaged chunk,
 flagged at once, with bounded memory. The bombs (2 GiB of zeros in a zstd or lz4 frame of
 a few kB to 9 MB) are generated here, inserted before the second chunk of a good file, and read in
 a subprocess whose peak resident memory is measured (and whose address space is capped, so
@@ -20,7 +20,7 @@ import pytest
 
 from dropkit.errors import ReaderError
 from dropkit.io import mcap as reader
-from dropkit.io import mcap_scan
+from dropkit.io import mcap_inflate
 from dropkit.io.mcap_export import write_batched_mcap
 from dropkit.recording import Channel, Recording
 
@@ -196,9 +196,9 @@ def test_chunk_limit_default_and_setting(good, monkeypatch):
     """The default limit is the larger of 256 MiB and 64 × the compressed size; the keyword
     and the environment variable set it: chunks inflating to more are damaged (here all of
     them: nothing is left, the file is refused) and the reason names the limit."""
-    assert mcap_scan.chunk_limit(1000) == 256 << 20
-    assert mcap_scan.chunk_limit(10 << 20) == 640 << 20
-    assert mcap_scan.chunk_limit(10 << 20, 4096) == 4096
+    assert mcap_inflate.chunk_limit(1000) == 256 << 20
+    assert mcap_inflate.chunk_limit(10 << 20) == 640 << 20
+    assert mcap_inflate.chunk_limit(10 << 20, 4096) == 4096
     path, rec = good
     data = path.read_bytes()
     usizes = [struct.unpack_from("<Q", data, pos + 9 + 16)[0]

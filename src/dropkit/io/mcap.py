@@ -51,7 +51,8 @@ from dropkit.io import mcap_faults as faults
 from dropkit.io import mcap_fields as mf
 from dropkit.io import mcap_timeline as tl
 from dropkit.io.mcap_faults import McapSalvageWarning
-from dropkit.io.mcap_scan import NotMcapError, ScanResult, has_magic, max_chunk_bytes_from_env, scan
+from dropkit.io.mcap_inflate import max_chunk_bytes_from_env
+from dropkit.io.mcap_scan import NotMcapError, ScanResult, has_magic, scan
 from dropkit.io.naming import infer_position, uniquify
 from dropkit.recording import POSITIONS, Channel, Recording
 from dropkit.units import SI_QUANTITY, to_si
@@ -182,7 +183,7 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
         data inflates to more — or to more than its header states — is skipped as damaged,
         inflation stopping there. Default: the environment variable
         ``DROPKIT_MCAP_MAX_CHUNK_BYTES`` when set, else the larger of 256 MiB and 64 × the
-        chunk's compressed size (:func:`dropkit.io.mcap_scan.chunk_limit`).
+        chunk's compressed size (:func:`dropkit.io.mcap_inflate.chunk_limit`).
 
     Returns
     -------

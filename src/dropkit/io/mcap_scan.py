@@ -17,27 +17,25 @@ so a cut chunk is dropped entirely — its first messages could be decompressed,
 verified. Messages written outside chunks (an unchunked file) are kept up to the last
 complete one.
 
-Damage: a chunk whose records do not match its CRC, whose compression is unknown or whose
-data does not inflate or parse is skipped and listed in ``ScanResult.damaged``; its record
-length still frames it, so the scan goes on after it. So is a chunk whose data inflates to
-more than its header states or than the chunk limit (:func:`chunk_limit`): inflation stops
-there, so a decompression bomb costs no more memory than a genuine chunk may. A damaged
-record header (an invalid opcode, a length running past the file) ends the scan like a cut —
-unless the summary section (checked against its CRC where it has one) has a chunk index: then
-the scan resynchronises at the next indexed chunk and lists the skipped span, and an invalid
-header at an indexed chunk (or, when the summary passed its CRC, one that disagrees with its
-entry) is read with the index's length (its records still pass their CRC). Records with
-reserved opcodes (0x00, 0x10–0x7F: zero-filled tails, damaged headers) count as damaged
-headers; application records (0x80–0xFF) are skipped as the MCAP spec says and counted in
+Damage: a chunk whose records do not match its CRC, whose compression is unknown or whose data
+does not inflate or parse is skipped and listed in ``ScanResult.damaged``; its record length
+still frames it, so the scan goes on after it. So is a chunk whose data inflates to more than
+its header states or than the chunk limit (:func:`dropkit.io.mcap_inflate.chunk_limit`):
+inflation stops there, so a decompression bomb costs no more memory than a genuine chunk may. A
+damaged record header (an invalid opcode, a length running past the file) ends the scan like a
+cut — unless the summary section (checked against its CRC where it has one) has a chunk index:
+then the scan resynchronises at the next indexed chunk and lists the skipped span, and an
+invalid header at an indexed chunk (or, when the summary passed its CRC, one that disagrees with
+its entry) is read with the index's length (its records still pass their CRC). Records with
+reserved opcodes (0x00, 0x10–0x7F: zero-filled tails, damaged headers) count as damaged headers;
+application records (0x80–0xFF) are skipped as the MCAP spec says and counted in
 ``unknown_records``.
 """
 
 from __future__ import annotations
 
 import io
-import os
 import struct
-import threading
 import zlib
 from collections import Counter, deque
 from collections.abc import Callable, Generator, Iterator
@@ -51,6 +49,8 @@ from mcap.exceptions import McapError
 from mcap.opcode import Opcode
 from mcap.records import Channel, ChunkIndex, Header, Metadata, Schema
 
+from dropkit.io.mcap_inflate import inflate_chunk, max_chunk_bytes_from_env
+
 #: the 8 bytes every MCAP file starts (and ends) with (MCAP spec, "Magic")
 MAGIC = b"\x89MCAP0\r\n"
 
@@ -58,7 +58,7 @@ _RECORD_HEAD = struct.Struct("<BQ")  # opcode u8, record length u64
 _MESSAGE_HEAD = struct.Struct("<HIQQ")  # channel_id u16, sequence u32, log_time, publish_time u64
 _MESSAGE_HEAD_SIZE = _MESSAGE_HEAD.size  # 22 bytes
 _KNOWN_OPCODES = frozenset(int(op) for op in Opcode)
-_CHUNK_HEAD = struct.Struct("<QQQII")  # start, end, uncompressed size, crc, compression length
+
 _FOOTER = struct.Struct("<BQQQI")  # opcode, length (20), summary start, offsets start, crc
 #: what a damaged record raises while it is parsed (ends the scan like a truncation)
 _RECORD_ERRORS = (McapError, struct.error, UnicodeDecodeError, ValueError, EOFError,
@@ -71,18 +71,6 @@ LARGE_CHUNK_BYTES = 64 << 10
 #: chunks inflating on worker threads while the caller works through the one before them;
 #: with two, the workers took the caller's core on a 2-core machine (ingest 4 % slower)
 INFLATE_AHEAD = 1
-#: default chunk limit (:func:`chunk_limit`): a chunk's records may always inflate to this many
-#: bytes — dropkit choice: memory per chunk stays bounded against a decompression bomb (zstd
-#: inflates zeros 32 000-fold, lz4 250-fold), while chunks as loggers write them (the mcap
-#: writers' default is 1 MiB) stay far below it
-MAX_CHUNK_FLOOR_BYTES = 256 << 20
-#: ... or to this many times the chunk's compressed size when that is more (dropkit choice:
-#: well above the 2–20-fold of sensor data and text, far below a bomb's)
-MAX_CHUNK_RATIO = 64
-#: environment variable that sets the chunk limit in bytes (the ``max_chunk_bytes`` keyword wins)
-MAX_CHUNK_ENV = "DROPKIT_MCAP_MAX_CHUNK_BYTES"
-#: output of one lz4 inflation step, bytes: an inflating chunk holds its records plus one step
-INFLATE_STEP_BYTES = 16 << 20
 
 
 class RawMessage(NamedTuple):
@@ -193,19 +181,6 @@ def _summary_chunks(fh: BinaryIO, size: int, result: ScanResult) -> _ChunkIndexe
     return out
 
 
-_local = threading.local()
-
-
-def _zstd() -> Any:
-    """This thread's zstd decompressor (one per thread: creating one allocates its context)."""
-    dctx = getattr(_local, "zstd", None)
-    if dctx is None:
-        import zstandard
-
-        dctx = _local.zstd = zstandard.ZstdDecompressor()
-    return dctx
-
-
 def scan(fh: BinaryIO, result: ScanResult, *, validate_crcs: bool = True,
          wanted: Callable[[int], bool] | None = None,
          max_chunk_bytes: int | None = None) -> Iterator[RawMessage]:
@@ -228,16 +203,19 @@ def scan(fh: BinaryIO, result: ScanResult, *, validate_crcs: bool = True,
     wanted : callable, optional
         ``wanted(channel_id)``; messages of other channels are skipped before copying.
     max_chunk_bytes : int, optional
-        Most bytes one chunk's records may inflate to (default :data:`MAX_CHUNK_ENV` when
-        set, else :func:`chunk_limit`'s rule); inflation stops there, or at the size the
-        chunk header states when that is less, and the chunk is listed in ``result.damaged``.
+        Most bytes one chunk's records may inflate to (default
+        :data:`~dropkit.io.mcap_inflate.MAX_CHUNK_ENV` when set, else
+        :func:`~dropkit.io.mcap_inflate.chunk_limit`'s rule); inflation stops there, or at the
+        size the chunk header states when that is less, and the chunk is listed in
+        ``result.damaged``.
 
     Raises
     ------
     NotMcapError
         The file does not start with the MCAP magic.
     ValueError
-        :data:`MAX_CHUNK_ENV` is set to something other than a positive integer.
+        :data:`~dropkit.io.mcap_inflate.MAX_CHUNK_ENV` is set to something other than a
+        positive integer.
     """
     if max_chunk_bytes is None:
         max_chunk_bytes = max_chunk_bytes_from_env()
@@ -390,11 +368,11 @@ def _records(fh: BinaryIO, result: ScanResult, size: int, pool: ThreadPoolExecut
                 return
             chunk = memoryview(bufs[k])[:length]
             if length >= LARGE_CHUNK_BYTES:
-                inflated: Future = pool.submit(_inflate, chunk, *inflate_args)
+                inflated: Future = pool.submit(inflate_chunk, chunk, *inflate_args)
             else:  # a thread hand-off and a mapping cost more than a small chunk's inflation
                 inflated = Future()
                 try:
-                    inflated.set_result(_inflate(chunk, *inflate_args))
+                    inflated.set_result(inflate_chunk(chunk, *inflate_args))
                 except Exception as exc:  # noqa: BLE001 - raised again by .result(), as a worker's
                     inflated.set_exception(exc)
             known = index.get(offset)
@@ -413,135 +391,6 @@ def _records(fh: BinaryIO, result: ScanResult, size: int, pool: ThreadPoolExecut
             continue
         yield opcode, offset, end, body
         offset = end
-
-
-def chunk_limit(compressed_bytes: int, max_chunk_bytes: int | None = None) -> int:
-    """Most bytes a chunk's records may inflate to: ``max_chunk_bytes`` when given, else the
-    larger of :data:`MAX_CHUNK_FLOOR_BYTES` and :data:`MAX_CHUNK_RATIO` × the chunk's
-    compressed size (``compressed_bytes``)."""
-    if max_chunk_bytes is not None:
-        return max_chunk_bytes
-    return max(MAX_CHUNK_FLOOR_BYTES, MAX_CHUNK_RATIO * compressed_bytes)
-
-
-def max_chunk_bytes_from_env() -> int | None:
-    """The chunk limit :data:`MAX_CHUNK_ENV` sets (bytes), None when it is not set.
-
-    Raises
-    ------
-    ValueError
-        Not a positive integer.
-    """
-    text = os.environ.get(MAX_CHUNK_ENV, "").strip()
-    if not text:
-        return None
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value <= 0:
-        raise ValueError(f"{MAX_CHUNK_ENV}={text!r} is not a positive whole number of bytes")
-    return value
-
-
-def _too_large(subject: str, usize: int, limit: int) -> McapError:
-    """The damage reason of a chunk whose data inflates to (``subject``) more than it may."""
-    if usize <= limit:
-        return McapError(f"{subject} more than the {usize} B its chunk header states (a "
-                         "decompression bomb or a damaged chunk)")
-    return McapError(f"{subject} more than the limit of {limit} B per chunk (its header "
-                     f"states {usize} B; max_chunk_bytes or {MAX_CHUNK_ENV} raises the limit)")
-
-
-def _decompress(compression: str, data: memoryview, usize: int, limit: int) -> bytes:
-    """A chunk's records (a copy: the compressed buffer is reused), at most
-    ``min(usize, limit)`` bytes: decompression stops there and more is a damaged chunk (a
-    frame that states a larger size is refused before any is inflated). A header that states
-    more than the data holds is not trusted either: the records are as long as they inflate,
-    their CRC checks them."""
-    if compression == "":
-        return bytes(data)
-    cap = min(usize, limit)
-    try:
-        if compression == "zstd":
-            return _unzstd(data, cap, usize, limit)
-        if compression == "lz4":
-            return _unlz4(data, cap, usize, limit)
-    except McapError:
-        raise
-    except ImportError as exc:
-        raise McapError(f"chunk compression {compression!r} needs {exc.name}") from exc
-    except Exception as exc:  # zstandard.ZstdError / lz4 RuntimeError: say which, keep the cause
-        raise McapError(f"{compression} decompression failed: {str(exc) or type(exc).__name__}"
-                        ) from exc
-    raise McapError(f"unsupported chunk compression {compression!r}")
-
-
-def _unzstd(data: memoryview, cap: int, usize: int, limit: int) -> bytes:
-    """One zstd frame, at most ``cap`` bytes of it (see :func:`_decompress`)."""
-    import zstandard
-
-    stated = zstandard.frame_content_size(data)
-    if stated > cap:
-        raise _too_large(f"zstd frame states {stated} B,", usize, limit)
-    dctx = _zstd()
-    if stated >= 0:  # zstd checks that the frame inflates to exactly its stated size
-        return dctx.decompress(data)
-    try:  # no size in the frame: a buffer of one byte more than may come tells an overrun
-        out = dctx.decompress(data, max_output_size=cap + 1)
-    except zstandard.ZstdError:
-        # a cut or damaged frame, or one that inflates past the buffer: tell which
-        with dctx.stream_reader(data) as reader:
-            if len(reader.read(cap + 1)) > cap:
-                raise _too_large("zstd data inflates to", usize, limit) from None
-        raise
-    if len(out) > cap:
-        raise _too_large("zstd data inflates to", usize, limit)
-    return out
-
-
-def _unlz4(data: memoryview, cap: int, usize: int, limit: int) -> bytes:
-    """One lz4 frame, at most ``cap`` bytes of it, inflated in steps of
-    :data:`INFLATE_STEP_BYTES` (see :func:`_decompress`)."""
-    import lz4.frame
-
-    stated = lz4.frame.get_frame_info(data)["content_size"]  # 0: not stated
-    if stated > cap:
-        raise _too_large(f"lz4 frame states {stated} B,", usize, limit)
-    ctx = lz4.frame.create_decompression_context()
-    pieces: list[bytes] = []
-    got = pos = 0
-    while got <= cap:
-        piece, used, end = lz4.frame.decompress_chunk(
-            ctx, data[pos:], max_length=min(cap + 1 - got, INFLATE_STEP_BYTES))
-        pieces.append(piece)
-        got += len(piece)
-        pos += used
-        if end:
-            break
-        if not piece and not used:
-            raise McapError(f"lz4 frame cut short (after {got} B of records)")
-    if got > cap:
-        raise _too_large("lz4 data inflates to", usize, limit)
-    return pieces[0] if len(pieces) == 1 else b"".join(pieces)
-
-
-def _inflate(body: memoryview, validate_crcs: bool,
-             max_chunk_bytes: int | None) -> tuple[bytes, str | None]:
-    """(uncompressed records, CRC problem or None) of a Chunk record body (MCAP spec, "Chunk");
-    the compressed records are a view of ``body``, not a copy. ``max_chunk_bytes``: see
-    :func:`chunk_limit`."""
-    _start, _end, usize, stored_crc, clen = _CHUNK_HEAD.unpack_from(body, 0)
-    pos = _CHUNK_HEAD.size + clen
-    compression = bytes(body[_CHUNK_HEAD.size : pos]).decode("utf-8")
-    (rlen,) = struct.unpack_from("<Q", body, pos)
-    if pos + 8 + rlen > len(body):
-        raise ValueError("chunk records run past the end of the chunk record")
-    records = _decompress(compression, body[pos + 8 : pos + 8 + rlen], usize,
-                          chunk_limit(rlen, max_chunk_bytes))
-    if validate_crcs and stored_crc != 0 and (crc := zlib.crc32(records)) != stored_crc:
-        return records, f"chunk CRC mismatch (stored {stored_crc:#010x}, computed {crc:#010x})"
-    return records, None
 
 
 def _chunk_messages_of(offset: int, end: int, chunk: _PendingChunk, result: ScanResult,
