@@ -8,8 +8,9 @@ modules exist at build time:
   error;
 - *home page*: ``index.md`` is the repository's ``README.md`` (links into ``docs/`` rewritten), so
   the two never drift apart;
-- *API reference*: one generated page per package of ``src/dropkit`` found on disk (and one for
-  the top-level modules of ``dropkit`` itself), each a list of mkdocstrings ``:::`` blocks for
+- *API reference*: one generated page per package of ``src/dropkit`` found on disk, sub-packages
+  (``dropkit.dsp.metrics``) included and listed under their parent (and one page for the
+  top-level modules of ``dropkit`` itself), each a list of mkdocstrings ``:::`` blocks for
   every public module, so a package or module added or removed never leaves it stale.
 """
 
@@ -38,17 +39,42 @@ def _packages(src: Path) -> list[str]:
     return [p for p in PACKAGE_ORDER if not p or p in found] + sorted(found - set(PACKAGE_ORDER))
 
 
+def _folder(src: Path, package: str) -> Path:
+    return src.joinpath(*package.split(".")) if package else src
+
+
+def _subpackages(src: Path, package: str) -> list[str]:
+    """Dotted names (below ``dropkit``) of the public sub-packages of ``package``, at any
+    depth, each after its parent (``"dsp"`` → ``["dsp.metrics"]``)."""
+    names = []
+    for init in sorted(_folder(src, package).glob("*/__init__.py")):
+        if not init.parent.name.startswith("_"):
+            name = f"{package}.{init.parent.name}"
+            names += [name, *_subpackages(src, name)]
+    return names
+
+
 def _modules(src: Path, package: str) -> list[str]:
-    """Dotted names of the public modules of ``package`` (``""``: dropkit's own modules)."""
-    folder = src / package if package else src
+    """Dotted names of the public modules of ``package`` (``""``: dropkit's own modules;
+    ``"dsp.metrics"``: a sub-package's)."""
     names = []
     if package:
         names.append(f"dropkit.{package}")
-    for path in sorted(folder.glob("*.py")):
+    for path in sorted(_folder(src, package).glob("*.py")):
         if path.name.startswith("_"):
             continue
         names.append(".".join(p for p in ("dropkit", package, path.stem) if p))
     return names
+
+
+def _pages(src: Path) -> list[str]:
+    """Every package with a reference page, in nav order: each top-level package, then its
+    sub-packages."""
+    return [name for p in _packages(src) for name in (p, *(_subpackages(src, p) if p else ()))]
+
+
+def _title(package: str) -> str:
+    return f"dropkit.{package}" if package else "dropkit"
 
 
 def _page_uri(package: str) -> str:
@@ -80,8 +106,13 @@ def on_config(config: Any) -> Any:
     docs_dir = Path(config["docs_dir"])
     optional = set(config["extra"].get("optional_pages", []))
     nav = _filter_nav(list(config["nav"] or []), docs_dir, optional)
-    reference = [{f"dropkit.{p}" if p else "dropkit": _page_uri(p)}
-                 for p in _packages(_src(config))]
+    src = _src(config)
+    reference = []
+    for p in _packages(src):
+        subs = _subpackages(src, p) if p else []
+        page = {_title(p): _page_uri(p)}
+        reference.append({_title(p): [page, *({_title(q): _page_uri(q)} for q in subs)]}
+                         if subs else page)
     nav.append({"API reference": reference})
     config["nav"] = nav
     return config
@@ -96,8 +127,8 @@ def _home_page(config: Any) -> str:
 def on_files(files: Files, config: Any) -> Files:
     files.append(File.generated(config, "index.md", content=_home_page(config)))
     src = _src(config)
-    for package in _packages(src):
-        title = f"dropkit.{package}" if package else "dropkit"
+    for package in _pages(src):
+        title = _title(package)
         blocks = "\n\n".join(f"::: {name}" for name in _modules(src, package))
         intro = (
             f"# {title}\n\nGenerated from the docstrings (numpydoc) of every public module"

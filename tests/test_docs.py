@@ -52,6 +52,11 @@ def test_docs_build_strict(tmp_path: Path) -> None:
     assert 'id="dropkit.store.store.Store"' in store
     for module in _hooks()._modules(ROOT / "src/dropkit", "sim"):
         assert f'id="{module}"' in (site / "reference/sim/index.html").read_text(encoding="utf-8")
+    # sub-packages have their own page, every public module of theirs on it
+    for package in ("dsp.metrics", "sim.layers", "report.sections", "plot"):
+        page = (site / f"reference/{package}/index.html").read_text(encoding="utf-8")
+        for module in _hooks()._modules(ROOT / "src/dropkit", package):
+            assert f'id="{module}"' in page, (package, module)
 
 
 def _env() -> dict[str, str]:
@@ -91,3 +96,20 @@ def test_reference_covers_every_package_on_disk(tmp_path: Path) -> None:
     (src / "studies" / "_private.py").write_text("", encoding="utf-8")
     assert hooks._packages(src) == ["", "io", "dsp", "studies"]  # the CLI is left out
     assert hooks._modules(src, "studies") == ["dropkit.studies", "dropkit.studies.sweep"]
+
+
+def test_reference_covers_sub_packages(tmp_path: Path) -> None:
+    """A sub-package (at any depth) gets a page of its own, listed under its parent; a private
+    one (``_x``) does not."""
+    hooks = _hooks()
+    real = hooks._pages(ROOT / "src/dropkit")
+    assert {"dsp.metrics", "sim.layers", "report.sections", "plot"} <= set(real)
+    assert real.index("dsp") < real.index("dsp.metrics") < real.index("sim")
+    src = tmp_path / "dropkit"
+    for pkg in ("dsp", "dsp/metrics", "dsp/metrics/extra", "dsp/_hidden", "cli", "cli/sub"):
+        (src / pkg).mkdir(parents=True)
+        (src / pkg / "__init__.py").write_text("", encoding="utf-8")
+    (src / "dsp/metrics/rms.py").write_text("", encoding="utf-8")
+    assert hooks._pages(src) == ["", "dsp", "dsp.metrics", "dsp.metrics.extra"]
+    assert hooks._modules(src, "dsp.metrics") == ["dropkit.dsp.metrics",
+                                                  "dropkit.dsp.metrics.rms"]
