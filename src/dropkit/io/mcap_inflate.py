@@ -157,7 +157,7 @@ def _unlz4(data: memoryview, cap: int, usize: int, limit: int) -> bytes:
 
 
 def inflate_chunk(body: memoryview, validate_crcs: bool,
-             max_chunk_bytes: int | None) -> tuple[bytes, str | None]:
+                  max_chunk_bytes: int | None) -> tuple[bytes, str | None]:
     """(uncompressed records, CRC problem or None) of a Chunk record body (MCAP spec, "Chunk");
     the compressed records are a view of ``body``, not a copy. ``max_chunk_bytes``: see
     :func:`chunk_limit`."""

@@ -1,7 +1,7 @@
 """The study engine: a Dask distributed client, chunked task mapping, progress.
 
 - :func:`dask_client` starts a ``LocalCluster`` of worker *processes* (one thread each: the
-  simulator's BLAS calls are single-threaded, :mod:`dropkit.sim.blas`, and
+  simulator's BLAS calls are single-threaded (:mod:`dropkit.sim.blas`), and
   processes sidestep the GIL), or connects to a running scheduler by address (``--scheduler``,
   env ``DROPKIT_SCHEDULER``; e.g. one started by dask-jobqueue on SLURM or on Kubernetes). A
   scheduler that does not answer within :data:`CONNECT_TIMEOUT_S` is a :class:`StudyError`.
