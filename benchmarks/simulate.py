@@ -43,12 +43,13 @@ import scipy.sparse.linalg as spla
 
 import dropkit.sim.reduction as reduction
 from dropkit.sim.blas import one_blas_thread
+from dropkit.sim.cache import REDUCTION_CACHE
 from dropkit.sim.daq import acquire, design_antialias
 from dropkit.sim.drop import DropSimulation, hertz_for, simulate_drop
 from dropkit.sim.impacts import major_impacts
 from dropkit.sim.integrate import _solve_hertz_step  # the same scalar contact solve
 from dropkit.sim.params import TrackParams, load_params, parse_overrides
-from dropkit.sim.reduction import OUTPUTS, REDUCTION_CACHE
+from dropkit.sim.reduction import OUTPUTS
 from dropkit.sim.track import build_track
 
 A_REF = 1e-6  # m/s², level reference (ISO 1683 / the brief)

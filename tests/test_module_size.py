@@ -16,7 +16,7 @@ MAX_LINES = 600
 #: how a long module's docstring starts the paragraph that says why it is one module
 REASON = "One module because"
 #: modules being split elsewhere right now; each must still be over the limit (else drop it here)
-PENDING = frozenset({"studies/calibrate.py", "sim/reduction.py"})
+PENDING = frozenset({"studies/calibrate.py"})
 
 
 def _too_long(src: Path) -> set[str]:

@@ -415,7 +415,7 @@ def test_reduction_cache_keys_on_the_resolved_stack() -> None:
     """A stack that lists the mat, simulated with mat=None (as listed) and with mat=False (mat
     removed): two different tracks, never one cached reduction for both; mat=None and
     mat=True on it are the same track (a cache hit, the same record)."""
-    from dropkit.sim.reduction import REDUCTION_CACHE
+    from dropkit.sim.cache import REDUCTION_CACHE
 
     p = load_params(overrides={"rail.element_length_m": 0.3,
                                "stack.layers": "pad,sleeper,ballast,mat,subgrade"})

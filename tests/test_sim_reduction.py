@@ -12,13 +12,12 @@ import scipy.sparse.linalg as spla
 from threadpoolctl import threadpool_limits
 
 from dropkit.errors import ModelError
+from dropkit.sim.cache import REDUCTION_CACHE, ReductionCache
 from dropkit.sim.integrate import ModalStateSpace
 from dropkit.sim.params import load_params
 from dropkit.sim.reduction import (
     OUTPUTS,
-    REDUCTION_CACHE,
     Observation,
-    ReductionCache,
     ShiftPencil,
     default_observation,
     reduce_track,

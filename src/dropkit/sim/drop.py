@@ -30,6 +30,7 @@ import numpy as np
 from dropkit.errors import ModelError
 from dropkit.recording import Channel, Recording
 from dropkit.sim.blas import one_blas_thread
+from dropkit.sim.cache import REDUCTION_CACHE, reduction_key
 from dropkit.sim.contact import HertzContact, linearised_frequency_rad_s
 from dropkit.sim.daq import acquire, decimation_factor, design_antialias
 from dropkit.sim.energy import EnergyBalance, energy_balance
@@ -52,13 +53,11 @@ from dropkit.sim.reduction import (  # noqa: F401  (re-exported: public here too
     DEFAULT_KRYLOV_DEPTH,
     DEFAULT_N_SHIFTS,
     OUTPUTS,
-    REDUCTION_CACHE,
     Observation,
     _ritz,
     eigen_basis,
     krylov_basis,
     reduce_track,
-    reduction_key,
 )
 from dropkit.sim.response import track_response
 from dropkit.sim.track import TrackModel
@@ -114,7 +113,7 @@ class DropOutputs:
 
 @dataclass(frozen=True)
 class _ReducedDrop:
-    """What :data:`dropkit.sim.reduction.REDUCTION_CACHE` keeps per track: the reduced track,
+    """What :data:`dropkit.sim.cache.REDUCTION_CACHE` keeps per track: the reduced track,
     its outputs, and the name of the link landing on the base."""
 
     track: ModalStateSpace
@@ -207,7 +206,7 @@ class DropSimulation:
     timings_s : dict
         The parts of ``runtime_s``: ``build_s`` (assembly), ``reduce_s`` (basis and
         projection), ``modes_s`` (complex modes), all 0 when the reduced track came from
-        :data:`dropkit.sim.reduction.REDUCTION_CACHE`; ``solve_s`` (contact loop),
+        :data:`dropkit.sim.cache.REDUCTION_CACHE`; ``solve_s`` (contact loop),
         ``record_s`` (outputs, DAQ, impacts), s.
     history : ContactHistory
         The contact loop on the internal grid (positive down), for diagnostics.

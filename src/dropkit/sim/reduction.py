@@ -52,25 +52,20 @@ comparison.
 from __future__ import annotations
 
 import math
-import threading
-from collections.abc import Callable, Hashable
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, TypeVar
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from cachetools import LRUCache
 
 from dropkit.errors import ModelError
 from dropkit.sim.integrate import ReducedSystem
 
 if TYPE_CHECKING:
-    from dropkit.sim.params import TrackParams
     from dropkit.sim.track import TrackModel
-
-T = TypeVar("T")
 
 #: upper frequency of the reduced basis (highest grid shift), Hz: above the 3 kHz beam-model
 #: band (Hou et al. Sec. 2.2.2) and the DAQ passband 0.4·10 kHz, with a margin: the contact
@@ -562,69 +557,3 @@ def reduce_track(model: TrackModel, *, basis: str = "krylov",
         mass=mr, damping=cr, stiffness=kr, contact=gr, outputs=sr, output_names=obs.names,
         residual_contact_m_per_n=max(res_contact, 0.0), residual_outputs_m_per_n=res,
     )
-
-
-# -- cache ------------------------------------------------------------------------------------
-#: at most this many reduced tracks are kept in process (least recently used dropped first);
-#: one is a few tens of kB (≈ 100–130 complex modes × (4 + n_outputs) vectors)
-CACHE_SIZE = 128
-
-
-class ReductionCache:
-    """In-process LRU cache of reduced tracks, keyed by :func:`reduction_key`
-    (:class:`cachetools.LRUCache` holds the entries; this adds the lock and the counters).
-
-    Thread-safe; a value is built outside the lock (two threads asking for the same new key
-    may both build it, and one result is kept). Cached numpy arrays are made read-only.
-    """
-
-    def __init__(self, maxsize: int = CACHE_SIZE) -> None:
-        if maxsize < 0:
-            raise ModelError("cache size must be >= 0")
-        self.maxsize = maxsize
-        self.hits = 0
-        self.misses = 0
-        self._data: LRUCache[Hashable, object] = LRUCache(maxsize=max(maxsize, 1))
-        self._lock = threading.Lock()
-
-    def __len__(self) -> int:
-        return len(self._data)
-
-    def clear(self) -> None:
-        """Drop every entry and reset the hit / miss counters."""
-        with self._lock:
-            self._data.clear()
-            self.hits = self.misses = 0
-
-    def get_or_make(self, key: Hashable, make: Callable[[], T]) -> T:
-        """The value cached for ``key``, or ``make()`` (then cached)."""
-        with self._lock:
-            if key in self._data:
-                self.hits += 1
-                return self._data[key]  # type: ignore[return-value]  # a hit refreshes it
-            self.misses += 1
-        value = make()
-        _freeze(value)
-        if self.maxsize:
-            with self._lock:
-                self._data[key] = value
-        return value
-
-
-def _freeze(value: object) -> None:
-    """Make the numpy arrays held by a (dataclass) value read-only."""
-    for attr in getattr(value, "__dataclass_fields__", {}):
-        a = getattr(value, attr)
-        if isinstance(a, np.ndarray):
-            a.setflags(write=False)
-
-
-def reduction_key(params: TrackParams, *, mat: bool, **settings: Hashable) -> tuple:
-    """Cache key of a reduced track: the parameter hash (:meth:`TrackParams.params_hash`,
-    SHA-256 of the canonical parameter JSON), the mat flag and every reduction setting
-    (basis, f_max, shifts, depth, mode cut-off, outputs …) by name."""
-    return (params.params_hash(), bool(mat), tuple(sorted(settings.items())))
-
-
-#: the process-wide cache :func:`dropkit.sim.drop.simulate_drop` uses
-REDUCTION_CACHE = ReductionCache()

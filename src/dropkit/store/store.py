@@ -23,6 +23,10 @@ so the same store works on every platform dropkit runs on.
 Concurrency. Writers decode and write temp files in parallel and serialise only on the short
 publish-and-insert step. The same bytes ingested twice at once produce one recording; the
 second is reported ``duplicate``.
+
+One module because :class:`Store` alone holds the lock and the publish order above (objects
+first, catalog row second, orphans removed only under the exclusive lock); its ingest, load and
+verify methods all keep that invariant, and a reader checks it in one place.
 """
 
 from __future__ import annotations
