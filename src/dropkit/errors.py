@@ -42,3 +42,45 @@ class ModelError(DropkitError):
 
 class ReportError(DropkitError):
     """The report cannot be produced (missing section, broken template, …)."""
+
+
+class OptionError(DropkitError, ValueError):
+    """A setting or argument has a malformed or out-of-range value.
+
+    ``setting`` names what the user gave (the library's argument name, e.g. ``"n"``); the CLI
+    re-raises it under its flag with :meth:`renamed` so a message names what was typed. The
+    message is ``f"{setting}{detail}"`` (``detail`` starts with the value or a colon).
+    """
+
+    def __init__(self, setting: str, detail: str) -> None:
+        self.setting = setting
+        self.detail = detail
+        super().__init__(f"{setting}{detail}")
+
+    def renamed(self, setting: str) -> OptionError:
+        """The same error (same class) under another name, e.g. the CLI flag."""
+        return type(self)(setting, self.detail)
+
+
+class PluginError(DropkitError):
+    """A plugin module cannot be imported or declares its entry wrongly."""
+
+
+class UndecodableError(DropkitError):
+    """One MCAP message that its decoder library refuses (cut short or garbled)."""
+
+
+class StudyError(DropkitError):
+    """A study cannot be specified or run (bad setting, unreachable scheduler, lost samples)."""
+
+
+class StudyOptionError(StudyError, OptionError):
+    """A study setting is malformed or out of range."""
+
+
+class CalibrationError(DropkitError):
+    """A calibration cannot be specified or run, or a calibration set is inconsistent."""
+
+
+class CalibrationOptionError(CalibrationError, OptionError):
+    """A calibration setting is malformed or out of range."""

@@ -31,14 +31,10 @@ from functools import cache
 from importlib.metadata import entry_points
 from types import ModuleType
 
-from dropkit.errors import DropkitError
+from dropkit.errors import DropkitError, PluginError
 
 #: environment variable: comma-separated import names of extra plugin modules
 PLUGINS_ENV = "DROPKIT_PLUGINS"
-
-
-class PluginError(DropkitError):
-    """A plugin module cannot be imported or declares its entry wrongly."""
 
 
 def _import(name: str, origin: str) -> ModuleType:

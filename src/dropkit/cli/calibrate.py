@@ -10,7 +10,13 @@ import typer
 from dropkit.cli import opts
 from dropkit.cli.app import app, emit, progress
 from dropkit.cli.output import say
+from dropkit.options import named_as, parse_numbers
 from dropkit.studies.engine import default_workers
+
+#: library setting → flag, for the messages of a refused value (:func:`dropkit.options.named_as`)
+CALIBRATE_FLAGS = {"fit": "--fit", "fixed": "--fix", "priors": "--prior", "bounds": "--bounds",
+                   "bands_hz": "--bands", "starts": "--starts", "out": "--out",
+                   "workers": "--workers", "scheduler": "--scheduler"}
 
 
 @app.command()
@@ -43,24 +49,24 @@ def calibrate(
     """Fit the track model to the campaign: reference section first, then the mat."""
     from rich.progress import BarColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
-    from dropkit.options import parse_numbers
     from dropkit.studies import calibrate as cal
 
-    spec = cal.CalibrationSpec(
-        fit=tuple(fit or ()), fixed=parse_numbers(fix, option="--fix"),
-        priors=dict(cal.parse_prior(p) for p in prior or ()),
-        bounds=dict(cal.parse_bounds(b) for b in bounds or ()),
-        bands_hz=cal.parse_band_range(bands), starts=starts, seed=seed,
-        params_path=str(params_file) if params_file else None,
-    )
-    with progress(json_out, "", cal.evaluation_budget(spec),
-                  TextColumn("calibrating: {task.completed:.0f} of at most {task.total:.0f} "
-                             "section evaluations{task.description}"), BarColumn(),
-                  TimeElapsedColumn(), TextColumn("at most"), TimeRemainingColumn()) as tick:
-        result, paths = cal.calibrate_campaign(
-            store, spec, out, reference=reference, treated=treated, scheduler=scheduler,
-            workers=workers,
-            on_evaluations=lambda n, best: tick(advance=n, description=f", best chi2 {best:.1f}"))
+    with named_as(CALIBRATE_FLAGS):
+        spec = cal.CalibrationSpec(
+            fit=tuple(fit or ()), fixed=parse_numbers(fix, option="--fix"),
+            priors=dict(cal.parse_prior(p) for p in prior or ()),
+            bounds=dict(cal.parse_bounds(b) for b in bounds or ()),
+            bands_hz=cal.parse_band_range(bands), starts=starts, seed=seed,
+            params_path=str(params_file) if params_file else None,
+        )
+        with progress(json_out, "", cal.evaluation_budget(spec),
+                      TextColumn("calibrating: {task.completed:.0f} of at most {task.total:.0f} "
+                                 "section evaluations{task.description}"), BarColumn(),
+                      TimeElapsedColumn(), TextColumn("at most"), TimeRemainingColumn()) as tick:
+            result, paths = cal.calibrate_campaign(
+                store, spec, out, reference=reference, treated=treated, scheduler=scheduler,
+                workers=workers, on_evaluations=lambda n, best: tick(
+                    advance=n, description=f", best chi2 {best:.1f}"))
     d = result.to_dict() | {"out": str(paths[0]), "out_treated": str(paths[1])}
     emit(d, json_out, lambda d: say(
         *cal.calibration_summary(result), f"written: {d['out']} (reference section and mat) and "

@@ -1,4 +1,10 @@
-"""`dropkit montecarlo` and `dropkit sweep`: a thin layer over :mod:`dropkit.studies`."""
+"""`dropkit montecarlo`, `dropkit sweep` and `dropkit study`: a thin layer over
+:mod:`dropkit.studies`.
+
+``dropkit study run KIND`` runs any study kind of :data:`dropkit.studies.kind.KINDS` (a new
+kind is one module, found by the registry: no edit here); its settings are ``--opt NAME=VALUE``
+(repeatable; a repeated name gives a list) or a TOML table (``--spec FILE``).
+"""
 
 from __future__ import annotations
 
@@ -11,8 +17,18 @@ from rich.text import Text
 from dropkit.cli import opts
 from dropkit.cli.app import app, emit, err_console, overrides, show_progress
 from dropkit.cli.output import say
+from dropkit.options import named_as, split_pair
 from dropkit.studies.plan import DEFAULT_MAX_HOURS
 from dropkit.studies.spec import SimSettings
+
+#: library setting → flag, for the messages of a refused value (:func:`dropkit.options.named_as`)
+ENGINE_FLAGS = {"workers": "--workers", "scheduler": "--scheduler", "max_hours": "--max-hours",
+                "duration_s": "--duration", "window_length_s": "--length"}
+MONTECARLO_FLAGS = ENGINE_FLAGS | {
+    "n": "--n", "seed": "--seed", "covs": "--cov", "hanging_fraction": "--hanging",
+    "hanging_factor": "--hanging-factor", "drop_height_sd_m": "--drop-height-sd"}
+SWEEP_FLAGS = ENGINE_FLAGS | {"params": "--param", "metrics": "--metric", "target": "--target",
+                              "position": "--position"}
 
 WorkersOpt = Annotated[int | None, typer.Option(
     "--workers", help="Worker processes of a local Dask cluster.")]
@@ -80,14 +96,15 @@ def montecarlo(
     from dropkit.studies.montecarlo import run_montecarlo
     from dropkit.studies.spec import MonteCarloSpec, parse_cov
 
-    over, sim, run = _common(json_out, set_, duration, length, max_hours)
-    spec = MonteCarloSpec(
-        n=n, seed=seed, covs=tuple(parse_cov(c) for c in cov or []), per_support=per_support,
-        hanging_fraction=hanging, hanging_factor=hanging_factor,
-        drop_height_sd_m=drop_height_sd, paired=paired, overrides=over, sim=sim)
-    result = run_montecarlo(
-        spec, store=store, params_file=params_file, compare_with_store=compare_with_store,
-        reference=reference, treated=treated, workers=workers, scheduler=scheduler, **run)
+    with named_as(MONTECARLO_FLAGS):
+        over, sim, run = _common(json_out, set_, duration, length, max_hours)
+        spec = MonteCarloSpec(
+            n=n, seed=seed, covs=tuple(parse_cov(c) for c in cov or []),
+            per_support=per_support, hanging_fraction=hanging, hanging_factor=hanging_factor,
+            drop_height_sd_m=drop_height_sd, paired=paired, overrides=over, sim=sim)
+        result = run_montecarlo(
+            spec, store=store, params_file=params_file, compare_with_store=compare_with_store,
+            reference=reference, treated=treated, workers=workers, scheduler=scheduler, **run)
     emit(result.to_dict(), json_out, lambda _d: say(*result.summary()))
 
 
@@ -118,14 +135,81 @@ def sweep(
     from dropkit.studies.spec import SweepSpec, parse_metric, parse_range, parse_target
     from dropkit.studies.sweep import run_sweep
 
-    over, sim, run = _common(json_out, set_, duration, length, max_hours)
-    spec = SweepSpec(
-        params=tuple(parse_range(p) for p in param),
-        metrics=tuple(parse_metric(m) for m in metric or []),
-        target=None if target is None else parse_target(target), position=position,
-        overrides=over, sim=sim)
-    result = run_sweep(spec, store=store, params_file=params_file, workers=workers,
-                       scheduler=scheduler, **run)
+    with named_as(SWEEP_FLAGS):
+        over, sim, run = _common(json_out, set_, duration, length, max_hours)
+        spec = SweepSpec(
+            params=tuple(parse_range(p) for p in param),
+            metrics=tuple(parse_metric(m) for m in metric or []),
+            target=None if target is None else parse_target(target), position=position,
+            overrides=over, sim=sim)
+        result = run_sweep(spec, store=store, params_file=params_file, workers=workers,
+                           scheduler=scheduler, **run)
     paths = write_chart(result, out)
     emit(result.to_dict() | {"chart": [str(p) for p in paths]}, json_out,
          lambda d: say(*result.summary(), f"chart: {', '.join(d['chart'])}"))
+
+
+study_app = typer.Typer(
+    help="Any study kind (the registry's): run one, list the kinds.", no_args_is_help=True,
+    rich_markup_mode=None)
+app.add_typer(study_app, name="study")
+
+
+def study_settings(opt: list[str] | None, spec_file: Path | None) -> dict[str, Any]:
+    """Named settings: the TOML table of ``spec_file``, then each ``--opt NAME=VALUE`` (a
+    name given more than once is a list, in order)."""
+    import tomllib
+
+    out: dict[str, Any] = {}
+    if spec_file is not None:
+        try:
+            out = tomllib.loads(spec_file.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+            from dropkit.errors import StudyOptionError
+
+            raise StudyOptionError("--spec", f" {str(spec_file)!r}: {exc}") from None
+    given: dict[str, list[str]] = {}
+    for item in opt or ():
+        name, value = split_pair(item, setting="--opt", form="NAME=VALUE")
+        given.setdefault(name, []).append(value)
+    return out | {k: v[0] if len(v) == 1 else v for k, v in given.items()}
+
+
+@study_app.command("run")
+def study_run(
+    kind: Annotated[str, typer.Argument(help="Study kind (see `dropkit study kinds`).")],
+    opt: Annotated[list[str] | None, typer.Option(
+        "--opt", help="A setting of the kind: NAME=VALUE (repeatable; repeated: a list).")
+    ] = None,
+    spec_file: Annotated[Path | None, typer.Option(
+        "--spec", help="TOML file of settings (NAME = value); --opt wins.")] = None,
+    store: opts.StoreOpt = opts.DEFAULT_STORE,
+    params_file: opts.ParamsOpt = None,
+    set_: opts.SetOpt = None,
+    workers: WorkersOpt = None,
+    scheduler: SchedulerOpt = None,
+    max_hours: MaxHoursOpt = DEFAULT_MAX_HOURS,
+    json_out: opts.JsonOpt = False,
+) -> None:
+    """Run (or find) a study of any kind and print its summary."""
+    from dropkit.studies.kind import KINDS, parse_spec, run_kind
+
+    k = KINDS[kind]
+    spec = parse_spec(k, study_settings(opt, spec_file), overrides(set_))
+    with named_as(ENGINE_FLAGS):
+        result = run_kind(
+            k, spec, store=store, params_file=params_file, workers=workers, scheduler=scheduler,
+            max_hours=max_hours, progress=show_progress() and not json_out, console=err_console,
+            on_client=None if json_out else lambda ci: err_console.print(Text(str(ci))))
+    emit(result.to_dict(), json_out, lambda _d: say(*result.summary()))
+
+
+@study_app.command("kinds")
+def study_kinds(json_out: opts.JsonOpt = False) -> None:
+    """List the study kinds (built in and plugins) with one line each."""
+    from dropkit.studies.kind import KINDS
+    from dropkit.tables import Table
+
+    rows = [[name, k.help] for name, k in sorted(KINDS.items())]
+    emit({name: h for name, h in rows}, json_out,
+         lambda _d: say(Table("study kinds", ["kind", "what"], rows)))

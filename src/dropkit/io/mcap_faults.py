@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from dropkit.errors import DropkitError, ReaderError
+from dropkit.errors import ReaderError, UndecodableError  # noqa: F401 - faults.UndecodableError
 from dropkit.io.mcap_scan import MAGIC, ScanResult
 
 #: messages of a topic tried before it is skipped as not holding recognisable samples —
@@ -36,10 +36,6 @@ FIRST_MESSAGE_ATTEMPTS = 3
 class McapSalvageWarning(UserWarning):
     """An MCAP was read with parts of it left out: a truncated or corrupt tail, a damaged
     chunk, or messages that do not decode (the recording is flagged and ``meta`` says what)."""
-
-
-class UndecodableError(DropkitError):
-    """One message that its decoder library refuses (cut short or garbled)."""
 
 
 @dataclass

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from dropkit.studies.spec import StudyError
+from dropkit.errors import StudyError, StudyOptionError
 
 
 @dataclass(frozen=True)
@@ -61,10 +61,10 @@ def predicted_band(store: str | Path, study_id: str) -> PredictedBand:
         hits = [s for s in ss.studies() if s.id.startswith(study_id)]
         if len(hits) != 1:
             what = "no" if not hits else "more than one"
-            raise StudyError(f"--study {study_id}: {what} stored study with that id")
+            raise StudyOptionError("study", f" {study_id}: {what} stored study with that id")
         info = hits[0]
         if info.kind != "montecarlo":
-            raise StudyError(f"--study {info.id}: a {info.kind}, not a Monte Carlo study")
+            raise StudyOptionError("study", f" {info.id}: a {info.kind}, not a Monte Carlo study")
         table, meta = ss.load(info.id)
     finally:
         ss.close()

@@ -2,8 +2,8 @@
 
 :func:`calibrate_sections` fits the two stages of :mod:`dropkit.studies.fit` to two analysed
 sections; :func:`calibrate_store` does the same from a store (sections and rig values from the
-campaign manifest) and :func:`write_calibrated_params` writes the result as parameter files that
-``simulate --params`` and ``report --params`` load.
+campaign manifest) and :func:`write_calibrated_params` (:mod:`dropkit.studies.calset`) writes
+the result as parameter files that ``simulate --params`` and ``report --params`` load.
 
 Fixed from the rig (dropkit choice, after the test set-up of Hou et al. §4): wheel mass per rail
 ``wheelset_mass_kg / 2`` and drop height from the manifest; rail, sleeper spacing and mass and the
@@ -13,14 +13,10 @@ set (not fitted: a drop excites them too weakly to separate them from the ballas
 
 from __future__ import annotations
 
-import hashlib
 import math
-import os
-import re
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
@@ -30,16 +26,26 @@ from dropkit.dsp.campaign import analyze_recording, analyze_section, campaign_se
 from dropkit.dsp.iec61260 import Bands
 from dropkit.dsp.results import SectionAnalysis
 from dropkit.dsp.window import WindowSpec
+from dropkit.errors import CalibrationOptionError
+from dropkit.options import parse_interval, parse_span, parse_uncertain
 from dropkit.studies.calibration_stack import (
-    SITE_BALLAST,
     SITE_KEYS,
-    SITE_TARGETS,
-    ballast_key,
     check_fit_key,
     default_bounds,
     default_fit,
     resolve_stacks,
     stage_of,
+)
+from dropkit.studies.calset import (  # noqa: F401 - re-exported: the calibration set's API
+    check_calibration_set,
+    flat_values,
+    output_paths,
+    shipped_values,
+    summary_path_of,
+    tie_shear,
+    treated_overrides,
+    treated_path_of,
+    write_calibrated_params,
 )
 from dropkit.studies.fit import (
     DEFAULT_MODEL_ERROR_DB,
@@ -80,9 +86,6 @@ DEFAULT_RANGE_FACTOR = 3.0
 #: drop instead gives a rugged objective with false minima (dropkit choice, measured on
 #: synthetic campaigns: three heights make the χ² monotone where one is not)
 DROP_HEIGHT_OFFSETS_M = (-1e-3, 0.0, 1e-3)
-
-_PRIOR = re.compile(r"^\s*([^=]+?)\s*=\s*([^=±]+?)\s*(?:±|\+-|\+/-)\s*(.+?)\s*$")
-
 
 @dataclass(frozen=True)
 class SimTask:
@@ -171,64 +174,37 @@ class CalibrationSpec:
 
 
 def parse_prior(item: str) -> tuple[str, tuple[float, float]]:
-    """``KEY=VALUE±SD`` (also ``+-``) → ``(key, (value, sd))``."""
-    m = _PRIOR.match(item)
-    if not m:
-        raise CalibrationError(f"--prior {item!r}: expected KEY=VALUE±SD (or KEY=VALUE+-SD)")
-    try:
-        value, sd = float(m.group(2)), float(m.group(3))
-    except ValueError:
-        raise CalibrationError(f"--prior {item!r}: VALUE and SD must be numbers") from None
-    return m.group(1), (value, sd)
+    """``KEY=VALUE±SD`` (also ``+-``) → ``(key, (value, sd))`` (setting ``priors``)."""
+    key, value, sd = parse_uncertain(item, setting="priors", error=CalibrationOptionError)
+    return key, (value, sd)
 
 
 def parse_bounds(item: str) -> tuple[str, tuple[float, float]]:
-    """``KEY=LOW:HIGH`` → ``(key, (low, high))``."""
-    key, sep, rng = item.partition("=")
-    lo, sep2, hi = rng.partition(":")
-    try:
-        if not (sep and sep2):
-            raise ValueError
-        return key.strip(), (float(lo), float(hi))
-    except ValueError:
-        raise CalibrationError(f"--bounds {item!r}: expected KEY=LOW:HIGH") from None
+    """``KEY=LOW:HIGH`` → ``(key, (low, high))`` (setting ``bounds``)."""
+    s = parse_span(item, setting="bounds", points="none", form="KEY=LOW:HIGH",
+                   error=CalibrationOptionError)
+    return s.key, (s.low, s.high)
 
 
 def parse_band_range(text: str) -> tuple[float, float]:
-    """``16:630`` → ``(16.0, 630.0)`` Hz."""
-    lo, sep, hi = text.partition(":")
-    try:
-        if not sep:
-            raise ValueError
-        out = float(lo), float(hi)
-    except ValueError:
-        raise CalibrationError(f"--bands {text!r}: expected LOW:HIGH in Hz") from None
+    """``16:630`` → ``(16.0, 630.0)`` Hz (setting ``bands_hz``)."""
+    out = parse_interval(text, setting="bands_hz", form="LOW:HIGH in Hz",
+                         error=CalibrationOptionError)
     if not 0 < out[0] <= out[1]:
-        raise CalibrationError(f"--bands {text!r}: need 0 < LOW <= HIGH")
+        raise CalibrationOptionError("bands_hz", f" {text!r}: need 0 < LOW <= HIGH")
     return out
-
-
-def _shipped_values(params_path: str | None) -> dict[str, Any]:
-    from dropkit.sim import load_params
-
-    return _flat(load_params(params_path))
-
-
-def _flat(params: Any) -> dict[str, Any]:
-    """``section.key → value`` of a parameter set."""
-    return {f"{s}.{k}": v for s, d in params.to_dict().items() for k, v in d.items()}
 
 
 def _check_keys(keys: Sequence[str], shipped: Mapping[str, Any], what: str) -> None:
     for k in keys:
         if k in SITE_KEYS:
-            if what == "--fix":
-                raise CalibrationError(f"--fix {k}: a site factor is fitted or left out, not "
-                                       "fixed (leave it out of --fit for 1)")
+            if what == "fixed":
+                raise CalibrationOptionError("fixed", f" {k}: a site factor is fitted or left "
+                                             "out, not fixed (leave it out of fit for 1)")
             continue
         if k not in shipped:
-            raise CalibrationError(f"{what} {k}: unknown parameter key (see `dropkit simulate "
-                                   "--help` and the parameter file for the dotted keys)")
+            raise CalibrationOptionError(what, f" {k}: unknown parameter key (see the "
+                                         "parameter file for the dotted keys)")
 
 
 def build_parameters(spec: CalibrationSpec, *, reference_mat: bool = False,
@@ -241,25 +217,25 @@ def build_parameters(spec: CalibrationSpec, *, reference_mat: bool = False,
     from dropkit.sim import load_params
 
     params = load_params(spec.params_path)
-    shipped = _flat(params)
+    shipped = flat_values(params)
     stacks = resolve_stacks(params, reference_mat=reference_mat, treated_mat=treated_mat)
     s1, s2 = default_fit(shipped, stacks)
     keys = list(spec.fit) if spec.fit else [k for k in (*s1, *s2) if k not in spec.fixed]
     if len(set(keys)) != len(keys):
-        raise CalibrationError("a key is given twice in --fit")
-    _check_keys(keys, shipped, "--fit")
+        raise CalibrationOptionError("fit", f": a key is given twice ({', '.join(keys)})")
+    _check_keys(keys, shipped, "fit")
     for k in keys:
         check_fit_key(k, shipped, stacks)
-    _check_keys(list(spec.fixed), shipped, "--fix")
-    _check_keys(list(spec.priors), shipped, "--prior")
-    _check_keys(list(spec.bounds), shipped, "--bounds")
+    _check_keys(list(spec.fixed), shipped, "fixed")
+    _check_keys(list(spec.priors), shipped, "priors")
+    _check_keys(list(spec.bounds), shipped, "bounds")
     both = sorted(set(keys) & set(spec.fixed))
     if both:
-        raise CalibrationError(f"{', '.join(both)}: both fixed (--fix) and fitted (--fit)")
+        raise CalibrationOptionError("fixed", f" {', '.join(both)}: both fixed and fitted")
     for k in [*spec.priors, *spec.bounds, *spec.initial]:
         if k not in keys:
-            raise CalibrationError(f"{k}: has a --prior/--bounds/start but is not fitted "
-                                   f"(add --fit {k})")
+            raise CalibrationOptionError("fit", f": {k} has a prior, bounds or a start but is "
+                                         "not fitted (add it to fit)")
     stages: dict[int, list[FitParameter]] = {1: [], 2: []}
     for k in keys:
         given = spec.bounds.get(k) or default_bounds(k, params)
@@ -269,28 +245,29 @@ def build_parameters(spec: CalibrationSpec, *, reference_mat: bool = False,
             initial = 1.0
         elif shipped[k] is None:  # computed by the model (e.g. ballast.stiffness_n_m)
             if given is None:
-                raise CalibrationError(f"--fit {k}: the parameter set computes it; give "
-                                       f"--bounds {k}=LOW:HIGH (the fit starts mid-range)")
+                raise CalibrationOptionError("fit", f" {k}: the parameter set computes it; give "
+                                             f"bounds {k}=LOW:HIGH (the fit starts mid-range)")
             initial = math.sqrt(given[0] * given[1])
         else:
             v = shipped[k]
             if isinstance(v, bool) or not isinstance(v, int | float):
-                raise CalibrationError(f"--fit {k}: not a numeric parameter ({v!r})")
+                raise CalibrationOptionError("fit", f" {k}: not a numeric parameter ({v!r})")
             initial = float(v)
         lo, hi = given or (initial / DEFAULT_RANGE_FACTOR, initial * DEFAULT_RANGE_FACTOR)
         if not initial > 0:
-            raise CalibrationError(f"--fit {k}: the parameter set gives {initial:g}; a log-space "
-                                   "fit needs a positive start")
+            raise CalibrationOptionError("fit", f" {k}: the parameter set gives {initial:g}; a "
+                                         "log-space fit needs a positive start")
         prior = None
         if k in spec.priors:
             value, sd = spec.priors[k]
             if not (value > 0 and sd > 0):
-                raise CalibrationError(f"--prior {k}: value and SD must be positive")
+                raise CalibrationOptionError("priors", f" {k}: value and SD must be positive")
             prior = (value, math.sqrt(math.log1p((sd / value) ** 2)))  # log-normal with that CoV
         elif k in SITE_KEYS:
             prior = (1.0, SITE_FACTOR_SIGMA)
         if not lo < hi:
-            raise CalibrationError(f"--bounds {k}={lo:g}:{hi:g}: LOW must be below HIGH")
+            raise CalibrationOptionError("bounds", f" {k}={lo:g}:{hi:g}: LOW must be below "
+                                         "HIGH")
         stages[stage_of(k, stacks)].append(FitParameter(key=k, initial=initial, low=lo,
                                                         high=hi, prior=prior))
     return tuple(stages[1]), tuple(stages[2])
@@ -300,7 +277,7 @@ def validate_spec(spec: CalibrationSpec, *, reference_mat: bool = False,
                   treated_mat: bool = True) -> None:
     """Check a spec before any simulation or cluster starts (raises :class:`CalibrationError`)."""
     if spec.starts < 1:
-        raise CalibrationError("--starts must be at least 1")
+        raise CalibrationOptionError("starts", f" {spec.starts}: must be at least 1")
     if not spec.model_error_db >= 0:
         raise CalibrationError("the model-error floor must be >= 0 dB")
     build_parameters(spec, reference_mat=reference_mat, treated_mat=treated_mat)
@@ -318,37 +295,6 @@ def evaluation_budget(spec: CalibrationSpec, *, reference_mat: bool = False,
         if n:
             total += spec.starts + LOCAL_FITS * spec.max_nfev * (n + 1) + (n + 1) + 2 * n + 1
     return total
-
-
-def tie_shear(overrides: Mapping[str, float], shipped: Mapping[str, Any]) -> dict[str, float]:
-    """Shear stiffness tied to the ballast: scaled by the ballast stiffness (or modulus) against
-    the parameter set's, keeping Table 1's shear/normal ratio (Hou et al. §2.2.3), unless the
-    shear stiffness is given itself."""
-    out = dict(overrides)
-    if "shear.stiffness_n_m" in out or shipped.get("shear.stiffness_n_m") is None:
-        return out
-    for bk in ("ballast.stiffness_n_m", "ballast.modulus_pa"):
-        if bk in out and shipped.get(bk):
-            out["shear.stiffness_n_m"] = float(shipped["shear.stiffness_n_m"]) * (
-                out[bk] / float(shipped[bk]))
-            break
-    return out
-
-
-def treated_overrides(base: Mapping[str, float], stage2: Mapping[str, float],
-                      shipped: Mapping[str, Any]) -> dict[str, float]:
-    """Overrides of the treated section: stage 1 and fixed values, the mat values, and the
-    site factors applied to the stiffness each scales (ballast, subgrade, deck bearing, deck
-    bed: :data:`~dropkit.studies.calibration_stack.SITE_TARGETS`)."""
-    out = dict(base)
-    values = {**shipped, **base}
-    for k, v in stage2.items():
-        if k in SITE_KEYS:
-            target = ballast_key(values) if k == SITE_BALLAST else SITE_TARGETS[k]
-            out[target] = float(values[target]) * v
-        else:
-            out[k] = v
-    return out
 
 
 def rig_values(campaign: Mapping[str, Any] | None) -> dict[str, float]:
@@ -422,7 +368,7 @@ def calibrate_sections(
     """
     t_start = time.perf_counter()
     validate_spec(spec, reference_mat=reference_mat, treated_mat=treated_mat)
-    shipped = _shipped_values(spec.params_path)
+    shipped = shipped_values(spec.params_path)
     fixed = {**(rig or {}), **spec.fixed}
     p1, p2 = build_parameters(spec, reference_mat=reference_mat, treated_mat=treated_mat)
     lo_hz, hi_hz = spec.bands_hz
@@ -489,221 +435,6 @@ def calibrate_store(store: Any, spec: CalibrationSpec, *, reference: str | None 
         treated_mat=section_has_mat(camp, tr, True), evaluator=evaluator,
         on_evaluations=on_evaluations)
     return result, a_ref, a_tr
-
-
-def _source_raw(params_path: str | None) -> dict[str, Any]:
-    from dropkit.sim.params import read_params_table
-
-    return read_params_table(params_path)  # its `extends` resolved: the output stands alone
-
-
-def _comment(key: str, value: Any) -> list[str]:
-    """TOML comment lines for one header entry (a list gives one line per item)."""
-    items = value if isinstance(value, list | tuple) else [value]
-    flat = [" ".join(str(v).split()) for v in items]  # no line breaks inside a comment
-    if len(flat) == 1:
-        return [f"# {key}: {flat[0]}"]
-    return [f"# {key}:", *(f"#   {v}" for v in flat)]
-
-
-def treated_path_of(out: str | Path) -> Path:
-    """The treated section's parameter file beside ``out`` (``<stem>.treated<suffix>``)."""
-    out = Path(out)
-    return out.with_name(out.stem + ".treated" + (out.suffix or ".toml"))
-
-
-def summary_path_of(out: str | Path) -> Path:
-    """The calibration summary beside ``out`` (``<stem>.calibration.json``): the intervals,
-    verdicts and agreement ``dropkit report --params`` shows."""
-    out = Path(out)
-    return out.with_name(out.stem + ".calibration.json")
-
-
-def output_paths(out: str | Path, params_path: str | None) -> tuple[Path, Path]:
-    """``out`` and the treated file beside it; refuses paths that would overwrite the
-    parameter file the calibration starts from."""
-    out, treated = Path(out), treated_path_of(out)
-    if params_path is not None and Path(params_path).resolve() in (out.resolve(),
-                                                                     treated.resolve()):
-        raise CalibrationError(f"--out {out}: would overwrite the --params file it started from")
-    return out, treated
-
-
-#: the comment line of each calibrated parameter file naming its set (see
-#: :func:`check_calibration_set`)
-SET_LINE = "# calibration set: "
-#: the summary's names of the two parameter files' SHA-256 (roles, not file names: a set
-#: renamed as a whole stays whole)
-SET_ROLES = ("params", "treated")
-
-
-def _set_body(text: str) -> str:
-    """A parameter file's text without its set line (what the set id hashes)."""
-    return "".join(line for line in text.splitlines(keepends=True)
-                   if not line.startswith(SET_LINE))
-
-
-def _set_id(ref_text: str, treated_text: str) -> str:
-    """The set id: SHA-256 of the two parameter files' SHA-256 (of their text without the set
-    line), so each file names its twin's content and an edit of either breaks the set."""
-    digests = [hashlib.sha256(_set_body(t).encode("utf-8")).digest()
-               for t in (ref_text, treated_text)]
-    return hashlib.sha256(b"".join(digests)).hexdigest()
-
-
-def _sha256_text(text: str) -> str:
-    return hashlib.sha256(text.encode("utf-8")).hexdigest()
-
-
-def _temp_paths(out: Path) -> list[Path]:
-    return [p.with_name(p.name + ".tmp")
-            for p in (out, treated_path_of(out), summary_path_of(out))]
-
-
-def write_calibrated_params(result: CalibrationResult, out: str | Path, *,
-                            params_path: str | None, header: Mapping[str, Any]) -> list[Path]:
-    """Write the calibration set: ``out`` (reference section: fixed + stage 1 + mat values),
-    ``<out>.treated.toml`` (the treated section, site factors applied) and the summary
-    ``<out>.calibration.json`` (``result.to_dict()`` and ``header``).
-
-    The three files are one set: each parameter file carries the set id (a line
-    ``# calibration set: <id>``, the SHA-256 of both files' contents) and the summary the id and
-    both files' SHA-256; :func:`check_calibration_set` refuses a mixed set, as a kill between
-    the three renames leaves. All are written to temporary files and fsynced, and the parameter
-    files re-loaded with :func:`dropkit.sim.load_params` (they must give the calibrated sets'
-    hashes), before any replaces anything; the temporary files are removed on every exit (also
-    SIGTERM; after a SIGKILL the next write removes them). ``header`` entries become comments.
-    Returns the two parameter files' paths.
-    """
-    import json
-    import signal
-    import threading
-
-    import tomli_w
-
-    from dropkit import __version__
-    from dropkit.sim import load_params
-    from dropkit.sim.params import _apply_overrides
-
-    out, treated_path = output_paths(out, params_path)
-    summary = summary_path_of(out)
-    shipped = _shipped_values(params_path)
-    values = result.values
-    site = {k: v for k, v in values.items() if k in SITE_KEYS}
-    plain = {k: v for k, v in values.items() if k not in site}
-    ref_over = tie_shear({**result.fixed, **plain}, shipped)
-    tr_over = tie_shear(treated_overrides(ref_over, site, shipped), shipped)
-    lines = [line for k, v in header.items() for line in _comment(k, v)]
-    texts: dict[Path, str] = {}
-    for path, over, what in ((out, ref_over, "reference section (and mat values)"),
-                             (treated_path, tr_over, "treated section (site factors applied)")):
-        raw = _apply_overrides(_source_raw(params_path), over)
-        texts[path] = "\n".join([
-            "# dropkit calibrated parameter set: " + what,
-            f"# written {datetime.now(UTC).isoformat(timespec='seconds')} by dropkit "
-            f"{__version__}",
-            *lines, "", tomli_w.dumps(raw)])
-    set_id = _set_id(texts[out], texts[treated_path])
-    for path, text in texts.items():
-        first, rest = text.split("\n", 1)
-        texts[path] = f"{first}\n{SET_LINE}{set_id}\n{rest}"
-    doc = {"header": {k: v for k, v in header.items()}, **result.to_dict(),
-           "out": str(out), "out_treated": str(treated_path),
-           "calibration_set": {"id": set_id, "sha256": {
-               role: _sha256_text(texts[p]) for role, p in zip(SET_ROLES, texts, strict=True)}}}
-    texts[summary] = json.dumps(doc, indent=1, allow_nan=False)
-    overs = {out: ref_over, treated_path: tr_over}
-
-    def on_term(signum: int, _frame: Any) -> None:
-        raise SystemExit(128 + signum)
-
-    main = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGTERM, on_term) if main else None
-    tmps = _temp_paths(out)
-    try:
-        for tmp in tmps:
-            tmp.unlink(missing_ok=True)  # left by a run killed outright
-        out.parent.mkdir(parents=True, exist_ok=True)
-        for tmp, (path, text) in zip(tmps, texts.items(), strict=True):
-            with open(tmp, "w", encoding="utf-8", newline="") as fh:
-                fh.write(text)
-                fh.flush()
-                os.fsync(fh.fileno())
-            if path in overs and load_params(tmp).params_hash() != load_params(
-                    params_path, overrides=overs[path]).params_hash():
-                raise CalibrationError(f"{path}: the written parameter file does not reload "
-                                       "as the calibrated set")
-        for tmp, path in zip(tmps, texts, strict=True):
-            os.replace(tmp, path)
-    finally:
-        for tmp in tmps:
-            tmp.unlink(missing_ok=True)
-        if main:
-            signal.signal(signal.SIGTERM, previous)
-    return [out, treated_path]
-
-
-def _set_id_of(text: str) -> str | None:
-    for line in text.splitlines():
-        if line.startswith(SET_LINE):
-            return line[len(SET_LINE):].strip()
-    return None
-
-
-def check_calibration_set(params_path: str | Path) -> None:
-    """Refuse a parameter file that belongs to a calibration set which is not whole.
-
-    A file written by :func:`write_calibrated_params` names its set; its twin
-    (``<stem>.treated.toml``) and summary (``<stem>.calibration.json``) must be there, name the
-    same set, and the set id and the summary's SHA-256 must match the files' contents (a kill
-    between the writer's renames, a file edited or copied in from another calibration all
-    fail). Files of no set (a hand-written parameter set, or sidecars without a set id beside
-    such a file) pass.
-
-    Raises
-    ------
-    CalibrationError
-        One line naming the files and what does not match.
-    """
-    import json
-
-    path = Path(params_path)
-    twin, summary = treated_path_of(path), summary_path_of(path)
-    names = f"{path}, {twin.name}, {summary.name}"
-    texts = {p: p.read_bytes().decode("utf-8", "replace") if p.is_file() else None
-             for p in (path, twin, summary)}
-    ids: dict[Path, str | None] = {p: None if texts[p] is None else _set_id_of(texts[p])
-                                   for p in (path, twin)}
-    doc: Any = None
-    if texts[summary] is not None:
-        try:
-            doc = json.loads(texts[summary])
-        except ValueError:
-            doc = None
-    cal_set = (doc or {}).get("calibration_set") if isinstance(doc, dict) else None
-    ids[summary] = cal_set.get("id") if isinstance(cal_set, dict) else None
-    if all(v is None for v in ids.values()):
-        return
-
-    def refuse(why: str) -> None:
-        raise CalibrationError(f"{names}: not one calibration set ({why}); a calibration was "
-                               "interrupted or a file replaced or edited: re-run dropkit "
-                               "calibrate")
-
-    for p in (path, twin, summary):
-        if texts[p] is None:
-            refuse(f"{p.name} is missing")
-        if ids[p] is None:
-            refuse(f"{p.name} names no set")
-    if len(set(ids.values())) > 1:
-        refuse("set ids " + ", ".join(f"{p.name} {str(v)[:12]}" for p, v in ids.items()))
-    assert texts[path] is not None and texts[twin] is not None and isinstance(cal_set, dict)
-    if _set_id(texts[path], texts[twin]) != ids[path]:
-        refuse("the parameter files' contents do not give the set id")
-    digests = cal_set.get("sha256") or {}
-    for role, p in zip(SET_ROLES, (path, twin), strict=True):
-        if digests.get(role) != _sha256_text(texts[p]):
-            refuse(f"{p.name} is not the file the summary names (SHA-256)")
 
 
 def calibrate_campaign(store: Any, spec: CalibrationSpec, out: str | Path, *,

@@ -27,7 +27,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
-from dropkit.studies.spec import StudyError
+from dropkit.errors import StudyError, StudyOptionError
 
 #: environment variable naming a running scheduler (as ``--scheduler``)
 SCHEDULER_ENV = "DROPKIT_SCHEDULER"
@@ -88,9 +88,10 @@ def dask_client(*, workers: int | None = None, scheduler: str | None = None,
     if scheduler is None and workers is None:
         scheduler = os.environ.get(SCHEDULER_ENV) or None
     if scheduler and workers is not None:
-        raise StudyError("give either --workers N (a local cluster) or --scheduler ADDR")
+        raise StudyOptionError("workers", f" {workers}: give either workers (a local cluster) "
+                               f"or a scheduler ({scheduler}), not both")
     if workers is not None and workers < 1:
-        raise StudyError(f"--workers {workers}: need at least one worker")
+        raise StudyOptionError("workers", f" {workers}: need at least one worker")
     if scheduler:
         deadline = time.monotonic() + connect_timeout_s
         probe_scheduler(scheduler, connect_timeout_s)
@@ -142,7 +143,8 @@ def probe_scheduler(address: str, timeout_s: float) -> None:
             raise ValueError(f"scheme {scheme!r}")
         parse_host_port(loc)
     except ValueError as exc:
-        raise StudyError(f"--scheduler {address!r}: not a scheduler address ({exc}); expected "
+        raise StudyOptionError("scheduler", f" {address!r}: not a scheduler address ({exc}); "
+                               "expected "
                          "tcp://HOST:PORT") from None
     url = f"{scheme}://{loc}"
 
@@ -179,7 +181,7 @@ def optional_client(scheduler: str | None = None, workers: int = 0) -> Iterator[
     """The client of :func:`dask_client` on ``scheduler`` or on a LocalCluster of ``workers``
     processes; None (work in this process) for ``workers=0`` without a scheduler."""
     if workers < 0:
-        raise StudyError("--workers must be 0 or more")
+        raise StudyOptionError("workers", f" {workers}: must be 0 or more")
     if scheduler is None and workers == 0:
         yield None
         return

@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 from scipy import optimize, stats
 
-from dropkit.errors import DropkitError
+from dropkit.errors import CalibrationError, CalibrationOptionError
 from dropkit.studies.targets import SectionTargets, SimulatedTargets
 
 #: model-error floor σ_m added to the drop-to-drop standard error of a band level, dB
@@ -79,10 +79,6 @@ def unit_of(key: str) -> str:
     return "1"
 
 
-class CalibrationError(DropkitError):
-    """A calibration that cannot run as asked (bad keys, bounds, priors, data)."""
-
-
 @dataclass(frozen=True)
 class FitParameter:
     """One fitted parameter.
@@ -107,14 +103,14 @@ class FitParameter:
 
     def __post_init__(self) -> None:
         if not (0 < self.low < self.high):
-            raise CalibrationError(f"--bounds {self.key}={self.low:g}:{self.high:g}: need "
-                                   "0 < low < high")
+            raise CalibrationOptionError("bounds", f" {self.key}={self.low:g}:{self.high:g}: "
+                                         "need 0 < low < high")
         if not (self.low <= self.initial <= self.high):
             raise CalibrationError(
                 f"{self.key}: start {self.initial:g} lies outside its bounds "
-                f"{self.low:g}:{self.high:g} (widen --bounds or --fix it)")
+                f"{self.low:g}:{self.high:g} (widen its bounds or fix it)")
         if self.prior is not None and not (self.prior[0] > 0 and self.prior[1] > 0):
-            raise CalibrationError(f"--prior {self.key}: value and SD must be positive")
+            raise CalibrationOptionError("priors", f" {self.key}: value and SD must be positive")
 
     @property
     def log_bounds(self) -> tuple[float, float]:
@@ -301,8 +297,8 @@ def residual_variance(res: np.ndarray, n_params: int) -> float:
     """
     m = res.size
     if m <= n_params:
-        raise CalibrationError(f"{m} residuals for {n_params} parameters: widen --bands or fit "
-                               "fewer parameters")
+        raise CalibrationError(f"{m} residuals for {n_params} parameters: widen the band "
+                               "range or fit fewer parameters")
     return max(1.0, float(res @ res) / (m - n_params))
 
 
@@ -361,7 +357,7 @@ def fit_stage(stage: Stage, evaluate: BatchEvaluator, *, starts: int = 6, seed: 
     in all; the best fit is kept.
     """
     if starts < 1:
-        raise CalibrationError("--starts must be at least 1")
+        raise CalibrationOptionError("starts", f" {starts}: must be at least 1")
     obj = _Objective(stage, evaluate, model_error_db, on_evaluations)
     params = stage.parameters
     lo = np.array([p.log_bounds[0] for p in params])

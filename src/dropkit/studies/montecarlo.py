@@ -163,20 +163,29 @@ def run_montecarlo(
         Passed to :func:`dropkit.studies.run.run_study` (``client``, ``workers``,
         ``scheduler``, ``progress``, ``console``, ``on_chunk``, ``restrict_to``).
     """
-    from dropkit.sim import load_params
-    from dropkit.studies.calibrate import check_calibration_set
-    from dropkit.studies.tasks import montecarlo_chunk
-    from dropkit.studies.variability import resolve
+    from dropkit.studies.tasks import montecarlo_chunk, sim_meta
 
-    if params_file is not None:
-        check_calibration_set(params_file)
-    params = load_params(params_file, overrides=dict(spec.overrides))
-    resolve(spec, params)  # every bad key fails here, before a cluster starts
+    params = prepare_params(spec, params_file)
     measured = None
     if compare_with_store:
         measured = measured_il(store, spec, reference=reference, treated=treated)
     run = run_study(spec, params, chunk_fn=montecarlo_chunk, store=store, on_client=on_client,
-                    **engine)
+                    meta=sim_meta(spec), **engine)
+    return result_of(run, spec, measured)
+
+
+def prepare_params(spec: MonteCarloSpec, params_file: str | Path | None) -> Any:
+    """The base parameter set with every varied key checked, before a cluster starts."""
+    from dropkit.studies.kind import load_base_params
+    from dropkit.studies.variability import resolve
+
+    params = load_base_params(spec, params_file)
+    resolve(spec, params)
+    return params
+
+
+def result_of(run: StudyRun, spec: MonteCarloSpec, measured: Any = None) -> MonteCarloResult:
+    """The summary of a stored Monte Carlo study (and its coverage of ``measured``)."""
     il, levels = summarize(run.table)
     bands = run.meta["bands"]
     cov = None

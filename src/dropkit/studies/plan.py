@@ -8,7 +8,8 @@ time the time per sample. The plan refuses, with the numbers:
 - a study whose table would not fit in the available memory: the finished study is loaded
   and summarised in memory, planned as ``n × bytes per sample ×`` :data:`MEMORY_FACTOR`;
 - a study that would run longer than ``max_hours`` (default :data:`DEFAULT_MAX_HOURS`) at the
-  pilot's rate on the cluster's workers (``--max-hours`` raises it).
+  pilot's rate on the cluster's workers (``max_hours`` raises it; ``--max-hours`` on the
+  command line).
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from dropkit.studies.spec import StudyError
+from dropkit.errors import StudyOptionError
 
 #: memory of a finished study per byte of the pilot's row (dropkit choice: the parts are
 #: streamed into the study's file, then the file is loaded and summarised, one float64 matrix
@@ -65,23 +66,25 @@ class StudyPlan:
         return self.todo * self.sample_s / max(1, workers) / 3600.0
 
     def check_memory(self) -> None:
-        """Raise :class:`StudyError` when the finished study cannot fit in memory."""
+        """Raise :class:`~dropkit.errors.StudyOptionError` (setting ``n``) when the finished
+        study cannot fit in memory."""
         if self.memory_bytes <= self.available_bytes:
             return
         n_max = int(self.available_bytes / (self.bytes_per_sample * MEMORY_FACTOR))
-        raise StudyError(
-            f"--n {self.n}: the study needs about {self.memory_bytes / 1e9:.3g} GB of memory "
+        raise StudyOptionError(
+            "n", f" {self.n}: the study needs about {self.memory_bytes / 1e9:.3g} GB of memory "
             f"({self.bytes_per_sample / 1e3:.3g} kB per sample x {self.n} samples x "
             f"{MEMORY_FACTOR:g} to load and summarise) and {self.available_bytes / 1e9:.3g} GB "
             f"is available: at most about {n_max} samples fit")
 
     def check_time(self, workers: int, max_hours: float) -> None:
-        """Raise :class:`StudyError` when the study would run longer than ``max_hours``."""
+        """Raise :class:`~dropkit.errors.StudyOptionError` (setting ``n``) when the study would
+        run longer than ``max_hours``."""
         h = self.hours(workers)
         if h <= max_hours:
             return
-        raise StudyError(
-            f"--n {self.n}: the study would run about {h:.3g} h ({self.todo} samples x "
+        raise StudyOptionError(
+            "n", f" {self.n}: the study would run about {h:.3g} h ({self.todo} samples x "
             f"{self.sample_s:.3g} s per sample, measured on a pilot sample, on {workers} "
-            f"workers), beyond the limit of {max_hours:g} h: raise it with --max-hours, or "
+            f"workers), beyond the limit of {max_hours:g} h: raise max_hours, or "
             "use fewer samples or more workers")

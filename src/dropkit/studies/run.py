@@ -8,13 +8,13 @@ it cannot fit in memory or would run longer than ``max_hours``.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from dropkit.errors import DropkitError
+from dropkit.errors import DropkitError, StudyError, StudyOptionError
 from dropkit.studies.engine import (
     IN_FLIGHT_PER_WORKER,
     SCHEDULER_ENV,
@@ -33,8 +33,7 @@ from dropkit.studies.plan import (
     available_memory_bytes,
     row_bytes,
 )
-from dropkit.studies.spec import SECTIONS, MonteCarloSpec, StudyError, SweepSpec, study_id
-from dropkit.studies.tasks import study_bands
+from dropkit.studies.spec import study_id
 
 
 @dataclass(frozen=True)
@@ -83,7 +82,7 @@ def _client(client: Any, workers: int | None, scheduler: str | None) -> Iterator
 
 
 def run_study(
-    spec: MonteCarloSpec | SweepSpec,
+    spec: Any,
     params: Any,
     *,
     chunk_fn: Callable[..., tuple[list[dict[str, Any]], float]],
@@ -97,14 +96,16 @@ def run_study(
     on_client: Callable[[ClientInfo], None] | None = None,
     on_chunk: Callable[[list[dict[str, Any]]], None] | None = None,
     max_hours: float = DEFAULT_MAX_HOURS,
+    meta: Mapping[str, Any] | None = None,
 ) -> StudyRun:
-    """Compute (or find) the study ``spec`` on ``params`` and return its stored rows.
+    """Compute (or find) the study ``spec`` (of any kind: :class:`~dropkit.studies.kind.
+    StudySpec`) on ``params`` with ``chunk_fn`` and return its stored rows.
 
     ``client``: an existing Dask client (else one from ``workers`` / ``scheduler``,
     :func:`~dropkit.studies.engine.dask_client`); ``restrict_to``: worker addresses the tasks
     may run on; ``on_chunk(rows)`` is called after each chunk is stored (an exception there
     interrupts the study, keeping what is stored); ``max_hours``: the longest planned run, h
-    (:mod:`dropkit.studies.plan`).
+    (:mod:`dropkit.studies.plan`); ``meta``: the description stored with the table.
     """
     import os
 
@@ -122,7 +123,7 @@ def run_study(
                             runtime_s=float(info.runtime_s or 0.0), compute_s=0.0,
                             workers=int(info.workers or 0))
         if not max_hours > 0:
-            raise StudyError(f"--max-hours {max_hours:g}: must be > 0")
+            raise StudyOptionError("max_hours", f" {max_hours:g}: must be > 0")
         done = ss.done_samples(sid)
         todo = [i for i in range(spec.n) if i not in done]
         compute = [0.0, 0]
@@ -164,11 +165,11 @@ def run_study(
                 wall += 0.0 if pilot is None else pilot[1]
             n_workers = ci.n_workers
         seed = getattr(spec, "seed", None)
-        meta = {"bands": study_bands().records(), "sections": list(SECTIONS)}
         info = ss.finalize(sid, kind=kind, spec=spec.to_dict(), params_hash=params_hash,
-                           seed=seed, n=spec.n, meta=meta, runtime_s=wall, workers=n_workers)
-        table, meta = ss.load(sid)
-        return StudyRun(sid, info, table, meta, computed=compute[1], resumed=len(done),
+                           seed=seed, n=spec.n, meta=dict(meta or {}), runtime_s=wall,
+                           workers=n_workers)
+        table, stored_meta = ss.load(sid)
+        return StudyRun(sid, info, table, stored_meta, computed=compute[1], resumed=len(done),
                         runtime_s=wall, compute_s=compute[0], workers=n_workers)
     finally:
         ss.close()

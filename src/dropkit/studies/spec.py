@@ -1,5 +1,7 @@
 """What a study is: the frozen, hashable specification of a Monte Carlo or a sweep, and the
-parsers of its command-line pieces (``--cov``, ``--param``, ``--metric``, ``--target``).
+parsers of its pieces (``covs``, ``params``, ``metrics``, ``target``; the grammar of
+:mod:`dropkit.options`). A refused value is a :class:`~dropkit.errors.StudyOptionError` naming
+the spec's field; the CLI renames it to its flag.
 
 A study's id is the SHA-256 of its canonical JSON (the spec and the hash of the base parameter
 set), so running the same study twice finds the stored one. The dropkit version is kept in the
@@ -17,12 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from dropkit.errors import DropkitError
-
-
-class StudyError(DropkitError):
-    """A study cannot be specified or run (bad option, unreachable scheduler, lost samples)."""
-
+from dropkit.errors import StudyError, StudyOptionError  # noqa: F401 - StudyError re-exported
+from dropkit.options import parse_number, parse_span, split_pair
 
 #: record length of a study drop, s: the DSP's default event window (0.05 s pre-trigger + 1.0 s)
 #: after the 0.1 s pre-trigger, plus 0.2 s margin (as ``dropkit simulate``)
@@ -65,9 +63,11 @@ class SimSettings:
 
     def __post_init__(self) -> None:
         if not self.duration_s > self.pre_trigger_s >= 0:
-            raise StudyError("need duration > pre-trigger >= 0")
+            raise StudyOptionError("duration_s", f" {self.duration_s:g}: need duration > "
+                                   f"pre-trigger ({self.pre_trigger_s:g} s) >= 0")
         if not self.window_length_s > self.window_pre_s > 0:
-            raise StudyError("need window length > window pre-trigger > 0")
+            raise StudyOptionError("window_length_s", f" {self.window_length_s:g}: need window "
+                                   f"length > window pre-trigger ({self.window_pre_s:g} s) > 0")
 
 
 @dataclass(frozen=True)
@@ -80,32 +80,26 @@ class CovSpec:
 
 
 def parse_cov(text: str) -> CovSpec:
-    """``"pad.stiffness_n_m=0.15"`` → :class:`CovSpec`; :class:`StudyError` when malformed."""
-    key, sep, value = text.partition("=")
-    key = key.strip()
-    if not sep or "." not in key:
-        raise StudyError(f"--cov {text!r}: expected section.key=COV (e.g. pad.stiffness_n_m=0.15)")
-    cov = _number(value, f"--cov {text!r}")
+    """``"pad.stiffness_n_m=0.15"`` → :class:`CovSpec`; :class:`StudyOptionError` (setting
+    ``covs``) when malformed."""
+    key, value = split_pair(text, setting="covs", dotted=True, error=StudyOptionError,
+                            form="section.key=COV (e.g. pad.stiffness_n_m=0.15)")
+    cov = parse_number(value, setting="covs", item=text, error=StudyOptionError)
     _check_cov(key, cov)
     return CovSpec(key, cov)
 
 
 def _check_cov(key: str, cov: float) -> None:
     if not (cov >= 0 and math.isfinite(cov)):
-        raise StudyError(f"--cov {key}={cov:g}: the coefficient of variation must be >= 0")
+        raise StudyOptionError("covs", f" {key}={cov:g}: the coefficient of variation must "
+                               "be >= 0")
     if cov > MAX_COV:
-        raise StudyError(f"--cov {key}={cov:g}: the coefficient of variation must be at most "
-                         f"{MAX_COV:g}")
+        raise StudyOptionError("covs", f" {key}={cov:g}: the coefficient of variation must be "
+                               f"at most {MAX_COV:g}")
 
 
-def _number(text: str, what: str) -> float:
-    try:
-        x = float(text)
-    except ValueError:
-        raise StudyError(f"{what}: {text.strip()!r} is not a number") from None
-    if not math.isfinite(x):
-        raise StudyError(f"{what}: must be finite")
-    return x
+def _number(text: str, setting: str, item: str) -> float:
+    return parse_number(text, setting=setting, item=item, error=StudyOptionError)
 
 
 @dataclass(frozen=True)
@@ -148,23 +142,24 @@ class MonteCarloSpec:
 
     def __post_init__(self) -> None:
         if isinstance(self.n, bool) or not isinstance(self.n, int) or self.n < 1:
-            raise StudyError(f"--n {self.n}: need at least one sample")
+            raise StudyOptionError("n", f" {self.n}: need at least one sample")
         if self.seed < 0:
-            raise StudyError(f"--seed {self.seed}: must be >= 0")
+            raise StudyOptionError("seed", f" {self.seed}: must be >= 0")
         # canonical order: the draws follow it, and the id must not depend on the option order
         object.__setattr__(self, "covs", tuple(sorted(self.covs, key=lambda c: c.key)))
         object.__setattr__(self, "overrides", tuple(sorted(self.overrides)))
         keys = [c.key for c in self.covs]
         if len(set(keys)) != len(keys):
-            raise StudyError(f"--cov: a key is given twice ({', '.join(keys)})")
+            raise StudyOptionError("covs", f": a key is given twice ({', '.join(keys)})")
         for c in self.covs:
             _check_cov(c.key, c.cov)
         if not 0.0 <= self.hanging_fraction < 1.0:
-            raise StudyError(f"--hanging {self.hanging_fraction}: must be in [0, 1)")
+            raise StudyOptionError("hanging_fraction",
+                                   f" {self.hanging_fraction}: must be in [0, 1)")
         if not 0.0 < self.hanging_factor <= 1.0:
-            raise StudyError(f"--hanging-factor {self.hanging_factor}: must be in (0, 1]")
+            raise StudyOptionError("hanging_factor", f" {self.hanging_factor}: must be in (0, 1]")
         if not self.drop_height_sd_m >= 0:
-            raise StudyError(f"--drop-height-sd {self.drop_height_sd_m}: must be >= 0")
+            raise StudyOptionError("drop_height_sd_m", f" {self.drop_height_sd_m}: must be >= 0")
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -198,30 +193,21 @@ class ParamRange:
 
 def parse_range(text: str) -> ParamRange:
     """``"mat.bedding_modulus_n_m3=1e7:1.5e8:8:log"`` → :class:`ParamRange`."""
-    key, sep, rest = text.partition("=")
-    key = key.strip()
-    what = f"--param {text!r}"
-    parts = [p.strip() for p in rest.split(":")]
-    if not sep or "." not in key or len(parts) not in (3, 4):
-        raise StudyError(f"{what}: expected section.key=LOW:HIGH:N[:log]")
-    low, high = _number(parts[0], what), _number(parts[1], what)
-    try:
-        n = int(parts[2])
-    except ValueError:
-        raise StudyError(f"{what}: N {parts[2]!r} is not an integer") from None
-    log = False
-    if len(parts) == 4:
-        if parts[3] not in ("log", "lin"):
-            raise StudyError(f"{what}: the spacing must be 'lin' or 'log', not {parts[3]!r}")
-        log = parts[3] == "log"
+    s = parse_span(text, setting="params", points="required", dotted=True,
+                   form="section.key=LOW:HIGH:N[:log]", error=StudyOptionError)
+    key, low, high, n, log = s.key, s.low, s.high, int(s.n or 0), s.log
+
+    def bad(problem: str) -> StudyOptionError:
+        return StudyOptionError("params", f" {text!r}: {problem}")
+
     if n < 1:
-        raise StudyError(f"{what}: empty range (N = {n})")
+        raise bad(f"empty range (N = {n})")
     if n == 1 and low != high:
-        raise StudyError(f"{what}: one point needs LOW == HIGH")
+        raise bad("one point needs LOW == HIGH")
     if n > 1 and not low < high:
-        raise StudyError(f"{what}: inverted or empty range (LOW must be < HIGH)")
+        raise bad("inverted or empty range (LOW must be < HIGH)")
     if log and low <= 0:
-        raise StudyError(f"{what}: a log range needs LOW > 0")
+        raise bad("a log range needs LOW > 0")
     return ParamRange(key, low, high, n, log)
 
 
@@ -263,12 +249,12 @@ def parse_metric(text: str) -> Metric:
     if kind in SCALAR_METRICS and len(parts) == 1:
         return Metric(kind)
     if kind not in BAND_METRICS or len(parts) != 3:
-        raise StudyError(f"--metric {text!r}: expected one of "
-                         f"{', '.join(k + ':LO:HI' for k in BAND_METRICS)}, "
-                         f"{', '.join(SCALAR_METRICS)}")
-    lo, hi = _number(parts[1], f"--metric {text!r}"), _number(parts[2], f"--metric {text!r}")
+        raise StudyOptionError("metrics", f" {text!r}: expected one of "
+                               f"{', '.join(k + ':LO:HI' for k in BAND_METRICS)}, "
+                               f"{', '.join(SCALAR_METRICS)}")
+    lo, hi = _number(parts[1], "metrics", text), _number(parts[2], "metrics", text)
     if not 0 < lo <= hi:
-        raise StudyError(f"--metric {text!r}: need 0 < LO <= HI (Hz)")
+        raise StudyOptionError("metrics", f" {text!r}: need 0 < LO <= HI (Hz)")
     return Metric(kind, lo, hi)
 
 
@@ -302,9 +288,9 @@ def parse_target(text: str) -> Target:
         hint = ""
         if not any(op in text for op in _OPS):  # a shell took `>=10` as a redirection
             hint = "; quote the target: --target 'il_min:63:63>=10'"
-        raise StudyError(f"--target {text!r}: expected METRIC>=VALUE (e.g. "
-                         f"'il_min:63:63>=10'){hint}")
-    return Target(parse_metric(m["metric"]), m["op"], _number(m["value"], f"--target {text!r}"))
+        raise StudyOptionError("target", f" {text!r}: expected METRIC>=VALUE (e.g. "
+                               f"'il_min:63:63>=10'){hint}")
+    return Target(parse_metric(m["metric"]), m["op"], _number(m["value"], "target", text))
 
 
 @dataclass(frozen=True)
@@ -333,9 +319,10 @@ class SweepSpec:
 
     def __post_init__(self) -> None:
         if not 1 <= len(self.params) <= 2:
-            raise StudyError(f"a sweep takes one or two --param, got {len(self.params)}")
+            raise StudyOptionError("params", f": a sweep takes one or two, got "
+                                   f"{len(self.params)}")
         if len(self.params) == 2 and self.params[0].key == self.params[1].key:
-            raise StudyError(f"--param {self.params[0].key} is given twice")
+            raise StudyOptionError("params", f" {self.params[0].key} is given twice")
         object.__setattr__(self, "overrides", tuple(sorted(self.overrides)))
         if not self.metrics:
             object.__setattr__(self, "metrics", tuple(parse_metric(m) for m in DEFAULT_METRICS))
@@ -366,8 +353,9 @@ class SweepSpec:
         }
 
 
-def study_id(spec: MonteCarloSpec | SweepSpec, params_hash: str) -> str:
-    """The study id: the first 16 hex digits of SHA-256 of the spec and the parameter hash."""
+def study_id(spec: Any, params_hash: str) -> str:
+    """The study id: the first 16 hex digits of SHA-256 of the spec (``spec.to_dict()``, any
+    kind) and the parameter hash."""
     doc = {"spec": spec.to_dict(), "params_hash": params_hash}
     text = json.dumps(doc, sort_keys=True, separators=(",", ":"), allow_nan=False)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]

@@ -14,9 +14,10 @@ from typing import Any
 
 import numpy as np
 
+from dropkit.errors import StudyOptionError
 from dropkit.studies.montecarlo import positions_of
 from dropkit.studies.run import StudyRun, run_study
-from dropkit.studies.spec import SECTIONS, StudyError, SweepSpec
+from dropkit.studies.spec import SECTIONS, SweepSpec
 from dropkit.tables import Col, Table
 
 
@@ -96,24 +97,23 @@ def _num(x: float) -> float | None:
 def check_params(spec: SweepSpec, params_file: str | Path | None) -> Any:
     """The base parameter set; every swept key and both ends of its range are checked."""
     from dropkit.sim import load_params
-    from dropkit.studies.calibrate import check_calibration_set
+    from dropkit.studies.kind import load_base_params
     from dropkit.studies.tasks import point_overrides
 
-    if params_file is not None:
-        check_calibration_set(params_file)
+    params = load_base_params(spec, params_file)
     base = dict(spec.overrides)
-    params = load_params(params_file, overrides=base)
     d = params.to_dict()
     for p in spec.params:
         sec, _, name = p.key.partition(".")
         v = d.get(sec, {}).get(name, "missing")
         if v != "missing" and v is not None and (
                 isinstance(v, bool) or not isinstance(v, int | float)):
-            raise StudyError(f"--param {p.key}: not a numeric parameter ({v!r})")
+            raise StudyOptionError("params", f" {p.key}: not a numeric parameter ({v!r})")
         for x in (p.low, p.high):
             load_params(params_file, overrides={**base, **point_overrides(params, {p.key: x})})
     if spec.position not in ("rail", "sleeper", "ballast"):
-        raise StudyError(f"--position {spec.position!r}: must be rail, sleeper or ballast")
+        raise StudyOptionError("position", f" {spec.position!r}: must be rail, sleeper or "
+                               "ballast")
     return params
 
 
@@ -126,10 +126,15 @@ def run_sweep(
     **engine: Any,
 ) -> SweepResult:
     """Run (or find) a sweep; ``engine`` as :func:`dropkit.studies.run.run_study`."""
-    from dropkit.studies.tasks import sweep_chunk
+    from dropkit.studies.tasks import sim_meta, sweep_chunk
 
     params = check_params(spec, params_file)
     run = run_study(spec, params, chunk_fn=sweep_chunk, store=store, on_client=on_client,
-                    **engine)
+                    meta=sim_meta(spec), **engine)
+    return result_of(run, spec)
+
+
+def result_of(run: StudyRun, spec: SweepSpec) -> SweepResult:
+    """The summary of a stored sweep."""
     return SweepResult(run=run, spec=spec, bands=run.meta["bands"],
                        positions=positions_of(run.table))

@@ -153,6 +153,11 @@ def sweep_chunk(indices: Sequence[int], *, spec: SweepSpec, params: Any
 SIM_FS_HZ = 10_000.0
 
 
+def sim_meta(_spec: Any = None) -> dict[str, Any]:
+    """The description stored with a simulated study's table: its bands and sections."""
+    return {"bands": study_bands().records(), "sections": list(SECTIONS)}
+
+
 def study_bands() -> Any:
     """The bands of a study's rows: :func:`dropkit.dsp.campaign.default_bands` at the
     simulator's output rate (what :func:`simulate_section` gets from ``analyze_recording``)."""

@@ -39,7 +39,8 @@ from typing import Any
 
 import numpy as np
 
-from dropkit.studies.spec import SECTIONS, MonteCarloSpec, StudyError
+from dropkit.errors import StudyError, StudyOptionError
+from dropkit.studies.spec import SECTIONS, MonteCarloSpec
 
 #: the per-support array a hanging sleeper scales
 HANGING_KEY = "site.ballast_stiffness_factor"
@@ -107,7 +108,8 @@ def n_supports(params: Any) -> int:
 def resolve(spec: MonteCarloSpec, params: Any) -> list[Varied]:
     """Check the varied keys against ``params`` and find where each factor goes.
 
-    Raises :class:`StudyError` for an unknown key, a per-support CoV on a key without a
+    Raises :class:`~dropkit.errors.StudyOptionError` (setting ``covs``) for an unknown key, a
+    per-support CoV on a key without a
     per-support array, or a per-section CoV on a non-numeric or computed (absent) key.
     """
     d = params.to_dict()
@@ -117,13 +119,15 @@ def resolve(spec: MonteCarloSpec, params: Any) -> list[Varied]:
     for c in spec.covs:
         sec, _, name = c.key.partition(".")
         if sec not in d or name not in d[sec]:
-            raise StudyError(f"--cov {c.key}: unknown parameter (sections: {', '.join(d)})")
+            raise StudyOptionError("covs", f" {c.key}: unknown parameter (sections: "
+                                   f"{', '.join(d)})")
         scaled = PROPORTIONAL_KEYS.get(c.key)
         if scaled is not None:
             ssec, _, sname = scaled.partition(".")
             if d[ssec].get(sname) is not None:
-                raise StudyError(f"--cov {c.key}: {scaled} is given ({d[ssec][sname]:g}), so "
-                                 f"{c.key} does not set it; vary {scaled} instead")
+                raise StudyOptionError("covs", f" {c.key}: {scaled} is given "
+                                       f"({d[ssec][sname]:g}), so {c.key} does not set it; "
+                                       f"vary {scaled} instead")
         arr = site_factor_key(scaled or c.key, site_keys)
         if arr is not None:
             base = np.asarray(d["site"][arr.split(".", 1)[1]] or np.ones(n_sup), dtype=float)
@@ -132,19 +136,21 @@ def resolve(spec: MonteCarloSpec, params: Any) -> list[Varied]:
             out.append(Varied(c.key, c.cov, arr, True, base))
             continue
         if spec.per_support:
-            raise StudyError(f"--cov {c.key}: no per-support factor array (site.*_factor) for "
-                             "this parameter; use --per-section")
+            raise StudyOptionError("covs", f" {c.key}: no per-support factor array "
+                                   "(site.*_factor) for this parameter; use one factor per "
+                                   "section (per_support false)")
         v = d[sec][name]
         if isinstance(v, bool) or not isinstance(v, int | float):
-            raise StudyError(f"--cov {c.key}: {v!r} is not a number (computed parameters need "
-                             "a value: --set, or vary their site factor)")
+            raise StudyOptionError("covs", f" {c.key}: {v!r} is not a number (computed "
+                                   "parameters need a value: set it, or vary their site "
+                                   "factor)")
         out.append(Varied(c.key, c.cov, c.key, False, float(v)))
     if spec.hanging_fraction > 0 and HANGING_KEY.split(".", 1)[1] not in site_keys:
-        raise StudyError(f"--hanging: the parameter set has no {HANGING_KEY}")
+        raise StudyOptionError("hanging_fraction", f": the parameter set has no {HANGING_KEY}")
     if spec.drop_height_sd_m > MAX_HEIGHT_SD_FRACTION * params.drop.height_m:
-        raise StudyError(f"--drop-height-sd {spec.drop_height_sd_m:g} m: must stay below "
-                         f"{MAX_HEIGHT_SD_FRACTION:g} × the drop height "
-                         f"({params.drop.height_m:g} m)")
+        raise StudyOptionError("drop_height_sd_m", f" {spec.drop_height_sd_m:g} m: must stay "
+                               f"below {MAX_HEIGHT_SD_FRACTION:g} × the drop height "
+                               f"({params.drop.height_m:g} m)")
     return out
 
 

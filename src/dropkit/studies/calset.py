@@ -1,0 +1,278 @@
+"""Calibration sets: the parameter files ``dropkit calibrate`` writes, and their check.
+
+:func:`write_calibrated_params` writes the reference file, the treated file beside it and the
+summary (``<stem>.calibration.json``) as one set, each file naming the set's id (a hash of both
+parameter files), so :func:`check_calibration_set` can refuse a file of a set that was
+edited, mixed with another or left half-written. Split from :mod:`dropkit.studies.calibrate`
+(the fit) to keep each module to one subject.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from collections.abc import Mapping
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+from dropkit.errors import CalibrationError, CalibrationOptionError
+from dropkit.sim import load_params
+from dropkit.studies.calibration_stack import SITE_BALLAST, SITE_KEYS, SITE_TARGETS, ballast_key
+from dropkit.studies.fit import CalibrationResult
+
+
+def shipped_values(params_path: str | None) -> dict[str, Any]:
+    return flat_values(load_params(params_path))
+
+
+def flat_values(params: Any) -> dict[str, Any]:
+    """``section.key → value`` of a parameter set."""
+    return {f"{s}.{k}": v for s, d in params.to_dict().items() for k, v in d.items()}
+
+
+def tie_shear(overrides: Mapping[str, float], shipped: Mapping[str, Any]) -> dict[str, float]:
+    """Shear stiffness tied to the ballast: scaled by the ballast stiffness (or modulus) against
+    the parameter set's, keeping Table 1's shear/normal ratio (Hou et al. §2.2.3), unless the
+    shear stiffness is given itself."""
+    out = dict(overrides)
+    if "shear.stiffness_n_m" in out or shipped.get("shear.stiffness_n_m") is None:
+        return out
+    for bk in ("ballast.stiffness_n_m", "ballast.modulus_pa"):
+        if bk in out and shipped.get(bk):
+            out["shear.stiffness_n_m"] = float(shipped["shear.stiffness_n_m"]) * (
+                out[bk] / float(shipped[bk]))
+            break
+    return out
+
+
+def treated_overrides(base: Mapping[str, float], stage2: Mapping[str, float],
+                      shipped: Mapping[str, Any]) -> dict[str, float]:
+    """Overrides of the treated section: stage 1 and fixed values, the mat values, and the
+    site factors applied to the stiffness each scales (ballast, subgrade, deck bearing, deck
+    bed: :data:`~dropkit.studies.calibration_stack.SITE_TARGETS`)."""
+    out = dict(base)
+    values = {**shipped, **base}
+    for k, v in stage2.items():
+        if k in SITE_KEYS:
+            target = ballast_key(values) if k == SITE_BALLAST else SITE_TARGETS[k]
+            out[target] = float(values[target]) * v
+        else:
+            out[k] = v
+    return out
+
+
+def _source_raw(params_path: str | None) -> dict[str, Any]:
+    from dropkit.sim.params import read_params_table
+
+    return read_params_table(params_path)  # its `extends` resolved: the output stands alone
+
+
+def _comment(key: str, value: Any) -> list[str]:
+    """TOML comment lines for one header entry (a list gives one line per item)."""
+    items = value if isinstance(value, list | tuple) else [value]
+    flat = [" ".join(str(v).split()) for v in items]  # no line breaks inside a comment
+    if len(flat) == 1:
+        return [f"# {key}: {flat[0]}"]
+    return [f"# {key}:", *(f"#   {v}" for v in flat)]
+
+
+def treated_path_of(out: str | Path) -> Path:
+    """The treated section's parameter file beside ``out`` (``<stem>.treated<suffix>``)."""
+    out = Path(out)
+    return out.with_name(out.stem + ".treated" + (out.suffix or ".toml"))
+
+
+def summary_path_of(out: str | Path) -> Path:
+    """The calibration summary beside ``out`` (``<stem>.calibration.json``): the intervals,
+    verdicts and agreement ``dropkit report --params`` shows."""
+    out = Path(out)
+    return out.with_name(out.stem + ".calibration.json")
+
+
+def output_paths(out: str | Path, params_path: str | None) -> tuple[Path, Path]:
+    """``out`` and the treated file beside it; refuses paths that would overwrite the
+    parameter file the calibration starts from."""
+    out, treated = Path(out), treated_path_of(out)
+    if params_path is not None and Path(params_path).resolve() in (out.resolve(),
+                                                                     treated.resolve()):
+        raise CalibrationOptionError("out", f" {out}: would overwrite the parameter file "
+                                     "it starts from")
+    return out, treated
+
+
+#: the comment line of each calibrated parameter file naming its set (see
+#: :func:`check_calibration_set`)
+SET_LINE = "# calibration set: "
+#: the summary's names of the two parameter files' SHA-256 (roles, not file names: a set
+#: renamed as a whole stays whole)
+SET_ROLES = ("params", "treated")
+
+
+def _set_body(text: str) -> str:
+    """A parameter file's text without its set line (what the set id hashes)."""
+    return "".join(line for line in text.splitlines(keepends=True)
+                   if not line.startswith(SET_LINE))
+
+
+def _set_id(ref_text: str, treated_text: str) -> str:
+    """The set id: SHA-256 of the two parameter files' SHA-256 (of their text without the set
+    line), so each file names its twin's content and an edit of either breaks the set."""
+    digests = [hashlib.sha256(_set_body(t).encode("utf-8")).digest()
+               for t in (ref_text, treated_text)]
+    return hashlib.sha256(b"".join(digests)).hexdigest()
+
+
+def _sha256_text(text: str) -> str:
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def _temp_paths(out: Path) -> list[Path]:
+    return [p.with_name(p.name + ".tmp")
+            for p in (out, treated_path_of(out), summary_path_of(out))]
+
+
+def write_calibrated_params(result: CalibrationResult, out: str | Path, *,
+                            params_path: str | None, header: Mapping[str, Any]) -> list[Path]:
+    """Write the calibration set: ``out`` (reference section: fixed + stage 1 + mat values),
+    ``<out>.treated.toml`` (the treated section, site factors applied) and the summary
+    ``<out>.calibration.json`` (``result.to_dict()`` and ``header``).
+
+    The three files are one set: each parameter file carries the set id (a line
+    ``# calibration set: <id>``, the SHA-256 of both files' contents) and the summary the id and
+    both files' SHA-256; :func:`check_calibration_set` refuses a mixed set, as a kill between
+    the three renames leaves. All are written to temporary files and fsynced, and the parameter
+    files re-loaded with :func:`dropkit.sim.load_params` (they must give the calibrated sets'
+    hashes), before any replaces anything; the temporary files are removed on every exit (also
+    SIGTERM; after a SIGKILL the next write removes them). ``header`` entries become comments.
+    Returns the two parameter files' paths.
+    """
+    import json
+    import signal
+    import threading
+
+    import tomli_w
+
+    from dropkit import __version__
+    from dropkit.sim import load_params
+    from dropkit.sim.params import _apply_overrides
+
+    out, treated_path = output_paths(out, params_path)
+    summary = summary_path_of(out)
+    shipped = shipped_values(params_path)
+    values = result.values
+    site = {k: v for k, v in values.items() if k in SITE_KEYS}
+    plain = {k: v for k, v in values.items() if k not in site}
+    ref_over = tie_shear({**result.fixed, **plain}, shipped)
+    tr_over = tie_shear(treated_overrides(ref_over, site, shipped), shipped)
+    lines = [line for k, v in header.items() for line in _comment(k, v)]
+    texts: dict[Path, str] = {}
+    for path, over, what in ((out, ref_over, "reference section (and mat values)"),
+                             (treated_path, tr_over, "treated section (site factors applied)")):
+        raw = _apply_overrides(_source_raw(params_path), over)
+        texts[path] = "\n".join([
+            "# dropkit calibrated parameter set: " + what,
+            f"# written {datetime.now(UTC).isoformat(timespec='seconds')} by dropkit "
+            f"{__version__}",
+            *lines, "", tomli_w.dumps(raw)])
+    set_id = _set_id(texts[out], texts[treated_path])
+    for path, text in texts.items():
+        first, rest = text.split("\n", 1)
+        texts[path] = f"{first}\n{SET_LINE}{set_id}\n{rest}"
+    doc = {"header": {k: v for k, v in header.items()}, **result.to_dict(),
+           "out": str(out), "out_treated": str(treated_path),
+           "calibration_set": {"id": set_id, "sha256": {
+               role: _sha256_text(texts[p]) for role, p in zip(SET_ROLES, texts, strict=True)}}}
+    texts[summary] = json.dumps(doc, indent=1, allow_nan=False)
+    overs = {out: ref_over, treated_path: tr_over}
+
+    def on_term(signum: int, _frame: Any) -> None:
+        raise SystemExit(128 + signum)
+
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, on_term) if main else None
+    tmps = _temp_paths(out)
+    try:
+        for tmp in tmps:
+            tmp.unlink(missing_ok=True)  # left by a run killed outright
+        out.parent.mkdir(parents=True, exist_ok=True)
+        for tmp, (path, text) in zip(tmps, texts.items(), strict=True):
+            with open(tmp, "w", encoding="utf-8", newline="") as fh:
+                fh.write(text)
+                fh.flush()
+                os.fsync(fh.fileno())
+            if path in overs and load_params(tmp).params_hash() != load_params(
+                    params_path, overrides=overs[path]).params_hash():
+                raise CalibrationError(f"{path}: the written parameter file does not reload "
+                                       "as the calibrated set")
+        for tmp, path in zip(tmps, texts, strict=True):
+            os.replace(tmp, path)
+    finally:
+        for tmp in tmps:
+            tmp.unlink(missing_ok=True)
+        if main:
+            signal.signal(signal.SIGTERM, previous)
+    return [out, treated_path]
+
+
+def _set_id_of(text: str) -> str | None:
+    for line in text.splitlines():
+        if line.startswith(SET_LINE):
+            return line[len(SET_LINE):].strip()
+    return None
+
+
+def check_calibration_set(params_path: str | Path) -> None:
+    """Refuse a parameter file that belongs to a calibration set which is not whole.
+
+    A file written by :func:`write_calibrated_params` names its set; its twin
+    (``<stem>.treated.toml``) and summary (``<stem>.calibration.json``) must be there, name the
+    same set, and the set id and the summary's SHA-256 must match the files' contents (a kill
+    between the writer's renames, a file edited or copied in from another calibration all
+    fail). Files of no set (a hand-written parameter set, or sidecars without a set id beside
+    such a file) pass.
+
+    Raises
+    ------
+    CalibrationError
+        One line naming the files and what does not match.
+    """
+    import json
+
+    path = Path(params_path)
+    twin, summary = treated_path_of(path), summary_path_of(path)
+    names = f"{path}, {twin.name}, {summary.name}"
+    texts = {p: p.read_bytes().decode("utf-8", "replace") if p.is_file() else None
+             for p in (path, twin, summary)}
+    ids: dict[Path, str | None] = {p: None if texts[p] is None else _set_id_of(texts[p])
+                                   for p in (path, twin)}
+    doc: Any = None
+    if texts[summary] is not None:
+        try:
+            doc = json.loads(texts[summary])
+        except ValueError:
+            doc = None
+    cal_set = (doc or {}).get("calibration_set") if isinstance(doc, dict) else None
+    ids[summary] = cal_set.get("id") if isinstance(cal_set, dict) else None
+    if all(v is None for v in ids.values()):
+        return
+
+    def refuse(why: str) -> None:
+        raise CalibrationError(f"{names}: not one calibration set ({why}); a calibration was "
+                               "interrupted or a file replaced or edited: re-run dropkit "
+                               "calibrate")
+
+    for p in (path, twin, summary):
+        if texts[p] is None:
+            refuse(f"{p.name} is missing")
+        if ids[p] is None:
+            refuse(f"{p.name} names no set")
+    if len(set(ids.values())) > 1:
+        refuse("set ids " + ", ".join(f"{p.name} {str(v)[:12]}" for p, v in ids.items()))
+    assert texts[path] is not None and texts[twin] is not None and isinstance(cal_set, dict)
+    if _set_id(texts[path], texts[twin]) != ids[path]:
+        refuse("the parameter files' contents do not give the set id")
+    digests = cal_set.get("sha256") or {}
+    for role, p in zip(SET_ROLES, (path, twin), strict=True):
+        if digests.get(role) != _sha256_text(texts[p]):
+            refuse(f"{p.name} is not the file the summary names (SHA-256)")

@@ -1,0 +1,268 @@
+"""What a study kind is: a spec, a chunk function and a summary, behind one :data:`KINDS` table.
+
+A kind is one module declaring ``KIND = StudyKind(...)``; the table is filled by
+:func:`dropkit.plugins.discover` from the modules of :mod:`dropkit.studies.kinds`, the entry
+points of group ``dropkit.kinds`` and the modules named in ``DROPKIT_PLUGINS``. The runner
+(:func:`run_kind`: find the study in the store, plan it from a pilot sample, map the chunk
+function over Dask, stream the parts into the study's Parquet file, catalog row) and the CLI
+(``dropkit study run KIND``) are generic over it.
+
+Examples
+--------
+>>> from dropkit.studies.kind import KINDS
+>>> sorted(KINDS)[:2]  # doctest: +SKIP
+['montecarlo', 'sweep']
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Protocol
+
+from dropkit.errors import PluginError, StudyOptionError
+from dropkit.plugins import discover
+from dropkit.tables import Table
+
+#: the package whose modules are the built-in kinds
+KINDS_PACKAGE = "dropkit.studies.kinds"
+
+#: ``chunk(indices, *, spec, params) -> (rows, compute_s)``: pure, picklable, no client disk
+ChunkFn = Callable[..., tuple[list[dict[str, Any]], float]]
+
+
+class StudySpec(Protocol):
+    """What the runner needs of a kind's spec (a frozen, picklable dataclass)."""
+
+    @property
+    def n(self) -> int:
+        """Number of samples (chunk indices ``0 … n-1``)."""
+        ...
+
+    @property
+    def overrides(self) -> tuple[tuple[str, str], ...]:
+        """``--set`` overrides of the base parameter set (sorted)."""
+        ...
+
+    def to_dict(self) -> dict[str, Any]:
+        """Canonical JSON of the spec with ``"kind"``: hashed into the study id, stored."""
+        ...
+
+
+class StudySummary(Protocol):
+    """A kind's summary of a stored study: its ``--json`` and what it prints."""
+
+    def to_dict(self) -> dict[str, Any]: ...
+
+    def summary(self) -> list[Table | str]: ...
+
+
+def load_base_params(spec: StudySpec, params_file: str | Path | None) -> Any:
+    """The default ``prepare``: the base parameter set (a calibration set is checked whole)
+    with ``spec.overrides`` applied."""
+    from dropkit.sim import load_params
+    from dropkit.studies.calset import check_calibration_set
+
+    if params_file is not None:
+        check_calibration_set(params_file)
+    return load_params(params_file, overrides=dict(spec.overrides))
+
+
+def no_meta(_spec: Any) -> dict[str, Any]:
+    """The default ``meta``: nothing beyond the spec."""
+    return {}
+
+
+@dataclass(frozen=True)
+class StudyKind:
+    """One kind of study.
+
+    Attributes
+    ----------
+    name : str
+        The kind's name (``dropkit study run NAME``; the store's ``kind`` column).
+    help : str
+        One line for ``dropkit study kinds``.
+    parse : callable
+        ``parse(settings: Settings, overrides) -> spec``: the spec from named settings (the
+        CLI's ``--opt NAME=VALUE``, or a TOML table) and the parameter overrides.
+    chunk : callable
+        ``chunk(indices, *, spec, params) -> (rows, compute_s)``: one flat row per sample
+        (``sample`` and numbers or lists of numbers: the Parquet columns), pure, so it runs on
+        any Dask worker; also the pilot of the plan (:mod:`dropkit.studies.plan`).
+    summarize : callable
+        ``summarize(run: StudyRun, spec) -> StudySummary`` over the stored table
+        (``run.table``), e.g. a :class:`Summary`.
+    prepare : callable
+        ``prepare(spec, params_file) -> params``: the base parameters, checked before any
+        cluster starts (default :func:`load_base_params`).
+    meta : callable
+        ``meta(spec) -> dict``: the description stored with the table (Parquet metadata).
+    """
+
+    name: str
+    help: str
+    parse: Callable[[Settings, tuple[tuple[str, str], ...]], Any]
+    chunk: ChunkFn
+    summarize: Callable[[Any, Any], StudySummary]
+    prepare: Callable[[Any, str | Path | None], Any] = load_base_params
+    meta: Callable[[Any], dict[str, Any]] = no_meta
+
+
+class Settings:
+    """Named settings of a kind (strings from ``--opt NAME=VALUE``, or TOML values), read
+    once each; :meth:`done` refuses the names no reader asked for.
+
+    A refused value is a :class:`~dropkit.errors.StudyOptionError` naming the setting.
+    """
+
+    def __init__(self, values: Mapping[str, Any], kind: str) -> None:
+        self._values = dict(values)
+        self._kind = kind
+        self._read: set[str] = set()
+
+    def _get(self, name: str) -> Any:
+        self._read.add(name)
+        return self._values.get(name)
+
+    def _bad(self, name: str, value: Any, expected: str) -> StudyOptionError:
+        return StudyOptionError(name, f" {value!r}: expected {expected}")
+
+    def text(self, name: str, default: str | None = None) -> str | None:
+        v = self._get(name)
+        return default if v is None else str(v)
+
+    def number(self, name: str, default: float) -> float:
+        v = self._get(name)
+        if v is None:
+            return default
+        try:
+            return float(v)
+        except (TypeError, ValueError):
+            raise self._bad(name, v, "a number") from None
+
+    def integer(self, name: str, default: int) -> int:
+        v = self._get(name)
+        if v is None:
+            return default
+        if isinstance(v, bool) or (isinstance(v, float) and not v.is_integer()):
+            raise self._bad(name, v, "an integer")
+        try:
+            return int(v)
+        except (TypeError, ValueError):
+            raise self._bad(name, v, "an integer") from None
+
+    def flag(self, name: str, default: bool) -> bool:
+        v = self._get(name)
+        if v is None or isinstance(v, bool):
+            return default if v is None else v
+        text = str(v).strip().lower()
+        if text in ("true", "yes", "1"):
+            return True
+        if text in ("false", "no", "0"):
+            return False
+        raise self._bad(name, v, "true or false")
+
+    def items(self, name: str) -> list[str]:
+        """A repeatable setting: a TOML list, repeated ``--opt``, or one value."""
+        v = self._get(name)
+        if v is None:
+            return []
+        return [str(x) for x in v] if isinstance(v, list | tuple) else [str(v)]
+
+    def numbers(self, name: str) -> list[float]:
+        out = []
+        for x in self.items(name):
+            try:
+                out.append(float(x))
+            except ValueError:
+                raise self._bad(name, x, "numbers") from None
+        return out
+
+    def done(self) -> None:
+        """Refuse a setting the kind does not read."""
+        extra = sorted(set(self._values) - self._read)
+        if extra:
+            raise StudyOptionError(extra[0], f": not a setting of a {self._kind} study "
+                                   f"(settings: {', '.join(sorted(self._read))})")
+
+
+@dataclass(frozen=True)
+class Summary:
+    """A :class:`StudySummary` of plain data: ``data`` (JSON-ready) and ``tables`` (what is
+    printed after the line naming the study)."""
+
+    run: Any
+    spec: Any
+    data: dict[str, Any]
+    tables: Sequence[Table | str] = ()
+
+    def summary(self) -> list[Table | str]:
+        r = self.run
+        how = "already stored" if r.computed == 0 else f"{r.computed} samples computed"
+        kind = self.spec.to_dict()["kind"]
+        return [f"study {r.study_id}: {kind}, n = {self.spec.n} ({how}; {r.runtime_s:.1f} s on "
+                f"{r.workers} workers)", *self.tables]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"study_id": self.run.study_id, "kind": self.spec.to_dict()["kind"],
+                "n": self.spec.n, "spec": self.spec.to_dict(), **self.data,
+                "runtime_s": self.run.runtime_s, "workers": self.run.workers}
+
+
+class _Kinds(Mapping[str, StudyKind]):
+    """Name → :class:`StudyKind`, discovered on each look-up (the registry caches the import;
+    a changed ``DROPKIT_PLUGINS`` is seen)."""
+
+    def _table(self) -> dict[str, StudyKind]:
+        out: dict[str, StudyKind] = {}
+        for module, kind in discover("kinds", KINDS_PACKAGE, "KIND"):
+            if not isinstance(kind, StudyKind):
+                raise PluginError(f"{module}.KIND must be a dropkit.studies.kind.StudyKind, got "
+                                  f"{type(kind).__name__}")
+            if kind.name in out:
+                raise PluginError(f"study kind {kind.name!r} is declared twice ({module})")
+            out[kind.name] = kind
+        return out
+
+    def __getitem__(self, name: str) -> StudyKind:
+        table = self._table()
+        if name not in table:
+            raise StudyOptionError("kind", f" {name!r}: not a study kind (kinds: "
+                                   f"{', '.join(sorted(table))})")
+        return table[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._table())
+
+    def __len__(self) -> int:
+        return len(self._table())
+
+
+#: every study kind by name
+KINDS: Mapping[str, StudyKind] = _Kinds()
+
+
+def parse_spec(kind: StudyKind, settings: Mapping[str, Any],
+               overrides: Mapping[str, str] | None = None) -> Any:
+    """``kind``'s spec from named ``settings``; a setting the kind does not read is refused."""
+    s = Settings(settings, kind.name)
+    spec = kind.parse(s, tuple(sorted((overrides or {}).items())))
+    s.done()
+    return spec
+
+
+def run_kind(kind: StudyKind, spec: Any, *, store: str | Path,
+             params_file: str | Path | None = None, **engine: Any) -> StudySummary:
+    """Run (or find) the study ``spec`` of ``kind`` and summarise it.
+
+    ``engine`` as :func:`dropkit.studies.run.run_study` (``client``, ``workers``,
+    ``scheduler``, ``progress``, ``console``, ``on_client``, ``on_chunk``, ``max_hours``).
+    """
+    from dropkit.studies.run import run_study
+
+    params = kind.prepare(spec, params_file)
+    run = run_study(spec, params, chunk_fn=kind.chunk, store=store, meta=kind.meta(spec),
+                    **engine)
+    return kind.summarize(run, spec)
