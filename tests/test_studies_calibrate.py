@@ -406,7 +406,7 @@ def test_recovers_a_deck_bearing_and_a_mat_loss_factor(tmp_path):
     (CalibrationSpec(fit=("pad.stiffness_n_m",), priors={"pad.damping_n_s_m": (1.0, 1.0)}),
      "not fitted"),
     (CalibrationSpec(fixed={"site_factor.ballast_stiffness": 1.0}), "not fixed"),
-    (CalibrationSpec(fit=("ballast.mass_kg",)), "give --bounds"),
+    (CalibrationSpec(fit=("ballast.mass_kg",)), "give bounds"),
 ])
 def test_bad_specs(spec, match):
     with pytest.raises(CalibrationError, match=match):

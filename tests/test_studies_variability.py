@@ -142,11 +142,11 @@ def test_bad_variability_options_raise_study_errors(params):
         parse_cov("pad.stiffness_n_m=-0.1")
     with pytest.raises(StudyError, match="unknown parameter"):
         resolve(MonteCarloSpec(n=2, covs=(parse_cov("pad.stifness_n_m=0.1"),)), params)
-    with pytest.raises(StudyError, match="per-section"):
+    with pytest.raises(StudyError, match="per section"):
         resolve(MonteCarloSpec(n=2, covs=(parse_cov("pad.damping_n_s_m=0.1"),)), params)
     with pytest.raises(StudyError, match="at least one sample"):
         MonteCarloSpec(n=0)
-    with pytest.raises(StudyError, match="drop-height-sd"):
+    with pytest.raises(StudyError, match="drop_height_sd_m"):
         resolve(MonteCarloSpec(n=2, drop_height_sd_m=0.01), params)
 
 
