@@ -142,7 +142,7 @@ def parse_span(item: str, *, setting: str, points: Literal["none", "optional", "
                form: str, dotted: bool = False, error: type[OptionError] = OptionError) -> Span:
     """``"mat.k=1e7:1e8:8:log"`` → :class:`Span`; ``points`` says whether ``:N`` (and the
     spacing after it) may or must follow. Ordering and count checks are the caller's."""
-    key, rest = split_pair(item, setting=setting, form=form, dotted=dotted)
+    key, rest = split_pair(item, setting=setting, form=form, dotted=dotted, error=error)
     parts = [p.strip() for p in rest.split(":")]
     allowed = {"none": (2,), "optional": (2, 3, 4), "required": (3, 4)}[points]
     if len(parts) not in allowed:
@@ -170,7 +170,7 @@ _UNCERTAIN = re.compile(r"^([^±]+?)\s*(?:±|\+/-|\+-)\s*(.+)$")
 def parse_uncertain(item: str, *, setting: str, form: str = "KEY=VALUE±SD (or KEY=VALUE+-SD)",
                     error: type[OptionError] = OptionError) -> tuple[str, float, float]:
     """``"pad.k=1e8±2e7"`` (also ``+-``, ``+/-``) → ``("pad.k", 1e8, 2e7)``."""
-    key, rest = split_pair(item, setting=setting, form=form)
+    key, rest = split_pair(item, setting=setting, form=form, error=error)
     m = _UNCERTAIN.match(rest)
     if m is None:
         raise _refuse(error, setting, item, f"expected {form}")

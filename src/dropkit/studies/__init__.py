@@ -7,7 +7,9 @@ Public API::
 Per-sample work is a pure function of (spec, base parameters, sample index)
 (:func:`dropkit.studies.tasks.run_chunk`), so it maps over any Dask cluster
 (:mod:`dropkit.studies.engine`); results are stored per study in the store
-(:mod:`dropkit.store.studies`). Submodules import lazily so ``import dropkit.studies`` stays cheap
+(:mod:`dropkit.store.studies`). A kind of study is one module declaring ``KIND``
+(:class:`~dropkit.studies.kind.StudyKind`, found by :data:`~dropkit.studies.kind.KINDS`).
+Submodules import lazily so ``import dropkit.studies`` stays cheap
 (Dask is imported only when a study runs).
 """
 
@@ -23,6 +25,7 @@ _API: dict[str, str] = {
     "run_montecarlo": "montecarlo", "MonteCarloResult": "montecarlo",
     "run_sweep": "sweep", "SweepResult": "sweep",
     "predicted_band": "band",
+    "StudyKind": "kind", "KINDS": "kind", "Summary": "kind", "run_kind": "kind",
 }
 
 __all__ = sorted(_API)

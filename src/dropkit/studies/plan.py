@@ -78,13 +78,13 @@ class StudyPlan:
             f"is available: at most about {n_max} samples fit")
 
     def check_time(self, workers: int, max_hours: float) -> None:
-        """Raise :class:`~dropkit.errors.StudyOptionError` (setting ``n``) when the study would
-        run longer than ``max_hours``."""
+        """Raise :class:`~dropkit.errors.StudyOptionError` (setting ``max_hours``) when the
+        study would run longer than ``max_hours``."""
         h = self.hours(workers)
         if h <= max_hours:
             return
         raise StudyOptionError(
-            "n", f" {self.n}: the study would run about {h:.3g} h ({self.todo} samples x "
-            f"{self.sample_s:.3g} s per sample, measured on a pilot sample, on {workers} "
-            f"workers), beyond the limit of {max_hours:g} h: raise max_hours, or "
-            "use fewer samples or more workers")
+            "max_hours", f" {max_hours:g}: the study of n = {self.n} would run about {h:.3g} h "
+            f"({self.todo} samples x {self.sample_s:.3g} s per sample, measured on a pilot "
+            f"sample, on {workers} workers), beyond the limit of {max_hours:g} h: raise the "
+            "limit, or use fewer samples or more workers")

@@ -137,7 +137,7 @@ def log_peak_ratio(impacts: Impacts) -> float | None:
 def band_selection(bands: Bands, *, fmin_hz: float, fmax_hz: float) -> np.ndarray:
     """Mask of the bands whose nominal centre lies in [fmin_hz, fmax_hz]."""
     if not fmax_hz >= fmin_hz > 0:
-        raise AnalysisError(f"--bands {fmin_hz:g}:{fmax_hz:g}: need 0 < low <= high")
+        raise AnalysisError(f"bands_hz {fmin_hz:g}:{fmax_hz:g}: need 0 < low <= high")
     nominal = np.asarray(bands.nominal_hz, dtype=float)
     return (nominal >= fmin_hz * 0.999) & (nominal <= fmax_hz * 1.001)
 
