@@ -36,15 +36,12 @@ from dropkit.studies.calibration_stack import (
     resolve_stacks,
     stage_of,
 )
-from dropkit.studies.calset import (  # noqa: F401 - re-exported: the calibration set's API
-    check_calibration_set,
+from dropkit.studies.calset import (
     flat_values,
     output_paths,
     shipped_values,
-    summary_path_of,
     tie_shear,
     treated_overrides,
-    treated_path_of,
     write_calibrated_params,
 )
 from dropkit.studies.fit import (

@@ -62,7 +62,7 @@ def load_base_params(spec: StudySpec, params_file: str | Path | None) -> Any:
     """The default ``prepare``: the base parameter set (a calibration set is checked whole)
     with ``spec.overrides`` applied."""
     from dropkit.sim import load_params
-    from dropkit.studies.calset import check_calibration_set
+    from dropkit.store.paramfiles import check_calibration_set
 
     if params_file is not None:
         check_calibration_set(params_file)
