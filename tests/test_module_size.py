@@ -15,8 +15,6 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "dropkit"
 MAX_LINES = 600
 #: how a long module's docstring starts the paragraph that says why it is one module
 REASON = "One module because"
-#: modules being split elsewhere right now; each must still be over the limit (else drop it here)
-PENDING = frozenset({"studies/calibrate.py"})
 
 
 def _too_long(src: Path) -> set[str]:
@@ -32,12 +30,7 @@ def _too_long(src: Path) -> set[str]:
 
 
 def test_no_module_is_long_without_a_reason() -> None:
-    assert _too_long(SRC) - PENDING == set()
-
-
-def test_pending_modules_are_still_long() -> None:
-    """The exemption is temporary: an entry whose module got short must leave :data:`PENDING`."""
-    assert PENDING <= _too_long(SRC)
+    assert _too_long(SRC) == set()
 
 
 def test_the_check_sees_a_long_module_and_its_reason(tmp_path: Path) -> None:
