@@ -32,7 +32,7 @@ def toy_module() -> str:
 
 def run(tmp_path: Path, *args: str) -> subprocess.CompletedProcess[str]:
     env = {**os.environ, "PYTHONPATH": f"{tmp_path}{os.pathsep}{ROOT / 'src'}",
-           "DROPKIT_PLUGINS": "dropheights", "CI": "1"}
+           "DROPKIT_PLUGINS": "kinds:dropheights", "CI": "1"}
     env.pop("DROPKIT_SCHEDULER", None)
     return subprocess.run([sys.executable, "-m", "dropkit", *args], capture_output=True,
                           text=True, env=env, cwd=tmp_path, timeout=600)

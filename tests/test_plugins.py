@@ -49,3 +49,14 @@ def test_a_broken_plugin_is_an_error_naming_it(toy_tree: Path,
     monkeypatch.setenv(PLUGINS_ENV, "toy_broken")
     with pytest.raises(PluginError, match=r"toy_broken.*\$DROPKIT_PLUGINS.*half written"):
         discover("toys", "toyreg", "THING")
+
+
+def test_a_prefixed_plugin_is_offered_to_its_registry_only(toy_tree: Path,
+                                                          monkeypatch: pytest.MonkeyPatch) -> None:
+    """``kind:module`` in DROPKIT_PLUGINS: only registry ``kind`` imports it (a study kind that
+    imports dropkit.sim must not be imported by the layer registry while dropkit.sim loads)."""
+    (toy_tree / "toy_broken.py").write_text("raise RuntimeError('half written')\n")
+    monkeypatch.setenv(PLUGINS_ENV, "others:toy_broken, toys:toy_plugin")
+    assert discover("toys", "toyreg", "THING")[-1] == ("toy_plugin", "plugin")
+    with pytest.raises(PluginError, match="toy_broken"):
+        discover("others", "toyreg", "OTHER")

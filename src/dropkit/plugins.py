@@ -8,7 +8,8 @@ Every registry is filled from three sources, in this order:
 2. the entry points of installed distributions in group ``dropkit.<kind>`` (a ``pyproject.toml``
    ``[project.entry-points."dropkit.layers"]`` table naming a module), for packages of one's own;
 3. the modules named in the environment variable :data:`PLUGINS_ENV` (comma-separated import
-   names), for a single module on ``PYTHONPATH`` without packaging — the way the tests add toys.
+   names, each optionally ``kind:`` prefixed to offer it to one registry only), for a single
+   module on ``PYTHONPATH`` without packaging — the way the tests add toys.
 
 A module contributes to a registry by defining the module-level attribute that registry names
 (``READER``, ``METRIC``, ``LAYER``, ``SECTION``, ``KIND``); a plugin module named in
@@ -47,10 +48,20 @@ def _import(name: str, origin: str) -> ModuleType:
                           f"{type(exc).__name__}: {exc}") from exc
 
 
-def plugin_module_names() -> tuple[str, ...]:
-    """Import names listed in :data:`PLUGINS_ENV` (empty when unset)."""
-    raw = os.environ.get(PLUGINS_ENV, "")
-    return tuple(part.strip() for part in raw.split(",") if part.strip())
+def plugin_module_names(kind: str | None = None) -> tuple[str, ...]:
+    """Import names listed in :data:`PLUGINS_ENV` (empty when unset) for registry ``kind``.
+
+    An entry is ``module`` (offered to every registry) or ``kind:module`` (offered to that
+    registry only). The prefix is for a plugin that imports the package another registry lives
+    in — a study kind that imports ``dropkit.sim`` must not be imported by the layer registry,
+    which ``dropkit.sim`` fills while it is itself being imported.
+    """
+    names = []
+    for part in os.environ.get(PLUGINS_ENV, "").split(","):
+        wanted, sep, name = part.strip().rpartition(":")
+        if name.strip() and (not sep or kind is None or wanted.strip() == kind):
+            names.append(name.strip())
+    return tuple(names)
 
 
 @cache
@@ -91,4 +102,4 @@ def discover(kind: str, package: str, attribute: str) -> list[tuple[str, object]
         modules of :data:`PLUGINS_ENV`. A registry that needs another order sorts by a field of
         its entries.
     """
-    return list(_discover(kind, package, attribute, plugin_module_names()))
+    return list(_discover(kind, package, attribute, plugin_module_names(kind)))

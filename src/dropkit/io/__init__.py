@@ -96,7 +96,7 @@ def _readers(_plugins: tuple[str, ...]) -> tuple[ReaderSpec, ...]:
 
 def readers() -> tuple[ReaderSpec, ...]:
     """Every registered reader in sniffing order (lowest :attr:`ReaderSpec.priority` first)."""
-    return _readers(plugin_module_names())
+    return _readers(plugin_module_names("readers"))
 
 
 def __getattr__(name: str) -> Any:
