@@ -9,13 +9,18 @@ modules exist at build time:
 - *home page*: ``index.md`` is the repository's ``README.md`` (links into ``docs/`` rewritten), so
   the two never drift apart;
 - *API reference*: one generated page per package of ``src/dropkit`` found on disk, sub-packages
-  (``dropkit.dsp.metrics``) included and listed under their parent (and one page for the
-  top-level modules of ``dropkit`` itself), each a list of mkdocstrings ``:::`` blocks for
-  every public module, so a package or module added or removed never leaves it stale.
+  (``dropkit.dsp.metrics``) included and listed under their parent, and one for ``dropkit``
+  itself, generated at build time so a package or name added or removed never leaves it stale.
+  A package's page shows its public names only — what it exports
+  (:func:`dropkit._api.exported`), each documented where it is defined — after the package
+  docstring; the top-level page adds the modules an extension is written against
+  (:data:`EXTENSION_MODULES`); a sub-package of registry entries (``dsp.metrics``,
+  ``sim.layers``, ``report.sections``) lists every entry module.
 """
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +32,8 @@ PACKAGE_ORDER = ("", "io", "store", "dsp", "sim", "plot", "report")
 #: packages left out: the CLI is documented by the user guide (its modules are typer commands)
 SKIPPED_PACKAGES = frozenset({"cli"})
 REFERENCE_DIR = "reference"
+#: modules documented whole on the top-level page: the types and registries extensions use
+EXTENSION_MODULES = ("dropkit.errors", "dropkit.plugins", "dropkit.layer_spec")
 
 
 def _src(config: Any) -> Path:
@@ -65,6 +72,59 @@ def _modules(src: Path, package: str) -> list[str]:
             continue
         names.append(".".join(p for p in ("dropkit", package, path.stem) if p))
     return names
+
+
+def _owners(src: Path) -> dict[str, str]:
+    """Dotted path of every exported name → the page that documents it: the package it is
+    defined in when that package exports it, else the first page (in nav order) that does, so
+    each name is documented once in the whole reference."""
+    if str(src.parent) not in sys.path:
+        sys.path.insert(0, str(src.parent))
+    from dropkit._api import exported, reference_path
+
+    owners: dict[str, str] = {}
+    for package in _packages(src):
+        for obj in exported(_title(package)).values():
+            path = reference_path(obj)
+            home = package and obj.__module__.startswith(f"dropkit.{package}")
+            if path not in owners or home:
+                owners[path] = package
+    return owners
+
+
+def _public_blocks(package: str, owners: dict[str, str]) -> list[str]:
+    """The mkdocstrings blocks of a top-level package's page (``""``: dropkit's own): the
+    package docstring, then the exported names this page documents (:func:`_owners`); the
+    top-level page ends with :data:`EXTENSION_MODULES`."""
+    blocks = [f"::: {_title(package)}\n    options:\n      members: false"]
+    whole = list(EXTENSION_MODULES) if not package else []
+    blocks += [f"::: {path}" for path, page in owners.items() if page == package
+               and not any(path.startswith(m + ".") for m in EXTENSION_MODULES)]
+    return blocks + [f"::: {m}" for m in whole]
+
+
+def _package_block(package: str, owners: dict[str, str]) -> str:
+    """A sub-package's own block: its docstring and the functions and classes its
+    ``__init__`` defines, less those a package page documents already (:func:`_owners`)."""
+    import importlib
+    import inspect
+
+    module = importlib.import_module(f"dropkit.{package}")
+    names = [n for n, obj in vars(module).items() if not n.startswith("_")
+             and (inspect.isclass(obj) or inspect.isfunction(obj))
+             and obj.__module__ == module.__name__
+             and f"{module.__name__}.{obj.__qualname__}" not in owners]
+    members = f"[{', '.join(sorted(names))}]" if names else "false"
+    return f"::: dropkit.{package}\n    options:\n      members: {members}"
+
+
+def _blocks(src: Path, package: str, owners: dict[str, str]) -> list[str]:
+    """The ``:::`` blocks of ``package``'s page: public names of a top-level package; for a
+    sub-package of registry entries its own block and every entry module."""
+    if "." in package:
+        return [_package_block(package, owners),
+                *(f"::: {name}" for name in _modules(src, package)[1:])]
+    return _public_blocks(package, owners)
 
 
 def _pages(src: Path) -> list[str]:
@@ -127,12 +187,12 @@ def _home_page(config: Any) -> str:
 def on_files(files: Files, config: Any) -> Files:
     files.append(File.generated(config, "index.md", content=_home_page(config)))
     src = _src(config)
+    owners = _owners(src)
     for package in _pages(src):
         title = _title(package)
-        blocks = "\n\n".join(f"::: {name}" for name in _modules(src, package))
-        intro = (
-            f"# {title}\n\nGenerated from the docstrings (numpydoc) of every public module"
-            f"{' of the package' if package else ' at the top of the package'}.\n\n"
-        )
+        blocks = "\n\n".join(_blocks(src, package, owners))
+        what = ("every entry module of the registry" if "." in package
+                else "the public names the package exports")
+        intro = f"# {title}\n\nGenerated from the docstrings (numpydoc) of {what}.\n\n"
         files.append(File.generated(config, _page_uri(package), content=intro + blocks + "\n"))
     return files

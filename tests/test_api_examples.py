@@ -18,14 +18,14 @@ uses), ``ELLIPSIS`` and ``NORMALIZE_WHITESPACE``, and no ``+SKIP``.
 from __future__ import annotations
 
 import doctest
-import importlib
 import inspect
 import logging
-import types
 from typing import Any
 
 import griffe
 import pytest
+
+from dropkit._api import exported
 
 #: every documented package of dropkit (the CLI is documented by the user guide)
 PACKAGES = ("dropkit", "dropkit.io", "dropkit.store", "dropkit.dsp", "dropkit.sim",
@@ -41,24 +41,6 @@ NOT_YET_REQUIRED = frozenset({"dropkit.store.IngestResult", "dropkit.store.Probl
 SECTION_KINDS = ("parameters", "other parameters", "returns", "yields", "receives", "raises",
                  "warns", "attributes", "examples")
 FLAGS = doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE
-
-
-def exported(package: str) -> dict[str, Any]:
-    """Exported functions and classes of ``package`` by name (lazy names resolved)."""
-    module = importlib.import_module(package)
-    declared = getattr(module, "__all__", None)
-    out = {}
-    for name in declared if declared is not None else dir(module):
-        if name.startswith("_"):
-            continue
-        obj = getattr(module, name)
-        if isinstance(obj, types.ModuleType) or not (inspect.isclass(obj)
-                                                    or inspect.isroutine(obj)):
-            continue
-        if declared is None and not str(getattr(obj, "__module__", "")).startswith("dropkit"):
-            continue  # an import used by the package, not an export
-        out[name] = obj
-    return out
 
 
 def _cases() -> list[tuple[str, str, Any]]:

@@ -44,16 +44,22 @@ def test_docs_build_strict(tmp_path: Path) -> None:
     for page in ("guide/formats", "guide/analysis", "guide/simulation", "guide/report",
                  "guide/report-data", "model", "verification", "benchmarks", "decisions"):
         assert (site / page / "index.html").is_file(), page
-    # the API reference is generated from the docstrings of every module on disk
+    # the API reference shows each package's public names (its exports), each once, where it
+    # is defined; an implementation detail that is not exported is not on it
+    from dropkit._api import exported, reference_path
+
     dsp = (site / "reference/dsp/index.html").read_text(encoding="utf-8")
     assert 'id="dropkit.dsp.il.insertion_loss"' in dsp
-    assert 'id="dropkit.dsp.il.combine_interval"' in dsp
+    assert 'id="dropkit.dsp.il.combine_interval"' not in dsp  # used inside dsp, not exported
     store = (site / "reference/store/index.html").read_text(encoding="utf-8")
     assert 'id="dropkit.store.store.Store"' in store
-    for module in _hooks()._modules(ROOT / "src/dropkit", "sim"):
-        assert f'id="{module}"' in (site / "reference/sim/index.html").read_text(encoding="utf-8")
-    # sub-packages have their own page, every public module of theirs on it
-    for package in ("dsp.metrics", "sim.layers", "report.sections", "plot"):
+    pages = "".join(p.read_text(encoding="utf-8") for p in (site / "reference").rglob("*.html"))
+    for package in ("dropkit", "dropkit.io", "dropkit.dsp", "dropkit.sim", "dropkit.studies",
+                    "dropkit.report", "dropkit.plot", "dropkit.store"):
+        for name, obj in exported(package).items():
+            assert pages.count(f'id="{reference_path(obj)}"') == 1, (package, name)
+    # sub-packages of registry entries have their own page, every entry module on it
+    for package in ("dsp.metrics", "sim.layers", "report.sections"):
         page = (site / f"reference/{package}/index.html").read_text(encoding="utf-8")
         for module in _hooks()._modules(ROOT / "src/dropkit", package):
             assert f'id="{module}"' in page, (package, module)
