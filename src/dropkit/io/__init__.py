@@ -31,6 +31,19 @@ from dropkit.plugins import PluginError, discover, plugin_module_names
 from dropkit.recording import POSITIONS, Recording
 from dropkit.units import to_si
 
+__all__ = [
+    "COMMON_OPTIONS",
+    "ReaderOption",
+    "ReaderSpec",
+    "check_regular_file",
+    "formats",
+    "options",
+    "read",
+    "reader",
+    "readers",
+    "sniff",
+]
+
 
 def _positions(cmap: dict[str, str]) -> dict[str, str] | None:
     for name, pos in cmap.items():
@@ -95,7 +108,21 @@ def _readers(_plugins: tuple[str, ...]) -> tuple[ReaderSpec, ...]:
 
 
 def readers() -> tuple[ReaderSpec, ...]:
-    """Every registered reader in sniffing order (lowest :attr:`ReaderSpec.priority` first)."""
+    """Every registered reader in sniffing order (lowest :attr:`ReaderSpec.priority` first).
+
+    Returns
+    -------
+    tuple of ReaderSpec
+        dropkit's own readers (the modules of this package) and the plugins' (entry points
+        ``dropkit.readers``, ``$DROPKIT_PLUGINS``), sorted by priority: binary containers
+        first, delimited text last.
+
+    Examples
+    --------
+    >>> from dropkit.io import readers
+    >>> [(spec.format, spec.priority) for spec in readers()]
+    [('mcap', 10), ('lvm', 20), ('csv', 90)...]
+    """
     return _readers(plugin_module_names("readers"))
 
 
@@ -119,12 +146,60 @@ def _merge_options(table: tuple[ReaderSpec, ...]) -> tuple[ReaderOption, ...]:
 
 def options() -> tuple[ReaderOption, ...]:
     """Every reader option, each once: :data:`COMMON_OPTIONS`, then the readers' own (in
-    sniffing order). An option two readers share (``encoding``) is one declaration."""
+    sniffing order). An option two readers share (``encoding``) is one declaration.
+
+    Returns
+    -------
+    tuple of ReaderOption
+        The options from which ``dropkit ingest``'s flags and the manifest's reader keys are
+        derived.
+
+    Raises
+    ------
+    PluginError
+        Two readers declare an option of the same name differently.
+
+    Examples
+    --------
+    >>> from dropkit.io import options
+    >>> [o.name for o in options()][:6]
+    ['channel_map', 'fs_hz', 'units', 'channels', 'sensor_range_g', 'format']
+    >>> fs = next(o for o in options() if o.name == "fs_hz")
+    >>> fs.flag, fs.key, fs.unit
+    ('--fs', 'fs_hz', 'Hz')
+    """
     return _merge_options(readers())
 
 
 def reader(fmt: str) -> ReaderSpec:
-    """The reader of format ``fmt`` (a name in :func:`formats`)."""
+    """The reader of format ``fmt`` (a name in :func:`formats`).
+
+    Parameters
+    ----------
+    fmt : str
+        Format name (``"csv"``, ``"lvm"``, ``"mcap"`` or a plugin's).
+
+    Returns
+    -------
+    ReaderSpec
+        Its declaration (``READER`` of its module).
+
+    Raises
+    ------
+    UnsupportedFormatError
+        No reader has that format; the message lists the supported ones.
+
+    Examples
+    --------
+    >>> from dropkit.io import reader
+    >>> spec = reader("csv")
+    >>> spec.suffixes, spec.container
+    (('.csv', '.txt', '.tsv', '.asc', '.dat'), False)
+    >>> reader("wav")
+    Traceback (most recent call last):
+    ...
+    dropkit.errors.UnsupportedFormatError: wav: unknown format; supported: mcap, lvm, csv...
+    """
     for spec in readers():
         if spec.format == fmt:
             return spec
@@ -132,12 +207,49 @@ def reader(fmt: str) -> ReaderSpec:
 
 
 def formats() -> tuple[str, ...]:
-    """The format names, in sniffing order."""
+    """The format names, in sniffing order.
+
+    Returns
+    -------
+    tuple of str
+        The :attr:`ReaderSpec.format` of every reader of :func:`readers`.
+
+    Examples
+    --------
+    >>> from dropkit.io import formats
+    >>> formats()
+    ('mcap', 'lvm', 'csv'...)
+    """
     return tuple(spec.format for spec in readers())
 
 
 def sniff(path: str | Path) -> str | None:
-    """Name of the first format whose reader recognises ``path``, else ``None``."""
+    """Name of the first format whose reader recognises ``path``, else ``None``.
+
+    The readers are tried in :func:`readers` order; none raises or changes the file (a missing
+    or unreadable file is recognised by none).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file to recognise by its content (its name is not used).
+
+    Returns
+    -------
+    str or None
+        A name of :func:`formats`, or ``None`` when no reader recognises the content.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from dropkit.io import sniff
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     path = Path(d) / "drop1.txt"
+    ...     _ = path.write_text("time;rail [g]\\n0.0000;0.0\\n0.0001;1.0\\n0.0002;0.5\\n")
+    ...     print(sniff(path), sniff(Path(d) / "missing.mcap"))
+    csv None
+    """
     return next((spec.format for spec in readers() if spec.sniff(Path(path))), None)
 
 
@@ -155,7 +267,29 @@ def _select(rec: Recording, wanted: Any, path: Path) -> Recording:
 def check_regular_file(path: Path) -> None:
     """Raise unless ``path`` is a regular file (or a link to one): "no such file", or "not a
     regular file" naming what it is — a FIFO or a device would block or never end, a folder
-    holds no samples. Nothing is opened."""
+    holds no samples. Nothing is opened.
+
+    Parameters
+    ----------
+    path : Path
+        The file about to be read.
+
+    Raises
+    ------
+    UnsupportedFormatError
+        ``path`` does not exist, cannot be examined or is not a regular file.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from dropkit.io import check_regular_file
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     check_regular_file(Path(d))
+    Traceback (most recent call last):
+    ...
+    dropkit.errors.UnsupportedFormatError: ...: not a regular file (a directory); give a ...file
+    """
     try:
         mode = path.stat().st_mode
     except FileNotFoundError:
@@ -184,7 +318,43 @@ def read(path: str | Path, *, format: str | None = None, **hints: Any) -> Record
     format : str, optional
         Force a reader (one of :func:`formats`) instead of sniffing.
     **hints
-        Reader options, see the module docstring.
+        Reader options (:func:`options`): the common ones of the module docstring (``fs_hz``
+        in Hz, ``units``, ``channel_map``, ``sensor_range_g`` in g, ``channels``) and the
+        reader's own; a reader ignores those that do not apply.
+
+    Returns
+    -------
+    Recording
+        Samples in SI units (accelerations in m/s², forces in N), ``meta["reader"]`` the
+        format and one ``read(...)`` step in its history.
+
+    Raises
+    ------
+    UnsupportedFormatError
+        ``path`` is not a regular file, no reader recognises it, or its content is not the
+        container its suffix names.
+    ReaderError
+        The reader recognises the file but cannot read it (the message names the problem).
+
+    Examples
+    --------
+    A semicolon-separated export with a time column (0.1 ms steps: 10 kHz) and channels in g:
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from dropkit.io import read
+    >>> rows = "".join(f"{i / 10000:.4f};{i % 2};0.5\\n" for i in range(100))
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     path = Path(d) / "drop1.csv"
+    ...     _ = path.write_text("time;rail [g];sleeper [g]\\n" + rows)
+    ...     rec = read(path)
+    ...     only = read(path, channels="sleeper")
+    >>> rec.fs_hz, rec.names, rec.positions, rec.meta["reader"]
+    (10000.0, ('rail', 'sleeper'), ('rail', 'sleeper'), 'csv')
+    >>> rec.channels[0].unit, rec.data[0, :2].tolist()  # 1 g = 9.80665 m/s² (ISO 80000-3)
+    ('m/s^2', [0.0, 9.80665])
+    >>> only.names
+    ('sleeper',)
     """
     path = Path(path)
     check_regular_file(path)

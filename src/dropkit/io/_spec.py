@@ -57,6 +57,28 @@ class ReaderOption:
         Expected form of one ``"pairs"`` item (``ROLE=NAME``), for messages.
     switch : object
         The hint a bare ``"switch"`` flag gives.
+
+    Examples
+    --------
+    An amplifier gain, a positive number: ``--gain 2`` on the CLI, ``gain = 2`` in a manifest.
+
+    >>> from dropkit.io import ReaderOption
+    >>> def positive(value):
+    ...     if isinstance(value, bool) or not isinstance(value, int | float) or value <= 0:
+    ...         raise ValueError(f"expected a positive number, got {value!r}")
+    ...     return float(value)
+    >>> gain = ReaderOption("gain", "Amplifier gain to divide out.", type=float, check=positive)
+    >>> gain.flag, gain.key, gain.from_cli(2), gain.from_manifest(4)
+    ('--gain', 'gain', 2.0, 4.0)
+    >>> gain.from_cli(-1)
+    Traceback (most recent call last):
+    ...
+    dropkit.errors.DropkitError: --gain: expected a positive number, got -1
+
+    A ``"pairs"`` option takes ``KEY=VALUE`` items on the CLI:
+
+    >>> ReaderOption("fields", "ROLE=NAME.", form="pairs").from_cli(["time=t", "rail=a1"])
+    {'time': 't', 'rail': 'a1'}
     """
 
     name: str
@@ -132,6 +154,35 @@ class ReaderSpec:
         rather than read as whatever it sniffs as.
     options : tuple of ReaderOption
         The reader's own options (the common hints are declared in :mod:`dropkit.io`).
+
+    Examples
+    --------
+    A reader of one-column text files that start with a ``TOYDAQ`` line (samples in m/s²,
+    the sample rate from the ``fs_hz`` hint, in Hz):
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> from dropkit import Channel, Recording
+    >>> from dropkit.io import ReaderSpec
+    >>> def sniff(path):
+    ...     try:
+    ...         return path.read_bytes()[:7] == b"TOYDAQ\\n"
+    ...     except OSError:
+    ...         return False
+    >>> def read(path, *, fs_hz=1000.0, **_ignored):
+    ...     values = np.loadtxt(path.read_text().splitlines()[1:], ndmin=2).T
+    ...     return Recording(values, fs_hz, (Channel("rail_acc", position="rail"),))
+    >>> READER = ReaderSpec("toydaq", sniff, read, suffixes=(".toy",), priority=50)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     path = Path(d) / "drop1.toy"
+    ...     _ = path.write_text("TOYDAQ\\n0.0\\n1.5\\n-0.5\\n")
+    ...     found = READER.sniff(path)
+    ...     rec = READER.read(path, fs_hz=2000.0, units="g")  # ignores the hint it lacks
+    >>> found, rec.fs_hz, rec.data.tolist()
+    (True, 2000.0, [[0.0, 1.5, -0.5]])
+    >>> READER.sniff(Path("missing.toy"))
+    False
     """
 
     format: str
