@@ -212,6 +212,23 @@ class DropSimulation:
         The contact loop on the internal grid (positive down), for diagnostics.
     energy : EnergyBalance
         The drop's energy balance (:mod:`dropkit.sim.energy`), checked within 1 %.
+
+    Examples
+    --------
+    The shipped set, 0.1 s: the first impact at the end of the 10 ms pre-trigger, the wheel
+    bouncing off and landing again; the energy supplied is the wheel's m g h
+    (600 kg · 9.80665 m/s² · 0.025 m) and the balance closes to well within 1 % of it:
+
+    >>> from dropkit.sim import load_params, simulate_drop
+    >>> sim = simulate_drop(load_params(), duration_s=0.1, pre_trigger_s=0.01)
+    >>> sim.n_impacts, round(float(sim.impacts[0].t_s), 4), f"{sim.first_bounce_mm:.1f} mm"
+    (2, 0.01, '3.2 mm')
+    >>> print(f"{sim.impacts[0].peak_force_n / 1e3:.0f} kN")
+    125 kN
+    >>> sim.energy.initial_j, sim.energy.max_residual_j < 0.01 * sim.energy.initial_j
+    (147.09975, True)
+    >>> sorted(sim.to_dict())[:4]  # dropkit simulate --json
+    ['basis', 'contacts', 'dt_s', 'energy']
     """
 
     recording: Recording
@@ -339,6 +356,34 @@ def simulate_drop(
         :func:`dropkit.sim.layers.section_name`).
     progress : callable, optional
         Called with the fraction of the solve done.
+
+    Returns
+    -------
+    DropSimulation
+        The DAQ-like recording at ``fs_out_hz`` and what was measured on it (impacts, bounce,
+        peaks, energy balance).
+
+    Raises
+    ------
+    ModelError
+        An invalid parameter file or value, or a step that does not divide the output period.
+
+    Examples
+    --------
+    A 0.1 s record of the shipped set (600 kg wheel from 25 mm, 10 kHz, 10 ms pre-trigger).
+    Before the first contact the wheel falls freely: 10 ms before it, it is
+    √(2 g h) t − g t²/2 = 6.51 mm above its contact position:
+
+    >>> from dropkit.sim import load_params, simulate_drop
+    >>> sim = simulate_drop(load_params(), duration_s=0.1, pre_trigger_s=0.01)
+    >>> rec = sim.recording
+    >>> rec.fs_hz, rec.n_samples, rec.names
+    (10000.0, 1000, ('wheel_displacement', 'contact_force', 'rail_acceleration',
+                     'sleeper_acceleration', 'ballast_acceleration', 'base_force'))
+    >>> [ch.unit for ch in rec.channels]
+    ['m', 'N', 'm/s^2', 'm/s^2', 'm/s^2', 'N']
+    >>> print(f"{rec.data[0, 0] * 1e3:.2f} mm")
+    6.51 mm
     """
     with one_blas_thread():
         return _simulate_drop(

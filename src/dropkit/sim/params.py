@@ -229,7 +229,8 @@ def _track_params_class() -> type:
     cls = dataclasses.make_dataclass("TrackParams", fields, bases=(_TrackParamsMethods,),
                                      frozen=True)
     cls.__module__ = __name__
-    cls.__doc__ = _TRACK_PARAMS_DOC + ", ".join(f"``{n}``" for n, *_ in fields) + "."
+    cls.__doc__ = (_TRACK_PARAMS_DOC + ", ".join(f"``{n}``" for n, *_ in fields) + "."
+                   + _TRACK_PARAMS_SECTIONS_DOC)
     return cls
 
 
@@ -239,6 +240,41 @@ Keys are ``section.field`` (e.g. ``pad.stiffness_n_m``). The sections are the co
 (``rail``, ``supports``, ``wheel``, ``drop``, ``site``, ``stack``) and those of every registered
 layer (:attr:`dropkit.sim.layers.LayerSpec.sections`); a section whose fields all have defaults
 may be absent from a file. Sections: """
+
+_TRACK_PARAMS_SECTIONS_DOC = """
+
+Attributes
+----------
+rail : RailParams
+    Rail beam (Hou et al. Sec. 2.2.2, Table 1): ``E_pa`` (Pa), ``I_m4`` (m⁴), ``mass_kg_m``
+    (kg/m), ``length_m`` and ``element_length_m`` (m), theory and boundary condition.
+supports : SupportParams
+    Support positions ``first_m + spacing_m · j`` (m).
+wheel : WheelParams
+    Rigid wheel per rail: ``mass_kg`` (kg), ``radius_m`` (m), Hertz contact data (eq. 15–16).
+drop : DropParams
+    ``height_m`` (m above the rail), ``position_m`` (m along the rail), ``gravity_m_s2`` (m/s²).
+site : SiteParams
+    Per-support log-normal scatter of the stiffnesses (synthetic site); none by default.
+stack : StackParams
+    The support layers, top down (``layers``).
+pad, sleeper, ballast, shear, subgrade, mat, usp, deck
+    The layers' sections (:mod:`dropkit.sim.layers`): stiffness in N/m, damping in N s/m,
+    mass in kg, lengths in m.
+
+Examples
+--------
+>>> from dropkit.sim import load_params
+>>> from dropkit.sim.params import with_overrides
+>>> params = load_params()  # the shipped set: Hou et al. Table 1
+>>> params.pad.stiffness_n_m, params.wheel.mass_kg, params.stack.layers
+(65000000.0, 600.0, ('pad', 'sleeper', 'ballast', 'subgrade'))
+>>> soft = with_overrides(params, {"pad.stiffness_n_m": 3.25e7})  # a softer pad, N/m
+>>> soft.pad.stiffness_n_m, params.pad.stiffness_n_m, soft.params_hash() == params.params_hash()
+(32500000.0, 65000000.0, False)
+>>> soft.to_dict()["drop"]
+{'height_m': 0.025, 'position_m': 30.0, 'gravity_m_s2': 9.80665}
+"""
 
 #: the parameter set type (its sections: :func:`_track_params_class`)
 TrackParams = _track_params_class()
@@ -428,6 +464,24 @@ def load_params(path: str | Path | None = None, *,
     ------
     ModelError
         Unreadable file, unknown section or key, wrong type, or a physically invalid value.
+
+    Examples
+    --------
+    A file that lists only its changes to the shipped set, and an override on top:
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from dropkit.sim import load_params
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     path = Path(d) / "soft_pad.toml"
+    ...     _ = path.write_text('extends = "default"\\n[pad]\\nstiffness_n_m = 3.25e7\\n')
+    ...     params = load_params(path, overrides={"drop.height_m": "0.05"})
+    >>> params.pad.stiffness_n_m, params.drop.height_m, params.rail.length_m
+    (32500000.0, 0.05, 60.0)
+    >>> load_params(overrides={"pad.stiffness_n_m": -1})
+    Traceback (most recent call last):
+    ...
+    dropkit.errors.ModelError: parameter pad.stiffness_n_m: must be in [0.001, 1e+18] N/m, got -1.0
     """
     source = SHIPPED_PARAMS if path is None else str(path)
     raw = read_params_table(path)

@@ -71,6 +71,19 @@ class Receptance:
     refined_peaks_hz : tuple of float, optional
         The peaks located on the model itself (:func:`refine_peaks`) [Hz]; None for a curve
         built without its model.
+
+    Examples
+    --------
+    A curve given as numbers (no model: its peaks are located on the grid):
+
+    >>> import numpy as np
+    >>> from dropkit.sim import Receptance
+    >>> f = np.array([10.0, 20.0, 40.0])
+    >>> h = np.array([1e-9 - 1e-10j, 2e-9 - 1e-9j, 5e-10 - 2e-10j])  # m/N
+    >>> r = Receptance(f, h, at="midspan", x_m=30.0, mat=False, method="direct", n_modes=None,
+    ...                residual=False, params_hash="0" * 64)
+    >>> r.magnitude_m_per_n.round(12).tolist(), bool(np.all(r.phase_deg <= 0))
+    ([1.005e-09, 2.236e-09, 5.39e-10], True)
     """
 
     freq_hz: np.ndarray
@@ -414,6 +427,23 @@ def receptance(params: TrackParams, *, mat: bool | None = None, at: str | float 
     Returns
     -------
     Receptance
+        H(f) [m/N] at the driving point, e^{iωt} convention, with the peaks located on the
+        model (:attr:`Receptance.peaks_hz`).
+
+    Examples
+    --------
+    The shipped set at mid-span: the three peaks of Hou et al. Figure 5 (track on
+    ballast/subgrade, rail on pads, pinned–pinned; docs/model.md compares them with the paper's
+    51.7 / 149.3 / 1570.8 Hz, the analytic Timoshenko pinned–pinned being 1072.7 Hz), and a
+    passive track (Im H ≤ 0):
+
+    >>> import numpy as np
+    >>> from dropkit.sim import load_params, receptance
+    >>> r = receptance(load_params(), freq_hz=np.geomspace(20.0, 3000.0, 60))
+    >>> r.at, r.x_m, r.method, [round(float(f), 1) for f in r.peaks_hz]
+    ('midspan', 30.0, 'direct', [51.2, 145.8, 1077.6])
+    >>> bool(np.all(r.h_m_per_n.imag <= 0)), f"{r.magnitude_m_per_n.max():.2e} m/N"
+    (True, '2.53e-08 m/N')
     """
     f = np.atleast_1d(np.asarray(freq_hz, dtype=float))
     if f.ndim != 1 or len(f) == 0 or not np.all(np.isfinite(f)) or np.any(f <= 0):

@@ -136,7 +136,64 @@ def support_properties(params: TrackParams) -> SupportProperties:
 
 @dataclass(frozen=True)
 class TrackModel:
-    """The assembled linear track (see the module docstring for the API)."""
+    """The assembled linear track (see the module docstring for the API).
+
+    Built by :func:`build_track`; the equation of motion is ``M ü + C u̇ + K u = f`` in SI
+    units (u positive up).
+
+    Attributes
+    ----------
+    params : TrackParams
+        The parameter set it was built from.
+    mat : bool
+        The stack has a ballast mat.
+    M, C, K : scipy.sparse.csr_array
+        Mass (kg), damping (N s/m) and stiffness (N/m) matrices, n_dof × n_dof, banded.
+    node_x_m : ndarray
+        Rail node positions (m).
+    rail_w_dof, rail_theta_dof : ndarray of int
+        DOF of each rail node's deflection and rotation, −1 where the boundary removes it.
+    element_length_m : float
+        Rail element length used (m), at most the requested one.
+    element_phi : float
+        Timoshenko shear parameter Φ = 12 EI / (κ G A l²) of the elements (0 for Euler).
+    support_x_m : ndarray
+        Support positions (m).
+    sleeper_dof, ballast_dof, mat_dof : ndarray of int
+        DOF of each support's node of that name, −1 where the stack has none.
+    supports : SupportProperties
+        The per-support values (stiffness N/m, damping N s/m, mass kg).
+    drop_x_m : float
+        Drop position along the rail (m).
+    layers : tuple of str
+        The resolved stack, top down (:mod:`dropkit.sim.layers`).
+    node_dof : dict
+        Node name → DOF per support (``sleeper``, ``ballast``, ``deck``, ``mat``, ``usp``).
+    node_position : dict
+        Node name → recording position, or None.
+    base_w : scipy.sparse.csr_array
+        (n_sup, n_dof) weights of the link landing on the base: its compression is w_j · u.
+    base_k_n_m, base_c_n_s_m : ndarray
+        Stiffness (N/m) and damping (N s/m) of that link per support.
+    base_link : str
+        Its name (``"subgrade"``, ``"mat"``, ``"deck_bed"``, …).
+
+    Examples
+    --------
+    The static deflection under a unit force at the drop point, b · K⁻¹ b (m/N): the
+    receptance's limit as f → 0 (:func:`dropkit.sim.receptance`):
+
+    >>> from scipy.sparse.linalg import spsolve
+    >>> from dropkit.sim import build_track, load_params
+    >>> model = build_track(load_params())
+    >>> b = model.contact_vector  # w(x_drop) = b · u; also the load vector of a unit force
+    >>> print(f"{b @ spsolve(model.K.tocsc(), b):.3e} m/N")
+    1.239e-08 m/N
+    >>> float(b[model.rail_w_dof[model.rail_w_dof >= 0]].sum())  # shape functions sum to 1
+    1.0
+    >>> model.nearest_support(30.0), model.base_force_rows(30.0)[0].shape == (model.n_dof,)
+    (49, True)
+    """
 
     params: TrackParams
     mat: bool
@@ -317,6 +374,23 @@ def build_track(params: TrackParams, *, mat: bool | None = None) -> TrackModel:
     The number of elements is ``ceil(L / element_length_m)``, so the element length used is at
     most the requested one (``model.element_length_m``). Supports need not sit on nodes: the top
     layer acts on the interpolated rail deflection ``rail_point(x_j)``.
+
+    Examples
+    --------
+    The shipped set: a 60 m rail in 0.1 m elements on 100 supports 0.6 m apart; the mat adds
+    one interface node per support:
+
+    >>> import numpy as np
+    >>> from dropkit.sim import build_track, load_params
+    >>> params = load_params()
+    >>> model = build_track(params)
+    >>> model.n_dof, len(model.support_x_m), model.element_length_m, model.layers
+    (1398, 100, 0.1, ('pad', 'sleeper', 'ballast', 'subgrade'))
+    >>> np.allclose(np.diff(model.support_x_m), 0.6), (model.K != model.K.T).nnz == 0
+    (True, True)
+    >>> with_mat = build_track(params, mat=True)
+    >>> with_mat.layers, with_mat.n_dof - model.n_dof
+    (('pad', 'sleeper', 'ballast', 'mat', 'subgrade'), 100)
     """
     r = params.rail
     n_el = math.ceil(r.length_m / r.element_length_m - 1e-9)
