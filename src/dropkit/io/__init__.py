@@ -288,7 +288,7 @@ def check_regular_file(path: Path) -> None:
     ...     check_regular_file(Path(d))
     Traceback (most recent call last):
     ...
-    dropkit.errors.UnsupportedFormatError: ...: not a regular file (a directory); give a ...file
+    dropkit.errors.UnsupportedFormatError: ...: not a regular file (a directory); ...
     """
     try:
         mode = path.stat().st_mode
@@ -351,7 +351,7 @@ def read(path: str | Path, *, format: str | None = None, **hints: Any) -> Record
     ...     only = read(path, channels="sleeper")
     >>> rec.fs_hz, rec.names, rec.positions, rec.meta["reader"]
     (10000.0, ('rail', 'sleeper'), ('rail', 'sleeper'), 'csv')
-    >>> rec.channels[0].unit, rec.data[0, :2].tolist()  # 1 g = 9.80665 m/s² (ISO 80000-3)
+    >>> rec.channels[0].unit, rec.data[0, :2].tolist()  # 1 g = 9.80665 m/s² (3rd CGPM, 1901)
     ('m/s^2', [0.0, 9.80665])
     >>> only.names
     ('sleeper',)

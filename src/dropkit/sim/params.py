@@ -259,8 +259,8 @@ site : SiteParams
 stack : StackParams
     The support layers, top down (``layers``).
 pad, sleeper, ballast, shear, subgrade, mat, usp, deck
-    The layers' sections (:mod:`dropkit.sim.layers`): stiffness in N/m, damping in N s/m,
-    mass in kg, lengths in m.
+    The built-in layers' sections, and those of any plugin layer (:mod:`dropkit.sim.layers`):
+    stiffness in N/m, damping in N s/m, mass in kg, lengths in m.
 
 Examples
 --------
