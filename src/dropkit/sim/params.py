@@ -266,7 +266,7 @@ Examples
 --------
 >>> from dropkit.sim import load_params
 >>> from dropkit.sim.params import with_overrides
->>> params = load_params()  # the shipped set: Hou et al. Table 1
+>>> params = load_params()  # the shipped set: Hou et al. Table 1 + dropkit choices
 >>> params.pad.stiffness_n_m, params.wheel.mass_kg, params.stack.layers
 (65000000.0, 600.0, ('pad', 'sleeper', 'ballast', 'subgrade'))
 >>> soft = with_overrides(params, {"pad.stiffness_n_m": 3.25e7})  # a softer pad, N/m
