@@ -35,8 +35,7 @@ PACKAGES = ("dropkit", "dropkit.io", "dropkit.store", "dropkit.dsp", "dropkit.si
 REQUIRED_PACKAGES = ("dropkit", "dropkit.store", "dropkit.plot", "dropkit.report")
 #: exported names not yet required although their package is: their module is being reworked
 #: separately (remove a name once its docstring has the sections and an example)
-NOT_YET_REQUIRED = frozenset({"dropkit.store.IngestResult", "dropkit.store.Problem",
-                              "dropkit.store.RecordingInfo", "dropkit.store.VerifyReport"})
+NOT_YET_REQUIRED: frozenset[str] = frozenset()
 #: the sections a docstring may have besides its summary (griffe's kinds)
 SECTION_KINDS = ("parameters", "other parameters", "returns", "yields", "receives", "raises",
                  "warns", "attributes", "examples")

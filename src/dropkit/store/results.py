@@ -77,8 +77,55 @@ def recordings_table(infos: Sequence[RecordingInfo]) -> Table:
 class IngestResult:
     """Outcome of ingesting one source (file or generated recording).
 
-    ``fs_hz`` is in Hz; ``t0`` is UTC. On ``status == "failed"`` only ``source`` and ``error``
-    (and ``section`` / ``drop`` when known) are set.
+    On ``status == "failed"`` only ``source`` and ``error`` (and ``section`` / ``drop`` when
+    known) are set. ``to_dict()`` is one object of ``dropkit ingest --json``.
+
+    Attributes
+    ----------
+    source : str
+        The source file (or the name given to a generated recording).
+    status : {"ingested", "duplicate", "failed"}
+        ``duplicate``: the same bytes are already in the store (``id`` is the stored one).
+    error : str or None
+        Why the source was refused (``status == "failed"``), one line.
+    id, sha256 : str or None
+        Recording id and SHA-256 of the source bytes.
+    section, drop : str, int or None
+        Test section and drop number.
+    fs_hz : float or None
+        Sampling rate, Hz.
+    n_samples : int or None
+        Samples per channel.
+    t0 : datetime or None
+        Start time of the record, UTC.
+    salvaged : bool
+        The reader recovered a damaged file (see ``warnings``).
+    reader : str or None
+        The reader that decoded the source.
+    flags : tuple of str
+        Recording flags (e.g. ``clipped``).
+    channels : tuple of Channel
+        The channels, samples in SI units (m/s² for acceleration).
+    warnings : tuple of str
+        What the reader noticed but accepted.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from dropkit import Store
+    >>> from dropkit.dsp import synthetic_drop
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     store = Store(d)
+    ...     res = store.add(synthetic_drop(), section="nomat", drop=1,
+    ...                     source_name="synthetic", source_bytes=b"seed 0")
+    ...     again = store.add(synthetic_drop(), section="nomat", drop=1,
+    ...                       source_name="synthetic", source_bytes=b"seed 0")
+    ...     store.close()
+    >>> res.status, again.status, again.id == res.id, res.ok
+    ('ingested', 'duplicate', True, True)
+    >>> d = res.to_dict()
+    >>> d["fs_hz"], d["channels"][0]["unit"]
+    (10000.0, 'm/s^2')
     """
 
     source: str
@@ -128,7 +175,51 @@ class IngestResult:
 class RecordingInfo:
     """One catalog row: what ``ls`` and ``recordings()`` return (no samples loaded).
 
-    ``fs_hz`` in Hz, ``t0`` UTC, ``parquet_path`` / ``raw_path`` relative to the store root.
+    ``to_dict()`` is one object of ``dropkit ls --json``: the keys of
+    :meth:`IngestResult.to_dict` (status ``"ingested"``) plus the provenance.
+
+    Attributes
+    ----------
+    id, section, drop, source, sha256 : str, str, int or None, str, str
+        Recording id, test section, drop number, source file name, SHA-256 of its bytes.
+    fs_hz : float
+        Sampling rate, Hz.
+    n_samples : int
+        Samples per channel (``duration_s = n_samples / fs_hz``, s).
+    t0 : datetime or None
+        Start time of the record, UTC.
+    channels : tuple of Channel
+        The channels (``positions`` lists their positions in order).
+    flags : tuple of str
+        Recording flags.
+    salvaged : bool
+        The reader recovered a damaged file.
+    reader : str
+        The reader that decoded the source.
+    parquet_path, raw_path : str
+        The canonical Parquet file and the raw copy, relative to the store root.
+    parquet_sha256 : str
+        SHA-256 of the Parquet file (re-checked by :meth:`Store.verify`).
+    campaign_id, ingested_at : str or None
+        Campaign of a manifest ingest; ingest time (ISO 8601, UTC).
+    meta : dict
+        The reader's metadata (header fields, warnings).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from dropkit import Store
+    >>> from dropkit.dsp import synthetic_drop
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     store = Store(d)
+    ...     res = store.add(synthetic_drop(), section="nomat", drop=1,
+    ...                     source_name="synthetic", source_bytes=b"seed 0")
+    ...     info = store.info(res.id)
+    ...     store.close()
+    >>> info.section, info.fs_hz, info.positions
+    ('nomat', 10000.0, ('rail', 'sleeper', 'ballast'))
+    >>> info.parquet_path.startswith("data/section=nomat/"), info.to_dict()["status"]
+    (True, 'ingested')
     """
 
     id: str
@@ -221,7 +312,36 @@ class RecordingInfo:
 
 @dataclass(frozen=True)
 class Problem:
-    """One finding of :meth:`Store.verify`: ``kind`` is ``mismatch``, ``missing``, ``catalog``."""
+    """One finding of :meth:`Store.verify`.
+
+    Attributes
+    ----------
+    kind : {"mismatch", "missing", "catalog"}
+        A file whose bytes do not match its catalog hash, a file that is gone, or a catalog
+        that fails SQLite's integrity check.
+    path : str
+        The file, relative to the store root.
+    detail : str
+        What is wrong, one line.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from dropkit import Store
+    >>> from dropkit.dsp import synthetic_drop
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     store = Store(d)
+    ...     res = store.add(synthetic_drop(), section="nomat", drop=1,
+    ...                     source_name="synthetic", source_bytes=b"seed 0")
+    ...     (Path(d) / store.info(res.id).parquet_path).unlink()
+    ...     report = store.verify()
+    ...     store.close()
+    >>> [(p.kind, p.path.endswith(".parquet")) for p in report.problems]
+    [('missing', True)]
+    >>> sorted(report.problems[0].to_dict())
+    ['detail', 'kind', 'path']
+    """
 
     kind: str
     path: str
@@ -241,6 +361,42 @@ class VerifyReport:
     also rebuilds a missing or damaged Parquet file from its intact raw source (``rebuilt``).
     ``orphan_check`` is False when another writer was active so orphans could not be told apart
     from its in-flight files.
+
+    Attributes
+    ----------
+    n_recordings : int
+        Recordings in the catalog.
+    n_files_checked : int
+        Raw and Parquet files re-hashed.
+    problems : tuple of Problem
+        Missing or damaged files (left after a repair).
+    orphans : tuple of str
+        Leftovers of interrupted ingests, relative to the store root.
+    removed : tuple of str
+        Orphans removed by ``repair=True``.
+    orphan_check : bool
+        Whether orphans were looked for (no other writer active).
+    rebuilt : tuple of str
+        Parquet files rebuilt from the raw zone by ``repair=True``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from dropkit import Store
+    >>> from dropkit.dsp import synthetic_drop
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     store = Store(d)
+    ...     res = store.add(synthetic_drop(), section="nomat", drop=1,
+    ...                     source_name="synthetic", source_bytes=b"seed 0")
+    ...     clean = store.verify()
+    ...     _ = (Path(d) / store.info(res.id).parquet_path).write_bytes(b"damaged")
+    ...     damaged = store.verify()
+    ...     store.close()
+    >>> clean.ok, clean.n_recordings, clean.n_files_checked, str(clean.lines()[-1])
+    (True, 1, 2, 'ok')
+    >>> damaged.ok, [p.kind for p in damaged.problems], str(damaged.lines()[-1])
+    (False, ['mismatch'], 'store damaged')
     """
 
     n_recordings: int
