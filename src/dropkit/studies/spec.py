@@ -53,6 +53,23 @@ class SimSettings:
         Event window of the band levels, s (:class:`dropkit.dsp.window.WindowSpec`).
     method : str
         Band method (``"fft"`` or ``"filterbank"``, :mod:`dropkit.dsp.levels`).
+
+    Raises
+    ------
+    StudyOptionError
+        ``duration_s <= pre_trigger_s``, ``pre_trigger_s < 0``, or
+        ``window_length_s <= window_pre_s`` or ``window_pre_s <= 0``.
+
+    Examples
+    --------
+    >>> from dropkit.studies import SimSettings
+    >>> s = SimSettings()
+    >>> s.duration_s, s.pre_trigger_s, s.window_pre_s, s.window_length_s, s.method
+    (1.3, 0.1, 0.05, 1.0, 'fft')
+    >>> SimSettings(duration_s=0.05)
+    Traceback (most recent call last):
+    ...
+    dropkit.errors.StudyOptionError: duration_s 0.05: need duration > pre-trigger (0.1 s) >= 0
     """
 
     duration_s: float = DEFAULT_DURATION_S
@@ -73,15 +90,56 @@ class SimSettings:
 @dataclass(frozen=True)
 class CovSpec:
     """Variability of one parameter: a mean-one log-normal factor with coefficient of variation
-    ``cov`` (dimensionless) on ``key`` (``section.field``, e.g. ``pad.stiffness_n_m``)."""
+    ``cov`` (dimensionless) on ``key`` (``section.field``, e.g. ``pad.stiffness_n_m``).
+
+    Attributes
+    ----------
+    key : str
+        The varied parameter, ``section.field`` of the parameter set.
+    cov : float
+        Coefficient of variation of its factor (sd / mean, dimensionless), in
+        [0, :data:`MAX_COV`]; checked by :class:`MonteCarloSpec` and :func:`parse_cov`.
+
+    Examples
+    --------
+    >>> from dropkit.studies import CovSpec
+    >>> c = CovSpec("pad.stiffness_n_m", 0.15)
+    >>> c.key, c.cov
+    ('pad.stiffness_n_m', 0.15)
+    """
 
     key: str
     cov: float
 
 
 def parse_cov(text: str) -> CovSpec:
-    """``"pad.stiffness_n_m=0.15"`` → :class:`CovSpec`; :class:`StudyOptionError` (setting
-    ``covs``) when malformed."""
+    """Parse one ``--cov`` value, ``section.key=COV``.
+
+    Parameters
+    ----------
+    text : str
+        E.g. ``"pad.stiffness_n_m=0.15"`` (CoV dimensionless, 0 to :data:`MAX_COV`).
+
+    Returns
+    -------
+    CovSpec
+
+    Raises
+    ------
+    StudyOptionError
+        Setting ``covs``: not ``section.key=COV``, not a number, negative or above
+        :data:`MAX_COV`.
+
+    Examples
+    --------
+    >>> from dropkit.studies import parse_cov
+    >>> parse_cov("pad.stiffness_n_m=0.15")
+    CovSpec(key='pad.stiffness_n_m', cov=0.15)
+    >>> parse_cov("pad.stiffness_n_m=-1")
+    Traceback (most recent call last):
+    ...
+    dropkit.errors.StudyOptionError: covs pad.stiffness_n_m=-1: the coefficient of ... >= 0
+    """
     key, value = split_pair(text, setting="covs", dotted=True, error=StudyOptionError,
                             form="section.key=COV (e.g. pad.stiffness_n_m=0.15)")
     cov = parse_number(value, setting="covs", item=text, error=StudyOptionError)
@@ -127,6 +185,27 @@ class MonteCarloSpec:
     overrides : tuple of (key, value)
         ``--set`` overrides of the base parameter set (sorted).
     sim : SimSettings
+        How each drop is simulated and analysed.
+
+    Raises
+    ------
+    StudyOptionError
+        A field out of range (named by the error's ``setting``), or a key given twice.
+
+    Examples
+    --------
+    >>> from dropkit.studies import CovSpec, MonteCarloSpec
+    >>> spec = MonteCarloSpec(n=200, seed=7, covs=(CovSpec("pad.stiffness_n_m", 0.15),
+    ...                                            CovSpec("ballast.modulus_pa", 0.3)))
+    >>> [c.key for c in spec.covs]  # sorted: the id does not depend on the option order
+    ['ballast.modulus_pa', 'pad.stiffness_n_m']
+    >>> d = spec.to_dict()
+    >>> d["kind"], d["n"], d["covs"]
+    ('montecarlo', 200, {'ballast.modulus_pa': 0.3, 'pad.stiffness_n_m': 0.15})
+    >>> MonteCarloSpec(n=10, hanging_fraction=1.0)
+    Traceback (most recent call last):
+    ...
+    dropkit.errors.StudyOptionError: hanging_fraction 1.0: must be in [0, 1)
     """
 
     n: int
@@ -171,7 +250,28 @@ class MonteCarloSpec:
 
 @dataclass(frozen=True)
 class ParamRange:
-    """A swept parameter: ``n`` values from ``low`` to ``high`` (inclusive), linear or log."""
+    """A swept parameter: ``n`` values from ``low`` to ``high`` (inclusive), linear or log.
+
+    Attributes
+    ----------
+    key : str
+        The swept parameter, ``section.field`` of the parameter set.
+    low, high : float
+        Ends of the range, in the parameter's unit (the key's suffix, e.g. N/m³).
+    n : int
+        Number of grid values (1: ``low == high``).
+    log : bool
+        Geometric spacing (``numpy.geomspace``) instead of linear.
+
+    Examples
+    --------
+    >>> from dropkit.studies import ParamRange
+    >>> r = ParamRange("mat.bedding_modulus_n_m3", 1e7, 1e9, 3, log=True)
+    >>> r.values().tolist()
+    [10000000.0, 100000000.0, 1000000000.0]
+    >>> r.label
+    'mat.bedding_modulus_n_m3=1e+07:1e+09:3:log'
+    """
 
     key: str
     low: float
@@ -192,7 +292,35 @@ class ParamRange:
 
 
 def parse_range(text: str) -> ParamRange:
-    """``"mat.bedding_modulus_n_m3=1e7:1.5e8:8:log"`` → :class:`ParamRange`."""
+    """Parse one ``--param`` value, ``section.key=LOW:HIGH:N[:log]``.
+
+    Parameters
+    ----------
+    text : str
+        E.g. ``"mat.bedding_modulus_n_m3=1e7:1.5e8:8:log"`` (LOW and HIGH in the parameter's
+        unit).
+
+    Returns
+    -------
+    ParamRange
+
+    Raises
+    ------
+    StudyOptionError
+        Setting ``params``: malformed, N < 1, an inverted range, one point with LOW != HIGH,
+        or a log range with LOW <= 0.
+
+    Examples
+    --------
+    >>> from dropkit.studies import parse_range
+    >>> r = parse_range("pad.stiffness_n_m=1e8:4e8:4")
+    >>> r.key, r.n, r.log, r.values().tolist()
+    ('pad.stiffness_n_m', 4, False, [100000000.0, 200000000.0, 300000000.0, 400000000.0])
+    >>> parse_range("pad.stiffness_n_m=4e8:1e8:4")
+    Traceback (most recent call last):
+    ...
+    dropkit.errors.StudyOptionError: params 'pad.stiffness_n_m=4e8:1e8:4': inverted or ...
+    """
     s = parse_span(text, setting="params", points="required", dotted=True,
                    form="section.key=LOW:HIGH:N[:log]", error=StudyOptionError)
     key, low, high, n, log = s.key, s.low, s.high, int(s.n or 0), s.log
@@ -225,6 +353,22 @@ class Metric:
     bands whose nominal frequency lies in [lo_hz, hi_hz]; ``f_il_min``: the nominal frequency of
     the band of minimum IL in that range, Hz (the mat resonance, where the mat amplifies);
     ``bounce_mm``: first bounce of the wheel on the treated section, mm.
+
+    Attributes
+    ----------
+    kind : str
+        One of :data:`BAND_METRICS` or :data:`SCALAR_METRICS`.
+    lo_hz, hi_hz : float or None
+        The band range, Hz (nominal band frequencies, inclusive); None for a scalar metric.
+
+    Examples
+    --------
+    >>> from dropkit.studies import Metric
+    >>> m = Metric("il_mean", 40.0, 125.0)
+    >>> m.name, m.unit
+    ('il_mean:40:125', 'dB')
+    >>> Metric("bounce_mm").unit, Metric("f_il_min", 10.0, 100.0).unit
+    ('mm', 'Hz')
     """
 
     kind: str
@@ -243,7 +387,35 @@ class Metric:
 
 
 def parse_metric(text: str) -> Metric:
-    """``"il_max:40:125"`` or ``"bounce_mm"`` → :class:`Metric`."""
+    """Parse one ``--metric`` value: ``KIND:LO:HI`` (band range in Hz) or a scalar kind.
+
+    Parameters
+    ----------
+    text : str
+        E.g. ``"il_max:40:125"`` or ``"bounce_mm"``.
+
+    Returns
+    -------
+    Metric
+
+    Raises
+    ------
+    StudyOptionError
+        Setting ``metrics``: an unknown kind, a band metric without its range, or not
+        0 < LO <= HI.
+
+    Examples
+    --------
+    >>> from dropkit.studies import parse_metric
+    >>> parse_metric("il_max:40:125")
+    Metric(kind='il_max', lo_hz=40.0, hi_hz=125.0)
+    >>> parse_metric("bounce_mm").name
+    'bounce_mm'
+    >>> parse_metric("il_max:125:40")
+    Traceback (most recent call last):
+    ...
+    dropkit.errors.StudyOptionError: metrics 'il_max:125:40': need 0 < LO <= HI (Hz)
+    """
     parts = [p.strip() for p in text.split(":")]
     kind = parts[0]
     if kind in SCALAR_METRICS and len(parts) == 1:
@@ -264,7 +436,26 @@ _OPS = {">=": np.greater_equal, "<=": np.less_equal, ">": np.greater, "<": np.le
 
 @dataclass(frozen=True)
 class Target:
-    """A design target ``metric op value`` (e.g. ``il_min:63:63>=10``: at least 10 dB at 63 Hz)."""
+    """A design target ``metric op value`` (e.g. ``il_min:63:63>=10``: at least 10 dB at 63 Hz).
+
+    Attributes
+    ----------
+    metric : Metric
+        The metric compared.
+    op : {">=", "<=", ">", "<"}
+        The comparison.
+    value : float
+        The limit, in the metric's unit (``metric.unit``: dB, Hz or mm).
+
+    Examples
+    --------
+    >>> from dropkit.studies import Metric, Target
+    >>> t = Target(Metric("il_min", 63.0, 63.0), ">=", 10.0)
+    >>> t.text
+    'il_min:63:63>=10'
+    >>> t.met([12.5, 9.0, float("nan")]).tolist()  # IL at 63 Hz of three designs, dB
+    [True, False, False]
+    """
 
     metric: Metric
     op: str
@@ -282,7 +473,35 @@ class Target:
 
 
 def parse_target(text: str) -> Target:
-    """``"il_min:63:63>=10"`` → :class:`Target` (operators ``>=``, ``<=``, ``>``, ``<``)."""
+    """Parse a ``--target`` value, ``METRIC OP VALUE`` (operators ``>=``, ``<=``, ``>``, ``<``).
+
+    Parameters
+    ----------
+    text : str
+        E.g. ``"il_min:63:63>=10"`` (at least 10 dB in the 63 Hz band).
+
+    Returns
+    -------
+    Target
+
+    Raises
+    ------
+    StudyOptionError
+        Setting ``target``: no operator (with a hint when a shell took ``>=10`` as a
+        redirection), or a malformed metric or value.
+
+    Examples
+    --------
+    >>> from dropkit.studies import parse_target
+    >>> t = parse_target("il_min:63:63 >= 10")
+    >>> t.metric.name, t.op, t.value
+    ('il_min:63:63', '>=', 10.0)
+    >>> parse_target("il_min:63:63")
+    Traceback (most recent call last):
+    ...
+    dropkit.errors.StudyOptionError: target 'il_min:63:63': expected METRIC>=VALUE ...;
+    quote the target: --target 'il_min:63:63>=10'
+    """
     m = _TARGET.match(text.strip())
     if m is None:
         hint = ""
@@ -302,12 +521,35 @@ class SweepSpec:
     params : tuple of ParamRange
         One or two swept parameters (the grid is their outer product, first one slowest).
     metrics : tuple of Metric
+        Summary metrics per point (default :data:`DEFAULT_METRICS`; the target's metric is
+        added when missing).
     target : Target or None
+        The design target the chart marks.
     position : str
         Position the chart and the target use (metrics are computed at every position).
     overrides : tuple of (key, value)
         ``--set`` overrides of the base parameter set (sorted).
     sim : SimSettings
+        How each drop is simulated and analysed.
+
+    Raises
+    ------
+    StudyOptionError
+        No parameter, more than two, or the same key twice.
+
+    Examples
+    --------
+    >>> from dropkit.studies import SweepSpec, parse_range, parse_target
+    >>> spec = SweepSpec(params=(parse_range("pad.stiffness_n_m=1e8:4e8:2"),
+    ...                          parse_range("mat.bedding_modulus_n_m3=1e7:1e8:3:log")),
+    ...                  target=parse_target("il_min:63:63>=10"))
+    >>> spec.n, spec.grid()[:2]
+    (6, [{'pad.stiffness_n_m': 100000000.0, 'mat.bedding_modulus_n_m3': 10000000.0},
+         {'pad.stiffness_n_m': 100000000.0, 'mat.bedding_modulus_n_m3': 31622776.6...}])
+    >>> [m.name for m in spec.metrics]  # the defaults and the target's metric
+    ['il_max:40:125', 'il_mean:40:125', 'il_min:1:40', 'bounce_mm', 'il_min:63:63']
+    >>> spec.to_dict()["kind"], spec.to_dict()["target"]
+    ('sweep', 'il_min:63:63>=10')
     """
 
     params: tuple[ParamRange, ...]
