@@ -37,8 +37,7 @@ REQUIRED_PACKAGES = ("dropkit", "dropkit.store", "dropkit.plot", "dropkit.report
 #: exported names not yet required although their package is: their module is being reworked
 #: separately (remove a name once its docstring has the sections and an example)
 NOT_YET_REQUIRED = frozenset(f"dropkit.studies.{n}" for n in (
-    "MonteCarloResult", "StudyError", "StudyKind", "Summary", "SweepResult", "draw_sample",
-    "lognormal_factors", "predicted_band", "run_kind", "run_montecarlo", "run_sweep"))
+    "MonteCarloResult", "SweepResult", "predicted_band", "run_montecarlo", "run_sweep"))
 #: the sections a docstring may have besides its summary (griffe's kinds)
 SECTION_KINDS = ("parameters", "other parameters", "returns", "yields", "receives", "raises",
                  "warns", "attributes", "examples")

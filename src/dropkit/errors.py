@@ -89,7 +89,27 @@ class UndecodableError(DropkitError):
 
 
 class StudyError(DropkitError):
-    """A study cannot be specified or run (bad setting, unreachable scheduler, lost samples)."""
+    """A study cannot be specified or run (bad setting, unreachable scheduler, lost samples).
+
+    A malformed setting raises its subclass :class:`StudyOptionError`, which names the setting.
+
+    Attributes
+    ----------
+    exit_code : int
+        The CLI's exit status for this error (1).
+
+    Examples
+    --------
+    >>> from dropkit import DropkitError
+    >>> from dropkit.studies import MonteCarloSpec, StudyError
+    >>> try:
+    ...     MonteCarloSpec(n=0)
+    ... except StudyError as exc:
+    ...     print(f"{type(exc).__name__}: {exc} (exit {exc.exit_code})")
+    ...     print(isinstance(exc, DropkitError), exc.setting)
+    StudyOptionError: n 0: need at least one sample (exit 1)
+    True n
+    """
 
 
 class StudyOptionError(StudyError, OptionError):

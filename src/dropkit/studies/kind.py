@@ -10,7 +10,7 @@ function over Dask, stream the parts into the study's Parquet file, catalog row)
 Examples
 --------
 >>> from dropkit.studies.kind import KINDS
->>> sorted(KINDS)[:2]  # doctest: +SKIP
+>>> sorted(KINDS)[:2]
 ['montecarlo', 'sweep']
 """
 
@@ -99,6 +99,27 @@ class StudyKind:
         cluster starts (default :func:`load_base_params`).
     meta : callable
         ``meta(spec) -> dict``: the description stored with the table (Parquet metadata).
+
+    Examples
+    --------
+    The built-in kinds, and a spec parsed from named settings (as ``dropkit study run sweep
+    --opt params=... --opt target=...``):
+
+    >>> from dropkit.studies import KINDS
+    >>> from dropkit.studies.kind import parse_spec
+    >>> sorted(KINDS)[:2]
+    ['montecarlo', 'sweep']
+    >>> kind = KINDS["sweep"]
+    >>> kind.name, kind.help
+    ('sweep', 'Design sweep: IL and metrics on a grid of one or two parameters.')
+    >>> spec = parse_spec(kind, {"params": "mat.bedding_modulus_n_m3=2e7:8e7:4",
+    ...                          "target": "il_min:63:63>=5"})
+    >>> type(spec).__name__, spec.n, spec.target.text
+    ('SweepSpec', 4, 'il_min:63:63>=5')
+    >>> parse_spec(kind, {"params": "pad.stiffness_n_m=1e8:4e8:4", "seed": 3})
+    Traceback (most recent call last):
+    ...
+    dropkit.errors.StudyOptionError: seed: not a setting of a sweep study (settings: ...)
     """
 
     name: str
@@ -191,7 +212,36 @@ class Settings:
 @dataclass(frozen=True)
 class Summary:
     """A :class:`StudySummary` of plain data: ``data`` (JSON-ready) and ``tables`` (what is
-    printed after the line naming the study)."""
+    printed after the line naming the study).
+
+    Attributes
+    ----------
+    run : StudyRun
+        The stored study (:class:`dropkit.studies.run.StudyRun`).
+    spec : StudySpec
+        The study's spec.
+    data : dict
+        The kind's results, merged into ``to_dict()`` (the ``--json`` object).
+    tables : sequence of Table or str
+        What ``summary()`` prints after the line naming the study.
+
+    Examples
+    --------
+    >>> from dropkit.studies import Summary, SweepSpec, parse_range
+    >>> from dropkit.studies.run import StudyRun
+    >>> spec = SweepSpec(params=(parse_range("pad.stiffness_n_m=1e8:4e8:4"),))
+    >>> run = StudyRun("6c75cd5fab2347b6", info=None, table=None, meta={}, computed=4,
+    ...                resumed=0, runtime_s=2.5, compute_s=4.8, workers=2)
+    >>> s = Summary(run, spec, data={"stiffest_n_m": 4e8},
+    ...             tables=["stiffest pad: 4e+08 N/m"])
+    >>> for line in s.summary():
+    ...     print(line)
+    study 6c75cd5fab2347b6: sweep, n = 4 (4 samples computed; 2.5 s on 2 workers)
+    stiffest pad: 4e+08 N/m
+    >>> d = s.to_dict()
+    >>> d["kind"], d["n"], d["stiffest_n_m"], d["workers"]
+    ('sweep', 4, 400000000.0, 2)
+    """
 
     run: Any
     spec: Any
@@ -257,8 +307,53 @@ def run_kind(kind: StudyKind, spec: Any, *, store: str | Path,
              params_file: str | Path | None = None, **engine: Any) -> StudySummary:
     """Run (or find) the study ``spec`` of ``kind`` and summarise it.
 
-    ``engine`` as :func:`dropkit.studies.run.run_study` (``client``, ``workers``,
-    ``scheduler``, ``progress``, ``console``, ``on_client``, ``on_chunk``, ``max_hours``).
+    Parameters
+    ----------
+    kind : StudyKind
+        The kind (e.g. ``KINDS["montecarlo"]``).
+    spec : StudySpec
+        Its spec (:func:`parse_spec`, or the kind's spec class).
+    store : path
+        The store; the study is kept there (``studies/<id>.parquet`` + catalog row) and a study
+        already stored there is returned without computing.
+    params_file : path, optional
+        Base parameter set (default: the shipped one), with ``spec.overrides`` applied.
+    **engine
+        Passed to :func:`dropkit.studies.run.run_study` (``client``, ``workers``,
+        ``scheduler``, ``progress``, ``console``, ``on_client``, ``on_chunk``, ``max_hours``).
+
+    Returns
+    -------
+    StudySummary
+        ``kind.summarize`` of the stored study.
+
+    Examples
+    --------
+    A study already in the store is found by its id (spec and parameter hash) and summarised;
+    no cluster starts. Here its one sample is computed in this process and stored as
+    :func:`dropkit.studies.run.run_study` stores it:
+
+    >>> import tempfile
+    >>> from dropkit.sim import load_params
+    >>> from dropkit.store.studies import StudyStore
+    >>> from dropkit.studies import KINDS, MonteCarloSpec, run_kind
+    >>> from dropkit.studies.spec import study_id
+    >>> from dropkit.studies.tasks import montecarlo_chunk, sim_meta
+    >>> spec, params = MonteCarloSpec(n=1, seed=3), load_params(None)
+    >>> rows, compute_s = montecarlo_chunk([0], spec=spec, params=params)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     ss = StudyStore(d)
+    ...     sid = study_id(spec, params.params_hash())
+    ...     _ = ss.write_part(sid, rows)
+    ...     _ = ss.finalize(sid, kind="montecarlo", spec=spec.to_dict(),
+    ...                     params_hash=params.params_hash(), seed=3, n=1,
+    ...                     meta=sim_meta(spec), runtime_s=compute_s, workers=1)
+    ...     ss.close()
+    ...     summary = run_kind(KINDS["montecarlo"], spec, store=d)
+    >>> type(summary).__name__, summary.run.computed, summary.run.study_id == sid
+    ('MonteCarloResult', 0, True)
+    >>> print(summary.summary()[0])
+    study ...: n = 1, seed 3 (already stored; ... s on 1 workers)
     """
     from dropkit.studies.run import run_study
 

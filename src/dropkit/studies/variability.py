@@ -55,9 +55,34 @@ MAX_HEIGHT_SD_FRACTION = 0.2
 def lognormal_factors(rng: np.random.Generator, cov: float, size: int) -> np.ndarray:
     """``size`` mean-one log-normal factors with coefficient of variation ``cov``.
 
-    ``f = exp(σ z − σ²/2)``, ``σ² = ln(1 + cov²)`` (module docstring); ``cov = 0`` gives ones
-    exactly. The normal deviates are drawn even then, so one parameter's CoV never shifts
-    another's draws.
+    ``f = exp(σ z − σ²/2)``, ``σ² = ln(1 + cov²)`` (module docstring; Johnson, Kotz &
+    Balakrishnan 1994, ch. 14); ``cov = 0`` gives ones exactly. The normal deviates are drawn
+    even then, so one parameter's CoV never shifts another's draws.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        The source of the ``size`` standard normal deviates.
+    cov : float
+        Coefficient of variation of the factors (sd / mean, dimensionless), >= 0.
+    size : int
+        Number of factors.
+
+    Returns
+    -------
+    ndarray
+        ``size`` factors (dimensionless), mean 1 and standard deviation ``cov`` in
+        expectation.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from dropkit.studies import lognormal_factors
+    >>> f = lognormal_factors(np.random.default_rng(0), 0.15, 200_000)
+    >>> print(f"mean {f.mean():.3f}, sd {f.std():.3f}, min {f.min() > 0}")
+    mean 1.000, sd 0.150, min True
+    >>> lognormal_factors(np.random.default_rng(0), 0.0, 3).tolist()
+    [1.0, 1.0, 1.0]
     """
     z = rng.standard_normal(size)
     sigma2 = math.log1p(cov * cov)
@@ -201,7 +226,48 @@ def draw_sample(spec: MonteCarloSpec, params: Any, i: int, *,
     """The draws of sample ``i`` per section (``reference``, ``treated``).
 
     Paired: both sections get the draw of the first child sequence (identical overrides);
-    independent: each section its own child.
+    independent: each section its own child. The draw depends only on ``spec.seed`` and
+    ``i`` (module docstring), not on N or the order the samples run in.
+
+    Parameters
+    ----------
+    spec : MonteCarloSpec
+        The study (seed, varied keys, hanging sleepers, drop-height scatter).
+    params : Params
+        The base parameter set (:func:`dropkit.sim.load_params`).
+    i : int
+        Sample index, ``0 <= i < spec.n``.
+    varied : list of Varied, optional
+        ``resolve(spec, params)``, when already computed (it checks the keys).
+
+    Returns
+    -------
+    dict of str to SectionDraw
+        Per section: the parameter overrides of the drop, the factors per varied key, the
+        hanging supports and the drop height (m).
+
+    Raises
+    ------
+    StudyOptionError
+        A varied key the parameter set does not have (setting ``covs``), or hanging sleepers
+        without a per-support ballast factor array.
+
+    Examples
+    --------
+    >>> from dropkit.sim import load_params
+    >>> from dropkit.studies import CovSpec, MonteCarloSpec, draw_sample
+    >>> params = load_params(None)  # the shipped parameter set
+    >>> spec = MonteCarloSpec(n=100, seed=1, covs=(CovSpec("pad.stiffness_n_m", 0.15),),
+    ...                       hanging_fraction=0.1)
+    >>> draw = draw_sample(spec, params, 0)
+    >>> ref = draw["reference"]
+    >>> draw["treated"] is ref, ref.factors["pad.stiffness_n_m"].shape  # paired, per support
+    (True, (100,))
+    >>> sorted(ref.overrides), ref.drop_height_m  # drop height in m
+    (['site.ballast_stiffness_factor', 'site.pad_stiffness_factor'], 0.025)
+    >>> again = draw_sample(spec, params, 0)["reference"]
+    >>> bool((again.factors["pad.stiffness_n_m"] == ref.factors["pad.stiffness_n_m"]).all())
+    True
     """
     varied = resolve(spec, params) if varied is None else varied
     n_sup = n_supports(params)
