@@ -36,8 +36,7 @@ REQUIRED_PACKAGES = ("dropkit", "dropkit.store", "dropkit.plot", "dropkit.report
                      "dropkit.studies")
 #: exported names not yet required although their package is: their module is being reworked
 #: separately (remove a name once its docstring has the sections and an example)
-NOT_YET_REQUIRED = frozenset(f"dropkit.studies.{n}" for n in (
-    "MonteCarloResult", "SweepResult", "predicted_band", "run_montecarlo", "run_sweep"))
+NOT_YET_REQUIRED: frozenset[str] = frozenset()
 #: the sections a docstring may have besides its summary (griffe's kinds)
 SECTION_KINDS = ("parameters", "other parameters", "returns", "yields", "receives", "raises",
                  "warns", "attributes", "examples")

@@ -52,7 +52,53 @@ class PredictedBand:
 
 
 def predicted_band(store: str | Path, study_id: str) -> PredictedBand:
-    """The IL band of the stored Monte Carlo study ``study_id`` (a unique prefix is enough)."""
+    """The IL band of the stored Monte Carlo study ``study_id`` (a unique prefix is enough).
+
+    Parameters
+    ----------
+    store : path
+        The store holding the study.
+    study_id : str
+        The study's id, or a prefix of it that names one stored study.
+
+    Returns
+    -------
+    PredictedBand
+        The p5 / p50 / p95 IL per position, dB, on the study's bands (Hz).
+
+    Raises
+    ------
+    StudyOptionError
+        Setting ``study``: no stored study or more than one with that id, or not a Monte Carlo
+        study.
+
+    Examples
+    --------
+    >>> import math
+    >>> import tempfile
+    >>> from dropkit.sim import load_params
+    >>> from dropkit.store.studies import StudyStore
+    >>> from dropkit.studies import CovSpec, MonteCarloSpec, predicted_band
+    >>> from dropkit.studies.spec import study_id
+    >>> from dropkit.studies.tasks import montecarlo_chunk, sim_meta
+    >>> spec = MonteCarloSpec(n=2, seed=3, covs=(CovSpec("pad.stiffness_n_m", 0.3),))
+    >>> params = load_params(None)
+    >>> rows, compute_s = montecarlo_chunk([0, 1], spec=spec, params=params)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     ss = StudyStore(d)
+    ...     sid = study_id(spec, params.params_hash())
+    ...     _ = ss.write_part(sid, rows)
+    ...     _ = ss.finalize(sid, kind="montecarlo", spec=spec.to_dict(),
+    ...                     params_hash=params.params_hash(), seed=3, n=2,
+    ...                     meta=sim_meta(spec), runtime_s=compute_s, workers=1)
+    ...     ss.close()
+    ...     band = predicted_band(d, sid[:6])
+    >>> band.label == f"predicted 5–95 % (study {sid}, n = 2)"
+    True
+    >>> on = band.on_bands("rail", [63.0, 1e5])  # IL in dB; no 100 kHz band: NaN
+    >>> bool(on["p5_db"][0] <= on["p50_db"][0] <= on["p95_db"][0]), math.isnan(on["p5_db"][1])
+    (True, True)
+    """
     from dropkit.store.studies import StudyStore
     from dropkit.studies.montecarlo import summarize
 

@@ -92,7 +92,53 @@ def coverage(measured: Any, predicted: Mapping[str, Mapping[str, list[float]]],
 
 @dataclass(frozen=True)
 class MonteCarloResult:
-    """Result of :func:`run_montecarlo`; ``to_dict()`` is ``dropkit montecarlo --json``."""
+    """Result of :func:`run_montecarlo`; ``to_dict()`` is ``dropkit montecarlo --json``.
+
+    Attributes
+    ----------
+    run : StudyRun
+        The stored study (:class:`dropkit.studies.run.StudyRun`).
+    spec : MonteCarloSpec
+        Its spec.
+    bands : list of dict
+        The study's bands (``nominal_hz``, ``centre_hz``, Hz; IEC 61260-1 one-third octaves).
+    il : dict
+        ``{position: {"p5_db", "p50_db", "p95_db"}}``: percentiles of the sample ILs per band,
+        dB (Hyndman & Fan 1996, definition 7).
+    levels : dict
+        ``{section: {position: {"p5_db", "p50_db", "p95_db"}}}``: percentiles of the band
+        levels, dB re the position's reference (1e-6 m/s² for acceleration, ISO 1683).
+    coverage : dict or None
+        Share of the measured IL's reliable bands inside [p5, p95] (:func:`coverage`), when
+        compared with the store's measured sections.
+
+    Examples
+    --------
+    Two samples computed in this process (a study normally runs on Dask,
+    :func:`run_montecarlo`) and summarised:
+
+    >>> import pyarrow as pa
+    >>> from dropkit.sim import load_params
+    >>> from dropkit.studies import CovSpec, MonteCarloSpec
+    >>> from dropkit.studies.montecarlo import result_of
+    >>> from dropkit.studies.run import StudyRun
+    >>> from dropkit.studies.tasks import montecarlo_chunk, sim_meta
+    >>> spec = MonteCarloSpec(n=2, seed=3, covs=(CovSpec("pad.stiffness_n_m", 0.3),))
+    >>> rows, compute_s = montecarlo_chunk([0, 1], spec=spec, params=load_params(None))
+    >>> run = StudyRun("example", None, pa.Table.from_pylist(rows), sim_meta(spec),
+    ...                computed=2, resumed=0, runtime_s=compute_s, compute_s=compute_s,
+    ...                workers=1)
+    >>> res = result_of(run, spec)
+    >>> sorted(res.il["rail"]), len(res.il["rail"]["p50_db"]) == len(res.bands)
+    (['p50_db', 'p5_db', 'p95_db'], True)
+    >>> rail = res.il["rail"]
+    >>> all(a <= b <= c for a, b, c in zip(rail["p5_db"], rail["p50_db"], rail["p95_db"]))
+    True
+    >>> print(res.summary()[0])
+    study example: n = 2, seed 3 (2 samples computed; ... s on 1 workers)
+    >>> res.to_dict()["coverage"] is None
+    True
+    """
 
     run: StudyRun
     spec: MonteCarloSpec
@@ -152,6 +198,7 @@ def run_montecarlo(
     Parameters
     ----------
     spec : MonteCarloSpec
+        The study.
     store : path
         The store; the study is kept there (``studies/<id>.parquet`` + catalog row).
     params_file : path, optional
@@ -159,9 +206,51 @@ def run_montecarlo(
     compare_with_store : bool
         Compute the coverage against the store's measured reference and treated sections
         (``reference`` / ``treated``, default the campaign manifest's).
+    reference, treated : str, optional
+        The measured sections compared with (``compare_with_store``).
     on_client, **engine
         Passed to :func:`dropkit.studies.run.run_study` (``client``, ``workers``,
         ``scheduler``, ``progress``, ``console``, ``on_chunk``, ``restrict_to``).
+
+    Returns
+    -------
+    MonteCarloResult
+        The predicted IL percentiles per position and band, dB.
+
+    Raises
+    ------
+    StudyOptionError
+        A varied key the parameter set does not have, checked before any cluster starts.
+
+    Examples
+    --------
+    A study already in the store is found by its id (spec and parameter hash) and returned
+    without computing; no cluster starts. Here its two samples are computed in this process
+    and stored as :func:`dropkit.studies.run.run_study` stores them:
+
+    >>> import tempfile
+    >>> from dropkit.sim import load_params
+    >>> from dropkit.store.studies import StudyStore
+    >>> from dropkit.studies import CovSpec, MonteCarloSpec, run_montecarlo
+    >>> from dropkit.studies.spec import study_id
+    >>> from dropkit.studies.tasks import montecarlo_chunk, sim_meta
+    >>> spec = MonteCarloSpec(n=2, seed=3, covs=(CovSpec("pad.stiffness_n_m", 0.3),))
+    >>> params = load_params(None)
+    >>> rows, compute_s = montecarlo_chunk([0, 1], spec=spec, params=params)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     ss = StudyStore(d)
+    ...     sid = study_id(spec, params.params_hash())
+    ...     _ = ss.write_part(sid, rows)
+    ...     _ = ss.finalize(sid, kind="montecarlo", spec=spec.to_dict(),
+    ...                     params_hash=params.params_hash(), seed=3, n=2,
+    ...                     meta=sim_meta(spec), runtime_s=compute_s, workers=1)
+    ...     ss.close()
+    ...     res = run_montecarlo(spec, store=d)
+    >>> res.run.study_id == sid, res.run.computed, res.spec.n
+    (True, 0, 2)
+    >>> rail = res.il["rail"]  # IL percentiles per band, dB
+    >>> all(a <= c for a, c in zip(rail["p5_db"], rail["p95_db"]))
+    True
     """
     from dropkit.studies.tasks import montecarlo_chunk, sim_meta
 

@@ -23,7 +23,45 @@ from dropkit.tables import Col, Table
 
 @dataclass(frozen=True)
 class SweepResult:
-    """Result of :func:`run_sweep`; ``to_dict()`` is ``dropkit sweep --json``."""
+    """Result of :func:`run_sweep`; ``to_dict()`` is ``dropkit sweep --json``.
+
+    Attributes
+    ----------
+    run : StudyRun
+        The stored sweep (:class:`dropkit.studies.run.StudyRun`): one row per grid point.
+    spec : SweepSpec
+        Its spec.
+    bands : list of dict
+        The study's bands (``nominal_hz``, ``centre_hz``, Hz; IEC 61260-1 one-third octaves).
+    positions : list of str
+        Positions with an IL column.
+
+    Examples
+    --------
+    Two grid points computed in this process (a sweep normally runs on Dask,
+    :func:`run_sweep`) and summarised:
+
+    >>> import pyarrow as pa
+    >>> from dropkit.sim import load_params
+    >>> from dropkit.studies import SweepSpec, parse_range, parse_target
+    >>> from dropkit.studies.run import StudyRun
+    >>> from dropkit.studies.sweep import result_of
+    >>> from dropkit.studies.tasks import sim_meta, sweep_chunk
+    >>> spec = SweepSpec(params=(parse_range("mat.bedding_modulus_n_m3=2e7:8e7:2"),),
+    ...                  target=parse_target("il_min:63:63>=5"))
+    >>> rows, compute_s = sweep_chunk([0, 1], spec=spec, params=load_params(None))
+    >>> run = StudyRun("example", None, pa.Table.from_pylist(rows), sim_meta(spec),
+    ...                computed=2, resumed=0, runtime_s=compute_s, compute_s=compute_s,
+    ...                workers=1)
+    >>> res = result_of(run, spec)
+    >>> res.column("param_mat.bedding_modulus_n_m3").tolist()  # N/m³
+    [20000000.0, 80000000.0]
+    >>> res.metric("il_min:63:63", "rail").shape, res.meets("rail").shape  # IL in dB
+    ((2,), (2,))
+    >>> table = res.summary()[0]
+    >>> table.title, len(table.rows)
+    ('sweep example at rail (target il_min:63:63>=5)', 2)
+    """
 
     run: StudyRun
     spec: SweepSpec
@@ -125,7 +163,60 @@ def run_sweep(
     on_client: Callable[[Any], None] | None = None,
     **engine: Any,
 ) -> SweepResult:
-    """Run (or find) a sweep; ``engine`` as :func:`dropkit.studies.run.run_study`."""
+    """Run (or find) a sweep.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        The sweep.
+    store : path
+        The store; the study is kept there (``studies/<id>.parquet`` + catalog row).
+    params_file : path, optional
+        Base parameter set (default: the shipped one), with ``spec.overrides`` applied.
+    on_client, **engine
+        Passed to :func:`dropkit.studies.run.run_study` (``client``, ``workers``,
+        ``scheduler``, ``progress``, ``console``, ``on_chunk``, ``restrict_to``).
+
+    Returns
+    -------
+    SweepResult
+        IL, metrics and target per grid point.
+
+    Raises
+    ------
+    StudyOptionError
+        A swept key that is not a numeric parameter, a range end the parameter set refuses,
+        or an unknown position; checked before any cluster starts.
+
+    Examples
+    --------
+    A sweep already in the store is found by its id (spec and parameter hash) and returned
+    without computing; no cluster starts. Here its one point is computed in this process and
+    stored as :func:`dropkit.studies.run.run_study` stores it:
+
+    >>> import tempfile
+    >>> from dropkit.sim import load_params
+    >>> from dropkit.store.studies import StudyStore
+    >>> from dropkit.studies import SweepSpec, parse_range, run_sweep
+    >>> from dropkit.studies.spec import study_id
+    >>> from dropkit.studies.tasks import sim_meta, sweep_chunk
+    >>> spec = SweepSpec(params=(parse_range("mat.bedding_modulus_n_m3=4e7:4e7:1"),))
+    >>> params = load_params(None)
+    >>> rows, compute_s = sweep_chunk([0], spec=spec, params=params)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     ss = StudyStore(d)
+    ...     sid = study_id(spec, params.params_hash())
+    ...     _ = ss.write_part(sid, rows)
+    ...     _ = ss.finalize(sid, kind="sweep", spec=spec.to_dict(),
+    ...                     params_hash=params.params_hash(), seed=None, n=1,
+    ...                     meta=sim_meta(spec), runtime_s=compute_s, workers=1)
+    ...     ss.close()
+    ...     res = run_sweep(spec, store=d)
+    >>> res.run.study_id == sid, res.run.computed, res.metric("bounce_mm", "rail").shape
+    (True, 0, (1,))
+    >>> sorted(res.to_dict()["points"][0]["metrics"]["rail"])  # IL in dB, bounce in mm
+    ['bounce_mm', 'il_max:40:125', 'il_mean:40:125', 'il_min:1:40']
+    """
     from dropkit.studies.tasks import sim_meta, sweep_chunk
 
     params = check_params(spec, params_file)
