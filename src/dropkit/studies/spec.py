@@ -57,8 +57,7 @@ class SimSettings:
     Raises
     ------
     StudyOptionError
-        ``duration_s <= pre_trigger_s``, ``pre_trigger_s < 0``, or
-        ``window_length_s <= window_pre_s`` or ``window_pre_s <= 0``.
+        Not ``duration_s > pre_trigger_s >= 0``, or not ``window_length_s > window_pre_s > 0``.
 
     Examples
     --------
@@ -97,8 +96,7 @@ class CovSpec:
     key : str
         The varied parameter, ``section.field`` of the parameter set.
     cov : float
-        Coefficient of variation of its factor (sd / mean, dimensionless), in
-        [0, :data:`MAX_COV`]; checked by :class:`MonteCarloSpec` and :func:`parse_cov`.
+        Coefficient of variation of its factor (sd / mean, dimensionless), 0 to :data:`MAX_COV`.
 
     Examples
     --------
@@ -548,8 +546,6 @@ class SweepSpec:
          {'pad.stiffness_n_m': 100000000.0, 'mat.bedding_modulus_n_m3': 31622776.6...}])
     >>> [m.name for m in spec.metrics]  # the defaults and the target's metric
     ['il_max:40:125', 'il_mean:40:125', 'il_min:1:40', 'bounce_mm', 'il_min:63:63']
-    >>> spec.to_dict()["kind"], spec.to_dict()["target"]
-    ('sweep', 'il_min:63:63>=10')
     """
 
     params: tuple[ParamRange, ...]
