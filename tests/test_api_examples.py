@@ -33,11 +33,10 @@ PACKAGES = ("dropkit", "dropkit.io", "dropkit.store", "dropkit.dsp", "dropkit.si
 #: packages whose every exported function and class must have numpydoc sections and an example
 #: (add a package here once its names are documented)
 REQUIRED_PACKAGES = ("dropkit", "dropkit.io", "dropkit.store", "dropkit.sim", "dropkit.plot",
-                     "dropkit.report")
+                     "dropkit.report", "dropkit.studies")
 #: exported names not yet required although their package is: their module is being reworked
 #: separately (remove a name once its docstring has the sections and an example)
-NOT_YET_REQUIRED = frozenset({"dropkit.store.IngestResult", "dropkit.store.Problem",
-                              "dropkit.store.RecordingInfo", "dropkit.store.VerifyReport"})
+NOT_YET_REQUIRED: frozenset[str] = frozenset()
 #: the sections a docstring may have besides its summary (griffe's kinds)
 SECTION_KINDS = ("parameters", "other parameters", "returns", "yields", "receives", "raises",
                  "warns", "attributes", "examples")
