@@ -10,7 +10,13 @@ from pathlib import Path
 import pytest
 
 from dropkit import errors
-from dropkit.errors import CalibrationError, DropkitError, OptionError, StudyError
+from dropkit.errors import (
+    CalibrationError,
+    CalibrationOptionError,
+    DropkitError,
+    OptionError,
+    StudyError,
+)
 from dropkit.options import named_as, parse_span, parse_uncertain, split_pair
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "dropkit"
@@ -86,8 +92,6 @@ def test_no_library_message_in_studies_names_a_flag():
     exception: the hint to quote a target that a shell cut at ``>``)."""
     found = []
     for path in sorted((SRC / "studies").rglob("*.py")):
-        if path.name == "calibration_stack.py":  # its layer keys belong to the layer registry
-            continue
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
             if isinstance(node, ast.Raise) and node.exc is not None:
                 for c in ast.walk(node.exc):
@@ -110,8 +114,18 @@ def test_every_domain_error_class_is_in_errors_py():
             if isinstance(node, ast.ClassDef) and any(
                     isinstance(b, ast.Name) and b.id in names for b in node.bases):
                 outside.append(f"{path.relative_to(SRC)}:{node.name}")
-    assert outside == [] or outside == ["store/catalog.py:CatalogBusy"], outside
+    assert outside == [], outside
     for name in ("OptionError", "StudyOptionError", "CalibrationOptionError"):
         assert issubclass(getattr(errors, name), ValueError)
     for name in ("StudyError", "CalibrationError", "PluginError", "UndecodableError"):
         assert issubclass(getattr(errors, name), DropkitError)
+
+
+def test_a_refused_fit_key_names_the_setting_in_the_library():
+    """The library says ``fit``; the CLI adds the flag (``--fit``, tests/test_studies_calibrate)."""
+    from dropkit.studies.calibrate import CalibrationSpec, build_parameters
+
+    with pytest.raises(CalibrationOptionError) as info:
+        build_parameters(CalibrationSpec(fit=("site_factor.deck_bed_stiffness",)))
+    assert info.value.setting == "fit"
+    assert str(info.value).startswith("fit site_factor.deck_bed_stiffness: the treated")

@@ -461,6 +461,8 @@ def sample_store(tmp_path_factory):
     (["--fit", "pad.stiffness_n_m", "--bands", "4000:5000"], "no reliable band"),
     (["--fit", "pad.stiffness_n_m", "--starts", "0"], "at least 1"),
     (["--fit", "pad.stiffness_n_m", "--scheduler", "tcp://127.0.0.1:9"], "did not answer"),
+    (["--fit", "site_factor.deck_bed_stiffness"],
+     "--fit site_factor.deck_bed_stiffness: the treated section's stack"),
 ])
 def test_cli_bad_input_is_one_line_and_writes_nothing(sample_store, tmp_path, args, match):
     from typer.testing import CliRunner

@@ -46,6 +46,11 @@ class StoreError(DropkitError):
     """The store is missing, inconsistent, or asked for something it does not hold."""
 
 
+class CatalogBusy(StoreError):
+    """The store catalog's write lock was not granted within
+    :data:`dropkit.store.catalog.BUSY_TIMEOUT_S`."""
+
+
 class ManifestError(DropkitError):
     """A campaign manifest or criteria file is malformed."""
 

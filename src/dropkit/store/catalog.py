@@ -16,7 +16,7 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
-from dropkit.errors import StoreError
+from dropkit.errors import CatalogBusy, StoreError
 from dropkit.recording import Channel
 from dropkit.store.jsonable import dumps, loads
 from dropkit.store.results import RecordingInfo
@@ -114,10 +114,6 @@ def _connect_read_only(path: Path) -> sqlite3.Connection:
             continue
         return con
     raise StoreError(f"{path}: cannot open catalog read-only: {problem}")
-
-
-class CatalogBusy(StoreError):
-    """The catalog's write lock was not granted within :data:`BUSY_TIMEOUT_S`."""
 
 
 class Catalog:

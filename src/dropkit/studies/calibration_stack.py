@@ -36,6 +36,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from dropkit.errors import CalibrationOptionError
 from dropkit.sim.layers import (
     CalibrationKey,
     SiteFactor,
@@ -43,7 +44,7 @@ from dropkit.sim.layers import (
     registry,
     resolve_layers,
 )
-from dropkit.studies.fit import SITE_FACTOR_SIGMA, CalibrationError
+from dropkit.studies.fit import SITE_FACTOR_SIGMA
 
 #: range of every site factor (module docstring)
 SITE_BOUNDS = (0.5, 2.0)
@@ -147,20 +148,22 @@ def default_prior(key: str) -> tuple[float, float] | None:
 
 def check_fit_key(key: str, values: Mapping[str, Any], stacks: Stacks) -> None:
     """A fitted key must act on its section's simulation (module docstring); else
-    :class:`CalibrationError` saying what to fit instead."""
+    :class:`~dropkit.errors.CalibrationOptionError` (setting ``fit``) saying what to fit
+    instead."""
     stage = stage_of(key, stacks)
     layers = stacks.treated if stage == 2 else stacks.reference
     if key in _site_factors():
         if key not in site_factor_keys(stacks.treated, values):
-            raise CalibrationError(f"--fit {key}: the treated section's stack "
-                                   f"({', '.join(stacks.treated)}) has no such layer")
+            raise CalibrationOptionError("fit", f" {key}: the treated section's stack "
+                                         f"({', '.join(stacks.treated)}) has no such layer")
         return
     layer = layer_of_section(key.partition(".")[0])
     if layer is not None and layer not in layers:
-        raise CalibrationError(f"--fit {key}: the {'treated' if stage == 2 else 'reference'} "
-                               f"section's stack ({', '.join(layers)}) has no {layer!r} layer")
+        raise CalibrationOptionError("fit", f" {key}: the "
+                                     f"{'treated' if stage == 2 else 'reference'} section's "
+                                     f"stack ({', '.join(layers)}) has no {layer!r} layer")
     declared = _calibration_keys().get(key)
     why = None if declared is None or declared[1].unused is None else \
         declared[1].unused(values, layers)
     if why is not None:
-        raise CalibrationError(f"--fit {key}: {why}")
+        raise CalibrationOptionError("fit", f" {key}: {why}")
