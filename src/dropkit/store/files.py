@@ -104,16 +104,23 @@ def publish(tmp: Path, final: Path) -> None:
     fsync_dir(final.parent)
 
 
-def write_atomic(path: Path, payload: bytes) -> None:
-    """Write ``payload`` to ``path`` whole or not at all: a temp file in the same folder,
-    fsynced, then moved over ``path`` by :func:`publish` (an existing file is replaced, read-only or
-    not). The file gets ordinary permissions, ``0o666`` less the umask (``mkstemp`` makes
-    ``0o600``), set through its path with ``os.chmod``, which every platform has (dropkit
-    choice: not ``os.fchmod``, POSIX only). For files outside a store, e.g. a report."""
+def write_temp(path: Path, payload: bytes, *, tmp: Path | None = None) -> Path:
+    """Write ``payload`` completely to a temp file beside ``path`` and fsync it; returns the
+    temp path, for :func:`publish` (or removal) by the caller. ``tmp`` names the temp file
+    (replaced if present: a fixed name lets the next run remove what a killed one left), else
+    a fresh one ``.<name>.*.tmp`` in ``path``'s folder. The file gets ordinary permissions,
+    ``0o666`` less the umask (``mkstemp`` makes ``0o600``), set through its path with
+    ``os.chmod``, which every platform has (dropkit choice: not ``os.fchmod``, POSIX only).
+    Nothing is left behind when the write fails."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    tmp = Path(name)
+    if tmp is None:
+        fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        tmp = Path(name)
+    else:
+        tmp = Path(tmp)
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | getattr(os, "O_BINARY", 0),
+                     0o666)
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(payload)
@@ -122,6 +129,19 @@ def write_atomic(path: Path, payload: bytes) -> None:
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return tmp
+
+
+def write_atomic(path: Path, payload: bytes) -> None:
+    """Write ``payload`` to ``path`` whole or not at all: :func:`write_temp`, then moved over
+    ``path`` by :func:`publish` (an existing file is replaced, read-only or not). For files
+    outside a store, e.g. a report."""
+    path = Path(path)
+    tmp = write_temp(path, payload)
+    try:
         publish(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)

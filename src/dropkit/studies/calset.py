@@ -10,7 +10,6 @@ lines.
 
 from __future__ import annotations
 
-import os
 from collections.abc import Mapping
 from datetime import UTC, datetime
 from pathlib import Path
@@ -18,6 +17,7 @@ from typing import Any
 
 from dropkit.errors import CalibrationError, CalibrationOptionError
 from dropkit.sim import load_params
+from dropkit.store.files import publish, write_temp
 from dropkit.store.paramfiles import (
     SET_LINE,
     SET_ROLES,
@@ -164,18 +164,14 @@ def write_calibrated_params(result: CalibrationResult, out: str | Path, *,
     try:
         for tmp in tmps:
             tmp.unlink(missing_ok=True)  # left by a run killed outright
-        out.parent.mkdir(parents=True, exist_ok=True)
         for tmp, (path, text) in zip(tmps, texts.items(), strict=True):
-            with open(tmp, "w", encoding="utf-8", newline="") as fh:
-                fh.write(text)
-                fh.flush()
-                os.fsync(fh.fileno())
+            write_temp(path, text.encode("utf-8"), tmp=tmp)
             if path in overs and load_params(tmp).params_hash() != load_params(
                     params_path, overrides=overs[path]).params_hash():
                 raise CalibrationError(f"{path}: the written parameter file does not reload "
                                        "as the calibrated set")
         for tmp, path in zip(tmps, texts, strict=True):
-            os.replace(tmp, path)
+            publish(tmp, path)
     finally:
         for tmp in tmps:
             tmp.unlink(missing_ok=True)
