@@ -14,6 +14,7 @@ import click
 import typer
 from typer.core import TyperGroup
 
+from dropkit._progress import progress_bar
 from dropkit.cli.output import console, err_console, error, set_plain
 from dropkit.errors import DropkitError
 from dropkit.options import parse_pairs
@@ -79,21 +80,17 @@ def show_progress() -> bool:
 @contextmanager
 def progress(quiet: bool, description: str, total: float | None = None, *columns: Any
              ) -> Iterator[Callable[..., None]]:
-    """A transient rich progress bar on stderr while the block runs, when :func:`show_progress`
-    and not ``quiet`` (``--json``); ``columns`` replace rich's default columns.
+    """A transient progress bar (:func:`dropkit._progress.progress_bar`) on stderr while the
+    block runs, when :func:`show_progress` and not ``quiet`` (``--json``); ``columns`` replace
+    rich's default columns.
 
     Yields ``tick``: ``tick(*_)`` advances the bar by one (a per-item callback),
     ``tick(**fields)`` updates its task (``completed=``, ``advance=``, ``description=``); a no-op
     without a bar.
     """
-    if quiet or not show_progress():
-        yield lambda *_a, **_k: None
-        return
-    from rich.progress import Progress
-
-    with Progress(*columns, console=err_console, transient=True) as bar:
-        task = bar.add_task(description, total=total)
-        yield lambda *_a, **fields: bar.update(task, **(fields or {"advance": 1}))
+    with progress_bar(description, total, *columns, console=err_console,
+                      enabled=not quiet and show_progress()) as update:
+        yield lambda *_a, **fields: update(**(fields or {"advance": 1}))
 
 
 def _version(value: bool) -> None:

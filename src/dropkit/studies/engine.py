@@ -27,6 +27,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
+from dropkit import _progress
 from dropkit.errors import StudyError, StudyOptionError
 
 #: environment variable naming a running scheduler (as ``--scheduler``)
@@ -268,14 +269,14 @@ def map_chunks(client: Any, fn: Callable[..., tuple[list[dict[str, Any]], float]
 @contextmanager
 def progress_bar(total: int, *, done: int = 0, enabled: bool = True, console: Any = None,
                  description: str = "samples") -> Iterator[Callable[[int], None]]:
-    """A rich progress bar (samples done / N, rate, ETA); yields ``advance(k)``."""
+    """A study's bar (:func:`dropkit._progress.progress_bar`: samples done / N, rate, ETA);
+    yields ``advance(k)``."""
     if not enabled:
         yield lambda _k: None
         return
     from rich.progress import (
         BarColumn,
         MofNCompleteColumn,
-        Progress,
         ProgressColumn,
         TextColumn,
         TimeElapsedColumn,
@@ -290,12 +291,8 @@ def progress_bar(total: int, *, done: int = 0, enabled: bool = True, console: An
             s = task.finished_speed or task.speed
             return Text("" if s is None else f"{s:.2f} samples/s", style="progress.data.speed")
 
-    bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                   Rate(), TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
-                   console=console, transient=True)
-    task = bar.add_task(description, total=total, completed=done)
-    bar.start()
-    try:
-        yield lambda k: bar.advance(task, k)
-    finally:
-        bar.stop()
+    with _progress.progress_bar(description, total, TextColumn("{task.description}"),
+                                BarColumn(), MofNCompleteColumn(), Rate(), TimeElapsedColumn(),
+                                TextColumn("ETA"), TimeRemainingColumn(), console=console,
+                                completed=done) as update:
+        yield lambda k: update(advance=k)
