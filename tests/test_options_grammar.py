@@ -129,3 +129,23 @@ def test_a_refused_fit_key_names_the_setting_in_the_library():
         build_parameters(CalibrationSpec(fit=("site_factor.deck_bed_stiffness",)))
     assert info.value.setting == "fit"
     assert str(info.value).startswith("fit site_factor.deck_bed_stiffness: the treated")
+
+
+#: modules that split on ``=`` for a reason other than a KEY=VALUE setting (module → why)
+_SPLITS_EQUALS = {"io/csv.py": "a ``key = value`` pair inside a CSV file's header line"}
+
+
+def test_only_options_splits_key_value_items():
+    """KEY=VALUE settings are split by :func:`dropkit.options.split_pair` only: no module
+    partitions on ``=`` by hand but those of :data:`_SPLITS_EQUALS`."""
+    found = []
+    for path in sorted(SRC.rglob("*.py")):
+        rel = path.relative_to(SRC).as_posix()
+        if rel in ("options.py", *_SPLITS_EQUALS):
+            continue
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) \
+                    and node.func.attr in ("partition", "split") and node.args \
+                    and isinstance(node.args[0], ast.Constant) and node.args[0].value == "=":
+                found.append(f"{rel}:{node.lineno}")
+    assert found == []

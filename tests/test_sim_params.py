@@ -7,12 +7,12 @@ from pathlib import Path
 
 import pytest
 
-from dropkit.errors import ModelError
+from dropkit.errors import ModelError, OptionError
+from dropkit.options import parse_pairs
 from dropkit.sim.ballast import ballast_mass_kg, ballast_stiffness_n_m, mat_stiffness_n_m, pyramid
 from dropkit.sim.params import (
     load_params,
     params_hash,
-    parse_overrides,
     with_overrides,
 )
 
@@ -81,8 +81,8 @@ def test_zhai_pyramid_equal_lengths_limit() -> None:
 
 def test_overrides_parse_and_do_not_mutate() -> None:
     base = load_params()
-    sets = parse_overrides(["rail.theory=euler", "mat.damping_n_s_m = 1.36e6",
-                            "site.pad_stiffness_factor=[1, 0.5]", "site.seed=7"])
+    sets = parse_pairs(["rail.theory=euler", "mat.damping_n_s_m = 1.36e6",
+                        "site.pad_stiffness_factor=[1, 0.5]", "site.seed=7"], option="--set")
     p = load_params(overrides=sets)
     assert p.rail.theory == "euler"
     assert p.mat.damping_n_s_m == 1.36e6
@@ -114,9 +114,11 @@ def test_bad_overrides_raise_model_error(overrides: dict, message: str) -> None:
         load_params(overrides=overrides)
 
 
-def test_parse_overrides_rejects_missing_equals() -> None:
-    with pytest.raises(ModelError, match="key=value"):
-        parse_overrides(["pad.stiffness_n_m"])
+def test_an_override_without_equals_is_refused_by_the_one_grammar() -> None:
+    """``--set`` items go through :func:`dropkit.options.parse_pairs` (the CLI's
+    :func:`dropkit.cli.app.overrides`); sim.params has no parser of its own."""
+    with pytest.raises(OptionError, match="'pad.stiffness_n_m': expected section.key=value"):
+        parse_pairs(["pad.stiffness_n_m"], option="--set", what="section.key=value")
 
 
 def test_files_unknown_and_missing_keys(tmp_path: Path) -> None:

@@ -22,7 +22,7 @@ import math
 import tomllib
 import types
 import typing
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -36,7 +36,7 @@ from dropkit.sim.ranges import check_ranges
 __all__ = ["HOU_READING", "PAPER_MAT_DAMPING_N_S_M", "SHIPPED_BASES", "SHIPPED_PARAMS",
            "DropParams", "RailParams", "SiteParams", "SpringDamper", "StackParams",
            "SupportParams", "TrackParams", "WheelParams", "canonical_json", "load_params",
-           "params_hash", "parse_overrides", "read_params_table", "shipped_path",
+           "params_hash", "read_params_table", "shipped_path",
            "with_overrides"]
 
 #: the shipped parameter set (Hou et al. Table 1, completed by dropkit choices)
@@ -439,14 +439,3 @@ def load_params(path: str | Path | None = None, *,
 def with_overrides(params: TrackParams, overrides: Mapping[str, Any]) -> TrackParams:
     """A new :class:`TrackParams` with ``overrides`` applied (``params`` is not changed)."""
     return _build(_apply_overrides(params.to_dict(), overrides), "overrides")
-
-
-def parse_overrides(items: Sequence[str]) -> dict[str, str]:
-    """``["pad.stiffness_n_m=1e8", …]`` (``--set`` options) → ``{"pad.stiffness_n_m": "1e8"}``."""
-    out: dict[str, str] = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep or not key.strip():
-            raise ModelError(f"--set {item!r}: expected key=value (e.g. pad.stiffness_n_m=1e8)")
-        out[key.strip()] = value.strip()
-    return out
