@@ -284,23 +284,24 @@ def test_file_extending_the_shipped_set_states_only_its_changes(tmp_path: Path) 
     assert load_params(hou) == load_params(shipped_path(HOU_READING))
 
 
-def test_extends_errors_name_the_file(tmp_path: Path) -> None:
+@pytest.mark.parametrize(("text", "match"), [
+    ('extends = "a.toml"\n', "extends cycle"),
+    ('extends = "missing.toml"\n', "missing.toml: cannot read"),
+    ("extends = 3\n", "extends must name"),
+    ('extends = "default"\n[pad]\nstifness_n_m = 1.0\n', "unknown parameter.*pad.stifness_n_m"),
+])
+def test_extends_errors_name_the_file(tmp_path: Path, text: str, match: str) -> None:
+    a = tmp_path / "a.toml"
+    a.write_text(text)
+    with pytest.raises(ModelError, match=match):
+        load_params(a)
+
+
+def test_an_extends_cycle_of_two_files_is_refused(tmp_path: Path) -> None:
     a, b = tmp_path / "a.toml", tmp_path / "b.toml"
     a.write_text('extends = "b.toml"\n')
     b.write_text('extends = "a.toml"\n')
     with pytest.raises(ModelError, match="extends cycle"):
-        load_params(a)
-    a.write_text('extends = "a.toml"\n')
-    with pytest.raises(ModelError, match="extends cycle"):
-        load_params(a)
-    a.write_text('extends = "missing.toml"\n')
-    with pytest.raises(ModelError, match="missing.toml: cannot read"):
-        load_params(a)
-    a.write_text("extends = 3\n")
-    with pytest.raises(ModelError, match="extends must name"):
-        load_params(a)
-    a.write_text('extends = "default"\n[pad]\nstifness_n_m = 1.0\n')
-    with pytest.raises(ModelError, match="unknown parameter.*pad.stifness_n_m"):
         load_params(a)
 
 
