@@ -1,4 +1,4 @@
-"""One progress helper (:mod:`dropkit._progress`), and it is the only one.
+"""One progress bar (:mod:`dropkit._progress`), and it is the only one.
 
 Truth: what rich draws on a console that records (a terminal of its own), and the source tree,
 read as AST: no other module of dropkit constructs ``rich.progress.Progress``.
@@ -30,7 +30,7 @@ def _progress_uses(tree: ast.AST) -> list[str]:
     return found
 
 
-def test_only_the_helper_builds_a_rich_progress() -> None:
+def test_only_one_module_builds_a_rich_progress() -> None:
     found = [f"{path.relative_to(SRC).as_posix()}:{hit}" for path in sorted(SRC.rglob("*.py"))
              if path.relative_to(SRC).as_posix() != "_progress.py"
              for hit in _progress_uses(ast.parse(path.read_text(encoding="utf-8")))]

@@ -21,7 +21,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "dropkit"
 _RAW = {"os": {"replace", "rename", "fsync", "fdatasync"},
         "tempfile": {"mkstemp", "NamedTemporaryFile"},
         "shutil": {"move"}}
-#: modules allowed to make them: only the helper. The store's raw / Parquet publish order
+#: modules allowed to make them: only store/files.py itself. The store's raw / Parquet publish order
 #: (write under tmp/, fsync, take the catalog lock, rename) goes through its fsync_file and
 #: publish too, so it needs no entry here.
 _ALLOWED = {"store/files.py"}
@@ -42,7 +42,7 @@ def _raw_calls(tree: ast.AST) -> list[str]:
     return found
 
 
-def test_only_the_helper_writes_files_atomically_by_hand() -> None:
+def test_only_store_files_writes_files_atomically_by_hand() -> None:
     found = [f"{path.relative_to(SRC).as_posix()}:{hit}"
              for path in sorted(SRC.rglob("*.py"))
              if path.relative_to(SRC).as_posix() not in _ALLOWED
