@@ -85,6 +85,17 @@ def band_energies_fft(
     With the one-sided density ``S_k = 2|X_k|²/fs²`` on cells ``[(k − ½)·df, (k + ½)·df]``
     (the DC and Nyquist cells halved by the axis ends) the cumulative energy at ``f`` in cell ``k``
     is ``df·Σ_{j<k} S_j + S_k·(f − (k − ½)·df) − S_0·df/2`` — evaluated at the band edges only.
+
+    Examples
+    --------
+    A sine of RMS 1 m/s² lasting 1 s holds 1 (m/s²)²·s, all of it in its band:
+
+    >>> import numpy as np
+    >>> fs_hz = 10_000.0
+    >>> x = np.sqrt(2) * np.sin(2 * np.pi * 1000.0 * np.arange(10_000) / fs_hz)  # RMS 1 m/s², 1 s
+    >>> from dropkit.dsp import band_energies_fft, third_octave_bands
+    >>> band_energies_fft(x, fs_hz=fs_hz, bands=third_octave_bands(1000, 1000)).round(6)
+    array([1.])
     """
     check_bands_fit(bands, fs_hz)
     x = _as_1d(signal)

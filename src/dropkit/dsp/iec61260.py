@@ -72,6 +72,15 @@ class Bands:
         Band number ``x`` (``fm = 1000·G**(x/3)`` Hz; 0 is the 1 kHz band).
     nominal_hz, centre_hz, lower_hz, upper_hz : ndarray
         Nominal label, exact mid-band frequency and exact edges ``fm·G**(∓1/6)``, Hz.
+
+    Examples
+    --------
+    >>> from dropkit.dsp import Bands
+    >>> b = Bands.from_index([-1, 0, 1])
+    >>> b.labels(), len(b)
+    (['800', '1000', '1250'], 3)
+    >>> b.lower_hz.round(1), b.upper_hz.round(1)
+    (array([ 707.9,  891.3, 1122. ]), array([ 891.3, 1122. , 1412.5]))
     """
 
     index: np.ndarray
@@ -151,6 +160,18 @@ def third_octave_bands(fmin_hz: float = DEFAULT_FMIN_HZ,
     Bands
         Exact centres ``1000·G**(x/3)`` Hz and edges ``fm·G**(±1/6)`` (IEC 61260-1:2014,
         Formulas (2), (4), (5)).
+
+    Examples
+    --------
+    The default range, and the 1 kHz band with its exact edges ``1000·G**(∓1/6)`` Hz:
+
+    >>> from dropkit.dsp import third_octave_bands
+    >>> b = third_octave_bands()
+    >>> len(b), b.labels()[0], b.labels()[-1]
+    (36, '1', '3150')
+    >>> k = third_octave_bands(1000, 1000)
+    >>> float(k.centre_hz[0]), k.lower_hz.round(2), k.upper_hz.round(2)
+    (1000.0, array([891.25]), array([1122.02]))
     """
     lo, hi = band_index(fmin_hz), band_index(fmax_hz)
     if hi < lo:
@@ -203,6 +224,16 @@ def relative_attenuation_limits(
         Lower and upper limits in dB (``max_db`` is ``inf`` in the stop band). Between the table's
         breakpoints the limits are interpolated linearly in ``lg Ω`` (5.10.6); the low side
         mirrors the high side (5.10.4).
+
+    Examples
+    --------
+    Class 1 at the mid-band frequency (±0.4 dB) and one octave either side (stop band, at
+    least 42.96 dB of attenuation, no upper limit):
+
+    >>> from dropkit.dsp import relative_attenuation_limits
+    >>> lo, hi = relative_attenuation_limits([1.0, 2.0, 0.5])
+    >>> lo.round(2), hi
+    (array([-0.4 , 42.96, 42.96]), array([0.4, inf, inf]))
     """
     if filter_class not in (1, 2):
         raise AnalysisError(f"filter_class must be 1 or 2, got {filter_class!r}")

@@ -81,16 +81,67 @@ def reference_dict(quantity: str, reference: float) -> dict[str, Any]:
 
 def energy_level_db(energy: np.ndarray, *, reference: float = REFERENCE_ACCEL_M_S2
                     ) -> np.ndarray:
-    """``L_E = 10·lg(E/(x0²·1 s))`` in dB for energies ``E`` in (SI unit)²·s, ``x0`` in the SI
-    unit."""
+    """Energy level ``L_E = 10·lg(E/(x0²·1 s))``, dB (ISO 1683:2015 reference values).
+
+    Parameters
+    ----------
+    energy : array_like
+        Energies ``E = ∫ x² dt`` in (SI unit)²·s, e.g. (m/s²)²·s; zero gives a very low finite
+        level (floored at 1e-300), not ``-inf``.
+    reference : float
+        ``x0`` in the SI unit, default 1e-6 m/s² (ISO 1683:2015, Table 1).
+
+    Returns
+    -------
+    ndarray
+        ``L_E`` in dB re ``x0``²·1 s, the shape of ``energy``.
+
+    Examples
+    --------
+    1 (m/s²)²·s (a sine of RMS 1 m/s² lasting 1 s) is 120 dB re 1e-6 m/s²; 1 N²·s is 120 dB
+    re 1e-6 N:
+
+    >>> from dropkit.dsp import energy_level_db
+    >>> energy_level_db([1.0, 0.01]).round(1)
+    array([120., 100.])
+    >>> float(energy_level_db(1.0, reference=1e-6))
+    120.0
+    """
     e = np.asarray(energy, dtype=np.float64)
     return 10.0 * np.log10(np.maximum(e, _TINY) / (reference**2 * REFERENCE_DURATION_S))
 
 
 def equivalent_level_db(energy: np.ndarray, *, duration_s: float,
                         reference: float = REFERENCE_ACCEL_M_S2) -> np.ndarray:
-    """``L_eq = 10·lg(E/(x0²·T))`` in dB for energies ``E`` in (SI unit)²·s over ``T``
-    seconds."""
+    """Equivalent level ``L_eq = 10·lg(E/(x0²·T))`` over a window of ``T`` seconds, dB.
+
+    Parameters
+    ----------
+    energy : array_like
+        Energies ``E = ∫ x² dt`` in (SI unit)²·s, e.g. (m/s²)²·s.
+    duration_s : float
+        Window length ``T``, s (> 0).
+    reference : float
+        ``x0`` in the SI unit, default 1e-6 m/s² (ISO 1683:2015, Table 1).
+
+    Returns
+    -------
+    ndarray
+        ``L_eq`` in dB re ``x0``; ``L_E = L_eq + 10·lg(T / 1 s)``.
+
+    Examples
+    --------
+    1 (m/s²)²·s spread over 10 s is a mean square of 0.1 (m/s²)²: 110 dB re 1e-6 m/s²,
+    10 dB below its energy level:
+
+    >>> from dropkit.dsp import equivalent_level_db
+    >>> equivalent_level_db([1.0], duration_s=10.0).round(1)
+    array([110.])
+    >>> equivalent_level_db(1.0, duration_s=0.0)
+    Traceback (most recent call last):
+    ...
+    dropkit.errors.AnalysisError: duration must be positive, got 0.0 s
+    """
     if not duration_s > 0:
         raise AnalysisError(f"duration must be positive, got {duration_s!r} s")
     e = np.asarray(energy, dtype=np.float64)
@@ -122,6 +173,15 @@ class BandLevels:
         The source channel was clipped (sensor overload): the levels are biased.
     flags : tuple of str
         Further flags (``"padded"``, …).
+
+    Examples
+    --------
+    1 (m/s²)²·s in one band over a 2 s window: ``L_E`` 120 dB, ``L_eq`` 117 dB re 1e-6 m/s²:
+
+    >>> from dropkit.dsp import BandLevels, third_octave_bands
+    >>> lv = BandLevels(third_octave_bands(1000, 1000), [1.0], duration_s=2.0, method="fft")
+    >>> lv.level_db.round(1), lv.leq_db.round(1), lv.reference_text
+    (array([120.]), array([117.]), '1e-6 m/s²')
     """
 
     bands: Bands
@@ -226,6 +286,24 @@ def band_levels(
     Returns
     -------
     BandLevels
+        Band energies, (SI unit)²·s, with their ``level_db`` (``L_E``) and ``leq_db``.
+
+    Examples
+    --------
+    A 1 kHz sine of RMS 1 m/s² lasting 1 s: 120 dB re 1e-6 m/s² in the 1 kHz band
+    (IEC 61260-1), both methods; the FFT sums (almost) nothing in the neighbours, the class-1
+    filters leak a little into them:
+
+    >>> import numpy as np
+    >>> fs_hz = 10_000.0
+    >>> x = np.sqrt(2) * np.sin(2 * np.pi * 1000.0 * np.arange(10_000) / fs_hz)  # RMS 1 m/s², 1 s
+    >>> from dropkit.dsp import band_levels, third_octave_bands
+    >>> bands = third_octave_bands(800, 1250)
+    >>> fft = band_levels(x, fs_hz=fs_hz, bands=bands)
+    >>> float(fft.leq_db[1].round(2)), bool((fft.leq_db[[0, 2]] < 0).all())
+    (120.0, True)
+    >>> band_levels(x, fs_hz=fs_hz, bands=bands, method="filterbank").leq_db.round(1)
+    array([ 86.2, 120. ,  98.1])
     """
     x = np.asarray(signal, dtype=np.float64)
     if method == METHOD_FFT:
