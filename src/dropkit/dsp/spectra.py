@@ -46,6 +46,14 @@ class Spectrum:
         segment length).
     window : str
         ``"rectangular"`` for the ESD; the Welch window name otherwise.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from dropkit.dsp import energy_spectral_density
+    >>> esd = energy_spectral_density(np.ones(4), fs_hz=1000.0, n_fft=8)
+    >>> esd.kind, esd.unit, esd.freq_hz.tolist(), esd.df_hz
+    ('esd', '(m/s^2)^2 s/Hz', [0.0, 125.0, 250.0, 375.0, 500.0], 125.0)
     """
 
     freq_hz: np.ndarray
@@ -135,6 +143,18 @@ def energy_spectral_density(
     Spectrum
         ``kind="esd"``, values in ``(unit)^2 s/Hz``; ``Σ values·df_hz`` equals ``Σ x²/fs_hz``
         to rounding.
+
+    Examples
+    --------
+    A sine of RMS 1 m/s² lasting 1 s holds 1 (m/s²)²·s (Parseval), peaked at its 1 kHz:
+
+    >>> import numpy as np
+    >>> fs_hz = 10_000.0
+    >>> x = np.sqrt(2) * np.sin(2 * np.pi * 1000.0 * np.arange(10_000) / fs_hz)  # RMS 1 m/s², 1 s
+    >>> from dropkit.dsp import energy_spectral_density
+    >>> esd = energy_spectral_density(x, fs_hz=fs_hz)
+    >>> round(float(esd.values.sum() * esd.df_hz), 6), float(esd.freq_hz[esd.values.argmax()])
+    (1.0, 1000.0)
     """
     esd, m = esd_bins(signal, fs_hz=fs_hz, n_fft=n_fft)
     return Spectrum(
@@ -177,6 +197,18 @@ def welch_psd(
     -------
     Spectrum
         ``kind="psd"``, values in ``(unit)^2/Hz``; ``Σ values·df_hz`` ≈ mean square.
+
+    Examples
+    --------
+    A sine of RMS 1 m/s²: mean square 1 (m/s²)², resolution ``1/0.1 s = 10 Hz``:
+
+    >>> import numpy as np
+    >>> fs_hz = 10_000.0
+    >>> x = np.sqrt(2) * np.sin(2 * np.pi * 1000.0 * np.arange(10_000) / fs_hz)  # RMS 1 m/s², 1 s
+    >>> from dropkit.dsp import welch_psd
+    >>> psd = welch_psd(x, fs_hz=fs_hz, segment_s=0.1)
+    >>> psd.unit, psd.df_hz, round(float(psd.values.sum() * psd.df_hz), 3)
+    ('(m/s^2)^2/Hz', 10.0, 1.0)
     """
     from scipy import signal as ssig
 

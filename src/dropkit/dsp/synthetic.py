@@ -75,6 +75,21 @@ def synthetic_drop(
         Written to ``meta`` (with ``id = f"{section}-{drop:02d}"``).
     clipped : sequence of str
         Positions to mark as clipped (metadata only).
+
+    Returns
+    -------
+    Recording
+        One acceleration channel per position (``rail_acc``, …), m/s², flagged
+        ``"synthetic"``; ``meta`` holds the onsets and amplitudes.
+
+    Examples
+    --------
+    >>> from dropkit.dsp import synthetic_drop
+    >>> rec = synthetic_drop()
+    >>> rec
+    <Recording section=synthetic drop=1 3 ch × 15000 @ 10000 Hz: rail_acc(rail), ...>
+    >>> rec.meta["onsets_s"], rec.meta["amplitudes_m_s2"][0]
+    ([0.2, 0.287, 0.345, 0.385], 2960.0)
     """
     gains = dict(DEFAULT_GAINS if gains is None else gains)
     n = int(round(duration_s * fs_hz))

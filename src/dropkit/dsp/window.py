@@ -36,6 +36,17 @@ class WindowSpec:
         Pre-trigger before the first onset, s (> 0: the DC estimate comes from it).
     length_s : float
         Window length including the pre-trigger, s.
+
+    Examples
+    --------
+    >>> from dropkit.dsp import WindowSpec
+    >>> spec = WindowSpec()
+    >>> spec, spec.n_samples(10_000.0)
+    (WindowSpec(pre_s=0.05, length_s=1.0), 10000)
+    >>> WindowSpec(pre_s=0.1, length_s=0.05)
+    Traceback (most recent call last):
+    ...
+    dropkit.errors.AnalysisError: window length 0.05 s must exceed the pre-trigger 0.1 s
     """
 
     pre_s: float = DEFAULT_PRE_S
@@ -81,6 +92,17 @@ def event_window(rec: Recording, *, onset_s: float, pre_s: float, length_s: floa
         pre-trigger samples; where the window reaches before the record's start or past its end,
         zeros (flag ``"padded"``; the onset stays ``pre_s`` into the window).
         ``meta["window"]`` records start, onset, lengths and the DC removed.
+
+    Examples
+    --------
+    The synthetic drop's first impact is at 0.2 s; a 1 s window at 10 kHz starts 0.05 s
+    before it:
+
+    >>> from dropkit.dsp import event_window, synthetic_drop
+    >>> rec = synthetic_drop()
+    >>> win = event_window(rec, onset_s=0.2, pre_s=0.05, length_s=1.0)
+    >>> win.n_samples, win.meta["window"]["start_s"], win.meta["window"]["n_padded"]
+    (10000, 0.15, 0)
     """
     spec = WindowSpec(pre_s=pre_s, length_s=length_s)
     fs = rec.fs_hz
@@ -136,6 +158,16 @@ def noise_window(rec: Recording, *, onset_s: float, length_s: float,
         Each channel minus its own mean. May be *shorter* than ``length_s`` when the record has
         less pre-trigger; the SNR then compares energies per second
         (:func:`dropkit.dsp.quality.band_snr` says so).
+
+    Examples
+    --------
+    The synthetic drop has 0.2 s of pre-trigger: the noise window ends 0.01 s before the
+    onset, so it is 0.19 s long (1900 samples at 10 kHz), shorter than the 1 s asked for:
+
+    >>> from dropkit.dsp import noise_window, synthetic_drop
+    >>> noise = noise_window(synthetic_drop(), onset_s=0.2, length_s=1.0)
+    >>> noise.n_samples, round(noise.duration_s, 3)
+    (1900, 0.19)
     """
     fs = rec.fs_hz
     end = int(round((onset_s - guard_s) * fs))
@@ -154,9 +186,30 @@ def noise_window(rec: Recording, *, onset_s: float, length_s: float,
 def fill_nan(rec: Recording) -> Recording:
     """Linearly interpolate NaN samples (per channel) so a few dropped samples don't lose a drop.
 
-    Returns ``rec`` itself when it has no NaN; otherwise a new Recording flagged
-    ``"nan_filled"`` (with the number of filled samples per channel in ``meta["nan_filled"]``).
-    A channel that is entirely NaN raises :class:`~dropkit.errors.AnalysisError`.
+    Parameters
+    ----------
+    rec : Recording
+        A record that may hold NaN samples (dropped samples of a logger).
+
+    Returns
+    -------
+    Recording
+        ``rec`` itself when it has no NaN; otherwise a new Recording flagged ``"nan_filled"``
+        (with the number of filled samples per channel in ``meta["nan_filled"]``). A channel
+        that is entirely NaN raises :class:`~dropkit.errors.AnalysisError`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from dropkit import Channel, Recording
+    >>> from dropkit.dsp import fill_nan
+    >>> rec = Recording(np.array([[0.0, np.nan, 2.0, 3.0]]), fs_hz=1000.0,
+    ...                 channels=(Channel("a1", "rail"),))
+    >>> filled = fill_nan(rec)
+    >>> filled.data[0].tolist(), filled.flags, filled.meta["nan_filled"]
+    ([0.0, 1.0, 2.0, 3.0], ('nan_filled',), {'a1': 1})
+    >>> fill_nan(filled) is filled
+    True
     """
     bad = ~np.isfinite(rec.data)
     if not bad.any():
