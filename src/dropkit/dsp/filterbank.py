@@ -76,6 +76,21 @@ class RunningLevels:
     leq_db : ndarray, shape (n_bands, n_times)
         Running equivalent level, dB re ``reference_m_s2``.
     window_s, reference_m_s2 : float
+        Averaging time ``τ``, s, and the reference ``a0``, m/s² (ISO 1683: 1e-6 m/s²).
+
+    Examples
+    --------
+    A steady sine of RMS 1 m/s² reads 120 dB re 1e-6 m/s² in its band once the filter has
+    settled (0.1 s linear averaging, IEC 61260-1 class-1 filters):
+
+    >>> import numpy as np
+    >>> fs_hz = 10_000.0
+    >>> x = np.sqrt(2) * np.sin(2 * np.pi * 1000.0 * np.arange(10_000) / fs_hz)  # RMS 1 m/s², 1 s
+    >>> from dropkit.dsp import ThirdOctaveFilterBank, third_octave_bands
+    >>> bank = ThirdOctaveFilterBank(third_octave_bands(1000, 1000), fs_hz=fs_hz)
+    >>> run = bank.running_leq(x, window_s=0.1, step_s=0.1)
+    >>> run.time_s[:3].round(2), run.leq_db[0, -3:].round(1)
+    (array([0.1, 0.2, 0.3]), array([120., 120., 120.]))
     """
 
     bands: Bands
@@ -103,6 +118,31 @@ class ThirdOctaveFilterBank:
         Bands to filter (upper edges below the Nyquist frequency).
     fs_hz : float
         Sample rate of the input, Hz.
+
+    Attributes
+    ----------
+    bands : Bands
+    fs_hz : float
+    n_stages : int
+        Number of rates ``fs/2**s`` in use (``s = 0 … n_stages − 1``, decimation by 2).
+
+    Examples
+    --------
+    A sine of RMS 1 m/s² lasting 1 s: 1 (m/s²)²·s in its band (120 dB re 1e-6 m/s²), the
+    filter skirts leak a little into the neighbours. Each band runs at the lowest rate
+    ``fs/2**s`` with ``fm <= R_MAX·rate`` (0.32): 2.5 kHz for 800 Hz, 5 kHz above:
+
+    >>> import numpy as np
+    >>> fs_hz = 10_000.0
+    >>> x = np.sqrt(2) * np.sin(2 * np.pi * 1000.0 * np.arange(10_000) / fs_hz)  # RMS 1 m/s², 1 s
+    >>> from dropkit.dsp import ThirdOctaveFilterBank, energy_level_db, third_octave_bands
+    >>> bank = ThirdOctaveFilterBank(third_octave_bands(800, 1250), fs_hz=fs_hz)
+    >>> bank.rates_hz
+    array([2500., 5000., 5000.])
+    >>> energy_level_db(bank.band_energies(x)).round(1)
+    array([ 86.2, 120. ,  98.1])
+    >>> [y.size for y in bank.filter(x)]
+    [2500, 5000, 5000]
     """
 
     def __init__(self, bands: Bands, *, fs_hz: float) -> None:
@@ -244,5 +284,25 @@ class ThirdOctaveFilterBank:
 
 @lru_cache(maxsize=16)
 def filter_bank(bands: Bands, *, fs_hz: float) -> ThirdOctaveFilterBank:
-    """A (cached) :class:`ThirdOctaveFilterBank` — designs are reused across recordings."""
+    """A (cached) :class:`ThirdOctaveFilterBank` — designs are reused across recordings.
+
+    Parameters
+    ----------
+    bands : Bands
+        Bands to filter (upper edges below the Nyquist frequency).
+    fs_hz : float
+        Sample rate of the input, Hz.
+
+    Returns
+    -------
+    ThirdOctaveFilterBank
+        The same object for equal bands and rate (up to 16 designs are kept).
+
+    Examples
+    --------
+    >>> from dropkit.dsp import filter_bank, third_octave_bands
+    >>> bank = filter_bank(third_octave_bands(10, 1000), fs_hz=10_000.0)
+    >>> bank is filter_bank(third_octave_bands(10, 1000), fs_hz=10_000.0), bank.n_stages
+    (True, 9)
+    """
     return ThirdOctaveFilterBank(bands, fs_hz=fs_hz)
