@@ -68,7 +68,18 @@ class AveragedLevels:
         ``confidence`` interval of the mean, dB (NaN for one drop).
     confidence : float
     per_drop_db : ndarray, shape (n_drops, n_bands)
+        The levels averaged, dB.
     drop_ids : tuple of str
+        Recording id of each row of ``per_drop_db``.
+
+    Examples
+    --------
+    >>> from dropkit.dsp import AveragedLevels, average_levels, third_octave_bands
+    >>> avg = average_levels([[100.0], [110.0]], bands=third_octave_bands(1000, 1000))
+    >>> isinstance(avg, AveragedLevels), avg.n_drops, avg.dof, avg.drop_ids
+    (True, 2, 1, ('0', '1'))
+    >>> avg.spread_db.round(2)  # sample standard deviation, dB
+    array([7.07])
     """
 
     bands: Bands
@@ -150,6 +161,19 @@ def average_levels(
     Returns
     -------
     AveragedLevels
+        Mean, spread and the t-based interval per band (:data:`INTERVAL_METHOD`).
+
+    Examples
+    --------
+    Two drops at 100 and 110 dB: the energy mean ``10·lg((10^10 + 10^11)/2)`` is 107.4 dB,
+    the arithmetic mean 105 dB:
+
+    >>> from dropkit.dsp import average_levels, third_octave_bands
+    >>> bands = third_octave_bands(1000, 1000)
+    >>> average_levels([[100.0], [110.0]], bands=bands).level_db.round(2)
+    array([107.4])
+    >>> average_levels([[100.0], [110.0]], bands=bands, mode="arithmetic").level_db
+    array([105.])
     """
     L = np.atleast_2d(np.array(per_drop_db, dtype=np.float64, copy=True))
     if L.shape[0] == 0:

@@ -121,7 +121,22 @@ class NoiseSpectrum:
     n_stretches : int
         Number of pre-trigger stretches (drops).
     confidence : float
+        One-sided confidence of ``upper_m2_s4``.
     pool_bands : int
+        Neighbouring bands pooled on each side.
+
+    Examples
+    --------
+    One 0.5 s stretch of white noise, 1e-4 (m/s²)²/Hz: the 10 Hz band (2.3 Hz wide) has about
+    9 degrees of freedom, so its 95 % upper bound is 2.7 times the estimate:
+
+    >>> from dropkit.dsp import NoiseSpectrum, noise_spectrum, third_octave_bands
+    >>> bands = third_octave_bands(10, 100)
+    >>> ns = noise_spectrum([bands.bandwidth_hz * 1e-4 * 0.5], [0.5], bands=bands)
+    >>> isinstance(ns, NoiseSpectrum), ns.n_stretches, ns.pretrigger_s
+    (True, 1, 0.5)
+    >>> round(float(ns.dof[0]), 1), round(float(ns.upper_m2_s4[0] / ns.power_m2_s4[0]), 2)
+    (8.9, 2.73)
     """
 
     bands: Bands
@@ -179,6 +194,23 @@ def noise_spectrum(
         One-sided confidence of the upper bound.
     pool_bands : int
         Neighbouring bands pooled on each side.
+
+    Returns
+    -------
+    NoiseSpectrum
+        Noise power per band, (m/s²)², its degrees of freedom and upper bound.
+
+    Examples
+    --------
+    White noise of density 1e-4 (m/s²)²/Hz over 0.5 s: the estimate is ``B·1e-4`` (m/s²)² per
+    band, to within the mean removal near ``1/T``:
+
+    >>> from dropkit.dsp import noise_spectrum, third_octave_bands
+    >>> bands = third_octave_bands(10, 100)
+    >>> white = bands.bandwidth_hz * 1e-4
+    >>> ns = noise_spectrum([white * 0.5], [0.5], bands=bands)
+    >>> (ns.power_m2_s4 / white).round(2)
+    array([1., 1., 1., 1., 1., 1., 1., 1., 1., 1., 1.])
     """
     if not pre_energy or not all(t > 0 for t in pre_duration_s):
         raise AnalysisError("the noise estimate needs pre-trigger stretches of positive length")
@@ -268,6 +300,24 @@ class BandSNR:
         The noise stretches were shorter than the event window (energy per second compared).
     noise_duration_s, event_duration_s : float
         Noise time per drop (pre-trigger + tail, where quiet) and event window length, s.
+
+    Examples
+    --------
+    White noise of density 1e-4 (m/s²)²/Hz over a 0.5 s pre-trigger, and an event with 100
+    times its energy per second in every 10–100 Hz band (1 s window): SNR 20 dB; the lower
+    bound is lower where few degrees of freedom back the noise estimate (the low bands):
+
+    >>> from dropkit.dsp import BandLevels, third_octave_bands
+    >>> bands = third_octave_bands(10, 100)
+    >>> white = bands.bandwidth_hz * 1e-4  # noise power per band, (m/s²)²
+    >>> noise = BandLevels(bands, white * 0.5, duration_s=0.5, method="fft")
+    >>> event = BandLevels(bands, 100 * white * 1.0, duration_s=1.0, method="fft")
+    >>> from dropkit.dsp import BandSNR, band_snr
+    >>> snr = band_snr(event, noise)
+    >>> isinstance(snr, BandSNR), snr.noise_duration_s, snr.event_duration_s
+    (True, 0.5, 1.0)
+    >>> snr.to_dict()["reliable"][:3], snr.to_dict()["reliability_reason"][:3]
+    ([True, True, True], [None, None, None])
     """
 
     snr_db: np.ndarray
@@ -321,6 +371,24 @@ def snr_bound(event_energy: np.ndarray, noise: NoiseSpectrum, *, event_duration_
         Gap between the noise stretch and the onset, s (added to the required pre-trigger).
     n_events : int
         Number of event windows averaged in ``event_energy``.
+
+    Returns
+    -------
+    BandSNR
+        SNR, its lower bound, the reliability and its reasons per band.
+
+    Examples
+    --------
+    An event with 100 times the noise power of a 0.5 s white-noise stretch (1e-4 (m/s²)²/Hz)
+    in a 1 s window: SNR 20 dB, and the bound passes 10 dB in every band:
+
+    >>> from dropkit.dsp import noise_spectrum, snr_bound, third_octave_bands
+    >>> bands = third_octave_bands(10, 100)
+    >>> white = bands.bandwidth_hz * 1e-4
+    >>> ns = noise_spectrum([white * 0.5], [0.5], bands=bands)
+    >>> snr = snr_bound(100 * white * 1.0, ns, event_duration_s=1.0)
+    >>> snr.snr_db.round(1), bool(snr.reliable.all())
+    (array([20., 20., 20., 20., 20., 20., 20., 20., 20., 20., 20.]), True)
     """
     if not event_duration_s > 0:
         raise AnalysisError("the event duration must be positive")
@@ -363,7 +431,54 @@ def band_snr(event: BandLevels, noise: BandLevels | Sequence[BandLevels], *,
              tail: Sequence[BandLevels] = (), threshold_db: float = DEFAULT_SNR_MIN_DB,
              confidence: float = DEFAULT_NOISE_CONFIDENCE, guard_s: float = 0.0) -> BandSNR:
     """Per-band SNR and reliability of an event against pre-trigger noise (and quiet tails),
-    all with the same bands and method (module docstring)."""
+    all with the same bands and method (module docstring).
+
+    Parameters
+    ----------
+    event : BandLevels
+        Band levels of the event window.
+    noise : BandLevels or sequence of BandLevels
+        Band levels of the mean-removed pre-trigger stretch of each drop
+        (:func:`~dropkit.dsp.noise_window`).
+    tail : sequence of BandLevels
+        Quiet tails after the event windows (used where an F-test finds them no louder).
+    threshold_db : float
+        Reliable when the SNR lower bound reaches it, dB (default 10 dB).
+    confidence : float
+        One-sided confidence of the noise power's upper bound.
+    guard_s : float
+        Gap between the noise stretch and the onset, s (added to the required pre-trigger).
+
+    Returns
+    -------
+    BandSNR
+        See :func:`snr_bound`.
+
+    Examples
+    --------
+    White noise of density 1e-4 (m/s²)²/Hz over a 0.5 s pre-trigger, and an event with 100
+    times its energy per second in every 10–100 Hz band (1 s window): SNR 20 dB; the lower
+    bound is lower where few degrees of freedom back the noise estimate (the low bands):
+
+    >>> from dropkit.dsp import BandLevels, third_octave_bands
+    >>> bands = third_octave_bands(10, 100)
+    >>> white = bands.bandwidth_hz * 1e-4  # noise power per band, (m/s²)²
+    >>> noise = BandLevels(bands, white * 0.5, duration_s=0.5, method="fft")
+    >>> event = BandLevels(bands, 100 * white * 1.0, duration_s=1.0, method="fft")
+    >>> from dropkit.dsp import band_snr
+    >>> snr = band_snr(event, noise)
+    >>> snr.snr_db.round(1)
+    array([20., 20., 20., 20., 20., 20., 20., 20., 20., 20., 20.])
+    >>> snr.snr_low_db[[0, -1]].round(1), snr.noise_scaled
+    (array([15.3, 18.4]), True)
+
+    At a 17 dB threshold the two lowest bands fail for want of noise record, not of signal:
+    1.03 s and 0.67 s of pre-trigger would make them pass:
+
+    >>> strict = band_snr(event, noise, threshold_db=17.0)
+    >>> strict.reasons[:3], strict.required_pre_trigger_s[:2].round(2)
+    (('noise_estimate_too_short', 'noise_estimate_too_short', None), array([1.03, 0.67]))
+    """
     pre = [noise] if isinstance(noise, BandLevels) else list(noise)
     for lv in (*pre, *tail):
         if lv.bands != event.bands:
@@ -388,6 +503,16 @@ class Repeatability:
     flagged : tuple of str
         Ids whose deviation exceeds ``threshold_db``.
     threshold_db, fmin_hz, fmax_hz : float
+        Flagging threshold, dB, and the nominal band range judged, Hz.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from dropkit.dsp import Repeatability, repeatability, third_octave_bands
+    >>> bands = third_octave_bands(10, 100)
+    >>> rep = repeatability(np.full((2, len(bands)), 100.0), bands=bands, drop_ids=["a", "b"])
+    >>> isinstance(rep, Repeatability), rep.flagged, rep.deviation_db
+    (True, (), array([0., 0.]))
     """
 
     drop_ids: tuple[str, ...]
@@ -424,11 +549,28 @@ def repeatability(
         Band levels of each drop, dB.
     bands : Bands
     drop_ids : sequence of str
+        Recording id of each row.
     threshold_db, fmin_hz, fmax_hz : float
+        Flagging threshold, dB, and the nominal band range judged, Hz.
 
     Returns
     -------
     Repeatability
+        Mean absolute deviation from the per-band median per drop, dB, and the flagged ids.
+
+    Examples
+    --------
+    Three drops, the third 7 dB above the others in every 10–100 Hz band: it deviates 7 dB
+    from the median, more than 3 dB, and is flagged:
+
+    >>> import numpy as np
+    >>> from dropkit.dsp import repeatability, third_octave_bands
+    >>> bands = third_octave_bands(10, 100)
+    >>> levels = np.full((3, len(bands)), 100.0)
+    >>> levels[2] += 7.0
+    >>> rep = repeatability(levels, bands=bands, drop_ids=["s-01", "s-02", "s-03"])
+    >>> rep.deviation_db, rep.flagged
+    (array([0., 0., 7.]), ('s-03',))
     """
     L = np.atleast_2d(np.asarray(per_drop_db, dtype=float))
     if L.shape[0] != len(drop_ids):
