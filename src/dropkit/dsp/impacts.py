@@ -70,6 +70,13 @@ class ImpactPeak:
         Time of the peak from the recording's first sample, s.
     clipped : bool
         The channel is flagged as clipped: the peak is a lower bound.
+
+    Examples
+    --------
+    >>> from dropkit.dsp import ImpactPeak
+    >>> pk = ImpactPeak("rail_acc", "rail", peak_m_s2=-2960.0, abs_peak_m_s2=2960.0, time_s=0.2015)
+    >>> pk.to_dict()["abs_peak_m_s2"], pk.clipped
+    (2960.0, False)
     """
 
     channel: str
@@ -109,6 +116,18 @@ class Impact:
     flight_before_m : float or None
         Estimated height of the flight that precedes the impact (max wheel rise above the
         rail), m; None for the first impact.
+
+    Examples
+    --------
+    The first impact of the synthetic drop (rail amplitude 2960 m/s² at 0.2 s) and the first
+    bounce, after a flight of about 8 mm:
+
+    >>> from dropkit.dsp import detect_impacts, synthetic_drop
+    >>> first, bounce = detect_impacts(synthetic_drop()).impacts[:2]
+    >>> first.number, round(first.onset_s, 3), round(first.peaks["rail"].abs_peak_m_s2)
+    (1, 0.2, 2961)
+    >>> bounce.number, round(bounce.onset_s, 3), round(bounce.flight_before_m * 1000, 1)
+    (2, 0.287, 7.8)
     """
 
     number: int
@@ -151,6 +170,22 @@ class Impacts:
     threshold_on_m_s2, threshold_off_m_s2 : float
         ``k_on·σ`` and ``k_off·σ``, m/s², with ``σ`` floored at ``NOISE_FLOOR_REL`` of the peak.
     fs_hz : float
+        Sample rate of the recording, Hz.
+    settings : mapping
+        The detector's parameters as used (with the ``grouping`` it applied).
+
+    Examples
+    --------
+    >>> from dropkit.dsp import detect_impacts, synthetic_drop
+    >>> imp = detect_impacts(synthetic_drop())
+    >>> len(imp), imp.trigger_channel, imp.onsets_s.round(3)
+    (4, 'rail_acc', array([0.2  , 0.287, 0.345, 0.385]))
+
+    Both thresholds are ``k_on = 8`` and ``k_off = 3`` times one ``σ`` (here the floor,
+    1e-3 of the detection signal's peak, above the 0.49 m/s² measured):
+
+    >>> round(imp.noise_sigma_m_s2, 2), round(imp.threshold_on_m_s2 / imp.threshold_off_m_s2, 3)
+    (0.49, 2.667)
     """
 
     impacts: tuple[Impact, ...]
@@ -297,6 +332,20 @@ def detect_impacts(
     -------
     Impacts
         Raises :class:`~dropkit.errors.AnalysisError` if there is no usable pre-trigger.
+
+    Examples
+    --------
+    The synthetic drop has impacts at 0.2, 0.287, 0.345 and 0.385 s with rail amplitudes
+    2960, 1644, 800 and 400 m/s² (plus 0.5 m/s² of noise):
+
+    >>> from dropkit.dsp import detect_impacts, synthetic_drop
+    >>> imp = detect_impacts(synthetic_drop())
+    >>> imp.onsets_s.round(3)
+    array([0.2  , 0.287, 0.345, 0.385])
+    >>> [round(i.peaks["rail"].abs_peak_m_s2) for i in imp.impacts]
+    [2961, 1642, 811, 452]
+    >>> len(detect_impacts(synthetic_drop(), channel="sleeper", k_on=6.0))
+    4
     """
     cfg = (settings or ImpactSettings()).replace(**changes)
     fs = rec.fs_hz
@@ -427,8 +476,27 @@ def _rail_row(rec: Recording, trigger_row: int) -> int | None:
 class PeakRow:
     """First peaks of the first and second impact at one position (Hou et al. Table 2).
 
-    ``first_m_s2`` / ``second_m_s2`` are means of ``|peak|`` over the drops that have the impact,
-    m/s²; ``ratio = first/second`` (larger = better reduction, Hou et al. §3.1).
+    Attributes
+    ----------
+    position : str
+    first_m_s2, second_m_s2 : float
+        Means of ``|peak|`` of the first and the second impact over the drops that have it,
+        m/s² (``second_m_s2`` None when no drop bounced).
+    ratio : float or None
+        ``first/second`` (larger = better reduction, Hou et al. §3.1).
+    n_drops : int
+        Drops with a first impact at this position.
+    per_drop_first_m_s2, per_drop_second_m_s2 : tuple of float
+        The per-drop peaks, m/s² (None where a drop has no second impact).
+    clipped : bool
+        A first peak came from a clipped channel (a lower bound).
+
+    Examples
+    --------
+    >>> from dropkit.dsp import detect_impacts, peak_table, synthetic_drop
+    >>> row = peak_table([detect_impacts(synthetic_drop())]).rows["rail"]
+    >>> row.n_drops, round(row.first_m_s2), round(row.second_m_s2), round(row.ratio, 2)
+    (1, 2961, 1642, 1.8)
     """
 
     position: str
@@ -451,7 +519,20 @@ class PeakRow:
 
 @dataclass(frozen=True)
 class PeakTable:
-    """Table 2 of Hou et al. for one section: rows per position."""
+    """Table 2 of Hou et al. for one section: rows per position.
+
+    Attributes
+    ----------
+    rows : mapping position → PeakRow
+        In the order the positions appear in the first impacts.
+
+    Examples
+    --------
+    >>> from dropkit.dsp import PeakTable, PeakRow
+    >>> row = PeakRow("rail", 2960.0, 1644.0, 2960.0 / 1644.0, 1, (2960.0,), (1644.0,), False)
+    >>> round(PeakTable({"rail": row}).to_dict()["rail"]["ratio"], 3)
+    1.8
+    """
 
     rows: Mapping[str, PeakRow]
 
@@ -460,7 +541,31 @@ class PeakTable:
 
 
 def peak_table(impacts: Sequence[Impacts]) -> PeakTable:
-    """First peak of the 1st and 2nd impact and their ratio per position, over drops."""
+    """First peak of the 1st and 2nd impact and their ratio per position, over drops.
+
+    Parameters
+    ----------
+    impacts : sequence of Impacts
+        The impacts of each drop of a section (:func:`detect_impacts`).
+
+    Returns
+    -------
+    PeakTable
+        One :class:`PeakRow` per position: mean ``|peak|`` of the first and second impact,
+        m/s², and their ratio (Hou et al. Table 2).
+
+    Examples
+    --------
+    Two synthetic drops (noise seeds 0 and 1) of rail amplitudes 2960 and 1644 m/s²:
+
+    >>> from dropkit.dsp import detect_impacts, peak_table, synthetic_drop
+    >>> drops = [detect_impacts(synthetic_drop(seed=s, drop=s + 1)) for s in (0, 1)]
+    >>> table = peak_table(drops)
+    >>> list(table.rows), table.rows["rail"].n_drops
+    (['rail', 'sleeper', 'ballast'], 2)
+    >>> round(table.rows["rail"].first_m_s2), round(table.rows["rail"].ratio, 2)
+    (2960, 1.8)
+    """
     positions: list[str] = []
     for imp in impacts:
         for i in imp.impacts[:1]:
