@@ -67,6 +67,26 @@ class PositionIL:
         Drops averaged per section: those with this position's channel.
     quantity, level_reference : str, float
         What the levels are of and their reference in its SI unit (ISO 1683).
+
+    Examples
+    --------
+    Two synthetic drops per section; the treated section's impacts have half the amplitude,
+    so the IL is ``20·lg 2 = 6.02 dB`` in every band where the noise does not matter:
+
+    >>> from dropkit.dsp import analyze_recordings, insertion_loss, synthetic_drop
+    >>> half = (1480.0, 822.0, 400.0, 200.0)  # rail amplitudes, m/s²
+    >>> ref = analyze_recordings([synthetic_drop(section="nomat", drop=i, seed=i)
+    ...                           for i in (1, 2)], section="nomat")
+    >>> mat = analyze_recordings([synthetic_drop(section="mat", drop=i, seed=i,
+    ...                                          amplitudes_m_s2=half)
+    ...                           for i in (1, 2)], section="mat")
+    >>> il = insertion_loss(ref, mat)
+    >>> rail = il.positions["rail"]
+    >>> rail
+    <PositionIL rail: 36/36 reliable>
+    >>> k = il.bands.labels().index("50")
+    >>> round(float(rail.il_db[k]), 2), rail.n_drops, rail.reference_text
+    (6.02, {'nomat': 2, 'mat': 2}, '1e-6 m/s²')
     """
 
     position: str
@@ -115,6 +135,47 @@ class InsertionLoss:
     ``to_dict()`` is exactly what ``dropkit il --json`` prints (the report consumes it).
     ``n_drops`` counts the recordings analysed per section, ``positions[p].n_drops`` the drops
     each position's IL averages; ``warnings`` says where these differ.
+
+    Attributes
+    ----------
+    reference, treated : str
+        Section names; the IL is ``L_reference − L_treated``, dB.
+    bands : Bands
+    method : {"fft", "filterbank"}
+        Band method of both sections.
+    averaging : str
+        Mean over drops (``"energy"`` or ``"arithmetic"``).
+    window : mapping
+        The event window both sections share (``pre_s``, ``length_s``, s).
+    confidence : float
+        Confidence of the intervals.
+    positions : mapping position → PositionIL
+    n_drops : mapping section → int
+        Recordings analysed per section.
+    drop_ids, excluded : mapping section → tuple of str
+        Ids analysed and ids left out on request.
+    missing_positions : tuple of str
+        Positions present in one section only (no IL).
+    warnings : tuple of str
+        Where a position averages fewer drops than its section has.
+
+    Examples
+    --------
+    Two synthetic drops per section; the treated section's impacts have half the amplitude,
+    so the IL is ``20·lg 2 = 6.02 dB`` in every band where the noise does not matter:
+
+    >>> from dropkit.dsp import analyze_recordings, insertion_loss, synthetic_drop
+    >>> half = (1480.0, 822.0, 400.0, 200.0)  # rail amplitudes, m/s²
+    >>> ref = analyze_recordings([synthetic_drop(section="nomat", drop=i, seed=i)
+    ...                           for i in (1, 2)], section="nomat")
+    >>> mat = analyze_recordings([synthetic_drop(section="mat", drop=i, seed=i,
+    ...                                          amplitudes_m_s2=half)
+    ...                           for i in (1, 2)], section="mat")
+    >>> il = insertion_loss(ref, mat)
+    >>> list(il.positions), il.n_drops
+    (['rail', 'sleeper', 'ballast'], {'nomat': 2, 'mat': 2})
+    >>> il.to_dict()["reference"], il.to_dict()["treated"]
+    ('nomat', 'mat')
     """
 
     reference: str
@@ -311,6 +372,25 @@ def insertion_loss(
     Returns
     -------
     InsertionLoss
+        IL, interval and reliability per band and position, dB.
+
+    Examples
+    --------
+    Two synthetic drops per section; the treated section's impacts have half the amplitude,
+    so the IL is ``20·lg 2 = 6.02 dB`` in every band where the noise does not matter:
+
+    >>> from dropkit.dsp import analyze_recordings, insertion_loss, synthetic_drop
+    >>> half = (1480.0, 822.0, 400.0, 200.0)  # rail amplitudes, m/s²
+    >>> ref = analyze_recordings([synthetic_drop(section="nomat", drop=i, seed=i)
+    ...                           for i in (1, 2)], section="nomat")
+    >>> mat = analyze_recordings([synthetic_drop(section="mat", drop=i, seed=i,
+    ...                                          amplitudes_m_s2=half)
+    ...                           for i in (1, 2)], section="mat")
+    >>> il = insertion_loss(ref, mat)
+    >>> il.positions["rail"].il_db.round(1)[:6]
+    array([6., 6., 6., 6., 6., 6.])
+    >>> insertion_loss(ref, mat, positions=["sleeper"]).positions["sleeper"].n_drops
+    {'nomat': 2, 'mat': 2}
     """
     if reference.bands != treated.bands:
         raise AnalysisError("reference and treated sections use different bands")
@@ -370,7 +450,25 @@ def insertion_loss(
 
 @dataclass(frozen=True)
 class ILEstimate:
-    """IL and its interval from per-drop level arrays (see :func:`insertion_loss_from_levels`)."""
+    """IL and its interval from per-drop level arrays (see :func:`insertion_loss_from_levels`).
+
+    Attributes
+    ----------
+    il_db, low_db, high_db : ndarray
+        IL per band and its ``confidence`` interval, dB.
+    mode : {"energy", "arithmetic"}
+        Mean over drops.
+    confidence : float
+        Two-sided confidence of the interval.
+
+    Examples
+    --------
+    >>> from dropkit.dsp import ILEstimate, insertion_loss_from_levels
+    >>> est = insertion_loss_from_levels([[100.0], [102.0]], [[94.0], [96.0]],
+    ...                                  mode="arithmetic", confidence=0.95)
+    >>> isinstance(est, ILEstimate), est.to_dict()["il_db"]
+    (True, [6.0])
+    """
 
     il_db: np.ndarray
     low_db: np.ndarray
@@ -390,6 +488,33 @@ def insertion_loss_from_levels(
     """IL and interval from per-drop level arrays (n_drops × n_bands) of two sections.
 
     The array form of :func:`insertion_loss` (same estimator), for studies and coverage tests.
+
+    Parameters
+    ----------
+    reference_db, treated_db : array_like, shape (n_drops, n_bands)
+        Per-drop band levels of the two sections, dB (same bands and reference).
+    mode : {"energy", "arithmetic"}
+        Mean over drops (:mod:`dropkit.dsp.averaging`).
+    confidence : float
+        Two-sided confidence of the interval (Welch–Satterthwaite t interval).
+
+    Returns
+    -------
+    ILEstimate
+        ``mean(reference) − mean(treated)`` per band, dB, and its interval.
+
+    Examples
+    --------
+    Two drops per section scattered by ±1 dB: each mean has a standard error of 1 dB, the
+    difference √2 dB with 2 degrees of freedom, so the 95 % interval is
+    ``6 ± t(2, 0.975)·√2 = 6 ± 6.08 dB``:
+
+    >>> from dropkit.dsp import insertion_loss_from_levels
+    >>> est = insertion_loss_from_levels([[100.0, 90.0], [102.0, 92.0]],
+    ...                                  [[94.0, 85.0], [96.0, 87.0]],
+    ...                                  mode="arithmetic", confidence=0.95)
+    >>> est.il_db, est.low_db.round(2), est.high_db.round(2)
+    (array([6., 5.]), array([-0.08, -1.08]), array([12.08, 11.08]))
     """
     from dropkit.dsp.averaging import mean_level_db, standard_error_db
 
