@@ -96,6 +96,20 @@ class RecordingAnalysis:
         Vibration channels of position ``other`` (no level: the position is unknown).
     metrics : mapping name → value
         Per-drop value of each registered metric (:mod:`dropkit.dsp.metrics`).
+
+    Examples
+    --------
+    The synthetic drop (10 kHz, 1.5 s, impacts from 0.2 s) in the default 1 s window: the
+    pre-trigger noise runs up to 0.01 s before the onset, the tail from the window's end:
+
+    >>> from dropkit.dsp import analyze_recording, synthetic_drop
+    >>> ra = analyze_recording(synthetic_drop())
+    >>> ra
+    <RecordingAnalysis synthetic-01 synthetic drop 1: 4 impacts, rail, sleeper, ballast>
+    >>> list(ra.levels), ra.levels["rail"].duration_s, round(ra.noise_levels["rail"].duration_s, 2)
+    (['rail', 'sleeper', 'ballast'], 1.0, 0.19)
+    >>> round(ra.tail_levels["rail"].duration_s, 2), list(ra.metrics)
+    (0.34, ['peak_table'])
     """
 
     id: str
@@ -190,6 +204,20 @@ class PositionAnalysis:
         What the levels are of (``"acceleration"``, ``"force"``, …).
     reference : float
         Their reference in the quantity's SI unit (ISO 1683, :mod:`dropkit.dsp.levels`).
+
+    Examples
+    --------
+    Two synthetic drops, the second one's ballast channel flagged as clipped: no ballast band
+    is reliable then.
+
+    >>> from dropkit.dsp import analyze_recordings, synthetic_drop
+    >>> drops = [synthetic_drop(drop=1), synthetic_drop(drop=2, seed=2, clipped=("ballast",))]
+    >>> sec = analyze_recordings(drops, section="synthetic")
+    >>> rail, ballast = sec.positions["rail"], sec.positions["ballast"]
+    >>> rail
+    <PositionAnalysis rail: energy mean of 2 drops, 36 bands 1–3150 Hz, 36/36 reliable>
+    >>> ballast.clipped_drops, bool(ballast.reliable.any()), rail.quantity, rail.reference
+    (('synthetic-02',), False, 'acceleration', 1e-06)
     """
 
     position: str
@@ -293,6 +321,16 @@ class SectionAnalysis:
     metrics : mapping name → value
         Section summary of each registered metric (:mod:`dropkit.dsp.metrics`), among them
         ``peak_table`` (Hou et al. Table 2).
+
+    Examples
+    --------
+    >>> from dropkit.dsp import analyze_recordings, synthetic_drop
+    >>> sec = analyze_recordings([synthetic_drop(drop=i, seed=i) for i in (1, 2)],
+    ...                          section="synthetic")
+    >>> sec
+    <SectionAnalysis synthetic: 2 drops, fft, energy mean, 36 bands 1–3150 Hz, window 0.05 + 1 s...>
+    >>> [r.id for r in sec.recordings], round(sec.metrics["peak_table"].rows["rail"].ratio, 2)
+    (['synthetic-01', 'synthetic-02'], 1.8)
     """
 
     section: str
@@ -409,7 +447,23 @@ def drop_count_warnings(section: SectionAnalysis,
 
 @dataclass(frozen=True)
 class CampaignAnalysis:
-    """Sections analysed together (``dropkit analyze``)."""
+    """Sections analysed together (``dropkit analyze``).
+
+    Attributes
+    ----------
+    bands : Bands
+        The bands every section shares.
+    sections : mapping name → SectionAnalysis
+
+    Examples
+    --------
+    >>> from dropkit.dsp import analyze_recordings, synthetic_drop
+    >>> sec = analyze_recordings([synthetic_drop(drop=i, seed=i) for i in (1, 2)],
+    ...                          section="synthetic")
+    >>> from dropkit.dsp import CampaignAnalysis
+    >>> CampaignAnalysis(bands=sec.bands, sections={"synthetic": sec})
+    <CampaignAnalysis synthetic (2 drops); 36 bands 1–3150 Hz>
+    """
 
     bands: Bands
     sections: Mapping[str, SectionAnalysis]
