@@ -56,6 +56,23 @@ class MetricInput:
     rows : mapping level key → int
         The channel row of ``recording`` and ``window`` each level was taken from.
     settings : AnalysisSettings
+        The settings of the analysis.
+
+    Examples
+    --------
+    What :func:`~dropkit.dsp.analyze_recording` hands a metric, here built by hand for the
+    rail channel of the synthetic drop:
+
+    >>> from dropkit.dsp import (AnalysisSettings, MetricInput, band_levels, detect_impacts,
+    ...                          event_window, synthetic_drop, third_octave_bands)
+    >>> rec = synthetic_drop()
+    >>> imp = detect_impacts(rec)
+    >>> win = event_window(rec, onset_s=imp.first_onset_s, pre_s=0.05, length_s=1.0)
+    >>> rail = band_levels(win.data[0], fs_hz=win.fs_hz, bands=third_octave_bands(10, 1000))
+    >>> data = MetricInput(recording=rec, window=win, impacts=imp, levels={"rail": rail},
+    ...                    rows={"rail": 0}, settings=AnalysisSettings())
+    >>> data.window.n_samples, len(data.impacts), data.rows
+    (10000, 4, {'rail': 0})
     """
 
     recording: Recording
@@ -118,6 +135,33 @@ class Metric:
     table : callable or None
         ``(section name, section value) → Table`` for ``dropkit analyze``; default a table of
         :attr:`rows`.
+
+    Examples
+    --------
+    A metric of the largest ``|a|`` in the event window per position, m/s², applied to the
+    synthetic drop (rail amplitude 2960 m/s²) and summarised with a second drop:
+
+    >>> import numpy as np
+    >>> from dropkit.dsp import Metric
+    >>> peak = Metric("window_peak", "largest |a| in the event window", "m/s²",
+    ...               compute=lambda d: {p: float(np.abs(d.window.data[r]).max())
+    ...                                  for p, r in d.rows.items()})
+    >>> from dropkit.dsp import (AnalysisSettings, MetricInput, band_levels, detect_impacts,
+    ...                          event_window, synthetic_drop, third_octave_bands)
+    >>> rec = synthetic_drop()
+    >>> imp = detect_impacts(rec)
+    >>> win = event_window(rec, onset_s=imp.first_onset_s, pre_s=0.05, length_s=1.0)
+    >>> rail = band_levels(win.data[0], fs_hz=win.fs_hz, bands=third_octave_bands(10, 1000))
+    >>> data = MetricInput(recording=rec, window=win, impacts=imp, levels={"rail": rail},
+    ...                    rows={"rail": 0}, settings=AnalysisSettings())
+    >>> first = peak.compute(data)
+    >>> round(first["rail"])
+    2961
+    >>> summary = peak.summarize([first, {"rail": 3000.0}], ["synthetic-01", "synthetic-02"])
+    >>> round(summary["rail"]["mean"]), summary["rail"]["n_drops"]
+    (2980, 2)
+    >>> peak.text_table("synthetic", summary).title
+    'section synthetic: largest |a| in the event window, m/s²'
     """
 
     name: str
