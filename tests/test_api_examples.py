@@ -32,7 +32,7 @@ PACKAGES = ("dropkit", "dropkit.io", "dropkit.store", "dropkit.dsp", "dropkit.si
             "dropkit.plot", "dropkit.report", "dropkit.studies")
 #: packages whose every exported function and class must have numpydoc sections and an example
 #: (add a package here once its names are documented)
-REQUIRED_PACKAGES = ("dropkit", "dropkit.store", "dropkit.plot", "dropkit.report")
+REQUIRED_PACKAGES = ("dropkit", "dropkit.store", "dropkit.dsp", "dropkit.plot", "dropkit.report")
 #: exported names not yet required although their package is: their module is being reworked
 #: separately (remove a name once its docstring has the sections and an example)
 NOT_YET_REQUIRED = frozenset({"dropkit.store.IngestResult", "dropkit.store.Problem",

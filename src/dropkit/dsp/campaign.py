@@ -69,7 +69,30 @@ class StoreLike(Protocol):
 def default_bands(fs_hz: float, fmin_hz: float = DEFAULT_FMIN_HZ,
                   fmax_hz: float = DEFAULT_FMAX_HZ) -> Bands:
     """Bands ``fmin_hz`` … ``fmax_hz`` (nominal; default 1 Hz … 3150 Hz), trimmed to those
-    whose upper edge lies below ``fs_hz/2``."""
+    whose upper edge lies below ``fs_hz/2``.
+
+    Parameters
+    ----------
+    fs_hz : float
+        Sample rate of the records, Hz.
+    fmin_hz, fmax_hz : float
+        Nominal frequencies of the first and last band wanted, Hz.
+
+    Returns
+    -------
+    Bands
+        IEC 61260-1 one-third-octave bands; :class:`~dropkit.errors.AnalysisError` if none fits.
+
+    Examples
+    --------
+    At 2 kHz the 800 Hz band (upper edge 891 Hz) is the last below the 1 kHz Nyquist frequency:
+
+    >>> from dropkit.dsp import default_bands
+    >>> default_bands(10_000.0).labels()[-1], len(default_bands(10_000.0))
+    ('3150', 36)
+    >>> default_bands(2000.0).labels()[-1], len(default_bands(2000.0))
+    ('800', 30)
+    """
     b = third_octave_bands(fmin_hz, fmax_hz)
     keep = b.upper_hz < fs_hz / 2.0
     if not keep.any():
@@ -140,6 +163,16 @@ def analyze_recording(
     Returns
     -------
     RecordingAnalysis
+        Impacts, event, noise and tail band levels per position, SNR and metrics.
+
+    Examples
+    --------
+    >>> from dropkit.dsp import analyze_recording, synthetic_drop
+    >>> ra = analyze_recording(synthetic_drop(), method="filterbank", fmin_hz=10.0)
+    >>> len(ra.impacts), ra.levels["rail"].method, ra.levels["rail"].bands.labels()[0]
+    (4, 'filterbank', '10')
+    >>> ra.impacts.onsets_s.round(3)
+    array([0.2  , 0.287, 0.345, 0.385])
     """
     cfg = (settings or AnalysisSettings()).replace(**changes)
     spec = cfg.window
@@ -337,6 +370,38 @@ def analyze_recordings(
     ``exclude`` lists recording ids (``meta["id"]``, or ``section-drop``) or unique id prefixes
     to leave out; an entry matching no recording raises :class:`AnalysisError`. ``settings``
     and ``changes`` as in :func:`analyze_recording`.
+
+    Parameters
+    ----------
+    recordings : iterable of Recording
+        The drops of the section (m/s²).
+    section : str
+        Section name.
+    settings : AnalysisSettings, optional
+        One set of settings for every drop (default ``AnalysisSettings()``).
+    exclude : sequence of str
+        Recording ids or unique id prefixes to leave out.
+    bands : Bands, optional
+        Default :func:`default_bands` of the first recording's rate.
+    **changes
+        Settings to change (:meth:`AnalysisSettings.replace`).
+
+    Returns
+    -------
+    SectionAnalysis
+        Per-drop analyses and per-position averaged levels, SNR and repeatability.
+
+    Examples
+    --------
+    >>> from dropkit.dsp import analyze_recordings, synthetic_drop
+    >>> drops = [synthetic_drop(drop=i, seed=i) for i in (1, 2, 3)]
+    >>> sec = analyze_recordings(drops, section="synthetic", exclude=["synthetic-03"])
+    >>> sec.n_drops, sec.excluded, sec.positions["rail"].levels.n_drops
+    (2, ('synthetic-03',), 2)
+    >>> analyze_recordings(drops, section="synthetic", exclude=["synthetic-09"])
+    Traceback (most recent call last):
+    ...
+    dropkit.errors.AnalysisError: ...synthetic-09...
     """
     cfg = (settings or AnalysisSettings()).replace(**changes)
     recs = list(recordings)
@@ -362,6 +427,53 @@ def analyze_section(
     ``exclude`` lists recording ids (or unique id prefixes) to leave out — an unknown one raises
     :class:`AnalysisError`; ``on_recording`` is called with each id after it is analysed
     (progress bars).
+
+    Parameters
+    ----------
+    store : Store
+        The store holding the section (anything with ``recordings``, ``sections``, ``load``).
+    section : str
+        Section name.
+    settings : AnalysisSettings, optional
+        One set of settings for every drop (default ``AnalysisSettings()``).
+    exclude : sequence of str
+        Recording ids or unique id prefixes to leave out (an unknown one raises
+        :class:`~dropkit.errors.AnalysisError`).
+    on_recording : callable str → None, optional
+        Called with each recording id after it is analysed (progress bars).
+    bands : Bands, optional
+        Default :func:`default_bands` of the section's rate.
+    **changes
+        Settings to change (:meth:`AnalysisSettings.replace`).
+
+    Returns
+    -------
+    SectionAnalysis
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from dropkit import Store
+    >>> from dropkit.dsp import synthetic_drop
+    >>> half = (1480.0, 822.0, 400.0, 200.0)  # rail amplitudes of the treated drops, m/s²
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> store = Store(tmp.name)
+    >>> for i in (1, 2):
+    ...     _ = store.add(synthetic_drop(section="nomat", drop=i, seed=i), section="nomat",
+    ...                   drop=i, source_name=f"nomat-{i}", source_bytes=b"nomat %d" % i)
+    ...     _ = store.add(synthetic_drop(section="mat", drop=i, seed=i, amplitudes_m_s2=half),
+    ...                   section="mat", drop=i, source_name=f"mat-{i}", source_bytes=b"mat %d" % i)
+    >>> from dropkit.dsp import analyze_section
+    >>> seen = []
+    >>> sec = analyze_section(store, "nomat", on_recording=seen.append)
+    >>> sec.section, sec.n_drops, len(seen)
+    ('nomat', 2, 2)
+    >>> analyze_section(store, "x")
+    Traceback (most recent call last):
+    ...
+    dropkit.errors.AnalysisError: store has no recordings in section 'x' (sections: mat, nomat)
+    >>> store.close()
+    >>> tmp.cleanup()
     """
     infos = [i for i in store.recordings(section=section)]
     if not infos:
@@ -395,6 +507,49 @@ def analyze_campaign(
 
     ``settings`` and ``changes`` as in :func:`analyze_recording`; the bands (unless given) are
     fixed by the first section so all sections share them.
+
+    Parameters
+    ----------
+    store : Store
+        The store holding the sections.
+    sections : sequence of str, optional
+        Sections to analyse; default every section of the store.
+    exclude : sequence of str
+        Recording ids or unique id prefixes to leave out (of whichever section holds them).
+    on_recording : callable str → None, optional
+        Called with each recording id after it is analysed (progress bars).
+    settings : AnalysisSettings, optional
+        One set of settings for every section (default ``AnalysisSettings()``).
+    bands : Bands, optional
+        Default :func:`default_bands` of the first section's rate.
+    **changes
+        Settings to change (:meth:`AnalysisSettings.replace`).
+
+    Returns
+    -------
+    CampaignAnalysis
+        What ``dropkit analyze --json`` prints.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from dropkit import Store
+    >>> from dropkit.dsp import synthetic_drop
+    >>> half = (1480.0, 822.0, 400.0, 200.0)  # rail amplitudes of the treated drops, m/s²
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> store = Store(tmp.name)
+    >>> for i in (1, 2):
+    ...     _ = store.add(synthetic_drop(section="nomat", drop=i, seed=i), section="nomat",
+    ...                   drop=i, source_name=f"nomat-{i}", source_bytes=b"nomat %d" % i)
+    ...     _ = store.add(synthetic_drop(section="mat", drop=i, seed=i, amplitudes_m_s2=half),
+    ...                   section="mat", drop=i, source_name=f"mat-{i}", source_bytes=b"mat %d" % i)
+    >>> from dropkit.dsp import analyze_campaign
+    >>> analyze_campaign(store)
+    <CampaignAnalysis mat (2 drops), nomat (2 drops); 36 bands 1–3150 Hz>
+    >>> list(analyze_campaign(store, sections=["nomat"], fmax_hz=1000.0).sections)
+    ['nomat']
+    >>> store.close()
+    >>> tmp.cleanup()
     """
     cfg = (settings or AnalysisSettings()).replace(**changes)
     names = list(sections) if sections else list(store.sections())
@@ -413,7 +568,42 @@ def analyze_campaign(
 
 def campaign_sections(store: StoreLike, *, reference: str | None = None,
                       treated: str | None = None) -> tuple[str, str]:
-    """Reference and treated section names: given, else from ``store.campaign()``."""
+    """Reference and treated section names: given, else from ``store.campaign()``.
+
+    Parameters
+    ----------
+    store : Store
+        The store; its last ingested campaign manifest may name ``reference_section`` and
+        ``treated_section``.
+    reference, treated : str, optional
+        Section names that override the manifest's.
+
+    Returns
+    -------
+    (reference, treated) : tuple of str
+        :class:`~dropkit.errors.AnalysisError` when neither the arguments nor the manifest
+        name them.
+
+    Examples
+    --------
+    A store filled without a manifest names no sections: they must be given.
+
+    >>> import tempfile
+    >>> from dropkit import Store
+    >>> from dropkit.dsp import campaign_sections
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     store = Store(d)
+    ...     names = campaign_sections(store, reference="nomat", treated="mat")
+    ...     try:
+    ...         campaign_sections(store)
+    ...     except Exception as e:
+    ...         error = f"{type(e).__name__}: {e}"
+    ...     store.close()
+    >>> names
+    ('nomat', 'mat')
+    >>> print(error)
+    AnalysisError: no reference/treated section given and the campaign manifest names none (...)
+    """
     camp: Mapping[str, Any] = store.campaign() or {}
     inner = camp.get("campaign") if isinstance(camp.get("campaign"), Mapping) else {}
     ref = reference or camp.get("reference_section") or inner.get("reference_section")
@@ -438,7 +628,57 @@ def campaign_insertion_loss(
 ) -> InsertionLoss:
     """Insertion loss between two sections of a store (defaults from the campaign manifest);
     the treated section on the reference section's bands. ``settings`` and ``changes`` as in
-    :func:`analyze_recording`."""
+    :func:`analyze_recording`.
+
+    Parameters
+    ----------
+    store : Store
+        The store holding both sections.
+    reference, treated : str, optional
+        Section names; default those of the campaign manifest (:func:`campaign_sections`).
+    settings : AnalysisSettings, optional
+        One set of settings for every drop (default ``AnalysisSettings()``).
+    exclude : sequence of str
+        Recording ids or unique id prefixes to leave out (an unknown one raises
+        :class:`~dropkit.errors.AnalysisError`).
+    on_recording : callable str → None, optional
+        Called with each recording id after it is analysed (progress bars).
+    bands : Bands, optional
+        Default :func:`default_bands` of the reference section's rate.
+    **changes
+        Settings to change (:meth:`AnalysisSettings.replace`).
+
+    Returns
+    -------
+    InsertionLoss
+        ``L_reference − L_treated`` per band and position, dB; its ``to_dict()`` is what
+        ``dropkit il --json`` prints.
+
+    Examples
+    --------
+    The treated drops have half the impact amplitude: IL ``20·lg 2 = 6.02 dB`` on the rail.
+
+    >>> import tempfile
+    >>> from dropkit import Store
+    >>> from dropkit.dsp import synthetic_drop
+    >>> half = (1480.0, 822.0, 400.0, 200.0)  # rail amplitudes of the treated drops, m/s²
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> store = Store(tmp.name)
+    >>> for i in (1, 2):
+    ...     _ = store.add(synthetic_drop(section="nomat", drop=i, seed=i), section="nomat",
+    ...                   drop=i, source_name=f"nomat-{i}", source_bytes=b"nomat %d" % i)
+    ...     _ = store.add(synthetic_drop(section="mat", drop=i, seed=i, amplitudes_m_s2=half),
+    ...                   section="mat", drop=i, source_name=f"mat-{i}", source_bytes=b"mat %d" % i)
+    >>> from dropkit.dsp import campaign_insertion_loss
+    >>> il = campaign_insertion_loss(store, reference="nomat", treated="mat")
+    >>> il.reference, il.treated, il.n_drops
+    ('nomat', 'mat', {'nomat': 2, 'mat': 2})
+    >>> k = il.bands.labels().index("100")
+    >>> round(float(il.positions["rail"].il_db[k]), 2)
+    6.02
+    >>> store.close()
+    >>> tmp.cleanup()
+    """
     cfg = (settings or AnalysisSettings()).replace(**changes)
     ref, tr = campaign_sections(store, reference=reference, treated=treated)
     excl = _exclude_per_section(store, [ref, tr], exclude)

@@ -130,6 +130,15 @@ class ImpactSettings:
     noise_s : float or None
         Take the noise floor from the first ``noise_s`` seconds; None: from everything before
         the first coarse trigger (two passes).
+
+    Examples
+    --------
+    >>> from dropkit.dsp import ImpactSettings
+    >>> cfg = ImpactSettings().replace(k_on=6.0, trigger_highpass_hz=None)
+    >>> cfg.k_on, cfg.k_off, cfg.trigger_highpass_hz
+    (6.0, 3.0, None)
+    >>> "noise_s" in cfg.to_dict()  # recorded only when set
+    False
     """
 
     k_on: float = DEFAULT_K_ON
@@ -187,6 +196,17 @@ class AnalysisSettings:
         Deviation from the section median beyond which a drop is flagged, dB.
     confidence : float
         Confidence of the intervals of the means.
+
+    Examples
+    --------
+    >>> from dropkit.dsp import AnalysisSettings
+    >>> cfg = AnalysisSettings().replace(pre_s=0.1, method="filterbank")
+    >>> cfg.window, cfg.method, cfg.snr_min_db
+    (WindowSpec(pre_s=0.1, length_s=1.0), 'filterbank', 10.0)
+    >>> AnalysisSettings(method="wavelet")
+    Traceback (most recent call last):
+    ...
+    dropkit.errors.DropkitError: method 'wavelet': must be one of fft, filterbank
     """
 
     window: WindowSpec = field(default_factory=WindowSpec)
