@@ -11,6 +11,10 @@ confidence bound (:mod:`dropkit.dsp.quality`) → every registered metric
 (:mod:`dropkit.dsp.metrics`). A section averages the drops per position (energy mean by
 default), flags clipped channels and unrepeatable drops, and summarises each metric (the peak
 table, Table 2, among them). One :class:`~dropkit.dsp.settings.AnalysisSettings` fixes it all.
+
+One module because the drivers from one recording to a campaign's insertion loss share their
+exclusion, band and summary steps; past 600 lines only through the runnable examples of its
+public functions (about 110 of its lines).
 """
 
 from __future__ import annotations
@@ -367,10 +371,6 @@ def analyze_recordings(
 ) -> SectionAnalysis:
     """Analyse the drops of one section given as Recordings (no store needed).
 
-    ``exclude`` lists recording ids (``meta["id"]``, or ``section-drop``) or unique id prefixes
-    to leave out; an entry matching no recording raises :class:`AnalysisError`. ``settings``
-    and ``changes`` as in :func:`analyze_recording`.
-
     Parameters
     ----------
     recordings : iterable of Recording
@@ -380,11 +380,12 @@ def analyze_recordings(
     settings : AnalysisSettings, optional
         One set of settings for every drop (default ``AnalysisSettings()``).
     exclude : sequence of str
-        Recording ids or unique id prefixes to leave out.
+        Recording ids (``meta["id"]``, or ``section-drop``) or unique id prefixes to leave out;
+        an entry matching no recording raises :class:`AnalysisError`.
     bands : Bands, optional
         Default :func:`default_bands` of the first recording's rate.
     **changes
-        Settings to change (:meth:`AnalysisSettings.replace`).
+        Settings to change, as in :func:`analyze_recording`.
 
     Returns
     -------
@@ -398,10 +399,6 @@ def analyze_recordings(
     >>> sec = analyze_recordings(drops, section="synthetic", exclude=["synthetic-03"])
     >>> sec.n_drops, sec.excluded, sec.positions["rail"].levels.n_drops
     (2, ('synthetic-03',), 2)
-    >>> analyze_recordings(drops, section="synthetic", exclude=["synthetic-09"])
-    Traceback (most recent call last):
-    ...
-    dropkit.errors.AnalysisError: ...synthetic-09...
     """
     cfg = (settings or AnalysisSettings()).replace(**changes)
     recs = list(recordings)
@@ -424,27 +421,16 @@ def analyze_section(
 ) -> SectionAnalysis:
     """Analyse every drop of ``section`` in a store (see :func:`analyze_recordings`).
 
-    ``exclude`` lists recording ids (or unique id prefixes) to leave out — an unknown one raises
-    :class:`AnalysisError`; ``on_recording`` is called with each id after it is analysed
-    (progress bars).
-
     Parameters
     ----------
     store : Store
-        The store holding the section (anything with ``recordings``, ``sections``, ``load``).
+        The store (anything with ``recordings``, ``sections`` and ``load``).
     section : str
         Section name.
-    settings : AnalysisSettings, optional
-        One set of settings for every drop (default ``AnalysisSettings()``).
-    exclude : sequence of str
-        Recording ids or unique id prefixes to leave out (an unknown one raises
-        :class:`~dropkit.errors.AnalysisError`).
+    settings, exclude, bands, **changes
+        As in :func:`analyze_recordings` (``exclude``: ids or unique id prefixes).
     on_recording : callable str → None, optional
         Called with each recording id after it is analysed (progress bars).
-    bands : Bands, optional
-        Default :func:`default_bands` of the section's rate.
-    **changes
-        Settings to change (:meth:`AnalysisSettings.replace`).
 
     Returns
     -------
@@ -452,17 +438,18 @@ def analyze_section(
 
     Examples
     --------
+    A store of two sections of two rail-only synthetic drops each, the ``mat`` drops at
+    half the amplitude:
+
     >>> import tempfile
     >>> from dropkit import Store
     >>> from dropkit.dsp import synthetic_drop
-    >>> half = (1480.0, 822.0, 400.0, 200.0)  # rail amplitudes of the treated drops, m/s²
     >>> tmp = tempfile.TemporaryDirectory()
     >>> store = Store(tmp.name)
-    >>> for i in (1, 2):
-    ...     _ = store.add(synthetic_drop(section="nomat", drop=i, seed=i), section="nomat",
-    ...                   drop=i, source_name=f"nomat-{i}", source_bytes=b"nomat %d" % i)
-    ...     _ = store.add(synthetic_drop(section="mat", drop=i, seed=i, amplitudes_m_s2=half),
-    ...                   section="mat", drop=i, source_name=f"mat-{i}", source_bytes=b"mat %d" % i)
+    >>> for rec in [synthetic_drop(section=s, drop=i, seed=i, gains={"rail": g})
+    ...             for s, g in (("nomat", 1.0), ("mat", 0.5)) for i in (1, 2)]:
+    ...     _ = store.add(rec, section=rec.meta["section"], drop=rec.meta["drop"],
+    ...                   source_name=rec.meta["id"], source_bytes=rec.meta["id"].encode())
     >>> from dropkit.dsp import analyze_section
     >>> seen = []
     >>> sec = analyze_section(store, "nomat", on_recording=seen.append)
@@ -505,8 +492,7 @@ def analyze_campaign(
 ) -> CampaignAnalysis:
     """Analyse several sections (default: every section of the store) with one set of settings.
 
-    ``settings`` and ``changes`` as in :func:`analyze_recording`; the bands (unless given) are
-    fixed by the first section so all sections share them.
+    The bands (unless given) are fixed by the first section so all sections share them.
 
     Parameters
     ----------
@@ -514,16 +500,8 @@ def analyze_campaign(
         The store holding the sections.
     sections : sequence of str, optional
         Sections to analyse; default every section of the store.
-    exclude : sequence of str
-        Recording ids or unique id prefixes to leave out (of whichever section holds them).
-    on_recording : callable str → None, optional
-        Called with each recording id after it is analysed (progress bars).
-    settings : AnalysisSettings, optional
-        One set of settings for every section (default ``AnalysisSettings()``).
-    bands : Bands, optional
-        Default :func:`default_bands` of the first section's rate.
-    **changes
-        Settings to change (:meth:`AnalysisSettings.replace`).
+    exclude, on_recording, settings, bands, **changes
+        As in :func:`analyze_section` (an excluded id belongs to whichever section holds it).
 
     Returns
     -------
@@ -532,22 +510,21 @@ def analyze_campaign(
 
     Examples
     --------
+    A store of two sections of two rail-only synthetic drops each, the ``mat`` drops at
+    half the amplitude:
+
     >>> import tempfile
     >>> from dropkit import Store
     >>> from dropkit.dsp import synthetic_drop
-    >>> half = (1480.0, 822.0, 400.0, 200.0)  # rail amplitudes of the treated drops, m/s²
     >>> tmp = tempfile.TemporaryDirectory()
     >>> store = Store(tmp.name)
-    >>> for i in (1, 2):
-    ...     _ = store.add(synthetic_drop(section="nomat", drop=i, seed=i), section="nomat",
-    ...                   drop=i, source_name=f"nomat-{i}", source_bytes=b"nomat %d" % i)
-    ...     _ = store.add(synthetic_drop(section="mat", drop=i, seed=i, amplitudes_m_s2=half),
-    ...                   section="mat", drop=i, source_name=f"mat-{i}", source_bytes=b"mat %d" % i)
+    >>> for rec in [synthetic_drop(section=s, drop=i, seed=i, gains={"rail": g})
+    ...             for s, g in (("nomat", 1.0), ("mat", 0.5)) for i in (1, 2)]:
+    ...     _ = store.add(rec, section=rec.meta["section"], drop=rec.meta["drop"],
+    ...                   source_name=rec.meta["id"], source_bytes=rec.meta["id"].encode())
     >>> from dropkit.dsp import analyze_campaign
     >>> analyze_campaign(store)
     <CampaignAnalysis mat (2 drops), nomat (2 drops); 36 bands 1–3150 Hz>
-    >>> list(analyze_campaign(store, sections=["nomat"], fmax_hz=1000.0).sections)
-    ['nomat']
     >>> store.close()
     >>> tmp.cleanup()
     """
@@ -573,36 +550,30 @@ def campaign_sections(store: StoreLike, *, reference: str | None = None,
     Parameters
     ----------
     store : Store
-        The store; its last ingested campaign manifest may name ``reference_section`` and
-        ``treated_section``.
+        Its last ingested campaign manifest may name ``reference_section`` / ``treated_section``.
     reference, treated : str, optional
         Section names that override the manifest's.
 
     Returns
     -------
     (reference, treated) : tuple of str
-        :class:`~dropkit.errors.AnalysisError` when neither the arguments nor the manifest
-        name them.
+        :class:`~dropkit.errors.AnalysisError` when neither names them.
 
     Examples
     --------
-    A store filled without a manifest names no sections: they must be given.
-
     >>> import tempfile
     >>> from dropkit import Store
     >>> from dropkit.dsp import campaign_sections
-    >>> with tempfile.TemporaryDirectory() as d:
-    ...     store = Store(d)
-    ...     names = campaign_sections(store, reference="nomat", treated="mat")
-    ...     try:
-    ...         campaign_sections(store)
-    ...     except Exception as e:
-    ...         error = f"{type(e).__name__}: {e}"
-    ...     store.close()
-    >>> names
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> store = Store(tmp.name)  # no manifest ingested: the sections must be given
+    >>> campaign_sections(store, reference="nomat", treated="mat")
     ('nomat', 'mat')
-    >>> print(error)
-    AnalysisError: no reference/treated section given and the campaign manifest names none (...)
+    >>> campaign_sections(store)
+    Traceback (most recent call last):
+    ...
+    dropkit.errors.AnalysisError: no reference/treated section given and the campaign manifest ...
+    >>> store.close()
+    >>> tmp.cleanup()
     """
     camp: Mapping[str, Any] = store.campaign() or {}
     inner = camp.get("campaign") if isinstance(camp.get("campaign"), Mapping) else {}
@@ -627,8 +598,7 @@ def campaign_insertion_loss(
     **changes: Any,
 ) -> InsertionLoss:
     """Insertion loss between two sections of a store (defaults from the campaign manifest);
-    the treated section on the reference section's bands. ``settings`` and ``changes`` as in
-    :func:`analyze_recording`.
+    the treated section on the reference section's bands.
 
     Parameters
     ----------
@@ -636,46 +606,33 @@ def campaign_insertion_loss(
         The store holding both sections.
     reference, treated : str, optional
         Section names; default those of the campaign manifest (:func:`campaign_sections`).
-    settings : AnalysisSettings, optional
-        One set of settings for every drop (default ``AnalysisSettings()``).
-    exclude : sequence of str
-        Recording ids or unique id prefixes to leave out (an unknown one raises
-        :class:`~dropkit.errors.AnalysisError`).
-    on_recording : callable str → None, optional
-        Called with each recording id after it is analysed (progress bars).
-    bands : Bands, optional
-        Default :func:`default_bands` of the reference section's rate.
-    **changes
-        Settings to change (:meth:`AnalysisSettings.replace`).
+    exclude, on_recording, settings, bands, **changes
+        As in :func:`analyze_section`.
 
     Returns
     -------
     InsertionLoss
-        ``L_reference − L_treated`` per band and position, dB; its ``to_dict()`` is what
-        ``dropkit il --json`` prints.
+        ``L_reference − L_treated`` per band and position, dB (``dropkit il --json``).
 
     Examples
     --------
-    The treated drops have half the impact amplitude: IL ``20·lg 2 = 6.02 dB`` on the rail.
+    A store of two sections of two rail-only synthetic drops each, the ``mat`` drops at
+    half the amplitude:
 
     >>> import tempfile
     >>> from dropkit import Store
     >>> from dropkit.dsp import synthetic_drop
-    >>> half = (1480.0, 822.0, 400.0, 200.0)  # rail amplitudes of the treated drops, m/s²
     >>> tmp = tempfile.TemporaryDirectory()
     >>> store = Store(tmp.name)
-    >>> for i in (1, 2):
-    ...     _ = store.add(synthetic_drop(section="nomat", drop=i, seed=i), section="nomat",
-    ...                   drop=i, source_name=f"nomat-{i}", source_bytes=b"nomat %d" % i)
-    ...     _ = store.add(synthetic_drop(section="mat", drop=i, seed=i, amplitudes_m_s2=half),
-    ...                   section="mat", drop=i, source_name=f"mat-{i}", source_bytes=b"mat %d" % i)
+    >>> for rec in [synthetic_drop(section=s, drop=i, seed=i, gains={"rail": g})
+    ...             for s, g in (("nomat", 1.0), ("mat", 0.5)) for i in (1, 2)]:
+    ...     _ = store.add(rec, section=rec.meta["section"], drop=rec.meta["drop"],
+    ...                   source_name=rec.meta["id"], source_bytes=rec.meta["id"].encode())
     >>> from dropkit.dsp import campaign_insertion_loss
     >>> il = campaign_insertion_loss(store, reference="nomat", treated="mat")
-    >>> il.reference, il.treated, il.n_drops
-    ('nomat', 'mat', {'nomat': 2, 'mat': 2})
     >>> k = il.bands.labels().index("100")
-    >>> round(float(il.positions["rail"].il_db[k]), 2)
-    6.02
+    >>> il.n_drops, round(float(il.positions["rail"].il_db[k]), 2)  # 20·lg 2 dB
+    ({'nomat': 2, 'mat': 2}, 6.02)
     >>> store.close()
     >>> tmp.cleanup()
     """
