@@ -127,8 +127,9 @@ class NoiseSpectrum:
 
     Examples
     --------
-    One 0.5 s stretch of white noise, 1e-4 (m/s²)²/Hz: the 10 Hz band (2.3 Hz wide) has about
-    9 degrees of freedom, so its 95 % upper bound is 2.7 times the estimate:
+    One 0.5 s stretch of white noise, 1e-4 (m/s²)²/Hz: the 10 Hz band, pooled with the 12.5
+    and 16 Hz bands (8.9 Hz together), has ``ν = 2·ΣB·T ≈ 8.9`` degrees of freedom, so its
+    95 % upper bound is ``ν/χ²_0.05(ν) = 2.7`` times the estimate:
 
     >>> from dropkit.dsp import NoiseSpectrum, noise_spectrum, third_octave_bands
     >>> bands = third_octave_bands(10, 100)
