@@ -11,6 +11,10 @@ confidence bound (:mod:`dropkit.dsp.quality`) → every registered metric
 (:mod:`dropkit.dsp.metrics`). A section averages the drops per position (energy mean by
 default), flags clipped channels and unrepeatable drops, and summarises each metric (the peak
 table, Table 2, among them). One :class:`~dropkit.dsp.settings.AnalysisSettings` fixes it all.
+
+One module because the drivers from one recording to a campaign's insertion loss share their
+exclusion, band and summary steps; past 600 lines only through the runnable examples of its
+public functions (about 110 of its lines).
 """
 
 from __future__ import annotations
@@ -69,7 +73,30 @@ class StoreLike(Protocol):
 def default_bands(fs_hz: float, fmin_hz: float = DEFAULT_FMIN_HZ,
                   fmax_hz: float = DEFAULT_FMAX_HZ) -> Bands:
     """Bands ``fmin_hz`` … ``fmax_hz`` (nominal; default 1 Hz … 3150 Hz), trimmed to those
-    whose upper edge lies below ``fs_hz/2``."""
+    whose upper edge lies below ``fs_hz/2``.
+
+    Parameters
+    ----------
+    fs_hz : float
+        Sample rate of the records, Hz.
+    fmin_hz, fmax_hz : float
+        Nominal frequencies of the first and last band wanted, Hz.
+
+    Returns
+    -------
+    Bands
+        IEC 61260-1 one-third-octave bands; :class:`~dropkit.errors.AnalysisError` if none fits.
+
+    Examples
+    --------
+    At 2 kHz the 800 Hz band (upper edge 891 Hz) is the last below the 1 kHz Nyquist frequency:
+
+    >>> from dropkit.dsp import default_bands
+    >>> default_bands(10_000.0).labels()[-1], len(default_bands(10_000.0))
+    ('3150', 36)
+    >>> default_bands(2000.0).labels()[-1], len(default_bands(2000.0))
+    ('800', 30)
+    """
     b = third_octave_bands(fmin_hz, fmax_hz)
     keep = b.upper_hz < fs_hz / 2.0
     if not keep.any():
@@ -140,6 +167,16 @@ def analyze_recording(
     Returns
     -------
     RecordingAnalysis
+        Impacts, event, noise and tail band levels per position, SNR and metrics.
+
+    Examples
+    --------
+    >>> from dropkit.dsp import analyze_recording, synthetic_drop
+    >>> ra = analyze_recording(synthetic_drop(), method="filterbank", fmin_hz=10.0)
+    >>> len(ra.impacts), ra.levels["rail"].method, ra.levels["rail"].bands.labels()[0]
+    (4, 'filterbank', '10')
+    >>> ra.impacts.onsets_s.round(3)
+    array([0.2  , 0.287, 0.345, 0.385])
     """
     cfg = (settings or AnalysisSettings()).replace(**changes)
     spec = cfg.window
@@ -334,9 +371,34 @@ def analyze_recordings(
 ) -> SectionAnalysis:
     """Analyse the drops of one section given as Recordings (no store needed).
 
-    ``exclude`` lists recording ids (``meta["id"]``, or ``section-drop``) or unique id prefixes
-    to leave out; an entry matching no recording raises :class:`AnalysisError`. ``settings``
-    and ``changes`` as in :func:`analyze_recording`.
+    Parameters
+    ----------
+    recordings : iterable of Recording
+        The drops of the section (m/s²).
+    section : str
+        Section name.
+    settings : AnalysisSettings, optional
+        One set of settings for every drop (default ``AnalysisSettings()``).
+    exclude : sequence of str
+        Recording ids (``meta["id"]``, or ``section-drop``) or unique id prefixes to leave out;
+        an entry matching no recording raises :class:`AnalysisError`.
+    bands : Bands, optional
+        Default :func:`default_bands` of the first recording's rate.
+    **changes
+        Settings to change, as in :func:`analyze_recording`.
+
+    Returns
+    -------
+    SectionAnalysis
+        Per-drop analyses and per-position averaged levels, SNR and repeatability.
+
+    Examples
+    --------
+    >>> from dropkit.dsp import analyze_recordings, synthetic_drop
+    >>> drops = [synthetic_drop(drop=i, seed=i) for i in (1, 2, 3)]
+    >>> sec = analyze_recordings(drops, section="synthetic", exclude=["synthetic-03"])
+    >>> sec.n_drops, sec.excluded, sec.positions["rail"].levels.n_drops
+    (2, ('synthetic-03',), 2)
     """
     cfg = (settings or AnalysisSettings()).replace(**changes)
     recs = list(recordings)
@@ -359,9 +421,46 @@ def analyze_section(
 ) -> SectionAnalysis:
     """Analyse every drop of ``section`` in a store (see :func:`analyze_recordings`).
 
-    ``exclude`` lists recording ids (or unique id prefixes) to leave out — an unknown one raises
-    :class:`AnalysisError`; ``on_recording`` is called with each id after it is analysed
-    (progress bars).
+    Parameters
+    ----------
+    store : Store
+        The store (anything with ``recordings``, ``sections`` and ``load``).
+    section : str
+        Section name.
+    settings, exclude, bands, **changes
+        As in :func:`analyze_recordings` (``exclude``: ids or unique id prefixes).
+    on_recording : callable str → None, optional
+        Called with each recording id after it is analysed (progress bars).
+
+    Returns
+    -------
+    SectionAnalysis
+
+    Examples
+    --------
+    A store of two sections of two rail-only synthetic drops each, the ``mat`` drops at
+    half the amplitude:
+
+    >>> import tempfile
+    >>> from dropkit import Store
+    >>> from dropkit.dsp import synthetic_drop
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> store = Store(tmp.name)
+    >>> for rec in [synthetic_drop(section=s, drop=i, seed=i, gains={"rail": g})
+    ...             for s, g in (("nomat", 1.0), ("mat", 0.5)) for i in (1, 2)]:
+    ...     _ = store.add(rec, section=rec.meta["section"], drop=rec.meta["drop"],
+    ...                   source_name=rec.meta["id"], source_bytes=rec.meta["id"].encode())
+    >>> from dropkit.dsp import analyze_section
+    >>> seen = []
+    >>> sec = analyze_section(store, "nomat", on_recording=seen.append)
+    >>> sec.section, sec.n_drops, len(seen)
+    ('nomat', 2, 2)
+    >>> analyze_section(store, "x")
+    Traceback (most recent call last):
+    ...
+    dropkit.errors.AnalysisError: store has no recordings in section 'x' (sections: mat, nomat)
+    >>> store.close()
+    >>> tmp.cleanup()
     """
     infos = [i for i in store.recordings(section=section)]
     if not infos:
@@ -393,8 +492,41 @@ def analyze_campaign(
 ) -> CampaignAnalysis:
     """Analyse several sections (default: every section of the store) with one set of settings.
 
-    ``settings`` and ``changes`` as in :func:`analyze_recording`; the bands (unless given) are
-    fixed by the first section so all sections share them.
+    The bands (unless given) are fixed by the first section so all sections share them.
+
+    Parameters
+    ----------
+    store : Store
+        The store holding the sections.
+    sections : sequence of str, optional
+        Sections to analyse; default every section of the store.
+    exclude, on_recording, settings, bands, **changes
+        As in :func:`analyze_section` (an excluded id belongs to whichever section holds it).
+
+    Returns
+    -------
+    CampaignAnalysis
+        What ``dropkit analyze --json`` prints.
+
+    Examples
+    --------
+    A store of two sections of two rail-only synthetic drops each, the ``mat`` drops at
+    half the amplitude:
+
+    >>> import tempfile
+    >>> from dropkit import Store
+    >>> from dropkit.dsp import synthetic_drop
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> store = Store(tmp.name)
+    >>> for rec in [synthetic_drop(section=s, drop=i, seed=i, gains={"rail": g})
+    ...             for s, g in (("nomat", 1.0), ("mat", 0.5)) for i in (1, 2)]:
+    ...     _ = store.add(rec, section=rec.meta["section"], drop=rec.meta["drop"],
+    ...                   source_name=rec.meta["id"], source_bytes=rec.meta["id"].encode())
+    >>> from dropkit.dsp import analyze_campaign
+    >>> analyze_campaign(store)
+    <CampaignAnalysis mat (2 drops), nomat (2 drops); 36 bands 1–3150 Hz>
+    >>> store.close()
+    >>> tmp.cleanup()
     """
     cfg = (settings or AnalysisSettings()).replace(**changes)
     names = list(sections) if sections else list(store.sections())
@@ -413,7 +545,36 @@ def analyze_campaign(
 
 def campaign_sections(store: StoreLike, *, reference: str | None = None,
                       treated: str | None = None) -> tuple[str, str]:
-    """Reference and treated section names: given, else from ``store.campaign()``."""
+    """Reference and treated section names: given, else from ``store.campaign()``.
+
+    Parameters
+    ----------
+    store : Store
+        Its last ingested campaign manifest may name ``reference_section`` / ``treated_section``.
+    reference, treated : str, optional
+        Section names that override the manifest's.
+
+    Returns
+    -------
+    (reference, treated) : tuple of str
+        :class:`~dropkit.errors.AnalysisError` when neither names them.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from dropkit import Store
+    >>> from dropkit.dsp import campaign_sections
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> store = Store(tmp.name)  # no manifest ingested: the sections must be given
+    >>> campaign_sections(store, reference="nomat", treated="mat")
+    ('nomat', 'mat')
+    >>> campaign_sections(store)
+    Traceback (most recent call last):
+    ...
+    dropkit.errors.AnalysisError: no reference/treated section given and the campaign manifest ...
+    >>> store.close()
+    >>> tmp.cleanup()
+    """
     camp: Mapping[str, Any] = store.campaign() or {}
     inner = camp.get("campaign") if isinstance(camp.get("campaign"), Mapping) else {}
     ref = reference or camp.get("reference_section") or inner.get("reference_section")
@@ -437,8 +598,44 @@ def campaign_insertion_loss(
     **changes: Any,
 ) -> InsertionLoss:
     """Insertion loss between two sections of a store (defaults from the campaign manifest);
-    the treated section on the reference section's bands. ``settings`` and ``changes`` as in
-    :func:`analyze_recording`."""
+    the treated section on the reference section's bands.
+
+    Parameters
+    ----------
+    store : Store
+        The store holding both sections.
+    reference, treated : str, optional
+        Section names; default those of the campaign manifest (:func:`campaign_sections`).
+    exclude, on_recording, settings, bands, **changes
+        As in :func:`analyze_section`.
+
+    Returns
+    -------
+    InsertionLoss
+        ``L_reference − L_treated`` per band and position, dB (``dropkit il --json``).
+
+    Examples
+    --------
+    A store of two sections of two rail-only synthetic drops each, the ``mat`` drops at
+    half the amplitude:
+
+    >>> import tempfile
+    >>> from dropkit import Store
+    >>> from dropkit.dsp import synthetic_drop
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> store = Store(tmp.name)
+    >>> for rec in [synthetic_drop(section=s, drop=i, seed=i, gains={"rail": g})
+    ...             for s, g in (("nomat", 1.0), ("mat", 0.5)) for i in (1, 2)]:
+    ...     _ = store.add(rec, section=rec.meta["section"], drop=rec.meta["drop"],
+    ...                   source_name=rec.meta["id"], source_bytes=rec.meta["id"].encode())
+    >>> from dropkit.dsp import campaign_insertion_loss
+    >>> il = campaign_insertion_loss(store, reference="nomat", treated="mat")
+    >>> k = il.bands.labels().index("100")
+    >>> il.n_drops, round(float(il.positions["rail"].il_db[k]), 2)  # 20·lg 2 dB
+    ({'nomat': 2, 'mat': 2}, 6.02)
+    >>> store.close()
+    >>> tmp.cleanup()
+    """
     cfg = (settings or AnalysisSettings()).replace(**changes)
     ref, tr = campaign_sections(store, reference=reference, treated=treated)
     excl = _exclude_per_section(store, [ref, tr], exclude)
