@@ -504,9 +504,14 @@ def test_ctrl_c_stops_cleanly_and_writes_nothing(sample_store, tmp_path):
     out = tmp_path / "p.toml"
     proc = subprocess.Popen(
         [sys.executable, "-m", "dropkit", "calibrate", "--store", str(sample_store),
-         "--workers", "0", "--fit", "pad.stiffness_n_m", "--starts", "1", "--out", str(out)],
+         "--workers", "0", "--fit", "pad.stiffness_n_m", "--fit", "pad.damping_n_s_m",
+         "--starts", "8", "--out", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-    time.sleep(6.0)  # imports, the analysis of both sections, the first simulations
+    # imports, the analysis of both sections, the first simulations; the fit itself (two keys
+    # from 8 starts) takes far longer than this on any machine (≈ 40 s here, 8 s with one key
+    # from one start, which a fast machine could finish before the signal). A signal that
+    # lands in the imports on a loaded machine must end it in one line too (python -m dropkit)
+    time.sleep(6.0)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode != 0
