@@ -54,6 +54,7 @@ nav:
       - Report data fields: guide/report-data.md
       - The store from SQL and pandas: open-store.md
       - Calibration: calibrate.md
+      - Model discrepancy (statistics): discrepancy.md
       - Studies: studies.md
   - Extending dropkit: extending.md
   - Model: model.md
