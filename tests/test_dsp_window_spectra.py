@@ -70,15 +70,20 @@ def test_window_needs_pretrigger() -> None:
         WindowSpec(pre_s=0.5, length_s=0.4)
 
 
-def test_window_spec_of_fills_the_defaults_and_checks() -> None:
-    """``WindowSpec.of`` (``--pre`` / ``--length`` given or not): None takes the default."""
+def test_window_settings_fill_the_defaults_and_check() -> None:
+    """``AnalysisSettings.replace(pre_s=…, length_s=…)`` (``--pre`` / ``--length`` given or
+    not): None takes the default window's value; the window still checks its length."""
+    from dropkit.dsp import AnalysisSettings
     from dropkit.dsp.window import DEFAULT_LENGTH_S, DEFAULT_PRE_S
 
-    assert WindowSpec.of() == WindowSpec(pre_s=DEFAULT_PRE_S, length_s=DEFAULT_LENGTH_S)
-    assert WindowSpec.of(0.1, None) == WindowSpec(pre_s=0.1, length_s=DEFAULT_LENGTH_S)
-    assert WindowSpec.of(None, 0.3) == WindowSpec(pre_s=DEFAULT_PRE_S, length_s=0.3)
+    def window(pre_s: float | None, length_s: float | None) -> WindowSpec:
+        return AnalysisSettings().replace(pre_s=pre_s, length_s=length_s).window
+
+    assert window(None, None) == WindowSpec(pre_s=DEFAULT_PRE_S, length_s=DEFAULT_LENGTH_S)
+    assert window(0.1, None) == WindowSpec(pre_s=0.1, length_s=DEFAULT_LENGTH_S)
+    assert window(None, 0.3) == WindowSpec(pre_s=DEFAULT_PRE_S, length_s=0.3)
     with pytest.raises(AnalysisError, match="must exceed"):
-        WindowSpec.of(None, 0.01)
+        window(None, 0.01)
 
 
 def test_noise_window_is_before_the_onset_and_possibly_shorter() -> None:

@@ -60,12 +60,6 @@ class WindowSpec:
                 f"window length {self.length_s} s must exceed the pre-trigger {self.pre_s} s"
             )
 
-    @classmethod
-    def of(cls, pre_s: float | None = None, length_s: float | None = None) -> WindowSpec:
-        """A spec with the defaults where a value is None (not given)."""
-        return cls(pre_s=DEFAULT_PRE_S if pre_s is None else pre_s,
-                   length_s=DEFAULT_LENGTH_S if length_s is None else length_s)
-
     def n_samples(self, fs_hz: float) -> int:
         return int(round(self.length_s * fs_hz))
 
