@@ -97,25 +97,21 @@ def _public_blocks(package: str, owners: dict[str, str]) -> list[str]:
     package docstring, then the exported names this page documents (:func:`_owners`); the
     top-level page ends with :data:`EXTENSION_MODULES`."""
     blocks = [f"::: {_title(package)}\n    options:\n      members: false"]
-    whole = list(EXTENSION_MODULES) if not package else []
     blocks += [f"::: {path}" for path, page in owners.items() if page == package
                and not any(path.startswith(m + ".") for m in EXTENSION_MODULES)]
-    return blocks + [f"::: {m}" for m in whole]
+    return blocks if package else blocks + [f"::: {m}" for m in EXTENSION_MODULES]
 
 
 def _package_block(package: str, owners: dict[str, str]) -> str:
-    """A sub-package's own block: its docstring and the functions and classes its
-    ``__init__`` defines, less those a package page documents already (:func:`_owners`)."""
-    import importlib
-    import inspect
+    """A sub-package's own block: its docstring and the exported names its ``__init__``
+    defines, less those a package page documents already (:func:`_owners`)."""
+    from dropkit._api import exported, reference_path
 
-    module = importlib.import_module(f"dropkit.{package}")
-    names = [n for n, obj in vars(module).items() if not n.startswith("_")
-             and (inspect.isclass(obj) or inspect.isfunction(obj))
-             and obj.__module__ == module.__name__
-             and f"{module.__name__}.{obj.__qualname__}" not in owners]
+    module = f"dropkit.{package}"
+    names = [name for name, obj in exported(module).items()
+             if obj.__module__ == module and reference_path(obj) not in owners]
     members = f"[{', '.join(sorted(names))}]" if names else "false"
-    return f"::: dropkit.{package}\n    options:\n      members: {members}"
+    return f"::: {module}\n    options:\n      members: {members}"
 
 
 def _blocks(src: Path, package: str, owners: dict[str, str]) -> list[str]:
