@@ -1,14 +1,17 @@
 """The file names of a calibrated parameter set: ``dropkit calibrate --out p.toml`` writes
 ``p.toml`` (the reference section), ``p.treated.toml`` (the treated section) and
-``p.calibration.json`` (the summary), and ``dropkit report --params p.toml`` reads them back.
+``p.calibration.json`` (the summary) and ``p.posterior.parquet`` (the posterior samples), and
+``dropkit report --params p.toml`` and ``dropkit montecarlo --posterior p.toml`` read them back.
 Pure functions of file names and contents, below both the studies that write the set and the
 report that reads it; the three files name their set (:func:`check_calibration_set`).
 
 Examples
 --------
->>> from dropkit.store.paramfiles import summary_path_of, treated_path_of
+>>> from dropkit.store.paramfiles import posterior_path_of, summary_path_of, treated_path_of
 >>> treated_path_of("out/p.toml").as_posix(), summary_path_of("out/p.toml").as_posix()
 ('out/p.treated.toml', 'out/p.calibration.json')
+>>> posterior_path_of("out/p.toml").as_posix()
+'out/p.posterior.parquet'
 """
 
 from __future__ import annotations
@@ -32,6 +35,16 @@ def summary_path_of(out: str | Path) -> Path:
     verdicts and agreement ``dropkit report --params`` shows."""
     out = Path(out)
     return out.with_name(out.stem + ".calibration.json")
+
+
+def posterior_path_of(out: str | Path) -> Path:
+    """The posterior samples beside ``out`` (``<stem>.posterior.parquet``): one row per draw of
+    the joint posterior of both calibration stages, one float64 column per calibration key
+    (canonical key, SI value as the parameter files state it) and ``log_posterior``; the file's
+    key-value metadata ``dropkit.calibration_set`` names its set (see
+    :func:`check_calibration_set`)."""
+    out = Path(out)
+    return out.with_name(out.stem + ".posterior.parquet")
 
 
 #: the comment line of each calibrated parameter file naming its set (see
