@@ -126,7 +126,7 @@ def test_a_metric_may_not_take_a_used_name(name: str, tmp_path: Path,
     sys.modules.pop("toy_clash", None)
     _discover.cache_clear()
     try:
-        with pytest.raises(PluginError, match=f"toy_clash.*metric name '{name}' is taken"):
+        with pytest.raises(PluginError, match=f"toy_clash.*METRIC.name '{name}' is taken"):
             metrics()
     finally:
         _discover.cache_clear()

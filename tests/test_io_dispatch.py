@@ -83,9 +83,9 @@ def test_readers_are_discovered_and_sniffed_most_specific_first() -> None:
 
 
 @pytest.mark.parametrize(("declaration", "message"), [
-    ("READER = 3", r"toy_bad\.READER must be a dropkit\.io\.ReaderSpec, got int"),
+    ("READER = 3", r"'toy_bad'.*: READER must be a dropkit\.io\.ReaderSpec, not int"),
     ("READER = ReaderSpec('csv', lambda p: False, lambda p, **h: None)",
-     r"reader format 'csv' is declared by both csv and toy_bad"),
+     r"'toy_bad'.*: READER\.format 'csv' is taken by module 'dropkit\.io\.csv'"),
     ("READER = ReaderSpec('toy', lambda p: False, lambda p, **h: None, "
      "options=(ReaderOption('fs_hz', 'other'),))",
      r"reader 'toy' declares option 'fs_hz', which dropkit\.io declares differently"),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import sys
 from pathlib import Path
 
@@ -60,3 +61,71 @@ def test_a_prefixed_plugin_is_offered_to_its_registry_only(toy_tree: Path,
     assert discover("toys", "toyreg", "THING")[-1] == ("toy_plugin", "plugin")
     with pytest.raises(PluginError, match="toy_broken"):
         discover("others", "toyreg", "OTHER")
+
+
+@pytest.fixture
+def named_tree(toy_tree: Path) -> Path:
+    """``toyreg`` modules whose entries are named objects: two of one name, one not an entry."""
+    for module, body in [("a_entry", "name='one'"), ("b_entry", "name='two'"),
+                         ("c_twin", "name='one'")]:
+        (toy_tree / "toyreg" / f"{module}.py").write_text(
+            f"from types import SimpleNamespace\nNAMED = SimpleNamespace({body})\n")
+    (toy_tree / "toyreg" / "plain.py").write_text("NAMED = 3\n")
+    return toy_tree
+
+
+def test_entries_are_checked_for_type_and_a_unique_name(named_tree: Path,
+                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+    """One check and one message style for every registry: the module, where it was found,
+    the attribute and what is wrong."""
+    from types import SimpleNamespace
+
+    monkeypatch.delenv(PLUGINS_ENV, raising=False)
+    assert [n for n, _ in discover("toys", "toyreg", "NAMED")] == [
+        "a_entry", "b_entry", "c_twin", "plain"]
+    with pytest.raises(PluginError, match=r"^plugin module 'toyreg\.c_twin' \(module of toyreg\):"
+                       r" NAMED\.name 'one' is taken by module 'toyreg\.a_entry'$"):
+        discover("toys", "toyreg", "NAMED", entry_type=SimpleNamespace, key="name")
+    (named_tree / "toyreg" / "c_twin.py").unlink()
+    with pytest.raises(PluginError, match=r"^plugin module 'toyreg\.plain' \(module of toyreg\):"
+                       r" NAMED must be a types\.SimpleNamespace, not int$"):
+        discover("toys", "toyreg", "NAMED", entry_type=SimpleNamespace, key="name")
+    (named_tree / "toyreg" / "plain.py").unlink()
+    with pytest.raises(PluginError, match=r"'toyreg\.b_entry'.*NAMED\.name 'two' is taken by "
+                       r"dropkit \(a reserved name\)$"):
+        discover("toys", "toyreg", "NAMED", entry_type=SimpleNamespace, key="name",
+                 reserved={"two"})
+    assert [e.name for _, e in discover("toys", "toyreg", "NAMED", entry_type=SimpleNamespace,
+                                        key="name")] == ["one", "two"]
+
+
+@pytest.mark.parametrize(("attribute", "public", "registry"), [
+    ("READER", "dropkit.io.ReaderSpec", "dropkit.io:readers"),
+    ("METRIC", "dropkit.dsp.metrics.Metric", "dropkit.dsp.metrics:metrics"),
+    ("LAYER", "dropkit.layer_spec.LayerSpec", "dropkit.sim.layers:registry"),
+    ("SECTION", "dropkit.report.Section", "dropkit.report._section:registry"),
+    ("KIND", "dropkit.studies.kind.StudyKind", "dropkit.studies.kind:KINDS"),
+])
+def test_every_registry_rejects_a_wrong_entry_in_the_one_style(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, attribute: str, public: str,
+        registry: str) -> None:
+    import importlib
+
+    from dropkit import io
+
+    module, name = registry.split(":")
+    table = getattr(importlib.import_module(module), name)
+    (tmp_path / "toy_wrong.py").write_text(f"{attribute} = 3\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv(PLUGINS_ENV, "toy_wrong")
+    _discover.cache_clear()
+    io._readers.cache_clear()
+    try:
+        with pytest.raises(PluginError, match=re.escape(
+                f"plugin module 'toy_wrong' ($DROPKIT_PLUGINS): {attribute} must be a {public}, "
+                "not int")):
+            list(table) if name == "KINDS" else table()
+    finally:
+        sys.modules.pop("toy_wrong", None)
+        _discover.cache_clear()
+        io._readers.cache_clear()

@@ -51,10 +51,11 @@ def test_settings_from_a_toml_file_and_opts(tmp_path: Path):
 
 
 @pytest.mark.parametrize("name, body, message", [
-    ("toykind_int", "KIND = 3\n", "toykind_int.KIND must be a dropkit.studies.kind.StudyKind, "
-     "got int"),
+    ("toykind_int", "KIND = 3\n", "plugin module 'toykind_int' ($DROPKIT_PLUGINS): KIND must be "
+     "a dropkit.studies.kind.StudyKind, not int"),
     ("toykind_dup", "from dropkit.studies.kinds.sweep import KIND\n",
-     "'sweep' is declared twice (toykind_dup)"),
+     "plugin module 'toykind_dup' ($DROPKIT_PLUGINS): KIND.name 'sweep' is taken by module "
+     "'dropkit.studies.kinds.sweep'"),
 ])
 def test_a_wrongly_declared_kind_names_its_module(tmp_path, monkeypatch, name, body, message):
     (tmp_path / f"{name}.py").write_text(body, encoding="utf-8")

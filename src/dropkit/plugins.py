@@ -28,6 +28,7 @@ from __future__ import annotations
 import importlib
 import os
 import pkgutil
+from collections.abc import Iterable
 from functools import cache
 from importlib.metadata import entry_points
 from types import ModuleType
@@ -64,10 +65,19 @@ def plugin_module_names(kind: str | None = None) -> tuple[str, ...]:
     return tuple(names)
 
 
+def _public_name(entry_type: type) -> str:
+    """``dropkit.io.ReaderSpec`` for a class of ``dropkit.io._spec``: the import path a plugin
+    author writes, without the private modules."""
+    parts = [p for p in entry_type.__module__.split(".") if not p.startswith("_")]
+    return ".".join([*parts, entry_type.__qualname__])
+
+
 @cache
-def _discover(kind: str, package: str, attribute: str, extra: tuple[str, ...]
-              ) -> tuple[tuple[str, object], ...]:
+def _discover(kind: str, package: str, attribute: str, extra: tuple[str, ...],
+              entry_type: type | None = None, key: str | None = None,
+              reserved: frozenset[str] = frozenset()) -> tuple[tuple[str, object], ...]:
     found: dict[str, tuple[str, object]] = {}
+    owner: dict[str, str] = dict.fromkeys(reserved, "dropkit (a reserved name)")
     pkg = importlib.import_module(package)
     modules = [f"{package}.{info.name}" for info in pkgutil.iter_modules(pkg.__path__)
                if not info.name.startswith("_")]
@@ -78,12 +88,23 @@ def _discover(kind: str, package: str, attribute: str, extra: tuple[str, ...]
     for name, origin in sources:
         module = _import(name, origin)
         entry = getattr(module, attribute, None)
-        if entry is not None and name not in found:
-            found[name] = (name.rsplit(".", 1)[-1], entry)
+        if entry is None or name in found:
+            continue
+        where = f"plugin module {name!r} ({origin}): {attribute}"
+        if entry_type is not None and not isinstance(entry, entry_type):
+            raise PluginError(f"{where} must be a {_public_name(entry_type)}, "
+                              f"not {type(entry).__name__}")
+        if key is not None:
+            value = getattr(entry, key)
+            if value in owner:
+                raise PluginError(f"{where}.{key} {value!r} is taken by {owner[value]}")
+            owner[value] = f"module {name!r}"
+        found[name] = (name.rsplit(".", 1)[-1], entry)
     return tuple(found.values())
 
 
-def discover(kind: str, package: str, attribute: str) -> list[tuple[str, object]]:
+def discover(kind: str, package: str, attribute: str, *, entry_type: type | None = None,
+             key: str | None = None, reserved: Iterable[str] = ()) -> list[tuple[str, object]]:
     """``(module short name, entry)`` of every module that defines ``attribute``.
 
     Parameters
@@ -94,6 +115,13 @@ def discover(kind: str, package: str, attribute: str) -> list[tuple[str, object]
         The dropkit package whose modules are scanned (names starting with ``_`` are skipped).
     attribute : str
         The module-level attribute that makes a module an entry (e.g. ``"LAYER"``).
+    entry_type : type, optional
+        The class every entry must be an instance of.
+    key : str, optional
+        The entry's attribute that names it in its registry (e.g. ``"format"``); no two entries
+        may share it.
+    reserved : iterable of str
+        Names no entry may take (keys the registry's output already uses).
 
     Returns
     -------
@@ -101,5 +129,13 @@ def discover(kind: str, package: str, attribute: str) -> list[tuple[str, object]
         In discovery order: the package's modules sorted by name, then entry points, then the
         modules of :data:`PLUGINS_ENV`. A registry that needs another order sorts by a field of
         its entries.
+
+    Raises
+    ------
+    PluginError
+        A module fails to import, its ``attribute`` is not an ``entry_type``, or its ``key``
+        is taken (by an earlier entry or ``reserved``); the message names the module, where it
+        was found, the attribute and what is wrong.
     """
-    return list(_discover(kind, package, attribute, plugin_module_names(kind)))
+    return list(_discover(kind, package, attribute, plugin_module_names(kind), entry_type, key,
+                          frozenset(reserved)))

@@ -93,16 +93,8 @@ COMMON_OPTIONS: tuple[ReaderOption, ...] = (
 
 @cache
 def _readers(_plugins: tuple[str, ...]) -> tuple[ReaderSpec, ...]:
-    specs: dict[str, tuple[str, ReaderSpec]] = {}
-    for module, spec in discover("readers", "dropkit.io", "READER"):
-        if not isinstance(spec, ReaderSpec):
-            raise PluginError(f"{module}.READER must be a dropkit.io.ReaderSpec, got "
-                              f"{type(spec).__name__}")
-        if spec.format in specs:
-            raise PluginError(f"reader format {spec.format!r} is declared by both "
-                              f"{specs[spec.format][0]} and {module}")
-        specs[spec.format] = (module, spec)
-    table = tuple(sorted((s for _, s in specs.values()), key=lambda s: s.priority))
+    found = discover("readers", "dropkit.io", "READER", entry_type=ReaderSpec, key="format")
+    table = tuple(sorted((spec for _, spec in found), key=lambda s: s.priority))
     _merge_options(table)
     return table
 

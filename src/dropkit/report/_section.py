@@ -94,13 +94,8 @@ def registry() -> dict[str, Section]:
     """Every report section known: dropkit's own, entry points, then ``DROPKIT_PLUGINS``; a
     section without :attr:`Section.template` gets ``<name>.typ`` beside its module, if any."""
     out: dict[str, Section] = {}
-    for module, entry in discover("sections", "dropkit.report.sections", "SECTION"):
-        if not isinstance(entry, Section):
-            raise ReportError(f"module {module!r}: SECTION is a {type(entry).__name__}, "
-                              "not a dropkit.report.Section")
-        if entry.name in out:
-            raise ReportError(f"report section {entry.name!r} is declared twice "
-                              f"(module {module!r} too)")
+    for module, entry in discover("sections", "dropkit.report.sections", "SECTION",
+                                  entry_type=Section, key="name"):
         beside = _beside_module(module, entry.name)
         out[entry.name] = entry if entry.template or beside is None else replace(
             entry, template=beside)

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
-from dropkit.errors import PluginError, StudyOptionError
+from dropkit.errors import StudyOptionError
 from dropkit.plugins import discover
 from dropkit.tables import Table
 
@@ -266,15 +266,8 @@ class _Kinds(Mapping[str, StudyKind]):
     a changed ``DROPKIT_PLUGINS`` is seen)."""
 
     def _table(self) -> dict[str, StudyKind]:
-        out: dict[str, StudyKind] = {}
-        for module, kind in discover("kinds", KINDS_PACKAGE, "KIND"):
-            if not isinstance(kind, StudyKind):
-                raise PluginError(f"{module}.KIND must be a dropkit.studies.kind.StudyKind, got "
-                                  f"{type(kind).__name__}")
-            if kind.name in out:
-                raise PluginError(f"study kind {kind.name!r} is declared twice ({module})")
-            out[kind.name] = kind
-        return out
+        found = discover("kinds", KINDS_PACKAGE, "KIND", entry_type=StudyKind, key="name")
+        return {kind.name: kind for _, kind in found}
 
     def __getitem__(self, name: str) -> StudyKind:
         table = self._table()

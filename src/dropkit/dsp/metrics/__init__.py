@@ -26,7 +26,7 @@ import numpy as np
 from dropkit.dsp.impacts import Impacts
 from dropkit.dsp.levels import BandLevels
 from dropkit.dsp.settings import AnalysisSettings
-from dropkit.plugins import PluginError, discover
+from dropkit.plugins import discover
 from dropkit.recording import Recording
 from dropkit.tables import Col, Table, fmt
 
@@ -189,12 +189,6 @@ class Metric:
 def metrics() -> tuple[Metric, ...]:
     """Every registered metric: this package's modules by name, then entry points and
     ``DROPKIT_PLUGINS`` modules (:func:`dropkit.plugins.discover`)."""
-    out: list[Metric] = []
-    for module, entry in discover("metrics", __name__, "METRIC"):
-        if not isinstance(entry, Metric):
-            raise PluginError(f"plugin module {module!r}: METRIC must be a "
-                              f"dropkit.dsp.metrics.Metric, got {type(entry).__name__}")
-        if entry.name in RESERVED_NAMES or any(m.name == entry.name for m in out):
-            raise PluginError(f"plugin module {module!r}: metric name {entry.name!r} is taken")
-        out.append(entry)
-    return tuple(out)
+    found = discover("metrics", __name__, "METRIC", entry_type=Metric, key="name",
+                     reserved=RESERVED_NAMES)
+    return tuple(entry for _, entry in found)

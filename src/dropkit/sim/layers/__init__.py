@@ -67,16 +67,8 @@ def registry() -> dict[str, LayerSpec]:
     """The layer types by name, ordered by :attr:`LayerSpec.order` (then by discovery):
     every ``LAYER`` of this package's modules, of entry points ``dropkit.layers`` and of the
     modules in ``$DROPKIT_PLUGINS`` (:func:`dropkit.plugins.discover`)."""
-    found = discover("layers", "dropkit.sim.layers", "LAYER")
-    out: dict[str, LayerSpec] = {}
-    for module, spec in sorted(found, key=lambda e: getattr(e[1], "order", 0)):
-        if not isinstance(spec, LayerSpec):
-            raise ModelError(f"layer module {module}: LAYER must be a "
-                             f"dropkit.sim.layers.LayerSpec, got {type(spec).__name__}")
-        if spec.kind in out:
-            raise ModelError(f"layer module {module}: layer {spec.kind!r} is registered twice")
-        out[spec.kind] = spec
-    return out
+    found = discover("layers", "dropkit.sim.layers", "LAYER", entry_type=LayerSpec, key="kind")
+    return {spec.kind: spec for _, spec in sorted(found, key=lambda e: e[1].order)}
 
 
 def layer_of_section(section: str) -> str | None:
