@@ -51,7 +51,8 @@ _API: dict[str, str] = {
     "energy_level_db": "levels", "equivalent_level_db": "levels",
     "REFERENCE_ACCEL_M_S2": "levels", "ThirdOctaveFilterBank": "filterbank",
     "RunningLevels": "filterbank", "filter_bank": "filterbank", "fill_nan": "window",
-    "synthetic_drop": "synthetic",
+    "synthetic_drop": "synthetic", "add_synthetic_drops": "synthetic",
+    "synthetic_drops": "synthetic",
     # averaging / quality / IL
     "AveragedLevels": "averaging", "average_levels": "averaging",
     "BandSNR": "quality", "band_snr": "quality", "Repeatability": "quality",

@@ -438,19 +438,13 @@ def analyze_section(
 
     Examples
     --------
-    A store of two sections of two rail-only synthetic drops each, the ``mat`` drops at
-    half the amplitude:
+    Two drops of section ``nomat``, its rail at full amplitude:
 
     >>> import tempfile
     >>> from dropkit import Store
-    >>> from dropkit.dsp import synthetic_drop
+    >>> from dropkit.dsp import add_synthetic_drops, analyze_section
     >>> tmp = tempfile.TemporaryDirectory()
-    >>> store = Store(tmp.name)
-    >>> for rec in [synthetic_drop(section=s, drop=i, seed=i, gains={"rail": g})
-    ...             for s, g in (("nomat", 1.0), ("mat", 0.5)) for i in (1, 2)]:
-    ...     _ = store.add(rec, section=rec.meta["section"], drop=rec.meta["drop"],
-    ...                   source_name=rec.meta["id"], source_bytes=rec.meta["id"].encode())
-    >>> from dropkit.dsp import analyze_section
+    >>> store = add_synthetic_drops(Store(tmp.name), {"nomat": 1.0, "mat": 0.5})
     >>> seen = []
     >>> sec = analyze_section(store, "nomat", on_recording=seen.append)
     >>> sec.section, sec.n_drops, len(seen)
@@ -510,19 +504,13 @@ def analyze_campaign(
 
     Examples
     --------
-    A store of two sections of two rail-only synthetic drops each, the ``mat`` drops at
-    half the amplitude:
+    Two sections of two drops each (:func:`~dropkit.dsp.synthetic.add_synthetic_drops`):
 
     >>> import tempfile
     >>> from dropkit import Store
-    >>> from dropkit.dsp import synthetic_drop
+    >>> from dropkit.dsp import add_synthetic_drops, analyze_campaign
     >>> tmp = tempfile.TemporaryDirectory()
-    >>> store = Store(tmp.name)
-    >>> for rec in [synthetic_drop(section=s, drop=i, seed=i, gains={"rail": g})
-    ...             for s, g in (("nomat", 1.0), ("mat", 0.5)) for i in (1, 2)]:
-    ...     _ = store.add(rec, section=rec.meta["section"], drop=rec.meta["drop"],
-    ...                   source_name=rec.meta["id"], source_bytes=rec.meta["id"].encode())
-    >>> from dropkit.dsp import analyze_campaign
+    >>> store = add_synthetic_drops(Store(tmp.name), {"nomat": 1.0, "mat": 0.5})
     >>> analyze_campaign(store)
     <CampaignAnalysis mat (2 drops), nomat (2 drops); 36 bands 1–3150 Hz>
     >>> store.close()
@@ -616,19 +604,13 @@ def campaign_insertion_loss(
 
     Examples
     --------
-    A store of two sections of two rail-only synthetic drops each, the ``mat`` drops at
-    half the amplitude:
+    The ``mat`` drops at half the rail amplitude of the ``nomat`` drops:
 
     >>> import tempfile
     >>> from dropkit import Store
-    >>> from dropkit.dsp import synthetic_drop
+    >>> from dropkit.dsp import add_synthetic_drops, campaign_insertion_loss
     >>> tmp = tempfile.TemporaryDirectory()
-    >>> store = Store(tmp.name)
-    >>> for rec in [synthetic_drop(section=s, drop=i, seed=i, gains={"rail": g})
-    ...             for s, g in (("nomat", 1.0), ("mat", 0.5)) for i in (1, 2)]:
-    ...     _ = store.add(rec, section=rec.meta["section"], drop=rec.meta["drop"],
-    ...                   source_name=rec.meta["id"], source_bytes=rec.meta["id"].encode())
-    >>> from dropkit.dsp import campaign_insertion_loss
+    >>> store = add_synthetic_drops(Store(tmp.name), {"nomat": 1.0, "mat": 0.5})
     >>> il = campaign_insertion_loss(store, reference="nomat", treated="mat")
     >>> k = il.bands.labels().index("100")
     >>> il.n_drops, round(float(il.positions["rail"].il_db[k]), 2)  # 20·lg 2 dB

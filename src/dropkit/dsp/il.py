@@ -73,13 +73,9 @@ class PositionIL:
     Two synthetic drops per section; the treated section's impacts have half the amplitude,
     so the IL is ``20·lg 2 = 6.02 dB`` in every band where the noise does not matter:
 
-    >>> from dropkit.dsp import analyze_recordings, insertion_loss, synthetic_drop
-    >>> half = (1480.0, 822.0, 400.0, 200.0)  # rail amplitudes, m/s²
-    >>> ref = analyze_recordings([synthetic_drop(section="nomat", drop=i, seed=i)
-    ...                           for i in (1, 2)], section="nomat")
-    >>> mat = analyze_recordings([synthetic_drop(section="mat", drop=i, seed=i,
-    ...                                          amplitudes_m_s2=half)
-    ...                           for i in (1, 2)], section="mat")
+    >>> from dropkit.dsp import analyze_recordings, insertion_loss, synthetic_drops
+    >>> ref = analyze_recordings(synthetic_drops("nomat"), section="nomat")
+    >>> mat = analyze_recordings(synthetic_drops("mat", scale=0.5), section="mat")
     >>> il = insertion_loss(ref, mat)
     >>> rail = il.positions["rail"]
     >>> rail
@@ -161,16 +157,11 @@ class InsertionLoss:
 
     Examples
     --------
-    Two synthetic drops per section; the treated section's impacts have half the amplitude,
-    so the IL is ``20·lg 2 = 6.02 dB`` in every band where the noise does not matter:
+    The sections of :class:`PositionIL`'s example:
 
-    >>> from dropkit.dsp import analyze_recordings, insertion_loss, synthetic_drop
-    >>> half = (1480.0, 822.0, 400.0, 200.0)  # rail amplitudes, m/s²
-    >>> ref = analyze_recordings([synthetic_drop(section="nomat", drop=i, seed=i)
-    ...                           for i in (1, 2)], section="nomat")
-    >>> mat = analyze_recordings([synthetic_drop(section="mat", drop=i, seed=i,
-    ...                                          amplitudes_m_s2=half)
-    ...                           for i in (1, 2)], section="mat")
+    >>> from dropkit.dsp import analyze_recordings, insertion_loss, synthetic_drops
+    >>> ref = analyze_recordings(synthetic_drops("nomat"), section="nomat")
+    >>> mat = analyze_recordings(synthetic_drops("mat", scale=0.5), section="mat")
     >>> il = insertion_loss(ref, mat)
     >>> list(il.positions), il.n_drops
     (['rail', 'sleeper', 'ballast'], {'nomat': 2, 'mat': 2})
@@ -376,16 +367,12 @@ def insertion_loss(
 
     Examples
     --------
-    Two synthetic drops per section; the treated section's impacts have half the amplitude,
-    so the IL is ``20·lg 2 = 6.02 dB`` in every band where the noise does not matter:
+    Two synthetic drops per section, the treated one at half the impact amplitude
+    (``20·lg 2 = 6.02 dB`` less wherever the noise does not matter):
 
-    >>> from dropkit.dsp import analyze_recordings, insertion_loss, synthetic_drop
-    >>> half = (1480.0, 822.0, 400.0, 200.0)  # rail amplitudes, m/s²
-    >>> ref = analyze_recordings([synthetic_drop(section="nomat", drop=i, seed=i)
-    ...                           for i in (1, 2)], section="nomat")
-    >>> mat = analyze_recordings([synthetic_drop(section="mat", drop=i, seed=i,
-    ...                                          amplitudes_m_s2=half)
-    ...                           for i in (1, 2)], section="mat")
+    >>> from dropkit.dsp import analyze_recordings, insertion_loss, synthetic_drops
+    >>> ref = analyze_recordings(synthetic_drops("nomat"), section="nomat")
+    >>> mat = analyze_recordings(synthetic_drops("mat", scale=0.5), section="mat")
     >>> il = insertion_loss(ref, mat)
     >>> il.positions["rail"].il_db.round(1)[:6]
     array([6., 6., 6., 6., 6., 6.])

@@ -9,6 +9,7 @@ Gaussian noise. The default modes sit near the track resonances of Hou et al. (5
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -21,6 +22,9 @@ DEFAULT_MODES: tuple[tuple[float, float, float], ...] = (
     (800.0, 0.05, 0.25),
     (1570.8, 0.02, 0.15),
 )
+#: default rail impact amplitudes of :func:`synthetic_drop`, m/s² (Hou et al. Table 2: 2960 m/s²
+#: first impact, then the rebounds)
+_DEFAULT_AMPLITUDES_M_S2: tuple[float, ...] = (2960.0, 1644.0, 800.0, 400.0)
 #: default channel gains relative to the rail (Table 2 orders of magnitude: 2960 / 81 / 33 m/s²)
 DEFAULT_GAINS: Mapping[str, float] = {"rail": 1.0, "sleeper": 0.03, "ballast": 0.012}
 #: sensor ranges, m/s² (1000 g rail, 100 g sleeper, Hou et al. §4; ballast assumed 100 g)
@@ -47,7 +51,7 @@ def synthetic_drop(
     fs_hz: float = 10_000.0,
     duration_s: float = 1.5,
     onsets_s: Sequence[float] = (0.2, 0.287, 0.345, 0.385),
-    amplitudes_m_s2: Sequence[float] = (2960.0, 1644.0, 800.0, 400.0),
+    amplitudes_m_s2: Sequence[float] = _DEFAULT_AMPLITUDES_M_S2,
     gains: Mapping[str, float] | None = None,
     modes: Sequence[tuple[float, float, float]] = DEFAULT_MODES,
     noise_m_s2: float | Mapping[str, float] = 0.5,
@@ -113,3 +117,73 @@ def synthetic_drop(
               "amplitudes_m_s2": list(amplitudes_m_s2)},
         flags=("synthetic",),
     )
+
+
+
+def synthetic_drops(section: str, *, drops: Sequence[int] = (1, 2), scale: float = 1.0,
+                    gains: Mapping[str, float] | None = None) -> list[Recording]:
+    """The drops of one synthetic section: :func:`synthetic_drop` for each drop number.
+
+    Parameters
+    ----------
+    section : str
+        Section name (in each record's ``meta`` and id).
+    drops : sequence of int
+        Drop numbers; drop ``i`` has noise seed ``i``.
+    scale : float
+        Factor on the default impact amplitudes (``scale = 0.5``: levels 20·lg 2 ≈ 6.02 dB
+        lower wherever the noise does not matter).
+    gains : mapping position → float, optional
+        As in :func:`synthetic_drop`.
+
+    Returns
+    -------
+    list of Recording
+
+    Examples
+    --------
+    >>> from dropkit.dsp import synthetic_drops
+    >>> [(r.meta["id"], r.meta["amplitudes_m_s2"][0]) for r in synthetic_drops("mat", scale=0.5)]
+    [('mat-01', 1480.0), ('mat-02', 1480.0)]
+    """
+    amplitudes = tuple(scale * a for a in _DEFAULT_AMPLITUDES_M_S2)
+    return [synthetic_drop(section=section, drop=i, seed=i, amplitudes_m_s2=amplitudes,
+                           gains=gains) for i in drops]
+
+def add_synthetic_drops(store: Any, rail_gains: Mapping[str, float], *,
+                        drops: Sequence[int] = (1, 2)) -> Any:
+    """Fill a store with rail-only synthetic drops: sections by name, rail amplitude by gain.
+
+    Parameters
+    ----------
+    store : Store
+        Anything with :meth:`dropkit.Store.add`; each record goes in under its own section and
+        drop number, its id as the source name and the raw bytes.
+    rail_gains : mapping section → float
+        The sections to add and the rail channel's amplitude relative to
+        :func:`synthetic_drop`'s (two sections at gains 1 and 0.5 differ by 20·lg 2 ≈ 6.02 dB).
+    drops : sequence of int
+        Drop numbers of each section; drop ``i`` has noise seed ``i``.
+
+    Returns
+    -------
+    Store
+        ``store`` itself, for ``store = add_synthetic_drops(Store(path), …)``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from dropkit import Store
+    >>> from dropkit.dsp import add_synthetic_drops
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> store = add_synthetic_drops(Store(tmp.name), {"nomat": 1.0, "mat": 0.5}, drops=(1, 2, 3))
+    >>> sorted(store.sections()), sorted(i.drop for i in store.recordings(section="mat"))
+    (['mat', 'nomat'], [1, 2, 3])
+    >>> store.close()
+    >>> tmp.cleanup()
+    """
+    for section, gain in rail_gains.items():
+        for rec in synthetic_drops(section, drops=drops, gains={"rail": gain}):
+            store.add(rec, section=section, drop=rec.meta["drop"], source_name=rec.meta["id"],
+                      source_bytes=rec.meta["id"].encode())
+    return store
