@@ -289,9 +289,8 @@ def filter_bank(bands: Bands, *, fs_hz: float) -> ThirdOctaveFilterBank:
     Parameters
     ----------
     bands : Bands
-        Bands to filter (upper edges below the Nyquist frequency).
     fs_hz : float
-        Sample rate of the input, Hz.
+        As in :class:`ThirdOctaveFilterBank` (the bands' upper edges below ``fs_hz / 2``, Hz).
 
     Returns
     -------

@@ -304,17 +304,13 @@ class BandSNR:
 
     Examples
     --------
-    White noise of density 1e-4 (m/s²)²/Hz over a 0.5 s pre-trigger, and an event with 100
-    times its energy per second in every 10–100 Hz band (1 s window): SNR 20 dB; the lower
-    bound is lower where few degrees of freedom back the noise estimate (the low bands):
+    The noise and event of :func:`band_snr`'s example (band energies of 5e-5 and 1e-2
+    (m/s²)²·s per Hz of bandwidth over 0.5 s and 1 s), 20 dB apart:
 
-    >>> from dropkit.dsp import BandLevels, third_octave_bands
+    >>> from dropkit.dsp import BandLevels, BandSNR, band_snr, third_octave_bands
     >>> bands = third_octave_bands(10, 100)
-    >>> white = bands.bandwidth_hz * 1e-4  # noise power per band, (m/s²)²
-    >>> noise = BandLevels(bands, white * 0.5, duration_s=0.5, method="fft")
-    >>> event = BandLevels(bands, 100 * white * 1.0, duration_s=1.0, method="fft")
-    >>> from dropkit.dsp import BandSNR, band_snr
-    >>> snr = band_snr(event, noise)
+    >>> snr = band_snr(BandLevels(bands, bands.bandwidth_hz * 1e-2, duration_s=1.0, method="fft"),
+    ...                BandLevels(bands, bands.bandwidth_hz * 5e-5, duration_s=0.5, method="fft"))
     >>> isinstance(snr, BandSNR), snr.noise_duration_s, snr.event_duration_s
     (True, 0.5, 1.0)
     >>> snr.to_dict()["reliable"][:3], snr.to_dict()["reliability_reason"][:3]

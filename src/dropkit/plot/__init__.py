@@ -209,24 +209,15 @@ def insertion_loss(il: Any, ax: Any = None, *, position: str | Sequence[str] | N
     ----------
     il : InsertionLoss
         The measured (or simulated) insertion loss.
-    ax : matplotlib Axes or sequence of Axes, optional
-        One Axes per drawn position; None: a new pyplot figure.
-    position : str or sequence of str, optional
-        The positions to draw (default: all of ``il``).
+    ax, position
+        As in :func:`section_levels` (the positions of ``il``).
     predicted : InsertionLoss, optional
         Another insertion loss on the same bands, drawn dashed.
 
     Returns
     -------
     matplotlib Axes or list of Axes
-        One Axes per position (a single Axes for one position).
-
-    Raises
-    ------
-    DropkitError
-        A position that ``il`` does not have.
-    ValueError
-        ``ax`` is not one Axes per position.
+        As :func:`section_levels` returns, and raises on a position or ``ax`` that does not fit.
 
     Examples
     --------

@@ -146,15 +146,17 @@ class Metric:
     >>> peak = Metric("window_peak", "largest |a| in the event window", "m/s²",
     ...               compute=lambda d: {p: float(np.abs(d.window.data[r]).max())
     ...                                  for p, r in d.rows.items()})
-    >>> from dropkit.dsp import (AnalysisSettings, MetricInput, band_levels, detect_impacts,
-    ...                          event_window, synthetic_drop, third_octave_bands)
+
+    The input needs only what this metric reads, the window and its rows (no band levels;
+    a full one is in :class:`MetricInput`'s example):
+
+    >>> from dropkit.dsp import (AnalysisSettings, MetricInput, detect_impacts, event_window,
+    ...                          synthetic_drop)
     >>> rec = synthetic_drop()
     >>> imp = detect_impacts(rec)
-    >>> win = event_window(rec, onset_s=imp.first_onset_s, pre_s=0.05, length_s=1.0)
-    >>> rail = band_levels(win.data[0], fs_hz=win.fs_hz, bands=third_octave_bands(10, 1000))
-    >>> data = MetricInput(recording=rec, window=win, impacts=imp, levels={"rail": rail},
-    ...                    rows={"rail": 0}, settings=AnalysisSettings())
-    >>> first = peak.compute(data)
+    >>> first = peak.compute(MetricInput(
+    ...     recording=rec, impacts=imp, levels={}, rows={"rail": 0}, settings=AnalysisSettings(),
+    ...     window=event_window(rec, onset_s=imp.first_onset_s, pre_s=0.05, length_s=1.0)))
     >>> round(first["rail"])
     2961
     >>> summary = peak.summarize([first, {"rail": 3000.0}], ["synthetic-01", "synthetic-02"])
