@@ -75,7 +75,7 @@ def test_readers_are_discovered_and_sniffed_most_specific_first() -> None:
     specs = io.readers()
     assert [s.format for s in specs] == ["mcap", "lvm", "csv"] == list(io.formats())
     assert [s.priority for s in specs] == sorted(s.priority for s in specs)
-    assert io.READERS == specs and [s.format for s in specs if s.container] == ["mcap"]
+    assert [s.format for s in specs if s.container] == ["mcap"]
     assert io.reader("lvm").read.__module__ == "dropkit.io.lvm"
     # encoding is declared once (dropkit.io.text) and shared by both text readers
     assert [o.name for o in io.options()].count("encoding") == 1

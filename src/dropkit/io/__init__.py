@@ -118,12 +118,6 @@ def readers() -> tuple[ReaderSpec, ...]:
     return _readers(plugin_module_names("readers"))
 
 
-def __getattr__(name: str) -> Any:
-    if name == "READERS":  # the table's name before readers were discovered
-        return readers()
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
 def _merge_options(table: tuple[ReaderSpec, ...]) -> tuple[ReaderOption, ...]:
     merged = {o.name: o for o in COMMON_OPTIONS}
     owner = dict.fromkeys(merged, "dropkit.io")
