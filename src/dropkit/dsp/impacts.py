@@ -402,11 +402,11 @@ def detect_impacts(
         top = trigger + int(np.argmax(excursion[trigger:stop]))
         peak = float(excursion[top])
         # onset: first sample of the rise above the noise and q of the burst over its background
-        lo = max(trigger - lookback, 0)
+        search_from = max(trigger - lookback, 0)
         bg_here = float(background[trigger])
         level = max(cfg.onset_k * sigma, bg_here + cfg.onset_fraction * (peak - bg_here))
-        above = np.flatnonzero(excursion[lo:trigger + 1] > level)
-        onset = lo + int(above[0]) if above.size else trigger
+        above = np.flatnonzero(excursion[search_from:trigger + 1] > level)
+        onset = search_from + int(above[0]) if above.size else trigger
         if rail_motion is None and rail is not None:
             rail_raw = rec.data[rail]
             rail_motion = contact_motion(rail_raw - float(np.median(rail_raw[:n_pre])), fs,
@@ -422,34 +422,10 @@ def detect_impacts(
         # peak on, fell below the release level
         below = np.flatnonzero(envelope[top:] < max(off_abs, cfg.release * peak))
         armed_from = top + int(below[0]) if below.size else excursion.size
-    impacts = []
-    rows = _accel_channels(rec)
-    for k, group in enumerate(groups):
-        onset = group.touches[0]
-        end = min(onset + peak_window + 1, rec.n_samples)
-        if k + 1 < len(groups):
-            end = min(end, groups[k + 1].touches[0])
-        peaks: dict[str, ImpactPeak] = {}
-        for r in rows:
-            ch = rec.channels[r]
-            if ch.position in peaks:
-                continue
-            seg = rec.data[r, onset:end] - (baseline if r == row else float(np.median(
-                rec.data[r, : max(onset - lookback, 1)])))
-            j = int(np.argmax(np.abs(seg)))
-            val = float(seg[j])
-            peaks[ch.position] = ImpactPeak(channel=ch.name, position=ch.position,
-                                            peak_m_s2=val, abs_peak_m_s2=abs(val),
-                                            time_s=(onset + j) / fs, clipped=ch.clipped)
-        impacts.append(Impact(
-            number=k + 1, onset_s=onset / fs, trigger_s=group.trigger / fs, peaks=peaks,
-            release_s=None if group.release is None else group.release / fs,
-            n_contacts=len(group.touches), contact_onsets_s=tuple(t / fs for t in group.touches),
-            flight_before_m=group.flight_before_m))
-    settings_used = cfg.to_dict()
-    settings_used.pop("noise_s", None)
+    settings_used = {k: v for k, v in cfg.to_dict().items() if k != "noise_s"}
     return Impacts(
-        impacts=tuple(impacts),
+        impacts=_impacts_of(rec, groups, trigger_row=row, trigger_baseline=baseline,
+                            lookback=lookback, peak_window=peak_window),
         trigger_channel=rec.channels[row].name,
         noise_sigma_m_s2=sigma_measured,
         baseline_m_s2=baseline,
@@ -458,6 +434,37 @@ def detect_impacts(
         fs_hz=fs,
         settings={**settings_used, "grouping": "burst" if rail is None else "flight"},
     )
+
+
+def _impacts_of(rec: Recording, groups: Sequence[TouchGroup], *, trigger_row: int,
+                trigger_baseline: float, lookback: int, peak_window: int) -> tuple[Impact, ...]:
+    """One :class:`Impact` per touch group: its times and each position's peak from its onset
+    to the next group's (≤ ``peak_window`` samples) less the channel's pre-onset median."""
+    fs, impacts = rec.fs_hz, []
+    for index, group in enumerate(groups):
+        onset = group.touches[0]
+        end = min(onset + peak_window + 1, rec.n_samples)
+        if index + 1 < len(groups):
+            end = min(end, groups[index + 1].touches[0])
+        peaks: dict[str, ImpactPeak] = {}
+        for ch_row in _accel_channels(rec):
+            ch = rec.channels[ch_row]
+            if ch.position in peaks:
+                continue
+            base = trigger_baseline if ch_row == trigger_row else float(
+                np.median(rec.data[ch_row, : max(onset - lookback, 1)]))
+            seg = rec.data[ch_row, onset:end] - base
+            at = int(np.argmax(np.abs(seg)))
+            value = float(seg[at])
+            peaks[ch.position] = ImpactPeak(channel=ch.name, position=ch.position,
+                                            peak_m_s2=value, abs_peak_m_s2=abs(value),
+                                            time_s=(onset + at) / fs, clipped=ch.clipped)
+        impacts.append(Impact(
+            number=index + 1, onset_s=onset / fs, trigger_s=group.trigger / fs, peaks=peaks,
+            release_s=None if group.release is None else group.release / fs,
+            n_contacts=len(group.touches), contact_onsets_s=tuple(t / fs for t in group.touches),
+            flight_before_m=group.flight_before_m))
+    return tuple(impacts)
 
 
 def _rail_row(rec: Recording, trigger_row: int) -> int | None:
