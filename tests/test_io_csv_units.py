@@ -97,7 +97,7 @@ def test_no_unit_anywhere_is_flagged_and_warned(tmp_path):
     path = tmp_path / "bare.csv"
     _frame({"rail": 1.0 + 0 * K, "sleeper [g]": 1.0 + 0 * K}).to_csv(path, index=False)
     with pytest.warns(UserWarning, match=r"no unit stated for 'rail': stored as m/s\^2 "
-                      r"\(flag unit_assumed\).*--units"):
+                      r"\(flag unit_assumed\).*the units hint"):
         rec = csv.read(path)
     assert rec.channel("rail").flags == ("unit_assumed",)
     assert rec.channel("sleeper").flags == ()
@@ -134,13 +134,13 @@ def test_sample_counter_is_an_index_and_the_header_gives_the_rate(tmp_path):
 def test_counter_without_a_rate_and_rate_disagreement_are_refused(tmp_path):
     path = tmp_path / "imu.csv"
     _counter_file(path, "count", None)
-    with pytest.raises(ReaderError, match="'count' counts samples.*--fs"):
+    with pytest.raises(ReaderError, match="'count' counts samples.*the fs_hz hint"):
         csv.read(path, units="g")
     assert csv.read(path, units="g", fs_hz=2000.0).fs_hz == 2000.0
     # a column named like time is time: 1 s steps against the header's 2000 Hz disagree
     _counter_file(path, "t", "# Config: data_rate = 2000.0 Hz")
     with pytest.raises(ReaderError, match="1 Hz from the time column 't' disagrees with 2000 Hz"
-                       ".*--no-time-column"):
+                       ".*the time_column hint"):
         csv.read(path, units="g")
 
 

@@ -213,7 +213,7 @@ def test_channels_hint_keeps_a_drop_with_an_unknown_unit(lvm_dir, tmp_path):
     p = tmp_path / "counts.lvm"
     p.write_bytes((lvm_dir / "trigger_channels.lvm").read_bytes().replace(b"\tMPa\t",
                                                                           b"\tCounts\t"))
-    with pytest.raises(ReaderError, match="'Pressure'.*--channels"):
+    with pytest.raises(ReaderError, match="'Pressure'.*the channels hint"):
         lvm.read(p)
     rec = lvm.read(p, channels=["rail_acc", "Sleeper_Acc", "Trigger"],
                    channel_map={"Pressure": "other", "Trigger": "other"})

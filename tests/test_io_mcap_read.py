@@ -319,8 +319,8 @@ def test_unrecognised_schema_lists_fields_and_fields_hint_maps_them(tmp_path):
     with pytest.raises(ReaderError) as err:
         reader.read(path)
     msg = str(err.value)
-    assert "payload" in msg and "rate" in msg and "--field samples=" in msg
-    with pytest.raises(ReaderError, match="no device time.*log_time.*--field t0="):
+    assert "payload" in msg and "rate" in msg and "the fields hint, e.g. fields={'samples': " in msg
+    with pytest.raises(ReaderError, match="no device time.*log_time.*the fields hint.*'t0'"):
         reader.read(path, fields={"samples": "payload"})
     with pytest.raises(ReaderError, match="no sample rate"):
         reader.read(path, fields={"samples": "payload", "t0": "stamp_ns"})

@@ -68,7 +68,8 @@ def unplaced_warning(channels: Sequence[Channel], *, source: str) -> str | None:
     are = "is" if len(channels) == 1 else "are all"
     return (f"{source}: no channel has a known position ({known}): {names} {are} 'other', "
             "so the analysis will find no rail, sleeper or ballast channel; give the positions "
-            f"with --map NAME=POSITION (e.g. --map {channels[0].name}=rail), or in the "
+            f"with the channel_map hint NAME=POSITION (e.g. the channel_map hint "
+            f"{channels[0].name}=rail), or in the "
             "manifest's channels table of the recording")
 
 

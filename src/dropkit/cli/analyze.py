@@ -16,7 +16,7 @@ import typer
 from rich.text import Text
 
 from dropkit.cli import opts
-from dropkit.cli.app import app, emit, err_console, progress
+from dropkit.cli.app import app, emit, err_console, progress, worded
 from dropkit.cli.output import say, warn
 from dropkit.dsp.settings import AnalysisSettings
 from dropkit.errors import DropkitError
@@ -72,7 +72,7 @@ def analyze(
             _saved(save_band_levels(st.root, sec))
     emit(result.to_dict(), json_out, lambda _d: say(*result.tables()))
     for w in [] if json_out else result.warnings():
-        warn(w)
+        warn(worded(w))
 
 
 @app.command(name="il")
@@ -116,4 +116,4 @@ def il_command(
     else:
         emit(result.to_dict(), json_out, lambda _d: say(*result.tables()))
     for w in [] if json_out else result.warnings:
-        warn(w)
+        warn(worded(w))

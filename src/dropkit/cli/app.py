@@ -5,9 +5,11 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from functools import cache
 from typing import Annotated, Any
 
 import click
@@ -31,7 +33,7 @@ class DropkitGroup(TyperGroup):
         try:
             return super().invoke(ctx)
         except DropkitError as exc:
-            error(str(exc))
+            error(worded(str(exc)))
             raise typer.Exit(code=exc.exit_code) from None
 
     def list_commands(self, ctx: click.Context) -> list[str]:
@@ -57,6 +59,41 @@ def print_json(obj: Any) -> None:
     """Write ``obj`` as JSON to stdout (no rich markup, stable key order)."""
     sys.stdout.write(json.dumps(obj, indent=2, ensure_ascii=False, allow_nan=False) + "\n")
     sys.stdout.flush()
+
+
+#: how a library message names an option: "the fs_hz hint" (a reader option,
+#: :class:`dropkit.io.ReaderOption`) or "the store option" (a parameter of a command, by its
+#: library name); the CLI shows the flag instead
+_OPTION_PHRASE = re.compile(r"\bthe ([a-z][a-z0-9_]*) (hint|option)\b")
+
+
+@cache
+def _flags() -> dict[str, dict[str, str]]:
+    """``{"hint": {name: flag}, "option": {name: flag}}``: the reader options' flags and every
+    command's options by parameter name (the first command in the tree that has one)."""
+    from dropkit.io import options
+
+    try:
+        hints = {o.name: o.flag for o in options() if o.flag}
+    except DropkitError:  # a broken reader plugin: `ingest` reports it, the wording goes on
+        hints = {}
+    params: dict[str, str] = {}
+    todo = [typer.main.get_command(app)]
+    while todo:
+        cmd = todo.pop(0)
+        for p in cmd.params:
+            if p.param_type_name == "option" and p.name and p.opts[0].startswith("--"):
+                params.setdefault(p.name, p.opts[0])
+        todo.extend(getattr(cmd, "commands", {}).values())
+    return {"hint": hints, "option": params}
+
+
+def worded(message: str) -> str:
+    """A library message as the CLI shows it: each "the NAME hint" / "the NAME option" that
+    has a flag becomes the flag (``"give the fs_hz hint"`` → ``"give --fs"``); library
+    messages never name flags themselves."""
+    flags = _flags()
+    return _OPTION_PHRASE.sub(lambda m: flags[m[2]].get(m[1], m[0]), message)
 
 
 def overrides(items: list[str] | None) -> dict[str, str]:
@@ -121,4 +158,4 @@ def _root(
 
 
 __all__ = ["app", "console", "emit", "err_console", "overrides", "print_json", "progress",
-           "show_progress"]
+           "show_progress", "worded"]

@@ -11,7 +11,7 @@ from typing import Annotated, Any
 import typer
 
 from dropkit.cli import opts
-from dropkit.cli.app import app, emit, progress
+from dropkit.cli.app import app, emit, progress, worded
 from dropkit.cli.output import error, say, warn
 from dropkit.errors import DropkitError
 from dropkit.io import ReaderOption, options
@@ -53,7 +53,7 @@ def ingest(
                 results = st.ingest_manifest(manifest, progress=tick)
             for w in caught:
                 if issubclass(w.category, ManifestWarning):
-                    warn(str(w.message))
+                    warn(worded(str(w.message)))
                 else:
                     warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
         else:
@@ -61,13 +61,23 @@ def ingest(
                                       hints=hints, progress=tick)
     failed = [r for r in results if r.status == "failed"]
     if json_out or len(results) > 1 or not failed:
-        emit([r.to_dict() for r in results], json_out, lambda _d: say(ingest_table(results)))
+        emit([_worded(r.to_dict()) for r in results], json_out,
+             lambda _d: say(ingest_table(results)))
     for w in [w for r in results if r.status == "ingested" for w in r.warnings]:
-        warn(w)
+        warn(worded(w))
     for r in failed:
-        error(r.error or "")
+        error(worded(r.error or ""))
     if failed:
         raise typer.Exit(code=1)
+
+
+def _worded(result: dict[str, Any]) -> dict[str, Any]:
+    """An ``ingest --json`` object with its error and warnings as the CLI words them."""
+    if result.get("error"):
+        result["error"] = worded(result["error"])
+    if "warnings" in result:
+        result["warnings"] = [worded(w) for w in result["warnings"]]
+    return result
 
 
 def _reader_flags() -> tuple[tuple[ReaderOption, ...], DropkitError | None]:

@@ -8,7 +8,7 @@ from typing import Annotated
 import typer
 
 from dropkit.cli import opts
-from dropkit.cli.app import app, emit, progress
+from dropkit.cli.app import app, emit, progress, worded
 from dropkit.cli.output import say, warn
 from dropkit.options import FailOn, ReportStatus
 
@@ -84,6 +84,6 @@ def report_cmd(
         f"wrote {result.path} ({result.n_bytes / 1024:.0f} KiB, overall verdict: "
         f"{result.overall or 'no criteria'}) in {result.timings_s.get('total', 0):.1f} s"))
     for w in result.warnings:
-        warn(w)
+        warn(worded(w))
     if fail_on is not None and reaches(result.overall, fail_on):
         raise typer.Exit(code=VERDICT_EXIT_CODE)

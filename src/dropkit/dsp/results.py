@@ -441,7 +441,7 @@ def drop_count_warnings(section: SectionAnalysis,
         more = f" and {len(unpos) - 5} more" if len(unpos) > 5 else ""
         out.append(f"{name}: channels of position 'other' have no level: "
                    f"{'; '.join(unpos[:5])}{more} (give them a position: "
-                   "ingest --map NAME=POSITION, or the manifest)")
+                   "ingest with the channel_map hint NAME=POSITION, or the manifest)")
     return out
 
 

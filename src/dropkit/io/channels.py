@@ -68,14 +68,14 @@ def resolve_units(path: Path, names: Sequence[str], file_units: Sequence[str | N
             conv = conversion(u)
         except DropkitError as exc:
             raise ReaderError(path, f"{what} {name!r}: {exc}; keep the other channels with the "
-                              "channels hint (--channels)", line=line) from None
+                              "channels hint", line=line) from None
         out.append(ChannelUnit(u, conv, assumed))
     guessed = [n for n, cu in zip(names, out, strict=True) if cu.assumed]
     if guessed:
         warnings.warn(ReaderWarning(
             f"{path.name}: no unit stated for {', '.join(map(repr, guessed))}: stored as "
             f"{DEFAULT_UNIT} (flag {UNIT_ASSUMED}); if that is wrong, state the unit in the file "
-            "(a units row, or in the name: 'rail (g)', 'rail_acc_g') or give --units"),
+            "(a units row, or in the name: 'rail (g)', 'rail_acc_g') or give the units hint"),
             stacklevel=2)
     return out, source
 

@@ -380,9 +380,10 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
     counter = (f"column {names[tc.index_columns[0]]!r} counts samples (0, 1, 2, …), it is not "
                "time; " if tc.index_columns else "")
     fs_src, fs = agree_fs(path, sources, f"{counter}no time column and no sample rate in the "
-                          "header; give fs_hz (--fs) or the time_column hint", hint=fs_hz,
+                          "header; give the fs_hz hint, or name the time column (time_column)",
+                          hint=fs_hz,
                           advice="; if the time column is not time, read without it "
-                          "(time_column=False, --no-time-column)" if block.time else "")
+                          "(time_column=False, the time_column hint)" if block.time else "")
 
     meta: dict[str, Any] = {
         "header": header, "encoding": head.encoding.name, "delimiter": d, "decimal": dec,

@@ -239,7 +239,7 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
     tb = blocks[0].time
     if tb is not None and tb.n >= 2:
         sources.append(("X_Value column", tb.fs_hz))
-    fs_src, fs = agree_fs(path, sources, "no Delta_X, no X_Value column: give fs_hz (--fs)",
+    fs_src, fs = agree_fs(path, sources, "no Delta_X, no X_Value column: give the fs_hz hint",
                           hint=fs_hz)
 
     # segment continuity from X0 (or the X column)

@@ -349,7 +349,7 @@ def _unit_of(src: _Source, units: str | None) -> tuple[str, str]:
     if src.schema_name in _IMU_SCHEMAS:
         return "m/s^2", "sensor_msgs/Imu definition"
     raise DropkitError(f"topic {src.topic}: no unit in the messages or the channel metadata; "
-                       "give the units hint (CLI --units)")
+                       "give the units hint")
 
 
 def _track_of(src: _Source, fs_hint: float | None, dtype_hint: str | None,

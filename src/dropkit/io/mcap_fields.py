@@ -180,12 +180,12 @@ def make_plan(obj: Any, *, fields: Mapping[str, str] | None = None, axis: str = 
         raise FieldError("no samples found (looked for samples/data/values or a per-sample value/"
                          f"linear_acceleration.{axis}); fields: {', '.join(paths) or 'none'}; "
                          "map them with the fields hint, e.g. fields={'samples': '<field>', "
-                         "'t0': '<field>'} (CLI: --field samples=<field>)")
+                         "'t0': '<field>'}")
     if chosen["t0"] is None:
         raise FieldError("no device time found (looked for t0_ns/t0/timestamp/header.stamp; "
                          "log_time is the logger's receive time and is not used); fields: "
-                         f"{', '.join(paths)}; map it with fields={{'t0': '<field>'}} (CLI: "
-                         "--field t0=<field>)")
+                         f"{', '.join(paths)}; map it with the fields hint, e.g. "
+                         "fields={'t0': '<field>'}")
     return FieldPlan(**chosen, hints_used=tuple(used))
 
 

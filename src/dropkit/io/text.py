@@ -179,7 +179,7 @@ def detect_encoding(raw: bytes, path: Path, hint: str | None = None) -> TextEnco
             continue
         return TextEncoding(codec)
     raise ReaderError(path, "unknown encoding: not UTF-8, UTF-16/32 (BOM), GB18030 or cp1252; "
-                      "pass the encoding hint (--encoding)")
+                      "pass the encoding hint")
 
 
 def decode_head(path: Path, encoding: TextEncoding, *, max_bytes: int = MAX_HEAD_BYTES,

@@ -155,7 +155,7 @@ def open_store(path: Path):  # noqa: ANN201 - dropkit.store.Store
 
     path = Path(path)
     if not path.is_dir():
-        raise ReportError(f"store {path} not found (give --store DIR or set DROPKIT_STORE)")
+        raise ReportError(f"store {path} not found (give the store option or set DROPKIT_STORE)")
     return Store(path)
 
 
@@ -164,11 +164,11 @@ def resolve_sections(req: ReportRequest, campaign: Mapping[str, Any] | None) -> 
     ref = req.reference or c.get("reference_section")
     trt = req.treated or c.get("treated_section")
     if not ref:
-        raise ReportError("no reference section: give --reference or set reference_section "
-                          "in the campaign manifest")
+        raise ReportError("no reference section: give the reference option or set "
+                          "reference_section in the campaign manifest")
     if not trt:
-        raise ReportError("no treated section: give --treated or set treated_section in the "
-                          "campaign manifest")
+        raise ReportError("no treated section: give the treated option or set "
+                          "treated_section in the campaign manifest")
     if ref == trt:
         raise ReportError(f"reference and treated section are the same ({ref!r})")
     return str(ref), str(trt)
@@ -288,13 +288,13 @@ def _checked_inputs(req: ReportRequest, store: Any, campaign: Mapping[str, Any] 
     ref_name, trt_name = resolve_sections(req, campaign)
     pairs = [("reference", ref_name), ("treated", trt_name)]
     if bool(req.predicted_reference) != bool(req.predicted_treated):
-        raise ReportError("give both --predicted-reference and --predicted-treated, or neither "
-                          "(then the prediction is simulated)")
+        raise ReportError("give both the predicted_reference option and the predicted_treated "
+                          "option, or neither (then the prediction is simulated)")
     if req.params is not None and req.predicted_reference:
-        raise ReportError("give --params (simulate the prediction with it) or predicted "
+        raise ReportError("give the params option (simulate the prediction with it) or predicted "
                           "sections, not both")
     if req.params is not None and not Path(req.params).is_file():
-        raise ReportError(f"--params {req.params}: no such parameter file")
+        raise ReportError(f"the params option {req.params}: no such parameter file")
     if req.predicted_reference:
         pairs += [("predicted reference", req.predicted_reference),
                   ("predicted treated", str(req.predicted_treated))]
@@ -302,7 +302,8 @@ def _checked_inputs(req: ReportRequest, store: Any, campaign: Mapping[str, Any] 
     excluded = set(req.exclude)
     for role, name in pairs[:2]:
         if all(i.id in excluded for i in infos[name]):
-            raise ReportError(f"{role} section {name!r}: every drop is excluded (--exclude)")
+            raise ReportError(f"{role} section {name!r}: every drop is excluded "
+                              "(the exclude option)")
     positions = check_positions(ref_name, trt_name, infos)
     if req.criteria is not None:
         cset = crit.load_criteria(req.criteria, fmax_hz=req.fmax_hz)
@@ -364,7 +365,7 @@ def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> A
     ...     assemble_report(ReportRequest(store=Path(d) / "no-store", out=Path(d) / "report.pdf"))
     Traceback (most recent call last):
     ...
-    dropkit.errors.ReportError: store .../no-store not found (give --store DIR or set DROPKIT_STORE)
+    dropkit.errors.ReportError: store .../no-store not found (give the store option or set ...)
     """
     import time
 
@@ -449,7 +450,7 @@ def build_report(req: ReportRequest, *, on_step: Progress | None = None) -> Repo
     ...     build_report(ReportRequest(store=Path(d) / "no-store", out=Path(d) / "report.pdf"))
     Traceback (most recent call last):
     ...
-    dropkit.errors.ReportError: store .../no-store not found (give --store DIR or set DROPKIT_STORE)
+    dropkit.errors.ReportError: store .../no-store not found (give the store option or set ...)
     """
     import time
 

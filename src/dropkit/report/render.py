@@ -60,7 +60,7 @@ def timestamp_from(date_str: str | None, env: Mapping[str, str] | None = None) -
         try:
             d = date.fromisoformat(date_str)
         except ValueError:
-            raise ReportError(f"--date {date_str!r} is not a date YYYY-MM-DD") from None
+            raise ReportError(f"the date option {date_str!r} is not a date YYYY-MM-DD") from None
         return datetime(d.year, d.month, d.day, tzinfo=UTC)
     epoch = env.get("SOURCE_DATE_EPOCH")
     if epoch:
