@@ -118,3 +118,22 @@ def test_params_and_predicted_sections_are_exclusive(store, tmp_path):
             predicted_treated="mat"))
     with pytest.raises(DropkitError, match="no such parameter file"):
         _assemble(store, tmp_path / "missing.toml")
+
+
+def test_a_report_reads_the_calibration_set_once(store, tmp_path, monkeypatch):
+    """The prediction and the calibration section share one read (and check) of the set: each
+    of its three files is read once per report."""
+    from pathlib import Path
+
+    ref = _params_files(tmp_path, mat_modulus=3e7)
+    reads: list[str] = []
+    real = Path.read_bytes
+
+    def counting(self):  # noqa: ANN001, ANN202
+        reads.append(self.name)
+        return real(self)
+
+    monkeypatch.setattr(Path, "read_bytes", counting)
+    assert _assemble(store, ref).data["calibration"]["summary_found"]
+    assert reads.count("cal.calibration.json") == 1
+    assert reads.count("cal.treated.toml") == 1 and reads.count("cal.toml") == 1

@@ -15,39 +15,40 @@ from pathlib import Path
 from typing import Any
 
 from dropkit.errors import ReportError
-from dropkit.store.paramfiles import check_calibration_set, summary_path_of, treated_path_of
+from dropkit.store.paramfiles import CalibrationSet, read_calibration_set
 
 #: the plain statement the section always carries
 NOT_VALIDATION = ("Agreement on the drops used for the fit is not validation: the "
                   "leave-one-drop-out check below, or a second campaign, is.")
 
 
-def calibration_section(params_path: Path | None) -> dict[str, Any] | None:
+def calibration_section(params: Path | CalibrationSet | None) -> dict[str, Any] | None:
     """``calibration`` of the template data, or None without ``--params``.
+
+    ``params`` is the parameter file, or its set as the report read it once
+    (:func:`~dropkit.store.paramfiles.read_calibration_set`, which refuses a mixed set).
 
     Raises
     ------
     ReportError
         The summary beside the file exists but is not readable JSON.
     """
-    if params_path is None:
+    if params is None:
         return None
-    path = Path(params_path)
-    check_calibration_set(path)  # a mixed set (an interrupted calibration) is refused
-    summary = summary_path_of(path)
-    treated = treated_path_of(path)
+    cal = params if isinstance(params, CalibrationSet) else read_calibration_set(params)
+    summary = cal.summary_path
     out: dict[str, Any] = {
-        "file": str(path), "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
-        "treated_file": str(treated) if treated.is_file() else None,
+        "file": str(cal.path), "sha256": hashlib.sha256(cal.data).hexdigest(),
+        "treated_file": None if cal.treated_data is None else str(cal.treated_path),
         "params": [], "rms_db": [], "trade_offs": [], "leave_one_out_stable": None,
         "leave_one_out_max_shift_in_se": None, "statement": NOT_VALIDATION,
-        "summary_found": summary.is_file(),
+        "summary_found": cal.summary_data is not None,
     }
-    if not summary.is_file():
+    if cal.summary_data is None:
         return out
     try:
-        doc = json.loads(summary.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
+        doc = json.loads(cal.summary_data.decode("utf-8"))
+    except ValueError as exc:
         raise ReportError(f"{summary}: not a readable calibration summary ({exc})") from None
     for key, p in (doc.get("params") or {}).items():
         out["params"].append({

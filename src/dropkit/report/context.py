@@ -21,6 +21,7 @@ if TYPE_CHECKING:
     from dropkit.dsp.results import SectionAnalysis
     from dropkit.report.pipeline import ReportRequest
     from dropkit.store import Store
+    from dropkit.store.paramfiles import CalibrationSet
 
 
 @dataclass(frozen=True)
@@ -61,6 +62,9 @@ class ReportContext:
         SVG files by name, filled by the sections that draw them.
     timings_s : dict of str to float
         Step timings, s; a section may add its own.
+    calibration : CalibrationSet or None
+        The calibrated parameter set of ``request.params`` as read (and checked) once for the
+        whole report; None without it.
 
     Examples
     --------
@@ -89,6 +93,7 @@ class ReportContext:
     on_step: Callable[[str], None]
     figures: dict[str, bytes] = field(default_factory=dict)
     timings_s: dict[str, float] = field(default_factory=dict)
+    calibration: CalibrationSet | None = None
 
     @cached_property
     def reference_dict(self) -> dict[str, Any]:

@@ -27,6 +27,7 @@ from dropkit.report.prediction import (
     simulate_prediction,
     stored_prediction,
 )
+from dropkit.store.paramfiles import read_calibration_set
 
 #: acceleration positions compared between sections
 TRACK_POSITIONS: tuple[str, ...] = ("rail", "sleeper", "ballast")
@@ -385,6 +386,8 @@ def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> A
     store = open_store(req.store)
     campaign = store.campaign()
     ref_name, trt_name, infos, positions, cset = _checked_inputs(req, store, campaign)
+    # read once for the whole report: the prediction and the calibration section share it
+    calibration = None if req.params is None else read_calibration_set(req.params)
     t0 = time.perf_counter()
     ref, trt, il = _analyse(req, store, ref_name, trt_name, step)
     timings["analysis"] = time.perf_counter() - t0
@@ -396,7 +399,7 @@ def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> A
                                  on_step=step)
     else:
         pred = simulate_prediction(window=ref.window, bands=ref.bands, on_step=step,
-                                   params_path=req.params)
+                                   params_path=calibration)
     peaks_hz, validation = receptance_peaks(pred.track_params, step)
     timings["prediction"] = time.perf_counter() - t0
 
@@ -407,7 +410,7 @@ def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> A
         positions=positions, infos=infos, il=il, prediction=pred,
         receptance_peaks_hz=peaks_hz, validation=validation, criteria=cset,
         assessment=assessment, issue_date=ts.date().isoformat(), on_step=step,
-        timings_s=timings)
+        timings_s=timings, calibration=calibration)
     data: dict[str, Any] = {"schema_version": rd.SCHEMA_VERSION,
                             "report": _report_meta(ctx).to_dict()}
     for section in with_needs(sections):

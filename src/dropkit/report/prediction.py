@@ -16,7 +16,7 @@ from dropkit import dsp, sim
 from dropkit.report import data as rd
 from dropkit.report.provenance import InputFile
 from dropkit.sim.receptance import receptance
-from dropkit.store.paramfiles import check_calibration_set, treated_path_of
+from dropkit.store.paramfiles import CalibrationSet, read_calibration_set
 
 #: receptance peaks reported by Hou et al. (Section 2.2.5, Figures 5–7), Hz
 PAPER_RECEPTANCE_PEAKS_HZ: tuple[float, ...] = (51.7, 149.3, 1570.8)
@@ -66,15 +66,19 @@ class SimulatorMeta:
 
 
 def simulate_prediction(*, window: Any, bands: Any, on_step: Progress,
-                        params_path: Path | None = None) -> Prediction:
+                        params_path: Path | CalibrationSet | None = None) -> Prediction:
     """Simulate one drop without and one with the mat and run the DSP: with the shipped
-    parameters, or with a calibrated file (its ``.treated`` twin for the treated section)."""
+    parameters, or with a calibrated file (its ``.treated`` twin for the treated section) —
+    given by path, or as the set the report read once
+    (:func:`~dropkit.store.paramfiles.read_calibration_set`, which refuses a mixed set)."""
+    cal = (params_path if isinstance(params_path, CalibrationSet) or params_path is None
+           else read_calibration_set(params_path))
+    params_path = None if cal is None else cal.path
     params = sim.load_params(params_path)
     treated_params = params
-    if params_path is not None:
-        check_calibration_set(params_path)  # a mixed set (an interrupted calibration) is refused
-        twin = treated_path_of(params_path)
-        treated_params = sim.load_params(twin) if twin.is_file() else params
+    if cal is not None:
+        twin = cal.treated_path
+        treated_params = params if cal.treated_data is None else sim.load_params(twin)
     # the record starts at rest before the first contact, like a DAQ pre-trigger: leave the
     # DSP's pre-trigger plus a margin for its onset look-back, and a tail after the window
     pre_trigger_s = float(window.pre_s) + SIM_PRE_MARGIN_S
@@ -96,7 +100,7 @@ def simulate_prediction(*, window: Any, bands: Any, on_step: Progress,
         used = "both with the shipped parameter set"
     else:
         ref_with = f"the calibrated parameter set {params_path}"
-        trt_with = (f"its treated-section twin {twin}" if twin.is_file()
+        trt_with = (f"its treated-section twin {twin}" if cal.treated_data is not None
                     else f"{params_path} too (no treated twin {twin.name} beside it)")
         used = f"the reference with {ref_with}, the treated section with {trt_with}"
     return Prediction(

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -81,8 +82,36 @@ def _set_id_of(text: str) -> str | None:
     return None
 
 
+@dataclass(frozen=True)
+class CalibrationSet:
+    """A parameter file, its treated twin and its summary, read once and checked whole
+    (:func:`read_calibration_set`): what the report's readers of the set share.
+
+    Attributes
+    ----------
+    path, treated_path, summary_path : Path
+        The three files (``<stem>.toml``, ``<stem>.treated.toml``, ``<stem>.calibration.json``).
+    data, treated_data, summary_data : bytes or None
+        Their contents as read (None: the file is not there; ``data`` is always there).
+    """
+
+    path: Path
+    treated_path: Path
+    summary_path: Path
+    data: bytes
+    treated_data: bytes | None
+    summary_data: bytes | None
+
+
 def check_calibration_set(params_path: str | Path) -> None:
-    """Refuse a parameter file that belongs to a calibration set which is not whole.
+    """Refuse a parameter file that belongs to a calibration set which is not whole
+    (:func:`read_calibration_set`, its contents not kept)."""
+    read_calibration_set(params_path)
+
+
+def read_calibration_set(params_path: str | Path) -> CalibrationSet:
+    """Read a parameter file with its twin and summary, refusing a calibration set which is not
+    whole.
 
     A file written by :func:`dropkit.studies.calibrate.write_calibrated_params` names its set;
     its twin (``<stem>.treated.toml``) and summary (``<stem>.calibration.json``) must be there,
@@ -90,6 +119,11 @@ def check_calibration_set(params_path: str | Path) -> None:
     (a kill between the writer's renames, a file edited or copied in from another calibration
     all fail). Files of no set (a hand-written parameter set, or sidecars without a set id
     beside such a file) pass.
+
+    Returns
+    -------
+    CalibrationSet
+        The three files' contents as read for the check.
 
     Raises
     ------
@@ -99,8 +133,9 @@ def check_calibration_set(params_path: str | Path) -> None:
     path = Path(params_path)
     twin, summary = treated_path_of(path), summary_path_of(path)
     names = f"{path}, {twin.name}, {summary.name}"
-    texts = {p: p.read_bytes().decode("utf-8", "replace") if p.is_file() else None
-             for p in (path, twin, summary)}
+    raw = {p: p.read_bytes() if p.is_file() else None for p in (path, twin, summary)}
+    read = CalibrationSet(path, twin, summary, raw[path] or b"", raw[twin], raw[summary])
+    texts = {p: None if b is None else b.decode("utf-8", "replace") for p, b in raw.items()}
     ids: dict[Path, str | None] = {p: None if texts[p] is None else _set_id_of(texts[p])
                                    for p in (path, twin)}
     doc: Any = None
@@ -112,7 +147,7 @@ def check_calibration_set(params_path: str | Path) -> None:
     cal_set = (doc or {}).get("calibration_set") if isinstance(doc, dict) else None
     ids[summary] = cal_set.get("id") if isinstance(cal_set, dict) else None
     if all(v is None for v in ids.values()):
-        return
+        return read
 
     def refuse(why: str) -> None:
         raise CalibrationError(f"{names}: not one calibration set ({why}); a calibration was "
@@ -133,3 +168,4 @@ def check_calibration_set(params_path: str | Path) -> None:
     for role, p in zip(SET_ROLES, (path, twin), strict=True):
         if digests.get(role) != text_sha256(texts[p]):
             refuse(f"{p.name} is not the file the summary names (SHA-256)")
+    return read

@@ -28,8 +28,9 @@ SCHEMA = nul(obj(
 
 
 def build(ctx: ReportContext) -> dict[str, Any] | None:
-    """:func:`dropkit.report.calibration.calibration_section` of ``--params``."""
-    return calibration_section(ctx.request.params)
+    """:func:`dropkit.report.calibration.calibration_section` of the calibrated set the report
+    read (``--params``)."""
+    return calibration_section(ctx.calibration)
 
 
 SECTION = Section("calibration", build=build, schema=SCHEMA)
