@@ -96,12 +96,8 @@ class UndecodableError(DropkitError):
 class StudyError(DropkitError):
     """A study cannot be specified or run (bad setting, unreachable scheduler, lost samples).
 
-    A malformed setting raises its subclass :class:`StudyOptionError`, which names the setting.
-
-    Attributes
-    ----------
-    exit_code : int
-        The CLI's exit status for this error (1).
+    A malformed setting raises its subclass :class:`StudyOptionError`, which names the setting;
+    the CLI's exit status is that of every :class:`DropkitError`.
 
     Examples
     --------

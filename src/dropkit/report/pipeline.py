@@ -428,10 +428,8 @@ def build_report(req: ReportRequest, *, on_step: Progress | None = None) -> Repo
 
     Parameters
     ----------
-    req : ReportRequest
-        What to report on (``req.export_data``: also write the template data there).
-    on_step : callable, optional
-        Called with a one-line progress message before each step.
+    req, on_step
+        As in :func:`assemble_report`; ``req.export_data``: also write the template data there.
 
     Returns
     -------
@@ -446,14 +444,16 @@ def build_report(req: ReportRequest, *, on_step: Progress | None = None) -> Repo
 
     Examples
     --------
+    A template folder without ``report.typ`` is refused before anything is read:
+
     >>> import tempfile
     >>> from pathlib import Path
     >>> from dropkit.report import ReportRequest, build_report
     >>> with tempfile.TemporaryDirectory() as d:
-    ...     build_report(ReportRequest(store=Path(d) / "no-store", out=Path(d) / "report.pdf"))
+    ...     build_report(ReportRequest(store=Path(d), out=Path(d) / "r.pdf", template=Path(d)))
     Traceback (most recent call last):
     ...
-    dropkit.errors.ReportError: store .../no-store not found (give the store option or set ...)
+    dropkit.errors.ReportError: template folder ... has no report.typ
     """
     import time
 
