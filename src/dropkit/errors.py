@@ -99,6 +99,11 @@ class StudyError(DropkitError):
     A malformed setting raises its subclass :class:`StudyOptionError`, which names the setting;
     the CLI's exit status is that of every :class:`DropkitError`.
 
+    Parameters
+    ----------
+    message : str
+        One line: what cannot be run or specified, and why.
+
     Examples
     --------
     >>> from dropkit import DropkitError
