@@ -99,10 +99,10 @@ class StudyError(DropkitError):
     A malformed setting raises its subclass :class:`StudyOptionError`, which names the setting;
     the CLI's exit status is that of every :class:`DropkitError`.
 
-    Parameters
+    Attributes
     ----------
-    message : str
-        One line: what cannot be run or specified, and why.
+    args : tuple of str
+        ``(message,)``: one line saying what cannot be run or specified, and why.
 
     Examples
     --------
