@@ -26,6 +26,9 @@ Public API (each function returns a typed result with ``.to_dict()``)::
     analyze_campaign(store, *, sections=None, exclude=()) -> CampaignAnalysis  # analyze --json
     insertion_loss(reference, treated) -> InsertionLoss            # .to_dict() == il --json
     campaign_insertion_loss(store, *, reference=None, treated=None, exclude=()) -> InsertionLoss
+    synthetic_drop(*, seed=0, ...) -> Recording                  # known impacts, for examples
+    synthetic_drops(section, *, drops=(1, 2), scale=1.0) -> list of Recording
+    add_synthetic_drops(store, {section: rail gain}) -> store
 
 Submodules are imported lazily so ``import dropkit.dsp`` stays cheap.
 """
