@@ -157,7 +157,7 @@ def quality(
                             "flagged": rid in r["flagged"]})
         for rid in s.get("excluded", []):
             info = by_id.get(rid)
-            reason = (exclusion_reasons or {}).get(rid, "excluded on request (--exclude)")
+            reason = (exclusion_reasons or {}).get(rid, "excluded on request")
             excluded.append({"section": s["section"], "drop": None if info is None else info.drop,
                              "recording": rid, "reason": reason})
     return clean({
