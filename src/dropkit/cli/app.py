@@ -19,6 +19,7 @@ from typer.core import TyperGroup
 from dropkit._progress import progress_bar
 from dropkit.cli.output import console, err_console, error, set_plain
 from dropkit.errors import DropkitError
+from dropkit.io import options
 from dropkit.options import parse_pairs
 
 #: ``dropkit --help`` lists the commands in the order of a campaign; others follow, sorted
@@ -68,15 +69,9 @@ _OPTION_PHRASE = re.compile(r"\bthe ([a-z][a-z0-9_]*) (hint|option)\b")
 
 
 @cache
-def _flags() -> dict[str, dict[str, str]]:
-    """``{"hint": {name: flag}, "option": {name: flag}}``: the reader options' flags and every
-    command's options by parameter name (the first command in the tree that has one)."""
-    from dropkit.io import options
-
-    try:
-        hints = {o.name: o.flag for o in options() if o.flag}
-    except DropkitError:  # a broken reader plugin: `ingest` reports it, the wording goes on
-        hints = {}
+def _command_flags() -> dict[str, str]:
+    """Every command's options by parameter name → flag (the first command in the tree that
+    has one)."""
     params: dict[str, str] = {}
     todo = [typer.main.get_command(app)]
     while todo:
@@ -85,7 +80,17 @@ def _flags() -> dict[str, dict[str, str]]:
             if p.param_type_name == "option" and p.name and p.opts[0].startswith("--"):
                 params.setdefault(p.name, p.opts[0])
         todo.extend(getattr(cmd, "commands", {}).values())
-    return {"hint": hints, "option": params}
+    return params
+
+
+def _flags() -> dict[str, dict[str, str]]:
+    """``{"hint": {name: flag}, "option": {name: flag}}``: the reader options' flags (of the
+    readers registered now, plugins included) and the commands' options."""
+    try:
+        hints = {o.name: o.flag for o in options() if o.flag}
+    except DropkitError:  # a broken reader plugin: `ingest` reports it, the wording goes on
+        hints = {}
+    return {"hint": hints, "option": _command_flags()}
 
 
 def worded(message: str) -> str:
