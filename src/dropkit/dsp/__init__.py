@@ -26,6 +26,9 @@ Public API (each function returns a typed result with ``.to_dict()``)::
     analyze_campaign(store, *, sections=None, exclude=()) -> CampaignAnalysis  # analyze --json
     insertion_loss(reference, treated) -> InsertionLoss            # .to_dict() == il --json
     campaign_insertion_loss(store, *, reference=None, treated=None, exclude=()) -> InsertionLoss
+    synthetic_drop(*, seed=0, ...) -> Recording                  # known impacts, for examples
+    synthetic_drops(section, *, drops=(1, 2), scale=1.0) -> list of Recording
+    add_synthetic_drops(store, {section: rail gain}) -> store
 
 Submodules are imported lazily so ``import dropkit.dsp`` stays cheap.
 """
@@ -51,7 +54,8 @@ _API: dict[str, str] = {
     "energy_level_db": "levels", "equivalent_level_db": "levels",
     "REFERENCE_ACCEL_M_S2": "levels", "ThirdOctaveFilterBank": "filterbank",
     "RunningLevels": "filterbank", "filter_bank": "filterbank", "fill_nan": "window",
-    "synthetic_drop": "synthetic",
+    "synthetic_drop": "synthetic", "add_synthetic_drops": "synthetic",
+    "synthetic_drops": "synthetic",
     # averaging / quality / IL
     "AveragedLevels": "averaging", "average_levels": "averaging",
     "BandSNR": "quality", "band_snr": "quality", "Repeatability": "quality",

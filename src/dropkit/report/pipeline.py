@@ -27,6 +27,7 @@ from dropkit.report.prediction import (
     simulate_prediction,
     stored_prediction,
 )
+from dropkit.store.paramfiles import read_calibration_set
 
 #: acceleration positions compared between sections
 TRACK_POSITIONS: tuple[str, ...] = ("rail", "sleeper", "ballast")
@@ -155,7 +156,7 @@ def open_store(path: Path):  # noqa: ANN201 - dropkit.store.Store
 
     path = Path(path)
     if not path.is_dir():
-        raise ReportError(f"store {path} not found (give --store DIR or set DROPKIT_STORE)")
+        raise ReportError(f"store {path} not found (give the store option or set DROPKIT_STORE)")
     return Store(path)
 
 
@@ -164,11 +165,11 @@ def resolve_sections(req: ReportRequest, campaign: Mapping[str, Any] | None) -> 
     ref = req.reference or c.get("reference_section")
     trt = req.treated or c.get("treated_section")
     if not ref:
-        raise ReportError("no reference section: give --reference or set reference_section "
-                          "in the campaign manifest")
+        raise ReportError("no reference section: give the reference option or set "
+                          "reference_section in the campaign manifest")
     if not trt:
-        raise ReportError("no treated section: give --treated or set treated_section in the "
-                          "campaign manifest")
+        raise ReportError("no treated section: give the treated option or set "
+                          "treated_section in the campaign manifest")
     if ref == trt:
         raise ReportError(f"reference and treated section are the same ({ref!r})")
     return str(ref), str(trt)
@@ -288,13 +289,13 @@ def _checked_inputs(req: ReportRequest, store: Any, campaign: Mapping[str, Any] 
     ref_name, trt_name = resolve_sections(req, campaign)
     pairs = [("reference", ref_name), ("treated", trt_name)]
     if bool(req.predicted_reference) != bool(req.predicted_treated):
-        raise ReportError("give both --predicted-reference and --predicted-treated, or neither "
-                          "(then the prediction is simulated)")
+        raise ReportError("give both the predicted_reference option and the predicted_treated "
+                          "option, or neither (then the prediction is simulated)")
     if req.params is not None and req.predicted_reference:
-        raise ReportError("give --params (simulate the prediction with it) or predicted "
+        raise ReportError("give the params option (simulate the prediction with it) or predicted "
                           "sections, not both")
     if req.params is not None and not Path(req.params).is_file():
-        raise ReportError(f"--params {req.params}: no such parameter file")
+        raise ReportError(f"the params option {req.params}: no such parameter file")
     if req.predicted_reference:
         pairs += [("predicted reference", req.predicted_reference),
                   ("predicted treated", str(req.predicted_treated))]
@@ -302,7 +303,8 @@ def _checked_inputs(req: ReportRequest, store: Any, campaign: Mapping[str, Any] 
     excluded = set(req.exclude)
     for role, name in pairs[:2]:
         if all(i.id in excluded for i in infos[name]):
-            raise ReportError(f"{role} section {name!r}: every drop is excluded (--exclude)")
+            raise ReportError(f"{role} section {name!r}: every drop is excluded "
+                              "(the exclude option)")
     positions = check_positions(ref_name, trt_name, infos)
     if req.criteria is not None:
         cset = crit.load_criteria(req.criteria, fmax_hz=req.fmax_hz)
@@ -364,7 +366,7 @@ def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> A
     ...     assemble_report(ReportRequest(store=Path(d) / "no-store", out=Path(d) / "report.pdf"))
     Traceback (most recent call last):
     ...
-    dropkit.errors.ReportError: store .../no-store not found (give --store DIR or set DROPKIT_STORE)
+    dropkit.errors.ReportError: store .../no-store not found (give the store option or set ...)
     """
     import time
 
@@ -384,6 +386,8 @@ def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> A
     store = open_store(req.store)
     campaign = store.campaign()
     ref_name, trt_name, infos, positions, cset = _checked_inputs(req, store, campaign)
+    # read once for the whole report: the prediction and the calibration section share it
+    calibration = None if req.params is None else read_calibration_set(req.params)
     t0 = time.perf_counter()
     ref, trt, il = _analyse(req, store, ref_name, trt_name, step)
     timings["analysis"] = time.perf_counter() - t0
@@ -395,7 +399,7 @@ def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> A
                                  on_step=step)
     else:
         pred = simulate_prediction(window=ref.window, bands=ref.bands, on_step=step,
-                                   params_path=req.params)
+                                   params_path=calibration)
     peaks_hz, validation = receptance_peaks(pred.track_params, step)
     timings["prediction"] = time.perf_counter() - t0
 
@@ -406,7 +410,7 @@ def assemble_report(req: ReportRequest, *, on_step: Progress | None = None) -> A
         positions=positions, infos=infos, il=il, prediction=pred,
         receptance_peaks_hz=peaks_hz, validation=validation, criteria=cset,
         assessment=assessment, issue_date=ts.date().isoformat(), on_step=step,
-        timings_s=timings)
+        timings_s=timings, calibration=calibration)
     data: dict[str, Any] = {"schema_version": rd.SCHEMA_VERSION,
                             "report": _report_meta(ctx).to_dict()}
     for section in with_needs(sections):
@@ -424,10 +428,8 @@ def build_report(req: ReportRequest, *, on_step: Progress | None = None) -> Repo
 
     Parameters
     ----------
-    req : ReportRequest
-        What to report on (``req.export_data``: also write the template data there).
-    on_step : callable, optional
-        Called with a one-line progress message before each step.
+    req, on_step
+        As in :func:`assemble_report`; ``req.export_data``: also write the template data there.
 
     Returns
     -------
@@ -442,14 +444,16 @@ def build_report(req: ReportRequest, *, on_step: Progress | None = None) -> Repo
 
     Examples
     --------
+    A template folder without ``report.typ`` is refused before anything is read:
+
     >>> import tempfile
     >>> from pathlib import Path
     >>> from dropkit.report import ReportRequest, build_report
     >>> with tempfile.TemporaryDirectory() as d:
-    ...     build_report(ReportRequest(store=Path(d) / "no-store", out=Path(d) / "report.pdf"))
+    ...     build_report(ReportRequest(store=Path(d), out=Path(d) / "r.pdf", template=Path(d)))
     Traceback (most recent call last):
     ...
-    dropkit.errors.ReportError: store .../no-store not found (give --store DIR or set DROPKIT_STORE)
+    dropkit.errors.ReportError: template folder ... has no report.typ
     """
     import time
 
