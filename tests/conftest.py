@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -41,3 +42,33 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     for item in items:
         if item.path.name.startswith(NUMERIC_MODULES):
             item.add_marker(pytest.mark.numeric)
+
+
+@pytest.fixture(scope="session")
+def s3_server(tmp_path_factory: pytest.TempPathFactory):
+    """A real S3 server (SeaweedFS ``weed mini``, tests/s3_server.py) on 127.0.0.1 and free
+    ports, for the whole session (each pytest-xdist worker starts its own), with the standard
+    AWS variables that reach it (endpoint, key, secret) set meanwhile; stops it at the end."""
+    from s3_server import SeaweedServer
+
+    with SeaweedServer(tmp_path_factory.mktemp("seaweedfs")) as server, \
+            pytest.MonkeyPatch.context() as mp:
+        for key, value in server.env().items():
+            mp.setenv(key, value)
+        for key in ("AWS_PROFILE", "AWS_CA_BUNDLE", "DROPKIT_STORE", "DROPKIT_CATALOG"):
+            mp.delenv(key, raising=False)
+        yield server
+
+
+def s3_url(server, name: str) -> str:
+    """A store URL on ``server`` with a prefix of its own (``name``: e.g. the test's)."""
+    from s3_server import BUCKET
+
+    clean = "".join(c if c.isalnum() else "-" for c in name)
+    return f"s3://{BUCKET}/{clean}-{os.getpid()}"
+
+
+@pytest.fixture
+def s3_env(s3_server, request: pytest.FixtureRequest) -> str:
+    """A store URL of this test's own on the session's S3 server (:func:`s3_server`)."""
+    return s3_url(s3_server, request.node.name)

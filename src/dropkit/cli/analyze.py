@@ -9,8 +9,10 @@ option not given keeps the settings' default.
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 from rich.text import Text
@@ -23,14 +25,31 @@ from dropkit.errors import DropkitError
 
 SectionOpt = Annotated[list[str] | None, typer.Option(
     "--section", help="Section to analyse (repeatable; default: all).")]
+SchedulerOpt = Annotated[str | None, typer.Option(
+    "--scheduler", metavar="ADDRESS",
+    help="Analyse on the workers of a running Dask scheduler (tcp://HOST:PORT); each worker "
+         "reads its recordings from the store location itself.")]
 SaveOpt = Annotated[bool, typer.Option(
     "--save", help="Also write the results as Parquet tables under STORE/results/ (for DuckDB, "
                    "pandas).")]
 
 
-def _saved(path: Path) -> None:
+def _saved(path: Path | str) -> None:
     """Where a result table went (stderr: stdout stays the table or the JSON)."""
     err_console.print(Text(f"saved {path}"), soft_wrap=True)
+
+
+@contextmanager
+def _mapper(scheduler: str | None, st: Any) -> Iterator[Callable[..., Any] | None]:
+    """The recording mapper of ``--scheduler`` (None: analyse in this process)."""
+    if scheduler is None:
+        yield None
+        return
+    from dropkit.studies.engine import dask_client
+    from dropkit.studies.stored import dask_mapper
+
+    with dask_client(scheduler=scheduler) as info:
+        yield dask_mapper(info.client, st)
 
 
 def settings(*, method: str, averaging: str, pre: float | None, length: float | None
@@ -44,32 +63,33 @@ def settings(*, method: str, averaging: str, pre: float | None, length: float | 
 @app.command()
 def analyze(
     store: opts.StoreOpt = opts.DEFAULT_STORE,
+    catalog: opts.CatalogOpt = None,
     section: SectionOpt = None,
     exclude: opts.ExcludeOpt = None,
     method: opts.MethodOpt = opts.ANALYSIS.method,
     averaging: opts.AveragingOpt = opts.ANALYSIS.averaging,
     pre: opts.PreOpt = None,
     length: opts.LengthOpt = None,
+    scheduler: SchedulerOpt = None,
     save: SaveOpt = False,
     json_out: opts.JsonOpt = False,
 ) -> None:
     """Impacts, peak table (Table 2) and one-third-octave levels per recording and section."""
     from dropkit.dsp import analyze_campaign
-    from dropkit.store import Store
 
-    st = Store.existing(store)
+    st = opts.open_store(store, catalog)
     names = list(section) if section else st.sections()
     total = sum(len(st.recordings(section=s)) for s in names)
-    with progress(json_out, "analyse", total) as tick:
+    with progress(json_out, "analyse", total) as tick, _mapper(scheduler, st) as mapper:
         result = analyze_campaign(st, sections=names, exclude=tuple(exclude or ()),
-                                  on_recording=tick,
+                                  on_recording=tick, mapper=mapper,
                                   settings=settings(method=method, averaging=averaging,
                                                     pre=pre, length=length))
     if save:
         from dropkit.store.tables import save_band_levels
 
         for sec in result.sections.values():
-            _saved(save_band_levels(st.root, sec))
+            _saved(save_band_levels(st.objects, sec))
     emit(result.to_dict(), json_out, lambda _d: say(*result.tables()))
     for w in [] if json_out else result.warnings():
         warn(w)
@@ -78,6 +98,7 @@ def analyze(
 @app.command(name="il")
 def il_command(
     store: opts.StoreOpt = opts.DEFAULT_STORE,
+    catalog: opts.CatalogOpt = None,
     reference: opts.ReferenceOpt = None,
     treated: opts.TreatedOpt = None,
     exclude: opts.ExcludeOpt = None,
@@ -87,27 +108,28 @@ def il_command(
     length: opts.LengthOpt = None,
     csv_out: Annotated[str | None, typer.Option(
         "--csv", metavar="FILE", help="Write the IL table as CSV to FILE ('-': stdout).")] = None,
+    scheduler: SchedulerOpt = None,
     save: SaveOpt = False,
     json_out: opts.JsonOpt = False,
 ) -> None:
     """Insertion loss L_reference − L_treated per band and position, with its 95 % interval."""
     from dropkit.dsp import campaign_insertion_loss, campaign_sections
-    from dropkit.store import Store
 
     if csv_out is not None and json_out:
         raise DropkitError("give either --json or --csv FILE, not both")
-    st = Store.existing(store)
+    st = opts.open_store(store, catalog)
     ref, trt = campaign_sections(st, reference=reference, treated=treated)
     total = sum(len(st.recordings(section=s)) for s in (ref, trt))
-    with progress(json_out, "analyse", total) as tick:
+    with progress(json_out, "analyse", total) as tick, _mapper(scheduler, st) as mapper:
         result = campaign_insertion_loss(st, reference=ref, treated=trt,
                                          exclude=tuple(exclude or ()), on_recording=tick,
+                                         mapper=mapper,
                                          settings=settings(method=method, averaging=averaging,
                                                            pre=pre, length=length))
     if save:
         from dropkit.store.tables import save_insertion_loss
 
-        _saved(save_insertion_loss(st.root, result))
+        _saved(save_insertion_loss(st.objects, result))
     if csv_out == "-":
         result.to_csv(sys.stdout)
         sys.stdout.flush()

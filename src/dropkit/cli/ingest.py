@@ -22,6 +22,7 @@ def ingest(
         help="Source files (CSV, LVM, MCAP).", show_default=False)] = None,
     manifest: Annotated[Path | None, typer.Option(help="Campaign manifest (TOML).")] = None,
     store: opts.StoreOpt = opts.DEFAULT_STORE,
+    catalog: opts.CatalogOpt = None,
     section: Annotated[str | None, typer.Option(
         help="Track section of FILE… (e.g. nomat; default 'default').")] = None,
     drop: Annotated[int | None, typer.Option(
@@ -32,7 +33,6 @@ def ingest(
     """Ingest recordings into the store (FILE… or --manifest campaign.toml)."""
     from dropkit.ingest import file_hints
     from dropkit.manifest import ManifestWarning
-    from dropkit.store import Store
     from dropkit.store.results import ingest_table
 
     if _DISCOVERY_ERROR is not None:
@@ -45,7 +45,7 @@ def ingest(
     if manifest is not None and (section or drop is not None or hints):
         flags = "/".join(["--section", "--drop", *(str(opt.flag) for opt in _FLAGGED)])
         raise DropkitError(f"{flags} apply to FILE…; a manifest gives them per recording")
-    st = Store(store)
+    st = opts.open_store(store, catalog, existing=False)
     with progress(json_out, "ingest", None if manifest else len(files or [])) as tick:
         if manifest is not None:
             with warnings.catch_warnings(record=True) as caught:
@@ -121,16 +121,17 @@ app.command()(_with_reader_options(ingest))
 @app.command("ls")
 def ls(
     store: opts.StoreOpt = opts.DEFAULT_STORE,
+    catalog: opts.CatalogOpt = None,
     section: Annotated[str | None, typer.Option(help="Only this section.")] = None,
     position: Annotated[str | None, typer.Option(
         help="Only recordings with this position.")] = None,
     json_out: opts.JsonOpt = False,
 ) -> None:
     """List the recordings in the store."""
-    from dropkit.store import Store
     from dropkit.store.results import recordings_table
 
-    infos = Store.existing(store, read_only=True).recordings(section=section, position=position)
+    infos = opts.open_store(store, catalog, read_only=True).recordings(section=section,
+                                                                       position=position)
     emit([i.to_dict() for i in infos], json_out, lambda _d: say(recordings_table(infos)))
 
 
@@ -138,27 +139,26 @@ def ls(
 def show(
     rec_id: Annotated[str, typer.Argument(metavar="ID", help="Recording id (or a prefix).")],
     store: opts.StoreOpt = opts.DEFAULT_STORE,
+    catalog: opts.CatalogOpt = None,
     json_out: opts.JsonOpt = False,
 ) -> None:
     """Show one recording: channels, flags, provenance."""
-    from dropkit.store import Store
-
-    info = Store.existing(store, read_only=True).info(rec_id)
+    info = opts.open_store(store, catalog, read_only=True).info(rec_id)
     emit({**info.to_dict(), "meta": info.meta}, json_out, lambda _d: say(*info.tables()))
 
 
 @app.command()
 def verify(
     store: opts.StoreOpt = opts.DEFAULT_STORE,
+    catalog: opts.CatalogOpt = None,
     repair: Annotated[bool, typer.Option(
-        "--repair", help="Remove orphans of interrupted ingests; rebuild damaged Parquet files "
-                         "from the raw zone.")] = False,
+        "--repair", help="Remove orphans (objects no catalog row names, temp files of "
+                         "interrupted ingests); rebuild damaged Parquet files from the raw "
+                         "zone.")] = False,
     json_out: opts.JsonOpt = False,
 ) -> None:
-    """Re-hash every raw and Parquet file; report mismatches and orphans."""
-    from dropkit.store import Store
-
-    report = Store.existing(store).verify(repair=repair)
+    """Re-hash every raw and Parquet file; report mismatches, missing objects and orphans."""
+    report = opts.open_store(store, catalog).verify(repair=repair)
     emit(report.to_dict(), json_out, lambda _d: say(*report.lines()))
     if not report.ok:
         raise typer.Exit(code=1)

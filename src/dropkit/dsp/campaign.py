@@ -330,6 +330,13 @@ def resolve_exclude(exclude: Sequence[str], ids: Sequence[str]) -> tuple[str, ..
     return tuple(out)
 
 
+#: maps :func:`analyze_recording` over stored recordings elsewhere (e.g. Dask workers that
+#: load them from the store themselves): (ids, settings, bands, on_recording) → the
+#: analyses in the order of ``ids``
+RecordingMapper = Callable[[Sequence[str], AnalysisSettings, Bands,
+                            Callable[[str], None] | None], Sequence[RecordingAnalysis]]
+
+
 def _analyze_many(
     section: str,
     ids: Sequence[str],
@@ -339,14 +346,21 @@ def _analyze_many(
     exclude: Sequence[str],
     bands: Bands | None,
     on_recording: Callable[[str], None] | None = None,
+    mapper: RecordingMapper | None = None,
+    fs_hz: Callable[[str], float] | None = None,
 ) -> SectionAnalysis:
     """Shared body of :func:`analyze_recordings` and :func:`analyze_section`: resolve the
-    exclusions, analyse the kept recordings (loaded lazily), summarise."""
+    exclusions, analyse the kept recordings (loaded lazily, or by ``mapper``, the bands then
+    from ``fs_hz`` of the first one), summarise."""
     excluded = resolve_exclude(exclude, ids)
+    kept = [rid for rid in ids if rid not in excluded]
+    if mapper is not None and kept:
+        assert fs_hz is not None
+        bands = bands or default_bands(fs_hz(kept[0]), settings.fmin_hz, settings.fmax_hz)
+        return summarize_section(section, list(mapper(kept, settings, bands, on_recording)),
+                                 bands=bands, settings=settings, excluded=excluded)
     analyses = []
-    for rid in ids:
-        if rid in excluded:
-            continue
+    for rid in kept:
         rec = load(rid)
         if bands is None:
             bands = default_bands(rec.fs_hz, settings.fmin_hz, settings.fmax_hz)
@@ -417,6 +431,7 @@ def analyze_section(
     exclude: Sequence[str] = (),
     bands: Bands | None = None,
     on_recording: Callable[[str], None] | None = None,
+    mapper: RecordingMapper | None = None,
     **changes: Any,
 ) -> SectionAnalysis:
     """Analyse every drop of ``section`` in a store (see :func:`analyze_recordings`).
@@ -431,6 +446,10 @@ def analyze_section(
         As in :func:`analyze_recordings` (``exclude``: ids or unique id prefixes).
     on_recording : callable str → None, optional
         Called with each recording id after it is analysed (progress bars).
+    mapper : RecordingMapper, optional
+        Analyses the kept recordings by id elsewhere (e.g. on Dask workers); default: each
+        loaded with ``store.load`` and analysed here. The bands then follow the catalog's
+        sample rate of the first kept recording.
 
     Returns
     -------
@@ -466,9 +485,11 @@ def analyze_section(
     if not infos:
         known = ", ".join(store.sections()) or "none"
         raise AnalysisError(f"store has no recordings in section {section!r} (sections: {known})")
-    return _analyze_many(section, [str(i.id) for i in infos], store.load,
+    rates = {str(i.id): float(i.fs_hz) for i in infos}
+    return _analyze_many(section, list(rates), store.load,
                          settings=(settings or AnalysisSettings()).replace(**changes),
-                         exclude=exclude, bands=bands, on_recording=on_recording)
+                         exclude=exclude, bands=bands, on_recording=on_recording,
+                         mapper=mapper, fs_hz=rates.__getitem__)
 
 
 def _exclude_per_section(store: StoreLike, names: Sequence[str], exclude: Sequence[str]
@@ -488,6 +509,7 @@ def analyze_campaign(
     on_recording: Callable[[str], None] | None = None,
     settings: AnalysisSettings | None = None,
     bands: Bands | None = None,
+    mapper: RecordingMapper | None = None,
     **changes: Any,
 ) -> CampaignAnalysis:
     """Analyse several sections (default: every section of the store) with one set of settings.
@@ -500,7 +522,7 @@ def analyze_campaign(
         The store holding the sections.
     sections : sequence of str, optional
         Sections to analyse; default every section of the store.
-    exclude, on_recording, settings, bands, **changes
+    exclude, on_recording, settings, bands, mapper, **changes
         As in :func:`analyze_section` (an excluded id belongs to whichever section holds it).
 
     Returns
@@ -536,7 +558,7 @@ def analyze_campaign(
     out: dict[str, SectionAnalysis] = {}
     for s in names:
         sa = analyze_section(store, s, settings=cfg, exclude=excl[s], bands=bands,
-                             on_recording=on_recording)
+                             on_recording=on_recording, mapper=mapper)
         bands = bands or sa.bands
         out[s] = sa
     first = next(iter(out.values()))
@@ -595,6 +617,7 @@ def campaign_insertion_loss(
     on_recording: Callable[[str], None] | None = None,
     settings: AnalysisSettings | None = None,
     bands: Bands | None = None,
+    mapper: RecordingMapper | None = None,
     **changes: Any,
 ) -> InsertionLoss:
     """Insertion loss between two sections of a store (defaults from the campaign manifest);
@@ -606,7 +629,7 @@ def campaign_insertion_loss(
         The store holding both sections.
     reference, treated : str, optional
         Section names; default those of the campaign manifest (:func:`campaign_sections`).
-    exclude, on_recording, settings, bands, **changes
+    exclude, on_recording, settings, bands, mapper, **changes
         As in :func:`analyze_section`.
 
     Returns
@@ -640,7 +663,7 @@ def campaign_insertion_loss(
     ref, tr = campaign_sections(store, reference=reference, treated=treated)
     excl = _exclude_per_section(store, [ref, tr], exclude)
     a = analyze_section(store, ref, settings=cfg, exclude=excl[ref], bands=bands,
-                        on_recording=on_recording)
+                        on_recording=on_recording, mapper=mapper)
     b = analyze_section(store, tr, settings=cfg, exclude=excl[tr], bands=a.bands,
-                        on_recording=on_recording)
+                        on_recording=on_recording, mapper=mapper)
     return insertion_loss(a, b)

@@ -239,15 +239,19 @@ def _float64_values(chunk: pa.Array) -> np.ndarray:
                          offset=chunk.offset * 8)
 
 
-def read_recording(path: Path) -> Recording:
-    """Load a Parquet file written by :func:`write_recording` back into a :class:`Recording`."""
+def read_recording(path: Path | pa.NativeFile, *, name: str | None = None) -> Recording:
+    """Load a Parquet file written by :func:`write_recording` back into a :class:`Recording`.
+
+    ``path`` is a file, or an open Arrow file such as a ``pyarrow.BufferReader`` of an object's
+    bytes; ``name`` names it in errors (default ``path``)."""
+    name = name or str(path)
     try:
         table = pq.ParquetFile(path).read()  # not read_table: it imports pyarrow.dataset + pandas
     except (OSError, pa.ArrowException) as exc:
-        raise StoreError(f"{path}: cannot read Parquet file: {exc}") from exc
+        raise StoreError(f"{name}: cannot read Parquet file: {exc}") from exc
     kv = table.schema.metadata or {}
     if b"dropkit" not in kv:
-        raise StoreError(f"{path}: not a dropkit Parquet file (no 'dropkit' metadata)")
+        raise StoreError(f"{name}: not a dropkit Parquet file (no 'dropkit' metadata)")
     info = loads(kv[b"dropkit"])
     chans = info["channels"]
     data = np.empty((len(chans), table.num_rows), dtype=np.float64)

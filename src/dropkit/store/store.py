@@ -1,6 +1,7 @@
-"""The store: raw zone + canonical Parquet zone + SQLite catalog in one folder.
+"""The store: raw zone + canonical Parquet zone + SQLite catalog, in one folder or on S3.
 
-Layout::
+Layout (a folder; an ``s3://bucket/prefix`` store holds the same ``raw/`` and ``data/`` keys
+under its prefix, through :mod:`dropkit.store.objects`, and its catalog lives elsewhere)::
 
     <store>/catalog.sqlite                       recordings, channels, flags, campaigns, sections
     <store>/raw/ab/abcdef…                       immutable source bytes, named by SHA-256
@@ -19,6 +20,13 @@ writer is active: every writer holds ``.lock`` shared for the whole ingest, clea
 exclusively, and the operating system drops a killed process's lock. The lock is filelock's
 ``ReadWriteLock`` (SQLite's file locking: ``fcntl`` locks on POSIX, ``LockFileEx`` on Windows),
 so the same store works on every platform dropkit runs on.
+
+Object storage. On an S3 store, "rename into place" is the upload (a PUT is atomic: the object
+is visible whole or not at all) and "remove" a DELETE; the order is the same — objects first,
+then the catalog row — so a crash between leaves only an orphan object. The catalog is a
+separate location (``catalog=``: a local SQLite file; SQLite cannot run on an object store), and
+the lock and the temp files live beside it (``<catalog>.lock``, ``<catalog>.tmp/``), so the lock
+serialises the writers of that catalog.
 
 Concurrency. Writers decode and write temp files in parallel and serialise only on the short
 publish-and-insert step. The same bytes ingested twice at once produce one recording; the
@@ -54,12 +62,12 @@ from dropkit.store.files import (
     copy_and_hash,
     fsync_dir,
     fsync_file,
-    publish,
     remove,
     sha256_file,
     temp_file,
 )
 from dropkit.store.jsonable import dumps
+from dropkit.store.objects import ObjectStore, is_url, open_objects, redact
 from dropkit.store.parquet import read_recording, write_recording
 from dropkit.store.results import IngestResult, Problem, RecordingInfo, VerifyReport
 from dropkit.store.sanitize import path_component
@@ -92,9 +100,27 @@ def _version() -> str:
     return __version__
 
 
-def _must_exist(root: Path) -> None:
-    if not (root / "catalog.sqlite").is_file():
-        raise StoreError(f"{root}: no dropkit store here (create one with `dropkit ingest`)")
+#: the catalog file of a folder store, inside the folder
+CATALOG_FILE = "catalog.sqlite"
+
+
+def _catalog_path(location: str | Path, catalog: str | Path | None) -> Path:
+    """Where the catalog of a store lives: ``catalog`` when given, else ``<folder>/catalog.sqlite``
+    (an object store has no default: SQLite cannot live on S3)."""
+    if catalog is not None:
+        if is_url(str(catalog)):
+            raise StoreError(f"{redact(str(catalog))}: catalog URLs are not supported here; "
+                             "give a SQLite file path")
+        return Path(catalog)
+    if is_url(location):
+        raise StoreError(f"{redact(str(location))}: an object store needs a separate catalog "
+                         "location (a local SQLite file)")
+    return Path(location) / CATALOG_FILE
+
+
+def _must_exist(where: str, catalog: Path) -> None:
+    if not catalog.is_file():
+        raise StoreError(f"{where}: no dropkit store here (create one with `dropkit ingest`)")
 
 
 def _identity(meta: Mapping[str, Any]) -> dict[str, Any]:
@@ -110,16 +136,20 @@ class Store:
 
     Parameters
     ----------
-    path : path-like
-        The store folder, e.g. ``dropkit-store``.
+    path : path-like or str
+        The store folder, e.g. ``dropkit-store``, or an ``s3://bucket/prefix`` URL
+        (:func:`dropkit.store.objects.open_objects`; any other URL scheme is refused).
     read_only : bool
         Open an existing store without writing, creating or locking anything (ingesting is
         then an error).
+    catalog : path-like, optional
+        The SQLite catalog file; default ``<folder>/catalog.sqlite``. Required for an S3 store.
 
     Raises
     ------
     StoreError
-        The folder cannot be created, or (``read_only``) holds no store.
+        The folder cannot be created, the location is not a folder or an ``s3://`` URL, or
+        (``read_only``) holds no store.
 
     Examples
     --------
@@ -136,34 +166,56 @@ class Store:
     ('ingested', 'nomat', 10000.0)
     """
 
-    def __init__(self, path: str | Path, *, read_only: bool = False) -> None:
-        self.root = Path(path)
-        self.raw_dir = self.root / "raw"
-        self.data_dir = self.root / "data"
-        self.tmp_dir = self.root / "tmp"
+    def __init__(self, path: str | Path, *, read_only: bool = False,
+                 catalog: str | Path | None = None) -> None:
+        catalog_path = _catalog_path(path, catalog)
+        local = not is_url(path)
+        side = Path(f"{catalog_path}.tmp")  # an object store's local temp folder
+        self.objects: ObjectStore = open_objects(path, tmp_dir=None if local else side)
+        self.url = self.objects.url
+        self._root = Path(path) if local else None
+        self.tmp_dir = self.objects.tmp_dir
+        self._lock_path = (self._root / LOCK_FILE if self._root is not None
+                           else Path(f"{catalog_path}.lock"))
         self.read_only = read_only
         self._cleaned = False
         if read_only:  # nothing is created, locked or cleaned: the folder may be read-only
-            _must_exist(self.root)
-            self.catalog = Catalog(self.root / "catalog.sqlite", read_only=True)
+            _must_exist(self.url, catalog_path)
+            self.catalog = Catalog(catalog_path, read_only=True)
             return
+        dirs = ([self._root, self._root / "raw", self._root / "data"] if self._root is not None
+                else [catalog_path.parent])
         try:
-            for d in (self.root, self.raw_dir, self.data_dir, self.tmp_dir):
+            for d in (*dirs, self.tmp_dir):
                 d.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
-            raise StoreError(f"{self.root}: cannot create store: {exc.strerror or exc}") from None
-        self.catalog = Catalog(self.root / "catalog.sqlite")
+            raise StoreError(f"{self.url}: cannot create store: {exc.strerror or exc}") from None
+        self.catalog = Catalog(catalog_path)
+
+    @property
+    def root(self) -> Path:
+        """The store folder; :class:`StoreError` for an object store, which has none."""
+        if self._root is None:
+            raise StoreError(f"{self.url}: this needs a folder store (an object store has no "
+                             "local folder)")
+        return self._root
+
+    @property
+    def is_local(self) -> bool:
+        """Whether the store is a folder on this machine (not an object store)."""
+        return self._root is not None
 
     @classmethod
-    def existing(cls, path: str | Path, *, read_only: bool = False) -> Store:
+    def existing(cls, path: str | Path, *, read_only: bool = False,
+                 catalog: str | Path | None = None) -> Store:
         """Open a store that must already exist (for ``ls``, ``show``, ``verify``);
         ``read_only``: without writing anything, so a store on a read-only folder or medium
         opens (ingesting into it is then an error)."""
-        _must_exist(Path(path))
-        return cls(path, read_only=read_only)
+        _must_exist(redact(str(path)), _catalog_path(path, catalog))
+        return cls(path, read_only=read_only, catalog=catalog)
 
     def __repr__(self) -> str:
-        return f"<Store {self.root} ({self.catalog.count()} recordings)>"
+        return f"<Store {self.url} ({self.catalog.count()} recordings)>"
 
     def close(self) -> None:
         self.catalog.close()
@@ -177,8 +229,8 @@ class Store:
         Store objects in one process conflict exactly as two processes' do.
         """
         if self.read_only:  # every write and cleanup holds this lock
-            raise StoreError(f"{self.root}: store opened read-only; open it writable to change it")
-        lock = ReadWriteLock(self.root / LOCK_FILE, is_singleton=False)
+            raise StoreError(f"{self.url}: store opened read-only; open it writable to change it")
+        lock = ReadWriteLock(self._lock_path, is_singleton=False)
         acquire = lock.acquire_read if mode == LOCK_SH else lock.acquire_write
         try:
             try:
@@ -195,27 +247,22 @@ class Store:
             lock.close()
 
     def _orphans(self) -> list[str]:
-        """Store-relative paths of leftovers of interrupted writes (call under the EX lock)."""
+        """Leftovers of interrupted writes (call under the EX lock): ``tmp/<name>`` for a local
+        temp file, else the key of an object (``raw/…``, ``data/…``) no catalog row names."""
         refs = self.catalog.referenced_files()
-        out = [p.relative_to(self.root).as_posix() for p in sorted(self.tmp_dir.iterdir())]
-        for p in sorted(self.data_dir.glob("*/*.parquet")):
-            rel = p.relative_to(self.root).as_posix()
-            if rel not in refs:
-                out.append(rel)
-        for p in sorted(self.raw_dir.glob("*/*")):
-            rel = p.relative_to(self.root).as_posix()
-            if rel not in refs:
-                out.append(rel)
+        out = [f"tmp/{p.name}" for p in sorted(self.tmp_dir.iterdir())]
+        out += [k for k in self.objects.list("data") if k.endswith(".parquet") and k not in refs]
+        out += [k for k in self.objects.list("raw") if k.count("/") == 2 and k not in refs]
         return out
 
     def _remove_orphans(self, orphans: Iterable[str]) -> list[str]:
-        removed = []
-        for rel in orphans:
-            remove(self.root / rel)
-            removed.append(rel)
-        if removed:
-            for d in (self.tmp_dir, self.raw_dir, self.data_dir):
-                fsync_dir(d)
+        removed = list(orphans)
+        temps = [r for r in removed if r.startswith("tmp/")]
+        for rel in temps:
+            remove(self.tmp_dir / rel.removeprefix("tmp/"))
+        if temps:
+            fsync_dir(self.tmp_dir)
+        self.objects.delete([r for r in removed if not r.startswith("tmp/")])
         return removed
 
     def _cleanup_if_idle(self) -> None:
@@ -263,17 +310,16 @@ class Store:
             published: list[str] = []
 
             def unpublish() -> None:
-                for rel in published:
-                    remove(self.root / rel)
+                self.objects.delete(published)
 
             with self.catalog.transaction(on_abort=unpublish):
                 dup = self._duplicate(sha, source)
                 if dup is not None:  # the same bytes, committed meanwhile by another writer
                     return dup
-                publish(raw_tmp, self.root / raw_rel)
+                self.objects.put(raw_rel, raw_tmp)
                 published.append(raw_rel)
                 _failpoint("raw-published")
-                publish(pq_tmp, self.root / pq_rel)
+                self.objects.put(pq_rel, pq_tmp)
                 published.append(pq_rel)
                 _failpoint("parquet-published")
                 self.catalog.insert_recording(row, rec.channels, rec.flags)
@@ -488,10 +534,10 @@ class Store:
 
             def unpublish() -> None:
                 if published and raw_rel not in self.catalog.referenced_files():
-                    remove(self.root / raw_rel)
+                    self.objects.delete([raw_rel])
 
             with self.catalog.transaction(on_abort=unpublish):
-                publish(tmp, self.root / raw_rel)
+                self.objects.put(raw_rel, tmp)
                 published = True
                 self.catalog.upsert_campaign(
                     m.id, data=m.to_dict(), sections=m.sections, manifest_sha256=m.sha256,
@@ -513,14 +559,7 @@ class Store:
         """The stored Recording (SI units); ``meta`` has id, section, drop, source, sha256,
         reader, campaign and the manifest's extra keys."""
         info = self.catalog.get(rec_id)
-        path = self.root / info.parquet_path
-        if not path.is_file():
-            raise StoreError(f"{path}: Parquet file of recording {info.id} is missing "
-                             "(run `dropkit verify`)")
-        rec = read_recording(path)
-        meta = {**info.meta, **rec.meta, "id": info.id, "section": info.section,
-                "drop": info.drop, "sha256": info.sha256}
-        return rec.replace(meta=meta, step=f"load({info.id})")
+        return load_stored(self.objects, info.parquet_path, info)
 
     def sections(self) -> list[str]:
         """Names of the sections that hold recordings, sorted."""
@@ -545,11 +584,10 @@ class Store:
             problems.append(Problem("catalog", "catalog.sqlite", integrity))
         checked = 0
         for owner, rel, expected in self.catalog.file_hashes():
-            p = self.root / rel
-            if not p.is_file():
+            if not self.objects.exists(rel):
                 problems.append(Problem("missing", rel, f"{owner}: file is missing"))
                 continue
-            actual = sha256_file(p)
+            actual = self.objects.sha256(rel)
             checked += 1
             if actual != expected:
                 problems.append(Problem(
@@ -600,9 +638,13 @@ class Store:
             raise StoreError(f"no reader options recorded for {info.id} (reader {info.reader})")
         hints = dict(opts.get("hints") or {})
         fmt = hints.pop("format", None) or info.reader
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(), temp_file(self.tmp_dir, suffix=".raw") as raw_tmp:
             warnings.simplefilter("ignore")  # reported when the file was first ingested
-            rec = read(self.root / info.raw_path, format=fmt, **hints)
+            src = self.objects.local_path(info.raw_path)
+            if src is None:  # an object store: the raw source comes down to a temp file
+                self.objects.get_file(info.raw_path, raw_tmp)
+                src = raw_tmp
+            rec = read(src, format=fmt, **hints)
         rec = prepare_recording(
             rec, rec_id=info.id, section=info.section, drop=info.drop, source=info.source,
             sha256=info.sha256, reader=info.reader, channel_map=hints.get("channel_map"),
@@ -613,5 +655,24 @@ class Store:
         with temp_file(self.tmp_dir, suffix=".parquet") as tmp:
             sha = write_recording(rec, tmp, identity=_identity(rec.meta))
             with self.catalog.transaction():
-                publish(tmp, self.root / info.parquet_path)
+                self.objects.put(info.parquet_path, tmp)
                 self.catalog.set_parquet_sha256(info.id, sha)
+
+
+def load_stored(objects: ObjectStore, key: str, info: RecordingInfo) -> Recording:
+    """The Recording stored as ``key`` with its catalog entry's identity in ``meta``: what
+    :meth:`Store.load` returns, from the objects alone (no catalog), so a Dask worker given
+    the store's location and the catalog entry loads it without the client's disk."""
+    path = objects.local_path(key)
+    if path is not None:
+        if not path.is_file():
+            raise StoreError(f"{path}: Parquet file of recording {info.id} is missing "
+                             "(run `dropkit verify`)")
+        rec = read_recording(path)
+    else:
+        import pyarrow as pa
+
+        rec = read_recording(pa.BufferReader(objects.get(key)), name=objects.url_of(key))
+    meta = {**info.meta, **rec.meta, "id": info.id, "section": info.section,
+            "drop": info.drop, "sha256": info.sha256}
+    return rec.replace(meta=meta, step=f"load({info.id})")

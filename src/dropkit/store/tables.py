@@ -23,7 +23,8 @@ import os
 from pathlib import Path
 from typing import Any
 
-from dropkit.store.files import fsync_file, publish
+from dropkit.store.files import fsync_file, remove
+from dropkit.store.objects import LocalObjects, ObjectStore
 
 RESULTS_DIR = "results"
 BAND_LEVELS = "band_levels"
@@ -44,20 +45,28 @@ def _settings(section: Any) -> dict[str, Any]:
             "dropkit_version": __version__}
 
 
-def _write(root: Path, kind: str, key: str, frame: Any) -> Path:
+def _write(where: Path | ObjectStore, kind: str, key: str, frame: Any) -> Path | str:
+    """Publish ``frame`` as ``results/<kind>/<key>.parquet`` of a store (its folder, or its
+    objects); returns the file (a path), or the object's URL."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    final = Path(root) / RESULTS_DIR / kind / f"{key}.parquet"
-    tmp = Path(root) / "tmp" / f"{kind}-{key}-{os.getpid()}.parquet"
+    objects = where if isinstance(where, ObjectStore) else LocalObjects(Path(where))
+    rel = f"{RESULTS_DIR}/{kind}/{key}.parquet"
+    tmp = objects.tmp_dir / f"{kind}-{key}-{os.getpid()}.parquet"
     tmp.parent.mkdir(parents=True, exist_ok=True)
-    pq.write_table(pa.Table.from_pandas(frame, preserve_index=False), tmp, compression="zstd")
-    fsync_file(tmp)
-    publish(tmp, final)
-    return final
+    try:
+        pq.write_table(pa.Table.from_pandas(frame, preserve_index=False), tmp,
+                       compression="zstd")
+        fsync_file(tmp)
+        objects.put(rel, tmp)
+    finally:
+        remove(tmp)  # gone already when it was renamed into place
+    path = objects.local_path(rel)
+    return path if path is not None else objects.url_of(rel)
 
 
-def save_band_levels(root: Path, section: Any) -> Path:
+def save_band_levels(root: Path | ObjectStore, section: Any) -> Path | str:
     """Write every drop's band levels of a ``SectionAnalysis`` (its ``drops_to_pandas()``) with
     the analysis id and settings; returns the file."""
     settings = _settings(section)
@@ -68,7 +77,7 @@ def save_band_levels(root: Path, section: Any) -> Path:
     return _write(root, BAND_LEVELS, key, frame)
 
 
-def save_insertion_loss(root: Path, il: Any) -> Path:
+def save_insertion_loss(root: Path | ObjectStore, il: Any) -> Path | str:
     """Write an ``InsertionLoss`` (its ``to_pandas()``) with the analysis id, the drop counts
     and settings; returns the file."""
     from dropkit import __version__
