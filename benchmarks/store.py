@@ -13,6 +13,10 @@ same run and to separate prefixes:
 Each library's best of ``--repeat`` rounds is printed with MB/s and the ratio
 obstore / s3fs of the throughputs (> 1: obstore faster). Both use their defaults plus the
 endpoint and credentials of the server; connections are reused across files (one client each).
+
+Then dropkit itself, same server, same run: ``Store.ingest_manifest`` of the sample campaign
+into a folder store and into an ``s3://`` store (SQLite catalog on local disk), and
+``campaign_insertion_loss`` on each; best of ``--repeat``, ratio S3 / folder of the wall times.
 """
 
 from __future__ import annotations
@@ -92,15 +96,42 @@ def main() -> None:
                     put, get = fn(server.endpoint, objs, f"{name}-{r}")
                     old = best.setdefault(name, [put, get])
                     best[name] = [min(old[0], put), min(old[1], get)]
+            ingest, il = _dropkit_on_both(tmp_path, server, args.repeat)
         print(f"\n{'library':8} {'put s':>7} {'put MB/s':>9} {'get s':>7} {'get MB/s':>9}")
         for name, (put, get) in best.items():
             print(f"{name:8} {put:7.3f} {total_mb / put:9.1f} {get:7.3f} {total_mb / get:9.1f}")
         (sp, sg), (op, og) = best["s3fs"], best["obstore"]
         print(f"\nratio obstore/s3fs throughput: put {sp / op:.2f}, get {sg / og:.2f} "
               f"(best of {args.repeat})")
+        for what, (f, s3) in (("ingest", ingest), ("il", il)):
+            print(f"dropkit {what:6}: folder {f:.2f} s, s3 {s3:.2f} s, ratio s3/folder "
+                  f"{s3 / f:.2f}")
         n = len(objs)
-        print(f"per object: s3fs {1e3 * (sp + sg) / n:.1f} ms, obstore {1e3 * (op + og) / n:.1f} ms "
-              f"(put + get); analysis of one stored recording: {1e3 * _analysis_s(tmp_path):.0f} ms")
+        print(f"per object: s3fs {1e3 * (sp + sg) / n:.1f} ms, obstore "
+              f"{1e3 * (op + og) / n:.1f} ms (put + get); analysis of one stored recording: "
+              f"{1e3 * _analysis_s(tmp_path):.0f} ms")
+
+
+def _dropkit_on_both(tmp_path: Path, server: SeaweedServer, repeat: int
+                     ) -> tuple[tuple[float, float], tuple[float, float]]:
+    """Best wall times (folder, S3) of ingesting the sample campaign and of its IL, s."""
+    import os
+
+    from dropkit.dsp import campaign_insertion_loss
+    from dropkit.store import Store
+
+    os.environ.update(server.env())
+    manifest = ROOT / "sample_data" / "campaign.toml"
+    ingest = {"folder": [], "s3": []}
+    il = {"folder": [], "s3": []}
+    for r in range(repeat):
+        for kind in ("folder", "s3"):
+            store = (Store(tmp_path / f"f{r}") if kind == "folder" else
+                     Store(f"s3://{BUCKET}/dk-{r}", catalog=tmp_path / f"c{r}.sqlite"))
+            ingest[kind].append(_time(lambda st=store: st.ingest_manifest(manifest)))
+            il[kind].append(_time(lambda st=store: campaign_insertion_loss(st)))
+            store.close()
+    return ((min(ingest["folder"]), min(ingest["s3"])), (min(il["folder"]), min(il["s3"])))
 
 
 def _analysis_s(tmp_path: Path) -> float:

@@ -59,15 +59,20 @@ def sample_stores(s3_server, tmp_path_factory) -> tuple[list[str], list[str]]:
     return folder, s3
 
 
-def test_sample_campaign_on_s3_gives_the_folder_store_il_byte_for_byte(sample_stores):
-    folder, s3 = sample_stores
-    outs = []
-    for args in (folder, s3):
-        code, out, err = _cli("il", *args, "--json")
+@pytest.fixture(scope="module")
+def il_json(sample_stores) -> dict[str, str]:
+    """``dropkit il --json`` of the sample campaign in each store (in this process)."""
+    out = {}
+    for kind, args in zip(("folder", "s3"), sample_stores, strict=True):
+        code, text, err = _cli("il", *args, "--json")
         assert code == 0, err
-        outs.append(out)
-    assert outs[0] == outs[1]
-    assert json.loads(outs[0])["n_drops"] == {"nomat": 5, "mat": 5}
+        out[kind] = text
+    return out
+
+
+def test_sample_campaign_on_s3_gives_the_folder_store_il_byte_for_byte(il_json):
+    assert il_json["s3"] == il_json["folder"]
+    assert json.loads(il_json["s3"])["n_drops"] == {"nomat": 5, "mat": 5}
 
 
 def test_pandas_reads_a_stored_recording_from_its_s3_url(sample_stores, tmp_path):
@@ -89,23 +94,23 @@ def test_pandas_reads_a_stored_recording_from_its_s3_url(sample_stores, tmp_path
     assert set(whole["section"].astype(str)) == {"nomat", "mat"}
 
 
-def test_il_on_a_dask_cluster_reads_from_s3_on_the_workers(sample_stores):
-    """``il --scheduler`` on a LocalCluster of 2 workers equals the in-process run; the tasks
-    carry the store's URL and the objects' keys, no local path and no credentials."""
+def test_il_on_a_dask_cluster_reads_from_s3_on_the_workers(sample_stores, il_json):
+    """``il --scheduler`` on a LocalCluster of 2 workers (threads of this process behind a TCP
+    scheduler, so every task is serialised as for remote workers) equals the in-process run;
+    the 10 tasks are :func:`analyze_stored` (store objects + catalog entry, see
+    ``test_objects_sent_to_workers_have_no_local_path_and_no_secret``)."""
     from distributed import LocalCluster
 
     from dropkit.studies.stored import analyze_stored
 
     _, s3 = sample_stores
-    code, local, err = _cli("il", *s3, "--json")
-    assert code == 0, err
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, protocol="tcp://",
                       dashboard_address=None) as cluster:
         seen: list[str] = []
         cluster.scheduler.add_plugin(_TaskArgs(seen), name="args")
         code, remote, err = _cli("il", *s3, "--json", "--scheduler", cluster.scheduler_address)
     assert code == 0, err
-    assert remote == local
+    assert remote == il_json["s3"]
     assert len(seen) == 10 and set(seen) == {analyze_stored.__name__}
 
 
@@ -144,25 +149,36 @@ def test_an_unknown_url_scheme_is_refused_never_a_folder(location, tmp_path, mon
     assert list(tmp_path.iterdir()) == []
 
 
-#: failpoint → orphan kinds left (tmp: a local temp file, which an upload copies, so it stays
-#: until the ingest ends; raw/data: objects no catalog row names)
-KILLS = {"parquet-written": {"tmp"}, "raw-published": {"tmp", "raw"},
-         "before-commit": {"tmp", "raw", "data"}}
+#: failpoint → orphan kinds left per store kind (tmp: a local temp file; raw/data: objects no
+#: catalog row names). An upload copies its temp file, which therefore stays until the ingest
+#: ends; a folder store renames it into place.
+KILLS = {
+    "parquet-written": {"folder": {"tmp"}, "s3": {"tmp"}},
+    "raw-published": {"folder": {"tmp", "raw"}, "s3": {"tmp", "raw"}},
+    "before-commit": {"folder": {"raw", "data"}, "s3": {"tmp", "raw", "data"}},
+}
 
 
+@pytest.mark.parametrize("kind", ["folder", "s3"])
 @pytest.mark.parametrize("failpoint", list(KILLS))
-def test_kill_9_during_an_s3_ingest_then_verify_repair_and_reingest(failpoint, s3_env,
-                                                                    tmp_path):
-    catalog = str(tmp_path / "catalog.sqlite")
-    args = ["--store", s3_env, "--catalog", catalog]
+def test_kill_9_during_an_ingest_then_verify_repair_and_reingest(failpoint, kind, request,
+                                                                 tmp_path):
+    """A real ``dropkit ingest`` subprocess SIGKILLed at a step of the publish order: the
+    catalog has no row, ``verify`` lists exactly the orphans (exit 0: nothing is damaged),
+    ``verify --repair`` removes them, and the same ingest then completes."""
+    if kind == "s3":
+        args = ["--store", request.getfixturevalue("s3_env"),
+                "--catalog", str(tmp_path / "catalog.sqlite")]
+    else:
+        args = ["--store", str(tmp_path / "store")]
     src = str(SAMPLE / "nomat_drop1.csv")
     proc = _dropkit("ingest", src, *args, "--section", "nomat",
                     env={FAILPOINT_ENV: failpoint})
     assert proc.returncode == -signal.SIGKILL, proc.stderr
     code, out, err = _cli("verify", *args, "--json")
     report = json.loads(out)
-    assert code == 0 and report["n_recordings"] == 0  # orphans: reported, not damage
-    assert {o.split("/")[0] for o in report["orphans"]} == KILLS[failpoint]
+    assert code == 0 and report["n_recordings"] == 0, err
+    assert {o.split("/")[0] for o in report["orphans"]} == KILLS[failpoint][kind]
     code, out, _ = _cli("verify", *args, "--repair", "--json")
     assert code == 0 and set(json.loads(out)["removed"]) == set(report["orphans"])
     code, out, _ = _cli("verify", *args, "--json")
@@ -170,7 +186,8 @@ def test_kill_9_during_an_s3_ingest_then_verify_repair_and_reingest(failpoint, s
     code, out, err = _cli("ingest", src, *args, "--section", "nomat", "--json")
     assert code == 0 and json.loads(out)[0]["status"] == "ingested", err
     code, out, _ = _cli("verify", *args, "--json")
-    assert code == 0 and json.loads(out)["n_recordings"] == 1
+    report = json.loads(out)
+    assert code == 0 and report["n_recordings"] == 1 and report["n_files_checked"] == 2
 
 
 def test_missing_object_is_reported(sample_stores):

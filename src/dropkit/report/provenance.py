@@ -14,6 +14,8 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
+from dropkit.store.objects import redact
+
 #: the packages whose versions the report lists (the ones that shape its numbers and output)
 DEPENDENCIES: tuple[str, ...] = (
     "numpy", "scipy", "pandas", "pyarrow", "matplotlib", "typst", "mcap", "typer", "rich",
@@ -94,11 +96,12 @@ def command_line(argv: Sequence[str] | None = None) -> str:
 def provenance(
     *,
     inputs: Sequence[InputFile],
-    store: Path,
+    store: Path | str,
     command: str,
     generated: str,
 ) -> dict[str, Any]:
-    """``provenance`` section of the template data."""
+    """``provenance`` section of the template data; secrets in the store location and the
+    command line (``s3://key:secret@…``) are masked (:func:`dropkit.store.objects.redact`)."""
     from dropkit import __version__
 
     return {
@@ -107,7 +110,7 @@ def provenance(
         "git_commit": git_commit(),
         "python": f"{platform.python_implementation()} {platform.python_version()}",
         "dependencies": package_versions(),
-        "command": command,
-        "store": str(store),
+        "command": redact(command),
+        "store": redact(str(store)),
         "generated": generated,
     }

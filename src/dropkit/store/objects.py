@@ -280,8 +280,13 @@ class S3Objects(ObjectStore):
     @property
     def fs(self):  # noqa: ANN201 - s3fs.S3FileSystem, imported on first use
         if self._fs is None:
-            self._fs = s3_filesystem(self.loc)
+            self._fs = _filesystem(self.loc)
         return self._fs
+
+    def __getstate__(self) -> dict:
+        """Pickled (sent to a worker) without the client connection: the worker opens its
+        own, once per process (:func:`_filesystem`)."""
+        return {**self.__dict__, "_fs": None}
 
     def _path(self, key: str) -> str:
         return "/".join(p for p in (self.loc.bucket, self.loc.prefix, key) if p)
@@ -312,8 +317,11 @@ class S3Objects(ObjectStore):
             raise self._fail(f"download of {key}", exc) from None
 
     def exists(self, key: str) -> bool:
+        # not fs.isfile, which answers False when the server cannot be reached
         try:
-            return bool(self.fs.isfile(self._path(key)))
+            return self.fs.info(self._path(key)).get("type") == "file"
+        except FileNotFoundError:
+            return False
         except Exception as exc:  # noqa: BLE001
             raise self._fail(f"lookup of {key}", exc) from None
 
@@ -401,6 +409,18 @@ def s3_options(loc: S3Location) -> dict:
     if not loc.verify:
         opts["client_kwargs"] = {"verify": False}
     return opts
+
+
+#: one filesystem per location and process (a Dask worker analyses many recordings of one
+#: store: its connection pool is reused, not rebuilt per task)
+_FILESYSTEMS: dict[S3Location, object] = {}
+
+
+def _filesystem(loc: S3Location):  # noqa: ANN202 - s3fs.S3FileSystem
+    fs = _FILESYSTEMS.get(loc)
+    if fs is None:
+        fs = _FILESYSTEMS[loc] = s3_filesystem(loc)
+    return fs
 
 
 def s3_filesystem(loc: S3Location):  # noqa: ANN201 - s3fs.S3FileSystem
