@@ -10,15 +10,11 @@ be signed with them (an unsigned or wrongly signed request gets 403, as on AWS).
 from __future__ import annotations
 
 import json
-import os
 import shutil
-import signal
 import socket
 import subprocess
 import sys
 import time
-import urllib.error
-import urllib.request
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -86,8 +82,9 @@ class SeaweedServer:
                 "-admin.ui=false", "-webdav=false", "-s3.port.iceberg=0", "-s3.port.lance=0",
                 *(f"-{k}={v}" for k, v in self.ports.items())]
         log = open(self.workdir / "weed.log", "wb")  # noqa: SIM115 - the server's lifetime
+        # in this process group: a Ctrl-C of pytest stops the server too
         self.proc = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT,
-                                     stdin=subprocess.DEVNULL, start_new_session=True)
+                                     stdin=subprocess.DEVNULL)
         log.close()
         self._wait_ready()
         return self
@@ -118,7 +115,7 @@ class SeaweedServer:
     def stop(self) -> None:
         """Kill the server (its data dir is throw-away), as a crash or a pulled plug would."""
         if self.proc is not None and self.proc.poll() is None:
-            os.killpg(self.proc.pid, signal.SIGKILL)
+            self.proc.kill()  # weed mini is one process (master, volume, filer, S3 inside)
             self.proc.wait()
 
     def __enter__(self) -> SeaweedServer:
@@ -126,14 +123,3 @@ class SeaweedServer:
 
     def __exit__(self, *exc: object) -> None:
         self.stop()
-
-
-def is_up(endpoint: str) -> bool:
-    """Whether something answers HTTP at ``endpoint``."""
-    try:
-        urllib.request.urlopen(endpoint, timeout=1)
-    except urllib.error.HTTPError:
-        return True
-    except OSError:
-        return False
-    return True

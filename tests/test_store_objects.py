@@ -101,6 +101,9 @@ def test_tls_options_pass_through(monkeypatch, tmp_path):
     """``AWS_CA_BUNDLE`` reaches botocore (a missing bundle file is its error), and only
     ``?verify=false`` turns certificate checks off (then the request goes on and meets the
     closed port)."""
+    from dropkit.store import objects
+
+    monkeypatch.setattr(objects, "S3_ATTEMPTS", 1)  # no retry: the outcome is the same
     monkeypatch.setenv("AWS_ENDPOINT_URL", f"https://127.0.0.1:{_closed_port()}")
     monkeypatch.setenv("AWS_CA_BUNDLE", str(tmp_path / "missing-ca.pem"))
     monkeypatch.setenv("AWS_ACCESS_KEY_ID", "k")

@@ -109,9 +109,14 @@ def test_il_on_a_dask_cluster_reads_from_s3_on_the_workers(sample_stores, il_jso
         seen: list[str] = []
         cluster.scheduler.add_plugin(_TaskArgs(seen), name="args")
         code, remote, err = _cli("il", *s3, "--json", "--scheduler", cluster.scheduler_address)
-    assert code == 0, err
+        assert code == 0, err
+        assert len(seen) == 10 and set(seen) == {analyze_stored.__name__}
+        code, analyzed, err = _cli("analyze", *s3, "--section", "mat", "--json", "--scheduler",
+                                   cluster.scheduler_address)
+        assert code == 0, err
     assert remote == il_json["s3"]
-    assert len(seen) == 10 and set(seen) == {analyze_stored.__name__}
+    code, local, _ = _cli("analyze", *s3, "--section", "mat", "--json")
+    assert analyzed == local and len(seen) == 15
 
 
 class _TaskArgs(SchedulerPlugin):

@@ -11,7 +11,7 @@ sees the whole object or none), :meth:`~ObjectStore.get`, :meth:`~ObjectStore.ex
 - :class:`LocalObjects`: the folder store's files exactly as before — a temp file under
   ``<store>/tmp/`` renamed into place (:func:`dropkit.store.files.publish`).
 - :class:`S3Objects`: through s3fs (fsspec), chosen over obstore by ``benchmarks/store.py``
-  (``docs/team-store.md``): botocore resolves the endpoint, credentials and TLS settings from
+  (``docs/shared-store.md``): botocore resolves the endpoint, credentials and TLS settings from
   the standard AWS environment and config (``AWS_ENDPOINT_URL``, ``AWS_ACCESS_KEY_ID``,
   ``AWS_SECRET_ACCESS_KEY``, ``AWS_PROFILE`` and ``~/.aws/config`` profiles, ``AWS_CA_BUNDLE``),
   and pandas, Dask and DuckDB read the same ``s3://`` URLs in place. A single PUT (or a completed
