@@ -32,8 +32,10 @@ def test_fence_pattern_finds_blocks() -> None:
 
 @pytest.mark.parametrize("path", [p for p in doc_files() if snippets(p)],
                          ids=lambda p: str(p.relative_to(ROOT)))
-def test_python_snippets_run(path: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-                             ) -> None:
+def test_python_snippets_run(path: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                             request: pytest.FixtureRequest) -> None:
+    if any("s3://" in code for code in snippets(path)):  # an S3 store: the real test server
+        request.getfixturevalue("s3_server")
     import matplotlib
 
     matplotlib.use("Agg")
