@@ -105,7 +105,7 @@ def test_il_on_a_dask_cluster_reads_from_s3_on_the_workers(sample_stores, il_jso
 
     _, s3 = sample_stores
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, protocol="tcp://",
-                      dashboard_address=None) as cluster:
+                      dashboard_address="127.0.0.1:0") as cluster:
         seen: list[str] = []
         cluster.scheduler.add_plugin(_TaskArgs(seen), name="args")
         code, remote, err = _cli("il", *s3, "--json", "--scheduler", cluster.scheduler_address)

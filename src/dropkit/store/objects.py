@@ -280,13 +280,15 @@ class S3Objects(ObjectStore):
     @property
     def fs(self):  # noqa: ANN201 - s3fs.S3FileSystem, imported on first use
         if self._fs is None:
-            self._fs = _filesystem(self.loc)
+            self._fs = _filesystem(self.loc) if self._sent else s3_filesystem(self.loc)
         return self._fs
+
+    _sent = False
 
     def __getstate__(self) -> dict:
         """Pickled (sent to a worker) without the client connection: the worker opens its
-        own, once per process (:func:`_filesystem`)."""
-        return {**self.__dict__, "_fs": None}
+        own, once per process and location (:func:`_filesystem`), for all its tasks."""
+        return {**self.__dict__, "_fs": None, "_sent": True}
 
     def _path(self, key: str) -> str:
         return "/".join(p for p in (self.loc.bucket, self.loc.prefix, key) if p)
