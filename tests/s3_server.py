@@ -27,6 +27,12 @@ _PORTS = ("master.port", "master.port.grpc", "volume.port", "volume.port.grpc", 
           "filer.port.grpc", "s3.port", "s3.port.grpc", "admin.port", "admin.port.grpc")
 #: seconds to wait for the gateway to accept a signed request
 START_TIMEOUT_S = 60.0
+#: launches with fresh ports before giving up
+START_ATTEMPTS = 3
+
+
+class ServerExited(RuntimeError):
+    """``weed mini`` ended while starting (e.g. a port it was given was taken meanwhile)."""
 
 
 def weed_binary() -> str:
@@ -76,6 +82,15 @@ class SeaweedServer:
             "actions": ["Admin", "Read", "Write", "List", "Tagging"]}]}))
         data = self.workdir / "data"
         data.mkdir(exist_ok=True)
+        for attempt in range(START_ATTEMPTS):
+            try:
+                return self._launch(data, config)
+            except ServerExited:  # a port was taken between picking and binding: new ports
+                if attempt == START_ATTEMPTS - 1:
+                    raise
+        raise AssertionError("unreachable")
+
+    def _launch(self, data: Path, config: Path) -> SeaweedServer:
         self.ports = dict(zip(_PORTS, _free_ports(len(_PORTS)), strict=True))
         args = [weed_binary(), "mini", f"-dir={data}", "-ip=127.0.0.1", "-ip.bind=127.0.0.1",
                 f"-bucket={BUCKET}", f"-s3.config={config}", "-master.telemetry=false",
@@ -100,7 +115,7 @@ class SeaweedServer:
         while True:
             assert self.proc is not None
             if self.proc.poll() is not None:
-                raise RuntimeError(f"weed mini exited ({self.proc.returncode}); see "
+                raise ServerExited(f"weed mini exited ({self.proc.returncode}); see "
                                    f"{self.workdir / 'weed.log'}")
             try:
                 client.put_object(Bucket=BUCKET, Key=".ready", Body=b"")
