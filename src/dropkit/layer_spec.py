@@ -25,6 +25,7 @@ from typing import Any, Literal
 import numpy as np
 
 from dropkit.errors import ModelError
+from dropkit.viscoelastic import SpringModel
 
 
 @dataclass(frozen=True)
@@ -85,6 +86,13 @@ class SpringDamper:
 
 
 @dataclass(frozen=True)
+class SpringLayer(SpringModel, SpringDamper):
+    """A spring layer's section: the static stiffness [N/m], a parallel viscous damper
+    [N s/m] and the damping model (:class:`dropkit.viscoelastic.SpringModel`: ``model``,
+    ``loss_factor``, ``stiffening_ratio``, ``at_hz``, …; Kelvin–Voigt by default)."""
+
+
+@dataclass(frozen=True)
 class Link:
     """A spring-damper of one layer at every support.
 
@@ -93,16 +101,28 @@ class Link:
     layer : str
         Layer (or part) name, e.g. ``"pad"``, ``"mat"``, ``"deck_bed"``.
     k_n_m, c_n_s_m : ndarray (n_sup,)
-        Stiffness [N/m] and viscous damping [N s/m] per support.
+        Stiffness [N/m] (the static one for a viscoelastic spring) and viscous damping
+        [N s/m] per support.
     interface_mass_kg : float or None
         Mass of the node inserted when another link follows directly below (0: massless);
         None: this layer cannot sit on another resilient layer.
+    spring : SpringModel or None
+        The spring's damping model (None: Kelvin–Voigt); the assembly expands its Maxwell
+        branches (:func:`dropkit.sim.layers.support_chain`).
+    section : str
+        The parameter section of ``spring`` (named in its errors).
+    hysteretic_n_m : ndarray (n_sup,) or None
+        Imaginary stiffness η k of a frequency-independent loss [N/m] (frequency domain only;
+        set by the assembly).
     """
 
     layer: str
     k_n_m: np.ndarray
     c_n_s_m: np.ndarray
     interface_mass_kg: float | None = None
+    spring: SpringModel | None = None
+    section: str = ""
+    hysteretic_n_m: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -283,3 +303,103 @@ class LayerSpec:
     def items(self, params: Any, sup: Any, *, above: str) -> tuple[Item, ...]:
         """The layer's chain items at every support (``above``: "link" or "node")."""
         return self.build(params, sup, above)
+
+
+# -- the spring layers' common piece: the damping model's keys -----------------------------------
+
+#: bounds a calibration fits a stiffening ratio in (dropkit choice: from a nearly elastic pad,
+#: 1.05, to a strongly stiffening mat, DIN 45673-1 reports ratios up to ≈ 3–4)
+STIFFENING_BOUNDS = (1.05, 4.0)
+#: bounds a calibration fits a loss factor in (dropkit choice: elastomers 0.05–0.35, soils and
+#: ballast up to ≈ 0.6)
+LOSS_FACTOR_BOUNDS = (0.02, 0.6)
+
+
+def spring_ranges(section: str) -> dict[str, Range]:
+    """The ranges of the damping-model keys of ``section`` (:class:`SpringModel`)."""
+    return {f"{section}.loss_factor": Range(0.0, 10.0),
+            f"{section}.stiffening_ratio": Range(1.0, 100.0, lo_open=True),
+            f"{section}.at_hz": positive(1e5, "Hz"),
+            f"{section}.relaxation_time_s": positive(1e3, "s"),
+            f"{section}.sheet_freq_hz": positive(1e5, "Hz"),
+            f"{section}.sheet_stiffening_ratio": Range(1.0, 100.0),
+            f"{section}.sheet_loss_factor": Range(0.0, 10.0)}
+
+
+def _model_is(section: str, *models: str) -> KeyPredicate:
+    def given(values: Mapping[str, Any], layers: Sequence[str] = ()) -> bool:
+        return values.get(f"{section}.model", "kelvin_voigt") in models
+    return given
+
+
+def _sls_with(section: str, key: str) -> KeyPredicate:
+    def given(values: Mapping[str, Any], layers: Sequence[str] = ()) -> bool:
+        return _model_is(section, "sls")(values) and values.get(f"{section}.{key}") is not None
+    return given
+
+
+def _either(a: KeyPredicate, b: KeyPredicate) -> KeyPredicate:
+    def given(values: Mapping[str, Any], layers: Sequence[str] = ()) -> bool:
+        return a(values, layers) or b(values, layers)
+    return given
+
+
+def _unused_unless(section: str, key: str, acting: KeyPredicate, what: str
+                   ) -> Callable[[Mapping[str, Any], Sequence[str]], str | None]:
+    def unused(values: Mapping[str, Any], layers: Sequence[str]) -> str | None:
+        return None if acting(values) else f"{section}.{key} acts {what}"
+    return unused
+
+
+def spring_keys(section: str, stage: Literal[1, 2], *, loss_factor: bool = True
+                ) -> tuple[CalibrationKey, ...]:
+    """Calibration keys of the damping model of ``section``: the stiffening ratio and the loss
+    factor (or relaxation time) of a standard linear solid, the loss factor of the
+    ``loss_factor`` model; fitted by default where the parameter set's model states them.
+    ``loss_factor=False``: the section declares its own loss-factor key (the mat)."""
+    sls, tau = _model_is(section, "sls"), _sls_with(section, "relaxation_time_s")
+    eta = _either(_model_is(section, "loss_factor"), _sls_with(section, "loss_factor"))
+    keys = [CalibrationKey(f"{section}.stiffening_ratio", stage=stage, bounds=STIFFENING_BOUNDS,
+                           default=sls, unused=_unused_unless(section, "stiffening_ratio", sls,
+                                                              'with model = "sls" only')),
+            CalibrationKey(f"{section}.relaxation_time_s", stage=stage, default=tau,
+                           unused=_unused_unless(section, "relaxation_time_s", tau,
+                                                 'with model = "sls" stated by it only'))]
+    if loss_factor:
+        keys.append(CalibrationKey(
+            f"{section}.loss_factor", stage=stage, bounds=LOSS_FACTOR_BOUNDS, default=eta,
+            unused=_unused_unless(section, "loss_factor", eta, 'with model = "loss_factor" or '
+                                  '"sls" stated by it only')))
+    return tuple(keys)
+
+
+def check_spring(section: str) -> Callable[[Any], None]:
+    """A :attr:`LayerSpec.validate` checking the damping model of ``params.<section>``."""
+    def validate(params: Any) -> None:
+        getattr(params, section).check_model(section)
+    return validate
+
+
+def spring_layer(kind: str, *, base: bool, stiffness_bounds: tuple[float, float],
+                 damping_bounds: tuple[float, float], site_factor: bool, order: int
+                 ) -> LayerSpec:
+    """The spec of a layer that is one spring of section ``kind`` (:class:`SpringLayer`)
+    between the item above and the one below (``pad``, ``subgrade``): calibrated in stage 1
+    (stiffness, damping, its damping model's keys), with a stage-2 site factor on the
+    stiffness when ``site_factor``."""
+    def build(params: Any, sup: Any, above: str) -> tuple[Item, ...]:
+        return (Link(kind, getattr(sup, f"{kind}_k_n_m"), getattr(sup, f"{kind}_c_n_s_m"),
+                     spring=getattr(params, kind), section=kind),)
+
+    return LayerSpec(
+        kind=kind, top="link", bottom="link", interface=False, base=base, build=build,
+        sections={kind: SpringLayer},
+        ranges={f"{kind}.stiffness_n_m": STIFFNESS, f"{kind}.damping_n_s_m": DAMPING,
+                **spring_ranges(kind)},
+        validate=check_spring(kind),
+        calibration=(CalibrationKey(f"{kind}.stiffness_n_m", stage=1, bounds=stiffness_bounds),
+                     CalibrationKey(f"{kind}.damping_n_s_m", stage=1, bounds=damping_bounds),
+                     *spring_keys(kind, 1)),
+        site_factors=((SiteFactor(f"{kind}_stiffness", target=f"{kind}.stiffness_n_m"),)
+                      if site_factor else ()),
+        order=order)

@@ -220,8 +220,9 @@ def mat_stiffness_n_m(m: MatParams, b: BallastParams, *, spacing_m: float) -> fl
 def mat_damping_n_s_m(m: MatParams, stiffness_n_m: float) -> float:
     """Mat damping [N s/m]: c = η k / (2π f) when ``m.loss_factor`` η is given (the viscous
     damper whose loss factor c ω / k equals η at f = ``m.loss_factor_freq_hz``), else
-    ``m.damping_n_s_m``."""
-    if m.loss_factor is None:
+    ``m.damping_n_s_m`` (and always for a model other than Kelvin–Voigt: its loss factor is the
+    model's, :mod:`dropkit.viscoelastic`, and ``damping_n_s_m`` a parallel damper)."""
+    if m.loss_factor is None or m.model != "kelvin_voigt":
         return m.damping_n_s_m
     assert m.loss_factor_freq_hz is not None  # MatParams.validate
     return m.loss_factor * stiffness_n_m / (2.0 * math.pi * m.loss_factor_freq_hz)

@@ -102,3 +102,36 @@ def energy_balance(hist: ContactHistory, contact: HertzContact, wheel: WheelDrop
                          contact_j=float(contact_j[-1]), track_j=float(track_j[-1]),
                          max_residual_j=float(residual[i]),
                          t_max_residual_s=float(hist.t0_s + i * hist.dt_s))
+
+
+def track_energy(mass: Any, damping: Any, stiffness: Any, disp_m: np.ndarray,
+                 vel_m_s: np.ndarray, *, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """The track's own side of W_t from a full state history: stored ½ u̇ᵀM u̇ + ½ uᵀK u and
+    dissipated ∫ u̇ᵀC u̇ dt (trapezoidal rule), J per step.
+
+    Every dashpot of the model is in C, the Maxwell branches' of a viscoelastic spring too
+    (:func:`dropkit.sim.layers.support_chain`): their internal nodes are DOFs of u, so the
+    internal variables' dissipation is part of the second term. For a passive track driven only
+    by the contact force, stored + dissipated = W_t (the module docstring's balance).
+
+    Parameters
+    ----------
+    mass, damping, stiffness : sparse or ndarray (n_dof, n_dof)
+        M (kg), C (N s/m), K (N/m).
+    disp_m, vel_m_s : ndarray (n_steps, n_dof)
+        u (m) and u̇ (m/s) at each step.
+    dt_s : float
+        The step, s.
+
+    Returns
+    -------
+    stored_j, dissipated_j : ndarray (n_steps,)
+    """
+    def quad(a: Any, x: np.ndarray) -> np.ndarray:
+        return np.einsum("ij,ij->i", x, np.asarray((a @ x.T).T))
+
+    stored = 0.5 * quad(mass, vel_m_s) + 0.5 * quad(stiffness, disp_m)
+    power = quad(damping, vel_m_s)
+    dissipated = np.zeros_like(power)
+    np.cumsum(0.5 * (power[1:] + power[:-1]) * dt_s, out=dissipated[1:])
+    return stored, dissipated

@@ -196,7 +196,7 @@ def find_receptance_peaks(freq_hz: np.ndarray, magnitude: np.ndarray, *,
 def _upper_band(a: Any, bw: int) -> np.ndarray:
     """Upper band of a symmetric matrix: ``ub[i, d] = a[i, i + d]``, d = 0..bw."""
     coo = sp.triu(a).tocoo()
-    ub = np.zeros((a.shape[0], bw + 1))
+    ub = np.zeros((a.shape[0], bw + 1), dtype=coo.data.dtype)
     ub[coo.row, coo.col - coo.row] = coo.data
     return ub
 
@@ -236,6 +236,8 @@ def _condense(model: TrackModel, keep: np.ndarray) -> _Condensed:
     frequency-dependent Schur complement."""
     n = model.n_dof
     K, C, M = model.K.tocsr(), model.C.tocsr(), model.M.tocsr()
+    if model.K_loss is not None:  # loss-factor springs: the complex stiffness K + i K_loss
+        K = (K + 1j * model.K_loss).tocsr()
     pattern = (abs(K) + abs(C) + abs(M)).tocsr()
     rail = np.zeros(n, bool)
     rail[model.rail_w_dof[model.rail_w_dof >= 0]] = True
@@ -327,7 +329,8 @@ _CHUNK = 500
 
 def direct_frf(model: TrackModel, load: np.ndarray, output: np.ndarray,
                freq_hz: np.ndarray) -> np.ndarray:
-    """``cᵀ (K − ω² M + iω C)⁻¹ b`` of the full FE model at each frequency [m/N].
+    """``cᵀ (K + i K_loss − ω² M + iω C)⁻¹ b`` of the full FE model at each frequency [m/N]
+    (``K_loss``: the loss-factor springs, :attr:`~dropkit.sim.track.TrackModel.K_loss`).
 
     Exact Gaussian elimination, organised for speed and vectorised over frequencies:
 
@@ -422,7 +425,10 @@ def receptance(params: TrackParams, *, mat: bool | None = None, at: str | float 
     residual : bool
         Modal method: add the residual static flexibility of the truncated modes.
     model : TrackModel, optional
-        A model already built from ``params`` with this ``mat`` (saves the assembly).
+        A model already built from ``params`` with this ``mat`` (saves the assembly). Without
+        it the direct method builds the frequency-domain model
+        (``build_track(causal=False)``: a viscoelastic spring's k*(ω) exact, loss factors
+        included), the modal one the time-domain model its modes need.
 
     Returns
     -------
@@ -448,8 +454,8 @@ def receptance(params: TrackParams, *, mat: bool | None = None, at: str | float 
     f = np.atleast_1d(np.asarray(freq_hz, dtype=float))
     if f.ndim != 1 or len(f) == 0 or not np.all(np.isfinite(f)) or np.any(f <= 0):
         raise ModelError("freq_hz must be a non-empty 1-D array of positive frequencies")
-    if model is None:
-        model = build_track(params, mat=mat)
+    if model is None:  # direct: the frequency-domain model (exact viscoelastic springs)
+        model = build_track(params, mat=mat, causal=modes is not None)
     elif model.params != params or (mat is not None and model.mat != mat):
         raise ModelError("the given model was built from other parameters or mat setting")
     label, x = _point(model, at)

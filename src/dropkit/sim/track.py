@@ -221,6 +221,12 @@ class TrackModel:
     base_c_n_s_m: np.ndarray
     #: name of the link landing on the base (``"subgrade"``, ``"mat"``, ``"deck_bed"``, …)
     base_link: str
+    #: hysteretic stiffness (N/m) of the loss-factor springs: the dynamic stiffness is
+    #: K + i K_loss + iωC − ω²M (frequency domain only, ``build_track(causal=False)``)
+    K_loss: sp.csr_array | None = None
+    #: (n_sup, n_dof) damping rows [N s/m] of the base link's Maxwell-branch dashpots: their
+    #: force, added to the base force, is base_branch_c_j · u̇ (None: no branches)
+    base_branch_c: sp.csr_array | None = None
 
     @property
     def n_dof(self) -> int:
@@ -290,13 +296,17 @@ class TrackModel:
         the base down)."""
         j = self.nearest_support(x_m)
         w = self.base_w[[j]].toarray().ravel()
-        return self.base_k_n_m[j] * w, self.base_c_n_s_m[j] * w
+        branches = 0.0 if self.base_branch_c is None else self.base_branch_c[[j]].toarray().ravel()
+        return self.base_k_n_m[j] * w, self.base_c_n_s_m[j] * w + branches
 
     def base_force_total_rows(self) -> tuple[np.ndarray, np.ndarray]:
         """(Σ k_j w_j, Σ c_j w_j): the base force summed over all supports (rows as in
         :meth:`base_force_rows`)."""
         wt = self.base_w.T
-        return np.asarray(wt @ self.base_k_n_m).ravel(), np.asarray(wt @ self.base_c_n_s_m).ravel()
+        branches = (0.0 if self.base_branch_c is None
+                    else np.asarray(self.base_branch_c.sum(axis=0)).ravel())
+        return (np.asarray(wt @ self.base_k_n_m).ravel(),
+                np.asarray(wt @ self.base_c_n_s_m).ravel() + branches)
 
     def midspan_x_m(self, x_m: float) -> float:
         """Mid-point of the support bay that contains x [m] (receptance "midspan")."""
@@ -325,7 +335,7 @@ class _Triplets:
 
     def __init__(self) -> None:
         self.parts: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {
-            "M": [], "C": [], "K": []}
+            "M": [], "C": [], "K": [], "H": []}
 
     def add(self, which: str, rows: np.ndarray, cols: np.ndarray, vals: np.ndarray) -> None:
         """Entries (any equal shapes); those on a fixed DOF (< 0) or equal to 0 are dropped."""
@@ -334,13 +344,16 @@ class _Triplets:
         self.parts[which].append((rows[ok], cols[ok], vals[ok]))
 
     def links(self, dofs: np.ndarray, weights: np.ndarray, k: np.ndarray,
-              c: np.ndarray) -> None:
+              c: np.ndarray, h: np.ndarray | None = None) -> None:
         """Spring-dampers (one per row) on the relative displacements weights_j · u[dofs_j]:
-        K += k_j w_j w_jᵀ, C += c_j w_j w_jᵀ on dofs_j (dofs, weights: (n, m); k, c: (n,))."""
+        K += k_j w_j w_jᵀ, C += c_j w_j w_jᵀ (and the hysteretic H += h_j w_j w_jᵀ) on dofs_j
+        (dofs, weights: (n, m); k, c, h: (n,))."""
         ww = weights[:, :, None] * weights[:, None, :]
         r, cl = dofs[:, :, None], dofs[:, None, :]
         self.add("K", r, cl, k[:, None, None] * ww)
         self.add("C", r, cl, c[:, None, None] * ww)
+        if h is not None:
+            self.add("H", r, cl, h[:, None, None] * ww)
 
     def matrix(self, which: str, n: int) -> sp.csr_array:
         parts = self.parts[which]
@@ -352,7 +365,8 @@ class _Triplets:
         return a
 
 
-def build_track(params: TrackParams, *, mat: bool | None = None) -> TrackModel:
+def build_track(params: TrackParams, *, mat: bool | None = None,
+                causal: bool = True) -> TrackModel:
     """Assemble M, C, K of the track (rail FE + discrete supports of layers).
 
     Parameters
@@ -363,6 +377,11 @@ def build_track(params: TrackParams, *, mat: bool | None = None) -> TrackModel:
         Shorthand for the stack (:func:`dropkit.sim.layers.resolve_layers`): True inserts the
         ballast mat above the base, False removes it; None (default) uses
         ``params.stack.layers`` as listed.
+    causal : bool
+        The time-domain model (default): every Maxwell branch of a viscoelastic spring is an
+        internal node with the small mass :data:`dropkit.sim.layers.INTERNAL_MASS_FRACTION`
+        k τ², and a frequency-independent loss factor is refused. False: the frequency-domain
+        model (massless internal nodes, loss factors in ``K_loss``), exact for the receptance.
 
     Returns
     -------
@@ -402,7 +421,7 @@ def build_track(params: TrackParams, *, mat: bool | None = None) -> TrackModel:
     if n_sup < 2:
         raise ModelError("the rail needs at least two supports")
     layers = resolve_layers(params, mat)
-    chain = support_chain(params, sup, layers)
+    chain = support_chain(params, sup, layers, causal=causal)
     names = [nd.name for nd in chain.nodes]
 
     # DOF numbering along x: rail node DOFs, then support DOFs just after the node before x_j
@@ -457,13 +476,22 @@ def build_track(params: TrackParams, *, mat: bool | None = None) -> TrackModel:
             c_sh = np.zeros(n_sup - 1) if nd.shear_c_n_s_m is None else nd.shear_c_n_s_m
             asm.links(np.column_stack([d[:-1], d[1:]]), np.tile([1.0, -1.0], (n_sup - 1, 1)),
                       np.asarray(nd.shear_k_n_m, float), np.asarray(c_sh, float))
+    branch_c = None
     for li, (link, upper, lower) in enumerate(chain.links):
         (du, wu), (dl, wl) = end(upper, 1.0), end(lower, -1.0)
         dofs, wts = np.hstack([du, dl]), np.hstack([wu, wl])
-        asm.links(dofs, wts, np.asarray(link.k_n_m, float), np.asarray(link.c_n_s_m, float))
-        if li == chain.base_link:  # compression = u_lower − u_upper = −(weights · u)
+        asm.links(dofs, wts, np.asarray(link.k_n_m, float), np.asarray(link.c_n_s_m, float),
+                  None if link.hysteretic_n_m is None or not np.any(link.hysteretic_n_m)
+                  else np.asarray(link.hysteretic_n_m, float))
+        if li == chain.base_link or li in chain.base_branches:
+            # compression = u_lower − u_upper = −(weights · u)
             ok = (dofs >= 0) & (wts != 0)
-            base_w = sp.csr_array((-wts[ok], (np.nonzero(ok)[0], dofs[ok])), shape=(n_sup, n))
+            w_li = sp.csr_array((-wts[ok], (np.nonzero(ok)[0], dofs[ok])), shape=(n_sup, n))
+            if li == chain.base_link:
+                base_w = w_li
+            else:
+                w_li = sp.csr_array(sp.diags_array(np.asarray(link.c_n_s_m, float)) @ w_li)
+                branch_c = w_li if branch_c is None else branch_c + w_li
     base_link = chain.links[chain.base_link][0]
     fields = dict(
         params=params, mat="mat" in layers, node_x_m=node_x, rail_w_dof=w_dof,
@@ -477,5 +505,6 @@ def build_track(params: TrackParams, *, mat: bool | None = None) -> TrackModel:
         M=asm.matrix("M", n), C=asm.matrix("C", n), K=asm.matrix("K", n), base_w=base_w,
         base_k_n_m=np.asarray(base_link.k_n_m, float).copy(),
         base_c_n_s_m=np.asarray(base_link.c_n_s_m, float).copy(), base_link=base_link.layer,
+        K_loss=asm.matrix("H", n) if asm.parts["H"] else None, base_branch_c=branch_c,
         **fields,
     )

@@ -33,34 +33,21 @@ test.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from dropkit.errors import ModelError
-from dropkit.layer_spec import (
-    DAMPING,
-    LENGTH,
-    MASS,
-    MODULUS,
-    STIFFNESS,
-    CalibrationKey,
-    Item,
-    LayerSpec,
-    Link,
-    Node,
-    Range,
-    SiteFactor,
-    SpringDamper,
-)
+from dropkit.layer_spec import CalibrationKey, Item, LayerSpec, Link, Node, SiteFactor
+from dropkit.viscoelastic import prony_series
 from dropkit.plugins import discover
 
-# the spec types, also here for the built-in layers' readers (a plugin imports dropkit.layer_spec)
-__all__ = ["DAMPING", "GROUND", "LENGTH", "MASS", "MODULUS", "RAIL", "STIFFNESS",
-           "CalibrationKey", "Chain", "Item", "LayerSpec", "Link", "Node", "Range", "SiteFactor",
-           "SpringDamper", "layer_of_section", "registry", "resolve_layers", "section_name",
-           "support_chain", "validate_stack"]
+# the spec types a reader of the chain meets, also here (a layer module imports
+# dropkit.layer_spec)
+__all__ = ["GROUND", "INTERNAL_MASS_FRACTION", "RAIL", "CalibrationKey", "Chain", "Item",
+           "LayerSpec", "Link", "Node", "SiteFactor", "layer_of_section", "registry",
+           "resolve_layers", "section_name", "support_chain", "validate_stack"]
 
 
 def registry() -> dict[str, LayerSpec]:
@@ -170,13 +157,57 @@ class Chain:
     nodes: tuple[Node, ...]
     links: tuple[tuple[Link, int, int], ...]
     base_link: int
+    #: indices in ``links`` of the Maxwell-branch dashpots of the base link (they land on the
+    #: base too: the base force is the sum)
+    base_branches: tuple[int, ...] = ()
 
 
 RAIL, GROUND = -1, -2
 
+#: mass of a Maxwell branch's internal node in the time domain, as a fraction ε of k_i τ_i²
+#: (spring k_i, relaxation time τ_i), kg. dropkit choice: the modal reduction and the complex
+#: modes need a positive mass on every DOF; with m = ε k τ² the branch's complex stiffness
+#: departs from the massless one by at most ε relatively at any frequency (the departure is
+#: m s / (k τ (1 + s τ)), |·| ≤ m / (k τ²)), the node stays overdamped (m < k τ²/4) and its
+#: own pole, −1/(ε τ), lies far above any simulated band (it goes to the static residual)
+INTERNAL_MASS_FRACTION = 1e-4
 
-def support_chain(params: Any, sup: Any, layers: Sequence[str]) -> Chain:
-    """Expand ``layers`` into the chain of nodes and links of one support (module docstring)."""
+
+def _viscoelastic(nodes: list[Node], links: list[tuple[Link, int, int]], base_link: int, *,
+                  causal: bool) -> tuple[int, ...]:
+    """Expand in place every link with a damping model into the static spring (plus its
+    viscous damper and, in the frequency domain, the hysteretic stiffness) and one Maxwell
+    branch per relaxation time: spring k_i from the upper end to an internal node, dashpot
+    k_i τ_i from that node to the lower end (:mod:`dropkit.viscoelastic`). Returns the indices
+    of the base link's branch dashpots."""
+    base_branches: list[int] = []
+    for li, (link, upper, lower) in enumerate(list(links)):
+        if link.spring is None or link.spring.model == "kelvin_voigt":
+            continue
+        series = prony_series(link.spring, causal=causal, section=link.section)
+        k = np.asarray(link.k_n_m, float)
+        links[li] = (replace(link, k_n_m=series.r_inf * k, hysteretic_n_m=series.hysteretic * k),
+                     upper, lower)
+        zero = np.zeros_like(k)
+        for i, (r, tau) in enumerate(zip(series.strength, series.tau_s, strict=True)):
+            ki = r * k
+            name = f"{link.layer}_branch{i}"
+            mass = INTERNAL_MASS_FRACTION * ki * tau * tau if causal else zero
+            nodes.append(Node(name, mass))
+            links.append((Link(name, ki, zero), upper, len(nodes) - 1))
+            links.append((Link(name, zero, ki * tau), len(nodes) - 1, lower))
+            if li == base_link:
+                base_branches.append(len(links) - 1)
+    return tuple(base_branches)
+
+
+def support_chain(params: Any, sup: Any, layers: Sequence[str], *,
+                  causal: bool = True) -> Chain:
+    """Expand ``layers`` into the chain of nodes and links of one support (module docstring);
+    a viscoelastic spring adds one internal node per Maxwell branch (a massless one with
+    ``causal=False``, the frequency domain, else of mass :data:`INTERNAL_MASS_FRACTION` k τ²),
+    and its loss-factor model is exact with ``causal=False``, refused otherwise
+    (:func:`dropkit.viscoelastic.prony_series`)."""
     reg = registry()
     validate_stack(layers)
     nodes: list[Node] = []
@@ -208,4 +239,6 @@ def support_chain(params: Any, sup: Any, layers: Sequence[str]) -> Chain:
     links.append((pending, above, GROUND))
     target = GROUND if base_top is None else base_top
     base_link = next(i for i, (_, _, lo) in enumerate(links) if lo == target)
-    return Chain(nodes=tuple(nodes), links=tuple(links), base_link=base_link)
+    branches = _viscoelastic(nodes, links, base_link, causal=causal)
+    return Chain(nodes=tuple(nodes), links=tuple(links), base_link=base_link,
+                 base_branches=branches)

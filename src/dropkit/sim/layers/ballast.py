@@ -15,22 +15,9 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
-from dropkit.layer_spec import (
-    DAMPING,
-    LENGTH,
-    MASS,
-    MODULUS,
-    STIFFNESS,
-    CalibrationKey,
-    Item,
-    LayerSpec,
-    Link,
-    Node,
-    Range,
-    SiteFactor,
-    SpringDamper,
-    check,
-)
+from dropkit import layer_spec as ls
+from dropkit.layer_spec import CalibrationKey, Item, LayerSpec, Link, Node, Range, SiteFactor
+from dropkit.viscoelastic import SpringModel
 from dropkit.sim.ballast import pyramid
 
 #: ``ballast.pyramid`` values (dropkit.sim.ballast)
@@ -40,10 +27,12 @@ MODULUS_BOUNDS_PA = (3e7, 4e8)
 
 
 @dataclass(frozen=True)
-class BallastParams:
+class BallastParams(SpringModel):
     """Ballast under one half-sleeper: Zhai's pyramid inputs, or mass / stiffness given directly.
 
     ``mass_kg`` / ``stiffness_n_m`` = None means: from the pyramid (:mod:`dropkit.sim.ballast`).
+    The ballast spring's damping model: :class:`dropkit.viscoelastic.SpringModel` (Kelvin–Voigt
+    by default; the pyramid's stiffness is the static one).
     """
 
     density_kg_m3: float
@@ -62,7 +51,7 @@ class BallastParams:
 
     def validate(self) -> None:
         """The checks beyond the ranges: the pyramid's name."""
-        check("ballast.pyramid", self.pyramid in PYRAMIDS,
+        ls.check("ballast.pyramid", self.pyramid in PYRAMIDS,
               f"{self.pyramid!r} is not one of {', '.join(PYRAMIDS)}")
 
 
@@ -90,32 +79,34 @@ def _modulus_unused(values: Mapping[str, Any], layers: Sequence[str]) -> str | N
 
 
 def _build(params: Any, sup: Any, above: str) -> tuple[Item, ...]:
-    return (Link("ballast", sup.ballast_k_n_m, sup.ballast_c_n_s_m),
+    return (Link("ballast", sup.ballast_k_n_m, sup.ballast_c_n_s_m, spring=params.ballast,
+                 section="ballast"),
             Node("ballast", sup.ballast_mass_kg, position="ballast",
                  shear_k_n_m=sup.shear_k_n_m, shear_c_n_s_m=sup.shear_c_n_s_m))
 
 
 LAYER = LayerSpec(
     kind="ballast", top="link", bottom="node", interface=False, base=False, build=_build,
-    sections={"ballast": BallastParams, "shear": SpringDamper},
+    sections={"ballast": BallastParams, "shear": ls.SpringDamper},
     ranges={
         "ballast.density_kg_m3": Range(1.0, 1e5, "kg/m^3"),
-        "ballast.modulus_pa": MODULUS,
-        "ballast.height_m": LENGTH,
-        "ballast.effective_length_m": LENGTH,
-        "ballast.base_width_m": LENGTH,
+        "ballast.modulus_pa": ls.MODULUS,
+        **{f"ballast.{k}": ls.LENGTH for k in ("height_m", "effective_length_m", "base_width_m")},
         "ballast.angle_deg": Range(0.0, 90.0, "deg", lo_open=True, hi_open=True),
-        "ballast.damping_n_s_m": DAMPING,
-        "ballast.mass_kg": MASS,
-        "ballast.stiffness_n_m": STIFFNESS,
-        "shear.stiffness_n_m": STIFFNESS,
-        "shear.damping_n_s_m": DAMPING,
+        "ballast.damping_n_s_m": ls.DAMPING,
+        "ballast.mass_kg": ls.MASS,
+        "ballast.stiffness_n_m": ls.STIFFNESS,
+        "shear.stiffness_n_m": ls.STIFFNESS,
+        "shear.damping_n_s_m": ls.DAMPING,
+        **ls.spring_ranges("ballast"),
     },
+    validate=ls.check_spring("ballast"),
     calibration=(
         CalibrationKey("ballast.modulus_pa", stage=1, bounds=MODULUS_BOUNDS_PA,
                        default=lambda v, _: not stiffness_given(v), unused=_modulus_unused),
         CalibrationKey("ballast.stiffness_n_m", stage=1, bounds=_stiffness_bounds,
                        default=stiffness_given),
+        *ls.spring_keys("ballast", 1),
     ),
     site_factors=(SiteFactor("ballast_stiffness", target=acting_key),),
     order=30)

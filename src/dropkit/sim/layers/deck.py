@@ -6,10 +6,14 @@ on the bearing spring-damper to ground; recorded at position ``deck``. The base 
 force in the link landing on the deck mass. Neighbouring deck masses are not coupled (dropkit
 choice: the deck's own bending is left out; the deck is a per-support mass-spring).
 
+The bearings may be viscoelastic (elastomeric bearings: ``deck.model`` and the other keys of
+:class:`dropkit.viscoelastic.SpringModel` describe the bearing spring; the bed stays a
+Kelvin–Voigt spring-damper).
+
 Calibrated in stage 1: the bearing stiffness and damping and, where the layer above rests on the
 deck through its bed, the bed stiffness and damping; stiffnesses 3e7–1e9 N/m (a ballast bed on
-concrete and the bearings are stiffer than soil), dampings 3e3–1e5 N s/m; in stage 2 site
-factors on the bearing (and bed) stiffness.
+concrete and the bearings are stiffer than soil), dampings 3e3–1e5 N s/m, the bearings' damping
+model keys; in stage 2 site factors on the bearing (and bed) stiffness.
 """
 
 from __future__ import annotations
@@ -20,22 +24,14 @@ from typing import Any
 
 import numpy as np
 
-from dropkit.layer_spec import (
-    DAMPING,
-    MASS,
-    STIFFNESS,
-    CalibrationKey,
-    Item,
-    LayerSpec,
-    Link,
-    Node,
-    SiteFactor,
-)
+from dropkit import layer_spec as ls
+from dropkit.layer_spec import CalibrationKey, Item, LayerSpec, Link, Node, SiteFactor
 from dropkit.sim.layers import registry
+from dropkit.viscoelastic import SpringModel
 
 
 @dataclass(frozen=True)
-class DeckParams:
+class DeckParams(SpringModel):
     """A bridge deck as the base (layer ``deck``): one deck mass per support on bearings.
 
     The layer above rests on the deck mass through the bed spring-damper (ballast on concrete;
@@ -43,7 +39,7 @@ class DeckParams:
     rests on the bearing spring-damper to ground. Defaults are illustrative (not from Hou et
     al.): 0.6 m of a 0.25 m thick, 2.5 m wide concrete slab half (0.6·0.25·2.5·2400 = 900 kg),
     the bed as the Table 1 subgrade spring with a tenth of its damping, bearings 1e8 N/m per
-    support with ζ ≈ 1.7 %.
+    support with ζ ≈ 1.7 %. The damping-model keys (``model``, …) are the bearings'.
     """
 
     mass_kg: float = 900.0
@@ -75,7 +71,7 @@ def _build(params: Any, sup: Any, above: str) -> tuple[Item, ...]:
     d = params.deck
     deck = (Node("deck", np.full(n, d.mass_kg), position="deck"),
             Link("bearing", np.full(n, d.bearing_stiffness_n_m),
-                 np.full(n, d.bearing_damping_n_s_m)))
+                 np.full(n, d.bearing_damping_n_s_m), spring=d, section="deck"))
     if above == "node":
         return (Link("deck_bed", np.full(n, d.bed_stiffness_n_m),
                      np.full(n, d.bed_damping_n_s_m)), *deck)
@@ -85,9 +81,11 @@ def _build(params: Any, sup: Any, above: str) -> tuple[Item, ...]:
 LAYER = LayerSpec(
     kind="deck", top="adapt", bottom="link", interface=False, base=True, build=_build,
     sections={"deck": DeckParams},
-    ranges={"deck.mass_kg": MASS, "deck.bed_stiffness_n_m": STIFFNESS,
-            "deck.bed_damping_n_s_m": DAMPING, "deck.bearing_stiffness_n_m": STIFFNESS,
-            "deck.bearing_damping_n_s_m": DAMPING},
+    ranges={"deck.mass_kg": ls.MASS,
+            **{f"deck.{p}_stiffness_n_m": ls.STIFFNESS for p in ("bed", "bearing")},
+            **{f"deck.{p}_damping_n_s_m": ls.DAMPING for p in ("bed", "bearing")},
+            **ls.spring_ranges("deck")},
+    validate=ls.check_spring("deck"),
     calibration=(
         CalibrationKey("deck.bed_stiffness_n_m", stage=1, bounds=(3e7, 1e9), default=_bed_used,
                        unused=_bed_unused),
@@ -95,6 +93,7 @@ LAYER = LayerSpec(
                        unused=_bed_unused),
         CalibrationKey("deck.bearing_stiffness_n_m", stage=1, bounds=(3e7, 1e9)),
         CalibrationKey("deck.bearing_damping_n_s_m", stage=1, bounds=(3e3, 1e5)),
+        *ls.spring_keys("deck", 1),
     ),
     site_factors=(SiteFactor("deck_bed_stiffness", target="deck.bed_stiffness_n_m",
                              default=_bed_used),
