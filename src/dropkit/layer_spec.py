@@ -313,6 +313,9 @@ STIFFENING_BOUNDS = (1.05, 4.0)
 #: bounds a calibration fits a loss factor in (dropkit choice: elastomers 0.05–0.35, soils and
 #: ballast up to ≈ 0.6)
 LOSS_FACTOR_BOUNDS = (0.02, 0.6)
+#: bounds a calibration fits a relaxation time in, s (dropkit choice: relaxation frequencies
+#: 1/(2πτ) from 1.6 Hz to 1.6 kHz, the drop's band)
+RELAXATION_BOUNDS_S = (1e-4, 0.1)
 
 
 def spring_ranges(section: str) -> dict[str, Range]:
@@ -362,7 +365,8 @@ def spring_keys(section: str, stage: Literal[1, 2], *, loss_factor: bool = True
     keys = [CalibrationKey(f"{section}.stiffening_ratio", stage=stage, bounds=STIFFENING_BOUNDS,
                            default=sls, unused=_unused_unless(section, "stiffening_ratio", sls,
                                                               'with model = "sls" only')),
-            CalibrationKey(f"{section}.relaxation_time_s", stage=stage, default=tau,
+            CalibrationKey(f"{section}.relaxation_time_s", stage=stage,
+                           bounds=RELAXATION_BOUNDS_S, default=tau,
                            unused=_unused_unless(section, "relaxation_time_s", tau,
                                                  'with model = "sls" stated by it only'))]
     if loss_factor:

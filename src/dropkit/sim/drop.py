@@ -100,8 +100,8 @@ class DropOutputs:
         α in w = α r.
     base_k_n_m, base_c_n_s_m : float
         Stiffness and damping of the link landing on the base: the base force is
-        F = k w·u + c w·u̇ (compression positive, u positive up), plus ``c_b`` · u̇ of the row
-        ``base_branches`` when that link is viscoelastic (its Maxwell dashpots, c_b the row).
+        F = k w·u + c w·u̇ (compression positive, u positive up), + the observation's row
+        ``base_branches`` · u̇ where that link has Maxwell branches (their dashpots' c rows).
     """
 
     observation: Observation
@@ -110,7 +110,6 @@ class DropOutputs:
     base_scale: float
     base_k_n_m: float
     base_c_n_s_m: float
-    base_branches: bool = False
 
 
 @dataclass(frozen=True)
@@ -160,16 +159,13 @@ def drop_outputs(model: TrackModel) -> DropOutputs:
         names.append("base")
         rows.append(w)
         found = (len(rows) - 1, 1.0)
-    branches = (None if model.base_branch_c is None
-                else model.base_branch_c[[j]].toarray().ravel())
-    if branches is not None:
+    if model.base_branch_c is not None:  # a viscoelastic base link (dropkit.viscoelastic)
         names.append("base_branches")
-        rows.append(branches)
+        rows.append(model.base_branch_c[[j]].toarray().ravel())
     return DropOutputs(Observation(tuple(names), np.stack(rows)), tuple(levels),
                        base_row=names[found[0]], base_scale=found[1],
                        base_k_n_m=float(model.base_k_n_m[j]),
-                       base_c_n_s_m=float(model.base_c_n_s_m[j]),
-                       base_branches=branches is not None)
+                       base_c_n_s_m=float(model.base_c_n_s_m[j]))
 
 
 # -- the drop ---------------------------------------------------------------------------------
@@ -502,11 +498,11 @@ def _simulate_drop(
     # on down-positive DOFs w·d = −(compression), hence the weights −α k, −α c)
     level_rows = [row for row, _ in outputs.levels]
     a_k, a_c = outputs.base_scale * outputs.base_k_n_m, outputs.base_scale * outputs.base_c_n_s_m
-    branch_rows = ["base_branches"] if outputs.base_branches else []
-    resp = track_response(track, hist.force_n, dt_s=dt,
-                          names=[*level_rows, outputs.base_row, *branch_rows],
+    extra = [r for r in outputs.observation.names if r == "base_branches"]
+    resp = track_response(track, hist.force_n, dt_s=dt, names=[*level_rows, outputs.base_row,
+                                                               *extra],
                           quantity=[(0.0, 0.0, 1.0)] * len(level_rows) + [(-a_k, -a_c, 0.0)]
-                          + [(0.0, -1.0, 0.0)] * len(branch_rows))
+                          + [(0.0, -1.0, 0.0)] * len(extra))
     acc, base_force = resp[:len(level_rows)], resp[len(level_rows):].sum(axis=0, keepdims=True)
     n_int = n_rec + filt.taps.size  # a filter length past the record end: no end effect
     idx = i_touch - n_pre + np.arange(n_int)
