@@ -13,7 +13,7 @@ from dropkit.errors import ModelError
 from dropkit.sim.drop import hertz_for, simulate_drop
 from dropkit.sim.energy import track_energy
 from dropkit.sim.integrate import _solve_hertz_step
-from dropkit.sim.params import load_params, with_overrides
+from dropkit.sim.params import load_params, shipped_path, with_overrides
 from dropkit.sim.receptance import direct_frf, receptance
 from dropkit.sim.track import build_track
 from dropkit.viscoelastic import PronySeries, SpringModel, fit_maxwell, prony_series, sls_series
@@ -24,12 +24,12 @@ SLS_MAT = {"mat.model": "sls", "mat.stiffening_ratio": 1.5, "mat.at_hz": 100.0,
            "mat.loss_factor": 0.2, "mat.damping_n_s_m": 0.0}
 MAT_ON_RIGID = {"stack.layers": "pad,sleeper,ballast,mat,rigid"}
 SHORT = {"rail.length_m": 9.0, "rail.element_length_m": 0.15, "drop.position_m": 4.5}
-#: a data sheet (EN 17282 style: |k_dyn|/k_stat and η at eight frequencies, two decimals) of a
-#: four-branch solid with relaxation frequencies 3, 20, 100, 600 Hz and strengths 0.15, 0.2,
-#: 0.25, 0.3 (the points' values printed from PronySeries.kappa and rounded)
-SHEET_HZ = (5.0, 10.0, 20.0, 31.5, 50.0, 80.0, 125.0, 200.0)
-SHEET_RATIO = (1.13, 1.19, 1.27, 1.33, 1.39, 1.46, 1.53, 1.59)
-SHEET_ETA = (0.11, 0.13, 0.14, 0.15, 0.15, 0.15, 0.14, 0.13)
+#: the shipped data-sheet mat (EN 17282 style: |k_dyn|/k_stat and η at eight frequencies, two
+#: decimals): the points of a four-branch solid, relaxation frequencies 3, 20, 100, 600 Hz and
+#: strengths 0.15, 0.2, 0.25, 0.3 (TRUTH_SHEET.kappa at the points, rounded)
+SHEET = load_params(shipped_path("mat_datasheet.toml")).mat
+TRUTH_SHEET = PronySeries(1.0, np.array([0.15, 0.2, 0.25, 0.3]),
+                          1 / (2 * np.pi * np.array([3.0, 20.0, 100.0, 600.0])))
 
 
 @pytest.mark.parametrize("stated", [{"loss_factor": 0.2}, {"relaxation_time_s": 1e-3}])
@@ -52,14 +52,22 @@ def test_standard_linear_solid_hits_its_stated_point(stated: dict) -> None:
 def test_maxwell_fit_reproduces_the_data_sheet() -> None:
     """Park & Schapery's least squares with preset relaxation times (NNLS): the sheet's points
     within 1 % in |k*| and 0.005 in η (the sheet is rounded to 0.005 at most), every branch
-    passive (r_i ≥ 0), and the loss factor positive over the whole band (a passive solid)."""
-    fit = fit_maxwell(SHEET_HZ, SHEET_RATIO, SHEET_ETA, section="mat")
-    k = fit.kappa(np.asarray(SHEET_HZ))
-    np.testing.assert_allclose(np.abs(k), SHEET_RATIO, rtol=0.01)
-    np.testing.assert_allclose(k.imag / k.real, SHEET_ETA, atol=0.005)
+    passive (r_i ≥ 0), the loss factor positive over the whole band (a passive solid), and
+    between the points (10–200 Hz, where the sheet's points are dense) the solid the sheet was
+    printed from within 1 % and 0.01."""
+    truth = TRUTH_SHEET.kappa(np.asarray(SHEET.sheet_freq_hz))
+    np.testing.assert_allclose(np.abs(truth), SHEET.sheet_stiffening_ratio, atol=0.005)
+    fit = fit_maxwell(SHEET.sheet_freq_hz, SHEET.sheet_stiffening_ratio,
+                      SHEET.sheet_loss_factor, section="mat")
+    k = fit.kappa(np.asarray(SHEET.sheet_freq_hz))
+    np.testing.assert_allclose(np.abs(k), SHEET.sheet_stiffening_ratio, rtol=0.01)
+    np.testing.assert_allclose(k.imag / k.real, SHEET.sheet_loss_factor, atol=0.005)
     assert np.all(fit.strength >= 0) and fit.r_inf == 1.0
-    band = fit.kappa(np.geomspace(0.1, 1e4, 200))
-    assert np.all(band.imag > 0)
+    assert np.all(fit.kappa(np.geomspace(0.1, 1e4, 200)).imag > 0)
+    between = np.geomspace(10.0, 200.0, 50)
+    kf, kt = fit.kappa(between), TRUTH_SHEET.kappa(between)
+    np.testing.assert_allclose(np.abs(kf), np.abs(kt), rtol=0.01)
+    np.testing.assert_allclose(kf.imag / kf.real, kt.imag / kt.real, atol=0.01)
 
 
 def test_maxwell_fit_refuses_a_sheet_no_passive_solid_matches() -> None:

@@ -40,8 +40,8 @@ import numpy as np
 
 from dropkit.errors import ModelError
 from dropkit.layer_spec import CalibrationKey, Item, LayerSpec, Link, Node, SiteFactor
-from dropkit.viscoelastic import prony_series
 from dropkit.plugins import discover
+from dropkit.viscoelastic import prony_series
 
 # the spec types a reader of the chain meets, also here (a layer module imports
 # dropkit.layer_spec)

@@ -17,8 +17,8 @@ from typing import Any
 
 from dropkit import layer_spec as ls
 from dropkit.layer_spec import CalibrationKey, Item, LayerSpec, Link, Node, Range, SiteFactor
-from dropkit.viscoelastic import SpringModel
 from dropkit.sim.ballast import pyramid
+from dropkit.viscoelastic import SpringModel
 
 #: ``ballast.pyramid`` values (dropkit.sim.ballast)
 PYRAMIDS = ("auto", "isolated", "overlap")
