@@ -6,6 +6,7 @@ site_dir: build/site
 strict: true
 exclude_docs: |
   hooks.py
+  hooks_viscoelastic.py
 theme:
   name: readthedocs   # built into mkdocs: no theme package to keep up to date
 markdown_extensions:
@@ -15,6 +16,7 @@ markdown_extensions:
   - admonition
 hooks:
   - docs/hooks.py
+  - docs/hooks_viscoelastic.py
 plugins:
   - search
   - mkdocstrings:
@@ -58,6 +60,7 @@ nav:
       - Studies: studies.md
   - Extending dropkit: extending.md
   - Model: model.md
+  - Viscoelastic layers: viscoelastic.md
   - Verification: verification.md
   - Benchmarks:
       - Overview: benchmarks.md

@@ -16,7 +16,9 @@ Beattie & Gugercin 2020, Ch. 3). Shift frequencies:
   :data:`SHIFT_SPACING_POWER` (1.2: somewhat denser at low frequency; f_0 = 0; with the
   defaults 0, 282, 647, 1051, 1483, … 5000 Hz),
 - plus :data:`LOW_SHIFTS_HZ` (5, 10, 15, 20, 30, 45 Hz: the bounce and the mat / track
-  resonances).
+  resonances),
+- plus the relaxation frequencies 1/(2πτ_i) of a viscoelastic layer's Maxwell branches up to
+  f_max (:attr:`~dropkit.sim.track.TrackModel.relaxation_freq_hz`, docs/viscoelastic.md).
 
 At each shift, with the damped dynamic stiffness D_i = K + iω_i C − ω_i² M (factorised once,
 :class:`ShiftPencil`), the blocks D_i⁻¹ B, (D_i⁻¹ M) D_i⁻¹ B, … are taken: for the contact
@@ -537,9 +539,12 @@ def reduce_track(model: TrackModel, *, basis: str = "krylov",
     s = obs.matrix
     pencil = ShiftPencil(model.K, model.M, model.C)
     if basis == "krylov":
+        # a viscoelastic layer's relaxation poles are shifts too (pole placing, as the sharp
+        # resonances are: a Maxwell mat's bounce is 1 % off without them)
+        relax = tuple(f for f in model.relaxation_freq_hz if f <= f_max_hz)
         v, kr, cr = _krylov_projected(model.K, model.M, model.C, _krylov_loads(b, obs),
                                       f_max_hz=f_max_hz, n_shifts=n_shifts, depth=depth,
-                                      extra_shifts_hz=(), refine=True, pencil=pencil)
+                                      extra_shifts_hz=relax, refine=True, pencil=pencil)
     elif basis == "eigen":
         v = eigen_basis(model, f_max_hz=f_max_hz)
         kr, cr = v.T @ (model.K @ v), v.T @ (model.C @ v)

@@ -227,6 +227,9 @@ class TrackModel:
     #: (n_sup, n_dof) damping rows [N s/m] of the base link's Maxwell-branch dashpots: their
     #: force, added to the base force, is base_branch_c_j · u̇ (None: no branches)
     base_branch_c: sp.csr_array | None = None
+    #: relaxation frequencies 1/(2πτ_i) of the Maxwell branches, Hz (ascending; the reduction
+    #: puts a Krylov shift on each, :func:`dropkit.sim.reduction.reduce_track`)
+    relaxation_freq_hz: tuple[float, ...] = ()
 
     @property
     def n_dof(self) -> int:
@@ -506,5 +509,6 @@ def build_track(params: TrackParams, *, mat: bool | None = None,
         base_k_n_m=np.asarray(base_link.k_n_m, float).copy(),
         base_c_n_s_m=np.asarray(base_link.c_n_s_m, float).copy(), base_link=base_link.layer,
         K_loss=asm.matrix("H", n) if asm.parts["H"] else None, base_branch_c=branch_c,
+        relaxation_freq_hz=tuple(1 / (2 * math.pi * t) for t in chain.relaxation_times_s[::-1]),
         **fields,
     )

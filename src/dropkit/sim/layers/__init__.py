@@ -160,6 +160,8 @@ class Chain:
     #: indices in ``links`` of the Maxwell-branch dashpots of the base link (they land on the
     #: base too: the base force is the sum)
     base_branches: tuple[int, ...] = ()
+    #: relaxation times τ_i of every Maxwell branch, s (ascending, each once)
+    relaxation_times_s: tuple[float, ...] = ()
 
 
 RAIL, GROUND = -1, -2
@@ -174,13 +176,14 @@ INTERNAL_MASS_FRACTION = 1e-4
 
 
 def _viscoelastic(nodes: list[Node], links: list[tuple[Link, int, int]], base_link: int, *,
-                  causal: bool) -> tuple[int, ...]:
+                  causal: bool) -> tuple[tuple[int, ...], tuple[float, ...]]:
     """Expand in place every link with a damping model into the static spring (plus its
     viscous damper and, in the frequency domain, the hysteretic stiffness) and one Maxwell
     branch per relaxation time: spring k_i from the upper end to an internal node, dashpot
     k_i τ_i from that node to the lower end (:mod:`dropkit.viscoelastic`). Returns the indices
-    of the base link's branch dashpots."""
+    of the base link's branch dashpots and the relaxation times."""
     base_branches: list[int] = []
+    taus: set[float] = set()
     for li, (link, upper, lower) in enumerate(list(links)):
         if link.spring is None or link.spring.model == "kelvin_voigt":
             continue
@@ -189,6 +192,7 @@ def _viscoelastic(nodes: list[Node], links: list[tuple[Link, int, int]], base_li
         links[li] = (replace(link, k_n_m=series.r_inf * k, hysteretic_n_m=series.hysteretic * k),
                      upper, lower)
         zero = np.zeros_like(k)
+        taus.update(float(t) for t in series.tau_s)
         for i, (r, tau) in enumerate(zip(series.strength, series.tau_s, strict=True)):
             ki = r * k
             name = f"{link.layer}_branch{i}"
@@ -198,7 +202,7 @@ def _viscoelastic(nodes: list[Node], links: list[tuple[Link, int, int]], base_li
             links.append((Link(name, zero, ki * tau), len(nodes) - 1, lower))
             if li == base_link:
                 base_branches.append(len(links) - 1)
-    return tuple(base_branches)
+    return tuple(base_branches), tuple(sorted(taus))
 
 
 def support_chain(params: Any, sup: Any, layers: Sequence[str], *,
@@ -239,6 +243,6 @@ def support_chain(params: Any, sup: Any, layers: Sequence[str], *,
     links.append((pending, above, GROUND))
     target = GROUND if base_top is None else base_top
     base_link = next(i for i, (_, _, lo) in enumerate(links) if lo == target)
-    branches = _viscoelastic(nodes, links, base_link, causal=causal)
+    branches, taus = _viscoelastic(nodes, links, base_link, causal=causal)
     return Chain(nodes=tuple(nodes), links=tuple(links), base_link=base_link,
-                 base_branches=branches)
+                 base_branches=branches, relaxation_times_s=taus)
