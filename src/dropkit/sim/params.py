@@ -467,17 +467,15 @@ def load_params(path: str | Path | None = None, *,
 
     Examples
     --------
-    A file that lists only its changes to the shipped set, and an override on top:
+    A file that lists only its changes to the shipped set (the shipped ``mat_sls.toml``:
+    ``extends = "default"`` and a ``[mat]`` table, docs/viscoelastic.md), and an override on
+    top:
 
-    >>> import tempfile
-    >>> from pathlib import Path
     >>> from dropkit.sim import load_params
-    >>> with tempfile.TemporaryDirectory() as d:
-    ...     path = Path(d) / "soft_pad.toml"
-    ...     _ = path.write_text('extends = "default"\\n[pad]\\nstiffness_n_m = 3.25e7\\n')
-    ...     params = load_params(path, overrides={"drop.height_m": "0.05"})
-    >>> params.pad.stiffness_n_m, params.drop.height_m, params.rail.length_m
-    (32500000.0, 0.05, 60.0)
+    >>> from dropkit.sim.params import shipped_path
+    >>> params = load_params(shipped_path("mat_sls.toml"), overrides={"drop.height_m": "0.05"})
+    >>> params.mat.model, params.mat.stiffening_ratio, params.drop.height_m, params.rail.length_m
+    ('sls', 1.3, 0.05, 60.0)
     >>> load_params(overrides={"pad.stiffness_n_m": -1})
     Traceback (most recent call last):
     ...
