@@ -26,13 +26,13 @@ def _stage2(path: str | None) -> dict:
 
 def test_default_fit_of_the_two_model_classes_of_one_site() -> None:
     """The shipped (Kelvin–Voigt) mat fits its N s/m damping; the standard linear solid of
-    the same site fits its stiffening ratio (1.05–4) and loss factor (0.05–0.35) instead; the
+    the same site fits its stiffening ratio (1.2–4) and loss factor (0.05–0.35) instead; the
     static stiffness (bedding modulus) and the site factors in both; stage 1 is the same."""
     kv, sls = _stage2(None), _stage2(SLS_FILE)
     common = {"mat.bedding_modulus_n_m3": (1e7, 1.5e8), "site_factor.ballast_stiffness": SITE,
               "site_factor.subgrade_stiffness": SITE}
     assert kv == {**common, "mat.damping_n_s_m": (3e3, 1e5)}
-    assert sls == {**common, "mat.stiffening_ratio": (1.05, 4.0), "mat.loss_factor": (0.05, 0.35)}
+    assert sls == {**common, "mat.stiffening_ratio": (1.2, 4.0), "mat.loss_factor": (0.05, 0.35)}
     s1 = [build_parameters(CalibrationSpec(params_path=p))[0] for p in (None, SLS_FILE)]
     assert [p.key for p in s1[0]] == [p.key for p in s1[1]]
 

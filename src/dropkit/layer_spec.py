@@ -307,9 +307,10 @@ class LayerSpec:
 
 # -- the spring layers' common piece: the damping model's keys -----------------------------------
 
-#: bounds a calibration fits a stiffening ratio in (dropkit choice: from a nearly elastic pad,
-#: 1.05, to a strongly stiffening mat, DIN 45673-1 reports ratios up to ≈ 3–4)
-STIFFENING_BOUNDS = (1.05, 4.0)
+#: bounds a calibration fits a stiffening ratio R in (dropkit choice: pads and mats stiffen
+#: by ≈ 1.2–3, DIN 45673-1 reports up to ≈ 4; from 1.2 every loss factor of
+#: :data:`LOSS_FACTOR_BOUNDS` is feasible for a standard linear solid, η < √(R² − 1) = 0.66)
+STIFFENING_BOUNDS = (1.2, 4.0)
 #: bounds a calibration fits a loss factor in (dropkit choice: elastomers 0.05–0.35, soils and
 #: ballast up to ≈ 0.6)
 LOSS_FACTOR_BOUNDS = (0.02, 0.6)

@@ -44,7 +44,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import nnls
 
 from dropkit.errors import ModelError
 
@@ -217,7 +216,10 @@ def _relaxation_times(lo_hz: float, hi_hz: float) -> np.ndarray:
 def _nnls_fit(freq_hz: np.ndarray, target: np.ndarray, tau_s: np.ndarray) -> PronySeries:
     """Branch strengths r_i ≥ 0 (r_inf = 1) by non-negative least squares of κ − 1 to
     ``target`` − 1 on the storage and loss parts, each row relative to |target| (Lawson &
-    Hanson 1974, :func:`scipy.optimize.nnls`)."""
+    Hanson 1974, :func:`scipy.optimize.nnls`; imported here: scipy.optimize takes ≈ 1 s to
+    import cold, which every parameter set would pay otherwise)."""
+    from scipy.optimize import nnls
+
     iwt = 2j * np.pi * freq_hz[:, None] * tau_s[None, :]
     basis = iwt / (1 + iwt)
     rhs = target - 1.0
