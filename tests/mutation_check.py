@@ -28,6 +28,8 @@ SIM_TESTS = ["tests/test_sim_physics.py"]
 FIG_TESTS = ["tests/test_report_figures.py"]
 IL_CALL = "combine_interval(il, a.se_db, a.dof, b.se_db, b.dof, confidence=c)"
 ACC_ROWS = "        *(-on_record(a, 0.0) for a in acc),"
+VISCO_FILE, LAYERS_FILE = "src/dropkit/viscoelastic.py", "src/dropkit/sim/layers/__init__.py"
+VISCO_TESTS = ["tests/test_sim_viscoelastic.py"]
 
 M: list[tuple[str, str, str, str, list[str]]] = [
     ("il: treated se := reference se", IL_FILE, IL_CALL,
@@ -66,6 +68,17 @@ M: list[tuple[str, str, str, str, list[str]]] = [
     ("impacts: per-impact clipping dropped", "src/dropkit/dsp/impacts.py",
      "clipped=ch.clipped)", "clipped=False)",
      ["tests/test_cli_analyze.py::test_analyze_json_keeps_per_impact_clipping"]),
+    ("visco: SLS relaxation time x·ω instead of x/ω", VISCO_FILE, "        tau = x / w\n",
+     "        tau = x * w\n", VISCO_TESTS),
+    ("visco: Maxwell dashpot k/τ instead of k τ", LAYERS_FILE,
+     "links.append((Link(name, zero, ki * tau), len(nodes) - 1, lower))",
+     "links.append((Link(name, zero, ki / tau), len(nodes) - 1, lower))", VISCO_TESTS),
+    ("visco: the base force without the Maxwell dashpots", SIM_FILE,
+     '[(0.0, -1.0, 0.0)] * len(extra))', '[(0.0, 0.0, 0.0)] * len(extra))', VISCO_TESTS),
+    ("visco: the loss factor ignored in the receptance", "src/dropkit/sim/receptance.py",
+     "K = (K + 1j * model.K_loss).tocsr()", "K = K.tocsr()", VISCO_TESTS),
+    ("visco: internal node mass 1e-2 k τ²", LAYERS_FILE, "INTERNAL_MASS_FRACTION = 1e-4",
+     "INTERNAL_MASS_FRACTION = 1e-2", VISCO_TESTS),
 ]
 
 def main(argv: list[str]) -> int:
