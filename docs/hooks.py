@@ -33,7 +33,8 @@ PACKAGE_ORDER = ("", "io", "store", "dsp", "sim", "plot", "report")
 SKIPPED_PACKAGES = frozenset({"cli"})
 REFERENCE_DIR = "reference"
 #: modules documented whole on the top-level page: the types and registries extensions use
-EXTENSION_MODULES = ("dropkit.errors", "dropkit.plugins", "dropkit.layer_spec")
+EXTENSION_MODULES = ("dropkit.errors", "dropkit.plugins", "dropkit.layer_spec",
+                     "dropkit.viscoelastic")
 
 
 def _src(config: Any) -> Path:

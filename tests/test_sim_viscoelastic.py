@@ -278,3 +278,14 @@ def test_prony_series_of_kelvin_voigt_is_the_spring() -> None:
     s = prony_series(SpringModel(), causal=True)
     assert s.n_branches == 0 and np.all(s.kappa(np.array([1.0, 1e3])) == 1.0)
     assert isinstance(s, PronySeries)
+
+
+def test_module_examples_run() -> None:
+    """The examples of :mod:`dropkit.viscoelastic` (not a package, so not in the API-example
+    test) run and hold."""
+    import doctest
+
+    import dropkit.viscoelastic as module
+
+    result = doctest.testmod(module, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    assert result.attempted >= 8 and result.failed == 0

@@ -32,23 +32,27 @@ viscous damper c in parallel (``damping_n_s_m``; 0 for a pure model):
     Struct.* 36, 1653; non-negativity keeps every branch passive, Tschoegl 1989, *The
     Phenomenological Theory of Linear Viscoelastic Behavior*, ch. 4).
 
-In the time domain each Maxwell branch is a massless internal node per support, between the
-branch spring and its dashpot: a first-order internal state, causal and passive
-(:mod:`dropkit.sim.layers`, :func:`dropkit.sim.track.build_track`).
+Each Maxwell branch is an internal node per support between the branch spring and its
+dashpot: a first-order internal state, causal and passive. In the frequency domain the node is
+massless (the receptance is exact); in the time domain it carries the small mass
+:data:`dropkit.sim.layers.INTERNAL_MASS_FRACTION` k τ² that the modal solvers need, which moves
+k* by at most that fraction (:func:`dropkit.sim.layers.support_chain`,
+:func:`dropkit.sim.track.build_track`; docs/viscoelastic.md).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
 
 from dropkit.errors import ModelError
 
 __all__ = ["BRANCHES_PER_DECADE", "CAUSAL_BAND_HZ", "MODELS", "PronySeries", "SpringModel",
-           "fit_maxwell", "prony_series", "sls_series"]
+           "absent_model_keys", "fit_maxwell", "prony_series", "sls_series"]
 
 #: the damping models of a spring layer (module docstring)
 MODELS = ("kelvin_voigt", "loss_factor", "sls", "maxwell")
@@ -178,6 +182,26 @@ class SpringModel:
                         self.sheet_loss_factor, section=section)
 
 
+def absent_model_keys(section: Mapping[str, Any]) -> set[str]:
+    """The damping-model keys a section's values (``TrackParams.to_dict()[name]``) leave absent
+    (None or an empty list): what a listing of the set may leave out. Empty for a section
+    without a damping model.
+
+    Examples
+    --------
+    >>> from dropkit.sim import load_params
+    >>> from dropkit.viscoelastic import absent_model_keys
+    >>> sorted(absent_model_keys(load_params().to_dict()["pad"]))[:3]
+    ['at_hz', 'loss_factor', 'relaxation_time_s']
+    >>> absent_model_keys(load_params().to_dict()["rail"])
+    set()
+    """
+    if section.get("model") not in MODELS:
+        return set()
+    return {f.name for f in fields(SpringModel)
+            if f.name != "model" and section.get(f.name) in (None, (), [])}
+
+
 def sls_series(s: SpringModel, *, section: str) -> PronySeries:
     """The standard linear solid's branch (r, τ) from the stiffening ratio R at f and the loss
     factor η there or the relaxation time τ (closed form of the Zener element: with x = ωτ,
@@ -258,7 +282,8 @@ def fit_maxwell(freq_hz: Sequence[float], stiffening_ratio: Sequence[float],
 
     Examples
     --------
-    Points of a known two-branch solid are reproduced:
+    Points of a known two-branch solid (relaxation at 10 and 300 Hz) are reproduced within
+    2 % in |k*| and 0.02 in η by the preset grid of relaxation times (two a decade):
 
     >>> import numpy as np
     >>> from dropkit.viscoelastic import PronySeries, fit_maxwell
@@ -267,7 +292,10 @@ def fit_maxwell(freq_hz: Sequence[float], stiffening_ratio: Sequence[float],
     >>> f = np.array([5.0, 10.0, 31.5, 63.0, 100.0, 200.0, 400.0])
     >>> k = truth.kappa(f)
     >>> fit = fit_maxwell(f, np.abs(k), k.imag / k.real)
-    >>> bool(np.max(np.abs(np.abs(fit.kappa(f)) / np.abs(k) - 1)) < 0.01)
+    >>> kf = fit.kappa(f)
+    >>> bool(np.max(np.abs(np.abs(kf) / np.abs(k) - 1)) < 0.02)
+    True
+    >>> bool(np.max(np.abs(kf.imag / kf.real - k.imag / k.real)) < 0.02)
     True
     """
     f = np.asarray(freq_hz, dtype=float)

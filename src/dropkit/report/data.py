@@ -21,6 +21,7 @@ from dropkit.report.criteria import (
     CriteriaSet,
     align_bands,
 )
+from dropkit.viscoelastic import absent_model_keys
 
 #: version of the template data layout (``schema.json``); bump on incompatible changes
 SCHEMA_VERSION = 1
@@ -471,12 +472,16 @@ def unit_of(name: str) -> str:
 
 
 def flatten_params(params: Mapping[str, Any], prefix: str = "") -> list[dict[str, Any]]:
-    """``model.params`` rows from a nested parameter mapping (``TrackParams.to_dict()``)."""
+    """``model.params`` rows from a nested parameter mapping (``TrackParams.to_dict()``); a
+    spring layer's damping-model keys that are absent are left out
+    (:func:`dropkit.viscoelastic.absent_model_keys`)."""
     rows = []
     for k, v in params.items():
         name = f"{prefix}{k}"
         if isinstance(v, Mapping):
-            rows += flatten_params(v, prefix=f"{name}.")
+            absent = absent_model_keys(v)
+            rows += flatten_params({f: x for f, x in v.items() if f not in absent},
+                                   prefix=f"{name}.")
         elif isinstance(v, list | tuple):
             rows.append({"name": name, "value": ", ".join(f"{x:g}" if isinstance(x, float)
                                                            else str(x) for x in v),
