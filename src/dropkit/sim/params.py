@@ -73,6 +73,19 @@ class RailParams:
     element_length_m: float
     theory: str = "timoshenko"
     boundary: str = "clamped"
+    #: viscous damping per unit length, force per length per velocity [N s/m²]
+    damping_n_s_m2: float = 0.0
+    #: loss factor η of EI and κGA (frequency domain: EI (1 + iη), κGA (1 + iη))
+    loss_factor: float = 0.0
+    #: time domain: the rail loss factor as stiffness-proportional damping matched at this
+    #: frequency [Hz] (required with ``loss_factor`` > 0)
+    loss_factor_freq_hz: float | None = None
+    #: rotary-inertia density ρI [kg m]; absent: (mass_kg_m / area_m2) · I_m4
+    rotary_inertia_kg_m: float | None = None
+    #: ``boundary = "semi_infinite"``, time domain: length of the damping ramp at each end [m]
+    absorber_length_m: float = 20.0
+    #: its largest viscous damping per unit length, at the rail ends [N s/m²]
+    absorber_damping_n_s_m2: float = 4.0e5
 
     @property
     def G_pa(self) -> float:
@@ -84,12 +97,27 @@ class RailParams:
         """ρ = m / A [kg/m³]."""
         return self.mass_kg_m / self.area_m2
 
+    @property
+    def rho_i_kg_m(self) -> float:
+        """Rotary-inertia density ρI [kg m]: ``rotary_inertia_kg_m``, or (m / A) · I."""
+        if self.rotary_inertia_kg_m is not None:
+            return self.rotary_inertia_kg_m
+        return self.density_kg_m3 * self.I_m4
+
     def validate(self) -> None:
         """The checks beyond :data:`dropkit.sim.ranges.RANGES`; likewise every ``validate``."""
         check("rail.theory", self.theory in ("timoshenko", "euler"),
               f"{self.theory!r} is not 'timoshenko' or 'euler'")
-        check("rail.boundary", self.boundary in ("clamped", "pinned"),
-              f"{self.boundary!r} is not 'clamped' or 'pinned'")
+        check("rail.boundary", self.boundary in ("clamped", "pinned", "semi_infinite"),
+              f"{self.boundary!r} is not 'clamped', 'pinned' or 'semi_infinite'")
+        check("rail.loss_factor_freq_hz",
+              self.loss_factor == 0.0 or self.loss_factor_freq_hz is not None,
+              "is required with rail.loss_factor > 0 (the time domain damps the rail in "
+              "proportion to its stiffness, matched to the loss factor at this frequency)")
+        check("rail.absorber_length_m",
+              self.boundary != "semi_infinite" or 2 * self.absorber_length_m < self.length_m,
+              f"the two end ramps must leave rail between them ({self.absorber_length_m:g} m "
+              f"each on {self.length_m:g} m)")
         check("rail.element_length_m", self.element_length_m <= self.length_m / 2,
               f"must be at most half the rail length ({self.length_m / 2:g} m), got "
               f"{self.element_length_m:g}")
@@ -101,6 +129,8 @@ class SupportParams:
 
     spacing_m: float
     first_m: float
+    #: number of supports from ``first_m`` on; absent: as many as fit on the rail
+    count: int | None = None
 
 
 @dataclass(frozen=True)
@@ -178,6 +208,11 @@ class _TrackParamsMethods:
               f"must lie on the rail (0, {p.rail.length_m:g}) m, got {p.drop.position_m:g}")
         check("supports.first_m", p.supports.first_m < p.rail.length_m,
               f"must lie on the rail [0, {p.rail.length_m:g}) m, got {p.supports.first_m:g}")
+        if p.supports.count is not None:
+            last = p.supports.first_m + p.supports.spacing_m * (p.supports.count - 1)
+            check("supports.count", last <= p.rail.length_m + 1e-9,
+                  f"{p.supports.count} supports from {p.supports.first_m:g} m reach "
+                  f"{last:g} m, beyond the {p.rail.length_m:g} m rail")
 
     def to_dict(self) -> dict[str, dict[str, Any]]:
         """Nested plain dict (tuples as lists; absent optionals as None)."""

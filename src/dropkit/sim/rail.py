@@ -7,8 +7,17 @@ shear parameter
 
     φ = 12 E I / (κ G A L²),
 
-its exact stiffness and its consistent mass, translational (ρA) plus rotary inertia (ρI). With
-φ = 0 and no rotary inertia it is the classical cubic-Hermite Euler–Bernoulli element.
+its exact stiffness and its consistent mass, translational (ρA) plus rotary inertia (ρI; the
+rail's ``rotary_inertia_kg_m`` or (m/A)·I). With φ = 0 and no rotary inertia it is the
+classical cubic-Hermite Euler–Bernoulli element.
+
+Rail damping (:func:`rail_damping`): a viscous force per unit length c ẇ [N s/m²] gives the
+element damping c/(ρA) · M_t (M_t the translational consistent mass: the same shape functions,
+Rayleigh's dissipation function ½ ∫ c ẇ² dx); a loss factor η multiplies EI and κGA by (1 + iη),
+i.e. the element stiffness by (1 + iη) (φ stays real), exact in the frequency domain. In the
+time domain the loss factor becomes the causal stiffness-proportional damping β K_e with
+β = η / (2π f_ref), whose loss factor ω β equals η at f_ref (dropkit choice, the same rule as
+the mat's ``loss_factor``; it grows ∝ f above f_ref and falls below it).
 
 References
 ----------
@@ -40,12 +49,15 @@ class BeamElement:
         K_e [N/m, N/rad, N m/rad].
     mass : ndarray
         Consistent M_e [kg, kg m, kg m²] (translational + rotary inertia).
+    mass_translational : ndarray
+        Its translational part M_t (ρA; the shape of a distributed viscous damping).
     """
 
     length_m: float
     phi: float
     stiffness: np.ndarray
     mass: np.ndarray
+    mass_translational: np.ndarray
 
 
 def shear_parameter(rail: RailParams, length_m: float) -> float:
@@ -94,7 +106,7 @@ def beam_element(rail: RailParams, length_m: float) -> BeamElement:
     )
     mass = m_t
     if rail.theory == "timoshenko":
-        rho_i = rail.density_kg_m3 * rail.I_m4
+        rho_i = rail.rho_i_kg_m
         b1 = (15 * p - 3) * L
         b2 = (10 * p * p + 5 * p + 4) * L * L
         b3 = (5 * p * p - 5 * p - 1) * L * L
@@ -107,7 +119,52 @@ def beam_element(rail: RailParams, length_m: float) -> BeamElement:
             ]
         )
         mass = m_t + m_r
-    return BeamElement(length_m=L, phi=phi, stiffness=k, mass=mass)
+    return BeamElement(length_m=L, phi=phi, stiffness=k, mass=mass, mass_translational=m_t)
+
+
+def rail_damping(rail: RailParams, element: BeamElement,
+                 c_n_s_m2: float | np.ndarray = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Viscous and hysteretic damping matrices of rail elements (module docstring).
+
+    Parameters
+    ----------
+    rail : RailParams
+        ``damping_n_s_m2`` (viscous, N s/m²), ``loss_factor`` η, ``loss_factor_freq_hz``.
+    element : BeamElement
+        The element (:func:`beam_element`).
+    c_n_s_m2 : float or ndarray
+        Extra viscous damping per unit length of each element [N s/m²] (an absorbing ramp),
+        shape () or (n_el,).
+
+    Returns
+    -------
+    c_time, h_loss : ndarray
+        (n_el, 4, 4): the time-domain damping C_e [N s/m] (viscous + stiffness-proportional
+        η/(2π f_ref) K_e) and the hysteretic stiffness η K_e [N/m] (the imaginary part of the
+        frequency-domain stiffness; the frequency domain uses it instead of the
+        stiffness-proportional part).
+
+    Examples
+    --------
+    The viscous part integrates c over the element: its entries on the translations sum to
+    c · L (a rigid vertical motion dissipates c L ẇ²):
+
+    >>> from dropkit.sim import load_params
+    >>> from dropkit.sim.rail import beam_element, rail_damping
+    >>> rail = load_params(overrides={"rail.damping_n_s_m2": 1000.0}).rail
+    >>> el = beam_element(rail, 0.1)
+    >>> c, h = rail_damping(rail, el)
+    >>> round(float(c[0][[0, 2]][:, [0, 2]].sum()), 6), float(abs(h).max())
+    (100.0, 0.0)
+    """
+    c = np.atleast_1d(rail.damping_n_s_m2 + np.asarray(c_n_s_m2, dtype=float))
+    per_mass = element.mass_translational / rail.mass_kg_m
+    c_time = c[:, None, None] * per_mass[None]
+    h_loss = np.zeros_like(c_time) + rail.loss_factor * element.stiffness[None]
+    if rail.loss_factor > 0.0:
+        beta = rail.loss_factor / (2.0 * np.pi * float(rail.loss_factor_freq_hz))
+        c_time = c_time + beta * element.stiffness[None]
+    return c_time, h_loss
 
 
 def displacement_shape(xi: float | np.ndarray, length_m: float, phi: float) -> np.ndarray:
@@ -155,7 +212,7 @@ def timoshenko_dispersion_omega(rail: RailParams, wavenumber_rad_m: float) -> fl
     if rail.theory == "euler":
         return float(k * k * np.sqrt(ei / m))
     kga = rail.shear_coefficient * rail.G_pa * rail.area_m2
-    rho_i = rail.density_kg_m3 * rail.I_m4
+    rho_i = rail.rho_i_kg_m
     # quadratic in x = ω²: a x² + b x + c = 0
     a = rho_i * m
     b = -(rho_i * kga * k * k + m * (ei * k * k + kga))

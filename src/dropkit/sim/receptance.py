@@ -28,6 +28,7 @@ from scipy.signal import find_peaks
 from scipy.sparse.csgraph import connected_components
 
 from dropkit.errors import ModelError
+from dropkit.sim.ends import EndStiffness, end_continuation, exact_matrices
 from dropkit.sim.modes import ModalBasis, complex_modes, modal_basis, residual_flexibility
 from dropkit.sim.params import TrackParams
 from dropkit.sim.track import TrackModel, build_track
@@ -207,9 +208,11 @@ class _Group:
 
     kss: np.ndarray
     css: np.ndarray
+    hss: np.ndarray
     mss: np.ndarray
     ksm: np.ndarray
     csm: np.ndarray
+    hsm: np.ndarray
     msm: np.ndarray
     #: per colour (clusters with disjoint targets): index into the flattened (n_coupled²) Schur
     #: block, and flat index into the (n · (bw + 1)) upper band
@@ -224,24 +227,36 @@ class _Condensed:
     bw: int
     kb: np.ndarray
     cb: np.ndarray
+    hb: np.ndarray
     mb: np.ndarray
     groups: tuple[_Group, ...]
 
 
-def _condense(model: TrackModel, keep: np.ndarray) -> _Condensed:
+def _condense(model: TrackModel, keep: np.ndarray, exact: bool = True,
+              coupled: tuple[np.ndarray, ...] = ()) -> _Condensed:
     """Partition the DOFs. Masters: the ballast masses, the rail nodes with a support attached
     and the load / output points. Slaves: everything else — the rail nodes inside each bay, the
     sleepers, the mat interface nodes. Slaves fall into clusters separated by masters (a bay's
     interior, one sleeper, one interface node); identical clusters share their
-    frequency-dependent Schur complement."""
+    frequency-dependent Schur complement. ``coupled``: DOF sets that an added block couples
+    (the semi-infinite ends), kept as masters within the band. ``exact``: the frequency domain's own matrices
+    (K, C − C_approx, H, M); otherwise the time-domain model's (K, C, 0, M)."""
     n = model.n_dof
-    K, C, M = model.K.tocsr(), model.C.tocsr(), model.M.tocsr()
-    pattern = (abs(K) + abs(C) + abs(M)).tocsr()
+    if exact:
+        K, C, H, M = exact_matrices(model)
+    else:
+        K, C, H, M = model.K.tocsr(), model.C.tocsr(), sp.csr_array(model.K.shape), model.M
+        M = M.tocsr()
+    pattern = (abs(K) + abs(C) + abs(H) + abs(M)).tocsr()
     rail = np.zeros(n, bool)
     rail[model.rail_w_dof[model.rail_w_dof >= 0]] = True
     rail[model.rail_theta_dof[model.rail_theta_dof >= 0]] = True
     touches_support = np.asarray(pattern[:, np.flatnonzero(~rail)].sum(axis=1)).ravel() > 0
     master = (rail & touches_support) | keep
+    for x in model.support_x_m:  # the rail point a support acts on (also with no support DOF)
+        master[model.rail_point(float(x)) != 0] = True
+    for group in coupled:
+        master[group] = True
     master[model.ballast_dof[model.ballast_dof >= 0]] = True
     for i in range(len(model.node_x_m)):  # a rail node is master or slave as a whole
         d = [x for x in (model.rail_w_dof[i], model.rail_theta_dof[i]) if x >= 0]
@@ -259,15 +274,21 @@ def _condense(model: TrackModel, keep: np.ndarray) -> _Condensed:
             m_dofs = np.setdiff1d(np.unique(pattern[s_dofs].indices), s_dofs)
             clusters.append((s_dofs, m_dofs))
             bw = max(bw, int(np.ptp(pos[m_dofs])))
-    kmm, cmm, mmm = (a[masters][:, masters] for a in (K, C, M))
-    for a in (kmm, cmm, mmm):
+    for group in coupled:
+        bw = max(bw, int(np.ptp(pos[group])))
+    kmm, cmm, hmm, mmm = (a[masters][:, masters] for a in (K, C, H, M))
+    for a in (kmm, cmm, hmm, mmm):
         coo = a.tocoo()
         if coo.nnz:
             bw = max(bw, int(np.max(np.abs(coo.row - coo.col))))
     groups: dict[bytes, list] = {}
+    stacked = sp.hstack([K, C, H, M]).tocsr()
     for s_dofs, m_dofs in clusters:
-        rows = [a[s_dofs].toarray() for a in (K, C, M)]  # a few dense rows per cluster
-        blocks = [r[:, s_dofs] for r in rows] + [r[:, m_dofs] for r in rows]
+        cols = np.concatenate([s_dofs, m_dofs])
+        dense = stacked[s_dofs][:, np.concatenate([cols + i * n for i in range(4)])].toarray()
+        rows = np.split(dense, 4, axis=1)  # K, C, H, M rows of the cluster
+        ns = len(s_dofs)
+        blocks = [r[:, :ns] for r in rows] + [r[:, ns:] for r in rows]
         key = b"".join(np.ascontiguousarray(x).tobytes() for x in blocks) + bytes(len(m_dofs))
         groups.setdefault(key, [blocks, []])[1].append(pos[m_dofs])
     out = []
@@ -290,7 +311,7 @@ def _condense(model: TrackModel, keep: np.ndarray) -> _Condensed:
         scatter = tuple((np.tile(entry, len(m)), np.concatenate(m)) for _, m in colours)
         out.append(_Group(*blocks, scatter=scatter))
     return _Condensed(masters=masters, bw=bw, kb=_upper_band(kmm, bw), cb=_upper_band(cmm, bw),
-                      mb=_upper_band(mmm, bw), groups=tuple(out))
+                      hb=_upper_band(hmm, bw), mb=_upper_band(mmm, bw), groups=tuple(out))
 
 
 def _ldlt_quadratic_form(ub: np.ndarray, vb: np.ndarray, vc: np.ndarray) -> np.ndarray:
@@ -326,8 +347,8 @@ _CHUNK = 500
 
 
 def direct_frf(model: TrackModel, load: np.ndarray, output: np.ndarray,
-               freq_hz: np.ndarray) -> np.ndarray:
-    """``cᵀ (K − ω² M + iω C)⁻¹ b`` of the full FE model at each frequency [m/N].
+               freq_hz: np.ndarray, *, exact: bool = True) -> np.ndarray:
+    """``cᵀ (K + iH − ω² M + iω C)⁻¹ b`` of the full FE model at each frequency [m/N].
 
     Exact Gaussian elimination, organised for speed and vectorised over frequencies:
 
@@ -343,6 +364,12 @@ def direct_frf(model: TrackModel, load: np.ndarray, output: np.ndarray,
     sub-structure, where the rounding error grows like 1/distance; the tests compare with
     ``scipy.sparse.linalg.spsolve`` on dense grids.
 
+    ``exact`` (default): the frequency domain's own model — the rail loss factor as the
+    hysteretic stiffness H, and ``semi_infinite`` ends as the exact continuation
+    (:func:`dropkit.sim.ends.end_stiffness`) instead of the time domain's stand-ins
+    (``TrackModel.C_approx``). ``exact=False``: the time-domain model as it is (K, C, M), e.g.
+    to see what the end absorbers leave.
+
     Parameters
     ----------
     model : TrackModel
@@ -351,31 +378,56 @@ def direct_frf(model: TrackModel, load: np.ndarray, output: np.ndarray,
     freq_hz : ndarray
         Frequencies [Hz] (> 0).
     """
-    f = np.asarray(freq_hz, dtype=float)
+    return _direct_solver(model, load, output, exact=exact)(freq_hz)
+
+
+def _direct_solver(model: TrackModel, load: np.ndarray, output: np.ndarray, *,
+                   exact: bool = True) -> Any:
+    """:func:`direct_frf` as a function of the frequencies, the condensation and the ends'
+    periodic blocks prepared once (the peak refinement calls it eight times)."""
     b = np.asarray(load, dtype=float)
     c = np.asarray(output, dtype=float)
-    cond = _condense(model, (b != 0) | (c != 0))
-    out = np.empty(len(f), dtype=complex)
-    for start in range(0, len(f), _CHUNK):
-        w = 2 * np.pi * f[start:start + _CHUNK]
-        ub = cond.cb[..., None] * (1j * w)
-        ub += cond.kb[..., None]
-        ub -= cond.mb[..., None] * (w * w)
-        flat = ub.reshape(-1, len(w))
-        iw, w2 = (1j * w)[:, None, None], (w * w)[:, None, None]
-        for g in cond.groups:
-            a_ss = g.kss[None] + iw * g.css[None] - w2 * g.mss[None]
-            a_sm = g.ksm[None] + iw * g.csm[None] - w2 * g.msm[None]
-            schur = np.swapaxes(a_sm, 1, 2) @ np.linalg.solve(a_ss, a_sm)
-            vals = schur.reshape(len(w), -1).T
-            for entry, target in g.scatter:
-                flat[target] -= vals[entry]
-        vb = np.repeat(b[cond.masters].astype(complex)[:, None], len(w), axis=1)
-        vc = np.repeat(c[cond.masters].astype(complex)[:, None], len(w), axis=1)
-        out[start:start + len(w)] = _ldlt_quadratic_form(ub, vb, vc)
-    if not np.all(np.isfinite(out)):
-        raise ModelError("dynamic stiffness is singular at one of the frequencies")
-    return out
+    ends = end_continuation(model) if model.semi_infinite and exact else None
+    coupled = () if ends is None else (ends.dofs[:ends.n_left], ends.dofs[ends.n_left:])
+    cond = _condense(model, (b != 0) | (c != 0), exact=exact, coupled=coupled)
+
+    def solve(freq_hz: np.ndarray) -> np.ndarray:
+        f = np.asarray(freq_hz, dtype=float)
+        out = np.empty(len(f), dtype=complex)
+        for start in range(0, len(f), _CHUNK):
+            w = 2 * np.pi * f[start:start + _CHUNK]
+            ub = cond.cb[..., None] * (1j * w)
+            ub += cond.kb[..., None] + 1j * cond.hb[..., None]
+            ub -= cond.mb[..., None] * (w * w)
+            flat = ub.reshape(-1, len(w))
+            if ends is not None:
+                _add_ends(ub, cond, ends.stiffness(f[start:start + _CHUNK]))
+            iw, w2 = (1j * w)[:, None, None], (w * w)[:, None, None]
+            for g in cond.groups:
+                a_ss = g.kss[None] + 1j * g.hss[None] + iw * g.css[None] - w2 * g.mss[None]
+                a_sm = g.ksm[None] + 1j * g.hsm[None] + iw * g.csm[None] - w2 * g.msm[None]
+                schur = np.swapaxes(a_sm, 1, 2) @ np.linalg.solve(a_ss, a_sm)
+                vals = schur.reshape(len(w), -1).T
+                for entry, target in g.scatter:
+                    flat[target] -= vals[entry]
+            vb = np.repeat(b[cond.masters].astype(complex)[:, None], len(w), axis=1)
+            vc = np.repeat(c[cond.masters].astype(complex)[:, None], len(w), axis=1)
+            out[start:start + len(w)] = _ldlt_quadratic_form(ub, vb, vc)
+        if not np.all(np.isfinite(out)):
+            raise ModelError("dynamic stiffness is singular at one of the frequencies")
+        return out
+
+    return solve
+
+
+def _add_ends(ub: np.ndarray, cond: _Condensed, ends: EndStiffness) -> None:
+    """Add the ends' Z (n_f, m, m) into the upper band ``ub`` (n, bw + 1, n_f), in place."""
+    pos = np.searchsorted(cond.masters, ends.dofs)
+    side = np.arange(len(pos)) >= ends.n_left
+    for i, pi in enumerate(pos):
+        for j, pj in enumerate(pos):
+            if pj >= pi and side[i] == side[j]:
+                ub[pi, pj - pi] += ends.z[:, i, j]
 
 
 def modal_frf(model: TrackModel, basis: ModalBasis, load: np.ndarray, output: np.ndarray,
@@ -457,11 +509,9 @@ def receptance(params: TrackParams, *, mat: bool | None = None, at: str | float 
     if modes is None:
         if residual:
             raise ModelError("residual applies to the modal method only (give modes)")
-        h = direct_frf(model, b, b, f)
+        frf = _direct_solver(model, b, b)
+        h = frf(f)
         method, n_modes = "direct", None
-
-        def frf(fq: np.ndarray) -> np.ndarray:
-            return direct_frf(model, b, b, fq)
     else:
         basis = modes if isinstance(modes, ModalBasis) else modal_basis(model, n_modes=int(modes))
         if basis.shapes.shape[0] != model.n_dof:

@@ -40,6 +40,7 @@ Other stacks (under-sleeper pad, deck or rigid base): :mod:`dropkit.sim.layers`.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -54,8 +55,8 @@ from dropkit.sim.ballast import (
     mat_stiffness_n_m,
 )
 from dropkit.sim.layers import GROUND, RAIL, resolve_layers, support_chain
-from dropkit.sim.params import TrackParams
-from dropkit.sim.rail import beam_element, displacement_shape
+from dropkit.sim.params import RailParams, TrackParams
+from dropkit.sim.rail import beam_element, displacement_shape, rail_damping
 
 
 @dataclass(frozen=True)
@@ -78,11 +79,38 @@ class SupportProperties:
 
 
 def support_positions(params: TrackParams) -> np.ndarray:
-    """x_j = first + spacing · j for all supports strictly inside the rail [m]."""
+    """Support positions x_j = first + spacing · j [m].
+
+    ``supports.count`` given: j = 0 … count − 1 (the parameters' validation keeps them on the
+    rail). Absent: every such x on the rail — strictly inside it for clamped or pinned ends
+    (a support on a fixed end carries nothing), ends included for ``semi_infinite`` ones.
+    """
     s, L = params.supports, params.rail.length_m
+    if s.count is not None:
+        return s.first_m + s.spacing_m * np.arange(s.count)
     n = math.floor((L - s.first_m) / s.spacing_m + 1e-9) + 1
     x = s.first_m + s.spacing_m * np.arange(n)
+    if params.rail.boundary == "semi_infinite":
+        return x[(x > -1e-9) & (x < L + 1e-9)]
     return x[(x > 1e-9) & (x < L - 1e-9)]
+
+
+def end_ramp_n_s_m2(rail: RailParams, x_m: np.ndarray) -> np.ndarray:
+    """Viscous damping per unit length of the end absorbers at x [N s/m²] (time domain of
+    ``semi_infinite`` ends; zero otherwise).
+
+    c(x) = c_max · (d / L_a)² over the last L_a = ``absorber_length_m`` of each end, d the
+    distance from the ramp's inner edge and c_max = ``absorber_damping_n_s_m2`` at the rail
+    end: a damping ramp growing smoothly from zero, so waves running out are damped away before
+    the rail's end and hardly reflected by the ramp itself (dropkit choice of the exponent;
+    Stampka's FDM ramp uses the 7th power of the same ratio).
+    """
+    x = np.asarray(x_m, dtype=float)
+    if rail.boundary != "semi_infinite":
+        return np.zeros_like(x)
+    la, length = rail.absorber_length_m, rail.length_m
+    d = np.clip(np.maximum(la - x, x - (length - la)), 0.0, None) / la
+    return rail.absorber_damping_n_s_m2 * d**2
 
 
 def _site_factors(values: tuple[float, ...], scatter: float, rng: np.random.Generator, n: int,
@@ -221,6 +249,27 @@ class TrackModel:
     base_c_n_s_m: np.ndarray
     #: name of the link landing on the base (``"subgrade"``, ``"mat"``, ``"deck_bed"``, …)
     base_link: str
+    #: hysteretic stiffness [N/m]: the frequency-domain dynamic stiffness is
+    #: K + i H + iω (C − C_approx) − ω² M (the rail's loss factor; zero without one)
+    H: sp.csr_array | None = None
+    #: the part of C that stands in, in the time domain, for what the exact frequency domain
+    #: models otherwise [N s/m]: the rail loss factor's stiffness-proportional damping and the
+    #: end absorbers of ``semi_infinite`` ends (:mod:`dropkit.sim.ends`)
+    C_approx: sp.csr_array | None = None
+
+    @property
+    def semi_infinite(self) -> bool:
+        """The rail continues beyond both ends (``rail.boundary = "semi_infinite"``)."""
+        return self.params.rail.boundary == "semi_infinite"
+
+    def dof_x_m(self) -> np.ndarray:
+        """Position along the rail of every DOF [m] (a rail node's, or its support's)."""
+        x = np.empty(self.n_dof)
+        for dofs, xs in ((self.rail_w_dof, self.node_x_m), (self.rail_theta_dof, self.node_x_m),
+                         *((d, self.support_x_m) for d in self.node_dof.values())):
+            ok = dofs >= 0
+            x[dofs[ok]] = xs[ok]
+        return x
 
     @property
     def n_dof(self) -> int:
@@ -325,7 +374,7 @@ class _Triplets:
 
     def __init__(self) -> None:
         self.parts: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {
-            "M": [], "C": [], "K": []}
+            "M": [], "C": [], "K": [], "H": [], "A": []}
 
     def add(self, which: str, rows: np.ndarray, cols: np.ndarray, vals: np.ndarray) -> None:
         """Entries (any equal shapes); those on a fixed DOF (< 0) or equal to 0 are dropped."""
@@ -409,7 +458,8 @@ def build_track(params: TrackParams, *, mat: bool | None = None) -> TrackModel:
     n_nodes = n_el + 1
     fixed_w = np.zeros(n_nodes, bool)
     fixed_t = np.zeros(n_nodes, bool)
-    fixed_w[[0, -1]] = True
+    if r.boundary != "semi_infinite":
+        fixed_w[[0, -1]] = True
     if r.boundary == "clamped":
         fixed_t[[0, -1]] = True
     # sort keys: x rounded to 1 nm, group (rail 0, support 1), sub (w/θ, or node), index
@@ -438,6 +488,13 @@ def build_track(params: TrackParams, *, mat: bool | None = None) -> TrackModel:
     edofs = np.column_stack([w_dof[:-1], t_dof[:-1], w_dof[1:], t_dof[1:]])  # (n_el, 4)
     for which, emat in (("K", el.stiffness), ("M", el.mass)):
         asm.add(which, edofs[:, :, None], edofs[:, None, :], emat[None, :, :])
+    # rail damping: viscous + end ramp + stiffness-proportional (time domain); the frequency
+    # domain replaces the ramp by the exact continuation and the last by the loss factor (H)
+    ramp = end_ramp_n_s_m2(r, 0.5 * (node_x[:-1] + node_x[1:]))
+    c_el, h_el = rail_damping(r, el, ramp)
+    approx = c_el - rail_damping(dataclasses.replace(r, loss_factor=0.0), el)[0]
+    for which, emat in (("C", c_el), ("H", h_el), ("A", approx)):
+        asm.add(which, edofs[:, :, None], edofs[:, None, :], np.broadcast_to(emat, (n_el, 4, 4)))
 
     # supports, all at once: each end of a link is up to 4 DOFs with weights (−1: none)
     rail_dofs, rail_w = _rail_interpolation(xs, node_x, le, el.phi, w_dof, t_dof)
@@ -475,6 +532,7 @@ def build_track(params: TrackParams, *, mat: bool | None = None) -> TrackModel:
     )
     return TrackModel(
         M=asm.matrix("M", n), C=asm.matrix("C", n), K=asm.matrix("K", n), base_w=base_w,
+        H=asm.matrix("H", n), C_approx=asm.matrix("A", n),
         base_k_n_m=np.asarray(base_link.k_n_m, float).copy(),
         base_c_n_s_m=np.asarray(base_link.c_n_s_m, float).copy(), base_link=base_link.layer,
         **fields,

@@ -1,0 +1,239 @@
+"""Exact receptance of an infinite rail on discrete supports (Green's functions, no FE mesh).
+
+The reference solution the rail FE, its damping and the semi-infinite ends are checked against
+(docs/verification.md). An infinite uniform beam under a unit harmonic point force (e^{iωt})
+has the deflection, by Fourier transform and residues (Graff, *Wave Motion in Elastic Solids*,
+1975, Sec. 3.4 for the Timoshenko beam; Sec. 3.1 for Euler–Bernoulli),
+
+    G(x) = i Σ_j N(s_j) e^{iξ_j |x|} / (2 a ξ_j (s_j − s_k)),     ξ_j = √s_j, Im ξ_j > 0,
+
+where s_1, s_2 are the roots in ξ² of the dispersion polynomial D(ξ) = a ξ⁴ + b ξ² + c₀ of
+the beam equations ``ρA ẅ + c ẇ = κGA (w' − θ)' + f`` and ``ρI θ̈ = EI θ'' + κGA (w' − θ)``,
+with q = ω²ρA − iωc:
+
+    a = κGA·EI,  b = −κGA ω²ρI − q EI,  c₀ = −q (κGA − ω²ρI),  N(s) = κGA + EI s − ω²ρI
+
+(Euler–Bernoulli: a = EI, b = 0, c₀ = −q, N = 1). A loss factor η enters as EI (1 + iη) and
+κGA (1 + iη). The supports are point springs of complex stiffness k_s(ω) at x_j acting on the
+rail's deflection, so the deflections at the supports solve (I + G_ss K_s) u_s = G_s0 and the
+receptance at x is G(x − x_0) − G_xs K_s u_s (superposition of the beam's Green's function;
+e.g. Nordborg, Acta Acustica 84 (1998) 280–288, for the same construction with a periodic
+support). It is exact for N supports on an infinite rail; N large approaches the infinitely
+long periodic track, which :func:`periodic_track_receptance` solves exactly: with supports
+at x_n = n s for every integer n, the discrete Fourier transform over n turns the support
+equations into one scalar equation per Floquet wavenumber μ,
+
+    H = G(0) − (k_s / 2π) ∫_{−π}^{π} Ĝ₀(μ) Ĝ₀(−μ) / (1 + k_s Ĝ(μ)) dμ,
+
+Ĝ(μ) = Σ_n G(n s) e^{−inμ}, Ĝ₀(μ) = Σ_n G(n s − x₀) e^{−inμ}: geometric series in closed form,
+as G is a sum of exponentials (Mead, J. Sound Vib. 11 (1970) 181–197, for the lattice sums);
+the μ-integral of a smooth periodic function is taken by the trapezoidal rule, which
+converges exponentially (the number of points is a parameter; the tests double it).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dropkit.sim.params import RailParams
+
+__all__ = ["beam_green", "periodic_track_receptance", "supported_rail_receptance"]
+
+
+def _roots(rail: RailParams, w: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(a, s1, s2, N(s1), N(s2)) per frequency (module docstring)."""
+    eta = rail.loss_factor
+    ei = rail.E_pa * rail.I_m4 * (1 + 1j * eta)
+    q = w * w * rail.mass_kg_m - 1j * w * rail.damping_n_s_m2
+    if rail.theory == "euler":
+        a = ei * np.ones_like(w)
+        root = np.sqrt(q / ei)
+        one = np.ones_like(q)
+        return a, root, -root, one, one
+    kga = rail.shear_coefficient * rail.G_pa * rail.area_m2 * (1 + 1j * eta)
+    rho_i = rail.rho_i_kg_m
+    a = kga * ei * np.ones_like(w)
+    b = -kga * w * w * rho_i - q * ei
+    c0 = -q * (kga - w * w * rho_i)
+    disc = np.sqrt(b * b - 4 * a * c0)
+    s1, s2 = (-b + disc) / (2 * a), (-b - disc) / (2 * a)
+    return a, s1, s2, kga + ei * s1 - w * w * rho_i, kga + ei * s2 - w * w * rho_i
+
+
+def beam_green(rail: RailParams, freq_hz: np.ndarray, x_m: np.ndarray) -> np.ndarray:
+    """Deflection [m] of an infinite rail at distance x from a unit upward force [N].
+
+    Parameters
+    ----------
+    rail : RailParams
+        E, I, mass, area, ν, κ, ρI, ``theory``, ``damping_n_s_m2`` and ``loss_factor``.
+    freq_hz : ndarray
+        Frequencies [Hz], shape (n_f,).
+    x_m : ndarray
+        Distances [m], any shape.
+
+    Returns
+    -------
+    ndarray
+        Complex G, shape (n_f, *x_m.shape) (e^{iωt}: Im G(0) < 0).
+
+    Examples
+    --------
+    The free Euler–Bernoulli rail's driving point: G(0) = −(1 + i) / (4 EI k³),
+    k = (ω²m / EI)^¼ (Graff 1975, Sec. 3.1; phase −135°):
+
+    >>> import numpy as np
+    >>> from dropkit.sim import load_params
+    >>> from dropkit.sim.green import beam_green
+    >>> rail = load_params(overrides={"rail.theory": "euler",
+    ...                               "rail.damping_n_s_m2": 1e-6}).rail
+    >>> g = beam_green(rail, np.array([500.0]), np.array(0.0))[0]
+    >>> ei, w = rail.E_pa * rail.I_m4, 2 * np.pi * 500.0
+    >>> k = (w * w * rail.mass_kg_m / ei) ** 0.25
+    >>> bool(np.isclose(g, -(1 + 1j) / (4 * ei * k**3), rtol=1e-9))
+    True
+    """
+    w = 2 * np.pi * np.asarray(freq_hz, dtype=float)
+    x = np.abs(np.asarray(x_m, dtype=float))
+    a, s1, s2, n1, n2 = _roots(rail, w)
+    out = np.zeros((len(w), *x.shape), dtype=complex)
+    for s, n, other in ((s1, n1, s2), (s2, n2, s1)):
+        xi = np.sqrt(s)
+        xi = np.where(xi.imag < 0, -xi, xi)
+        coef = 1j * n / (2 * a * xi * (s - other))
+        out += coef.reshape(-1, *([1] * x.ndim)) * np.exp(1j * xi.reshape(-1, *([1] * x.ndim)) * x)
+    return out
+
+
+def supported_rail_receptance(rail: RailParams, freq_hz: np.ndarray, support_x_m: np.ndarray,
+                              support_k_n_m: np.ndarray, x_m: float,
+                              x_force_m: float | None = None) -> np.ndarray:
+    """Receptance [m/N] of an infinite rail on point supports (module docstring).
+
+    Parameters
+    ----------
+    rail : RailParams
+        The rail (:func:`beam_green`).
+    freq_hz : ndarray
+        Frequencies [Hz], (n_f,).
+    support_x_m : ndarray
+        Support positions [m], (n_s,).
+    support_k_n_m : ndarray
+        Complex dynamic stiffness of one support seen from the rail [N/m], (n_f,) (the same
+        for every support) or (n_f, n_s).
+    x_m : float
+        Response point [m].
+    x_force_m : float, optional
+        Force point [m]; default ``x_m`` (driving point).
+
+    Returns
+    -------
+    ndarray
+        Complex H (n_f,), e^{iωt}.
+
+    Examples
+    --------
+    Rigid supports every 0.6 m hold the rail still at the supports, so far below the
+    pinned–pinned frequency a force above a support barely moves it:
+
+    >>> import numpy as np
+    >>> from dropkit.sim import load_params
+    >>> from dropkit.sim.green import supported_rail_receptance
+    >>> rail = load_params(overrides={"rail.damping_n_s_m2": 10.0}).rail
+    >>> xs = 0.6 * np.arange(-20, 21)
+    >>> k = np.full(1, 1e14 + 0j)
+    >>> h_sup = supported_rail_receptance(rail, np.array([100.0]), xs, k, 0.0)
+    >>> h_mid = supported_rail_receptance(rail, np.array([100.0]), xs, k, 0.3)
+    >>> bool(abs(h_sup[0]) < 1e-4 * abs(h_mid[0]))
+    True
+    """
+    f = np.asarray(freq_hz, dtype=float)
+    xs = np.asarray(support_x_m, dtype=float)
+    x0 = x_m if x_force_m is None else x_force_m
+    ks = np.broadcast_to(np.asarray(support_k_n_m, dtype=complex).reshape(len(f), -1),
+                         (len(f), len(xs)))
+    g_ss = beam_green(rail, f, xs[:, None] - xs[None, :])
+    g_s0 = beam_green(rail, f, xs - x0)
+    g_xs = beam_green(rail, f, x_m - xs)
+    g_x0 = beam_green(rail, f, np.array(x_m - x0))
+    lhs = np.eye(len(xs))[None] + g_ss * ks[:, None, :]
+    u_s = np.linalg.solve(lhs, g_s0[..., None])[..., 0]
+    return g_x0 - np.einsum("fs,fs,fs->f", g_xs, ks, u_s)
+
+
+def _lattice(rail: RailParams, w: np.ndarray, spacing_m: float, x0_m: float,
+             mu: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """G(0), Ĝ(μ), Ĝ₀(μ), Ĝ₀(−μ) per frequency (rows) and μ (columns)."""
+    a, s1, s2, n1, n2 = _roots(rail, w)
+    g_hat = np.zeros((len(w), len(mu)), dtype=complex)
+    g0p = np.zeros_like(g_hat)
+    g0m = np.zeros_like(g_hat)
+    g_zero = np.zeros(len(w), dtype=complex)
+    for s, n, other in ((s1, n1, s2), (s2, n2, s1)):
+        xi = np.sqrt(s)
+        xi = np.where(xi.imag < 0, -xi, xi)
+        coef = (1j * n / (2 * a * xi * (s - other)))[:, None]
+        xi = xi[:, None]
+        g_zero += coef[:, 0]
+        e = np.exp(1j * xi * spacing_m)
+        for sign, out in ((1.0, g0p), (-1.0, g0m)):
+            zp, zm = e * np.exp(-1j * sign * mu), e * np.exp(1j * sign * mu)
+            out += coef * (np.exp(-1j * xi * x0_m) * zp / (1 - zp)
+                           + np.exp(1j * xi * x0_m) / (1 - zm))
+        zp, zm = e * np.exp(-1j * mu), e * np.exp(1j * mu)
+        g_hat += coef * (1 + zp / (1 - zp) + zm / (1 - zm))
+    return g_zero, g_hat, g0p, g0m
+
+
+def periodic_track_receptance(rail: RailParams, freq_hz: np.ndarray, spacing_m: float,
+                              support_k_n_m: np.ndarray, x_m: float, *,
+                              n_mu: int = 4096) -> np.ndarray:
+    """Driving-point receptance [m/N] of an infinite rail on identical supports at n·s, n ∈ ℤ.
+
+    Parameters
+    ----------
+    rail : RailParams
+        The rail (:func:`beam_green`).
+    freq_hz : ndarray
+        Frequencies [Hz], (n_f,).
+    spacing_m : float
+        Support spacing s [m].
+    support_k_n_m : ndarray
+        Complex dynamic stiffness of one support seen from the rail [N/m], (n_f,).
+    x_m : float
+        Driving point, measured from a support [m] (any real; taken modulo s).
+    n_mu : int
+        Trapezoidal points of the Floquet integral over μ ∈ [−π, π).
+
+    Returns
+    -------
+    ndarray
+        Complex H (n_f,), e^{iωt} (module docstring).
+
+    Examples
+    --------
+    The same track as many supports on an infinite rail (:func:`supported_rail_receptance`),
+    far from their ends:
+
+    >>> import numpy as np
+    >>> from dropkit.sim import load_params
+    >>> from dropkit.sim.green import periodic_track_receptance, supported_rail_receptance
+    >>> rail = load_params(overrides={"rail.damping_n_s_m2": 3000.0}).rail
+    >>> f, k = np.array([80.0, 600.0]), np.full(2, 1e8 + 5e6j)
+    >>> h = periodic_track_receptance(rail, f, 0.6, k, 0.3)
+    >>> h_n = supported_rail_receptance(rail, f, 0.6 * np.arange(-40, 41), k, 0.3)
+    >>> bool(np.allclose(h, h_n, rtol=1e-3))
+    True
+    """
+    f = np.asarray(freq_hz, dtype=float)
+    w = 2 * np.pi * f
+    mu = -np.pi + 2 * np.pi * np.arange(n_mu) / n_mu
+    ks = np.asarray(support_k_n_m, dtype=complex).reshape(len(f), 1)
+    out = np.empty(len(f), dtype=complex)
+    step = max(1, 2**22 // n_mu)  # frequencies per block (≈ 64 MB per array)
+    for i in range(0, len(f), step):
+        sl = slice(i, i + step)
+        g_zero, g_hat, g0p, g0m = _lattice(rail, w[sl], spacing_m, float(x_m) % spacing_m, mu)
+        integral = np.mean(g0p * g0m / (1 + ks[sl] * g_hat), axis=1)  # (1/2π) ∫ dμ
+        out[sl] = g_zero - ks[sl, 0] * integral
+    return out
