@@ -147,7 +147,7 @@ def semi_infinite_chain(a: np.ndarray, beta: np.ndarray, gamma: np.ndarray) -> n
     >>> a, b = np.array([[[3.0]]]), np.array([[[-1.0]]])
     >>> s = semi_infinite_chain(a.astype(complex), b, b)
     >>> round(float(s.real[0, 0, 0]), 12), round((3 + 5 ** 0.5) / 2, 12)
-    (2.618033988750, 2.618033988750)
+    (2.61803398875, 2.61803398875)
     """
     eps_s = np.array(a, dtype=complex)
     eps = eps_s.copy()
