@@ -239,8 +239,9 @@ def _condense(model: TrackModel, keep: np.ndarray, exact: bool = True,
     sleepers, the mat interface nodes. Slaves fall into clusters separated by masters (a bay's
     interior, one sleeper, one interface node); identical clusters share their
     frequency-dependent Schur complement. ``coupled``: DOF sets that an added block couples
-    (the semi-infinite ends), kept as masters within the band. ``exact``: the frequency domain's own matrices
-    (K, C − C_approx, H, M); otherwise the time-domain model's (K, C, 0, M)."""
+    (the semi-infinite ends), kept as masters within the band. ``exact``: the frequency
+    domain's own matrices (K, C − C_approx, H, M); otherwise the time-domain model's
+    (K, C, 0, M)."""
     n = model.n_dof
     if exact:
         K, C, H, M = exact_matrices(model)
