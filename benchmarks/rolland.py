@@ -24,23 +24,12 @@ from pathlib import Path
 import numpy as np
 
 from dropkit.sim import load_params, receptance
-from dropkit.sim.green import periodic_track_receptance
+from dropkit.sim.green import periodic_track_receptance, support_stiffness
 
 DATA = Path(__file__).resolve().parent.parent / "tests" / "data" / "rolland"
 TRACKS = {"stampka_ballasted": "SimplePeriodicBallastedSingleRailTrack",
           "stampka_slab": "SimplePeriodicSlabSingleRailTrack"}
 BANDS_HZ = ((100.0, 500.0), (500.0, 1500.0), (1500.0, 3000.1))
-
-
-def support_stiffness(params, freq_hz: np.ndarray) -> np.ndarray:
-    """Pad in series with the sleeper on the ground spring, or the pad alone on a rigid slab."""
-    w = 2 * np.pi * freq_hz
-    kp = params.pad.stiffness_n_m + 1j * w * params.pad.damping_n_s_m
-    if "sleeper" not in params.stack.layers:
-        return kp
-    kb = (params.subgrade.stiffness_n_m + 1j * w * params.subgrade.damping_n_s_m
-          - w * w * params.sleeper.mass_kg)
-    return kp * kb / (kp + kb)
 
 
 def main(path: str) -> None:

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from dropkit.sim import load_params, receptance
-from dropkit.sim.green import periodic_track_receptance
+from dropkit.sim.green import periodic_track_receptance, support_stiffness
 
 DATA = Path(__file__).parent / "data" / "rolland"
 #: every 8th frequency of the FDM dataset's grid (102.5–3000 Hz in 2.5 Hz steps)
@@ -24,18 +24,6 @@ FREQ_HZ = np.arange(102.5, 3000.1, 2.5)[::8]
 N_MU = 8192
 #: the brief's tolerance of the comparison below 1500 Hz, dB rms
 RMS_DB_BELOW_1500 = 0.2
-
-
-def _support_stiffness(params, freq_hz: np.ndarray) -> np.ndarray:
-    """One support seen from the rail, by hand (independent of the layer assembly): pad in
-    series with the sleeper mass on the ground spring, or the pad alone on a rigid slab."""
-    w = 2 * np.pi * freq_hz
-    kp = params.pad.stiffness_n_m + 1j * w * params.pad.damping_n_s_m
-    if "sleeper" not in params.stack.layers:
-        return kp
-    kb = (params.subgrade.stiffness_n_m + 1j * w * params.subgrade.damping_n_s_m
-          - w * w * params.sleeper.mass_kg)
-    return kp * kb / (kp + kb)
 
 
 def _db(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -48,7 +36,7 @@ def _rms(x: np.ndarray) -> float:
 
 def _exact(params, freq_hz: np.ndarray = FREQ_HZ, n_mu: int = N_MU) -> np.ndarray:
     return periodic_track_receptance(params.rail, freq_hz, params.supports.spacing_m,
-                                     _support_stiffness(params, freq_hz),
+                                     support_stiffness(params, freq_hz),
                                      params.drop.position_m, n_mu=n_mu)
 
 

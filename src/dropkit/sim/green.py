@@ -33,11 +33,15 @@ converges exponentially (the number of points is a parameter; the tests double i
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
+from dropkit.errors import ModelError
 from dropkit.sim.params import RailParams
 
-__all__ = ["beam_green", "periodic_track_receptance", "supported_rail_receptance"]
+__all__ = ["beam_green", "periodic_track_receptance", "support_stiffness",
+           "supported_rail_receptance"]
 
 
 def _roots(rail: RailParams, w: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -95,13 +99,22 @@ def beam_green(rail: RailParams, freq_hz: np.ndarray, x_m: np.ndarray) -> np.nda
     """
     w = 2 * np.pi * np.asarray(freq_hz, dtype=float)
     x = np.abs(np.asarray(x_m, dtype=float))
-    a, s1, s2, n1, n2 = _roots(rail, w)
     out = np.zeros((len(w), *x.shape), dtype=complex)
+    shape = (-1, *([1] * x.ndim))
+    for coef, xi in _waves(rail, w):
+        out += coef.reshape(shape) * np.exp(1j * xi.reshape(shape) * x)
+    return out
+
+
+def _waves(rail: RailParams, w: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """G(x) = Σ coef · e^{iξ|x|}: the (coef, ξ) of both wave pairs, Im ξ > 0 (module
+    docstring)."""
+    a, s1, s2, n1, n2 = _roots(rail, w)
+    out = []
     for s, n, other in ((s1, n1, s2), (s2, n2, s1)):
         xi = np.sqrt(s)
         xi = np.where(xi.imag < 0, -xi, xi)
-        coef = 1j * n / (2 * a * xi * (s - other))
-        out += coef.reshape(-1, *([1] * x.ndim)) * np.exp(1j * xi.reshape(-1, *([1] * x.ndim)) * x)
+        out.append((1j * n / (2 * a * xi * (s - other)), xi))
     return out
 
 
@@ -164,17 +177,13 @@ def supported_rail_receptance(rail: RailParams, freq_hz: np.ndarray, support_x_m
 def _lattice(rail: RailParams, w: np.ndarray, spacing_m: float, x0_m: float,
              mu: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """G(0), Ĝ(μ), Ĝ₀(μ), Ĝ₀(−μ) per frequency (rows) and μ (columns)."""
-    a, s1, s2, n1, n2 = _roots(rail, w)
     g_hat = np.zeros((len(w), len(mu)), dtype=complex)
     g0p = np.zeros_like(g_hat)
     g0m = np.zeros_like(g_hat)
     g_zero = np.zeros(len(w), dtype=complex)
-    for s, n, other in ((s1, n1, s2), (s2, n2, s1)):
-        xi = np.sqrt(s)
-        xi = np.where(xi.imag < 0, -xi, xi)
-        coef = (1j * n / (2 * a * xi * (s - other)))[:, None]
-        xi = xi[:, None]
-        g_zero += coef[:, 0]
+    for c, x in _waves(rail, w):
+        coef, xi = c[:, None], x[:, None]
+        g_zero += c
         e = np.exp(1j * xi * spacing_m)
         for sign, out in ((1.0, g0p), (-1.0, g0m)):
             zp, zm = e * np.exp(-1j * sign * mu), e * np.exp(1j * sign * mu)
@@ -193,9 +202,9 @@ def periodic_track_receptance(rail: RailParams, freq_hz: np.ndarray, spacing_m: 
     Parameters
     ----------
     rail : RailParams
-        The rail (:func:`beam_green`).
+        As for :func:`beam_green`.
     freq_hz : ndarray
-        Frequencies [Hz], (n_f,).
+        Frequencies [Hz], shape (n_f,).
     spacing_m : float
         Support spacing s [m].
     support_k_n_m : ndarray
@@ -237,3 +246,48 @@ def periodic_track_receptance(rail: RailParams, freq_hz: np.ndarray, spacing_m: 
         integral = np.mean(g0p * g0m / (1 + ks[sl] * g_hat), axis=1)  # (1/2π) ∫ dμ
         out[sl] = g_zero - ks[sl, 0] * integral
     return out
+
+
+def support_stiffness(params: object, freq_hz: np.ndarray) -> np.ndarray:
+    """Dynamic stiffness of one support seen from the rail [N/m], in closed form.
+
+    For the stacks ``pad, sleeper, subgrade`` (the pad k_p + iωc_p on the sleeper mass m_s on
+    the ground spring k_g + iωc_g: k_p (k_g − ω²m_s) / (k_p + k_g − ω²m_s), springs complex) and
+    ``pad, rigid`` (the pad alone), by hand and independent of the layer assembly.
+
+    Parameters
+    ----------
+    params : TrackParams
+        ``pad``, ``sleeper``, ``subgrade`` and ``stack.layers``.
+    freq_hz : ndarray
+        Frequencies [Hz], (n_f,).
+
+    Returns
+    -------
+    ndarray
+        Complex k_s(ω) (n_f,), e^{iωt}.
+
+    Examples
+    --------
+    At low frequency the pad and the ground spring in series:
+
+    >>> import numpy as np
+    >>> from dropkit.sim import load_params
+    >>> from dropkit.sim.green import support_stiffness
+    >>> p = load_params(overrides={"stack.layers": "pad,sleeper,subgrade"})
+    >>> k = support_stiffness(p, np.array([1e-3]))[0]
+    >>> kp, kg = p.pad.stiffness_n_m, p.subgrade.stiffness_n_m
+    >>> bool(np.isclose(k.real, kp * kg / (kp + kg), rtol=1e-6))
+    True
+    """
+    p: Any = params
+    layers = tuple(p.stack.layers)
+    if layers not in (("pad", "sleeper", "subgrade"), ("pad", "rigid")):
+        raise ModelError(f"support stiffness in closed form: stack {', '.join(layers)} is "
+                         "neither pad, sleeper, subgrade nor pad, rigid")
+    w = 2 * np.pi * np.asarray(freq_hz, dtype=float)
+    kp = p.pad.stiffness_n_m + 1j * w * p.pad.damping_n_s_m
+    if layers[1] == "rigid":
+        return kp
+    kg = p.subgrade.stiffness_n_m + 1j * w * p.subgrade.damping_n_s_m - w * w * p.sleeper.mass_kg
+    return kp * kg / (kp + kg)
