@@ -138,16 +138,16 @@ def test_rail_loss_factor_time_domain_equals_frequency_domain_at_its_frequency()
 
 @pytest.mark.numeric
 def test_rotary_inertia_density_as_a_parameter() -> None:
-    """``rail.rotary_inertia_kg_m`` equal to the derived (m/A)·I gives the same matrices; twice
+    """``rail.rotary_inertia_kg_m2_m`` equal to the derived (m/A)·I gives the same matrices; twice
     it moves the second pinned–pinned peak (nodes at the supports: the free Timoshenko beam's
     k = 2π/s, Graff eq. 3.4.15) from 2853.6 to 2803.1 Hz, and the FE follows within 0.3 %."""
     base = load_params()
-    same = load_params(overrides={"rail.rotary_inertia_kg_m": base.rail.rho_i_kg_m})
+    same = load_params(overrides={"rail.rotary_inertia_kg_m2_m": base.rail.rho_i_kg_m})
     assert (build_track(same).M != build_track(base).M).nnz == 0
     for factor in (1.0, 2.0):
         p = load_params(overrides={**SHORT, "rail.boundary": "semi_infinite",
                                    "rail.element_length_m": 0.025,
-                                   "rail.rotary_inertia_kg_m": factor * base.rail.rho_i_kg_m})
+                                   "rail.rotary_inertia_kg_m2_m": factor * base.rail.rho_i_kg_m})
         f2 = timoshenko_dispersion_omega(p.rail, 2 * np.pi / 0.6) / (2 * np.pi)
         r = receptance(p, freq_hz=np.linspace(0.9 * f2, 1.1 * f2, 41), at=5.85)
         assert abs(r.peaks_hz[0] / f2 - 1) < 3e-3, factor

@@ -96,7 +96,7 @@ def test_timoshenko_rail_with_loss_factor_matches_exact() -> None:
     rail database) with its loss factor η = 0.01 instead of the viscous damping: the FE's
     hysteretic rail stiffness K (1 + iη) against the exact beam with EI, κGA × (1 + iη)."""
     uic60 = {"rail.theory": "timoshenko", "rail.poisson": 210.0 / 162.0 - 1.0,
-             "rail.rotary_inertia_kg_m": 7850.0 * 3.0383e-5, "rail.damping_n_s_m2": 0.0,
+             "rail.rotary_inertia_kg_m2_m": 7850.0 * 3.0383e-5, "rail.damping_n_s_m2": 0.0,
              "rail.element_length_m": 0.025}
     params = load_params(DATA / "stampka_ballasted.toml", overrides={
         **uic60, "rail.loss_factor": 0.01, "rail.loss_factor_freq_hz": 1000.0})

@@ -456,6 +456,7 @@ def levels(il: Mapping[str, Any], *, positions: Sequence[str], fmax_hz: float,
 
 #: unit of a parameter from its name's suffix (the simulator names units in names)
 _SUFFIX_UNITS = (
+    ("_n_s_m2", "N·s/m²"), ("_kg_m2_m", "kg·m²/m"),
     ("_n_s_m", "N·s/m"), ("_n_m", "N/m"), ("_n_mm3", "N/mm³"), ("_n_m3", "N/m³"),
     ("_pa", "Pa"), ("_kg_m3", "kg/m³"), ("_kg_m", "kg/m"), ("_kg", "kg"), ("_m4", "m⁴"),
     ("_m2", "m²"), ("_mm", "mm"), ("_m", "m"), ("_s", "s"), ("_hz", "Hz"), ("_deg", "°"),

@@ -80,8 +80,8 @@ class RailParams:
     #: time domain: the rail loss factor as stiffness-proportional damping matched at this
     #: frequency [Hz] (required with ``loss_factor`` > 0)
     loss_factor_freq_hz: float | None = None
-    #: rotary-inertia density ρI [kg m]; absent: (mass_kg_m / area_m2) · I_m4
-    rotary_inertia_kg_m: float | None = None
+    #: rotary inertia per unit length ρI [kg m²/m]; absent: (mass_kg_m / area_m2) · I_m4
+    rotary_inertia_kg_m2_m: float | None = None
     #: ``boundary = "semi_infinite"``, time domain: length of the damping ramp at each end [m]
     absorber_length_m: float = 20.0
     #: its largest viscous damping per unit length, at the rail ends [N s/m²]
@@ -99,9 +99,9 @@ class RailParams:
 
     @property
     def rho_i_kg_m(self) -> float:
-        """Rotary-inertia density ρI [kg m]: ``rotary_inertia_kg_m``, or (m / A) · I."""
-        if self.rotary_inertia_kg_m is not None:
-            return self.rotary_inertia_kg_m
+        """Rotary inertia per unit length ρI [kg m²/m]: ``rotary_inertia_kg_m2_m``, or (m/A)·I."""
+        if self.rotary_inertia_kg_m2_m is not None:
+            return self.rotary_inertia_kg_m2_m
         return self.density_kg_m3 * self.I_m4
 
     def validate(self) -> None:

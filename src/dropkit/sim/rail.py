@@ -8,7 +8,7 @@ shear parameter
     φ = 12 E I / (κ G A L²),
 
 its exact stiffness and its consistent mass, translational (ρA) plus rotary inertia (ρI; the
-rail's ``rotary_inertia_kg_m`` or (m/A)·I). With φ = 0 and no rotary inertia it is the
+rail's ``rotary_inertia_kg_m2_m`` or (m/A)·I). With φ = 0 and no rotary inertia it is the
 classical cubic-Hermite Euler–Bernoulli element.
 
 Rail damping (:func:`rail_damping`): a viscous force per unit length c ẇ [N s/m²] gives the

@@ -52,7 +52,7 @@ _CORE: dict[str, Range] = {
     "rail.damping_n_s_m2": Range(0.0, 1e9, "N s/m^2"),
     "rail.loss_factor": Range(0.0, 10.0, ""),
     "rail.loss_factor_freq_hz": positive(1e5, "Hz"),
-    "rail.rotary_inertia_kg_m": positive(1e3, "kg m"),
+    "rail.rotary_inertia_kg_m2_m": positive(1e3, "kg m^2/m"),
     "rail.absorber_length_m": Range(0.0, 1e3, "m", lo_open=True),
     "rail.absorber_damping_n_s_m2": Range(0.0, 1e9, "N s/m^2"),
     "supports.spacing_m": LENGTH,
