@@ -25,7 +25,6 @@ def _h(**over: object) -> np.ndarray:
     return receptance(load_params(overrides={**SHORT, **over}), freq_hz=F_HZ).h_m_per_n
 
 
-@pytest.mark.numeric
 def test_semi_infinite_ends_make_the_receptance_independent_of_the_rail_length() -> None:
     """Default track, mid-span driving point: 12 m vs 24 m of modelled rail changes |H| by
     1e-13 dB with semi-infinite ends (asserted < 1e-3 dB; the stated bound is 0.1 dB) and by
@@ -62,7 +61,6 @@ def test_end_continuation_needs_a_periodic_track() -> None:
         end_continuation(build_track(short_supports))
 
 
-@pytest.mark.numeric
 def test_time_domain_absorber_against_the_exact_continuation() -> None:
     """The time-domain model's end ramps (20 m, quadratic to 4e5 N s/m²) on the shipped 60 m
     track, seen in the frequency domain: 0.045 dB rms over 20–3000 Hz, 0.57 dB at most
@@ -76,7 +74,6 @@ def test_time_domain_absorber_against_the_exact_continuation() -> None:
     assert model.C_approx.nnz > 0
 
 
-@pytest.mark.numeric
 def test_drop_with_semi_infinite_ends_and_rail_damping() -> None:
     """The shipped drop with the end absorbers instead of clamped ends: peak contact force
     within 0.1 % (measured +0.02 %), first bounce within 0.5 %; the energy balance closes (the
@@ -120,7 +117,6 @@ def test_rail_parameters_are_checked() -> None:
         load_params(overrides={"rail.boundary": "semi_infinite", "rail.absorber_length_m": 30})
 
 
-@pytest.mark.numeric
 def test_rail_loss_factor_time_domain_equals_frequency_domain_at_its_frequency() -> None:
     """η K as the stiffness-proportional damping η/(2π f_ref) K: at f_ref the two dynamic
     stiffnesses are the same matrix, so the receptances agree to rounding; at f_ref / 4 they
@@ -136,7 +132,6 @@ def test_rail_loss_factor_time_domain_equals_frequency_domain_at_its_frequency()
     assert not np.isclose(h_fd[0], lossless[0], rtol=1e-3, atol=0.0)
 
 
-@pytest.mark.numeric
 def test_rotary_inertia_density_as_a_parameter() -> None:
     """``rail.rotary_inertia_kg_m2_m`` equal to the derived (m/A)·I gives the same matrices; twice
     it moves the second pinned–pinned peak (nodes at the supports: the free Timoshenko beam's
@@ -155,7 +150,6 @@ def test_rotary_inertia_density_as_a_parameter() -> None:
         timoshenko_dispersion_omega(base.rail, 2 * np.pi / 0.6))
 
 
-@pytest.mark.numeric
 def test_timoshenko_element_mesh_convergence_order() -> None:
     """The second pinned–pinned peak (the mode with nodes at the supports, driven a quarter
     bay off a support) for 6, 12 and 24 elements per 0.6 m bay: +3.23 %, +0.81 %, +0.20 %

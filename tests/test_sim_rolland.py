@@ -47,7 +47,6 @@ def track(request):
     return request.param, params, fe, _exact(params)
 
 
-@pytest.mark.numeric
 def test_stampka_track_matches_the_exact_infinite_track(track) -> None:
     """FE Euler–Bernoulli rail (0.05 m), viscous rail damping, exact semi-infinite ends against
     the Floquet solution: measured 0.0009 dB rms below 1500 Hz, 0.003 dB above (both tracks);
@@ -63,7 +62,6 @@ def test_stampka_track_matches_the_exact_infinite_track(track) -> None:
     assert _rms(_db(_exact(undamped), exact)[below]) > 10 * RMS_DB_BELOW_1500
 
 
-@pytest.mark.numeric
 def test_stampka_pinned_pinned_frequency(track) -> None:
     """The receptance peak near the pinned–pinned frequency against the Euler beam's
     f_pp = (π/s)² √(EI/m) / 2π (1420.8 Hz) and against the exact track's peak, located on the
@@ -79,7 +77,6 @@ def test_stampka_pinned_pinned_frequency(track) -> None:
     assert abs(peak / exact_peak - 1) < 3e-3
 
 
-@pytest.mark.numeric
 def test_exact_reference_converged_in_its_quadrature() -> None:
     """The reference is converged: doubling the Floquet points moves it by < 1e-3 dB below
     1500 Hz and < 0.01 dB above (measured 4.4e-5 / 3.1e-3 dB), far below what is asserted."""
@@ -90,7 +87,6 @@ def test_exact_reference_converged_in_its_quadrature() -> None:
     assert np.abs(d[~below]).max() < 1e-2
 
 
-@pytest.mark.numeric
 def test_timoshenko_rail_with_loss_factor_matches_exact() -> None:
     """The same track on a Timoshenko UIC60 (κ = 0.4, G = 81 GPa, ρ = 7850 kg/m³ — Rolland's
     rail database) with its loss factor η = 0.01 instead of the viscous damping: the FE's

@@ -483,6 +483,13 @@ def receptance(params: TrackParams, *, mat: bool | None = None, at: str | float 
         H(f) [m/N] at the driving point, e^{iωt} convention, with the peaks located on the
         model (:attr:`Receptance.peaks_hz`).
 
+    Notes
+    -----
+    The direct method is the frequency domain's exact model: a rail loss factor as hysteretic
+    stiffness and ``semi_infinite`` ends as the exact continuation
+    (:mod:`dropkit.sim.ends`). The modal method works on the time-domain model (the loss
+    factor's stiffness-proportional stand-in and the end ramps), as the drop does.
+
     Examples
     --------
     The shipped set at mid-span: the three peaks of Hou et al. Figure 5 (track on

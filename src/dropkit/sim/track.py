@@ -205,6 +205,13 @@ class TrackModel:
         Stiffness (N/m) and damping (N s/m) of that link per support.
     base_link : str
         Its name (``"subgrade"``, ``"mat"``, ``"deck_bed"``, …).
+    H : scipy.sparse.csr_array
+        Hysteretic stiffness (N/m) of the rail's loss factor: the frequency domain's dynamic
+        stiffness is K + iH + iω(C − C_approx) − ω²M.
+    C_approx : scipy.sparse.csr_array
+        The part of C (N s/m) that stands in, in the time domain, for what the frequency domain
+        models exactly: the loss factor's stiffness-proportional damping and the end ramps of
+        ``semi_infinite`` ends.
 
     Examples
     --------
