@@ -76,7 +76,8 @@ M: list[tuple[str, str, str, str, list[str]]] = [
     ("visco: the base force without the Maxwell dashpots", SIM_FILE,
      '[(0.0, -1.0, 0.0)] * len(extra))', '[(0.0, 0.0, 0.0)] * len(extra))', VISCO_TESTS),
     ("visco: the loss factor ignored in the receptance", "src/dropkit/sim/receptance.py",
-     "K = (K + 1j * model.K_loss).tocsr()", "K = K.tocsr()", VISCO_TESTS),
+     "ub += cond.kb[..., None] + 1j * cond.hb[..., None]", "ub += cond.kb[..., None]",
+     VISCO_TESTS),
     ("visco: internal node mass 1e-2 k τ²", LAYERS_FILE, "INTERNAL_MASS_FRACTION = 1e-4",
      "INTERNAL_MASS_FRACTION = 1e-2", VISCO_TESTS),
 ]

@@ -9,6 +9,7 @@ read the diff of this folder before committing it:
 from __future__ import annotations
 
 import sys
+import tempfile
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -21,7 +22,10 @@ def main() -> None:
     for command in COMMANDS:
         (HERE / f"help_{command or 'dropkit'}.txt").write_text(help_text(command),
                                                                 encoding="utf-8")
-    (HERE / "demo_report.txt").write_text(demo_report_text(HERE / "_build"), encoding="utf-8")
+    # built outside the checkout, as the test builds it in pytest's tmp_path: a long path inside
+    # the checkout would be wrapped differently around the page's watermark
+    with tempfile.TemporaryDirectory() as tmp:
+        (HERE / "demo_report.txt").write_text(demo_report_text(Path(tmp)), encoding="utf-8")
 
 
 if __name__ == "__main__":
