@@ -218,14 +218,16 @@ def test_percentile_band_is_numpy_percentile():
 
 def test_coverage_counts_reliable_bands_inside_the_band():
     """Four measured bands, one unreliable, one outside the prediction's bands: of the two left,
-    one is inside [p5, p95] → share 1/2."""
+    one is inside [p5, p95] of the ensemble (uniform over [0, 2] dB: p5 = 0.1, p95 = 1.9;
+    numpy.percentile, linear) → share 1/2."""
     measured = SimpleNamespace(
         reference="nomat", treated="mat",
         bands=SimpleNamespace(nominal_hz=np.array([31.5, 40.0, 50.0, 5000.0])),
         positions={"rail": SimpleNamespace(il_db=np.array([1.0, 9.0, 3.0, 0.0]),
                                            reliable=np.array([True, True, False, True]))})
-    pred = {"rail": {"p5_db": [0.0, 0.0, 0.0], "p95_db": [2.0, 2.0, 5.0]}}
-    c = coverage(measured, pred, np.array([31.5, 40.0, 50.0]))
+    ens = np.repeat(np.linspace(0.0, 2.0, 101)[:, None], 3, axis=1)
+    c = coverage(measured, {"rail": ens}, np.array([31.5, 40.0, 50.0]))
     assert c["positions"]["rail"]["n_reliable"] == 2
     assert c["positions"]["rail"]["n_inside"] == 1
+    assert c["positions"]["rail"]["inside"] == {31.5: True, 40.0: False}
     assert c["share"] == 0.5

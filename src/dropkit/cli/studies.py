@@ -8,6 +8,7 @@ kind is one module, found by the registry: no edit here); its settings are ``--o
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -26,6 +27,7 @@ ENGINE_FLAGS = {"workers": "--workers", "scheduler": "--scheduler", "max_hours":
                 "duration_s": "--duration", "window_length_s": "--length"}
 MONTECARLO_FLAGS = ENGINE_FLAGS | {
     "n": "--n", "seed": "--seed", "covs": "--cov", "hanging_fraction": "--hanging",
+    "posterior": "--posterior",
     "hanging_factor": "--hanging-factor", "drop_height_sd_m": "--drop-height-sd"}
 SWEEP_FLAGS = ENGINE_FLAGS | {"params": "--param", "metrics": "--metric", "target": "--target",
                               "position": "--position"}
@@ -44,16 +46,19 @@ MaxHoursOpt = Annotated[float, typer.Option(
                         "a pilot sample is refused before it starts.")]
 
 
-def _common(json_out: bool, set_: list[str] | None, duration: float, length: float,
-            max_hours: float) -> tuple[Any, SimSettings, dict[str, Any]]:
-    """What both studies take from the options: the ``--set`` overrides, the simulation, the
-    run-time limit, and the progress bar and the line naming the Dask client on stderr (neither
-    with --json)."""
-    return (tuple(sorted(overrides(set_).items())),
-            SimSettings(duration_s=duration, window_length_s=length),
-            {"progress": show_progress() and not json_out, "console": err_console,
-             "max_hours": max_hours,
-             "on_client": None if json_out else lambda ci: err_console.print(Text(str(ci)))})
+def _study(flags: dict[str, str], make_spec: Callable[[Any, SimSettings], Any],
+           run: Callable[..., Any], *, json_out: bool, set_: list[str] | None, duration: float,
+           length: float, max_hours: float, **kw: Any) -> Any:
+    """Build a study's spec from the options and run it, with the library's setting names
+    renamed to ``flags``: the ``--set`` overrides, the simulation, the run-time limit, and the
+    progress bar and the line naming the Dask client on stderr (neither with --json)."""
+    with named_as(flags):
+        spec = make_spec(tuple(sorted(overrides(set_).items())),
+                         SimSettings(duration_s=duration, window_length_s=length))
+        return run(spec, progress=show_progress() and not json_out, console=err_console,
+                   max_hours=max_hours,
+                   on_client=None if json_out else lambda ci: err_console.print(Text(str(ci))),
+                   **kw)
 
 
 @app.command()
@@ -80,8 +85,17 @@ def montecarlo(
     seed: Annotated[int, typer.Option(help="Root seed.")] = 0,
     workers: WorkersOpt = None,
     scheduler: SchedulerOpt = None,
+    posterior: Annotated[Path | None, typer.Option(
+        "--posterior", help="Calibrated parameter set (dropkit calibrate --out): draw from its "
+                            "posterior samples and discrepancy (files beside it) instead of "
+                            "--cov; --set changes both sections.")] = None,
+    discrepancy: Annotated[bool, typer.Option(
+        "--discrepancy/--no-discrepancy",
+        help="With --posterior: add the calibration's model discrepancy to the levels.")
+    ] = True,
     compare_with_store: Annotated[bool, typer.Option(
-        "--compare-with-store", help="Coverage of the store's measured IL by the 90 % band.")
+        "--compare-with-store", help="Score the prediction against the store's measured IL "
+                                     "(energy-score rank test; share inside the 90 % band).")
     ] = False,
     reference: Annotated[str | None, typer.Option(
         help="Measured reference section (default: manifest).")] = None,
@@ -92,20 +106,46 @@ def montecarlo(
     max_hours: MaxHoursOpt = DEFAULT_MAX_HOURS,
     json_out: opts.JsonOpt = False,
 ) -> None:
-    """Monte Carlo of track variability: predicted IL p5/p50/p95 per position and band."""
+    """Monte Carlo of track variability, or (--posterior) the posterior-predictive IL of a
+    calibrated model: IL p5/p50/p95 per position and band."""
     from dropkit.studies.montecarlo import run_montecarlo
     from dropkit.studies.spec import MonteCarloSpec, parse_cov
 
-    with named_as(MONTECARLO_FLAGS):
-        over, sim, run = _common(json_out, set_, duration, length, max_hours)
-        spec = MonteCarloSpec(
+    common = dict(json_out=json_out, set_=set_, duration=duration, length=length,
+                  max_hours=max_hours, store=store, compare_with_store=compare_with_store,
+                  reference=reference, treated=treated, workers=workers, scheduler=scheduler)
+    if posterior is not None:
+        result = _posterior(posterior, params_file, n=n, seed=seed, discrepancy=discrepancy,
+                            variability=bool(cov) or hanging > 0 or drop_height_sd > 0
+                            or not per_support or not paired, **common)
+    else:
+        result = _study(MONTECARLO_FLAGS, lambda over, sim: MonteCarloSpec(
             n=n, seed=seed, covs=tuple(parse_cov(c) for c in cov or []),
             per_support=per_support, hanging_fraction=hanging, hanging_factor=hanging_factor,
-            drop_height_sd_m=drop_height_sd, paired=paired, overrides=over, sim=sim)
-        result = run_montecarlo(
-            spec, store=store, params_file=params_file, compare_with_store=compare_with_store,
-            reference=reference, treated=treated, workers=workers, scheduler=scheduler, **run)
+            drop_height_sd_m=drop_height_sd, paired=paired, overrides=over, sim=sim),
+            run_montecarlo, params_file=params_file, **common)
     emit(result.to_dict(), json_out, lambda _d: say(*result.summary()))
+
+
+def _posterior(posterior: Path, params_file: Path | None, *, n: int, seed: int,
+               discrepancy: bool, variability: bool, **common: Any) -> Any:
+    """``montecarlo --posterior``: the posterior-predictive kind on the calibrated set."""
+    from dropkit.errors import StudyOptionError
+    from dropkit.studies.kind import KINDS
+    from dropkit.studies.montecarlo import run_band_study
+    from dropkit.studies.predictive import PosteriorSpec
+
+    if params_file is not None:
+        raise StudyOptionError("--posterior", f" {posterior}: the calibrated set is the "
+                               "parameter set; leave out --params")
+    if variability:
+        raise StudyOptionError("--posterior", f" {posterior}: draws from the calibration's "
+                               "posterior; --cov, --hanging, --drop-height-sd, --per-section "
+                               "and --independent are for the variability model")
+    return _study(MONTECARLO_FLAGS, lambda over, sim: PosteriorSpec(
+        n=n, seed=seed, discrepancy=discrepancy, overrides=over, sim=sim),
+        lambda spec, **kw: run_band_study(KINDS["posterior"], spec, params_file=posterior,
+                                          **kw), **common)
 
 
 @app.command()
@@ -135,15 +175,13 @@ def sweep(
     from dropkit.studies.spec import SweepSpec, parse_metric, parse_range, parse_target
     from dropkit.studies.sweep import run_sweep
 
-    with named_as(SWEEP_FLAGS):
-        over, sim, run = _common(json_out, set_, duration, length, max_hours)
-        spec = SweepSpec(
-            params=tuple(parse_range(p) for p in param),
-            metrics=tuple(parse_metric(m) for m in metric or []),
-            target=None if target is None else parse_target(target), position=position,
-            overrides=over, sim=sim)
-        result = run_sweep(spec, store=store, params_file=params_file, workers=workers,
-                           scheduler=scheduler, **run)
+    result = _study(SWEEP_FLAGS, lambda over, sim: SweepSpec(
+        params=tuple(parse_range(p) for p in param),
+        metrics=tuple(parse_metric(m) for m in metric or []),
+        target=None if target is None else parse_target(target), position=position,
+        overrides=over, sim=sim), run_sweep, json_out=json_out, set_=set_, duration=duration,
+        length=length, max_hours=max_hours, store=store, params_file=params_file,
+        workers=workers, scheduler=scheduler)
     paths = write_chart(result, out)
     emit(result.to_dict() | {"chart": [str(p) for p in paths]}, json_out,
          lambda d: say(*result.summary(), f"chart: {', '.join(d['chart'])}"))

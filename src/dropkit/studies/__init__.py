@@ -19,8 +19,9 @@ from dropkit._lazy import lazy_exports
 
 _API: dict[str, str] = {
     "StudyError": "spec", "MonteCarloSpec": "spec", "SweepSpec": "spec", "SimSettings": "spec",
-    "CovSpec": "spec", "ParamRange": "spec", "Metric": "spec", "Target": "spec",
-    "parse_cov": "spec", "parse_range": "spec", "parse_metric": "spec", "parse_target": "spec",
+    "CovSpec": "spec", "ParamRange": "spec", "Metric": "metrics", "Target": "metrics",
+    "parse_cov": "spec", "parse_range": "spec", "parse_metric": "metrics",
+    "parse_target": "metrics",
     "lognormal_factors": "variability", "draw_sample": "variability",
     "run_montecarlo": "montecarlo", "MonteCarloResult": "montecarlo",
     "run_sweep": "sweep", "SweepResult": "sweep",

@@ -538,3 +538,39 @@ def effective_bands(covariance: np.ndarray) -> float:
     d = np.sqrt(np.diag(sigma))
     corr = sigma / np.outer(d, d)
     return float(np.trace(corr) ** 2 / np.sum(corr * corr))
+
+
+def discrepancy_factor(freq_hz: Sequence[float] | np.ndarray, n_rows: int, *, sigma_db: float,
+                       correlation_octaves: float,
+                       position_correlation: float = 0.0) -> np.ndarray:
+    """Lower Cholesky factor ``L`` of the discrepancy covariance ``σ_d² · C(ρ) ⊗ R(ℓ)`` over
+    ``n_rows`` rows × the bands ``freq_hz`` (row-major), dB: ``L z`` with ``z ~ N(0, I)`` is one
+    draw of δ (Rasmussen & Williams 2006, §A.2, "generate samples from a Gaussian").
+
+    ρ is clipped into the range where ``C(ρ)`` is positive definite for ``n_rows`` rows; a
+    jitter of 1e-10 σ_d² on the diagonal keeps the factor of a smooth kernel (ℓ of many
+    octaves) finite (R&W §A.2: dropkit choice of its size, far under any level resolution).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from dropkit.studies.discrepancy import discrepancy_factor
+    >>> f = 1000.0 * 2.0 ** (np.arange(-3, 4) / 3.0)        # seven third-octave centres, Hz
+    >>> chol = discrepancy_factor(f, 2, sigma_db=1.5, correlation_octaves=1.0,
+    ...                           position_correlation=0.5)
+    >>> chol.shape
+    (14, 14)
+    >>> cov = chol @ chol.T                                  # dB²
+    >>> round(float(cov[0, 0]), 6), round(float(cov[0, 7]), 6)  # σ², ρ σ² (same band)
+    (2.25, 1.125)
+    >>> round(float(cov[0, 3] / cov[0, 0]), 4)               # one octave apart: exp(−1)
+    0.3679
+    """
+    if not (sigma_db > 0 and correlation_octaves > 0):
+        raise CalibrationError(f"a discrepancy draw needs σ_d > 0 dB and ℓ > 0 octaves, got "
+                               f"{sigma_db:g} dB and {correlation_octaves:g} octaves")
+    lo = _rho_min(n_rows)
+    rho = min(max(float(position_correlation), lo + 1e-6), 1.0 - 1e-6) if n_rows > 1 else 0.0
+    cov = sigma_db ** 2 * _correlation(_distances(freq_hz), n_rows, correlation_octaves, rho)[0]
+    cov[np.diag_indices_from(cov)] += 1e-10 * sigma_db ** 2
+    return linalg.cholesky(cov, lower=True)

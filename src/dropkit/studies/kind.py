@@ -74,6 +74,10 @@ def no_meta(_spec: Any) -> dict[str, Any]:
     return {}
 
 
+def no_store_check(_spec: Any, _params: Any, _store: str | Path) -> None:
+    """The default ``check_store``: any store will do."""
+
+
 @dataclass(frozen=True)
 class StudyKind:
     """One kind of study.
@@ -99,6 +103,9 @@ class StudyKind:
         cluster starts (default :func:`load_base_params`).
     meta : callable
         ``meta(spec) -> dict``: the description stored with the table (Parquet metadata).
+    check_store : callable
+        ``check_store(spec, params, store)``: refuse a store the study does not belong in
+        (e.g. a posterior of another campaign), before any cluster starts (default: none).
 
     Examples
     --------
@@ -129,6 +136,7 @@ class StudyKind:
     summarize: Callable[[Any, Any], StudySummary]
     prepare: Callable[[Any, str | Path | None], Any] = load_base_params
     meta: Callable[[Any], dict[str, Any]] = no_meta
+    check_store: Callable[[Any, Any, str | Path], None] = no_store_check
 
 
 class Settings:
@@ -330,25 +338,18 @@ def run_kind(kind: StudyKind, spec: Any, *, store: str | Path,
     Examples
     --------
     A study already in the store is found by its id (spec and parameter hash) and summarised;
-    no cluster starts. Here its one sample is computed in this process and stored as
-    :func:`dropkit.studies.run.run_study` stores it:
+    no cluster starts (here its one sample was computed in this process and stored with
+    :func:`dropkit.studies.run.store_study`):
 
     >>> import tempfile
     >>> from dropkit.sim import load_params
-    >>> from dropkit.store.studies import StudyStore
     >>> from dropkit.studies import KINDS, MonteCarloSpec, run_kind
-    >>> from dropkit.studies.spec import study_id
+    >>> from dropkit.studies.run import store_study
     >>> from dropkit.studies.tasks import montecarlo_chunk, sim_meta
     >>> spec, params = MonteCarloSpec(n=1, seed=3), load_params(None)
-    >>> rows, compute_s = montecarlo_chunk([0], spec=spec, params=params)
+    >>> rows, _ = montecarlo_chunk([0], spec=spec, params=params)
     >>> with tempfile.TemporaryDirectory() as d:
-    ...     ss = StudyStore(d)
-    ...     sid = study_id(spec, params.params_hash())
-    ...     _ = ss.write_part(sid, rows)
-    ...     _ = ss.finalize(sid, kind="montecarlo", spec=spec.to_dict(),
-    ...                     params_hash=params.params_hash(), seed=3, n=1,
-    ...                     meta=sim_meta(spec), runtime_s=compute_s, workers=1)
-    ...     ss.close()
+    ...     sid = store_study(d, spec, params, rows, meta=sim_meta(spec))
     ...     summary = run_kind(KINDS["montecarlo"], spec, store=d)
     >>> type(summary).__name__, summary.run.computed, summary.run.study_id == sid
     ('MonteCarloResult', 0, True)
@@ -358,6 +359,7 @@ def run_kind(kind: StudyKind, spec: Any, *, store: str | Path,
     from dropkit.studies.run import run_study
 
     params = kind.prepare(spec, params_file)
+    kind.check_store(spec, params, store)
     run = run_study(spec, params, chunk_fn=kind.chunk, store=store, meta=kind.meta(spec),
                     **engine)
     return kind.summarize(run, spec)

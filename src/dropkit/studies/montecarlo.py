@@ -2,14 +2,16 @@
 
 Per position and band: the 5th, 50th and 95th percentiles of the N sample ILs (``numpy.percentile``,
 linear interpolation between order statistics: Hyndman & Fan 1996, definition 7) and of the N
-sample levels per section. With measured sections in the store, the *coverage*: the share of the
-measured IL's reliable bands (:mod:`dropkit.dsp.il`) that lie inside the predicted 90 % band
-[p5, p95] — about 0.9 when the variability model explains the measured scatter.
+sample levels per section. With measured sections in the store, the *coverage*
+(:func:`coverage`): whether the predicted ensemble holds the measured IL on its reliable bands
+(:mod:`dropkit.dsp.il`): the energy score and its exact rank test, and the share of bands
+inside the predicted 90 % band [p5, p95] with its error over the effective number of
+independent bands (:mod:`dropkit.studies.scores`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -52,42 +54,58 @@ def summarize(table: Any) -> tuple[dict[str, Any], dict[str, Any]]:
     return il, levels
 
 
-def coverage(measured: Any, predicted: Mapping[str, Mapping[str, list[float]]],
+def coverage(measured: Any, ensembles: Mapping[str, np.ndarray],
              nominal_hz: np.ndarray) -> dict[str, Any]:
-    """Share of reliable measured IL bands inside the predicted [p5, p95] band.
+    """How the predicted ensemble holds the measured IL on its reliable bands
+    (:func:`dropkit.studies.scores.band_score`), per position and over all positions.
 
     Parameters
     ----------
     measured : InsertionLoss
         The measured IL (:func:`dropkit.dsp.campaign.campaign_insertion_loss`).
-    predicted : mapping
-        ``{position: {"p5_db": [...], "p95_db": [...]}}`` on the bands ``nominal_hz``.
+    ensembles : mapping
+        ``{position: samples × bands}`` predicted IL, dB, on the bands ``nominal_hz``.
     nominal_hz : ndarray
         Nominal band frequencies of the prediction, Hz; bands are matched by nominal frequency.
+
+    Returns
+    -------
+    dict
+        ``positions{p: {n_reliable, n_inside, share, effective_bands, share_se,
+        energy_score_db, p_value, consistent, inside{band: bool}}}`` and the same over all
+        positions together (``share``, ``effective_bands``, ``share_se``, ``p_value``,
+        ``consistent``): the test of the whole prediction.
     """
+    from dropkit.studies.scores import band_score
+
     out: dict[str, Any] = {}
-    n_all = k_all = 0
     mnom = np.asarray(measured.bands.nominal_hz, dtype=float)
-    for p, band in predicted.items():
+    idx = {float(f): i for i, f in enumerate(nominal_hz)}
+    all_x, all_y = [], []
+    for p, ens in ensembles.items():
         if p not in measured.positions:
             continue
         m = measured.positions[p]
-        lo, hi = np.asarray(band["p5_db"]), np.asarray(band["p95_db"])
-        idx = {float(f): i for i, f in enumerate(nominal_hz)}
-        inside = []
-        bands_hz = []
-        for j, f in enumerate(mnom):
-            i = idx.get(float(f))
-            if i is None or not m.reliable[j] or not np.isfinite(m.il_db[j]):
-                continue
-            inside.append(bool(lo[i] <= m.il_db[j] <= hi[i]))
-            bands_hz.append(float(f))
-        n, k = len(inside), int(sum(inside))
-        n_all, k_all = n_all + n, k_all + k
-        out[p] = {"n_reliable": n, "n_inside": k, "share": k / n if n else None,
-                  "inside": dict(zip(bands_hz, inside, strict=True))}
+        take = [(i, j) for j, f in enumerate(mnom) if (i := idx.get(float(f))) is not None
+                and m.reliable[j] and np.isfinite(m.il_db[j])]
+        if not take:
+            out[p] = {"n_reliable": 0, "n_inside": 0, "share": None, "inside": {}}
+            continue
+        x = np.asarray(ens, dtype=float)[:, [i for i, _ in take]]
+        y = np.asarray(m.il_db, dtype=float)[[j for _, j in take]]
+        score = band_score(x, y)
+        inside = score.pop("inside")
+        out[p] = {"n_reliable": score.pop("n_bands"), **score,
+                  "inside": {float(mnom[j]): v for (_, j), v in zip(take, inside, strict=True)}}
+        all_x.append(x)
+        all_y.append(y)
+    total: dict[str, Any] = {"share": None, "p_value": None, "consistent": None}
+    if all_x:
+        score = band_score(np.hstack(all_x), np.concatenate(all_y))
+        total = {k: score[k] for k in ("share", "effective_bands", "share_se",
+                                       "energy_score_db", "p_value", "consistent")}
     return {"reference": measured.reference, "treated": measured.treated,
-            "positions": out, "share": k_all / n_all if n_all else None}
+            "positions": out, **total}
 
 
 @dataclass(frozen=True)
@@ -109,8 +127,11 @@ class MonteCarloResult:
         ``{section: {position: {"p5_db", "p50_db", "p95_db"}}}``: percentiles of the band
         levels, dB re the position's reference (1e-6 m/s² for acceleration, ISO 1683).
     coverage : dict or None
-        Share of the measured IL's reliable bands inside [p5, p95] (:func:`coverage`), when
-        compared with the store's measured sections.
+        How the predicted ensemble holds the measured IL (:func:`coverage`), when compared
+        with the store's measured sections.
+    posterior : dict or None
+        The posterior a posterior-predictive study drew from
+        (:meth:`dropkit.studies.posterior.Posterior.to_dict`).
 
     Examples
     --------
@@ -141,11 +162,12 @@ class MonteCarloResult:
     """
 
     run: StudyRun
-    spec: MonteCarloSpec
+    spec: Any
     bands: list[dict[str, float]]
     il: dict[str, Any]
     levels: dict[str, Any]
     coverage: dict[str, Any] | None
+    posterior: dict[str, Any] | None = None
 
     def summary(self) -> list[Table | str]:
         """What ``dropkit montecarlo`` prints: the study, the predicted IL p5 / p50 / p95 per
@@ -160,10 +182,27 @@ class MonteCarloResult:
                   [[f"{b['nominal_hz']:g}", *(
                       f"{v['p5_db'][i]:.1f} / {v['p50_db'][i]:.1f} / {v['p95_db'][i]:.1f}"
                       for v in self.il.values())] for i, b in enumerate(self.bands)])]
-        for p, v in (self.coverage or {"positions": {}})["positions"].items():
-            share = "–" if v["share"] is None else f"{100 * v['share']:.0f} %"
+        if self.posterior is not None:
+            post, disc = self.posterior, self.posterior.get("discrepancy")
+            out.append(f"posterior: {post['n_draws']} draws of {', '.join(post['keys'])} "
+                       f"(campaign {post['campaign']}); discrepancy "
+                       + ("none added" if not disc or not self.spec.discrepancy else
+                          f"σ_d {disc['sigma_db']:.2f} dB, ℓ {disc['correlation_octaves']:.2f} "
+                          f"octaves, ρ {disc['position_correlation']:.2f}"))
+        cov = self.coverage
+        for p, v in (cov or {"positions": {}})["positions"].items():
+            if v["share"] is None:
+                out.append(f"coverage {p}: no reliable measured band")
+                continue
             out.append(f"coverage {p}: {v['n_inside']} of {v['n_reliable']} reliable measured "
-                       f"bands inside the 90 % band ({share})")
+                       f"bands inside the 90 % band ({100 * v['share']:.0f} % ± "
+                       f"{100 * v['share_se']:.0f} % over {v['effective_bands']:.1f} effective "
+                       f"bands); energy score {v['energy_score_db']:.2f} dB, rank test p = "
+                       f"{v['p_value']:.2f}")
+        if cov is not None and cov["p_value"] is not None:
+            verdict = "holds" if cov["consistent"] else "does not hold"
+            out.append(f"the prediction {verdict} the measured IL (rank test over all "
+                       f"positions, p = {cov['p_value']:.2f}; refused below 0.05)")
         return out
 
     def to_dict(self) -> dict[str, Any]:
@@ -177,6 +216,7 @@ class MonteCarloResult:
             "positions": self.il,
             "levels": self.levels,
             "coverage": self.coverage,
+            **({} if self.posterior is None else {"posterior": self.posterior}),
             "runtime_s": self.run.runtime_s,
             "workers": self.run.workers,
         }
@@ -190,7 +230,6 @@ def run_montecarlo(
     compare_with_store: bool = False,
     reference: str | None = None,
     treated: str | None = None,
-    on_client: Callable[[Any], None] | None = None,
     **engine: Any,
 ) -> MonteCarloResult:
     """Run (or find) a Monte Carlo study and summarise it.
@@ -204,13 +243,14 @@ def run_montecarlo(
     params_file : path, optional
         Base parameter set (default: the shipped one), with ``spec.overrides`` applied.
     compare_with_store : bool
-        Compute the coverage against the store's measured reference and treated sections
-        (``reference`` / ``treated``, default the campaign manifest's).
+        Score the prediction against the store's measured reference and treated sections
+        (``reference`` / ``treated``, default the campaign manifest's; :func:`coverage`).
     reference, treated : str, optional
         The measured sections compared with (``compare_with_store``).
-    on_client, **engine
+    **engine
         Passed to :func:`dropkit.studies.run.run_study` (``client``, ``workers``,
-        ``scheduler``, ``progress``, ``console``, ``on_chunk``, ``restrict_to``).
+        ``scheduler``, ``progress``, ``console``, ``on_client``, ``on_chunk``,
+        ``restrict_to``, ``max_hours``).
 
     Returns
     -------
@@ -225,26 +265,19 @@ def run_montecarlo(
     Examples
     --------
     A study already in the store is found by its id (spec and parameter hash) and returned
-    without computing; no cluster starts. Here its two samples are computed in this process
-    and stored as :func:`dropkit.studies.run.run_study` stores them:
+    without computing; no cluster starts (here its samples were computed in this process and
+    stored with :func:`dropkit.studies.run.store_study`):
 
     >>> import tempfile
     >>> from dropkit.sim import load_params
-    >>> from dropkit.store.studies import StudyStore
     >>> from dropkit.studies import CovSpec, MonteCarloSpec, run_montecarlo
-    >>> from dropkit.studies.spec import study_id
+    >>> from dropkit.studies.run import store_study
     >>> from dropkit.studies.tasks import montecarlo_chunk, sim_meta
     >>> spec = MonteCarloSpec(n=2, seed=3, covs=(CovSpec("pad.stiffness_n_m", 0.3),))
     >>> params = load_params(None)
-    >>> rows, compute_s = montecarlo_chunk([0, 1], spec=spec, params=params)
+    >>> rows, _ = montecarlo_chunk([0, 1], spec=spec, params=params)
     >>> with tempfile.TemporaryDirectory() as d:
-    ...     ss = StudyStore(d)
-    ...     sid = study_id(spec, params.params_hash())
-    ...     _ = ss.write_part(sid, rows)
-    ...     _ = ss.finalize(sid, kind="montecarlo", spec=spec.to_dict(),
-    ...                     params_hash=params.params_hash(), seed=3, n=2,
-    ...                     meta=sim_meta(spec), runtime_s=compute_s, workers=1)
-    ...     ss.close()
+    ...     sid = store_study(d, spec, params, rows, meta=sim_meta(spec))
     ...     res = run_montecarlo(spec, store=d)
     >>> res.run.study_id == sid, res.run.computed, res.spec.n
     (True, 0, 2)
@@ -252,15 +285,28 @@ def run_montecarlo(
     >>> all(a <= c for a, c in zip(rail["p5_db"], rail["p95_db"]))
     True
     """
-    from dropkit.studies.tasks import montecarlo_chunk, sim_meta
+    from dropkit.studies.kind import KINDS
 
-    params = prepare_params(spec, params_file)
+    return run_band_study(KINDS["montecarlo"], spec, store=store, params_file=params_file,
+                          compare_with_store=compare_with_store, reference=reference,
+                          treated=treated, **engine)
+
+
+def run_band_study(kind: Any, spec: Any, *, store: str | Path,
+                   params_file: str | Path | None = None, compare_with_store: bool = False,
+                   reference: str | None = None, treated: str | None = None,
+                   **engine: Any) -> MonteCarloResult:
+    """Run (or find) a study of a kind whose rows are a Monte Carlo study's (``montecarlo``,
+    ``posterior``) and summarise it as :func:`run_montecarlo` does (same parameters, and
+    ``kind``: its :class:`~dropkit.studies.kind.StudyKind`)."""
+    params = kind.prepare(spec, params_file)
+    kind.check_store(spec, params, store)
     measured = None
     if compare_with_store:
         measured = measured_il(store, spec, reference=reference, treated=treated)
-    run = run_study(spec, params, chunk_fn=montecarlo_chunk, store=store, on_client=on_client,
-                    meta=sim_meta(spec), **engine)
-    return result_of(run, spec, measured)
+    run = run_study(spec, params, chunk_fn=kind.chunk, store=store, meta=kind.meta(spec),
+                    **engine)
+    return result_of(run, spec, measured, posterior=getattr(params, "posterior", None))
 
 
 def prepare_params(spec: MonteCarloSpec, params_file: str | Path | None) -> Any:
@@ -273,17 +319,21 @@ def prepare_params(spec: MonteCarloSpec, params_file: str | Path | None) -> Any:
     return params
 
 
-def result_of(run: StudyRun, spec: MonteCarloSpec, measured: Any = None) -> MonteCarloResult:
-    """The summary of a stored Monte Carlo study (and its coverage of ``measured``)."""
+def result_of(run: StudyRun, spec: Any, measured: Any = None,
+              posterior: dict[str, Any] | None = None) -> MonteCarloResult:
+    """The summary of a stored Monte Carlo (or posterior-predictive) study, and how it holds
+    ``measured``."""
     il, levels = summarize(run.table)
     bands = run.meta["bands"]
     cov = None
     if measured is not None:
-        cov = coverage(measured, il, np.array([b["nominal_hz"] for b in bands]))
-    return MonteCarloResult(run=run, spec=spec, bands=bands, il=il, levels=levels, coverage=cov)
+        ens = {p: _matrix(run.table, f"il_{p}_db") for p in il}
+        cov = coverage(measured, ens, np.array([b["nominal_hz"] for b in bands]))
+    return MonteCarloResult(run=run, spec=spec, bands=bands, il=il, levels=levels, coverage=cov,
+                            posterior=posterior)
 
 
-def measured_il(store: str | Path, spec: MonteCarloSpec, *, reference: str | None,
+def measured_il(store: str | Path, spec: Any, *, reference: str | None,
                 treated: str | None) -> Any:
     """The measured IL of the store's sections, analysed with the study's window and method."""
     from dropkit.dsp.campaign import campaign_insertion_loss

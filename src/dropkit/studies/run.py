@@ -164,12 +164,49 @@ def run_study(
                                   spec=spec, params=params)
                 wall += 0.0 if pilot is None else pilot[1]
             n_workers = ci.n_workers
-        seed = getattr(spec, "seed", None)
-        info = ss.finalize(sid, kind=kind, spec=spec.to_dict(), params_hash=params_hash,
-                           seed=seed, n=spec.n, meta=dict(meta or {}), runtime_s=wall,
-                           workers=n_workers)
+        info = _finalize(ss, sid, spec, params_hash, meta, runtime_s=wall, workers=n_workers)
         table, stored_meta = ss.load(sid)
         return StudyRun(sid, info, table, stored_meta, computed=compute[1], resumed=len(done),
                         runtime_s=wall, compute_s=compute[0], workers=n_workers)
     finally:
         ss.close()
+
+
+def _finalize(ss: Any, sid: str, spec: Any, params_hash: str, meta: Mapping[str, Any] | None,
+              *, runtime_s: float, workers: int) -> Any:
+    """Close a study whose parts are all written: its file and catalog row."""
+    return ss.finalize(sid, kind=spec.to_dict()["kind"], spec=spec.to_dict(),
+                       params_hash=params_hash, seed=getattr(spec, "seed", None), n=spec.n,
+                       meta=dict(meta or {}), runtime_s=runtime_s, workers=workers)
+
+
+def store_study(store: str | Path, spec: Any, params: Any, rows: list[dict[str, Any]], *,
+                meta: Mapping[str, Any] | None = None, runtime_s: float = 0.0) -> str:
+    """Store rows computed elsewhere (e.g. a chunk function in this process) as the finished
+    study ``spec`` on ``params``, as :func:`run_study` stores them; returns the study id.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from dropkit.sim import load_params
+    >>> from dropkit.studies import MonteCarloSpec, run_montecarlo
+    >>> from dropkit.studies.run import store_study
+    >>> from dropkit.studies.tasks import montecarlo_chunk, sim_meta
+    >>> spec, params = MonteCarloSpec(n=1, seed=3), load_params(None)
+    >>> rows, compute_s = montecarlo_chunk([0], spec=spec, params=params)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     sid = store_study(d, spec, params, rows, meta=sim_meta(spec))
+    ...     res = run_montecarlo(spec, store=d)   # found: nothing computed, no cluster
+    >>> res.run.study_id == sid, res.run.computed
+    (True, 0)
+    """
+    from dropkit.store.studies import StudyStore
+
+    sid = study_id(spec, params.params_hash())
+    ss = StudyStore(store)
+    try:
+        ss.write_part(sid, rows)
+        _finalize(ss, sid, spec, params.params_hash(), meta, runtime_s=runtime_s, workers=1)
+    finally:
+        ss.close()
+    return sid

@@ -13,7 +13,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import re
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -21,6 +20,14 @@ import numpy as np
 
 from dropkit.errors import StudyError, StudyOptionError  # noqa: F401 - StudyError re-exported
 from dropkit.options import parse_number, parse_span, split_pair
+from dropkit.studies.metrics import (  # noqa: F401 - re-exported: a sweep spec's parts
+    BAND_METRICS,
+    SCALAR_METRICS,
+    Metric,
+    Target,
+    parse_metric,
+    parse_target,
+)
 
 #: record length of a study drop, s: the DSP's default event window (0.05 s pre-trigger + 1.0 s)
 #: after the 0.1 s pre-trigger, plus 0.2 s margin (as ``dropkit simulate``)
@@ -153,13 +160,44 @@ def _check_cov(key: str, cov: float) -> None:
         raise StudyOptionError("covs", f" {key}={cov:g}: the coefficient of variation must be "
                                f"at most {MAX_COV:g}")
 
+@dataclass(frozen=True, kw_only=True)
+class SimulatedSpec:
+    """The fields every simulated study's spec shares (keyword-only; after the kind's own).
 
-def _number(text: str, setting: str, item: str) -> float:
-    return parse_number(text, setting=setting, item=item, error=StudyOptionError)
+    Attributes
+    ----------
+    overrides : tuple of (key, value)
+        ``--set`` overrides of the base parameter set (sorted: the id does not depend on the
+        option order).
+    sim : SimSettings
+        How each drop is simulated and analysed.
+
+    Examples
+    --------
+    >>> from dropkit.studies import MonteCarloSpec
+    >>> MonteCarloSpec(n=2, overrides=(("pad.stiffness_n_m", "2e8"),
+    ...                                ("drop.height_m", "0.05"))).overrides
+    (('drop.height_m', '0.05'), ('pad.stiffness_n_m', '2e8'))
+    """
+
+    overrides: tuple[tuple[str, str], ...] = ()
+    sim: SimSettings = field(default_factory=SimSettings)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "overrides", tuple(sorted(self.overrides)))
+
+
+def check_n_seed(n: int, seed: int) -> None:
+    """Refuse a sample count below one (or not an integer) and a negative seed (settings ``n``,
+    ``seed``)."""
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise StudyOptionError("n", f" {n}: need at least one sample")
+    if seed < 0:
+        raise StudyOptionError("seed", f" {seed}: must be >= 0")
 
 
 @dataclass(frozen=True)
-class MonteCarloSpec:
+class MonteCarloSpec(SimulatedSpec):
     """A Monte Carlo study of track variability (see :mod:`dropkit.studies.variability`).
 
     Attributes
@@ -180,10 +218,8 @@ class MonteCarloSpec:
         Standard deviation of the drop height, m (normal, about the parameter set's height).
     paired : bool
         One track for both sections (True) or an independent draw per section (False).
-    overrides : tuple of (key, value)
-        ``--set`` overrides of the base parameter set (sorted).
-    sim : SimSettings
-        How each drop is simulated and analysed.
+
+    and the fields of :class:`SimulatedSpec` (``overrides``, ``sim``).
 
     Raises
     ------
@@ -214,17 +250,12 @@ class MonteCarloSpec:
     hanging_factor: float = 0.1
     drop_height_sd_m: float = 0.0
     paired: bool = True
-    overrides: tuple[tuple[str, str], ...] = ()
-    sim: SimSettings = field(default_factory=SimSettings)
 
     def __post_init__(self) -> None:
-        if isinstance(self.n, bool) or not isinstance(self.n, int) or self.n < 1:
-            raise StudyOptionError("n", f" {self.n}: need at least one sample")
-        if self.seed < 0:
-            raise StudyOptionError("seed", f" {self.seed}: must be >= 0")
+        super().__post_init__()
+        check_n_seed(self.n, self.seed)
         # canonical order: the draws follow it, and the id must not depend on the option order
         object.__setattr__(self, "covs", tuple(sorted(self.covs, key=lambda c: c.key)))
-        object.__setattr__(self, "overrides", tuple(sorted(self.overrides)))
         keys = [c.key for c in self.covs]
         if len(set(keys)) != len(keys):
             raise StudyOptionError("covs", f": a key is given twice ({', '.join(keys)})")
@@ -337,181 +368,8 @@ def parse_range(text: str) -> ParamRange:
     return ParamRange(key, low, high, n, log)
 
 
-#: metric kinds over a band range [lo, hi] Hz (nominal band frequencies, inclusive)
-BAND_METRICS = ("il_max", "il_mean", "il_min", "f_il_min")
-#: metric kinds without a band range
-SCALAR_METRICS = ("bounce_mm",)
-
-
 @dataclass(frozen=True)
-class Metric:
-    """A named summary of one sweep point.
-
-    ``il_max`` / ``il_mean`` / ``il_min``: max / arithmetic mean / min of the IL in dB over the
-    bands whose nominal frequency lies in [lo_hz, hi_hz]; ``f_il_min``: the nominal frequency of
-    the band of minimum IL in that range, Hz (the mat resonance, where the mat amplifies);
-    ``bounce_mm``: first bounce of the wheel on the treated section, mm.
-
-    Attributes
-    ----------
-    kind : str
-        One of :data:`BAND_METRICS` or :data:`SCALAR_METRICS`.
-    lo_hz, hi_hz : float or None
-        The band range, Hz (nominal band frequencies, inclusive); None for a scalar metric.
-
-    Examples
-    --------
-    >>> from dropkit.studies import Metric
-    >>> m = Metric("il_mean", 40.0, 125.0)
-    >>> m.name, m.unit
-    ('il_mean:40:125', 'dB')
-    >>> Metric("bounce_mm").unit, Metric("f_il_min", 10.0, 100.0).unit
-    ('mm', 'Hz')
-    """
-
-    kind: str
-    lo_hz: float | None = None
-    hi_hz: float | None = None
-
-    @property
-    def name(self) -> str:
-        if self.lo_hz is None:
-            return self.kind
-        return f"{self.kind}:{self.lo_hz:g}:{self.hi_hz:g}"
-
-    @property
-    def unit(self) -> str:
-        return {"bounce_mm": "mm", "f_il_min": "Hz"}.get(self.kind, "dB")
-
-
-def parse_metric(text: str) -> Metric:
-    """Parse one ``--metric`` value: ``KIND:LO:HI`` (band range in Hz) or a scalar kind.
-
-    Parameters
-    ----------
-    text : str
-        E.g. ``"il_max:40:125"`` or ``"bounce_mm"``.
-
-    Returns
-    -------
-    Metric
-
-    Raises
-    ------
-    StudyOptionError
-        Setting ``metrics``: an unknown kind, a band metric without its range, or not
-        0 < LO <= HI.
-
-    Examples
-    --------
-    >>> from dropkit.studies import parse_metric
-    >>> parse_metric("il_max:40:125")
-    Metric(kind='il_max', lo_hz=40.0, hi_hz=125.0)
-    >>> parse_metric("bounce_mm").name
-    'bounce_mm'
-    >>> parse_metric("il_max:125:40")
-    Traceback (most recent call last):
-    ...
-    dropkit.errors.StudyOptionError: metrics 'il_max:125:40': need 0 < LO <= HI (Hz)
-    """
-    parts = [p.strip() for p in text.split(":")]
-    kind = parts[0]
-    if kind in SCALAR_METRICS and len(parts) == 1:
-        return Metric(kind)
-    if kind not in BAND_METRICS or len(parts) != 3:
-        raise StudyOptionError("metrics", f" {text!r}: expected one of "
-                               f"{', '.join(k + ':LO:HI' for k in BAND_METRICS)}, "
-                               f"{', '.join(SCALAR_METRICS)}")
-    lo, hi = _number(parts[1], "metrics", text), _number(parts[2], "metrics", text)
-    if not 0 < lo <= hi:
-        raise StudyOptionError("metrics", f" {text!r}: need 0 < LO <= HI (Hz)")
-    return Metric(kind, lo, hi)
-
-
-_TARGET = re.compile(r"^(?P<metric>[^<>=]+?)\s*(?P<op>>=|<=|>|<)\s*(?P<value>[^<>=]+)$")
-_OPS = {">=": np.greater_equal, "<=": np.less_equal, ">": np.greater, "<": np.less}
-
-
-@dataclass(frozen=True)
-class Target:
-    """A design target ``metric op value`` (e.g. ``il_min:63:63>=10``: at least 10 dB at 63 Hz).
-
-    Attributes
-    ----------
-    metric : Metric
-        The metric compared.
-    op : {">=", "<=", ">", "<"}
-        The comparison.
-    value : float
-        The limit, in the metric's unit (``metric.unit``: dB, Hz or mm).
-
-    Examples
-    --------
-    >>> from dropkit.studies import Metric, Target
-    >>> t = Target(Metric("il_min", 63.0, 63.0), ">=", 10.0)
-    >>> t.text
-    'il_min:63:63>=10'
-    >>> t.met([12.5, 9.0, float("nan")]).tolist()  # IL at 63 Hz of three designs, dB
-    [True, False, False]
-    """
-
-    metric: Metric
-    op: str
-    value: float
-
-    @property
-    def text(self) -> str:
-        return f"{self.metric.name}{self.op}{self.value:g}"
-
-    def met(self, x: np.ndarray) -> np.ndarray:
-        """Boolean array: where ``x`` (metric values) meets the target (NaN never does)."""
-        x = np.asarray(x, dtype=float)
-        with np.errstate(invalid="ignore"):
-            return np.where(np.isnan(x), False, _OPS[self.op](x, self.value))
-
-
-def parse_target(text: str) -> Target:
-    """Parse a ``--target`` value, ``METRIC OP VALUE`` (operators ``>=``, ``<=``, ``>``, ``<``).
-
-    Parameters
-    ----------
-    text : str
-        E.g. ``"il_min:63:63>=10"`` (at least 10 dB in the 63 Hz band).
-
-    Returns
-    -------
-    Target
-
-    Raises
-    ------
-    StudyOptionError
-        Setting ``target``: no operator (with a hint when a shell took ``>=10`` as a
-        redirection), or a malformed metric or value.
-
-    Examples
-    --------
-    >>> from dropkit.studies import parse_target
-    >>> t = parse_target("il_min:63:63 >= 10")
-    >>> t.metric.name, t.op, t.value
-    ('il_min:63:63', '>=', 10.0)
-    >>> parse_target("il_min:63:63")
-    Traceback (most recent call last):
-    ...
-    dropkit.errors.StudyOptionError: target 'il_min:63:63': expected METRIC>=VALUE ...;
-    quote the target: --target 'il_min:63:63>=10'
-    """
-    m = _TARGET.match(text.strip())
-    if m is None:
-        hint = ""
-        if not any(op in text for op in _OPS):  # a shell took `>=10` as a redirection
-            hint = "; quote the target: --target 'il_min:63:63>=10'"
-        raise StudyOptionError("target", f" {text!r}: expected METRIC>=VALUE (e.g. "
-                               f"'il_min:63:63>=10'){hint}")
-    return Target(parse_metric(m["metric"]), m["op"], _number(m["value"], "target", text))
-
-
-@dataclass(frozen=True)
-class SweepSpec:
+class SweepSpec(SimulatedSpec):
     """A design sweep: one or two parameters on a grid, deterministic drops at every point.
 
     Attributes
@@ -525,10 +383,8 @@ class SweepSpec:
         The design target the chart marks.
     position : str
         Position the chart and the target use (metrics are computed at every position).
-    overrides : tuple of (key, value)
-        ``--set`` overrides of the base parameter set (sorted).
-    sim : SimSettings
-        How each drop is simulated and analysed.
+
+    and the fields of :class:`SimulatedSpec` (``overrides``, ``sim``).
 
     Raises
     ------
@@ -552,16 +408,14 @@ class SweepSpec:
     metrics: tuple[Metric, ...] = ()
     target: Target | None = None
     position: str = "rail"
-    overrides: tuple[tuple[str, str], ...] = ()
-    sim: SimSettings = field(default_factory=SimSettings)
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         if not 1 <= len(self.params) <= 2:
             raise StudyOptionError("params", f": a sweep takes one or two, got "
                                    f"{len(self.params)}")
         if len(self.params) == 2 and self.params[0].key == self.params[1].key:
             raise StudyOptionError("params", f" {self.params[0].key} is given twice")
-        object.__setattr__(self, "overrides", tuple(sorted(self.overrides)))
         if not self.metrics:
             object.__setattr__(self, "metrics", tuple(parse_metric(m) for m in DEFAULT_METRICS))
         if self.target is not None and self.target.metric not in self.metrics:

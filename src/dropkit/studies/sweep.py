@@ -7,7 +7,6 @@ target. The design chart is drawn by :mod:`dropkit.studies.chart`.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -16,7 +15,7 @@ import numpy as np
 
 from dropkit.errors import StudyOptionError
 from dropkit.studies.montecarlo import positions_of
-from dropkit.studies.run import StudyRun, run_study
+from dropkit.studies.run import StudyRun
 from dropkit.studies.spec import SECTIONS, SweepSpec
 from dropkit.tables import Col, Table
 
@@ -155,27 +154,10 @@ def check_params(spec: SweepSpec, params_file: str | Path | None) -> Any:
     return params
 
 
-def run_sweep(
-    spec: SweepSpec,
-    *,
-    store: str | Path,
-    params_file: str | Path | None = None,
-    on_client: Callable[[Any], None] | None = None,
-    **engine: Any,
-) -> SweepResult:
-    """Run (or find) a sweep.
-
-    Parameters
-    ----------
-    spec : SweepSpec
-        The sweep.
-    store : path
-        The store; the study is kept there (``studies/<id>.parquet`` + catalog row).
-    params_file : path, optional
-        Base parameter set (default: the shipped one), with ``spec.overrides`` applied.
-    on_client, **engine
-        Passed to :func:`dropkit.studies.run.run_study` (``client``, ``workers``,
-        ``scheduler``, ``progress``, ``console``, ``on_chunk``, ``restrict_to``).
+def run_sweep(spec: SweepSpec, *, store: str | Path, params_file: str | Path | None = None,
+              **engine: Any) -> SweepResult:
+    """Run (or find) a sweep: :func:`dropkit.studies.kind.run_kind` of the ``sweep`` kind
+    (``store``, ``params_file`` and ``**engine`` as there).
 
     Returns
     -------
@@ -190,39 +172,31 @@ def run_sweep(
 
     Examples
     --------
-    A sweep already in the store is found by its id (spec and parameter hash) and returned
-    without computing; no cluster starts. Here its one point is computed in this process and
-    stored as :func:`dropkit.studies.run.run_study` stores it:
+    A sweep already in the store is found by its id and returned without computing (here its
+    one point was computed in this process and stored with
+    :func:`dropkit.studies.run.store_study`):
 
     >>> import tempfile
     >>> from dropkit.sim import load_params
-    >>> from dropkit.store.studies import StudyStore
     >>> from dropkit.studies import SweepSpec, parse_range, run_sweep
-    >>> from dropkit.studies.spec import study_id
+    >>> from dropkit.studies.run import store_study
     >>> from dropkit.studies.tasks import sim_meta, sweep_chunk
     >>> spec = SweepSpec(params=(parse_range("mat.bedding_modulus_n_m3=4e7:4e7:1"),))
     >>> params = load_params(None)
-    >>> rows, compute_s = sweep_chunk([0], spec=spec, params=params)
+    >>> rows, _ = sweep_chunk([0], spec=spec, params=params)
     >>> with tempfile.TemporaryDirectory() as d:
-    ...     ss = StudyStore(d)
-    ...     sid = study_id(spec, params.params_hash())
-    ...     _ = ss.write_part(sid, rows)
-    ...     _ = ss.finalize(sid, kind="sweep", spec=spec.to_dict(),
-    ...                     params_hash=params.params_hash(), seed=None, n=1,
-    ...                     meta=sim_meta(spec), runtime_s=compute_s, workers=1)
-    ...     ss.close()
+    ...     sid = store_study(d, spec, params, rows, meta=sim_meta(spec))
     ...     res = run_sweep(spec, store=d)
     >>> res.run.study_id == sid, res.run.computed, res.metric("bounce_mm", "rail").shape
     (True, 0, (1,))
     >>> sorted(res.to_dict()["points"][0]["metrics"]["rail"])  # IL in dB, bounce in mm
     ['bounce_mm', 'il_max:40:125', 'il_mean:40:125', 'il_min:1:40']
     """
-    from dropkit.studies.tasks import sim_meta, sweep_chunk
+    from dropkit.studies.kind import KINDS, run_kind
 
-    params = check_params(spec, params_file)
-    run = run_study(spec, params, chunk_fn=sweep_chunk, store=store, on_client=on_client,
-                    meta=sim_meta(spec), **engine)
-    return result_of(run, spec)
+    result = run_kind(KINDS["sweep"], spec, store=store, params_file=params_file, **engine)
+    assert isinstance(result, SweepResult)
+    return result
 
 
 def result_of(run: StudyRun, spec: SweepSpec) -> SweepResult:
