@@ -10,8 +10,8 @@ function over Dask, stream the parts into the study's Parquet file, catalog row)
 Examples
 --------
 >>> from dropkit.studies.kind import KINDS
->>> sorted(KINDS)[:2]
-['montecarlo', 'sweep']
+>>> {"montecarlo", "posterior", "sweep"} <= set(KINDS)
+True
 """
 
 from __future__ import annotations
@@ -114,8 +114,8 @@ class StudyKind:
 
     >>> from dropkit.studies import KINDS
     >>> from dropkit.studies.kind import parse_spec
-    >>> sorted(KINDS)[:2]
-    ['montecarlo', 'sweep']
+    >>> {"montecarlo", "posterior", "sweep"} <= set(KINDS)
+    True
     >>> kind = KINDS["sweep"]
     >>> kind.name, kind.help
     ('sweep', 'Design sweep: IL and metrics on a grid of one or two parameters.')

@@ -156,8 +156,14 @@ def check_params(spec: SweepSpec, params_file: str | Path | None) -> Any:
 
 def run_sweep(spec: SweepSpec, *, store: str | Path, params_file: str | Path | None = None,
               **engine: Any) -> SweepResult:
-    """Run (or find) a sweep: :func:`dropkit.studies.kind.run_kind` of the ``sweep`` kind
-    (``store``, ``params_file`` and ``**engine`` as there).
+    """Run (or find) a sweep: :func:`dropkit.studies.kind.run_kind` of the ``sweep`` kind.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        The sweep.
+    store, params_file, **engine
+        As :func:`dropkit.studies.kind.run_kind`.
 
     Returns
     -------
