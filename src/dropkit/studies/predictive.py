@@ -12,8 +12,9 @@ discrepancy of the calibration (Kennedy & O'Hagan 2001; :mod:`dropkit.studies.di
 then added to the band levels of the measured positions (:data:`DISCREPANCY_POSITIONS`): one
 Gaussian-process draw ``δ = L z`` over rows (sections × positions, equicorrelation ρ) × bands
 (exponential kernel in log₂ f, length ℓ), so a sample's IL carries ``δ_reference −
-δ_treated``. The δ is the discrepancy's *prior* (zero mean, σ_d, ℓ, ρ as fitted), extended over every band of the study (dropkit choice: the prediction is for a
-drop or a design that was not fitted, where the fitted residuals do not carry over).
+δ_treated``. The δ is the discrepancy's *prior* (zero mean, σ_d, ℓ, ρ as fitted), extended
+over every band of the study (dropkit choice: the prediction is for a drop or a design that
+was not fitted, where the fitted residuals do not carry over).
 
 ``--set KEY=VALUE`` (the spec's ``overrides``) is a rig or design change applied to both
 sections: it replaces the key's posterior draws when the key was calibrated (another mat); the
