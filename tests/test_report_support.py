@@ -194,6 +194,7 @@ def template_data(*, with_criteria: bool = True, fmax_hz: float = 600.0) -> dict
         },
         "agreement": rd.agreement(il, cset, predicted_available=True, assessment=assessment),
         "calibration": None,
+        "sensitivity": None,
         "model": {
             "simulated_here": True,
             "source": "The prediction was simulated for this report (no predicted sections given).",

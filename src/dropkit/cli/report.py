@@ -55,8 +55,9 @@ def report_cmd(
     export_data: Annotated[Path | None, typer.Option(
         help="Also write the template data (data.json, figures/) to this folder.")] = None,
     study: Annotated[str | None, typer.Option(
-        help="Monte Carlo study id (dropkit montecarlo): its predicted 5–95 % band in the IL "
-             "figure.")] = None,
+        help="Study id (or a unique prefix): a Monte Carlo or --posterior study (dropkit "
+             "montecarlo) adds its predicted 5–95 % band to the IL figure; a sensitivity study "
+             "(dropkit sensitivity) its section.")] = None,
     params: Annotated[Path | None, typer.Option(
         "--params", help="Calibrated parameter file (dropkit calibrate --out): simulate the "
                          "prediction with it and add the model calibration section.")] = None,

@@ -1,5 +1,5 @@
-"""`dropkit montecarlo`, `dropkit sweep` and `dropkit study`: a thin layer over
-:mod:`dropkit.studies`.
+"""`dropkit montecarlo`, `dropkit sweep`, `dropkit sensitivity` and `dropkit study`: a thin
+layer over :mod:`dropkit.studies`.
 
 ``dropkit study run KIND`` runs any study kind of :data:`dropkit.studies.kind.KINDS` (a new
 kind is one module, found by the registry: no edit here); its settings are ``--opt NAME=VALUE``
@@ -29,6 +29,8 @@ MONTECARLO_FLAGS = ENGINE_FLAGS | {
     "n": "--n", "seed": "--seed", "covs": "--cov", "hanging_fraction": "--hanging",
     "posterior": "--posterior",
     "hanging_factor": "--hanging-factor", "drop_height_sd_m": "--drop-height-sd"}
+SENSITIVITY_FLAGS = ENGINE_FLAGS | {"params": "--param", "base_n": "--n", "n": "--n",
+                                   "seed": "--seed"}
 SWEEP_FLAGS = ENGINE_FLAGS | {"params": "--param", "metrics": "--metric", "target": "--target",
                               "position": "--position"}
 
@@ -183,6 +185,48 @@ def sweep(
         length=length, max_hours=max_hours, store=store, params_file=params_file,
         workers=workers, scheduler=scheduler)
     paths = write_chart(result, out)
+    emit(result.to_dict() | {"chart": [str(p) for p in paths]}, json_out,
+         lambda d: say(*result.summary(), f"chart: {', '.join(d['chart'])}"))
+
+
+@app.command()
+def sensitivity(
+    param: Annotated[list[str], typer.Option(
+        help="Varied parameter: section.key=LOW:HIGH[:log|:lin] (default log), or section.key "
+             "for the calibration's default range (at least two; repeatable).")],
+    n: Annotated[int, typer.Option(
+        "--n", help="Saltelli base sample N (a power of 2); the study has N (D + 2) samples "
+                    "for D parameters.")] = 64,
+    seed: Annotated[int, typer.Option(help="Seed of the Sobol' scrambling and the "
+                                           "bootstrap.")] = 0,
+    out: Annotated[Path, typer.Option(
+        help="Chart (SVG; a PNG is written next to it).")] = Path("sensitivity.svg"),
+    store: opts.StoreOpt = opts.DEFAULT_STORE,
+    params_file: opts.ParamsOpt = None,
+    set_: opts.SetOpt = None,
+    workers: WorkersOpt = None,
+    scheduler: SchedulerOpt = None,
+    duration: DurationOpt = 1.3,
+    length: LengthOpt = 1.0,
+    max_hours: MaxHoursOpt = DEFAULT_MAX_HOURS,
+    json_out: opts.JsonOpt = False,
+) -> None:
+    """Which parameter controls which band: Sobol first-order and total indices of the IL and
+    the levels per band and position, with a chart."""
+    from dropkit.sim import load_params
+    from dropkit.studies.chart import write_sensitivity_chart
+    from dropkit.studies.kind import KINDS, run_kind
+    from dropkit.studies.sensitivity import SensitivitySpec, parse_factor
+
+    with named_as(SENSITIVITY_FLAGS):
+        base = load_params(params_file)
+        factors = tuple(parse_factor(p, base) for p in param)
+    result = _study(SENSITIVITY_FLAGS, lambda over, sim: SensitivitySpec(
+        factors=factors, base_n=n, seed=seed, overrides=over, sim=sim),
+        lambda spec, **kw: run_kind(KINDS["sensitivity"], spec, **kw), json_out=json_out,
+        set_=set_, duration=duration, length=length, max_hours=max_hours, store=store,
+        params_file=params_file, workers=workers, scheduler=scheduler)
+    paths = write_sensitivity_chart(result, out)
     emit(result.to_dict() | {"chart": [str(p) for p in paths]}, json_out,
          lambda d: say(*result.summary(), f"chart: {', '.join(d['chart'])}"))
 

@@ -1,4 +1,5 @@
-"""The design chart of a sweep (matplotlib → SVG and PNG).
+"""The design chart of a sweep and the chart of a sensitivity study (matplotlib → SVG and
+PNG).
 
 One parameter: a line family — the IL spectrum at every grid value (left) and the metrics
 against the parameter (right), the points that meet the target marked. Two parameters: a heat
@@ -99,4 +100,21 @@ def write_chart(result: SweepResult, out: str | Path, *, position: str | None = 
         out.parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(svg, format="svg", metadata={"Date": None})
         fig.savefig(png, format="png", dpi=150, metadata={"Software": None})
+    return [svg, png]
+
+
+def write_sensitivity_chart(result: Any, out: str | Path) -> list[Path]:
+    """Write the chart of a sensitivity study (:func:`dropkit.plot.sensitivity.
+    sensitivity_figure`: the IL's indices at every position) as ``out`` (SVG) and the same
+    stem ``.png``; returns both paths."""
+    from dropkit.plot.sensitivity import save_figure, sensitivity_figure
+
+    out = Path(out)
+    svg, png = out.with_suffix(".svg"), out.with_suffix(".png")
+    fig = sensitivity_figure([b["centre_hz"] for b in result.bands], result.indices["il"],
+                             title=f"sensitivity {result.run.study_id}: Sobol indices, N = "
+                                   f"{result.spec.base_n}")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    save_figure(fig, svg, "svg")
+    save_figure(fig, png, "png")
     return [svg, png]

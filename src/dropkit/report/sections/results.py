@@ -187,9 +187,10 @@ def build(ctx: ReportContext) -> dict[str, Any]:
     ctx.on_step("drawing the figures")
     study_band = None
     if req.study:
-        from dropkit.studies.band import predicted_band
+        from dropkit.studies.band import predicted_band, study_kind
 
-        study_band = predicted_band(req.store, req.study)
+        if study_kind(req.store, req.study) != "sensitivity":  # drawn by its own section
+            study_band = predicted_band(req.store, req.study)
     ref, trt = ctx.reference, ctx.treated
     labels = {n: ctx.label(n) for n in (ref.section, trt.section)}
     figs, entries = measured_figures(ctx.store, ref, trt, il=ctx.il, pred=ctx.prediction,
