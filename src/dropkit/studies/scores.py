@@ -44,8 +44,10 @@ def pool_energy_scores(ensemble: np.ndarray, measured: np.ndarray) -> np.ndarray
     >>> pool_energy_scores(ens, np.array([1.0])).round(3).tolist()  # y midway: the best
     [1.125, 1.125, 0.5]
     """
+    from scipy.spatial.distance import pdist, squareform
+
     pool = np.vstack([np.asarray(ensemble, dtype=float), np.asarray(measured, dtype=float)])
-    d = np.sqrt(np.maximum(((pool[:, None, :] - pool[None, :, :]) ** 2).sum(-1), 0.0))
+    d = squareform(pdist(pool))
     m = pool.shape[0] - 1
     row = d.sum(1)
     return row / m - 0.5 * (d.sum() - 2.0 * row) / m ** 2
