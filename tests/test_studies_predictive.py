@@ -12,12 +12,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from posterior_set import write_posterior_set
 from typer.testing import CliRunner
 
 from dropkit.cli import app
 from dropkit.sim import load_params
 from dropkit.studies.spec import SimSettings
+from posterior_set import write_posterior_set
 
 SIM = SimSettings(duration_s=0.3, window_length_s=0.2)
 #: calibration values of the set: a stage-1 key, a mat key and a site factor (scales ballast)
