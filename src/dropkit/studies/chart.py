@@ -105,13 +105,16 @@ def write_chart(result: SweepResult, out: str | Path, *, position: str | None = 
 
 def write_sensitivity_chart(result: Any, out: str | Path) -> list[Path]:
     """Write the chart of a sensitivity study (:func:`dropkit.plot.sensitivity.
-    sensitivity_figure`: the IL's indices at every position) as ``out`` (SVG) and the same
-    stem ``.png``; returns both paths."""
+    sensitivity_figure`: the IL's indices at the measured positions, rail, sleeper and ballast)
+    as ``out`` (SVG) and the same stem ``.png``; returns both paths."""
     from dropkit.plot.sensitivity import save_figure, sensitivity_figure
+    from dropkit.studies.sensitivity import PRINTED_POSITIONS
 
     out = Path(out)
     svg, png = out.with_suffix(".svg"), out.with_suffix(".png")
-    fig = sensitivity_figure([b["centre_hz"] for b in result.bands], result.indices["il"],
+    il = result.indices["il"]
+    fig = sensitivity_figure([b["centre_hz"] for b in result.bands],
+                             {p: il[p] for p in PRINTED_POSITIONS if p in il} or il,
                              title=f"sensitivity {result.run.study_id}: Sobol indices, N = "
                                    f"{result.spec.base_n}")
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -11,9 +11,9 @@ analysed as a sweep point (:mod:`dropkit.studies.tasks`).
 
 Per output (the IL and each section's level, per position and band) the first-order index
 ``S1`` (the share of the output's variance explained by one parameter alone) and the total
-index ``ST`` (its share with all its interactions), with bootstrap 95 % intervals:
-:func:`SALib.analyze.sobol.analyze` (the estimators of Saltelli et al. 2010, eq. (b) of Table 2
-for S1 and Jansen 1999 for ST). A parameter that does not act on an output has S1 = ST = 0
+index ``ST`` (its share with all its interactions), with bootstrap 95 % intervals: SALib's
+estimators (Saltelli et al. 2010, eq. (b) of Table 2 for S1 and Jansen 1999 for ST) and
+bootstrap (:func:`sobol_indices`). A parameter that does not act on an output has S1 = ST = 0
 exactly (every pair of its rows gives the same value); an output that does not vary at all has
 no indices (``None``).
 """
@@ -37,9 +37,9 @@ from dropkit.tables import Col, Table
 
 #: the outputs whose indices are computed: the IL and each section's levels
 OUTPUTS = ("il", *SECTIONS)
-#: bootstrap resamples of the intervals (SALib's default)
+#: bootstrap resamples of the intervals (SALib's default, ``num_resamples``)
 RESAMPLES = 100
-#: the positions the summary prints (all positions are in ``--json`` and the chart)
+#: the positions the summary prints and the chart draws (all positions are in ``--json``)
 PRINTED_POSITIONS = ("rail", "sleeper", "ballast")
 
 
@@ -185,11 +185,17 @@ def _design(spec: SensitivitySpec) -> np.ndarray:
 
 
 def sobol_indices(problem: dict[str, Any], y: np.ndarray, *, seed: int = 0
-                  ) -> dict[str, np.ndarray] | None:
-    """First-order and total Sobol indices of one output ``y`` (one value per sample of the
-    Saltelli design of ``problem``), with their bootstrap 95 % half-widths
-    (:func:`SALib.analyze.sobol.analyze`, module docstring); None when ``y`` does not vary or
-    is not finite.
+                  ) -> list[dict[str, np.ndarray] | None]:
+    """First-order and total Sobol indices of each output column of ``y`` (samples of the
+    Saltelli design of ``problem`` × outputs; one column or a 1-D array for one output), with
+    their bootstrap 95 % half-widths; None for an output that does not vary or is not finite.
+
+    SALib's estimators (:func:`SALib.analyze.sobol.first_order`, ``total_order``: Saltelli
+    et al. 2010, Jansen 1999) and its bootstrap (:func:`SALib.analyze.sobol.analyze`: the
+    same resampled rows for every index, half-width ``z₀.₉₇₅ · sd``), applied to every output
+    column at once instead of one :func:`~SALib.analyze.sobol.analyze` call per output
+    (dropkit choice: ~100 bands × positions × sections per study; the values are SALib's,
+    tested below against the closed form).
 
     Examples
     --------
@@ -203,22 +209,39 @@ def sobol_indices(problem: dict[str, Any], y: np.ndarray, *, seed: int = 0
     >>> from dropkit.studies.sensitivity import sobol_indices
     >>> problem = {"num_vars": 3, "names": ["x1", "x2", "x3"], "bounds": [[-np.pi, np.pi]] * 3}
     >>> x = sobol.sample(problem, 1024, calc_second_order=False, seed=1)
-    >>> s = sobol_indices(problem, Ishigami.evaluate(x))
+    >>> [s] = sobol_indices(problem, Ishigami.evaluate(x))
     >>> s["ST"].round(1).tolist()
     [0.6, 0.4, 0.2]
     """
-    import warnings
-
-    from SALib.analyze import sobol
+    from SALib.analyze.sobol import first_order, total_order
+    from scipy.stats import norm
 
     y = np.asarray(y, dtype=float)
-    if not np.all(np.isfinite(y)) or np.ptp(y) == 0:
-        return None
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        s = sobol.analyze(problem, y, calc_second_order=False, num_resamples=RESAMPLES,
-                          conf_level=0.95, seed=seed)
-    return {k: np.asarray(s[k], dtype=float) for k in ("S1", "S1_conf", "ST", "ST_conf")}
+    y = y[:, None] if y.ndim == 1 else y
+    d = int(problem["num_vars"])
+    step = d + 2
+    if y.shape[0] % step:
+        raise StudyOptionError("base_n", f": {y.shape[0]} samples are not N ({d} + 2)")
+    n = y.shape[0] // step
+    ok = np.all(np.isfinite(y), axis=0) & (np.ptp(np.where(np.isfinite(y), y, 0), axis=0) > 0)
+    out: list[dict[str, np.ndarray] | None] = [None] * y.shape[1]
+    if not ok.any():
+        return out
+    z = y[:, ok]
+    z = (z - z.mean(axis=0)) / z.std(axis=0)
+    a, b = z[0::step], z[step - 1::step]
+    r = np.random.default_rng(seed).integers(n, size=(n, RESAMPLES))
+    zq = float(norm.ppf(0.975))
+    res = {k: np.empty((d, z.shape[1])) for k in ("S1", "S1_conf", "ST", "ST_conf")}
+    for j in range(d):
+        ab = z[j + 1::step]
+        res["S1"][j] = first_order(a, ab, b)
+        res["ST"][j] = total_order(a, ab, b)
+        res["S1_conf"][j] = zq * first_order(a[r], ab[r], b[r]).std(axis=0, ddof=1)
+        res["ST_conf"][j] = zq * total_order(a[r], ab[r], b[r]).std(axis=0, ddof=1)
+    for c, col in enumerate(np.flatnonzero(ok)):
+        out[col] = {k: v[:, c] for k, v in res.items()}
+    return out
 
 
 def sensitivity_chunk(indices: Sequence[int], *, spec: SensitivitySpec, params: Any
@@ -334,7 +357,7 @@ def indices_of(table: Any, spec: SensitivitySpec) -> dict[str, Any]:
         out[o] = {}
         for p in positions_of(table):
             y = _matrix(table, f"il_{p}_db" if o == "il" else f"{o}_{p}_level_db")
-            per = [sobol_indices(problem, y[:, b], seed=spec.seed) for b in range(y.shape[1])]
+            per = sobol_indices(problem, y, seed=spec.seed)
             out[o][p] = {k: {q: [None if s is None else float(s[q][j]) for s in per]
                              for q in ("S1", "S1_conf", "ST", "ST_conf")}
                          for j, k in enumerate(keys)}
