@@ -24,7 +24,7 @@ SNAPSHOTS = ROOT / "tests" / "data" / "cli_snapshot"
 
 #: the commands whose help is compared ("" = the top level)
 COMMANDS = ("", "ingest", "ls", "show", "verify", "analyze", "il", "simulate", "receptance",
-            "calibrate", "montecarlo", "sweep", "report", "export")
+            "calibrate", "montecarlo", "sweep", "sensitivity", "report", "export")
 
 #: a number as the report prints it (sign, digits, decimal point, exponent)
 _NUMBER = re.compile(r"[−+-]?\d[\d.,]*(?:[eE][−+-]?\d+)?")

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import json
 import math
+import re
+from datetime import UTC, datetime
 from types import SimpleNamespace
 
 import numpy as np
@@ -14,8 +16,10 @@ import pytest
 from typer.testing import CliRunner
 
 from dropkit.cli import app
+from dropkit.report.render import render_pdf
 from dropkit.studies.sensitivity import SensitivitySpec, parse_factor, sobol_indices
 from dropkit.studies.spec import SimSettings
+from test_report_support import figures, pdf_pages, template_data
 
 distributed = pytest.importorskip("distributed")
 
@@ -144,3 +148,12 @@ def test_cli_json_chart_and_report_section(study, client, tmp_path):
     rail = next(x for x in data["dominant"] if x["position"] == "rail")
     assert [b["key"] for b in rail["bands"]] == res.dominant("rail")
     assert build(SimpleNamespace(request=SimpleNamespace(study=None, store=store))) is None
+    # the section's Typst file draws that data in the shipped template
+    full = template_data()
+    full["sensitivity"] = data
+    pdf = tmp_path / "r.pdf"
+    render_pdf(json.loads(json.dumps(data and full)), figures={**figures(), **ctx.figures},
+               out=pdf, timestamp=datetime(2026, 3, 20, tzinfo=UTC))
+    text = re.sub(r"\s+", " ", " ".join(pdf_pages(pdf)))
+    assert "Which parameter controls which band" in text
+    assert f"Sobol sensitivity study {res.run.study_id}" in text

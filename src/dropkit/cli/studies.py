@@ -150,7 +150,49 @@ def _posterior(posterior: Path, params_file: Path | None, *, n: int, seed: int,
                                           **kw), **common)
 
 
+#: the options a simulated study command with a chart shares, appended to its own (name,
+#: annotation, default): see :func:`_study_options`
+COMMON_OPTIONS: tuple[tuple[str, Any, Any], ...] = (
+    ("store", opts.StoreOpt, opts.DEFAULT_STORE), ("params_file", opts.ParamsOpt, None),
+    ("set_", opts.SetOpt, None), ("workers", WorkersOpt, None),
+    ("scheduler", SchedulerOpt, None), ("duration", DurationOpt, 1.3),
+    ("length", LengthOpt, 1.0), ("max_hours", MaxHoursOpt, DEFAULT_MAX_HOURS),
+    ("json_out", opts.JsonOpt, False))
+
+
+def _study_options(fn: Callable[..., None]) -> Callable[..., None]:
+    """Append :data:`COMMON_OPTIONS` to a command's own options (typer reads the signature)
+    and hand them to it as one ``common`` dict (the keywords of :func:`_study`)."""
+    import functools
+    import inspect
+    import typing
+
+    hints = typing.get_type_hints(fn, include_extras=True)
+    own = [p.replace(annotation=hints[p.name]) for p in inspect.signature(fn).parameters.values()
+           if p.name != "common"]
+    extra = [inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY, default=default,
+                               annotation=ann) for name, ann, default in COMMON_OPTIONS]
+
+    @functools.wraps(fn)
+    def command(**kw: Any) -> None:
+        fn(**{k: v for k, v in kw.items() if k not in dict.fromkeys(n for n, *_ in
+                                                                     COMMON_OPTIONS)},
+           common={n: kw[n] for n, *_ in COMMON_OPTIONS})
+
+    command.__signature__ = inspect.Signature([*own, *extra])  # type: ignore[attr-defined]
+    command.__annotations__ = {p.name: p.annotation for p in (*own, *extra)}
+    return command
+
+
+def _emit_with_chart(result: Any, paths: list[Path], common: dict[str, Any] | None) -> None:
+    """``--json`` (the result and its chart files) or the summary and the chart's paths."""
+    emit(result.to_dict() | {"chart": [str(p) for p in paths]},
+         bool((common or {}).get("json_out")),
+         lambda d: say(*result.summary(), f"chart: {', '.join(d['chart'])}"))
+
+
 @app.command()
+@_study_options
 def sweep(
     param: Annotated[list[str], typer.Option(
         help="Swept parameter: section.key=LOW:HIGH:N[:log] (once or twice).")],
@@ -162,15 +204,7 @@ def sweep(
     position: Annotated[str, typer.Option(help="Position of the chart and the target.")] = "rail",
     out: Annotated[Path, typer.Option(
         help="Design chart (SVG; a PNG is written next to it).")] = Path("sweep.svg"),
-    store: opts.StoreOpt = opts.DEFAULT_STORE,
-    params_file: opts.ParamsOpt = None,
-    set_: opts.SetOpt = None,
-    workers: WorkersOpt = None,
-    scheduler: SchedulerOpt = None,
-    duration: DurationOpt = 1.3,
-    length: LengthOpt = 1.0,
-    max_hours: MaxHoursOpt = DEFAULT_MAX_HOURS,
-    json_out: opts.JsonOpt = False,
+    common: dict[str, Any] | None = None,
 ) -> None:
     """Design sweep: IL and metrics on a grid of one or two parameters, with a design chart."""
     from dropkit.studies.chart import write_chart
@@ -181,15 +215,12 @@ def sweep(
         params=tuple(parse_range(p) for p in param),
         metrics=tuple(parse_metric(m) for m in metric or []),
         target=None if target is None else parse_target(target), position=position,
-        overrides=over, sim=sim), run_sweep, json_out=json_out, set_=set_, duration=duration,
-        length=length, max_hours=max_hours, store=store, params_file=params_file,
-        workers=workers, scheduler=scheduler)
-    paths = write_chart(result, out)
-    emit(result.to_dict() | {"chart": [str(p) for p in paths]}, json_out,
-         lambda d: say(*result.summary(), f"chart: {', '.join(d['chart'])}"))
+        overrides=over, sim=sim), run_sweep, **(common or {}))
+    _emit_with_chart(result, write_chart(result, out), common)
 
 
 @app.command()
+@_study_options
 def sensitivity(
     param: Annotated[list[str], typer.Option(
         help="Varied parameter: section.key=LOW:HIGH[:log|:lin] (default log), or section.key "
@@ -201,15 +232,7 @@ def sensitivity(
                                            "bootstrap.")] = 0,
     out: Annotated[Path, typer.Option(
         help="Chart (SVG; a PNG is written next to it).")] = Path("sensitivity.svg"),
-    store: opts.StoreOpt = opts.DEFAULT_STORE,
-    params_file: opts.ParamsOpt = None,
-    set_: opts.SetOpt = None,
-    workers: WorkersOpt = None,
-    scheduler: SchedulerOpt = None,
-    duration: DurationOpt = 1.3,
-    length: LengthOpt = 1.0,
-    max_hours: MaxHoursOpt = DEFAULT_MAX_HOURS,
-    json_out: opts.JsonOpt = False,
+    common: dict[str, Any] | None = None,
 ) -> None:
     """Which parameter controls which band: Sobol first-order and total indices of the IL and
     the levels per band and position, with a chart."""
@@ -218,17 +241,14 @@ def sensitivity(
     from dropkit.studies.kind import KINDS, run_kind
     from dropkit.studies.sensitivity import SensitivitySpec, parse_factor
 
+    common = common or {}
     with named_as(SENSITIVITY_FLAGS):
-        base = load_params(params_file)
+        base = load_params(common.get("params_file"))
         factors = tuple(parse_factor(p, base) for p in param)
     result = _study(SENSITIVITY_FLAGS, lambda over, sim: SensitivitySpec(
         factors=factors, base_n=n, seed=seed, overrides=over, sim=sim),
-        lambda spec, **kw: run_kind(KINDS["sensitivity"], spec, **kw), json_out=json_out,
-        set_=set_, duration=duration, length=length, max_hours=max_hours, store=store,
-        params_file=params_file, workers=workers, scheduler=scheduler)
-    paths = write_sensitivity_chart(result, out)
-    emit(result.to_dict() | {"chart": [str(p) for p in paths]}, json_out,
-         lambda d: say(*result.summary(), f"chart: {', '.join(d['chart'])}"))
+        lambda spec, **kw: run_kind(KINDS["sensitivity"], spec, **kw), **common)
+    _emit_with_chart(result, write_sensitivity_chart(result, out), common)
 
 
 study_app = typer.Typer(
