@@ -187,18 +187,23 @@ def store_study(store: str | Path, spec: Any, params: Any, rows: list[dict[str, 
 
     Examples
     --------
+    One sweep point computed here, stored, and listed in the store's catalog:
+
     >>> import tempfile
     >>> from dropkit.sim import load_params
-    >>> from dropkit.studies import MonteCarloSpec, run_montecarlo
+    >>> from dropkit.store.studies import StudyStore
+    >>> from dropkit.studies import SweepSpec, parse_range
     >>> from dropkit.studies.run import store_study
-    >>> from dropkit.studies.tasks import montecarlo_chunk, sim_meta
-    >>> spec, params = MonteCarloSpec(n=1, seed=3), load_params(None)
-    >>> rows, compute_s = montecarlo_chunk([0], spec=spec, params=params)
+    >>> from dropkit.studies.tasks import sweep_chunk
+    >>> spec = SweepSpec(params=(parse_range("pad.stiffness_n_m=1e8:1e8:1"),))
+    >>> rows, _ = sweep_chunk([0], spec=spec, params=load_params(None))
     >>> with tempfile.TemporaryDirectory() as d:
-    ...     sid = store_study(d, spec, params, rows, meta=sim_meta(spec))
-    ...     res = run_montecarlo(spec, store=d)   # found: nothing computed, no cluster
-    >>> res.run.study_id == sid, res.run.computed
-    (True, 0)
+    ...     sid = store_study(d, spec, load_params(None), rows)
+    ...     ss = StudyStore(d)
+    ...     listed = [(s.id, s.kind, s.n) for s in ss.studies()]
+    ...     ss.close()
+    >>> listed == [(sid, "sweep", 1)]
+    True
     """
     from dropkit.store.studies import StudyStore
 
