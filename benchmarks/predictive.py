@@ -30,13 +30,12 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
-from posterior_set import write_posterior_set  # noqa: E402
-
 from dropkit.studies.kind import KINDS  # noqa: E402
 from dropkit.studies.montecarlo import _matrix, run_band_study  # noqa: E402
 from dropkit.studies.predictive import PosteriorSpec  # noqa: E402
 from dropkit.studies.scores import band_score  # noqa: E402
 from dropkit.studies.spec import MonteCarloSpec, SimSettings, parse_cov  # noqa: E402
+from posterior_set import write_posterior_set  # noqa: E402
 
 VALUES = {"pad.stiffness_n_m": 1.5e8, "ballast.modulus_pa": 1.4e8,
           "mat.bedding_modulus_n_m3": 3.0e7, "site_factor.ballast_stiffness": 1.25}
