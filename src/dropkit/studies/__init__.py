@@ -1,4 +1,5 @@
-"""Many simulations at once: Monte Carlo of track variability and design sweeps on Dask.
+"""Many simulations at once on Dask: Monte Carlo of track variability, posterior predictions of
+a calibrated model, design sweeps and Sobol sensitivity.
 
 Public API::
 
@@ -26,6 +27,7 @@ _API: dict[str, str] = {
     "run_montecarlo": "montecarlo", "MonteCarloResult": "montecarlo",
     "run_sweep": "sweep", "SweepResult": "sweep",
     "predicted_band": "band",
+    "PosteriorSpec": "predictive", "SensitivitySpec": "sensitivity", "band_score": "scores",
     "StudyKind": "kind", "KINDS": "kind", "Summary": "kind", "run_kind": "kind",
 }
 

@@ -125,7 +125,7 @@ def _discrepancy(summary: Path) -> dict[str, Any] | None:
             "position_correlation": float(rho) if isinstance(rho, int | float) else 0.0}
 
 
-def read_posterior(params_path: str | Path, *, campaign: str | None = None) -> Posterior:
+def read_posterior(params_path: str | Path) -> Posterior:
     """Read and check the posterior of the calibration set ``params_path`` (``p.toml``).
 
     Parameters
@@ -133,9 +133,6 @@ def read_posterior(params_path: str | Path, *, campaign: str | None = None) -> P
     params_path : path
         The reference section's calibrated parameter file; its treated twin, summary and
         posterior samples are found beside it (:mod:`dropkit.store.paramfiles`).
-    campaign : str, optional
-        The campaign the prediction is for (the store's, :func:`store_campaign`); a posterior
-        of another campaign is refused.
 
     Returns
     -------
@@ -144,8 +141,10 @@ def read_posterior(params_path: str | Path, *, campaign: str | None = None) -> P
     Raises
     ------
     StudyOptionError
-        Setting ``posterior``: a file missing, a set that is not whole, a posterior of another
-        set or campaign, no draws, a column that is not finite float64.
+        Setting ``posterior``: a file missing, a set that is not whole, the samples of another
+        set or of no campaign, no draws, a column that is not finite and positive. (The
+        campaign is checked against the store's by
+        :func:`dropkit.studies.predictive.check_store`.)
 
     Examples
     --------
@@ -191,9 +190,8 @@ def read_posterior(params_path: str | Path, *, campaign: str | None = None) -> P
     if file_set is None or file_set != own_set:
         raise _refuse(samples, f"the samples of calibration set {str(file_set)[:12]}, not of "
                                f"{path.name}'s ({str(own_set)[:12]})")
-    if campaign is not None and file_campaign != campaign:
-        raise _refuse(samples, f"a posterior of campaign {file_campaign!r}; the store holds "
-                               f"campaign {campaign!r}")
+    if file_campaign is None:
+        raise _refuse(samples, "names no campaign (metadata dropkit.campaign)")
     keys = tuple(c for c in table.column_names if c != LOG_POSTERIOR)
     if LOG_POSTERIOR not in table.column_names or not keys or table.num_rows == 0:
         raise _refuse(samples, f"expected draws of the calibration keys and {LOG_POSTERIOR}, "
