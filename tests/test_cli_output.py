@@ -121,7 +121,7 @@ def test_commands_listed_in_workflow_order() -> None:
     text = RUN.invoke(app, ["--help"]).stdout
     listed = re.findall(r"^  (\w+)\s", text.split("Commands:")[1], flags=re.M)
     expected = ["ingest", "ls", "show", "verify", "analyze", "il", "simulate", "receptance",
-                "calibrate", "montecarlo", "sweep", "report", "export"]
+                "calibrate", "montecarlo", "sweep", "sensitivity", "report", "export"]
     assert [c for c in listed if c in expected] == expected
     assert listed[-1] == "version"
 
