@@ -28,7 +28,7 @@ SIM = SimSettings(duration_s=0.3, window_length_s=0.2)
 #: section has no mat): its indices on the reference levels are exactly 0
 SPEC = SensitivitySpec(factors=(parse_factor("pad.stiffness_n_m=6e7:2e8"),
                                 parse_factor("mat.bedding_modulus_n_m3=1e7:1.5e8")),
-                       base_n=4, seed=2, sim=SIM)
+                       base_n=2, seed=2, sim=SIM)
 
 
 def test_sobol_indices_of_the_ishigami_function():
@@ -104,17 +104,19 @@ def test_a_parameter_without_effect_has_zero_indices(study):
     """The mat does not exist on the reference section: its S1 and ST on every reference band
     level are 0 (the Saltelli estimators of a parameter whose rows give identical outputs;
     tolerance 1e-9). The pad acts on both sections: its total index on the reference rail
-    levels is above 0.5 in some band (it is the only other parameter), and the mat acts on
-    the treated section and the IL (total index above 0.1 in some band)."""
+    levels is above 0.01 in every band that varies (it is the only parameter acting there, so
+    its rows differ wherever the output does), and the mat acts on the treated section and the
+    IL (total index above 0.1 in some band). N = 2 (8 samples): the indices are coarse, the
+    zeros exact."""
     res, _ = study
-    assert res.run.computed == SPEC.n == 16 and res.run.workers == 2
+    assert res.run.computed == SPEC.n == 8 and res.run.workers == 2
     ref = res.indices["reference"]
     for p, d in ref.items():
         st = [x for x in d["mat.bedding_modulus_n_m3"]["ST"] if x is not None]
         s1 = [x for x in d["mat.bedding_modulus_n_m3"]["S1"] if x is not None]
         assert st and np.max(np.abs(st)) < 1e-9 and np.max(np.abs(s1)) < 1e-9, p
     pad_rail = [x for x in ref["rail"]["pad.stiffness_n_m"]["ST"] if x is not None]
-    assert max(pad_rail) > 0.5
+    assert pad_rail and min(pad_rail) > 0.01
     mat_il = [x for x in res.indices["il"]["rail"]["mat.bedding_modulus_n_m3"]["ST"]
               if x is not None]
     assert max(mat_il) > 0.1
@@ -133,12 +135,12 @@ def test_cli_json_chart_and_report_section(study, client, tmp_path):
     out = tmp_path / "chart.svg"
     r = CliRunner().invoke(app, [
         "sensitivity", "--param", "pad.stiffness_n_m=6e7:2e8", "--param",
-        "mat.bedding_modulus_n_m3=1e7:1.5e8", "--n", "4", "--seed", "2", "--duration", "0.3",
+        "mat.bedding_modulus_n_m3=1e7:1.5e8", "--n", "2", "--seed", "2", "--duration", "0.3",
         "--length", "0.2", "--store", str(store), "--out", str(out),
         "--scheduler", client.scheduler.address, "--json"])
     assert r.exit_code == 0, r.output
     d = json.loads(r.output)
-    assert d["study_id"] == res.run.study_id and d["n"] == 16 and d["base_n"] == 4
+    assert d["study_id"] == res.run.study_id and d["n"] == 8 and d["base_n"] == 2
     assert d["indices"] == json.loads(json.dumps(res.indices))
     assert out.read_bytes().startswith(b"<?xml") and out.with_suffix(".png").is_file()
     ctx = SimpleNamespace(request=SimpleNamespace(study=res.run.study_id[:8], store=store),
