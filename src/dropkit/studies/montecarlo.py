@@ -264,26 +264,19 @@ def run_montecarlo(
 
     Examples
     --------
-    A study already in the store is found by its id (spec and parameter hash) and returned
-    without computing; no cluster starts (here its samples were computed in this process and
-    stored with :func:`dropkit.studies.run.store_study`):
+    A varied key the parameter set does not have is refused before any cluster starts, and
+    nothing is written to the store (a study already stored is found by its id and returned
+    without computing: :func:`dropkit.studies.band.predicted_band` shows one):
 
+    >>> import os
     >>> import tempfile
-    >>> from dropkit.sim import load_params
     >>> from dropkit.studies import CovSpec, MonteCarloSpec, run_montecarlo
-    >>> from dropkit.studies.run import store_study
-    >>> from dropkit.studies.tasks import montecarlo_chunk, sim_meta
-    >>> spec = MonteCarloSpec(n=2, seed=3, covs=(CovSpec("pad.stiffness_n_m", 0.3),))
-    >>> params = load_params(None)
-    >>> rows, _ = montecarlo_chunk([0, 1], spec=spec, params=params)
     >>> with tempfile.TemporaryDirectory() as d:
-    ...     sid = store_study(d, spec, params, rows, meta=sim_meta(spec))
-    ...     res = run_montecarlo(spec, store=d)
-    >>> res.run.study_id == sid, res.run.computed, res.spec.n
-    (True, 0, 2)
-    >>> rail = res.il["rail"]  # IL percentiles per band, dB
-    >>> all(a <= c for a, c in zip(rail["p5_db"], rail["p95_db"]))
-    True
+    ...     try:
+    ...         run_montecarlo(MonteCarloSpec(n=2, covs=(CovSpec("pad.nope", 0.3),)), store=d)
+    ...     except Exception as exc:
+    ...         print(type(exc).__name__, str(exc).split(" (")[0], os.listdir(d))
+    StudyOptionError covs pad.nope: unknown parameter []
     """
     from dropkit.studies.kind import KINDS
 

@@ -178,25 +178,20 @@ def run_sweep(spec: SweepSpec, *, store: str | Path, params_file: str | Path | N
 
     Examples
     --------
-    A sweep already in the store is found by its id and returned without computing (here its
-    one point was computed in this process and stored with
-    :func:`dropkit.studies.run.store_study`):
+    A range end the parameter set refuses is one line before any cluster starts, and nothing
+    is written to the store (a stored sweep is found by its id and returned without computing,
+    as :func:`dropkit.studies.kind.run_kind` shows):
 
+    >>> import os
     >>> import tempfile
-    >>> from dropkit.sim import load_params
     >>> from dropkit.studies import SweepSpec, parse_range, run_sweep
-    >>> from dropkit.studies.run import store_study
-    >>> from dropkit.studies.tasks import sim_meta, sweep_chunk
-    >>> spec = SweepSpec(params=(parse_range("mat.bedding_modulus_n_m3=4e7:4e7:1"),))
-    >>> params = load_params(None)
-    >>> rows, _ = sweep_chunk([0], spec=spec, params=params)
+    >>> spec = SweepSpec(params=(parse_range("pad.stiffness_n_m=-1:1e8:2"),))
     >>> with tempfile.TemporaryDirectory() as d:
-    ...     sid = store_study(d, spec, params, rows, meta=sim_meta(spec))
-    ...     res = run_sweep(spec, store=d)
-    >>> res.run.study_id == sid, res.run.computed, res.metric("bounce_mm", "rail").shape
-    (True, 0, (1,))
-    >>> sorted(res.to_dict()["points"][0]["metrics"]["rail"])  # IL in dB, bounce in mm
-    ['bounce_mm', 'il_max:40:125', 'il_mean:40:125', 'il_min:1:40']
+    ...     try:
+    ...         run_sweep(spec, store=d)
+    ...     except Exception as exc:
+    ...         print(type(exc).__name__, str(exc), os.listdir(d))
+    ModelError parameter pad.stiffness_n_m: must be in [0.001, 1e+18] N/m, got -1.0 []
     """
     from dropkit.studies.kind import KINDS, run_kind
 
