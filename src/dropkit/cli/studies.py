@@ -1,5 +1,5 @@
-"""`dropkit montecarlo`, `dropkit sweep` and `dropkit study`: a thin layer over
-:mod:`dropkit.studies`.
+"""`dropkit montecarlo`, `dropkit sweep`, `dropkit sensitivity` and `dropkit study`: a thin
+layer over :mod:`dropkit.studies`.
 
 ``dropkit study run KIND`` runs any study kind of :data:`dropkit.studies.kind.KINDS` (a new
 kind is one module, found by the registry: no edit here); its settings are ``--opt NAME=VALUE``
@@ -8,6 +8,7 @@ kind is one module, found by the registry: no edit here); its settings are ``--o
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -26,7 +27,10 @@ ENGINE_FLAGS = {"workers": "--workers", "scheduler": "--scheduler", "max_hours":
                 "duration_s": "--duration", "window_length_s": "--length"}
 MONTECARLO_FLAGS = ENGINE_FLAGS | {
     "n": "--n", "seed": "--seed", "covs": "--cov", "hanging_fraction": "--hanging",
+    "posterior": "--posterior",
     "hanging_factor": "--hanging-factor", "drop_height_sd_m": "--drop-height-sd"}
+SENSITIVITY_FLAGS = ENGINE_FLAGS | {"params": "--param", "base_n": "--n", "n": "--n",
+                                   "seed": "--seed"}
 SWEEP_FLAGS = ENGINE_FLAGS | {"params": "--param", "metrics": "--metric", "target": "--target",
                               "position": "--position"}
 
@@ -44,16 +48,19 @@ MaxHoursOpt = Annotated[float, typer.Option(
                         "a pilot sample is refused before it starts.")]
 
 
-def _common(json_out: bool, set_: list[str] | None, duration: float, length: float,
-            max_hours: float) -> tuple[Any, SimSettings, dict[str, Any]]:
-    """What both studies take from the options: the ``--set`` overrides, the simulation, the
-    run-time limit, and the progress bar and the line naming the Dask client on stderr (neither
-    with --json)."""
-    return (tuple(sorted(overrides(set_).items())),
-            SimSettings(duration_s=duration, window_length_s=length),
-            {"progress": show_progress() and not json_out, "console": err_console,
-             "max_hours": max_hours,
-             "on_client": None if json_out else lambda ci: err_console.print(Text(str(ci)))})
+def _study(flags: dict[str, str], make_spec: Callable[[Any, SimSettings], Any],
+           run: Callable[..., Any], *, json_out: bool, set_: list[str] | None, duration: float,
+           length: float, max_hours: float, **kw: Any) -> Any:
+    """Build a study's spec from the options and run it, with the library's setting names
+    renamed to ``flags``: the ``--set`` overrides, the simulation, the run-time limit, and the
+    progress bar and the line naming the Dask client on stderr (neither with --json)."""
+    with named_as(flags):
+        spec = make_spec(tuple(sorted(overrides(set_).items())),
+                         SimSettings(duration_s=duration, window_length_s=length))
+        return run(spec, progress=show_progress() and not json_out, console=err_console,
+                   max_hours=max_hours,
+                   on_client=None if json_out else lambda ci: err_console.print(Text(str(ci))),
+                   **kw)
 
 
 @app.command()
@@ -80,8 +87,17 @@ def montecarlo(
     seed: Annotated[int, typer.Option(help="Root seed.")] = 0,
     workers: WorkersOpt = None,
     scheduler: SchedulerOpt = None,
+    posterior: Annotated[Path | None, typer.Option(
+        "--posterior", help="Calibrated parameter set (dropkit calibrate --out): draw from its "
+                            "posterior samples and discrepancy (files beside it) instead of "
+                            "--cov; --set changes both sections.")] = None,
+    discrepancy: Annotated[bool, typer.Option(
+        "--discrepancy/--no-discrepancy",
+        help="With --posterior: add the calibration's model discrepancy to the levels.")
+    ] = True,
     compare_with_store: Annotated[bool, typer.Option(
-        "--compare-with-store", help="Coverage of the store's measured IL by the 90 % band.")
+        "--compare-with-store", help="Score the prediction against the store's measured IL "
+                                     "(energy-score rank test; share inside the 90 % band).")
     ] = False,
     reference: Annotated[str | None, typer.Option(
         help="Measured reference section (default: manifest).")] = None,
@@ -92,23 +108,91 @@ def montecarlo(
     max_hours: MaxHoursOpt = DEFAULT_MAX_HOURS,
     json_out: opts.JsonOpt = False,
 ) -> None:
-    """Monte Carlo of track variability: predicted IL p5/p50/p95 per position and band."""
+    """Monte Carlo of track variability, or (--posterior) the posterior-predictive IL of a
+    calibrated model: IL p5/p50/p95 per position and band."""
     from dropkit.studies.montecarlo import run_montecarlo
     from dropkit.studies.spec import MonteCarloSpec, parse_cov
 
-    with named_as(MONTECARLO_FLAGS):
-        over, sim, run = _common(json_out, set_, duration, length, max_hours)
-        spec = MonteCarloSpec(
+    common = dict(json_out=json_out, set_=set_, duration=duration, length=length,
+                  max_hours=max_hours, store=store, compare_with_store=compare_with_store,
+                  reference=reference, treated=treated, workers=workers, scheduler=scheduler)
+    if posterior is not None:
+        result = _posterior(posterior, params_file, n=n, seed=seed, discrepancy=discrepancy,
+                            variability=bool(cov) or hanging > 0 or drop_height_sd > 0
+                            or not per_support or not paired, **common)
+    else:
+        result = _study(MONTECARLO_FLAGS, lambda over, sim: MonteCarloSpec(
             n=n, seed=seed, covs=tuple(parse_cov(c) for c in cov or []),
             per_support=per_support, hanging_fraction=hanging, hanging_factor=hanging_factor,
-            drop_height_sd_m=drop_height_sd, paired=paired, overrides=over, sim=sim)
-        result = run_montecarlo(
-            spec, store=store, params_file=params_file, compare_with_store=compare_with_store,
-            reference=reference, treated=treated, workers=workers, scheduler=scheduler, **run)
+            drop_height_sd_m=drop_height_sd, paired=paired, overrides=over, sim=sim),
+            run_montecarlo, params_file=params_file, **common)
     emit(result.to_dict(), json_out, lambda _d: say(*result.summary()))
 
 
+def _posterior(posterior: Path, params_file: Path | None, *, n: int, seed: int,
+               discrepancy: bool, variability: bool, **common: Any) -> Any:
+    """``montecarlo --posterior``: the posterior-predictive kind on the calibrated set."""
+    from dropkit.errors import StudyOptionError
+    from dropkit.studies.kind import KINDS
+    from dropkit.studies.montecarlo import run_band_study
+    from dropkit.studies.predictive import PosteriorSpec
+
+    if params_file is not None:
+        raise StudyOptionError("--posterior", f" {posterior}: the calibrated set is the "
+                               "parameter set; leave out --params")
+    if variability:
+        raise StudyOptionError("--posterior", f" {posterior}: draws from the calibration's "
+                               "posterior; --cov, --hanging, --drop-height-sd, --per-section "
+                               "and --independent are for the variability model")
+    return _study(MONTECARLO_FLAGS, lambda over, sim: PosteriorSpec(
+        n=n, seed=seed, discrepancy=discrepancy, overrides=over, sim=sim),
+        lambda spec, **kw: run_band_study(KINDS["posterior"], spec, params_file=posterior,
+                                          **kw), **common)
+
+
+#: the options a simulated study command with a chart shares, appended to its own (name,
+#: annotation, default): see :func:`_study_options`
+COMMON_OPTIONS: tuple[tuple[str, Any, Any], ...] = (
+    ("store", opts.StoreOpt, opts.DEFAULT_STORE), ("params_file", opts.ParamsOpt, None),
+    ("set_", opts.SetOpt, None), ("workers", WorkersOpt, None),
+    ("scheduler", SchedulerOpt, None), ("duration", DurationOpt, 1.3),
+    ("length", LengthOpt, 1.0), ("max_hours", MaxHoursOpt, DEFAULT_MAX_HOURS),
+    ("json_out", opts.JsonOpt, False))
+
+
+def _study_options(fn: Callable[..., None]) -> Callable[..., None]:
+    """Append :data:`COMMON_OPTIONS` to a command's own options (typer reads the signature)
+    and hand them to it as one ``common`` dict (the keywords of :func:`_study`)."""
+    import functools
+    import inspect
+    import typing
+
+    hints = typing.get_type_hints(fn, include_extras=True)
+    own = [p.replace(annotation=hints[p.name]) for p in inspect.signature(fn).parameters.values()
+           if p.name != "common"]
+    extra = [inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY, default=default,
+                               annotation=ann) for name, ann, default in COMMON_OPTIONS]
+
+    @functools.wraps(fn)
+    def command(**kw: Any) -> None:
+        fn(**{k: v for k, v in kw.items() if k not in dict.fromkeys(n for n, *_ in
+                                                                     COMMON_OPTIONS)},
+           common={n: kw[n] for n, *_ in COMMON_OPTIONS})
+
+    command.__signature__ = inspect.Signature([*own, *extra])  # type: ignore[attr-defined]
+    command.__annotations__ = {p.name: p.annotation for p in (*own, *extra)}
+    return command
+
+
+def _emit_with_chart(result: Any, paths: list[Path], common: dict[str, Any] | None) -> None:
+    """``--json`` (the result and its chart files) or the summary and the chart's paths."""
+    emit(result.to_dict() | {"chart": [str(p) for p in paths]},
+         bool((common or {}).get("json_out")),
+         lambda d: say(*result.summary(), f"chart: {', '.join(d['chart'])}"))
+
+
 @app.command()
+@_study_options
 def sweep(
     param: Annotated[list[str], typer.Option(
         help="Swept parameter: section.key=LOW:HIGH:N[:log] (once or twice).")],
@@ -120,33 +204,51 @@ def sweep(
     position: Annotated[str, typer.Option(help="Position of the chart and the target.")] = "rail",
     out: Annotated[Path, typer.Option(
         help="Design chart (SVG; a PNG is written next to it).")] = Path("sweep.svg"),
-    store: opts.StoreOpt = opts.DEFAULT_STORE,
-    params_file: opts.ParamsOpt = None,
-    set_: opts.SetOpt = None,
-    workers: WorkersOpt = None,
-    scheduler: SchedulerOpt = None,
-    duration: DurationOpt = 1.3,
-    length: LengthOpt = 1.0,
-    max_hours: MaxHoursOpt = DEFAULT_MAX_HOURS,
-    json_out: opts.JsonOpt = False,
+    common: dict[str, Any] | None = None,
 ) -> None:
     """Design sweep: IL and metrics on a grid of one or two parameters, with a design chart."""
     from dropkit.studies.chart import write_chart
     from dropkit.studies.spec import SweepSpec, parse_metric, parse_range, parse_target
     from dropkit.studies.sweep import run_sweep
 
-    with named_as(SWEEP_FLAGS):
-        over, sim, run = _common(json_out, set_, duration, length, max_hours)
-        spec = SweepSpec(
-            params=tuple(parse_range(p) for p in param),
-            metrics=tuple(parse_metric(m) for m in metric or []),
-            target=None if target is None else parse_target(target), position=position,
-            overrides=over, sim=sim)
-        result = run_sweep(spec, store=store, params_file=params_file, workers=workers,
-                           scheduler=scheduler, **run)
-    paths = write_chart(result, out)
-    emit(result.to_dict() | {"chart": [str(p) for p in paths]}, json_out,
-         lambda d: say(*result.summary(), f"chart: {', '.join(d['chart'])}"))
+    result = _study(SWEEP_FLAGS, lambda over, sim: SweepSpec(
+        params=tuple(parse_range(p) for p in param),
+        metrics=tuple(parse_metric(m) for m in metric or []),
+        target=None if target is None else parse_target(target), position=position,
+        overrides=over, sim=sim), run_sweep, **(common or {}))
+    _emit_with_chart(result, write_chart(result, out), common)
+
+
+@app.command()
+@_study_options
+def sensitivity(
+    param: Annotated[list[str], typer.Option(
+        help="Varied parameter: section.key=LOW:HIGH[:log|:lin] (default log), or section.key "
+             "for the calibration's default range (at least two; repeatable).")],
+    n: Annotated[int, typer.Option(
+        "--n", help="Saltelli base sample N (a power of 2); the study has N (D + 2) samples "
+                    "for D parameters.")] = 64,
+    seed: Annotated[int, typer.Option(help="Seed of the Sobol' scrambling and the "
+                                           "bootstrap.")] = 0,
+    out: Annotated[Path, typer.Option(
+        help="Chart (SVG; a PNG is written next to it).")] = Path("sensitivity.svg"),
+    common: dict[str, Any] | None = None,
+) -> None:
+    """Which parameter controls which band: Sobol first-order and total indices of the IL and
+    the levels per band and position, with a chart."""
+    from dropkit.sim import load_params
+    from dropkit.studies.chart import write_sensitivity_chart
+    from dropkit.studies.kind import KINDS, run_kind
+    from dropkit.studies.sensitivity import SensitivitySpec, parse_factor
+
+    common = common or {}
+    with named_as(SENSITIVITY_FLAGS):
+        base = load_params(common.get("params_file"))
+        factors = tuple(parse_factor(p, base) for p in param)
+    result = _study(SENSITIVITY_FLAGS, lambda over, sim: SensitivitySpec(
+        factors=factors, base_n=n, seed=seed, overrides=over, sim=sim),
+        lambda spec, **kw: run_kind(KINDS["sensitivity"], spec, **kw), **common)
+    _emit_with_chart(result, write_sensitivity_chart(result, out), common)
 
 
 study_app = typer.Typer(

@@ -1,4 +1,5 @@
-"""Many simulations at once: Monte Carlo of track variability and design sweeps on Dask.
+"""Many simulations at once on Dask: Monte Carlo of track variability, posterior predictions of
+a calibrated model, design sweeps and Sobol sensitivity.
 
 Public API::
 
@@ -19,12 +20,14 @@ from dropkit._lazy import lazy_exports
 
 _API: dict[str, str] = {
     "StudyError": "spec", "MonteCarloSpec": "spec", "SweepSpec": "spec", "SimSettings": "spec",
-    "CovSpec": "spec", "ParamRange": "spec", "Metric": "spec", "Target": "spec",
-    "parse_cov": "spec", "parse_range": "spec", "parse_metric": "spec", "parse_target": "spec",
+    "CovSpec": "spec", "ParamRange": "spec", "Metric": "metrics", "Target": "metrics",
+    "parse_cov": "spec", "parse_range": "spec", "parse_metric": "metrics",
+    "parse_target": "metrics",
     "lognormal_factors": "variability", "draw_sample": "variability",
     "run_montecarlo": "montecarlo", "MonteCarloResult": "montecarlo",
     "run_sweep": "sweep", "SweepResult": "sweep",
     "predicted_band": "band",
+    "PosteriorSpec": "predictive", "SensitivitySpec": "sensitivity", "band_score": "scores",
     "StudyKind": "kind", "KINDS": "kind", "Summary": "kind", "run_kind": "kind",
 }
 

@@ -1,4 +1,5 @@
-"""The design chart of a sweep (matplotlib → SVG and PNG).
+"""The design chart of a sweep and the chart of a sensitivity study (matplotlib → SVG and
+PNG).
 
 One parameter: a line family — the IL spectrum at every grid value (left) and the metrics
 against the parameter (right), the points that meet the target marked. Two parameters: a heat
@@ -99,4 +100,24 @@ def write_chart(result: SweepResult, out: str | Path, *, position: str | None = 
         out.parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(svg, format="svg", metadata={"Date": None})
         fig.savefig(png, format="png", dpi=150, metadata={"Software": None})
+    return [svg, png]
+
+
+def write_sensitivity_chart(result: Any, out: str | Path) -> list[Path]:
+    """Write the chart of a sensitivity study (:func:`dropkit.plot.sensitivity.
+    sensitivity_figure`: the IL's indices at the measured positions, rail, sleeper and ballast)
+    as ``out`` (SVG) and the same stem ``.png``; returns both paths."""
+    from dropkit.plot.sensitivity import save_figure, sensitivity_figure
+    from dropkit.studies.sensitivity import PRINTED_POSITIONS
+
+    out = Path(out)
+    svg, png = out.with_suffix(".svg"), out.with_suffix(".png")
+    il = result.indices["il"]
+    fig = sensitivity_figure([b["centre_hz"] for b in result.bands],
+                             {p: il[p] for p in PRINTED_POSITIONS if p in il} or il,
+                             title=f"sensitivity {result.run.study_id}: Sobol indices, N = "
+                                   f"{result.spec.base_n}")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    save_figure(fig, svg, "svg")
+    save_figure(fig, png, "png")
     return [svg, png]
