@@ -42,13 +42,14 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 import dropkit.sim.reduction as reduction
+from dropkit.options import parse_pairs
 from dropkit.sim.blas import one_blas_thread
 from dropkit.sim.cache import REDUCTION_CACHE
 from dropkit.sim.daq import acquire, design_antialias
 from dropkit.sim.drop import DropSimulation, hertz_for, simulate_drop
 from dropkit.sim.impacts import major_impacts
 from dropkit.sim.integrate import _solve_hertz_step  # the same scalar contact solve
-from dropkit.sim.params import TrackParams, load_params, parse_overrides
+from dropkit.sim.params import TrackParams, load_params
 from dropkit.sim.reduction import OUTPUTS
 from dropkit.sim.track import build_track
 
@@ -226,7 +227,8 @@ def main() -> None:
     args = ap.parse_args()
     duration = 0.15 if args.quick else args.duration
     repeat = 2 if args.quick else max(args.repeat, 1)
-    params = load_params(args.params, overrides=parse_overrides(args.set))
+    params = load_params(args.params, overrides=parse_pairs(args.set, option="--set",
+                                                             what="section.key=value"))
     pre = 0.05
     kw = {k: v for k, v in (("f_max_hz", args.f_max), ("n_shifts", args.n_shifts),
                             ("krylov_depth", args.depth), ("dt_s", args.dt)) if v is not None}
