@@ -151,9 +151,11 @@ def test_reduction_cache_is_a_bounded_lru() -> None:
 
 
 def test_shift_pencil_solves_like_a_dense_solve(coarse_mat) -> None:
-    """The pencil's LU of D(ω) = K + iωC − ω²M (shared sparsity pattern, natural order) gives
-    the dense LAPACK solution of the assembled matrix to 1e-10, at 0 Hz (real) and at shifts
-    across the band, for one and several right-hand sides."""
+    """The pencil's profile LDLᵀ of D(ω) = K + iωC − ω²M (shared sparsity pattern, natural
+    order) gives the dense LAPACK solution of the assembled matrix to 1e-10, at 0 Hz (real) and
+    at shifts across the band (the pinned–pinned resonance 1077 Hz among them), for one and
+    several right-hand sides; the factorisation's growth stays far below the SuperLU fallback's
+    threshold there."""
     m = coarse_mat
     pencil = ShiftPencil(m.K, m.M, m.C)
     rhs = np.random.default_rng(1).standard_normal((m.n_dof, 3))
@@ -165,6 +167,27 @@ def test_shift_pencil_solves_like_a_dense_solve(coarse_mat) -> None:
         np.testing.assert_allclose(x, ref, rtol=0, atol=1e-10 * np.max(np.abs(ref)))
         np.testing.assert_allclose(pencil.factor(f)(rhs[:, 0]), ref[:, 0], rtol=0,
                                    atol=1e-10 * np.max(np.abs(ref)))
+        assert pencil._ldlt(w) is not None  # the LDLᵀ itself, not the fallback
+
+
+def test_shift_pencil_pivots_where_the_ldlt_would_grow() -> None:
+    """A pencil whose leading pivot nearly vanishes (K = [[1e-14, 1, 0], [1, 1, 1], [0, 1, 3]],
+    a massless first DOF, M = diag(0, 1, 1), C = 0: the pivot-free LDLᵀ would divide by 1e-14
+    and lose ≈ 14 digits; its growth ρ ≈ 1e14 exceeds MAX_GROWTH) is factorised with partial
+    pivoting instead: the solution agrees with the dense LAPACK solve to 1e-12, at 0 Hz and at
+    a shift."""
+    import dropkit.sim.pencil as pencil_mod
+
+    k = sp.csr_array(np.array([[1e-14, 1.0, 0.0], [1.0, 1.0, 1.0], [0.0, 1.0, 3.0]]))
+    mass = sp.diags_array([0.0, 1.0, 1.0]).tocsr()
+    pencil = ShiftPencil(k, mass, sp.csr_array((3, 3)))
+    rhs = np.array([1.0, 2.0, 3.0])
+    for f in (0.0, 0.05):
+        w = 2 * math.pi * f
+        ref = np.linalg.solve(k.toarray() - w * w * mass.toarray(), rhs)
+        np.testing.assert_allclose(pencil.factor(f)(rhs), ref, rtol=1e-12)
+        assert pencil._ldlt(w) is None  # refused: ρ above MAX_GROWTH
+    assert pencil_mod.MAX_GROWTH < 1e14
 
 
 @pytest.mark.parametrize("mat", [False, True])

@@ -19,28 +19,28 @@ Beattie & Gugercin 2020, Ch. 3). Shift frequencies:
   resonances).
 
 At each shift, with the damped dynamic stiffness D_i = K + iω_i C − ω_i² M (factorised once,
-:class:`ShiftPencil`), the blocks D_i⁻¹ B, (D_i⁻¹ M) D_i⁻¹ B, … are taken: for the contact
-load b, ``depth`` (:data:`DEFAULT_KRYLOV_DEPTH` = 2) of them at the grid shifts, one more
-at those in :data:`DEEP_BAND_HZ` (1–3 kHz: 1051, 1483, 1937, 2410, 2906 Hz with the defaults)
-and :data:`LOW_DEPTH` = 3 at the low shifts; for the output vectors (B = [b, outputs])
-:data:`OUTPUT_DEPTH` = 1, at the grid shifts up to :data:`OUTPUT_MAX_HZ` = 1.1 kHz only (0,
-282, 647, 1051 Hz with the defaults). Their real and imaginary parts are M-orthonormalised
-into V in one call (Gram matrix, re-orthogonalised until M-orthonormal; directions that add
-nothing are dropped). Then refining passes each project, find the lightly damped resonances
-(ζ < :data:`SHARP_DAMPING_RATIO`) that the contact force excites and that no shift pins yet
-(the rail's pinned–pinned modes, which a grid shift would miss; a resonance the first projection
-misplaces is found where it is in the next pass) and add a shift on each (at most
-:data:`N_REFINE_SHIFTS` per pass, contact load only, depth :data:`REFINE_DEPTH`), until a pass
-finds none (at most :data:`MAX_REFINE_PASSES` passes). With the shipped pad damping that is
+:class:`~dropkit.sim.pencil.ShiftPencil`: a profile LDLᵀ), the blocks D_i⁻¹ B, (D_i⁻¹ M) D_i⁻¹
+B, … are taken: for the contact load b, ``depth`` (:data:`DEFAULT_KRYLOV_DEPTH` = 2) of them at
+the grid shifts, one more at those in :data:`DEEP_BAND_HZ` (1–3 kHz: 1051, 1483, 1937, 2410,
+2906 Hz with the defaults) and :data:`LOW_DEPTH` = 3 at the low shifts; for the output vectors
+(B = [b, outputs]) :data:`OUTPUT_DEPTH` = 1, at the grid shifts up to :data:`OUTPUT_MAX_HZ` =
+1.1 kHz only (0, 282, 647, 1051 Hz with the defaults). Their real and imaginary parts are
+M-orthonormalised into V in one call (Gram matrix, re-orthogonalised until M-orthonormal;
+directions that add nothing are dropped). Then refining passes each project, find the lightly
+damped resonances (ζ < :data:`SHARP_DAMPING_RATIO`) that the contact force excites and that no
+shift pins yet (the rail's pinned–pinned modes, which a grid shift would miss; a resonance the
+first projection misplaces is found where it is in the next pass) and add a shift on each (at
+most :data:`N_REFINE_SHIFTS` per pass, contact load only, depth :data:`REFINE_DEPTH`), until a
+pass finds none (at most :data:`MAX_REFINE_PASSES` passes). With the shipped pad damping that is
 eight or nine shifts in the first pass, one or two in each of the next one or two, and a last
-pass that finds nothing; a lightly damped pad (c ≈ 1e4 N s/m) leaves dozens of rail modes of
-the finite track sharp in 0.4–5 kHz, and the passes pin them all (≈ 310 basis vectors instead
-of ≈ 120). M, C, K are projected onto V (Galerkin: symmetric, passive), so the projected model
+pass that finds nothing; a lightly damped pad (c ≈ 1e4 N s/m) leaves dozens of rail modes of the
+finite track sharp in 0.4–5 kHz, and the passes pin them all (≈ 310 basis vectors instead of ≈
+120). M, C, K are projected onto V (Galerkin: symmetric, passive), so the projected model
 interpolates the exact transfer functions from the contact load at every shift (and, being
 symmetric, the contact receptance to twice the order of its blocks). The shift at 0 puts K⁻¹ B
 in the basis: the static flexibility at the contact and the outputs is exact (the residual-
-flexibility correction is built in). Accuracy against a direct Newmark run of the full model
-and timings: docs/benchmarks-simulate.md.
+flexibility correction is built in). Accuracy against a direct Newmark run of the full model and
+timings: docs/benchmarks-simulate.md.
 
 Eigen basis (``basis="eigen"``)
 -------------------------------
@@ -52,17 +52,16 @@ comparison.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from dropkit.errors import ModelError
 from dropkit.sim.integrate import ReducedSystem
+from dropkit.sim.pencil import ShiftPencil
 
 if TYPE_CHECKING:
     from dropkit.sim.track import TrackModel
@@ -175,19 +174,23 @@ def default_observation(model: TrackModel) -> Observation:
     ]))
 
 
-def _m_orthonormalise(v: np.ndarray, x: np.ndarray, m: sp.sparray, tol: float) -> np.ndarray:
+def _m_orthonormalise(v: np.ndarray, x: np.ndarray, m: sp.sparray, tol: float,
+                      root: sp.sparray | None) -> np.ndarray:
     """Columns of x made M-orthonormal to v and among themselves.
 
     Block classical Gram–Schmidt against v, twice ("twice is enough", Giraud et al. 2005), then
-    an M-orthonormal basis of what is left from the SVD of R y (R^T R = M, :func:`_mass_root`);
-    directions whose M-norm fell below ``tol`` × their original one carry nothing new and are
-    dropped (deflation). The SVD and not the eigen-decomposition of the Gram matrix y^T M y:
-    forming the Gram matrix squares the singular values, so below √eps ≈ 1e-8 (M-norm) its
-    eigenvalues are round-off of random sign (≈ 1e-15, against the deflation threshold
-    tol² = 1e-20), and which of those directions survived, as O(1) random vectors, depended on
-    the BLAS kernels: 4.5e-4 of the peak rail acceleration between OpenBLAS core types
-    (Golub & Van Loan 2013, Sec. 5.3.7: the SVD resolves singular values to ≈ eps · σ_max).
-    Without a Cholesky factor of M (not positive definite) the Gram matrix is used.
+    an M-orthonormal basis of what is left from the SVD of R y (``root`` R, R^T R = M,
+    :func:`_mass_root`); directions whose M-norm fell below ``tol`` × their original one carry
+    nothing new and are dropped (deflation). The SVD and not the eigen-decomposition of the
+    Gram matrix y^T M y: forming the Gram matrix squares the singular values, so below
+    √eps ≈ 1e-8 (M-norm) its eigenvalues are round-off of random sign (≈ 1e-15, against the
+    deflation threshold tol² = 1e-20), and which of those directions survived, as O(1) random
+    vectors, depended on the BLAS kernels: 4.5e-4 of the peak rail acceleration between
+    OpenBLAS core types (Golub & Van Loan 2013, Sec. 5.3.7: the SVD resolves singular values
+    to ≈ eps · σ_max). The SVD is that of the triangular factor of a Householder QR of R y
+    (same singular values and right singular vectors, backward stable; Golub & Van Loan 2013,
+    Sec. 8.6.3, "R-SVD"): the tall factor is never formed. Without R (M not positive definite)
+    the Gram matrix is used.
     """
     ref = np.sqrt(np.maximum(np.einsum("ij,ij->j", x, m @ x), 0.0))
     keep = ref > 0
@@ -195,9 +198,10 @@ def _m_orthonormalise(v: np.ndarray, x: np.ndarray, m: sp.sparray, tol: float) -
     for _ in range(2):
         if v.shape[1]:
             y = y - v @ (v.T @ (m @ y))
-    root = _mass_root(m)
     if root is not None:  # singular values of R y (R^T R = M): resolved to ≈ eps · σ_max
-        _, sig, ut = np.linalg.svd(root @ y, full_matrices=False)
+        ry = root @ y
+        tri = sla.qr(ry, mode="r", check_finite=False)[0][: min(ry.shape)]
+        _, sig, ut = np.linalg.svd(tri)
         w, u = sig * sig, ut.T
     else:
         gram = y.T @ (m @ y)
@@ -210,14 +214,21 @@ def _m_orthonormalise(v: np.ndarray, x: np.ndarray, m: sp.sparray, tol: float) -
     # A first-pass direction with w near the eigh noise floor (≈ 1e-16) is mostly round-off:
     # re-projection leaves little of it (w ≪ 1 below), and dividing by that √w unchecked would
     # put a garbage column into V and make V^T M V indefinite (weak shear coupling: w ≈ 1e-16).
-    # So deflate again, and repeat until the block is M-orthonormal to v and within itself.
+    # So deflate again, and repeat until the block is M-orthonormal to v and within itself
+    # (checked before each pass: a block that already is goes as it is).
     # When the Gram matrix is already near I (the usual case) a Cholesky step z R⁻¹ does the
     # same as the eigen-decomposition, cheaper (CholeskyQR2, Yamamoto et al. 2015).
-    for _ in range(_MAX_REORTH_PASSES):
+    for it in range(_MAX_REORTH_PASSES + 1):
         if v.shape[1]:
             z = z - v @ (v.T @ (m @ z))
-        gram = z.T @ (m @ z)
+        mz = m @ z
+        gram = z.T @ mz
         gram = 0.5 * (gram + gram.T)
+        err = np.max(np.abs(gram - np.eye(z.shape[1])))
+        if v.shape[1]:
+            err = max(err, float(np.max(np.abs(v.T @ mz))))
+        if err < _ORTH_TOL or it == _MAX_REORTH_PASSES:
+            break
         r = _near_identity_cholesky(gram)
         if r is not None:
             z = sla.solve_triangular(r, z.T, trans="T", check_finite=False).T  # z R⁻¹
@@ -226,12 +237,6 @@ def _m_orthonormalise(v: np.ndarray, x: np.ndarray, m: sp.sparray, tol: float) -
             ok = w > _REORTH_TOL
             z = z @ (u[:, ok] / np.sqrt(w[ok]))
         if z.shape[1] == 0:
-            break
-        mz = m @ z
-        err = np.max(np.abs(z.T @ mz - np.eye(z.shape[1])))
-        if v.shape[1]:
-            err = max(err, float(np.max(np.abs(v.T @ mz))))
-        if err < _ORTH_TOL:
             break
     return z
 
@@ -336,7 +341,9 @@ def _krylov_projected(
               + _krylov_blocks(pencil, mc, b0, grid[deep], depth + 1, OUTPUT_DEPTH)
               + _krylov_blocks(pencil, mc, b0, np.asarray(LOW_SHIFTS_HZ), LOW_DEPTH, 0)
               + _krylov_blocks(pencil, mc, b0, extra, depth, OUTPUT_DEPTH))
-    v = _m_orthonormalise(np.zeros((b0.shape[0], 0)), np.hstack(blocks), mc, _DEFLATION_TOL)
+    root = _mass_root(mc)
+    v = _m_orthonormalise(np.zeros((b0.shape[0], 0)), np.hstack(blocks), mc, _DEFLATION_TOL,
+                          root)
     kc, cc = sp.csc_array(k), sp.csc_array(c)
     kr, cr = (v.T @ (a @ v) for a in (kc, cc))
     for _ in range(MAX_REFINE_PASSES if refine else 0):
@@ -346,7 +353,7 @@ def _krylov_projected(
             break
         new = _m_orthonormalise(v, np.hstack(_krylov_blocks(pencil, mc, b0[:, :1], sharp,
                                                             REFINE_DEPTH, 0)), mc,
-                                _DEFLATION_TOL)
+                                _DEFLATION_TOL, root)
         kr, cr = (_extend_projection(ar, a, v, new) for ar, a in ((kr, kc), (cr, cc)))
         v = np.hstack([v, new])
         shifts = np.concatenate([shifts, sharp])
@@ -359,58 +366,6 @@ def _extend_projection(ar: np.ndarray, a: sp.sparray, v: np.ndarray,
     au = a @ u
     top = v.T @ au
     return np.block([[ar, top], [top.T, u.T @ au]])
-
-
-class ShiftPencil:
-    """The damped dynamic stiffness D(ω) = K + iωC − ω²M of the track, factorised per shift by
-    SuperLU (:func:`scipy.sparse.linalg.splu`) in the natural DOF order.
-
-    dropkit choice: the track's DOFs are numbered along x, so M, C, K are banded (half
-    bandwidth ≈ 15 for ≈ 1500 DOFs) and sparse inside the band; the natural order has no fill
-    outside the band, and a fill-reducing ordering (COLAMD, MMD) or a dense-band LU (LAPACK
-    ``?gbtrf``) costs more than it saves. The three matrices are stored once on their common
-    sparsity pattern, so a shift only forms a linear combination of three data vectors.
-    """
-
-    def __init__(self, k: sp.sparray, m: sp.sparray, c: sp.sparray) -> None:
-        n = k.shape[0]
-        coos = [sp.coo_array(a) for a in (k, m, c)]
-        key = np.concatenate([a.col.astype(np.int64) * n + a.row for a in coos])
-        cells, where = np.unique(key, return_inverse=True)  # column-major: CSC order
-        self.n = n
-        self._static: Callable[[np.ndarray], np.ndarray] | None = None
-        self.indices = (cells % n).astype(np.int32)
-        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(cells // n, minlength=n))]
-                                     ).astype(np.int32)
-        self.data = []
-        start = 0
-        for a in coos:
-            d = np.zeros(cells.size)
-            np.add.at(d, where[start:start + a.nnz], a.data)
-            start += a.nnz
-            self.data.append(d)
-
-    def factor(self, freq_hz: float) -> Callable[[np.ndarray], np.ndarray]:
-        """LU of D(2π f); returns the solve x = D⁻¹ b (b: (n,) or (n, n_rhs)). The static one
-        (f = 0: K) is kept, as the Krylov basis and the residual flexibility both use it."""
-        if freq_hz == 0 and self._static is not None:
-            return self._static
-        kd, md, cd = self.data
-        w = 2 * math.pi * freq_hz
-        values = kd if freq_hz == 0 else kd + (1j * w) * cd - (w * w) * md
-        d = sp.csc_array((values, self.indices, self.indptr), shape=(self.n, self.n))
-        try:
-            lu = spla.splu(d, permc_spec="NATURAL")
-        except RuntimeError as exc:  # exactly singular (undamped, on an eigenvalue)
-            raise ModelError(f"krylov shift {freq_hz:.1f} Hz hits an eigenvalue: {exc}") from exc
-        dtype = float if freq_hz == 0 else complex
-
-        def solve(b: np.ndarray) -> np.ndarray:
-            return lu.solve(np.asarray(b, dtype=dtype))
-
-        if freq_hz == 0:
-            self._static = solve
-        return solve
 
 
 def _krylov_blocks(pencil: ShiftPencil, mc: sp.csc_array, b0: np.ndarray,
