@@ -215,7 +215,10 @@ def _m_orthonormalise(v: np.ndarray, x: np.ndarray, m: sp.sparray, tol: float,
     # re-projection leaves little of it (w ≪ 1 below), and dividing by that √w unchecked would
     # put a garbage column into V and make V^T M V indefinite (weak shear coupling: w ≈ 1e-16).
     # So deflate again, and repeat until the block is M-orthonormal to v and within itself
-    # (checked before each pass: a block that already is goes as it is).
+    # (checked before each pass: a block that already is goes as it is; after a Cholesky step
+    # on a block whose Gram matrix is within 0.5 of I, κ <= √3, the error is ≈ n u κ² ≪
+    # _ORTH_TOL (CholeskyQR2 analysis, Yamamoto et al. 2015), so a block without v is not
+    # checked again).
     # When the Gram matrix is already near I (the usual case) a Cholesky step z R⁻¹ does the
     # same as the eigen-decomposition, cheaper (CholeskyQR2, Yamamoto et al. 2015).
     for it in range(_MAX_REORTH_PASSES + 1):
@@ -230,8 +233,10 @@ def _m_orthonormalise(v: np.ndarray, x: np.ndarray, m: sp.sparray, tol: float,
         if err < _ORTH_TOL or it == _MAX_REORTH_PASSES:
             break
         r = _near_identity_cholesky(gram)
-        if r is not None:
+        if r is not None:  # CholeskyQR of a block with κ <= √3: orthonormal to ≈ n u κ²
             z = sla.solve_triangular(r, z.T, trans="T", check_finite=False).T  # z R⁻¹
+            if not v.shape[1]:
+                break  # (against v the next pass projects and checks once more)
         else:
             w, u = np.linalg.eigh(gram)
             ok = w > _REORTH_TOL
@@ -425,7 +430,8 @@ def _ritz(kr: np.ndarray, mr: np.ndarray | None) -> tuple[np.ndarray, np.ndarray
     """Generalised symmetric eigenpairs (ω², φ) of the projected (K_r, M_r), φ^T M_r φ = I
     (``mr=None``: M_r = I)."""
     try:
-        return sla.eigh(0.5 * (kr + kr.T), None if mr is None else 0.5 * (mr + mr.T))
+        return sla.eigh(0.5 * (kr + kr.T), None if mr is None else 0.5 * (mr + mr.T),
+                        driver="evd" if mr is None else None)
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise ModelError(
             f"reduced basis: the projected mass matrix is not positive definite ({exc}); "
