@@ -1,7 +1,7 @@
 """Model reduction of the track: a damped multi-shift rational Krylov basis (or undamped modes).
 
 :func:`reduce_track` projects a :class:`~dropkit.sim.track.TrackModel` onto a small basis V and
-returns the dense :class:`~dropkit.sim.integrate.ReducedSystem` the time integrator uses, with
+returns the dense :class:`~dropkit.sim.statespace.ReducedSystem` the time integrator uses, with
 the contact load and any set of displacement outputs (:class:`Observation`; default: rail at
 the drop point, nearest sleeper, ballast under it).
 
@@ -60,8 +60,8 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from dropkit.errors import ModelError
-from dropkit.sim.integrate import ReducedSystem
 from dropkit.sim.pencil import ShiftPencil
+from dropkit.sim.statespace import ReducedSystem
 
 if TYPE_CHECKING:
     from dropkit.sim.track import TrackModel

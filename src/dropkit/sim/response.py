@@ -16,7 +16,8 @@ from scipy.signal import fftconvolve
 
 from dropkit.errors import ModelError
 from dropkit.sim.blas import on_one_blas_thread
-from dropkit.sim.integrate import ModalStateSpace, phi_functions
+from dropkit.sim.integrate import phi_functions
+from dropkit.sim.statespace import ModalStateSpace
 
 #: a mode's share of an output's discrete impulse response counts as gone once it is below
 #: this fraction of the largest modal coefficient of that output (round-off level)
