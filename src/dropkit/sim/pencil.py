@@ -99,18 +99,19 @@ def _ldlt_profile_py(a: np.ndarray, first: np.ndarray, ptr: np.ndarray) -> float
 def _ldlt_solve_py(a: np.ndarray, first: np.ndarray, ptr: np.ndarray, b: np.ndarray) -> None:
     """x = (L D_d Lᵀ)⁻¹ b in place, b of shape (n, n_rhs) (factors of :func:`_ldlt_profile_py`)."""
     n, m = b.shape
-    for i in range(n):  # L y = b
+    for i in range(n):  # L y = b, row by row (a dot product per entry)
         fi = first[i]
         pi = ptr[i] - fi
-        for j in range(fi, i):
-            lij = a[pi + j]
-            for r in range(m):
-                b[i, r] -= lij * b[j, r]
+        for r in range(m):
+            acc = b[i, r]
+            for j in range(fi, i):
+                acc -= a[pi + j] * b[j, r]
+            b[i, r] = acc
     for i in range(n):  # D_d z = y
         d = a[ptr[i + 1] - 1]
         for r in range(m):
             b[i, r] /= d
-    for i in range(n - 1, -1, -1):  # Lᵀ x = z
+    for i in range(n - 1, -1, -1):  # Lᵀ x = z, column by column (x_i scattered upwards)
         fi = first[i]
         pi = ptr[i] - fi
         for j in range(fi, i):
