@@ -428,3 +428,18 @@ def test_reduction_cache_keys_on_the_resolved_stack() -> None:
     again = simulate_drop(p, mat=True, duration_s=0.06, pre_trigger_s=0.01)
     assert REDUCTION_CACHE.hits == hits + 1
     np.testing.assert_array_equal(again.recording.data, run[None].recording.data)
+
+
+def test_drop_settings_carry_the_keywords_of_simulate_drop() -> None:
+    """``simulate_drop`` passes its keywords on as one DropSettings: every keyword but the
+    parameter set and the progress callback is a field of it, with the same default (a default
+    changed on one side only would silently change what a bare call simulates)."""
+    import dataclasses
+    import inspect
+
+    from dropkit.sim.drop import DropSettings
+
+    sig = inspect.signature(simulate_drop).parameters
+    keywords = {n: p.default for n, p in sig.items() if n not in ("params", "progress")}
+    fields = {f.name: f.default for f in dataclasses.fields(DropSettings)}
+    assert fields == keywords

@@ -11,9 +11,15 @@ forces are positive in compression (the contact force pushing the rail down, the
 pushing the base down).
 
 The reduction (Krylov or eigen basis, the outputs) is :mod:`dropkit.sim.reduction`; the
-complex modes of the projected system (non-proportional damping) are then integrated exactly
-(:mod:`dropkit.sim.integrate`). Accuracy against a direct Newmark run of the full FE model and
-timings: ``benchmarks/simulate.py``, docs/benchmarks-simulate.md.
+complex modes of the projected system (non-proportional damping,
+:mod:`dropkit.sim.statespace`) are then integrated exactly (:mod:`dropkit.sim.integrate`).
+:func:`simulate_drop` takes its keywords as one :class:`DropSettings` and runs one function
+per stage: the time grid (:func:`_time_grid`), the reduced track or its cached copy
+(:func:`_reduced_drop`), the contact loop with its energy balance (:func:`_contact_loop`),
+the channels on the internal grid (:func:`_internal_channels`), the recording
+(:func:`_recording`), and what is measured on it (:func:`_measure`); the result is a
+:class:`~dropkit.sim.result.DropSimulation`. Accuracy against a direct Newmark run of the full
+FE model and timings: ``benchmarks/simulate.py``, docs/benchmarks-simulate.md.
 """
 
 from __future__ import annotations
@@ -21,7 +27,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from os import PathLike
 from typing import Any
 
@@ -47,6 +53,7 @@ from dropkit.sim.integrate import (
     integrate_contact,
 )
 from dropkit.sim.layers import resolve_layers, section_name
+from dropkit.sim.outputs import DropOutputs, drop_outputs  # noqa: F401  (public here too)
 from dropkit.sim.params import TrackParams, load_params
 from dropkit.sim.reduction import (  # noqa: F401  (re-exported: public here too)
     DEFAULT_F_MAX_HZ,
@@ -60,7 +67,8 @@ from dropkit.sim.reduction import (  # noqa: F401  (re-exported: public here too
     reduce_track,
 )
 from dropkit.sim.response import track_response
-from dropkit.sim.track import TrackModel
+from dropkit.sim.result import DropSimulation
+from dropkit.sim.track import build_track
 
 #: internal steps per output sample (dt = 1/(5 fs_out) = 2e-5 s at 10 kHz: converged to
 #: 0.03 % in peak force against dt = 1e-5 and 5e-6 s, tests/test_sim_drop.py), at least
@@ -82,36 +90,6 @@ MODE_CUTOFF_FRACTION = 0.4
 
 
 @dataclass(frozen=True)
-class DropOutputs:
-    """What a simulated drop records besides wheel displacement and contact force.
-
-    Attributes
-    ----------
-    observation : Observation
-        Displacement rows for the reduction: ``rail`` (the contact point), one per recorded
-        node at the support nearest to the drop (``sleeper``, ``ballast``, ``deck``, …), and
-        ``base`` (the compression vector w of the link landing on the base) unless w is a
-        multiple of one of those rows.
-    levels : tuple of (str, str)
-        (output row, recording position) of the acceleration channels, top down.
-    base_row : str
-        The row r with w = ``base_scale`` · r.
-    base_scale : float
-        α in w = α r.
-    base_k_n_m, base_c_n_s_m : float
-        Stiffness and damping of the link landing on the base: the base force is
-        F = k w·u + c w·u̇ (compression positive, u positive up).
-    """
-
-    observation: Observation
-    levels: tuple[tuple[str, str], ...]
-    base_row: str
-    base_scale: float
-    base_k_n_m: float
-    base_c_n_s_m: float
-
-
-@dataclass(frozen=True)
 class _ReducedDrop:
     """What :data:`dropkit.sim.cache.REDUCTION_CACHE` keeps per track: the reduced track,
     its outputs, and the name of the link landing on the base."""
@@ -119,176 +97,6 @@ class _ReducedDrop:
     track: ModalStateSpace
     outputs: DropOutputs
     base_link: str
-
-
-def _multiple_of(w: np.ndarray, rows: list[np.ndarray]) -> tuple[int, float] | None:
-    """(i, α) with w = α rows[i] to round-off, or None."""
-    for i, r in enumerate(rows):
-        rr = float(r @ r)
-        if rr > 0:
-            alpha = float(w @ r) / rr
-            if np.allclose(w, alpha * r, rtol=0.0, atol=1e-12 * float(np.max(np.abs(w)))):
-                return i, alpha
-    return None
-
-
-def drop_outputs(model: TrackModel) -> DropOutputs:
-    """The outputs of a drop on ``model`` (:class:`DropOutputs`).
-
-    Base force (dropkit choice): the force of the link that lands on the base (the subgrade
-    spring, the link onto the deck mass, or the layer on the rigid base) at the support nearest
-    to the drop point — what a load cell under that sleeper would read. Not the sum over all
-    supports: every output row joins the Krylov block of the reduction, and the sum's row is a
-    new direction at every output shift (:data:`dropkit.sim.reduction.OUTPUT_MAX_HZ`), while
-    the nearest support's is the ballast DOF that is there anyway (or one interface node
-    more). Rows that are multiples of others are not repeated (they would only add round-off
-    directions to the basis).
-    """
-    x = model.drop_x_m
-    names, rows, levels = ["rail"], [model.contact_vector], [("rail", "rail")]
-    for name, pos in model.node_position.items():
-        if pos is not None:
-            names.append(name)
-            rows.append(model.unit_vector(model.node_dof_near(name, x)))
-            levels.append((name, pos))
-    j = model.nearest_support(x)
-    w = model.base_w[[j]].toarray().ravel()
-    found = _multiple_of(w, rows)
-    if found is None:
-        names.append("base")
-        rows.append(w)
-        found = (len(rows) - 1, 1.0)
-    return DropOutputs(Observation(tuple(names), np.stack(rows)), tuple(levels),
-                       base_row=names[found[0]], base_scale=found[1],
-                       base_k_n_m=float(model.base_k_n_m[j]),
-                       base_c_n_s_m=float(model.base_c_n_s_m[j]))
-
-
-# -- the drop ---------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class DropSimulation:
-    """Result of :func:`simulate_drop` (``to_dict()`` is ``dropkit simulate --json``).
-
-    Attributes
-    ----------
-    recording : Recording
-        Channels at ``fs_out_hz``: ``wheel_displacement`` (m, position wheel),
-        ``contact_force`` (N, wheel), ``rail_acceleration``, ``sleeper_acceleration``,
-        ``ballast_acceleration`` (``deck_acceleration`` on a deck; m/s², at their positions),
-        ``base_force`` (N, position base, at the support nearest to the drop:
-        :func:`drop_outputs`);
-        motion positive up, forces positive in compression; starting ``pre_trigger_s`` before
-        the first contact; meta holds the parameter set, its hash and the stack.
-    impacts : tuple of Impact
-        Major impacts (:mod:`dropkit.sim.impacts`: contact episodes separated by flights
-        above :data:`MIN_FLIGHT_M`), times in recording time (s from the first sample).
-    contacts : tuple of Impact
-        Every contact episode (each loss of contact ends one, however brief).
-    flights_mm : tuple of float
-        Max wheel rise above the rail surface after each contact episode, mm.
-    first_bounce_mm : float
-        Max rise of the wheel above the rail surface in the first flight above
-        :data:`MIN_FLIGHT_M` (between the 1st and the 2nd major impact), mm.
-    peak_rail_m_s2, peak_sleeper_m_s2, peak_ballast_m_s2 : float
-        Max |acceleration| of the recorded channels, m/s² (NaN for a level the stack lacks).
-    impact_peaks_m_s2 : dict
-        Per acceleration position, the max |acceleration| recorded during each major impact
-        window (from its onset to the next onset), m/s² (Hou et al. Table 2).
-    peak_base_force_n : float
-        Max base force at the support nearest to the drop, N.
-    first_rise_mm : float
-        The first bounce as a plot of the wheel displacement shows it (Hou et al. Fig. 8): the
-        wheel's highest point between the 1st and the 2nd major impact minus its lowest point
-        in the 1st, mm (the gap bounce ``first_bounce_mm`` plus the track's and the contact's
-        compression at the lowest point); NaN with fewer than two major impacts.
-    runtime_s : float
-        Model build + reduction + solve + recording, s (wall, in process).
-    timings_s : dict
-        The parts of ``runtime_s``: ``build_s`` (assembly), ``reduce_s`` (basis and
-        projection), ``modes_s`` (complex modes), all 0 when the reduced track came from
-        :data:`dropkit.sim.cache.REDUCTION_CACHE`; ``solve_s`` (contact loop),
-        ``record_s`` (outputs, DAQ, impacts), s.
-    history : ContactHistory
-        The contact loop on the internal grid (positive down), for diagnostics.
-    energy : EnergyBalance
-        The drop's energy balance (:mod:`dropkit.sim.energy`), checked within 1 %.
-
-    Examples
-    --------
-    The shipped set, 0.1 s: the first impact at the end of the 10 ms pre-trigger, the wheel
-    bouncing off and landing again; the energy supplied is the wheel's m g h
-    (600 kg · 9.80665 m/s² · 0.025 m) and the balance closes to well within 1 % of it:
-
-    >>> from dropkit.sim import load_params, simulate_drop
-    >>> sim = simulate_drop(load_params(), duration_s=0.1, pre_trigger_s=0.01)
-    >>> sim.n_impacts, round(float(sim.impacts[0].t_s), 4), f"{sim.first_bounce_mm:.1f} mm"
-    (2, 0.01, '3.2 mm')
-    >>> print(f"{sim.impacts[0].peak_force_n / 1e3:.0f} kN")
-    125 kN
-    >>> sim.energy.initial_j, sim.energy.max_residual_j < 0.01 * sim.energy.initial_j
-    (147.09975, True)
-    >>> sorted(sim.to_dict())[:4]  # dropkit simulate --json
-    ['basis', 'contacts', 'dt_s', 'energy']
-    """
-
-    recording: Recording
-    impacts: tuple[Impact, ...]
-    contacts: tuple[Impact, ...]
-    flights_mm: tuple[float, ...]
-    first_bounce_mm: float
-    peak_rail_m_s2: float
-    peak_sleeper_m_s2: float
-    peak_ballast_m_s2: float
-    impact_peaks_m_s2: dict[str, list[float]]
-    runtime_s: float
-    n_modes: int
-    dt_s: float
-    history: ContactHistory = field(repr=False)
-    energy: EnergyBalance
-    timings_s: dict[str, float] = field(default_factory=dict)
-    peak_base_force_n: float = 0.0
-    first_rise_mm: float = math.nan
-
-    @property
-    def n_impacts(self) -> int:
-        return len(self.impacts)
-
-    def to_dict(self) -> dict[str, Any]:
-        meta = self.recording.meta
-        return {
-            "section": meta.get("section"),
-            "mat": meta["mat"],
-            "layers": list(meta["layers"]),
-            "params_hash": meta["params_hash"],
-            "impacts": [i.to_dict() for i in self.impacts],
-            "n_impacts": self.n_impacts,
-            "contacts": [i.to_dict() for i in self.contacts],
-            "n_contacts": len(self.contacts),
-            "flights_mm": list(self.flights_mm),
-            "min_flight_mm": MIN_FLIGHT_M * 1e3,
-            "first_bounce_mm": self.first_bounce_mm,
-            "first_rise_mm": _finite_or_none(self.first_rise_mm),
-            "peak_force_n": max((i.peak_force_n for i in self.impacts), default=0.0),
-            "peak_rail_m_s2": _finite_or_none(self.peak_rail_m_s2),
-            "peak_sleeper_m_s2": _finite_or_none(self.peak_sleeper_m_s2),
-            "peak_ballast_m_s2": _finite_or_none(self.peak_ballast_m_s2),
-            "impact_peaks_m_s2": self.impact_peaks_m_s2,
-            "peak_base_force_n": self.peak_base_force_n,
-            "n_modes": self.n_modes,
-            "basis": meta["basis"],
-            "dt_s": self.dt_s,
-            "fs_hz": self.recording.fs_hz,
-            "n_samples": self.recording.n_samples,
-            "pre_trigger_s": meta["pre_trigger_s"],
-            "runtime_s": self.runtime_s,
-            "timings_s": self.timings_s,
-            "energy": self.energy.to_dict(),
-        }
-
-
-def _finite_or_none(x: float) -> float | None:
-    """``x``, or None when it is NaN (JSON has no NaN)."""
-    return None if math.isnan(x) else x
 
 
 def _peak(rec: Recording, position: str) -> float:
@@ -385,120 +193,167 @@ def simulate_drop(
     >>> print(f"{rec.data[0, 0] * 1e3:.2f} mm")
     6.51 mm
     """
+    settings = DropSettings(
+        mat=mat, duration_s=duration_s, fs_out_hz=fs_out_hz, pre_trigger_s=pre_trigger_s,
+        f_max_hz=f_max_hz, basis=basis, n_shifts=n_shifts, krylov_depth=krylov_depth,
+        dt_s=dt_s, start=start, section=section)
     with one_blas_thread():
-        return _simulate_drop(
-            params, mat=mat, duration_s=duration_s, fs_out_hz=fs_out_hz,
-            pre_trigger_s=pre_trigger_s, f_max_hz=f_max_hz, basis=basis, n_shifts=n_shifts,
-            krylov_depth=krylov_depth, dt_s=dt_s, start=start, section=section,
-            progress=progress,
-        )
+        return _simulate_drop(params, settings, progress)
 
 
-def _simulate_drop(
-    params: TrackParams | str | PathLike[str],
-    *,
-    mat: bool | None,
-    duration_s: float,
-    fs_out_hz: float,
-    pre_trigger_s: float,
-    f_max_hz: float,
-    basis: str,
-    n_shifts: int,
-    krylov_depth: int,
-    dt_s: float | None,
-    start: str,
-    section: str | None,
-    progress: Callable[[float], None] | None,
-) -> DropSimulation:
-    from dropkit.sim.track import build_track
+@dataclass(frozen=True)
+class DropSettings:
+    """How :func:`simulate_drop` builds, reduces, integrates and records a drop (its keywords,
+    same meaning and defaults; ``check`` refuses a bad combination)."""
 
-    t_begin = time.perf_counter()
-    if isinstance(params, str | PathLike):  # a parameter file, as `dropkit simulate --params`
-        params = load_params(params)
-    elif not isinstance(params, TrackParams):
+    mat: bool | None = None
+    duration_s: float = 0.5
+    fs_out_hz: float = 10_000.0
+    pre_trigger_s: float = 0.1
+    f_max_hz: float = DEFAULT_F_MAX_HZ
+    basis: str = "krylov"
+    n_shifts: int = DEFAULT_N_SHIFTS
+    krylov_depth: int = DEFAULT_KRYLOV_DEPTH
+    dt_s: float | None = None
+    start: str = "contact"
+    section: str | None = None
+
+    def check(self, params: TrackParams) -> None:
+        """ModelError for a record, rate, start or drop that cannot be simulated."""
+        if not (math.isfinite(self.duration_s) and self.duration_s > self.pre_trigger_s >= 0):
+            raise ModelError(f"need 0 <= pre_trigger_s < duration_s < inf, got pre_trigger_s = "
+                             f"{self.pre_trigger_s!r} s, duration_s = {self.duration_s!r} s")
+        if not (math.isfinite(self.fs_out_hz) and self.fs_out_hz > 0):
+            raise ModelError(f"fs_out_hz must be finite and > 0, got {self.fs_out_hz!r}")
+        if params.drop.gravity_m_s2 <= 0 or params.drop.height_m <= 0:
+            raise ModelError("a drop needs gravity > 0 and a drop height > 0")
+        if self.start not in ("contact", "release"):
+            raise ModelError(f"start must be 'contact' or 'release', got {self.start!r}")
+
+
+@dataclass(frozen=True)
+class _Grid:
+    """The internal time grid of a drop and how the record sits on it.
+
+    ``dt_s`` the internal step, ``factor`` internal steps per output sample, ``n_pre`` /
+    ``n_rec`` the pre-trigger and the record in internal steps, ``n_after`` the steps
+    integrated after the first touch (a filter length past the record end: no end effect),
+    ``n_fall`` the steps of the free fall before it (``start="release"``; else 0).
+    """
+
+    dt_s: float
+    factor: int
+    filt: Any
+    n_pre: int
+    n_rec: int
+    n_after: int
+    n_fall: int
+
+
+def _as_params(params: TrackParams | str | PathLike[str]) -> TrackParams:
+    """A parameter set, or the one in a TOML file (as ``dropkit simulate --params``)."""
+    if isinstance(params, str | PathLike):
+        return load_params(params)
+    if not isinstance(params, TrackParams):
         raise ModelError(f"params must be TrackParams or a TOML file path, not "
                          f"{type(params).__name__}")
-    if not (math.isfinite(duration_s) and duration_s > pre_trigger_s >= 0):
-        raise ModelError(f"need 0 <= pre_trigger_s < duration_s < inf, got pre_trigger_s = "
-                         f"{pre_trigger_s!r} s, duration_s = {duration_s!r} s")
-    if not (math.isfinite(fs_out_hz) and fs_out_hz > 0):
-        raise ModelError(f"fs_out_hz must be finite and > 0, got {fs_out_hz!r}")
-    if params.drop.gravity_m_s2 <= 0 or params.drop.height_m <= 0:
-        raise ModelError("a drop needs gravity > 0 and a drop height > 0")
-    contact = hertz_for(params)
-    wheel = WheelDrop(params.wheel.mass_kg, params.drop.height_m, params.drop.gravity_m_s2)
+    return params
+
+
+def _time_grid(settings: DropSettings, contact: HertzContact, wheel: WheelDrop) -> _Grid:
+    """The internal step (:data:`CONTACT_STEP_OMEGA`, :data:`DEFAULT_OVERSAMPLING`, or
+    ``settings.dt_s``) and the record on it; refuses more than :data:`MAX_INTERNAL_STEPS`."""
+    fs = settings.fs_out_hz
     omega_c = linearised_frequency_rad_s(contact, mass_kg=wheel.mass_kg,
                                          speed_m_s=wheel.impact_speed_m_s)
-    over = (max(DEFAULT_OVERSAMPLING, math.ceil(omega_c / (CONTACT_STEP_OMEGA * fs_out_hz)))
-            if dt_s is None else 0)
-    dt = 1.0 / (over * fs_out_hz) if over else float(dt_s)
-    factor = decimation_factor(fs_in_hz=1.0 / dt, fs_out_hz=fs_out_hz)
-    n_steps = (duration_s + (wheel.fall_time_s if start == "release" else 0.0)) / dt
+    over = (max(DEFAULT_OVERSAMPLING, math.ceil(omega_c / (CONTACT_STEP_OMEGA * fs)))
+            if settings.dt_s is None else 0)
+    dt = 1.0 / (over * fs) if over else float(settings.dt_s)  # type: ignore[arg-type]
+    factor = decimation_factor(fs_in_hz=1.0 / dt, fs_out_hz=fs)
+    release = settings.start == "release"
+    n_steps = (settings.duration_s + (wheel.fall_time_s if release else 0.0)) / dt
     if n_steps > MAX_INTERNAL_STEPS:
         why = (f"; the step resolves the Hertz contact of the {wheel.mass_kg:g} kg wheel "
                f"(h ω_c <= {CONTACT_STEP_OMEGA:g}, ω_c = {omega_c:.3g} rad/s)"
                if over > DEFAULT_OVERSAMPLING else "")
         raise ModelError(
-            f"duration_s = {duration_s:g} s needs {n_steps:.3g} internal steps of {dt:.3g} s, "
-            f"more than the {MAX_INTERNAL_STEPS:.3g} a drop may take (memory of the outputs, "
-            f"≈ 300 B per step): at most {MAX_INTERNAL_STEPS * dt:.3g} s at this step{why}")
-    timings = {"build_s": 0.0, "reduce_s": 0.0, "modes_s": 0.0}  # stay 0 on a cache hit
-    cutoff_hz = MODE_CUTOFF_FRACTION / dt
-    layers = resolve_layers(params, mat)
+            f"duration_s = {settings.duration_s:g} s needs {n_steps:.3g} internal steps of "
+            f"{dt:.3g} s, more than the {MAX_INTERNAL_STEPS:.3g} a drop may take (memory of "
+            f"the outputs, ≈ 300 B per step): at most {MAX_INTERNAL_STEPS * dt:.3g} s at this "
+            f"step{why}")
+    filt = design_antialias(fs_in_hz=1.0 / dt, fs_out_hz=fs)
+    n_pre = int(round(settings.pre_trigger_s * fs)) * factor
+    n_rec = int(round(settings.duration_s * fs)) * factor
+    return _Grid(dt_s=dt, factor=factor, filt=filt, n_pre=n_pre, n_rec=n_rec,
+                 n_after=n_rec - n_pre + filt.taps.size,
+                 n_fall=int(math.floor(wheel.fall_time_s / dt)) if release else 0)
 
-    def reduced_track() -> _ReducedDrop:
+
+def _reduced_drop(params: TrackParams, settings: DropSettings, layers: tuple[str, ...],
+                  cutoff_hz: float, timings: dict[str, float]) -> _ReducedDrop:
+    """The reduced track of the drop, from :data:`REDUCTION_CACHE` or built, reduced and
+    diagonalised (``timings`` gets ``build_s``, ``reduce_s``, ``modes_s``; 0 on a hit)."""
+    timings.update(build_s=0.0, reduce_s=0.0, modes_s=0.0)
+
+    def make() -> _ReducedDrop:
         t0 = time.perf_counter()
-        model = build_track(params, mat=mat)
+        model = build_track(params, mat=settings.mat)
         t1 = time.perf_counter()
         outputs = drop_outputs(model)
-        reduced = reduce_track(model, basis=basis, f_max_hz=f_max_hz, n_shifts=n_shifts,
-                               depth=krylov_depth, outputs=outputs.observation)
+        reduced = reduce_track(model, basis=settings.basis, f_max_hz=settings.f_max_hz,
+                               n_shifts=settings.n_shifts, depth=settings.krylov_depth,
+                               outputs=outputs.observation)
         t2 = time.perf_counter()
         track = ModalStateSpace.from_reduced(reduced, f_max_hz=cutoff_hz)
         timings.update(build_s=t1 - t0, reduce_s=t2 - t1, modes_s=time.perf_counter() - t2)
         return _ReducedDrop(track=track, outputs=outputs, base_link=model.base_link)
 
     # the key holds the resolved stack: mat=None with a mat in the stack is mat=True
-    key = reduction_key(params, mat="mat" in layers, layers=layers, basis=basis,
-                        f_max_hz=f_max_hz, n_shifts=n_shifts, depth=krylov_depth,
-                        mode_cutoff_hz=cutoff_hz)
-    cached = REDUCTION_CACHE.get_or_make(key, reduced_track)
-    track, outputs = cached.track, cached.outputs
+    key = reduction_key(params, mat="mat" in layers, layers=layers, basis=settings.basis,
+                        f_max_hz=settings.f_max_hz, n_shifts=settings.n_shifts,
+                        depth=settings.krylov_depth, mode_cutoff_hz=cutoff_hz)
+    return REDUCTION_CACHE.get_or_make(key, make)
 
-    # internal grid: record sample 0 sits n_pre internal steps before the first touch
-    filt = design_antialias(fs_in_hz=1.0 / dt, fs_out_hz=fs_out_hz)
-    n_pre = int(round(pre_trigger_s * fs_out_hz)) * factor
-    n_rec = int(round(duration_s * fs_out_hz)) * factor
-    n_after = n_rec - n_pre + filt.taps.size  # beyond the record end: no end effect
-    t2 = time.perf_counter()
-    if start == "contact":
-        hist = integrate_contact(track, contact, wheel, dt_s=dt, duration_s=n_after * dt,
-                                 start="contact", progress=progress)
-        i_touch = 0
-    elif start == "release":
-        n_fall = int(math.floor(wheel.fall_time_s / dt))
-        hist = integrate_contact(track, contact, wheel, dt_s=dt,
-                                 duration_s=(n_fall + n_after) * dt, start="release",
-                                 progress=progress)
-        i_touch = n_fall  # last step before the touch
-    else:
-        raise ModelError(f"start must be 'contact' or 'release', got {start!r}")
+
+def _contact_loop(track: ModalStateSpace, contact: HertzContact, wheel: WheelDrop,
+                  grid: _Grid, start: str, progress: Callable[[float], None] | None
+                  ) -> tuple[ContactHistory, EnergyBalance]:
+    """The contact loop over the free fall (``start="release"``) and the record, and its
+    energy balance, checked (:meth:`dropkit.sim.energy.EnergyBalance.check`)."""
+    hist = integrate_contact(track, contact, wheel, dt_s=grid.dt_s,
+                             duration_s=(grid.n_fall + grid.n_after) * grid.dt_s, start=start,
+                             progress=progress)
     energy = energy_balance(hist, contact, wheel)
-    energy.check(dt_s=dt)
-    timings["solve_s"] = time.perf_counter() - t2
-    t3 = time.perf_counter()
+    energy.check(dt_s=grid.dt_s)
+    return hist, energy
 
-    # responses (positive down) on the history grid; record sample j (internal) is history
-    # index i_touch − n_pre + j; before the history the track is at rest and the wheel falls
-    # one pass: the acceleration of every level and the base force k w·u + c w·u̇ (w = α r:
-    # on down-positive DOFs w·d = −(compression), hence the weights −α k, −α c)
+
+@dataclass(frozen=True)
+class _Internal:
+    """The recorded channels on the internal grid, before the DAQ filter: ``data`` (wheel
+    displacement, contact force, accelerations, base force; positive up / in compression),
+    ``wheel_z`` and ``gap`` (m, wheel positive down, above the rail surface), ``t_rec0_s``
+    (time from release of record sample 0)."""
+
+    data: np.ndarray
+    wheel_z: np.ndarray
+    gap: np.ndarray
+    t_rec0_s: float
+
+
+def _internal_channels(track: ModalStateSpace, outputs: DropOutputs, hist: ContactHistory,
+                       wheel: WheelDrop, grid: _Grid) -> _Internal:
+    """Every channel on the internal grid. Record sample j (internal) is history index
+    n_fall − n_pre + j; before the history the track is at rest and the wheel falls. One
+    response pass gives the acceleration of every level and the base force k w·u + c w·u̇
+    (w = α r: on down-positive DOFs w·d = −(compression), hence the weights −α k, −α c)."""
+    dt = grid.dt_s
     level_rows = [row for row, _ in outputs.levels]
     a_k, a_c = outputs.base_scale * outputs.base_k_n_m, outputs.base_scale * outputs.base_c_n_s_m
     resp = track_response(track, hist.force_n, dt_s=dt, names=[*level_rows, outputs.base_row],
                           quantity=[(0.0, 0.0, 1.0)] * len(level_rows) + [(-a_k, -a_c, 0.0)])
     acc, base_force = resp[:-1], resp[-1:]
-    n_int = n_rec + filt.taps.size  # a filter length past the record end: no end effect
-    idx = i_touch - n_pre + np.arange(n_int)
+    idx = grid.n_fall - grid.n_pre + np.arange(grid.n_rec + grid.filt.taps.size)
     lead = idx < 0
     body = np.where(lead, 0, idx)
     t_int = hist.t0_s + dt * idx  # from release
@@ -508,16 +363,23 @@ def _simulate_drop(
         return np.where(lead, before, x[body])
 
     wheel_z = on_record(hist.wheel_disp_m, z_fall)
-    gap = on_record(-hist.compression_m, -z_fall)  # wheel above the rail surface, m
-    internal = np.vstack([
+    data = np.vstack([
         -wheel_z,  # up positive
         on_record(hist.force_n, 0.0),
         *(-on_record(a, 0.0) for a in acc),
         *(on_record(f, 0.0) for f in base_force),
     ])
-    data = acquire(internal, filt)[:, : n_rec // factor]
-    t_rec0 = float(t_int[0])  # time from release of record sample 0
-    t_touch = wheel.fall_time_s
+    return _Internal(data=data, wheel_z=wheel_z, gap=on_record(-hist.compression_m, -z_fall),
+                     t_rec0_s=float(t_int[0]))
+
+
+def _recording(params: TrackParams, settings: DropSettings, layers: tuple[str, ...],
+               reduced: _ReducedDrop, internal: _Internal, grid: _Grid,
+               wheel: WheelDrop) -> Recording:
+    """The DAQ-like recording: the internal channels through the anti-alias filter, with
+    channel descriptions and the provenance in ``meta``."""
+    track, outputs, dt = reduced.track, reduced.outputs, grid.dt_s
+    data = acquire(internal.data, grid.filt)[:, : grid.n_rec // grid.factor]
     channels = (
         Channel("wheel_displacement", position="wheel", quantity="displacement", unit_in="m"),
         Channel("contact_force", position="wheel", quantity="force", unit_in="N"),
@@ -525,68 +387,110 @@ def _simulate_drop(
           for row, pos in outputs.levels),
         Channel("base_force", position="base", quantity="force", unit_in="N"),
     )
-    sec = section if section is not None else section_name(layers)
     meta = {
-        "section": sec,
+        "section": settings.section if settings.section is not None else section_name(layers),
         "source": "dropkit.sim.drop.simulate_drop",
         "mat": "mat" in layers,
         "layers": list(layers),
-        "base_link": cached.base_link,
+        "base_link": reduced.base_link,
         "params": params.to_dict(),
         "params_hash": params.params_hash(),
-        "basis": basis,
+        "basis": settings.basis,
         "n_modes": track.n_modes,
-        "f_max_hz": f_max_hz,
+        "f_max_hz": settings.f_max_hz,
         "dt_s": dt,
         "fs_internal_hz": 1.0 / dt,
-        "start": start,
-        "pre_trigger_s": n_pre * dt,
-        "t_release_s": -t_rec0,
-        "t_first_contact_s": t_touch - t_rec0,
+        "start": settings.start,
+        "pre_trigger_s": grid.n_pre * dt,
+        "t_release_s": -internal.t_rec0_s,
+        "t_first_contact_s": wheel.fall_time_s - internal.t_rec0_s,
         "sign": "motion positive up; contact and base force positive in compression",
     }
-    rec = Recording(
-        data=data, fs_hz=fs_out_hz, channels=channels, meta=meta, flags=("simulated",),
-        history=(f"simulate_drop(layers={','.join(layers)}, basis={basis}, "
-                 f"n_modes={track.n_modes}, dt_s={dt:g}, fs_out_hz={fs_out_hz:g})",),
+    return Recording(
+        data=data, fs_hz=settings.fs_out_hz, channels=channels, meta=meta,
+        flags=("simulated",),
+        history=(f"simulate_drop(layers={','.join(layers)}, basis={settings.basis}, "
+                 f"n_modes={track.n_modes}, dt_s={dt:g}, fs_out_hz={settings.fs_out_hz:g})",),
     )
 
-    # impacts and bounce from the internal grid (exact contact state, not the filtered one)
-    f_int = internal[1, :n_rec]
-    summary = major_impacts(f_int, gap[:n_rec], t0_s=0.0, dt_s=dt)
+
+@dataclass(frozen=True)
+class _Measured:
+    """What :func:`_measure` reads off a drop (the :class:`DropSimulation` fields of the same
+    names)."""
+
+    impacts: tuple[Impact, ...]
+    contacts: tuple[Impact, ...]
+    flights_mm: tuple[float, ...]
+    first_bounce_mm: float
+    first_rise_mm: float
+    impact_peaks_m_s2: dict[str, list[float]]
+
+
+def _measure(rec: Recording, internal: _Internal, levels: tuple[tuple[str, str], ...],
+             settings: DropSettings, grid: _Grid, wheel: WheelDrop) -> _Measured:
+    """Impacts and bounce from the internal grid (the exact contact state, not the filtered
+    one), the peak acceleration of every level per major impact from the recording."""
+    dt, n_rec = grid.dt_s, grid.n_rec
+    summary = major_impacts(internal.data[1, :n_rec], internal.gap[:n_rec], t0_s=0.0, dt_s=dt)
     contacts, impacts = list(summary.contacts), list(summary.impacts)
-    if start == "release" and impacts:  # the touch falls between two steps: its exact time
-        contacts[0] = replace(contacts[0], t_s=t_touch - t_rec0)
-        impacts[0] = replace(impacts[0], t_s=t_touch - t_rec0)
-    first_bounce = summary.first_bounce_m * 1e3
+    if settings.start == "release" and impacts:  # the touch falls between two steps
+        t_touch = wheel.fall_time_s - internal.t_rec0_s
+        contacts[0] = replace(contacts[0], t_s=t_touch)
+        impacts[0] = replace(impacts[0], t_s=t_touch)
     rise = math.nan
     if len(impacts) >= 2:
         a, b = (int(round(i.t_s / dt)) for i in impacts[:2])
-        rise = float(np.max(wheel_z[a:b]) - np.min(wheel_z[a:b])) * 1e3
-    onsets = [int(round(i.t_s * fs_out_hz)) for i in impacts] + [rec.n_samples]
+        rise = float(np.max(internal.wheel_z[a:b]) - np.min(internal.wheel_z[a:b])) * 1e3
+    onsets = [int(round(i.t_s * settings.fs_out_hz)) for i in impacts] + [rec.n_samples]
     peaks_per = {
         pos: [float(np.max(np.abs(rec.signal(pos)[a:max(b, a + 1)]))) for a, b in
               zip(onsets[:-1], onsets[1:], strict=True)]
-        for _, pos in outputs.levels
+        for _, pos in levels
     }
-    timings["record_s"] = time.perf_counter() - t3
-    runtime = time.perf_counter() - t_begin
+    return _Measured(impacts=tuple(impacts), contacts=tuple(contacts),
+                     flights_mm=tuple(f * 1e3 for f in summary.flights_m),
+                     first_bounce_mm=summary.first_bounce_m * 1e3, first_rise_mm=rise,
+                     impact_peaks_m_s2=peaks_per)
+
+
+def _simulate_drop(params: TrackParams | str | PathLike[str], settings: DropSettings,
+                   progress: Callable[[float], None] | None) -> DropSimulation:
+    """:func:`simulate_drop` (on one BLAS thread): parameters and settings checked, time grid,
+    reduced track, contact loop and energy balance, channels, recording, what is measured."""
+    t_begin = time.perf_counter()
+    params = _as_params(params)
+    settings.check(params)
+    contact = hertz_for(params)
+    wheel = WheelDrop(params.wheel.mass_kg, params.drop.height_m, params.drop.gravity_m_s2)
+    grid = _time_grid(settings, contact, wheel)
+    layers = resolve_layers(params, settings.mat)
+    timings: dict[str, float] = {}
+    reduced = _reduced_drop(params, settings, layers, MODE_CUTOFF_FRACTION / grid.dt_s, timings)
+    t_solve = time.perf_counter()
+    hist, energy = _contact_loop(reduced.track, contact, wheel, grid, settings.start, progress)
+    t_record = time.perf_counter()
+    timings["solve_s"] = t_record - t_solve
+    internal = _internal_channels(reduced.track, reduced.outputs, hist, wheel, grid)
+    rec = _recording(params, settings, layers, reduced, internal, grid, wheel)
+    found = _measure(rec, internal, reduced.outputs.levels, settings, grid, wheel)
+    timings["record_s"] = time.perf_counter() - t_record
     return DropSimulation(
         recording=rec,
-        impacts=tuple(impacts),
-        contacts=tuple(contacts),
-        flights_mm=tuple(f * 1e3 for f in summary.flights_m),
-        first_bounce_mm=first_bounce,
+        impacts=found.impacts,
+        contacts=found.contacts,
+        flights_mm=found.flights_mm,
+        first_bounce_mm=found.first_bounce_mm,
         peak_rail_m_s2=_peak(rec, "rail"),
         peak_sleeper_m_s2=_peak(rec, "sleeper"),
         peak_ballast_m_s2=_peak(rec, "ballast"),
-        impact_peaks_m_s2=peaks_per,
-        runtime_s=runtime,
-        n_modes=track.n_modes,
-        dt_s=dt,
+        impact_peaks_m_s2=found.impact_peaks_m_s2,
+        runtime_s=time.perf_counter() - t_begin,
+        n_modes=reduced.track.n_modes,
+        dt_s=grid.dt_s,
         history=hist,
         timings_s=timings,
         peak_base_force_n=float(np.max(rec.signal("base_force", quantity=None))),
-        first_rise_mm=rise,
+        first_rise_mm=found.first_rise_mm,
         energy=energy,
     )
