@@ -5,7 +5,7 @@
 
 Baseline (written here, measured in the same run): average-acceleration Newmark (β = 1/4,
 γ = 1/2; unconditionally stable, no numerical damping) on the full sparse M, C, K at
-dt = 1e-5 s, the effective matrix factorised once (sparse LU), the Hertz contact solved by
+dt = 1e-5 s, the effective matrix factorised once (sparse LU, SuperLU), the Hertz contact solved by
 the same scalar Newton each step (the rail displacement is affine in the contact force:
 u = u_pred + w F with w = K_eff⁻¹ b precomputed). Its outputs go through the same DAQ filter.
 Both run with one BLAS thread.
@@ -16,15 +16,17 @@ reduction, complex modes, contact loop, outputs) best of ``--repeat``, and from 
 runs alternate in ``--newmark-repeat`` rounds (a shared machine's speed drifts over minutes);
 the ratio of each round is printed too. The ratio is best
 Newmark / best cold reduced run, both measured in this run (on a busy machine both slow
-down; the ratio is what is comparable). Where the time goes: the parts of the best cold run,
-and inside the reduction the totals of its steps from one instrumented run.
+down; the ratio is what is comparable), in wall time and in CPU time (``time.process_time``:
+less sensitive to other processes on a shared machine). Where the time goes: the parts of the
+best cold run, and inside the reduction the totals of its steps from one instrumented run.
 
 Accuracy: differences in peak contact force, first bounce (major impacts and first bounce by
 :func:`dropkit.sim.impacts.major_impacts` on both sides), contact episodes, and the
 one-third-octave band levels 2–2500 Hz of rail / sleeper / ballast acceleration (dB re
 1e-6 m/s²) and of the base force at the support nearest to the drop (dB re 1 N) over the
 whole record (``dropkit.dsp.band_levels``, IEC 61260-1 bands, FFT band summation). Targets:
->= 50×, peak force and bounce within 1 %, band levels within 0.2 dB (base force too).
+>= 100× cold, peak force and bounce within 0.3 %, band levels within 0.2 dB (base force
+too).
 Results: docs/benchmarks-simulate.md.
 """
 
@@ -60,7 +62,7 @@ KEY = "runtime_s"
 def newmark_drop(params: TrackParams, *, mat: bool, duration_s: float, pre_trigger_s: float,
                  dt_s: float = 1e-5, fs_out_hz: float = 10_000.0) -> dict:
     """Direct Newmark (average acceleration) wheel drop on the full track model."""
-    t_begin = time.perf_counter()
+    t_begin, c_begin = time.perf_counter(), time.process_time()
     model = build_track(params, mat=mat)
     m_, c_, k_ = (sp.csc_array(a) for a in (model.M, model.C, model.K))
     h = dt_s
@@ -119,7 +121,8 @@ def newmark_drop(params: TrackParams, *, mat: bool, duration_s: float, pre_trigg
     rec = acquire(full, filt)[:, : n_rec // factor]
     gap_full = np.concatenate([-zl, gap[:-1]])
     summary = major_impacts(full[1, :n_rec], gap_full[:n_rec], t0_s=0.0, dt_s=h)
-    return {"runtime_s": time.perf_counter() - t_begin, "data": rec,
+    return {"runtime_s": time.perf_counter() - t_begin, "cpu_s": time.process_time() - c_begin,
+            "data": rec,
             "contacts": summary.contacts, "impacts": summary.impacts,
             "first_bounce_mm": summary.first_bounce_m * 1e3,
             "peak_force_n": float(full[1].max()), "n_dof": n_dof}
@@ -142,7 +145,7 @@ def third_octave_levels(x: np.ndarray, fs_hz: float, *, fmin_hz: float = 2.0,
 
 @contextlib.contextmanager
 def reduction_steps() -> Iterator[dict[str, float]]:
-    """Totals (s) of the reduction's steps while inside: LU per shift, solves,
+    """Totals (s) of the reduction's steps while inside: factorisation per shift, solves,
     M-orthonormalisation, the refining passes' Ritz step."""
     acc: dict[str, float] = defaultdict(float)
 
@@ -160,7 +163,7 @@ def reduction_steps() -> Iterator[dict[str, float]]:
     def timed_factor(self: reduction.ShiftPencil, freq_hz: float) -> Callable:
         t = time.perf_counter()
         solve = factor(self, freq_hz)
-        acc["LU (per shift)"] += time.perf_counter() - t
+        acc["factorisation (per shift)"] += time.perf_counter() - t
         acc["n_shifts"] += 1
         return timed("solves", solve)
 
@@ -234,9 +237,12 @@ def main() -> None:
                             ("krylov_depth", args.depth), ("dt_s", args.dt)) if v is not None}
     kw["basis"] = args.basis
 
+    cpu: dict[int, float] = {}  # id of a run's result -> its CPU time, s
+
     def run() -> tuple[float, DropSimulation]:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         sim = simulate_drop(params, mat=args.mat, duration_s=duration, pre_trigger_s=pre, **kw)
+        cpu[id(sim)] = time.process_time() - c0
         return time.perf_counter() - t0, sim
 
     simulate_drop(params, mat=args.mat, duration_s=0.06, pre_trigger_s=0.01)  # warm-up, JIT
@@ -273,8 +279,13 @@ def main() -> None:
           f"(all cold: {', '.join(f'{t:.3f}' for t, _ in cold)})")
     print(f"direct Newmark ({ref['n_dof']} DOF, dt 1e-5 s): best of {len(refs)} "
           f"{t_ref:.3f} s (all: {', '.join(f'{r[KEY]:.3f}' for r in refs)})")
+    c_sim = min(cpu[id(r[1])] for r in cold)
+    c_cached = min(cpu[id(r[1])] for r in cached)
+    c_ref = min(r["cpu_s"] for r in refs)
     print(f"speed ratio: {t_ref / t_sim:.1f}x cold, {t_ref / t_cached:.1f}x cached "
-          "(target >= 50x)")
+          "(target >= 100x cold)")
+    print(f"CPU time: cold {c_sim:.3f} s, cached {c_cached:.3f} s, Newmark {c_ref:.3f} s: "
+          f"{c_ref / c_sim:.1f}x cold, {c_ref / c_cached:.1f}x cached")
     print("cold ratio per round (its best cold run against the Newmark run after it): "
           + ", ".join(f"{r:.1f}x" for r in round_ratios))
     parts = sim.timings_s

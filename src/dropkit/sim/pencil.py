@@ -161,8 +161,13 @@ class ShiftPencil:
         np.minimum.at(first, rows, cols)
         self.first = first.astype(np.int64)
         self.ptr = np.concatenate([[0], np.cumsum(np.arange(n) - first + 1)]).astype(np.int64)
-        self._low = np.flatnonzero(cols <= rows)
-        self._slot = self.ptr[rows[self._low]] + cols[self._low] - first[rows[self._low]]
+        low = np.flatnonzero(cols <= rows)
+        slot = self.ptr[rows[low]] + cols[low] - first[rows[low]]
+        self.profile = []
+        for d in self.data:
+            p = np.zeros(self.ptr[-1])
+            p[slot] = d[low]
+            self.profile.append(p)
 
     @staticmethod
     def _on(size: int, where: np.ndarray, coos: list[sp.coo_array], i: int) -> np.ndarray:
@@ -186,17 +191,16 @@ class ShiftPencil:
             self._static = solve
         return solve
 
-    def _values(self, w: float) -> np.ndarray:
-        """D(ω) on the common pattern (CSC order)."""
-        kd, md, cd = self.data
+    @staticmethod
+    def _values(parts: list[np.ndarray], w: float) -> np.ndarray:
+        """D(ω) from the values of K, M, C (on the common pattern or in profile storage)."""
+        kd, md, cd = parts
         return kd.copy() if w == 0 else kd + (1j * w) * cd - (w * w) * md
 
     def _ldlt(self, w: float) -> Callable[[np.ndarray], np.ndarray] | None:
         """Profile LDLᵀ of D(ω), or None when its growth exceeds :data:`MAX_GROWTH`."""
         factor_kernel, solve_kernel = _kernels()  # type: ignore[misc]
-        full = self._values(w)
-        a = np.zeros(self.ptr[-1], dtype=full.dtype)
-        a[self._slot] = full[self._low]
+        a = self._values(self.profile, w)
         if not factor_kernel(a, self.first, self.ptr) <= MAX_GROWTH:
             return None
         first, ptr, n = self.first, self.ptr, self.n
@@ -210,7 +214,7 @@ class ShiftPencil:
 
     def _superlu(self, freq_hz: float, w: float) -> Callable[[np.ndarray], np.ndarray]:
         """SuperLU (partial pivoting, natural order) of D(ω)."""
-        d = sp.csc_array((self._values(w), self.indices, self.indptr),
+        d = sp.csc_array((self._values(self.data, w), self.indices, self.indptr),
                          shape=(self.n, self.n))
         try:
             lu = spla.splu(d, permc_spec="NATURAL")
