@@ -414,13 +414,14 @@ def _sharp_resonances_hz(kr: np.ndarray, cr: np.ndarray, g: np.ndarray, *, f_max
     f = om / (2 * math.pi)
     sel = (f > 0) & (f <= f_max_hz) & (zeta < SHARP_DAMPING_RATIO)
     weight = part[sel] / np.maximum(2.0 * zeta[sel] * om[sel] ** 2, 1e-300)
+    order = np.argsort(weight)[::-1]
+    fc, half = f[sel][order], (zeta[sel] * f[sel])[order]
+    shifts = np.asarray(shifts_hz, dtype=float)
+    free = np.all(np.abs(fc[:, None] - shifts[None, :]) > half[:, None], axis=1)
     chosen: list[float] = []
-    pinned = list(np.asarray(shifts_hz, dtype=float))
-    for i in np.argsort(weight)[::-1]:
-        fi, half_width = f[sel][i], zeta[sel][i] * f[sel][i]
-        if all(abs(fi - s) > half_width for s in pinned):
+    for fi, half_width in zip(fc[free], half[free], strict=True):
+        if all(abs(fi - s) > half_width for s in chosen):  # nor near one chosen before it
             chosen.append(float(fi))
-            pinned.append(float(fi))
             if len(chosen) == N_REFINE_SHIFTS:
                 break
     return np.sort(np.asarray(chosen))
