@@ -27,20 +27,20 @@ the grid shifts, one more at those in :data:`DEEP_BAND_HZ` (1–3 kHz: 1051, 148
 1.1 kHz only (0, 282, 647, 1051 Hz with the defaults). Their real and imaginary parts are
 M-orthonormalised into V in one call (Gram matrix, re-orthogonalised until M-orthonormal;
 directions that add nothing are dropped). Then refining passes each project, find the lightly
-damped resonances (ζ < :data:`SHARP_DAMPING_RATIO`) that the contact force excites and that no
-shift pins yet (the rail's pinned–pinned modes, which a grid shift would miss; a resonance the
-first projection misplaces is found where it is in the next pass) and add a shift on each (at
-most :data:`N_REFINE_SHIFTS` per pass, contact load only, depth :data:`REFINE_DEPTH`), until a
-pass finds none (at most :data:`MAX_REFINE_PASSES` passes). With the shipped pad damping that is
-eight or nine shifts in the first pass, one or two in each of the next one or two, and a last
-pass that finds nothing; a lightly damped pad (c ≈ 1e4 N s/m) leaves dozens of rail modes of the
-finite track sharp in 0.4–5 kHz, and the passes pin them all (≈ 310 basis vectors instead of ≈
-120). M, C, K are projected onto V (Galerkin: symmetric, passive), so the projected model
-interpolates the exact transfer functions from the contact load at every shift (and, being
-symmetric, the contact receptance to twice the order of its blocks). The shift at 0 puts K⁻¹ B
-in the basis: the static flexibility at the contact and the outputs is exact (the residual-
-flexibility correction is built in). Accuracy against a direct Newmark run of the full model and
-timings: docs/benchmarks-simulate.md.
+damped resonances (ζ < :data:`SHARP_DAMPING_RATIO`, up to :data:`REFINE_MAX_HZ`) that the
+contact force excites and that no shift pins yet (the rail's pinned–pinned modes, which a grid
+shift would miss; a resonance the first projection misplaces is found where it is in the next
+pass) and add a shift on each (at most :data:`N_REFINE_SHIFTS` per pass, contact load only,
+depth :data:`REFINE_DEPTH`), until a pass finds none (at most :data:`MAX_REFINE_PASSES` passes).
+With the shipped pad damping that is seven or eight shifts in the first pass, one or two in the
+next, and a last pass that finds nothing; a lightly damped pad (c ≈ 1e4 N s/m) leaves dozens of
+rail modes of the finite track sharp in 0.4–5 kHz, and the passes pin them all up to 4 kHz (≈
+280 basis vectors instead of ≈ 115). M, C, K are projected onto V (Galerkin: symmetric,
+passive), so the projected model interpolates the exact transfer functions from the contact load
+at every shift (and, being symmetric, the contact receptance to twice the order of its blocks).
+The shift at 0 puts K⁻¹ B in the basis: the static flexibility at the contact and the outputs is
+exact (the residual-flexibility correction is built in). Accuracy against a direct Newmark run
+of the full model and timings: docs/benchmarks-simulate.md.
 
 Eigen basis (``basis="eigen"``)
 -------------------------------
@@ -102,6 +102,13 @@ N_REFINE_SHIFTS = 64
 MAX_REFINE_PASSES = 8
 #: Krylov depth at the refining shifts (contact load only)
 REFINE_DEPTH = 1
+#: sharp resonances get a refining shift up to this frequency only, Hz: the DAQ passband of
+#: the drop's record (0.4 · 10 kHz, :mod:`dropkit.sim.daq`). Above it a rail mode enters the
+#: record only through the contact force, which the grid shifts up to f_max carry; pinning
+#: the 4–5 kHz ones too took 2–3 more shifts for the shipped track (≈ 30 with a lightly
+#: damped pad, c = 1e4 N s/m) and moved no drop metric of the accuracy table out of its
+#: bounds either way (docs/benchmarks-simulate.md)
+REFINE_MAX_HZ = 4000.0
 #: Krylov blocks of the contact load per grid shift
 DEFAULT_KRYLOV_DEPTH = 2
 #: grid shifts in this band, Hz, get one contact-load block more (depth + 1): the contact
@@ -352,8 +359,8 @@ def _krylov_projected(
     kc, cc = sp.csc_array(k), sp.csc_array(c)
     kr, cr = (v.T @ (a @ v) for a in (kc, cc))
     for _ in range(MAX_REFINE_PASSES if refine else 0):
-        sharp = _sharp_resonances_hz(kr, cr, v.T @ b0[:, 0], f_max_hz=f_max_hz,
-                                     shifts_hz=shifts)
+        sharp = _sharp_resonances_hz(kr, cr, v.T @ b0[:, 0],
+                                     f_max_hz=min(f_max_hz, REFINE_MAX_HZ), shifts_hz=shifts)
         if not sharp.size:
             break
         new = _m_orthonormalise(v, np.hstack(_krylov_blocks(pencil, mc, b0[:, :1], sharp,
