@@ -24,7 +24,7 @@ B, … are taken: for the contact load b, ``depth`` (:data:`DEFAULT_KRYLOV_DEPTH
 the grid shifts, one more at those in :data:`DEEP_BAND_HZ` (1–3 kHz: 1051, 1483, 1937, 2410,
 2906 Hz with the defaults) and :data:`LOW_DEPTH` = 3 at the low shifts; for the output vectors
 (B = [b, outputs]) :data:`OUTPUT_DEPTH` = 1, at the grid shifts up to :data:`OUTPUT_MAX_HZ` =
-1.1 kHz only (0, 282, 647, 1051 Hz with the defaults). Their real and imaginary parts are
+700 Hz only (0, 282 and 647 Hz with the defaults). Their real and imaginary parts are
 M-orthonormalised into V in one call (Gram matrix, re-orthogonalised until M-orthonormal;
 directions that add nothing are dropped). Then refining passes each project, find the lightly
 damped resonances (ζ < :data:`SHARP_DAMPING_RATIO`, up to :data:`REFINE_MAX_HZ`) that the
@@ -120,11 +120,13 @@ DEEP_BAND_HZ = (1000.0, 3000.0)
 #: interpolate it to twice the order of an output's)
 OUTPUT_DEPTH = 1
 #: the output vectors join the starting block at grid shifts up to this frequency only, Hz
-#: (with the defaults 0, 282, 647 and 1051 Hz; none at the low shifts): the sleeper and
-#: ballast levels near the pinned–pinned resonance (≈ 1 kHz) need them there; elsewhere the
-#: outputs' transfer functions are interpolated (in value, not slope) by the contact-load
-#: blocks alone, which holds every band level within 0.2 dB (docs/benchmarks-simulate.md)
-OUTPUT_MAX_HZ = 1100.0
+#: (with the defaults 0, 282 and 647 Hz; none at the low shifts): the sleeper and ballast
+#: levels below the pinned–pinned resonance (≈ 1 kHz) need them (with outputs at the static
+#: shift alone they were 0.2–0.8 dB off near 1 kHz); elsewhere the outputs' transfer functions
+#: are interpolated (in value, not slope) by the contact-load blocks alone, which holds every
+#: band level of the accuracy table within 0.16 dB (with 1051 Hz too: 0.13 dB, six more basis
+#: vectors, docs/benchmarks-simulate.md)
+OUTPUT_MAX_HZ = 700.0
 #: names of the default outputs (rail at the drop point, nearest sleeper, ballast under it)
 OUTPUTS = ("rail", "sleeper", "ballast")
 
