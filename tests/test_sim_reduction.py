@@ -190,6 +190,20 @@ def test_shift_pencil_pivots_where_the_ldlt_would_grow() -> None:
     assert pencil_mod.MAX_GROWTH < 1e14
 
 
+def test_shift_pencil_without_numba_uses_superlu(coarse_mat, monkeypatch) -> None:
+    """Without numba (no compiled LDLᵀ kernels) every shift goes to SuperLU: the same solution
+    as the dense LAPACK solve to 1e-10 at a shift in the band."""
+    import dropkit.sim.pencil as pencil_mod
+
+    monkeypatch.setattr(pencil_mod, "_kernels", lambda: None)
+    m = coarse_mat
+    rhs = np.random.default_rng(2).standard_normal(m.n_dof)
+    w = 2 * math.pi * 500.0
+    ref = np.linalg.solve((m.K + 1j * w * m.C - w * w * m.M).toarray(), rhs)
+    x = ShiftPencil(m.K, m.M, m.C).factor(500.0)(rhs)
+    np.testing.assert_allclose(x, ref, rtol=0, atol=1e-10 * np.max(np.abs(ref)))
+
+
 @pytest.mark.parametrize("mat", [False, True])
 def test_krylov_reduction_is_insensitive_to_round_off(mat: bool) -> None:
     """The reduced track of the sample campaign's site (sample_data/generate.py) is the same
