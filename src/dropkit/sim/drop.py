@@ -10,16 +10,16 @@ layer at that support. All motion channels are positive **upwards** (acceleromet
 forces are positive in compression (the contact force pushing the rail down, the base force
 pushing the base down).
 
-The reduction (Krylov or eigen basis, the outputs) is :mod:`dropkit.sim.reduction`; the
-complex modes of the projected system (non-proportional damping,
-:mod:`dropkit.sim.statespace`) are then integrated exactly (:mod:`dropkit.sim.integrate`).
-:func:`simulate_drop` takes its keywords as one :class:`DropSettings` and runs one function
-per stage: the time grid (:func:`_time_grid`), the reduced track or its cached copy
-(:func:`_reduced_drop`), the contact loop with its energy balance (:func:`_contact_loop`),
-the channels on the internal grid (:func:`_internal_channels`), the recording
-(:func:`_recording`), and what is measured on it (:func:`_measure`); the result is a
-:class:`~dropkit.sim.result.DropSimulation`. Accuracy against a direct Newmark run of the full
-FE model and timings: ``benchmarks/simulate.py``, docs/benchmarks-simulate.md.
+The reduction (Krylov or eigen basis, the outputs) is :mod:`dropkit.sim.reduction`; the complex
+modes of the projected system (non-proportional damping, :mod:`dropkit.sim.statespace`) are
+then integrated exactly (:mod:`dropkit.sim.integrate`). :func:`simulate_drop` takes its
+keywords as one :class:`~dropkit.sim.settings.DropSettings` and runs one function per stage:
+the time grid (:func:`~dropkit.sim.settings.time_grid`), the reduced track or its cached copy
+(:func:`_reduced_drop`), the contact loop with its energy balance (:func:`_contact_loop`), the
+channels on the internal grid (:func:`_internal_channels`), the recording (:func:`_recording`),
+and what is measured on it (:func:`_measure`); the result is a :class:`DropSimulation`.
+Accuracy against a direct Newmark run of the full FE model and timings:
+``benchmarks/simulate.py``, docs/benchmarks-simulate.md.
 """
 
 from __future__ import annotations
@@ -27,18 +27,17 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from os import PathLike
 from typing import Any
 
 import numpy as np
 
-from dropkit.errors import ModelError
 from dropkit.recording import Channel, Recording
 from dropkit.sim.blas import one_blas_thread
 from dropkit.sim.cache import REDUCTION_CACHE, reduction_key
-from dropkit.sim.contact import HertzContact, linearised_frequency_rad_s
-from dropkit.sim.daq import acquire, decimation_factor, design_antialias
+from dropkit.sim.contact import HertzContact
+from dropkit.sim.daq import acquire
 from dropkit.sim.energy import EnergyBalance, energy_balance
 from dropkit.sim.impacts import (  # noqa: F401  (contact_episodes: public here too)
     MIN_FLIGHT_M,
@@ -54,7 +53,7 @@ from dropkit.sim.integrate import (
 )
 from dropkit.sim.layers import resolve_layers, section_name
 from dropkit.sim.outputs import DropOutputs, drop_outputs  # noqa: F401  (public here too)
-from dropkit.sim.params import TrackParams, load_params
+from dropkit.sim.params import TrackParams
 from dropkit.sim.reduction import (  # noqa: F401  (re-exported: public here too)
     DEFAULT_F_MAX_HZ,
     DEFAULT_KRYLOV_DEPTH,
@@ -67,23 +66,17 @@ from dropkit.sim.reduction import (  # noqa: F401  (re-exported: public here too
     reduce_track,
 )
 from dropkit.sim.response import track_response
-from dropkit.sim.result import DropSimulation
+from dropkit.sim.settings import (  # noqa: F401  (re-exported: public here too)
+    CONTACT_STEP_OMEGA,
+    DEFAULT_OVERSAMPLING,
+    MAX_INTERNAL_STEPS,
+    DropSettings,
+    TimeGrid,
+    as_params,
+    time_grid,
+)
 from dropkit.sim.track import build_track
 
-#: internal steps per output sample (dt = 1/(5 fs_out) = 2e-5 s at 10 kHz: converged to
-#: 0.03 % in peak force against dt = 1e-5 and 5e-6 s, tests/test_sim_drop.py), at least
-DEFAULT_OVERSAMPLING = 5
-#: the internal step h keeps h ω_c at most this, ω_c the Hertz contact's own linearised
-#: frequency (:func:`dropkit.sim.contact.linearised_frequency_rad_s`; >= 40 steps per contact).
-#: dropkit choice from the energy residual of the scheme, measured ≈ 0.09 (h ω_c)² of m g h
-#: for 10–1200 kg wheels (docs/model.md): 1e-3 here, a tenth of the 1 % check
-#: (:data:`dropkit.sim.energy.ENERGY_TOLERANCE`). The default 600 and 1200 kg wheels have
-#: h ω_c = 0.045 and 0.034 at 2e-5 s: the default step stands
-CONTACT_STEP_OMEGA = 0.1
-#: most internal steps one drop may take: its histories and responses hold ≈ 300 B per step
-#: (measured: 1.8 GB peak at 5.2e6 steps, 0.3 GB at 6.5e4), so ≈ 1.2 GB (dropkit choice for a
-#: machine that runs several drops at once); 80 s of record at the default 2e-5 s step
-MAX_INTERNAL_STEPS = 4_000_000
 #: complex modes above this fraction of the internal rate go to the static residual (they
 #: cannot be resolved on the grid; with the defaults none is dropped: the highest is ≈ 20 kHz)
 MODE_CUTOFF_FRACTION = 0.4
@@ -97,6 +90,133 @@ class _ReducedDrop:
     track: ModalStateSpace
     outputs: DropOutputs
     base_link: str
+
+
+# -- the drop ---------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class DropSimulation:
+    """Result of :func:`simulate_drop` (``to_dict()`` is ``dropkit simulate --json``).
+
+    Attributes
+    ----------
+    recording : Recording
+        Channels at ``fs_out_hz``: ``wheel_displacement`` (m, position wheel),
+        ``contact_force`` (N, wheel), ``rail_acceleration``, ``sleeper_acceleration``,
+        ``ballast_acceleration`` (``deck_acceleration`` on a deck; m/s², at their positions),
+        ``base_force`` (N, position base, at the support nearest to the drop:
+        :func:`drop_outputs`);
+        motion positive up, forces positive in compression; starting ``pre_trigger_s`` before
+        the first contact; meta holds the parameter set, its hash and the stack.
+    impacts : tuple of Impact
+        Major impacts (:mod:`dropkit.sim.impacts`: contact episodes separated by flights
+        above :data:`MIN_FLIGHT_M`), times in recording time (s from the first sample).
+    contacts : tuple of Impact
+        Every contact episode (each loss of contact ends one, however brief).
+    flights_mm : tuple of float
+        Max wheel rise above the rail surface after each contact episode, mm.
+    first_bounce_mm : float
+        Max rise of the wheel above the rail surface in the first flight above
+        :data:`MIN_FLIGHT_M` (between the 1st and the 2nd major impact), mm.
+    peak_rail_m_s2, peak_sleeper_m_s2, peak_ballast_m_s2 : float
+        Max |acceleration| of the recorded channels, m/s² (NaN for a level the stack lacks).
+    impact_peaks_m_s2 : dict
+        Per acceleration position, the max |acceleration| recorded during each major impact
+        window (from its onset to the next onset), m/s² (Hou et al. Table 2).
+    peak_base_force_n : float
+        Max base force at the support nearest to the drop, N.
+    first_rise_mm : float
+        The first bounce as a plot of the wheel displacement shows it (Hou et al. Fig. 8): the
+        wheel's highest point between the 1st and the 2nd major impact minus its lowest point
+        in the 1st, mm (the gap bounce ``first_bounce_mm`` plus the track's and the contact's
+        compression at the lowest point); NaN with fewer than two major impacts.
+    runtime_s : float
+        Model build + reduction + solve + recording, s (wall, in process).
+    timings_s : dict
+        The parts of ``runtime_s``: ``build_s`` (assembly), ``reduce_s`` (basis and
+        projection), ``modes_s`` (complex modes), all 0 when the reduced track came from
+        :data:`dropkit.sim.cache.REDUCTION_CACHE`; ``solve_s`` (contact loop),
+        ``record_s`` (outputs, DAQ, impacts), s.
+    history : ContactHistory
+        The contact loop on the internal grid (positive down), for diagnostics.
+    energy : EnergyBalance
+        The drop's energy balance (:mod:`dropkit.sim.energy`), checked within 1 %.
+
+    Examples
+    --------
+    The shipped set, 0.1 s: the first impact at the end of the 10 ms pre-trigger, the wheel
+    bouncing off and landing again; the energy supplied is the wheel's m g h
+    (600 kg · 9.80665 m/s² · 0.025 m) and the balance closes to well within 1 % of it:
+
+    >>> from dropkit.sim import load_params, simulate_drop
+    >>> sim = simulate_drop(load_params(), duration_s=0.1, pre_trigger_s=0.01)
+    >>> sim.n_impacts, round(float(sim.impacts[0].t_s), 4), f"{sim.first_bounce_mm:.1f} mm"
+    (2, 0.01, '3.2 mm')
+    >>> print(f"{sim.impacts[0].peak_force_n / 1e3:.0f} kN")
+    125 kN
+    >>> sim.energy.initial_j, sim.energy.max_residual_j < 0.01 * sim.energy.initial_j
+    (147.09975, True)
+    >>> sorted(sim.to_dict())[:4]  # dropkit simulate --json
+    ['basis', 'contacts', 'dt_s', 'energy']
+    """
+
+    recording: Recording
+    impacts: tuple[Impact, ...]
+    contacts: tuple[Impact, ...]
+    flights_mm: tuple[float, ...]
+    first_bounce_mm: float
+    peak_rail_m_s2: float
+    peak_sleeper_m_s2: float
+    peak_ballast_m_s2: float
+    impact_peaks_m_s2: dict[str, list[float]]
+    runtime_s: float
+    n_modes: int
+    dt_s: float
+    history: ContactHistory = field(repr=False)
+    energy: EnergyBalance
+    timings_s: dict[str, float] = field(default_factory=dict)
+    peak_base_force_n: float = 0.0
+    first_rise_mm: float = math.nan
+
+    @property
+    def n_impacts(self) -> int:
+        return len(self.impacts)
+
+    def to_dict(self) -> dict[str, Any]:
+        meta = self.recording.meta
+        return {
+            "section": meta.get("section"),
+            "mat": meta["mat"],
+            "layers": list(meta["layers"]),
+            "params_hash": meta["params_hash"],
+            "impacts": [i.to_dict() for i in self.impacts],
+            "n_impacts": self.n_impacts,
+            "contacts": [i.to_dict() for i in self.contacts],
+            "n_contacts": len(self.contacts),
+            "flights_mm": list(self.flights_mm),
+            "min_flight_mm": MIN_FLIGHT_M * 1e3,
+            "first_bounce_mm": self.first_bounce_mm,
+            "first_rise_mm": _finite_or_none(self.first_rise_mm),
+            "peak_force_n": max((i.peak_force_n for i in self.impacts), default=0.0),
+            "peak_rail_m_s2": _finite_or_none(self.peak_rail_m_s2),
+            "peak_sleeper_m_s2": _finite_or_none(self.peak_sleeper_m_s2),
+            "peak_ballast_m_s2": _finite_or_none(self.peak_ballast_m_s2),
+            "impact_peaks_m_s2": self.impact_peaks_m_s2,
+            "peak_base_force_n": self.peak_base_force_n,
+            "n_modes": self.n_modes,
+            "basis": meta["basis"],
+            "dt_s": self.dt_s,
+            "fs_hz": self.recording.fs_hz,
+            "n_samples": self.recording.n_samples,
+            "pre_trigger_s": meta["pre_trigger_s"],
+            "runtime_s": self.runtime_s,
+            "timings_s": self.timings_s,
+            "energy": self.energy.to_dict(),
+        }
+
+
+def _finite_or_none(x: float) -> float | None:
+    """``x``, or None when it is NaN (JSON has no NaN)."""
+    return None if math.isnan(x) else x
 
 
 def _peak(rec: Recording, position: str) -> float:
@@ -201,94 +321,6 @@ def simulate_drop(
         return _simulate_drop(params, settings, progress)
 
 
-@dataclass(frozen=True)
-class DropSettings:
-    """How :func:`simulate_drop` builds, reduces, integrates and records a drop (its keywords,
-    same meaning and defaults; ``check`` refuses a bad combination)."""
-
-    mat: bool | None = None
-    duration_s: float = 0.5
-    fs_out_hz: float = 10_000.0
-    pre_trigger_s: float = 0.1
-    f_max_hz: float = DEFAULT_F_MAX_HZ
-    basis: str = "krylov"
-    n_shifts: int = DEFAULT_N_SHIFTS
-    krylov_depth: int = DEFAULT_KRYLOV_DEPTH
-    dt_s: float | None = None
-    start: str = "contact"
-    section: str | None = None
-
-    def check(self, params: TrackParams) -> None:
-        """ModelError for a record, rate, start or drop that cannot be simulated."""
-        if not (math.isfinite(self.duration_s) and self.duration_s > self.pre_trigger_s >= 0):
-            raise ModelError(f"need 0 <= pre_trigger_s < duration_s < inf, got pre_trigger_s = "
-                             f"{self.pre_trigger_s!r} s, duration_s = {self.duration_s!r} s")
-        if not (math.isfinite(self.fs_out_hz) and self.fs_out_hz > 0):
-            raise ModelError(f"fs_out_hz must be finite and > 0, got {self.fs_out_hz!r}")
-        if params.drop.gravity_m_s2 <= 0 or params.drop.height_m <= 0:
-            raise ModelError("a drop needs gravity > 0 and a drop height > 0")
-        if self.start not in ("contact", "release"):
-            raise ModelError(f"start must be 'contact' or 'release', got {self.start!r}")
-
-
-@dataclass(frozen=True)
-class _Grid:
-    """The internal time grid of a drop and how the record sits on it.
-
-    ``dt_s`` the internal step, ``factor`` internal steps per output sample, ``n_pre`` /
-    ``n_rec`` the pre-trigger and the record in internal steps, ``n_after`` the steps
-    integrated after the first touch (a filter length past the record end: no end effect),
-    ``n_fall`` the steps of the free fall before it (``start="release"``; else 0).
-    """
-
-    dt_s: float
-    factor: int
-    filt: Any
-    n_pre: int
-    n_rec: int
-    n_after: int
-    n_fall: int
-
-
-def _as_params(params: TrackParams | str | PathLike[str]) -> TrackParams:
-    """A parameter set, or the one in a TOML file (as ``dropkit simulate --params``)."""
-    if isinstance(params, str | PathLike):
-        return load_params(params)
-    if not isinstance(params, TrackParams):
-        raise ModelError(f"params must be TrackParams or a TOML file path, not "
-                         f"{type(params).__name__}")
-    return params
-
-
-def _time_grid(settings: DropSettings, contact: HertzContact, wheel: WheelDrop) -> _Grid:
-    """The internal step (:data:`CONTACT_STEP_OMEGA`, :data:`DEFAULT_OVERSAMPLING`, or
-    ``settings.dt_s``) and the record on it; refuses more than :data:`MAX_INTERNAL_STEPS`."""
-    fs = settings.fs_out_hz
-    omega_c = linearised_frequency_rad_s(contact, mass_kg=wheel.mass_kg,
-                                         speed_m_s=wheel.impact_speed_m_s)
-    over = (max(DEFAULT_OVERSAMPLING, math.ceil(omega_c / (CONTACT_STEP_OMEGA * fs)))
-            if settings.dt_s is None else 0)
-    dt = 1.0 / (over * fs) if over else float(settings.dt_s)  # type: ignore[arg-type]
-    factor = decimation_factor(fs_in_hz=1.0 / dt, fs_out_hz=fs)
-    release = settings.start == "release"
-    n_steps = (settings.duration_s + (wheel.fall_time_s if release else 0.0)) / dt
-    if n_steps > MAX_INTERNAL_STEPS:
-        why = (f"; the step resolves the Hertz contact of the {wheel.mass_kg:g} kg wheel "
-               f"(h ω_c <= {CONTACT_STEP_OMEGA:g}, ω_c = {omega_c:.3g} rad/s)"
-               if over > DEFAULT_OVERSAMPLING else "")
-        raise ModelError(
-            f"duration_s = {settings.duration_s:g} s needs {n_steps:.3g} internal steps of "
-            f"{dt:.3g} s, more than the {MAX_INTERNAL_STEPS:.3g} a drop may take (memory of "
-            f"the outputs, ≈ 300 B per step): at most {MAX_INTERNAL_STEPS * dt:.3g} s at this "
-            f"step{why}")
-    filt = design_antialias(fs_in_hz=1.0 / dt, fs_out_hz=fs)
-    n_pre = int(round(settings.pre_trigger_s * fs)) * factor
-    n_rec = int(round(settings.duration_s * fs)) * factor
-    return _Grid(dt_s=dt, factor=factor, filt=filt, n_pre=n_pre, n_rec=n_rec,
-                 n_after=n_rec - n_pre + filt.taps.size,
-                 n_fall=int(math.floor(wheel.fall_time_s / dt)) if release else 0)
-
-
 def _reduced_drop(params: TrackParams, settings: DropSettings, layers: tuple[str, ...],
                   cutoff_hz: float, timings: dict[str, float]) -> _ReducedDrop:
     """The reduced track of the drop, from :data:`REDUCTION_CACHE` or built, reduced and
@@ -316,7 +348,7 @@ def _reduced_drop(params: TrackParams, settings: DropSettings, layers: tuple[str
 
 
 def _contact_loop(track: ModalStateSpace, contact: HertzContact, wheel: WheelDrop,
-                  grid: _Grid, start: str, progress: Callable[[float], None] | None
+                  grid: TimeGrid, start: str, progress: Callable[[float], None] | None
                   ) -> tuple[ContactHistory, EnergyBalance]:
     """The contact loop over the free fall (``start="release"``) and the record, and its
     energy balance, checked (:meth:`dropkit.sim.energy.EnergyBalance.check`)."""
@@ -342,7 +374,7 @@ class _Internal:
 
 
 def _internal_channels(track: ModalStateSpace, outputs: DropOutputs, hist: ContactHistory,
-                       wheel: WheelDrop, grid: _Grid) -> _Internal:
+                       wheel: WheelDrop, grid: TimeGrid) -> _Internal:
     """Every channel on the internal grid. Record sample j (internal) is history index
     n_fall − n_pre + j; before the history the track is at rest and the wheel falls. One
     response pass gives the acceleration of every level and the base force k w·u + c w·u̇
@@ -374,7 +406,7 @@ def _internal_channels(track: ModalStateSpace, outputs: DropOutputs, hist: Conta
 
 
 def _recording(params: TrackParams, settings: DropSettings, layers: tuple[str, ...],
-               reduced: _ReducedDrop, internal: _Internal, grid: _Grid,
+               reduced: _ReducedDrop, internal: _Internal, grid: TimeGrid,
                wheel: WheelDrop) -> Recording:
     """The DAQ-like recording: the internal channels through the anti-alias filter, with
     channel descriptions and the provenance in ``meta``."""
@@ -428,7 +460,7 @@ class _Measured:
 
 
 def _measure(rec: Recording, internal: _Internal, levels: tuple[tuple[str, str], ...],
-             settings: DropSettings, grid: _Grid, wheel: WheelDrop) -> _Measured:
+             settings: DropSettings, grid: TimeGrid, wheel: WheelDrop) -> _Measured:
     """Impacts and bounce from the internal grid (the exact contact state, not the filtered
     one), the peak acceleration of every level per major impact from the recording."""
     dt, n_rec = grid.dt_s, grid.n_rec
@@ -459,11 +491,11 @@ def _simulate_drop(params: TrackParams | str | PathLike[str], settings: DropSett
     """:func:`simulate_drop` (on one BLAS thread): parameters and settings checked, time grid,
     reduced track, contact loop and energy balance, channels, recording, what is measured."""
     t_begin = time.perf_counter()
-    params = _as_params(params)
+    params = as_params(params)
     settings.check(params)
     contact = hertz_for(params)
     wheel = WheelDrop(params.wheel.mass_kg, params.drop.height_m, params.drop.gravity_m_s2)
-    grid = _time_grid(settings, contact, wheel)
+    grid = time_grid(settings, contact, wheel)
     layers = resolve_layers(params, settings.mat)
     timings: dict[str, float] = {}
     reduced = _reduced_drop(params, settings, layers, MODE_CUTOFF_FRACTION / grid.dt_s, timings)
