@@ -1,12 +1,14 @@
 """Benchmark: the default two-stage calibration of the sample campaign, and interval coverage.
 
     python benchmarks/calibrate.py [--workers 2] [--starts 6] [--coverage 0] [--no-fit]
-        [--model-error-db 1] [--coverage-out F] [--summarize F]
+        [--model-error-db 1] [--coverage-out F] [--summarize F] [--baseline] [--holdout ID ...]
 
 Ingests ``sample_data/`` into a temporary store, runs the default fit (``dropkit calibrate``'s
-defaults) on a LocalCluster of ``--workers`` processes and prints the evaluations, evaluations
-per second and the rms level difference per section and position before and after, with the
-same fit's time on one worker measured in the same run as the baseline (``--baseline``).
+defaults: the discrepancy-weighted refits and the joint posterior) on a LocalCluster of
+``--workers`` processes and prints the wall time, the evaluations, each key against the site's
+value (``sample_data/generate.py``), the discrepancy, adequacy and predictive checks and the rms
+level difference before and after, with the stage fits alone (no discrepancy, no posterior)
+measured in the same run as the baseline (``--baseline``).
 ``--coverage N`` repeats a synthetic recovery N times (simulator at known parameters, fresh
 sensor noise and drop heights each time, and with ``--model-error-db`` σ_m > 0 a fresh model
 error of the size the objective assumes, :func:`perturbed`), one Dask task per campaign, and
@@ -30,7 +32,13 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
 
-def _fit(store, workers: int, starts: int):
+#: the sample campaign's site (sample_data/generate.py): the mat's 2.8544e7 N/m on the isolated
+#: pyramid area is 3.01e7 N/m³ on the shipped geometry's 0.948 m²
+SITE = {"subgrade.stiffness_n_m": 7.75e7, "pad.damping_n_s_m": 9.75e4,
+        "mat.damping_n_s_m": 1.36e4, "mat.bedding_modulus_n_m3": 3.01e7}
+
+
+def _fit(store, workers: int, starts: int, posterior: bool = True, holdout=()):
     from distributed import Client, LocalCluster
 
     from dropkit.studies.calibrate import CalibrationSpec, calibrate_store, dask_evaluator
@@ -38,16 +46,50 @@ def _fit(store, workers: int, starts: int):
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                       dashboard_address=None) as cluster, Client(cluster) as client:
         t0 = time.perf_counter()
-        res, _, _ = calibrate_store(store, CalibrationSpec(starts=starts),
+        res, _, _ = calibrate_store(store, CalibrationSpec(starts=starts, posterior=posterior,
+                                                           holdout=tuple(holdout)),
                                     evaluator=lambda task: dask_evaluator(task, client))
         return res, time.perf_counter() - t0
+
+
+def _print_fit(res, wall: float, label: str) -> None:
+    n = res.n_evaluations
+    print(f"{label}: {wall:.1f} s, {n} section evaluations (3 drops each)")
+    doc = res.to_dict()
+    for key, p in doc["params"].items():
+        site = SITE.get(key)
+        mark = "" if site is None else (
+            f"  site {site:.3g} " + ("inside" if p["low_95"] <= site <= p["high_95"] else
+                                     "OUTSIDE") + (f", {p['model_form']}" if p.get("model_form")
+                                                   else ""))
+        print(f"  {p.get('stage', ''):9s} {key:30s} {p['initial']:10.4g} -> {p['value']:10.4g} "
+              f"[{p['low_95']:.3g}, {p['high_95']:.3g}] {p['verdict']}{mark}")
+    for when in ("before", "after"):
+        print(f"  rms dB {when}: " + "; ".join(
+            f"{sec}: " + ", ".join(f"{p} {v:.2f}" for p, v in pos.items())
+            for sec, pos in res.rms_db[when].items()))
+    if res.posterior is not None:
+        post = res.posterior
+        for sec, d in post.discrepancy["sections"].items():
+            print(f"  discrepancy {sec}: sigma {d['sigma_db']} dB [{d['sigma_low_db']:.2f}, "
+                  f"{d['sigma_high_db']:.2f}], ell {d['correlation_octaves']}, rho "
+                  f"{d['position_correlation']}, refits {d['refits']}")
+        print(f"  adequacy: {post.adequacy['verdict']}; " + "; ".join(
+            f"{sec} p {a['p_value']:.3f}, not followed: {a['positions_not_followed']}"
+            for sec, a in post.adequacy["sections"].items()))
+        print(f"  predictive band: fitted {post.holdout['fitted']}, held out "
+              f"{post.holdout['held_out']}")
+        print(f"  sampler: {post.sampler}")
+        print(f"  emulator: {post.emulator}")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--starts", type=int, default=6)
-    ap.add_argument("--baseline", action="store_true", help="also time the fit on 1 worker")
+    ap.add_argument("--baseline", action="store_true",
+                    help="also run the stage fits alone (no discrepancy, no posterior)")
+    ap.add_argument("--holdout", nargs="*", default=(), help="recording ids left out")
     ap.add_argument("--coverage", type=int, default=0, help="synthetic repetitions")
     ap.add_argument("--model-error-db", type=float, default=1.0,
                     help="model error carried by the coverage campaigns (0: model-exact)")
@@ -72,21 +114,14 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         store = Store(Path(tmp) / "store")
         store.ingest_manifest(ROOT / "sample_data" / "campaign.toml")
-        res, wall = _fit(store, args.workers, args.starts)
-        n = res.n_evaluations
-        print(f"default two-stage fit, {args.starts} starts, {args.workers} workers: "
-              f"{wall:.1f} s, {n} section evaluations (3 drops each), {n / wall:.2f} per s")
-        for s in res.stages:
-            for e in s.estimates:
-                print(f"  {s.name:9s} {e.key:28s} {e.initial:10.4g} -> {e.value:10.4g} "
-                      f"[{e.low_95:.3g}, {e.high_95:.3g}] {e.verdict}")
-        for when in ("before", "after"):
-            print(f"  rms dB {when}: " + "; ".join(
-                f"{sec}: " + ", ".join(f"{p} {v:.2f}" for p, v in pos.items())
-                for sec, pos in res.rms_db[when].items()))
+        res, wall = _fit(store, args.workers, args.starts, holdout=args.holdout)
+        _print_fit(res, wall, f"calibration with discrepancy and joint posterior, "
+                   f"{args.starts} starts, {args.workers} workers")
         if args.baseline:
-            _, wall1 = _fit(store, 1, args.starts)
-            print(f"1 worker: {wall1:.1f} s; ratio {wall1 / wall:.2f}x with {args.workers}")
+            res0, wall0 = _fit(store, args.workers, args.starts, posterior=False)
+            _print_fit(res0, wall0, "baseline: the stage fits alone (independent bands, 1 dB "
+                       "floor, stage 2 conditional on stage 1)")
+            print(f"ratio: {wall / wall0:.2f}x the stage fits' time")
     if args.coverage:
         _coverage(args.coverage, **cov)
 
@@ -134,7 +169,7 @@ def coverage_repetition(i: int, model_error_db: float) -> dict:
     tr = _campaign_section(TRUTH, mat=True, section="tr", seed=200 + i)
     rng = np.random.default_rng(300 + i)
     res = calibrate_sections(ref, tr, CalibrationSpec(fit=tuple(TRUTH), starts=1,
-                                                      bands_hz=BANDS_HZ),
+                                                      bands_hz=BANDS_HZ, posterior=False),
                              perturb_targets=lambda t: perturbed(t, rng, model_error_db))
     out = {"repetition": i, "model_error_db": model_error_db, "params": {},
            "chi2": {s.name: [s.chi2_after, s.n_residuals] for s in res.stages},

@@ -35,8 +35,20 @@ def _params_files(folder, *, mat_modulus: float):  # noqa: ANN001, ANN202
     summary = {
         "params": {"pad.stiffness_n_m": {"stage": "reference", "unit": "N/m", "initial": 6.5e7,
                                          "value": 8.0e7, "low_95": 7.2e7, "high_95": 8.9e7,
-                                         "verdict": "well determined"}},
+                                         "verdict": "well determined", "contraction": 0.97,
+                                         "model_form": "compensating for model-form error"}},
         "rms_db": {"before": {"nomat": {"rail": 2.5}}, "after": {"nomat": {"rail": 0.8}}},
+        "discrepancy": {"sections": {"nomat": {
+            "sigma_db": 0.8, "sigma_low_db": 0.6, "sigma_high_db": 1.1,
+            "correlation_octaves": 0.7, "position_correlation": 0.5}}},
+        "adequacy": {"verdict": "adequate with model-form error", "sections": {"nomat": {
+            "verdict": "adequate with model-form error", "p_value": 0.4,
+            "discrepancy_bands": {"rail": [{"band_hz": 40.0, "discrepancy_db": 1.25,
+                                            "sd_db": 0.3}], "sleeper": []}}}},
+        "holdout": {"level": 0.9, "fitted": {"inside": 90, "n": 100, "share": 0.9},
+                    "held_out": {"inside": 15, "n": 20, "share": 0.75}},
+        "posterior": {"sampler": "emcee 3.1.6", "draws": 6400,
+                      "emulator": {"max_error_db": 0.12}},
         "trade_offs": [{"keys": ["pad.stiffness_n_m", "pad.damping_n_s_m"],
                         "correlation": -0.93}],
         "leave_one_out": {"reference": {"stable": True, "max_shift_in_se": 0.4}},
@@ -51,7 +63,18 @@ def test_calibration_section_reads_the_summary(tmp_path):
     assert sec["summary_found"] and sec["treated_file"] == str(tmp_path / "cal.treated.toml")
     assert sec["params"] == [{"key": "pad.stiffness_n_m", "stage": "reference", "unit": "N/m",
                               "initial": 6.5e7, "value": 8.0e7, "low_95": 7.2e7,
-                              "high_95": 8.9e7, "verdict": "well determined"}]
+                              "high_95": 8.9e7, "verdict": "well determined",
+                              "contraction": 0.97,
+                              "model_form": "compensating for model-form error"}]
+    assert sec["discrepancy"] == [{"section": "nomat", "sigma_db": 0.8, "sigma_low_db": 0.6,
+                                   "sigma_high_db": 1.1, "correlation_octaves": 0.7,
+                                   "position_correlation": 0.5}]
+    assert sec["adequacy"]["sections"][0]["not_followed"] == ["rail at 40 Hz (+1.2 dB)"]
+    assert sec["validation"] == [
+        "Agreement on the fitted drops (not validation): 90 % of 100 band levels inside the "
+        "90 % predictive band.",
+        "Prediction of held-out drops: 75 % of 20 band levels inside the 90 % predictive band."]
+    assert sec["posterior"]["emulator_max_error_db"] == 0.12
     assert sec["rms_db"] == [{"section": "nomat", "position": "rail", "before_db": 2.5,
                               "after_db": 0.8}]
     assert sec["trade_offs"] == ["pad.stiffness_n_m and pad.damping_n_s_m (correlation -0.93)"]
@@ -99,6 +122,13 @@ def test_report_with_params_simulates_with_them_and_shows_the_section(store, tmp
     text = " ".join(" ".join(pdf_pages(out)).split())
     assert "Model calibration" in text and "well determined" in text
     assert "is not validation" in text
+    # the discrepancy, the adequacy check and, in the summary beside the verdict, the fitted
+    # drops apart from the held-out ones
+    assert "Model discrepancy per section" in text and "compensating for model-form error" in text
+    assert "does not follow the site at rail at 40 Hz" in text
+    notes = soft.data["summary"]["notes"]
+    assert any(n.startswith("Agreement on the fitted drops (not validation): 90 %") for n in notes)
+    assert any(n.startswith("Prediction of held-out drops: 75 %") for n in notes)
     # the summary (page 3) and §8 say which files simulated which section, not store sections
     twin = str(tmp_path / "a" / "cal.treated.toml")
     assert any(twin in n for n in soft.data["summary"]["notes"])

@@ -82,29 +82,46 @@ def synthetic():
 
 
 def test_recovers_known_parameters(synthetic, tmp_path):
-    """Stiffnesses within 5 % of the truth, inside their 95 % intervals; track stiffnesses well
-    determined, the mat (its resonance at the bottom of the fitted range, 1 dB model-error
-    floor) at least weak; the written parameter file reloads as the calibrated set."""
+    """A campaign of the model's own class: the discrepancy shrinks to the noise floor (≤ 0.3
+    dB), the joint posterior's medians are within 5 % of the truth and its 95 % intervals hold
+    it or the key is flagged as compensating for model-form error (the drops' scattered heights
+    against the model's fixed three-height ensemble are one, of about 0.1 dB), the keys are
+    identified (contraction > 0.5) and the model is adequate; the written parameter files
+    reload as the calibrated set and the posterior file belongs to it."""
+    import pyarrow.parquet as pq
+
+    from dropkit.store.paramfiles import check_calibration_set, posterior_path_of
+
     ref, tr = synthetic
     spec = CalibrationSpec(fit=tuple(TRUTH), starts=1, bands_hz=BANDS_HZ)
     res = calibrate_sections(ref, tr, spec)
     got = res.values
     for k, v in TRUTH.items():
         assert got[k] == pytest.approx(v, rel=0.05), k
+    d = res.to_dict()
+    for sec in d["discrepancy"]["sections"].values():
+        assert sec["sigma_db"] <= 0.3, sec
+    for k, p in d["params"].items():
+        assert p["low_95"] <= TRUTH[k] <= p["high_95"] or p["model_form"], (k, p)
+        assert p["contraction"] > 0.5 and not p["verdict"].startswith("not identifiable"), p
+    assert not d["adequacy"]["verdict"].startswith("inadequate"), d["adequacy"]
+    assert d["correlation"]["joint"] and np.all(np.isfinite(d["correlation"]["matrix"]))
     for s in res.stages:
-        for e in s.estimates:
-            assert e.low_95 <= TRUTH[e.key] <= e.high_95, e
-            ok = ("well determined",) if s.name == "reference" else ("well determined", "weak")
-            assert e.verdict in ok, e
         assert s.chi2_after <= s.chi2_before
     after = res.rms_db["after"]
     before = res.rms_db["before"]
     assert sum(after["ref"].values()) < sum(before["ref"].values())
-    d = res.to_dict()
     assert set(d["params"]) == set(TRUTH)
     assert d["n_evaluations"] == res.n_evaluations > 0
     paths = write_calibrated_params(res, tmp_path / "cal.toml", params_path=None,
                                     header={"campaign": "synthetic"})
+    assert paths[2] == posterior_path_of(paths[0])
+    check_calibration_set(paths[0])
+    draws = pq.read_table(paths[2]).to_pydict()
+    assert set(draws) == {*TRUTH, "log_posterior"}
+    for k in TRUTH:
+        assert np.median(draws[k]) == pytest.approx(got[k], rel=1e-9)
+    paths = paths[:2]
     p_ref, p_tr = (load_params(p) for p in paths)
     assert p_ref.pad.stiffness_n_m == pytest.approx(got["pad.stiffness_n_m"])
     assert p_tr.mat.bedding_modulus_n_m3 == pytest.approx(got["mat.bedding_modulus_n_m3"])
@@ -123,7 +140,7 @@ def test_shipped_campaign_returns_shipped(synthetic):
     ref = _campaign_section({}, mat=False, section="ref0", seed=5)
     k0 = shipped.subgrade.stiffness_n_m
     spec = CalibrationSpec(fit=("subgrade.stiffness_n_m",), starts=1, bands_hz=BANDS_HZ,
-                           initial={"subgrade.stiffness_n_m": 1.3 * k0})
+                           initial={"subgrade.stiffness_n_m": 1.3 * k0}, posterior=False)
     res = calibrate_sections(ref, synthetic[1], spec)
     assert res.values["subgrade.stiffness_n_m"] == pytest.approx(k0, rel=0.02)
 
@@ -134,7 +151,7 @@ def test_weakly_determined_parameter_is_flagged(synthetic):
     ref, tr = synthetic
     spec = CalibrationSpec(fit=("shear.damping_n_s_m",), fixed={
         k: v for k, v in TRUTH.items() if not k.startswith("mat.")}, starts=1,
-        bands_hz=BANDS_HZ)
+        bands_hz=BANDS_HZ, posterior=False)
     res = calibrate_sections(ref, tr, spec)
     [e] = res.stages[0].estimates
     assert e.verdict in ("weak", "not identifiable"), e
@@ -381,7 +398,8 @@ def test_recovers_a_deck_bearing_and_a_mat_loss_factor(tmp_path):
                             seed=3, params_path=path)
     tr = _campaign_section(truth, mat=True, section="tr", seed=4, params_path=path)
     res = calibrate_sections(ref, tr, CalibrationSpec(fit=tuple(truth), starts=1,
-                                                      bands_hz=BANDS_HZ, params_path=path))
+                                                      bands_hz=BANDS_HZ, params_path=path,
+                                                      posterior=False))
     [bearing], [eta] = (s.estimates for s in res.stages)
     assert (bearing.key, eta.key) == tuple(truth)
     assert bearing.value == pytest.approx(2.0e8, rel=0.05)
@@ -463,6 +481,11 @@ def sample_store(tmp_path_factory):
     (["--fit", "pad.stiffness_n_m", "--scheduler", "tcp://127.0.0.1:9"], "did not answer"),
     (["--fit", "site_factor.deck_bed_stiffness"],
      "--fit site_factor.deck_bed_stiffness: the treated section's stack"),
+    (["--fit", "pad.stiffness_n_m", "--holdout", "f15a2da294f7,e87f278693b9,f1a3b479c0af,"
+      "cc228ab0e1d9"], "--holdout: leaves 1 drop of section 'nomat' to fit; a calibration needs "
+     "at least 2 per section"),
+    (["--fit", "pad.stiffness_n_m", "--holdout", "f15a2da294f7,nosuchdrop"],
+     "--holdout nosuchdrop: not a drop of section 'nomat' or 'mat'"),
 ])
 def test_cli_bad_input_is_one_line_and_writes_nothing(sample_store, tmp_path, args, match):
     from typer.testing import CliRunner
@@ -529,7 +552,7 @@ def test_calibrate_campaign_writes_files_naming_the_recordings(sample_store, tmp
     st = Store.existing(sample_store)
     spec = CalibrationSpec(fit=("pad.stiffness_n_m",), starts=1, max_nfev=2, bands_hz=BANDS_HZ)
     res, paths = calibrate_campaign(st, spec, tmp_path / "p.toml", workers=0)
-    assert [p.name for p in paths] == ["p.toml", "p.treated.toml"]
+    assert [p.name for p in paths] == ["p.toml", "p.treated.toml", "p.posterior.parquet"]
     header = paths[0].read_text(encoding="utf-8").split("\n\n")[0]
     for info in st.recordings():
         assert f"{info.id} sha256 {info.sha256}" in header
@@ -537,10 +560,15 @@ def test_calibrate_campaign_writes_files_naming_the_recordings(sample_store, tmp
     assert set(res.values) >= {"pad.stiffness_n_m"}
     table, *lines = calibration_summary(res)  # what `dropkit calibrate` prints
     (est,) = res.stages[0].estimates
+    post = res.posterior.summary[est.key]  # the joint posterior's median and interval
     assert table.rows == [["reference", est.key, est.unit, f"{est.initial:.4g}",
-                           f"{est.value:.4g}", f"{est.low_95:.3g} – {est.high_95:.3g}",
-                           est.verdict]]
+                           f"{post['value']:.4g}",
+                           f"{post['low_95']:.3g} – {post['high_95']:.3g}",
+                           post["verdict"] + (f"; {post['model_form']}" if post["model_form"]
+                                              else "")]]
     assert lines[-3].startswith("rms dB before: nomat ") and "not validation" in lines[-1]
+    assert any(line.startswith("discrepancy nomat: ") for line in lines)
+    assert any(line.startswith("fitted drops (agreement): ") for line in lines)
     params = tmp_path / "start.toml"
     from importlib import resources
 

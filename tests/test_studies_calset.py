@@ -13,7 +13,8 @@ from dropkit.cli import app
 from dropkit.sim import load_params
 from dropkit.store.paramfiles import check_calibration_set
 from dropkit.studies.calibrate import write_calibrated_params
-from dropkit.studies.fit import CalibrationError, CalibrationResult
+from dropkit.studies.calresult import CalibrationResult
+from dropkit.studies.fit import CalibrationError
 
 
 def _result(pad_n_m: float) -> CalibrationResult:
@@ -131,3 +132,49 @@ def test_a_failed_write_removes_its_temporary_files(monkeypatch, tmp_path):
     with pytest.raises(OSError, match="disk full"):
         _write(out, 6.0e7)
     assert list(tmp_path.iterdir()) == []
+
+
+def _posterior(values):
+    """A posterior of one key (pad stiffness) with the given draws."""
+    import numpy as np
+
+    from dropkit.studies.posterior import Posterior
+
+    draws = np.log(np.asarray(values, dtype=float))[:, None]
+    summary = {"pad.stiffness_n_m": {"value": float(np.exp(np.median(draws))),
+                                     "verdict": "well determined"}}
+    return Posterior(("pad.stiffness_n_m",), draws, -0.5 * draws[:, 0] ** 2, summary,
+                     np.ones((1, 1)), 1.0, (), (), {})
+
+
+def test_the_posterior_file_is_written_with_the_set_and_one_of_another_set_refused(tmp_path):
+    import dataclasses
+    import shutil
+
+    import pyarrow.parquet as pq
+
+    from dropkit.store.paramfiles import posterior_metadata, posterior_path_of
+
+    res = dataclasses.replace(_result(7e7), posterior=_posterior([6e7, 7e7, 8e7]))
+    a, b = tmp_path / "a" / "p.toml", tmp_path / "b" / "p.toml"
+    paths = write_calibrated_params(res, a, params_path=None, header={"campaign": "camp-a"})
+    assert paths[2] == posterior_path_of(a) == tmp_path / "a" / "p.posterior.parquet"
+    table = pq.read_table(paths[2])
+    assert table.column_names == ["pad.stiffness_n_m", "log_posterior"]
+    assert table.schema.field("pad.stiffness_n_m").type == "double"
+    assert table.column("pad.stiffness_n_m").to_pylist() == pytest.approx([6e7, 7e7, 8e7])
+    meta = posterior_metadata(paths[2])
+    set_id = a.read_text().split("# calibration set: ")[1].split("\n")[0]
+    assert meta == {"dropkit.calibration_set": set_id, "dropkit.campaign": "camp-a"}
+    check_calibration_set(a)  # whole
+    # the posterior of another calibration (another campaign) copied in is refused
+    res_b = dataclasses.replace(_result(7.5e7), posterior=_posterior([7e7, 7.5e7]))
+    write_calibrated_params(res_b, b, params_path=None, header={"campaign": "camp-b"})
+    shutil.copy(posterior_path_of(b), posterior_path_of(a))
+    with pytest.raises(CalibrationError, match=r"p.posterior.parquet is of set .*, not ") as e:
+        check_calibration_set(a)
+    assert "\n" not in str(e.value)
+    # and a missing one, when the summary names it
+    posterior_path_of(a).unlink()
+    with pytest.raises(CalibrationError, match="p.posterior.parquet is missing"):
+        check_calibration_set(a)

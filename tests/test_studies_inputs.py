@@ -100,7 +100,8 @@ def test_calibrate_table_keeps_keys_whole_at_110_columns():
     from rich.console import Console
 
     from dropkit.studies.calibrate import calibration_summary
-    from dropkit.studies.fit import CalibrationResult, ParameterEstimate, StageResult
+    from dropkit.studies.calresult import CalibrationResult
+    from dropkit.studies.fit import ParameterEstimate, StageResult
 
     def est(key, unit, v):
         return ParameterEstimate(key, unit, v, v * 1.01, v * 0.9, v * 1.1, v * 0.81, v * 1.23,

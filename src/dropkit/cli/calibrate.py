@@ -16,7 +16,7 @@ from dropkit.studies.engine import default_workers
 #: library setting → flag, for the messages of a refused value (:func:`dropkit.options.named_as`)
 CALIBRATE_FLAGS = {"fit": "--fit", "fixed": "--fix", "priors": "--prior", "bounds": "--bounds",
                    "bands_hz": "--bands", "starts": "--starts", "out": "--out",
-                   "workers": "--workers", "scheduler": "--scheduler"}
+                   "workers": "--workers", "scheduler": "--scheduler", "holdout": "--holdout"}
 
 
 @app.command()
@@ -44,6 +44,9 @@ def calibrate(
         help="Local worker processes (0: in this process).")] = default_workers(),
     out: Annotated[Path, typer.Option(help="Calibrated parameter file (TOML).")] = Path(
         "params.toml"),
+    holdout: Annotated[str | None, typer.Option(
+        help="Recording ids (comma-separated) left out of the fit and predicted; at least 2 "
+             "drops per section must remain.")] = None,
     json_out: opts.JsonOpt = False,
 ) -> None:
     """Fit the track model to the campaign: reference section first, then the mat."""
@@ -58,6 +61,7 @@ def calibrate(
             bounds=dict(cal.parse_bounds(b) for b in bounds or ()),
             bands_hz=cal.parse_band_range(bands), starts=starts, seed=seed,
             params_path=str(params_file) if params_file else None,
+            holdout=tuple(h.strip() for h in (holdout or "").split(",") if h.strip()),
         )
         with progress(json_out, "", cal.evaluation_budget(spec),
                       TextColumn("calibrating: {task.completed:.0f} of at most {task.total:.0f} "
@@ -66,8 +70,12 @@ def calibrate(
             result, paths = cal.calibrate_campaign(
                 store, spec, out, reference=reference, treated=treated, scheduler=scheduler,
                 workers=workers, on_evaluations=lambda n, best: tick(
-                    advance=n, description=f", best chi2 {best:.1f}"))
+                    advance=n, description=f", best chi2 {best:.1f}" if best < float("inf")
+                    else ", posterior checks"))
     d = result.to_dict() | {"out": str(paths[0]), "out_treated": str(paths[1])}
+    if len(paths) > 2:
+        d["out_posterior"] = str(paths[2])
     emit(d, json_out, lambda d: say(
         *cal.calibration_summary(result), f"written: {d['out']} (reference section and mat) and "
-        f"{d['out_treated']} (treated section)"))
+        f"{d['out_treated']} (treated section)" + (
+            f", posterior samples {d['out_posterior']}" if "out_posterior" in d else "")))

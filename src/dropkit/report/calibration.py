@@ -18,8 +18,53 @@ from dropkit.errors import ReportError
 from dropkit.store.paramfiles import check_calibration_set, summary_path_of, treated_path_of
 
 #: the plain statement the section always carries
-NOT_VALIDATION = ("Agreement on the drops used for the fit is not validation: the "
-                  "leave-one-drop-out check below, or a second campaign, is.")
+NOT_VALIDATION = ("Agreement on the drops used for the fit is not validation: the prediction "
+                  "of held-out drops (dropkit calibrate --holdout), or a second campaign, is.")
+
+
+def _share(block: Any) -> str | None:
+    if not isinstance(block, dict) or not block.get("n"):
+        return None
+    return (f"{100 * block['share']:.0f} % of {block['n']} band levels inside the "
+            f"{100 * block.get('level', 0.9):.0f} % predictive band")
+
+
+def validation_lines(doc: dict[str, Any]) -> tuple[str, str]:
+    """"Agreement on the fitted drops: …" and "Prediction of held-out drops: …" of a summary."""
+    h = doc.get("holdout") or {}
+    level = h.get("level", 0.9)
+    fitted = _share((h.get("fitted") or {}) | {"level": level}) if h.get("fitted") else None
+    held = _share((h.get("held_out") or {}) | {"level": level}) if h.get("held_out") else None
+    return (f"Agreement on the fitted drops (not validation): {fitted or 'not computed'}.",
+            "Prediction of held-out drops: " + (f"{held}." if held else
+                                                "none held out (dropkit calibrate --holdout)."))
+
+
+def _bands_text(position: str, bands: list[dict[str, Any]]) -> str:
+    """``sleeper at 40, 50 Hz (+1.2, -0.8 dB)``."""
+    hz = ", ".join(f"{b['band_hz']:g}" for b in bands)
+    db = ", ".join(f"{b['discrepancy_db']:+.1f}" for b in bands)
+    return f"{position} at {hz} Hz ({db} dB)"
+
+
+def calibration_notes(params_path: Path | None) -> list[str]:
+    """The two validation lines for the report's summary, beside the verdict (none without
+    ``--params`` or a summary)."""
+    if params_path is None:
+        return []
+    doc = _summary_doc(Path(params_path))
+    return list(validation_lines(doc)) if doc is not None else []
+
+
+def _summary_doc(path: Path) -> dict[str, Any] | None:
+    check_calibration_set(path)  # a mixed set (an interrupted calibration) is refused
+    summary = summary_path_of(path)
+    if not summary.is_file():
+        return None
+    try:
+        return json.loads(summary.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise ReportError(f"{summary}: not a readable calibration summary ({exc})") from None
 
 
 def calibration_section(params_path: Path | None) -> dict[str, Any] | None:
@@ -33,7 +78,7 @@ def calibration_section(params_path: Path | None) -> dict[str, Any] | None:
     if params_path is None:
         return None
     path = Path(params_path)
-    check_calibration_set(path)  # a mixed set (an interrupted calibration) is refused
+    doc = _summary_doc(path)
     summary = summary_path_of(path)
     treated = treated_path_of(path)
     out: dict[str, Any] = {
@@ -41,19 +86,37 @@ def calibration_section(params_path: Path | None) -> dict[str, Any] | None:
         "treated_file": str(treated) if treated.is_file() else None,
         "params": [], "rms_db": [], "trade_offs": [], "leave_one_out_stable": None,
         "leave_one_out_max_shift_in_se": None, "statement": NOT_VALIDATION,
-        "summary_found": summary.is_file(),
+        "summary_found": summary.is_file(), "discrepancy": [], "adequacy": None,
+        "validation": [], "posterior": None,
     }
-    if not summary.is_file():
+    if doc is None:
         return out
-    try:
-        doc = json.loads(summary.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise ReportError(f"{summary}: not a readable calibration summary ({exc})") from None
     for key, p in (doc.get("params") or {}).items():
         out["params"].append({
             "key": key, "stage": p.get("stage"), "unit": p.get("unit"),
             "initial": p.get("initial"), "value": p.get("value"), "low_95": p.get("low_95"),
-            "high_95": p.get("high_95"), "verdict": p.get("verdict")})
+            "high_95": p.get("high_95"), "verdict": p.get("verdict"),
+            "contraction": p.get("contraction"), "model_form": p.get("model_form")})
+    for section, dd in ((doc.get("discrepancy") or {}).get("sections") or {}).items():
+        out["discrepancy"].append({
+            "section": section, "sigma_db": dd.get("sigma_db"),
+            "sigma_low_db": dd.get("sigma_low_db"), "sigma_high_db": dd.get("sigma_high_db"),
+            "correlation_octaves": dd.get("correlation_octaves"),
+            "position_correlation": dd.get("position_correlation")})
+    adequacy = doc.get("adequacy") or {}
+    if adequacy:
+        out["adequacy"] = {"verdict": adequacy.get("verdict"), "sections": [
+            {"section": sec, "verdict": a.get("verdict"), "p_value": a.get("p_value"),
+             "not_followed": [_bands_text(pos, bands) for pos, bands
+                              in (a.get("discrepancy_bands") or {}).items() if bands]}
+            for sec, a in (adequacy.get("sections") or {}).items()]}
+    if doc.get("holdout"):
+        out["validation"] = list(validation_lines(doc))
+    post = doc.get("posterior") or {}
+    if post:
+        emu = post.get("emulator") or {}
+        out["posterior"] = {"sampler": post.get("sampler"), "draws": post.get("draws"),
+                            "emulator_max_error_db": emu.get("max_error_db")}
     rms = doc.get("rms_db") or {}
     for section, pos in (rms.get("after") or {}).items():
         for position, after in pos.items():

@@ -47,6 +47,28 @@ def posterior_path_of(out: str | Path) -> Path:
     return out.with_name(out.stem + ".posterior.parquet")
 
 
+#: the posterior file's key-value metadata: its set id and campaign
+POSTERIOR_SET_KEY = "dropkit.calibration_set"
+POSTERIOR_CAMPAIGN_KEY = "dropkit.campaign"
+
+
+def posterior_metadata(path: str | Path) -> dict[str, str]:
+    """The key-value metadata of a posterior file (:func:`posterior_path_of`), decoded.
+
+    Raises
+    ------
+    CalibrationError
+        The file is not readable Parquet.
+    """
+    import pyarrow.parquet as pq
+
+    try:
+        meta = pq.read_schema(str(path)).metadata or {}
+    except (OSError, ValueError) as exc:
+        raise CalibrationError(f"{path}: not a readable posterior file ({exc})") from None
+    return {k.decode("utf-8", "replace"): v.decode("utf-8", "replace") for k, v in meta.items()}
+
+
 #: the comment line of each calibrated parameter file naming its set (see
 #: :func:`check_calibration_set`)
 SET_LINE = "# calibration set: "
@@ -86,7 +108,9 @@ def check_calibration_set(params_path: str | Path) -> None:
 
     A file written by :func:`dropkit.studies.calibrate.write_calibrated_params` names its set;
     its twin (``<stem>.treated.toml``) and summary (``<stem>.calibration.json``) must be there,
-    name the same set, and the set id and the summary's SHA-256 must match the files' contents
+    name the same set (and so must the posterior samples, ``<stem>.posterior.parquet``, when
+    the summary names them or they are there: a posterior of another set or campaign is
+    refused), and the set id and the summary's SHA-256 must match the files' contents
     (a kill between the writer's renames, a file edited or copied in from another calibration
     all fail). Files of no set (a hand-written parameter set, or sidecars without a set id
     beside such a file) pass.
@@ -133,3 +157,13 @@ def check_calibration_set(params_path: str | Path) -> None:
     for role, p in zip(SET_ROLES, (path, twin), strict=True):
         if digests.get(role) != text_sha256(texts[p]):
             refuse(f"{p.name} is not the file the summary names (SHA-256)")
+    posterior = posterior_path_of(path)
+    if posterior.is_file():
+        other = posterior_metadata(posterior).get(POSTERIOR_SET_KEY)
+        if other != ids[path]:
+            refuse(f"{posterior.name} is of set {str(other)[:12]}, not {ids[path][:12]}")
+        if "posterior" in digests and digests["posterior"] != hashlib.sha256(
+                posterior.read_bytes()).hexdigest():
+            refuse(f"{posterior.name} is not the file the summary names (SHA-256)")
+    elif "posterior" in digests:
+        refuse(f"{posterior.name} is missing")

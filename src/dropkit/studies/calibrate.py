@@ -28,6 +28,7 @@ from dropkit.dsp.results import SectionAnalysis
 from dropkit.dsp.window import WindowSpec
 from dropkit.errors import CalibrationOptionError
 from dropkit.options import parse_interval, parse_span, parse_uncertain
+from dropkit.studies.adequacy import BandLayout, split_holdout
 from dropkit.studies.calibration_stack import (
     SITE_KEYS,
     check_fit_key,
@@ -37,6 +38,7 @@ from dropkit.studies.calibration_stack import (
     resolve_stacks,
     stage_of,
 )
+from dropkit.studies.calresult import CalibrationResult
 from dropkit.studies.calset import (
     flat_values,
     output_paths,
@@ -50,12 +52,18 @@ from dropkit.studies.fit import (
     LOCAL_FITS,
     BatchEvaluator,
     CalibrationError,
-    CalibrationResult,
     FitParameter,
     Stage,
     StageResult,
     fit_stage,
     rms_db,
+)
+from dropkit.studies.joint import (
+    DISCREPANCY_REFITS,
+    EMULATOR_CHECKS,
+    SectionPart,
+    joint_posterior,
+    refit_with_discrepancy,
 )
 from dropkit.studies.targets import (
     SectionTargets,
@@ -168,6 +176,10 @@ class CalibrationSpec:
     model_error_db: float = DEFAULT_MODEL_ERROR_DB
     params_path: str | None = None
     max_nfev: int = 30
+    #: recording ids of drops left out of the fit and predicted (validation)
+    holdout: tuple[str, ...] = ()
+    #: the discrepancy-weighted refits and the joint posterior (False: the stage fits only)
+    posterior: bool = True
 
 
 def parse_prior(item: str) -> tuple[str, tuple[float, float]]:
@@ -290,7 +302,12 @@ def evaluation_budget(spec: CalibrationSpec, *, reference_mat: bool = False,
     total = 4
     for n in (len(p1), len(p2)):
         if n:
-            total += spec.starts + LOCAL_FITS * spec.max_nfev * (n + 1) + (n + 1) + 2 * n + 1
+            checks = (n + 1) + 2 * n + 1  # final Jacobian and profile probes of a fit
+            total += spec.starts + LOCAL_FITS * spec.max_nfev * (n + 1) + checks
+            if spec.posterior:
+                total += DISCREPANCY_REFITS * (spec.max_nfev * (n + 1) + checks)
+    if spec.posterior:
+        total += len(p1) + 2 * (1 + EMULATOR_CHECKS)
     return total
 
 
@@ -373,6 +390,11 @@ def calibrate_sections(
     t_tr = measured_targets(treated, fmin_hz=lo_hz, fmax_hz=hi_hz)
     if perturb_targets is not None:
         t_ref, t_tr = perturb_targets(t_ref), perturb_targets(t_tr)
+    unknown = sorted(set(spec.holdout) - set(t_ref.drop_ids) - set(t_tr.drop_ids))
+    if unknown:
+        raise CalibrationOptionError("holdout", f" {', '.join(unknown)}: not a drop of section "
+                                     f"{reference.section!r} or {treated.section!r}")
+    (t_ref, held_ref), (t_tr, held_tr) = (split_holdout(t, spec.holdout) for t in (t_ref, t_tr))
     task_ref = sim_task(reference, t_ref, mat=reference_mat, params_path=spec.params_path,
                         bands_hz=spec.bands_hz)
     task_tr = sim_task(treated, t_tr, mat=treated_mat, params_path=spec.params_path,
@@ -383,29 +405,50 @@ def calibrate_sections(
     stage2_initial = {p.key: p.initial for p in p2}
     before_ref, before_tr = ev_ref([fixed])[0], ev_tr(
         [treated_overrides(fixed, stage2_initial, shipped)])[0]
+    keys1 = tuple(p.key for p in p1)
 
+    def ref_overrides(v: Mapping[str, float]) -> dict[str, float]:
+        return tie_shear({**fixed, **{k: v[k] for k in keys1}}, shipped)
+
+    def tr_overrides(v: Mapping[str, float]) -> dict[str, float]:
+        return tie_shear(treated_overrides({**fixed, **{k: v[k] for k in keys1}},
+                                           {k: v[k] for k in v if k not in keys1}, shipped),
+                         shipped)
+
+    fits = dict(seed=spec.seed, model_error_db=spec.model_error_db, max_nfev=spec.max_nfev,
+                on_evaluations=on_evaluations)
     results: list[StageResult] = []
-    if p1:
-        s1 = Stage(name="reference", targets=t_ref, parameters=p1,
-                   to_overrides=lambda v: tie_shear({**fixed, **v}, shipped))
-        r1 = fit_stage(s1, ev_ref, starts=spec.starts, seed=spec.seed,
-                       model_error_db=spec.model_error_db, max_nfev=spec.max_nfev,
-                       on_evaluations=on_evaluations)
-        results.append(r1)
-        stage1_values = r1.values
-    base = {**fixed, **stage1_values}
-    stage2_values = stage2_initial
-    if p2:
-        s2 = Stage(name="treated", targets=t_tr, parameters=p2,
-                   to_overrides=lambda v: tie_shear(treated_overrides(base, v, shipped),
-                                                    shipped))
-        r2 = fit_stage(s2, ev_tr, starts=spec.starts, seed=spec.seed + 1,
-                       model_error_db=spec.model_error_db, max_nfev=spec.max_nfev,
-                       on_evaluations=on_evaluations)
-        results.append(r2)
-        stage2_values = r2.values
-    after_ref = ev_ref([tie_shear(base, shipped)])[0]
-    after_tr = ev_tr([tie_shear(treated_overrides(base, stage2_values, shipped), shipped)])[0]
+    parts: list[SectionPart] = []
+    for params, targets, ev, sa, over, seed, held in (
+            (p1, t_ref, ev_ref, reference, ref_overrides, spec.seed, held_ref),
+            (p2, t_tr, ev_tr, treated, tr_overrides, spec.seed + 1, held_tr)):
+        if not params:
+            continue
+        base = {**fixed, **stage1_values}
+        stage = Stage(name="reference" if params is p1 else "treated", targets=targets,
+                      parameters=params, to_overrides=(
+                          ref_overrides if params is p1 else
+                          lambda v, base=base: tie_shear(treated_overrides(base, v, shipped),
+                                                         shipped)))
+        r = fit_stage(stage, ev, starts=spec.starts, **(fits | {"seed": seed}))
+        if spec.posterior:
+            layout = BandLayout.of(sa.bands, (task_ref if params is p1 else task_tr).masks)
+            r, d, refits = refit_with_discrepancy(stage, ev, r, layout, max_nfev=spec.max_nfev,
+                                                  on_evaluations=on_evaluations)
+            parts.append(SectionPart(stage, r, layout, d, refits, ev, over,
+                                     keys1 if params is p1 else keys1 + stage.keys, held))
+        results.append(r)
+        if params is p1:
+            stage1_values = r.values
+    values = {**stage1_values, **stage2_initial, **{k: v for r in results[len(p1) > 0:]
+                                                    for k, v in r.values.items()}}
+    posterior, at_median = None, {}
+    if parts:
+        posterior, at_median = joint_posterior(parts, seed=spec.seed,
+                                               on_evaluations=on_evaluations)
+        values |= posterior.values
+    after_ref = at_median.get(t_ref.section) or ev_ref([ref_overrides(values)])[0]
+    after_tr = at_median.get(t_tr.section) or ev_tr([tr_overrides(values)])[0]
     rms = {
         "before": {reference.section: rms_db(before_ref, t_ref),
                    treated.section: rms_db(before_tr, t_tr)},
@@ -413,7 +456,7 @@ def calibrate_sections(
                   treated.section: rms_db(after_tr, t_tr)},
     }
     return CalibrationResult(stages=tuple(results), fixed=fixed, rms_db=rms,
-                             runtime_s=time.perf_counter() - t_start)
+                             runtime_s=time.perf_counter() - t_start, posterior=posterior)
 
 
 def calibrate_store(store: Any, spec: CalibrationSpec, *, reference: str | None = None,
@@ -468,9 +511,12 @@ def calibrate_campaign(store: Any, spec: CalibrationSpec, out: str | Path, *,
         "sections": f"reference {sections[0]}, treated {sections[1]}",
         "recordings": "; ".join(f"{r.id} sha256 {r.sha256}" for s in sections
                                 for r in st.recordings(section=s)),
-        "objective": (f"band levels {spec.bands_hz[0]:g}-{spec.bands_hz[1]:g} Hz / "
-                      f"sqrt(se^2 + {spec.model_error_db:g} dB^2), flight time (1 ms), "
-                      "ln sleeper/rail first-peak ratio (0.15), priors"),
+        "objective": (f"band levels {spec.bands_hz[0]:g}-{spec.bands_hz[1]:g} Hz "
+                      + ("whitened by the estimated discrepancy + se^2 (after a first fit / "
+                         f"sqrt(se^2 + {spec.model_error_db:g} dB^2))" if spec.posterior else
+                         f"/ sqrt(se^2 + {spec.model_error_db:g} dB^2)")
+                      + ", flight time (1 ms), ln sleeper/rail first-peak ratio (0.15), priors"),
+        **({"holdout": ", ".join(spec.holdout)} if spec.holdout else {}),
     }
     return result, write_calibrated_params(result, out, params_path=spec.params_path,
                                            header=header)
@@ -478,26 +524,58 @@ def calibrate_campaign(store: Any, spec: CalibrationSpec, out: str | Path, *,
 
 def calibration_summary(result: CalibrationResult) -> list[Any]:
     """What ``dropkit calibrate`` prints (:class:`dropkit.tables.Table` and lines): the estimates
-    with their 95 % intervals and verdicts, trade-offs, χ² and conditioning per stage, and the
+    with their 95 % intervals and verdicts (the joint posterior's when there is one), trade-offs,
+    χ² and conditioning per stage, the discrepancy, the adequacy and predictive checks, and the
     rms level error before and after."""
     from dropkit.tables import Col, Table
 
-    out: list[Any] = [Table(
-        "calibrated parameters",
-        ["stage", Col("parameter", no_wrap=True), "unit", "shipped", "calibrated",
-         "95 % interval", "verdict"],
-        [[s.name, e.key, e.unit, f"{e.initial:.4g}", f"{e.value:.4g}",
-          f"{e.low_95:.3g} – {e.high_95:.3g}", e.verdict]
-         for s in result.stages for e in s.estimates])]
+    doc = result.to_dict()
+    rows = []
     for s in result.stages:
-        out += [f"{s.name}: {a} and {b} trade off (correlation {c:+.2f})"
-                for a, b, c in s.trade_offs]
+        for e in s.estimates:
+            p = doc["params"][e.key]
+            verdict = p["verdict"] + (f"; {p['model_form']}" if p.get("model_form") else "")
+            rows.append([s.name, e.key, e.unit, f"{e.initial:.4g}", f"{p['value']:.4g}",
+                         f"{p['low_95']:.3g} – {p['high_95']:.3g}", verdict])
+    out: list[Any] = [Table(
+        "calibrated parameters" + (" (joint posterior of both stages)" if result.posterior
+                                   else ""),
+        ["stage", Col("parameter", no_wrap=True), "unit", "shipped", "calibrated",
+         "95 % interval", "verdict"], rows)]
+    out += [f"{a} and {b} trade off (correlation {c:+.2f})"
+            for a, b, c in ((t["keys"][0], t["keys"][1], t["correlation"])
+                            for t in doc["trade_offs"])]
+    for s in result.stages:
         out.append(f"{s.name}: chi2 {s.chi2_before:.1f} -> {s.chi2_after:.1f} over "
                    f"{s.n_residuals} residuals; condition number {s.condition_number:.3g}")
+    post = result.posterior
+    if post is not None:
+        for sec, d in post.discrepancy["sections"].items():
+            out.append(f"discrepancy {sec}: " + (
+                f"sigma {d['sigma_db']:.2f} dB ({d['sigma_low_db']:.2f}-{d['sigma_high_db']:.2f}),"
+                f" correlation {d['correlation_octaves']:.2f} octaves"
+                + (f", between positions {d['position_correlation']:.2f}"
+                   if d["position_correlation"] is not None else "")
+                if d["sigma_db"] else f"none detected (< {d['sigma_high_db']:.2f} dB)"))
+        out.append(f"adequacy: {post.adequacy['verdict']}")
+        for line in _validation_lines(post.holdout):
+            out.append(line)
     for when in ("before", "after"):
         parts = [f"{sec} " + ", ".join(f"{p} {v:.2f}" for p, v in pos.items())
                  for sec, pos in result.rms_db[when].items()]
         out.append(f"rms dB {when}: " + "; ".join(parts))
-    out.append("Agreement on the drops used for the fit is not validation: check the "
-               "leave-one-drop-out shifts (--json) or a second campaign.")
+    out.append("Agreement on the drops used for the fit is not validation: hold drops out "
+               "(--holdout) or check a second campaign.")
+    return out
+
+
+def _validation_lines(holdout: Mapping[str, Any]) -> list[str]:
+    level = 100 * holdout.get("level", 0.9)
+    out = []
+    for what, name in (("fitted", "fitted drops (agreement)"),
+                       ("held_out", "held-out drops (prediction)")):
+        b = holdout.get(what)
+        if b and b.get("n"):
+            out.append(f"{name}: {100 * b['share']:.0f} % of {b['n']} band levels inside the "
+                       f"{level:.0f} % predictive band")
     return out

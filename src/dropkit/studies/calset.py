@@ -19,15 +19,18 @@ from dropkit.errors import CalibrationError, CalibrationOptionError
 from dropkit.sim import load_params
 from dropkit.store.files import publish, write_temp
 from dropkit.store.paramfiles import (
+    POSTERIOR_CAMPAIGN_KEY,
+    POSTERIOR_SET_KEY,
     SET_LINE,
     SET_ROLES,
     calibration_set_id,
+    posterior_path_of,
     summary_path_of,
     text_sha256,
     treated_path_of,
 )
 from dropkit.studies.calibration_stack import SITE_KEYS, site_target
-from dropkit.studies.fit import CalibrationResult
+from dropkit.studies.calresult import CalibrationResult
 
 
 def shipped_values(params_path: str | None) -> dict[str, Any]:
@@ -97,8 +100,26 @@ def output_paths(out: str | Path, params_path: str | None) -> tuple[Path, Path]:
 
 
 def _temp_paths(out: Path) -> list[Path]:
-    return [p.with_name(p.name + ".tmp")
-            for p in (out, treated_path_of(out), summary_path_of(out))]
+    return [p.with_name(p.name + ".tmp") for p in (out, treated_path_of(out),
+                                                   summary_path_of(out), posterior_path_of(out))]
+
+
+def posterior_parquet(columns: Mapping[str, Any], *, set_id: str, campaign: str) -> bytes:
+    """The posterior file's bytes (:func:`dropkit.store.paramfiles.posterior_path_of`): one
+    float64 column per key and ``log_posterior``, the set id and campaign as key-value
+    metadata."""
+    import io
+
+    import numpy as np
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pa.table({k: pa.array(np.asarray(v, dtype=np.float64)) for k, v in columns.items()})
+    table = table.replace_schema_metadata({POSTERIOR_SET_KEY: set_id,
+                                           POSTERIOR_CAMPAIGN_KEY: campaign})
+    buf = io.BytesIO()
+    pq.write_table(table, buf)
+    return buf.getvalue()
 
 
 def write_calibrated_params(result: CalibrationResult, out: str | Path, *,
@@ -114,8 +135,12 @@ def write_calibrated_params(result: CalibrationResult, out: str | Path, *,
     files re-loaded with :func:`dropkit.sim.load_params` (they must give the calibrated sets'
     hashes), before any replaces anything; the temporary files are removed on every exit (also
     SIGTERM; after a SIGKILL the next write removes them). ``header`` entries become comments.
-    Returns the two parameter files' paths.
+    With a joint posterior (``result.posterior``) its samples are written with the set as
+    ``<out>.posterior.parquet`` (:func:`posterior_parquet`), the set id and the campaign in its
+    metadata and its SHA-256 in the summary. Returns the parameter files' paths (and the
+    posterior file's, when written).
     """
+    import hashlib
     import json
     import signal
     import threading
@@ -152,6 +177,14 @@ def write_calibrated_params(result: CalibrationResult, out: str | Path, *,
            "out": str(out), "out_treated": str(treated_path),
            "calibration_set": {"id": set_id, "sha256": {
                role: text_sha256(texts[p]) for role, p in zip(SET_ROLES, texts, strict=True)}}}
+    blobs: dict[Path, bytes] = {}
+    if result.posterior is not None:
+        posterior = posterior_path_of(out)
+        blobs[posterior] = posterior_parquet(result.posterior.samples(), set_id=set_id,
+                                             campaign=str(header.get("campaign", "not stated")))
+        doc["calibration_set"]["sha256"]["posterior"] = hashlib.sha256(
+            blobs[posterior]).hexdigest()
+        doc["out_posterior"] = str(posterior)
     texts[summary] = json.dumps(doc, indent=1, allow_nan=False)
     overs = {out: ref_over, treated_path: tr_over}
 
@@ -164,17 +197,18 @@ def write_calibrated_params(result: CalibrationResult, out: str | Path, *,
     try:
         for tmp in tmps:
             tmp.unlink(missing_ok=True)  # left by a run killed outright
-        for tmp, (path, text) in zip(tmps, texts.items(), strict=True):
-            write_temp(path, text.encode("utf-8"), tmp=tmp)
+        payloads = {p: t.encode("utf-8") for p, t in texts.items()} | blobs
+        for tmp, (path, data) in zip(tmps, payloads.items(), strict=False):
+            write_temp(path, data, tmp=tmp)
             if path in overs and load_params(tmp).params_hash() != load_params(
                     params_path, overrides=overs[path]).params_hash():
                 raise CalibrationError(f"{path}: the written parameter file does not reload "
                                        "as the calibrated set")
-        for tmp, path in zip(tmps, texts, strict=True):
+        for tmp, path in zip(tmps, payloads, strict=False):
             publish(tmp, path)
     finally:
         for tmp in tmps:
             tmp.unlink(missing_ok=True)
         if main:
             signal.signal(signal.SIGTERM, previous)
-    return [out, treated_path]
+    return [out, treated_path, *blobs]

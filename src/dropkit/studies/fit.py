@@ -40,7 +40,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy import optimize, stats
+from scipy import linalg, optimize, stats
 
 from dropkit.errors import CalibrationError, CalibrationOptionError
 from dropkit.studies.targets import SectionTargets, SimulatedTargets
@@ -123,19 +123,57 @@ Simulator = Callable[[Mapping[str, float]], SimulatedTargets]
 BatchEvaluator = Callable[[Sequence[Mapping[str, float]]], list[SimulatedTargets]]
 
 
-def residuals(sim: SimulatedTargets, meas: SectionTargets, *,
-              model_error_db: float = DEFAULT_MODEL_ERROR_DB) -> np.ndarray:
-    """Weighted residuals of one section (module docstring); a fixed length for a section."""
-    parts = []
-    for p, t in meas.positions.items():
-        sigma = np.sqrt(np.nan_to_num(t.se_db) ** 2 + model_error_db ** 2)
-        parts.append((sim.level_db[p] - t.level_db) / sigma)
+def target_vector(sim: SimulatedTargets, meas: SectionTargets) -> np.ndarray:
+    """The simulated values the residuals compare, in residual order: every position's levels
+    (dB), the flight time (s), the ln peak ratio (those ``meas`` has)."""
+    parts = [np.asarray(sim.level_db[p], dtype=float) for p in meas.positions]
     if meas.flight_s is not None:  # a track that does not bounce has flight 0
-        parts.append(np.array([((sim.flight_s or 0.0) - meas.flight_s) / FLIGHT_SIGMA_S]))
+        parts.append(np.array([sim.flight_s or 0.0]))
     if meas.log_peak_ratio is not None:
-        sim_ratio = meas.log_peak_ratio if sim.log_peak_ratio is None else sim.log_peak_ratio
-        parts.append(np.array([(sim_ratio - meas.log_peak_ratio) / PEAK_RATIO_SIGMA]))
+        parts.append(np.array([meas.log_peak_ratio if sim.log_peak_ratio is None
+                               else sim.log_peak_ratio]))
     return np.concatenate(parts)
+
+
+def measured_vector(meas: SectionTargets) -> np.ndarray:
+    """The measured values in the order of :func:`target_vector`."""
+    parts = [np.asarray(t.level_db, dtype=float) for t in meas.positions.values()]
+    parts += [np.array([v]) for v in (meas.flight_s, meas.log_peak_ratio) if v is not None]
+    return np.concatenate(parts)
+
+
+def weigh(diff: np.ndarray, meas: SectionTargets, *,
+          model_error_db: float = DEFAULT_MODEL_ERROR_DB,
+          whitening: np.ndarray | None = None) -> np.ndarray:
+    """Residuals (module docstring) of differences ``simulated − measured`` in the order of
+    :func:`target_vector`; ``diff`` may be k × m (one row per point).
+
+    ``whitening``: the lower Cholesky factor ``L`` of the level residuals' covariance (all
+    positions' fitted bands in order, dB²; :meth:`~dropkit.studies.discrepancy.Discrepancy.
+    whitening`): the level part is then ``L⁻¹ (L_sim − L_meas)`` (generalised least squares)
+    instead of the independent ``/ √(se² + σ_m²)``.
+    """
+    d = np.array(diff, dtype=float)
+    n_lev = sum(t.level_db.size for t in meas.positions.values())
+    if whitening is not None:
+        d[..., :n_lev] = linalg.solve_triangular(whitening, d[..., :n_lev].T, lower=True).T
+    else:
+        d[..., :n_lev] /= _sigmas(meas, model_error_db)
+    k = n_lev
+    for v, sigma in ((meas.flight_s, FLIGHT_SIGMA_S), (meas.log_peak_ratio, PEAK_RATIO_SIGMA)):
+        if v is not None:
+            d[..., k] /= sigma
+            k += 1
+    return d
+
+
+def residuals(sim: SimulatedTargets, meas: SectionTargets, *,
+              model_error_db: float = DEFAULT_MODEL_ERROR_DB,
+              whitening: np.ndarray | None = None) -> np.ndarray:
+    """Weighted residuals of one section (module docstring, :func:`weigh`); a fixed length for
+    a section."""
+    return weigh(target_vector(sim, meas) - measured_vector(meas), meas,
+                 model_error_db=model_error_db, whitening=whitening)
 
 
 def rms_db(sim: SimulatedTargets, meas: SectionTargets) -> dict[str, float]:
@@ -169,6 +207,7 @@ class _Objective:
     evaluate: BatchEvaluator
     model_error_db: float
     on_evaluations: Callable[[int, float], None] | None = None
+    whitening: np.ndarray | None = None
     n_evaluations: int = 0
     best_chi2: float = math.inf
     memo: dict[bytes, tuple[SimulatedTargets, np.ndarray]] = field(default_factory=dict)
@@ -184,7 +223,8 @@ class _Objective:
             sims = self.evaluate([self.stage.to_overrides(self.stage.values(x)) for x in todo])
             for x, s in zip(todo, sims, strict=True):
                 r = np.concatenate([residuals(s, self.stage.targets,
-                                              model_error_db=self.model_error_db),
+                                              model_error_db=self.model_error_db,
+                                              whitening=self.whitening),
                                     self._prior_residuals(x)])
                 self.memo[x.tobytes()] = (s, r)
                 self.best_chi2 = min(self.best_chi2, float(r @ r))
@@ -265,6 +305,10 @@ class StageResult:
     starts: tuple[dict[str, Any], ...]
     leave_one_out: dict[str, Any]
     n_evaluations: int
+    x_log: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: the simulations at the optimum (first) and on the axes through it (the Jacobian's steps
+    #: and the profile probes): ``(x, simulated)`` pairs, for the posterior's emulator
+    near: tuple[tuple[np.ndarray, SimulatedTargets], ...] = ()
 
     @property
     def values(self) -> dict[str, float]:
@@ -349,20 +393,24 @@ def latin_hypercube_starts(params: Sequence[FitParameter], n_starts: int, seed: 
 def fit_stage(stage: Stage, evaluate: BatchEvaluator, *, starts: int = 6, seed: int = 0,
               model_error_db: float = DEFAULT_MODEL_ERROR_DB, max_nfev: int = 15,
               local_fits: int = LOCAL_FITS,
-              on_evaluations: Callable[[int, float], None] | None = None) -> StageResult:
+              on_evaluations: Callable[[int, float], None] | None = None,
+              whitening: np.ndarray | None = None,
+              start_log: np.ndarray | None = None) -> StageResult:
     """Fit one stage (module docstring) and report intervals and identifiability.
 
     The ``starts`` points (the shipped one and Latin-hypercube ones) are evaluated in one batch;
     a local least-squares fit runs from the shipped point and from the best others, ``local_fits``
-    in all; the best fit is kept.
+    in all; the best fit is kept. ``start_log`` (ln θ) instead runs one local fit from there (a
+    refit, e.g. with a new ``whitening``, see :func:`residuals`).
     """
     if starts < 1:
         raise CalibrationOptionError("starts", f" {starts}: must be at least 1")
-    obj = _Objective(stage, evaluate, model_error_db, on_evaluations)
+    obj = _Objective(stage, evaluate, model_error_db, on_evaluations, whitening=whitening)
     params = stage.parameters
     lo = np.array([p.log_bounds[0] for p in params])
     hi = np.array([p.log_bounds[1] for p in params])
-    x_init = latin_hypercube_starts(params, starts, seed)
+    x_init = latin_hypercube_starts(params, starts, seed) if start_log is None else [
+        np.clip(np.asarray(start_log, dtype=float), lo, hi)]
     r_init = obj.batch(x_init)
     r_before = r_init[0]
     order = [0] + sorted(range(1, len(x_init)), key=lambda i: float(r_init[i] @ r_init[i]))
@@ -410,6 +458,9 @@ def fit_stage(stage: Stage, evaluate: BatchEvaluator, *, starts: int = 6, seed: 
                   for j in range(i + 1, len(keys))
                   if np.isfinite(corr[i, j]) and abs(corr[i, j]) > TRADE_OFF_CORRELATION)
     loo = _leave_one_out(stage, obj, x_hat, jac, se, lo, hi, model_error_db)
+    near = [(x_hat, obj.simulated(x_hat))] + [
+        (x, sim) for x, sim in ((np.frombuffer(b), v[0]) for b, v in obj.memo.items())
+        if x.size == x_hat.size and np.count_nonzero(x != x_hat) == 1]
     return StageResult(
         name=stage.name, section=stage.targets.section, estimates=tuple(estimates),
         correlation=corr, condition_number=cond, trade_offs=pairs,
@@ -421,7 +472,7 @@ def fit_stage(stage: Stage, evaluate: BatchEvaluator, *, starts: int = 6, seed: 
                       "nfev": int(runs[i].nfev) if i in runs else 0,
                       "status": int(runs[i].status) if i in runs else None}
                      for i in range(len(x_init))),
-        leave_one_out=loo, n_evaluations=obj.n_evaluations,
+        leave_one_out=loo, n_evaluations=obj.n_evaluations, x_log=x_hat, near=tuple(near),
     )
 
 
@@ -463,10 +514,12 @@ def _leave_one_out(stage: Stage, obj: _Objective, x: np.ndarray, jac: np.ndarray
     drops, worst = [], 0.0
     for i, rid in enumerate(t.drop_ids):
         sub = t.without_drop(i)
-        r_i = np.concatenate([residuals(sim, sub, model_error_db=model_error_db), priors])
+        r_i = np.concatenate([residuals(sim, sub, model_error_db=model_error_db,
+                                        whitening=obj.whitening), priors])
         w = np.ones(r_i.size)
         sig_i = _sigmas(sub, model_error_db)
-        w[:sig_i.size] = sigma_full / sig_i
+        if obj.whitening is None:  # whitened: the covariance of the full data is kept
+            w[:sig_i.size] = sigma_full / sig_i
         step = base_step - np.linalg.pinv(w[:, None] * jac, rcond=1e-12) @ r_i
         with np.errstate(divide="ignore", invalid="ignore"):
             in_se = np.abs(step) / se
@@ -485,63 +538,3 @@ def _sigmas(t: SectionTargets, model_error_db: float) -> np.ndarray:
     """Standard deviations of the level residuals of ``t``, in residual order, dB."""
     return np.concatenate([np.sqrt(np.nan_to_num(p.se_db) ** 2 + model_error_db ** 2)
                            for p in t.positions.values()])
-
-
-@dataclass(frozen=True)
-class CalibrationResult:
-    """Both stages, the fixed values, and before/after agreement (``to_dict`` = ``--json``)."""
-
-    stages: tuple[StageResult, ...]
-    fixed: Mapping[str, float]
-    rms_db: Mapping[str, Mapping[str, Mapping[str, float]]]
-    runtime_s: float
-    out: str | None = None
-
-    @property
-    def values(self) -> dict[str, float]:
-        out: dict[str, float] = {}
-        for s in self.stages:
-            out.update(s.values)
-        return out
-
-    @property
-    def n_evaluations(self) -> int:
-        return sum(s.n_evaluations for s in self.stages)
-
-    def to_dict(self) -> dict[str, Any]:
-        keys: list[str] = []
-        params: dict[str, Any] = {}
-        blocks, conds, loo = [], {}, {}
-        for s in self.stages:
-            for e in s.estimates:
-                params[e.key] = e.to_dict() | {"stage": s.name}
-            keys.extend(e.key for e in s.estimates)
-            blocks.append(s.correlation)
-            conds[s.name] = _num(s.condition_number)
-            loo[s.name] = s.leave_one_out
-        n = len(keys)
-        corr = np.full((n, n), np.nan)
-        k = 0
-        for b in blocks:  # stages are fitted separately: cross-stage correlation is not estimated
-            m = b.shape[0]
-            corr[k:k + m, k:k + m] = b
-            k += m
-        return {
-            "params": params,
-            "fixed": dict(self.fixed),
-            "correlation": {"keys": keys,
-                            "matrix": [[_num(v) for v in row] for row in corr]},
-            "condition_number": max((c for c in conds.values() if c is not None),
-                                    default=None),
-            "condition_number_per_stage": conds,
-            "trade_offs": [{"keys": [a, b], "correlation": c} for s in self.stages
-                           for a, b, c in s.trade_offs],
-            "rms_db": {k: {s: dict(p) for s, p in v.items()} for k, v in self.rms_db.items()},
-            "chi2": {s.name: {"before": s.chi2_before, "after": s.chi2_after,
-                              "n_residuals": s.n_residuals} for s in self.stages},
-            "starts": {s.name: list(s.starts) for s in self.stages},
-            "leave_one_out": loo,
-            "n_evaluations": self.n_evaluations,
-            "runtime_s": self.runtime_s,
-            "out": self.out,
-        }

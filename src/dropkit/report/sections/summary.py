@@ -6,6 +6,7 @@ from typing import Any
 
 from dropkit.report import data as rd
 from dropkit.report._section import Section
+from dropkit.report.calibration import calibration_notes
 from dropkit.report.context import ReportContext
 from dropkit.report.schema import VERDICT, B, N, S, arr, d, nul, obj
 
@@ -39,6 +40,7 @@ def build(ctx: ReportContext) -> dict[str, Any]:
     notes = [ctx.il_results["valid_range"]["statement"]]
     if ctx.prediction.simulated_here:
         notes.append(ctx.prediction.source)
+    notes += calibration_notes(ctx.request.params)  # fitted drops apart from held-out ones
     return rd.summary(ctx.assessment, notes=notes)
 
 
