@@ -190,3 +190,34 @@ def test_holdout_split_and_its_bad_input():
     with pytest.raises(CalibrationError, match="holdout: leaves 1 drop.*at least 2") as e:
         split_holdout(t, ["d0", "d1", "d2"])
     assert "\n" not in str(e.value)
+
+
+def test_emulator_is_exact_for_a_diagonal_quadratic_from_axis_points():
+    """Points on the axes through the centre (a step and two probes, as the fit makes) give
+    slope and curvature exactly for targets quadratic in each key; a key with no point is
+    flat."""
+    from dropkit.studies.posterior import build_emulator
+    from dropkit.studies.targets import SimulatedTargets
+
+    rng = np.random.default_rng(7)
+    a, b = rng.normal(size=(N_BANDS, 3)), rng.normal(size=(N_BANDS, 3))
+    b[:, 2] = 0.0
+    a[:, 2] = 0.0
+    c = np.array([0.3, -0.2, 0.1])
+
+    def sim(x):
+        d = x - c
+        return SimulatedTargets(level_db={"rail": 80 + a @ d + 0.5 * b @ (d * d)},
+                                flight_s=None, log_peak_ratio=None)
+
+    points = [(c, sim(c))]
+    for i in range(2):
+        for h in (0.05, -0.3, 0.3):
+            x = c.copy()
+            x[i] += h
+            points.append((x, sim(x)))
+    e = build_emulator("reference", _targets(np.full(N_BANDS, 80.0)), points, whitening=None,
+                       model_error_db=1.0)
+    assert np.allclose(e.slope, a) and np.allclose(e.curvature, b)
+    x = c + np.array([0.2, -0.25, 0.4])
+    assert np.allclose(e.predict(x)[0], sim(x).level_db["rail"])

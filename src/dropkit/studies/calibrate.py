@@ -551,12 +551,7 @@ def calibration_summary(result: CalibrationResult) -> list[Any]:
     post = result.posterior
     if post is not None:
         for sec, d in post.discrepancy["sections"].items():
-            out.append(f"discrepancy {sec}: " + (
-                f"sigma {d['sigma_db']:.2f} dB ({d['sigma_low_db']:.2f}-{d['sigma_high_db']:.2f}),"
-                f" correlation {d['correlation_octaves']:.2f} octaves"
-                + (f", between positions {d['position_correlation']:.2f}"
-                   if d["position_correlation"] is not None else "")
-                if d["sigma_db"] else f"none detected (< {d['sigma_high_db']:.2f} dB)"))
+            out.append(f"discrepancy {sec}: {_discrepancy_text(d)}")
         out.append(f"adequacy: {post.adequacy['verdict']}")
         for line in _validation_lines(post.holdout):
             out.append(line)
@@ -567,6 +562,20 @@ def calibration_summary(result: CalibrationResult) -> list[Any]:
     out.append("Agreement on the drops used for the fit is not validation: hold drops out "
                "(--holdout) or check a second campaign.")
     return out
+
+
+def _discrepancy_text(d: Mapping[str, Any]) -> str:
+    """``sigma 0.59 dB (0.41-1.23), correlation 2.85 octaves, between positions 0.40``."""
+    def num(v: float | None) -> str:
+        return "inf" if v is None else f"{v:.2f}"
+
+    if not d["sigma_db"]:
+        return f"none detected (sigma < {num(d['sigma_high_db'])} dB)"
+    text = (f"sigma {num(d['sigma_db'])} dB ({num(d['sigma_low_db'])}-{num(d['sigma_high_db'])})"
+            f", correlation {num(d['correlation_octaves'])} octaves")
+    if d["position_correlation"] is not None:
+        text += f", between positions {num(d['position_correlation'])}"
+    return text
 
 
 def _validation_lines(holdout: Mapping[str, Any]) -> list[str]:

@@ -178,9 +178,10 @@ def write_calibrated_params(result: CalibrationResult, out: str | Path, *,
            "calibration_set": {"id": set_id, "sha256": {
                role: text_sha256(texts[p]) for role, p in zip(SET_ROLES, texts, strict=True)}}}
     blobs: dict[Path, bytes] = {}
-    if result.posterior is not None:
+    draws = getattr(result, "posterior", None)  # a result of the stage fits alone has none
+    if draws is not None:
         posterior = posterior_path_of(out)
-        blobs[posterior] = posterior_parquet(result.posterior.samples(), set_id=set_id,
+        blobs[posterior] = posterior_parquet(draws.samples(), set_id=set_id,
                                              campaign=str(header.get("campaign", "not stated")))
         doc["calibration_set"]["sha256"]["posterior"] = hashlib.sha256(
             blobs[posterior]).hexdigest()

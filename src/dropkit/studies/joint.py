@@ -143,12 +143,11 @@ def joint_posterior(parts: Sequence[SectionPart], *, seed: int = 0,
         points = [(_embed(x, own, centre), s) for x, s in part.result.near]
         extra = [i for i, k in enumerate(keys) if k in part.depends_on and i not in own]
         if extra:
-            lo, hi = params[extra[0]].log_bounds
             xs = []
             for i in extra:
-                lo, hi = params[i].log_bounds
                 x = centre.copy()
-                x[i] += FD_STEP_LOG if centre[i] + FD_STEP_LOG <= hi else -FD_STEP_LOG
+                x[i] += FD_STEP_LOG if centre[i] + FD_STEP_LOG <= params[i].log_bounds[1] \
+                    else -FD_STEP_LOG
                 xs.append(x)
             sims = part.evaluate([part.to_overrides(_values(keys, x)) for x in xs])
             n_sims += len(sims)
