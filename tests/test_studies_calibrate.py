@@ -24,6 +24,7 @@ from dropkit.studies.calibrate import (
     CalibrationSpec,
     build_parameters,
     calibrate_sections,
+    calibration_summary,
     parse_band_range,
     parse_bounds,
     parse_prior,
@@ -105,6 +106,12 @@ def test_recovers_known_parameters(synthetic, tmp_path):
         assert p["low_95"] <= TRUTH[k] <= p["high_95"] or p["model_form"], (k, p)
         assert p["contraction"] > 0.5 and not p["verdict"].startswith("not identifiable"), p
     assert not d["adequacy"]["verdict"].startswith("inadequate"), d["adequacy"]
+    table, *lines = calibration_summary(res)  # what `dropkit calibrate` prints: the posterior's
+    row = table.rows[0]
+    p = d["params"][row[1]]
+    assert row[4:6] == [f"{p['value']:.4g}", f"{p['low_95']:.3g} – {p['high_95']:.3g}"]
+    assert any(line.startswith("discrepancy ref: ") for line in lines)
+    assert any(line.startswith("fitted drops (agreement): ") for line in lines)
     assert d["correlation"]["joint"] and np.all(np.isfinite(d["correlation"]["matrix"]))
     for s in res.stages:
         assert s.chi2_after <= s.chi2_before
@@ -113,6 +120,9 @@ def test_recovers_known_parameters(synthetic, tmp_path):
     assert sum(after["ref"].values()) < sum(before["ref"].values())
     assert set(d["params"]) == set(TRUTH)
     assert d["n_evaluations"] == res.n_evaluations > 0
+    from dropkit.studies.calibrate import evaluation_budget
+
+    assert res.n_evaluations + 4 <= evaluation_budget(spec)  # the progress bar's total bounds it
     paths = write_calibrated_params(res, tmp_path / "cal.toml", params_path=None,
                                     header={"campaign": "synthetic"})
     assert paths[2] == posterior_path_of(paths[0])
@@ -507,7 +517,8 @@ def test_evaluation_budget_bounds_what_a_fit_takes(synthetic):
     from dropkit.studies.calibrate import evaluation_budget
 
     ref, tr = synthetic
-    spec = CalibrationSpec(fit=("pad.stiffness_n_m",), starts=2, bands_hz=BANDS_HZ, max_nfev=3)
+    spec = CalibrationSpec(fit=("pad.stiffness_n_m",), starts=2, bands_hz=BANDS_HZ, max_nfev=3,
+                           posterior=False)  # with it: test_recovers_known_parameters
     res = calibrate_sections(ref, tr, spec)
     # + 4 before/after evaluations, counted outside the stages
     assert res.n_evaluations + 4 <= evaluation_budget(spec)
@@ -547,12 +558,13 @@ def test_calibrate_campaign_writes_files_naming_the_recordings(sample_store, tmp
     (``workers=0``), files whose header names every recording of both sections by SHA-256,
     and an ``out`` that would overwrite ``--params`` refused before any work."""
     from dropkit.store import Store
-    from dropkit.studies.calibrate import calibrate_campaign, calibration_summary
+    from dropkit.studies.calibrate import calibrate_campaign
 
     st = Store.existing(sample_store)
-    spec = CalibrationSpec(fit=("pad.stiffness_n_m",), starts=1, max_nfev=2, bands_hz=BANDS_HZ)
+    spec = CalibrationSpec(fit=("pad.stiffness_n_m",), starts=1, max_nfev=2, bands_hz=BANDS_HZ,
+                           posterior=False)  # the posterior: test_recovers_known_parameters
     res, paths = calibrate_campaign(st, spec, tmp_path / "p.toml", workers=0)
-    assert [p.name for p in paths] == ["p.toml", "p.treated.toml", "p.posterior.parquet"]
+    assert [p.name for p in paths] == ["p.toml", "p.treated.toml"]
     header = paths[0].read_text(encoding="utf-8").split("\n\n")[0]
     for info in st.recordings():
         assert f"{info.id} sha256 {info.sha256}" in header
@@ -560,15 +572,10 @@ def test_calibrate_campaign_writes_files_naming_the_recordings(sample_store, tmp
     assert set(res.values) >= {"pad.stiffness_n_m"}
     table, *lines = calibration_summary(res)  # what `dropkit calibrate` prints
     (est,) = res.stages[0].estimates
-    post = res.posterior.summary[est.key]  # the joint posterior's median and interval
     assert table.rows == [["reference", est.key, est.unit, f"{est.initial:.4g}",
-                           f"{post['value']:.4g}",
-                           f"{post['low_95']:.3g} – {post['high_95']:.3g}",
-                           post["verdict"] + (f"; {post['model_form']}" if post["model_form"]
-                                              else "")]]
+                           f"{est.value:.4g}", f"{est.low_95:.3g} – {est.high_95:.3g}",
+                           est.verdict]]
     assert lines[-3].startswith("rms dB before: nomat ") and "not validation" in lines[-1]
-    assert any(line.startswith("discrepancy nomat: ") for line in lines)
-    assert any(line.startswith("fitted drops (agreement): ") for line in lines)
     params = tmp_path / "start.toml"
     from importlib import resources
 

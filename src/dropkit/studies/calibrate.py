@@ -305,7 +305,7 @@ def evaluation_budget(spec: CalibrationSpec, *, reference_mat: bool = False,
             checks = (n + 1) + 2 * n + 1  # final Jacobian and profile probes of a fit
             total += spec.starts + LOCAL_FITS * spec.max_nfev * (n + 1) + checks
             if spec.posterior:
-                total += DISCREPANCY_REFITS * (spec.max_nfev * (n + 1) + checks)
+                total += DISCREPANCY_REFITS * (1 + spec.max_nfev * (n + 1) + checks)
     if spec.posterior:
         total += len(p1) + 2 * (1 + EMULATOR_CHECKS)
     return total
