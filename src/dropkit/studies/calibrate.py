@@ -361,7 +361,10 @@ def calibrate_sections(
     on_evaluations: Callable[[int, float], None] | None = None,
     perturb_targets: Callable[[SectionTargets], SectionTargets] | None = None,
 ) -> CalibrationResult:
-    """Fit stage 1 to ``reference`` and stage 2 to ``treated`` (module docstring).
+    """Fit stage 1 to ``reference`` and stage 2 to ``treated`` (module docstring); with
+    ``spec.posterior`` each stage is refitted with its section's estimated model discrepancy and
+    both stages are sampled jointly (:mod:`dropkit.studies.joint`), the drops of
+    ``spec.holdout`` left out of the fit and predicted.
 
     Parameters
     ----------

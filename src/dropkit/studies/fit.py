@@ -29,7 +29,10 @@ identifiability reporting of Lam, Hu & Wong 2014):
 - Stability: a linearised leave-one-drop-out check — the Gauss–Newton step that the targets
   without each drop would take from the optimum.
 - Stage 2 is fitted with stage 1 fixed at its optimum: its intervals are conditional on stage 1
-  (narrower than a joint fit would give).
+  (narrower than a joint fit would give); the calibration reports instead the joint posterior
+  of both stages (:mod:`dropkit.studies.posterior`), these fits giving its mode and emulator.
+- The level residuals may instead be whitened by a full covariance (:func:`weigh`, the model
+  discrepancy of :mod:`dropkit.studies.joint`: generalised least squares).
 """
 
 from __future__ import annotations
