@@ -15,7 +15,8 @@ import pyarrow.parquet as pq
 
 from dropkit.store.paramfiles import SET_LINE, posterior_path_of, summary_path_of
 from dropkit.studies.calset import write_calibrated_params
-from dropkit.studies.fit import CalibrationResult, ParameterEstimate, StageResult
+from dropkit.studies.calresult import CalibrationResult
+from dropkit.studies.fit import ParameterEstimate, StageResult
 
 
 def _stage(values: Mapping[str, float]) -> StageResult:
@@ -40,7 +41,10 @@ def write_posterior_set(out: Path, values: Mapping[str, float], draws: np.ndarra
     if discrepancy is not None:
         summary = summary_path_of(out)
         doc = json.loads(summary.read_text(encoding="utf-8"))
-        doc["discrepancy"] = dict(discrepancy)
+        # the calibration's shape: one entry per measured section, naming its stage (role)
+        doc["discrepancy"] = {"estimated": "per section (rows: its positions)", "sections": {
+            "nomat": {**discrepancy, "stage": "reference"},
+            "mat": {**discrepancy, "stage": "treated"}}}
         summary.write_text(json.dumps(doc), encoding="utf-8")
     set_id = next(line[len(SET_LINE):].strip() for line in out.read_text().splitlines()
                   if line.startswith(SET_LINE))

@@ -160,7 +160,7 @@ def test_bad_posterior_input_is_one_line_and_nothing_written(posterior, tmp_path
                                                                1.6e8}, _draws(3), discrepancy=DISC)
     shutil.copy(second.with_name("p.posterior.parquet"), posterior.with_name("p.posterior.parquet"))
     _one_line_and_nothing_written(_invoke(["--posterior", str(posterior), "--store",
-                                           str(store)]), store, "the samples of calibration set")
+                                           str(store)]), store, "p.posterior.parquet is of set")
     posterior.with_name("p.posterior.parquet").unlink()
     _one_line_and_nothing_written(_invoke(["--posterior", str(posterior), "--store",
                                            str(store)]), store, "no posterior samples beside")
@@ -230,5 +230,6 @@ def test_a_stored_posterior_study_gives_the_report_band(posterior, tmp_path):
     assert r.exit_code == 0, r.output
     d = json.loads(r.output)
     assert d["study_id"] == sid and d["spec"]["kind"] == "posterior"
-    assert d["posterior"]["n_draws"] == 12 and d["posterior"]["discrepancy"] == DISC
+    assert d["posterior"]["n_draws"] == 12
+    assert d["posterior"]["discrepancy"] == {"reference": DISC, "treated": DISC}
     assert d["positions"]["rail"]["p95_db"] == band.positions["rail"]["p95_db"].tolist()

@@ -131,7 +131,7 @@ class MonteCarloResult:
         with the store's measured sections.
     posterior : dict or None
         The posterior a posterior-predictive study drew from
-        (:meth:`dropkit.studies.posterior.Posterior.to_dict`).
+        (:meth:`dropkit.studies.posterior_file.PosteriorSamples.to_dict`).
 
     Examples
     --------

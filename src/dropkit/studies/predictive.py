@@ -9,10 +9,11 @@ calibrated set with the drawn values (shear tied to the ballast), the treated se
 with the drawn site factors applied to the stiffness each scales. Both are simulated and
 analysed through the study DSP (:func:`dropkit.studies.tasks.simulate_pair`). The model
 discrepancy of the calibration (Kennedy & O'Hagan 2001; :mod:`dropkit.studies.discrepancy`) is
-then added to the band levels of the measured positions (:data:`DISCREPANCY_POSITIONS`): one
-Gaussian-process draw ``δ = L z`` over rows (sections × positions, equicorrelation ρ) × bands
-(exponential kernel in log₂ f, length ℓ), so a sample's IL carries ``δ_reference −
-δ_treated``. The δ is the discrepancy's *prior* (zero mean, σ_d, ℓ, ρ as fitted), extended
+then added to the band levels of the measured positions (:data:`DISCREPANCY_POSITIONS`): per
+section, as the calibration estimates it, one Gaussian-process draw ``δ = L z`` over rows (the
+section's positions, equicorrelation ρ) × bands (exponential kernel in log₂ f, length ℓ),
+independent between the sections, so a sample's IL carries ``δ_reference − δ_treated``. The δ
+is the discrepancy's *prior* (zero mean, σ_d, ℓ, ρ as fitted), extended
 over every band of the study (dropkit choice: the prediction is for a drop or a design that
 was not fitted, where the fitted residuals do not carry over).
 
@@ -103,9 +104,10 @@ class PredictiveBase:
     draws : ndarray
         Posterior draws of ``keys``, draws × keys, SI.
     discrepancy : dict or None
-        ``sigma_db``, ``correlation_octaves``, ``position_correlation``; None: none added.
+        Per section role (``reference``, ``treated``): ``sigma_db``, ``correlation_octaves``,
+        ``position_correlation``; a role left out, or None: none added.
     posterior : dict
-        :meth:`dropkit.studies.posterior.Posterior.to_dict` (set, campaign, file hash).
+        :meth:`dropkit.studies.posterior_file.PosteriorSamples.to_dict` (set, campaign, file hash).
     """
 
     params: Any
@@ -138,11 +140,11 @@ def section_params(base: Any, values: Mapping[str, float]) -> dict[str, Any]:
 
 
 def prepare(spec: PosteriorSpec, params_file: str | Path | None) -> PredictiveBase:
-    """Read the posterior beside ``params_file`` (:func:`~dropkit.studies.posterior.
+    """Read the posterior beside ``params_file`` (:func:`~dropkit.studies.posterior_file.
     read_posterior`), apply the ``--set`` changes and map the first draw to both sections, so
     a bad key or value is refused before any cluster starts."""
     from dropkit.studies.kind import load_base_params
-    from dropkit.studies.posterior import read_posterior
+    from dropkit.studies.posterior_file import read_posterior
 
     if params_file is None:
         raise StudyOptionError("posterior", ": a posterior-predictive study needs the "
@@ -165,7 +167,7 @@ def prepare(spec: PosteriorSpec, params_file: str | Path | None) -> PredictiveBa
 
 def check_store(_spec: PosteriorSpec, base: PredictiveBase, store: str | Path) -> None:
     """Refuse a posterior fitted to another campaign than the store's."""
-    from dropkit.studies.posterior import store_campaign
+    from dropkit.studies.posterior_file import store_campaign
 
     own, theirs = store_campaign(store), base.posterior["campaign"]
     if own != theirs:
@@ -191,7 +193,8 @@ def predictive_chunk(indices: Sequence[int], *, spec: PosteriorSpec, params: Pre
     from dropkit.studies.variability import sample_seed
 
     t0 = time.perf_counter()
-    rows, chol = [], None
+    rows: list[dict[str, Any]] = []
+    chol: dict[str, np.ndarray] = {}
     for i in indices:
         rng = np.random.default_rng(sample_seed(spec.seed, int(i)))
         j = int(rng.integers(params.draws.shape[0]))
@@ -199,16 +202,16 @@ def predictive_chunk(indices: Sequence[int], *, spec: PosteriorSpec, params: Pre
         row = simulate_pair(section_params(params.params, values), spec.sim)
         bands = row.pop("_bands")
         positions = [p for p in DISCREPANCY_POSITIONS if f"il_{p}_db" in row]
-        if params.discrepancy is not None:
-            if chol is None:
-                chol = _factor(params.discrepancy, np.asarray(bands.centre_hz, dtype=float),
-                               len(SECTIONS) * len(positions))
-            delta = (chol @ rng.standard_normal(chol.shape[0])).reshape(
-                len(SECTIONS), len(positions), -1)
-            for a, s in enumerate(SECTIONS):
-                for b, p in enumerate(positions):
-                    key = f"{s}_{p}_level_db"
-                    row[key] = (np.asarray(row[key]) + delta[a, b]).tolist()
+        for s, disc in (params.discrepancy or {}).items():  # one draw per section
+            if s not in chol:
+                chol[s] = _factor(disc, np.asarray(bands.centre_hz, dtype=float),
+                                  len(positions))
+            delta = (chol[s] @ rng.standard_normal(chol[s].shape[0])).reshape(
+                len(positions), -1)
+            for b, p in enumerate(positions):
+                key = f"{s}_{p}_level_db"
+                row[key] = (np.asarray(row[key]) + delta[b]).tolist()
+        if params.discrepancy:
             for p in positions:
                 row[f"il_{p}_db"] = (np.asarray(row[f"{SECTIONS[0]}_{p}_level_db"])
                                      - np.asarray(row[f"{SECTIONS[1]}_{p}_level_db"])).tolist()
