@@ -28,7 +28,10 @@ equations into one scalar equation per Floquet wavenumber μ,
 Ĝ(μ) = Σ_n G(n s) e^{−inμ}, Ĝ₀(μ) = Σ_n G(n s − x₀) e^{−inμ}: geometric series in closed form,
 as G is a sum of exponentials (Mead, J. Sound Vib. 11 (1970) 181–197, for the lattice sums);
 the μ-integral of a smooth periodic function is taken by the trapezoidal rule, which
-converges exponentially (the number of points is a parameter; the tests double it).
+converges exponentially, as e^{−N d} for poles of the integrand a distance d from the real μ
+axis: the free rail's waves put poles at d = Im ξ s, so N follows the rail's damping (a light
+one needs many points; an undamped rail, whose lattice sums diverge, is refused), and the rule
+with every other point checks the result (the track's own weakly decaying waves).
 """
 
 from __future__ import annotations
@@ -42,6 +45,14 @@ from dropkit.sim.params import RailParams
 
 __all__ = ["beam_green", "periodic_track_receptance", "support_stiffness",
            "supported_rail_receptance"]
+
+#: trapezoidal points of the Floquet integral per unit of 1/(Im ξ s), the distance of the
+#: integrand's nearest pole from the real μ axis (error ≈ e^{−24} ≈ 4e-11 of the pole's
+#: weight), at most :data:`MAX_MU_POINTS`; and the change from half the points above which the
+#: result is refused as not converged (dropkit choices)
+MU_POINTS_PER_STRIP = 24.0
+MAX_MU_POINTS = 2**22
+MU_CHECK_RTOL = 1e-3
 
 
 def _roots(rail: RailParams, w: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -212,12 +223,19 @@ def periodic_track_receptance(rail: RailParams, freq_hz: np.ndarray, spacing_m: 
     x_m : float
         Driving point, measured from a support [m] (any real; taken modulo s).
     n_mu : int
-        Trapezoidal points of the Floquet integral over μ ∈ [−π, π).
+        Trapezoidal points of the Floquet integral over μ ∈ [−π, π) at least; more where the
+        rail's waves decay little per support spacing (:data:`MU_POINTS_PER_STRIP`).
 
     Returns
     -------
     ndarray
         Complex H (n_f,), e^{iωt} (module docstring).
+
+    Raises
+    ------
+    ModelError
+        Without rail damping, or when the rule with half the points differs by more than
+        :data:`MU_CHECK_RTOL` (the support's own waves barely decaying).
 
     Examples
     --------
@@ -236,15 +254,36 @@ def periodic_track_receptance(rail: RailParams, freq_hz: np.ndarray, spacing_m: 
     """
     f = np.asarray(freq_hz, dtype=float)
     w = 2 * np.pi * f
-    mu = -np.pi + 2 * np.pi * np.arange(n_mu) / n_mu
     ks = np.asarray(support_k_n_m, dtype=complex).reshape(len(f), 1)
+    # the free rail's waves put poles of the integrand at Im μ = Im ξ s: the trapezoidal rule's
+    # error is ≈ e^{−N Im ξ s}, so N follows the lightest-damped wave per frequency
+    strip = np.min([xi.imag for _, xi in _waves(rail, w)], axis=0) * spacing_m
+    if not np.all(strip > 0):
+        raise ModelError("exact periodic track: the rail needs damping (damping_n_s_m2 or "
+                         "loss_factor > 0) for its waves to decay")
+    need = np.maximum(n_mu, 2 ** np.ceil(np.log2(MU_POINTS_PER_STRIP / strip))).astype(int)
+    if need.max() > MAX_MU_POINTS:
+        raise ModelError(f"exact periodic track: the rail's damping is too light for the Floquet "
+                         f"integral at {f[np.argmax(need)]:g} Hz (needs {need.max()} points, "
+                         f"at most {MAX_MU_POINTS})")
     out = np.empty(len(f), dtype=complex)
-    step = max(1, 2**22 // n_mu)  # frequencies per block (≈ 64 MB per array)
-    for i in range(0, len(f), step):
-        sl = slice(i, i + step)
-        g_zero, g_hat, g0p, g0m = _lattice(rail, w[sl], spacing_m, float(x_m) % spacing_m, mu)
-        integral = np.mean(g0p * g0m / (1 + ks[sl] * g_hat), axis=1)  # (1/2π) ∫ dμ
-        out[sl] = g_zero - ks[sl, 0] * integral
+    for n in np.unique(need):
+        mu = -np.pi + 2 * np.pi * np.arange(n) / n
+        rows = np.flatnonzero(need == n)
+        step = max(1, 2**22 // int(n))  # frequencies per block (≈ 64 MB per array)
+        for i in range(0, len(rows), step):
+            sl = rows[i:i + step]
+            g_zero, g_hat, g0p, g0m = _lattice(rail, w[sl], spacing_m,
+                                               float(x_m) % spacing_m, mu)
+            values = g0p * g0m / (1 + ks[sl] * g_hat)
+            out[sl] = g_zero - ks[sl, 0] * np.mean(values, axis=1)  # (1/2π) ∫ dμ
+            # every other point is the rule with n/2 points: its change bounds the error
+            half = g_zero - ks[sl, 0] * np.mean(values[:, ::2], axis=1)
+            bad = np.abs(half - out[sl]) > MU_CHECK_RTOL * np.abs(out[sl])
+            if np.any(bad):
+                raise ModelError(
+                    f"exact periodic track: the Floquet integral at {f[sl][bad][0]:g} Hz is "
+                    f"not converged with {n} points (raise n_mu)")
     return out
 
 

@@ -1,0 +1,78 @@
+"""The exact rail references (:mod:`dropkit.sim.green`) and the semi-infinite ends
+(:mod:`dropkit.sim.ends`) against truths derived apart from them: the Euler–Bernoulli beam on
+a continuous Winkler foundation, the Timoshenko beam's Fourier integral, a long clamped rail."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from dropkit.errors import ModelError
+from dropkit.sim import load_params, receptance
+from dropkit.sim.green import beam_green, periodic_track_receptance
+
+
+def test_dense_soft_supports_are_the_winkler_beam() -> None:
+    """Supports every s = 0.05 m of stiffness (k_f + iωc_f) s on an Euler rail are the beam on
+    a continuous foundation: EI w'''' + (k_f + iωc_f + iωc − ω²m) w = F δ, whose driving point
+    is (1/2π) ∫ dξ/(EI ξ⁴ + K) = 1/(2√2 EI a³), a⁴ = K/EI (static: β/(2k_f), Hetényi 1946).
+    Below and above the cut-on √(k_f/m)/2π = 204 Hz, to 1e-5 (measured ≤ 9e-7; the lattice's
+    discreteness). The rail's light damping (500 N s/m²) leaves the free waves' poles ≈ 1e-4
+    from the real μ axis: a fixed rule of 4096 points was off by up to 640 % here, hence the
+    points set by the pole's distance."""
+    rail = load_params(overrides={"rail.theory": "euler", "rail.damping_n_s_m2": 500.0}).rail
+    ei, m, c = rail.E_pa * rail.I_m4, rail.mass_kg_m, rail.damping_n_s_m2
+    kf, cf, s = 1e8, 5e4, 0.05
+    f = np.array([20.0, 150.0, 300.0, 1000.0])
+    w = 2 * np.pi * f
+    big_k = kf + 1j * w * cf + 1j * w * c - w * w * m
+    want = 1 / (2 * np.sqrt(2) * ei * (big_k / ei) ** 0.75)
+    for x in (0.0, s / 2):
+        got = periodic_track_receptance(rail, f, s, (kf + 1j * w * cf) * s, x)
+        np.testing.assert_allclose(got, want, rtol=1e-5)
+
+
+def test_timoshenko_green_equals_its_fourier_integral() -> None:
+    """G(0) = (1/2π) ∫ N(ξ²)/D(ξ²) dξ from the Fourier transform of the two beam equations
+    (derived here: (κGAξ² − q)W + iξκGA Θ = F, (EIξ² + κGA − ω²ρI)Θ = iξκGA W), by the
+    trapezoidal rule to 400 k plus the tail 1/(π κGA ξ_max), against the residues of
+    :func:`beam_green` at 100, 1000 and 3000 Hz: within 1e-5 (measured ≈ 3e-7)."""
+    rail = load_params(overrides={"rail.damping_n_s_m2": 3000.0}).rail
+    assert rail.theory == "timoshenko"
+    ei = rail.E_pa * rail.I_m4
+    kga = rail.shear_coefficient * rail.G_pa * rail.area_m2
+    for f in (100.0, 1000.0, 3000.0):
+        w = 2 * np.pi * f
+        q = w * w * rail.mass_kg_m - 1j * w * rail.damping_n_s_m2
+        k = (w * w * rail.mass_kg_m / ei) ** 0.25
+        xi = np.linspace(0.0, 400 * k, 2_000_001)
+        n = kga + ei * xi**2 - w * w * rail.rho_i_kg_m
+        integrand = n / ((kga * xi**2 - q) * n - kga * kga * xi**2)
+        want = np.trapezoid(integrand, xi) / np.pi + 1 / (np.pi * kga * xi[-1])
+        got = beam_green(rail, np.array([f]), np.array(0.0))[0]
+        assert abs(got / want - 1) < 1e-5, f
+
+
+def test_exact_periodic_track_refuses_an_undamped_rail() -> None:
+    """Without rail damping the free waves do not decay and the lattice sums diverge: refused
+    (it returned a value 10.8 dB rms off the damped track's, physically 0.1 dB)."""
+    rail = load_params(overrides={"rail.damping_n_s_m2": 0.0}).rail
+    with pytest.raises(ModelError, match="rail needs damping"):
+        periodic_track_receptance(rail, np.array([100.0]), 0.6, np.array([1e8 + 1e7j]), 0.3)
+
+
+def test_semi_infinite_ends_equal_a_long_clamped_rail() -> None:
+    """12 m of rail with semi-infinite ends against 96 m with clamped ends (the waves decay
+    through the supports' damping before the ends' reflections come back), shipped track
+    and 2000 N s/m² rail damping, 20–3000 Hz: within 0.01 dB (measured 4e-4 dB; 48 m clamped:
+    0.09 dB, 24 m: 0.07 dB rms)."""
+    f = np.geomspace(20.0, 3000.0, 40)
+
+    def h(length_m: float, **over: object) -> np.ndarray:
+        p = load_params(overrides={"rail.length_m": length_m, "drop.position_m": length_m / 2,
+                                   "rail.absorber_length_m": 1.0,
+                                   "rail.damping_n_s_m2": 2000.0, **over})
+        return receptance(p, freq_hz=f).h_m_per_n
+
+    d = 20 * np.log10(np.abs(h(96.0) / h(12.0, **{"rail.boundary": "semi_infinite"})))
+    assert np.abs(d).max() < 0.01
