@@ -76,3 +76,24 @@ def test_semi_infinite_ends_equal_a_long_clamped_rail() -> None:
 
     d = 20 * np.log10(np.abs(h(96.0) / h(12.0, **{"rail.boundary": "semi_infinite"})))
     assert np.abs(d).max() < 0.01
+
+
+@pytest.mark.parametrize("pad", [
+    {"pad.model": "loss_factor", "pad.loss_factor": 0.2},
+    {"pad.model": "sls", "pad.stiffening_ratio": 1.5, "pad.at_hz": 100.0,
+     "pad.loss_factor": 0.2}])
+def test_semi_infinite_ends_continue_a_viscoelastic_track_exactly(pad: dict) -> None:
+    """The continuation is the frequency domain's track: with a loss-factor pad (exact there,
+    refused in the time domain) and with an SLS pad (massless internal nodes), 12 m and 24 m
+    of modelled rail give the same receptance to 1e-12 (measured 1e-15). Continued
+    as the time-domain track instead, the loss-factor pad is refused and the SLS pad's ends
+    carry the internal masses (7e-7)."""
+    f = np.array([50.0, 300.0, 1000.0])
+
+    def h(length_m: float) -> np.ndarray:
+        p = load_params(overrides={"rail.length_m": length_m, "drop.position_m": length_m / 2,
+                                   "rail.absorber_length_m": 1.0,
+                                   "rail.boundary": "semi_infinite", **pad})
+        return receptance(p, freq_hz=f).h_m_per_n
+
+    np.testing.assert_allclose(h(12.0), h(24.0), rtol=1e-12)
