@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from dropkit.studies.run import StudyRun, run_study
+from dropkit.studies.scores import MIN_TEST_MEMBERS
 from dropkit.studies.spec import SECTIONS, MonteCarloSpec
 from dropkit.tables import Col, Table
 
@@ -199,10 +200,13 @@ class MonteCarloResult:
                        f"{100 * v['share_se']:.0f} % over {v['effective_bands']:.1f} effective "
                        f"bands); energy score {v['energy_score_db']:.2f} dB, rank test p = "
                        f"{v['p_value']:.2f}")
-        if cov is not None and cov["p_value"] is not None:
+        if cov is not None and cov["consistent"] is None and cov["p_value"] is not None:
+            out.append("the prediction is not tested against the measured IL (the rank test "
+                       f"needs at least {MIN_TEST_MEMBERS} samples to refuse)")
+        elif cov is not None and cov["p_value"] is not None:
             verdict = "holds" if cov["consistent"] else "does not hold"
             out.append(f"the prediction {verdict} the measured IL (rank test over all "
-                       f"positions, p = {cov['p_value']:.2f}; refused below 0.05)")
+                       f"positions, p = {cov['p_value']:.2f}; refused at 0.05 or below)")
         return out
 
     def to_dict(self) -> dict[str, Any]:

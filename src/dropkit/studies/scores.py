@@ -27,8 +27,12 @@ import numpy as np
 
 #: the nominal coverage of the [p5, p95] band
 NOMINAL_COVERAGE = 0.90
-#: level of the rank test: a p-value below it says the prediction does not hold the measurement
+#: level of the rank test: a p-value at or below it says the prediction does not hold the
+#: measurement (the size is then ⌊0.05 (m + 1)⌋/(m + 1) ≤ 0.05 for m members, 0.05 exactly when
+#: m + 1 is a multiple of 20)
 TEST_LEVEL = 0.05
+#: members the rank test needs to refuse at all: its smallest p-value is 1/(m + 1)
+MIN_TEST_MEMBERS = round(1.0 / TEST_LEVEL) - 1
 
 
 def pool_energy_scores(ensemble: np.ndarray, measured: np.ndarray) -> np.ndarray:
@@ -42,7 +46,7 @@ def pool_energy_scores(ensemble: np.ndarray, measured: np.ndarray) -> np.ndarray
     >>> from dropkit.studies.scores import pool_energy_scores
     >>> ens = np.array([[0.0], [2.0]])            # two members, one band, dB
     >>> pool_energy_scores(ens, np.array([1.0])).round(3).tolist()  # y midway: the best
-    [1.125, 1.125, 0.5]
+    [1.25, 1.25, 0.5]
     """
     from scipy.spatial.distance import pdist, squareform
 
@@ -70,7 +74,8 @@ def band_score(ensemble: np.ndarray, measured: np.ndarray) -> dict[str, Any]:
         ``effective_bands`` (participation ratio of the ensemble's band correlation) and
         ``share_se`` (binomial standard error of the share over the effective bands, at the
         nominal 0.9); ``energy_score_db``; ``p_value`` of the rank test; ``consistent``
-        (``p_value >= 0.05``).
+        (``p_value > 0.05``; None with fewer than :data:`MIN_TEST_MEMBERS` members, whose
+        smallest p-value 1/(m + 1) is above the level: the test could not refuse).
 
     Examples
     --------
@@ -86,6 +91,8 @@ def band_score(ensemble: np.ndarray, measured: np.ndarray) -> dict[str, Any]:
     (1.0, 1.0, 0.3)
     >>> band_score(ens, np.full(10, 5.0))["consistent"]      # 5 sd out: refused
     False
+    >>> band_score(ens[:10], np.full(10, 5.0))["consistent"] is None  # p ≥ 1/11: no test
+    True
     """
     from dropkit.studies.discrepancy import effective_bands
 
@@ -105,4 +112,5 @@ def band_score(ensemble: np.ndarray, measured: np.ndarray) -> dict[str, Any]:
             "effective_bands": n_eff,
             "share_se": math.sqrt(p_nom * (1 - p_nom) / n_eff) if n_eff > 0 else None,
             "energy_score_db": float(scores[-1]), "p_value": p,
-            "consistent": p >= TEST_LEVEL, "inside": [bool(v) for v in inside]}
+            "consistent": p > TEST_LEVEL if x.shape[0] >= MIN_TEST_MEMBERS else None,
+            "inside": [bool(v) for v in inside]}
