@@ -97,3 +97,27 @@ def test_semi_infinite_ends_continue_a_viscoelastic_track_exactly(pad: dict) -> 
         return receptance(p, freq_hz=f).h_m_per_n
 
     np.testing.assert_allclose(h(12.0), h(24.0), rtol=1e-12)
+
+
+def test_exact_track_takes_the_supports_damping_models() -> None:
+    """The exact periodic track's support stiffness carries a viscoelastic pad (SLS 1.8 at
+    200 Hz, η = 0.25) and a loss-factor subgrade (η = 0.3): the FE track with the same layers
+    and semi-infinite ends (Stampka ballasted rail, 0.05 m Euler elements, 12 m) agrees within
+    0.01 dB at 100–1500 Hz (measured 1.6e-3 dB); the layers' Kelvin–Voigt values alone
+    were 8.8 dB off."""
+    from pathlib import Path
+
+    from dropkit.sim.green import support_stiffness
+
+    f = np.array([100.0, 300.0, 800.0, 1500.0])
+    p = load_params(Path(__file__).parent / "data" / "rolland" / "stampka_ballasted.toml",
+                    overrides={"rail.length_m": 12.0, "supports.count": None,
+                               "drop.position_m": 6.27, "rail.absorber_length_m": 1.0,
+                               "pad.model": "sls", "pad.stiffening_ratio": 1.8,
+                               "pad.at_hz": 200.0, "pad.loss_factor": 0.25,
+                               "pad.damping_n_s_m": 0.0, "subgrade.model": "loss_factor",
+                               "subgrade.loss_factor": 0.3})
+    fe = receptance(p, freq_hz=f, at=p.drop.position_m).h_m_per_n
+    exact = periodic_track_receptance(p.rail, f, p.supports.spacing_m, support_stiffness(p, f),
+                                      p.drop.position_m)
+    assert np.abs(20 * np.log10(np.abs(fe / exact))).max() < 0.01

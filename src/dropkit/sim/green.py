@@ -42,6 +42,7 @@ import numpy as np
 
 from dropkit.errors import ModelError
 from dropkit.sim.params import RailParams
+from dropkit.viscoelastic import prony_series
 
 __all__ = ["beam_green", "periodic_track_receptance", "support_stiffness",
            "supported_rail_receptance"]
@@ -292,7 +293,8 @@ def support_stiffness(params: object, freq_hz: np.ndarray) -> np.ndarray:
 
     For the stacks ``pad, sleeper, subgrade`` (the pad k_p + iωc_p on the sleeper mass m_s on
     the ground spring k_g + iωc_g: k_p (k_g − ω²m_s) / (k_p + k_g − ω²m_s), springs complex) and
-    ``pad, rigid`` (the pad alone), by hand and independent of the layer assembly.
+    ``pad, rigid`` (the pad alone), by hand and independent of the layer assembly; a spring's
+    damping model enters as its k_s κ(ω) (:func:`dropkit.viscoelastic.prony_series`, exact).
 
     Parameters
     ----------
@@ -324,9 +326,16 @@ def support_stiffness(params: object, freq_hz: np.ndarray) -> np.ndarray:
     if layers not in (("pad", "sleeper", "subgrade"), ("pad", "rigid")):
         raise ModelError(f"support stiffness in closed form: stack {', '.join(layers)} is "
                          "neither pad, sleeper, subgrade nor pad, rigid")
-    w = 2 * np.pi * np.asarray(freq_hz, dtype=float)
-    kp = p.pad.stiffness_n_m + 1j * w * p.pad.damping_n_s_m
+    f = np.asarray(freq_hz, dtype=float)
+    w = 2 * np.pi * f
+
+    def spring(section: str) -> np.ndarray:  # k_s κ(ω) + iωc, the layer's damping model
+        layer = getattr(p, section)
+        kappa = prony_series(layer, causal=False, section=section).kappa(f)
+        return layer.stiffness_n_m * kappa + 1j * w * layer.damping_n_s_m
+
+    kp = spring("pad")
     if layers[1] == "rigid":
         return kp
-    kg = p.subgrade.stiffness_n_m + 1j * w * p.subgrade.damping_n_s_m - w * w * p.sleeper.mass_kg
+    kg = spring("subgrade") - w * w * p.sleeper.mass_kg
     return kp * kg / (kp + kg)
