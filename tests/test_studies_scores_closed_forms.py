@@ -10,28 +10,36 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from dropkit.studies.scores import MIN_TEST_MEMBERS, band_score, pool_energy_scores
+from dropkit.studies.scores import (
+    MIN_TEST_MEMBERS,
+    TEST_LEVEL,
+    band_score,
+    pool_energy_scores,
+)
 
 
 def test_rank_test_has_its_stated_size_and_uniform_ranks() -> None:
     """m = 19 members and the measurement drawn from one correlated Gaussian (12 bands,
     lag-1 correlation 0.9): the pool is exchangeable, so p = #{S ≥ S(y)}/(m + 1) is uniform on
-    {1/20, …, 1}. 2000 trials: refused (p ≤ 0.05, i.e. p = 1/20 in a tie-free continuous
-    pool) in 0.05 ± 3 sd = ±0.015 (refusing only below 0.05 had size 0 at
-    m = 19), and the 20 ranks uniform (χ²₁₉ below its 0.999 quantile, 43.8). The score is the
-    energy score of the measurement against the ensemble (Gneiting & Raftery 2007, eq. 22)."""
+    {1/20, …, 1}. 4000 trials: refused (p ≤ 0.05, i.e. p = 1/20 in a tie-free continuous
+    pool; band_score's rule, checked on the first 200) in 0.05 ± 3 sd = ±0.010 (measured
+    0.051; refusing only below 0.05 had size 0 at m = 19), and the 20 ranks uniform (χ²₁₉
+    below its 0.999 quantile, 43.8; measured 16.9). The score is the energy score of the
+    measurement against the ensemble (Gneiting & Raftery 2007, eq. 22)."""
     rng = np.random.default_rng(3)
-    k, m, trials = 12, 19, 2000
+    k, m, trials = 12, 19, 4000
     lag = np.abs(np.subtract.outer(np.arange(k), np.arange(k)))
     chol = np.linalg.cholesky(0.9 ** lag)
     ranks = np.empty(trials, dtype=int)
-    refused = np.empty(trials, dtype=bool)
     for t in range(trials):
-        score = band_score((chol @ rng.standard_normal((k, m))).T,
-                           chol @ rng.standard_normal(k))
-        ranks[t] = round(score["p_value"] * (m + 1))
-        refused[t] = not score["consistent"]
-    assert abs(refused.mean() - 0.05) < 3 * math.sqrt(0.05 * 0.95 / trials)
+        ens, y = (chol @ rng.standard_normal((k, m))).T, chol @ rng.standard_normal(k)
+        s = pool_energy_scores(ens, y)
+        ranks[t] = int(np.sum(s >= s[-1]))                 # (m + 1) p
+        if t < 200:
+            score = band_score(ens, y)
+            assert score["p_value"] == ranks[t] / (m + 1)
+            assert score["consistent"] is bool(ranks[t] / (m + 1) > TEST_LEVEL)
+    assert abs(np.mean(ranks == 1) - 0.05) < 3 * math.sqrt(0.05 * 0.95 / trials)
     counts = np.bincount(ranks, minlength=m + 2)[1:]
     expected = trials / (m + 1)
     assert np.sum((counts - expected) ** 2 / expected) < 43.8
