@@ -14,8 +14,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from dropkit.store.paramfiles import SET_LINE, posterior_path_of, summary_path_of
-from dropkit.studies.calset import write_calibrated_params
 from dropkit.studies.calresult import CalibrationResult
+from dropkit.studies.calset import write_calibrated_params
 from dropkit.studies.fit import ParameterEstimate, StageResult
 
 
