@@ -256,7 +256,7 @@ def end_continuation(model: TrackModel) -> EndContinuation:
         **{f"site.{name}_stiffness_{what}": off for name in ("pad", "ballast", "subgrade", "mat")
            for what, off in (("scatter", 0.0), ("factor", []))},
     })
-    aux = build_track(aux_params)
+    aux = build_track(aux_params, causal=model.causal)  # the same layer models
     if not np.isclose(aux.element_length_m, model.element_length_m, rtol=1e-9):
         raise ModelError("semi-infinite rail ends need a periodic track at both ends: the "
                          "element length must divide the support spacing")

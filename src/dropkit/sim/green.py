@@ -36,9 +36,11 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from scipy.linalg import solve_toeplitz
 
 from dropkit.errors import ModelError
 from dropkit.sim.params import RailParams
+from dropkit.viscoelastic import prony_series
 
 __all__ = ["beam_green", "periodic_track_receptance", "support_stiffness",
            "supported_rail_receptance"]
@@ -113,7 +115,10 @@ def _waves(rail: RailParams, w: np.ndarray) -> list[tuple[np.ndarray, np.ndarray
     out = []
     for s, n, other in ((s1, n1, s2), (s2, n2, s1)):
         xi = np.sqrt(s)
-        xi = np.where(xi.imag < 0, -xi, xi)
+        # Im ξ > 0 decays; a wave of a lossless rail (Im ξ = 0 to round-off) takes the limit
+        # of vanishing loss, Re ξ < 0: e^{i(ωt + ξ|x|)} travels outwards (radiation condition)
+        lossless = np.abs(xi.imag) <= 1e-12 * np.abs(xi)
+        xi = np.where(np.where(lossless, xi.real > 0, xi.imag < 0), -xi, xi)
         out.append((1j * n / (2 * a * xi * (s - other)), xi))
     return out
 
@@ -163,15 +168,39 @@ def supported_rail_receptance(rail: RailParams, freq_hz: np.ndarray, support_x_m
     f = np.asarray(freq_hz, dtype=float)
     xs = np.asarray(support_x_m, dtype=float)
     x0 = x_m if x_force_m is None else x_force_m
-    ks = np.broadcast_to(np.asarray(support_k_n_m, dtype=complex).reshape(len(f), -1),
-                         (len(f), len(xs)))
-    g_ss = beam_green(rail, f, xs[:, None] - xs[None, :])
+    k_in = np.asarray(support_k_n_m, dtype=complex)
+    ks = np.broadcast_to(k_in.reshape(len(f), -1), (len(f), len(xs)))
+    gaps = np.diff(xs)
+    if k_in.ndim == 1 and len(xs) > 2 and np.allclose(gaps, gaps[0], rtol=1e-12, atol=0):
+        return _toeplitz_receptance(rail, f, xs, k_in, x_m, x0)
+    out = np.empty(len(f), dtype=complex)
+    step = max(1, 2**22 // len(xs) ** 2)  # frequencies per block (≈ 64 MB per array)
+    for i in range(0, len(f), step):
+        fb, kb = f[i:i + step], ks[i:i + step]
+        g_ss = beam_green(rail, fb, xs[:, None] - xs[None, :])
+        g_s0 = beam_green(rail, fb, xs - x0)
+        g_xs = beam_green(rail, fb, x_m - xs)
+        g_x0 = beam_green(rail, fb, np.array(x_m - x0))
+        lhs = np.eye(len(xs))[None] + g_ss * kb[:, None, :]
+        u_s = np.linalg.solve(lhs, g_s0[..., None])[..., 0]
+        out[i:i + step] = g_x0 - np.einsum("fs,fs,fs->f", g_xs, kb, u_s)
+    return out
+
+
+def _toeplitz_receptance(rail: RailParams, f: np.ndarray, xs: np.ndarray, ks: np.ndarray,
+                         x_m: float, x0: float) -> np.ndarray:
+    """:func:`supported_rail_receptance` for equally spaced identical supports: I + k G_ss is
+    then a symmetric Toeplitz matrix, solved by Levinson recursion in O(n²) per frequency
+    (:func:`scipy.linalg.solve_toeplitz`) instead of O(n³); the same solution (tested against
+    the dense solve)."""
+    col = beam_green(rail, f, xs - xs[0]) * ks[:, None]
+    col[:, 0] += 1.0
     g_s0 = beam_green(rail, f, xs - x0)
     g_xs = beam_green(rail, f, x_m - xs)
     g_x0 = beam_green(rail, f, np.array(x_m - x0))
-    lhs = np.eye(len(xs))[None] + g_ss * ks[:, None, :]
-    u_s = np.linalg.solve(lhs, g_s0[..., None])[..., 0]
-    return g_x0 - np.einsum("fs,fs,fs->f", g_xs, ks, u_s)
+    # (c, r) = (c, c): complex symmetric, not Hermitian (the default r = conj(c))
+    u_s = np.array([solve_toeplitz((col[i], col[i]), g_s0[i]) for i in range(len(f))])
+    return g_x0 - ks * np.einsum("fs,fs->f", g_xs, u_s)
 
 
 def _lattice(rail: RailParams, w: np.ndarray, spacing_m: float, x0_m: float,
@@ -234,6 +263,10 @@ def periodic_track_receptance(rail: RailParams, freq_hz: np.ndarray, spacing_m: 
     >>> bool(np.allclose(h, h_n, rtol=1e-3))
     True
     """
+    if rail.damping_n_s_m2 <= 0 and rail.loss_factor <= 0:
+        raise ModelError("periodic track receptance: the rail is lossless, so its propagating "
+                         "waves put poles on the Floquet integral's path; damp the rail or use "
+                         "supported_rail_receptance (a finite number of supports)")
     f = np.asarray(freq_hz, dtype=float)
     w = 2 * np.pi * f
     mu = -np.pi + 2 * np.pi * np.arange(n_mu) / n_mu
@@ -248,12 +281,30 @@ def periodic_track_receptance(rail: RailParams, freq_hz: np.ndarray, spacing_m: 
     return out
 
 
+def _spring(layer: Any, w: np.ndarray, section: str) -> np.ndarray:
+    """Complex stiffness k*(ω) + iωc of one spring layer [N/m]: Kelvin–Voigt k + iωc and the
+    hysteretic k (1 + iη) + iωc by hand; a standard linear solid or a Maxwell series by its
+    relaxation spectrum k κ(ω) (:meth:`dropkit.viscoelastic.PronySeries.kappa`, tested against
+    the Zener closed form in ``tests/test_sim_viscoelastic.py``)."""
+    model = getattr(layer, "model", "kelvin_voigt")
+    k, c = layer.stiffness_n_m, layer.damping_n_s_m
+    if model == "kelvin_voigt":
+        return k + 1j * w * c
+    if model == "loss_factor":
+        return k * (1 + 1j * float(layer.loss_factor)) + 1j * w * c
+    kappa = prony_series(layer, causal=False, section=section).kappa(w / (2 * np.pi))
+    return k * kappa + 1j * w * c
+
+
 def support_stiffness(params: object, freq_hz: np.ndarray) -> np.ndarray:
     """Dynamic stiffness of one support seen from the rail [N/m], in closed form.
 
-    For the stacks ``pad, sleeper, subgrade`` (the pad k_p + iωc_p on the sleeper mass m_s on
-    the ground spring k_g + iωc_g: k_p (k_g − ω²m_s) / (k_p + k_g − ω²m_s), springs complex) and
-    ``pad, rigid`` (the pad alone), by hand and independent of the layer assembly.
+    For the stacks ``pad, sleeper, subgrade`` (the pad k_p* on the sleeper mass m_s on the
+    ground spring k_g*: k_p* (k_g* − ω²m_s) / (k_p* + k_g* − ω²m_s), the two springs in series
+    with the sleeper's inertia between them) and ``pad, rigid`` (the pad
+    alone), by hand and independent of the layer assembly. Each spring is complex: k + iωc
+    (Kelvin–Voigt), k (1 + iη) + iωc (``model = "loss_factor"``), or the standard linear solid's
+    / Maxwell series' k κ(ω) + iωc (:mod:`dropkit.viscoelastic`).
 
     Parameters
     ----------
@@ -279,6 +330,14 @@ def support_stiffness(params: object, freq_hz: np.ndarray) -> np.ndarray:
     >>> kp, kg = p.pad.stiffness_n_m, p.subgrade.stiffness_n_m
     >>> bool(np.isclose(k.real, kp * kg / (kp + kg), rtol=1e-6))
     True
+
+    A hysteretic pad on a rigid base: k (1 + iη) at every frequency:
+
+    >>> p = load_params(overrides={"stack.layers": "pad,rigid", "pad.model": "loss_factor",
+    ...                            "pad.loss_factor": 0.25, "pad.damping_n_s_m": 0.0})
+    >>> k = support_stiffness(p, np.array([10.0, 1000.0]))
+    >>> bool(np.allclose(k, p.pad.stiffness_n_m * (1 + 0.25j)))
+    True
     """
     p: Any = params
     layers = tuple(p.stack.layers)
@@ -286,8 +345,8 @@ def support_stiffness(params: object, freq_hz: np.ndarray) -> np.ndarray:
         raise ModelError(f"support stiffness in closed form: stack {', '.join(layers)} is "
                          "neither pad, sleeper, subgrade nor pad, rigid")
     w = 2 * np.pi * np.asarray(freq_hz, dtype=float)
-    kp = p.pad.stiffness_n_m + 1j * w * p.pad.damping_n_s_m
+    kp = _spring(p.pad, w, "pad")
     if layers[1] == "rigid":
         return kp
-    kg = p.subgrade.stiffness_n_m + 1j * w * p.subgrade.damping_n_s_m - w * w * p.sleeper.mass_kg
+    kg = _spring(p.subgrade, w, "subgrade") - w * w * p.sleeper.mass_kg
     return kp * kg / (kp + kg)

@@ -270,6 +270,8 @@ class TrackModel:
     #: relaxation frequencies 1/(2πτ_i) of the Maxwell branches, Hz (ascending; the reduction
     #: puts a Krylov shift on each, :func:`dropkit.sim.reduction.reduce_track`)
     relaxation_freq_hz: tuple[float, ...] = ()
+    #: built for the time domain (``build_track(causal=True)``) or the exact frequency domain
+    causal: bool = True
 
     @property
     def semi_infinite(self) -> bool:
@@ -573,5 +575,5 @@ def build_track(params: TrackParams, *, mat: bool | None = None,
         base_c_n_s_m=np.asarray(base_link.c_n_s_m, float).copy(), base_link=base_link.layer,
         base_branch_c=branch_c,
         relaxation_freq_hz=tuple(1 / (2 * math.pi * t) for t in chain.relaxation_times_s[::-1]),
-        **fields,
+        causal=causal, **fields,
     )
