@@ -127,6 +127,30 @@ def test_modal_converges_to_direct(mat: bool) -> None:
     assert h0 == pytest.approx(d0, rel=1e-6)  # ω²-terms at 0.01 Hz: ~1e-9
 
 
+def test_modal_receptance_valid_range_of_the_shipped_track() -> None:
+    """The shipped track's modal receptance against the direct solution, on 30 m of rail (the
+    60 m track has the same modes twice as dense: 300 modes reach 1121 Hz there, 150 here
+    1125 Hz, with the same errors): within 0.75 dB below ``valid_below_hz`` (a quarter of the
+    highest mode, 281 Hz; measured 0.27 dB, 0.20 dB with the residual; 60 m: 0.28 / 0.20),
+    while at the pinned–pinned peak near the highest mode the truncation costs over 5 dB
+    (measured 9.7 / 11.5 dB; 60 m: 15 / 17 dB) and above it more: those dB are the truncation,
+    not a defect, and the stated range is where the method stands for the track."""
+    p = load_params(overrides={"rail.length_m": 30.0, "drop.position_m": 15.0})
+    m = build_track(p)
+    f = np.geomspace(2.0, 3000.0, 100)
+    direct = receptance(p, freq_hz=f, model=m).h_m_per_n
+    basis = modal_basis(m, n_modes=150)
+    for residual in (False, True):
+        r = receptance(p, freq_hz=f, modes=basis, residual=residual, model=m)
+        assert r.valid_below_hz == pytest.approx(r.modal_f_max_hz / 4)
+        assert r.modal_f_max_hz == pytest.approx(1125.2, rel=1e-3)
+        err = np.abs(20 * np.log10(np.abs(r.h_m_per_n) / np.abs(direct)))
+        assert err[f < r.valid_below_hz].max() < 0.75
+        near = (f > 0.9 * r.modal_f_max_hz) & (f < r.modal_f_max_hz)
+        assert err[near].max() > 5.0
+    assert receptance(p, freq_hz=f[:3], model=m).valid_below_hz is None
+
+
 @pytest.mark.parametrize(("theory", "tol"), [("timoshenko", 0.01), ("euler", 0.005)])
 def test_pinned_pinned_peak(theory: str, tol: float) -> None:
     """The mid-span receptance of the 60 m track peaks at the pinned–pinned frequency: the bay

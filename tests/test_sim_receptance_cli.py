@@ -46,6 +46,9 @@ def test_table_modal_sleeper_and_plot(tmp_path: Path) -> None:
                                    "--residual", "--n", "200", "--plot", str(png), *SHORT])
     assert res.exit_code == 0, res.output
     assert "modal, 80 modes + residual" in res.output.replace("\n", " ")
+    # 80 modes of the short track: valid below a quarter of the highest; --fmax beyond: a warning
+    assert "(valid below" in res.output.replace("\n", " ")
+    assert "the modal receptance is valid below" in " ".join(res.output.split())
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 

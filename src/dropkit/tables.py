@@ -107,6 +107,8 @@ def receptance_summary(r: Any, runtime_s: float) -> list[Table | str]:
 
     how = "direct FE" if r.method == "direct" else f"modal, {r.n_modes} modes"
     how += " + residual" if r.residual else ""
+    if getattr(r, "valid_below_hz", None) is not None:
+        how += f" (valid below {r.valid_below_hz:.0f} Hz)"
     rows = []
     for i, fp in enumerate(r.peaks_hz, start=1):
         k = int(np.argmin(np.abs(r.freq_hz - fp)))

@@ -11,7 +11,7 @@ import typer
 
 from dropkit.cli import opts
 from dropkit.cli.app import app, emit, overrides, progress
-from dropkit.cli.output import say
+from dropkit.cli.output import say, warn
 from dropkit.errors import ModelError
 from dropkit.tables import receptance_summary
 
@@ -66,6 +66,12 @@ def receptance(
         r = compute(load_params(params, overrides=overrides(sets)), mat=mat, at=where,
                     freq_hz=freq, modes=modes, residual=residual)
     runtime = time.perf_counter() - t0
+    valid = r.valid_below_hz
+    if valid is not None and fmax > valid:
+        warn(f"{r.n_modes} modes reach {r.modal_f_max_hz:.0f} Hz: the modal receptance is valid "
+             f"below {valid:.0f} Hz (a quarter of that), --fmax is {fmax:g} Hz; above, the "
+             "truncated modes matter (tens of dB near and above the highest mode): use more "
+             "--modes or the direct method (no --modes)")
     if plot is not None:
         _plot(r, plot)
     emit({**r.to_dict(), "runtime_s": round(runtime, 4)}, json_out,

@@ -41,6 +41,13 @@ PEAK_PROMINENCE_DB = 0.1
 #: depends on the caller's grid
 PEAK_REFINE_ROUNDS = 8
 PEAK_REFINE_POINTS = 9
+#: the modal receptance is valid below this fraction of its highest kept mode's frequency
+#: (dropkit choice, measured on the shipped track against the direct solution for 300, 600,
+#: 900 and 1200 modes, with and without the residual: ≤ 0.75 dB below it; at 0.5 up to 4.4 dB,
+#: at 0.9 up to 17 dB, above the highest mode tens of dB). The pad's and ballast's localised
+#: viscous dampers (cω ≫ k above ≈ 150 Hz) and the bays' dense modes make the truncated
+#: modes matter well below the highest kept one (docs/model.md, "Modal receptance")
+MODAL_VALID_FRACTION = 0.25
 
 
 @dataclass(frozen=True)
@@ -72,6 +79,8 @@ class Receptance:
     refined_peaks_hz : tuple of float, optional
         The peaks located on the model itself (:func:`refine_peaks`) [Hz]; None for a curve
         built without its model.
+    modal_f_max_hz : float, optional
+        Modal method: the highest kept mode's frequency [Hz] (:attr:`valid_below_hz`).
 
     Examples
     --------
@@ -98,6 +107,15 @@ class Receptance:
     params_hash: str
     layers: tuple[str, ...] = ()
     refined_peaks_hz: tuple[float, ...] | None = None
+    modal_f_max_hz: float | None = None
+
+    @property
+    def valid_below_hz(self) -> float | None:
+        """Modal method: the frequency below which the modal superposition stands for the
+        track, :data:`MODAL_VALID_FRACTION` of the highest kept mode [Hz]; None otherwise."""
+        if self.modal_f_max_hz is None:
+            return None
+        return MODAL_VALID_FRACTION * self.modal_f_max_hz
 
     def plot(self, ax: Any = None) -> Any:
         """|H| against frequency, log-log, peaks marked (matplotlib); returns the Axes."""
@@ -138,6 +156,8 @@ class Receptance:
             "method": self.method,
             "n_modes": self.n_modes,
             "residual": self.residual,
+            "modal_f_max_hz": self.modal_f_max_hz,
+            "valid_below_hz": self.valid_below_hz,
             "params_hash": self.params_hash,
             "convention": "exp(+i omega t); u = H F; Im H <= 0",
             "peaks_hz": [round(float(f), 3) for f in self.peaks_hz],
@@ -522,13 +542,14 @@ def receptance(params: TrackParams, *, mat: bool | None = None, at: str | float 
             raise ModelError("residual applies to the modal method only (give modes)")
         frf = _direct_solver(model, b, b)
         h = frf(f)
-        method, n_modes = "direct", None
+        method, n_modes, f_top = "direct", None, None
     else:
         basis = modes if isinstance(modes, ModalBasis) else modal_basis(model, n_modes=int(modes))
         if basis.shapes.shape[0] != model.n_dof:
             raise ModelError("the modal basis belongs to another model")
         h = modal_frf(model, basis, b, b, f, residual=residual)
         method, n_modes = "modal", basis.n_modes
+        f_top = float(basis.freq_hz.max())
 
         def frf(fq: np.ndarray) -> np.ndarray:
             return modal_frf(model, basis, b, b, fq, residual=residual)
@@ -537,5 +558,5 @@ def receptance(params: TrackParams, *, mat: bool | None = None, at: str | float 
     peaks = tuple(float(v) for v in refine_peaks(frf, f, idx))
     return Receptance(freq_hz=f, h_m_per_n=h, at=label, x_m=x, mat=model.mat, method=method,
                       n_modes=n_modes, residual=residual, params_hash=params.params_hash(),
-                      layers=model.layers, refined_peaks_hz=peaks)
+                      layers=model.layers, refined_peaks_hz=peaks, modal_f_max_hz=f_top)
 
