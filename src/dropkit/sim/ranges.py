@@ -31,13 +31,14 @@ from dropkit.layer_spec import (
     POISSON,
     SCATTER,
     STIFFNESS,
+    CalibrationKey,
     Range,
     positive,
 )
 from dropkit.sim.layers import registry
 
-__all__ = ["DAMPING", "FACTOR", "LENGTH", "MASS", "MODULUS", "POISSON", "RANGES", "SCATTER",
-           "STIFFNESS", "Range", "check_ranges"]
+__all__ = ["CORE_CALIBRATION", "DAMPING", "FACTOR", "LENGTH", "MASS", "MODULUS", "POISSON",
+           "RANGES", "SCATTER", "STIFFNESS", "Range", "check_ranges"]
 
 #: the core sections' ranges (the layers' are theirs)
 _CORE: dict[str, Range] = {
@@ -71,6 +72,27 @@ _CORE: dict[str, Range] = {
     # numpy's SeedSequence takes a non-negative integer
     "site.seed": Range(0, 2**63 - 1),
 }
+
+
+
+def _rail_loss_unused(values: Mapping[str, Any], layers: Any = ()) -> str | None:
+    if values.get("rail.loss_factor_freq_hz") is None:
+        return ("rail.loss_factor acts in a drop with rail.loss_factor_freq_hz only (the "
+                "frequency its stiffness-proportional damping is matched at); set it")
+    return None
+
+
+#: calibration keys of the core sections (each layer declares its own,
+#: :attr:`dropkit.sim.layers.LayerSpec.calibration`): the rail's damping and rotary inertia,
+#: fitted in stage 1 (the rail is the same in both sections) when asked for, never by default.
+#: Bounds (dropkit choice): viscous rail damping 1e2–1e4 N s/m² (Rolland's UIC60: 1e3), loss
+#: factor 0.002–0.05 (rails ≈ 0.01–0.02), ρI 0.1–0.5 kg m²/m (UIC60: 0.239)
+CORE_CALIBRATION: tuple[CalibrationKey, ...] = (
+    CalibrationKey("rail.damping_n_s_m2", stage=1, bounds=(1e2, 1e4), default=False),
+    CalibrationKey("rail.loss_factor", stage=1, bounds=(2e-3, 5e-2), default=False,
+                   unused=_rail_loss_unused),
+    CalibrationKey("rail.rotary_inertia_kg_m2_m", stage=1, bounds=(0.1, 0.5), default=False),
+)
 
 #: ``section.field`` → accepted range (module docstring)
 RANGES: dict[str, Range] = {**_CORE, **{key: rng for spec in registry().values()

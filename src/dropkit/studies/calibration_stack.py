@@ -44,6 +44,7 @@ from dropkit.sim.layers import (
     registry,
     resolve_layers,
 )
+from dropkit.sim.ranges import CORE_CALIBRATION
 from dropkit.studies.fit import SITE_FACTOR_SIGMA
 
 #: range of every site factor (module docstring)
@@ -51,8 +52,11 @@ SITE_BOUNDS = (0.5, 2.0)
 
 
 def _calibration_keys() -> dict[str, tuple[str, CalibrationKey]]:
-    """key → (layer, its declaration), over the registry."""
-    return {ck.key: (kind, ck) for kind, spec in registry().items() for ck in spec.calibration}
+    """key → (layer or core section, its declaration), over the registry and the core
+    sections' keys (:data:`dropkit.sim.ranges.CORE_CALIBRATION`)."""
+    core = {ck.key: (ck.key.partition(".")[0], ck) for ck in CORE_CALIBRATION}
+    return core | {ck.key: (kind, ck) for kind, spec in registry().items()
+                   for ck in spec.calibration}
 
 
 def _site_factors() -> dict[str, tuple[str, SiteFactor]]:
