@@ -57,7 +57,7 @@ def test_exact_periodic_track_refuses_an_undamped_rail() -> None:
     """Without rail damping the free waves do not decay and the lattice sums diverge: refused
     (it returned a value 10.8 dB rms off the damped track's, physically 0.1 dB)."""
     rail = load_params(overrides={"rail.damping_n_s_m2": 0.0}).rail
-    with pytest.raises(ModelError, match="rail needs damping"):
+    with pytest.raises(ModelError, match="the rail is lossless"):
         periodic_track_receptance(rail, np.array([100.0]), 0.6, np.array([1e8 + 1e7j]), 0.3)
 
 
