@@ -51,6 +51,15 @@ class CatalogBusy(StoreError):
     :data:`dropkit.store.catalog.BUSY_TIMEOUT_S`."""
 
 
+class CampaignError(StoreError):
+    """The store holds several campaigns and none was chosen, or the one named is not there
+    (or a prefix names several)."""
+
+
+class DependentsError(StoreError):
+    """A change (``rm``, ``retag``) would touch recordings a saved result depends on."""
+
+
 class ManifestError(DropkitError):
     """A campaign manifest or criteria file is malformed."""
 

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 from dropkit.cli import analyze, calibrate, export, ingest, receptance, report, simulate, studies
 from dropkit.cli.app import app
+from dropkit.cli.opts import scope_store_commands
+
+scope_store_commands(app)
 
 
 def main() -> None:

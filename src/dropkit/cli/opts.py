@@ -6,8 +6,11 @@ come from :class:`dropkit.dsp.settings.AnalysisSettings` (:data:`ANALYSIS`), nev
 
 from __future__ import annotations
 
+import functools
+import inspect
+from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -22,6 +25,13 @@ ANALYSIS = AnalysisSettings()
 
 StoreOpt = Annotated[Path, typer.Option(
     "--store", envvar="DROPKIT_STORE", help="Store folder (env DROPKIT_STORE).", show_default=True)]
+CatalogOpt = Annotated[str | None, typer.Option(
+    "--catalog", envvar="DROPKIT_CATALOG", show_default=False,
+    help="Catalog: a SQLite file or postgresql://USER@HOST/DB (env DROPKIT_CATALOG; default: "
+         "catalog.sqlite in the store).")]
+CampaignOpt = Annotated[str | None, typer.Option(
+    "--campaign", show_default=False,
+    help="Campaign id, or a unique prefix (default: the store's only campaign).")]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print machine-readable JSON on stdout.")]
 MethodOpt = Annotated[Method, typer.Option(
     "--method", help="Band method: FFT band summation or the IEC 61260-1 filter bank.")]
@@ -46,3 +56,48 @@ TreatedOpt = Annotated[str | None, typer.Option(
 SetOpt = Annotated[list[str] | None, typer.Option(
     "--set", help="Override a parameter: section.key=value, e.g. pad.stiffness_n_m=1e8 "
                   "(repeatable).")]
+
+
+#: commands that take ``--catalog`` but no ``--campaign`` (they work on the whole store)
+WHOLE_STORE = frozenset({"verify"})
+
+
+def _scoped(command: Callable[..., Any], *, campaign: bool) -> Callable[..., Any]:
+    """``command`` with ``--catalog`` (and ``--campaign``) after its ``--store``, run inside
+    :func:`dropkit.store.campaigns.store_scope`; a campaign not chosen becomes one line naming
+    the flag."""
+    from dropkit.errors import CampaignError
+    from dropkit.store.campaigns import store_scope
+
+    sig = inspect.signature(command)
+    params = list(sig.parameters.values())
+    at = [p.name for p in params].index("store") + 1
+    added = {"catalog": CatalogOpt, **({"campaign": CampaignOpt} if campaign else {})}
+    extra = [inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY if params[at - 1].kind ==
+                               inspect.Parameter.KEYWORD_ONLY else
+                               inspect.Parameter.POSITIONAL_OR_KEYWORD, default=None,
+                               annotation=annotation) for name, annotation in added.items()]
+
+    @functools.wraps(command)
+    def run(*args: Any, catalog: str | None = None, campaign: str | None = None,
+            **kwargs: Any) -> Any:
+        try:
+            with store_scope(catalog=catalog, campaign=campaign):
+                return command(*args, **kwargs)
+        except CampaignError as exc:
+            raise CampaignError(f"{exc} (--campaign ID)") from None
+
+    run.__signature__ = sig.replace(parameters=[*params[:at], *extra, *params[at:]])  # type: ignore[attr-defined]
+    run.__annotations__ = {**command.__annotations__, **added}
+    return run
+
+
+def scope_store_commands(app: typer.Typer) -> None:
+    """Give every command of ``app`` that takes ``--store`` the ``--catalog`` and
+    ``--campaign`` options (declared once, here; :data:`WHOLE_STORE`: ``--catalog`` only)."""
+    for info in app.registered_commands:
+        fn = info.callback
+        if fn is None or "store" not in inspect.signature(fn).parameters:
+            continue
+        name = info.name or fn.__name__.replace("_", "-")
+        info.callback = _scoped(fn, campaign=name not in WHOLE_STORE)

@@ -1,171 +1,101 @@
-"""The SQLite catalog: recordings, channels, flags, campaigns, sections.
+"""The catalog: campaigns, recordings, channels, flags, sections, saved results, history.
 
-WAL journal, ``synchronous=FULL`` (a committed row survives power loss), a generous busy
-timeout so concurrent ingests queue instead of failing. Writers use :meth:`Catalog.transaction`
-(``BEGIN IMMEDIATE``), which serialises them: the duplicate check, publishing the files and the
-insert happen under one write lock.
+SQLite in the store by default (WAL journal, ``synchronous=FULL``: a committed row survives
+power loss; a generous busy timeout so concurrent ingests queue instead of failing), or a
+PostgreSQL server (``postgresql://…``), through :mod:`dropkit.store.sqlconn`; one schema
+(:mod:`dropkit.store.schema`), migrated on open. Writers use :meth:`Catalog.transaction`, which
+serialises them: the duplicate check, publishing the files and the insert happen under one
+write lock, and ``UNIQUE (campaign_id, sha256)`` makes one recording of one source per
+campaign whatever the hosts. Every statement takes its values as parameters.
 """
 
 from __future__ import annotations
 
-import sqlite3
-import time
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from datetime import datetime
 from pathlib import Path
 from typing import Any
 
-from dropkit.errors import CatalogBusy, StoreError
+from dropkit.errors import StoreError
 from dropkit.recording import Channel
+from dropkit.store import schema
 from dropkit.store.jsonable import dumps, loads
 from dropkit.store.results import RecordingInfo
+from dropkit.store.sqlconn import (
+    BUSY_TIMEOUT_S,
+    Connection,
+    connect_postgresql,
+    connect_sqlite,
+    is_url,
+)
 
-#: seconds a writer waits for another writer's transaction before giving up
-BUSY_TIMEOUT_S = 120.0
-
-SCHEMA_VERSION = 1
-
-_SCHEMA = """
-CREATE TABLE IF NOT EXISTS schema_info (key TEXT PRIMARY KEY, value TEXT);
-CREATE TABLE IF NOT EXISTS campaigns (
-    id TEXT PRIMARY KEY,
-    manifest_sha256 TEXT,
-    manifest_source TEXT,
-    data_json TEXT NOT NULL,
-    ingested_at TEXT NOT NULL
-);
-CREATE TABLE IF NOT EXISTS sections (
-    name TEXT PRIMARY KEY,
-    campaign_id TEXT,
-    label TEXT,
-    has_mat INTEGER,
-    data_json TEXT
-);
-CREATE TABLE IF NOT EXISTS recordings (
-    id TEXT PRIMARY KEY,
-    sha256 TEXT NOT NULL UNIQUE,
-    section TEXT NOT NULL,
-    drop_no INTEGER,
-    source TEXT NOT NULL,
-    source_size INTEGER,
-    reader TEXT,
-    fs_hz REAL NOT NULL,
-    n_samples INTEGER NOT NULL,
-    n_channels INTEGER NOT NULL,
-    t0 TEXT,
-    salvaged INTEGER NOT NULL,
-    flags_json TEXT NOT NULL,
-    raw_path TEXT NOT NULL,
-    parquet_path TEXT NOT NULL,
-    parquet_sha256 TEXT NOT NULL,
-    campaign_id TEXT,
-    meta_json TEXT NOT NULL,
-    dropkit_version TEXT,
-    ingested_at TEXT NOT NULL
-);
-CREATE INDEX IF NOT EXISTS recordings_section ON recordings (section, drop_no);
-CREATE TABLE IF NOT EXISTS channels (
-    recording_id TEXT NOT NULL REFERENCES recordings (id) ON DELETE CASCADE,
-    idx INTEGER NOT NULL,
-    name TEXT NOT NULL,
-    position TEXT NOT NULL,
-    quantity TEXT NOT NULL,
-    unit_in TEXT NOT NULL,
-    sensor_range REAL,
-    clipped INTEGER NOT NULL,
-    n_clipped INTEGER NOT NULL,
-    flags_json TEXT NOT NULL,
-    parquet_column TEXT,
-    PRIMARY KEY (recording_id, idx)
-);
-CREATE INDEX IF NOT EXISTS channels_position ON channels (position);
-CREATE TABLE IF NOT EXISTS flags (
-    recording_id TEXT NOT NULL REFERENCES recordings (id) ON DELETE CASCADE,
-    channel_idx INTEGER,
-    flag TEXT NOT NULL
-);
-CREATE INDEX IF NOT EXISTS flags_recording ON flags (recording_id);
-"""
+__all__ = ["BUSY_TIMEOUT_S", "Catalog", "raw_relpath"]
 
 
-def _connect_read_only(path: Path) -> sqlite3.Connection:
-    """A connection that never writes: SQLite's ``mode=ro`` URI, else ``immutable=1``.
-
-    ``mode=ro`` still needs the WAL's shared-memory file (``-shm``), which it cannot create in
-    a folder without write access; there ``immutable=1`` reads the database file alone, without
-    locks (https://www.sqlite.org/uri.html). A writer always checkpoints and removes its WAL on
-    a clean close, so only rows of a writer that crashed mid-way are not seen then.
-    """
-    uri = path.resolve().as_uri()
-    problem: sqlite3.Error | None = None
-    for query in ("mode=ro", "immutable=1"):
-        try:
-            con = sqlite3.connect(f"{uri}?{query}", uri=True, timeout=BUSY_TIMEOUT_S,
-                                  isolation_level=None)
-        except sqlite3.Error as exc:
-            problem = exc
-            continue
-        try:
-            con.execute("SELECT value FROM schema_info LIMIT 1").fetchall()  # opens the file
-        except sqlite3.Error as exc:
-            con.close()
-            problem = exc
-            continue
-        return con
-    raise StoreError(f"{path}: cannot open catalog read-only: {problem}")
+def _like_prefix(key: str) -> str:
+    return key.replace("\\", "\\\\").replace("%", "\\%").replace("_", "\\_") + "%"
 
 
 class Catalog:
-    """Thin wrapper over one SQLite connection to ``catalog.sqlite``."""
+    """One connection to the catalog: a SQLite file (``path``) or a PostgreSQL URL."""
 
-    def __init__(self, path: Path, *, read_only: bool = False) -> None:
-        self.path = path
+    def __init__(self, path: Path | str, *, read_only: bool = False) -> None:
         self.read_only = read_only
-        if read_only:
-            self._con = _connect_read_only(path)
+        if is_url(path):
+            self.path = None
+            self._con = connect_postgresql(str(path), read_only=read_only)
         else:
-            self._con = sqlite3.connect(path, timeout=BUSY_TIMEOUT_S, isolation_level=None)
-        self._con.row_factory = sqlite3.Row
-        self._con.execute(f"PRAGMA busy_timeout = {int(BUSY_TIMEOUT_S * 1000)}")
-        if not read_only:
-            self._retry(self._setup)
+            self.path = Path(path)
+            self._con = connect_sqlite(self.path, read_only=read_only)
+        #: where the catalog is, safe to print (a file, or the URL without its password)
+        self.where = self._con.where
+        self.dialect = self._con.dialect
+        self._migrate()
 
-    def _retry(self, fn: Any) -> Any:
-        """Run ``fn``; retry while another process holds the database lock during its setup."""
-        deadline = time.monotonic() + BUSY_TIMEOUT_S
-        while True:
-            try:
-                return fn()
-            except (sqlite3.OperationalError, CatalogBusy) as exc:
-                if "locked" not in str(exc) or time.monotonic() > deadline:
-                    raise StoreError(f"{self.path}: cannot open catalog: {exc}") from exc
-                time.sleep(0.05)
-
-    def _setup(self) -> None:
+    def _migrate(self) -> None:
+        """Create the latest schema, or migrate an older one (:mod:`dropkit.store.schema`)."""
         con = self._con
-        if con.execute("PRAGMA journal_mode").fetchone()[0].lower() != "wal":
-            con.execute("PRAGMA journal_mode = WAL")
-        con.execute("PRAGMA synchronous = FULL")
-        con.execute("PRAGMA foreign_keys = ON")
-        with self.transaction():
-            for stmt in _SCHEMA.split(";"):
-                if stmt.strip():
-                    con.execute(stmt)
-            con.execute(
-                "INSERT OR IGNORE INTO schema_info VALUES ('version', ?)", (str(SCHEMA_VERSION),)
-            )
-            self._add_parquet_column()
+        found = schema.version(con)
+        if found == schema.LATEST and not self._lacks_parquet_column():
+            return
+        if found > schema.LATEST:
+            raise StoreError(f"{self.where}: catalog schema version {found} is newer than this "
+                             f"dropkit's ({schema.LATEST}); upgrade dropkit")
+        if self.read_only:
+            raise StoreError(f"{self.where}: catalog schema version {found} needs a migration "
+                             f"to {schema.LATEST}; open the store writable once")
+        sqlite = self.dialect == "sqlite"
+        if sqlite:
+            con.execute("PRAGMA foreign_keys = OFF")  # tables are rebuilt (no cascades)
+        try:
+            with self.transaction():
+                found = schema.version(con)  # another process may have migrated meanwhile
+                if found == 0:
+                    schema.create_latest(con)
+                    return
+                if self._lacks_parquet_column():
+                    self._add_parquet_column()
+                for step in range(found + 1, schema.LATEST + 1):
+                    schema.MIGRATIONS[step](con)
+                con.execute("UPDATE schema_info SET value = ? WHERE key = 'version'",
+                            (str(schema.LATEST),))
+        finally:
+            if sqlite:
+                con.execute("PRAGMA foreign_keys = ON")
+
+    def _lacks_parquet_column(self) -> bool:
+        """A SQLite catalog written before ``channels.parquet_column`` existed."""
+        return self.dialect == "sqlite" and not any(
+            r["name"] == "parquet_column"
+            for r in self._con.execute("PRAGMA table_info(channels)").fetchall())
 
     def _add_parquet_column(self) -> None:
         """Catalogs written before ``channels.parquet_column`` existed get it, filled in by the
-        same naming rule the Parquet writer uses (inside the setup transaction)."""
+        same naming rule the Parquet writer uses (inside the migration transaction)."""
         from dropkit.store.parquet import column_names
 
         con = self._con
-        if any(r["name"] == "parquet_column"
-               for r in con.execute("PRAGMA table_info(channels)").fetchall()):
-            return
         con.execute("ALTER TABLE channels ADD COLUMN parquet_column TEXT")
         for (rid,) in con.execute("SELECT id FROM recordings").fetchall():
             for i, col in enumerate(column_names(self._channels(rid))):
@@ -178,10 +108,11 @@ class Catalog:
     # -- transactions ------------------------------------------------------------------------
     @contextmanager
     def transaction(self, *, on_abort: Callable[[], None] | None = None
-                    ) -> Iterator[sqlite3.Connection]:
-        """``BEGIN IMMEDIATE`` … ``COMMIT``; on any exception, the commit's included,
-        ``on_abort`` runs while the write lock is still held (e.g. to remove files published
-        for the transaction: nobody else can reference them yet), then ``ROLLBACK``."""
+                    ) -> Iterator[Connection]:
+        """A write transaction (the catalog's write lock held) … ``COMMIT``; on any exception,
+        the commit's included, ``on_abort`` runs while the write lock is still held (e.g. to
+        remove files published for the transaction: nobody else can reference them yet), then
+        ``ROLLBACK``."""
         self.begin()
         try:
             yield self._con
@@ -195,22 +126,20 @@ class Catalog:
             raise
 
     def begin(self) -> None:
-        """``BEGIN IMMEDIATE``: take the write lock (waits up to :data:`BUSY_TIMEOUT_S`)."""
-        try:
-            self._con.execute("BEGIN IMMEDIATE")
-        except sqlite3.OperationalError as exc:
-            raise CatalogBusy(f"{self.path}: catalog busy: {exc}") from exc
+        """Take the write lock (SQLite waits up to :data:`BUSY_TIMEOUT_S`)."""
+        self._con.begin_write()
 
     def commit(self) -> None:
-        self._con.execute("COMMIT")
+        self._con.commit()
 
     def rollback(self) -> None:
-        if self._con.in_transaction:
-            self._con.execute("ROLLBACK")
+        self._con.rollback()
 
     # -- recordings --------------------------------------------------------------------------
-    def id_of_sha(self, sha256: str) -> str | None:
-        row = self._con.execute("SELECT id FROM recordings WHERE sha256 = ?", (sha256,)).fetchone()
+    def id_of_sha(self, sha256: str, campaign: str) -> str | None:
+        """The recording of these source bytes in ``campaign``, or None."""
+        row = self._con.execute("SELECT id FROM recordings WHERE campaign_id = ? AND sha256 = ?",
+                                (campaign, sha256)).fetchone()
         return None if row is None else row["id"]
 
     def has_size(self, size: int) -> bool:
@@ -227,14 +156,21 @@ class Catalog:
     def insert_recording(
         self, row: Mapping[str, Any], channels: tuple[Channel, ...], flags: tuple[str, ...]
     ) -> None:
-        """Insert one recording with its channels and flags (inside a :meth:`transaction`)."""
+        """Insert one recording with its channels and flags (inside a :meth:`transaction`);
+        its campaign is registered when new."""
         con = self._con
+        self.ensure_campaign(row["campaign_id"], now=row["ingested_at"])
         cols = ", ".join(row)
         marks = ", ".join("?" for _ in row)
         con.execute(f"INSERT INTO recordings ({cols}) VALUES ({marks})", tuple(row.values()))
+        self._insert_channels(row["id"], channels)
+        for f in flags:
+            con.execute("INSERT INTO flags VALUES (?, NULL, ?)", (row["id"], f))
+
+    def _insert_channels(self, rid: str, channels: Sequence[Channel]) -> None:
         from dropkit.store.parquet import column_names
 
-        rid = row["id"]
+        con = self._con
         for i, (ch, col) in enumerate(zip(channels, column_names(channels), strict=True)):
             con.execute(
                 "INSERT INTO channels (recording_id, idx, name, position, quantity, unit_in, "
@@ -247,12 +183,30 @@ class Catalog:
                 con.execute("INSERT INTO flags VALUES (?, ?, ?)", (rid, i, f))
             if ch.clipped and "clipped" not in ch.flags:
                 con.execute("INSERT INTO flags VALUES (?, ?, 'clipped')", (rid, i))
-        for f in flags:
-            con.execute("INSERT INTO flags VALUES (?, NULL, ?)", (rid, f))
 
     def set_parquet_sha256(self, rec_id: str, sha256: str) -> None:
         """Record the hash of a rebuilt Parquet file (inside a transaction)."""
         self._con.execute("UPDATE recordings SET parquet_sha256 = ? WHERE id = ?", (sha256, rec_id))
+
+    def retag_recording(self, rec_id: str, *, section: str, drop: int | None, parquet_path: str,
+                        parquet_sha256: str, meta: Mapping[str, Any],
+                        positions: Mapping[int, str]) -> None:
+        """New section, drop, Parquet file and channel positions of one recording (inside a
+        transaction)."""
+        self._con.execute(
+            "UPDATE recordings SET section = ?, drop_no = ?, parquet_path = ?, "
+            "parquet_sha256 = ?, meta_json = ? WHERE id = ?",
+            (section, drop, parquet_path, parquet_sha256, dumps(dict(meta)), rec_id))
+        for idx, position in positions.items():
+            self._con.execute("UPDATE channels SET position = ? WHERE recording_id = ? AND "
+                              "idx = ?", (position, rec_id, idx))
+
+    def delete_recordings(self, ids: Sequence[str]) -> None:
+        """Remove recordings with their channels and flags (inside a transaction)."""
+        for rid in ids:
+            self._con.execute("DELETE FROM flags WHERE recording_id = ?", (rid,))
+            self._con.execute("DELETE FROM channels WHERE recording_id = ?", (rid,))
+            self._con.execute("DELETE FROM recordings WHERE id = ?", (rid,))
 
     def _channels(self, rec_id: str) -> tuple[Channel, ...]:
         rows = self._con.execute(
@@ -267,7 +221,7 @@ class Catalog:
             for r in rows
         )
 
-    def _info(self, r: sqlite3.Row) -> RecordingInfo:
+    def _info(self, r: Any) -> RecordingInfo:
         return RecordingInfo(
             id=r["id"], section=r["section"], drop=r["drop_no"], source=r["source"],
             sha256=r["sha256"], fs_hz=float(r["fs_hz"]), n_samples=int(r["n_samples"]),
@@ -280,48 +234,60 @@ class Catalog:
         )
 
     def recordings(
-        self, *, section: str | None = None, position: str | None = None
+        self, *, section: str | None = None, position: str | None = None,
+        campaign: str | None = None,
     ) -> list[RecordingInfo]:
-        """Catalog rows sorted by section, drop (unnumbered drops last), source."""
+        """Catalog rows sorted by section, drop (unnumbered drops last), source; ``campaign``
+        None: of every campaign."""
         sql = "SELECT * FROM recordings WHERE 1 = 1"
         args: list[Any] = []
-        if section is not None:
-            sql += " AND section = ?"
-            args.append(section)
+        for column, value in (("campaign_id", campaign), ("section", section)):
+            if value is not None:
+                sql += f" AND {column} = ?"
+                args.append(value)
         if position is not None:
             sql += " AND id IN (SELECT recording_id FROM channels WHERE position = ?)"
             args.append(position)
         sql += " ORDER BY section, drop_no IS NULL, drop_no, source, id"
         return [self._info(r) for r in self._con.execute(sql, args).fetchall()]
 
-    def get(self, key: str) -> RecordingInfo:
-        """The recording whose id is ``key`` or starts with ``key`` (unique prefix)."""
-        rows = self._con.execute(
-            "SELECT * FROM recordings WHERE id = ? OR id LIKE ? ESCAPE '\\' ORDER BY id",
-            (key, key.replace("\\", "\\\\").replace("%", "\\%").replace("_", "\\_") + "%"),
-        ).fetchall()
+    def get(self, key: str, *, campaign: str | None = None) -> RecordingInfo:
+        """The recording whose id is ``key`` or starts with ``key`` (unique prefix), in
+        ``campaign`` when given."""
+        sql = "SELECT * FROM recordings WHERE (id = ? OR id LIKE ? ESCAPE '\\')"
+        args = [key, _like_prefix(key)]
+        if campaign is not None:
+            sql += " AND campaign_id = ?"
+            args.append(campaign)
+        rows = self._con.execute(sql + " ORDER BY id", args).fetchall()
         exact = [r for r in rows if r["id"] == key]
         if exact:
             return self._info(exact[0])
         if not rows:
-            raise StoreError(f"no recording with id {key!r} in {self.path.parent}")
+            where = f"campaign {campaign!r}" if campaign is not None else "the store"
+            raise StoreError(f"no recording with id {key!r} in {where}")
         if len(rows) > 1:
             ids = ", ".join(r["id"] for r in rows[:5])
             raise StoreError(f"id prefix {key!r} is ambiguous ({ids}…)")
         return self._info(rows[0])
 
-    def sections(self) -> list[str]:
-        rows = self._con.execute("SELECT DISTINCT section FROM recordings ORDER BY section")
+    def sections(self, *, campaign: str | None = None) -> list[str]:
+        """Sections that hold recordings (of ``campaign``), sorted."""
+        if campaign is None:
+            rows = self._con.execute("SELECT DISTINCT section FROM recordings ORDER BY section")
+        else:
+            rows = self._con.execute("SELECT DISTINCT section FROM recordings WHERE "
+                                     "campaign_id = ? ORDER BY section", (campaign,))
         return [r[0] for r in rows.fetchall()]
 
     def referenced_files(self) -> set[str]:
         """Store-relative paths of every file the catalog references (raw + Parquet)."""
         out: set[str] = set()
-        for r in self._con.execute("SELECT raw_path, parquet_path FROM recordings"):
+        for r in self._con.execute("SELECT raw_path, parquet_path FROM recordings").fetchall():
             out.update((r[0], r[1]))
         for r in self._con.execute(
             "SELECT manifest_sha256 FROM campaigns WHERE manifest_sha256 IS NOT NULL"
-        ):
+        ).fetchall():
             out.add(raw_relpath(r[0]))
         return out
 
@@ -329,12 +295,13 @@ class Catalog:
         """(recording id, store-relative path, expected SHA-256) of every referenced file."""
         out: list[tuple[str, str, str]] = []
         for r in self._con.execute("SELECT id, sha256, raw_path, parquet_path, parquet_sha256 "
-                                   "FROM recordings ORDER BY id"):
+                                   "FROM recordings ORDER BY id").fetchall():
             out.append((r["id"], r["raw_path"], r["sha256"]))
             out.append((r["id"], r["parquet_path"], r["parquet_sha256"]))
         for r in self._con.execute(
-            "SELECT id, manifest_sha256 FROM campaigns WHERE manifest_sha256 IS NOT NULL"
-        ):
+            "SELECT id, manifest_sha256 FROM campaigns WHERE manifest_sha256 IS NOT NULL "
+            "ORDER BY id"
+        ).fetchall():
             out.append((f"campaign {r[0]}", raw_relpath(r[1]), r[1]))
         return out
 
@@ -342,9 +309,22 @@ class Catalog:
         return int(self._con.execute("SELECT count(*) FROM recordings").fetchone()[0])
 
     def integrity(self) -> str:
+        if self.dialect != "sqlite":
+            return "ok"  # the server checks its own pages
         return str(self._con.execute("PRAGMA integrity_check").fetchone()[0])
 
     # -- campaigns ---------------------------------------------------------------------------
+    def campaigns(self) -> list[str]:
+        """Ids of the campaigns in the catalog, sorted."""
+        return [r[0] for r in self._con.execute("SELECT id FROM campaigns ORDER BY id")
+                .fetchall()]
+
+    def ensure_campaign(self, campaign_id: str, *, now: str) -> None:
+        """Register a campaign known by its id only (inside a transaction)."""
+        self._con.execute(
+            "INSERT INTO campaigns (id, data_json, ingested_at) VALUES (?, ?, ?) "
+            "ON CONFLICT (id) DO NOTHING", (campaign_id, dumps({"id": campaign_id}), now))
+
     def upsert_campaign(
         self,
         campaign_id: str,
@@ -366,19 +346,68 @@ class Catalog:
         for name, sec in sections.items():
             has_mat = sec.get("has_mat")
             con.execute(
-                "INSERT INTO sections VALUES (?, ?, ?, ?, ?) ON CONFLICT (name) DO UPDATE SET "
-                "campaign_id = excluded.campaign_id, label = excluded.label, "
-                "has_mat = excluded.has_mat, data_json = excluded.data_json",
-                (name, campaign_id, sec.get("label"),
+                "INSERT INTO sections VALUES (?, ?, ?, ?, ?) ON CONFLICT (campaign_id, name) "
+                "DO UPDATE SET label = excluded.label, has_mat = excluded.has_mat, "
+                "data_json = excluded.data_json",
+                (campaign_id, name, sec.get("label"),
                  None if has_mat is None else int(bool(has_mat)), dumps(sec)),
             )
 
-    def campaign(self) -> dict[str, Any] | None:
-        """The most recently ingested campaign's data, or None."""
-        row = self._con.execute(
-            "SELECT data_json FROM campaigns ORDER BY ingested_at DESC, rowid DESC LIMIT 1"
-        ).fetchone()
+    def campaign(self, campaign_id: str | None = None) -> dict[str, Any] | None:
+        """The manifest data of ``campaign_id`` (None: of the most recently ingested
+        manifest), or None (a campaign of files ingested without a manifest has none)."""
+        sql = "SELECT data_json FROM campaigns WHERE manifest_sha256 IS NOT NULL"
+        if campaign_id is not None:
+            row = self._con.execute(sql + " AND id = ?", (campaign_id,)).fetchone()
+        else:
+            row = self._con.execute(sql + " ORDER BY ingested_at DESC, id DESC LIMIT 1"
+                                    ).fetchone()
         return None if row is None else loads(row[0])
+
+    def delete_campaign(self, campaign_id: str) -> None:
+        """Remove a campaign's rows: sections, saved results, the campaign (inside a
+        transaction; its recordings first, :meth:`delete_recordings`)."""
+        for table in ("sections", "results"):
+            self._con.execute(f"DELETE FROM {table} WHERE campaign_id = ?", (campaign_id,))
+        self._con.execute("DELETE FROM campaigns WHERE id = ?", (campaign_id,))
+
+    # -- saved results and history -----------------------------------------------------------
+    def save_result(self, *, campaign: str, kind: str, analysis_id: str, path: str,
+                    recordings: Sequence[str], now: str, version: str) -> None:
+        """Register (or re-register) a saved result table and the recordings it used; an
+        upsert, so two processes saving at once lose nothing."""
+        self._con.execute(
+            "INSERT INTO results VALUES (?, ?, ?, ?, ?, ?, ?) ON CONFLICT (campaign_id, kind, "
+            "analysis_id) DO UPDATE SET path = excluded.path, recordings_json = "
+            "excluded.recordings_json, saved_at = excluded.saved_at, dropkit_version = "
+            "excluded.dropkit_version",
+            (campaign, kind, analysis_id, path, dumps(sorted(recordings)), now, version))
+
+    def results(self, *, campaign: str | None = None) -> list[dict[str, Any]]:
+        """Saved result tables (of ``campaign``): campaign, kind, analysis id, path,
+        recordings."""
+        sql, args = "SELECT * FROM results", []
+        if campaign is not None:
+            sql, args = sql + " WHERE campaign_id = ?", [campaign]
+        return [{"campaign": r["campaign_id"], "kind": r["kind"],
+                 "analysis_id": r["analysis_id"], "path": r["path"],
+                 "recordings": loads(r["recordings_json"]), "saved_at": r["saved_at"]}
+                for r in self._con.execute(sql + " ORDER BY saved_at, path", args).fetchall()]
+
+    def add_history(self, *, action: str, campaign: str | None, target: str,
+                    detail: Mapping[str, Any], now: str, version: str) -> None:
+        """One provenance row of a change to the store (inside the change's transaction)."""
+        self._con.execute(
+            "INSERT INTO history (at, action, campaign_id, target, detail_json, "
+            "dropkit_version) VALUES (?, ?, ?, ?, ?, ?)",
+            (now, action, campaign, target, dumps(dict(detail)), version))
+
+    def history(self) -> list[dict[str, Any]]:
+        """Every change ``rm`` and ``retag`` made, oldest first."""
+        return [{"at": r["at"], "action": r["action"], "campaign": r["campaign_id"],
+                 "target": r["target"], "detail": loads(r["detail_json"]),
+                 "dropkit_version": r["dropkit_version"]}
+                for r in self._con.execute("SELECT * FROM history ORDER BY id").fetchall()]
 
 
 def raw_relpath(sha256: str) -> str:

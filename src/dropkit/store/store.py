@@ -49,6 +49,7 @@ from dropkit.ingest import drop_from_name, prepare_recording, recording_id
 from dropkit.io import check_regular_file
 from dropkit.manifest import Manifest, ManifestEntry, load_manifest, section_name_problem
 from dropkit.recording import Recording
+from dropkit.store import campaigns as camp
 from dropkit.store.catalog import Catalog, raw_relpath
 from dropkit.store.files import (
     copy_and_hash,
@@ -92,8 +93,8 @@ def _version() -> str:
     return __version__
 
 
-def _must_exist(root: Path) -> None:
-    if not (root / "catalog.sqlite").is_file():
+def _must_exist(root: Path, catalog: str | None = None) -> None:
+    if not (root / "catalog.sqlite").is_file() and not (catalog and root.is_dir()):
         raise StoreError(f"{root}: no dropkit store here (create one with `dropkit ingest`)")
 
 
@@ -115,6 +116,13 @@ class Store:
     read_only : bool
         Open an existing store without writing, creating or locking anything (ingesting is
         then an error).
+    catalog : str, optional
+        The catalog: a SQLite file or a ``postgresql://`` URL (default: ``catalog.sqlite`` in
+        the folder, or the one of :func:`~dropkit.store.campaigns.store_scope`).
+    campaign : str, optional
+        The campaign reads work on and recordings without a manifest go to: an id (or, to
+        read, a unique prefix); default: the store's only campaign
+        (:mod:`dropkit.store.campaigns`).
 
     Raises
     ------
@@ -136,31 +144,39 @@ class Store:
     ('ingested', 'nomat', 10000.0)
     """
 
-    def __init__(self, path: str | Path, *, read_only: bool = False) -> None:
+    def __init__(self, path: str | Path, *, read_only: bool = False,
+                 catalog: str | Path | None = None, campaign: str | None = None) -> None:
         self.root = Path(path)
+        scope = camp.current_scope()
+        catalog = catalog if catalog is not None else scope.catalog
+        #: the campaign asked for (None: the store's only one)
+        self.wanted_campaign = campaign if campaign is not None else scope.campaign
+        where = catalog if catalog is not None else self.root / "catalog.sqlite"
         self.raw_dir = self.root / "raw"
         self.data_dir = self.root / "data"
         self.tmp_dir = self.root / "tmp"
         self.read_only = read_only
         self._cleaned = False
         if read_only:  # nothing is created, locked or cleaned: the folder may be read-only
-            _must_exist(self.root)
-            self.catalog = Catalog(self.root / "catalog.sqlite", read_only=True)
+            _must_exist(self.root, catalog and str(catalog))
+            self.catalog = Catalog(where, read_only=True)
             return
         try:
             for d in (self.root, self.raw_dir, self.data_dir, self.tmp_dir):
                 d.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise StoreError(f"{self.root}: cannot create store: {exc.strerror or exc}") from None
-        self.catalog = Catalog(self.root / "catalog.sqlite")
+        self.catalog = Catalog(where)
 
     @classmethod
-    def existing(cls, path: str | Path, *, read_only: bool = False) -> Store:
+    def existing(cls, path: str | Path, *, read_only: bool = False,
+                 catalog: str | Path | None = None, campaign: str | None = None) -> Store:
         """Open a store that must already exist (for ``ls``, ``show``, ``verify``);
         ``read_only``: without writing anything, so a store on a read-only folder or medium
         opens (ingesting into it is then an error)."""
-        _must_exist(Path(path))
-        return cls(path, read_only=read_only)
+        catalog = catalog if catalog is not None else camp.current_scope().catalog
+        _must_exist(Path(path), catalog and str(catalog))
+        return cls(path, read_only=read_only, catalog=catalog, campaign=campaign)
 
     def __repr__(self) -> str:
         return f"<Store {self.root} ({self.catalog.count()} recordings)>"
@@ -228,8 +244,8 @@ class Store:
                 self._cleaned = True
 
     # -- writing -----------------------------------------------------------------------------
-    def _duplicate(self, sha: str, source: str) -> IngestResult | None:
-        rid = self.catalog.id_of_sha(sha)
+    def _duplicate(self, sha: str, source: str, campaign: str) -> IngestResult | None:
+        rid = self.catalog.id_of_sha(sha, campaign)
         return None if rid is None else self.catalog.get(rid).as_result(
             source=source, status="duplicate"
         )
@@ -243,7 +259,7 @@ class Store:
     ) -> IngestResult:
         """Write the Parquet file, then publish raw + Parquet and insert the rows atomically."""
         meta = rec.meta
-        rid, section = meta["id"], meta["section"]
+        rid, section, campaign = meta["id"], meta["section"], meta["campaign"]
         raw_rel = raw_relpath(sha)
         pq_rel = f"data/section={path_component(section)}/{rid}.parquet"
         with temp_file(self.tmp_dir, suffix=".parquet") as pq_tmp:
@@ -257,7 +273,7 @@ class Store:
                 "t0": rec.t0.isoformat() if rec.t0 is not None else None,
                 "salvaged": int("salvaged" in rec.flags), "flags_json": dumps(list(rec.flags)),
                 "raw_path": raw_rel, "parquet_path": pq_rel, "parquet_sha256": pq_sha,
-                "campaign_id": meta.get("campaign"), "meta_json": dumps(dict(meta)),
+                "campaign_id": campaign, "meta_json": dumps(dict(meta)),
                 "dropkit_version": _version(), "ingested_at": _now(),
             }
             published: list[str] = []
@@ -267,7 +283,7 @@ class Store:
                     remove(self.root / rel)
 
             with self.catalog.transaction(on_abort=unpublish):
-                dup = self._duplicate(sha, source)
+                dup = self._duplicate(sha, source, campaign)
                 if dup is not None:  # the same bytes, committed meanwhile by another writer
                     return dup
                 publish(raw_tmp, self.root / raw_rel)
@@ -309,6 +325,7 @@ class Store:
         expected_fs_hz : float, optional
             The campaign's ``sample_rate_hz``: a file whose rate is far from it is refused.
         campaign_id : str, optional
+            The campaign (default: :meth:`campaign_to_write`).
 
         Raises
         ------
@@ -328,6 +345,7 @@ class Store:
         all_hints: dict[str, Any] = {**(entry.hints() if entry else {}), **(hints or {})}
         fmt = all_hints.pop("format", None)
         check_regular_file(path)
+        campaign_id = campaign_id if campaign_id is not None else self.campaign_to_write()
         self._cleanup_if_idle()
         with self._flock(LOCK_SH):
             try:
@@ -337,7 +355,7 @@ class Store:
                 # skip decoding it); otherwise the hash is taken while copying, in parallel
                 # with decoding, and the duplicate check happens at commit
                 if self.catalog.has_size(size):
-                    dup = self._duplicate(sha256_file(path), source)
+                    dup = self._duplicate(sha256_file(path), source, campaign_id)
                     if dup is not None:
                         return dup
             except OSError as exc:
@@ -404,9 +422,10 @@ class Store:
         """
         path_component(section)
         sha = hashlib.sha256(source_bytes).hexdigest()
+        campaign = self.campaign_to_write()
         self._cleanup_if_idle()
         with self._flock(LOCK_SH):
-            dup = self._duplicate(sha, source_name)
+            dup = self._duplicate(sha, source_name, campaign)
             if dup is not None:
                 return dup
             with temp_file(self.tmp_dir, suffix=".raw") as raw_tmp:
@@ -415,6 +434,7 @@ class Store:
                 rec = prepare_recording(
                     rec, rec_id=self._new_id(sha), section=section, drop=drop,
                     source=source_name, sha256=sha, reader=str(rec.meta.get("reader", "api")),
+                    campaign_id=campaign,
                 )
                 return self._commit(
                     rec, raw_tmp=raw_tmp, sha=sha, source=source_name,
@@ -498,21 +518,51 @@ class Store:
                     manifest_source=str(m.path), now=_now(),
                 )
 
+    # -- campaigns ---------------------------------------------------------------------------
+    def campaigns(self) -> list[str]:
+        """Ids of the store's campaigns, sorted."""
+        return self.catalog.campaigns()
+
+    @property
+    def campaign_id(self) -> str | None:
+        """The campaign reads work on (None in a store without campaigns).
+
+        Raises :class:`~dropkit.errors.CampaignError` when the store holds several and none
+        was named, or the one named is not there (:func:`~dropkit.store.campaigns.for_reading`).
+        """
+        return camp.for_reading(self.campaigns(), self.wanted_campaign,
+                                where=f"store {self.root}")
+
+    def campaign_to_write(self) -> str:
+        """The campaign a recording without a manifest goes to
+        (:func:`~dropkit.store.campaigns.for_writing`)."""
+        return camp.for_writing(self.campaigns(), self.wanted_campaign,
+                                where=f"store {self.root}")
+
+    def _id_scope(self) -> str | None:
+        """The campaign an id lookup is limited to: the one named, else none (ids are unique
+        in the store)."""
+        return None if self.wanted_campaign is None else self.campaign_id
+
     # -- reading -----------------------------------------------------------------------------
     def recordings(
         self, *, section: str | None = None, position: str | None = None
     ) -> list[RecordingInfo]:
-        """Catalog entries (no samples), sorted by section, drop; optionally filtered."""
-        return self.catalog.recordings(section=section, position=position)
+        """Catalog entries (no samples) of the campaign (:attr:`campaign_id`), sorted by
+        section, drop; optionally filtered."""
+        campaign = self.campaign_id
+        if campaign is None:
+            return []
+        return self.catalog.recordings(section=section, position=position, campaign=campaign)
 
     def info(self, rec_id: str) -> RecordingInfo:
         """Catalog entry of one recording (``rec_id`` may be a unique prefix)."""
-        return self.catalog.get(rec_id)
+        return self.catalog.get(rec_id, campaign=self._id_scope())
 
     def load(self, rec_id: str) -> Recording:
         """The stored Recording (SI units); ``meta`` has id, section, drop, source, sha256,
         reader, campaign and the manifest's extra keys."""
-        info = self.catalog.get(rec_id)
+        info = self.catalog.get(rec_id, campaign=self._id_scope())
         path = self.root / info.parquet_path
         if not path.is_file():
             raise StoreError(f"{path}: Parquet file of recording {info.id} is missing "
@@ -523,13 +573,16 @@ class Store:
         return rec.replace(meta=meta, step=f"load({info.id})")
 
     def sections(self) -> list[str]:
-        """Names of the sections that hold recordings, sorted."""
-        return self.catalog.sections()
+        """Names of the sections of the campaign that hold recordings, sorted."""
+        campaign = self.campaign_id
+        return [] if campaign is None else self.catalog.sections(campaign=campaign)
 
     def campaign(self) -> dict[str, Any] | None:
-        """The last ingested manifest's ``[campaign]`` keys (incl. ``reference_section`` /
-        ``treated_section`` when given), ``sections`` and unknown top-level keys; or None."""
-        return self.catalog.campaign()
+        """The campaign's manifest data: its ``[campaign]`` keys (incl. ``reference_section``
+        / ``treated_section`` when given), ``sections`` and unknown top-level keys (a campaign
+        of files without a manifest: its ``id`` only); or None."""
+        campaign = self.campaign_id
+        return None if campaign is None else self.catalog.campaign(campaign)
 
     # -- checking ----------------------------------------------------------------------------
     def verify(self, *, repair: bool = False) -> VerifyReport:
