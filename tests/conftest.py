@@ -41,3 +41,20 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     for item in items:
         if item.path.name.startswith(NUMERIC_MODULES):
             item.add_marker(pytest.mark.numeric)
+
+
+@pytest.fixture(scope="session")
+def postgres():
+    """A PostgreSQL 15 server for this test session (per xdist worker; tests/servers.py)."""
+    from servers import Postgres
+
+    server = Postgres().start()
+    yield server
+    server.stop()
+    server.remove()
+
+
+@pytest.fixture
+def pg_catalog(postgres) -> str:
+    """The URL of a fresh catalog on :func:`postgres`: a role owning one schema, nothing else."""
+    return postgres.new_catalog()

@@ -66,10 +66,11 @@ def analyze(
                                   settings=settings(method=method, averaging=averaging,
                                                     pre=pre, length=length))
     if save:
-        from dropkit.store.tables import save_band_levels
+        from dropkit.store.tables import BAND_LEVELS, save_band_levels
 
         for sec in result.sections.values():
-            _saved(save_band_levels(st.root, sec))
+            _saved(st.record_result(BAND_LEVELS, save_band_levels(
+                st.root, sec, campaign=st.campaign_id), recordings=sec.drop_ids))
     emit(result.to_dict(), json_out, lambda _d: say(*result.tables()))
     for w in [] if json_out else result.warnings():
         warn(w)
@@ -105,9 +106,11 @@ def il_command(
                                          settings=settings(method=method, averaging=averaging,
                                                            pre=pre, length=length))
     if save:
-        from dropkit.store.tables import save_insertion_loss
+        from dropkit.store.tables import INSERTION_LOSS, save_insertion_loss
 
-        _saved(save_insertion_loss(st.root, result))
+        _saved(st.record_result(INSERTION_LOSS, save_insertion_loss(
+            st.root, result, campaign=st.campaign_id),
+            recordings=[i for ids in result.drop_ids.values() for i in ids]))
     if csv_out == "-":
         result.to_csv(sys.stdout)
         sys.stdout.flush()

@@ -142,6 +142,12 @@ class Catalog:
                                 (campaign, sha256)).fetchone()
         return None if row is None else row["id"]
 
+    def has_sha(self, sha256: str) -> bool:
+        """True when a recording of any campaign has these source bytes."""
+        row = self._con.execute("SELECT 1 FROM recordings WHERE sha256 = ? LIMIT 1",
+                                (sha256,)).fetchone()
+        return row is not None
+
     def has_size(self, size: int) -> bool:
         """True when a stored source has exactly ``size`` bytes."""
         row = self._con.execute(

@@ -98,6 +98,11 @@ def _must_exist(root: Path, catalog: str | None = None) -> None:
         raise StoreError(f"{root}: no dropkit store here (create one with `dropkit ingest`)")
 
 
+def _parquet_relpath(meta: Mapping[str, Any]) -> str:
+    """Store-relative path of a recording's Parquet file (by section and id)."""
+    return f"data/section={path_component(meta['section'])}/{meta['id']}.parquet"
+
+
 def _identity(meta: Mapping[str, Any]) -> dict[str, Any]:
     """The catalog identity written into a Parquet file's key-value metadata."""
     return {
@@ -250,32 +255,41 @@ class Store:
             source=source, status="duplicate"
         )
 
-    def _new_id(self, sha: str) -> str:
-        rid = recording_id(sha)
-        return rid if not self.catalog.has_id(rid) else recording_id(sha, length=24)
+    def _new_id(self, sha: str, campaign: str | None = None) -> str:
+        """A free id: the source hash's first 12 hex digits, else 24, else (the same bytes in
+        several campaigns) 24 of the hash of campaign and source hash."""
+        tried = (recording_id(sha), recording_id(sha, length=24),
+                 recording_id(hashlib.sha256(f"{campaign}\0{sha}".encode()).hexdigest(),
+                              length=24))
+        return next((rid for rid in tried if not self.catalog.has_id(rid)), tried[-1])
+
+    def _row(self, rec: Recording, *, sha: str, source_size: int, pq_sha: str) -> dict[str, Any]:
+        meta = rec.meta
+        return {
+            "id": meta["id"], "sha256": sha, "section": meta["section"],
+            "drop_no": meta["drop"], "source": meta["source"], "source_size": source_size,
+            "reader": meta["reader"], "fs_hz": float(rec.fs_hz), "n_samples": rec.n_samples,
+            "n_channels": len(rec.channels),
+            "t0": rec.t0.isoformat() if rec.t0 is not None else None,
+            "salvaged": int("salvaged" in rec.flags), "flags_json": dumps(list(rec.flags)),
+            "raw_path": raw_relpath(sha), "parquet_path": _parquet_relpath(meta),
+            "parquet_sha256": pq_sha, "campaign_id": meta["campaign"],
+            "meta_json": dumps(dict(meta)), "dropkit_version": _version(), "ingested_at": _now(),
+        }
 
     def _commit(
         self, rec: Recording, *, raw_tmp: Path, sha: str, source: str, source_size: int
     ) -> IngestResult:
-        """Write the Parquet file, then publish raw + Parquet and insert the rows atomically."""
-        meta = rec.meta
-        rid, section, campaign = meta["id"], meta["section"], meta["campaign"]
-        raw_rel = raw_relpath(sha)
-        pq_rel = f"data/section={path_component(section)}/{rid}.parquet"
+        """Write the Parquet file, then publish raw + Parquet and insert the rows atomically.
+
+        The raw copy is published only when no campaign holds these bytes yet (content
+        addressed: the file there is the same); an id another campaign's recording of the same
+        bytes took meanwhile means a new id and the Parquet file written again (rare).
+        """
+        campaign = rec.meta["campaign"]
         with temp_file(self.tmp_dir, suffix=".parquet") as pq_tmp:
-            pq_sha = write_recording(rec, pq_tmp, identity=_identity(meta))
+            pq_sha = write_recording(rec, pq_tmp, identity=_identity(rec.meta))
             _failpoint("parquet-written")
-            row = {
-                "id": rid, "sha256": sha, "section": section, "drop_no": meta["drop"],
-                "source": meta["source"], "source_size": source_size, "reader": meta["reader"],
-                "fs_hz": float(rec.fs_hz), "n_samples": rec.n_samples,
-                "n_channels": len(rec.channels),
-                "t0": rec.t0.isoformat() if rec.t0 is not None else None,
-                "salvaged": int("salvaged" in rec.flags), "flags_json": dumps(list(rec.flags)),
-                "raw_path": raw_rel, "parquet_path": pq_rel, "parquet_sha256": pq_sha,
-                "campaign_id": campaign, "meta_json": dumps(dict(meta)),
-                "dropkit_version": _version(), "ingested_at": _now(),
-            }
             published: list[str] = []
 
             def unpublish() -> None:
@@ -286,14 +300,20 @@ class Store:
                 dup = self._duplicate(sha, source, campaign)
                 if dup is not None:  # the same bytes, committed meanwhile by another writer
                     return dup
-                publish(raw_tmp, self.root / raw_rel)
-                published.append(raw_rel)
+                if self.catalog.has_id(rec.meta["id"]):
+                    rec = rec.replace(meta={**rec.meta, "id": self._new_id(sha, campaign)})
+                    pq_sha = write_recording(rec, pq_tmp, identity=_identity(rec.meta))
+                row = self._row(rec, sha=sha, source_size=source_size, pq_sha=pq_sha)
+                if not self.catalog.has_sha(sha):
+                    publish(raw_tmp, self.root / row["raw_path"])
+                    published.append(row["raw_path"])
                 _failpoint("raw-published")
-                publish(pq_tmp, self.root / pq_rel)
-                published.append(pq_rel)
+                publish(pq_tmp, self.root / row["parquet_path"])
+                published.append(row["parquet_path"])
                 _failpoint("parquet-published")
                 self.catalog.insert_recording(row, rec.channels, rec.flags)
                 _failpoint("before-commit")
+        rid = row["id"]
         _failpoint("after-commit")
         return self.catalog.get(rid).as_result(source=source)
 
@@ -382,7 +402,7 @@ class Store:
                     raise ReaderError(path, "file changed while it was being ingested")
                 rec = prepare_recording(
                     rec,
-                    rec_id=self._new_id(sha),
+                    rec_id=self._new_id(sha, campaign_id),
                     section=section,
                     drop=drop,
                     source=path.name,
@@ -432,7 +452,7 @@ class Store:
                 raw_tmp.write_bytes(source_bytes)
                 fsync_file(raw_tmp)
                 rec = prepare_recording(
-                    rec, rec_id=self._new_id(sha), section=section, drop=drop,
+                    rec, rec_id=self._new_id(sha, campaign), section=section, drop=drop,
                     source=source_name, sha256=sha, reader=str(rec.meta.get("reader", "api")),
                     campaign_id=campaign,
                 )
@@ -583,6 +603,20 @@ class Store:
         of files without a manifest: its ``id`` only); or None."""
         campaign = self.campaign_id
         return None if campaign is None else self.catalog.campaign(campaign)
+
+    def record_result(self, kind: str, path: Path, *, recordings: Iterable[str]) -> Path:
+        """Register a saved result table (``path`` under the store, named by its analysis id)
+        in the campaign with the recordings it used, so ``rm`` and ``retag`` know what it
+        depends on; returns ``path``."""
+        campaign = self.campaign_id
+        if campaign is None:
+            raise StoreError(f"store {self.root} holds no campaign to save results of")
+        with self.catalog.transaction():
+            self.catalog.save_result(
+                campaign=campaign, kind=kind, analysis_id=Path(path).stem,
+                path=Path(path).relative_to(self.root).as_posix(),
+                recordings=list(recordings), now=_now(), version=_version())
+        return path
 
     # -- checking ----------------------------------------------------------------------------
     def verify(self, *, repair: bool = False) -> VerifyReport:

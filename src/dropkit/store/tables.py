@@ -7,9 +7,9 @@ Layout (next to the recordings' ``data/``)::
     <store>/results/insertion_loss/<analysis id>.parquet  one row per position and band
 
 The analysis id is the first 16 hex digits of the SHA-256 of what determines the numbers
-(sections, drop ids, method, averaging, window, bands, dropkit version), so saving the same
-analysis again replaces its file and a different one adds a file. Every row carries that id
-and its settings, so ``select * from 'results/insertion_loss/*.parquet'`` in DuckDB or
+(campaign, sections, drop ids, method, averaging, window, bands, dropkit version), so saving
+the same analysis again replaces its file and a different one adds a file. Every row carries
+that id, its campaign and its settings, so ``select * from 'results/insertion_loss/*.parquet'`` in DuckDB or
 ``pd.read_parquet("results/band_levels")`` gives one table. Files are written under ``tmp/``,
 fsynced and renamed into place (the store's publish step), so a reader never sees half a file.
 Levels are dB re 1e-6 m/s² (energy level L_E), frequencies Hz, the window s.
@@ -57,29 +57,33 @@ def _write(root: Path, kind: str, key: str, frame: Any) -> Path:
     return final
 
 
-def save_band_levels(root: Path, section: Any) -> Path:
+def _campaign(campaign: str | None) -> dict[str, Any]:
+    return {} if campaign is None else {"campaign": campaign}
+
+
+def save_band_levels(root: Path, section: Any, *, campaign: str | None = None) -> Path:
     """Write every drop's band levels of a ``SectionAnalysis`` (its ``drops_to_pandas()``) with
-    the analysis id and settings; returns the file."""
+    the analysis id, campaign and settings; returns the file."""
     settings = _settings(section)
-    key = analysis_id({"kind": BAND_LEVELS, "section": section.section,
+    key = analysis_id({"kind": BAND_LEVELS, **_campaign(campaign), "section": section.section,
                        "drops": list(section.drop_ids), "bands": section.bands.nominal_hz.tolist(),
                        **settings})
-    frame = section.drops_to_pandas().assign(analysis_id=key, **settings)
+    frame = section.drops_to_pandas().assign(analysis_id=key, **_campaign(campaign), **settings)
     return _write(root, BAND_LEVELS, key, frame)
 
 
-def save_insertion_loss(root: Path, il: Any) -> Path:
-    """Write an ``InsertionLoss`` (its ``to_pandas()``) with the analysis id, the drop counts
-    and settings; returns the file."""
+def save_insertion_loss(root: Path, il: Any, *, campaign: str | None = None) -> Path:
+    """Write an ``InsertionLoss`` (its ``to_pandas()``) with the analysis id, campaign, the drop
+    counts and settings; returns the file."""
     from dropkit import __version__
 
     settings = {"method": il.method, "averaging": il.averaging,
                 "pre_s": float(il.window["pre_s"]), "length_s": float(il.window["length_s"]),
                 "confidence": float(il.confidence), "dropkit_version": __version__}
-    key = analysis_id({"kind": INSERTION_LOSS, "reference": il.reference, "treated": il.treated,
+    key = analysis_id({"kind": INSERTION_LOSS, **_campaign(campaign), "reference": il.reference, "treated": il.treated,
                        "drops": {k: list(v) for k, v in il.drop_ids.items()},
                        "bands": il.bands.nominal_hz.tolist(), **settings})
     frame = il.to_pandas().assign(
-        analysis_id=key, n_reference=int(il.n_drops[il.reference]),
+        analysis_id=key, **_campaign(campaign), n_reference=int(il.n_drops[il.reference]),
         n_treated=int(il.n_drops[il.treated]), **settings)
     return _write(root, INSERTION_LOSS, key, frame)
