@@ -13,9 +13,9 @@ from pathlib import Path
 
 import pytest
 
+from dropkit.io.csv_export import write_dewesoft_csv
 from dropkit.store import Store
 from dropkit.store.tables import INSERTION_LOSS
-from dropkit.io.csv_export import write_dewesoft_csv
 from test_store_util import child_env, files_under, make_recording
 
 #: a `dropkit ingest` process that imports the CLI first, says so, and starts on the file `go`

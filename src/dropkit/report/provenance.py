@@ -14,6 +14,8 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
+from dropkit.store.sqlconn import redact
+
 #: the packages whose versions the report lists (the ones that shape its numbers and output)
 DEPENDENCIES: tuple[str, ...] = (
     "numpy", "scipy", "pandas", "pyarrow", "matplotlib", "typst", "mcap", "typer", "rich",
@@ -84,8 +86,9 @@ def package_versions(names: Sequence[str] = DEPENDENCIES) -> list[dict[str, str]
 
 
 def command_line(argv: Sequence[str] | None = None) -> str:
-    """The command as typed (program name without its folder)."""
-    argv = list(sys.argv if argv is None else argv)
+    """The command as typed (program name without its folder; passwords in URLs redacted,
+    :func:`dropkit.store.sqlconn.redact`)."""
+    argv = [redact(a) for a in (sys.argv if argv is None else argv)]
     if argv:
         argv[0] = Path(argv[0]).name
     return shlex.join(argv)

@@ -9,8 +9,9 @@ Layout (next to the recordings' ``data/``)::
 The analysis id is the first 16 hex digits of the SHA-256 of what determines the numbers
 (campaign, sections, drop ids, method, averaging, window, bands, dropkit version), so saving
 the same analysis again replaces its file and a different one adds a file. Every row carries
-that id, its campaign and its settings, so ``select * from 'results/insertion_loss/*.parquet'`` in DuckDB or
-``pd.read_parquet("results/band_levels")`` gives one table. Files are written under ``tmp/``,
+that id, its campaign and its settings, so ``select * from
+'results/insertion_loss/*.parquet'`` in DuckDB or ``pd.read_parquet("results/band_levels")``
+gives one table. Files are written under ``tmp/``,
 fsynced and renamed into place (the store's publish step), so a reader never sees half a file.
 Levels are dB re 1e-6 m/s² (energy level L_E), frequencies Hz, the window s.
 """
@@ -80,7 +81,8 @@ def save_insertion_loss(root: Path, il: Any, *, campaign: str | None = None) -> 
     settings = {"method": il.method, "averaging": il.averaging,
                 "pre_s": float(il.window["pre_s"]), "length_s": float(il.window["length_s"]),
                 "confidence": float(il.confidence), "dropkit_version": __version__}
-    key = analysis_id({"kind": INSERTION_LOSS, **_campaign(campaign), "reference": il.reference, "treated": il.treated,
+    key = analysis_id({"kind": INSERTION_LOSS, **_campaign(campaign), "reference": il.reference,
+                       "treated": il.treated,
                        "drops": {k: list(v) for k, v in il.drop_ids.items()},
                        "bands": il.bands.nominal_hz.tolist(), **settings})
     frame = il.to_pandas().assign(
