@@ -57,13 +57,17 @@ def test_a_toy_reader_from_one_module_runs_through_the_cli(tmp_path: Path) -> No
     write_toy(tmp_path / "drop2.toy", gain=4.0)
     (tmp_path / "campaign.toml").write_text(
         '[[recordings]]\nfile = "drop2.toy"\nsection = "viaman"\ndrop = 2\ngain = 4\n'
-        'gian = "a typo, kept as metadata"\n', encoding="utf-8")
+        'gian = "a typo of the reader\'s key"\n', encoding="utf-8")
     cli = run(tmp_path, "ingest", "drop1.toy", "--store", "S", "--section", "viacli",
-              "--drop", "1", "--gain", "2", "--json")
+              "--drop", "1", "--gain", "2", "--json", "--campaign", "toy")
     assert cli.returncode == 0, cli.stderr
     man = run(tmp_path, "ingest", "--manifest", "campaign.toml", "--store", "S", "--json")
+    assert man.returncode == 1 and "did you mean 'gain'?" in man.stderr
+    (tmp_path / "campaign.toml").write_text(
+        '[campaign]\nid = "toy"\n[[recordings]]\nfile = "drop2.toy"\nsection = "viaman"\n'
+        'drop = 2\ngain = 4\n', encoding="utf-8")
+    man = run(tmp_path, "ingest", "--manifest", "campaign.toml", "--store", "S", "--json")
     assert man.returncode == 0, man.stderr
-    assert "did you mean 'gain'?" in man.stderr
     ingested = [*json.loads(cli.stdout), *json.loads(man.stdout)]
     assert [r["reader"] for r in ingested] == ["toydaq", "toydaq"]
     assert [(c["position"], c["unit_in"]) for c in ingested[0]["channels"]] == [

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import json
+import re
 import warnings
 from datetime import datetime
+from pathlib import Path
 
 import pytest
 
@@ -179,21 +181,59 @@ def test_files_outside_the_manifest_folder_are_resolved_and_warned_about_once(tm
         load_manifest(path)
 
 
-def test_near_miss_of_a_reader_option_is_hinted_free_keys_are_not(tmp_path):
-    """``fs_hx`` is kept as metadata (free keys stay allowed) but warned about, naming the key
-    it is close to; ``time`` and ``operator`` are metadata without a word."""
-    text = (b'[[recordings]]\nfile = "a.csv"\nsection = "x"\nfs_hx = 10000\nencodng = "gbk"\n'
-            b'time = 2026-03-01T09:05:00Z\noperator = "B. Hou"\n')
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        m = parse_manifest(text, path=tmp_path / "c.toml")
-    assert set(m.recordings[0].extra) == {"fs_hx", "encodng", "time", "operator"}
-    assert m.recordings[0].hints() == {}
-    messages = sorted(str(w.message) for w in caught if issubclass(w.category, ManifestWarning))
-    assert messages == [
-        "c.toml: recordings[0]: unknown key 'encodng' is kept as metadata; did you mean "
-        "'encoding'?",
-        "c.toml: recordings[0]: unknown key 'fs_hx' is kept as metadata; did you mean 'fs_hz'?"]
+def test_near_miss_of_a_known_key_is_refused_free_keys_are_not(tmp_path):
+    """``fs_hx``, ``encodng``, ``chanels`` are typos of known keys: refused, with the key meant
+    (difflib); ``time`` and ``operator`` are metadata without a word, listed once."""
+    base = '[[recordings]]\nfile = "a.csv"\nsection = "x"\n'
+    for typo, meant in (("fs_hx = 10000", "fs_hz"), ('encodng = "gbk"', "encoding"),
+                        ('chanels = { ch1 = "rail" }', "channels")):
+        with pytest.raises(ManifestError) as info:
+            parse_manifest((base + typo + "\n").encode(), path=tmp_path / "c.toml")
+        msg = str(info.value)
+        assert "recordings[0]" in msg and f"did you mean {meant!r}?" in msg
+        assert "\n" not in msg
+    free = (base + 'time = 2026-03-01T09:05:00Z\noperator = "B. Hou"\n'
+            + base + 'time = 2026-03-01T09:15:00Z\n')
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ManifestWarning)
+        m = parse_manifest(free.replace('file = "a.csv"', 'file = "b.csv"', 1).encode(),
+                           path=tmp_path / "c.toml")
+    assert set(m.recordings[0].extra) == {"time", "operator"}
+    assert m.unknown_keys() == ["recordings.time", "recordings.operator"]
+
+
+@pytest.mark.parametrize(("text", "where", "meant"), [
+    ('[campaign]\nid = "c"\nsample_rate = 10000\n', "[campaign]", "sample_rate_hz"),
+    ('[sections.x]\nlable = "x"\n', "[sections.x]", "label"),
+    ('[[recording]]\nfile = "b.csv"\nsection = "x"\n', "top level", "recordings"),
+])
+def test_near_misses_outside_the_recordings_are_refused(tmp_path, text, where, meant):
+    body = text + '[[recordings]]\nfile = "a.csv"\nsection = "x"\n'
+    with pytest.raises(ManifestError, match=rf"{re.escape(where)}: unknown key .*did you mean "
+                                            rf"'{meant}'\?"):
+        parse_manifest(body.encode(), path=tmp_path / "c.toml")
+
+
+def test_a_section_not_declared_is_refused(tmp_path):
+    text = ('[sections.nomat]\n[sections.mat]\n'
+            '[[recordings]]\nfile = "a.csv"\nsection = "nomat"\n'
+            '[[recordings]]\nfile = "b.csv"\nsection = "matt"\n')
+    with pytest.raises(ManifestError, match=r"recordings\[1\]\.section: section 'matt' is not "
+                                            r"declared in \[sections\] \(declared: nomat, mat\); "
+                                            r"did you mean 'mat'\?"):
+        parse_manifest(text.encode(), path=tmp_path / "c.toml")
+    # without [sections] the recordings declare them
+    m = parse_manifest(text.split("[[recordings]]", 1)[1].join(["[[recordings]]", ""]).encode(),
+                       path=tmp_path / "c.toml")
+    assert [e.section for e in m.recordings] == ["nomat", "matt"]
+
+
+def test_unknown_keys_of_the_sample_manifest(tmp_path):
+    m = load_manifest(Path(__file__).resolve().parents[1] / "sample_data" / "campaign.toml")
+    assert m.unknown_keys() == [
+        "signoff", "campaign.site", "campaign.synthetic", "campaign.wheelset_mass_kg",
+        "campaign.drop_height_mm", "campaign.wheelset_drops_per_section", "campaign.operator",
+        "campaign.start_time", "recordings.time"]
 
 
 def test_reader_declared_options_are_manifest_keys_checked_by_their_declaration(tmp_path):

@@ -22,10 +22,13 @@ Optional per-recording reader options: the keys of :func:`dropkit.io.options` �
 ones (``fs_hz``, ``format``, ``units``, ``channels``, ``sensor_range_g``) and those the readers
 declare (``fields`` for MCAP role → field, ``encoding``, ``delimiter``, ``decimal``,
 ``time_column``, and any a plugin reader adds). Keys the schema does not know (a start time, the
-wheelset mass, the operator, sign-off names, …) are kept as metadata, never an error; one that is
-a near miss of a known key (``fs_hx``) gets a :class:`ManifestWarning` saying which key was
-probably meant. The known keys are checked and a malformed value raises
-:class:`~dropkit.errors.ManifestError` naming the manifest, the entry and the key.
+wheelset mass, the operator, sign-off names, …) are kept as metadata (:meth:`Manifest.unknown_keys`
+lists them); one that is a near miss of a known key (``fs_hx``, ``chanels``, ``[[recording]]``)
+is an error whose message says which key was probably meant. The known keys are checked and a
+malformed value raises :class:`~dropkit.errors.ManifestError` naming the manifest, the entry
+and the key. When the manifest declares its sections (``[sections.*]``), a recording of a
+section not declared is an error (a typo would otherwise start a section of its own); a
+manifest without ``[sections]`` declares its sections by its recordings.
 
 Section names follow :func:`section_name_problem` (letters, digits and `` -_.+@``; never a path).
 A file listed by two entries is an error naming both (one file is one drop). A ``file`` outside
@@ -49,10 +52,12 @@ from typing import Any
 from dropkit.errors import ManifestError
 from dropkit.io import ReaderOption, options
 
-_CAMPAIGN_KNOWN = {"id", "sample_rate_hz", "reference_section", "treated_section"}
+_CAMPAIGN_KNOWN = ("id", "sample_rate_hz", "reference_section", "treated_section")
+_TOP_KNOWN = ("campaign", "sections", "recordings")
+_SECTION_KNOWN = ("label", "has_mat")
 #: keys of a ``[[recordings]]`` entry besides the reader options (:func:`_reader_keys`)
 _ENTRY_KEYS = ("file", "section", "drop")
-#: how close an unknown key must be to a known one to get a "did you mean" warning
+#: how close an unknown key must be to a known one to be refused with a "did you mean" hint
 #: (:func:`difflib.get_close_matches` ratio; dropkit choice: ``fs_hx``, ``encodng``, ``unit``,
 #: ``gian`` are caught, ``time``, ``operator``, ``weather``, ``remarks`` are not)
 _NEAR_MISS = 0.75
@@ -162,6 +167,17 @@ class Manifest:
         v = self.campaign.get("sample_rate_hz")
         return None if v is None else float(v)
 
+    def unknown_keys(self) -> list[str]:
+        """The keys the schema does not know, kept as metadata: ``campaign.site``,
+        ``sections.mat.note``, ``recordings.time`` (once however many entries have it), and
+        other top-level tables (``signoff``), in the manifest's order."""
+        out = [*self.extra, *(f"campaign.{k}" for k in self.campaign if k not in
+                              _CAMPAIGN_KNOWN)]
+        out += [f"sections.{n}.{k}" for n, sec in self.sections.items() for k in sec
+                if k not in _SECTION_KNOWN]
+        out += [f"recordings.{k}" for e in self.recordings for k in e.extra]
+        return list(dict.fromkeys(out))
+
     def to_dict(self) -> dict[str, Any]:
         """What :meth:`dropkit.store.Store.campaign` returns: ``[campaign]`` keys at the top,
         ``sections`` and the other unknown top-level keys beside them."""
@@ -202,15 +218,18 @@ def _reader_keys() -> dict[str, ReaderOption]:
     return {opt.key: opt for opt in options() if opt.key}
 
 
-def _warn_near_misses(path: Path, where: str, extra: Mapping[str, Any], *,
-                      known: list[str]) -> None:
-    """One :class:`ManifestWarning` per unknown key close to a ``known`` one (kept as metadata:
-    free keys are allowed, but ``fs_hx`` is more likely a typo than a note)."""
-    for key in extra:
+def _refuse_near_misses(path: Path, where: str, keys: Any, *, known: Any) -> None:
+    """Refuse an unknown key close to a ``known`` one (:func:`difflib.get_close_matches`):
+    free keys are allowed, but ``chanels`` is a typo, not a note — kept as metadata it would
+    leave the channels unmapped without a word."""
+    known = list(known)
+    for key in keys:
+        if key in known:
+            continue
         if close := difflib.get_close_matches(key, known, n=1, cutoff=_NEAR_MISS):
-            warnings.warn(ManifestWarning(
-                f"{path.name}: {where}: unknown key {key!r} is kept as metadata; did you mean "
-                f"{close[0]!r}?"), stacklevel=4)
+            raise _err(path, where, f"unknown key {key!r}: did you mean {close[0]!r}? (keys "
+                                    "the schema does not know are kept as metadata, but this "
+                                    "one is too close to a known one)")
 
 
 def _entry(path: Path, i: int, raw: Any) -> ManifestEntry:
@@ -242,7 +261,7 @@ def _entry(path: Path, i: int, raw: Any) -> ManifestEntry:
     cmap = given.pop("channel_map", {})
     ranges = given.pop("sensor_range_g", {})
     extra = {k: v for k, v in tbl.items() if k not in _ENTRY_KEYS and k not in keys}
-    _warn_near_misses(path, where, extra, known=[*_ENTRY_KEYS, *keys])
+    _refuse_near_misses(path, where, extra, known=[*_ENTRY_KEYS, *keys])
     return ManifestEntry(
         file=file, file_as_written=written, section=section, drop=drop, units=units,
         channel_map=cmap,
@@ -258,7 +277,9 @@ def parse_manifest(text: bytes, *, path: Path) -> Manifest:
         raise ManifestError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
     except tomllib.TOMLDecodeError as exc:
         raise ManifestError(f"{path}: invalid TOML: {exc}") from None
+    _refuse_near_misses(path, "top level", doc, known=_TOP_KNOWN)
     campaign = dict(_table(path, "[campaign]", doc.get("campaign", {})))
+    _refuse_near_misses(path, "[campaign]", campaign, known=_CAMPAIGN_KNOWN)
     if "id" in campaign:
         _string(path, "campaign.id", campaign["id"])
     if campaign.get("sample_rate_hz") is not None:
@@ -268,6 +289,7 @@ def parse_manifest(text: bytes, *, path: Path) -> Manifest:
     for k, sec in sections.items():
         if problem := section_name_problem(k):
             raise _err(path, f"[sections.{k}]", f"section name {k!r} {problem}")
+        _refuse_near_misses(path, f"[sections.{k}]", sec, known=_SECTION_KNOWN)
         if "has_mat" in sec and not isinstance(sec["has_mat"], bool):
             raise _err(
                 path, f"sections.{k}.has_mat", f"expected true/false, got {sec['has_mat']!r}"
@@ -278,6 +300,13 @@ def parse_manifest(text: bytes, *, path: Path) -> Manifest:
     if not recs_raw:
         raise _err(path, "recordings", "the manifest lists no [[recordings]]")
     entries = tuple(_entry(path, i, r) for i, r in enumerate(recs_raw))
+    for e in entries:
+        if sections and e.section not in sections:
+            close = difflib.get_close_matches(e.section, list(sections), n=1, cutoff=0.6)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise _err(path, f"recordings[{e.index}].section",
+                       f"section {e.section!r} is not declared in [sections] (declared: "
+                       f"{', '.join(sections)}){hint}")
     known_sections = set(sections) | {e.section for e in entries}
     for key in ("reference_section", "treated_section"):
         if key in campaign:

@@ -12,7 +12,7 @@ import typer
 
 from dropkit.cli import opts
 from dropkit.cli.app import app, emit, progress
-from dropkit.cli.output import error, say, warn
+from dropkit.cli.output import error, note, say, warn
 from dropkit.errors import DropkitError
 from dropkit.io import ReaderOption, options
 
@@ -31,7 +31,7 @@ def ingest(
 ) -> None:
     """Ingest recordings into the store (FILE… or --manifest campaign.toml)."""
     from dropkit.ingest import file_hints
-    from dropkit.manifest import ManifestWarning
+    from dropkit.manifest import ManifestWarning, load_manifest
     from dropkit.store import Store
     from dropkit.store.results import ingest_table
 
@@ -46,11 +46,14 @@ def ingest(
         flags = "/".join(["--section", "--drop", *(str(opt.flag) for opt in _FLAGGED)])
         raise DropkitError(f"{flags} apply to FILE…; a manifest gives them per recording")
     st = Store(store)
+    unknown: list[str] = []
     with progress(json_out, "ingest", None if manifest else len(files or [])) as tick:
         if manifest is not None:
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always", ManifestWarning)
-                results = st.ingest_manifest(manifest, progress=tick)
+                m = load_manifest(manifest)
+                unknown = m.unknown_keys()
+                results = st.ingest_manifest(m, progress=tick)
             for w in caught:
                 if issubclass(w.category, ManifestWarning):
                     warn(str(w.message))
@@ -62,6 +65,9 @@ def ingest(
     failed = [r for r in results if r.status == "failed"]
     if json_out or len(results) > 1 or not failed:
         emit([r.to_dict() for r in results], json_out, lambda _d: say(ingest_table(results)))
+    if unknown and not json_out:
+        note(f"{manifest.name}: keys kept as metadata (not part of the manifest schema): "
+             f"{', '.join(unknown)}")
     for w in [w for r in results if r.status == "ingested" for w in r.warnings]:
         warn(w)
     for r in failed:

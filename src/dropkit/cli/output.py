@@ -50,6 +50,11 @@ def warn(message: str) -> None:
     err_console.print(Text.assemble(("warning:", "yellow"), " ", message), soft_wrap=True)
 
 
+def note(message: str) -> None:
+    """``note: …`` on stderr (something to know, not a problem)."""
+    err_console.print(Text.assemble(("note:", "cyan"), " ", message), soft_wrap=True)
+
+
 def error(message: str) -> None:
     """``error: …`` on stderr."""
     err_console.print(Text.assemble(("error:", "bold red"), " ", message), soft_wrap=True)

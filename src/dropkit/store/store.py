@@ -495,7 +495,7 @@ class Store:
         return results
 
     def ingest_manifest(
-        self, manifest_path: str | Path, *, progress: Progress | None = None
+        self, manifest_path: str | Path | Manifest, *, progress: Progress | None = None
     ) -> list[IngestResult]:
         """Ingest every file a campaign manifest lists; one bad file does not stop the others.
 
@@ -503,7 +503,10 @@ class Store:
         file is in the store afterwards. Raises :class:`~dropkit.errors.ManifestError` for a
         malformed manifest (nothing is ingested then).
         """
-        m = load_manifest(manifest_path)
+        m = manifest_path if isinstance(manifest_path, Manifest) else load_manifest(manifest_path)
+        if self.wanted_campaign not in (None, m.id):
+            raise StoreError(f"{m.path}: the manifest's campaign is {m.id!r}, not the "
+                             f"{self.wanted_campaign!r} named")
         results = []
         for e in m.recordings:
             res = self._try(
