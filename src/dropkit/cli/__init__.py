@@ -2,7 +2,17 @@
 
 from __future__ import annotations
 
-from dropkit.cli import analyze, calibrate, export, ingest, receptance, report, simulate, studies
+from dropkit.cli import (
+    analyze,
+    calibrate,
+    export,
+    ingest,
+    manage,
+    receptance,
+    report,
+    simulate,
+    studies,
+)
 from dropkit.cli.app import app
 from dropkit.cli.opts import scope_store_commands
 
@@ -15,5 +25,5 @@ def main() -> None:
 
 
 #: the command modules are imported for their ``@app.command`` registrations
-__all__ = ["analyze", "app", "calibrate", "export", "ingest", "main", "receptance", "report",
-           "simulate", "studies"]
+__all__ = ["analyze", "app", "calibrate", "export", "ingest", "main", "manage", "receptance",
+           "report", "simulate", "studies"]

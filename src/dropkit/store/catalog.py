@@ -370,6 +370,12 @@ class Catalog:
                                     ).fetchone()
         return None if row is None else loads(row[0])
 
+    def manifest_path(self, campaign_id: str) -> str | None:
+        """Store-relative path of the raw copy of the campaign's manifest, or None."""
+        row = self._con.execute("SELECT manifest_sha256 FROM campaigns WHERE id = ?",
+                                (campaign_id,)).fetchone()
+        return None if row is None or row[0] is None else raw_relpath(row[0])
+
     def delete_campaign(self, campaign_id: str) -> None:
         """Remove a campaign's rows: sections, saved results, the campaign (inside a
         transaction; its recordings first, :meth:`delete_recordings`)."""
@@ -388,6 +394,11 @@ class Catalog:
             "excluded.recordings_json, saved_at = excluded.saved_at, dropkit_version = "
             "excluded.dropkit_version",
             (campaign, kind, analysis_id, path, dumps(sorted(recordings)), now, version))
+
+    def delete_result(self, *, campaign: str, kind: str, analysis_id: str) -> None:
+        """Remove one saved result's row (inside a transaction; its file after the commit)."""
+        self._con.execute("DELETE FROM results WHERE campaign_id = ? AND kind = ? AND "
+                          "analysis_id = ?", (campaign, kind, analysis_id))
 
     def results(self, *, campaign: str | None = None) -> list[dict[str, Any]]:
         """Saved result tables (of ``campaign``): campaign, kind, analysis id, path,

@@ -98,12 +98,12 @@ def _must_exist(root: Path, catalog: str | None = None) -> None:
         raise StoreError(f"{root}: no dropkit store here (create one with `dropkit ingest`)")
 
 
-def _parquet_relpath(meta: Mapping[str, Any]) -> str:
+def parquet_relpath(meta: Mapping[str, Any]) -> str:
     """Store-relative path of a recording's Parquet file (by section and id)."""
     return f"data/section={path_component(meta['section'])}/{meta['id']}.parquet"
 
 
-def _identity(meta: Mapping[str, Any]) -> dict[str, Any]:
+def parquet_identity(meta: Mapping[str, Any]) -> dict[str, Any]:
     """The catalog identity written into a Parquet file's key-value metadata."""
     return {
         "id": meta["id"], "section": meta["section"], "drop": meta["drop"],
@@ -189,6 +189,11 @@ class Store:
     def close(self) -> None:
         self.catalog.close()
 
+    def writing(self) -> Any:
+        """Hold the store lock as a writer (shared with other writers, excluding cleanup) for
+        the block: what every change of files and rows runs under."""
+        return self._flock(LOCK_SH)
+
     # -- locking and cleanup -----------------------------------------------------------------
     @contextmanager
     def _flock(self, mode: str, *, blocking: bool = True) -> Iterator[bool]:
@@ -272,7 +277,7 @@ class Store:
             "n_channels": len(rec.channels),
             "t0": rec.t0.isoformat() if rec.t0 is not None else None,
             "salvaged": int("salvaged" in rec.flags), "flags_json": dumps(list(rec.flags)),
-            "raw_path": raw_relpath(sha), "parquet_path": _parquet_relpath(meta),
+            "raw_path": raw_relpath(sha), "parquet_path": parquet_relpath(meta),
             "parquet_sha256": pq_sha, "campaign_id": meta["campaign"],
             "meta_json": dumps(dict(meta)), "dropkit_version": _version(), "ingested_at": _now(),
         }
@@ -288,7 +293,7 @@ class Store:
         """
         campaign = rec.meta["campaign"]
         with temp_file(self.tmp_dir, suffix=".parquet") as pq_tmp:
-            pq_sha = write_recording(rec, pq_tmp, identity=_identity(rec.meta))
+            pq_sha = write_recording(rec, pq_tmp, identity=parquet_identity(rec.meta))
             _failpoint("parquet-written")
             published: list[str] = []
 
@@ -302,7 +307,7 @@ class Store:
                     return dup
                 if self.catalog.has_id(rec.meta["id"]):
                     rec = rec.replace(meta={**rec.meta, "id": self._new_id(sha, campaign)})
-                    pq_sha = write_recording(rec, pq_tmp, identity=_identity(rec.meta))
+                    pq_sha = write_recording(rec, pq_tmp, identity=parquet_identity(rec.meta))
                 row = self._row(rec, sha=sha, source_size=source_size, pq_sha=pq_sha)
                 if not self.catalog.has_sha(sha):
                     publish(raw_tmp, self.root / row["raw_path"])
@@ -701,7 +706,7 @@ class Store:
             campaign_id=info.campaign_id,
         )
         with temp_file(self.tmp_dir, suffix=".parquet") as tmp:
-            sha = write_recording(rec, tmp, identity=_identity(rec.meta))
+            sha = write_recording(rec, tmp, identity=parquet_identity(rec.meta))
             with self.catalog.transaction():
                 publish(tmp, self.root / info.parquet_path)
                 self.catalog.set_parquet_sha256(info.id, sha)

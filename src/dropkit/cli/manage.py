@@ -1,0 +1,94 @@
+"""`dropkit rm` and `dropkit retag`: a thin layer over :mod:`dropkit.store.manage`."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+import typer
+
+from dropkit.cli import opts
+from dropkit.cli.app import app, emit
+from dropkit.cli.output import say
+from dropkit.errors import DependentsError
+from dropkit.options import parse_pairs
+
+IdsArg = Annotated[list[str] | None, typer.Argument(
+    metavar="[ID]...", help="Recording ids or unique prefixes.", show_default=False)]
+ForceOpt = Annotated[bool, typer.Option(
+    "--force", help="Also when a saved result (analyze/il --save) depends on the recordings: "
+                    "those results are removed.")]
+
+
+def _forced(fn: Any) -> dict[str, Any]:
+    try:
+        return fn()
+    except DependentsError as exc:
+        raise DependentsError(f"{exc} (--force)") from None
+
+
+def _lines(action: str, detail: dict[str, Any]) -> list[str]:
+    out = [f"{action}: {r['id']}" + (f" ({r['section']} drop {r['drop']})" if "section" in r
+                                     else "")
+           for r in detail["recordings"]]
+    out += [f"removed saved result {p}" for p in detail["results_removed"]]
+    return out
+
+
+@app.command("rm")
+def rm(
+    ids: IdsArg = None,
+    store: opts.StoreOpt = opts.DEFAULT_STORE,
+    section: Annotated[str | None, typer.Option(
+        "--section", help="Remove every recording of this section.")] = None,
+    whole_campaign: Annotated[bool, typer.Option(
+        "--whole-campaign", help="Remove the campaign named by --campaign: its recordings, "
+                                 "sections and saved results.")] = False,
+    force: ForceOpt = False,
+    json_out: opts.JsonOpt = False,
+) -> None:
+    """Remove recordings (IDs, a section, or a whole campaign); recorded in the history."""
+    from dropkit.errors import CampaignError
+    from dropkit.store import Store
+    from dropkit.store.campaigns import current_scope
+    from dropkit.store.manage import remove_recordings
+
+    if whole_campaign and current_scope().campaign is None:
+        raise CampaignError("--whole-campaign removes the campaign named by --campaign: name "
+                            "it")
+    st = Store.existing(store)
+    detail = _forced(lambda: remove_recordings(
+        st, ids=tuple(ids or ()), section=section, whole_campaign=whole_campaign, force=force))
+    emit(detail, json_out, lambda d: say(*_lines("removed", d)))
+
+
+@app.command("retag")
+def retag(
+    ids: IdsArg = None,
+    store: opts.StoreOpt = opts.DEFAULT_STORE,
+    in_section: Annotated[str | None, typer.Option(
+        "--in-section", help="Re-tag every recording of this section (instead of IDs).")
+    ] = None,
+    section: Annotated[str | None, typer.Option("--section", help="New section.")] = None,
+    drop: Annotated[int | None, typer.Option(
+        "--drop", min=0, help="New drop number (one recording).")] = None,
+    position: Annotated[list[str] | None, typer.Option(
+        "--position", help="CHANNEL=POSITION: a channel (by name or current position) moved "
+                           "to rail, sleeper, ballast, deck, base, wheel or other "
+                           "(repeatable).")] = None,
+    force: ForceOpt = False,
+    json_out: opts.JsonOpt = False,
+) -> None:
+    """Change the section, drop or channel positions of recordings; recorded in the history."""
+    from dropkit.store import Store
+    from dropkit.store.manage import retag_recordings
+
+    positions = parse_pairs(position, option="--position", what="CHANNEL=POSITION")
+    st = Store.existing(store)
+    detail = _forced(lambda: retag_recordings(
+        st, tuple(ids or ()), in_section=in_section, section=section, drop=drop,
+        positions=positions, force=force))
+    emit(detail, json_out, lambda d: say(*(
+        f"retagged {r['id']}: {r['from']['section']} drop {r['from']['drop']} "
+        f"[{' '.join(r['from']['positions'])}] -> {r['to']['section']} drop {r['to']['drop']} "
+        f"[{' '.join(r['to']['positions'])}]" for r in d["recordings"]),
+        *(f"removed saved result {p}" for p in d["results_removed"])))
