@@ -26,11 +26,11 @@ ANALYSIS = AnalysisSettings()
 StoreOpt = Annotated[Path, typer.Option(
     "--store", envvar="DROPKIT_STORE", help="Store folder (env DROPKIT_STORE).", show_default=True)]
 CatalogOpt = Annotated[str | None, typer.Option(
-    "--catalog", envvar="DROPKIT_CATALOG", show_default=False,
+    "--catalog", envvar="DROPKIT_CATALOG", show_default=False, metavar="URL|FILE",
     help="Catalog: a SQLite file or postgresql://USER@HOST/DB (env DROPKIT_CATALOG; default: "
          "catalog.sqlite in the store).")]
 CampaignOpt = Annotated[str | None, typer.Option(
-    "--campaign", show_default=False,
+    "--campaign", show_default=False, metavar="ID",
     help="Campaign id, or a unique prefix (default: the store's only campaign).")]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print machine-readable JSON on stdout.")]
 MethodOpt = Annotated[Method, typer.Option(
