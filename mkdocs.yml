@@ -53,6 +53,7 @@ nav:
       - Report and templates: guide/report.md
       - Report data fields: guide/report-data.md
       - The store from SQL and pandas: open-store.md
+      - A shared store (campaigns, PostgreSQL): shared-store.md
       - Calibration: calibrate.md
       - Model discrepancy (statistics): discrepancy.md
       - Studies: studies.md
