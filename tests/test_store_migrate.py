@@ -37,6 +37,8 @@ def as_version_1(root: Path, *, loose: set[str]) -> None:
     old.execute(f"UPDATE recordings SET campaign_id = NULL WHERE id IN "
                 f"({', '.join('?' for _ in loose)})", tuple(loose))
     old.execute("DELETE FROM campaigns WHERE id = 'default'")
+    old.execute("INSERT INTO studies VALUES ('st1', 'montecarlo', '{}', 'h', 0, 2, "
+                "'studies/st1.parquet', 'x', '0', 1.0, 1, '2026-03-01T00:00:00+00:00')")
     old.commit()
     old.close()
     new.close()
@@ -88,6 +90,7 @@ def test_a_version_1_store_is_migrated_on_open(current, tmp_path):
     assert store.campaigns() == ["synthetic-2026-03"]
     assert len(store.recordings()) == 11 and store.info(loose).section == "sim-nomat"
     assert store.verify().ok
+    assert store.catalog.study_ids("synthetic-2026-03") == ["st1"]  # studies: a campaign too
     # the new rules hold on the migrated tables: a source once per campaign
     again = store.add(make_recording(3), section="sim-nomat", drop=None, source_name="sim",
                       source_bytes=b"simulated")

@@ -59,3 +59,20 @@ CREATE TABLE IF NOT EXISTS flags (
     flag TEXT NOT NULL
 );
 CREATE INDEX IF NOT EXISTS flags_recording ON flags (recording_id);
+;
+-- written by store/studies.py then, into the same file
+CREATE TABLE IF NOT EXISTS studies (
+    id TEXT PRIMARY KEY,
+    kind TEXT NOT NULL,
+    spec_json TEXT NOT NULL,
+    params_hash TEXT NOT NULL,
+    seed INTEGER,
+    n INTEGER NOT NULL,
+    parquet_path TEXT NOT NULL,
+    parquet_sha256 TEXT NOT NULL,
+    dropkit_version TEXT,
+    runtime_s REAL,
+    workers INTEGER,
+    created_at TEXT NOT NULL
+)
+;

@@ -379,9 +379,29 @@ class Catalog:
     def delete_campaign(self, campaign_id: str) -> None:
         """Remove a campaign's rows: sections, saved results, the campaign (inside a
         transaction; its recordings first, :meth:`delete_recordings`)."""
-        for table in ("sections", "results"):
+        for table in ("sections", "results", "studies"):
             self._con.execute(f"DELETE FROM {table} WHERE campaign_id = ?", (campaign_id,))
         self._con.execute("DELETE FROM campaigns WHERE id = ?", (campaign_id,))
+
+    # -- studies -----------------------------------------------------------------------------
+    def insert_study(self, row: Mapping[str, Any]) -> None:
+        """Insert (or replace) a finished study's row (inside a transaction)."""
+        cols = ", ".join(row)
+        marks = ", ".join("?" for _ in row)
+        updates = ", ".join(f"{c} = excluded.{c}" for c in row if c not in ("campaign_id", "id"))
+        self._con.execute(f"INSERT INTO studies ({cols}) VALUES ({marks}) ON CONFLICT "
+                          f"(campaign_id, id) DO UPDATE SET {updates}", tuple(row.values()))
+
+    def study(self, campaign: str, study_id: str) -> Any:
+        """The row of one study of ``campaign`` (readable by column name), or None."""
+        return self._con.execute("SELECT * FROM studies WHERE campaign_id = ? AND id = ?",
+                                 (campaign, study_id)).fetchone()
+
+    def study_ids(self, campaign: str) -> list[str]:
+        """Ids of the studies of ``campaign``, oldest first."""
+        return [r[0] for r in self._con.execute(
+            "SELECT id FROM studies WHERE campaign_id = ? ORDER BY created_at, id",
+            (campaign,)).fetchall()]
 
     # -- saved results and history -----------------------------------------------------------
     def save_result(self, *, campaign: str, kind: str, analysis_id: str, path: str,

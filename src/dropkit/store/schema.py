@@ -12,7 +12,8 @@ Versions:
 2. campaigns first-class: every recording and section belongs to one campaign (the manifest's
    id; a recording without one goes to the store's only campaign, else to
    :data:`DEFAULT_CAMPAIGN`); a source is unique per campaign; ``history`` (what ``rm`` and
-   ``retag`` changed) and ``results`` (saved result tables, with the recordings they used).
+   ``retag`` changed) and ``results`` (saved result tables, with the recordings they used);
+   ``studies`` (created by the study store before) keyed by campaign and study id.
 """
 
 from __future__ import annotations
@@ -103,6 +104,22 @@ CREATE TABLE IF NOT EXISTS history (
     detail_json TEXT NOT NULL,
     dropkit_version TEXT
 );
+CREATE TABLE IF NOT EXISTS studies (
+    campaign_id TEXT NOT NULL,
+    id TEXT NOT NULL,
+    kind TEXT NOT NULL,
+    spec_json TEXT NOT NULL,
+    params_hash TEXT NOT NULL,
+    seed {bigint},
+    n {bigint} NOT NULL,
+    parquet_path TEXT NOT NULL,
+    parquet_sha256 TEXT NOT NULL,
+    dropkit_version TEXT,
+    runtime_s {real},
+    workers INTEGER,
+    created_at TEXT NOT NULL,
+    PRIMARY KEY (campaign_id, id)
+);
 CREATE TABLE IF NOT EXISTS results (
     campaign_id TEXT NOT NULL,
     kind TEXT NOT NULL,
@@ -170,7 +187,16 @@ def _v1_to_v2(con: Connection) -> None:
     for table in ("sections", "recordings", "channels", "flags"):
         con.execute(f"ALTER TABLE {table}_v2 RENAME TO {table}")
     con.execute("DROP INDEX IF EXISTS recordings_section")
+    had_studies = con.execute("SELECT 1 FROM sqlite_master WHERE type = 'table' AND "
+                              "name = 'studies'").fetchone()
+    if had_studies:
+        con.execute("ALTER TABLE studies RENAME TO studies_v1")
     con.script(ddl(con, _V2_ADDED))
+    if had_studies:
+        cols = ", ".join(c for c in _columns(con, "studies_v1") if c != "campaign_id")
+        con.execute(f"INSERT INTO studies (campaign_id, {cols}) SELECT ?, {cols} FROM "
+                    "studies_v1", (fallback,))
+        con.execute("DROP TABLE studies_v1")
 
 
 #: version → the step that brings a catalog of the version before it there

@@ -567,6 +567,11 @@ class Store:
         return camp.for_writing(self.campaigns(), self.wanted_campaign,
                                 where=f"store {self.root}")
 
+    def campaign_for_results(self) -> str:
+        """The campaign a saved result or a study belongs to: the one reads work on, else (a
+        store without campaigns) the one a recording would go to."""
+        return self.campaign_id or self.campaign_to_write()
+
     def _id_scope(self) -> str | None:
         """The campaign an id lookup is limited to: the one named, else none (ids are unique
         in the store)."""
@@ -616,9 +621,7 @@ class Store:
         """Register a saved result table (``path`` under the store, named by its analysis id)
         in the campaign with the recordings it used, so ``rm`` and ``retag`` know what it
         depends on; returns ``path``."""
-        campaign = self.campaign_id
-        if campaign is None:
-            raise StoreError(f"store {self.root} holds no campaign to save results of")
+        campaign = self.campaign_for_results()
         with self.catalog.transaction():
             self.catalog.save_result(
                 campaign=campaign, kind=kind, analysis_id=Path(path).stem,

@@ -4,14 +4,16 @@ Layout (next to the recordings, see :mod:`dropkit.store.store`)::
 
     <store>/studies/<id>.parquet        one row per sample (factors, band levels, metrics)
     <store>/studies/<id>.parts/*.parquet  chunks of a study still running (or interrupted)
-    <store>/catalog.sqlite: studies     id, kind, spec, params hash, seed, N, file, version
+    catalog: studies                    campaign, id, kind, spec, params hash, seed, N, file, …
 
 A chunk of samples is written as soon as it arrives (temp file → fsync → rename), so a killed
 run loses at most the chunks in flight; the next run of the same study reads the parts and
 computes only the missing samples. When every sample is there the parts are streamed into
 ``<id>.parquet`` (sorted by sample, in row groups of a fixed number of samples, so the bytes do
 not depend on the chunks or on the order they arrived in),
-the catalog row is inserted and the parts are removed. Readable without dropkit:
+the catalog row is inserted and the parts are removed. A study belongs to the store's campaign
+(:meth:`dropkit.store.Store.campaign_for_results`); the same study asked for in another
+campaign is computed there again (same id, same bytes). Readable without dropkit:
 ``duckdb -c "select * from 'dropkit-store/studies/*.parquet'"``.
 """
 
@@ -19,7 +21,6 @@ from __future__ import annotations
 
 import json
 import shutil
-import sqlite3
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
@@ -30,30 +31,11 @@ from dropkit.errors import StoreError
 from dropkit.store.files import fsync_dir, fsync_file, publish, sha256_file, temp_file
 from dropkit.store.jsonable import dumps, loads
 
-_SCHEMA = """
-CREATE TABLE IF NOT EXISTS studies (
-    id TEXT PRIMARY KEY,
-    kind TEXT NOT NULL,
-    spec_json TEXT NOT NULL,
-    params_hash TEXT NOT NULL,
-    seed INTEGER,
-    n INTEGER NOT NULL,
-    parquet_path TEXT NOT NULL,
-    parquet_sha256 TEXT NOT NULL,
-    dropkit_version TEXT,
-    runtime_s REAL,
-    workers INTEGER,
-    created_at TEXT NOT NULL
-)
-"""
-
 #: key of the study description in the Parquet file's key-value metadata
 META_KEY = b"dropkit.study"
 #: samples per row group of a finished study's file (:meth:`StudyStore.finalize` streams the
 #: parts into it one row group at a time)
 ROW_GROUP_ROWS = 4096
-#: seconds a writer waits for the catalog lock (as the recordings catalog)
-BUSY_TIMEOUT_S = 120.0
 
 
 @dataclass(frozen=True)
@@ -75,22 +57,21 @@ class StudyInfo:
 
 
 class StudyStore:
-    """The studies of one store folder (created with the store layout when missing)."""
+    """The studies of one store folder and campaign (the store created with its layout when
+    missing; its catalog and campaign as :class:`~dropkit.store.Store` chooses them)."""
 
     def __init__(self, root: str | Path) -> None:
         from dropkit.store.store import Store
 
-        Store(root).close()  # the folder, its layout and catalog.sqlite (WAL)
+        self._store = Store(root)
+        self._catalog = self._store.catalog
+        self.campaign = self._store.campaign_for_results()
         self.root = Path(root)
         self.dir = self.root / "studies"
         self.dir.mkdir(exist_ok=True)
-        self._con = sqlite3.connect(self.root / "catalog.sqlite", timeout=BUSY_TIMEOUT_S,
-                                    isolation_level=None)
-        self._con.row_factory = sqlite3.Row
-        self._con.execute(_SCHEMA)
 
     def close(self) -> None:
-        self._con.close()
+        self._store.close()
 
     # -- parts of a running study ----------------------------------------------------------
     def parts_dir(self, study_id: str) -> Path:
@@ -213,18 +194,14 @@ class StudyStore:
                                  f"({missing[:5]}…), {n_dup} duplicated")
             fsync_file(tmp)
             sha = sha256_file(tmp)
-            self._con.execute("BEGIN IMMEDIATE")
-            try:
+            with self._catalog.transaction():
                 publish(tmp, self.root / rel)
-                self._con.execute(
-                    "INSERT OR REPLACE INTO studies VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                    (study_id, kind, dumps(spec), params_hash, seed, n, rel, sha, __version__,
-                     float(runtime_s), int(workers),
-                     datetime.now(UTC).isoformat(timespec="seconds")))
-                self._con.execute("COMMIT")
-            except BaseException:
-                self._con.execute("ROLLBACK")
-                raise
+                self._catalog.insert_study({
+                    "campaign_id": self.campaign, "id": study_id, "kind": kind,
+                    "spec_json": dumps(spec), "params_hash": params_hash, "seed": seed, "n": n,
+                    "parquet_path": rel, "parquet_sha256": sha, "dropkit_version": __version__,
+                    "runtime_s": float(runtime_s), "workers": int(workers),
+                    "created_at": datetime.now(UTC).isoformat(timespec="seconds")})
         shutil.rmtree(self.parts_dir(study_id), ignore_errors=True)
         fsync_dir(self.dir)
         info = self.get(study_id)
@@ -233,7 +210,7 @@ class StudyStore:
 
     def get(self, study_id: str) -> StudyInfo | None:
         """The catalog row of a finished study whose file is present, or None."""
-        r = self._con.execute("SELECT * FROM studies WHERE id = ?", (study_id,)).fetchone()
+        r = self._catalog.study(self.campaign, study_id)
         if r is None or not (self.root / r["parquet_path"]).is_file():
             return None
         return StudyInfo(
@@ -244,7 +221,7 @@ class StudyStore:
 
     def studies(self) -> list[StudyInfo]:
         """Every finished study, oldest first."""
-        ids = [r[0] for r in self._con.execute("SELECT id FROM studies ORDER BY created_at, id")]
+        ids = self._catalog.study_ids(self.campaign)
         return [i for i in (self.get(x) for x in ids) if i is not None]
 
     def load(self, study_id: str) -> tuple[Any, dict[str, Any]]:
