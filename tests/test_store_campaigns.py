@@ -79,8 +79,10 @@ def test_a_second_campaign_never_changes_the_first_ones_il(sample_store, tmp_pat
     assert a["n_drops"] == {"nomat": 5, "mat": 5}
 
 
-@pytest.mark.parametrize("command", [["ls"], ["analyze"], ["export", "--out", "x"],
-                                     ["report", "--out", "r.pdf"], ["calibrate"]])
+@pytest.mark.parametrize("command", [
+    ["ls"], ["analyze"], ["export", "--out", "x"], ["report", "--out", "r.pdf"], ["calibrate"],
+    ["montecarlo", "--n", "2"], ["sweep", "--param", "pad.stiffness_n_m=1e8:2e8:2"],
+    ["simulate", "--duration", "0.5"]])
 def test_every_reading_command_refuses_two_campaigns_unnamed(command, sample_store, tmp_path):
     root = tmp_path / "store"
     shutil.copytree(sample_store, root)
