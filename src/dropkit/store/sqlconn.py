@@ -29,9 +29,10 @@ from dropkit.errors import CatalogBusy, StoreError
 
 #: seconds a writer waits for another writer's transaction before giving up
 BUSY_TIMEOUT_S = 120.0
-#: seconds to wait for a PostgreSQL server to accept the connection (a stopped server is
-#: reported well within 15 s: libpq's ``connect_timeout``, dropkit choice)
-CONNECT_TIMEOUT_S = 8
+#: seconds to wait for a PostgreSQL server to accept the connection (libpq's
+#: ``connect_timeout``, per address the host name resolves to: a server that does not answer
+#: on a host of an IPv4 and an IPv6 address is reported within 10 s, under 15 s; dropkit choice)
+CONNECT_TIMEOUT_S = 5
 #: the advisory-lock key the PostgreSQL writers serialise on (any constant: ``'dkit'``)
 PG_WRITE_LOCK = 0x646B6974
 

@@ -21,8 +21,12 @@ exclusively, and the operating system drops a killed process's lock. The lock is
 so the same store works on every platform dropkit runs on.
 
 Concurrency. Writers decode and write temp files in parallel and serialise only on the short
-publish-and-insert step. The same bytes ingested twice at once produce one recording; the
-second is reported ``duplicate``.
+publish-and-insert step (the catalog's write lock: :mod:`dropkit.store.sqlconn`). The same bytes
+ingested twice at once into one campaign produce one recording (``UNIQUE (campaign_id,
+sha256)``); the second is reported ``duplicate``.
+
+Campaigns. The catalog may be another SQLite file or a PostgreSQL server (``catalog``); every
+recording belongs to a campaign, and reads work on one (:mod:`dropkit.store.campaigns`).
 
 One module because :class:`Store` alone holds the lock and the publish order above (objects
 first, catalog row second, orphans removed only under the exclusive lock); its ingest, load and
