@@ -95,3 +95,28 @@ def test_a_stopped_server_is_one_line_and_writes_nothing(tmp_path):
         assert files_under(root) == before  # nothing half-written
     finally:
         server.remove()
+
+
+def test_a_server_that_never_answers_is_one_line_within_the_connect_timeout(tmp_path):
+    """A listener that accepts and stays silent (a hung server): libpq's connect timeout ends
+    the wait, one line, well under 15 s."""
+    import socket
+    import threading
+
+    from dropkit.store.sqlconn import CONNECT_TIMEOUT_S
+
+    listener = socket.create_server(("127.0.0.1", 0))
+    held: list[socket.socket] = []
+    threading.Thread(target=lambda: held.append(listener.accept()[0]), daemon=True).start()
+    url = f"postgresql://dk:pw-silent@127.0.0.1:{listener.getsockname()[1]}/db"
+    try:
+        t0 = time.monotonic()
+        res = runner.invoke(app, ["ls", "--store", str(tmp_path), "--catalog", url])
+        elapsed = time.monotonic() - t0
+    finally:
+        listener.close()
+        for s in held:
+            s.close()
+    assert res.exit_code == 1 and res.stderr.count("\n") == 1 and "pw-silent" not in res.output
+    assert "cannot connect" in res.stderr
+    assert CONNECT_TIMEOUT_S - 1 < elapsed < 15
