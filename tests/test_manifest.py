@@ -250,3 +250,34 @@ def test_reader_declared_options_are_manifest_keys_checked_by_their_declaration(
     with pytest.raises(ManifestError, match=r"recordings\[0\]\.fields: expected a table"):
         parse_manifest(b'[[recordings]]\nfile = "a.csv"\nsection = "x"\nfields = 3\n',
                        path=tmp_path / "c.toml")
+
+
+def test_ingest_refuses_a_typo_and_lists_free_keys_once(tmp_path):
+    """At ingest: ``chanels`` refused in one line before anything is stored; the free keys of
+    a good manifest listed once after the table, however many entries carry them."""
+    from typer.testing import CliRunner
+
+    from dropkit.cli import app
+    from dropkit.io.csv_export import write_dewesoft_csv
+    from test_store_util import make_recording
+
+    for drop in (1, 2):
+        write_dewesoft_csv(make_recording(drop), tmp_path / f"d{drop}.csv", units="m/s^2")
+    entry = ('[[recordings]]\nfile = "d{d}.csv"\nsection = "nomat"\ndrop = {d}\n'
+             '{key} = {{ ch1 = "rail" }}\ntime = 2026-03-01T09:0{d}:00Z\n')
+    head = '[campaign]\nid = "c"\nsite = "test bench"\n[sections.nomat]\n'
+    runner = CliRunner()
+    bad = tmp_path / "bad.toml"
+    bad.write_text(head + entry.format(d=1, key="chanels"), encoding="utf-8")
+    res = runner.invoke(app, ["ingest", "--manifest", str(bad), "--store", str(tmp_path / "s")])
+    assert res.exit_code == 1 and res.stderr.count("\n") == 1
+    assert "recordings[0]: unknown key 'chanels': did you mean 'channels'?" in res.stderr
+    assert not (tmp_path / "s" / "raw").exists() or not any((tmp_path / "s" / "raw").iterdir())
+    good = tmp_path / "good.toml"
+    good.write_text(head + "".join(entry.format(d=d, key="channels") for d in (1, 2)),
+                    encoding="utf-8")
+    res = runner.invoke(app, ["ingest", "--manifest", str(good), "--store", str(tmp_path / "s")])
+    assert res.exit_code == 0, res.output
+    notes = [line for line in res.stderr.splitlines() if line.startswith("note:")]
+    assert notes == ["note: good.toml: keys kept as metadata (not part of the manifest schema): "
+                     "campaign.site, recordings.time"]
