@@ -23,8 +23,8 @@ ROOT = Path(__file__).resolve().parents[1]
 SNAPSHOTS = ROOT / "tests" / "data" / "cli_snapshot"
 
 #: the commands whose help is compared ("" = the top level)
-COMMANDS = ("", "ingest", "ls", "show", "verify", "rm", "retag", "analyze", "il", "simulate",
-            "receptance", "calibrate", "montecarlo", "sweep", "report", "export")
+COMMANDS = ("", "ingest", "ls", "show", "verify", "rm", "retag", "history", "analyze", "il",
+            "simulate", "receptance", "calibrate", "montecarlo", "sweep", "report", "export")
 
 #: a number as the report prints it (sign, digits, decimal point, exponent)
 _NUMBER = re.compile(r"[−+-]?\d[\d.,]*(?:[eE][−+-]?\d+)?")

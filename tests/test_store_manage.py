@@ -63,9 +63,11 @@ def test_rm_a_recording_and_a_section_then_ingest_again(sample, store):
     assert st.sections() == ["nomat"]
     assert sorted(_ingest_again(store)) == ["duplicate"] * 4 + ["ingested"] * 6
     assert _cli("il", "--store", str(store), "--json").stdout == sample[1]  # as before
-    history = st.catalog.history()
+    history = json.loads(_cli("history", "--store", str(store), "--json").stdout)
     assert [(h["action"], h["target"]) for h in history] == [
         ("rm", victim.id), ("rm", "section mat")]
+    table = _cli("history", "--store", str(store)).stdout
+    assert "section mat" in table and "# 2 changes" in table
     assert history[0]["detail"]["recordings"][0]["sha256"] == victim.sha256
     assert len(history[1]["detail"]["recordings"]) == 5
 

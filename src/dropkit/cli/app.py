@@ -20,9 +20,9 @@ from dropkit.errors import DropkitError
 from dropkit.options import parse_pairs
 
 #: ``dropkit --help`` lists the commands in the order of a campaign; others follow, sorted
-WORKFLOW_ORDER = ("ingest", "ls", "show", "verify", "rm", "retag", "analyze", "il", "simulate",
-                  "receptance", "calibrate", "montecarlo", "sweep", "study", "report", "export",
-                  "version")
+WORKFLOW_ORDER = ("ingest", "ls", "show", "verify", "rm", "retag", "history", "analyze", "il",
+                  "simulate", "receptance", "calibrate", "montecarlo", "sweep", "study", "report",
+                  "export", "version")
 
 
 class DropkitGroup(TyperGroup):

@@ -1,4 +1,5 @@
-"""`dropkit rm` and `dropkit retag`: a thin layer over :mod:`dropkit.store.manage`."""
+"""`dropkit rm`, `dropkit retag` and `dropkit history`: a thin layer over
+:mod:`dropkit.store.manage` and the catalog's ``history``."""
 
 from __future__ import annotations
 
@@ -92,3 +93,21 @@ def retag(
         f"[{' '.join(r['from']['positions'])}] -> {r['to']['section']} drop {r['to']['drop']} "
         f"[{' '.join(r['to']['positions'])}]" for r in d["recordings"]),
         *(f"removed saved result {p}" for p in d["results_removed"])))
+
+
+@app.command("history")
+def history(
+    store: opts.StoreOpt = opts.DEFAULT_STORE,
+    json_out: opts.JsonOpt = False,
+) -> None:
+    """What rm and retag changed in the store, oldest first (the store's provenance)."""
+    from dropkit.store import Store
+    from dropkit.tables import Table
+
+    rows = Store.existing(store, read_only=True).catalog.history()
+    emit(rows, json_out, lambda rs: say(Table(
+        f"{len(rs)} changes", ["at", "action", "campaign", "target", "recordings", "forced",
+                               "results removed"],
+        [[r["at"], r["action"], r["campaign"] or "", r["target"],
+          str(len(r["detail"].get("recordings", []))), "yes" if r["detail"].get("forced")
+          else "", str(len(r["detail"].get("results_removed", [])))] for r in rs])))
