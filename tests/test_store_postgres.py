@@ -120,3 +120,46 @@ def test_a_server_that_never_answers_is_one_line_within_the_connect_timeout(tmp_
     assert res.exit_code == 1 and res.stderr.count("\n") == 1 and "pw-silent" not in res.output
     assert "cannot connect" in res.stderr
     assert CONNECT_TIMEOUT_S - 1 < elapsed < 15
+
+
+def test_rm_retag_and_studies_on_postgresql(pg_catalog, tmp_path):
+    """The management statements and the studies table on the server: a retag refused for a
+    saved result, forced, then the campaign removed with its study and files."""
+    import pytest
+
+    from dropkit.errors import DependentsError
+    from dropkit.store.campaigns import store_scope
+    from dropkit.store.manage import remove_recordings, retag_recordings
+    from dropkit.store.studies import StudyStore
+    from dropkit.store.tables import INSERTION_LOSS
+
+    root = tmp_path / "store"
+    store = Store(root, catalog=pg_catalog, campaign="lab")
+    ids = [store.add(make_recording(i), section="nomat", drop=i, source_name=f"s{i}",
+                     source_bytes=f"{i}".encode()).id for i in (1, 2)]
+    store.record_result(INSERTION_LOSS, root / "results" / INSERTION_LOSS / "r1.parquet",
+                        recordings=ids[:1])
+    with pytest.raises(DependentsError, match="1 saved result"):
+        retag_recordings(store, ids[:1], section="mat", positions={"ch1": "other"})
+    detail = retag_recordings(store, ids[:1], section="mat", positions={"ch1": "other"},
+                              force=True)
+    assert detail["results_removed"] == ["results/insertion_loss/r1.parquet"]
+    moved = store.info(ids[0])
+    assert moved.section == "mat" and moved.channels[0].position == "other"
+    assert store.load(ids[0]).meta["section"] == "mat"
+
+    with store_scope(catalog=pg_catalog, campaign="lab"):  # as the command line opens it
+        ss = StudyStore(root)
+    ss.write_part("st1", [{"sample": 0, "x": 1.0}, {"sample": 1, "x": 2.0}])
+    info = ss.finalize("st1", kind="toy", spec={"n": 2}, params_hash="h", seed=0, n=2, meta={},
+                       runtime_s=0.1, workers=0)
+    assert ss.campaign == "lab" and [s.id for s in ss.studies()] == [info.id]
+    ss.close()
+    assert store.catalog.study_ids("lab") == ["st1"] and not (root / "catalog.sqlite").exists()
+
+    remove_recordings(store, whole_campaign=True)
+    assert store.campaigns() == [] and store.catalog.study_ids("lab") == []
+    assert [h["action"] for h in store.catalog.history()] == ["retag", "rm"]
+    assert [p for p in root.rglob("*") if p.is_file() and ".lock" not in p.name] == []
+    report = store.verify()
+    assert report.ok

@@ -32,6 +32,7 @@ def _lines(action: str, detail: dict[str, Any]) -> list[str]:
                                      else "")
            for r in detail["recordings"]]
     out += [f"removed saved result {p}" for p in detail["results_removed"]]
+    out += [f"removed study {p}" for p in detail.get("studies_removed", ())]
     return out
 
 
@@ -43,7 +44,7 @@ def rm(
         "--section", help="Remove every recording of this section.")] = None,
     whole_campaign: Annotated[bool, typer.Option(
         "--whole-campaign", help="Remove the campaign named by --campaign: its recordings, "
-                                 "sections and saved results.")] = False,
+                                 "sections, saved results and studies.")] = False,
     force: ForceOpt = False,
     json_out: opts.JsonOpt = False,
 ) -> None:

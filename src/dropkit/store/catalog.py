@@ -287,10 +287,12 @@ class Catalog:
         return [r[0] for r in rows.fetchall()]
 
     def referenced_files(self) -> set[str]:
-        """Store-relative paths of every file the catalog references (raw + Parquet)."""
+        """Store-relative paths of every file the catalog references (raw + Parquet, studies)."""
         out: set[str] = set()
         for r in self._con.execute("SELECT raw_path, parquet_path FROM recordings").fetchall():
             out.update((r[0], r[1]))
+        out.update(r[0] for r in self._con.execute("SELECT parquet_path FROM studies")
+                   .fetchall())
         for r in self._con.execute(
             "SELECT manifest_sha256 FROM campaigns WHERE manifest_sha256 IS NOT NULL"
         ).fetchall():
@@ -396,6 +398,12 @@ class Catalog:
         """The row of one study of ``campaign`` (readable by column name), or None."""
         return self._con.execute("SELECT * FROM studies WHERE campaign_id = ? AND id = ?",
                                  (campaign, study_id)).fetchone()
+
+    def study_paths(self, campaign: str) -> list[str]:
+        """Store-relative paths of the study files of ``campaign``."""
+        return [r[0] for r in self._con.execute(
+            "SELECT parquet_path FROM studies WHERE campaign_id = ? ORDER BY id",
+            (campaign,)).fetchall()]
 
     def study_ids(self, campaign: str) -> list[str]:
         """Ids of the studies of ``campaign``, oldest first."""

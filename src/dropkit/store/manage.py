@@ -7,7 +7,11 @@ only then are files no row references any more removed (a crash in between leave
 which ``verify`` lists and its repair removes). A re-tag writes the recording's Parquet file
 again (its identity metadata names section and drop) before the transaction and publishes it
 inside; the raw source is never touched, and the reader options kept for a rebuild from it
-carry the new positions.
+carry the new positions. (A re-tag that keeps the section replaces the file in place: a crash
+between that rename and the commit leaves a file whose hash the catalog does not know, which
+``verify`` reports and its repair rebuilds from the raw source with the old tags.) The check
+for dependent results runs again inside the transaction, under the writers' lock, so a result
+saved meanwhile is seen.
 
 Both refuse (:class:`~dropkit.errors.DependentsError`) to touch a recording a saved result
 table depends on (``analyze --save``, ``il --save``: the catalog's ``results`` rows list the
@@ -81,8 +85,8 @@ def _remove_unreferenced(store: Store, paths: Sequence[str]) -> None:
 def remove_recordings(store: Store, *, ids: Sequence[str] = (), section: str | None = None,
                       whole_campaign: bool = False, force: bool = False) -> dict[str, Any]:
     """Remove recordings of the store's campaign: ``ids`` (unique prefixes), every recording of
-    ``section``, or (``whole_campaign``) the campaign itself with its recordings, sections and
-    saved results. Returns what was removed (the ``history`` row's detail).
+    ``section``, or (``whole_campaign``) the campaign itself with its recordings, sections,
+    saved results and studies. Returns what was removed (the ``history`` row's detail).
 
     Raises
     ------
@@ -106,18 +110,19 @@ def remove_recordings(store: Store, *, ids: Sequence[str] = (), section: str | N
     else:
         infos = [store.catalog.get(key, campaign=campaign) for key in ids]
     infos = list({i.id: i for i in infos}.values())
+    target = (f"campaign {campaign}" if whole_campaign else f"section {section}"
+              if section is not None else ", ".join(i.id for i in infos))
     with store.writing():
-        results = _dependents(store, campaign, {i.id for i in infos}, force=force,
-                              what="remove")
-        if whole_campaign:  # every saved result of the campaign goes with it
-            results = store.catalog.results(campaign=campaign)
-        detail = {"recordings": [_summary(i) for i in infos],
-                  "results_removed": [r["path"] for r in results], "forced": force,
-                  "whole_campaign": whole_campaign}
-        target = (f"campaign {campaign}" if whole_campaign else f"section {section}"
-                  if section is not None else ", ".join(i.id for i in infos))
-        manifest = store.catalog.manifest_path(campaign) if whole_campaign else None
-        with store.catalog.transaction():
+        with store.catalog.transaction():  # the check under the write lock: no result saved
+            results = _dependents(store, campaign, {i.id for i in infos}, force=force,
+                                  what="remove")
+            if whole_campaign:  # every saved result of the campaign goes with it
+                results = store.catalog.results(campaign=campaign)
+            manifest = store.catalog.manifest_path(campaign) if whole_campaign else None
+            studies = store.catalog.study_paths(campaign) if whole_campaign else []
+            detail = {"recordings": [_summary(i) for i in infos],
+                      "results_removed": [r["path"] for r in results], "forced": force,
+                      "whole_campaign": whole_campaign, "studies_removed": studies}
             store.catalog.delete_recordings([i.id for i in infos])
             _drop_results(store, results)
             if whole_campaign:
@@ -126,7 +131,7 @@ def remove_recordings(store: Store, *, ids: Sequence[str] = (), section: str | N
                                       detail=detail, now=_now(), version=_version())
         _remove_unreferenced(store, [*(p for i in infos for p in (i.parquet_path, i.raw_path)),
                                      *(r["path"] for r in results),
-                                     *([manifest] if manifest else [])])
+                                     *([manifest] if manifest else []), *studies])
     return detail
 
 
@@ -221,6 +226,10 @@ def retag_recordings(store: Store, ids: Sequence[str] = (), *, in_section: str |
                 written.append((tmp, write_recording(rec, tmp,
                                                      identity=parquet_identity(rec.meta))))
             with store.catalog.transaction():
+                # again under the write lock: a result saved meanwhile is seen
+                results = _dependents(store, campaign, {i.id for i in infos}, force=force,
+                                      what="re-tag")
+                detail["results_removed"] = [r["path"] for r in results]
                 for (info, _rec, meta, pos, rel), (tmp, sha) in zip(staged, written,
                                                                      strict=True):
                     publish(tmp, store.root / rel)
