@@ -80,7 +80,8 @@ def test_a_second_campaign_never_changes_the_first_ones_il(sample_store, tmp_pat
 
 
 @pytest.mark.parametrize("command", [
-    ["ls"], ["analyze"], ["export", "--out", "x"], ["report", "--out", "r.pdf"], ["calibrate"],
+    ["ls"], ["analyze"], ["export", "--out", "x"], ["report", "--out", "r.pdf"],
+    ["calibrate", "--workers", "0"],
     ["montecarlo", "--n", "2"], ["sweep", "--param", "pad.stiffness_n_m=1e8:2e8:2"],
     ["simulate", "--duration", "0.5"]])
 def test_every_reading_command_refuses_two_campaigns_unnamed(command, sample_store, tmp_path):
