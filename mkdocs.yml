@@ -55,7 +55,7 @@ nav:
       - Report and templates: guide/report.md
       - Report data fields: guide/report-data.md
       - The store from SQL and pandas: open-store.md
-      - The shared store (S3, catalog): shared-store.md
+      - The shared store (campaigns, catalog, S3): shared-store.md
       - Calibration: calibrate.md
       - Model discrepancy (statistics): discrepancy.md
       - Studies: studies.md

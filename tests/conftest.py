@@ -72,3 +72,20 @@ def s3_url(server, name: str) -> str:
 def s3_env(s3_server, request: pytest.FixtureRequest) -> str:
     """A store URL of this test's own on the session's S3 server (:func:`s3_server`)."""
     return s3_url(s3_server, request.node.name)
+
+
+@pytest.fixture(scope="session")
+def postgres():
+    """A PostgreSQL 15 server for this test session (per xdist worker; tests/servers.py)."""
+    from servers import Postgres
+
+    server = Postgres().start()
+    yield server
+    server.stop()
+    server.remove()
+
+
+@pytest.fixture
+def pg_catalog(postgres) -> str:
+    """The URL of a fresh catalog on :func:`postgres`: a role owning one schema, nothing else."""
+    return postgres.new_catalog()

@@ -84,8 +84,8 @@ def test_catalog_location_is_a_parameter(tmp_path):
     assert not (tmp_path / "a" / "catalog.sqlite").exists()
     with pytest.raises(StoreError, match="needs a separate catalog"):
         Store("s3://bucket/prefix")
-    with pytest.raises(StoreError, match="catalog URLs are not supported"):
-        Store(tmp_path / "b", catalog="postgresql://u:pw@h/db")
+    with pytest.raises(StoreError, match="a catalog is a SQLite file or a postgresql:// URL"):
+        Store(tmp_path / "b", catalog="s3://k:secret@bucket/catalog.sqlite")
     assert not (tmp_path / "b").exists()
 
 

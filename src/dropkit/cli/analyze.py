@@ -63,7 +63,6 @@ def settings(*, method: str, averaging: str, pre: float | None, length: float | 
 @app.command()
 def analyze(
     store: opts.StoreOpt = opts.DEFAULT_STORE,
-    catalog: opts.CatalogOpt = None,
     section: SectionOpt = None,
     exclude: opts.ExcludeOpt = None,
     method: opts.MethodOpt = opts.ANALYSIS.method,
@@ -77,7 +76,7 @@ def analyze(
     """Impacts, peak table (Table 2) and one-third-octave levels per recording and section."""
     from dropkit.dsp import analyze_campaign
 
-    st = opts.open_store(store, catalog)
+    st = opts.open_store(store)
     names = list(section) if section else st.sections()
     total = sum(len(st.recordings(section=s)) for s in names)
     with progress(json_out, "analyse", total) as tick, _mapper(scheduler, st) as mapper:
@@ -86,10 +85,11 @@ def analyze(
                                   settings=settings(method=method, averaging=averaging,
                                                     pre=pre, length=length))
     if save:
-        from dropkit.store.tables import save_band_levels
+        from dropkit.store.tables import BAND_LEVELS, save_band_levels
 
         for sec in result.sections.values():
-            _saved(save_band_levels(st.objects, sec))
+            _saved(st.record_result(BAND_LEVELS, save_band_levels(
+                st.objects, sec, campaign=st.campaign_id), recordings=sec.drop_ids))
     emit(result.to_dict(), json_out, lambda _d: say(*result.tables()))
     for w in [] if json_out else result.warnings():
         warn(worded(w))
@@ -98,7 +98,6 @@ def analyze(
 @app.command(name="il")
 def il_command(
     store: opts.StoreOpt = opts.DEFAULT_STORE,
-    catalog: opts.CatalogOpt = None,
     reference: opts.ReferenceOpt = None,
     treated: opts.TreatedOpt = None,
     exclude: opts.ExcludeOpt = None,
@@ -117,7 +116,7 @@ def il_command(
 
     if csv_out is not None and json_out:
         raise DropkitError("give either --json or --csv FILE, not both")
-    st = opts.open_store(store, catalog)
+    st = opts.open_store(store)
     ref, trt = campaign_sections(st, reference=reference, treated=treated)
     total = sum(len(st.recordings(section=s)) for s in (ref, trt))
     with progress(json_out, "analyse", total) as tick, _mapper(scheduler, st) as mapper:
@@ -127,9 +126,11 @@ def il_command(
                                          settings=settings(method=method, averaging=averaging,
                                                            pre=pre, length=length))
     if save:
-        from dropkit.store.tables import save_insertion_loss
+        from dropkit.store.tables import INSERTION_LOSS, save_insertion_loss
 
-        _saved(save_insertion_loss(st.objects, result))
+        _saved(st.record_result(INSERTION_LOSS, save_insertion_loss(
+            st.objects, result, campaign=st.campaign_id),
+            recordings=[i for ids in result.drop_ids.values() for i in ids]))
     if csv_out == "-":
         result.to_csv(sys.stdout)
         sys.stdout.flush()

@@ -28,7 +28,6 @@ def export_cmd(
 ) -> None:
     """Export recordings (SI units) for MATLAB, modal-analysis tools or spreadsheets."""
     from dropkit.export import export_store
-    from dropkit.store import Store
 
-    say(export_store(Store.existing(store, read_only=True), out, fmt=to, ids=ids or (),
+    say(export_store(opts.open_store(store, read_only=True), out, fmt=to, ids=ids or (),
                      section=section))

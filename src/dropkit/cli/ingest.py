@@ -12,7 +12,7 @@ import typer
 
 from dropkit.cli import opts
 from dropkit.cli.app import app, emit, progress, worded
-from dropkit.cli.output import error, say, warn
+from dropkit.cli.output import error, note, say, warn
 from dropkit.errors import DropkitError
 from dropkit.io import ReaderOption, options
 
@@ -22,7 +22,6 @@ def ingest(
         help="Source files (CSV, LVM, MCAP).", show_default=False)] = None,
     manifest: Annotated[Path | None, typer.Option(help="Campaign manifest (TOML).")] = None,
     store: opts.StoreOpt = opts.DEFAULT_STORE,
-    catalog: opts.CatalogOpt = None,
     section: Annotated[str | None, typer.Option(
         help="Track section of FILE… (e.g. nomat; default 'default').")] = None,
     drop: Annotated[int | None, typer.Option(
@@ -32,7 +31,7 @@ def ingest(
 ) -> None:
     """Ingest recordings into the store (FILE… or --manifest campaign.toml)."""
     from dropkit.ingest import file_hints
-    from dropkit.manifest import ManifestWarning
+    from dropkit.manifest import ManifestWarning, load_manifest
     from dropkit.store.results import ingest_table
 
     if _DISCOVERY_ERROR is not None:
@@ -45,12 +44,15 @@ def ingest(
     if manifest is not None and (section or drop is not None or hints):
         flags = "/".join(["--section", "--drop", *(str(opt.flag) for opt in _FLAGGED)])
         raise DropkitError(f"{flags} apply to FILE…; a manifest gives them per recording")
-    st = opts.open_store(store, catalog, existing=False)
+    st = opts.open_store(store, existing=False)
+    unknown: list[str] = []
     with progress(json_out, "ingest", None if manifest else len(files or [])) as tick:
         if manifest is not None:
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always", ManifestWarning)
-                results = st.ingest_manifest(manifest, progress=tick)
+                m = load_manifest(manifest)
+                unknown = m.unknown_keys()
+                results = st.ingest_manifest(m, progress=tick)
             for w in caught:
                 if issubclass(w.category, ManifestWarning):
                     warn(worded(str(w.message)))
@@ -63,6 +65,9 @@ def ingest(
     if json_out or len(results) > 1 or not failed:
         emit([_worded(r.to_dict()) for r in results], json_out,
              lambda _d: say(ingest_table(results)))
+    if unknown and not json_out:
+        note(f"{manifest.name}: keys kept as metadata (not part of the manifest schema): "
+             f"{', '.join(unknown)}")
     for w in [w for r in results if r.status == "ingested" for w in r.warnings]:
         warn(worded(w))
     for r in failed:
@@ -131,7 +136,6 @@ app.command()(_with_reader_options(ingest))
 @app.command("ls")
 def ls(
     store: opts.StoreOpt = opts.DEFAULT_STORE,
-    catalog: opts.CatalogOpt = None,
     section: Annotated[str | None, typer.Option(help="Only this section.")] = None,
     position: Annotated[str | None, typer.Option(
         help="Only recordings with this position.")] = None,
@@ -140,7 +144,7 @@ def ls(
     """List the recordings in the store."""
     from dropkit.store.results import recordings_table
 
-    infos = opts.open_store(store, catalog, read_only=True).recordings(section=section,
+    infos = opts.open_store(store, read_only=True).recordings(section=section,
                                                                        position=position)
     emit([i.to_dict() for i in infos], json_out, lambda _d: say(recordings_table(infos)))
 
@@ -149,18 +153,16 @@ def ls(
 def show(
     rec_id: Annotated[str, typer.Argument(metavar="ID", help="Recording id (or a prefix).")],
     store: opts.StoreOpt = opts.DEFAULT_STORE,
-    catalog: opts.CatalogOpt = None,
     json_out: opts.JsonOpt = False,
 ) -> None:
     """Show one recording: channels, flags, provenance."""
-    info = opts.open_store(store, catalog, read_only=True).info(rec_id)
+    info = opts.open_store(store, read_only=True).info(rec_id)
     emit({**info.to_dict(), "meta": info.meta}, json_out, lambda _d: say(*info.tables()))
 
 
 @app.command()
 def verify(
     store: opts.StoreOpt = opts.DEFAULT_STORE,
-    catalog: opts.CatalogOpt = None,
     repair: Annotated[bool, typer.Option(
         "--repair", help="Remove orphans (objects no catalog row names, temp files of "
                          "interrupted ingests); rebuild damaged Parquet files from the raw "
@@ -168,7 +170,7 @@ def verify(
     json_out: opts.JsonOpt = False,
 ) -> None:
     """Re-hash every raw and Parquet file; report mismatches, missing objects and orphans."""
-    report = opts.open_store(store, catalog).verify(repair=repair)
+    report = opts.open_store(store).verify(repair=repair)
     emit(report.to_dict(), json_out, lambda _d: say(*report.lines()))
     if not report.ok:
         raise typer.Exit(code=1)

@@ -55,7 +55,6 @@ def simulate(
                             section=sec, progress=lambda frac: tick(completed=frac))
     d, stored = sim.to_dict(), None
     if not no_store:
-        from dropkit.store import Store
         from dropkit.store.jsonable import dumps
 
         meta = sim.recording.meta
@@ -63,7 +62,7 @@ def simulate(
                                          "f_max_hz")}
         settings |= {"duration_s": duration, "section": sec, "drop": drop,
                      "fs_hz": sim.recording.fs_hz}
-        stored = Store(store).add(
+        stored = opts.open_store(store, existing=False).add(
             sim.recording, section=sec, drop=drop,
             source_name=f"simulate:{sec}:{drop}:{meta['params_hash'][:12]}",
             # canonical JSON: the same parameters with the same settings are one source

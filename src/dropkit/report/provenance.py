@@ -14,7 +14,7 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
-from dropkit.store.objects import redact
+from dropkit.store.redaction import redact
 
 #: the packages whose versions the report lists (the ones that shape its numbers and output)
 DEPENDENCIES: tuple[str, ...] = (
@@ -86,8 +86,9 @@ def package_versions(names: Sequence[str] = DEPENDENCIES) -> list[dict[str, str]
 
 
 def command_line(argv: Sequence[str] | None = None) -> str:
-    """The command as typed (program name without its folder)."""
-    argv = list(sys.argv if argv is None else argv)
+    """The command as typed (program name without its folder; secrets in URLs redacted,
+    :func:`dropkit.store.redaction.redact`)."""
+    argv = [redact(a) for a in (sys.argv if argv is None else argv)]
     if argv:
         argv[0] = Path(argv[0]).name
     return shlex.join(argv)
@@ -101,7 +102,8 @@ def provenance(
     generated: str,
 ) -> dict[str, Any]:
     """``provenance`` section of the template data; secrets in the store location and the
-    command line (``s3://key:secret@…``) are masked (:func:`dropkit.store.objects.redact`)."""
+    command line (``s3://key:secret@…``, ``postgresql://user:password@…``) are masked
+    (:func:`dropkit.store.redaction.redact`)."""
     from dropkit import __version__
 
     return {

@@ -21,8 +21,7 @@ sees the whole object or none), :meth:`~ObjectStore.get`, :meth:`~ObjectStore.ex
   :class:`~dropkit.errors.StoreError` within seconds, not a hang.
 
 Secrets never leave through text: every message and every shown location passes
-:func:`redact`, which masks the password of ``scheme://user:password@host`` and secret-like
-query values.
+:func:`dropkit.store.redaction.redact` (S3 and PostgreSQL secrets alike).
 """
 
 from __future__ import annotations
@@ -36,6 +35,7 @@ from urllib.parse import parse_qsl, unquote, urlsplit
 
 from dropkit.errors import StoreError
 from dropkit.store.files import BLOCK_BYTES, fsync_dir, publish, remove, sha256_file
+from dropkit.store.redaction import redact
 
 #: URL schemes a store location may have (a path has none)
 SCHEMES = ("s3",)
@@ -51,30 +51,6 @@ S3_ATTEMPTS = 2
 S3FS_RETRIES = 1
 
 _URL_START = re.compile(r"^([A-Za-z][A-Za-z0-9+.-]*)://")
-_USERINFO = re.compile(r"([A-Za-z][A-Za-z0-9+.-]*://)([^/@\s:]*):([^@\s]*)@")
-_SECRET_QUERY = re.compile(
-    r"(?i)([?&](?:[a-z0-9_.-]*(?:secret|password|token|signature|credential|key))=)[^&\s#]*")
-MASK = "***"
-
-
-def redact(text: str) -> str:
-    """``text`` with every secret in the URLs it contains masked.
-
-    Masks the password of ``scheme://user:password@host`` and the value of query options whose
-    name mentions a secret, password, token, signature, credential or key (``X-Amz-Signature``,
-    ``aws_secret_access_key``, …). The one function every shown location and message goes
-    through.
-
-    Examples
-    --------
-    >>> from dropkit.store.objects import redact
-    >>> redact("s3://AKIA1:wJalr/secret@bucket/campaigns")
-    's3://AKIA1:***@bucket/campaigns'
-    >>> redact("cannot reach https://host/x?X-Amz-Signature=abc&y=1")
-    'cannot reach https://host/x?X-Amz-Signature=***&y=1'
-    """
-    text = _USERINFO.sub(lambda m: f"{m.group(1)}{m.group(2)}:{MASK}@", text)
-    return _SECRET_QUERY.sub(lambda m: f"{m.group(1)}{MASK}", text)
 
 
 def _one_line(exc: BaseException) -> str:
