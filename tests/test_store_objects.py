@@ -20,9 +20,9 @@ from dropkit.store.objects import (
     LocalObjects,
     S3Objects,
     open_objects,
-    redact,
     s3_options,
 )
+from dropkit.store.redaction import redact
 from s3_server import ACCESS_KEY, BUCKET, SECRET_KEY
 
 
@@ -32,6 +32,12 @@ from s3_server import ACCESS_KEY, BUCKET, SECRET_KEY
     ("https://h/x?X-Amz-Signature=deadbeef&X-Amz-Credential=AKID%2F1&n=2",
      "https://h/x?X-Amz-Signature=***&X-Amz-Credential=***&n=2"),
     ("s3://bucket/prefix?verify=false", "s3://bucket/prefix?verify=false"),
+    # the PostgreSQL catalog's secrets through the same function
+    ("catalog postgresql://dk:s3cret@db:5432/lab?sslmode=require: cannot connect",
+     "catalog postgresql://dk:***@db:5432/lab?sslmode=require: cannot connect"),
+    ("postgresql://dk:p@ss/w@db/lab", "postgresql://dk:***@db/lab"),  # an unencoded "@"
+    ("host=db password=s3cret user=dk", "host=db password=*** user=dk"),
+    ("postgresql://db/lab?password=s3cret&sslpassword=k", "postgresql://db/lab?password=***&sslpassword=***"),
     ("/data/store", "/data/store"),
 ])
 def test_redact_masks_secrets_only(text, shown):

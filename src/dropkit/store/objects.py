@@ -312,7 +312,8 @@ class S3Objects(ObjectStore):
         except Exception as exc:  # noqa: BLE001
             raise self._fail(f"listing of {prefix}", exc) from None
         start = len(base) + 1 if base else 0
-        return sorted(p[start:] for p in found)
+        under = prefix.rstrip("/") + "/"  # not the prefix itself (a server's folder marker)
+        return sorted(k for k in (p[start:] for p in found) if k.startswith(under))
 
     def delete(self, keys: list[str]) -> None:
         if not keys:
