@@ -30,7 +30,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))  # the SeaweedFS launcher the tests use
 
-from s3_server import ACCESS_KEY, BUCKET, SECRET_KEY, SeaweedServer  # noqa: E402
+from servers import ACCESS_KEY, BUCKET, SECRET_KEY, SeaweedServer  # noqa: E402
 
 
 def _objects(store_dir: Path) -> list[tuple[str, bytes]]:

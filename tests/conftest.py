@@ -46,10 +46,10 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
 
 @pytest.fixture(scope="session")
 def s3_server(tmp_path_factory: pytest.TempPathFactory):
-    """A real S3 server (SeaweedFS ``weed mini``, tests/s3_server.py) on 127.0.0.1 and free
+    """A real S3 server (SeaweedFS ``weed mini``, tests/servers.py) on 127.0.0.1 and free
     ports, for the whole session (each pytest-xdist worker starts its own), with the standard
     AWS variables that reach it (endpoint, key, secret) set meanwhile; stops it at the end."""
-    from s3_server import SeaweedServer
+    from servers import SeaweedServer
 
     with SeaweedServer(tmp_path_factory.mktemp("seaweedfs")) as server, \
             pytest.MonkeyPatch.context() as mp:
@@ -62,7 +62,7 @@ def s3_server(tmp_path_factory: pytest.TempPathFactory):
 
 def s3_url(server, name: str) -> str:
     """A store URL on ``server`` with a prefix of its own (``name``: e.g. the test's)."""
-    from s3_server import BUCKET
+    from servers import BUCKET
 
     clean = "".join(c if c.isalnum() else "-" for c in name)
     return f"s3://{BUCKET}/{clean}-{os.getpid()}"

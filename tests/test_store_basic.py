@@ -154,8 +154,16 @@ def test_hostile_section_names_stay_inside_the_store(tmp_path, name):
     assert info.section == name
     pq_path = (root / info.parquet_path).resolve()
     assert pq_path.is_relative_to((root / "data").resolve()) and pq_path.is_file()
-    assert len(pq_path.relative_to((root / "data").resolve()).parts) == 2
+    assert pq_path.relative_to((root / "data").resolve()).parts[:1] == ("campaign=default",)
+    assert len(pq_path.relative_to((root / "data").resolve()).parts) == 3
     assert store.load(res.id).meta["section"] == name
+    # the campaign is a partition too: a hostile campaign id stays inside data/ as well
+    other = Store(root, campaign=name).add(make_recording(4), section="x", drop=1,
+                                           source_name="y", source_bytes=b"y")
+    other_path = (root / store.info(other.id).parquet_path).resolve()
+    assert other_path.relative_to((root / "data").resolve()).parts == (
+        f"campaign={path_component(name)}", "section=x", f"{other.id}.parquet")
+    assert set(os.listdir(tmp_path)) == {"store"}
     comp = path_component(name)
     assert "/" not in comp and not comp.startswith(".")
 

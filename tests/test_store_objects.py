@@ -23,7 +23,7 @@ from dropkit.store.objects import (
     s3_options,
 )
 from dropkit.store.redaction import redact
-from s3_server import ACCESS_KEY, BUCKET, SECRET_KEY
+from servers import ACCESS_KEY, BUCKET, SECRET_KEY
 
 
 @pytest.mark.parametrize("text, shown", [

@@ -140,3 +140,45 @@ def test_saved_results_read_by_duckdb(tmp_path: Path) -> None:
     np.testing.assert_allclose(mine.level_db.to_numpy(), r0.levels["sleeper"].level_db,
                                rtol=0, atol=1e-12)
     assert st.verify().ok
+
+
+def _duckdb_sections(root: Path) -> list[tuple]:
+    return duckdb.sql(f"select campaign, section, count(distinct recording_id) from "
+                      f"read_parquet('{root}/data/**/*.parquet', hive_partitioning=true) "
+                      "group by all order by all").fetchall()
+
+
+def test_parquet_partitioned_by_campaign_and_section_and_an_older_store_keeps_its_layout(
+        tmp_path):
+    """A new store: ``data/campaign=<id>/section=<name>/``, DuckDB reads both hive keys. A store
+    written before campaigns (its files ``data/section=<name>/``, here moved there as that
+    dropkit wrote them) stays readable where its files are and adds new ones in its own layout,
+    so DuckDB's hive reading (one partition depth) still works on it."""
+    new = tmp_path / "new"
+    st = Store(new, campaign="site-a")
+    st.add(make_recording(1), section="nomat", drop=1, source_name="a", source_bytes=b"a")
+    assert st.by_campaign and st.recordings()[0].parquet_path.startswith(
+        "data/campaign=site-a/section=nomat/")
+    assert [r[1:] for r in _duckdb_sections(new)] == [("nomat", 1)]
+    assert {r[0] for r in _duckdb_sections(new)} == {"site-a"}
+    st.close()
+
+    old = tmp_path / "old"
+    st = Store(old)
+    info = st.info(st.add(make_recording(2), section="nomat", drop=1, source_name="b",
+                          source_bytes=b"b").id)
+    legacy = f"data/section=nomat/{info.id}.parquet"
+    (old / "data" / "section=nomat").mkdir()
+    (old / info.parquet_path).rename(old / legacy)
+    with st.catalog.transaction() as con:
+        con.execute("UPDATE recordings SET parquet_path = ? WHERE id = ?", (legacy, info.id))
+    st.close()
+    st = Store(old)
+    assert not st.by_campaign
+    added = st.add(make_recording(3), section="mat", drop=1, source_name="c", source_bytes=b"c")
+    assert st.info(added.id).parquet_path == f"data/section=mat/{added.id}.parquet"
+    assert st.load(info.id).meta["section"] == "nomat" and st.verify().ok
+    got = duckdb.sql(f"select section, count(*) > 0 from read_parquet('{old}/data/**/*.parquet', "
+                     "hive_partitioning=true) group by all order by all").fetchall()
+    assert got == [("mat", True), ("nomat", True)]
+    st.close()

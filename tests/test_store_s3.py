@@ -23,7 +23,7 @@ from typer.testing import CliRunner
 from dropkit.cli import app
 from dropkit.store import Store
 from dropkit.store.store import FAILPOINT_ENV
-from s3_server import SECRET_KEY, SeaweedServer
+from servers import SECRET_KEY, SeaweedServer
 from test_store_util import child_env
 
 REPO = Path(__file__).resolve().parents[1]
@@ -84,14 +84,15 @@ def test_pandas_reads_a_stored_recording_from_its_s3_url(sample_stores, tmp_path
     st = Store(s3[1], catalog=s3[3])
     info = st.recordings(section="mat")[0]
     url = st.objects.url_of(info.parquet_path)
-    assert url.startswith("s3://") and "/data/section=mat/" in url
+    assert url.startswith("s3://") and "/data/campaign=synthetic-2026-03/section=mat/" in url
     df = pd.read_parquet(url)  # endpoint and credentials: the AWS environment
     rec = st.load(info.id)
     np.testing.assert_array_equal(df["rail"].to_numpy(), rec.data[0])
     assert df.attrs["fs_hz"] == rec.fs_hz
     prefix = url.split("/data/")[0]
-    whole = pd.read_parquet(f"{prefix}/data/", columns=["recording_id", "section"])
+    whole = pd.read_parquet(f"{prefix}/data/", columns=["recording_id", "campaign", "section"])
     assert set(whole["section"].astype(str)) == {"nomat", "mat"}
+    assert set(whole["campaign"].astype(str)) == {"synthetic-2026-03"}
 
 
 def test_il_on_a_dask_cluster_reads_from_s3_on_the_workers(sample_stores, il_json):

@@ -189,9 +189,9 @@ def check_sections(store: Any, sections: Sequence[tuple[str, str]]) -> dict[str,
         infos = store.recordings(section=s)
         if not infos:
             if s in known or s in campaign_secs:
-                raise ReportError(f"{role} section {s!r} has no drops in the store {store.root}")
+                raise ReportError(f"{role} section {s!r} has no drops in the store {store.url}")
             have = ", ".join(known) or "none"
-            raise ReportError(f"{role} section {s!r} is not in the store {store.root} "
+            raise ReportError(f"{role} section {s!r} is not in the store {store.url} "
                               f"(sections: {have})")
         out[s] = infos
     return out

@@ -291,6 +291,11 @@ class Catalog:
                                      "campaign_id = ? ORDER BY section", (campaign,))
         return [r[0] for r in rows.fetchall()]
 
+    def has_parquet_prefix(self, prefix: str) -> bool:
+        """Whether a recording's Parquet path starts with ``prefix``."""
+        return self._con.execute("SELECT 1 FROM recordings WHERE parquet_path LIKE ? ESCAPE '\\' "
+                                 "LIMIT 1", (_like_prefix(prefix),)).fetchone() is not None
+
     def referenced_files(self) -> set[str]:
         """Store-relative paths of every file the catalog references (raw + Parquet, studies)."""
         out: set[str] = set()

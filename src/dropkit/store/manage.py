@@ -34,7 +34,7 @@ from dropkit.recording import POSITIONS
 from dropkit.store.files import temp_file
 from dropkit.store.parquet import write_recording
 from dropkit.store.results import RecordingInfo
-from dropkit.store.store import Store, parquet_identity, parquet_relpath
+from dropkit.store.store import Store, parquet_identity
 
 #: saved results named in a refusal (the count says how many in all)
 _NAMED = 3
@@ -210,7 +210,7 @@ def retag_recordings(store: Store, ids: Sequence[str] = (), *, in_section: str |
                                           "hints": hints}
             rec = rec.replace(channels=channels, meta={**rec.meta, **meta},
                               step=f"retag(section={new_section}, drop={new_drop})")
-            staged.append((info, rec, meta, pos, parquet_relpath(rec.meta)))
+            staged.append((info, rec, meta, pos, store.parquet_key(rec.meta)))
         detail = {"recordings": [
             {"id": info.id, "from": _summary(info),
              "to": {"section": rec.meta["section"], "drop": rec.meta["drop"],

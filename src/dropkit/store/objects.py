@@ -3,10 +3,11 @@
 A store location (``--store``, env ``DROPKIT_STORE``) is a folder path or an
 ``s3://bucket/prefix`` URL (:func:`open_objects`); any other URL scheme (``gs://``,
 ``http://``, ``foo://``) is refused, never taken as a folder name. Both implementations of
-:class:`ObjectStore` hold the same keys (``raw/ab/abcdef…``, ``data/section=<name>/<id>.parquet``,
-``results/…``) and offer the same five operations: :meth:`~ObjectStore.put` (atomic: a reader
-sees the whole object or none), :meth:`~ObjectStore.get`, :meth:`~ObjectStore.exists`,
-:meth:`~ObjectStore.list`, :meth:`~ObjectStore.delete`.
+:class:`ObjectStore` hold the same keys (``raw/ab/abcdef…``,
+``data/campaign=…/section=…/<id>.parquet``, ``results/…``) and offer the same five operations:
+:meth:`~ObjectStore.put` (atomic: a reader sees the whole object or none),
+:meth:`~ObjectStore.get`, :meth:`~ObjectStore.exists`, :meth:`~ObjectStore.list`,
+:meth:`~ObjectStore.delete`.
 
 - :class:`LocalObjects`: the folder store's files exactly as before — a temp file under
   ``<store>/tmp/`` renamed into place (:func:`dropkit.store.files.publish`).

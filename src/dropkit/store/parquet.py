@@ -4,9 +4,10 @@ Each file is one table a folder of files can be read as (``pd.read_parquet("data
 ``read_parquet('data/**/*.parquet')``): first the identity and time columns
 :data:`ID_COLUMNS` — ``recording_id`` (dictionary-encoded string), ``drop`` (int32, null when
 unnumbered) and ``time_s`` (float64, s from the first sample) — so the rows of different drops
-can be told apart; ``section`` is the hive partition key of the folder ``data/section=<name>/``,
-which both readers add as a column (a ``section`` column inside the file as well would clash
-with the partition's type in pandas), and is in the file's metadata; then one float64 column
+can be told apart; ``campaign`` and ``section`` are the hive partition keys of the folders
+``data/campaign=<id>/section=<name>/``, which both readers add as columns (a ``section`` or
+``campaign`` column inside the file as well would clash with the partition's type in
+pandas; the section is in the file's metadata too); then one float64 column
 per channel, named by position
 (:func:`column_names`: ``rail``, ``sleeper``, ``ballast``…; zstd, no dictionary), the
 channel's metadata on its field, and the recording's metadata as file key-value metadata:

@@ -218,8 +218,10 @@ class RecordingInfo:
     ...     store.close()
     >>> info.section, info.fs_hz, info.positions
     ('nomat', 10000.0, ('rail', 'sleeper', 'ballast'))
-    >>> info.parquet_path.startswith("data/section=nomat/"), info.to_dict()["status"]
-    (True, 'ingested')
+    >>> info.parquet_path.startswith("data/campaign=default/section=nomat/")
+    True
+    >>> info.to_dict()["status"]
+    'ingested'
     """
 
     id: str

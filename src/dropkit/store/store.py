@@ -5,7 +5,7 @@ under its prefix, through :mod:`dropkit.store.objects`, and its catalog lives el
 
     <store>/catalog.sqlite                       recordings, channels, flags, campaigns, sections
     <store>/raw/ab/abcdef…                       immutable source bytes, named by SHA-256
-    <store>/data/section=<name>/<id>.parquet     one file per recording (see store/parquet.py)
+    <store>/data/campaign=<c>/section=<s>/<id>.parquet   one file per recording (parquet.py)
     <store>/tmp/                                 temp files of in-flight writes (never read)
     <store>/.lock                                file lock: writers shared, cleanup exclusive
 
@@ -43,6 +43,7 @@ verify methods all keep that invariant, and a reader checks it in one place.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import shutil
@@ -137,9 +138,18 @@ def _must_exist(where: str, catalog: str | Path) -> None:
         raise StoreError(f"{where}: no dropkit store here (create one with `dropkit ingest`)")
 
 
-def parquet_relpath(meta: Mapping[str, Any]) -> str:
-    """Store-relative path of a recording's Parquet file (by section and id)."""
-    return f"data/section={path_component(meta['section'])}/{meta['id']}.parquet"
+#: the Parquet key prefix of a store written before campaigns (no campaign partition)
+SECTION_ONLY_PREFIX = "data/section="
+
+
+def parquet_relpath(meta: Mapping[str, Any], *, by_campaign: bool = True) -> str:
+    """Store-relative path of a recording's Parquet file: hive-partitioned by campaign and
+    section, ``data/campaign=<id>/section=<name>/<id>.parquet``; ``by_campaign=False``: by
+    section only, ``data/section=<name>/<id>.parquet``, the layout of a store written before
+    campaigns, which such a store keeps (:attr:`Store.by_campaign`: one partition depth per
+    store, as DuckDB's hive partitioning requires)."""
+    campaign = f"campaign={path_component(meta['campaign'])}/" if by_campaign else ""
+    return f"data/{campaign}section={path_component(meta['section'])}/{meta['id']}.parquet"
 
 
 def parquet_identity(meta: Mapping[str, Any]) -> dict[str, Any]:
@@ -338,6 +348,18 @@ class Store:
                               length=24))
         return next((rid for rid in tried if not self.catalog.has_id(rid)), tried[-1])
 
+    @functools.cached_property
+    def by_campaign(self) -> bool:
+        """Whether new Parquet files are partitioned by campaign and section (every store but
+        one written before campaigns, whose files are by section only: it keeps that layout,
+        so a reader of ``data/**/*.parquet`` sees one partition depth)."""
+        return not self.catalog.has_parquet_prefix(SECTION_ONLY_PREFIX)
+
+    def parquet_key(self, meta: Mapping[str, Any]) -> str:
+        """The key of the Parquet file of a recording (``meta``: id, campaign, section) in this
+        store's layout (:func:`parquet_relpath`, :attr:`by_campaign`)."""
+        return parquet_relpath(meta, by_campaign=self.by_campaign)
+
     def _row(self, rec: Recording, *, sha: str, source_size: int, pq_sha: str) -> dict[str, Any]:
         meta = rec.meta
         return {
@@ -347,7 +369,7 @@ class Store:
             "n_channels": len(rec.channels),
             "t0": rec.t0.isoformat() if rec.t0 is not None else None,
             "salvaged": int("salvaged" in rec.flags), "flags_json": dumps(list(rec.flags)),
-            "raw_path": raw_relpath(sha), "parquet_path": parquet_relpath(meta),
+            "raw_path": raw_relpath(sha), "parquet_path": self.parquet_key(meta),
             "parquet_sha256": pq_sha, "campaign_id": meta["campaign"],
             "meta_json": dumps(dict(meta)), "dropkit_version": _version(), "ingested_at": _now(),
         }

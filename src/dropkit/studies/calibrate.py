@@ -464,7 +464,7 @@ def calibrate_campaign(store: Any, spec: CalibrationSpec, out: str | Path, *,
     sections = (a_ref.section, a_tr.section)
     header = {
         "campaign": (camp.get("campaign") or camp).get("id", "not stated"),
-        "store": str(Path(st.root).resolve()),
+        "store": str(st.root.resolve()) if st.is_local else st.url,
         "sections": f"reference {sections[0]}, treated {sections[1]}",
         "recordings": "; ".join(f"{r.id} sha256 {r.sha256}" for s in sections
                                 for r in st.recordings(section=s)),
