@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from dropkit.store import Store
-from test_store_util import make_recording, spawn_writer
+from test_store_util import make_recording, run_together, spawn_writer
 
 
 def test_two_concurrent_writers(tmp_path):
@@ -14,12 +14,7 @@ def test_two_concurrent_writers(tmp_path):
     a = [*range(0, 40, 2), 999]  # 999 is added by both
     b = [*range(1, 40, 2), 999]
     procs = [spawn_writer(root, seeds, go=go) for seeds in (a, b)]
-    for p in procs:
-        assert p.stdout.readline().strip() == "ready"
-    go.touch()
-    outs = [p.communicate(timeout=120) for p in procs]
-    for p, (_, err) in zip(procs, outs, strict=True):
-        assert p.returncode == 0, err
+    outs = run_together(procs, go)
     statuses = [line.split()[0] for out, _ in outs for line in out.splitlines()]
     assert statuses.count("ingested") == 41 and statuses.count("duplicate") == 1
 

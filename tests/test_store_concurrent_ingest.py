@@ -16,7 +16,7 @@ import pytest
 from dropkit.io.csv_export import write_dewesoft_csv
 from dropkit.store import Store
 from dropkit.store.tables import INSERTION_LOSS
-from test_store_util import child_env, files_under, make_recording
+from test_store_util import child_env, files_under, make_recording, run_together
 
 #: a `dropkit ingest` process that imports the CLI first, says so, and starts on the file `go`
 INGEST = textwrap.dedent("""
@@ -64,12 +64,7 @@ def test_three_concurrent_ingests_give_each_recording_once(catalog, tmp_path):
     extra = ["--catalog", catalog] if catalog else []
     procs = [_spawn(go, "ingest", "--manifest", str(m), "--store", str(root), "--json", *extra)
              for m in (b, b, c)]
-    for p in procs:
-        assert p.stdout.readline().strip() == "ready"
-    go.touch()
-    outs = [p.communicate(timeout=120) for p in procs]
-    for p, (_, err) in zip(procs, outs, strict=True):
-        assert p.returncode == 0, err
+    outs = run_together(procs, go)
     results = [json.loads(out) for out, _ in outs]
     same = [r["status"] for res in results[:2] for r in res]
     assert sorted(same) == ["duplicate"] * 4 + ["ingested"] * 4

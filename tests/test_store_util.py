@@ -65,5 +65,17 @@ def spawn_writer(
     )
 
 
+def run_together(procs: list[subprocess.Popen], go: Path) -> list[tuple[str, str]]:
+    """Release writers that each printed ``ready`` and wait for ``go`` at once; their
+    ``(stdout, stderr)``, each checked to have exited 0."""
+    for p in procs:
+        assert p.stdout.readline().strip() == "ready"
+    go.touch()
+    outs = [p.communicate(timeout=120) for p in procs]
+    for p, (_, err) in zip(procs, outs, strict=True):
+        assert p.returncode == 0, err
+    return outs
+
+
 def files_under(root: Path) -> set[str]:
     return {p.relative_to(root).as_posix() for p in root.rglob("*") if p.is_file()}
