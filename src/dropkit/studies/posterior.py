@@ -85,18 +85,20 @@ def _refuse(path: Path, why: str) -> StudyOptionError:
 
 
 def store_campaign(store: str | Path) -> str:
-    """The campaign id of a store's manifest (:data:`NOT_STATED` when the store has none)."""
+    """The id of the store's campaign the command works on (:data:`NOT_STATED` when there is
+    no store or no campaign; :class:`~dropkit.errors.CampaignError` when several and none is
+    named, :meth:`dropkit.store.Store.campaign_id`)."""
+    from dropkit.errors import StoreError
     from dropkit.store import Store
 
-    if not (Path(store) / "catalog.sqlite").is_file():
+    try:  # any location and catalog (a folder, s3://, a PostgreSQL catalog)
+        st = Store.existing(store, read_only=True)
+    except StoreError:  # no store there
         return NOT_STATED
-    st = Store.existing(store, read_only=True)
     try:
-        camp = st.campaign() or {}
+        return st.campaign_id or NOT_STATED
     finally:
         st.close()
-    inner = camp.get("campaign") if isinstance(camp.get("campaign"), dict) else camp
-    return str(inner.get("id") or NOT_STATED)
 
 
 def _set_id_of_file(path: Path) -> str | None:
