@@ -20,10 +20,10 @@ from dropkit.store.objects import (
     LocalObjects,
     S3Objects,
     open_objects,
-    redact,
     s3_options,
 )
-from s3_server import ACCESS_KEY, BUCKET, SECRET_KEY
+from dropkit.store.redaction import redact
+from servers import ACCESS_KEY, BUCKET, SECRET_KEY
 
 
 @pytest.mark.parametrize("text, shown", [
@@ -32,6 +32,12 @@ from s3_server import ACCESS_KEY, BUCKET, SECRET_KEY
     ("https://h/x?X-Amz-Signature=deadbeef&X-Amz-Credential=AKID%2F1&n=2",
      "https://h/x?X-Amz-Signature=***&X-Amz-Credential=***&n=2"),
     ("s3://bucket/prefix?verify=false", "s3://bucket/prefix?verify=false"),
+    # the PostgreSQL catalog's secrets through the same function
+    ("catalog postgresql://dk:s3cret@db:5432/lab?sslmode=require: cannot connect",
+     "catalog postgresql://dk:***@db:5432/lab?sslmode=require: cannot connect"),
+    ("postgresql://dk:p@ss/w@db/lab", "postgresql://dk:***@db/lab"),  # an unencoded "@"
+    ("host=db password=s3cret user=dk", "host=db password=*** user=dk"),
+    ("postgresql://db/lab?password=s3cret&sslpassword=k", "postgresql://db/lab?password=***&sslpassword=***"),
     ("/data/store", "/data/store"),
 ])
 def test_redact_masks_secrets_only(text, shown):
@@ -84,8 +90,8 @@ def test_catalog_location_is_a_parameter(tmp_path):
     assert not (tmp_path / "a" / "catalog.sqlite").exists()
     with pytest.raises(StoreError, match="needs a separate catalog"):
         Store("s3://bucket/prefix")
-    with pytest.raises(StoreError, match="catalog URLs are not supported"):
-        Store(tmp_path / "b", catalog="postgresql://u:pw@h/db")
+    with pytest.raises(StoreError, match="a catalog is a SQLite file or a postgresql:// URL"):
+        Store(tmp_path / "b", catalog="s3://k:secret@bucket/catalog.sqlite")
     assert not (tmp_path / "b").exists()
 
 

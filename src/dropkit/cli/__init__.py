@@ -2,8 +2,21 @@
 
 from __future__ import annotations
 
-from dropkit.cli import analyze, calibrate, export, ingest, receptance, report, simulate, studies
+from dropkit.cli import (
+    analyze,
+    calibrate,
+    export,
+    ingest,
+    manage,
+    receptance,
+    report,
+    simulate,
+    studies,
+)
 from dropkit.cli.app import app
+from dropkit.cli.opts import scope_store_commands
+
+scope_store_commands(app)
 
 
 def main() -> None:
@@ -12,5 +25,5 @@ def main() -> None:
 
 
 #: the command modules are imported for their ``@app.command`` registrations
-__all__ = ["analyze", "app", "calibrate", "export", "ingest", "main", "receptance", "report",
-           "simulate", "studies"]
+__all__ = ["analyze", "app", "calibrate", "export", "ingest", "main", "manage", "receptance",
+           "report", "simulate", "studies"]

@@ -23,9 +23,9 @@ from dropkit.io import options
 from dropkit.options import parse_pairs
 
 #: ``dropkit --help`` lists the commands in the order of a campaign; others follow, sorted
-WORKFLOW_ORDER = ("ingest", "ls", "show", "verify", "analyze", "il", "simulate", "receptance",
-                  "calibrate", "montecarlo", "sweep", "sensitivity", "study", "report", "export",
-                  "version")
+WORKFLOW_ORDER = ("ingest", "ls", "show", "verify", "rm", "retag", "history", "analyze", "il",
+                  "simulate", "receptance", "calibrate", "montecarlo", "sweep", "sensitivity",
+                  "study", "report", "export", "version")
 
 
 class DropkitGroup(TyperGroup):

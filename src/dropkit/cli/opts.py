@@ -6,6 +6,9 @@ come from :class:`dropkit.dsp.settings.AnalysisSettings` (:data:`ANALYSIS`), nev
 
 from __future__ import annotations
 
+import functools
+import inspect
+from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -25,9 +28,12 @@ StoreOpt = Annotated[str, typer.Option(
     help="Store: a folder, or an S3 bucket and prefix (endpoint and credentials from the AWS "
          "environment; env DROPKIT_STORE).", show_default=True)]
 CatalogOpt = Annotated[str | None, typer.Option(
-    "--catalog", envvar="DROPKIT_CATALOG", metavar="FILE",
-    help="Catalog (SQLite file; default STORE/catalog.sqlite; required for an s3:// store; "
-         "env DROPKIT_CATALOG).")]
+    "--catalog", envvar="DROPKIT_CATALOG", show_default=False, metavar="URL|FILE",
+    help="Catalog: a SQLite file or postgresql://USER@HOST/DB (env DROPKIT_CATALOG; default: "
+         "catalog.sqlite in the store; required for an s3:// store).")]
+CampaignOpt = Annotated[str | None, typer.Option(
+    "--campaign", show_default=False, metavar="ID",
+    help="Campaign id, or a unique prefix (default: the store's only campaign).")]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print machine-readable JSON on stdout.")]
 MethodOpt = Annotated[Method, typer.Option(
     "--method", help="Band method: FFT band summation or the IEC 61260-1 filter bank.")]
@@ -54,17 +60,64 @@ SetOpt = Annotated[list[str] | None, typer.Option(
                   "(repeatable).")]
 
 
-def open_store(store: str | Path, catalog: str | None, *, existing: bool = True,
-               read_only: bool = False) -> Any:
-    """The :class:`dropkit.store.Store` that ``--store`` and ``--catalog`` name (``existing``:
-    it must exist already); an ``s3://`` store without ``--catalog`` is refused in one line."""
+def open_store(store: str | Path, *, existing: bool = True, read_only: bool = False) -> Any:
+    """The :class:`dropkit.store.Store` that ``--store`` names, with the ``--catalog`` and
+    ``--campaign`` of the command (:func:`scope_store_commands`; ``existing``: it must exist
+    already); an ``s3://`` store without a catalog is refused in one line naming the flag."""
     from dropkit.errors import DropkitError
     from dropkit.store import Store
-    from dropkit.store.objects import is_url, redact
+    from dropkit.store.campaigns import current_scope
+    from dropkit.store.objects import is_url
+    from dropkit.store.redaction import redact
 
-    if catalog is None and is_url(str(store)):
-        raise DropkitError(f"{redact(str(store))}: an object store needs --catalog FILE (env "
-                           "DROPKIT_CATALOG): its SQLite catalog cannot live on S3")
+    if current_scope().catalog is None and is_url(str(store)):
+        raise DropkitError(f"{redact(str(store))}: an object store needs --catalog URL|FILE "
+                           "(env DROPKIT_CATALOG): a postgresql:// URL or a local SQLite file")
     if existing:
-        return Store.existing(store, read_only=read_only, catalog=catalog)
-    return Store(store, read_only=read_only, catalog=catalog)
+        return Store.existing(store, read_only=read_only)
+    return Store(store, read_only=read_only)
+
+
+#: commands that take ``--catalog`` but no ``--campaign`` (they work on the whole store)
+WHOLE_STORE = frozenset({"verify", "history"})
+
+
+def _scoped(command: Callable[..., Any], *, campaign: bool) -> Callable[..., Any]:
+    """``command`` with ``--catalog`` (and ``--campaign``) after its ``--store``, run inside
+    :func:`dropkit.store.campaigns.store_scope`; a campaign not chosen becomes one line naming
+    the flag."""
+    from dropkit.errors import CampaignError
+    from dropkit.store.campaigns import store_scope
+
+    sig = inspect.signature(command)
+    params = list(sig.parameters.values())
+    at = [p.name for p in params].index("store") + 1
+    added = {"catalog": CatalogOpt, **({"campaign": CampaignOpt} if campaign else {})}
+    extra = [inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY if params[at - 1].kind ==
+                               inspect.Parameter.KEYWORD_ONLY else
+                               inspect.Parameter.POSITIONAL_OR_KEYWORD, default=None,
+                               annotation=annotation) for name, annotation in added.items()]
+
+    @functools.wraps(command)
+    def run(*args: Any, catalog: str | None = None, campaign: str | None = None,
+            **kwargs: Any) -> Any:
+        try:
+            with store_scope(catalog=catalog, campaign=campaign):
+                return command(*args, **kwargs)
+        except CampaignError as exc:
+            raise CampaignError(f"{exc} (--campaign ID)") from None
+
+    run.__signature__ = sig.replace(parameters=[*params[:at], *extra, *params[at:]])  # type: ignore[attr-defined]
+    run.__annotations__ = {**command.__annotations__, **added}
+    return run
+
+
+def scope_store_commands(app: typer.Typer) -> None:
+    """Give every command of ``app`` that takes ``--store`` the ``--catalog`` and
+    ``--campaign`` options (declared once, here; :data:`WHOLE_STORE`: ``--catalog`` only)."""
+    for info in app.registered_commands:
+        fn = info.callback
+        if fn is None or "store" not in inspect.signature(fn).parameters:
+            continue
+        name = info.name or fn.__name__.replace("_", "-")
+        info.callback = _scoped(fn, campaign=name not in WHOLE_STORE)

@@ -3,10 +3,11 @@
 A store location (``--store``, env ``DROPKIT_STORE``) is a folder path or an
 ``s3://bucket/prefix`` URL (:func:`open_objects`); any other URL scheme (``gs://``,
 ``http://``, ``foo://``) is refused, never taken as a folder name. Both implementations of
-:class:`ObjectStore` hold the same keys (``raw/ab/abcdef…``, ``data/section=<name>/<id>.parquet``,
-``results/…``) and offer the same five operations: :meth:`~ObjectStore.put` (atomic: a reader
-sees the whole object or none), :meth:`~ObjectStore.get`, :meth:`~ObjectStore.exists`,
-:meth:`~ObjectStore.list`, :meth:`~ObjectStore.delete`.
+:class:`ObjectStore` hold the same keys (``raw/ab/abcdef…``,
+``data/campaign=…/section=…/<id>.parquet``, ``results/…``) and offer the same five operations:
+:meth:`~ObjectStore.put` (atomic: a reader sees the whole object or none),
+:meth:`~ObjectStore.get`, :meth:`~ObjectStore.exists`, :meth:`~ObjectStore.list`,
+:meth:`~ObjectStore.delete`.
 
 - :class:`LocalObjects`: the folder store's files exactly as before — a temp file under
   ``<store>/tmp/`` renamed into place (:func:`dropkit.store.files.publish`).
@@ -21,8 +22,7 @@ sees the whole object or none), :meth:`~ObjectStore.get`, :meth:`~ObjectStore.ex
   :class:`~dropkit.errors.StoreError` within seconds, not a hang.
 
 Secrets never leave through text: every message and every shown location passes
-:func:`redact`, which masks the password of ``scheme://user:password@host`` and secret-like
-query values.
+:func:`dropkit.store.redaction.redact` (S3 and PostgreSQL secrets alike).
 """
 
 from __future__ import annotations
@@ -36,6 +36,7 @@ from urllib.parse import parse_qsl, unquote, urlsplit
 
 from dropkit.errors import StoreError
 from dropkit.store.files import BLOCK_BYTES, fsync_dir, publish, remove, sha256_file
+from dropkit.store.redaction import redact
 
 #: URL schemes a store location may have (a path has none)
 SCHEMES = ("s3",)
@@ -51,30 +52,6 @@ S3_ATTEMPTS = 2
 S3FS_RETRIES = 1
 
 _URL_START = re.compile(r"^([A-Za-z][A-Za-z0-9+.-]*)://")
-_USERINFO = re.compile(r"([A-Za-z][A-Za-z0-9+.-]*://)([^/@\s:]*):([^@\s]*)@")
-_SECRET_QUERY = re.compile(
-    r"(?i)([?&](?:[a-z0-9_.-]*(?:secret|password|token|signature|credential|key))=)[^&\s#]*")
-MASK = "***"
-
-
-def redact(text: str) -> str:
-    """``text`` with every secret in the URLs it contains masked.
-
-    Masks the password of ``scheme://user:password@host`` and the value of query options whose
-    name mentions a secret, password, token, signature, credential or key (``X-Amz-Signature``,
-    ``aws_secret_access_key``, …). The one function every shown location and message goes
-    through.
-
-    Examples
-    --------
-    >>> from dropkit.store.objects import redact
-    >>> redact("s3://AKIA1:wJalr/secret@bucket/campaigns")
-    's3://AKIA1:***@bucket/campaigns'
-    >>> redact("cannot reach https://host/x?X-Amz-Signature=abc&y=1")
-    'cannot reach https://host/x?X-Amz-Signature=***&y=1'
-    """
-    text = _USERINFO.sub(lambda m: f"{m.group(1)}{m.group(2)}:{MASK}@", text)
-    return _SECRET_QUERY.sub(lambda m: f"{m.group(1)}{MASK}", text)
 
 
 def _one_line(exc: BaseException) -> str:
@@ -336,7 +313,8 @@ class S3Objects(ObjectStore):
         except Exception as exc:  # noqa: BLE001
             raise self._fail(f"listing of {prefix}", exc) from None
         start = len(base) + 1 if base else 0
-        return sorted(p[start:] for p in found)
+        under = prefix.rstrip("/") + "/"  # not the prefix itself (a server's folder marker)
+        return sorted(k for k in (p[start:] for p in found) if k.startswith(under))
 
     def delete(self, keys: list[str]) -> None:
         if not keys:

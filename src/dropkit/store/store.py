@@ -5,7 +5,7 @@ under its prefix, through :mod:`dropkit.store.objects`, and its catalog lives el
 
     <store>/catalog.sqlite                       recordings, channels, flags, campaigns, sections
     <store>/raw/ab/abcdef…                       immutable source bytes, named by SHA-256
-    <store>/data/section=<name>/<id>.parquet     one file per recording (see store/parquet.py)
+    <store>/data/campaign=<c>/section=<s>/<id>.parquet   one file per recording (parquet.py)
     <store>/tmp/                                 temp files of in-flight writes (never read)
     <store>/.lock                                file lock: writers shared, cleanup exclusive
 
@@ -29,8 +29,12 @@ the lock and the temp files live beside it (``<catalog>.lock``, ``<catalog>.tmp/
 serialises the writers of that catalog.
 
 Concurrency. Writers decode and write temp files in parallel and serialise only on the short
-publish-and-insert step. The same bytes ingested twice at once produce one recording; the
-second is reported ``duplicate``.
+publish-and-insert step (the catalog's write lock: :mod:`dropkit.store.sqlconn`). The same bytes
+ingested twice at once into one campaign produce one recording (``UNIQUE (campaign_id,
+sha256)``); the second is reported ``duplicate``.
+
+Campaigns. The catalog may be another SQLite file or a PostgreSQL server (``catalog``); every
+recording belongs to a campaign, and reads work on one (:mod:`dropkit.store.campaigns`).
 
 One module because :class:`Store` alone holds the lock and the publish order above (objects
 first, catalog row second, orphans removed only under the exclusive lock); its ingest, load and
@@ -39,9 +43,12 @@ verify methods all keep that invariant, and a reader checks it in one place.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
+import shutil
 import signal
+import tempfile
 import warnings
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from concurrent.futures import ThreadPoolExecutor
@@ -57,6 +64,8 @@ from dropkit.ingest import drop_from_name, prepare_recording, recording_id
 from dropkit.io import check_regular_file
 from dropkit.manifest import Manifest, ManifestEntry, load_manifest, section_name_problem
 from dropkit.recording import Recording
+from dropkit.store import campaigns as camp
+from dropkit.store import sqlconn
 from dropkit.store.catalog import Catalog, raw_relpath
 from dropkit.store.files import (
     copy_and_hash,
@@ -67,10 +76,12 @@ from dropkit.store.files import (
     temp_file,
 )
 from dropkit.store.jsonable import dumps
-from dropkit.store.objects import ObjectStore, is_url, open_objects, redact
+from dropkit.store.objects import ObjectStore, is_url, open_objects
 from dropkit.store.parquet import read_recording, write_recording
+from dropkit.store.redaction import redact
 from dropkit.store.results import IngestResult, Problem, RecordingInfo, VerifyReport
 from dropkit.store.sanitize import path_component
+from dropkit.store.tables import result_key
 
 #: the two modes of the store lock ``.lock``: shared (writers) and exclusive (cleanup)
 LOCK_SH, LOCK_EX = "shared", "exclusive"
@@ -104,26 +115,44 @@ def _version() -> str:
 CATALOG_FILE = "catalog.sqlite"
 
 
-def _catalog_path(location: str | Path, catalog: str | Path | None) -> Path:
-    """Where the catalog of a store lives: ``catalog`` when given, else ``<folder>/catalog.sqlite``
-    (an object store has no default: SQLite cannot live on S3)."""
+def _catalog_location(location: str | Path, catalog: str | Path | None) -> str | Path:
+    """Where the catalog of a store lives: ``catalog`` when given (a SQLite file, or a
+    ``postgresql://`` URL), else ``<folder>/catalog.sqlite`` (an object store has no default:
+    SQLite cannot live on S3)."""
     if catalog is not None:
+        if sqlconn.is_url(catalog):
+            return str(catalog)
         if is_url(str(catalog)):
-            raise StoreError(f"{redact(str(catalog))}: catalog URLs are not supported here; "
-                             "give a SQLite file path")
+            raise StoreError(f"{redact(str(catalog))}: a catalog is a SQLite file or a "
+                             "postgresql:// URL")
         return Path(catalog)
     if is_url(location):
         raise StoreError(f"{redact(str(location))}: an object store needs a separate catalog "
-                         "location (a local SQLite file)")
+                         "(a postgresql:// URL or a local SQLite file)")
     return Path(location) / CATALOG_FILE
 
 
-def _must_exist(where: str, catalog: Path) -> None:
-    if not catalog.is_file():
+def _must_exist(where: str, catalog: str | Path) -> None:
+    """Refuse a store whose catalog is not there (a PostgreSQL catalog is created on open)."""
+    if not sqlconn.is_url(catalog) and not Path(catalog).is_file():
         raise StoreError(f"{where}: no dropkit store here (create one with `dropkit ingest`)")
 
 
-def _identity(meta: Mapping[str, Any]) -> dict[str, Any]:
+#: the Parquet key prefix of a store written before campaigns (no campaign partition)
+SECTION_ONLY_PREFIX = "data/section="
+
+
+def parquet_relpath(meta: Mapping[str, Any], *, by_campaign: bool = True) -> str:
+    """Store-relative path of a recording's Parquet file: hive-partitioned by campaign and
+    section, ``data/campaign=<id>/section=<name>/<id>.parquet``; ``by_campaign=False``: by
+    section only, ``data/section=<name>/<id>.parquet``, the layout of a store written before
+    campaigns, which such a store keeps (:attr:`Store.by_campaign`: one partition depth per
+    store, as DuckDB's hive partitioning requires)."""
+    campaign = f"campaign={path_component(meta['campaign'])}/" if by_campaign else ""
+    return f"data/{campaign}section={path_component(meta['section'])}/{meta['id']}.parquet"
+
+
+def parquet_identity(meta: Mapping[str, Any]) -> dict[str, Any]:
     """The catalog identity written into a Parquet file's key-value metadata."""
     return {
         "id": meta["id"], "section": meta["section"], "drop": meta["drop"],
@@ -142,8 +171,14 @@ class Store:
     read_only : bool
         Open an existing store without writing, creating or locking anything (ingesting is
         then an error).
-    catalog : path-like, optional
-        The SQLite catalog file; default ``<folder>/catalog.sqlite``. Required for an S3 store.
+    catalog : str or path-like, optional
+        The catalog: a SQLite file or a ``postgresql://`` URL (default: ``catalog.sqlite`` in
+        the folder, or the one of :func:`~dropkit.store.campaigns.store_scope`). Required for
+        an S3 store.
+    campaign : str, optional
+        The campaign reads work on and recordings without a manifest go to: an id (or, to
+        read, a unique prefix); default: the store's only campaign
+        (:mod:`dropkit.store.campaigns`).
 
     Raises
     ------
@@ -167,30 +202,42 @@ class Store:
     """
 
     def __init__(self, path: str | Path, *, read_only: bool = False,
-                 catalog: str | Path | None = None) -> None:
-        catalog_path = _catalog_path(path, catalog)
+                 catalog: str | Path | None = None, campaign: str | None = None) -> None:
+        scope = camp.current_scope()
+        catalog = catalog if catalog is not None else scope.catalog
+        #: the campaign asked for (None: the store's only one)
+        self.wanted_campaign = campaign if campaign is not None else scope.campaign
+        where = _catalog_location(path, catalog)
         local = not is_url(path)
-        side = Path(f"{catalog_path}.tmp")  # an object store's local temp folder
-        self.objects: ObjectStore = open_objects(path, tmp_dir=None if local else side)
+        pg = sqlconn.is_url(where)
+        self.read_only = read_only
+        self._cleaned = False
+        self._private_tmp: Path | None = None
+        side = None  # an object store's local temp folder: beside its SQLite catalog, else
+        if not local and not pg:  # (a PostgreSQL catalog) one of this Store's own
+            side = Path(f"{where}.tmp")
+        elif not local and not read_only:
+            side = self._private_tmp = Path(tempfile.mkdtemp(prefix="dropkit-store-"))
+        self.objects: ObjectStore = open_objects(path, tmp_dir=side)
         self.url = self.objects.url
         self._root = Path(path) if local else None
         self.tmp_dir = self.objects.tmp_dir
+        # the store lock: the folder's file; an object store's beside its SQLite catalog, or
+        # (a PostgreSQL catalog, writers on many hosts) the catalog's advisory lock
         self._lock_path = (self._root / LOCK_FILE if self._root is not None
-                           else Path(f"{catalog_path}.lock"))
-        self.read_only = read_only
-        self._cleaned = False
+                           else None if pg else Path(f"{where}.lock"))
         if read_only:  # nothing is created, locked or cleaned: the folder may be read-only
-            _must_exist(self.url, catalog_path)
-            self.catalog = Catalog(catalog_path, read_only=True)
+            _must_exist(self.url, where)
+            self.catalog = Catalog(where, read_only=True)
             return
         dirs = ([self._root, self._root / "raw", self._root / "data"] if self._root is not None
-                else [catalog_path.parent])
+                else [] if pg else [Path(where).parent])
         try:
             for d in (*dirs, self.tmp_dir):
                 d.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise StoreError(f"{self.url}: cannot create store: {exc.strerror or exc}") from None
-        self.catalog = Catalog(catalog_path)
+        self.catalog = Catalog(where)
 
     @property
     def root(self) -> Path:
@@ -207,18 +254,26 @@ class Store:
 
     @classmethod
     def existing(cls, path: str | Path, *, read_only: bool = False,
-                 catalog: str | Path | None = None) -> Store:
+                 catalog: str | Path | None = None, campaign: str | None = None) -> Store:
         """Open a store that must already exist (for ``ls``, ``show``, ``verify``);
         ``read_only``: without writing anything, so a store on a read-only folder or medium
         opens (ingesting into it is then an error)."""
-        _must_exist(redact(str(path)), _catalog_path(path, catalog))
-        return cls(path, read_only=read_only, catalog=catalog)
+        catalog = catalog if catalog is not None else camp.current_scope().catalog
+        _must_exist(redact(str(path)), _catalog_location(path, catalog))
+        return cls(path, read_only=read_only, catalog=catalog, campaign=campaign)
 
     def __repr__(self) -> str:
         return f"<Store {self.url} ({self.catalog.count()} recordings)>"
 
     def close(self) -> None:
         self.catalog.close()
+        if self._private_tmp is not None:
+            shutil.rmtree(self._private_tmp, ignore_errors=True)
+
+    def writing(self) -> Any:
+        """Hold the store lock as a writer (shared with other writers, excluding cleanup) for
+        the block: what every change of files and rows runs under."""
+        return self._flock(LOCK_SH)
 
     # -- locking and cleanup -----------------------------------------------------------------
     @contextmanager
@@ -230,6 +285,10 @@ class Store:
         """
         if self.read_only:  # every write and cleanup holds this lock
             raise StoreError(f"{self.url}: store opened read-only; open it writable to change it")
+        if self._lock_path is None:  # the PostgreSQL catalog's advisory lock, for every host
+            with self.catalog.store_lock(exclusive=mode == LOCK_EX, blocking=blocking) as got:
+                yield got
+            return
         lock = ReadWriteLock(self._lock_path, is_singleton=False)
         acquire = lock.acquire_read if mode == LOCK_SH else lock.acquire_write
         try:
@@ -275,55 +334,82 @@ class Store:
                 self._cleaned = True
 
     # -- writing -----------------------------------------------------------------------------
-    def _duplicate(self, sha: str, source: str) -> IngestResult | None:
-        rid = self.catalog.id_of_sha(sha)
+    def _duplicate(self, sha: str, source: str, campaign: str) -> IngestResult | None:
+        rid = self.catalog.id_of_sha(sha, campaign)
         return None if rid is None else self.catalog.get(rid).as_result(
             source=source, status="duplicate"
         )
 
-    def _new_id(self, sha: str) -> str:
-        rid = recording_id(sha)
-        return rid if not self.catalog.has_id(rid) else recording_id(sha, length=24)
+    def _new_id(self, sha: str, campaign: str | None = None) -> str:
+        """A free id: the source hash's first 12 hex digits, else 24, else (the same bytes in
+        several campaigns) 24 of the hash of campaign and source hash."""
+        tried = (recording_id(sha), recording_id(sha, length=24),
+                 recording_id(hashlib.sha256(f"{campaign}\0{sha}".encode()).hexdigest(),
+                              length=24))
+        return next((rid for rid in tried if not self.catalog.has_id(rid)), tried[-1])
+
+    @functools.cached_property
+    def by_campaign(self) -> bool:
+        """Whether new Parquet files are partitioned by campaign and section (every store but
+        one written before campaigns, whose files are by section only: it keeps that layout,
+        so a reader of ``data/**/*.parquet`` sees one partition depth)."""
+        return not self.catalog.has_parquet_prefix(SECTION_ONLY_PREFIX)
+
+    def parquet_key(self, meta: Mapping[str, Any]) -> str:
+        """The key of the Parquet file of a recording (``meta``: id, campaign, section) in this
+        store's layout (:func:`parquet_relpath`, :attr:`by_campaign`)."""
+        return parquet_relpath(meta, by_campaign=self.by_campaign)
+
+    def _row(self, rec: Recording, *, sha: str, source_size: int, pq_sha: str) -> dict[str, Any]:
+        meta = rec.meta
+        return {
+            "id": meta["id"], "sha256": sha, "section": meta["section"],
+            "drop_no": meta["drop"], "source": meta["source"], "source_size": source_size,
+            "reader": meta["reader"], "fs_hz": float(rec.fs_hz), "n_samples": rec.n_samples,
+            "n_channels": len(rec.channels),
+            "t0": rec.t0.isoformat() if rec.t0 is not None else None,
+            "salvaged": int("salvaged" in rec.flags), "flags_json": dumps(list(rec.flags)),
+            "raw_path": raw_relpath(sha), "parquet_path": self.parquet_key(meta),
+            "parquet_sha256": pq_sha, "campaign_id": meta["campaign"],
+            "meta_json": dumps(dict(meta)), "dropkit_version": _version(), "ingested_at": _now(),
+        }
 
     def _commit(
         self, rec: Recording, *, raw_tmp: Path, sha: str, source: str, source_size: int
     ) -> IngestResult:
-        """Write the Parquet file, then publish raw + Parquet and insert the rows atomically."""
-        meta = rec.meta
-        rid, section = meta["id"], meta["section"]
-        raw_rel = raw_relpath(sha)
-        pq_rel = f"data/section={path_component(section)}/{rid}.parquet"
+        """Write the Parquet file, then publish raw + Parquet and insert the rows atomically.
+
+        The raw copy is published only when no campaign holds these bytes yet (content
+        addressed: the file there is the same); an id another campaign's recording of the same
+        bytes took meanwhile means a new id and the Parquet file written again (rare).
+        """
+        campaign = rec.meta["campaign"]
         with temp_file(self.tmp_dir, suffix=".parquet") as pq_tmp:
-            pq_sha = write_recording(rec, pq_tmp, identity=_identity(meta))
+            pq_sha = write_recording(rec, pq_tmp, identity=parquet_identity(rec.meta))
             _failpoint("parquet-written")
-            row = {
-                "id": rid, "sha256": sha, "section": section, "drop_no": meta["drop"],
-                "source": meta["source"], "source_size": source_size, "reader": meta["reader"],
-                "fs_hz": float(rec.fs_hz), "n_samples": rec.n_samples,
-                "n_channels": len(rec.channels),
-                "t0": rec.t0.isoformat() if rec.t0 is not None else None,
-                "salvaged": int("salvaged" in rec.flags), "flags_json": dumps(list(rec.flags)),
-                "raw_path": raw_rel, "parquet_path": pq_rel, "parquet_sha256": pq_sha,
-                "campaign_id": meta.get("campaign"), "meta_json": dumps(dict(meta)),
-                "dropkit_version": _version(), "ingested_at": _now(),
-            }
             published: list[str] = []
 
             def unpublish() -> None:
                 self.objects.delete(published)
 
             with self.catalog.transaction(on_abort=unpublish):
-                dup = self._duplicate(sha, source)
+                dup = self._duplicate(sha, source, campaign)
                 if dup is not None:  # the same bytes, committed meanwhile by another writer
                     return dup
-                self.objects.put(raw_rel, raw_tmp)
-                published.append(raw_rel)
+                if self.catalog.has_id(rec.meta["id"]):
+                    rec = rec.replace(meta={**rec.meta, "id": self._new_id(sha, campaign)})
+                    pq_sha = write_recording(rec, pq_tmp, identity=parquet_identity(rec.meta))
+                row = self._row(rec, sha=sha, source_size=source_size, pq_sha=pq_sha)
+                if not self.catalog.has_sha(sha):
+                    self.objects.put(row["raw_path"], raw_tmp)
+                    published.append(row["raw_path"])
                 _failpoint("raw-published")
-                self.objects.put(pq_rel, pq_tmp)
-                published.append(pq_rel)
+                self.objects.put(row["parquet_path"], pq_tmp)
+                published.append(row["parquet_path"])
                 _failpoint("parquet-published")
                 self.catalog.insert_recording(row, rec.channels, rec.flags)
                 _failpoint("before-commit")
+        rid = row["id"]
         _failpoint("after-commit")
         return self.catalog.get(rid).as_result(source=source)
 
@@ -355,6 +441,7 @@ class Store:
         expected_fs_hz : float, optional
             The campaign's ``sample_rate_hz``: a file whose rate is far from it is refused.
         campaign_id : str, optional
+            The campaign (default: :meth:`campaign_to_write`).
 
         Raises
         ------
@@ -374,6 +461,7 @@ class Store:
         all_hints: dict[str, Any] = {**(entry.hints() if entry else {}), **(hints or {})}
         fmt = all_hints.pop("format", None)
         check_regular_file(path)
+        campaign_id = campaign_id if campaign_id is not None else self.campaign_to_write()
         self._cleanup_if_idle()
         with self._flock(LOCK_SH):
             try:
@@ -383,7 +471,7 @@ class Store:
                 # skip decoding it); otherwise the hash is taken while copying, in parallel
                 # with decoding, and the duplicate check happens at commit
                 if self.catalog.has_size(size):
-                    dup = self._duplicate(sha256_file(path), source)
+                    dup = self._duplicate(sha256_file(path), source, campaign_id)
                     if dup is not None:
                         return dup
             except OSError as exc:
@@ -410,7 +498,7 @@ class Store:
                     raise ReaderError(path, "file changed while it was being ingested")
                 rec = prepare_recording(
                     rec,
-                    rec_id=self._new_id(sha),
+                    rec_id=self._new_id(sha, campaign_id),
                     section=section,
                     drop=drop,
                     source=path.name,
@@ -450,17 +538,19 @@ class Store:
         """
         path_component(section)
         sha = hashlib.sha256(source_bytes).hexdigest()
+        campaign = self.campaign_to_write()
         self._cleanup_if_idle()
         with self._flock(LOCK_SH):
-            dup = self._duplicate(sha, source_name)
+            dup = self._duplicate(sha, source_name, campaign)
             if dup is not None:
                 return dup
             with temp_file(self.tmp_dir, suffix=".raw") as raw_tmp:
                 raw_tmp.write_bytes(source_bytes)
                 fsync_file(raw_tmp)
                 rec = prepare_recording(
-                    rec, rec_id=self._new_id(sha), section=section, drop=drop,
+                    rec, rec_id=self._new_id(sha, campaign), section=section, drop=drop,
                     source=source_name, sha256=sha, reader=str(rec.meta.get("reader", "api")),
+                    campaign_id=campaign,
                 )
                 return self._commit(
                     rec, raw_tmp=raw_tmp, sha=sha, source=source_name,
@@ -501,7 +591,7 @@ class Store:
         return results
 
     def ingest_manifest(
-        self, manifest_path: str | Path, *, progress: Progress | None = None
+        self, manifest_path: str | Path | Manifest, *, progress: Progress | None = None
     ) -> list[IngestResult]:
         """Ingest every file a campaign manifest lists; one bad file does not stop the others.
 
@@ -509,7 +599,10 @@ class Store:
         file is in the store afterwards. Raises :class:`~dropkit.errors.ManifestError` for a
         malformed manifest (nothing is ingested then).
         """
-        m = load_manifest(manifest_path)
+        m = manifest_path if isinstance(manifest_path, Manifest) else load_manifest(manifest_path)
+        if self.wanted_campaign not in (None, m.id):
+            raise StoreError(f"{m.path}: the manifest's campaign is {m.id!r}, not the "
+                             f"{self.wanted_campaign!r} named")
         results = []
         for e in m.recordings:
             res = self._try(
@@ -544,31 +637,84 @@ class Store:
                     manifest_source=str(m.path), now=_now(),
                 )
 
+    # -- campaigns ---------------------------------------------------------------------------
+    def campaigns(self) -> list[str]:
+        """Ids of the store's campaigns, sorted."""
+        return self.catalog.campaigns()
+
+    @property
+    def campaign_id(self) -> str | None:
+        """The campaign reads work on (None in a store without campaigns).
+
+        Raises :class:`~dropkit.errors.CampaignError` when the store holds several and none
+        was named, or the one named is not there (:func:`~dropkit.store.campaigns.for_reading`).
+        """
+        return camp.for_reading(self.campaigns(), self.wanted_campaign,
+                                where=f"store {self.url}")
+
+    def campaign_to_write(self) -> str:
+        """The campaign a recording without a manifest goes to
+        (:func:`~dropkit.store.campaigns.for_writing`)."""
+        return camp.for_writing(self.campaigns(), self.wanted_campaign,
+                                where=f"store {self.url}")
+
+    def campaign_for_results(self) -> str:
+        """The campaign a saved result or a study belongs to: the one reads work on, else (a
+        store without campaigns) the one a recording would go to."""
+        return self.campaign_id or self.campaign_to_write()
+
+    def _id_scope(self) -> str | None:
+        """The campaign an id lookup is limited to: the one named, else none (ids are unique
+        in the store)."""
+        return None if self.wanted_campaign is None else self.campaign_id
+
     # -- reading -----------------------------------------------------------------------------
     def recordings(
         self, *, section: str | None = None, position: str | None = None
     ) -> list[RecordingInfo]:
-        """Catalog entries (no samples), sorted by section, drop; optionally filtered."""
-        return self.catalog.recordings(section=section, position=position)
+        """Catalog entries (no samples) of the campaign (:attr:`campaign_id`), sorted by
+        section, drop; optionally filtered."""
+        campaign = self.campaign_id
+        if campaign is None:
+            return []
+        return self.catalog.recordings(section=section, position=position, campaign=campaign)
 
     def info(self, rec_id: str) -> RecordingInfo:
         """Catalog entry of one recording (``rec_id`` may be a unique prefix)."""
-        return self.catalog.get(rec_id)
+        return self.catalog.get(rec_id, campaign=self._id_scope())
 
     def load(self, rec_id: str) -> Recording:
         """The stored Recording (SI units); ``meta`` has id, section, drop, source, sha256,
         reader, campaign and the manifest's extra keys."""
-        info = self.catalog.get(rec_id)
+        info = self.catalog.get(rec_id, campaign=self._id_scope())
         return load_stored(self.objects, info.parquet_path, info)
 
     def sections(self) -> list[str]:
-        """Names of the sections that hold recordings, sorted."""
-        return self.catalog.sections()
+        """Names of the sections of the campaign that hold recordings, sorted."""
+        campaign = self.campaign_id
+        return [] if campaign is None else self.catalog.sections(campaign=campaign)
 
     def campaign(self) -> dict[str, Any] | None:
-        """The last ingested manifest's ``[campaign]`` keys (incl. ``reference_section`` /
-        ``treated_section`` when given), ``sections`` and unknown top-level keys; or None."""
-        return self.catalog.campaign()
+        """The campaign's manifest data: its ``[campaign]`` keys (incl. ``reference_section``
+        / ``treated_section`` when given), ``sections`` and unknown top-level keys (a campaign
+        of files without a manifest: its ``id`` only); or None."""
+        campaign = self.campaign_id
+        return None if campaign is None else self.catalog.campaign(campaign)
+
+    def record_result(self, kind: str, path: Path | str, *, recordings: Iterable[str]
+                      ) -> Path | str:
+        """Register a saved result table (``path``: its file or URL in the store, named by its
+        analysis id, :func:`~dropkit.store.tables.save_band_levels`)
+        in the campaign with the recordings it used, so ``rm`` and ``retag`` know what it
+        depends on; returns ``path``."""
+        campaign = self.campaign_for_results()
+        analysis = Path(str(path)).stem
+        with self.catalog.transaction():
+            self.catalog.save_result(
+                campaign=campaign, kind=kind, analysis_id=analysis,
+                path=result_key(kind, analysis), recordings=list(recordings), now=_now(),
+                version=_version())
+        return path
 
     # -- checking ----------------------------------------------------------------------------
     def verify(self, *, repair: bool = False) -> VerifyReport:
@@ -653,7 +799,7 @@ class Store:
             campaign_id=info.campaign_id,
         )
         with temp_file(self.tmp_dir, suffix=".parquet") as tmp:
-            sha = write_recording(rec, tmp, identity=_identity(rec.meta))
+            sha = write_recording(rec, tmp, identity=parquet_identity(rec.meta))
             with self.catalog.transaction():
                 self.objects.put(info.parquet_path, tmp)
                 self.catalog.set_parquet_sha256(info.id, sha)

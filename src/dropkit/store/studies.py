@@ -4,14 +4,16 @@ Layout (next to the recordings, see :mod:`dropkit.store.store`)::
 
     <store>/studies/<id>.parquet        one row per sample (factors, band levels, metrics)
     <store>/studies/<id>.parts/*.parquet  chunks of a study still running (or interrupted)
-    <store>/catalog.sqlite: studies     id, kind, spec, params hash, seed, N, file, version
+    catalog: studies                    campaign, id, kind, spec, params hash, seed, N, file, …
 
 A chunk of samples is written as soon as it arrives (temp file → fsync → rename), so a killed
 run loses at most the chunks in flight; the next run of the same study reads the parts and
 computes only the missing samples. When every sample is there the parts are streamed into
 ``<id>.parquet`` (sorted by sample, in row groups of a fixed number of samples, so the bytes do
 not depend on the chunks or on the order they arrived in),
-the catalog row is inserted and the parts are removed. Readable without dropkit:
+the catalog row is inserted and the parts are removed. A study belongs to the store's campaign
+(:meth:`dropkit.store.Store.campaign_for_results`); the same study asked for in another
+campaign is computed there again (same id, same bytes). Readable without dropkit:
 ``duckdb -c "select * from 'dropkit-store/studies/*.parquet'"``.
 """
 
@@ -19,7 +21,6 @@ from __future__ import annotations
 
 import json
 import shutil
-import sqlite3
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
@@ -27,33 +28,16 @@ from pathlib import Path
 from typing import Any
 
 from dropkit.errors import StoreError
-from dropkit.store.files import fsync_dir, fsync_file, publish, sha256_file, temp_file
+from dropkit.store.files import fsync_dir, fsync_file, sha256_file, temp_file
 from dropkit.store.jsonable import dumps, loads
 
-_SCHEMA = """
-CREATE TABLE IF NOT EXISTS studies (
-    id TEXT PRIMARY KEY,
-    kind TEXT NOT NULL,
-    spec_json TEXT NOT NULL,
-    params_hash TEXT NOT NULL,
-    seed INTEGER,
-    n INTEGER NOT NULL,
-    parquet_path TEXT NOT NULL,
-    parquet_sha256 TEXT NOT NULL,
-    dropkit_version TEXT,
-    runtime_s REAL,
-    workers INTEGER,
-    created_at TEXT NOT NULL
-)
-"""
-
+#: the folder (key prefix) of the studies in a store
+STUDIES_DIR = "studies"
 #: key of the study description in the Parquet file's key-value metadata
 META_KEY = b"dropkit.study"
 #: samples per row group of a finished study's file (:meth:`StudyStore.finalize` streams the
 #: parts into it one row group at a time)
 ROW_GROUP_ROWS = 4096
-#: seconds a writer waits for the catalog lock (as the recordings catalog)
-BUSY_TIMEOUT_S = 120.0
 
 
 @dataclass(frozen=True)
@@ -75,55 +59,63 @@ class StudyInfo:
 
 
 class StudyStore:
-    """The studies of one store folder (created with the store layout when missing)."""
+    """The studies of one store (a folder or an ``s3://`` location) and campaign (the store
+    created with its layout when missing; its catalog and campaign as
+    :class:`~dropkit.store.Store` chooses them). Every file goes through the store's objects
+    (:mod:`dropkit.store.objects`), so studies work on S3 as on a folder."""
 
     def __init__(self, root: str | Path) -> None:
         from dropkit.store.store import Store
 
-        Store(root).close()  # the folder, its layout and catalog.sqlite (WAL)
-        self.root = Path(root)
-        self.dir = self.root / "studies"
-        self.dir.mkdir(exist_ok=True)
-        self._con = sqlite3.connect(self.root / "catalog.sqlite", timeout=BUSY_TIMEOUT_S,
-                                    isolation_level=None)
-        self._con.row_factory = sqlite3.Row
-        self._con.execute(_SCHEMA)
+        self._store = Store(root)
+        self._catalog = self._store.catalog
+        self.objects = self._store.objects
+        self.campaign = self._store.campaign_for_results()
+        self.tmp_dir = self._store.tmp_dir
 
     def close(self) -> None:
-        self._con.close()
+        self._store.close()
+
+    def _read(self, key: str, *, schema_only: bool = False) -> Any:
+        """The Parquet table (or schema) stored as ``key``, read in place from a folder."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        path = self.objects.local_path(key)
+        src = path if path is not None else pa.BufferReader(self.objects.get(key))
+        return pq.read_schema(src) if schema_only else pq.read_table(src)
 
     # -- parts of a running study ----------------------------------------------------------
-    def parts_dir(self, study_id: str) -> Path:
-        return self.dir / f"{study_id}.parts"
+    def parts_prefix(self, study_id: str) -> str:
+        return f"{STUDIES_DIR}/{study_id}.parts"
 
-    def write_part(self, study_id: str, rows: Sequence[Mapping[str, Any]]) -> Path:
-        """Write one chunk of rows (``sample`` column required) as a part file, atomically."""
+    def write_part(self, study_id: str, rows: Sequence[Mapping[str, Any]]) -> str:
+        """Write one chunk of rows (``sample`` column required) as a part file, atomically;
+        returns its key."""
         import pyarrow as pa
         import pyarrow.parquet as pq
 
         if not rows:
             raise StoreError("a study chunk without rows")
         samples = [int(r["sample"]) for r in rows]
-        d = self.parts_dir(study_id)
-        d.mkdir(exist_ok=True)
-        final = d / f"{min(samples):08d}-{max(samples):08d}.parquet"
-        with temp_file(d, suffix=".tmp") as tmp:
+        key = f"{self.parts_prefix(study_id)}/{min(samples):08d}-{max(samples):08d}.parquet"
+        # as a writer of the store: its temp file is not an orphan to clean up meanwhile
+        with self._store.writing(), temp_file(self.tmp_dir, suffix=".tmp") as tmp:
             pq.write_table(pa.Table.from_pylist([dict(r) for r in rows]), tmp)
             fsync_file(tmp)
-            publish(tmp, final)
-        return final
+            self.objects.put(key, tmp)
+        return key
 
     def read_parts(self, study_id: str) -> Any:
         """Rows stored so far (a ``pyarrow.Table``, possibly empty), sorted by sample; a part
         that cannot be read (cut by a crash before its rename) is ignored."""
         import pyarrow as pa
-        import pyarrow.parquet as pq
 
         tables = []
-        for p in sorted(self.parts_dir(study_id).glob("*.parquet")):
+        for _lo, _hi, key in self._part_ranges(study_id):
             try:
-                tables.append(pq.read_table(p))
-            except (OSError, pa.ArrowInvalid):
+                tables.append(self._read(key))
+            except (OSError, pa.ArrowInvalid, StoreError):
                 continue
         if not tables:
             return None
@@ -136,12 +128,14 @@ class StudyStore:
         return set() if t is None else {int(x) for x in t.column("sample").to_pylist()}
 
     # -- finished studies ------------------------------------------------------------------
-    def _part_ranges(self, study_id: str) -> list[tuple[int, int, Path]]:
-        """``(first sample, last sample, path)`` of every part, by first sample (from the
+    def _part_ranges(self, study_id: str) -> list[tuple[int, int, str]]:
+        """``(first sample, last sample, key)`` of every part, by first sample (from the
         names :meth:`write_part` gives)."""
         out = []
-        for p in self.parts_dir(study_id).glob("*.parquet"):
-            lo, _, hi = p.stem.partition("-")
+        for p in self.objects.list(self.parts_prefix(study_id)):
+            if not p.endswith(".parquet"):
+                continue
+            lo, _, hi = p.rsplit("/", 1)[-1].removesuffix(".parquet").partition("-")
             try:
                 out.append((int(lo), int(hi), p))
             except ValueError:
@@ -170,7 +164,7 @@ class StudyStore:
         schemas = []
         for lo, hi, p in self._part_ranges(study_id):
             try:
-                schemas.append(pq.read_schema(p))
+                schemas.append(self._read(p, schema_only=True))
             except (OSError, pa.ArrowInvalid):  # cut by a crash before its rename
                 continue
             ranges.append((lo, hi, p))
@@ -178,8 +172,8 @@ class StudyStore:
                "seed": seed, "n": n, **meta}
         missing: list[int] = []
         n_dup = 0
-        rel = f"studies/{study_id}.parquet"
-        with temp_file(self.dir, suffix=".tmp") as tmp:
+        rel = f"{STUDIES_DIR}/{study_id}.parquet"
+        with self._store.writing(), temp_file(self.tmp_dir, suffix=".tmp") as tmp:
             writer = None
             if schemas:
                 schema = pa.unify_schemas(schemas, promote_options="default").with_metadata(
@@ -188,7 +182,7 @@ class StudyStore:
             try:
                 for a in range(0, n, ROW_GROUP_ROWS):
                     b = min(n, a + ROW_GROUP_ROWS)
-                    pieces = [pq.read_table(p) for lo, hi, p in ranges if lo < b and hi >= a]
+                    pieces = [self._read(p) for lo, hi, p in ranges if lo < b and hi >= a]
                     got = np.empty(0, dtype=np.int64)
                     if pieces:
                         t = pa.concat_tables(pieces, promote_options="default")
@@ -213,28 +207,27 @@ class StudyStore:
                                  f"({missing[:5]}…), {n_dup} duplicated")
             fsync_file(tmp)
             sha = sha256_file(tmp)
-            self._con.execute("BEGIN IMMEDIATE")
-            try:
-                publish(tmp, self.root / rel)
-                self._con.execute(
-                    "INSERT OR REPLACE INTO studies VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                    (study_id, kind, dumps(spec), params_hash, seed, n, rel, sha, __version__,
-                     float(runtime_s), int(workers),
-                     datetime.now(UTC).isoformat(timespec="seconds")))
-                self._con.execute("COMMIT")
-            except BaseException:
-                self._con.execute("ROLLBACK")
-                raise
-        shutil.rmtree(self.parts_dir(study_id), ignore_errors=True)
-        fsync_dir(self.dir)
+            with self._catalog.transaction():
+                self.objects.put(rel, tmp)
+                self._catalog.insert_study({
+                    "campaign_id": self.campaign, "id": study_id, "kind": kind,
+                    "spec_json": dumps(spec), "params_hash": params_hash, "seed": seed, "n": n,
+                    "parquet_path": rel, "parquet_sha256": sha, "dropkit_version": __version__,
+                    "runtime_s": float(runtime_s), "workers": int(workers),
+                    "created_at": datetime.now(UTC).isoformat(timespec="seconds")})
+        parts = self.parts_prefix(study_id)
+        self.objects.delete(self.objects.list(parts))
+        if (folder := self.objects.local_path(parts)) is not None:  # the folder, and leftovers
+            shutil.rmtree(folder, ignore_errors=True)
+            fsync_dir(folder.parent)
         info = self.get(study_id)
         assert info is not None
         return info
 
     def get(self, study_id: str) -> StudyInfo | None:
         """The catalog row of a finished study whose file is present, or None."""
-        r = self._con.execute("SELECT * FROM studies WHERE id = ?", (study_id,)).fetchone()
-        if r is None or not (self.root / r["parquet_path"]).is_file():
+        r = self._catalog.study(self.campaign, study_id)
+        if r is None or not self.objects.exists(r["parquet_path"]):
             return None
         return StudyInfo(
             id=r["id"], kind=r["kind"], spec=loads(r["spec_json"]), params_hash=r["params_hash"],
@@ -244,16 +237,14 @@ class StudyStore:
 
     def studies(self) -> list[StudyInfo]:
         """Every finished study, oldest first."""
-        ids = [r[0] for r in self._con.execute("SELECT id FROM studies ORDER BY created_at, id")]
+        ids = self._catalog.study_ids(self.campaign)
         return [i for i in (self.get(x) for x in ids) if i is not None]
 
     def load(self, study_id: str) -> tuple[Any, dict[str, Any]]:
         """The study's table (``pyarrow.Table``) and its description (the Parquet metadata)."""
-        import pyarrow.parquet as pq
-
         info = self.get(study_id)
         if info is None:
-            raise StoreError(f"no study {study_id!r} in {self.root}")
-        table = pq.read_table(self.root / info.parquet_path)
+            raise StoreError(f"no study {study_id!r} in {self._store.url}")
+        table = self._read(info.parquet_path)
         meta = json.loads((table.schema.metadata or {}).get(META_KEY, b"{}"))
         return table.replace_schema_metadata(None), meta
