@@ -60,6 +60,10 @@ class DependentsError(StoreError):
     """A change (``rm``, ``retag``) would touch recordings a saved result depends on."""
 
 
+class QueryError(DropkitError):
+    """A store query is not one read-only SQL statement, or the SQL engine refused it."""
+
+
 class ManifestError(DropkitError):
     """A campaign manifest or criteria file is malformed."""
 

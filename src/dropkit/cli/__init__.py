@@ -8,6 +8,7 @@ from dropkit.cli import (
     export,
     ingest,
     manage,
+    query,
     receptance,
     report,
     simulate,
@@ -25,5 +26,5 @@ def main() -> None:
 
 
 #: the command modules are imported for their ``@app.command`` registrations
-__all__ = ["analyze", "app", "calibrate", "export", "ingest", "main", "manage", "receptance",
-           "report", "simulate", "studies"]
+__all__ = ["analyze", "app", "calibrate", "export", "ingest", "main", "manage", "query",
+           "receptance", "report", "simulate", "studies"]

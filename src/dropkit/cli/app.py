@@ -21,8 +21,8 @@ from dropkit.options import parse_pairs
 
 #: ``dropkit --help`` lists the commands in the order of a campaign; others follow, sorted
 WORKFLOW_ORDER = ("ingest", "ls", "show", "verify", "rm", "retag", "history", "analyze", "il",
-                  "simulate", "receptance", "calibrate", "montecarlo", "sweep", "study", "report",
-                  "export", "version")
+                  "query", "simulate", "receptance", "calibrate", "montecarlo", "sweep", "study",
+                  "report", "export", "version")
 
 
 class DropkitGroup(TyperGroup):

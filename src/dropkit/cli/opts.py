@@ -59,7 +59,7 @@ SetOpt = Annotated[list[str] | None, typer.Option(
 
 
 #: commands that take ``--catalog`` but no ``--campaign`` (they work on the whole store)
-WHOLE_STORE = frozenset({"verify", "history"})
+WHOLE_STORE = frozenset({"verify", "history", "query"})
 
 
 def _scoped(command: Callable[..., Any], *, campaign: bool) -> Callable[..., Any]:

@@ -1,0 +1,389 @@
+"""Read-only SQL across every campaign of a store: DuckDB over views of the catalog and of the
+saved result tables.
+
+Views (every campaign of the store; ``DESCRIBE name`` lists a view's columns):
+
+``campaigns``
+    one row per campaign: ``campaign`` and every key of the manifest's ``[campaign]`` table and
+    of its other top-level tables (a nested table as JSON text).
+``sections``
+    one row per section of a campaign: ``campaign``, ``section``, ``label``, ``has_mat`` and the
+    section's free keys (e.g. a mat's bedding modulus, the substructure).
+``recordings``
+    one row per recording: ``campaign``, ``id``, ``section``, ``drop``, ``source``, ``sha256``,
+    ``fs_hz``, ``n_samples``, ``duration_s``, ``t0``, ``positions``, ``channels``, ``flags``, …,
+    then its section's fields and its campaign's (a name already taken is not repeated).
+``channels``
+    one row per channel of a recording (``recording_id``, ``position``, ``parquet_column``, …).
+``band_levels``
+    the ``analyze --save`` tables: ``campaign``, ``section``, ``drop``, ``position``,
+    ``nominal_hz``, ``value`` (= ``level_db``, dB re 1e-6 m/s²) and every other stored column.
+``insertion_loss``
+    the ``il --save`` tables: ``campaign``, ``section`` (the treated one), ``reference``,
+    ``position``, ``nominal_hz``, ``value`` (= ``il_db``, dB) and every other stored column.
+``results``
+    the saved result tables the catalog registers (``campaign``, ``kind``, ``analysis_id``,
+    ``path``, ``saved_at``, ``n_recordings``).
+
+The Parquet views read the registered files in place (DuckDB ``read_parquet``); the catalog
+rows are loaded through :class:`~dropkit.store.catalog.Catalog` (SQLite or PostgreSQL, its
+statements parameterised) into DuckDB relations — dropkit choice: DuckDB's ``sqlite`` and
+``postgres`` scanners are extensions downloaded at run time (the PyPI packages of them are
+built for another DuckDB release), and the catalog of a thousand recordings loads in tens of
+milliseconds (``benchmarks/store_query.py``).
+
+Nothing can be written: the statement must be one read (``SELECT``, ``WITH``, ``FROM``,
+``VALUES``, ``DESCRIBE``, ``SHOW``, ``SUMMARIZE``, ``EXPLAIN``) by DuckDB's own parser, the
+store is opened read-only, and once the views exist DuckDB's file system access is turned off
+(only the registered result files stay readable) and its configuration locked, so ``COPY … TO``,
+``ATTACH``, ``INSTALL`` and reading other files fail.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from datetime import date, datetime, time
+from typing import Any
+
+from dropkit.errors import QueryError
+from dropkit.store.jsonable import dumps, jsonable
+from dropkit.store.results import RecordingInfo
+from dropkit.store.store import Store
+from dropkit.tables import Col, Table
+
+__all__ = ["READS", "VIEWS", "QueryResult", "run_query"]
+
+#: the views a query sees
+VIEWS = ("campaigns", "sections", "recordings", "channels", "band_levels", "insertion_loss",
+         "results")
+#: the DuckDB statement types a query may be (``WITH``, ``DESCRIBE``, ``SHOW`` parse as SELECT)
+READS = ("SELECT", "EXPLAIN")
+
+#: per result kind: the stored column shown as ``value``, the one shown as ``section`` and the
+#: key columns put first (in this order)
+_RESULT_VIEWS = {
+    "band_levels": ("level_db", "section", ("campaign", "section", "drop", "position",
+                                            "nominal_hz")),
+    "insertion_loss": ("il_db", "treated", ("campaign", "section", "reference", "position",
+                                            "nominal_hz")),
+}
+#: the columns of a result view when the store holds no such table yet
+_EMPTY_TYPES = {"campaign": "VARCHAR", "section": "VARCHAR", "drop": "BIGINT",
+                "reference": "VARCHAR", "position": "VARCHAR", "nominal_hz": "DOUBLE",
+                "value": "DOUBLE"}
+
+
+@dataclass(frozen=True)
+class QueryResult:
+    """The rows of a query.
+
+    Attributes
+    ----------
+    columns : list of str
+        Column names, in order.
+    types : list of str
+        DuckDB type of each column (``DOUBLE``, ``VARCHAR``, ``VARCHAR[]``, …).
+    rows : list of tuple
+        The rows (Python values: float, int, str, bool, list, datetime, None for NULL).
+    notes : list of str
+        What the views left out (a registered result file that is missing).
+
+    Examples
+    --------
+    >>> from dropkit.store.query import QueryResult
+    >>> r = QueryResult(["position", "value"], ["VARCHAR", "DOUBLE"], [("rail", 2.25)])
+    >>> r.records()
+    [{'position': 'rail', 'value': 2.25}]
+    >>> r.table().to_tsv().splitlines()
+    ['# 1 row', 'position\tvalue', 'rail\t2.25']
+    """
+
+    columns: list[str]
+    types: list[str]
+    rows: list[tuple[Any, ...]]
+    notes: list[str] = field(default_factory=list)
+
+    def records(self) -> list[dict[str, Any]]:
+        """One JSON-ready object per row (NaN and NULL as None, datetimes ISO 8601)."""
+        return [dict(zip(self.columns, jsonable(list(r)), strict=True)) for r in self.rows]
+
+    def table(self) -> Table:
+        """The rows as a :class:`~dropkit.tables.Table` (numbers right-aligned, floats in
+        their shortest exact form, NULL empty)."""
+        numeric = ("DOUBLE", "FLOAT", "REAL", "INTEGER", "BIGINT", "SMALLINT", "TINYINT",
+                   "HUGEINT", "UBIGINT", "UINTEGER", "DECIMAL")
+        cols = [Col(c, t.startswith(numeric)) for c, t in zip(self.columns, self.types,
+                                                              strict=True)]
+        n = len(self.rows)
+        return Table(f"{n} row{'s' if n != 1 else ''}", cols,
+                     [[_cell(v) for v in r] for r in self.rows], notes=self.notes)
+
+
+def _cell(v: Any) -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return ""
+    if isinstance(v, list | tuple):
+        return " ".join(_cell(x) for x in v)
+    if isinstance(v, datetime | date | time):
+        return v.isoformat()
+    return str(v)  # a float's shortest repr: the value exactly, never rounded for display
+
+
+def _statement(sql: str) -> str:
+    """The one read statement of ``sql`` (DuckDB's parser), else :class:`QueryError`."""
+    import duckdb
+
+    try:
+        statements = duckdb.extract_statements(sql)
+    except duckdb.Error as exc:
+        raise QueryError(_one_line(exc)) from None
+    if len(statements) != 1:
+        raise QueryError(f"give one SQL statement (got {len(statements)})")
+    kind = statements[0].type.name
+    if kind not in READS:
+        raise QueryError(f"only a read runs (SELECT, WITH, DESCRIBE, SHOW, EXPLAIN), not "
+                         f"{kind}")
+    return statements[0].query
+
+
+def _one_line(exc: BaseException) -> str:
+    lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+    return lines[0] if lines else type(exc).__name__
+
+
+# -- the catalog's rows as columns ---------------------------------------------------------------
+def _arrow_column(values: Sequence[Any]) -> Any:
+    """One column of manifest values: bool, int64, float64 or text (JSON text for tables,
+    lists and mixed types), by what the non-null values are."""
+    import pyarrow as pa
+
+    present = [v for v in values if v is not None]
+    if all(isinstance(v, bool) for v in present) and present:
+        return pa.array(values, pa.bool_())
+    if present and all(isinstance(v, int) and not isinstance(v, bool) for v in present):
+        return pa.array(values, pa.int64())
+    if present and all(isinstance(v, int | float) and not isinstance(v, bool) for v in present):
+        return pa.array([None if v is None else float(v) for v in values], pa.float64())
+
+    def text(v: Any) -> str | None:
+        if v is None or isinstance(v, str):
+            return v
+        plain = jsonable(v)
+        return plain if isinstance(plain, str) else dumps(plain)
+
+    return pa.array([text(v) for v in values], pa.string())
+
+
+def _arrow_table(rows: Sequence[Mapping[str, Any]], fixed: Mapping[str, Any]) -> Any:
+    """``rows`` as a pyarrow table: the ``fixed`` columns (name → pyarrow type) first, then
+    every other key of any row in first-seen order (a name equal to one before it but for
+    case is left out: DuckDB's names are case-insensitive)."""
+    import pyarrow as pa
+
+    names = list(fixed)
+    taken = {n.lower() for n in names}
+    for row in rows:
+        for key in row:
+            if key.lower() not in taken:
+                taken.add(key.lower())
+                names.append(key)
+    arrays = [pa.array([r.get(n) for r in rows], fixed[n]) if n in fixed
+              else _arrow_column([r.get(n) for r in rows]) for n in names]
+    return pa.Table.from_arrays(arrays, names=names)
+
+
+def _free(data: Mapping[str, Any], leave: Iterable[str]) -> dict[str, Any]:
+    skip = set(leave)
+    return {k: v for k, v in data.items() if k not in skip}
+
+
+def _catalog_tables(store: Store) -> dict[str, Any]:
+    """The ``campaigns``, ``sections``, ``recordings`` and ``channels`` tables (pyarrow) of
+    every campaign, through the catalog API."""
+    import pyarrow as pa
+
+    cat = store.catalog
+    infos = cat.recordings()
+    campaigns: dict[str, dict[str, Any]] = {}
+    sections: dict[tuple[str, str], dict[str, Any]] = {}
+    for cid in cat.campaigns():
+        data = cat.campaign(cid) or {"id": cid}
+        campaigns[cid] = {"campaign": cid,
+                          **_free(data, ("id", "sections", "campaign"))}
+        for name, sec in (data.get("sections") or {}).items():
+            sections[(cid, name)] = {"campaign": cid, "section": name, **sec}
+    for info in infos:
+        sections.setdefault((info.campaign_id or "", info.section),
+                            {"campaign": info.campaign_id, "section": info.section})
+    text, flt = pa.string(), pa.float64()
+    rec_fixed = {"campaign": text, "id": text, "section": text, "drop": pa.int64(),
+                 "source": text, "sha256": text, "fs_hz": flt, "n_samples": pa.int64(),
+                 "duration_s": flt, "t0": pa.timestamp("us", tz="UTC"),
+                 "positions": pa.list_(text), "channels": pa.list_(text),
+                 "flags": pa.list_(text), "salvaged": pa.bool_(), "reader": text,
+                 "parquet_path": text, "raw_path": text, "ingested_at": text}
+    recs = [{**_recording_row(i), **_free(sections[(i.campaign_id or "", i.section)],
+                                          ("campaign", "section")),
+             **_free(campaigns.get(i.campaign_id or "", {}), ("campaign",))} for i in infos]
+    chan_fixed = {"recording_id": text, "campaign": text, "idx": pa.int64(), "name": text,
+                  "position": text, "quantity": text, "unit": text, "unit_in": text,
+                  "sensor_range": flt, "clipped": pa.bool_(), "n_clipped": pa.int64(),
+                  "parquet_column": text}
+    chans = [{"recording_id": i.id, "campaign": i.campaign_id, "idx": k, "name": c.name,
+              "position": c.position, "quantity": c.quantity, "unit": c.unit,
+              "unit_in": c.unit_in, "sensor_range": c.sensor_range, "clipped": c.clipped,
+              "n_clipped": c.n_clipped, "parquet_column": col}
+             for i in infos for k, (c, col) in enumerate(zip(i.channels, _columns(i),
+                                                             strict=True))]
+    return {
+        "campaigns": _arrow_table(list(campaigns.values()), {"campaign": text}),
+        "sections": _arrow_table(list(sections.values()),
+                                 {"campaign": text, "section": text, "label": text,
+                                  "has_mat": pa.bool_()}),
+        "recordings": _arrow_table(recs, rec_fixed),
+        "channels": _arrow_table(chans, chan_fixed),
+    }
+
+
+def _columns(info: RecordingInfo) -> list[str]:
+    from dropkit.store.parquet import column_names
+
+    return column_names(info.channels)
+
+
+def _recording_row(i: RecordingInfo) -> dict[str, Any]:
+    return {"campaign": i.campaign_id, "id": i.id, "section": i.section, "drop": i.drop,
+            "source": i.source, "sha256": i.sha256, "fs_hz": i.fs_hz,
+            "n_samples": i.n_samples, "duration_s": i.duration_s, "t0": i.t0,
+            "positions": list(i.positions), "channels": [c.name for c in i.channels],
+            "flags": list(i.flags), "salvaged": i.salvaged, "reader": i.reader,
+            "parquet_path": i.parquet_path, "raw_path": i.raw_path,
+            "ingested_at": i.ingested_at}
+
+
+# -- the connection -------------------------------------------------------------------------------
+def _result_files(store: Store) -> tuple[dict[str, list[str]], Any, list[str]]:
+    """Per kind the registered result files that exist, the ``results`` table, and a note per
+    registered file that is missing."""
+    import pyarrow as pa
+
+    saved = store.catalog.results()
+    files: dict[str, list[str]] = {kind: [] for kind in _RESULT_VIEWS}
+    notes = []
+    for r in saved:
+        path = store.root / r["path"]
+        if r["kind"] not in files:
+            continue
+        if path.is_file():
+            files[r["kind"]].append(path.resolve().as_posix())
+        else:
+            notes.append(f"saved result {r['path']} of campaign {r['campaign']} is missing "
+                         "(left out)")
+    table = pa.table({
+        "campaign": pa.array([r["campaign"] for r in saved], pa.string()),
+        "kind": pa.array([r["kind"] for r in saved], pa.string()),
+        "analysis_id": pa.array([r["analysis_id"] for r in saved], pa.string()),
+        "path": pa.array([r["path"] for r in saved], pa.string()),
+        "saved_at": pa.array([r["saved_at"] for r in saved], pa.string()),
+        "n_recordings": pa.array([len(r["recordings"]) for r in saved], pa.int64()),
+    })
+    return files, table, notes
+
+
+def _result_view(con: Any, kind: str, files: list[str]) -> None:
+    value, section, first = _RESULT_VIEWS[kind]
+    if not files:
+        cols = ", ".join(f"NULL::{_EMPTY_TYPES[c]} AS {c}" for c in (*first, "value"))
+        con.execute(f"CREATE VIEW {kind} AS SELECT {cols} LIMIT 0")
+        return
+    # the files reach DuckDB as a relation (read in place), never as SQL text
+    con.read_parquet(files, union_by_name=True).create_view(f"_{kind}_files")
+    keys = [f"{section} AS section" if c == "section" else c for c in first]
+    stored = [c for c in first if c != "section"] + [section]
+    con.execute(f"CREATE VIEW {kind} AS SELECT {', '.join(keys)}, {value} AS value, "
+                f"* EXCLUDE ({', '.join(stored)}) FROM _{kind}_files")
+
+
+def connect(store: Store) -> tuple[Any, list[str]]:
+    """A DuckDB connection with the store's views (:data:`VIEWS`), file access off and its
+    configuration locked; and the notes of what the views left out."""
+    import duckdb
+
+    con = duckdb.connect(":memory:", config={"autoinstall_known_extensions": False,
+                                             "autoload_known_extensions": False})
+    for name, table in _catalog_tables(store).items():
+        con.register(name, table)
+    files, results, notes = _result_files(store)
+    con.register("results", results)
+    for kind, paths in files.items():
+        _result_view(con, kind, paths)
+    readable = [p for paths in files.values() for p in paths]
+    if readable:
+        con.execute("SET allowed_paths = ?", [readable])
+    con.execute("SET enable_external_access = false")
+    con.execute("SET lock_configuration = true")
+    return con, notes
+
+
+def run_query(store: Store, sql: str) -> QueryResult:
+    """Run one read-only SQL statement (DuckDB) over the views of every campaign of ``store``.
+
+    Parameters
+    ----------
+    store : Store
+        The store (opened read-only is enough); all its campaigns are seen, whatever campaign
+        it was opened for.
+    sql : str
+        One ``SELECT`` (``WITH``, ``FROM``, ``DESCRIBE``, ``SHOW``, ``EXPLAIN``) statement over
+        :data:`VIEWS`.
+
+    Returns
+    -------
+    QueryResult
+        The columns, their DuckDB types and the rows.
+
+    Raises
+    ------
+    QueryError
+        Not one read statement, or DuckDB refused it (its message, one line).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from dropkit import Store
+    >>> from dropkit.dsp import synthetic_drop
+    >>> from dropkit.store.query import run_query
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     store = Store(d, campaign="site-a")
+    ...     _ = store.add(synthetic_drop(), section="nomat", drop=1,
+    ...                   source_name="synthetic", source_bytes=b"seed 0")
+    ...     r = run_query(store, "select campaign, section, drop, positions[1] as first "
+    ...                          "from recordings")
+    ...     refused = None
+    ...     try:
+    ...         run_query(store, "delete from recordings")
+    ...     except Exception as exc:
+    ...         refused = str(exc)
+    ...     store.close()
+    >>> r.records()
+    [{'campaign': 'site-a', 'section': 'nomat', 'drop': 1, 'first': 'rail'}]
+    >>> refused
+    'only a read runs (SELECT, WITH, DESCRIBE, SHOW, EXPLAIN), not DELETE'
+    """
+    import duckdb
+
+    statement = _statement(sql)
+    con, notes = connect(store)
+    try:
+        cursor = con.execute(statement)
+        rows = cursor.fetchall()
+        columns = [d[0] for d in cursor.description]
+        types = [str(d[1]) for d in cursor.description]
+    except duckdb.Error as exc:
+        raise QueryError(_one_line(exc)) from None
+    finally:
+        con.close()
+    return QueryResult(columns, types, rows, notes)
+
