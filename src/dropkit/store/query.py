@@ -96,8 +96,9 @@ class QueryResult:
     >>> r = QueryResult(["position", "value"], ["VARCHAR", "DOUBLE"], [("rail", 2.25)])
     >>> r.records()
     [{'position': 'rail', 'value': 2.25}]
-    >>> r.table().to_tsv().splitlines()
-    ['# 1 row', 'position\tvalue', 'rail\t2.25']
+    >>> t = r.table()
+    >>> t.title, [c.header for c in t.cols], t.rows
+    ('1 row', ['position', 'value'], [['rail', '2.25']])
     """
 
     columns: list[str]
