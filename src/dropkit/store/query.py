@@ -27,10 +27,10 @@ Views (every campaign of the store; ``DESCRIBE name`` lists a view's columns):
 
 The Parquet views read the registered files in place (DuckDB ``read_parquet``); the catalog
 rows are loaded through :class:`~dropkit.store.catalog.Catalog` (SQLite or PostgreSQL, its
-statements parameterised) into DuckDB relations — dropkit choice: DuckDB's ``sqlite`` and
-``postgres`` scanners are extensions downloaded at run time (the PyPI packages of them are
-built for another DuckDB release), and the catalog of a thousand recordings loads in tens of
-milliseconds (``benchmarks/store_query.py``).
+statements parameterised) into DuckDB tables (every value a parameter) — dropkit choice:
+DuckDB's ``sqlite`` and ``postgres`` scanners are extensions downloaded at run time (the PyPI
+packages of them are built for another DuckDB release), and the catalog of a thousand
+recordings loads in a fraction of a second (``benchmarks/store_query.py``).
 
 Nothing can be written: the statement must be one read (``SELECT``, ``WITH``, ``FROM``,
 ``VALUES``, ``DESCRIBE``, ``SHOW``, ``SUMMARIZE``, ``EXPLAIN``) by DuckDB's own parser, the
@@ -44,7 +44,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from datetime import date, datetime, time
+from datetime import UTC, date, datetime, time
 from typing import Any
 
 from dropkit.errors import QueryError
@@ -154,19 +154,23 @@ def _one_line(exc: BaseException) -> str:
     return lines[0] if lines else type(exc).__name__
 
 
-# -- the catalog's rows as columns ---------------------------------------------------------------
-def _arrow_column(values: Sequence[Any]) -> Any:
-    """One column of manifest values: bool, int64, float64 or text (JSON text for tables,
-    lists and mixed types), by what the non-null values are."""
-    import pyarrow as pa
+# -- the catalog's rows as tables ----------------------------------------------------------------
+def _ident(name: str) -> str:
+    """``name`` as a quoted SQL identifier (a manifest key names a column; DuckDB's quoting:
+    double quotes, an inner one doubled)."""
+    return '"' + name.replace('"', '""') + '"'
 
+
+def _typed(values: Sequence[Any]) -> tuple[str, list[Any]]:
+    """A column of manifest values and its DuckDB type: BOOLEAN, BIGINT, DOUBLE or VARCHAR
+    (JSON text for tables, lists and mixed types), by what the non-null values are."""
     present = [v for v in values if v is not None]
-    if all(isinstance(v, bool) for v in present) and present:
-        return pa.array(values, pa.bool_())
+    if present and all(isinstance(v, bool) for v in present):
+        return "BOOLEAN", list(values)
     if present and all(isinstance(v, int) and not isinstance(v, bool) for v in present):
-        return pa.array(values, pa.int64())
+        return "BIGINT", list(values)
     if present and all(isinstance(v, int | float) and not isinstance(v, bool) for v in present):
-        return pa.array([None if v is None else float(v) for v in values], pa.float64())
+        return "DOUBLE", [None if v is None else float(v) for v in values]
 
     def text(v: Any) -> str | None:
         if v is None or isinstance(v, str):
@@ -174,15 +178,15 @@ def _arrow_column(values: Sequence[Any]) -> Any:
         plain = jsonable(v)
         return plain if isinstance(plain, str) else dumps(plain)
 
-    return pa.array([text(v) for v in values], pa.string())
+    return "VARCHAR", [text(v) for v in values]
 
 
-def _arrow_table(rows: Sequence[Mapping[str, Any]], fixed: Mapping[str, Any]) -> Any:
-    """``rows`` as a pyarrow table: the ``fixed`` columns (name → pyarrow type) first, then
-    every other key of any row in first-seen order (a name equal to one before it but for
-    case is left out: DuckDB's names are case-insensitive)."""
-    import pyarrow as pa
-
+def _create_table(con: Any, name: str, rows: Sequence[Mapping[str, Any]],
+                  fixed: Mapping[str, str]) -> None:
+    """Table ``name`` of ``rows``: the ``fixed`` columns (name → DuckDB type) first, then every
+    other key of any row in first-seen order (a name equal to one before it but for case is
+    left out: DuckDB's names are case-insensitive). Every value is a parameter: each column
+    one list, zipped by ``unnest``."""
     names = list(fixed)
     taken = {n.lower() for n in names}
     for row in rows:
@@ -190,9 +194,11 @@ def _arrow_table(rows: Sequence[Mapping[str, Any]], fixed: Mapping[str, Any]) ->
             if key.lower() not in taken:
                 taken.add(key.lower())
                 names.append(key)
-    arrays = [pa.array([r.get(n) for r in rows], fixed[n]) if n in fixed
-              else _arrow_column([r.get(n) for r in rows]) for n in names]
-    return pa.Table.from_arrays(arrays, names=names)
+    columns = [(fixed[n], [r.get(n) for r in rows]) if n in fixed
+               else _typed([r.get(n) for r in rows]) for n in names]
+    select = ", ".join(f"unnest(?::{kind}[]) AS {_ident(n)}"
+                       for n, (kind, _) in zip(names, columns, strict=True))
+    con.execute(f"CREATE TABLE {name} AS SELECT {select}", [v for _, v in columns])
 
 
 def _free(data: Mapping[str, Any], leave: Iterable[str]) -> dict[str, Any]:
@@ -200,52 +206,44 @@ def _free(data: Mapping[str, Any], leave: Iterable[str]) -> dict[str, Any]:
     return {k: v for k, v in data.items() if k not in skip}
 
 
-def _catalog_tables(store: Store) -> dict[str, Any]:
-    """The ``campaigns``, ``sections``, ``recordings`` and ``channels`` tables (pyarrow) of
-    every campaign, through the catalog API."""
-    import pyarrow as pa
-
+def _catalog_tables(con: Any, store: Store) -> None:
+    """The ``campaigns``, ``sections``, ``recordings`` and ``channels`` tables of every
+    campaign, through the catalog API."""
     cat = store.catalog
     infos = cat.recordings()
     campaigns: dict[str, dict[str, Any]] = {}
     sections: dict[tuple[str, str], dict[str, Any]] = {}
     for cid in cat.campaigns():
         data = cat.campaign(cid) or {"id": cid}
-        campaigns[cid] = {"campaign": cid,
-                          **_free(data, ("id", "sections", "campaign"))}
+        campaigns[cid] = {"campaign": cid, **_free(data, ("id", "sections", "campaign"))}
         for name, sec in (data.get("sections") or {}).items():
             sections[(cid, name)] = {"campaign": cid, "section": name, **sec}
     for info in infos:
         sections.setdefault((info.campaign_id or "", info.section),
                             {"campaign": info.campaign_id, "section": info.section})
-    text, flt = pa.string(), pa.float64()
-    rec_fixed = {"campaign": text, "id": text, "section": text, "drop": pa.int64(),
-                 "source": text, "sha256": text, "fs_hz": flt, "n_samples": pa.int64(),
-                 "duration_s": flt, "t0": pa.timestamp("us", tz="UTC"),
-                 "positions": pa.list_(text), "channels": pa.list_(text),
-                 "flags": pa.list_(text), "salvaged": pa.bool_(), "reader": text,
-                 "parquet_path": text, "raw_path": text, "ingested_at": text}
     recs = [{**_recording_row(i), **_free(sections[(i.campaign_id or "", i.section)],
                                           ("campaign", "section")),
              **_free(campaigns.get(i.campaign_id or "", {}), ("campaign",))} for i in infos]
-    chan_fixed = {"recording_id": text, "campaign": text, "idx": pa.int64(), "name": text,
-                  "position": text, "quantity": text, "unit": text, "unit_in": text,
-                  "sensor_range": flt, "clipped": pa.bool_(), "n_clipped": pa.int64(),
-                  "parquet_column": text}
     chans = [{"recording_id": i.id, "campaign": i.campaign_id, "idx": k, "name": c.name,
               "position": c.position, "quantity": c.quantity, "unit": c.unit,
               "unit_in": c.unit_in, "sensor_range": c.sensor_range, "clipped": c.clipped,
               "n_clipped": c.n_clipped, "parquet_column": col}
              for i in infos for k, (c, col) in enumerate(zip(i.channels, _columns(i),
                                                              strict=True))]
-    return {
-        "campaigns": _arrow_table(list(campaigns.values()), {"campaign": text}),
-        "sections": _arrow_table(list(sections.values()),
-                                 {"campaign": text, "section": text, "label": text,
-                                  "has_mat": pa.bool_()}),
-        "recordings": _arrow_table(recs, rec_fixed),
-        "channels": _arrow_table(chans, chan_fixed),
-    }
+    text, number, whole, yes = "VARCHAR", "DOUBLE", "BIGINT", "BOOLEAN"
+    _create_table(con, "campaigns", list(campaigns.values()), {"campaign": text})
+    _create_table(con, "sections", list(sections.values()),
+                  {"campaign": text, "section": text, "label": text, "has_mat": yes})
+    _create_table(con, "recordings", recs, {
+        "campaign": text, "id": text, "section": text, "drop": whole, "source": text,
+        "sha256": text, "fs_hz": number, "n_samples": whole, "duration_s": number,
+        "t0": "TIMESTAMP", "positions": "VARCHAR[]", "channels": "VARCHAR[]",
+        "flags": "VARCHAR[]", "salvaged": yes, "reader": text, "parquet_path": text,
+        "raw_path": text, "ingested_at": text})
+    _create_table(con, "channels", chans, {
+        "recording_id": text, "campaign": text, "idx": whole, "name": text, "position": text,
+        "quantity": text, "unit": text, "unit_in": text, "sensor_range": number,
+        "clipped": yes, "n_clipped": whole, "parquet_column": text})
 
 
 def _columns(info: RecordingInfo) -> list[str]:
@@ -254,10 +252,17 @@ def _columns(info: RecordingInfo) -> list[str]:
     return column_names(info.channels)
 
 
+def _utc(t: datetime | None) -> datetime | None:
+    """A start time as a naive UTC timestamp (the ``t0`` column is UTC)."""
+    if t is None or t.tzinfo is None:
+        return t
+    return t.astimezone(UTC).replace(tzinfo=None)
+
+
 def _recording_row(i: RecordingInfo) -> dict[str, Any]:
     return {"campaign": i.campaign_id, "id": i.id, "section": i.section, "drop": i.drop,
             "source": i.source, "sha256": i.sha256, "fs_hz": i.fs_hz,
-            "n_samples": i.n_samples, "duration_s": i.duration_s, "t0": i.t0,
+            "n_samples": i.n_samples, "duration_s": i.duration_s, "t0": _utc(i.t0),
             "positions": list(i.positions), "channels": [c.name for c in i.channels],
             "flags": list(i.flags), "salvaged": i.salvaged, "reader": i.reader,
             "parquet_path": i.parquet_path, "raw_path": i.raw_path,
@@ -265,11 +270,9 @@ def _recording_row(i: RecordingInfo) -> dict[str, Any]:
 
 
 # -- the connection -------------------------------------------------------------------------------
-def _result_files(store: Store) -> tuple[dict[str, list[str]], Any, list[str]]:
-    """Per kind the registered result files that exist, the ``results`` table, and a note per
+def _result_files(con: Any, store: Store) -> tuple[dict[str, list[str]], list[str]]:
+    """The ``results`` table; per kind the registered result files that exist, and a note per
     registered file that is missing."""
-    import pyarrow as pa
-
     saved = store.catalog.results()
     files: dict[str, list[str]] = {kind: [] for kind in _RESULT_VIEWS}
     notes = []
@@ -282,15 +285,11 @@ def _result_files(store: Store) -> tuple[dict[str, list[str]], Any, list[str]]:
         else:
             notes.append(f"saved result {r['path']} of campaign {r['campaign']} is missing "
                          "(left out)")
-    table = pa.table({
-        "campaign": pa.array([r["campaign"] for r in saved], pa.string()),
-        "kind": pa.array([r["kind"] for r in saved], pa.string()),
-        "analysis_id": pa.array([r["analysis_id"] for r in saved], pa.string()),
-        "path": pa.array([r["path"] for r in saved], pa.string()),
-        "saved_at": pa.array([r["saved_at"] for r in saved], pa.string()),
-        "n_recordings": pa.array([len(r["recordings"]) for r in saved], pa.int64()),
-    })
-    return files, table, notes
+    _create_table(con, "results", [{"n_recordings": len(r["recordings"]), **_free(
+        r, ("recordings",))} for r in saved],
+                  {"campaign": "VARCHAR", "kind": "VARCHAR", "analysis_id": "VARCHAR",
+                   "path": "VARCHAR", "saved_at": "VARCHAR", "n_recordings": "BIGINT"})
+    return files, notes
 
 
 def _result_view(con: Any, kind: str, files: list[str]) -> None:
@@ -314,10 +313,8 @@ def connect(store: Store) -> tuple[Any, list[str]]:
 
     con = duckdb.connect(":memory:", config={"autoinstall_known_extensions": False,
                                              "autoload_known_extensions": False})
-    for name, table in _catalog_tables(store).items():
-        con.register(name, table)
-    files, results, notes = _result_files(store)
-    con.register("results", results)
+    _catalog_tables(con, store)
+    files, notes = _result_files(con, store)
     for kind, paths in files.items():
         _result_view(con, kind, paths)
     readable = [p for paths in files.values() for p in paths]
