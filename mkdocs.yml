@@ -54,6 +54,7 @@ nav:
       - Report data fields: guide/report-data.md
       - The store from SQL and pandas: open-store.md
       - A shared store (campaigns, PostgreSQL): shared-store.md
+      - SQL across campaigns (dropkit query): query.md
       - Calibration: calibrate.md
       - Model discrepancy (statistics): discrepancy.md
       - Studies: studies.md

@@ -16,7 +16,8 @@ the sample's recording ids.
 Then times, in the same run:
 
 - ``dropkit query "<63 Hz IL of every campaign>" --json`` as a command (a new process:
-  Python start-up, imports, catalog load, views, query, JSON) — target ≤ 2 s;
+  Python start-up, imports, catalog load, views, query, JSON) — target ≤ 2 s — and
+  ``dropkit version``, the command line's own start-up;
 - the same through :func:`dropkit.store.query.run_query` in this process, and the catalog
   load and views alone (:func:`dropkit.store.query.connect`);
 - the baseline: ``pandas.read_parquet`` of the store's ``results/insertion_loss`` folder,
@@ -167,6 +168,10 @@ def main() -> None:
                              check=True)
         return json.loads(out.stdout)
 
+    def startup() -> None:
+        subprocess.run([sys.executable, "-m", "dropkit", "version"], capture_output=True,
+                       env=env, check=True)
+
     def baseline() -> pd.DataFrame:
         df = pd.read_parquet(root / "results" / "insertion_loss",
                              columns=["campaign", "treated", "position", "nominal_hz", "il_db"])
@@ -176,6 +181,7 @@ def main() -> None:
         connect(store)[0].close()
 
     t_cmd, rows = _median(command, args.repeat)
+    t_start, _ = _median(startup, args.repeat)
     t_lib, lib = _median(lambda: run_query(store, IL_63), args.repeat)
     t_views, _ = _median(connect_only, args.repeat)
     t_mat, mat = _median(lambda: run_query(store, MAT_63), args.repeat)
@@ -190,6 +196,7 @@ def main() -> None:
                                     if c % 2 == 0 and 1e7 + 2e5 * c < 3e7)
     print(f"dropkit query (command, 63 Hz IL, {len(rows)} rows): {t_cmd:.3f} s "
           f"(target <= 2 s)")
+    print(f"  of which CLI start-up (dropkit version): {t_start:.3f} s")
     print(f"run_query in process:                     {t_lib:.3f} s")
     print(f"  of which catalog load + views:          {t_views:.3f} s")
     print(f"mat-property join ({len(mat.rows)} rows):             {t_mat:.3f} s")

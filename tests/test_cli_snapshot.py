@@ -24,7 +24,8 @@ SNAPSHOTS = ROOT / "tests" / "data" / "cli_snapshot"
 
 #: the commands whose help is compared ("" = the top level)
 COMMANDS = ("", "ingest", "ls", "show", "verify", "rm", "retag", "history", "analyze", "il",
-            "simulate", "receptance", "calibrate", "montecarlo", "sweep", "report", "export")
+            "query", "simulate", "receptance", "calibrate", "montecarlo", "sweep", "report",
+            "export")
 
 #: a number as the report prints it (sign, digits, decimal point, exponent)
 _NUMBER = re.compile(r"[−+-]?\d[\d.,]*(?:[eE][−+-]?\d+)?")
