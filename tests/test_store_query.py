@@ -174,8 +174,9 @@ def _snapshot(folder: Path) -> tuple[dict[str, tuple[int, int]], list[str]]:
     "DELETE FROM recordings",
     "INSTALL httpfs",
     "SET enable_external_access = true",
-    "SELECT * FROM read_csv('{out}/../store/catalog.sqlite')",
-    "SELECT * FROM read_parquet('{out}/../store/data/**/*.parquet')",
+    "SELECT * FROM read_csv('{root}/catalog.sqlite')",
+    "SELECT count(*) FROM read_parquet('{root}/data/**/*.parquet')",
+    "SELECT * FROM read_text('{root}/../b/campaign.toml')",
     "SELECT 1; COPY (SELECT 1) TO '{out}/y.csv'",
     "SELEC campaign FROM recordings",
 ])
@@ -186,7 +187,7 @@ def test_writing_and_reading_other_files_is_refused_in_one_line(two, sql, tmp_pa
     out.mkdir()
     monkeypatch.chdir(out)
     before = _snapshot(root)
-    res = _cli("query", sql.format(out=out), "--store", str(root))
+    res = _cli("query", sql.format(out=out, root=root), "--store", str(root))
     assert res.exit_code == 1 and res.stdout == ""
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: "), res.stderr
