@@ -43,7 +43,8 @@ def _site_b(folder: Path) -> Path:
         '[sections.mat]\nhas_mat = true\nmat_bedding_modulus_n_m3 = 2.0e7\n'
         'substructure = "ballast on deck"\n', 1)
     manifest.write_text(text.replace('treated_section = "mat"\n',
-                                     'treated_section = "mat"\nsite = "B"\n', 1),
+                                     'treated_section = "mat"\nsite = "B"\n'
+                                     'source = "site B logger"\n', 1),
                         encoding="utf-8")
     return manifest
 
@@ -147,6 +148,11 @@ def test_the_views_and_their_columns(two):
     assert [(r["campaign"], r["kind"], r["n"]) for r in saved] == [
         (SITE_B, "band_levels", 2), (SITE_B, "insertion_loss", 1),
         (SAMPLE_ID, "band_levels", 2), (SAMPLE_ID, "insertion_loss", 1)]
+    # a manifest field named like a recording's column does not replace it
+    sources = _query(root, "select r.source as file, c.source as logger from recordings r "
+                           f"join campaigns c using (campaign) where campaign = '{SITE_B}' "
+                           "order by file limit 1")
+    assert sources == [{"file": "mat_b1.csv", "logger": "site B logger"}]
     chans = _query(root, "select count(*) as n from channels c join recordings r on "
                          "r.id = c.recording_id where c.position = 'rail'")
     assert chans == [{"n": 16}]

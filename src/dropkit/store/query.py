@@ -161,6 +161,13 @@ def _ident(name: str) -> str:
     return '"' + name.replace('"', '""') + '"'
 
 
+def _text(v: Any) -> str | None:
+    if v is None or isinstance(v, str):
+        return v
+    plain = jsonable(v)
+    return plain if isinstance(plain, str) else dumps(plain)
+
+
 def _typed(values: Sequence[Any]) -> tuple[str, list[Any]]:
     """A column of manifest values and its DuckDB type: BOOLEAN, BIGINT, DOUBLE or VARCHAR
     (JSON text for tables, lists and mixed types), by what the non-null values are."""
@@ -171,14 +178,7 @@ def _typed(values: Sequence[Any]) -> tuple[str, list[Any]]:
         return "BIGINT", list(values)
     if present and all(isinstance(v, int | float) and not isinstance(v, bool) for v in present):
         return "DOUBLE", [None if v is None else float(v) for v in values]
-
-    def text(v: Any) -> str | None:
-        if v is None or isinstance(v, str):
-            return v
-        plain = jsonable(v)
-        return plain if isinstance(plain, str) else dumps(plain)
-
-    return "VARCHAR", [text(v) for v in values]
+    return "VARCHAR", [_text(v) for v in values]
 
 
 def _create_table(con: Any, name: str, rows: Sequence[Mapping[str, Any]],
@@ -194,8 +194,9 @@ def _create_table(con: Any, name: str, rows: Sequence[Mapping[str, Any]],
             if key.lower() not in taken:
                 taken.add(key.lower())
                 names.append(key)
-    columns = [(fixed[n], [r.get(n) for r in rows]) if n in fixed
-               else _typed([r.get(n) for r in rows]) for n in names]
+    columns = [_typed([r.get(n) for r in rows]) if n not in fixed
+               else (fixed[n], [_text(r.get(n)) for r in rows]) if fixed[n] == "VARCHAR"
+               else (fixed[n], [r.get(n) for r in rows]) for n in names]
     select = ", ".join(f"unnest(?::{kind}[]) AS {_ident(n)}"
                        for n, (kind, _) in zip(names, columns, strict=True))
     con.execute(f"CREATE TABLE {name} AS SELECT {select}", [v for _, v in columns])
@@ -204,6 +205,19 @@ def _create_table(con: Any, name: str, rows: Sequence[Mapping[str, Any]],
 def _free(data: Mapping[str, Any], leave: Iterable[str]) -> dict[str, Any]:
     skip = set(leave)
     return {k: v for k, v in data.items() if k not in skip}
+
+
+def _first_wins(*parts: Mapping[str, Any]) -> dict[str, Any]:
+    """The keys of ``parts`` merged, a key (case-insensitively) taken from the first part
+    that has it: a manifest field never replaces a recording's own column."""
+    out: dict[str, Any] = {}
+    taken: set[str] = set()
+    for part in parts:
+        for k, v in part.items():
+            if k.lower() not in taken:
+                taken.add(k.lower())
+                out[k] = v
+    return out
 
 
 def _catalog_tables(con: Any, store: Store) -> None:
@@ -215,15 +229,14 @@ def _catalog_tables(con: Any, store: Store) -> None:
     sections: dict[tuple[str, str], dict[str, Any]] = {}
     for cid in cat.campaigns():
         data = cat.campaign(cid) or {"id": cid}
-        campaigns[cid] = {"campaign": cid, **_free(data, ("id", "sections", "campaign"))}
+        campaigns[cid] = _first_wins({"campaign": cid}, _free(data, ("id", "sections")))
         for name, sec in (data.get("sections") or {}).items():
-            sections[(cid, name)] = {"campaign": cid, "section": name, **sec}
+            sections[(cid, name)] = _first_wins({"campaign": cid, "section": name}, sec)
     for info in infos:
         sections.setdefault((info.campaign_id or "", info.section),
                             {"campaign": info.campaign_id, "section": info.section})
-    recs = [{**_recording_row(i), **_free(sections[(i.campaign_id or "", i.section)],
-                                          ("campaign", "section")),
-             **_free(campaigns.get(i.campaign_id or "", {}), ("campaign",))} for i in infos]
+    recs = [_first_wins(_recording_row(i), sections[(i.campaign_id or "", i.section)],
+                        campaigns.get(i.campaign_id or "", {})) for i in infos]
     chans = [{"recording_id": i.id, "campaign": i.campaign_id, "idx": k, "name": c.name,
               "position": c.position, "quantity": c.quantity, "unit": c.unit,
               "unit_in": c.unit_in, "sensor_range": c.sensor_range, "clipped": c.clipped,
