@@ -237,6 +237,10 @@ def test_a_store_without_saved_results(tmp_path):
     assert _query(root, "select count(*) as n from insertion_loss") == [{"n": 0}]
     assert _query(root, "select campaign, section, drop from recordings") == [
         {"campaign": "c1", "section": "nomat", "drop": 1}]
+    # JSON values: DECIMAL a number, NaN and NULL null, a time ISO 8601
+    assert _query(root, "select 1.5 as d, 'nan'::double as n, null as z, "
+                        "timestamp '2026-03-01 09:10:00' as t") == [
+        {"d": 1.5, "n": None, "z": None, "t": "2026-03-01T09:10:00"}]
 
 
 def test_a_postgresql_catalog(pg_catalog, tmp_path):

@@ -45,6 +45,7 @@ import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, date, datetime, time
+from decimal import Decimal
 from typing import Any
 
 from dropkit.errors import QueryError
@@ -107,8 +108,10 @@ class QueryResult:
     notes: list[str] = field(default_factory=list)
 
     def records(self) -> list[dict[str, Any]]:
-        """One JSON-ready object per row (NaN and NULL as None, datetimes ISO 8601)."""
-        return [dict(zip(self.columns, jsonable(list(r)), strict=True)) for r in self.rows]
+        """One JSON-ready object per row (NaN and NULL as None, datetimes ISO 8601, DECIMAL
+        as a number)."""
+        return [dict(zip(self.columns, jsonable([_number(v) for v in r]), strict=True))
+                for r in self.rows]
 
     def table(self) -> Table:
         """The rows as a :class:`~dropkit.tables.Table` (numbers right-aligned, floats in
@@ -120,6 +123,10 @@ class QueryResult:
         n = len(self.rows)
         return Table(f"{n} row{'s' if n != 1 else ''}", cols,
                      [[_cell(v) for v in r] for r in self.rows], notes=self.notes)
+
+
+def _number(v: Any) -> Any:
+    return float(v) if isinstance(v, Decimal) else v
 
 
 def _cell(v: Any) -> str:
