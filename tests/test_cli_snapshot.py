@@ -24,7 +24,8 @@ SNAPSHOTS = ROOT / "tests" / "data" / "cli_snapshot"
 
 #: the commands whose help is compared ("" = the top level)
 COMMANDS = ("", "ingest", "ls", "show", "verify", "rm", "retag", "history", "analyze", "il",
-            "simulate", "receptance", "calibrate", "montecarlo", "sweep", "sensitivity", "report",
+            "query", "simulate", "receptance", "calibrate", "montecarlo", "sweep",
+            "sensitivity", "report",
             "export")
 
 #: a number as the report prints it (sign, digits, decimal point, exponent)

@@ -79,7 +79,7 @@ def open_store(store: str | Path, *, existing: bool = True, read_only: bool = Fa
 
 
 #: commands that take ``--catalog`` but no ``--campaign`` (they work on the whole store)
-WHOLE_STORE = frozenset({"verify", "history"})
+WHOLE_STORE = frozenset({"verify", "history", "query"})
 
 
 def _scoped(command: Callable[..., Any], *, campaign: bool) -> Callable[..., Any]:
