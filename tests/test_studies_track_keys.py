@@ -35,6 +35,8 @@ def test_rail_keys_calibrate_with_declared_bounds_in_stage_1() -> None:
     got = _fitted(CalibrationSpec(fit=("rail.damping_n_s_m2",),
                                   initial={"rail.damping_n_s_m2": 1000.0}))
     assert got == {"rail.damping_n_s_m2": (1, 1e2, 1e4)}
+    s1, _ = build_parameters(CalibrationSpec(fit=("rail.damping_n_s_m2",)))  # 0 in the set
+    assert s1[0].initial == pytest.approx(1e3)  # mid-range of its declared bounds
     default = _fitted(CalibrationSpec())
     assert not any(k.startswith("rail.") for k in default)
     with pytest.raises(CalibrationError, match="rail.loss_factor_freq_hz"):

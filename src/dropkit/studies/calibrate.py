@@ -252,7 +252,9 @@ def build_parameters(spec: CalibrationSpec, *, reference_mat: bool = False,
             initial = float(spec.initial[k])
         elif k in SITE_KEYS:
             initial = 1.0
-        elif shipped[k] is None:  # computed by the model (e.g. ballast.stiffness_n_m)
+        elif shipped[k] is None or (shipped[k] == 0 and given is not None):
+            # computed by the model (ballast.stiffness_n_m), or off in the set with declared
+            # bounds (rail.damping_n_s_m2 = 0): a log-space fit starts mid-range
             if given is None:
                 raise CalibrationOptionError("fit", f" {k}: the parameter set computes it; give "
                                              f"bounds {k}=LOW:HIGH (the fit starts mid-range)")
