@@ -114,6 +114,14 @@ def test_bad_overrides_raise_model_error(overrides: dict, message: str) -> None:
         load_params(overrides=overrides)
 
 
+def test_a_whole_float_is_an_integer_parameter() -> None:
+    """A design sweep's grid gives floats (``supports.count=80:100:2`` → 80.0, 82.0, …): a whole
+    one sets an integer parameter, a fractional one is refused (the table above)."""
+    p = load_params(overrides={"supports.count": 80.0, "site.seed": 3.0})
+    assert (p.supports.count, p.site.seed) == (80, 3)
+    assert isinstance(p.supports.count, int) and isinstance(p.site.seed, int)
+
+
 def test_an_override_without_equals_is_refused_by_the_one_grammar() -> None:
     """``--set`` items go through :func:`dropkit.options.parse_pairs` (the CLI's
     :func:`dropkit.cli.app.overrides`); sim.params has no parser of its own."""

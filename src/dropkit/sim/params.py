@@ -348,8 +348,9 @@ def _coerce(key: str, value: Any, hint: Any) -> Any:
         if not math.isfinite(value):
             raise ModelError(f"parameter {key}: must be finite, got {value!r}")
         return float(value)
-    if hint is int:
-        if isinstance(value, bool) or not isinstance(value, int):
+    if hint is int:  # a whole float (a sweep's grid value, 80.0) is that integer
+        whole = isinstance(value, float) and value.is_integer()
+        if isinstance(value, bool) or not (isinstance(value, int) or whole):
             raise ModelError(f"parameter {key}: expected an integer, got {value!r}")
         return int(value)
     if hint is str:
