@@ -89,3 +89,17 @@ def postgres():
 def pg_catalog(postgres) -> str:
     """The URL of a fresh catalog on :func:`postgres`: a role owning one schema, nothing else."""
     return postgres.new_catalog()
+
+
+@pytest.fixture(scope="module")
+def client():
+    """A Dask LocalCluster of two single-thread worker processes (the machine's two cores) and
+    its client, for one test module."""
+    import distributed
+
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                       dashboard_address=":0", silence_logs=40)
+    c = distributed.Client(cluster, set_as_default=False)
+    yield c
+    c.close()
+    cluster.close()

@@ -33,16 +33,6 @@ SPEC = MonteCarloSpec(
 
 
 @pytest.fixture(scope="module")
-def client():
-    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                       dashboard_address=":0", silence_logs=40)
-    c = distributed.Client(cluster, set_as_default=False)
-    yield c
-    c.close()
-    cluster.close()
-
-
-@pytest.fixture(scope="module")
 def reference_run(client, tmp_path_factory):
     """SPEC on both workers: the result every other run must reproduce byte for byte."""
     from dropkit.studies.montecarlo import run_montecarlo

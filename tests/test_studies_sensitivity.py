@@ -83,16 +83,6 @@ def test_bad_ranges_are_refused_in_one_line(tmp_path):
 
 
 @pytest.fixture(scope="module")
-def client():
-    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                       dashboard_address=":0", silence_logs=40)
-    c = distributed.Client(cluster, set_as_default=False)
-    yield c
-    c.close()
-    cluster.close()
-
-
-@pytest.fixture(scope="module")
 def study(client, tmp_path_factory):
     from dropkit.studies.kind import KINDS, run_kind
 
