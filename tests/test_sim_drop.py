@@ -11,21 +11,19 @@ import math
 
 import numpy as np
 import pytest
-import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from dropkit.errors import ModelError
 from dropkit.sim.drop import (
     contact_episodes,
-    hertz_for,
     reduce_track,
     simulate_drop,
 )
 from dropkit.sim.impacts import MIN_FLIGHT_M, major_impacts
-from dropkit.sim.integrate import _solve_hertz_step
 from dropkit.sim.params import load_params
 from dropkit.sim.track import build_track
+from newmark_reference import newmark_states
 
 G = 9.80665
 
@@ -125,36 +123,15 @@ def test_mesh_convergence() -> None:
 
 
 def _newmark(model, params, *, dt: float, n: int, base: bool = False) -> tuple[np.ndarray, ...]:
-    """Independent reference: average-acceleration Newmark on the full (dense) FE model, the
-    wheel by the same rule, Hertz solved per step. Returns (force, rail displacement) and with
-    ``base`` the base force k w·u + c w·u̇ of the support nearest to the drop (compression)."""
-    m_, c_, k_ = (a.toarray() for a in (model.M, model.C, model.K))
-    lu = sla.lu_factor(k_ + 2 / dt * c_ + 4 / dt**2 * m_)
-    b = model.contact_vector
-    w = sla.lu_solve(lu, b)
-    kh = hertz_for(params).k_n_m15
-    mw = params.wheel.mass_kg
-    u = np.zeros(b.size)
-    v = np.zeros(b.size)
-    a = np.zeros(b.size)
-    z, vz, az = 0.0, math.sqrt(2 * G * params.drop.height_m), G
-    s = dt * dt / (4 * mw) + b @ w
-    force = np.zeros(n + 1)
-    rail = np.zeros(n + 1)
-    base_f = np.zeros(n + 1)
+    """Independent reference (:func:`newmark_reference.newmark_states`): (force, rail
+    displacement) and with ``base`` the base force k w·u + c w·u̇ of the support nearest to the
+    drop (compression)."""
+    force, disp, vel = newmark_states(model, params, dt=dt, n=n)
+    rail = disp @ model.contact_vector
+    if not base:
+        return force, rail
     k_row, c_row = model.base_force_rows(model.drop_x_m)
-    for i in range(n):
-        up = sla.lu_solve(lu, m_ @ (4 / dt**2 * u + 4 / dt * v + a) + c_ @ (2 / dt * u + v))
-        d, _ = _solve_hertz_step(z + dt * vz + 0.25 * dt * dt * (az + G) - b @ up, s, kh)
-        f = kh * d**1.5 if d > 0 else 0.0
-        un = up + w * f
-        an = 4 / dt**2 * (un - u) - 4 / dt * v - a
-        v, u, a = v + 0.5 * dt * (a + an), un, an
-        azn = G - f / mw
-        z, vz, az = z + dt * vz + 0.25 * dt * dt * (az + azn), vz + 0.5 * dt * (az + azn), azn
-        force[i + 1], rail[i + 1] = f, b @ u
-        base_f[i + 1] = -(k_row @ u + c_row @ v)  # u, v positive down here
-    return (force, rail, base_f) if base else (force, rail)
+    return force, rail, -(disp @ k_row + vel @ c_row)  # u, v positive down here
 
 
 def test_first_impact_matches_direct_newmark_on_a_short_track() -> None:

@@ -7,16 +7,15 @@ import math
 
 import numpy as np
 import pytest
-import scipy.linalg as sla
 
 from dropkit.errors import ModelError
-from dropkit.sim.drop import hertz_for, simulate_drop
+from dropkit.sim.drop import simulate_drop
 from dropkit.sim.energy import track_energy
-from dropkit.sim.integrate import _solve_hertz_step
 from dropkit.sim.params import load_params, shipped_path, with_overrides
 from dropkit.sim.receptance import direct_frf, receptance
 from dropkit.sim.track import build_track
 from dropkit.viscoelastic import PronySeries, SpringModel, fit_maxwell, prony_series, sls_series
+from newmark_reference import newmark_states
 
 G = 9.80665
 #: the standard linear solid mat of the tests: stiffening ratio 1.5 at 100 Hz, η = 0.2 there
@@ -122,33 +121,6 @@ def test_loss_factor_pad_exact_in_frequency_refused_in_time() -> None:
         simulate_drop(lf, duration_s=0.02, pre_trigger_s=0.001)
 
 
-def _newmark_states(model, params, *, dt: float, n: int):
-    """Independent reference: average-acceleration Newmark on the full (dense) augmented
-    matrices (internal Maxwell nodes included), the wheel by the same rule, Hertz solved per
-    step; returns the contact force and the full displacement and velocity histories (DOFs
-    positive down)."""
-    m_, c_, k_ = (a.toarray() for a in (model.M, model.C, model.K))
-    lu = sla.lu_factor(k_ + 2 / dt * c_ + 4 / dt**2 * m_)
-    b = model.contact_vector
-    w = sla.lu_solve(lu, b)
-    kh, mw = hertz_for(params).k_n_m15, params.wheel.mass_kg
-    u, v, a = (np.zeros(b.size) for _ in range(3))
-    z, vz, az = 0.0, math.sqrt(2 * G * params.drop.height_m), G
-    s = dt * dt / (4 * mw) + b @ w
-    force, disp, vel = np.zeros(n + 1), np.zeros((n + 1, b.size)), np.zeros((n + 1, b.size))
-    for i in range(n):
-        up = sla.lu_solve(lu, m_ @ (4 / dt**2 * u + 4 / dt * v + a) + c_ @ (2 / dt * u + v))
-        d, _ = _solve_hertz_step(z + dt * vz + 0.25 * dt * dt * (az + G) - b @ up, s, kh)
-        f = kh * d**1.5 if d > 0 else 0.0
-        un = up + w * f
-        an = 4 / dt**2 * (un - u) - 4 / dt * v - a
-        v, u, a = v + 0.5 * dt * (a + an), un, an
-        azn = G - f / mw
-        z, vz, az = z + dt * vz + 0.25 * dt * dt * (az + azn), vz + 0.5 * dt * (az + azn), azn
-        force[i + 1], disp[i + 1], vel[i + 1] = f, u, v
-    return force, disp, vel
-
-
 def _stiffness_ratio(force: np.ndarray, motion: np.ndarray, fs_hz: float, f_hz: float,
                      power: int) -> complex:
     """k*(f) = (iω)^power F̂/X̂ of a mat force F and its deflection's ``power``-th derivative X,
@@ -166,7 +138,7 @@ def newmark_sls():
     mat force and the ballast displacement its compression), by direct Newmark at 1e-5 s."""
     p = load_params(overrides={**SHORT, **MAT_ON_RIGID, **SLS_MAT})
     model = build_track(p)
-    return p, model, *_newmark_states(model, p, dt=1e-5, n=20_000)
+    return p, model, *newmark_states(model, p, dt=1e-5, n=20_000)
 
 
 def test_drop_by_direct_newmark_has_the_stated_stiffening(newmark_sls) -> None:
