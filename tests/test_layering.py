@@ -19,7 +19,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "dropkit"
 #: rank of each top-level module or package of dropkit; a module may import equal or lower ranks
 RANKS: dict[str, int] = {
     "errors": 0, "units": 0, "options": 0, "plugins": 0, "_lazy": 0, "_api": 0, "tables": 0,
-    "plot": 0, "recording": 0, "layer_spec": 0, "viscoelastic": 0, "_progress": 0,
+    "plot": 0, "recording": 0, "layer_spec": 0, "viscoelastic": 0, "_progress": 0, "_heap": 0,
     "io": 1, "dsp": 1, "sim": 1, "ingest": 1, "manifest": 1,
     "store": 2, "export": 2,
     "studies": 3,

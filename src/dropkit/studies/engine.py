@@ -12,6 +12,10 @@
   that dies has its tasks re-run by the scheduler on another worker (Dask's
   ``distributed.scheduler.allowed-failures``); a task that still fails ends the study with a
   :class:`StudyError`, never with samples silently missing.
+- Every worker a study uses, and the process running it, keep freed heap memory for reuse
+  (:func:`dropkit._heap.keep_freed_memory`, a :class:`KeepFreedMemory` worker plugin, run again
+  by a restarted or added worker): Dask's nanny starts workers with a malloc setting under
+  which a simulation spends nearly half its CPU time in page faults.
 - Chunks (:func:`chunk_indices`): at most :data:`MAX_CHUNK` samples and at least
   :data:`TASKS_PER_WORKER` tasks per worker, so the load balances while, for large N, the
   scheduler handles N / MAX_CHUNK tasks instead of N.
@@ -27,7 +31,10 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
+from distributed.diagnostics.plugin import WorkerPlugin
+
 from dropkit import _progress
+from dropkit._heap import keep_freed_memory
 from dropkit.errors import StudyError, StudyOptionError
 
 #: environment variable naming a running scheduler (as ``--scheduler``)
@@ -69,6 +76,23 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+class KeepFreedMemory(WorkerPlugin):
+    """Worker plugin: :func:`dropkit._heap.keep_freed_memory` in the worker's process."""
+
+    name = "dropkit-keep-freed-memory"
+
+    def setup(self, worker: Any) -> None:  # noqa: ARG002 - the plugin protocol's signature
+        """Apply the heap setting when the worker starts (or at registration)."""
+        keep_freed_memory()
+
+
+def _prepared(client: Any) -> Any:
+    """``client`` with :class:`KeepFreedMemory` on its workers and in this process."""
+    keep_freed_memory()
+    client.register_plugin(KeepFreedMemory())
+    return client
+
+
 @contextmanager
 def dask_client(*, workers: int | None = None, scheduler: str | None = None,
                 connect_timeout_s: float = CONNECT_TIMEOUT_S) -> Iterator[ClientInfo]:
@@ -103,7 +127,8 @@ def dask_client(*, workers: int | None = None, scheduler: str | None = None,
             raise StudyError(f"scheduler {scheduler} did not answer within "
                              f"{connect_timeout_s:g} s ({type(exc).__name__})") from None
         try:
-            yield ClientInfo(client, n_workers_of(client), dashboard_of(client), local=False)
+            yield ClientInfo(_prepared(client), n_workers_of(client), dashboard_of(client),
+                             local=False)
         finally:
             client.close()
         return
@@ -112,7 +137,8 @@ def dask_client(*, workers: int | None = None, scheduler: str | None = None,
                            silence_logs=logging.ERROR)
     client = Client(cluster, set_as_default=False)
     try:
-        yield ClientInfo(client, n_workers_of(client), dashboard_of(client), local=True)
+        yield ClientInfo(_prepared(client), n_workers_of(client), dashboard_of(client),
+                         local=True)
     finally:
         client.close()
         cluster.close()
