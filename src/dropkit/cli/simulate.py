@@ -11,14 +11,11 @@ from dropkit.cli import opts
 from dropkit.cli.app import app, emit, overrides, progress
 from dropkit.cli.output import say
 from dropkit.errors import DropkitError
+from dropkit.studies.spec import DEFAULT_DURATION_S, DEFAULT_PRE_TRIGGER_S
 from dropkit.tables import simulation_summary
 
-#: default record length, s: the DSP's default event window (dropkit.dsp.window: 0.05 s before
-#: and 1.0 s from the first onset) must fit after the default pre-trigger without padding:
-#: 0.1 + 1.0 = 1.1 s, plus 0.2 s of margin for a later-detected onset
-DEFAULT_DURATION_S = 1.3
-#: default pre-trigger, s (record time before the first contact; > the DSP's 0.05 s)
-DEFAULT_PRE_TRIGGER_S = 0.1
+# the default record (DEFAULT_DURATION_S, DEFAULT_PRE_TRIGGER_S): the one a study simulates,
+# which the DSP's default event window fits (0.1 s pre-trigger, 1.3 s in all)
 
 
 @app.command()

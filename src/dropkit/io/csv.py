@@ -306,28 +306,26 @@ def sniff(path: str | Path) -> bool:
     return lay.n_rows >= 2 and (lay.n_fields >= 2 or lay.names_line is not None)
 
 
-@text.reads_file
-def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = None,
-         channel_map: Mapping[str, str] | None = None, encoding: str | None = None,
-         delimiter: str | None = None, decimal: str | None = None,
-         time_column: str | int | bool | None = None, strict: bool = False,
-         sensor_range_g: Mapping[str, float] | None = None,
-         channels: str | Sequence[str] | None = None, **_ignored: Any) -> Recording:
-    """Read a CSV / text export into a :class:`Recording` (SI units).
+@text.text_reader
+def read(path: Path, hints: text.TextHints, *, delimiter: str | None = None,
+         decimal: str | None = None, time_column: str | int | bool | None = None,
+         **_ignored: Any) -> Recording:
+    """Read a CSV / text export into a :class:`Recording` (SI units); called as
+    ``read(path, fs_hz=…, delimiter=…)`` (:func:`~dropkit.io.text.text_reader`).
 
     Parameters
     ----------
-    path : path-like
+    path : Path
         The file.
-    fs_hz, units, channel_map, sensor_range_g, channels
-        The common hints of :mod:`dropkit.io`; ``fs_hz`` (Hz) is needed when the file has no
-        time column and no rate in its header, else it must agree within 1 %.
-    encoding, delimiter, decimal : str, optional
-        Force the detected encoding (Python codec name), field delimiter, decimal separator.
+    hints : TextHints
+        The keywords ``fs_hz``, ``units``, ``channel_map``, ``sensor_range_g``, ``channels``,
+        ``encoding`` and ``strict`` (:class:`~dropkit.io.text.TextHints`); ``fs_hz`` (Hz) is
+        needed when the file has no time column and no rate in its header, else it must
+        agree within 1 %.
+    delimiter, decimal : str, optional
+        Force the detected field delimiter, decimal separator.
     time_column : str, int or bool, optional
         Name or 0-based index of the time column, ``False`` for none, ``None`` to detect.
-    strict : bool
-        Refuse NaN values instead of flagging them.
 
     Returns
     -------
@@ -336,15 +334,12 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
         ``encoding``, ``delimiter``, ``decimal``, ``time_column``, ``fs_source``,
         ``units_source`` and (when NaN were found) ``nan_counts``.
     """
-    path = Path(path)
-    if path.stat().st_size == 0:
-        raise ReaderError(path, "empty file")
     raw = text.read_head(path)
-    if text.looks_binary(raw) and encoding is None:
+    if text.looks_binary(raw) and hints.encoding is None:
         what = "an MCAP file" if raw.startswith(b"\x89MCAP") else "binary data"
         raise ReaderError(path, f"{what}, not a text export (first bytes {raw[:8].hex(' ')})",
                           line=1)
-    head = text.decode_head(path, text.detect_encoding(raw, path, encoding))
+    head = text.decode_head(path, text.detect_encoding(raw, path, hints.encoding))
     lay = detect_layout(head, path, delimiter=delimiter, decimal=decimal)
     d, dec = lay.delimiter, lay.decimal
     top = min(i for i in (lay.names_line, lay.units_line, lay.data_line) if i is not None)
@@ -352,14 +347,14 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
     cols = _columns(head, lay)
     tc = _choose_time(path, cols, lay, time_column)
     names = cols.names
-    keep = select_columns(path, channels, tc.channel_columns, names, cols.raw_names)
+    keep = select_columns(path, hints.channels, tc.channel_columns, names, cols.raw_names)
     chan_names = [names[j] for j in keep]
     dropped = [names[j] for j in tc.channel_columns if j not in keep]
 
     header_unit = next((v.split(d)[0] for k, v in header.items() if _key(k) in _UNIT_KEYS and v
                         and _known_unit(v.split(d)[0])), None)
     resolved, units_source = resolve_units(
-        path, chan_names, [cols.units[j] or header_unit for j in keep], units,
+        path, chan_names, [cols.units[j] or header_unit for j in keep], hints.units,
         line=lay.units_line + 1 if lay.units_line is not None else None)
 
     block = text_block.stream_columns(
@@ -381,7 +376,7 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
                "time; " if tc.index_columns else "")
     fs_src, fs = agree_fs(path, sources, f"{counter}no time column and no sample rate in the "
                           "header; give the fs_hz hint, or name the time column (time_column)",
-                          hint=fs_hz,
+                          hint=hints.fs_hz,
                           advice="; if the time column is not time, read without it "
                           "(time_column=False, the time_column hint)" if block.time else "")
 
@@ -410,7 +405,8 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
         meta["time_offset_s"] = block.time.first_s
     rec = build_recording(
         path, block.data, chan_names, resolved, block.nan_counts, fs_hz=fs, t0=t0, meta=meta,
-        flags=(), channel_map=channel_map, sensor_range_g=sensor_range_g, strict=strict,
+        flags=(), channel_map=hints.channel_map, sensor_range_g=hints.sensor_range_g,
+        strict=hints.strict,
         dropped=dropped)
     return text.flag_cut_last_line(rec, path, head.encoding)
 

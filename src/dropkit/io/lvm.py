@@ -37,7 +37,7 @@ What the reader does:
 from __future__ import annotations
 
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
 from pathlib import Path
@@ -130,35 +130,21 @@ def _number(token: str, decimal: str, path: Path, line: int, what: str) -> float
         raise ReaderError(path, f"{what}: not a number {token!r}", line=line) from None
 
 
-@text.reads_file
-def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = None,
-         channel_map: Mapping[str, str] | None = None, encoding: str | None = None,
-         segment: int | None = None, strict: bool = False,
-         sensor_range_g: Mapping[str, float] | None = None,
-         channels: str | Sequence[str] | None = None, **_ignored: Any) -> Recording:
-    """Read an ``.lvm`` file into a :class:`Recording` (SI units).
+@text.text_reader
+def read(path: Path, hints: text.TextHints, *, segment: int | None = None,
+         **_ignored: Any) -> Recording:
+    """Read an ``.lvm`` file into a :class:`Recording` (SI units); called as
+    ``read(path, fs_hz=…, segment=…)`` (:func:`~dropkit.io.text.text_reader`).
 
-    Parameters
-    ----------
-    path : path-like
-        The file.
-    fs_hz, units, channel_map, sensor_range_g, channels
-        The common hints of :mod:`dropkit.io`; ``fs_hz`` (Hz) is needed when the file has
-        neither ``Delta_X`` nor an X column, else it must agree; ``units`` applies to channels
-        without ``Y_Unit_Label`` (default m/s²).
-    encoding : str, optional
-        Python codec of the text (default: detected; must be ASCII-compatible).
-    segment : int, optional
-        Read only this segment (0-based); default all segments, concatenated.
-    strict : bool
-        Refuse NaN values instead of flagging them.
+    ``hints`` are the keywords of :class:`~dropkit.io.text.TextHints`: ``fs_hz`` (Hz) is needed
+    when the file has neither ``Delta_X`` nor an X column, else it must agree; ``units``
+    applies to channels without ``Y_Unit_Label`` (default m/s²); the ``encoding`` must be
+    ASCII-compatible. ``segment`` reads only that segment (0-based); default all segments,
+    concatenated.
     """
-    path = Path(path)
     size = path.stat().st_size
-    if size == 0:
-        raise ReaderError(path, "empty file")
     raw = text.read_head(path)
-    enc = text.detect_encoding(raw, path, encoding)
+    enc = text.detect_encoding(raw, path, hints.encoding)
     if not enc.ascii_compatible:
         raise ReaderError(path, f"LVM in {enc.codec} is not supported (LabVIEW writes an "
                           "ASCII-compatible code page)")
@@ -204,7 +190,7 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
     all_idx = [j for j, nm in enumerate(names) if nm != "X_Value"]
     if not all_idx:
         raise ReaderError(path, "no channels in the X_Value row", line=first.data_line - 1)
-    chan_idx = select_columns(path, channels, all_idx, names)
+    chan_idx = select_columns(path, hints.channels, all_idx, names)
     chan_names = [names[j] for j in chan_idx]
     dropped = [names[j] for j in all_idx if j not in chan_idx]
     has_x = bool(x_idx) and x_columns != "no"
@@ -212,7 +198,8 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
     # units (Y_Unit_Label, one per channel)
     labels = _per_channel(first.header.get("Y_Unit_Label", []), all_idx, chan_idx)
     resolved, units_source = resolve_units(
-        path, chan_names, labels, units, line=first.header_line, what="Y_Unit_Label of channel")
+        path, chan_names, labels, hints.units, line=first.header_line,
+        what="Y_Unit_Label of channel")
 
     blocks = [text_block.stream_columns(
         path, offset=s.data_offset, encoding=enc, delimiter=sep, decimal=decimal,
@@ -240,7 +227,7 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
     if tb is not None and tb.n >= 2:
         sources.append(("X_Value column", tb.fs_hz))
     fs_src, fs = agree_fs(path, sources, "no Delta_X, no X_Value column: give the fs_hz hint",
-                          hint=fs_hz)
+                          hint=hints.fs_hz)
 
     # segment continuity from X0 (or the X column)
     seg_info, flags, expected = [], [], None
@@ -266,8 +253,8 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
     rec = build_recording(
         path, data, chan_names, resolved,
         [sum(b.nan_counts[k] for b in blocks) for k in range(len(chan_names))], fs_hz=fs,
-        t0=t0, meta=meta, flags=flags, channel_map=channel_map, sensor_range_g=sensor_range_g,
-        strict=strict, dropped=dropped)
+        t0=t0, meta=meta, flags=flags, channel_map=hints.channel_map,
+        sensor_range_g=hints.sensor_range_g, strict=hints.strict, dropped=dropped)
     return text.flag_cut_last_line(rec, path, enc)
 
 

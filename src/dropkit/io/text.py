@@ -5,7 +5,8 @@
 - :func:`split_fields`, :func:`is_null`, :func:`is_number`, :func:`parse_number`,
   :func:`clock_kind`, :func:`parse_meta_line`: tokens and metadata lines;
 - :func:`flag_cut_last_line`: a last line without a line end is warned about and flagged;
-- :func:`reads_file`: a reader's :class:`OSError` becomes a ReaderError naming the file.
+- :class:`TextHints`, :func:`text_reader`: the hints both readers take, and what they check
+  first (an empty file; an :class:`OSError` becomes a ReaderError naming the file).
 
 The numeric block below the head is streamed by :mod:`dropkit.io.text_block`. Lines are
 numbered from 1, as an editor shows them.
@@ -16,12 +17,13 @@ from __future__ import annotations
 import codecs
 import csv
 import functools
+import inspect
 import re
 import warnings
-from collections.abc import Callable
-from dataclasses import dataclass, replace
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any
 
 from dropkit.errors import ReaderError
 from dropkit.io._spec import ReaderOption, non_empty_text
@@ -89,20 +91,51 @@ class Head:
     file_size: int
 
 
-R = TypeVar("R")
+@dataclass(frozen=True)
+class TextHints:
+    """The hints both text readers take, declared once: the common hints of :mod:`dropkit.io`
+    (``fs_hz`` in Hz, ``units``, ``channel_map``, ``sensor_range_g``, ``channels``), the
+    text's ``encoding`` (a Python codec name; None: detected) and ``strict`` (refuse NaN
+    values instead of flagging them)."""
+
+    fs_hz: float | None = None
+    units: str | None = None
+    channel_map: Mapping[str, str] | None = None
+    sensor_range_g: Mapping[str, float] | None = None
+    channels: str | Sequence[str] | None = None
+    encoding: str | None = None
+    strict: bool = False
 
 
-def reads_file(read: Callable[..., R]) -> Callable[..., R]:
-    """A reader ``read(path, **hints)`` whose :class:`OSError` is a ReaderError naming ``path``."""
+_HINT_NAMES = tuple(f.name for f in fields(TextHints))
+
+
+def text_reader(read: Callable[..., Recording]) -> Callable[..., Recording]:
+    """The reader ``read(path, *, fs_hz=None, …, strict=False, <options>, **_ignored)`` made of
+    ``read(path, hints, *, <options>)``: the :class:`TextHints` keywords arrive as ``hints``,
+    ``path`` as a :class:`~pathlib.Path`; an empty file is refused and an :class:`OSError`
+    becomes a ReaderError naming the file."""
 
     @functools.wraps(read)
-    def wrapped(path: str | Path, **hints: Any) -> R:
+    def reader(path: str | Path, **given: Any) -> Recording:
+        path = Path(path)
+        hints = TextHints(**{k: given.pop(k) for k in _HINT_NAMES if k in given})
         try:
-            return read(path, **hints)
+            if path.stat().st_size == 0:
+                raise ReaderError(path, "empty file")
+            return read(path, hints, **given)
         except OSError as exc:
-            raise ReaderError(Path(path), f"cannot read: {exc.strerror or exc}") from None
+            raise ReaderError(path, f"cannot read: {exc.strerror or exc}") from None
 
-    return wrapped
+    sig = inspect.signature(read)
+    own = [p for p in sig.parameters.values() if p.kind is p.KEYWORD_ONLY]
+    common = [inspect.Parameter(f.name, inspect.Parameter.KEYWORD_ONLY, default=f.default,
+                                annotation=f.type) for f in fields(TextHints)]
+    rest = inspect.Parameter("_ignored", inspect.Parameter.VAR_KEYWORD, annotation="Any")
+    reader.__signature__ = sig.replace(  # type: ignore[attr-defined]
+        parameters=[inspect.Parameter("path", inspect.Parameter.POSITIONAL_OR_KEYWORD,
+                                      annotation="str | Path"), *common, *own, rest])
+    return reader
 
 
 def read_head(path: Path, n_bytes: int = HEAD_BYTES) -> bytes:

@@ -118,12 +118,10 @@ class ReportOutcome:
         The PDF written.
     n_bytes : int
         Its size, bytes.
-    overall : str or None
-        The overall verdict (PASS / FAIL / INCONCLUSIVE), None without criteria.
-    simulated : bool
-        True when the prediction was simulated for this report.
+    overall, simulated
+        As in :class:`AssembledReport`.
     timings_s : mapping of str to float
-        Wall time per step, s.
+        The wall times of :class:`AssembledReport`, and ``render`` and ``total``, s.
     warnings : tuple of str
         Typst warnings (one line each).
 

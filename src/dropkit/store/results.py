@@ -111,15 +111,16 @@ class IngestResult:
 
     Examples
     --------
+    The same source bytes added twice: the second is a duplicate of the first.
+
     >>> import tempfile
     >>> from dropkit import Store
     >>> from dropkit.dsp import synthetic_drop
+    >>> rec = synthetic_drop(section="nomat")
     >>> with tempfile.TemporaryDirectory() as d:
     ...     store = Store(d)
-    ...     res = store.add(synthetic_drop(), section="nomat", drop=1,
-    ...                     source_name="synthetic", source_bytes=b"seed 0")
-    ...     again = store.add(synthetic_drop(), section="nomat", drop=1,
-    ...                       source_name="synthetic", source_bytes=b"seed 0")
+    ...     res, again = [store.add(rec, section="nomat", drop=1, source_name="drop1.csv",
+    ...                             source_bytes=b"drop 1") for _ in range(2)]
     ...     store.close()
     >>> res.status, again.status, again.id == res.id, res.ok
     ('ingested', 'duplicate', True, True)
@@ -209,15 +210,13 @@ class RecordingInfo:
     --------
     >>> import tempfile
     >>> from dropkit import Store
-    >>> from dropkit.dsp import synthetic_drop
+    >>> from dropkit.dsp import add_synthetic_drops
     >>> with tempfile.TemporaryDirectory() as d:
-    ...     store = Store(d)
-    ...     res = store.add(synthetic_drop(), section="nomat", drop=1,
-    ...                     source_name="synthetic", source_bytes=b"seed 0")
-    ...     info = store.info(res.id)
+    ...     store = add_synthetic_drops(Store(d), {"nomat": 1.0}, drops=(1,))
+    ...     (info,) = store.recordings()
     ...     store.close()
-    >>> info.section, info.fs_hz, info.positions
-    ('nomat', 10000.0, ('rail', 'sleeper', 'ballast'))
+    >>> info.section, info.drop, info.fs_hz, info.positions
+    ('nomat', 1, 10000.0, ('rail',))
     >>> info.parquet_path.startswith("data/campaign=default/section=nomat/")
     True
     >>> info.to_dict()["status"]
@@ -328,21 +327,14 @@ class Problem:
 
     Examples
     --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> from dropkit import Store
-    >>> from dropkit.dsp import synthetic_drop
-    >>> with tempfile.TemporaryDirectory() as d:
-    ...     store = Store(d)
-    ...     res = store.add(synthetic_drop(), section="nomat", drop=1,
-    ...                     source_name="synthetic", source_bytes=b"seed 0")
-    ...     (Path(d) / store.info(res.id).parquet_path).unlink()
-    ...     report = store.verify()
-    ...     store.close()
-    >>> [(p.kind, p.path.endswith(".parquet")) for p in report.problems]
-    [('missing', True)]
-    >>> sorted(report.problems[0].to_dict())
-    ['detail', 'kind', 'path']
+    What :meth:`Store.verify` lists for a file that is gone (the example of
+    :class:`VerifyReport` damages one):
+
+    >>> from dropkit.store import Problem
+    >>> p = Problem("missing", "data/campaign=default/section=nomat/nomat-01.parquet",
+    ...             "nomat-01: file is missing")
+    >>> p.to_dict()["kind"], sorted(p.to_dict())
+    ('missing', ['detail', 'kind', 'path'])
     """
 
     kind: str
@@ -386,19 +378,19 @@ class VerifyReport:
     >>> import tempfile
     >>> from pathlib import Path
     >>> from dropkit import Store
-    >>> from dropkit.dsp import synthetic_drop
+    >>> from dropkit.dsp import add_synthetic_drops
     >>> with tempfile.TemporaryDirectory() as d:
-    ...     store = Store(d)
-    ...     res = store.add(synthetic_drop(), section="nomat", drop=1,
-    ...                     source_name="synthetic", source_bytes=b"seed 0")
+    ...     store = add_synthetic_drops(Store(d), {"nomat": 1.0}, drops=(1, 2))
     ...     clean = store.verify()
-    ...     _ = (Path(d) / store.info(res.id).parquet_path).write_bytes(b"damaged")
+    ...     first, second = (Path(d) / i.parquet_path for i in store.recordings())
+    ...     _ = first.write_bytes(b"damaged")
+    ...     second.unlink()
     ...     damaged = store.verify()
     ...     store.close()
     >>> clean.ok, clean.n_recordings, clean.n_files_checked, str(clean.lines()[-1])
-    (True, 1, 2, 'ok')
-    >>> damaged.ok, [p.kind for p in damaged.problems], str(damaged.lines()[-1])
-    (False, ['mismatch'], 'store damaged')
+    (True, 2, 4, 'ok')
+    >>> damaged.ok, sorted(p.kind for p in damaged.problems), str(damaged.lines()[-1])
+    (False, ['mismatch', 'missing'], 'store damaged')
     """
 
     n_recordings: int
