@@ -98,9 +98,19 @@ def _public_blocks(package: str, owners: dict[str, str]) -> list[str]:
     package docstring, then the exported names this page documents (:func:`_owners`); the
     top-level page ends with :data:`EXTENSION_MODULES`."""
     blocks = [f"::: {_title(package)}\n    options:\n      members: false"]
-    blocks += [f"::: {path}" for path, page in owners.items() if page == package
+    blocks += [_name_block(path) for path, page in owners.items() if page == package
                and not any(path.startswith(m + ".") for m in EXTENSION_MODULES)]
     return blocks if package else blocks + [f"::: {m}" for m in EXTENSION_MODULES]
+
+
+def _name_block(path: str) -> str:
+    """One exported name's block. A name defined in a private module (``dropkit.io._spec``) is
+    headed by its name alone (``ReaderSpec``, on the page of the package it is imported from),
+    not by that module's path; its anchor stays the path where it is defined."""
+    module = path.rpartition(".")[0]
+    if not any(part.startswith("_") for part in module.split(".")):
+        return f"::: {path}"
+    return f"::: {path}\n    options:\n      show_root_full_path: false"
 
 
 def _package_block(package: str, owners: dict[str, str]) -> str:
