@@ -109,3 +109,52 @@ def history(
         [[r["at"], r["action"], r["campaign"] or "", r["target"],
           str(len(r["detail"].get("recordings", []))), "yes" if r["detail"].get("forced")
           else "", str(len(r["detail"].get("results_removed", [])))] for r in rs])))
+
+
+store_app = typer.Typer(help="The store as a whole: move it to another place.",
+                        no_args_is_help=True, rich_markup_mode=None)
+app.add_typer(store_app, name="store")
+
+
+@store_app.command("migrate")
+def store_migrate(
+    to_store: Annotated[str, typer.Option(
+        "--to-store", metavar="DIR|s3://BUCKET/PREFIX", show_default=False,
+        help="Target store: a folder, or an S3 bucket and prefix (created when missing).")],
+    to_catalog: Annotated[str | None, typer.Option(
+        "--to-catalog", metavar="URL|FILE", show_default=False,
+        help="Target catalog: postgresql://USER@HOST/DB or a SQLite file (default: "
+             "catalog.sqlite in a target folder; required for an s3:// target).")] = None,
+    store: opts.StoreOpt = opts.DEFAULT_STORE,
+    catalog: opts.CatalogOpt = None,
+    campaign: Annotated[str | None, typer.Option(
+        "--campaign", show_default=False, metavar="ID",
+        help="Move only this campaign (an id or a unique prefix; default: every campaign).")
+    ] = None,
+    dry_run: Annotated[bool, typer.Option(
+        "--dry-run", help="List what would move; write nothing.")] = False,
+    json_out: opts.JsonOpt = False,
+) -> None:
+    """Copy the store's campaigns (objects, then catalog rows in one transaction) to another
+    store, e.g. a folder store to S3 + PostgreSQL; the source is not changed, a campaign
+    already there and identical is skipped."""
+    from dropkit.cli.app import progress
+    from dropkit.store import Store
+    from dropkit.store.migrate import MigrationReport, migrate, open_target, plan_migration
+    from dropkit.store.redaction import redact
+
+    source = Store.existing(store, read_only=True, catalog=catalog)
+    target = open_target(to_store, catalog=to_catalog, dry_run=dry_run)
+    try:
+        plan = plan_migration(source, target, campaign=campaign,
+                              new_target=f"{redact(to_store)} (a new store)")
+        if dry_run:
+            report = MigrationReport(plan, (), (), dry_run=True)
+        else:
+            with progress(json_out, "migrating", len(plan.objects())) as tick:
+                report = migrate(plan, progress=tick)
+    finally:
+        source.close()
+        if target is not None:
+            target.close()
+    emit(report.to_dict(), json_out, lambda _d: say(*report.lines()))

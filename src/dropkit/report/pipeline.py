@@ -39,8 +39,9 @@ class ReportRequest:
 
     Attributes
     ----------
-    store : Path
-        The store folder.
+    store : Path or str
+        The store: a folder, or an ``s3://bucket/prefix`` URL (its catalog from
+        :func:`~dropkit.store.campaigns.store_scope`).
     out : Path
         The PDF to write.
     reference, treated : str, optional
@@ -82,7 +83,7 @@ class ReportRequest:
     (400.0, 'draft', True)
     """
 
-    store: Path
+    store: Path | str
     out: Path
     reference: str | None = None
     treated: str | None = None
@@ -151,9 +152,12 @@ class ReportOutcome:
 
 
 # -- input checks (one-line errors naming what is missing) ---------------------------------------
-def open_store(path: Path):  # noqa: ANN201 - dropkit.store.Store
+def open_store(path: Path | str):  # noqa: ANN201 - dropkit.store.Store
     from dropkit.store import Store
+    from dropkit.store.objects import is_url
 
+    if is_url(str(path)):  # an object store: kept as its URL (a Path would cut "s3://")
+        return Store.existing(str(path))
     path = Path(path)
     if not path.is_dir():
         raise ReportError(f"store {path} not found (give the store option or set DROPKIT_STORE)")

@@ -125,6 +125,16 @@ class Catalog:
                 self.rollback()
             raise
 
+    @contextmanager
+    def snapshot(self) -> Iterator[Connection]:
+        """One consistent view for several reads (a read transaction, writers not blocked;
+        also on a read-only catalog); yields the connection, to read from."""
+        self._con.begin()
+        try:
+            yield self._con
+        finally:
+            self._con.rollback()
+
     def store_lock(self, *, exclusive: bool, blocking: bool = True) -> Any:
         """The store lock held on a PostgreSQL catalog's connection (a context manager yielding
         whether it is held; :meth:`dropkit.store.sqlconn.Connection.store_lock`)."""
