@@ -205,8 +205,8 @@ class MigrationReport:
         out = [f"{head} {p.source_where} -> {p.target_where}"]
         for c in p.campaigns:
             n = c.counts()
-            what = (f"{n['recordings']} recordings, {n['results']} saved results, "
-                    f"{n['studies']} studies, {len(c.objects)} objects")
+            what = (f"recordings {n['recordings']}, saved results {n['results']}, "
+                    f"studies {n['studies']}, objects {len(c.objects)}")
             if c.status == "present":
                 out.append(f"campaign {c.id}: already in the target, identical ({what}): "
                            "nothing to do")

@@ -1,0 +1,155 @@
+"""``dropkit store migrate``: a folder store moved to S3 (SeaweedFS) + PostgreSQL 15, real
+servers on 127.0.0.1 (``s3_server``, ``postgres`` in conftest), and a study run on an S3 store
+through the command line.
+
+Truths, all from the same test run: the folder store itself — its ``il --json`` byte for byte,
+its ``query`` results, its files (what the S3 server must list afterwards) and their SHA-256
+before and after (the source never changes); the target's own ``verify``; the study's JSON of
+its first run against the one read back from the store.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+from urllib.parse import urlsplit
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from dropkit.cli import app
+from dropkit.store import Store
+
+SAMPLE = Path(__file__).resolve().parents[1] / "sample_data"
+#: the smallest Monte Carlo the options allow: one sample, the shortest record (> the 0.1 s
+#: pre-trigger) and event window
+TINY_STUDY = ("--n", "1", "--duration", "0.2", "--length", "0.1")
+#: the zones of a store's objects (the rest of the folder: catalog, lock, temp files)
+ZONES = ("raw", "data", "results", "studies")
+runner = CliRunner()
+
+
+def _ok(*args: str) -> str:
+    res = runner.invoke(app, list(args))
+    assert res.exit_code == 0, res.output
+    return res.stdout
+
+
+def _files(root: Path) -> dict[str, str]:
+    """Every file under ``root`` (relative path → SHA-256)."""
+    return {p.relative_to(root).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+@pytest.fixture(scope="module")
+def moved(s3_server, postgres, client, tmp_path_factory) -> dict[str, object]:
+    """The sample campaign in a folder store with saved results and a study, migrated to an
+    S3 store with a PostgreSQL catalog; the arguments of both, the folder's outputs before the
+    migration, its files before and the migration's JSON."""
+    from conftest import s3_url
+
+    root = tmp_path_factory.mktemp("migrate") / "folder"
+    folder = ["--store", str(root)]
+    shared = ["--store", s3_url(s3_server, "migrated"), "--catalog", postgres.new_catalog()]
+    scheduler = ("--scheduler", client.scheduler.address)
+    _ok("ingest", "--manifest", str(SAMPLE / "campaign.toml"), *folder)
+    _ok("il", *folder, "--save")
+    _ok("analyze", *folder, "--save")
+    out: dict[str, object] = {
+        "root": root, "folder": folder, "shared": shared, "scheduler": scheduler,
+        "study": _ok("montecarlo", *folder, *TINY_STUDY, *scheduler, "--json"),
+        "il": _ok("il", *folder, "--json"), "before": _files(root)}
+    out["migrated"] = json.loads(_ok("store", "migrate", *folder, "--to-store", shared[1],
+                                     "--to-catalog", shared[3], "--json"))
+    return out
+
+
+def test_a_folder_store_moves_to_s3_and_postgresql_with_identical_results(moved):
+    root, folder, shared = moved["root"], moved["folder"], moved["shared"]
+    password = urlsplit(shared[3]).password
+    report = moved["migrated"]
+    assert [(c["status"], c["rows"]["recordings"], c["rows"]["results"], c["rows"]["studies"])
+            for c in report["campaigns"]] == [("move", 10, 3, 1)]
+    # every object of the folder (nothing else in it is an object) is on the server now
+    objects = {k for k in moved["before"] if k.split("/")[0] in ZONES}
+    assert report["uploaded"] == report["objects"] == len(objects) == 25
+    st = Store(shared[1], catalog=shared[3], read_only=True)
+    assert {k for z in ZONES for k in st.objects.list(z)} == objects
+    assert all(st.objects.sha256(k) == moved["before"][k] for k in objects)
+    st.close()
+    # the analysis, the saved study and the store's checks read the same from the target
+    assert _ok("il", *shared, "--json") == moved["il"]
+    assert _ok("montecarlo", *shared, *TINY_STUDY, *moved["scheduler"], "--json") == \
+        moved["study"]  # found in the store (its runtime as stored), not computed again
+    verify = json.loads(_ok("verify", *shared, "--json"))
+    assert verify["problems"] == [] and verify["orphans"] == [] and verify["orphan_check"]
+    history = _ok("history", *shared, "--json")
+    [row] = json.loads(history)
+    assert (row["action"], row["detail"]["from_store"]) == ("migrate", str(root.resolve()))
+    assert password not in history + json.dumps(report)
+    # a second run finds the campaign there, identical: nothing is uploaded or recorded
+    again = json.loads(_ok("store", "migrate", *folder, "--to-store", shared[1],
+                           "--to-catalog", shared[3], "--json"))
+    assert [c["status"] for c in again["campaigns"]] == ["present"] and again["uploaded"] == 0
+    assert len(json.loads(_ok("history", *shared, "--json"))) == 1
+    # the source was only read: the same files with the same bytes
+    assert _files(root) == moved["before"]
+
+
+QUERIES = ("SELECT * FROM recordings ORDER BY id", "SELECT * FROM results ORDER BY ALL",
+           "SELECT * FROM band_levels ORDER BY ALL", "SELECT * FROM insertion_loss ORDER BY ALL")
+
+
+def test_a_folder_target_gives_the_same_query_and_a_conflicting_campaign_is_refused(
+        moved, tmp_path):
+    folder = moved["folder"]
+    target = ["--store", str(tmp_path / "copy")]
+    dry = _ok("store", "migrate", *folder, "--to-store", target[1], "--dry-run")
+    assert "to move (recordings 10, saved results 3, studies 1, objects 25)" in dry
+    assert not (tmp_path / "copy").exists()  # a dry run writes nothing
+    _ok("store", "migrate", *folder, "--to-store", target[1])
+    for sql in QUERIES:
+        assert _ok("query", sql, *target, "--json") == _ok("query", sql, *folder, "--json"), sql
+    # the target's campaign changed: migrating the source again would mix two versions
+    victim = json.loads(_ok("ls", *target, "--json"))[0]["id"]
+    _ok("rm", victim, *target, "--force")
+    before = _files(tmp_path / "copy")
+    res = runner.invoke(app, ["store", "migrate", *folder, "--to-store", target[1]])
+    assert res.exit_code == 1 and res.stderr.count("\n") == 1, res.output
+    assert "holds a campaign 'synthetic-2026-03' with other content" in res.stderr
+    assert _files(tmp_path / "copy") == before
+
+
+def test_a_study_runs_on_an_s3_store_and_is_read_back(s3_env, pg_catalog, client):
+    """``montecarlo --store s3://…``: the study's table becomes an object of the S3 store and a
+    row of its PostgreSQL catalog; the same command again reads it back (its stored runtime,
+    byte for byte the first run's JSON), and so do the library and what ``report --study``
+    reads (the store opened by its URL, the study's IL band)."""
+    from dropkit.report.pipeline import open_store
+    from dropkit.store.campaigns import store_scope
+    from dropkit.store.studies import StudyStore
+    from dropkit.studies.band import predicted_band
+
+    args = ["--store", s3_env, "--catalog", pg_catalog, *TINY_STUDY, "--seed", "1",
+            "--scheduler", client.scheduler.address, "--json"]
+    first = _ok("montecarlo", *args)
+    sid = json.loads(first)["study_id"]
+    assert _ok("montecarlo", *args) == first
+    with store_scope(catalog=pg_catalog):
+        ss = StudyStore(s3_env)
+        table, meta = ss.load(sid)
+        keys = ss.objects.list("studies")
+        ss.close()
+        st = open_store(s3_env)
+        assert st.url == s3_env
+        st.close()
+        band = predicted_band(s3_env, sid[:8])
+    assert keys == [f"studies/{sid}.parquet"] and table.num_rows == 1 and meta["id"] == sid
+    # the report's band is the study's IL read back from S3 (one sample: its p50 is that IL;
+    # 1e-9 dB: the same numbers through Parquet's float64)
+    doc = json.loads(first)
+    assert (band.study_id, band.n) == (sid, 1)
+    np.testing.assert_allclose(band.positions["rail"]["p50_db"],
+                               doc["positions"]["rail"]["p50_db"], rtol=0, atol=1e-9)
