@@ -12,6 +12,9 @@ from __future__ import annotations
 
 import hashlib
 import json
+import signal
+import subprocess
+import sys
 from pathlib import Path
 from urllib.parse import urlsplit
 
@@ -21,6 +24,8 @@ from typer.testing import CliRunner
 
 from dropkit.cli import app
 from dropkit.store import Store
+from dropkit.store.store import FAILPOINT_ENV
+from test_store_util import child_env
 
 SAMPLE = Path(__file__).resolve().parents[1] / "sample_data"
 #: the smallest Monte Carlo the options allow: one sample, the shortest record (> the 0.1 s
@@ -77,7 +82,9 @@ def test_a_folder_store_moves_to_s3_and_postgresql_with_identical_results(moved)
     assert report["uploaded"] == report["objects"] == len(objects) == 25
     st = Store(shared[1], catalog=shared[3], read_only=True)
     assert {k for z in ZONES for k in st.objects.list(z)} == objects
-    assert all(st.objects.sha256(k) == moved["before"][k] for k in objects)
+    # the bytes of what verify does not hash (it checks raw and Parquet objects, below)
+    assert all(st.objects.sha256(k) == moved["before"][k] for k in objects
+               if k.split("/")[0] in ("results", "studies"))
     st.close()
     # the analysis, the saved study and the store's checks read the same from the target
     assert _ok("il", *shared, "--json") == moved["il"]
@@ -115,11 +122,16 @@ def test_a_folder_target_gives_the_same_query_and_a_conflicting_campaign_is_refu
     # the target's campaign changed: migrating the source again would mix two versions
     victim = json.loads(_ok("ls", *target, "--json"))[0]["id"]
     _ok("rm", victim, *target, "--force")
-    before = _files(tmp_path / "copy")
+    def state() -> tuple:
+        """The target's objects and catalog (its rows as ``ls`` and ``history`` show them)."""
+        files = {k: v for k, v in _files(tmp_path / "copy").items() if k.split("/")[0] in ZONES}
+        return files, _ok("ls", *target, "--json"), _ok("history", *target, "--json")
+
+    before = state()
     res = runner.invoke(app, ["store", "migrate", *folder, "--to-store", target[1]])
     assert res.exit_code == 1 and res.stderr.count("\n") == 1, res.output
     assert "holds a campaign 'synthetic-2026-03' with other content" in res.stderr
-    assert _files(tmp_path / "copy") == before
+    assert state() == before
 
 
 def test_a_study_runs_on_an_s3_store_and_is_read_back(s3_env, pg_catalog, client):
@@ -153,3 +165,26 @@ def test_a_study_runs_on_an_s3_store_and_is_read_back(s3_env, pg_catalog, client
     assert (band.study_id, band.n) == (sid, 1)
     np.testing.assert_allclose(band.positions["rail"]["p50_db"],
                                doc["positions"]["rail"]["p50_db"], rtol=0, atol=1e-9)
+
+
+def test_a_migration_killed_before_its_commit_leaves_only_orphans(moved, s3_env, pg_catalog):
+    """A real ``dropkit store migrate`` SIGKILLed inside its catalog transaction, after every
+    object and row: the target's catalog holds nothing (PostgreSQL dropped the transaction with
+    the connection), ``verify`` lists the raw and Parquet objects as orphans and ``--repair``
+    removes them; the same migration then completes, keeping the objects left in place."""
+    target = ["--store", s3_env, "--catalog", pg_catalog]
+    proc = subprocess.run(
+        [sys.executable, "-m", "dropkit", "store", "migrate", *moved["folder"], "--to-store",
+         s3_env, "--to-catalog", pg_catalog], capture_output=True, text=True, timeout=120,
+        env=child_env({FAILPOINT_ENV: "migrate-before-commit"}))
+    assert proc.returncode == -signal.SIGKILL, proc.stderr
+    report = json.loads(_ok("verify", *target, "--json"))
+    raw_data = {k for k in moved["before"] if k.split("/")[0] in ("raw", "data")}
+    assert report["n_recordings"] == 0 and set(report["orphans"]) == raw_data
+    repaired = json.loads(_ok("verify", *target, "--repair", "--json"))
+    assert set(repaired["removed"]) == raw_data
+    done = json.loads(_ok("store", "migrate", *moved["folder"], "--to-store", s3_env,
+                          "--to-catalog", pg_catalog, "--json"))
+    assert (done["uploaded"], done["kept"]) == (len(raw_data), 25 - len(raw_data))
+    clean = json.loads(_ok("verify", *target, "--json"))
+    assert clean["problems"] == [] and clean["orphans"] == [] and clean["n_recordings"] == 10

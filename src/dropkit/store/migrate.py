@@ -56,7 +56,7 @@ from dropkit.store.files import copy_and_hash, sha256_and_size, temp_file
 from dropkit.store.objects import is_url
 from dropkit.store.redaction import redact
 from dropkit.store.sqlconn import Connection
-from dropkit.store.store import CATALOG_FILE, SECTION_ONLY_PREFIX, Store
+from dropkit.store.store import CATALOG_FILE, SECTION_ONLY_PREFIX, Store, _failpoint
 
 #: the catalog tables of one campaign, in the order rows are inserted (parents first): the
 #: table, the rows of campaign ``?``, the columns that order them (engines sort differently)
@@ -436,6 +436,7 @@ def _commit_rows(plan: MigrationPlan, target: Store, n_objects: int) -> None:
                         "studies": counts["studies"], "objects": len(c.objects),
                         "objects_moved": n_objects},
                 now=_now(), version=_version())
+        _failpoint("migrate-before-commit")
 
 
 def _location(store: Store) -> dict[str, str]:
