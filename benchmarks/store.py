@@ -15,8 +15,13 @@ obstore / s3fs of the throughputs (> 1: obstore faster). Both use their defaults
 endpoint and credentials of the server; connections are reused across files (one client each).
 
 Then dropkit itself, same server, same run: ``Store.ingest_manifest`` of the sample campaign
-into a folder store and into an ``s3://`` store (SQLite catalog on local disk), and
-``campaign_insertion_loss`` on each; best of ``--repeat``, ratio S3 / folder of the wall times.
+into a folder store, into an ``s3://`` store (SQLite catalog on local disk) and into an
+``s3://`` store with a PostgreSQL 15 catalog (a server of its own, ``tests/servers.py``), and
+``campaign_insertion_loss`` on each; best of ``--repeat``, ratios S3 / folder and
+S3 + PostgreSQL / folder of the wall times. Last, ``dropkit store migrate`` of the folder store
+(the sample campaign) to S3 + PostgreSQL: plan and migrate
+(:func:`dropkit.store.migrate.plan_migration`, :func:`~dropkit.store.migrate.migrate`), best
+of ``--repeat``, each to a new prefix and catalog, and the no-op re-run.
 """
 
 from __future__ import annotations
@@ -30,7 +35,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))  # the SeaweedFS launcher the tests use
 
-from servers import ACCESS_KEY, BUCKET, SECRET_KEY, SeaweedServer  # noqa: E402
+from servers import ACCESS_KEY, BUCKET, SECRET_KEY, Postgres, SeaweedServer  # noqa: E402
 
 
 def _objects(store_dir: Path) -> list[tuple[str, bytes]]:
@@ -96,25 +101,37 @@ def main() -> None:
                     put, get = fn(server.endpoint, objs, f"{name}-{r}")
                     old = best.setdefault(name, [put, get])
                     best[name] = [min(old[0], put), min(old[1], get)]
-            ingest, il = _dropkit_on_both(tmp_path, server, args.repeat)
+            pg = Postgres().start()
+            try:
+                ingest, il = _dropkit_on_both(tmp_path, server, pg, args.repeat)
+                moved, noop = _migrate(tmp_path, pg, args.repeat)
+            finally:
+                pg.stop()
+                pg.remove()
         print(f"\n{'library':8} {'put s':>7} {'put MB/s':>9} {'get s':>7} {'get MB/s':>9}")
         for name, (put, get) in best.items():
             print(f"{name:8} {put:7.3f} {total_mb / put:9.1f} {get:7.3f} {total_mb / get:9.1f}")
         (sp, sg), (op, og) = best["s3fs"], best["obstore"]
         print(f"\nratio obstore/s3fs throughput: put {sp / op:.2f}, get {sg / og:.2f} "
               f"(best of {args.repeat})")
-        for what, (f, s3) in (("ingest", ingest), ("il", il)):
-            print(f"dropkit {what:6}: folder {f:.2f} s, s3 {s3:.2f} s, ratio s3/folder "
-                  f"{s3 / f:.2f}")
+        for what, t in (("ingest", ingest), ("il", il)):
+            f = t["folder"]
+            print(f"dropkit {what:6}: folder {f:.2f} s, s3 {t['s3']:.2f} s, s3+pg "
+                  f"{t['s3+pg']:.2f} s; ratio s3/folder {t['s3'] / f:.2f}, s3+pg/folder "
+                  f"{t['s3+pg'] / f:.2f}")
+        print(f"dropkit store migrate folder -> s3+pg: {moved:.2f} s ({len(objs) + 4} objects: "
+              f"+ 3 saved results, 1 study; {moved / ingest['folder']:.2f}x a folder ingest); "
+              f"re-run (no-op): {noop:.2f} s")
         n = len(objs)
         print(f"per object: s3fs {1e3 * (sp + sg) / n:.1f} ms, obstore "
               f"{1e3 * (op + og) / n:.1f} ms (put + get); analysis of one stored recording: "
               f"{1e3 * _analysis_s(tmp_path):.0f} ms")
 
 
-def _dropkit_on_both(tmp_path: Path, server: SeaweedServer, repeat: int
-                     ) -> tuple[tuple[float, float], tuple[float, float]]:
-    """Best wall times (folder, S3) of ingesting the sample campaign and of its IL, s."""
+def _dropkit_on_both(tmp_path: Path, server: SeaweedServer, pg: Postgres, repeat: int
+                     ) -> tuple[dict[str, float], dict[str, float]]:
+    """Best wall times (folder, S3 with a SQLite catalog, S3 with a PostgreSQL catalog) of
+    ingesting the sample campaign and of its IL, s."""
     import os
 
     from dropkit.dsp import campaign_insertion_loss
@@ -122,16 +139,51 @@ def _dropkit_on_both(tmp_path: Path, server: SeaweedServer, repeat: int
 
     os.environ.update(server.env())
     manifest = ROOT / "sample_data" / "campaign.toml"
-    ingest = {"folder": [], "s3": []}
-    il = {"folder": [], "s3": []}
+    kinds = ("folder", "s3", "s3+pg")
+    ingest: dict[str, list[float]] = {k: [] for k in kinds}
+    il: dict[str, list[float]] = {k: [] for k in kinds}
     for r in range(repeat):
-        for kind in ("folder", "s3"):
+        for kind in kinds:
             store = (Store(tmp_path / f"f{r}") if kind == "folder" else
-                     Store(f"s3://{BUCKET}/dk-{r}", catalog=tmp_path / f"c{r}.sqlite"))
+                     Store(f"s3://{BUCKET}/dk-{r}", catalog=tmp_path / f"c{r}.sqlite")
+                     if kind == "s3" else
+                     Store(f"s3://{BUCKET}/pg-{r}", catalog=pg.new_catalog()))
             ingest[kind].append(_time(lambda st=store: st.ingest_manifest(manifest)))
             il[kind].append(_time(lambda st=store: campaign_insertion_loss(st)))
             store.close()
-    return ((min(ingest["folder"]), min(ingest["s3"])), (min(il["folder"]), min(il["s3"])))
+    return ({k: min(v) for k, v in ingest.items()}, {k: min(v) for k, v in il.items()})
+
+
+def _migrate(tmp_path: Path, pg: Postgres, repeat: int) -> tuple[float, float]:
+    """Best wall times of migrating the folder store of the sample campaign (with its saved IL
+    and band levels and a one-sample sweep) to S3 + PostgreSQL, and of the re-run, s."""
+    from typer.testing import CliRunner
+
+    from dropkit.cli import app
+    from dropkit.sim import load_params
+    from dropkit.store import Store
+    from dropkit.store.migrate import migrate, open_target, plan_migration
+    from dropkit.studies import SweepSpec, parse_range
+    from dropkit.studies.run import store_study
+    from dropkit.studies.tasks import sweep_chunk
+
+    folder = str(tmp_path / "f0")
+    for command in ("il", "analyze"):
+        res = CliRunner().invoke(app, [command, "--store", folder, "--save"])
+        assert res.exit_code == 0, res.output
+    spec = SweepSpec(params=(parse_range("pad.stiffness_n_m=1e8:1e8:1"),))
+    rows, _ = sweep_chunk([0], spec=spec, params=load_params(None))
+    store_study(folder, spec, load_params(None), rows)
+    src = Store(tmp_path / "f0", read_only=True)
+    moved, noop = [], []
+    for r in range(repeat):
+        where = (f"s3://{BUCKET}/mig-{r}", pg.new_catalog())
+        for times in (moved, noop):  # the first run moves, the second finds it all there
+            target = open_target(where[0], catalog=where[1])
+            times.append(_time(lambda t=target: migrate(plan_migration(src, t))))
+            target.close()
+    src.close()
+    return min(moved), min(noop)
 
 
 def _analysis_s(tmp_path: Path) -> float:
