@@ -26,7 +26,7 @@ SNAPSHOTS = ROOT / "tests" / "data" / "cli_snapshot"
 COMMANDS = ("", "ingest", "ls", "show", "verify", "rm", "retag", "history", "analyze", "il",
             "query", "simulate", "receptance", "calibrate", "montecarlo", "sweep",
             "sensitivity", "report",
-            "export")
+            "export", "store", "store migrate")
 
 #: a number as the report prints it (sign, digits, decimal point, exponent)
 _NUMBER = re.compile(r"[−+-]?\d[\d.,]*(?:[eE][−+-]?\d+)?")
@@ -46,8 +46,14 @@ def _words(text: str) -> str:
 
 
 def help_text(command: str) -> str:
-    """``dropkit COMMAND --help`` with white space folded."""
-    return _words(_dropkit(*([command] if command else []), "--help"))
+    """``dropkit COMMAND --help`` with white space folded (``COMMAND``: words, e.g. a group's
+    ``store migrate``)."""
+    return _words(_dropkit(*command.split(), "--help"))
+
+
+def snapshot_name(command: str) -> str:
+    """The snapshot file of ``command``'s help (``help_store_migrate.txt``)."""
+    return f"help_{command.replace(' ', '_') or 'dropkit'}.txt"
 
 
 def demo_report_text(work: Path) -> str:
@@ -81,7 +87,7 @@ def _unplaced(text: str, work: Path) -> str:
 
 @pytest.mark.parametrize("command", COMMANDS, ids=lambda c: c or "dropkit")
 def test_help_is_unchanged(command: str) -> None:
-    expected = (SNAPSHOTS / f"help_{command or 'dropkit'}.txt").read_text(encoding="utf-8")
+    expected = (SNAPSHOTS / snapshot_name(command)).read_text(encoding="utf-8")
     assert help_text(command) == expected
 
 

@@ -346,8 +346,8 @@ def plan_migration(source: Store, target: Store | None, *, campaign: str | None 
             if c in there:
                 if not _identical(rows, campaign_rows(tcon, c)):
                     raise StoreError(f"the target {redact(target.url)} holds a campaign "
-                                     f"{c!r} with other content: remove it there or migrate "
-                                     "the other campaigns only")
+                                     f"{c!r} with other content: remove it there, or name "
+                                     "another campaign (the campaign option)")
                 status = "present"
             moves.append(CampaignMove(c, status, rows, history,
                                       tuple(campaign_objects(rows))))

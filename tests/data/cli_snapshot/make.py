@@ -15,13 +15,17 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parents[1]))
 
-from test_cli_snapshot import COMMANDS, demo_report_text, help_text  # noqa: E402
+from test_cli_snapshot import (  # noqa: E402
+    COMMANDS,
+    demo_report_text,
+    help_text,
+    snapshot_name,
+)
 
 
 def main() -> None:
     for command in COMMANDS:
-        (HERE / f"help_{command or 'dropkit'}.txt").write_text(help_text(command),
-                                                                encoding="utf-8")
+        (HERE / snapshot_name(command)).write_text(help_text(command), encoding="utf-8")
     # built outside the checkout, as the test builds it in pytest's tmp_path: a long path inside
     # the checkout would be wrapped differently around the page's watermark
     with tempfile.TemporaryDirectory() as tmp:
