@@ -23,8 +23,8 @@ from dropkit.io import options
 from dropkit.options import parse_pairs
 
 #: ``dropkit --help`` lists the commands in the order of a campaign; others follow, sorted
-WORKFLOW_ORDER = ("ingest", "ls", "show", "verify", "rm", "retag", "history", "analyze", "il",
-                  "query", "simulate", "receptance", "calibrate", "montecarlo", "sweep",
+WORKFLOW_ORDER = ("ingest", "ls", "show", "verify", "rm", "retag", "history", "store", "analyze",
+                  "il", "query", "simulate", "receptance", "calibrate", "montecarlo", "sweep",
                   "sensitivity", "study", "report", "export", "version")
 
 
