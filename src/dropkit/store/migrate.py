@@ -203,6 +203,8 @@ class MigrationReport:
         p = self.plan
         head = "would migrate" if self.dry_run else "migrated"
         out = [f"{head} {p.source_where} -> {p.target_where}"]
+        if not p.campaigns:
+            return [*out, "nothing to migrate: the source holds no campaign"]
         for c in p.campaigns:
             n = c.counts()
             what = (f"recordings {n['recordings']}, saved results {n['results']}, "
@@ -308,9 +310,9 @@ def plan_migration(source: Store, target: Store | None, *, campaign: str | None 
     --------
     >>> import tempfile
     >>> from pathlib import Path
+    >>> from dropkit.store.migrate import migrate, open_target, plan_migration
     >>> from dropkit import Store
     >>> from dropkit.dsp import synthetic_drop
-    >>> from dropkit.store.migrate import migrate, open_target, plan_migration
     >>> with tempfile.TemporaryDirectory() as d:
     ...     src = Store(Path(d) / "a", campaign="site-a")
     ...     _ = src.add(synthetic_drop(), section="nomat", drop=1, source_name="s",
@@ -370,6 +372,9 @@ def _copy_one(source: Store, target: Store, obj: StoredObject, refs: set[str]) -
     holds it with the right bytes already (nothing uploaded)."""
     src, dst = source.objects, target.objects
     key = obj.key
+    if not src.exists(key):
+        raise StoreError(f"{redact(source.url)}: {key} is missing (run `dropkit verify` on "
+                         "the source)")
     expected = obj.sha256
     if expected is None:  # a saved result table: the catalog keeps no hash of it
         expected = src.sha256(key)
@@ -383,8 +388,6 @@ def _copy_one(source: Store, target: Store, obj: StoredObject, refs: set[str]) -
     with temp_file(target.tmp_dir, suffix=".migrate") as tmp:
         local = src.local_path(key)
         if local is not None:
-            if not local.is_file():
-                raise StoreError(f"{local}: missing in the source (run `dropkit verify` on it)")
             sha, _ = copy_and_hash(local, tmp)
         else:
             src.get_file(key, tmp)
