@@ -188,3 +188,26 @@ def test_a_migration_killed_before_its_commit_leaves_only_orphans(moved, s3_env,
     assert (done["uploaded"], done["kept"]) == (len(raw_data), 25 - len(raw_data))
     clean = json.loads(_ok("verify", *target, "--json"))
     assert clean["problems"] == [] and clean["orphans"] == [] and clean["n_recordings"] == 10
+
+
+def test_a_damaged_source_object_stops_the_migration_and_leaves_the_target_clean(tmp_path):
+    """A source Parquet file whose bytes no longer match its catalog hash: the migration stops
+    in one line naming it, the target's catalog holds nothing and the objects this run had
+    uploaded before it are removed again (folder stores: the same code path as S3)."""
+    from dropkit.dsp import synthetic_drop
+    from dropkit.store.files import make_writable
+
+    src = Store(tmp_path / "src", campaign="site-a")
+    ids = [src.add(synthetic_drop(seed=s), section="nomat", drop=s + 1, source_name=f"s{s}",
+                   source_bytes=f"seed {s}".encode()).id for s in range(2)]
+    damaged = tmp_path / "src" / src.info(ids[1]).parquet_path
+    src.close()
+    make_writable(damaged)
+    damaged.write_bytes(damaged.read_bytes()[:-1] + b"\0")
+    res = runner.invoke(app, ["store", "migrate", "--store", str(tmp_path / "src"),
+                              "--to-store", str(tmp_path / "dst")])
+    assert res.exit_code == 1 and res.stderr.count("\n") == 1, res.output
+    assert "SHA-256 is" in res.stderr and damaged.name in res.stderr
+    dst = Store(tmp_path / "dst")
+    assert dst.campaigns() == [] and dst.objects.list("data") == dst.objects.list("raw") == []
+    dst.close()
