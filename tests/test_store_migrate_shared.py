@@ -13,6 +13,7 @@ from __future__ import annotations
 import hashlib
 import json
 import signal
+import sqlite3
 import subprocess
 import sys
 from pathlib import Path
@@ -48,6 +49,22 @@ def _files(root: Path) -> dict[str, str]:
             for p in sorted(root.rglob("*")) if p.is_file()}
 
 
+def _objects(root: Path) -> dict[str, str]:
+    """The objects of a folder store (:data:`ZONES`; key → SHA-256)."""
+    return {k: v for k, v in _files(root).items() if k.split("/")[0] in ZONES}
+
+
+def _catalog_dump(root: Path) -> list[str]:
+    """Every row of a folder store's SQLite catalog as SQL text (sqlite3's own dump, through a
+    read-only connection: the file's bytes change whenever SQLite checkpoints its journal, the
+    rows only when something writes)."""
+    con = sqlite3.connect(f"{(root / 'catalog.sqlite').resolve().as_uri()}?mode=ro", uri=True)
+    try:
+        return list(con.iterdump())
+    finally:
+        con.close()
+
+
 @pytest.fixture(scope="module")
 def moved(s3_server, postgres, client, tmp_path_factory) -> dict[str, object]:
     """The sample campaign in a folder store with saved results and a study, migrated to an
@@ -65,7 +82,8 @@ def moved(s3_server, postgres, client, tmp_path_factory) -> dict[str, object]:
     out: dict[str, object] = {
         "root": root, "folder": folder, "shared": shared, "scheduler": scheduler,
         "study": _ok("montecarlo", *folder, *TINY_STUDY, *scheduler, "--json"),
-        "il": _ok("il", *folder, "--json"), "before": _files(root)}
+        "il": _ok("il", *folder, "--json"), "before": _objects(root),
+        "catalog": _catalog_dump(root)}
     out["migrated"] = json.loads(_ok("store", "migrate", *folder, "--to-store", shared[1],
                                      "--to-catalog", shared[3], "--json"))
     return out
@@ -78,7 +96,7 @@ def test_a_folder_store_moves_to_s3_and_postgresql_with_identical_results(moved)
     assert [(c["status"], c["rows"]["recordings"], c["rows"]["results"], c["rows"]["studies"])
             for c in report["campaigns"]] == [("move", 10, 3, 1)]
     # every object of the folder (nothing else in it is an object) is on the server now
-    objects = {k for k in moved["before"] if k.split("/")[0] in ZONES}
+    objects = set(moved["before"])
     assert report["uploaded"] == report["objects"] == len(objects) == 25
     st = Store(shared[1], catalog=shared[3], read_only=True)
     assert {k for z in ZONES for k in st.objects.list(z)} == objects
@@ -101,8 +119,8 @@ def test_a_folder_store_moves_to_s3_and_postgresql_with_identical_results(moved)
                            "--to-catalog", shared[3], "--json"))
     assert [c["status"] for c in again["campaigns"]] == ["present"] and again["uploaded"] == 0
     assert len(json.loads(_ok("history", *shared, "--json"))) == 1
-    # the source was only read: the same files with the same bytes
-    assert _files(root) == moved["before"]
+    # the source was only read: the same objects with the same bytes, the same catalog rows
+    assert _objects(root) == moved["before"] and _catalog_dump(root) == moved["catalog"]
 
 
 QUERIES = ("SELECT * FROM recordings ORDER BY id", "SELECT * FROM results ORDER BY ALL",
@@ -123,9 +141,8 @@ def test_a_folder_target_gives_the_same_query_and_a_conflicting_campaign_is_refu
     victim = json.loads(_ok("ls", *target, "--json"))[0]["id"]
     _ok("rm", victim, *target, "--force")
     def state() -> tuple:
-        """The target's objects and catalog (its rows as ``ls`` and ``history`` show them)."""
-        files = {k: v for k, v in _files(tmp_path / "copy").items() if k.split("/")[0] in ZONES}
-        return files, _ok("ls", *target, "--json"), _ok("history", *target, "--json")
+        """The target's objects and catalog rows."""
+        return _objects(tmp_path / "copy"), _catalog_dump(tmp_path / "copy")
 
     before = state()
     res = runner.invoke(app, ["store", "migrate", *folder, "--to-store", target[1]])
