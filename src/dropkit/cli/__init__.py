@@ -1,23 +1,12 @@
-"""``dropkit`` command line: a thin layer over the Python API (one module per command group)."""
+"""``dropkit`` command line: a thin layer over the Python API (one module per command group).
+
+The command modules are imported when a command of theirs runs (:data:`dropkit.cli.app.COMMANDS`),
+so ``dropkit query …`` does not import what ``dropkit simulate`` needs.
+"""
 
 from __future__ import annotations
 
-from dropkit.cli import (
-    analyze,
-    calibrate,
-    export,
-    ingest,
-    manage,
-    query,
-    receptance,
-    report,
-    simulate,
-    studies,
-)
 from dropkit.cli.app import app
-from dropkit.cli.opts import scope_store_commands
-
-scope_store_commands(app)
 
 
 def main() -> None:
@@ -25,6 +14,4 @@ def main() -> None:
     app()
 
 
-#: the command modules are imported for their ``@app.command`` registrations
-__all__ = ["analyze", "app", "calibrate", "export", "ingest", "main", "manage", "query",
-           "receptance", "report", "simulate", "studies"]
+__all__ = ["app", "main"]

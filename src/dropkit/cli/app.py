@@ -1,13 +1,22 @@
-"""The typer application, the output functions every command uses, and the one place domain errors
-are caught."""
+"""The typer application, the output functions every command uses, the one place domain errors
+are caught, and the table of commands, each loaded when it runs.
+
+Lazy commands (dropkit choice: a command starts without importing the other commands' modules
+and what they import — numpy, scipy, pandas, matplotlib, Dask): :data:`COMMANDS` names, per
+command, the module of ``dropkit.cli`` that registers it (``@app.command``). The click group
+(:class:`DropkitGroup`) imports that module when the command is looked up; listing the
+commands (``dropkit --help``) imports them all, so the help reads as if all were loaded.
+Adding a command is one line in :data:`COMMANDS`.
+"""
 
 from __future__ import annotations
 
+import importlib
 import json
 import os
 import re
 import sys
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from functools import cache
 from typing import Annotated, Any
@@ -17,19 +26,60 @@ import typer
 from typer.core import TyperGroup
 
 from dropkit._progress import progress_bar
+from dropkit.cli.opts import store_scoped
 from dropkit.cli.output import console, err_console, error, set_plain
 from dropkit.errors import DropkitError
 from dropkit.io import options
 from dropkit.options import parse_pairs
 
-#: ``dropkit --help`` lists the commands in the order of a campaign; others follow, sorted
-WORKFLOW_ORDER = ("ingest", "ls", "show", "verify", "rm", "retag", "history", "analyze", "il",
-                  "query", "simulate", "receptance", "calibrate", "montecarlo", "sweep",
-                  "sensitivity", "study", "report", "export", "version")
+#: every command (or command group) → the module of ``dropkit.cli`` that registers it, in the
+#: order of a campaign, the order ``dropkit --help`` lists them (``version``, defined here, last;
+#: a command missing here still runs, after every module is imported: a test checks the table)
+COMMANDS: dict[str, str] = {
+    "ingest": "ingest", "ls": "ingest", "show": "ingest", "verify": "ingest",
+    "rm": "manage", "retag": "manage", "history": "manage",
+    "analyze": "analyze", "il": "analyze",
+    "query": "query",
+    "simulate": "simulate",
+    "receptance": "receptance",
+    "calibrate": "calibrate",
+    "montecarlo": "studies", "sweep": "studies", "sensitivity": "studies", "study": "studies",
+    "report": "report",
+    "export": "export",
+}
+WORKFLOW_ORDER = (*COMMANDS, "version")
+
+
+def load_commands(names: Iterable[str] | None = None) -> None:
+    """Import the modules that register the commands ``names`` (default: every command of
+    :data:`COMMANDS`); an unknown name imports them all (it may be a command the table
+    lacks). A module imported already is not imported again."""
+    wanted = set(COMMANDS) if names is None else set(names)
+    modules = {COMMANDS[n] for n in wanted if n in COMMANDS}
+    if wanted - set(COMMANDS):
+        modules = set(COMMANDS.values())
+    for module in sorted(modules):
+        importlib.import_module(f"dropkit.cli.{module}")
+
+
+class DropkitTyper(typer.Typer):
+    """The application: every command it registers that takes ``--store`` gets ``--catalog``
+    (and ``--campaign``) as it is registered (:func:`dropkit.cli.opts.store_scoped`), whenever
+    its module is imported."""
+
+    def command(self, name: str | None = None, **kwargs: Any) -> Callable[[Any], Any]:
+        register = super().command(name, **kwargs)
+
+        def decorator(fn: Callable[..., Any]) -> Callable[..., Any]:
+            register(store_scoped(fn, name))
+            return fn
+
+        return decorator
 
 
 class DropkitGroup(TyperGroup):
-    """Catches :class:`DropkitError` once: a one-line message, a non-zero exit, no traceback."""
+    """Catches :class:`DropkitError` once: a one-line message, a non-zero exit, no traceback;
+    and loads each command's module when the command is looked up (:data:`COMMANDS`)."""
 
     def invoke(self, ctx: typer.Context) -> Any:
         try:
@@ -38,13 +88,27 @@ class DropkitGroup(TyperGroup):
             error(worded(str(exc)))
             raise typer.Exit(code=exc.exit_code) from None
 
+    def _load(self, names: Iterable[str] | None = None) -> None:
+        """Import the modules of ``names`` and add the click commands they registered."""
+        load_commands(names)
+        built = typer.main.get_group(app).commands
+        for name, cmd in built.items():
+            self.commands.setdefault(name, cmd)
+
+    def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
+        if cmd_name not in self.commands:
+            self._load([cmd_name])
+        return super().get_command(ctx, cmd_name)
+
     def list_commands(self, ctx: click.Context) -> list[str]:
+        if not set(COMMANDS) <= set(self.commands):
+            self._load()
         names = super().list_commands(ctx)
         rank = {n: i for i, n in enumerate(WORKFLOW_ORDER)}
         return sorted(names, key=lambda n: (rank.get(n, len(rank)), n))
 
 
-app = typer.Typer(
+app = DropkitTyper(
     cls=DropkitGroup,
     name="dropkit",
     help="Wheelset drop tests: ingest, analyse, simulate, report.",
@@ -73,6 +137,7 @@ _OPTION_PHRASE = re.compile(r"\bthe ([a-z][a-z0-9_]*) (hint|option)\b")
 def _command_flags() -> dict[str, str]:
     """Every command's options by parameter name → flag (the first command in the tree that
     has one)."""
+    load_commands()
     params: dict[str, str] = {}
     todo = [typer.main.get_command(app)]
     while todo:
@@ -98,6 +163,8 @@ def worded(message: str) -> str:
     """A library message as the CLI shows it: each "the NAME hint" / "the NAME option" that
     has a flag becomes the flag (``"give the fs_hz hint"`` → ``"give --fs"``); library
     messages never name flags themselves."""
+    if not _OPTION_PHRASE.search(message):
+        return message  # nothing to word: no command's options are needed
     flags = _flags()
     return _OPTION_PHRASE.sub(lambda m: flags[m[2]].get(m[1], m[0]), message)
 
@@ -163,5 +230,5 @@ def _root(
     set_plain(plain)
 
 
-__all__ = ["app", "console", "emit", "err_console", "overrides", "print_json", "progress",
-           "show_progress", "worded"]
+__all__ = ["COMMANDS", "app", "console", "emit", "err_console", "load_commands", "overrides",
+           "print_json", "progress", "show_progress", "worded"]

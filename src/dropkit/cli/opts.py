@@ -112,12 +112,12 @@ def _scoped(command: Callable[..., Any], *, campaign: bool) -> Callable[..., Any
     return run
 
 
-def scope_store_commands(app: typer.Typer) -> None:
-    """Give every command of ``app`` that takes ``--store`` the ``--catalog`` and
-    ``--campaign`` options (declared once, here; :data:`WHOLE_STORE`: ``--catalog`` only)."""
-    for info in app.registered_commands:
-        fn = info.callback
-        if fn is None or "store" not in inspect.signature(fn).parameters:
-            continue
-        name = info.name or fn.__name__.replace("_", "-")
-        info.callback = _scoped(fn, campaign=name not in WHOLE_STORE)
+def store_scoped(command: Callable[..., Any], name: str | None = None) -> Callable[..., Any]:
+    """``command`` as registered: when it takes ``--store``, with the ``--catalog`` and
+    ``--campaign`` options (declared once, here; :data:`WHOLE_STORE`: ``--catalog`` only);
+    otherwise unchanged. ``name``: the command's name (default: the function's, ``_`` → ``-``).
+    :class:`dropkit.cli.app.DropkitTyper` applies it to every command as it is registered."""
+    if "store" not in inspect.signature(command).parameters:
+        return command
+    name = name or command.__name__.replace("_", "-")
+    return _scoped(command, campaign=name not in WHOLE_STORE)
