@@ -13,19 +13,21 @@ sample campaign (``sample_data/campaign.toml``), and each campaign's IL is shift
 0.001 dB × its index, so a query that mixed campaigns would show it; the band-level rows keep
 the sample's recording ids.
 
-Then times, in the same run:
+Then times, in the same run (best of REPEAT, the variants interleaved so that the machine's
+load hits them alike):
 
 - ``dropkit query "<63 Hz IL of every campaign>" --json`` as a command (a new process:
-  Python start-up, imports, catalog load, views, query, JSON) — target ≤ 2 s — and
-  ``dropkit version``, the command line's own start-up;
-- the same through :func:`dropkit.store.query.run_query` in this process, and the catalog
-  load and views alone (:func:`dropkit.store.query.connect`);
+  Python start-up, imports, catalog load, views, query, JSON) — target <= 2 s — with the
+  command line as it is (each command's module imported when it runs) and with every command
+  module imported first (the start-up before the lazy command table), and the ratio;
+- ``dropkit version``, the command line's own start-up, the same two ways;
+- the same query through :func:`dropkit.store.query.run_query` in this process, and the
+  catalog load and views alone (:func:`dropkit.store.query.connect`);
 - the baseline: ``pandas.read_parquet`` of the store's ``results/insertion_loss`` folder,
   rows at 63 Hz;
 - the mat-property join of the user guide (63 Hz IL of mats softer than 3e7 N/m³ on a deck).
 
-Prints the times (median of REPEAT) and the ratio to the pandas baseline, and checks the
-query's rows equal the baseline's.
+Prints the times, the ratios, and checks the query's rows equal the baseline's.
 """
 
 from __future__ import annotations
@@ -35,7 +37,6 @@ import dataclasses
 import hashlib
 import json
 import os
-import statistics
 import subprocess
 import sys
 import tempfile
@@ -53,13 +54,23 @@ MAT_63 = ("select il.campaign, il.position, il.value from insertion_loss il "
           "order by il.campaign, il.position")
 
 
-def _median(fn, repeat: int) -> tuple[float, object]:
-    times, out = [], None
+def _best(fns: dict[str, object], repeat: int) -> tuple[dict[str, float], dict[str, object]]:
+    """Best wall time of each of ``fns`` over ``repeat`` rounds (one call of each per round,
+    interleaved), and each one's last result."""
+    times: dict[str, list[float]] = {name: [] for name in fns}
+    out: dict[str, object] = {}
     for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), out
+        for name, fn in fns.items():
+            t0 = time.perf_counter()
+            out[name] = fn()
+            times[name].append(time.perf_counter() - t0)
+    return {name: min(t) for name, t in times.items()}, out
+
+
+#: the command line with every command module imported before it runs: what ``dropkit``
+#: started with before its command table loaded each command's module on demand
+EAGER = ("import sys; from dropkit.cli.app import app, load_commands; load_commands(); "
+         "sys.argv[0] = 'dropkit'; app()")
 
 
 def _results_of_sample(work: Path):
@@ -162,15 +173,19 @@ def main() -> None:
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(
         filter(None, [str(ROOT / "src"), os.environ.get("PYTHONPATH")]))}
 
-    def command() -> list[dict]:
-        out = subprocess.run([sys.executable, "-m", "dropkit", "query", IL_63, "--store",
-                              str(root), "--json"], capture_output=True, text=True, env=env,
-                             check=True)
-        return json.loads(out.stdout)
+    def command(*prefix: str) -> object:
+        def run() -> list[dict]:
+            out = subprocess.run([sys.executable, *prefix, "query", IL_63, "--store",
+                                  str(root), "--json"], capture_output=True, text=True,
+                                 env=env, check=True)
+            return json.loads(out.stdout)
+        return run
 
-    def startup() -> None:
-        subprocess.run([sys.executable, "-m", "dropkit", "version"], capture_output=True,
-                       env=env, check=True)
+    def startup(*prefix: str) -> object:
+        def run() -> None:
+            subprocess.run([sys.executable, *prefix, "version"], capture_output=True, env=env,
+                           check=True)
+        return run
 
     def baseline() -> pd.DataFrame:
         df = pd.read_parquet(root / "results" / "insertion_loss",
@@ -178,31 +193,37 @@ def main() -> None:
         return df[df["nominal_hz"] == 63.0].sort_values(["campaign", "position"])
 
     def connect_only() -> None:
-        connect(store)[0].close()
+        connect(store).con.close()
 
-    t_cmd, rows = _median(command, args.repeat)
-    t_start, _ = _median(startup, args.repeat)
-    t_lib, lib = _median(lambda: run_query(store, IL_63), args.repeat)
-    t_views, _ = _median(connect_only, args.repeat)
-    t_mat, mat = _median(lambda: run_query(store, MAT_63), args.repeat)
-    t_pd, base = _median(baseline, args.repeat)
+    lazy, eager = ("-m", "dropkit"), ("-c", EAGER)
+    t, out = _best({"cmd": command(*lazy), "cmd_eager": command(*eager),
+                    "start": startup(*lazy), "start_eager": startup(*eager),
+                    "lib": lambda: run_query(store, IL_63), "views": connect_only,
+                    "mat": lambda: run_query(store, MAT_63), "pandas": baseline}, args.repeat)
     store.close()
+    rows, rows_eager, mat, base = out["cmd"], out["cmd_eager"], out["mat"], out["pandas"]
 
+    assert rows == rows_eager
     assert len(rows) == 3 * n_camp, len(rows)
     assert [r["value"] for r in rows] == base["il_db"].tolist()
     assert [(r["campaign"], r["section"]) for r in rows] == list(
         zip(base["campaign"], base["treated"], strict=True))
     assert len(mat.rows) == 3 * sum(1 for c in range(n_camp)
                                     if c % 2 == 0 and 1e7 + 2e5 * c < 3e7)
-    print(f"dropkit query (command, 63 Hz IL, {len(rows)} rows): {t_cmd:.3f} s "
+    print(f"best of {args.repeat}, interleaved:")
+    print(f"dropkit query (command, 63 Hz IL, {len(rows)} rows): {t['cmd']:.3f} s "
           f"(target <= 2 s)")
-    print(f"  of which CLI start-up (dropkit version): {t_start:.3f} s")
-    print(f"run_query in process:                     {t_lib:.3f} s")
-    print(f"  of which catalog load + views:          {t_views:.3f} s")
-    print(f"mat-property join ({len(mat.rows)} rows):             {t_mat:.3f} s")
-    print(f"pandas.read_parquet baseline:             {t_pd:.3f} s")
-    print(f"ratio command / pandas: {t_cmd / t_pd:.1f}; run_query / pandas: "
-          f"{t_lib / t_pd:.2f}")
+    print(f"  every command module imported first:    {t['cmd_eager']:.3f} s "
+          f"(ratio lazy / eager {t['cmd'] / t['cmd_eager']:.2f})")
+    print(f"CLI start-up (dropkit version):           {t['start']:.3f} s")
+    print(f"  every command module imported first:    {t['start_eager']:.3f} s "
+          f"(ratio lazy / eager {t['start'] / t['start_eager']:.2f})")
+    print(f"run_query in process:                     {t['lib']:.3f} s")
+    print(f"  of which catalog load + views:          {t['views']:.3f} s")
+    print(f"mat-property join ({len(mat.rows)} rows):             {t['mat']:.3f} s")
+    print(f"pandas.read_parquet baseline:             {t['pandas']:.3f} s")
+    print(f"ratio command / pandas: {t['cmd'] / t['pandas']:.1f}; run_query / pandas: "
+          f"{t['lib'] / t['pandas']:.2f}")
 
 
 if __name__ == "__main__":

@@ -5,6 +5,9 @@ and of the results `analyze --save` / `il --save` wrote; compared with each camp
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
 from pathlib import Path
 from urllib.parse import urlsplit
 
@@ -16,7 +19,8 @@ from dropkit.store import Store
 from test_store_campaigns import SAMPLE_ID, second_campaign
 from test_store_util import make_recording
 
-SAMPLE = Path(__file__).resolve().parents[1] / "sample_data"
+ROOT = Path(__file__).resolve().parents[1]
+SAMPLE = ROOT / "sample_data"
 SITE_B = "site-b-2026"
 runner = CliRunner()
 
@@ -49,20 +53,29 @@ def _site_b(folder: Path) -> Path:
     return manifest
 
 
+def two_campaigns(work: Path, *store: str, analyze: tuple[str, ...] = (SAMPLE_ID, SITE_B)
+                  ) -> dict:
+    """The sample campaign and the second one ingested into the store ``store`` names
+    (``--store …`` and maybe ``--catalog …``), `il --save` run in each and `analyze --save`
+    in those of ``analyze``; each campaign's own `il --json` and `analyze --json`."""
+    out: dict = {"il": {}, "analyze": {}}
+    for manifest in (SAMPLE / "campaign.toml", _site_b(work / "b")):
+        _ok("ingest", "--manifest", str(manifest), *store)
+    for campaign in (SAMPLE_ID, SITE_B):
+        scope = (*store, "--campaign", campaign)
+        out["il"][campaign] = json.loads(_ok("il", *scope, "--save", "--json"))
+        if campaign in analyze:
+            out["analyze"][campaign] = json.loads(_ok("analyze", *scope, "--save", "--json"))
+    return out
+
+
 @pytest.fixture(scope="module")
 def two(tmp_path_factory) -> dict:
-    """A store of two campaigns, `il --save` and `analyze --save` run in each; each
-    campaign's own `il --json` and `analyze --json`."""
+    """A store of two campaigns, `il --save` and `analyze --save` run in each
+    (:func:`two_campaigns`)."""
     work = tmp_path_factory.mktemp("query")
     root = work / "store"
-    out: dict = {"root": root, "il": {}, "analyze": {}}
-    for manifest in (SAMPLE / "campaign.toml", _site_b(work / "b")):
-        _ok("ingest", "--manifest", str(manifest), "--store", str(root))
-    for campaign in (SAMPLE_ID, SITE_B):
-        scope = ("--store", str(root), "--campaign", campaign)
-        out["il"][campaign] = json.loads(_ok("il", *scope, "--save", "--json"))
-        out["analyze"][campaign] = json.loads(_ok("analyze", *scope, "--save", "--json"))
-    return out
+    return {"root": root, **two_campaigns(work, "--store", str(root))}
 
 
 def _band(il_json: dict, nominal_hz: float) -> int:
@@ -263,3 +276,24 @@ def test_a_postgresql_catalog(pg_catalog, tmp_path):
     assert every.exit_code == 0 and refused.exit_code == 1
     for text in (every.stdout, every.stderr, refused.stdout, refused.stderr):
         assert password not in text
+
+
+def test_a_query_leaves_pandas_importable(tmp_path):
+    """Values reach DuckDB with pandas hidden from it (a query does not import pandas);
+    afterwards pandas imports and DuckDB converts to it as usual."""
+    root = tmp_path / "store"
+    store = Store(root, campaign="c1")
+    store.add(make_recording(1), section="nomat", drop=1, source_name="a", source_bytes=b"a")
+    store.close()
+    script = (
+        "import sys; from dropkit.store import Store; from dropkit.store.query import run_query\n"
+        f"st = Store.existing({str(root)!r}, read_only=True)\n"
+        "r = run_query(st, 'select campaign, drop from recordings'); st.close()\n"
+        "before = 'pandas' in sys.modules\n"
+        "import duckdb, pandas\n"
+        "df = duckdb.sql('select 2 as d').df()\n"
+        "print(before, r.records(), df['d'].tolist(), type(df).__module__.split('.')[0])\n")
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                         check=True, env={**os.environ, "PYTHONPATH": str(ROOT / "src")})
+    assert out.stdout.split() == ["False", "[{'campaign':", "'c1',", "'drop':", "1}]", "[2]",
+                                  "pandas"]

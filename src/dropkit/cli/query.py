@@ -38,13 +38,12 @@ def query(
 ) -> None:
     """Read-only SQL (DuckDB) over every campaign of the store: the catalog and the results
     saved by analyze/il --save."""
-    from dropkit.store import Store
     from dropkit.store.files import write_atomic
     from dropkit.store.query import run_query
 
     if csv_out is not None and json_out:
         raise DropkitError("give either --json or --csv FILE, not both")
-    st = Store.existing(store, read_only=True)
+    st = opts.open_store(store, read_only=True)
     try:
         result = run_query(st, sql)
     finally:

@@ -32,6 +32,12 @@ DuckDB's ``sqlite`` and ``postgres`` scanners are extensions downloaded at run t
 packages of them are built for another DuckDB release), and the catalog of a thousand
 recordings loads in a fraction of a second (``benchmarks/store_query.py``).
 
+An S3 store's result tables are read in place too, through DuckDB's ``httpfs`` extension (from
+its PyPI package) with an S3 secret from the store's own AWS environment and config
+(:mod:`dropkit.store.duckdb_s3`); the catalog (a local SQLite file or PostgreSQL) is read as
+for a folder store. No credential reaches the output: DuckDB shows a secret redacted, and a
+result or a message that would contain one is refused or masked.
+
 Nothing can be written: the statement must be one read (``SELECT``, ``WITH``, ``FROM``,
 ``VALUES``, ``DESCRIBE``, ``SHOW``, ``SUMMARIZE``, ``EXPLAIN``) by DuckDB's own parser, the
 store is opened read-only, and once the views exist DuckDB's file system access is turned off
@@ -42,16 +48,22 @@ store is opened read-only, and once the views exist DuckDB's file system access 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping, Sequence
+import sys
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from datetime import UTC, date, datetime, time
 from decimal import Decimal
-from typing import Any
+from typing import Any, NamedTuple
 
 from dropkit.errors import QueryError
+from dropkit.store.duckdb_s3 import attach_s3, load_httpfs, s3_access
 from dropkit.store.jsonable import dumps, jsonable
+from dropkit.store.objects import S3Objects
+from dropkit.store.redaction import MASK, redact
 from dropkit.store.results import RecordingInfo
 from dropkit.store.store import Store
+from dropkit.store.tables import RESULTS_DIR
 from dropkit.tables import Col, Table
 
 __all__ = ["READS", "VIEWS", "QueryResult", "run_query"]
@@ -156,9 +168,32 @@ def _statement(sql: str) -> str:
     return statements[0].query
 
 
-def _one_line(exc: BaseException) -> str:
+@contextmanager
+def _pandas_hidden() -> Iterator[None]:
+    """While values go from Python to DuckDB: pandas hidden from DuckDB when it is not imported
+    yet. DuckDB 1.5 imports pandas for every Python value it is given (to compare the value
+    with ``pandas.NaT``); with ``None`` in :data:`sys.modules` that import fails at once, DuckDB
+    takes pandas as absent for the call and tries again next time, so nothing stays changed.
+    dropkit choice: importing pandas would be a fifth to a half of a query command's wall time
+    (``benchmarks/store_query.py``), for values that are plain str, float, int and lists."""
+    if "pandas" in sys.modules:
+        yield
+        return
+    sys.modules["pandas"] = None  # type: ignore[assignment]
+    try:
+        yield
+    finally:
+        if sys.modules.get("pandas", False) is None:
+            del sys.modules["pandas"]
+
+
+def _one_line(exc: BaseException, secrets: Iterable[str] = ()) -> str:
+    """The first line of a DuckDB message, every credential in it masked."""
     lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
-    return lines[0] if lines else type(exc).__name__
+    text = lines[0] if lines else type(exc).__name__
+    for secret in secrets:
+        text = text.replace(secret, MASK)
+    return redact(text)
 
 
 # -- the catalog's rows as tables ----------------------------------------------------------------
@@ -206,7 +241,8 @@ def _create_table(con: Any, name: str, rows: Sequence[Mapping[str, Any]],
                else (fixed[n], [r.get(n) for r in rows]) for n in names]
     select = ", ".join(f"unnest(?::{kind}[]) AS {_ident(n)}"
                        for n, (kind, _) in zip(names, columns, strict=True))
-    con.execute(f"CREATE TABLE {name} AS SELECT {select}", [v for _, v in columns])
+    with _pandas_hidden():
+        con.execute(f"CREATE TABLE {name} AS SELECT {select}", [v for _, v in columns])
 
 
 def _free(data: Mapping[str, Any], leave: Iterable[str]) -> dict[str, Any]:
@@ -290,18 +326,34 @@ def _recording_row(i: RecordingInfo) -> dict[str, Any]:
 
 
 # -- the connection -------------------------------------------------------------------------------
+def _existing(con: Any, store: Store, keys: Iterable[str]) -> dict[str, str | None]:
+    """Per store key (``results/…``) where DuckDB reads it: the absolute path of a folder
+    store's file, the ``s3://`` URL of an object (one listing of the store's results), None
+    when it is missing."""
+    objects = store.objects
+    if store.is_local:
+        paths = {k: objects.local_path(k) for k in keys}
+        return {k: p.resolve().as_posix() if p is not None and p.is_file() else None
+                for k, p in paths.items()}
+    with _pandas_hidden():
+        listed = con.execute("SELECT file FROM glob(?)",
+                             [objects.url_of(RESULTS_DIR) + "/**"]).fetchall()
+    found = {row[0] for row in listed}
+    return {k: u if (u := objects.url_of(k)) in found else None for k in keys}
+
+
 def _result_files(con: Any, store: Store) -> tuple[dict[str, list[str]], list[str]]:
     """The ``results`` table; per kind the registered result files that exist, and a note per
     registered file that is missing."""
     saved = store.catalog.results()
     files: dict[str, list[str]] = {kind: [] for kind in _RESULT_VIEWS}
     notes = []
+    where = _existing(con, store, [r["path"] for r in saved if r["kind"] in files])
     for r in saved:
-        path = store.root / r["path"]
         if r["kind"] not in files:
             continue
-        if path.is_file():
-            files[r["kind"]].append(path.resolve().as_posix())
+        if where[r["path"]] is not None:
+            files[r["kind"]].append(where[r["path"]])
         else:
             notes.append(f"saved result {r['path']} of campaign {r['campaign']} is missing "
                          "(left out)")
@@ -319,30 +371,68 @@ def _result_view(con: Any, kind: str, files: list[str]) -> None:
         con.execute(f"CREATE VIEW {kind} AS SELECT {cols} LIMIT 0")
         return
     # the files reach DuckDB as a relation (read in place), never as SQL text
-    con.read_parquet(files, union_by_name=True).create_view(f"_{kind}_files")
+    with _pandas_hidden():
+        con.read_parquet(files, union_by_name=True).create_view(f"_{kind}_files")
     keys = [f"{section} AS section" if c == "section" else c for c in first]
     stored = [c for c in first if c != "section"] + [section]
     con.execute(f"CREATE VIEW {kind} AS SELECT {', '.join(keys)}, {value} AS value, "
                 f"* EXCLUDE ({', '.join(stored)}) FROM _{kind}_files")
 
 
-def connect(store: Store) -> tuple[Any, list[str]]:
+class Views(NamedTuple):
+    """A DuckDB connection with a store's views (:func:`connect`)."""
+
+    #: the connection (file access off, configuration locked)
+    con: Any
+    #: what the views left out (a registered result file that is missing)
+    notes: list[str]
+    #: the credentials the connection holds (an S3 store's), never to be shown
+    secrets: tuple[str, ...] = ()
+
+
+def connect(store: Store) -> Views:
     """A DuckDB connection with the store's views (:data:`VIEWS`), file access off and its
-    configuration locked; and the notes of what the views left out."""
+    configuration locked; the notes of what the views left out; the credentials it holds.
+
+    An S3 store's objects are read through httpfs (:mod:`dropkit.store.duckdb_s3`), with a
+    secret scoped to the store's prefix; :class:`QueryError` (one line, no credential) when
+    the extension is missing or the server does not answer."""
     import duckdb
 
     con = duckdb.connect(":memory:", config={"autoinstall_known_extensions": False,
-                                             "autoload_known_extensions": False})
-    _catalog_tables(con, store)
-    files, notes = _result_files(con, store)
-    for kind, paths in files.items():
-        _result_view(con, kind, paths)
-    readable = [p for paths in files.values() for p in paths]
-    if readable:
-        con.execute("SET allowed_paths = ?", [readable])
-    con.execute("SET enable_external_access = false")
-    con.execute("SET lock_configuration = true")
-    return con, notes
+                                             "autoload_known_extensions": False,
+                                             "allow_persistent_secrets": False})
+    secrets: tuple[str, ...] = ()
+    try:
+        if isinstance(store.objects, S3Objects):
+            access = s3_access(store.objects.loc, store.objects.url_of("") + "/")
+            secrets = access.secrets
+            with _pandas_hidden():
+                load_httpfs(con)
+                attach_s3(con, access)
+        _catalog_tables(con, store)
+        files, notes = _result_files(con, store)
+        for kind, paths in files.items():
+            _result_view(con, kind, paths)
+        readable = [p for paths in files.values() for p in paths]
+        if readable:
+            with _pandas_hidden():
+                con.execute("SET allowed_paths = ?", [readable])
+        con.execute("SET enable_external_access = false")
+        con.execute("SET lock_configuration = true")
+    except duckdb.Error as exc:
+        con.close()
+        raise QueryError(f"{store.url}: {_one_line(exc, secrets)}") from None
+    except BaseException:
+        con.close()
+        raise
+    return Views(con, notes, secrets)
+
+
+def _shows(rows: Iterable[tuple[Any, ...]], secrets: tuple[str, ...]) -> bool:
+    """Whether a text value of ``rows`` contains one of ``secrets``."""
+    return any(isinstance(v, str) and any(s in v for s in secrets)
+               for row in rows for v in row)
 
 
 def run_query(store: Store, sql: str) -> QueryResult:
@@ -393,15 +483,17 @@ def run_query(store: Store, sql: str) -> QueryResult:
     import duckdb
 
     statement = _statement(sql)
-    con, notes = connect(store)
+    con, notes, secrets = connect(store)
     try:
         cursor = con.execute(statement)
         rows = cursor.fetchall()
         columns = [d[0] for d in cursor.description]
         types = [str(d[1]) for d in cursor.description]
     except duckdb.Error as exc:
-        raise QueryError(_one_line(exc)) from None
+        raise QueryError(_one_line(exc, secrets)) from None
     finally:
         con.close()
+    if secrets and _shows([tuple(columns), *rows], secrets):
+        raise QueryError("the result would show a credential of the store; not shown")
     return QueryResult(columns, types, rows, notes)
 
