@@ -297,3 +297,39 @@ def test_a_query_leaves_pandas_importable(tmp_path):
                          check=True, env={**os.environ, "PYTHONPATH": str(ROOT / "src")})
     assert out.stdout.split() == ["False", "[{'campaign':", "'c1',", "'drop':", "1}]", "[2]",
                                   "pandas"]
+
+
+def test_manifest_values_keep_their_types_and_text(tmp_path):
+    """Catalog values reach DuckDB as parameters (one JSON text per table): integers beyond
+    2**53, floats exactly, text with quotes and non-ASCII letters, a key with a double quote,
+    nested tables and lists as JSON text, mixed types as text, a key missing in a campaign
+    as NULL."""
+    root = tmp_path / "store"
+    values = {"n_big": 2**62 + 1, "x": 0.1 + 0.2, "who": "O'Brien \"Ü\" ; drop table x",
+              'odd"key': True, "nested": {"a": [1, 2]}, "mixed": 1}
+    for cid, extra in (("c1", values), ("c2", {"mixed": "one", "x": 3})):
+        store = Store(root, campaign=cid)
+        store.add(make_recording(len(cid) + len(extra)), section="nomat", drop=1,
+                  source_name=cid, source_bytes=cid.encode())
+        with store.catalog.transaction():
+            store.catalog.upsert_campaign(cid, data={"id": cid, **extra}, sections={},
+                                          manifest_sha256="0" * 64, manifest_source="m",
+                                          now="2026-03-01T00:00:00+00:00")
+        store.close()
+    described = {r["column_name"]: r["column_type"] for r in _query(root, "describe campaigns")}
+    assert described == {"campaign": "VARCHAR", "n_big": "BIGINT", "x": "DOUBLE",
+                         "who": "VARCHAR", 'odd"key': "BOOLEAN", "nested": "VARCHAR",
+                         "mixed": "VARCHAR"}
+    rows = _query(root, "select * from campaigns order by campaign")
+    assert rows == [{"campaign": "c1", "n_big": 2**62 + 1, "x": 0.1 + 0.2, "who": values["who"],
+                     'odd"key': True, "nested": '{"a":[1,2]}', "mixed": "1"},
+                    {"campaign": "c2", "n_big": None, "x": 3.0, "who": None, 'odd"key': None,
+                     "nested": None, "mixed": "one"}]
+    store = Store.existing(root, read_only=True, campaign="c1")
+    (info,) = store.recordings()
+    store.close()
+    (rec,) = _query(root, "select fs_hz, n_samples, t0, positions from recordings "
+                          "where campaign = 'c1'")
+    assert rec == {"fs_hz": info.fs_hz, "n_samples": info.n_samples,
+                   "t0": None if info.t0 is None else info.t0.replace(tzinfo=None).isoformat(),
+                   "positions": list(info.positions)}

@@ -47,6 +47,7 @@ store is opened read-only, and once the views exist DuckDB's file system access 
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 from collections.abc import Iterable, Iterator, Mapping, Sequence
@@ -223,12 +224,32 @@ def _typed(values: Sequence[Any]) -> tuple[str, list[Any]]:
     return "VARCHAR", [_text(v) for v in values]
 
 
+def _json(obj: Any) -> str:
+    return json.dumps(obj, separators=(",", ":"), ensure_ascii=False, allow_nan=False)
+
+
+def _json_value(v: Any) -> Any:
+    """A value as JSON carries it to DuckDB: a time ISO 8601, a non-finite float as the text
+    DuckDB reads as one (``nan``, ``inf``, ``-inf``)."""
+    if isinstance(v, float) and not math.isfinite(v):
+        return repr(v)
+    if isinstance(v, datetime):
+        return v.isoformat()
+    return v
+
+
 def _create_table(con: Any, name: str, rows: Sequence[Mapping[str, Any]],
                   fixed: Mapping[str, str]) -> None:
     """Table ``name`` of ``rows``: the ``fixed`` columns (name → DuckDB type) first, then every
     other key of any row in first-seen order (a name equal to one before it but for case is
-    left out: DuckDB's names are case-insensitive). Every value is a parameter: each column
-    one list, zipped by ``unnest``."""
+    left out: DuckDB's names are case-insensitive).
+
+    Every value is a parameter: the columns go as one JSON text (column ``k`` the array
+    ``c<k>``) and its structure as another, decoded by DuckDB's ``json_transform_strict`` into
+    the declared types and zipped by ``unnest``. dropkit choice: two parameters per table
+    instead of one per value — DuckDB converts each Python value on its own, which for a
+    thousand recordings costs more than the rest of the load (``benchmarks/store_query.py``).
+    """
     names = list(fixed)
     taken = {n.lower() for n in names}
     for row in rows:
@@ -239,10 +260,14 @@ def _create_table(con: Any, name: str, rows: Sequence[Mapping[str, Any]],
     columns = [_typed([r.get(n) for r in rows]) if n not in fixed
                else (fixed[n], [_text(r.get(n)) for r in rows]) if fixed[n] == "VARCHAR"
                else (fixed[n], [r.get(n) for r in rows]) for n in names]
-    select = ", ".join(f"unnest(?::{kind}[]) AS {_ident(n)}"
-                       for n, (kind, _) in zip(names, columns, strict=True))
+    data = {f"c{k}": [_json_value(v) for v in values] for k, (_, values) in enumerate(columns)}
+    structure = {f"c{k}": [[kind.removesuffix("[]")]] if kind.endswith("[]") else [kind]
+                 for k, (kind, _) in enumerate(columns)}
+    select = ", ".join(f"unnest(j.c{k}) AS {_ident(n)}" for k, n in enumerate(names))
     with _pandas_hidden():
-        con.execute(f"CREATE TABLE {name} AS SELECT {select}", [v for _, v in columns])
+        con.execute(f"CREATE TABLE {name} AS SELECT {select} "
+                    "FROM (SELECT json_transform_strict(?, ?) AS j)",
+                    [_json(data), _json(structure)])
 
 
 def _free(data: Mapping[str, Any], leave: Iterable[str]) -> dict[str, Any]:
