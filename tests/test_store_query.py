@@ -333,3 +333,27 @@ def test_manifest_values_keep_their_types_and_text(tmp_path):
     assert rec == {"fs_hz": info.fs_hz, "n_samples": info.n_samples,
                    "t0": None if info.t0 is None else info.t0.replace(tzinfo=None).isoformat(),
                    "positions": list(info.positions)}
+
+
+def test_only_the_views_a_statement_names_are_built(two, monkeypatch):
+    """A query of saved results does not read the catalog's recordings; a view named in a way
+    the word match misses, or a look at the database's catalog, still sees every view."""
+    from dropkit.store.catalog import Catalog
+    from dropkit.store.query import VIEWS, run_query
+
+    store = Store.existing(two["root"], read_only=True)
+    try:
+        sql = "select count(*) as n from insertion_loss where nominal_hz = 63"
+        full = run_query(store, sql).records()
+        monkeypatch.setattr(Catalog, "recordings", lambda *a, **k: pytest.fail("read"))
+        assert run_query(store, sql).records() == full == [{"n": 6}]
+        monkeypatch.undo()
+        hidden = run_query(store, "select count(*) as n from insertion_loss, "
+                                  "query_table('band_' || 'levels') b "
+                                  "where insertion_loss.nominal_hz = 63 and b.nominal_hz = 63")
+        assert hidden.records() == [{"n": 6 * (10 + 6) * 3}]
+        shown = run_query(store, "show tables").records()
+        assert sorted(r["name"] for r in shown if not r["name"].startswith("_")) == sorted(
+            VIEWS)
+    finally:
+        store.close()

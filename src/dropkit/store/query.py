@@ -49,6 +49,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import sys
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
@@ -188,6 +189,26 @@ def _pandas_hidden() -> Iterator[None]:
             del sys.modules["pandas"]
 
 
+#: a word of SQL (an identifier or a keyword)
+_WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_$]*")
+#: words of a statement that looks at the database's own catalog (it sees every view)
+_META = frozenset({"information_schema", "pg_catalog", "show", "pragma", "sqlite_master"})
+
+
+def _named_views(statement: str) -> tuple[str, ...]:
+    """The views a statement names: each of :data:`VIEWS` whose name is a word of it
+    (case-insensitive, strings too, so ``query_table('band_levels')`` counts); all of them
+    when it names none or looks at the database's catalog (``SHOW``,
+    ``information_schema``, ``duckdb_tables()`` …). dropkit choice: a view not asked for
+    costs its catalog rows or its result files' footers (``benchmarks/store_query.py``); a
+    view missed still appears, as :func:`run_query` then builds them all."""
+    words = {w.lower() for w in _WORD.findall(statement)}
+    named = tuple(v for v in VIEWS if v in words)
+    if not named or words & _META or any(w.startswith("duckdb_") for w in words):
+        return VIEWS
+    return named
+
+
 def _one_line(exc: BaseException, secrets: Iterable[str] = ()) -> str:
     """The first line of a DuckDB message, every credential in it masked."""
     lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
@@ -288,14 +309,18 @@ def _first_wins(*parts: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _catalog_tables(con: Any, store: Store) -> None:
+def _catalog_tables(con: Any, store: Store, views: Iterable[str]) -> None:
     """The ``campaigns``, ``sections``, ``recordings`` and ``channels`` tables of every
-    campaign, through the catalog API."""
+    campaign, those of them in ``views``, through the catalog API (the recordings are read
+    only when a table of them is wanted)."""
+    wanted = set(views)
+    if not wanted & {"campaigns", "sections", "recordings", "channels"}:
+        return
     cat = store.catalog
-    infos = cat.recordings()
+    infos = cat.recordings() if wanted & {"sections", "recordings", "channels"} else []
     campaigns: dict[str, dict[str, Any]] = {}
     sections: dict[tuple[str, str], dict[str, Any]] = {}
-    for cid in cat.campaigns():
+    for cid in cat.campaigns() if wanted - {"channels"} else ():
         data = cat.campaign(cid) or {"id": cid}
         campaigns[cid] = _first_wins({"campaign": cid}, _free(data, ("id", "sections")))
         for name, sec in (data.get("sections") or {}).items():
@@ -312,19 +337,24 @@ def _catalog_tables(con: Any, store: Store) -> None:
              for i in infos for k, (c, col) in enumerate(zip(i.channels, _columns(i),
                                                              strict=True))]
     text, number, whole, yes = "VARCHAR", "DOUBLE", "BIGINT", "BOOLEAN"
-    _create_table(con, "campaigns", list(campaigns.values()), {"campaign": text})
-    _create_table(con, "sections", list(sections.values()),
-                  {"campaign": text, "section": text, "label": text, "has_mat": yes})
-    _create_table(con, "recordings", recs, {
-        "campaign": text, "id": text, "section": text, "drop": whole, "source": text,
-        "sha256": text, "fs_hz": number, "n_samples": whole, "duration_s": number,
-        "t0": "TIMESTAMP", "positions": "VARCHAR[]", "channels": "VARCHAR[]",
-        "flags": "VARCHAR[]", "salvaged": yes, "reader": text, "parquet_path": text,
-        "raw_path": text, "ingested_at": text})
-    _create_table(con, "channels", chans, {
-        "recording_id": text, "campaign": text, "idx": whole, "name": text, "position": text,
-        "quantity": text, "unit": text, "unit_in": text, "sensor_range": number,
-        "clipped": yes, "n_clipped": whole, "parquet_column": text})
+    tables = {
+        "campaigns": (list(campaigns.values()), {"campaign": text}),
+        "sections": (list(sections.values()),
+                     {"campaign": text, "section": text, "label": text, "has_mat": yes}),
+        "recordings": (recs, {
+            "campaign": text, "id": text, "section": text, "drop": whole, "source": text,
+            "sha256": text, "fs_hz": number, "n_samples": whole, "duration_s": number,
+            "t0": "TIMESTAMP", "positions": "VARCHAR[]", "channels": "VARCHAR[]",
+            "flags": "VARCHAR[]", "salvaged": yes, "reader": text, "parquet_path": text,
+            "raw_path": text, "ingested_at": text}),
+        "channels": (chans, {
+            "recording_id": text, "campaign": text, "idx": whole, "name": text,
+            "position": text, "quantity": text, "unit": text, "unit_in": text,
+            "sensor_range": number, "clipped": yes, "n_clipped": whole,
+            "parquet_column": text})}
+    for name, (rows, fixed) in tables.items():
+        if name in wanted:
+            _create_table(con, name, rows, fixed)
 
 
 def _columns(info: RecordingInfo) -> list[str]:
@@ -367,11 +397,15 @@ def _existing(con: Any, store: Store, keys: Iterable[str]) -> dict[str, str | No
     return {k: u if (u := objects.url_of(k)) in found else None for k in keys}
 
 
-def _result_files(con: Any, store: Store) -> tuple[dict[str, list[str]], list[str]]:
-    """The ``results`` table; per kind the registered result files that exist, and a note per
-    registered file that is missing."""
+def _result_files(con: Any, store: Store, views: Iterable[str]
+                  ) -> tuple[dict[str, list[str]], list[str]]:
+    """The ``results`` table (when in ``views``); per kind of ``views`` the registered result
+    files that exist, and a note per registered file of those kinds that is missing."""
+    wanted = set(views)
+    if not wanted & {"results", *_RESULT_VIEWS}:
+        return {}, []
     saved = store.catalog.results()
-    files: dict[str, list[str]] = {kind: [] for kind in _RESULT_VIEWS}
+    files: dict[str, list[str]] = {kind: [] for kind in _RESULT_VIEWS if kind in wanted}
     notes = []
     where = _existing(con, store, [r["path"] for r in saved if r["kind"] in files])
     for r in saved:
@@ -382,10 +416,11 @@ def _result_files(con: Any, store: Store) -> tuple[dict[str, list[str]], list[st
         else:
             notes.append(f"saved result {r['path']} of campaign {r['campaign']} is missing "
                          "(left out)")
-    _create_table(con, "results", [{"n_recordings": len(r["recordings"]), **_free(
-        r, ("recordings",))} for r in saved],
-                  {"campaign": "VARCHAR", "kind": "VARCHAR", "analysis_id": "VARCHAR",
-                   "path": "VARCHAR", "saved_at": "VARCHAR", "n_recordings": "BIGINT"})
+    if "results" in wanted:
+        _create_table(con, "results", [{"n_recordings": len(r["recordings"]), **_free(
+            r, ("recordings",))} for r in saved],
+                      {"campaign": "VARCHAR", "kind": "VARCHAR", "analysis_id": "VARCHAR",
+                       "path": "VARCHAR", "saved_at": "VARCHAR", "n_recordings": "BIGINT"})
     return files, notes
 
 
@@ -415,9 +450,10 @@ class Views(NamedTuple):
     secrets: tuple[str, ...] = ()
 
 
-def connect(store: Store) -> Views:
-    """A DuckDB connection with the store's views (:data:`VIEWS`), file access off and its
-    configuration locked; the notes of what the views left out; the credentials it holds.
+def connect(store: Store, views: Iterable[str] = VIEWS) -> Views:
+    """A DuckDB connection with the store's views (those of :data:`VIEWS` in ``views``), file
+    access off and its configuration locked; the notes of what the views left out; the
+    credentials it holds.
 
     An S3 store's objects are read through httpfs (:mod:`dropkit.store.duckdb_s3`), with a
     secret scoped to the store's prefix; :class:`QueryError` (one line, no credential) when
@@ -435,8 +471,8 @@ def connect(store: Store) -> Views:
             with _pandas_hidden():
                 load_httpfs(con)
                 attach_s3(con, access)
-        _catalog_tables(con, store)
-        files, notes = _result_files(con, store)
+        _catalog_tables(con, store, views)
+        files, notes = _result_files(con, store, views)
         for kind, paths in files.items():
             _result_view(con, kind, paths)
         readable = [p for paths in files.values() for p in paths]
@@ -508,16 +544,23 @@ def run_query(store: Store, sql: str) -> QueryResult:
     import duckdb
 
     statement = _statement(sql)
-    con, notes, secrets = connect(store)
-    try:
-        cursor = con.execute(statement)
-        rows = cursor.fetchall()
-        columns = [d[0] for d in cursor.description]
-        types = [str(d[1]) for d in cursor.description]
-    except duckdb.Error as exc:
-        raise QueryError(_one_line(exc, secrets)) from None
-    finally:
-        con.close()
+    views = _named_views(statement)
+    while True:
+        con, notes, secrets = connect(store, views)
+        try:
+            cursor = con.execute(statement)
+            rows = cursor.fetchall()
+            columns = [d[0] for d in cursor.description]
+            types = [str(d[1]) for d in cursor.description]
+            break
+        except duckdb.CatalogException as exc:
+            if set(views) == set(VIEWS):
+                raise QueryError(_one_line(exc, secrets)) from None
+            views = VIEWS  # a view the statement names in a way the word match missed
+        except duckdb.Error as exc:
+            raise QueryError(_one_line(exc, secrets)) from None
+        finally:
+            con.close()
     if secrets and _shows([tuple(columns), *rows], secrets):
         raise QueryError("the result would show a credential of the store; not shown")
     return QueryResult(columns, types, rows, notes)
