@@ -1,6 +1,7 @@
 """`dropkit query` across many campaigns vs a plain pandas read of the same Parquet files.
 
     python benchmarks/store_query.py [--campaigns 100] [--drops 5] [--repeat 5] [--workdir DIR]
+                                     [--before PYTHONPATH]
 
 Builds a folder store of CAMPAIGNS synthetic campaigns, each of DROPS ``nomat`` + DROPS
 ``mat`` recordings (small: three channels of 500 samples of seeded noise, through
@@ -21,6 +22,9 @@ load hits them alike):
   command line as it is (each command's module imported when it runs) and with every command
   module imported first (the start-up before the lazy command table), and the ratio;
 - ``dropkit version``, the command line's own start-up, the same two ways;
+- with ``--before PYTHONPATH``: the same command run by another checkout of dropkit (its
+  ``src`` and what else it needs first on ``PYTHONPATH``, e.g. its DuckDB), its rows checked
+  equal, and the ratio — the query before and after a change, in one run;
 - the same query through :func:`dropkit.store.query.run_query` in this process, and the
   catalog load and views alone (:func:`dropkit.store.query.connect`);
 - the baseline: ``pandas.read_parquet`` of the store's ``results/insertion_loss`` folder,
@@ -152,6 +156,8 @@ def main() -> None:
     ap.add_argument("--drops", type=int, default=5, help="drops per section")
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--workdir", type=Path, default=None)
+    ap.add_argument("--before", default=None, metavar="PYTHONPATH",
+                    help="time the command of another checkout too (its src first)")
     args = ap.parse_args()
 
     import pandas as pd
@@ -173,18 +179,22 @@ def main() -> None:
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(
         filter(None, [str(ROOT / "src"), os.environ.get("PYTHONPATH")]))}
 
-    def command(*prefix: str) -> object:
+    def command(*prefix: str, path: str | None = None) -> object:
+        run_env = env if path is None else {**os.environ, "PYTHONPATH": path}
+
         def run() -> list[dict]:
             out = subprocess.run([sys.executable, *prefix, "query", IL_63, "--store",
                                   str(root), "--json"], capture_output=True, text=True,
-                                 env=env, check=True)
+                                 env=run_env, check=True)
             return json.loads(out.stdout)
         return run
 
-    def startup(*prefix: str) -> object:
+    def startup(*prefix: str, path: str | None = None) -> object:
+        run_env = env if path is None else {**os.environ, "PYTHONPATH": path}
+
         def run() -> None:
-            subprocess.run([sys.executable, *prefix, "version"], capture_output=True, env=env,
-                           check=True)
+            subprocess.run([sys.executable, *prefix, "version"], capture_output=True,
+                           env=run_env, check=True)
         return run
 
     def baseline() -> pd.DataFrame:
@@ -196,14 +206,17 @@ def main() -> None:
         connect(store).con.close()
 
     lazy, eager = ("-m", "dropkit"), ("-c", EAGER)
-    t, out = _best({"cmd": command(*lazy), "cmd_eager": command(*eager),
-                    "start": startup(*lazy), "start_eager": startup(*eager),
+    variants = {"cmd": command(*lazy), "cmd_eager": command(*eager)}
+    if args.before:
+        variants["cmd_before"] = command(*lazy, path=args.before)
+        variants["start_before"] = startup(*lazy, path=args.before)
+    t, out = _best({**variants, "start": startup(*lazy), "start_eager": startup(*eager),
                     "lib": lambda: run_query(store, IL_63), "views": connect_only,
                     "mat": lambda: run_query(store, MAT_63), "pandas": baseline}, args.repeat)
     store.close()
     rows, rows_eager, mat, base = out["cmd"], out["cmd_eager"], out["mat"], out["pandas"]
 
-    assert rows == rows_eager
+    assert rows == rows_eager == out.get("cmd_before", rows)
     assert len(rows) == 3 * n_camp, len(rows)
     assert [r["value"] for r in rows] == base["il_db"].tolist()
     assert [(r["campaign"], r["section"]) for r in rows] == list(
@@ -215,9 +228,15 @@ def main() -> None:
           f"(target <= 2 s)")
     print(f"  every command module imported first:    {t['cmd_eager']:.3f} s "
           f"(ratio lazy / eager {t['cmd'] / t['cmd_eager']:.2f})")
+    if args.before:
+        print(f"  the --before checkout's command:        {t['cmd_before']:.3f} s "
+              f"(ratio after / before {t['cmd'] / t['cmd_before']:.2f})")
     print(f"CLI start-up (dropkit version):           {t['start']:.3f} s")
     print(f"  every command module imported first:    {t['start_eager']:.3f} s "
           f"(ratio lazy / eager {t['start'] / t['start_eager']:.2f})")
+    if args.before:
+        print(f"  the --before checkout's start-up:       {t['start_before']:.3f} s "
+              f"(ratio after / before {t['start'] / t['start_before']:.2f})")
     print(f"run_query in process:                     {t['lib']:.3f} s")
     print(f"  of which catalog load + views:          {t['views']:.3f} s")
     print(f"mat-property join ({len(mat.rows)} rows):             {t['mat']:.3f} s")

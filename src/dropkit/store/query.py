@@ -28,9 +28,10 @@ Views (every campaign of the store; ``DESCRIBE name`` lists a view's columns):
 The Parquet views read the registered files in place (DuckDB ``read_parquet``); the catalog
 rows are loaded through :class:`~dropkit.store.catalog.Catalog` (SQLite or PostgreSQL, its
 statements parameterised) into DuckDB tables (every value a parameter) — dropkit choice:
-DuckDB's ``sqlite`` and ``postgres`` scanners are extensions downloaded at run time (the PyPI
-packages of them are built for another DuckDB release), and the catalog of a thousand
-recordings loads in a fraction of a second (``benchmarks/store_query.py``).
+DuckDB's ``sqlite`` and ``postgres`` scanners would put the catalog's location and its
+password inside the query's database, and the catalog of a thousand recordings loads in a
+fraction of a second (``benchmarks/store_query.py``). Only the views a statement names are
+built (:func:`_named_views`).
 
 An S3 store's result tables are read in place too, through DuckDB's ``httpfs`` extension (from
 its PyPI package) with an S3 secret from the store's own AWS environment and config
