@@ -145,6 +145,8 @@ class SeaweedServer:
     workdir: Path
     proc: subprocess.Popen | None = None
     ports: dict[str, int] = field(default_factory=dict)
+    #: more ``weed mini`` flags (e.g. an HTTPS port and its certificate)
+    extra_args: tuple[str, ...] = ()
 
     @property
     def endpoint(self) -> str:
@@ -176,7 +178,7 @@ class SeaweedServer:
         args = [weed_binary(), "mini", f"-dir={data}", "-ip=127.0.0.1", "-ip.bind=127.0.0.1",
                 f"-bucket={BUCKET}", f"-s3.config={config}", "-master.telemetry=false",
                 "-admin.ui=false", "-webdav=false", "-s3.port.iceberg=0", "-s3.port.lance=0",
-                *(f"-{k}={v}" for k, v in self.ports.items())]
+                *(f"-{k}={v}" for k, v in self.ports.items()), *self.extra_args]
         log = open(self.workdir / "weed.log", "wb")  # noqa: SIM115 - the server's lifetime
         # in this process group: a Ctrl-C of pytest stops the server too
         self.proc = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT,

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import os
+import subprocess
 import time
 from pathlib import Path
 from urllib.parse import urlsplit
@@ -21,9 +22,10 @@ from typer.testing import CliRunner
 
 from dropkit.cli import app
 from dropkit.store import Store
-from servers import ACCESS_KEY, BUCKET, SECRET_KEY, free_ports
+from servers import ACCESS_KEY, BUCKET, SECRET_KEY, SeaweedServer, free_ports
 from test_store_campaigns import SAMPLE_ID
 from test_store_query import SITE_B, two_campaigns
+from test_store_util import make_recording
 
 runner = CliRunner()
 
@@ -186,3 +188,53 @@ def test_a_profile_gives_keys_and_endpoint(tmp_path, monkeypatch, s3_server):
     # credentials in the URL win over the chain
     b = s3_access(open_objects("s3://AK:SK@bucket/p?profile=lab").loc, "s3://bucket/p/")
     assert (b.key_id, b.secret) == ("AK", "SK")
+
+
+def _saved_il(store: Store, recording_id: str) -> None:
+    """One insertion-loss table (two rows) saved into ``store`` as `il --save` registers it."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from dropkit.store.tables import INSERTION_LOSS, result_key
+
+    local = store.tmp_dir / "il.parquet"
+    store.tmp_dir.mkdir(parents=True, exist_ok=True)
+    pq.write_table(pa.table({"campaign": ["c1", "c1"], "treated": ["mat", "mat"],
+                             "reference": ["nomat", "nomat"], "position": ["rail", "sleeper"],
+                             "nominal_hz": [63.0, 63.0], "il_db": [4.5, 2.25]}), local)
+    store.objects.put(result_key(INSERTION_LOSS, "0123456789abcdef"), local)
+    local.unlink(missing_ok=True)
+    store.record_result(INSERTION_LOSS, "0123456789abcdef.parquet", recordings=[recording_id])
+
+
+def test_https_endpoint_with_a_ca_bundle_and_verify_false(tmp_path, monkeypatch):
+    """An HTTPS endpoint (SeaweedFS with a self-signed certificate, made by openssl): TLS on
+    by the scheme, the certificate checked against ``AWS_CA_BUNDLE``; refused against the
+    system's CAs; accepted unchecked with ``?verify=false``."""
+    cert, key = tmp_path / "tls.crt", tmp_path / "tls.key"
+    subprocess.run(["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout",
+                    str(key), "-out", str(cert), "-days", "2", "-subj", "/CN=127.0.0.1",
+                    "-addext", "subjectAltName=IP:127.0.0.1"], check=True, capture_output=True)
+    port = free_ports(1)[0]
+    tls = (f"-s3.port.https={port}", f"-s3.cert.file={cert}", f"-s3.key.file={key}")
+    with SeaweedServer(tmp_path / "weed", extra_args=tls) as server:
+        for name, value in server.env().items():
+            monkeypatch.setenv(name, value)
+        monkeypatch.setenv("AWS_ENDPOINT_URL", f"https://127.0.0.1:{port}")
+        monkeypatch.setenv("AWS_CA_BUNDLE", str(cert))
+        url, catalog = f"s3://{BUCKET}/tls", str(tmp_path / "catalog.sqlite")
+        store = Store(url, catalog=catalog, campaign="c1")
+        added = store.add(make_recording(1), section="nomat", drop=1, source_name="a",
+                          source_bytes=b"a")
+        _saved_il(store, added.id)
+        store.close()
+        sql = "select position, value from insertion_loss order by position"
+        rows = [{"position": "rail", "value": 4.5}, {"position": "sleeper", "value": 2.25}]
+        assert _rows(["--store", url, "--catalog", catalog], sql) == rows
+        secret = _rows(["--store", url, "--catalog", catalog],
+                       "select secret_string from duckdb_secrets()")[0]["secret_string"]
+        assert "use_ssl=true" in secret.split(";")
+        monkeypatch.delenv("AWS_CA_BUNDLE")
+        refused = _cli("query", sql, "--store", url, "--catalog", catalog)
+        assert refused.exit_code == 1 and "SSL" in refused.stderr, refused.output
+        assert _rows(["--store", f"{url}?verify=false", "--catalog", catalog], sql) == rows

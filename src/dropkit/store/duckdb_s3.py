@@ -181,6 +181,8 @@ def attach_s3(con: Any, access: S3Access) -> None:
     con.execute(f"CREATE SECRET {SECRET_NAME} (TYPE s3, {fields})", list(options.values()))
     con.execute("SET http_timeout = ?", [int(S3_READ_TIMEOUT_S)])
     con.execute("SET http_retries = ?", [S3_ATTEMPTS - 1])
+    # both HTTP clients of httpfs (httplib, and curl, the one 1.5 uses for S3)
     con.execute("SET enable_server_cert_verification = ?", [access.verify])
+    con.execute("SET enable_curl_server_cert_verification = ?", [access.verify])
     if access.ca_bundle:
         con.execute("SET ca_cert_file = ?", [access.ca_bundle])

@@ -387,6 +387,9 @@ def _existing(con: Any, store: Store, keys: Iterable[str]) -> dict[str, str | No
     store's file, the ``s3://`` URL of an object (one listing of the store's results), None
     when it is missing."""
     objects = store.objects
+    keys = list(keys)
+    if not keys:
+        return {}
     if store.is_local:
         paths = {k: objects.local_path(k) for k in keys}
         return {k: p.resolve().as_posix() if p is not None and p.is_file() else None
