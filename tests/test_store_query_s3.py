@@ -188,6 +188,13 @@ def test_a_profile_gives_keys_and_endpoint(tmp_path, monkeypatch, s3_server):
     # credentials in the URL win over the chain
     b = s3_access(open_objects("s3://AK:SK@bucket/p?profile=lab").loc, "s3://bucket/p/")
     assert (b.key_id, b.secret) == ("AK", "SK")
+    # a profile that does not exist: one line naming the store
+    Store("s3://bucket/p", catalog=tmp_path / "catalog.sqlite").close()
+    res = _cli("query", "select 1", "--store", "s3://bucket/p?profile=nosuch", "--catalog",
+               str(tmp_path / "catalog.sqlite"))
+    assert res.exit_code == 1, res.output
+    assert res.stderr.startswith("error: s3://bucket/p: ") and "nosuch" in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1
 
 
 def _saved_il(store: Store, recording_id: str) -> None:

@@ -30,6 +30,7 @@ from urllib.parse import urlsplit
 
 from dropkit.errors import QueryError
 from dropkit.store.objects import S3_ATTEMPTS, S3_READ_TIMEOUT_S, S3Location
+from dropkit.store.redaction import redact
 
 #: the PyPI package (import name) that ships DuckDB's httpfs extension
 HTTPFS_PACKAGE = "duckdb_extension_httpfs"
@@ -108,6 +109,11 @@ def s3_access(loc: S3Location, scope: str) -> S3Access:
     -------
     S3Access
 
+    Raises
+    ------
+    QueryError
+        botocore cannot resolve them (a profile that does not exist, a malformed config).
+
     Examples
     --------
     >>> import os
@@ -124,6 +130,15 @@ def s3_access(loc: S3Location, scope: str) -> S3Access:
     >>> "SK" in repr(a), a.secrets
     (False, ('SK',))
     """
+    import botocore.exceptions
+
+    try:
+        return _resolve(loc, scope)
+    except botocore.exceptions.BotoCoreError as exc:  # e.g. a profile that does not exist
+        raise QueryError(f"{loc.url}: {redact(str(exc).splitlines()[0])}") from None
+
+
+def _resolve(loc: S3Location, scope: str) -> S3Access:
     import botocore.session
 
     session = botocore.session.Session(profile=loc.profile)
