@@ -464,6 +464,7 @@ def connect(store: Store, views: Iterable[str] = VIEWS) -> Views:
     the extension is missing or the server does not answer."""
     import duckdb
 
+    views = tuple(views)
     con = duckdb.connect(":memory:", config={"autoinstall_known_extensions": False,
                                              "autoload_known_extensions": False,
                                              "allow_persistent_secrets": False})
