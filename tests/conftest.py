@@ -18,6 +18,17 @@ NUMERIC_MODULES = ("test_sim_", "test_dsp_", "test_studies_", "test_sample_data"
                    "test_report_calibration")
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _command_modules() -> None:
+    """Every command module of the command line imported before any test patches what one of
+    them reads when it is imported (``ingest`` declares a flag per option of the readers
+    registered then): as in a ``dropkit`` process, where a command's module is imported before
+    anything else happens (dropkit.cli.app.COMMANDS)."""
+    from dropkit.cli.app import load_commands
+
+    load_commands()
+
+
 @pytest.fixture(scope="session")
 def data_dir() -> Path:
     """Folder of the per-format test files (good and broken)."""
