@@ -5,6 +5,9 @@ and of the results `analyze --save` / `il --save` wrote; compared with each camp
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
 from pathlib import Path
 from urllib.parse import urlsplit
 
@@ -16,7 +19,8 @@ from dropkit.store import Store
 from test_store_campaigns import SAMPLE_ID, second_campaign
 from test_store_util import make_recording
 
-SAMPLE = Path(__file__).resolve().parents[1] / "sample_data"
+ROOT = Path(__file__).resolve().parents[1]
+SAMPLE = ROOT / "sample_data"
 SITE_B = "site-b-2026"
 runner = CliRunner()
 
@@ -49,20 +53,29 @@ def _site_b(folder: Path) -> Path:
     return manifest
 
 
+def two_campaigns(work: Path, *store: str, analyze: tuple[str, ...] = (SAMPLE_ID, SITE_B)
+                  ) -> dict:
+    """The sample campaign and the second one ingested into the store ``store`` names
+    (``--store …`` and maybe ``--catalog …``), `il --save` run in each and `analyze --save`
+    in those of ``analyze``; each campaign's own `il --json` and `analyze --json`."""
+    out: dict = {"il": {}, "analyze": {}}
+    for manifest in (SAMPLE / "campaign.toml", _site_b(work / "b")):
+        _ok("ingest", "--manifest", str(manifest), *store)
+    for campaign in (SAMPLE_ID, SITE_B):
+        scope = (*store, "--campaign", campaign)
+        out["il"][campaign] = json.loads(_ok("il", *scope, "--save", "--json"))
+        if campaign in analyze:
+            out["analyze"][campaign] = json.loads(_ok("analyze", *scope, "--save", "--json"))
+    return out
+
+
 @pytest.fixture(scope="module")
 def two(tmp_path_factory) -> dict:
-    """A store of two campaigns, `il --save` and `analyze --save` run in each; each
-    campaign's own `il --json` and `analyze --json`."""
+    """A store of two campaigns, `il --save` and `analyze --save` run in each
+    (:func:`two_campaigns`)."""
     work = tmp_path_factory.mktemp("query")
     root = work / "store"
-    out: dict = {"root": root, "il": {}, "analyze": {}}
-    for manifest in (SAMPLE / "campaign.toml", _site_b(work / "b")):
-        _ok("ingest", "--manifest", str(manifest), "--store", str(root))
-    for campaign in (SAMPLE_ID, SITE_B):
-        scope = ("--store", str(root), "--campaign", campaign)
-        out["il"][campaign] = json.loads(_ok("il", *scope, "--save", "--json"))
-        out["analyze"][campaign] = json.loads(_ok("analyze", *scope, "--save", "--json"))
-    return out
+    return {"root": root, **two_campaigns(work, "--store", str(root))}
 
 
 def _band(il_json: dict, nominal_hz: float) -> int:
@@ -263,3 +276,84 @@ def test_a_postgresql_catalog(pg_catalog, tmp_path):
     assert every.exit_code == 0 and refused.exit_code == 1
     for text in (every.stdout, every.stderr, refused.stdout, refused.stderr):
         assert password not in text
+
+
+def test_a_query_leaves_pandas_importable(tmp_path):
+    """Values reach DuckDB with pandas hidden from it (a query does not import pandas);
+    afterwards pandas imports and DuckDB converts to it as usual."""
+    root = tmp_path / "store"
+    store = Store(root, campaign="c1")
+    store.add(make_recording(1), section="nomat", drop=1, source_name="a", source_bytes=b"a")
+    store.close()
+    script = (
+        "import sys; from dropkit.store import Store; from dropkit.store.query import run_query\n"
+        f"st = Store.existing({str(root)!r}, read_only=True)\n"
+        "r = run_query(st, 'select campaign, drop from recordings'); st.close()\n"
+        "before = 'pandas' in sys.modules\n"
+        "import duckdb, pandas\n"
+        "df = duckdb.sql('select 2 as d').df()\n"
+        "print(before, r.records(), df['d'].tolist(), type(df).__module__.split('.')[0])\n")
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                         check=True, env={**os.environ, "PYTHONPATH": str(ROOT / "src")})
+    assert out.stdout.split() == ["False", "[{'campaign':", "'c1',", "'drop':", "1}]", "[2]",
+                                  "pandas"]
+
+
+def test_manifest_values_keep_their_types_and_text(tmp_path):
+    """Catalog values reach DuckDB as parameters (one JSON text per table): integers beyond
+    2**53, floats exactly, text with quotes and non-ASCII letters, a key with a double quote,
+    nested tables and lists as JSON text, mixed types as text, a key missing in a campaign
+    as NULL."""
+    root = tmp_path / "store"
+    values = {"n_big": 2**62 + 1, "x": 0.1 + 0.2, "who": "O'Brien \"Ü\" ; drop table x",
+              'odd"key': True, "nested": {"a": [1, 2]}, "mixed": 1}
+    for cid, extra in (("c1", values), ("c2", {"mixed": "one", "x": 3})):
+        store = Store(root, campaign=cid)
+        store.add(make_recording(len(cid) + len(extra)), section="nomat", drop=1,
+                  source_name=cid, source_bytes=cid.encode())
+        with store.catalog.transaction():
+            store.catalog.upsert_campaign(cid, data={"id": cid, **extra}, sections={},
+                                          manifest_sha256="0" * 64, manifest_source="m",
+                                          now="2026-03-01T00:00:00+00:00")
+        store.close()
+    described = {r["column_name"]: r["column_type"] for r in _query(root, "describe campaigns")}
+    assert described == {"campaign": "VARCHAR", "n_big": "BIGINT", "x": "DOUBLE",
+                         "who": "VARCHAR", 'odd"key': "BOOLEAN", "nested": "VARCHAR",
+                         "mixed": "VARCHAR"}
+    rows = _query(root, "select * from campaigns order by campaign")
+    assert rows == [{"campaign": "c1", "n_big": 2**62 + 1, "x": 0.1 + 0.2, "who": values["who"],
+                     'odd"key': True, "nested": '{"a":[1,2]}', "mixed": "1"},
+                    {"campaign": "c2", "n_big": None, "x": 3.0, "who": None, 'odd"key': None,
+                     "nested": None, "mixed": "one"}]
+    store = Store.existing(root, read_only=True, campaign="c1")
+    (info,) = store.recordings()
+    store.close()
+    (rec,) = _query(root, "select fs_hz, n_samples, t0, positions from recordings "
+                          "where campaign = 'c1'")
+    assert rec == {"fs_hz": info.fs_hz, "n_samples": info.n_samples,
+                   "t0": None if info.t0 is None else info.t0.replace(tzinfo=None).isoformat(),
+                   "positions": list(info.positions)}
+
+
+def test_only_the_views_a_statement_names_are_built(two, monkeypatch):
+    """A query of saved results does not read the catalog's recordings; a view named in a way
+    the word match misses, or a look at the database's catalog, still sees every view."""
+    from dropkit.store.catalog import Catalog
+    from dropkit.store.query import VIEWS, run_query
+
+    store = Store.existing(two["root"], read_only=True)
+    try:
+        sql = "select count(*) as n from insertion_loss where nominal_hz = 63"
+        full = run_query(store, sql).records()
+        monkeypatch.setattr(Catalog, "recordings", lambda *a, **k: pytest.fail("read"))
+        assert run_query(store, sql).records() == full == [{"n": 6}]
+        monkeypatch.undo()
+        hidden = run_query(store, "select count(*) as n from insertion_loss, "
+                                  "query_table('band_' || 'levels') b "
+                                  "where insertion_loss.nominal_hz = 63 and b.nominal_hz = 63")
+        assert hidden.records() == [{"n": 6 * (10 + 6) * 3}]
+        shown = run_query(store, "show tables").records()
+        assert sorted(r["name"] for r in shown if not r["name"].startswith("_")) == sorted(
+            VIEWS)
+    finally:
+        store.close()

@@ -28,9 +28,16 @@ Views (every campaign of the store; ``DESCRIBE name`` lists a view's columns):
 The Parquet views read the registered files in place (DuckDB ``read_parquet``); the catalog
 rows are loaded through :class:`~dropkit.store.catalog.Catalog` (SQLite or PostgreSQL, its
 statements parameterised) into DuckDB tables (every value a parameter) — dropkit choice:
-DuckDB's ``sqlite`` and ``postgres`` scanners are extensions downloaded at run time (the PyPI
-packages of them are built for another DuckDB release), and the catalog of a thousand
-recordings loads in a fraction of a second (``benchmarks/store_query.py``).
+DuckDB's ``sqlite`` and ``postgres`` scanners would put the catalog's location and its
+password inside the query's database, and the catalog of a thousand recordings loads in a
+fraction of a second (``benchmarks/store_query.py``). Only the views a statement names are
+built (:func:`_named_views`).
+
+An S3 store's result tables are read in place too, through DuckDB's ``httpfs`` extension (from
+its PyPI package) with an S3 secret from the store's own AWS environment and config
+(:mod:`dropkit.store.duckdb_s3`); the catalog (a local SQLite file or PostgreSQL) is read as
+for a folder store. No credential reaches the output: DuckDB shows a secret redacted, and a
+result or a message that would contain one is refused or masked.
 
 Nothing can be written: the statement must be one read (``SELECT``, ``WITH``, ``FROM``,
 ``VALUES``, ``DESCRIBE``, ``SHOW``, ``SUMMARIZE``, ``EXPLAIN``) by DuckDB's own parser, the
@@ -41,17 +48,25 @@ store is opened read-only, and once the views exist DuckDB's file system access 
 
 from __future__ import annotations
 
+import json
 import math
-from collections.abc import Iterable, Mapping, Sequence
+import re
+import sys
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from datetime import UTC, date, datetime, time
 from decimal import Decimal
-from typing import Any
+from typing import Any, NamedTuple
 
 from dropkit.errors import QueryError
+from dropkit.store.duckdb_s3 import attach_s3, load_httpfs, s3_access
 from dropkit.store.jsonable import dumps, jsonable
+from dropkit.store.objects import S3Objects
+from dropkit.store.redaction import MASK, redact
 from dropkit.store.results import RecordingInfo
 from dropkit.store.store import Store
+from dropkit.store.tables import RESULTS_DIR
 from dropkit.tables import Col, Table
 
 __all__ = ["READS", "VIEWS", "QueryResult", "run_query"]
@@ -156,9 +171,52 @@ def _statement(sql: str) -> str:
     return statements[0].query
 
 
-def _one_line(exc: BaseException) -> str:
+@contextmanager
+def _pandas_hidden() -> Iterator[None]:
+    """While values go from Python to DuckDB: pandas hidden from DuckDB when it is not imported
+    yet. DuckDB 1.5 imports pandas for every Python value it is given (to compare the value
+    with ``pandas.NaT``); with ``None`` in :data:`sys.modules` that import fails at once, DuckDB
+    takes pandas as absent for the call and tries again next time, so nothing stays changed.
+    dropkit choice: importing pandas would be a fifth to a half of a query command's wall time
+    (``benchmarks/store_query.py``), for values that are plain str, float, int and lists."""
+    if "pandas" in sys.modules:
+        yield
+        return
+    sys.modules["pandas"] = None  # type: ignore[assignment]
+    try:
+        yield
+    finally:
+        if sys.modules.get("pandas", False) is None:
+            del sys.modules["pandas"]
+
+
+#: a word of SQL (an identifier or a keyword)
+_WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_$]*")
+#: words of a statement that looks at the database's own catalog (it sees every view)
+_META = frozenset({"information_schema", "pg_catalog", "show", "pragma", "sqlite_master"})
+
+
+def _named_views(statement: str) -> tuple[str, ...]:
+    """The views a statement names: each of :data:`VIEWS` whose name is a word of it
+    (case-insensitive, strings too, so ``query_table('band_levels')`` counts); all of them
+    when it names none or looks at the database's catalog (``SHOW``,
+    ``information_schema``, ``duckdb_tables()`` …). dropkit choice: a view not asked for
+    costs its catalog rows or its result files' footers (``benchmarks/store_query.py``); a
+    view missed still appears, as :func:`run_query` then builds them all."""
+    words = {w.lower() for w in _WORD.findall(statement)}
+    named = tuple(v for v in VIEWS if v in words)
+    if not named or words & _META or any(w.startswith("duckdb_") for w in words):
+        return VIEWS
+    return named
+
+
+def _one_line(exc: BaseException, secrets: Iterable[str] = ()) -> str:
+    """The first line of a DuckDB message, every credential in it masked."""
     lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
-    return lines[0] if lines else type(exc).__name__
+    text = lines[0] if lines else type(exc).__name__
+    for secret in secrets:
+        text = text.replace(secret, MASK)
+    return redact(text)
 
 
 # -- the catalog's rows as tables ----------------------------------------------------------------
@@ -188,12 +246,32 @@ def _typed(values: Sequence[Any]) -> tuple[str, list[Any]]:
     return "VARCHAR", [_text(v) for v in values]
 
 
+def _json(obj: Any) -> str:
+    return json.dumps(obj, separators=(",", ":"), ensure_ascii=False, allow_nan=False)
+
+
+def _json_value(v: Any) -> Any:
+    """A value as JSON carries it to DuckDB: a time ISO 8601, a non-finite float as the text
+    DuckDB reads as one (``nan``, ``inf``, ``-inf``)."""
+    if isinstance(v, float) and not math.isfinite(v):
+        return repr(v)
+    if isinstance(v, datetime):
+        return v.isoformat()
+    return v
+
+
 def _create_table(con: Any, name: str, rows: Sequence[Mapping[str, Any]],
                   fixed: Mapping[str, str]) -> None:
     """Table ``name`` of ``rows``: the ``fixed`` columns (name → DuckDB type) first, then every
     other key of any row in first-seen order (a name equal to one before it but for case is
-    left out: DuckDB's names are case-insensitive). Every value is a parameter: each column
-    one list, zipped by ``unnest``."""
+    left out: DuckDB's names are case-insensitive).
+
+    Every value is a parameter: the columns go as one JSON text (column ``k`` the array
+    ``c<k>``) and its structure as another, decoded by DuckDB's ``json_transform_strict`` into
+    the declared types and zipped by ``unnest``. dropkit choice: two parameters per table
+    instead of one per value — DuckDB converts each Python value on its own, which for a
+    thousand recordings costs more than the rest of the load (``benchmarks/store_query.py``).
+    """
     names = list(fixed)
     taken = {n.lower() for n in names}
     for row in rows:
@@ -204,9 +282,14 @@ def _create_table(con: Any, name: str, rows: Sequence[Mapping[str, Any]],
     columns = [_typed([r.get(n) for r in rows]) if n not in fixed
                else (fixed[n], [_text(r.get(n)) for r in rows]) if fixed[n] == "VARCHAR"
                else (fixed[n], [r.get(n) for r in rows]) for n in names]
-    select = ", ".join(f"unnest(?::{kind}[]) AS {_ident(n)}"
-                       for n, (kind, _) in zip(names, columns, strict=True))
-    con.execute(f"CREATE TABLE {name} AS SELECT {select}", [v for _, v in columns])
+    data = {f"c{k}": [_json_value(v) for v in values] for k, (_, values) in enumerate(columns)}
+    structure = {f"c{k}": [[kind.removesuffix("[]")]] if kind.endswith("[]") else [kind]
+                 for k, (kind, _) in enumerate(columns)}
+    select = ", ".join(f"unnest(j.c{k}) AS {_ident(n)}" for k, n in enumerate(names))
+    with _pandas_hidden():
+        con.execute(f"CREATE TABLE {name} AS SELECT {select} "
+                    "FROM (SELECT json_transform_strict(?, ?) AS j)",
+                    [_json(data), _json(structure)])
 
 
 def _free(data: Mapping[str, Any], leave: Iterable[str]) -> dict[str, Any]:
@@ -227,14 +310,18 @@ def _first_wins(*parts: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _catalog_tables(con: Any, store: Store) -> None:
+def _catalog_tables(con: Any, store: Store, views: Iterable[str]) -> None:
     """The ``campaigns``, ``sections``, ``recordings`` and ``channels`` tables of every
-    campaign, through the catalog API."""
+    campaign, those of them in ``views``, through the catalog API (the recordings are read
+    only when a table of them is wanted)."""
+    wanted = set(views)
+    if not wanted & {"campaigns", "sections", "recordings", "channels"}:
+        return
     cat = store.catalog
-    infos = cat.recordings()
+    infos = cat.recordings() if wanted & {"sections", "recordings", "channels"} else []
     campaigns: dict[str, dict[str, Any]] = {}
     sections: dict[tuple[str, str], dict[str, Any]] = {}
-    for cid in cat.campaigns():
+    for cid in cat.campaigns() if wanted - {"channels"} else ():
         data = cat.campaign(cid) or {"id": cid}
         campaigns[cid] = _first_wins({"campaign": cid}, _free(data, ("id", "sections")))
         for name, sec in (data.get("sections") or {}).items():
@@ -251,19 +338,24 @@ def _catalog_tables(con: Any, store: Store) -> None:
              for i in infos for k, (c, col) in enumerate(zip(i.channels, _columns(i),
                                                              strict=True))]
     text, number, whole, yes = "VARCHAR", "DOUBLE", "BIGINT", "BOOLEAN"
-    _create_table(con, "campaigns", list(campaigns.values()), {"campaign": text})
-    _create_table(con, "sections", list(sections.values()),
-                  {"campaign": text, "section": text, "label": text, "has_mat": yes})
-    _create_table(con, "recordings", recs, {
-        "campaign": text, "id": text, "section": text, "drop": whole, "source": text,
-        "sha256": text, "fs_hz": number, "n_samples": whole, "duration_s": number,
-        "t0": "TIMESTAMP", "positions": "VARCHAR[]", "channels": "VARCHAR[]",
-        "flags": "VARCHAR[]", "salvaged": yes, "reader": text, "parquet_path": text,
-        "raw_path": text, "ingested_at": text})
-    _create_table(con, "channels", chans, {
-        "recording_id": text, "campaign": text, "idx": whole, "name": text, "position": text,
-        "quantity": text, "unit": text, "unit_in": text, "sensor_range": number,
-        "clipped": yes, "n_clipped": whole, "parquet_column": text})
+    tables = {
+        "campaigns": (list(campaigns.values()), {"campaign": text}),
+        "sections": (list(sections.values()),
+                     {"campaign": text, "section": text, "label": text, "has_mat": yes}),
+        "recordings": (recs, {
+            "campaign": text, "id": text, "section": text, "drop": whole, "source": text,
+            "sha256": text, "fs_hz": number, "n_samples": whole, "duration_s": number,
+            "t0": "TIMESTAMP", "positions": "VARCHAR[]", "channels": "VARCHAR[]",
+            "flags": "VARCHAR[]", "salvaged": yes, "reader": text, "parquet_path": text,
+            "raw_path": text, "ingested_at": text}),
+        "channels": (chans, {
+            "recording_id": text, "campaign": text, "idx": whole, "name": text,
+            "position": text, "quantity": text, "unit": text, "unit_in": text,
+            "sensor_range": number, "clipped": yes, "n_clipped": whole,
+            "parquet_column": text})}
+    for name, (rows, fixed) in tables.items():
+        if name in wanted:
+            _create_table(con, name, rows, fixed)
 
 
 def _columns(info: RecordingInfo) -> list[str]:
@@ -290,25 +382,49 @@ def _recording_row(i: RecordingInfo) -> dict[str, Any]:
 
 
 # -- the connection -------------------------------------------------------------------------------
-def _result_files(con: Any, store: Store) -> tuple[dict[str, list[str]], list[str]]:
-    """The ``results`` table; per kind the registered result files that exist, and a note per
-    registered file that is missing."""
+def _existing(con: Any, store: Store, keys: Iterable[str]) -> dict[str, str | None]:
+    """Per store key (``results/…``) where DuckDB reads it: the absolute path of a folder
+    store's file, the ``s3://`` URL of an object (one listing of the store's results), None
+    when it is missing."""
+    objects = store.objects
+    keys = list(keys)
+    if not keys:
+        return {}
+    if store.is_local:
+        paths = {k: objects.local_path(k) for k in keys}
+        return {k: p.resolve().as_posix() if p is not None and p.is_file() else None
+                for k, p in paths.items()}
+    with _pandas_hidden():
+        listed = con.execute("SELECT file FROM glob(?)",
+                             [objects.url_of(RESULTS_DIR) + "/**"]).fetchall()
+    found = {row[0] for row in listed}
+    return {k: u if (u := objects.url_of(k)) in found else None for k in keys}
+
+
+def _result_files(con: Any, store: Store, views: Iterable[str]
+                  ) -> tuple[dict[str, list[str]], list[str]]:
+    """The ``results`` table (when in ``views``); per kind of ``views`` the registered result
+    files that exist, and a note per registered file of those kinds that is missing."""
+    wanted = set(views)
+    if not wanted & {"results", *_RESULT_VIEWS}:
+        return {}, []
     saved = store.catalog.results()
-    files: dict[str, list[str]] = {kind: [] for kind in _RESULT_VIEWS}
+    files: dict[str, list[str]] = {kind: [] for kind in _RESULT_VIEWS if kind in wanted}
     notes = []
+    where = _existing(con, store, [r["path"] for r in saved if r["kind"] in files])
     for r in saved:
-        path = store.root / r["path"]
         if r["kind"] not in files:
             continue
-        if path.is_file():
-            files[r["kind"]].append(path.resolve().as_posix())
+        if where[r["path"]] is not None:
+            files[r["kind"]].append(where[r["path"]])
         else:
             notes.append(f"saved result {r['path']} of campaign {r['campaign']} is missing "
                          "(left out)")
-    _create_table(con, "results", [{"n_recordings": len(r["recordings"]), **_free(
-        r, ("recordings",))} for r in saved],
-                  {"campaign": "VARCHAR", "kind": "VARCHAR", "analysis_id": "VARCHAR",
-                   "path": "VARCHAR", "saved_at": "VARCHAR", "n_recordings": "BIGINT"})
+    if "results" in wanted:
+        _create_table(con, "results", [{"n_recordings": len(r["recordings"]), **_free(
+            r, ("recordings",))} for r in saved],
+                      {"campaign": "VARCHAR", "kind": "VARCHAR", "analysis_id": "VARCHAR",
+                       "path": "VARCHAR", "saved_at": "VARCHAR", "n_recordings": "BIGINT"})
     return files, notes
 
 
@@ -319,30 +435,70 @@ def _result_view(con: Any, kind: str, files: list[str]) -> None:
         con.execute(f"CREATE VIEW {kind} AS SELECT {cols} LIMIT 0")
         return
     # the files reach DuckDB as a relation (read in place), never as SQL text
-    con.read_parquet(files, union_by_name=True).create_view(f"_{kind}_files")
+    with _pandas_hidden():
+        con.read_parquet(files, union_by_name=True).create_view(f"_{kind}_files")
     keys = [f"{section} AS section" if c == "section" else c for c in first]
     stored = [c for c in first if c != "section"] + [section]
     con.execute(f"CREATE VIEW {kind} AS SELECT {', '.join(keys)}, {value} AS value, "
                 f"* EXCLUDE ({', '.join(stored)}) FROM _{kind}_files")
 
 
-def connect(store: Store) -> tuple[Any, list[str]]:
-    """A DuckDB connection with the store's views (:data:`VIEWS`), file access off and its
-    configuration locked; and the notes of what the views left out."""
+class Views(NamedTuple):
+    """A DuckDB connection with a store's views (:func:`connect`)."""
+
+    #: the connection (file access off, configuration locked)
+    con: Any
+    #: what the views left out (a registered result file that is missing)
+    notes: list[str]
+    #: the credentials the connection holds (an S3 store's), never to be shown
+    secrets: tuple[str, ...] = ()
+
+
+def connect(store: Store, views: Iterable[str] = VIEWS) -> Views:
+    """A DuckDB connection with the store's views (those of :data:`VIEWS` in ``views``), file
+    access off and its configuration locked; the notes of what the views left out; the
+    credentials it holds.
+
+    An S3 store's objects are read through httpfs (:mod:`dropkit.store.duckdb_s3`), with a
+    secret scoped to the store's prefix; :class:`QueryError` (one line, no credential) when
+    the extension is missing or the server does not answer."""
     import duckdb
 
+    views = tuple(views)
     con = duckdb.connect(":memory:", config={"autoinstall_known_extensions": False,
-                                             "autoload_known_extensions": False})
-    _catalog_tables(con, store)
-    files, notes = _result_files(con, store)
-    for kind, paths in files.items():
-        _result_view(con, kind, paths)
-    readable = [p for paths in files.values() for p in paths]
-    if readable:
-        con.execute("SET allowed_paths = ?", [readable])
-    con.execute("SET enable_external_access = false")
-    con.execute("SET lock_configuration = true")
-    return con, notes
+                                             "autoload_known_extensions": False,
+                                             "allow_persistent_secrets": False})
+    secrets: tuple[str, ...] = ()
+    try:
+        if isinstance(store.objects, S3Objects):
+            access = s3_access(store.objects.loc, store.objects.url_of("") + "/")
+            secrets = access.secrets
+            with _pandas_hidden():
+                load_httpfs(con)
+                attach_s3(con, access)
+        _catalog_tables(con, store, views)
+        files, notes = _result_files(con, store, views)
+        for kind, paths in files.items():
+            _result_view(con, kind, paths)
+        readable = [p for paths in files.values() for p in paths]
+        if readable:
+            with _pandas_hidden():
+                con.execute("SET allowed_paths = ?", [readable])
+        con.execute("SET enable_external_access = false")
+        con.execute("SET lock_configuration = true")
+    except duckdb.Error as exc:
+        con.close()
+        raise QueryError(f"{store.url}: {_one_line(exc, secrets)}") from None
+    except BaseException:
+        con.close()
+        raise
+    return Views(con, notes, secrets)
+
+
+def _shows(rows: Iterable[tuple[Any, ...]], secrets: tuple[str, ...]) -> bool:
+    """Whether a text value of ``rows`` contains one of ``secrets``."""
+    return any(isinstance(v, str) and any(s in v for s in secrets)
+               for row in rows for v in row)
 
 
 def run_query(store: Store, sql: str) -> QueryResult:
@@ -393,15 +549,24 @@ def run_query(store: Store, sql: str) -> QueryResult:
     import duckdb
 
     statement = _statement(sql)
-    con, notes = connect(store)
-    try:
-        cursor = con.execute(statement)
-        rows = cursor.fetchall()
-        columns = [d[0] for d in cursor.description]
-        types = [str(d[1]) for d in cursor.description]
-    except duckdb.Error as exc:
-        raise QueryError(_one_line(exc)) from None
-    finally:
-        con.close()
+    views = _named_views(statement)
+    while True:
+        con, notes, secrets = connect(store, views)
+        try:
+            cursor = con.execute(statement)
+            rows = cursor.fetchall()
+            columns = [d[0] for d in cursor.description]
+            types = [str(d[1]) for d in cursor.description]
+            break
+        except duckdb.CatalogException as exc:
+            if set(views) == set(VIEWS):
+                raise QueryError(_one_line(exc, secrets)) from None
+            views = VIEWS  # a view the statement names in a way the word match missed
+        except duckdb.Error as exc:
+            raise QueryError(_one_line(exc, secrets)) from None
+        finally:
+            con.close()
+    if secrets and _shows([tuple(columns), *rows], secrets):
+        raise QueryError("the result would show a credential of the store; not shown")
     return QueryResult(columns, types, rows, notes)
 
