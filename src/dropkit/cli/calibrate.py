@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
@@ -13,10 +13,14 @@ from dropkit.cli.output import say
 from dropkit.options import named_as, parse_numbers
 from dropkit.studies.engine import default_workers
 
+if TYPE_CHECKING:
+    from dropkit.studies.calibrate import CalibrationSpec
+
 #: library setting → flag, for the messages of a refused value (:func:`dropkit.options.named_as`)
 CALIBRATE_FLAGS = {"fit": "--fit", "fixed": "--fix", "priors": "--prior", "bounds": "--bounds",
                    "bands_hz": "--bands", "starts": "--starts", "out": "--out",
-                   "workers": "--workers", "scheduler": "--scheduler", "holdout": "--holdout"}
+                   "workers": "--workers", "scheduler": "--scheduler", "holdout": "--holdout",
+                   "compare": "--compare"}
 
 
 @app.command()
@@ -47,6 +51,10 @@ def calibrate(
     holdout: Annotated[str | None, typer.Option(
         help="Recording ids (comma-separated) left out of the fit and predicted; at least 2 "
              "drops per section must remain.")] = None,
+    compare: Annotated[list[Path] | None, typer.Option(
+        help="Another model class: a parameter file calibrated the same way as --params and "
+             "ranked with it by evidence (repeatable; written beside --out as "
+             "STEM.CANDIDATE.toml).")] = None,
     json_out: opts.JsonOpt = False,
 ) -> None:
     """Fit the track model to the campaign: reference section first, then the mat."""
@@ -63,6 +71,10 @@ def calibrate(
             params_path=str(params_file) if params_file else None,
             holdout=tuple(h.strip() for h in (holdout or "").split(",") if h.strip()),
         )
+        if compare:
+            _compare(store, spec, compare, out, reference=reference, treated=treated,
+                     scheduler=scheduler, workers=workers, json_out=json_out)
+            return
         with progress(json_out, "", cal.evaluation_budget(spec),
                       TextColumn("calibrating: {task.completed:.0f} of at most {task.total:.0f} "
                                  "section evaluations{task.description}"), BarColumn(),
@@ -79,3 +91,37 @@ def calibrate(
         *cal.calibration_summary(result), f"written: {d['out']} (reference section and mat) and "
         f"{d['out_treated']} (treated section)" + (
             f", posterior samples {d['out_posterior']}" if "out_posterior" in d else "")))
+
+
+def _compare(store: str, spec: CalibrationSpec, others: list[Path], out: Path, *,
+             reference: str | None, treated: str | None, scheduler: str | None,
+             workers: int, json_out: bool) -> None:
+    """``--compare``: every candidate calibrated (one progress bar over all), then ranked."""
+    from rich.progress import BarColumn, TextColumn, TimeElapsedColumn
+
+    from dropkit.studies import compare as cmp
+
+    cands = cmp.check_candidates(spec, others, out)
+    label = {"text": ""}
+
+    def on_candidate(i: int, c: cmp.Candidate) -> None:
+        label["text"] = f"candidate {i + 1} of {len(cands)} ({c.name})"
+        tick(advance=0, description=label["text"])
+
+    with progress(json_out, "", cmp.comparison_budget(spec, cands),
+                  TextColumn("{task.description}: {task.completed:.0f} of at most "
+                             "{task.total:.0f} section evaluations"), BarColumn(),
+                  TimeElapsedColumn()) as tick:
+        result = cmp.compare_campaign(
+            store, spec, others, out, reference=reference, treated=treated,
+            scheduler=scheduler, workers=workers, on_candidate=on_candidate,
+            on_evaluations=lambda n, best: tick(advance=n, description=label["text"]))
+    base = result.results[0]
+    d = base.to_dict() | {"out": str(result.paths[0][0]), "out_treated": str(result.paths[0][1]),
+                          "comparison": result.to_dict()}
+    if len(result.paths[0]) > 2:
+        d["out_posterior"] = str(result.paths[0][2])
+    emit(d, json_out, lambda d: say(
+        *cmp.comparison_summary(result),
+        *(f"written: {c.name}: {', '.join(str(p) for p in paths)}"
+          for c, paths in zip(result.candidates, result.paths, strict=True))))

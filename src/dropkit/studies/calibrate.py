@@ -508,9 +508,16 @@ def calibrate_campaign(store: Any, spec: CalibrationSpec, out: str | Path, *,
         evaluator = serial_evaluator if client is None else partial(dask_evaluator, client=client)
         result, a_ref, a_tr = calibrate_store(st, spec, reference=reference, treated=treated,
                                               evaluator=evaluator, on_evaluations=on_evaluations)
+    return result, write_calibrated_params(result, out, params_path=spec.params_path, header=(
+        campaign_header(st, spec, (a_ref.section, a_tr.section))))
+
+
+def campaign_header(st: Any, spec: CalibrationSpec, sections: tuple[str, str]
+                    ) -> dict[str, Any]:
+    """The calibration files' header: the campaign, the store, the recordings (with their
+    SHA-256) of both ``sections`` and the objective of ``spec``."""
     camp = st.campaign() or {}
-    sections = (a_ref.section, a_tr.section)
-    header = {
+    return {
         "campaign": (camp.get("campaign") or camp).get("id", "not stated"),
         "store": str(st.root.resolve()) if st.is_local else st.url,
         "sections": f"reference {sections[0]}, treated {sections[1]}",
@@ -523,8 +530,6 @@ def calibrate_campaign(store: Any, spec: CalibrationSpec, out: str | Path, *,
                       + ", flight time (1 ms), ln sleeper/rail first-peak ratio (0.15), priors"),
         **({"holdout": ", ".join(spec.holdout)} if spec.holdout else {}),
     }
-    return result, write_calibrated_params(result, out, params_path=spec.params_path,
-                                           header=header)
 
 
 def calibration_summary(result: CalibrationResult) -> list[Any]:

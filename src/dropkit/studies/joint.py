@@ -211,7 +211,8 @@ def joint_posterior(parts: Sequence[SectionPart], *, seed: int = 0,
     post = post.with_checks(discrepancy=discrepancy,
                             emulator=emulator_check(emulators, checks),
                             adequacy={"verdict": overall, "sections": adequacy},
-                            holdout=_holdout_summary(holdout), n_evaluations=n_sims)
+                            holdout=_holdout_summary(holdout), n_evaluations=n_sims,
+                            model=logp)
     return post, at_median
 
 

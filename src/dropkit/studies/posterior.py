@@ -311,6 +311,10 @@ class Posterior:
     holdout: Mapping[str, Any] = field(default_factory=dict)
     #: simulations made for the posterior (the cross-stage Jacobian and the emulator checks)
     n_evaluations: int = 0
+    #: the log posterior the draws were sampled from (its emulators and priors; not written)
+    model: LogPosterior | None = field(default=None, repr=False, compare=False)
+    #: the model class's log evidence (:mod:`dropkit.studies.evidence`), when computed
+    evidence: Mapping[str, Any] = field(default_factory=dict)
 
     @property
     def values(self) -> dict[str, float]:
@@ -348,6 +352,7 @@ class Posterior:
             "discrepancy": dict(self.discrepancy),
             "adequacy": dict(self.adequacy),
             "holdout": dict(self.holdout),
+            **({"evidence": dict(self.evidence)} if self.evidence else {}),
         }
 
 
@@ -426,15 +431,23 @@ def emulator_check(emulators: Sequence[SectionEmulator],
     """Largest and rms difference of emulated from simulated band levels at check points
     (one list of ``(x, simulated)`` per section), dB."""
     errs = []
+    d_loglike: dict[int, float] = {}  # per check point, summed over the sections
     for e, pts in zip(emulators, checks, strict=True):
-        for x, sim in pts:
+        for i, (x, sim) in enumerate(pts):
             diff = e.predict(x)[0] - target_vector(sim, e.targets)
             errs.append(diff[:e.n_levels])
+            r_sim = weigh(target_vector(sim, e.targets) - measured_vector(e.targets), e.targets,
+                          model_error_db=e.model_error_db, whitening=e.whitening)
+            r_em = e.residuals(x)[0]
+            d_loglike[i] = d_loglike.get(i, 0.0) - 0.5 * float(r_em @ r_em - r_sim @ r_sim)
     if not errs:
         return {"n_points": 0}
     err = np.abs(np.concatenate(errs))
     return {"n_points": sum(len(p) for p in checks), "max_error_db": float(err.max()),
             "rms_error_db": float(np.sqrt(np.mean(err ** 2))),
             "p95_error_db": float(np.quantile(err, 0.95)),
+            # ln L(emulator) − ln L(simulator) at the check points: what the emulator's error
+            # does to the likelihood (and so to the evidence, :mod:`dropkit.studies.evidence`)
+            "log_likelihood_error_max": float(max(abs(v) for v in d_loglike.values())),
             "form": "diagonal quadratic in ln θ about the optimum, from the fit's simulations",
             "checked_at": "posterior draws (the median and random draws)"}
