@@ -52,6 +52,7 @@ def calibrate(
         help="Recording ids (comma-separated) left out of the fit and predicted; at least 2 "
              "drops per section must remain.")] = None,
     compare: Annotated[list[Path] | None, typer.Option(
+        metavar="FILE",
         help="Another model class: a parameter file calibrated the same way as --params and "
              "ranked with it by evidence (repeatable; written beside --out as "
              "STEM.CANDIDATE.toml).")] = None,

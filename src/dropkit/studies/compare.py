@@ -219,6 +219,20 @@ def _entry(c: Candidate, result: CalibrationResult) -> dict[str, Any]:
                            "their maximum-likelihood values per candidate"}
 
 
+def _check_same_data(cands: Sequence[Candidate], results: Sequence[CalibrationResult]) -> None:
+    """Evidences compare only over the same data: the same sections and residuals."""
+    def data(r: CalibrationResult) -> tuple[tuple[str, int], ...]:
+        assert r.posterior is not None and r.posterior.model is not None
+        return tuple((e.targets.section, e.value.size) for e in r.posterior.model.emulators)
+
+    first = data(results[0])
+    for c, r in zip(cands[1:], results[1:], strict=True):
+        if data(r) != first:
+            raise CalibrationError(f"{c.params_path}: fitted to other data than "
+                                   f"{cands[0].params_path or SHIPPED} (sections and residuals "
+                                   f"{data(r)} against {first}); its evidence does not compare")
+
+
 def compare_campaign(store: Any, spec: CalibrationSpec, others: Sequence[str | Path],
                      out: str | Path, *, reference: str | None = None,
                      treated: str | None = None, scheduler: str | None = None, workers: int = 0,
@@ -285,6 +299,7 @@ def compare_campaign(store: Any, spec: CalibrationSpec, others: Sequence[str | P
             ev = log_evidence(post.model, start=post.median_log, seed=spec.seed)
             results.append(replace(result, posterior=post.with_checks(evidence=ev.to_dict())))
             headers.append(campaign_header(st, own, (a_ref.section, a_tr.section)))
+    _check_same_data(cands, results)
     ranking = rank([_entry(c, r) for c, r in zip(cands, results, strict=True)], log_prior_odds)
     paths, final = [], []
     for c, r, h, row in zip(cands, results, headers, ranking, strict=True):
