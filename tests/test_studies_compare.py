@@ -94,7 +94,12 @@ def test_uniform_box_evidence_is_the_quadrature(n, seed):
     se = 0.3
     a, y = _data(seed, 10, n, se, np.full(n, 0.2))
     logp = _toy(a, y, se, _box(n))
-    ev = log_evidence(logp, start=np.zeros(n), seed=seed, n_live=N_LIVE)
+    # the closed-form posterior (well inside the box): N(x̂, se² (AᵀA)⁻¹)
+    cov = se ** 2 * np.linalg.inv(a.T @ a)
+    x_hat = cov @ a.T @ y / se ** 2
+    draws = np.random.default_rng(9).multivariate_normal(x_hat, cov, 20000)
+    ev = log_evidence(logp, start=np.zeros(n), seed=seed, n_live=N_LIVE, reference_draws=draws)
+    assert ev.shift_sd_max < 0.5
     exact = _exact_box(a, y, se)
     assert 0 < ev.log_z_err < 0.3
     assert ev.log_z == pytest.approx(exact, abs=3 * ev.log_z_err), (ev, exact)
@@ -178,6 +183,10 @@ def test_model_probabilities_of_two_toys():
     assert [r["verdict"] for r in near] == ["not distinguishable from b",
                                             "not distinguishable from a"]
     assert model_probabilities([0.0, 0.0], [math.log(3.0), 0.0]) == pytest.approx([0.75, 0.25])
+    # a best candidate whose nested and MCMC posteriors disagree ranks nothing
+    bad = compare.rank([a_row | {"nested_vs_mcmc_shift_sd": 4.0}, b_row])
+    assert bad[0]["verdict"].startswith("unreliable evidence")
+    assert bad[1]["verdict"] == "not ranked (a's evidence is unreliable)"
 
 
 def test_stage_fits_alone_are_refused(tmp_path):

@@ -46,6 +46,9 @@ from dropkit.studies.evidence import log_evidence, model_probabilities
 SHIPPED = "shipped"
 #: the sampler errors (standard deviations) a ln Z difference must exceed to rank
 RANK_SIGMAS = 2.0
+#: the nested sampler's posterior mean this many MCMC standard deviations from the MCMC's:
+#: the evidence is unreliable (dropkit choice; the mean of 19 200 draws is known to ~0.05 sd)
+SHIFT_MAX_SD = 3.0
 
 
 @dataclass(frozen=True)
@@ -155,8 +158,10 @@ def rank(entries: Sequence[Mapping[str, Any]],
     """Probabilities and verdicts of candidates' evidences (module docstring).
 
     ``entries``: per candidate ``{"name", "log_z", "log_z_err", "log_likelihood_error"}``
-    (nats). Returns them in order with ``probability``, ``log_bayes_factor`` (against the best)
-    and ``verdict`` (*favoured*, *not distinguishable from NAME*, *disfavoured*).
+    (nats) and optionally ``nested_vs_mcmc_shift_sd``. Returns them in order with
+    ``probability``, ``log_bayes_factor`` (against the best) and ``verdict`` (*favoured*, *not
+    distinguishable from NAME*, *disfavoured*; *unreliable evidence* above
+    :data:`SHIFT_MAX_SD`, and then *not ranked* for the others when it is the best's).
 
     Examples
     --------
@@ -186,6 +191,15 @@ def rank(entries: Sequence[Mapping[str, Any]],
         out.append(row)
     out[best]["verdict"] = (f"not distinguishable from {', '.join(close)}" if close
                             else "favoured")
+    for row in out:
+        shift = row.get("nested_vs_mcmc_shift_sd")
+        if shift is not None and shift > SHIFT_MAX_SD:
+            row["verdict"] = (f"unreliable evidence (nested-sampling and MCMC posteriors "
+                              f"{shift:.1f} sd apart)")
+    if out[best]["verdict"].startswith("unreliable"):
+        for row in out:
+            if not row["verdict"].startswith("unreliable"):
+                row["verdict"] = f"not ranked ({b['name']}'s evidence is unreliable)"
     return out
 
 
@@ -210,6 +224,7 @@ def _entry(c: Candidate, result: CalibrationResult) -> dict[str, Any]:
     return {"name": c.name, "log_z": ev["log_z"], "log_z_err": ev["log_z_err"],
             "laplace_log_z": ev["laplace_log_z"],
             "log_likelihood_error": post.emulator.get("log_likelihood_error_max", 0.0),
+            "nested_vs_mcmc_shift_sd": ev.get("shift_sd_max"),
             "emulator_max_error_db": post.emulator.get("max_error_db"),
             "n_keys": len(post.keys),
             "discrepancy_sigma_db": {s: d["sigma_db"]
@@ -296,7 +311,8 @@ def compare_campaign(store: Any, spec: CalibrationSpec, others: Sequence[str | P
                 raise _error_of(exc, c.params_path or SHIPPED) from None
             post = result.posterior
             assert post is not None and post.model is not None
-            ev = log_evidence(post.model, start=post.median_log, seed=spec.seed)
+            ev = log_evidence(post.model, start=post.median_log, seed=spec.seed,
+                              reference_draws=post.draws_log)
             results.append(replace(result, posterior=post.with_checks(evidence=ev.to_dict())))
             headers.append(campaign_header(st, own, (a_ref.section, a_tr.section)))
     _check_same_data(cands, results)

@@ -67,6 +67,11 @@ class Evidence:
         Likelihood evaluations the sampler made.
     sampler : str
         What computed it.
+    shift_sd_max : float or None
+        Largest difference of the nested sampler's posterior mean from the reference draws'
+        (the MCMC of the joint posterior), in their standard deviations: large when the
+        sampler found mass the MCMC did not (a second mode of the emulator far from the fit,
+        where it is not checked), and then ln Z is not to be trusted.
     """
 
     log_z: float
@@ -75,11 +80,13 @@ class Evidence:
     information_nats: float
     n_calls: int
     sampler: str
+    shift_sd_max: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return {"log_z": self.log_z, "log_z_err": self.log_z_err,
                 "laplace_log_z": self.laplace_log_z, "information_nats": self.information_nats,
                 "n_calls": self.n_calls, "sampler": self.sampler,
+                "shift_sd_max": self.shift_sd_max,
                 "likelihood": "emulated targets, discrepancy at its ML values (plug-in)",
                 "prior": "uniform in ln(value) within the bounds, or the log-normal prior "
                          "truncated to them"}
@@ -162,7 +169,8 @@ def laplace_log_evidence(logp: LogPosterior, start: np.ndarray) -> float:
 
 
 def log_evidence(logp: LogPosterior, *, start: np.ndarray | None = None, seed: int = 0,
-                 n_live: int = N_LIVE, dlogz: float = DLOGZ) -> Evidence:
+                 n_live: int = N_LIVE, dlogz: float = DLOGZ,
+                 reference_draws: np.ndarray | None = None) -> Evidence:
     """ln Z of ``logp``'s model class by nested sampling (module docstring).
 
     Parameters
@@ -177,6 +185,9 @@ def log_evidence(logp: LogPosterior, *, start: np.ndarray | None = None, seed: i
         Live points.
     dlogz : float
         Stop when the remaining evidence is estimated below this, nats.
+    reference_draws : ndarray, optional
+        Draws × keys (ln θ) of the same posterior by another sampler, for
+        :attr:`Evidence.shift_sd_max`.
 
     Returns
     -------
@@ -218,12 +229,19 @@ def log_evidence(logp: LogPosterior, *, start: np.ndarray | None = None, seed: i
         sampler.run_nested(dlogz=dlogz, print_progress=False)
     r = sampler.results
     x0 = 0.5 * (lo + hi) if start is None else np.asarray(start, dtype=float)
+    shift = None
+    if reference_draws is not None:
+        w = np.exp(r["logwt"] - r["logwt"].max())
+        mean = np.average(r["samples"], axis=0, weights=w)
+        ref = np.asarray(reference_draws, dtype=float)
+        sd = np.std(ref, axis=0)
+        shift = float(np.max(np.abs(mean - ref.mean(axis=0)) / np.where(sd > 0, sd, np.inf)))
     return Evidence(log_z=float(r["logz"][-1]), log_z_err=float(r["logzerr"][-1]),
                     laplace_log_z=laplace_log_evidence(logp, x0),
                     information_nats=float(r["information"][-1]),
                     n_calls=int(np.sum(r["ncall"])),
                     sampler=f"dynesty {dynesty.__version__} (static nested sampling, "
-                            f"{n_live} live points)")
+                            f"{n_live} live points)", shift_sd_max=shift)
 
 
 def model_probabilities(log_z: Sequence[float], log_prior_odds: Sequence[float] | None = None
