@@ -141,3 +141,20 @@ def test_a_saved_result_protects_its_recordings_unless_forced(store):
     assert forced.exit_code == 0
     assert json.loads(forced.stdout)["results_removed"] == [saved["path"]]
     assert not (store / saved["path"]).exists() and st.catalog.results() == []
+
+
+def test_a_saved_result_without_its_row_is_an_orphan_and_repair_removes_it(store):
+    """A crash between a result table's object and its catalog row (`il --save`) leaves an
+    orphan that verify lists and --repair removes; saved tables with their rows stay."""
+    assert _cli("il", "--store", str(store), "--save", "--json").exit_code == 0
+    saved = sorted(p.relative_to(store).as_posix() for p in (store / "results").rglob("*.parquet"))
+    assert saved and Store(store).verify().orphans == ()
+    stray = store / "results" / "insertion_loss" / "0123456789abcdef.parquet"
+    shutil.copyfile(store / saved[0], stray)
+    assert Store(store).verify().orphans == ("results/insertion_loss/0123456789abcdef.parquet",)
+    res = _cli("verify", "--store", str(store), "--repair", "--json")
+    assert res.exit_code == 0, res.output
+    assert not stray.exists()
+    assert sorted(p.relative_to(store).as_posix()
+                  for p in (store / "results").rglob("*.parquet")) == saved
+    assert Store(store).verify().orphans == ()

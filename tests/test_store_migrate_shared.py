@@ -187,8 +187,9 @@ def test_a_study_runs_on_an_s3_store_and_is_read_back(s3_env, pg_catalog, client
 def test_a_migration_killed_before_its_commit_leaves_only_orphans(moved, s3_env, pg_catalog):
     """A real ``dropkit store migrate`` SIGKILLed inside its catalog transaction, after every
     object and row: the target's catalog holds nothing (PostgreSQL dropped the transaction with
-    the connection), ``verify`` lists the raw and Parquet objects as orphans and ``--repair``
-    removes them; the same migration then completes, keeping the objects left in place."""
+    the connection), ``verify`` lists the raw, Parquet and saved-result objects as orphans and
+    ``--repair`` removes them; the same migration then completes, keeping the objects left in
+    place."""
     target = ["--store", s3_env, "--catalog", pg_catalog]
     proc = subprocess.run(
         [sys.executable, "-m", "dropkit", "store", "migrate", *moved["folder"], "--to-store",
@@ -196,7 +197,7 @@ def test_a_migration_killed_before_its_commit_leaves_only_orphans(moved, s3_env,
         env=child_env({FAILPOINT_ENV: "migrate-before-commit"}))
     assert proc.returncode == -signal.SIGKILL, proc.stderr
     report = json.loads(_ok("verify", *target, "--json"))
-    raw_data = {k for k in moved["before"] if k.split("/")[0] in ("raw", "data")}
+    raw_data = {k for k in moved["before"] if k.split("/")[0] in ("raw", "data", "results")}
     assert report["n_recordings"] == 0 and set(report["orphans"]) == raw_data
     repaired = json.loads(_ok("verify", *target, "--repair", "--json"))
     assert set(repaired["removed"]) == raw_data

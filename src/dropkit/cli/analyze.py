@@ -87,9 +87,10 @@ def analyze(
     if save:
         from dropkit.store.tables import BAND_LEVELS, save_band_levels
 
-        for sec in result.sections.values():
-            _saved(st.record_result(BAND_LEVELS, save_band_levels(
-                st.objects, sec, campaign=st.campaign_id), recordings=sec.drop_ids))
+        with st.writing():  # the table and its row, so a verify --repair never sees one alone
+            for sec in result.sections.values():
+                _saved(st.record_result(BAND_LEVELS, save_band_levels(
+                    st.objects, sec, campaign=st.campaign_id), recordings=sec.drop_ids))
     emit(result.to_dict(), json_out, lambda _d: say(*result.tables()))
     for w in [] if json_out else result.warnings():
         warn(worded(w))
@@ -128,9 +129,10 @@ def il_command(
     if save:
         from dropkit.store.tables import INSERTION_LOSS, save_insertion_loss
 
-        _saved(st.record_result(INSERTION_LOSS, save_insertion_loss(
-            st.objects, result, campaign=st.campaign_id),
-            recordings=[i for ids in result.drop_ids.values() for i in ids]))
+        with st.writing():
+            _saved(st.record_result(INSERTION_LOSS, save_insertion_loss(
+                st.objects, result, campaign=st.campaign_id),
+                recordings=[i for ids in result.drop_ids.values() for i in ids]))
     if csv_out == "-":
         result.to_csv(sys.stdout)
         sys.stdout.flush()

@@ -307,12 +307,14 @@ class Catalog:
                                  "LIMIT 1", (_like_prefix(prefix),)).fetchone() is not None
 
     def referenced_files(self) -> set[str]:
-        """Store-relative paths of every file the catalog references (raw + Parquet, studies)."""
+        """Store-relative paths of every file the catalog references (raw + Parquet, saved
+        results, studies)."""
         out: set[str] = set()
         for r in self._con.execute("SELECT raw_path, parquet_path FROM recordings").fetchall():
             out.update((r[0], r[1]))
         out.update(r[0] for r in self._con.execute("SELECT parquet_path FROM studies")
                    .fetchall())
+        out.update(r[0] for r in self._con.execute("SELECT path FROM results").fetchall())
         for r in self._con.execute(
             "SELECT manifest_sha256 FROM campaigns WHERE manifest_sha256 IS NOT NULL"
         ).fetchall():

@@ -35,8 +35,8 @@ Order and guarantees (those of an ingest, :mod:`dropkit.store.store`):
    dropkit version): the provenance of the move. Locations appear only redacted
    (:func:`~dropkit.store.redaction.redact`). A failure rolls back and removes the objects this
    run uploaded that no row of the target names; a crash leaves at most objects without rows
-   (orphans: ``verify --repair`` removes those under ``raw/`` and ``data/``, and running the
-   migration again completes it and uses the objects already there).
+   (orphans: ``verify --repair`` removes those under ``raw/``, ``data/`` and ``results/``, and
+   running the migration again completes it and uses the objects already there).
 """
 
 from __future__ import annotations

@@ -307,10 +307,13 @@ class Store:
 
     def _orphans(self) -> list[str]:
         """Leftovers of interrupted writes (call under the EX lock): ``tmp/<name>`` for a local
-        temp file, else the key of an object (``raw/…``, ``data/…``) no catalog row names."""
+        temp file, else the key of an object (``raw/…``, ``data/…``, a saved result table
+        ``results/<kind>/<id>.parquet``) no catalog row names. A study's parts are its resumable
+        state (:mod:`dropkit.store.studies`), never orphans."""
         refs = self.catalog.referenced_files()
         out = [f"tmp/{p.name}" for p in sorted(self.tmp_dir.iterdir())]
-        out += [k for k in self.objects.list("data") if k.endswith(".parquet") and k not in refs]
+        out += [k for prefix in ("data", "results") for k in self.objects.list(prefix)
+                if k.endswith(".parquet") and k not in refs]
         out += [k for k in self.objects.list("raw") if k.count("/") == 2 and k not in refs]
         return out
 
