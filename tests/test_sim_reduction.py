@@ -14,7 +14,7 @@ from threadpoolctl import threadpool_limits
 from dropkit.errors import ModelError
 from dropkit.sim.cache import REDUCTION_CACHE, ReductionCache
 from dropkit.sim.integrate import ModalStateSpace
-from dropkit.sim.params import load_params
+from dropkit.sim.params import load_params, with_overrides
 from dropkit.sim.reduction import (
     OUTPUTS,
     Observation,
@@ -122,6 +122,28 @@ def test_reduction_cache_hits_on_the_same_section_and_misses_on_a_change() -> No
     simulate_drop(p, mat=False, n_shifts=10, **kw)
     assert (REDUCTION_CACHE.hits, REDUCTION_CACHE.misses) == (1, 4)
     assert len(REDUCTION_CACHE) == 4
+    REDUCTION_CACHE.clear()
+
+
+def test_drops_of_one_track_from_other_heights_share_its_reduction() -> None:
+    """The wheel and its release height are not part of the track: drops of one track from
+    24, 25 and 26 mm and with a heavier wheel are one reduction (one miss, then hits), and
+    each record equals the one simulated with a cold cache; another track is a miss."""
+    from dropkit.sim.drop import simulate_drop
+
+    p = load_params(overrides={"rail.element_length_m": 0.3})
+    kw = {"mat": False, "duration_s": 0.02, "pre_trigger_s": 0.001}
+    changes = [{"drop.height_m": h} for h in (0.024, 0.025, 0.026)] + [{"wheel.mass_kg": 700.0}]
+    REDUCTION_CACHE.clear()
+    warm = [simulate_drop(with_overrides(p, c), **kw) for c in changes]
+    assert (REDUCTION_CACHE.hits, REDUCTION_CACHE.misses) == (3, 1)
+    for c, w in zip(changes, warm, strict=True):
+        REDUCTION_CACHE.clear()
+        cold = simulate_drop(with_overrides(p, c), **kw)
+        np.testing.assert_array_equal(cold.recording.data, w.recording.data)
+    assert not np.allclose(warm[0].recording.data, warm[2].recording.data)
+    simulate_drop(with_overrides(p, {"supports.spacing_m": 0.65}), **kw)
+    assert REDUCTION_CACHE.misses == 2
     REDUCTION_CACHE.clear()
 
 

@@ -1,12 +1,15 @@
 """The in-process cache of reduced tracks: a cold drop's reduction (:mod:`dropkit.sim.reduction`)
 is the expensive part of a simulation, and a study repeats the same track many times.
 
-Keys are :func:`reduction_key` (the parameter hash, the mat flag and every reduction setting);
-entries live in a :class:`cachetools.LRUCache`, their numpy arrays made read-only.
+Keys are :func:`reduction_key` (the track's parameter hash, the mat flag and every reduction
+setting: drops of one track from other heights or with another wheel share an entry); entries
+live in a :class:`cachetools.LRUCache`, their numpy arrays made read-only.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import threading
 from collections.abc import Callable, Hashable
 from typing import TYPE_CHECKING, TypeVar
@@ -75,11 +78,33 @@ def _freeze(value: object) -> None:
             a.setflags(write=False)
 
 
+#: parameters the reduced track does not read (section → fields): the wheel and its release
+#: (height, gravity) enter the contact loop only (:mod:`dropkit.sim.integrate`), the track is
+#: assembled without them (:func:`dropkit.sim.track.build_track` reads ``drop.position_m``
+#: alone); drops of one track from several heights (a calibration's drop-height ensemble, a
+#: study at another height) share one reduction
+NOT_IN_TRACK: dict[str, tuple[str, ...] | None] = {"wheel": None,
+                                                   "drop": ("height_m", "gravity_m_s2")}
+
+
+def track_hash(params: TrackParams) -> str:
+    """SHA-256 (hex) of the canonical JSON of ``params`` without :data:`NOT_IN_TRACK`: equal
+    for two sets that build the same track."""
+    d = params.to_dict()
+    for section, fields in NOT_IN_TRACK.items():
+        if fields is None:
+            d.pop(section, None)
+        else:
+            d[section] = {k: v for k, v in d.get(section, {}).items() if k not in fields}
+    text = json.dumps(d, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
 def reduction_key(params: TrackParams, *, mat: bool, **settings: Hashable) -> tuple:
-    """Cache key of a reduced track: the parameter hash (:meth:`TrackParams.params_hash`,
-    SHA-256 of the canonical parameter JSON), the mat flag and every reduction setting
-    (basis, f_max, shifts, depth, mode cut-off, outputs …) by name."""
-    return (params.params_hash(), bool(mat), tuple(sorted(settings.items())))
+    """Cache key of a reduced track: the track's parameter hash (:func:`track_hash`, SHA-256 of
+    the canonical parameter JSON without the wheel and its release), the mat flag and every
+    reduction setting (basis, f_max, shifts, depth, mode cut-off, outputs …) by name."""
+    return (track_hash(params), bool(mat), tuple(sorted(settings.items())))
 
 
 #: the process-wide cache :func:`dropkit.sim.drop.simulate_drop` uses
