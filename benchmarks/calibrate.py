@@ -20,7 +20,6 @@ and ``--summarize F`` prints the summary of such a file.
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 import tempfile
 import time
@@ -29,8 +28,9 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))
+sys.path[:0] = [str(ROOT / "tests"), str(ROOT / "benchmarks")]
 
+from campaigns import interval_coverage, read_rows, run_campaigns  # noqa: E402
 
 #: the sample campaign's site (sample_data/generate.py): the mat's 2.8544e7 N/m on the isolated
 #: pyramid area is 3.01e7 N/m³ on the shipped geometry's 0.948 m²
@@ -98,11 +98,9 @@ def main() -> None:
     ap.add_argument("--summarize", type=Path, help="only summarise a --coverage-out file")
     args = ap.parse_args()
     if args.summarize:
-        import json
-
-        rows = [json.loads(line) for line in args.summarize.read_text().splitlines() if line]
+        rows = read_rows(args.summarize)
         print(f"{len(rows)} repetitions from {args.summarize}")
-        print("\n".join(coverage_summary(rows)))
+        print("\n".join(interval_coverage(rows)))
         return
     cov = dict(workers=args.workers, model_error_db=args.model_error_db, out=args.coverage_out)
     if args.no_fit:
@@ -159,14 +157,17 @@ def perturbed(t, rng: np.random.Generator, model_error_db: float):
 def coverage_repetition(i: int, model_error_db: float) -> dict:
     """One synthetic campaign (seeds from ``i``), calibrated: each fitted key's truth, value,
     intervals and verdict (a Dask task: imports inside)."""
-    sys.path.insert(0, str(ROOT / "tests"))
+    sys.path[:0] = [str(ROOT / "tests"), str(ROOT / "benchmarks")]
+    from campaigns import synthetic_section
+    from dropkit.sim import load_params
     from dropkit.studies.calibrate import CalibrationSpec, calibrate_sections
-    from test_studies_calibrate import BANDS_HZ, TRUTH, _campaign_section
+    from test_studies_calibrate import BANDS_HZ, TRUTH
 
     t0 = time.perf_counter()
     ref_truth = {k: v for k, v in TRUTH.items() if not k.startswith("mat.")}
-    ref = _campaign_section(ref_truth, mat=False, section="ref", seed=100 + i)
-    tr = _campaign_section(TRUTH, mat=True, section="tr", seed=200 + i)
+    ref = synthetic_section(load_params(overrides=ref_truth), mat=False, section="ref",
+                            seed=100 + i)
+    tr = synthetic_section(load_params(overrides=TRUTH), mat=True, section="tr", seed=200 + i)
     rng = np.random.default_rng(300 + i)
     res = calibrate_sections(ref, tr, CalibrationSpec(fit=tuple(TRUTH), starts=1,
                                                       bands_hz=BANDS_HZ, posterior=False),
@@ -183,66 +184,16 @@ def coverage_repetition(i: int, model_error_db: float) -> dict:
     return out
 
 
-def coverage_summary(rows: list[dict]) -> list[str]:
-    """Per parameter and pooled: k/n inside the 95 % and 68 % intervals, the rate with its
-    binomial standard error √(p(1 − p)/n) at the observed p, and its distance from the nominal p
-    in the binomial standard errors at the nominal p; per parameter the mean and rms of
-    z = ln(θ̂/θ)/se. The pooled rate counts each interval once (the parameters of a campaign are
-    not independent)."""
-    keys = sorted({k for r in rows for k in r["params"]})
-    lines = []
-    for level, nominal in (("95", 0.95), ("68", 0.6827)):
-        pooled = []
-        for k in [*keys, "pooled"]:
-            if k == "pooled":
-                hits = pooled
-            else:
-                hits = [e[f"low_{level}"] <= e["truth"] <= e[f"high_{level}"]
-                        for r in rows if (e := r["params"].get(k))]
-                pooled = pooled + hits
-            n = len(hits)
-            if not n:
-                continue
-            rate = sum(hits) / n
-            se_rate = math.sqrt(rate * (1 - rate) / n)
-            se = math.sqrt(nominal * (1 - nominal) / n)
-            lines.append(f"{level} % {k:28s} {sum(hits):4d}/{n:<4d} = {rate:.3f} ± {se_rate:.3f}; "
-                         f"nominal {nominal:.3f} ± {se:.3f}: {(rate - nominal) / se:+.1f} se")
-    # z = ln(θ̂/θ)/se: standard normal if the covariance is right; its rms is the factor by
-    # which the intervals are too narrow (> 1) or too wide (< 1)
-    for k in keys:
-        z = np.array([math.log(e["value"] / e["truth"]) / e["se_log"]
-                      for r in rows if (e := r["params"].get(k))])
-        lines.append(f"z {k:28s} mean {z.mean():+.2f} rms {math.sqrt(np.mean(z ** 2)):.2f} "
-                     f"(n {z.size}; rms of N(0, 1): 1 ± {1 / math.sqrt(2 * z.size):.2f})")
-    return lines
-
-
 def _coverage(n: int, *, workers: int, model_error_db: float, out: Path | None) -> None:
     """Coverage of the 68 % and 95 % intervals over ``n`` synthetic campaigns, one Dask task
     each on ``workers`` processes; each result appended to ``out`` (JSON lines) as it ends."""
-    import json
-
-    from distributed import Client, LocalCluster, as_completed
-
-    rows = []
     t0 = time.perf_counter()
-    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as cluster, Client(cluster) as client:
-        futures = [client.submit(coverage_repetition, i, model_error_db, pure=False)
-                   for i in range(n)]
-        for fut in as_completed(futures):
-            row = fut.result()
-            rows.append(row)
-            if out is not None:
-                with open(out, "a", encoding="utf-8") as fh:
-                    fh.write(json.dumps(row) + "\n")
-            print(f"[{len(rows)}/{n}] repetition {row['repetition']}: "
-                  f"{row['runtime_s']:.0f} s", flush=True)
-    wall = time.perf_counter() - t0
+    rows = run_campaigns(coverage_repetition, [(i, model_error_db) for i in range(n)],
+                         workers=workers, out=out,
+                         label=lambda r: f"repetition {r['repetition']}: {r['runtime_s']:.0f} s")
     print(f"{n} synthetic campaigns, model error {model_error_db:g} dB, {workers} workers: "
-          f"{wall:.0f} s")
-    for line in coverage_summary(rows):
+          f"{time.perf_counter() - t0:.0f} s")
+    for line in interval_coverage(rows):
         print(line)
 
 

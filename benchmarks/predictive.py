@@ -28,8 +28,9 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+sys.path[:0] = [str(Path(__file__).resolve().parents[1] / d) for d in ("tests", "benchmarks")]
 
+from campaigns import bare_store  # noqa: E402
 from dropkit.studies.kind import KINDS  # noqa: E402
 from dropkit.studies.montecarlo import _matrix, run_band_study  # noqa: E402
 from dropkit.studies.predictive import PosteriorSpec  # noqa: E402
@@ -40,17 +41,6 @@ from posterior_set import write_posterior_set  # noqa: E402
 VALUES = {"pad.stiffness_n_m": 1.5e8, "ballast.modulus_pa": 1.4e8,
           "mat.bedding_modulus_n_m3": 3.0e7, "site_factor.ballast_stiffness": 1.25}
 DISC = {"sigma_db": 1.5, "correlation_octaves": 1.0, "position_correlation": 0.6}
-
-
-def _store(path: Path, campaign: str) -> Path:
-    from dropkit.store import Store
-
-    st = Store(path)
-    st.catalog.upsert_campaign(campaign, data={"id": campaign}, sections={},
-                               manifest_sha256=None, manifest_source=None,
-                               now="2026-01-01T00:00:00+00:00")
-    st.close()
-    return path
 
 
 def main() -> None:
@@ -67,7 +57,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         post = write_posterior_set(Path(tmp) / "cal" / "p.toml", VALUES, draws,
                                    campaign="bench", discrepancy=DISC)
-        store = _store(Path(tmp) / "store", "bench")
+        store = bare_store(Path(tmp) / "store", "bench")
         t0 = time.perf_counter()
         pp = run_band_study(KINDS["posterior"], PosteriorSpec(n=args.n, seed=1, sim=sim),
                             store=store, params_file=post, workers=2)
