@@ -60,8 +60,8 @@ def _print_fit(res, wall: float, label: str) -> None:
         site = SITE.get(key)
         mark = "" if site is None else (
             f"  site {site:.3g} " + ("inside" if p["low_95"] <= site <= p["high_95"] else
-                                     "OUTSIDE") + (f", {p['model_form']}" if p.get("model_form")
-                                                   else ""))
+                                     "OUTSIDE"))
+        mark += f"; {p['model_form']}" if p.get("model_form") else ""
         print(f"  {p.get('stage', ''):9s} {key:30s} {p['initial']:10.4g} -> {p['value']:10.4g} "
               f"[{p['low_95']:.3g}, {p['high_95']:.3g}] {p['verdict']}{mark}")
     for when in ("before", "after"):
