@@ -265,10 +265,21 @@ def summary(rows: Sequence[Mapping[str, Any]]) -> list[str]:
         shares = [r["score"]["inside"] / r["score"]["n"] for r in sel if r["score"]["n"]]
         widths = [r["score"]["median_width_db"] for r in sel
                   if r["score"]["median_width_db"] is not None]
+        if not shares:
+            continue
         pooled_w = float(np.median([w for r in sel for w in r["score"]["widths_db"]]))
         lines.append(f"{k:7s} {len(sel):4d}       {binomial(inside, n, 0.9):45s} "
                      f"{np.median(shares):.3f}, {min(shares):.3f}     pooled {pooled_w:.2f} "
                      f"({np.median(widths):.2f}, {max(widths):.2f})")
+    for k in KINDS:  # where the misses are: positions and bands outside, signed
+        miss = [(p, float(f), d) for r in rows if r["kind"] == k
+                for p, v in r["score"]["positions"].items() for f, d in v["miss_db"].items()]
+        if miss:
+            by_pos = {p: sum(m[0] == p for m in miss) for p in SCORE_POSITIONS}
+            low = sum(m[1] < 63 for m in miss)
+            lines.append(f"{k}: {len(miss)} bands outside ({by_pos}; {low} below 63 Hz); "
+                         f"median |miss| {np.median([abs(m[2]) for m in miss]):.2f} dB, "
+                         f"{sum(m[2] > 0 for m in miss)} above p95")
     exact = [r for r in rows if r["kind"] == "exact"]
     if exact:
         sig = np.array([[d["sigma_db"] or 0.0 for d in r["discrepancy"].values()]
@@ -277,6 +288,13 @@ def summary(rows: Sequence[Mapping[str, Any]]) -> list[str]:
                      f"{sig.max():.3f} dB, {int((sig <= 0.3).sum())}/{sig.size} sections "
                      "<= 0.3 dB")
         lines += interval_coverage(exact)
+        out = [(k, bool(e.get("model_form"))) for r in exact for k, e in r["params"].items()
+               if not e["low_95"] <= e["truth"] <= e["high_95"]]
+        flagged = sum(f for _, f in out)
+        inside_or_flagged = sum(len(r["params"]) for r in exact) - len(out) + flagged
+        lines.append(f"model-exact: {len(out)} truths outside their 95 % interval, {flagged} of "
+                     f"them flagged compensating for model-form error; inside or flagged "
+                     f"{inside_or_flagged}/{sum(len(r['params']) for r in exact)}")
     for k in KINDS:
         sel = [r for r in rows if r["kind"] == k]
         if sel:
