@@ -248,6 +248,32 @@ def campaign(i: int, kind: str, n_samples: int, held_height_m: float) -> dict:
     return row
 
 
+def _z(row: Mapping[str, Any], key: str) -> float:
+    """ln(median / truth) over the posterior log standard deviation of ``key``."""
+    e = row["params"][key]
+    return math.log(e["value"] / e["truth"]) / e["se_log"]
+
+
+def _series_ratio(row: Mapping[str, Any]) -> float:
+    """Fitted over true stiffness of the treated section's mat and subgrade in series, per
+    support (k_mat = bedding modulus × the shipped mat area; the subgrade times its site
+    factor): what drops at one height determine when the two springs trade off."""
+    from dropkit.sim import load_params
+    from dropkit.sim.ballast import mat_stiffness_n_m
+
+    base = load_params()
+    area = mat_stiffness_n_m(base.mat, base.ballast, spacing_m=base.supports.spacing_m) / (
+        base.mat.bedding_modulus_n_m3)
+    p = row["params"]
+
+    def series(f: str) -> float:
+        k_mat = p["mat.bedding_modulus_n_m3"][f] * area
+        k_sub = p["subgrade.stiffness_n_m"][f] * p["site_factor.subgrade_stiffness"][f]
+        return 1.0 / (1.0 / k_mat + 1.0 / k_sub)
+
+    return series("value") / series("truth")
+
+
 def summary(rows: Sequence[Mapping[str, Any]]) -> list[str]:
     """The tables: per kind the IL coverage (bands inside / scored, binomial error over bands
     and the spread between campaigns), the median band width; for model-exact campaigns σ_d
@@ -292,6 +318,12 @@ def summary(rows: Sequence[Mapping[str, Any]]) -> list[str]:
                if not e["low_95"] <= e["truth"] <= e["high_95"]]
         flagged = sum(f for _, f in out)
         inside_or_flagged = sum(len(r["params"]) for r in exact) - len(out) + flagged
+        ridge = [_series_ratio(r) for r in exact]
+        lines.append("model-exact: treated section's mat and subgrade in series, fitted / true "
+                     "stiffness " + ", ".join(f"{x:.4f}" for x in ridge) + "; z of the mat "
+                     "modulus and the subgrade site factor " + ", ".join(
+                         f"({_z(r, 'mat.bedding_modulus_n_m3'):+.1f}, "
+                         f"{_z(r, 'site_factor.subgrade_stiffness'):+.1f})" for r in exact))
         lines.append(f"model-exact: {len(out)} truths outside their 95 % interval, {flagged} of "
                      f"them flagged compensating for model-form error; inside or flagged "
                      f"{inside_or_flagged}/{sum(len(r['params']) for r in exact)}")
