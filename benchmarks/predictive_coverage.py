@@ -3,7 +3,7 @@ departs from the model class in ways the fit does not know.
 
     python benchmarks/predictive_coverage.py --campaigns 52 --out /tmp/coverage.jsonl [--workers 2]
         [--kinds exact,fields,voids,sls] [--n 64] [--held-out-height 0.05] [--first 0]
-    python benchmarks/predictive_coverage.py --summarize /tmp/coverage.jsonl
+    python benchmarks/predictive_coverage.py --summarize /tmp/coverage.jsonl [--markdown]
 
 Campaign ``i`` is of kind ``kinds[i % len(kinds)]`` with seeds from ``i`` (:func:`site_of`):
 
@@ -338,6 +338,48 @@ def summary(rows: Sequence[Mapping[str, Any]]) -> list[str]:
     return lines
 
 
+def markdown(rows: Sequence[Mapping[str, Any]]) -> list[str]:
+    """The tables of :func:`summary` as Markdown (docs/calibrate.md)."""
+    out = ["| kind | campaigns | IL bands inside [p5, p95] | rate ± binomial se | campaign "
+           "shares: median (min) | median width, dB (largest campaign median) | σ_d, dB: "
+           "median (max) |", "|---|---|---|---|---|---|---|"]
+    for k in (*KINDS, "all"):
+        sel = [r for r in rows if k in ("all", r["kind"]) and r["score"]["n"]]
+        if not sel:
+            continue
+        inside, n = (sum(r["score"][f] for r in sel) for f in ("inside", "n"))
+        shares = [r["score"]["inside"] / r["score"]["n"] for r in sel]
+        widths = [w for r in sel for w in r["score"]["widths_db"]]
+        sig = [d["sigma_db"] or 0.0 for r in sel for d in r["discrepancy"].values()]
+        rate = inside / n
+        out.append(f"| {k} | {len(sel)} | {inside}/{n} | {rate:.3f} ± "
+                   f"{math.sqrt(rate * (1 - rate) / n):.3f} | {np.median(shares):.2f} "
+                   f"({min(shares):.2f}) | {np.median(widths):.2f} "
+                   f"({max(r['score']['median_width_db'] for r in sel):.2f}) | "
+                   f"{np.median(sig):.2f} ({max(sig):.2f}) |")
+    exact = [r for r in rows if r["kind"] == "exact"]
+    if exact:
+        out += ["", "| key (model-exact) | inside 95 % | rate ± se | inside 68 % | rate ± se |",
+                "|---|---|---|---|---|"]
+        keys = sorted({k for r in exact for k in r["params"]})
+        tot = {"95": [0, 0], "68": [0, 0]}
+        for key in [*keys, "pooled"]:
+            cells = []
+            for level in ("95", "68"):
+                if key == "pooled":
+                    k_, n_ = tot[level]
+                else:
+                    hits = [e[f"low_{level}"] <= e["truth"] <= e[f"high_{level}"]
+                            for r in exact if (e := r["params"].get(key))]
+                    k_, n_ = sum(hits), len(hits)
+                    tot[level][0] += k_
+                    tot[level][1] += n_
+                rate = k_ / n_
+                cells += [f"{k_}/{n_}", f"{rate:.2f} ± {math.sqrt(rate * (1 - rate) / n_):.2f}"]
+            out.append(f"| `{key}` | " + " | ".join(cells) + " |")
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--campaigns", type=int, default=52)
@@ -348,9 +390,11 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, help="append each campaign (JSON lines)")
     ap.add_argument("--summarize", type=Path, help="only summarise an --out file")
+    ap.add_argument("--markdown", action="store_true", help="with --summarize: as Markdown")
     args = ap.parse_args()
     if args.summarize:
-        print("\n".join(summary(read_rows(args.summarize))))
+        rows = read_rows(args.summarize)
+        print("\n".join(markdown(rows) if args.markdown else summary(rows)))
         return
     kinds = args.kinds.split(",")
     done = done_in(args.out, "campaign")
