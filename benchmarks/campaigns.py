@@ -30,11 +30,6 @@ WINDOW_PRE_S = 0.05
 WINDOW_LENGTH_S = 0.5
 
 
-#: worker environment Dask sets that these campaigns run without: its MALLOC_TRIM_THRESHOLD_
-#: (64 kB) fixes glibc's mmap threshold, so every array above it is mapped and unmapped anew
-#: and its pages zeroed by the kernel; a section evaluation (simulate_targets) took 0.72 s of
-#: CPU with it against 0.37 s without (half of it system time; measured 24 Dec 2026)
-WORKER_ENV_DROPPED = ("MALLOC_TRIM_THRESHOLD_",)
 
 
 def window() -> Any:
@@ -92,19 +87,18 @@ def done_in(out: Path | None, field: str) -> set[Any]:
 
 def run_campaigns(task: Callable[..., dict], args: Sequence[tuple], *, workers: int,
                   out: Path | None, label: Callable[[dict], str]) -> list[dict]:
-    """Run ``task(*a)`` for each ``a`` of ``args`` as one Dask task on a LocalCluster of
-    ``workers`` processes (one thread each); each row is appended to ``out`` (JSON lines) as
-    its task ends, so a stopped run keeps what finished. Returns the rows."""
-    import dask
-    from distributed import Client, LocalCluster, as_completed
+    """Run ``task(*a)`` for each ``a`` of ``args`` as one Dask task on the study engine's
+    LocalCluster of ``workers`` processes (one thread each, freed heap memory kept:
+    :mod:`dropkit.studies.engine`); each row is appended to ``out`` (JSON lines) as its task
+    ends, so a stopped run keeps what finished. Returns the rows."""
+    from distributed import as_completed
+
+    from dropkit.studies.engine import dask_client
 
     rows: list[dict] = []
     t0 = time.perf_counter()
-    environ = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ").items()
-               if k not in WORKER_ENV_DROPPED}
-    with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}), LocalCluster(
-            n_workers=workers, threads_per_worker=1, processes=True,
-            dashboard_address=None) as cluster, Client(cluster) as client:
+    with dask_client(workers=workers) as info:
+        client = info.client
         futures = [client.submit(task, *a, pure=False) for a in args]
         for fut in as_completed(futures):
             row = fut.result()
