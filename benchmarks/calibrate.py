@@ -41,7 +41,7 @@ SITE = {"subgrade.stiffness_n_m": 7.75e7, "pad.damping_n_s_m": 9.75e4,
 def _fit(store, workers: int, starts: int, posterior: bool = True, holdout=()):
     from distributed import Client, LocalCluster
 
-    from dropkit.studies.calibrate import CalibrationSpec, calibrate_store, dask_evaluator
+    from dropkit.studies._calibrate import CalibrationSpec, calibrate_store, dask_evaluator
 
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                       dashboard_address=None) as cluster, Client(cluster) as client:
@@ -131,8 +131,8 @@ def perturbed(t, rng: np.random.Generator, model_error_db: float):
     ratio by N(0, 0.15) (their stated σ)."""
     from dataclasses import replace
 
-    from dropkit.studies.fit import FLIGHT_SIGMA_S, PEAK_RATIO_SIGMA
-    from dropkit.studies.targets import PositionTarget
+    from dropkit.studies._fit import FLIGHT_SIGMA_S, PEAK_RATIO_SIGMA
+    from dropkit.studies._targets import PositionTarget
 
     if model_error_db == 0:
         return t
@@ -160,7 +160,7 @@ def coverage_repetition(i: int, model_error_db: float) -> dict:
     sys.path[:0] = [str(ROOT / "tests"), str(ROOT / "benchmarks")]
     from campaigns import synthetic_section
     from dropkit.sim import load_params
-    from dropkit.studies.calibrate import CalibrationSpec, calibrate_sections
+    from dropkit.studies._calibrate import CalibrationSpec, calibrate_sections
     from test_studies_calibrate import BANDS_HZ, TRUTH
 
     t0 = time.perf_counter()

@@ -35,7 +35,7 @@ WINDOW_LENGTH_S = 0.5
 def window() -> Any:
     """The event window of every synthetic campaign (0.05 s before the onset, 0.5 s long: 2 Hz
     resolution, eight bins across the 16 Hz band)."""
-    from dropkit.dsp.window import WindowSpec
+    from dropkit.dsp._window import WindowSpec
 
     return WindowSpec(pre_s=WINDOW_PRE_S, length_s=WINDOW_LENGTH_S)
 
@@ -45,7 +45,7 @@ def synthetic_section(params: Any, *, mat: bool, section: str, seed: int, n: int
     """``n`` drops of one section of the track ``params`` (a TrackParams), each from
     ``height_m`` ± :data:`HEIGHT_SCATTER_M` (uniform), with white sensor noise
     (:data:`NOISE_M_S2`), analysed with :func:`window` (a SectionAnalysis)."""
-    from dropkit.dsp.campaign import analyze_recordings
+    from dropkit.dsp._campaign import analyze_recordings
     from dropkit.sim import simulate_drop
     from dropkit.sim.params import with_overrides
 
@@ -89,11 +89,11 @@ def run_campaigns(task: Callable[..., dict], args: Sequence[tuple], *, workers: 
                   out: Path | None, label: Callable[[dict], str]) -> list[dict]:
     """Run ``task(*a)`` for each ``a`` of ``args`` as one Dask task on the study engine's
     LocalCluster of ``workers`` processes (one thread each, freed heap memory kept:
-    :mod:`dropkit.studies.engine`); each row is appended to ``out`` (JSON lines) as its task
+    :mod:`dropkit.studies._engine`); each row is appended to ``out`` (JSON lines) as its task
     ends, so a stopped run keeps what finished. Returns the rows."""
     from distributed import as_completed
 
-    from dropkit.studies.engine import dask_client
+    from dropkit.studies._engine import dask_client
 
     rows: list[dict] = []
     t0 = time.perf_counter()

@@ -3,7 +3,7 @@
     python benchmarks/compare.py [--workers 2] [--starts 6]
 
 Ingests ``sample_data/`` into a temporary store and runs ``dropkit calibrate --compare``'s
-library call (:func:`dropkit.studies.compare.compare_campaign`, the calibration's defaults) on
+library call (:func:`dropkit.studies._compare.compare_campaign`, the calibration's defaults) on
 three candidates: the shipped set (its ballast pyramid ``auto``, overlapping at this height, and
 a Kelvin–Voigt mat), the same set with the isolated pyramid (the sample site's,
 ``sample_data/generate.py``), and the shipped set with a standard-linear-solid mat
@@ -27,8 +27,8 @@ ISOLATED = 'extends = "default"\n\n[ballast]\npyramid = "isolated"\n'
 
 def main() -> None:
     from dropkit.store import Store
-    from dropkit.studies.calibrate import CalibrationSpec
-    from dropkit.studies.compare import compare_campaign, comparison_summary
+    from dropkit.studies._calibrate import CalibrationSpec
+    from dropkit.studies._compare import compare_campaign, comparison_summary
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--workers", type=int, default=2)

@@ -3,7 +3,7 @@
     python benchmarks/ingest.py [--seconds 600] [--channels 8] [--repeat 3] [--workdir DIR]
 
 Generates SECONDS × CHANNELS × 10 kHz of float64 samples, writes them as a DEWESoft-like CSV
-(``dropkit.io.csv_export.write_dewesoft_csv``) and as a protobuf-batched MCAP
+(``dropkit.io._csv_export.write_dewesoft_csv``) and as a protobuf-batched MCAP
 (``dropkit.io.mcap_export.write_batched_mcap``) in a temp folder, then runs each step in its own
 subprocess, timing its wall clock and reading its peak RSS from ``os.wait4``:
 
@@ -157,7 +157,7 @@ def main() -> None:
                          "(one run swings by ±30 %% on a shared 2-core machine)")
     args = ap.parse_args()
 
-    from dropkit.io.csv_export import write_dewesoft_csv
+    from dropkit.io._csv_export import write_dewesoft_csv
     from dropkit.io.mcap_export import write_batched_mcap
 
     work = Path(tempfile.mkdtemp(prefix="dropkit-bench-", dir=args.workdir))

@@ -31,10 +31,10 @@ import numpy as np
 sys.path[:0] = [str(Path(__file__).resolve().parents[1] / d) for d in ("tests", "benchmarks")]
 
 from campaigns import bare_store  # noqa: E402
+from dropkit.studies._predictive import PosteriorSpec  # noqa: E402
+from dropkit.studies._scores import band_score  # noqa: E402
 from dropkit.studies.kind import KINDS  # noqa: E402
 from dropkit.studies.montecarlo import _matrix, run_band_study  # noqa: E402
-from dropkit.studies.predictive import PosteriorSpec  # noqa: E402
-from dropkit.studies.scores import band_score  # noqa: E402
 from dropkit.studies.spec import MonteCarloSpec, SimSettings, parse_cov  # noqa: E402
 from posterior_set import write_posterior_set  # noqa: E402
 

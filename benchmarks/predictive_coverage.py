@@ -20,7 +20,7 @@ the inner 60 % of each key's default range in ln θ (the site factors from their
 log-normal σ 0.15). Each campaign (one Dask task on a LocalCluster of ``--workers`` processes;
 its calibration runs serially inside it): 3 fitted drops per section at 25 ± 1 mm and 3
 held-out drops at ``--held-out-height`` ± 1 mm, sensor noise, the event window 0.05 + 0.5 s;
-the default calibration (:func:`dropkit.studies.calibrate.calibrate_sections` with
+the default calibration (:func:`dropkit.studies._calibrate.calibrate_sections` with
 ``CalibrationSpec()``: six starts, the discrepancy-weighted refits and the joint posterior); then
 the posterior-predictive study of ``montecarlo --posterior`` (its kind's ``prepare`` and chunk,
 ``--set drop.height_m=<held-out height>``, ``--n`` samples, in the task) and the share of the
@@ -70,7 +70,7 @@ SEED = 20261224
 
 def _draw_values(rng: np.random.Generator) -> dict[str, float]:
     """The site's values of the default calibration keys (module docstring)."""
-    from dropkit.studies.calibrate import CalibrationSpec, build_parameters
+    from dropkit.studies._calibrate import CalibrationSpec, build_parameters
 
     values = {}
     for p in (q for stage in build_parameters(CalibrationSpec()) for q in stage):
@@ -103,7 +103,7 @@ def site_of(i: int, kind: str) -> tuple[dict[str, float], dict[str, dict[str, An
     """Campaign ``i`` of ``kind``: the calibration keys' site values, the model-form changes
     per section (``nomat``, ``mat``: parameter overrides) and their description."""
     from dropkit.sim import load_params
-    from dropkit.sim.track import support_positions
+    from dropkit.sim._track import support_positions
 
     rng = np.random.default_rng(np.random.SeedSequence([SEED, i]))
     values = _draw_values(rng)
@@ -142,10 +142,10 @@ def site_of(i: int, kind: str) -> tuple[dict[str, float], dict[str, dict[str, An
 def _sections(values: Mapping[str, float], changes: Mapping[str, Mapping[str, Any]]
               ) -> dict[str, Any]:
     """Both sections' track at the site values (the calibration's own mapping of its keys,
-    :func:`dropkit.studies.predictive.section_params`) with the model-form changes."""
+    :func:`dropkit.studies._predictive.section_params`) with the model-form changes."""
     from dropkit.sim import load_params
     from dropkit.sim.params import with_overrides
-    from dropkit.studies.predictive import section_params
+    from dropkit.studies._predictive import section_params
     from dropkit.studies.spec import SECTIONS
 
     pair = section_params(load_params(), values)
@@ -195,11 +195,11 @@ def _scores(measured: Any, rows: list[dict], nominal_hz: np.ndarray) -> dict[str
 def campaign(i: int, kind: str, n_samples: int, held_height_m: float) -> dict:
     """One campaign (module docstring): its row (a Dask task)."""
     sys.path.insert(0, str(ROOT / "benchmarks"))
-    from dropkit.dsp.il import insertion_loss
-    from dropkit.studies.calibrate import CalibrationSpec, calibrate_sections
-    from dropkit.studies.calset import write_calibrated_params
+    from dropkit.dsp._il import insertion_loss
+    from dropkit.studies._calibrate import CalibrationSpec, calibrate_sections
+    from dropkit.studies._calset import write_calibrated_params
+    from dropkit.studies._predictive import PosteriorSpec, predictive_meta
     from dropkit.studies.kind import KINDS as STUDY_KINDS
-    from dropkit.studies.predictive import PosteriorSpec, predictive_meta
     from dropkit.studies.spec import SECTIONS, SimSettings
 
     t0 = time.perf_counter()
@@ -259,7 +259,7 @@ def _series_ratio(row: Mapping[str, Any]) -> float:
     support (k_mat = bedding modulus × the shipped mat area; the subgrade times its site
     factor): what drops at one height determine when the two springs trade off."""
     from dropkit.sim import load_params
-    from dropkit.sim.ballast import mat_stiffness_n_m
+    from dropkit.sim._ballast import mat_stiffness_n_m
 
     base = load_params()
     area = mat_stiffness_n_m(base.mat, base.ballast, spacing_m=base.supports.spacing_m) / (

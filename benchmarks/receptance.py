@@ -20,11 +20,11 @@ import time
 import numpy as np
 from scipy.linalg import lapack
 
-from dropkit.sim.modes import complex_modes, modal_basis, residual_flexibility
+from dropkit.sim._modes import complex_modes, modal_basis, residual_flexibility
+from dropkit.sim._rail import timoshenko_dispersion_omega
+from dropkit.sim._track import TrackModel, build_track
 from dropkit.sim.params import load_params, with_overrides
-from dropkit.sim.rail import timoshenko_dispersion_omega
 from dropkit.sim.receptance import direct_frf, find_receptance_peaks, receptance
-from dropkit.sim.track import TrackModel, build_track
 
 FREQ = np.geomspace(1.0, 3000.0, 2000)
 PAPER_PEAKS_HZ = (51.7, 149.3, 1570.8)

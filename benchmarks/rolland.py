@@ -10,7 +10,7 @@ it comes from and why it is not kept in this tree). Its columns are |mobility| [
 counterpart). Prints, per frequency band, the dB rms of |iωH| against the FDM for
 
 - dropkit's FE (Euler–Bernoulli rail, exact semi-infinite ends), and
-- the exact solution of the same rail theory (:func:`dropkit.sim.green.periodic_track_receptance`),
+- the exact solution of the same rail theory (:func:`dropkit.sim._green.periodic_track_receptance`),
 
 so the FE is "as close as the exact solution is" when the two columns agree, and the dB rms of
 the FE against the exact solution.
@@ -19,7 +19,7 @@ The second file is Rolland's ``tests/data/data_analytical_methods.csv``: |mobili
 solutions on 20–3000 Hz (1500 points); its columns ``TSDiscr1LSupp`` and ``TSDiscr2LSupp`` are
 the Timoshenko tracks on loss-factor supports of ``tests/data/rolland/tsdiscr_*.toml``, against
 which the same three columns are printed (the exact solution here: the 241 supports on an
-infinite rail, :func:`dropkit.sim.green.supported_rail_receptance`).
+infinite rail, :func:`dropkit.sim._green.supported_rail_receptance`).
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from dropkit.sim import load_params, receptance
-from dropkit.sim.green import (
+from dropkit.sim._green import (
     periodic_track_receptance,
     support_stiffness,
     supported_rail_receptance,

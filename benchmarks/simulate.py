@@ -21,7 +21,7 @@ less sensitive to other processes on a shared machine). Where the time goes: the
 best cold run, and inside the reduction the totals of its steps from one instrumented run.
 
 Accuracy: differences in peak contact force, first bounce (major impacts and first bounce by
-:func:`dropkit.sim.impacts.major_impacts` on both sides), contact episodes, and the
+:func:`dropkit.sim._impacts.major_impacts` on both sides), contact episodes, and the
 one-third-octave band levels 2–2500 Hz of rail / sleeper / ballast acceleration (dB re
 1e-6 m/s²) and of the base force at the support nearest to the drop (dB re 1 N) over the
 whole record (``dropkit.dsp.band_levels``, IEC 61260-1 bands, FFT band summation). Targets:
@@ -43,17 +43,17 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-import dropkit.sim.reduction as reduction
+import dropkit.sim._reduction as reduction
 from dropkit.options import parse_pairs
-from dropkit.sim.blas import one_blas_thread
-from dropkit.sim.cache import REDUCTION_CACHE
-from dropkit.sim.daq import acquire, design_antialias
+from dropkit.sim._blas import one_blas_thread
+from dropkit.sim._cache import REDUCTION_CACHE
+from dropkit.sim._daq import acquire, design_antialias
+from dropkit.sim._impacts import major_impacts
+from dropkit.sim._integrate import _solve_hertz_step  # the same scalar contact solve
+from dropkit.sim._reduction import OUTPUTS
+from dropkit.sim._track import build_track
 from dropkit.sim.drop import DropSimulation, hertz_for, simulate_drop
-from dropkit.sim.impacts import major_impacts
-from dropkit.sim.integrate import _solve_hertz_step  # the same scalar contact solve
 from dropkit.sim.params import TrackParams, load_params
-from dropkit.sim.reduction import OUTPUTS
-from dropkit.sim.track import build_track
 
 A_REF = 1e-6  # m/s², level reference (ISO 1683 / the brief)
 KEY = "runtime_s"

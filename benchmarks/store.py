@@ -20,7 +20,7 @@ into a folder store, into an ``s3://`` store (SQLite catalog on local disk) and 
 ``campaign_insertion_loss`` on each; best of ``--repeat``, ratios S3 / folder and
 S3 + PostgreSQL / folder of the wall times. Last, ``dropkit store migrate`` of the folder store
 (the sample campaign) to S3 + PostgreSQL: plan and migrate
-(:func:`dropkit.store.migrate.plan_migration`, :func:`~dropkit.store.migrate.migrate`), best
+(:func:`dropkit.store._migrate.plan_migration`, :func:`~dropkit.store._migrate.migrate`), best
 of ``--repeat``, each to a new prefix and catalog, and the no-op re-run.
 """
 
@@ -162,10 +162,10 @@ def _migrate(tmp_path: Path, pg: Postgres, repeat: int) -> tuple[float, float]:
     from dropkit.cli import app
     from dropkit.sim import load_params
     from dropkit.store import Store
-    from dropkit.store.migrate import migrate, open_target, plan_migration
+    from dropkit.store._migrate import migrate, open_target, plan_migration
     from dropkit.studies import SweepSpec, parse_range
-    from dropkit.studies.run import store_study
-    from dropkit.studies.tasks import sweep_chunk
+    from dropkit.studies._run import store_study
+    from dropkit.studies._tasks import sweep_chunk
 
     folder = str(tmp_path / "f0")
     for command in ("il", "analyze"):

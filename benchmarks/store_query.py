@@ -25,8 +25,8 @@ load hits them alike):
 - with ``--before PYTHONPATH``: the same command run by another checkout of dropkit (its
   ``src`` and what else it needs first on ``PYTHONPATH``, e.g. its DuckDB), its rows checked
   equal, and the ratio — the query before and after a change, in one run;
-- the same query through :func:`dropkit.store.query.run_query` in this process, and the
-  catalog load and views alone (:func:`dropkit.store.query.connect`);
+- the same query through :func:`dropkit.store._query.run_query` in this process, and the
+  catalog load and views alone (:func:`dropkit.store._query.connect`);
 - the baseline: ``pandas.read_parquet`` of the store's ``results/insertion_loss`` folder,
   rows at 63 Hz;
 - the mat-property join of the user guide (63 Hz IL of mats softer than 3e7 N/m³ on a deck).
@@ -101,8 +101,8 @@ def build(root: Path, n_campaigns: int, drops: int) -> None:
 
     from dropkit.recording import Channel, Recording
     from dropkit.store import Store
-    from dropkit.store.catalog import raw_relpath
-    from dropkit.store.files import write_atomic
+    from dropkit.store._catalog import raw_relpath
+    from dropkit.store._files import write_atomic
     from dropkit.store.tables import (
         BAND_LEVELS,
         INSERTION_LOSS,
@@ -163,7 +163,7 @@ def main() -> None:
     import pandas as pd
 
     from dropkit.store import Store
-    from dropkit.store.query import connect, run_query
+    from dropkit.store._query import connect, run_query
 
     work = Path(args.workdir or tempfile.mkdtemp(prefix="dropkit-query-bench-"))
     root = work / "store"

@@ -86,7 +86,7 @@ def main() -> None:
 
 
 def _n_chunks(n: int, workers: int) -> int:
-    from dropkit.studies.engine import chunk_indices
+    from dropkit.studies._engine import chunk_indices
 
     return len(chunk_indices(range(n), workers))
 

@@ -4,7 +4,7 @@
     python benchmarks/worker_heap.py [--repeat 1]
 
 Each case runs the test suite's small two-section calibration (``tests/test_studies_calibrate``,
-the default :class:`~dropkit.studies.calibrate.CalibrationSpec`, serial) in a fresh process,
+the default :class:`~dropkit.studies._calibrate.CalibrationSpec`, serial) in a fresh process,
 the two cases side by side (started together, so they share the machine's load alike); prints
 CPU time (user + system, s), minor page faults and the CPU-time ratio. CPU time, not wall
 time, is the measure on a shared machine.
@@ -28,7 +28,7 @@ if {keep!r}:
     from dropkit._heap import keep_freed_memory
     assert keep_freed_memory()
 from test_studies_calibrate import _campaign_section
-from dropkit.studies.calibrate import CalibrationSpec, calibrate_sections
+from dropkit.studies._calibrate import CalibrationSpec, calibrate_sections
 ref = _campaign_section({{}}, mat=False, section="ref", seed=1)
 tr = _campaign_section({{}}, mat=True, section="tr", seed=2)
 r0 = resource.getrusage(resource.RUSAGE_SELF)

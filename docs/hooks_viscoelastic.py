@@ -27,8 +27,8 @@ BRANCH_TABLE = "<!-- viscoelastic-branches-table -->"
 
 
 def _mats() -> dict[str, Any]:
+    from dropkit.sim._track import build_track
     from dropkit.sim.params import load_params, shipped_path
-    from dropkit.sim.track import build_track
     from dropkit.viscoelastic import prony_series
 
     kv = load_params()

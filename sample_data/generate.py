@@ -15,7 +15,7 @@ Signal source (:func:`field_drop`, the default): the dropkit simulator
 sleeper to sleeper (log-normal, CoV :data:`BALLAST_STIFFNESS_SCATTER`, its own seed per section),
 pad damping × :data:`PAD_DAMPING_FACTOR` of the shipped value, drop height 25 ± 1 mm — whose
 rail / sleeper / ballast accelerations (already through the simulator's DAQ anti-alias
-decimation filter, :mod:`dropkit.sim.daq`) get what a field acquisition adds
+decimation filter, :mod:`dropkit.sim._daq`) get what a field acquisition adds
 (:func:`add_acquisition`): sensor noise, a DC offset and 50 Hz mains hum, the noise band-limited
 by the same DAQ filter. Only the accelerometer channels are written (a field DAQ has no contact
 force or wheel displacement).
@@ -51,10 +51,10 @@ SignalSource = Callable[..., Recording]
 # -- the simulated campaign (field_drop) ---------------------------------------------------------
 
 #: record before the first contact, s: the DSP's per-band SNR comes from this noise
-#: (dropkit.dsp.window takes its noise window before the event window's 0.05 s pre-trigger)
+#: (dropkit.dsp._window takes its noise window before the event window's 0.05 s pre-trigger)
 RECORD_PRE_TRIGGER_S = 0.5
 #: record length, s: 0.5 s pre-trigger + 1.2 s after the first contact, which covers the DSP's
-#: default event window (dropkit.dsp.window: 0.05 s before the onset + 1.0 s in all)
+#: default event window (dropkit.dsp._window: 0.05 s before the onset + 1.0 s in all)
 RECORD_DURATION_S = 1.7
 #: nominal drop height, m (Hou et al. Table 1: 25 mm); each drop draws uniformly within ± scatter
 DROP_HEIGHT_M = 0.025
@@ -120,11 +120,11 @@ def add_acquisition(clean_m_s2: np.ndarray, *, fs_hz: float,
 
     Sensor noise (white, :data:`NOISE_DENSITY_M_S2_RTHZ`) is drawn at
     ``NOISE_OVERSAMPLING · fs_hz`` and decimated through the simulator's DAQ anti-alias filter
-    (:func:`dropkit.sim.daq.design_antialias`: flat to 0.4 fs, ≥ 100 dB from 0.5 fs), as the
+    (:func:`dropkit.sim._daq.design_antialias`: flat to 0.4 fs, ≥ 100 dB from 0.5 fs), as the
     analogue noise goes through the DAQ's decimation filter; then a DC offset and 50 Hz hum.
     Returns the new array (the input is not changed) and what was drawn.
     """
-    from dropkit.sim.daq import acquire, design_antialias
+    from dropkit.sim._daq import acquire, design_antialias
 
     n = clean_m_s2.shape[1]
     fs_in = NOISE_OVERSAMPLING * fs_hz
@@ -313,7 +313,7 @@ def generate(
     list of Path
         The data files in drop order, then ``campaign.toml``.
     """
-    from dropkit.io.csv_export import write_dewesoft_csv
+    from dropkit.io._csv_export import write_dewesoft_csv
     from dropkit.io.mcap_export import write_batched_mcap
 
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -20,7 +20,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 #: (name, file, original text, mutated text, tests that must fail)
-IL_FILE, CRIT_FILE, SIM_FILE = ("src/dropkit/dsp/il.py", "src/dropkit/report/criteria.py",
+IL_FILE, CRIT_FILE, SIM_FILE = ("src/dropkit/dsp/_il.py", "src/dropkit/report/_criteria.py",
                                  "src/dropkit/sim/drop.py")
 IL_TESTS = ["tests/test_dsp_insertion_loss.py"]
 CRIT_TESTS = ["tests/test_report_criteria.py"]
@@ -43,7 +43,7 @@ M: list[tuple[str, str, str, str, list[str]]] = [
     ("il: Welch-Satterthwaite dof from n (combine_interval)", IL_FILE,
      "va**2 / max(dof_a, 1) + vb**2 / max(dof_b, 1)",
      "va**2 / max(dof_a + 1, 1) + vb**2 / max(dof_b + 1, 1)", IL_TESTS),
-    ("averaging: section dof n instead of n - 1", "src/dropkit/dsp/averaging.py",
+    ("averaging: section dof n instead of n - 1", "src/dropkit/dsp/_averaging.py",
      "    dof = n - 1\n", "    dof = n\n", IL_TESTS),
     ("criteria: band-mean boundary >= -> >", CRIT_FILE,
      "if ml >= c.limit_db:", "if ml > c.limit_db:", CRIT_TESTS),
@@ -60,12 +60,12 @@ M: list[tuple[str, str, str, str, list[str]]] = [
      ACC_ROWS.replace("-on_record(a, 0.0)", "-on_record(a, 0.0) / 9.80665"), SIM_TESTS),
     ("sim: wheel displacement positive down", SIM_FILE,
      "        -wheel_z,  # up positive", "        wheel_z,  # up positive", SIM_TESTS),
-    ("figures: treated PSD drawn from the reference", "src/dropkit/plot/figures.py",
+    ("figures: treated PSD drawn from the reference", "src/dropkit/plot/_figures.py",
      "ax.loglog(f[keep], np.asarray(panel.treated_psd)[keep]",
      "ax.loglog(f[keep], np.asarray(panel.reference_psd)[keep]", FIG_TESTS),
-    ("figures: time axis in s, not ms", "src/dropkit/plot/figures.py",
+    ("figures: time axis in s, not ms", "src/dropkit/plot/_figures.py",
      "ax.plot(1e3 * np.asarray(tr.time_s)", "ax.plot(np.asarray(tr.time_s)", FIG_TESTS),
-    ("impacts: per-impact clipping dropped", "src/dropkit/dsp/impacts.py",
+    ("impacts: per-impact clipping dropped", "src/dropkit/dsp/_impacts.py",
      "clipped=ch.clipped)", "clipped=False)",
      ["tests/test_cli_analyze.py::test_analyze_json_keeps_per_impact_clipping"]),
     ("visco: SLS relaxation time x·ω instead of x/ω", VISCO_FILE, "        tau = x / w\n",

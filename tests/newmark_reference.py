@@ -8,8 +8,8 @@ import math
 import numpy as np
 import scipy.linalg as sla
 
+from dropkit.sim._integrate import _solve_hertz_step
 from dropkit.sim.drop import hertz_for
-from dropkit.sim.integrate import _solve_hertz_step
 
 #: standard gravity, m/s² (the drop's)
 G = 9.80665

@@ -1,6 +1,6 @@
 """A calibration set with posterior samples, as ``dropkit calibrate`` writes it: the parameter
 files and summary by the calibration's own writer, the samples by the contract of
-:func:`dropkit.store.paramfiles.posterior_path_of` (one float64 column per calibration key,
+:func:`dropkit.store._paramfiles.posterior_path_of` (one float64 column per calibration key,
 ``log_posterior``; metadata ``dropkit.calibration_set`` and ``dropkit.campaign``)."""
 
 from __future__ import annotations
@@ -13,10 +13,10 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from dropkit.store.paramfiles import SET_LINE, posterior_path_of, summary_path_of
-from dropkit.studies.calresult import CalibrationResult
-from dropkit.studies.calset import write_calibrated_params
-from dropkit.studies.fit import ParameterEstimate, StageResult
+from dropkit.store._paramfiles import SET_LINE, posterior_path_of, summary_path_of
+from dropkit.studies._calresult import CalibrationResult
+from dropkit.studies._calset import write_calibrated_params
+from dropkit.studies._fit import ParameterEstimate, StageResult
 
 
 def _stage(values: Mapping[str, float]) -> StageResult:

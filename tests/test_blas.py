@@ -1,4 +1,4 @@
-"""One BLAS thread guard (:mod:`dropkit.sim.blas`), and it is the only one.
+"""One BLAS thread guard (:mod:`dropkit.sim._blas`), and it is the only one.
 
 Truth: threadpoolctl's own report of the loaded BLAS libraries inside the guard (one thread),
 and the source tree, read as AST: no other module of dropkit imports threadpoolctl.
@@ -11,7 +11,7 @@ from pathlib import Path
 
 from threadpoolctl import threadpool_info
 
-from dropkit.sim.blas import BLAS_THREADS, on_one_blas_thread, one_blas_thread
+from dropkit.sim._blas import BLAS_THREADS, on_one_blas_thread, one_blas_thread
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "dropkit"
 
@@ -41,4 +41,4 @@ def test_only_the_guard_imports_threadpoolctl() -> None:
                      else [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
             if any(n.split(".")[0] == "threadpoolctl" for n in names):
                 importers.append(path.relative_to(SRC).as_posix())
-    assert importers == ["sim/blas.py"]
+    assert importers == ["sim/_blas.py"]

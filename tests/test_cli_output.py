@@ -140,8 +140,8 @@ def test_choices_shown_and_checked() -> None:
     assert bad.exit_code == 2 and "filterbank" in bad.output
     assert choices(Method) == ("fft", "filterbank") and choices(Averaging) == ("energy",
                                                                               "arithmetic")
-    from dropkit.dsp.averaging import AVERAGING_MODES
-    from dropkit.dsp.levels import METHODS
+    from dropkit.dsp._averaging import AVERAGING_MODES
+    from dropkit.dsp._levels import METHODS
 
     assert set(choices(Method)) == set(METHODS) and set(choices(Averaging)) == set(
         AVERAGING_MODES)
@@ -199,7 +199,7 @@ def test_report_fail_on_sets_exit_code(store_dir: Path, tmp_path: Path) -> None:
     """An impossible limit (IL ≥ 200 dB) FAILs → exit 3 with --fail-on fail; a limit every
     interval clears (IL ≥ −200 dB) PASSes → exit 0 even with --fail-on inconclusive."""
     from dropkit.cli.report import VERDICT_EXIT_CODE
-    from dropkit.report.criteria import reaches
+    from dropkit.report._criteria import reaches
 
     assert _report(store_dir, tmp_path, 200, "fail") == VERDICT_EXIT_CODE == 3
     assert _report(store_dir, tmp_path, -200, "inconclusive") == 0

@@ -67,12 +67,12 @@ def test_bad_parameter_is_one_line_error_exit_1(tmp_path) -> None:
 
 
 def test_default_record_holds_the_dsp_event_window(tmp_path) -> None:
-    """With the default --duration the DSP's default event window (dropkit.dsp.window:
+    """With the default --duration the DSP's default event window (dropkit.dsp._window:
     DEFAULT_PRE_S before and DEFAULT_LENGTH_S from the detected first onset) fits in the
     simulated record without padding; --pre-trigger sets the record time before the touch."""
     from dropkit.cli.simulate import DEFAULT_DURATION_S
     from dropkit.dsp import detect_impacts, event_window
-    from dropkit.dsp.window import DEFAULT_LENGTH_S, DEFAULT_PRE_S
+    from dropkit.dsp._window import DEFAULT_LENGTH_S, DEFAULT_PRE_S
     from dropkit.store import Store
 
     store = tmp_path / "st"

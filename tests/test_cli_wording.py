@@ -17,7 +17,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "dropkit"
 #: a CLI flag inside a string: ``--fs``, ``--no-time-column`` (not ``x--y`` or ``---``)
 FLAG = re.compile(r"(?<![\w-])--[a-z]")
 #: the library packages whose messages are checked (others still word a flag or two:
-#: store/results.py ``verify --repair``, studies/spec.py ``--target``, studies/calibrate.py)
+#: store/_results.py ``verify --repair``, studies/spec.py ``--target``, studies/_calibrate.py)
 CHECKED = ("io", "dsp", "sim", "report", "ingest.py", "recording.py", "errors.py")
 
 

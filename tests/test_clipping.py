@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from dropkit.ingest import prepare_recording
-from dropkit.io.clipping import RANGE_REL_TOL, detect_clipping
+from dropkit.io._clipping import RANGE_REL_TOL, detect_clipping
 from dropkit.recording import Channel, Recording
 from dropkit.units import STANDARD_GRAVITY_M_S2
 

@@ -49,10 +49,10 @@ def test_docs_build_strict(tmp_path: Path) -> None:
     from dropkit._api import exported, reference_path
 
     dsp = (site / "reference/dsp/index.html").read_text(encoding="utf-8")
-    assert 'id="dropkit.dsp.il.insertion_loss"' in dsp
-    assert 'id="dropkit.dsp.il.combine_interval"' not in dsp  # used inside dsp, not exported
+    assert 'id="dropkit.dsp._il.insertion_loss"' in dsp
+    assert 'id="dropkit.dsp._il.combine_interval"' not in dsp  # used inside dsp, not exported
     store = (site / "reference/store/index.html").read_text(encoding="utf-8")
-    assert 'id="dropkit.store.store.Store"' in store
+    assert 'id="dropkit.store._store.Store"' in store
     pages = "".join(p.read_text(encoding="utf-8") for p in (site / "reference").rglob("*.html"))
     for package in ("dropkit", "dropkit.io", "dropkit.dsp", "dropkit.sim", "dropkit.studies",
                     "dropkit.report", "dropkit.plot", "dropkit.store"):

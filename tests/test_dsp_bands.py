@@ -109,7 +109,7 @@ def test_long_record_default_is_unpadded() -> None:
     get >= 4 bins across the narrowest band."""
     from scipy import fft as sfft
 
-    from dropkit.dsp.bands import MIN_BINS_PER_BAND, band_n_fft
+    from dropkit.dsp._bands import MIN_BINS_PER_BAND, band_n_fft
 
     n = 600_000
     assert band_n_fft(n, fs_hz=FS, bands=BANDS) == sfft.next_fast_len(n, real=True) < 2 * n - 1

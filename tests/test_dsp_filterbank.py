@@ -147,8 +147,8 @@ def test_metadata_matches_the_design(bank: ThirdOctaveFilterBank) -> None:
     names that order and pole count."""
     from scipy import signal as ssig
 
-    from dropkit.dsp.filterbank import BAND_ORDER
-    from dropkit.dsp.levels import METHOD_DESCRIPTIONS
+    from dropkit.dsp._filterbank import BAND_ORDER
+    from dropkit.dsp._levels import METHOD_DESCRIPTIONS
 
     for b in bank._bands:
         _, p, _ = ssig.sos2zpk(b.sos)

@@ -120,7 +120,7 @@ def test_highpass_and_running_max_against_scipy() -> None:
     from scipy import signal as ssig
     from scipy.ndimage import maximum_filter1d
 
-    from dropkit.dsp.impacts import butterworth_highpass, running_max
+    from dropkit.dsp._impacts import butterworth_highpass, running_max
 
     x = np.random.default_rng(9).standard_normal(12_345)
     ref = ssig.sosfilt(ssig.butter(4, 400.0, "highpass", fs=10_000.0, output="sos"), x)
@@ -160,7 +160,7 @@ def test_flight_height_against_the_closed_form() -> None:
     a rail at rest gives ``g·T²/8``; a rail accelerating as ``a = k·t`` gives
     ``gap = −g t²/2 − k t³/6 + (g T/2 + k T²/6) t`` (maximised here on a fine grid). A rail
     offset or velocity changes nothing (only the acceleration enters)."""
-    from dropkit.dsp.flights import flight_height_m
+    from dropkit.dsp._flights import flight_height_m
 
     g, fs, T = 9.80665, 10_000.0, 0.02
     t = np.arange(int(T * fs) + 1) / fs

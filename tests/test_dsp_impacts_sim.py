@@ -2,7 +2,7 @@
 
 Truth: the simulator's contact loop (independent of the detector): ``DropSimulation.contacts``
 (every contact episode, from the exact contact force) and ``DropSimulation.impacts`` (episodes
-grouped into major impacts by the wheel's flight height, :data:`dropkit.sim.impacts.MIN_FLIGHT_M`),
+grouped into major impacts by the wheel's flight height, :data:`dropkit.sim._impacts.MIN_FLIGHT_M`),
 with ``flights_mm`` the wheel's max rise above the rail after each episode. The detector sees
 only the accelerometer channels (a field DAQ has no contact force): the contact-force and
 wheel-displacement channels are removed before detection.
@@ -11,7 +11,7 @@ Cases: wheel mass 600 / 1200 kg × isolated / overlapping ballast pyramid × wit
 They hold what a fixed dead time got wrong: 1200 kg contacts of 14.6–23.5 ms (longer than the
 old 12 ms dead time: a false onset at the release), and chatter touches after flights of
 0.02–0.44 mm that belong to the impact before them. The recorded channels went through the
-simulator's linear-phase anti-alias FIR (dropkit.sim.daq), which rings *before* the true onset.
+simulator's linear-phase anti-alias FIR (dropkit.sim._daq), which rings *before* the true onset.
 """
 
 from __future__ import annotations
@@ -23,11 +23,11 @@ import numpy as np
 import pytest
 
 from dropkit.dsp import detect_impacts, peak_table
-from dropkit.dsp.settings import DEFAULT_MIN_FLIGHT_M
+from dropkit.dsp._settings import DEFAULT_MIN_FLIGHT_M
 from dropkit.recording import Recording
 from dropkit.sim import load_params, simulate_drop
+from dropkit.sim._impacts import MIN_FLIGHT_M
 from dropkit.sim.drop import DropSimulation
-from dropkit.sim.impacts import MIN_FLIGHT_M
 
 #: record length, s: 0.1 s pre-trigger plus every contact (the last starts at 0.359 s)
 DURATION_S = 0.5

@@ -13,8 +13,8 @@ from dropkit.dsp import (
     repeatability,
     third_octave_bands,
 )
+from dropkit.dsp._window import WindowSpec
 from dropkit.dsp.synthetic import synthetic_drop
-from dropkit.dsp.window import WindowSpec
 from dropkit.errors import AnalysisError
 from dropkit.recording import Recording
 
@@ -234,7 +234,7 @@ def test_low_snr_bands_unreliable_in_section() -> None:
     B·T_noise >= 2 rejected them). The 1 Hz band, whose pooled noise estimate holds one degree
     of freedom, is unreliable because the noise estimate is too short, with the pre-trigger
     that would resolve it."""
-    from dropkit.dsp.quality import REASON_NOISE_SHORT, REASON_SNR_LOW
+    from dropkit.dsp._quality import REASON_NOISE_SHORT, REASON_SNR_LOW
 
     recs = [synthetic_drop(section="n", drop=d, seed=d, noise_m_s2=30.0) for d in range(1, 4)]
     sa = analyze_recordings(recs, section="n")

@@ -18,9 +18,9 @@ import pytest
 from scipy import integrate, stats
 
 from dropkit.dsp import analyze_recordings
-from dropkit.dsp.bands import band_energies_fft
-from dropkit.dsp.campaign import default_bands
-from dropkit.dsp.quality import (
+from dropkit.dsp._bands import band_energies_fft
+from dropkit.dsp._campaign import default_bands
+from dropkit.dsp._quality import (
     REASON_NOISE_SHORT,
     REASON_SNR_LOW,
     chi2_upper_factor,
@@ -230,7 +230,7 @@ def test_snr_and_bound_closed_form() -> None:
     ``f = ν/χ²_{0.05}(ν)`` (noise) and ``q_ev = χ²_{0.95}(ν_ev)/ν_ev``, ``ν_ev = 2·B·1 s`` (the
     event window's own noise).
     A 0.5 s stretch for a 1 s window is flagged ``noise_scaled``."""
-    from dropkit.dsp.quality import snr_bound
+    from dropkit.dsp._quality import snr_bound
 
     d, t = 1e-6, 0.5
     g = mean_removal_gain(BANDS.lower_hz, BANDS.upper_hz, t)

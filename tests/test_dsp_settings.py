@@ -12,9 +12,9 @@ from pathlib import Path
 import pytest
 
 from dropkit import dsp
-from dropkit.dsp.campaign import resolve_exclude
+from dropkit.dsp._campaign import resolve_exclude
+from dropkit.dsp._settings import AnalysisSettings, ImpactSettings
 from dropkit.dsp.metrics import metrics
-from dropkit.dsp.settings import AnalysisSettings, ImpactSettings
 from dropkit.dsp.synthetic import synthetic_drop
 from dropkit.errors import DropkitError
 from dropkit.plugins import PLUGINS_ENV, PluginError, _discover
@@ -84,7 +84,7 @@ def test_cli_reads_its_defaults_from_the_settings() -> None:
     assert opts.ANALYSIS == defaults
     assert cli_analyze.settings(method="fft", averaging="energy", pre=None,
                                 length=0.5) == defaults.replace(length_s=0.5)
-    code = ("import sys, dropkit.dsp.settings, dropkit.cli.analyze; "
+    code = ("import sys, dropkit.dsp._settings, dropkit.cli.analyze; "
             "print('scipy' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, env={"PYTHONPATH": str(REPO / "src")})

@@ -74,7 +74,7 @@ def test_window_settings_fill_the_defaults_and_check() -> None:
     """``AnalysisSettings.replace(pre_s=…, length_s=…)`` (``--pre`` / ``--length`` given or
     not): None takes the default window's value; the window still checks its length."""
     from dropkit.dsp import AnalysisSettings
-    from dropkit.dsp.window import DEFAULT_LENGTH_S, DEFAULT_PRE_S
+    from dropkit.dsp._window import DEFAULT_LENGTH_S, DEFAULT_PRE_S
 
     def window(pre_s: float | None, length_s: float | None) -> WindowSpec:
         return AnalysisSettings().replace(pre_s=pre_s, length_s=length_s).window
@@ -123,7 +123,7 @@ def test_nan_samples_are_interpolated_and_flagged() -> None:
     """A few NaN samples (kept by the store) are filled linearly, flagged, and the drop analysed;
     the filled values are the straight line between the neighbours."""
     from dropkit.dsp import analyze_recordings
-    from dropkit.dsp.window import fill_nan
+    from dropkit.dsp._window import fill_nan
 
     rec = synthetic_drop(section="s", drop=1)
     data = np.array(rec.data, copy=True)

@@ -138,7 +138,7 @@ def test_decimal_comma_csv_writes_stated_significant_digits(tmp_path: Path) -> N
 def test_export_never_writes_outside_its_folder(tmp_path: Path, section: str) -> None:
     """A section name that looks like a path (stored through the API, which encodes it in the
     store) is a plain, percent-encoded file name in ``--out`` in every format."""
-    from dropkit.store.sanitize import path_component
+    from dropkit.store._sanitize import path_component
 
     st = Store(tmp_path / "store")
     rec = Recording(data=np.zeros((1, 64)), fs_hz=1000.0, channels=(Channel("a", "rail"),))

@@ -100,7 +100,7 @@ def test_toy_keys_in_the_calibration_stage_they_declare(plugin_dir: Path) -> Non
     code = textwrap.dedent("""\
         import json
         from pathlib import Path
-        from dropkit.studies.calibrate import CalibrationSpec, build_parameters
+        from dropkit.studies._calibrate import CalibrationSpec, build_parameters
         Path("toy.toml").write_text('extends = "default"\\n[stack]\\n'
                                     'layers = ["pad", "sleeper", "ballast", "toy", "subgrade"]\\n')
         s1, s2 = build_parameters(CalibrationSpec(params_path="toy.toml"))

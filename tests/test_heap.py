@@ -12,7 +12,7 @@ import sys
 import pytest
 
 from dropkit._heap import keep_freed_memory
-from dropkit.studies.engine import dask_client
+from dropkit.studies._engine import dask_client
 
 #: 1 MiB arrays, each touched in full, 200 times: ≥ 51 200 page faults when each is mapped anew
 LOOPS, PAGES = 200, 256

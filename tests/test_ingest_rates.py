@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from dropkit.dsp import analyze_recordings
-from dropkit.dsp.campaign import RATE_RTOL
+from dropkit.dsp._campaign import RATE_RTOL
 from dropkit.errors import AnalysisError
 from dropkit.recording import Channel, Recording
 from dropkit.store import Store

@@ -19,7 +19,7 @@ import pytest
 from typer.testing import CliRunner
 
 from dropkit.cli import app
-from dropkit.io.csv_export import write_dewesoft_csv
+from dropkit.io._csv_export import write_dewesoft_csv
 from dropkit.io.mcap_export import write_batched_mcap
 from dropkit.recording import Channel, Recording
 from dropkit.store import Store

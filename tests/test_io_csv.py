@@ -368,7 +368,8 @@ def test_delimiter_and_decimal_hints_override_detection(tmp_path):
 
 def test_stream_grows_when_the_row_estimate_is_short(tmp_path):
     """The preallocation is an estimate; a short one (16 rows for 30 000) must only cost a copy."""
-    from dropkit.io import text, text_block
+    from dropkit.io import _text as text
+    from dropkit.io import _text_block as text_block
 
     path = tmp_path / "x.csv"
     n = 30_000

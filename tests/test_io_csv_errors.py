@@ -12,7 +12,9 @@ import numpy as np
 import pytest
 
 from dropkit.errors import DropkitError, ReaderError
-from dropkit.io import csv, text, text_block
+from dropkit.io import _text as text
+from dropkit.io import _text_block as text_block
+from dropkit.io import csv
 
 
 def _rows(n: int, fs: float = 1000.0, start: int = 0) -> list[str]:

@@ -10,7 +10,7 @@ import pytest
 
 from dropkit.errors import DropkitError
 from dropkit.io import csv
-from dropkit.io.csv_export import write_dewesoft_csv
+from dropkit.io._csv_export import write_dewesoft_csv
 from dropkit.recording import Channel, Recording
 from dropkit.units import STANDARD_GRAVITY_M_S2 as G
 

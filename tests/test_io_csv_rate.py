@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import dropkit
-from dropkit.io import text_block
+from dropkit.io import _text_block as text_block
 
 
 def _write(path: Path, times: list[str], unit: str = "ms") -> Path:

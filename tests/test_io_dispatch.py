@@ -77,7 +77,7 @@ def test_readers_are_discovered_and_sniffed_most_specific_first() -> None:
     assert [s.priority for s in specs] == sorted(s.priority for s in specs)
     assert [s.format for s in specs if s.container] == ["mcap"]
     assert io.reader("lvm").read.__module__ == "dropkit.io.lvm"
-    # encoding is declared once (dropkit.io.text) and shared by both text readers
+    # encoding is declared once (dropkit.io._text) and shared by both text readers
     assert [o.name for o in io.options()].count("encoding") == 1
     assert io.reader("csv").options[0] is io.reader("lvm").options[0]
 

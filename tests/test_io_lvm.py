@@ -13,7 +13,9 @@ import numpy as np
 import pytest
 
 from dropkit.errors import ReaderError
-from dropkit.io import lvm, text, text_block
+from dropkit.io import _text as text
+from dropkit.io import _text_block as text_block
+from dropkit.io import lvm
 from dropkit.units import STANDARD_GRAVITY_M_S2 as G
 
 

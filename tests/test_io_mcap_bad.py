@@ -18,10 +18,10 @@ import numpy as np
 import pytest
 
 from dropkit.errors import ReaderError
+from dropkit.io import _mcap_scan as mcap_scan
 from dropkit.io import mcap as reader
-from dropkit.io import mcap_scan
+from dropkit.io._mcap_scan import ScanResult, scan
 from dropkit.io.mcap_export import write_batched_mcap
-from dropkit.io.mcap_scan import ScanResult, scan
 from dropkit.recording import Channel, Recording
 
 FS = 10_000.0

@@ -1,5 +1,5 @@
 """Decompression bombs in MCAP chunks: a chunk inflates to at most the size its header states and
-at most the per-chunk limit (:func:`dropkit.io.mcap_inflate.chunk_limit`); more is a damaged chunk,
+at most the per-chunk limit (:func:`dropkit.io._mcap_inflate.chunk_limit`); more is a damaged chunk,
 flagged at once, with bounded memory. The bombs (2 GiB of zeros in a zstd or lz4 frame of
 a few kB to 9 MB) are generated here, inserted before the second chunk of a good file, and read in
 a subprocess whose peak resident memory is measured (and whose address space is capped, so
@@ -19,8 +19,8 @@ import numpy as np
 import pytest
 
 from dropkit.errors import ReaderError
+from dropkit.io import _mcap_inflate as mcap_inflate
 from dropkit.io import mcap as reader
-from dropkit.io import mcap_inflate
 from dropkit.io.mcap_export import write_batched_mcap
 from dropkit.recording import Channel, Recording
 

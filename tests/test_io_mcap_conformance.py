@@ -25,7 +25,7 @@ from mcap.writer import CompressionType, IndexType, Writer
 
 from dropkit.errors import ReaderError
 from dropkit.io import mcap as reader
-from dropkit.io.mcap_scan import ScanResult, scan
+from dropkit.io._mcap_scan import ScanResult, scan
 
 sys.path.insert(0, str(Path(__file__).parent / "data" / "mcap"))
 import conformance  # noqa: E402

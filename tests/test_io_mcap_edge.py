@@ -12,8 +12,8 @@ import pytest
 from mcap.writer import CompressionType, Writer
 
 from dropkit.errors import ReaderError
+from dropkit.io import _mcap_fields as mf
 from dropkit.io import mcap as reader
-from dropkit.io import mcap_fields as mf
 
 FS = 10_000.0
 T0_NS = 1_772_323_200_000_000_000  # 2026-03-01T00:00:00Z

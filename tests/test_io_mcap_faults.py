@@ -158,7 +158,7 @@ def test_block_far_off_is_refused_naming_topic_and_jump(tmp_path, block_t0, jump
 
 def test_default_gap_limit_relative_and_absolute():
     """The default limit: 100 × the topic's duration, at least 60 s, at most 1 h."""
-    from dropkit.io import mcap_timeline as tl
+    from dropkit.io import _mcap_timeline as tl
 
     assert tl.gap_limit_s(20_000, FS) == 200.0      # 2 s of data: 200 s
     assert tl.gap_limit_s(1000, FS) == 60.0         # 0.1 s of data: the 60 s floor

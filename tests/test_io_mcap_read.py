@@ -166,7 +166,7 @@ def test_protobuf_timestamp_and_raw_float32_bytes_interleaved(tmp_path):
 def test_protobuf_sample_blocks_of_the_export(tmp_path, monkeypatch, large_chunk_bytes):
     """dropkit's SampleBlock (int64 t0_ns, double rate, packed doubles) read back exactly,
     with chunks inflated on the worker thread and inline; one topic of three alone too."""
-    from dropkit.io import mcap_scan
+    from dropkit.io import _mcap_scan as mcap_scan
 
     monkeypatch.setattr(mcap_scan, "LARGE_CHUNK_BYTES", large_chunk_bytes)
     rec = Recording(_rng(8).standard_normal((3, 12_345)), FS,

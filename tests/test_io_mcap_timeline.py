@@ -1,11 +1,11 @@
-"""dropkit.io.mcap_timeline: block storage, grid placement, alignment (closed-form cases)."""
+"""dropkit.io._mcap_timeline: block storage, grid placement, alignment (closed-form cases)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from dropkit.io import mcap_timeline as tl
+from dropkit.io import _mcap_timeline as tl
 from dropkit.io.mcap_export import write_batched_mcap
 from dropkit.recording import Channel, Recording
 

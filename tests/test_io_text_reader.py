@@ -1,5 +1,5 @@
-"""The text readers' shared hints (:class:`dropkit.io.text.TextHints`), declared once by
-:func:`dropkit.io.text.text_reader`: each reader is called with them as keywords, shows them in
+"""The text readers' shared hints (:class:`dropkit.io._text.TextHints`), declared once by
+:func:`dropkit.io._text.text_reader`: each reader is called with them as keywords, shows them in
 its signature beside its own options, and refuses an empty or unreadable file in one line."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import pytest
 
 from dropkit.errors import ReaderError
 from dropkit.io import csv, lvm
-from dropkit.io.text import TextHints
+from dropkit.io._text import TextHints
 
 HINTS = [f.name for f in dataclasses.fields(TextHints)]
 

@@ -258,7 +258,7 @@ def test_ingest_refuses_a_typo_and_lists_free_keys_once(tmp_path):
     from typer.testing import CliRunner
 
     from dropkit.cli import app
-    from dropkit.io.csv_export import write_dewesoft_csv
+    from dropkit.io._csv_export import write_dewesoft_csv
     from test_store_util import make_recording
 
     for drop in (1, 2):

@@ -102,8 +102,8 @@ def test_section_and_recording_plots(results) -> None:  # noqa: ANN001
 
 
 def test_band_levels_plot_draws_the_levels() -> None:
+    from dropkit.dsp._levels import band_levels
     from dropkit.dsp.iec61260 import third_octave_bands
-    from dropkit.dsp.levels import band_levels
 
     fs = 10_000.0
     t = np.arange(int(fs)) / fs
@@ -151,7 +151,7 @@ def test_results_give_the_tables_the_cli_prints(results) -> None:  # noqa: ANN00
     import pandas as pd
     from rich.console import Console
 
-    from dropkit.store.results import ingest_table, recordings_table
+    from dropkit.store._results import ingest_table, recordings_table
     from dropkit.tables import UNRELIABLE_MARK
 
     st, ref, trt, il = results

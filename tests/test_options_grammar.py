@@ -68,7 +68,7 @@ def test_value_plus_minus_sd_refused():
 
 
 def test_the_library_names_the_setting_and_the_cli_the_flag():
-    from dropkit.studies.calibrate import parse_bounds, parse_prior
+    from dropkit.studies._calibrate import parse_bounds, parse_prior
     from dropkit.studies.spec import MonteCarloSpec, parse_cov, parse_range
 
     for call, setting in ((lambda: parse_cov("x"), "covs"), (lambda: parse_range("x"), "params"),
@@ -123,7 +123,7 @@ def test_every_domain_error_class_is_in_errors_py():
 
 def test_a_refused_fit_key_names_the_setting_in_the_library():
     """The library says ``fit``; the CLI adds the flag (``--fit``, tests/test_studies_calibrate)."""
-    from dropkit.studies.calibrate import CalibrationSpec, build_parameters
+    from dropkit.studies._calibrate import CalibrationSpec, build_parameters
 
     with pytest.raises(CalibrationOptionError) as info:
         build_parameters(CalibrationSpec(fit=("site_factor.deck_bed_stiffness",)))

@@ -14,7 +14,7 @@ import pytest
 from rich.console import Console
 
 from dropkit._progress import progress_bar
-from dropkit.studies.engine import progress_bar as study_bar
+from dropkit.studies._engine import progress_bar as study_bar
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "dropkit"
 

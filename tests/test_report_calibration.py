@@ -2,7 +2,7 @@
 the report carries a "Model calibration" section from the summary beside them.
 
 Truth: the summary is written here by hand (the values a calibration writes,
-:func:`dropkit.studies.calibrate.write_calibrated_params`); the section must show those values,
+:func:`dropkit.studies._calibrate.write_calibrated_params`); the section must show those values,
 validate against the template schema, and print in the PDF; the predicted treated section uses
 the ``.treated`` twin (its distinct mat stiffness changes the predicted IL).
 """
@@ -18,7 +18,7 @@ import tomli_w
 
 from dropkit.errors import DropkitError
 from dropkit.report import pipeline
-from dropkit.report.calibration import NOT_VALIDATION, calibration_section
+from dropkit.report._calibration import NOT_VALIDATION, calibration_section
 from test_report_schema import validate
 from test_report_support import CRITERIA_TOML, campaign_store, pdf_pages
 

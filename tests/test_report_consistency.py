@@ -10,13 +10,13 @@ from datetime import UTC, datetime
 import numpy as np
 import pytest
 
+from dropkit.dsp._quality import REASON_NOISE_SHORT
 from dropkit.dsp.iec61260 import G, third_octave_bands
-from dropkit.dsp.quality import REASON_NOISE_SHORT
-from dropkit.plot import figures as fg
+from dropkit.plot import _figures as fg
 from dropkit.recording import Channel
-from dropkit.report import data as rd
+from dropkit.report import _data as rd
+from dropkit.report import _quality as rq
 from dropkit.report import pipeline, render
-from dropkit.report import quality as rq
 from test_report_support import CRITERIA_TOML, campaign_store, figures, pdf_pages, template_data
 
 MANIFEST = {
@@ -70,7 +70,7 @@ def test_agreement_speaks_the_summary_verdict(assembled) -> None:  # noqa: ANN00
 def test_snr_section_says_why_and_what_would_resolve(assembled) -> None:  # noqa: ANN001
     """Bands whose noise the pre-trigger cannot bound are named with the reason, and the
     pre-trigger that would resolve them is the longest the analysis states for those bands
-    (``required_pre_trigger_s`` of :mod:`dropkit.dsp.quality`)."""
+    (``required_pre_trigger_s`` of :mod:`dropkit.dsp._quality`)."""
     a, _ = assembled
     q = a.data["quality"]
     rows = [r for r in q["snr"] if r["unresolved_nominal_hz"]]
@@ -86,8 +86,8 @@ def test_snr_section_says_why_and_what_would_resolve(assembled) -> None:  # noqa
 def test_snr_reason_compares_the_pre_trigger_had_with_the_one_needed(assembled) -> None:  # noqa: ANN001
     """"The pre-trigger (X s) is too short … (≥ Y s would resolve them)" must state two values
     of one quantity, the record time per drop before the onset (the DSP's noise stretch plus
-    its guard, :func:`dropkit.dsp.window.noise_window`), so X < Y: the need is searched upwards
-    from what the drops had (:func:`dropkit.dsp.quality.required_pretrigger_s`)."""
+    its guard, :func:`dropkit.dsp._window.noise_window`), so X < Y: the need is searched upwards
+    from what the drops had (:func:`dropkit.dsp._quality.required_pretrigger_s`)."""
     a, _ = assembled
     rows = [r for r in a.data["quality"]["snr"] if r["unresolved_nominal_hz"]]
     assert rows
@@ -193,7 +193,7 @@ def test_instrumentation_from_the_manifest(assembled) -> None:  # noqa: ANN001
 
 
 def test_unit_assumed_flag_is_listed() -> None:
-    from dropkit.store.results import RecordingInfo
+    from dropkit.store._results import RecordingInfo
 
     info = RecordingInfo(
         id="abc", section="nomat", drop=3, source="x.csv", sha256="0" * 64, fs_hz=1e4,

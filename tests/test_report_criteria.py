@@ -10,7 +10,7 @@ from __future__ import annotations
 import pytest
 
 from dropkit.errors import ManifestError
-from dropkit.report import criteria as c
+from dropkit.report import _criteria as c
 
 
 def il(values: list[tuple[float, float, float, bool]], nominal=(40, 50, 63)) -> dict:  # noqa: ANN001

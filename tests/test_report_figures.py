@@ -6,7 +6,7 @@ import re
 
 import numpy as np
 
-from dropkit.plot import figures as fg
+from dropkit.plot import _figures as fg
 
 G = 10 ** (3 / 10)
 

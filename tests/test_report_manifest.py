@@ -1,4 +1,4 @@
-"""A campaign ingested from a manifest (CSV files written by dropkit.io.csv_export): the report
+"""A campaign ingested from a manifest (CSV files written by dropkit.io._csv_export): the report
 takes sections, criteria and sign-off names from the manifest, and names a section that the
 manifest declares but that holds no drops."""
 
@@ -48,7 +48,7 @@ statistic = "mean"
 
 def write_campaign(folder):  # noqa: ANN001, ANN201
     from dropkit.dsp.synthetic import synthetic_drop
-    from dropkit.io.csv_export import write_dewesoft_csv
+    from dropkit.io._csv_export import write_dewesoft_csv
     from test_report_support import TREATED_MODES
 
     entries = []

@@ -87,7 +87,7 @@ def _band_rows(m, pos, lo_hz, hi_hz, p=None):  # noqa: ANN001, ANN202
 
 def expected_verdicts(m, p) -> dict[str, str]:  # noqa: ANN001
     """The decision rule applied by hand to the criteria of ``CRITERIA_TOML`` and the
-    ``il --json`` numbers (written here, independent of ``dropkit.report.criteria``):
+    ``il --json`` numbers (written here, independent of ``dropkit.report._criteria``):
 
     - IL-mid (band-mean IL ≥ 10 dB in 50–100 Hz): PASS when the mean of the lower bounds is
       ≥ 10, FAIL when the mean of the upper bounds is < 10, else INCONCLUSIVE; an unreliable
@@ -279,7 +279,7 @@ def test_two_reports_of_one_process_agree_when_git_is_slow(monkeypatch) -> None:
     import subprocess
     from pathlib import Path
 
-    from dropkit.report import provenance as pv
+    from dropkit.report import _provenance as pv
 
     cached = getattr(pv, "_git_commit", None)  # the per-process answer, asked afresh here
     clear = cached.cache_clear if cached is not None else (lambda: None)

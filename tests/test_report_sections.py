@@ -122,4 +122,4 @@ def test_report_reads_calibration_file_names_from_below_studies() -> None:
     for path in (ROOT / "src" / "dropkit" / "report").rglob("*.py"):
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
             if isinstance(node, ast.ImportFrom) and node.module:
-                assert node.module != "dropkit.studies.calibrate", path
+                assert node.module != "dropkit.studies._calibrate", path

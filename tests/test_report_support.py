@@ -12,9 +12,9 @@ import tomllib
 
 import numpy as np
 
-from dropkit.plot import figures as fg
-from dropkit.report import criteria as crit
-from dropkit.report import data as rd
+from dropkit.plot import _figures as fg
+from dropkit.report import _criteria as crit
+from dropkit.report import _data as rd
 
 G = 10 ** (3 / 10)
 #: nominal labels 4 … 630 Hz (IEC 61260-1 Annex E), x = -24 … 8

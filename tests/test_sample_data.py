@@ -140,7 +140,7 @@ def test_noise_and_mains_hum_where_the_readme_says(store, position):
 #: against the full model (docs/benchmarks-simulate.md: band levels within 0.2 dB, peak force
 #: and bounce within 1 %): a re-run must agree with the files at least as well as the reduced
 #: model agrees with the full one. Measured: ≤ 0.013 dB, ≤ 0.09 %, 0 samples, 0 mm (the files
-#: were written before the Krylov deflation became round-off safe, sim/reduction.py; between
+#: were written before the Krylov deflation became round-off safe, sim/_reduction.py; between
 #: OpenBLAS core types a re-run now differs by ≈ 3e-9 of the peak). A ±10 % mat stiffness
 #: moves the mat section by 0.85–1.8 dB, 7–14 % and 0.1 mm.
 LEVEL_TOL_DB = 0.1  # per 1/3-octave band with a reliable SNR, per position
@@ -165,7 +165,7 @@ def test_generator_reproduces_the_files_within_physical_tolerances(store, regene
     through dropkit's DSP (dropkit.dsp.analyze_recording: the impacts, their peaks, the flight
     heights of the bounces, the event-window band levels), within the tolerances above; never a
     comparison of simulated samples, which depend on the CPU's BLAS kernels at round-off."""
-    from dropkit.dsp.campaign import analyze_recording
+    from dropkit.dsp._campaign import analyze_recording
 
     st, _ = store
     for info in st.recordings(section=section):

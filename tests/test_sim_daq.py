@@ -1,4 +1,4 @@
-"""DAQ-like output (dropkit.sim.daq): aliases suppressed, low band and timing preserved."""
+"""DAQ-like output (dropkit.sim._daq): aliases suppressed, low band and timing preserved."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from dropkit.errors import ModelError
-from dropkit.sim.daq import acquire, decimation_factor, design_antialias
+from dropkit.sim._daq import acquire, decimation_factor, design_antialias
 
 FS_IN, FS_OUT = 100_000.0, 10_000.0
 

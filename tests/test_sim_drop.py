@@ -15,14 +15,14 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from dropkit.errors import ModelError
+from dropkit.sim._impacts import MIN_FLIGHT_M, major_impacts
+from dropkit.sim._track import build_track
 from dropkit.sim.drop import (
     contact_episodes,
     reduce_track,
     simulate_drop,
 )
-from dropkit.sim.impacts import MIN_FLIGHT_M, major_impacts
 from dropkit.sim.params import load_params
-from dropkit.sim.track import build_track
 from newmark_reference import newmark_states
 
 G = 9.80665
@@ -203,7 +203,7 @@ def test_krylov_basis_reproduces_the_direct_receptance(shipped) -> None:
     < 3 % of the largest |H| everywhere (the residual errors sit at sharp, narrow features)."""
     from threadpoolctl import threadpool_limits
 
-    with threadpool_limits(limits=1, user_api="blas"):  # small dense solves: see dropkit.sim.blas
+    with threadpool_limits(limits=1, user_api="blas"):  # small dense solves: see dropkit.sim._blas
         _check_receptance(shipped, mat=False)
 
 
@@ -312,8 +312,8 @@ def test_weak_shear_coupling_basis_stays_m_orthonormal(shear_n_m) -> None:
 def test_indefinite_projected_mass_is_a_model_error() -> None:
     """A projected mass matrix that is not positive definite (what a broken basis gives) is a
     ModelError with a clear message, not a raw numpy LinAlgError."""
+    from dropkit.sim._integrate import ModalStateSpace, ReducedSystem
     from dropkit.sim.drop import _ritz
-    from dropkit.sim.integrate import ModalStateSpace, ReducedSystem
 
     k = np.diag([1.0, 2.0])
     m = np.diag([1.0, -1e-3])
@@ -392,7 +392,7 @@ def test_reduction_cache_keys_on_the_resolved_stack() -> None:
     """A stack that lists the mat, simulated with mat=None (as listed) and with mat=False (mat
     removed): two different tracks, never one cached reduction for both; mat=None and
     mat=True on it are the same track (a cache hit, the same record)."""
-    from dropkit.sim.cache import REDUCTION_CACHE
+    from dropkit.sim._cache import REDUCTION_CACHE
 
     p = load_params(overrides={"rail.element_length_m": 0.3,
                                "stack.layers": "pad,sleeper,ballast,mat,subgrade"})

@@ -1,4 +1,4 @@
-"""Energy balance of every drop (dropkit.sim.energy) and the contact step chosen from the Hertz
+"""Energy balance of every drop (dropkit.sim._energy) and the contact step chosen from the Hertz
 contact's own frequency (dropkit.sim.drop)."""
 
 from __future__ import annotations
@@ -10,7 +10,10 @@ import numpy as np
 import pytest
 
 from dropkit.errors import ModelError
-from dropkit.sim import integrate
+from dropkit.sim import _integrate as integrate
+from dropkit.sim._energy import ENERGY_TOLERANCE, energy_balance
+from dropkit.sim._integrate import ModalStateSpace, WheelDrop, integrate_contact
+from dropkit.sim._response import track_response
 from dropkit.sim.contact import (
     HERTZ_TIME_INTEGRAL,
     HertzContact,
@@ -18,10 +21,7 @@ from dropkit.sim.contact import (
     rigid_impact,
 )
 from dropkit.sim.drop import CONTACT_STEP_OMEGA, hertz_for, simulate_drop
-from dropkit.sim.energy import ENERGY_TOLERANCE, energy_balance
-from dropkit.sim.integrate import ModalStateSpace, WheelDrop, integrate_contact
 from dropkit.sim.params import HOU_READING, load_params, shipped_path
-from dropkit.sim.response import track_response
 
 K_H = 9.8914e10  # N/m^1.5, Hou et al. eq. 15–16 with E = 2.059e11, ν = 0.3, R = 0.43 m
 G = 9.80665

@@ -1,5 +1,5 @@
-"""The exact rail references (:mod:`dropkit.sim.green`) and the semi-infinite ends
-(:mod:`dropkit.sim.ends`) against truths derived apart from them: the Euler–Bernoulli beam on
+"""The exact rail references (:mod:`dropkit.sim._green`) and the semi-infinite ends
+(:mod:`dropkit.sim._ends`) against truths derived apart from them: the Euler–Bernoulli beam on
 a continuous Winkler foundation, the Timoshenko beam's Fourier integral, a long clamped rail."""
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ import pytest
 
 from dropkit.errors import ModelError
 from dropkit.sim import load_params, receptance
-from dropkit.sim.green import beam_green, periodic_track_receptance
+from dropkit.sim._green import beam_green, periodic_track_receptance
 
 
 def test_dense_soft_supports_are_the_winkler_beam() -> None:
@@ -107,7 +107,7 @@ def test_exact_track_takes_the_supports_damping_models() -> None:
     were 8.8 dB off."""
     from pathlib import Path
 
-    from dropkit.sim.green import support_stiffness
+    from dropkit.sim._green import support_stiffness
 
     f = np.array([100.0, 300.0, 800.0, 1500.0])
     p = load_params(Path(__file__).parent / "data" / "rolland" / "stampka_ballasted.toml",

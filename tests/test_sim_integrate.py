@@ -1,4 +1,4 @@
-"""Time integrator (dropkit.sim.integrate) against closed forms and a reference ODE solver."""
+"""Time integrator (dropkit.sim._integrate) against closed forms and a reference ODE solver."""
 
 from __future__ import annotations
 
@@ -9,15 +9,15 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from dropkit.errors import ModelError
-from dropkit.sim.contact import HertzContact, rigid_impact
-from dropkit.sim.integrate import (
+from dropkit.sim._integrate import (
     ModalStateSpace,
     ReducedSystem,
     WheelDrop,
     integrate_contact,
     phi_functions,
 )
-from dropkit.sim.response import track_response
+from dropkit.sim._response import track_response
+from dropkit.sim.contact import HertzContact, rigid_impact
 
 K_H = 9.8914e10  # N/m^1.5, Hou et al. eq. 15–16 with E = 2.059e11, ν = 0.3, R = 0.43 m
 G = 9.80665
@@ -289,7 +289,7 @@ def test_compiled_contact_kernel_equals_the_interpreted_one(monkeypatch) -> None
     """The contact loop's scalar kernel runs compiled (numba) and, as plain Python, gives the
     same history: force and wheel displacement to 1e-12 of their peaks over a drop with
     several contacts (the only difference allowed is the order of rounding)."""
-    import dropkit.sim.integrate as integ
+    import dropkit.sim._integrate as integ
 
     compiled = integ._contact_kernel()
     assert compiled is not integ._contact_steps_py  # numba is installed (a dependency)

@@ -14,13 +14,15 @@ from scipy.integrate import quad
 
 import dropkit
 from dropkit.errors import ModelError
-from dropkit.sim.ballast import (
+from dropkit.sim._ballast import (
     mat_area_m2,
     mat_damping_n_s_m,
     mat_stiffness_n_m,
     overlap_height_m,
     pyramid,
 )
+from dropkit.sim._ranges import RANGES
+from dropkit.sim._track import build_track
 from dropkit.sim.layers import (
     CalibrationKey,
     LayerSpec,
@@ -29,9 +31,7 @@ from dropkit.sim.layers import (
     validate_stack,
 )
 from dropkit.sim.params import TrackParams, load_params, with_overrides
-from dropkit.sim.ranges import RANGES
-from dropkit.sim.track import build_track
-from dropkit.studies.calibration_stack import SITE_KEYS, default_bounds
+from dropkit.studies._calibration_stack import SITE_KEYS, default_bounds
 
 BASE = load_params()
 
@@ -219,9 +219,9 @@ def test_no_deferred_imports_between_parameters_layers_and_calibration_stages() 
     """The parameter types, the ranges, the layers and the calibration stages import each
     other at module level only (the spec types live in a module all of them import)."""
     src = Path(dropkit.__file__).parent
-    files = [src / "layer_spec.py", src / "sim" / "params.py", src / "sim" / "ranges.py",
-             src / "sim" / "track.py", src / "sim" / "ballast.py",
-             src / "studies" / "calibration_stack.py",
+    files = [src / "layer_spec.py", src / "sim" / "params.py", src / "sim" / "_ranges.py",
+             src / "sim" / "_track.py", src / "sim" / "_ballast.py",
+             src / "studies" / "_calibration_stack.py",
              *sorted((src / "sim" / "layers").glob("*.py"))]
     deferred = []
     for path in files:

@@ -7,14 +7,14 @@ import pytest
 import scipy.sparse.linalg as spl
 
 from dropkit.errors import ModelError
-from dropkit.sim.modes import (
+from dropkit.sim._modes import (
     complex_modes,
     modal_basis,
     residual_flexibility,
     residual_shape,
 )
+from dropkit.sim._track import build_track
 from dropkit.sim.params import load_params, with_overrides
-from dropkit.sim.track import build_track
 
 SHORT = with_overrides(load_params(), {"rail.length_m": 9.0, "drop.position_m": 4.5})
 
@@ -46,7 +46,7 @@ def test_damping_is_non_proportional(model) -> None:
     C = αM + βK gives 0 (to round-off)."""
     basis = modal_basis(model, n_modes=60)
     assert basis.non_proportionality() > 0.3
-    from dropkit.sim.modes import ModalBasis
+    from dropkit.sim._modes import ModalBasis
 
     cr = basis.shapes.T @ ((0.3 * model.M + 1e-4 * model.K) @ basis.shapes)
     assert ModalBasis(basis.omega_rad_s, basis.shapes, cr).non_proportionality() < 1e-8

@@ -9,7 +9,7 @@ import pytest
 
 from dropkit.errors import ModelError, OptionError
 from dropkit.options import parse_pairs
-from dropkit.sim.ballast import ballast_mass_kg, ballast_stiffness_n_m, mat_stiffness_n_m, pyramid
+from dropkit.sim._ballast import ballast_mass_kg, ballast_stiffness_n_m, mat_stiffness_n_m, pyramid
 from dropkit.sim.params import (
     load_params,
     params_hash,
@@ -174,7 +174,7 @@ def test_overlap_pyramid_hand_calculation() -> None:
          = 4.71433e-9 m/N; 1/K₂ = ln(1.580187/1.277)/(2·0.700208·1.1e8·0.6)
          = 0.213028/9.24274e7 = 2.30481e-9 m/N; K_b = 1/7.01914e-9 = 1.42468e8 N/m
     (Zhai's overlap case: 542 kg, 1.42e8 N/m). Tolerance 1e-4: the 6-digit hand arithmetic."""
-    from dropkit.sim.ballast import overlap_pyramid
+    from dropkit.sim._ballast import overlap_pyramid
 
     p = load_params(overrides={"ballast.pyramid": "overlap"})
     m_b, k_b = overlap_pyramid(p.ballast, spacing_m=0.6)
@@ -196,7 +196,7 @@ def test_overlap_pyramid_without_overlap_is_the_isolated_one() -> None:
     """Spacing ≥ pyramid base l_b + 2 h_b tanα = 0.903 m: no overlap (h₀ ≥ h_b), so the
     overlap formulas reduce to the isolated pyramid (same M_b, K_b to round-off), and "auto"
     chooses the isolated one."""
-    from dropkit.sim.ballast import overlap_pyramid, pyramid_kind
+    from dropkit.sim._ballast import overlap_pyramid, pyramid_kind
 
     b = load_params(overrides={"ballast.pyramid": "isolated"}).ballast
     iso = pyramid(b)
@@ -212,15 +212,15 @@ def test_bad_pyramid_name_is_a_model_error() -> None:
         load_params(overrides={"ballast.pyramid": "cone"})
 
 
-# -- accepted ranges (dropkit.sim.ranges) ------------------------------------------------------
+# -- accepted ranges (dropkit.sim._ranges) ------------------------------------------------------
 def test_every_numeric_parameter_has_a_range() -> None:
     """The range table covers every float and integer field (tuples item by item), and the
     shipped sets lie inside it (they load)."""
     import dataclasses
     import typing
 
+    from dropkit.sim._ranges import RANGES
     from dropkit.sim.params import HOU_READING, TrackParams, shipped_path
-    from dropkit.sim.ranges import RANGES
 
     numeric = set()
     for sec in dataclasses.fields(TrackParams):
@@ -255,7 +255,7 @@ def test_every_numeric_parameter_has_a_range() -> None:
 )
 def test_absurd_values_are_refused_with_key_value_and_range(key: str, value: object) -> None:
     """Each message names the key, the accepted range and the value given."""
-    from dropkit.sim.ranges import RANGES
+    from dropkit.sim._ranges import RANGES
 
     with pytest.raises(ModelError) as err:
         load_params(overrides={key: value})
@@ -319,7 +319,7 @@ def test_calibrate_writes_a_standalone_file_from_an_extending_one(tmp_path: Path
     path (the written table has the chain resolved)."""
     from types import SimpleNamespace
 
-    from dropkit.studies.calibrate import write_calibrated_params
+    from dropkit.studies._calibrate import write_calibrated_params
 
     (tmp_path / "in").mkdir()
     (tmp_path / "in" / "base.toml").write_text('extends = "default"\n[pad]\nstiffness_n_m = 8e7\n')

@@ -8,10 +8,10 @@ import pytest
 
 from dropkit.errors import ModelError
 from dropkit.sim import build_track, load_params, receptance, simulate_drop
-from dropkit.sim.ends import end_continuation, semi_infinite_chain
-from dropkit.sim.rail import timoshenko_dispersion_omega
+from dropkit.sim._ends import end_continuation, semi_infinite_chain
+from dropkit.sim._rail import timoshenko_dispersion_omega
+from dropkit.sim._track import support_positions
 from dropkit.sim.receptance import direct_frf
-from dropkit.sim.track import support_positions
 
 F_HZ = np.geomspace(20.0, 3000.0, 60)
 SHORT = {"rail.length_m": 12.0, "drop.position_m": 6.0, "rail.absorber_length_m": 1.0}

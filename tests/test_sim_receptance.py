@@ -9,11 +9,11 @@ import pytest
 import scipy.sparse.linalg as spl
 
 from dropkit.errors import ModelError
-from dropkit.sim.modes import modal_basis
+from dropkit.sim._modes import modal_basis
+from dropkit.sim._rail import timoshenko_dispersion_omega
+from dropkit.sim._track import build_track
 from dropkit.sim.params import PAPER_MAT_DAMPING_N_S_M, load_params, with_overrides
-from dropkit.sim.rail import timoshenko_dispersion_omega
 from dropkit.sim.receptance import direct_frf, find_receptance_peaks, receptance
-from dropkit.sim.track import build_track
 
 BASE = load_params()
 SHORT = with_overrides(BASE, {"rail.length_m": 12.0, "drop.position_m": 6.0})

@@ -1,4 +1,4 @@
-"""Model reduction (dropkit.sim.reduction): general outputs against the direct FE solution."""
+"""Model reduction (dropkit.sim._reduction): general outputs against the direct FE solution."""
 
 from __future__ import annotations
 
@@ -12,17 +12,17 @@ import scipy.sparse.linalg as spla
 from threadpoolctl import threadpool_limits
 
 from dropkit.errors import ModelError
-from dropkit.sim.cache import REDUCTION_CACHE, ReductionCache
-from dropkit.sim.integrate import ModalStateSpace
-from dropkit.sim.params import load_params, with_overrides
-from dropkit.sim.reduction import (
+from dropkit.sim._cache import REDUCTION_CACHE, ReductionCache
+from dropkit.sim._integrate import ModalStateSpace
+from dropkit.sim._reduction import (
     OUTPUTS,
     Observation,
     ShiftPencil,
     default_observation,
     reduce_track,
 )
-from dropkit.sim.track import build_track
+from dropkit.sim._track import build_track
+from dropkit.sim.params import load_params, with_overrides
 
 
 @pytest.fixture(scope="module")
@@ -198,7 +198,7 @@ def test_shift_pencil_pivots_where_the_ldlt_would_grow() -> None:
     and lose ≈ 14 digits; its growth ρ ≈ 1e14 exceeds MAX_GROWTH) is factorised with partial
     pivoting instead: the solution agrees with the dense LAPACK solve to 1e-12, at 0 Hz and at
     a shift."""
-    import dropkit.sim.pencil as pencil_mod
+    import dropkit.sim._pencil as pencil_mod
 
     k = sp.csr_array(np.array([[1e-14, 1.0, 0.0], [1.0, 1.0, 1.0], [0.0, 1.0, 3.0]]))
     mass = sp.diags_array([0.0, 1.0, 1.0]).tocsr()
@@ -215,7 +215,7 @@ def test_shift_pencil_pivots_where_the_ldlt_would_grow() -> None:
 def test_shift_pencil_without_numba_uses_superlu(coarse_mat, monkeypatch) -> None:
     """Without numba (no compiled LDLᵀ kernels) every shift goes to SuperLU: the same solution
     as the dense LAPACK solve to 1e-10 at a shift in the band."""
-    import dropkit.sim.pencil as pencil_mod
+    import dropkit.sim._pencil as pencil_mod
 
     monkeypatch.setattr(pencil_mod, "_kernels", lambda: None)
     m = coarse_mat

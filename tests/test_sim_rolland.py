@@ -1,6 +1,6 @@
 """Rolland's tracks (tests/data/rolland/*.toml) against the exact solution of the same rail
 theory, independent of the FE mesh and of the semi-infinite end treatment: the Stampka tracks
-against an infinite rail on supports at every n·s (:mod:`dropkit.sim.green`, Floquet integral),
+against an infinite rail on supports at every n·s (:mod:`dropkit.sim._green`, Floquet integral),
 the two Timoshenko tracks on hysteretic (loss-factor) supports (``tsdiscr_*.toml``) against 241
 supports on an infinite rail (the Green's-function solution Rolland's ``TSDiscr1LSupp`` and
 ``TSDiscr2LSupp`` compute).
@@ -18,7 +18,7 @@ import pytest
 
 from dropkit.errors import ModelError
 from dropkit.sim import load_params, receptance
-from dropkit.sim.green import (
+from dropkit.sim._green import (
     beam_green,
     periodic_track_receptance,
     support_stiffness,

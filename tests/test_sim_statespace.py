@@ -1,11 +1,11 @@
-"""First-order systems and their complex modes (dropkit.sim.statespace) against closed forms."""
+"""First-order systems and their complex modes (dropkit.sim._statespace) against closed forms."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from dropkit.sim.statespace import FirstOrderSystem, ModalStateSpace, ReducedSystem
+from dropkit.sim._statespace import FirstOrderSystem, ModalStateSpace, ReducedSystem
 
 
 def _modal_receptance(track: ModalStateSpace, freq_hz: np.ndarray) -> np.ndarray:

@@ -8,9 +8,9 @@ import scipy.linalg as sl
 import scipy.sparse.linalg as spl
 
 from dropkit.errors import ModelError
+from dropkit.sim._rail import beam_element, displacement_shape, timoshenko_dispersion_omega
+from dropkit.sim._track import build_track, support_positions, support_properties
 from dropkit.sim.params import RailParams, load_params, with_overrides
-from dropkit.sim.rail import beam_element, displacement_shape, timoshenko_dispersion_omega
-from dropkit.sim.track import build_track, support_positions, support_properties
 
 BASE = load_params()
 

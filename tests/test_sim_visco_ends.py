@@ -1,6 +1,6 @@
 """A drop with a viscoelastic mat and non-reflecting rail ends, end to end: the shipped example
 ``mat_sls_semi_infinite.toml`` through ``dropkit simulate``, its energy balance
-(:mod:`dropkit.sim.energy`) and its independence of the modelled rail length."""
+(:mod:`dropkit.sim._energy`) and its independence of the modelled rail length."""
 
 from __future__ import annotations
 

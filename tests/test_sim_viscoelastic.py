@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 from dropkit.errors import ModelError
+from dropkit.sim._energy import track_energy
+from dropkit.sim._track import build_track
 from dropkit.sim.drop import simulate_drop
-from dropkit.sim.energy import track_energy
 from dropkit.sim.params import load_params, shipped_path, with_overrides
 from dropkit.sim.receptance import direct_frf, receptance
-from dropkit.sim.track import build_track
 from dropkit.viscoelastic import PronySeries, SpringModel, fit_maxwell, prony_series, sls_series
 from newmark_reference import newmark_states
 

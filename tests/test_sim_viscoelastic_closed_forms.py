@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
+from dropkit.sim._track import support_properties
 from dropkit.sim.layers import INTERNAL_MASS_FRACTION, support_chain
 from dropkit.sim.params import load_params, shipped_path, with_overrides
-from dropkit.sim.track import support_properties
 from dropkit.viscoelastic import SpringModel, sls_series
 
 

@@ -15,8 +15,8 @@ import pytest
 from dropkit.errors import StoreError
 from dropkit.recording import Channel, Recording
 from dropkit.store import Store
-from dropkit.store.parquet import _float_column, column_names
-from dropkit.store.sanitize import path_component
+from dropkit.store._parquet import _float_column, column_names
+from dropkit.store._sanitize import path_component
 from test_store_util import files_under, make_recording
 
 
@@ -240,7 +240,7 @@ def test_metadata_of_any_type_never_fails_an_ingest(tmp_path):
 def test_growing_file_hasher_matches_hashlib(tmp_path):
     """Hashed range by range while the file grows (ranges of any size, some across the 4 MiB
     read buffer): the digest is hashlib's of the finished file."""
-    from dropkit.store.files import BLOCK_BYTES, GrowingFileHasher
+    from dropkit.store._files import BLOCK_BYTES, GrowingFileHasher
 
     path = tmp_path / "growing.bin"
     rng = np.random.default_rng(2)
@@ -256,7 +256,7 @@ def test_growing_file_hasher_matches_hashlib(tmp_path):
 
 def test_parquet_sha256_is_the_file_hash(tmp_path, monkeypatch):
     """Several row groups, each hashed while the next one is encoded."""
-    import dropkit.store.parquet as parquet
+    import dropkit.store._parquet as parquet
 
     monkeypatch.setattr(parquet, "ROW_GROUP_ROWS", 40_000)
     store = Store(tmp_path / "s")

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from dropkit.io.csv_export import write_dewesoft_csv
+from dropkit.io._csv_export import write_dewesoft_csv
 from dropkit.store import Store
 from dropkit.store.tables import INSERTION_LOSS
 from test_store_util import child_env, files_under, make_recording, run_together

@@ -16,7 +16,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from dropkit.store import Store
-from dropkit.store.store import FAILPOINT_ENV
+from dropkit.store._store import FAILPOINT_ENV
 from test_store_util import make_recording, spawn_writer
 
 #: failpoint → (recordings committed, orphan kinds left behind)

@@ -1,4 +1,4 @@
-"""One atomic write (:mod:`dropkit.store.files`), and it is the only one.
+"""One atomic write (:mod:`dropkit.store._files`), and it is the only one.
 
 Truth: the file system (contents, permissions, what is left in the folder) and the source tree,
 read as AST: no other module of dropkit renames, fsyncs or makes temp files by hand.
@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from dropkit.store.files import publish, write_atomic, write_temp
+from dropkit.store._files import publish, write_atomic, write_temp
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "dropkit"
 
@@ -21,10 +21,10 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "dropkit"
 _RAW = {"os": {"replace", "rename", "fsync", "fdatasync"},
         "tempfile": {"mkstemp", "NamedTemporaryFile"},
         "shutil": {"move"}}
-#: modules allowed to make them: only store/files.py itself. The store's raw / Parquet publish order
-#: (write under tmp/, fsync, take the catalog lock, rename) goes through its fsync_file and
+#: modules allowed to make them: only store/_files.py itself. The store's raw / Parquet publish
+#: order (write under tmp/, fsync, take the catalog lock, rename) goes through its fsync_file and
 #: publish too, so it needs no entry here.
-_ALLOWED = {"store/files.py"}
+_ALLOWED = {"store/_files.py"}
 
 
 def _raw_calls(tree: ast.AST) -> list[str]:

@@ -12,7 +12,8 @@ import pytest
 from typer.testing import CliRunner
 
 from dropkit.cli import app
-from dropkit.store import Store, schema
+from dropkit.store import Store
+from dropkit.store import _schema as schema
 from test_store_util import make_recording
 
 SAMPLE = Path(__file__).resolve().parents[1] / "sample_data"

@@ -25,7 +25,7 @@ from typer.testing import CliRunner
 
 from dropkit.cli import app
 from dropkit.store import Store
-from dropkit.store.store import FAILPOINT_ENV
+from dropkit.store._store import FAILPOINT_ENV
 from test_store_util import child_env
 
 SAMPLE = Path(__file__).resolve().parents[1] / "sample_data"
@@ -157,8 +157,8 @@ def test_a_study_runs_on_an_s3_store_and_is_read_back(s3_env, pg_catalog, client
     byte for byte the first run's JSON), and so do the library and what ``report --study``
     reads (the store opened by its URL, the study's IL band)."""
     from dropkit.report.pipeline import open_store
-    from dropkit.store.campaigns import store_scope
-    from dropkit.store.studies import StudyStore
+    from dropkit.store._campaigns import store_scope
+    from dropkit.store._studies import StudyStore
     from dropkit.studies.band import predicted_band
 
     args = ["--store", s3_env, "--catalog", pg_catalog, *TINY_STUDY, "--seed", "1",
@@ -213,7 +213,7 @@ def test_a_damaged_source_object_stops_the_migration_and_leaves_the_target_clean
     in one line naming it, the target's catalog holds nothing and the objects this run had
     uploaded before it are removed again (folder stores: the same code path as S3)."""
     from dropkit.dsp import synthetic_drop
-    from dropkit.store.files import make_writable
+    from dropkit.store._files import make_writable
 
     src = Store(tmp_path / "src", campaign="site-a")
     ids = [src.add(synthetic_drop(seed=s), section="nomat", drop=s + 1, source_name=f"s{s}",

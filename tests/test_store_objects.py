@@ -1,4 +1,4 @@
-"""store/objects.py: store locations, redaction, and one interface over a folder and S3.
+"""store/_objects.py: store locations, redaction, and one interface over a folder and S3.
 
 Truths: the folder implementation is the reference the S3 one must match operation by
 operation (against the real SeaweedFS server of conftest); botocore's own handling of
@@ -16,13 +16,13 @@ import pytest
 
 from dropkit.errors import StoreError
 from dropkit.store import Store
-from dropkit.store.objects import (
+from dropkit.store._objects import (
     LocalObjects,
     S3Objects,
     open_objects,
     s3_options,
 )
-from dropkit.store.redaction import redact
+from dropkit.store._redaction import redact
 from servers import ACCESS_KEY, BUCKET, SECRET_KEY
 
 
@@ -107,7 +107,7 @@ def test_tls_options_pass_through(monkeypatch, tmp_path):
     """``AWS_CA_BUNDLE`` reaches botocore (a missing bundle file is its error), and only
     ``?verify=false`` turns certificate checks off (then the request goes on and meets the
     closed port)."""
-    from dropkit.store import objects
+    from dropkit.store import _objects as objects
 
     monkeypatch.setattr(objects, "S3_ATTEMPTS", 1)  # no retry: the outcome is the same
     monkeypatch.setenv("AWS_ENDPOINT_URL", f"https://127.0.0.1:{_closed_port()}")
@@ -174,7 +174,7 @@ def test_a_profile_from_the_aws_config_file(tmp_path, s3_env, s3_server, monkeyp
 
 
 def test_report_provenance_masks_credentials_of_the_store_and_the_command():
-    from dropkit.report.provenance import provenance
+    from dropkit.report._provenance import provenance
 
     url = f"s3://{ACCESS_KEY}:{SECRET_KEY}@bucket/p"
     prov = provenance(inputs=[], store=url, command=f"dropkit report --store {url}",

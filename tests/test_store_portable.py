@@ -22,10 +22,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dropkit.io.csv_export import write_dewesoft_csv
+from dropkit.io._csv_export import write_dewesoft_csv
 from dropkit.store import Store
-from dropkit.store import files as store_files
-from dropkit.store.store import LOCK_EX, LOCK_SH
+from dropkit.store import _files as store_files
+from dropkit.store._store import LOCK_EX, LOCK_SH
 from test_store_util import child_env, make_recording
 
 
@@ -190,7 +190,7 @@ NO_FCNTL = textwrap.dedent(
     sys.path.insert(0, {tests!r})
     from test_store_util import make_recording
     from dropkit.store import Store
-    from dropkit.store.store import LOCK_EX, LOCK_SH
+    from dropkit.store._store import LOCK_EX, LOCK_SH
     s = Store(sys.argv[1])
     r = s.add(make_recording(5), section="a", drop=1, source_name="n", source_bytes=b"n")
     with s._flock(LOCK_SH), Store(sys.argv[1])._flock(LOCK_EX, blocking=False) as ex:

@@ -12,7 +12,7 @@ from urllib.parse import urlsplit
 from typer.testing import CliRunner
 
 from dropkit.cli import app
-from dropkit.report.provenance import command_line
+from dropkit.report._provenance import command_line
 from dropkit.store import Store
 from servers import Postgres
 from test_store_migrate import current  # noqa: F401 - the fixture: a folder store and its IL
@@ -77,7 +77,7 @@ def test_a_stopped_server_is_one_line_and_writes_nothing(tmp_path):
                   source_bytes=b"a")
         store.close()
         src = tmp_path / "drop2.csv"
-        from dropkit.io.csv_export import write_dewesoft_csv
+        from dropkit.io._csv_export import write_dewesoft_csv
 
         write_dewesoft_csv(make_recording(2), src, units="m/s^2")
         before = files_under(root)
@@ -103,7 +103,7 @@ def test_a_server_that_never_answers_is_one_line_within_the_connect_timeout(tmp_
     import socket
     import threading
 
-    from dropkit.store.sqlconn import CONNECT_TIMEOUT_S
+    from dropkit.store._sqlconn import CONNECT_TIMEOUT_S
 
     listener = socket.create_server(("127.0.0.1", 0))
     held: list[socket.socket] = []
@@ -128,9 +128,9 @@ def test_rm_retag_and_studies_on_postgresql(pg_catalog, tmp_path):
     import pytest
 
     from dropkit.errors import DependentsError
-    from dropkit.store.campaigns import store_scope
-    from dropkit.store.manage import remove_recordings, retag_recordings
-    from dropkit.store.studies import StudyStore
+    from dropkit.store._campaigns import store_scope
+    from dropkit.store._manage import remove_recordings, retag_recordings
+    from dropkit.store._studies import StudyStore
     from dropkit.store.tables import INSERTION_LOSS
 
     root = tmp_path / "store"

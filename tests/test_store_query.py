@@ -286,7 +286,7 @@ def test_a_query_leaves_pandas_importable(tmp_path):
     store.add(make_recording(1), section="nomat", drop=1, source_name="a", source_bytes=b"a")
     store.close()
     script = (
-        "import sys; from dropkit.store import Store; from dropkit.store.query import run_query\n"
+        "import sys; from dropkit.store import Store; from dropkit.store._query import run_query\n"
         f"st = Store.existing({str(root)!r}, read_only=True)\n"
         "r = run_query(st, 'select campaign, drop from recordings'); st.close()\n"
         "before = 'pandas' in sys.modules\n"
@@ -338,8 +338,8 @@ def test_manifest_values_keep_their_types_and_text(tmp_path):
 def test_only_the_views_a_statement_names_are_built(two, monkeypatch):
     """A query of saved results does not read the catalog's recordings; a view named in a way
     the word match misses, or a look at the database's catalog, still sees every view."""
-    from dropkit.store.catalog import Catalog
-    from dropkit.store.query import VIEWS, run_query
+    from dropkit.store._catalog import Catalog
+    from dropkit.store._query import VIEWS, run_query
 
     store = Store.existing(two["root"], read_only=True)
     try:

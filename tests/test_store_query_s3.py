@@ -168,8 +168,8 @@ def test_an_s3_store_without_a_catalog_names_the_flag(s3_env):
 def test_a_profile_gives_keys_and_endpoint(tmp_path, monkeypatch, s3_server):
     """``?profile=NAME``: the keys and the endpoint of an AWS config profile, as the store's
     own client reads them (no AWS variable set)."""
-    from dropkit.store.duckdb_s3 import s3_access
-    from dropkit.store.objects import open_objects
+    from dropkit.store._duckdb_s3 import s3_access
+    from dropkit.store._objects import open_objects
 
     config = tmp_path / "config"
     config.write_text(f"[profile lab]\naws_access_key_id = {ACCESS_KEY}\n"

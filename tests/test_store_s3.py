@@ -22,7 +22,7 @@ from typer.testing import CliRunner
 
 from dropkit.cli import app
 from dropkit.store import Store
-from dropkit.store.store import FAILPOINT_ENV
+from dropkit.store._store import FAILPOINT_ENV
 from servers import SECRET_KEY, SeaweedServer
 from test_store_util import child_env
 
@@ -102,7 +102,7 @@ def test_il_on_a_dask_cluster_reads_from_s3_on_the_workers(sample_stores, il_jso
     ``test_objects_sent_to_workers_have_no_local_path_and_no_secret``)."""
     from distributed import LocalCluster
 
-    from dropkit.studies.stored import analyze_stored
+    from dropkit.studies._stored import analyze_stored
 
     _, s3 = sample_stores
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, protocol="tcp://",
@@ -133,7 +133,7 @@ class _TaskArgs(SchedulerPlugin):
 def test_objects_sent_to_workers_have_no_local_path_and_no_secret(s3_env):
     import pickle
 
-    from dropkit.store.objects import open_objects, worker_objects
+    from dropkit.store._objects import open_objects, worker_objects
 
     url = s3_env.replace("s3://", f"s3://AKIDX:{SECRET_KEY}@")
     sent = pickle.dumps(worker_objects(open_objects(url)))

@@ -21,8 +21,8 @@ from typer.testing import CliRunner
 
 from dropkit.cli import app
 from dropkit.store import Store
-from dropkit.store.campaigns import store_scope
-from dropkit.store.store import FAILPOINT_ENV
+from dropkit.store._campaigns import store_scope
+from dropkit.store._store import FAILPOINT_ENV
 from test_store_campaigns import SAMPLE_ID, second_campaign
 from test_store_util import child_env
 
@@ -164,10 +164,10 @@ def test_studies_on_s3_with_a_postgresql_catalog(fresh, tmp_path, monkeypatch):
     """A study's table is an object of the S3 store, catalogued in the PostgreSQL catalog of
     the store's campaign (nothing written to a local folder), and goes with its campaign."""
     from dropkit.sim import load_params
-    from dropkit.store.studies import StudyStore
+    from dropkit.store._studies import StudyStore
     from dropkit.studies import SweepSpec, parse_range
-    from dropkit.studies.run import store_study
-    from dropkit.studies.tasks import sweep_chunk
+    from dropkit.studies._run import store_study
+    from dropkit.studies._tasks import sweep_chunk
 
     res = _cli("ingest", str(SAMPLE / "nomat_drop1.csv"), *fresh, "--section", "nomat",
                "--campaign", "studies-on-s3")

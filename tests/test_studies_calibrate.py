@@ -16,11 +16,11 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from dropkit.dsp.campaign import analyze_recordings
-from dropkit.dsp.window import WindowSpec
+from dropkit.dsp._campaign import analyze_recordings
+from dropkit.dsp._window import WindowSpec
 from dropkit.errors import DropkitError
 from dropkit.sim import load_params, simulate_drop
-from dropkit.studies.calibrate import (
+from dropkit.studies._calibrate import (
     CalibrationSpec,
     build_parameters,
     calibrate_sections,
@@ -31,7 +31,7 @@ from dropkit.studies.calibrate import (
     treated_overrides,
     write_calibrated_params,
 )
-from dropkit.studies.fit import (
+from dropkit.studies._fit import (
     NOT_IDENTIFIABLE_SE_LOG,
     CalibrationError,
     FitParameter,
@@ -41,7 +41,7 @@ from dropkit.studies.fit import (
     latin_hypercube_starts,
     verdict,
 )
-from dropkit.studies.targets import PositionTarget, SectionTargets, SimulatedTargets
+from dropkit.studies._targets import PositionTarget, SectionTargets, SimulatedTargets
 
 #: a short analysis window keeps each simulated drop cheap (0.7 s records)
 WINDOW = WindowSpec(pre_s=0.05, length_s=0.5)
@@ -91,7 +91,7 @@ def test_recovers_known_parameters(synthetic, tmp_path):
     reload as the calibrated set and the posterior file belongs to it."""
     import pyarrow.parquet as pq
 
-    from dropkit.store.paramfiles import check_calibration_set, posterior_path_of
+    from dropkit.store._paramfiles import check_calibration_set, posterior_path_of
 
     ref, tr = synthetic
     spec = CalibrationSpec(fit=tuple(TRUTH), starts=1, bands_hz=BANDS_HZ)
@@ -120,7 +120,7 @@ def test_recovers_known_parameters(synthetic, tmp_path):
     assert sum(after["ref"].values()) < sum(before["ref"].values())
     assert set(d["params"]) == set(TRUTH)
     assert d["n_evaluations"] == res.n_evaluations > 0
-    from dropkit.studies.calibrate import evaluation_budget
+    from dropkit.studies._calibrate import evaluation_budget
 
     assert res.n_evaluations + 4 <= evaluation_budget(spec)  # the progress bar's total bounds it
     paths = write_calibrated_params(res, tmp_path / "cal.toml", params_path=None,
@@ -136,7 +136,7 @@ def test_recovers_known_parameters(synthetic, tmp_path):
     assert p_ref.pad.stiffness_n_m == pytest.approx(got["pad.stiffness_n_m"])
     assert p_tr.mat.bedding_modulus_n_m3 == pytest.approx(got["mat.bedding_modulus_n_m3"])
     assert (tmp_path / "cal.toml").read_text().startswith("# dropkit calibrated")
-    from dropkit.report.calibration import calibration_section
+    from dropkit.report._calibration import calibration_section
 
     sec = calibration_section(paths[0])  # what `dropkit report --params` shows
     assert {p["key"] for p in sec["params"]} == set(TRUTH)
@@ -514,7 +514,7 @@ def test_cli_bad_input_is_one_line_and_writes_nothing(sample_store, tmp_path, ar
 
 def test_evaluation_budget_bounds_what_a_fit_takes(synthetic):
     """The progress bar's total is an upper bound of the evaluations a fit makes."""
-    from dropkit.studies.calibrate import evaluation_budget
+    from dropkit.studies._calibrate import evaluation_budget
 
     ref, tr = synthetic
     spec = CalibrationSpec(fit=("pad.stiffness_n_m",), starts=2, bands_hz=BANDS_HZ, max_nfev=3,
@@ -558,7 +558,7 @@ def test_calibrate_campaign_writes_files_naming_the_recordings(sample_store, tmp
     (``workers=0``), files whose header names every recording of both sections by SHA-256,
     and an ``out`` that would overwrite ``--params`` refused before any work."""
     from dropkit.store import Store
-    from dropkit.studies.calibrate import calibrate_campaign
+    from dropkit.studies._calibrate import calibrate_campaign
 
     st = Store.existing(sample_store)
     spec = CalibrationSpec(fit=("pad.stiffness_n_m",), starts=1, max_nfev=2, bands_hz=BANDS_HZ,

@@ -11,10 +11,10 @@ from typer.testing import CliRunner
 
 from dropkit.cli import app
 from dropkit.sim import load_params
-from dropkit.store.paramfiles import check_calibration_set
-from dropkit.studies.calibrate import write_calibrated_params
-from dropkit.studies.calresult import CalibrationResult
-from dropkit.studies.fit import CalibrationError
+from dropkit.store._paramfiles import check_calibration_set
+from dropkit.studies._calibrate import write_calibrated_params
+from dropkit.studies._calresult import CalibrationResult
+from dropkit.studies._fit import CalibrationError
 
 
 def _result(pad_n_m: float) -> CalibrationResult:
@@ -31,7 +31,7 @@ def _write(out, pad_n_m):
 def _readers(out, tmp_path):
     """Every reader of the set: the report's two, montecarlo and sweep (refused before any
     cluster starts)."""
-    from dropkit.report.calibration import calibration_section
+    from dropkit.report._calibration import calibration_section
     from dropkit.report.pipeline import simulate_prediction
 
     yield lambda: calibration_section(out)
@@ -138,7 +138,7 @@ def _posterior(values):
     """A posterior of one key (pad stiffness) with the given draws."""
     import numpy as np
 
-    from dropkit.studies.posterior import Posterior
+    from dropkit.studies._posterior import Posterior
 
     draws = np.log(np.asarray(values, dtype=float))[:, None]
     summary = {"pad.stiffness_n_m": {"value": float(np.exp(np.median(draws))),
@@ -153,7 +153,7 @@ def test_the_posterior_file_is_written_with_the_set_and_one_of_another_set_refus
 
     import pyarrow.parquet as pq
 
-    from dropkit.store.paramfiles import posterior_metadata, posterior_path_of
+    from dropkit.store._paramfiles import posterior_metadata, posterior_path_of
 
     res = dataclasses.replace(_result(7e7), posterior=_posterior([6e7, 7e7, 8e7]))
     a, b = tmp_path / "a" / "p.toml", tmp_path / "b" / "p.toml"

@@ -34,7 +34,7 @@ def test_bad_input_is_one_line_and_a_nonzero_exit(args, msg, tmp_path):
 def test_a_scheduler_that_does_not_answer_is_a_study_error():
     """Nothing listens on port 1: the connection fails within the timeout (0.5 s here, 10 s in
     the CLI) with a StudyError naming the address."""
-    from dropkit.studies.engine import dask_client
+    from dropkit.studies._engine import dask_client
     from dropkit.studies.spec import StudyError
 
     with pytest.raises(StudyError, match="tcp://127.0.0.1:1 did not answer within 0.5 s"):
@@ -103,7 +103,7 @@ def test_scheduler_at_an_http_server_is_one_line(tmp_path):
 
 
 def test_scheduler_at_a_silent_listener_is_one_line_within_the_stated_deadline(tmp_path):
-    from dropkit.studies.engine import dask_client
+    from dropkit.studies._engine import dask_client
     from dropkit.studies.spec import StudyError
 
     srv, port, held = _serve_silent()

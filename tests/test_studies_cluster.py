@@ -91,7 +91,7 @@ def test_predicted_band_for_the_report(reference_run):
     overlay shades exactly [p5, p95]."""
     from matplotlib.figure import Figure
 
-    from dropkit.plot.figures import draw_predicted_band
+    from dropkit.plot._figures import draw_predicted_band
     from dropkit.studies.band import predicted_band
 
     result, store = reference_run
@@ -111,7 +111,7 @@ def test_predicted_band_for_the_report(reference_run):
     assert y.min() == pytest.approx(min(all_bands["p5_db"]), abs=1e-12)
     assert y.max() == pytest.approx(max(all_bands["p95_db"]), abs=1e-12)
     # the report's IL figure draws it when given, and only then
-    from dropkit.plot.figures import IlPanel, il_figure
+    from dropkit.plot._figures import IlPanel, il_figure
 
     nb = len(band.nominal_hz)
     panel = IlPanel("sleeper", band.centre_hz, band.centre_hz / 1.12, band.centre_hz * 1.12,
@@ -184,9 +184,9 @@ def test_cov_zero_reproduces_the_deterministic_il_and_coverage(client, reference
     p5 = p50 = p95 = the IL of simulate_drop + analyze_recordings + insertion_loss (0.05 dB).
     Then those deterministic drops, stored as measured sections next to the varied study, give
     its coverage: per position, the reliable bands where p5 <= IL <= p95 (counted here)."""
-    from dropkit.dsp.campaign import analyze_recordings
-    from dropkit.dsp.il import insertion_loss
-    from dropkit.dsp.window import WindowSpec
+    from dropkit.dsp._campaign import analyze_recordings
+    from dropkit.dsp._il import insertion_loss
+    from dropkit.dsp._window import WindowSpec
     from dropkit.studies.montecarlo import run_montecarlo
 
     spec = MonteCarloSpec(n=2, covs=(parse_cov("pad.stiffness_n_m=0"),), sim=SIM)
@@ -306,7 +306,7 @@ def test_a_killed_worker_does_not_lose_samples(client, reference_run, tmp_path):
 def test_map_chunks_keeps_a_bounded_number_of_tasks_in_flight(client):
     """200 chunks with at most 4 in flight: the cluster never holds more than 4 of them, and
     every chunk arrives once."""
-    from dropkit.studies.engine import map_chunks
+    from dropkit.studies._engine import map_chunks
 
     seen, held = [], []
 

@@ -21,18 +21,19 @@ from scipy import integrate, stats
 
 from dropkit.dsp.iec61260 import Bands
 from dropkit.errors import DropkitError
-from dropkit.studies import compare, evidence
-from dropkit.studies.calibrate import CalibrationSpec
-from dropkit.studies.evidence import (
+from dropkit.studies import _compare as compare
+from dropkit.studies import _evidence as evidence
+from dropkit.studies._calibrate import CalibrationSpec
+from dropkit.studies._evidence import (
     log_evidence,
     log_likelihood,
     log_prior,
     model_probabilities,
     prior_transform,
 )
-from dropkit.studies.fit import FLIGHT_SIGMA_S, FitParameter
-from dropkit.studies.posterior import LogPosterior, SectionEmulator
-from dropkit.studies.targets import PositionTarget, SectionTargets
+from dropkit.studies._fit import FLIGHT_SIGMA_S, FitParameter
+from dropkit.studies._posterior import LogPosterior, SectionEmulator
+from dropkit.studies._targets import PositionTarget, SectionTargets
 
 pytestmark = pytest.mark.numeric
 #: live points of the toys' nested sampling (fewer than a calibration's: a larger stated error,
@@ -272,8 +273,8 @@ def test_cli_compares_two_stacks(sample_store, tmp_path, monkeypatch):
     from typer.testing import CliRunner
 
     from dropkit.cli import app
-    from dropkit.store.paramfiles import check_calibration_set
-    from dropkit.studies import calibrate as cal
+    from dropkit.store._paramfiles import check_calibration_set
+    from dropkit.studies import _calibrate as cal
 
     plain = cal.sim_task
     monkeypatch.setattr(cal, "sim_task", lambda *a, **k: replace(plain(*a, **k),

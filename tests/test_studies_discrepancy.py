@@ -5,7 +5,7 @@ and the profile interval covers at its level within binomial bounds); pure noise
 shrinks to the noise floor); ``scipy.stats.multivariate_normal.logpdf`` of the same covariance
 (the likelihood; for the restricted likelihood, the density of error contrasts, Harville 1974);
 a linear-Gaussian toy whose estimator is exact (the generalised least-squares covariance covers
-at its level, the independent-floor one of ``studies/fit.py`` does not); a direct numpy Gaussian
+at its level, the independent-floor one of ``studies/_fit.py`` does not); a direct numpy Gaussian
 conditional (the prediction, and with offsets the limit of a vague Gaussian prior on them,
 Rasmussen & Williams 2006 §2.7).
 """
@@ -144,7 +144,7 @@ def test_gls_covariance_covers_and_the_independent_floor_does_not() -> None:
     Truth: for a linear model with known Gaussian errors the GLS estimate is exactly normal with
     covariance ``(JᵀΣ⁻¹J)⁻¹``, so its 95 % intervals cover at 0.95 (binomial sd 0.0034 over 4000:
     bounds [0.94, 0.96]). The independent-floor fit (weights 1/σ_i, covariance
-    ``s²(JᵀWJ)⁻¹``, ``s² = max(1, χ²/(m − n))`` as ``studies/fit.py``) under-covers: its
+    ``s²(JᵀWJ)⁻¹``, ``s² = max(1, χ²/(m − n))`` as ``studies/_fit.py``) under-covers: its
     empirical sd is ≥ 1.4× the claimed one and its coverage is below 0.90."""
     rng = np.random.default_rng(11)
     ell = (1.0 / 3.0) / math.log(1.25)

@@ -13,8 +13,8 @@ from typer.testing import CliRunner
 
 from dropkit.cli import app
 from dropkit.sim import load_params
+from dropkit.studies._variability import HANGING_KEY, draw_sample, resolve
 from dropkit.studies.spec import MonteCarloSpec, StudyError, parse_cov, parse_target
-from dropkit.studies.variability import HANGING_KEY, draw_sample, resolve
 
 
 def _one_line_error(args, tmp_path, match):
@@ -38,8 +38,8 @@ def test_a_cov_beyond_the_limit_is_refused_with_value_and_limit(value, tmp_path)
 def test_the_largest_cov_gives_finite_mean_one_factors():
     """At the limit the factors stay finite and positive, mean one within 5 standard errors of
     the log-mean (the log-normal's log is normal: E ln f = -σ²/2, sd σ)."""
+    from dropkit.studies._variability import lognormal_factors
     from dropkit.studies.spec import MAX_COV
-    from dropkit.studies.variability import lognormal_factors
 
     f = lognormal_factors(np.random.default_rng(0), MAX_COV, 200_000)
     assert np.all(np.isfinite(f)) and np.all(f > 0)
@@ -52,9 +52,9 @@ def test_ballast_modulus_scales_the_ballast_stiffness_per_support():
     the overlapping pyramid): a per-support CoV on ballast.modulus_pa is a factor on
     site.ballast_stiffness_factor, and each support's ballast stiffness equals the pyramid
     formula evaluated at that support's modulus."""
-    from dropkit.sim.ballast import ballast_stiffness_n_m
+    from dropkit.sim._ballast import ballast_stiffness_n_m
+    from dropkit.sim._track import support_properties
     from dropkit.sim.params import with_overrides
-    from dropkit.sim.track import support_properties
 
     params = load_params(None)
     assert params.ballast.stiffness_n_m is None  # the shipped set computes it (pyramid)
@@ -99,9 +99,9 @@ def test_help_and_docs_quote_the_target():
 def test_calibrate_table_keeps_keys_whole_at_110_columns():
     from rich.console import Console
 
-    from dropkit.studies.calibrate import calibration_summary
-    from dropkit.studies.calresult import CalibrationResult
-    from dropkit.studies.fit import ParameterEstimate, StageResult
+    from dropkit.studies._calibrate import calibration_summary
+    from dropkit.studies._calresult import CalibrationResult
+    from dropkit.studies._fit import ParameterEstimate, StageResult
 
     def est(key, unit, v):
         return ParameterEstimate(key, unit, v, v * 1.01, v * 0.9, v * 1.1, v * 0.81, v * 1.23,
@@ -124,7 +124,7 @@ def test_local_cluster_dashboard_listens_on_loopback(monkeypatch):
     """The dashboard dropkit prints as http://127.0.0.1:PORT must listen there only."""
     import distributed
 
-    from dropkit.studies.engine import dask_client
+    from dropkit.studies._engine import dask_client
 
     seen = {}
 

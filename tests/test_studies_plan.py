@@ -7,7 +7,7 @@ import pytest
 from typer.testing import CliRunner
 
 from dropkit.cli import app
-from dropkit.studies.plan import MEMORY_FACTOR, StudyPlan
+from dropkit.studies._plan import MEMORY_FACTOR, StudyPlan
 from dropkit.studies.spec import StudyError
 
 SHORT = ["--duration", "0.3", "--length", "0.2"]
@@ -16,7 +16,7 @@ SHORT = ["--duration", "0.3", "--length", "0.2"]
 @pytest.fixture
 def no_cluster(monkeypatch):
     """Starting a cluster fails the test: a refused study must not start one."""
-    import dropkit.studies.run as run
+    import dropkit.studies._run as run
 
     def refuse(**_kw):
         raise AssertionError("a cluster was started")
@@ -71,9 +71,9 @@ def test_the_plan_arithmetic():
 def test_the_planned_bytes_per_sample_are_the_stored_ones(tmp_path):
     """The pilot's Arrow bytes per sample against the finished study's table."""
     from dropkit.sim import load_params
-    from dropkit.studies.plan import row_bytes
+    from dropkit.studies._plan import row_bytes
+    from dropkit.studies._tasks import montecarlo_chunk
     from dropkit.studies.spec import MonteCarloSpec, SimSettings, parse_cov
-    from dropkit.studies.tasks import montecarlo_chunk
 
     spec = MonteCarloSpec(n=3, covs=(parse_cov("pad.stiffness_n_m=0.2"),),
                           sim=SimSettings(duration_s=0.3, window_length_s=0.2))
@@ -95,7 +95,7 @@ def test_finalize_streams_the_parts_in_sample_order_whatever_the_chunks(monkeypa
     is refused and nothing is published."""
     import pyarrow.parquet as pq
 
-    import dropkit.store.studies as st
+    import dropkit.store._studies as st
 
     monkeypatch.setattr(st, "ROW_GROUP_ROWS", 3)
     files = []

@@ -17,16 +17,15 @@ import pytest
 from scipy import stats
 
 from dropkit.dsp.iec61260 import Bands, exact_centre_hz
-from dropkit.studies.adequacy import (
+from dropkit.studies._adequacy import (
     BandLayout,
     band_coverage,
     predictive_band,
     predictive_check,
     split_holdout,
 )
-from dropkit.studies.discrepancy import Discrepancy, fit_discrepancy
-from dropkit.studies.fit import CalibrationError, FitParameter
-from dropkit.studies.posterior import (
+from dropkit.studies._fit import CalibrationError, FitParameter
+from dropkit.studies._posterior import (
     LogPosterior,
     SectionEmulator,
     model_form_z,
@@ -34,7 +33,8 @@ from dropkit.studies.posterior import (
     sample,
     summarise,
 )
-from dropkit.studies.targets import PositionTarget, SectionTargets
+from dropkit.studies._targets import PositionTarget, SectionTargets
+from dropkit.studies.discrepancy import Discrepancy, fit_discrepancy
 
 N_BANDS = 12
 
@@ -196,8 +196,8 @@ def test_emulator_is_exact_for_a_diagonal_quadratic_from_axis_points():
     """Points on the axes through the centre (a step and two probes, as the fit makes) give
     slope and curvature exactly for targets quadratic in each key; a key with no point is
     flat."""
-    from dropkit.studies.posterior import build_emulator
-    from dropkit.studies.targets import SimulatedTargets
+    from dropkit.studies._posterior import build_emulator
+    from dropkit.studies._targets import SimulatedTargets
 
     rng = np.random.default_rng(7)
     a, b = rng.normal(size=(N_BANDS, 3)), rng.normal(size=(N_BANDS, 3))

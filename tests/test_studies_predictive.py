@@ -75,8 +75,8 @@ def test_a_draw_at_the_calibrated_values_is_the_calibration_set(posterior):
     the ballast, the site factor on the treated section's ballast); section_params maps a draw
     at the same values to the same two parameter sets (hash equal), and a softer pad draw
     changes the pad, and the tied shear stiffness with a ballast draw, in both sections."""
-    from dropkit.store.paramfiles import treated_path_of
-    from dropkit.studies.predictive import section_params
+    from dropkit.store._paramfiles import treated_path_of
+    from dropkit.studies._predictive import section_params
 
     base = load_params(posterior)
     got = section_params(base, VALUES)
@@ -96,8 +96,8 @@ def test_samples_draw_posterior_rows_and_add_the_discrepancy(posterior):
     key in both sections."""
     import pyarrow.parquet as pq
 
-    from dropkit.store.paramfiles import posterior_path_of
-    from dropkit.studies.predictive import PosteriorSpec, predictive_chunk, prepare
+    from dropkit.store._paramfiles import posterior_path_of
+    from dropkit.studies._predictive import PosteriorSpec, predictive_chunk, prepare
 
     table = pq.read_table(posterior_path_of(posterior))
     with_d, without = (PosteriorSpec(n=2, seed=4, discrepancy=d, sim=SIM) for d in (True, False))
@@ -125,7 +125,7 @@ def _invoke(args: list[str]):
 
 
 def _one_line_and_nothing_written(result, store: Path, pattern: str) -> None:
-    from dropkit.store.studies import StudyStore
+    from dropkit.store._studies import StudyStore
 
     assert result.exit_code != 0
     lines = [ln for ln in result.output.splitlines() if ln.strip()]
@@ -185,7 +185,7 @@ def test_the_rank_test_separates_a_correct_prediction_from_a_wrong_one():
       by about √(0.09 / n_eff) (within 35 %, the reported share_se), four times the binomial
       √(0.09 / 60) = 0.039 that treats the bands as independent: its sd of 0.14 measured on
       the simulator is this, and the share cannot tell the models apart trial by trial."""
-    from dropkit.studies.scores import band_score
+    from dropkit.studies._scores import band_score
 
     k, m, trials = 60, 100, 120
     chol = _gaussian_model(k, 0.95, 2.0)
@@ -210,10 +210,10 @@ def test_a_stored_posterior_study_gives_the_report_band(posterior, tmp_path):
     """A posterior-predictive study stored in the store is a band the report draws
     (predicted_band takes the kind, says it is posterior-predictive); its percentiles are
     numpy's of the stored rows."""
+    from dropkit.studies._predictive import PosteriorSpec, predictive_chunk, prepare
+    from dropkit.studies._run import store_study
+    from dropkit.studies._tasks import sim_meta
     from dropkit.studies.band import predicted_band
-    from dropkit.studies.predictive import PosteriorSpec, predictive_chunk, prepare
-    from dropkit.studies.run import store_study
-    from dropkit.studies.tasks import sim_meta
 
     spec = PosteriorSpec(n=3, seed=1, sim=SIM)
     base = prepare(spec, posterior)

@@ -10,7 +10,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from dropkit.studies.scores import (
+from dropkit.studies._scores import (
     MIN_TEST_MEMBERS,
     TEST_LEVEL,
     band_score,
@@ -100,7 +100,7 @@ def test_sobol_indices_of_the_g_function() -> None:
     from SALib.analyze import sobol as salib
     from SALib.sample import sobol
 
-    from dropkit.studies.sensitivity import sobol_indices
+    from dropkit.studies._sensitivity import sobol_indices
 
     a = np.array([0.0, 1.0, 4.5, 99.0])
     problem = {"num_vars": 4, "names": ["x1", "x2", "x3", "x4"], "bounds": [[0.0, 1.0]] * 4}
@@ -124,7 +124,7 @@ def test_module_examples_run() -> None:
     example printed 1.125 for a member's score: (2 + 1)/2 − ½ (0 + 1 + 1 + 0)/4 = 1.25)."""
     import doctest
 
-    import dropkit.studies.scores as scores
+    import dropkit.studies._scores as scores
 
     result = doctest.testmod(scores, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
     assert result.attempted >= 6 and result.failed == 0

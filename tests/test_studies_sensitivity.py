@@ -17,7 +17,7 @@ from typer.testing import CliRunner
 
 from dropkit.cli import app
 from dropkit.report.render import render_pdf
-from dropkit.studies.sensitivity import SensitivitySpec, parse_factor, sobol_indices
+from dropkit.studies._sensitivity import SensitivitySpec, parse_factor, sobol_indices
 from dropkit.studies.spec import SimSettings
 from test_report_support import figures, pdf_pages, template_data
 

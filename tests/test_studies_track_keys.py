@@ -7,10 +7,10 @@ from __future__ import annotations
 import pytest
 
 from dropkit.errors import ModelError
+from dropkit.sim._ranges import CORE_CALIBRATION, RANGES
 from dropkit.sim.params import shipped_path
-from dropkit.sim.ranges import CORE_CALIBRATION, RANGES
-from dropkit.studies.calibrate import CalibrationSpec, build_parameters
-from dropkit.studies.fit import CalibrationError
+from dropkit.studies._calibrate import CalibrationSpec, build_parameters
+from dropkit.studies._fit import CalibrationError
 from dropkit.studies.montecarlo import prepare_params
 from dropkit.studies.spec import CovSpec, MonteCarloSpec, SweepSpec, parse_range
 from dropkit.studies.sweep import check_params

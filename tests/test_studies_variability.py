@@ -10,7 +10,17 @@ import numpy as np
 import pytest
 
 from dropkit.sim import load_params
-from dropkit.studies.engine import chunk_indices
+from dropkit.studies._engine import chunk_indices
+from dropkit.studies._tasks import evaluate_metric
+from dropkit.studies._variability import (
+    HANGING_KEY,
+    draw_sample,
+    lognormal_factors,
+    n_supports,
+    resolve,
+    sample_seed,
+    site_factor_key,
+)
 from dropkit.studies.montecarlo import coverage, percentile_band
 from dropkit.studies.spec import (
     MonteCarloSpec,
@@ -20,16 +30,6 @@ from dropkit.studies.spec import (
     parse_metric,
     parse_range,
     parse_target,
-)
-from dropkit.studies.tasks import evaluate_metric
-from dropkit.studies.variability import (
-    HANGING_KEY,
-    draw_sample,
-    lognormal_factors,
-    n_supports,
-    resolve,
-    sample_seed,
-    site_factor_key,
 )
 
 

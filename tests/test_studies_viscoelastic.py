@@ -8,12 +8,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dropkit.dsp.campaign import analyze_recordings
-from dropkit.dsp.window import WindowSpec
+from dropkit.dsp._campaign import analyze_recordings
+from dropkit.dsp._window import WindowSpec
 from dropkit.sim import load_params, simulate_drop
 from dropkit.sim.params import shipped_path
-from dropkit.studies.calibrate import CalibrationSpec, build_parameters, calibrate_sections
-from dropkit.studies.fit import CalibrationError
+from dropkit.studies._calibrate import CalibrationSpec, build_parameters, calibrate_sections
+from dropkit.studies._fit import CalibrationError
 
 SLS_FILE = str(shipped_path("mat_sls.toml"))
 SITE = (0.5, 2.0)

@@ -48,7 +48,7 @@ class StoreError(DropkitError):
 
 class CatalogBusy(StoreError):
     """The store catalog's write lock was not granted within
-    :data:`dropkit.store.catalog.BUSY_TIMEOUT_S`."""
+    :data:`dropkit.store._catalog.BUSY_TIMEOUT_S`."""
 
 
 class CampaignError(StoreError):

@@ -14,7 +14,7 @@
 - ``csv``: a text export with ``;`` delimiter and ``,`` decimal separator (the regional format
   of much of Europe, as spreadsheet software there reads it), samples in SI units with
   :data:`CSV_SIGNIFICANT` significant digits, a metadata block and a units row
-  (:func:`dropkit.io.csv_export.write_dewesoft_csv`; dropkit reads it back).
+  (:func:`dropkit.io._csv_export.write_dewesoft_csv`; dropkit reads it back).
 
 Samples stay in SI units (acceleration m/s²) in every format; the units are named in the file.
 :func:`export_store` writes recordings of a store, one file each (``dropkit export``).
@@ -77,7 +77,7 @@ def to_mat(rec: Recording, path: str | Path) -> Path:
     """Write ``rec`` as a MATLAB 5 ``.mat`` file (see the module docstring); returns ``path``."""
     from scipy.io import savemat
 
-    from dropkit.store.parquet import column_names
+    from dropkit.store._parquet import column_names
 
     path = Path(path)
     rec_id, section, drop = _identity(rec)
@@ -147,7 +147,7 @@ def to_uff58(rec: Recording, path: str | Path) -> Path:
 
 def to_csv_decimal_comma(rec: Recording, path: str | Path) -> Path:
     """Write ``rec`` as ``;``-delimited text with ``,`` as the decimal separator, SI units."""
-    from dropkit.io.csv_export import write_dewesoft_csv
+    from dropkit.io._csv_export import write_dewesoft_csv
 
     rec_id, section, drop = _identity(rec)
     extra = {"Recording": rec_id, "Section": section, "Drop": "" if drop is None else drop}
@@ -171,9 +171,9 @@ def export(rec: Recording, path: str | Path, *, fmt: ExportFormat) -> Path:
 
 def export_name(section: str, drop: str, rec_id: str, ext: str) -> str:
     """``<section>[_drop<n>]_<id><ext>``, each user string a single file-name component
-    (:func:`dropkit.store.sanitize.path_component`: percent-encoded, no separator, no leading
+    (:func:`dropkit.store._sanitize.path_component`: percent-encoded, no separator, no leading
     dot), so a section named ``../x`` or ``/x`` stays a plain name in the export folder."""
-    from dropkit.store.sanitize import path_component
+    from dropkit.store._sanitize import path_component
 
     return (f"{path_component(section)}{'_drop' if drop else ''}{drop}_"
             f"{path_component(rec_id, what='recording id')}{ext}")

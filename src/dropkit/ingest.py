@@ -3,7 +3,7 @@
 :func:`prepare_recording` takes a decoded :class:`~dropkit.recording.Recording` and what the
 campaign says about it, and returns a new Recording ready for the store: positions from the
 manifest / ``--map`` (they win over names), sensor ranges, clipping flags
-(:mod:`dropkit.io.clipping`), the sample-rate check against the manifest, a warning when no
+(:mod:`dropkit.io._clipping`), the sample-rate check against the manifest, a warning when no
 channel has a known position, and the catalog identity in ``meta``. It reads no file and writes
 nothing.
 """
@@ -19,7 +19,7 @@ from typing import Any
 
 from dropkit.errors import DropkitError, ReaderError
 from dropkit.io import options
-from dropkit.io.clipping import ClipResult, detect_clipping
+from dropkit.io._clipping import ClipResult, detect_clipping
 from dropkit.recording import POSITIONS, Channel, Recording
 from dropkit.units import STANDARD_GRAVITY_M_S2
 

@@ -1,6 +1,6 @@
 """The types a track-layer module declares itself with (:mod:`dropkit.sim.layers`).
 
-Imported by the layers, by :mod:`dropkit.sim.params` and by :mod:`dropkit.sim.ranges` alike, so
+Imported by the layers, by :mod:`dropkit.sim.params` and by :mod:`dropkit.sim._ranges` alike, so
 that none of them imports another to know what a layer is. It sits outside :mod:`dropkit.sim`
 on purpose (dropkit choice): a plugin module may be imported first by another registry (the
 readers' discovery at CLI start-up), and importing anything under ``dropkit.sim`` builds the
@@ -54,7 +54,7 @@ def positive(hi: float, unit: str) -> Range:
     return Range(0.0, hi, unit, lo_open=True)
 
 
-#: stiffness of a spring, N/m: from "absent" (1e-3) to "rigid" (:mod:`dropkit.sim.ranges`)
+#: stiffness of a spring, N/m: from "absent" (1e-3) to "rigid" (:mod:`dropkit.sim._ranges`)
 STIFFNESS = Range(1e-3, 1e18, "N/m")
 #: viscous damping, N s/m
 DAMPING = Range(0.0, 1e12, "N s/m")
@@ -157,7 +157,7 @@ KeyPredicate = Callable[[Mapping[str, Any], Sequence[str]], bool]
 
 @dataclass(frozen=True)
 class CalibrationKey:
-    """A parameter key a calibration may fit, and how (:mod:`dropkit.studies.calibration_stack`).
+    """A parameter key a calibration may fit, and how (:mod:`dropkit.studies._calibration_stack`).
 
     Attributes
     ----------
@@ -252,7 +252,7 @@ class LayerSpec:
     build : callable
         ``build(params, sup, above) -> tuple[Item, ...]``: the layer's chain items at every
         support, from the :class:`~dropkit.sim.params.TrackParams` ``params`` and the
-        :class:`~dropkit.sim.track.SupportProperties` ``sup`` (``sup.x_m``: the support
+        :class:`~dropkit.sim._track.SupportProperties` ``sup`` (``sup.x_m``: the support
         positions), ``above`` the kind of the item directly above ("link" or "node"; the rail
         point counts as a node).
     sections : mapping

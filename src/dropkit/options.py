@@ -27,9 +27,9 @@ from typing import Literal, TypeVar, get_args
 
 from dropkit.errors import DropkitError, OptionError
 
-#: band method (:mod:`dropkit.dsp.levels`: FFT band summation or the IEC 61260-1 filter bank)
+#: band method (:mod:`dropkit.dsp._levels`: FFT band summation or the IEC 61260-1 filter bank)
 Method = Literal["fft", "filterbank"]
-#: mean over the drops of a section (:mod:`dropkit.dsp.averaging`)
+#: mean over the drops of a section (:mod:`dropkit.dsp._averaging`)
 Averaging = Literal["energy", "arithmetic"]
 #: report status printed on every page
 ReportStatus = Literal["draft", "final"]

@@ -37,7 +37,7 @@ dashpot: a first-order internal state, causal and passive. In the frequency doma
 massless (the receptance is exact); in the time domain it carries the small mass
 :data:`dropkit.sim.layers.INTERNAL_MASS_FRACTION` k τ² that the modal solvers need, which moves
 k* by at most that fraction (:func:`dropkit.sim.layers.support_chain`,
-:func:`dropkit.sim.track.build_track`; docs/viscoelastic.md).
+:func:`dropkit.sim._track.build_track`; docs/viscoelastic.md).
 """
 
 from __future__ import annotations
@@ -57,7 +57,7 @@ __all__ = ["BRANCHES_PER_DECADE", "CAUSAL_BAND_HZ", "MODELS", "PronySeries", "Sp
 #: the damping models of a spring layer (module docstring)
 MODELS = ("kelvin_voigt", "loss_factor", "sls", "maxwell")
 #: the reduced drop's band, Hz: 1 Hz (below the bounce) to the reduction's upper frequency
-#: (:data:`dropkit.sim.reduction.DEFAULT_F_MAX_HZ`, 5 kHz)
+#: (:data:`dropkit.sim._reduction.DEFAULT_F_MAX_HZ`, 5 kHz)
 CAUSAL_BAND_HZ = (1.0, 5.0e3)
 #: preset relaxation times per decade of a Maxwell fit, over the data sheet's band widened by
 #: a factor 3 each side (dropkit choice: Park & Schapery 1999 find one or two per decade enough;

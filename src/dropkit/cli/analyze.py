@@ -2,7 +2,7 @@
 
 ``analyze --json`` prints ``CampaignAnalysis.to_dict()``; ``il --json`` prints
 ``InsertionLoss.to_dict()`` — the object the report consumes, so the two never disagree. The
-options map onto one :class:`~dropkit.dsp.settings.AnalysisSettings` (:func:`settings`); an
+options map onto one :class:`~dropkit.dsp._settings.AnalysisSettings` (:func:`settings`); an
 option not given keeps the settings' default.
 """
 
@@ -20,7 +20,7 @@ from rich.text import Text
 from dropkit.cli import opts
 from dropkit.cli.app import app, emit, err_console, progress, worded
 from dropkit.cli.output import say, warn
-from dropkit.dsp.settings import AnalysisSettings
+from dropkit.dsp._settings import AnalysisSettings
 from dropkit.errors import DropkitError
 
 SectionOpt = Annotated[list[str] | None, typer.Option(
@@ -45,8 +45,8 @@ def _mapper(scheduler: str | None, st: Any) -> Iterator[Callable[..., Any] | Non
     if scheduler is None:
         yield None
         return
-    from dropkit.studies.engine import dask_client
-    from dropkit.studies.stored import dask_mapper
+    from dropkit.studies._engine import dask_client
+    from dropkit.studies._stored import dask_mapper
 
     with dask_client(scheduler=scheduler) as info:
         yield dask_mapper(info.client, st)

@@ -1,4 +1,4 @@
-"""`dropkit calibrate`: a thin layer over :func:`dropkit.studies.calibrate.calibrate_campaign`."""
+"""`dropkit calibrate`: a thin layer over :func:`dropkit.studies._calibrate.calibrate_campaign`."""
 
 from __future__ import annotations
 
@@ -11,10 +11,10 @@ from dropkit.cli import opts
 from dropkit.cli.app import app, emit, progress
 from dropkit.cli.output import say
 from dropkit.options import named_as, parse_numbers
-from dropkit.studies.engine import default_workers
+from dropkit.studies._engine import default_workers
 
 if TYPE_CHECKING:
-    from dropkit.studies.calibrate import CalibrationSpec
+    from dropkit.studies._calibrate import CalibrationSpec
 
 #: library setting → flag, for the messages of a refused value (:func:`dropkit.options.named_as`)
 CALIBRATE_FLAGS = {"fit": "--fit", "fixed": "--fix", "priors": "--prior", "bounds": "--bounds",
@@ -61,7 +61,7 @@ def calibrate(
     """Fit the track model to the campaign: reference section first, then the mat."""
     from rich.progress import BarColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
-    from dropkit.studies import calibrate as cal
+    from dropkit.studies import _calibrate as cal
 
     with named_as(CALIBRATE_FLAGS):
         spec = cal.CalibrationSpec(
@@ -100,7 +100,7 @@ def _compare(store: str, spec: CalibrationSpec, others: list[Path], out: Path, *
     """``--compare``: every candidate calibrated (one progress bar over all), then ranked."""
     from rich.progress import BarColumn, TextColumn, TimeElapsedColumn
 
-    from dropkit.studies import compare as cmp
+    from dropkit.studies import _compare as cmp
 
     cands = cmp.check_candidates(spec, others, out)
     label = {"text": ""}

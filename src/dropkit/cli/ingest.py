@@ -32,7 +32,7 @@ def ingest(
     """Ingest recordings into the store (FILE… or --manifest campaign.toml)."""
     from dropkit.ingest import file_hints
     from dropkit.manifest import ManifestWarning, load_manifest
-    from dropkit.store.results import ingest_table
+    from dropkit.store._results import ingest_table
 
     if _DISCOVERY_ERROR is not None:
         raise _DISCOVERY_ERROR
@@ -142,7 +142,7 @@ def ls(
     json_out: opts.JsonOpt = False,
 ) -> None:
     """List the recordings in the store."""
-    from dropkit.store.results import recordings_table
+    from dropkit.store._results import recordings_table
 
     infos = opts.open_store(store, read_only=True).recordings(section=section,
                                                                        position=position)

@@ -1,5 +1,5 @@
 """`dropkit rm`, `dropkit retag` and `dropkit history`: a thin layer over
-:mod:`dropkit.store.manage` and the catalog's ``history``."""
+:mod:`dropkit.store._manage` and the catalog's ``history``."""
 
 from __future__ import annotations
 
@@ -50,8 +50,8 @@ def rm(
 ) -> None:
     """Remove recordings (IDs, a section, or a whole campaign); recorded in the history."""
     from dropkit.errors import CampaignError
-    from dropkit.store.campaigns import current_scope
-    from dropkit.store.manage import remove_recordings
+    from dropkit.store._campaigns import current_scope
+    from dropkit.store._manage import remove_recordings
 
     if whole_campaign and current_scope().campaign is None:
         raise CampaignError("--whole-campaign removes the campaign named by --campaign: name "
@@ -80,7 +80,7 @@ def retag(
     json_out: opts.JsonOpt = False,
 ) -> None:
     """Change the section, drop or channel positions of recordings; recorded in the history."""
-    from dropkit.store.manage import retag_recordings
+    from dropkit.store._manage import retag_recordings
 
     positions = parse_pairs(position, option="--position", what="CHANNEL=POSITION")
     st = opts.open_store(store)
@@ -140,8 +140,8 @@ def store_migrate(
     already there and identical is skipped."""
     from dropkit.cli.app import progress
     from dropkit.store import Store
-    from dropkit.store.migrate import MigrationReport, migrate, open_target, plan_migration
-    from dropkit.store.redaction import redact
+    from dropkit.store._migrate import MigrationReport, migrate, open_target, plan_migration
+    from dropkit.store._redaction import redact
 
     source = Store.existing(store, read_only=True, catalog=catalog)
     target = open_target(to_store, catalog=to_catalog, dry_run=dry_run)

@@ -1,7 +1,7 @@
 """The options several commands share, each declared once.
 
 A command uses them as ``store: opts.StoreOpt = opts.DEFAULT_STORE``. Defaults of the analysis
-come from :class:`dropkit.dsp.settings.AnalysisSettings` (:data:`ANALYSIS`), never copied here.
+come from :class:`dropkit.dsp._settings.AnalysisSettings` (:data:`ANALYSIS`), never copied here.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from typing import Annotated, Any
 
 import typer
 
-from dropkit.dsp.settings import AnalysisSettings
+from dropkit.dsp._settings import AnalysisSettings
 from dropkit.options import Averaging, Method
 
 #: where the store lives when neither --store nor DROPKIT_STORE says otherwise (``make demo``
@@ -66,9 +66,9 @@ def open_store(store: str | Path, *, existing: bool = True, read_only: bool = Fa
     already); an ``s3://`` store without a catalog is refused in one line naming the flag."""
     from dropkit.errors import DropkitError
     from dropkit.store import Store
-    from dropkit.store.campaigns import current_scope
-    from dropkit.store.objects import is_url
-    from dropkit.store.redaction import redact
+    from dropkit.store._campaigns import current_scope
+    from dropkit.store._objects import is_url
+    from dropkit.store._redaction import redact
 
     if current_scope().catalog is None and is_url(str(store)):
         raise DropkitError(f"{redact(str(store))}: an object store needs --catalog URL|FILE "
@@ -84,10 +84,10 @@ WHOLE_STORE = frozenset({"verify", "history", "query"})
 
 def _scoped(command: Callable[..., Any], *, campaign: bool) -> Callable[..., Any]:
     """``command`` with ``--catalog`` (and ``--campaign``) after its ``--store``, run inside
-    :func:`dropkit.store.campaigns.store_scope`; a campaign not chosen becomes one line naming
+    :func:`dropkit.store._campaigns.store_scope`; a campaign not chosen becomes one line naming
     the flag."""
     from dropkit.errors import CampaignError
-    from dropkit.store.campaigns import store_scope
+    from dropkit.store._campaigns import store_scope
 
     sig = inspect.signature(command)
     params = list(sig.parameters.values())

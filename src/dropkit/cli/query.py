@@ -1,5 +1,5 @@
 """`dropkit query`: read-only SQL across every campaign of the store, a thin layer over
-:func:`dropkit.store.query.run_query`."""
+:func:`dropkit.store._query.run_query`."""
 
 from __future__ import annotations
 
@@ -38,8 +38,8 @@ def query(
 ) -> None:
     """Read-only SQL (DuckDB) over every campaign of the store: the catalog and the results
     saved by analyze/il --save."""
-    from dropkit.store.files import write_atomic
-    from dropkit.store.query import run_query
+    from dropkit.store._files import write_atomic
+    from dropkit.store._query import run_query
 
     if csv_out is not None and json_out:
         raise DropkitError("give either --json or --csv FILE, not both")

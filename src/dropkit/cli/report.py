@@ -66,9 +66,9 @@ def report_cmd(
     """Write the sign-off PDF: measured vs predicted insertion loss, 0–FMAX Hz."""
     from rich.progress import SpinnerColumn, TextColumn, TimeElapsedColumn
 
-    from dropkit.report.criteria import reaches
+    from dropkit.report._criteria import reaches
+    from dropkit.report._provenance import command_line
     from dropkit.report.pipeline import ReportRequest, build_report
-    from dropkit.report.provenance import command_line
 
     req = ReportRequest(
         store=store, out=out, reference=reference, treated=treated,

@@ -52,7 +52,7 @@ def simulate(
                             section=sec, progress=lambda frac: tick(completed=frac))
     d, stored = sim.to_dict(), None
     if not no_store:
-        from dropkit.store.jsonable import dumps
+        from dropkit.store._jsonable import dumps
 
         meta = sim.recording.meta
         settings = {k: meta[k] for k in ("mat", "layers", "basis", "dt_s", "pre_trigger_s",

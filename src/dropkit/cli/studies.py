@@ -19,7 +19,7 @@ from dropkit.cli import opts
 from dropkit.cli.app import app, emit, err_console, overrides, show_progress
 from dropkit.cli.output import say
 from dropkit.options import named_as, split_pair
-from dropkit.studies.plan import DEFAULT_MAX_HOURS
+from dropkit.studies._plan import DEFAULT_MAX_HOURS
 from dropkit.studies.spec import SimSettings
 
 #: library setting → flag, for the messages of a refused value (:func:`dropkit.options.named_as`)
@@ -133,9 +133,9 @@ def _posterior(posterior: Path, params_file: Path | None, *, n: int, seed: int,
                discrepancy: bool, variability: bool, **common: Any) -> Any:
     """``montecarlo --posterior``: the posterior-predictive kind on the calibrated set."""
     from dropkit.errors import StudyOptionError
+    from dropkit.studies._predictive import PosteriorSpec
     from dropkit.studies.kind import KINDS
     from dropkit.studies.montecarlo import run_band_study
-    from dropkit.studies.predictive import PosteriorSpec
 
     if params_file is not None:
         raise StudyOptionError("--posterior", f" {posterior}: the calibrated set is the "
@@ -237,9 +237,9 @@ def sensitivity(
     """Which parameter controls which band: Sobol first-order and total indices of the IL and
     the levels per band and position, with a chart."""
     from dropkit.sim import load_params
+    from dropkit.studies._sensitivity import SensitivitySpec, parse_factor
     from dropkit.studies.chart import write_sensitivity_chart
     from dropkit.studies.kind import KINDS, run_kind
-    from dropkit.studies.sensitivity import SensitivitySpec, parse_factor
 
     common = common or {}
     with named_as(SENSITIVITY_FLAGS):

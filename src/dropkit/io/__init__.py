@@ -241,7 +241,7 @@ def sniff(path: str | Path) -> str | None:
 
 def _select(rec: Recording, wanted: Any, path: Path) -> Recording:
     """``rec`` with only the channels named in ``wanted`` (unchanged when it has no others)."""
-    from dropkit.io.channels import select_columns
+    from dropkit.io._channels import select_columns
 
     rows = select_columns(path, wanted, range(len(rec.channels)), rec.names)
     if len(rows) == len(rec.channels):

@@ -21,7 +21,7 @@ rows. Everything is detected from the first 64 KiB and can be forced by a hint:
   (``2026-03-01 10:00:00.0001``, with a zone → ``t0``) or times of day is a time column too.
   ``fs_hz`` = 1 / the least-squares step over the whole column, snapped to the simplest
   rational multiple of the column's printed resolution within the fit's error (0.1 ms →
-  exactly 10 kHz, :attr:`dropkit.io.text_block.TimeCheck.fs_hz`); each step must be positive and
+  exactly 10 kHz, :attr:`dropkit.io._text_block.TimeCheck.fs_hz`); each step must be positive and
   within 10 % of the median step, else a :class:`ReaderError` names the line;
 - without a time column the sample rate comes from the header (``sample_rate``, ``Sample rate``,
   ``fs``, ``采样频率``, ``Delta_X``/``dt`` as an interval, …) or the ``fs_hz`` hint; when two
@@ -31,12 +31,12 @@ Units: a units row, else a unit in the name (:func:`dropkit.io.naming.split_unit
 ``rail (m/s²)``, ``a_rail/g``, ``rail_acc_g``, ``CH1_ms2``), else a ``Unit`` header line, else
 the ``units`` hint, else m/s² flagged ``unit_assumed`` (never a guessed g); conversion to SI,
 quantities, positions (``channel_map``, else the name), ``sensor_range_g`` and the ``channels``
-hint as in :mod:`dropkit.io.channels`. A last line without a line end is flagged
+hint as in :mod:`dropkit.io._channels`. A last line without a line end is flagged
 ``truncated_last_line`` (the file may have been cut) with a warning.
 
 NaN policy: empty cells and ``NaN``/``nan``/``NA``/``N/A``/``null`` are kept as NaN in ``data``
 (a lost sample is data the engineer should see, not a reason to lose the drop) and flagged
-``"nan"`` (:func:`dropkit.io.channels.build_recording`); ``strict=True`` refuses them. NaN in
+``"nan"`` (:func:`dropkit.io._channels.build_recording`); ``strict=True`` refuses them. NaN in
 the time column is always an error (the sample instant is unknown).
 
 Bad input raises :class:`~dropkit.errors.ReaderError` naming the file, the line and the token:
@@ -46,7 +46,7 @@ an undecodable or unknown encoding.
 
 Performance: the numeric block is parsed by ``pyarrow.csv.open_csv`` (decimal comma included)
 from its byte offset, one record batch at a time, straight into a preallocated float64 array
-(:func:`dropkit.io.text_block.stream_columns`); GB18030/cp1252 files are not transcoded
+(:func:`dropkit.io._text_block.stream_columns`); GB18030/cp1252 files are not transcoded
 (numeric rows are ASCII), UTF-16/32 files are transcoded by pyarrow in blocks. Peak memory is
 the decoded data plus pyarrow's block buffers (``benchmarks/ingest.py`` measures it).
 """
@@ -61,9 +61,10 @@ from pathlib import Path
 from typing import Any
 
 from dropkit.errors import ReaderError
-from dropkit.io import text, text_block
+from dropkit.io import _text as text
+from dropkit.io import _text_block as text_block
+from dropkit.io._channels import agree_fs, build_recording, resolve_units, select_columns
 from dropkit.io._spec import ReaderOption, ReaderSpec, non_empty_text
-from dropkit.io.channels import agree_fs, build_recording, resolve_units, select_columns
 from dropkit.io.naming import infer_position, split_unit, uniquify
 from dropkit.recording import Recording
 from dropkit.units import is_known_unit, normalise_unit
@@ -311,7 +312,7 @@ def read(path: Path, hints: text.TextHints, *, delimiter: str | None = None,
          decimal: str | None = None, time_column: str | int | bool | None = None,
          **_ignored: Any) -> Recording:
     """Read a CSV / text export into a :class:`Recording` (SI units); called as
-    ``read(path, fs_hz=…, delimiter=…)`` (:func:`~dropkit.io.text.text_reader`).
+    ``read(path, fs_hz=…, delimiter=…)`` (:func:`~dropkit.io._text.text_reader`).
 
     Parameters
     ----------
@@ -319,7 +320,7 @@ def read(path: Path, hints: text.TextHints, *, delimiter: str | None = None,
         The file.
     hints : TextHints
         The keywords ``fs_hz``, ``units``, ``channel_map``, ``sensor_range_g``, ``channels``,
-        ``encoding`` and ``strict`` (:class:`~dropkit.io.text.TextHints`); ``fs_hz`` (Hz) is
+        ``encoding`` and ``strict`` (:class:`~dropkit.io._text.TextHints`); ``fs_hz`` (Hz) is
         needed when the file has no time column and no rate in its header, else it must
         agree within 1 %.
     delimiter, decimal : str, optional

@@ -46,9 +46,10 @@ from typing import Any, BinaryIO
 import numpy as np
 
 from dropkit.errors import ReaderError
-from dropkit.io import text, text_block
+from dropkit.io import _text as text
+from dropkit.io import _text_block as text_block
+from dropkit.io._channels import agree_fs, build_recording, resolve_units, select_columns
 from dropkit.io._spec import ReaderSpec
-from dropkit.io.channels import agree_fs, build_recording, resolve_units, select_columns
 from dropkit.recording import Recording
 
 MAGIC = "LabVIEW Measurement"
@@ -102,7 +103,7 @@ def _markers(f: BinaryIO) -> list[tuple[int, int]]:
 
 def _line(f: BinaryIO, offset: int) -> bytes:
     """The line that starts at ``offset`` with its newline (at most
-    :data:`~dropkit.io.text.MAX_LINE_BYTES`)."""
+    :data:`~dropkit.io._text.MAX_LINE_BYTES`)."""
     f.seek(offset)
     return f.readline(text.MAX_LINE_BYTES)
 
@@ -134,9 +135,9 @@ def _number(token: str, decimal: str, path: Path, line: int, what: str) -> float
 def read(path: Path, hints: text.TextHints, *, segment: int | None = None,
          **_ignored: Any) -> Recording:
     """Read an ``.lvm`` file into a :class:`Recording` (SI units); called as
-    ``read(path, fs_hz=…, segment=…)`` (:func:`~dropkit.io.text.text_reader`).
+    ``read(path, fs_hz=…, segment=…)`` (:func:`~dropkit.io._text.text_reader`).
 
-    ``hints`` are the keywords of :class:`~dropkit.io.text.TextHints`: ``fs_hz`` (Hz) is needed
+    ``hints`` are the keywords of :class:`~dropkit.io._text.TextHints`: ``fs_hz`` (Hz) is needed
     when the file has neither ``Delta_X`` nor an X column, else it must agree; ``units``
     applies to channels without ``Y_Unit_Label`` (default m/s²); the ``encoding`` must be
     ASCII-compatible. ``segment`` reads only that segment (0-based); default all segments,

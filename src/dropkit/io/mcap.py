@@ -10,8 +10,8 @@ What it reads
 * **per-sample** messages, e.g. ROS 2 ``sensor_msgs/msg/Imu``: one sample per message at
   ``header.stamp``; ``linear_acceleration.z`` unless the ``axis`` hint says otherwise.
 
-Field spellings are recognised by :mod:`dropkit.io.mcap_fields`; the ``fields`` hint maps the
-rest. Time and gaps are handled by :mod:`dropkit.io.mcap_timeline`: sample time is the device's
+Field spellings are recognised by :mod:`dropkit.io._mcap_fields`; the ``fields`` hint maps the
+rest. Time and gaps are handled by :mod:`dropkit.io._mcap_timeline`: sample time is the device's
 (``t0 + n/fs`` or ``header.stamp``), never ``log_time``; messages are sorted by it; missing
 messages leave NaN-filled gaps, flagged ``"gaps"`` and described in ``meta["gaps"]``.
 
@@ -20,14 +20,14 @@ reads about +9.81 m/s² at rest. The reader keeps what the sensor said — the s
 signal and DC removal is the DSP's job (``dropkit.dsp.event_window`` removes the mean).
 
 Faulty input is read as far as it is sound, flagged, described in ``meta`` and warned about
-(:class:`McapSalvageWarning`); ``strict=True`` refuses it (:mod:`dropkit.io.mcap_faults` lists
+(:class:`McapSalvageWarning`); ``strict=True`` refuses it (:mod:`dropkit.io._mcap_faults` lists
 the flags): a truncated file (power loss while logging) is salvaged up to the last complete
 chunk or message (``"salvaged"``); a damaged chunk (CRC mismatch, unknown compression, data that
 does not inflate or inflates to more than its header states or ``max_chunk_bytes`` allows) is
 skipped and reading goes on after it (``"damaged_chunks"``); a message that does not decode (a
 cut-off first message, a garbled one) is skipped and counted per topic
 (``"undecodable_messages"``), and a topic none of whose first messages decode
-(:data:`~dropkit.io.mcap_faults.FIRST_MESSAGE_ATTEMPTS`) is skipped whole
+(:data:`~dropkit.io._mcap_faults.FIRST_MESSAGE_ATTEMPTS`) is skipped whole
 (``meta["skipped_topics"]``). Their samples are missing: a NaN gap (``"gaps"``) where later
 samples of the topic follow. A file with nothing complete in it is always refused.
 """
@@ -47,12 +47,12 @@ from typing import Any
 import numpy as np
 
 from dropkit.errors import DropkitError, ReaderError
-from dropkit.io import mcap_faults as faults
-from dropkit.io import mcap_fields as mf
-from dropkit.io import mcap_timeline as tl
-from dropkit.io.mcap_faults import McapSalvageWarning
-from dropkit.io.mcap_inflate import max_chunk_bytes_from_env
-from dropkit.io.mcap_scan import NotMcapError, ScanResult, has_magic, scan
+from dropkit.io import _mcap_faults as faults
+from dropkit.io import _mcap_fields as mf
+from dropkit.io import _mcap_timeline as tl
+from dropkit.io._mcap_faults import McapSalvageWarning
+from dropkit.io._mcap_inflate import max_chunk_bytes_from_env
+from dropkit.io._mcap_scan import NotMcapError, ScanResult, has_magic, scan
 from dropkit.io.naming import infer_position, uniquify
 from dropkit.recording import POSITIONS, Channel, Recording
 from dropkit.units import SI_QUANTITY, to_si
@@ -106,7 +106,7 @@ class _Source:
 
 def _decoder_for(channel: Any, schema: Any) -> Callable[[bytes], Any]:
     """The channel's message decoder; a message it cannot decode raises
-    :class:`~dropkit.io.mcap_faults.UndecodableError`."""
+    :class:`~dropkit.io._mcap_faults.UndecodableError`."""
     enc = channel.message_encoding
     lib: Callable[[Any], Any] | None = json.loads
     if enc == "protobuf":
@@ -156,10 +156,10 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
         channel name, the topic, or the topic's last segment.
     fields : mapping role → field name, optional
         Field names the recogniser does not know, e.g. ``{"samples": "payload"}``; roles are
-        listed in :mod:`dropkit.io.mcap_fields`. A hint applies to the topics whose messages
+        listed in :mod:`dropkit.io._mcap_fields`. A hint applies to the topics whose messages
         have that field (others are recognised as usual); a hint no topic matches is an error.
     strict : bool
-        Refuse faulty files (:mod:`dropkit.io.mcap_faults`) and gaps instead of salvaging,
+        Refuse faulty files (:mod:`dropkit.io._mcap_faults`) and gaps instead of salvaging,
         skipping or NaN-filling.
     topics : sequence of str, optional
         Read only these topics.
@@ -171,26 +171,26 @@ def read(path: str | Path, *, fs_hz: float | None = None, units: str | None = No
         ``float64``, ``pcm-s16``, …); inferred from the time steps when not given.
     align : {"intersection", "union"}
         How channels with different start/end times share one grid (see
-        :mod:`dropkit.io.mcap_timeline`).
+        :mod:`dropkit.io._mcap_timeline`).
     validate_crcs : bool
         Check chunk CRCs (a chunk whose CRC does not match is skipped as damaged).
     max_gap_s : float, optional
         Most NaN, s, a topic may need for its gaps (and, with ``align="union"``, its padding);
-        default :func:`~dropkit.io.mcap_timeline.gap_limit_s`: 100 × the topic's duration,
+        default :func:`~dropkit.io._mcap_timeline.gap_limit_s`: 100 × the topic's duration,
         at least 60 s, at most 3600 s. More is refused as a device clock fault.
     max_chunk_bytes : int, optional
         Most bytes one chunk may inflate to (its memory while it is read); a chunk whose
         data inflates to more — or to more than its header states — is skipped as damaged,
         inflation stopping there. Default: the environment variable
         ``DROPKIT_MCAP_MAX_CHUNK_BYTES`` when set, else the larger of 256 MiB and 64 × the
-        chunk's compressed size (:func:`dropkit.io.mcap_inflate.chunk_limit`).
+        chunk's compressed size (:func:`dropkit.io._mcap_inflate.chunk_limit`).
 
     Returns
     -------
     Recording
         ``data`` in SI, ``t0`` = device time of the first sample (UTC), ``meta`` with
         ``header``, ``topics``, ``t0_ns`` and, when they apply, ``gaps``, ``alignment`` and
-        the fault entries of :mod:`dropkit.io.mcap_faults`; flags ``"gaps"``, ``"nan"`` and
+        the fault entries of :mod:`dropkit.io._mcap_faults`; flags ``"gaps"``, ``"nan"`` and
         those of the faults.
 
     Raises
@@ -305,7 +305,7 @@ def _new_source(path: Path, msg: Any, n: int, res: ScanResult, skipped: dict[int
                 dtype: str | None) -> _Source | None:
     """The source of a channel from its first message that decodes and fits a field plan;
     None while its first messages do not (each counted in ``bad``; after
-    :data:`~dropkit.io.mcap_faults.FIRST_MESSAGE_ATTEMPTS` the channel is skipped)."""
+    :data:`~dropkit.io._mcap_faults.FIRST_MESSAGE_ATTEMPTS` the channel is skipped)."""
     ch = res.channels.get(msg.channel_id)
     if ch is None:
         raise ReaderError(path, f"message on channel id {msg.channel_id} without its Channel "

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from dropkit.errors import DropkitError
-from dropkit.io.mcap_fields import datetime_ns
+from dropkit.io._mcap_fields import datetime_ns
 from dropkit.recording import Recording
 from dropkit.units import to_si
 

@@ -1,6 +1,6 @@
 """Plotting, a leaf package every layer may import (it imports no other part of dropkit).
 
-:mod:`dropkit.plot.figures` draws the report's panels as deterministic SVG; the functions here
+:mod:`dropkit.plot._figures` draws the report's panels as deterministic SVG; the functions here
 are the notebook plots behind the ``.plot(ax=None)`` methods of recordings and results, drawn with
 the same panel code, as ObsPy's ``Stream.plot()`` and pyfar's plot functions do.
 
@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from dropkit.plot import figures as fg
+from dropkit.plot import _figures as fg
 
 #: figure size of a new notebook figure per panel row, inches (width, height)
 PANEL_IN = (7.0, 2.4)
@@ -105,7 +105,7 @@ def recording(rec: Any, ax: Any = None, *, channels: Sequence[str] | None = None
 
 
 def band_levels(lv: Any, ax: Any = None) -> Any:
-    """Energy levels of one :class:`~dropkit.dsp.levels.BandLevels` per band.
+    """Energy levels of one :class:`~dropkit.dsp._levels.BandLevels` per band.
 
     Parameters
     ----------
@@ -143,7 +143,7 @@ def band_levels(lv: Any, ax: Any = None) -> Any:
 
 def section_levels(section: Any, ax: Any = None, *,
                    position: str | Sequence[str] | None = None) -> Any:
-    """Mean one-third-octave levels of a :class:`~dropkit.dsp.results.SectionAnalysis`.
+    """Mean one-third-octave levels of a :class:`~dropkit.dsp._results.SectionAnalysis`.
 
     One Axes per position: the mean level (dB re 1 µm/s² for acceleration, ISO 1683) per
     one-third-octave band (IEC 61260-1, Hz), the drops' interval shaded and unreliable bands
@@ -200,7 +200,7 @@ def section_levels(section: Any, ax: Any = None, *,
 
 def insertion_loss(il: Any, ax: Any = None, *, position: str | Sequence[str] | None = None,
                    predicted: Any = None) -> Any:
-    """Insertion loss of a :class:`~dropkit.dsp.il.InsertionLoss` with its interval.
+    """Insertion loss of a :class:`~dropkit.dsp._il.InsertionLoss` with its interval.
 
     One Axes per position: the insertion loss IL = L_reference − L_treated, dB, per band
     (centre frequency in Hz), its interval, unreliable bands greyed.

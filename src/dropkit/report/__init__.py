@@ -10,20 +10,20 @@ Public API (imported lazily so that ``import dropkit.report`` stays cheap)::
 - :mod:`~dropkit.report.sections` — one module per report section (``SECTION = Section(...)``,
   found by :func:`dropkit.plugins.discover`), each with its schema fragment and its
   ``templates/sections/<name>.typ``; :mod:`~dropkit.report.context` — what they receive;
-- :mod:`~dropkit.report.prediction` — the predicted insertion loss (stored or simulated) and
+- :mod:`~dropkit.report._prediction` — the predicted insertion loss (stored or simulated) and
   the model's receptance check;
-- :mod:`~dropkit.report.data` — one pure builder per report section (IL numbers copied from
+- :mod:`~dropkit.report._data` — one pure builder per report section (IL numbers copied from
   ``InsertionLoss.to_dict()``, i.e. ``dropkit il --json``);
-- :mod:`~dropkit.report.criteria` — acceptance criteria TOML and the PASS / FAIL / INCONCLUSIVE
+- :mod:`~dropkit.report._criteria` — acceptance criteria TOML and the PASS / FAIL / INCONCLUSIVE
   decision rule;
-- :mod:`~dropkit.report.quality` — the data-quality section (SNR and why bands are
+- :mod:`~dropkit.report._quality` — the data-quality section (SNR and why bands are
   unreliable, clipping, assumed units, repeatability);
-- :mod:`~dropkit.plot.figures` — deterministic SVG figures (text as paths), drawn panel by
+- :mod:`~dropkit.plot._figures` — deterministic SVG figures (text as paths), drawn panel by
   panel; :mod:`~dropkit.plot` draws the same panels for the notebook ``.plot()``
   methods;
 - :mod:`~dropkit.report.render` — Typst compilation, atomic write, timestamps;
 - :mod:`~dropkit.report.schema` — the template data as a JSON Schema (``schema.json``);
-- :mod:`~dropkit.report.provenance` — input hashes, versions, git commit, command.
+- :mod:`~dropkit.report._provenance` — input hashes, versions, git commit, command.
 """
 
 from __future__ import annotations

@@ -13,15 +13,15 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from typing import TYPE_CHECKING, Any
 
-from dropkit.report import data as rd
-from dropkit.report.criteria import Assessment, CriteriaSet
-from dropkit.report.prediction import Prediction
+from dropkit.report import _data as rd
+from dropkit.report._criteria import Assessment, CriteriaSet
+from dropkit.report._prediction import Prediction
 
 if TYPE_CHECKING:
-    from dropkit.dsp.results import SectionAnalysis
+    from dropkit.dsp._results import SectionAnalysis
     from dropkit.report.pipeline import ReportRequest
     from dropkit.store import Store
-    from dropkit.store.paramfiles import CalibrationSet
+    from dropkit.store._paramfiles import CalibrationSet
 
 
 @dataclass(frozen=True)
@@ -119,7 +119,7 @@ class ReportContext:
 
     @cached_property
     def il_results(self) -> dict[str, Any]:
-        """``results.il`` of the template data (:func:`dropkit.report.data.il_results`)."""
+        """``results.il`` of the template data (:func:`dropkit.report._data.il_results`)."""
         return rd.il_results(self.il, self.prediction.il, fmax_hz=self.request.fmax_hz,
                              interval_label=self.interval_label)
 

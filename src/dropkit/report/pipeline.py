@@ -17,17 +17,17 @@ from typing import Any
 
 from dropkit.errors import DropkitError, ReportError
 from dropkit.options import ReportStatus, check_option
-from dropkit.report import criteria as crit
-from dropkit.report import data as rd
-from dropkit.report._section import sections_of, with_needs
-from dropkit.report.context import ReportContext
-from dropkit.report.prediction import (
+from dropkit.report import _criteria as crit
+from dropkit.report import _data as rd
+from dropkit.report._prediction import (
     Progress,
     receptance_peaks,
     simulate_prediction,
     stored_prediction,
 )
-from dropkit.store.paramfiles import read_calibration_set
+from dropkit.report._section import sections_of, with_needs
+from dropkit.report.context import ReportContext
+from dropkit.store._paramfiles import read_calibration_set
 
 #: acceleration positions compared between sections
 TRACK_POSITIONS: tuple[str, ...] = ("rail", "sleeper", "ballast")
@@ -41,7 +41,7 @@ class ReportRequest:
     ----------
     store : Path or str
         The store: a folder, or an ``s3://bucket/prefix`` URL (its catalog from
-        :func:`~dropkit.store.campaigns.store_scope`).
+        :func:`~dropkit.store._campaigns.store_scope`).
     out : Path
         The PDF to write.
     reference, treated : str, optional
@@ -152,7 +152,7 @@ class ReportOutcome:
 # -- input checks (one-line errors naming what is missing) ---------------------------------------
 def open_store(path: Path | str):  # noqa: ANN201 - dropkit.store.Store
     from dropkit.store import Store
-    from dropkit.store.objects import is_url
+    from dropkit.store._objects import is_url
 
     if is_url(str(path)):  # an object store: kept as its URL (a Path would cut "s3://")
         return Store.existing(str(path))

@@ -8,7 +8,7 @@ memory), so a template can reach nothing else: no network packages (an empty pac
 dead proxy), no system fonts (only the fonts embedded in the compiler plus any in the
 template's own ``fonts/`` folder), and a runaway template ends that process, not the caller.
 The PDF is written to a temporary file beside ``out`` and renamed
-(:func:`dropkit.store.files.write_atomic`), so a failed run never leaves a half-written file at
+(:func:`dropkit.store._files.write_atomic`), so a failed run never leaves a half-written file at
 ``out``.
 
 Determinism: the PDF's creation date comes from ``timestamp`` (the CLI takes it from ``--date`` or
@@ -35,7 +35,7 @@ from typing import Any
 
 from dropkit.errors import ReportError
 from dropkit.report._section import NAME
-from dropkit.store.files import write_atomic
+from dropkit.store._files import write_atomic
 
 #: file the Typst compiler is pointed at inside a template folder
 TEMPLATE_MAIN = "report.typ"

@@ -12,10 +12,10 @@ re-export would let a later ``import dropkit.sim.receptance`` shadow the functio
 
 from __future__ import annotations
 
+from dropkit.sim._track import TrackModel, build_track
 from dropkit.sim.drop import DropSimulation, simulate_drop
 from dropkit.sim.params import TrackParams, load_params
 from dropkit.sim.receptance import Receptance, receptance
-from dropkit.sim.track import TrackModel, build_track
 
 __all__ = [
     "DropSimulation",

@@ -1,20 +1,20 @@
 """The wheelset drop: track model → reduced basis → contact integration → DAQ-like Recording.
 
-``simulate_drop(params, mat=...)`` builds the track (:func:`dropkit.sim.track.build_track`),
+``simulate_drop(params, mat=...)`` builds the track (:func:`dropkit.sim._track.build_track`),
 reduces it to a small basis, integrates the rigid wheel falling onto it through the Hertz
-contact (:mod:`dropkit.sim.integrate`), and records the channels a field acquisition would
-(:mod:`dropkit.sim.daq`): wheel displacement, contact force, rail acceleration at the drop
+contact (:mod:`dropkit.sim._integrate`), and records the channels a field acquisition would
+(:mod:`dropkit.sim._daq`): wheel displacement, contact force, rail acceleration at the drop
 point, acceleration of every recorded level of the support nearest to it (sleeper, ballast,
 deck: :func:`drop_outputs`), and the force transmitted into the base below the lowest resilient
 layer at that support. All motion channels are positive **upwards** (accelerometer convention);
 forces are positive in compression (the contact force pushing the rail down, the base force
 pushing the base down).
 
-The reduction (Krylov or eigen basis, the outputs) is :mod:`dropkit.sim.reduction`; the complex
-modes of the projected system (non-proportional damping, :mod:`dropkit.sim.statespace`) are
-then integrated exactly (:mod:`dropkit.sim.integrate`). :func:`simulate_drop` takes its
-keywords as one :class:`~dropkit.sim.settings.DropSettings` and runs one function per stage:
-the time grid (:func:`~dropkit.sim.settings.time_grid`), the reduced track or its cached copy
+The reduction (Krylov or eigen basis, the outputs) is :mod:`dropkit.sim._reduction`; the complex
+modes of the projected system (non-proportional damping, :mod:`dropkit.sim._statespace`) are
+then integrated exactly (:mod:`dropkit.sim._integrate`). :func:`simulate_drop` takes its
+keywords as one :class:`~dropkit.sim._settings.DropSettings` and runs one function per stage:
+the time grid (:func:`~dropkit.sim._settings.time_grid`), the reduced track or its cached copy
 (:func:`_reduced_drop`), the contact loop with its energy balance (:func:`_contact_loop`), the
 channels on the internal grid (:func:`_internal_channels`), the recording (:func:`_recording`),
 and what is measured on it (:func:`_measure`); the result is a :class:`DropSimulation`.
@@ -34,27 +34,24 @@ from typing import Any
 import numpy as np
 
 from dropkit.recording import Channel, Recording
-from dropkit.sim.blas import one_blas_thread
-from dropkit.sim.cache import REDUCTION_CACHE, reduction_key
-from dropkit.sim.contact import HertzContact
-from dropkit.sim.daq import acquire
-from dropkit.sim.energy import EnergyBalance, energy_balance
-from dropkit.sim.impacts import (  # noqa: F401  (contact_episodes: public here too)
+from dropkit.sim._blas import one_blas_thread
+from dropkit.sim._cache import REDUCTION_CACHE, reduction_key
+from dropkit.sim._daq import acquire
+from dropkit.sim._energy import EnergyBalance, energy_balance
+from dropkit.sim._impacts import (  # noqa: F401  (contact_episodes: public here too)
     MIN_FLIGHT_M,
     Impact,
     contact_episodes,
     major_impacts,
 )
-from dropkit.sim.integrate import (
+from dropkit.sim._integrate import (
     ContactHistory,
     ModalStateSpace,
     WheelDrop,
     integrate_contact,
 )
-from dropkit.sim.layers import resolve_layers, section_name
-from dropkit.sim.outputs import DropOutputs, drop_outputs  # noqa: F401  (public here too)
-from dropkit.sim.params import TrackParams
-from dropkit.sim.reduction import (  # noqa: F401  (re-exported: public here too)
+from dropkit.sim._outputs import DropOutputs, drop_outputs  # noqa: F401  (public here too)
+from dropkit.sim._reduction import (  # noqa: F401  (re-exported: public here too)
     DEFAULT_F_MAX_HZ,
     DEFAULT_KRYLOV_DEPTH,
     DEFAULT_N_SHIFTS,
@@ -65,8 +62,8 @@ from dropkit.sim.reduction import (  # noqa: F401  (re-exported: public here too
     krylov_basis,
     reduce_track,
 )
-from dropkit.sim.response import track_response
-from dropkit.sim.settings import (  # noqa: F401  (re-exported: public here too)
+from dropkit.sim._response import track_response
+from dropkit.sim._settings import (  # noqa: F401  (re-exported: public here too)
     CONTACT_STEP_OMEGA,
     DEFAULT_OVERSAMPLING,
     MAX_INTERNAL_STEPS,
@@ -75,7 +72,10 @@ from dropkit.sim.settings import (  # noqa: F401  (re-exported: public here too)
     as_params,
     time_grid,
 )
-from dropkit.sim.track import build_track
+from dropkit.sim._track import build_track
+from dropkit.sim.contact import HertzContact
+from dropkit.sim.layers import resolve_layers, section_name
+from dropkit.sim.params import TrackParams
 
 #: complex modes above this fraction of the internal rate go to the static residual (they
 #: cannot be resolved on the grid; with the defaults none is dropped: the highest is ≈ 20 kHz)
@@ -84,7 +84,7 @@ MODE_CUTOFF_FRACTION = 0.4
 
 @dataclass(frozen=True)
 class _ReducedDrop:
-    """What :data:`dropkit.sim.cache.REDUCTION_CACHE` keeps per track: the reduced track,
+    """What :data:`dropkit.sim._cache.REDUCTION_CACHE` keeps per track: the reduced track,
     its outputs, and the name of the link landing on the base."""
 
     track: ModalStateSpace
@@ -108,7 +108,7 @@ class DropSimulation:
         motion positive up, forces positive in compression; starting ``pre_trigger_s`` before
         the first contact; meta holds the parameter set, its hash and the stack.
     impacts : tuple of Impact
-        Major impacts (:mod:`dropkit.sim.impacts`: contact episodes separated by flights
+        Major impacts (:mod:`dropkit.sim._impacts`: contact episodes separated by flights
         above :data:`MIN_FLIGHT_M`), times in recording time (s from the first sample).
     contacts : tuple of Impact
         Every contact episode (each loss of contact ends one, however brief).
@@ -134,12 +134,12 @@ class DropSimulation:
     timings_s : dict
         The parts of ``runtime_s``: ``build_s`` (assembly), ``reduce_s`` (basis and
         projection), ``modes_s`` (complex modes), all 0 when the reduced track came from
-        :data:`dropkit.sim.cache.REDUCTION_CACHE`; ``solve_s`` (contact loop),
+        :data:`dropkit.sim._cache.REDUCTION_CACHE`; ``solve_s`` (contact loop),
         ``record_s`` (outputs, DAQ, impacts), s.
     history : ContactHistory
         The contact loop on the internal grid (positive down), for diagnostics.
     energy : EnergyBalance
-        The drop's energy balance (:mod:`dropkit.sim.energy`), checked within 1 %.
+        The drop's energy balance (:mod:`dropkit.sim._energy`), checked within 1 %.
 
     Examples
     --------
@@ -259,7 +259,7 @@ def simulate_drop(
         Parameter set (:func:`dropkit.sim.params.load_params`), or the path of a TOML
         parameter file.
     mat : bool, optional
-        Stack shorthand (:func:`dropkit.sim.track.build_track`): True with the ballast mat,
+        Stack shorthand (:func:`dropkit.sim._track.build_track`): True with the ballast mat,
         False without, None (default) the stack of ``params`` as listed.
     duration_s : float
         Length of the record, s (pre-trigger included).
@@ -351,7 +351,7 @@ def _contact_loop(track: ModalStateSpace, contact: HertzContact, wheel: WheelDro
                   grid: TimeGrid, start: str, progress: Callable[[float], None] | None
                   ) -> tuple[ContactHistory, EnergyBalance]:
     """The contact loop over the free fall (``start="release"``) and the record, and its
-    energy balance, checked (:meth:`dropkit.sim.energy.EnergyBalance.check`)."""
+    energy balance, checked (:meth:`dropkit.sim._energy.EnergyBalance.check`)."""
     hist = integrate_contact(track, contact, wheel, dt_s=grid.dt_s,
                              duration_s=(grid.n_fall + grid.n_after) * grid.dt_s, start=start,
                              progress=progress)

@@ -30,8 +30,8 @@ from typing import Any
 
 from dropkit.errors import ModelError
 from dropkit.layer_spec import SpringDamper, check
+from dropkit.sim._ranges import check_ranges
 from dropkit.sim.layers import registry, validate_stack
-from dropkit.sim.ranges import check_ranges
 
 __all__ = ["HOU_READING", "PAPER_MAT_DAMPING_N_S_M", "SHIPPED_BASES", "SHIPPED_PARAMS",
            "DropParams", "RailParams", "SiteParams", "SpringDamper", "StackParams",
@@ -105,7 +105,7 @@ class RailParams:
         return self.density_kg_m3 * self.I_m4
 
     def validate(self) -> None:
-        """The checks beyond :data:`dropkit.sim.ranges.RANGES`; likewise every ``validate``."""
+        """The checks beyond :data:`dropkit.sim._ranges.RANGES`; likewise every ``validate``."""
         check("rail.theory", self.theory in ("timoshenko", "euler"),
               f"{self.theory!r} is not 'timoshenko' or 'euler'")
         check("rail.boundary", self.boundary in ("clamped", "pinned", "semi_infinite"),
@@ -140,7 +140,7 @@ class StackParams:
     Layer types: those of :func:`dropkit.sim.layers.registry` (built in: ``pad``, ``sleeper``,
     ``usp``, ``ballast``, ``mat`` and one base ``subgrade`` | ``deck`` | ``rigid``). Each
     layer's values are in the section(s) it declares, usually named like the layer. The ``mat``
-    argument of :func:`dropkit.sim.track.build_track` is a shorthand that inserts the mat above
+    argument of :func:`dropkit.sim._track.build_track` is a shorthand that inserts the mat above
     the base (True) or removes it (False).
     """
 
@@ -189,7 +189,7 @@ class _TrackParamsMethods:
 
     def validate(self) -> None:
         """Raise :class:`ModelError` on the first inconsistent value: every number against its
-        accepted range (:data:`dropkit.sim.ranges.RANGES`), then each section's ``validate()``
+        accepted range (:data:`dropkit.sim._ranges.RANGES`), then each section's ``validate()``
         (the core ones, then the layers'), the stack, the layers' relations
         (:attr:`~dropkit.sim.layers.LayerSpec.validate`) and the drop point."""
         p: Any = self

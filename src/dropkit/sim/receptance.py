@@ -11,8 +11,8 @@ Two methods:
 - **direct** (``modes=None``): the full FE system is solved at each frequency. The DOFs are
   numbered along the rail, so the system is banded (half bandwidth ≈ 17); one complex banded
   LU (LAPACK ``zgbsv``) per frequency, O(n b²).
-- **modal** (``modes=N`` or a :class:`~dropkit.sim.modes.ModalBasis`): N undamped modes, full
-  projected damping, complex modes of the reduced system (:mod:`dropkit.sim.modes`), evaluated
+- **modal** (``modes=N`` or a :class:`~dropkit.sim._modes.ModalBasis`): N undamped modes, full
+  projected damping, complex modes of the reduced system (:mod:`dropkit.sim._modes`), evaluated
   for all frequencies at once; optionally plus the residual static flexibility of the truncated
   modes (``residual=True``).
 """
@@ -28,10 +28,10 @@ from scipy.signal import find_peaks
 from scipy.sparse.csgraph import connected_components
 
 from dropkit.errors import ModelError
-from dropkit.sim.ends import EndStiffness, end_continuation, exact_matrices
-from dropkit.sim.modes import ModalBasis, complex_modes, modal_basis, residual_flexibility
+from dropkit.sim._ends import EndStiffness, end_continuation, exact_matrices
+from dropkit.sim._modes import ModalBasis, complex_modes, modal_basis, residual_flexibility
+from dropkit.sim._track import TrackModel, build_track
 from dropkit.sim.params import TrackParams
-from dropkit.sim.track import TrackModel, build_track
 
 #: minimum prominence of a receptance peak, in dB of |H| (smaller bumps are not reported)
 PEAK_PROMINENCE_DB = 0.1
@@ -387,7 +387,7 @@ def direct_frf(model: TrackModel, load: np.ndarray, output: np.ndarray,
 
     ``exact`` (default): the frequency domain's own model — the rail loss factor as the
     hysteretic stiffness H, and ``semi_infinite`` ends as the exact continuation
-    (:func:`dropkit.sim.ends.end_stiffness`) instead of the time domain's stand-ins
+    (:func:`dropkit.sim._ends.end_stiffness`) instead of the time domain's stand-ins
     (``TrackModel.C_approx``). ``exact=False``: the time-domain model as it is (K, C, M), e.g.
     to see what the end absorbers leave.
 
@@ -482,7 +482,7 @@ def receptance(params: TrackParams, *, mat: bool | None = None, at: str | float 
     params : TrackParams
         Parameter set.
     mat : bool, optional
-        Stack shorthand (:func:`dropkit.sim.track.build_track`): True with the ballast mat,
+        Stack shorthand (:func:`dropkit.sim._track.build_track`): True with the ballast mat,
         False without, None (default) the stack of ``params`` as listed.
     at : {"midspan", "sleeper"} or float
         Mid-span of the bay containing the drop point (the paper's Figures 5–6), above the
@@ -510,7 +510,7 @@ def receptance(params: TrackParams, *, mat: bool | None = None, at: str | float 
     -----
     The direct method is the frequency domain's exact model: a rail loss factor as hysteretic
     stiffness and ``semi_infinite`` ends as the exact continuation
-    (:mod:`dropkit.sim.ends`). The modal method works on the time-domain model (the loss
+    (:mod:`dropkit.sim._ends`). The modal method works on the time-domain model (the loss
     factor's stiffness-proportional stand-in and the end ramps), as the drop does.
 
     Examples

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dropkit.store.results import IngestResult, Problem, RecordingInfo, VerifyReport
-from dropkit.store.store import Store
+from dropkit.store._results import IngestResult, Problem, RecordingInfo, VerifyReport
+from dropkit.store._store import Store
 
 __all__ = ["IngestResult", "Problem", "RecordingInfo", "Store", "VerifyReport"]

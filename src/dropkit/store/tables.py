@@ -24,8 +24,8 @@ import os
 from pathlib import Path
 from typing import Any
 
-from dropkit.store.files import fsync_file, remove
-from dropkit.store.objects import LocalObjects, ObjectStore
+from dropkit.store._files import fsync_file, remove
+from dropkit.store._objects import LocalObjects, ObjectStore
 
 RESULTS_DIR = "results"
 BAND_LEVELS = "band_levels"

@@ -3,7 +3,7 @@
 ``predicted_band(store, study_id)`` reads the study's rows back from the store and returns the
 p5 / p50 / p95 IL per position and band (:func:`dropkit.studies.montecarlo.summarize`);
 :meth:`PredictedBand.on_bands` aligns it to another band list (the report's) by nominal
-frequency. The figure side is :func:`dropkit.plot.figures.draw_predicted_band`.
+frequency. The figure side is :func:`dropkit.plot._figures.draw_predicted_band`.
 """
 
 from __future__ import annotations
@@ -85,8 +85,8 @@ def predicted_band(store: str | Path, study_id: str) -> PredictedBand:
     >>> import tempfile
     >>> from dropkit.sim import load_params
     >>> from dropkit.studies import CovSpec, MonteCarloSpec, predicted_band
-    >>> from dropkit.studies.run import store_study
-    >>> from dropkit.studies.tasks import montecarlo_chunk, sim_meta
+    >>> from dropkit.studies._run import store_study
+    >>> from dropkit.studies._tasks import montecarlo_chunk, sim_meta
     >>> spec = MonteCarloSpec(n=2, seed=3, covs=(CovSpec("pad.stiffness_n_m", 0.3),))
     >>> params = load_params(None)
     >>> rows, _ = montecarlo_chunk([0, 1], spec=spec, params=params)
@@ -116,7 +116,7 @@ def find_study(store: str | Path, study_id: str, *, kinds: tuple[str, ...]
     """The stored study ``study_id`` (or a unique prefix of it) of one of ``kinds``: its
     catalog row, table and stored description; :class:`StudyOptionError` (setting ``study``)
     for no study, more than one, or another kind."""
-    from dropkit.store.studies import StudyStore
+    from dropkit.store._studies import StudyStore
 
     ss = StudyStore(store)
     try:
@@ -137,7 +137,7 @@ def find_study(store: str | Path, study_id: str, *, kinds: tuple[str, ...]
 def study_kind(store: str | Path, study_id: str) -> str | None:
     """The kind of the stored study ``study_id`` (or a unique prefix), None when no one study
     matches (the caller that needs it refuses then, through :func:`find_study`)."""
-    from dropkit.store.studies import StudyStore
+    from dropkit.store._studies import StudyStore
 
     ss = StudyStore(store)
     try:

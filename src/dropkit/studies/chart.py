@@ -104,11 +104,11 @@ def write_chart(result: SweepResult, out: str | Path, *, position: str | None = 
 
 
 def write_sensitivity_chart(result: Any, out: str | Path) -> list[Path]:
-    """Write the chart of a sensitivity study (:func:`dropkit.plot.sensitivity.
+    """Write the chart of a sensitivity study (:func:`dropkit.plot._sensitivity.
     sensitivity_figure`: the IL's indices at the measured positions, rail, sleeper and ballast)
     as ``out`` (SVG) and the same stem ``.png``; returns both paths."""
-    from dropkit.plot.sensitivity import save_figure, sensitivity_figure
-    from dropkit.studies.sensitivity import PRINTED_POSITIONS
+    from dropkit.plot._sensitivity import save_figure, sensitivity_figure
+    from dropkit.studies._sensitivity import PRINTED_POSITIONS
 
     out = Path(out)
     svg, png = out.with_suffix(".svg"), out.with_suffix(".png")

@@ -48,8 +48,8 @@ import numpy as np
 from scipy import linalg, optimize, stats
 from scipy.special import expit
 
-from dropkit.sim.blas import one_blas_thread
-from dropkit.studies.fit import CalibrationError
+from dropkit.sim._blas import one_blas_thread
+from dropkit.studies._fit import CalibrationError
 
 #: lower bound of σ_d in the optimiser, dB: 50× under the smallest drop-to-drop se (0.05 dB)
 SIGMA_MIN_DB = 1e-3

@@ -62,7 +62,7 @@ def load_base_params(spec: StudySpec, params_file: str | Path | None) -> Any:
     """The default ``prepare``: the base parameter set (a calibration set is checked whole)
     with ``spec.overrides`` applied."""
     from dropkit.sim import load_params
-    from dropkit.store.paramfiles import check_calibration_set
+    from dropkit.store._paramfiles import check_calibration_set
 
     if params_file is not None:
         check_calibration_set(params_file)
@@ -94,7 +94,7 @@ class StudyKind:
     chunk : callable
         ``chunk(indices, *, spec, params) -> (rows, compute_s)``: one flat row per sample
         (``sample`` and numbers or lists of numbers: the Parquet columns), pure, so it runs on
-        any Dask worker; also the pilot of the plan (:mod:`dropkit.studies.plan`).
+        any Dask worker; also the pilot of the plan (:mod:`dropkit.studies._plan`).
     summarize : callable
         ``summarize(run: StudyRun, spec) -> StudySummary`` over the stored table
         (``run.table``), e.g. a :class:`Summary`.
@@ -225,7 +225,7 @@ class Summary:
     Attributes
     ----------
     run : StudyRun
-        The stored study (:class:`dropkit.studies.run.StudyRun`).
+        The stored study (:class:`dropkit.studies._run.StudyRun`).
     spec : StudySpec
         The study's spec.
     data : dict
@@ -236,7 +236,7 @@ class Summary:
     Examples
     --------
     >>> from dropkit.studies import Summary, SweepSpec, parse_range
-    >>> from dropkit.studies.run import StudyRun
+    >>> from dropkit.studies._run import StudyRun
     >>> spec = SweepSpec(params=(parse_range("pad.stiffness_n_m=1e8:4e8:4"),))
     >>> run = StudyRun("6c75cd5fab2347b6", info=None, table=None, meta={}, computed=4,
     ...                resumed=0, runtime_s=2.5, compute_s=4.8, workers=2)
@@ -320,7 +320,7 @@ def run_kind(kind: StudyKind, spec: Any, *, store: str | Path,
     params_file : path, optional
         Base parameter set (default: the shipped one), with ``spec.overrides`` applied.
     **engine
-        Passed to :func:`dropkit.studies.run.run_study` (``client``, ``workers``,
+        Passed to :func:`dropkit.studies._run.run_study` (``client``, ``workers``,
         ``scheduler``, ``progress``, ``console``, ``on_client``, ``on_chunk``, ``max_hours``).
 
     Returns
@@ -332,13 +332,13 @@ def run_kind(kind: StudyKind, spec: Any, *, store: str | Path,
     --------
     A study already in the store is found by its id (spec and parameter hash) and summarised;
     no cluster starts (here its one sample was computed in this process and stored with
-    :func:`dropkit.studies.run.store_study`):
+    :func:`dropkit.studies._run.store_study`):
 
     >>> import tempfile
     >>> from dropkit.sim import load_params
     >>> from dropkit.studies import KINDS, MonteCarloSpec, run_kind
-    >>> from dropkit.studies.run import store_study
-    >>> from dropkit.studies.tasks import montecarlo_chunk, sim_meta
+    >>> from dropkit.studies._run import store_study
+    >>> from dropkit.studies._tasks import montecarlo_chunk, sim_meta
     >>> spec, params = MonteCarloSpec(n=1, seed=3), load_params(None)
     >>> rows, _ = montecarlo_chunk([0], spec=spec, params=params)
     >>> with tempfile.TemporaryDirectory() as d:
@@ -349,7 +349,7 @@ def run_kind(kind: StudyKind, spec: Any, *, store: str | Path,
     >>> print(summary.summary()[0])
     study ...: n = 1, seed 3 (already stored; ... s on 1 workers)
     """
-    from dropkit.studies.run import run_study
+    from dropkit.studies._run import run_study
 
     params = kind.prepare(spec, params_file)
     kind.check_store(spec, params, store)

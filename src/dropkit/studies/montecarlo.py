@@ -4,9 +4,9 @@ Per position and band: the 5th, 50th and 95th percentiles of the N sample ILs (`
 linear interpolation between order statistics: Hyndman & Fan 1996, definition 7) and of the N
 sample levels per section. With measured sections in the store, the *coverage*
 (:func:`coverage`): whether the predicted ensemble holds the measured IL on its reliable bands
-(:mod:`dropkit.dsp.il`): the energy score and its exact rank test, and the share of bands
+(:mod:`dropkit.dsp._il`): the energy score and its exact rank test, and the share of bands
 inside the predicted 90 % band [p5, p95] with its error over the effective number of
-independent bands (:mod:`dropkit.studies.scores`).
+independent bands (:mod:`dropkit.studies._scores`).
 """
 
 from __future__ import annotations
@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from dropkit.studies.run import StudyRun, run_study
-from dropkit.studies.scores import MIN_TEST_MEMBERS
+from dropkit.studies._run import StudyRun, run_study
+from dropkit.studies._scores import MIN_TEST_MEMBERS
 from dropkit.studies.spec import SECTIONS, MonteCarloSpec
 from dropkit.tables import Col, Table
 
@@ -58,12 +58,12 @@ def summarize(table: Any) -> tuple[dict[str, Any], dict[str, Any]]:
 def coverage(measured: Any, ensembles: Mapping[str, np.ndarray],
              nominal_hz: np.ndarray) -> dict[str, Any]:
     """How the predicted ensemble holds the measured IL on its reliable bands
-    (:func:`dropkit.studies.scores.band_score`), per position and over all positions.
+    (:func:`dropkit.studies._scores.band_score`), per position and over all positions.
 
     Parameters
     ----------
     measured : InsertionLoss
-        The measured IL (:func:`dropkit.dsp.campaign.campaign_insertion_loss`).
+        The measured IL (:func:`dropkit.dsp._campaign.campaign_insertion_loss`).
     ensembles : mapping
         ``{position: samples × bands}`` predicted IL, dB, on the bands ``nominal_hz``.
     nominal_hz : ndarray
@@ -77,7 +77,7 @@ def coverage(measured: Any, ensembles: Mapping[str, np.ndarray],
         positions together (``share``, ``effective_bands``, ``share_se``, ``p_value``,
         ``consistent``): the test of the whole prediction.
     """
-    from dropkit.studies.scores import band_score
+    from dropkit.studies._scores import band_score
 
     out: dict[str, Any] = {}
     mnom = np.asarray(measured.bands.nominal_hz, dtype=float)
@@ -116,7 +116,7 @@ class MonteCarloResult:
     Attributes
     ----------
     run : StudyRun
-        The stored study (:class:`dropkit.studies.run.StudyRun`).
+        The stored study (:class:`dropkit.studies._run.StudyRun`).
     spec : MonteCarloSpec
         Its spec.
     bands : list of dict
@@ -132,7 +132,7 @@ class MonteCarloResult:
         with the store's measured sections.
     posterior : dict or None
         The posterior a posterior-predictive study drew from
-        (:meth:`dropkit.studies.posterior_file.PosteriorSamples.to_dict`).
+        (:meth:`dropkit.studies._posterior_file.PosteriorSamples.to_dict`).
 
     Examples
     --------
@@ -143,8 +143,8 @@ class MonteCarloResult:
     >>> from dropkit.sim import load_params
     >>> from dropkit.studies import CovSpec, MonteCarloSpec
     >>> from dropkit.studies.montecarlo import result_of
-    >>> from dropkit.studies.run import StudyRun
-    >>> from dropkit.studies.tasks import montecarlo_chunk, sim_meta
+    >>> from dropkit.studies._run import StudyRun
+    >>> from dropkit.studies._tasks import montecarlo_chunk, sim_meta
     >>> spec = MonteCarloSpec(n=2, seed=3, covs=(CovSpec("pad.stiffness_n_m", 0.3),))
     >>> rows, compute_s = montecarlo_chunk([0, 1], spec=spec, params=load_params(None))
     >>> run = StudyRun("example", None, pa.Table.from_pylist(rows), sim_meta(spec),
@@ -252,7 +252,7 @@ def run_montecarlo(
     reference, treated : str, optional
         The measured sections compared with (``compare_with_store``).
     **engine
-        Passed to :func:`dropkit.studies.run.run_study` (``client``, ``workers``,
+        Passed to :func:`dropkit.studies._run.run_study` (``client``, ``workers``,
         ``scheduler``, ``progress``, ``console``, ``on_client``, ``on_chunk``,
         ``restrict_to``, ``max_hours``).
 
@@ -308,8 +308,8 @@ def run_band_study(kind: Any, spec: Any, *, store: str | Path,
 
 def prepare_params(spec: MonteCarloSpec, params_file: str | Path | None) -> Any:
     """The base parameter set with every varied key checked, before a cluster starts."""
+    from dropkit.studies._variability import resolve
     from dropkit.studies.kind import load_base_params
-    from dropkit.studies.variability import resolve
 
     params = load_base_params(spec, params_file)
     resolve(spec, params)
@@ -333,8 +333,8 @@ def result_of(run: StudyRun, spec: Any, measured: Any = None,
 def measured_il(store: str | Path, spec: Any, *, reference: str | None,
                 treated: str | None) -> Any:
     """The measured IL of the store's sections, analysed with the study's window and method."""
-    from dropkit.dsp.campaign import campaign_insertion_loss
-    from dropkit.dsp.window import WindowSpec
+    from dropkit.dsp._campaign import campaign_insertion_loss
+    from dropkit.dsp._window import WindowSpec
     from dropkit.store import Store
 
     st = Store.existing(store)

@@ -20,7 +20,7 @@ import numpy as np
 
 from dropkit.errors import StudyError, StudyOptionError  # noqa: F401 - StudyError re-exported
 from dropkit.options import parse_number, parse_span, split_pair
-from dropkit.studies.metrics import (  # noqa: F401 - re-exported: a sweep spec's parts
+from dropkit.studies._metrics import (  # noqa: F401 - re-exported: a sweep spec's parts
     BAND_METRICS,
     SCALAR_METRICS,
     Metric,
@@ -34,7 +34,7 @@ from dropkit.studies.metrics import (  # noqa: F401 - re-exported: a sweep spec'
 DEFAULT_DURATION_S = 1.3
 #: record time before the first contact, s (as ``dropkit simulate``)
 DEFAULT_PRE_TRIGGER_S = 0.1
-#: event window of the band levels, s (dropkit.dsp.window defaults, as ``dropkit il``)
+#: event window of the band levels, s (dropkit.dsp._window defaults, as ``dropkit il``)
 DEFAULT_WINDOW_PRE_S = 0.05
 DEFAULT_WINDOW_LENGTH_S = 1.0
 #: largest coefficient of variation of a ``--cov`` factor (dropkit choice: at CoV 10 the mean-one
@@ -57,9 +57,9 @@ class SimSettings:
     duration_s, pre_trigger_s : float
         Record length and time before the first contact, s (:func:`dropkit.sim.simulate_drop`).
     window_pre_s, window_length_s : float
-        Event window of the band levels, s (:class:`dropkit.dsp.window.WindowSpec`).
+        Event window of the band levels, s (:class:`dropkit.dsp._window.WindowSpec`).
     method : str
-        Band method (``"fft"`` or ``"filterbank"``, :mod:`dropkit.dsp.levels`).
+        Band method (``"fft"`` or ``"filterbank"``, :mod:`dropkit.dsp._levels`).
 
     Raises
     ------
@@ -198,7 +198,7 @@ def check_n_seed(n: int, seed: int) -> None:
 
 @dataclass(frozen=True)
 class MonteCarloSpec(SimulatedSpec):
-    """A Monte Carlo study of track variability (see :mod:`dropkit.studies.variability`).
+    """A Monte Carlo study of track variability (see :mod:`dropkit.studies._variability`).
 
     Attributes
     ----------

@@ -14,8 +14,8 @@ from typing import Any
 import numpy as np
 
 from dropkit.errors import StudyOptionError
+from dropkit.studies._run import StudyRun
 from dropkit.studies.montecarlo import positions_of
-from dropkit.studies.run import StudyRun
 from dropkit.studies.spec import SECTIONS, SweepSpec
 from dropkit.tables import Col, Table
 
@@ -27,7 +27,7 @@ class SweepResult:
     Attributes
     ----------
     run : StudyRun
-        The stored sweep (:class:`dropkit.studies.run.StudyRun`): one row per grid point.
+        The stored sweep (:class:`dropkit.studies._run.StudyRun`): one row per grid point.
     spec : SweepSpec
         Its spec.
     bands : list of dict
@@ -43,9 +43,9 @@ class SweepResult:
     >>> import pyarrow as pa
     >>> from dropkit.sim import load_params
     >>> from dropkit.studies import SweepSpec, parse_range, parse_target
-    >>> from dropkit.studies.run import StudyRun
+    >>> from dropkit.studies._run import StudyRun
     >>> from dropkit.studies.sweep import result_of
-    >>> from dropkit.studies.tasks import sim_meta, sweep_chunk
+    >>> from dropkit.studies._tasks import sim_meta, sweep_chunk
     >>> spec = SweepSpec(params=(parse_range("mat.bedding_modulus_n_m3=2e7:8e7:2"),),
     ...                  target=parse_target("il_min:63:63>=5"))
     >>> rows, compute_s = sweep_chunk([0, 1], spec=spec, params=load_params(None))
@@ -134,8 +134,8 @@ def _num(x: float) -> float | None:
 def check_params(spec: SweepSpec, params_file: str | Path | None) -> Any:
     """The base parameter set; every swept key and both ends of its range are checked."""
     from dropkit.sim import load_params
+    from dropkit.studies._tasks import point_overrides
     from dropkit.studies.kind import load_base_params
-    from dropkit.studies.tasks import point_overrides
 
     params = load_base_params(spec, params_file)
     base = dict(spec.overrides)

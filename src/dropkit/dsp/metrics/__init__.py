@@ -6,7 +6,7 @@ in each recording and in each section), its unit, what it computes per drop from
 :class:`MetricInput`, how the drops of a section are summarised (default
 :func:`mean_per_position`), and how values turn into JSON, table rows (CSV / Parquet /
 pandas) and the text table of ``dropkit analyze``. The results serialise every registered
-metric the same way (:mod:`dropkit.dsp.results`); nothing else needs an edit.
+metric the same way (:mod:`dropkit.dsp._results`); nothing else needs an edit.
 
 Examples
 --------
@@ -23,9 +23,9 @@ from typing import Any
 
 import numpy as np
 
-from dropkit.dsp.impacts import Impacts
-from dropkit.dsp.levels import BandLevels
-from dropkit.dsp.settings import AnalysisSettings
+from dropkit.dsp._impacts import Impacts
+from dropkit.dsp._levels import BandLevels
+from dropkit.dsp._settings import AnalysisSettings
 from dropkit.plugins import discover
 from dropkit.recording import Recording
 from dropkit.tables import Col, Table, fmt
@@ -52,7 +52,7 @@ class MetricInput:
         The impacts found in it.
     levels : mapping level key → BandLevels
         Event-window band levels per position (and quantity:
-        :func:`~dropkit.dsp.campaign.level_key`).
+        :func:`~dropkit.dsp._campaign.level_key`).
     rows : mapping level key → int
         The channel row of ``recording`` and ``window`` each level was taken from.
     settings : AnalysisSettings

@@ -1,12 +1,12 @@
 """Hou et al. Table 2: the first peak of the first and second impact per position and their
-ratio, over the drops of a section (:func:`dropkit.dsp.impacts.peak_table`)."""
+ratio, over the drops of a section (:func:`dropkit.dsp._impacts.peak_table`)."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from typing import Any
 
-from dropkit.dsp.impacts import Impacts, PeakTable, peak_table
+from dropkit.dsp._impacts import Impacts, PeakTable, peak_table
 from dropkit.dsp.metrics import Metric, MetricInput
 from dropkit.tables import Col, Table, fmt
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
+from dropkit.report._calibration import calibration_section
 from dropkit.report._section import Section
-from dropkit.report.calibration import calibration_section
 from dropkit.report.context import ReportContext
 from dropkit.report.schema import B, N, S, arr, d, nul, obj
 
@@ -42,7 +42,7 @@ SCHEMA = nul(obj(
 
 
 def build(ctx: ReportContext) -> dict[str, Any] | None:
-    """:func:`dropkit.report.calibration.calibration_section` of the calibrated set the report
+    """:func:`dropkit.report._calibration.calibration_section` of the calibrated set the report
     read (``--params``)."""
     return calibration_section(ctx.calibration)
 

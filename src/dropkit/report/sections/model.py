@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from typing import Any
 
-from dropkit.report import data as rd
+from dropkit.report import _data as rd
+from dropkit.report._prediction import PAPER_RECEPTANCE_PEAKS_HZ
 from dropkit.report._section import Section
 from dropkit.report.context import ReportContext
-from dropkit.report.prediction import PAPER_RECEPTANCE_PEAKS_HZ
 from dropkit.report.schema import B, I, N, S, arr, d, nul, obj
 
 #: the JSON schema of ``data["model"]``

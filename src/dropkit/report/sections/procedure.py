@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from dropkit.report import data as rd
+from dropkit.report import _data as rd
 from dropkit.report._section import Section
 from dropkit.report.context import ReportContext
 from dropkit.report.schema import I, N, S, arr, nul, obj

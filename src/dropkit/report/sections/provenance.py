@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from typing import Any
 
+from dropkit.report._provenance import InputFile, provenance
 from dropkit.report._section import Section
 from dropkit.report.context import ReportContext
-from dropkit.report.provenance import InputFile, provenance
 from dropkit.report.schema import I, S, arr, d, nul, obj
 
 #: the JSON schema of ``data["provenance"]``

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from dropkit.report import quality as rq
+from dropkit.report import _quality as rq
 from dropkit.report._section import Section
 from dropkit.report.context import ReportContext
 from dropkit.report.schema import B, I, N, S, arr, d, nul, obj
@@ -37,7 +37,7 @@ SCHEMA = obj(
 
 
 def build(ctx: ReportContext) -> dict[str, Any]:
-    """:func:`dropkit.report.quality.quality` of the measured sections."""
+    """:func:`dropkit.report._quality.quality` of the measured sections."""
     return rq.quality(ctx.measured_infos, [ctx.reference_dict, ctx.treated_dict],
                       positions=ctx.positions, fmax_hz=ctx.request.fmax_hz,
                       noise_duration_s=rq.noise_durations(ctx.reference, ctx.treated))

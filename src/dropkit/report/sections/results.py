@@ -10,12 +10,12 @@ from typing import Any
 import numpy as np
 
 from dropkit import dsp
-from dropkit.plot import figures as fg
-from dropkit.report import criteria as crit
-from dropkit.report import data as rd
+from dropkit.plot import _figures as fg
+from dropkit.report import _criteria as crit
+from dropkit.report import _data as rd
+from dropkit.report._prediction import Prediction
 from dropkit.report._section import Section
 from dropkit.report.context import ReportContext
-from dropkit.report.prediction import Prediction
 from dropkit.report.schema import B, N, S, arr, d, nul, obj
 
 #: time-history plot: from 5 ms before to 60 ms after the first impact onset

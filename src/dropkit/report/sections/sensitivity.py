@@ -35,10 +35,10 @@ def build(ctx: ReportContext) -> dict[str, Any] | None:
         return None
     import io
 
-    from dropkit.plot.sensitivity import save_figure, sensitivity_figure
+    from dropkit.plot._sensitivity import save_figure, sensitivity_figure
+    from dropkit.studies._run import StudyRun
+    from dropkit.studies._sensitivity import PRINTED_POSITIONS, result_of
     from dropkit.studies.band import find_study
-    from dropkit.studies.run import StudyRun
-    from dropkit.studies.sensitivity import PRINTED_POSITIONS, result_of
 
     t0 = time.perf_counter()
     info, table, meta = find_study(req.store, req.study, kinds=("sensitivity",))
@@ -75,7 +75,7 @@ def build(ctx: ReportContext) -> dict[str, Any] | None:
 
 def _spec_of(stored: dict[str, Any]) -> Any:
     """The spec of a stored sensitivity study from its catalog row."""
-    from dropkit.studies.sensitivity import Factor, SensitivitySpec
+    from dropkit.studies._sensitivity import Factor, SensitivitySpec
     from dropkit.studies.spec import SimSettings
 
     return SensitivitySpec(factors=tuple(Factor(**f) for f in stored["factors"]),

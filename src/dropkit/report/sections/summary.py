@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from typing import Any
 
-from dropkit.report import data as rd
+from dropkit.report import _data as rd
+from dropkit.report._calibration import calibration_notes
 from dropkit.report._section import Section
-from dropkit.report.calibration import calibration_notes
 from dropkit.report.context import ReportContext
 from dropkit.report.schema import VERDICT, B, N, S, arr, d, nul, obj
 

@@ -25,7 +25,7 @@ relations it checks (``validate``), its ``build`` (the chain items above), its c
 (:class:`CalibrationKey`: bounds, prior and a stage, which is required) and its site factors.
 Parameter files (``[section]``), ``--set section.key=value``, validation, track assembly and the
 calibration's default stages follow from it (:mod:`dropkit.sim.params`,
-:mod:`dropkit.sim.ranges`, :mod:`dropkit.studies.calibration_stack`); nothing else is edited.
+:mod:`dropkit.sim._ranges`, :mod:`dropkit.studies._calibration_stack`); nothing else is edited.
 ``docs/extending.md`` ("A layer") has the worked example, ``tests/test_extending_layer.py`` its
 test.
 """

@@ -1,4 +1,4 @@
-"""Layer ``ballast``: Zhai's pyramid (:mod:`dropkit.sim.ballast`) — the ballast stiffness from
+"""Layer ``ballast``: Zhai's pyramid (:mod:`dropkit.sim._ballast`) — the ballast stiffness from
 the layer above to the vibrating ballast mass, and the shear spring-dampers between the ballast
 masses of neighbouring supports (Zhai et al. 2004; Hou et al. Table 1: ``[ballast]``,
 ``[shear]``); recorded at position ``ballast``.
@@ -17,10 +17,10 @@ from typing import Any
 
 from dropkit import layer_spec as ls
 from dropkit.layer_spec import CalibrationKey, Item, LayerSpec, Link, Node, Range, SiteFactor
-from dropkit.sim.ballast import pyramid
+from dropkit.sim._ballast import pyramid
 from dropkit.viscoelastic import SpringModel
 
-#: ``ballast.pyramid`` values (dropkit.sim.ballast)
+#: ``ballast.pyramid`` values (dropkit.sim._ballast)
 PYRAMIDS = ("auto", "isolated", "overlap")
 #: the method's modulus range, Pa (module docstring)
 MODULUS_BOUNDS_PA = (3e7, 4e8)
@@ -30,7 +30,7 @@ MODULUS_BOUNDS_PA = (3e7, 4e8)
 class BallastParams(SpringModel):
     """Ballast under one half-sleeper: Zhai's pyramid inputs, or mass / stiffness given directly.
 
-    ``mass_kg`` / ``stiffness_n_m`` = None means: from the pyramid (:mod:`dropkit.sim.ballast`).
+    ``mass_kg`` / ``stiffness_n_m`` = None means: from the pyramid (:mod:`dropkit.sim._ballast`).
     The ballast spring's damping model: :class:`dropkit.viscoelastic.SpringModel` (Kelvin–Voigt
     by default; the pyramid's stiffness is the static one).
     """
@@ -44,7 +44,7 @@ class BallastParams(SpringModel):
     damping_n_s_m: float
     mass_kg: float | None = None
     stiffness_n_m: float | None = None
-    #: "auto": chosen from the geometry (overlap when h_b > h₀, dropkit.sim.ballast);
+    #: "auto": chosen from the geometry (overlap when h_b > h₀, dropkit.sim._ballast);
     #: "isolated": the pyramid formulas without overlap of neighbouring pyramids;
     #: "overlap": Zhai et al. (2004)'s case with overlapping neighbours
     pyramid: str = "auto"

@@ -1,6 +1,6 @@
 """Layer ``mat``: the under-ballast mat, a spring-damper under the ballast mass (``[mat]``):
-static bedding modulus × area (default the bounded area, :func:`dropkit.sim.ballast.mat_area_m2`),
-damping in N s/m or from a loss factor (:func:`dropkit.sim.ballast.mat_damping_n_s_m`), or a
+static bedding modulus × area (default the bounded area, :func:`dropkit.sim._ballast.mat_area_m2`),
+damping in N s/m or from a loss factor (:func:`dropkit.sim._ballast.mat_damping_n_s_m`), or a
 viscoelastic mat as EN 17282 / DIN 45673-1 data sheets state it (:mod:`dropkit.viscoelastic`:
 ``model = "sls"`` with ``stiffening_ratio``, ``at_hz``, ``loss_factor``; ``"maxwell"`` with
 the sheet's points; ``"loss_factor"``). On a spring base (``subgrade``) the node between mat
@@ -21,7 +21,7 @@ from typing import Any
 
 from dropkit import layer_spec as ls
 from dropkit.layer_spec import CalibrationKey, Item, LayerSpec, Link, Range
-from dropkit.sim.ballast import mat_area_m2
+from dropkit.sim._ballast import mat_area_m2
 from dropkit.viscoelastic import SpringModel
 
 #: the method's bedding-modulus range, N/m³ (module docstring)
@@ -34,7 +34,7 @@ class MatParams(SpringModel):
 
     Stiffness: ``stiffness_n_m`` when given, else bedding modulus × ``area_m2``; ``area_m2``
     absent means the bounded area, sleeper spacing × pyramid base width (the mat under one
-    support cannot be longer than the spacing; :func:`dropkit.sim.ballast.bounded_mat_area_m2`).
+    support cannot be longer than the spacing; :func:`dropkit.sim._ballast.bounded_mat_area_m2`).
     Damping (Kelvin–Voigt, ``model`` absent): ``loss_factor`` η at ``loss_factor_freq_hz`` f
     when given (c = η k / (2π f), the viscous damper with that loss factor at f), else
     ``damping_n_s_m``. Other models (:class:`dropkit.viscoelastic.SpringModel`): the stiffness

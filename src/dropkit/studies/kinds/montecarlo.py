@@ -9,7 +9,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from dropkit.studies import montecarlo, tasks
+from dropkit.studies import _tasks as tasks
+from dropkit.studies import montecarlo
 from dropkit.studies.kind import Settings, StudyKind
 from dropkit.studies.kinds import sim_settings
 from dropkit.studies.spec import MonteCarloSpec, parse_cov

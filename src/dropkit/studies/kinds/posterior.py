@@ -1,7 +1,7 @@
 """The posterior-predictive kind (``dropkit montecarlo --posterior p.toml``;
-:mod:`dropkit.studies.predictive`).
+:mod:`dropkit.studies._predictive`).
 
-Settings (the fields of :class:`~dropkit.studies.predictive.PosteriorSpec`): ``n``, ``seed``,
+Settings (the fields of :class:`~dropkit.studies._predictive.PosteriorSpec`): ``n``, ``seed``,
 ``discrepancy``, ``duration_s``, ``window_length_s``; the calibrated parameter set is the
 study's parameter file (``--params p.toml``), its posterior samples found beside it.
 """
@@ -10,7 +10,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from dropkit.studies import montecarlo, predictive
+from dropkit.studies import _predictive as predictive
+from dropkit.studies import montecarlo
 from dropkit.studies.kind import Settings, StudyKind
 from dropkit.studies.kinds import sim_settings
 

@@ -1,6 +1,6 @@
-"""The Sobol sensitivity kind (``dropkit sensitivity``; :mod:`dropkit.studies.sensitivity`).
+"""The Sobol sensitivity kind (``dropkit sensitivity``; :mod:`dropkit.studies._sensitivity`).
 
-Settings (the fields of :class:`~dropkit.studies.sensitivity.SensitivitySpec`): ``params``
+Settings (the fields of :class:`~dropkit.studies._sensitivity.SensitivitySpec`): ``params``
 (repeatable ``section.key=LOW:HIGH[:log|:lin]``; a range is required here: the default ranges
 of ``dropkit sensitivity --param KEY`` need the parameter set), ``base_n``, ``seed``,
 ``duration_s``, ``window_length_s``. The generic command draws no chart (``dropkit
@@ -11,10 +11,10 @@ from __future__ import annotations
 
 from typing import Any
 
-from dropkit.studies import sensitivity
+from dropkit.studies import _sensitivity as sensitivity
+from dropkit.studies._tasks import sim_meta
 from dropkit.studies.kind import Settings, StudyKind
 from dropkit.studies.kinds import sim_settings
-from dropkit.studies.tasks import sim_meta
 
 
 def parse(s: Settings, overrides: tuple[tuple[str, str], ...]) -> sensitivity.SensitivitySpec:

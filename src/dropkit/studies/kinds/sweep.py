@@ -10,7 +10,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from dropkit.studies import sweep, tasks
+from dropkit.studies import _tasks as tasks
+from dropkit.studies import sweep
 from dropkit.studies.kind import Settings, StudyKind
 from dropkit.studies.kinds import sim_settings
 from dropkit.studies.spec import SweepSpec, parse_metric, parse_range, parse_target

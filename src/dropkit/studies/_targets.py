@@ -1,0 +1,207 @@
+"""What a calibration compares: band levels, flight time and first-peak ratio of one section.
+
+The same numbers are taken from a measured section (:func:`measured_targets`, from a
+:class:`~dropkit.dsp._results.SectionAnalysis`) and from a simulated drop
+(:func:`simulated_targets`, from the simulator's recording run through the same DSP, window and
+bands), so measured and predicted values are alike by construction.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from dropkit.dsp._averaging import mean_level_db, standard_error_db
+from dropkit.dsp._impacts import Impacts
+from dropkit.dsp._results import RecordingAnalysis, SectionAnalysis
+from dropkit.dsp.iec61260 import Bands
+from dropkit.errors import AnalysisError
+
+#: positions whose levels the objective compares (the accelerometer positions of a drop test)
+LEVEL_POSITIONS = ("rail", "sleeper", "ballast")
+
+
+@dataclass(frozen=True)
+class PositionTarget:
+    """Measured levels of one position in the fitted bands.
+
+    Attributes
+    ----------
+    level_db : ndarray
+        Mean band level per fitted band, dB re 1e-6 m/s².
+    se_db : ndarray
+        Drop-to-drop standard error of the mean, dB.
+    per_drop_db : ndarray, shape (n_drops, n_bands)
+        Levels of each drop (leave-one-drop-out).
+    """
+
+    level_db: np.ndarray
+    se_db: np.ndarray
+    per_drop_db: np.ndarray
+
+
+@dataclass(frozen=True)
+class SectionTargets:
+    """Measured targets of one section.
+
+    Attributes
+    ----------
+    section : str
+    bands : Bands
+        The fitted bands (reliable at every position used and inside the band range).
+    positions : mapping position → PositionTarget
+    flight_s : float or None
+        Mean time between the onsets of the first two impacts, s (None: no drop bounced).
+    per_drop_flight_s : tuple of float or None
+    log_peak_ratio : float or None
+        Mean of ln(first sleeper peak / first rail peak) over the drops.
+    per_drop_log_peak_ratio : tuple of float or None
+    drop_ids : tuple of str
+    """
+
+    section: str
+    bands: Bands
+    positions: Mapping[str, PositionTarget]
+    flight_s: float | None
+    per_drop_flight_s: tuple[float | None, ...]
+    log_peak_ratio: float | None
+    per_drop_log_peak_ratio: tuple[float | None, ...]
+    drop_ids: tuple[str, ...]
+
+    @property
+    def n_drops(self) -> int:
+        return len(self.drop_ids)
+
+    def without_drop(self, i: int) -> SectionTargets:
+        """The targets with drop ``i`` left out (leave-one-drop-out check)."""
+        keep = [j for j in range(self.n_drops) if j != i]
+        pos = {}
+        for p, t in self.positions.items():
+            sub = t.per_drop_db[keep]
+            pos[p] = PositionTarget(level_db=_mean_db(sub), se_db=_se_db(sub), per_drop_db=sub)
+        flights = tuple(self.per_drop_flight_s[j] for j in keep)
+        ratios = tuple(self.per_drop_log_peak_ratio[j] for j in keep)
+        return SectionTargets(
+            section=self.section, bands=self.bands, positions=pos, flight_s=_mean_opt(flights),
+            per_drop_flight_s=flights, log_peak_ratio=_mean_opt(ratios),
+            per_drop_log_peak_ratio=ratios, drop_ids=tuple(self.drop_ids[j] for j in keep),
+        )
+
+
+@dataclass(frozen=True)
+class SimulatedTargets:
+    """The same quantities from one simulated drop (levels on the section's fitted bands)."""
+
+    level_db: Mapping[str, np.ndarray]
+    flight_s: float | None
+    log_peak_ratio: float | None
+    info: Mapping[str, Any] = field(default_factory=dict)
+
+
+def _mean_db(per_drop: np.ndarray) -> np.ndarray:
+    """Energy mean of per-drop levels, dB (the analysis' default averaging)."""
+    return mean_level_db(per_drop, mode="energy")
+
+
+def _se_db(per_drop: np.ndarray) -> np.ndarray:
+    """Standard error of the mean level in dB: s / √n of the per-drop levels (n ≥ 2)."""
+    return standard_error_db(per_drop, mode="arithmetic")
+
+
+def _mean_opt(values: Sequence[float | None]) -> float | None:
+    v = [x for x in values if x is not None]
+    return float(np.mean(v)) if v else None
+
+
+def flight_time_s(impacts: Impacts) -> float | None:
+    """Time between the onsets of the first two impacts, s (None with fewer than two)."""
+    on = impacts.onsets_s
+    return float(on[1] - on[0]) if len(on) >= 2 else None
+
+
+def log_peak_ratio(impacts: Impacts) -> float | None:
+    """ln(|first sleeper peak| / |first rail peak|) of the first impact (None if absent)."""
+    if not impacts.impacts:
+        return None
+    peaks = impacts.impacts[0].peaks
+    if "rail" not in peaks or "sleeper" not in peaks:
+        return None
+    r, s = peaks["rail"].abs_peak_m_s2, peaks["sleeper"].abs_peak_m_s2
+    return math.log(s / r) if r > 0 and s > 0 else None
+
+
+def band_selection(bands: Bands, *, fmin_hz: float, fmax_hz: float) -> np.ndarray:
+    """Mask of the bands whose nominal centre lies in [fmin_hz, fmax_hz]."""
+    if not fmax_hz >= fmin_hz > 0:
+        raise AnalysisError(f"bands_hz {fmin_hz:g}:{fmax_hz:g}: need 0 < low <= high")
+    nominal = np.asarray(bands.nominal_hz, dtype=float)
+    return (nominal >= fmin_hz * 0.999) & (nominal <= fmax_hz * 1.001)
+
+
+def measured_targets(sa: SectionAnalysis, *, fmin_hz: float, fmax_hz: float,
+                     positions: Sequence[str] = LEVEL_POSITIONS) -> SectionTargets:
+    """Targets of a measured section: reliable bands in [fmin_hz, fmax_hz] of each position.
+
+    Raises
+    ------
+    AnalysisError
+        Fewer than two drops, or no reliable band in the range at any position.
+    """
+    if sa.n_drops < 2:
+        raise AnalysisError(f"section {sa.section!r}: {sa.n_drops} drop; a calibration needs "
+                            "at least 2 (the drop-to-drop standard error weights the fit)")
+    in_range = band_selection(sa.bands, fmin_hz=fmin_hz, fmax_hz=fmax_hz)
+    pos: dict[str, PositionTarget] = {}
+    for p in positions:
+        pa = sa.positions.get(p)
+        if pa is None:
+            continue
+        keep = in_range & pa.reliable
+        per = pa.levels.per_drop_db[:, keep]
+        if not keep.any() or not np.all(np.isfinite(per)):
+            continue
+        pos[p] = PositionTarget(level_db=_mean_db(per), se_db=_se_db(per), per_drop_db=per)
+    if not pos:
+        raise AnalysisError(f"section {sa.section!r}: no reliable band between {fmin_hz:g} and "
+                            f"{fmax_hz:g} Hz at {', '.join(positions)}")
+    flights = tuple(flight_time_s(r.impacts) for r in sa.recordings)
+    ratios = tuple(log_peak_ratio(r.impacts) for r in sa.recordings)
+    return SectionTargets(
+        section=sa.section, bands=sa.bands, positions=pos, flight_s=_mean_opt(flights),
+        per_drop_flight_s=flights, log_peak_ratio=_mean_opt(ratios),
+        per_drop_log_peak_ratio=ratios, drop_ids=sa.drop_ids,
+    )
+
+
+def position_masks(sa: SectionAnalysis, targets: SectionTargets, *, fmin_hz: float,
+                   fmax_hz: float) -> dict[str, np.ndarray]:
+    """Band mask (over ``sa.bands``) of each target position, as :func:`measured_targets` chose."""
+    in_range = band_selection(sa.bands, fmin_hz=fmin_hz, fmax_hz=fmax_hz)
+    return {p: in_range & sa.positions[p].reliable for p in targets.positions}
+
+
+def simulated_targets(analysis: RecordingAnalysis, masks: Mapping[str, np.ndarray],
+                      info: Mapping[str, Any] | None = None) -> SimulatedTargets:
+    """Levels (on each position's fitted bands), flight time and peak ratio of a simulated drop."""
+    levels = {}
+    for p, m in masks.items():
+        if p not in analysis.levels:
+            raise AnalysisError(f"the simulated drop has no {p!r} channel")
+        levels[p] = np.asarray(analysis.levels[p].level_db, dtype=float)[m]
+    return SimulatedTargets(level_db=levels, flight_s=flight_time_s(analysis.impacts),
+                            log_peak_ratio=log_peak_ratio(analysis.impacts),
+                            info=dict(info or {}))
+
+
+def mean_of_drops(drops: Sequence[SimulatedTargets]) -> SimulatedTargets:
+    """Energy mean of the levels, arithmetic mean of flight times and ln ratios of drops."""
+    levels = {p: _mean_db(np.vstack([d.level_db[p] for d in drops])) for p in drops[0].level_db}
+    bounce = [d.info.get("first_bounce_mm") for d in drops]
+    return SimulatedTargets(
+        level_db=levels, flight_s=_mean_opt([d.flight_s for d in drops]),
+        log_peak_ratio=_mean_opt([d.log_peak_ratio for d in drops]),
+        info={"first_bounce_mm": _mean_opt(bounce)})
