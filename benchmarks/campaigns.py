@@ -100,7 +100,7 @@ def run_campaigns(task: Callable[..., dict], args: Sequence[tuple], *, workers: 
     with dask_client(workers=workers) as info:
         client = info.client
         futures = [client.submit(task, *a, pure=False) for a in args]
-        for fut in as_completed(futures):
+        for fut in as_completed(futures, loop=client.loop):
             row = fut.result()
             rows.append(row)
             if out is not None:
