@@ -114,3 +114,15 @@ def client():
     yield c
     c.close()
     cluster.close()
+
+
+@pytest.fixture(scope="module")
+def sample_store(tmp_path_factory) -> Path:
+    """The sample campaign (``sample_data/campaign.toml``) ingested into a folder store of the
+    test module's own."""
+    from dropkit.store import Store
+
+    root = tmp_path_factory.mktemp("sample") / "store"
+    Store(root).ingest_manifest(Path(__file__).resolve().parents[1] / "sample_data"
+                                / "campaign.toml")
+    return root

@@ -470,15 +470,6 @@ def test_fixing_a_default_key_drops_it_from_the_default_fit():
 
 
 # -- the command line ---------------------------------------------------------------------------
-@pytest.fixture(scope="module")
-def sample_store(tmp_path_factory):
-    from dropkit.store import Store
-
-    root = tmp_path_factory.mktemp("cal") / "store"
-    Store(root).ingest_manifest(Path(__file__).resolve().parents[1] / "sample_data"
-                                / "campaign.toml")
-    return root
-
 
 @pytest.mark.parametrize(("args", "match"), [
     (["--fit", "pad.nonsense"], "unknown parameter key"),

@@ -202,17 +202,6 @@ def test_examples_run():
 
 
 # -- the command line ---------------------------------------------------------------------------
-@pytest.fixture(scope="module")
-def sample_store(tmp_path_factory):
-    from pathlib import Path
-
-    from dropkit.store import Store
-
-    root = tmp_path_factory.mktemp("cmp") / "store"
-    Store(root).ingest_manifest(Path(__file__).resolve().parents[1] / "sample_data"
-                                / "campaign.toml")
-    return root
-
 
 def _candidate(path, text):
     path.write_text('extends = "default"\n\n' + text, encoding="utf-8")
