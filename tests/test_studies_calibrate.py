@@ -579,3 +579,34 @@ def test_calibrate_campaign_writes_files_naming_the_recordings(sample_store, tmp
         calibrate_campaign(sample_store, own, params, workers=0)
     with pytest.raises(DropkitError, match="0 or more"):
         calibrate_campaign(sample_store, spec, tmp_path / "q.toml", workers=-1)
+
+
+def test_leave_one_out_when_only_the_left_out_drop_bounced():
+    """A flight time that only one drop gave is gone when that drop is left out: the check
+    compares the remaining rows (the left-out drop's step then uses the levels alone)."""
+    a = np.array([[4.0, 0.0], [1.0, 3.0], [0.5, -2.0], [2.0, 2.0], [-1.0, 1.0], [3.0, 0.5]])
+    truth = np.log([2.0, 0.5])
+    per_drop = a @ truth + np.array([[0.1, -0.2, 0.0, 0.1, 0.05, -0.1],
+                                     [-0.1, 0.1, 0.1, 0.0, -0.05, 0.1],
+                                     [0.0, 0.1, -0.1, -0.1, 0.0, 0.0]])
+    flights = (0.012, None, None)
+    t = SectionTargets(
+        section="lin", bands=None,  # type: ignore[arg-type]
+        positions={"rail": PositionTarget(level_db=per_drop.mean(axis=0),
+                                          se_db=per_drop.std(axis=0, ddof=1) / math.sqrt(3),
+                                          per_drop_db=per_drop)},
+        flight_s=0.012, per_drop_flight_s=flights, log_peak_ratio=None,
+        per_drop_log_peak_ratio=(None, None, None), drop_ids=("d1", "d2", "d3"))
+    params = tuple(FitParameter(key=k, initial=1.0, low=0.1, high=10.0) for k in ("p.a", "p.b"))
+    stage = Stage(name="lin", targets=t, parameters=params, to_overrides=dict)
+
+    def run(batch):
+        return [SimulatedTargets(level_db={"rail": a @ np.log([o["p.a"], o["p.b"]])},
+                                 flight_s=0.012 * o["p.a"] / 2.0, log_peak_ratio=None)
+                for o in batch]
+
+    r = fit_stage(stage, run, starts=1)
+    loo = r.leave_one_out
+    assert [d["left_out"] for d in loo["drops"]] == ["d1", "d2", "d3"]
+    assert all(math.isfinite(v) for d in loo["drops"] for v in d["values"].values())
+    assert loo["stable"] in (True, False)

@@ -517,13 +517,14 @@ def _leave_one_out(stage: Stage, obj: _Objective, x: np.ndarray, jac: np.ndarray
     drops, worst = [], 0.0
     for i, rid in enumerate(t.drop_ids):
         sub = t.without_drop(i)
+        kept = _rows_kept(t, sub, r_full.size)
         r_i = np.concatenate([residuals(sim, sub, model_error_db=model_error_db,
                                         whitening=obj.whitening), priors])
         w = np.ones(r_i.size)
         sig_i = _sigmas(sub, model_error_db)
         if obj.whitening is None:  # whitened: the covariance of the full data is kept
             w[:sig_i.size] = sigma_full / sig_i
-        step = base_step - np.linalg.pinv(w[:, None] * jac, rcond=1e-12) @ r_i
+        step = base_step - np.linalg.pinv(w[:, None] * jac[kept], rcond=1e-12) @ r_i
         with np.errstate(divide="ignore", invalid="ignore"):
             in_se = np.abs(step) / se
         finite = in_se[np.isfinite(in_se)]
@@ -535,6 +536,19 @@ def _leave_one_out(stage: Stage, obj: _Objective, x: np.ndarray, jac: np.ndarray
                                       for j, k in enumerate(stage.keys)}})
     return {"drops": drops, "max_shift_in_se": worst, "stable": bool(worst <= 1.0),
             "note": "linearised at the optimum (one Gauss-Newton step per left-out drop)"}
+
+
+def _rows_kept(full: SectionTargets, sub: SectionTargets, n_rows: int) -> np.ndarray:
+    """Which residual rows of ``full`` (levels, flight time, peak ratio, priors) ``sub`` still
+    has: a flight time or peak ratio that only the left-out drop gave is gone from ``sub``."""
+    kept = np.ones(n_rows, dtype=bool)
+    k = sum(p.level_db.size for p in full.positions.values())
+    for whole, part in ((full.flight_s, sub.flight_s),
+                        (full.log_peak_ratio, sub.log_peak_ratio)):
+        if whole is not None:
+            kept[k] = part is not None
+            k += 1
+    return kept
 
 
 def _sigmas(t: SectionTargets, model_error_db: float) -> np.ndarray:
