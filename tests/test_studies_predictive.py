@@ -233,3 +233,19 @@ def test_a_stored_posterior_study_gives_the_report_band(posterior, tmp_path):
     assert d["posterior"]["n_draws"] == 12
     assert d["posterior"]["discrepancy"] == {"reference": DISC, "treated": DISC}
     assert d["positions"]["rail"]["p95_db"] == band.positions["rail"]["p95_db"].tolist()
+
+
+def test_noise_of_a_measured_mean_is_the_closed_form():
+    """√(s²/n + r²) at the fitted bands, interpolated in log f between them, held beyond; a
+    position without fitted bands takes the roughness alone."""
+    from dropkit.studies._predictive import noise_sd
+
+    noise = {"n_drops": 4, "freq_hz": [100.0, 200.0],
+             "drop_sd_db": {"rail": [0.4, 0.8], "sleeper": [None, None]},
+             "roughness_db": [0.03, 0.06]}
+    sd = noise_sd(noise, np.array([50.0, 100.0, 100.0 * 2 ** 0.5, 200.0, 400.0]),
+                  ["rail", "sleeper"])
+    rail = np.sqrt(np.array([0.4, 0.4, 0.6, 0.8, 0.8]) ** 2 / 4
+                   + np.array([0.03, 0.03, 0.045, 0.06, 0.06]) ** 2)
+    assert sd[0] == pytest.approx(rail, rel=1e-12)
+    assert sd[1] == pytest.approx([0.03, 0.03, 0.045, 0.06, 0.06], rel=1e-12)

@@ -27,7 +27,7 @@ from scipy import stats
 from dropkit.dsp.iec61260 import Bands
 from dropkit.errors import CalibrationOptionError
 from dropkit.studies._targets import SectionTargets
-from dropkit.studies.discrepancy import Discrepancy, fit_discrepancy
+from dropkit.studies.discrepancy import Discrepancy, fit_discrepancy, noise_covariance
 
 #: smallest drop-to-drop standard error used (dB): identical synthetic drops would give 0
 SE_FLOOR_DB = 0.01
@@ -94,12 +94,14 @@ def section_discrepancy(layout: BandLayout, targets: SectionTargets,
     pos = list(targets.positions)
     resid = layout.table({p: targets.positions[p].level_db - simulated_levels[p] for p in pos},
                          pos)
-    return fit_discrepancy(resid, se_table(layout, targets), layout.freq_hz)
+    return fit_discrepancy(resid, se_table(layout, targets), layout.freq_hz,
+                           noise_correlation=targets.noise_correlation)
 
 
 def whitening_of(d: Discrepancy, layout: BandLayout, targets: SectionTargets) -> np.ndarray:
-    """Cholesky factor of ``K + diag(se²)`` over the section's levels, in level order."""
-    return d.whitening(layout.freq_hz, se_table(layout, targets))
+    """Cholesky factor of ``K + N`` over the section's levels, in level order (N the drop
+    noise, correlated between the positions of a band: ``targets.noise_correlation``)."""
+    return d.whitening(layout.freq_hz, se_table(layout, targets), targets.noise_correlation)
 
 
 def predictive_check(residuals_at_draws: np.ndarray) -> dict[str, Any]:
@@ -121,7 +123,8 @@ def discrepancy_bands(layout: BandLayout, targets: SectionTargets, d: Discrepanc
         return out
     resid = layout.table({p: targets.positions[p].level_db - simulated_levels[p] for p in pos},
                          pos)
-    pred = d.predict(layout.freq_hz, resid, se_table(layout, targets), layout.freq_hz)
+    pred = d.predict(layout.freq_hz, resid, se_table(layout, targets), layout.freq_hz,
+                     targets.noise_correlation)
     z = float(stats.norm.ppf(0.975))
     for r, p in enumerate(pos):
         for c in layout.columns[p]:
@@ -156,7 +159,7 @@ def predictive_band(levels_at_draws: np.ndarray, targets: SectionTargets, layout
     k = d.covariance(layout.freq_hz, se.shape[0])
     obs = np.isfinite(se).ravel()
     k = k[np.ix_(obs, obs)]
-    total = k + np.diag(se.ravel()[obs] ** 2)
+    total = k + noise_covariance(se, targets.noise_correlation)
     gain = np.linalg.solve(total, k).T                 # K Σ⁻¹ (both symmetric)
     cond_var = np.clip(np.diag(k - gain @ k), 0.0, None)
     y = np.concatenate([t.level_db for t in targets.positions.values()])

@@ -65,6 +65,7 @@ from dropkit.studies._joint import (
     joint_posterior,
     refit_with_discrepancy,
 )
+from dropkit.studies._refine import DRAW_PROBES, FIRST_PROBES_SD, ROUNDS
 from dropkit.studies._targets import (
     SectionTargets,
     SimulatedTargets,
@@ -299,7 +300,8 @@ def evaluation_budget(spec: CalibrationSpec, *, reference_mat: bool = False,
     """Most section evaluations the calibration can take (progress and ETA; fits that converge
     early take fewer): per stage with n parameters the screened starts, ``LOCAL_FITS`` fits of
     at most ``max_nfev`` steps of n + 1 evaluations, the final Jacobian and profile probes;
-    plus the four before/after evaluations."""
+    plus the four before/after evaluations and the emulator's refinement
+    (:mod:`dropkit.studies._refine`)."""
     p1, p2 = build_parameters(spec, reference_mat=reference_mat, treated_mat=treated_mat)
     total = 4
     for n in (len(p1), len(p2)):
@@ -310,6 +312,8 @@ def evaluation_budget(spec: CalibrationSpec, *, reference_mat: bool = False,
                 total += DISCREPANCY_REFITS * (1 + spec.max_nfev * (n + 1) + checks)
     if spec.posterior:
         total += len(p1) + 2 * (1 + EMULATOR_CHECKS)
+        per_key = len(FIRST_PROBES_SD) + (ROUNDS - 1) * DRAW_PROBES  # the emulator's refinement
+        total += per_key * (2 * len(p1) + len(p2))  # reference: p1; treated: p1 and p2
     return total
 
 

@@ -32,7 +32,6 @@ from dropkit.studies._adequacy import (
     discrepancy_bands,
     predictive_band,
     predictive_check,
-    se_table,
     section_discrepancy,
     whitening_of,
 )
@@ -52,7 +51,8 @@ from dropkit.studies._posterior import (
     sample,
     summarise,
 )
-from dropkit.studies._targets import SimulatedTargets
+from dropkit.studies._refine import refine
+from dropkit.studies._targets import SectionTargets, SimulatedTargets
 from dropkit.studies.discrepancy import Discrepancy
 
 #: most refits of a stage with a re-estimated discrepancy
@@ -137,11 +137,12 @@ def joint_posterior(parts: Sequence[SectionPart], *, seed: int = 0,
     params = tuple(p for part in parts for p in part.stage.parameters)
     keys = tuple(p.key for p in params)
     centre = np.concatenate([part.result.x_log for part in parts])
-    emulators, noise_only, n_sims = [], [], 0
+    first, sections, n_sims = [], [], 0
     for part in parts:
         own = [keys.index(k) for k in part.stage.keys]
         points = [(_embed(x, own, centre), s) for x, s in part.result.near]
-        extra = [i for i, k in enumerate(keys) if k in part.depends_on and i not in own]
+        dep = [i for i, k in enumerate(keys) if k in part.depends_on]
+        extra = [i for i in dep if i not in own]
         if extra:
             xs = []
             for i in extra:
@@ -155,11 +156,27 @@ def joint_posterior(parts: Sequence[SectionPart], *, seed: int = 0,
                 on_evaluations(len(xs), math.inf)
             points += list(zip(xs, sims, strict=True))
         white = whitening_of(part.discrepancy, part.layout, part.stage.targets)
-        emulators.append(build_emulator(part.stage.name, part.stage.targets, points,
-                                        whitening=white))
-        se = se_table(part.layout, part.stage.targets)
-        noise_only.append(build_emulator(part.stage.name, part.stage.targets, points,
-                                         whitening=np.diag(se[np.isfinite(se)])))
+        first.append(build_emulator(part.stage.name, part.stage.targets, points,
+                                    whitening=white))
+
+        def simulate(xs: list[np.ndarray], part: SectionPart = part) -> list[SimulatedTargets]:
+            sims = part.evaluate([part.to_overrides(_values(keys, x)) for x in xs])
+            if on_evaluations is not None:
+                on_evaluations(len(xs), math.inf)
+            return sims
+
+        sections.append((part.stage.name, part.stage.targets, part.layout, points, dep,
+                         simulate))
+    cov0 = LogPosterior(tuple(first), params).laplace_covariance(centre)
+    refined, n_probes, growth = refine(sections, params, centre, cov0, seed=seed)
+    n_sims += n_probes
+    emulators = [s.emulator for s in refined]
+    noise_only = [s.noise_only for s in refined]
+    first_targets = {part.stage.targets.section: part.stage.targets for part in parts}
+    rough = {part.stage.targets.section: s.roughness_band_db
+             for part, s in zip(parts, refined, strict=True)}
+    parts = [replace(part, stage=replace(part.stage, targets=s.targets),
+                     discrepancy=s.discrepancy) for part, s in zip(parts, refined, strict=True)]
     logp = LogPosterior(tuple(emulators), params)
     draws, lp, diag = sample(logp, centre, seed=seed)
     flat = {e.key: e.profile_flat for part in parts for e in part.result.estimates}
@@ -199,7 +216,9 @@ def joint_posterior(parts: Sequence[SectionPart], *, seed: int = 0,
             "n_fitted_drops": t.n_drops,
             "n_held_out_drops": int(next(iter(part.held.values())).shape[0]) if part.held
             else 0}
-        disc[sec] = d.to_dict() | {"stage": part.stage.name, "refits": part.refits}
+        disc[sec] = d.to_dict() | {"stage": part.stage.name, "refits": part.refits,
+                                   "noise": drop_noise(first_targets[sec], part.layout,
+                                                       rough[sec])}
     verdicts = [a["verdict"] for a in adequacy.values()]
     overall = next((v for v in verdicts if v.startswith("inadequate")),
                    next((v for v in verdicts if "model-form" in v), "adequate"))
@@ -209,11 +228,30 @@ def joint_posterior(parts: Sequence[SectionPart], *, seed: int = 0,
         "sigma_db_max": max((v["sigma_db"] or 0.0) for v in disc.values()),
         "sections": disc}
     post = post.with_checks(discrepancy=discrepancy,
-                            emulator=emulator_check(emulators, checks),
+                            emulator=emulator_check(emulators, checks) | {
+                                "refinement_rounds": len(growth),
+                                "sd_growth": growth,
+                                "roughness_db": {part.stage.targets.section: s.roughness_db
+                                                 for part, s in zip(parts, refined,
+                                                                    strict=True)}},
                             adequacy={"verdict": overall, "sections": adequacy},
                             holdout=_holdout_summary(holdout), n_evaluations=n_sims,
                             model=logp)
     return post, at_median
+
+
+def drop_noise(targets: SectionTargets, layout: BandLayout, roughness_band_db: np.ndarray
+               ) -> dict[str, Any]:
+    """What a prediction of a mean of drops adds to a simulation: the drop-to-drop sd of one
+    drop (``se·√n``) per position and band, the simulator's roughness per band, both dB, and
+    the number of drops the fitted mean had."""
+    sd = {p: [float(v) * math.sqrt(targets.n_drops) for v in np.nan_to_num(t.se_db)]
+          for p, t in targets.positions.items()}
+    table = layout.table({p: np.asarray(v) for p, v in sd.items()}, list(sd))
+    return {"n_drops": targets.n_drops, "freq_hz": layout.freq_hz.tolist(),
+            "drop_sd_db": {p: [None if not np.isfinite(v) else float(v) for v in row]
+                           for p, row in zip(sd, table, strict=True)},
+            "roughness_db": [float(v) for v in roughness_band_db]}
 
 
 def _holdout_summary(per_section: Mapping[str, Any]) -> dict[str, Any]:

@@ -78,7 +78,7 @@ BOUND_TOL_LOG = 0.01
 
 @dataclass(frozen=True)
 class SectionEmulator:
-    """A section's targets as a diagonal quadratic in ln θ of all keys (module docstring).
+    """A section's targets as a quadratic in ln θ of all keys (module docstring).
 
     Attributes
     ----------
@@ -89,11 +89,14 @@ class SectionEmulator:
     centre : ndarray
         ln θ of every key at the expansion point.
     value, slope, curvature : ndarray
-        ``target_vector`` there (m), its first (m × n) and second (m × n) derivatives.
+        ``target_vector`` there (m), its first derivatives (m × n) and its second derivatives
+        along the columns of ``basis`` (m × k).
     whitening : ndarray or None
         Cholesky factor of the level residuals' covariance (:func:`~dropkit.studies._fit.weigh`).
     model_error_db : float
         The independent floor used when ``whitening`` is None, dB.
+    basis : ndarray or None
+        n × k orthonormal directions of the curvature terms (None: the n coordinate axes).
     """
 
     name: str
@@ -104,19 +107,32 @@ class SectionEmulator:
     curvature: np.ndarray
     whitening: np.ndarray | None
     model_error_db: float = 0.0
+    basis: np.ndarray | None = None
 
     @property
     def n_levels(self) -> int:
         return sum(t.level_db.size for t in self.targets.positions.values())
 
+    def along(self, d: np.ndarray) -> np.ndarray:
+        """Offsets ``d`` (k × n) in the curvature's directions (k × columns of ``basis``)."""
+        return d if self.basis is None else d @ self.basis
+
     def predict(self, x: np.ndarray) -> np.ndarray:
         """Emulated targets at ``x`` (k × n ln θ) → k × m."""
         d = np.atleast_2d(x) - self.centre
-        return self.value + d @ self.slope.T + 0.5 * (d * d) @ self.curvature.T
+        q = self.along(d)
+        return self.value + d @ self.slope.T + 0.5 * (q * q) @ self.curvature.T
+
+    def jacobian(self, at: np.ndarray) -> np.ndarray:
+        """∂(targets)/∂(ln θ) at ``at`` (m × n)."""
+        d = np.asarray(at, dtype=float) - self.centre
+        if self.basis is None:
+            return self.slope + self.curvature * d
+        return self.slope + (self.curvature * (d @ self.basis)) @ self.basis.T
 
     def weighted_terms(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The weighted residual at the centre and its weighted slope and curvature (weighing
-        is linear, so the residuals are a diagonal quadratic in ``d`` too)."""
+        is linear, so the residuals are a quadratic in ``d`` too)."""
         def w(a: np.ndarray) -> np.ndarray:
             return weigh(a, self.targets, model_error_db=self.model_error_db,
                          whitening=self.whitening)
@@ -128,7 +144,8 @@ class SectionEmulator:
         """Weighted residuals at ``x`` (k × n) → k × m."""
         r0, ws, wc = self.weighted_terms()
         d = np.atleast_2d(x) - self.centre
-        return r0 + d @ ws.T + 0.5 * (d * d) @ wc.T
+        q = self.along(d)
+        return r0 + d @ ws.T + 0.5 * (q * q) @ wc.T
 
 
 def build_emulator(name: str, targets: SectionTargets,
@@ -183,14 +200,15 @@ class LogPosterior:
         sampler's inner loop)."""
         lo, hi = self.bounds
         mu, prec = self.prior_terms()
-        terms = [(e.centre, *e.weighted_terms()) for e in self.emulators]
+        terms = [(e.centre, e.basis, *e.weighted_terms()) for e in self.emulators]
 
         def logp(x: np.ndarray) -> np.ndarray:
             x = np.atleast_2d(x)
             out = -0.5 * ((x - mu) ** 2 @ prec)
-            for c, r0, ws, wc in terms:
+            for c, basis, r0, ws, wc in terms:
                 d = x - c
-                r = r0 + d @ ws.T + 0.5 * (d * d) @ wc.T
+                q = d if basis is None else d @ basis
+                r = r0 + d @ ws.T + 0.5 * (q * q) @ wc.T
                 out -= 0.5 * np.einsum("ij,ij->i", r, r)
             inside = np.all((x >= lo) & (x <= hi), axis=1)
             return np.where(inside, out, -np.inf)
@@ -206,8 +224,7 @@ class LogPosterior:
         _, prec = self.prior_terms()
         info = np.diag(prec)
         for e in self.emulators:
-            d = at - e.centre
-            jac = e.slope + e.curvature * d
+            jac = e.jacobian(at)
             jw = weigh(jac.T, e.targets, model_error_db=e.model_error_db,
                        whitening=e.whitening).T
             info = info + jw.T @ jw
@@ -449,5 +466,6 @@ def emulator_check(emulators: Sequence[SectionEmulator],
             # ln L(emulator) − ln L(simulator) at the check points: what the emulator's error
             # does to the likelihood (and so to the evidence, :mod:`dropkit.studies._evidence`)
             "log_likelihood_error_max": float(max(abs(v) for v in d_loglike.values())),
-            "form": "diagonal quadratic in ln θ about the optimum, from the fit's simulations",
+            "form": "quadratic in ln θ along the posterior's principal axes about the optimum, "
+                    "weighted least squares on the fit's simulations and axial probes",
             "checked_at": "posterior draws (the median and random draws)"}

@@ -111,17 +111,23 @@ def _set_id_of_file(path: Path) -> str | None:
     return None
 
 
-def _role_discrepancy(d: Any) -> dict[str, float] | None:
-    """σ_d, ℓ, ρ of one section's discrepancy, or None when it has none (σ_d 0 or not finite)."""
+def _role_discrepancy(d: Any) -> dict[str, Any] | None:
+    """σ_d, ℓ, ρ of one section's discrepancy (left out when σ_d is 0 or not finite) and its
+    ``noise`` (:func:`dropkit.studies._joint.drop_noise`), or None when it has neither."""
     if not isinstance(d, dict):
         return None
+    out: dict[str, Any] = {}
     sigma, ell = d.get("sigma_db"), d.get("correlation_octaves")
-    if not (isinstance(sigma, int | float) and sigma > 0 and isinstance(ell, int | float)
+    if (isinstance(sigma, int | float) and sigma > 0 and isinstance(ell, int | float)
             and ell > 0 and math.isfinite(sigma) and math.isfinite(ell)):
-        return None
-    rho = d.get("position_correlation")
-    return {"sigma_db": float(sigma), "correlation_octaves": float(ell),
-            "position_correlation": float(rho) if isinstance(rho, int | float) else 0.0}
+        rho = d.get("position_correlation")
+        out = {"sigma_db": float(sigma), "correlation_octaves": float(ell),
+               "position_correlation": float(rho) if isinstance(rho, int | float) else 0.0}
+    noise = d.get("noise")
+    if isinstance(noise, dict) and isinstance(noise.get("freq_hz"), list) \
+            and isinstance(noise.get("n_drops"), int) and noise["n_drops"] >= 1:
+        out["noise"] = noise
+    return out or None
 
 
 def _discrepancy(summary: Path) -> dict[str, dict[str, float]] | None:

@@ -15,7 +15,10 @@ section's positions, equicorrelation ρ) × bands (exponential kernel in log₂ 
 independent between the sections, so a sample's IL carries ``δ_reference − δ_treated``. The δ
 is the discrepancy's *prior* (zero mean, σ_d, ℓ, ρ as fitted), extended
 over every band of the study (dropkit choice: the prediction is for a drop or a design that
-was not fitted, where the fitted residuals do not carry over).
+was not fitted, where the fitted residuals do not carry over). Each section's levels also
+get an independent normal draw of the noise of a measured mean (:func:`noise_sd`): the
+prediction is for the mean of as many drops as the calibration fitted per section, whose levels
+scatter from drop to drop, about a simulator whose response is rough in its parameters.
 
 ``--set KEY=VALUE`` (the spec's ``overrides``) is a rig or design change applied to both
 sections: it replaces the key's posterior draws when the key was calibrated (another mat); the
@@ -184,6 +187,26 @@ def _factor(disc: Mapping[str, Any], centre_hz: np.ndarray, n_rows: int) -> np.n
                               position_correlation=disc["position_correlation"])
 
 
+def noise_sd(noise: Mapping[str, Any], centre_hz: np.ndarray, positions: Sequence[str]
+             ) -> np.ndarray:
+    """Standard deviation of a mean of ``n_drops`` measured drops about the simulation, per
+    position × band ``centre_hz`` (dB): ``√(s²/n + r²)`` with s one drop's drop-to-drop sd and r
+    the simulator's roughness (:func:`dropkit.studies._joint.drop_noise`), interpolated in
+    log f and held constant beyond the fitted bands (dropkit choice); a position without
+    fitted bands takes the roughness alone."""
+    f = np.log2(np.asarray(noise["freq_hz"], dtype=float))
+    at = np.log2(centre_hz)
+    rough = np.interp(at, f, np.asarray(noise["roughness_db"], dtype=float))
+    out = np.empty((len(positions), at.size))
+    for b, p in enumerate(positions):
+        sd = np.array([np.nan if v is None else v
+                       for v in (noise.get("drop_sd_db") or {}).get(p, [None] * f.size)])
+        ok = np.isfinite(sd)
+        drop = np.interp(at, f[ok], sd[ok]) if ok.any() else np.zeros(at.size)
+        out[b] = np.sqrt(drop ** 2 / noise["n_drops"] + rough ** 2)
+    return out
+
+
 def predictive_chunk(indices: Sequence[int], *, spec: PosteriorSpec, params: PredictiveBase
                      ) -> tuple[list[dict[str, Any]], float]:
     """Posterior-predictive samples ``indices`` (module docstring): rows and the compute
@@ -202,12 +225,17 @@ def predictive_chunk(indices: Sequence[int], *, spec: PosteriorSpec, params: Pre
         row = simulate_pair(section_params(params.params, values), spec.sim)
         bands = row.pop("_bands")
         positions = [p for p in DISCREPANCY_POSITIONS if f"il_{p}_db" in row]
+        centre_hz = np.asarray(bands.centre_hz, dtype=float)
         for s, disc in (params.discrepancy or {}).items():  # one draw per section
-            if s not in chol:
-                chol[s] = _factor(disc, np.asarray(bands.centre_hz, dtype=float),
-                                  len(positions))
-            delta = (chol[s] @ rng.standard_normal(chol[s].shape[0])).reshape(
-                len(positions), -1)
+            delta = np.zeros((len(positions), centre_hz.size))
+            if "sigma_db" in disc:
+                if s not in chol:
+                    chol[s] = _factor(disc, centre_hz, len(positions))
+                delta += (chol[s] @ rng.standard_normal(chol[s].shape[0])).reshape(
+                    len(positions), -1)
+            if "noise" in disc:
+                delta += noise_sd(disc["noise"], centre_hz, positions) * rng.standard_normal(
+                    delta.shape)
             for b, p in enumerate(positions):
                 key = f"{s}_{p}_level_db"
                 row[key] = (np.asarray(row[key]) + delta[b]).tolist()

@@ -23,6 +23,8 @@ from dropkit.errors import AnalysisError
 
 #: positions whose levels the objective compares (the accelerometer positions of a drop test)
 LEVEL_POSITIONS = ("rail", "sleeper", "ballast")
+#: shrinkage of the drops' position correlation towards the identity (:func:`drop_correlation`)
+NOISE_CORRELATION_SHRINK = 0.05
 
 
 @dataclass(frozen=True)
@@ -61,6 +63,9 @@ class SectionTargets:
         Mean of ln(first sleeper peak / first rail peak) over the drops.
     per_drop_log_peak_ratio : tuple of float or None
     drop_ids : tuple of str
+    noise_correlation : ndarray or None
+        Correlation of the drop-to-drop scatter between the positions (in ``positions``
+        order) within one band (:func:`drop_correlation`); None: independent.
     """
 
     section: str
@@ -71,6 +76,7 @@ class SectionTargets:
     log_peak_ratio: float | None
     per_drop_log_peak_ratio: tuple[float | None, ...]
     drop_ids: tuple[str, ...]
+    noise_correlation: np.ndarray | None = None
 
     @property
     def n_drops(self) -> int:
@@ -89,6 +95,7 @@ class SectionTargets:
             section=self.section, bands=self.bands, positions=pos, flight_s=_mean_opt(flights),
             per_drop_flight_s=flights, log_peak_ratio=_mean_opt(ratios),
             per_drop_log_peak_ratio=ratios, drop_ids=tuple(self.drop_ids[j] for j in keep),
+            noise_correlation=self.noise_correlation,
         )
 
 
@@ -156,6 +163,7 @@ def measured_targets(sa: SectionAnalysis, *, fmin_hz: float, fmax_hz: float,
                             "at least 2 (the drop-to-drop standard error weights the fit)")
     in_range = band_selection(sa.bands, fmin_hz=fmin_hz, fmax_hz=fmax_hz)
     pos: dict[str, PositionTarget] = {}
+    masks: dict[str, np.ndarray] = {}
     for p in positions:
         pa = sa.positions.get(p)
         if pa is None:
@@ -165,6 +173,7 @@ def measured_targets(sa: SectionAnalysis, *, fmin_hz: float, fmax_hz: float,
         if not keep.any() or not np.all(np.isfinite(per)):
             continue
         pos[p] = PositionTarget(level_db=_mean_db(per), se_db=_se_db(per), per_drop_db=per)
+        masks[p] = keep
     if not pos:
         raise AnalysisError(f"section {sa.section!r}: no reliable band between {fmin_hz:g} and "
                             f"{fmax_hz:g} Hz at {', '.join(positions)}")
@@ -174,7 +183,41 @@ def measured_targets(sa: SectionAnalysis, *, fmin_hz: float, fmax_hz: float,
         section=sa.section, bands=sa.bands, positions=pos, flight_s=_mean_opt(flights),
         per_drop_flight_s=flights, log_peak_ratio=_mean_opt(ratios),
         per_drop_log_peak_ratio=ratios, drop_ids=sa.drop_ids,
+        noise_correlation=drop_correlation({p: t.per_drop_db for p, t in pos.items()}, masks),
     )
+
+
+def drop_correlation(per_drop: Mapping[str, np.ndarray], masks: Mapping[str, np.ndarray]
+                     ) -> np.ndarray | None:
+    """Correlation between positions of the drop-to-drop scatter of a band level.
+
+    The mean over the bands every position has of each band's sample correlation over the
+    drops (each band's correlation matrix is positive semi-definite, so is the mean), shrunk by
+    :data:`NOISE_CORRELATION_SHRINK` towards the identity to keep it positive definite (dropkit
+    choice). A drop's band levels at every position share its contact force, so their scatter
+    is correlated (0.7–0.95 on synthetic drops whose height scatters by ±1 mm). None with one
+    position, fewer than 3 drops or fewer than 3 common bands.
+
+    ``per_drop``: position → drops × its bands (dB); ``masks``: position → which of the
+    section's bands those are.
+    """
+    pos = list(per_drop)
+    n = next(iter(per_drop.values())).shape[0] if pos else 0
+    if len(pos) < 2 or n < 3:
+        return None
+    common = np.logical_and.reduce([np.asarray(masks[p], dtype=bool) for p in pos])
+    if common.sum() < 3:
+        return None
+    z = []
+    for p in pos:
+        cols = (np.cumsum(masks[p]) - 1)[common]
+        e = per_drop[p][:, cols] - per_drop[p][:, cols].mean(axis=0)
+        norm = np.sqrt(np.sum(e * e, axis=0))
+        z.append(e / np.where(norm > 0, norm, np.inf))
+    stack = np.stack(z)
+    c = np.einsum("aki,bki->ab", stack, stack) / common.sum()
+    np.fill_diagonal(c, 1.0)
+    return (1.0 - NOISE_CORRELATION_SHRINK) * c + NOISE_CORRELATION_SHRINK * np.eye(len(pos))
 
 
 def position_masks(sa: SectionAnalysis, targets: SectionTargets, *, fmin_hz: float,

@@ -5,7 +5,10 @@ Model (Kennedy & O'Hagan 2001, "Bayesian calibration of computer models", JRSS B
 on row ``a`` (a position, or a position of one section: rows are flattened positions ×
 sections) is ``r_ai = μ_a + δ_ai + ε_ai`` with
 
-- ``ε_ai ~ N(0, se_ai²)``, independent, ``se`` the known drop-to-drop standard error;
+- ``ε_ai ~ N(0, se_ai²)``, ``se`` the known drop-to-drop standard error, independent between
+  bands and, unless a ``noise_correlation`` C is given, between rows (then
+  ``cov(ε_ai, ε_bi) = C_ab se_ai se_bi``: the drops' scatter is the contact force's, common to
+  the positions of a band);
 - ``δ ~ GP(0, K)``, ``K = σ_d² · C(ρ) ⊗ R(ℓ)``: ``R_ij = exp(−|log₂ f_i − log₂ f_j| / ℓ)``, the
   Matérn ν = ½ (exponential, Ornstein–Uhlenbeck) kernel of Rasmussen & Williams, "Gaussian
   Processes for Machine Learning", 2006, eq. (4.14), i.e. an AR(1) over bands of equal spacing
@@ -79,7 +82,7 @@ class _Layout:
     dist_oct: np.ndarray       # bands × bands, |log2 f_i − log2 f_j|
     observed: np.ndarray       # (n_rows·n_bands,) bool
     y: np.ndarray              # observed residuals, dB
-    noise_var: np.ndarray      # observed se², dB²
+    noise_cov: np.ndarray      # observed noise covariance, dB² (diagonal se² by default)
     basis: np.ndarray          # observed × g (row indicators) or observed × 0
 
     @property
@@ -96,8 +99,25 @@ def _distances(freq_hz: Sequence[float] | np.ndarray) -> np.ndarray:
     return np.abs(x[:, None] - x[None, :])
 
 
+def noise_covariance(se_db: np.ndarray, noise_correlation: np.ndarray | None = None
+                     ) -> np.ndarray:
+    """Covariance of the noise over the values with a finite se (row-major), dB²:
+    ``se_i se_j C_ab`` for values of one band on rows a, b, 0 between bands; C the rows ×
+    rows ``noise_correlation`` (None: identity, independent values)."""
+    se = np.atleast_2d(np.asarray(se_db, dtype=np.float64))
+    observed = np.isfinite(se).ravel()
+    s = se.ravel()[observed]
+    if noise_correlation is None:
+        return np.diag(s ** 2)
+    c = np.asarray(noise_correlation, dtype=np.float64)
+    if c.shape != (se.shape[0],) * 2:
+        raise CalibrationError(f"noise correlation {c.shape} does not match {se.shape[0]} rows")
+    full = np.kron(c, np.eye(se.shape[1]))[np.ix_(observed, observed)]
+    return full * np.outer(s, s)
+
+
 def _layout(residual_db: np.ndarray, se_db: np.ndarray, freq_hz: Sequence[float] | np.ndarray,
-            offsets: bool) -> _Layout:
+            offsets: bool, noise_correlation: np.ndarray | None = None) -> _Layout:
     """Validate a residual table (rows × bands, NaN = not observed) and flatten it."""
     r = np.atleast_2d(np.asarray(residual_db, dtype=np.float64))
     se = np.atleast_2d(np.asarray(se_db, dtype=np.float64))
@@ -117,7 +137,9 @@ def _layout(residual_db: np.ndarray, se_db: np.ndarray, freq_hz: Sequence[float]
     if rows.size <= n_free + 1:
         raise CalibrationError(f"{rows.size} observed band levels cannot fit a discrepancy "
                                f"(need more than {n_free + 1})")
-    return _Layout(r.shape[0], dist, observed, r.ravel()[observed], se_obs ** 2, basis)
+    return _Layout(r.shape[0], dist, observed, r.ravel()[observed],
+                   noise_covariance(np.where(np.isfinite(r), se, np.nan), noise_correlation),
+                   basis)
 
 
 def _rho_min(n_rows: int) -> float:
@@ -177,7 +199,7 @@ def _loglik(theta: np.ndarray, lay: _Layout) -> tuple[float, np.ndarray]:
     rho, drho = _rho(theta[2], lay.n_rows)
     corr, d_ell, d_rho = (_observed(m, lay)
                           for m in _correlation(lay.dist_oct, lay.n_rows, math.exp(theta[1]), rho))
-    ll, alpha, p = _restricted(sigma2 * corr + np.diag(lay.noise_var), lay)
+    ll, alpha, p = _restricted(sigma2 * corr + lay.noise_cov, lay)
     grad = np.array([0.5 * (alpha @ dk @ alpha - np.sum(p * dk))
                      for dk in (2.0 * sigma2 * corr, sigma2 * d_ell, sigma2 * drho * d_rho)])
     return ll, grad
@@ -295,9 +317,10 @@ class Discrepancy:
         rho = self.position_correlation if self.position_correlation is not None else 0.0
         return self.sigma_db ** 2 * _correlation(dist, n_rows, self.correlation_octaves, rho)[0]
 
-    def total_covariance(self, freq_hz: Sequence[float] | np.ndarray,
-                         se_db: np.ndarray) -> np.ndarray:
-        """Covariance ``K + diag(se²)`` of the residuals, dB², over the values with a finite se.
+    def total_covariance(self, freq_hz: Sequence[float] | np.ndarray, se_db: np.ndarray,
+                         noise_correlation: np.ndarray | None = None) -> np.ndarray:
+        """Covariance ``K + N`` of the residuals, dB², over the values with a finite se
+        (N: :func:`noise_covariance`, ``diag(se²)`` without a ``noise_correlation``).
 
         ``se_db`` is rows × bands (NaN: band not observed on that row); the result is ordered
         row-major over the observed values.
@@ -305,29 +328,31 @@ class Discrepancy:
         se = np.atleast_2d(np.asarray(se_db, dtype=np.float64))
         observed = np.isfinite(se).ravel()
         k = self.covariance(freq_hz, se.shape[0])[np.ix_(observed, observed)]
-        return k + np.diag(se.ravel()[observed] ** 2)
+        return k + noise_covariance(se, noise_correlation)
 
-    def whitening(self, freq_hz: Sequence[float] | np.ndarray, se_db: np.ndarray) -> np.ndarray:
+    def whitening(self, freq_hz: Sequence[float] | np.ndarray, se_db: np.ndarray,
+                  noise_correlation: np.ndarray | None = None) -> np.ndarray:
         """Lower Cholesky factor ``L`` of :meth:`total_covariance`: ``L⁻¹ r`` is white."""
-        return linalg.cholesky(self.total_covariance(freq_hz, se_db), lower=True)
+        return linalg.cholesky(self.total_covariance(freq_hz, se_db, noise_correlation),
+                               lower=True)
 
     def predict(self, freq_hz: Sequence[float] | np.ndarray, residual_db: np.ndarray,
                 se_db: np.ndarray, at_freq_hz: Sequence[float] | np.ndarray,
-                ) -> DiscrepancyPrediction:
+                noise_correlation: np.ndarray | None = None) -> DiscrepancyPrediction:
         """δ (with the row offsets) at bands ``at_freq_hz`` on every row, given residuals.
 
         Gaussian-process conditional, R&W eqs. (2.22)–(2.24) (eq. (2.19) with noise), with the
         offsets' generalised-least-squares estimate and its uncertainty, eqs. (2.41)–(2.42).
         """
         offsets = self.offsets_db is not None
-        lay = _layout(residual_db, se_db, freq_hz, offsets)
+        lay = _layout(residual_db, se_db, freq_hz, offsets, noise_correlation)
         f_obs = np.asarray(freq_hz, dtype=np.float64)
         f_at = np.asarray(at_freq_hz, dtype=np.float64)
         joint = self.covariance(np.concatenate([f_obs, f_at]), lay.n_rows)
         nb, na = f_obs.size, f_at.size
         idx_o = (np.arange(lay.n_rows)[:, None] * (nb + na) + np.arange(nb)).ravel()[lay.observed]
         idx_a = (np.arange(lay.n_rows)[:, None] * (nb + na) + nb + np.arange(na)).ravel()
-        k_oo = joint[np.ix_(idx_o, idx_o)] + np.diag(lay.noise_var)
+        k_oo = joint[np.ix_(idx_o, idx_o)] + lay.noise_cov
         k_oa, k_aa = joint[np.ix_(idx_o, idx_a)], joint[np.ix_(idx_a, idx_a)]
         factor = linalg.cho_factor(k_oo, lower=True)
         solve_a = linalg.cho_solve(factor, k_oa)
@@ -373,22 +398,25 @@ class DiscrepancyPrediction:
 def log_marginal_likelihood(residual_db: np.ndarray, se_db: np.ndarray,
                             freq_hz: Sequence[float] | np.ndarray, *, sigma_db: float,
                             correlation_octaves: float, position_correlation: float = 0.0,
-                            offsets: bool = False) -> float:
+                            offsets: bool = False, noise_correlation: np.ndarray | None = None
+                            ) -> float:
     """Log marginal likelihood of residuals (rows × bands, dB) under the discrepancy model.
 
     R&W eq. (2.30); with ``offsets`` the restricted likelihood of eq. (2.45) (row offsets
-    integrated out under a flat prior). ``sigma_db`` may be 0 (noise only).
+    integrated out under a flat prior). ``sigma_db`` may be 0 (noise only);
+    ``noise_correlation`` as in :func:`noise_covariance`.
     """
-    lay = _layout(residual_db, se_db, freq_hz, offsets)
+    lay = _layout(residual_db, se_db, freq_hz, offsets, noise_correlation)
     return _restricted(_total(lay, sigma_db, correlation_octaves, position_correlation), lay)[0]
 
 
 def _start(lay: _Layout) -> np.ndarray:
     """The best of a grid of starts (:data:`START_ELL_OCT` × :data:`START_RHO`)."""
-    excess = float(np.var(lay.y) - np.mean(lay.noise_var)) if not lay.basis.shape[1] else \
+    noise = float(np.mean(np.diag(lay.noise_cov)))
+    excess = float(np.var(lay.y) - noise) if not lay.basis.shape[1] else \
         float(np.mean((lay.y - lay.basis @ np.linalg.lstsq(lay.basis, lay.y, rcond=None)[0]) ** 2)
-              - np.mean(lay.noise_var))
-    s0 = 0.5 * math.log(max(excess, 0.25 * float(np.mean(lay.noise_var))))
+              - noise)
+    s0 = 0.5 * math.log(max(excess, 0.25 * noise))
     rhos = START_RHO if lay.n_rows > 1 else (0.0,)
     starts = [np.array([s0, math.log(ell), _logit_rho(rho, lay.n_rows) if lay.n_rows > 1 else 0.0])
               for ell in START_ELL_OCT for rho in rhos]
@@ -429,7 +457,8 @@ def _profile_end(lay: _Layout, theta_hat: np.ndarray, target: float, direction: 
 
 def fit_discrepancy(residual_db: np.ndarray, se_db: np.ndarray,
                     freq_hz: Sequence[float] | np.ndarray, *, offsets: bool = False,
-                    level: float = LEVEL) -> Discrepancy:
+                    level: float = LEVEL, noise_correlation: np.ndarray | None = None
+                    ) -> Discrepancy:
     """Estimate the model discrepancy of a residual table by maximum marginal likelihood.
 
     Parameters
@@ -444,6 +473,8 @@ def fit_discrepancy(residual_db: np.ndarray, se_db: np.ndarray,
         Estimate a constant offset per row (restricted likelihood, R&W eq. (2.45)).
     level : float
         Level of the profile interval of σ_d and of the test against σ_d = 0.
+    noise_correlation : ndarray, optional
+        Rows × rows correlation of the noise of one band (:func:`noise_covariance`).
 
     Returns
     -------
@@ -453,11 +484,11 @@ def fit_discrepancy(residual_db: np.ndarray, se_db: np.ndarray,
     """
     if not 0 < level < 1:
         raise CalibrationError(f"interval level must be in (0, 1), got {level}")
-    lay = _layout(residual_db, se_db, freq_hz, offsets)
+    lay = _layout(residual_db, se_db, freq_hz, offsets, noise_correlation)
     half = 0.5 * float(stats.chi2.ppf(level, 1))
     with one_blas_thread():  # matrices of ~100: threads only contend (sim.integrate)
         ll_hat, theta = _maximise(lay, _start(lay), (0, 1, 2))
-        ll_null = _restricted(np.diag(lay.noise_var), lay)[0]
+        ll_null = _restricted(lay.noise_cov, lay)[0]
         ll_hat = max(ll_hat, ll_null)
         target = ll_hat - half
         low = 0.0 if ll_null >= target else math.exp(_profile_end(lay, theta, target, -1))
@@ -479,7 +510,7 @@ def fit_discrepancy(residual_db: np.ndarray, se_db: np.ndarray,
 def _total(lay: _Layout, sigma_db: float, ell_oct: float | None, rho: float | None,
            ) -> np.ndarray:
     """``K + diag(se²)`` over the observed values of a layout (K = 0 when σ_d is 0)."""
-    cov = np.diag(lay.noise_var)
+    cov = lay.noise_cov
     if sigma_db > 0 and ell_oct is not None:
         corr = _correlation(lay.dist_oct, lay.n_rows, ell_oct, rho or 0.0)[0]
         cov = cov + sigma_db ** 2 * _observed(corr, lay)
