@@ -297,3 +297,44 @@ def test_cli_compares_two_stacks(sample_store, tmp_path, monkeypatch):
     assert table.rows[1][3] == f"{rows[1]['log_z']:.2f} ± {rows[1]['log_z_err']:.2f}"
     assert table.rows[1][-1] == rows[1]["verdict"]
     assert "not distinguishable" in lines[-1]  # the reading line names the rule
+
+
+def test_model_prior_weights_the_evidence():
+    """P(M | y) = P(M) Z / Σ P(M) Z: prior probabilities 1 : 3 and evidences e⁰ : e¹ give
+    1 : 3e, i.e. 0.1092 : 0.8908."""
+    from dropkit.studies._compare import log_prior_odds_of, rank
+
+    rows = rank([{"name": "a", "log_z": 0.0, "log_z_err": 0.1, "log_likelihood_error": 0},
+                 {"name": "b", "log_z": 1.0, "log_z_err": 0.1, "log_likelihood_error": 0}],
+                log_prior_odds_of([1.0, 3.0]))
+    e3 = 3 * math.e
+    assert [r["probability"] for r in rows] == pytest.approx([1 / (1 + e3), e3 / (1 + e3)])
+
+
+@pytest.mark.parametrize(("extra", "match"), [
+    (["--model-prior", "1"], "--model-prior: 1 values for 2 model classes"),
+    (["--model-prior", "1", "--model-prior", "0"], "--model-prior 0: a prior probability"),
+    (["--model-prior", "nan", "--model-prior", "1"], "--model-prior nan: a prior probability"),
+])
+def test_cli_model_prior_bad_input_is_one_line(sample_store, tmp_path, extra, match):
+    from typer.testing import CliRunner
+
+    from dropkit.cli import app
+
+    iso = _candidate(tmp_path / "isolated.toml", '[ballast]\npyramid = "isolated"\n')
+    out = tmp_path / "p.toml"
+    res = CliRunner().invoke(app, ["calibrate", "--store", str(sample_store), "--workers", "0",
+                                   "--out", str(out), "--compare", iso, *extra])
+    assert res.exit_code == 1 and match in res.output and res.output.count("\n") == 1, \
+        res.output
+    assert not out.exists()
+
+
+def test_cli_model_prior_needs_compare(sample_store, tmp_path):
+    from typer.testing import CliRunner
+
+    from dropkit.cli import app
+
+    res = CliRunner().invoke(app, ["calibrate", "--store", str(sample_store), "--workers", "0",
+                                   "--out", str(tmp_path / "p.toml"), "--model-prior", "1"])
+    assert res.exit_code == 1 and "--model-prior: only with --compare" in res.output, res.output

@@ -10,6 +10,7 @@ import typer
 from dropkit.cli import opts
 from dropkit.cli.app import app, emit, progress
 from dropkit.cli.output import say
+from dropkit.errors import CalibrationOptionError
 from dropkit.options import named_as, parse_numbers
 from dropkit.studies._engine import default_workers
 
@@ -20,7 +21,7 @@ if TYPE_CHECKING:
 CALIBRATE_FLAGS = {"fit": "--fit", "fixed": "--fix", "priors": "--prior", "bounds": "--bounds",
                    "bands_hz": "--bands", "starts": "--starts", "out": "--out",
                    "workers": "--workers", "scheduler": "--scheduler", "holdout": "--holdout",
-                   "compare": "--compare"}
+                   "compare": "--compare", "log_prior_odds": "--model-prior"}
 
 
 @app.command()
@@ -56,6 +57,10 @@ def calibrate(
         help="Another model class: a parameter file calibrated the same way as --params and "
              "ranked with it by evidence (repeatable; written beside --out as "
              "STEM.CANDIDATE.toml).")] = None,
+    model_prior: Annotated[list[float] | None, typer.Option(
+        metavar="P",
+        help="With --compare: prior probability of each model class, --params first, then "
+             "each --compare in order (repeatable; normalised; default equal).")] = None,
     json_out: opts.JsonOpt = False,
 ) -> None:
     """Fit the track model to the campaign: reference section first, then the mat."""
@@ -74,8 +79,11 @@ def calibrate(
         )
         if compare:
             _compare(store, spec, compare, out, reference=reference, treated=treated,
-                     scheduler=scheduler, workers=workers, json_out=json_out)
+                     scheduler=scheduler, workers=workers, json_out=json_out,
+                     model_prior=model_prior)
             return
+        if model_prior:
+            raise CalibrationOptionError("log_prior_odds", ": only with --compare")
         with progress(json_out, "", cal.evaluation_budget(spec),
                       TextColumn("calibrating: {task.completed:.0f} of at most {task.total:.0f} "
                                  "section evaluations{task.description}"), BarColumn(),
@@ -96,13 +104,17 @@ def calibrate(
 
 def _compare(store: str, spec: CalibrationSpec, others: list[Path], out: Path, *,
              reference: str | None, treated: str | None, scheduler: str | None,
-             workers: int, json_out: bool) -> None:
+             workers: int, json_out: bool, model_prior: list[float] | None = None) -> None:
     """``--compare``: every candidate calibrated (one progress bar over all), then ranked."""
     from rich.progress import BarColumn, TextColumn, TimeElapsedColumn
 
     from dropkit.studies import _compare as cmp
 
     cands = cmp.check_candidates(spec, others, out)
+    odds = cmp.log_prior_odds_of(model_prior) if model_prior else None
+    if odds is not None and len(odds) != len(cands):
+        raise CalibrationOptionError("log_prior_odds", f": {len(odds)} values for "
+                                     f"{len(cands)} model classes")
     label = {"text": ""}
 
     def on_candidate(i: int, c: cmp.Candidate) -> None:
@@ -116,6 +128,7 @@ def _compare(store: str, spec: CalibrationSpec, others: list[Path], out: Path, *
         result = cmp.compare_campaign(
             store, spec, others, out, reference=reference, treated=treated,
             scheduler=scheduler, workers=workers, on_candidate=on_candidate,
+            log_prior_odds=odds,
             on_evaluations=lambda n, best: tick(advance=n, description=label["text"]))
     base = result.results[0]
     d = base.to_dict() | {"out": str(result.paths[0][0]), "out_treated": str(result.paths[0][1]),

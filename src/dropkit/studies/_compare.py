@@ -148,6 +148,27 @@ def check_candidates(spec: CalibrationSpec, others: Sequence[str | Path], out: s
     return cands
 
 
+def log_prior_odds_of(probabilities: Sequence[float]) -> list[float]:
+    """ln of the candidates' prior probabilities (any positive weights; normalised).
+
+    Raises
+    ------
+    CalibrationOptionError
+        A weight that is not a finite number > 0 (setting ``log_prior_odds``).
+
+    Examples
+    --------
+    >>> [round(v, 4) for v in log_prior_odds_of([1.0, 3.0])]
+    [-1.3863, -0.2877]
+    """
+    bad = [v for v in probabilities if not (math.isfinite(v) and v > 0)]
+    if bad:
+        raise CalibrationOptionError("log_prior_odds", f" {bad[0]:g}: a prior probability "
+                                     "must be a finite number > 0")
+    total = math.fsum(probabilities)
+    return [math.log(v / total) for v in probabilities]
+
+
 def comparison_budget(spec: CalibrationSpec, candidates: Sequence[Candidate]) -> int:
     """Most section evaluations of all candidates' calibrations (the progress bar's total)."""
     return sum(evaluation_budget(replace(spec, params_path=c.params_path)) for c in candidates)
