@@ -221,3 +221,23 @@ def test_emulator_is_exact_for_a_diagonal_quadratic_from_axis_points():
     assert np.allclose(e.slope, a) and np.allclose(e.curvature, b)
     x = c + np.array([0.2, -0.25, 0.4])
     assert np.allclose(e.predict(x)[0], sim(x).level_db["rail"])
+
+
+def test_keys_of_a_section_whose_discrepancy_dominates_its_noise_are_flagged():
+    """σ_d's interval above the section's median noise flags every key the section changes;
+    an interval reaching down to the noise, or no discrepancy, flags none."""
+    from types import SimpleNamespace
+
+    from dropkit.studies._joint import dominated_keys
+
+    def part(section, low, significant, depends_on):
+        t = SimpleNamespace(section=section, positions={
+            "rail": SimpleNamespace(se_db=np.full(4, 0.05))})
+        d = SimpleNamespace(significant=significant, sigma_low_db=low, sigma_high_db=2 * low)
+        return SimpleNamespace(discrepancy=d, stage=SimpleNamespace(targets=t),
+                               depends_on=depends_on)
+
+    keys = ("a", "b", "c")
+    got = dominated_keys([part("ref", 0.4, True, ("a",)), part("tr", 0.04, True, keys)], keys)
+    assert list(got) == ["a"] and "discrepancy of ref 0.4–0.8 dB above its noise 0.05" in got["a"]
+    assert dominated_keys([part("ref", 0.4, False, keys)], keys) == {}

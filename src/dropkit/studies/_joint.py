@@ -182,7 +182,8 @@ def joint_posterior(parts: Sequence[SectionPart], *, seed: int = 0,
     flat = {e.key: e.profile_flat for part in parts for e in part.result.estimates}
     stage_of = {k: part.stage.name for part in parts for k in part.stage.keys}
     post = summarise(logp, draws, lp, diag, stage_of=stage_of, flat=flat,
-                     model_form=model_form_z(logp, noise_only))
+                     model_form=model_form_z(logp, noise_only),
+                     dominated=dominated_keys(parts, keys))
     rng = np.random.default_rng(seed + 17)
     median = post.median_log
     check_x = [median] + [draws[i] for i in rng.choice(draws.shape[0], EMULATOR_CHECKS,
@@ -238,6 +239,25 @@ def joint_posterior(parts: Sequence[SectionPart], *, seed: int = 0,
                             holdout=_holdout_summary(holdout), n_evaluations=n_sims,
                             model=logp)
     return post, at_median
+
+
+def dominated_keys(parts: Sequence[SectionPart], keys: Sequence[str]) -> dict[str, str]:
+    """Keys a section changes whose discrepancy lies above its noise: the lower end of σ_d's
+    95 % profile interval above the median noise sd of the section's fitted levels (the drop
+    noise of the mean and the simulator's roughness) → the reason (dropkit choice of the
+    comparison; :func:`dropkit.studies._posterior.summarise`)."""
+    out: dict[str, str] = {}
+    for part in parts:
+        d = part.discrepancy
+        noise = float(np.median(np.concatenate([np.nan_to_num(t.se_db)
+                                                for t in part.stage.targets.positions.values()])))
+        if d.significant and d.sigma_low_db > noise:
+            for k in keys:
+                if k in part.depends_on:
+                    out.setdefault(k, f"discrepancy of {part.stage.targets.section} "
+                                      f"{d.sigma_low_db:.2g}–{d.sigma_high_db:.2g} dB above its "
+                                      f"noise {noise:.2g} dB")
+    return out
 
 
 def drop_noise(targets: SectionTargets, layout: BandLayout, roughness_band_db: np.ndarray

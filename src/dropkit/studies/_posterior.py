@@ -375,13 +375,17 @@ class Posterior:
 
 def summarise(logp: LogPosterior, draws: np.ndarray, lp: np.ndarray, sampler: Mapping[str, Any],
               *, stage_of: Mapping[str, str], flat: Mapping[str, bool],
-              model_form: tuple[np.ndarray, np.ndarray] | None = None) -> Posterior:
+              model_form: tuple[np.ndarray, np.ndarray] | None = None,
+              dominated: Mapping[str, str] | None = None) -> Posterior:
     """Intervals, contraction, verdicts and trade-offs of posterior ``draws`` (module
     docstring); ``flat`` marks keys whose stage profile was flat; ``model_form`` the pull and
     z of :func:`model_form_z`: a key is "compensating for model-form error" when the Hausman
-    test rejects at :data:`MODEL_FORM_LEVEL` or the pull exceeds its interval's half-width
+    test rejects at :data:`MODEL_FORM_LEVEL`, when the pull exceeds its interval's half-width
     (the model-form error, apportioned to the key instead of the discrepancy, would move it
-    out of its own interval)."""
+    out of its own interval), or when it is in ``dominated`` (key → the reason: a section it
+    changes has a discrepancy above its noise, where a calibrated value is the model class's
+    best fit, not the site's physical value: Brynjarsdóttir & O'Hagan 2014, "Learning about
+    physical parameters: the importance of model discrepancy", Inverse Problems 30, 114007)."""
     params = logp.parameters
     keys = tuple(p.key for p in params)
     lo, hi = logp.bounds
@@ -428,7 +432,12 @@ def summarise(logp: LogPosterior, draws: np.ndarray, lp: np.ndarray, sampler: Ma
         pull, z = (float(model_form[0][i]), float(model_form[1][i])) if model_form \
             is not None else (0.0, 0.0)
         pull_sd = pull / sd if sd > 0 else 0.0
-        compensating = abs(z) > z_crit or abs(pull_sd) > z_crit
+        why = [f"Hausman z {z:+.2f}"] if abs(z) > z_crit else []
+        if abs(pull_sd) > z_crit:
+            why.append(f"pull {pull_sd:+.1f} posterior sd")
+        if dominated and p.key in dominated:
+            why.append(dominated[p.key])
+        compensating = bool(why)
         summary[p.key] = {
             "value": math.exp(q[2]), "low_95": math.exp(q[0]), "high_95": math.exp(q[4]),
             "low_68": math.exp(q[1]), "high_68": math.exp(q[3]), "se_log": sd,
@@ -437,6 +446,7 @@ def summarise(logp: LogPosterior, draws: np.ndarray, lp: np.ndarray, sampler: Ma
             "at_bound": at_bound, "verdict": verdict, "reasons": reasons + weak,
             "model_form_z": z, "model_form_pull_sd": pull_sd,
             "model_form": "compensating for model-form error" if compensating else None,
+            "model_form_reasons": why,
             "stage": stage_of.get(p.key), "interval": "posterior quantiles (joint, both stages)",
         }
     return Posterior(keys, draws, lp, summary, corr, cond, pairs, weakest, dict(sampler))
