@@ -18,9 +18,11 @@ covariance of the keys the section depends on; new simulations at ±2 and ±4 st
 along each u_k (an axial design in the principal axes) make the fit see the posterior's real
 extent. The weights are a Gaussian kernel in the Mahalanobis distance of that covariance
 (:data:`WEIGHT_SD` standard deviations), so simulations far outside the posterior do not bend
-the fit. Rounds repeat (at most :data:`ROUNDS`, probes at ±3 sd after the first) while a key's
-posterior standard deviation (a short emcee run on the refined emulators) grows by more than
-:data:`GROWTH`: a ridge the first covariance was too narrow for is probed at its new width.
+the fit. Later rounds (at most :data:`ROUNDS` in all) simulate at :data:`DRAW_PROBES` draws
+per key of a short emcee run on the refined emulators and refit, until the largest ratio of a
+key's posterior standard deviation to the previous round's lies within [1/:data:`GROWTH`,
+:data:`GROWTH`] (after one such round at least): a ridge the first covariance was too narrow
+for is then simulated where the posterior has moved to.
 
 The weighted residual variance of the fit per band (the simulator's roughness about its smooth
 trend, pooled over the positions of a band: the ripple is the contact force's, common to every
@@ -44,7 +46,8 @@ from dropkit.studies.discrepancy import Discrepancy, noise_covariance
 
 #: most refinement rounds
 ROUNDS = 3
-#: a round follows while some key's posterior sd grew by more than this factor
+#: rounds stop when the largest ratio of a key's posterior sd to the last round's is within
+#: [1/GROWTH, GROWTH]
 GROWTH = 1.5
 #: probes along each principal direction in the first round, in its standard deviations
 FIRST_PROBES_SD = (-4.0, -2.0, 2.0, 4.0)
@@ -219,6 +222,6 @@ def refine(sections: Sequence[tuple[str, SectionTargets, BandLayout, Points, Seq
         g = float(np.max(np.sqrt(np.diag(new) / np.maximum(np.diag(cov), 1e-18))))
         growth.append(g)
         cov = new
-        if r > 0 and g <= GROWTH and 1 / g <= GROWTH:
+        if r > 0 and 1 / GROWTH <= g <= GROWTH:
             break
     return refined, n_sims, growth
