@@ -65,7 +65,7 @@ from dropkit.studies._joint import (
     joint_posterior,
     refit_with_discrepancy,
 )
-from dropkit.studies._refine import DRAW_PROBES, FIRST_PROBES_SD, ROUNDS
+from dropkit.studies._refine import most_probes
 from dropkit.studies._targets import (
     SectionTargets,
     SimulatedTargets,
@@ -86,11 +86,10 @@ SIM_PRE_TRIGGER_S = 0.1
 SIM_MARGIN_S = 0.15
 #: default range of a fitted key that has no default bounds: shipped value ÷/× 3 (dropkit choice)
 DEFAULT_RANGE_FACTOR = 3.0
-#: drop-height offsets of the simulated ensemble, m: the measured mean averages drops whose
-#: release heights scatter by about ±1 mm on a manual rig, and so averages the interference of
-#: the bounces that ripples a single drop's band levels as the track changes; one simulated
-#: drop instead gives a rugged objective with false minima (dropkit choice, measured on
-#: synthetic campaigns: three heights make the χ² monotone where one is not)
+#: drop-height offsets of the simulated ensemble, m: the measured mean averages drops released
+#: ±1 mm apart on a manual rig, and so the bounces' interference that ripples one drop's band
+#: levels as the track changes; one simulated drop gives a rugged objective with false minima
+#: (dropkit choice, measured on synthetic campaigns: three heights make the χ² monotone)
 DROP_HEIGHT_OFFSETS_M = (-1e-3, 0.0, 1e-3)
 
 @dataclass(frozen=True)
@@ -299,9 +298,8 @@ def evaluation_budget(spec: CalibrationSpec, *, reference_mat: bool = False,
                       treated_mat: bool = True) -> int:
     """Most section evaluations the calibration can take (progress and ETA; fits that converge
     early take fewer): per stage with n parameters the screened starts, ``LOCAL_FITS`` fits of
-    at most ``max_nfev`` steps of n + 1 evaluations, the final Jacobian and profile probes;
-    plus the four before/after evaluations and the emulator's refinement
-    (:mod:`dropkit.studies._refine`)."""
+    at most ``max_nfev`` steps of n + 1 evaluations, the final Jacobian and profile probes; the
+    four before/after evaluations; the emulator's refinement."""
     p1, p2 = build_parameters(spec, reference_mat=reference_mat, treated_mat=treated_mat)
     total = 4
     for n in (len(p1), len(p2)):
@@ -311,9 +309,7 @@ def evaluation_budget(spec: CalibrationSpec, *, reference_mat: bool = False,
             if spec.posterior:
                 total += DISCREPANCY_REFITS * (1 + spec.max_nfev * (n + 1) + checks)
     if spec.posterior:
-        total += len(p1) + 2 * (1 + EMULATOR_CHECKS)
-        per_key = len(FIRST_PROBES_SD) + (ROUNDS - 1) * DRAW_PROBES  # the emulator's refinement
-        total += per_key * (2 * len(p1) + len(p2))  # reference: p1; treated: p1 and p2
+        total += len(p1) + 2 * (1 + EMULATOR_CHECKS) + most_probes(len(p1), len(p1) + len(p2))
     return total
 
 

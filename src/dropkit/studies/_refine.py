@@ -93,6 +93,11 @@ class RefinedSection:
         return float(np.median(self.roughness_band_db))
 
 
+def most_probes(*keys_per_section: int) -> int:
+    """Most simulations the refinement makes, given the keys each section depends on."""
+    return (len(FIRST_PROBES_SD) + (ROUNDS - 1) * DRAW_PROBES) * sum(keys_per_section)
+
+
 def principal_axes(cov: np.ndarray, dep: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
     """Standard deviations and n × k directions (zero outside ``dep``) of the covariance of
     the keys ``dep`` plus :data:`MIN_SD_LOG` ² on its diagonal."""

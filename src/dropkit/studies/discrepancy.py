@@ -5,10 +5,8 @@ Model (Kennedy & O'Hagan 2001, "Bayesian calibration of computer models", JRSS B
 on row ``a`` (a position, or a position of one section: rows are flattened positions ×
 sections) is ``r_ai = μ_a + δ_ai + ε_ai`` with
 
-- ``ε_ai ~ N(0, se_ai²)``, ``se`` the known drop-to-drop standard error, independent between
-  bands and, unless a ``noise_correlation`` C is given, between rows (then
-  ``cov(ε_ai, ε_bi) = C_ab se_ai se_bi``: the drops' scatter is the contact force's, common to
-  the positions of a band);
+- ``ε_ai ~ N(0, se_ai²)``, se the drop-to-drop standard error, independent between bands, and
+  between rows unless ``cov(ε_ai, ε_bi) = C_ab se_ai se_bi`` (``noise_correlation`` C);
 - ``δ ~ GP(0, K)``, ``K = σ_d² · C(ρ) ⊗ R(ℓ)``: ``R_ij = exp(−|log₂ f_i − log₂ f_j| / ℓ)``, the
   Matérn ν = ½ (exponential, Ornstein–Uhlenbeck) kernel of Rasmussen & Williams, "Gaussian
   Processes for Machine Learning", 2006, eq. (4.14), i.e. an AR(1) over bands of equal spacing
@@ -30,10 +28,9 @@ statistic is ½χ²₀ + ½χ²₁ with ℓ, ρ known (Self & Liang 1987, JASA 8
 undefined under the null (Davies 1977), which makes the rate of false detections larger
 (measured in ``docs/discrepancy.md``).
 
-Hand-written on scipy: scikit-learn's ``GaussianProcessRegressor`` (or GPy) fits a kernel to
-one output with a fixed or scalar noise, not the known per-value noise with a Kronecker row
-structure, a restricted likelihood for offsets and a profile interval at the σ_d = 0 boundary;
-the algebra here is a few lines of ``scipy.linalg``.
+Hand-written on scipy: scikit-learn's ``GaussianProcessRegressor`` (or GPy) fits a kernel with
+a scalar noise, not a known correlated noise with a Kronecker row structure, a restricted
+likelihood for offsets and a profile interval at the σ_d = 0 boundary (a few lines of scipy).
 
 For the calibration: :func:`gls_covariance` is the generalised least-squares (Gauss–Newton)
 parameter covariance under a full residual covariance, :func:`effective_bands` the number of
@@ -106,14 +103,11 @@ def noise_covariance(se_db: np.ndarray, noise_correlation: np.ndarray | None = N
     rows ``noise_correlation`` (None: identity, independent values)."""
     se = np.atleast_2d(np.asarray(se_db, dtype=np.float64))
     observed = np.isfinite(se).ravel()
-    s = se.ravel()[observed]
-    if noise_correlation is None:
-        return np.diag(s ** 2)
-    c = np.asarray(noise_correlation, dtype=np.float64)
+    c = np.eye(se.shape[0]) if noise_correlation is None else np.asarray(noise_correlation)
     if c.shape != (se.shape[0],) * 2:
         raise CalibrationError(f"noise correlation {c.shape} does not match {se.shape[0]} rows")
-    full = np.kron(c, np.eye(se.shape[1]))[np.ix_(observed, observed)]
-    return full * np.outer(s, s)
+    s = se.ravel()[observed]
+    return np.kron(c, np.eye(se.shape[1]))[np.ix_(observed, observed)] * np.outer(s, s)
 
 
 def _layout(residual_db: np.ndarray, se_db: np.ndarray, freq_hz: Sequence[float] | np.ndarray,
@@ -403,8 +397,7 @@ def log_marginal_likelihood(residual_db: np.ndarray, se_db: np.ndarray,
     """Log marginal likelihood of residuals (rows × bands, dB) under the discrepancy model.
 
     R&W eq. (2.30); with ``offsets`` the restricted likelihood of eq. (2.45) (row offsets
-    integrated out under a flat prior). ``sigma_db`` may be 0 (noise only);
-    ``noise_correlation`` as in :func:`noise_covariance`.
+    integrated out under a flat prior). ``sigma_db`` may be 0 (noise only).
     """
     lay = _layout(residual_db, se_db, freq_hz, offsets, noise_correlation)
     return _restricted(_total(lay, sigma_db, correlation_octaves, position_correlation), lay)[0]
@@ -474,7 +467,7 @@ def fit_discrepancy(residual_db: np.ndarray, se_db: np.ndarray,
     level : float
         Level of the profile interval of σ_d and of the test against σ_d = 0.
     noise_correlation : ndarray, optional
-        Rows × rows correlation of the noise of one band (:func:`noise_covariance`).
+        Rows × rows correlation of one band's noise (:func:`noise_covariance`).
 
     Returns
     -------
@@ -509,7 +502,7 @@ def fit_discrepancy(residual_db: np.ndarray, se_db: np.ndarray,
 
 def _total(lay: _Layout, sigma_db: float, ell_oct: float | None, rho: float | None,
            ) -> np.ndarray:
-    """``K + diag(se²)`` over the observed values of a layout (K = 0 when σ_d is 0)."""
+    """``K + N`` over the observed values of a layout (K = 0 when σ_d is 0)."""
     cov = lay.noise_cov
     if sigma_db > 0 and ell_oct is not None:
         corr = _correlation(lay.dist_oct, lay.n_rows, ell_oct, rho or 0.0)[0]
