@@ -10,8 +10,11 @@ campaign of the model's own class σ_d is reported 0 and the weighting is the dr
 
 :func:`joint_posterior` then samples both stages' keys together
 (:mod:`dropkit.studies._posterior`: the treated section's sensitivity to the stage-1 keys is
-simulated at the optimum, n₁ more simulations), checks the emulator against the simulator at
-posterior draws, and adds the adequacy and predictive checks of :mod:`dropkit.studies._adequacy`.
+simulated at the optimum, n₁ more simulations) on emulators refined along the posterior's
+principal axes (:mod:`dropkit.studies._refine`, which also re-estimates each section's
+discrepancy with the simulator's roughness as noise), checks the emulator against the simulator
+at posterior draws, and adds the adequacy and predictive checks of
+:mod:`dropkit.studies._adequacy`.
 """
 
 from __future__ import annotations
@@ -232,9 +235,8 @@ def joint_posterior(parts: Sequence[SectionPart], *, seed: int = 0,
                             emulator=emulator_check(emulators, checks) | {
                                 "refinement_rounds": len(growth),
                                 "sd_growth": growth,
-                                "roughness_db": {part.stage.targets.section: s.roughness_db
-                                                 for part, s in zip(parts, refined,
-                                                                    strict=True)}},
+                                "roughness_db": {sec: float(np.median(r))
+                                                 for sec, r in rough.items()}},
                             adequacy={"verdict": overall, "sections": adequacy},
                             holdout=_holdout_summary(holdout), n_evaluations=n_sims,
                             model=logp)

@@ -87,11 +87,6 @@ class RefinedSection:
     discrepancy: Discrepancy
     roughness_band_db: np.ndarray
 
-    @property
-    def roughness_db(self) -> float:
-        """Median roughness over the bands, dB."""
-        return float(np.median(self.roughness_band_db))
-
 
 def most_probes(*keys_per_section: int) -> int:
     """Most simulations the refinement makes, given the keys each section depends on."""
