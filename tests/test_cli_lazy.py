@@ -94,3 +94,19 @@ def test_a_command_the_table_lacks_still_runs(monkeypatch):
     assert group.get_command(typer.Context(group), "ls") is not None
     res = CliRunner().invoke(app, ["nosuch"])
     assert res.exit_code == 2 and "No such command 'nosuch'" in res.output
+
+
+def test_a_progress_tick_after_a_ctrl_c_stops_the_command():
+    """An interrupt Python dropped (raised in a finalizer) is raised again at the next tick."""
+    import pytest
+
+    from dropkit.cli.app import INTERRUPTED, progress
+
+    with progress(True, "x", 3) as tick:
+        tick()
+        INTERRUPTED.set()
+        try:
+            with pytest.raises(KeyboardInterrupt):
+                tick()
+        finally:
+            INTERRUPTED.clear()

@@ -6,11 +6,13 @@ so ``dropkit query …`` does not import what ``dropkit simulate`` needs.
 
 from __future__ import annotations
 
-from dropkit.cli.app import app
+from dropkit.cli.app import app, catch_interrupts
 
 
 def main() -> None:
-    """Console-script entry point."""
+    """Console-script entry point (a Ctrl-C stops the command even where Python would drop it:
+    :func:`dropkit.cli.app.catch_interrupts`)."""
+    catch_interrupts()
     app()
 
 

@@ -15,7 +15,9 @@ import importlib
 import json
 import os
 import re
+import signal
 import sys
+import threading
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from functools import cache
@@ -187,6 +189,22 @@ def show_progress() -> bool:
     return console.is_terminal and not os.environ.get("CI")
 
 
+#: set by a Ctrl-C (SIGINT) once :func:`catch_interrupts` is installed: a progress tick raises
+#: it again, so an interrupt that lands in a finalizer (where Python reports and drops the
+#: exception) still stops the command at its next step
+INTERRUPTED = threading.Event()
+
+
+def catch_interrupts() -> None:
+    """Install the SIGINT handler behind :data:`INTERRUPTED` (it raises KeyboardInterrupt as
+    Python's default does); the console script's main thread only."""
+    def handler(signum: int, frame: Any) -> None:
+        INTERRUPTED.set()
+        signal.default_int_handler(signum, frame)
+
+    signal.signal(signal.SIGINT, handler)
+
+
 @contextmanager
 def progress(quiet: bool, description: str, total: float | None = None, *columns: Any
              ) -> Iterator[Callable[..., None]]:
@@ -196,11 +214,16 @@ def progress(quiet: bool, description: str, total: float | None = None, *columns
 
     Yields ``tick``: ``tick(*_)`` advances the bar by one (a per-item callback),
     ``tick(**fields)`` updates its task (``completed=``, ``advance=``, ``description=``); a no-op
-    without a bar.
+    without a bar. A tick after a Ctrl-C (:data:`INTERRUPTED`) raises KeyboardInterrupt.
     """
     with progress_bar(description, total, *columns, console=err_console,
                       enabled=not quiet and show_progress()) as update:
-        yield lambda *_a, **fields: update(**(fields or {"advance": 1}))
+        def tick(*_a: Any, **fields: Any) -> None:
+            if INTERRUPTED.is_set():
+                raise KeyboardInterrupt
+            update(**(fields or {"advance": 1}))
+
+        yield tick
 
 
 def _version(value: bool) -> None:
