@@ -112,6 +112,9 @@ def _compare(store: str, spec: CalibrationSpec, others: list[Path], out: Path, *
 
     cands = cmp.check_candidates(spec, others, out)
     odds = cmp.log_prior_odds_of(model_prior) if model_prior else None
+    if odds is not None and len(odds) != len(cands):
+        raise CalibrationOptionError("log_prior_odds", f": {len(odds)} values for "
+                                     f"{len(cands)} model classes")
     label = {"text": ""}
 
     def on_candidate(i: int, c: cmp.Candidate) -> None:

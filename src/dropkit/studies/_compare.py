@@ -315,7 +315,7 @@ def compare_campaign(store: Any, spec: CalibrationSpec, others: Sequence[str | P
     cands = check_candidates(spec, others, out)
     if log_prior_odds is not None and len(log_prior_odds) != len(cands):
         raise CalibrationOptionError("log_prior_odds", f": {len(log_prior_odds)} values for "
-                                     f"{len(cands)} model classes")
+                                     f"{len(cands)} candidates")
     st = store if isinstance(store, Store) else Store.existing(store)
     results, headers = [], []
     with optional_client(scheduler, workers) as client:

@@ -200,14 +200,14 @@ class LogPosterior:
         sampler's inner loop)."""
         lo, hi = self.bounds
         mu, prec = self.prior_terms()
-        terms = [(e.centre, e.along, *e.weighted_terms()) for e in self.emulators]
+        terms = [(e.centre, e.basis, *e.weighted_terms()) for e in self.emulators]
 
         def logp(x: np.ndarray) -> np.ndarray:
             x = np.atleast_2d(x)
             out = -0.5 * ((x - mu) ** 2 @ prec)
-            for c, along, r0, ws, wc in terms:
+            for c, basis, r0, ws, wc in terms:
                 d = x - c
-                q = along(d)
+                q = d if basis is None else d @ basis
                 r = r0 + d @ ws.T + 0.5 * (q * q) @ wc.T
                 out -= 0.5 * np.einsum("ij,ij->i", r, r)
             inside = np.all((x >= lo) & (x <= hi), axis=1)

@@ -138,14 +138,13 @@ def fit_surface(name: str, targets: SectionTargets, points: Points, dep: Sequenc
     u = d @ basis
     phi = np.column_stack([np.ones(len(points)), d[:, dep], 0.5 * u * u])
     sw = np.sqrt(w)[:, None]
-    a = sw * phi
-    a_pinv = np.linalg.pinv(a)  # one factorisation: the coefficients and the leverages
-    coef = a_pinv @ (sw * f)
+    coef, *_ = np.linalg.lstsq(sw * phi, sw * f, rcond=None)
     k = len(dep)
     slope = np.zeros((f.shape[1], centre.size))
     slope[:, list(dep)] = coef[1:1 + k].T
     resid = f - phi @ coef
-    lev = np.einsum("ij,ji->i", a, a_pinv)
+    a = sw * phi
+    lev = np.einsum("ij,ji->i", a, np.linalg.pinv(a))
     dof = max(float(np.sum(w * (1.0 - lev))), 1.0)
     var = np.sum(w[:, None] * resid ** 2, axis=0) / dof
     emu = SectionEmulator(name, targets, centre, coef[0], slope, coef[1 + k:].T, None,
@@ -156,8 +155,15 @@ def fit_surface(name: str, targets: SectionTargets, points: Points, dep: Sequenc
 def _with_roughness(targets: SectionTargets, layout: BandLayout, var: np.ndarray
                     ) -> tuple[SectionTargets, np.ndarray]:
     """``targets`` with the roughness (pooled per band over its positions) added to se²."""
-    positions = list(targets.positions)
-    per_band = np.nanmean(layout.table(layout.split(var, targets), positions), axis=0)
+    per_band = np.zeros(layout.freq_hz.size)
+    count = np.zeros(layout.freq_hz.size)
+    start = 0
+    for p, t in targets.positions.items():
+        cols = layout.columns[p]
+        np.add.at(per_band, cols, var[start:start + t.level_db.size])
+        np.add.at(count, cols, 1.0)
+        start += t.level_db.size
+    per_band = per_band / np.maximum(count, 1.0)
     pos = {p: replace(t, se_db=np.sqrt(np.nan_to_num(t.se_db) ** 2 + per_band[layout.columns[p]]))
            for p, t in targets.positions.items()}
     return replace(targets, positions=pos), np.sqrt(per_band)
