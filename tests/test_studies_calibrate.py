@@ -24,13 +24,13 @@ from dropkit.studies._calibrate import (
     CalibrationSpec,
     build_parameters,
     calibrate_sections,
-    calibration_summary,
     parse_band_range,
     parse_bounds,
     parse_prior,
-    treated_overrides,
     write_calibrated_params,
 )
+from dropkit.studies._calresult import calibration_summary
+from dropkit.studies._calset import treated_of, treated_overrides
 from dropkit.studies._fit import (
     NOT_IDENTIFIABLE_SE_LOG,
     CalibrationError,
@@ -289,6 +289,30 @@ def test_site_factors_scale_the_treated_section():
     assert out == {"pad.stiffness_n_m": 7e7, "ballast.modulus_pa": pytest.approx(1.32e8),
                    "subgrade.stiffness_n_m": pytest.approx(3.875e7),
                    "mat.bedding_modulus_n_m3": 3e7}
+
+
+def test_treated_shear_follows_the_treated_ballast_in_the_fit_and_the_files(tmp_path):
+    """The shear stiffness is tied to the ballast (Hou et al. §2.2.3, Table 1's shear/normal
+    ratio): the treated section's follows its ballast site factor, in the overrides the fit
+    simulates and in the treated parameter file written, alike."""
+    from dropkit.sim.params import with_overrides
+    from dropkit.store._paramfiles import treated_path_of
+    from dropkit.studies._calset import flat_values
+    from posterior_set import write_posterior_set
+
+    base = load_params()
+    values = {"ballast.modulus_pa": 1.4e8, "site_factor.ballast_stiffness": 1.25,
+              "mat.bedding_modulus_n_m3": 3e7}
+    fitted = treated_of(values, flat_values(base))
+    expected = base.shear.stiffness_n_m * 1.4e8 * 1.25 / base.ballast.modulus_pa
+    assert fitted["shear.stiffness_n_m"] == pytest.approx(expected, rel=1e-12)
+    assert fitted["ballast.modulus_pa"] == pytest.approx(1.75e8)
+    out = write_posterior_set(tmp_path / "p.toml", values, np.array([list(values.values())]))
+    written = load_params(treated_path_of(out))
+    assert written.shear.stiffness_n_m == pytest.approx(expected, rel=1e-12)
+    same = flat_values(with_overrides(base, fitted))
+    for k, v in flat_values(written).items():
+        assert v == (pytest.approx(same[k], rel=1e-12) if isinstance(v, float) else same[k]), k
 
 
 # -- the default fit follows the layer stack ----------------------------------------------------

@@ -99,8 +99,7 @@ def test_help_and_docs_quote_the_target():
 def test_calibrate_table_keeps_keys_whole_at_110_columns():
     from rich.console import Console
 
-    from dropkit.studies._calibrate import calibration_summary
-    from dropkit.studies._calresult import CalibrationResult
+    from dropkit.studies._calresult import CalibrationResult, calibration_summary
     from dropkit.studies._fit import ParameterEstimate, StageResult
 
     def est(key, unit, v):

@@ -12,8 +12,9 @@ import numpy as np
 import pytest
 from scipy import stats
 
+from dropkit.studies._noise import noise_covariance
 from dropkit.studies._targets import NOISE_CORRELATION_SHRINK, drop_correlation
-from dropkit.studies.discrepancy import log_marginal_likelihood, noise_covariance
+from dropkit.studies.discrepancy import log_marginal_likelihood
 
 
 def test_drop_correlation_of_a_common_term():

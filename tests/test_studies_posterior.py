@@ -225,14 +225,16 @@ def test_emulator_is_exact_for_a_diagonal_quadratic_from_axis_points():
 
 def test_keys_of_a_section_whose_discrepancy_dominates_its_noise_are_flagged():
     """σ_d's interval above the section's median noise flags every key the section changes;
-    an interval reaching down to the noise, or no discrepancy, flags none."""
+    an interval reaching down to the noise (drop noise and height scatter), or no discrepancy,
+    flags none."""
     from types import SimpleNamespace
 
     from dropkit.studies._joint import dominated_keys
 
-    def part(section, low, significant, depends_on):
+    def part(section, low, significant, depends_on, height_db=None):
         t = SimpleNamespace(section=section, positions={
-            "rail": SimpleNamespace(se_db=np.full(4, 0.05))})
+            "rail": SimpleNamespace(se_db=np.full(4, 0.05))},
+            height_noise_db2=None if height_db is None else np.diag(np.full(4, height_db ** 2)))
         d = SimpleNamespace(significant=significant, sigma_low_db=low, sigma_high_db=2 * low)
         return SimpleNamespace(discrepancy=d, stage=SimpleNamespace(targets=t),
                                depends_on=depends_on)
@@ -241,3 +243,4 @@ def test_keys_of_a_section_whose_discrepancy_dominates_its_noise_are_flagged():
     got = dominated_keys([part("ref", 0.4, True, ("a",)), part("tr", 0.04, True, keys)], keys)
     assert list(got) == ["a"] and "discrepancy of ref 0.4–0.8 dB above its noise 0.05" in got["a"]
     assert dominated_keys([part("ref", 0.4, False, keys)], keys) == {}
+    assert dominated_keys([part("ref", 0.4, True, keys, height_db=0.5)], keys) == {}

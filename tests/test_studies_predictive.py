@@ -74,7 +74,8 @@ def test_a_draw_at_the_calibrated_values_is_the_calibration_set(posterior):
     """The calibration's writer maps its estimates to p.toml and p.treated.toml (shear tied to
     the ballast, the site factor on the treated section's ballast); section_params maps a draw
     at the same values to the same two parameter sets (hash equal), and a softer pad draw
-    changes the pad, and the tied shear stiffness with a ballast draw, in both sections."""
+    changes the pad, and the tied shear stiffness with a ballast draw, in both sections (the
+    treated one's shear follows its ballast, site factor included, as the fit simulates it)."""
     from dropkit.store._paramfiles import treated_path_of
     from dropkit.studies._predictive import section_params
 
@@ -84,9 +85,11 @@ def test_a_draw_at_the_calibrated_values_is_the_calibration_set(posterior):
     assert got["treated"].params_hash() == load_params(treated_path_of(posterior)).params_hash()
     other = section_params(base, {**VALUES, "pad.stiffness_n_m": 9e7,
                                   "ballast.modulus_pa": 2.8e8})
-    for s in ("reference", "treated"):
+    site = VALUES["site_factor.ballast_stiffness"]
+    for s, factor in (("reference", 1.0), ("treated", site)):
         assert other[s].pad.stiffness_n_m == 9e7
-        assert other[s].shear.stiffness_n_m == pytest.approx(2 * base.shear.stiffness_n_m)
+        assert other[s].shear.stiffness_n_m == pytest.approx(
+            2 * factor * base.shear.stiffness_n_m)
 
 
 def test_samples_draw_posterior_rows_and_add_the_discrepancy(posterior):

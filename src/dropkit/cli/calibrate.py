@@ -67,6 +67,7 @@ def calibrate(
     from rich.progress import BarColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
     from dropkit.studies import _calibrate as cal
+    from dropkit.studies._calresult import calibration_summary
 
     with named_as(CALIBRATE_FLAGS):
         spec = cal.CalibrationSpec(
@@ -97,7 +98,7 @@ def calibrate(
     if len(paths) > 2:
         d["out_posterior"] = str(paths[2])
     emit(d, json_out, lambda d: say(
-        *cal.calibration_summary(result), f"written: {d['out']} (reference section and mat) and "
+        *calibration_summary(result), f"written: {d['out']} (reference section and mat) and "
         f"{d['out_treated']} (treated section)" + (
             f", posterior samples {d['out_posterior']}" if "out_posterior" in d else "")))
 

@@ -26,8 +26,9 @@ from scipy import stats
 
 from dropkit.dsp.iec61260 import Bands
 from dropkit.errors import CalibrationOptionError
+from dropkit.studies._noise import noise_covariance
 from dropkit.studies._targets import SectionTargets
-from dropkit.studies.discrepancy import Discrepancy, fit_discrepancy, noise_covariance
+from dropkit.studies.discrepancy import Discrepancy, fit_discrepancy
 
 #: smallest drop-to-drop standard error used (dB): identical synthetic drops would give 0
 SE_FLOOR_DB = 0.01
@@ -95,13 +96,16 @@ def section_discrepancy(layout: BandLayout, targets: SectionTargets,
     resid = layout.table({p: targets.positions[p].level_db - simulated_levels[p] for p in pos},
                          pos)
     return fit_discrepancy(resid, se_table(layout, targets), layout.freq_hz,
-                           noise_correlation=targets.noise_correlation)
+                           noise_correlation=targets.noise_correlation,
+                           noise_extra=targets.height_noise_db2)
 
 
 def whitening_of(d: Discrepancy, layout: BandLayout, targets: SectionTargets) -> np.ndarray:
     """Cholesky factor of ``K + N`` over the section's levels, in level order (N the drop
-    noise, correlated between the positions of a band: ``targets.noise_correlation``)."""
-    return d.whitening(layout.freq_hz, se_table(layout, targets), targets.noise_correlation)
+    noise, correlated between the positions of a band: ``targets.noise_correlation``, and the
+    height scatter: ``targets.height_noise_db2``)."""
+    return d.whitening(layout.freq_hz, se_table(layout, targets), targets.noise_correlation,
+                       targets.height_noise_db2)
 
 
 def predictive_check(residuals_at_draws: np.ndarray) -> dict[str, Any]:
@@ -124,7 +128,7 @@ def discrepancy_bands(layout: BandLayout, targets: SectionTargets, d: Discrepanc
     resid = layout.table({p: targets.positions[p].level_db - simulated_levels[p] for p in pos},
                          pos)
     pred = d.predict(layout.freq_hz, resid, se_table(layout, targets), layout.freq_hz,
-                     targets.noise_correlation)
+                     targets.noise_correlation, targets.height_noise_db2)
     z = float(stats.norm.ppf(0.975))
     for r, p in enumerate(pos):
         for c in layout.columns[p]:
@@ -153,18 +157,22 @@ def predictive_band(levels_at_draws: np.ndarray, targets: SectionTargets, layout
     ``levels_at_draws`` (draws × levels) are the simulated levels at posterior draws θ_s; to
     each the discrepancy's Gaussian-process conditional mean given that draw's residuals,
     ``K Σ⁻¹ (y − s(θ_s))``, is added and a normal draw of its conditional variance
-    ``K − K Σ⁻¹ K`` plus one drop's scatter (``se·√n``; R&W eqs. 2.22–2.24 at the fitted bands).
+    ``K − K Σ⁻¹ K`` plus one drop's scatter (``se·√n`` and its height scatter; R&W
+    eqs. 2.22–2.24 at the fitted bands).
     """
     se = se_table(layout, targets)
     k = d.covariance(layout.freq_hz, se.shape[0])
     obs = np.isfinite(se).ravel()
     k = k[np.ix_(obs, obs)]
-    total = k + noise_covariance(se, targets.noise_correlation)
+    total = k + noise_covariance(se, targets.noise_correlation, targets.height_noise_db2)
     gain = np.linalg.solve(total, k).T                 # K Σ⁻¹ (both symmetric)
     cond_var = np.clip(np.diag(k - gain @ k), 0.0, None)
     y = np.concatenate([t.level_db for t in targets.positions.values()])
     mean = levels_at_draws + (y - levels_at_draws) @ gain.T
-    sd = np.sqrt(cond_var + targets.n_drops * se.ravel()[obs] ** 2)
+    one = targets.n_drops * se.ravel()[obs] ** 2
+    if targets.height_scatter_db2 is not None:
+        one = one + np.diag(targets.height_scatter_db2)
+    sd = np.sqrt(cond_var + one)
     draws = mean + sd * np.random.default_rng(seed).standard_normal(mean.shape)
     q = np.quantile(draws, [0.5 - level / 2, 0.5 + level / 2], axis=0)
     out, start = {}, 0

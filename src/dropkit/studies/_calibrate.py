@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -44,7 +44,7 @@ from dropkit.studies._calset import (
     output_paths,
     shipped_values,
     tie_shear,
-    treated_overrides,
+    treated_of,
     write_calibrated_params,
 )
 from dropkit.studies._fit import (
@@ -65,6 +65,7 @@ from dropkit.studies._joint import (
     joint_posterior,
     refit_with_discrepancy,
 )
+from dropkit.studies._noise import HEIGHTS, with_height_scatter
 from dropkit.studies._refine import most_probes
 from dropkit.studies._targets import (
     SectionTargets,
@@ -299,7 +300,7 @@ def evaluation_budget(spec: CalibrationSpec, *, reference_mat: bool = False,
     """Most section evaluations the calibration can take (progress and ETA; fits that converge
     early take fewer): per stage with n parameters the screened starts, ``LOCAL_FITS`` fits of
     at most ``max_nfev`` steps of n + 1 evaluations, the final Jacobian and profile probes; the
-    four before/after evaluations; the emulator's refinement."""
+    four before/after evaluations; the height scatter and the emulator's refinement."""
     p1, p2 = build_parameters(spec, reference_mat=reference_mat, treated_mat=treated_mat)
     total = 4
     for n in (len(p1), len(p2)):
@@ -307,7 +308,7 @@ def evaluation_budget(spec: CalibrationSpec, *, reference_mat: bool = False,
             checks = (n + 1) + 2 * n + 1  # final Jacobian and profile probes of a fit
             total += spec.starts + LOCAL_FITS * spec.max_nfev * (n + 1) + checks
             if spec.posterior:
-                total += DISCREPANCY_REFITS * (1 + spec.max_nfev * (n + 1) + checks)
+                total += HEIGHTS + DISCREPANCY_REFITS * (1 + spec.max_nfev * (n + 1) + checks)
     if spec.posterior:
         total += len(p1) + 2 * (1 + EMULATOR_CHECKS) + most_probes(len(p1), len(p1) + len(p2))
     return total
@@ -409,16 +410,14 @@ def calibrate_sections(
     stage1_values = {p.key: p.initial for p in p1}
     stage2_initial = {p.key: p.initial for p in p2}
     before_ref, before_tr = ev_ref([fixed])[0], ev_tr(
-        [treated_overrides(fixed, stage2_initial, shipped)])[0]
+        [treated_of({**fixed, **stage2_initial}, shipped)])[0]
     keys1 = tuple(p.key for p in p1)
 
     def ref_overrides(v: Mapping[str, float]) -> dict[str, float]:
         return tie_shear({**fixed, **{k: v[k] for k in keys1}}, shipped)
 
     def tr_overrides(v: Mapping[str, float]) -> dict[str, float]:
-        return tie_shear(treated_overrides({**fixed, **{k: v[k] for k in keys1}},
-                                           {k: v[k] for k in v if k not in keys1}, shipped),
-                         shipped)
+        return treated_of({**fixed, **v}, shipped)
 
     fits = dict(seed=spec.seed, model_error_db=spec.model_error_db, max_nfev=spec.max_nfev,
                 on_evaluations=on_evaluations)
@@ -433,11 +432,15 @@ def calibrate_sections(
         stage = Stage(name="reference" if params is p1 else "treated", targets=targets,
                       parameters=params, to_overrides=(
                           ref_overrides if params is p1 else
-                          lambda v, base=base: tie_shear(treated_overrides(base, v, shipped),
-                                                         shipped)))
+                          lambda v, base=base: treated_of({**base, **v}, shipped)))
         r = fit_stage(stage, ev, starts=spec.starts, **(fits | {"seed": seed}))
         if spec.posterior:
-            layout = BandLayout.of(sa.bands, (task_ref if params is p1 else task_tr).masks)
+            task = task_ref if params is p1 else task_tr
+            stage = with_height_scatter(
+                stage, r, evaluator(replace(task, height_offsets_m=(0.0,))),
+                height_m=fixed.get("drop.height_m", shipped["drop.height_m"]),
+                half_range_m=max(map(abs, task.height_offsets_m)), on_evaluations=on_evaluations)
+            layout = BandLayout.of(sa.bands, task.masks)
             r, d, refits = refit_with_discrepancy(stage, ev, r, layout, max_nfev=spec.max_nfev,
                                                   on_evaluations=on_evaluations)
             parts.append(SectionPart(stage, r, layout, d, refits, ev, over,
@@ -530,71 +533,3 @@ def campaign_header(st: Any, spec: CalibrationSpec, sections: tuple[str, str]
                       + ", flight time (1 ms), ln sleeper/rail first-peak ratio (0.15), priors"),
         **({"holdout": ", ".join(spec.holdout)} if spec.holdout else {}),
     }
-
-
-def calibration_summary(result: CalibrationResult) -> list[Any]:
-    """What ``dropkit calibrate`` prints (:class:`dropkit.tables.Table` and lines): the estimates
-    with their 95 % intervals and verdicts (the joint posterior's when there is one), trade-offs,
-    χ² and conditioning per stage, the discrepancy, the adequacy and predictive checks, and the
-    rms level error before and after."""
-    from dropkit.tables import Col, Table
-
-    doc = result.to_dict()
-    rows = []
-    for s in result.stages:
-        for e in s.estimates:
-            p = doc["params"][e.key]
-            verdict = p["verdict"] + (f"; {p['model_form']}" if p.get("model_form") else "")
-            rows.append([s.name, e.key, e.unit, f"{e.initial:.4g}", f"{p['value']:.4g}",
-                         f"{p['low_95']:.3g} – {p['high_95']:.3g}", verdict])
-    out: list[Any] = [Table(
-        "calibrated parameters" + (" (joint posterior of both stages)" if result.posterior
-                                   else ""),
-        ["stage", Col("parameter", no_wrap=True), "unit", "shipped", "calibrated",
-         "95 % interval", "verdict"], rows)]
-    out += [f"{a} and {b} trade off (correlation {c:+.2f})"
-            for a, b, c in ((t["keys"][0], t["keys"][1], t["correlation"])
-                            for t in doc["trade_offs"])]
-    for s in result.stages:
-        out.append(f"{s.name}: chi2 {s.chi2_before:.1f} -> {s.chi2_after:.1f} over "
-                   f"{s.n_residuals} residuals; condition number {s.condition_number:.3g}")
-    post = result.posterior
-    if post is not None:
-        for sec, d in post.discrepancy["sections"].items():
-            out.append(f"discrepancy {sec}: {_discrepancy_text(d)}")
-        out.append(f"adequacy: {post.adequacy['verdict']}")
-        for line in _validation_lines(post.holdout):
-            out.append(line)
-    for when in ("before", "after"):
-        parts = [f"{sec} " + ", ".join(f"{p} {v:.2f}" for p, v in pos.items())
-                 for sec, pos in result.rms_db[when].items()]
-        out.append(f"rms dB {when}: " + "; ".join(parts))
-    out.append("Agreement on the drops used for the fit is not validation: hold drops out "
-               "(--holdout) or check a second campaign.")
-    return out
-
-
-def _discrepancy_text(d: Mapping[str, Any]) -> str:
-    """``sigma 0.59 dB (0.41-1.23), correlation 2.85 octaves, between positions 0.40``."""
-    def num(v: float | None) -> str:
-        return "inf" if v is None else f"{v:.2f}"
-
-    if not d["sigma_db"]:
-        return f"none detected (sigma < {num(d['sigma_high_db'])} dB)"
-    text = (f"sigma {num(d['sigma_db'])} dB ({num(d['sigma_low_db'])}-{num(d['sigma_high_db'])})"
-            f", correlation {num(d['correlation_octaves'])} octaves")
-    if d["position_correlation"] is not None:
-        text += f", between positions {num(d['position_correlation'])}"
-    return text
-
-
-def _validation_lines(holdout: Mapping[str, Any]) -> list[str]:
-    level = 100 * holdout.get("level", 0.9)
-    out = []
-    for what, name in (("fitted", "fitted drops (agreement)"),
-                       ("held_out", "held-out drops (prediction)")):
-        b = holdout.get(what)
-        if b and b.get("n"):
-            out.append(f"{name}: {100 * b['share']:.0f} % of {b['n']} band levels inside the "
-                       f"{level:.0f} % predictive band")
-    return out

@@ -91,3 +91,71 @@ class CalibrationResult:
         doc["condition_number"] = post["identifiability"]["condition_number"]
         doc["trade_offs"] = post["identifiability"]["trade_offs"]
         return doc | post
+
+
+def calibration_summary(result: CalibrationResult) -> list[Any]:
+    """What ``dropkit calibrate`` prints (:class:`dropkit.tables.Table` and lines): the estimates
+    with their 95 % intervals and verdicts (the joint posterior's when there is one), trade-offs,
+    χ² and conditioning per stage, the discrepancy, the adequacy and predictive checks, and the
+    rms level error before and after."""
+    from dropkit.tables import Col, Table
+
+    doc = result.to_dict()
+    rows = []
+    for s in result.stages:
+        for e in s.estimates:
+            p = doc["params"][e.key]
+            verdict = p["verdict"] + (f"; {p['model_form']}" if p.get("model_form") else "")
+            rows.append([s.name, e.key, e.unit, f"{e.initial:.4g}", f"{p['value']:.4g}",
+                         f"{p['low_95']:.3g} – {p['high_95']:.3g}", verdict])
+    out: list[Any] = [Table(
+        "calibrated parameters" + (" (joint posterior of both stages)" if result.posterior
+                                   else ""),
+        ["stage", Col("parameter", no_wrap=True), "unit", "shipped", "calibrated",
+         "95 % interval", "verdict"], rows)]
+    out += [f"{a} and {b} trade off (correlation {c:+.2f})"
+            for a, b, c in ((t["keys"][0], t["keys"][1], t["correlation"])
+                            for t in doc["trade_offs"])]
+    for s in result.stages:
+        out.append(f"{s.name}: chi2 {s.chi2_before:.1f} -> {s.chi2_after:.1f} over "
+                   f"{s.n_residuals} residuals; condition number {s.condition_number:.3g}")
+    post = result.posterior
+    if post is not None:
+        for sec, d in post.discrepancy["sections"].items():
+            out.append(f"discrepancy {sec}: {_discrepancy_text(d)}")
+        out.append(f"adequacy: {post.adequacy['verdict']}")
+        for line in _validation_lines(post.holdout):
+            out.append(line)
+    for when in ("before", "after"):
+        parts = [f"{sec} " + ", ".join(f"{p} {v:.2f}" for p, v in pos.items())
+                 for sec, pos in result.rms_db[when].items()]
+        out.append(f"rms dB {when}: " + "; ".join(parts))
+    out.append("Agreement on the drops used for the fit is not validation: hold drops out "
+               "(--holdout) or check a second campaign.")
+    return out
+
+
+def _discrepancy_text(d: Mapping[str, Any]) -> str:
+    """``sigma 0.59 dB (0.41-1.23), correlation 2.85 octaves, between positions 0.40``."""
+    def num(v: float | None) -> str:
+        return "inf" if v is None else f"{v:.2f}"
+
+    if not d["sigma_db"]:
+        return f"none detected (sigma < {num(d['sigma_high_db'])} dB)"
+    text = (f"sigma {num(d['sigma_db'])} dB ({num(d['sigma_low_db'])}-{num(d['sigma_high_db'])})"
+            f", correlation {num(d['correlation_octaves'])} octaves")
+    if d["position_correlation"] is not None:
+        text += f", between positions {num(d['position_correlation'])}"
+    return text
+
+
+def _validation_lines(holdout: Mapping[str, Any]) -> list[str]:
+    level = 100 * holdout.get("level", 0.9)
+    out = []
+    for what, name in (("fitted", "fitted drops (agreement)"),
+                       ("held_out", "held-out drops (prediction)")):
+        b = holdout.get(what)
+        if b and b.get("n"):
+            out.append(f"{name}: {100 * b['share']:.0f} % of {b['n']} band levels inside the "
+                       f"{level:.0f} % predictive band")
+    return out

@@ -246,13 +246,16 @@ def joint_posterior(parts: Sequence[SectionPart], *, seed: int = 0,
 def dominated_keys(parts: Sequence[SectionPart], keys: Sequence[str]) -> dict[str, str]:
     """Keys a section changes whose discrepancy lies above its noise: the lower end of σ_d's
     95 % profile interval above the median noise sd of the section's fitted levels (the drop
-    noise of the mean and the simulator's roughness) → the reason (dropkit choice of the
-    comparison; :func:`dropkit.studies._posterior.summarise`)."""
+    noise of the mean, its height scatter and the simulator's roughness) → the reason (dropkit
+    choice of the comparison; :func:`dropkit.studies._posterior.summarise`)."""
     out: dict[str, str] = {}
     for part in parts:
         d = part.discrepancy
-        noise = float(np.median(np.concatenate([np.nan_to_num(t.se_db)
-                                                for t in part.stage.targets.positions.values()])))
+        t = part.stage.targets
+        var = np.concatenate([np.nan_to_num(p.se_db) ** 2 for p in t.positions.values()])
+        if t.height_noise_db2 is not None:
+            var = var + np.diag(t.height_noise_db2)
+        noise = float(np.median(np.sqrt(var)))
         if d.significant and d.sigma_low_db > noise:
             for k in keys:
                 if k in part.depends_on:

@@ -129,16 +129,15 @@ class PredictiveBase:
 def section_params(base: Any, values: Mapping[str, float]) -> dict[str, Any]:
     """Both sections' parameter sets at calibration values ``values`` (key → SI value or site
     factor) on the calibrated set ``base``: the mapping of
-    :func:`dropkit.studies._calset.write_calibrated_params` (shear tied to the ballast, the site
-    factors applied to the treated section only)."""
+    :func:`dropkit.studies._calset.section_overrides` (each section's shear tied to its own
+    ballast, the site factors applied to the treated section only)."""
     from dropkit.sim.params import with_overrides
     from dropkit.studies._calibration_stack import SITE_KEYS
-    from dropkit.studies._calset import flat_values, tie_shear, treated_overrides
+    from dropkit.studies._calset import flat_values, section_overrides
 
-    shipped = flat_values(base)
     site = {k: float(v) for k, v in values.items() if k in SITE_KEYS}
-    ref = tie_shear({k: float(v) for k, v in values.items() if k not in site}, shipped)
-    treated = tie_shear(treated_overrides(ref, site, shipped), shipped)
+    ref, treated = section_overrides({k: float(v) for k, v in values.items() if k not in site},
+                                     site, flat_values(base))
     return {SECTIONS[0]: with_overrides(base, ref), SECTIONS[1]: with_overrides(base, treated)}
 
 

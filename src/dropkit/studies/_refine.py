@@ -40,9 +40,10 @@ import numpy as np
 
 from dropkit.studies._adequacy import BandLayout, se_table, section_discrepancy, whitening_of
 from dropkit.studies._fit import FitParameter, target_vector
+from dropkit.studies._noise import noise_covariance
 from dropkit.studies._posterior import LogPosterior, SectionEmulator, sample
 from dropkit.studies._targets import SectionTargets, SimulatedTargets
-from dropkit.studies.discrepancy import Discrepancy, noise_covariance
+from dropkit.studies.discrepancy import Discrepancy
 
 #: most refinement rounds
 ROUNDS = 3
@@ -179,7 +180,8 @@ def refine_section(name: str, targets: SectionTargets, layout: BandLayout, point
     levels = layout.split(emu.value, targets)
     disc = section_discrepancy(layout, noisy, levels)
     white = whitening_of(disc, layout, noisy)
-    noise = noise_covariance(se_table(layout, noisy), noisy.noise_correlation)
+    noise = noise_covariance(se_table(layout, noisy), noisy.noise_correlation,
+                             noisy.height_noise_db2)
     return RefinedSection(replace(emu, targets=noisy, whitening=white),
                           replace(emu, targets=noisy,
                                   whitening=np.linalg.cholesky(noise)),

@@ -66,6 +66,9 @@ class SectionTargets:
     noise_correlation : ndarray or None
         Correlation of the drop-to-drop scatter between the positions (in ``positions``
         order) within one band (:func:`drop_correlation`); None: independent.
+    height_scatter_db2 : ndarray or None
+        Covariance of one drop's levels (level order, dB²) over the rig's drop-height
+        tolerance, simulated (:mod:`dropkit.studies._noise`); None: not included.
     """
 
     section: str
@@ -77,10 +80,16 @@ class SectionTargets:
     per_drop_log_peak_ratio: tuple[float | None, ...]
     drop_ids: tuple[str, ...]
     noise_correlation: np.ndarray | None = None
+    height_scatter_db2: np.ndarray | None = None
 
     @property
     def n_drops(self) -> int:
         return len(self.drop_ids)
+
+    @property
+    def height_noise_db2(self) -> np.ndarray | None:
+        """The height scatter of the mean of the drops: ``height_scatter_db2 / n``, dB²."""
+        return None if self.height_scatter_db2 is None else self.height_scatter_db2 / self.n_drops
 
     def without_drop(self, i: int) -> SectionTargets:
         """The targets with drop ``i`` left out (leave-one-drop-out check)."""
@@ -95,7 +104,7 @@ class SectionTargets:
             section=self.section, bands=self.bands, positions=pos, flight_s=_mean_opt(flights),
             per_drop_flight_s=flights, log_peak_ratio=_mean_opt(ratios),
             per_drop_log_peak_ratio=ratios, drop_ids=tuple(self.drop_ids[j] for j in keep),
-            noise_correlation=self.noise_correlation,
+            noise_correlation=self.noise_correlation, height_scatter_db2=self.height_scatter_db2,
         )
 
 

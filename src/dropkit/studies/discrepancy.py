@@ -50,6 +50,7 @@ from scipy.special import expit
 
 from dropkit.sim._blas import one_blas_thread
 from dropkit.studies._fit import CalibrationError
+from dropkit.studies._noise import noise_covariance
 
 #: lower bound of σ_d in the optimiser, dB: 50× under the smallest drop-to-drop se (0.05 dB)
 SIGMA_MIN_DB = 1e-3
@@ -96,22 +97,9 @@ def _distances(freq_hz: Sequence[float] | np.ndarray) -> np.ndarray:
     return np.abs(x[:, None] - x[None, :])
 
 
-def noise_covariance(se_db: np.ndarray, noise_correlation: np.ndarray | None = None
-                     ) -> np.ndarray:
-    """Covariance of the noise over the values with a finite se (row-major), dB²:
-    ``se_i se_j C_ab`` for values of one band on rows a, b, 0 between bands; C the rows ×
-    rows ``noise_correlation`` (None: identity, independent values)."""
-    se = np.atleast_2d(np.asarray(se_db, dtype=np.float64))
-    observed = np.isfinite(se).ravel()
-    c = np.eye(se.shape[0]) if noise_correlation is None else np.asarray(noise_correlation)
-    if c.shape != (se.shape[0],) * 2:
-        raise CalibrationError(f"noise correlation {c.shape} does not match {se.shape[0]} rows")
-    s = se.ravel()[observed]
-    return np.kron(c, np.eye(se.shape[1]))[np.ix_(observed, observed)] * np.outer(s, s)
-
-
 def _layout(residual_db: np.ndarray, se_db: np.ndarray, freq_hz: Sequence[float] | np.ndarray,
-            offsets: bool, noise_correlation: np.ndarray | None = None) -> _Layout:
+            offsets: bool, noise_correlation: np.ndarray | None = None,
+            noise_extra: np.ndarray | None = None) -> _Layout:
     """Validate a residual table (rows × bands, NaN = not observed) and flatten it."""
     r = np.atleast_2d(np.asarray(residual_db, dtype=np.float64))
     se = np.atleast_2d(np.asarray(se_db, dtype=np.float64))
@@ -132,7 +120,8 @@ def _layout(residual_db: np.ndarray, se_db: np.ndarray, freq_hz: Sequence[float]
         raise CalibrationError(f"{rows.size} observed band levels cannot fit a discrepancy "
                                f"(need more than {n_free + 1})")
     return _Layout(r.shape[0], dist, observed, r.ravel()[observed],
-                   noise_covariance(np.where(np.isfinite(r), se, np.nan), noise_correlation),
+                   noise_covariance(np.where(np.isfinite(r), se, np.nan), noise_correlation,
+                                    noise_extra),
                    basis)
 
 
@@ -312,7 +301,8 @@ class Discrepancy:
         return self.sigma_db ** 2 * _correlation(dist, n_rows, self.correlation_octaves, rho)[0]
 
     def total_covariance(self, freq_hz: Sequence[float] | np.ndarray, se_db: np.ndarray,
-                         noise_correlation: np.ndarray | None = None) -> np.ndarray:
+                         noise_correlation: np.ndarray | None = None,
+                         noise_extra: np.ndarray | None = None) -> np.ndarray:
         """Covariance ``K + N`` of the residuals, dB², over the values with a finite se
         (N: :func:`noise_covariance`, ``diag(se²)`` without a ``noise_correlation``).
 
@@ -322,24 +312,26 @@ class Discrepancy:
         se = np.atleast_2d(np.asarray(se_db, dtype=np.float64))
         observed = np.isfinite(se).ravel()
         k = self.covariance(freq_hz, se.shape[0])[np.ix_(observed, observed)]
-        return k + noise_covariance(se, noise_correlation)
+        return k + noise_covariance(se, noise_correlation, noise_extra)
 
     def whitening(self, freq_hz: Sequence[float] | np.ndarray, se_db: np.ndarray,
-                  noise_correlation: np.ndarray | None = None) -> np.ndarray:
+                  noise_correlation: np.ndarray | None = None,
+                  noise_extra: np.ndarray | None = None) -> np.ndarray:
         """Lower Cholesky factor ``L`` of :meth:`total_covariance`: ``L⁻¹ r`` is white."""
-        return linalg.cholesky(self.total_covariance(freq_hz, se_db, noise_correlation),
-                               lower=True)
+        return linalg.cholesky(self.total_covariance(freq_hz, se_db, noise_correlation,
+                                                     noise_extra), lower=True)
 
     def predict(self, freq_hz: Sequence[float] | np.ndarray, residual_db: np.ndarray,
                 se_db: np.ndarray, at_freq_hz: Sequence[float] | np.ndarray,
-                noise_correlation: np.ndarray | None = None) -> DiscrepancyPrediction:
+                noise_correlation: np.ndarray | None = None,
+                noise_extra: np.ndarray | None = None) -> DiscrepancyPrediction:
         """δ (with the row offsets) at bands ``at_freq_hz`` on every row, given residuals.
 
         Gaussian-process conditional, R&W eqs. (2.22)–(2.24) (eq. (2.19) with noise), with the
         offsets' generalised-least-squares estimate and its uncertainty, eqs. (2.41)–(2.42).
         """
         offsets = self.offsets_db is not None
-        lay = _layout(residual_db, se_db, freq_hz, offsets, noise_correlation)
+        lay = _layout(residual_db, se_db, freq_hz, offsets, noise_correlation, noise_extra)
         f_obs = np.asarray(freq_hz, dtype=np.float64)
         f_at = np.asarray(at_freq_hz, dtype=np.float64)
         joint = self.covariance(np.concatenate([f_obs, f_at]), lay.n_rows)
@@ -392,14 +384,14 @@ class DiscrepancyPrediction:
 def log_marginal_likelihood(residual_db: np.ndarray, se_db: np.ndarray,
                             freq_hz: Sequence[float] | np.ndarray, *, sigma_db: float,
                             correlation_octaves: float, position_correlation: float = 0.0,
-                            offsets: bool = False, noise_correlation: np.ndarray | None = None
-                            ) -> float:
+                            offsets: bool = False, noise_correlation: np.ndarray | None = None,
+                            noise_extra: np.ndarray | None = None) -> float:
     """Log marginal likelihood of residuals (rows × bands, dB) under the discrepancy model.
 
     R&W eq. (2.30); with ``offsets`` the restricted likelihood of eq. (2.45) (row offsets
     integrated out under a flat prior). ``sigma_db`` may be 0 (noise only).
     """
-    lay = _layout(residual_db, se_db, freq_hz, offsets, noise_correlation)
+    lay = _layout(residual_db, se_db, freq_hz, offsets, noise_correlation, noise_extra)
     return _restricted(_total(lay, sigma_db, correlation_octaves, position_correlation), lay)[0]
 
 
@@ -450,8 +442,8 @@ def _profile_end(lay: _Layout, theta_hat: np.ndarray, target: float, direction: 
 
 def fit_discrepancy(residual_db: np.ndarray, se_db: np.ndarray,
                     freq_hz: Sequence[float] | np.ndarray, *, offsets: bool = False,
-                    level: float = LEVEL, noise_correlation: np.ndarray | None = None
-                    ) -> Discrepancy:
+                    level: float = LEVEL, noise_correlation: np.ndarray | None = None,
+                    noise_extra: np.ndarray | None = None) -> Discrepancy:
     """Estimate the model discrepancy of a residual table by maximum marginal likelihood.
 
     Parameters
@@ -468,6 +460,8 @@ def fit_discrepancy(residual_db: np.ndarray, se_db: np.ndarray,
         Level of the profile interval of σ_d and of the test against σ_d = 0.
     noise_correlation : ndarray, optional
         Rows × rows correlation of one band's noise (:func:`noise_covariance`).
+    noise_extra : ndarray, optional
+        Noise covariance correlated between bands, observed × observed (row-major), dB².
 
     Returns
     -------
@@ -477,7 +471,7 @@ def fit_discrepancy(residual_db: np.ndarray, se_db: np.ndarray,
     """
     if not 0 < level < 1:
         raise CalibrationError(f"interval level must be in (0, 1), got {level}")
-    lay = _layout(residual_db, se_db, freq_hz, offsets, noise_correlation)
+    lay = _layout(residual_db, se_db, freq_hz, offsets, noise_correlation, noise_extra)
     half = 0.5 * float(stats.chi2.ppf(level, 1))
     with one_blas_thread():  # matrices of ~100: threads only contend (sim.integrate)
         ll_hat, theta = _maximise(lay, _start(lay), (0, 1, 2))
