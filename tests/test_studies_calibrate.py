@@ -30,7 +30,7 @@ from dropkit.studies._calibrate import (
     write_calibrated_params,
 )
 from dropkit.studies._calresult import calibration_summary
-from dropkit.studies._calset import treated_of, treated_overrides
+from dropkit.studies._calset import section_overrides, treated_overrides
 from dropkit.studies._fit import (
     NOT_IDENTIFIABLE_SE_LOG,
     CalibrationError,
@@ -303,7 +303,7 @@ def test_treated_shear_follows_the_treated_ballast_in_the_fit_and_the_files(tmp_
     base = load_params()
     values = {"ballast.modulus_pa": 1.4e8, "site_factor.ballast_stiffness": 1.25,
               "mat.bedding_modulus_n_m3": 3e7}
-    fitted = treated_of(values, flat_values(base))
+    fitted = section_overrides(values, flat_values(base))[1]
     expected = base.shear.stiffness_n_m * 1.4e8 * 1.25 / base.ballast.modulus_pa
     assert fitted["shear.stiffness_n_m"] == pytest.approx(expected, rel=1e-12)
     assert fitted["ballast.modulus_pa"] == pytest.approx(1.75e8)

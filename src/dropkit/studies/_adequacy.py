@@ -88,6 +88,13 @@ def se_table(layout: BandLayout, targets: SectionTargets) -> np.ndarray:
                          for p, t in targets.positions.items()}, list(targets.positions))
 
 
+def noise_of(layout: BandLayout, targets: SectionTargets) -> np.ndarray:
+    """The noise covariance N over the section's levels, in level order, dB²: the drop noise
+    (correlated between the positions of a band) and the height scatter of the mean."""
+    return noise_covariance(se_table(layout, targets), targets.noise_correlation,
+                            targets.height_noise_db2)
+
+
 def section_discrepancy(layout: BandLayout, targets: SectionTargets,
                         simulated_levels: Mapping[str, np.ndarray]) -> Discrepancy:
     """The discrepancy of one section's residuals ``measured − simulated`` (rows = positions;
@@ -164,7 +171,7 @@ def predictive_band(levels_at_draws: np.ndarray, targets: SectionTargets, layout
     k = d.covariance(layout.freq_hz, se.shape[0])
     obs = np.isfinite(se).ravel()
     k = k[np.ix_(obs, obs)]
-    total = k + noise_covariance(se, targets.noise_correlation, targets.height_noise_db2)
+    total = k + noise_of(layout, targets)
     gain = np.linalg.solve(total, k).T                 # K Σ⁻¹ (both symmetric)
     cond_var = np.clip(np.diag(k - gain @ k), 0.0, None)
     y = np.concatenate([t.level_db for t in targets.positions.values()])

@@ -42,9 +42,9 @@ from dropkit.studies._calresult import CalibrationResult
 from dropkit.studies._calset import (
     flat_values,
     output_paths,
+    section_overrides,
     shipped_values,
     tie_shear,
-    treated_of,
     write_calibrated_params,
 )
 from dropkit.studies._fit import (
@@ -410,14 +410,14 @@ def calibrate_sections(
     stage1_values = {p.key: p.initial for p in p1}
     stage2_initial = {p.key: p.initial for p in p2}
     before_ref, before_tr = ev_ref([fixed])[0], ev_tr(
-        [treated_of({**fixed, **stage2_initial}, shipped)])[0]
+        [section_overrides({**fixed, **stage2_initial}, shipped)[1]])[0]
     keys1 = tuple(p.key for p in p1)
 
     def ref_overrides(v: Mapping[str, float]) -> dict[str, float]:
         return tie_shear({**fixed, **{k: v[k] for k in keys1}}, shipped)
 
     def tr_overrides(v: Mapping[str, float]) -> dict[str, float]:
-        return treated_of({**fixed, **v}, shipped)
+        return section_overrides({**fixed, **v}, shipped)[1]
 
     fits = dict(seed=spec.seed, model_error_db=spec.model_error_db, max_nfev=spec.max_nfev,
                 on_evaluations=on_evaluations)
@@ -432,7 +432,7 @@ def calibrate_sections(
         stage = Stage(name="reference" if params is p1 else "treated", targets=targets,
                       parameters=params, to_overrides=(
                           ref_overrides if params is p1 else
-                          lambda v, base=base: treated_of({**base, **v}, shipped)))
+                          lambda v, base=base: section_overrides({**base, **v}, shipped)[1]))
         r = fit_stage(stage, ev, starts=spec.starts, **(fits | {"seed": seed}))
         if spec.posterior:
             task = task_ref if params is p1 else task_tr

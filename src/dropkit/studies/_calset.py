@@ -57,25 +57,19 @@ def tie_shear(overrides: Mapping[str, float], shipped: Mapping[str, Any]) -> dic
     return out
 
 
-def section_overrides(plain: Mapping[str, float], site: Mapping[str, float],
-                      shipped: Mapping[str, Any]) -> tuple[dict[str, float], dict[str, float]]:
-    """Both sections' overrides of the calibration's values without (``plain``) and with the
-    site factors (``site``): each section's shear tied to its own ballast, the treated one's
+def section_overrides(values: Mapping[str, float], shipped: Mapping[str, Any]
+                      ) -> tuple[dict[str, float], dict[str, float]]:
+    """Both sections' overrides of calibration values (site factors among them, applied to the
+    treated section only): each section's shear tied to its own ballast, the treated one's
     after its site factor, as the fit simulates them."""
+    site = {k: v for k, v in values.items() if k in SITE_KEYS}
+    plain = {k: v for k, v in values.items() if k not in site}
     ref = tie_shear(plain, shipped)
     treated = treated_overrides(ref, site, shipped)
     if "shear.stiffness_n_m" not in plain:  # tied: it follows the treated ballast
         treated = tie_shear({k: v for k, v in treated.items() if k != "shear.stiffness_n_m"},
                             {**shipped, **ref})
     return ref, treated
-
-
-def treated_of(values: Mapping[str, float], shipped: Mapping[str, Any]) -> dict[str, float]:
-    """The treated section's overrides of calibration values, site factors among them
-    (:func:`section_overrides`)."""
-    site = {k: v for k, v in values.items() if k in SITE_KEYS}
-    return section_overrides({k: v for k, v in values.items() if k not in site}, site,
-                             shipped)[1]
 
 
 def treated_overrides(base: Mapping[str, float], stage2: Mapping[str, float],
@@ -175,10 +169,7 @@ def write_calibrated_params(result: CalibrationResult, out: str | Path, *,
     out, treated_path = output_paths(out, params_path)
     summary = summary_path_of(out)
     shipped = shipped_values(params_path)
-    values = result.values
-    site = {k: v for k, v in values.items() if k in SITE_KEYS}
-    plain = {k: v for k, v in values.items() if k not in site}
-    ref_over, tr_over = section_overrides({**result.fixed, **plain}, site, shipped)
+    ref_over, tr_over = section_overrides({**result.fixed, **result.values}, shipped)
     lines = [line for k, v in header.items() for line in _comment(k, v)]
     texts: dict[Path, str] = {}
     for path, over, what in ((out, ref_over, "reference section (and mat values)"),

@@ -132,12 +132,10 @@ def section_params(base: Any, values: Mapping[str, float]) -> dict[str, Any]:
     :func:`dropkit.studies._calset.section_overrides` (each section's shear tied to its own
     ballast, the site factors applied to the treated section only)."""
     from dropkit.sim.params import with_overrides
-    from dropkit.studies._calibration_stack import SITE_KEYS
     from dropkit.studies._calset import flat_values, section_overrides
 
-    site = {k: float(v) for k, v in values.items() if k in SITE_KEYS}
-    ref, treated = section_overrides({k: float(v) for k, v in values.items() if k not in site},
-                                     site, flat_values(base))
+    ref, treated = section_overrides({k: float(v) for k, v in values.items()},
+                                     flat_values(base))
     return {SECTIONS[0]: with_overrides(base, ref), SECTIONS[1]: with_overrides(base, treated)}
 
 

@@ -38,9 +38,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from dropkit.studies._adequacy import BandLayout, se_table, section_discrepancy, whitening_of
+from dropkit.studies._adequacy import BandLayout, noise_of, section_discrepancy, whitening_of
 from dropkit.studies._fit import FitParameter, target_vector
-from dropkit.studies._noise import noise_covariance
 from dropkit.studies._posterior import LogPosterior, SectionEmulator, sample
 from dropkit.studies._targets import SectionTargets, SimulatedTargets
 from dropkit.studies.discrepancy import Discrepancy
@@ -180,11 +179,9 @@ def refine_section(name: str, targets: SectionTargets, layout: BandLayout, point
     levels = layout.split(emu.value, targets)
     disc = section_discrepancy(layout, noisy, levels)
     white = whitening_of(disc, layout, noisy)
-    noise = noise_covariance(se_table(layout, noisy), noisy.noise_correlation,
-                             noisy.height_noise_db2)
     return RefinedSection(replace(emu, targets=noisy, whitening=white),
                           replace(emu, targets=noisy,
-                                  whitening=np.linalg.cholesky(noise)),
+                                  whitening=np.linalg.cholesky(noise_of(layout, noisy))),
                           noisy, disc, rough)
 
 

@@ -6,7 +6,8 @@ on row ``a`` (a position, or a position of one section: rows are flattened posit
 sections) is ``r_ai = μ_a + δ_ai + ε_ai`` with
 
 - ``ε_ai ~ N(0, se_ai²)``, se the drop-to-drop standard error, independent between bands, and
-  between rows unless ``cov(ε_ai, ε_bi) = C_ab se_ai se_bi`` (``noise_correlation`` C);
+  between rows unless ``cov(ε_ai, ε_bi) = C_ab se_ai se_bi`` (``noise_correlation`` C); plus,
+  where given, a ``noise_extra`` covariance correlated between bands too;
 - ``δ ~ GP(0, K)``, ``K = σ_d² · C(ρ) ⊗ R(ℓ)``: ``R_ij = exp(−|log₂ f_i − log₂ f_j| / ℓ)``, the
   Matérn ν = ½ (exponential, Ornstein–Uhlenbeck) kernel of Rasmussen & Williams, "Gaussian
   Processes for Machine Learning", 2006, eq. (4.14), i.e. an AR(1) over bands of equal spacing
