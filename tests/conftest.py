@@ -49,9 +49,9 @@ def pytest_report_header() -> str:
 
 @pytest.hookimpl(tryfirst=True)  # before ``-m`` deselects by marker
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    """Mark the tests of :data:`NUMERIC_MODULES` ``numeric``."""
+    """Mark the tests of :data:`NUMERIC_MODULES` ``numeric``, but those marked ``plumbing``."""
     for item in items:
-        if item.path.name.startswith(NUMERIC_MODULES):
+        if item.path.name.startswith(NUMERIC_MODULES) and not item.get_closest_marker("plumbing"):
             item.add_marker(pytest.mark.numeric)
 
 

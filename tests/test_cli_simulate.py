@@ -7,6 +7,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 from typer.testing import CliRunner
 
 from dropkit.cli import app
@@ -52,6 +53,7 @@ def test_table_output_without_store(tmp_path) -> None:
     assert "impacts" in res.output and "first bounce" in res.output
 
 
+@pytest.mark.plumbing
 def test_bad_parameter_is_one_line_error_exit_1(tmp_path) -> None:
     """A domain error: exit 1, one line on stderr, no traceback (subprocess)."""
     proc = subprocess.run(
@@ -138,6 +140,7 @@ def _one_line_error(args: list[str], cwd=None) -> str:
     return out
 
 
+@pytest.mark.plumbing
 def test_absurd_durations_are_one_line_errors(tmp_path) -> None:
     """--duration 1e6 (a 373 GiB allocation) and inf (OverflowError) printed tracebacks; now
     each is refused in one line naming the value and the limit (4e6 internal steps, 80 s at
@@ -150,6 +153,7 @@ def test_absurd_durations_are_one_line_errors(tmp_path) -> None:
         assert "duration_s" in _one_line_error(["--duration", bad])
 
 
+@pytest.mark.plumbing
 def test_absurd_parameters_are_one_line_errors(tmp_path) -> None:
     """A 1e300 stiffness (RuntimeWarnings, then "non-positive step compliance nan"), a
     non-positive drop height and negative masses: one line with key, value and range."""

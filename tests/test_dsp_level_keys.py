@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from dropkit.dsp import analyze_recordings, insertion_loss
-from dropkit.dsp._campaign import level_key
+from dropkit.dsp._event import level_key
 from dropkit.recording import Channel, Recording
 
 FS_HZ = 10_000.0

@@ -68,6 +68,7 @@ def test_errors_are_one_line(args: list[str], message: str) -> None:
     assert message in res.output and "Traceback" not in res.output
 
 
+@pytest.mark.plumbing
 def test_subprocess_exit_codes() -> None:
     ok = subprocess.run([sys.executable, "-m", "dropkit", "receptance", "--json", "--n", "3",
                          *SHORT], capture_output=True, text=True, check=False)

@@ -495,6 +495,7 @@ def test_fixing_a_default_key_drops_it_from_the_default_fit():
 
 # -- the command line ---------------------------------------------------------------------------
 
+@pytest.mark.plumbing
 @pytest.mark.parametrize(("args", "match"), [
     (["--fit", "pad.nonsense"], "unknown parameter key"),
     (["--fit", "pad.stiffness_n_m", "--fix", "pad.stiffness_n_m=1e8"], "both fixed"),
@@ -539,6 +540,7 @@ def test_evaluation_budget_bounds_what_a_fit_takes(synthetic):
     assert res.n_evaluations + 4 <= evaluation_budget(spec)
 
 
+@pytest.mark.plumbing
 def test_ctrl_c_stops_cleanly_and_writes_nothing(sample_store, tmp_path):
     """SIGINT during the fit: the process ends with a non-zero code, no traceback, and nothing
     is written at --out."""

@@ -8,6 +8,9 @@ from typer.testing import CliRunner
 
 from dropkit.cli import app
 
+#: messages and deadlines: nothing here depends on the BLAS kernels
+pytestmark = pytest.mark.plumbing
+
 
 @pytest.mark.parametrize("args, msg", [
     (["montecarlo", "--n", "4", "--cov", "pad.stiffness_n_m=-0.1"], "must be >= 0"),

@@ -208,6 +208,7 @@ def _candidate(path, text):
     return str(path)
 
 
+@pytest.mark.plumbing
 @pytest.mark.parametrize(("case", "match"), [
     ("missing", "--compare {d}/nope.toml: no such parameter file"),
     ("bounds", "--compare {d}/s.toml: shear.damping_n_s_m has bounds 33333.3:300000 against "

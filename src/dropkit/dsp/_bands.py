@@ -40,9 +40,11 @@ def check_bands_fit(bands: Bands, fs_hz: float) -> None:
         )
 
 
-def band_n_fft(n_samples: int, *, fs_hz: float, bands: Bands) -> int:
+def band_n_fft(n_samples: int, *, fs_hz: float, bands: Bands,
+               bins_per_band: int = MIN_BINS_PER_BAND) -> int:
     """Default transform length of :func:`band_energies_fft`: the next fast real-FFT length
-    ``>= max(n, MIN_BINS_PER_BAND·fs/B_min)`` (``B_min`` the narrowest band, Hz).
+    ``>= max(n, bins_per_band·fs/B_min)`` (``B_min`` the narrowest band, Hz; default
+    :data:`MIN_BINS_PER_BAND` bins across it).
 
     No ``2N − 1`` padding: a band integral needs the spectrum resolved *across the band*, not the
     linear autocorrelation. Short drop events (``T < MIN_BINS_PER_BAND/B_min`` ≈ 17 s for bands
@@ -54,7 +56,7 @@ def band_n_fft(n_samples: int, *, fs_hz: float, bands: Bands) -> int:
     no bias; tones on the record's bin grid are exact.
     """
     b_min = float(np.min(bands.bandwidth_hz)) if len(bands) else fs_hz
-    m_bins = int(np.ceil(MIN_BINS_PER_BAND * fs_hz / b_min))
+    m_bins = int(np.ceil(bins_per_band * fs_hz / b_min))
     return int(sfft.next_fast_len(max(int(n_samples), m_bins, 1), real=True))
 
 

@@ -3,9 +3,9 @@
 Per-recording work (:func:`analyze_recording`) is pure — a function of one ``Recording`` and the
 settings — so it can be mapped over recordings by any engine; sections only aggregate.
 
-Processing of one drop (Hou et al. §3–4):
-impacts on the trigger channel → event window from the first onset (one :class:`WindowSpec` for
-all) → per position and quantity (first channel of each) band energy levels of the event, of the
+Processing of one drop (Hou et al. §3–4): the event (:mod:`dropkit.dsp._event`: impacts on
+the trigger channel → event window from the first onset, one :class:`WindowSpec` for all → per
+position and quantity, first channel of each, band energy levels of the event) → the levels of the
 whole pre-trigger and of the record's tail after the event window → per-band SNR with its
 confidence bound (:mod:`dropkit.dsp._quality`) → every registered metric
 (:mod:`dropkit.dsp.metrics`). A section averages the drops per position (energy mean by
@@ -25,8 +25,8 @@ from typing import Any, Protocol
 import numpy as np
 
 from dropkit.dsp._averaging import average_levels
+from dropkit.dsp._event import LEVEL_QUANTITIES, drop_event, recording_id
 from dropkit.dsp._il import InsertionLoss, insertion_loss
-from dropkit.dsp._impacts import detect_impacts
 from dropkit.dsp._levels import band_levels
 from dropkit.dsp._quality import MIN_TAIL_S, band_snr, noise_spectrum, repeatability, snr_bound
 from dropkit.dsp._results import (
@@ -39,13 +39,11 @@ from dropkit.dsp._settings import AnalysisSettings
 from dropkit.dsp._window import (
     DEFAULT_NOISE_GUARD_S,
     WindowSpec,
-    event_window,
-    fill_nan,
     noise_window,
 )
 from dropkit.dsp.iec61260 import DEFAULT_FMAX_HZ, DEFAULT_FMIN_HZ, Bands, third_octave_bands
 from dropkit.dsp.metrics import MetricInput, metrics
-from dropkit.errors import AnalysisError, DropkitError
+from dropkit.errors import AnalysisError
 from dropkit.recording import Recording
 
 #: recordings of a section share a rate when within this relative difference (dropkit choice:
@@ -104,39 +102,6 @@ def default_bands(fs_hz: float, fmin_hz: float = DEFAULT_FMIN_HZ,
     return Bands.from_index(b.index[keep])
 
 
-def _recording_id(rec: Recording) -> str:
-    rid = rec.meta.get("id")
-    if rid:
-        return str(rid)
-    return f"{rec.meta.get('section', 'section')}-{rec.meta.get('drop', '?')}"
-
-
-def level_key(position: str, quantity: str) -> str:
-    """Key of a channel's levels and IL: the position for acceleration (``"rail"``), else
-    position and quantity (``"base_force"``, ``"wheel_displacement"``)."""
-    return position if quantity == "acceleration" else f"{position}_{quantity}"
-
-
-#: quantities whose band levels are taken besides acceleration, at a known position: the ones a
-#: computed insertion loss is stated in (force or velocity below a resilient layer, DIN 45673-4,
-#: ISO 14837-1) and the wheel's displacement
-LEVEL_QUANTITIES = ("acceleration", "velocity", "displacement", "force")
-
-
-def _position_rows(rec: Recording) -> dict[str, int]:
-    """First channel per position and quantity (:func:`level_key`; for acceleration the
-    channel ``rec.signal(position)`` returns). A channel of position ``other`` has none: its
-    position is unknown (an unmapped or misspelt name), so it has no level and no IL."""
-    rows: dict[str, int] = {}
-    for i, c in enumerate(rec.channels):
-        if c.quantity not in LEVEL_QUANTITIES or c.position == "other":
-            continue  # a trigger, voltage or temperature channel has no vibration level
-        key = level_key(c.position, c.quantity)
-        if key not in rows:
-            rows[key] = i
-    return rows
-
-
 def _unpositioned(rec: Recording) -> tuple[str, ...]:
     """Names of the vibration channels left without a level: position ``other``."""
     return tuple(c.name for c in rec.channels
@@ -181,42 +146,29 @@ def analyze_recording(
     cfg = (settings or AnalysisSettings()).replace(**changes)
     spec = cfg.window
     bands = bands or default_bands(rec.fs_hz, cfg.fmin_hz, cfg.fmax_hz)
-    rec = fill_nan(rec)
-    try:
-        rec.index(cfg.trigger_channel)
-        trig = cfg.trigger_channel
-    except DropkitError:
-        trig = "best"
-    imp = detect_impacts(rec, channel=trig, settings=cfg.impacts)
-    if not imp.impacts:
-        rid = _recording_id(rec)
-        raise AnalysisError(f"{rid}: no impact found on {imp.trigger_channel!r} "
-                            f"(leave it out: exclude {rid})")
+    event = drop_event(rec, settings=cfg, bands=bands)
+    rec, imp, win, rows, levels = (event.recording, event.impacts, event.window, event.rows,
+                                   event.levels)
     onset = imp.first_onset_s
-    win = event_window(rec, onset_s=onset, pre_s=spec.pre_s, length_s=spec.length_s)
     # the whole pre-trigger is noise (up to the guard before the onset)
     noise = noise_window(rec, onset_s=onset, length_s=onset)
     tail = _tail(rec, onset_s=onset, window=spec)
-    levels, noise_levels, tail_levels, snr = {}, {}, {}, {}
-    rows = _position_rows(rec)
+    noise_levels, tail_levels, snr = {}, {}, {}
     for pos, row in rows.items():
         ch = rec.channels[row]
         common = {"fs_hz": rec.fs_hz, "bands": bands, "method": cfg.method,
                   "quantity": ch.quantity, "position": pos, "channel": ch.name}
-        lv = band_levels(win.data[row], clipped=ch.clipped,
-                         flags=tuple(f for f in win.flags if f in ("padded", "nan_filled"))
-                         + ch.flags, **common)
-        nl = band_levels(noise.data[row], clipped=ch.clipped, **common)
-        levels[pos], noise_levels[pos] = lv, nl
+        noise_levels[pos] = band_levels(noise.data[row], clipped=ch.clipped, **common)
         if tail is not None:
             tail_levels[pos] = band_levels(tail[row], **common)
-        snr[pos] = band_snr(lv, nl, tail=[tail_levels[pos]] if pos in tail_levels else (),
+        snr[pos] = band_snr(levels[pos], noise_levels[pos],
+                            tail=[tail_levels[pos]] if pos in tail_levels else (),
                             threshold_db=cfg.snr_min_db, guard_s=DEFAULT_NOISE_GUARD_S)
     data = MetricInput(recording=rec, window=win, impacts=imp, levels=levels, rows=rows,
                        settings=cfg)
     drop = rec.meta.get("drop")
     return RecordingAnalysis(
-        id=_recording_id(rec),
+        id=recording_id(rec),
         section=str(rec.meta.get("section", "")),
         drop=int(drop) if drop is not None else None,
         fs_hz=rec.fs_hz,
@@ -418,7 +370,7 @@ def analyze_recordings(
     recs = list(recordings)
     if not recs:
         raise AnalysisError(f"section {section!r}: no recordings")
-    by_id = {_recording_id(r): r for r in recs}
+    by_id = {recording_id(r): r for r in recs}
     return _analyze_many(section, list(by_id), by_id.__getitem__, settings=cfg, exclude=exclude,
                          bands=bands or default_bands(recs[0].fs_hz, cfg.fmin_hz, cfg.fmax_hz))
 

@@ -84,7 +84,7 @@ class RecordingAnalysis:
     window : WindowSpec
     levels : mapping position → BandLevels
         Event levels (first channel per position and quantity, keyed by
-        :func:`dropkit.dsp._campaign.level_key`: ``rail``, …, ``base_force``).
+        :func:`dropkit.dsp._event.level_key`: ``rail``, …, ``base_force``).
     noise_levels : mapping position → BandLevels
         Levels of the whole pre-trigger (up to the guard before the onset).
     snr : mapping position → BandSNR

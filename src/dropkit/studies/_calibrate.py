@@ -22,8 +22,11 @@ from typing import Any
 
 import numpy as np
 
-from dropkit.dsp._campaign import analyze_recording, analyze_section, campaign_sections
+from dropkit.dsp._bands import band_n_fft
+from dropkit.dsp._campaign import analyze_section, campaign_sections
+from dropkit.dsp._event import drop_event
 from dropkit.dsp._results import SectionAnalysis
+from dropkit.dsp._settings import AnalysisSettings
 from dropkit.dsp._window import WindowSpec
 from dropkit.dsp.iec61260 import Bands
 from dropkit.errors import CalibrationOptionError
@@ -92,6 +95,11 @@ DEFAULT_RANGE_FACTOR = 3.0
 #: levels as the track changes; one simulated drop gives a rugged objective with false minima
 #: (dropkit choice, measured on synthetic campaigns: three heights make the χ² monotone)
 DROP_HEIGHT_OFFSETS_M = (-1e-3, 0.0, 1e-3)
+#: a simulated drop of a fit is analysed on the span of the fitted bands only, with a transform
+#: of at least this many bins across the narrowest of them (dropkit choice: its band sums then
+#: lie within 0.02 dB of the measured drops' analysis on all bands (tested), at a fraction of its
+#: transform length)
+SIM_BINS_PER_BAND = 16
 
 @dataclass(frozen=True)
 class SimTask:
@@ -112,29 +120,43 @@ class SimTask:
     masks: Mapping[str, np.ndarray]
     height_offsets_m: tuple[float, ...] = DROP_HEIGHT_OFFSETS_M
 
+    def fitted_span(self) -> slice:
+        """The bands from the lowest to the highest any position fits (indices of
+        ``band_index``)."""
+        used = np.flatnonzero(np.logical_or.reduce([np.asarray(m, dtype=bool)
+                                                    for m in self.masks.values()]))
+        return slice(int(used[0]), int(used[-1]) + 1) if used.size else slice(0, 0)
+
 
 def simulate_targets(task: SimTask, overrides: Mapping[str, float]) -> SimulatedTargets:
     """Simulate a section at ``overrides`` and take its targets (the task of a fit).
 
-    Each drop of the ensemble goes through :func:`dropkit.dsp._campaign.analyze_recording` with
-    the measured section's window, bands and method; levels are energy-averaged over the
-    ensemble, flight times and ln peak ratios arithmetically (as :func:`measured_targets` does
-    over measured drops).
+    Each drop of the ensemble goes through the measured drops' event analysis
+    (:func:`dropkit.dsp._event.drop_event`: the same impacts, window and method) on the span of
+    the fitted bands, with :data:`SIM_BINS_PER_BAND` bins across the narrowest; a noise-free
+    drop needs no noise levels, SNR or metrics. Levels are energy-averaged over the ensemble,
+    flight times and ln peak ratios arithmetically (as :func:`measured_targets` does over
+    measured drops).
     """
     from dropkit.sim import load_params, simulate_drop
     from dropkit.sim.params import with_overrides
 
     params = load_params(task.params_path, overrides=dict(overrides))
-    bands = Bands.from_index(task.band_index)
+    span = task.fitted_span()
+    bands = Bands.from_index(np.asarray(task.band_index)[span])
+    masks = {p: np.asarray(m, dtype=bool)[span] for p, m in task.masks.items()}
+    settings = AnalysisSettings(window=task.window, method=task.method)
     drops = []
     for dh in task.height_offsets_m:
         p = params if dh == 0 else with_overrides(
             params, {"drop.height_m": params.drop.height_m + dh})
         sim = simulate_drop(p, mat=task.mat, duration_s=task.duration_s,
                             pre_trigger_s=task.pre_trigger_s, section=task.section)
-        a = analyze_recording(sim.recording, window=task.window, bands=bands,
-                              method=task.method)
-        drops.append(simulated_targets(a, task.masks,
+        rec = sim.recording
+        n_fft = band_n_fft(round(task.window.length_s * rec.fs_hz), fs_hz=rec.fs_hz,
+                           bands=bands, bins_per_band=SIM_BINS_PER_BAND)
+        event = drop_event(rec, settings=settings, bands=bands, n_fft=n_fft)
+        drops.append(simulated_targets(event, masks,
                                        info={"first_bounce_mm": sim.first_bounce_mm}))
     return mean_of_drops(drops)
 

@@ -16,8 +16,9 @@ from typing import Any
 import numpy as np
 
 from dropkit.dsp._averaging import mean_level_db, standard_error_db
+from dropkit.dsp._event import DropEvent
 from dropkit.dsp._impacts import Impacts
-from dropkit.dsp._results import RecordingAnalysis, SectionAnalysis
+from dropkit.dsp._results import SectionAnalysis
 from dropkit.dsp.iec61260 import Bands
 from dropkit.errors import AnalysisError
 
@@ -236,16 +237,17 @@ def position_masks(sa: SectionAnalysis, targets: SectionTargets, *, fmin_hz: flo
     return {p: in_range & sa.positions[p].reliable for p in targets.positions}
 
 
-def simulated_targets(analysis: RecordingAnalysis, masks: Mapping[str, np.ndarray],
+def simulated_targets(event: DropEvent, masks: Mapping[str, np.ndarray],
                       info: Mapping[str, Any] | None = None) -> SimulatedTargets:
-    """Levels (on each position's fitted bands), flight time and peak ratio of a simulated drop."""
+    """Levels (on each position's fitted bands: ``masks`` over the event's bands), flight time
+    and peak ratio of a simulated drop."""
     levels = {}
     for p, m in masks.items():
-        if p not in analysis.levels:
+        if p not in event.levels:
             raise AnalysisError(f"the simulated drop has no {p!r} channel")
-        levels[p] = np.asarray(analysis.levels[p].level_db, dtype=float)[m]
-    return SimulatedTargets(level_db=levels, flight_s=flight_time_s(analysis.impacts),
-                            log_peak_ratio=log_peak_ratio(analysis.impacts),
+        levels[p] = np.asarray(event.levels[p].level_db, dtype=float)[m]
+    return SimulatedTargets(level_db=levels, flight_s=flight_time_s(event.impacts),
+                            log_peak_ratio=log_peak_ratio(event.impacts),
                             info=dict(info or {}))
 
 

@@ -52,7 +52,7 @@ class MetricInput:
         The impacts found in it.
     levels : mapping level key → BandLevels
         Event-window band levels per position (and quantity:
-        :func:`~dropkit.dsp._campaign.level_key`).
+        :func:`~dropkit.dsp._event.level_key`).
     rows : mapping level key → int
         The channel row of ``recording`` and ``window`` each level was taken from.
     settings : AnalysisSettings
