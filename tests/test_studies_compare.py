@@ -268,7 +268,7 @@ def test_cli_compares_two_stacks(sample_store, tmp_path, monkeypatch):
 
     plain = cal.sim_task
     monkeypatch.setattr(cal, "sim_task", lambda *a, **k: replace(plain(*a, **k),
-                                                                 height_offsets_m=(0.0,)))
+                                                                 heights=cal.SINGLE_DROP))
     monkeypatch.setattr(cal, "CalibrationSpec", partial(cal.CalibrationSpec, max_nfev=3))
     iso = _candidate(tmp_path / "isolated.toml", '[ballast]\npyramid = "isolated"\n')
     out = tmp_path / "p.toml"

@@ -14,7 +14,7 @@ import pytest
 from dropkit.dsp._campaign import analyze_recording, default_bands
 from dropkit.dsp._window import WindowSpec
 from dropkit.sim import load_params, simulate_drop
-from dropkit.studies._calibrate import SimTask, simulate_targets
+from dropkit.studies._calibrate import SINGLE_DROP, SimTask, simulate_targets
 from dropkit.studies._targets import simulated_targets
 
 WINDOW = WindowSpec(pre_s=0.05, length_s=0.5)
@@ -41,7 +41,7 @@ def test_fitted_bands_give_the_full_analysis_levels(mat, overrides, method, tol_
     masks = _masks(16.0, 630.0)
     task = SimTask(params_path=None, mat=mat, section="x", duration_s=0.7, pre_trigger_s=0.1,
                    window=WINDOW, band_index=np.asarray(BANDS.index), method=method,
-                   masks=masks, height_offsets_m=(0.0,))
+                   masks=masks, heights=SINGLE_DROP)
     got = simulate_targets(task, overrides)
     sim = simulate_drop(load_params(None, overrides=overrides), mat=mat, duration_s=0.7,
                         pre_trigger_s=0.1, section="x")

@@ -113,14 +113,17 @@ class AveragedLevels:
         }
 
 
-def mean_level_db(per_drop_db: np.ndarray, *, mode: Averaging) -> np.ndarray:
-    """Energy or arithmetic mean over axis 0 of levels in dB."""
+def mean_level_db(per_drop_db: np.ndarray, *, mode: Averaging,
+                  weights: np.ndarray | None = None) -> np.ndarray:
+    """Energy or arithmetic mean over axis 0 of levels in dB, each row with its weight
+    (default equal)."""
     L = np.asarray(per_drop_db, dtype=np.float64)
     if mode == "energy":
         ref = L.max(axis=0)
-        return ref + 10.0 * np.log10(np.mean(10.0 ** ((L - ref) / 10.0), axis=0))
+        return ref + 10.0 * np.log10(np.average(10.0 ** ((L - ref) / 10.0), axis=0,
+                                                weights=weights))
     if mode == "arithmetic":
-        return L.mean(axis=0)
+        return np.average(L, axis=0, weights=weights)
     raise AnalysisError(f"unknown averaging mode {mode!r} (known: {', '.join(AVERAGING_MODES)})")
 
 

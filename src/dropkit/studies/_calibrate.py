@@ -90,11 +90,21 @@ SIM_PRE_TRIGGER_S = 0.1
 SIM_MARGIN_S = 0.15
 #: default range of a fitted key that has no default bounds: shipped value ÷/× 3 (dropkit choice)
 DEFAULT_RANGE_FACTOR = 3.0
-#: drop-height offsets of the simulated ensemble, m: the measured mean averages drops released
-#: ±1 mm apart on a manual rig, and so the bounces' interference that ripples one drop's band
-#: levels as the track changes; one simulated drop gives a rugged objective with false minima
-#: (dropkit choice, measured on synthetic campaigns: three heights make the χ² monotone)
-DROP_HEIGHT_OFFSETS_M = (-1e-3, 0.0, 1e-3)
+#: half range of the drop height of a manual rig, m: drops are released within ±1 mm of the
+#: set height (dropkit choice, the rig's stated repeatability)
+DROP_HEIGHT_HALF_RANGE_M = 1e-3
+#: the simulated ensemble, (height offset m, weight) pairs: the measured mean averages drops
+#: whose heights scatter uniformly over ±DROP_HEIGHT_HALF_RANGE_M, and with them the bounces'
+#: interference that ripples one drop's band levels as the track changes; one simulated drop
+#: gives a rugged objective with false minima. The expectation over the uniform height is taken
+#: by 3-point Gauss–Legendre quadrature (Abramowitz & Stegun 25.4.29: exact for a level energy
+#: polynomial of degree ≤ 5 in the height), which matches the spread of the drops' heights
+#: where three equally weighted heights at −1, 0, +1 mm would double its variance
+GAUSS_LEGENDRE_HEIGHTS: tuple[tuple[float, float], ...] = tuple(
+    (float(x) * DROP_HEIGHT_HALF_RANGE_M, float(w) / 2.0)
+    for x, w in zip(*np.polynomial.legendre.leggauss(3), strict=True))
+#: one drop at the set height
+SINGLE_DROP: tuple[tuple[float, float], ...] = ((0.0, 1.0),)
 #: a simulated drop of a fit is analysed on the span of the fitted bands only, with a transform
 #: of at least this many bins across the narrowest of them (dropkit choice: its band sums then
 #: lie within 0.02 dB of the measured drops' analysis on all bands (tested), at a fraction of its
@@ -105,8 +115,9 @@ SIM_BINS_PER_BAND = 16
 class SimTask:
     """Everything one simulated section needs except the fitted values (picklable, pure).
 
-    ``height_offsets_m``: the section is simulated as drops from these offsets about the drop
-    height, energy-averaged like the measured drops (see :data:`DROP_HEIGHT_OFFSETS_M`).
+    ``heights``: the section is simulated as drops from these (offset m, weight) pairs about the
+    drop height, their levels energy-averaged with the weights (see
+    :data:`GAUSS_LEGENDRE_HEIGHTS`).
     """
 
     params_path: str | None
@@ -118,7 +129,7 @@ class SimTask:
     band_index: np.ndarray
     method: str
     masks: Mapping[str, np.ndarray]
-    height_offsets_m: tuple[float, ...] = DROP_HEIGHT_OFFSETS_M
+    heights: tuple[tuple[float, float], ...] = GAUSS_LEGENDRE_HEIGHTS
 
     def fitted_span(self) -> slice:
         """The bands from the lowest to the highest any position fits (indices of
@@ -134,9 +145,9 @@ def simulate_targets(task: SimTask, overrides: Mapping[str, float]) -> Simulated
     Each drop of the ensemble goes through the measured drops' event analysis
     (:func:`dropkit.dsp._event.drop_event`: the same impacts, window and method) on the span of
     the fitted bands, with :data:`SIM_BINS_PER_BAND` bins across the narrowest; a noise-free
-    drop needs no noise levels, SNR or metrics. Levels are energy-averaged over the ensemble,
-    flight times and ln peak ratios arithmetically (as :func:`measured_targets` does over
-    measured drops).
+    drop needs no noise levels, SNR or metrics. Levels are energy-averaged over the ensemble
+    with its weights, flight times and ln peak ratios arithmetically (as
+    :func:`measured_targets` does over measured drops).
     """
     from dropkit.sim import load_params, simulate_drop
     from dropkit.sim.params import with_overrides
@@ -147,7 +158,7 @@ def simulate_targets(task: SimTask, overrides: Mapping[str, float]) -> Simulated
     masks = {p: np.asarray(m, dtype=bool)[span] for p, m in task.masks.items()}
     settings = AnalysisSettings(window=task.window, method=task.method)
     drops = []
-    for dh in task.height_offsets_m:
+    for dh, _ in task.heights:
         p = params if dh == 0 else with_overrides(
             params, {"drop.height_m": params.drop.height_m + dh})
         sim = simulate_drop(p, mat=task.mat, duration_s=task.duration_s,
@@ -158,7 +169,7 @@ def simulate_targets(task: SimTask, overrides: Mapping[str, float]) -> Simulated
         event = drop_event(rec, settings=settings, bands=bands, n_fft=n_fft)
         drops.append(simulated_targets(event, masks,
                                        info={"first_bounce_mm": sim.first_bounce_mm}))
-    return mean_of_drops(drops)
+    return mean_of_drops(drops, weights=[w for _, w in task.heights])
 
 
 def serial_evaluator(task: SimTask) -> BatchEvaluator:
@@ -459,9 +470,9 @@ def calibrate_sections(
         if spec.posterior:
             task = task_ref if params is p1 else task_tr
             stage = with_height_scatter(
-                stage, r, evaluator(replace(task, height_offsets_m=(0.0,))),
+                stage, r, evaluator(replace(task, heights=SINGLE_DROP)),
                 height_m=fixed.get("drop.height_m", shipped["drop.height_m"]),
-                half_range_m=max(map(abs, task.height_offsets_m)), on_evaluations=on_evaluations)
+                half_range_m=DROP_HEIGHT_HALF_RANGE_M, on_evaluations=on_evaluations)
             layout = BandLayout.of(sa.bands, task.masks)
             r, d, refits = refit_with_discrepancy(stage, ev, r, layout, max_nfev=spec.max_nfev,
                                                   on_evaluations=on_evaluations)

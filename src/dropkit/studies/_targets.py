@@ -251,11 +251,23 @@ def simulated_targets(event: DropEvent, masks: Mapping[str, np.ndarray],
                             info=dict(info or {}))
 
 
-def mean_of_drops(drops: Sequence[SimulatedTargets]) -> SimulatedTargets:
-    """Energy mean of the levels, arithmetic mean of flight times and ln ratios of drops."""
-    levels = {p: _mean_db(np.vstack([d.level_db[p] for d in drops])) for p in drops[0].level_db}
-    bounce = [d.info.get("first_bounce_mm") for d in drops]
+def mean_of_drops(drops: Sequence[SimulatedTargets],
+                  weights: Sequence[float] | None = None) -> SimulatedTargets:
+    """Energy mean of the levels, arithmetic mean of flight times and ln ratios of drops, each
+    drop with its weight (default equal; a drop without a flight time or ratio leaves the
+    others' weights to carry it)."""
+    w = np.full(len(drops), 1.0) if weights is None else np.asarray(weights, dtype=float)
+    w = w / w.sum()
+
+    def mean_opt(values: Sequence[float | None]) -> float | None:
+        have = [i for i, x in enumerate(values) if x is not None]
+        if not have:
+            return None
+        return float(np.dot(w[have], [values[i] for i in have]) / w[have].sum())
+
+    levels = {p: mean_level_db(np.vstack([d.level_db[p] for d in drops]), mode="energy",
+                               weights=w) for p in drops[0].level_db}
     return SimulatedTargets(
-        level_db=levels, flight_s=_mean_opt([d.flight_s for d in drops]),
-        log_peak_ratio=_mean_opt([d.log_peak_ratio for d in drops]),
-        info={"first_bounce_mm": _mean_opt(bounce)})
+        level_db=levels, flight_s=mean_opt([d.flight_s for d in drops]),
+        log_peak_ratio=mean_opt([d.log_peak_ratio for d in drops]),
+        info={"first_bounce_mm": mean_opt([d.info.get("first_bounce_mm") for d in drops])})
