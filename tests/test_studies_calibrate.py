@@ -86,7 +86,7 @@ def test_recovers_known_parameters(synthetic, tmp_path):
     """A campaign of the model's own class: the discrepancy shrinks to the noise floor (≤ 0.3
     dB), the joint posterior's medians are within 5 % of the truth and its 95 % intervals hold
     it or the key is flagged as compensating for model-form error (the drops' scattered heights
-    against the model's fixed three-height ensemble are one, of about 0.1 dB), the keys are
+    against the model's expected drop are one, of about 0.1 dB), the keys are
     identified (contraction > 0.5) and the model is adequate; the written parameter files
     reload as the calibrated set and the posterior file belongs to it."""
     import pyarrow.parquet as pq

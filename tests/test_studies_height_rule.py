@@ -63,3 +63,13 @@ def test_the_ensemble_mean_is_the_expected_energy_of_a_uniform_height(coeffs):
     assert mean.flight_s == pytest.approx(0.01, rel=1e-12)   # linear in x: its mean
     assert mean.log_peak_ratio is None
 
+
+
+def test_a_drop_without_a_flight_time_leaves_the_others_weights_to_carry_it():
+    level = {"rail": np.array([70.0])}
+    drops = [SimulatedTargets(level_db=level, flight_s=f, log_peak_ratio=r)
+             for f, r in ((0.010, None), (None, None), (0.013, -0.5))]
+    mean = mean_of_drops(drops, weights=[0.2, 0.5, 0.3])
+    assert mean.flight_s == pytest.approx((0.2 * 0.010 + 0.3 * 0.013) / 0.5, rel=1e-12)
+    assert mean.log_peak_ratio == pytest.approx(-0.5, rel=1e-12)
+    assert mean.level_db["rail"][0] == pytest.approx(70.0, abs=1e-12)

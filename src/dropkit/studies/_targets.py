@@ -129,9 +129,14 @@ def _se_db(per_drop: np.ndarray) -> np.ndarray:
     return standard_error_db(per_drop, mode="arithmetic")
 
 
-def _mean_opt(values: Sequence[float | None]) -> float | None:
-    v = [x for x in values if x is not None]
-    return float(np.mean(v)) if v else None
+def _mean_opt(values: Sequence[float | None],
+              weights: Sequence[float] | None = None) -> float | None:
+    """Weighted mean (default equal) of the values that are not None, None if none is."""
+    have = [i for i, x in enumerate(values) if x is not None]
+    if not have:
+        return None
+    w = None if weights is None else [weights[i] for i in have]
+    return float(np.average([values[i] for i in have], weights=w))
 
 
 def flight_time_s(impacts: Impacts) -> float | None:
@@ -256,18 +261,10 @@ def mean_of_drops(drops: Sequence[SimulatedTargets],
     """Energy mean of the levels, arithmetic mean of flight times and ln ratios of drops, each
     drop with its weight (default equal; a drop without a flight time or ratio leaves the
     others' weights to carry it)."""
-    w = np.full(len(drops), 1.0) if weights is None else np.asarray(weights, dtype=float)
-    w = w / w.sum()
-
-    def mean_opt(values: Sequence[float | None]) -> float | None:
-        have = [i for i, x in enumerate(values) if x is not None]
-        if not have:
-            return None
-        return float(np.dot(w[have], [values[i] for i in have]) / w[have].sum())
-
     levels = {p: mean_level_db(np.vstack([d.level_db[p] for d in drops]), mode="energy",
-                               weights=w) for p in drops[0].level_db}
+                               weights=weights) for p in drops[0].level_db}
     return SimulatedTargets(
-        level_db=levels, flight_s=mean_opt([d.flight_s for d in drops]),
-        log_peak_ratio=mean_opt([d.log_peak_ratio for d in drops]),
-        info={"first_bounce_mm": mean_opt([d.info.get("first_bounce_mm") for d in drops])})
+        level_db=levels, flight_s=_mean_opt([d.flight_s for d in drops], weights),
+        log_peak_ratio=_mean_opt([d.log_peak_ratio for d in drops], weights),
+        info={"first_bounce_mm": _mean_opt([d.info.get("first_bounce_mm") for d in drops],
+                                           weights)})
