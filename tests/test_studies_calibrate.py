@@ -513,10 +513,13 @@ def test_fixing_a_default_key_drops_it_from_the_default_fit():
     (["--fit", "pad.stiffness_n_m", "--holdout", "f15a2da294f7,nosuchdrop"],
      "--holdout nosuchdrop: not a drop of section 'nomat' or 'mat'"),
 ])
-def test_cli_bad_input_is_one_line_and_writes_nothing(sample_store, tmp_path, args, match):
+def test_cli_bad_input_is_one_line_and_writes_nothing(sample_store, tmp_path, args, match,
+                                                     monkeypatch):
     from typer.testing import CliRunner
 
     from dropkit.cli import app
+
+    monkeypatch.setenv("DROPKIT_CONNECT_TIMEOUT_S", "1")  # a refused scheduler at once
 
     out = tmp_path / "p.toml"
     res = CliRunner().invoke(app, ["calibrate", "--store", str(sample_store), "--workers", "0",

@@ -74,13 +74,14 @@ def _serve_silent():
     return srv, srv.getsockname()[1], held
 
 
-def _run_cli(args, tmp_path):
-    """`python -m dropkit ARGS` in a subprocess; the 60 s bound only marks a hang."""
+def _run_cli(args, tmp_path, **env_vars):
+    """`python -m dropkit ARGS` in a subprocess, with ``env_vars`` set; the 60 s bound only
+    marks a hang."""
     import os
     import subprocess
     import sys
 
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path), **env_vars}
     return subprocess.run([sys.executable, "-m", "dropkit", *args, "--store",
                            str(tmp_path / "s")], capture_output=True, text=True, timeout=60,
                           env=env)
@@ -98,7 +99,7 @@ def test_scheduler_at_an_http_server_is_one_line(tmp_path):
     srv, port = _serve_http()
     try:
         r = _run_cli(["montecarlo", "--n", "2", "--scheduler", f"tcp://127.0.0.1:{port}"],
-                     tmp_path)
+                     tmp_path, DROPKIT_CONNECT_TIMEOUT_S="2")
     finally:
         srv.shutdown()
         srv.server_close()
@@ -116,12 +117,26 @@ def test_scheduler_at_a_silent_listener_is_one_line_within_the_stated_deadline(t
             with dask_client(scheduler=f"tcp://127.0.0.1:{port}", connect_timeout_s=0.5):
                 pass
         r = _run_cli(["montecarlo", "--n", "2", "--scheduler", f"tcp://127.0.0.1:{port}"],
-                     tmp_path)
+                     tmp_path, DROPKIT_CONNECT_TIMEOUT_S="1.5")
     finally:
         srv.close()
         for c in held:
             c.close()
-    _assert_one_line(r, "did not answer within 10 s")
+    _assert_one_line(r, "did not answer within 1.5 s")
+
+
+def test_the_default_deadline_and_a_bad_one_from_the_environment(monkeypatch):
+    from dropkit.studies._engine import CONNECT_TIMEOUT_S, connect_timeout_from_env
+    from dropkit.studies.spec import StudyError
+
+    monkeypatch.delenv("DROPKIT_CONNECT_TIMEOUT_S", raising=False)
+    assert connect_timeout_from_env() == CONNECT_TIMEOUT_S == 10.0
+    monkeypatch.setenv("DROPKIT_CONNECT_TIMEOUT_S", "2.5")
+    assert connect_timeout_from_env() == 2.5
+    for bad in ("soon", "0", "-1", "inf", "nan"):
+        monkeypatch.setenv("DROPKIT_CONNECT_TIMEOUT_S", bad)
+        with pytest.raises(StudyError, match="DROPKIT_CONNECT_TIMEOUT_S=.*not a positive"):
+            connect_timeout_from_env()
 
 
 @pytest.mark.parametrize("address", ["notaurl", "http://127.0.0.1:80", "tcp://host:port"])

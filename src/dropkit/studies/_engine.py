@@ -4,7 +4,8 @@
   simulator's BLAS calls are single-threaded (:mod:`dropkit.sim._blas`), and
   processes sidestep the GIL), or connects to a running scheduler by address (``--scheduler``,
   env ``DROPKIT_SCHEDULER``; e.g. one started by dask-jobqueue on SLURM or on Kubernetes). A
-  scheduler that does not answer within :data:`CONNECT_TIMEOUT_S` is a :class:`StudyError`.
+  scheduler that does not answer within :data:`CONNECT_TIMEOUT_S` (env
+  ``DROPKIT_CONNECT_TIMEOUT_S``) is a :class:`StudyError`.
 - :func:`map_chunks` maps a pure chunk function over chunks of sample indices with
   ``client.submit``, at most :data:`IN_FLIGHT_PER_WORKER` tasks per worker at a time, and
   collects them with ``as_completed``; every finished chunk is handed to the
@@ -24,6 +25,7 @@
 from __future__ import annotations
 
 import logging
+import math
 import os
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -41,6 +43,8 @@ from dropkit.errors import StudyError, StudyOptionError
 SCHEDULER_ENV = "DROPKIT_SCHEDULER"
 #: seconds to wait for a scheduler to answer
 CONNECT_TIMEOUT_S = 10.0
+#: environment variable overriding :data:`CONNECT_TIMEOUT_S` (a slow link, or a quick refusal)
+CONNECT_TIMEOUT_ENV = "DROPKIT_CONNECT_TIMEOUT_S"
 #: where a LocalCluster's dashboard listens: loopback only, any free port (the link dropkit
 #: prints is on 127.0.0.1; ``:0`` would listen on every interface)
 LOCAL_DASHBOARD = "127.0.0.1:0"
@@ -95,7 +99,7 @@ def _prepared(client: Any) -> Any:
 
 @contextmanager
 def dask_client(*, workers: int | None = None, scheduler: str | None = None,
-                connect_timeout_s: float = CONNECT_TIMEOUT_S) -> Iterator[ClientInfo]:
+                connect_timeout_s: float | None = None) -> Iterator[ClientInfo]:
     """A Dask client for a study, closed (with its LocalCluster) on exit.
 
     Parameters
@@ -105,8 +109,8 @@ def dask_client(*, workers: int | None = None, scheduler: str | None = None,
     scheduler : str, optional
         Address of a running scheduler (``tcp://host:8786``); default env ``DROPKIT_SCHEDULER``
         when ``workers`` is not given either. Exclusive with ``workers``.
-    connect_timeout_s : float
-        How long to wait for the scheduler, s.
+    connect_timeout_s : float, optional
+        How long to wait for the scheduler, s (default :func:`connect_timeout_from_env`).
     """
     from distributed import Client, LocalCluster
 
@@ -118,6 +122,8 @@ def dask_client(*, workers: int | None = None, scheduler: str | None = None,
     if workers is not None and workers < 1:
         raise StudyOptionError("workers", f" {workers}: need at least one worker")
     if scheduler:
+        if connect_timeout_s is None:
+            connect_timeout_s = connect_timeout_from_env()
         deadline = time.monotonic() + connect_timeout_s
         probe_scheduler(scheduler, connect_timeout_s)
         try:
@@ -142,6 +148,21 @@ def dask_client(*, workers: int | None = None, scheduler: str | None = None,
     finally:
         client.close()
         cluster.close()
+
+
+def connect_timeout_from_env() -> float:
+    """The scheduler deadline, s: env ``DROPKIT_CONNECT_TIMEOUT_S`` if set, else
+    :data:`CONNECT_TIMEOUT_S`; anything but a positive finite number is a :class:`StudyError`."""
+    raw = os.environ.get(CONNECT_TIMEOUT_ENV, "").strip()
+    if not raw:
+        return CONNECT_TIMEOUT_S
+    try:
+        value = float(raw)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise StudyError(f"{CONNECT_TIMEOUT_ENV}={raw!r}: not a positive number of seconds")
+    return value
 
 
 #: address schemes of a Dask scheduler dropkit connects to
